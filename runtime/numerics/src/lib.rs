@@ -1,0 +1,1 @@
+//! Numerics: implicit DAE integration and Riccati equations. Knows nothing about power systems.
