@@ -1,1 +1,11 @@
-
+//! Transient-stability simulator of the seed's multimachine DFL excitation-control study:
+//! case files, network model and reduction, load flow and machine initialization.
+pub mod case;
+pub mod controller;
+pub mod init;
+pub mod loadflow;
+pub mod network;
+pub mod output;
+pub mod plant;
+pub mod plot;
+pub mod scenario;

@@ -1,1 +1,17 @@
 //! Numerics: implicit DAE integration and Riccati equations. Knows nothing about power systems.
+//!
+//! * [`radau5`] — 3-stage Radau IIA (order 5) integrator for semi-explicit
+//!   index-1 DAEs `M y' = F(t, y)` with analytic Jacobian, error control and
+//!   dense output, after Hairer & Wanner's `RADAU5`.
+//! * [`care`] — continuous algebraic Riccati equation by the matrix sign
+//!   function, with the LQ gain and closed-loop eigenvalues.
+
+pub mod care;
+mod lu;
+pub mod radau5;
+
+pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
+pub use radau5::{
+    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Radau5,
+    Stats, SystemError, Tolerance,
+};

@@ -1,0 +1,1464 @@
+//! Implicit Runge–Kutta integrator for semi-explicit index-1 DAEs: the 3-stage
+//! Radau IIA method of order 5, implemented after Hairer & Wanner's `RADAU5`
+//! (E. Hairer, G. Wanner, *Solving Ordinary Differential Equations II*, 2nd ed.,
+//! Springer 1996, Sect. IV.8).
+//!
+//! # Problem class
+//!
+//! The integrator solves `M y' = F(t, y)` where `M = diag(1, …, 1, 0, …, 0)`:
+//! the first `n_diff` unknowns are differential, the remaining `n - n_diff` are
+//! algebraic and are defined implicitly by `0 = F_alg(t, y)` (index 1, i.e. the
+//! block `∂F_alg/∂y_alg` is nonsingular along the solution). The user supplies
+//! `F` ([`DaeSystem::residual`]) and its analytic Jacobian `∂F/∂y`
+//! ([`DaeSystem::jacobian`]); the integrator never differentiates numerically.
+//!
+//! # Why Radau IIA (order 5)
+//!
+//! * **Algebraic loops in the same Newton iteration.** The stage equations of
+//!   an implicit RK method on `M y' = F` contain the algebraic rows `0 = F_alg`
+//!   at every stage, so algebraic variables — e.g. a limited field voltage, or
+//!   currents whose derivatives appear elsewhere — are solved simultaneously
+//!   with the differential ones in one simplified Newton iteration. No separate
+//!   inner algebraic solve, no partitioning, no lagging by one step.
+//! * **Stiffly accurate and L-stable.** The last stage equals the step result
+//!   (`c₃ = 1`), so the algebraic constraints hold exactly (to Newton tolerance)
+//!   at every accepted step and the algebraic components converge with the full
+//!   order for index 1. L-stability damps arbitrarily fast modes (stiff
+//!   electrical transients, large gains, small time constants) instead of
+//!   letting them ring, and step sizes are governed by accuracy, not stability.
+//! * **High order, few Jacobians.** Order 5 (stage order 3) permits large steps
+//!   at tight tolerances; the Jacobian is reused across steps while Newton
+//!   converges fast, and the LU factorizations are reused while `h` is
+//!   unchanged.
+//! * **Dense output.** The collocation polynomial through the stage values is a
+//!   continuous extension of order 3 on each step. Output at an arbitrary,
+//!   caller-defined time grid is obtained by evaluating this polynomial, so
+//!   the grid never shortens steps and never perturbs the step-size sequence.
+//!
+//! # Algorithm summary
+//!
+//! With the Radau IIA matrix `A` diagonalised as `T⁻¹ A⁻¹ T = diag(γ, α ± iβ)`,
+//! the simplified Newton iteration for the stage increments `Z` is carried out
+//! on the transformed variables `W = T⁻¹ Z` and requires one real
+//! factorization of `(γ/h) M − J` and one complex factorization of
+//! `((α + iβ)/h) M − J` (complex `f64` arithmetic). Convergence is monitored
+//! with the contraction estimate `Θ`; slow convergence shrinks the step and
+//! fast convergence (`Θ ≤ jacobian_reuse_theta`) keeps the Jacobian for the
+//! next step. The local error is the embedded estimate filtered by
+//! `((γ₀/h) M − J)⁻¹` (with one refinement after a rejected or first step); it is
+//! measured in the RMS norm with weights `atol_i + rtol·|y_i|` (algebraic
+//! components included, as `RADAU5` does for index-1 variables, unless
+//! [`Options::algebraic_in_error`] is false). The new step size comes from the
+//! standard formula combined with Gustafsson's predictive controller.
+//!
+//! As in `RADAU5`, the user tolerances are mapped internally to
+//! `rtol' = 0.1·rtol^(2/3)`, `atol' = rtol'·atol/rtol`, which makes the
+//! attained global error roughly proportional to the requested tolerance.
+//!
+//! # Piecewise integration and output grids
+//!
+//! [`Radau5::integrate`] integrates from `t0` to exactly `t_end` (the last step
+//! is stretched or shortened to land on `t_end`, so switching instants are hit
+//! exactly). Output points come from an [`OutputGrid`] which carries a cursor,
+//! so a caller integrating stage by stage over `[t0, t1]`, `[t1, t2]`, … with
+//! the same grid receives every grid point exactly once:
+//!
+//! * a call reports the pending points `p` with `t0 < p ≤ t_end`, in order;
+//! * a pending point `p == t0` is reported with the initial value `y0` — this
+//!   only happens for the very first stage, because a point on a stage
+//!   boundary has already been consumed by the stage *ending* there;
+//! * hence a point exactly on a boundary is reported once, with the
+//!   pre-switch (left-limit) state of the stage ending there;
+//! * pending points `p < t0` (the caller jumped ahead) are skipped.
+//!
+//! After a discontinuity the caller makes the algebraic variables consistent
+//! again with [`Radau5::solve_algebraic`] and calls `integrate` for the next
+//! stage; each call restarts the method (fresh Jacobian, zero Newton starting
+//! values), so no information leaks across the discontinuity.
+//!
+//! The workspace [`Radau5`] holds every buffer; the step loop performs no heap
+//! allocation.
+//!
+//! # Example
+//!
+//! ```
+//! use dfl_numerics::radau5::*;
+//! use nalgebra::DMatrix;
+//!
+//! /// y' = −y + z, 0 = z − sin t (one differential, one algebraic unknown).
+//! struct Lag;
+//! impl DaeSystem for Lag {
+//!     fn n(&self) -> usize { 2 }
+//!     fn n_diff(&self) -> usize { 1 }
+//!     fn residual(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), SystemError> {
+//!         f[0] = -y[0] + y[1];
+//!         f[1] = y[1] - t.sin();
+//!         Ok(())
+//!     }
+//!     fn jacobian(&mut self, _t: f64, _y: &[f64], j: &mut DMatrix<f64>) -> Result<(), SystemError> {
+//!         j[(0, 0)] = -1.0;
+//!         j[(0, 1)] = 1.0;
+//!         j[(1, 1)] = 1.0;
+//!         Ok(())
+//!     }
+//! }
+//!
+//! let mut solver = Radau5::new(2, 1, Options { rtol: 1e-8, atol: 1e-8.into(), ..Options::default() })?;
+//! let mut y = [0.0, 123.0];
+//! solver.solve_algebraic(&mut Lag, 0.0, &mut y, &ConsistencyOptions::default())?; // z = 0
+//! let mut grid = OutputGrid::uniform(0.0, 0.5, 2.0)?;
+//! let mut samples = Vec::new();
+//! // Two stages sharing one grid: t = 1.0 is reported once, by the first stage.
+//! solver.integrate(&mut Lag, 0.0, &mut y, 1.0, &mut grid, |t, v| {
+//!     samples.push((t, v[0]));
+//!     Control::Continue
+//! })?;
+//! solver.integrate(&mut Lag, 1.0, &mut y, 2.0, &mut grid, |t, v| {
+//!     samples.push((t, v[0]));
+//!     Control::Continue
+//! })?;
+//! let times: Vec<f64> = samples.iter().map(|s| s.0).collect();
+//! assert_eq!(times, [0.0, 0.5, 1.0, 1.5, 2.0]);
+//! let exact = |t: f64| (t.sin() - t.cos() + (-t).exp()) / 2.0;
+//! assert!((y[0] - exact(2.0)).abs() < 1e-7);
+//! # Ok::<(), IntegratorError>(())
+//! ```
+
+use crate::lu::DenseLu;
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+// ---------------------------------------------------------------------------
+// Method coefficients (Radau IIA, s = 3), as in RADAU5.
+// ---------------------------------------------------------------------------
+
+const SQ6: f64 = 2.449_489_742_783_178;
+const C1: f64 = (4.0 - SQ6) / 10.0;
+const C2: f64 = (4.0 + SQ6) / 10.0;
+const C1M1: f64 = C1 - 1.0;
+const C2M1: f64 = C2 - 1.0;
+const C1MC2: f64 = C1 - C2;
+const DD1: f64 = -(13.0 + 7.0 * SQ6) / 3.0;
+const DD2: f64 = (-13.0 + 7.0 * SQ6) / 3.0;
+const DD3: f64 = -1.0 / 3.0;
+
+/// Transformation matrices `T`, `T⁻¹` (with `T32 = 1`, `T33 = 0`), digits as
+/// published in RADAU5.
+#[allow(clippy::excessive_precision)]
+mod tmat {
+    pub const T11: f64 = 9.123_239_487_089_294_279_2e-2;
+    pub const T12: f64 = -0.141_255_295_020_954_208_43;
+    pub const T13: f64 = -3.002_919_410_514_742_449_2e-2;
+    pub const T21: f64 = 0.241_717_932_707_107_018_96;
+    pub const T22: f64 = 0.204_129_352_293_799_931_99;
+    pub const T23: f64 = 0.382_942_112_757_261_937_79;
+    pub const T31: f64 = 0.966_048_182_615_092_936_19;
+    pub const TI11: f64 = 4.325_579_890_063_155_351_0;
+    pub const TI12: f64 = 0.339_199_251_815_809_869_54;
+    pub const TI13: f64 = 0.541_770_539_935_874_871_19;
+    pub const TI21: f64 = -4.178_718_591_551_904_727_3;
+    pub const TI22: f64 = -0.327_682_820_761_062_387_08;
+    pub const TI23: f64 = 0.476_623_554_500_550_451_96;
+    pub const TI31: f64 = -0.502_872_634_945_786_875_95;
+    pub const TI32: f64 = 2.571_926_949_855_605_429_2;
+    pub const TI33: f64 = -0.596_039_204_828_224_924_97;
+}
+use tmat::*;
+
+/// Eigenvalues of `A⁻¹`: real `γ` (= `u1`) and complex pair `α ± iβ`.
+fn eigen_constants() -> (f64, f64, f64) {
+    let c81 = 81f64.powf(1.0 / 3.0);
+    let c9 = 9f64.powf(1.0 / 3.0);
+    let u1 = (6.0 + c81 - c9) / 30.0;
+    let alph = (12.0 - c81 + c9) / 60.0;
+    let beta = (c81 + c9) * 3f64.sqrt() / 60.0;
+    let cno = alph * alph + beta * beta;
+    (1.0 / u1, alph / cno, beta / cno)
+}
+
+const UROUND: f64 = f64::EPSILON;
+
+/// Evaluate the collocation polynomial of the step ending at `x` (length
+/// `hold`) with coefficients `cont` (4 blocks of `n`) at `t`.
+fn dense_eval(cont: &[f64], x: f64, hold: f64, t: f64, out: &mut [f64]) {
+    let n = out.len();
+    let s = (t - x) / hold;
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = cont[i]
+            + s * (cont[i + n] + (s - C2M1) * (cont[i + 2 * n] + (s - C1M1) * cont[i + 3 * n]));
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Public API
+// ---------------------------------------------------------------------------
+
+/// Error reported by a [`DaeSystem`] callback (e.g. a model evaluation that
+/// cannot proceed). Propagated unchanged inside [`IntegratorError::System`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct SystemError {
+    pub message: String,
+}
+
+impl SystemError {
+    pub fn new(message: impl Into<String>) -> Self {
+        Self {
+            message: message.into(),
+        }
+    }
+}
+
+/// A semi-explicit index-1 DAE `M y' = F(t, y)` with
+/// `M = diag(1 × n_diff, 0 × (n − n_diff))`.
+pub trait DaeSystem {
+    /// Total number of unknowns.
+    fn n(&self) -> usize;
+    /// Number of differential unknowns; they come first in `y`.
+    fn n_diff(&self) -> usize;
+    /// Evaluate `F(t, y)` into `f` (`f.len() == n`). Rows `n_diff..` are the
+    /// algebraic residuals. Non-finite values are treated as errors.
+    fn residual(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), SystemError>;
+    /// Evaluate the analytic Jacobian `∂F/∂y` into `jac` (`n × n`). The buffer
+    /// is zeroed by the integrator before each call, so only nonzero entries
+    /// need to be written.
+    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<(), SystemError>;
+}
+
+/// Absolute tolerance: one value for all components or one per component.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Tolerance {
+    Scalar(f64),
+    PerComponent(Vec<f64>),
+}
+
+impl From<f64> for Tolerance {
+    fn from(v: f64) -> Self {
+        Tolerance::Scalar(v)
+    }
+}
+
+impl From<Vec<f64>> for Tolerance {
+    fn from(v: Vec<f64>) -> Self {
+        Tolerance::PerComponent(v)
+    }
+}
+
+/// Integrator options. Defaults follow `RADAU5`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// Relative tolerance (> 10·ε).
+    pub rtol: f64,
+    /// Absolute tolerance(s) (> 0).
+    pub atol: Tolerance,
+    /// Initial step size; `None` → `1e-6` (clipped to the interval length).
+    pub h0: Option<f64>,
+    /// Maximum step size.
+    pub h_max: f64,
+    /// Minimum step size; a smaller required step is a
+    /// [`IntegratorError::StepSizeUnderflow`]. Steps below `10·ε·|t|` always are.
+    pub h_min: f64,
+    /// Maximum number of step attempts per [`Radau5::integrate`] call.
+    pub max_steps: usize,
+    /// Maximum simplified-Newton iterations per step (`NIT`, default 7).
+    pub newton_max_iter: usize,
+    /// Newton stopping tolerance in the scaled norm (`FNEWT`); `None` →
+    /// `max(10ε/rtol', min(0.03, √rtol'))`.
+    pub newton_tol: Option<f64>,
+    /// Keep the Jacobian for the next step when the Newton contraction rate is
+    /// at most this (`THET`, default 0.001). Negative → recompute every step.
+    pub jacobian_reuse_theta: f64,
+    /// Keep the current step size and LU factorizations when the proposed
+    /// `h_new/h` lies in this band (`QUOT1`, `QUOT2`; default `(1.0, 1.2)`).
+    pub lu_reuse_band: (f64, f64),
+    /// Safety factor of the step-size controller (default 0.9).
+    pub safety: f64,
+    /// Bounds on `h_new/h_old` (default 0.2 and 8.0).
+    pub fac_min: f64,
+    pub fac_max: f64,
+    /// Gustafsson predictive step-size controller (default true).
+    pub predictive_controller: bool,
+    /// Include algebraic components in the local error norm (default true,
+    /// as `RADAU5` does for index-1 variables). When false, only the
+    /// differential components control the step size.
+    pub algebraic_in_error: bool,
+    /// Fixed step size (testing and reference runs): no error control, every
+    /// converged step is accepted, Newton failure is an error. The final step
+    /// is shortened to hit `t_end`.
+    pub fixed_step: Option<f64>,
+    /// Consecutive step attempts with non-finite stage residuals (the step is
+    /// halved each time) before [`IntegratorError::NonFinite`] is returned.
+    pub max_nonfinite_retries: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            rtol: 1e-6,
+            atol: Tolerance::Scalar(1e-6),
+            h0: None,
+            h_max: f64::INFINITY,
+            h_min: 0.0,
+            max_steps: 100_000,
+            newton_max_iter: 7,
+            newton_tol: None,
+            jacobian_reuse_theta: 0.001,
+            lu_reuse_band: (1.0, 1.2),
+            safety: 0.9,
+            fac_min: 0.2,
+            fac_max: 8.0,
+            predictive_controller: true,
+            algebraic_in_error: true,
+            fixed_step: None,
+            max_nonfinite_retries: 10,
+        }
+    }
+}
+
+/// Counters, cumulative over all calls since construction or
+/// [`Radau5::reset_stats`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Step attempts (accepted, rejected by error test, or failed in Newton).
+    pub steps: usize,
+    pub accepted: usize,
+    /// Steps rejected by the error test.
+    pub rejected: usize,
+    /// Evaluations of `F`.
+    pub rhs_evals: usize,
+    pub jacobian_evals: usize,
+    /// LU decompositions; each integrator decomposition (real + complex
+    /// matrix pair) counts once, each consistency-solve factorization once.
+    pub lu_factorizations: usize,
+    /// Simplified-Newton iterations (each is one real and one complex solve).
+    pub newton_iters: usize,
+    /// Step attempts abandoned because Newton diverged, converged too slowly,
+    /// hit a singular matrix or produced non-finite values.
+    pub newton_failures: usize,
+}
+
+/// Returned by the output callback.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    Continue,
+    /// End the integration at this output point.
+    Stop,
+}
+
+/// Result of a successful [`Radau5::integrate`] call.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    /// Time reached: `t_end`, or the output point at which the callback
+    /// returned [`Control::Stop`].
+    pub t: f64,
+    /// Whether the callback stopped the integration.
+    pub stopped: bool,
+}
+
+/// Errors of the integrator. Time `t` is the start of the failing step, `h` the
+/// step size being attempted, `component` the index (into `y`) of the worst
+/// component of the most recent error / Newton norm (or of the offending
+/// value), so callers can name the variable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntegratorError {
+    #[error("Newton iteration failed at t = {t}, h = {h} (worst component {component})")]
+    NewtonFailure { t: f64, h: f64, component: usize },
+    #[error("step size underflow at t = {t}, h = {h} (worst component {component})")]
+    StepSizeUnderflow { t: f64, h: f64, component: usize },
+    #[error("too many steps ({max_steps}) at t = {t}, h = {h} (worst component {component})")]
+    TooManySteps {
+        t: f64,
+        h: f64,
+        component: usize,
+        max_steps: usize,
+    },
+    #[error("non-finite value from the system at t = {t}, h = {h} (component {component})")]
+    NonFinite { t: f64, h: f64, component: usize },
+    #[error("singular iteration matrix at t = {t}, h = {h} (pivot column {component})")]
+    SingularMatrix { t: f64, h: f64, component: usize },
+    #[error(
+        "consistent algebraic initialization failed at t = {t}: residual {residual} in component {component}"
+    )]
+    ConsistencyFailure {
+        t: f64,
+        component: usize,
+        residual: f64,
+    },
+    #[error("system callback failed at t = {t}, h = {h}: {source}")]
+    System {
+        t: f64,
+        h: f64,
+        #[source]
+        source: SystemError,
+    },
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+}
+
+/// A strictly increasing list of output times with a cursor (see the module
+/// docs for the reporting rule across consecutive `integrate` calls).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OutputGrid {
+    points: Vec<f64>,
+    next: usize,
+}
+
+impl OutputGrid {
+    /// Grid from strictly increasing finite points.
+    pub fn new(points: Vec<f64>) -> Result<Self, IntegratorError> {
+        if points.iter().any(|p| !p.is_finite()) {
+            return Err(IntegratorError::InvalidInput(
+                "output grid contains non-finite points".into(),
+            ));
+        }
+        if points.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(IntegratorError::InvalidInput(
+                "output grid must be strictly increasing".into(),
+            ));
+        }
+        Ok(Self { points, next: 0 })
+    }
+
+    /// `t0, t0 + dt, t0 + 2dt, …` up to `t_end` (included when it is a
+    /// multiple of `dt` up to a relative `1e-9`); points are `t0 + k·dt`.
+    pub fn uniform(t0: f64, dt: f64, t_end: f64) -> Result<Self, IntegratorError> {
+        if !(t0.is_finite() && t_end.is_finite() && dt.is_finite() && dt > 0.0 && t_end >= t0) {
+            return Err(IntegratorError::InvalidInput(format!(
+                "invalid uniform grid t0 = {t0}, dt = {dt}, t_end = {t_end}"
+            )));
+        }
+        let count = ((t_end - t0) / dt + 1e-9).floor() as usize;
+        Self::new((0..=count).map(|k| t0 + k as f64 * dt).collect())
+    }
+
+    /// No output points.
+    pub fn empty() -> Self {
+        Self::default()
+    }
+
+    pub fn points(&self) -> &[f64] {
+        &self.points
+    }
+
+    /// Index of the next point to be reported.
+    pub fn next_index(&self) -> usize {
+        self.next
+    }
+
+    /// Points not yet reported.
+    pub fn remaining(&self) -> &[f64] {
+        &self.points[self.next..]
+    }
+
+    /// Make all points pending again.
+    pub fn rewind(&mut self) {
+        self.next = 0;
+    }
+
+    fn peek(&self) -> Option<f64> {
+        self.points.get(self.next).copied()
+    }
+
+    fn advance(&mut self) {
+        self.next += 1;
+    }
+}
+
+/// Options of [`Radau5::solve_algebraic`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConsistencyOptions {
+    /// Converged when `max |F_alg| ≤ residual_tol` …
+    pub residual_tol: f64,
+    /// … or when the last Newton update satisfies `|Δz_i| ≤ step_tol·(1 + |z_i|)`.
+    pub step_tol: f64,
+    pub max_iter: usize,
+}
+
+impl Default for ConsistencyOptions {
+    fn default() -> Self {
+        Self {
+            residual_tol: 1e-10,
+            step_tol: 1e-12,
+            max_iter: 25,
+        }
+    }
+}
+
+/// Radau IIA (order 5) integrator workspace for systems of a fixed size.
+///
+/// Create once with [`Radau5::new`] and reuse for any number of
+/// [`Radau5::integrate`] calls (each call restarts the method).
+#[derive(Debug, Clone)]
+pub struct Radau5 {
+    n: usize,
+    n_diff: usize,
+    opts: Options,
+    // transformed tolerances
+    rtol_t: f64,
+    atol_t: Vec<f64>,
+    fnewt: f64,
+    u1: f64,
+    alph: f64,
+    beta: f64,
+    // state
+    y: Vec<f64>,
+    fy: Vec<f64>,
+    scal: Vec<f64>,
+    z1: Vec<f64>,
+    z2: Vec<f64>,
+    z3: Vec<f64>,
+    w1: Vec<f64>,
+    w2: Vec<f64>,
+    w3: Vec<f64>,
+    tmp: Vec<f64>,
+    tmp2: Vec<f64>,
+    cont: Vec<f64>,
+    zc: Vec<Complex64>,
+    jac: DMatrix<f64>,
+    e1: DenseLu<f64>,
+    e2: DenseLu<Complex64>,
+    alg: DenseLu<f64>,
+    // dense output of the last accepted step [x_old, x]
+    x: f64,
+    hold: f64,
+    dense_valid: bool,
+    faccon: f64,
+    worst: usize,
+    h_suggest: Option<f64>,
+    stats: Stats,
+}
+
+enum Next {
+    NewJacobian,
+    NewLu,
+    ReuseLu,
+}
+
+enum NewtonResult {
+    Converged {
+        iters: usize,
+    },
+    /// Slow convergence predicted: retry with `h *= factor`.
+    Shrink(f64),
+    /// Divergence or too many iterations: halve.
+    Fail,
+    NonFinite(usize),
+}
+
+impl Radau5 {
+    /// Workspace for systems with `n` unknowns of which the first `n_diff` are
+    /// differential.
+    pub fn new(n: usize, n_diff: usize, opts: Options) -> Result<Self, IntegratorError> {
+        if n == 0 || n_diff > n {
+            return Err(IntegratorError::InvalidInput(format!(
+                "need n > 0 and n_diff <= n (n = {n}, n_diff = {n_diff})"
+            )));
+        }
+        let (u1, alph, beta) = eigen_constants();
+        let mut s = Self {
+            n,
+            n_diff,
+            opts: Options::default(),
+            rtol_t: 0.0,
+            atol_t: vec![0.0; n],
+            fnewt: 0.0,
+            u1,
+            alph,
+            beta,
+            y: vec![0.0; n],
+            fy: vec![0.0; n],
+            scal: vec![1.0; n],
+            z1: vec![0.0; n],
+            z2: vec![0.0; n],
+            z3: vec![0.0; n],
+            w1: vec![0.0; n],
+            w2: vec![0.0; n],
+            w3: vec![0.0; n],
+            tmp: vec![0.0; n],
+            tmp2: vec![0.0; n],
+            cont: vec![0.0; 4 * n],
+            zc: vec![Complex64::new(0.0, 0.0); n],
+            jac: DMatrix::zeros(n, n),
+            e1: DenseLu::new(n),
+            e2: DenseLu::new(n),
+            alg: DenseLu::new(n - n_diff),
+            x: 0.0,
+            hold: 0.0,
+            dense_valid: false,
+            faccon: 1.0,
+            worst: 0,
+            h_suggest: None,
+            stats: Stats::default(),
+        };
+        s.set_options(opts)?;
+        Ok(s)
+    }
+
+    /// Replace the options (validated).
+    pub fn set_options(&mut self, opts: Options) -> Result<(), IntegratorError> {
+        let bad = |m: String| Err(IntegratorError::InvalidInput(m));
+        if !(opts.rtol.is_finite() && opts.rtol > 10.0 * UROUND) {
+            return bad(format!(
+                "rtol must be finite and > 10·eps, got {}",
+                opts.rtol
+            ));
+        }
+        match &opts.atol {
+            Tolerance::Scalar(a) => {
+                if !(a.is_finite() && *a > 0.0) {
+                    return bad(format!("atol must be finite and > 0, got {a}"));
+                }
+            }
+            Tolerance::PerComponent(v) => {
+                if v.len() != self.n {
+                    return bad(format!("atol has {} entries, expected {}", v.len(), self.n));
+                }
+                if let Some(a) = v.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
+                    return bad(format!("atol entries must be finite and > 0, got {a}"));
+                }
+            }
+        }
+        if let Some(h0) = opts.h0
+            && !(h0.is_finite() && h0 > 0.0)
+        {
+            return bad(format!("h0 must be finite and > 0, got {h0}"));
+        }
+        if let Some(hf) = opts.fixed_step
+            && !(hf.is_finite() && hf > 0.0)
+        {
+            return bad(format!("fixed_step must be finite and > 0, got {hf}"));
+        }
+        if opts.h_max.is_nan()
+            || opts.h_max <= 0.0
+            || !(opts.h_min.is_finite() && opts.h_min >= 0.0)
+        {
+            return bad("need h_max > 0 and finite h_min >= 0".into());
+        }
+        if opts.newton_max_iter == 0 || opts.max_steps == 0 {
+            return bad("newton_max_iter and max_steps must be > 0".into());
+        }
+        if let Some(ft) = opts.newton_tol
+            && !(ft.is_finite() && ft > 0.0)
+        {
+            return bad(format!("newton_tol must be finite and > 0, got {ft}"));
+        }
+        let in_range = |v: f64, lo: f64, hi: f64| v > lo && v <= hi;
+        if !in_range(opts.safety, 0.0, 1.0)
+            || !in_range(opts.fac_min, 0.0, 1.0)
+            || !in_range(opts.fac_max, 1.0 - f64::EPSILON, f64::MAX)
+        {
+            return bad("need 0 < safety <= 1, 0 < fac_min <= 1 <= fac_max".into());
+        }
+        let (q1, q2) = opts.lu_reuse_band;
+        if !(q1 <= 1.0 && q2 >= 1.0) {
+            return bad("lu_reuse_band must contain 1".into());
+        }
+        // RADAU5 tolerance transformation.
+        let expm = 2.0 / 3.0;
+        self.rtol_t = 0.1 * opts.rtol.powf(expm);
+        let quot = self.rtol_t / opts.rtol;
+        for i in 0..self.n {
+            let a = match &opts.atol {
+                Tolerance::Scalar(a) => *a,
+                Tolerance::PerComponent(v) => v[i],
+            };
+            self.atol_t[i] = a * quot;
+        }
+        self.fnewt = opts
+            .newton_tol
+            .unwrap_or_else(|| (10.0 * UROUND / self.rtol_t).max(0.03f64.min(self.rtol_t.sqrt())));
+        self.opts = opts;
+        Ok(())
+    }
+
+    pub fn options(&self) -> &Options {
+        &self.opts
+    }
+
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    pub fn n_diff(&self) -> usize {
+        self.n_diff
+    }
+
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    pub fn reset_stats(&mut self) {
+        self.stats = Stats::default();
+    }
+
+    /// Step size the controller proposed after the last completed
+    /// `integrate` call (useful as `h0` for a continuation without
+    /// discontinuity).
+    pub fn suggested_step(&self) -> Option<f64> {
+        self.h_suggest
+    }
+
+    /// Interval `[t_old, t]` of the last accepted step, on which
+    /// [`Radau5::dense_output`] is valid.
+    pub fn last_step(&self) -> Option<(f64, f64)> {
+        self.dense_valid.then_some((self.x - self.hold, self.x))
+    }
+
+    /// Evaluate the continuous extension of the last accepted step at `t`
+    /// (meaningful for `t` in [`Radau5::last_step`]; extrapolates otherwise).
+    /// Returns false (and leaves `out` untouched) if no step has been taken
+    /// or `out.len() != n`.
+    pub fn dense_output(&self, t: f64, out: &mut [f64]) -> bool {
+        if !self.dense_valid || out.len() != self.n {
+            return false;
+        }
+        dense_eval(&self.cont, self.x, self.hold, t, out);
+        true
+    }
+
+    fn check_system<S: DaeSystem + ?Sized>(&self, sys: &S) -> Result<(), IntegratorError> {
+        if sys.n() != self.n || sys.n_diff() != self.n_diff {
+            return Err(IntegratorError::InvalidInput(format!(
+                "system has n = {}, n_diff = {}, workspace has n = {}, n_diff = {}",
+                sys.n(),
+                sys.n_diff(),
+                self.n,
+                self.n_diff
+            )));
+        }
+        Ok(())
+    }
+
+    fn compute_scal(&mut self) {
+        for i in 0..self.n {
+            self.scal[i] = self.atol_t[i] + self.rtol_t * self.y[i].abs();
+        }
+    }
+
+    /// Make the algebraic components of `y` consistent at time `t`: Newton on
+    /// `F_alg(t, y_diff, y_alg) = 0` in the algebraic unknowns, using the
+    /// algebraic rows and columns of the analytic Jacobian; the differential
+    /// components are left unchanged. Returns the number of Newton iterations.
+    pub fn solve_algebraic<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        y: &mut [f64],
+        opts: &ConsistencyOptions,
+    ) -> Result<usize, IntegratorError> {
+        self.check_system(sys)?;
+        if y.len() != self.n {
+            return Err(IntegratorError::InvalidInput(format!(
+                "y has length {}, expected {}",
+                y.len(),
+                self.n
+            )));
+        }
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t,
+                h: 0.0,
+                component: i,
+            });
+        }
+        let (n, nd) = (self.n, self.n_diff);
+        if nd == n {
+            return Ok(0);
+        }
+        let sys_err = |source| IntegratorError::System { t, h: 0.0, source };
+        let mut step_converged = false;
+        for iter in 0..=opts.max_iter {
+            sys.residual(t, y, &mut self.tmp).map_err(sys_err)?;
+            self.stats.rhs_evals += 1;
+            if let Some(i) = self.tmp.iter().position(|v| !v.is_finite()) {
+                return Err(IntegratorError::NonFinite {
+                    t,
+                    h: 0.0,
+                    component: i,
+                });
+            }
+            let (mut rmax, mut worst) = (0.0, nd);
+            for i in nd..n {
+                if self.tmp[i].abs() > rmax {
+                    rmax = self.tmp[i].abs();
+                    worst = i;
+                }
+            }
+            if rmax <= opts.residual_tol || step_converged {
+                return Ok(iter);
+            }
+            if iter == opts.max_iter {
+                return Err(IntegratorError::ConsistencyFailure {
+                    t,
+                    component: worst,
+                    residual: rmax,
+                });
+            }
+            self.jac.fill(0.0);
+            sys.jacobian(t, y, &mut self.jac).map_err(sys_err)?;
+            self.stats.jacobian_evals += 1;
+            if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
+                return Err(IntegratorError::NonFinite {
+                    t,
+                    h: 0.0,
+                    component: k % n,
+                });
+            }
+            for j in nd..n {
+                for i in nd..n {
+                    self.alg.a[(i - nd, j - nd)] = self.jac[(i, j)];
+                }
+            }
+            self.stats.lu_factorizations += 1;
+            self.alg
+                .factor()
+                .map_err(|k| IntegratorError::SingularMatrix {
+                    t,
+                    h: 0.0,
+                    component: nd + k,
+                })?;
+            let rhs = &mut self.tmp[nd..];
+            self.alg.solve(rhs);
+            step_converged = true;
+            for (yi, &d) in y[nd..].iter_mut().zip(&self.tmp[nd..]) {
+                *yi -= d;
+                if d.abs() > opts.step_tol * (1.0 + yi.abs()) {
+                    step_converged = false;
+                }
+            }
+            if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+                return Err(IntegratorError::NonFinite {
+                    t,
+                    h: 0.0,
+                    component: i,
+                });
+            }
+        }
+        unreachable!("loop returns at iter == max_iter")
+    }
+
+    /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`).
+    ///
+    /// `y` holds the initial value on entry (its algebraic part should be
+    /// consistent, see [`Radau5::solve_algebraic`]) and the state at
+    /// [`Outcome::t`] on return: `y(t_end)`, or — if `out` returned
+    /// [`Control::Stop`] — the dense-output value at that output point.
+    ///
+    /// `out(t, y)` is called for the pending points of `grid` as described in
+    /// the module docs (`t0 < p ≤ t_end`, plus `p == t0` with `y0`). Values
+    /// between steps come from the continuous extension; a point equal to a
+    /// step end gets the step value itself.
+    pub fn integrate<S, O>(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        y: &mut [f64],
+        t_end: f64,
+        grid: &mut OutputGrid,
+        mut out: O,
+    ) -> Result<Outcome, IntegratorError>
+    where
+        S: DaeSystem + ?Sized,
+        O: FnMut(f64, &[f64]) -> Control,
+    {
+        self.check_system(sys)?;
+        let n = self.n;
+        let nd = self.n_diff;
+        if y.len() != n {
+            return Err(IntegratorError::InvalidInput(format!(
+                "y has length {}, expected {n}",
+                y.len()
+            )));
+        }
+        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
+            return Err(IntegratorError::InvalidInput(format!(
+                "need finite t0 <= t_end (t0 = {t0}, t_end = {t_end})"
+            )));
+        }
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t: t0,
+                h: 0.0,
+                component: i,
+            });
+        }
+        self.dense_valid = false;
+        self.y.copy_from_slice(y);
+
+        // Grid points at or before t0.
+        while let Some(p) = grid.peek() {
+            if p < t0 {
+                grid.advance();
+            } else if p == t0 {
+                grid.advance();
+                if out(p, y) == Control::Stop {
+                    return Ok(Outcome {
+                        t: t0,
+                        stopped: true,
+                    });
+                }
+            } else {
+                break;
+            }
+        }
+        if t_end == t0 {
+            return Ok(Outcome {
+                t: t0,
+                stopped: false,
+            });
+        }
+
+        let opts = &self.opts;
+        let nit = opts.newton_max_iter;
+        let thet = opts.jacobian_reuse_theta;
+        let safe = opts.safety;
+        let facl = 1.0 / opts.fac_min;
+        let facr = 1.0 / opts.fac_max;
+        let (quot1, quot2) = opts.lu_reuse_band;
+        let fixed = opts.fixed_step;
+        let pred = opts.predictive_controller;
+        let h_min = opts.h_min;
+        let max_steps = opts.max_steps;
+        let max_nonfinite = opts.max_nonfinite_retries;
+        let n_err = if opts.algebraic_in_error || nd == 0 {
+            n
+        } else {
+            nd
+        };
+        let cfac = safe * (1 + 2 * nit) as f64;
+        let fnewt = self.fnewt;
+        let (u1, alph, beta) = (self.u1, self.alph, self.beta);
+
+        let mut x = t0;
+        let hmax = opts.h_max.min(t_end - t0);
+        let mut h = fixed.or(opts.h0).unwrap_or(1e-6).min(hmax).min(t_end - t0);
+        let mut last = false;
+        if x + h * 1.0001 >= t_end {
+            h = t_end - x;
+            last = true;
+        }
+
+        // F at the initial point.
+        sys.residual(x, &self.y, &mut self.fy)
+            .map_err(|source| IntegratorError::System { t: x, h, source })?;
+        self.stats.rhs_evals += 1;
+        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t: x,
+                h,
+                component: i,
+            });
+        }
+        self.compute_scal();
+
+        self.faccon = 1.0;
+        self.hold = h;
+        self.worst = 0;
+        let mut first = true;
+        let mut reject = false;
+        let mut caljac = false;
+        let mut theta: f64;
+        let mut nsing = 0usize;
+        let mut nonfinite_count = 0usize;
+        let mut naccpt = 0usize;
+        let mut hacc = h;
+        let mut erracc = 1.0;
+        let mut nsteps = 0usize;
+        let mut next = Next::NewJacobian;
+        let mut fac1 = 0.0;
+
+        loop {
+            // ---- Jacobian and decompositions --------------------------------
+            if let Next::NewJacobian = next {
+                self.jac.fill(0.0);
+                sys.jacobian(x, &self.y, &mut self.jac)
+                    .map_err(|source| IntegratorError::System { t: x, h, source })?;
+                self.stats.jacobian_evals += 1;
+                if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
+                    return Err(IntegratorError::NonFinite {
+                        t: x,
+                        h,
+                        component: k % n,
+                    });
+                }
+                caljac = true;
+                next = Next::NewLu;
+            }
+            if let Next::NewLu = next {
+                fac1 = u1 / h;
+                let alphn = alph / h;
+                let betan = beta / h;
+                let shift = Complex64::new(alphn, betan);
+                for j in 0..n {
+                    for i in 0..n {
+                        let v = -self.jac[(i, j)];
+                        self.e1.a[(i, j)] = v;
+                        self.e2.a[(i, j)] = Complex64::new(v, 0.0);
+                    }
+                }
+                for i in 0..nd {
+                    self.e1.a[(i, i)] += fac1;
+                    self.e2.a[(i, i)] += shift;
+                }
+                self.stats.lu_factorizations += 1;
+                let res = self.e1.factor().and_then(|_| self.e2.factor());
+                if let Err(k) = res {
+                    nsing += 1;
+                    self.stats.newton_failures += 1;
+                    if nsing >= 5 || fixed.is_some() {
+                        return Err(IntegratorError::SingularMatrix {
+                            t: x,
+                            h,
+                            component: k,
+                        });
+                    }
+                    self.worst = k;
+                    h *= 0.5;
+                    reject = true;
+                    last = false;
+                    next = if caljac {
+                        Next::NewLu
+                    } else {
+                        Next::NewJacobian
+                    };
+                    continue;
+                }
+            }
+
+            // ---- step attempt ---------------------------------------------
+            nsteps += 1;
+            self.stats.steps += 1;
+            if nsteps > max_steps {
+                return Err(IntegratorError::TooManySteps {
+                    t: x,
+                    h,
+                    component: self.worst,
+                    max_steps,
+                });
+            }
+            if 0.1 * h.abs() <= x.abs() * UROUND || (h < h_min && !last) {
+                if nonfinite_count > 0 {
+                    // The step collapsed while the system kept returning NaN/Inf.
+                    return Err(IntegratorError::NonFinite {
+                        t: x,
+                        h,
+                        component: self.worst,
+                    });
+                }
+                return Err(IntegratorError::StepSizeUnderflow {
+                    t: x,
+                    h,
+                    component: self.worst,
+                });
+            }
+            let xph = if last { t_end } else { x + h };
+
+            // Starting values for Newton.
+            if first {
+                for v in [
+                    &mut self.z1,
+                    &mut self.z2,
+                    &mut self.z3,
+                    &mut self.w1,
+                    &mut self.w2,
+                    &mut self.w3,
+                ] {
+                    v.fill(0.0);
+                }
+            } else {
+                let c3q = h / self.hold;
+                let c1q = C1 * c3q;
+                let c2q = C2 * c3q;
+                for i in 0..n {
+                    let ak1 = self.cont[i + n];
+                    let ak2 = self.cont[i + 2 * n];
+                    let ak3 = self.cont[i + 3 * n];
+                    let z1i = c1q * (ak1 + (c1q - C2M1) * (ak2 + (c1q - C1M1) * ak3));
+                    let z2i = c2q * (ak1 + (c2q - C2M1) * (ak2 + (c2q - C1M1) * ak3));
+                    let z3i = c3q * (ak1 + (c3q - C2M1) * (ak2 + (c3q - C1M1) * ak3));
+                    self.z1[i] = z1i;
+                    self.z2[i] = z2i;
+                    self.z3[i] = z3i;
+                    self.w1[i] = TI11 * z1i + TI12 * z2i + TI13 * z3i;
+                    self.w2[i] = TI21 * z1i + TI22 * z2i + TI23 * z3i;
+                    self.w3[i] = TI31 * z1i + TI32 * z2i + TI33 * z3i;
+                }
+            }
+
+            // ---- simplified Newton iteration ------------------------------
+            self.faccon = self.faccon.max(UROUND).powf(0.8);
+            theta = thet.abs();
+            let newton = self.newton(sys, x, h, fac1, nit, fnewt, &mut theta)?;
+
+            let newt = match newton {
+                NewtonResult::Converged { iters } => {
+                    nonfinite_count = 0;
+                    iters
+                }
+                failure => {
+                    self.stats.newton_failures += 1;
+                    let factor = match failure {
+                        NewtonResult::Shrink(f) => f,
+                        NewtonResult::NonFinite(i) => {
+                            nonfinite_count += 1;
+                            if nonfinite_count > max_nonfinite {
+                                return Err(IntegratorError::NonFinite {
+                                    t: x,
+                                    h,
+                                    component: i,
+                                });
+                            }
+                            0.5
+                        }
+                        _ => 0.5,
+                    };
+                    if fixed.is_some() {
+                        if !caljac {
+                            // Retry the same step with a fresh Jacobian.
+                            next = Next::NewJacobian;
+                            continue;
+                        }
+                        return Err(match failure {
+                            NewtonResult::NonFinite(i) => IntegratorError::NonFinite {
+                                t: x,
+                                h,
+                                component: i,
+                            },
+                            _ => IntegratorError::NewtonFailure {
+                                t: x,
+                                h,
+                                component: self.worst,
+                            },
+                        });
+                    }
+                    h *= factor;
+                    reject = true;
+                    last = false;
+                    next = if caljac {
+                        Next::NewLu
+                    } else {
+                        Next::NewJacobian
+                    };
+                    continue;
+                }
+            };
+
+            // ---- error estimate and new step size -------------------------
+            let err = if fixed.is_some() {
+                0.0
+            } else {
+                self.estimate_error(sys, x, h, first || reject, n_err)?
+            };
+            let fac = safe.min(cfac / (newt + 2 * nit) as f64);
+            let mut quot = facr.max(facl.min(err.powf(0.25) / fac));
+            let mut hnew = h / quot;
+
+            if err < 1.0 {
+                // ---- accepted ---------------------------------------------
+                first = false;
+                naccpt += 1;
+                self.stats.accepted += 1;
+                if pred {
+                    if naccpt > 1 {
+                        let facgus = (hacc / h) * (err * err / erracc).powf(0.25) / safe;
+                        let facgus = facr.max(facl.min(facgus));
+                        quot = quot.max(facgus);
+                        hnew = h / quot;
+                    }
+                    hacc = h;
+                    erracc = err.max(1e-2);
+                }
+                self.hold = h;
+                x = xph;
+                for i in 0..n {
+                    self.y[i] += self.z3[i];
+                    let z1i = self.z1[i];
+                    let z2i = self.z2[i];
+                    let z3i = self.z3[i];
+                    self.cont[i] = self.y[i];
+                    let c1 = (z2i - z3i) / C2M1;
+                    let ak = (z1i - z2i) / C1MC2;
+                    let acont3 = (ak - z1i / C1) / C2;
+                    let c2 = (ak - c1) / C1M1;
+                    self.cont[i + n] = c1;
+                    self.cont[i + 2 * n] = c2;
+                    self.cont[i + 3 * n] = c2 - acont3;
+                }
+                self.x = x;
+                self.dense_valid = true;
+                if let Some(i) = self.y.iter().position(|v| !v.is_finite()) {
+                    return Err(IntegratorError::NonFinite {
+                        t: x,
+                        h,
+                        component: i,
+                    });
+                }
+                self.compute_scal();
+                caljac = false;
+
+                // Output at grid points inside (x_old, x].
+                while let Some(p) = grid.peek() {
+                    if p > x {
+                        break;
+                    }
+                    grid.advance();
+                    if p == x {
+                        if out(p, &self.y) == Control::Stop {
+                            y.copy_from_slice(&self.y);
+                            return Ok(Outcome {
+                                t: p,
+                                stopped: true,
+                            });
+                        }
+                    } else {
+                        dense_eval(&self.cont, self.x, self.hold, p, &mut self.tmp);
+                        if out(p, &self.tmp) == Control::Stop {
+                            y.copy_from_slice(&self.tmp);
+                            return Ok(Outcome {
+                                t: p,
+                                stopped: true,
+                            });
+                        }
+                    }
+                }
+
+                if last {
+                    y.copy_from_slice(&self.y);
+                    self.h_suggest = Some(hnew.min(hmax));
+                    return Ok(Outcome {
+                        t: t_end,
+                        stopped: false,
+                    });
+                }
+
+                sys.residual(x, &self.y, &mut self.fy)
+                    .map_err(|source| IntegratorError::System { t: x, h, source })?;
+                self.stats.rhs_evals += 1;
+                if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
+                    return Err(IntegratorError::NonFinite {
+                        t: x,
+                        h,
+                        component: i,
+                    });
+                }
+                hnew = hnew.min(hmax);
+                if reject {
+                    hnew = hnew.min(h);
+                }
+                reject = false;
+                if let Some(hf) = fixed {
+                    hnew = hf;
+                }
+                if x + hnew * 1.0001 >= t_end {
+                    h = t_end - x;
+                    last = true;
+                } else {
+                    let qt = hnew / h;
+                    if theta <= thet && qt >= quot1 && qt <= quot2 {
+                        next = Next::ReuseLu;
+                        continue;
+                    }
+                    h = hnew;
+                }
+                next = if theta <= thet {
+                    Next::NewLu
+                } else {
+                    Next::NewJacobian
+                };
+            } else {
+                // ---- rejected ---------------------------------------------
+                reject = true;
+                last = false;
+                if first {
+                    h *= 0.1;
+                } else {
+                    h = hnew;
+                }
+                self.stats.rejected += 1;
+                next = if caljac {
+                    Next::NewLu
+                } else {
+                    Next::NewJacobian
+                };
+            }
+        }
+    }
+
+    /// Simplified Newton iteration for the stage equations. On entry `z*`/`w*`
+    /// hold starting values; on convergence `z*` hold the stage increments.
+    #[allow(clippy::too_many_arguments)]
+    fn newton<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        x: f64,
+        h: f64,
+        fac1: f64,
+        nit: usize,
+        fnewt: f64,
+        theta: &mut f64,
+    ) -> Result<NewtonResult, IntegratorError> {
+        let fixed_step = self.opts.fixed_step.is_some();
+        let n = self.n;
+        let nd = self.n_diff;
+        let alphn = self.alph / h;
+        let betan = self.beta / h;
+        let mut newt = 0usize;
+        let mut dynold = 0.0f64;
+        let mut thqold = 0.0f64;
+        loop {
+            if newt >= nit {
+                return Ok(NewtonResult::Fail);
+            }
+            // Stage residuals F(x + c_k h, y + z_k) into z_k.
+            for (ck, z) in [(C1, &mut self.z1), (C2, &mut self.z2), (1.0, &mut self.z3)] {
+                for ((t, &yi), &zi) in self.tmp.iter_mut().zip(&self.y).zip(z.iter()) {
+                    *t = yi + zi;
+                }
+                sys.residual(x + ck * h, &self.tmp, z)
+                    .map_err(|source| IntegratorError::System { t: x, h, source })?;
+                self.stats.rhs_evals += 1;
+                if let Some(i) = z.iter().position(|v| !v.is_finite()) {
+                    self.worst = i;
+                    return Ok(NewtonResult::NonFinite(i));
+                }
+            }
+            // Transform, form right-hand sides, solve.
+            for i in 0..n {
+                let (a1, a2, a3) = (self.z1[i], self.z2[i], self.z3[i]);
+                let mut r1 = TI11 * a1 + TI12 * a2 + TI13 * a3;
+                let mut r2 = TI21 * a1 + TI22 * a2 + TI23 * a3;
+                let mut r3 = TI31 * a1 + TI32 * a2 + TI33 * a3;
+                if i < nd {
+                    let (s1, s2, s3) = (-self.w1[i], -self.w2[i], -self.w3[i]);
+                    r1 += s1 * fac1;
+                    r2 += s2 * alphn - s3 * betan;
+                    r3 += s3 * alphn + s2 * betan;
+                }
+                self.z1[i] = r1;
+                self.zc[i] = Complex64::new(r2, r3);
+            }
+            self.e1.solve(&mut self.z1);
+            self.e2.solve(&mut self.zc);
+            for i in 0..n {
+                self.z2[i] = self.zc[i].re;
+                self.z3[i] = self.zc[i].im;
+            }
+            self.stats.newton_iters += 1;
+            newt += 1;
+
+            let mut sum = 0.0;
+            let mut wmax = -1.0;
+            for i in 0..n {
+                let s = self.scal[i];
+                let q =
+                    (self.z1[i] / s).powi(2) + (self.z2[i] / s).powi(2) + (self.z3[i] / s).powi(2);
+                sum += q;
+                if q > wmax {
+                    wmax = q;
+                    self.worst = i;
+                }
+            }
+            let dyno = (sum / (3 * n) as f64).sqrt();
+            if !dyno.is_finite() {
+                return Ok(NewtonResult::NonFinite(self.worst));
+            }
+
+            if newt > 1 && newt < nit {
+                let thq = dyno / dynold;
+                *theta = if newt == 2 {
+                    thq
+                } else {
+                    (thq * thqold).sqrt()
+                };
+                thqold = thq;
+                if *theta < 0.99 {
+                    self.faccon = *theta / (1.0 - *theta);
+                    let dyth = self.faccon * dyno * theta.powi((nit - 1 - newt) as i32) / fnewt;
+                    if dyth >= 1.0 && !fixed_step {
+                        let qnewt = dyth.clamp(1e-4, 20.0);
+                        let hhfac = 0.8 * qnewt.powf(-1.0 / (4.0 + (nit - 1 - newt) as f64));
+                        return Ok(NewtonResult::Shrink(hhfac));
+                    }
+                } else {
+                    return Ok(NewtonResult::Fail);
+                }
+            }
+            dynold = dyno.max(UROUND);
+            for i in 0..n {
+                let f1 = self.w1[i] + self.z1[i];
+                let f2 = self.w2[i] + self.z2[i];
+                let f3 = self.w3[i] + self.z3[i];
+                self.w1[i] = f1;
+                self.w2[i] = f2;
+                self.w3[i] = f3;
+                self.z1[i] = T11 * f1 + T12 * f2 + T13 * f3;
+                self.z2[i] = T21 * f1 + T22 * f2 + T23 * f3;
+                self.z3[i] = T31 * f1 + f2;
+            }
+            if self.faccon * dyno <= fnewt {
+                return Ok(NewtonResult::Converged { iters: newt });
+            }
+        }
+    }
+
+    /// Embedded error estimate filtered by `((γ₀/h) M − J)⁻¹` (the real LU), with
+    /// the refinement of RADAU5 after the first or a rejected step.
+    fn estimate_error<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        x: f64,
+        h: f64,
+        refine: bool,
+        n_err: usize,
+    ) -> Result<f64, IntegratorError> {
+        let n = self.n;
+        let nd = self.n_diff;
+        let (hee1, hee2, hee3) = (DD1 / h, DD2 / h, DD3 / h);
+        for i in 0..n {
+            let v = hee1 * self.z1[i] + hee2 * self.z2[i] + hee3 * self.z3[i];
+            // tmp2 = M·(Σ e_k z_k)/h
+            self.tmp2[i] = if i < nd { v } else { 0.0 };
+            self.tmp[i] = self.tmp2[i] + self.fy[i];
+        }
+        self.e1.solve(&mut self.tmp);
+        let mut err = self.error_norm(n_err);
+        if err >= 1.0 && refine {
+            // tmp ← F(x, y + tmp) + tmp2, filtered again.
+            for i in 0..n {
+                self.w1[i] = self.y[i] + self.tmp[i];
+            }
+            sys.residual(x, &self.w1, &mut self.w2)
+                .map_err(|source| IntegratorError::System { t: x, h, source })?;
+            self.stats.rhs_evals += 1;
+            if self.w2.iter().all(|v| v.is_finite()) {
+                for i in 0..n {
+                    self.tmp[i] = self.w2[i] + self.tmp2[i];
+                }
+                self.e1.solve(&mut self.tmp);
+                err = self.error_norm(n_err);
+            }
+        }
+        Ok(err)
+    }
+
+    /// RMS norm of `tmp[..n_err] / scal`, records the worst component; never
+    /// below 1e-10, non-finite mapped to a huge value (forcing rejection).
+    fn error_norm(&mut self, n_err: usize) -> f64 {
+        let mut sum = 0.0;
+        let mut qmax = -1.0;
+        for i in 0..n_err {
+            let q = (self.tmp[i] / self.scal[i]).powi(2);
+            sum += q;
+            if q > qmax {
+                qmax = q;
+                self.worst = i;
+            }
+        }
+        let err = (sum / n_err as f64).sqrt();
+        if err.is_finite() {
+            err.max(1e-10)
+        } else {
+            1e10
+        }
+    }
+}

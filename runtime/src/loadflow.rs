@@ -1,0 +1,608 @@
+//! Newton–Raphson load flow in polar form on the full bus network (no machine internal
+//! nodes).
+//!
+//! Machine terminal buses are PV (`P = P_m`, `|V| = |V_t|`), the infinite bus is the
+//! slack (magnitude and angle fixed), every other bus is PQ with zero injection
+//! (constant-impedance loads are part of the admittance matrix). Grounded nodes (a
+//! fault stage) have voltage 0 and are left out. The Jacobian is dense and solved by
+//! LU: the cases are small.
+
+use crate::case::{Case, CaseError, OperatingPoint};
+use crate::network::{Network, NetworkError, Stage};
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+/// What is specified at a bus.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BusSpec {
+    /// Voltage magnitude and angle (rad) fixed.
+    Slack {
+        /// `|V|`.
+        v: f64,
+        /// Angle, rad.
+        angle: f64,
+    },
+    /// Active injection and voltage magnitude fixed.
+    Pv {
+        /// Injected `P`.
+        p: f64,
+        /// `|V|`.
+        v: f64,
+    },
+    /// Active and reactive injection fixed.
+    Pq {
+        /// Injected `P`.
+        p: f64,
+        /// Injected `Q`.
+        q: f64,
+    },
+}
+
+/// Solver settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Convergence: largest absolute power mismatch, p.u. (default 1e-12).
+    pub tolerance: f64,
+    /// Newton iterations allowed (default 30).
+    pub max_iterations: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            tolerance: 1e-12,
+            max_iterations: 30,
+        }
+    }
+}
+
+/// A converged load flow.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// Voltage phasor of every node (indexed like [`Network::nodes`]; grounded nodes 0).
+    pub voltages: Vec<Complex64>,
+    /// Complex power `V conj(I)` injected at every node.
+    pub injections: Vec<Complex64>,
+    /// Newton steps taken.
+    pub iterations: usize,
+    /// Largest absolute mismatch at the solution.
+    pub max_mismatch: f64,
+}
+
+/// Load-flow failures.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadFlowError {
+    /// No convergence within the iteration limit (or divergence to non-finite values).
+    #[error(
+        "load flow did not converge: mismatch {mismatch:e} p.u. at bus `{bus}` after {iterations} iterations"
+    )]
+    NotConverged {
+        /// Steps taken.
+        iterations: usize,
+        /// Largest mismatch at the last iterate.
+        mismatch: f64,
+        /// Bus with the largest mismatch.
+        bus: String,
+    },
+    /// The Jacobian could not be factorized.
+    #[error("load flow Jacobian is singular at iteration {iteration} (mismatch {mismatch:e} p.u.)")]
+    SingularJacobian {
+        /// Iteration at which it happened.
+        iteration: usize,
+        /// Mismatch then.
+        mismatch: f64,
+    },
+    /// An island without the slack bus.
+    #[error("bus `{bus}` is not connected to the slack bus (island: {island})")]
+    NoSlack {
+        /// A bus of the island.
+        bus: String,
+        /// Its buses.
+        island: String,
+    },
+    /// Specification inconsistent with the network (e.g. a PV bus grounded by a fault,
+    /// wrong number of specifications, no or several slack buses).
+    #[error("bad load-flow specification at bus `{bus}`: {message}")]
+    BadSpec {
+        /// The bus.
+        bus: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// Building the network failed.
+    #[error(transparent)]
+    Network(#[from] NetworkError),
+    /// A case lookup failed.
+    #[error(transparent)]
+    Case(#[from] CaseError),
+}
+
+/// Solves the load flow of `net` with one [`BusSpec`] per node (specifications of
+/// grounded nodes must be `Pq` and are ignored).
+pub fn solve(net: &Network, specs: &[BusSpec], opts: &Options) -> Result<Solution, LoadFlowError> {
+    let nodes = net.nodes();
+    if specs.len() != nodes.len() {
+        return Err(LoadFlowError::BadSpec {
+            bus: String::new(),
+            message: format!("{} specifications for {} nodes", specs.len(), nodes.len()),
+        });
+    }
+    let active: Vec<usize> = (0..nodes.len()).filter(|&k| !nodes[k].grounded).collect();
+    for (k, n) in nodes.iter().enumerate() {
+        if n.grounded && !matches!(specs[k], BusSpec::Pq { .. }) {
+            return Err(LoadFlowError::BadSpec {
+                bus: n.name.clone(),
+                message: "a grounded bus cannot hold a voltage".into(),
+            });
+        }
+    }
+    let slacks: Vec<usize> = active
+        .iter()
+        .copied()
+        .filter(|&k| matches!(specs[k], BusSpec::Slack { .. }))
+        .collect();
+    if slacks.len() != 1 {
+        return Err(LoadFlowError::BadSpec {
+            bus: slacks
+                .first()
+                .map(|&k| nodes[k].name.clone())
+                .unwrap_or_default(),
+            message: format!("exactly one slack bus needed, found {}", slacks.len()),
+        });
+    }
+    let slack = slacks[0];
+    for island in net.islands() {
+        if !island.contains(&slack) {
+            let names: Vec<&str> = island.iter().map(|&k| nodes[k].name.as_str()).collect();
+            return Err(LoadFlowError::NoSlack {
+                bus: names[0].to_string(),
+                island: names.join(", "),
+            });
+        }
+    }
+
+    let ybus_full = net.ybus();
+    let na = active.len();
+    let y = DMatrix::from_fn(na, na, |r, c| ybus_full[(active[r], active[c])]);
+    let spec: Vec<BusSpec> = active.iter().map(|&k| specs[k]).collect();
+    let slack_angle = match spec[active.iter().position(|&k| k == slack).unwrap_or(0)] {
+        BusSpec::Slack { angle, .. } => angle,
+        _ => 0.0,
+    };
+    let mut vm: Vec<f64> = spec
+        .iter()
+        .map(|s| match *s {
+            BusSpec::Slack { v, .. } | BusSpec::Pv { v, .. } => v,
+            BusSpec::Pq { .. } => 1.0,
+        })
+        .collect();
+    let mut va: Vec<f64> = spec
+        .iter()
+        .map(|s| match *s {
+            BusSpec::Slack { angle, .. } => angle,
+            _ => slack_angle,
+        })
+        .collect();
+    // Unknown ordering: angles of non-slack buses, then magnitudes of PQ buses.
+    let ang_idx: Vec<usize> = (0..na)
+        .filter(|&i| !matches!(spec[i], BusSpec::Slack { .. }))
+        .collect();
+    let mag_idx: Vec<usize> = (0..na)
+        .filter(|&i| matches!(spec[i], BusSpec::Pq { .. }))
+        .collect();
+    let nu = ang_idx.len() + mag_idx.len();
+
+    let power = |vm: &[f64], va: &[f64]| {
+        let v: Vec<Complex64> = (0..na)
+            .map(|i| Complex64::from_polar(vm[i], va[i]))
+            .collect();
+        let cur: Vec<Complex64> = (0..na)
+            .map(|i| (0..na).map(|k| y[(i, k)] * v[k]).sum())
+            .collect();
+        let s: Vec<Complex64> = (0..na).map(|i| v[i] * cur[i].conj()).collect();
+        (v, cur, s)
+    };
+    let mismatch = |s: &[Complex64]| {
+        let mut f = DVector::zeros(nu);
+        for (r, &i) in ang_idx.iter().enumerate() {
+            let p = match spec[i] {
+                BusSpec::Pv { p, .. } | BusSpec::Pq { p, .. } => p,
+                BusSpec::Slack { .. } => 0.0,
+            };
+            f[r] = p - s[i].re;
+        }
+        for (r, &i) in mag_idx.iter().enumerate() {
+            if let BusSpec::Pq { q, .. } = spec[i] {
+                f[ang_idx.len() + r] = q - s[i].im;
+            }
+        }
+        f
+    };
+    let worst = |f: &DVector<f64>| {
+        let (mut r, mut m) = (0, 0.0_f64);
+        for (k, x) in f.iter().enumerate() {
+            if x.is_nan() || x.abs() > m {
+                r = k;
+                m = x.abs();
+            }
+        }
+        let bus = if r < ang_idx.len() {
+            ang_idx.get(r)
+        } else {
+            mag_idx.get(r - ang_idx.len())
+        };
+        let name = bus
+            .map(|&i| nodes[active[i]].name.clone())
+            .unwrap_or_default();
+        (m, name)
+    };
+
+    let mut iterations = 0;
+    loop {
+        let (v, cur, s) = power(&vm, &va);
+        let f = mismatch(&s);
+        let (m, bus) = worst(&f);
+        if m < opts.tolerance {
+            let mut voltages = vec![Complex64::new(0.0, 0.0); nodes.len()];
+            let mut injections = voltages.clone();
+            for (r, &k) in active.iter().enumerate() {
+                voltages[k] = v[r];
+                injections[k] = s[r];
+            }
+            return Ok(Solution {
+                voltages,
+                injections,
+                iterations,
+                max_mismatch: m,
+            });
+        }
+        if iterations >= opts.max_iterations || !m.is_finite() {
+            return Err(LoadFlowError::NotConverged {
+                iterations,
+                mismatch: m,
+                bus,
+            });
+        }
+        // dS/dVa = j diag(V) conj(diag(I) - Y diag(V)),
+        // dS/dVm = diag(V) conj(Y diag(V/|V|)) + conj(diag(I)) diag(V/|V|).
+        let j = Complex64::new(0.0, 1.0);
+        let ds_dva = |i: usize, k: usize| {
+            let d = if i == k {
+                cur[i]
+            } else {
+                Complex64::new(0.0, 0.0)
+            };
+            j * v[i] * (d - y[(i, k)] * v[k]).conj()
+        };
+        let ds_dvm = |i: usize, k: usize| {
+            let uk = v[k] / vm[k];
+            let mut t = v[i] * (y[(i, k)] * uk).conj();
+            if i == k {
+                t += cur[i].conj() * uk;
+            }
+            t
+        };
+        let mut jac = DMatrix::zeros(nu, nu);
+        let rows = ang_idx
+            .iter()
+            .map(|&i| (i, true))
+            .chain(mag_idx.iter().map(|&i| (i, false)));
+        for (r, (i, is_p)) in rows.enumerate() {
+            let part = |z: Complex64| if is_p { z.re } else { z.im };
+            for (c, &k) in ang_idx.iter().enumerate() {
+                jac[(r, c)] = part(ds_dva(i, k));
+            }
+            for (c, &k) in mag_idx.iter().enumerate() {
+                jac[(r, ang_idx.len() + c)] = part(ds_dvm(i, k));
+            }
+        }
+        let dx = jac
+            .lu()
+            .solve(&f)
+            .filter(|dx| dx.iter().all(|x| x.is_finite()))
+            .ok_or(LoadFlowError::SingularJacobian {
+                iteration: iterations,
+                mismatch: m,
+            })?;
+        for (r, &i) in ang_idx.iter().enumerate() {
+            va[i] += dx[r];
+        }
+        for (r, &i) in mag_idx.iter().enumerate() {
+            vm[i] += dx[ang_idx.len() + r];
+        }
+        iterations += 1;
+    }
+}
+
+/// Terminal quantities of one machine from a load flow (network frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MachineTerminal {
+    /// Machine name.
+    pub name: String,
+    /// Node index of its terminal bus.
+    pub node: usize,
+    /// Terminal voltage phasor `V_t`.
+    pub v: Complex64,
+    /// Power delivered at the terminal, `P + jQ = V_t conj(I_t)`.
+    pub s: Complex64,
+    /// Terminal current out of the machine, `I_t = conj(S / V_t)`.
+    pub i: Complex64,
+}
+
+/// A load flow of a case at an operating point in one stage.
+#[derive(Debug, Clone)]
+pub struct CaseLoadFlow {
+    /// The network it was solved on.
+    pub network: Network,
+    /// The solution.
+    pub solution: Solution,
+    /// Per machine, case order.
+    pub machines: Vec<MachineTerminal>,
+    /// Complex power injected by the infinite bus into the network.
+    pub slack_power: Complex64,
+}
+
+/// Solves the load flow of `case` at operating point `op` in configuration `stage`:
+/// machine terminals PV with `P_m`, `|V_t|`, the infinite bus slack, the rest PQ.
+pub fn solve_case(
+    case: &Case,
+    op: &OperatingPoint,
+    stage: &Stage,
+    opts: &Options,
+) -> Result<CaseLoadFlow, LoadFlowError> {
+    let network = Network::new(case, stage)?;
+    let mut specs = vec![BusSpec::Pq { p: 0.0, q: 0.0 }; network.nodes().len()];
+    specs[network.infinite_node()] = BusSpec::Slack {
+        v: case.infinite_bus.v_pu,
+        angle: case.infinite_bus.angle_deg.to_radians(),
+    };
+    for (m, &node) in case.machines.iter().zip(network.machine_nodes()) {
+        let sp = op.setpoint(&m.name).ok_or_else(|| LoadFlowError::BadSpec {
+            bus: network.nodes()[node].name.clone(),
+            message: format!(
+                "operating point `{}` has no set point for machine `{}`",
+                op.name, m.name
+            ),
+        })?;
+        if network.nodes()[node].grounded {
+            return Err(LoadFlowError::BadSpec {
+                bus: network.nodes()[node].name.clone(),
+                message: format!("terminal of machine `{}` is grounded", m.name),
+            });
+        }
+        specs[node] = BusSpec::Pv {
+            p: sp.p_m_pu,
+            v: sp.v_t_pu,
+        };
+    }
+    let solution = solve(&network, &specs, opts)?;
+    let machines = case
+        .machines
+        .iter()
+        .zip(network.machine_nodes())
+        .map(|(m, &node)| {
+            let v = solution.voltages[node];
+            let s = solution.injections[node];
+            MachineTerminal {
+                name: m.name.clone(),
+                node,
+                v,
+                s,
+                i: (s / v).conj(),
+            }
+        })
+        .collect();
+    let slack_power = solution.injections[network.infinite_node()];
+    Ok(CaseLoadFlow {
+        network,
+        solution,
+        machines,
+        slack_power,
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    /// A machine on T behind `x_t = 0.1` to H, line `x = 0.4` to INF (1∠0).
+    pub(crate) fn two_bus() -> Case {
+        Case::from_toml_str(
+            r#"
+name = "two-bus"
+omega_0_rad_s = 314.159
+buses = [ { name = "T", kind = "terminal" }, { name = "H", kind = "ht" }, { name = "INF", kind = "infinite" } ]
+transformers = [ { name = "TR", from = "T", to = "H", x_pu = 0.1 } ]
+lines = [ { name = "L", from = "H", to = "INF", x_pu = 0.4 } ]
+infinite_bus = { bus = "INF", v_pu = 1.0 }
+
+[[machines]]
+name = "G"
+bus = "T"
+model = "one-axis"
+x_d_pu = 1.8
+x_d_prime_pu = 0.3
+t_do_prime_s = 8.0
+h_s = 4.0
+d_pu = 1.0
+
+[[operating_points]]
+name = "A"
+machines = [ { machine = "G", p_m_pu = 0.8, v_t_pu = 1.05 } ]
+"#,
+        )
+        .unwrap()
+    }
+
+    fn independent_mismatch(net: &Network, sol: &Solution, specs: &[BusSpec]) -> f64 {
+        let y = net.ybus();
+        let mut worst = 0.0_f64;
+        for (i, n) in net.nodes().iter().enumerate() {
+            if n.grounded {
+                continue;
+            }
+            let cur: Complex64 = (0..y.ncols()).map(|k| y[(i, k)] * sol.voltages[k]).sum();
+            let s = sol.voltages[i] * cur.conj();
+            match specs[i] {
+                BusSpec::Pv { p, v } => {
+                    worst = worst
+                        .max((s.re - p).abs())
+                        .max((sol.voltages[i].norm() - v).abs())
+                }
+                BusSpec::Pq { p, q } => worst = worst.max((s.re - p).abs()).max((s.im - q).abs()),
+                BusSpec::Slack { v, angle } => {
+                    worst = worst.max((sol.voltages[i] - Complex64::from_polar(v, angle)).norm())
+                }
+            }
+        }
+        worst
+    }
+
+    /// Complex power absorbed by branches and shunts, computed branch by branch.
+    fn branch_losses(case: &Case, net: &Network, v: &[Complex64]) -> Complex64 {
+        let _ = case;
+        let mut total = Complex64::new(0.0, 0.0);
+        for b in net.branches() {
+            let dv = v[b.from] - v[b.to];
+            let i = b.y_series * dv;
+            total += dv * i.conj();
+            total += v[b.from] * (b.y_from * v[b.from]).conj();
+            total += v[b.to] * (b.y_to * v[b.to]).conj();
+        }
+        for l in &case.loads {
+            let k = net.node_index(&l.bus).unwrap();
+            total += Complex64::new(l.p_pu, l.q_pu) * v[k].norm_sqr();
+        }
+        total
+    }
+
+    #[test]
+    fn study_case_both_operating_points() {
+        let case = Case::default_study();
+        for op_name in ["I", "II"] {
+            let op = case.operating_point(op_name).unwrap();
+            let lf = solve_case(&case, op, &Stage::Intact, &Options::default()).unwrap();
+            let mut specs = vec![BusSpec::Pq { p: 0.0, q: 0.0 }; lf.network.nodes().len()];
+            specs[lf.network.infinite_node()] = BusSpec::Slack { v: 1.0, angle: 0.0 };
+            for m in &lf.machines {
+                let sp = op.setpoint(&m.name).unwrap();
+                specs[m.node] = BusSpec::Pv {
+                    p: sp.p_m_pu,
+                    v: sp.v_t_pu,
+                };
+                assert_relative_eq!(m.s.re, sp.p_m_pu, epsilon = 1e-10);
+                assert_relative_eq!(m.v.norm(), sp.v_t_pu, epsilon = 1e-12);
+            }
+            let mm = independent_mismatch(&lf.network, &lf.solution, &specs);
+            assert!(mm < 1e-10, "op {op_name}: mismatch {mm}");
+            // Power balance: injections = branch absorption; lossless: sum P = 0.
+            let total: Complex64 = lf.solution.injections.iter().sum();
+            let losses = branch_losses(&case, &lf.network, &lf.solution.voltages);
+            assert_relative_eq!((total - losses).norm(), 0.0, epsilon = 1e-10);
+            assert!(total.re.abs() < 1e-10);
+            let p_gen: f64 = lf.machines.iter().map(|m| m.s.re).sum();
+            assert_relative_eq!(lf.slack_power.re, -p_gen, epsilon = 1e-10);
+            println!(
+                "op {op_name}: {} iterations, mismatch {:e}, slack S = {:.6}",
+                lf.solution.iterations, lf.solution.max_mismatch, lf.slack_power
+            );
+            for m in &lf.machines {
+                println!(
+                    "  {}: V_t = {:.6} ∠ {:.4}°, P = {:.6}, Q = {:.6}",
+                    m.name,
+                    m.v.norm(),
+                    m.v.arg().to_degrees(),
+                    m.s.re,
+                    m.s.im
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn lossy_case_with_loads_balances() {
+        let mut case = Case::default_study();
+        case.lines[1].r_pu = 0.04;
+        case.lines[2].r_pu = 0.03;
+        case.lines[0].b_shunt_pu = 0.2;
+        case.transformers[0].r_pu = 0.005;
+        case.loads.push(crate::case::Load {
+            name: Some("L".into()),
+            bus: "H2".into(),
+            p_pu: 0.5,
+            q_pu: 0.2,
+        });
+        let op = case.operating_point("I").unwrap();
+        let lf = solve_case(&case, op, &Stage::Intact, &Options::default()).unwrap();
+        let total: Complex64 = lf.solution.injections.iter().sum();
+        let losses = branch_losses(&case, &lf.network, &lf.solution.voltages);
+        assert_relative_eq!((total - losses).norm(), 0.0, epsilon = 1e-10);
+        assert!(total.re > 0.0);
+        assert!(lf.solution.max_mismatch < 1e-12);
+    }
+
+    #[test]
+    fn two_bus_analytic() {
+        let case = two_bus();
+        let op = case.operating_point("A").unwrap();
+        let lf = solve_case(&case, op, &Stage::Intact, &Options::default()).unwrap();
+        let (p, vt, x): (f64, f64, f64) = (0.8, 1.05, 0.5);
+        let theta = (p * x / vt).asin();
+        let q = (vt * vt - vt * theta.cos()) / x;
+        let m = &lf.machines[0];
+        assert_relative_eq!(m.v.arg(), theta, epsilon = 1e-13);
+        assert_relative_eq!(m.s.re, p, epsilon = 1e-12);
+        assert_relative_eq!(m.s.im, q, epsilon = 1e-12);
+        // HT bus: on the straight line between T and INF (series reactances).
+        let h = lf.solution.voltages[lf.network.node_index("H").unwrap()];
+        let expect = m.v - Complex64::new(0.0, 0.1) * m.i;
+        assert_relative_eq!((h - expect).norm(), 0.0, epsilon = 1e-12);
+        assert!(lf.solution.iterations <= 8);
+    }
+
+    #[test]
+    fn infeasible_transfer_reports_mismatch_and_iterations() {
+        let mut case = two_bus();
+        case.operating_points[0].machines[0].p_m_pu = 5.0; // above V V / x = 2.1
+        let op = case.operating_point("A").unwrap();
+        let e = solve_case(&case, op, &Stage::Intact, &Options::default()).unwrap_err();
+        match &e {
+            LoadFlowError::NotConverged {
+                iterations,
+                mismatch,
+                ..
+            } => assert!(*iterations > 0 && *mismatch > 1e-6, "{e}"),
+            LoadFlowError::SingularJacobian { mismatch, .. } => assert!(*mismatch > 1e-6),
+            other => panic!("{other}"),
+        }
+        assert!(e.to_string().contains("mismatch"), "{e}");
+    }
+
+    #[test]
+    fn island_without_slack_is_an_error() {
+        let mut case = Case::default_study();
+        // Cut G2's area off from INF: remove H2-INF and open the whole corridor.
+        case.lines.retain(|l| l.name != "H2-INF");
+        case.lines[0].circuits = 1;
+        let op = case.operating_point("I").unwrap();
+        let stage = Stage::CircuitOpen(crate::network::CircuitRef {
+            line: "H1-H2".into(),
+            circuit: 1,
+        });
+        let e = solve_case(&case, op, &stage, &Options::default()).unwrap_err();
+        assert!(
+            matches!(&e, LoadFlowError::NoSlack { bus, .. } if bus == "T2" || bus == "H2"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn post_fault_network_solves() {
+        let case = Case::default_study();
+        let op = case.operating_point("II").unwrap();
+        let f = case.fault("near-h1-0.66").unwrap();
+        let lf = solve_case(&case, op, &f.post_fault_stage(), &Options::default()).unwrap();
+        assert!(lf.solution.max_mismatch < 1e-12);
+    }
+}

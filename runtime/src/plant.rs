@@ -1,0 +1,825 @@
+//! The multimachine plant as a semi-explicit DAE `M y' = F(y)`, assembled from the
+//! generated per-machine and per-pair kernels.
+//!
+//! Unknowns, machine-major within each block:
+//! - differential: the machine states (`classical`: δ, Δω; `one-axis`: δ, Δω, E'_q;
+//!   `two-axis`: δ, Δω, E'_q, E'_d);
+//! - algebraic, per machine, only where the configuration needs them:
+//!   `E_f` (a control law is active: the law with its limits is solved in the implicit
+//!   step, across machines), `j_d = dI_d/dt`, `j_q = dI_q/dt` (the law measures current
+//!   derivatives: alternative and proposed laws), and `ψ = E'_d + (x'_q - x'_d) I_q`, the
+//!   d-axis source behind `x'_d` that a two-axis machine presents to the network.
+//!
+//! The reduced network `Y = G + jB` (machines, then the infinite bus) is swapped per stage
+//! by the scenario; everything here is allocation-free after construction.
+
+use dfl_generated::{
+    classical, flux_decay, law_alternative, law_existing, law_proposed, network, two_axis,
+};
+use nalgebra::DMatrix;
+
+/// Machine model used for every machine of the plant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantKind {
+    /// Constant `E'_q` behind `x'_d` (no field dynamics).
+    Classical,
+    /// One-axis flux-decay model (4.1)-(4.4).
+    OneAxis,
+    /// Two-axis model (physics notes).
+    TwoAxis,
+}
+
+impl PlantKind {
+    /// Number of differential states per machine.
+    pub fn n_states(self) -> usize {
+        match self {
+            PlantKind::Classical => 2,
+            PlantKind::OneAxis => 3,
+            PlantKind::TwoAxis => 4,
+        }
+    }
+    /// Name as used on the command line and in case files.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlantKind::Classical => "classical",
+            PlantKind::OneAxis => "one-axis",
+            PlantKind::TwoAxis => "two-axis",
+        }
+    }
+}
+
+/// Excitation control law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Law {
+    /// `E_f` held at its pre-fault value.
+    None,
+    /// Existing DFL law (4.14)/(4.15).
+    Existing,
+    /// Alternative DFL law (4.17)/(4.18).
+    Alternative,
+    /// Proposed (two-axis) DFL law of section 4.3.
+    Proposed,
+}
+
+impl Law {
+    /// Whether the law measures the current derivatives `j_d`, `j_q`.
+    pub fn needs_rates(self) -> bool {
+        matches!(self, Law::Alternative | Law::Proposed)
+    }
+    /// Name as used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Law::None => "none",
+            Law::Existing => "existing",
+            Law::Alternative => "alternative",
+            Law::Proposed => "proposed",
+        }
+    }
+    /// All laws, in command-line order.
+    pub const ALL: [Law; 4] = [Law::None, Law::Existing, Law::Alternative, Law::Proposed];
+}
+
+/// Parameters of one machine, in the units of the case file (per unit, seconds, rad/s).
+#[derive(Clone, Debug)]
+pub struct MachineParams {
+    pub h: f64,
+    pub d: f64,
+    pub x_d: f64,
+    pub x_d_prime: f64,
+    pub x_q: f64,
+    pub x_q_prime: f64,
+    pub t_do_prime: f64,
+    pub t_qo_prime: f64,
+    pub k_e: f64,
+    pub p_m: f64,
+    /// Constant `E'_q` of the classical model (from the initial load flow).
+    pub e_q_prime_classical: f64,
+}
+
+/// Controller data of one machine.
+#[derive(Clone, Debug)]
+pub struct ControllerParams {
+    /// `[k_delta, k_omega, k_p]` of `v = -K [Δδ, Δω, Δy]`.
+    pub k: [f64; 3],
+    /// Target rotor angle δ_0 (rad), the equilibrium of the network that follows.
+    pub delta_0: f64,
+    pub e_f_min: f64,
+    pub e_f_max: f64,
+    /// Field voltage when no law is active (pre-fault value).
+    pub e_f_fixed: f64,
+}
+
+/// Denominator guard: `|I_q|` below this is replaced by it (sign kept) in the laws.
+pub const I_Q_GUARD: f64 = 1e-3;
+
+/// Layout of the unknown vector.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    pub n_machines: usize,
+    pub nx: usize,
+    pub n_diff: usize,
+    pub ef: Option<usize>,
+    pub rates: Option<usize>,
+    pub psi: Option<usize>,
+    pub n: usize,
+}
+
+impl Layout {
+    fn new(kind: PlantKind, law: Law, n_machines: usize) -> Self {
+        let nx = kind.n_states();
+        let n_diff = nx * n_machines;
+        let mut next = n_diff;
+        let mut take = |width: usize, on: bool| {
+            on.then(|| {
+                let at = next;
+                next += width * n_machines;
+                at
+            })
+        };
+        let ef = take(1, law != Law::None);
+        let rates = take(2, law.needs_rates());
+        let psi = take(1, kind == PlantKind::TwoAxis);
+        Layout {
+            n_machines,
+            nx,
+            n_diff,
+            ef,
+            rates,
+            psi,
+            n: next,
+        }
+    }
+    /// Index of machine i's state component c.
+    pub fn x(&self, i: usize, c: usize) -> usize {
+        i * self.nx + c
+    }
+}
+
+/// Per-machine quantities computed by an evaluation (kept for output and checks).
+#[derive(Clone, Debug, Default)]
+pub struct MachineSignals {
+    pub i_d: f64,
+    pub i_q: f64,
+    pub p_e: f64,
+    pub q_e: f64,
+    pub e_q: f64,
+    pub v_t: f64,
+    pub e_f: f64,
+    /// Whether the `I_q` guard was active in the law at this evaluation.
+    pub guarded: bool,
+    /// Whether `E_f` sits on a limit.
+    pub limited: bool,
+}
+
+/// The DAE of the multimachine plant under one control law.
+pub struct Plant {
+    pub kind: PlantKind,
+    pub law: Law,
+    pub omega_0: f64,
+    pub machines: Vec<MachineParams>,
+    pub control: Vec<ControllerParams>,
+    /// Infinite bus source `[|V|, angle]`.
+    pub infinite_bus: [f64; 2],
+    pub layout: Layout,
+    /// Reduced network of the current stage, (n+1)x(n+1), machines then infinite bus.
+    pub g: DMatrix<f64>,
+    pub b: DMatrix<f64>,
+    pub signals: Vec<MachineSignals>,
+    /// Number of evaluations in which the `I_q` guard was active.
+    pub guard_hits: u64,
+    scratch: Scratch,
+    fbuf: Vec<f64>,
+}
+
+/// Preallocated derivative rows (each row is d(quantity)/dy over all unknowns).
+struct Scratch {
+    src: Vec<[f64; 2]>,
+    src_rate: Vec<[f64; 2]>,
+    d_src: DMatrix<f64>,      // 2n x N
+    d_src_rate: DMatrix<f64>, // 2n x N
+    d_net: DMatrix<f64>,      // 2n x N  (i_d, i_q)
+    d_dx: DMatrix<f64>,       // nx*n x N
+    d_meas: DMatrix<f64>,     // 6n x N (i_d, i_q, j_d, j_q, p_e, q_e)
+    d_y_out: DMatrix<f64>,    // 5n x N (outputs)
+    row: Vec<f64>,
+}
+
+impl Plant {
+    /// A plant with `n` machines; networks are set with [`Plant::set_network`].
+    pub fn new(
+        kind: PlantKind,
+        law: Law,
+        omega_0: f64,
+        machines: Vec<MachineParams>,
+        control: Vec<ControllerParams>,
+        infinite_bus: [f64; 2],
+    ) -> Self {
+        let n = machines.len();
+        let layout = Layout::new(kind, law, n);
+        let big_n = layout.n;
+        let nx = layout.nx;
+        Plant {
+            kind,
+            law,
+            omega_0,
+            machines,
+            control,
+            infinite_bus,
+            g: DMatrix::zeros(n + 1, n + 1),
+            b: DMatrix::zeros(n + 1, n + 1),
+            signals: vec![MachineSignals::default(); n],
+            guard_hits: 0,
+            fbuf: vec![0.0; big_n],
+            scratch: Scratch {
+                src: vec![[0.0; 2]; n + 1],
+                src_rate: vec![[0.0; 2]; n + 1],
+                d_src: DMatrix::zeros(2 * n, big_n),
+                d_src_rate: DMatrix::zeros(2 * n, big_n),
+                d_net: DMatrix::zeros(2 * n, big_n),
+                d_dx: DMatrix::zeros(nx * n, big_n),
+                d_meas: DMatrix::zeros(6 * n, big_n),
+                d_y_out: DMatrix::zeros(5 * n, big_n),
+                row: vec![0.0; big_n],
+            },
+            layout,
+        }
+    }
+
+    /// Install the reduced network of a stage.
+    pub fn set_network(&mut self, g: &DMatrix<f64>, b: &DMatrix<f64>) {
+        self.g.copy_from(g);
+        self.b.copy_from(b);
+    }
+
+    /// Change the controllers' target angles (rad), e.g. at fault inception.
+    pub fn set_targets(&mut self, delta_0: &[f64]) {
+        for (c, d) in self.control.iter_mut().zip(delta_0) {
+            c.delta_0 = *d;
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.layout.n
+    }
+    pub fn n_diff(&self) -> usize {
+        self.layout.n_diff
+    }
+
+    fn flux_params(m: &MachineParams, omega_0: f64) -> [f64; 7] {
+        [omega_0, m.h, m.d, m.t_do_prime, m.x_d, m.x_d_prime, m.p_m]
+    }
+    fn two_axis_params(m: &MachineParams, omega_0: f64) -> [f64; 10] {
+        [
+            omega_0,
+            m.h,
+            m.d,
+            m.t_do_prime,
+            m.t_qo_prime,
+            m.x_d,
+            m.x_d_prime,
+            m.x_q,
+            m.x_q_prime,
+            m.p_m,
+        ]
+    }
+    fn classical_params(m: &MachineParams, omega_0: f64) -> [f64; 5] {
+        [omega_0, m.h, m.d, m.p_m, m.e_q_prime_classical]
+    }
+    fn law_params(m: &MachineParams) -> [f64; 5] {
+        [m.t_do_prime, m.x_d, m.x_d_prime, m.k_e, m.p_m]
+    }
+
+    /// Evaluate `F(y)`; with `jac` also `dF/dy` (dense, row-major semantics of nalgebra).
+    pub fn eval(&mut self, y: &[f64], f: &mut [f64], mut jac: Option<&mut DMatrix<f64>>) {
+        let lay = self.layout.clone();
+        let n = lay.n_machines;
+        let nx = lay.nx;
+        let want = jac.is_some();
+        let s = &mut self.scratch;
+        if want {
+            s.d_src.fill(0.0);
+            s.d_src_rate.fill(0.0);
+            s.d_net.fill(0.0);
+            s.d_dx.fill(0.0);
+            s.d_meas.fill(0.0);
+            s.d_y_out.fill(0.0);
+        }
+        // Sources seen by the network: [E'_q, e_d_source].
+        for i in 0..n {
+            let eq = match self.kind {
+                PlantKind::Classical => self.machines[i].e_q_prime_classical,
+                _ => y[lay.x(i, 2)],
+            };
+            let ed = match lay.psi {
+                Some(p) => y[p + i],
+                None => 0.0,
+            };
+            s.src[i] = [eq, ed];
+            if want {
+                if self.kind != PlantKind::Classical {
+                    s.d_src[(2 * i, lay.x(i, 2))] = 1.0;
+                }
+                if let Some(p) = lay.psi {
+                    s.d_src[(2 * i + 1, p + i)] = 1.0;
+                }
+            }
+        }
+        s.src[n] = [self.infinite_bus[0], 0.0];
+        let angle = |y: &[f64], j: usize| {
+            if j < n {
+                y[lay.x(j, 0)]
+            } else {
+                self.infinite_bus[1]
+            }
+        };
+
+        // Network currents I_i = sum_j pair(src_j, delta_i, delta_j).
+        for i in 0..n {
+            let mut cur = [0.0; 2];
+            let di = angle(y, i);
+            for j in 0..=n {
+                let yij = [self.g[(i, j)], self.b[(i, j)]];
+                let ang = [di, angle(y, j)];
+                let mut c = [0.0; 2];
+                network::pair_currents(&s.src[j], &ang, &yij, &mut c);
+                cur[0] += c[0];
+                cur[1] += c[1];
+                if want {
+                    let mut d_src = [0.0; 4];
+                    let mut d_ang = [0.0; 4];
+                    network::pair_currents_jacobian(&s.src[j], &ang, &yij, &mut d_src, &mut d_ang);
+                    for r in 0..2 {
+                        // column-major 2x2: (r, c) at r + 2c
+                        s.d_net[(2 * i + r, lay.x(i, 0))] += d_ang[r];
+                        if j < n {
+                            s.d_net[(2 * i + r, lay.x(j, 0))] += d_ang[r + 2];
+                            for c in 0..2 {
+                                let w = d_src[r + 2 * c];
+                                if w != 0.0 {
+                                    for k in 0..lay.n {
+                                        let v = s.d_src[(2 * j + c, k)];
+                                        if v != 0.0 {
+                                            s.d_net[(2 * i + r, k)] += w * v;
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            self.signals[i].i_d = cur[0];
+            self.signals[i].i_q = cur[1];
+        }
+
+        // Machine dynamics and outputs.
+        for i in 0..n {
+            let net = [self.signals[i].i_d, self.signals[i].i_q];
+            let e_f = match lay.ef {
+                Some(o) => y[o + i],
+                None => self.control[i].e_f_fixed,
+            };
+            self.signals[i].e_f = e_f;
+            let xo = lay.x(i, 0);
+            match self.kind {
+                PlantKind::Classical => {
+                    let x = [y[xo], y[xo + 1]];
+                    let p = Self::classical_params(&self.machines[i], self.omega_0);
+                    let mut dx = [0.0; 2];
+                    classical::rhs(&x, &net, &p, &mut dx);
+                    f[xo..xo + 2].copy_from_slice(&dx);
+                    let mut out = [0.0; 2];
+                    classical::outputs(&x, &net, &p, &mut out);
+                    let sg = &mut self.signals[i];
+                    sg.p_e = out[0];
+                    sg.q_e = out[1];
+                    sg.e_q = p[4];
+                    sg.v_t = f64::NAN;
+                    if want {
+                        let mut jx = [0.0; 4];
+                        let mut jn = [0.0; 4];
+                        classical::rhs_jacobian(&x, &net, &p, &mut jx, &mut jn);
+                        chain(
+                            &mut s.d_dx,
+                            nx * i,
+                            2,
+                            &jx,
+                            2,
+                            xo,
+                            &s.d_net,
+                            2 * i,
+                            &jn,
+                            &mut s.row,
+                        );
+                    }
+                }
+                PlantKind::OneAxis => {
+                    let x = [y[xo], y[xo + 1], y[xo + 2]];
+                    let p = Self::flux_params(&self.machines[i], self.omega_0);
+                    let mut dx = [0.0; 3];
+                    flux_decay::rhs(&x, &[e_f], &net, &p, &mut dx);
+                    f[xo..xo + 3].copy_from_slice(&dx);
+                    let mut out = [0.0; 4];
+                    flux_decay::outputs(&x, &net, &p, &mut out);
+                    let sg = &mut self.signals[i];
+                    sg.p_e = out[0];
+                    sg.q_e = out[1];
+                    sg.e_q = out[2];
+                    sg.v_t = out[3];
+                    if want {
+                        let mut jx = [0.0; 9];
+                        let mut ju = [0.0; 3];
+                        let mut jn = [0.0; 6];
+                        flux_decay::rhs_jacobian(&x, &[e_f], &net, &p, &mut jx, &mut ju, &mut jn);
+                        chain(
+                            &mut s.d_dx,
+                            nx * i,
+                            3,
+                            &jx,
+                            3,
+                            xo,
+                            &s.d_net,
+                            2 * i,
+                            &jn,
+                            &mut s.row,
+                        );
+                        if let Some(o) = lay.ef {
+                            for r in 0..3 {
+                                s.d_dx[(nx * i + r, o + i)] += ju[r];
+                            }
+                        }
+                        let mut yx = [0.0; 12];
+                        let mut yn = [0.0; 8];
+                        flux_decay::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
+                        chain(
+                            &mut s.d_y_out,
+                            5 * i,
+                            4,
+                            &yx,
+                            3,
+                            xo,
+                            &s.d_net,
+                            2 * i,
+                            &yn,
+                            &mut s.row,
+                        );
+                    }
+                }
+                PlantKind::TwoAxis => {
+                    let x = [y[xo], y[xo + 1], y[xo + 2], y[xo + 3]];
+                    let p = Self::two_axis_params(&self.machines[i], self.omega_0);
+                    let mut dx = [0.0; 4];
+                    two_axis::rhs(&x, &[e_f], &net, &p, &mut dx);
+                    f[xo..xo + 4].copy_from_slice(&dx);
+                    let mut out = [0.0; 5];
+                    two_axis::outputs(&x, &net, &p, &mut out);
+                    let sg = &mut self.signals[i];
+                    sg.p_e = out[0];
+                    sg.q_e = out[1];
+                    sg.e_q = out[2];
+                    sg.v_t = out[3];
+                    let psi_o = lay.psi.expect("two-axis has psi");
+                    f[psi_o + i] = y[psi_o + i] - out[4];
+                    if want {
+                        let mut jx = [0.0; 16];
+                        let mut ju = [0.0; 4];
+                        let mut jn = [0.0; 8];
+                        two_axis::rhs_jacobian(&x, &[e_f], &net, &p, &mut jx, &mut ju, &mut jn);
+                        chain(
+                            &mut s.d_dx,
+                            nx * i,
+                            4,
+                            &jx,
+                            4,
+                            xo,
+                            &s.d_net,
+                            2 * i,
+                            &jn,
+                            &mut s.row,
+                        );
+                        if let Some(o) = lay.ef {
+                            for r in 0..4 {
+                                s.d_dx[(nx * i + r, o + i)] += ju[r];
+                            }
+                        }
+                        let mut yx = [0.0; 20];
+                        let mut yn = [0.0; 10];
+                        two_axis::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
+                        chain(
+                            &mut s.d_y_out,
+                            5 * i,
+                            5,
+                            &yx,
+                            4,
+                            xo,
+                            &s.d_net,
+                            2 * i,
+                            &yn,
+                            &mut s.row,
+                        );
+                    }
+                }
+            }
+        }
+        if let (Some(psi_o), Some(jac)) = (lay.psi, jac.as_deref_mut()) {
+            for i in 0..n {
+                for k in 0..lay.n {
+                    jac[(psi_o + i, k)] = -s.d_y_out[(5 * i + 4, k)];
+                }
+                jac[(psi_o + i, psi_o + i)] += 1.0;
+            }
+        }
+
+        // Current derivatives along the dynamics (algebraic j_d, j_q).
+        if let Some(ro) = lay.rates {
+            for i in 0..n {
+                let eq_dot = if self.kind == PlantKind::Classical {
+                    0.0
+                } else {
+                    f[lay.x(i, 2)]
+                };
+                let ed_dot = if self.kind == PlantKind::TwoAxis {
+                    let m = &self.machines[i];
+                    f[lay.x(i, 3)] + (m.x_q_prime - m.x_d_prime) * y[ro + 2 * i + 1]
+                } else {
+                    0.0
+                };
+                s.src_rate[i] = [eq_dot, ed_dot];
+                if want {
+                    if self.kind != PlantKind::Classical {
+                        for k in 0..lay.n {
+                            s.d_src_rate[(2 * i, k)] = s.d_dx[(nx * i + 2, k)];
+                        }
+                    }
+                    if self.kind == PlantKind::TwoAxis {
+                        let m = &self.machines[i];
+                        for k in 0..lay.n {
+                            s.d_src_rate[(2 * i + 1, k)] = s.d_dx[(nx * i + 3, k)];
+                        }
+                        s.d_src_rate[(2 * i + 1, ro + 2 * i + 1)] += m.x_q_prime - m.x_d_prime;
+                    }
+                }
+            }
+            s.src_rate[n] = [0.0, 0.0];
+            for i in 0..n {
+                let di = angle(y, i);
+                let wi = y[lay.x(i, 1)];
+                let mut jsum = [0.0; 2];
+                if let Some(jac) = jac.as_deref_mut() {
+                    for k in 0..lay.n {
+                        jac[(ro + 2 * i, k)] = 0.0;
+                        jac[(ro + 2 * i + 1, k)] = 0.0;
+                    }
+                }
+                for j in 0..=n {
+                    let yij = [self.g[(i, j)], self.b[(i, j)]];
+                    let ang = [di, angle(y, j)];
+                    let rate = [wi, if j < n { y[lay.x(j, 1)] } else { 0.0 }];
+                    let mut c = [0.0; 2];
+                    network::pair_current_rates(
+                        &s.src[j],
+                        &s.src_rate[j],
+                        &ang,
+                        &rate,
+                        &yij,
+                        &mut c,
+                    );
+                    jsum[0] += c[0];
+                    jsum[1] += c[1];
+                    if let Some(jac) = jac.as_deref_mut() {
+                        let mut ds = [0.0; 4];
+                        let mut dsr = [0.0; 4];
+                        let mut da = [0.0; 4];
+                        let mut dar = [0.0; 4];
+                        network::pair_current_rates_jacobian(
+                            &s.src[j],
+                            &s.src_rate[j],
+                            &ang,
+                            &rate,
+                            &yij,
+                            &mut ds,
+                            &mut dsr,
+                            &mut da,
+                            &mut dar,
+                        );
+                        for r in 0..2 {
+                            let row = ro + 2 * i + r;
+                            jac[(row, lay.x(i, 0))] -= da[r];
+                            jac[(row, lay.x(i, 1))] -= dar[r];
+                            if j < n {
+                                jac[(row, lay.x(j, 0))] -= da[r + 2];
+                                jac[(row, lay.x(j, 1))] -= dar[r + 2];
+                                for c in 0..2 {
+                                    let w1 = ds[r + 2 * c];
+                                    let w2 = dsr[r + 2 * c];
+                                    for k in 0..lay.n {
+                                        let v = w1 * s.d_src[(2 * j + c, k)]
+                                            + w2 * s.d_src_rate[(2 * j + c, k)];
+                                        if v != 0.0 {
+                                            jac[(row, k)] -= v;
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                f[ro + 2 * i] = y[ro + 2 * i] - jsum[0];
+                f[ro + 2 * i + 1] = y[ro + 2 * i + 1] - jsum[1];
+                if let Some(jac) = jac.as_deref_mut() {
+                    jac[(ro + 2 * i, ro + 2 * i)] += 1.0;
+                    jac[(ro + 2 * i + 1, ro + 2 * i + 1)] += 1.0;
+                }
+            }
+        }
+
+        // Control laws with guard and limits.
+        if let Some(eo) = lay.ef {
+            for i in 0..n {
+                let xo = lay.x(i, 0);
+                let x = [y[xo], y[xo + 1], y[xo + 2]];
+                let (jd, jq) = match lay.rates {
+                    Some(ro) => (y[ro + 2 * i], y[ro + 2 * i + 1]),
+                    None => (0.0, 0.0),
+                };
+                let sg = &self.signals[i];
+                let meas = [sg.i_d, sg.i_q, jd, jq, sg.p_e, sg.q_e];
+                let c = &self.control[i];
+                let k = [c.k[0], c.k[1], c.k[2], c.delta_0];
+                let p = Self::law_params(&self.machines[i]);
+                let mut nd = [0.0; 2];
+                eval_law(self.law, &x, &meas, &k, &p, &mut nd);
+                let (den, guarded) = guard(nd[1]);
+                let u = nd[0] / den;
+                let (lo, hi) = (c.e_f_min, c.e_f_max);
+                let sat = u.clamp(lo, hi);
+                let inside = u > lo && u < hi;
+                f[eo + i] = y[eo + i] - sat;
+                if guarded {
+                    self.guard_hits += 1;
+                }
+                let sg = &mut self.signals[i];
+                sg.guarded = guarded;
+                sg.limited = !inside;
+                if let Some(jac) = jac.as_deref_mut() {
+                    for k in 0..lay.n {
+                        jac[(eo + i, k)] = 0.0;
+                    }
+                    jac[(eo + i, eo + i)] = 1.0;
+                    if inside {
+                        let mut dx = [0.0; 6];
+                        let mut dm = [0.0; 12];
+                        eval_law_jacobian(self.law, &x, &meas, &k, &p, &mut dx, &mut dm);
+                        // du = (dnum - u * dden) / den ; dden = 0 when guarded
+                        let wn = 1.0 / den;
+                        let wd = if guarded { 0.0 } else { -u / den };
+                        // w.r.t. local states (2x3 column-major: (r, c) at r + 2c)
+                        for cc in 0..3 {
+                            let g = wn * dx[2 * cc] + wd * dx[1 + 2 * cc];
+                            jac[(eo + i, xo + cc)] -= g;
+                        }
+                        // w.r.t. measurements [i_d, i_q, j_d, j_q, p_e, q_e] (2x6)
+                        for (mi, _) in meas.iter().enumerate() {
+                            let g = wn * dm[2 * mi] + wd * dm[1 + 2 * mi];
+                            if g == 0.0 {
+                                continue;
+                            }
+                            match mi {
+                                0 | 1 => {
+                                    for k in 0..lay.n {
+                                        jac[(eo + i, k)] -= g * s.d_net[(2 * i + mi, k)];
+                                    }
+                                }
+                                2 | 3 => {
+                                    let ro =
+                                        lay.rates.expect("rates present when law measures them");
+                                    jac[(eo + i, ro + 2 * i + (mi - 2))] -= g;
+                                }
+                                _ => {
+                                    let out_row = 5 * i + (mi - 4);
+                                    for k in 0..lay.n {
+                                        jac[(eo + i, k)] -= g * s.d_y_out[(out_row, k)];
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+
+        if let Some(jac) = jac {
+            for r in 0..lay.n_diff {
+                for k in 0..lay.n {
+                    jac[(r, k)] = s.d_dx[(r, k)];
+                }
+            }
+        }
+    }
+}
+
+fn guard(den: f64) -> (f64, bool) {
+    if den.abs() < I_Q_GUARD {
+        (if den < 0.0 { -I_Q_GUARD } else { I_Q_GUARD }, true)
+    } else {
+        (den, false)
+    }
+}
+
+fn eval_law(
+    law: Law,
+    x: &[f64; 3],
+    meas: &[f64; 6],
+    k: &[f64; 4],
+    p: &[f64; 5],
+    out: &mut [f64; 2],
+) {
+    match law {
+        Law::Existing => law_existing::field_voltage(x, meas, k, p, out),
+        Law::Alternative => law_alternative::field_voltage(x, meas, k, p, out),
+        Law::Proposed => law_proposed::field_voltage(x, meas, k, p, out),
+        Law::None => unreachable!("no law kernel for Law::None"),
+    }
+}
+
+fn eval_law_jacobian(
+    law: Law,
+    x: &[f64; 3],
+    meas: &[f64; 6],
+    k: &[f64; 4],
+    p: &[f64; 5],
+    dx: &mut [f64; 6],
+    dm: &mut [f64; 12],
+) {
+    match law {
+        Law::Existing => law_existing::field_voltage_jacobian(x, meas, k, p, dx, dm),
+        Law::Alternative => law_alternative::field_voltage_jacobian(x, meas, k, p, dx, dm),
+        Law::Proposed => law_proposed::field_voltage_jacobian(x, meas, k, p, dx, dm),
+        Law::None => unreachable!("no law kernel for Law::None"),
+    }
+}
+
+/// `dst[r0 + r, :] = Jx (rows x nxl, column-major) * e_{x0..x0+nxl} + Jn (rows x 2) * d_net[n0..n0+2, :]`
+#[allow(clippy::too_many_arguments)]
+fn chain(
+    dst: &mut DMatrix<f64>,
+    r0: usize,
+    rows: usize,
+    jx: &[f64],
+    nxl: usize,
+    x0: usize,
+    d_net: &DMatrix<f64>,
+    n0: usize,
+    jn: &[f64],
+    row: &mut [f64],
+) {
+    let big_n = dst.ncols();
+    for r in 0..rows {
+        row[..big_n].fill(0.0);
+        for c in 0..nxl {
+            row[x0 + c] += jx[r + rows * c];
+        }
+        for c in 0..2 {
+            let w = jn[r + rows * c];
+            if w != 0.0 {
+                for k in 0..big_n {
+                    row[k] += w * d_net[(n0 + c, k)];
+                }
+            }
+        }
+        for k in 0..big_n {
+            dst[(r0 + r, k)] += row[k];
+        }
+    }
+}
+
+impl dfl_numerics::radau5::DaeSystem for Plant {
+    fn n(&self) -> usize {
+        self.layout.n
+    }
+    fn n_diff(&self) -> usize {
+        self.layout.n_diff
+    }
+    fn residual(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        f: &mut [f64],
+    ) -> Result<(), dfl_numerics::radau5::SystemError> {
+        self.eval(y, f, None);
+        Ok(())
+    }
+    fn jacobian(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        jac: &mut DMatrix<f64>,
+    ) -> Result<(), dfl_numerics::radau5::SystemError> {
+        let mut f = std::mem::take(&mut self.fbuf);
+        self.eval(y, &mut f, Some(jac));
+        self.fbuf = f;
+        Ok(())
+    }
+}

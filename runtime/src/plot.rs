@@ -1,0 +1,140 @@
+//! SVG plots: power-angle responses (the seed's Fig. 4.2, 4.3 style) and CCT against
+//! fault location. Uses plotters' SVG backend with a bundled font (DejaVu Sans), so no
+//! system fontconfig is needed.
+
+use crate::output::write_atomic;
+use anyhow::{Context, Result};
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        // The font is compiled in; registering it cannot fail for a valid TTF.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("../assets/DejaVuSans.ttf"),
+        );
+    });
+}
+
+/// One curve of a line plot.
+pub struct Series<'a> {
+    pub label: String,
+    pub x: &'a [f64],
+    pub y: &'a [f64],
+}
+
+/// A line chart with a title and axis labels.
+pub struct Chart<'a> {
+    pub title: String,
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub series: Vec<Series<'a>>,
+    /// Optional horizontal reference lines (value, label).
+    pub hlines: Vec<(f64, String)>,
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(0, 90, 181),
+    RGBColor(220, 50, 32),
+    RGBColor(0, 140, 70),
+    RGBColor(150, 80, 180),
+    RGBColor(230, 140, 0),
+    RGBColor(60, 60, 60),
+];
+
+/// Render a chart as SVG text.
+pub fn render_svg(chart: &Chart) -> Result<String> {
+    register_font();
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (900, 560)).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for s in &chart.series {
+            for (&x, &y) in s.x.iter().zip(s.y) {
+                if x.is_finite() && y.is_finite() {
+                    x0 = x0.min(x);
+                    x1 = x1.max(x);
+                    y0 = y0.min(y);
+                    y1 = y1.max(y);
+                }
+            }
+        }
+        for (v, _) in &chart.hlines {
+            y0 = y0.min(*v);
+            y1 = y1.max(*v);
+        }
+        if !x0.is_finite() {
+            x0 = 0.0;
+            x1 = 1.0;
+            y0 = 0.0;
+            y1 = 1.0;
+        }
+        if x1 <= x0 {
+            x1 = x0 + 1.0;
+        }
+        let pad = ((y1 - y0) * 0.06).max(1e-6);
+        let (y0, y1) = (y0 - pad, y1 + pad);
+        let mut ctx = ChartBuilder::on(&root)
+            .caption(&chart.title, ("sans-serif", 20))
+            .margin(14)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        ctx.configure_mesh()
+            .x_desc(chart.x_label)
+            .y_desc(chart.y_label)
+            .label_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        for (v, label) in &chart.hlines {
+            let style = ShapeStyle::from(&RGBColor(150, 150, 150)).stroke_width(1);
+            ctx.draw_series(LineSeries::new([(x0, *v), (x1, *v)], style))
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        }
+        for (k, s) in chart.series.iter().enumerate() {
+            let color = COLORS[k % COLORS.len()];
+            let style = ShapeStyle::from(&color).stroke_width(2);
+            ctx.draw_series(LineSeries::new(
+                s.x.iter()
+                    .zip(s.y)
+                    .filter(|(x, y)| x.is_finite() && y.is_finite())
+                    .map(|(&x, &y)| (x, y)),
+                style,
+            ))
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        }
+        ctx.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        root.present().map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+    }
+    Ok(buf)
+}
+
+/// Render and write a chart atomically.
+pub fn write_svg(path: &Path, chart: &Chart) -> Result<()> {
+    let svg = render_svg(chart).with_context(|| format!("rendering {}", path.display()))?;
+    write_atomic(path, svg.as_bytes())
+}

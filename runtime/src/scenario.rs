@@ -1,0 +1,414 @@
+//! One fault study: load flow and initial state, the controller targets, the network
+//! stages, and the stage-by-stage implicit integration with consistent restarts.
+
+use crate::case::{Case, FaultScenario, ModelKind};
+use crate::init::{self, Equilibrium};
+use crate::network::{Network, Stage};
+use crate::plant::{ControllerParams, Law, MachineParams, Plant, PlantKind};
+use anyhow::{Context, Result, bail};
+use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
+use nalgebra::DMatrix;
+
+/// Everything that defines one simulation.
+#[derive(Clone, Debug)]
+pub struct SimSpec {
+    /// Operating point name (`I`, `II`).
+    pub op: String,
+    /// The fault: circuit, `lambda`, `t0`, `t1`, optional `t2` (sequence I).
+    pub fault: FaultScenario,
+    pub law: Law,
+    pub plant: PlantKind,
+    /// Horizon from t = 0, s.
+    pub t_end: f64,
+    /// Output grid step, s.
+    pub out_step: f64,
+    /// Integrator tolerances.
+    pub rtol: f64,
+    pub atol: f64,
+    /// End the run as soon as the stability criterion is violated (CCT searches).
+    pub stop_when_unstable: bool,
+    /// Outer-loop gains per machine `[k_delta, k_omega, k_p]`; `None`: from the case.
+    pub gains: Option<Vec<[f64; 3]>>,
+}
+
+impl SimSpec {
+    /// A spec with the case's defaults for horizon and output step.
+    pub fn new(case: &Case, op: &str, fault: FaultScenario, law: Law, plant: PlantKind) -> Self {
+        SimSpec {
+            op: op.to_string(),
+            fault,
+            law,
+            plant,
+            t_end: case.simulation.t_end_s,
+            out_step: case.simulation.out_step_s,
+            rtol: 1e-6,
+            atol: 1e-7,
+            stop_when_unstable: false,
+            gains: None,
+        }
+    }
+}
+
+/// Result of one simulation.
+#[derive(Clone, Debug)]
+pub struct SimResult {
+    pub stable: bool,
+    /// Largest rotor-angle separation over the run (infinite bus included), degrees.
+    pub max_separation_deg: f64,
+    /// Pre-fault rotor angles relative to the infinite bus, degrees.
+    pub delta0_deg: Vec<f64>,
+    /// Post-fault equilibrium angles (the controller target), degrees.
+    pub delta_post_deg: Vec<f64>,
+    /// Angles at the last output point, degrees.
+    pub final_deg: Vec<f64>,
+    /// Time of the last output point.
+    pub t_final: f64,
+    /// Column names of `rows`.
+    pub header: Vec<String>,
+    /// Rows on the output grid.
+    pub rows: Vec<Vec<f64>>,
+    /// Integrator statistics.
+    pub stats: Stats,
+    /// Residual evaluations in which the `I_q` guard of a law was active.
+    pub guard_hits: u64,
+    /// Output samples at which some machine's `E_f` sat on a limit.
+    pub limited_samples: usize,
+    /// Time at which the stability criterion was first violated.
+    pub t_unstable: Option<f64>,
+}
+
+/// The case prepared for one operating point, plant and fault: equilibria and the
+/// reduced networks of every stage (computed once).
+pub struct Prepared {
+    pub case: Case,
+    pub pre: Equilibrium,
+    pub post: Equilibrium,
+    /// (start time, reduced G, reduced B) per stage.
+    pub stages: Vec<(f64, DMatrix<f64>, DMatrix<f64>)>,
+    pub theta_inf: f64,
+}
+
+fn model_kind(p: PlantKind) -> ModelKind {
+    match p {
+        PlantKind::Classical => ModelKind::Classical,
+        PlantKind::OneAxis => ModelKind::OneAxis,
+        PlantKind::TwoAxis => ModelKind::TwoAxis,
+    }
+}
+
+/// Check the time data of a fault against the horizon.
+pub fn check_times(fault: &FaultScenario, t_end: f64) -> Result<()> {
+    let (t0, t1) = (fault.t0_s, fault.t1_s);
+    if !(t0 >= 0.0 && t0.is_finite()) {
+        bail!("t0 = {t0} s: the fault inception time must be finite and >= 0");
+    }
+    if !(t1 > t0) {
+        bail!("t1 = {t1} s must be after the fault inception t0 = {t0} s");
+    }
+    if let Some(t2) = fault.t2_s {
+        if !(t2 > t1) {
+            bail!("t2 = {t2} s must be after the clearing time t1 = {t1} s");
+        }
+    }
+    if !(t_end > t0) {
+        bail!("t_end = {t_end} s must be after the fault inception t0 = {t0} s");
+    }
+    if !(0.0..=1.0).contains(&fault.lambda) {
+        bail!(
+            "lambda = {}: the fault location must be within 0..=1",
+            fault.lambda
+        );
+    }
+    Ok(())
+}
+
+/// Load flows, initial state and stage networks for `spec`.
+pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
+    check_times(&spec.fault, spec.t_end)?;
+    let mut case = case.clone();
+    for m in &mut case.machines {
+        m.model = model_kind(spec.plant);
+    }
+    let op = case.operating_point(&spec.op)?.clone();
+    let pre = init::equilibrium(&case, &op, &Stage::Intact)
+        .with_context(|| format!("pre-fault equilibrium of operating point {}", spec.op))?;
+    let post =
+        init::equilibrium(&case, &op, &spec.fault.post_fault_stage()).with_context(|| {
+            format!(
+                "post-fault equilibrium (controller target), operating point {}",
+                spec.op
+            )
+        })?;
+    let mut stages = Vec::new();
+    for s in crate::network::fault_schedule(&spec.fault) {
+        let red = Network::new(&case, &s.stage)
+            .and_then(|n| n.reduce())
+            .with_context(|| {
+                format!(
+                    "network of stage {:?} starting at t = {} s",
+                    s.stage, s.t_start_s
+                )
+            })?;
+        stages.push((s.t_start_s, red.g.clone(), red.b.clone()));
+    }
+    let theta_inf = pre.infinite_voltage.arg();
+    Ok(Prepared {
+        case,
+        pre,
+        post,
+        stages,
+        theta_inf,
+    })
+}
+
+/// Build the plant for a prepared case.
+pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
+    let case = &prep.case;
+    let omega_0 = case.omega_0();
+    if spec.law != Law::None && spec.plant == PlantKind::Classical {
+        bail!(
+            "law {} needs field dynamics, but the classical plant has constant E'_q: use --plant one-axis or two-axis",
+            spec.law.name()
+        );
+    }
+    let mut machines = Vec::new();
+    let mut control = Vec::new();
+    for (k, (m, mi)) in case.machines.iter().zip(&prep.pre.machines).enumerate() {
+        let op = case.operating_point(&spec.op)?;
+        let sp = op.setpoint(&m.name).with_context(|| {
+            format!(
+                "operating point {} has no set point for machine {}",
+                spec.op, m.name
+            )
+        })?;
+        machines.push(MachineParams {
+            h: m.h_s,
+            d: m.d_pu,
+            x_d: m.x_d_pu,
+            x_d_prime: m.x_d_prime_pu,
+            x_q: m.x_q(),
+            x_q_prime: m.x_q_prime(),
+            t_do_prime: m.t_do_prime_s,
+            t_qo_prime: m.t_qo_prime(),
+            k_e: m.k_e,
+            p_m: sp.p_m_pu,
+            e_q_prime_classical: mi.e_q_prime,
+        });
+        let gains = match &spec.gains {
+            Some(g) => *g
+                .get(k)
+                .with_context(|| format!("no gains given for machine {}", m.name))?,
+            None => crate::controller::case_gains(case, omega_0, k)?,
+        };
+        control.push(ControllerParams {
+            k: gains,
+            delta_0: mi.delta,
+            e_f_min: case.controller.e_f_min,
+            e_f_max: case.controller.e_f_max,
+            e_f_fixed: mi.e_f,
+        });
+    }
+    let v_inf = prep.pre.infinite_voltage;
+    let mut plant = Plant::new(
+        spec.plant,
+        spec.law,
+        omega_0,
+        machines,
+        control,
+        [v_inf.norm(), v_inf.arg()],
+    );
+    let (_, g, b) = &prep.stages[0];
+    plant.set_network(g, b);
+    Ok(plant)
+}
+
+/// Initial unknown vector (states and algebraic variables) of the plant.
+pub fn initial_vector(prep: &Prepared, plant: &Plant) -> Vec<f64> {
+    let lay = &plant.layout;
+    let mut y = vec![0.0; lay.n];
+    for (i, mi) in prep.pre.machines.iter().enumerate() {
+        for c in 0..lay.nx {
+            y[lay.x(i, c)] = mi.state[c];
+        }
+        if let Some(o) = lay.ef {
+            y[o + i] = mi.e_f;
+        }
+        if let Some(o) = lay.psi {
+            y[o + i] = mi.e_d_source;
+        }
+    }
+    y
+}
+
+/// Column names of the output table.
+pub fn header(n: usize, plant: PlantKind) -> Vec<String> {
+    let mut h = vec!["t".to_string()];
+    for q in ["delta", "omega", "e_q_prime", "e_f", "p_e"] {
+        for i in 1..=n {
+            h.push(if q == "delta" {
+                format!("delta_{i}_deg")
+            } else {
+                format!("{q}_{i}")
+            });
+        }
+    }
+    if plant == PlantKind::TwoAxis {
+        for i in 1..=n {
+            h.push(format!("e_d_prime_{i}"));
+        }
+    }
+    h
+}
+
+fn separation_deg(plant: &Plant, y: &[f64], theta_inf: f64, include_inf: bool) -> f64 {
+    let lay = &plant.layout;
+    let (mut lo, mut hi) = if include_inf {
+        (theta_inf, theta_inf)
+    } else {
+        (f64::INFINITY, f64::NEG_INFINITY)
+    };
+    for i in 0..lay.n_machines {
+        let d = y[lay.x(i, 0)];
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    (hi - lo).to_degrees()
+}
+
+/// Run one simulation.
+pub fn simulate(case: &Case, spec: &SimSpec) -> Result<SimResult> {
+    let prep = prepare(case, spec)?;
+    simulate_prepared(&prep, spec)
+}
+
+/// Run one simulation on a prepared case.
+pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
+    let mut plant = build_plant(prep, spec)?;
+    let n = plant.layout.n_machines;
+    let mut y = initial_vector(prep, &plant);
+    let opts = Options {
+        rtol: spec.rtol,
+        atol: spec.atol.into(),
+        h_max: 0.1,
+        ..Options::default()
+    };
+    let mut solver = Radau5::new(plant.n(), plant.n_diff(), opts)
+        .map_err(|e| anyhow::anyhow!("integrator: {e}"))?;
+    let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end)
+        .map_err(|e| anyhow::anyhow!("output grid: {e}"))?;
+    let stab = &prep.case.stability;
+    let limit = stab.max_separation_deg;
+    let theta_inf = prep.theta_inf;
+    let post_targets: Vec<f64> = prep.post.machines.iter().map(|m| m.delta).collect();
+    let pre_targets: Vec<f64> = prep.pre.machines.iter().map(|m| m.delta).collect();
+
+    let hdr = header(n, spec.plant);
+    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(grid.points().len());
+    let mut max_sep: f64 = 0.0;
+    let mut t_unstable = None;
+    let mut limited_samples = 0usize;
+    let mut stopped = false;
+    let mut raw: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut fbuf = vec![0.0; plant.n()];
+
+    // Stage boundaries: stage k runs from its start to the next start (or t_end).
+    let mut bounds: Vec<(f64, f64, usize)> = Vec::new();
+    for (k, (t_start, _, _)) in prep.stages.iter().enumerate() {
+        if *t_start >= spec.t_end {
+            break;
+        }
+        let t_stop = prep
+            .stages
+            .get(k + 1)
+            .map(|s| s.0)
+            .unwrap_or(spec.t_end)
+            .min(spec.t_end);
+        bounds.push((*t_start, t_stop, k));
+    }
+
+    for (t_start, t_stop, k) in bounds {
+        let (_, g, b) = &prep.stages[k];
+        plant.set_network(g, b);
+        // The controller aims at the equilibrium of the network that follows the fault.
+        plant.set_targets(if k == 0 { &pre_targets } else { &post_targets });
+        if plant.n() > plant.n_diff() {
+            solver
+                .solve_algebraic(&mut plant, t_start, &mut y, &ConsistencyOptions::default())
+                .map_err(|e| anyhow::anyhow!("consistent restart at t = {t_start} s: {e}"))?;
+        }
+        raw.clear();
+        let out = solver.integrate(&mut plant, t_start, &mut y, t_stop, &mut grid, |t, yy| {
+            raw.push((t, yy.to_vec()));
+            Control::Continue
+        });
+        let outcome = out.map_err(|e| {
+            anyhow::anyhow!("integration failed in stage {k} ({t_start} s to {t_stop} s): {e}")
+        })?;
+        let _ = outcome;
+        for (t, yy) in &raw {
+            if stopped {
+                break;
+            }
+            plant.eval(yy, &mut fbuf, None);
+            let sep = separation_deg(&plant, yy, theta_inf, stab.include_infinite_bus);
+            max_sep = max_sep.max(sep);
+            if sep > limit && t_unstable.is_none() {
+                t_unstable = Some(*t);
+                if spec.stop_when_unstable {
+                    stopped = true;
+                }
+            }
+            let lay = &plant.layout;
+            let mut row = Vec::with_capacity(hdr.len());
+            row.push(*t);
+            for i in 0..n {
+                row.push((yy[lay.x(i, 0)] - theta_inf).to_degrees());
+            }
+            for i in 0..n {
+                row.push(plant.omega_0 + yy[lay.x(i, 1)]);
+            }
+            for i in 0..n {
+                row.push(if spec.plant == PlantKind::Classical {
+                    plant.machines[i].e_q_prime_classical
+                } else {
+                    yy[lay.x(i, 2)]
+                });
+            }
+            for i in 0..n {
+                row.push(plant.signals[i].e_f);
+            }
+            for i in 0..n {
+                row.push(plant.signals[i].p_e);
+            }
+            if spec.plant == PlantKind::TwoAxis {
+                for i in 0..n {
+                    row.push(yy[lay.x(i, 3)]);
+                }
+            }
+            if plant.signals.iter().any(|s| s.limited) && plant.law != Law::None {
+                limited_samples += 1;
+            }
+            rows.push(row);
+        }
+        if stopped {
+            break;
+        }
+    }
+    let last = rows.last().context("no output point was produced")?;
+    let final_deg = last[1..=n].to_vec();
+    let t_final = last[0];
+    Ok(SimResult {
+        stable: t_unstable.is_none(),
+        max_separation_deg: max_sep,
+        delta0_deg: prep.pre.deltas_deg(),
+        delta_post_deg: prep.post.deltas_deg(),
+        final_deg,
+        t_final,
+        header: hdr,
+        rows,
+        stats: solver.stats(),
+        guard_hits: plant.guard_hits,
+        limited_samples,
+        t_unstable,
+    })
+}
