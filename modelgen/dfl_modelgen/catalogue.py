@@ -1,0 +1,113 @@
+"""The kernel catalogue of docs/ir.md: groups, functions, ports."""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from . import models, network
+from .catalogue_types import Group
+from .ir import Kernel, OutPort, jacobian_kernel
+from .models import Machine
+from .symbols import SX
+
+
+def _machine_group(
+    m: Machine, doc: str, rhs_doc: str, rhs_eqs: list[str], y_eqs: list[str]
+) -> Group:
+    ins_rhs = [m.x] + ([m.u] if m.u is not None else []) + [m.net, m.p]
+    rhs = Kernel(
+        "rhs",
+        rhs_doc,
+        rhs_eqs,
+        ins_rhs,
+        [OutPort("dx", "State derivative.", _vc(m.dx), m.dx_names)],
+    )
+    outputs = Kernel(
+        "outputs",
+        "Electrical outputs from state and network currents.",
+        y_eqs,
+        [m.x, m.net, m.p],
+        [OutPort("y", "Outputs.", _vc(m.y), m.y_names)],
+    )
+    wrt_rhs = ["x"] + (["u"] if m.u is not None else []) + ["net"]
+    ks = [rhs, outputs, jacobian_kernel(rhs, "dx", wrt_rhs)]
+    if m.kind != "classical":
+        ks.append(jacobian_kernel(outputs, "y", ["x", "net"]))
+    return Group(m.kind, doc, ks)
+
+
+def _vc(xs: list[SX]) -> SX:
+    return ca.vertcat(*xs)
+
+
+def classical_group() -> Group:
+    m = models.classical()
+    return _machine_group(
+        m,
+        "Classical machine model: constant E'_q behind x'_d, swing equations (4.1), (4.2).",
+        "Rotor-angle and speed dynamics (4.1), (4.2), damping on the speed deviation (erratum 1).",
+        ["4.1", "4.2"],
+        ["4.5", "4.6"],
+    )
+
+
+def flux_decay_group() -> Group:
+    m = models.flux_decay()
+    return _machine_group(
+        m,
+        "One-axis flux-decay machine model, eqs. (4.1)-(4.4), (4.8).",
+        "Rotor-angle, speed and flux-decay dynamics (4.1)-(4.3), damping on the speed "
+        "deviation (erratum 1).",
+        ["4.1", "4.2", "4.3", "4.4"],
+        ["4.4", "4.5", "4.6"],
+    )
+
+
+def two_axis_group() -> Group:
+    m = models.two_axis()
+    return _machine_group(
+        m,
+        "Two-axis machine model (chapter 3 form, x_q, x'_q, T'_qo added; physics notes). "
+        "The network sees E'_q and e_d_source = E'_d + (x'_q - x'_d) I_q behind x'_d. "
+        "q_e = E'_q I_d - e_d_source I_q is the reactive power at that source.",
+        "Two-axis dynamics: swing (4.1), (4.2), d- and q-axis transient EMFs.",
+        ["4.1", "4.2", "4.3", "4.4"],
+        ["4.4"],
+    )
+
+
+def network_group() -> Group:
+    pr = network.pair()
+    pc = Kernel(
+        "pair_currents",
+        "Contribution of node j to machine i's d-q currents: "
+        "I_d + j I_q = j Y_ij (e_q,j - j e_d,j) e^{-j delta_ij}.",
+        ["4.7", "4.8"],
+        [pr.src, pr.angle, pr.y],
+        [OutPort("i", "Pair current contribution.", _vc(pr.i), ["i_d", "i_q"])],
+    )
+    rates = Kernel(
+        "pair_current_rates",
+        "Time derivative of the pair contribution along the dynamics (chain rule).",
+        [],
+        [pr.src, pr.src_rate, pr.angle, pr.angle_rate, pr.y],
+        [OutPort("j", "Pair current-rate contribution.", _vc(pr.j), ["j_d", "j_q"])],
+    )
+    return Group(
+        "network",
+        "Reduced network Y = G + jB between internal nodes; pair contributions to the "
+        "d-q currents (physics-notes convention) and their time derivatives.",
+        [
+            pc,
+            jacobian_kernel(pc, "i", ["src", "angle"]),
+            rates,
+            jacobian_kernel(rates, "j", ["src", "src_rate", "angle", "angle_rate"]),
+        ],
+    )
+
+
+def groups() -> list[Group]:
+    gs = [classical_group(), flux_decay_group(), two_axis_group(), network_group()]
+    from . import laws, lq
+
+    return gs + laws.groups() + [lq.group()]

@@ -1,0 +1,222 @@
+"""Per-machine symbolic models: classical, one-axis flux decay (4.1)-(4.4), two-axis.
+
+Equations are written once, against named symbols; parameters live in their own
+vector ``p`` (ANDES style), apart from the equations.  The machine sees the network
+only through its own d-q currents ``net = [i_d, i_q]`` (convention of the physics notes:
+``I_q = sum_j E'_qj (G cos d_ij + B sin d_ij)``, ``I_d = sum_j E'_qj (G sin d_ij - B cos d_ij)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+
+from .symbols import SX, Vec
+
+
+@dataclass(frozen=True)
+class Eq:
+    """A labelled equation ``lhs = rhs`` for the report."""
+
+    label: str
+    name: str
+    lhs: str  # LaTeX of the left-hand side
+    lhs_text: str
+    rhs: SX
+    note: str = ""
+
+
+@dataclass
+class Machine:
+    kind: str
+    x: Vec
+    u: Vec | None
+    net: Vec
+    p: Vec
+    dx: list[SX]
+    dx_names: list[str]
+    y: list[SX]
+    y_names: list[str]
+    eqs: list[Eq] = field(default_factory=list)
+
+    def ex(self, name: str) -> SX:
+        """An output expression by name."""
+        return self.y[self.y_names.index(name)]
+
+
+def _swing(x: Vec, p: Vec, p_e: SX) -> tuple[SX, SX]:
+    """(4.1), (4.2) with the damping on the speed deviation (erratum 1)."""
+    d_delta = x["omega_dev"]
+    d_omega = -p["d"] / (2 * p["h"]) * x["omega_dev"] + p["omega_0"] / (2 * p["h"]) * (
+        p["p_m"] - p_e
+    )
+    return d_delta, d_omega
+
+
+def classical(suffix: str = "") -> Machine:
+    x = Vec.of("x", "Machine state.", ["delta", "omega_dev"], suffix)
+    net = Vec.of("net", "Machine d-q currents from the network.", ["i_d", "i_q"], suffix)
+    p = Vec.of(
+        "p",
+        "Parameters (constant E'_q behind x'_d).",
+        ["omega_0", "h", "d", "p_m", "e_q_prime"],
+        suffix,
+    )
+    p_e = p["e_q_prime"] * net["i_q"]
+    q_e = p["e_q_prime"] * net["i_d"]
+    dd, dw = _swing(x, p, p_e)
+    eqs = [
+        Eq("4.1", "delta_dot", r"\dot\delta", "delta_dot", dd),
+        Eq("4.2", "omega_dev_dot", r"\Delta\dot\omega", "omega_dev_dot", dw, "erratum 1"),
+        Eq("4.5", "p_e", "P_e", "p_e", p_e),
+        Eq("4.6", "q_e", "Q_e", "q_e", q_e),
+    ]
+    return Machine(
+        "classical",
+        x,
+        None,
+        net,
+        p,
+        [dd, dw],
+        ["delta_dot", "omega_dev_dot"],
+        [p_e, q_e],
+        ["p_e", "q_e"],
+        eqs,
+    )
+
+
+def flux_decay(suffix: str = "") -> Machine:
+    x = Vec.of("x", "Machine state.", ["delta", "omega_dev", "e_q_prime"], suffix)
+    u = Vec.of("u", "Field voltage E_f = k_e u_f.", ["e_f"], suffix)
+    net = Vec.of("net", "Machine d-q currents from the network.", ["i_d", "i_q"], suffix)
+    p = Vec.of(
+        "p",
+        "Machine parameters.",
+        ["omega_0", "h", "d", "t_do_prime", "x_d", "x_d_prime", "p_m"],
+        suffix,
+    )
+    i_d, i_q, eqp = net["i_d"], net["i_q"], x["e_q_prime"]
+    e_q = eqp + (p["x_d"] - p["x_d_prime"]) * i_d
+    p_e = eqp * i_q
+    q_e = eqp * i_d
+    v_d = p["x_d_prime"] * i_q
+    v_q = eqp - p["x_d_prime"] * i_d
+    v_t = ca.sqrt(v_d**2 + v_q**2)
+    dd, dw = _swing(x, p, p_e)
+    de = (u["e_f"] - e_q) / p["t_do_prime"]
+    eqs = [
+        Eq("4.1", "delta_dot", r"\dot\delta", "delta_dot", dd),
+        Eq(
+            "4.2",
+            "omega_dev_dot",
+            r"\Delta\dot\omega",
+            "omega_dev_dot",
+            dw,
+            "Damping on the speed deviation (erratum 1).",
+        ),
+        Eq(
+            "4.3",
+            "e_q_prime_dot",
+            r"\dot E'_{q}",
+            "e_q_prime_dot",
+            (u["e_f"] - sym_eq()) / p["t_do_prime"],
+        ),
+        Eq("4.4", "e_q", "E_{q}", "e_q", e_q, "EMF behind x_d; equals E_f in steady state."),
+        Eq("4.5", "p_e", "P_{e}", "p_e", p_e, "(4.5) = E'_q I_q, (4.8)."),
+        Eq("4.6", "q_e", "Q_{e}", "q_e", q_e, "(4.6) = E'_q I_d (consistent I_d sign, erratum 2)."),
+        Eq("", "v_d", "V_{d}", "v_d", v_d),
+        Eq("", "v_q", "V_{q}", "v_q", v_q),
+        Eq("", "v_t", "V_{t}", "v_t", v_t, "Terminal voltage magnitude."),
+    ]
+    return Machine(
+        "flux_decay",
+        x,
+        u,
+        net,
+        p,
+        [dd, dw, de],
+        ["delta_dot", "omega_dev_dot", "e_q_prime_dot"],
+        [p_e, q_e, e_q, v_t],
+        ["p_e", "q_e", "e_q", "v_t"],
+        eqs,
+    )
+
+
+def sym_eq() -> SX:
+    """The symbol E_q, used for printing (4.3) in the seed's own form."""
+    return SX.sym("e_q")
+
+
+def two_axis(suffix: str = "") -> Machine:
+    x = Vec.of("x", "Machine state.", ["delta", "omega_dev", "e_q_prime", "e_d_prime"], suffix)
+    u = Vec.of("u", "Field voltage E_f = k_e u_f.", ["e_f"], suffix)
+    net = Vec.of("net", "Machine d-q currents from the network.", ["i_d", "i_q"], suffix)
+    p = Vec.of(
+        "p",
+        "Machine parameters.",
+        [
+            "omega_0",
+            "h",
+            "d",
+            "t_do_prime",
+            "t_qo_prime",
+            "x_d",
+            "x_d_prime",
+            "x_q",
+            "x_q_prime",
+            "p_m",
+        ],
+        suffix,
+    )
+    i_d, i_q = net["i_d"], net["i_q"]
+    eqp, edp = x["e_q_prime"], x["e_d_prime"]
+    xd, xdp, xq, xqp = p["x_d"], p["x_d_prime"], p["x_q"], p["x_q_prime"]
+    e_q = eqp + (xd - xdp) * i_d
+    p_e = edp * i_d + eqp * i_q + (xqp - xdp) * i_d * i_q
+    e_d_source = edp + (xqp - xdp) * i_q
+    q_e = eqp * i_d - e_d_source * i_q
+    v_d = edp + xqp * i_q
+    v_q = eqp - xdp * i_d
+    v_t = ca.sqrt(v_d**2 + v_q**2)
+    dd, dw = _swing(x, p, p_e)
+    de_q = (u["e_f"] - e_q) / p["t_do_prime"]
+    de_d = (-edp + (xq - xqp) * i_q) / p["t_qo_prime"]
+    eqs = [
+        Eq("4.1", "delta_dot", r"\dot\delta", "delta_dot", dd, "delta is the q-axis angle."),
+        Eq("4.2", "omega_dev_dot", r"\Delta\dot\omega", "omega_dev_dot", dw, "erratum 1"),
+        Eq(
+            "4.3",
+            "e_q_prime_dot",
+            r"\dot E'_{q}",
+            "e_q_prime_dot",
+            (u["e_f"] - sym_eq()) / p["t_do_prime"],
+        ),
+        Eq(
+            "",
+            "e_d_prime_dot",
+            r"\dot E'_{d}",
+            "e_d_prime_dot",
+            de_d,
+            "Chapter 3 (not in the seed).",
+        ),
+        Eq("4.4", "e_q", "E_{q}", "e_q", e_q),
+        Eq("", "p_e", "P_{e}", "p_e", p_e),
+        Eq("", "q_e", "Q_{e}", "q_e", q_e, "Reactive power at the source behind x'_d."),
+        Eq("", "e_d_source", r"E^{s}_{d}", "e_d_source", e_d_source, "d-axis EMF behind x'_d."),
+        Eq("", "v_d", "V_{d}", "v_d", v_d),
+        Eq("", "v_q", "V_{q}", "v_q", v_q),
+        Eq("", "v_t", "V_{t}", "v_t", v_t),
+    ]
+    return Machine(
+        "two_axis",
+        x,
+        u,
+        net,
+        p,
+        [dd, dw, de_q, de_d],
+        ["delta_dot", "omega_dev_dot", "e_q_prime_dot", "e_d_prime_dot"],
+        [p_e, q_e, e_q, v_t, e_d_source],
+        ["p_e", "q_e", "e_q", "v_t", "e_d_source"],
+        eqs,
+    )

@@ -1,0 +1,83 @@
+"""Reduced network between internal nodes: pair currents and their time derivatives.
+
+The pair contribution is derived from complex arithmetic (physics notes):
+network-frame source ``E_j = (e_q,j - j e_d,j) e^{j delta_j}`` (from
+``X_d + j X_q = j X e^{-j delta}``), current ``I_i = sum_j Y_ij E_j`` with
+``Y_ij = G_ij + j B_ij``, machine frame ``I_d + j I_q = j I_i e^{-j delta_i}``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from .symbols import SX, Vec
+
+Cx = tuple[SX, SX]
+
+
+def cmul(a: Cx, b: Cx) -> Cx:
+    return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+
+
+def cexp_j(theta: SX) -> Cx:
+    return (ca.cos(theta), ca.sin(theta))
+
+
+def cexp_mj(theta: SX) -> Cx:
+    """e^{-j theta}."""
+    return (ca.cos(theta), -ca.sin(theta))
+
+
+J: Cx = (SX(0), SX(1))
+
+
+def pair_current_literal(e_q: SX, e_d: SX, delta_i: SX, delta_j: SX, g: SX, b: SX) -> tuple[SX, SX]:
+    """(I_d, I_q) contribution of source j to machine i, step by step as in the notes."""
+    src = cmul((e_q, -e_d), cexp_j(delta_j))  # network frame E_j
+    cur = cmul((g, b), src)  # Y_ij E_j
+    mach = cmul(J, cmul(cur, cexp_j(-delta_i)))  # j I e^{-j delta_i}
+    return mach[0], mach[1]
+
+
+def pair_current_expr(e_q: SX, e_d: SX, delta_i: SX, delta_j: SX, g: SX, b: SX) -> tuple[SX, SX]:
+    """Same product, reordered (complex multiplication commutes) so that only
+    ``e^{-j delta_ij}`` appears: ``I_d + j I_q = j Y_ij (e_q - j e_d) e^{-j delta_ij}``.
+    Equality with :func:`pair_current_literal` is checked in the report and tests."""
+    mach = cmul(cmul(J, (g, b)), cmul((e_q, -e_d), cexp_mj(delta_i - delta_j)))
+    return ca.simplify(mach[0]), ca.simplify(mach[1])
+
+
+@dataclass
+class Pair:
+    src: Vec
+    angle: Vec
+    y: Vec
+    src_rate: Vec
+    angle_rate: Vec
+    i: list[SX]
+    j: list[SX]
+
+
+def pair() -> Pair:
+    src = Vec.of(
+        "src", "Source EMF of node j behind x'_d, in its own d-q frame.", ["e_q_j", "e_d_j"]
+    )
+    angle = Vec.of(
+        "angle", "Rotor (q-axis) angles of machine i and node j.", ["delta_i", "delta_j"]
+    )
+    y = Vec.of("y", "Reduced admittance Y_ij = G_ij + j B_ij.", ["g_ij", "b_ij"])
+    src_rate = Vec.of("src_rate", "Time derivatives of the source EMF.", ["e_q_dot_j", "e_d_dot_j"])
+    angle_rate = Vec.of(
+        "angle_rate", "Angle rates = speed deviations (rad/s).", ["omega_dev_i", "omega_dev_j"]
+    )
+    i_d, i_q = pair_current_expr(
+        src["e_q_j"], src["e_d_j"], angle["delta_i"], angle["delta_j"], y["g_ij"], y["b_ij"]
+    )
+    i = ca.vertcat(i_d, i_q)
+    # time derivative along the dynamics (chain rule)
+    jv = ca.mtimes(ca.jacobian(i, src.sx), src_rate.sx) + ca.mtimes(
+        ca.jacobian(i, angle.sx), angle_rate.sx
+    )
+    return Pair(src, angle, y, src_rate, angle_rate, [i_d, i_q], [jv[0], jv[1]])

@@ -1,0 +1,146 @@
+"""Derivation, IR and determinism checks for dfl_modelgen."""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import pytest
+
+from dfl_modelgen import __main__ as cli
+from dfl_modelgen import algebra, catalogue, ir, laws, network, nmachine
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def files() -> dict[str, str]:
+    return cli.build()
+
+
+def test_pair_kernels_sum_to_n_machine_currents() -> None:
+    s = nmachine.build(3)
+    pr = network.pair()
+    f = ca.Function("p", [pr.src.sx, pr.angle.sx, pr.y.sx], [ca.vertcat(*pr.i)])
+    fs = ca.Function("s", [s.x, s.params()], [ca.vertcat(*s.i_d, *s.i_q)])
+    rng = random.Random(1)
+    for _ in range(50):
+        x = [rng.uniform(-3, 3) if k % 3 != 2 else rng.uniform(0.6, 1.4) for k in range(9)]
+        p = [rng.uniform(0.5, 2.0) for _ in range(2 + 18 + 24)]
+        ref = fs(x, p).full().ravel()
+        v_inf = p[1]
+        g = p[20:32]
+        b = p[32:44]
+        for i in range(3):
+            tot = [0.0, 0.0]
+            for j in range(4):
+                e_q = v_inf if j == 3 else x[3 * j + 2]
+                dj = 0.0 if j == 3 else x[3 * j]
+                out = f([e_q, 0.0], [x[3 * i], dj], [g[4 * i + j], b[4 * i + j]]).full().ravel()
+                tot = [tot[0] + out[0], tot[1] + out[1]]
+            assert math.isclose(tot[0], ref[i], abs_tol=1e-12)
+            assert math.isclose(tot[1], ref[3 + i], abs_tol=1e-12)
+
+
+def test_laws_closed_loop_linear() -> None:
+    lws, _ = laws.cached()
+    for law in lws:
+        chk = law.checks["n_machine_one_axis"]
+        assert chk["points"] >= 1000
+        assert chk["max_abs_diff"] < 1e-9
+    alt = next(law for law in lws if law.name == "alternative")
+    assert algebra.is_zero(alt.residual if alt.residual is not None else ca.SX(1))
+
+
+def test_jacobians_vs_finite_differences() -> None:
+    for g in catalogue.groups():
+        by_name = {k.name: k for k in g.kernels}
+        for k in g.kernels:
+            if k.jacobian_of is None:
+                continue
+            base = ir.build_function(by_name[k.jacobian_of])
+            jf = ir.build_function(k)
+            rng = random.Random(3)
+            pt = [[ir.sample(rng, n, k.ranges) for n in v.names] for v in k.inputs]
+            jac = jf.call([ca.DM(x) for x in pt])
+            for o, jv in zip(k.outputs, jac, strict=True):
+                assert o.jacobian is not None
+                of, wrt = o.jacobian
+                oi = [p.name for p in by_name[k.jacobian_of].outputs].index(of)
+                wi = [v.name for v in k.inputs].index(wrt)
+                for c in range(len(pt[wi])):
+                    h = 1e-6
+                    up = [list(x) for x in pt]
+                    dn = [list(x) for x in pt]
+                    up[wi][c] += h
+                    dn[wi][c] -= h
+                    fd = (
+                        base.call([ca.DM(x) for x in up])[oi]
+                        - base.call([ca.DM(x) for x in dn])[oi]
+                    ) / (2 * h)
+                    err = float(ca.mmax(ca.fabs(fd - jv[:, c])))
+                    assert err < 1e-5 * (1 + float(ca.mmax(ca.fabs(fd)))), (g.name, k.name, wrt, c)
+
+
+def test_ir_round_trip(files: dict[str, str]) -> None:
+    for rel, txt in files.items():
+        if not rel.startswith("ir/"):
+            continue
+        doc: dict[str, Any] = json.loads(txt)
+        for fn in doc["functions"]:
+            assert len(fn["checks"]) >= 8
+            for chk in fn["checks"]:
+                got = ir.interpret(fn, chk["inputs"])
+                assert got == chk["outputs"], (rel, fn["name"])
+
+
+def test_catalogue_names(files: dict[str, str]) -> None:
+    want = {
+        "classical": ["rhs", "outputs", "rhs_jacobian"],
+        "flux_decay": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian"],
+        "two_axis": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian"],
+        "network": [
+            "pair_currents",
+            "pair_currents_jacobian",
+            "pair_current_rates",
+            "pair_current_rates_jacobian",
+        ],
+        "law_existing": ["field_voltage", "field_voltage_jacobian"],
+        "law_alternative": ["field_voltage", "field_voltage_jacobian"],
+        "law_proposed": ["field_voltage", "field_voltage_jacobian"],
+        "lq": ["compensated_model"],
+    }
+    for g, fns in want.items():
+        doc = json.loads(files[f"ir/{g}.json"])
+        assert [f["name"] for f in doc["functions"]] == fns
+
+
+def test_errata_verdicts(files: dict[str, str]) -> None:
+    rep = json.loads(files["report.json"])
+    rows = {r["equation"]: r for r in rep["errata"]}
+    assert not rows["4.2"]["agree"] and "consistent" in rows["4.2"]["convention"]
+    assert rows["4.16"]["convention"] == "none"
+    assert rows["4.14"]["convention"] == "I_d of (4.7), deviation speeds"
+    assert "consistent" in rows["4.17"]["convention"].split(", ")
+    assert rows["prop_two_axis"]["agree"]
+    assert {v["erratum"] for v in rep["errata_verdicts"]} == {1, 2, 3, 4, 5}
+
+
+def test_deterministic(tmp_path: Path) -> None:
+    outs = []
+    for k in range(2):
+        d = tmp_path / f"o{k}"
+        subprocess.run(
+            [sys.executable, "-m", "dfl_modelgen", "--out", str(d)], cwd=ROOT, check=True
+        )
+        outs.append(
+            {p.relative_to(d).as_posix(): p.read_bytes() for p in sorted(d.rglob("*.json"))}
+        )
+    assert outs[0] == outs[1]
+    assert "report.json" in outs[0] and "ir/flux_decay.json" in outs[0]
