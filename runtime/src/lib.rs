@@ -1,6 +1,8 @@
 //! Transient-stability simulator of the seed's multimachine DFL excitation-control study:
 //! case files, network model and reduction, load flow and machine initialization.
 pub mod case;
+pub mod cct;
+pub mod cli;
 pub mod controller;
 pub mod init;
 pub mod loadflow;
@@ -8,4 +10,6 @@ pub mod network;
 pub mod output;
 pub mod plant;
 pub mod plot;
+pub mod reproduce;
 pub mod scenario;
+pub mod sweep;

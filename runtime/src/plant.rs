@@ -111,7 +111,11 @@ pub struct ControllerParams {
     pub e_f_fixed: f64,
 }
 
-/// Denominator guard: `|I_q|` below this is replaced by it (sign kept) in the laws.
+/// Guard of the laws' `1 / I_q` (per unit current): the inverse is regularized as
+/// `I_q / (I_q^2 + eps^2)`, which is continuous through `I_q = 0` (so the implicit step
+/// stays solvable when a fault drives a machine's `I_q` through zero), equals `1 / I_q`
+/// to a relative `(eps / I_q)^2` (1e-5 at `I_q = 0.3`), and never divides by zero.
+/// An evaluation with `|I_q| < eps` counts as a guard hit.
 pub const I_Q_GUARD: f64 = 1e-3;
 
 /// Layout of the unknown vector.
@@ -151,6 +155,34 @@ impl Layout {
             n: next,
         }
     }
+    /// Readable name of unknown `k` (e.g. `e_q_prime_2`, `e_f_1`, `j_q_2`).
+    pub fn name(&self, k: usize, kind: PlantKind) -> String {
+        let states: &[&str] = match kind {
+            PlantKind::Classical => &["delta", "omega_dev"],
+            PlantKind::OneAxis => &["delta", "omega_dev", "e_q_prime"],
+            PlantKind::TwoAxis => &["delta", "omega_dev", "e_q_prime", "e_d_prime"],
+        };
+        if k < self.n_diff {
+            return format!("{}_{}", states[k % self.nx], k / self.nx + 1);
+        }
+        if let Some(o) = self.ef {
+            if (o..o + self.n_machines).contains(&k) {
+                return format!("e_f_{}", k - o + 1);
+            }
+        }
+        if let Some(o) = self.rates {
+            if (o..o + 2 * self.n_machines).contains(&k) {
+                let r = k - o;
+                return format!("{}_{}", if r % 2 == 0 { "j_d" } else { "j_q" }, r / 2 + 1);
+            }
+        }
+        if let Some(o) = self.psi {
+            if (o..o + self.n_machines).contains(&k) {
+                return format!("psi_{}", k - o + 1);
+            }
+        }
+        format!("unknown_{k}")
+    }
     /// Index of machine i's state component c.
     pub fn x(&self, i: usize, c: usize) -> usize {
         i * self.nx + c
@@ -171,6 +203,19 @@ pub struct MachineSignals {
     pub guarded: bool,
     /// Whether `E_f` sits on a limit.
     pub limited: bool,
+    /// The law's unlimited field voltage `E_f = num / den`.
+    pub u_law: f64,
+}
+
+/// Mode of a field-voltage limiter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LimitMode {
+    /// `E_f` follows the law.
+    Free,
+    /// `E_f = E_f,max`.
+    AtMax,
+    /// `E_f = E_f,min`.
+    AtMin,
 }
 
 /// The DAE of the multimachine plant under one control law.
@@ -189,6 +234,8 @@ pub struct Plant {
     pub signals: Vec<MachineSignals>,
     /// Number of evaluations in which the `I_q` guard was active.
     pub guard_hits: u64,
+    /// Limiter mode per machine (used when a law is active).
+    pub limiter: Vec<LimitMode>,
     scratch: Scratch,
     fbuf: Vec<f64>,
 }
@@ -231,6 +278,7 @@ impl Plant {
             b: DMatrix::zeros(n + 1, n + 1),
             signals: vec![MachineSignals::default(); n],
             guard_hits: 0,
+            limiter: vec![LimitMode::Free; n],
             fbuf: vec![0.0; big_n],
             scratch: Scratch {
                 src: vec![[0.0; 2]; n + 1],
@@ -651,16 +699,23 @@ impl Plant {
                 let p = Self::law_params(&self.machines[i]);
                 let mut nd = [0.0; 2];
                 eval_law(self.law, &x, &meas, &k, &p, &mut nd);
-                let (den, guarded) = guard(nd[1]);
-                let u = nd[0] / den;
-                let (lo, hi) = (c.e_f_min, c.e_f_max);
-                let sat = u.clamp(lo, hi);
-                let inside = u > lo && u < hi;
-                f[eo + i] = y[eo + i] - sat;
+                let (inv, d_inv, guarded) = guarded_inverse(nd[1]);
+                let u = nd[0] * inv;
+                // The limiter is a mode (free or on a limit), switched by events, so that
+                // each mode's algebraic equation is smooth for the Newton iteration.
+                let mode = self.limiter[i];
+                let target = match mode {
+                    LimitMode::Free => u,
+                    LimitMode::AtMax => c.e_f_max,
+                    LimitMode::AtMin => c.e_f_min,
+                };
+                let inside = mode == LimitMode::Free;
+                f[eo + i] = y[eo + i] - target;
                 if guarded {
                     self.guard_hits += 1;
                 }
                 let sg = &mut self.signals[i];
+                sg.u_law = u;
                 sg.guarded = guarded;
                 sg.limited = !inside;
                 if let Some(jac) = jac.as_deref_mut() {
@@ -672,9 +727,9 @@ impl Plant {
                         let mut dx = [0.0; 6];
                         let mut dm = [0.0; 12];
                         eval_law_jacobian(self.law, &x, &meas, &k, &p, &mut dx, &mut dm);
-                        // du = (dnum - u * dden) / den ; dden = 0 when guarded
-                        let wn = 1.0 / den;
-                        let wd = if guarded { 0.0 } else { -u / den };
+                        // u = num * inv(den): du = inv * dnum + num * inv'(den) * dden
+                        let wn = inv;
+                        let wd = nd[0] * d_inv;
                         // w.r.t. local states (2x3 column-major: (r, c) at r + 2c)
                         for cc in 0..3 {
                             let g = wn * dx[2 * cc] + wd * dx[1 + 2 * cc];
@@ -720,12 +775,11 @@ impl Plant {
     }
 }
 
-fn guard(den: f64) -> (f64, bool) {
-    if den.abs() < I_Q_GUARD {
-        (if den < 0.0 { -I_Q_GUARD } else { I_Q_GUARD }, true)
-    } else {
-        (den, false)
-    }
+/// `(1 / den regularized, its derivative, guard active)`; see [`I_Q_GUARD`].
+fn guarded_inverse(den: f64) -> (f64, f64, bool) {
+    let e2 = I_Q_GUARD * I_Q_GUARD;
+    let q = den * den + e2;
+    (den / q, (e2 - den * den) / (q * q), den.abs() < I_Q_GUARD)
 }
 
 fn eval_law(
@@ -795,7 +849,82 @@ fn chain(
     }
 }
 
+impl Plant {
+    /// Set each limiter's mode from the law's current value at `y` (no hysteresis):
+    /// free inside the limits, on the violated limit outside. Returns whether any changed.
+    pub fn settle_limiters(&mut self, y: &[f64]) -> bool {
+        if self.layout.ef.is_none() {
+            return false;
+        }
+        let mut f = std::mem::take(&mut self.fbuf);
+        self.eval(y, &mut f, None);
+        self.fbuf = f;
+        let mut changed = false;
+        for i in 0..self.layout.n_machines {
+            let u = self.signals[i].u_law;
+            let c = &self.control[i];
+            let m = if u >= c.e_f_max {
+                LimitMode::AtMax
+            } else if u <= c.e_f_min {
+                LimitMode::AtMin
+            } else {
+                LimitMode::Free
+            };
+            changed |= m != self.limiter[i];
+            self.limiter[i] = m;
+        }
+        changed
+    }
+
+    /// Switch the limiter of event `index` (2 per machine: upper, lower limit).
+    pub fn switch_limiter(&mut self, index: usize) {
+        let i = index / 2;
+        let upper = index % 2 == 0;
+        self.limiter[i] = match (self.limiter[i], upper) {
+            (LimitMode::Free, true) => LimitMode::AtMax,
+            (LimitMode::Free, false) => LimitMode::AtMin,
+            (LimitMode::AtMax, true) | (LimitMode::AtMin, false) => LimitMode::Free,
+            (m, _) => m,
+        };
+    }
+}
+
 impl dfl_numerics::radau5::DaeSystem for Plant {
+    fn n_events(&self) -> usize {
+        if self.layout.ef.is_some() {
+            2 * self.layout.n_machines
+        } else {
+            0
+        }
+    }
+    /// Limiter events: `u - E_f,max` and `u - E_f,min` per machine.
+    fn event_directions(&self, dirs: &mut [i8]) {
+        for i in 0..self.layout.n_machines {
+            let (up, lo) = match self.limiter[i] {
+                LimitMode::Free => (1, -1),
+                LimitMode::AtMax => (-1, -1),
+                LimitMode::AtMin => (1, 1),
+            };
+            dirs[2 * i] = up;
+            dirs[2 * i + 1] = lo;
+        }
+    }
+    fn events(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        g: &mut [f64],
+    ) -> Result<(), dfl_numerics::radau5::SystemError> {
+        let mut f = std::mem::take(&mut self.fbuf);
+        self.eval(y, &mut f, None);
+        self.fbuf = f;
+        for i in 0..self.layout.n_machines {
+            let u = self.signals[i].u_law;
+            g[2 * i] = u - self.control[i].e_f_max;
+            g[2 * i + 1] = u - self.control[i].e_f_min;
+        }
+        Ok(())
+    }
     fn n(&self) -> usize {
         self.layout.n
     }

@@ -75,6 +75,70 @@ pub struct SimResult {
     pub limited_samples: usize,
     /// Time at which the stability criterion was first violated.
     pub t_unstable: Option<f64>,
+    /// Field-voltage limiter switches (events located by the integrator).
+    pub limiter_switches: usize,
+}
+
+/// Bound on limiter switches in one run (chattering guard).
+pub const MAX_LIMITER_SWITCHES: usize = 10_000;
+
+fn separation_of(y: &[f64], nx: usize, n: usize, theta_inf: f64, include_inf: bool) -> f64 {
+    let (mut lo, mut hi) = if include_inf {
+        (theta_inf, theta_inf)
+    } else {
+        (f64::INFINITY, f64::NEG_INFINITY)
+    };
+    for i in 0..n {
+        let d = y[i * nx];
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    (hi - lo).to_degrees()
+}
+
+/// Consistent restart after a switching instant or limiter event: set the limiter
+/// modes (at a stage start, from the law's value), then solve the algebraic unknowns.
+fn restart(
+    plant: &mut Plant,
+    solver: &mut Radau5,
+    t: f64,
+    y: &mut [f64],
+    settle: bool,
+) -> Result<()> {
+    if plant.n() == plant.n_diff() {
+        return Ok(());
+    }
+    for _ in 0..8 {
+        solver
+            .solve_algebraic(plant, t, y, &ConsistencyOptions::default())
+            .map_err(|e| {
+                anyhow::anyhow!("consistent restart at t = {t} s: {}", describe(plant, &e))
+            })?;
+        if !settle || !plant.settle_limiters(y) {
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// An integrator error with the offending unknown named.
+fn describe(plant: &Plant, e: &dfl_numerics::radau5::IntegratorError) -> String {
+    use dfl_numerics::radau5::IntegratorError as E;
+    let comp = match e {
+        E::NewtonFailure { component, .. }
+        | E::StepSizeUnderflow { component, .. }
+        | E::TooManySteps { component, .. }
+        | E::NonFinite { component, .. }
+        | E::SingularMatrix { component, .. }
+        | E::ConsistencyFailure { component, .. } => Some(*component),
+        _ => None,
+    };
+    match comp {
+        Some(c) if c < plant.n() => {
+            format!("{e} [unknown {c} = {}]", plant.layout.name(c, plant.kind))
+        }
+        _ => e.to_string(),
+    }
 }
 
 /// The case prepared for one operating point, plant and fault: equilibria and the
@@ -310,6 +374,9 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let mut stopped = false;
     let mut raw: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut fbuf = vec![0.0; plant.n()];
+    let mut limiter_switches = 0usize;
+    let lay_nx = plant.layout.nx;
+    let include_inf = stab.include_infinite_bus;
 
     // Stage boundaries: stage k runs from its start to the next start (or t_end).
     let mut bounds: Vec<(f64, f64, usize)> = Vec::new();
@@ -331,20 +398,47 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         plant.set_network(g, b);
         // The controller aims at the equilibrium of the network that follows the fault.
         plant.set_targets(if k == 0 { &pre_targets } else { &post_targets });
-        if plant.n() > plant.n_diff() {
-            solver
-                .solve_algebraic(&mut plant, t_start, &mut y, &ConsistencyOptions::default())
-                .map_err(|e| anyhow::anyhow!("consistent restart at t = {t_start} s: {e}"))?;
-        }
         raw.clear();
-        let out = solver.integrate(&mut plant, t_start, &mut y, t_stop, &mut grid, |t, yy| {
-            raw.push((t, yy.to_vec()));
-            Control::Continue
-        });
-        let outcome = out.map_err(|e| {
-            anyhow::anyhow!("integration failed in stage {k} ({t_start} s to {t_stop} s): {e}")
-        })?;
-        let _ = outcome;
+        let mut t = t_start;
+        restart(&mut plant, &mut solver, t, &mut y, true)?;
+        loop {
+            let mut unstable_now = false;
+            let out = solver.integrate(&mut plant, t, &mut y, t_stop, &mut grid, |tt, yy| {
+                raw.push((tt, yy.to_vec()));
+                if spec.stop_when_unstable
+                    && separation_of(yy, lay_nx, n, theta_inf, include_inf) > limit
+                {
+                    unstable_now = true;
+                    return Control::Stop;
+                }
+                Control::Continue
+            });
+            let outcome = out.map_err(|e| {
+                anyhow::anyhow!(
+                    "integration failed in stage {k} ({t_start} s to {t_stop} s): {}",
+                    describe(&plant, &e)
+                )
+            })?;
+            if unstable_now || outcome.stopped {
+                break;
+            }
+            match outcome.event {
+                Some(_) => {
+                    t = outcome.t;
+                    for e in solver.fired_events().to_vec() {
+                        plant.switch_limiter(e.index);
+                    }
+                    limiter_switches += 1;
+                    if limiter_switches > MAX_LIMITER_SWITCHES {
+                        bail!(
+                            "field-voltage limiters switched more than {MAX_LIMITER_SWITCHES} times (last at t = {t} s): chattering"
+                        );
+                    }
+                    restart(&mut plant, &mut solver, t, &mut y, false)?;
+                }
+                None => break,
+            }
+        }
         for (t, yy) in &raw {
             if stopped {
                 break;
@@ -407,6 +501,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         header: hdr,
         rows,
         stats: solver.stats(),
+        limiter_switches,
         guard_hits: plant.guard_hits,
         limited_samples,
         t_unstable,

@@ -12,6 +12,6 @@ pub mod radau5;
 
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
 pub use radau5::{
-    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Radau5,
-    Stats, SystemError, Tolerance,
+    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
+    OutputGrid, Radau5, Stats, SystemError, Tolerance,
 };

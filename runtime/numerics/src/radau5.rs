@@ -76,8 +76,55 @@
 //! stage; each call restarts the method (fresh Jacobian, zero Newton starting
 //! values), so no information leaks across the discontinuity.
 //!
+//! # Events
+//!
+//! A system may define event functions `g(t, y)` ([`DaeSystem::n_events`],
+//! [`DaeSystem::events`], optional direction filter
+//! [`DaeSystem::event_directions`]; the defaults define none). They serve
+//! mode switching, e.g. a limiter whose clamped and free laws are each kept
+//! smooth in the algebraic equations:
+//!
+//! * `g` is evaluated at `t0` and at the end of every accepted step. Event `i`
+//!   fires in the step `(t_prev, t_new]` when `g_i(t_prev) ≠ 0` and
+//!   `g_i(t_new)` is zero or of the opposite sign (in the allowed direction).
+//!   An even number of sign changes within one step is not seen (limit
+//!   `h_max` if that matters).
+//! * An event with `g_i(t0) == 0` exactly — typically the event just located,
+//!   at a restart — is disarmed until it leaves zero, so it does not fire
+//!   again at the restart point.
+//! * The root is located on the continuous extension (the collocation
+//!   polynomial, which covers the algebraic components too) by the Illinois
+//!   variant of regula falsi with forced bisection steps, down to a bracket of
+//!   width `max(Options::event_tol, 4·ε·(|t| + |h|))`. The located time is the
+//!   *right* end of the final bracket, where `g_i` is already zero or of the
+//!   new sign, so restarting there cannot re-fire `i`.
+//! * If several events fire in one step, the earliest is returned; every
+//!   event whose sign has changed by that time is listed by
+//!   [`Radau5::fired_events`] (sorted by index), and [`Outcome::event`] is the
+//!   first of them.
+//! * [`Radau5::integrate`] then reports the pending output points
+//!   `p ≤ t_event` (from the continuous extension), sets `y` to the
+//!   continuous-extension state at `t_event` and returns with
+//!   `Outcome { t: t_event, stopped: false, event: Some(..) }`. A grid point
+//!   exactly at `t_event` is therefore reported once, with the pre-switch
+//!   state, by the call ending at the event — the same rule as for a stage
+//!   boundary. If the output callback stops at a point before the event, the
+//!   event is not reported (it is found again when the caller continues);
+//!   if it stops at a point equal to `t_event`, the outcome carries both
+//!   `stopped: true` and the event.
+//! * The state at the event comes from the continuous extension (order 3),
+//!   so its algebraic part satisfies `0 = F_alg` only approximately. The
+//!   caller switches the mode, calls [`Radau5::solve_algebraic`] at
+//!   `t_event`, and continues with `integrate(.., t_event, ..)` (a fresh
+//!   restart; [`Radau5::suggested_step`] is a reasonable `h0`).
+//! * Non-finite `g` is [`IntegratorError::EventNonFinite`]. Event evaluations
+//!   are not counted in [`Stats::rhs_evals`]; returned events are counted in
+//!   [`Stats::events`]. With no events the step sequence and results are
+//!   bit-for-bit those of the integrator without event support.
+//!
 //! The workspace [`Radau5`] holds every buffer; the step loop performs no heap
-//! allocation.
+//! allocation (event buffers are sized at the start of each `integrate` call
+//! and reused).
 //!
 //! # Example
 //!
@@ -178,6 +225,21 @@ fn eigen_constants() -> (f64, f64, f64) {
 
 const UROUND: f64 = f64::EPSILON;
 
+/// Whether an event with value `old` at the step start and `new` at a later
+/// point has fired: `old ≠ 0` and `new` is zero or of the opposite sign, in
+/// the allowed direction (`dir`: 0 both, > 0 rising only, < 0 falling only).
+/// An event with `old == 0` is disarmed until it moves away from zero.
+fn crossed(old: f64, new: f64, dir: i8) -> bool {
+    if old == 0.0 || !(new == 0.0 || (new > 0.0) != (old > 0.0)) {
+        return false;
+    }
+    match dir {
+        0 => true,
+        d if d > 0 => old < 0.0,
+        _ => old > 0.0,
+    }
+}
+
 /// Evaluate the collocation polynomial of the step ending at `x` (length
 /// `hold`) with coefficients `cont` (4 blocks of `n`) at `t`.
 fn dense_eval(cont: &[f64], x: f64, hold: f64, t: f64, out: &mut [f64]) {
@@ -223,6 +285,28 @@ pub trait DaeSystem {
     /// is zeroed by the integrator before each call, so only nonzero entries
     /// need to be written.
     fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<(), SystemError>;
+
+    /// Number of event functions (default 0: no events). Read once at the
+    /// start of each [`Radau5::integrate`] call.
+    fn n_events(&self) -> usize {
+        0
+    }
+
+    /// Evaluate the event functions `g(t, y)` into `g` (`g.len() ==
+    /// n_events()`). An event fires where a component changes sign (see the
+    /// module docs, section *Events*). Called on step-end states and on
+    /// dense-output states, so `y` need not satisfy the algebraic equations
+    /// exactly. Non-finite values are errors
+    /// ([`IntegratorError::EventNonFinite`]).
+    fn events(&mut self, _t: f64, _y: &[f64], _g: &mut [f64]) -> Result<(), SystemError> {
+        Ok(())
+    }
+
+    /// Direction filter per event, written into `dirs` (`dirs.len() ==
+    /// n_events()`, pre-filled with 0): `0` fires on both crossings, `> 0`
+    /// only when `g` rises (from `< 0` to `>= 0`), `< 0` only when it falls
+    /// (from `> 0` to `<= 0`). Default: leave all 0.
+    fn event_directions(&self, _dirs: &mut [i8]) {}
 }
 
 /// Absolute tolerance: one value for all components or one per component.
@@ -289,6 +373,10 @@ pub struct Options {
     /// Consecutive step attempts with non-finite stage residuals (the step is
     /// halved each time) before [`IntegratorError::NonFinite`] is returned.
     pub max_nonfinite_retries: usize,
+    /// Absolute time tolerance of event location (width of the final
+    /// bracket). Never below `4·ε·(|t| + |h|)`; the default 0.0 means exactly
+    /// that, i.e. roots are located to machine precision.
+    pub event_tol: f64,
 }
 
 impl Default for Options {
@@ -311,6 +399,7 @@ impl Default for Options {
             algebraic_in_error: true,
             fixed_step: None,
             max_nonfinite_retries: 10,
+            event_tol: 0.0,
         }
     }
 }
@@ -335,6 +424,9 @@ pub struct Stats {
     /// Step attempts abandoned because Newton diverged, converged too slowly,
     /// hit a singular matrix or produced non-finite values.
     pub newton_failures: usize,
+    /// Events returned by [`Radau5::integrate`] (one per call that stopped at
+    /// an event, however many components fired there).
+    pub events: usize,
 }
 
 /// Returned by the output callback.
@@ -348,11 +440,27 @@ pub enum Control {
 /// Result of a successful [`Radau5::integrate`] call.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
-    /// Time reached: `t_end`, or the output point at which the callback
-    /// returned [`Control::Stop`].
+    /// Time reached: `t_end`, the output point at which the callback
+    /// returned [`Control::Stop`], or the located event time.
     pub t: f64,
     /// Whether the callback stopped the integration.
     pub stopped: bool,
+    /// The event located at [`Outcome::t`], if the integration stopped at an
+    /// event (the lowest-index one if several fired at that time; all of them
+    /// are listed by [`Radau5::fired_events`]).
+    pub event: Option<EventInfo>,
+}
+
+/// An event located by [`Radau5::integrate`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventInfo {
+    /// Index of the event function (into the `g` of [`DaeSystem::events`]).
+    pub index: usize,
+    /// Located time (right end of the final bracket: `g_index` is zero or
+    /// has already changed sign there).
+    pub t: f64,
+    /// `+1` if `g_index` rose (from negative), `-1` if it fell (from positive).
+    pub direction: i8,
 }
 
 /// Errors of the integrator. Time `t` is the start of the failing step, `h` the
@@ -391,6 +499,8 @@ pub enum IntegratorError {
         #[source]
         source: SystemError,
     },
+    #[error("non-finite event function value at t = {t} (event {index})")]
+    EventNonFinite { t: f64, index: usize },
     #[error("invalid input: {0}")]
     InvalidInput(String),
 }
@@ -526,6 +636,16 @@ pub struct Radau5 {
     worst: usize,
     h_suggest: Option<f64>,
     stats: Stats,
+    // events (sized per integrate call, outside the step loop)
+    /// g at the step start (reference signs).
+    ev_old: Vec<f64>,
+    /// g at the step end, during location g at the current right bracket end.
+    ev_new: Vec<f64>,
+    ev_trial: Vec<f64>,
+    ev_dir: Vec<i8>,
+    ev_fired: Vec<EventInfo>,
+    /// Dense-output state for event evaluation.
+    ye: Vec<f64>,
 }
 
 enum Next {
@@ -589,6 +709,12 @@ impl Radau5 {
             worst: 0,
             h_suggest: None,
             stats: Stats::default(),
+            ev_old: Vec::new(),
+            ev_new: Vec::new(),
+            ev_trial: Vec::new(),
+            ev_dir: Vec::new(),
+            ev_fired: Vec::new(),
+            ye: vec![0.0; n],
         };
         s.set_options(opts)?;
         Ok(s)
@@ -648,6 +774,12 @@ impl Radau5 {
             || !in_range(opts.fac_max, 1.0 - f64::EPSILON, f64::MAX)
         {
             return bad("need 0 < safety <= 1, 0 < fac_min <= 1 <= fac_max".into());
+        }
+        if !(opts.event_tol.is_finite() && opts.event_tol >= 0.0) {
+            return bad(format!(
+                "event_tol must be finite and >= 0, got {}",
+                opts.event_tol
+            ));
         }
         let (q1, q2) = opts.lu_reuse_band;
         if !(q1 <= 1.0 && q2 >= 1.0) {
@@ -842,7 +974,8 @@ impl Radau5 {
     /// `y` holds the initial value on entry (its algebraic part should be
     /// consistent, see [`Radau5::solve_algebraic`]) and the state at
     /// [`Outcome::t`] on return: `y(t_end)`, or — if `out` returned
-    /// [`Control::Stop`] — the dense-output value at that output point.
+    /// [`Control::Stop`] or an event was located ([`Outcome::event`], see
+    /// the module docs, *Events*) — the dense-output value at that time.
     ///
     /// `out(t, y)` is called for the pending points of `grid` as described in
     /// the module docs (`t0 < p ≤ t_end`, plus `p == t0` with `y0`). Values
@@ -883,6 +1016,7 @@ impl Radau5 {
             });
         }
         self.dense_valid = false;
+        self.ev_fired.clear();
         self.y.copy_from_slice(y);
 
         // Grid points at or before t0.
@@ -895,6 +1029,7 @@ impl Radau5 {
                     return Ok(Outcome {
                         t: t0,
                         stopped: true,
+                        event: None,
                     });
                 }
             } else {
@@ -905,6 +1040,7 @@ impl Radau5 {
             return Ok(Outcome {
                 t: t0,
                 stopped: false,
+                event: None,
             });
         }
 
@@ -950,6 +1086,25 @@ impl Radau5 {
             });
         }
         self.compute_scal();
+
+        // Event functions at the initial point (buffers sized here, outside
+        // the step loop; no reallocation when the count is unchanged).
+        let m = sys.n_events();
+        for v in [&mut self.ev_old, &mut self.ev_new, &mut self.ev_trial] {
+            v.clear();
+            v.resize(m, 0.0);
+        }
+        self.ev_dir.clear();
+        self.ev_dir.resize(m, 0);
+        self.ev_fired.reserve(m);
+        if m > 0 {
+            sys.event_directions(&mut self.ev_dir);
+            sys.events(x, &self.y, &mut self.ev_old)
+                .map_err(|source| IntegratorError::System { t: x, h, source })?;
+            if let Some(index) = self.ev_old.iter().position(|v| !v.is_finite()) {
+                return Err(IntegratorError::EventNonFinite { t: x, index });
+            }
+        }
 
         self.faccon = 1.0;
         self.hold = h;
@@ -1169,6 +1324,7 @@ impl Radau5 {
                     erracc = err.max(1e-2);
                 }
                 self.hold = h;
+                let x_prev = x;
                 x = xph;
                 for i in 0..n {
                     self.y[i] += self.z3[i];
@@ -1196,30 +1352,65 @@ impl Radau5 {
                 self.compute_scal();
                 caljac = false;
 
-                // Output at grid points inside (x_old, x].
+                // Events: sign changes of g over (x_prev, x].
+                let mut event_t = None;
+                if m > 0 {
+                    sys.events(x, &self.y, &mut self.ev_new)
+                        .map_err(|source| IntegratorError::System { t: x, h, source })?;
+                    if let Some(index) = self.ev_new.iter().position(|v| !v.is_finite()) {
+                        return Err(IntegratorError::EventNonFinite { t: x, index });
+                    }
+                    event_t = self.locate_events(sys, x_prev)?;
+                    if event_t.is_none() {
+                        self.ev_old.copy_from_slice(&self.ev_new);
+                    }
+                }
+                let event = event_t.map(|_| self.ev_fired[0]);
+                let upto = event_t.unwrap_or(x);
+
+                // Output at grid points inside (x_prev, upto].
                 while let Some(p) = grid.peek() {
-                    if p > x {
+                    if p > upto {
                         break;
                     }
                     grid.advance();
+                    // An event located exactly at a stopping output point is
+                    // reported with it (otherwise it would be lost on restart).
+                    let ev = if Some(p) == event_t { event } else { None };
                     if p == x {
                         if out(p, &self.y) == Control::Stop {
                             y.copy_from_slice(&self.y);
+                            self.finish_stop(ev.is_some());
                             return Ok(Outcome {
                                 t: p,
                                 stopped: true,
+                                event: ev,
                             });
                         }
                     } else {
                         dense_eval(&self.cont, self.x, self.hold, p, &mut self.tmp);
                         if out(p, &self.tmp) == Control::Stop {
                             y.copy_from_slice(&self.tmp);
+                            self.finish_stop(ev.is_some());
                             return Ok(Outcome {
                                 t: p,
                                 stopped: true,
+                                event: ev,
                             });
                         }
                     }
+                }
+
+                if let Some(te) = event_t {
+                    dense_eval(&self.cont, self.x, self.hold, te, &mut self.tmp);
+                    y.copy_from_slice(&self.tmp);
+                    self.stats.events += 1;
+                    self.h_suggest = Some(hnew.min(hmax));
+                    return Ok(Outcome {
+                        t: te,
+                        stopped: false,
+                        event,
+                    });
                 }
 
                 if last {
@@ -1228,6 +1419,7 @@ impl Radau5 {
                     return Ok(Outcome {
                         t: t_end,
                         stopped: false,
+                        event: None,
                     });
                 }
 
@@ -1282,6 +1474,145 @@ impl Radau5 {
                 };
             }
         }
+    }
+
+    /// Bookkeeping when the output callback stopped the integration: an event
+    /// at the stopping point counts, an event beyond it is forgotten (it is
+    /// found again when the caller continues).
+    fn finish_stop(&mut self, with_event: bool) {
+        if with_event {
+            self.stats.events += 1;
+        } else {
+            self.ev_fired.clear();
+        }
+    }
+
+    /// Events fired at the time returned by the last [`Radau5::integrate`]
+    /// call, sorted by index (empty if that call returned no event). The
+    /// first one is [`Outcome::event`].
+    pub fn fired_events(&self) -> &[EventInfo] {
+        &self.ev_fired
+    }
+
+    /// Evaluate the event functions on the dense-output state at `t` into
+    /// `ev_trial`.
+    fn eval_events_dense<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+    ) -> Result<(), IntegratorError> {
+        dense_eval(&self.cont, self.x, self.hold, t, &mut self.ye);
+        sys.events(t, &self.ye, &mut self.ev_trial)
+            .map_err(|source| IntegratorError::System {
+                t,
+                h: self.hold,
+                source,
+            })?;
+        if let Some(index) = self.ev_trial.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::EventNonFinite { t, index });
+        }
+        Ok(())
+    }
+
+    /// After the accepted step `(x_prev, self.x]` with `ev_old = g(x_prev)` and
+    /// `ev_new = g(self.x)`: locate the earliest event time in the step (if
+    /// any fires), leaving `ev_new = g(t_event)` and the fired events in
+    /// `ev_fired`.
+    fn locate_events<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        x_prev: f64,
+    ) -> Result<Option<f64>, IntegratorError> {
+        let m = self.ev_old.len();
+        let mut b = self.x;
+        let mut any = false;
+        for i in 0..m {
+            let go = self.ev_old[i];
+            // `ev_new` holds g at the current right end `b`; an event whose
+            // sign has not changed on (x_prev, b] cannot be the earliest.
+            if !crossed(go, self.ev_new[i], self.ev_dir[i]) {
+                continue;
+            }
+            any = true;
+            b = self.illinois(sys, i, x_prev, go, b)?;
+        }
+        if !any {
+            return Ok(None);
+        }
+        self.ev_fired.clear();
+        for i in 0..m {
+            let go = self.ev_old[i];
+            if crossed(go, self.ev_new[i], self.ev_dir[i]) {
+                self.ev_fired.push(EventInfo {
+                    index: i,
+                    t: b,
+                    direction: if go < 0.0 { 1 } else { -1 },
+                });
+            }
+        }
+        debug_assert!(!self.ev_fired.is_empty());
+        Ok(Some(b))
+    }
+
+    /// Illinois (modified regula falsi) for event `i` on `[a, b]`, where
+    /// `g_i(a) = fa ≠ 0` and `g_i(b) = ev_new[i]` is zero or of the opposite
+    /// sign. Returns the right end of the final bracket (width ≤ tolerance),
+    /// keeping `ev_new = g(b)`. A bisection step is forced whenever three
+    /// iterations failed to halve the bracket, so convergence is guaranteed.
+    fn illinois<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        i: usize,
+        mut a: f64,
+        mut fa: f64,
+        mut b: f64,
+    ) -> Result<f64, IntegratorError> {
+        const MAX_ITER: usize = 500;
+        let positive = fa > 0.0;
+        let mut fb = self.ev_new[i];
+        let mut side = 0i8;
+        let mut bisect = false;
+        let mut width_ref = b - a;
+        let h = self.hold;
+        for iter in 1..=MAX_ITER {
+            let tol = self.opts.event_tol.max(4.0 * UROUND * (b.abs() + h.abs()));
+            if b - a <= tol || self.ev_new[i] == 0.0 {
+                break;
+            }
+            let half = 0.5 * tol;
+            let c = if bisect {
+                0.5 * (a + b)
+            } else {
+                b - fb * (b - a) / (fb - fa)
+            };
+            let c = if c.is_finite() { c } else { 0.5 * (a + b) };
+            // Stay at least half a tolerance inside the bracket.
+            let c = c.clamp(a + half, b - half);
+            self.eval_events_dense(sys, c)?;
+            let fc = self.ev_trial[i];
+            if fc == 0.0 || (fc > 0.0) != positive {
+                b = c;
+                fb = fc;
+                self.ev_new.copy_from_slice(&self.ev_trial);
+                if side == -1 {
+                    fa *= 0.5;
+                }
+                side = -1;
+            } else {
+                a = c;
+                fa = fc;
+                if side == 1 {
+                    fb *= 0.5;
+                }
+                side = 1;
+            }
+            bisect = false;
+            if iter % 3 == 0 {
+                bisect = b - a > 0.5 * width_ref;
+                width_ref = b - a;
+            }
+        }
+        Ok(b)
     }
 
     /// Simplified Newton iteration for the stage equations. On entry `z*`/`w*`

@@ -1,0 +1,77 @@
+//! Critical clearing time: bisection on `t1` between a stable and an unstable clearing.
+
+use crate::case::Case;
+use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
+use anyhow::Result;
+
+/// Bracket of the critical clearing time.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CctBracket {
+    /// Last stable clearing time found (s); `None` when unstable at once.
+    pub lower_s: Option<f64>,
+    /// First unstable clearing time found (s); `None` when stable up to `max`.
+    pub upper_s: Option<f64>,
+    /// Simulations run.
+    pub simulations: usize,
+}
+
+/// Search the CCT of `spec` (its `fault.t1_s` is varied) in `(t0, t0 + max]` to `tol`.
+pub fn critical_clearing_time(
+    case: &Case,
+    spec: &SimSpec,
+    tol: f64,
+    max: f64,
+) -> Result<CctBracket> {
+    let mut spec = spec.clone();
+    spec.stop_when_unstable = true;
+    let t0 = spec.fault.t0_s;
+    // t2 (sequence I) must stay after t1: the search is limited below it.
+    let hi_limit = match spec.fault.t2_s {
+        Some(t2) => (t0 + max).min(t2 - 1e-9),
+        None => t0 + max,
+    };
+    let mut runs = 0usize;
+    let mut stable_at = |t1: f64, prep: &mut Option<Prepared>| -> Result<bool> {
+        let mut s = spec.clone();
+        s.fault.t1_s = t1;
+        runs += 1;
+        // The equilibria and stage networks do not depend on t1: prepare once.
+        if prep.is_none() {
+            *prep = Some(prepare(case, &s)?);
+        }
+        let p = prep.as_mut().expect("prepared above");
+        // Stages: intact, fault-on from t0, circuit open from t1, (reclosed from t2).
+        p.stages[2].0 = t1;
+        Ok(simulate_prepared(p, &s)?.stable)
+    };
+    let mut prep = None;
+    let first = (t0 + tol).min(hi_limit);
+    if !stable_at(first, &mut prep)? {
+        return Ok(CctBracket {
+            lower_s: None,
+            upper_s: Some(first),
+            simulations: runs,
+        });
+    }
+    if stable_at(hi_limit, &mut prep)? {
+        return Ok(CctBracket {
+            lower_s: Some(hi_limit),
+            upper_s: None,
+            simulations: runs,
+        });
+    }
+    let (mut lo, mut hi) = (first, hi_limit);
+    while hi - lo > tol {
+        let mid = 0.5 * (lo + hi);
+        if stable_at(mid, &mut prep)? {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(CctBracket {
+        lower_s: Some(lo),
+        upper_s: Some(hi),
+        simulations: runs,
+    })
+}

@@ -1,0 +1,745 @@
+//! The `dfl` command line.
+
+use crate::case::{Case, DEFAULT_CASE, FaultScenario};
+use crate::cct::critical_clearing_time;
+use crate::controller;
+use crate::init;
+use crate::output::{csv_string, write_atomic};
+use crate::plant::{Law, PlantKind};
+use crate::plot::{Chart, Series, write_svg};
+use crate::scenario::{SimResult, SimSpec, simulate};
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Exit codes, documented in `--help`.
+pub const EXIT_CHECK_FAILED: i32 = 1;
+pub const EXIT_BAD_INPUT: i32 = 2;
+pub const EXIT_NUMERICAL: i32 = 3;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "dfl",
+    version,
+    about = "Transient-stability simulator for DFL excitation control of multimachine power systems",
+    after_help = "Exit codes: 0 success; 1 the run finished but a requested check failed (e.g. --require-stable); \
+                  2 bad input (case file, flags); 3 numerical failure (load flow, integrator)."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Print or inspect case files.
+    Case(CaseArgs),
+    /// Newton-Raphson load flow and the machines' initial state.
+    Loadflow(LoadflowArgs),
+    /// Simulate one fault scenario.
+    Simulate(SimulateArgs),
+    /// Critical clearing time by bisection on t1.
+    Cct(CctArgs),
+    /// LQ gains on the DFL-compensated linear model, or the case's gains and their closed loop.
+    Lq(LqArgs),
+    /// A grid of scenarios (lambda x clearing time x op x law) in parallel.
+    Sweep(SweepArgs),
+    /// Reproduce the seed's Fig. 4.2 and 4.3 scenarios with a report.
+    Reproduce(ReproduceArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct CaseOpt {
+    /// Case file (TOML); default: the embedded study system of the seed.
+    #[arg(long = "case", value_name = "F")]
+    pub case: Option<PathBuf>,
+}
+
+impl CaseOpt {
+    pub fn load(&self) -> Result<Case> {
+        match &self.case {
+            Some(p) => Ok(Case::load(p)?),
+            None => Ok(Case::default_study()),
+        }
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct CaseArgs {
+    /// Print the embedded default case (the seed's study system).
+    #[arg(long)]
+    pub print_default: bool,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum LawArg {
+    None,
+    Existing,
+    Alternative,
+    Proposed,
+}
+
+impl From<LawArg> for Law {
+    fn from(l: LawArg) -> Law {
+        match l {
+            LawArg::None => Law::None,
+            LawArg::Existing => Law::Existing,
+            LawArg::Alternative => Law::Alternative,
+            LawArg::Proposed => Law::Proposed,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum PlantArg {
+    Classical,
+    OneAxis,
+    TwoAxis,
+}
+
+impl From<PlantArg> for PlantKind {
+    fn from(p: PlantArg) -> PlantKind {
+        match p {
+            PlantArg::Classical => PlantKind::Classical,
+            PlantArg::OneAxis => PlantKind::OneAxis,
+            PlantArg::TwoAxis => PlantKind::TwoAxis,
+        }
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct LoadflowArgs {
+    /// Operating point name (I or II in the study case).
+    #[arg(long)]
+    pub op: String,
+    #[command(flatten)]
+    pub case: CaseOpt,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Machine model used to derive the internal state.
+    #[arg(long, value_enum, default_value = "one-axis")]
+    pub plant: PlantArg,
+}
+
+/// Fault and model flags shared by simulate, cct and sweep.
+#[derive(Args, Debug, Clone)]
+pub struct FaultArgs {
+    /// Control law.
+    #[arg(long, value_enum, default_value = "none")]
+    pub law: LawArg,
+    /// Machine model of the plant.
+    #[arg(long, value_enum, default_value = "one-axis")]
+    pub plant: PlantArg,
+    /// Reclosing time t2 (s): sequence I (temporary fault). Without it: sequence II.
+    #[arg(long)]
+    pub t2: Option<f64>,
+    /// Fault inception time (s).
+    #[arg(long, default_value_t = 0.1)]
+    pub t0: f64,
+    /// Faulted line (default: the line of the case's first fault scenario).
+    #[arg(long)]
+    pub line: Option<String>,
+    /// Faulted circuit of the line, 1-based.
+    #[arg(long, default_value_t = 1)]
+    pub circuit: usize,
+    /// Horizon (s); default from the case (5 s for the study).
+    #[arg(long)]
+    pub tend: Option<f64>,
+    /// Integrator relative tolerance.
+    #[arg(long, default_value_t = 1e-6)]
+    pub rtol: f64,
+    /// Integrator absolute tolerance.
+    #[arg(long, default_value_t = 1e-7)]
+    pub atol: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// Operating point name.
+    #[arg(long)]
+    pub op: String,
+    /// Fault location as a fraction of the circuit from its from-bus (0..=1).
+    #[arg(long)]
+    pub lambda: f64,
+    /// Clearing time t1 (s): the faulted circuit is opened.
+    #[arg(long)]
+    pub t1: f64,
+    #[command(flatten)]
+    pub fault: FaultArgs,
+    /// Output grid step (s); default from the case (0.01 s).
+    #[arg(long)]
+    pub out_step: Option<f64>,
+    /// Write the trajectory as CSV.
+    #[arg(long, value_name = "F.csv")]
+    pub out: Option<PathBuf>,
+    /// Write a power-angle plot as SVG.
+    #[arg(long, value_name = "F.svg")]
+    pub plot: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Exit with code 1 if the run is unstable.
+    #[arg(long)]
+    pub require_stable: bool,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+#[derive(Args, Debug)]
+pub struct CctArgs {
+    #[arg(long)]
+    pub op: String,
+    #[arg(long)]
+    pub lambda: f64,
+    #[command(flatten)]
+    pub fault: FaultArgs,
+    /// Bisection tolerance on t1 (s).
+    #[arg(long, default_value_t = 1e-4)]
+    pub tol: f64,
+    /// Longest fault duration searched, t1 - t0 (s).
+    #[arg(long, default_value_t = 3.0)]
+    pub max: f64,
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+#[derive(Args, Debug)]
+pub struct LqArgs {
+    /// Machine number, 1-based in case order.
+    #[arg(long)]
+    pub machine: usize,
+    /// Diagonal of Q for [Δδ, Δω, ΔP_e], e.g. 500,10,1.
+    #[arg(long, value_delimiter = ',')]
+    pub q: Option<Vec<f64>>,
+    /// R (scalar).
+    #[arg(long, default_value_t = 1.0)]
+    pub r: f64,
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Operating points, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "II")]
+    pub op: Vec<String>,
+    /// Laws, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "none,proposed")]
+    pub laws: Vec<LawArg>,
+    /// Fault locations: comma-separated values, or start:stop:count.
+    #[arg(long, default_value = "0.005:0.99:12")]
+    pub lambda: String,
+    /// Clearing times t1 (s): comma-separated values, or start:stop:count.
+    #[arg(long, default_value = "0.15:1.0:18")]
+    pub t1: String,
+    #[command(flatten)]
+    pub fault: FaultArgs,
+    /// Threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// CSV of the grid.
+    #[arg(long, value_name = "F.csv", default_value = "sweep.csv")]
+    pub out: PathBuf,
+    /// SVG plot of the CCT estimate against lambda per law.
+    #[arg(long, value_name = "F.svg")]
+    pub plot: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Output directory.
+    #[arg(long, default_value = "out/reproduce")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+/// Errors the CLI classifies as bad input (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+pub fn bad(msg: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(BadInput(msg.into()))
+}
+
+/// Build the fault scenario from flags.
+pub fn fault_from_args(case: &Case, a: &FaultArgs, lambda: f64, t1: f64) -> Result<FaultScenario> {
+    let line = match &a.line {
+        Some(l) => l.clone(),
+        None => case.faults.first().map(|f| f.line.clone()).ok_or_else(|| {
+            bad("--line is required: the case has no fault scenario to take the line from")
+        })?,
+    };
+    if case.line(&line).is_none() {
+        let names: Vec<&str> = case.lines.iter().map(|l| l.name.as_str()).collect();
+        return Err(bad(format!(
+            "--line {line}: no such line in the case (lines: {})",
+            names.join(", ")
+        )));
+    }
+    if !(0.0..=1.0).contains(&lambda) || !lambda.is_finite() {
+        return Err(bad(format!(
+            "--lambda {lambda}: the fault location must be within 0..=1"
+        )));
+    }
+    if !(a.t0 >= 0.0 && a.t0.is_finite()) {
+        return Err(bad(format!("--t0 {}: must be finite and >= 0 s", a.t0)));
+    }
+    if !(t1 > a.t0) || !t1.is_finite() {
+        return Err(bad(format!(
+            "--t1 {t1}: the clearing time must be after the fault inception t0 = {} s",
+            a.t0
+        )));
+    }
+    if let Some(t2) = a.t2 {
+        if !(t2 > t1) || !t2.is_finite() {
+            return Err(bad(format!(
+                "--t2 {t2}: the reclosing time must be after the clearing time t1 = {t1} s"
+            )));
+        }
+    }
+    Ok(FaultScenario {
+        name: "cli".into(),
+        description: String::new(),
+        operating_point: None,
+        line,
+        circuit: a.circuit,
+        lambda,
+        t0_s: a.t0,
+        t1_s: t1,
+        t2_s: a.t2,
+    })
+}
+
+fn check_op(case: &Case, op: &str) -> Result<()> {
+    if case.operating_points.iter().any(|o| o.name == op) {
+        Ok(())
+    } else {
+        let names: Vec<&str> = case
+            .operating_points
+            .iter()
+            .map(|o| o.name.as_str())
+            .collect();
+        Err(bad(format!(
+            "--op {op}: no such operating point (the case has: {})",
+            names.join(", ")
+        )))
+    }
+}
+
+pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> Result<SimSpec> {
+    check_op(case, op)?;
+    let fault = fault_from_args(case, a, lambda, t1)?;
+    let mut spec = SimSpec::new(case, op, fault, a.law.into(), a.plant.into());
+    if let Some(t) = a.tend {
+        if !(t > a.t0) || !t.is_finite() {
+            return Err(bad(format!(
+                "--tend {t}: the horizon must be after the fault inception t0 = {} s",
+                a.t0
+            )));
+        }
+        spec.t_end = t;
+    }
+    if !(a.rtol > 0.0 && a.rtol < 1.0) {
+        return Err(bad(format!("--rtol {}: must be in (0, 1)", a.rtol)));
+    }
+    if !(a.atol > 0.0 && a.atol.is_finite()) {
+        return Err(bad(format!("--atol {}: must be positive", a.atol)));
+    }
+    spec.rtol = a.rtol;
+    spec.atol = a.atol;
+    Ok(spec)
+}
+
+fn fmt_vec(v: &[f64], prec: usize) -> String {
+    v.iter()
+        .map(|x| format!("{x:.prec$}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Run the CLI; returns the process exit code.
+pub fn run(cli: Cli) -> Result<i32> {
+    match cli.command {
+        Command::Case(a) => cmd_case(a),
+        Command::Loadflow(a) => cmd_loadflow(a),
+        Command::Simulate(a) => cmd_simulate(a),
+        Command::Cct(a) => cmd_cct(a),
+        Command::Lq(a) => cmd_lq(a),
+        Command::Sweep(a) => crate::sweep::cmd_sweep(a),
+        Command::Reproduce(a) => crate::reproduce::cmd_reproduce(a),
+    }
+}
+
+fn cmd_case(a: CaseArgs) -> Result<i32> {
+    if a.print_default {
+        print!("{DEFAULT_CASE}");
+        return Ok(0);
+    }
+    let case = a.case.load()?;
+    case.validate()?;
+    println!(
+        "case {}: {} buses, {} lines, {} machines, operating points: {}",
+        case.name,
+        case.buses.len(),
+        case.lines.len(),
+        case.machines.len(),
+        case.operating_points
+            .iter()
+            .map(|o| o.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(0)
+}
+
+fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
+    let mut case = a.case.load()?;
+    check_op(&case, &a.op)?;
+    let plant: PlantKind = a.plant.into();
+    for m in &mut case.machines {
+        m.model = match plant {
+            PlantKind::Classical => crate::case::ModelKind::Classical,
+            PlantKind::OneAxis => crate::case::ModelKind::OneAxis,
+            PlantKind::TwoAxis => crate::case::ModelKind::TwoAxis,
+        };
+    }
+    let eq = init::initialize(&case, &a.op)?;
+    let delta = eq.deltas_deg();
+    let e_q_prime: Vec<f64> = eq.machines.iter().map(|m| m.e_q_prime).collect();
+    let e_f: Vec<f64> = eq.machines.iter().map(|m| m.e_f).collect();
+    let p_e: Vec<f64> = eq.machines.iter().map(|m| m.p_e).collect();
+    let q_e: Vec<f64> = eq.machines.iter().map(|m| m.q_e).collect();
+    let v_t: Vec<f64> = eq.machines.iter().map(|m| m.v_t.norm()).collect();
+    let op = case.operating_point(&a.op)?;
+    let printed: Vec<Option<f64>> = case
+        .machines
+        .iter()
+        .map(|m| op.setpoint(&m.name).and_then(|s| s.delta_deg))
+        .collect();
+    if a.json {
+        let v = json!({
+            "delta_deg": delta, "e_q_prime": e_q_prime, "e_f": e_f, "p_e": p_e, "q_e": q_e, "v_t": v_t,
+            "seed_delta_deg": printed, "iterations": eq.load_flow.solution.iterations,
+            "mismatch": eq.load_flow.solution.max_mismatch,
+        });
+        println!("{}", serde_json::to_string(&v)?);
+        return Ok(0);
+    }
+    println!(
+        "load flow, operating point {} ({} plant): {} iterations, mismatch {:.1e}",
+        a.op,
+        plant.name(),
+        eq.load_flow.solution.iterations,
+        eq.load_flow.solution.max_mismatch
+    );
+    println!(
+        "{:<8} {:>12} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}",
+        "machine", "delta_deg", "seed_deg", "E'_q", "E_f", "P_e", "Q_e", "|V_t|"
+    );
+    for (k, m) in case.machines.iter().enumerate() {
+        println!(
+            "{:<8} {:>12.4} {:>12} {:>10.6} {:>10.6} {:>10.6} {:>10.6} {:>8.4}",
+            m.name,
+            delta[k],
+            printed[k]
+                .map(|d| format!("{d:.3}"))
+                .unwrap_or_else(|| "-".into()),
+            e_q_prime[k],
+            e_f[k],
+            p_e[k],
+            q_e[k],
+            v_t[k]
+        );
+    }
+    println!(
+        "angles relative to the infinite bus; the seed's printed angles are not an equilibrium of its model (physics notes)"
+    );
+    Ok(0)
+}
+
+/// Write a simulation's CSV.
+pub fn write_csv(path: &std::path::Path, r: &SimResult) -> Result<()> {
+    let text = csv_string(&r.header, &r.rows)?;
+    write_atomic(path, text.as_bytes())
+}
+
+/// Power-angle plot of a simulation (angles relative to the infinite bus).
+pub fn power_angle_chart<'a>(
+    title: String,
+    r: &'a SimResult,
+    t: &'a [f64],
+    deltas: &'a [Vec<f64>],
+) -> Chart<'a> {
+    let _ = r;
+    Chart {
+        title,
+        x_label: "time (s)",
+        y_label: "rotor angle relative to the infinite bus (deg)",
+        series: deltas
+            .iter()
+            .enumerate()
+            .map(|(i, d)| Series {
+                label: format!("δ{} (generator #{})", i + 1, i + 1),
+                x: t,
+                y: d,
+            })
+            .collect(),
+        hlines: vec![],
+    }
+}
+
+/// Columns of the angle traces.
+pub fn angle_columns(r: &SimResult) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let n = r.delta0_deg.len();
+    let t: Vec<f64> = r.rows.iter().map(|row| row[0]).collect();
+    let d = (0..n)
+        .map(|i| r.rows.iter().map(|row| row[1 + i]).collect())
+        .collect();
+    (t, d)
+}
+
+fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
+    let case = a.case.load()?;
+    let mut spec = spec_from(&case, &a.op, &a.fault, a.lambda, a.t1)?;
+    if let Some(s) = a.out_step {
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(bad(format!("--out-step {s}: must be positive")));
+        }
+        spec.out_step = s;
+    }
+    let r = simulate(&case, &spec)?;
+    if let Some(p) = &a.out {
+        write_csv(p, &r)?;
+    }
+    if let Some(p) = &a.plot {
+        let (t, d) = angle_columns(&r);
+        let seq = if spec.fault.t2_s.is_some() { "I" } else { "II" };
+        let title = format!(
+            "op {}, λ = {}, t1 = {} s, sequence {seq}, law {}, {} plant",
+            spec.op,
+            spec.fault.lambda,
+            spec.fault.t1_s,
+            spec.law.name(),
+            spec.plant.name()
+        );
+        write_svg(p, &power_angle_chart(title, &r, &t, &d))?;
+    }
+    if a.json {
+        let v = json!({
+            "stable": r.stable,
+            "max_separation_deg": r.max_separation_deg,
+            "delta0_deg": r.delta0_deg,
+            "delta_post_deg": r.delta_post_deg,
+            "final_deg": r.final_deg,
+            "steps": r.stats.accepted,
+            "rejected_steps": r.stats.rejected,
+            "jacobian_evals": r.stats.jacobian_evals,
+            "lu_factorizations": r.stats.lu_factorizations,
+            "guard_hits": r.guard_hits,
+            "limited_samples": r.limited_samples,
+            "t_unstable": r.t_unstable,
+        });
+        println!("{}", serde_json::to_string(&v)?);
+    } else {
+        println!(
+            "{}: max separation {:.3} deg{}",
+            if r.stable { "stable" } else { "UNSTABLE" },
+            r.max_separation_deg,
+            r.t_unstable
+                .map(|t| format!(", exceeds the limit at t = {t:.2} s"))
+                .unwrap_or_default()
+        );
+        println!("pre-fault delta (deg): {}", fmt_vec(&r.delta0_deg, 4));
+        println!(
+            "post-fault equilibrium delta (deg): {}",
+            fmt_vec(&r.delta_post_deg, 4)
+        );
+        println!(
+            "final delta at t = {} s (deg): {}",
+            r.t_final,
+            fmt_vec(&r.final_deg, 4)
+        );
+        println!(
+            "integrator: {} steps ({} rejected), {} Jacobians, {} LU; law guard hits {}, samples on an E_f limit {}",
+            r.stats.accepted,
+            r.stats.rejected,
+            r.stats.jacobian_evals,
+            r.stats.lu_factorizations,
+            r.guard_hits,
+            r.limited_samples
+        );
+    }
+    Ok(if a.require_stable && !r.stable {
+        EXIT_CHECK_FAILED
+    } else {
+        0
+    })
+}
+
+fn cmd_cct(a: CctArgs) -> Result<i32> {
+    let case = a.case.load()?;
+    if !(a.tol > 0.0 && a.tol.is_finite()) {
+        return Err(bad(format!("--tol {}: must be positive", a.tol)));
+    }
+    if !(a.max > a.tol && a.max.is_finite()) {
+        return Err(bad(format!("--max {}: must be larger than --tol", a.max)));
+    }
+    let spec = spec_from(&case, &a.op, &a.fault, a.lambda, a.fault.t0 + a.tol)?;
+    let b = critical_clearing_time(&case, &spec, a.tol, a.max)?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string(
+                &json!({"lower_s": b.lower_s, "upper_s": b.upper_s, "simulations": b.simulations})
+            )?
+        );
+    } else {
+        let f = |v: Option<f64>| {
+            v.map(|x| format!("{x:.5} s"))
+                .unwrap_or_else(|| "none".into())
+        };
+        println!(
+            "CCT bracket (op {}, λ = {}, law {}, {} plant): last stable t1 = {}, first unstable t1 = {} ({} simulations)",
+            a.op,
+            a.lambda,
+            Law::from(a.fault.law).name(),
+            PlantKind::from(a.fault.plant).name(),
+            f(b.lower_s),
+            f(b.upper_s),
+            b.simulations
+        );
+    }
+    Ok(0)
+}
+
+fn cmd_lq(a: LqArgs) -> Result<i32> {
+    let case = a.case.load()?;
+    let n = case.machines.len();
+    if a.machine == 0 || a.machine > n {
+        return Err(bad(format!(
+            "--machine {}: the case has machines 1..={n}",
+            a.machine
+        )));
+    }
+    let k = a.machine - 1;
+    let (gains, ev, source) = match &a.q {
+        Some(q) => {
+            if q.len() != 3 {
+                return Err(bad(format!(
+                    "--q: expected 3 comma-separated values (Δδ, Δω, ΔP_e weights), got {}",
+                    q.len()
+                )));
+            }
+            let q3 = [q[0], q[1], q[2]];
+            if !(a.r > 0.0 && a.r.is_finite()) {
+                return Err(bad(format!("--r {}: must be positive", a.r)));
+            }
+            if let Some(v) = q3.iter().find(|v| !(**v >= 0.0 && v.is_finite())) {
+                return Err(bad(format!("--q: entry {v} must be >= 0")));
+            }
+            let d = controller::lq_design(&case, k, q3, a.r)?;
+            (d.k, d.eigenvalues, "lq")
+        }
+        None => {
+            let g = controller::case_gains(&case, case.omega_0(), k)?;
+            (g, controller::closed_loop(&case, k, g), "case")
+        }
+    };
+    if a.json {
+        let evs: Vec<[f64; 2]> = ev.iter().map(|c| [c.re, c.im]).collect();
+        println!(
+            "{}",
+            serde_json::to_string(&json!({"k": gains, "eigenvalues": evs, "source": source}))?
+        );
+    } else {
+        println!(
+            "machine {} ({}): K = [k_delta, k_omega, k_p] = [{}] ({})",
+            a.machine,
+            case.machines[k].name,
+            fmt_vec(&gains, 4),
+            if source == "lq" {
+                "LQ design"
+            } else {
+                "case gains"
+            }
+        );
+        println!(
+            "closed-loop eigenvalues of A - B K: {}",
+            ev.iter()
+                .map(|c| format!("{:.4}{:+.4}i", c.re, c.im))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(0)
+}
+
+/// Parse `a,b,c` or `start:stop:count`.
+pub fn parse_grid(flag: &str, s: &str) -> Result<Vec<f64>> {
+    let err = || {
+        bad(format!(
+            "{flag} {s}: expected comma-separated numbers or start:stop:count"
+        ))
+    };
+    if s.contains(':') {
+        let p: Vec<&str> = s.split(':').collect();
+        if p.len() != 3 {
+            return Err(err());
+        }
+        let a: f64 = p[0].trim().parse().map_err(|_| err())?;
+        let b: f64 = p[1].trim().parse().map_err(|_| err())?;
+        let n: usize = p[2].trim().parse().map_err(|_| err())?;
+        if n == 0 || !a.is_finite() || !b.is_finite() {
+            return Err(err());
+        }
+        if n == 1 {
+            return Ok(vec![a]);
+        }
+        Ok((0..n)
+            .map(|k| a + (b - a) * k as f64 / (n - 1) as f64)
+            .collect())
+    } else {
+        s.split(',')
+            .map(|v| v.trim().parse::<f64>().map_err(|_| err()))
+            .collect()
+    }
+}
+
+/// Check that a value is a known law name for messages.
+pub fn law_names() -> String {
+    Law::ALL
+        .iter()
+        .map(|l| l.name())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+#[allow(dead_code)]
+fn ensure(cond: bool, msg: &str) -> Result<()> {
+    if !cond {
+        bail!("{msg}");
+    }
+    Ok(())
+}
+
+#[allow(dead_code)]
+fn ctx<T>(r: Result<T>, what: &str) -> Result<T> {
+    r.with_context(|| what.to_string())
+}

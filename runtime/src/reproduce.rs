@@ -1,0 +1,652 @@
+//! `dfl reproduce`: every scenario of the seed's Fig. 4.2(a)-(l) and 4.3(a)-(f), with
+//! CSV and SVG power-angle plots per figure and `report.md` comparing what the seed
+//! says with what the simulator finds. Disagreements are reported, not hidden.
+
+use crate::case::{Case, FaultScenario};
+use crate::cct::critical_clearing_time;
+use crate::cli::{ReproduceArgs, angle_columns, write_csv};
+use crate::controller;
+use crate::init;
+use crate::output::write_atomic;
+use crate::plant::{Law, PlantKind};
+use crate::plot::{Chart, Series, write_svg};
+use crate::scenario::{SimResult, SimSpec, simulate};
+use anyhow::{Context, Result};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+
+/// What the seed says about a figure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Claim {
+    Stable,
+    Unstable,
+}
+
+/// One figure of the seed.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    pub id: &'static str,
+    pub caption: &'static str,
+    pub op: &'static str,
+    pub lambda: f64,
+    pub t1: f64,
+    pub t2: Option<f64>,
+    pub law: Law,
+    /// The seed's statement about the run.
+    pub claim: Claim,
+    /// The seed's words, or why a value was chosen where the caption is silent.
+    pub seed_says: &'static str,
+    /// Parameters chosen here because the text does not give them.
+    pub chosen: &'static str,
+}
+
+/// The figure table. `t0 = 0.1` s for all (seed 4.5).
+pub fn figures() -> Vec<Figure> {
+    use Claim::*;
+    const NONE: Law = Law::None;
+    const PROPOSED: Law = Law::Proposed;
+    let f = |id, caption, op, lambda, t1, t2, law, claim, seed_says, chosen| Figure {
+        id,
+        caption,
+        op,
+        lambda,
+        t1,
+        t2,
+        law,
+        claim,
+        seed_says,
+        chosen,
+    };
+    vec![
+        f(
+            "4.2a",
+            "power angle response without excitation control",
+            "II",
+            0.005,
+            0.66,
+            None,
+            NONE,
+            Unstable,
+            "generator #1 becomes unstable for t1 = 0.66 s (fault near the H.T. terminals of T1, lambda = 0.005)",
+            "",
+        ),
+        f(
+            "4.2b",
+            "power angle response without excitation control",
+            "II",
+            0.005,
+            0.64,
+            None,
+            NONE,
+            Stable,
+            "remains stable at t1 = 0.64 s, but the post-fault response is highly oscillatory",
+            "",
+        ),
+        f(
+            "4.2c",
+            "power angle response with proposed excitation control",
+            "II",
+            0.005,
+            0.66,
+            None,
+            PROPOSED,
+            Stable,
+            "with the proposed control generator #1 remains stable for t1 = 0.66 s, good post-fault response",
+            "",
+        ),
+        f(
+            "4.2d",
+            "power angle response without excitation control",
+            "II",
+            0.5,
+            0.45,
+            None,
+            NONE,
+            Stable,
+            "different fault locations and clearing times (values not printed)",
+            "lambda = 0.5 and t1 = 0.45 s chosen: the text gives no values for (d)-(g)",
+        ),
+        f(
+            "4.2e",
+            "power angle response with proposed excitation control",
+            "II",
+            0.5,
+            0.45,
+            None,
+            PROPOSED,
+            Stable,
+            "the proposed controller improves the 1st swing and gives good post-fault response",
+            "same scenario as (d)",
+        ),
+        f(
+            "4.2f",
+            "power angle response without excitation control",
+            "II",
+            0.25,
+            0.55,
+            None,
+            NONE,
+            Stable,
+            "different fault locations and clearing times (values not printed)",
+            "lambda = 0.25 and t1 = 0.55 s chosen: the text gives no values",
+        ),
+        f(
+            "4.2g",
+            "power angle response with proposed excitation control",
+            "II",
+            0.25,
+            0.55,
+            None,
+            PROPOSED,
+            Stable,
+            "the proposed controller improves the 1st swing and gives good post-fault response",
+            "same scenario as (f)",
+        ),
+        f(
+            "4.2h",
+            "power angle response without excitation control",
+            "II",
+            0.99,
+            0.52,
+            None,
+            NONE,
+            Unstable,
+            "fault near the H.T. terminals of T2 (lambda = 0.99): generator #2 unstable for t1 = 0.52 s",
+            "",
+        ),
+        f(
+            "4.2i",
+            "power angle response without excitation control",
+            "II",
+            0.99,
+            0.50,
+            None,
+            NONE,
+            Stable,
+            "remains stable for t1 = 0.5 s, but the post-fault response is undesirable",
+            "",
+        ),
+        f(
+            "4.2j",
+            "power angle response with proposed excitation control",
+            "II",
+            0.99,
+            0.52,
+            None,
+            PROPOSED,
+            Stable,
+            "appreciable reduction in the 1st swing and the post-fault oscillations",
+            "t1 = 0.52 s assumed (the unstable case of (h)); the text does not print it",
+        ),
+        f(
+            "4.2k",
+            "power angle response with proposed excitation control",
+            "II",
+            0.005,
+            0.66,
+            Some(1.2),
+            PROPOSED,
+            Stable,
+            "reclosing at t2 = 1.2 s: the proposed controller is insensitive to such network changes",
+            "lambda = 0.005, t1 = 0.66 s assumed (the scenario of (c)); the text gives only t2",
+        ),
+        f(
+            "4.2l",
+            "power angle response with excitation control",
+            "II",
+            0.99,
+            0.52,
+            Some(1.2),
+            PROPOSED,
+            Stable,
+            "reclosing at t2 = 1.2 s: insensitive to network changes",
+            "lambda = 0.99, t1 = 0.52 s assumed (the scenario of (j)); 'with excitation control' read as the proposed law",
+        ),
+        f(
+            "4.3a",
+            "power angle response",
+            "I",
+            0.005,
+            0.3,
+            None,
+            PROPOSED,
+            Stable,
+            "operating point I, sequence II: controller performance highly satisfactory",
+            "lambda = 0.005, t1 = 0.3 s chosen; the text gives no values for Fig. 4.3",
+        ),
+        f(
+            "4.3b",
+            "power angle response",
+            "I",
+            0.005,
+            0.3,
+            Some(1.2),
+            PROPOSED,
+            Stable,
+            "operating point I, sequence I, t2 = 1.2 s: highly satisfactory",
+            "as (a), reclosed at t2 = 1.2 s",
+        ),
+        f(
+            "4.3c",
+            "power angle response",
+            "I",
+            0.5,
+            0.3,
+            None,
+            PROPOSED,
+            Stable,
+            "operating point I, sequence II: highly satisfactory",
+            "lambda = 0.5, t1 = 0.3 s chosen",
+        ),
+        f(
+            "4.3d",
+            "power angle response",
+            "I",
+            0.5,
+            0.3,
+            Some(1.2),
+            PROPOSED,
+            Stable,
+            "operating point I, sequence I, t2 = 1.2 s: highly satisfactory",
+            "as (c), reclosed at t2 = 1.2 s",
+        ),
+        f(
+            "4.3e",
+            "power angle response",
+            "I",
+            0.99,
+            0.3,
+            None,
+            PROPOSED,
+            Stable,
+            "operating point I, sequence II: highly satisfactory",
+            "lambda = 0.99, t1 = 0.3 s chosen",
+        ),
+        f(
+            "4.3f",
+            "power angle response",
+            "I",
+            0.99,
+            0.3,
+            Some(1.2),
+            PROPOSED,
+            Stable,
+            "operating point I, sequence I, t2 = 1.2 s: highly satisfactory",
+            "as (e), reclosed at t2 = 1.2 s",
+        ),
+    ]
+}
+
+fn fault_for(case: &Case, lambda: f64, t1: f64, t2: Option<f64>) -> Result<FaultScenario> {
+    let base = case
+        .faults
+        .first()
+        .context("the case has no fault scenario to take the faulted line from")?;
+    Ok(FaultScenario {
+        name: "reproduce".into(),
+        description: String::new(),
+        operating_point: None,
+        line: base.line.clone(),
+        circuit: base.circuit,
+        lambda,
+        t0_s: 0.1,
+        t1_s: t1,
+        t2_s: t2,
+    })
+}
+
+/// First-swing peak of each machine's angle (deg) and the settling measure: the
+/// peak-to-peak swing over the last second.
+fn swing_summary(r: &SimResult) -> (Vec<f64>, Vec<f64>) {
+    let (t, d) = angle_columns(r);
+    let t_end = t.last().copied().unwrap_or(0.0);
+    let peaks = d
+        .iter()
+        .map(|di| {
+            let mut best = di[0];
+            for w in 1..di.len().saturating_sub(1) {
+                best = if (di[w] - di[0]).abs() > (best - di[0]).abs() {
+                    di[w]
+                } else {
+                    best
+                };
+                if t[w] > 0.1 && (di[w] - di[w - 1]) * (di[w + 1] - di[w]) < 0.0 && t[w] > 0.2 {
+                    break;
+                }
+            }
+            best
+        })
+        .collect();
+    let tail = d
+        .iter()
+        .map(|di| {
+            let vals: Vec<f64> = di
+                .iter()
+                .zip(&t)
+                .filter(|(_, tt)| **tt >= t_end - 1.0)
+                .map(|(v, _)| *v)
+                .collect();
+            let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
+            hi - lo
+        })
+        .collect();
+    (peaks, tail)
+}
+
+pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
+    let case = a.case.load()?;
+    let out = &a.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let figs = figures();
+    // Every figure, plus the uncontrolled run of each controlled figure for comparison.
+    let runs: Vec<Result<(SimResult, Option<SimResult>)>> = figs
+        .par_iter()
+        .map(|fig| {
+            let fault = fault_for(&case, fig.lambda, fig.t1, fig.t2)?;
+            let spec = SimSpec::new(&case, fig.op, fault.clone(), fig.law, PlantKind::OneAxis);
+            let r = simulate(&case, &spec).with_context(|| format!("Fig. {}", fig.id))?;
+            let base = if fig.law != Law::None {
+                let s0 = SimSpec::new(&case, fig.op, fault, Law::None, PlantKind::OneAxis);
+                Some(
+                    simulate(&case, &s0)
+                        .with_context(|| format!("Fig. {} without control", fig.id))?,
+                )
+            } else {
+                None
+            };
+            Ok((r, base))
+        })
+        .collect();
+    let mut rep = String::new();
+    writeln!(
+        rep,
+        "# Reproduction of the seed's section 4.5 (Fig. 4.2, 4.3)\n"
+    )?;
+    writeln!(
+        rep,
+        "Generated by `dfl reproduce` on case `{}` (one-axis plant, the seed's gain table, \
+         `-3 <= E_f <= 6`, `t0 = 0.1` s, horizon {} s, unstable when the largest rotor-angle separation, \
+         infinite bus included, passes {} deg). Every number below was produced by this run.\n",
+        case.name, case.simulation.t_end_s, case.stability.max_separation_deg
+    )?;
+    writeln!(rep, "## Operating points: seed against load flow\n")?;
+    writeln!(
+        rep,
+        "The controller target is the post-fault equilibrium from a load flow of the post-fault network \
+         (one H1-H2 circuit open) with the same `P_m`, `|V_t|`. The two-axis column is the q-axis angle \
+         with the stated assumption `x_q = x_d`.\n"
+    )?;
+    writeln!(
+        rep,
+        "| op | machine | seed delta (deg) | load flow, one-axis (deg) | two-axis q-axis, x_q = x_d (deg) | post-fault target (deg) | E'_q | E_f |"
+    )?;
+    writeln!(rep, "|---|---|---|---|---|---|---|---|")?;
+    for op in ["I", "II"] {
+        let eq = init::initialize(&case, op)?;
+        let mut c2 = case.clone();
+        for m in &mut c2.machines {
+            m.model = crate::case::ModelKind::TwoAxis;
+        }
+        let eq2 = init::initialize(&c2, op)?;
+        let fault = fault_for(&case, 0.5, 0.5, None)?;
+        let post = init::equilibrium(&case, case.operating_point(op)?, &fault.post_fault_stage())?;
+        let opd = case.operating_point(op)?;
+        for (k, m) in case.machines.iter().enumerate() {
+            let seed = opd.setpoint(&m.name).and_then(|s| s.delta_deg);
+            writeln!(
+                rep,
+                "| {op} | {} | {} | {:.3} | {:.3} | {:.3} | {:.4} | {:.4} |",
+                m.name,
+                seed.map(|s| format!("{s:.3}"))
+                    .unwrap_or_else(|| "-".into()),
+                eq.deltas_deg()[k],
+                eq2.deltas_deg()[k],
+                post.deltas_deg()[k],
+                eq.machines[k].e_q_prime,
+                eq.machines[k].e_f
+            )?;
+        }
+    }
+    writeln!(rep)?;
+
+    writeln!(rep, "## Figures\n")?;
+    writeln!(
+        rep,
+        "Each figure: `fig_<id>.csv` (the `dfl simulate` columns) and `fig_<id>.svg` (rotor angles relative \
+         to the infinite bus; controlled figures also show the uncontrolled run). *Chosen* marks values the \
+         seed does not print.\n"
+    )?;
+    writeln!(
+        rep,
+        "| fig | op | lambda | t1 (s) | t2 (s) | law | seed says | simulator finds | agree |"
+    )?;
+    writeln!(rep, "|---|---|---|---|---|---|---|---|---|")?;
+    let mut agree_count = 0;
+    let mut notes = String::new();
+    for (fig, run) in figs.iter().zip(runs) {
+        let (r, base) = run?;
+        let csv = out.join(format!("fig_{}.csv", fig.id.replace('.', "_")));
+        write_csv(&csv, &r)?;
+        let (t, d) = angle_columns(&r);
+        let mut series: Vec<Series> = d
+            .iter()
+            .enumerate()
+            .map(|(i, di)| Series {
+                label: format!("δ{} ({})", i + 1, fig.law.name()),
+                x: &t,
+                y: di,
+            })
+            .collect();
+        let base_cols = base.as_ref().map(angle_columns);
+        if let Some((tb, db)) = &base_cols {
+            for (i, di) in db.iter().enumerate() {
+                series.push(Series {
+                    label: format!("δ{} (no control)", i + 1),
+                    x: tb,
+                    y: di,
+                });
+            }
+        }
+        let title = format!(
+            "Fig. {}: {} (op {}, λ = {}, t1 = {} s{})",
+            fig.id,
+            fig.caption,
+            fig.op,
+            fig.lambda,
+            fig.t1,
+            fig.t2.map(|t| format!(", t2 = {t} s")).unwrap_or_default()
+        );
+        let chart = Chart {
+            title,
+            x_label: "time (s)",
+            y_label: "rotor angle relative to the infinite bus (deg)",
+            series,
+            hlines: vec![],
+        };
+        write_svg(
+            &out.join(format!("fig_{}.svg", fig.id.replace('.', "_"))),
+            &chart,
+        )?;
+        let found = if r.stable {
+            Claim::Stable
+        } else {
+            Claim::Unstable
+        };
+        let agree = found == fig.claim;
+        if agree {
+            agree_count += 1;
+        }
+        let (peaks, tail) = swing_summary(&r);
+        let mut finds = format!(
+            "{}, max separation {:.1} deg, first-swing peaks {} deg",
+            if r.stable { "stable" } else { "unstable" },
+            r.max_separation_deg,
+            peaks
+                .iter()
+                .map(|p| format!("{p:.1}"))
+                .collect::<Vec<_>>()
+                .join(" / ")
+        );
+        if r.stable {
+            write!(
+                finds,
+                ", last-second swing {} deg",
+                tail.iter()
+                    .map(|p| format!("{p:.2}"))
+                    .collect::<Vec<_>>()
+                    .join(" / ")
+            )?;
+        }
+        if let Some(b) = &base {
+            write!(
+                finds,
+                "; without control: {} (max separation {:.1} deg)",
+                if b.stable { "stable" } else { "unstable" },
+                b.max_separation_deg
+            )?;
+        }
+        if r.limited_samples > 0 {
+            write!(
+                finds,
+                "; E_f on a limit at {} of {} samples",
+                r.limited_samples,
+                r.rows.len()
+            )?;
+        }
+        writeln!(
+            rep,
+            "| {} | {} | {} | {} | {} | {} | {}{} | {} | {} |",
+            fig.id,
+            fig.op,
+            fig.lambda,
+            fig.t1,
+            fig.t2.map(|t| t.to_string()).unwrap_or_else(|| "-".into()),
+            fig.law.name(),
+            fig.seed_says,
+            if fig.chosen.is_empty() {
+                String::new()
+            } else {
+                format!(" (*chosen*: {})", fig.chosen)
+            },
+            finds,
+            if agree { "yes" } else { "**no**" }
+        )?;
+        if !agree {
+            writeln!(
+                notes,
+                "- Fig. {}: the seed says {}, the simulator finds {}.",
+                fig.id,
+                if fig.claim == Claim::Stable {
+                    "stable"
+                } else {
+                    "unstable"
+                },
+                if r.stable { "stable" } else { "unstable" }
+            )?;
+        }
+    }
+    writeln!(
+        rep,
+        "\n{agree_count} of {} figures agree with the seed's statement.\n",
+        figs.len()
+    )?;
+    if !notes.is_empty() {
+        writeln!(rep, "Disagreements:\n\n{notes}")?;
+    }
+
+    writeln!(
+        rep,
+        "## Critical clearing times at the seed's brackets (op II, sequence II)\n"
+    )?;
+    writeln!(rep, "Bisection on `t1` to 1e-4 s (`dfl cct`).\n")?;
+    writeln!(
+        rep,
+        "| lambda | law | seed bracket | last stable t1 (s) | first unstable t1 (s) | agree |"
+    )?;
+    writeln!(rep, "|---|---|---|---|---|---|")?;
+    let brackets = [(0.005, 0.64, 0.66), (0.99, 0.50, 0.52)];
+    let jobs: Vec<(f64, f64, f64, Law)> = brackets
+        .iter()
+        .flat_map(|&(l, lo, hi)| Law::ALL.iter().map(move |&law| (l, lo, hi, law)))
+        .collect();
+    let cct: Vec<Result<crate::cct::CctBracket>> = jobs
+        .par_iter()
+        .map(|&(lambda, _, _, law)| {
+            let fault = fault_for(&case, lambda, 0.2, None)?;
+            let spec = SimSpec::new(&case, "II", fault, law, PlantKind::OneAxis);
+            critical_clearing_time(&case, &spec, 1e-4, 3.0)
+        })
+        .collect();
+    for ((lambda, lo, hi, law), b) in jobs.iter().zip(cct) {
+        let b = b?;
+        let f = |v: Option<f64>| {
+            v.map(|x| format!("{x:.4}"))
+                .unwrap_or_else(|| "none".into())
+        };
+        let (seed, agree) = if *law == Law::None {
+            let ok = b.lower_s.is_some_and(|l| l >= *lo) && b.upper_s.is_some_and(|u| u <= *hi);
+            (
+                format!("stable {lo}, unstable {hi}"),
+                if ok { "yes" } else { "**no**" },
+            )
+        } else {
+            let ok = b.lower_s.is_some_and(|l| l >= *hi);
+            (
+                format!("stable at {hi} (Fig. 4.2c/j; proposed law)"),
+                if ok {
+                    "stable at the seed's t1"
+                } else {
+                    "**unstable at the seed's t1**"
+                },
+            )
+        };
+        writeln!(
+            rep,
+            "| {lambda} | {} | {seed} | {} | {} | {agree} |",
+            law.name(),
+            f(b.lower_s),
+            f(b.upper_s)
+        )?;
+    }
+    writeln!(rep)?;
+
+    writeln!(rep, "## Gains\n")?;
+    writeln!(
+        rep,
+        "The seed's gain table and the closed-loop eigenvalues of the generated compensated model (4.11), (4.12), (4.16).\n"
+    )?;
+    writeln!(
+        rep,
+        "| machine | k_delta | k_omega | k_p | closed-loop eigenvalues |"
+    )?;
+    writeln!(rep, "|---|---|---|---|---|")?;
+    for k in 0..case.machines.len() {
+        let g = controller::case_gains(&case, case.omega_0(), k)?;
+        let ev = controller::closed_loop(&case, k, g);
+        writeln!(
+            rep,
+            "| {} | {} | {} | {} | {} |",
+            case.machines[k].name,
+            g[0],
+            g[1],
+            g[2],
+            ev.iter()
+                .map(|c| format!("{:.4}{:+.4}i", c.re, c.im))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )?;
+    }
+    writeln!(rep)?;
+    write_atomic(&out.join("report.md"), rep.as_bytes())?;
+    println!(
+        "wrote {} figures and report.md to {}",
+        figs.len(),
+        out.display()
+    );
+    println!(
+        "{agree_count} of {} figures agree with the seed's statement",
+        figs.len()
+    );
+    Ok(0)
+}
