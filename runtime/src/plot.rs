@@ -49,10 +49,32 @@ const COLORS: [RGBColor; 6] = [
 
 /// Render a chart as SVG text.
 pub fn render_svg(chart: &Chart) -> Result<String> {
-    register_font();
     let mut buf = String::new();
+    draw(
+        SVGBackend::with_string(&mut buf, (900, 560)).into_drawing_area(),
+        chart,
+    )?;
+    Ok(buf)
+}
+
+/// Write a chart as PNG (for a quick look; SVG is the report format).
+pub fn write_png(path: &Path, chart: &Chart) -> Result<()> {
+    let tmp = path.with_extension("tmp.png");
+    draw(
+        BitMapBackend::new(&tmp, (900, 560)).into_drawing_area(),
+        chart,
+    )?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    chart: &Chart,
+) -> Result<()> {
+    register_font();
     {
-        let root = SVGBackend::with_string(&mut buf, (900, 560)).into_drawing_area();
         root.fill(&WHITE)
             .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
         let (mut x0, mut x1, mut y0, mut y1) = (
@@ -130,11 +152,17 @@ pub fn render_svg(chart: &Chart) -> Result<String> {
             .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
         root.present().map_err(|e| anyhow::anyhow!("plot: {e}"))?;
     }
-    Ok(buf)
+    Ok(())
 }
 
 /// Render and write a chart atomically.
 pub fn write_svg(path: &Path, chart: &Chart) -> Result<()> {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        return write_png(path, chart);
+    }
     let svg = render_svg(chart).with_context(|| format!("rendering {}", path.display()))?;
     write_atomic(path, svg.as_bytes())
 }

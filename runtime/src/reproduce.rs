@@ -207,19 +207,19 @@ pub fn figures() -> Vec<Figure> {
             "power angle response",
             "I",
             0.005,
-            0.3,
+            0.15,
             None,
             PROPOSED,
             Stable,
             "operating point I, sequence II: controller performance highly satisfactory",
-            "lambda = 0.005, t1 = 0.3 s chosen; the text gives no values for Fig. 4.3",
+            "lambda = 0.005, t1 = 0.15 s chosen (a 50 ms fault the uncontrolled system survives at every lambda); the text gives no values for Fig. 4.3",
         ),
         f(
             "4.3b",
             "power angle response",
             "I",
             0.005,
-            0.3,
+            0.15,
             Some(1.2),
             PROPOSED,
             Stable,
@@ -231,19 +231,19 @@ pub fn figures() -> Vec<Figure> {
             "power angle response",
             "I",
             0.5,
-            0.3,
+            0.15,
             None,
             PROPOSED,
             Stable,
             "operating point I, sequence II: highly satisfactory",
-            "lambda = 0.5, t1 = 0.3 s chosen",
+            "lambda = 0.5, t1 = 0.15 s chosen",
         ),
         f(
             "4.3d",
             "power angle response",
             "I",
             0.5,
-            0.3,
+            0.15,
             Some(1.2),
             PROPOSED,
             Stable,
@@ -255,19 +255,19 @@ pub fn figures() -> Vec<Figure> {
             "power angle response",
             "I",
             0.99,
-            0.3,
+            0.15,
             None,
             PROPOSED,
             Stable,
             "operating point I, sequence II: highly satisfactory",
-            "lambda = 0.99, t1 = 0.3 s chosen",
+            "lambda = 0.99, t1 = 0.15 s chosen",
         ),
         f(
             "4.3f",
             "power angle response",
             "I",
             0.99,
-            0.3,
+            0.15,
             Some(1.2),
             PROPOSED,
             Stable,
@@ -338,26 +338,6 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
     let case = a.case.load()?;
     let out = &a.out;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let figs = figures();
-    // Every figure, plus the uncontrolled run of each controlled figure for comparison.
-    let runs: Vec<Result<(SimResult, Option<SimResult>)>> = figs
-        .par_iter()
-        .map(|fig| {
-            let fault = fault_for(&case, fig.lambda, fig.t1, fig.t2)?;
-            let spec = SimSpec::new(&case, fig.op, fault.clone(), fig.law, PlantKind::OneAxis);
-            let r = simulate(&case, &spec).with_context(|| format!("Fig. {}", fig.id))?;
-            let base = if fig.law != Law::None {
-                let s0 = SimSpec::new(&case, fig.op, fault, Law::None, PlantKind::OneAxis);
-                Some(
-                    simulate(&case, &s0)
-                        .with_context(|| format!("Fig. {} without control", fig.id))?,
-                )
-            } else {
-                None
-            };
-            Ok((r, base))
-        })
-        .collect();
     let mut rep = String::new();
     writeln!(
         rep,
@@ -410,23 +390,179 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
     }
     writeln!(rep)?;
 
-    writeln!(rep, "## Figures\n")?;
+    let figs = figures();
+    let mut agree_count = 0;
+    for plant in [PlantKind::OneAxis, PlantKind::TwoAxis] {
+        let n = figure_section(&case, plant, out, &mut rep)?;
+        if plant == PlantKind::OneAxis {
+            agree_count = n;
+        }
+    }
+
+    writeln!(rep, "## Critical clearing times (sequence II)\n")?;
     writeln!(
         rep,
+        "Bisection on `t1` to 1e-4 s (`dfl cct`), one-axis plant. The seed brackets the uncontrolled CCT at \
+         op II between 0.64 and 0.66 s at lambda = 0.005 and between 0.50 and 0.52 s at lambda = 0.99, and \
+         shows the proposed law stable at 0.66 s (Fig. 4.2c) and, as read here, 0.52 s (Fig. 4.2j).\n"
+    )?;
+    writeln!(
+        rep,
+        "| op | lambda | law | seed | last stable t1 (s) | first unstable t1 (s) | agree |"
+    )?;
+    writeln!(rep, "|---|---|---|---|---|---|---|")?;
+    let mut jobs: Vec<(&str, f64, Law)> = Vec::new();
+    for op in ["II", "I"] {
+        for lambda in [0.005, 0.5, 0.99] {
+            for law in Law::ALL {
+                jobs.push((op, lambda, law));
+            }
+        }
+    }
+    let cct: Vec<Result<crate::cct::CctBracket>> = jobs
+        .par_iter()
+        .map(|&(op, lambda, law)| {
+            let fault = fault_for(&case, lambda, 0.2, None)?;
+            let spec = SimSpec::new(&case, op, fault, law, PlantKind::OneAxis);
+            critical_clearing_time(&case, &spec, 1e-4, 3.0)
+        })
+        .collect();
+    for ((op, lambda, law), b) in jobs.iter().zip(cct) {
+        let b = b?;
+        let f = |v: Option<f64>| {
+            v.map(|x| format!("{x:.4}"))
+                .unwrap_or_else(|| "none".into())
+        };
+        let seed_bracket = match *op {
+            "II" if *lambda == 0.005 => Some((0.64, 0.66)),
+            "II" if *lambda == 0.99 => Some((0.50, 0.52)),
+            _ => None,
+        };
+        let (seed, agree) = match (seed_bracket, *law) {
+            (Some((lo, hi)), Law::None) => {
+                let ok = b.lower_s.is_some_and(|l| l >= lo) && b.upper_s.is_some_and(|u| u <= hi);
+                (
+                    format!("stable {lo}, unstable {hi}"),
+                    if ok { "yes" } else { "**no**" }.to_string(),
+                )
+            }
+            (Some((_, hi)), Law::Proposed) => {
+                let ok = b.lower_s.is_some_and(|l| l >= hi);
+                (
+                    format!("stable at {hi}"),
+                    if ok { "yes" } else { "**no**" }.to_string(),
+                )
+            }
+            (Some((_, hi)), _) => {
+                let ok = b.lower_s.is_some_and(|l| l >= hi);
+                (
+                    "-".to_string(),
+                    format!("(stable at {hi}: {})", if ok { "yes" } else { "no" }),
+                )
+            }
+            (None, _) => ("-".to_string(), "-".to_string()),
+        };
+        writeln!(
+            rep,
+            "| {op} | {lambda} | {} | {seed} | {} | {} | {agree} |",
+            law.name(),
+            f(b.lower_s),
+            f(b.upper_s)
+        )?;
+    }
+    writeln!(rep)?;
+
+    writeln!(rep, "## Gains\n")?;
+    writeln!(
+        rep,
+        "The seed's gain table and the closed-loop eigenvalues of the generated compensated model (4.11), (4.12), (4.16).\n"
+    )?;
+    writeln!(
+        rep,
+        "| machine | k_delta | k_omega | k_p | closed-loop eigenvalues |"
+    )?;
+    writeln!(rep, "|---|---|---|---|---|")?;
+    for k in 0..case.machines.len() {
+        let g = controller::case_gains(&case, case.omega_0(), k)?;
+        let ev = controller::closed_loop(&case, k, g);
+        writeln!(
+            rep,
+            "| {} | {} | {} | {} | {} |",
+            case.machines[k].name,
+            g[0],
+            g[1],
+            g[2],
+            ev.iter()
+                .map(|c| format!("{:.4}{:+.4}i", c.re, c.im))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )?;
+    }
+    writeln!(rep)?;
+    write_atomic(&out.join("report.md"), rep.as_bytes())?;
+    println!(
+        "wrote {} figures and report.md to {}",
+        figs.len(),
+        out.display()
+    );
+    println!(
+        "{agree_count} of {} figures agree with the seed's statement",
+        figs.len()
+    );
+    Ok(0)
+}
+
+/// Run the figure table on one plant, write CSV/SVG per figure and the report section;
+/// returns how many figures agree with the seed's statement.
+fn figure_section(
+    case: &Case,
+    plant: PlantKind,
+    out: &std::path::Path,
+    rep: &mut String,
+) -> Result<usize> {
+    let case = case.clone();
+    let suffix = if plant == PlantKind::OneAxis {
+        String::new()
+    } else {
+        format!("_{}", plant.name().replace('-', "_"))
+    };
+    let figs = figures();
+    // Every figure, plus the uncontrolled run of each controlled figure for comparison.
+    let runs: Vec<Result<(SimResult, Option<SimResult>)>> = figs
+        .par_iter()
+        .map(|fig| {
+            let fault = fault_for(&case, fig.lambda, fig.t1, fig.t2)?;
+            let spec = SimSpec::new(&case, fig.op, fault.clone(), fig.law, plant);
+            let r = simulate(&case, &spec).with_context(|| format!("Fig. {}", fig.id))?;
+            let base = if fig.law != Law::None {
+                let s0 = SimSpec::new(&case, fig.op, fault, Law::None, plant);
+                Some(
+                    simulate(&case, &s0)
+                        .with_context(|| format!("Fig. {} without control", fig.id))?,
+                )
+            } else {
+                None
+            };
+            Ok((r, base))
+        })
+        .collect();
+    let mut agree_count = 0;
+    writeln!(*rep, "## Figures, {} plant\n", plant.name())?;
+    writeln!(
+        *rep,
         "Each figure: `fig_<id>.csv` (the `dfl simulate` columns) and `fig_<id>.svg` (rotor angles relative \
          to the infinite bus; controlled figures also show the uncontrolled run). *Chosen* marks values the \
          seed does not print.\n"
     )?;
     writeln!(
-        rep,
+        *rep,
         "| fig | op | lambda | t1 (s) | t2 (s) | law | seed says | simulator finds | agree |"
     )?;
-    writeln!(rep, "|---|---|---|---|---|---|---|---|---|")?;
-    let mut agree_count = 0;
+    writeln!(*rep, "|---|---|---|---|---|---|---|---|---|")?;
     let mut notes = String::new();
     for (fig, run) in figs.iter().zip(runs) {
         let (r, base) = run?;
-        let csv = out.join(format!("fig_{}.csv", fig.id.replace('.', "_")));
+        let csv = out.join(format!("fig_{}{suffix}.csv", fig.id.replace('.', "_")));
         write_csv(&csv, &r)?;
         let (t, d) = angle_columns(&r);
         let mut series: Vec<Series> = d
@@ -449,13 +585,14 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
             }
         }
         let title = format!(
-            "Fig. {}: {} (op {}, λ = {}, t1 = {} s{})",
+            "Fig. {}: {} (op {}, λ = {}, t1 = {} s{}, {} plant)",
             fig.id,
             fig.caption,
             fig.op,
             fig.lambda,
             fig.t1,
-            fig.t2.map(|t| format!(", t2 = {t} s")).unwrap_or_default()
+            fig.t2.map(|t| format!(", t2 = {t} s")).unwrap_or_default(),
+            plant.name()
         );
         let chart = Chart {
             title,
@@ -465,7 +602,7 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
             hlines: vec![],
         };
         write_svg(
-            &out.join(format!("fig_{}.svg", fig.id.replace('.', "_"))),
+            &out.join(format!("fig_{}{suffix}.svg", fig.id.replace('.', "_"))),
             &chart,
         )?;
         let found = if r.stable {
@@ -547,106 +684,21 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
         }
     }
     writeln!(
-        rep,
+        *rep,
         "\n{agree_count} of {} figures agree with the seed's statement.\n",
         figs.len()
     )?;
     if !notes.is_empty() {
-        writeln!(rep, "Disagreements:\n\n{notes}")?;
+        writeln!(*rep, "Disagreements:\n\n{notes}")?;
     }
 
-    writeln!(
-        rep,
-        "## Critical clearing times at the seed's brackets (op II, sequence II)\n"
-    )?;
-    writeln!(rep, "Bisection on `t1` to 1e-4 s (`dfl cct`).\n")?;
-    writeln!(
-        rep,
-        "| lambda | law | seed bracket | last stable t1 (s) | first unstable t1 (s) | agree |"
-    )?;
-    writeln!(rep, "|---|---|---|---|---|---|")?;
-    let brackets = [(0.005, 0.64, 0.66), (0.99, 0.50, 0.52)];
-    let jobs: Vec<(f64, f64, f64, Law)> = brackets
-        .iter()
-        .flat_map(|&(l, lo, hi)| Law::ALL.iter().map(move |&law| (l, lo, hi, law)))
-        .collect();
-    let cct: Vec<Result<crate::cct::CctBracket>> = jobs
-        .par_iter()
-        .map(|&(lambda, _, _, law)| {
-            let fault = fault_for(&case, lambda, 0.2, None)?;
-            let spec = SimSpec::new(&case, "II", fault, law, PlantKind::OneAxis);
-            critical_clearing_time(&case, &spec, 1e-4, 3.0)
-        })
-        .collect();
-    for ((lambda, lo, hi, law), b) in jobs.iter().zip(cct) {
-        let b = b?;
-        let f = |v: Option<f64>| {
-            v.map(|x| format!("{x:.4}"))
-                .unwrap_or_else(|| "none".into())
-        };
-        let (seed, agree) = if *law == Law::None {
-            let ok = b.lower_s.is_some_and(|l| l >= *lo) && b.upper_s.is_some_and(|u| u <= *hi);
-            (
-                format!("stable {lo}, unstable {hi}"),
-                if ok { "yes" } else { "**no**" },
-            )
-        } else {
-            let ok = b.lower_s.is_some_and(|l| l >= *hi);
-            (
-                format!("stable at {hi} (Fig. 4.2c/j; proposed law)"),
-                if ok {
-                    "stable at the seed's t1"
-                } else {
-                    "**unstable at the seed's t1**"
-                },
-            )
-        };
+    if plant == PlantKind::TwoAxis {
         writeln!(
-            rep,
-            "| {lambda} | {} | {seed} | {} | {} | {agree} |",
-            law.name(),
-            f(b.lower_s),
-            f(b.upper_s)
+            *rep,
+            "The two-axis plant uses the stated assumption x_q = x_d, x'_q = x'_d, T'_qo = 0.5 s (physics notes); \
+             the seed gives no two-axis data. The proposed law is built for this model: in steady state \
+             E_q I_q = P_e only when x_q = x_d (erratum 5 in generated/derivations/errata.md).\n"
         )?;
     }
-    writeln!(rep)?;
-
-    writeln!(rep, "## Gains\n")?;
-    writeln!(
-        rep,
-        "The seed's gain table and the closed-loop eigenvalues of the generated compensated model (4.11), (4.12), (4.16).\n"
-    )?;
-    writeln!(
-        rep,
-        "| machine | k_delta | k_omega | k_p | closed-loop eigenvalues |"
-    )?;
-    writeln!(rep, "|---|---|---|---|---|")?;
-    for k in 0..case.machines.len() {
-        let g = controller::case_gains(&case, case.omega_0(), k)?;
-        let ev = controller::closed_loop(&case, k, g);
-        writeln!(
-            rep,
-            "| {} | {} | {} | {} | {} |",
-            case.machines[k].name,
-            g[0],
-            g[1],
-            g[2],
-            ev.iter()
-                .map(|c| format!("{:.4}{:+.4}i", c.re, c.im))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )?;
-    }
-    writeln!(rep)?;
-    write_atomic(&out.join("report.md"), rep.as_bytes())?;
-    println!(
-        "wrote {} figures and report.md to {}",
-        figs.len(),
-        out.display()
-    );
-    println!(
-        "{agree_count} of {} figures agree with the seed's statement",
-        figs.len()
-    );
-    Ok(0)
+    Ok(agree_count)
 }
