@@ -173,6 +173,35 @@ fn control_laws_at_066_and_field_voltage_limits() {
     }
 }
 
+/// Seed 4.5: the controllers bring the machines to the post-fault equilibrium (their
+/// target). After a short fault (t1 = 0.11 s) the limits are left at once and the
+/// existing and alternative laws, which linearize the one-axis plant, settle to it.
+#[test]
+fn controlled_plant_settles_to_the_post_fault_equilibrium_after_a_short_fault() {
+    let case = Case::default_study();
+    for law in [Law::Existing, Law::Alternative] {
+        let r = run(&case, &spec(&case, 0.11, law, PlantKind::OneAxis));
+        assert!(r.stable);
+        let dev = r
+            .final_deg
+            .iter()
+            .zip(&r.delta_post_deg)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "law {}: final {:?} vs post-fault equilibrium {:?} (max |difference| {dev:.2e} deg)",
+            law.name(),
+            r.final_deg,
+            r.delta_post_deg
+        );
+        assert!(
+            dev < 0.01,
+            "law {}: {dev} deg from the target at 5 s",
+            law.name()
+        );
+    }
+}
+
 // ---------------------------------------------------------------------------------
 // 3. Default tolerances against a tight-tolerance reference.
 // ---------------------------------------------------------------------------------
@@ -417,7 +446,11 @@ fn output_grid_is_exact_and_stages_switch_on_time() {
                 first_diff = Some(ra[0]);
             }
             if ra[0] <= t2 - 0.1 - 1e-3 {
-                assert_eq!(ra, rb, "t = {}: sequence I (t2 = {t2}) and II differ", ra[0]);
+                assert_eq!(
+                    ra, rb,
+                    "t = {}: sequence I (t2 = {t2}) and II differ",
+                    ra[0]
+                );
             }
             if ra[0] < t2 - 1e-12 {
                 for c in 1..ra.len() {
@@ -428,7 +461,10 @@ fn output_grid_is_exact_and_stages_switch_on_time() {
         println!(
             "sequence I (t2 = {t2}) vs II: first non-identical row at t = {first_diff:?}; max |difference| before t2 = {dev_before_t2:.3e}"
         );
-        assert!(dev_before_t2 < 1e-4, "sequence I and II differ by {dev_before_t2} before t2");
+        assert!(
+            dev_before_t2 < 1e-4,
+            "sequence I and II differ by {dev_before_t2} before t2"
+        );
         let fd = first_diff.expect("reclosing at t2 must change the trajectory");
         assert!(fd > t2 - 0.1 - 1e-3, "first difference at {fd} s");
         let after: f64 = seq1
@@ -438,7 +474,10 @@ fn output_grid_is_exact_and_stages_switch_on_time() {
             .filter(|(r, _)| r[0] > t2 + 0.1)
             .map(|(a, b)| (a[1] - b[1]).abs())
             .fold(0.0, f64::max);
-        assert!(after > 0.1, "reclosing at t2 = {t2} changes delta_1 by only {after} deg");
+        assert!(
+            after > 0.1,
+            "reclosing at t2 = {t2} changes delta_1 by only {after} deg"
+        );
     }
 }
 
@@ -606,4 +645,3 @@ fn lq_design_solves_the_care_and_is_optimal() {
         }
     }
 }
-
