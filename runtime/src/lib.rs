@@ -1,5 +1,7 @@
 //! Transient-stability simulator of the seed's multimachine DFL excitation-control study:
 //! case files, network model and reduction, load flow and machine initialization.
+// `!(a > b)` is deliberate throughout: it also rejects NaN input.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 pub mod case;
 pub mod cct;
 pub mod cli;
