@@ -537,7 +537,7 @@ impl Case {
     pub fn from_toml_str(text: &str) -> Result<Case, CaseError> {
         toml::from_str(text).map_err(|e| CaseError::Parse {
             file: None,
-            message: e.message().trim_end().to_string(),
+            message: with_suggestion(e.message().trim_end()),
             span: e.span(),
         })
     }
@@ -1127,5 +1127,65 @@ mod tests {
         let e = c.operating_point("III").unwrap_err().to_string();
         assert!(e.contains("III") && e.contains("I, II"), "{e}");
         assert!(c.fault("near-h1-0.66").is_ok());
+    }
+}
+
+/// serde's "unknown field `x`, expected one of `a`, `b`" with the nearest valid name
+/// appended as a suggestion (edit distance at most 3).
+fn with_suggestion(message: &str) -> String {
+    let Some(rest) = message.strip_prefix("unknown field `") else {
+        return message.to_string();
+    };
+    let Some((field, tail)) = rest.split_once('`') else {
+        return message.to_string();
+    };
+    let candidates: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
+    let best = candidates
+        .iter()
+        .map(|c| (edit_distance(field, c), *c))
+        .min_by_key(|(d, c)| (*d, c.len()));
+    match best {
+        Some((d, c)) if d <= 3 && d < field.len().max(1) => {
+            format!("{message} (did you mean `{c}`?)")
+        }
+        _ => message.to_string(),
+    }
+}
+
+/// Levenshtein distance over chars.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+#[cfg(test)]
+mod suggestion_tests {
+    use super::*;
+
+    #[test]
+    fn unknown_field_gets_the_nearest_name() {
+        let text = DEFAULT_CASE.replacen("h_s = 4.0", "hs = 4.0", 1);
+        let err = Case::from_toml_str(&text).unwrap_err().to_string();
+        assert!(err.contains("unknown field `hs`"), "{err}");
+        assert!(err.contains("did you mean `h_s`?"), "{err}");
+    }
+
+    #[test]
+    fn far_names_get_no_suggestion() {
+        assert_eq!(
+            with_suggestion("unknown field `zzzzzzzz`, expected `h_s`"),
+            "unknown field `zzzzzzzz`, expected `h_s`"
+        );
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
     }
 }
