@@ -47,6 +47,8 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Reproduce the seed's Fig. 4.2 and 4.3 scenarios with a report.
     Reproduce(ReproduceArgs),
+    /// Time the study simulation (repeated runs in one process).
+    Bench(crate::bench::BenchArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -70,6 +72,13 @@ pub struct CaseArgs {
     /// Print the embedded default case (the seed's study system).
     #[arg(long)]
     pub print_default: bool,
+    /// Print a reproducible synthetic case of N one-axis machines on a meshed network
+    /// (constant-impedance loads, an infinite bus, operating point I, one fault scenario).
+    #[arg(long, value_name = "N", conflicts_with = "print_default")]
+    pub synthetic: Option<usize>,
+    /// Seed of the synthetic case (same N and seed give byte-identical output).
+    #[arg(long, value_name = "S", requires = "synthetic")]
+    pub seed: Option<u64>,
     #[command(flatten)]
     pub case: CaseOpt,
 }
@@ -384,6 +393,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Lq(a) => cmd_lq(a),
         Command::Sweep(a) => crate::sweep::cmd_sweep(a),
         Command::Reproduce(a) => crate::reproduce::cmd_reproduce(a),
+        Command::Bench(a) => crate::bench::cmd_bench(a),
     }
 }
 
@@ -391,6 +401,22 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
     if a.print_default {
         print!("{DEFAULT_CASE}");
         return Ok(0);
+    }
+    if let Some(n) = a.synthetic {
+        if n == 0 {
+            return Err(bad("--synthetic 0: at least one machine is required"));
+        }
+        let seed = a.seed.unwrap_or(crate::synthetic::DEFAULT_SEED);
+        let text = crate::synthetic::synthetic_toml(n, seed)?;
+        use std::io::Write;
+        let mut out = std::io::stdout().lock();
+        match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+            // A closed pipe (`| head`) is the reader's choice, not a failure.
+            Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+                return Err(e).context("writing the synthetic case to stdout");
+            }
+            _ => return Ok(0),
+        }
     }
     let case = a.case.load()?;
     case.validate()?;

@@ -2,6 +2,7 @@
 //! case files, network model and reduction, load flow and machine initialization.
 // `!(a > b)` is deliberate throughout: it also rejects NaN input.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+pub mod bench;
 pub mod case;
 pub mod cct;
 pub mod cli;
@@ -15,3 +16,4 @@ pub mod plot;
 pub mod reproduce;
 pub mod scenario;
 pub mod sweep;
+pub mod synthetic;

@@ -248,9 +248,7 @@ struct Scratch {
     d_src_rate: DMatrix<f64>, // 2n x N
     d_net: DMatrix<f64>,      // 2n x N  (i_d, i_q)
     d_dx: DMatrix<f64>,       // nx*n x N
-    d_meas: DMatrix<f64>,     // 6n x N (i_d, i_q, j_d, j_q, p_e, q_e)
     d_y_out: DMatrix<f64>,    // 5n x N (outputs)
-    row: Vec<f64>,
 }
 
 impl Plant {
@@ -287,9 +285,7 @@ impl Plant {
                 d_src_rate: DMatrix::zeros(2 * n, big_n),
                 d_net: DMatrix::zeros(2 * n, big_n),
                 d_dx: DMatrix::zeros(nx * n, big_n),
-                d_meas: DMatrix::zeros(6 * n, big_n),
                 d_y_out: DMatrix::zeros(5 * n, big_n),
-                row: vec![0.0; big_n],
             },
             layout,
         }
@@ -351,7 +347,6 @@ impl Plant {
             s.d_src_rate.fill(0.0);
             s.d_net.fill(0.0);
             s.d_dx.fill(0.0);
-            s.d_meas.fill(0.0);
             s.d_y_out.fill(0.0);
         }
         // Sources seen by the network: [E'_q, e_d_source].
@@ -449,18 +444,7 @@ impl Plant {
                         let mut jx = [0.0; 4];
                         let mut jn = [0.0; 4];
                         classical::rhs_jacobian(&x, &net, &p, &mut jx, &mut jn);
-                        chain(
-                            &mut s.d_dx,
-                            nx * i,
-                            2,
-                            &jx,
-                            2,
-                            xo,
-                            &s.d_net,
-                            2 * i,
-                            &jn,
-                            &mut s.row,
-                        );
+                        chain(&mut s.d_dx, nx * i, 2, &jx, 2, xo, &s.d_net, 2 * i, &jn);
                     }
                 }
                 PlantKind::OneAxis => {
@@ -481,38 +465,19 @@ impl Plant {
                         let mut ju = [0.0; 3];
                         let mut jn = [0.0; 6];
                         flux_decay::rhs_jacobian(&x, &[e_f], &net, &p, &mut jx, &mut ju, &mut jn);
-                        chain(
-                            &mut s.d_dx,
-                            nx * i,
-                            3,
-                            &jx,
-                            3,
-                            xo,
-                            &s.d_net,
-                            2 * i,
-                            &jn,
-                            &mut s.row,
-                        );
+                        chain(&mut s.d_dx, nx * i, 3, &jx, 3, xo, &s.d_net, 2 * i, &jn);
                         if let Some(o) = lay.ef {
                             for r in 0..3 {
                                 s.d_dx[(nx * i + r, o + i)] += ju[r];
                             }
                         }
-                        let mut yx = [0.0; 12];
-                        let mut yn = [0.0; 8];
-                        flux_decay::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
-                        chain(
-                            &mut s.d_y_out,
-                            5 * i,
-                            4,
-                            &yx,
-                            3,
-                            xo,
-                            &s.d_net,
-                            2 * i,
-                            &yn,
-                            &mut s.row,
-                        );
+                        // Output derivatives: read only by the law's Jacobian below.
+                        if lay.ef.is_some() {
+                            let mut yx = [0.0; 12];
+                            let mut yn = [0.0; 8];
+                            flux_decay::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
+                            chain(&mut s.d_y_out, 5 * i, 4, &yx, 3, xo, &s.d_net, 2 * i, &yn);
+                        }
                     }
                 }
                 PlantKind::TwoAxis => {
@@ -535,18 +500,7 @@ impl Plant {
                         let mut ju = [0.0; 4];
                         let mut jn = [0.0; 8];
                         two_axis::rhs_jacobian(&x, &[e_f], &net, &p, &mut jx, &mut ju, &mut jn);
-                        chain(
-                            &mut s.d_dx,
-                            nx * i,
-                            4,
-                            &jx,
-                            4,
-                            xo,
-                            &s.d_net,
-                            2 * i,
-                            &jn,
-                            &mut s.row,
-                        );
+                        chain(&mut s.d_dx, nx * i, 4, &jx, 4, xo, &s.d_net, 2 * i, &jn);
                         if let Some(o) = lay.ef {
                             for r in 0..4 {
                                 s.d_dx[(nx * i + r, o + i)] += ju[r];
@@ -555,18 +509,7 @@ impl Plant {
                         let mut yx = [0.0; 20];
                         let mut yn = [0.0; 10];
                         two_axis::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
-                        chain(
-                            &mut s.d_y_out,
-                            5 * i,
-                            5,
-                            &yx,
-                            4,
-                            xo,
-                            &s.d_net,
-                            2 * i,
-                            &yn,
-                            &mut s.row,
-                        );
+                        chain(&mut s.d_y_out, 5 * i, 5, &yx, 4, xo, &s.d_net, 2 * i, &yn);
                     }
                 }
             }
@@ -815,7 +758,10 @@ fn eval_law_jacobian(
     }
 }
 
-/// `dst[r0 + r, :] = Jx (rows x nxl, column-major) * e_{x0..x0+nxl} + Jn (rows x 2) * d_net[n0..n0+2, :]`
+/// `dst[r0 + r, :] += Jx (rows x nxl, column-major) * e_{x0..x0+nxl} + Jn (rows x 2) * d_net[n0..n0+2, :]`
+///
+/// One pass per row; the terms of each entry are summed in the order
+/// `0 + Jx + Jn[:, 0] d_net[n0] + Jn[:, 1] d_net[n0 + 1]` (zero weights skipped).
 #[allow(clippy::too_many_arguments)]
 fn chain(
     dst: &mut DMatrix<f64>,
@@ -827,24 +773,23 @@ fn chain(
     d_net: &DMatrix<f64>,
     n0: usize,
     jn: &[f64],
-    row: &mut [f64],
 ) {
     let big_n = dst.ncols();
     for r in 0..rows {
-        row[..big_n].fill(0.0);
-        for c in 0..nxl {
-            row[x0 + c] += jx[r + rows * c];
-        }
-        for c in 0..2 {
-            let w = jn[r + rows * c];
-            if w != 0.0 {
-                for k in 0..big_n {
-                    row[k] += w * d_net[(n0 + c, k)];
-                }
-            }
-        }
+        let w0 = jn[r];
+        let w1 = jn[r + rows];
         for k in 0..big_n {
-            dst[(r0 + r, k)] += row[k];
+            let mut v = 0.0;
+            if (x0..x0 + nxl).contains(&k) {
+                v += jx[r + rows * (k - x0)];
+            }
+            if w0 != 0.0 {
+                v += w0 * d_net[(n0, k)];
+            }
+            if w1 != 0.0 {
+                v += w1 * d_net[(n0 + 1, k)];
+            }
+            dst[(r0 + r, k)] += v;
         }
     }
 }

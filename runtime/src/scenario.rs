@@ -372,7 +372,11 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let mut t_unstable = None;
     let mut limited_samples = 0usize;
     let mut stopped = false;
-    let mut raw: Vec<(f64, Vec<f64>)> = Vec::new();
+    // Output points of the current stage: times and the unknown vectors, flat
+    // (stride `plant.n()`), reused across stages so that the step loop does not allocate.
+    let n_unknowns = plant.n();
+    let mut raw_t: Vec<f64> = Vec::with_capacity(grid.points().len());
+    let mut raw_y: Vec<f64> = Vec::with_capacity(grid.points().len() * n_unknowns);
     let mut fbuf = vec![0.0; plant.n()];
     let mut limiter_switches = 0usize;
     let lay_nx = plant.layout.nx;
@@ -398,13 +402,15 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         plant.set_network(g, b);
         // The controller aims at the equilibrium of the network that follows the fault.
         plant.set_targets(if k == 0 { &pre_targets } else { &post_targets });
-        raw.clear();
+        raw_t.clear();
+        raw_y.clear();
         let mut t = t_start;
         restart(&mut plant, &mut solver, t, &mut y, true)?;
         loop {
             let mut unstable_now = false;
             let out = solver.integrate(&mut plant, t, &mut y, t_stop, &mut grid, |tt, yy| {
-                raw.push((tt, yy.to_vec()));
+                raw_t.push(tt);
+                raw_y.extend_from_slice(yy);
                 if spec.stop_when_unstable
                     && separation_of(yy, lay_nx, n, theta_inf, include_inf) > limit
                 {
@@ -439,7 +445,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                 None => break,
             }
         }
-        for (t, yy) in &raw {
+        for (t, yy) in raw_t.iter().zip(raw_y.chunks_exact(n_unknowns)) {
             if stopped {
                 break;
             }

@@ -264,3 +264,28 @@ fn case_print_default_round_trips() {
     let o = dfl(&["case", "--case", f.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+#[test]
+fn bench_json_shape() {
+    let m = dfl_json(&["bench", "--scenario", "study", "--repeat", "3", "--json"]);
+    for k in [
+        "median_us",
+        "min_us",
+        "max_us",
+        "steps",
+        "rhs_evals",
+        "jacobian_evals",
+        "lu_factorizations",
+        "max_dev_deg",
+        "median_full_us",
+    ] {
+        let v = m[k].as_f64().unwrap_or_else(|| panic!("{k} is a number"));
+        assert!(v.is_finite() && v >= 0.0, "{k} = {v}");
+    }
+    assert!(m["min_us"].as_f64() <= m["median_us"].as_f64());
+    assert!(m["median_us"].as_f64() <= m["max_us"].as_f64());
+    assert!(m["steps"].as_u64().unwrap() > 0);
+    assert!(m["max_dev_deg"].as_f64().unwrap() < 0.01);
+    let o = dfl(&["bench", "--repeat", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
