@@ -6,7 +6,9 @@ use dfl_generated::{flux_decay, law_proposed, network};
 use dfl_runtime::bench::study_spec;
 use dfl_runtime::case::Case;
 use dfl_runtime::cli::{LawArg, PlantArg};
-use dfl_runtime::scenario::{build_plant, initial_vector, prepare, simulate_prepared};
+use dfl_runtime::scenario::{
+    DEFAULT_ATOL, DEFAULT_RTOL, build_plant, initial_vector, prepare, simulate_prepared,
+};
 use nalgebra::DMatrix;
 use std::hint::black_box;
 use std::time::Duration;
@@ -93,7 +95,8 @@ fn kernels(c: &mut Criterion) {
 fn plant(c: &mut Criterion) {
     let case = Case::default_study();
     for law in [LawArg::None, LawArg::Proposed] {
-        let spec = study_spec(&case, law, PlantArg::OneAxis).expect("study spec");
+        let spec = study_spec(&case, law, PlantArg::OneAxis, DEFAULT_RTOL, DEFAULT_ATOL)
+            .expect("study spec");
         let prep = prepare(&case, &spec).expect("prepare");
         let mut plant = build_plant(&prep, &spec).expect("plant");
         let y = initial_vector(&prep, &plant);

@@ -33,6 +33,12 @@ pub struct BenchArgs {
     /// Machine model of the plant.
     #[arg(long, value_enum, default_value = "one-axis")]
     pub plant: PlantArg,
+    /// Integrator relative tolerance (the simulator's default).
+    #[arg(long, default_value_t = crate::scenario::DEFAULT_RTOL)]
+    pub rtol: f64,
+    /// Integrator absolute tolerance (the simulator's default).
+    #[arg(long, default_value_t = crate::scenario::DEFAULT_ATOL)]
+    pub atol: f64,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -41,7 +47,13 @@ pub struct BenchArgs {
 }
 
 /// The spec of the study scenario with the given law and plant.
-pub fn study_spec(case: &Case, law: LawArg, plant: PlantArg) -> Result<SimSpec> {
+pub fn study_spec(
+    case: &Case,
+    law: LawArg,
+    plant: PlantArg,
+    rtol: f64,
+    atol: f64,
+) -> Result<SimSpec> {
     let fault = FaultArgs {
         law,
         plant,
@@ -50,8 +62,8 @@ pub fn study_spec(case: &Case, law: LawArg, plant: PlantArg) -> Result<SimSpec> 
         line: None,
         circuit: 1,
         tend: Some(5.0),
-        rtol: 1e-6,
-        atol: 1e-7,
+        rtol,
+        atol,
     };
     let mut spec = spec_from(case, "II", &fault, 0.005, 0.64)?;
     spec.out_step = 0.01;
@@ -102,7 +114,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
     }
     let case = a.case.load()?;
     let spec = match a.scenario {
-        BenchScenario::Study => study_spec(&case, a.law, a.plant)?,
+        BenchScenario::Study => study_spec(&case, a.law, a.plant, a.rtol, a.atol)?,
     };
     let prep = prepare(&case, &spec)?;
 

@@ -9,6 +9,11 @@ use anyhow::{Context, Result, bail};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
 use nalgebra::DMatrix;
 
+/// Default integrator relative tolerance.
+pub const DEFAULT_RTOL: f64 = 1e-6;
+/// Default integrator absolute tolerance.
+pub const DEFAULT_ATOL: f64 = 1e-7;
+
 /// Everything that defines one simulation.
 #[derive(Clone, Debug)]
 pub struct SimSpec {
@@ -41,8 +46,8 @@ impl SimSpec {
             plant,
             t_end: case.simulation.t_end_s,
             out_step: case.simulation.out_step_s,
-            rtol: 1e-6,
-            atol: 1e-7,
+            rtol: DEFAULT_RTOL,
+            atol: DEFAULT_ATOL,
             stop_when_unstable: false,
             gains: None,
         }
