@@ -5,6 +5,7 @@
 //! changed files are written (atomically), extra files are removed, unchanged files keep
 //! their mtime. `--check` writes nothing and fails on any difference.
 
+pub mod bench_compare;
 pub mod emit_md;
 pub mod emit_rust;
 pub mod ir;
