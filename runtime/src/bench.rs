@@ -7,8 +7,11 @@
 
 use crate::case::Case;
 use crate::cli::{CaseOpt, FaultArgs, LawArg, PlantArg, bad, spec_from};
-use crate::scenario::{SimResult, SimSpec, prepare, simulate, simulate_prepared};
-use anyhow::Result;
+use crate::plant::{Law, PlantKind};
+use crate::scenario::{
+    Prepared, SimResult, SimSpec, build_plant, initial_vector, prepare, simulate, simulate_prepared,
+};
+use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use serde_json::json;
 use std::time::Instant;
@@ -42,6 +45,11 @@ pub struct BenchArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Write the prepared problem (machine data, initial state, stage networks, output
+    /// grid, tolerances) and dfl's trajectory and timing from this run to F (JSON), for
+    /// `cargo xtask bench-compare`. One-axis plant without control only (a pure ODE).
+    #[arg(long, value_name = "F")]
+    pub export_problem: Option<std::path::PathBuf>,
     #[command(flatten)]
     pub case: CaseOpt,
 }
@@ -108,6 +116,106 @@ pub fn max_angle_deviation_deg(a: &SimResult, b: &SimResult) -> f64 {
     dev
 }
 
+fn matrix_rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+/// Rotor angles (degrees, relative to the infinite bus) per output row.
+fn angle_rows(r: &SimResult) -> Vec<Vec<f64>> {
+    let n = r.delta0_deg.len();
+    r.rows.iter().map(|row| row[1..=n].to_vec()).collect()
+}
+
+/// The prepared problem of `--export-problem`: everything another integrator needs to
+/// solve the same ODE (one-axis plant, constant field voltage), and dfl's answer.
+pub fn export_problem(
+    prep: &Prepared,
+    spec: &SimSpec,
+    last: &SimResult,
+    reference: &SimResult,
+    timing: Timing,
+    repeat: usize,
+) -> Result<serde_json::Value> {
+    if spec.plant != PlantKind::OneAxis || spec.law != Law::None {
+        return Err(bad(format!(
+            "--export-problem supports the one-axis plant without control only (got plant {}, law {})",
+            spec.plant.name(),
+            spec.law.name()
+        )));
+    }
+    let plant = build_plant(prep, spec)?;
+    if plant.n() != plant.n_diff() {
+        bail!("--export-problem: the plant has algebraic unknowns (not a pure ODE)");
+    }
+    let y0 = initial_vector(prep, &plant);
+    let machines: Vec<serde_json::Value> = plant
+        .machines
+        .iter()
+        .zip(&plant.control)
+        .zip(&prep.case.machines)
+        .map(|((m, c), cm)| {
+            json!({
+                "name": cm.name,
+                "omega_0": plant.omega_0,
+                "h": m.h,
+                "d": m.d,
+                "t_do_prime": m.t_do_prime,
+                "x_d": m.x_d,
+                "x_d_prime": m.x_d_prime,
+                "p_m": m.p_m,
+                "e_f": c.e_f_fixed,
+            })
+        })
+        .collect();
+    let stages: Vec<serde_json::Value> = prep
+        .stages
+        .iter()
+        .filter(|(t, _, _)| *t < spec.t_end)
+        .map(|(t, g, b)| json!({"t_start": t, "g": matrix_rows(g), "b": matrix_rows(b)}))
+        .collect();
+    let times: Vec<f64> = last.rows.iter().map(|r| r[0]).collect();
+    Ok(json!({
+        "format": "dfl-bench-problem-1",
+        "scenario": "study",
+        "description": "op II, lambda 0.005, t0 0.1 s, t1 0.64 s, sequence II, no control, one-axis plant",
+        "state_layout": "per machine [delta (rad), omega_dev (rad/s), e_q_prime (pu)]",
+        "equations": "ddelta = omega_dev; domega = -d/(2h) omega_dev + omega_0/(2h) (p_m - E'q I_q); \
+                      dE'q = (e_f - E'q - (x_d - x'_d) I_d) / T'do; I_q,i = sum_j E_j (G_ij cos d_ij + B_ij sin d_ij), \
+                      I_d,i = sum_j E_j (G_ij sin d_ij - B_ij cos d_ij), j over machines then the infinite bus",
+        "omega_0": plant.omega_0,
+        "machines": machines,
+        "infinite_bus": {"v": plant.infinite_bus[0], "angle": plant.infinite_bus[1]},
+        "theta_inf": prep.theta_inf,
+        "x0": y0,
+        "t_end": spec.t_end,
+        "out_step": spec.out_step,
+        "stages": stages,
+        "rtol": spec.rtol,
+        "atol": spec.atol,
+        "times": times,
+        "dfl": {
+            "delta_deg": angle_rows(last),
+            "median_us": timing.median_us,
+            "min_us": timing.min_us,
+            "max_us": timing.max_us,
+            "repeat": repeat,
+            "steps": last.stats.steps,
+            "accepted": last.stats.accepted,
+            "rejected": last.stats.rejected,
+            "rhs_evals": last.stats.rhs_evals,
+            "jacobian_evals": last.stats.jacobian_evals,
+            "lu_factorizations": last.stats.lu_factorizations,
+        },
+        "reference": {
+            "rtol": 1e-10,
+            "atol": 1e-12,
+            "delta_deg": angle_rows(reference),
+        },
+    }))
+}
+
 pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
     if a.repeat == 0 {
         return Err(bad("--repeat 0: at least one timed run is needed"));
@@ -116,6 +224,13 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
     let spec = match a.scenario {
         BenchScenario::Study => study_spec(&case, a.law, a.plant, a.rtol, a.atol)?,
     };
+    if a.export_problem.is_some() && (spec.plant != PlantKind::OneAxis || spec.law != Law::None) {
+        return Err(bad(format!(
+            "--export-problem supports the one-axis plant without control only (got plant {}, law {})",
+            spec.plant.name(),
+            spec.law.name()
+        )));
+    }
     let prep = prepare(&case, &spec)?;
 
     // Reference for the accuracy figure: same scenario, tight tolerances.
@@ -154,6 +269,11 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
     let machine = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
+    if let Some(path) = &a.export_problem {
+        let v = export_problem(&prep, &spec, &last, &reference, per_run, a.repeat)?;
+        std::fs::write(path, serde_json::to_string(&v)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
 
     if a.json {
         let v = json!({

@@ -1,8 +1,12 @@
 //! Case files: the power system, its operating points, controller data, fault scenarios
 //! and simulation settings, read from TOML.
 //!
-//! A case is parsed into typed structs with [`Case::from_toml_str`] (or [`Case::load`],
-//! which also validates) and checked with [`Case::validate`]. Unknown keys are errors.
+//! A case is parsed into typed structs with [`Case::from_toml_str`] and checked with
+//! [`Case::validate`]; [`Case::load`] (a file) and [`Case::from_toml_str_checked`] (text)
+//! do both and locate every problem: validation issues are mapped from their field path
+//! (`machines[1].h_s`) to a line through the TOML span API, so a bad value reads
+//! `FILE:LINE: machines[1].h_s = -5.1: must be positive and finite (s)`. Unknown keys
+//! are errors, with the nearest valid name suggested.
 //! The seed's study system (section 4.4) is embedded as [`DEFAULT_CASE`]
 //! (`runtime/cases/study.toml`) and available as [`Case::default_study`].
 //!
@@ -36,6 +40,8 @@ pub struct Issue {
     pub message: String,
     /// Byte range in the source text, when known.
     pub span: Option<Range<usize>>,
+    /// 1-based line in the source text, when known.
+    pub line: Option<usize>,
 }
 
 impl fmt::Display for Issue {
@@ -68,7 +74,7 @@ pub enum CaseError {
         span: Option<Range<usize>>,
     },
     /// The case parsed but failed validation.
-    #[error("{}: invalid case:{}", origin(file), list(issues))]
+    #[error("{}", invalid_text(file, issues))]
     Invalid {
         /// The file, if the case came from one.
         file: Option<PathBuf>,
@@ -94,8 +100,22 @@ fn origin(file: &Option<PathBuf>) -> String {
     }
 }
 
-fn list(issues: &[Issue]) -> String {
-    issues.iter().map(|i| format!("\n  {i}")).collect()
+/// `invalid case FILE (N problems):` then one `FILE:LINE: field = value: message` line
+/// per issue (the line is left out when unknown).
+fn invalid_text(file: &Option<PathBuf>, issues: &[Issue]) -> String {
+    let o = origin(file);
+    let n = issues.len();
+    let mut s = format!(
+        "invalid case {o} ({n} problem{}):",
+        if n == 1 { "" } else { "s" }
+    );
+    for i in issues {
+        match i.line {
+            Some(l) => s.push_str(&format!("\n  {o}:{l}: {i}")),
+            None => s.push_str(&format!("\n  {o}: {i}")),
+        }
+    }
+    s
 }
 
 /// Kind of a bus.
@@ -549,29 +569,53 @@ impl Case {
             path: path.to_path_buf(),
             source,
         })?;
-        let with_file = |e: CaseError| match e {
-            CaseError::Parse { message, span, .. } => {
-                let message = match &span {
-                    Some(s) => {
-                        let (line, col) = line_col(&text, s.start);
-                        format!("line {line}, column {col}: {message}")
-                    }
-                    None => message,
-                };
-                CaseError::Parse {
-                    file: Some(path.to_path_buf()),
-                    message,
-                    span,
-                }
-            }
+        Case::from_toml_str_checked(&text).map_err(|e| match e {
+            CaseError::Parse { message, span, .. } => CaseError::Parse {
+                file: Some(path.to_path_buf()),
+                message,
+                span,
+            },
             CaseError::Invalid { issues, .. } => CaseError::Invalid {
                 file: Some(path.to_path_buf()),
                 issues,
             },
             other => other,
-        };
-        let case = Case::from_toml_str(&text).map_err(with_file)?;
-        case.validate().map_err(with_file)?;
+        })
+    }
+
+    /// Parses and validates a case from TOML text, locating every problem in `text`:
+    /// parse errors are prefixed with `line L, column C:`, and each validation
+    /// [`Issue`] gets the span and line of its field (of the enclosing table when the
+    /// field was left to its default). [`Case::load`] is this plus the file name.
+    pub fn from_toml_str_checked(text: &str) -> Result<Case, CaseError> {
+        let case = Case::from_toml_str(text).map_err(|e| match e {
+            CaseError::Parse {
+                file,
+                message,
+                span,
+            } => {
+                let message = match &span {
+                    Some(s) => {
+                        let (line, col) = line_col(text, s.start);
+                        format!("line {line}, column {col}: {message}")
+                    }
+                    None => message,
+                };
+                CaseError::Parse {
+                    file,
+                    message,
+                    span,
+                }
+            }
+            other => other,
+        })?;
+        case.validate().map_err(|e| match e {
+            CaseError::Invalid { file, mut issues } => {
+                locate_issues(text, &mut issues);
+                CaseError::Invalid { file, issues }
+            }
+            other => other,
+        })?;
         Ok(case)
     }
 
@@ -852,11 +896,11 @@ impl Case {
         let c = &self.controller;
         v.finite("controller.e_f_min", c.e_f_min);
         v.finite("controller.e_f_max", c.e_f_max);
-        if c.e_f_min >= c.e_f_max {
+        if !(c.e_f_min < c.e_f_max) {
             v.push(
                 "controller.e_f_max",
                 c.e_f_max,
-                format!("must exceed e_f_min = {}", c.e_f_min),
+                format!("must exceed e_f_min = {} (p.u.)", c.e_f_min),
             );
         }
         for (k, cm) in c.machines.iter().enumerate() {
@@ -928,23 +972,46 @@ impl Case {
                 }
             }
             if !(0.0..=1.0).contains(&f.lambda) {
-                v.push(&format!("{p}.lambda"), f.lambda, "must be in [0, 1]");
+                v.push(
+                    &format!("{p}.lambda"),
+                    f.lambda,
+                    "must be in [0, 1] (fraction of the line length from `from`)",
+                );
             }
+            // 0 <= t0 < t1 < t2 < t_end (t2 only for a reclosing sequence).
+            let t_end = self.simulation.t_end_s;
             v.non_negative(&format!("{p}.t0_s"), f.t0_s);
-            if !f.t1_s.is_finite() || f.t1_s < f.t0_s {
+            if !f.t1_s.is_finite() || !(f.t1_s > f.t0_s) {
                 v.push(
                     &format!("{p}.t1_s"),
                     f.t1_s,
-                    format!("must be >= t0_s = {}", f.t0_s),
+                    format!(
+                        "the clearing time must be after the fault inception t0_s = {} (s)",
+                        f.t0_s
+                    ),
                 );
             }
             if let Some(t2) = f.t2_s
-                && (!t2.is_finite() || t2 < f.t1_s)
+                && (!t2.is_finite() || !(t2 > f.t1_s))
             {
                 v.push(
                     &format!("{p}.t2_s"),
                     t2,
-                    format!("must be >= t1_s = {}", f.t1_s),
+                    format!(
+                        "the reclosing time must be after the clearing time t1_s = {} (s)",
+                        f.t1_s
+                    ),
+                );
+            }
+            let (last, last_name) = match f.t2_s {
+                Some(t2) => (t2, "t2_s"),
+                None => (f.t1_s, "t1_s"),
+            };
+            if last.is_finite() && t_end.is_finite() && !(last < t_end) {
+                v.push(
+                    &format!("{p}.{last_name}"),
+                    last,
+                    format!("must be before the horizon simulation.t_end_s = {t_end} (s)"),
                 );
             }
             if let Some(op) = &f.operating_point
@@ -967,12 +1034,102 @@ impl Case {
     }
 }
 
-/// 1-based line and column of byte offset `pos` in `text`.
+/// 1-based line and column (in bytes) of byte offset `pos` in `text`.
 fn line_col(text: &str, pos: usize) -> (usize, usize) {
-    let before = &text[..pos.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-    (line, col)
+    let before = &text.as_bytes()[..pos.min(text.len())];
+    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+    let start = before
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |i| i + 1);
+    (line, before.len() - start + 1)
+}
+
+/// A number as written by a human: plain for ordinary magnitudes, exponent form for
+/// very large or very small ones (`1e308`, not 309 digits).
+fn num(x: f64) -> String {
+    let a = x.abs();
+    if a != 0.0 && a.is_finite() && !(1e-5..1e16).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// ` (unit)` for a field path, from its name's suffix (`_pu`, `_s`, `_deg`, ...);
+/// empty when the name carries no unit.
+fn unit_of(field: &str) -> &'static str {
+    let last = field.rsplit('.').next().unwrap_or(field);
+    let last = last.split('[').next().unwrap_or(last);
+    if last.ends_with("_rad_s") {
+        " (rad/s)"
+    } else if last.ends_with("_s") {
+        " (s)"
+    } else if last.ends_with("_pu") || last.starts_with("e_f_") {
+        " (p.u.)"
+    } else if last.ends_with("_deg") {
+        " (deg)"
+    } else if last.ends_with("_hz") {
+        " (Hz)"
+    } else if last.ends_with("_mva") {
+        " (MVA)"
+    } else {
+        ""
+    }
+}
+
+/// Fill in each issue's span and line from its field path, looked up in the TOML
+/// document `text`.
+fn locate_issues(text: &str, issues: &mut [Issue]) {
+    let Ok(doc) = toml::de::DeTable::parse(text) else {
+        return;
+    };
+    for i in issues {
+        if let Some(span) = field_span(doc.get_ref(), &i.field) {
+            i.line = Some(line_col(text, span.start).0);
+            i.span = Some(span);
+        }
+    }
+}
+
+/// Span of the field path `field` (`machines[1].h_s`, `controller.machines[0].lq.q[2]`)
+/// in the parsed document: the value's span when the field is written, else the span of
+/// the deepest enclosing element that is (e.g. the `[[faults]]` table of a fault whose
+/// `t2_s` is missing). `None` when not even the first key is in the file.
+fn field_span(root: &toml::de::DeTable<'_>, field: &str) -> Option<Range<usize>> {
+    use toml::de::DeValue;
+    let mut table = Some(root);
+    let mut best: Option<Range<usize>> = None;
+    'segments: for seg in field.split('.') {
+        let (key, rest) = match seg.find('[') {
+            Some(i) => (&seg[..i], &seg[i..]),
+            None => (seg, ""),
+        };
+        let Some(t) = table else { break };
+        let Some((_, mut node)) = t.iter().find(|(k, _)| k.get_ref().as_ref() == key) else {
+            break;
+        };
+        best = Some(node.span());
+        for idx in rest
+            .split(['[', ']'])
+            .filter(|s| !s.is_empty())
+            .map(|s| s.parse::<usize>())
+        {
+            let (Ok(idx), DeValue::Array(a)) = (idx, node.get_ref()) else {
+                break 'segments;
+            };
+            let Some(e) = a.get(idx) else {
+                break 'segments;
+            };
+            node = e;
+            best = Some(node.span());
+        }
+        table = match node.get_ref() {
+            DeValue::Table(t) => Some(t),
+            _ => None,
+        };
+    }
+    best
 }
 
 #[derive(Default)]
@@ -987,33 +1144,35 @@ impl Validator {
             value: value.to_string(),
             message: message.into(),
             span: None,
+            line: None,
         });
     }
     fn finite(&mut self, field: &str, x: f64) {
         if !x.is_finite() {
-            self.push(field, x, "must be finite");
+            self.push(field, num(x), format!("must be finite{}", unit_of(field)));
         }
     }
     fn positive(&mut self, field: &str, x: f64) {
         if !(x.is_finite() && x > 0.0) {
-            self.push(field, x, "must be positive and finite");
+            self.push(
+                field,
+                num(x),
+                format!("must be positive and finite{}", unit_of(field)),
+            );
         }
     }
     fn non_negative(&mut self, field: &str, x: f64) {
         if !(x.is_finite() && x >= 0.0) {
-            self.push(field, x, "must be non-negative and finite");
+            self.push(
+                field,
+                num(x),
+                format!("must be non-negative and finite{}", unit_of(field)),
+            );
         }
     }
     fn impedance(&mut self, prefix: &str, r: f64, x: f64) {
         self.non_negative(&format!("{prefix}.r_pu"), r);
-        self.finite(&format!("{prefix}.x_pu"), x);
-        if r == 0.0 && x == 0.0 {
-            self.push(
-                &format!("{prefix}.x_pu"),
-                x,
-                "series impedance must be nonzero",
-            );
-        }
+        self.positive(&format!("{prefix}.x_pu"), x);
     }
     fn bus_ref(&mut self, field: &str, name: &str, exists: bool) {
         if !exists {

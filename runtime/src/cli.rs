@@ -295,11 +295,17 @@ pub fn fault_from_args(case: &Case, a: &FaultArgs, lambda: f64, t1: f64) -> Resu
             bad("--line is required: the case has no fault scenario to take the line from")
         })?,
     };
-    if case.line(&line).is_none() {
+    let Some(l) = case.line(&line) else {
         let names: Vec<&str> = case.lines.iter().map(|l| l.name.as_str()).collect();
         return Err(bad(format!(
             "--line {line}: no such line in the case (lines: {})",
             names.join(", ")
+        )));
+    };
+    if a.circuit == 0 || a.circuit > l.circuits {
+        return Err(bad(format!(
+            "--circuit {}: line `{line}` has circuits 1..={} (1-based)",
+            a.circuit, l.circuits
         )));
     }
     if !(0.0..=1.0).contains(&lambda) || !lambda.is_finite() {
@@ -580,6 +586,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
             "lu_factorizations": r.stats.lu_factorizations,
             "guard_hits": r.guard_hits,
             "limited_samples": r.limited_samples,
+            "limiter_switches": r.limiter_switches,
             "t_unstable": r.t_unstable,
         });
         println!("{}", serde_json::to_string(&v)?);

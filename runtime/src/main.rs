@@ -4,6 +4,7 @@ use clap::Parser;
 use dfl_runtime::cli::{self, BadInput, Cli};
 
 fn main() {
+    restore_sigpipe();
     let cli = Cli::parse();
     match cli::run(cli) {
         Ok(code) => std::process::exit(code),
@@ -19,5 +20,19 @@ fn main() {
                 cli::EXIT_NUMERICAL
             });
         }
+    }
+}
+
+/// Rust ignores SIGPIPE, so writing to a closed pipe (`dfl loadflow | head -1`) makes
+/// `print!` panic. A command-line tool should instead end quietly, as `cat` does: restore
+/// the default disposition, so the process is ended by the signal (status 141 in a shell,
+/// nothing on stderr). Output files are written atomically before anything is printed
+/// about them, so they are complete either way.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first thing in main, before any thread is spawned; SIG_DFL is a
+    // valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

@@ -111,12 +111,16 @@ pub struct ControllerParams {
     pub e_f_fixed: f64,
 }
 
-/// Guard of the laws' `1 / I_q` (per unit current): the inverse is regularized as
-/// `I_q / (I_q^2 + eps^2)`, which is continuous through `I_q = 0` (so the implicit step
-/// stays solvable when a fault drives a machine's `I_q` through zero), equals `1 / I_q`
-/// to a relative `(eps / I_q)^2` (1e-5 at `I_q = 0.3`), and never divides by zero.
-/// An evaluation with `|I_q| < eps` counts as a guard hit.
-pub const I_Q_GUARD: f64 = 1e-3;
+/// Guard of the laws' `1 / I_q` (per unit current). Outside `|I_q| < eps` the laws use
+/// the exact `1 / I_q`; inside, the odd cubic `2 I_q / eps^2 - I_q^3 / eps^4`, which meets
+/// `1 / I_q` with value and slope at `|I_q| = eps` (C1, so Newton sees a smooth equation),
+/// passes through zero at `I_q = 0` and is bounded by `1.09 / eps`: no division by zero,
+/// no NaN. The band is wide enough that the law's swing from one field-voltage limit to the
+/// other while a fault drives `I_q` through zero lasts tens of milliseconds, so it is
+/// resolved the same way at any tolerance (with a 1e-3 band it lasted about 2 ms and was
+/// resolved or skipped depending on the step sequence). Normal operation (`|I_q| >= 0.05`)
+/// is untouched. Evaluations inside the band count as guard hits.
+pub const I_Q_GUARD: f64 = 0.05;
 
 /// Layout of the unknown vector.
 #[derive(Clone, Debug)]
@@ -718,11 +722,19 @@ impl Plant {
     }
 }
 
-/// `(1 / den regularized, its derivative, guard active)`; see [`I_Q_GUARD`].
+/// `(guarded 1 / den, its derivative, guard active)`; see [`I_Q_GUARD`].
 fn guarded_inverse(den: f64) -> (f64, f64, bool) {
-    let e2 = I_Q_GUARD * I_Q_GUARD;
-    let q = den * den + e2;
-    (den / q, (e2 - den * den) / (q * q), den.abs() < I_Q_GUARD)
+    let e = I_Q_GUARD;
+    if den.abs() >= e {
+        (1.0 / den, -1.0 / (den * den), false)
+    } else {
+        let e2 = e * e;
+        (
+            den * (2.0 - den * den / e2) / e2,
+            (2.0 - 3.0 * den * den / e2) / e2,
+            true,
+        )
+    }
 }
 
 fn eval_law(

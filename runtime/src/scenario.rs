@@ -9,6 +9,15 @@ use anyhow::{Context, Result, bail};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
 use nalgebra::DMatrix;
 
+/// Largest integrator step (s).
+pub const H_MAX: f64 = 0.1;
+/// Points per step at which the limiter event functions are tested. A brief excursion of
+/// a law's `E_f` off a limit (a few ms while a fault drives `I_q` through zero) starts and
+/// ends inside one step; tested only at step ends it was missed at some tolerances and
+/// found at others, and the runs parted by up to 0.9 deg. Testing 8 points per step on the
+/// dense output catches it (`runtime/tests/study.rs` compares with tight references).
+pub const EVENT_SUBSTEPS: usize = 8;
+
 /// Default integrator relative tolerance.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 /// Default integrator absolute tolerance.
@@ -87,6 +96,8 @@ pub struct SimResult {
 /// Bound on limiter switches in one run (chattering guard).
 pub const MAX_LIMITER_SWITCHES: usize = 10_000;
 
+/// Largest rotor-angle separation (deg) among the machines of `y` (states of width `nx`),
+/// with the infinite bus angle when `include_inf`.
 fn separation_of(y: &[f64], nx: usize, n: usize, theta_inf: f64, include_inf: bool) -> f64 {
     let (mut lo, mut hi) = if include_inf {
         (theta_inf, theta_inf)
@@ -329,21 +340,6 @@ pub fn header(n: usize, plant: PlantKind) -> Vec<String> {
     h
 }
 
-fn separation_deg(plant: &Plant, y: &[f64], theta_inf: f64, include_inf: bool) -> f64 {
-    let lay = &plant.layout;
-    let (mut lo, mut hi) = if include_inf {
-        (theta_inf, theta_inf)
-    } else {
-        (f64::INFINITY, f64::NEG_INFINITY)
-    };
-    for i in 0..lay.n_machines {
-        let d = y[lay.x(i, 0)];
-        lo = lo.min(d);
-        hi = hi.max(d);
-    }
-    (hi - lo).to_degrees()
-}
-
 /// Run one simulation.
 pub fn simulate(case: &Case, spec: &SimSpec) -> Result<SimResult> {
     let prep = prepare(case, spec)?;
@@ -358,7 +354,8 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let opts = Options {
         rtol: spec.rtol,
         atol: spec.atol.into(),
-        h_max: 0.1,
+        h_max: H_MAX,
+        event_substeps: EVENT_SUBSTEPS,
         ..Options::default()
     };
     let mut solver = Radau5::new(plant.n(), plant.n_diff(), opts)
@@ -455,7 +452,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                 break;
             }
             plant.eval(yy, &mut fbuf, None);
-            let sep = separation_deg(&plant, yy, theta_inf, stab.include_infinite_bus);
+            let sep = separation_of(yy, lay_nx, n, theta_inf, include_inf);
             max_sep = max_sep.max(sep);
             if sep > limit && t_unstable.is_none() {
                 t_unstable = Some(*t);

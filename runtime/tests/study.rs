@@ -209,21 +209,38 @@ fn controlled_plant_settles_to_the_post_fault_equilibrium_after_a_short_fault() 
 #[test]
 fn default_tolerance_agrees_with_tight_reference() {
     let case = Case::default_study();
-    for (law, t1) in [(Law::None, 0.64), (Law::Alternative, 0.66)] {
-        let s = spec(&case, t1, law, PlantKind::OneAxis);
-        let a = run(&case, &s);
-        let b = run(&case, &tight(s));
-        let dev = max_angle_deviation(&a, &b);
-        println!(
-            "law {} t1 = {t1}: max |delta(default tol) - delta(rtol 1e-10, atol 1e-12)| = {dev:.3e} deg",
-            law.name()
-        );
-        assert!(
-            dev <= 0.01,
-            "law {}: deviation {dev} deg > 0.01 deg",
-            law.name()
-        );
-        assert_eq!(a.stable, b.stable);
+    // Every law on both plants, at the seed's two clearing times (stable and unstable
+    // without control), including the saturating, limiter-switching runs.
+    for plant in [PlantKind::OneAxis, PlantKind::TwoAxis] {
+        for law in Law::ALL {
+            for t1 in [0.64, 0.66] {
+                let s = spec(&case, t1, law, plant);
+                let a = run(&case, &s);
+                let b = run(&case, &tight(s));
+                let dev = max_angle_deviation(&a, &b);
+                println!(
+                    "{} law {} t1 = {t1}: max |delta(default tol) - delta(rtol 1e-10, atol 1e-12)| = {dev:.3e} deg",
+                    plant.name(),
+                    law.name()
+                );
+                assert_eq!(a.stable, b.stable);
+                if b.stable {
+                    assert!(
+                        dev <= 0.01,
+                        "{plant:?} law {}: deviation {dev} deg > 0.01 deg",
+                        law.name()
+                    );
+                } else {
+                    // A pole-slipping run: angles grow to thousands of degrees; compare relatively.
+                    let scale = b.max_separation_deg.max(180.0);
+                    assert!(
+                        dev <= 1e-5 * scale,
+                        "{plant:?} law {} (unstable): deviation {dev} deg",
+                        law.name()
+                    );
+                }
+            }
+        }
     }
 }
 

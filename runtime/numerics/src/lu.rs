@@ -71,14 +71,20 @@ impl<T: LuScalar> DenseLu<T> {
 
     /// Factor `a` in place. On a zero or non-finite pivot returns `Err(k)` with
     /// the column where elimination broke down.
+    ///
+    /// Slice-based (no per-element bounds checks in the inner loops); the
+    /// arithmetic and its order are those of the textbook right-looking
+    /// elimination, so results are bit-for-bit those of the indexed version.
     pub fn factor(&mut self) -> Result<(), usize> {
         let n = self.dim();
-        let data = self.a.as_mut_slice();
+        let data = &mut self.a.as_mut_slice()[..n * n];
+        let zero = T::zero();
         for k in 0..n {
+            let colk = &data[k * n..(k + 1) * n];
             let mut p = k;
-            let mut pmax = data[k + k * n].magnitude();
-            for i in (k + 1)..n {
-                let m = data[i + k * n].magnitude();
+            let mut pmax = colk[k].magnitude();
+            for (i, v) in colk.iter().enumerate().skip(k + 1) {
+                let m = v.magnitude();
                 if m > pmax {
                     pmax = m;
                     p = i;
@@ -89,22 +95,26 @@ impl<T: LuScalar> DenseLu<T> {
                 return Err(k);
             }
             if p != k {
-                for c in 0..n {
-                    data.swap(k + c * n, p + c * n);
+                for col in data.chunks_exact_mut(n) {
+                    col.swap(k, p);
                 }
             }
-            let piv = data[k + k * n];
-            for i in (k + 1)..n {
-                data[i + k * n] = data[i + k * n] / piv;
+            let (left, right) = data.split_at_mut((k + 1) * n);
+            let colk = &mut left[k * n..];
+            // Divisions (not a reciprocal multiply): keeps the factors
+            // bit-identical to the reference elimination; event-driven runs
+            // are sensitive to last-bit changes.
+            let piv = colk[k];
+            let lk = &mut colk[k + 1..];
+            for v in lk.iter_mut() {
+                *v = *v / piv;
             }
-            for j in (k + 1)..n {
-                let (left, right) = data.split_at_mut(j * n);
-                let colk = &left[k * n..(k + 1) * n];
-                let colj = &mut right[..n];
+            let lk = &*lk;
+            for colj in right.chunks_exact_mut(n) {
                 let akj = colj[k];
-                if akj != T::zero() {
-                    for i in (k + 1)..n {
-                        colj[i] = colj[i] - colk[i] * akj;
+                if akj != zero {
+                    for (a, &l) in colj[k + 1..].iter_mut().zip(lk) {
+                        *a = *a - l * akj;
                     }
                 }
             }
@@ -116,29 +126,30 @@ impl<T: LuScalar> DenseLu<T> {
     pub fn solve(&self, b: &mut [T]) {
         let n = self.dim();
         debug_assert_eq!(b.len(), n);
-        let data = self.a.as_slice();
-        for k in 0..n {
-            let p = self.perm[k];
+        let b = &mut b[..n];
+        let data = &self.a.as_slice()[..n * n];
+        let zero = T::zero();
+        for (k, &p) in self.perm.iter().enumerate() {
             if p != k {
                 b.swap(k, p);
             }
         }
-        for j in 0..n {
-            let bj = b[j];
-            if bj != T::zero() {
-                let col = &data[j * n..(j + 1) * n];
-                for i in (j + 1)..n {
-                    b[i] = b[i] - col[i] * bj;
+        for (j, col) in data.chunks_exact(n).enumerate() {
+            let (head, tail) = b.split_at_mut(j + 1);
+            let bj = head[j];
+            if bj != zero {
+                for (bi, &c) in tail.iter_mut().zip(&col[j + 1..]) {
+                    *bi = *bi - c * bj;
                 }
             }
         }
-        for j in (0..n).rev() {
-            let col = &data[j * n..(j + 1) * n];
-            b[j] = b[j] / col[j];
-            let bj = b[j];
-            if bj != T::zero() {
-                for i in 0..j {
-                    b[i] = b[i] - col[i] * bj;
+        for (j, col) in data.chunks_exact(n).enumerate().rev() {
+            let (head, tail) = b.split_at_mut(j);
+            let bj = tail[0] / col[j];
+            tail[0] = bj;
+            if bj != zero {
+                for (bi, &c) in head.iter_mut().zip(&col[..j]) {
+                    *bi = *bi - c * bj;
                 }
             }
         }

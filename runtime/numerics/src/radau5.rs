@@ -335,8 +335,18 @@ pub struct Options {
     pub rtol: f64,
     /// Absolute tolerance(s) (> 0).
     pub atol: Tolerance,
-    /// Initial step size; `None` → `1e-6` (clipped to the interval length).
+    /// Initial step size; `None` → `1e-6`, or the starting-step heuristic
+    /// if [`Options::auto_h0`] (clipped to `h_max` and the interval length).
+    /// A one-shot [`Radau5::set_initial_step`] overrides it.
     pub h0: Option<f64>,
+    /// When `h0` is `None`: estimate the initial step at every
+    /// [`Radau5::integrate`] call with Hairer's starting-step heuristic
+    /// (Hairer, Nørsett & Wanner, *Solving ODE I*, Sect. II.4; `HINIT` of
+    /// `DOP853`) on the differential components, in the controller's scaled
+    /// norm and with the exponent 1/4 of the error estimate. Costs one extra
+    /// residual evaluation per call and avoids the ramp-up from `1e-6` after
+    /// every restart. Default false (bit-for-bit the `1e-6` behaviour).
+    pub auto_h0: bool,
     /// Maximum step size.
     pub h_max: f64,
     /// Minimum step size; a smaller required step is a
@@ -377,6 +387,12 @@ pub struct Options {
     /// bracket). Never below `4·ε·(|t| + |h|)`; the default 0.0 means exactly
     /// that, i.e. roots are located to machine precision.
     pub event_tol: f64,
+    /// Points per accepted step at which the event functions are tested
+    /// (default 1: the step end only). With `k > 1` they are also tested on the
+    /// dense output at `k - 1` equally spaced interior points, so an excursion
+    /// that starts and ends inside one step (a double sign change, invisible at
+    /// the step ends) is caught when it is longer than about `h / k`.
+    pub event_substeps: usize,
 }
 
 impl Default for Options {
@@ -385,6 +401,7 @@ impl Default for Options {
             rtol: 1e-6,
             atol: Tolerance::Scalar(1e-6),
             h0: None,
+            auto_h0: false,
             h_max: f64::INFINITY,
             h_min: 0.0,
             max_steps: 100_000,
@@ -400,6 +417,7 @@ impl Default for Options {
             fixed_step: None,
             max_nonfinite_retries: 10,
             event_tol: 0.0,
+            event_substeps: 1,
         }
     }
 }
@@ -635,10 +653,14 @@ pub struct Radau5 {
     faccon: f64,
     worst: usize,
     h_suggest: Option<f64>,
+    /// One-shot initial step for the next `integrate` call.
+    h_next: Option<f64>,
     stats: Stats,
     // events (sized per integrate call, outside the step loop)
     /// g at the step start (reference signs).
     ev_old: Vec<f64>,
+    /// g at the left end of the current sub-interval (event sub-steps).
+    ev_left: Vec<f64>,
     /// g at the step end, during location g at the current right bracket end.
     ev_new: Vec<f64>,
     ev_trial: Vec<f64>,
@@ -708,8 +730,10 @@ impl Radau5 {
             faccon: 1.0,
             worst: 0,
             h_suggest: None,
+            h_next: None,
             stats: Stats::default(),
             ev_old: Vec::new(),
+            ev_left: Vec::new(),
             ev_new: Vec::new(),
             ev_trial: Vec::new(),
             ev_dir: Vec::new(),
@@ -830,6 +854,17 @@ impl Radau5 {
         self.h_suggest
     }
 
+    /// Initial step for the next [`Radau5::integrate`] call only (overrides
+    /// [`Options::h0`] and [`Options::auto_h0`]; ignored with
+    /// [`Options::fixed_step`]). Typical use after an event or switching
+    /// instant that changes the dynamics only mildly:
+    /// `solver.set_initial_step(solver.suggested_step())`, which continues
+    /// with the controller's last proposal instead of restarting from a tiny
+    /// step. `None` or a non-finite / non-positive value clears it.
+    pub fn set_initial_step(&mut self, h0: Option<f64>) {
+        self.h_next = h0.filter(|h| h.is_finite() && *h > 0.0);
+    }
+
     /// Interval `[t_old, t]` of the last accepted step, on which
     /// [`Radau5::dense_output`] is valid.
     pub fn last_step(&self) -> Option<(f64, f64)> {
@@ -862,8 +897,9 @@ impl Radau5 {
     }
 
     fn compute_scal(&mut self) {
-        for i in 0..self.n {
-            self.scal[i] = self.atol_t[i] + self.rtol_t * self.y[i].abs();
+        let rtol = self.rtol_t;
+        for ((s, &a), &y) in self.scal.iter_mut().zip(&self.atol_t).zip(&self.y) {
+            *s = a + rtol * y.abs();
         }
     }
 
@@ -1067,7 +1103,14 @@ impl Radau5 {
 
         let mut x = t0;
         let hmax = opts.h_max.min(t_end - t0);
-        let mut h = fixed.or(opts.h0).unwrap_or(1e-6).min(hmax).min(t_end - t0);
+        let h_once = self.h_next.take();
+        let auto_h0 = fixed.is_none() && h_once.is_none() && opts.h0.is_none() && opts.auto_h0;
+        let mut h = fixed
+            .or(h_once)
+            .or(opts.h0)
+            .unwrap_or(1e-6)
+            .min(hmax)
+            .min(t_end - t0);
         let mut last = false;
         if x + h * 1.0001 >= t_end {
             h = t_end - x;
@@ -1086,11 +1129,23 @@ impl Radau5 {
             });
         }
         self.compute_scal();
+        if auto_h0 {
+            h = self.starting_step(sys, x, hmax)?.min(hmax).min(t_end - t0);
+            last = x + h * 1.0001 >= t_end;
+            if last {
+                h = t_end - x;
+            }
+        }
 
         // Event functions at the initial point (buffers sized here, outside
         // the step loop; no reallocation when the count is unchanged).
         let m = sys.n_events();
-        for v in [&mut self.ev_old, &mut self.ev_new, &mut self.ev_trial] {
+        for v in [
+            &mut self.ev_old,
+            &mut self.ev_new,
+            &mut self.ev_trial,
+            &mut self.ev_left,
+        ] {
             v.clear();
             v.resize(m, 0.0);
         }
@@ -1144,16 +1199,24 @@ impl Radau5 {
                 let alphn = alph / h;
                 let betan = beta / h;
                 let shift = Complex64::new(alphn, betan);
-                for j in 0..n {
-                    for i in 0..n {
-                        let v = -self.jac[(i, j)];
-                        self.e1.a[(i, j)] = v;
-                        self.e2.a[(i, j)] = Complex64::new(v, 0.0);
+                {
+                    let a1 = self.e1.a.as_mut_slice();
+                    let a2 = self.e2.a.as_mut_slice();
+                    for ((&jv, e1), e2) in self
+                        .jac
+                        .as_slice()
+                        .iter()
+                        .zip(a1.iter_mut())
+                        .zip(a2.iter_mut())
+                    {
+                        let v = -jv;
+                        *e1 = v;
+                        *e2 = Complex64::new(v, 0.0);
                     }
-                }
-                for i in 0..nd {
-                    self.e1.a[(i, i)] += fac1;
-                    self.e2.a[(i, i)] += shift;
+                    for i in 0..nd {
+                        a1[i * n + i] += fac1;
+                        a2[i * n + i] += shift;
+                    }
                 }
                 self.stats.lu_factorizations += 1;
                 let res = self.e1.factor().and_then(|_| self.e2.factor());
@@ -1224,19 +1287,22 @@ impl Radau5 {
                 let c3q = h / self.hold;
                 let c1q = C1 * c3q;
                 let c2q = C2 * c3q;
+                let cont = &self.cont[..4 * n];
+                let (z1, z2, z3) = (&mut self.z1[..n], &mut self.z2[..n], &mut self.z3[..n]);
+                let (w1, w2, w3) = (&mut self.w1[..n], &mut self.w2[..n], &mut self.w3[..n]);
                 for i in 0..n {
-                    let ak1 = self.cont[i + n];
-                    let ak2 = self.cont[i + 2 * n];
-                    let ak3 = self.cont[i + 3 * n];
+                    let ak1 = cont[i + n];
+                    let ak2 = cont[i + 2 * n];
+                    let ak3 = cont[i + 3 * n];
                     let z1i = c1q * (ak1 + (c1q - C2M1) * (ak2 + (c1q - C1M1) * ak3));
                     let z2i = c2q * (ak1 + (c2q - C2M1) * (ak2 + (c2q - C1M1) * ak3));
                     let z3i = c3q * (ak1 + (c3q - C2M1) * (ak2 + (c3q - C1M1) * ak3));
-                    self.z1[i] = z1i;
-                    self.z2[i] = z2i;
-                    self.z3[i] = z3i;
-                    self.w1[i] = TI11 * z1i + TI12 * z2i + TI13 * z3i;
-                    self.w2[i] = TI21 * z1i + TI22 * z2i + TI23 * z3i;
-                    self.w3[i] = TI31 * z1i + TI32 * z2i + TI33 * z3i;
+                    z1[i] = z1i;
+                    z2[i] = z2i;
+                    z3[i] = z3i;
+                    w1[i] = TI11 * z1i + TI12 * z2i + TI13 * z3i;
+                    w2[i] = TI21 * z1i + TI22 * z2i + TI23 * z3i;
+                    w3[i] = TI31 * z1i + TI32 * z2i + TI33 * z3i;
                 }
             }
 
@@ -1326,19 +1392,24 @@ impl Radau5 {
                 self.hold = h;
                 let x_prev = x;
                 x = xph;
-                for i in 0..n {
-                    self.y[i] += self.z3[i];
-                    let z1i = self.z1[i];
-                    let z2i = self.z2[i];
-                    let z3i = self.z3[i];
-                    self.cont[i] = self.y[i];
-                    let c1 = (z2i - z3i) / C2M1;
-                    let ak = (z1i - z2i) / C1MC2;
-                    let acont3 = (ak - z1i / C1) / C2;
-                    let c2 = (ak - c1) / C1M1;
-                    self.cont[i + n] = c1;
-                    self.cont[i + 2 * n] = c2;
-                    self.cont[i + 3 * n] = c2 - acont3;
+                {
+                    let cont = &mut self.cont[..4 * n];
+                    let yv = &mut self.y[..n];
+                    let (z1, z2, z3) = (&self.z1[..n], &self.z2[..n], &self.z3[..n]);
+                    for i in 0..n {
+                        yv[i] += z3[i];
+                        let z1i = z1[i];
+                        let z2i = z2[i];
+                        let z3i = z3[i];
+                        cont[i] = yv[i];
+                        let c1 = (z2i - z3i) / C2M1;
+                        let ak = (z1i - z2i) / C1MC2;
+                        let acont3 = (ak - z1i / C1) / C2;
+                        let c2 = (ak - c1) / C1M1;
+                        cont[i + n] = c1;
+                        cont[i + 2 * n] = c2;
+                        cont[i + 3 * n] = c2 - acont3;
+                    }
                 }
                 self.x = x;
                 self.dense_valid = true;
@@ -1360,7 +1431,34 @@ impl Radau5 {
                     if let Some(index) = self.ev_new.iter().position(|v| !v.is_finite()) {
                         return Err(IntegratorError::EventNonFinite { t: x, index });
                     }
-                    event_t = self.locate_events(sys, x_prev)?;
+                    let k_sub = self.opts.event_substeps.max(1);
+                    let mut a = x_prev;
+                    if k_sub > 1 {
+                        // Test interior points first: the earliest bracket wins.
+                        self.ev_left.copy_from_slice(&self.ev_old);
+                        for k in 1..k_sub {
+                            let s = x_prev + (x - x_prev) * (k as f64) / (k_sub as f64);
+                            self.eval_events_dense(sys, s)?;
+                            let fired = (0..m).any(|i| {
+                                crossed(self.ev_left[i], self.ev_trial[i], self.ev_dir[i])
+                            });
+                            if fired {
+                                self.ev_old.copy_from_slice(&self.ev_left);
+                                self.ev_new.copy_from_slice(&self.ev_trial);
+                                event_t = self.locate_events(sys, a, s)?;
+                                break;
+                            }
+                            self.ev_left.copy_from_slice(&self.ev_trial);
+                            a = s;
+                        }
+                        if event_t.is_none() {
+                            // Last sub-interval (a, x]; ev_new still holds g(x).
+                            self.ev_old.copy_from_slice(&self.ev_left);
+                        }
+                    }
+                    if event_t.is_none() {
+                        event_t = self.locate_events(sys, a, x)?;
+                    }
                     if event_t.is_none() {
                         self.ev_old.copy_from_slice(&self.ev_new);
                     }
@@ -1476,6 +1574,57 @@ impl Radau5 {
         }
     }
 
+    /// Hairer's starting-step heuristic (`HINIT` of `DOP853`) on the
+    /// differential components, with `fy = F(x, y)` and `scal` set. Uses the
+    /// exponent 1/4 of the embedded error estimate. One residual evaluation.
+    fn starting_step<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        x: f64,
+        hmax: f64,
+    ) -> Result<f64, IntegratorError> {
+        let nd = self.n_diff;
+        if nd == 0 {
+            return Ok(1e-6f64.min(hmax));
+        }
+        let (mut dnf, mut dny) = (0.0, 0.0);
+        for i in 0..nd {
+            dnf += (self.fy[i] / self.scal[i]).powi(2);
+            dny += (self.y[i] / self.scal[i]).powi(2);
+        }
+        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+            1e-6
+        } else {
+            (dny / dnf).sqrt() * 0.01
+        };
+        h = h.min(hmax);
+        // Explicit Euler step on the differential part (algebraic part kept).
+        for i in 0..self.n {
+            self.tmp[i] = if i < nd {
+                self.y[i] + h * self.fy[i]
+            } else {
+                self.y[i]
+            };
+        }
+        sys.residual(x + h, &self.tmp, &mut self.tmp2)
+            .map_err(|source| IntegratorError::System { t: x, h, source })?;
+        self.stats.rhs_evals += 1;
+        let mut der2 = 0.0;
+        for i in 0..nd {
+            der2 += ((self.tmp2[i] - self.fy[i]) / self.scal[i]).powi(2);
+        }
+        let der2 = der2.sqrt() / h;
+        let der12 = der2.max(dnf.sqrt());
+        let h1 = if !der12.is_finite() {
+            1e-6
+        } else if der12 <= 1e-15 {
+            (h * 1e-3).max(1e-6)
+        } else {
+            (0.01 / der12).powf(0.25)
+        };
+        Ok((100.0 * h).min(h1).min(hmax))
+    }
+
     /// Bookkeeping when the output callback stopped the integration: an event
     /// at the stopping point counts, an event beyond it is forgotten (it is
     /// found again when the caller continues).
@@ -1514,17 +1663,18 @@ impl Radau5 {
         Ok(())
     }
 
-    /// After the accepted step `(x_prev, self.x]` with `ev_old = g(x_prev)` and
-    /// `ev_new = g(self.x)`: locate the earliest event time in the step (if
+    /// On `(x_prev, b_end]` inside the accepted step, with `ev_old = g(x_prev)`
+    /// and `ev_new = g(b_end)`: locate the earliest event time in the step (if
     /// any fires), leaving `ev_new = g(t_event)` and the fired events in
     /// `ev_fired`.
     fn locate_events<S: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
         x_prev: f64,
+        b_end: f64,
     ) -> Result<Option<f64>, IntegratorError> {
         let m = self.ev_old.len();
-        let mut b = self.x;
+        let mut b = b_end;
         let mut any = false;
         for i in 0..m {
             let go = self.ev_old[i];
@@ -1654,39 +1804,47 @@ impl Radau5 {
                 }
             }
             // Transform, form right-hand sides, solve.
-            for i in 0..n {
-                let (a1, a2, a3) = (self.z1[i], self.z2[i], self.z3[i]);
-                let mut r1 = TI11 * a1 + TI12 * a2 + TI13 * a3;
-                let mut r2 = TI21 * a1 + TI22 * a2 + TI23 * a3;
-                let mut r3 = TI31 * a1 + TI32 * a2 + TI33 * a3;
-                if i < nd {
-                    let (s1, s2, s3) = (-self.w1[i], -self.w2[i], -self.w3[i]);
-                    r1 += s1 * fac1;
-                    r2 += s2 * alphn - s3 * betan;
-                    r3 += s3 * alphn + s2 * betan;
+            {
+                let (z1, z2, z3) = (&mut self.z1[..n], &self.z2[..n], &self.z3[..n]);
+                let (w1, w2, w3) = (&self.w1[..n], &self.w2[..n], &self.w3[..n]);
+                let zc = &mut self.zc[..n];
+                for i in 0..n {
+                    let (a1, a2, a3) = (z1[i], z2[i], z3[i]);
+                    let mut r1 = TI11 * a1 + TI12 * a2 + TI13 * a3;
+                    let mut r2 = TI21 * a1 + TI22 * a2 + TI23 * a3;
+                    let mut r3 = TI31 * a1 + TI32 * a2 + TI33 * a3;
+                    if i < nd {
+                        let (s1, s2, s3) = (-w1[i], -w2[i], -w3[i]);
+                        r1 += s1 * fac1;
+                        r2 += s2 * alphn - s3 * betan;
+                        r3 += s3 * alphn + s2 * betan;
+                    }
+                    z1[i] = r1;
+                    zc[i] = Complex64::new(r2, r3);
                 }
-                self.z1[i] = r1;
-                self.zc[i] = Complex64::new(r2, r3);
             }
             self.e1.solve(&mut self.z1);
             self.e2.solve(&mut self.zc);
-            for i in 0..n {
-                self.z2[i] = self.zc[i].re;
-                self.z3[i] = self.zc[i].im;
+            for ((z2, z3), c) in self.z2.iter_mut().zip(self.z3.iter_mut()).zip(&self.zc) {
+                *z2 = c.re;
+                *z3 = c.im;
             }
             self.stats.newton_iters += 1;
             newt += 1;
 
             let mut sum = 0.0;
             let mut wmax = -1.0;
-            for i in 0..n {
-                let s = self.scal[i];
-                let q =
-                    (self.z1[i] / s).powi(2) + (self.z2[i] / s).powi(2) + (self.z3[i] / s).powi(2);
-                sum += q;
-                if q > wmax {
-                    wmax = q;
-                    self.worst = i;
+            {
+                let (z1, z2, z3) = (&self.z1[..n], &self.z2[..n], &self.z3[..n]);
+                let scal = &self.scal[..n];
+                for i in 0..n {
+                    let s = scal[i];
+                    let q = (z1[i] / s).powi(2) + (z2[i] / s).powi(2) + (z3[i] / s).powi(2);
+                    sum += q;
+                    if q > wmax {
+                        wmax = q;
+                        self.worst = i;
+                    }
                 }
             }
             let dyno = (sum / (3 * n) as f64).sqrt();
@@ -1715,16 +1873,20 @@ impl Radau5 {
                 }
             }
             dynold = dyno.max(UROUND);
-            for i in 0..n {
-                let f1 = self.w1[i] + self.z1[i];
-                let f2 = self.w2[i] + self.z2[i];
-                let f3 = self.w3[i] + self.z3[i];
-                self.w1[i] = f1;
-                self.w2[i] = f2;
-                self.w3[i] = f3;
-                self.z1[i] = T11 * f1 + T12 * f2 + T13 * f3;
-                self.z2[i] = T21 * f1 + T22 * f2 + T23 * f3;
-                self.z3[i] = T31 * f1 + f2;
+            {
+                let (z1, z2, z3) = (&mut self.z1[..n], &mut self.z2[..n], &mut self.z3[..n]);
+                let (w1, w2, w3) = (&mut self.w1[..n], &mut self.w2[..n], &mut self.w3[..n]);
+                for i in 0..n {
+                    let f1 = w1[i] + z1[i];
+                    let f2 = w2[i] + z2[i];
+                    let f3 = w3[i] + z3[i];
+                    w1[i] = f1;
+                    w2[i] = f2;
+                    w3[i] = f3;
+                    z1[i] = T11 * f1 + T12 * f2 + T13 * f3;
+                    z2[i] = T21 * f1 + T22 * f2 + T23 * f3;
+                    z3[i] = T31 * f1 + f2;
+                }
             }
             if self.faccon * dyno <= fnewt {
                 return Ok(NewtonResult::Converged { iters: newt });
@@ -1745,11 +1907,15 @@ impl Radau5 {
         let n = self.n;
         let nd = self.n_diff;
         let (hee1, hee2, hee3) = (DD1 / h, DD2 / h, DD3 / h);
-        for i in 0..n {
-            let v = hee1 * self.z1[i] + hee2 * self.z2[i] + hee3 * self.z3[i];
-            // tmp2 = M·(Σ e_k z_k)/h
-            self.tmp2[i] = if i < nd { v } else { 0.0 };
-            self.tmp[i] = self.tmp2[i] + self.fy[i];
+        {
+            let (z1, z2, z3) = (&self.z1[..n], &self.z2[..n], &self.z3[..n]);
+            let (tmp, tmp2, fy) = (&mut self.tmp[..n], &mut self.tmp2[..n], &self.fy[..n]);
+            for i in 0..n {
+                let v = hee1 * z1[i] + hee2 * z2[i] + hee3 * z3[i];
+                // tmp2 = M·(Σ e_k z_k)/h
+                tmp2[i] = if i < nd { v } else { 0.0 };
+                tmp[i] = tmp2[i] + fy[i];
+            }
         }
         self.e1.solve(&mut self.tmp);
         let mut err = self.error_norm(n_err);
@@ -1777,8 +1943,9 @@ impl Radau5 {
     fn error_norm(&mut self, n_err: usize) -> f64 {
         let mut sum = 0.0;
         let mut qmax = -1.0;
+        let (tmp, scal) = (&self.tmp[..n_err], &self.scal[..n_err]);
         for i in 0..n_err {
-            let q = (self.tmp[i] / self.scal[i]).powi(2);
+            let q = (tmp[i] / scal[i]).powi(2);
             sum += q;
             if q > qmax {
                 qmax = q;

@@ -575,3 +575,42 @@ fn stop_callback_before_event_forgets_it_and_finds_it_again() {
     assert!((res.event.unwrap().t - 0.55).abs() < 1e-12);
     assert_eq!(r.stats().events, 1);
 }
+
+/// A double sign change inside one step (g > 0 only for 0.4 < y < 0.6) is invisible at
+/// the step ends; with interior test points it is found at its first root.
+#[test]
+fn interior_points_catch_a_double_crossing_inside_one_step() {
+    let g = |_: f64, y: &[f64], g: &mut [f64]| g[0] = 0.01 - (y[0] - 0.5) * (y[0] - 0.5);
+    for (substeps, expect) in [(1usize, None), (8, Some(0.4))] {
+        let mut sys = ramp(1, g);
+        let opts = Options {
+            fixed_step: Some(1.0),
+            event_substeps: substeps,
+            ..Options::default()
+        };
+        let mut solver = Radau5::new(1, 1, opts).unwrap();
+        let mut y = [0.0];
+        let mut grid = OutputGrid::empty();
+        let out = solver
+            .integrate(&mut sys, 0.0, &mut y, 1.0, &mut grid, |_, _| {
+                Control::Continue
+            })
+            .unwrap();
+        match expect {
+            None => assert!(
+                out.event.is_none(),
+                "substeps {substeps}: unexpected event {:?}",
+                out.event
+            ),
+            Some(t) => {
+                let ev = out.event.expect("event at the first root");
+                assert!(
+                    (ev.t - t).abs() < 1e-9,
+                    "located at {} instead of {t}",
+                    ev.t
+                );
+                assert!((y[0] - t).abs() < 1e-9);
+            }
+        }
+    }
+}
