@@ -1,4 +1,10 @@
-//! `dfl bench`: wall-clock timing of the study simulation in one process.
+//! `dfl bench`: wall-clock timings in one process.
+//!
+//! Scenarios: `study` (below), `cct` (one critical-clearing-time search, bisection to
+//! `--tol`), `sweep` (a lambda x t1 grid of `--scenarios` runs at 1 and 2 threads, or
+//! `--threads`), `scaling` (a 5 s fault simulation of the synthetic case of each of
+//! `--sizes` machines, with the fitted exponent of time per step against N). Every JSON
+//! object reports `peak_rss_kb`, the process's peak resident set (`getrusage`).
 //!
 //! The `study` scenario is the 5 s study run (operating point II, λ = 0.005,
 //! t1 = 0.64 s, sequence II, output every 0.01 s). The load flow and the stage
@@ -6,6 +12,7 @@
 //! per-run work. One full [`simulate`] (preparation included) is timed as well.
 
 use crate::case::Case;
+use crate::cct::critical_clearing_time;
 use crate::cli::{CaseOpt, FaultArgs, LawArg, PlantArg, bad, spec_from};
 use crate::plant::{Law, PlantKind};
 use crate::scenario::{
@@ -20,6 +27,12 @@ use std::time::Instant;
 pub enum BenchScenario {
     /// The 5 s study run: op II, λ = 0.005, t1 = 0.64 s, sequence II.
     Study,
+    /// One CCT search (op II, λ = 0.005, bisection to --tol, t1 - t0 up to 3 s).
+    Cct,
+    /// A λ x t1 grid of --scenarios runs on op II (stop when unstable), per thread count.
+    Sweep,
+    /// A 5 s fault simulation of `dfl case --synthetic N` (seed 1, op I) for each of --sizes.
+    Scaling,
 }
 
 #[derive(Args, Debug)]
@@ -27,9 +40,25 @@ pub struct BenchArgs {
     /// Scenario to time.
     #[arg(long, value_enum, default_value = "study")]
     pub scenario: BenchScenario,
-    /// Timed repetitions (after a warm-up).
-    #[arg(long, default_value_t = 200)]
-    pub repeat: usize,
+    /// Timed repetitions (after a warm-up). Default: 200 (study), 20 (cct), 1 (sweep, per
+    /// thread count), scaling: up to 20, fewer so that each size takes about 1 s.
+    #[arg(long)]
+    pub repeat: Option<usize>,
+    /// cct: bisection tolerance on t1 (s).
+    #[arg(long, default_value_t = 1e-4)]
+    pub tol: f64,
+    /// sweep: number of scenarios (a λ x t1 grid, λ in 0.005..0.99, t1 in 0.15..1.0 s).
+    #[arg(long, default_value_t = 10_000)]
+    pub scenarios: usize,
+    /// sweep: thread counts, comma separated (default 1,2).
+    #[arg(long, value_delimiter = ',')]
+    pub threads: Option<Vec<usize>>,
+    /// scaling: machine counts N, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "3,10,30,100,300")]
+    pub sizes: Vec<usize>,
+    /// scaling: horizon (s) instead of 5 s (reported in the output).
+    #[arg(long)]
+    pub tend: Option<f64>,
     /// Control law.
     #[arg(long, value_enum, default_value = "none")]
     pub law: LawArg,
@@ -216,14 +245,63 @@ pub fn export_problem(
     }))
 }
 
+/// Peak resident set size of this process so far (KiB), from `getrusage(RUSAGE_SELF)`.
+pub fn peak_rss_kb() -> Option<u64> {
+    // SAFETY: getrusage only writes the struct it is given.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    let rc = unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut ru) };
+    if rc != 0 {
+        return None;
+    }
+    let v = ru.ru_maxrss.max(0) as u64;
+    // Linux reports KiB, macOS bytes.
+    Some(if cfg!(target_os = "macos") {
+        v / 1024
+    } else {
+        v
+    })
+}
+
+/// User + system CPU time of this process so far (s), from `getrusage(RUSAGE_SELF)`.
+fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage only writes the struct it is given.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut ru) } != 0 {
+        return f64::NAN;
+    }
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    tv(ru.ru_utime) + tv(ru.ru_stime)
+}
+
+fn machine_json() -> serde_json::Value {
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    json!({"os": std::env::consts::OS, "arch": std::env::consts::ARCH, "threads": threads})
+}
+
+fn rss_text() -> String {
+    peak_rss_kb()
+        .map(|k| format!("{k} KiB ({:.1} MiB)", k as f64 / 1024.0))
+        .unwrap_or_else(|| "unknown".into())
+}
+
 pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
-    if a.repeat == 0 {
+    if a.repeat == Some(0) {
         return Err(bad("--repeat 0: at least one timed run is needed"));
     }
+    match a.scenario {
+        BenchScenario::Study => bench_study(a),
+        BenchScenario::Cct => bench_cct(a),
+        BenchScenario::Sweep => bench_sweep(a),
+        BenchScenario::Scaling => bench_scaling(a),
+    }
+}
+
+fn bench_study(a: BenchArgs) -> Result<i32> {
+    let repeat = a.repeat.unwrap_or(200);
     let case = a.case.load()?;
-    let spec = match a.scenario {
-        BenchScenario::Study => study_spec(&case, a.law, a.plant, a.rtol, a.atol)?,
-    };
+    let spec = study_spec(&case, a.law, a.plant, a.rtol, a.atol)?;
     if a.export_problem.is_some() && (spec.plant != PlantKind::OneAxis || spec.law != Law::None) {
         return Err(bad(format!(
             "--export-problem supports the one-axis plant without control only (got plant {}, law {})",
@@ -240,13 +318,13 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
     let reference = simulate_prepared(&prep, &tight)?;
 
     // Warm-up.
-    let warm = a.repeat.clamp(1, 10);
+    let warm = repeat.clamp(1, 10);
     let mut last = simulate_prepared(&prep, &spec)?;
     for _ in 1..warm {
         last = simulate_prepared(&prep, &spec)?;
     }
-    let mut times = Vec::with_capacity(a.repeat);
-    for _ in 0..a.repeat {
+    let mut times = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
         let t = Instant::now();
         let r = simulate_prepared(&prep, &spec)?;
         times.push(t.elapsed().as_secs_f64() * 1e6);
@@ -255,7 +333,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
     let per_run = summarize(times);
 
     // Full simulation (load flows, equilibria, network reduction included).
-    let n_full = a.repeat.min(50);
+    let n_full = repeat.min(50);
     let mut full = Vec::with_capacity(n_full);
     for _ in 0..n_full {
         let t = Instant::now();
@@ -270,7 +348,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
         .map(|n| n.get())
         .unwrap_or(1);
     if let Some(path) = &a.export_problem {
-        let v = export_problem(&prep, &spec, &last, &reference, per_run, a.repeat)?;
+        let v = export_problem(&prep, &spec, &last, &reference, per_run, repeat)?;
         std::fs::write(path, serde_json::to_string(&v)?)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
@@ -294,13 +372,10 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
             "scenario": "study",
             "law": spec.law.name(),
             "plant": spec.plant.name(),
-            "repeat": a.repeat,
+            "repeat": repeat,
             "stable": last.stable,
-            "machine": {
-                "os": std::env::consts::OS,
-                "arch": std::env::consts::ARCH,
-                "threads": machine,
-            },
+            "peak_rss_kb": peak_rss_kb(),
+            "machine": machine_json(),
         });
         println!("{}", serde_json::to_string(&v)?);
         return Ok(0);
@@ -312,7 +387,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
     );
     println!(
         "{} timed runs after {warm} warm-up runs ({} {}, {machine} threads)",
-        a.repeat,
+        repeat,
         std::env::consts::OS,
         std::env::consts::ARCH
     );
@@ -341,5 +416,362 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
     println!(
         "max angle deviation from the tight reference (rtol 1e-10, atol 1e-12): {max_dev:.2e} deg"
     );
+    println!("peak RSS: {}", rss_text());
     Ok(0)
+}
+
+/// The fault flags of the cct and sweep benches: op II defaults, horizon from the case.
+fn bench_fault_args(a: &BenchArgs) -> FaultArgs {
+    FaultArgs {
+        law: a.law,
+        plant: a.plant,
+        t2: None,
+        t0: 0.1,
+        line: None,
+        circuit: 1,
+        tend: None,
+        rtol: a.rtol,
+        atol: a.atol,
+    }
+}
+
+/// Longest fault duration of the cct bench (`dfl cct`'s default `--max`).
+const CCT_MAX: f64 = 3.0;
+
+fn bench_cct(a: BenchArgs) -> Result<i32> {
+    let repeat = a.repeat.unwrap_or(20);
+    if !(a.tol > 0.0 && a.tol.is_finite() && a.tol < CCT_MAX) {
+        return Err(bad(format!(
+            "--tol {}: must be positive and below {CCT_MAX} s",
+            a.tol
+        )));
+    }
+    let case = a.case.load()?;
+    let fa = bench_fault_args(&a);
+    let spec = spec_from(&case, "II", &fa, 0.005, fa.t0 + a.tol)?;
+    // Warm-up, then the timed searches (each one prepares the load flow, equilibria and
+    // stage networks once and bisects, as `dfl cct` does).
+    let mut last = critical_clearing_time(&case, &spec, a.tol, CCT_MAX)?;
+    let mut times = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let t = Instant::now();
+        let b = critical_clearing_time(&case, &spec, a.tol, CCT_MAX)?;
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+        last = std::hint::black_box(b);
+    }
+    let tm = summarize(times);
+    if a.json {
+        let v = json!({
+            "median_us": tm.median_us,
+            "min_us": tm.min_us,
+            "max_us": tm.max_us,
+            "simulations": last.simulations,
+            "lower_s": last.lower_s,
+            "upper_s": last.upper_s,
+            "scenario": "cct",
+            "tol": a.tol,
+            "max": CCT_MAX,
+            "law": spec.law.name(),
+            "plant": spec.plant.name(),
+            "repeat": repeat,
+            "peak_rss_kb": peak_rss_kb(),
+            "machine": machine_json(),
+        });
+        println!("{}", serde_json::to_string(&v)?);
+        return Ok(0);
+    }
+    let f = |v: Option<f64>| v.map_or("none".to_string(), |x| format!("{x:.5} s"));
+    println!(
+        "bench cct: op II, lambda = 0.005, law {}, {} plant, bisection to {} s, t1 - t0 up to {CCT_MAX} s",
+        spec.law.name(),
+        spec.plant.name(),
+        a.tol
+    );
+    println!(
+        "{repeat} timed searches after 1 warm-up: median {:.1} us, min {:.1} us, max {:.1} us",
+        tm.median_us, tm.min_us, tm.max_us
+    );
+    println!(
+        "{} simulations per search; last stable t1 {}, first unstable t1 {}",
+        last.simulations,
+        f(last.lower_s),
+        f(last.upper_s)
+    );
+    println!("peak RSS: {}", rss_text());
+    Ok(0)
+}
+
+/// `k` evenly spaced values from `lo` to `hi` (both included).
+fn linspace(lo: f64, hi: f64, k: usize) -> Vec<f64> {
+    if k <= 1 {
+        return vec![lo];
+    }
+    (0..k)
+        .map(|i| lo + (hi - lo) * i as f64 / (k - 1) as f64)
+        .collect()
+}
+
+/// The (λ, t1) pairs of the sweep bench: a near-square grid, λ in 0.005..0.99 and t1 in
+/// 0.15..1.0 s (the ranges of `dfl sweep`'s defaults), cut to exactly `n` pairs.
+pub fn sweep_grid(n: usize) -> Vec<(f64, f64)> {
+    let nl = (n as f64).sqrt().ceil().max(1.0) as usize;
+    let nt = n.div_ceil(nl);
+    let mut out = Vec::with_capacity(nl * nt);
+    for lambda in linspace(0.005, 0.99, nl) {
+        for t1 in linspace(0.15, 1.0, nt) {
+            out.push((lambda, t1));
+        }
+    }
+    out.truncate(n);
+    out
+}
+
+fn bench_sweep(a: BenchArgs) -> Result<i32> {
+    let repeat = a.repeat.unwrap_or(1);
+    if a.scenarios == 0 {
+        return Err(bad("--scenarios 0: at least one scenario is needed"));
+    }
+    let threads = a.threads.clone().unwrap_or_else(|| vec![1, 2]);
+    if threads.is_empty() || threads.contains(&0) {
+        return Err(bad("--threads: each thread count must be at least 1"));
+    }
+    let case = a.case.load()?;
+    let fa = bench_fault_args(&a);
+    let mut jobs = Vec::with_capacity(a.scenarios);
+    for (lambda, t1) in sweep_grid(a.scenarios) {
+        let mut spec = spec_from(&case, "II", &fa, lambda, t1)?;
+        spec.stop_when_unstable = true;
+        jobs.push(spec);
+    }
+    let bar = indicatif::ProgressBar::hidden();
+    let mut rows = Vec::new();
+    let mut stable = 0usize;
+    for &t in &threads {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
+        // Warm-up: a few scenarios in this pool (threads started, caches warm).
+        let warm = jobs.len().min(20 * t);
+        crate::sweep::run_specs(&case, &jobs[..warm], &pool, &bar)?;
+        let mut secs = Vec::with_capacity(repeat);
+        let cpu0 = cpu_seconds();
+        for _ in 0..repeat {
+            let t0 = Instant::now();
+            let cells = crate::sweep::run_specs(&case, &jobs, &pool, &bar)?;
+            secs.push(t0.elapsed().as_secs_f64());
+            stable = cells.iter().filter(|c| c.stable).count();
+            std::hint::black_box(cells);
+        }
+        let wall: f64 = secs.iter().sum();
+        let s = summarize(secs).median_us; // seconds here; summarize is unit-agnostic
+        // CPU seconds per wall second: below `t` when the cores were busy elsewhere.
+        let cores = (cpu_seconds() - cpu0) / wall;
+        rows.push((t, s, cores));
+    }
+    if a.json {
+        let v = json!({
+            "scenarios": jobs.len(),
+            "threads": rows.iter().map(|&(t, s, c)| json!({
+                "threads": t,
+                "seconds": s,
+                "scenarios_per_s": jobs.len() as f64 / s,
+                "cpu_cores_used": c,
+            })).collect::<Vec<_>>(),
+            "stable_scenarios": stable,
+            "scenario": "sweep",
+            "law": Law::from(a.law).name(),
+            "plant": PlantKind::from(a.plant).name(),
+            "repeat": repeat,
+            "peak_rss_kb": peak_rss_kb(),
+            "machine": machine_json(),
+        });
+        println!("{}", serde_json::to_string(&v)?);
+        return Ok(0);
+    }
+    println!(
+        "bench sweep: {} scenarios (op II, lambda 0.005..0.99 x t1 0.15..1.0 s, law {}, stop when unstable), \
+         each prepared and simulated as `dfl sweep` does; {stable} stable",
+        jobs.len(),
+        Law::from(a.law).name()
+    );
+    for &(t, s, c) in &rows {
+        println!(
+            "{t} thread(s): {s:.3} s ({:.0} scenarios/s, median of {repeat}; {c:.2} cores of CPU time per wall second)",
+            jobs.len() as f64 / s
+        );
+    }
+    println!("peak RSS: {}", rss_text());
+    Ok(0)
+}
+
+/// Least-squares slope of `ln y` against `ln x`.
+pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    let n = pts.len() as f64;
+    if pts.len() < 2 {
+        return None;
+    }
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+fn bench_scaling(a: BenchArgs) -> Result<i32> {
+    if a.sizes.is_empty() || a.sizes.contains(&0) {
+        return Err(bad("--sizes: each machine count must be at least 1"));
+    }
+    if let Some(t) = a.tend {
+        if !(t > 0.2 && t.is_finite()) {
+            return Err(bad(format!(
+                "--tend {t}: the horizon must be after the clearing time 0.2 s"
+            )));
+        }
+    }
+    // Up to this many timed runs per size, fewer when one run is long (about 1 s per size).
+    let max_repeat = a.repeat.unwrap_or(20);
+    let mut rows = Vec::new();
+    for &n in &a.sizes {
+        let case = crate::synthetic::synthetic_case(n, crate::synthetic::DEFAULT_SEED);
+        let fault = case
+            .faults
+            .first()
+            .cloned()
+            .context("the synthetic case has no fault scenario")?;
+        let mut spec = SimSpec::new(&case, "I", fault, a.law.into(), a.plant.into());
+        spec.rtol = a.rtol;
+        spec.atol = a.atol;
+        if let Some(t) = a.tend {
+            spec.t_end = t;
+        }
+        let t = Instant::now();
+        let prep = prepare(&case, &spec)?;
+        let prepare_s = t.elapsed().as_secs_f64();
+        // The first run is timed too; when it is short it serves as the warm-up.
+        let t = Instant::now();
+        let mut last = simulate_prepared(&prep, &spec)?;
+        let first = t.elapsed().as_secs_f64();
+        let mut secs = vec![first];
+        let more = if first >= 0.5 {
+            0
+        } else {
+            ((1.0 / first.max(1e-9)).ceil() as usize).clamp(1, max_repeat)
+        };
+        if more > 0 {
+            secs.clear();
+            for _ in 0..more {
+                let t = Instant::now();
+                let r = simulate_prepared(&prep, &spec)?;
+                secs.push(t.elapsed().as_secs_f64());
+                last = std::hint::black_box(r);
+            }
+        }
+        let runs = secs.len();
+        let s = summarize(secs).median_us; // seconds
+        let steps = last.stats.steps;
+        rows.push(json!({
+            "n": n,
+            "seconds": s,
+            "steps": steps,
+            "us_per_step": s * 1e6 / steps.max(1) as f64,
+            "t_end": spec.t_end,
+            "stable": last.stable,
+            "runs": runs,
+            "prepare_seconds": prepare_s,
+            "rhs_evals": last.stats.rhs_evals,
+            "jacobian_evals": last.stats.jacobian_evals,
+            "lu_factorizations": last.stats.lu_factorizations,
+        }));
+    }
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| {
+            (
+                r["n"].as_f64().unwrap_or(0.0),
+                r["us_per_step"].as_f64().unwrap_or(0.0),
+            )
+        })
+        .collect();
+    let exponent = loglog_slope(&pts);
+    let large: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.0 >= 30.0).collect();
+    let exponent_large = loglog_slope(&large);
+    if a.json {
+        let v = json!({
+            "sizes": rows,
+            "exponent": exponent,
+            "exponent_n_ge_30": exponent_large,
+            "tend_override": a.tend,
+            "scenario": "scaling",
+            "seed": crate::synthetic::DEFAULT_SEED,
+            "law": Law::from(a.law).name(),
+            "plant": PlantKind::from(a.plant).name(),
+            "peak_rss_kb": peak_rss_kb(),
+            "machine": machine_json(),
+        });
+        println!("{}", serde_json::to_string(&v)?);
+        return Ok(0);
+    }
+    println!(
+        "bench scaling: `dfl case --synthetic N` (seed {}), op I, fault ring-1 (lambda 0.5, t0 0.1 s, t1 0.2 s), law {}",
+        crate::synthetic::DEFAULT_SEED,
+        Law::from(a.law).name()
+    );
+    if let Some(t) = a.tend {
+        println!("note: horizon {t} s (--tend) instead of the case's 5 s");
+    }
+    println!(
+        "{:>6} {:>10} {:>12} {:>8} {:>12} {:>6}",
+        "N", "t_end (s)", "time (s)", "steps", "us/step", "runs"
+    );
+    for r in &rows {
+        println!(
+            "{:>6} {:>10} {:>12.6} {:>8} {:>12.2} {:>6}",
+            r["n"].as_u64().unwrap_or(0),
+            r["t_end"].as_f64().unwrap_or(f64::NAN),
+            r["seconds"].as_f64().unwrap_or(f64::NAN),
+            r["steps"].as_u64().unwrap_or(0),
+            r["us_per_step"].as_f64().unwrap_or(f64::NAN),
+            r["runs"].as_u64().unwrap_or(0)
+        );
+    }
+    let fmt = |e: Option<f64>| e.map_or("-".to_string(), |e| format!("{e:.2}"));
+    println!(
+        "fitted exponent of time per step against N: {} (all sizes), {} (N >= 30)",
+        fmt(exponent),
+        fmt(exponent_large)
+    );
+    println!("peak RSS: {}", rss_text());
+    Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sweep_grid_has_exactly_n_distinct_pairs() {
+        for n in [1, 2, 7, 100, 10_000] {
+            let g = sweep_grid(n);
+            assert_eq!(g.len(), n);
+            let mut u: Vec<_> = g.iter().map(|(l, t)| (l.to_bits(), t.to_bits())).collect();
+            u.sort_unstable();
+            u.dedup();
+            assert_eq!(u.len(), n);
+            assert!(
+                g.iter()
+                    .all(|&(l, t)| (0.005..=0.99).contains(&l) && (0.15..=1.0).contains(&t))
+            );
+        }
+    }
+
+    #[test]
+    fn slope_of_a_power_law() {
+        let k = loglog_slope(&[(3.0, 2.0 * 9.0), (10.0, 200.0), (30.0, 1800.0)]).unwrap();
+        assert!((k - 2.0).abs() < 1e-12);
+        assert_eq!(loglog_slope(&[(3.0, 1.0)]), None);
+        assert!(peak_rss_kb().is_some_and(|k| k > 0));
+    }
 }

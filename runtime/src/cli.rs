@@ -8,7 +8,7 @@ use crate::output::{csv_string, write_atomic};
 use crate::plant::{Law, PlantKind};
 use crate::plot::{Chart, Series, write_svg};
 use crate::scenario::{SimResult, SimSpec, simulate};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use serde_json::json;
 use std::path::PathBuf;
@@ -513,13 +513,7 @@ pub fn write_csv(path: &std::path::Path, r: &SimResult) -> Result<()> {
 }
 
 /// Power-angle plot of a simulation (angles relative to the infinite bus).
-pub fn power_angle_chart<'a>(
-    title: String,
-    r: &'a SimResult,
-    t: &'a [f64],
-    deltas: &'a [Vec<f64>],
-) -> Chart<'a> {
-    let _ = r;
+pub fn power_angle_chart<'a>(title: String, t: &'a [f64], deltas: &'a [Vec<f64>]) -> Chart<'a> {
     Chart {
         title,
         x_label: "time (s)",
@@ -571,7 +565,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
             spec.law.name(),
             spec.plant.name()
         );
-        write_svg(p, &power_angle_chart(title, &r, &t, &d))?;
+        write_svg(p, &power_angle_chart(title, &t, &d))?;
     }
     if a.json {
         let v = json!({
@@ -753,26 +747,4 @@ pub fn parse_grid(flag: &str, s: &str) -> Result<Vec<f64>> {
             .map(|v| v.trim().parse::<f64>().map_err(|_| err()))
             .collect()
     }
-}
-
-/// Check that a value is a known law name for messages.
-pub fn law_names() -> String {
-    Law::ALL
-        .iter()
-        .map(|l| l.name())
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-#[allow(dead_code)]
-fn ensure(cond: bool, msg: &str) -> Result<()> {
-    if !cond {
-        bail!("{msg}");
-    }
-    Ok(())
-}
-
-#[allow(dead_code)]
-fn ctx<T>(r: Result<T>, what: &str) -> Result<T> {
-    r.with_context(|| what.to_string())
 }

@@ -354,17 +354,16 @@ impl Plant {
             s.d_y_out.fill(0.0);
         }
         // Sources seen by the network: [E'_q, e_d_source].
-        for i in 0..n {
-            let eq = match self.kind {
-                PlantKind::Classical => self.machines[i].e_q_prime_classical,
-                _ => y[lay.x(i, 2)],
-            };
-            let ed = match lay.psi {
-                Some(p) => y[p + i],
-                None => 0.0,
-            };
-            s.src[i] = [eq, ed];
-            if want {
+        fill_sources(
+            &mut s.src,
+            self.kind,
+            &lay,
+            &self.machines,
+            self.infinite_bus,
+            y,
+        );
+        if want {
+            for i in 0..n {
                 if self.kind != PlantKind::Classical {
                     s.d_src[(2 * i, lay.x(i, 2))] = 1.0;
                 }
@@ -373,7 +372,6 @@ impl Plant {
                 }
             }
         }
-        s.src[n] = [self.infinite_bus[0], 0.0];
         let angle = |y: &[f64], j: usize| {
             if j < n {
                 y[lay.x(j, 0)]
@@ -383,17 +381,21 @@ impl Plant {
         };
 
         // Network currents I_i = sum_j pair(src_j, delta_i, delta_j).
-        for i in 0..n {
-            let mut cur = [0.0; 2];
-            let di = angle(y, i);
-            for j in 0..=n {
-                let yij = [self.g[(i, j)], self.b[(i, j)]];
-                let ang = [di, angle(y, j)];
-                let mut c = [0.0; 2];
-                network::pair_currents(&s.src[j], &ang, &yij, &mut c);
-                cur[0] += c[0];
-                cur[1] += c[1];
-                if want {
+        network_currents(
+            &mut self.signals,
+            &s.src,
+            &self.g,
+            &self.b,
+            &lay,
+            self.infinite_bus,
+            y,
+        );
+        if want {
+            for i in 0..n {
+                let di = angle(y, i);
+                for j in 0..=n {
+                    let yij = [self.g[(i, j)], self.b[(i, j)]];
+                    let ang = [di, angle(y, j)];
                     let mut d_src = [0.0; 4];
                     let mut d_ang = [0.0; 4];
                     network::pair_currents_jacobian(&s.src[j], &ang, &yij, &mut d_src, &mut d_ang);
@@ -402,23 +404,22 @@ impl Plant {
                         s.d_net[(2 * i + r, lay.x(i, 0))] += d_ang[r];
                         if j < n {
                             s.d_net[(2 * i + r, lay.x(j, 0))] += d_ang[r + 2];
+                            // d_src rows have one nonzero (1.0): E'_q and psi columns.
                             for c in 0..2 {
                                 let w = d_src[r + 2 * c];
-                                if w != 0.0 {
-                                    for k in 0..lay.n {
-                                        let v = s.d_src[(2 * j + c, k)];
-                                        if v != 0.0 {
-                                            s.d_net[(2 * i + r, k)] += w * v;
-                                        }
-                                    }
+                                let col = if c == 0 {
+                                    (self.kind != PlantKind::Classical).then(|| lay.x(j, 2))
+                                } else {
+                                    lay.psi.map(|p| p + j)
+                                };
+                                if let (true, Some(k)) = (w != 0.0, col) {
+                                    s.d_net[(2 * i + r, k)] += w * 1.0;
                                 }
                             }
                         }
                     }
                 }
             }
-            self.signals[i].i_d = cur[0];
-            self.signals[i].i_q = cur[1];
         }
 
         // Machine dynamics and outputs.
@@ -606,14 +607,20 @@ impl Plant {
                             if j < n {
                                 jac[(row, lay.x(j, 0))] -= da[r + 2];
                                 jac[(row, lay.x(j, 1))] -= dar[r + 2];
+                                let nr_src = s.d_src.nrows();
+                                let nr_jac = jac.nrows();
+                                let src_sl = s.d_src.as_slice();
+                                let rate_sl = s.d_src_rate.as_slice();
+                                let jac_sl = jac.as_mut_slice();
                                 for c in 0..2 {
                                     let w1 = ds[r + 2 * c];
                                     let w2 = dsr[r + 2 * c];
+                                    let sr = 2 * j + c;
                                     for k in 0..lay.n {
-                                        let v = w1 * s.d_src[(2 * j + c, k)]
-                                            + w2 * s.d_src_rate[(2 * j + c, k)];
+                                        let v = w1 * src_sl[sr + k * nr_src]
+                                            + w2 * rate_sl[sr + k * nr_src];
                                         if v != 0.0 {
-                                            jac[(row, k)] -= v;
+                                            jac_sl[row + k * nr_jac] -= v;
                                         }
                                     }
                                 }
@@ -634,19 +641,25 @@ impl Plant {
         if let Some(eo) = lay.ef {
             for i in 0..n {
                 let xo = lay.x(i, 0);
-                let x = [y[xo], y[xo + 1], y[xo + 2]];
-                let (jd, jq) = match lay.rates {
-                    Some(ro) => (y[ro + 2 * i], y[ro + 2 * i + 1]),
-                    None => (0.0, 0.0),
-                };
-                let sg = &self.signals[i];
-                let meas = [sg.i_d, sg.i_q, jd, jq, sg.p_e, sg.q_e];
+                let LawValue {
+                    x,
+                    meas,
+                    k,
+                    p,
+                    nd,
+                    inv,
+                    d_inv,
+                    guarded,
+                } = law_value(
+                    self.law,
+                    &lay,
+                    &self.signals[i],
+                    &self.control[i],
+                    &self.machines[i],
+                    i,
+                    y,
+                );
                 let c = &self.control[i];
-                let k = [c.k[0], c.k[1], c.k[2], c.delta_0];
-                let p = Self::law_params(&self.machines[i]);
-                let mut nd = [0.0; 2];
-                eval_law(self.law, &x, &meas, &k, &p, &mut nd);
-                let (inv, d_inv, guarded) = guarded_inverse(nd[1]);
                 let u = nd[0] * inv;
                 // The limiter is a mode (free or on a limit), switched by events, so that
                 // each mode's algebraic equation is smooth for the Newton iteration.
@@ -713,12 +726,117 @@ impl Plant {
         }
 
         if let Some(jac) = jac {
-            for r in 0..lay.n_diff {
-                for k in 0..lay.n {
-                    jac[(r, k)] = s.d_dx[(r, k)];
-                }
+            let nr = jac.nrows();
+            let nd = s.d_dx.nrows();
+            let src = s.d_dx.as_slice();
+            let dst = jac.as_mut_slice();
+            for k in 0..lay.n {
+                dst[k * nr..k * nr + lay.n_diff].copy_from_slice(&src[k * nd..k * nd + lay.n_diff]);
             }
         }
+    }
+}
+
+/// The law of machine `i` at `y`, from the measurements in `sg` (currents, `P_e`, `Q_e`
+/// of this evaluation) and `j_d`, `j_q` from `y`.
+fn law_value(
+    law: Law,
+    lay: &Layout,
+    sg: &MachineSignals,
+    c: &ControllerParams,
+    m: &MachineParams,
+    i: usize,
+    y: &[f64],
+) -> LawValue {
+    let xo = lay.x(i, 0);
+    let x = [y[xo], y[xo + 1], y[xo + 2]];
+    let (jd, jq) = match lay.rates {
+        Some(ro) => (y[ro + 2 * i], y[ro + 2 * i + 1]),
+        None => (0.0, 0.0),
+    };
+    let meas = [sg.i_d, sg.i_q, jd, jq, sg.p_e, sg.q_e];
+    let k = [c.k[0], c.k[1], c.k[2], c.delta_0];
+    let p = Plant::law_params(m);
+    let mut nd = [0.0; 2];
+    eval_law(law, &x, &meas, &k, &p, &mut nd);
+    let (inv, d_inv, guarded) = guarded_inverse(nd[1]);
+    LawValue {
+        x,
+        meas,
+        k,
+        p,
+        nd,
+        inv,
+        d_inv,
+        guarded,
+    }
+}
+
+/// One law evaluation: its inputs and `E_f = nd[0] * inv` (`inv` the guarded `1 / nd[1]`).
+struct LawValue {
+    x: [f64; 3],
+    meas: [f64; 6],
+    k: [f64; 4],
+    p: [f64; 5],
+    nd: [f64; 2],
+    inv: f64,
+    d_inv: f64,
+    guarded: bool,
+}
+
+/// The sources `[E'_q, e_d_source]` the network sees, machines then the infinite bus.
+fn fill_sources(
+    src: &mut [[f64; 2]],
+    kind: PlantKind,
+    lay: &Layout,
+    machines: &[MachineParams],
+    infinite_bus: [f64; 2],
+    y: &[f64],
+) {
+    let n = lay.n_machines;
+    for i in 0..n {
+        let eq = match kind {
+            PlantKind::Classical => machines[i].e_q_prime_classical,
+            _ => y[lay.x(i, 2)],
+        };
+        let ed = match lay.psi {
+            Some(p) => y[p + i],
+            None => 0.0,
+        };
+        src[i] = [eq, ed];
+    }
+    src[n] = [infinite_bus[0], 0.0];
+}
+
+/// Machine-frame currents `I_i = sum_j pair(src_j, delta_i, delta_j)` into `signals`.
+fn network_currents(
+    signals: &mut [MachineSignals],
+    src: &[[f64; 2]],
+    g: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    lay: &Layout,
+    infinite_bus: [f64; 2],
+    y: &[f64],
+) {
+    let n = lay.n_machines;
+    let angle = |j: usize| {
+        if j < n {
+            y[lay.x(j, 0)]
+        } else {
+            infinite_bus[1]
+        }
+    };
+    for (i, sg) in signals.iter_mut().enumerate().take(n) {
+        let mut cur = [0.0; 2];
+        let di = angle(i);
+        for j in 0..=n {
+            let mut c = [0.0; 2];
+            network::pair_currents(&src[j], &[di, angle(j)], &[g[(i, j)], b[(i, j)]], &mut c);
+            cur[0] += c[0];
+            cur[1] += c[1];
+        }
+        sg.i_d = cur[0];
+        sg.i_q = cur[1];
     }
 }
 
@@ -787,26 +905,112 @@ fn chain(
     jn: &[f64],
 ) {
     let big_n = dst.ncols();
-    for r in 0..rows {
-        let w0 = jn[r];
-        let w1 = jn[r + rows];
-        for k in 0..big_n {
+    let dr = dst.nrows();
+    let nr = d_net.nrows();
+    let dst = dst.as_mut_slice();
+    let d_net = d_net.as_slice();
+    for k in 0..big_n {
+        let a0 = d_net[n0 + k * nr];
+        let a1 = d_net[n0 + 1 + k * nr];
+        let col = &mut dst[k * dr + r0..k * dr + r0 + rows];
+        let local = (x0..x0 + nxl).contains(&k);
+        for (r, d) in col.iter_mut().enumerate() {
+            let w0 = jn[r];
+            let w1 = jn[r + rows];
             let mut v = 0.0;
-            if (x0..x0 + nxl).contains(&k) {
+            if local {
                 v += jx[r + rows * (k - x0)];
             }
             if w0 != 0.0 {
-                v += w0 * d_net[(n0, k)];
+                v += w0 * a0;
             }
             if w1 != 0.0 {
-                v += w1 * d_net[(n0 + 1, k)];
+                v += w1 * a1;
             }
-            dst[(r0 + r, k)] += v;
+            *d += v;
         }
     }
 }
 
 impl Plant {
+    /// The laws' unlimited field voltages `u_law` at `y` (into `signals`), computed
+    /// exactly as in [`Plant::eval`] but without the dynamics, the current rates (the
+    /// law reads `j_d`, `j_q` from `y`) and any derivative: the event functions need
+    /// only these.
+    fn eval_law_values(&mut self, y: &[f64]) {
+        let lay = self.layout.clone();
+        let n = lay.n_machines;
+        if lay.ef.is_none() {
+            return;
+        }
+        let s = &mut self.scratch;
+        fill_sources(
+            &mut s.src,
+            self.kind,
+            &lay,
+            &self.machines,
+            self.infinite_bus,
+            y,
+        );
+        network_currents(
+            &mut self.signals,
+            &s.src,
+            &self.g,
+            &self.b,
+            &lay,
+            self.infinite_bus,
+            y,
+        );
+        for i in 0..n {
+            let xo = lay.x(i, 0);
+            let net = [self.signals[i].i_d, self.signals[i].i_q];
+            let (p_e, q_e) = match self.kind {
+                PlantKind::Classical => {
+                    let x = [y[xo], y[xo + 1]];
+                    let p = Self::classical_params(&self.machines[i], self.omega_0);
+                    let mut out = [0.0; 2];
+                    classical::outputs(&x, &net, &p, &mut out);
+                    (out[0], out[1])
+                }
+                PlantKind::OneAxis => {
+                    let x = [y[xo], y[xo + 1], y[xo + 2]];
+                    let p = Self::flux_params(&self.machines[i], self.omega_0);
+                    let mut out = [0.0; 4];
+                    flux_decay::outputs(&x, &net, &p, &mut out);
+                    (out[0], out[1])
+                }
+                PlantKind::TwoAxis => {
+                    let x = [y[xo], y[xo + 1], y[xo + 2], y[xo + 3]];
+                    let p = Self::two_axis_params(&self.machines[i], self.omega_0);
+                    let mut out = [0.0; 5];
+                    two_axis::outputs(&x, &net, &p, &mut out);
+                    (out[0], out[1])
+                }
+            };
+            self.signals[i].p_e = p_e;
+            self.signals[i].q_e = q_e;
+            let lv = self.law_value(i, y);
+            if lv.guarded {
+                self.guard_hits += 1;
+            }
+            self.signals[i].u_law = lv.nd[0] * lv.inv;
+        }
+    }
+
+    /// The law of machine `i` at `y`, from the measurements in `signals` (currents,
+    /// `P_e`, `Q_e` of this evaluation) and `j_d`, `j_q` from `y`.
+    fn law_value(&self, i: usize, y: &[f64]) -> LawValue {
+        law_value(
+            self.law,
+            &self.layout,
+            &self.signals[i],
+            &self.control[i],
+            &self.machines[i],
+            i,
+            y,
+        )
+    }
+
     /// Set each limiter's mode from the law's current value at `y` (no hysteresis):
     /// free inside the limits, on the violated limit outside. Returns whether any changed.
     pub fn settle_limiters(&mut self, y: &[f64]) -> bool {
@@ -872,9 +1076,7 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
         y: &[f64],
         g: &mut [f64],
     ) -> Result<(), dfl_numerics::radau5::SystemError> {
-        let mut f = std::mem::take(&mut self.fbuf);
-        self.eval(y, &mut f, None);
-        self.fbuf = f;
+        self.eval_law_values(y);
         for i in 0..self.layout.n_machines {
             let u = self.signals[i].u_law;
             g[2 * i] = u - self.control[i].e_f_max;

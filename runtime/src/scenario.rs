@@ -18,6 +18,10 @@ pub const H_MAX: f64 = 0.1;
 /// dense output catches it (`runtime/tests/study.rs` compares with tight references).
 pub const EVENT_SUBSTEPS: usize = 8;
 
+/// Fraction of the controller's last proposed step used as the first step after a
+/// limiter event.
+pub const RESTART_STEP_FRACTION: f64 = 0.2;
+
 /// Default integrator relative tolerance.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 /// Default integrator absolute tolerance.
@@ -443,6 +447,12 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                         );
                     }
                     restart(&mut plant, &mut solver, t, &mut y, false)?;
+                    // A limiter switch changes the dynamics only mildly (E_f is
+                    // continuous through it): continue with the controller's last
+                    // proposal instead of restarting from a tiny step.
+                    solver.set_initial_step(
+                        solver.suggested_step().map(|h| h * RESTART_STEP_FRACTION),
+                    );
                 }
                 None => break,
             }

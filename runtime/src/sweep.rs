@@ -1,10 +1,11 @@
 //! Parallel scenario grids: fault location x clearing time (x operating point x law).
 
+use crate::case::Case;
 use crate::cli::{SweepArgs, bad, parse_grid, spec_from};
 use crate::output::{csv_string, write_atomic};
 use crate::plant::Law;
 use crate::plot::{Chart, Series, write_svg};
-use crate::scenario::{prepare, simulate_prepared};
+use crate::scenario::{SimSpec, prepare, simulate_prepared};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -50,6 +51,34 @@ pub fn cct_estimates(cells: &[Cell], t1s: &[f64]) -> Vec<(String, Law, f64, Opti
     out
 }
 
+/// Run every spec of `jobs` in `pool` (in parallel; each one prepared and simulated on its
+/// own, as `dfl sweep` does), ticking `bar` per scenario. Cells are in the order of `jobs`.
+pub fn run_specs(
+    case: &Case,
+    jobs: &[SimSpec],
+    pool: &rayon::ThreadPool,
+    bar: &ProgressBar,
+) -> Result<Vec<Cell>> {
+    let results: Vec<Result<Cell>> = pool.install(|| {
+        jobs.par_iter()
+            .map(|spec| {
+                let prep = prepare(case, spec)?;
+                let r = simulate_prepared(&prep, spec)?;
+                bar.inc(1);
+                Ok(Cell {
+                    op: spec.op.clone(),
+                    law: spec.law,
+                    lambda: spec.fault.lambda,
+                    t1: spec.fault.t1_s,
+                    stable: r.stable,
+                    max_separation_deg: r.max_separation_deg,
+                })
+            })
+            .collect()
+    });
+    results.into_iter().collect()
+}
+
 pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
     let case = a.case.load()?;
     let lambdas = parse_grid("--lambda", &a.lambda)?;
@@ -86,25 +115,9 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
         );
         b
     };
-    let results: Vec<Result<Cell>> = pool.install(|| {
-        jobs.par_iter()
-            .map(|spec| {
-                let prep = prepare(&case, spec)?;
-                let r = simulate_prepared(&prep, spec)?;
-                bar.inc(1);
-                Ok(Cell {
-                    op: spec.op.clone(),
-                    law: spec.law,
-                    lambda: spec.fault.lambda,
-                    t1: spec.fault.t1_s,
-                    stable: r.stable,
-                    max_separation_deg: r.max_separation_deg,
-                })
-            })
-            .collect()
-    });
+    let cells = run_specs(&case, &jobs, &pool, &bar);
     bar.finish_and_clear();
-    let cells: Vec<Cell> = results.into_iter().collect::<Result<_>>()?;
+    let cells = cells?;
     // CSV: op, law as text columns.
     let mut text = String::from("op,law,lambda,t1,stable,max_separation_deg\n");
     for c in &cells {

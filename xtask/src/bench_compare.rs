@@ -50,7 +50,7 @@ pub fn machine_description() -> String {
     )
 }
 
-fn target_dir(root: &Path) -> PathBuf {
+pub fn target_dir(root: &Path) -> PathBuf {
     match std::env::var_os("CARGO_TARGET_DIR") {
         Some(d) => {
             let p = PathBuf::from(d);
@@ -163,9 +163,9 @@ pub fn table(rows: &[Row]) -> String {
     s
 }
 
-/// `cargo xtask bench-compare`.
-pub fn run(o: &BenchOptions) -> Result<()> {
-    let root = &o.root;
+/// Builds the release `dfl` (`cargo build --release -p dfl-runtime --bin dfl`) and returns
+/// the path of the binary.
+pub fn build_dfl(root: &Path) -> Result<PathBuf> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     eprintln!("building dfl (cargo build --release -p dfl-runtime --bin dfl) ...");
     let st = Command::new(&cargo)
@@ -176,7 +176,14 @@ pub fn run(o: &BenchOptions) -> Result<()> {
     if !st.success() {
         bail!("cargo build --release -p dfl-runtime --bin dfl failed ({st})");
     }
-    let dfl = target_dir(root).join("release").join("dfl");
+    Ok(target_dir(root).join("release").join("dfl"))
+}
+
+/// Runs the comparison: `dfl bench` JSON (with the exported problem) and the script's JSON,
+/// both from the same run.
+pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
+    let root = &o.root;
+    let dfl = build_dfl(root)?;
     let tmp = TempDir::new("dfl-bench-compare")?;
     let problem = tmp.0.join("problem.json");
     let repeat = o.repeat.to_string();
@@ -238,6 +245,12 @@ pub fn run(o: &BenchOptions) -> Result<()> {
         );
     }
     let cmp: Value = serde_json::from_slice(&out.stdout).context("bench_compare.py output")?;
+    Ok((dfl_json, cmp))
+}
+
+/// `cargo xtask bench-compare`.
+pub fn run(o: &BenchOptions) -> Result<()> {
+    let (dfl_json, cmp) = collect(o)?;
     let machine = machine_description();
     let rows = rows(&dfl_json, &cmp)?;
     if o.json {

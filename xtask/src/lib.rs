@@ -6,6 +6,7 @@
 //! their mtime. `--check` writes nothing and fails on any difference.
 
 pub mod bench_compare;
+pub mod bench_report;
 pub mod emit_md;
 pub mod emit_rust;
 pub mod ir;

@@ -6,6 +6,8 @@ use xtask::{Options, Source, project_root, run};
 const USAGE: &str = "\
 usage: cargo xtask gen [--check] [--from-ir DIR]
        cargo xtask bench-compare [--repeat N] [--casadi-repeat N] [--scipy-repeat N] [--no-scipy] [--json]
+       cargo xtask bench-report [--repeat N] [--cct-repeat N] [--scenarios N] [--compare-repeat N]
+                                [--casadi-repeat N] [--scipy-repeat N] [--no-scipy] [--tend-300 T] [--dry-run]
 
   gen              run modelgen (creating modelgen/.venv if needed) and regenerate generated/,
                    writing only files whose content changed
@@ -14,6 +16,9 @@ usage: cargo xtask gen [--check] [--from-ir DIR]
   bench-compare    time the study scenario with `dfl bench` (default 500 runs) and, on the
                    exported problem, with CasADi CVODES and IDAS (default 200 runs) and scipy
                    solve_ivp LSODA/BDF/Radau (default 10 runs); print a table (modelgen/.venv)
+  bench-report     run every `dfl bench` scenario (study none/proposed, cct, sweep, scaling,
+                   N = 300 alone) and bench-compare, then rewrite README.md's performance
+                   section between the bench-report markers (--dry-run: print it only)
 ";
 
 fn bench_compare(args: &[String]) -> ExitCode {
@@ -69,12 +74,87 @@ fn bench_compare(args: &[String]) -> ExitCode {
     }
 }
 
+fn bench_report(args: &[String]) -> ExitCode {
+    let mut o = xtask::bench_report::ReportOptions {
+        root: project_root(),
+        repeat: 200,
+        cct_repeat: 20,
+        scenarios: 10_000,
+        compare_repeat: 500,
+        casadi_repeat: 200,
+        scipy_repeat: 10,
+        no_scipy: false,
+        tend_300: None,
+        dry_run: false,
+    };
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let slot = match a.as_str() {
+            "--repeat" => &mut o.repeat,
+            "--cct-repeat" => &mut o.cct_repeat,
+            "--scenarios" => &mut o.scenarios,
+            "--compare-repeat" => &mut o.compare_repeat,
+            "--casadi-repeat" => &mut o.casadi_repeat,
+            "--scipy-repeat" => &mut o.scipy_repeat,
+            "--no-scipy" => {
+                o.no_scipy = true;
+                continue;
+            }
+            "--dry-run" => {
+                o.dry_run = true;
+                continue;
+            }
+            "--tend-300" => {
+                match it
+                    .next()
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .filter(|t| *t > 0.2)
+                {
+                    Some(t) => o.tend_300 = Some(t),
+                    None => {
+                        eprintln!("error: --tend-300 needs a horizon above 0.2 s\n\n{USAGE}");
+                        return ExitCode::from(2);
+                    }
+                }
+                continue;
+            }
+            "--help" | "-h" => {
+                print!("{USAGE}");
+                return ExitCode::SUCCESS;
+            }
+            other => {
+                eprintln!("error: unknown argument `{other}`\n\n{USAGE}");
+                return ExitCode::from(2);
+            }
+        };
+        match it
+            .next()
+            .and_then(|v| v.parse::<usize>().ok())
+            .filter(|n| *n > 0)
+        {
+            Some(n) => *slot = n,
+            None => {
+                eprintln!("error: {a} needs a positive integer\n\n{USAGE}");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    match xtask::bench_report::run(&o) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut it = args.iter();
     match it.next().map(String::as_str) {
         Some("gen") => {}
         Some("bench-compare") => return bench_compare(&args[1..]),
+        Some("bench-report") => return bench_report(&args[1..]),
         Some("help" | "--help" | "-h") => {
             print!("{USAGE}");
             return ExitCode::SUCCESS;

@@ -1,0 +1,626 @@
+//! `cargo xtask bench-report`: runs every benchmark of the speed issue with the release
+//! `dfl` and writes the performance section of README.md (between
+//! `<!-- bench-report:start -->` and `<!-- bench-report:end -->`), naming the machine and
+//! the date, with one row per target: target | measured | met or missed (by how much).
+//!
+//! Runs, each in its own process: `dfl bench --scenario study --json` (law none, then
+//! proposed), `--scenario cct`, `--scenario sweep`, `--scenario scaling --sizes 3,10,30,100`,
+//! `--scenario scaling --sizes 300` (alone, for its peak RSS; with a shorter `--tend` when
+//! the 5 s run would take more than about 30 s), and the comparison of
+//! `cargo xtask bench-compare` (dfl and CasADi CVODES/IDAS in the same run).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+use serde_json::Value;
+
+use crate::bench_compare::{self, BenchOptions};
+use crate::python::tail;
+
+pub const START: &str = "<!-- bench-report:start -->";
+pub const END: &str = "<!-- bench-report:end -->";
+
+#[derive(Debug, Clone)]
+pub struct ReportOptions {
+    pub root: PathBuf,
+    /// Timed runs of the study bench (each law).
+    pub repeat: usize,
+    /// Timed CCT searches.
+    pub cct_repeat: usize,
+    /// Scenarios of the sweep bench.
+    pub scenarios: usize,
+    /// bench-compare: dfl runs, CasADi runs, scipy runs; scipy off.
+    pub compare_repeat: usize,
+    pub casadi_repeat: usize,
+    pub scipy_repeat: usize,
+    pub no_scipy: bool,
+    /// Horizon of the N = 300 run; `None`: 5 s unless that is estimated above ~30 s.
+    pub tend_300: Option<f64>,
+    /// Print the section instead of writing README.md.
+    pub dry_run: bool,
+}
+
+fn run_dfl(dfl: &Path, root: &Path, args: &[&str]) -> Result<Value> {
+    eprintln!("running dfl {} ...", args.join(" "));
+    let out = Command::new(dfl)
+        .args(args)
+        .current_dir(root)
+        .output()
+        .with_context(|| format!("cannot run {}", dfl.display()))?;
+    if !out.status.success() {
+        bail!(
+            "dfl {} failed ({}):\n{}",
+            args.join(" "),
+            out.status,
+            tail(&out, 20)
+        );
+    }
+    serde_json::from_slice(&out.stdout).with_context(|| format!("dfl {} JSON", args.join(" ")))
+}
+
+fn num(v: &Value, k: &str) -> Option<f64> {
+    v.get(k).and_then(Value::as_f64)
+}
+
+/// "met" or "missed by X (Y×)" for a measured value against an upper bound.
+pub fn verdict_max(measured: Option<f64>, limit: f64, unit: &str, prec: usize) -> String {
+    match measured {
+        None => "not measured".into(),
+        Some(m) if m <= limit => {
+            format!("met ({:.0} % of the limit)", (100.0 * m / limit).max(0.0))
+        }
+        Some(m) => format!(
+            "missed by {:.prec$}{}{unit} ({:.2}× the limit)",
+            m - limit,
+            if unit.is_empty() { "" } else { " " },
+            m / limit
+        ),
+    }
+}
+
+/// For a lower bound (e.g. a speed-up ratio).
+pub fn verdict_min(measured: Option<f64>, limit: f64, unit: &str, prec: usize) -> String {
+    match measured {
+        None => "not measured".into(),
+        Some(m) if m >= limit => "met".into(),
+        Some(m) => format!(
+            "missed by {:.prec$}{unit} ({:.0} % of the target)",
+            limit - m,
+            100.0 * m / limit
+        ),
+    }
+}
+
+fn opt(v: Option<f64>, prec: usize) -> String {
+    v.map_or("-".into(), |x| format!("{x:.prec$}"))
+}
+
+fn mb(kb: Option<f64>) -> Option<f64> {
+    kb.map(|k| k * 1024.0 / 1e6)
+}
+
+/// Replaces the text between the markers of `readme` by `body`; adds a "## Performance"
+/// section with the markers at the end when they are absent.
+pub fn splice(readme: &str, body: &str) -> Result<String> {
+    match (readme.find(START), readme.find(END)) {
+        (Some(a), Some(b)) if a < b => {
+            let head = &readme[..a + START.len()];
+            let rest = &readme[b..];
+            Ok(format!(
+                "{head}\n{}{rest}",
+                body.trim_end().to_string() + "\n"
+            ))
+        }
+        (None, None) => {
+            let mut s = readme.trim_end().to_string();
+            s.push_str(&format!(
+                "\n\n## Performance\n\n{START}\n{}\n{END}\n",
+                body.trim_end()
+            ));
+            Ok(s)
+        }
+        _ => bail!("README.md: the bench-report markers are malformed ({START} ... {END})"),
+    }
+}
+
+fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("md.bench-report.tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))?;
+    Ok(())
+}
+
+/// Everything measured, as JSON values (an `Err` text where a run failed).
+pub struct Measured {
+    pub study_none: Result<Value, String>,
+    pub study_proposed: Result<Value, String>,
+    pub cct: Result<Value, String>,
+    pub sweep: Result<Value, String>,
+    pub scaling: Result<Value, String>,
+    pub scaling_300: Result<Value, String>,
+    pub compare: Result<(Value, Value), String>,
+    pub machine: String,
+    pub date: String,
+    pub loadavg: String,
+    pub rustc: String,
+}
+
+fn date_utc() -> String {
+    Command::new("date")
+        .args(["-u", "+%Y-%m-%d %H:%M UTC"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown date".into())
+}
+
+fn rustc_version() -> String {
+    let rustc = std::env::var_os("RUSTC").unwrap_or_else(|| "rustc".into());
+    Command::new(rustc)
+        .arg("-V")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "rustc ?".into())
+}
+
+fn loadavg() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|| "?".into())
+}
+
+pub fn measure(o: &ReportOptions) -> Result<Measured> {
+    let root = &o.root;
+    let dfl = bench_compare::build_dfl(root)?;
+    let date = date_utc();
+    let load = loadavg();
+    let e = |r: Result<Value>| r.map_err(|e| format!("{e:#}"));
+    let rep = o.repeat.to_string();
+    let study_none = e(run_dfl(
+        &dfl,
+        root,
+        &["bench", "--scenario", "study", "--repeat", &rep, "--json"],
+    ));
+    let study_proposed = e(run_dfl(
+        &dfl,
+        root,
+        &[
+            "bench",
+            "--scenario",
+            "study",
+            "--law",
+            "proposed",
+            "--repeat",
+            &rep,
+            "--json",
+        ],
+    ));
+    let crep = o.cct_repeat.to_string();
+    let cct = e(run_dfl(
+        &dfl,
+        root,
+        &[
+            "bench",
+            "--scenario",
+            "cct",
+            "--tol",
+            "1e-4",
+            "--repeat",
+            &crep,
+            "--json",
+        ],
+    ));
+    let sc = o.scenarios.to_string();
+    let sweep = e(run_dfl(
+        &dfl,
+        root,
+        &[
+            "bench",
+            "--scenario",
+            "sweep",
+            "--scenarios",
+            &sc,
+            "--threads",
+            "1,2",
+            "--json",
+        ],
+    ));
+    let scaling = e(run_dfl(
+        &dfl,
+        root,
+        &[
+            "bench",
+            "--scenario",
+            "scaling",
+            "--sizes",
+            "3,10,30,100",
+            "--json",
+        ],
+    ));
+    // N = 300: estimate the 5 s run from N = 100 and the fitted exponent (at least 3.5:
+    // the dense factorizations dominate there and the fit over small N underestimates).
+    let tend = o.tend_300.or_else(|| {
+        let s = scaling.as_ref().ok()?;
+        let row = s["sizes"].as_array()?.iter().find(|r| r["n"] == 100)?;
+        let secs = num(row, "seconds")?;
+        let k = num(s, "exponent_n_ge_30")
+            .or_else(|| num(s, "exponent"))?
+            .max(3.5);
+        let est = secs * 3f64.powf(k);
+        eprintln!("estimated N = 300, 5 s: {est:.1} s");
+        (est > 30.0).then(|| ((5.0 * 30.0 / est * 10.0).floor() / 10.0).clamp(0.3, 5.0))
+    });
+    let tend_s = tend.map(|t| t.to_string());
+    let mut args = vec!["bench", "--scenario", "scaling", "--sizes", "300", "--json"];
+    if let Some(t) = &tend_s {
+        args.extend(["--tend", t.as_str()]);
+    }
+    let scaling_300 = e(run_dfl(&dfl, root, &args));
+    let compare = bench_compare::collect(&BenchOptions {
+        root: root.clone(),
+        repeat: o.compare_repeat,
+        casadi_repeat: o.casadi_repeat,
+        scipy_repeat: o.scipy_repeat,
+        no_scipy: o.no_scipy,
+        json: true,
+    })
+    .map_err(|e| format!("{e:#}"));
+    Ok(Measured {
+        study_none,
+        study_proposed,
+        cct,
+        sweep,
+        scaling,
+        scaling_300,
+        compare,
+        machine: bench_compare::machine_description(),
+        date,
+        loadavg: load,
+        rustc: rustc_version(),
+    })
+}
+
+/// The Markdown section (between the markers).
+pub fn section(m: &Measured) -> String {
+    let ok = |r: &Result<Value, String>| r.as_ref().ok().cloned();
+    let none = ok(&m.study_none);
+    let prop = ok(&m.study_proposed);
+    let cct = ok(&m.cct);
+    let sweep = ok(&m.sweep);
+    let scaling = ok(&m.scaling);
+    let s300 = ok(&m.scaling_300);
+    let (cmp_dfl, cmp) = match &m.compare {
+        Ok((a, b)) => (Some(a.clone()), Some(b.clone())),
+        Err(_) => (None, None),
+    };
+    let cvodes_us = cmp.as_ref().and_then(|c| {
+        c["results"]
+            .as_array()?
+            .iter()
+            .find(|r| r["method"] == "casadi cvodes")
+            .and_then(|r| num(r, "median_us"))
+    });
+    let cmp_dfl_us = cmp_dfl.as_ref().and_then(|d| num(d, "median_us"));
+    let ratio = match (cvodes_us, cmp_dfl_us) {
+        (Some(c), Some(d)) if d > 0.0 => Some(c / d),
+        _ => None,
+    };
+    // The no-control figure of the target rows: the bench-compare run (same run as CVODES)
+    // when it worked, else the study bench.
+    let (none_us, none_src) = match cmp_dfl_us {
+        Some(v) => (Some(v), "bench-compare run"),
+        None => (
+            none.as_ref().and_then(|v| num(v, "median_us")),
+            "study bench",
+        ),
+    };
+    let none_dev = cmp_dfl
+        .as_ref()
+        .and_then(|d| num(d, "max_dev_deg"))
+        .or_else(|| none.as_ref().and_then(|v| num(v, "max_dev_deg")));
+    let prop_us = prop.as_ref().and_then(|v| num(v, "median_us"));
+    let cct_us = cct.as_ref().and_then(|v| num(v, "median_us"));
+    let sweep2 = sweep.as_ref().and_then(|v| {
+        v["threads"]
+            .as_array()?
+            .iter()
+            .find(|r| r["threads"] == 2)
+            .and_then(|r| num(r, "seconds"))
+    });
+    let sizes: Vec<Value> = scaling
+        .as_ref()
+        .and_then(|v| v["sizes"].as_array().cloned())
+        .unwrap_or_default()
+        .into_iter()
+        .chain(
+            s300.as_ref()
+                .and_then(|v| v["sizes"].as_array().cloned())
+                .unwrap_or_default(),
+        )
+        .collect();
+    let n100 = sizes
+        .iter()
+        .find(|r| r["n"] == 100)
+        .and_then(|r| num(r, "seconds"));
+    let pts: Vec<(f64, f64)> = sizes
+        .iter()
+        .filter_map(|r| Some((num(r, "n")?, num(r, "us_per_step")?)))
+        .collect();
+    let exponent = loglog_slope(&pts);
+    let large: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.0 >= 30.0).collect();
+    let exponent_large = loglog_slope(&large);
+    let rss_study = mb(none.as_ref().and_then(|v| num(v, "peak_rss_kb")));
+    let rss_300 = mb(s300.as_ref().and_then(|v| num(v, "peak_rss_kb")));
+    let tend_300 = s300.as_ref().and_then(|v| num(v, "tend_override"));
+
+    let mut s = String::new();
+    s.push_str(&format!(
+        "Produced by `cargo xtask bench-report` on {} on {} ({}; load average {} at the start, \
+         the 2 cores shared with other work). Times are wall clock medians; the targets are those \
+         of issue 4.\n\n",
+        m.date, m.machine, m.rustc, m.loadavg
+    ));
+    s.push_str("| target | measured | met or missed |\n|---|---|---|\n");
+    let mut row = |t: &str, meas: String, v: String| {
+        s.push_str(&format!("| {t} | {meas} | {v} |\n"));
+    };
+    row(
+        "study simulation, no control ≤ 100 µs",
+        format!("{} µs ({none_src})", opt(none_us, 1)),
+        verdict_max(none_us, 100.0, "µs", 1),
+    );
+    row(
+        "… ≥ 18× faster than CasADi CVODES in the same run",
+        match (ratio, cvodes_us) {
+            (Some(r), Some(c)) => format!("{r:.2}× (CVODES {c:.1} µs)"),
+            _ => "CVODES not run".into(),
+        },
+        verdict_min(ratio, 18.0, "×", 2),
+    );
+    row(
+        "… at max_dev_deg ≤ 0.01",
+        format!(
+            "{} deg",
+            none_dev.map_or("-".into(), |d| format!("{d:.2e}"))
+        ),
+        verdict_max(none_dev, 0.01, "deg", 4),
+    );
+    row(
+        "study simulation, proposed law ≤ 200 µs",
+        format!("{} µs", opt(prop_us, 1)),
+        verdict_max(prop_us, 200.0, "µs", 1),
+    );
+    row(
+        "one CCT to 0.1 ms ≤ 3 ms",
+        format!(
+            "{} ms ({} simulations)",
+            opt(cct_us.map(|u| u / 1000.0), 2),
+            cct.as_ref()
+                .and_then(|v| v["simulations"].as_u64())
+                .map_or("-".into(), |n| n.to_string())
+        ),
+        verdict_max(cct_us.map(|u| u / 1000.0), 3.0, "ms", 2),
+    );
+    row(
+        &format!(
+            "{}-scenario sweep ≤ 1 s on 2 threads",
+            sweep
+                .as_ref()
+                .and_then(|v| v["scenarios"].as_u64())
+                .unwrap_or(0)
+        ),
+        format!("{} s", opt(sweep2, 3)),
+        verdict_max(sweep2, 1.0, "s", 3),
+    );
+    row(
+        "N = 100, 5 s simulation ≤ 100 ms",
+        format!("{} ms", opt(n100.map(|x| x * 1000.0), 1)),
+        verdict_max(n100.map(|x| x * 1000.0), 100.0, "ms", 1),
+    );
+    row(
+        "per-step exponent against N ≤ 2",
+        format!(
+            "{} (all sizes; {} for N ≥ 30)",
+            opt(exponent, 2),
+            opt(exponent_large, 2)
+        ),
+        verdict_max(exponent, 2.0, "", 2),
+    );
+    row(
+        "peak RSS of the study simulation ≤ 20 MB",
+        format!("{} MB", opt(rss_study, 1)),
+        verdict_max(rss_study, 20.0, "MB", 1),
+    );
+    row(
+        "peak RSS of N = 300 (reported, no target)",
+        format!(
+            "{} MB{}",
+            opt(rss_300, 1),
+            tend_300.map_or(String::new(), |t| format!(" (horizon {t} s)"))
+        ),
+        "-".into(),
+    );
+    s.push_str("\nMB = 10^6 bytes (`ru_maxrss` of the `dfl bench` process). ");
+    s.push_str(
+        "The no-control time and the CVODES ratio come from one `cargo xtask bench-compare` run; \
+         the other figures from the `dfl bench` runs below.\n",
+    );
+
+    // Details.
+    s.push_str("\n**Study simulation** (`dfl bench --scenario study`, op II, λ = 0.005, t1 = 0.64 s, 5 s):\n\n");
+    s.push_str("| law | median µs | min µs | steps | rhs evals | Jacobians | LU | max_dev_deg | peak RSS (KiB) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for (name, v) in [("none", &none), ("proposed", &prop)] {
+        if let Some(v) = v {
+            s.push_str(&format!(
+                "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                opt(num(v, "median_us"), 1),
+                opt(num(v, "min_us"), 1),
+                v["steps"],
+                v["rhs_evals"],
+                v["jacobian_evals"],
+                v["lu_factorizations"],
+                num(v, "max_dev_deg").map_or("-".into(), |d| format!("{d:.2e}")),
+                v["peak_rss_kb"]
+            ));
+        }
+    }
+    if let Some(v) = &cct {
+        s.push_str(&format!(
+            "\n**CCT** (`dfl bench --scenario cct`, op II, λ = 0.005, no control, bisection to 0.1 ms): \
+             median {} µs, min {} µs, max {} µs over {} searches; {} simulations each; bracket [{}, {}] s.\n",
+            opt(num(v, "median_us"), 0),
+            opt(num(v, "min_us"), 0),
+            opt(num(v, "max_us"), 0),
+            v["repeat"],
+            v["simulations"],
+            opt(num(v, "lower_s"), 5),
+            opt(num(v, "upper_s"), 5)
+        ));
+    }
+    if let Some(v) = &sweep {
+        s.push_str(&format!(
+            "\n**Sweep** (`dfl bench --scenario sweep`, {} scenarios, λ × t1 grid on op II, no control, \
+             stop when unstable, {} stable; each scenario prepared and simulated as `dfl sweep` does). \
+             CPU use is the process's CPU seconds per wall second: below the thread count when \
+             the cores were busy with other work:\n\n| threads | seconds | scenarios/s | CPU use (cores) |\n|---:|---:|---:|---:|\n",
+            v["scenarios"], v["stable_scenarios"]
+        ));
+        for r in v["threads"].as_array().into_iter().flatten() {
+            s.push_str(&format!(
+                "| {} | {} | {} | {} |\n",
+                r["threads"],
+                opt(num(r, "seconds"), 3),
+                opt(num(r, "scenarios_per_s"), 0),
+                opt(num(r, "cpu_cores_used"), 2)
+            ));
+        }
+    }
+    if !sizes.is_empty() {
+        s.push_str(
+            "\n**Scaling** (`dfl bench --scenario scaling`, `dfl case --synthetic N`, seed 1, op I, \
+             fault ring-1, no control):\n\n| N | horizon (s) | time per simulation (s) | steps | µs per step |\n|---:|---:|---:|---:|---:|\n",
+        );
+        for r in &sizes {
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} |\n",
+                r["n"],
+                r["t_end"],
+                opt(num(r, "seconds"), 4),
+                r["steps"],
+                opt(num(r, "us_per_step"), 1)
+            ));
+        }
+        s.push_str(&format!(
+            "\nFitted exponent (least squares of ln µs/step against ln N): {} over all sizes, {} over N ≥ 30.{}\n",
+            opt(exponent, 2),
+            opt(exponent_large, 2),
+            tend_300.map_or(String::new(), |t| format!(
+                " N = 300 was run over {t} s instead of 5 s (the 5 s run was estimated above 30 s); \
+                 its time per step is comparable, its time per simulation is not."
+            ))
+        ));
+    }
+    match (&cmp_dfl, &cmp) {
+        (Some(d), Some(c)) => match bench_compare::rows(d, c) {
+            Ok(rows) => {
+                s.push_str(
+                    "\n**Comparison** (`cargo xtask bench-compare`, the study scenario without control, same tolerances and output grid):\n\n",
+                );
+                s.push_str(&bench_compare::table(&rows));
+            }
+            Err(e) => s.push_str(&format!("\nbench-compare: {e:#}\n")),
+        },
+        _ => {}
+    }
+    let mut failures = vec![];
+    for (name, r) in [
+        ("study (none)", &m.study_none),
+        ("study (proposed)", &m.study_proposed),
+        ("cct", &m.cct),
+        ("sweep", &m.sweep),
+        ("scaling", &m.scaling),
+        ("scaling N = 300", &m.scaling_300),
+    ] {
+        if let Err(e) = r {
+            failures.push(format!("{name}: {}", e.lines().next().unwrap_or("")));
+        }
+    }
+    if let Err(e) = &m.compare {
+        failures.push(format!("bench-compare: {}", e.lines().next().unwrap_or("")));
+    }
+    if !failures.is_empty() {
+        s.push_str("\nNot measured in this run:\n");
+        for f in failures {
+            s.push_str(&format!("- {f}\n"));
+        }
+    }
+    s
+}
+
+/// Least-squares slope of `ln y` against `ln x`.
+pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+/// `cargo xtask bench-report`.
+pub fn run(o: &ReportOptions) -> Result<()> {
+    let m = measure(o)?;
+    let body = section(&m);
+    if o.dry_run {
+        print!("{body}");
+        return Ok(());
+    }
+    let readme = o.root.join("README.md");
+    let text = std::fs::read_to_string(&readme)
+        .with_context(|| format!("cannot read {}", readme.display()))?;
+    let new = splice(&text, &body)?;
+    write_atomic(&readme, &new)?;
+    print!("{body}");
+    eprintln!("README.md: performance section updated");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splice_replaces_only_between_markers() {
+        let r = format!("a\n{START}\nold\n{END}\nb\n");
+        let s = splice(&r, "new").unwrap();
+        assert_eq!(s, format!("a\n{START}\nnew\n{END}\nb\n"));
+        let s = splice("a\n", "x").unwrap();
+        assert!(s.contains("## Performance") && s.contains(START) && s.contains(END));
+        assert!(splice(&format!("{END}{START}"), "x").is_err());
+    }
+
+    #[test]
+    fn verdicts_and_slope() {
+        assert!(verdict_max(Some(50.0), 100.0, "µs", 1).starts_with("met"));
+        assert_eq!(
+            verdict_max(Some(150.0), 100.0, "µs", 1),
+            "missed by 50.0 µs (1.50× the limit)"
+        );
+        assert_eq!(verdict_min(Some(20.0), 18.0, "×", 1), "met");
+        assert!(verdict_min(Some(9.0), 18.0, "×", 1).contains("50 %"));
+        let k = loglog_slope(&[(1.0, 1.0), (10.0, 100.0), (100.0, 10000.0)]).unwrap();
+        assert!((k - 2.0).abs() < 1e-12);
+    }
+}
