@@ -545,3 +545,32 @@ proptest! {
         }
     }
 }
+
+/// A valid but absurd case makes the integrator fail: exit 3 and a message with the
+/// stage, the time, the step size and the unknown by name, never a panic.
+#[test]
+fn numerical_failure_names_time_step_and_variable() {
+    for (key, value, law) in [("h_s", "1e-300", "none"), ("d_pu", "1e200", "alternative")] {
+        let (text, _) = set_nth(DEFAULT_CASE, key, 0, value);
+        let path = tmp(&format!("absurd-{key}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let o = dfl(&[
+            "simulate",
+            "--case",
+            path.to_str().unwrap(),
+            "--op",
+            "II",
+            "--lambda",
+            "0.005",
+            "--t1",
+            "0.64",
+            "--law",
+            law,
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(3), "{key} = {value}: {e}");
+        assert!(e.contains("integration failed in stage"), "{e}");
+        assert!(e.contains("t = ") && e.contains("h = "), "{e}");
+        assert!(e.contains("[unknown "), "message names the unknown: {e}");
+    }
+}
