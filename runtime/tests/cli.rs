@@ -4,28 +4,9 @@
 use dfl_runtime::case::Case;
 use serde_json::Value;
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn dfl(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_dfl"))
-        .args(args)
-        .output()
-        .expect("run the dfl binary");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !stderr.contains("panicked"),
-        "dfl {args:?} panicked:\n{stderr}"
-    );
-    out
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).expect("stdout is UTF-8")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{dfl, stderr, stdout};
 
 /// Run, require exit 0, and parse stdout as exactly one JSON object.
 fn dfl_json(args: &[&str]) -> serde_json::Map<String, Value> {

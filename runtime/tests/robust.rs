@@ -8,24 +8,10 @@ use dfl_runtime::plant::{Law, PlantKind};
 use dfl_runtime::scenario::{SimSpec, simulate};
 use proptest::prelude::*;
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 
-fn dfl(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_dfl"))
-        .args(args)
-        .output()
-        .expect("run the dfl binary");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !stderr.contains("panicked"),
-        "dfl {args:?} panicked:\n{stderr}"
-    );
-    out
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{dfl, stderr};
 
 fn tmp(name: &str) -> PathBuf {
     let dir =
