@@ -624,12 +624,12 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
     if a.sizes.is_empty() || a.sizes.contains(&0) {
         return Err(bad("--sizes: each machine count must be at least 1"));
     }
-    if let Some(t) = a.tend {
-        if !(t > 0.2 && t.is_finite()) {
-            return Err(bad(format!(
-                "--tend {t}: the horizon must be after the clearing time 0.2 s"
-            )));
-        }
+    if let Some(t) = a.tend
+        && !(t > 0.2 && t.is_finite())
+    {
+        return Err(bad(format!(
+            "--tend {t}: the horizon must be after the clearing time 0.2 s"
+        )));
     }
     // Up to this many timed runs per size, fewer when one run is long (about 1 s per size).
     let max_repeat = a.repeat.unwrap_or(20);

@@ -322,12 +322,12 @@ pub fn fault_from_args(case: &Case, a: &FaultArgs, lambda: f64, t1: f64) -> Resu
             a.t0
         )));
     }
-    if let Some(t2) = a.t2 {
-        if !(t2 > t1) || !t2.is_finite() {
-            return Err(bad(format!(
-                "--t2 {t2}: the reclosing time must be after the clearing time t1 = {t1} s"
-            )));
-        }
+    if let Some(t2) = a.t2
+        && (!(t2 > t1) || !t2.is_finite())
+    {
+        return Err(bad(format!(
+            "--t2 {t2}: the reclosing time must be after the clearing time t1 = {t1} s"
+        )));
     }
     Ok(FaultScenario {
         name: "cli".into(),

@@ -169,21 +169,25 @@ impl Layout {
         if k < self.n_diff {
             return format!("{}_{}", states[k % self.nx], k / self.nx + 1);
         }
-        if let Some(o) = self.ef {
-            if (o..o + self.n_machines).contains(&k) {
-                return format!("e_f_{}", k - o + 1);
-            }
+        if let Some(o) = self.ef
+            && (o..o + self.n_machines).contains(&k)
+        {
+            return format!("e_f_{}", k - o + 1);
         }
-        if let Some(o) = self.rates {
-            if (o..o + 2 * self.n_machines).contains(&k) {
-                let r = k - o;
-                return format!("{}_{}", if r % 2 == 0 { "j_d" } else { "j_q" }, r / 2 + 1);
-            }
+        if let Some(o) = self.rates
+            && (o..o + 2 * self.n_machines).contains(&k)
+        {
+            let r = k - o;
+            return format!(
+                "{}_{}",
+                if r.is_multiple_of(2) { "j_d" } else { "j_q" },
+                r / 2 + 1
+            );
         }
-        if let Some(o) = self.psi {
-            if (o..o + self.n_machines).contains(&k) {
-                return format!("psi_{}", k - o + 1);
-            }
+        if let Some(o) = self.psi
+            && (o..o + self.n_machines).contains(&k)
+        {
+            return format!("psi_{}", k - o + 1);
         }
         format!("unknown_{k}")
     }
@@ -1040,7 +1044,7 @@ impl Plant {
     /// Switch the limiter of event `index` (2 per machine: upper, lower limit).
     pub fn switch_limiter(&mut self, index: usize) {
         let i = index / 2;
-        let upper = index % 2 == 0;
+        let upper = index.is_multiple_of(2);
         self.limiter[i] = match (self.limiter[i], upper) {
             (LimitMode::Free, true) => LimitMode::AtMax,
             (LimitMode::Free, false) => LimitMode::AtMin,

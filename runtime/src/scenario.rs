@@ -189,10 +189,10 @@ pub fn check_times(fault: &FaultScenario, t_end: f64) -> Result<()> {
     if !(t1 > t0) {
         bail!("t1 = {t1} s must be after the fault inception t0 = {t0} s");
     }
-    if let Some(t2) = fault.t2_s {
-        if !(t2 > t1) {
-            bail!("t2 = {t2} s must be after the clearing time t1 = {t1} s");
-        }
+    if let Some(t2) = fault.t2_s
+        && !(t2 > t1)
+    {
+        bail!("t2 = {t2} s must be after the clearing time t1 = {t1} s");
     }
     if !(t_end > t0) {
         bail!("t_end = {t_end} s must be after the fault inception t0 = {t0} s");

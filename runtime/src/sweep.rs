@@ -83,10 +83,10 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
     let case = a.case.load()?;
     let lambdas = parse_grid("--lambda", &a.lambda)?;
     let t1s = parse_grid("--t1", &a.t1)?;
-    if let Some(t) = a.threads {
-        if t == 0 {
-            return Err(bad("--threads 0: need at least one thread"));
-        }
+    if let Some(t) = a.threads
+        && t == 0
+    {
+        return Err(bad("--threads 0: need at least one thread"));
     }
     let mut jobs = Vec::new();
     for op in &a.op {

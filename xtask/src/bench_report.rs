@@ -524,17 +524,16 @@ pub fn section(m: &Measured) -> String {
             ))
         ));
     }
-    match (&cmp_dfl, &cmp) {
-        (Some(d), Some(c)) => match bench_compare::rows(d, c) {
+    if let (Some(d), Some(c)) = (&cmp_dfl, &cmp) {
+        match bench_compare::rows(d, c) {
             Ok(rows) => {
                 s.push_str(
-                    "\n**Comparison** (`cargo xtask bench-compare`, the study scenario without control, same tolerances and output grid):\n\n",
-                );
+                "\n**Comparison** (`cargo xtask bench-compare`, the study scenario without control, same tolerances and output grid):\n\n",
+            );
                 s.push_str(&bench_compare::table(&rows));
             }
             Err(e) => s.push_str(&format!("\nbench-compare: {e:#}\n")),
-        },
-        _ => {}
+        }
     }
     let mut failures = vec![];
     for (name, r) in [
