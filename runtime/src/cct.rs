@@ -39,9 +39,7 @@ pub fn critical_clearing_time(
         if prep.is_none() {
             *prep = Some(prepare(case, &s)?);
         }
-        let p = prep.as_mut().expect("prepared above");
-        // Stages: intact, fault-on from t0, circuit open from t1, (reclosed from t2).
-        p.stages[2].0 = t1;
+        let p = prep.as_ref().expect("prepared above");
         Ok(simulate_prepared(p, &s)?.stable)
     };
     let mut prep = None;

@@ -167,7 +167,8 @@ pub struct Prepared {
     pub case: Case,
     pub pre: Equilibrium,
     pub post: Equilibrium,
-    /// (start time, reduced G, reduced B) per stage.
+    /// (start time when prepared, reduced G, reduced B) per stage, in the order of
+    /// [`crate::network::fault_schedule`]; a simulation takes the times from its spec.
     pub stages: Vec<(f64, DMatrix<f64>, DMatrix<f64>)>,
     pub theta_inf: f64,
 }
@@ -388,19 +389,29 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let lay_nx = plant.layout.nx;
     let include_inf = stab.include_infinite_bus;
 
-    // Stage boundaries: stage k runs from its start to the next start (or t_end).
+    // Stage boundaries from the spec's switching times (the prepared networks do not
+    // depend on them, so one preparation serves every clearing time): stage k runs from
+    // its start to the next start (or t_end).
+    check_times(&spec.fault, spec.t_end)?;
+    let schedule = crate::network::fault_schedule(&spec.fault);
+    if schedule.len() != prep.stages.len() {
+        bail!(
+            "the prepared case has {} network stages but the fault sequence has {} (prepare with the same sequence)",
+            prep.stages.len(),
+            schedule.len()
+        );
+    }
     let mut bounds: Vec<(f64, f64, usize)> = Vec::new();
-    for (k, (t_start, _, _)) in prep.stages.iter().enumerate() {
-        if *t_start >= spec.t_end {
+    for (k, st) in schedule.iter().enumerate() {
+        if st.t_start_s >= spec.t_end {
             break;
         }
-        let t_stop = prep
-            .stages
+        let t_stop = schedule
             .get(k + 1)
-            .map(|s| s.0)
+            .map(|s| s.t_start_s)
             .unwrap_or(spec.t_end)
             .min(spec.t_end);
-        bounds.push((*t_start, t_stop, k));
+        bounds.push((st.t_start_s, t_stop, k));
     }
 
     for (t_start, t_stop, k) in bounds {

@@ -5,7 +5,7 @@ use crate::cli::{SweepArgs, bad, parse_grid, spec_from};
 use crate::output::{csv_string, write_atomic};
 use crate::plant::Law;
 use crate::plot::{Chart, Series, write_svg};
-use crate::scenario::{SimSpec, prepare, simulate_prepared};
+use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -59,11 +59,43 @@ pub fn run_specs(
     pool: &rayon::ThreadPool,
     bar: &ProgressBar,
 ) -> Result<Vec<Cell>> {
+    // The load flows and stage networks depend on the operating point, plant and fault
+    // location and sequence, not on the clearing time: prepare each distinct one once.
+    let key = |s: &SimSpec| {
+        format!(
+            "{}|{:?}|{}|{}|{:?}|{:?}|{:?}",
+            s.op,
+            s.plant,
+            s.fault.line,
+            s.fault.circuit,
+            s.fault.lambda.to_bits(),
+            s.fault.t0_s.to_bits(),
+            s.fault.t2_s.is_some()
+        )
+    };
+    let mut keys: Vec<(String, usize)> = Vec::new();
+    for (k, s) in jobs.iter().enumerate() {
+        let kk = key(s);
+        if !keys.iter().any(|(x, _)| *x == kk) {
+            keys.push((kk, k));
+        }
+    }
+    let prepared: Vec<Result<Prepared>> = pool.install(|| {
+        keys.par_iter()
+            .map(|(_, k)| prepare(case, &jobs[*k]))
+            .collect()
+    });
+    let prepared: Vec<Prepared> = prepared.into_iter().collect::<Result<_>>()?;
+    let index: std::collections::HashMap<&str, usize> = keys
+        .iter()
+        .enumerate()
+        .map(|(i, (k, _))| (k.as_str(), i))
+        .collect();
     let results: Vec<Result<Cell>> = pool.install(|| {
         jobs.par_iter()
             .map(|spec| {
-                let prep = prepare(case, spec)?;
-                let r = simulate_prepared(&prep, spec)?;
+                let prep = &prepared[index[key(spec).as_str()]];
+                let r = simulate_prepared(prep, spec)?;
                 bar.inc(1);
                 Ok(Cell {
                     op: spec.op.clone(),
