@@ -541,6 +541,7 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
     for (lambda, t1) in sweep_grid(a.scenarios) {
         let mut spec = spec_from(&case, "II", &fa, lambda, t1)?;
         spec.stop_when_unstable = true;
+        spec.record_rows = false;
         jobs.push(spec);
     }
     let bar = indicatif::ProgressBar::hidden();

@@ -24,6 +24,7 @@ pub fn critical_clearing_time(
 ) -> Result<CctBracket> {
     let mut spec = spec.clone();
     spec.stop_when_unstable = true;
+    spec.record_rows = false;
     let t0 = spec.fault.t0_s;
     // t2 (sequence I) must stay after t1: the search is limited below it.
     let hi_limit = match spec.fault.t2_s {

@@ -47,6 +47,10 @@ pub struct SimSpec {
     pub stop_when_unstable: bool,
     /// Outer-loop gains per machine `[k_delta, k_omega, k_p]`; `None`: from the case.
     pub gains: Option<Vec<[f64; 3]>>,
+    /// Build the output table (`rows`). Stability searches (CCT, sweeps) only need the
+    /// verdict, the separation and the final angles, and skip it; `limited_samples`
+    /// is then 0.
+    pub record_rows: bool,
 }
 
 impl SimSpec {
@@ -63,6 +67,7 @@ impl SimSpec {
             atol: DEFAULT_ATOL,
             stop_when_unstable: false,
             gains: None,
+            record_rows: true,
         }
     }
 }
@@ -386,6 +391,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let mut raw_y: Vec<f64> = Vec::with_capacity(grid.points().len() * n_unknowns);
     let mut fbuf = vec![0.0; plant.n()];
     let mut limiter_switches = 0usize;
+    let mut last_point: Option<(f64, Vec<f64>)> = None;
     let lay_nx = plant.layout.nx;
     let include_inf = stab.include_infinite_bus;
 
@@ -472,7 +478,6 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             if stopped {
                 break;
             }
-            plant.eval(yy, &mut fbuf, None);
             let sep = separation_of(yy, lay_nx, n, theta_inf, include_inf);
             max_sep = max_sep.max(sep);
             if sep > limit && t_unstable.is_none() {
@@ -481,6 +486,17 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                     stopped = true;
                 }
             }
+            let lay = &plant.layout;
+            last_point = Some((
+                *t,
+                (0..n)
+                    .map(|i| (yy[lay.x(i, 0)] - theta_inf).to_degrees())
+                    .collect(),
+            ));
+            if !spec.record_rows {
+                continue;
+            }
+            plant.eval(yy, &mut fbuf, None);
             let lay = &plant.layout;
             let mut row = Vec::with_capacity(hdr.len());
             row.push(*t);
@@ -517,9 +533,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             break;
         }
     }
-    let last = rows.last().context("no output point was produced")?;
-    let final_deg = last[1..=n].to_vec();
-    let t_final = last[0];
+    let (t_final, final_deg) = last_point.context("no output point was produced")?;
     Ok(SimResult {
         stable: t_unstable.is_none(),
         max_separation_deg: max_sep,

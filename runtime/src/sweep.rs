@@ -129,6 +129,7 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
                     fa.law = *law;
                     let mut spec = spec_from(&case, op, &fa, lambda, t1)?;
                     spec.stop_when_unstable = true;
+                    spec.record_rows = false;
                     jobs.push(spec);
                 }
             }
