@@ -93,6 +93,23 @@ def network_group() -> Group:
         [pr.src, pr.src_rate, pr.angle, pr.angle_rate, pr.y],
         [OutPort("j", "Pair current-rate contribution.", _vc(pr.j), ["j_d", "j_q"])],
     )
+    pt = network.pair_trig()
+    pc_trig = Kernel(
+        "pair_currents_trig",
+        "pair_currents with trig = [sin delta_ij, cos delta_ij] as input (computed once per "
+        "pair by the caller); the angle derivative is d/d delta_i = cos d/d sin - sin d/d cos "
+        "= -d/d delta_j.",
+        ["4.7", "4.8"],
+        [pt.src, pt.trig, pt.y],
+        [OutPort("i", "Pair current contribution.", _vc(pt.i), ["i_d", "i_q"])],
+    )
+    rates_trig = Kernel(
+        "pair_current_rates_trig",
+        "pair_current_rates with trig = [sin delta_ij, cos delta_ij] as input.",
+        [],
+        [pt.src, pt.src_rate, pt.trig, pt.angle_rate, pt.y],
+        [OutPort("j", "Pair current-rate contribution.", _vc(pt.j), ["j_d", "j_q"])],
+    )
     return Group(
         "network",
         "Reduced network Y = G + jB between internal nodes; pair contributions to the "
@@ -102,6 +119,10 @@ def network_group() -> Group:
             jacobian_kernel(pc, "i", ["src", "angle"]),
             rates,
             jacobian_kernel(rates, "j", ["src", "src_rate", "angle", "angle_rate"]),
+            pc_trig,
+            jacobian_kernel(pc_trig, "i", ["src", "trig"]),
+            rates_trig,
+            jacobian_kernel(rates_trig, "j", ["src", "src_rate", "trig", "angle_rate"]),
         ],
     )
 

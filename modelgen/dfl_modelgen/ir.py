@@ -137,6 +137,8 @@ def default_range(name: str) -> tuple[float, float]:
         ("k_p", (0.0, 80.0)),
         ("g_ij", (-0.5, 0.5)),
         ("b_ij", (-5.0, 5.0)),
+        ("sin_delta_ij", (-1.0, 1.0)),
+        ("cos_delta_ij", (-1.0, 1.0)),
     ]
     for prefix, r in table:
         if name == prefix or name.startswith(prefix + "_") or name.startswith(prefix):

@@ -49,6 +49,50 @@ def pair_current_expr(e_q: SX, e_d: SX, delta_i: SX, delta_j: SX, g: SX, b: SX) 
     return ca.simplify(mach[0]), ca.simplify(mach[1])
 
 
+def pair_current_trig_expr(e_q: SX, e_d: SX, s: SX, c: SX, g: SX, b: SX) -> tuple[SX, SX]:
+    """:func:`pair_current_expr` with ``sin(delta_ij), cos(delta_ij)`` as inputs, so a
+    caller computes them once per pair for the value, the rate and their derivatives."""
+    mach = cmul(cmul(J, (g, b)), cmul((e_q, -e_d), (c, -s)))
+    return ca.simplify(mach[0]), ca.simplify(mach[1])
+
+
+@dataclass
+class PairTrig:
+    src: Vec
+    trig: Vec
+    y: Vec
+    src_rate: Vec
+    angle_rate: Vec
+    i: list[SX]
+    j: list[SX]
+
+
+def pair_trig() -> PairTrig:
+    """The pair kernels in terms of ``trig = [sin delta_ij, cos delta_ij]``; the angle
+    derivative is ``d/d delta_i = c d/ds - s d/dc = -d/d delta_j``."""
+    src = Vec.of(
+        "src", "Source EMF of node j behind x'_d, in its own d-q frame.", ["e_q_j", "e_d_j"]
+    )
+    trig = Vec.of(
+        "trig",
+        "sin and cos of delta_ij = delta_i - delta_j.",
+        ["sin_delta_ij", "cos_delta_ij"],
+    )
+    y = Vec.of("y", "Reduced admittance Y_ij = G_ij + j B_ij.", ["g_ij", "b_ij"])
+    src_rate = Vec.of("src_rate", "Time derivatives of the source EMF.", ["e_q_dot_j", "e_d_dot_j"])
+    angle_rate = Vec.of(
+        "angle_rate", "Angle rates = speed deviations (rad/s).", ["omega_dev_i", "omega_dev_j"]
+    )
+    s, c = trig["sin_delta_ij"], trig["cos_delta_ij"]
+    i_d, i_q = pair_current_trig_expr(src["e_q_j"], src["e_d_j"], s, c, y["g_ij"], y["b_ij"])
+    i = ca.vertcat(i_d, i_q)
+    d_i_d_delta_ij = ca.jacobian(i, s) * c - ca.jacobian(i, c) * s
+    jv = ca.mtimes(ca.jacobian(i, src.sx), src_rate.sx) + d_i_d_delta_ij * (
+        angle_rate["omega_dev_i"] - angle_rate["omega_dev_j"]
+    )
+    return PairTrig(src, trig, y, src_rate, angle_rate, [i_d, i_q], [jv[0], jv[1]])
+
+
 @dataclass
 class Pair:
     src: Vec

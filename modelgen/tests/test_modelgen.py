@@ -110,6 +110,10 @@ def test_catalogue_names(files: dict[str, str]) -> None:
             "pair_currents_jacobian",
             "pair_current_rates",
             "pair_current_rates_jacobian",
+            "pair_currents_trig",
+            "pair_currents_trig_jacobian",
+            "pair_current_rates_trig",
+            "pair_current_rates_trig_jacobian",
         ],
         "law_existing": ["field_voltage", "field_voltage_jacobian"],
         "law_alternative": ["field_voltage", "field_voltage_jacobian"],
@@ -144,3 +148,33 @@ def test_deterministic(tmp_path: Path) -> None:
         )
     assert outs[0] == outs[1]
     assert "report.json" in outs[0] and "ir/flux_decay.json" in outs[0]
+
+
+def test_trig_pair_kernels_equal_the_angle_kernels() -> None:
+    """The sin/cos-input pair kernels give the angle kernels' values and rates when
+    fed sin and cos of delta_i - delta_j."""
+    from dfl_modelgen import network
+
+    pa, pt = network.pair(), network.pair_trig()
+    fa = ca.Function(
+        "fa",
+        [pa.src.sx, pa.angle.sx, pa.y.sx, pa.src_rate.sx, pa.angle_rate.sx],
+        [ca.vertcat(*pa.i), ca.vertcat(*pa.j)],
+    )
+    ft = ca.Function(
+        "ft",
+        [pt.src.sx, pt.trig.sx, pt.y.sx, pt.src_rate.sx, pt.angle_rate.sx],
+        [ca.vertcat(*pt.i), ca.vertcat(*pt.j)],
+    )
+    rng = random.Random(7)
+    for _ in range(200):
+        src = [rng.uniform(0.6, 1.4), rng.uniform(-0.5, 0.5)]
+        ang = [rng.uniform(-3.1, 3.1), rng.uniform(-3.1, 3.1)]
+        y = [rng.uniform(-0.5, 0.5), rng.uniform(-5, 5)]
+        sr = [rng.uniform(-1, 1), rng.uniform(-1, 1)]
+        ar = [rng.uniform(-5, 5), rng.uniform(-5, 5)]
+        d = ang[0] - ang[1]
+        ia, ja = fa(src, ang, y, sr, ar)
+        it, jt = ft(src, [math.sin(d), math.cos(d)], y, sr, ar)
+        assert float(ca.norm_inf(ia - it)) < 1e-12
+        assert float(ca.norm_inf(ja - jt)) < 1e-12

@@ -251,6 +251,8 @@ pub struct Plant {
 /// Preallocated derivative rows (each row is d(quantity)/dy over all unknowns).
 struct Scratch {
     src: Vec<[f64; 2]>,
+    /// `[sin, cos]` of `delta_i - delta_j` per pair `i * (n + 1) + j`, once per evaluation.
+    trig: Vec<[f64; 2]>,
     src_rate: Vec<[f64; 2]>,
     d_src: DMatrix<f64>,      // 2n x N
     d_src_rate: DMatrix<f64>, // 2n x N
@@ -288,6 +290,7 @@ impl Plant {
             fbuf: vec![0.0; big_n],
             scratch: Scratch {
                 src: vec![[0.0; 2]; n + 1],
+                trig: vec![[0.0, 1.0]; n * (n + 1)],
                 src_rate: vec![[0.0; 2]; n + 1],
                 d_src: DMatrix::zeros(2 * n, big_n),
                 d_src_rate: DMatrix::zeros(2 * n, big_n),
@@ -376,17 +379,11 @@ impl Plant {
                 }
             }
         }
-        let angle = |y: &[f64], j: usize| {
-            if j < n {
-                y[lay.x(j, 0)]
-            } else {
-                self.infinite_bus[1]
-            }
-        };
 
         // Network currents I_i = sum_j pair(src_j, delta_i, delta_j).
         network_currents(
             &mut self.signals,
+            &mut s.trig,
             &s.src,
             &self.g,
             &self.b,
@@ -396,13 +393,19 @@ impl Plant {
         );
         if want {
             for i in 0..n {
-                let di = angle(y, i);
                 for j in 0..=n {
                     let yij = [self.g[(i, j)], self.b[(i, j)]];
-                    let ang = [di, angle(y, j)];
+                    let t = s.trig[i * (n + 1) + j];
                     let mut d_src = [0.0; 4];
-                    let mut d_ang = [0.0; 4];
-                    network::pair_currents_jacobian(&s.src[j], &ang, &yij, &mut d_src, &mut d_ang);
+                    let mut d_trig = [0.0; 4];
+                    network::pair_currents_trig_jacobian(
+                        &s.src[j],
+                        &t,
+                        &yij,
+                        &mut d_src,
+                        &mut d_trig,
+                    );
+                    let d_ang = angle_derivative(&d_trig, t);
                     for r in 0..2 {
                         // column-major 2x2: (r, c) at r + 2c
                         s.d_net[(2 * i + r, lay.x(i, 0))] += d_ang[r];
@@ -564,7 +567,6 @@ impl Plant {
             }
             s.src_rate[n] = [0.0, 0.0];
             for i in 0..n {
-                let di = angle(y, i);
                 let wi = y[lay.x(i, 1)];
                 let mut jsum = [0.0; 2];
                 if let Some(jac) = jac.as_deref_mut() {
@@ -575,13 +577,13 @@ impl Plant {
                 }
                 for j in 0..=n {
                     let yij = [self.g[(i, j)], self.b[(i, j)]];
-                    let ang = [di, angle(y, j)];
+                    let t = s.trig[i * (n + 1) + j];
                     let rate = [wi, if j < n { y[lay.x(j, 1)] } else { 0.0 }];
                     let mut c = [0.0; 2];
-                    network::pair_current_rates(
+                    network::pair_current_rates_trig(
                         &s.src[j],
                         &s.src_rate[j],
-                        &ang,
+                        &t,
                         &rate,
                         &yij,
                         &mut c,
@@ -591,19 +593,20 @@ impl Plant {
                     if let Some(jac) = jac.as_deref_mut() {
                         let mut ds = [0.0; 4];
                         let mut dsr = [0.0; 4];
-                        let mut da = [0.0; 4];
+                        let mut dt = [0.0; 4];
                         let mut dar = [0.0; 4];
-                        network::pair_current_rates_jacobian(
+                        network::pair_current_rates_trig_jacobian(
                             &s.src[j],
                             &s.src_rate[j],
-                            &ang,
+                            &t,
                             &rate,
                             &yij,
                             &mut ds,
                             &mut dsr,
-                            &mut da,
+                            &mut dt,
                             &mut dar,
                         );
+                        let da = angle_derivative(&dt, t);
                         for r in 0..2 {
                             let row = ro + 2 * i + r;
                             jac[(row, lay.x(i, 0))] -= da[r];
@@ -812,9 +815,11 @@ fn fill_sources(
     src[n] = [infinite_bus[0], 0.0];
 }
 
-/// Machine-frame currents `I_i = sum_j pair(src_j, delta_i, delta_j)` into `signals`.
+/// Machine-frame currents `I_i = sum_j pair(src_j, delta_i, delta_j)` into `signals`,
+/// and the pairs' `[sin, cos]` of `delta_i - delta_j` into `trig` for the other kernels.
 fn network_currents(
     signals: &mut [MachineSignals],
+    trig: &mut [[f64; 2]],
     src: &[[f64; 2]],
     g: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -834,14 +839,27 @@ fn network_currents(
         let mut cur = [0.0; 2];
         let di = angle(i);
         for j in 0..=n {
+            let (sn, cs) = (di - angle(j)).sin_cos();
+            let t = [sn, cs];
+            trig[i * (n + 1) + j] = t;
             let mut c = [0.0; 2];
-            network::pair_currents(&src[j], &[di, angle(j)], &[g[(i, j)], b[(i, j)]], &mut c);
+            network::pair_currents_trig(&src[j], &t, &[g[(i, j)], b[(i, j)]], &mut c);
             cur[0] += c[0];
             cur[1] += c[1];
         }
         sg.i_d = cur[0];
         sg.i_q = cur[1];
     }
+}
+
+/// Derivatives w.r.t. `[delta_i, delta_j]` (2x2 column-major) from those w.r.t.
+/// `trig = [sin, cos]` of `delta_i - delta_j`: `d/d delta_i = cos d/d sin - sin d/d cos`,
+/// `d/d delta_j = -d/d delta_i`.
+fn angle_derivative(d_trig: &[f64; 4], trig: [f64; 2]) -> [f64; 4] {
+    let [sn, cs] = trig;
+    let a = d_trig[0] * cs - d_trig[2] * sn;
+    let b = d_trig[1] * cs - d_trig[3] * sn;
+    [a, b, -a, -b]
 }
 
 /// `(guarded 1 / den, its derivative, guard active)`; see [`I_Q_GUARD`].
@@ -958,6 +976,7 @@ impl Plant {
         );
         network_currents(
             &mut self.signals,
+            &mut s.trig,
             &s.src,
             &self.g,
             &self.b,
