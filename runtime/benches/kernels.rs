@@ -47,23 +47,24 @@ fn kernels(c: &mut Criterion) {
         })
     });
     let src = [1.1, 1.0];
-    let angle = [0.8, 0.1];
+    // The runtime calls the `*_trig` kernels with sin/cos of delta_i - delta_j.
+    let trig = [(0.8f64 - 0.1).sin(), (0.8f64 - 0.1).cos()];
     let rate = [0.02, -0.01];
     let y = [0.5, -4.0];
-    c.bench_function("network::pair_currents", |b| {
+    c.bench_function("network::pair_currents_trig", |b| {
         b.iter(|| {
             let mut i = [0.0; 2];
-            network::pair_currents(black_box(&src), black_box(&angle), black_box(&y), &mut i);
+            network::pair_currents_trig(black_box(&src), black_box(&trig), black_box(&y), &mut i);
             i
         })
     });
-    c.bench_function("network::pair_current_rates_jacobian", |b| {
+    c.bench_function("network::pair_current_rates_trig_jacobian", |b| {
         b.iter(|| {
             let (mut a, mut r, mut g, mut h) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
-            network::pair_current_rates_jacobian(
+            network::pair_current_rates_trig_jacobian(
                 black_box(&src),
                 black_box(&[0.01, 0.0]),
-                black_box(&angle),
+                black_box(&trig),
                 black_box(&rate),
                 black_box(&y),
                 &mut a,

@@ -442,16 +442,9 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
 }
 
 fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
-    let mut case = a.case.load()?;
-    check_op(&case, &a.op)?;
     let plant: PlantKind = a.plant.into();
-    for m in &mut case.machines {
-        m.model = match plant {
-            PlantKind::Classical => crate::case::ModelKind::Classical,
-            PlantKind::OneAxis => crate::case::ModelKind::OneAxis,
-            PlantKind::TwoAxis => crate::case::ModelKind::TwoAxis,
-        };
-    }
+    let case = crate::scenario::with_plant(&a.case.load()?, plant);
+    check_op(&case, &a.op)?;
     let eq = init::initialize(&case, &a.op)?;
     let delta = eq.deltas_deg();
     let e_q_prime: Vec<f64> = eq.machines.iter().map(|m| m.e_q_prime).collect();

@@ -1040,9 +1040,7 @@ impl Plant {
         if self.layout.ef.is_none() {
             return false;
         }
-        let mut f = std::mem::take(&mut self.fbuf);
-        self.eval(y, &mut f, None);
-        self.fbuf = f;
+        self.eval_law_values(y);
         let mut changed = false;
         for i in 0..self.layout.n_machines {
             let u = self.signals[i].u_law;

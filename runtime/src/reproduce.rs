@@ -364,10 +364,7 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
     writeln!(rep, "|---|---|---|---|---|---|---|---|")?;
     for op in ["I", "II"] {
         let eq = init::initialize(&case, op)?;
-        let mut c2 = case.clone();
-        for m in &mut c2.machines {
-            m.model = crate::case::ModelKind::TwoAxis;
-        }
+        let c2 = crate::scenario::with_plant(&case, PlantKind::TwoAxis);
         let eq2 = init::initialize(&c2, op)?;
         let fault = fault_for(&case, 0.5, 0.5, None)?;
         let post = init::equilibrium(&case, case.operating_point(op)?, &fault.post_fault_stage())?;

@@ -178,12 +178,18 @@ pub struct Prepared {
     pub theta_inf: f64,
 }
 
-fn model_kind(p: PlantKind) -> ModelKind {
-    match p {
+/// A copy of `case` with every machine on the model of `plant`.
+pub fn with_plant(case: &Case, plant: PlantKind) -> Case {
+    let model = match plant {
         PlantKind::Classical => ModelKind::Classical,
         PlantKind::OneAxis => ModelKind::OneAxis,
         PlantKind::TwoAxis => ModelKind::TwoAxis,
+    };
+    let mut case = case.clone();
+    for m in &mut case.machines {
+        m.model = model;
     }
+    case
 }
 
 /// Check the time data of a fault against the horizon.
@@ -215,10 +221,7 @@ pub fn check_times(fault: &FaultScenario, t_end: f64) -> Result<()> {
 /// Load flows, initial state and stage networks for `spec`.
 pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
     check_times(&spec.fault, spec.t_end)?;
-    let mut case = case.clone();
-    for m in &mut case.machines {
-        m.model = model_kind(spec.plant);
-    }
+    let case = with_plant(case, spec.plant);
     let op = case.operating_point(&spec.op)?.clone();
     let pre = init::equilibrium(&case, &op, &Stage::Intact)
         .with_context(|| format!("pre-fault equilibrium of operating point {}", spec.op))?;
