@@ -21,6 +21,11 @@ usage: cargo xtask gen [--check] [--from-ir DIR]
                    section between the bench-report markers (--dry-run: print it only)
 ";
 
+/// A positive integer flag value.
+fn positive(v: Option<&String>) -> Option<usize> {
+    v.and_then(|v| v.parse::<usize>().ok()).filter(|n| *n > 0)
+}
+
 fn bench_compare(args: &[String]) -> ExitCode {
     let mut o = xtask::bench_compare::BenchOptions {
         root: project_root(),
@@ -53,11 +58,7 @@ fn bench_compare(args: &[String]) -> ExitCode {
                 return ExitCode::from(2);
             }
         };
-        match it
-            .next()
-            .and_then(|v| v.parse::<usize>().ok())
-            .filter(|n| *n > 0)
-        {
+        match positive(it.next()) {
             Some(n) => *slot = n,
             None => {
                 eprintln!("error: {a} needs a positive integer\n\n{USAGE}");
@@ -127,11 +128,7 @@ fn bench_report(args: &[String]) -> ExitCode {
                 return ExitCode::from(2);
             }
         };
-        match it
-            .next()
-            .and_then(|v| v.parse::<usize>().ok())
-            .filter(|n| *n > 0)
-        {
+        match positive(it.next()) {
             Some(n) => *slot = n,
             None => {
                 eprintln!("error: {a} needs a positive integer\n\n{USAGE}");
