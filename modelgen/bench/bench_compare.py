@@ -2,10 +2,20 @@
 integrators (CVODES, IDAS) and with scipy's ``solve_ivp``, time them, and compare the
 rotor angles with dfl's trajectory.
 
-    python bench/bench_compare.py F.json [--repeat N] [--scipy-repeat M]
+    python bench/bench_compare.py F.json [--repeat N] [--scipy-repeat M] [--no-scipy]
+        [--sweep G1.json G2.json ...]
 
 Run from ``modelgen/`` (or with ``modelgen`` on ``PYTHONPATH``) with the pinned venv;
 ``cargo xtask bench-compare`` does all of it. Prints one JSON object on stdout.
+
+``--sweep``: a work-precision sweep. Each ``G`` is the same problem exported by ``dfl bench``
+at other tolerances (``--rtol``/``--atol``); CVODES and IDAS are run on each with its
+tolerances (scipy only on ``F``), and the sweep goes to the key ``sweep`` of the output, one
+entry per ``G`` in the given order. Every error, of every tolerance and method, is taken
+against one tight reference, ``F``'s (dfl at rtol 1e-10, atol 1e-12): dfl writes that
+trajectory into each file it exports (a few ms per ``dfl bench`` run), the script reads it
+once from ``F`` and reports how far each ``G``'s copy is from it (``reference_diff_deg``,
+0 for the same binary). ``G`` may be ``F`` itself: its CasADi results are then reused.
 
 The ODE is the one modelgen builds: per machine the flux-decay model
 ``dfl_modelgen.models.flux_decay`` (states ``[delta, omega_dev, e_q_prime]``, constant
@@ -124,6 +134,10 @@ def summarize(times_us: list[float]) -> dict[str, float]:
         "min_us": min(times_us),
         "max_us": max(times_us),
     }
+
+
+def max_abs_diff(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b))) if a.shape == b.shape else float("inf")
 
 
 def diffs(pb: Problem, ang: np.ndarray) -> dict[str, float]:
@@ -280,12 +294,75 @@ def run_scipy(
     return r
 
 
+# What must agree between the problem of the main run and a sweep problem (everything but
+# the tolerances and dfl's answer), so that one ODE and one reference serve both.
+SAME_PROBLEM_KEYS = ["machines", "infinite_bus", "theta_inf", "x0", "t_end", "stages", "times"]
+
+
+def dfl_summary(pb: Problem, ref: np.ndarray) -> dict[str, Any]:
+    """dfl's timing from the exported file and its error against ``ref``."""
+    dfl = pb.d["dfl"]
+    return {
+        "median_us": dfl["median_us"],
+        "min_us": dfl["min_us"],
+        "repeat": dfl["repeat"],
+        "steps": dfl["steps"],
+        "rhs_evals": dfl.get("rhs_evals"),
+        "max_err_ref_deg": max_abs_diff(pb.dfl, ref),
+    }
+
+
+def sweep_point(
+    path: Path,
+    main_path: Path,
+    main: Problem,
+    main_results: list[dict[str, Any]],
+    ode: tuple[ca.SX, ca.SX, ca.SX],
+    repeat: int,
+) -> dict[str, Any]:
+    """One tolerance of the work-precision sweep: dfl (from the file) and CVODES, IDAS."""
+    same = path.resolve() == main_path.resolve()
+    pb = main if same else Problem(json.loads(path.read_text()))
+    r: dict[str, Any] = {
+        "rtol": pb.rtol,
+        "atol": pb.atol,
+        "main_run": same,
+        "results": [],
+        "errors": [],
+    }
+    differs = [k for k in SAME_PROBLEM_KEYS if pb.d[k] != main.d[k]]
+    if differs:
+        r["errors"].append(f"{path.name}: not the problem of the main run ({', '.join(differs)})")
+        return r
+    ref_diff = max_abs_diff(pb.ref, main.ref)
+    r["reference_diff_deg"] = ref_diff if np.isfinite(ref_diff) else None
+    pb.ref = main.ref  # one reference for every tolerance
+    r["dfl"] = dfl_summary(pb, main.ref)
+    if same:
+        r["results"] = [x for x in main_results if x["method"].startswith("casadi ")]
+        return r
+    x, p, rhs = ode
+    for plugin in ["cvodes", "idas"]:
+        try:
+            r["results"].append(run_casadi(pb, x, p, rhs, plugin, repeat))
+        except Exception as e:  # report, keep going
+            r["errors"].append(f"casadi {plugin} at rtol {pb.rtol:g}: {e}")
+    return r
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("problem", type=Path)
     ap.add_argument("--repeat", type=int, default=200, help="CasADi repetitions")
     ap.add_argument("--scipy-repeat", type=int, default=10, help="scipy repetitions")
     ap.add_argument("--no-scipy", action="store_true")
+    ap.add_argument(
+        "--sweep",
+        type=Path,
+        nargs="+",
+        metavar="G",
+        help="the problem at other tolerances (work-precision sweep, CVODES and IDAS)",
+    )
     a = ap.parse_args()
     pb = Problem(json.loads(a.problem.read_text()))
     x, p, rhs = build_ode(pb)
@@ -311,30 +388,31 @@ def main() -> int:
                 except Exception as e:
                     errors.append(f"scipy {method}: {e}")
     dfl = pb.d["dfl"]
-    print(
-        json.dumps(
-            {
-                "dfl": {
-                    "median_us": dfl["median_us"],
-                    "min_us": dfl["min_us"],
-                    "repeat": dfl["repeat"],
-                    "steps": dfl["steps"],
-                    "max_err_ref_deg": float(np.max(np.abs(pb.dfl - pb.ref))),
-                },
-                "results": results,
-                "errors": errors,
-                "versions": {
-                    "python": platform.python_version(),
-                    "casadi": ca.__version__,
-                    "numpy": np.__version__,
-                    "scipy": scipy_version,
-                },
-                "rtol": pb.rtol,
-                "atol": pb.atol,
-                "output_points": int(len(pb.times)),
-            }
-        )
-    )
+    out: dict[str, Any] = {
+        "dfl": {
+            "median_us": dfl["median_us"],
+            "min_us": dfl["min_us"],
+            "repeat": dfl["repeat"],
+            "steps": dfl["steps"],
+            "max_err_ref_deg": float(np.max(np.abs(pb.dfl - pb.ref))),
+        },
+        "results": results,
+        "errors": errors,
+        "versions": {
+            "python": platform.python_version(),
+            "casadi": ca.__version__,
+            "numpy": np.__version__,
+            "scipy": scipy_version,
+        },
+        "rtol": pb.rtol,
+        "atol": pb.atol,
+        "output_points": int(len(pb.times)),
+    }
+    if a.sweep:
+        out["sweep"] = [
+            sweep_point(g, a.problem, pb, results, (x, p, rhs), a.repeat) for g in a.sweep
+        ]
+    print(json.dumps(out))
     return 0
 
 

@@ -7,6 +7,15 @@
 //! --repeat N --json --export-problem <tmp>/problem.json`; `modelgen/.venv/bin/python
 //! modelgen/bench/bench_compare.py <tmp>/problem.json` (the venv is created or updated
 //! from `modelgen/requirements.txt` first, as for `cargo xtask gen`).
+//!
+//! `--tolerances R1,R2,...` adds a work-precision sweep: for each relative tolerance R
+//! (absolute tolerance R/10, as the default pair 1e-6/1e-7) `dfl bench ... --rtol R --atol
+//! R/10 --export-problem <tmp>/problem-k.json`, then CVODES and IDAS on each of these files
+//! in the same script run (`bench_compare.py ... --sweep <files>`; scipy only at the default
+//! tolerance), and a table of time, largest error against the tight reference and steps
+//! per tolerance and method, with the fastest setting of each method whose error is at most
+//! [`MAX_ERR_DEG`]. A tolerance equal to the default pair reuses the main run. Every error is
+//! taken against one reference trajectory (the main run's; see `bench_compare.py`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -28,6 +37,50 @@ pub struct BenchOptions {
     pub no_scipy: bool,
     /// Print the combined JSON instead of the table.
     pub json: bool,
+    /// Relative tolerances of the work-precision sweep (absolute tolerance: [`atol_for`]);
+    /// empty: no sweep.
+    pub tolerances: Vec<f64>,
+}
+
+/// Largest angle error against the tight reference (deg) at which a setting counts as
+/// accurate enough: issue 4's "at max_dev_deg ≤ 0.01".
+pub const MAX_ERR_DEG: f64 = 0.01;
+
+/// Method names in the work-precision table (the script's names for CasADi).
+pub const DFL: &str = "dfl";
+pub const CVODES: &str = "casadi cvodes";
+pub const IDAS: &str = "casadi idas";
+
+/// The absolute tolerance paired with `rtol` in the sweep: `rtol / 10`, as in the default
+/// pair 1e-6/1e-7, rounded to 12 significant digits (1e-5 gives 1e-6, not
+/// 1.0000000000000002e-6).
+pub fn atol_for(rtol: f64) -> f64 {
+    format!("{:.11e}", rtol / 10.0)
+        .parse()
+        .unwrap_or(rtol / 10.0)
+}
+
+/// A tolerance as written on the command line and in the tables (`1e-4`).
+pub fn tol(x: f64) -> String {
+    format!("{x:e}")
+}
+
+/// `--tolerances R1,R2,...`: relative tolerances, each in (0, 1); returned from loose to
+/// tight, duplicates dropped.
+pub fn parse_tolerances(s: &str) -> Result<Vec<f64>> {
+    let mut v = Vec::new();
+    for part in s.split(',') {
+        let p = part.trim();
+        let x: f64 = p
+            .parse()
+            .ok()
+            .filter(|x: &f64| *x > 0.0 && *x < 1.0)
+            .with_context(|| format!("`{p}` is not a relative tolerance in (0, 1)"))?;
+        v.push(x);
+    }
+    v.sort_by(|a, b| b.total_cmp(a));
+    v.dedup();
+    Ok(v)
 }
 
 /// CPU model name (from `/proc/cpuinfo`) and the number of hardware threads.
@@ -78,6 +131,16 @@ pub struct Row {
     pub setup_us: Option<f64>,
 }
 
+/// "300 (359 f-evals)", "300", "450 f-evals" or "-" from a result's `steps`, `rhs_evals`.
+fn steps_text(r: &Value) -> String {
+    match (r.get("steps"), r.get("rhs_evals")) {
+        (Some(s), Some(n)) if s.is_u64() && n.is_u64() => format!("{s} ({n} f-evals)"),
+        (Some(s), _) if s.is_u64() => s.to_string(),
+        (_, Some(n)) if n.is_u64() => format!("{n} f-evals"),
+        _ => "-".into(),
+    }
+}
+
 /// The rows of the table from `dfl bench --json` output and the script's JSON.
 pub fn rows(dfl: &Value, cmp: &Value) -> Result<Vec<Row>> {
     let base = f(dfl, "median_us").context("dfl bench JSON has no median_us")?;
@@ -100,12 +163,7 @@ pub fn rows(dfl: &Value, cmp: &Value) -> Result<Vec<Row>> {
         .context("comparison JSON has no results")?
     {
         let med = f(r, "median_us").context("result without median_us")?;
-        let steps = match (r.get("steps"), r.get("rhs_evals")) {
-            (Some(s), Some(n)) if s.is_u64() && n.is_u64() => format!("{s} ({n} f-evals)"),
-            (Some(s), _) if s.is_u64() => s.to_string(),
-            (_, Some(n)) if n.is_u64() => format!("{n} f-evals"),
-            _ => "-".into(),
-        };
+        let steps = steps_text(r);
         let method = r
             .get("method")
             .and_then(Value::as_str)
@@ -134,9 +192,10 @@ pub fn rows(dfl: &Value, cmp: &Value) -> Result<Vec<Row>> {
     Ok(out)
 }
 
-fn sci(v: Option<f64>) -> String {
+/// `1.23e-4`, `0` or `-`.
+pub fn sci(v: Option<f64>) -> String {
     match v {
-        Some(x) if x == 0.0 => "0".into(),
+        Some(0.0) => "0".into(),
         Some(x) => format!("{x:.2e}"),
         None => "-".into(),
     }
@@ -163,6 +222,220 @@ pub fn table(rows: &[Row]) -> String {
     s
 }
 
+/// One row of the work-precision table: a method at one tolerance pair.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WpRow {
+    pub rtol: f64,
+    pub atol: f64,
+    /// [`DFL`], [`CVODES`], [`IDAS`].
+    pub method: String,
+    /// Time per simulation (median, µs); for CasADi the Python call included, as in the
+    /// main table.
+    pub median_us: f64,
+    /// CasADi's own wall time of the same calls (`t_wall_total`).
+    pub solver_us: Option<f64>,
+    /// Largest angle error against the tight reference (deg).
+    pub max_err_ref_deg: Option<f64>,
+    pub steps: String,
+    pub repeat: u64,
+}
+
+/// The rows of the sweep (`compare.sweep`, one entry per tolerance), in its order: dfl
+/// then each CasADi result of every tolerance. Entries without numbers (a failed run)
+/// give no row; their `errors` are in [`wp_notes`].
+pub fn wp_rows(sweep: &Value) -> Vec<WpRow> {
+    let mut out = Vec::new();
+    for e in sweep.as_array().into_iter().flatten() {
+        let (Some(rtol), Some(atol)) = (f(e, "rtol"), f(e, "atol")) else {
+            continue;
+        };
+        let row = |method: &str, r: &Value| {
+            Some(WpRow {
+                rtol,
+                atol,
+                method: method.to_string(),
+                median_us: f(r, "median_us")?,
+                solver_us: f(r, "internal_median_us"),
+                max_err_ref_deg: f(r, "max_err_ref_deg"),
+                steps: steps_text(r),
+                repeat: r.get("repeat").and_then(Value::as_u64).unwrap_or(0),
+            })
+        };
+        if let Some(d) = e.get("dfl") {
+            out.extend(row(DFL, d));
+        }
+        for r in e
+            .get("results")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
+            out.extend(row(
+                r.get("method").and_then(Value::as_str).unwrap_or("?"),
+                r,
+            ));
+        }
+    }
+    out
+}
+
+/// The errors of the sweep's runs, and any reference that differs from the main run's.
+pub fn wp_notes(sweep: &Value) -> Vec<String> {
+    let mut out = Vec::new();
+    for e in sweep.as_array().into_iter().flatten() {
+        for m in e
+            .get("errors")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
+            out.push(m.as_str().unwrap_or("?").to_string());
+        }
+        if let Some(d) = f(e, "reference_diff_deg").filter(|d| *d != 0.0) {
+            out.push(format!(
+                "rtol {}: the reference trajectory exported with this run differs from the main run's by {d:.2e} deg (the main run's is used)",
+                f(e, "rtol").map_or("?".into(), tol)
+            ));
+        }
+    }
+    out
+}
+
+/// The fastest setting of `method` whose largest error against the reference is at most
+/// `max_err` deg (`None` when no setting is that accurate, or the method was not run).
+pub fn fastest_within<'a>(rows: &'a [WpRow], method: &str, max_err: f64) -> Option<&'a WpRow> {
+    rows.iter()
+        .filter(|r| r.method == method && r.max_err_ref_deg.is_some_and(|e| e <= max_err))
+        .min_by(|a, b| a.median_us.total_cmp(&b.median_us))
+}
+
+/// The methods of `rows` in order of first appearance.
+pub fn wp_methods(rows: &[WpRow]) -> Vec<&str> {
+    let mut m: Vec<&str> = Vec::new();
+    for r in rows {
+        if !m.contains(&r.method.as_str()) {
+            m.push(&r.method);
+        }
+    }
+    m
+}
+
+/// The Markdown work-precision table; the fastest setting of each method within `max_err`
+/// deg is marked `*` (see [`wp_legend`]).
+pub fn wp_table(rows: &[WpRow], max_err: f64) -> String {
+    let mut s = String::from(
+        "| rtol (atol = rtol/10) | method | time per simulation (µs, median) | CasADi solver only (µs) | largest error vs tight reference (deg) | steps | runs |\n\
+         |---:|---|---:|---:|---:|---:|---:|\n",
+    );
+    for r in rows {
+        let best = fastest_within(rows, &r.method, max_err).is_some_and(|b| std::ptr::eq(b, r));
+        s.push_str(&format!(
+            "| {} | {}{} | {:.1} | {} | {} | {} | {} |\n",
+            tol(r.rtol),
+            r.method,
+            if best { " *" } else { "" },
+            r.median_us,
+            r.solver_us.map_or("-".into(), |u| format!("{u:.1}")),
+            sci(r.max_err_ref_deg),
+            r.steps,
+            r.repeat
+        ));
+    }
+    s
+}
+
+/// The line under [`wp_table`] that explains the mark.
+pub fn wp_legend(max_err: f64) -> String {
+    format!("Marked *: the fastest setting of its method whose largest error is ≤ {max_err} deg.")
+}
+
+/// "dfl 123.4 µs at rtol 1e-4 (largest error 2.10e-3 deg)", or why there is none.
+pub fn describe_fastest(rows: &[WpRow], method: &str, max_err: f64) -> String {
+    if let Some(r) = fastest_within(rows, method, max_err) {
+        return format!(
+            "{method} {:.1} µs at rtol {} (largest error {} deg)",
+            r.median_us,
+            tol(r.rtol),
+            sci(r.max_err_ref_deg)
+        );
+    }
+    let best = rows
+        .iter()
+        .filter(|r| r.method == method)
+        .filter_map(|r| Some((r, r.max_err_ref_deg?)))
+        .min_by(|a, b| a.1.total_cmp(&b.1));
+    match best {
+        Some((r, e)) => format!(
+            "no {method} setting reached ≤ {max_err} deg (smallest error {} deg, at rtol {})",
+            sci(Some(e)),
+            tol(r.rtol)
+        ),
+        None => format!("{method}: no setting measured"),
+    }
+}
+
+/// The lines under the table: the fastest setting of each method within `max_err` deg
+/// and the ratio of CVODES's to dfl's.
+pub fn wp_summary(rows: &[WpRow], max_err: f64) -> Vec<String> {
+    let mut out: Vec<String> = wp_methods(rows)
+        .into_iter()
+        .map(|m| {
+            format!(
+                "fastest within {max_err} deg: {}",
+                describe_fastest(rows, m, max_err)
+            )
+        })
+        .collect();
+    match (
+        fastest_within(rows, DFL, max_err),
+        fastest_within(rows, CVODES, max_err),
+    ) {
+        (Some(d), Some(c)) => out.push(format!(
+            "CVODES / dfl at ≤ {max_err} deg, each at its fastest such setting: {:.2}×",
+            c.median_us / d.median_us
+        )),
+        _ => out.push(format!(
+            "CVODES / dfl at ≤ {max_err} deg: not defined (a method has no setting within {max_err} deg)"
+        )),
+    }
+    out
+}
+
+/// The sweep as JSON: the rows and the fastest setting of each method within `max_err`.
+pub fn wp_json(rows: &[WpRow], max_err: f64) -> Value {
+    let row = |r: &WpRow| {
+        serde_json::json!({
+            "rtol": r.rtol, "atol": r.atol, "method": r.method, "median_us": r.median_us,
+            "solver_us": r.solver_us, "max_err_ref_deg": r.max_err_ref_deg,
+            "steps": r.steps, "repeat": r.repeat,
+        })
+    };
+    let fastest: serde_json::Map<String, Value> = wp_methods(rows)
+        .into_iter()
+        .map(|m| {
+            (
+                m.to_string(),
+                fastest_within(rows, m, max_err).map_or(Value::Null, row),
+            )
+        })
+        .collect();
+    let ratio = match (
+        fastest_within(rows, DFL, max_err),
+        fastest_within(rows, CVODES, max_err),
+    ) {
+        (Some(d), Some(c)) => Some(c.median_us / d.median_us),
+        _ => None,
+    };
+    serde_json::json!({
+        "atol": "rtol/10",
+        "max_err_deg": max_err,
+        "reference": "dfl at rtol 1e-10, atol 1e-12 (the main run's trajectory, for every tolerance)",
+        "rows": rows.iter().map(row).collect::<Vec<_>>(),
+        "fastest_within_max_err": fastest,
+        "cvodes_over_dfl_at_max_err": ratio,
+    })
+}
+
 /// Builds the release `dfl` (`cargo build --release -p dfl-runtime --bin dfl`) and returns
 /// the path of the binary.
 pub fn build_dfl(root: &Path) -> Result<PathBuf> {
@@ -179,34 +452,81 @@ pub fn build_dfl(root: &Path) -> Result<PathBuf> {
     Ok(target_dir(root).join("release").join("dfl"))
 }
 
-/// Runs the comparison: `dfl bench` JSON (with the exported problem) and the script's JSON,
-/// both from the same run.
-pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
-    let root = &o.root;
-    let dfl = build_dfl(root)?;
-    let tmp = TempDir::new("dfl-bench-compare")?;
-    let problem = tmp.0.join("problem.json");
-    let repeat = o.repeat.to_string();
-    let args = [
-        "bench",
-        "--scenario",
-        "study",
-        "--repeat",
-        repeat.as_str(),
-        "--json",
-        "--export-problem",
-    ];
+/// One tolerance of the sweep: rtol, atol, and the exported problem with that run's `dfl
+/// bench` JSON, or why `dfl bench` failed.
+type SweepRun = (f64, f64, Result<(PathBuf, Value), String>);
+
+/// `dfl bench --scenario study --repeat N --json [--rtol R --atol A] --export-problem F`:
+/// its JSON (the problem is written to `problem`).
+fn run_dfl_bench(
+    dfl: &Path,
+    root: &Path,
+    repeat: usize,
+    tolerances: Option<(f64, f64)>,
+    problem: &Path,
+) -> Result<Value> {
+    let repeat = repeat.to_string();
+    let mut args: Vec<String> = ["bench", "--scenario", "study", "--repeat", repeat.as_str()]
+        .map(String::from)
+        .to_vec();
+    if let Some((r, a)) = tolerances {
+        args.extend(["--rtol".into(), tol(r), "--atol".into(), tol(a)]);
+    }
+    args.extend(["--json".into(), "--export-problem".into()]);
     eprintln!("running dfl {} {} ...", args.join(" "), problem.display());
-    let out = Command::new(&dfl)
-        .args(args)
-        .arg(&problem)
+    let out = Command::new(dfl)
+        .args(&args)
+        .arg(problem)
         .current_dir(root)
         .output()
         .with_context(|| format!("cannot run {}", dfl.display()))?;
     if !out.status.success() {
         bail!("dfl bench failed ({}):\n{}", out.status, tail(&out, 20));
     }
-    let dfl_json: Value = serde_json::from_slice(&out.stdout).context("dfl bench --json output")?;
+    serde_json::from_slice(&out.stdout).context("dfl bench --json output")
+}
+
+/// Runs the comparison: `dfl bench` JSON (with the exported problem) and the script's JSON,
+/// both from the same run. With `tolerances`, the script's JSON has the sweep under `sweep`
+/// (one entry per tolerance, loose to tight; a failed `dfl bench` gives an entry with
+/// only `rtol`, `atol` and `errors`), each entry with that run's `dfl bench` JSON as
+/// `dfl_bench`.
+pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
+    let root = &o.root;
+    let dfl = build_dfl(root)?;
+    let tmp = TempDir::new("dfl-bench-compare")?;
+    let problem = tmp.0.join("problem.json");
+    let dfl_json = run_dfl_bench(&dfl, root, o.repeat, None, &problem)?;
+
+    // The sweep's problems: the main run's file where the tolerances are its own.
+    let mut sweep_runs: Vec<SweepRun> = Vec::new();
+    if !o.tolerances.is_empty() {
+        let main: Value = serde_json::from_slice(
+            &std::fs::read(&problem)
+                .with_context(|| format!("cannot read {}", problem.display()))?,
+        )
+        .context("the exported problem")?;
+        let main_tol = (f(&main, "rtol"), f(&main, "atol"));
+        for (k, &rtol) in o.tolerances.iter().enumerate() {
+            let atol = atol_for(rtol);
+            let run = if main_tol == (Some(rtol), Some(atol)) {
+                eprintln!("rtol {} atol {}: the main run", tol(rtol), tol(atol));
+                Ok((problem.clone(), dfl_json.clone()))
+            } else {
+                let p = tmp.0.join(format!("problem-{k}.json"));
+                run_dfl_bench(&dfl, root, o.repeat, Some((rtol, atol)), &p)
+                    .map(|v| (p, v))
+                    .map_err(|e| {
+                        format!(
+                            "dfl at rtol {}: {}",
+                            tol(rtol),
+                            format!("{e:#}").lines().next().unwrap_or("")
+                        )
+                    })
+            };
+            sweep_runs.push((rtol, atol, run));
+        }
+    }
 
     let py = match python::ensure_venv(root) {
         Ok(p) => p,
@@ -230,9 +550,21 @@ pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
     if o.no_scipy {
         cmd.arg("--no-scipy");
     }
+    let sweep_files: Vec<&PathBuf> = sweep_runs
+        .iter()
+        .filter_map(|(_, _, r)| r.as_ref().ok().map(|(p, _)| p))
+        .collect();
+    if !sweep_files.is_empty() {
+        cmd.arg("--sweep").args(&sweep_files);
+    }
     eprintln!(
-        "running modelgen/bench/bench_compare.py (CasADi CVODES, IDAS{}) ...",
-        if o.no_scipy { "" } else { "; scipy solve_ivp" }
+        "running modelgen/bench/bench_compare.py (CasADi CVODES, IDAS{}{}) ...",
+        if o.no_scipy { "" } else { "; scipy solve_ivp" },
+        if sweep_files.is_empty() {
+            String::new()
+        } else {
+            format!("; CVODES, IDAS at {} tolerances", sweep_files.len())
+        }
     );
     let out = cmd
         .output()
@@ -244,7 +576,31 @@ pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
             tail(&out, 20)
         );
     }
-    let cmp: Value = serde_json::from_slice(&out.stdout).context("bench_compare.py output")?;
+    let mut cmp: Value = serde_json::from_slice(&out.stdout).context("bench_compare.py output")?;
+    if !sweep_runs.is_empty() {
+        let mut points = cmp
+            .get_mut("sweep")
+            .and_then(Value::as_array_mut)
+            .map(std::mem::take)
+            .unwrap_or_default()
+            .into_iter();
+        let mut sweep = Vec::new();
+        for (rtol, atol, run) in sweep_runs {
+            sweep.push(match run {
+                Ok((_, dfl_bench)) => {
+                    let mut p = points
+                        .next()
+                        .context("bench_compare.py: fewer sweep entries than problems")?;
+                    p["dfl_bench"] = dfl_bench;
+                    p
+                }
+                Err(e) => serde_json::json!({
+                    "rtol": rtol, "atol": atol, "main_run": false, "results": [], "errors": [e],
+                }),
+            });
+        }
+        cmp["sweep"] = Value::Array(sweep);
+    }
     Ok((dfl_json, cmp))
 }
 
@@ -253,8 +609,12 @@ pub fn run(o: &BenchOptions) -> Result<()> {
     let (dfl_json, cmp) = collect(o)?;
     let machine = machine_description();
     let rows = rows(&dfl_json, &cmp)?;
+    let wp = cmp.get("sweep").map(wp_rows);
     if o.json {
-        let v = serde_json::json!({"machine": machine, "dfl": dfl_json, "compare": cmp});
+        let mut v = serde_json::json!({"machine": machine, "dfl": dfl_json, "compare": cmp});
+        if let Some(wp) = &wp {
+            v["work_precision"] = wp_json(wp, MAX_ERR_DEG);
+        }
         println!("{}", serde_json::to_string(&v)?);
         return Ok(());
     }
@@ -300,6 +660,24 @@ pub fn run(o: &BenchOptions) -> Result<()> {
             println!("note: {}", e.as_str().unwrap_or("?"));
         }
     }
+    if let Some(wp) = &wp {
+        println!();
+        println!(
+            "Work-precision: dfl, CVODES and IDAS at each relative tolerance rtol, absolute \
+             tolerance rtol/10 (scipy at the default tolerance only, above); errors against one \
+             tight reference (dfl at rtol 1e-10, atol 1e-12) for every tolerance."
+        );
+        println!();
+        print!("{}", wp_table(wp, MAX_ERR_DEG));
+        println!();
+        println!("{}", wp_legend(MAX_ERR_DEG));
+        for l in wp_summary(wp, MAX_ERR_DEG) {
+            println!("{l}");
+        }
+        for n in wp_notes(&cmp["sweep"]) {
+            println!("note: {n}");
+        }
+    }
     Ok(())
 }
 
@@ -335,6 +713,125 @@ mod tests {
         ));
         assert!(t.lines().nth(2).unwrap().starts_with("| dfl"));
         assert!(rows(&json!({}), &cmp).is_err());
+    }
+
+    #[test]
+    fn tolerance_list() {
+        assert_eq!(
+            parse_tolerances("1e-6, 1e-4,1e-6").unwrap(),
+            vec![1e-4, 1e-6]
+        );
+        for bad in ["", "0", "1", "1e-4,abc", "-1e-3", "1e-4,,1e-5", "nan"] {
+            assert!(parse_tolerances(bad).is_err(), "{bad}");
+        }
+        assert_eq!(atol_for(1e-5), 1e-6);
+        assert_eq!(atol_for(1e-6), 1e-7);
+        assert_eq!(tol(atol_for(1e-3)), "1e-4");
+        assert_eq!(tol(2.5e-5), "2.5e-5");
+    }
+
+    /// A sweep as `collect` leaves it: the script's entries and a failed dfl run.
+    fn sweep() -> Value {
+        json!([
+            {"rtol": 1e-3, "atol": 1e-4, "main_run": false, "reference_diff_deg": 0.0,
+             "dfl": {"median_us": 150.0, "steps": 70, "rhs_evals": 400, "repeat": 50,
+                     "max_err_ref_deg": 2.3e-2},
+             "results": [
+                {"method": "casadi cvodes", "median_us": 500.0, "internal_median_us": 300.0,
+                 "steps": 150, "rhs_evals": 180, "repeat": 20, "max_err_ref_deg": 5e-2},
+                {"method": "casadi idas", "median_us": 600.0, "steps": 170, "rhs_evals": 200,
+                 "repeat": 20, "max_err_ref_deg": 9e-2}],
+             "errors": []},
+            {"rtol": 1e-4, "atol": 1e-5, "main_run": false, "reference_diff_deg": 0.0,
+             "dfl": {"median_us": 200.0, "steps": 100, "rhs_evals": 600, "repeat": 50,
+                     "max_err_ref_deg": 4e-3},
+             "results": [
+                {"method": "casadi cvodes", "median_us": 800.0, "internal_median_us": 500.0,
+                 "steps": 250, "rhs_evals": 300, "repeat": 20, "max_err_ref_deg": 9.5e-3},
+                {"method": "casadi idas", "median_us": 900.0, "steps": 300, "rhs_evals": 350,
+                 "repeat": 20, "max_err_ref_deg": 2e-2}],
+             "errors": []},
+            {"rtol": 1e-5, "atol": 1e-6, "main_run": false, "results": [],
+             "errors": ["dfl at rtol 1e-5: dfl bench failed (exit status: 1):"]},
+            {"rtol": 1e-6, "atol": 1e-7, "main_run": true, "reference_diff_deg": 1e-9,
+             "dfl": {"median_us": 320.0, "steps": 159, "rhs_evals": 1055, "repeat": 50,
+                     "max_err_ref_deg": 4e-4},
+             "results": [
+                {"method": "casadi cvodes", "median_us": 1000.0, "internal_median_us": 600.0,
+                 "steps": 300, "rhs_evals": 359, "repeat": 20, "max_err_ref_deg": 3e-3}],
+             "errors": ["casadi idas at rtol 1e-06: boom"]}
+        ])
+    }
+
+    #[test]
+    fn work_precision_rows_table_and_selection() {
+        let sw = sweep();
+        let r = wp_rows(&sw);
+        assert_eq!(r.len(), 3 + 3 + 2);
+        assert_eq!(
+            (r[0].method.as_str(), r[0].rtol, r[0].atol),
+            (DFL, 1e-3, 1e-4)
+        );
+        assert_eq!(r[0].steps, "70 (400 f-evals)");
+        assert_eq!(r[1].solver_us, Some(300.0));
+        assert_eq!(wp_methods(&r), vec![DFL, CVODES, IDAS]);
+        // Fastest within 0.01 deg: not the fastest overall (1e-3 is too inaccurate).
+        let d = fastest_within(&r, DFL, MAX_ERR_DEG).unwrap();
+        assert_eq!((d.rtol, d.median_us), (1e-4, 200.0));
+        let c = fastest_within(&r, CVODES, MAX_ERR_DEG).unwrap();
+        assert_eq!((c.rtol, c.median_us), (1e-4, 800.0));
+        // IDAS never within 0.01 deg; a method not run has no setting either.
+        assert_eq!(fastest_within(&r, IDAS, MAX_ERR_DEG), None);
+        assert_eq!(fastest_within(&r, "scipy Radau", MAX_ERR_DEG), None);
+        assert_eq!(
+            describe_fastest(&r, IDAS, MAX_ERR_DEG),
+            "no casadi idas setting reached ≤ 0.01 deg (smallest error 2.00e-2 deg, at rtol 1e-4)"
+        );
+        assert_eq!(
+            describe_fastest(&r, DFL, MAX_ERR_DEG),
+            "dfl 200.0 µs at rtol 1e-4 (largest error 4.00e-3 deg)"
+        );
+
+        let t = wp_table(&r, MAX_ERR_DEG);
+        assert_eq!(t.lines().count(), 2 + r.len());
+        assert!(t.contains("| 1e-3 | dfl | 150.0 | - | 2.30e-2 | 70 (400 f-evals) | 50 |"));
+        assert!(t.contains("| 1e-4 | dfl * | 200.0 | - | 4.00e-3 | 100 (600 f-evals) | 50 |"));
+        assert!(t.contains(
+            "| 1e-4 | casadi cvodes * | 800.0 | 500.0 | 9.50e-3 | 250 (300 f-evals) | 20 |"
+        ));
+        assert_eq!(t.matches(" * |").count(), 2, "{t}");
+
+        let sum = wp_summary(&r, MAX_ERR_DEG);
+        assert_eq!(sum.len(), 4);
+        assert!(sum[2].contains("no casadi idas setting reached"));
+        assert!(sum[3].ends_with(": 4.00×"), "{}", sum[3]);
+        let notes = wp_notes(&sw);
+        assert_eq!(notes.len(), 3, "{notes:?}");
+        assert!(notes[0].contains("dfl bench failed") && notes[1].contains("boom"));
+        assert!(notes[2].starts_with("rtol 1e-6: the reference"));
+
+        let j = wp_json(&r, MAX_ERR_DEG);
+        assert_eq!(j["rows"].as_array().unwrap().len(), r.len());
+        assert_eq!(j["fastest_within_max_err"][DFL]["rtol"], 1e-4);
+        assert!(j["fastest_within_max_err"][IDAS].is_null());
+        assert_eq!(j["cvodes_over_dfl_at_max_err"], 4.0);
+    }
+
+    #[test]
+    fn no_setting_accurate_enough() {
+        let sw = json!([{"rtol": 1e-3, "atol": 1e-4,
+            "dfl": {"median_us": 100.0, "steps": 70, "max_err_ref_deg": 0.05},
+            "results": [{"method": "casadi cvodes", "median_us": 400.0, "steps": 90,
+                         "max_err_ref_deg": 0.011}]}]);
+        let r = wp_rows(&sw);
+        assert_eq!(fastest_within(&r, DFL, MAX_ERR_DEG), None);
+        assert_eq!(fastest_within(&r, CVODES, MAX_ERR_DEG), None);
+        assert!(!wp_table(&r, MAX_ERR_DEG).contains(" * |"));
+        let sum = wp_summary(&r, MAX_ERR_DEG);
+        assert!(sum[0].contains("no dfl setting reached ≤ 0.01 deg (smallest error 5.00e-2 deg"));
+        assert!(sum[2].contains("not defined"));
+        assert!(wp_json(&r, MAX_ERR_DEG)["cvodes_over_dfl_at_max_err"].is_null());
+        assert!(wp_rows(&json!(null)).is_empty());
     }
 
     #[test]

@@ -7,7 +7,10 @@
 //! proposed), `--scenario cct`, `--scenario sweep`, `--scenario scaling --sizes 3,10,30,100`,
 //! `--scenario scaling --sizes 300` (alone, for its peak RSS; with a shorter `--tend` when
 //! the 5 s run would take more than about 30 s), and the comparison of
-//! `cargo xtask bench-compare` (dfl and CasADi CVODES/IDAS in the same run).
+//! `cargo xtask bench-compare` (dfl and CasADi CVODES/IDAS in the same run) with its
+//! work-precision sweep over [`SWEEP_TOLERANCES`] (`--tolerances`), from which the
+//! accuracy target's row takes, for dfl and for CVODES, the fastest setting whose largest
+//! error against the tight reference is at most 0.01 deg.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -15,11 +18,16 @@ use std::process::Command;
 use anyhow::{Context, Result, bail};
 use serde_json::Value;
 
-use crate::bench_compare::{self, BenchOptions};
+use crate::bench_compare::{
+    self, BenchOptions, CVODES, DFL, MAX_ERR_DEG, WpRow, describe_fastest, fastest_within, sci, tol,
+};
 use crate::python::tail;
 
 pub const START: &str = "<!-- bench-report:start -->";
 pub const END: &str = "<!-- bench-report:end -->";
+
+/// Relative tolerances of the report's work-precision sweep (absolute tolerance rtol/10).
+pub const SWEEP_TOLERANCES: [f64; 5] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7];
 
 #[derive(Debug, Clone)]
 pub struct ReportOptions {
@@ -39,6 +47,8 @@ pub struct ReportOptions {
     pub tend_300: Option<f64>,
     /// Print the section instead of writing README.md.
     pub dry_run: bool,
+    /// Relative tolerances of the bench-compare sweep (default [`SWEEP_TOLERANCES`]).
+    pub tolerances: Vec<f64>,
 }
 
 fn run_dfl(dfl: &Path, root: &Path, args: &[&str]) -> Result<Value> {
@@ -98,6 +108,59 @@ fn opt(v: Option<f64>, prec: usize) -> String {
 
 fn mb(kb: Option<f64>) -> Option<f64> {
     kb.map(|k| k * 1024.0 / 1e6)
+}
+
+/// The row "study simulation, no control, at max_dev_deg ≤ 0.01: fastest dfl setting vs
+/// fastest CVODES setting": (measured, verdict) from the work-precision rows (`None`: the
+/// sweep was not run). The settings are picked by [`fastest_within`] from the measured
+/// numbers; judged against ≤ 100 µs and ≥ 18×.
+pub fn accuracy_target(wp: Option<&[WpRow]>) -> (String, String) {
+    let Some(rows) = wp else {
+        return ("work-precision sweep not run".into(), "not measured".into());
+    };
+    let d = fastest_within(rows, DFL, MAX_ERR_DEG);
+    let c = fastest_within(rows, CVODES, MAX_ERR_DEG);
+    let setting = |method: &str, label: &str, r: Option<&WpRow>| match r {
+        Some(r) => format!(
+            "{label} {:.1} µs (rtol {}, error {} deg)",
+            r.median_us,
+            tol(r.rtol),
+            sci(r.max_err_ref_deg)
+        ),
+        None => describe_fastest(rows, method, MAX_ERR_DEG),
+    };
+    let ratio = match (d, c) {
+        (Some(d), Some(c)) if d.median_us > 0.0 => Some(c.median_us / d.median_us),
+        _ => None,
+    };
+    let measured = format!(
+        "{}; {}{}",
+        setting(DFL, "dfl", d),
+        setting(CVODES, "CVODES", c),
+        ratio.map_or(String::new(), |r| format!("; ratio {r:.2}×"))
+    );
+    // No setting within the accuracy: missed when the method was run, else not measured.
+    let none = |method: &str, label: &str| {
+        if rows.iter().any(|r| r.method == method) {
+            format!("no {label} setting within {MAX_ERR_DEG} deg")
+        } else {
+            format!("{label} not run")
+        }
+    };
+    let time = match d {
+        Some(d) => verdict_max(Some(d.median_us), 100.0, "µs", 1),
+        None if rows.iter().any(|r| r.method == DFL) => format!("missed ({})", none(DFL, "dfl")),
+        None => "not measured".into(),
+    };
+    let speed = match (d, c) {
+        (Some(_), Some(_)) => verdict_min(ratio, 18.0, "×", 2),
+        (None, _) if rows.iter().any(|r| r.method == DFL) => {
+            format!("missed ({})", none(DFL, "dfl"))
+        }
+        (None, _) => "not measured".into(),
+        (Some(_), None) => format!("not measured ({})", none(CVODES, "CVODES")),
+    };
+    (measured, format!("≤ 100 µs: {time}; ≥ 18×: {speed}"))
 }
 
 /// Replaces the text between the markers of `readme` by `body`; adds a "## Performance"
@@ -267,6 +330,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         scipy_repeat: o.scipy_repeat,
         no_scipy: o.no_scipy,
         json: true,
+        tolerances: o.tolerances.clone(),
     })
     .map_err(|e| format!("{e:#}"));
     Ok(Measured {
@@ -305,6 +369,8 @@ pub fn section(m: &Measured) -> String {
             .and_then(|r| num(r, "median_us"))
     });
     let cmp_dfl_us = cmp_dfl.as_ref().and_then(|d| num(d, "median_us"));
+    let sweep_json = cmp.as_ref().and_then(|c| c.get("sweep").cloned());
+    let wp: Option<Vec<WpRow>> = sweep_json.as_ref().map(bench_compare::wp_rows);
     let ratio = match (cvodes_us, cmp_dfl_us) {
         (Some(c), Some(d)) if d > 0.0 => Some(c / d),
         _ => None,
@@ -389,6 +455,12 @@ pub fn section(m: &Measured) -> String {
         ),
         verdict_max(none_dev, 0.01, "deg", 4),
     );
+    let (meas, verdict) = accuracy_target(wp.as_deref());
+    row(
+        "study simulation, no control, at max_dev_deg ≤ 0.01: fastest dfl setting vs fastest CVODES setting",
+        meas,
+        verdict,
+    );
     row(
         "study simulation, proposed law ≤ 200 µs",
         format!("{} µs", opt(prop_us, 1)),
@@ -445,10 +517,18 @@ pub fn section(m: &Measured) -> String {
         "-".into(),
     );
     s.push_str("\nMB = 10^6 bytes (`ru_maxrss` of the `dfl bench` process). ");
-    s.push_str(
-        "The no-control time and the CVODES ratio come from one `cargo xtask bench-compare` run; \
-         the other figures from the `dfl bench` runs below.\n",
-    );
+    let default_tol =
+        cmp.as_ref()
+            .map_or(String::new(), |c| match (num(c, "rtol"), num(c, "atol")) {
+                (Some(r), Some(a)) => format!(" (at the default rtol {}, atol {})", tol(r), tol(a)),
+                _ => String::new(),
+            });
+    s.push_str(&format!(
+        "The no-control time and the CVODES ratio come from one `cargo xtask bench-compare` run{default_tol}; \
+         the row at max_dev_deg ≤ 0.01 from its work-precision sweep (below): for dfl and for CVODES \
+         the fastest tolerance whose largest angle error against the tight reference is ≤ {MAX_ERR_DEG} deg, \
+         picked from the measured numbers; the other figures from the `dfl bench` runs below.\n",
+    ));
 
     // Details.
     s.push_str("\n**Study simulation** (`dfl bench --scenario study`, op II, λ = 0.005, t1 = 0.64 s, 5 s):\n\n");
@@ -535,6 +615,9 @@ pub fn section(m: &Measured) -> String {
             Err(e) => s.push_str(&format!("\nbench-compare: {e:#}\n")),
         }
     }
+    if let (Some(wp), Some(sw)) = (&wp, &sweep_json) {
+        s.push_str(&work_precision_section(wp, sw));
+    }
     let mut failures = vec![];
     for (name, r) in [
         ("study (none)", &m.study_none),
@@ -556,6 +639,38 @@ pub fn section(m: &Measured) -> String {
         for f in failures {
             s.push_str(&format!("- {f}\n"));
         }
+    }
+    s
+}
+
+/// The work-precision part of the details: heading, table, legend, the fastest settings
+/// and the sweep's notes.
+pub fn work_precision_section(wp: &[WpRow], sweep: &Value) -> String {
+    let mut tols: Vec<String> = Vec::new();
+    for e in sweep.as_array().into_iter().flatten() {
+        if let Some(r) = num(e, "rtol").map(tol).filter(|t| !tols.contains(t)) {
+            tols.push(r);
+        }
+    }
+    let mut s = format!(
+        "\n**Work-precision** (`cargo xtask bench-compare --tolerances {}`, same run: dfl, CasADi \
+         CVODES and IDAS at each rtol with atol = rtol/10; largest angle error against one tight \
+         reference, dfl at rtol 1e-10, atol 1e-12, for every tolerance):\n\n",
+        tols.join(",")
+    );
+    s.push_str(&bench_compare::wp_table(wp, MAX_ERR_DEG));
+    s.push('\n');
+    s.push_str(&bench_compare::wp_legend(MAX_ERR_DEG));
+    s.push('\n');
+    for l in bench_compare::wp_summary(wp, MAX_ERR_DEG)
+        .into_iter()
+        .chain(
+            bench_compare::wp_notes(sweep)
+                .into_iter()
+                .map(|n| format!("note: {n}")),
+        )
+    {
+        s.push_str(&format!("- {l}\n"));
     }
     s
 }
@@ -621,5 +736,143 @@ mod tests {
         assert!(verdict_min(Some(9.0), 18.0, "×", 1).contains("50 %"));
         let k = loglog_slope(&[(1.0, 1.0), (10.0, 100.0), (100.0, 10000.0)]).unwrap();
         assert!((k - 2.0).abs() < 1e-12);
+    }
+
+    fn wp(dfl: &[(f64, f64, f64)], cvodes: &[(f64, f64, f64)]) -> Vec<WpRow> {
+        let row = |m: &str, &(rtol, us, err): &(f64, f64, f64)| WpRow {
+            rtol,
+            atol: rtol / 10.0,
+            method: m.into(),
+            median_us: us,
+            solver_us: None,
+            max_err_ref_deg: Some(err),
+            steps: "-".into(),
+            repeat: 1,
+        };
+        dfl.iter()
+            .map(|r| row(DFL, r))
+            .chain(cvodes.iter().map(|r| row(CVODES, r)))
+            .collect()
+    }
+
+    #[test]
+    fn accuracy_target_row() {
+        // dfl: 1e-3 is fastest but too inaccurate, so 1e-4; CVODES: 1e-5.
+        let rows = wp(
+            &[(1e-3, 60.0, 0.02), (1e-4, 80.0, 0.004), (1e-6, 300.0, 4e-4)],
+            &[
+                (1e-4, 700.0, 0.012),
+                (1e-5, 1600.0, 0.002),
+                (1e-6, 1000.0, 0.003),
+            ],
+        );
+        let (m, v) = accuracy_target(Some(&rows));
+        assert_eq!(
+            m,
+            "dfl 80.0 µs (rtol 1e-4, error 4.00e-3 deg); CVODES 1000.0 µs (rtol 1e-6, error 3.00e-3 deg); ratio 12.50×"
+        );
+        assert_eq!(
+            v,
+            "≤ 100 µs: met (80 % of the limit); ≥ 18×: missed by 5.50× (69 % of the target)"
+        );
+        // Both targets met.
+        let rows = wp(&[(1e-4, 50.0, 0.004)], &[(1e-6, 1000.0, 0.003)]);
+        assert_eq!(
+            accuracy_target(Some(&rows)).1,
+            "≤ 100 µs: met (50 % of the limit); ≥ 18×: met"
+        );
+        // No dfl setting within 0.01 deg.
+        let rows = wp(&[(1e-3, 60.0, 0.02)], &[(1e-6, 1000.0, 0.003)]);
+        let (m, v) = accuracy_target(Some(&rows));
+        assert!(m.starts_with("no dfl setting reached ≤ 0.01 deg (smallest error 2.00e-2 deg, at rtol 1e-3); CVODES 1000.0 µs"), "{m}");
+        assert!(!m.contains("ratio"));
+        assert_eq!(
+            v,
+            "≤ 100 µs: missed (no dfl setting within 0.01 deg); ≥ 18×: missed (no dfl setting within 0.01 deg)"
+        );
+        // No CVODES setting within 0.01 deg: the time is judged, the ratio is not.
+        let rows = wp(&[(1e-4, 150.0, 0.004)], &[(1e-3, 400.0, 0.05)]);
+        let (m, v) = accuracy_target(Some(&rows));
+        assert!(m.ends_with("no casadi cvodes setting reached ≤ 0.01 deg (smallest error 5.00e-2 deg, at rtol 1e-3)"), "{m}");
+        assert_eq!(
+            v,
+            "≤ 100 µs: missed by 50.0 µs (1.50× the limit); ≥ 18×: not measured (no CVODES setting within 0.01 deg)"
+        );
+        // CVODES not run; sweep not run.
+        let rows = wp(&[(1e-4, 150.0, 0.004)], &[]);
+        assert!(
+            accuracy_target(Some(&rows))
+                .1
+                .ends_with("≥ 18×: not measured (CVODES not run)")
+        );
+        assert_eq!(
+            accuracy_target(None),
+            ("work-precision sweep not run".into(), "not measured".into())
+        );
+    }
+
+    #[test]
+    fn section_with_a_sweep() {
+        use serde_json::json;
+        let dfl = json!({"median_us": 320.0, "steps": 159, "repeat": 50, "max_dev_deg": 4e-4});
+        let cmp = json!({
+            "rtol": 1e-6, "atol": 1e-7,
+            "dfl": {"max_err_ref_deg": 4e-4},
+            "results": [{"method": "casadi cvodes", "median_us": 960.0, "steps": 300,
+                         "rhs_evals": 359, "repeat": 20, "max_diff_deg": 2e-3,
+                         "max_err_ref_deg": 3e-3}],
+            "sweep": [
+                {"rtol": 1e-4, "atol": 1e-5,
+                 "dfl": {"median_us": 160.0, "steps": 90, "max_err_ref_deg": 5e-3},
+                 "results": [{"method": "casadi cvodes", "median_us": 640.0, "steps": 200,
+                              "max_err_ref_deg": 2e-2}]},
+                {"rtol": 1e-6, "atol": 1e-7, "main_run": true,
+                 "dfl": {"median_us": 320.0, "steps": 159, "max_err_ref_deg": 4e-4},
+                 "results": [{"method": "casadi cvodes", "median_us": 960.0, "steps": 300,
+                              "max_err_ref_deg": 3e-3}]}
+            ]
+        });
+        let skipped = || Err::<Value, String>("skipped".into());
+        let m = Measured {
+            study_none: skipped(),
+            study_proposed: skipped(),
+            cct: skipped(),
+            sweep: skipped(),
+            scaling: skipped(),
+            scaling_300: skipped(),
+            compare: Ok((dfl, cmp)),
+            machine: "test machine".into(),
+            date: "today".into(),
+            loadavg: "0".into(),
+            rustc: "rustc".into(),
+        };
+        let s = section(&m);
+        // The default-tolerance rows keep their meaning.
+        assert!(
+            s.contains("| study simulation, no control ≤ 100 µs | 320.0 µs (bench-compare run) |")
+        );
+        assert!(s.contains(
+            "| … ≥ 18× faster than CasADi CVODES in the same run | 3.00× (CVODES 960.0 µs) |"
+        ));
+        assert!(s.contains(
+            "| study simulation, no control, at max_dev_deg ≤ 0.01: fastest dfl setting vs fastest CVODES setting \
+             | dfl 160.0 µs (rtol 1e-4, error 5.00e-3 deg); CVODES 960.0 µs (rtol 1e-6, error 3.00e-3 deg); ratio 6.00× \
+             | ≤ 100 µs: missed by 60.0 µs (1.60× the limit); ≥ 18×: missed by 12.00× (33 % of the target) |"
+        ), "{s}");
+        assert!(s.contains("(at the default rtol 1e-6, atol 1e-7)"));
+        assert!(s.contains("`cargo xtask bench-compare --tolerances 1e-4,1e-6`"));
+        assert!(s.contains("| 1e-4 | dfl * | 160.0 | - | 5.00e-3 | 90 | 0 |"));
+        assert!(s.contains("| 1e-6 | casadi cvodes * | 960.0 |"));
+        assert!(
+            s.contains("- CVODES / dfl at ≤ 0.01 deg, each at its fastest such setting: 6.00×")
+        );
+        // Without a sweep the row says so.
+        let mut m = m;
+        if let Ok((_, c)) = &mut m.compare {
+            c.as_object_mut().unwrap().remove("sweep");
+        }
+        let s = section(&m);
+        assert!(s.contains("| work-precision sweep not run | not measured |"));
+        assert!(!s.contains("**Work-precision**"));
     }
 }

@@ -6,8 +6,10 @@ use xtask::{Options, Source, project_root, run};
 const USAGE: &str = "\
 usage: cargo xtask gen [--check] [--from-ir DIR]
        cargo xtask bench-compare [--repeat N] [--casadi-repeat N] [--scipy-repeat N] [--no-scipy] [--json]
+                                 [--tolerances R1,R2,...]
        cargo xtask bench-report [--repeat N] [--cct-repeat N] [--scenarios N] [--compare-repeat N]
                                 [--casadi-repeat N] [--scipy-repeat N] [--no-scipy] [--tend-300 T] [--dry-run]
+                                [--tolerances R1,R2,...]
 
   gen              run modelgen (creating modelgen/.venv if needed) and regenerate generated/,
                    writing only files whose content changed
@@ -16,10 +18,21 @@ usage: cargo xtask gen [--check] [--from-ir DIR]
   bench-compare    time the study scenario with `dfl bench` (default 500 runs) and, on the
                    exported problem, with CasADi CVODES and IDAS (default 200 runs) and scipy
                    solve_ivp LSODA/BDF/Radau (default 10 runs); print a table (modelgen/.venv)
+  bench-compare --tolerances R1,R2,...
+                   also a work-precision table: dfl, CVODES and IDAS at each relative
+                   tolerance R (absolute tolerance R/10), time and largest error against the
+                   tight reference, and the fastest setting of each within 0.01 deg
   bench-report     run every `dfl bench` scenario (study none/proposed, cct, sweep, scaling,
                    N = 300 alone) and bench-compare, then rewrite README.md's performance
-                   section between the bench-report markers (--dry-run: print it only)
+                   section between the bench-report markers (--dry-run: print it only);
+                   its sweep uses --tolerances 1e-3,1e-4,1e-5,1e-6,1e-7 unless given
 ";
+
+/// The value of `--tolerances`, or the message for a bad one.
+fn tolerances(v: Option<&String>) -> Result<Vec<f64>, String> {
+    let v = v.ok_or("--tolerances needs a comma-separated list, e.g. 1e-4,1e-6")?;
+    xtask::bench_compare::parse_tolerances(v).map_err(|e| format!("--tolerances: {e:#}"))
+}
 
 /// A positive integer flag value.
 fn positive(v: Option<&String>) -> Option<usize> {
@@ -34,6 +47,7 @@ fn bench_compare(args: &[String]) -> ExitCode {
         scipy_repeat: 10,
         no_scipy: false,
         json: false,
+        tolerances: Vec::new(),
     };
     let mut it = args.iter();
     while let Some(a) = it.next() {
@@ -47,6 +61,16 @@ fn bench_compare(args: &[String]) -> ExitCode {
             }
             "--json" => {
                 o.json = true;
+                continue;
+            }
+            "--tolerances" => {
+                match tolerances(it.next()) {
+                    Ok(t) => o.tolerances = t,
+                    Err(e) => {
+                        eprintln!("error: {e}\n\n{USAGE}");
+                        return ExitCode::from(2);
+                    }
+                }
                 continue;
             }
             "--help" | "-h" => {
@@ -87,6 +111,7 @@ fn bench_report(args: &[String]) -> ExitCode {
         no_scipy: false,
         tend_300: None,
         dry_run: false,
+        tolerances: xtask::bench_report::SWEEP_TOLERANCES.to_vec(),
     };
     let mut it = args.iter();
     while let Some(a) = it.next() {
@@ -103,6 +128,16 @@ fn bench_report(args: &[String]) -> ExitCode {
             }
             "--dry-run" => {
                 o.dry_run = true;
+                continue;
+            }
+            "--tolerances" => {
+                match tolerances(it.next()) {
+                    Ok(t) => o.tolerances = t,
+                    Err(e) => {
+                        eprintln!("error: {e}\n\n{USAGE}");
+                        return ExitCode::from(2);
+                    }
+                }
                 continue;
             }
             "--tend-300" => {
