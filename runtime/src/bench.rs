@@ -621,6 +621,47 @@ pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
     (sxx > 0.0).then(|| sxy / sxx)
 }
 
+/// Median wall time (µs) of one residual and of one Jacobian evaluation of the plant
+/// (the network and machine kernels, what the integrator calls) at the initial state on
+/// the last stage's network: the "network part" of a step, without the linear algebra.
+fn network_part_us(prep: &Prepared, spec: &SimSpec) -> Result<(f64, f64)> {
+    use dfl_numerics::radau5::DaeSystem;
+    let mut plant = build_plant(prep, spec)?;
+    let (_, g, b) = prep.stages.last().context("the prepared case has no stage")?;
+    plant.set_network(g, b);
+    let y = initial_vector(prep, &plant);
+    let n = plant.n();
+    let mut f = vec![0.0; n];
+    let mut jac = nalgebra::DMatrix::zeros(n, n);
+    // 5 batches of about 4 ms each (at least 3 evaluations per batch); the median batch.
+    let time_batches = |run: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
+        let t = Instant::now();
+        run()?;
+        let once = t.elapsed().as_secs_f64().max(1e-8);
+        let reps = ((0.004 / once).ceil() as usize).clamp(3, 100_000);
+        let mut per = Vec::with_capacity(5);
+        for _ in 0..5 {
+            let t = Instant::now();
+            for _ in 0..reps {
+                run()?;
+            }
+            per.push(t.elapsed().as_secs_f64() / reps as f64);
+        }
+        Ok(summarize(per).median_us * 1e6)
+    };
+    let residual = time_batches(&mut || {
+        plant
+            .residual(0.0, std::hint::black_box(&y), &mut f)
+            .map_err(|e| anyhow::anyhow!("residual: {e}"))
+    })?;
+    let jacobian = time_batches(&mut || {
+        plant
+            .jacobian(0.0, std::hint::black_box(&y), &mut jac)
+            .map_err(|e| anyhow::anyhow!("jacobian: {e}"))
+    })?;
+    Ok((residual, jacobian))
+}
+
 fn bench_scaling(a: BenchArgs) -> Result<i32> {
     if a.sizes.is_empty() || a.sizes.contains(&0) {
         return Err(bad("--sizes: each machine count must be at least 1"));
@@ -673,6 +714,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         let runs = secs.len();
         let s = summarize(secs).median_us; // seconds
         let steps = last.stats.steps;
+        let (residual_us, jacobian_us) = network_part_us(&prep, &spec)?;
         rows.push(json!({
             "n": n,
             "seconds": s,
@@ -685,6 +727,8 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             "rhs_evals": last.stats.rhs_evals,
             "jacobian_evals": last.stats.jacobian_evals,
             "lu_factorizations": last.stats.lu_factorizations,
+            "residual_us": residual_us,
+            "jacobian_us": jacobian_us,
         }));
     }
     let pts: Vec<(f64, f64)> = rows
@@ -699,11 +743,22 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
     let exponent = loglog_slope(&pts);
     let large: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.0 >= 30.0).collect();
     let exponent_large = loglog_slope(&large);
+    let slope_of = |key: &str| {
+        let p: Vec<(f64, f64)> = rows
+            .iter()
+            .map(|r| (r["n"].as_f64().unwrap_or(0.0), r[key].as_f64().unwrap_or(0.0)))
+            .collect();
+        loglog_slope(&p)
+    };
+    let residual_exponent = slope_of("residual_us");
+    let jacobian_exponent = slope_of("jacobian_us");
     if a.json {
         let v = json!({
             "sizes": rows,
             "exponent": exponent,
             "exponent_n_ge_30": exponent_large,
+            "residual_exponent": residual_exponent,
+            "jacobian_exponent": jacobian_exponent,
             "tend_override": a.tend,
             "scenario": "scaling",
             "seed": crate::synthetic::DEFAULT_SEED,
@@ -724,18 +779,20 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         println!("note: horizon {t} s (--tend) instead of the case's 5 s");
     }
     println!(
-        "{:>6} {:>10} {:>12} {:>8} {:>12} {:>6}",
-        "N", "t_end (s)", "time (s)", "steps", "us/step", "runs"
+        "{:>6} {:>10} {:>12} {:>8} {:>12} {:>6} {:>14} {:>14}",
+        "N", "t_end (s)", "time (s)", "steps", "us/step", "runs", "residual us", "jacobian us"
     );
     for r in &rows {
         println!(
-            "{:>6} {:>10} {:>12.6} {:>8} {:>12.2} {:>6}",
+            "{:>6} {:>10} {:>12.6} {:>8} {:>12.2} {:>6} {:>14.3} {:>14.3}",
             r["n"].as_u64().unwrap_or(0),
             r["t_end"].as_f64().unwrap_or(f64::NAN),
             r["seconds"].as_f64().unwrap_or(f64::NAN),
             r["steps"].as_u64().unwrap_or(0),
             r["us_per_step"].as_f64().unwrap_or(f64::NAN),
-            r["runs"].as_u64().unwrap_or(0)
+            r["runs"].as_u64().unwrap_or(0),
+            r["residual_us"].as_f64().unwrap_or(f64::NAN),
+            r["jacobian_us"].as_f64().unwrap_or(f64::NAN)
         );
     }
     let fmt = |e: Option<f64>| e.map_or("-".to_string(), |e| format!("{e:.2}"));
@@ -743,6 +800,11 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         "fitted exponent of time per step against N: {} (all sizes), {} (N >= 30)",
         fmt(exponent),
         fmt(exponent_large)
+    );
+    println!(
+        "network part (one residual / one Jacobian evaluation of the plant on the post-fault network): exponents {} / {}",
+        fmt(residual_exponent),
+        fmt(jacobian_exponent)
     );
     println!("peak RSS: {}", rss_text());
     Ok(0)

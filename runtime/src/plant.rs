@@ -253,6 +253,9 @@ struct Scratch {
     src: Vec<[f64; 2]>,
     /// `[sin, cos]` of `delta_i - delta_j` per pair `i * (n + 1) + j`, once per evaluation.
     trig: Vec<[f64; 2]>,
+    /// `[sin, cos]` of each machine's angle (once per evaluation) and of the infinite
+    /// bus's (`sc[n]`, recomputed when its angle, stored in `sc[n + 1][0]`, changes).
+    sc: Vec<[f64; 2]>,
     src_rate: Vec<[f64; 2]>,
     d_src: DMatrix<f64>,      // 2n x N
     d_src_rate: DMatrix<f64>, // 2n x N
@@ -291,6 +294,11 @@ impl Plant {
             scratch: Scratch {
                 src: vec![[0.0; 2]; n + 1],
                 trig: vec![[0.0, 1.0]; n * (n + 1)],
+                sc: {
+                    let mut v = vec![[0.0, 1.0]; n + 2];
+                    v[n + 1] = [f64::NAN, 0.0];
+                    v
+                },
                 src_rate: vec![[0.0; 2]; n + 1],
                 d_src: DMatrix::zeros(2 * n, big_n),
                 d_src_rate: DMatrix::zeros(2 * n, big_n),
@@ -347,8 +355,22 @@ impl Plant {
     }
 
     /// Evaluate `F(y)`; with `jac` also `dF/dy` (dense, row-major semantics of nalgebra).
-    pub fn eval(&mut self, y: &[f64], f: &mut [f64], mut jac: Option<&mut DMatrix<f64>>) {
+    pub fn eval(&mut self, y: &[f64], f: &mut [f64], jac: Option<&mut DMatrix<f64>>) {
+        self.eval_with(y, f, jac, true);
+    }
+
+    /// [`Plant::eval`]; with `signals = false` and no law the machine outputs (`P_e`,
+    /// `Q_e`, `E_q`, `V_t` in `signals`) are not computed: the integrator's residuals
+    /// without control need only the dynamics.
+    fn eval_with(
+        &mut self,
+        y: &[f64],
+        f: &mut [f64],
+        mut jac: Option<&mut DMatrix<f64>>,
+        signals: bool,
+    ) {
         let lay = self.layout.clone();
+        let signals = signals || lay.ef.is_some() || jac.is_some();
         let n = lay.n_machines;
         let nx = lay.nx;
         let want = jac.is_some();
@@ -384,6 +406,7 @@ impl Plant {
         network_currents(
             &mut self.signals,
             &mut s.trig,
+            &mut s.sc,
             &s.src,
             &self.g,
             &self.b,
@@ -445,13 +468,15 @@ impl Plant {
                     let mut dx = [0.0; 2];
                     classical::rhs(&x, &net, &p, &mut dx);
                     f[xo..xo + 2].copy_from_slice(&dx);
-                    let mut out = [0.0; 2];
-                    classical::outputs(&x, &net, &p, &mut out);
-                    let sg = &mut self.signals[i];
-                    sg.p_e = out[0];
-                    sg.q_e = out[1];
-                    sg.e_q = p[4];
-                    sg.v_t = f64::NAN;
+                    if signals {
+                        let mut out = [0.0; 2];
+                        classical::outputs(&x, &net, &p, &mut out);
+                        let sg = &mut self.signals[i];
+                        sg.p_e = out[0];
+                        sg.q_e = out[1];
+                        sg.e_q = p[4];
+                        sg.v_t = f64::NAN;
+                    }
                     if want {
                         let mut jx = [0.0; 4];
                         let mut jn = [0.0; 4];
@@ -465,13 +490,15 @@ impl Plant {
                     let mut dx = [0.0; 3];
                     flux_decay::rhs(&x, &[e_f], &net, &p, &mut dx);
                     f[xo..xo + 3].copy_from_slice(&dx);
-                    let mut out = [0.0; 4];
-                    flux_decay::outputs(&x, &net, &p, &mut out);
-                    let sg = &mut self.signals[i];
-                    sg.p_e = out[0];
-                    sg.q_e = out[1];
-                    sg.e_q = out[2];
-                    sg.v_t = out[3];
+                    if signals {
+                        let mut out = [0.0; 4];
+                        flux_decay::outputs(&x, &net, &p, &mut out);
+                        let sg = &mut self.signals[i];
+                        sg.p_e = out[0];
+                        sg.q_e = out[1];
+                        sg.e_q = out[2];
+                        sg.v_t = out[3];
+                    }
                     if want {
                         let mut jx = [0.0; 9];
                         let mut ju = [0.0; 3];
@@ -820,6 +847,7 @@ fn fill_sources(
 fn network_currents(
     signals: &mut [MachineSignals],
     trig: &mut [[f64; 2]],
+    sc: &mut [[f64; 2]],
     src: &[[f64; 2]],
     g: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -828,22 +856,37 @@ fn network_currents(
     y: &[f64],
 ) {
     let n = lay.n_machines;
-    let angle = |j: usize| {
-        if j < n {
-            y[lay.x(j, 0)]
-        } else {
-            infinite_bus[1]
-        }
-    };
+    let np1 = n + 1;
+    // sin/cos once per machine; the pairs' sin/cos of delta_i - delta_j follow from the
+    // difference identities (n sincos calls per evaluation instead of n (n + 1)).
+    // The infinite bus's entry `sc[n]` is kept while its angle is unchanged (the angle
+    // is stored after it, in `sc[n + 1][0]`).
+    for (j, t) in sc.iter_mut().enumerate().take(n) {
+        let (sn, cs) = y[lay.x(j, 0)].sin_cos();
+        *t = [sn, cs];
+    }
+    if sc[n + 1][0].to_bits() != infinite_bus[1].to_bits() {
+        let (sn, cs) = infinite_bus[1].sin_cos();
+        sc[n] = [sn, cs];
+        sc[n + 1] = [infinite_bus[1], 0.0];
+    }
+    let gs = g.as_slice();
+    let bs = b.as_slice();
+    let gr = g.nrows();
     for (i, sg) in signals.iter_mut().enumerate().take(n) {
         let mut cur = [0.0; 2];
-        let di = angle(i);
-        for j in 0..=n {
-            let (sn, cs) = (di - angle(j)).sin_cos();
-            let t = [sn, cs];
-            trig[i * (n + 1) + j] = t;
+        let [si, ci] = sc[i];
+        let row = &mut trig[i * np1..(i + 1) * np1];
+        for (j, t_out) in row.iter_mut().enumerate() {
+            let t = if j == i {
+                [0.0, 1.0]
+            } else {
+                let [sj, cj] = sc[j];
+                [si * cj - ci * sj, ci * cj + si * sj]
+            };
+            *t_out = t;
             let mut c = [0.0; 2];
-            network::pair_currents_trig(&src[j], &t, &[g[(i, j)], b[(i, j)]], &mut c);
+            network::pair_currents_trig(&src[j], &t, &[gs[i + j * gr], bs[i + j * gr]], &mut c);
             cur[0] += c[0];
             cur[1] += c[1];
         }
@@ -977,6 +1020,7 @@ impl Plant {
         network_currents(
             &mut self.signals,
             &mut s.trig,
+            &mut s.sc,
             &s.src,
             &self.g,
             &self.b,
@@ -1117,7 +1161,7 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
         y: &[f64],
         f: &mut [f64],
     ) -> Result<(), dfl_numerics::radau5::SystemError> {
-        self.eval(y, f, None);
+        self.eval_with(y, f, None, false);
         Ok(())
     }
     fn jacobian(

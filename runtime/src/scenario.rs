@@ -22,6 +22,9 @@ pub const EVENT_SUBSTEPS: usize = 8;
 /// limiter event.
 pub const RESTART_STEP_FRACTION: f64 = 0.2;
 
+/// Newton contraction rate up to which the integrator keeps its Jacobian.
+pub const JACOBIAN_REUSE_THETA: f64 = 0.05;
+
 /// Default integrator relative tolerance.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 /// Default integrator absolute tolerance.
@@ -369,6 +372,15 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         atol: spec.atol.into(),
         h_max: H_MAX,
         event_substeps: EVENT_SUBSTEPS,
+        // Start each stage with Hairer's starting-step estimate instead of 1e-6 (a
+        // stage begins at every switching and limiter event: the ramp-up from 1e-6
+        // cost about 10 steps per study run).
+        auto_h0: true,
+        // Keep the Jacobian while the Newton contraction stays below 0.05 (RADAU5's
+        // default 0.001 re-evaluated it at every other step; measured on the study
+        // runs: 79 -> 7 Jacobians without control, 339 -> 143 with the proposed law, the
+        // run 15-20 % faster at the same accuracy).
+        jacobian_reuse_theta: JACOBIAN_REUSE_THETA,
         ..Options::default()
     };
     let mut solver = Radau5::new(plant.n(), plant.n_diff(), opts)
@@ -394,7 +406,9 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let mut raw_y: Vec<f64> = Vec::with_capacity(grid.points().len() * n_unknowns);
     let mut fbuf = vec![0.0; plant.n()];
     let mut limiter_switches = 0usize;
-    let mut last_point: Option<(f64, Vec<f64>)> = None;
+    // The last output point: time and rotor angles (deg), overwritten in place.
+    let mut last_t: Option<f64> = None;
+    let mut last_deg: Vec<f64> = Vec::with_capacity(n);
     let lay_nx = plant.layout.nx;
     let include_inf = stab.include_infinite_bus;
 
@@ -457,7 +471,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             match outcome.event {
                 Some(_) => {
                     t = outcome.t;
-                    for e in solver.fired_events().to_vec() {
+                    for e in solver.fired_events() {
                         plant.switch_limiter(e.index);
                     }
                     limiter_switches += 1;
@@ -490,12 +504,9 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                 }
             }
             let lay = &plant.layout;
-            last_point = Some((
-                *t,
-                (0..n)
-                    .map(|i| (yy[lay.x(i, 0)] - theta_inf).to_degrees())
-                    .collect(),
-            ));
+            last_t = Some(*t);
+            last_deg.clear();
+            last_deg.extend((0..n).map(|i| (yy[lay.x(i, 0)] - theta_inf).to_degrees()));
             if !spec.record_rows {
                 continue;
             }
@@ -536,7 +547,8 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             break;
         }
     }
-    let (t_final, final_deg) = last_point.context("no output point was produced")?;
+    let t_final = last_t.context("no output point was produced")?;
+    let final_deg = last_deg;
     Ok(SimResult {
         stable: t_unstable.is_none(),
         max_separation_deg: max_sep,

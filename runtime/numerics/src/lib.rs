@@ -8,6 +8,7 @@
 
 pub mod care;
 mod lu;
+mod reduced;
 pub mod radau5;
 
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};

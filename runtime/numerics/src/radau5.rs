@@ -172,6 +172,7 @@
 //! ```
 
 use crate::lu::DenseLu;
+use crate::reduced::{ShiftedLu, Singletons};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -365,6 +366,20 @@ pub struct Options {
     /// Keep the current step size and LU factorizations when the proposed
     /// `h_new/h` lies in this band (`QUOT1`, `QUOT2`; default `(1.0, 1.2)`).
     pub lu_reuse_band: (f64, f64),
+    /// Keep the LU factorizations, built for a step `h_lu`, for a new step `h` with
+    /// `h / h_lu` in this band (and the Jacobian kept): the simplified Newton iteration
+    /// then uses the current `h` in its right-hand sides and the matrices of `h_lu`, an
+    /// inexact iteration matrix that converges more slowly (a Newton failure with a stale
+    /// matrix refactors at the current `h` before the step is shrunk). The error
+    /// estimate is filtered by the `h_lu` matrix. Worth it when a factorization costs
+    /// much more than a Newton iteration (large dense systems). Default `(1.0, 1.0)`:
+    /// never (RADAU5's behaviour).
+    pub lu_stale_band: (f64, f64),
+    /// Eliminate differential rows of the Jacobian with a single off-diagonal entry
+    /// (kinematic rows such as `δ' = ω_b ω`) before the dense LU: exact block
+    /// elimination, about 0.3 of the factorization cost when one unknown in three has
+    /// such a row. Default true; false factors the full matrices (RADAU5's way).
+    pub eliminate_singletons: bool,
     /// Safety factor of the step-size controller (default 0.9).
     pub safety: f64,
     /// Bounds on `h_new/h_old` (default 0.2 and 8.0).
@@ -409,6 +424,8 @@ impl Default for Options {
             newton_tol: None,
             jacobian_reuse_theta: 0.001,
             lu_reuse_band: (1.0, 1.2),
+            lu_stale_band: (1.0, 1.0),
+            eliminate_singletons: true,
             safety: 0.9,
             fac_min: 0.2,
             fac_max: 8.0,
@@ -643,8 +660,10 @@ pub struct Radau5 {
     cont: Vec<f64>,
     zc: Vec<Complex64>,
     jac: DMatrix<f64>,
-    e1: DenseLu<f64>,
-    e2: DenseLu<Complex64>,
+    e1: ShiftedLu<f64>,
+    e2: ShiftedLu<Complex64>,
+    /// Rows eliminated before the dense LU (from the last Jacobian).
+    pattern: Singletons,
     alg: DenseLu<f64>,
     // dense output of the last accepted step [x_old, x]
     x: f64,
@@ -670,6 +689,7 @@ pub struct Radau5 {
     ye: Vec<f64>,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq)]
 enum Next {
     NewJacobian,
     NewLu,
@@ -721,8 +741,9 @@ impl Radau5 {
             cont: vec![0.0; 4 * n],
             zc: vec![Complex64::new(0.0, 0.0); n],
             jac: DMatrix::zeros(n, n),
-            e1: DenseLu::new(n),
-            e2: DenseLu::new(n),
+            e1: ShiftedLu::new(n),
+            e2: ShiftedLu::new(n),
+            pattern: Singletons::new(n),
             alg: DenseLu::new(n - n_diff),
             x: 0.0,
             hold: 0.0,
@@ -809,6 +830,12 @@ impl Radau5 {
         if !(q1 <= 1.0 && q2 >= 1.0) {
             return bad("lu_reuse_band must contain 1".into());
         }
+        let (s1, s2) = opts.lu_stale_band;
+        if !(s1 > 0.0 && s1 <= 1.0 && s2 >= 1.0 && s2.is_finite()) {
+            return bad(format!(
+                "lu_stale_band must be a finite band (lo, hi) with 0 < lo <= 1 <= hi, got ({s1}, {s2})"
+            ));
+        }
         // RADAU5 tolerance transformation.
         let expm = 2.0 / 3.0;
         self.rtol_t = 0.1 * opts.rtol.powf(expm);
@@ -823,6 +850,10 @@ impl Radau5 {
         self.fnewt = opts
             .newton_tol
             .unwrap_or_else(|| (10.0 * UROUND / self.rtol_t).max(0.03f64.min(self.rtol_t.sqrt())));
+        if !opts.eliminate_singletons {
+            // Nothing eliminated: the full matrices are factored.
+            self.pattern = Singletons::new(self.n);
+        }
         self.opts = opts;
         Ok(())
     }
@@ -1087,6 +1118,10 @@ impl Radau5 {
         let facl = 1.0 / opts.fac_min;
         let facr = 1.0 / opts.fac_max;
         let (quot1, quot2) = opts.lu_reuse_band;
+        let (stale_lo, stale_hi) = opts.lu_stale_band;
+        // LU kept for a step h with h / h_lu in the stale band?
+        let stale_ok =
+            |h: f64, h_lu: f64| h != h_lu && h >= stale_lo * h_lu && h <= stale_hi * h_lu;
         let fixed = opts.fixed_step;
         let pred = opts.predictive_controller;
         let h_min = opts.h_min;
@@ -1175,7 +1210,7 @@ impl Radau5 {
         let mut erracc = 1.0;
         let mut nsteps = 0usize;
         let mut next = Next::NewJacobian;
-        let mut fac1 = 0.0;
+        let mut h_lu = 0.0;
 
         loop {
             // ---- Jacobian and decompositions --------------------------------
@@ -1191,35 +1226,23 @@ impl Radau5 {
                         component: k % n,
                     });
                 }
+                if self.opts.eliminate_singletons {
+                    self.pattern.analyze(&self.jac, nd);
+                }
                 caljac = true;
                 next = Next::NewLu;
             }
             if let Next::NewLu = next {
-                fac1 = u1 / h;
+                h_lu = h;
+                let fac1 = u1 / h;
                 let alphn = alph / h;
                 let betan = beta / h;
                 let shift = Complex64::new(alphn, betan);
-                {
-                    let a1 = self.e1.a.as_mut_slice();
-                    let a2 = self.e2.a.as_mut_slice();
-                    for ((&jv, e1), e2) in self
-                        .jac
-                        .as_slice()
-                        .iter()
-                        .zip(a1.iter_mut())
-                        .zip(a2.iter_mut())
-                    {
-                        let v = -jv;
-                        *e1 = v;
-                        *e2 = Complex64::new(v, 0.0);
-                    }
-                    for i in 0..nd {
-                        a1[i * n + i] += fac1;
-                        a2[i * n + i] += shift;
-                    }
-                }
                 self.stats.lu_factorizations += 1;
-                let res = self.e1.factor().and_then(|_| self.e2.factor());
+                let res = self
+                    .e1
+                    .factor(&self.jac, nd, fac1, &self.pattern)
+                    .and_then(|_| self.e2.factor(&self.jac, nd, shift, &self.pattern));
                 if let Err(k) = res {
                     nsing += 1;
                     self.stats.newton_failures += 1;
@@ -1309,7 +1332,7 @@ impl Radau5 {
             // ---- simplified Newton iteration ------------------------------
             self.faccon = self.faccon.max(UROUND).powf(0.8);
             theta = thet.abs();
-            let newton = self.newton(sys, x, h, fac1, nit, fnewt, &mut theta)?;
+            let newton = self.newton(sys, x, h, u1 / h, nit, fnewt, &mut theta)?;
 
             let newt = match newton {
                 NewtonResult::Converged { iters } => {
@@ -1333,6 +1356,13 @@ impl Radau5 {
                         }
                         _ => 0.5,
                     };
+                    if h != h_lu && !matches!(failure, NewtonResult::NonFinite(_)) {
+                        // The matrices were those of another step size: refactor at
+                        // this one and retry before shrinking the step.
+                        reject = true;
+                        next = Next::NewLu;
+                        continue;
+                    }
                     if fixed.is_some() {
                         if !caljac {
                             // Retry the same step with a fresh Jacobian.
@@ -1555,6 +1585,9 @@ impl Radau5 {
                 } else {
                     Next::NewJacobian
                 };
+                if next == Next::NewLu && stale_ok(h, h_lu) {
+                    next = Next::ReuseLu;
+                }
             } else {
                 // ---- rejected ---------------------------------------------
                 reject = true;
@@ -1570,6 +1603,9 @@ impl Radau5 {
                 } else {
                     Next::NewJacobian
                 };
+                if next == Next::NewLu && stale_ok(h, h_lu) {
+                    next = Next::ReuseLu;
+                }
             }
         }
     }

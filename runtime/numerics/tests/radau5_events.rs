@@ -476,8 +476,12 @@ impl DaeSystem for Dae1 {
     }
 }
 
-fn run_dae1(with_event: bool) -> (Vec<u64>, [f64; 2], Stats) {
-    let mut r = Radau5::new(2, 1, opts(1e-6, 1e-6)).unwrap();
+fn run_dae1(with_event: bool, eliminate: bool) -> (Vec<u64>, [f64; 2], Stats) {
+    let o = Options {
+        eliminate_singletons: eliminate,
+        ..opts(1e-6, 1e-6)
+    };
+    let mut r = Radau5::new(2, 1, o).unwrap();
     let mut y = [0.3, 1.7];
     let mut grid = OutputGrid::uniform(0.0, 0.25, 5.0).unwrap();
     let mut samples = Vec::new();
@@ -501,8 +505,9 @@ fn run_dae1(with_event: bool) -> (Vec<u64>, [f64; 2], Stats) {
 
 #[test]
 fn no_events_bit_for_bit_identical_to_before() {
-    // Reference recorded with the integrator before event support was added.
-    let (samples, y, st) = run_dae1(false);
+    // Reference recorded with the integrator before event support was added (and
+    // before singleton elimination, which rounds differently: off here).
+    let (samples, y, st) = run_dae1(false, false);
     assert_eq!(y[0].to_bits(), 0x3fd2_2700_2207_6dc9);
     assert_eq!(y[1].to_bits(), 0x3ff3_e1c3_96e6_7b4d);
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
@@ -526,10 +531,26 @@ fn no_events_bit_for_bit_identical_to_before() {
     assert_eq!(st, reference);
 
     // An event that never fires does not change the step sequence either.
-    let (samples_ev, y_ev, st_ev) = run_dae1(true);
+    let (samples_ev, y_ev, st_ev) = run_dae1(true, false);
     assert_eq!(samples_ev, samples);
     assert_eq!(y_ev, y);
     assert_eq!(st_ev, st);
+}
+
+#[test]
+fn singleton_elimination_changes_only_rounding() {
+    // Row 0 of dae1 (y0' = -y0 + y1) is a singleton row: eliminated by default.
+    let (a, ya, sa) = run_dae1(false, false);
+    let (b, yb, sb) = run_dae1(false, true);
+    assert_eq!(a.len(), b.len());
+    for (u, v) in a.iter().zip(&b) {
+        let (u, v) = (f64::from_bits(*u), f64::from_bits(*v));
+        assert!((u - v).abs() <= 1e-10 * u.abs().max(1.0), "{u} vs {v}");
+    }
+    for k in 0..2 {
+        assert!((ya[k] - yb[k]).abs() <= 1e-10, "{ya:?} vs {yb:?}");
+    }
+    assert_eq!(sa.accepted, sb.accepted, "same step sequence");
 }
 
 #[test]

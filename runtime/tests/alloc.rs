@@ -1,0 +1,79 @@
+//! The integration loop does not allocate: the number of heap allocations of one
+//! simulation does not grow with its number of steps, events and output points.
+//!
+//! Counted with a counting global allocator (this test binary only). Each count is of
+//! one `simulate_prepared` on a prepared case, `record_rows` off (a recorded trajectory
+//! allocates one row per output point by design).
+
+use dfl_runtime::case::Case;
+use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::scenario::{SimSpec, prepare, simulate_prepared};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` was returned by `System.alloc` with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: as for `alloc`/`dealloc`.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations of one simulation of the study fault (op II, lambda 0.005, t1 = 0.64 s)
+/// up to `t_end`, and its step and limiter-switch counts.
+fn count(law: Law, plant: PlantKind, t_end: f64) -> (usize, usize, usize) {
+    let case = Case::default_study();
+    let mut fault = case.fault("near-h1-0.66").unwrap().clone();
+    fault.t1_s = 0.64;
+    let mut spec = SimSpec::new(&case, "II", fault, law, plant);
+    spec.t_end = t_end;
+    spec.record_rows = false;
+    let prep = prepare(&case, &spec).unwrap();
+    // Warm-up (lazy statics, first-use buffers).
+    simulate_prepared(&prep, &spec).unwrap();
+    let before = ALLOCS.load(Ordering::Relaxed);
+    let r = simulate_prepared(&prep, &spec).unwrap();
+    let allocs = ALLOCS.load(Ordering::Relaxed) - before;
+    (allocs, r.stats.steps, r.limiter_switches)
+}
+
+#[test]
+fn allocations_do_not_grow_with_steps() {
+    for (law, plant) in [
+        (Law::None, PlantKind::OneAxis),
+        (Law::Proposed, PlantKind::OneAxis),
+        (Law::Existing, PlantKind::TwoAxis),
+    ] {
+        let (a_short, steps_short, sw_short) = count(law, plant, 1.5);
+        let (a_long, steps_long, sw_long) = count(law, plant, 5.0);
+        assert!(
+            steps_long > steps_short + 50,
+            "{} on {}: the long run should take many more steps ({steps_short} vs {steps_long})",
+            law.name(),
+            plant.name()
+        );
+        assert_eq!(
+            a_short,
+            a_long,
+            "{} on {}: {a_short} allocations in 1.5 s ({steps_short} steps, {sw_short} limiter switches) but {a_long} in 5 s ({steps_long} steps, {sw_long} switches)",
+            law.name(),
+            plant.name()
+        );
+    }
+}
