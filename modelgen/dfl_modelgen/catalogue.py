@@ -110,6 +110,24 @@ def network_group() -> Group:
         [pt.src, pt.src_rate, pt.trig, pt.angle_rate, pt.y],
         [OutPort("j", "Pair current-rate contribution.", _vc(pt.j), ["j_d", "j_q"])],
     )
+    ph = network.phasor()
+    source = Kernel(
+        "source_phasor",
+        "Network-frame source of node j: E_j = (e_q,j - j e_d,j) e^{j delta_j}; with "
+        "I_i = sum_j Y_ij E_j (a matrix-vector product) and machine_frame_currents, the "
+        "sum of pair_currents over j.",
+        ["4.7", "4.8"],
+        [ph.src, ph.trig_j],
+        [OutPort("e", "Network-frame source phasor.", _vc(ph.e), ["e_re", "e_im"])],
+    )
+    frame = Kernel(
+        "machine_frame_currents",
+        "Machine i's d-q currents from its network-frame current: "
+        "I_d + j I_q = j I_i e^{-j delta_i}.",
+        ["4.7", "4.8"],
+        [ph.i_net, ph.trig_i],
+        [OutPort("i", "Machine-frame currents.", _vc(ph.i), ["i_d", "i_q"])],
+    )
     return Group(
         "network",
         "Reduced network Y = G + jB between internal nodes; pair contributions to the "
@@ -123,6 +141,8 @@ def network_group() -> Group:
             jacobian_kernel(pc_trig, "i", ["src", "trig"]),
             rates_trig,
             jacobian_kernel(rates_trig, "j", ["src", "src_rate", "trig", "angle_rate"]),
+            source,
+            frame,
         ],
     )
 

@@ -139,6 +139,10 @@ def default_range(name: str) -> tuple[float, float]:
         ("b_ij", (-5.0, 5.0)),
         ("sin_delta_ij", (-1.0, 1.0)),
         ("cos_delta_ij", (-1.0, 1.0)),
+        ("sin_delta", (-1.0, 1.0)),
+        ("cos_delta", (-1.0, 1.0)),
+        ("i_re", (-3.0, 3.0)),
+        ("i_im", (-3.0, 3.0)),
     ]
     for prefix, r in table:
         if name == prefix or name.startswith(prefix + "_") or name.startswith(prefix):

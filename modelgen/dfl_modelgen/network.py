@@ -94,6 +94,52 @@ def pair_trig() -> PairTrig:
 
 
 @dataclass
+class Phasor:
+    src: Vec
+    trig_j: Vec
+    e: list[SX]
+    i_net: Vec
+    trig_i: Vec
+    i: list[SX]
+
+
+def phasor() -> Phasor:
+    """The pair product split at the network frame, for callers that sum over sources
+    with a matrix-vector product: ``E_j = (e_q,j - j e_d,j) e^{j delta_j}`` per source,
+    ``I_i = sum_j Y_ij E_j`` (linear algebra, the caller's), and the machine frame
+    ``I_d + j I_q = j I_i e^{-j delta_i}`` per machine (the steps of
+    :func:`pair_current_literal`; their composition equals the pair kernels, checked in
+    the tests)."""
+    src = Vec.of(
+        "src", "Source EMF of node j behind x'_d, in its own d-q frame.", ["e_q_j", "e_d_j"]
+    )
+    trig_j = Vec.of(
+        "trig_j", "sin and cos of the node's angle delta_j.", ["sin_delta_j", "cos_delta_j"]
+    )
+    e = cmul((src["e_q_j"], -src["e_d_j"]), (trig_j["cos_delta_j"], trig_j["sin_delta_j"]))
+    i_net = Vec.of(
+        "i_net",
+        "Network-frame current I_i = sum_j Y_ij E_j injected by the sources into node i.",
+        ["i_re", "i_im"],
+    )
+    trig_i = Vec.of(
+        "trig_i", "sin and cos of machine i's angle delta_i.", ["sin_delta_i", "cos_delta_i"]
+    )
+    mach = cmul(
+        J,
+        cmul((i_net["i_re"], i_net["i_im"]), (trig_i["cos_delta_i"], -trig_i["sin_delta_i"])),
+    )
+    return Phasor(
+        src,
+        trig_j,
+        [ca.simplify(e[0]), ca.simplify(e[1])],
+        i_net,
+        trig_i,
+        [ca.simplify(mach[0]), ca.simplify(mach[1])],
+    )
+
+
+@dataclass
 class Pair:
     src: Vec
     angle: Vec

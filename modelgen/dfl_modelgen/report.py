@@ -49,6 +49,33 @@ def model_section(m: models.Machine, title: str, intro: str) -> dict[str, Any]:
     }
 
 
+def _phasor_check(pr: network.Pair, ph: network.Phasor) -> float:
+    """Largest difference between the phasor kernels composed with sum_j Y_ij e_j and
+    the sum of the pair currents, 4 nodes, 200 random points."""
+    fpair = ca.Function("fp", [pr.src.sx, pr.angle.sx, pr.y.sx], [ca.vertcat(*pr.i)])
+    fsrc = ca.Function("fs", [ph.src.sx, ph.trig_j.sx], [ca.vertcat(*ph.e)])
+    fframe = ca.Function("ff", [ph.i_net.sx, ph.trig_i.sx], [ca.vertcat(*ph.i)])
+    rng = random.Random(5)
+    mx = 0.0
+    for _ in range(200):
+        srcs = [[rng.uniform(0.6, 1.4), rng.uniform(-0.5, 0.5)] for _ in range(4)]
+        angs = [rng.uniform(-math.pi, math.pi) for _ in range(4)]
+        ys = [[rng.uniform(-0.5, 0.5), rng.uniform(-5, 5)] for _ in range(4)]
+        i = 0
+        want = [0.0, 0.0]
+        acc = [0.0, 0.0]
+        for j in range(4):
+            c = fpair(srcs[j], [angs[i], angs[j]], ys[j])
+            want = [want[0] + float(c[0]), want[1] + float(c[1])]
+            e = fsrc(srcs[j], [math.sin(angs[j]), math.cos(angs[j])])
+            g, b = ys[j]
+            acc[0] += g * float(e[0]) - b * float(e[1])
+            acc[1] += g * float(e[1]) + b * float(e[0])
+        got = fframe(acc, [math.sin(angs[i]), math.cos(angs[i])])
+        mx = max(mx, abs(float(got[0]) - want[0]), abs(float(got[1]) - want[1]))
+    return mx
+
+
 def network_section() -> dict[str, Any]:
     e_q, e_d, dij, dj = sym("e_q_j"), sym("e_d_j"), sym("delta_ij"), sym("delta_j")
     g, b = sym("g_ij"), sym("b_ij")
@@ -81,6 +108,10 @@ def network_section() -> dict[str, Any]:
     if not (red and mx < 1e-12):
         raise ArithmeticError("network pair current checks fail")
     pr = network.pair()
+    ph = network.phasor()
+    ph_mx = _phasor_check(pr, ph)
+    if not ph_mx < 1e-12:
+        raise ArithmeticError("network phasor kernels do not sum to the pair currents")
     return {
         "id": "network",
         "title": "Reduced network: pair currents",
@@ -92,15 +123,27 @@ def network_section() -> dict[str, Any]:
             "For e_d = 0 it reduces exactly (normal form) to the notes' I_q = E'_q (G cos + B sin), "
             "I_d = E'_q (G sin - B cos). Rates: chain rule along the dynamics, "
             "d delta_ij/dt = omega_dev_i - omega_dev_j. Own-frame rotation (derived on the "
-            "3-machine system): dI_q,i/d theta_i = -I_d,i, dI_d,i/d theta_i = I_q,i."
+            "3-machine system): dI_q,i/d theta_i = -I_d,i, dI_d,i/d theta_i = I_q,i. "
+            "Phasor form (for sums over all sources by a matrix-vector product): the source "
+            "phasor e_j and the machine-frame rotation of I_i, whose composition with "
+            f"I_i = sum_j Y_ij e_j equals the pair sum (4 nodes, 200 points, max abs diff "
+            f"{ph_mx:.3g})."
         ),
         "equations": [
             eq("4.7", "i_d", "I_{d,ij}", "i_d_ij", i_d, "pair contribution"),
             eq("4.8", "i_q", "I_{q,ij}", "i_q_ij", i_q, "pair contribution"),
             eq("", "j_d", "j_{d,ij}", "j_d_ij", pr.j[0], "time derivative (absolute angles)"),
             eq("", "j_q", "j_{q,ij}", "j_q_ij", pr.j[1], "time derivative (absolute angles)"),
+            eq("4.7", "e_re", "E_{re,j}", "e_re_j", ph.e[0], "network-frame source, phasor form"),
+            eq("4.8", "e_im", "E_{im,j}", "e_im_j", ph.e[1], "network-frame source, phasor form"),
+            eq("4.7", "i_d_frame", "I_{d,i}", "i_d_i", ph.i[0], "machine frame of I_i"),
+            eq("4.8", "i_q_frame", "I_{q,i}", "i_q_i", ph.i[1], "machine frame of I_i"),
         ],
-        "checks": {"reorder_max_abs_diff": mx, "reduces_for_e_d_zero": red},
+        "checks": {
+            "reorder_max_abs_diff": mx,
+            "reduces_for_e_d_zero": red,
+            "phasor_max_abs_diff": ph_mx,
+        },
     }
 
 

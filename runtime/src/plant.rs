@@ -253,9 +253,7 @@ struct Scratch {
     src: Vec<[f64; 2]>,
     /// `[sin, cos]` of `delta_i - delta_j` per pair `i * (n + 1) + j`, once per evaluation.
     trig: Vec<[f64; 2]>,
-    /// `[sin, cos]` of each machine's angle (once per evaluation) and of the infinite
-    /// bus's (`sc[n]`, recomputed when its angle, stored in `sc[n + 1][0]`, changes).
-    sc: Vec<[f64; 2]>,
+    net: NetScratch,
     src_rate: Vec<[f64; 2]>,
     d_src: DMatrix<f64>,      // 2n x N
     d_src_rate: DMatrix<f64>, // 2n x N
@@ -294,11 +292,7 @@ impl Plant {
             scratch: Scratch {
                 src: vec![[0.0; 2]; n + 1],
                 trig: vec![[0.0, 1.0]; n * (n + 1)],
-                sc: {
-                    let mut v = vec![[0.0, 1.0]; n + 2];
-                    v[n + 1] = [f64::NAN, 0.0];
-                    v
-                },
+                net: NetScratch::new(n),
                 src_rate: vec![[0.0; 2]; n + 1],
                 d_src: DMatrix::zeros(2 * n, big_n),
                 d_src_rate: DMatrix::zeros(2 * n, big_n),
@@ -377,10 +371,15 @@ impl Plant {
         let s = &mut self.scratch;
         if want {
             s.d_src.fill(0.0);
-            s.d_src_rate.fill(0.0);
             s.d_net.fill(0.0);
             s.d_dx.fill(0.0);
-            s.d_y_out.fill(0.0);
+            // Read only with a law (outputs, current rates) or the two-axis psi rows.
+            if lay.rates.is_some() {
+                s.d_src_rate.fill(0.0);
+            }
+            if lay.ef.is_some() || lay.psi.is_some() {
+                s.d_y_out.fill(0.0);
+            }
         }
         // Sources seen by the network: [E'_q, e_d_source].
         fill_sources(
@@ -403,10 +402,12 @@ impl Plant {
         }
 
         // Network currents I_i = sum_j pair(src_j, delta_i, delta_j).
+        // Pair sin/cos only for the pair kernels (Jacobian, current rates).
+        let need_trig = want || lay.rates.is_some();
         network_currents(
             &mut self.signals,
-            &mut s.trig,
-            &mut s.sc,
+            need_trig.then_some(&mut s.trig[..]),
+            &mut s.net,
             &s.src,
             &self.g,
             &self.b,
@@ -842,12 +843,41 @@ fn fill_sources(
     src[n] = [infinite_bus[0], 0.0];
 }
 
-/// Machine-frame currents `I_i = sum_j pair(src_j, delta_i, delta_j)` into `signals`,
-/// and the pairs' `[sin, cos]` of `delta_i - delta_j` into `trig` for the other kernels.
+/// Buffers of [`network_currents`].
+struct NetScratch {
+    /// `[sin, cos]` of each machine's angle (once per evaluation) and of the infinite
+    /// bus's (`sc[n]`, recomputed when its angle, stored in `sc[n + 1][0]`, changes).
+    sc: Vec<[f64; 2]>,
+    /// Network-frame source phasors `E_j`, `j = 0..=n`.
+    ph: Vec<[f64; 2]>,
+    /// Network-frame machine currents `I_i = sum_j Y_ij E_j`, real and imaginary parts.
+    acc_re: Vec<f64>,
+    acc_im: Vec<f64>,
+}
+
+impl NetScratch {
+    fn new(n: usize) -> Self {
+        let mut sc = vec![[0.0, 1.0]; n + 2];
+        sc[n + 1] = [f64::NAN, 0.0];
+        NetScratch {
+            sc,
+            ph: vec![[0.0; 2]; n + 1],
+            acc_re: vec![0.0; n],
+            acc_im: vec![0.0; n],
+        }
+    }
+}
+
+/// Machine-frame currents `I_i = sum_j pair(src_j, delta_i, delta_j)` into `signals`, in
+/// the generated phasor form: `E_j = source_phasor(src_j, delta_j)`, the network-frame
+/// sum `sum_j Y_ij E_j` as a matrix-vector product, `machine_frame_currents(., delta_i)`
+/// (equal to the pair kernels' sum: modelgen checks it). With `trig`, also the pairs'
+/// `[sin, cos]` of `delta_i - delta_j` for the pair kernels of the Jacobian and the rates.
+#[allow(clippy::too_many_arguments)]
 fn network_currents(
     signals: &mut [MachineSignals],
-    trig: &mut [[f64; 2]],
-    sc: &mut [[f64; 2]],
+    trig: Option<&mut [[f64; 2]]>,
+    ns: &mut NetScratch,
     src: &[[f64; 2]],
     g: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -857,10 +887,7 @@ fn network_currents(
 ) {
     let n = lay.n_machines;
     let np1 = n + 1;
-    // sin/cos once per machine; the pairs' sin/cos of delta_i - delta_j follow from the
-    // difference identities (n sincos calls per evaluation instead of n (n + 1)).
-    // The infinite bus's entry `sc[n]` is kept while its angle is unchanged (the angle
-    // is stored after it, in `sc[n + 1][0]`).
+    let sc = &mut ns.sc;
     for (j, t) in sc.iter_mut().enumerate().take(n) {
         let (sn, cs) = y[lay.x(j, 0)].sin_cos();
         *t = [sn, cs];
@@ -870,28 +897,41 @@ fn network_currents(
         sc[n] = [sn, cs];
         sc[n + 1] = [infinite_bus[1], 0.0];
     }
+    for j in 0..np1 {
+        network::source_phasor(&src[j], &sc[j], &mut ns.ph[j]);
+    }
     let gs = g.as_slice();
     let bs = b.as_slice();
     let gr = g.nrows();
+    let (are, aim) = (&mut ns.acc_re[..n], &mut ns.acc_im[..n]);
+    are.fill(0.0);
+    aim.fill(0.0);
+    for (j, &[vr, vi]) in ns.ph.iter().enumerate() {
+        let gc = &gs[j * gr..j * gr + n];
+        let bc = &bs[j * gr..j * gr + n];
+        for (((re, im), &gv), &bv) in are.iter_mut().zip(aim.iter_mut()).zip(gc).zip(bc) {
+            *re += gv * vr - bv * vi;
+            *im += gv * vi + bv * vr;
+        }
+    }
     for (i, sg) in signals.iter_mut().enumerate().take(n) {
         let mut cur = [0.0; 2];
-        let [si, ci] = sc[i];
-        let row = &mut trig[i * np1..(i + 1) * np1];
-        for (j, t_out) in row.iter_mut().enumerate() {
-            let t = if j == i {
-                [0.0, 1.0]
-            } else {
-                let [sj, cj] = sc[j];
-                [si * cj - ci * sj, ci * cj + si * sj]
-            };
-            *t_out = t;
-            let mut c = [0.0; 2];
-            network::pair_currents_trig(&src[j], &t, &[gs[i + j * gr], bs[i + j * gr]], &mut c);
-            cur[0] += c[0];
-            cur[1] += c[1];
-        }
+        network::machine_frame_currents(&[are[i], aim[i]], &sc[i], &mut cur);
         sg.i_d = cur[0];
         sg.i_q = cur[1];
+    }
+    if let Some(trig) = trig {
+        for i in 0..n {
+            let [si, ci] = sc[i];
+            for (j, t_out) in trig[i * np1..(i + 1) * np1].iter_mut().enumerate() {
+                *t_out = if j == i {
+                    [0.0, 1.0]
+                } else {
+                    let [sj, cj] = sc[j];
+                    [si * cj - ci * sj, ci * cj + si * sj]
+                };
+            }
+        }
     }
 }
 
@@ -1019,8 +1059,8 @@ impl Plant {
         );
         network_currents(
             &mut self.signals,
-            &mut s.trig,
-            &mut s.sc,
+            None,
+            &mut s.net,
             &s.src,
             &self.g,
             &self.b,
