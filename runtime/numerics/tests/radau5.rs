@@ -694,3 +694,56 @@ fn algebraic_excluded_from_error_norm_still_accurate() {
     let (ye, ze) = dae1_exact(5.0, 0.3);
     assert!((y[0] - ye).abs() < 1e-6 && (y[1] - ze).abs() < 1e-6);
 }
+
+#[test]
+fn stale_lu_band_keeps_accuracy_with_fewer_factorizations() {
+    // Van der Pol (stiff) with the LU kept for steps within [0.5, 2] of its own and a
+    // lenient Jacobian reuse: same reference values, fewer LU factorizations.
+    let eps = 1e-6;
+    let run = |stale: (f64, f64)| {
+        let mut s = sys(
+            2,
+            2,
+            move |_, y, f| {
+                f[0] = y[1];
+                f[1] = ((1.0 - y[0] * y[0]) * y[1] - y[0]) / eps;
+            },
+            move |_, y, j| {
+                j[(0, 1)] = 1.0;
+                j[(1, 0)] = (-2.0 * y[0] * y[1] - 1.0) / eps;
+                j[(1, 1)] = (1.0 - y[0] * y[0]) / eps;
+            },
+        );
+        let o = Options {
+            lu_stale_band: stale,
+            jacobian_reuse_theta: 0.1,
+            ..opts(1e-6, 1e-6)
+        };
+        let mut r = Radau5::new(2, 2, o).unwrap();
+        let mut y = [2.0, -0.66];
+        r.integrate(&mut s, 0.0, &mut y, 2.0, &mut OutputGrid::empty(), no_out)
+            .unwrap();
+        (y, r.stats())
+    };
+    let (y0, st0) = run((1.0, 1.0));
+    let (y1, st1) = run((0.5, 2.0));
+    for y in [y0, y1] {
+        assert!((y[0] - 1.706_167_732_170_483).abs() < 1e-4, "y1 = {}", y[0]);
+        assert!((y[1] + 0.892_809_701_024_8).abs() < 1e-3, "y2 = {}", y[1]);
+    }
+    assert!(
+        st1.lu_factorizations < st0.lu_factorizations,
+        "stale band: {st1:?}\nexact LU: {st0:?}"
+    );
+}
+
+#[test]
+fn stale_lu_band_is_validated() {
+    for band in [(0.0, 1.0), (1.1, 2.0), (0.5, 0.9), (0.5, f64::INFINITY)] {
+        let o = Options {
+            lu_stale_band: band,
+            ..opts(1e-6, 1e-6)
+        };
+        assert!(Radau5::new(1, 1, o).is_err(), "{band:?} accepted");
+    }
+}
