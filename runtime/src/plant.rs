@@ -507,8 +507,8 @@ impl Plant {
                         flux_decay::rhs_jacobian(&x, &[e_f], &net, &p, &mut jx, &mut ju, &mut jn);
                         chain(&mut s.d_dx, nx * i, 3, &jx, 3, xo, &s.d_net, 2 * i, &jn);
                         if let Some(o) = lay.ef {
-                            for r in 0..3 {
-                                s.d_dx[(nx * i + r, o + i)] += ju[r];
+                            for (r, &v) in ju.iter().enumerate() {
+                                s.d_dx[(nx * i + r, o + i)] += v;
                             }
                         }
                         // Output derivatives: read only by the law's Jacobian below.
@@ -542,8 +542,8 @@ impl Plant {
                         two_axis::rhs_jacobian(&x, &[e_f], &net, &p, &mut jx, &mut ju, &mut jn);
                         chain(&mut s.d_dx, nx * i, 4, &jx, 4, xo, &s.d_net, 2 * i, &jn);
                         if let Some(o) = lay.ef {
-                            for r in 0..4 {
-                                s.d_dx[(nx * i + r, o + i)] += ju[r];
+                            for (r, &v) in ju.iter().enumerate() {
+                                s.d_dx[(nx * i + r, o + i)] += v;
                             }
                         }
                         let mut yx = [0.0; 20];
