@@ -843,6 +843,10 @@ fn fill_sources(
     src[n] = [infinite_bus[0], 0.0];
 }
 
+/// Up to this many machines [`network_currents`] sums row by row (in registers);
+/// above, column by column (vectorized).
+const SMALL_NETWORK: usize = 8;
+
 /// Buffers of [`network_currents`].
 struct NetScratch {
     /// `[sin, cos]` of each machine's angle (once per evaluation) and of the infinite
@@ -904,14 +908,30 @@ fn network_currents(
     let bs = b.as_slice();
     let gr = g.nrows();
     let (are, aim) = (&mut ns.acc_re[..n], &mut ns.acc_im[..n]);
-    are.fill(0.0);
-    aim.fill(0.0);
-    for (j, &[vr, vi]) in ns.ph.iter().enumerate() {
-        let gc = &gs[j * gr..j * gr + n];
-        let bc = &bs[j * gr..j * gr + n];
-        for (((re, im), &gv), &bv) in are.iter_mut().zip(aim.iter_mut()).zip(gc).zip(bc) {
-            *re += gv * vr - bv * vi;
-            *im += gv * vi + bv * vr;
+    if n <= SMALL_NETWORK {
+        // Few machines: one row at a time, sums in registers (same products and order
+        // of summation as the column sweep below).
+        for i in 0..n {
+            let (mut re, mut im) = (0.0, 0.0);
+            for (j, &[vr, vi]) in ns.ph.iter().enumerate() {
+                let (gv, bv) = (gs[i + j * gr], bs[i + j * gr]);
+                re += gv * vr - bv * vi;
+                im += gv * vi + bv * vr;
+            }
+            are[i] = re;
+            aim[i] = im;
+        }
+    } else {
+        // Column sweep over the column-major G and B (vectorizes over i).
+        are.fill(0.0);
+        aim.fill(0.0);
+        for (j, &[vr, vi]) in ns.ph.iter().enumerate() {
+            let gc = &gs[j * gr..j * gr + n];
+            let bc = &bs[j * gr..j * gr + n];
+            for (((re, im), &gv), &bv) in are.iter_mut().zip(aim.iter_mut()).zip(gc).zip(bc) {
+                *re += gv * vr - bv * vi;
+                *im += gv * vi + bv * vr;
+            }
         }
     }
     for (i, sg) in signals.iter_mut().enumerate().take(n) {

@@ -73,28 +73,29 @@ pub fn run_specs(
             s.fault.t2_s.is_some()
         )
     };
-    let mut keys: Vec<(String, usize)> = Vec::new();
-    for (k, s) in jobs.iter().enumerate() {
-        let kk = key(s);
-        if !keys.iter().any(|(x, _)| *x == kk) {
-            keys.push((kk, k));
-        }
+    // One preparation per distinct fault (first job with each key), found in O(jobs).
+    let job_keys: Vec<String> = jobs.iter().map(key).collect();
+    let mut index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    let mut firsts: Vec<usize> = Vec::new();
+    for (k, kk) in job_keys.iter().enumerate() {
+        index.entry(kk.as_str()).or_insert_with(|| {
+            firsts.push(k);
+            firsts.len() - 1
+        });
     }
     let prepared: Vec<Result<Prepared>> = pool.install(|| {
-        keys.par_iter()
-            .map(|(_, k)| prepare(case, &jobs[*k]))
+        firsts
+            .par_iter()
+            .map(|&k| prepare(case, &jobs[k]))
             .collect()
     });
     let prepared: Vec<Prepared> = prepared.into_iter().collect::<Result<_>>()?;
-    let index: std::collections::HashMap<&str, usize> = keys
-        .iter()
-        .enumerate()
-        .map(|(i, (k, _))| (k.as_str(), i))
-        .collect();
+    let job_prep: Vec<usize> = job_keys.iter().map(|k| index[k.as_str()]).collect();
     let results: Vec<Result<Cell>> = pool.install(|| {
         jobs.par_iter()
-            .map(|spec| {
-                let prep = &prepared[index[key(spec).as_str()]];
+            .zip(job_prep.par_iter())
+            .map(|(spec, &p)| {
+                let prep = &prepared[p];
                 let r = simulate_prepared(prep, spec)?;
                 bar.inc(1);
                 Ok(Cell {
