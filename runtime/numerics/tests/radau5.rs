@@ -198,11 +198,10 @@ fn stiff_prothero_robinson() {
     assert!(r.stats().accepted < 200, "{:?}", r.stats());
 }
 
-#[test]
-fn stiff_van_der_pol() {
-    // Hairer–Wanner scaling: y1' = y2, y2' = ((1 − y1²) y2 − y1)/ε, ε = 1e-6.
+/// Van der Pol in Hairer–Wanner scaling: y1' = y2, y2' = ((1 − y1²) y2 − y1)/ε, ε = 1e-6.
+fn van_der_pol() -> impl DaeSystem {
     let eps = 1e-6;
-    let mut s = sys(
+    sys(
         2,
         2,
         move |_, y, f| {
@@ -214,7 +213,12 @@ fn stiff_van_der_pol() {
             j[(1, 0)] = (-2.0 * y[0] * y[1] - 1.0) / eps;
             j[(1, 1)] = (1.0 - y[0] * y[0]) / eps;
         },
-    );
+    )
+}
+
+#[test]
+fn stiff_van_der_pol() {
+    let mut s = van_der_pol();
     let mut r = Radau5::new(2, 2, opts(1e-6, 1e-6)).unwrap();
     let mut y = [2.0, -0.66];
     r.integrate(&mut s, 0.0, &mut y, 2.0, &mut OutputGrid::empty(), no_out)
@@ -699,21 +703,8 @@ fn algebraic_excluded_from_error_norm_still_accurate() {
 fn stale_lu_band_keeps_accuracy_with_fewer_factorizations() {
     // Van der Pol (stiff) with the LU kept for steps within [0.5, 2] of its own and a
     // lenient Jacobian reuse: same reference values, fewer LU factorizations.
-    let eps = 1e-6;
     let run = |stale: (f64, f64)| {
-        let mut s = sys(
-            2,
-            2,
-            move |_, y, f| {
-                f[0] = y[1];
-                f[1] = ((1.0 - y[0] * y[0]) * y[1] - y[0]) / eps;
-            },
-            move |_, y, j| {
-                j[(0, 1)] = 1.0;
-                j[(1, 0)] = (-2.0 * y[0] * y[1] - 1.0) / eps;
-                j[(1, 1)] = (1.0 - y[0] * y[0]) / eps;
-            },
-        );
+        let mut s = van_der_pol();
         let o = Options {
             lu_stale_band: stale,
             jacobian_reuse_theta: 0.1,
