@@ -1,239 +1,439 @@
+use std::fmt;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use clap::builder::{OsStringValueParser, TypedValueParser};
+use clap::{Args, Parser, Subcommand};
+use xtask::bench_compare::BenchOptions;
+use xtask::bench_report::{ReportOptions, SWEEP_TOLERANCES};
 use xtask::{Options, Source, project_root, run};
 
-const USAGE: &str = "\
-usage: cargo xtask gen [--check] [--from-ir DIR]
-       cargo xtask bench-compare [--repeat N] [--casadi-repeat N] [--scipy-repeat N] [--no-scipy] [--json]
-                                 [--tolerances R1,R2,...]
-       cargo xtask bench-report [--repeat N] [--cct-repeat N] [--scenarios N] [--compare-repeat N]
-                                [--casadi-repeat N] [--scipy-repeat N] [--no-scipy] [--tend-300 T] [--dry-run]
-                                [--tolerances R1,R2,...]
+/// Code generation (modelgen IR -> generated/) and benchmarks.
+#[derive(Debug, Parser)]
+#[command(
+    name = "cargo xtask",
+    bin_name = "cargo xtask",
+    arg_required_else_help = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
 
-  gen              run modelgen (creating modelgen/.venv if needed) and regenerate generated/,
-                   writing only files whose content changed
-  gen --check      regenerate in memory and fail if generated/ differs (writes nothing)
-  gen --from-ir D  emit from an existing IR directory (e.g. generated/ir), without Python
-  bench-compare    time the study scenario with `dfl bench` (default 500 runs) and, on the
-                   exported problem, with CasADi CVODES and IDAS (default 200 runs) and scipy
-                   solve_ivp LSODA/BDF/Radau (default 10 runs); print a table (modelgen/.venv)
-  bench-compare --tolerances R1,R2,...
-                   also a work-precision table: dfl, CVODES and IDAS at each relative
-                   tolerance R (absolute tolerance R/10), time and largest error against the
-                   tight reference, and the fastest setting of each within 0.01 deg
-  bench-report     run every `dfl bench` scenario (study none/proposed, cct, sweep, scaling,
-                   N = 300 alone) and bench-compare, then rewrite README.md's performance
-                   section between the bench-report markers (--dry-run: print it only);
-                   its sweep uses --tolerances 1e-3,1e-4,1e-5,1e-6,1e-7 unless given
-";
+// `args_override_self`: a flag given twice takes its last value, as before clap.
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run modelgen (creating modelgen/.venv if needed) and regenerate generated/, writing
+    /// only files whose content changed
+    #[command(args_override_self = true)]
+    Gen(GenArgs),
+    /// Time the study scenario with `dfl bench`, CasADi CVODES/IDAS and scipy (modelgen/.venv)
+    ///
+    /// Times the study scenario with `dfl bench` and, on the exported problem, with CasADi
+    /// CVODES and IDAS and scipy solve_ivp LSODA/BDF/Radau, and prints a table.
+    #[command(args_override_self = true)]
+    BenchCompare(BenchCompareArgs),
+    /// Run every benchmark and rewrite README.md's performance section
+    ///
+    /// Runs every `dfl bench` scenario (study none/proposed, cct, sweep, scaling, N = 300
+    /// alone) and bench-compare, then rewrites README.md's performance section between the
+    /// bench-report markers.
+    #[command(args_override_self = true)]
+    BenchReport(BenchReportArgs),
+}
 
-/// The value of `--tolerances`, or the message for a bad one.
-fn tolerances(v: Option<&String>) -> Result<Vec<f64>, String> {
-    let v = v.ok_or("--tolerances needs a comma-separated list, e.g. 1e-4,1e-6")?;
-    xtask::bench_compare::parse_tolerances(v).map_err(|e| format!("--tolerances: {e:#}"))
+#[derive(Debug, Args)]
+struct GenArgs {
+    /// Regenerate in memory and fail if generated/ differs (writes nothing)
+    #[arg(long)]
+    check: bool,
+    /// Emit from an existing IR directory (e.g. generated/ir), without Python; relative to
+    /// the current directory
+    // Any string, as before clap (clap's PathBuf parser would refuse an empty one).
+    #[arg(
+        long,
+        value_name = "DIR",
+        allow_hyphen_values = true,
+        value_parser = OsStringValueParser::new().map(PathBuf::from),
+    )]
+    from_ir: Option<PathBuf>,
+}
+
+// `allow_hyphen_values` on the options with a value: the next argument is always the value,
+// as before clap, so `--repeat -1` is reported as a bad value of `--repeat`.
+
+/// The solver flags that bench-compare and bench-report share.
+#[derive(Debug, Args)]
+struct SolverArgs {
+    /// Timed CasADi runs per integrator
+    #[arg(long, value_name = "N", default_value_t = 200, value_parser = positive, allow_hyphen_values = true)]
+    casadi_repeat: usize,
+    /// Timed scipy runs per method
+    #[arg(long, value_name = "N", default_value_t = 10, value_parser = positive, allow_hyphen_values = true)]
+    scipy_repeat: usize,
+    /// Skip scipy
+    #[arg(long)]
+    no_scipy: bool,
+}
+
+#[derive(Debug, Args)]
+struct BenchCompareArgs {
+    /// Timed `dfl bench` runs
+    #[arg(long, value_name = "N", default_value_t = 500, value_parser = positive, allow_hyphen_values = true)]
+    repeat: usize,
+    #[command(flatten)]
+    solvers: SolverArgs,
+    /// Print the combined JSON instead of the table
+    #[arg(long)]
+    json: bool,
+    /// Also a work-precision table: dfl, CVODES and IDAS at each relative tolerance R
+    /// (absolute tolerance R/10), time and largest error against the tight reference, and
+    /// the fastest setting of each within 0.01 deg
+    #[arg(long, value_name = "R1,R2,...", value_parser = tolerances, allow_hyphen_values = true)]
+    tolerances: Option<Tolerances>,
+}
+
+#[derive(Debug, Args)]
+struct BenchReportArgs {
+    /// Timed runs of the study bench (each law)
+    #[arg(long, value_name = "N", default_value_t = 200, value_parser = positive, allow_hyphen_values = true)]
+    repeat: usize,
+    /// Timed CCT searches
+    #[arg(long, value_name = "N", default_value_t = 20, value_parser = positive, allow_hyphen_values = true)]
+    cct_repeat: usize,
+    /// Scenarios of the sweep bench
+    #[arg(long, value_name = "N", default_value_t = 10_000, value_parser = positive, allow_hyphen_values = true)]
+    scenarios: usize,
+    /// bench-compare: timed `dfl bench` runs
+    #[arg(long, value_name = "N", default_value_t = 500, value_parser = positive, allow_hyphen_values = true)]
+    compare_repeat: usize,
+    #[command(flatten)]
+    solvers: SolverArgs,
+    /// Horizon of the N = 300 run in seconds, above 0.2 [default: 5 s unless that is
+    /// estimated above ~30 s]
+    #[arg(long = "tend-300", value_name = "T", value_parser = horizon, allow_hyphen_values = true)]
+    tend_300: Option<f64>,
+    /// Print the section instead of writing README.md (still runs every benchmark)
+    #[arg(long)]
+    dry_run: bool,
+    /// Relative tolerances of bench-compare's work-precision sweep
+    #[arg(
+        long,
+        value_name = "R1,R2,...",
+        value_parser = tolerances,
+        allow_hyphen_values = true,
+        default_value_t = Tolerances(SWEEP_TOLERANCES.to_vec()),
+    )]
+    tolerances: Tolerances,
+}
+
+/// A `--tolerances` value (a newtype, so that clap takes it as one value, not a list).
+#[derive(Debug, Clone, PartialEq)]
+struct Tolerances(Vec<f64>);
+
+/// As written on the command line (`1e-3,1e-4`): the help's default, parsed back by
+/// [`tolerances`] to the same values.
+impl fmt::Display for Tolerances {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, r) in self.0.iter().enumerate() {
+            if i > 0 {
+                f.write_str(",")?;
+            }
+            write!(f, "{r:e}")?;
+        }
+        Ok(())
+    }
+}
+
+/// The value of `--tolerances`: each in (0, 1), sorted loose to tight, deduplicated.
+fn tolerances(v: &str) -> Result<Tolerances, String> {
+    xtask::bench_compare::parse_tolerances(v)
+        .map(Tolerances)
+        .map_err(|e| format!("{e:#}"))
 }
 
 /// A positive integer flag value.
-fn positive(v: Option<&String>) -> Option<usize> {
-    v.and_then(|v| v.parse::<usize>().ok()).filter(|n| *n > 0)
+fn positive(v: &str) -> Result<usize, String> {
+    v.parse::<usize>()
+        .ok()
+        .filter(|n| *n > 0)
+        .ok_or_else(|| "needs a positive integer".into())
 }
 
-fn bench_compare(args: &[String]) -> ExitCode {
-    let mut o = xtask::bench_compare::BenchOptions {
-        root: project_root(),
-        repeat: 500,
-        casadi_repeat: 200,
-        scipy_repeat: 10,
-        no_scipy: false,
-        json: false,
-        tolerances: Vec::new(),
-    };
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let slot = match a.as_str() {
-            "--repeat" => &mut o.repeat,
-            "--casadi-repeat" => &mut o.casadi_repeat,
-            "--scipy-repeat" => &mut o.scipy_repeat,
-            "--no-scipy" => {
-                o.no_scipy = true;
-                continue;
-            }
-            "--json" => {
-                o.json = true;
-                continue;
-            }
-            "--tolerances" => {
-                match tolerances(it.next()) {
-                    Ok(t) => o.tolerances = t,
-                    Err(e) => {
-                        eprintln!("error: {e}\n\n{USAGE}");
-                        return ExitCode::from(2);
-                    }
-                }
-                continue;
-            }
-            "--help" | "-h" => {
-                print!("{USAGE}");
-                return ExitCode::SUCCESS;
-            }
-            other => {
-                eprintln!("error: unknown argument `{other}`\n\n{USAGE}");
-                return ExitCode::from(2);
-            }
+/// The value of `--tend-300`: a horizon above 0.2 s.
+fn horizon(v: &str) -> Result<f64, String> {
+    v.parse::<f64>()
+        .ok()
+        .filter(|t| *t > 0.2)
+        .ok_or_else(|| "needs a horizon above 0.2 s".into())
+}
+
+impl GenArgs {
+    fn options(self) -> Options {
+        let source = match self.from_ir {
+            // Relative to the invocation directory, as users expect.
+            Some(p) => Source::FromIr(std::env::current_dir().map(|c| c.join(&p)).unwrap_or(p)),
+            None => Source::Venv,
         };
-        match positive(it.next()) {
-            Some(n) => *slot = n,
-            None => {
-                eprintln!("error: {a} needs a positive integer\n\n{USAGE}");
-                return ExitCode::from(2);
-            }
-        }
-    }
-    match xtask::bench_compare::run(&o) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+        Options {
+            root: project_root(),
+            source,
+            check: self.check,
+            verbose: true,
         }
     }
 }
 
-fn bench_report(args: &[String]) -> ExitCode {
-    let mut o = xtask::bench_report::ReportOptions {
-        root: project_root(),
-        repeat: 200,
-        cct_repeat: 20,
-        scenarios: 10_000,
-        compare_repeat: 500,
-        casadi_repeat: 200,
-        scipy_repeat: 10,
-        no_scipy: false,
-        tend_300: None,
-        dry_run: false,
-        tolerances: xtask::bench_report::SWEEP_TOLERANCES.to_vec(),
-    };
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let slot = match a.as_str() {
-            "--repeat" => &mut o.repeat,
-            "--cct-repeat" => &mut o.cct_repeat,
-            "--scenarios" => &mut o.scenarios,
-            "--compare-repeat" => &mut o.compare_repeat,
-            "--casadi-repeat" => &mut o.casadi_repeat,
-            "--scipy-repeat" => &mut o.scipy_repeat,
-            "--no-scipy" => {
-                o.no_scipy = true;
-                continue;
-            }
-            "--dry-run" => {
-                o.dry_run = true;
-                continue;
-            }
-            "--tolerances" => {
-                match tolerances(it.next()) {
-                    Ok(t) => o.tolerances = t,
-                    Err(e) => {
-                        eprintln!("error: {e}\n\n{USAGE}");
-                        return ExitCode::from(2);
-                    }
-                }
-                continue;
-            }
-            "--tend-300" => {
-                match it
-                    .next()
-                    .and_then(|v| v.parse::<f64>().ok())
-                    .filter(|t| *t > 0.2)
-                {
-                    Some(t) => o.tend_300 = Some(t),
-                    None => {
-                        eprintln!("error: --tend-300 needs a horizon above 0.2 s\n\n{USAGE}");
-                        return ExitCode::from(2);
-                    }
-                }
-                continue;
-            }
-            "--help" | "-h" => {
-                print!("{USAGE}");
-                return ExitCode::SUCCESS;
-            }
-            other => {
-                eprintln!("error: unknown argument `{other}`\n\n{USAGE}");
-                return ExitCode::from(2);
-            }
-        };
-        match positive(it.next()) {
-            Some(n) => *slot = n,
-            None => {
-                eprintln!("error: {a} needs a positive integer\n\n{USAGE}");
-                return ExitCode::from(2);
-            }
+impl BenchCompareArgs {
+    fn options(self) -> BenchOptions {
+        BenchOptions {
+            root: project_root(),
+            repeat: self.repeat,
+            casadi_repeat: self.solvers.casadi_repeat,
+            scipy_repeat: self.solvers.scipy_repeat,
+            no_scipy: self.solvers.no_scipy,
+            json: self.json,
+            tolerances: self.tolerances.map_or_else(Vec::new, |t| t.0),
         }
     }
-    match xtask::bench_report::run(&o) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+}
+
+impl BenchReportArgs {
+    fn options(self) -> ReportOptions {
+        ReportOptions {
+            root: project_root(),
+            repeat: self.repeat,
+            cct_repeat: self.cct_repeat,
+            scenarios: self.scenarios,
+            compare_repeat: self.compare_repeat,
+            casadi_repeat: self.solvers.casadi_repeat,
+            scipy_repeat: self.solvers.scipy_repeat,
+            no_scipy: self.solvers.no_scipy,
+            tend_300: self.tend_300,
+            dry_run: self.dry_run,
+            tolerances: self.tolerances.0,
         }
     }
 }
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let mut it = args.iter();
-    match it.next().map(String::as_str) {
-        Some("gen") => {}
-        Some("bench-compare") => return bench_compare(&args[1..]),
-        Some("bench-report") => return bench_report(&args[1..]),
-        Some("help" | "--help" | "-h") => {
-            print!("{USAGE}");
-            return ExitCode::SUCCESS;
-        }
-        _ => {
-            eprint!("{USAGE}");
-            return ExitCode::from(2);
-        }
-    }
-    let root = project_root();
-    let mut check = false;
-    let mut source = Source::Venv;
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--check" => check = true,
-            "--help" | "-h" => {
-                print!("{USAGE}");
-                return ExitCode::SUCCESS;
-            }
-            "--from-ir" => match it.next() {
-                Some(d) => {
-                    let p = PathBuf::from(d);
-                    // Relative to the invocation directory, as users expect.
-                    source =
-                        Source::FromIr(std::env::current_dir().map(|c| c.join(&p)).unwrap_or(p));
-                }
-                None => {
-                    eprintln!("error: --from-ir needs a directory\n\n{USAGE}");
-                    return ExitCode::from(2);
-                }
-            },
-            other => {
-                eprintln!("error: unknown argument `{other}`\n\n{USAGE}");
-                return ExitCode::from(2);
-            }
-        }
-    }
-    match run(&Options {
-        root,
-        source,
-        check,
-        verbose: true,
-    }) {
-        Ok(_) => ExitCode::SUCCESS,
+    // Usage errors exit with 2, --help with 0 (clap).
+    let result = match Cli::parse().command {
+        Command::Gen(a) => run(&a.options()).map(drop),
+        Command::BenchCompare(a) => xtask::bench_compare::run(&a.options()),
+        Command::BenchReport(a) => xtask::bench_report::run(&a.options()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+    use clap::error::ErrorKind;
+
+    use super::*;
+
+    fn parse(args: &[&str]) -> Result<Command, clap::Error> {
+        Cli::try_parse_from(std::iter::once("xtask").chain(args.iter().copied())).map(|c| c.command)
+    }
+
+    fn compare(args: &[&str]) -> BenchOptions {
+        let mut v = vec!["bench-compare"];
+        v.extend_from_slice(args);
+        match parse(&v).unwrap() {
+            Command::BenchCompare(a) => a.options(),
+            c => panic!("{c:?}"),
+        }
+    }
+
+    fn report(args: &[&str]) -> ReportOptions {
+        let mut v = vec!["bench-report"];
+        v.extend_from_slice(args);
+        match parse(&v).unwrap() {
+            Command::BenchReport(a) => a.options(),
+            c => panic!("{c:?}"),
+        }
+    }
+
+    #[test]
+    fn cli_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn gen_flags() {
+        let Command::Gen(a) = parse(&["gen"]).unwrap() else {
+            panic!()
+        };
+        let o = a.options();
+        assert!(!o.check && o.verbose && matches!(o.source, Source::Venv));
+        let Command::Gen(a) = parse(&["gen", "--check", "--from-ir", "generated/ir"]).unwrap()
+        else {
+            panic!()
+        };
+        let o = a.options();
+        let cwd = std::env::current_dir().unwrap();
+        assert!(o.check);
+        assert!(matches!(o.source, Source::FromIr(p) if p == cwd.join("generated/ir")));
+        let Command::Gen(a) = parse(&["gen", "--from-ir", "/abs/ir"]).unwrap() else {
+            panic!()
+        };
+        assert!(
+            matches!(a.options().source, Source::FromIr(p) if p == std::path::Path::new("/abs/ir"))
+        );
+    }
+
+    #[test]
+    fn bench_compare_defaults_and_flags() {
+        let o = compare(&[]);
+        assert_eq!((o.repeat, o.casadi_repeat, o.scipy_repeat), (500, 200, 10));
+        assert!(!o.no_scipy && !o.json && o.tolerances.is_empty());
+        let o = compare(&[
+            "--repeat",
+            "7",
+            "--casadi-repeat",
+            "8",
+            "--scipy-repeat",
+            "9",
+            "--no-scipy",
+            "--json",
+            "--tolerances",
+            "1e-6, 1e-4,1e-6",
+        ]);
+        assert_eq!((o.repeat, o.casadi_repeat, o.scipy_repeat), (7, 8, 9));
+        assert!(o.no_scipy && o.json);
+        assert_eq!(o.tolerances, vec![1e-4, 1e-6]);
+        // The last of a repeated flag wins.
+        let o = compare(&["--repeat", "3", "--repeat", "4", "--json", "--json"]);
+        assert_eq!(o.repeat, 4);
+    }
+
+    #[test]
+    fn bench_report_defaults_and_flags() {
+        let o = report(&[]);
+        assert_eq!(
+            (o.repeat, o.cct_repeat, o.scenarios, o.compare_repeat),
+            (200, 20, 10_000, 500)
+        );
+        assert_eq!((o.casadi_repeat, o.scipy_repeat), (200, 10));
+        assert!(!o.no_scipy && !o.dry_run && o.tend_300.is_none());
+        assert_eq!(o.tolerances, SWEEP_TOLERANCES.to_vec());
+        let o = report(&[
+            "--repeat",
+            "1",
+            "--cct-repeat",
+            "2",
+            "--scenarios",
+            "3",
+            "--compare-repeat",
+            "4",
+            "--casadi-repeat",
+            "5",
+            "--scipy-repeat",
+            "6",
+            "--no-scipy",
+            "--tend-300",
+            "2.5",
+            "--dry-run",
+            "--tolerances",
+            "1e-5,1e-3",
+        ]);
+        assert_eq!(
+            (o.repeat, o.cct_repeat, o.scenarios, o.compare_repeat),
+            (1, 2, 3, 4)
+        );
+        assert_eq!((o.casadi_repeat, o.scipy_repeat), (5, 6));
+        assert!(o.no_scipy && o.dry_run);
+        assert_eq!(o.tend_300, Some(2.5));
+        assert_eq!(o.tolerances, vec![1e-3, 1e-5]);
+    }
+
+    #[test]
+    fn help_default_tolerances_round_trip() {
+        let t = Tolerances(SWEEP_TOLERANCES.to_vec());
+        assert_eq!(t.to_string(), "1e-3,1e-4,1e-5,1e-6,1e-7");
+        assert_eq!(tolerances(&t.to_string()).unwrap(), t);
+    }
+
+    #[test]
+    fn usage_errors_name_flag_and_value() {
+        for (args, flag, value) in [
+            (&["bench-compare", "--repeat", "0"][..], "--repeat", "'0'"),
+            (
+                &["bench-compare", "--casadi-repeat", "x"][..],
+                "--casadi-repeat",
+                "'x'",
+            ),
+            (
+                &["bench-compare", "--repeat", "--json"][..],
+                "--repeat",
+                "'--json'",
+            ),
+            (
+                &["bench-compare", "--tolerances", "2"][..],
+                "--tolerances",
+                "'2'",
+            ),
+            (
+                &["bench-report", "--scenarios", "-3"][..],
+                "--scenarios",
+                "'-3'",
+            ),
+            (
+                &["bench-report", "--tend-300", "0.1"][..],
+                "--tend-300",
+                "'0.1'",
+            ),
+            (
+                &["bench-report", "--tend-300", "nan"][..],
+                "--tend-300",
+                "'nan'",
+            ),
+            (
+                &["bench-report", "--tolerances", "1e-4,,1e-5"][..],
+                "--tolerances",
+                "'1e-4,,1e-5'",
+            ),
+        ] {
+            let e = parse(args).unwrap_err();
+            assert_eq!(e.kind(), ErrorKind::ValueValidation, "{args:?}");
+            assert_eq!(e.exit_code(), 2);
+            let msg = e.to_string();
+            assert!(msg.contains(flag) && msg.contains(value), "{args:?}: {msg}");
+        }
+        for args in [
+            &["frobnicate"][..],
+            &["gen", "--bogus"],
+            &["gen", "--from-ir"],
+            &["bench-compare", "--tolerances"],
+            &["bench-compare", "--dry-run"],
+            &["bench-report", "--json"],
+        ] {
+            assert_eq!(parse(args).unwrap_err().exit_code(), 2, "{args:?}");
+        }
+        let e = parse(&[]).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+    }
+
+    #[test]
+    fn help_exits_zero() {
+        for args in [
+            &["--help"][..],
+            &["-h"],
+            &["help"],
+            &["gen", "--help"],
+            &["bench-compare", "-h"],
+            &["bench-report", "--help"],
+        ] {
+            let e = parse(args).unwrap_err();
+            assert_eq!(e.kind(), ErrorKind::DisplayHelp, "{args:?}");
+            assert_eq!(e.exit_code(), 0);
         }
     }
 }
