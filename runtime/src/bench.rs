@@ -627,7 +627,10 @@ pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
 fn network_part_us(prep: &Prepared, spec: &SimSpec) -> Result<(f64, f64)> {
     use dfl_numerics::radau5::DaeSystem;
     let mut plant = build_plant(prep, spec)?;
-    let (_, g, b) = prep.stages.last().context("the prepared case has no stage")?;
+    let (_, g, b) = prep
+        .stages
+        .last()
+        .context("the prepared case has no stage")?;
     plant.set_network(g, b);
     let y = initial_vector(prep, &plant);
     let n = plant.n();
@@ -746,7 +749,12 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
     let slope_of = |key: &str| {
         let p: Vec<(f64, f64)> = rows
             .iter()
-            .map(|r| (r["n"].as_f64().unwrap_or(0.0), r[key].as_f64().unwrap_or(0.0)))
+            .map(|r| {
+                (
+                    r["n"].as_f64().unwrap_or(0.0),
+                    r[key].as_f64().unwrap_or(0.0),
+                )
+            })
             .collect();
         loglog_slope(&p)
     };

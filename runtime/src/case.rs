@@ -597,7 +597,7 @@ impl Case {
                 let message = match &span {
                     Some(s) => {
                         let (line, col) = line_col(text, s.start);
-                        format!("line {line}, column {col}: {message}")
+                        located_parse_message(text, line, col, &message)
                     }
                     None => message,
                 };
@@ -1027,11 +1027,55 @@ impl Case {
 
         v.positive("simulation.t_end_s", self.simulation.t_end_s);
         v.positive("simulation.out_step_s", self.simulation.out_step_s);
+        let points = self.simulation.t_end_s / self.simulation.out_step_s;
+        if points.is_finite() && points > MAX_OUTPUT_POINTS as f64 {
+            v.push(
+                "simulation.out_step_s",
+                num(self.simulation.out_step_s),
+                format!(
+                    "gives {points:.3e} output points over simulation.t_end_s; at most {MAX_OUTPUT_POINTS}"
+                ),
+            );
+        }
         v.positive(
             "stability.max_separation_deg",
             self.stability.max_separation_deg,
         );
     }
+}
+
+/// Most output points a simulation records (`t_end_s / out_step_s`).
+pub const MAX_OUTPUT_POINTS: usize = 10_000_000;
+
+/// `line L, column C: message`, the key of that line when the parser's message does not
+/// name it (`duplicate key`, `invalid type: ...`), and the line itself.
+fn located_parse_message(text: &str, line: usize, col: usize, message: &str) -> String {
+    let src = text
+        .lines()
+        .nth(line.saturating_sub(1))
+        .unwrap_or("")
+        .trim_end();
+    let key = src
+        .split_once('=')
+        .map(|(k, _)| k.trim())
+        .filter(|k| {
+            !k.is_empty()
+                && k.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+        })
+        .filter(|k| !message.contains(&format!("`{k}`")));
+    let key_part = match key {
+        Some(k) if message == "duplicate key" => format!(" `{k}`"),
+        Some(k) => format!(" (key `{k}`)"),
+        None => String::new(),
+    };
+    let shown: String = src.chars().take(120).collect();
+    let ellipsis = if src.chars().count() > 120 {
+        " ..."
+    } else {
+        ""
+    };
+    format!("line {line}, column {col}: {message}{key_part}\n    {line} | {shown}{ellipsis}")
 }
 
 /// 1-based line and column (in bytes) of byte offset `pos` in `text`.
@@ -1047,7 +1091,8 @@ fn line_col(text: &str, pos: usize) -> (usize, usize) {
 
 /// A number as written by a human: plain for ordinary magnitudes, exponent form for
 /// very large or very small ones (`1e308`, not 309 digits).
-fn num(x: f64) -> String {
+/// A value as the user would write it: plain, or in exponent form when very large or small.
+pub fn num(x: f64) -> String {
     let a = x.abs();
     if a != 0.0 && a.is_finite() && !(1e-5..1e16).contains(&a) {
         format!("{x:e}")

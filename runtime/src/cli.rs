@@ -369,6 +369,15 @@ pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> 
                 a.t0
             )));
         }
+        let points = t / spec.out_step;
+        if points > crate::case::MAX_OUTPUT_POINTS as f64 {
+            return Err(bad(format!(
+                "--tend {}: gives {points:.3e} output points at the case's output step {} s; at most {}",
+                crate::case::num(t),
+                spec.out_step,
+                crate::case::MAX_OUTPUT_POINTS
+            )));
+        }
         spec.t_end = t;
     }
     if !(a.rtol > 0.0 && a.rtol < 1.0) {
@@ -540,6 +549,15 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     if let Some(s) = a.out_step {
         if !(s > 0.0 && s.is_finite()) {
             return Err(bad(format!("--out-step {s}: must be positive")));
+        }
+        let points = spec.t_end / s;
+        if points > crate::case::MAX_OUTPUT_POINTS as f64 {
+            return Err(bad(format!(
+                "--out-step {}: gives {points:.3e} output points over {} s; at most {}",
+                crate::case::num(s),
+                spec.t_end,
+                crate::case::MAX_OUTPUT_POINTS
+            )));
         }
         spec.out_step = s;
     }

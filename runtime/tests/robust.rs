@@ -78,6 +78,7 @@ const BAD: &[Bad] = &[
     Bad { key: "bus", nth: 2, value: "\"NOPE\"", field: "infinite_bus.bus", shown: "NOPE", says: "no such bus" },
     Bad { key: "line", nth: 3, value: "\"H1-H9\"", field: "faults[3].line", shown: "H1-H9", says: "no such line" },
     Bad { key: "circuit", nth: 0, value: "3", field: "faults[0].circuit", shown: "3", says: "circuits 1..=2" },
+    Bad { key: "out_step_s", nth: 0, value: "1e-300", field: "simulation.out_step_s", shown: "1e-300", says: "output points over simulation.t_end_s" },
     Bad { key: "circuit", nth: 1, value: "0", field: "faults[1].circuit", shown: "0", says: "circuits 1..=2" },
     Bad { key: "machine", nth: 0, value: "\"G9\"", field: "operating_points[0].machines[0].machine", shown: "G9", says: "no such machine" },
     Bad { key: "machine", nth: 5, value: "\"G7\"", field: "controller.machines[1].machine", shown: "G7", says: "no such machine" },
@@ -182,10 +183,19 @@ fn parse_errors_name_line_and_key() {
     std::fs::write(&path, &text).unwrap();
     let o = dfl(&["case", "--case", path.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
     assert!(
-        stderr(&o).contains(&format!("line {line}")),
-        "{}",
-        stderr(&o)
+        e.contains(&format!("line {line}"))
+            && e.contains("(key `h_s`)")
+            && e.contains(&format!("{line} | h_s = \"four\"")),
+        "{e}"
+    );
+    // Duplicate key: the key and the line are shown.
+    let text = DEFAULT_CASE.replacen("h_s = 4.0\n", "h_s = 4.0\nh_s = 4.0\n", 1);
+    let msg = Case::from_toml_str_checked(&text).unwrap_err().to_string();
+    assert!(
+        msg.contains("duplicate key `h_s`") && msg.contains("| h_s = 4.0"),
+        "{msg}"
     );
     // Missing required field.
     let text = DEFAULT_CASE.replacen("h_s = 4.0\n", "", 1);
@@ -211,6 +221,7 @@ fn bad_flags_name_the_flag_with_exit_2() {
         (&["--t1", "0.3", "--plant", "steam"], "--plant"),
         (&["--t1", "0.3", "--rtol", "2"], "--rtol"),
         (&["--t1", "0.3", "--t0=-1"], "--t0"),
+        (&["--t1", "0.3", "--out-step", "1e-12"], "--out-step 1e-12"),
     ];
     for (extra, flag) in cases {
         let mut args: Vec<&str> = base.to_vec();
@@ -222,6 +233,17 @@ fn bad_flags_name_the_flag_with_exit_2() {
     let o = dfl(&["simulate", "--op", "VII", "--lambda", "0.5", "--t1", "0.3"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--op VII"), "{}", stderr(&o));
+    // A horizon with more output points than the simulator records: a usage error, not an
+    // allocation failure (a proptest mutant with a tiny out_step_s found the panic).
+    let o = dfl(&[
+        "simulate", "--op", "II", "--lambda", "0.5", "--t1", "0.3", "--tend", "1e300",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--tend 1e300") && stderr(&o).contains("output points"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -8,8 +8,8 @@
 
 pub mod care;
 mod lu;
-mod reduced;
 pub mod radau5;
+mod reduced;
 
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
 pub use radau5::{

@@ -540,6 +540,10 @@ pub enum IntegratorError {
     InvalidInput(String),
 }
 
+/// Most points [`OutputGrid::uniform`] builds (a larger grid is an input error, not an
+/// allocation failure).
+pub const MAX_UNIFORM_POINTS: usize = 100_000_000;
+
 /// A strictly increasing list of output times with a cursor (see the module
 /// docs for the reporting rule across consecutive `integrate` calls).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -572,7 +576,13 @@ impl OutputGrid {
                 "invalid uniform grid t0 = {t0}, dt = {dt}, t_end = {t_end}"
             )));
         }
-        let count = ((t_end - t0) / dt + 1e-9).floor() as usize;
+        let span = (t_end - t0) / dt + 1e-9;
+        if span >= MAX_UNIFORM_POINTS as f64 {
+            return Err(IntegratorError::InvalidInput(format!(
+                "uniform grid t0 = {t0:e}, dt = {dt:e}, t_end = {t_end:e} has {span:.3e} points, more than {MAX_UNIFORM_POINTS}"
+            )));
+        }
+        let count = span.floor() as usize;
         Self::new((0..=count).map(|k| t0 + k as f64 * dt).collect())
     }
 

@@ -738,3 +738,14 @@ fn stale_lu_band_is_validated() {
         assert!(Radau5::new(1, 1, o).is_err(), "{band:?} accepted");
     }
 }
+
+#[test]
+fn huge_uniform_grid_is_an_input_error() {
+    // Not an allocation failure (a panic): more than MAX_UNIFORM_POINTS points.
+    let e = OutputGrid::uniform(0.0, 1e-300, 1.0).unwrap_err();
+    assert!(
+        matches!(e, IntegratorError::InvalidInput(ref m) if m.contains("points")),
+        "{e}"
+    );
+    assert!(OutputGrid::uniform(0.0, 0.01, 5.0).is_ok());
+}
