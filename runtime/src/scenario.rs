@@ -448,14 +448,25 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         restart(&mut plant, &mut solver, t, &mut y, true)?;
         loop {
             let mut unstable_now = false;
+            // Per output point: the separation, the instability time and the last point
+            // here; the unknown vectors are kept only to build the recorded rows after
+            // the stage (which evaluates the plant, busy in the integrator here).
             let out = solver.integrate(&mut plant, t, &mut y, t_stop, &mut grid, |tt, yy| {
-                raw_t.push(tt);
-                raw_y.extend_from_slice(yy);
-                if spec.stop_when_unstable
-                    && separation_of(yy, lay_nx, n, theta_inf, include_inf) > limit
-                {
-                    unstable_now = true;
-                    return Control::Stop;
+                let sep = separation_of(yy, lay_nx, n, theta_inf, include_inf);
+                max_sep = max_sep.max(sep);
+                last_t = Some(tt);
+                last_deg.clear();
+                last_deg.extend((0..n).map(|i| (yy[i * lay_nx] - theta_inf).to_degrees()));
+                if spec.record_rows {
+                    raw_t.push(tt);
+                    raw_y.extend_from_slice(yy);
+                }
+                if sep > limit && t_unstable.is_none() {
+                    t_unstable = Some(tt);
+                    if spec.stop_when_unstable {
+                        unstable_now = true;
+                        return Control::Stop;
+                    }
                 }
                 Control::Continue
             });
@@ -466,6 +477,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                 )
             })?;
             if unstable_now || outcome.stopped {
+                stopped = unstable_now;
                 break;
             }
             match outcome.event {
@@ -491,25 +503,8 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                 None => break,
             }
         }
+        // Recorded rows (raw_t is empty unless spec.record_rows).
         for (t, yy) in raw_t.iter().zip(raw_y.chunks_exact(n_unknowns)) {
-            if stopped {
-                break;
-            }
-            let sep = separation_of(yy, lay_nx, n, theta_inf, include_inf);
-            max_sep = max_sep.max(sep);
-            if sep > limit && t_unstable.is_none() {
-                t_unstable = Some(*t);
-                if spec.stop_when_unstable {
-                    stopped = true;
-                }
-            }
-            let lay = &plant.layout;
-            last_t = Some(*t);
-            last_deg.clear();
-            last_deg.extend((0..n).map(|i| (yy[lay.x(i, 0)] - theta_inf).to_degrees()));
-            if !spec.record_rows {
-                continue;
-            }
             plant.eval(yy, &mut fbuf, None);
             let lay = &plant.layout;
             let mut row = Vec::with_capacity(hdr.len());
