@@ -562,17 +562,18 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
             std::hint::black_box(cells);
         }
         let wall: f64 = secs.iter().sum();
-        let s = summarize(secs).median_us; // seconds here; summarize is unit-agnostic
+        let timing = summarize(secs); // seconds here; summarize is unit-agnostic
         // CPU seconds per wall second: below `t` when the cores were busy elsewhere.
         let cores = (cpu_seconds() - cpu0) / wall;
-        rows.push((t, s, cores));
+        rows.push((t, timing.median_us, timing.min_us, cores));
     }
     if a.json {
         let v = json!({
             "scenarios": jobs.len(),
-            "threads": rows.iter().map(|&(t, s, c)| json!({
+            "threads": rows.iter().map(|&(t, s, smin, c)| json!({
                 "threads": t,
                 "seconds": s,
+                "min_seconds": smin,
                 "scenarios_per_s": jobs.len() as f64 / s,
                 "cpu_cores_used": c,
             })).collect::<Vec<_>>(),
@@ -593,7 +594,7 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
         jobs.len(),
         Law::from(a.law).name()
     );
-    for &(t, s, c) in &rows {
+    for &(t, s, _, c) in &rows {
         println!(
             "{t} thread(s): {s:.3} s ({:.0} scenarios/s, median of {repeat}; {c:.2} cores of CPU time per wall second)",
             jobs.len() as f64 / s

@@ -289,6 +289,8 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             &sc,
             "--threads",
             "1,2",
+            "--repeat",
+            "3",
             "--json",
         ],
     ));
@@ -495,7 +497,14 @@ pub fn section(m: &Measured) -> String {
                 .and_then(|v| v["scenarios"].as_u64())
                 .unwrap_or(0)
         ),
-        format!("{} s", opt(sweep2, 3)),
+        format!(
+            "{} s (median of {} runs)",
+            opt(sweep2, 3),
+            sweep
+                .as_ref()
+                .and_then(|v| v["repeat"].as_u64())
+                .unwrap_or(1)
+        ),
         verdict_max(sweep2, 1.0, "s", 3),
     );
     row(
@@ -583,16 +592,18 @@ pub fn section(m: &Measured) -> String {
     if let Some(v) = &sweep {
         s.push_str(&format!(
             "\n**Sweep** (`dfl bench --scenario sweep`, {} scenarios, λ × t1 grid on op II, no control, \
-             stop when unstable, {} stable; each scenario prepared and simulated as `dfl sweep` does). \
+             stop when unstable, {} stable; each scenario prepared and simulated as `dfl sweep` does; \
+             median and fastest of {} runs per thread count). \
              CPU use is the process's CPU seconds per wall second: below the thread count when \
-             the cores were busy with other work:\n\n| threads | seconds | scenarios/s | CPU use (cores) |\n|---:|---:|---:|---:|\n",
-            v["scenarios"], v["stable_scenarios"]
+             the cores were busy with other work:\n\n| threads | seconds (median) | seconds (fastest) | scenarios/s (median) | CPU use (cores) |\n|---:|---:|---:|---:|---:|\n",
+            v["scenarios"], v["stable_scenarios"], v["repeat"]
         ));
         for r in v["threads"].as_array().into_iter().flatten() {
             s.push_str(&format!(
-                "| {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} |\n",
                 r["threads"],
                 opt(num(r, "seconds"), 3),
+                opt(num(r, "min_seconds"), 3),
                 opt(num(r, "scenarios_per_s"), 0),
                 opt(num(r, "cpu_cores_used"), 2)
             ));
