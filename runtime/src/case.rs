@@ -1027,8 +1027,9 @@ impl Case {
 
         v.positive("simulation.t_end_s", self.simulation.t_end_s);
         v.positive("simulation.out_step_s", self.simulation.out_step_s);
-        let points = self.simulation.t_end_s / self.simulation.out_step_s;
-        if points.is_finite() && points > MAX_OUTPUT_POINTS as f64 {
+        let (t_end, out_step) = (self.simulation.t_end_s, self.simulation.out_step_s);
+        let both_valid = [t_end, out_step].iter().all(|x| x.is_finite() && *x > 0.0);
+        if let Some(points) = excess_output_points(t_end, out_step).filter(|_| both_valid) {
             v.push(
                 "simulation.out_step_s",
                 num(self.simulation.out_step_s),
@@ -1046,6 +1047,13 @@ impl Case {
 
 /// Most output points a simulation records (`t_end_s / out_step_s`).
 pub const MAX_OUTPUT_POINTS: usize = 10_000_000;
+
+/// The number of output points `t_end / out_step` when it exceeds [`MAX_OUTPUT_POINTS`]
+/// (an overflow to infinity counts), for the case check and the `--tend`/`--out-step` flags.
+pub fn excess_output_points(t_end: f64, out_step: f64) -> Option<f64> {
+    let points = t_end / out_step;
+    (points > MAX_OUTPUT_POINTS as f64).then_some(points)
+}
 
 /// `line L, column C: message`, the key of that line when the parser's message does not
 /// name it (`duplicate key`, `invalid type: ...`), and the line itself.

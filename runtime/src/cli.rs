@@ -369,8 +369,7 @@ pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> 
                 a.t0
             )));
         }
-        let points = t / spec.out_step;
-        if points > crate::case::MAX_OUTPUT_POINTS as f64 {
+        if let Some(points) = crate::case::excess_output_points(t, spec.out_step) {
             return Err(bad(format!(
                 "--tend {}: gives {points:.3e} output points at the case's output step {} s; at most {}",
                 crate::case::num(t),
@@ -550,8 +549,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
         if !(s > 0.0 && s.is_finite()) {
             return Err(bad(format!("--out-step {s}: must be positive")));
         }
-        let points = spec.t_end / s;
-        if points > crate::case::MAX_OUTPUT_POINTS as f64 {
+        if let Some(points) = crate::case::excess_output_points(spec.t_end, s) {
             return Err(bad(format!(
                 "--out-step {}: gives {points:.3e} output points over {} s; at most {}",
                 crate::case::num(s),
