@@ -8,6 +8,8 @@ network-frame source ``E_j = (e_q,j - j e_d,j) e^{j delta_j}`` (from
 
 from __future__ import annotations
 
+import math
+import random
 from dataclasses import dataclass
 
 import casadi as ca
@@ -171,3 +173,32 @@ def pair() -> Pair:
         ca.jacobian(i, angle.sx), angle_rate.sx
     )
     return Pair(src, angle, y, src_rate, angle_rate, [i_d, i_q], [jv[0], jv[1]])
+
+
+def phasor_pair_max_diff(points: int, seed: int, node: int = 0, nodes: int = 4) -> float:
+    """Largest difference between ``machine_frame(sum_j Y_ij source_phasor(j), delta_i)``
+    and ``sum_j pair_currents(j, i)`` for node ``node`` of ``nodes`` (its own diagonal
+    term included), at ``points`` random sources, angles and admittances."""
+    pr, ph = pair(), phasor()
+    fpair = ca.Function("fp", [pr.src.sx, pr.angle.sx, pr.y.sx], [ca.vertcat(*pr.i)])
+    fsrc = ca.Function("fs", [ph.src.sx, ph.trig_j.sx], [ca.vertcat(*ph.e)])
+    fframe = ca.Function("ff", [ph.i_net.sx, ph.trig_i.sx], [ca.vertcat(*ph.i)])
+    rng = random.Random(seed)
+    mx = 0.0
+    i = node
+    for _ in range(points):
+        srcs = [[rng.uniform(0.6, 1.4), rng.uniform(-0.5, 0.5)] for _ in range(nodes)]
+        angs = [rng.uniform(-math.pi, math.pi) for _ in range(nodes)]
+        ys = [[rng.uniform(-0.5, 0.5), rng.uniform(-5, 5)] for _ in range(nodes)]
+        want = [0.0, 0.0]
+        acc = [0.0, 0.0]
+        for j in range(nodes):
+            c = fpair(srcs[j], [angs[i], angs[j]], ys[j])
+            want = [want[0] + float(c[0]), want[1] + float(c[1])]
+            e = fsrc(srcs[j], [math.sin(angs[j]), math.cos(angs[j])])
+            g, b = ys[j]
+            acc[0] += g * float(e[0]) - b * float(e[1])
+            acc[1] += g * float(e[1]) + b * float(e[0])
+        got = fframe(acc, [math.sin(angs[i]), math.cos(angs[i])])
+        mx = max(mx, abs(float(got[0]) - want[0]), abs(float(got[1]) - want[1]))
+    return mx

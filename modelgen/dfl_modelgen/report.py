@@ -49,33 +49,6 @@ def model_section(m: models.Machine, title: str, intro: str) -> dict[str, Any]:
     }
 
 
-def _phasor_check(pr: network.Pair, ph: network.Phasor) -> float:
-    """Largest difference between the phasor kernels composed with sum_j Y_ij e_j and
-    the sum of the pair currents, 4 nodes, 200 random points."""
-    fpair = ca.Function("fp", [pr.src.sx, pr.angle.sx, pr.y.sx], [ca.vertcat(*pr.i)])
-    fsrc = ca.Function("fs", [ph.src.sx, ph.trig_j.sx], [ca.vertcat(*ph.e)])
-    fframe = ca.Function("ff", [ph.i_net.sx, ph.trig_i.sx], [ca.vertcat(*ph.i)])
-    rng = random.Random(5)
-    mx = 0.0
-    for _ in range(200):
-        srcs = [[rng.uniform(0.6, 1.4), rng.uniform(-0.5, 0.5)] for _ in range(4)]
-        angs = [rng.uniform(-math.pi, math.pi) for _ in range(4)]
-        ys = [[rng.uniform(-0.5, 0.5), rng.uniform(-5, 5)] for _ in range(4)]
-        i = 0
-        want = [0.0, 0.0]
-        acc = [0.0, 0.0]
-        for j in range(4):
-            c = fpair(srcs[j], [angs[i], angs[j]], ys[j])
-            want = [want[0] + float(c[0]), want[1] + float(c[1])]
-            e = fsrc(srcs[j], [math.sin(angs[j]), math.cos(angs[j])])
-            g, b = ys[j]
-            acc[0] += g * float(e[0]) - b * float(e[1])
-            acc[1] += g * float(e[1]) + b * float(e[0])
-        got = fframe(acc, [math.sin(angs[i]), math.cos(angs[i])])
-        mx = max(mx, abs(float(got[0]) - want[0]), abs(float(got[1]) - want[1]))
-    return mx
-
-
 def network_section() -> dict[str, Any]:
     e_q, e_d, dij, dj = sym("e_q_j"), sym("e_d_j"), sym("delta_ij"), sym("delta_j")
     g, b = sym("g_ij"), sym("b_ij")
@@ -109,7 +82,7 @@ def network_section() -> dict[str, Any]:
         raise ArithmeticError("network pair current checks fail")
     pr = network.pair()
     ph = network.phasor()
-    ph_mx = _phasor_check(pr, ph)
+    ph_mx = network.phasor_pair_max_diff(points=200, seed=5)
     if not ph_mx < 1e-12:
         raise ArithmeticError("network phasor kernels do not sum to the pair currents")
     return {

@@ -185,23 +185,6 @@ def test_trig_pair_kernels_equal_the_angle_kernels() -> None:
 def test_phasor_kernels_sum_to_the_pair_kernels() -> None:
     """machine_frame_currents(sum_j Y_ij source_phasor(src_j, delta_j), delta_i) equals
     sum_j pair_currents(src_j, delta_i, delta_j, Y_ij) for random sources, angles and
-    admittances of 4 nodes (node i among them: the diagonal term is included)."""
-    pa, ph = network.pair(), network.phasor()
-    fpair = ca.Function("fp", [pa.src.sx, pa.angle.sx, pa.y.sx], [ca.vertcat(*pa.i)])
-    fsrc = ca.Function("fs", [ph.src.sx, ph.trig_j.sx], [ca.vertcat(*ph.e)])
-    fframe = ca.Function("ff", [ph.i_net.sx, ph.trig_i.sx], [ca.vertcat(*ph.i)])
-    rng = random.Random(11)
-    for _ in range(50):
-        srcs = [[rng.uniform(0.6, 1.4), rng.uniform(-0.5, 0.5)] for _ in range(4)]
-        angs = [rng.uniform(-3.1, 3.1) for _ in range(4)]
-        ys = [[rng.uniform(-0.5, 0.5), rng.uniform(-5, 5)] for _ in range(4)]
-        i = 1
-        want = sum((fpair(srcs[j], [angs[i], angs[j]], ys[j]) for j in range(4)), ca.DM.zeros(2))
-        acc = [0.0, 0.0]
-        for j in range(4):
-            e = fsrc(srcs[j], [math.sin(angs[j]), math.cos(angs[j])])
-            g, b = ys[j]
-            acc[0] += g * float(e[0]) - b * float(e[1])
-            acc[1] += g * float(e[1]) + b * float(e[0])
-        got = fframe(acc, [math.sin(angs[i]), math.cos(angs[i])])
-        assert float(ca.norm_inf(got - want)) < 1e-12
+    admittances of 4 nodes, at a node other than the report's (its diagonal term
+    included)."""
+    assert network.phasor_pair_max_diff(points=50, seed=11, node=1) < 1e-12
