@@ -67,6 +67,9 @@ LATEX: dict[str, tuple[str, str]] = {
     "r": ("r", "r_{%s}"),
     "r_dot": (r"\dot r", r"\dot r_{%s}"),
     "x_dd": (r"\left(x_{d} - x'_{d}\right)", r"\left(x_{d%s} - x'_{d%s}\right)"),
+    "d_delta": (r"\Delta\delta", r"\Delta\delta_{%s}"),
+    "d_omega": (r"\Delta\omega", r"\Delta\omega_{%s}"),
+    "d_p_e": (r"\Delta P_{e}", r"\Delta P_{e%s}"),
 }
 
 # plain-text overrides for helper symbols

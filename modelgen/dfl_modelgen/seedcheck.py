@@ -68,6 +68,8 @@ def errata_of(row: Row, corr: frozenset[str]) -> list[int]:
     if CORR_FIX in corr and row.fix_erratum is not None:
         out.append(row.fix_erratum)
     return sorted(out)
+
+
 N_POINTS = 1000
 TOL = 1e-9
 
@@ -541,9 +543,7 @@ def evaluate(row: Row, sm: Sampler) -> dict[str, Any]:
     }
     if row.label == "4.7":
         out["negated"] = sm.compare(row, frozenset(), negate=True)
-    out["matches_expectation"] = bool(
-        lit["agree"] == row.expect_printed and fix == row.expect_fix
-    )
+    out["matches_expectation"] = bool(lit["agree"] == row.expect_printed and fix == row.expect_fix)
     return out
 
 

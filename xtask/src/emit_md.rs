@@ -246,9 +246,16 @@ fn render_errata(errata: &[Value], verdicts: &[Value], hash: &str) -> Result<Str
     out.push_str("\n# Errata and conventions\n\n");
     out.push_str(
         "Each printed seed equation against the one derived by modelgen (CasADi), \
-         compared symbolically or at random points.\n\n",
+         compared at random points of the symbolic 3-machine system. *As printed*: the \
+         literal reading (I_d of the printed (4.7), absolute speeds, the print as it \
+         stands). *Consistent reading*: the reading with the fewest corrections under which \
+         the equation agrees, naming the erratum each correction stands for. Rows marked \
+         *implied* are not printed in the seed but implied by it; *derived* rows are the \
+         reproduction's own statements.\n\n",
     );
-    out.push_str("| equation | printed | derived | agree | convention | note |\n");
+    out.push_str(
+        "| equation | printed | derived | agrees as printed | agrees under the consistent reading | note |\n",
+    );
     out.push_str("|---|---|---|---|---|---|\n");
     for e in errata {
         let m = e.as_object().context("an errata entry must be an object")?;
@@ -271,15 +278,39 @@ fn render_errata(errata: &[Value], verdicts: &[Value], hash: &str) -> Result<Str
         if let Some(n) = str_field(m, "note") {
             note.push_str(n.trim());
         }
-        let conv = str_field(m, "convention").unwrap_or("-");
+        if let Some(false) = m.get("matches_expectation").and_then(Value::as_bool) {
+            note.push_str(" **Contradicts the stated expectation.**");
+        }
+        let mut conv = m
+            .get("consistent")
+            .and_then(|c| c.get("text"))
+            .map(scalar_text)
+            .unwrap_or_else(|| "-".into());
+        if let Some(c) = m.get("consistent").and_then(Value::as_object) {
+            let mut ev = Vec::new();
+            if let Some(p) = c.get("points").filter(|v| !v.is_null()) {
+                ev.push(format!("{} points", scalar_text(p)));
+            }
+            if let Some(d) = c.get("max_abs_diff").filter(|v| !v.is_null()) {
+                ev.push(format!("max abs diff {}", scalar_text(d)));
+            }
+            if !ev.is_empty() && c.get("corrections").and_then(Value::as_array).is_some_and(|a| !a.is_empty()) {
+                write!(conv, " ({})", ev.join(", ")).unwrap();
+            }
+        }
+        let kind = str_field(m, "kind").filter(|k| *k != "printed");
+        let eq_cell = match kind {
+            Some(k) => format!("{} ({k})", label_text(&eq)),
+            None => label_text(&eq),
+        };
         writeln!(
             out,
             "| {} | {} | {} | {} | {} | {} |",
-            cell(&label_text(&eq)),
+            cell(&eq_cell),
             math_cell(m.get("printed")),
             math_cell(m.get("derived")),
             cell(&agree),
-            cell(conv),
+            cell(&conv),
             cell(note.trim())
         )
         .unwrap();
