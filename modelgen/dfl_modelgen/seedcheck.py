@@ -573,7 +573,12 @@ def consistent_text(row: Row, first: dict[str, Any] | None, readings: list[dict[
     return "yes with " + " and ".join(parts) + tail
 
 
-def run(lw: dict[str, laws.Law], s: NSystem, rws: list[Row] | None = None) -> list[dict[str, Any]]:
-    """The check of every row (``rws``: the rows to check, default :func:`rows`)."""
-    sm = Sampler(lw, s)
+def run(
+    lw: dict[str, laws.Law],
+    s: NSystem,
+    rws: list[Row] | None = None,
+    sm: Sampler | None = None,
+) -> list[dict[str, Any]]:
+    """The check of every row (``rws``: rows built with ``sm.v``, default :func:`rows`)."""
+    sm = sm if sm is not None else Sampler(lw, s)
     return [evaluate(row, sm) for row in (rws if rws is not None else rows(lw, s, sm.v))]

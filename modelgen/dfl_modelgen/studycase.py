@@ -12,14 +12,15 @@ from __future__ import annotations
 import cmath
 import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
-import scipy.optimize
+import scipy.linalg  # type: ignore[import-untyped]
+import scipy.optimize  # type: ignore[import-untyped]
 
 CASE_PATH = Path(__file__).resolve().parents[2] / "runtime" / "cases" / "study.toml"
 BRANCH_FIELDS = {"name", "from", "to", "x_pu", "r_pu", "circuits"}
@@ -185,16 +186,16 @@ def load_flow(case: Case, op: str) -> list[OpPoint]:
     fr = ca.Function("r", [u], [eqs])
     if float(ca.mmax(ca.fabs(fr(sol)))) > 1e-10:
         raise ArithmeticError(f"load flow of op {op}: did not converge")
-    v = np.array(fv(sol).full()).ravel() * np.exp(1j * np.array(ft(sol).full()).ravel())
-    s_inj = v * np.conj(y @ v)
+    vb = np.array(fv(sol).full()).ravel() * np.exp(1j * np.array(ft(sol).full()).ravel())
+    s_inj = vb * np.conj(y @ vb)
     out = []
     for m in case.machines:
         k = idx[m.bus]
-        cur = np.conj(s_inj[k] / v[k])
-        e = v[k] + 1j * m.x_d_prime * cur
+        cur = complex(np.conj(s_inj[k] / vb[k]))
+        e = complex(vb[k]) + 1j * m.x_d_prime * cur
         delta = cmath.phase(e)
         dq = 1j * cur * cmath.exp(-1j * delta)  # I_d + j I_q
-        i_d, i_q = dq.real, dq.imag
+        i_d, i_q = float(dq.real), float(dq.imag)
         e_qp = abs(e)
         out.append(
             OpPoint(
@@ -216,7 +217,7 @@ def load_flow(case: Case, op: str) -> list[OpPoint]:
 # The gain table on the compensated model (A, B)
 
 
-def ab(a_fn: ca.Function, case: Case, m: Machine) -> tuple[np.ndarray, np.ndarray]:
+def ab(a_fn: Callable[..., Any], case: Case, m: Machine) -> tuple[np.ndarray, np.ndarray]:
     """Numeric (A, B) of the generated compensated model: ``a_fn(omega_0, h, d, T'_do)``."""
     a, b = a_fn(case.omega_0, m.h, m.d, m.t_do)
     return np.array(a.full()), np.array(b.full())
@@ -254,7 +255,7 @@ def lq(a: np.ndarray, b: np.ndarray, q: list[float], r: float) -> np.ndarray:
     return np.asarray((b.T @ p / r)[0])
 
 
-def gain_table(a_fn: ca.Function, case: Case) -> list[dict[str, Any]]:
+def gain_table(a_fn: Callable[..., Any], case: Case) -> list[dict[str, Any]]:
     """Per machine: the table's implied Q11/R = k_delta^2, its return-difference minimum,
     the closed-loop eigenvalues with omega in rad/s and in p.u. (gain on omega/omega_0),
     and the LQ gains of Q = diag(500, 10, 1), R = 1."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import random
@@ -14,7 +15,17 @@ import casadi as ca
 import pytest
 
 from dfl_modelgen import __main__ as cli
-from dfl_modelgen import algebra, catalogue, ir, laws, network, nmachine
+from dfl_modelgen import (
+    algebra,
+    catalogue,
+    ir,
+    laws,
+    network,
+    nmachine,
+    report,
+    seedcheck,
+    studycase,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -130,12 +141,103 @@ def test_catalogue_names(files: dict[str, str]) -> None:
 def test_errata_verdicts(files: dict[str, str]) -> None:
     rep = json.loads(files["report.json"])
     rows = {r["equation"]: r for r in rep["errata"]}
-    assert not rows["4.2"]["agree"] and "consistent" in rows["4.2"]["convention"]
-    assert rows["4.16"]["convention"] == "none"
-    assert rows["4.14"]["convention"] == "I_d of (4.7), deviation speeds"
-    assert "consistent" in rows["4.17"]["convention"].split(", ")
-    assert rows["prop_two_axis"]["agree"]
-    assert {v["erratum"] for v in rep["errata_verdicts"]} == {1, 2, 3, 4, 5}
+    # every computed row result matches the expectation stated in seedcheck
+    bad = [k for k, r in rows.items() if r.get("matches_expectation") is False]
+    assert not bad, bad
+    assert rows["4.2"]["consistent"]["errata"] == [1]
+    assert rows["4.4"]["erratum"] is None and rows["4.4"]["consistent"]["errata"] == [2]
+    assert rows["4.16"]["consistent"]["errata"] == [2, 4]
+    assert rows["before 4.16"]["consistent"]["errata"] == [2, 6]
+    assert rows["4.14"]["consistent"]["errata"] == [3]
+    assert rows["4.17"]["consistent"]["errata"] == [2]
+    assert rows["prop_pe"]["kind"] == "implied" and not rows["prop_pe"]["consistent"]["agree"]
+    assert rows["prop_two_axis"]["agree"] and not rows["prop_two_axis_pe"]["agree"]
+    assert rows["4.7"]["negated"]["agree"]
+    v = {x["erratum"]: x["verdict"] for x in rep["errata_verdicts"]}
+    assert set(v) == {1, 2, 3, 4, 5, 6}
+    assert all(v[k].startswith("Confirmed") for k in (1, 2, 3, 4, 6))
+
+
+def _law_rows() -> (
+    tuple[dict[str, laws.Law], nmachine.NSystem, list[seedcheck.Row], seedcheck.Sampler]
+):
+    lws, s = laws.cached()
+    lw = {law.name: law for law in lws}
+    sm = seedcheck.Sampler(lw, s)
+    return lw, s, seedcheck.rows(lw, s, sm.v), sm
+
+
+def test_mutated_seed_formula_changes_the_verdict() -> None:
+    """Flip the sign of the (x_d - x'_d) I_d I_q term of the printed (4.17) held in
+    seedcheck: its consistent-reading verdict, the erratum-2 verdict and the expectation
+    check all change."""
+    lw, s, rws, sm = _law_rows()
+    row = next(r for r in rws if r.label == "4.17")
+    good = seedcheck.evaluate(row, sm)
+    assert good["consistent"]["agree"] and good["matches_expectation"]
+    orig = row.printed
+
+    def flipped(ns: seedcheck.NS) -> ca.SX:
+        return orig(ns) + 2 * ns.xdd * ns.i_d * ns.i_q
+
+    bad_row = dataclasses.replace(row, printed=flipped)
+    bad = seedcheck.evaluate(bad_row, sm)
+    # with the flipped sign (4.17) now agrees only with the printed (4.7) I_d
+    assert bad["consistent"]["errata"] != good["consistent"]["errata"]
+    assert bad["consistent"]["text"] != good["consistent"]["text"]
+    assert not bad["matches_expectation"]
+    # the erratum verdict built from the rows changes too
+    ref = {
+        r["equation"]: r for r in seedcheck.run(lw, s, [r for r in rws if r.label != "4.17"], sm)
+    }
+    ta = {"exact": True, "r_at_ops": [], "points": 0}
+    case = studycase.load()
+    brake = report.braking_term(lw, s)
+    r1 = ca.SX(0)
+    v_good = report.errata_verdicts({**ref, "4.17": good}, brake, ta, r1, case)
+    v_bad = report.errata_verdicts({**ref, "4.17": bad}, brake, ta, r1, case)
+    assert v_good[2] != v_bad[2]
+
+
+def test_mutated_damping_changes_erratum_1() -> None:
+    """Put the printed (4.2) damping on the deviation: the literal comparison agrees, and
+    the erratum-1 verdict is no longer confirmed."""
+    lw, s, rws, sm = _law_rows()
+    row = next(r for r in rws if r.label == "4.2")
+    fixed = dataclasses.replace(
+        row,
+        printed=lambda ns: -ns.d / (2 * ns.h) * ns.omega_dev
+        + ns.omega_0 / (2 * ns.h) * (ns.p_m - ns.p_e),
+    )
+    res = seedcheck.evaluate(fixed, sm)
+    assert res["agree"] and not res["matches_expectation"]
+    ref = {r["equation"]: r for r in seedcheck.run(lw, s, [r for r in rws if r.label != "4.2"], sm)}
+    ta = {"exact": True, "r_at_ops": [], "points": 0}
+    v = report.errata_verdicts(
+        {**ref, "4.2": res}, report.braking_term(lw, s), ta, ca.SX(0), studycase.load()
+    )
+    assert v[1].startswith("Not confirmed")
+
+
+def test_operating_point_residual_and_gain_table(files: dict[str, str]) -> None:
+    """r = P_e - E_q I_q at the study's operating points and the gain-table analysis, as
+    computed for the reports (issue 10's quoted figures)."""
+    rep = json.loads(files["report.json"])
+    sec = {x["id"]: x for x in rep["sections"]}
+    ops = sec["law_proposed"]["checks"]["r_at_operating_points"]
+    g1 = next(x for x in ops if x["op"] == "I" and x["machine"] == "G1")
+    assert abs(g1["r_one_axis_pu"] + 1.1) < 0.01
+    for x in ops:
+        assert abs(x["p_e_pu"] - x["e_q_i_q_pu"] - x["r_one_axis_pu"]) < 1e-12
+    tab = {r["machine"]: r for r in sec["lq"]["checks"]["gain_table"]}
+    assert abs(tab["G1"]["return_difference_min"] - 0.88) < 0.01
+    assert abs(tab["G1"]["return_difference_freq_rad_s"] - 7.6) < 0.1
+    assert abs(tab["G2"]["implied_q11_over_r"] - 329.54) < 0.01
+    assert tab["G2"]["return_difference_min"] >= 1.0 - 1e-6
+    for r in tab.values():
+        assert all(re < 0 for re, _ in r["eigenvalues_omega_rad_s"])
+        assert any(re > 0 for re, _ in r["eigenvalues_omega_pu"])
+        assert abs(abs(r["lq_q_500_10_1_r_1"]["k"][0]) - 500**0.5) < 1e-9
 
 
 def test_deterministic(tmp_path: Path) -> None:

@@ -229,6 +229,10 @@ pub struct LqArgs {
     /// R (scalar).
     #[arg(long, default_value_t = 1.0)]
     pub r: f64,
+    /// Analyse the case's gain table instead: implied Q11/R, return-difference minimum,
+    /// closed loop with omega in rad/s and p.u., the Q = diag(500,10,1), R = 1 gains.
+    #[arg(long, conflicts_with = "q")]
+    pub check_table: bool,
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
@@ -675,6 +679,14 @@ fn cmd_lq(a: LqArgs) -> Result<i32> {
         )));
     }
     let k = a.machine - 1;
+    if a.check_table {
+        let c = crate::lq_check::check_table(&case, k)?;
+        match a.json {
+            true => println!("{}", serde_json::to_string(&c)?),
+            false => println!("{}", c.summary()),
+        }
+        return Ok(0);
+    }
     let (gains, ev, source) = match &a.q {
         Some(q) => {
             if q.len() != 3 {
