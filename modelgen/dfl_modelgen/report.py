@@ -12,10 +12,6 @@ from . import algebra, laws, lq, models, network, seedcheck, studycase, twoaxis_
 from .printer import latex, text
 from .symbols import SX, sym
 
-ID_SIGN = (
-    "the consistent I_d, the opposite sign to the printed (4.7) (erratum 2), hence no "
-    "(4.7) label"
-)
 X_DD = sym("x_dd")
 E_Q = sym("e_q")
 
@@ -84,6 +80,19 @@ def network_section() -> dict[str, Any]:
     )
     if not (red and mx < 1e-12):
         raise ArithmeticError("network pair current checks fail")
+    # against the printed (4.7) pair term E'_qj Y'_ij cos(delta_ij) (lossless, e_d = 0)
+    id0 = ca.substitute(ca.substitute(i_d, e_d, SX(0)), g, SX(0))
+    lit47 = e_q * b * ca.cos(dij)
+    opposite = algebra.is_zero(id0 + lit47)
+    same = algebra.is_zero(id0 - lit47)
+    id_sign = "the consistent I_d: " + (
+        "the opposite sign to the printed (4.7) pair term (symbolic, G = 0, e_d = 0; "
+        "erratum 2), hence no (4.7) label"
+        if opposite
+        else "the printed (4.7) pair term"
+        if same
+        else "differs from the printed (4.7) pair term"
+    )
     pr = network.pair()
     ph = network.phasor()
     ph_mx = network.phasor_pair_max_diff(points=200, seed=5)
@@ -107,13 +116,20 @@ def network_section() -> dict[str, Any]:
             f"{ph_mx:.3g})."
         ),
         "equations": [
-            eq("", "i_d", "I_{d,ij}", "i_d_ij", i_d, "pair contribution; " + ID_SIGN),
+            eq(
+                "" if not same else "4.7",
+                "i_d",
+                "I_{d,ij}",
+                "i_d_ij",
+                i_d,
+                "pair contribution; " + id_sign,
+            ),
             eq("4.8", "i_q", "I_{q,ij}", "i_q_ij", i_q, "pair contribution"),
             eq("", "j_d", "j_{d,ij}", "j_d_ij", pr.j[0], "time derivative (absolute angles)"),
             eq("", "j_q", "j_{q,ij}", "j_q_ij", pr.j[1], "time derivative (absolute angles)"),
             eq("", "e_re", "E_{re,j}", "e_re_j", ph.e[0], "network-frame source, phasor form"),
             eq("", "e_im", "E_{im,j}", "e_im_j", ph.e[1], "network-frame source, phasor form"),
-            eq("", "i_d_frame", "I_{d,i}", "i_d_i", ph.i[0], "machine frame of I_i; " + ID_SIGN),
+            eq("", "i_d_frame", "I_{d,i}", "i_d_i", ph.i[0], "machine frame of I_i; " + id_sign),
             eq("4.8", "i_q_frame", "I_{q,i}", "i_q_i", ph.i[1], "machine frame of I_i"),
         ],
         "checks": {

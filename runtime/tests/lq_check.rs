@@ -111,3 +111,40 @@ fn operating_point_residual_matches_the_proposed_law_report() {
         assert!((m.i_q - row["i_q_pu"].as_f64().unwrap()).abs() < 1e-8);
     }
 }
+
+#[test]
+fn cli_check_table_prints_the_analysis() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dfl"))
+        .args(["lq", "--machine", "1", "--check-table", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = lq_check::check_table(&Case::default_study(), 0).unwrap();
+    assert_eq!(v["machine"], "G1");
+    assert_eq!(v["return_difference_min"].as_f64().unwrap(), c.return_difference_min);
+    for key in [
+        "k",
+        "implied_q11_over_r",
+        "return_difference_freq_rad_s",
+        "eigenvalues_omega_rad_s",
+        "eigenvalues_omega_pu",
+        "lq_k",
+        "lq_eigenvalues",
+        "lq_return_difference_min",
+    ] {
+        assert!(!v[key].is_null(), "{key}");
+    }
+    let txt = std::process::Command::new(env!("CARGO_BIN_EXE_dfl"))
+        .args(["lq", "--machine", "2", "--check-table"])
+        .output()
+        .unwrap();
+    let s = String::from_utf8(txt.stdout).unwrap();
+    assert!(s.contains("implied Q11/R = k_delta^2 = 329.54"), "{s}");
+    // --check-table analyses the table: it conflicts with --q
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_dfl"))
+        .args(["lq", "--machine", "1", "--check-table", "--q", "1,1,1"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+}
