@@ -118,11 +118,18 @@ fn cli_check_table_prints_the_analysis() {
         .args(["lq", "--machine", "1", "--check-table", "--json"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let c = lq_check::check_table(&Case::default_study(), 0).unwrap();
     assert_eq!(v["machine"], "G1");
-    assert_eq!(v["return_difference_min"].as_f64().unwrap(), c.return_difference_min);
+    assert_eq!(
+        v["return_difference_min"].as_f64().unwrap(),
+        c.return_difference_min
+    );
     for key in [
         "k",
         "implied_q11_over_r",

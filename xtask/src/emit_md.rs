@@ -294,7 +294,11 @@ fn render_errata(errata: &[Value], verdicts: &[Value], hash: &str) -> Result<Str
             if let Some(d) = c.get("max_abs_diff").filter(|v| !v.is_null()) {
                 ev.push(format!("max abs diff {}", scalar_text(d)));
             }
-            if !ev.is_empty() && c.get("corrections").and_then(Value::as_array).is_some_and(|a| !a.is_empty()) {
+            if !ev.is_empty()
+                && c.get("corrections")
+                    .and_then(Value::as_array)
+                    .is_some_and(|a| !a.is_empty())
+            {
                 write!(conv, " ({})", ev.join(", ")).unwrap();
             }
         }

@@ -222,12 +222,16 @@ fn derivations_markdown() {
     );
     let errata = text(&t, "derivations/errata.md");
     assert!(
-        errata.contains("| equation | printed | derived | agree | convention | note |"),
+        errata.contains(
+            "| equation | printed | derived | agrees as printed | agrees under the consistent reading | note |"
+        ),
         "{errata}"
     );
     assert!(
         errata.contains(
-            "| (4.7) | $I_d = \\|x\\|$ | $I_d = -x$ | **no** (1000 points, max abs diff 0.5) |"
+            "| (4.7) | $I_d = \\|x\\|$ | $I_d = -x$ | **no** (1000 points, max abs diff 0.5) \
+             | yes with erratum 2 (1000 points, max abs diff 0.0) \
+             | Erratum 2. Sign flipped. **Contradicts the stated expectation.** |"
         ),
         "{errata}"
     );
