@@ -506,8 +506,26 @@ def errata_verdicts(
     ta: dict[str, Any],
     r1: SX,
     case: studycase.Case,
+    loops: dict[str, SX] | None = None,
 ) -> dict[int, str]:
-    """Every verdict from the comparisons it summarises."""
+    """Every verdict from the comparisons it summarises (``loops``: each measured-rate
+    law's d E_f / d E_f,own, see :func:`own_input_loop`)."""
+
+    def via(e: SX) -> str:
+        nm = names(e)
+        if "b_1_1" in nm:
+            return "through B_ii, so even on a lossless network"
+        if "g_1_1" in nm:
+            lossless = all(y.real == 0 for _a, _b, y in case.branches)
+            return "through G_ii only, so on a lossy network only" + (
+                f" (not on the lossless {case.path.name} network)" if lossless else ""
+            )
+        return "not at all"
+
+    loop_txt = "; ".join(
+        f"{'(4.18)' if k == 'alternative' else 'the proposed law'}: {via(e)}"
+        for k, e in (loops or {}).items()
+    )
 
     def ok(lab: str) -> bool:
         return bool(rows[lab]["agree"])
@@ -595,8 +613,9 @@ def errata_verdicts(
         f"the one-axis plant, at the study's operating points (p.u.): {ops_txt}; on the "
         "two-axis plant r vanishes identically when x'_q = x_q = x_d and E'_d(0) = 0 "
         "(symbolic: r = E'_d I_d, dE'_d/dt = -E'_d/T'_qo). Realizability: the machine's own "
-        "E_f enters its measured j_d (B_ii) and j_q (G_ii), so (4.18) and the proposed law "
-        "are implicit in their own input (see the laws' own_input equations)."
+        "E_f enters its measured j_d (via B_ii) and j_q (via G_ii), so a law using them is "
+        f"implicit in its own input ({loop_txt}; the laws' own_input equations), and in "
+        "the other machines' inputs through their dE'_qj/dt."
     )
     # 6: the bracket before (4.16)
     cb = cons("before 4.16")
@@ -702,7 +721,12 @@ def build(groups: list[Any]) -> dict[str, Any]:
         },
     ]
     verdicts = errata_verdicts(
-        {r["equation"]: r for r in errata}, braking_term(lw, s), ta, r1, case
+        {r["equation"]: r for r in errata},
+        braking_term(lw, s),
+        ta,
+        r1,
+        case,
+        {k: own_input_loop(lw[k], s)[0] for k in ("alternative", "proposed")},
     )
     return {
         "sections": sections,
