@@ -65,6 +65,11 @@ def load(path: Path = CASE_PATH) -> Case:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise CaseError(f"{path}: {exc}") from exc
+    if doc.get("loads"):
+        raise CaseError(
+            f"{path.name}: loads: not supported by the report's load flow (series r/x "
+            "branches only)"
+        )
     buses = [str(_get(b, "name", f"buses[{k}]", path)) for k, b in enumerate(doc["buses"])]
     inf = _get(doc, "infinite_bus", "", path)
     v_inf = float(_get(inf, "v_pu", "infinite_bus", path)) * cmath.exp(
