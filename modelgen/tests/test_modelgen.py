@@ -290,3 +290,17 @@ def test_phasor_kernels_sum_to_the_pair_kernels() -> None:
     admittances of 4 nodes, at a node other than the report's (its diagonal term
     included)."""
     assert network.phasor_pair_max_diff(points=50, seed=11, node=1) < 1e-12
+
+
+def test_study_case_bad_branch_field_is_named(tmp_path: Path) -> None:
+    """The report's case reader names the file and the field it cannot handle."""
+    txt = studycase.CASE_PATH.read_text(encoding="utf-8")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(txt.replace("x_pu = 0.53\n", "x_pu = 0.53\nb_shunt_pu = 0.1\n", 1))
+    with pytest.raises(studycase.CaseError, match=r"bad\.toml: lines\[1\]\.b_shunt_pu"):
+        studycase.load(bad)
+    # the load flow meets its set points on the real case
+    case = studycase.load()
+    for op in case.ops:
+        for pt in studycase.load_flow(case, op):
+            assert abs(pt.p_e - pt.p_m) < 1e-9
