@@ -373,7 +373,7 @@ def proposed_extra(
                 "r_steady",
                 r2_ss,
                 "two-axis steady state: zero iff x_q = x_d (symbolic), so zero at every "
-                "equilibrium of the study's default two-axis data (x_q = x_d)",
+                "equilibrium with x_q = x_d (the physics notes' default two-axis assumption)",
             ),
             eq(
                 "prop",
