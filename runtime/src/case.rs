@@ -971,37 +971,23 @@ impl Case {
                     }
                 }
             }
-            if !(0.0..=1.0).contains(&f.lambda) {
-                v.push(
-                    &format!("{p}.lambda"),
-                    f.lambda,
-                    "must be in [0, 1] (fraction of the line length from `from`)",
-                );
-            }
-            // 0 <= t0 < t1 < t2 < t_end (t2 only for a reclosing sequence).
+            // 0 <= t0 < t1 < t2, lambda in [0, 1] (crate::fault_rules); and every
+            // switching before the horizon.
             let t_end = self.simulation.t_end_s;
-            v.non_negative(&format!("{p}.t0_s"), f.t0_s);
-            if !f.t1_s.is_finite() || !(f.t1_s > f.t0_s) {
-                v.push(
-                    &format!("{p}.t1_s"),
-                    f.t1_s,
-                    format!(
-                        "the clearing time must be after the fault inception t0_s = {} (s)",
-                        f.t0_s
-                    ),
-                );
-            }
-            if let Some(t2) = f.t2_s
-                && (!t2.is_finite() || !(t2 > f.t1_s))
+            let field = |d: crate::fault_rules::FaultDatum| {
+                use crate::fault_rules::FaultDatum::*;
+                let key = match d {
+                    T0 => "t0_s",
+                    T1 => "t1_s",
+                    T2 => "t2_s",
+                    Lambda => "lambda",
+                    Horizon => "simulation.t_end_s",
+                };
+                key.to_string()
+            };
+            for x in crate::fault_rules::violations(f.t0_s, f.t1_s, f.t2_s, f.lambda, None, field)
             {
-                v.push(
-                    &format!("{p}.t2_s"),
-                    t2,
-                    format!(
-                        "the reclosing time must be after the clearing time t1_s = {} (s)",
-                        f.t1_s
-                    ),
-                );
+                v.push(&format!("{p}.{}", field(x.datum)), num(x.value), x.rule);
             }
             let (last, last_name) = match f.t2_s {
                 Some(t2) => (t2, "t2_s"),

@@ -2,7 +2,7 @@
 
 use crate::case::Case;
 use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
-use anyhow::Result;
+use crate::error::Result;
 
 /// Bracket of the critical clearing time.
 #[derive(Clone, Debug, serde::Serialize)]

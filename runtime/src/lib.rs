@@ -1,19 +1,24 @@
 //! Transient-stability simulator of the seed's multimachine DFL excitation-control study:
 //! case files, network model and reduction, load flow and machine initialization.
+//!
+//! The library knows nothing of the command line: the `dfl` binary (`src/bin/dfl/`)
+//! parses flags, prints and picks exit codes from [`error::ErrorKind`].
 // `!(a > b)` is deliberate throughout: it also rejects NaN input.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
-pub mod bench;
 pub mod case;
 pub mod cct;
-pub mod cli;
 pub mod controller;
+pub mod error;
+pub mod fault_rules;
 pub mod init;
 pub mod loadflow;
 pub mod network;
 pub mod output;
 pub mod plant;
 pub mod plot;
-pub mod reproduce;
 pub mod scenario;
+pub mod study;
 pub mod sweep;
 pub mod synthetic;
+
+pub use error::{Error, ErrorKind, IoError};

@@ -2,8 +2,9 @@
 //! fault location. Uses plotters' SVG backend with a bundled font (DejaVu Sans), so no
 //! system fontconfig is needed.
 
+use crate::error::IoError;
 use crate::output::write_atomic;
-use anyhow::{Context, Result};
+use crate::scenario::SimResult;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -47,8 +48,13 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(60, 60, 60),
 ];
 
+/// A drawing failure of plotters as an I/O error (its backends write files or strings).
+fn plot_error(e: impl std::fmt::Display) -> std::io::Error {
+    std::io::Error::other(format!("plot: {e}"))
+}
+
 /// Render a chart as SVG text.
-pub fn render_svg(chart: &Chart) -> Result<String> {
+pub fn render_svg(chart: &Chart) -> std::io::Result<String> {
     let mut buf = String::new();
     draw(
         SVGBackend::with_string(&mut buf, (900, 560)).into_drawing_area(),
@@ -58,25 +64,30 @@ pub fn render_svg(chart: &Chart) -> Result<String> {
 }
 
 /// Write a chart as PNG (for a quick look; SVG is the report format).
-pub fn write_png(path: &Path, chart: &Chart) -> Result<()> {
+pub fn write_png(path: &Path, chart: &Chart) -> Result<(), IoError> {
     let tmp = path.with_extension("tmp.png");
-    draw(
+    let result = draw(
         BitMapBackend::new(&tmp, (900, 560)).into_drawing_area(),
         chart,
-    )?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+    )
+    .map_err(|e| IoError::new(path, "drawing", e))
+    .and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|e| IoError::new(path, "renaming into place", e))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
 }
 
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     chart: &Chart,
-) -> Result<()> {
+) -> std::io::Result<()> {
     register_font();
     {
         root.fill(&WHITE)
-            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            .map_err(plot_error)?;
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
@@ -114,18 +125,18 @@ fn draw<DB: DrawingBackend>(
             .x_label_area_size(44)
             .y_label_area_size(64)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            .map_err(plot_error)?;
         ctx.configure_mesh()
             .x_desc(chart.x_label)
             .y_desc(chart.y_label)
             .label_style(("sans-serif", 14))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
-            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            .map_err(plot_error)?;
         for (v, label) in &chart.hlines {
             let style = ShapeStyle::from(&RGBColor(150, 150, 150)).stroke_width(1);
             ctx.draw_series(LineSeries::new([(x0, *v), (x1, *v)], style))
-                .map_err(|e| anyhow::anyhow!("plot: {e}"))?
+                .map_err(plot_error)?
                 .label(label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
         }
@@ -139,7 +150,7 @@ fn draw<DB: DrawingBackend>(
                     .map(|(&x, &y)| (x, y)),
                 style,
             ))
-            .map_err(|e| anyhow::anyhow!("plot: {e}"))?
+            .map_err(plot_error)?
             .label(s.label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
         }
@@ -149,20 +160,49 @@ fn draw<DB: DrawingBackend>(
             .label_font(("sans-serif", 14))
             .position(SeriesLabelPosition::UpperRight)
             .draw()
-            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
-        root.present().map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            .map_err(plot_error)?;
+        root.present().map_err(plot_error)?;
     }
     Ok(())
 }
 
 /// Render and write a chart atomically.
-pub fn write_svg(path: &Path, chart: &Chart) -> Result<()> {
+pub fn write_svg(path: &Path, chart: &Chart) -> Result<(), IoError> {
     if path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("png"))
     {
         return write_png(path, chart);
     }
-    let svg = render_svg(chart).with_context(|| format!("rendering {}", path.display()))?;
+    let svg = render_svg(chart).map_err(|e| IoError::new(path, "rendering", e))?;
     write_atomic(path, svg.as_bytes())
+}
+
+/// Power-angle plot of a simulation (angles relative to the infinite bus).
+pub fn power_angle_chart<'a>(title: String, t: &'a [f64], deltas: &'a [Vec<f64>]) -> Chart<'a> {
+    Chart {
+        title,
+        x_label: "time (s)",
+        y_label: "rotor angle relative to the infinite bus (deg)",
+        series: deltas
+            .iter()
+            .enumerate()
+            .map(|(i, d)| Series {
+                label: format!("δ{} (generator #{})", i + 1, i + 1),
+                x: t,
+                y: d,
+            })
+            .collect(),
+        hlines: vec![],
+    }
+}
+
+/// Columns of the angle traces of a simulation: the times and one vector per machine.
+pub fn angle_columns(r: &SimResult) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let n = r.delta0_deg.len();
+    let t: Vec<f64> = r.rows.iter().map(|row| row[0]).collect();
+    let d = (0..n)
+        .map(|i| r.rows.iter().map(|row| row[1 + i]).collect())
+        .collect();
+    (t, d)
 }

@@ -5,7 +5,7 @@ use crate::case::{Case, FaultScenario, ModelKind};
 use crate::init::{self, Equilibrium};
 use crate::network::{Network, Stage};
 use crate::plant::{ControllerParams, Law, MachineParams, Plant, PlantKind};
-use anyhow::{Context, Result, bail};
+use crate::error::{Error, Result};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
 use nalgebra::DMatrix;
 
@@ -139,9 +139,7 @@ fn restart(
     for _ in 0..8 {
         solver
             .solve_algebraic(plant, t, y, &ConsistencyOptions::default())
-            .map_err(|e| {
-                anyhow::anyhow!("consistent restart at t = {t} s: {}", describe(plant, &e))
-            })?;
+            .map_err(|e| integrator_error(plant, format!("consistent restart at t = {t} s"), e))?;
         if !settle || !plant.settle_limiters(y) {
             break;
         }
@@ -150,9 +148,13 @@ fn restart(
 }
 
 /// An integrator error with the offending unknown named.
-fn describe(plant: &Plant, e: &dfl_numerics::radau5::IntegratorError) -> String {
+fn integrator_error(
+    plant: &Plant,
+    context: String,
+    e: dfl_numerics::radau5::IntegratorError,
+) -> Error {
     use dfl_numerics::radau5::IntegratorError as E;
-    let comp = match e {
+    let comp = match &e {
         E::NewtonFailure { component, .. }
         | E::StepSizeUnderflow { component, .. }
         | E::TooManySteps { component, .. }
@@ -161,11 +163,13 @@ fn describe(plant: &Plant, e: &dfl_numerics::radau5::IntegratorError) -> String 
         | E::ConsistencyFailure { component, .. } => Some(*component),
         _ => None,
     };
-    match comp {
-        Some(c) if c < plant.n() => {
-            format!("{e} [unknown {c} = {}]", plant.layout.name(c, plant.kind))
-        }
-        _ => e.to_string(),
+    let unknown = comp
+        .filter(|&c| c < plant.n())
+        .map(|c| format!("unknown {c} = {}", plant.layout.name(c, plant.kind)));
+    Error::Integrator {
+        context,
+        source: e,
+        unknown,
     }
 }
 
@@ -195,30 +199,33 @@ pub fn with_plant(case: &Case, plant: PlantKind) -> Case {
     case
 }
 
-/// Check the time data of a fault against the horizon.
+/// Check the time data of a fault against the horizon ([`crate::fault_rules`]).
 pub fn check_times(fault: &FaultScenario, t_end: f64) -> Result<()> {
-    let (t0, t1) = (fault.t0_s, fault.t1_s);
-    if !(t0 >= 0.0 && t0.is_finite()) {
-        bail!("t0 = {t0} s: the fault inception time must be finite and >= 0");
+    use crate::fault_rules::{FaultDatum, violations};
+    let name = |d: FaultDatum| match d {
+        FaultDatum::T0 => "t0",
+        FaultDatum::T1 => "t1",
+        FaultDatum::T2 => "t2",
+        FaultDatum::Lambda => "lambda",
+        FaultDatum::Horizon => "t_end",
+    };
+    let v = violations(
+        fault.t0_s,
+        fault.t1_s,
+        fault.t2_s,
+        fault.lambda,
+        Some(t_end),
+        |d| name(d).to_string(),
+    );
+    match v.first() {
+        Some(x) => Err(Error::BadInput(format!(
+            "{} = {}: {}",
+            name(x.datum),
+            x.value,
+            x.rule
+        ))),
+        None => Ok(()),
     }
-    if !(t1 > t0) {
-        bail!("t1 = {t1} s must be after the fault inception t0 = {t0} s");
-    }
-    if let Some(t2) = fault.t2_s
-        && !(t2 > t1)
-    {
-        bail!("t2 = {t2} s must be after the clearing time t1 = {t1} s");
-    }
-    if !(t_end > t0) {
-        bail!("t_end = {t_end} s must be after the fault inception t0 = {t0} s");
-    }
-    if !(0.0..=1.0).contains(&fault.lambda) {
-        bail!(
-            "lambda = {}: the fault location must be within 0..=1",
-            fault.lambda
-        );
-    }
-    Ok(())
 }
 
 /// Load flows, initial state and stage networks for `spec`.
@@ -226,24 +233,29 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
     check_times(&spec.fault, spec.t_end)?;
     let case = with_plant(case, spec.plant);
     let op = case.operating_point(&spec.op)?.clone();
-    let pre = init::equilibrium(&case, &op, &Stage::Intact)
-        .with_context(|| format!("pre-fault equilibrium of operating point {}", spec.op))?;
-    let post =
-        init::equilibrium(&case, &op, &spec.fault.post_fault_stage()).with_context(|| {
-            format!(
+    let pre = init::equilibrium(&case, &op, &Stage::Intact).map_err(|source| Error::Init {
+        context: format!("pre-fault equilibrium of operating point {}", spec.op),
+        source,
+    })?;
+    let post = init::equilibrium(&case, &op, &spec.fault.post_fault_stage()).map_err(|source| {
+        Error::Init {
+            context: format!(
                 "post-fault equilibrium (controller target), operating point {}",
                 spec.op
-            )
-        })?;
+            ),
+            source,
+        }
+    })?;
     let mut stages = Vec::new();
     for s in crate::network::fault_schedule(&spec.fault) {
         let red = Network::new(&case, &s.stage)
             .and_then(|n| n.reduce())
-            .with_context(|| {
-                format!(
+            .map_err(|source| Error::Network {
+                context: format!(
                     "network of stage {:?} starting at t = {} s",
                     s.stage, s.t_start_s
-                )
+                ),
+                source,
             })?;
         stages.push((s.t_start_s, red.g.clone(), red.b.clone()));
     }
@@ -262,20 +274,20 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
     let case = &prep.case;
     let omega_0 = case.omega_0();
     if spec.law != Law::None && spec.plant == PlantKind::Classical {
-        bail!(
+        return Err(Error::BadInput(format!(
             "law {} needs field dynamics, but the classical plant has constant E'_q: use --plant one-axis or two-axis",
             spec.law.name()
-        );
+        )));
     }
     let mut machines = Vec::new();
     let mut control = Vec::new();
     for (k, (m, mi)) in case.machines.iter().zip(&prep.pre.machines).enumerate() {
         let op = case.operating_point(&spec.op)?;
-        let sp = op.setpoint(&m.name).with_context(|| {
-            format!(
+        let sp = op.setpoint(&m.name).ok_or_else(|| {
+            Error::BadInput(format!(
                 "operating point {} has no set point for machine {}",
                 spec.op, m.name
-            )
+            ))
         })?;
         machines.push(MachineParams {
             h: m.h_s,
@@ -291,10 +303,11 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
             e_q_prime_classical: mi.e_q_prime,
         });
         let gains = match &spec.gains {
-            Some(g) => *g
-                .get(k)
-                .with_context(|| format!("no gains given for machine {}", m.name))?,
-            None => crate::controller::case_gains(case, omega_0, k)?,
+            Some(g) => *g.get(k).ok_or_else(|| {
+                Error::BadInput(format!("no gains given for machine {}", m.name))
+            })?,
+            None => crate::controller::case_gains(case, omega_0, k)
+                .map_err(|e| Error::Controller(format!("{e:#}")))?,
         };
         control.push(ControllerParams {
             k: gains,
@@ -383,10 +396,18 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         jacobian_reuse_theta: JACOBIAN_REUSE_THETA,
         ..Options::default()
     };
-    let mut solver = Radau5::new(plant.n(), plant.n_diff(), opts)
-        .map_err(|e| anyhow::anyhow!("integrator: {e}"))?;
-    let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end)
-        .map_err(|e| anyhow::anyhow!("output grid: {e}"))?;
+    let mut solver =
+        Radau5::new(plant.n(), plant.n_diff(), opts).map_err(|source| Error::Integrator {
+            context: "integrator".into(),
+            source,
+            unknown: None,
+        })?;
+    let mut grid =
+        OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| Error::Integrator {
+            context: "output grid".into(),
+            source,
+            unknown: None,
+        })?;
     let stab = &prep.case.stability;
     let limit = stab.max_separation_deg;
     let theta_inf = prep.theta_inf;
@@ -418,11 +439,10 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     check_times(&spec.fault, spec.t_end)?;
     let schedule = crate::network::fault_schedule(&spec.fault);
     if schedule.len() != prep.stages.len() {
-        bail!(
-            "the prepared case has {} network stages but the fault sequence has {} (prepare with the same sequence)",
-            prep.stages.len(),
-            schedule.len()
-        );
+        return Err(Error::StageMismatch {
+            prepared: prep.stages.len(),
+            sequence: schedule.len(),
+        });
     }
     let mut bounds: Vec<(f64, f64, usize)> = Vec::new();
     for (k, st) in schedule.iter().enumerate() {
@@ -471,9 +491,10 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                 Control::Continue
             });
             let outcome = out.map_err(|e| {
-                anyhow::anyhow!(
-                    "integration failed in stage {k} ({t_start} s to {t_stop} s): {}",
-                    describe(&plant, &e)
+                integrator_error(
+                    &plant,
+                    format!("integration failed in stage {k} ({t_start} s to {t_stop} s)"),
+                    e,
                 )
             })?;
             if unstable_now || outcome.stopped {
@@ -488,9 +509,10 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                     }
                     limiter_switches += 1;
                     if limiter_switches > MAX_LIMITER_SWITCHES {
-                        bail!(
-                            "field-voltage limiters switched more than {MAX_LIMITER_SWITCHES} times (last at t = {t} s): chattering"
-                        );
+                        return Err(Error::LimiterChattering {
+                            limit: MAX_LIMITER_SWITCHES,
+                            t,
+                        });
                     }
                     restart(&mut plant, &mut solver, t, &mut y, false)?;
                     // A limiter switch changes the dynamics only mildly (E_f is
@@ -542,7 +564,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             break;
         }
     }
-    let t_final = last_t.context("no output point was produced")?;
+    let t_final = last_t.ok_or(Error::NoOutput)?;
     let final_deg = last_deg;
     Ok(SimResult {
         stable: t_unstable.is_none(),

@@ -17,6 +17,7 @@ use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 use serde_json::Value;
+use dfl_numerics::fit::loglog_slope;
 
 use crate::bench_compare::{
     self, BenchOptions, CVODES, DFL, MAX_ERR_DEG, WpRow, describe_fastest, fastest_within, sci, tol,
@@ -709,24 +710,6 @@ pub fn work_precision_section(wp: &[WpRow], sweep: &Value) -> String {
         s.push_str(&format!("- {l}\n"));
     }
     s
-}
-
-/// Least-squares slope of `ln y` against `ln x`.
-pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
-    let pts: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
-        .map(|(x, y)| (x.ln(), y.ln()))
-        .collect();
-    if pts.len() < 2 {
-        return None;
-    }
-    let n = pts.len() as f64;
-    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    (sxx > 0.0).then(|| sxy / sxx)
 }
 
 /// `cargo xtask bench-report`.

@@ -5,8 +5,10 @@
 //!   dense output, after Hairer & Wanner's `RADAU5`.
 //! * [`care`] — continuous algebraic Riccati equation by the matrix sign
 //!   function, with the LQ gain and closed-loop eigenvalues.
+//! * [`fit`] — least-squares fits of measured series (the exponent of a power law).
 
 pub mod care;
+pub mod fit;
 mod lu;
 pub mod radau5;
 mod reduced;

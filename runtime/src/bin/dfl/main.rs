@@ -1,7 +1,13 @@
-//! `dfl`: the command-line simulator. See `dfl --help`.
+//! `dfl`: the command-line simulator. See `dfl --help`. The commands live here and call
+//! the `dfl_runtime` library; the exit code of a failure comes from the error's kind.
+
+mod bench;
+mod cli;
+mod reproduce;
+mod sweep;
 
 use clap::Parser;
-use dfl_runtime::cli::{self, BadInput, Cli};
+use cli::Cli;
 
 fn main() {
     restore_sigpipe();
@@ -9,16 +15,8 @@ fn main() {
     match cli::run(cli) {
         Ok(code) => std::process::exit(code),
         Err(e) => {
-            eprintln!("error: {e:#}");
-            let bad_input = e.chain().any(|c| {
-                c.downcast_ref::<BadInput>().is_some()
-                    || c.downcast_ref::<dfl_runtime::case::CaseError>().is_some()
-            });
-            std::process::exit(if bad_input {
-                cli::EXIT_BAD_INPUT
-            } else {
-                cli::EXIT_NUMERICAL
-            });
+            eprintln!("error: {e}");
+            std::process::exit(cli::exit_code(&e));
         }
     }
 }

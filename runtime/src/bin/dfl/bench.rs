@@ -11,14 +11,16 @@
 //! networks are prepared once; each timed run is one [`simulate_prepared`], the
 //! per-run work. One full [`simulate`] (preparation included) is timed as well.
 
-use crate::case::Case;
-use crate::cct::critical_clearing_time;
-use crate::cli::{CaseOpt, FaultArgs, LawArg, PlantArg, bad, spec_from};
-use crate::plant::{Law, PlantKind};
-use crate::scenario::{
+use crate::cli::{CaseOpt, FaultArgs, LawArg, PlantArg, bad, check_tolerances, print_json, spec_from};
+use dfl_numerics::fit::loglog_slope;
+use dfl_runtime::cct::critical_clearing_time;
+use dfl_runtime::error::{Error, Result};
+use dfl_runtime::output::write_atomic;
+use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::study::study_spec;
+use dfl_runtime::scenario::{
     Prepared, SimResult, SimSpec, build_plant, initial_vector, prepare, simulate, simulate_prepared,
 };
-use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use serde_json::json;
 use std::time::Instant;
@@ -66,10 +68,10 @@ pub struct BenchArgs {
     #[arg(long, value_enum, default_value = "one-axis")]
     pub plant: PlantArg,
     /// Integrator relative tolerance (the simulator's default).
-    #[arg(long, default_value_t = crate::scenario::DEFAULT_RTOL)]
+    #[arg(long, default_value_t = dfl_runtime::scenario::DEFAULT_RTOL)]
     pub rtol: f64,
     /// Integrator absolute tolerance (the simulator's default).
-    #[arg(long, default_value_t = crate::scenario::DEFAULT_ATOL)]
+    #[arg(long, default_value_t = dfl_runtime::scenario::DEFAULT_ATOL)]
     pub atol: f64,
     /// Print one JSON object.
     #[arg(long)]
@@ -81,30 +83,6 @@ pub struct BenchArgs {
     pub export_problem: Option<std::path::PathBuf>,
     #[command(flatten)]
     pub case: CaseOpt,
-}
-
-/// The spec of the study scenario with the given law and plant.
-pub fn study_spec(
-    case: &Case,
-    law: LawArg,
-    plant: PlantArg,
-    rtol: f64,
-    atol: f64,
-) -> Result<SimSpec> {
-    let fault = FaultArgs {
-        law,
-        plant,
-        t2: None,
-        t0: 0.1,
-        line: None,
-        circuit: 1,
-        tend: Some(5.0),
-        rtol,
-        atol,
-    };
-    let mut spec = spec_from(case, "II", &fault, 0.005, 0.64)?;
-    spec.out_step = 0.01;
-    Ok(spec)
 }
 
 /// Timing summary in microseconds.
@@ -176,7 +154,9 @@ pub fn export_problem(
     }
     let plant = build_plant(prep, spec)?;
     if plant.n() != plant.n_diff() {
-        bail!("--export-problem: the plant has algebraic unknowns (not a pure ODE)");
+        return Err(bad(
+            "--export-problem: the plant has algebraic unknowns (not a pure ODE)",
+        ));
     }
     let y0 = initial_vector(prep, &plant);
     let machines: Vec<serde_json::Value> = plant
@@ -301,7 +281,8 @@ pub fn cmd_bench(a: BenchArgs) -> Result<i32> {
 fn bench_study(a: BenchArgs) -> Result<i32> {
     let repeat = a.repeat.unwrap_or(200);
     let case = a.case.load()?;
-    let spec = study_spec(&case, a.law, a.plant, a.rtol, a.atol)?;
+    check_tolerances(a.rtol, a.atol)?;
+    let spec = study_spec(&case, a.law.into(), a.plant.into(), a.rtol, a.atol)?;
     if a.export_problem.is_some() && (spec.plant != PlantKind::OneAxis || spec.law != Law::None) {
         return Err(bad(format!(
             "--export-problem supports the one-axis plant without control only (got plant {}, law {})",
@@ -349,8 +330,7 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
         .unwrap_or(1);
     if let Some(path) = &a.export_problem {
         let v = export_problem(&prep, &spec, &last, &reference, per_run, repeat)?;
-        std::fs::write(path, serde_json::to_string(&v)?)
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        write_atomic(path, v.to_string().as_bytes())?;
     }
 
     if a.json {
@@ -377,7 +357,7 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
             "peak_rss_kb": peak_rss_kb(),
             "machine": machine_json(),
         });
-        println!("{}", serde_json::to_string(&v)?);
+        print_json(&v);
         return Ok(0);
     }
     println!(
@@ -477,7 +457,7 @@ fn bench_cct(a: BenchArgs) -> Result<i32> {
             "peak_rss_kb": peak_rss_kb(),
             "machine": machine_json(),
         });
-        println!("{}", serde_json::to_string(&v)?);
+        print_json(&v);
         return Ok(0);
     }
     let f = |v: Option<f64>| v.map_or("none".to_string(), |x| format!("{x:.5} s"));
@@ -548,15 +528,18 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
     let mut rows = Vec::new();
     let mut stable = 0usize;
     for &t in &threads {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .map_err(|e| bad(format!("--threads {t}: {e}")))?;
         // Warm-up: a few scenarios in this pool (threads started, caches warm).
         let warm = jobs.len().min(20 * t);
-        crate::sweep::run_specs(&case, &jobs[..warm], &pool, &bar)?;
+        dfl_runtime::sweep::run_specs(&case, &jobs[..warm], &pool, &bar)?;
         let mut secs = Vec::with_capacity(repeat);
         let cpu0 = cpu_seconds();
         for _ in 0..repeat {
             let t0 = Instant::now();
-            let cells = crate::sweep::run_specs(&case, &jobs, &pool, &bar)?;
+            let cells = dfl_runtime::sweep::run_specs(&case, &jobs, &pool, &bar)?;
             secs.push(t0.elapsed().as_secs_f64());
             stable = cells.iter().filter(|c| c.stable).count();
             std::hint::black_box(cells);
@@ -585,7 +568,7 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
             "peak_rss_kb": peak_rss_kb(),
             "machine": machine_json(),
         });
-        println!("{}", serde_json::to_string(&v)?);
+        print_json(&v);
         return Ok(0);
     }
     println!(
@@ -604,24 +587,6 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
     Ok(0)
 }
 
-/// Least-squares slope of `ln y` against `ln x`.
-pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
-    let pts: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
-        .map(|(x, y)| (x.ln(), y.ln()))
-        .collect();
-    let n = pts.len() as f64;
-    if pts.len() < 2 {
-        return None;
-    }
-    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    (sxx > 0.0).then(|| sxy / sxx)
-}
-
 /// Median wall time (µs) of one residual and of one Jacobian evaluation of the plant
 /// (the network and machine kernels, what the integrator calls) at the initial state on
 /// the last stage's network: the "network part" of a step, without the linear algebra.
@@ -631,7 +596,7 @@ fn network_part_us(prep: &Prepared, spec: &SimSpec) -> Result<(f64, f64)> {
     let (_, g, b) = prep
         .stages
         .last()
-        .context("the prepared case has no stage")?;
+        .ok_or_else(|| bad("the prepared case has no network stage"))?;
     plant.set_network(g, b);
     let y = initial_vector(prep, &plant);
     let n = plant.n();
@@ -656,14 +621,27 @@ fn network_part_us(prep: &Prepared, spec: &SimSpec) -> Result<(f64, f64)> {
     let residual = time_batches(&mut || {
         plant
             .residual(0.0, std::hint::black_box(&y), &mut f)
-            .map_err(|e| anyhow::anyhow!("residual: {e}"))
+            .map_err(|e| system_error("residual", e))
     })?;
     let jacobian = time_batches(&mut || {
         plant
             .jacobian(0.0, std::hint::black_box(&y), &mut jac)
-            .map_err(|e| anyhow::anyhow!("jacobian: {e}"))
+            .map_err(|e| system_error("jacobian", e))
     })?;
     Ok((residual, jacobian))
+}
+
+/// A plant evaluation failure outside the integrator.
+fn system_error(what: &str, source: dfl_numerics::SystemError) -> Error {
+    Error::Integrator {
+        context: format!("{what} at the initial state"),
+        source: dfl_numerics::IntegratorError::System {
+            t: 0.0,
+            h: 0.0,
+            source,
+        },
+        unknown: None,
+    }
 }
 
 fn bench_scaling(a: BenchArgs) -> Result<i32> {
@@ -681,12 +659,12 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
     let max_repeat = a.repeat.unwrap_or(20);
     let mut rows = Vec::new();
     for &n in &a.sizes {
-        let case = crate::synthetic::synthetic_case(n, crate::synthetic::DEFAULT_SEED);
+        let case = dfl_runtime::synthetic::synthetic_case(n, dfl_runtime::synthetic::DEFAULT_SEED);
         let fault = case
             .faults
             .first()
             .cloned()
-            .context("the synthetic case has no fault scenario")?;
+            .ok_or_else(|| bad("the synthetic case has no fault scenario"))?;
         let mut spec = SimSpec::new(&case, "I", fault, a.law.into(), a.plant.into());
         spec.rtol = a.rtol;
         spec.atol = a.atol;
@@ -770,18 +748,18 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             "jacobian_exponent": jacobian_exponent,
             "tend_override": a.tend,
             "scenario": "scaling",
-            "seed": crate::synthetic::DEFAULT_SEED,
+            "seed": dfl_runtime::synthetic::DEFAULT_SEED,
             "law": Law::from(a.law).name(),
             "plant": PlantKind::from(a.plant).name(),
             "peak_rss_kb": peak_rss_kb(),
             "machine": machine_json(),
         });
-        println!("{}", serde_json::to_string(&v)?);
+        print_json(&v);
         return Ok(0);
     }
     println!(
         "bench scaling: `dfl case --synthetic N` (seed {}), op I, fault ring-1 (lambda 0.5, t0 0.1 s, t1 0.2 s), law {}",
-        crate::synthetic::DEFAULT_SEED,
+        dfl_runtime::synthetic::DEFAULT_SEED,
         Law::from(a.law).name()
     );
     if let Some(t) = a.tend {
@@ -840,10 +818,7 @@ mod tests {
     }
 
     #[test]
-    fn slope_of_a_power_law() {
-        let k = loglog_slope(&[(3.0, 2.0 * 9.0), (10.0, 200.0), (30.0, 1800.0)]).unwrap();
-        assert!((k - 2.0).abs() < 1e-12);
-        assert_eq!(loglog_slope(&[(3.0, 1.0)]), None);
+    fn peak_rss_is_known() {
         assert!(peak_rss_kb().is_some_and(|k| k > 0));
     }
 }

@@ -1,15 +1,16 @@
-//! The `dfl` command line.
+//! The `dfl` command line: flags, the small commands, and the exit code of an error.
 
-use crate::case::{Case, DEFAULT_CASE, FaultScenario};
-use crate::cct::critical_clearing_time;
-use crate::controller;
-use crate::init;
-use crate::output::{csv_string, write_atomic};
-use crate::plant::{Law, PlantKind};
-use crate::plot::{Chart, Series, write_svg};
-use crate::scenario::{SimResult, SimSpec, simulate};
-use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use dfl_runtime::case::{Case, DEFAULT_CASE, FaultScenario};
+use dfl_runtime::cct::critical_clearing_time;
+use dfl_runtime::controller;
+use dfl_runtime::error::{Error, ErrorKind, IoError, Result};
+use dfl_runtime::fault_rules::{FaultDatum, violations};
+use dfl_runtime::init;
+use dfl_runtime::output::write_csv;
+use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::plot::{angle_columns, power_angle_chart, write_svg};
+use dfl_runtime::scenario::{SimSpec, simulate};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -17,6 +18,16 @@ use std::path::PathBuf;
 pub const EXIT_CHECK_FAILED: i32 = 1;
 pub const EXIT_BAD_INPUT: i32 = 2;
 pub const EXIT_NUMERICAL: i32 = 3;
+pub const EXIT_IO: i32 = 4;
+
+/// The exit code of a failed command: from the kind of the error.
+pub fn exit_code(e: &Error) -> i32 {
+    match e.kind() {
+        ErrorKind::BadInput => EXIT_BAD_INPUT,
+        ErrorKind::Numerical => EXIT_NUMERICAL,
+        ErrorKind::Io => EXIT_IO,
+    }
+}
 
 #[derive(Parser, Debug)]
 #[command(
@@ -24,7 +35,8 @@ pub const EXIT_NUMERICAL: i32 = 3;
     version,
     about = "Transient-stability simulator for DFL excitation control of multimachine power systems",
     after_help = "Exit codes: 0 success; 1 the run finished but a requested check failed (e.g. --require-stable); \
-                  2 bad input (case file, flags); 3 numerical failure (load flow, integrator)."
+                  2 bad input (case file, flags); 3 numerical failure (load flow, integrator); \
+                  4 an output could not be written (the message names the path; no partial file is left)."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -278,13 +290,14 @@ pub struct ReproduceArgs {
     pub case: CaseOpt,
 }
 
-/// Errors the CLI classifies as bad input (exit code 2).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct BadInput(pub String);
+/// A bad-input error (exit code 2) with this message.
+pub fn bad(msg: impl Into<String>) -> Error {
+    Error::bad_input(msg)
+}
 
-pub fn bad(msg: impl Into<String>) -> anyhow::Error {
-    anyhow::Error::new(BadInput(msg.into()))
+/// Print one JSON object on stdout (`Value`'s `Display` is compact JSON).
+pub fn print_json(v: &serde_json::Value) {
+    println!("{v}");
 }
 
 /// Build the fault scenario from flags.
@@ -308,26 +321,8 @@ pub fn fault_from_args(case: &Case, a: &FaultArgs, lambda: f64, t1: f64) -> Resu
             a.circuit, l.circuits
         )));
     }
-    if !(0.0..=1.0).contains(&lambda) || !lambda.is_finite() {
-        return Err(bad(format!(
-            "--lambda {lambda}: the fault location must be within 0..=1"
-        )));
-    }
-    if !(a.t0 >= 0.0 && a.t0.is_finite()) {
-        return Err(bad(format!("--t0 {}: must be finite and >= 0 s", a.t0)));
-    }
-    if !(t1 > a.t0) || !t1.is_finite() {
-        return Err(bad(format!(
-            "--t1 {t1}: the clearing time must be after the fault inception t0 = {} s",
-            a.t0
-        )));
-    }
-    if let Some(t2) = a.t2
-        && (!(t2 > t1) || !t2.is_finite())
-    {
-        return Err(bad(format!(
-            "--t2 {t2}: the reclosing time must be after the clearing time t1 = {t1} s"
-        )));
+    if let Some(x) = violations(a.t0, t1, a.t2, lambda, a.tend, |d| flag(d).into()).first() {
+        return Err(bad(format!("{} {}: {}", flag(x.datum), x.value, x.rule)));
     }
     Ok(FaultScenario {
         name: "cli".into(),
@@ -340,6 +335,17 @@ pub fn fault_from_args(case: &Case, a: &FaultArgs, lambda: f64, t1: f64) -> Resu
         t1_s: t1,
         t2_s: a.t2,
     })
+}
+
+/// The flag of a fault datum.
+fn flag(d: FaultDatum) -> &'static str {
+    match d {
+        FaultDatum::T0 => "--t0",
+        FaultDatum::T1 => "--t1",
+        FaultDatum::T2 => "--t2",
+        FaultDatum::Lambda => "--lambda",
+        FaultDatum::Horizon => "--tend",
+    }
 }
 
 fn check_op(case: &Case, op: &str) -> Result<()> {
@@ -363,31 +369,31 @@ pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> 
     let fault = fault_from_args(case, a, lambda, t1)?;
     let mut spec = SimSpec::new(case, op, fault, a.law.into(), a.plant.into());
     if let Some(t) = a.tend {
-        if !(t > a.t0) || !t.is_finite() {
-            return Err(bad(format!(
-                "--tend {t}: the horizon must be after the fault inception t0 = {} s",
-                a.t0
-            )));
-        }
-        if let Some(points) = crate::case::excess_output_points(t, spec.out_step) {
+        if let Some(points) = dfl_runtime::case::excess_output_points(t, spec.out_step) {
             return Err(bad(format!(
                 "--tend {}: gives {points:.3e} output points at the case's output step {} s; at most {}",
-                crate::case::num(t),
+                dfl_runtime::case::num(t),
                 spec.out_step,
-                crate::case::MAX_OUTPUT_POINTS
+                dfl_runtime::case::MAX_OUTPUT_POINTS
             )));
         }
         spec.t_end = t;
     }
-    if !(a.rtol > 0.0 && a.rtol < 1.0) {
-        return Err(bad(format!("--rtol {}: must be in (0, 1)", a.rtol)));
-    }
-    if !(a.atol > 0.0 && a.atol.is_finite()) {
-        return Err(bad(format!("--atol {}: must be positive", a.atol)));
-    }
+    check_tolerances(a.rtol, a.atol)?;
     spec.rtol = a.rtol;
     spec.atol = a.atol;
     Ok(spec)
+}
+
+/// The `--rtol` and `--atol` flags.
+pub fn check_tolerances(rtol: f64, atol: f64) -> Result<()> {
+    if !(rtol > 0.0 && rtol < 1.0) {
+        return Err(bad(format!("--rtol {rtol}: must be in (0, 1)")));
+    }
+    if !(atol > 0.0 && atol.is_finite()) {
+        return Err(bad(format!("--atol {atol}: must be positive")));
+    }
+    Ok(())
 }
 
 fn fmt_vec(v: &[f64], prec: usize) -> String {
@@ -420,14 +426,15 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
         if n == 0 {
             return Err(bad("--synthetic 0: at least one machine is required"));
         }
-        let seed = a.seed.unwrap_or(crate::synthetic::DEFAULT_SEED);
-        let text = crate::synthetic::synthetic_toml(n, seed)?;
+        let seed = a.seed.unwrap_or(dfl_runtime::synthetic::DEFAULT_SEED);
+        let text = dfl_runtime::synthetic::synthetic_toml(n, seed)
+            .map_err(|e| bad(format!("--synthetic {n}: {e}")))?;
         use std::io::Write;
         let mut out = std::io::stdout().lock();
         match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
             // A closed pipe (`| head`) is the reader's choice, not a failure.
             Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-                return Err(e).context("writing the synthetic case to stdout");
+                return Err(IoError::new("<stdout>".as_ref(), "writing the synthetic case", e).into());
             }
             _ => return Ok(0),
         }
@@ -451,9 +458,12 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
 
 fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     let plant: PlantKind = a.plant.into();
-    let case = crate::scenario::with_plant(&a.case.load()?, plant);
+    let case = dfl_runtime::scenario::with_plant(&a.case.load()?, plant);
     check_op(&case, &a.op)?;
-    let eq = init::initialize(&case, &a.op)?;
+    let eq = init::initialize(&case, &a.op).map_err(|source| Error::Init {
+        context: format!("operating point {}", a.op),
+        source,
+    })?;
     let delta = eq.deltas_deg();
     let e_q_prime: Vec<f64> = eq.machines.iter().map(|m| m.e_q_prime).collect();
     let e_f: Vec<f64> = eq.machines.iter().map(|m| m.e_f).collect();
@@ -472,7 +482,7 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
             "seed_delta_deg": printed, "iterations": eq.load_flow.solution.iterations,
             "mismatch": eq.load_flow.solution.max_mismatch,
         });
-        println!("{}", serde_json::to_string(&v)?);
+        print_json(&v);
         return Ok(0);
     }
     println!(
@@ -507,41 +517,6 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     Ok(0)
 }
 
-/// Write a simulation's CSV.
-pub fn write_csv(path: &std::path::Path, r: &SimResult) -> Result<()> {
-    let text = csv_string(&r.header, &r.rows)?;
-    write_atomic(path, text.as_bytes())
-}
-
-/// Power-angle plot of a simulation (angles relative to the infinite bus).
-pub fn power_angle_chart<'a>(title: String, t: &'a [f64], deltas: &'a [Vec<f64>]) -> Chart<'a> {
-    Chart {
-        title,
-        x_label: "time (s)",
-        y_label: "rotor angle relative to the infinite bus (deg)",
-        series: deltas
-            .iter()
-            .enumerate()
-            .map(|(i, d)| Series {
-                label: format!("δ{} (generator #{})", i + 1, i + 1),
-                x: t,
-                y: d,
-            })
-            .collect(),
-        hlines: vec![],
-    }
-}
-
-/// Columns of the angle traces.
-pub fn angle_columns(r: &SimResult) -> (Vec<f64>, Vec<Vec<f64>>) {
-    let n = r.delta0_deg.len();
-    let t: Vec<f64> = r.rows.iter().map(|row| row[0]).collect();
-    let d = (0..n)
-        .map(|i| r.rows.iter().map(|row| row[1 + i]).collect())
-        .collect();
-    (t, d)
-}
-
 fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     let case = a.case.load()?;
     let mut spec = spec_from(&case, &a.op, &a.fault, a.lambda, a.t1)?;
@@ -549,19 +524,19 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
         if !(s > 0.0 && s.is_finite()) {
             return Err(bad(format!("--out-step {s}: must be positive")));
         }
-        if let Some(points) = crate::case::excess_output_points(spec.t_end, s) {
+        if let Some(points) = dfl_runtime::case::excess_output_points(spec.t_end, s) {
             return Err(bad(format!(
                 "--out-step {}: gives {points:.3e} output points over {} s; at most {}",
-                crate::case::num(s),
+                dfl_runtime::case::num(s),
                 spec.t_end,
-                crate::case::MAX_OUTPUT_POINTS
+                dfl_runtime::case::MAX_OUTPUT_POINTS
             )));
         }
         spec.out_step = s;
     }
     let r = simulate(&case, &spec)?;
     if let Some(p) = &a.out {
-        write_csv(p, &r)?;
+        write_csv(p, &r.header, &r.rows)?;
     }
     if let Some(p) = &a.plot {
         let (t, d) = angle_columns(&r);
@@ -592,7 +567,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
             "limiter_switches": r.limiter_switches,
             "t_unstable": r.t_unstable,
         });
-        println!("{}", serde_json::to_string(&v)?);
+        print_json(&v);
     } else {
         println!(
             "{}: max separation {:.3} deg{}",
@@ -640,11 +615,8 @@ fn cmd_cct(a: CctArgs) -> Result<i32> {
     let spec = spec_from(&case, &a.op, &a.fault, a.lambda, a.fault.t0 + a.tol)?;
     let b = critical_clearing_time(&case, &spec, a.tol, a.max)?;
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(
-                &json!({"lower_s": b.lower_s, "upper_s": b.upper_s, "simulations": b.simulations})
-            )?
+        print_json(
+            &json!({"lower_s": b.lower_s, "upper_s": b.upper_s, "simulations": b.simulations}),
         );
     } else {
         let f = |v: Option<f64>| {
@@ -690,20 +662,19 @@ fn cmd_lq(a: LqArgs) -> Result<i32> {
             if let Some(v) = q3.iter().find(|v| !(**v >= 0.0 && v.is_finite())) {
                 return Err(bad(format!("--q: entry {v} must be >= 0")));
             }
-            let d = controller::lq_design(&case, k, q3, a.r)?;
+            let d = controller::lq_design(&case, k, q3, a.r)
+                .map_err(|e| Error::Controller(format!("{e:#}")))?;
             (d.k, d.eigenvalues, "lq")
         }
         None => {
-            let g = controller::case_gains(&case, case.omega_0(), k)?;
+            let g = controller::case_gains(&case, case.omega_0(), k)
+                .map_err(|e| Error::Controller(format!("{e:#}")))?;
             (g, controller::closed_loop(&case, k, g), "case")
         }
     };
     if a.json {
         let evs: Vec<[f64; 2]> = ev.iter().map(|c| [c.re, c.im]).collect();
-        println!(
-            "{}",
-            serde_json::to_string(&json!({"k": gains, "eigenvalues": evs, "source": source}))?
-        );
+        print_json(&json!({"k": gains, "eigenvalues": evs, "source": source}));
     } else {
         println!(
             "machine {} ({}): K = [k_delta, k_omega, k_p] = [{}] ({})",
