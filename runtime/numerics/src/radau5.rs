@@ -717,6 +717,52 @@ enum NewtonResult {
     NonFinite(usize),
 }
 
+/// How [`Radau5::integrate`] starts: done at once (a stop at `t0`, or `t_end == t0`), or
+/// with the step loop's state.
+enum Start {
+    Done(Outcome),
+    Run(StepLoop),
+}
+
+/// The step loop's state during one [`Radau5::integrate`] call.
+struct StepLoop {
+    /// End of the integration interval.
+    t_end: f64,
+    /// Largest step (`h_max`, at most the interval).
+    hmax: f64,
+    /// Components in the error norm.
+    n_err: usize,
+    /// Event functions.
+    m: usize,
+    /// Current time and step size.
+    x: f64,
+    h: f64,
+    /// The step ends at `t_end`.
+    last: bool,
+    /// No step accepted yet.
+    first: bool,
+    /// The last attempt was rejected.
+    reject: bool,
+    /// The Jacobian was evaluated at the current point.
+    caljac: bool,
+    /// Newton contraction rate of the last iteration.
+    theta: f64,
+    /// Singular decompositions so far.
+    nsing: usize,
+    /// Consecutive non-finite Newton failures.
+    nonfinite_count: usize,
+    /// Accepted steps, and the previous accepted step and error (predictive controller).
+    naccpt: usize,
+    hacc: f64,
+    erracc: f64,
+    /// Step attempts.
+    nsteps: usize,
+    /// What the next attempt needs: a Jacobian, an LU or neither.
+    next: Next,
+    /// Step size of the current factorizations.
+    h_lu: f64,
+}
+
 impl Radau5 {
     /// Workspace for systems with `n` unknowns of which the first `n_diff` are
     /// differential.
@@ -1071,6 +1117,49 @@ impl Radau5 {
         S: DaeSystem + ?Sized,
         O: FnMut(f64, &[f64]) -> Control,
     {
+        let mut st = match self.start(sys, t0, y, t_end, grid, &mut out)? {
+            Start::Done(outcome) => return Ok(outcome),
+            Start::Run(st) => st,
+        };
+        loop {
+            if !self.prepare_matrices(sys, &mut st)? {
+                continue;
+            }
+            self.count_step(&mut st)?;
+            let xph = if st.last { st.t_end } else { st.x + st.h };
+            self.newton_start_values(st.h, st.first);
+            let Some(newt) = self.solve_stages(sys, &mut st)? else {
+                continue;
+            };
+            let (err, quot, hnew) = self.error_control(sys, &st, newt)?;
+            if err < 1.0 {
+                if let Some(outcome) =
+                    self.accept_step(sys, &mut st, xph, err, quot, hnew, y, grid, &mut out)?
+                {
+                    return Ok(outcome);
+                }
+            } else {
+                self.reject_step(&mut st, hnew);
+            }
+        }
+    }
+
+    /// Check the input, report the grid points at or before `t0`, evaluate `F` and the
+    /// event functions at `t0` and choose the first step: the loop state of one
+    /// [`Radau5::integrate`] call, or its outcome when there is nothing to integrate.
+    fn start<S, O>(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        y: &[f64],
+        t_end: f64,
+        grid: &mut OutputGrid,
+        out: &mut O,
+    ) -> Result<Start, IntegratorError>
+    where
+        S: DaeSystem + ?Sized,
+        O: FnMut(f64, &[f64]) -> Control,
+    {
         self.check_system(sys)?;
         let n = self.n;
         let nd = self.n_diff;
@@ -1103,50 +1192,32 @@ impl Radau5 {
             } else if p == t0 {
                 grid.advance();
                 if out(p, y) == Control::Stop {
-                    return Ok(Outcome {
+                    return Ok(Start::Done(Outcome {
                         t: t0,
                         stopped: true,
                         event: None,
-                    });
+                    }));
                 }
             } else {
                 break;
             }
         }
         if t_end == t0 {
-            return Ok(Outcome {
+            return Ok(Start::Done(Outcome {
                 t: t0,
                 stopped: false,
                 event: None,
-            });
+            }));
         }
 
         let opts = &self.opts;
-        let nit = opts.newton_max_iter;
-        let thet = opts.jacobian_reuse_theta;
-        let safe = opts.safety;
-        let facl = 1.0 / opts.fac_min;
-        let facr = 1.0 / opts.fac_max;
-        let (quot1, quot2) = opts.lu_reuse_band;
-        let (stale_lo, stale_hi) = opts.lu_stale_band;
-        // LU kept for a step h with h / h_lu in the stale band?
-        let stale_ok =
-            |h: f64, h_lu: f64| h != h_lu && h >= stale_lo * h_lu && h <= stale_hi * h_lu;
         let fixed = opts.fixed_step;
-        let pred = opts.predictive_controller;
-        let h_min = opts.h_min;
-        let max_steps = opts.max_steps;
-        let max_nonfinite = opts.max_nonfinite_retries;
         let n_err = if opts.algebraic_in_error || nd == 0 {
             n
         } else {
             nd
         };
-        let cfac = safe * (1 + 2 * nit) as f64;
-        let fnewt = self.fnewt;
-        let (u1, alph, beta) = (self.u1, self.alph, self.beta);
-
-        let mut x = t0;
+        let x = t0;
         let hmax = opts.h_max.min(t_end - t0);
         let h_once = self.h_next.take();
         let auto_h0 = fixed.is_none() && h_once.is_none() && opts.h0.is_none() && opts.auto_h0;
@@ -1209,415 +1280,562 @@ impl Radau5 {
         self.faccon = 1.0;
         self.hold = h;
         self.worst = 0;
-        let mut first = true;
-        let mut reject = false;
-        let mut caljac = false;
-        let mut theta: f64;
-        let mut nsing = 0usize;
-        let mut nonfinite_count = 0usize;
-        let mut naccpt = 0usize;
-        let mut hacc = h;
-        let mut erracc = 1.0;
-        let mut nsteps = 0usize;
-        let mut next = Next::NewJacobian;
-        let mut h_lu = 0.0;
+        Ok(Start::Run(StepLoop {
+            t_end,
+            hmax,
+            n_err,
+            m,
+            x,
+            h,
+            last,
+            first: true,
+            reject: false,
+            caljac: false,
+            theta: 0.0,
+            nsing: 0,
+            nonfinite_count: 0,
+            naccpt: 0,
+            hacc: h,
+            erracc: 1.0,
+            nsteps: 0,
+            next: Next::NewJacobian,
+            h_lu: 0.0,
+        }))
+    }
 
-        loop {
-            // ---- Jacobian and decompositions --------------------------------
-            if let Next::NewJacobian = next {
-                self.jac.fill(0.0);
-                sys.jacobian(x, &self.y, &mut self.jac)
-                    .map_err(|source| IntegratorError::System { t: x, h, source })?;
-                self.stats.jacobian_evals += 1;
-                if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
-                    return Err(IntegratorError::NonFinite {
-                        t: x,
-                        h,
-                        component: k % n,
-                    });
-                }
-                if self.opts.eliminate_singletons {
-                    self.pattern.analyze(&self.jac, nd);
-                }
-                caljac = true;
-                next = Next::NewLu;
-            }
-            if let Next::NewLu = next {
-                h_lu = h;
-                let fac1 = u1 / h;
-                let alphn = alph / h;
-                let betan = beta / h;
-                let shift = Complex64::new(alphn, betan);
-                self.stats.lu_factorizations += 1;
-                let res = self
-                    .e1
-                    .factor(&self.jac, nd, fac1, &self.pattern)
-                    .and_then(|_| self.e2.factor(&self.jac, nd, shift, &self.pattern));
-                if let Err(k) = res {
-                    nsing += 1;
-                    self.stats.newton_failures += 1;
-                    if nsing >= 5 || fixed.is_some() {
-                        return Err(IntegratorError::SingularMatrix {
-                            t: x,
-                            h,
-                            component: k,
-                        });
-                    }
-                    self.worst = k;
-                    h *= 0.5;
-                    reject = true;
-                    last = false;
-                    next = if caljac {
-                        Next::NewLu
-                    } else {
-                        Next::NewJacobian
-                    };
-                    continue;
-                }
-            }
-
-            // ---- step attempt ---------------------------------------------
-            nsteps += 1;
-            self.stats.steps += 1;
-            if nsteps > max_steps {
-                return Err(IntegratorError::TooManySteps {
+    /// Jacobian and decompositions as `st.next` asks. `false` when a decomposition was
+    /// singular and the step was shrunk (the loop tries again).
+    fn prepare_matrices<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        st: &mut StepLoop,
+    ) -> Result<bool, IntegratorError> {
+        let n = self.n;
+        let nd = self.n_diff;
+        let (x, h) = (st.x, st.h);
+        if let Next::NewJacobian = st.next {
+            self.jac.fill(0.0);
+            sys.jacobian(x, &self.y, &mut self.jac)
+                .map_err(|source| IntegratorError::System { t: x, h, source })?;
+            self.stats.jacobian_evals += 1;
+            if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
+                return Err(IntegratorError::NonFinite {
                     t: x,
                     h,
-                    component: self.worst,
-                    max_steps,
+                    component: k % n,
                 });
             }
-            if 0.1 * h.abs() <= x.abs() * UROUND || (h < h_min && !last) {
-                if nonfinite_count > 0 {
-                    // The step collapsed while the system kept returning NaN/Inf.
-                    return Err(IntegratorError::NonFinite {
-                        t: x,
-                        h,
-                        component: self.worst,
-                    });
-                }
-                return Err(IntegratorError::StepSizeUnderflow {
-                    t: x,
-                    h,
-                    component: self.worst,
-                });
+            if self.opts.eliminate_singletons {
+                self.pattern.analyze(&self.jac, nd);
             }
-            let xph = if last { t_end } else { x + h };
-
-            // Starting values for Newton.
-            if first {
-                for v in [
-                    &mut self.z1,
-                    &mut self.z2,
-                    &mut self.z3,
-                    &mut self.w1,
-                    &mut self.w2,
-                    &mut self.w3,
-                ] {
-                    v.fill(0.0);
-                }
-            } else {
-                let c3q = h / self.hold;
-                let c1q = C1 * c3q;
-                let c2q = C2 * c3q;
-                let cont = &self.cont[..4 * n];
-                let (z1, z2, z3) = (&mut self.z1[..n], &mut self.z2[..n], &mut self.z3[..n]);
-                let (w1, w2, w3) = (&mut self.w1[..n], &mut self.w2[..n], &mut self.w3[..n]);
-                for i in 0..n {
-                    let ak1 = cont[i + n];
-                    let ak2 = cont[i + 2 * n];
-                    let ak3 = cont[i + 3 * n];
-                    let z1i = c1q * (ak1 + (c1q - C2M1) * (ak2 + (c1q - C1M1) * ak3));
-                    let z2i = c2q * (ak1 + (c2q - C2M1) * (ak2 + (c2q - C1M1) * ak3));
-                    let z3i = c3q * (ak1 + (c3q - C2M1) * (ak2 + (c3q - C1M1) * ak3));
-                    z1[i] = z1i;
-                    z2[i] = z2i;
-                    z3[i] = z3i;
-                    w1[i] = TI11 * z1i + TI12 * z2i + TI13 * z3i;
-                    w2[i] = TI21 * z1i + TI22 * z2i + TI23 * z3i;
-                    w3[i] = TI31 * z1i + TI32 * z2i + TI33 * z3i;
-                }
-            }
-
-            // ---- simplified Newton iteration ------------------------------
-            self.faccon = self.faccon.max(UROUND).powf(0.8);
-            theta = thet.abs();
-            let newton = self.newton(sys, x, h, u1 / h, nit, fnewt, &mut theta)?;
-
-            let newt = match newton {
-                NewtonResult::Converged { iters } => {
-                    nonfinite_count = 0;
-                    iters
-                }
-                failure => {
-                    self.stats.newton_failures += 1;
-                    let factor = match failure {
-                        NewtonResult::Shrink(f) => f,
-                        NewtonResult::NonFinite(i) => {
-                            nonfinite_count += 1;
-                            if nonfinite_count > max_nonfinite {
-                                return Err(IntegratorError::NonFinite {
-                                    t: x,
-                                    h,
-                                    component: i,
-                                });
-                            }
-                            0.5
-                        }
-                        _ => 0.5,
-                    };
-                    if h != h_lu && !matches!(failure, NewtonResult::NonFinite(_)) {
-                        // The matrices were those of another step size: refactor at
-                        // this one and retry before shrinking the step.
-                        reject = true;
-                        next = Next::NewLu;
-                        continue;
-                    }
-                    if fixed.is_some() {
-                        if !caljac {
-                            // Retry the same step with a fresh Jacobian.
-                            next = Next::NewJacobian;
-                            continue;
-                        }
-                        return Err(match failure {
-                            NewtonResult::NonFinite(i) => IntegratorError::NonFinite {
-                                t: x,
-                                h,
-                                component: i,
-                            },
-                            _ => IntegratorError::NewtonFailure {
-                                t: x,
-                                h,
-                                component: self.worst,
-                            },
-                        });
-                    }
-                    h *= factor;
-                    reject = true;
-                    last = false;
-                    next = if caljac {
-                        Next::NewLu
-                    } else {
-                        Next::NewJacobian
-                    };
-                    continue;
-                }
-            };
-
-            // ---- error estimate and new step size -------------------------
-            let err = if fixed.is_some() {
-                0.0
-            } else {
-                self.estimate_error(sys, x, h, first || reject, n_err)?
-            };
-            let fac = safe.min(cfac / (newt + 2 * nit) as f64);
-            let mut quot = facr.max(facl.min(err.powf(0.25) / fac));
-            let mut hnew = h / quot;
-
-            if err < 1.0 {
-                // ---- accepted ---------------------------------------------
-                first = false;
-                naccpt += 1;
-                self.stats.accepted += 1;
-                if pred {
-                    if naccpt > 1 {
-                        let facgus = (hacc / h) * (err * err / erracc).powf(0.25) / safe;
-                        let facgus = facr.max(facl.min(facgus));
-                        quot = quot.max(facgus);
-                        hnew = h / quot;
-                    }
-                    hacc = h;
-                    erracc = err.max(1e-2);
-                }
-                self.hold = h;
-                let x_prev = x;
-                x = xph;
-                {
-                    let cont = &mut self.cont[..4 * n];
-                    let yv = &mut self.y[..n];
-                    let (z1, z2, z3) = (&self.z1[..n], &self.z2[..n], &self.z3[..n]);
-                    for i in 0..n {
-                        yv[i] += z3[i];
-                        let z1i = z1[i];
-                        let z2i = z2[i];
-                        let z3i = z3[i];
-                        cont[i] = yv[i];
-                        let c1 = (z2i - z3i) / C2M1;
-                        let ak = (z1i - z2i) / C1MC2;
-                        let acont3 = (ak - z1i / C1) / C2;
-                        let c2 = (ak - c1) / C1M1;
-                        cont[i + n] = c1;
-                        cont[i + 2 * n] = c2;
-                        cont[i + 3 * n] = c2 - acont3;
-                    }
-                }
-                self.x = x;
-                self.dense_valid = true;
-                if let Some(i) = self.y.iter().position(|v| !v.is_finite()) {
-                    return Err(IntegratorError::NonFinite {
+            st.caljac = true;
+            st.next = Next::NewLu;
+        }
+        if let Next::NewLu = st.next {
+            st.h_lu = h;
+            let fac1 = self.u1 / h;
+            let alphn = self.alph / h;
+            let betan = self.beta / h;
+            let shift = Complex64::new(alphn, betan);
+            self.stats.lu_factorizations += 1;
+            let res = self
+                .e1
+                .factor(&self.jac, nd, fac1, &self.pattern)
+                .and_then(|_| self.e2.factor(&self.jac, nd, shift, &self.pattern));
+            if let Err(k) = res {
+                st.nsing += 1;
+                self.stats.newton_failures += 1;
+                if st.nsing >= 5 || self.opts.fixed_step.is_some() {
+                    return Err(IntegratorError::SingularMatrix {
                         t: x,
                         h,
-                        component: i,
+                        component: k,
                     });
                 }
-                self.compute_scal();
-                caljac = false;
-
-                // Events: sign changes of g over (x_prev, x].
-                let mut event_t = None;
-                if m > 0 {
-                    sys.events(x, &self.y, &mut self.ev_new)
-                        .map_err(|source| IntegratorError::System { t: x, h, source })?;
-                    if let Some(index) = self.ev_new.iter().position(|v| !v.is_finite()) {
-                        return Err(IntegratorError::EventNonFinite { t: x, index });
-                    }
-                    let k_sub = self.opts.event_substeps.max(1);
-                    let mut a = x_prev;
-                    if k_sub > 1 {
-                        // Test interior points first: the earliest bracket wins.
-                        self.ev_left.copy_from_slice(&self.ev_old);
-                        for k in 1..k_sub {
-                            let s = x_prev + (x - x_prev) * (k as f64) / (k_sub as f64);
-                            self.eval_events_dense(sys, s)?;
-                            let fired = (0..m).any(|i| {
-                                crossed(self.ev_left[i], self.ev_trial[i], self.ev_dir[i])
-                            });
-                            if fired {
-                                self.ev_old.copy_from_slice(&self.ev_left);
-                                self.ev_new.copy_from_slice(&self.ev_trial);
-                                event_t = self.locate_events(sys, a, s)?;
-                                break;
-                            }
-                            self.ev_left.copy_from_slice(&self.ev_trial);
-                            a = s;
-                        }
-                        if event_t.is_none() {
-                            // Last sub-interval (a, x]; ev_new still holds g(x).
-                            self.ev_old.copy_from_slice(&self.ev_left);
-                        }
-                    }
-                    if event_t.is_none() {
-                        event_t = self.locate_events(sys, a, x)?;
-                    }
-                    if event_t.is_none() {
-                        self.ev_old.copy_from_slice(&self.ev_new);
-                    }
-                }
-                let event = event_t.map(|_| self.ev_fired[0]);
-                let upto = event_t.unwrap_or(x);
-
-                // Output at grid points inside (x_prev, upto].
-                while let Some(p) = grid.peek() {
-                    if p > upto {
-                        break;
-                    }
-                    grid.advance();
-                    // An event located exactly at a stopping output point is
-                    // reported with it (otherwise it would be lost on restart).
-                    let ev = if Some(p) == event_t { event } else { None };
-                    if p == x {
-                        if out(p, &self.y) == Control::Stop {
-                            y.copy_from_slice(&self.y);
-                            self.finish_stop(ev.is_some());
-                            return Ok(Outcome {
-                                t: p,
-                                stopped: true,
-                                event: ev,
-                            });
-                        }
-                    } else {
-                        dense_eval(&self.cont, self.x, self.hold, p, &mut self.tmp);
-                        if out(p, &self.tmp) == Control::Stop {
-                            y.copy_from_slice(&self.tmp);
-                            self.finish_stop(ev.is_some());
-                            return Ok(Outcome {
-                                t: p,
-                                stopped: true,
-                                event: ev,
-                            });
-                        }
-                    }
-                }
-
-                if let Some(te) = event_t {
-                    dense_eval(&self.cont, self.x, self.hold, te, &mut self.tmp);
-                    y.copy_from_slice(&self.tmp);
-                    self.stats.events += 1;
-                    self.h_suggest = Some(hnew.min(hmax));
-                    return Ok(Outcome {
-                        t: te,
-                        stopped: false,
-                        event,
-                    });
-                }
-
-                if last {
-                    y.copy_from_slice(&self.y);
-                    self.h_suggest = Some(hnew.min(hmax));
-                    return Ok(Outcome {
-                        t: t_end,
-                        stopped: false,
-                        event: None,
-                    });
-                }
-
-                sys.residual(x, &self.y, &mut self.fy)
-                    .map_err(|source| IntegratorError::System { t: x, h, source })?;
-                self.stats.rhs_evals += 1;
-                if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
-                    return Err(IntegratorError::NonFinite {
-                        t: x,
-                        h,
-                        component: i,
-                    });
-                }
-                hnew = hnew.min(hmax);
-                if reject {
-                    hnew = hnew.min(h);
-                }
-                reject = false;
-                if let Some(hf) = fixed {
-                    hnew = hf;
-                }
-                if x + hnew * 1.0001 >= t_end {
-                    h = t_end - x;
-                    last = true;
-                } else {
-                    let qt = hnew / h;
-                    if theta <= thet && qt >= quot1 && qt <= quot2 {
-                        next = Next::ReuseLu;
-                        continue;
-                    }
-                    h = hnew;
-                }
-                next = if theta <= thet {
+                self.worst = k;
+                st.h *= 0.5;
+                st.reject = true;
+                st.last = false;
+                st.next = if st.caljac {
                     Next::NewLu
                 } else {
                     Next::NewJacobian
                 };
-                if next == Next::NewLu && stale_ok(h, h_lu) {
-                    next = Next::ReuseLu;
-                }
-            } else {
-                // ---- rejected ---------------------------------------------
-                reject = true;
-                last = false;
-                if first {
-                    h *= 0.1;
-                } else {
-                    h = hnew;
-                }
-                self.stats.rejected += 1;
-                next = if caljac {
-                    Next::NewLu
-                } else {
-                    Next::NewJacobian
-                };
-                if next == Next::NewLu && stale_ok(h, h_lu) {
-                    next = Next::ReuseLu;
-                }
+                return Ok(false);
             }
         }
+        Ok(true)
+    }
+
+    /// Count one step attempt; fail on too many steps or a step size below `h_min` or
+    /// the rounding of `x`.
+    fn count_step(&mut self, st: &mut StepLoop) -> Result<(), IntegratorError> {
+        let (x, h) = (st.x, st.h);
+        let max_steps = self.opts.max_steps;
+        st.nsteps += 1;
+        self.stats.steps += 1;
+        if st.nsteps > max_steps {
+            return Err(IntegratorError::TooManySteps {
+                t: x,
+                h,
+                component: self.worst,
+                max_steps,
+            });
+        }
+        if 0.1 * h.abs() <= x.abs() * UROUND || (h < self.opts.h_min && !st.last) {
+            if st.nonfinite_count > 0 {
+                // The step collapsed while the system kept returning NaN/Inf.
+                return Err(IntegratorError::NonFinite {
+                    t: x,
+                    h,
+                    component: self.worst,
+                });
+            }
+            return Err(IntegratorError::StepSizeUnderflow {
+                t: x,
+                h,
+                component: self.worst,
+            });
+        }
+        Ok(())
+    }
+
+    /// Starting values of the stage increments `z` and their transforms `w` for a step
+    /// of size `h`: zero on the first step, else the last step's collocation polynomial
+    /// extrapolated.
+    fn newton_start_values(&mut self, h: f64, first: bool) {
+        let n = self.n;
+        if first {
+            for v in [
+                &mut self.z1,
+                &mut self.z2,
+                &mut self.z3,
+                &mut self.w1,
+                &mut self.w2,
+                &mut self.w3,
+            ] {
+                v.fill(0.0);
+            }
+        } else {
+            let c3q = h / self.hold;
+            let c1q = C1 * c3q;
+            let c2q = C2 * c3q;
+            let cont = &self.cont[..4 * n];
+            let (z1, z2, z3) = (&mut self.z1[..n], &mut self.z2[..n], &mut self.z3[..n]);
+            let (w1, w2, w3) = (&mut self.w1[..n], &mut self.w2[..n], &mut self.w3[..n]);
+            for i in 0..n {
+                let ak1 = cont[i + n];
+                let ak2 = cont[i + 2 * n];
+                let ak3 = cont[i + 3 * n];
+                let z1i = c1q * (ak1 + (c1q - C2M1) * (ak2 + (c1q - C1M1) * ak3));
+                let z2i = c2q * (ak1 + (c2q - C2M1) * (ak2 + (c2q - C1M1) * ak3));
+                let z3i = c3q * (ak1 + (c3q - C2M1) * (ak2 + (c3q - C1M1) * ak3));
+                z1[i] = z1i;
+                z2[i] = z2i;
+                z3[i] = z3i;
+                w1[i] = TI11 * z1i + TI12 * z2i + TI13 * z3i;
+                w2[i] = TI21 * z1i + TI22 * z2i + TI23 * z3i;
+                w3[i] = TI31 * z1i + TI32 * z2i + TI33 * z3i;
+            }
+        }
+    }
+
+    /// The simplified Newton iteration of the step: its iteration count, or `None` when
+    /// it failed and the loop retries (new matrices or a smaller step, as `st.next` and
+    /// `st.h` now say).
+    fn solve_stages<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        st: &mut StepLoop,
+    ) -> Result<Option<usize>, IntegratorError> {
+        let nit = self.opts.newton_max_iter;
+        let thet = self.opts.jacobian_reuse_theta;
+        let fixed = self.opts.fixed_step;
+        let max_nonfinite = self.opts.max_nonfinite_retries;
+        let (x, h) = (st.x, st.h);
+        self.faccon = self.faccon.max(UROUND).powf(0.8);
+        st.theta = thet.abs();
+        let newton = self.newton(sys, x, h, self.u1 / h, nit, self.fnewt, &mut st.theta)?;
+        let failure = match newton {
+            NewtonResult::Converged { iters } => {
+                st.nonfinite_count = 0;
+                return Ok(Some(iters));
+            }
+            failure => failure,
+        };
+        self.stats.newton_failures += 1;
+        let factor = match failure {
+            NewtonResult::Shrink(f) => f,
+            NewtonResult::NonFinite(i) => {
+                st.nonfinite_count += 1;
+                if st.nonfinite_count > max_nonfinite {
+                    return Err(IntegratorError::NonFinite {
+                        t: x,
+                        h,
+                        component: i,
+                    });
+                }
+                0.5
+            }
+            _ => 0.5,
+        };
+        if h != st.h_lu && !matches!(failure, NewtonResult::NonFinite(_)) {
+            // The matrices were those of another step size: refactor at
+            // this one and retry before shrinking the step.
+            st.reject = true;
+            st.next = Next::NewLu;
+            return Ok(None);
+        }
+        if fixed.is_some() {
+            if !st.caljac {
+                // Retry the same step with a fresh Jacobian.
+                st.next = Next::NewJacobian;
+                return Ok(None);
+            }
+            return Err(match failure {
+                NewtonResult::NonFinite(i) => IntegratorError::NonFinite {
+                    t: x,
+                    h,
+                    component: i,
+                },
+                _ => IntegratorError::NewtonFailure {
+                    t: x,
+                    h,
+                    component: self.worst,
+                },
+            });
+        }
+        st.h *= factor;
+        st.reject = true;
+        st.last = false;
+        st.next = if st.caljac {
+            Next::NewLu
+        } else {
+            Next::NewJacobian
+        };
+        Ok(None)
+    }
+
+    /// Error control: the scaled error of the converged step (`newt` Newton iterations)
+    /// and the step-size quotient `quot = h / hnew` with the proposed `hnew`.
+    fn error_control<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        st: &StepLoop,
+        newt: usize,
+    ) -> Result<(f64, f64, f64), IntegratorError> {
+        let nit = self.opts.newton_max_iter;
+        let safe = self.opts.safety;
+        let facl = 1.0 / self.opts.fac_min;
+        let facr = 1.0 / self.opts.fac_max;
+        let cfac = safe * (1 + 2 * nit) as f64;
+        let h = st.h;
+        let err = if self.opts.fixed_step.is_some() {
+            0.0
+        } else {
+            self.estimate_error(sys, st.x, h, st.first || st.reject, st.n_err)?
+        };
+        let fac = safe.min(cfac / (newt + 2 * nit) as f64);
+        let quot = facr.max(facl.min(err.powf(0.25) / fac));
+        let hnew = h / quot;
+        Ok((err, quot, hnew))
+    }
+
+    /// An accepted step to `xph` with error `err`: the predictive controller's step
+    /// proposal, the new state and dense output, events located on the dense output,
+    /// the output points of the step, and the plan of the next step. The outcome of the
+    /// call when the step ends it (output stop, event, `t_end`).
+    #[allow(clippy::too_many_arguments)]
+    fn accept_step<S, O>(
+        &mut self,
+        sys: &mut S,
+        st: &mut StepLoop,
+        xph: f64,
+        err: f64,
+        quot: f64,
+        hnew: f64,
+        y: &mut [f64],
+        grid: &mut OutputGrid,
+        out: &mut O,
+    ) -> Result<Option<Outcome>, IntegratorError>
+    where
+        S: DaeSystem + ?Sized,
+        O: FnMut(f64, &[f64]) -> Control,
+    {
+        let h = st.h;
+        st.first = false;
+        st.naccpt += 1;
+        self.stats.accepted += 1;
+        let hnew = self.predictive_step(st, err, quot, hnew);
+        self.hold = h;
+        let x_prev = st.x;
+        st.x = xph;
+        let x = xph;
+        self.update_dense_output();
+        self.x = x;
+        self.dense_valid = true;
+        if let Some(i) = self.y.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t: x,
+                h,
+                component: i,
+            });
+        }
+        self.compute_scal();
+        st.caljac = false;
+
+        // Events: sign changes of g over (x_prev, x].
+        let event_t = if st.m > 0 {
+            self.step_events(sys, x_prev, x, h)?
+        } else {
+            None
+        };
+        let event = event_t.map(|_| self.ev_fired[0]);
+        let upto = event_t.unwrap_or(x);
+        if let Some(outcome) = self.emit_output(grid, out, y, upto, event_t, event) {
+            return Ok(Some(outcome));
+        }
+
+        if let Some(te) = event_t {
+            dense_eval(&self.cont, self.x, self.hold, te, &mut self.tmp);
+            y.copy_from_slice(&self.tmp);
+            self.stats.events += 1;
+            self.h_suggest = Some(hnew.min(st.hmax));
+            return Ok(Some(Outcome {
+                t: te,
+                stopped: false,
+                event,
+            }));
+        }
+
+        if st.last {
+            y.copy_from_slice(&self.y);
+            self.h_suggest = Some(hnew.min(st.hmax));
+            return Ok(Some(Outcome {
+                t: st.t_end,
+                stopped: false,
+                event: None,
+            }));
+        }
+        self.plan_next_step(sys, st, hnew)?;
+        Ok(None)
+    }
+
+    /// Gustafsson's predictive controller (when enabled): the step proposal after an
+    /// accepted step of error `err` with the standard proposal `hnew = h / quot`.
+    fn predictive_step(&mut self, st: &mut StepLoop, err: f64, quot: f64, hnew: f64) -> f64 {
+        if !self.opts.predictive_controller {
+            return hnew;
+        }
+        let safe = self.opts.safety;
+        let facl = 1.0 / self.opts.fac_min;
+        let facr = 1.0 / self.opts.fac_max;
+        let h = st.h;
+        let mut hnew = hnew;
+        if st.naccpt > 1 {
+            let facgus = (st.hacc / h) * (err * err / st.erracc).powf(0.25) / safe;
+            let facgus = facr.max(facl.min(facgus));
+            let quot = quot.max(facgus);
+            hnew = h / quot;
+        }
+        st.hacc = h;
+        st.erracc = err.max(1e-2);
+        hnew
+    }
+
+    /// `y += z3` (the step's end value) and the coefficients of the collocation
+    /// polynomial for dense output over the accepted step.
+    fn update_dense_output(&mut self) {
+        let n = self.n;
+        let cont = &mut self.cont[..4 * n];
+        let yv = &mut self.y[..n];
+        let (z1, z2, z3) = (&self.z1[..n], &self.z2[..n], &self.z3[..n]);
+        for i in 0..n {
+            yv[i] += z3[i];
+            let z1i = z1[i];
+            let z2i = z2[i];
+            let z3i = z3[i];
+            cont[i] = yv[i];
+            let c1 = (z2i - z3i) / C2M1;
+            let ak = (z1i - z2i) / C1MC2;
+            let acont3 = (ak - z1i / C1) / C2;
+            let c2 = (ak - c1) / C1M1;
+            cont[i + n] = c1;
+            cont[i + 2 * n] = c2;
+            cont[i + 3 * n] = c2 - acont3;
+        }
+    }
+
+    /// Event location over the accepted step `(x_prev, x]` (of size `h`): the event
+    /// functions at `x` and at `event_substeps - 1` interior points of the dense output,
+    /// the earliest bracket refined by [`Radau5::locate_events`]. The event time, with
+    /// the fired events in `ev_fired`; `ev_old` holds `g` at the right end otherwise.
+    fn step_events<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        x_prev: f64,
+        x: f64,
+        h: f64,
+    ) -> Result<Option<f64>, IntegratorError> {
+        let m = self.ev_old.len();
+        let mut event_t = None;
+        sys.events(x, &self.y, &mut self.ev_new)
+            .map_err(|source| IntegratorError::System { t: x, h, source })?;
+        if let Some(index) = self.ev_new.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::EventNonFinite { t: x, index });
+        }
+        let k_sub = self.opts.event_substeps.max(1);
+        let mut a = x_prev;
+        if k_sub > 1 {
+            // Test interior points first: the earliest bracket wins.
+            self.ev_left.copy_from_slice(&self.ev_old);
+            for k in 1..k_sub {
+                let s = x_prev + (x - x_prev) * (k as f64) / (k_sub as f64);
+                self.eval_events_dense(sys, s)?;
+                let fired =
+                    (0..m).any(|i| crossed(self.ev_left[i], self.ev_trial[i], self.ev_dir[i]));
+                if fired {
+                    self.ev_old.copy_from_slice(&self.ev_left);
+                    self.ev_new.copy_from_slice(&self.ev_trial);
+                    event_t = self.locate_events(sys, a, s)?;
+                    break;
+                }
+                self.ev_left.copy_from_slice(&self.ev_trial);
+                a = s;
+            }
+            if event_t.is_none() {
+                // Last sub-interval (a, x]; ev_new still holds g(x).
+                self.ev_old.copy_from_slice(&self.ev_left);
+            }
+        }
+        if event_t.is_none() {
+            event_t = self.locate_events(sys, a, x)?;
+        }
+        if event_t.is_none() {
+            self.ev_old.copy_from_slice(&self.ev_new);
+        }
+        Ok(event_t)
+    }
+
+    /// Dense output: `out` at the pending grid points up to `upto` in the accepted step
+    /// (the step value itself at its end). The outcome when `out` stops the run, with
+    /// `y` set to the value at that point.
+    fn emit_output<O>(
+        &mut self,
+        grid: &mut OutputGrid,
+        out: &mut O,
+        y: &mut [f64],
+        upto: f64,
+        event_t: Option<f64>,
+        event: Option<EventInfo>,
+    ) -> Option<Outcome>
+    where
+        O: FnMut(f64, &[f64]) -> Control,
+    {
+        let x = self.x;
+        while let Some(p) = grid.peek() {
+            if p > upto {
+                break;
+            }
+            grid.advance();
+            // An event located exactly at a stopping output point is
+            // reported with it (otherwise it would be lost on restart).
+            let ev = if Some(p) == event_t { event } else { None };
+            let value = if p == x {
+                &self.y
+            } else {
+                dense_eval(&self.cont, self.x, self.hold, p, &mut self.tmp);
+                &self.tmp
+            };
+            if out(p, value) == Control::Stop {
+                y.copy_from_slice(value);
+                self.finish_stop(ev.is_some());
+                return Some(Outcome {
+                    t: p,
+                    stopped: true,
+                    event: ev,
+                });
+            }
+        }
+        None
+    }
+
+    /// After an accepted step that does not end the call: `F` at the new point and the
+    /// next step size and matrices (reuse the LU while `h` stays in the band and Newton
+    /// contracted well).
+    fn plan_next_step<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        st: &mut StepLoop,
+        hnew: f64,
+    ) -> Result<(), IntegratorError> {
+        let (x, h) = (st.x, st.h);
+        let thet = self.opts.jacobian_reuse_theta;
+        let (quot1, quot2) = self.opts.lu_reuse_band;
+        sys.residual(x, &self.y, &mut self.fy)
+            .map_err(|source| IntegratorError::System { t: x, h, source })?;
+        self.stats.rhs_evals += 1;
+        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t: x,
+                h,
+                component: i,
+            });
+        }
+        let mut hnew = hnew.min(st.hmax);
+        if st.reject {
+            hnew = hnew.min(h);
+        }
+        st.reject = false;
+        if let Some(hf) = self.opts.fixed_step {
+            hnew = hf;
+        }
+        if x + hnew * 1.0001 >= st.t_end {
+            st.h = st.t_end - x;
+            st.last = true;
+        } else {
+            let qt = hnew / h;
+            if st.theta <= thet && qt >= quot1 && qt <= quot2 {
+                st.next = Next::ReuseLu;
+                return Ok(());
+            }
+            st.h = hnew;
+        }
+        st.next = if st.theta <= thet {
+            Next::NewLu
+        } else {
+            Next::NewJacobian
+        };
+        if st.next == Next::NewLu && self.stale_ok(st.h, st.h_lu) {
+            st.next = Next::ReuseLu;
+        }
+        Ok(())
+    }
+
+    /// A rejected step: retry with `hnew` (a tenth of the step on the first step).
+    fn reject_step(&mut self, st: &mut StepLoop, hnew: f64) {
+        st.reject = true;
+        st.last = false;
+        if st.first {
+            st.h *= 0.1;
+        } else {
+            st.h = hnew;
+        }
+        self.stats.rejected += 1;
+        st.next = if st.caljac {
+            Next::NewLu
+        } else {
+            Next::NewJacobian
+        };
+        if st.next == Next::NewLu && self.stale_ok(st.h, st.h_lu) {
+            st.next = Next::ReuseLu;
+        }
+    }
+
+    /// Keep the LU factored at `h_lu` for a step `h` (`Options::lu_stale_band`)?
+    fn stale_ok(&self, h: f64, h_lu: f64) -> bool {
+        let (stale_lo, stale_hi) = self.opts.lu_stale_band;
+        h != h_lu && h >= stale_lo * h_lu && h <= stale_hi * h_lu
     }
 
     /// Hairer's starting-step heuristic (`HINIT` of `DOP853`) on the
