@@ -41,14 +41,24 @@ pub fn write_atomic_with(
     ));
     let mut f = std::fs::File::create(&tmp)
         .map_err(|e| IoError::new(path, format!("creating {}", tmp.display()), e))?;
-    let result = fill(&mut f)
+    let written = fill(&mut f)
         .and_then(|()| f.sync_all())
-        .map_err(|e| IoError::new(path, "writing", e))
-        .and_then(|()| {
-            std::fs::rename(&tmp, path).map_err(|e| IoError::new(path, "renaming into place", e))
-        });
+        .map_err(|e| IoError::new(path, "writing", e));
+    rename_into_place(&tmp, path, written)
+}
+
+/// After writing the temporary file `tmp` (`written`): rename it to `path`, or on any
+/// failure remove it and return the error.
+pub(crate) fn rename_into_place(
+    tmp: &Path,
+    path: &Path,
+    written: Result<(), IoError>,
+) -> Result<(), IoError> {
+    let result = written.and_then(|()| {
+        std::fs::rename(tmp, path).map_err(|e| IoError::new(path, "renaming into place", e))
+    });
     if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        let _ = std::fs::remove_file(tmp);
     }
     result
 }

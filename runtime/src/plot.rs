@@ -3,7 +3,7 @@
 //! system fontconfig is needed.
 
 use crate::error::IoError;
-use crate::output::write_atomic;
+use crate::output::{rename_into_place, write_atomic};
 use crate::scenario::SimResult;
 use plotters::prelude::*;
 use std::path::Path;
@@ -66,18 +66,12 @@ pub fn render_svg(chart: &Chart) -> std::io::Result<String> {
 /// Write a chart as PNG (for a quick look; SVG is the report format).
 pub fn write_png(path: &Path, chart: &Chart) -> Result<(), IoError> {
     let tmp = path.with_extension("tmp.png");
-    let result = draw(
+    let drawn = draw(
         BitMapBackend::new(&tmp, (900, 560)).into_drawing_area(),
         chart,
     )
-    .map_err(|e| IoError::new(path, "drawing", e))
-    .and_then(|()| {
-        std::fs::rename(&tmp, path).map_err(|e| IoError::new(path, "renaming into place", e))
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    .map_err(|e| IoError::new(path, "drawing", e));
+    rename_into_place(&tmp, path, drawn)
 }
 
 fn draw<DB: DrawingBackend>(

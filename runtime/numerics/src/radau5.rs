@@ -1234,16 +1234,7 @@ impl Radau5 {
         }
 
         // F at the initial point.
-        sys.residual(x, &self.y, &mut self.fy)
-            .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.stats.rhs_evals += 1;
-        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: x,
-                h,
-                component: i,
-            });
-        }
+        self.eval_fy(sys, x, h)?;
         self.compute_scal();
         if auto_h0 {
             h = self.starting_step(sys, x, hmax)?.min(hmax).min(t_end - t0);
@@ -1772,16 +1763,7 @@ impl Radau5 {
         let (x, h) = (st.x, st.h);
         let thet = self.opts.jacobian_reuse_theta;
         let (quot1, quot2) = self.opts.lu_reuse_band;
-        sys.residual(x, &self.y, &mut self.fy)
-            .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.stats.rhs_evals += 1;
-        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: x,
-                h,
-                component: i,
-            });
-        }
+        self.eval_fy(sys, x, h)?;
         let mut hnew = hnew.min(st.hmax);
         if st.reject {
             hnew = hnew.min(h);
@@ -1830,6 +1812,27 @@ impl Radau5 {
         if st.next == Next::NewLu && self.stale_ok(st.h, st.h_lu) {
             st.next = Next::ReuseLu;
         }
+    }
+
+    /// `fy = F(x, y)` at the current point (`h` for the error report); non-finite
+    /// values are an error.
+    fn eval_fy<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        x: f64,
+        h: f64,
+    ) -> Result<(), IntegratorError> {
+        sys.residual(x, &self.y, &mut self.fy)
+            .map_err(|source| IntegratorError::System { t: x, h, source })?;
+        self.stats.rhs_evals += 1;
+        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t: x,
+                h,
+                component: i,
+            });
+        }
+        Ok(())
     }
 
     /// Keep the LU factored at `h_lu` for a step `h` (`Options::lu_stale_band`)?
