@@ -2,50 +2,12 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
-
 /// `generated/ir` of this workspace.
 pub fn ir_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../generated/ir")
 }
 
-#[derive(Debug, Clone, Deserialize)]
-pub struct Group {
-    pub group: String,
-    pub functions: Vec<Function>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-pub struct Function {
-    pub name: String,
-    #[serde(default)]
-    pub jacobian_of: Option<String>,
-    pub inputs: Vec<Port>,
-    pub outputs: Vec<Port>,
-    #[serde(default)]
-    pub checks: Vec<Check>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-pub struct Port {
-    pub name: String,
-    pub rows: usize,
-    pub cols: usize,
-    #[serde(default)]
-    pub jacobian: Option<JacobianSpec>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-pub struct JacobianSpec {
-    pub of: String,
-    pub wrt: String,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-pub struct Check {
-    pub inputs: Vec<Vec<f64>>,
-    pub outputs: Vec<Vec<f64>>,
-}
+pub use dfl_ir_schema::{Check, Function, Group, JacobianSpec, Port};
 
 /// All `generated/ir/<group>.json` files (not the report), sorted by group.
 pub fn groups() -> Vec<Group> {

@@ -62,12 +62,14 @@ def build() -> dict[str, str]:
     files: dict[str, str] = {}
     groups = catalogue.groups()
     for g in groups:
-        doc = {
+        doc: dict[str, Any] = {
             "generated": GENERATED,
             "group": g.name,
             "doc": g.doc,
             "functions": [ir.to_ir(g.name, k) for k in g.kernels],
         }
+        if g.descriptor is not None:
+            doc["descriptor"] = g.descriptor
         files[f"ir/{g.name}.json"] = dumps(doc)
     rep = report.build(groups)
     rep_doc = {"generated": GENERATED, **rep}

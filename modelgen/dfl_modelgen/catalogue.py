@@ -30,10 +30,39 @@ def _machine_group(
         [OutPort("y", "Outputs.", _vc(m.y), m.y_names)],
     )
     wrt_rhs = ["x"] + (["u"] if m.u is not None else []) + ["net"]
-    ks = [rhs, outputs, jacobian_kernel(rhs, "dx", wrt_rhs)]
-    if m.kind != "classical":
-        ks.append(jacobian_kernel(outputs, "y", ["x", "net"]))
-    return Group(m.kind, doc, ks)
+    ks = [
+        rhs,
+        outputs,
+        jacobian_kernel(rhs, "dx", wrt_rhs),
+        jacobian_kernel(outputs, "y", ["x", "net"]),
+    ]
+    if m.init is not None:
+        st = m.init
+        ks.append(
+            Kernel(
+                "steady_state",
+                "Steady state at the terminal voltage v_t and current i_t of a load flow: "
+                "each state's initial value (x0, written beside its equation in "
+                "models.py) and the steady-state quantities (aux).",
+                [],
+                [st.v_t, st.i_t, st.p],
+                [
+                    OutPort("x0", "Initial state.", _vc([st.x0[n] for n in m.x.names]), m.x.names),
+                    OutPort(
+                        "aux",
+                        "Steady-state quantities.",
+                        _vc([st.aux[n] for n in models.STEADY_STATE_FIELDS]),
+                        list(models.STEADY_STATE_FIELDS),
+                    ),
+                ],
+            )
+        )
+    descriptor = {
+        "trait": "machine_model",
+        "type_name": "".join(w.capitalize() for w in m.kind.split("_")),
+        "source": list(m.source),
+    }
+    return Group(m.kind, doc, ks, descriptor)
 
 
 def _vc(xs: list[SX]) -> SX:

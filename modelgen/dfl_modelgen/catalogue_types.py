@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from .ir import Kernel
 
@@ -12,3 +13,5 @@ class Group:
     name: str
     doc: str
     kernels: list[Kernel]
+    # What xtask emits a trait impl from (docs/ir.md, "descriptor"); None: kernels only.
+    descriptor: dict[str, Any] | None = None

@@ -142,6 +142,8 @@ def default_range(name: str) -> tuple[float, float]:
         ("sin_delta", (-1.0, 1.0)),
         ("cos_delta", (-1.0, 1.0)),
         ("i_re", (-3.0, 3.0)),
+        ("v_re", (0.8, 1.2)),
+        ("v_im", (-0.6, 0.6)),
         ("i_im", (-3.0, 3.0)),
     ]
     for prefix, r in table:
@@ -278,6 +280,7 @@ def interpret(fn: dict[str, Any], inputs: list[list[float]]) -> list[list[float]
         "constpow": lambda a, b: a**b,
         "fmin": min,
         "fmax": max,
+        "atan2": math.atan2,
     }
     for ins in fn["algorithm"]:
         op = ins["op"]

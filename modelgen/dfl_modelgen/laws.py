@@ -174,10 +174,18 @@ def law_kernel(law: Law) -> Group:
         [loc.x, loc.meas, loc.k, loc.p],
         [OutPort("e_f", "Field voltage as [num, den].", ca.vertcat(num, law.den), ["num", "den"])],
     )
+    rates = [loc.meas["j_d"], loc.meas["j_q"]]
+    e_f = ca.vertcat(num, law.den)
+    descriptor = {
+        "trait": "control_law",
+        "type_name": law.name.capitalize(),
+        "measures_rates": any(bool(ca.depends_on(e_f, r)) for r in rates),
+    }
     return Group(
         f"law_{law.name}",
         law.title + ". Rate rule: " + law.rate_rule + ".",
         [base, jacobian_kernel(base, "e_f", ["x", "meas"])],
+        descriptor,
     )
 
 

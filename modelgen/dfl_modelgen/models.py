@@ -39,10 +39,96 @@ class Machine:
     y: list[SX]
     y_names: list[str]
     eqs: list[Eq] = field(default_factory=list)
+    # Network source [e_q, e_d] behind x'_d: "x.<state>", "p.<param>", "y.<output>", "0".
+    source: tuple[str, str] = ("0", "0")
+    init: Steady | None = None
 
     def ex(self, name: str) -> SX:
         """An output expression by name."""
         return self.y[self.y_names.index(name)]
+
+
+@dataclass
+class Steady:
+    """Steady state at terminal voltage ``v_t`` and current ``i_t`` (network frame):
+    the initial value of each state (``x0``, beside the state's equation in the model)
+    and the quantities of ``STEADY_STATE_FIELDS`` (``aux``, model-api)."""
+
+    v_t: Vec
+    i_t: Vec
+    p: Vec
+    x0: dict[str, SX]
+    aux: dict[str, SX]
+
+
+# Order of a steady_state kernel's aux output (model-api STEADY_STATE_FIELDS).
+STEADY_STATE_FIELDS = [
+    "e_q_prime",
+    "e_d_prime",
+    "e_d_source",
+    "e_q",
+    "e_f",
+    "i_d",
+    "i_q",
+    "v_d",
+    "v_q",
+    "p_e",
+    "q_e",
+]
+
+
+def _terminal(suffix: str, p_names: list[str]) -> tuple[Vec, Vec, Vec]:
+    v_t = Vec.of("v_t", "Terminal voltage, network frame.", ["v_re", "v_im"], suffix)
+    i_t = Vec.of(
+        "i_t", "Terminal current out of the machine, network frame.", ["i_re", "i_im"], suffix
+    )
+    p = Vec.of("p", "Machine parameters.", p_names, suffix)
+    return v_t, i_t, p
+
+
+def _q_axis_angle(v_t: Vec, i_t: Vec, x: SX) -> SX:
+    """Angle of V_t + j x I_t: the q axis of a machine whose EMF sits behind ``x``."""
+    return ca.atan2(v_t["v_im"] + x * i_t["i_re"], v_t["v_re"] - x * i_t["i_im"])
+
+
+def _to_dq(re: SX, im: SX, delta: SX) -> tuple[SX, SX]:
+    """Machine-frame (d, q) of a network phasor: X_d + j X_q = j X e^{-j delta}."""
+    c, s = ca.cos(delta), ca.sin(delta)
+    return re * s - im * c, re * c + im * s
+
+
+def _steady(
+    v_t: Vec, i_t: Vec, p: Vec, delta: SX, x_qp: SX, two_axis: bool
+) -> tuple[dict[str, SX], SX, SX]:
+    """The aux quantities at q-axis angle ``delta``; also (e_q_prime, e_d_prime)."""
+    xdp = p["x_d_prime"]
+    i_d, i_q = _to_dq(i_t["i_re"], i_t["i_im"], delta)
+    v_d, v_q = _to_dq(v_t["v_re"], v_t["v_im"], delta)
+    e_q_prime = v_q + xdp * i_d
+    if two_axis:
+        e_d_prime = v_d - x_qp * i_q
+        e_d_source = v_d - xdp * i_q
+    else:
+        # On the q axis by construction (v_d - x'_d i_q = 0 up to rounding).
+        e_d_prime = SX(0)
+        e_d_source = SX(0)
+    e_q = e_q_prime + (p["x_d"] - xdp) * i_d
+    p_e = e_d_prime * i_d + e_q_prime * i_q + (x_qp - xdp) * i_d * i_q
+    q_e = e_q_prime * i_d - e_d_source * i_q
+    aux = {
+        "e_q_prime": e_q_prime,
+        "e_d_prime": e_d_prime,
+        "e_d_source": e_d_source,
+        "e_q": e_q,
+        "e_f": e_q,  # dE'_q/dt = 0
+        "i_d": i_d,
+        "i_q": i_q,
+        "v_d": v_d,
+        "v_q": v_q,
+        "p_e": p_e,
+        "q_e": q_e,
+    }
+    return aux, e_q_prime, e_d_prime
 
 
 def _swing(x: Vec, p: Vec, p_e: SX) -> tuple[SX, SX]:
@@ -72,6 +158,12 @@ def classical(suffix: str = "") -> Machine:
         Eq("4.5", "p_e", "P_e", "p_e", p_e),
         Eq("4.6", "q_e", "Q_e", "q_e", q_e),
     ]
+    # Steady state: the EMF behind x'_d from the terminal condition (its E'_q is the
+    # constant parameter; E_f is the value a flux-decay machine would need).
+    v_t, i_t, pi = _terminal(suffix, ["x_d", "x_d_prime"])
+    delta0 = _q_axis_angle(v_t, i_t, pi["x_d_prime"])
+    aux, _, _ = _steady(v_t, i_t, pi, delta0, pi["x_d_prime"], False)
+    init = Steady(v_t, i_t, pi, {"delta": delta0, "omega_dev": SX(0)}, aux)
     return Machine(
         "classical",
         x,
@@ -83,6 +175,8 @@ def classical(suffix: str = "") -> Machine:
         [p_e, q_e],
         ["p_e", "q_e"],
         eqs,
+        ("p.e_q_prime", "0"),
+        init,
     )
 
 
@@ -129,6 +223,12 @@ def flux_decay(suffix: str = "") -> Machine:
         Eq("", "v_q", "V_{q}", "v_q", v_q),
         Eq("", "v_t", "V_{t}", "v_t", v_t, "Terminal voltage magnitude."),
     ]
+    # Steady state, state by state: delta on the EMF behind x'_d, no speed deviation,
+    # E'_q from the terminal condition; E_f = E_q holds dE'_q/dt = 0.
+    vt, it, pi = _terminal(suffix, ["x_d", "x_d_prime"])
+    delta0 = _q_axis_angle(vt, it, pi["x_d_prime"])
+    aux, e_q_prime0, _ = _steady(vt, it, pi, delta0, pi["x_d_prime"], False)
+    x0 = {"delta": delta0, "omega_dev": SX(0), "e_q_prime": e_q_prime0}
     return Machine(
         "flux_decay",
         x,
@@ -140,6 +240,8 @@ def flux_decay(suffix: str = "") -> Machine:
         [p_e, q_e, e_q, v_t],
         ["p_e", "q_e", "e_q", "v_t"],
         eqs,
+        ("x.e_q_prime", "0"),
+        Steady(vt, it, pi, x0, aux),
     )
 
 
@@ -208,6 +310,13 @@ def two_axis(suffix: str = "") -> Machine:
         Eq("", "v_q", "V_{q}", "v_q", v_q),
         Eq("", "v_t", "V_{t}", "v_t", v_t),
     ]
+    # Steady state, state by state: delta on the q axis (angle of V_t + j x_q I_t), no
+    # speed deviation, E'_q and E'_d from the terminal condition (dE'_d/dt = 0 holds:
+    # E'_d = (x_q - x'_q) I_q); E_f = E_q holds dE'_q/dt = 0.
+    vt, it, pi = _terminal(suffix, ["x_d", "x_d_prime", "x_q", "x_q_prime"])
+    delta0 = _q_axis_angle(vt, it, pi["x_q"])
+    aux, e_q_prime0, e_d_prime0 = _steady(vt, it, pi, delta0, pi["x_q_prime"], True)
+    x0 = {"delta": delta0, "omega_dev": SX(0), "e_q_prime": e_q_prime0, "e_d_prime": e_d_prime0}
     return Machine(
         "two_axis",
         x,
@@ -219,4 +328,6 @@ def two_axis(suffix: str = "") -> Machine:
         [p_e, q_e, e_q, v_t, e_d_source],
         ["p_e", "q_e", "e_q", "v_t", "e_d_source"],
         eqs,
+        ("x.e_q_prime", "y.e_d_source"),
+        Steady(vt, it, pi, x0, aux),
     )

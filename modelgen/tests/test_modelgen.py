@@ -102,9 +102,9 @@ def test_ir_round_trip(files: dict[str, str]) -> None:
 
 def test_catalogue_names(files: dict[str, str]) -> None:
     want = {
-        "classical": ["rhs", "outputs", "rhs_jacobian"],
-        "flux_decay": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian"],
-        "two_axis": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian"],
+        "classical": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian", "steady_state"],
+        "flux_decay": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian", "steady_state"],
+        "two_axis": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian", "steady_state"],
         "network": [
             "pair_currents",
             "pair_currents_jacobian",

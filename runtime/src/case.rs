@@ -198,8 +198,9 @@ pub struct Load {
     pub q_pu: f64,
 }
 
-/// Machine model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+/// Machine model (case files, the library and the `--plant` flag; descriptors and
+/// dispatch in [`crate::models`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum ModelKind {
     /// Constant `E'_q` behind `x'_d` (states `delta, omega_dev`).

@@ -1,8 +1,10 @@
 //! Machine initial states from a load flow, and the controller's target angles.
 //!
 //! Given a machine's terminal voltage `V_t` and current `I_t = conj((P + jQ)/V_t)`
-//! (network frame), the steady state of its model is found in the machine's d-q frame
-//! with the convention `X_d + j X_q = j X e^{-j delta}` ([`crate::network::to_dq`]):
+//! (network frame), the steady state of its model comes from the model's generated
+//! `steady_state` kernel (derived in `modelgen/dfl_modelgen/models.py` beside the
+//! model's equations), in the machine's d-q frame with the convention
+//! `X_d + j X_q = j X e^{-j delta}` ([`crate::network::to_dq`]):
 //!
 //! - classical and one-axis: `E' = V_t + j x'_d I_t`, `delta = arg E'`, `E'_q = |E'|`;
 //! - two-axis: `delta = arg(V_t + j x_q I_t)` (the q axis), `E'_q = V_q + x'_d I_d`,
@@ -13,7 +15,8 @@
 
 use crate::case::{Case, FaultScenario, Machine, ModelKind, OperatingPoint};
 use crate::loadflow::{self, CaseLoadFlow, LoadFlowError, Options};
-use crate::network::{NetworkError, ReducedNetwork, Stage, from_dq, to_dq};
+use crate::models::{MachineModel, machine_data, with_model};
+use crate::network::{NetworkError, ReducedNetwork, Stage, from_dq};
 use num_complex::Complex64;
 
 /// Steady state of one machine.
@@ -76,48 +79,34 @@ impl MachineInit {
 }
 
 /// Steady state of machine `m` delivering current `i_t` at terminal voltage `v_t`
-/// (network frame).
+/// (network frame), from its model's generated `steady_state` kernel (each state's
+/// initial value is derived beside its equation in modelgen).
 pub fn init_machine(m: &Machine, v_t: Complex64, i_t: Complex64) -> MachineInit {
-    let j = Complex64::new(0.0, 1.0);
-    let xdp = m.x_d_prime_pu;
-    let (delta, x_qp) = match m.model {
-        ModelKind::Classical | ModelKind::OneAxis => ((v_t + j * xdp * i_t).arg(), xdp),
-        ModelKind::TwoAxis => ((v_t + j * m.x_q() * i_t).arg(), m.x_q_prime()),
-    };
-    let (i_d, i_q) = to_dq(i_t, delta);
-    let (v_d, v_q) = to_dq(v_t, delta);
-    let e_q_prime = v_q + xdp * i_d;
-    let (e_d_prime, e_d_source) = match m.model {
-        ModelKind::TwoAxis => (v_d - x_qp * i_q, v_d - xdp * i_q),
-        // On the q axis by construction (v_d - x'_d i_q = 0 up to rounding).
-        _ => (0.0, 0.0),
-    };
-    let e_q = e_q_prime + (m.x_d_pu - xdp) * i_d;
-    let p_e = e_d_prime * i_d + e_q_prime * i_q + (x_qp - xdp) * i_d * i_q;
-    let q_e = e_q_prime * i_d - e_d_source * i_q;
-    let state = match m.model {
-        ModelKind::Classical => vec![delta, 0.0],
-        ModelKind::OneAxis => vec![delta, 0.0, e_q_prime],
-        ModelKind::TwoAxis => vec![delta, 0.0, e_q_prime, e_d_prime],
-    };
+    // The steady state depends on the reactances only.
+    let data = machine_data(m, 0.0, 0.0, 0.0);
+    let (vt, it) = ([v_t.re, v_t.im], [i_t.re, i_t.im]);
+    let (state, ss, delta, omega_dev) = with_model!(m.model, M => {
+        let (x, ss) = M::steady_state(&data, &vt, &it);
+        (x.as_ref().to_vec(), ss, x.as_ref()[M::DELTA], x.as_ref()[M::OMEGA_DEV])
+    });
     MachineInit {
         name: m.name.clone(),
         model: m.model,
         delta,
-        omega_dev: 0.0,
-        e_q_prime,
-        e_d_prime,
-        e_d_source,
-        e_q,
-        e_f: e_q,
-        u_f: e_q / m.k_e,
-        i_f: m.x_ad_pu.map(|x| e_q / x),
-        i_d,
-        i_q,
-        v_d,
-        v_q,
-        p_e,
-        q_e,
+        omega_dev,
+        e_q_prime: ss.e_q_prime,
+        e_d_prime: ss.e_d_prime,
+        e_d_source: ss.e_d_source,
+        e_q: ss.e_q,
+        e_f: ss.e_f,
+        u_f: ss.e_f / m.k_e,
+        i_f: m.x_ad_pu.map(|x| ss.e_q / x),
+        i_d: ss.i_d,
+        i_q: ss.i_q,
+        v_d: ss.v_d,
+        v_q: ss.v_q,
+        p_e: ss.p_e,
+        q_e: ss.q_e,
         v_t,
         i_t,
         state,
@@ -223,7 +212,7 @@ pub fn post_fault_target(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::network::{CircuitRef, Network};
+    use crate::network::{CircuitRef, Network, to_dq};
     use approx::assert_relative_eq;
 
     /// The state is an equilibrium of the reduced-network model: currents from the

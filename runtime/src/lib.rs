@@ -9,6 +9,7 @@ pub mod cli;
 pub mod controller;
 pub mod init;
 pub mod loadflow;
+pub mod models;
 pub mod network;
 pub mod output;
 pub mod plant;

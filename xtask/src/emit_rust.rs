@@ -478,6 +478,9 @@ pub fn emit_group(g: &Group, hash: &str) -> Result<String> {
                 .with_context(|| format!("group `{}`, function `{}`", g.group, f.name))?,
         );
     }
+    if let Some(d) = crate::emit_descriptor::emit(g)? {
+        items.push(d);
+    }
     let mut doc = ir_text(&g.doc);
     if doc.is_empty() {
         doc = format!("Kernel group `{}`.", g.group);

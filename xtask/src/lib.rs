@@ -7,6 +7,7 @@
 
 pub mod bench_compare;
 pub mod bench_report;
+pub mod emit_descriptor;
 pub mod emit_md;
 pub mod emit_rust;
 pub mod ir;
@@ -40,6 +41,9 @@ publish = false
 
 [lib]
 path = "src/lib.rs"
+
+[dependencies]
+dfl-model-api.workspace = true
 "#;
 
 /// The complete `generated/` tree for an IR set.

@@ -1,0 +1,135 @@
+//! The machine models and control laws the simulator knows, and the one place where a
+//! [`ModelKind`] or a [`Law`] meets its generated descriptor (`dfl_generated`:
+//! `impl MachineModel for FluxDecay`, `impl ControlLaw for Proposed`, ...).
+//!
+//! Adding a machine model: one modelgen function (`modelgen/dfl_modelgen/models.py`),
+//! `cargo xtask gen`, a variant of [`ModelKind`] and one arm in [`with_model!`]; a law:
+//! one modelgen law, a variant of [`Law`] and one arm in [`with_law!`].
+
+pub use crate::case::ModelKind;
+pub use dfl_model_api::{ControlLaw, MachineData, MachineModel};
+
+/// Excitation control law.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Law {
+    /// `E_f` held at its pre-fault value.
+    None,
+    /// Existing DFL law (4.14)/(4.15).
+    Existing,
+    /// Alternative DFL law (4.17)/(4.18).
+    Alternative,
+    /// Proposed (two-axis) DFL law of section 4.3.
+    Proposed,
+}
+
+impl Law {
+    /// Name as used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Law::None => "none",
+            Law::Existing => "existing",
+            Law::Alternative => "alternative",
+            Law::Proposed => "proposed",
+        }
+    }
+    /// All laws, in command-line order.
+    pub const ALL: [Law; 4] = [Law::None, Law::Existing, Law::Alternative, Law::Proposed];
+    /// Whether the law measures the current derivatives `j_d`, `j_q` (from its
+    /// generated descriptor).
+    pub fn needs_rates(self) -> bool {
+        crate::with_law!(self, L => L::MEASURES_RATES, false)
+    }
+}
+
+impl ModelKind {
+    /// Name as used on the command line and in case files.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Classical => "classical",
+            ModelKind::OneAxis => "one-axis",
+            ModelKind::TwoAxis => "two-axis",
+        }
+    }
+    /// Number of differential states (from the generated descriptor).
+    pub fn n_states(self) -> usize {
+        crate::with_model!(self, M => M::N_STATES)
+    }
+    /// State names in the generated kernels' order.
+    pub fn state_names(self) -> &'static [&'static str] {
+        crate::with_model!(self, M => M::STATE_NAMES)
+    }
+    /// Whether the model takes the field voltage `E_f` as input.
+    pub fn has_field(self) -> bool {
+        crate::with_model!(self, M => M::HAS_FIELD)
+    }
+}
+
+/// Runs `$body` with the type alias `$m` for the generated descriptor of machine model
+/// `$kind`: the only dispatch on [`ModelKind`].
+#[macro_export]
+macro_rules! with_model {
+    ($kind:expr, $m:ident => $body:expr) => {
+        match $kind {
+            $crate::case::ModelKind::Classical => {
+                type $m = ::dfl_generated::classical::Classical;
+                $body
+            }
+            $crate::case::ModelKind::OneAxis => {
+                type $m = ::dfl_generated::flux_decay::FluxDecay;
+                $body
+            }
+            $crate::case::ModelKind::TwoAxis => {
+                type $m = ::dfl_generated::two_axis::TwoAxis;
+                $body
+            }
+        }
+    };
+}
+
+/// Runs `$body` with the type alias `$l` for the generated descriptor of law `$law`,
+/// or evaluates `$none` for [`Law::None`]: the only dispatch on [`Law`].
+#[macro_export]
+macro_rules! with_law {
+    ($law:expr, $l:ident => $body:expr, $none:expr) => {
+        match $law {
+            $crate::models::Law::None => $none,
+            $crate::models::Law::Existing => {
+                type $l = ::dfl_generated::law_existing::Existing;
+                $body
+            }
+            $crate::models::Law::Alternative => {
+                type $l = ::dfl_generated::law_alternative::Alternative;
+                $body
+            }
+            $crate::models::Law::Proposed => {
+                type $l = ::dfl_generated::law_proposed::Proposed;
+                $body
+            }
+        }
+    };
+}
+
+pub use crate::{with_law, with_model};
+
+/// The [`MachineData`] of case machine `m` (the kernels' parameter names), with the
+/// system's `omega_0`, the operating point's `p_m` and the classical model's constant
+/// `e_q_prime`.
+pub fn machine_data(m: &crate::case::Machine, omega_0: f64, p_m: f64, e_q_prime: f64) -> MachineData {
+    MachineData {
+        omega_0,
+        h: m.h_s,
+        d: m.d_pu,
+        x_d: m.x_d_pu,
+        x_d_prime: m.x_d_prime_pu,
+        x_q: m.x_q(),
+        x_q_prime: m.x_q_prime(),
+        t_do_prime: m.t_do_prime_s,
+        t_qo_prime: m.t_qo_prime(),
+        k_e: m.k_e,
+        p_m,
+        e_q_prime,
+    }
+}
