@@ -12,6 +12,7 @@ pub mod error;
 pub mod fault_rules;
 pub mod init;
 pub mod loadflow;
+pub mod models;
 pub mod network;
 pub mod output;
 pub mod plant;
