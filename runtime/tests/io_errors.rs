@@ -47,24 +47,49 @@ fn expect_io_failure(o: &std::process::Output, path: &Path) {
     );
 }
 
+/// `dfl simulate --out out` as an unprivileged user: as root (whom directory permissions
+/// do not stop) the child runs as `nobody` (uid 65534); `None` when that is not possible.
+fn simulate_unprivileged(out: &Path) -> Option<std::process::Output> {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_dfl"));
+    cmd.args([
+        "simulate", "--op", "II", "--lambda", "0.5", "--t1", "0.3", "--tend", "0.5", "--out",
+    ])
+    .arg(out);
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } == 0 {
+        cmd.uid(65534).gid(65534);
+    }
+    let o = cmd.output().ok()?;
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    Some(o)
+}
+
 #[test]
 fn out_into_a_read_only_directory_exits_4_and_leaves_nothing() {
     let dir = tmp("readonly");
     let ro = dir.join("ro");
     std::fs::create_dir(&ro).unwrap();
     use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
     std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
-    // Root ignores directory permissions: then the directory is writable and this part of
-    // the test cannot be made (the test below covers an unwritable path for everyone).
-    let probe = ro.join("probe");
-    if std::fs::File::create(&probe).is_ok() {
-        std::fs::remove_file(&probe).unwrap();
-        eprintln!("skipped: directory permissions do not apply to this user (root)");
-    } else {
-        let out = ro.join("traj.csv");
-        let o = simulate_to(&out);
+    let out = ro.join("traj.csv");
+    match simulate_unprivileged(&out) {
+        Some(o) => {
+            expect_io_failure(&o, &out);
+            assert!(names(&ro).is_empty(), "{:?}", names(&ro));
+        }
+        None => eprintln!("skipped: cannot run dfl as an unprivileged user here"),
+    }
+    // A file that cannot be replaced is left as it was: write one as root (or the owner),
+    // then try again.
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::fs::write(&out, "GOOD\n").unwrap();
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+    if let Some(o) = simulate_unprivileged(&out) {
         expect_io_failure(&o, &out);
-        assert!(names(&ro).is_empty(), "{:?}", names(&ro));
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "GOOD\n");
+        assert_eq!(names(&ro), ["traj.csv"]);
     }
     std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
