@@ -5,10 +5,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use dfl_generated::{flux_decay, law_proposed, network};
 use dfl_runtime::case::Case;
 use dfl_runtime::plant::{Law, PlantKind};
-use dfl_runtime::study::study_spec;
 use dfl_runtime::scenario::{
     DEFAULT_ATOL, DEFAULT_RTOL, build_plant, initial_vector, prepare, simulate_prepared,
 };
+use dfl_runtime::study::study_spec;
 use nalgebra::DMatrix;
 use std::hint::black_box;
 use std::time::Duration;

@@ -986,8 +986,7 @@ impl Case {
                 };
                 key.to_string()
             };
-            for x in crate::fault_rules::violations(f.t0_s, f.t1_s, f.t2_s, f.lambda, None, field)
-            {
+            for x in crate::fault_rules::violations(f.t0_s, f.t1_s, f.t2_s, f.lambda, None, field) {
                 v.push(&format!("{p}.{}", field(x.datum)), num(x.value), x.rule);
             }
             let (last, last_name) = match f.t2_s {

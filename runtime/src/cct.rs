@@ -1,8 +1,8 @@
 //! Critical clearing time: bisection on `t1` between a stable and an unstable clearing.
 
 use crate::case::Case;
-use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
 use crate::error::Result;
+use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
 
 /// Bracket of the critical clearing time.
 #[derive(Clone, Debug, serde::Serialize)]

@@ -107,10 +107,22 @@ mod tests {
         use FaultDatum::*;
         assert_eq!(data(violations(-1.0, 0.2, None, 0.5, None, plain)), [T0]);
         assert_eq!(data(violations(0.1, 0.1, None, 0.5, None, plain)), [T1]);
-        assert_eq!(data(violations(0.1, f64::INFINITY, None, 0.5, None, plain)), [T1]);
-        assert_eq!(data(violations(0.1, 0.2, Some(0.2), 0.5, None, plain)), [T2]);
-        assert_eq!(data(violations(0.1, 0.2, None, f64::NAN, None, plain)), [Lambda]);
-        assert_eq!(data(violations(0.1, 0.2, None, 0.5, Some(0.1), plain)), [Horizon]);
+        assert_eq!(
+            data(violations(0.1, f64::INFINITY, None, 0.5, None, plain)),
+            [T1]
+        );
+        assert_eq!(
+            data(violations(0.1, 0.2, Some(0.2), 0.5, None, plain)),
+            [T2]
+        );
+        assert_eq!(
+            data(violations(0.1, 0.2, None, f64::NAN, None, plain)),
+            [Lambda]
+        );
+        assert_eq!(
+            data(violations(0.1, 0.2, None, 0.5, Some(0.1), plain)),
+            [Horizon]
+        );
         let v = violations(0.1, 0.05, None, 0.5, None, |_| "--t0".into());
         assert!(v[0].rule.contains("--t0 = 0.1"), "{}", v[0].rule);
     }

@@ -23,9 +23,8 @@ pub fn write_atomic_with(
         _ => std::path::PathBuf::from("."),
     };
     if !dir.exists() {
-        std::fs::create_dir_all(&dir).map_err(|e| {
-            IoError::new(path, format!("creating directory {}", dir.display()), e)
-        })?;
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| IoError::new(path, format!("creating directory {}", dir.display()), e))?;
     }
     let Some(name) = path.file_name() else {
         return Err(IoError::new(
@@ -80,7 +79,9 @@ pub fn csv_string(header: &[String], rows: &[Vec<f64>]) -> Result<String, csv::E
         rec.extend(r.iter().map(|v| format!("{v}")));
         w.write_record(&rec)?;
     }
-    let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
+    let bytes = w
+        .into_inner()
+        .map_err(|e| csv::Error::from(e.into_error()))?;
     String::from_utf8(bytes)
         .map_err(|e| csv::Error::from(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))
 }
@@ -109,7 +110,11 @@ mod tests {
         assert_eq!(e.path, out);
         let msg = e.to_string();
         assert!(msg.contains(&out.display().to_string()), "{msg}");
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "a file was left");
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            0,
+            "a file was left"
+        );
         // Over an existing good file: the good file stays as it was.
         std::fs::write(&out, "GOOD\n").unwrap();
         assert!(write_atomic_with(&out, full).is_err());

@@ -80,8 +80,7 @@ fn draw<DB: DrawingBackend>(
 ) -> std::io::Result<()> {
     register_font();
     {
-        root.fill(&WHITE)
-            .map_err(plot_error)?;
+        root.fill(&WHITE).map_err(plot_error)?;
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,

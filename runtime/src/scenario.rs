@@ -2,10 +2,10 @@
 //! stages, and the stage-by-stage implicit integration with consistent restarts.
 
 use crate::case::{Case, FaultScenario, ModelKind};
+use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
 use crate::network::{Network, Stage};
 use crate::plant::{ControllerParams, Law, MachineParams, Plant, PlantKind};
-use crate::error::{Error, Result};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
 use nalgebra::DMatrix;
 
@@ -303,9 +303,9 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
             e_q_prime_classical: mi.e_q_prime,
         });
         let gains = match &spec.gains {
-            Some(g) => *g.get(k).ok_or_else(|| {
-                Error::BadInput(format!("no gains given for machine {}", m.name))
-            })?,
+            Some(g) => *g
+                .get(k)
+                .ok_or_else(|| Error::BadInput(format!("no gains given for machine {}", m.name)))?,
             None => crate::controller::case_gains(case, omega_0, k)
                 .map_err(|e| Error::Controller(format!("{e:#}")))?,
         };
@@ -402,12 +402,13 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             source,
             unknown: None,
         })?;
-    let mut grid =
-        OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| Error::Integrator {
+    let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| {
+        Error::Integrator {
             context: "output grid".into(),
             source,
             unknown: None,
-        })?;
+        }
+    })?;
     let stab = &prep.case.stability;
     let limit = stab.max_separation_deg;
     let theta_inf = prep.theta_inf;

@@ -21,7 +21,13 @@ pub const STUDY_T_END: f64 = 5.0;
 pub const STUDY_OUT_STEP: f64 = 0.01;
 
 /// The spec of the study run with the given law, plant and tolerances.
-pub fn study_spec(case: &Case, law: Law, plant: PlantKind, rtol: f64, atol: f64) -> Result<SimSpec> {
+pub fn study_spec(
+    case: &Case,
+    law: Law,
+    plant: PlantKind,
+    rtol: f64,
+    atol: f64,
+) -> Result<SimSpec> {
     case.operating_point(STUDY_OP)?;
     let line = case.faults.first().map(|f| f.line.clone()).ok_or_else(|| {
         Error::bad_input("the case has no fault scenario to take the study's faulted line from")

@@ -106,14 +106,33 @@ fn out_below_a_regular_file_exits_4_for_every_command() {
     expect_io_failure(&simulate_to(&out), &out);
     let plot = file.join("angles.svg");
     let o = dfl(&[
-        "simulate", "--op", "II", "--lambda", "0.5", "--t1", "0.3", "--tend", "0.5", "--plot",
+        "simulate",
+        "--op",
+        "II",
+        "--lambda",
+        "0.5",
+        "--t1",
+        "0.3",
+        "--tend",
+        "0.5",
+        "--plot",
         plot.to_str().unwrap(),
     ]);
     expect_io_failure(&o, &plot);
     let sweep = file.join("sweep.csv");
     let o = dfl(&[
-        "sweep", "--lambda", "0.5", "--t1", "0.3", "--laws", "none", "--tend", "0.5", "--quiet",
-        "--out", sweep.to_str().unwrap(),
+        "sweep",
+        "--lambda",
+        "0.5",
+        "--t1",
+        "0.3",
+        "--laws",
+        "none",
+        "--tend",
+        "0.5",
+        "--quiet",
+        "--out",
+        sweep.to_str().unwrap(),
     ]);
     expect_io_failure(&o, &sweep);
     let rep = file.join("reproduce");

@@ -16,8 +16,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
-use serde_json::Value;
 use dfl_numerics::fit::loglog_slope;
+use serde_json::Value;
 
 use crate::bench_compare::{
     self, BenchOptions, CVODES, DFL, MAX_ERR_DEG, WpRow, describe_fastest, fastest_within, sci, tol,

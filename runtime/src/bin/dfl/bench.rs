@@ -11,17 +11,19 @@
 //! networks are prepared once; each timed run is one [`simulate_prepared`], the
 //! per-run work. One full [`simulate`] (preparation included) is timed as well.
 
-use crate::cli::{CaseOpt, FaultArgs, LawArg, PlantArg, bad, check_tolerances, print_json, spec_from};
+use crate::cli::{
+    CaseOpt, FaultArgs, LawArg, PlantArg, bad, check_tolerances, print_json, spec_from,
+};
+use clap::{Args, ValueEnum};
 use dfl_numerics::fit::loglog_slope;
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, Result};
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::plant::{Law, PlantKind};
-use dfl_runtime::study::study_spec;
 use dfl_runtime::scenario::{
     Prepared, SimResult, SimSpec, build_plant, initial_vector, prepare, simulate, simulate_prepared,
 };
-use clap::{Args, ValueEnum};
+use dfl_runtime::study::study_spec;
 use serde_json::json;
 use std::time::Instant;
 

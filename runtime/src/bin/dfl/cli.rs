@@ -434,7 +434,9 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
         match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
             // A closed pipe (`| head`) is the reader's choice, not a failure.
             Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-                return Err(IoError::new("<stdout>".as_ref(), "writing the synthetic case", e).into());
+                return Err(
+                    IoError::new("<stdout>".as_ref(), "writing the synthetic case", e).into(),
+                );
             }
             _ => return Ok(0),
         }

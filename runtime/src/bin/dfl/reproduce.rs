@@ -288,12 +288,9 @@ pub fn figures() -> Vec<Figure> {
 }
 
 fn fault_for(case: &Case, lambda: f64, t1: f64, t2: Option<f64>) -> Result<FaultScenario> {
-    let base = case
-        .faults
-        .first()
-        .ok_or_else(|| {
-            Error::bad_input("the case has no fault scenario to take the faulted line from")
-        })?;
+    let base = case.faults.first().ok_or_else(|| {
+        Error::bad_input("the case has no fault scenario to take the faulted line from")
+    })?;
     Ok(FaultScenario {
         name: "reproduce".into(),
         description: String::new(),
