@@ -880,6 +880,8 @@ impl dfl_model_api::MachineModel for TwoAxis {
     ];
     const DELTA: usize = rhs_x::DELTA;
     const OMEGA_DEV: usize = rhs_x::OMEGA_DEV;
+    const P_E: usize = outputs_y::P_E;
+    const Q_E: usize = outputs_y::Q_E;
     type X = [f64; 4];
     type P = [f64; 10];
     type Y = [f64; 5];

@@ -103,4 +103,3 @@ pub struct Check {
     pub inputs: Vec<Vec<f64>>,
     pub outputs: Vec<Vec<f64>>,
 }
-

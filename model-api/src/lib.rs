@@ -106,21 +106,65 @@ pub enum MeasurementSource {
     Current(usize),
     /// Current rate, component 0 (`j_d`) or 1 (`j_q`).
     Rate(usize),
-    /// A machine output by name (`p_e`, `q_e`).
-    Output(&'static str),
+    /// The machine's output `p_e` ([`MachineModel::P_E`]).
+    ActivePower,
+    /// The machine's output `q_e` ([`MachineModel::Q_E`]).
+    ReactivePower,
 }
 
 impl MeasurementSource {
     /// The source of measurement `name` (one of [`MEASUREMENT_FIELDS`]).
-    pub fn of(name: &'static str) -> Option<MeasurementSource> {
+    pub fn of(name: &str) -> Option<MeasurementSource> {
         Some(match name {
             "i_d" => MeasurementSource::Current(0),
             "i_q" => MeasurementSource::Current(1),
             "j_d" => MeasurementSource::Rate(0),
             "j_q" => MeasurementSource::Rate(1),
-            "p_e" | "q_e" => MeasurementSource::Output(name),
+            "p_e" => MeasurementSource::ActivePower,
+            "q_e" => MeasurementSource::ReactivePower,
             _ => return None,
         })
+    }
+}
+
+impl MachineData {
+    /// The field named `name` (one of [`MACHINE_DATA_FIELDS`]).
+    pub fn get(&self, name: &str) -> Option<f64> {
+        Some(match name {
+            "omega_0" => self.omega_0,
+            "h" => self.h,
+            "d" => self.d,
+            "x_d" => self.x_d,
+            "x_d_prime" => self.x_d_prime,
+            "x_q" => self.x_q,
+            "x_q_prime" => self.x_q_prime,
+            "t_do_prime" => self.t_do_prime,
+            "t_qo_prime" => self.t_qo_prime,
+            "k_e" => self.k_e,
+            "p_m" => self.p_m,
+            "e_q_prime" => self.e_q_prime,
+            _ => return None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_declared_name_resolves() {
+        let d = MachineData::default();
+        for f in MACHINE_DATA_FIELDS {
+            assert!(d.get(f).is_some(), "MachineData::get({f})");
+        }
+        assert!(d.get("x_dd").is_none());
+        for f in MEASUREMENT_FIELDS {
+            assert!(
+                MeasurementSource::of(f).is_some(),
+                "MeasurementSource::of({f})"
+            );
+        }
     }
 }
 
@@ -200,6 +244,10 @@ pub trait MachineModel {
     const DELTA: usize;
     /// Index of the speed deviation `omega_dev` (rad/s) among the states.
     const OMEGA_DEV: usize;
+    /// Index of the electrical power `p_e` among the outputs.
+    const P_E: usize;
+    /// Index of the reactive power `q_e` among the outputs.
+    const Q_E: usize;
     /// State vector.
     type X: Buf;
     /// Parameters of `rhs`, `outputs` and their Jacobians.

@@ -57,6 +57,14 @@ def _machine_group(
                 ],
             )
         )
+    for src in m.source:
+        if src.startswith("y."):
+            # The plant differentiates an output source along the dynamics with its
+            # (constant) output Jacobian: it must be affine in the states and currents.
+            e = m.ex(src[2:])
+            xn = ca.vertcat(m.x.sx, m.net.sx)
+            if ca.depends_on(ca.jacobian(e, xn), xn):
+                raise ValueError(f"{m.kind}: source {src} is not affine in the states and currents")
     descriptor = {
         "trait": "machine_model",
         "type_name": "".join(w.capitalize() for w in m.kind.split("_")),

@@ -5,7 +5,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use dfl_generated::{flux_decay, law_proposed, network};
 use dfl_runtime::bench::study_spec;
 use dfl_runtime::case::Case;
-use dfl_runtime::cli::{LawArg, PlantArg};
+use dfl_runtime::case::ModelKind;
+use dfl_runtime::models::Law;
 use dfl_runtime::scenario::{
     DEFAULT_ATOL, DEFAULT_RTOL, build_plant, initial_vector, prepare, simulate_prepared,
 };
@@ -95,9 +96,15 @@ fn kernels(c: &mut Criterion) {
 
 fn plant(c: &mut Criterion) {
     let case = Case::default_study();
-    for law in [LawArg::None, LawArg::Proposed] {
-        let spec = study_spec(&case, law, PlantArg::OneAxis, DEFAULT_RTOL, DEFAULT_ATOL)
-            .expect("study spec");
+    for law in [Law::None, Law::Proposed] {
+        let spec = study_spec(
+            &case,
+            law,
+            Some(ModelKind::OneAxis),
+            DEFAULT_RTOL,
+            DEFAULT_ATOL,
+        )
+        .expect("study spec");
         let prep = prepare(&case, &spec).expect("prepare");
         let mut plant = build_plant(&prep, &spec).expect("plant");
         let y = initial_vector(&prep, &plant);

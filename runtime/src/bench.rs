@@ -12,9 +12,11 @@
 //! per-run work. One full [`simulate`] (preparation included) is timed as well.
 
 use crate::case::Case;
+use crate::case::ModelKind;
 use crate::cct::critical_clearing_time;
-use crate::cli::{CaseOpt, FaultArgs, LawArg, PlantArg, bad, spec_from};
-use crate::plant::{Law, PlantKind};
+use crate::cli::{CaseOpt, FaultArgs, bad, spec_from};
+use crate::models::Law;
+use crate::scenario::plant_name;
 use crate::scenario::{
     Prepared, SimResult, SimSpec, build_plant, initial_vector, prepare, simulate, simulate_prepared,
 };
@@ -61,10 +63,10 @@ pub struct BenchArgs {
     pub tend: Option<f64>,
     /// Control law.
     #[arg(long, value_enum, default_value = "none")]
-    pub law: LawArg,
-    /// Machine model of the plant.
-    #[arg(long, value_enum, default_value = "one-axis")]
-    pub plant: PlantArg,
+    pub law: Law,
+    /// Machine model of every machine (default: each machine's model in the case).
+    #[arg(long, value_enum)]
+    pub plant: Option<ModelKind>,
     /// Integrator relative tolerance (the simulator's default).
     #[arg(long, default_value_t = crate::scenario::DEFAULT_RTOL)]
     pub rtol: f64,
@@ -86,8 +88,8 @@ pub struct BenchArgs {
 /// The spec of the study scenario with the given law and plant.
 pub fn study_spec(
     case: &Case,
-    law: LawArg,
-    plant: PlantArg,
+    law: Law,
+    plant: Option<ModelKind>,
     rtol: f64,
     atol: f64,
 ) -> Result<SimSpec> {
@@ -167,10 +169,11 @@ pub fn export_problem(
     timing: Timing,
     repeat: usize,
 ) -> Result<serde_json::Value> {
-    if spec.plant != PlantKind::OneAxis || spec.law != Law::None {
+    let plant_models = plant_name(&prep.case, None);
+    if plant_models != ModelKind::OneAxis.name() || spec.law != Law::None {
         return Err(bad(format!(
             "--export-problem supports the one-axis plant without control only (got plant {}, law {})",
-            spec.plant.name(),
+            plant_models,
             spec.law.name()
         )));
     }
@@ -302,10 +305,13 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
     let repeat = a.repeat.unwrap_or(200);
     let case = a.case.load()?;
     let spec = study_spec(&case, a.law, a.plant, a.rtol, a.atol)?;
-    if a.export_problem.is_some() && (spec.plant != PlantKind::OneAxis || spec.law != Law::None) {
+    let plant_models = plant_name(&case, spec.plant);
+    if a.export_problem.is_some()
+        && (plant_models != ModelKind::OneAxis.name() || spec.law != Law::None)
+    {
         return Err(bad(format!(
             "--export-problem supports the one-axis plant without control only (got plant {}, law {})",
-            spec.plant.name(),
+            plant_models,
             spec.law.name()
         )));
     }
@@ -371,7 +377,7 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
             "min_full_us": full.min_us,
             "scenario": "study",
             "law": spec.law.name(),
-            "plant": spec.plant.name(),
+            "plant": plant_name(&case, spec.plant),
             "repeat": repeat,
             "stable": last.stable,
             "peak_rss_kb": peak_rss_kb(),
@@ -383,7 +389,7 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
     println!(
         "bench study: op II, lambda = 0.005, t1 = 0.64 s, sequence II, 5 s, law {}, {} plant",
         spec.law.name(),
-        spec.plant.name()
+        plant_name(&case, spec.plant)
     );
     println!(
         "{} timed runs after {warm} warm-up runs ({} {}, {machine} threads)",
@@ -472,7 +478,7 @@ fn bench_cct(a: BenchArgs) -> Result<i32> {
             "tol": a.tol,
             "max": CCT_MAX,
             "law": spec.law.name(),
-            "plant": spec.plant.name(),
+            "plant": plant_name(&case, spec.plant),
             "repeat": repeat,
             "peak_rss_kb": peak_rss_kb(),
             "machine": machine_json(),
@@ -484,7 +490,7 @@ fn bench_cct(a: BenchArgs) -> Result<i32> {
     println!(
         "bench cct: op II, lambda = 0.005, law {}, {} plant, bisection to {} s, t1 - t0 up to {CCT_MAX} s",
         spec.law.name(),
-        spec.plant.name(),
+        plant_name(&case, spec.plant),
         a.tol
     );
     println!(
@@ -579,8 +585,8 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
             })).collect::<Vec<_>>(),
             "stable_scenarios": stable,
             "scenario": "sweep",
-            "law": Law::from(a.law).name(),
-            "plant": PlantKind::from(a.plant).name(),
+            "law": a.law.name(),
+            "plant": plant_name(&case, a.plant),
             "repeat": repeat,
             "peak_rss_kb": peak_rss_kb(),
             "machine": machine_json(),
@@ -592,7 +598,7 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
         "bench sweep: {} scenarios (op II, lambda 0.005..0.99 x t1 0.15..1.0 s, law {}, stop when unstable), \
          each prepared and simulated as `dfl sweep` does; {stable} stable",
         jobs.len(),
-        Law::from(a.law).name()
+        a.law.name()
     );
     for &(t, s, _, c) in &rows {
         println!(
@@ -687,7 +693,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             .first()
             .cloned()
             .context("the synthetic case has no fault scenario")?;
-        let mut spec = SimSpec::new(&case, "I", fault, a.law.into(), a.plant.into());
+        let mut spec = SimSpec::new(&case, "I", fault, a.law, a.plant);
         spec.rtol = a.rtol;
         spec.atol = a.atol;
         if let Some(t) = a.tend {
@@ -771,8 +777,9 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             "tend_override": a.tend,
             "scenario": "scaling",
             "seed": crate::synthetic::DEFAULT_SEED,
-            "law": Law::from(a.law).name(),
-            "plant": PlantKind::from(a.plant).name(),
+            "law": a.law.name(),
+            // The synthetic cases are one-axis.
+            "plant": a.plant.unwrap_or(ModelKind::OneAxis).name(),
             "peak_rss_kb": peak_rss_kb(),
             "machine": machine_json(),
         });
@@ -782,7 +789,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
     println!(
         "bench scaling: `dfl case --synthetic N` (seed {}), op I, fault ring-1 (lambda 0.5, t0 0.1 s, t1 0.2 s), law {}",
         crate::synthetic::DEFAULT_SEED,
-        Law::from(a.law).name()
+        a.law.name()
     );
     if let Some(t) = a.tend {
         println!("note: horizon {t} s (--tend) instead of the case's 5 s");

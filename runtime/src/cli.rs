@@ -1,15 +1,16 @@
 //! The `dfl` command line.
 
+use crate::case::ModelKind;
 use crate::case::{Case, DEFAULT_CASE, FaultScenario};
 use crate::cct::critical_clearing_time;
 use crate::controller;
 use crate::init;
+use crate::models::Law;
 use crate::output::{csv_string, write_atomic};
-use crate::plant::{Law, PlantKind};
 use crate::plot::{Chart, Series, write_svg};
 use crate::scenario::{SimResult, SimSpec, simulate};
 use anyhow::{Context, Result};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -83,42 +84,6 @@ pub struct CaseArgs {
     pub case: CaseOpt,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum LawArg {
-    None,
-    Existing,
-    Alternative,
-    Proposed,
-}
-
-impl From<LawArg> for Law {
-    fn from(l: LawArg) -> Law {
-        match l {
-            LawArg::None => Law::None,
-            LawArg::Existing => Law::Existing,
-            LawArg::Alternative => Law::Alternative,
-            LawArg::Proposed => Law::Proposed,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum PlantArg {
-    Classical,
-    OneAxis,
-    TwoAxis,
-}
-
-impl From<PlantArg> for PlantKind {
-    fn from(p: PlantArg) -> PlantKind {
-        match p {
-            PlantArg::Classical => PlantKind::Classical,
-            PlantArg::OneAxis => PlantKind::OneAxis,
-            PlantArg::TwoAxis => PlantKind::TwoAxis,
-        }
-    }
-}
-
 #[derive(Args, Debug)]
 pub struct LoadflowArgs {
     /// Operating point name (I or II in the study case).
@@ -129,9 +94,10 @@ pub struct LoadflowArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-    /// Machine model used to derive the internal state.
-    #[arg(long, value_enum, default_value = "one-axis")]
-    pub plant: PlantArg,
+    /// Machine model of every machine, used to derive the internal state (default: each
+    /// machine's model in the case).
+    #[arg(long, value_enum)]
+    pub plant: Option<ModelKind>,
 }
 
 /// Fault and model flags shared by simulate, cct and sweep.
@@ -139,10 +105,10 @@ pub struct LoadflowArgs {
 pub struct FaultArgs {
     /// Control law.
     #[arg(long, value_enum, default_value = "none")]
-    pub law: LawArg,
-    /// Machine model of the plant.
-    #[arg(long, value_enum, default_value = "one-axis")]
-    pub plant: PlantArg,
+    pub law: Law,
+    /// Machine model of every machine (default: each machine's model in the case).
+    #[arg(long, value_enum)]
+    pub plant: Option<ModelKind>,
     /// Reclosing time t2 (s): sequence I (temporary fault). Without it: sequence II.
     #[arg(long)]
     pub t2: Option<f64>,
@@ -242,7 +208,7 @@ pub struct SweepArgs {
     pub op: Vec<String>,
     /// Laws, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "none,proposed")]
-    pub laws: Vec<LawArg>,
+    pub laws: Vec<Law>,
     /// Fault locations: comma-separated values, or start:stop:count.
     #[arg(long, default_value = "0.005:0.99:12")]
     pub lambda: String,
@@ -361,7 +327,7 @@ fn check_op(case: &Case, op: &str) -> Result<()> {
 pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> Result<SimSpec> {
     check_op(case, op)?;
     let fault = fault_from_args(case, a, lambda, t1)?;
-    let mut spec = SimSpec::new(case, op, fault, a.law.into(), a.plant.into());
+    let mut spec = SimSpec::new(case, op, fault, a.law, a.plant);
     if let Some(t) = a.tend {
         if !(t > a.t0) || !t.is_finite() {
             return Err(bad(format!(
@@ -388,6 +354,13 @@ pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> 
     spec.rtol = a.rtol;
     spec.atol = a.atol;
     Ok(spec)
+}
+
+/// Say on stderr when `--plant` overrides the case's machine models.
+pub fn note_override(case: &Case, plant: Option<ModelKind>) {
+    if let Some(note) = crate::scenario::override_note(case, plant) {
+        eprintln!("{note}");
+    }
 }
 
 fn fmt_vec(v: &[f64], prec: usize) -> String {
@@ -450,8 +423,10 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
 }
 
 fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
-    let plant: PlantKind = a.plant.into();
-    let case = crate::scenario::with_plant(&a.case.load()?, plant);
+    let loaded = a.case.load()?;
+    note_override(&loaded, a.plant);
+    let plant_name = crate::scenario::plant_name(&loaded, a.plant);
+    let case = crate::scenario::with_plant(&loaded, a.plant);
     check_op(&case, &a.op)?;
     let eq = init::initialize(&case, &a.op)?;
     let delta = eq.deltas_deg();
@@ -477,10 +452,7 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     }
     println!(
         "load flow, operating point {} ({} plant): {} iterations, mismatch {:.1e}",
-        a.op,
-        plant.name(),
-        eq.load_flow.solution.iterations,
-        eq.load_flow.solution.max_mismatch
+        a.op, plant_name, eq.load_flow.solution.iterations, eq.load_flow.solution.max_mismatch
     );
     println!(
         "{:<8} {:>12} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}",
@@ -544,6 +516,7 @@ pub fn angle_columns(r: &SimResult) -> (Vec<f64>, Vec<Vec<f64>>) {
 
 fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     let case = a.case.load()?;
+    note_override(&case, a.fault.plant);
     let mut spec = spec_from(&case, &a.op, &a.fault, a.lambda, a.t1)?;
     if let Some(s) = a.out_step {
         if !(s > 0.0 && s.is_finite()) {
@@ -572,7 +545,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
             spec.fault.lambda,
             spec.fault.t1_s,
             spec.law.name(),
-            spec.plant.name()
+            crate::scenario::plant_name(&case, spec.plant)
         );
         write_svg(p, &power_angle_chart(title, &t, &d))?;
     }
@@ -631,6 +604,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
 
 fn cmd_cct(a: CctArgs) -> Result<i32> {
     let case = a.case.load()?;
+    note_override(&case, a.fault.plant);
     if !(a.tol > 0.0 && a.tol.is_finite()) {
         return Err(bad(format!("--tol {}: must be positive", a.tol)));
     }
@@ -655,8 +629,8 @@ fn cmd_cct(a: CctArgs) -> Result<i32> {
             "CCT bracket (op {}, λ = {}, law {}, {} plant): last stable t1 = {}, first unstable t1 = {} ({} simulations)",
             a.op,
             a.lambda,
-            Law::from(a.fault.law).name(),
-            PlantKind::from(a.fault.plant).name(),
+            a.fault.law.name(),
+            crate::scenario::plant_name(&case, a.fault.plant),
             f(b.lower_s),
             f(b.upper_s),
             b.simulations

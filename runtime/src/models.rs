@@ -117,7 +117,12 @@ pub use crate::{with_law, with_model};
 /// The [`MachineData`] of case machine `m` (the kernels' parameter names), with the
 /// system's `omega_0`, the operating point's `p_m` and the classical model's constant
 /// `e_q_prime`.
-pub fn machine_data(m: &crate::case::Machine, omega_0: f64, p_m: f64, e_q_prime: f64) -> MachineData {
+pub fn machine_data(
+    m: &crate::case::Machine,
+    omega_0: f64,
+    p_m: f64,
+    e_q_prime: f64,
+) -> MachineData {
     MachineData {
         omega_0,
         h: m.h_s,

@@ -1,102 +1,32 @@
 //! The multimachine plant as a semi-explicit DAE `M y' = F(y)`, assembled from the
-//! generated per-machine and per-pair kernels.
+//! generated model descriptors (`impl MachineModel`, `impl ControlLaw`, see
+//! [`crate::models`]) and the per-pair network kernels.
 //!
 //! Unknowns, machine-major within each block:
-//! - differential: the machine states (`classical`: δ, Δω; `one-axis`: δ, Δω, E'_q;
-//!   `two-axis`: δ, Δω, E'_q, E'_d);
+//! - differential: the machine states, each machine on its own model (names and order
+//!   from its descriptor: `classical` δ, Δω; `flux_decay` δ, Δω, E'_q; `two_axis` δ, Δω,
+//!   E'_q, E'_d);
 //! - algebraic, per machine, only where the configuration needs them:
 //!   `E_f` (a control law is active: the law with its limits is solved in the implicit
 //!   step, across machines), `j_d = dI_d/dt`, `j_q = dI_q/dt` (the law measures current
-//!   derivatives: alternative and proposed laws), and `ψ = E'_d + (x'_q - x'_d) I_q`, the
-//!   d-axis source behind `x'_d` that a two-axis machine presents to the network.
+//!   derivatives: alternative and proposed laws), and a network source that depends on
+//!   the currents (the two-axis `ψ = E'_d + (x'_q - x'_d) I_q`, the d-axis source behind
+//!   `x'_d`), one per machine whose model has one.
 //!
-//! The reduced network `Y = G + jB` (machines, then the infinite bus) is swapped per stage
-//! by the scenario; everything here is allocation-free after construction.
+//! One evaluation is: sources, network currents (and their Jacobian), per-machine
+//! blocks (dynamics and outputs), current rates, laws with limiters; each a function
+//! below. The reduced network `Y = G + jB` (machines, then the infinite bus) is swapped
+//! per stage by the scenario; everything here is allocation-free after construction.
 
-use dfl_generated::{
-    classical, flux_decay, law_alternative, law_existing, law_proposed, network, two_axis,
-};
+use dfl_generated::network;
+use dfl_model_api::{LawGains, MachineModel, MeasurementSource, Measurements, Source};
 use nalgebra::DMatrix;
 
-/// Machine model used for every machine of the plant.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PlantKind {
-    /// Constant `E'_q` behind `x'_d` (no field dynamics).
-    Classical,
-    /// One-axis flux-decay model (4.1)-(4.4).
-    OneAxis,
-    /// Two-axis model (physics notes).
-    TwoAxis,
-}
+use crate::models::{ControlLaw, with_law, with_model};
+pub use crate::models::{Law, ModelKind};
 
-impl PlantKind {
-    /// Number of differential states per machine.
-    pub fn n_states(self) -> usize {
-        match self {
-            PlantKind::Classical => 2,
-            PlantKind::OneAxis => 3,
-            PlantKind::TwoAxis => 4,
-        }
-    }
-    /// Name as used on the command line and in case files.
-    pub fn name(self) -> &'static str {
-        match self {
-            PlantKind::Classical => "classical",
-            PlantKind::OneAxis => "one-axis",
-            PlantKind::TwoAxis => "two-axis",
-        }
-    }
-}
-
-/// Excitation control law.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Law {
-    /// `E_f` held at its pre-fault value.
-    None,
-    /// Existing DFL law (4.14)/(4.15).
-    Existing,
-    /// Alternative DFL law (4.17)/(4.18).
-    Alternative,
-    /// Proposed (two-axis) DFL law of section 4.3.
-    Proposed,
-}
-
-impl Law {
-    /// Whether the law measures the current derivatives `j_d`, `j_q`.
-    pub fn needs_rates(self) -> bool {
-        matches!(self, Law::Alternative | Law::Proposed)
-    }
-    /// Name as used on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Law::None => "none",
-            Law::Existing => "existing",
-            Law::Alternative => "alternative",
-            Law::Proposed => "proposed",
-        }
-    }
-    /// All laws, in command-line order.
-    pub const ALL: [Law; 4] = [Law::None, Law::Existing, Law::Alternative, Law::Proposed];
-}
-
-/// Parameters of one machine, in the units of the case file (per unit, seconds, rad/s).
-#[derive(Clone, Debug)]
-pub struct MachineParams {
-    pub h: f64,
-    pub d: f64,
-    pub x_d: f64,
-    pub x_d_prime: f64,
-    pub x_q: f64,
-    pub x_q_prime: f64,
-    pub t_do_prime: f64,
-    pub t_qo_prime: f64,
-    pub k_e: f64,
-    pub p_m: f64,
-    /// Constant `E'_q` of the classical model (from the initial load flow).
-    pub e_q_prime_classical: f64,
-}
+/// Parameters of one machine, named as the kernels' parameters (per unit, s, rad/s).
+pub type MachineParams = dfl_model_api::MachineData;
 
 /// Controller data of one machine.
 #[derive(Clone, Debug)]
@@ -122,22 +52,87 @@ pub struct ControllerParams {
 /// is untouched. Evaluations inside the band count as guard hits.
 pub const I_Q_GUARD: f64 = 0.05;
 
+/// A plant that cannot be built as configured.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// The law needs a field input or a state the machine's model lacks.
+    #[error(
+        "law {law} cannot control machine {machine} ({model} model): {reason}; use --plant one-axis or two-axis"
+    )]
+    LawNeedsField {
+        law: &'static str,
+        machine: usize,
+        model: &'static str,
+        reason: String,
+    },
+    /// Inconsistent input lengths.
+    #[error("{0}")]
+    Shape(String),
+}
+
+/// A network source component of one machine: a constant or an unknown of `y`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Slot {
+    Const(f64),
+    Unknown(usize),
+}
+
+/// Where machine `i`'s unknowns are.
+#[derive(Clone, Debug)]
+pub struct MachineSlots {
+    /// Machine model.
+    pub model: ModelKind,
+    /// Index of the first state in `y`.
+    pub x0: usize,
+    /// Number of states.
+    pub nx: usize,
+    /// Index of the rotor angle in `y`.
+    pub delta: usize,
+    /// Index of the speed deviation in `y`.
+    pub omega: usize,
+    /// Index of the algebraic network source in `y`, if the model has one.
+    pub psi: Option<usize>,
+    /// First row of the machine's outputs in the output-derivative block.
+    y0: usize,
+    /// The network source `[e_q, e_d]`.
+    source: [Slot; 2],
+    /// Output index of the algebraic source (with `psi`).
+    source_output: Option<usize>,
+    /// Output indices of `e_q` and `v_t` (absent from the classical model).
+    e_q: Option<usize>,
+    v_t: Option<usize>,
+    /// Indices in `y` of the law's state inputs (empty without a law).
+    law_x: Vec<usize>,
+}
+
 /// Layout of the unknown vector.
 #[derive(Clone, Debug)]
 pub struct Layout {
     pub n_machines: usize,
-    pub nx: usize,
     pub n_diff: usize,
     pub ef: Option<usize>,
     pub rates: Option<usize>,
+    /// First algebraic source unknown (see [`MachineSlots::psi`]).
     pub psi: Option<usize>,
     pub n: usize,
+    /// Per machine.
+    pub machines: Vec<MachineSlots>,
+    /// Rows of the output-derivative block (sum of the machines' outputs).
+    n_outputs: usize,
 }
 
 impl Layout {
-    fn new(kind: PlantKind, law: Law, n_machines: usize) -> Self {
-        let nx = kind.n_states();
-        let n_diff = nx * n_machines;
+    fn new(models: &[ModelKind], law: Law, data: &[MachineParams]) -> Result<Self, PlantError> {
+        let n_machines = models.len();
+        let mut machines = Vec::with_capacity(n_machines);
+        let (mut x0, mut y0) = (0, 0);
+        for (i, &model) in models.iter().enumerate() {
+            let m = with_model!(model, M => slots::<M>(model, x0, y0, &data[i]));
+            x0 += m.nx;
+            y0 += with_model!(model, M => M::N_OUTPUTS);
+            machines.push(m);
+        }
+        let n_diff = x0;
         let mut next = n_diff;
         let mut take = |width: usize, on: bool| {
             on.then(|| {
@@ -148,26 +143,47 @@ impl Layout {
         };
         let ef = take(1, law != Law::None);
         let rates = take(2, law.needs_rates());
-        let psi = take(1, kind == PlantKind::TwoAxis);
-        Layout {
+        let psi = machines
+            .iter()
+            .any(|m| m.source_output.is_some())
+            .then_some(next);
+        for m in &mut machines {
+            if m.source_output.is_some() {
+                m.psi = Some(next);
+                next += 1;
+            }
+        }
+        let mut lay = Layout {
             n_machines,
-            nx,
             n_diff,
             ef,
             rates,
             psi,
             n: next,
+            machines,
+            n_outputs: y0,
+        };
+        for i in 0..n_machines {
+            let (psi, m) = (lay.machines[i].psi, &mut lay.machines[i]);
+            for s in &mut m.source {
+                if *s == Slot::Unknown(usize::MAX) {
+                    *s = Slot::Unknown(psi.expect("an output source has a psi unknown"));
+                }
+            }
+            if law != Law::None {
+                m.law_x = with_law!(law, L => law_states::<L>(law, i, m)?, Vec::new());
+            }
         }
+        Ok(lay)
     }
     /// Readable name of unknown `k` (e.g. `e_q_prime_2`, `e_f_1`, `j_q_2`).
-    pub fn name(&self, k: usize, kind: PlantKind) -> String {
-        let states: &[&str] = match kind {
-            PlantKind::Classical => &["delta", "omega_dev"],
-            PlantKind::OneAxis => &["delta", "omega_dev", "e_q_prime"],
-            PlantKind::TwoAxis => &["delta", "omega_dev", "e_q_prime", "e_d_prime"],
-        };
+    pub fn name(&self, k: usize) -> String {
         if k < self.n_diff {
-            return format!("{}_{}", states[k % self.nx], k / self.nx + 1);
+            for (i, m) in self.machines.iter().enumerate() {
+                if (m.x0..m.x0 + m.nx).contains(&k) {
+                    return format!("{}_{}", m.model.state_names()[k - m.x0], i + 1);
+                }
+            }
         }
         if let Some(o) = self.ef
             && (o..o + self.n_machines).contains(&k)
@@ -184,17 +200,96 @@ impl Layout {
                 r / 2 + 1
             );
         }
-        if let Some(o) = self.psi
-            && (o..o + self.n_machines).contains(&k)
-        {
-            return format!("psi_{}", k - o + 1);
+        if let Some(i) = self.machines.iter().position(|m| m.psi == Some(k)) {
+            return format!("psi_{}", i + 1);
         }
         format!("unknown_{k}")
     }
-    /// Index of machine i's state component c.
+    /// Index of machine i's state component c (in its model's state order).
     pub fn x(&self, i: usize, c: usize) -> usize {
-        i * self.nx + c
+        self.machines[i].x0 + c
     }
+    /// Index of machine i's rotor angle.
+    pub fn delta(&self, i: usize) -> usize {
+        self.machines[i].delta
+    }
+    /// Index of machine i's speed deviation.
+    pub fn omega(&self, i: usize) -> usize {
+        self.machines[i].omega
+    }
+    /// Index of machine i's state named `name`, if its model has it.
+    pub fn state(&self, i: usize, name: &str) -> Option<usize> {
+        let m = &self.machines[i];
+        m.model
+            .state_names()
+            .iter()
+            .position(|s| *s == name)
+            .map(|c| m.x0 + c)
+    }
+}
+
+/// The slots of a machine on model `M` whose states start at `x0` (`psi` and the law's
+/// states are filled by [`Layout::new`]).
+fn slots<M: MachineModel>(
+    model: ModelKind,
+    x0: usize,
+    y0: usize,
+    data: &MachineParams,
+) -> MachineSlots {
+    let mut source_output = None;
+    let source = M::SOURCE.map(|s| match s {
+        Source::Zero => Slot::Const(0.0),
+        Source::State(c) => Slot::Unknown(x0 + c),
+        // Names checked by xtask against MACHINE_DATA_FIELDS.
+        Source::Data(name) => Slot::Const(data.get(name).unwrap_or(f64::NAN)),
+        Source::Output(k) => {
+            source_output = Some(k);
+            Slot::Unknown(usize::MAX)
+        }
+    });
+    let out = |name: &str| M::OUTPUT_NAMES.iter().position(|n| *n == name);
+    MachineSlots {
+        model,
+        x0,
+        nx: M::N_STATES,
+        delta: x0 + M::DELTA,
+        omega: x0 + M::OMEGA_DEV,
+        psi: None,
+        y0,
+        source,
+        source_output,
+        e_q: out("e_q"),
+        v_t: out("v_t"),
+        law_x: Vec::new(),
+    }
+}
+
+/// Indices in `y` of law `L`'s state inputs on machine `i`, by name.
+fn law_states<L: ControlLaw>(
+    law: Law,
+    i: usize,
+    m: &MachineSlots,
+) -> Result<Vec<usize>, PlantError> {
+    let err = |reason: String| PlantError::LawNeedsField {
+        law: law.name(),
+        machine: i + 1,
+        model: m.model.name(),
+        reason,
+    };
+    if !m.model.has_field() {
+        return Err(err("the model has no field input (constant E'_q)".into()));
+    }
+    L::STATE_NAMES
+        .iter()
+        .map(|s| {
+            m.model
+                .state_names()
+                .iter()
+                .position(|n| n == s)
+                .map(|c| m.x0 + c)
+                .ok_or_else(|| err(format!("the model has no state {s}")))
+        })
+        .collect()
 }
 
 /// Per-machine quantities computed by an evaluation (kept for output and checks).
@@ -204,7 +299,9 @@ pub struct MachineSignals {
     pub i_q: f64,
     pub p_e: f64,
     pub q_e: f64,
+    /// `E_q` (NaN for a model without it, e.g. classical).
     pub e_q: f64,
+    /// Terminal voltage magnitude (NaN for a model without it).
     pub v_t: f64,
     pub e_f: f64,
     /// Whether the `I_q` guard was active in the law at this evaluation.
@@ -228,7 +325,8 @@ pub enum LimitMode {
 
 /// The DAE of the multimachine plant under one control law.
 pub struct Plant {
-    pub kind: PlantKind,
+    /// Machine model per machine.
+    pub models: Vec<ModelKind>,
     pub law: Law,
     pub omega_0: f64,
     pub machines: Vec<MachineParams>,
@@ -255,29 +353,53 @@ struct Scratch {
     trig: Vec<[f64; 2]>,
     net: NetScratch,
     src_rate: Vec<[f64; 2]>,
+    /// Per machine with an output source: `d y_k / d x` (states) then `d y_k / d net`.
+    src_out_rate: Vec<Vec<f64>>,
     d_src: DMatrix<f64>,      // 2n x N
     d_src_rate: DMatrix<f64>, // 2n x N
     d_net: DMatrix<f64>,      // 2n x N  (i_d, i_q)
-    d_dx: DMatrix<f64>,       // nx*n x N
-    d_y_out: DMatrix<f64>,    // 5n x N (outputs)
+    d_dx: DMatrix<f64>,       // n_diff x N
+    d_y_out: DMatrix<f64>,    // (sum of outputs) x N
+}
+
+/// What one evaluation computes.
+#[derive(Clone, Copy)]
+struct Want {
+    /// The Jacobian.
+    jac: bool,
+    /// The machine outputs in `signals`.
+    signals: bool,
 }
 
 impl Plant {
-    /// A plant with `n` machines; networks are set with [`Plant::set_network`].
+    /// A plant with one machine per entry of `models`; networks are set with
+    /// [`Plant::set_network`]. Fails if the law cannot control some machine's model.
     pub fn new(
-        kind: PlantKind,
+        models: Vec<ModelKind>,
         law: Law,
         omega_0: f64,
         machines: Vec<MachineParams>,
         control: Vec<ControllerParams>,
         infinite_bus: [f64; 2],
-    ) -> Self {
+    ) -> Result<Self, PlantError> {
         let n = machines.len();
-        let layout = Layout::new(kind, law, n);
+        if models.len() != n || control.len() != n {
+            return Err(PlantError::Shape(format!(
+                "{} machine models, {} machines and {} controllers: must be equal",
+                models.len(),
+                n,
+                control.len()
+            )));
+        }
+        let layout = Layout::new(&models, law, &machines)?;
         let big_n = layout.n;
-        let nx = layout.nx;
-        Plant {
-            kind,
+        let src_out_rate = layout
+            .machines
+            .iter()
+            .map(|m| vec![0.0; if m.psi.is_some() { m.nx + 2 } else { 0 }])
+            .collect();
+        Ok(Plant {
+            models,
             law,
             omega_0,
             machines,
@@ -294,14 +416,15 @@ impl Plant {
                 trig: vec![[0.0, 1.0]; n * (n + 1)],
                 net: NetScratch::new(n),
                 src_rate: vec![[0.0; 2]; n + 1],
+                src_out_rate,
                 d_src: DMatrix::zeros(2 * n, big_n),
                 d_src_rate: DMatrix::zeros(2 * n, big_n),
                 d_net: DMatrix::zeros(2 * n, big_n),
-                d_dx: DMatrix::zeros(nx * n, big_n),
-                d_y_out: DMatrix::zeros(5 * n, big_n),
+                d_dx: DMatrix::zeros(layout.n_diff, big_n),
+                d_y_out: DMatrix::zeros(layout.n_outputs, big_n),
             },
             layout,
-        }
+        })
     }
 
     /// Install the reduced network of a stage.
@@ -324,30 +447,6 @@ impl Plant {
         self.layout.n_diff
     }
 
-    fn flux_params(m: &MachineParams, omega_0: f64) -> [f64; 7] {
-        [omega_0, m.h, m.d, m.t_do_prime, m.x_d, m.x_d_prime, m.p_m]
-    }
-    fn two_axis_params(m: &MachineParams, omega_0: f64) -> [f64; 10] {
-        [
-            omega_0,
-            m.h,
-            m.d,
-            m.t_do_prime,
-            m.t_qo_prime,
-            m.x_d,
-            m.x_d_prime,
-            m.x_q,
-            m.x_q_prime,
-            m.p_m,
-        ]
-    }
-    fn classical_params(m: &MachineParams, omega_0: f64) -> [f64; 5] {
-        [omega_0, m.h, m.d, m.p_m, m.e_q_prime_classical]
-    }
-    fn law_params(m: &MachineParams) -> [f64; 5] {
-        [m.t_do_prime, m.x_d, m.x_d_prime, m.k_e, m.p_m]
-    }
-
     /// Evaluate `F(y)`; with `jac` also `dF/dy` (dense, row-major semantics of nalgebra).
     pub fn eval(&mut self, y: &[f64], f: &mut [f64], jac: Option<&mut DMatrix<f64>>) {
         self.eval_with(y, f, jac, true);
@@ -363,17 +462,17 @@ impl Plant {
         mut jac: Option<&mut DMatrix<f64>>,
         signals: bool,
     ) {
-        let lay = self.layout.clone();
-        let signals = signals || lay.ef.is_some() || jac.is_some();
-        let n = lay.n_machines;
-        let nx = lay.nx;
-        let want = jac.is_some();
-        let s = &mut self.scratch;
-        if want {
+        let lay = &self.layout;
+        let want = Want {
+            jac: jac.is_some(),
+            signals: signals || lay.ef.is_some() || jac.is_some(),
+        };
+        if want.jac {
+            let s = &mut self.scratch;
             s.d_src.fill(0.0);
             s.d_net.fill(0.0);
             s.d_dx.fill(0.0);
-            // Read only with a law (outputs, current rates) or the two-axis psi rows.
+            // Read only with a law (outputs, current rates) or an output source.
             if lay.rates.is_some() {
                 s.d_src_rate.fill(0.0);
             }
@@ -381,386 +480,24 @@ impl Plant {
                 s.d_y_out.fill(0.0);
             }
         }
-        // Sources seen by the network: [E'_q, e_d_source].
-        fill_sources(
-            &mut s.src,
-            self.kind,
-            &lay,
-            &self.machines,
-            self.infinite_bus,
-            y,
-        );
-        if want {
-            for i in 0..n {
-                if self.kind != PlantKind::Classical {
-                    s.d_src[(2 * i, lay.x(i, 2))] = 1.0;
-                }
-                if let Some(p) = lay.psi {
-                    s.d_src[(2 * i + 1, p + i)] = 1.0;
-                }
-            }
-        }
-
-        // Network currents I_i = sum_j pair(src_j, delta_i, delta_j).
+        self.sources(y, want.jac);
         // Pair sin/cos only for the pair kernels (Jacobian, current rates).
-        let need_trig = want || lay.rates.is_some();
-        network_currents(
-            &mut self.signals,
-            need_trig.then_some(&mut s.trig[..]),
-            &mut s.net,
-            &s.src,
-            &self.g,
-            &self.b,
-            &lay,
-            self.infinite_bus,
-            y,
-        );
-        if want {
-            for i in 0..n {
-                for j in 0..=n {
-                    let yij = [self.g[(i, j)], self.b[(i, j)]];
-                    let t = s.trig[i * (n + 1) + j];
-                    let mut d_src = [0.0; 4];
-                    let mut d_trig = [0.0; 4];
-                    network::pair_currents_trig_jacobian(
-                        &s.src[j],
-                        &t,
-                        &yij,
-                        &mut d_src,
-                        &mut d_trig,
-                    );
-                    let d_ang = angle_derivative(&d_trig, t);
-                    for r in 0..2 {
-                        // column-major 2x2: (r, c) at r + 2c
-                        s.d_net[(2 * i + r, lay.x(i, 0))] += d_ang[r];
-                        if j < n {
-                            s.d_net[(2 * i + r, lay.x(j, 0))] += d_ang[r + 2];
-                            // d_src rows have one nonzero (1.0): E'_q and psi columns.
-                            for c in 0..2 {
-                                let w = d_src[r + 2 * c];
-                                let col = if c == 0 {
-                                    (self.kind != PlantKind::Classical).then(|| lay.x(j, 2))
-                                } else {
-                                    lay.psi.map(|p| p + j)
-                                };
-                                if let (true, Some(k)) = (w != 0.0, col) {
-                                    s.d_net[(2 * i + r, k)] += w * 1.0;
-                                }
-                            }
-                        }
-                    }
-                }
-            }
+        let need_trig = want.jac || self.layout.rates.is_some();
+        self.currents(y, need_trig);
+        if want.jac {
+            self.network_jacobian();
         }
-
-        // Machine dynamics and outputs.
-        for i in 0..n {
-            let net = [self.signals[i].i_d, self.signals[i].i_q];
-            let e_f = match lay.ef {
-                Some(o) => y[o + i],
-                None => self.control[i].e_f_fixed,
-            };
-            self.signals[i].e_f = e_f;
-            let xo = lay.x(i, 0);
-            match self.kind {
-                PlantKind::Classical => {
-                    let x = [y[xo], y[xo + 1]];
-                    let p = Self::classical_params(&self.machines[i], self.omega_0);
-                    let mut dx = [0.0; 2];
-                    classical::rhs(&x, &net, &p, &mut dx);
-                    f[xo..xo + 2].copy_from_slice(&dx);
-                    if signals {
-                        let mut out = [0.0; 2];
-                        classical::outputs(&x, &net, &p, &mut out);
-                        let sg = &mut self.signals[i];
-                        sg.p_e = out[0];
-                        sg.q_e = out[1];
-                        sg.e_q = p[4];
-                        sg.v_t = f64::NAN;
-                    }
-                    if want {
-                        let mut jx = [0.0; 4];
-                        let mut jn = [0.0; 4];
-                        classical::rhs_jacobian(&x, &net, &p, &mut jx, &mut jn);
-                        chain(&mut s.d_dx, nx * i, 2, &jx, 2, xo, &s.d_net, 2 * i, &jn);
-                    }
-                }
-                PlantKind::OneAxis => {
-                    let x = [y[xo], y[xo + 1], y[xo + 2]];
-                    let p = Self::flux_params(&self.machines[i], self.omega_0);
-                    let mut dx = [0.0; 3];
-                    flux_decay::rhs(&x, &[e_f], &net, &p, &mut dx);
-                    f[xo..xo + 3].copy_from_slice(&dx);
-                    if signals {
-                        let mut out = [0.0; 4];
-                        flux_decay::outputs(&x, &net, &p, &mut out);
-                        let sg = &mut self.signals[i];
-                        sg.p_e = out[0];
-                        sg.q_e = out[1];
-                        sg.e_q = out[2];
-                        sg.v_t = out[3];
-                    }
-                    if want {
-                        let mut jx = [0.0; 9];
-                        let mut ju = [0.0; 3];
-                        let mut jn = [0.0; 6];
-                        flux_decay::rhs_jacobian(&x, &[e_f], &net, &p, &mut jx, &mut ju, &mut jn);
-                        chain(&mut s.d_dx, nx * i, 3, &jx, 3, xo, &s.d_net, 2 * i, &jn);
-                        if let Some(o) = lay.ef {
-                            for (r, &v) in ju.iter().enumerate() {
-                                s.d_dx[(nx * i + r, o + i)] += v;
-                            }
-                        }
-                        // Output derivatives: read only by the law's Jacobian below.
-                        if lay.ef.is_some() {
-                            let mut yx = [0.0; 12];
-                            let mut yn = [0.0; 8];
-                            flux_decay::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
-                            chain(&mut s.d_y_out, 5 * i, 4, &yx, 3, xo, &s.d_net, 2 * i, &yn);
-                        }
-                    }
-                }
-                PlantKind::TwoAxis => {
-                    let x = [y[xo], y[xo + 1], y[xo + 2], y[xo + 3]];
-                    let p = Self::two_axis_params(&self.machines[i], self.omega_0);
-                    let mut dx = [0.0; 4];
-                    two_axis::rhs(&x, &[e_f], &net, &p, &mut dx);
-                    f[xo..xo + 4].copy_from_slice(&dx);
-                    let mut out = [0.0; 5];
-                    two_axis::outputs(&x, &net, &p, &mut out);
-                    let sg = &mut self.signals[i];
-                    sg.p_e = out[0];
-                    sg.q_e = out[1];
-                    sg.e_q = out[2];
-                    sg.v_t = out[3];
-                    let psi_o = lay.psi.expect("two-axis has psi");
-                    f[psi_o + i] = y[psi_o + i] - out[4];
-                    if want {
-                        let mut jx = [0.0; 16];
-                        let mut ju = [0.0; 4];
-                        let mut jn = [0.0; 8];
-                        two_axis::rhs_jacobian(&x, &[e_f], &net, &p, &mut jx, &mut ju, &mut jn);
-                        chain(&mut s.d_dx, nx * i, 4, &jx, 4, xo, &s.d_net, 2 * i, &jn);
-                        if let Some(o) = lay.ef {
-                            for (r, &v) in ju.iter().enumerate() {
-                                s.d_dx[(nx * i + r, o + i)] += v;
-                            }
-                        }
-                        let mut yx = [0.0; 20];
-                        let mut yn = [0.0; 10];
-                        two_axis::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
-                        chain(&mut s.d_y_out, 5 * i, 5, &yx, 4, xo, &s.d_net, 2 * i, &yn);
-                    }
-                }
-            }
+        for i in 0..self.layout.n_machines {
+            with_model!(self.models[i], M => self.machine_block::<M>(i, y, f, jac.as_deref_mut(), want));
         }
-        if let (Some(psi_o), Some(jac)) = (lay.psi, jac.as_deref_mut()) {
-            for i in 0..n {
-                for k in 0..lay.n {
-                    jac[(psi_o + i, k)] = -s.d_y_out[(5 * i + 4, k)];
-                }
-                jac[(psi_o + i, psi_o + i)] += 1.0;
-            }
+        if let Some(ro) = self.layout.rates {
+            self.current_rates(ro, y, f, jac.as_deref_mut());
         }
-
-        // Current derivatives along the dynamics (algebraic j_d, j_q).
-        if let Some(ro) = lay.rates {
-            for i in 0..n {
-                let eq_dot = if self.kind == PlantKind::Classical {
-                    0.0
-                } else {
-                    f[lay.x(i, 2)]
-                };
-                let ed_dot = if self.kind == PlantKind::TwoAxis {
-                    let m = &self.machines[i];
-                    f[lay.x(i, 3)] + (m.x_q_prime - m.x_d_prime) * y[ro + 2 * i + 1]
-                } else {
-                    0.0
-                };
-                s.src_rate[i] = [eq_dot, ed_dot];
-                if want {
-                    if self.kind != PlantKind::Classical {
-                        for k in 0..lay.n {
-                            s.d_src_rate[(2 * i, k)] = s.d_dx[(nx * i + 2, k)];
-                        }
-                    }
-                    if self.kind == PlantKind::TwoAxis {
-                        let m = &self.machines[i];
-                        for k in 0..lay.n {
-                            s.d_src_rate[(2 * i + 1, k)] = s.d_dx[(nx * i + 3, k)];
-                        }
-                        s.d_src_rate[(2 * i + 1, ro + 2 * i + 1)] += m.x_q_prime - m.x_d_prime;
-                    }
-                }
-            }
-            s.src_rate[n] = [0.0, 0.0];
-            for i in 0..n {
-                let wi = y[lay.x(i, 1)];
-                let mut jsum = [0.0; 2];
-                if let Some(jac) = jac.as_deref_mut() {
-                    for k in 0..lay.n {
-                        jac[(ro + 2 * i, k)] = 0.0;
-                        jac[(ro + 2 * i + 1, k)] = 0.0;
-                    }
-                }
-                for j in 0..=n {
-                    let yij = [self.g[(i, j)], self.b[(i, j)]];
-                    let t = s.trig[i * (n + 1) + j];
-                    let rate = [wi, if j < n { y[lay.x(j, 1)] } else { 0.0 }];
-                    let mut c = [0.0; 2];
-                    network::pair_current_rates_trig(
-                        &s.src[j],
-                        &s.src_rate[j],
-                        &t,
-                        &rate,
-                        &yij,
-                        &mut c,
-                    );
-                    jsum[0] += c[0];
-                    jsum[1] += c[1];
-                    if let Some(jac) = jac.as_deref_mut() {
-                        let mut ds = [0.0; 4];
-                        let mut dsr = [0.0; 4];
-                        let mut dt = [0.0; 4];
-                        let mut dar = [0.0; 4];
-                        network::pair_current_rates_trig_jacobian(
-                            &s.src[j],
-                            &s.src_rate[j],
-                            &t,
-                            &rate,
-                            &yij,
-                            &mut ds,
-                            &mut dsr,
-                            &mut dt,
-                            &mut dar,
-                        );
-                        let da = angle_derivative(&dt, t);
-                        for r in 0..2 {
-                            let row = ro + 2 * i + r;
-                            jac[(row, lay.x(i, 0))] -= da[r];
-                            jac[(row, lay.x(i, 1))] -= dar[r];
-                            if j < n {
-                                jac[(row, lay.x(j, 0))] -= da[r + 2];
-                                jac[(row, lay.x(j, 1))] -= dar[r + 2];
-                                let nr_src = s.d_src.nrows();
-                                let nr_jac = jac.nrows();
-                                let src_sl = s.d_src.as_slice();
-                                let rate_sl = s.d_src_rate.as_slice();
-                                let jac_sl = jac.as_mut_slice();
-                                for c in 0..2 {
-                                    let w1 = ds[r + 2 * c];
-                                    let w2 = dsr[r + 2 * c];
-                                    let sr = 2 * j + c;
-                                    for k in 0..lay.n {
-                                        let v = w1 * src_sl[sr + k * nr_src]
-                                            + w2 * rate_sl[sr + k * nr_src];
-                                        if v != 0.0 {
-                                            jac_sl[row + k * nr_jac] -= v;
-                                        }
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-                f[ro + 2 * i] = y[ro + 2 * i] - jsum[0];
-                f[ro + 2 * i + 1] = y[ro + 2 * i + 1] - jsum[1];
-                if let Some(jac) = jac.as_deref_mut() {
-                    jac[(ro + 2 * i, ro + 2 * i)] += 1.0;
-                    jac[(ro + 2 * i + 1, ro + 2 * i + 1)] += 1.0;
-                }
-            }
+        if let Some(eo) = self.layout.ef {
+            with_law!(self.law, L => self.law_block::<L>(eo, y, f, jac.as_deref_mut()), ());
         }
-
-        // Control laws with guard and limits.
-        if let Some(eo) = lay.ef {
-            for i in 0..n {
-                let xo = lay.x(i, 0);
-                let LawValue {
-                    x,
-                    meas,
-                    k,
-                    p,
-                    nd,
-                    inv,
-                    d_inv,
-                    guarded,
-                } = law_value(
-                    self.law,
-                    &lay,
-                    &self.signals[i],
-                    &self.control[i],
-                    &self.machines[i],
-                    i,
-                    y,
-                );
-                let c = &self.control[i];
-                let u = nd[0] * inv;
-                // The limiter is a mode (free or on a limit), switched by events, so that
-                // each mode's algebraic equation is smooth for the Newton iteration.
-                let mode = self.limiter[i];
-                let target = match mode {
-                    LimitMode::Free => u,
-                    LimitMode::AtMax => c.e_f_max,
-                    LimitMode::AtMin => c.e_f_min,
-                };
-                let inside = mode == LimitMode::Free;
-                f[eo + i] = y[eo + i] - target;
-                if guarded {
-                    self.guard_hits += 1;
-                }
-                let sg = &mut self.signals[i];
-                sg.u_law = u;
-                sg.guarded = guarded;
-                sg.limited = !inside;
-                if let Some(jac) = jac.as_deref_mut() {
-                    for k in 0..lay.n {
-                        jac[(eo + i, k)] = 0.0;
-                    }
-                    jac[(eo + i, eo + i)] = 1.0;
-                    if inside {
-                        let mut dx = [0.0; 6];
-                        let mut dm = [0.0; 12];
-                        eval_law_jacobian(self.law, &x, &meas, &k, &p, &mut dx, &mut dm);
-                        // u = num * inv(den): du = inv * dnum + num * inv'(den) * dden
-                        let wn = inv;
-                        let wd = nd[0] * d_inv;
-                        // w.r.t. local states (2x3 column-major: (r, c) at r + 2c)
-                        for cc in 0..3 {
-                            let g = wn * dx[2 * cc] + wd * dx[1 + 2 * cc];
-                            jac[(eo + i, xo + cc)] -= g;
-                        }
-                        // w.r.t. measurements [i_d, i_q, j_d, j_q, p_e, q_e] (2x6)
-                        for (mi, _) in meas.iter().enumerate() {
-                            let g = wn * dm[2 * mi] + wd * dm[1 + 2 * mi];
-                            if g == 0.0 {
-                                continue;
-                            }
-                            match mi {
-                                0 | 1 => {
-                                    for k in 0..lay.n {
-                                        jac[(eo + i, k)] -= g * s.d_net[(2 * i + mi, k)];
-                                    }
-                                }
-                                2 | 3 => {
-                                    let ro =
-                                        lay.rates.expect("rates present when law measures them");
-                                    jac[(eo + i, ro + 2 * i + (mi - 2))] -= g;
-                                }
-                                _ => {
-                                    let out_row = 5 * i + (mi - 4);
-                                    for k in 0..lay.n {
-                                        jac[(eo + i, k)] -= g * s.d_y_out[(out_row, k)];
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
-
         if let Some(jac) = jac {
+            let (lay, s) = (&self.layout, &self.scratch);
             let nr = jac.nrows();
             let nd = s.d_dx.nrows();
             let src = s.d_dx.as_slice();
@@ -770,30 +507,483 @@ impl Plant {
             }
         }
     }
+
+    /// The sources `[E'_q, e_d_source]` the network sees, machines then the infinite bus
+    /// (and with `jac` their unit derivative rows).
+    fn sources(&mut self, y: &[f64], jac: bool) {
+        let (lay, s) = (&self.layout, &mut self.scratch);
+        for (i, m) in lay.machines.iter().enumerate() {
+            s.src[i] = m.source.map(|slot| match slot {
+                Slot::Const(v) => v,
+                Slot::Unknown(k) => y[k],
+            });
+            if jac {
+                for (c, slot) in m.source.iter().enumerate() {
+                    if let Slot::Unknown(k) = *slot {
+                        s.d_src[(2 * i + c, k)] = 1.0;
+                    }
+                }
+            }
+        }
+        s.src[lay.n_machines] = [self.infinite_bus[0], 0.0];
+    }
+
+    /// Network currents `I_i = sum_j pair(src_j, delta_i, delta_j)` into `signals`.
+    fn currents(&mut self, y: &[f64], trig: bool) {
+        let s = &mut self.scratch;
+        network_currents(
+            &mut self.signals,
+            trig.then_some(&mut s.trig[..]),
+            &mut s.net,
+            &s.src,
+            &self.g,
+            &self.b,
+            &self.layout,
+            self.infinite_bus,
+            y,
+        );
+    }
+
+    /// `d [i_d, i_q] / dy` of every machine from the pair kernels.
+    fn network_jacobian(&mut self) {
+        let (lay, s) = (&self.layout, &mut self.scratch);
+        let n = lay.n_machines;
+        for i in 0..n {
+            for j in 0..=n {
+                let yij = [self.g[(i, j)], self.b[(i, j)]];
+                let t = s.trig[i * (n + 1) + j];
+                let mut d_src = [0.0; 4];
+                let mut d_trig = [0.0; 4];
+                network::pair_currents_trig_jacobian(&s.src[j], &t, &yij, &mut d_src, &mut d_trig);
+                let d_ang = angle_derivative(&d_trig, t);
+                for r in 0..2 {
+                    // column-major 2x2: (r, c) at r + 2c
+                    s.d_net[(2 * i + r, lay.delta(i))] += d_ang[r];
+                    if j < n {
+                        s.d_net[(2 * i + r, lay.delta(j))] += d_ang[r + 2];
+                        // d_src rows have one nonzero (1.0): the source unknowns.
+                        for c in 0..2 {
+                            let w = d_src[r + 2 * c];
+                            if let (true, Slot::Unknown(k)) = (w != 0.0, lay.machines[j].source[c])
+                            {
+                                s.d_net[(2 * i + r, k)] += w * 1.0;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Machine `i` on model `M`: its dynamics into `f` (and `d_dx`), its outputs into
+    /// `signals` (and `d_y_out`), its algebraic source's residual.
+    fn machine_block<M: MachineModel>(
+        &mut self,
+        i: usize,
+        y: &[f64],
+        f: &mut [f64],
+        jac: Option<&mut DMatrix<f64>>,
+        want: Want,
+    ) {
+        let (lay, s) = (&self.layout, &mut self.scratch);
+        let m = &lay.machines[i];
+        let net = [self.signals[i].i_d, self.signals[i].i_q];
+        let e_f = match lay.ef {
+            Some(o) => y[o + i],
+            None => self.control[i].e_f_fixed,
+        };
+        self.signals[i].e_f = e_f;
+        let xo = m.x0;
+        let mut x = M::X::default();
+        x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
+        let p = M::params(&self.machines[i]);
+        let mut dx = M::X::default();
+        M::rhs(&x, e_f, &net, &p, &mut dx);
+        f[xo..xo + M::N_STATES].copy_from_slice(dx.as_ref());
+        if want.signals || m.psi.is_some() {
+            let mut out = M::Y::default();
+            M::outputs(&x, &net, &p, &mut out);
+            let out = out.as_ref();
+            let sg = &mut self.signals[i];
+            sg.p_e = out[M::P_E];
+            sg.q_e = out[M::Q_E];
+            sg.e_q = m.e_q.map_or(f64::NAN, |k| out[k]);
+            sg.v_t = m.v_t.map_or(f64::NAN, |k| out[k]);
+            if let (Some(ps), Some(k)) = (m.psi, m.source_output) {
+                f[ps] = y[ps] - out[k];
+            }
+        }
+        let need_y_jac = want.jac && (lay.ef.is_some() || m.psi.is_some());
+        let need_rate_coef = lay.rates.is_some() && m.psi.is_some();
+        if want.jac {
+            let mut jx = M::DxDx::default();
+            let mut ju = M::X::default();
+            let mut jn = M::DxDnet::default();
+            M::rhs_jacobian(&x, e_f, &net, &p, &mut jx, &mut ju, &mut jn);
+            let nx = M::N_STATES;
+            chain(
+                &mut s.d_dx,
+                xo,
+                nx,
+                jx.as_ref(),
+                nx,
+                xo,
+                &s.d_net,
+                2 * i,
+                jn.as_ref(),
+            );
+            if let (Some(o), true) = (lay.ef, M::HAS_FIELD) {
+                for (r, &v) in ju.as_ref().iter().enumerate() {
+                    s.d_dx[(xo + r, o + i)] += v;
+                }
+            }
+        }
+        if need_y_jac || need_rate_coef {
+            let mut yx = M::DyDx::default();
+            let mut yn = M::DyDnet::default();
+            M::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
+            let ny = M::N_OUTPUTS;
+            if need_y_jac {
+                chain(
+                    &mut s.d_y_out,
+                    m.y0,
+                    ny,
+                    yx.as_ref(),
+                    M::N_STATES,
+                    xo,
+                    &s.d_net,
+                    2 * i,
+                    yn.as_ref(),
+                );
+            }
+            if let (true, Some(k)) = (need_rate_coef, m.source_output) {
+                let coef = &mut s.src_out_rate[i];
+                for c in 0..M::N_STATES {
+                    coef[c] = yx.as_ref()[k + ny * c];
+                }
+                coef[M::N_STATES] = yn.as_ref()[k];
+                coef[M::N_STATES + 1] = yn.as_ref()[k + ny];
+            }
+        }
+        if let (Some(ps), Some(k), Some(jac), true) = (m.psi, m.source_output, jac, want.jac) {
+            for c in 0..lay.n {
+                jac[(ps, c)] = -s.d_y_out[(m.y0 + k, c)];
+            }
+            jac[(ps, ps)] += 1.0;
+        }
+    }
+
+    /// Current derivatives along the dynamics (algebraic `j_d`, `j_q` at `ro`).
+    fn current_rates(
+        &mut self,
+        ro: usize,
+        y: &[f64],
+        f: &mut [f64],
+        mut jac: Option<&mut DMatrix<f64>>,
+    ) {
+        let (lay, s) = (&self.layout, &mut self.scratch);
+        let n = lay.n_machines;
+        let want = jac.is_some();
+        for (i, m) in lay.machines.iter().enumerate() {
+            // d/dt of each source component: a state's derivative, or an output's along
+            // the dynamics and the current rates (affine outputs: modelgen checks it).
+            let mut rate = [0.0; 2];
+            for (c, slot) in m.source.iter().enumerate() {
+                let Slot::Unknown(k) = *slot else { continue };
+                if Some(k) != m.psi {
+                    rate[c] = f[k];
+                    if want {
+                        for col in 0..lay.n {
+                            s.d_src_rate[(2 * i + c, col)] = s.d_dx[(k, col)];
+                        }
+                    }
+                    continue;
+                }
+                let coef = &s.src_out_rate[i];
+                let mut v = 0.0;
+                for (st, &w) in coef[..m.nx].iter().enumerate() {
+                    if w != 0.0 {
+                        v += w * f[m.x0 + st];
+                    }
+                }
+                for (r, &w) in coef[m.nx..].iter().enumerate() {
+                    if w != 0.0 {
+                        v += w * y[ro + 2 * i + r];
+                    }
+                }
+                rate[c] = v;
+                if want {
+                    for col in 0..lay.n {
+                        let mut d = 0.0;
+                        for (st, &w) in coef[..m.nx].iter().enumerate() {
+                            if w != 0.0 {
+                                d += w * s.d_dx[(m.x0 + st, col)];
+                            }
+                        }
+                        s.d_src_rate[(2 * i + c, col)] = d;
+                    }
+                    for (r, &w) in coef[m.nx..].iter().enumerate() {
+                        s.d_src_rate[(2 * i + c, ro + 2 * i + r)] += w;
+                    }
+                }
+            }
+            s.src_rate[i] = rate;
+        }
+        s.src_rate[n] = [0.0, 0.0];
+        for i in 0..n {
+            let wi = y[lay.omega(i)];
+            let mut jsum = [0.0; 2];
+            if let Some(jac) = jac.as_deref_mut() {
+                for k in 0..lay.n {
+                    jac[(ro + 2 * i, k)] = 0.0;
+                    jac[(ro + 2 * i + 1, k)] = 0.0;
+                }
+            }
+            for j in 0..=n {
+                let yij = [self.g[(i, j)], self.b[(i, j)]];
+                let t = s.trig[i * (n + 1) + j];
+                let rate = [wi, if j < n { y[lay.omega(j)] } else { 0.0 }];
+                let mut c = [0.0; 2];
+                network::pair_current_rates_trig(
+                    &s.src[j],
+                    &s.src_rate[j],
+                    &t,
+                    &rate,
+                    &yij,
+                    &mut c,
+                );
+                jsum[0] += c[0];
+                jsum[1] += c[1];
+                if let Some(jac) = jac.as_deref_mut() {
+                    let mut ds = [0.0; 4];
+                    let mut dsr = [0.0; 4];
+                    let mut dt = [0.0; 4];
+                    let mut dar = [0.0; 4];
+                    network::pair_current_rates_trig_jacobian(
+                        &s.src[j],
+                        &s.src_rate[j],
+                        &t,
+                        &rate,
+                        &yij,
+                        &mut ds,
+                        &mut dsr,
+                        &mut dt,
+                        &mut dar,
+                    );
+                    let da = angle_derivative(&dt, t);
+                    for r in 0..2 {
+                        let row = ro + 2 * i + r;
+                        jac[(row, lay.delta(i))] -= da[r];
+                        jac[(row, lay.omega(i))] -= dar[r];
+                        if j < n {
+                            jac[(row, lay.delta(j))] -= da[r + 2];
+                            jac[(row, lay.omega(j))] -= dar[r + 2];
+                            let nr_src = s.d_src.nrows();
+                            let nr_jac = jac.nrows();
+                            let src_sl = s.d_src.as_slice();
+                            let rate_sl = s.d_src_rate.as_slice();
+                            let jac_sl = jac.as_mut_slice();
+                            for c in 0..2 {
+                                let w1 = ds[r + 2 * c];
+                                let w2 = dsr[r + 2 * c];
+                                let sr = 2 * j + c;
+                                for k in 0..lay.n {
+                                    let v = w1 * src_sl[sr + k * nr_src]
+                                        + w2 * rate_sl[sr + k * nr_src];
+                                    if v != 0.0 {
+                                        jac_sl[row + k * nr_jac] -= v;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            f[ro + 2 * i] = y[ro + 2 * i] - jsum[0];
+            f[ro + 2 * i + 1] = y[ro + 2 * i + 1] - jsum[1];
+            if let Some(jac) = jac.as_deref_mut() {
+                jac[(ro + 2 * i, ro + 2 * i)] += 1.0;
+                jac[(ro + 2 * i + 1, ro + 2 * i + 1)] += 1.0;
+            }
+        }
+    }
+
+    /// Control law `L` with guard and limiter on every machine (algebraic `E_f` at `eo`).
+    fn law_block<L: ControlLaw>(
+        &mut self,
+        eo: usize,
+        y: &[f64],
+        f: &mut [f64],
+        mut jac: Option<&mut DMatrix<f64>>,
+    ) {
+        for i in 0..self.layout.n_machines {
+            let lv = law_value::<L>(
+                &self.layout,
+                &self.signals[i],
+                &self.control[i],
+                &self.machines[i],
+                i,
+                y,
+            );
+            let c = &self.control[i];
+            let u = lv.nd[0] * lv.inv;
+            // The limiter is a mode (free or on a limit), switched by events, so that
+            // each mode's algebraic equation is smooth for the Newton iteration.
+            let mode = self.limiter[i];
+            let target = match mode {
+                LimitMode::Free => u,
+                LimitMode::AtMax => c.e_f_max,
+                LimitMode::AtMin => c.e_f_min,
+            };
+            let inside = mode == LimitMode::Free;
+            f[eo + i] = y[eo + i] - target;
+            if lv.guarded {
+                self.guard_hits += 1;
+            }
+            let sg = &mut self.signals[i];
+            sg.u_law = u;
+            sg.guarded = lv.guarded;
+            sg.limited = !inside;
+            if let Some(jac) = jac.as_deref_mut() {
+                for k in 0..self.layout.n {
+                    jac[(eo + i, k)] = 0.0;
+                }
+                jac[(eo + i, eo + i)] = 1.0;
+                if inside {
+                    self.law_jacobian::<L>(i, eo, &lv, jac);
+                }
+            }
+        }
+    }
+
+    /// Row `eo + i` of the Jacobian: `-d E_f / dy` of machine `i`'s free law.
+    fn law_jacobian<L: ControlLaw>(
+        &self,
+        i: usize,
+        eo: usize,
+        lv: &LawValue<L>,
+        jac: &mut DMatrix<f64>,
+    ) {
+        let (lay, s) = (&self.layout, &self.scratch);
+        let m = &lay.machines[i];
+        let mut dx = L::DfDx::default();
+        let mut dm = L::DfDm::default();
+        L::field_voltage_jacobian(&lv.x, &lv.meas, &lv.k, &lv.p, &mut dx, &mut dm);
+        let (dx, dm) = (dx.as_ref(), dm.as_ref());
+        // u = num * inv(den): du = inv * dnum + num * inv'(den) * dden
+        let wn = lv.inv;
+        let wd = lv.nd[0] * lv.d_inv;
+        // w.r.t. the law's states (2 x nx column-major: (r, c) at r + 2c)
+        for (cc, &col) in m.law_x.iter().enumerate() {
+            let g = wn * dx[2 * cc] + wd * dx[1 + 2 * cc];
+            jac[(eo + i, col)] -= g;
+        }
+        // w.r.t. the measurements (2 x n_meas)
+        for (mi, name) in L::MEASUREMENT_NAMES.iter().enumerate() {
+            let g = wn * dm[2 * mi] + wd * dm[1 + 2 * mi];
+            if g == 0.0 {
+                continue;
+            }
+            let out_row = |k: usize| m.y0 + k;
+            let row = match MeasurementSource::of(name) {
+                Some(MeasurementSource::Current(c)) => Some((&s.d_net, 2 * i + c)),
+                Some(MeasurementSource::Rate(c)) => {
+                    if let Some(ro) = lay.rates {
+                        jac[(eo + i, ro + 2 * i + c)] -= g;
+                    }
+                    None
+                }
+                Some(MeasurementSource::ActivePower) => {
+                    Some((&s.d_y_out, with_model!(m.model, M => out_row(M::P_E))))
+                }
+                Some(MeasurementSource::ReactivePower) => {
+                    Some((&s.d_y_out, with_model!(m.model, M => out_row(M::Q_E))))
+                }
+                None => None,
+            };
+            if let Some((d, r)) = row {
+                for k in 0..lay.n {
+                    jac[(eo + i, k)] -= g * d[(r, k)];
+                }
+            }
+        }
+    }
+
+    /// The laws' unlimited field voltages `u_law` at `y` (into `signals`), computed
+    /// exactly as in [`Plant::eval`] but without the dynamics, the current rates (the
+    /// law reads `j_d`, `j_q` from `y`) and any derivative: the event functions need
+    /// only these.
+    fn eval_law_values(&mut self, y: &[f64]) {
+        if self.layout.ef.is_none() {
+            return;
+        }
+        self.sources(y, false);
+        self.currents(y, false);
+        for i in 0..self.layout.n_machines {
+            let [p_e, q_e] = with_model!(self.models[i], M => self.powers::<M>(i, y));
+            self.signals[i].p_e = p_e;
+            self.signals[i].q_e = q_e;
+        }
+        with_law!(self.law, L => {
+            for i in 0..self.layout.n_machines {
+                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &self.machines[i], i, y);
+                if lv.guarded {
+                    self.guard_hits += 1;
+                }
+                self.signals[i].u_law = lv.nd[0] * lv.inv;
+            }
+        }, ());
+    }
+
+    /// `[P_e, Q_e]` of machine `i` on model `M` at `y` (currents from `signals`).
+    fn powers<M: MachineModel>(&self, i: usize, y: &[f64]) -> [f64; 2] {
+        let xo = self.layout.machines[i].x0;
+        let mut x = M::X::default();
+        x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
+        let p = M::params(&self.machines[i]);
+        let net = [self.signals[i].i_d, self.signals[i].i_q];
+        let mut out = M::Y::default();
+        M::outputs(&x, &net, &p, &mut out);
+        [out.as_ref()[M::P_E], out.as_ref()[M::Q_E]]
+    }
 }
 
-/// The law of machine `i` at `y`, from the measurements in `sg` (currents, `P_e`, `Q_e`
+/// Law `L` of machine `i` at `y`, from the measurements in `sg` (currents, `P_e`, `Q_e`
 /// of this evaluation) and `j_d`, `j_q` from `y`.
-fn law_value(
-    law: Law,
+fn law_value<L: ControlLaw>(
     lay: &Layout,
     sg: &MachineSignals,
     c: &ControllerParams,
     m: &MachineParams,
     i: usize,
     y: &[f64],
-) -> LawValue {
-    let xo = lay.x(i, 0);
-    let x = [y[xo], y[xo + 1], y[xo + 2]];
-    let (jd, jq) = match lay.rates {
+) -> LawValue<L> {
+    let mut x = L::X::default();
+    for (v, &k) in x.as_mut().iter_mut().zip(&lay.machines[i].law_x) {
+        *v = y[k];
+    }
+    let (j_d, j_q) = match lay.rates {
         Some(ro) => (y[ro + 2 * i], y[ro + 2 * i + 1]),
         None => (0.0, 0.0),
     };
-    let meas = [sg.i_d, sg.i_q, jd, jq, sg.p_e, sg.q_e];
-    let k = [c.k[0], c.k[1], c.k[2], c.delta_0];
-    let p = Plant::law_params(m);
+    let meas = L::measurements(&Measurements {
+        i_d: sg.i_d,
+        i_q: sg.i_q,
+        j_d,
+        j_q,
+        p_e: sg.p_e,
+        q_e: sg.q_e,
+    });
+    let [k_delta, k_omega, k_p] = c.k;
+    let k = L::gains(&LawGains {
+        k_delta,
+        k_omega,
+        k_p,
+        delta_0: c.delta_0,
+    });
+    let p = L::params(m);
     let mut nd = [0.0; 2];
-    eval_law(law, &x, &meas, &k, &p, &mut nd);
+    L::field_voltage(&x, &meas, &k, &p, &mut nd);
     let (inv, d_inv, guarded) = guarded_inverse(nd[1]);
     LawValue {
         x,
@@ -808,39 +998,15 @@ fn law_value(
 }
 
 /// One law evaluation: its inputs and `E_f = nd[0] * inv` (`inv` the guarded `1 / nd[1]`).
-struct LawValue {
-    x: [f64; 3],
-    meas: [f64; 6],
-    k: [f64; 4],
-    p: [f64; 5],
+struct LawValue<L: ControlLaw> {
+    x: L::X,
+    meas: L::M,
+    k: L::K,
+    p: L::P,
     nd: [f64; 2],
     inv: f64,
     d_inv: f64,
     guarded: bool,
-}
-
-/// The sources `[E'_q, e_d_source]` the network sees, machines then the infinite bus.
-fn fill_sources(
-    src: &mut [[f64; 2]],
-    kind: PlantKind,
-    lay: &Layout,
-    machines: &[MachineParams],
-    infinite_bus: [f64; 2],
-    y: &[f64],
-) {
-    let n = lay.n_machines;
-    for i in 0..n {
-        let eq = match kind {
-            PlantKind::Classical => machines[i].e_q_prime_classical,
-            _ => y[lay.x(i, 2)],
-        };
-        let ed = match lay.psi {
-            Some(p) => y[p + i],
-            None => 0.0,
-        };
-        src[i] = [eq, ed];
-    }
-    src[n] = [infinite_bus[0], 0.0];
 }
 
 /// Up to this many machines [`network_currents`] sums row by row (in registers);
@@ -893,7 +1059,7 @@ fn network_currents(
     let np1 = n + 1;
     let sc = &mut ns.sc;
     for (j, t) in sc.iter_mut().enumerate().take(n) {
-        let (sn, cs) = y[lay.x(j, 0)].sin_cos();
+        let (sn, cs) = y[lay.delta(j)].sin_cos();
         *t = [sn, cs];
     }
     if sc[n + 1][0].to_bits() != infinite_bus[1].to_bits() {
@@ -980,39 +1146,6 @@ fn guarded_inverse(den: f64) -> (f64, f64, bool) {
     }
 }
 
-fn eval_law(
-    law: Law,
-    x: &[f64; 3],
-    meas: &[f64; 6],
-    k: &[f64; 4],
-    p: &[f64; 5],
-    out: &mut [f64; 2],
-) {
-    match law {
-        Law::Existing => law_existing::field_voltage(x, meas, k, p, out),
-        Law::Alternative => law_alternative::field_voltage(x, meas, k, p, out),
-        Law::Proposed => law_proposed::field_voltage(x, meas, k, p, out),
-        Law::None => unreachable!("no law kernel for Law::None"),
-    }
-}
-
-fn eval_law_jacobian(
-    law: Law,
-    x: &[f64; 3],
-    meas: &[f64; 6],
-    k: &[f64; 4],
-    p: &[f64; 5],
-    dx: &mut [f64; 6],
-    dm: &mut [f64; 12],
-) {
-    match law {
-        Law::Existing => law_existing::field_voltage_jacobian(x, meas, k, p, dx, dm),
-        Law::Alternative => law_alternative::field_voltage_jacobian(x, meas, k, p, dx, dm),
-        Law::Proposed => law_proposed::field_voltage_jacobian(x, meas, k, p, dx, dm),
-        Law::None => unreachable!("no law kernel for Law::None"),
-    }
-}
-
 /// `dst[r0 + r, :] += Jx (rows x nxl, column-major) * e_{x0..x0+nxl} + Jn (rows x 2) * d_net[n0..n0+2, :]`
 ///
 /// One pass per row; the terms of each entry are summed in the order
@@ -1058,86 +1191,6 @@ fn chain(
 }
 
 impl Plant {
-    /// The laws' unlimited field voltages `u_law` at `y` (into `signals`), computed
-    /// exactly as in [`Plant::eval`] but without the dynamics, the current rates (the
-    /// law reads `j_d`, `j_q` from `y`) and any derivative: the event functions need
-    /// only these.
-    fn eval_law_values(&mut self, y: &[f64]) {
-        let lay = self.layout.clone();
-        let n = lay.n_machines;
-        if lay.ef.is_none() {
-            return;
-        }
-        let s = &mut self.scratch;
-        fill_sources(
-            &mut s.src,
-            self.kind,
-            &lay,
-            &self.machines,
-            self.infinite_bus,
-            y,
-        );
-        network_currents(
-            &mut self.signals,
-            None,
-            &mut s.net,
-            &s.src,
-            &self.g,
-            &self.b,
-            &lay,
-            self.infinite_bus,
-            y,
-        );
-        for i in 0..n {
-            let xo = lay.x(i, 0);
-            let net = [self.signals[i].i_d, self.signals[i].i_q];
-            let (p_e, q_e) = match self.kind {
-                PlantKind::Classical => {
-                    let x = [y[xo], y[xo + 1]];
-                    let p = Self::classical_params(&self.machines[i], self.omega_0);
-                    let mut out = [0.0; 2];
-                    classical::outputs(&x, &net, &p, &mut out);
-                    (out[0], out[1])
-                }
-                PlantKind::OneAxis => {
-                    let x = [y[xo], y[xo + 1], y[xo + 2]];
-                    let p = Self::flux_params(&self.machines[i], self.omega_0);
-                    let mut out = [0.0; 4];
-                    flux_decay::outputs(&x, &net, &p, &mut out);
-                    (out[0], out[1])
-                }
-                PlantKind::TwoAxis => {
-                    let x = [y[xo], y[xo + 1], y[xo + 2], y[xo + 3]];
-                    let p = Self::two_axis_params(&self.machines[i], self.omega_0);
-                    let mut out = [0.0; 5];
-                    two_axis::outputs(&x, &net, &p, &mut out);
-                    (out[0], out[1])
-                }
-            };
-            self.signals[i].p_e = p_e;
-            self.signals[i].q_e = q_e;
-            let lv = self.law_value(i, y);
-            if lv.guarded {
-                self.guard_hits += 1;
-            }
-            self.signals[i].u_law = lv.nd[0] * lv.inv;
-        }
-    }
-
-    /// The law of machine `i` at `y`, from the measurements in `signals` (currents,
-    /// `P_e`, `Q_e` of this evaluation) and `j_d`, `j_q` from `y`.
-    fn law_value(&self, i: usize, y: &[f64]) -> LawValue {
-        law_value(
-            self.law,
-            &self.layout,
-            &self.signals[i],
-            &self.control[i],
-            &self.machines[i],
-            i,
-            y,
-        )
-    }
-
     /// Set each limiter's mode from the law's current value at `y` (no hysteresis):
     /// free inside the limits, on the violated limit outside. Returns whether any changed.
     pub fn settle_limiters(&mut self, y: &[f64]) -> bool {

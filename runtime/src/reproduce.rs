@@ -7,8 +7,8 @@ use crate::cct::critical_clearing_time;
 use crate::cli::{ReproduceArgs, angle_columns, write_csv};
 use crate::controller;
 use crate::init;
+use crate::models::{Law, ModelKind};
 use crate::output::write_atomic;
-use crate::plant::{Law, PlantKind};
 use crate::plot::{Chart, Series, write_svg};
 use crate::scenario::{SimResult, SimSpec, simulate};
 use anyhow::{Context, Result};
@@ -364,7 +364,7 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
     writeln!(rep, "|---|---|---|---|---|---|---|---|")?;
     for op in ["I", "II"] {
         let eq = init::initialize(&case, op)?;
-        let c2 = crate::scenario::with_plant(&case, PlantKind::TwoAxis);
+        let c2 = crate::scenario::with_plant(&case, Some(ModelKind::TwoAxis));
         let eq2 = init::initialize(&c2, op)?;
         let fault = fault_for(&case, 0.5, 0.5, None)?;
         let post = init::equilibrium(&case, case.operating_point(op)?, &fault.post_fault_stage())?;
@@ -389,9 +389,9 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
 
     let figs = figures();
     let mut agree_count = 0;
-    for plant in [PlantKind::OneAxis, PlantKind::TwoAxis] {
+    for plant in [ModelKind::OneAxis, ModelKind::TwoAxis] {
         let n = figure_section(&case, plant, out, &mut rep)?;
-        if plant == PlantKind::OneAxis {
+        if plant == ModelKind::OneAxis {
             agree_count = n;
         }
     }
@@ -420,7 +420,7 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
         .par_iter()
         .map(|&(op, lambda, law)| {
             let fault = fault_for(&case, lambda, 0.2, None)?;
-            let spec = SimSpec::new(&case, op, fault, law, PlantKind::OneAxis);
+            let spec = SimSpec::new(&case, op, fault, law, ModelKind::OneAxis);
             critical_clearing_time(&case, &spec, 1e-4, 3.0)
         })
         .collect();
@@ -513,12 +513,12 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
 /// returns how many figures agree with the seed's statement.
 fn figure_section(
     case: &Case,
-    plant: PlantKind,
+    plant: ModelKind,
     out: &std::path::Path,
     rep: &mut String,
 ) -> Result<usize> {
     let case = case.clone();
-    let suffix = if plant == PlantKind::OneAxis {
+    let suffix = if plant == ModelKind::OneAxis {
         String::new()
     } else {
         format!("_{}", plant.name().replace('-', "_"))
@@ -689,7 +689,7 @@ fn figure_section(
         writeln!(*rep, "Disagreements:\n\n{notes}")?;
     }
 
-    if plant == PlantKind::TwoAxis {
+    if plant == ModelKind::TwoAxis {
         writeln!(
             *rep,
             "The two-axis plant uses the stated assumption x_q = x_d, x'_q = x'_d, T'_qo = 0.5 s (physics notes); \

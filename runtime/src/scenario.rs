@@ -3,8 +3,9 @@
 
 use crate::case::{Case, FaultScenario, ModelKind};
 use crate::init::{self, Equilibrium};
+use crate::models::{Law, machine_data};
 use crate::network::{Network, Stage};
-use crate::plant::{ControllerParams, Law, MachineParams, Plant, PlantKind};
+use crate::plant::{ControllerParams, Plant};
 use anyhow::{Context, Result, bail};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
 use nalgebra::DMatrix;
@@ -38,7 +39,9 @@ pub struct SimSpec {
     /// The fault: circuit, `lambda`, `t0`, `t1`, optional `t2` (sequence I).
     pub fault: FaultScenario,
     pub law: Law,
-    pub plant: PlantKind,
+    /// Machine model overriding every machine's model in the case (`--plant`); `None`:
+    /// each machine on the model its case entry names.
+    pub plant: Option<ModelKind>,
     /// Horizon from t = 0, s.
     pub t_end: f64,
     /// Output grid step, s.
@@ -58,12 +61,18 @@ pub struct SimSpec {
 
 impl SimSpec {
     /// A spec with the case's defaults for horizon and output step.
-    pub fn new(case: &Case, op: &str, fault: FaultScenario, law: Law, plant: PlantKind) -> Self {
+    pub fn new(
+        case: &Case,
+        op: &str,
+        fault: FaultScenario,
+        law: Law,
+        plant: impl Into<Option<ModelKind>>,
+    ) -> Self {
         SimSpec {
             op: op.to_string(),
             fault,
             law,
-            plant,
+            plant: plant.into(),
             t_end: case.simulation.t_end_s,
             out_step: case.simulation.out_step_s,
             rtol: DEFAULT_RTOL,
@@ -108,16 +117,16 @@ pub struct SimResult {
 /// Bound on limiter switches in one run (chattering guard).
 pub const MAX_LIMITER_SWITCHES: usize = 10_000;
 
-/// Largest rotor-angle separation (deg) among the machines of `y` (states of width `nx`),
-/// with the infinite bus angle when `include_inf`.
-fn separation_of(y: &[f64], nx: usize, n: usize, theta_inf: f64, include_inf: bool) -> f64 {
+/// Largest rotor-angle separation (deg) among the machines of `y` (rotor angles at
+/// indices `deltas`), with the infinite bus angle when `include_inf`.
+fn separation_of(y: &[f64], deltas: &[usize], theta_inf: f64, include_inf: bool) -> f64 {
     let (mut lo, mut hi) = if include_inf {
         (theta_inf, theta_inf)
     } else {
         (f64::INFINITY, f64::NEG_INFINITY)
     };
-    for i in 0..n {
-        let d = y[i * nx];
+    for &k in deltas {
+        let d = y[k];
         lo = lo.min(d);
         hi = hi.max(d);
     }
@@ -163,7 +172,7 @@ fn describe(plant: &Plant, e: &dfl_numerics::radau5::IntegratorError) -> String 
     };
     match comp {
         Some(c) if c < plant.n() => {
-            format!("{e} [unknown {c} = {}]", plant.layout.name(c, plant.kind))
+            format!("{e} [unknown {c} = {}]", plant.layout.name(c))
         }
         _ => e.to_string(),
     }
@@ -181,18 +190,57 @@ pub struct Prepared {
     pub theta_inf: f64,
 }
 
-/// A copy of `case` with every machine on the model of `plant`.
-pub fn with_plant(case: &Case, plant: PlantKind) -> Case {
-    let model = match plant {
-        PlantKind::Classical => ModelKind::Classical,
-        PlantKind::OneAxis => ModelKind::OneAxis,
-        PlantKind::TwoAxis => ModelKind::TwoAxis,
-    };
+/// A copy of `case` with every machine on model `plant`, or `case` itself for `None`.
+pub fn with_plant(case: &Case, plant: Option<ModelKind>) -> Case {
     let mut case = case.clone();
-    for m in &mut case.machines {
-        m.model = model;
+    if let Some(model) = plant {
+        for m in &mut case.machines {
+            m.model = model;
+        }
     }
     case
+}
+
+/// The machine models of a plant on `case` with override `plant`, in words: the one
+/// model's name when all machines share it (`one-axis`), else `mixed (G1 classical, G2
+/// two-axis)`.
+pub fn plant_name(case: &Case, plant: Option<ModelKind>) -> String {
+    let models: Vec<ModelKind> = case
+        .machines
+        .iter()
+        .map(|m| plant.unwrap_or(m.model))
+        .collect();
+    match models.first() {
+        Some(first) if models.iter().all(|m| m == first) => first.name().to_string(),
+        _ => format!(
+            "mixed ({})",
+            case.machines
+                .iter()
+                .zip(&models)
+                .map(|(m, k)| format!("{} {}", m.name, k.name()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// The note to print when `--plant` overrides the case's machine models, `None` when it
+/// changes nothing.
+pub fn override_note(case: &Case, plant: Option<ModelKind>) -> Option<String> {
+    let model = plant?;
+    let changed: Vec<String> = case
+        .machines
+        .iter()
+        .filter(|m| m.model != model)
+        .map(|m| format!("{} {}", m.name, m.model.name()))
+        .collect();
+    (!changed.is_empty()).then(|| {
+        format!(
+            "note: --plant {} overrides the case's machine models ({})",
+            model.name(),
+            changed.join(", ")
+        )
+    })
 }
 
 /// Check the time data of a fault against the horizon.
@@ -261,10 +309,14 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
 pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
     let case = &prep.case;
     let omega_0 = case.omega_0();
-    if spec.law != Law::None && spec.plant == PlantKind::Classical {
+    if spec.law != Law::None
+        && let Some(m) = case.machines.iter().find(|m| !m.model.has_field())
+    {
         bail!(
-            "law {} needs field dynamics, but the classical plant has constant E'_q: use --plant one-axis or two-axis",
-            spec.law.name()
+            "law {} needs field dynamics, but machine {} has the {} model (constant E'_q): use --plant one-axis or two-axis",
+            spec.law.name(),
+            m.name,
+            m.model.name()
         );
     }
     let mut machines = Vec::new();
@@ -277,19 +329,7 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
                 spec.op, m.name
             )
         })?;
-        machines.push(MachineParams {
-            h: m.h_s,
-            d: m.d_pu,
-            x_d: m.x_d_pu,
-            x_d_prime: m.x_d_prime_pu,
-            x_q: m.x_q(),
-            x_q_prime: m.x_q_prime(),
-            t_do_prime: m.t_do_prime_s,
-            t_qo_prime: m.t_qo_prime(),
-            k_e: m.k_e,
-            p_m: sp.p_m_pu,
-            e_q_prime_classical: mi.e_q_prime,
-        });
+        machines.push(machine_data(m, omega_0, sp.p_m_pu, mi.e_q_prime));
         let gains = match &spec.gains {
             Some(g) => *g
                 .get(k)
@@ -306,13 +346,13 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
     }
     let v_inf = prep.pre.infinite_voltage;
     let mut plant = Plant::new(
-        spec.plant,
+        case.machines.iter().map(|m| m.model).collect(),
         spec.law,
         omega_0,
         machines,
         control,
         [v_inf.norm(), v_inf.arg()],
-    );
+    )?;
     let (_, g, b) = &prep.stages[0];
     plant.set_network(g, b);
     Ok(plant)
@@ -323,21 +363,30 @@ pub fn initial_vector(prep: &Prepared, plant: &Plant) -> Vec<f64> {
     let lay = &plant.layout;
     let mut y = vec![0.0; lay.n];
     for (i, mi) in prep.pre.machines.iter().enumerate() {
-        for c in 0..lay.nx {
-            y[lay.x(i, c)] = mi.state[c];
+        for (c, v) in mi.state.iter().enumerate() {
+            y[lay.x(i, c)] = *v;
         }
         if let Some(o) = lay.ef {
             y[o + i] = mi.e_f;
         }
-        if let Some(o) = lay.psi {
-            y[o + i] = mi.e_d_source;
+        // The algebraic source (two-axis: the d-axis source behind x'_d).
+        if let Some(ps) = lay.machines[i].psi {
+            y[ps] = mi.e_d_source;
         }
     }
     y
 }
 
-/// Column names of the output table.
-pub fn header(n: usize, plant: PlantKind) -> Vec<String> {
+/// Whether the output table has `e_d_prime_*` columns: some machine has that state.
+fn has_e_d_prime(models: &[ModelKind]) -> bool {
+    models
+        .iter()
+        .any(|m| m.state_names().contains(&"e_d_prime"))
+}
+
+/// Column names of the output table for machines on `models`.
+pub fn header(models: &[ModelKind]) -> Vec<String> {
+    let n = models.len();
     let mut h = vec!["t".to_string()];
     for q in ["delta", "omega", "e_q_prime", "e_f", "p_e"] {
         for i in 1..=n {
@@ -348,7 +397,7 @@ pub fn header(n: usize, plant: PlantKind) -> Vec<String> {
             });
         }
     }
-    if plant == PlantKind::TwoAxis {
+    if has_e_d_prime(models) {
         for i in 1..=n {
             h.push(format!("e_d_prime_{i}"));
         }
@@ -393,7 +442,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let post_targets: Vec<f64> = prep.post.machines.iter().map(|m| m.delta).collect();
     let pre_targets: Vec<f64> = prep.pre.machines.iter().map(|m| m.delta).collect();
 
-    let hdr = header(n, spec.plant);
+    let hdr = header(&plant.models);
     let mut rows: Vec<Vec<f64>> = Vec::with_capacity(grid.points().len());
     let mut max_sep: f64 = 0.0;
     let mut t_unstable = None;
@@ -409,7 +458,12 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     // The last output point: time and rotor angles (deg), overwritten in place.
     let mut last_t: Option<f64> = None;
     let mut last_deg: Vec<f64> = Vec::with_capacity(n);
-    let lay_nx = plant.layout.nx;
+    let deltas: Vec<usize> = (0..n).map(|i| plant.layout.delta(i)).collect();
+    // Output columns: E'_q (the state, or the classical model's constant) and E'_d (the
+    // state, 0 for a model without it), by name.
+    let e_q_cols: Vec<Option<usize>> = (0..n).map(|i| plant.layout.state(i, "e_q_prime")).collect();
+    let e_d_cols: Option<Vec<Option<usize>>> = has_e_d_prime(&plant.models)
+        .then(|| (0..n).map(|i| plant.layout.state(i, "e_d_prime")).collect());
     let include_inf = stab.include_infinite_bus;
 
     // Stage boundaries from the spec's switching times (the prepared networks do not
@@ -452,11 +506,11 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             // here; the unknown vectors are kept only to build the recorded rows after
             // the stage (which evaluates the plant, busy in the integrator here).
             let out = solver.integrate(&mut plant, t, &mut y, t_stop, &mut grid, |tt, yy| {
-                let sep = separation_of(yy, lay_nx, n, theta_inf, include_inf);
+                let sep = separation_of(yy, &deltas, theta_inf, include_inf);
                 max_sep = max_sep.max(sep);
                 last_t = Some(tt);
                 last_deg.clear();
-                last_deg.extend((0..n).map(|i| (yy[i * lay_nx] - theta_inf).to_degrees()));
+                last_deg.extend(deltas.iter().map(|&k| (yy[k] - theta_inf).to_degrees()));
                 if spec.record_rows {
                     raw_t.push(tt);
                     raw_y.extend_from_slice(yy);
@@ -510,17 +564,13 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             let mut row = Vec::with_capacity(hdr.len());
             row.push(*t);
             for i in 0..n {
-                row.push((yy[lay.x(i, 0)] - theta_inf).to_degrees());
+                row.push((yy[lay.delta(i)] - theta_inf).to_degrees());
             }
             for i in 0..n {
-                row.push(plant.omega_0 + yy[lay.x(i, 1)]);
+                row.push(plant.omega_0 + yy[lay.omega(i)]);
             }
-            for i in 0..n {
-                row.push(if spec.plant == PlantKind::Classical {
-                    plant.machines[i].e_q_prime_classical
-                } else {
-                    yy[lay.x(i, 2)]
-                });
+            for (i, col) in e_q_cols.iter().enumerate() {
+                row.push(col.map_or(plant.machines[i].e_q_prime, |k| yy[k]));
             }
             for i in 0..n {
                 row.push(plant.signals[i].e_f);
@@ -528,9 +578,9 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             for i in 0..n {
                 row.push(plant.signals[i].p_e);
             }
-            if spec.plant == PlantKind::TwoAxis {
-                for i in 0..n {
-                    row.push(yy[lay.x(i, 3)]);
+            if let Some(cols) = &e_d_cols {
+                for col in cols {
+                    row.push(col.map_or(0.0, |k| yy[k]));
                 }
             }
             if plant.signals.iter().any(|s| s.limited) && plant.law != Law::None {

@@ -2,8 +2,8 @@
 
 use crate::case::Case;
 use crate::cli::{SweepArgs, bad, parse_grid, spec_from};
+use crate::models::Law;
 use crate::output::{csv_string, write_atomic};
-use crate::plant::Law;
 use crate::plot::{Chart, Series, write_svg};
 use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
 use anyhow::Result;
@@ -114,6 +114,7 @@ pub fn run_specs(
 
 pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
     let case = a.case.load()?;
+    crate::cli::note_override(&case, a.fault.plant);
     let lambdas = parse_grid("--lambda", &a.lambda)?;
     let t1s = parse_grid("--t1", &a.t1)?;
     if let Some(t) = a.threads

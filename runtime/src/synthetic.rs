@@ -374,12 +374,13 @@ mod tests {
 
     #[test]
     fn fault_scenario_simulates() {
-        use crate::plant::{Law, PlantKind};
+        use crate::case::ModelKind;
+        use crate::models::Law;
         use crate::scenario::{SimSpec, simulate};
         for n in [1, 2, 3] {
             let c = synthetic_case(n, DEFAULT_SEED);
             let mut spec =
-                SimSpec::new(&c, "I", c.faults[0].clone(), Law::None, PlantKind::OneAxis);
+                SimSpec::new(&c, "I", c.faults[0].clone(), Law::None, ModelKind::OneAxis);
             spec.t_end = 1.0;
             let r = simulate(&c, &spec).unwrap_or_else(|e| panic!("N = {n}: {e}"));
             assert!(r.max_separation_deg.is_finite());

@@ -6,7 +6,7 @@
 //! allocates one row per output point by design).
 
 use dfl_runtime::case::Case;
-use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{SimSpec, prepare, simulate_prepared};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -37,7 +37,7 @@ static GLOBAL: Counting = Counting;
 
 /// Allocations of one simulation of the study fault (op II, lambda 0.005, t1 = 0.64 s)
 /// up to `t_end`, and its step and limiter-switch counts.
-fn count(law: Law, plant: PlantKind, t_end: f64) -> (usize, usize, usize) {
+fn count(law: Law, plant: ModelKind, t_end: f64) -> (usize, usize, usize) {
     let case = Case::default_study();
     let mut fault = case.fault("near-h1-0.66").unwrap().clone();
     fault.t1_s = 0.64;
@@ -56,9 +56,9 @@ fn count(law: Law, plant: PlantKind, t_end: f64) -> (usize, usize, usize) {
 #[test]
 fn allocations_do_not_grow_with_steps() {
     for (law, plant) in [
-        (Law::None, PlantKind::OneAxis),
-        (Law::Proposed, PlantKind::OneAxis),
-        (Law::Existing, PlantKind::TwoAxis),
+        (Law::None, ModelKind::OneAxis),
+        (Law::Proposed, ModelKind::OneAxis),
+        (Law::Existing, ModelKind::TwoAxis),
     ] {
         let (a_short, steps_short, sw_short) = count(law, plant, 1.5);
         let (a_long, steps_long, sw_long) = count(law, plant, 5.0);

@@ -3,12 +3,17 @@
 //! and post-fault networks, away from equilibrium.
 
 use dfl_runtime::case::Case;
-use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{SimSpec, build_plant, initial_vector, prepare};
 use nalgebra::DMatrix;
 
-fn check(plant_kind: PlantKind, law: Law, x_q_prime: Option<f64>) {
-    let mut case = Case::default_study();
+fn check(plant_kind: ModelKind, law: Law, x_q_prime: Option<f64>) {
+    check_case(Case::default_study(), Some(plant_kind), law, x_q_prime);
+}
+
+/// `case` with its machines' own models (`plant` None) or all on `plant`.
+fn check_case(mut case: Case, plant: Option<ModelKind>, law: Law, x_q_prime: Option<f64>) {
+    let plant_kind = plant;
     if let Some(xqp) = x_q_prime {
         for m in &mut case.machines {
             m.x_q_prime_pu = Some(xqp);
@@ -56,9 +61,45 @@ fn check(plant_kind: PlantKind, law: Law, x_q_prime: Option<f64>) {
 #[test]
 fn jacobian_matches_finite_differences_for_every_plant_and_law() {
     for law in Law::ALL {
-        check(PlantKind::OneAxis, law, None);
-        check(PlantKind::TwoAxis, law, None);
-        check(PlantKind::TwoAxis, law, Some(0.45));
+        check(ModelKind::OneAxis, law, None);
+        check(ModelKind::TwoAxis, law, None);
+        check(ModelKind::TwoAxis, law, Some(0.45));
     }
-    check(PlantKind::Classical, Law::None, None);
+    check(ModelKind::Classical, Law::None, None);
+}
+
+#[test]
+fn jacobian_matches_finite_differences_for_mixed_models() {
+    let mixed = |a: ModelKind, b: ModelKind| {
+        let mut case = Case::default_study();
+        case.machines[0].model = a;
+        case.machines[1].model = b;
+        case
+    };
+    check_case(
+        mixed(ModelKind::Classical, ModelKind::TwoAxis),
+        None,
+        Law::None,
+        Some(0.45),
+    );
+    check_case(
+        mixed(ModelKind::TwoAxis, ModelKind::Classical),
+        None,
+        Law::None,
+        None,
+    );
+    for law in Law::ALL {
+        check_case(
+            mixed(ModelKind::OneAxis, ModelKind::TwoAxis),
+            None,
+            law,
+            Some(0.45),
+        );
+        check_case(
+            mixed(ModelKind::TwoAxis, ModelKind::OneAxis),
+            None,
+            law,
+            None,
+        );
+    }
 }

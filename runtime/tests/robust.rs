@@ -4,7 +4,7 @@
 //! does not panic; and a proptest mutating the default case never panics.
 
 use dfl_runtime::case::{Case, CaseError, DEFAULT_CASE};
-use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{SimSpec, simulate};
 use proptest::prelude::*;
 use std::path::PathBuf;
@@ -529,7 +529,7 @@ proptest! {
             Ok(case) => {
                 let op = case.operating_points[0].name.clone();
                 let Some(fault) = case.faults.first().cloned() else { return Ok(()) };
-                for plant in [PlantKind::OneAxis, PlantKind::TwoAxis] {
+                for plant in [ModelKind::OneAxis, ModelKind::TwoAxis] {
                     let mut spec = SimSpec::new(&case, &op, fault.clone(), Law::Proposed, plant);
                     spec.t_end = 0.3;
                     let _ = simulate(&case, &spec);

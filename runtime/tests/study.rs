@@ -14,7 +14,7 @@ use dfl_runtime::case::{Case, FaultScenario};
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::controller::{closed_loop, compensated_model, lq_design};
 use dfl_runtime::output::csv_string;
-use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{SimResult, SimSpec, build_plant, initial_vector, prepare, simulate};
 use nalgebra::DMatrix;
 use std::time::Instant;
@@ -29,7 +29,7 @@ fn seed_fault(case: &Case, t1: f64) -> FaultScenario {
     f
 }
 
-fn spec(case: &Case, t1: f64, law: Law, plant: PlantKind) -> SimSpec {
+fn spec(case: &Case, t1: f64, law: Law, plant: ModelKind) -> SimSpec {
     SimSpec::new(case, "II", seed_fault(case, t1), law, plant)
 }
 
@@ -45,7 +45,7 @@ fn run(case: &Case, s: &SimSpec) -> SimResult {
         panic!(
             "simulate (law {}, plant {}, t1 {}, rtol {}): {e:#}",
             s.law.name(),
-            s.plant.name(),
+            s.plant.map_or("case models", |p| p.name()),
             s.fault.t1_s,
             s.rtol
         )
@@ -53,7 +53,7 @@ fn run(case: &Case, s: &SimSpec) -> SimResult {
     eprintln!(
         "  [{} / {} / t1 = {} / rtol {:e}] {} steps, {:.2} s wall, max separation {:.3} deg, stable {}",
         s.law.name(),
-        s.plant.name(),
+        s.plant.map_or("case models", |p| p.name()),
         s.fault.t1_s,
         s.rtol,
         r.stats.accepted,
@@ -96,8 +96,8 @@ fn max_angle_deviation(a: &SimResult, b: &SimResult) -> f64 {
 #[test]
 fn seed_bracket_without_control_stable_at_064_unstable_at_066() {
     let case = Case::default_study();
-    let stable = run(&case, &spec(&case, 0.64, Law::None, PlantKind::OneAxis));
-    let unstable = run(&case, &spec(&case, 0.66, Law::None, PlantKind::OneAxis));
+    let stable = run(&case, &spec(&case, 0.64, Law::None, ModelKind::OneAxis));
+    let unstable = run(&case, &spec(&case, 0.66, Law::None, ModelKind::OneAxis));
     assert!(
         stable.stable && stable.max_separation_deg <= 180.0 && stable.t_unstable.is_none(),
         "seed 4.5: stable without control at t1 = 0.64 s; max separation {} deg",
@@ -138,7 +138,7 @@ fn control_laws_at_066_and_field_voltage_limits() {
     assert_eq!((e_min, e_max), (-3.0, 6.0), "seed 4.4: -3 <= E_f <= 6");
     let mut outcomes = Vec::new();
     for law in [Law::Existing, Law::Alternative, Law::Proposed] {
-        let r = run(&case, &spec(&case, 0.66, law, PlantKind::OneAxis));
+        let r = run(&case, &spec(&case, 0.66, law, ModelKind::OneAxis));
         for k in 1..=2 {
             let c = col(&r, &format!("e_f_{k}"));
             for row in &r.rows {
@@ -180,7 +180,7 @@ fn control_laws_at_066_and_field_voltage_limits() {
 fn controlled_plant_settles_to_the_post_fault_equilibrium_after_a_short_fault() {
     let case = Case::default_study();
     for law in [Law::Existing, Law::Alternative] {
-        let r = run(&case, &spec(&case, 0.11, law, PlantKind::OneAxis));
+        let r = run(&case, &spec(&case, 0.11, law, ModelKind::OneAxis));
         assert!(r.stable);
         let dev = r
             .final_deg
@@ -211,7 +211,7 @@ fn default_tolerance_agrees_with_tight_reference() {
     let case = Case::default_study();
     // Every law on both plants, at the seed's two clearing times (stable and unstable
     // without control), including the saturating, limiter-switching runs.
-    for plant in [PlantKind::OneAxis, PlantKind::TwoAxis] {
+    for plant in [ModelKind::OneAxis, ModelKind::TwoAxis] {
         for law in Law::ALL {
             for t1 in [0.64, 0.66] {
                 let s = spec(&case, t1, law, plant);
@@ -254,7 +254,7 @@ fn classical_lossless_undamped_conserves_energy() {
     for m in &mut case.machines {
         m.d_pu = 0.0;
     }
-    let s = spec(&case, 0.64, Law::None, PlantKind::Classical);
+    let s = spec(&case, 0.64, Law::None, ModelKind::Classical);
     let prep = prepare(&case, &s).unwrap();
     let mut plant = build_plant(&prep, &s).unwrap();
     // The intact reduced network (stage 0; build_plant installs it, set it explicitly).
@@ -285,11 +285,7 @@ fn classical_lossless_undamped_conserves_energy() {
     let omega_0 = plant.omega_0;
     let h: Vec<f64> = plant.machines.iter().map(|m| m.h).collect();
     let pm: Vec<f64> = plant.machines.iter().map(|m| m.p_m).collect();
-    let e: Vec<f64> = plant
-        .machines
-        .iter()
-        .map(|m| m.e_q_prime_classical)
-        .collect();
+    let e: Vec<f64> = plant.machines.iter().map(|m| m.e_q_prime).collect();
     let [e_inf, theta_inf] = plant.infinite_bus;
     let lay = plant.layout.clone();
     // Speed kick: a large swing that stays synchronous is not required; the energy is
@@ -365,8 +361,8 @@ fn two_axis_with_round_transient_reactance_reproduces_one_axis() {
         m.x_q_prime_pu = Some(m.x_d_prime_pu);
     }
     for (law, t1) in [(Law::None, 0.64), (Law::Alternative, 0.66)] {
-        let one = run(&case, &tight(spec(&case, t1, law, PlantKind::OneAxis)));
-        let two = run(&case, &tight(spec(&case, t1, law, PlantKind::TwoAxis)));
+        let one = run(&case, &tight(spec(&case, t1, law, ModelKind::OneAxis)));
+        let two = run(&case, &tight(spec(&case, t1, law, ModelKind::TwoAxis)));
         let ed: Vec<usize> = (1..=2)
             .map(|k| col(&two, &format!("e_d_prime_{k}")))
             .collect();
@@ -400,7 +396,7 @@ fn two_axis_with_round_transient_reactance_reproduces_one_axis() {
 #[test]
 fn output_grid_is_exact_and_stages_switch_on_time() {
     let case = Case::default_study();
-    let seq2 = run(&case, &spec(&case, 0.3, Law::None, PlantKind::OneAxis));
+    let seq2 = run(&case, &spec(&case, 0.3, Law::None, ModelKind::OneAxis));
     assert_eq!(seq2.rows.len(), 501);
     for (k, row) in seq2.rows.iter().enumerate() {
         assert!(
@@ -415,7 +411,7 @@ fn output_grid_is_exact_and_stages_switch_on_time() {
 
     // Before the fault the plant sits at its equilibrium: the fault-on network must not
     // act before t0, also when t0 falls between output points.
-    let mut s = spec(&case, 0.3, Law::None, PlantKind::OneAxis);
+    let mut s = spec(&case, 0.3, Law::None, ModelKind::OneAxis);
     s.fault.t0_s = 0.105;
     let late = run(&case, &s);
     let (d1, p1) = (col(&late, "delta_1_deg"), col(&late, "p_e_1"));
@@ -451,7 +447,7 @@ fn output_grid_is_exact_and_stages_switch_on_time() {
     // reclosing changes the trajectory after t2.
     let t1 = 0.3;
     for t2 in [1.2, 1.234] {
-        let mut s1 = spec(&case, t1, Law::None, PlantKind::OneAxis);
+        let mut s1 = spec(&case, t1, Law::None, ModelKind::OneAxis);
         s1.fault.t2_s = Some(t2);
         let seq1 = run(&case, &s1);
         assert_eq!(seq1.rows.len(), 501);
@@ -505,7 +501,7 @@ fn output_grid_is_exact_and_stages_switch_on_time() {
 #[test]
 fn cct_bracket_lies_within_the_seed_bracket() {
     let case = Case::default_study();
-    let s = spec(&case, 0.2, Law::None, PlantKind::OneAxis);
+    let s = spec(&case, 0.2, Law::None, ModelKind::OneAxis);
     let tol = 1e-3;
     let t = Instant::now();
     let br = critical_clearing_time(&case, &s, tol, 1.0).unwrap();
@@ -537,7 +533,7 @@ fn cct_bracket_lies_within_the_seed_bracket() {
 #[test]
 fn identical_runs_give_identical_csv() {
     let case = Case::default_study();
-    let s = spec(&case, 0.66, Law::Alternative, PlantKind::OneAxis);
+    let s = spec(&case, 0.66, Law::Alternative, ModelKind::OneAxis);
     let a = run(&case, &s);
     let b = run(&case, &s);
     let ta = csv_string(&a.header, &a.rows).unwrap();

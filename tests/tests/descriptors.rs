@@ -5,8 +5,8 @@
 
 use dfl_generated::{classical, flux_decay, law_alternative, law_existing, law_proposed, two_axis};
 use dfl_model_api::{
-    ControlLaw, LAW_GAIN_FIELDS, LawGains, MACHINE_DATA_FIELDS, MEASUREMENT_FIELDS,
-    MachineData, MachineModel, MeasurementSource, Measurements, STEADY_STATE_FIELDS, Source,
+    ControlLaw, LAW_GAIN_FIELDS, LawGains, MACHINE_DATA_FIELDS, MEASUREMENT_FIELDS, MachineData,
+    MachineModel, MeasurementSource, Measurements, STEADY_STATE_FIELDS, Source,
 };
 use dfl_tests::{Function, Group, groups};
 
@@ -35,7 +35,9 @@ fn components(f: &Function, port: &str) -> Vec<String> {
 
 /// Machine data with a distinct value per field (the field's position + 1, over 8).
 fn distinct_data() -> MachineData {
-    let v = |name: &str| (MACHINE_DATA_FIELDS.iter().position(|f| *f == name).unwrap() + 1) as f64 / 8.0;
+    let v = |name: &str| {
+        (MACHINE_DATA_FIELDS.iter().position(|f| *f == name).unwrap() + 1) as f64 / 8.0
+    };
     MachineData {
         omega_0: v("omega_0"),
         h: v("h"),
@@ -147,11 +149,23 @@ fn check_machine<M: MachineModel>(group_name: &str) {
         let mut d = data_from(&sp_names, &c.inputs[2], distinct_data());
         let (x0, ss) = M::steady_state(&d, &v_t, &i_t);
         for (a, b) in x0.as_ref().iter().zip(&c.outputs[0]) {
-            assert!(close(*a, *b, 1e-12), "{group_name}::steady_state x0 {a} vs CasADi {b}");
+            assert!(
+                close(*a, *b, 1e-12),
+                "{group_name}::steady_state x0 {a} vs CasADi {b}"
+            );
         }
         let aux = [
-            ss.e_q_prime, ss.e_d_prime, ss.e_d_source, ss.e_q, ss.e_f, ss.i_d, ss.i_q, ss.v_d,
-            ss.v_q, ss.p_e, ss.q_e,
+            ss.e_q_prime,
+            ss.e_d_prime,
+            ss.e_d_source,
+            ss.e_q,
+            ss.e_f,
+            ss.i_d,
+            ss.i_q,
+            ss.v_d,
+            ss.v_q,
+            ss.p_e,
+            ss.q_e,
         ];
         for (k, (a, b)) in aux.iter().zip(&c.outputs[1]).enumerate() {
             assert!(
@@ -180,9 +194,18 @@ fn check_machine<M: MachineModel>(group_name: &str) {
         }
         let mut y = M::Y::default();
         M::outputs(&x0, &net, &p, &mut y);
-        for (name, want) in [("p_e", ss.p_e), ("q_e", ss.q_e), ("e_q", ss.e_q), ("e_d_source", ss.e_d_source)] {
+        for (name, want) in [
+            ("p_e", ss.p_e),
+            ("q_e", ss.q_e),
+            ("e_q", ss.e_q),
+            ("e_d_source", ss.e_d_source),
+        ] {
             if let Some(k) = M::OUTPUT_NAMES.iter().position(|n| *n == name) {
-                assert!(close(y.as_ref()[k], want, 1e-12), "{group_name}: {name} {} vs steady {want}", y.as_ref()[k]);
+                assert!(
+                    close(y.as_ref()[k], want, 1e-12),
+                    "{group_name}: {name} {} vs steady {want}",
+                    y.as_ref()[k]
+                );
             }
         }
     }
@@ -203,7 +226,10 @@ fn check_law<L: ControlLaw>(group_name: &str) {
     assert_eq!(L::MEASUREMENT_NAMES, components(f, "meas").as_slice());
     for m in L::MEASUREMENT_NAMES {
         assert!(MEASUREMENT_FIELDS.contains(m));
-        assert!(MeasurementSource::of(m).is_some(), "{m} has no source in the plant");
+        assert!(
+            MeasurementSource::of(m).is_some(),
+            "{m} has no source in the plant"
+        );
     }
     let k_names = components(f, "k");
     let p_names = components(f, "p");
@@ -248,7 +274,11 @@ fn check_law<L: ControlLaw>(group_name: &str) {
         bumped.j_q -= 0.25;
         let mut e_f2 = [0.0; 2];
         L::field_voltage(&x, &L::measurements(&bumped), &k, &p, &mut e_f2);
-        assert_eq!(e_f2 != e_f, L::MEASURES_RATES, "{group_name}: MEASURES_RATES");
+        assert_eq!(
+            e_f2 != e_f,
+            L::MEASURES_RATES,
+            "{group_name}: MEASURES_RATES"
+        );
     }
 }
 

@@ -24,7 +24,12 @@ fn function<'a>(g: &'a Group, name: &str) -> Result<&'a Function> {
     g.functions
         .iter()
         .find(|f| f.name == name)
-        .with_context(|| format!("descriptor of group `{}` needs a function `{name}`", g.group))
+        .with_context(|| {
+            format!(
+                "descriptor of group `{}` needs a function `{name}`",
+                g.group
+            )
+        })
 }
 
 fn port<'a>(f: &'a Function, name: &str, input: bool) -> Result<&'a Port> {
@@ -126,7 +131,10 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
             "`rhs` state `x` must have a component `{s}` (the network and the rates need it)"
         );
     }
-    ensure!(len_of(rhs, "net", true)? == 2, "`rhs` input `net` must have 2 entries");
+    ensure!(
+        len_of(rhs, "net", true)? == 2,
+        "`rhs` input `net` must have 2 entries"
+    );
     let has_field = match rhs.inputs.iter().find(|p| p.name == "u") {
         Some(u) => {
             ensure!(u.len() == 1, "`rhs` input `u` must have 1 entry (e_f)");
@@ -134,7 +142,13 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
         }
         None => false,
     };
-    let p_names = named(g, rhs, port(rhs, "p", true)?, MACHINE_DATA_FIELDS, "MachineData")?;
+    let p_names = named(
+        g,
+        rhs,
+        port(rhs, "p", true)?,
+        MACHINE_DATA_FIELDS,
+        "MachineData",
+    )?;
     let po = port(outs, "p", true)?;
     ensure!(
         components(outs, po)? == p_names,
@@ -142,7 +156,16 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
     );
     let y_names = components(outs, port(outs, "y", false)?)?;
     let ny = y_names.len();
-    ensure!(len_of(rhs, "x", true)? == nx && len_of(rhs, "dx", false)? == nx, "state sizes");
+    for s in ["p_e", "q_e"] {
+        ensure!(
+            y_names.iter().any(|c| c == s),
+            "`outputs` must have a component `{s}` (the laws measure it)"
+        );
+    }
+    ensure!(
+        len_of(rhs, "x", true)? == nx && len_of(rhs, "dx", false)? == nx,
+        "state sizes"
+    );
     // Steady state.
     let sp = port(steady, "p", true)?;
     let sp_names = named(g, steady, sp, MACHINE_DATA_FIELDS, "MachineData")?;
@@ -156,7 +179,9 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
     );
     let aux = components(steady, port(steady, "aux", false)?)?;
     ensure!(
-        aux.iter().map(String::as_str).eq(STEADY_STATE_FIELDS.iter().copied()),
+        aux.iter()
+            .map(String::as_str)
+            .eq(STEADY_STATE_FIELDS.iter().copied()),
         "`steady_state` output `aux` must be {:?} (dfl-model-api STEADY_STATE_FIELDS)",
         STEADY_STATE_FIELDS
     );
@@ -171,16 +196,25 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
             };
             Ok(match kind {
                 "x" => {
-                    ensure!(states.iter().any(|c| c == name), "source `{s}`: no state `{name}`");
+                    ensure!(
+                        states.iter().any(|c| c == name),
+                        "source `{s}`: no state `{name}`"
+                    );
                     let c = const_ident(name);
                     quote! { dfl_model_api::Source::State(rhs_x::#c) }
                 }
                 "p" => {
-                    ensure!(p_names.iter().any(|c| c == name), "source `{s}`: no parameter `{name}`");
+                    ensure!(
+                        p_names.iter().any(|c| c == name),
+                        "source `{s}`: no parameter `{name}`"
+                    );
                     quote! { dfl_model_api::Source::Data(#name) }
                 }
                 "y" => {
-                    ensure!(y_names.iter().any(|c| c == name), "source `{s}`: no output `{name}`");
+                    ensure!(
+                        y_names.iter().any(|c| c == name),
+                        "source `{s}`: no output `{name}`"
+                    );
                     let c = const_ident(name);
                     quote! { dfl_model_api::Source::Output(outputs_y::#c) }
                 }
@@ -245,6 +279,8 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
             const SOURCE: [dfl_model_api::Source; 2] = [#(#src),*];
             const DELTA: usize = rhs_x::DELTA;
             const OMEGA_DEV: usize = rhs_x::OMEGA_DEV;
+            const P_E: usize = outputs_y::P_E;
+            const Q_E: usize = outputs_y::Q_E;
             type X = #tx;
             type P = #tp;
             type Y = #ty_out;
@@ -312,10 +348,25 @@ fn law(g: &Group, type_name: &str, measures_rates: bool) -> Result<TokenStream> 
     let f = function(g, "field_voltage")?;
     let fj = function(g, "field_voltage_jacobian")?;
     let states = components(f, port(f, "x", true)?)?;
-    let meas = named(g, f, port(f, "meas", true)?, MEASUREMENT_FIELDS, "Measurements")?;
+    let meas = named(
+        g,
+        f,
+        port(f, "meas", true)?,
+        MEASUREMENT_FIELDS,
+        "Measurements",
+    )?;
     let k = named(g, f, port(f, "k", true)?, LAW_GAIN_FIELDS, "LawGains")?;
-    let p = named(g, f, port(f, "p", true)?, MACHINE_DATA_FIELDS, "MachineData")?;
-    ensure!(len_of(f, "e_f", false)? == 2, "`field_voltage` output `e_f` is [num, den]");
+    let p = named(
+        g,
+        f,
+        port(f, "p", true)?,
+        MACHINE_DATA_FIELDS,
+        "MachineData",
+    )?;
+    ensure!(
+        len_of(f, "e_f", false)? == 2,
+        "`field_voltage` output `e_f` is [num, den]"
+    );
     let rates_named = meas.iter().any(|m| m == "j_d" || m == "j_q");
     ensure!(
         !measures_rates || rates_named,
@@ -331,7 +382,11 @@ fn law(g: &Group, type_name: &str, measures_rates: bool) -> Result<TokenStream> 
         arr(len_of(fj, "d_e_f_d_x", false)?),
         arr(len_of(fj, "d_e_f_d_meas", false)?),
     );
-    let (data, gains, m) = (format_ident!("data"), format_ident!("g"), format_ident!("m"));
+    let (data, gains, m) = (
+        format_ident!("data"),
+        format_ident!("g"),
+        format_ident!("m"),
+    );
     let (p_of, k_of, m_of) = (by_name(&data, p), by_name(&gains, k), by_name(&m, meas));
     let (state_list, meas_list) = (str_list(states), str_list(meas));
     let group = &g.group;
