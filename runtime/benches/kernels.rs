@@ -4,7 +4,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use dfl_generated::{flux_decay, law_proposed, network};
 use dfl_runtime::case::Case;
-use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::case::ModelKind;
+use dfl_runtime::models::Law;
 use dfl_runtime::scenario::{
     DEFAULT_ATOL, DEFAULT_RTOL, build_plant, initial_vector, prepare, simulate_prepared,
 };
@@ -96,7 +97,7 @@ fn kernels(c: &mut Criterion) {
 fn plant(c: &mut Criterion) {
     let case = Case::default_study();
     for law in [Law::None, Law::Proposed] {
-        let spec = study_spec(&case, law, PlantKind::OneAxis, DEFAULT_RTOL, DEFAULT_ATOL)
+        let spec = study_spec(&case, law, Some(ModelKind::OneAxis), DEFAULT_RTOL, DEFAULT_ATOL)
             .expect("study spec");
         let prep = prepare(&case, &spec).expect("prepare");
         let mut plant = build_plant(&prep, &spec).expect("plant");

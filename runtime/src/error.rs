@@ -33,6 +33,9 @@ pub enum Error {
     /// Reading, parsing or validating a case, or looking a name up in it.
     #[error(transparent)]
     Case(#[from] CaseError),
+    /// The plant cannot be built as configured (a law on a model without field dynamics).
+    #[error(transparent)]
+    Plant(#[from] crate::plant::PlantError),
     /// Load flow or machine initialization of one equilibrium.
     #[error("{context}: {source}")]
     Init {
@@ -101,7 +104,7 @@ impl Error {
     /// The kind of failure, for the exit code.
     pub fn kind(&self) -> ErrorKind {
         match self {
-            Error::BadInput(_) | Error::Case(_) | Error::StageMismatch { .. } => {
+            Error::BadInput(_) | Error::Case(_) | Error::Plant(_) | Error::StageMismatch { .. } => {
                 ErrorKind::BadInput
             }
             Error::Init {

@@ -2,9 +2,9 @@
 //! first fault line, cleared at 0.64 s, sequence II, 5 s, output every 0.01 s): the
 //! scenario `dfl bench` times and the criterion benchmarks run.
 
-use crate::case::{Case, FaultScenario};
+use crate::case::{Case, FaultScenario, ModelKind};
 use crate::error::{Error, Result};
-use crate::plant::{Law, PlantKind};
+use crate::models::Law;
 use crate::scenario::SimSpec;
 
 /// Operating point of the study run.
@@ -24,7 +24,7 @@ pub const STUDY_OUT_STEP: f64 = 0.01;
 pub fn study_spec(
     case: &Case,
     law: Law,
-    plant: PlantKind,
+    plant: Option<ModelKind>,
     rtol: f64,
     atol: f64,
 ) -> Result<SimSpec> {

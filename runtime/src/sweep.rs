@@ -2,7 +2,7 @@
 
 use crate::case::Case;
 use crate::error::Result;
-use crate::plant::Law;
+use crate::models::Law;
 use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
 use indicatif::ProgressBar;
 use rayon::prelude::*;

@@ -9,7 +9,7 @@ use dfl_runtime::controller;
 use dfl_runtime::error::{Error, IoError, Result};
 use dfl_runtime::init;
 use dfl_runtime::output::{write_atomic, write_csv};
-use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::models::{Law, ModelKind};
 use dfl_runtime::plot::{Chart, Series, angle_columns, write_svg};
 use dfl_runtime::scenario::{SimResult, SimSpec, simulate};
 use rayon::prelude::*;
@@ -377,7 +377,7 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
             move |source| Error::Init { context, source }
         };
         let eq = init::initialize(&case, op).map_err(init_error("equilibrium"))?;
-        let c2 = dfl_runtime::scenario::with_plant(&case, PlantKind::TwoAxis);
+        let c2 = dfl_runtime::scenario::with_plant(&case, Some(ModelKind::TwoAxis));
         let eq2 = init::initialize(&c2, op).map_err(init_error("two-axis equilibrium"))?;
         let fault = fault_for(&case, 0.5, 0.5, None)?;
         let post = init::equilibrium(&case, case.operating_point(op)?, &fault.post_fault_stage())
@@ -403,9 +403,9 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
 
     let figs = figures();
     let mut agree_count = 0;
-    for plant in [PlantKind::OneAxis, PlantKind::TwoAxis] {
+    for plant in [ModelKind::OneAxis, ModelKind::TwoAxis] {
         let n = figure_section(&case, plant, out, &mut rep)?;
-        if plant == PlantKind::OneAxis {
+        if plant == ModelKind::OneAxis {
             agree_count = n;
         }
     }
@@ -434,7 +434,7 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
         .par_iter()
         .map(|&(op, lambda, law)| {
             let fault = fault_for(&case, lambda, 0.2, None)?;
-            let spec = SimSpec::new(&case, op, fault, law, PlantKind::OneAxis);
+            let spec = SimSpec::new(&case, op, fault, law, ModelKind::OneAxis);
             critical_clearing_time(&case, &spec, 1e-4, 3.0)
         })
         .collect();
@@ -528,12 +528,12 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
 /// returns how many figures agree with the seed's statement.
 fn figure_section(
     case: &Case,
-    plant: PlantKind,
+    plant: ModelKind,
     out: &std::path::Path,
     rep: &mut Report,
 ) -> Result<usize> {
     let case = case.clone();
-    let suffix = if plant == PlantKind::OneAxis {
+    let suffix = if plant == ModelKind::OneAxis {
         String::new()
     } else {
         format!("_{}", plant.name().replace('-', "_"))
@@ -704,7 +704,7 @@ fn figure_section(
         writeln!(*rep, "Disagreements:\n\n{}", notes.0);
     }
 
-    if plant == PlantKind::TwoAxis {
+    if plant == ModelKind::TwoAxis {
         writeln!(
             *rep,
             "The two-axis plant uses the stated assumption x_q = x_d, x'_q = x'_d, T'_qo = 0.5 s (physics notes); \

@@ -11,6 +11,7 @@ use serde_json::json;
 
 pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
     let case = a.case.load()?;
+    crate::cli::note_override(&case, a.fault.plant);
     let lambdas = parse_grid("--lambda", &a.lambda)?;
     let t1s = parse_grid("--t1", &a.t1)?;
     if let Some(t) = a.threads
