@@ -97,8 +97,14 @@ fn kernels(c: &mut Criterion) {
 fn plant(c: &mut Criterion) {
     let case = Case::default_study();
     for law in [Law::None, Law::Proposed] {
-        let spec = study_spec(&case, law, Some(ModelKind::OneAxis), DEFAULT_RTOL, DEFAULT_ATOL)
-            .expect("study spec");
+        let spec = study_spec(
+            &case,
+            law,
+            Some(ModelKind::OneAxis),
+            DEFAULT_RTOL,
+            DEFAULT_ATOL,
+        )
+        .expect("study spec");
         let prep = prepare(&case, &spec).expect("prepare");
         let mut plant = build_plant(&prep, &spec).expect("plant");
         let y = initial_vector(&prep, &plant);

@@ -2,11 +2,11 @@
 //! stages, and the stage-by-stage implicit integration with consistent restarts.
 
 use crate::case::{Case, FaultScenario, ModelKind};
+use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
 use crate::models::{Law, machine_data};
 use crate::network::{Network, Stage};
 use crate::plant::{ControllerParams, Plant};
-use crate::error::{Error, Result};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
 use nalgebra::DMatrix;
 
@@ -343,9 +343,9 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
         })?;
         machines.push(machine_data(m, omega_0, sp.p_m_pu, mi.e_q_prime));
         let gains = match &spec.gains {
-            Some(g) => *g.get(k).ok_or_else(|| {
-                Error::BadInput(format!("no gains given for machine {}", m.name))
-            })?,
+            Some(g) => *g
+                .get(k)
+                .ok_or_else(|| Error::BadInput(format!("no gains given for machine {}", m.name)))?,
             None => crate::controller::case_gains(case, omega_0, k)
                 .map_err(|e| Error::Controller(format!("{e:#}")))?,
         };
@@ -451,12 +451,13 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             source,
             unknown: None,
         })?;
-    let mut grid =
-        OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| Error::Integrator {
+    let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| {
+        Error::Integrator {
             context: "output grid".into(),
             source,
             unknown: None,
-        })?;
+        }
+    })?;
     let stab = &prep.case.stability;
     let limit = stab.max_separation_deg;
     let theta_inf = prep.theta_inf;

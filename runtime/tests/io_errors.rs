@@ -21,20 +21,20 @@ fn names(dir: &Path) -> Vec<String> {
         .collect()
 }
 
+/// A short simulation; the output flag and path follow.
+const SIMULATE: [&str; 9] = [
+    "simulate", "--op", "II", "--lambda", "0.5", "--t1", "0.3", "--tend", "0.5",
+];
+
+/// `dfl simulate` with `flag path` (`--out`, `--plot`).
+fn simulate_to_flag(flag: &str, path: &Path) -> std::process::Output {
+    let mut args = SIMULATE.to_vec();
+    args.extend([flag, path.to_str().unwrap()]);
+    dfl(&args)
+}
+
 fn simulate_to(out: &Path) -> std::process::Output {
-    dfl(&[
-        "simulate",
-        "--op",
-        "II",
-        "--lambda",
-        "0.5",
-        "--t1",
-        "0.3",
-        "--tend",
-        "0.5",
-        "--out",
-        out.to_str().unwrap(),
-    ])
+    simulate_to_flag("--out", out)
 }
 
 fn expect_io_failure(o: &std::process::Output, path: &Path) {
@@ -52,10 +52,7 @@ fn expect_io_failure(o: &std::process::Output, path: &Path) {
 fn simulate_unprivileged(out: &Path) -> Option<std::process::Output> {
     use std::os::unix::process::CommandExt;
     let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_dfl"));
-    cmd.args([
-        "simulate", "--op", "II", "--lambda", "0.5", "--t1", "0.3", "--tend", "0.5", "--out",
-    ])
-    .arg(out);
+    cmd.args(SIMULATE).arg("--out").arg(out);
     // SAFETY: geteuid has no preconditions.
     if unsafe { libc::geteuid() } == 0 {
         cmd.uid(65534).gid(65534);
@@ -105,20 +102,7 @@ fn out_below_a_regular_file_exits_4_for_every_command() {
     let out = file.join("traj.csv");
     expect_io_failure(&simulate_to(&out), &out);
     let plot = file.join("angles.svg");
-    let o = dfl(&[
-        "simulate",
-        "--op",
-        "II",
-        "--lambda",
-        "0.5",
-        "--t1",
-        "0.3",
-        "--tend",
-        "0.5",
-        "--plot",
-        plot.to_str().unwrap(),
-    ]);
-    expect_io_failure(&o, &plot);
+    expect_io_failure(&simulate_to_flag("--plot", &plot), &plot);
     let sweep = file.join("sweep.csv");
     let o = dfl(&[
         "sweep",

@@ -14,11 +14,11 @@
 use crate::cli::{CaseOpt, FaultArgs, bad, check_tolerances, print_json, spec_from};
 use clap::{Args, ValueEnum};
 use dfl_numerics::fit::loglog_slope;
+use dfl_runtime::case::ModelKind;
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, Result};
-use dfl_runtime::output::write_atomic;
-use dfl_runtime::case::ModelKind;
 use dfl_runtime::models::Law;
+use dfl_runtime::output::write_atomic;
 use dfl_runtime::scenario::plant_name;
 use dfl_runtime::scenario::{
     Prepared, SimResult, SimSpec, build_plant, initial_vector, prepare, simulate, simulate_prepared,
