@@ -2,10 +2,11 @@
 //! stages, and the stage-by-stage implicit integration with consistent restarts.
 
 use crate::case::{Case, FaultScenario, ModelKind};
+use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
+use crate::models::{Law, machine_data};
 use crate::network::{Network, Stage};
-use crate::plant::{ControllerParams, Law, MachineParams, Plant, PlantKind};
-use anyhow::{Context, Result, bail};
+use crate::plant::{ControllerParams, Plant};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
 use nalgebra::DMatrix;
 
@@ -38,7 +39,9 @@ pub struct SimSpec {
     /// The fault: circuit, `lambda`, `t0`, `t1`, optional `t2` (sequence I).
     pub fault: FaultScenario,
     pub law: Law,
-    pub plant: PlantKind,
+    /// Machine model overriding every machine's model in the case (`--plant`); `None`:
+    /// each machine on the model its case entry names.
+    pub plant: Option<ModelKind>,
     /// Horizon from t = 0, s.
     pub t_end: f64,
     /// Output grid step, s.
@@ -58,12 +61,18 @@ pub struct SimSpec {
 
 impl SimSpec {
     /// A spec with the case's defaults for horizon and output step.
-    pub fn new(case: &Case, op: &str, fault: FaultScenario, law: Law, plant: PlantKind) -> Self {
+    pub fn new(
+        case: &Case,
+        op: &str,
+        fault: FaultScenario,
+        law: Law,
+        plant: impl Into<Option<ModelKind>>,
+    ) -> Self {
         SimSpec {
             op: op.to_string(),
             fault,
             law,
-            plant,
+            plant: plant.into(),
             t_end: case.simulation.t_end_s,
             out_step: case.simulation.out_step_s,
             rtol: DEFAULT_RTOL,
@@ -108,16 +117,16 @@ pub struct SimResult {
 /// Bound on limiter switches in one run (chattering guard).
 pub const MAX_LIMITER_SWITCHES: usize = 10_000;
 
-/// Largest rotor-angle separation (deg) among the machines of `y` (states of width `nx`),
-/// with the infinite bus angle when `include_inf`.
-fn separation_of(y: &[f64], nx: usize, n: usize, theta_inf: f64, include_inf: bool) -> f64 {
+/// Largest rotor-angle separation (deg) among the machines of `y` (rotor angles at
+/// indices `deltas`), with the infinite bus angle when `include_inf`.
+fn separation_of(y: &[f64], deltas: &[usize], theta_inf: f64, include_inf: bool) -> f64 {
     let (mut lo, mut hi) = if include_inf {
         (theta_inf, theta_inf)
     } else {
         (f64::INFINITY, f64::NEG_INFINITY)
     };
-    for i in 0..n {
-        let d = y[i * nx];
+    for &k in deltas {
+        let d = y[k];
         lo = lo.min(d);
         hi = hi.max(d);
     }
@@ -139,9 +148,7 @@ fn restart(
     for _ in 0..8 {
         solver
             .solve_algebraic(plant, t, y, &ConsistencyOptions::default())
-            .map_err(|e| {
-                anyhow::anyhow!("consistent restart at t = {t} s: {}", describe(plant, &e))
-            })?;
+            .map_err(|e| integrator_error(plant, format!("consistent restart at t = {t} s"), e))?;
         if !settle || !plant.settle_limiters(y) {
             break;
         }
@@ -150,9 +157,13 @@ fn restart(
 }
 
 /// An integrator error with the offending unknown named.
-fn describe(plant: &Plant, e: &dfl_numerics::radau5::IntegratorError) -> String {
+fn integrator_error(
+    plant: &Plant,
+    context: String,
+    e: dfl_numerics::radau5::IntegratorError,
+) -> Error {
     use dfl_numerics::radau5::IntegratorError as E;
-    let comp = match e {
+    let comp = match &e {
         E::NewtonFailure { component, .. }
         | E::StepSizeUnderflow { component, .. }
         | E::TooManySteps { component, .. }
@@ -161,11 +172,13 @@ fn describe(plant: &Plant, e: &dfl_numerics::radau5::IntegratorError) -> String 
         | E::ConsistencyFailure { component, .. } => Some(*component),
         _ => None,
     };
-    match comp {
-        Some(c) if c < plant.n() => {
-            format!("{e} [unknown {c} = {}]", plant.layout.name(c, plant.kind))
-        }
-        _ => e.to_string(),
+    let unknown = comp
+        .filter(|&c| c < plant.n())
+        .map(|c| format!("unknown {c} = {}", plant.layout.name(c)));
+    Error::Integrator {
+        context,
+        source: e,
+        unknown,
     }
 }
 
@@ -181,44 +194,86 @@ pub struct Prepared {
     pub theta_inf: f64,
 }
 
-/// A copy of `case` with every machine on the model of `plant`.
-pub fn with_plant(case: &Case, plant: PlantKind) -> Case {
-    let model = match plant {
-        PlantKind::Classical => ModelKind::Classical,
-        PlantKind::OneAxis => ModelKind::OneAxis,
-        PlantKind::TwoAxis => ModelKind::TwoAxis,
-    };
+/// A copy of `case` with every machine on model `plant`, or `case` itself for `None`.
+pub fn with_plant(case: &Case, plant: Option<ModelKind>) -> Case {
     let mut case = case.clone();
-    for m in &mut case.machines {
-        m.model = model;
+    if let Some(model) = plant {
+        for m in &mut case.machines {
+            m.model = model;
+        }
     }
     case
 }
 
-/// Check the time data of a fault against the horizon.
+/// The machine models of a plant on `case` with override `plant`, in words: the one
+/// model's name when all machines share it (`one-axis`), else `mixed (G1 classical, G2
+/// two-axis)`.
+pub fn plant_name(case: &Case, plant: Option<ModelKind>) -> String {
+    let models: Vec<ModelKind> = case
+        .machines
+        .iter()
+        .map(|m| plant.unwrap_or(m.model))
+        .collect();
+    match models.first() {
+        Some(first) if models.iter().all(|m| m == first) => first.name().to_string(),
+        _ => format!(
+            "mixed ({})",
+            case.machines
+                .iter()
+                .zip(&models)
+                .map(|(m, k)| format!("{} {}", m.name, k.name()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// The note to print when `--plant` overrides the case's machine models, `None` when it
+/// changes nothing.
+pub fn override_note(case: &Case, plant: Option<ModelKind>) -> Option<String> {
+    let model = plant?;
+    let changed: Vec<String> = case
+        .machines
+        .iter()
+        .filter(|m| m.model != model)
+        .map(|m| format!("{} {}", m.name, m.model.name()))
+        .collect();
+    (!changed.is_empty()).then(|| {
+        format!(
+            "note: --plant {} overrides the case's machine models ({})",
+            model.name(),
+            changed.join(", ")
+        )
+    })
+}
+
+/// Check the time data of a fault against the horizon ([`crate::fault_rules`]).
 pub fn check_times(fault: &FaultScenario, t_end: f64) -> Result<()> {
-    let (t0, t1) = (fault.t0_s, fault.t1_s);
-    if !(t0 >= 0.0 && t0.is_finite()) {
-        bail!("t0 = {t0} s: the fault inception time must be finite and >= 0");
+    use crate::fault_rules::{FaultDatum, violations};
+    let name = |d: FaultDatum| match d {
+        FaultDatum::T0 => "t0",
+        FaultDatum::T1 => "t1",
+        FaultDatum::T2 => "t2",
+        FaultDatum::Lambda => "lambda",
+        FaultDatum::Horizon => "t_end",
+    };
+    let v = violations(
+        fault.t0_s,
+        fault.t1_s,
+        fault.t2_s,
+        fault.lambda,
+        Some(t_end),
+        |d| name(d).to_string(),
+    );
+    match v.first() {
+        Some(x) => Err(Error::BadInput(format!(
+            "{} = {}: {}",
+            name(x.datum),
+            x.value,
+            x.rule
+        ))),
+        None => Ok(()),
     }
-    if !(t1 > t0) {
-        bail!("t1 = {t1} s must be after the fault inception t0 = {t0} s");
-    }
-    if let Some(t2) = fault.t2_s
-        && !(t2 > t1)
-    {
-        bail!("t2 = {t2} s must be after the clearing time t1 = {t1} s");
-    }
-    if !(t_end > t0) {
-        bail!("t_end = {t_end} s must be after the fault inception t0 = {t0} s");
-    }
-    if !(0.0..=1.0).contains(&fault.lambda) {
-        bail!(
-            "lambda = {}: the fault location must be within 0..=1",
-            fault.lambda
-        );
-    }
-    Ok(())
 }
 
 /// Load flows, initial state and stage networks for `spec`.
@@ -226,24 +281,29 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
     check_times(&spec.fault, spec.t_end)?;
     let case = with_plant(case, spec.plant);
     let op = case.operating_point(&spec.op)?.clone();
-    let pre = init::equilibrium(&case, &op, &Stage::Intact)
-        .with_context(|| format!("pre-fault equilibrium of operating point {}", spec.op))?;
-    let post =
-        init::equilibrium(&case, &op, &spec.fault.post_fault_stage()).with_context(|| {
-            format!(
+    let pre = init::equilibrium(&case, &op, &Stage::Intact).map_err(|source| Error::Init {
+        context: format!("pre-fault equilibrium of operating point {}", spec.op),
+        source,
+    })?;
+    let post = init::equilibrium(&case, &op, &spec.fault.post_fault_stage()).map_err(|source| {
+        Error::Init {
+            context: format!(
                 "post-fault equilibrium (controller target), operating point {}",
                 spec.op
-            )
-        })?;
+            ),
+            source,
+        }
+    })?;
     let mut stages = Vec::new();
     for s in crate::network::fault_schedule(&spec.fault) {
         let red = Network::new(&case, &s.stage)
             .and_then(|n| n.reduce())
-            .with_context(|| {
-                format!(
+            .map_err(|source| Error::Network {
+                context: format!(
                     "network of stage {:?} starting at t = {} s",
                     s.stage, s.t_start_s
-                )
+                ),
+                source,
             })?;
         stages.push((s.t_start_s, red.g.clone(), red.b.clone()));
     }
@@ -261,40 +321,33 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
 pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
     let case = &prep.case;
     let omega_0 = case.omega_0();
-    if spec.law != Law::None && spec.plant == PlantKind::Classical {
-        bail!(
-            "law {} needs field dynamics, but the classical plant has constant E'_q: use --plant one-axis or two-axis",
-            spec.law.name()
-        );
+    if spec.law != Law::None
+        && let Some(m) = case.machines.iter().find(|m| !m.model.has_field())
+    {
+        return Err(Error::BadInput(format!(
+            "law {} needs field dynamics, but machine {} has the {} model (constant E'_q): use --plant one-axis or two-axis",
+            spec.law.name(),
+            m.name,
+            m.model.name()
+        )));
     }
     let mut machines = Vec::new();
     let mut control = Vec::new();
     for (k, (m, mi)) in case.machines.iter().zip(&prep.pre.machines).enumerate() {
         let op = case.operating_point(&spec.op)?;
-        let sp = op.setpoint(&m.name).with_context(|| {
-            format!(
+        let sp = op.setpoint(&m.name).ok_or_else(|| {
+            Error::BadInput(format!(
                 "operating point {} has no set point for machine {}",
                 spec.op, m.name
-            )
+            ))
         })?;
-        machines.push(MachineParams {
-            h: m.h_s,
-            d: m.d_pu,
-            x_d: m.x_d_pu,
-            x_d_prime: m.x_d_prime_pu,
-            x_q: m.x_q(),
-            x_q_prime: m.x_q_prime(),
-            t_do_prime: m.t_do_prime_s,
-            t_qo_prime: m.t_qo_prime(),
-            k_e: m.k_e,
-            p_m: sp.p_m_pu,
-            e_q_prime_classical: mi.e_q_prime,
-        });
+        machines.push(machine_data(m, omega_0, sp.p_m_pu, mi.e_q_prime));
         let gains = match &spec.gains {
             Some(g) => *g
                 .get(k)
-                .with_context(|| format!("no gains given for machine {}", m.name))?,
-            None => crate::controller::case_gains(case, omega_0, k)?,
+                .ok_or_else(|| Error::BadInput(format!("no gains given for machine {}", m.name)))?,
+            None => crate::controller::case_gains(case, omega_0, k)
+                .map_err(|e| Error::Controller(format!("{e:#}")))?,
         };
         control.push(ControllerParams {
             k: gains,
@@ -306,13 +359,13 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
     }
     let v_inf = prep.pre.infinite_voltage;
     let mut plant = Plant::new(
-        spec.plant,
+        case.machines.iter().map(|m| m.model).collect(),
         spec.law,
         omega_0,
         machines,
         control,
         [v_inf.norm(), v_inf.arg()],
-    );
+    )?;
     let (_, g, b) = &prep.stages[0];
     plant.set_network(g, b);
     Ok(plant)
@@ -323,21 +376,30 @@ pub fn initial_vector(prep: &Prepared, plant: &Plant) -> Vec<f64> {
     let lay = &plant.layout;
     let mut y = vec![0.0; lay.n];
     for (i, mi) in prep.pre.machines.iter().enumerate() {
-        for c in 0..lay.nx {
-            y[lay.x(i, c)] = mi.state[c];
+        for (c, v) in mi.state.iter().enumerate() {
+            y[lay.x(i, c)] = *v;
         }
         if let Some(o) = lay.ef {
             y[o + i] = mi.e_f;
         }
-        if let Some(o) = lay.psi {
-            y[o + i] = mi.e_d_source;
+        // The algebraic source (two-axis: the d-axis source behind x'_d).
+        if let Some(ps) = lay.machines[i].psi {
+            y[ps] = mi.e_d_source;
         }
     }
     y
 }
 
-/// Column names of the output table.
-pub fn header(n: usize, plant: PlantKind) -> Vec<String> {
+/// Whether the output table has `e_d_prime_*` columns: some machine has that state.
+fn has_e_d_prime(models: &[ModelKind]) -> bool {
+    models
+        .iter()
+        .any(|m| m.state_names().contains(&"e_d_prime"))
+}
+
+/// Column names of the output table for machines on `models`.
+pub fn header(models: &[ModelKind]) -> Vec<String> {
+    let n = models.len();
     let mut h = vec!["t".to_string()];
     for q in ["delta", "omega", "e_q_prime", "e_f", "p_e"] {
         for i in 1..=n {
@@ -348,7 +410,7 @@ pub fn header(n: usize, plant: PlantKind) -> Vec<String> {
             });
         }
     }
-    if plant == PlantKind::TwoAxis {
+    if has_e_d_prime(models) {
         for i in 1..=n {
             h.push(format!("e_d_prime_{i}"));
         }
@@ -383,17 +445,26 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         jacobian_reuse_theta: JACOBIAN_REUSE_THETA,
         ..Options::default()
     };
-    let mut solver = Radau5::new(plant.n(), plant.n_diff(), opts)
-        .map_err(|e| anyhow::anyhow!("integrator: {e}"))?;
-    let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end)
-        .map_err(|e| anyhow::anyhow!("output grid: {e}"))?;
+    let mut solver =
+        Radau5::new(plant.n(), plant.n_diff(), opts).map_err(|source| Error::Integrator {
+            context: "integrator".into(),
+            source,
+            unknown: None,
+        })?;
+    let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| {
+        Error::Integrator {
+            context: "output grid".into(),
+            source,
+            unknown: None,
+        }
+    })?;
     let stab = &prep.case.stability;
     let limit = stab.max_separation_deg;
     let theta_inf = prep.theta_inf;
     let post_targets: Vec<f64> = prep.post.machines.iter().map(|m| m.delta).collect();
     let pre_targets: Vec<f64> = prep.pre.machines.iter().map(|m| m.delta).collect();
 
-    let hdr = header(n, spec.plant);
+    let hdr = header(&plant.models);
     let mut rows: Vec<Vec<f64>> = Vec::with_capacity(grid.points().len());
     let mut max_sep: f64 = 0.0;
     let mut t_unstable = None;
@@ -409,7 +480,12 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     // The last output point: time and rotor angles (deg), overwritten in place.
     let mut last_t: Option<f64> = None;
     let mut last_deg: Vec<f64> = Vec::with_capacity(n);
-    let lay_nx = plant.layout.nx;
+    let deltas: Vec<usize> = (0..n).map(|i| plant.layout.delta(i)).collect();
+    // Output columns: E'_q (the state, or the classical model's constant) and E'_d (the
+    // state, 0 for a model without it), by name.
+    let e_q_cols: Vec<Option<usize>> = (0..n).map(|i| plant.layout.state(i, "e_q_prime")).collect();
+    let e_d_cols: Option<Vec<Option<usize>>> = has_e_d_prime(&plant.models)
+        .then(|| (0..n).map(|i| plant.layout.state(i, "e_d_prime")).collect());
     let include_inf = stab.include_infinite_bus;
 
     // Stage boundaries from the spec's switching times (the prepared networks do not
@@ -418,11 +494,10 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     check_times(&spec.fault, spec.t_end)?;
     let schedule = crate::network::fault_schedule(&spec.fault);
     if schedule.len() != prep.stages.len() {
-        bail!(
-            "the prepared case has {} network stages but the fault sequence has {} (prepare with the same sequence)",
-            prep.stages.len(),
-            schedule.len()
-        );
+        return Err(Error::StageMismatch {
+            prepared: prep.stages.len(),
+            sequence: schedule.len(),
+        });
     }
     let mut bounds: Vec<(f64, f64, usize)> = Vec::new();
     for (k, st) in schedule.iter().enumerate() {
@@ -452,11 +527,11 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             // here; the unknown vectors are kept only to build the recorded rows after
             // the stage (which evaluates the plant, busy in the integrator here).
             let out = solver.integrate(&mut plant, t, &mut y, t_stop, &mut grid, |tt, yy| {
-                let sep = separation_of(yy, lay_nx, n, theta_inf, include_inf);
+                let sep = separation_of(yy, &deltas, theta_inf, include_inf);
                 max_sep = max_sep.max(sep);
                 last_t = Some(tt);
                 last_deg.clear();
-                last_deg.extend((0..n).map(|i| (yy[i * lay_nx] - theta_inf).to_degrees()));
+                last_deg.extend(deltas.iter().map(|&k| (yy[k] - theta_inf).to_degrees()));
                 if spec.record_rows {
                     raw_t.push(tt);
                     raw_y.extend_from_slice(yy);
@@ -471,9 +546,10 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                 Control::Continue
             });
             let outcome = out.map_err(|e| {
-                anyhow::anyhow!(
-                    "integration failed in stage {k} ({t_start} s to {t_stop} s): {}",
-                    describe(&plant, &e)
+                integrator_error(
+                    &plant,
+                    format!("integration failed in stage {k} ({t_start} s to {t_stop} s)"),
+                    e,
                 )
             })?;
             if unstable_now || outcome.stopped {
@@ -488,9 +564,10 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                     }
                     limiter_switches += 1;
                     if limiter_switches > MAX_LIMITER_SWITCHES {
-                        bail!(
-                            "field-voltage limiters switched more than {MAX_LIMITER_SWITCHES} times (last at t = {t} s): chattering"
-                        );
+                        return Err(Error::LimiterChattering {
+                            limit: MAX_LIMITER_SWITCHES,
+                            t,
+                        });
                     }
                     restart(&mut plant, &mut solver, t, &mut y, false)?;
                     // A limiter switch changes the dynamics only mildly (E_f is
@@ -510,17 +587,13 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             let mut row = Vec::with_capacity(hdr.len());
             row.push(*t);
             for i in 0..n {
-                row.push((yy[lay.x(i, 0)] - theta_inf).to_degrees());
+                row.push((yy[lay.delta(i)] - theta_inf).to_degrees());
             }
             for i in 0..n {
-                row.push(plant.omega_0 + yy[lay.x(i, 1)]);
+                row.push(plant.omega_0 + yy[lay.omega(i)]);
             }
-            for i in 0..n {
-                row.push(if spec.plant == PlantKind::Classical {
-                    plant.machines[i].e_q_prime_classical
-                } else {
-                    yy[lay.x(i, 2)]
-                });
+            for (i, col) in e_q_cols.iter().enumerate() {
+                row.push(col.map_or(plant.machines[i].e_q_prime, |k| yy[k]));
             }
             for i in 0..n {
                 row.push(plant.signals[i].e_f);
@@ -528,9 +601,9 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             for i in 0..n {
                 row.push(plant.signals[i].p_e);
             }
-            if spec.plant == PlantKind::TwoAxis {
-                for i in 0..n {
-                    row.push(yy[lay.x(i, 3)]);
+            if let Some(cols) = &e_d_cols {
+                for col in cols {
+                    row.push(col.map_or(0.0, |k| yy[k]));
                 }
             }
             if plant.signals.iter().any(|s| s.limited) && plant.law != Law::None {
@@ -542,7 +615,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             break;
         }
     }
-    let t_final = last_t.context("no output point was produced")?;
+    let t_final = last_t.ok_or(Error::NoOutput)?;
     let final_deg = last_deg;
     Ok(SimResult {
         stable: t_unstable.is_none(),
