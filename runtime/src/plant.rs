@@ -658,8 +658,8 @@ impl Plant {
             }
             if let (true, Some(k)) = (need_rate_coef, m.source_output) {
                 let coef = &mut s.src_out_rate[i];
-                for c in 0..M::N_STATES {
-                    coef[c] = yx.as_ref()[k + ny * c];
+                for (c, w) in coef[..M::N_STATES].iter_mut().enumerate() {
+                    *w = yx.as_ref()[k + ny * c];
                 }
                 coef[M::N_STATES] = yn.as_ref()[k];
                 coef[M::N_STATES + 1] = yn.as_ref()[k + ny];
@@ -752,8 +752,8 @@ impl Plant {
                     &yij,
                     &mut c,
                 );
-                jsum[0] += c[0];
-                jsum[1] += c[1];
+                jsum[0] += c[network::pair_current_rates_trig_j::J_D];
+                jsum[1] += c[network::pair_current_rates_trig_j::J_Q];
                 if let Some(jac) = jac.as_deref_mut() {
                     let mut ds = [0.0; 4];
                     let mut dsr = [0.0; 4];
@@ -1103,8 +1103,8 @@ fn network_currents(
     for (i, sg) in signals.iter_mut().enumerate().take(n) {
         let mut cur = [0.0; 2];
         network::machine_frame_currents(&[are[i], aim[i]], &sc[i], &mut cur);
-        sg.i_d = cur[0];
-        sg.i_q = cur[1];
+        sg.i_d = cur[network::machine_frame_currents_i::I_D];
+        sg.i_q = cur[network::machine_frame_currents_i::I_Q];
     }
     if let Some(trig) = trig {
         for i in 0..n {
