@@ -119,6 +119,9 @@ pub struct Layout {
     pub machines: Vec<MachineSlots>,
     /// Rows of the output-derivative block (sum of the machines' outputs).
     n_outputs: usize,
+    /// Rotor-angle and speed indices per machine, contiguous for the network loops.
+    deltas: Vec<usize>,
+    omegas: Vec<usize>,
 }
 
 impl Layout {
@@ -160,6 +163,8 @@ impl Layout {
             rates,
             psi,
             n: next,
+            deltas: machines.iter().map(|m| m.delta).collect(),
+            omegas: machines.iter().map(|m| m.omega).collect(),
             machines,
             n_outputs: y0,
         };
@@ -210,12 +215,14 @@ impl Layout {
         self.machines[i].x0 + c
     }
     /// Index of machine i's rotor angle.
+    #[inline]
     pub fn delta(&self, i: usize) -> usize {
-        self.machines[i].delta
+        self.deltas[i]
     }
     /// Index of machine i's speed deviation.
+    #[inline]
     pub fn omega(&self, i: usize) -> usize {
-        self.machines[i].omega
+        self.omegas[i]
     }
     /// Index of machine i's state named `name`, if its model has it.
     pub fn state(&self, i: usize, name: &str) -> Option<usize> {
@@ -512,11 +519,12 @@ impl Plant {
     /// (and with `jac` their unit derivative rows).
     fn sources(&mut self, y: &[f64], jac: bool) {
         let (lay, s) = (&self.layout, &mut self.scratch);
+        let value = |slot: Slot| match slot {
+            Slot::Const(v) => v,
+            Slot::Unknown(k) => y[k],
+        };
         for (i, m) in lay.machines.iter().enumerate() {
-            s.src[i] = m.source.map(|slot| match slot {
-                Slot::Const(v) => v,
-                Slot::Unknown(k) => y[k],
-            });
+            s.src[i] = [value(m.source[0]), value(m.source[1])];
             if jac {
                 for (c, slot) in m.source.iter().enumerate() {
                     if let Slot::Unknown(k) = *slot {
