@@ -51,8 +51,8 @@ def _machine_group(
                     OutPort(
                         "aux",
                         "Steady-state quantities.",
-                        _vc([st.aux[n] for n in models.STEADY_STATE_FIELDS]),
-                        list(models.STEADY_STATE_FIELDS),
+                        _vc(list(st.aux.values())),
+                        list(st.aux),
                     ),
                 ],
             )

@@ -52,29 +52,14 @@ class Machine:
 class Steady:
     """Steady state at terminal voltage ``v_t`` and current ``i_t`` (network frame):
     the initial value of each state (``x0``, beside the state's equation in the model)
-    and the quantities of ``STEADY_STATE_FIELDS`` (``aux``, model-api)."""
+    and the steady-state quantities (``aux``, by name: xtask checks them against
+    model-api's ``STEADY_STATE_FIELDS``)."""
 
     v_t: Vec
     i_t: Vec
     p: Vec
     x0: dict[str, SX]
     aux: dict[str, SX]
-
-
-# Order of a steady_state kernel's aux output (model-api STEADY_STATE_FIELDS).
-STEADY_STATE_FIELDS = [
-    "e_q_prime",
-    "e_d_prime",
-    "e_d_source",
-    "e_q",
-    "e_f",
-    "i_d",
-    "i_q",
-    "v_d",
-    "v_q",
-    "p_e",
-    "q_e",
-]
 
 
 def _terminal(suffix: str, p_names: list[str]) -> tuple[Vec, Vec, Vec]:

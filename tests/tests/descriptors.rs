@@ -101,7 +101,12 @@ fn check_machine<M: MachineModel>(group_name: &str) {
     assert_eq!(M::OUTPUT_NAMES, components(outputs, "y").as_slice());
     assert_eq!(M::N_STATES, M::STATE_NAMES.len());
     assert_eq!(M::HAS_FIELD, rhs.inputs.iter().any(|p| p.name == "u"));
-    assert_eq!(components(steady, "aux"), STEADY_STATE_FIELDS);
+    let aux_names = components(steady, "aux");
+    let mut sorted = aux_names.clone();
+    sorted.sort();
+    let mut fields: Vec<String> = STEADY_STATE_FIELDS.iter().map(|s| s.to_string()).collect();
+    fields.sort();
+    assert_eq!(sorted, fields);
     // Parameters by name: each entry of M::params is the field the IR names.
     let data = distinct_data();
     let p_names = components(rhs, "p");
@@ -167,11 +172,12 @@ fn check_machine<M: MachineModel>(group_name: &str) {
             ss.p_e,
             ss.q_e,
         ];
-        for (k, (a, b)) in aux.iter().zip(&c.outputs[1]).enumerate() {
+        for (k, a) in aux.iter().enumerate() {
+            let name = STEADY_STATE_FIELDS[k];
+            let b = c.outputs[1][aux_names.iter().position(|n| n == name).unwrap()];
             assert!(
-                close(*a, *b, 1e-12),
-                "{group_name}::steady_state {} {a} vs CasADi {b}",
-                STEADY_STATE_FIELDS[k]
+                close(*a, b, 1e-12),
+                "{group_name}::steady_state {name} {a} vs CasADi {b}"
             );
         }
         d.p_m = ss.p_e;

@@ -178,12 +178,15 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
         "`steady_state` output `x0` must name the states of `rhs` in order"
     );
     let aux = components(steady, port(steady, "aux", false)?)?;
+    // By name, in any order: each field of SteadyState exactly once.
+    let mut sorted: Vec<&str> = aux.iter().map(String::as_str).collect();
+    sorted.sort_unstable();
+    let mut want: Vec<&str> = STEADY_STATE_FIELDS.to_vec();
+    want.sort_unstable();
     ensure!(
-        aux.iter()
-            .map(String::as_str)
-            .eq(STEADY_STATE_FIELDS.iter().copied()),
-        "`steady_state` output `aux` must be {:?} (dfl-model-api STEADY_STATE_FIELDS)",
-        STEADY_STATE_FIELDS
+        sorted == want,
+        "`steady_state` output `aux` has components {aux:?}; it must name each field of \
+         dfl-model-api SteadyState once: {STEADY_STATE_FIELDS:?}"
     );
     let src = source
         .iter()

@@ -506,3 +506,24 @@ fn ensure_venv_creates_and_stamps() {
     let again = xtask::python::ensure_venv(&tmp.0).unwrap();
     assert_eq!(py, again);
 }
+
+/// A kernel parameter that is not a `MachineData` field fails generation, naming it
+/// (issue 9: the parameter struct is built from the case data by name).
+#[test]
+fn descriptor_parameter_name_mismatch_fails_generation() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../generated/ir");
+    let text = std::fs::read_to_string(root.join("flux_decay.json")).unwrap();
+    let group: xtask::ir::Group = serde_json::from_str(&text).unwrap();
+    assert!(xtask::emit_rust::emit_group(&group, "0").is_ok());
+    let renamed = text.replace("\"x_d_prime\"", "\"x_dash_d\"");
+    assert_ne!(renamed, text);
+    let group: xtask::ir::Group = serde_json::from_str(&renamed).unwrap();
+    let err = format!(
+        "{:#}",
+        xtask::emit_rust::emit_group(&group, "0").unwrap_err()
+    );
+    assert!(
+        err.contains("x_dash_d") && err.contains("MachineData") && err.contains("flux_decay"),
+        "{err}"
+    );
+}
