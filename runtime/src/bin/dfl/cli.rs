@@ -627,9 +627,13 @@ fn cmd_lq(a: LqArgs) -> Result<i32> {
     }
     let k = a.machine - 1;
     if a.check_table {
-        let c = crate::lq_check::check_table(&case, k)?;
+        let c = dfl_runtime::lq_check::check_table(&case, k)
+            .map_err(|e| Error::Controller(format!("{e:#}")))?;
         match a.json {
-            true => println!("{}", serde_json::to_string(&c)?),
+            true => println!(
+                "{}",
+                serde_json::to_string(&c).map_err(|e| Error::Controller(e.to_string()))?
+            ),
             false => println!("{}", c.summary()),
         }
         return Ok(0);
