@@ -21,7 +21,13 @@ pub const STUDY_T_END: f64 = 5.0;
 pub const STUDY_OUT_STEP: f64 = 0.01;
 
 /// The spec of the study run with the given law, plant and tolerances.
-pub fn study_spec(case: &Case, law: Law, plant: PlantKind, rtol: f64, atol: f64) -> Result<SimSpec> {
+pub fn study_spec(
+    case: &Case,
+    law: Law,
+    plant: PlantKind,
+    rtol: f64,
+    atol: f64,
+) -> Result<SimSpec> {
     case.operating_point(STUDY_OP)?;
     let line = case.faults.first().map(|f| f.line.clone()).ok_or_else(|| {
         Error::bad_input("the case has no fault scenario to take the study's faulted line from")
@@ -43,4 +49,349 @@ pub fn study_spec(case: &Case, law: Law, plant: PlantKind, rtol: f64, atol: f64)
     spec.rtol = rtol;
     spec.atol = atol;
     Ok(spec)
+}
+
+// ---------------------------------------------------------------------------------------
+// Runs from caller options: the checks and the output fields shared by the `dfl` binary
+// and the Python package, which differ only in how they name an option (`--lambda`,
+// `lam`): the caller passes that naming as `name`.
+
+use crate::case::excess_output_points;
+use crate::cct::{CctBracket, critical_clearing_time};
+use crate::fault_rules::{FaultDatum, violations};
+use crate::{controller, init, scenario};
+use serde_json::{Value, json};
+
+/// An option of a run, as the caller names it ([`RunOptions`], [`spec_from`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    Op,
+    Line,
+    Circuit,
+    /// A fault datum: `t0`, `t1`, `t2`, `lambda` or the horizon.
+    Fault(FaultDatum),
+    Rtol,
+    Atol,
+    OutStep,
+    /// CCT bisection tolerance.
+    Tol,
+    /// CCT: longest fault duration searched.
+    Max,
+    /// LQ: machine number (1-based).
+    Machine,
+    /// LQ: diagonal of Q.
+    Q,
+    /// LQ: R.
+    R,
+}
+
+/// The fault and model options of one run (the `dfl simulate` flags but op, lambda, t1).
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub law: Law,
+    pub plant: PlantKind,
+    /// Reclosing time (sequence I); `None`: sequence II.
+    pub t2: Option<f64>,
+    pub t0: f64,
+    /// Faulted line; `None`: the line of the case's first fault scenario.
+    pub line: Option<String>,
+    /// Faulted circuit, 1-based.
+    pub circuit: usize,
+    /// Horizon (s); `None`: the case's.
+    pub t_end: Option<f64>,
+    pub rtol: f64,
+    pub atol: f64,
+    /// Output grid step (s); `None`: the case's.
+    pub out_step: Option<f64>,
+}
+
+impl Default for RunOptions {
+    /// The `dfl simulate` defaults: no law, one-axis plant, sequence II, `t0 = 0.1` s,
+    /// circuit 1, the case's horizon and output step, `rtol = 1e-6`, `atol = 1e-7`.
+    fn default() -> Self {
+        RunOptions {
+            law: Law::None,
+            plant: PlantKind::OneAxis,
+            t2: None,
+            t0: STUDY_T0,
+            line: None,
+            circuit: 1,
+            t_end: None,
+            rtol: scenario::DEFAULT_RTOL,
+            atol: scenario::DEFAULT_ATOL,
+            out_step: None,
+        }
+    }
+}
+
+/// How a caller names its options.
+pub type Names<'a> = &'a dyn Fn(Field) -> &'static str;
+
+/// Check that `op` names an operating point of `case`.
+pub fn check_op(case: &Case, op: &str, name: Names) -> Result<()> {
+    if case.operating_points.iter().any(|o| o.name == op) {
+        return Ok(());
+    }
+    let names: Vec<&str> = case
+        .operating_points
+        .iter()
+        .map(|o| o.name.as_str())
+        .collect();
+    Err(Error::bad_input(format!(
+        "{} {op}: no such operating point (the case has: {})",
+        name(Field::Op),
+        names.join(", ")
+    )))
+}
+
+/// The fault scenario of `o` at `lambda`, cleared at `t1`, checked.
+pub fn fault_from(
+    case: &Case,
+    o: &RunOptions,
+    lambda: f64,
+    t1: f64,
+    name: Names,
+) -> Result<FaultScenario> {
+    let line = match &o.line {
+        Some(l) => l.clone(),
+        None => case.faults.first().map(|f| f.line.clone()).ok_or_else(|| {
+            Error::bad_input(format!(
+                "{} is required: the case has no fault scenario to take the line from",
+                name(Field::Line)
+            ))
+        })?,
+    };
+    let Some(l) = case.line(&line) else {
+        let names: Vec<&str> = case.lines.iter().map(|l| l.name.as_str()).collect();
+        return Err(Error::bad_input(format!(
+            "{} {line}: no such line in the case (lines: {})",
+            name(Field::Line),
+            names.join(", ")
+        )));
+    };
+    if o.circuit == 0 || o.circuit > l.circuits {
+        return Err(Error::bad_input(format!(
+            "{} {}: line `{line}` has circuits 1..={} (1-based)",
+            name(Field::Circuit),
+            o.circuit,
+            l.circuits
+        )));
+    }
+    let fname = |d| name(Field::Fault(d)).to_string();
+    if let Some(x) = violations(o.t0, t1, o.t2, lambda, o.t_end, fname).first() {
+        return Err(Error::bad_input(format!(
+            "{} {}: {}",
+            name(Field::Fault(x.datum)),
+            x.value,
+            x.rule
+        )));
+    }
+    Ok(FaultScenario {
+        name: "cli".into(),
+        description: String::new(),
+        operating_point: None,
+        line,
+        circuit: o.circuit,
+        lambda,
+        t0_s: o.t0,
+        t1_s: t1,
+        t2_s: o.t2,
+    })
+}
+
+/// Check integrator tolerances.
+pub fn check_tolerances(rtol: f64, atol: f64, name: Names) -> Result<()> {
+    if !(rtol > 0.0 && rtol < 1.0) {
+        return Err(Error::bad_input(format!(
+            "{} {rtol}: must be in (0, 1)",
+            name(Field::Rtol)
+        )));
+    }
+    if !(atol > 0.0 && atol.is_finite()) {
+        return Err(Error::bad_input(format!(
+            "{} {atol}: must be positive",
+            name(Field::Atol)
+        )));
+    }
+    Ok(())
+}
+
+/// The checked spec of one run at operating point `op`, fault location `lambda`,
+/// clearing time `t1` with options `o`.
+pub fn spec_from(
+    case: &Case,
+    op: &str,
+    o: &RunOptions,
+    lambda: f64,
+    t1: f64,
+    name: Names,
+) -> Result<SimSpec> {
+    check_op(case, op, name)?;
+    let fault = fault_from(case, o, lambda, t1, name)?;
+    let mut spec = SimSpec::new(case, op, fault, o.law, o.plant);
+    if let Some(t) = o.t_end {
+        if let Some(points) = excess_output_points(t, spec.out_step) {
+            return Err(Error::bad_input(format!(
+                "{} {}: gives {points:.3e} output points at the case's output step {} s; at most {}",
+                name(Field::Fault(FaultDatum::Horizon)),
+                crate::case::num(t),
+                spec.out_step,
+                crate::case::MAX_OUTPUT_POINTS
+            )));
+        }
+        spec.t_end = t;
+    }
+    check_tolerances(o.rtol, o.atol, name)?;
+    spec.rtol = o.rtol;
+    spec.atol = o.atol;
+    if let Some(s) = o.out_step {
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(Error::bad_input(format!(
+                "{} {s}: must be positive",
+                name(Field::OutStep)
+            )));
+        }
+        if let Some(points) = excess_output_points(spec.t_end, s) {
+            return Err(Error::bad_input(format!(
+                "{} {}: gives {points:.3e} output points over {} s; at most {}",
+                name(Field::OutStep),
+                crate::case::num(s),
+                spec.t_end,
+                crate::case::MAX_OUTPUT_POINTS
+            )));
+        }
+        spec.out_step = s;
+    }
+    Ok(spec)
+}
+
+/// The `dfl simulate --json` object of a run.
+pub fn simulate_summary(r: &scenario::SimResult) -> Value {
+    json!({
+        "stable": r.stable,
+        "max_separation_deg": r.max_separation_deg,
+        "delta0_deg": r.delta0_deg,
+        "delta_post_deg": r.delta_post_deg,
+        "final_deg": r.final_deg,
+        "steps": r.stats.accepted,
+        "rejected_steps": r.stats.rejected,
+        "jacobian_evals": r.stats.jacobian_evals,
+        "lu_factorizations": r.stats.lu_factorizations,
+        "guard_hits": r.guard_hits,
+        "limited_samples": r.limited_samples,
+        "limiter_switches": r.limiter_switches,
+        "t_unstable": r.t_unstable,
+    })
+}
+
+/// Load flow and machine state of operating point `op` with the `plant` model: the
+/// `dfl loadflow --json` object (`delta_deg`, `e_q_prime`, `e_f`, `p_e`, `q_e`, `v_t`,
+/// `seed_delta_deg`, `iterations`, `mismatch`).
+pub fn loadflow_report(case: &Case, op: &str, plant: PlantKind, name: Names) -> Result<Value> {
+    let case = scenario::with_plant(case, plant);
+    check_op(&case, op, name)?;
+    let eq = init::initialize(&case, op).map_err(|source| Error::Init {
+        context: format!("operating point {op}"),
+        source,
+    })?;
+    let point = case.operating_point(op)?;
+    let printed: Vec<Option<f64>> = case
+        .machines
+        .iter()
+        .map(|m| point.setpoint(&m.name).and_then(|s| s.delta_deg))
+        .collect();
+    let m = &eq.machines;
+    Ok(json!({
+        "delta_deg": eq.deltas_deg(),
+        "e_q_prime": m.iter().map(|m| m.e_q_prime).collect::<Vec<_>>(),
+        "e_f": m.iter().map(|m| m.e_f).collect::<Vec<_>>(),
+        "p_e": m.iter().map(|m| m.p_e).collect::<Vec<_>>(),
+        "q_e": m.iter().map(|m| m.q_e).collect::<Vec<_>>(),
+        "v_t": m.iter().map(|m| m.v_t.norm()).collect::<Vec<_>>(),
+        "seed_delta_deg": printed,
+        "iterations": eq.load_flow.solution.iterations,
+        "mismatch": eq.load_flow.solution.max_mismatch,
+    }))
+}
+
+/// CCT bracket of operating point `op`, fault location `lambda`, options `o`, bisection
+/// tolerance `tol` and longest duration `max` (s), checked as `dfl cct` does.
+pub fn cct_checked(
+    case: &Case,
+    op: &str,
+    lambda: f64,
+    o: &RunOptions,
+    tol: f64,
+    max: f64,
+    name: Names,
+) -> Result<CctBracket> {
+    if !(tol > 0.0 && tol.is_finite()) {
+        return Err(Error::bad_input(format!(
+            "{} {tol}: must be positive",
+            name(Field::Tol)
+        )));
+    }
+    if !(max > tol && max.is_finite()) {
+        return Err(Error::bad_input(format!(
+            "{} {max}: must be larger than {}",
+            name(Field::Max),
+            name(Field::Tol)
+        )));
+    }
+    let spec = spec_from(case, op, o, lambda, o.t0 + tol, name)?;
+    critical_clearing_time(case, &spec, tol, max)
+}
+
+/// Gains of machine `machine` (1-based) and the closed-loop eigenvalues: an LQ design
+/// with `q` (diagonal of Q) and `r`, or the case's gains when `q` is `None`. The
+/// `dfl lq --json` object (`k`, `eigenvalues` as `[re, im]` pairs, `source`).
+pub fn lq_report(
+    case: &Case,
+    machine: usize,
+    q: Option<&[f64]>,
+    r: f64,
+    name: Names,
+) -> Result<Value> {
+    let n = case.machines.len();
+    if machine == 0 || machine > n {
+        return Err(Error::bad_input(format!(
+            "{} {machine}: the case has machines 1..={n}",
+            name(Field::Machine)
+        )));
+    }
+    let k = machine - 1;
+    let (gains, ev, source) = match q {
+        Some(q) => {
+            if q.len() != 3 {
+                return Err(Error::bad_input(format!(
+                    "{}: expected 3 comma-separated values (Δδ, Δω, ΔP_e weights), got {}",
+                    name(Field::Q),
+                    q.len()
+                )));
+            }
+            let q3 = [q[0], q[1], q[2]];
+            if !(r > 0.0 && r.is_finite()) {
+                return Err(Error::bad_input(format!(
+                    "{} {r}: must be positive",
+                    name(Field::R)
+                )));
+            }
+            if let Some(v) = q3.iter().find(|v| !(**v >= 0.0 && v.is_finite())) {
+                return Err(Error::bad_input(format!(
+                    "{}: entry {v} must be >= 0",
+                    name(Field::Q)
+                )));
+            }
+            let d = controller::lq_design(case, k, q3, r)
+                .map_err(|e| Error::Controller(format!("{e:#}")))?;
+            (d.k, d.eigenvalues, "lq")
+        }
+        None => {
+            let g = controller::case_gains(case, case.omega_0(), k)
+                .map_err(|e| Error::Controller(format!("{e:#}")))?;
+            (g, controller::closed_loop(case, k, g), "case")
+        }
+    };
+    let evs: Vec<[f64; 2]> = ev.iter().map(|c| [c.re, c.im]).collect();
+    Ok(json!({"k": gains, "eigenvalues": evs, "source": source}))
 }

@@ -107,3 +107,21 @@ pub fn run_specs(
     });
     results.into_iter().collect()
 }
+
+/// The `dfl sweep` CSV text of `cells`: `op,law,lambda,t1,stable,max_separation_deg`,
+/// numbers in shortest round-trip form, `stable` as 0/1.
+pub fn sweep_csv(cells: &[Cell]) -> String {
+    let mut text = String::from("op,law,lambda,t1,stable,max_separation_deg\n");
+    for c in cells {
+        text.push_str(&format!(
+            "{},{},{},{},{},{}\n",
+            c.op,
+            c.law.name(),
+            c.lambda,
+            c.t1,
+            c.stable as u8,
+            c.max_separation_deg
+        ));
+    }
+    text
+}

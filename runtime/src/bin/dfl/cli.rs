@@ -1,17 +1,15 @@
 //! The `dfl` command line: flags, the small commands, and the exit code of an error.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use dfl_runtime::case::{Case, DEFAULT_CASE, FaultScenario};
-use dfl_runtime::cct::critical_clearing_time;
-use dfl_runtime::controller;
+use dfl_runtime::case::{Case, DEFAULT_CASE};
 use dfl_runtime::error::{Error, ErrorKind, IoError, Result};
-use dfl_runtime::fault_rules::{FaultDatum, violations};
-use dfl_runtime::init;
+use dfl_runtime::fault_rules::FaultDatum;
 use dfl_runtime::output::write_csv;
 use dfl_runtime::plant::{Law, PlantKind};
 use dfl_runtime::plot::{angle_columns, power_angle_chart, write_svg};
 use dfl_runtime::scenario::{SimSpec, simulate};
-use serde_json::json;
+use dfl_runtime::study::{self, Field, RunOptions};
+use serde_json::{Value, json};
 use std::path::PathBuf;
 
 /// Exit codes, documented in `--help`.
@@ -300,100 +298,54 @@ pub fn print_json(v: &serde_json::Value) {
     println!("{v}");
 }
 
-/// Build the fault scenario from flags.
-pub fn fault_from_args(case: &Case, a: &FaultArgs, lambda: f64, t1: f64) -> Result<FaultScenario> {
-    let line = match &a.line {
-        Some(l) => l.clone(),
-        None => case.faults.first().map(|f| f.line.clone()).ok_or_else(|| {
-            bad("--line is required: the case has no fault scenario to take the line from")
-        })?,
-    };
-    let Some(l) = case.line(&line) else {
-        let names: Vec<&str> = case.lines.iter().map(|l| l.name.as_str()).collect();
-        return Err(bad(format!(
-            "--line {line}: no such line in the case (lines: {})",
-            names.join(", ")
-        )));
-    };
-    if a.circuit == 0 || a.circuit > l.circuits {
-        return Err(bad(format!(
-            "--circuit {}: line `{line}` has circuits 1..={} (1-based)",
-            a.circuit, l.circuits
-        )));
-    }
-    if let Some(x) = violations(a.t0, t1, a.t2, lambda, a.tend, |d| flag(d).into()).first() {
-        return Err(bad(format!("{} {}: {}", flag(x.datum), x.value, x.rule)));
-    }
-    Ok(FaultScenario {
-        name: "cli".into(),
-        description: String::new(),
-        operating_point: None,
-        line,
-        circuit: a.circuit,
-        lambda,
-        t0_s: a.t0,
-        t1_s: t1,
-        t2_s: a.t2,
-    })
-}
-
-/// The flag of a fault datum.
-fn flag(d: FaultDatum) -> &'static str {
-    match d {
-        FaultDatum::T0 => "--t0",
-        FaultDatum::T1 => "--t1",
-        FaultDatum::T2 => "--t2",
-        FaultDatum::Lambda => "--lambda",
-        FaultDatum::Horizon => "--tend",
+/// The name of a run option on the command line.
+pub fn flag(f: Field) -> &'static str {
+    match f {
+        Field::Op => "--op",
+        Field::Line => "--line",
+        Field::Circuit => "--circuit",
+        Field::Fault(FaultDatum::T0) => "--t0",
+        Field::Fault(FaultDatum::T1) => "--t1",
+        Field::Fault(FaultDatum::T2) => "--t2",
+        Field::Fault(FaultDatum::Lambda) => "--lambda",
+        Field::Fault(FaultDatum::Horizon) => "--tend",
+        Field::Rtol => "--rtol",
+        Field::Atol => "--atol",
+        Field::OutStep => "--out-step",
+        Field::Tol => "--tol",
+        Field::Max => "--max",
+        Field::Machine => "--machine",
+        Field::Q => "--q",
+        Field::R => "--r",
     }
 }
 
-fn check_op(case: &Case, op: &str) -> Result<()> {
-    if case.operating_points.iter().any(|o| o.name == op) {
-        Ok(())
-    } else {
-        let names: Vec<&str> = case
-            .operating_points
-            .iter()
-            .map(|o| o.name.as_str())
-            .collect();
-        Err(bad(format!(
-            "--op {op}: no such operating point (the case has: {})",
-            names.join(", ")
-        )))
-    }
-}
-
-pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> Result<SimSpec> {
-    check_op(case, op)?;
-    let fault = fault_from_args(case, a, lambda, t1)?;
-    let mut spec = SimSpec::new(case, op, fault, a.law.into(), a.plant.into());
-    if let Some(t) = a.tend {
-        if let Some(points) = dfl_runtime::case::excess_output_points(t, spec.out_step) {
-            return Err(bad(format!(
-                "--tend {}: gives {points:.3e} output points at the case's output step {} s; at most {}",
-                dfl_runtime::case::num(t),
-                spec.out_step,
-                dfl_runtime::case::MAX_OUTPUT_POINTS
-            )));
+impl FaultArgs {
+    /// The library's run options of these flags (`out_step` is `dfl simulate`'s own).
+    pub fn options(&self, out_step: Option<f64>) -> RunOptions {
+        RunOptions {
+            law: self.law.into(),
+            plant: self.plant.into(),
+            t2: self.t2,
+            t0: self.t0,
+            line: self.line.clone(),
+            circuit: self.circuit,
+            t_end: self.tend,
+            rtol: self.rtol,
+            atol: self.atol,
+            out_step,
         }
-        spec.t_end = t;
     }
-    check_tolerances(a.rtol, a.atol)?;
-    spec.rtol = a.rtol;
-    spec.atol = a.atol;
-    Ok(spec)
+}
+
+/// The checked spec of the flags ([`dfl_runtime::study::spec_from`]).
+pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> Result<SimSpec> {
+    study::spec_from(case, op, &a.options(None), lambda, t1, &flag)
 }
 
 /// The `--rtol` and `--atol` flags.
 pub fn check_tolerances(rtol: f64, atol: f64) -> Result<()> {
-    if !(rtol > 0.0 && rtol < 1.0) {
-        return Err(bad(format!("--rtol {rtol}: must be in (0, 1)")));
-    }
-    if !(atol > 0.0 && atol.is_finite()) {
-        return Err(bad(format!("--atol {atol}: must be positive")));
-    }
-    Ok(())
+    study::check_tolerances(rtol, atol, &flag)
 }
 
 fn fmt_vec(v: &[f64], prec: usize) -> String {
@@ -434,7 +386,9 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
         match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
             // A closed pipe (`| head`) is the reader's choice, not a failure.
             Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-                return Err(IoError::new("<stdout>".as_ref(), "writing the synthetic case", e).into());
+                return Err(
+                    IoError::new("<stdout>".as_ref(), "writing the synthetic case", e).into(),
+                );
             }
             _ => return Ok(0),
         }
@@ -458,39 +412,29 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
 
 fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     let plant: PlantKind = a.plant.into();
-    let case = dfl_runtime::scenario::with_plant(&a.case.load()?, plant);
-    check_op(&case, &a.op)?;
-    let eq = init::initialize(&case, &a.op).map_err(|source| Error::Init {
-        context: format!("operating point {}", a.op),
-        source,
-    })?;
-    let delta = eq.deltas_deg();
-    let e_q_prime: Vec<f64> = eq.machines.iter().map(|m| m.e_q_prime).collect();
-    let e_f: Vec<f64> = eq.machines.iter().map(|m| m.e_f).collect();
-    let p_e: Vec<f64> = eq.machines.iter().map(|m| m.p_e).collect();
-    let q_e: Vec<f64> = eq.machines.iter().map(|m| m.q_e).collect();
-    let v_t: Vec<f64> = eq.machines.iter().map(|m| m.v_t.norm()).collect();
-    let op = case.operating_point(&a.op)?;
-    let printed: Vec<Option<f64>> = case
-        .machines
-        .iter()
-        .map(|m| op.setpoint(&m.name).and_then(|s| s.delta_deg))
-        .collect();
+    let case = a.case.load()?;
+    let v = study::loadflow_report(&case, &a.op, plant, &flag)?;
     if a.json {
-        let v = json!({
-            "delta_deg": delta, "e_q_prime": e_q_prime, "e_f": e_f, "p_e": p_e, "q_e": q_e, "v_t": v_t,
-            "seed_delta_deg": printed, "iterations": eq.load_flow.solution.iterations,
-            "mismatch": eq.load_flow.solution.max_mismatch,
-        });
         print_json(&v);
         return Ok(0);
     }
+    let col = |k: &str| -> Vec<f64> {
+        v[k].as_array()
+            .map(|xs| xs.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
+            .unwrap_or_default()
+    };
+    let (delta, e_q_prime, e_f) = (col("delta_deg"), col("e_q_prime"), col("e_f"));
+    let (p_e, q_e, v_t) = (col("p_e"), col("q_e"), col("v_t"));
+    let printed: Vec<Option<f64>> = v["seed_delta_deg"]
+        .as_array()
+        .map(|xs| xs.iter().map(|x| x.as_f64()).collect())
+        .unwrap_or_default();
     println!(
         "load flow, operating point {} ({} plant): {} iterations, mismatch {:.1e}",
         a.op,
         plant.name(),
-        eq.load_flow.solution.iterations,
-        eq.load_flow.solution.max_mismatch
+        v["iterations"],
+        v["mismatch"].as_f64().unwrap_or(f64::NAN)
     );
     println!(
         "{:<8} {:>12} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}",
@@ -519,21 +463,8 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
 
 fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     let case = a.case.load()?;
-    let mut spec = spec_from(&case, &a.op, &a.fault, a.lambda, a.t1)?;
-    if let Some(s) = a.out_step {
-        if !(s > 0.0 && s.is_finite()) {
-            return Err(bad(format!("--out-step {s}: must be positive")));
-        }
-        if let Some(points) = dfl_runtime::case::excess_output_points(spec.t_end, s) {
-            return Err(bad(format!(
-                "--out-step {}: gives {points:.3e} output points over {} s; at most {}",
-                dfl_runtime::case::num(s),
-                spec.t_end,
-                dfl_runtime::case::MAX_OUTPUT_POINTS
-            )));
-        }
-        spec.out_step = s;
-    }
+    let o = a.fault.options(a.out_step);
+    let spec = study::spec_from(&case, &a.op, &o, a.lambda, a.t1, &flag)?;
     let r = simulate(&case, &spec)?;
     if let Some(p) = &a.out {
         write_csv(p, &r.header, &r.rows)?;
@@ -552,21 +483,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
         write_svg(p, &power_angle_chart(title, &t, &d))?;
     }
     if a.json {
-        let v = json!({
-            "stable": r.stable,
-            "max_separation_deg": r.max_separation_deg,
-            "delta0_deg": r.delta0_deg,
-            "delta_post_deg": r.delta_post_deg,
-            "final_deg": r.final_deg,
-            "steps": r.stats.accepted,
-            "rejected_steps": r.stats.rejected,
-            "jacobian_evals": r.stats.jacobian_evals,
-            "lu_factorizations": r.stats.lu_factorizations,
-            "guard_hits": r.guard_hits,
-            "limited_samples": r.limited_samples,
-            "limiter_switches": r.limiter_switches,
-            "t_unstable": r.t_unstable,
-        });
+        let v = study::simulate_summary(&r);
         print_json(&v);
     } else {
         println!(
@@ -606,14 +523,8 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
 
 fn cmd_cct(a: CctArgs) -> Result<i32> {
     let case = a.case.load()?;
-    if !(a.tol > 0.0 && a.tol.is_finite()) {
-        return Err(bad(format!("--tol {}: must be positive", a.tol)));
-    }
-    if !(a.max > a.tol && a.max.is_finite()) {
-        return Err(bad(format!("--max {}: must be larger than --tol", a.max)));
-    }
-    let spec = spec_from(&case, &a.op, &a.fault, a.lambda, a.fault.t0 + a.tol)?;
-    let b = critical_clearing_time(&case, &spec, a.tol, a.max)?;
+    let o = a.fault.options(None);
+    let b = study::cct_checked(&case, &a.op, a.lambda, &o, a.tol, a.max, &flag)?;
     if a.json {
         print_json(
             &json!({"lower_s": b.lower_s, "upper_s": b.upper_s, "simulations": b.simulations}),
@@ -639,43 +550,21 @@ fn cmd_cct(a: CctArgs) -> Result<i32> {
 
 fn cmd_lq(a: LqArgs) -> Result<i32> {
     let case = a.case.load()?;
-    let n = case.machines.len();
-    if a.machine == 0 || a.machine > n {
-        return Err(bad(format!(
-            "--machine {}: the case has machines 1..={n}",
-            a.machine
-        )));
-    }
-    let k = a.machine - 1;
-    let (gains, ev, source) = match &a.q {
-        Some(q) => {
-            if q.len() != 3 {
-                return Err(bad(format!(
-                    "--q: expected 3 comma-separated values (Δδ, Δω, ΔP_e weights), got {}",
-                    q.len()
-                )));
-            }
-            let q3 = [q[0], q[1], q[2]];
-            if !(a.r > 0.0 && a.r.is_finite()) {
-                return Err(bad(format!("--r {}: must be positive", a.r)));
-            }
-            if let Some(v) = q3.iter().find(|v| !(**v >= 0.0 && v.is_finite())) {
-                return Err(bad(format!("--q: entry {v} must be >= 0")));
-            }
-            let d = controller::lq_design(&case, k, q3, a.r)
-                .map_err(|e| Error::Controller(format!("{e:#}")))?;
-            (d.k, d.eigenvalues, "lq")
-        }
-        None => {
-            let g = controller::case_gains(&case, case.omega_0(), k)
-                .map_err(|e| Error::Controller(format!("{e:#}")))?;
-            (g, controller::closed_loop(&case, k, g), "case")
-        }
-    };
+    let v = study::lq_report(&case, a.machine, a.q.as_deref(), a.r, &flag)?;
     if a.json {
-        let evs: Vec<[f64; 2]> = ev.iter().map(|c| [c.re, c.im]).collect();
-        print_json(&json!({"k": gains, "eigenvalues": evs, "source": source}));
+        print_json(&v);
     } else {
+        let num = |x: &Value| x.as_f64().unwrap_or(f64::NAN);
+        let gains: Vec<f64> = v["k"]
+            .as_array()
+            .map(|g| g.iter().map(num).collect())
+            .unwrap_or_default();
+        let ev: Vec<(f64, f64)> = v["eigenvalues"]
+            .as_array()
+            .map(|e| e.iter().map(|c| (num(&c[0]), num(&c[1]))).collect())
+            .unwrap_or_default();
+        let source = v["source"].as_str().unwrap_or("");
+        let k = a.machine - 1;
         println!(
             "machine {} ({}): K = [k_delta, k_omega, k_p] = [{}] ({})",
             a.machine,
@@ -690,7 +579,7 @@ fn cmd_lq(a: LqArgs) -> Result<i32> {
         println!(
             "closed-loop eigenvalues of A - B K: {}",
             ev.iter()
-                .map(|c| format!("{:.4}{:+.4}i", c.re, c.im))
+                .map(|(re, im)| format!("{re:.4}{im:+.4}i"))
                 .collect::<Vec<_>>()
                 .join(", ")
         );

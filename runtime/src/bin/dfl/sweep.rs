@@ -5,7 +5,7 @@ use crate::cli::{SweepArgs, bad, parse_grid, print_json, spec_from};
 use dfl_runtime::error::Result;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::plot::{Chart, Series, write_svg};
-use dfl_runtime::sweep::{cct_estimates, run_specs};
+use dfl_runtime::sweep::{cct_estimates, run_specs, sweep_csv};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
@@ -50,19 +50,7 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
     let cells = run_specs(&case, &jobs, &pool, &bar);
     bar.finish_and_clear();
     let cells = cells?;
-    // CSV: op, law as text columns.
-    let mut text = String::from("op,law,lambda,t1,stable,max_separation_deg\n");
-    for c in &cells {
-        text.push_str(&format!(
-            "{},{},{},{},{},{}\n",
-            c.op,
-            c.law.name(),
-            c.lambda,
-            c.t1,
-            c.stable as u8,
-            c.max_separation_deg
-        ));
-    }
+    let text = sweep_csv(&cells);
     write_atomic(&a.out, text.as_bytes())?;
     let est = cct_estimates(&cells, &t1s);
     if let Some(p) = &a.plot {
