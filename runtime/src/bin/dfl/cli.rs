@@ -246,7 +246,10 @@ pub struct LqArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct SweepArgs {
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
     /// Operating points, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "II")]
     pub op: Vec<String>,
@@ -264,6 +267,11 @@ pub struct SweepArgs {
     /// Threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Run only the K-th of N deterministic shards of the grid (contiguous blocks, 1-based
+    /// K), for batch schedulers; the CSV gets a first `scenario` column (index in the whole
+    /// grid) and a `# shard K/N of TOTAL` last line. Join with `dfl sweep merge`.
+    #[arg(long, value_name = "K/N", conflicts_with = "plot")]
+    pub shard: Option<String>,
     /// CSV of the grid.
     #[arg(long, value_name = "F.csv", default_value = "sweep.csv")]
     pub out: PathBuf,
@@ -277,6 +285,20 @@ pub struct SweepArgs {
     pub json: bool,
     #[command(flatten)]
     pub case: CaseOpt,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum SweepAction {
+    /// Join the CSVs of all shards of `dfl sweep --shard K/N` (any order) into the CSV of
+    /// the whole grid, as one unsharded `dfl sweep` writes it.
+    Merge {
+        /// The joined CSV.
+        #[arg(value_name = "OUT.csv")]
+        out: PathBuf,
+        /// The shards' CSVs.
+        #[arg(value_name = "PARTS", required = true)]
+        parts: Vec<PathBuf>,
+    },
 }
 
 #[derive(Args, Debug)]

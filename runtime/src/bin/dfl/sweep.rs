@@ -1,15 +1,22 @@
 //! `dfl sweep`: a grid of scenarios run in parallel ([`dfl_runtime::sweep::run_specs`]),
 //! written as CSV, with the CCT estimate per law and an optional plot.
 
-use crate::cli::{SweepArgs, bad, parse_grid, print_json, spec_from};
+use crate::cli::{SweepAction, SweepArgs, bad, parse_grid, print_json, spec_from};
 use dfl_runtime::error::Result;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::plot::{Chart, Series, write_svg};
-use dfl_runtime::sweep::{cct_estimates, run_specs, sweep_csv};
+use dfl_runtime::sweep::{
+    cct_estimates, merge_shards, parse_shard, run_specs, shard_csv, shard_range, sweep_csv,
+};
+use std::path::PathBuf;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
+    if let Some(SweepAction::Merge { out, parts }) = &a.action {
+        return cmd_merge(out, parts);
+    }
+    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let case = a.case.load()?;
     let lambdas = parse_grid("--lambda", &a.lambda)?;
     let t1s = parse_grid("--t1", &a.t1)?;
@@ -33,6 +40,12 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
             }
         }
     }
+    let total = jobs.len();
+    let range = match shard {
+        Some((k, n)) => shard_range(total, k, n),
+        None => 0..total,
+    };
+    let jobs = &jobs[range.clone()];
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0))
         .build()
@@ -47,9 +60,24 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
         );
         b
     };
-    let cells = run_specs(&case, &jobs, &pool, &bar);
+    let cells = run_specs(&case, jobs, &pool, &bar);
     bar.finish_and_clear();
     let cells = cells?;
+    if let Some((k, n)) = shard {
+        let text = shard_csv(&cells, range.start, k, n, total);
+        write_atomic(&a.out, text.as_bytes())?;
+        if a.json {
+            print_json(&json!({"scenarios": cells.len(), "shard": format!("{k}/{n}"), "first": range.start, "total": total}));
+        } else {
+            println!(
+                "shard {k}/{n}: scenarios {}..{} of {total} written to {}",
+                range.start,
+                range.end,
+                a.out.display()
+            );
+        }
+        return Ok(0);
+    }
     let text = sweep_csv(&cells);
     write_atomic(&a.out, text.as_bytes())?;
     let est = cct_estimates(&cells, &t1s);
@@ -102,5 +130,23 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
             );
         }
     }
+    Ok(0)
+}
+
+/// `dfl sweep merge OUT PARTS...`.
+fn cmd_merge(out: &std::path::Path, parts: &[PathBuf]) -> Result<i32> {
+    let mut texts = Vec::with_capacity(parts.len());
+    for p in parts {
+        let t = std::fs::read_to_string(p).map_err(|e| bad(format!("{}: {e}", p.display())))?;
+        texts.push((p.display().to_string(), t));
+    }
+    let text = merge_shards(&texts)?;
+    write_atomic(out, text.as_bytes())?;
+    println!(
+        "{} scenarios from {} shards written to {}",
+        text.lines().count() - 1,
+        parts.len(),
+        out.display()
+    );
     Ok(0)
 }

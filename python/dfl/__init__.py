@@ -1,0 +1,229 @@
+"""dfl: transient-stability simulation of DFL excitation control, from Python.
+
+The runs are the Rust library's (the same code the ``dfl`` command line calls); this
+module shapes their results as numpy arrays and pandas DataFrames. Every run releases
+the GIL. Bad input raises :class:`InputError` (a :class:`ValueError`) whose message
+names the argument and value; a failed computation raises :class:`NumericalError`.
+
+>>> import dfl
+>>> case = dfl.Case.default()
+>>> run = case.simulate(op="II", lam=0.005, t1=0.64, law="proposed")
+>>> run.summary["stable"]
+True
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import json
+from typing import Any, Mapping, Optional, Sequence, Union
+
+import numpy as np
+import pandas as pd
+
+from . import _native
+from ._native import InputError, NumericalError
+
+__all__ = ["Case", "SimulationResult", "InputError", "NumericalError"]
+
+_GRID_REQUIRED = ("op", "law", "lam", "t1")
+_GRID_OPTIONAL = ("t2", "plant")
+
+
+class SimulationResult:
+    """One simulation: ``frame`` (the trajectory, ``t`` as index) and ``summary``."""
+
+    def __init__(self, run: Any) -> None:
+        self._run = run
+        self.summary: dict[str, Any] = json.loads(run.summary_json())
+        """The ``dfl simulate --json`` fields (``stable``, ``max_separation_deg``, ...)."""
+        header = list(run.header)
+        values = np.frombuffer(run.rows_bytes(), dtype="<f8").reshape(run.n_rows, len(header))
+        frame = pd.DataFrame(values[:, 1:], columns=header[1:], index=pd.Index(values[:, 0], name=header[0]))
+        self.frame: pd.DataFrame = frame
+        """The ``dfl simulate --out`` table: the CSV's columns, ``t`` as index."""
+
+    def csv_text(self) -> str:
+        """The trajectory as the ``dfl simulate --out`` CSV text (byte-identical)."""
+        return self._run.csv_text()
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return f"SimulationResult(stable={s['stable']}, max_separation_deg={s['max_separation_deg']:.3f}, rows={len(self.frame)})"
+
+
+def _grid_frame(grid: Union[pd.DataFrame, Mapping[str, Sequence[Any]]]) -> pd.DataFrame:
+    if isinstance(grid, pd.DataFrame):
+        frame = grid.reset_index(drop=True)
+    elif isinstance(grid, Mapping):
+        keys = list(grid.keys())
+        for k in keys:
+            if isinstance(grid[k], (str, bytes)) or not hasattr(grid[k], "__iter__"):
+                raise InputError(f"grid[{k!r}]: expected a list of values, got {grid[k]!r}")
+        rows = list(itertools.product(*(list(grid[k]) for k in keys)))
+        frame = pd.DataFrame(rows, columns=keys)
+    else:
+        raise InputError(f"grid: expected a DataFrame or a dict of lists, got {type(grid).__name__}")
+    missing = [c for c in _GRID_REQUIRED if c not in frame.columns]
+    if missing:
+        raise InputError(f"grid: missing column(s) {', '.join(missing)} (needs op, law, lam, t1; optional t2, plant)")
+    unknown = [c for c in frame.columns if c not in _GRID_REQUIRED + _GRID_OPTIONAL]
+    if unknown:
+        raise InputError(f"grid: unknown column(s) {', '.join(map(str, unknown))} (known: op, law, lam, t1, t2, plant)")
+    return frame
+
+
+def _float(row: int, name: str, v: Any) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise InputError(f"grid row {row}: {name} {v!r}: expected a number") from None
+
+
+class Case:
+    """A case: network, machines, operating points, controller data and faults."""
+
+    def __init__(self, native: Any) -> None:
+        self._native = native
+
+    @staticmethod
+    def default() -> "Case":
+        """The seed's study system (what ``dfl`` uses without ``--case``)."""
+        return Case(_native.Case.default())
+
+    @staticmethod
+    def load(path: Union[str, "os.PathLike[str]"]) -> "Case":
+        """Read, parse and validate a case file (TOML); errors name the file, line and field."""
+        return Case(_native.Case.load(path))
+
+    @staticmethod
+    def from_toml(text: str) -> "Case":
+        """Parse and validate a case from TOML text."""
+        return Case(_native.Case.from_toml(text))
+
+    def to_toml(self) -> str:
+        """The case as TOML text (``Case.from_toml(case.to_toml())`` is the same case)."""
+        return self._native.to_toml()
+
+    @property
+    def operating_points(self) -> list[str]:
+        """Names of the operating points."""
+        return list(self._native.operating_points)
+
+    @property
+    def machines(self) -> list[str]:
+        """Names of the machines, in case order."""
+        return list(self._native.machines)
+
+    def loadflow(self, op: str, plant: str = "one-axis") -> dict[str, Any]:
+        """Load flow and machine state of operating point ``op``: the ``dfl loadflow --json``
+        fields; lists as numpy arrays (``seed_delta_deg`` with NaN where the case has none)."""
+        v = json.loads(self._native.loadflow_json(op, plant))
+        out: dict[str, Any] = {}
+        for k, x in v.items():
+            if isinstance(x, list):
+                out[k] = np.array([np.nan if e is None else e for e in x], dtype=float)
+            else:
+                out[k] = x
+        return out
+
+    def simulate(
+        self,
+        op: str,
+        lam: float,
+        t1: float,
+        t2: Optional[float] = None,
+        law: str = "none",
+        plant: str = "one-axis",
+        t_end: Optional[float] = None,
+        out_step: Optional[float] = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-7,
+        t0: float = 0.1,
+        line: Optional[str] = None,
+        circuit: int = 1,
+    ) -> SimulationResult:
+        """Simulate one fault: at ``t0`` on ``line`` (default: the case's first fault's)
+        at ``lam`` from its from-bus, cleared at ``t1``, reclosed at ``t2`` (sequence I)
+        or not (``None``: sequence II). As ``dfl simulate``."""
+        run = self._native.simulate(
+            op, lam, t1, t2=t2, law=law, plant=plant, t0=t0, line=line, circuit=circuit,
+            t_end=t_end, out_step=out_step, rtol=rtol, atol=atol,
+        )
+        return SimulationResult(run)
+
+    def cct(
+        self,
+        op: str,
+        lam: float,
+        law: str = "none",
+        plant: str = "one-axis",
+        t2: Optional[float] = None,
+        tol: float = 1e-4,
+        max: float = 3.0,
+        t_end: Optional[float] = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-7,
+        t0: float = 0.1,
+        line: Optional[str] = None,
+        circuit: int = 1,
+    ) -> dict[str, Any]:
+        """Critical clearing time bracket by bisection on t1 (``dfl cct --json`` fields:
+        ``lower_s``, ``upper_s``, ``simulations``)."""
+        return json.loads(
+            self._native.cct_json(
+                op, lam, tol=tol, max=max, t2=t2, law=law, plant=plant, t0=t0, line=line,
+                circuit=circuit, t_end=t_end, rtol=rtol, atol=atol,
+            )
+        )
+
+    def lq(self, machine: int, q: Optional[Sequence[float]] = None, r: float = 1.0) -> dict[str, Any]:
+        """Gains of ``machine`` (1-based) and the closed-loop eigenvalues (``dfl lq --json``):
+        an LQ design with Q = diag(q), R = r, or the case's gains when ``q`` is None.
+        ``k`` as a numpy array, ``eigenvalues`` as a complex numpy array."""
+        v = json.loads(self._native.lq_json(machine, None if q is None else [float(x) for x in q], r))
+        v["k"] = np.array(v["k"], dtype=float)
+        v["eigenvalues"] = np.array([complex(re, im) for re, im in v["eigenvalues"]])
+        return v
+
+    def sweep(
+        self,
+        grid: Union[pd.DataFrame, Mapping[str, Sequence[Any]]],
+        threads: Optional[int] = None,
+        t_end: Optional[float] = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-7,
+        t0: float = 0.1,
+        line: Optional[str] = None,
+        circuit: int = 1,
+    ) -> pd.DataFrame:
+        """Run a grid of scenarios in parallel on ``threads`` Rust threads (None: all cores).
+
+        ``grid``: a DataFrame with one row per scenario and columns ``op``, ``law``,
+        ``lam``, ``t1`` (optional ``t2``, ``plant``), or a dict of lists whose Cartesian
+        product is taken (in the dict's key order, last key fastest). Returns the grid's
+        columns plus ``stable`` (bool) and ``max_separation_deg``, in grid order; each run
+        stops once unstable, as in ``dfl sweep``."""
+        frame = _grid_frame(grid)
+        has_t2 = "t2" in frame.columns
+        has_plant = "plant" in frame.columns
+        scenarios = []
+        for k, row in enumerate(frame.itertuples(index=False)):
+            r = row._asdict()
+            t2 = r["t2"] if has_t2 else None
+            t2 = None if t2 is None or (isinstance(t2, float) and np.isnan(t2)) else _float(k, "t2", t2)
+            scenarios.append((
+                str(r["op"]), str(r["law"]), _float(k, "lam", r["lam"]), _float(k, "t1", r["t1"]),
+                t2, str(r["plant"]) if has_plant else "one-axis",
+            ))
+        stable, sep = self._native.sweep(
+            scenarios, threads=threads, t0=t0, line=line, circuit=circuit, t_end=t_end, rtol=rtol, atol=atol,
+        )
+        out = frame.copy()
+        out["stable"] = np.array(stable, dtype=bool)
+        out["max_separation_deg"] = np.array(sep, dtype=float)
+        return out
+
+    def __repr__(self) -> str:
+        return f"Case(machines={self.machines}, operating_points={self.operating_points})"

@@ -1,0 +1,77 @@
+"""Type stubs of the extension module ``dfl._native`` (see python/src/lib.rs)."""
+
+from os import PathLike
+from typing import Optional, Union
+
+class InputError(ValueError):
+    """Bad input: the message names the field and value."""
+
+class NumericalError(RuntimeError):
+    """The input was accepted but the computation failed."""
+
+class Run:
+    @property
+    def header(self) -> list[str]: ...
+    @property
+    def n_rows(self) -> int: ...
+    def rows_bytes(self) -> bytes: ...
+    def summary_json(self) -> str: ...
+    def csv_text(self) -> str: ...
+
+class Case:
+    @staticmethod
+    def default() -> Case: ...
+    @staticmethod
+    def load(path: Union[str, PathLike[str]]) -> Case: ...
+    @staticmethod
+    def from_toml(text: str) -> Case: ...
+    def to_toml(self) -> str: ...
+    @property
+    def operating_points(self) -> list[str]: ...
+    @property
+    def machines(self) -> list[str]: ...
+    def loadflow_json(self, op: str, plant: str = "one-axis") -> str: ...
+    def simulate(
+        self,
+        op: str,
+        lam: float,
+        t1: float,
+        t2: Optional[float] = None,
+        law: str = "none",
+        plant: str = "one-axis",
+        t0: float = 0.1,
+        line: Optional[str] = None,
+        circuit: int = 1,
+        t_end: Optional[float] = None,
+        out_step: Optional[float] = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-7,
+    ) -> Run: ...
+    def cct_json(
+        self,
+        op: str,
+        lam: float,
+        tol: float = 1e-4,
+        max: float = 3.0,
+        t2: Optional[float] = None,
+        law: str = "none",
+        plant: str = "one-axis",
+        t0: float = 0.1,
+        line: Optional[str] = None,
+        circuit: int = 1,
+        t_end: Optional[float] = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-7,
+    ) -> str: ...
+    def lq_json(self, machine: int, q: Optional[list[float]] = None, r: float = 1.0) -> str: ...
+    def sweep(
+        self,
+        scenarios: list[tuple[str, str, float, float, Optional[float], str]],
+        threads: Optional[int] = None,
+        t0: float = 0.1,
+        line: Optional[str] = None,
+        circuit: int = 1,
+        t_end: Optional[float] = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-7,
+    ) -> tuple[list[bool], list[float]]: ...

@@ -1,0 +1,344 @@
+//! `dfl._native`: the Python binding of the `dfl_runtime` library. Thin by design: every
+//! check, run and output field is the library's (the same functions the `dfl` binary
+//! calls, `dfl_runtime::study`), named with the Python argument names (`lam`, `t_end`).
+//! The pandas/numpy shaping lives in the pure-Python package `dfl` (`python/dfl/`).
+//!
+//! Every run releases the GIL (`Python::detach`) and is wrapped in `catch_unwind`, so a
+//! Rust panic comes back as `dfl.NumericalError("internal error: ...")`, never as an
+//! abort or a `PanicException`.
+
+use dfl_runtime::case::Case as RtCase;
+use dfl_runtime::error::{Error, ErrorKind};
+use dfl_runtime::fault_rules::FaultDatum;
+use dfl_runtime::output::csv_string;
+use dfl_runtime::plant::{Law, PlantKind};
+use dfl_runtime::scenario::{SimResult, simulate};
+use dfl_runtime::study::{self, Field, RunOptions};
+use dfl_runtime::sweep::run_specs;
+use pyo3::create_exception;
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+create_exception!(
+    dfl,
+    InputError,
+    PyValueError,
+    "Bad input: a case file, an argument or a grid value (the message names the field and value)."
+);
+create_exception!(
+    dfl,
+    NumericalError,
+    PyRuntimeError,
+    "The input was accepted but the computation failed (load flow, network reduction, integrator, controller design)."
+);
+
+/// The Python argument name of a run option (the library's messages use it).
+fn arg_name(f: Field) -> &'static str {
+    match f {
+        Field::Op => "op",
+        Field::Line => "line",
+        Field::Circuit => "circuit",
+        Field::Fault(FaultDatum::T0) => "t0",
+        Field::Fault(FaultDatum::T1) => "t1",
+        Field::Fault(FaultDatum::T2) => "t2",
+        Field::Fault(FaultDatum::Lambda) => "lam",
+        Field::Fault(FaultDatum::Horizon) => "t_end",
+        Field::Rtol => "rtol",
+        Field::Atol => "atol",
+        Field::OutStep => "out_step",
+        Field::Tol => "tol",
+        Field::Max => "max",
+        Field::Machine => "machine",
+        Field::Q => "q",
+        Field::R => "r",
+    }
+}
+
+/// The library's error as a Python exception of its kind, with its message.
+fn to_py(e: Error) -> PyErr {
+    let msg = e.to_string();
+    match e.kind() {
+        ErrorKind::BadInput => InputError::new_err(msg),
+        ErrorKind::Numerical => NumericalError::new_err(msg),
+        ErrorKind::Io => PyOSError::new_err(msg),
+    }
+}
+
+/// Run `f` without the GIL; a panic becomes a `NumericalError`.
+fn run<T: Send>(py: Python<'_>, f: impl FnOnce() -> Result<T, Error> + Send) -> PyResult<T> {
+    let r = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
+    match r {
+        Ok(r) => r.map_err(to_py),
+        Err(p) => {
+            let what = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "panic".into());
+            Err(NumericalError::new_err(format!("internal error: {what}")))
+        }
+    }
+}
+
+fn parse_law(s: &str) -> PyResult<Law> {
+    Law::ALL.into_iter().find(|l| l.name() == s).ok_or_else(|| {
+        let names: Vec<&str> = Law::ALL.iter().map(|l| l.name()).collect();
+        InputError::new_err(format!("law {s:?}: expected one of {}", names.join(", ")))
+    })
+}
+
+const PLANTS: [PlantKind; 3] = [PlantKind::Classical, PlantKind::OneAxis, PlantKind::TwoAxis];
+
+fn parse_plant(s: &str) -> PyResult<PlantKind> {
+    PLANTS.into_iter().find(|p| p.name() == s).ok_or_else(|| {
+        let names: Vec<&str> = PLANTS.iter().map(|p| p.name()).collect();
+        InputError::new_err(format!("plant {s:?}: expected one of {}", names.join(", ")))
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn options(
+    law: &str,
+    plant: &str,
+    t2: Option<f64>,
+    t0: f64,
+    line: Option<String>,
+    circuit: usize,
+    t_end: Option<f64>,
+    out_step: Option<f64>,
+    rtol: f64,
+    atol: f64,
+) -> PyResult<RunOptions> {
+    Ok(RunOptions {
+        law: parse_law(law)?,
+        plant: parse_plant(plant)?,
+        t2,
+        t0,
+        line,
+        circuit,
+        t_end,
+        rtol,
+        atol,
+        out_step,
+    })
+}
+
+/// A case: network, machines, operating points, controller, faults.
+#[pyclass(frozen, module = "dfl._native")]
+struct Case {
+    inner: RtCase,
+}
+
+#[pymethods]
+impl Case {
+    /// The seed's study system (the case `dfl` uses without `--case`).
+    #[staticmethod]
+    fn default() -> Case {
+        Case {
+            inner: RtCase::default_study(),
+        }
+    }
+
+    /// Read, parse and validate a case file (TOML).
+    #[staticmethod]
+    fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Case> {
+        let inner = run(py, || Ok(RtCase::load(&path)?))?;
+        Ok(Case { inner })
+    }
+
+    /// Parse and validate a case from TOML text.
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, text: String) -> PyResult<Case> {
+        let inner = run(py, || Ok(RtCase::from_toml_str_checked(&text)?))?;
+        Ok(Case { inner })
+    }
+
+    /// The case as TOML text (`Case.from_toml(case.to_toml())` is the same case).
+    fn to_toml(&self) -> PyResult<String> {
+        toml::to_string(&self.inner)
+            .map_err(|e| NumericalError::new_err(format!("writing the case as TOML: {e}")))
+    }
+
+    /// Names of the operating points.
+    #[getter]
+    fn operating_points(&self) -> Vec<String> {
+        self.inner.operating_points.iter().map(|o| o.name.clone()).collect()
+    }
+
+    /// Names of the machines, in case order.
+    #[getter]
+    fn machines(&self) -> Vec<String> {
+        self.inner.machines.iter().map(|m| m.name.clone()).collect()
+    }
+
+    /// `dfl loadflow --json` as JSON text.
+    #[pyo3(signature = (op, plant = "one-axis"))]
+    fn loadflow_json(&self, py: Python<'_>, op: &str, plant: &str) -> PyResult<String> {
+        let plant = parse_plant(plant)?;
+        let v = run(py, || study::loadflow_report(&self.inner, op, plant, &arg_name))?;
+        Ok(v.to_string())
+    }
+
+    /// One simulation; the result holds the trajectory table and the summary.
+    #[pyo3(signature = (op, lam, t1, t2 = None, law = "none", plant = "one-axis", t0 = 0.1, line = None, circuit = 1, t_end = None, out_step = None, rtol = 1e-6, atol = 1e-7))]
+    #[allow(clippy::too_many_arguments)]
+    fn simulate(
+        &self,
+        py: Python<'_>,
+        op: &str,
+        lam: f64,
+        t1: f64,
+        t2: Option<f64>,
+        law: &str,
+        plant: &str,
+        t0: f64,
+        line: Option<String>,
+        circuit: usize,
+        t_end: Option<f64>,
+        out_step: Option<f64>,
+        rtol: f64,
+        atol: f64,
+    ) -> PyResult<Run> {
+        let o = options(law, plant, t2, t0, line, circuit, t_end, out_step, rtol, atol)?;
+        let case = &self.inner;
+        let r = run(py, || {
+            let spec = study::spec_from(case, op, &o, lam, t1, &arg_name)?;
+            simulate(case, &spec)
+        })?;
+        Ok(Run { r })
+    }
+
+    /// `dfl cct --json` as JSON text.
+    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, t2 = None, law = "none", plant = "one-axis", t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7))]
+    #[allow(clippy::too_many_arguments)]
+    fn cct_json(
+        &self,
+        py: Python<'_>,
+        op: &str,
+        lam: f64,
+        tol: f64,
+        max: f64,
+        t2: Option<f64>,
+        law: &str,
+        plant: &str,
+        t0: f64,
+        line: Option<String>,
+        circuit: usize,
+        t_end: Option<f64>,
+        rtol: f64,
+        atol: f64,
+    ) -> PyResult<String> {
+        let o = options(law, plant, t2, t0, line, circuit, t_end, None, rtol, atol)?;
+        let case = &self.inner;
+        let b = run(py, || study::cct_checked(case, op, lam, &o, tol, max, &arg_name))?;
+        serde_json::to_string(&b).map_err(|e| NumericalError::new_err(e.to_string()))
+    }
+
+    /// `dfl lq --json` as JSON text.
+    #[pyo3(signature = (machine, q = None, r = 1.0))]
+    fn lq_json(&self, py: Python<'_>, machine: usize, q: Option<Vec<f64>>, r: f64) -> PyResult<String> {
+        let case = &self.inner;
+        let v = run(py, || study::lq_report(case, machine, q.as_deref(), r, &arg_name))?;
+        Ok(v.to_string())
+    }
+
+    /// A sweep: one scenario per `(op, law, lam, t1, t2, plant)`, run in parallel on
+    /// `threads` Rust threads (`None`: all cores). Returns `(stable, max_separation_deg)`
+    /// lists in scenario order. The first bad scenario raises `InputError` naming its
+    /// row (0-based) and field.
+    #[pyo3(signature = (scenarios, threads = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7))]
+    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    fn sweep(
+        &self,
+        py: Python<'_>,
+        scenarios: Vec<(String, String, f64, f64, Option<f64>, String)>,
+        threads: Option<usize>,
+        t0: f64,
+        line: Option<String>,
+        circuit: usize,
+        t_end: Option<f64>,
+        rtol: f64,
+        atol: f64,
+    ) -> PyResult<(Vec<bool>, Vec<f64>)> {
+        if threads == Some(0) {
+            return Err(InputError::new_err("threads 0: need at least one thread"));
+        }
+        let case = &self.inner;
+        let mut jobs = Vec::with_capacity(scenarios.len());
+        for (k, (op, law, lam, t1, t2, plant)) in scenarios.iter().enumerate() {
+            let within = |e: PyErr| InputError::new_err(format!("grid row {k}: {}", e.value(py)));
+            let o = options(law, plant, *t2, t0, line.clone(), circuit, t_end, None, rtol, atol)
+                .map_err(within)?;
+            let mut spec = study::spec_from(case, op, &o, *lam, *t1, &arg_name)
+                .map_err(|e| to_py(e.within(format!("grid row {k}"))))?;
+            spec.stop_when_unstable = true;
+            spec.record_rows = false;
+            jobs.push(spec);
+        }
+        let cells = run(py, || {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.unwrap_or(0))
+                .build()
+                .map_err(|e| Error::bad_input(format!("threads: {e}")))?;
+            run_specs(case, &jobs, &pool, &indicatif::ProgressBar::hidden())
+        })?;
+        Ok((
+            cells.iter().map(|c| c.stable).collect(),
+            cells.iter().map(|c| c.max_separation_deg).collect(),
+        ))
+    }
+}
+
+/// The result of one simulation (wrapped by `dfl.SimulationResult`).
+#[pyclass(frozen, module = "dfl._native")]
+struct Run {
+    r: SimResult,
+}
+
+#[pymethods]
+impl Run {
+    /// Column names of the trajectory (the `dfl simulate --out` CSV header).
+    #[getter]
+    fn header(&self) -> Vec<String> {
+        self.r.header.clone()
+    }
+
+    /// Number of output rows.
+    #[getter]
+    fn n_rows(&self) -> usize {
+        self.r.rows.len()
+    }
+
+    /// The table, row-major, as little-endian f64 bytes (for `numpy.frombuffer`).
+    fn rows_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let mut b = Vec::with_capacity(self.r.rows.len() * self.r.header.len() * 8);
+        for row in &self.r.rows {
+            for v in row {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        PyBytes::new(py, &b)
+    }
+
+    /// `dfl simulate --json` as JSON text.
+    fn summary_json(&self) -> String {
+        study::simulate_summary(&self.r).to_string()
+    }
+
+    /// The `dfl simulate --out` CSV text.
+    fn csv_text(&self) -> PyResult<String> {
+        csv_string(&self.r.header, &self.r.rows)
+            .map_err(|e| NumericalError::new_err(format!("formatting CSV: {e}")))
+    }
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Case>()?;
+    m.add_class::<Run>()?;
+    m.add("InputError", m.py().get_type::<InputError>())?;
+    m.add("NumericalError", m.py().get_type::<NumericalError>())?;
+    Ok(())
+}

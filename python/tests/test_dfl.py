@@ -1,0 +1,218 @@
+"""The Python package against the `dfl` command line: the same numbers to the last bit
+(the same CSV text), errors that name the field, and runs that release the GIL.
+
+The `dfl` binary is taken from $DFL_BIN, else built with cargo in the repository
+(`target/debug/dfl`)."""
+
+from __future__ import annotations
+
+import csv
+import re
+import json
+import os
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import dfl
+
+REPO = Path(__file__).resolve().parents[2]
+# A short horizon keeps the debug-built CLI quick; the fault sequence is the study's.
+T_END = 2.0
+
+
+@pytest.fixture(scope="session")
+def dfl_bin() -> str:
+    env = os.environ.get("DFL_BIN")
+    if env:
+        return env
+    subprocess.run(["cargo", "build", "--quiet", "-p", "dfl-runtime", "--bin", "dfl"], cwd=REPO, check=True)
+    return str(REPO / "target" / "debug" / "dfl")
+
+
+def cli(dfl_bin: str, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([dfl_bin, *args], cwd=REPO, capture_output=True, text=True)
+
+
+def cli_json(dfl_bin: str, *args: str) -> dict:
+    p = cli(dfl_bin, *args, "--json")
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout)
+
+
+@pytest.fixture(scope="session")
+def case() -> dfl.Case:
+    return dfl.Case.default()
+
+
+def test_case_accessors_and_toml_round_trip(case: dfl.Case) -> None:
+    assert case.operating_points == ["I", "II"]
+    assert case.machines == ["G1", "G2"]
+    again = dfl.Case.from_toml(case.to_toml())
+    assert again.to_toml() == case.to_toml()
+    loaded = dfl.Case.load(REPO / "runtime" / "cases" / "study.toml")
+    assert loaded.machines == case.machines
+
+
+def test_simulate_equals_cli_csv_and_json(case: dfl.Case, dfl_bin: str, tmp_path: Path) -> None:
+    out = tmp_path / "traj.csv"
+    args = ["simulate", "--op", "II", "--lambda", "0.005", "--t1", "0.64", "--law", "proposed", "--tend", str(T_END)]
+    summary = cli_json(dfl_bin, *args, "--out", str(out))
+    r = case.simulate(op="II", lam=0.005, t1=0.64, law="proposed", t_end=T_END)
+    text = out.read_text()
+    assert r.csv_text() == text
+    assert r.summary == summary
+    # The frame holds the same numbers: every float parses back to the same bits.
+    lines = text.splitlines()
+    ref = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    assert list(r.frame.columns) == lines[0].split(",")[1:]
+    assert r.frame.index.name == "t"
+    np.testing.assert_array_equal(r.frame.index.to_numpy(), ref[:, 0])
+    np.testing.assert_array_equal(r.frame.to_numpy(), ref[:, 1:])
+
+
+def test_simulate_options_reach_the_run(case: dfl.Case, dfl_bin: str, tmp_path: Path) -> None:
+    # Sequence I, two-axis plant, own output step and tolerances.
+    out = tmp_path / "traj.csv"
+    args = ["simulate", "--op", "I", "--lambda", "0.3", "--t1", "0.3", "--t2", "0.5", "--plant", "two-axis",
+            "--law", "alternative", "--tend", "1.5", "--out-step", "0.05", "--rtol", "1e-5", "--atol", "1e-6"]
+    summary = cli_json(dfl_bin, *args, "--out", str(out))
+    r = case.simulate(op="I", lam=0.3, t1=0.3, t2=0.5, plant="two-axis", law="alternative", t_end=1.5,
+                      out_step=0.05, rtol=1e-5, atol=1e-6)
+    assert r.csv_text() == out.read_text()
+    assert r.summary == summary
+
+
+def test_loadflow_equals_cli(case: dfl.Case, dfl_bin: str) -> None:
+    ref = cli_json(dfl_bin, "loadflow", "--op", "II")
+    lf = case.loadflow("II")
+    assert set(lf) == set(ref)
+    for k, v in ref.items():
+        if isinstance(v, list):
+            want = np.array([np.nan if x is None else x for x in v], dtype=float)
+            np.testing.assert_array_equal(lf[k], want)
+            assert isinstance(lf[k], np.ndarray)
+        else:
+            assert lf[k] == v
+
+
+def test_cct_and_lq_equal_cli(case: dfl.Case, dfl_bin: str) -> None:
+    ref = cli_json(dfl_bin, "cct", "--op", "II", "--lambda", "0.5", "--tol", "0.02", "--max", "1", "--tend", str(T_END))
+    assert case.cct(op="II", lam=0.5, tol=0.02, max=1.0, t_end=T_END) == ref
+    ref = cli_json(dfl_bin, "lq", "--machine", "2", "--q", "500,10,1", "--r", "2")
+    lq = case.lq(2, q=[500, 10, 1], r=2.0)
+    assert lq["source"] == ref["source"] == "lq"
+    np.testing.assert_array_equal(lq["k"], np.array(ref["k"]))
+    np.testing.assert_array_equal(lq["eigenvalues"], np.array([complex(a, b) for a, b in ref["eigenvalues"]]))
+
+
+SWEEP = {"op": ["II"], "law": ["none", "proposed"], "lam": [0.005, 0.5], "t1": [0.2, 0.45, 0.7]}
+
+
+def test_sweep_equals_cli_csv(case: dfl.Case, dfl_bin: str, tmp_path: Path) -> None:
+    out = tmp_path / "sweep.csv"
+    p = cli(dfl_bin, "sweep", "--op", "II", "--laws", "none,proposed", "--lambda", "0.005,0.5", "--t1", "0.2,0.45,0.7",
+            "--tend", str(T_END), "--quiet", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    with open(out, newline="") as f:
+        rows = list(csv.DictReader(f))
+    ref = {k: [row[k] for row in rows] for k in rows[0]}
+    ref = {k: v if k in ("op", "law") else np.array([float(x) for x in v]) for k, v in ref.items()}
+    got = case.sweep(SWEEP, threads=2, t_end=T_END)
+    assert list(got.columns) == ["op", "law", "lam", "t1", "stable", "max_separation_deg"]
+    assert got["stable"].dtype == bool
+    assert list(got["op"]) == list(ref["op"]) and list(got["law"]) == list(ref["law"])
+    np.testing.assert_array_equal(got["lam"].to_numpy(), ref["lambda"])
+    np.testing.assert_array_equal(got["t1"].to_numpy(), ref["t1"])
+    np.testing.assert_array_equal(got["stable"].to_numpy(), ref["stable"].astype(bool))
+    np.testing.assert_array_equal(got["max_separation_deg"].to_numpy(), ref["max_separation_deg"])
+    assert got["stable"].any() and not got["stable"].all()  # the grid spans the boundary
+
+
+def test_sweep_of_rows_keeps_grid_order_and_thread_count_does_not_matter(case: dfl.Case) -> None:
+    full = case.sweep(SWEEP, threads=2, t_end=T_END)
+    rows = full[["op", "law", "lam", "t1"]].iloc[::-1].copy()
+    rows["plant"] = "one-axis"
+    rows["t2"] = np.nan
+    back = case.sweep(rows, threads=1, t_end=T_END)
+    assert list(back.columns) == ["op", "law", "lam", "t1", "plant", "t2", "stable", "max_separation_deg"]
+    np.testing.assert_array_equal(back["max_separation_deg"].to_numpy(), full["max_separation_deg"].to_numpy()[::-1])
+    np.testing.assert_array_equal(back["stable"].to_numpy(), full["stable"].to_numpy()[::-1])
+
+
+def test_input_errors_name_the_field(case: dfl.Case, dfl_bin: str) -> None:
+    assert issubclass(dfl.InputError, ValueError)
+    with pytest.raises(dfl.InputError, match=r"^lam 2: "):
+        case.simulate(op="II", lam=2.0, t1=0.64)
+    # The same message as the CLI's, with the Python argument's name for the flag's.
+    p = cli(dfl_bin, "simulate", "--op", "II", "--lambda", "2", "--t1", "0.64")
+    assert p.returncode == 2
+    with pytest.raises(dfl.InputError) as e:
+        case.simulate(op="II", lam=2.0, t1=0.64)
+    assert p.stderr.strip() == "error: " + str(e.value).replace("lam 2", "--lambda 2", 1)
+    with pytest.raises(dfl.InputError, match=r"^op X: no such operating point \(the case has: I, II\)"):
+        case.simulate(op="X", lam=0.5, t1=0.64)
+    with pytest.raises(dfl.InputError, match=r"^t1 0.05: .*t0 = 0.1"):
+        case.simulate(op="II", lam=0.5, t1=0.05)
+    with pytest.raises(dfl.InputError, match=r'^law "fast": expected one of none, existing, alternative, proposed'):
+        case.simulate(op="II", lam=0.5, t1=0.64, law="fast")
+    with pytest.raises(dfl.InputError, match=r"^rtol 2: must be in \(0, 1\)"):
+        case.simulate(op="II", lam=0.5, t1=0.64, rtol=2.0)
+    with pytest.raises(dfl.InputError, match=r"^out_step -1: must be positive"):
+        case.simulate(op="II", lam=0.5, t1=0.64, out_step=-1.0)
+    with pytest.raises(dfl.InputError, match=r"^machine 7: the case has machines 1..=2"):
+        case.lq(7)
+    with pytest.raises(dfl.InputError, match=r"^tol 0: must be positive"):
+        case.cct(op="II", lam=0.5, tol=0.0)
+    with pytest.raises(dfl.InputError, match=r"^grid row 3: lam 1.5: "):
+        case.sweep({"op": ["II"], "law": ["none"], "lam": [0.1, 0.2, 0.3, 1.5], "t1": [0.3]})
+    with pytest.raises(dfl.InputError, match=r"^grid: missing column\(s\) t1"):
+        case.sweep({"op": ["II"], "law": ["none"], "lam": [0.1]})
+    with pytest.raises(dfl.InputError, match=r"^threads 0"):
+        case.sweep(SWEEP, threads=0)
+
+
+def test_case_errors_name_file_line_and_field(tmp_path: Path) -> None:
+    text = dfl.Case.default().to_toml().replace("h_s = ", "h_s = -", 1)
+    assert "h_s = -" in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    with pytest.raises(dfl.InputError) as e:
+        dfl.Case.load(bad)
+    msg = str(e.value)
+    # FILE:LINE: machines[k].h_s = -...: the file, the line and the field.
+    assert re.search(re.escape(str(bad)) + r":\d+: machines\[\d\]\.h_s = -", msg), msg
+    with pytest.raises(dfl.InputError, match="line 1"):
+        dfl.Case.from_toml("name = [")
+    with pytest.raises(dfl.InputError, match="missing.toml"):
+        dfl.Case.load(tmp_path / "missing.toml")
+
+
+def test_runs_release_the_gil(case: dfl.Case) -> None:
+    # A sweep runs in a second thread; this thread keeps executing Python meanwhile.
+    # If the call held the GIL, no tick of this thread could fall in its middle half.
+    grid = {"op": ["II"], "law": ["none", "proposed"], "lam": list(np.linspace(0.005, 0.99, 10)),
+            "t1": list(np.linspace(0.2, 0.9, 10))}
+    span: dict[str, float] = {}
+
+    def work() -> None:
+        span["start"] = time.perf_counter()
+        case.sweep(grid, threads=1)
+        span["end"] = time.perf_counter()
+
+    ticks = []
+    t = threading.Thread(target=work)
+    t.start()
+    while t.is_alive():
+        ticks.append(time.perf_counter())
+        time.sleep(0.001)
+    t.join()
+    start, end = span["start"], span["end"]
+    q = (end - start) / 4
+    inside = [x for x in ticks if start + q < x < end - q]
+    assert end - start > 0.1, "the sweep is too short to tell"
+    assert len(inside) >= 5, (end - start, len(inside))
