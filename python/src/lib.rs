@@ -164,7 +164,11 @@ impl Case {
     /// Names of the operating points.
     #[getter]
     fn operating_points(&self) -> Vec<String> {
-        self.inner.operating_points.iter().map(|o| o.name.clone()).collect()
+        self.inner
+            .operating_points
+            .iter()
+            .map(|o| o.name.clone())
+            .collect()
     }
 
     /// Names of the machines, in case order.
@@ -177,7 +181,9 @@ impl Case {
     #[pyo3(signature = (op, plant = "one-axis"))]
     fn loadflow_json(&self, py: Python<'_>, op: &str, plant: &str) -> PyResult<String> {
         let plant = parse_plant(plant)?;
-        let v = run(py, || study::loadflow_report(&self.inner, op, plant, &arg_name))?;
+        let v = run(py, || {
+            study::loadflow_report(&self.inner, op, plant, &arg_name)
+        })?;
         Ok(v.to_string())
     }
 
@@ -201,7 +207,9 @@ impl Case {
         rtol: f64,
         atol: f64,
     ) -> PyResult<Run> {
-        let o = options(law, plant, t2, t0, line, circuit, t_end, out_step, rtol, atol)?;
+        let o = options(
+            law, plant, t2, t0, line, circuit, t_end, out_step, rtol, atol,
+        )?;
         let case = &self.inner;
         let r = run(py, || {
             let spec = study::spec_from(case, op, &o, lam, t1, &arg_name)?;
@@ -232,15 +240,25 @@ impl Case {
     ) -> PyResult<String> {
         let o = options(law, plant, t2, t0, line, circuit, t_end, None, rtol, atol)?;
         let case = &self.inner;
-        let b = run(py, || study::cct_checked(case, op, lam, &o, tol, max, &arg_name))?;
+        let b = run(py, || {
+            study::cct_checked(case, op, lam, &o, tol, max, &arg_name)
+        })?;
         serde_json::to_string(&b).map_err(|e| NumericalError::new_err(e.to_string()))
     }
 
     /// `dfl lq --json` as JSON text.
     #[pyo3(signature = (machine, q = None, r = 1.0))]
-    fn lq_json(&self, py: Python<'_>, machine: usize, q: Option<Vec<f64>>, r: f64) -> PyResult<String> {
+    fn lq_json(
+        &self,
+        py: Python<'_>,
+        machine: usize,
+        q: Option<Vec<f64>>,
+        r: f64,
+    ) -> PyResult<String> {
         let case = &self.inner;
-        let v = run(py, || study::lq_report(case, machine, q.as_deref(), r, &arg_name))?;
+        let v = run(py, || {
+            study::lq_report(case, machine, q.as_deref(), r, &arg_name)
+        })?;
         Ok(v.to_string())
     }
 
@@ -269,8 +287,19 @@ impl Case {
         let mut jobs = Vec::with_capacity(scenarios.len());
         for (k, (op, law, lam, t1, t2, plant)) in scenarios.iter().enumerate() {
             let within = |e: PyErr| InputError::new_err(format!("grid row {k}: {}", e.value(py)));
-            let o = options(law, plant, *t2, t0, line.clone(), circuit, t_end, None, rtol, atol)
-                .map_err(within)?;
+            let o = options(
+                law,
+                plant,
+                *t2,
+                t0,
+                line.clone(),
+                circuit,
+                t_end,
+                None,
+                rtol,
+                atol,
+            )
+            .map_err(within)?;
             let mut spec = study::spec_from(case, op, &o, *lam, *t1, &arg_name)
                 .map_err(|e| to_py(e.within(format!("grid row {k}"))))?;
             spec.stop_when_unstable = true;

@@ -157,7 +157,10 @@ pub fn shard_range(total: usize, k: usize, n: usize) -> std::ops::Range<usize> {
 pub fn shard_csv(cells: &[Cell], first: usize, k: usize, n: usize, total: usize) -> String {
     let body = sweep_csv(cells);
     let mut lines = body.lines();
-    let mut text = format!("{SHARD_INDEX_COLUMN},{}\n", lines.next().unwrap_or_default());
+    let mut text = format!(
+        "{SHARD_INDEX_COLUMN},{}\n",
+        lines.next().unwrap_or_default()
+    );
     for (i, l) in lines.enumerate() {
         text.push_str(&format!("{},{l}\n", first + i));
     }
@@ -177,9 +180,9 @@ pub fn merge_shards(parts: &[(String, String)]) -> Result<String> {
         let bad = |m: String| Error::bad_input(format!("{name}: {m}"));
         let mut lines: Vec<&str> = text.lines().collect();
         let trailer = lines.pop().unwrap_or_default();
-        let spec = trailer
-            .strip_prefix("# shard ")
-            .ok_or_else(|| bad("not a shard of `dfl sweep --shard` (no `# shard K/N of TOTAL` last line)".into()))?;
+        let spec = trailer.strip_prefix("# shard ").ok_or_else(|| {
+            bad("not a shard of `dfl sweep --shard` (no `# shard K/N of TOTAL` last line)".into())
+        })?;
         let (kn, total) = spec
             .split_once(" of ")
             .ok_or_else(|| bad(format!("bad shard line `{trailer}`")))?;
@@ -210,7 +213,11 @@ pub fn merge_shards(parts: &[(String, String)]) -> Result<String> {
         };
         let h = head
             .strip_prefix(&format!("{SHARD_INDEX_COLUMN},"))
-            .ok_or_else(|| bad(format!("header does not start with `{SHARD_INDEX_COLUMN},`")))?;
+            .ok_or_else(|| {
+                bad(format!(
+                    "header does not start with `{SHARD_INDEX_COLUMN},`"
+                ))
+            })?;
         match &header {
             None => header = Some(h.to_string()),
             Some(h0) if h0 != h => return Err(bad(format!("header `{h}` differs from `{h0}`"))),
@@ -225,10 +232,15 @@ pub fn merge_shards(parts: &[(String, String)]) -> Result<String> {
             )));
         }
         for (line_no, l) in body.iter().enumerate() {
-            let (idx, rest) = l
-                .split_once(',')
-                .ok_or_else(|| bad(format!("line {}: no `{SHARD_INDEX_COLUMN}` value", line_no + 2)))?;
-            let idx: usize = idx.parse().map_err(|_| bad(format!("line {}: bad index `{idx}`", line_no + 2)))?;
+            let (idx, rest) = l.split_once(',').ok_or_else(|| {
+                bad(format!(
+                    "line {}: no `{SHARD_INDEX_COLUMN}` value",
+                    line_no + 2
+                ))
+            })?;
+            let idx: usize = idx
+                .parse()
+                .map_err(|_| bad(format!("line {}: bad index `{idx}`", line_no + 2)))?;
             if !range.contains(&idx) {
                 return Err(bad(format!(
                     "line {}: scenario {idx} is not in shard {k}/{n} ({range:?})",
@@ -246,7 +258,10 @@ pub fn merge_shards(parts: &[(String, String)]) -> Result<String> {
         .map(|k| format!("{}/{n}", k + 1))
         .collect();
     if !missing.is_empty() {
-        return Err(Error::bad_input(format!("missing shard(s) {}", missing.join(", "))));
+        return Err(Error::bad_input(format!(
+            "missing shard(s) {}",
+            missing.join(", ")
+        )));
     }
     let mut text = format!("{}\n", header.unwrap_or_default());
     for (i, r) in rows.into_iter().enumerate() {

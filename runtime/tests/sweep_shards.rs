@@ -7,14 +7,25 @@ use common::{dfl, stderr};
 use std::path::PathBuf;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("shards-{}", std::process::id()));
+    let d =
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("shards-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
 }
 
 const GRID: [&str; 12] = [
-    "sweep", "--op", "II", "--laws", "none,proposed", "--lambda", "0.005,0.5", "--t1", "0.2,0.45,0.7",
-    "--tend", "1.5", "--quiet",
+    "sweep",
+    "--op",
+    "II",
+    "--laws",
+    "none,proposed",
+    "--lambda",
+    "0.005,0.5",
+    "--t1",
+    "0.2,0.45,0.7",
+    "--tend",
+    "1.5",
+    "--quiet",
 ];
 
 fn run(extra: &[&str]) {
@@ -35,7 +46,12 @@ fn shards_merge_to_the_unsharded_csv() {
         run(&["--shard", &shard, "--out", p.to_str().unwrap()]);
     }
     let first = std::fs::read_to_string(&parts[0]).unwrap();
-    assert!(first.starts_with("scenario,op,law,lambda,t1,stable,max_separation_deg\n0,II,none,0.005,0.2,"), "{first}");
+    assert!(
+        first.starts_with(
+            "scenario,op,law,lambda,t1,stable,max_separation_deg\n0,II,none,0.005,0.2,"
+        ),
+        "{first}"
+    );
     assert!(first.ends_with("# shard 1/5 of 12\n"), "{first}");
     let merged = tmp("merged.csv");
     let mut args = vec!["sweep", "merge", merged.to_str().unwrap()];
@@ -48,13 +64,37 @@ fn shards_merge_to_the_unsharded_csv() {
         std::fs::read_to_string(&whole).unwrap()
     );
     // A missing shard and a repeated one are refused with exit 2, named.
-    let o = dfl(&["sweep", "merge", merged.to_str().unwrap(), parts[0].to_str().unwrap(), parts[2].to_str().unwrap()]);
+    let o = dfl(&[
+        "sweep",
+        "merge",
+        merged.to_str().unwrap(),
+        parts[0].to_str().unwrap(),
+        parts[2].to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("missing shard(s) 2/5, 4/5, 5/5"), "{}", stderr(&o));
-    let o = dfl(&["sweep", "merge", merged.to_str().unwrap(), parts[1].to_str().unwrap(), parts[1].to_str().unwrap()]);
+    assert!(
+        stderr(&o).contains("missing shard(s) 2/5, 4/5, 5/5"),
+        "{}",
+        stderr(&o)
+    );
+    let o = dfl(&[
+        "sweep",
+        "merge",
+        merged.to_str().unwrap(),
+        parts[1].to_str().unwrap(),
+        parts[1].to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("shard 2/5 is also in"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("shard 2/5 is also in"),
+        "{}",
+        stderr(&o)
+    );
     let o = dfl(&["sweep", "--shard", "6/5", "--quiet"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("--shard 6/5: expected K/N"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--shard 6/5: expected K/N"),
+        "{}",
+        stderr(&o)
+    );
 }

@@ -8,9 +8,9 @@ use dfl_runtime::plot::{Chart, Series, write_svg};
 use dfl_runtime::sweep::{
     cct_estimates, merge_shards, parse_shard, run_specs, shard_csv, shard_range, sweep_csv,
 };
-use std::path::PathBuf;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
+use std::path::PathBuf;
 
 pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
     if let Some(SweepAction::Merge { out, parts }) = &a.action {
@@ -67,7 +67,9 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
         let text = shard_csv(&cells, range.start, k, n, total);
         write_atomic(&a.out, text.as_bytes())?;
         if a.json {
-            print_json(&json!({"scenarios": cells.len(), "shard": format!("{k}/{n}"), "first": range.start, "total": total}));
+            print_json(
+                &json!({"scenarios": cells.len(), "shard": format!("{k}/{n}"), "first": range.start, "total": total}),
+            );
         } else {
             println!(
                 "shard {k}/{n}: scenarios {}..{} of {total} written to {}",
