@@ -271,3 +271,26 @@ pub fn merge_shards(parts: &[(String, String)]) -> Result<String> {
     }
     Ok(text)
 }
+
+#[cfg(test)]
+mod shard_tests {
+    use super::*;
+
+    #[test]
+    fn shards_cover_every_scenario_once_in_order() {
+        for total in [0usize, 1, 5, 12, 97] {
+            for n in 1..=7 {
+                let all: Vec<usize> = (1..=n).flat_map(|k| shard_range(total, k, n)).collect();
+                assert_eq!(all, (0..total).collect::<Vec<_>>(), "total {total}, n {n}");
+            }
+        }
+        assert_eq!(parse_shard("2/5").unwrap(), (2, 5));
+        for bad in ["0/5", "6/5", "5", "a/b", "1/0"] {
+            let e = parse_shard(bad).unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!("--shard {bad}: expected K/N")),
+                "{e}"
+            );
+        }
+    }
+}
