@@ -53,6 +53,8 @@ impl ModelKind {
             ModelKind::TwoAxis => "two-axis",
         }
     }
+    /// All models, in command-line order.
+    pub const ALL: [ModelKind; 3] = [ModelKind::Classical, ModelKind::OneAxis, ModelKind::TwoAxis];
     /// Number of differential states (from the generated descriptor).
     pub fn n_states(self) -> usize {
         crate::with_model!(self, M => M::N_STATES)

@@ -1,15 +1,22 @@
 //! `dfl sweep`: a grid of scenarios run in parallel ([`dfl_runtime::sweep::run_specs`]),
 //! written as CSV, with the CCT estimate per law and an optional plot.
 
-use crate::cli::{SweepArgs, bad, parse_grid, print_json, spec_from};
+use crate::cli::{SweepAction, SweepArgs, bad, parse_grid, print_json, spec_from};
 use dfl_runtime::error::Result;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::plot::{Chart, Series, write_svg};
-use dfl_runtime::sweep::{cct_estimates, run_specs};
+use dfl_runtime::sweep::{
+    cct_estimates, merge_shards, parse_shard, run_specs, shard_csv, shard_range, sweep_csv,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
+use std::path::PathBuf;
 
 pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
+    if let Some(SweepAction::Merge { out, parts }) = &a.action {
+        return cmd_merge(out, parts);
+    }
+    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let case = a.case.load()?;
     crate::cli::note_override(&case, a.fault.plant);
     let lambdas = parse_grid("--lambda", &a.lambda)?;
@@ -34,6 +41,12 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
             }
         }
     }
+    let total = jobs.len();
+    let range = match shard {
+        Some((k, n)) => shard_range(total, k, n),
+        None => 0..total,
+    };
+    let jobs = &jobs[range.clone()];
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0))
         .build()
@@ -48,22 +61,27 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
         );
         b
     };
-    let cells = run_specs(&case, &jobs, &pool, &bar);
+    let cells = run_specs(&case, jobs, &pool, &bar);
     bar.finish_and_clear();
     let cells = cells?;
-    // CSV: op, law as text columns.
-    let mut text = String::from("op,law,lambda,t1,stable,max_separation_deg\n");
-    for c in &cells {
-        text.push_str(&format!(
-            "{},{},{},{},{},{}\n",
-            c.op,
-            c.law.name(),
-            c.lambda,
-            c.t1,
-            c.stable as u8,
-            c.max_separation_deg
-        ));
+    if let Some((k, n)) = shard {
+        let text = shard_csv(&cells, range.start, k, n, total);
+        write_atomic(&a.out, text.as_bytes())?;
+        if a.json {
+            print_json(
+                &json!({"scenarios": cells.len(), "shard": format!("{k}/{n}"), "first": range.start, "total": total}),
+            );
+        } else {
+            println!(
+                "shard {k}/{n}: scenarios {}..{} of {total} written to {}",
+                range.start,
+                range.end,
+                a.out.display()
+            );
+        }
+        return Ok(0);
     }
+    let text = sweep_csv(&cells);
     write_atomic(&a.out, text.as_bytes())?;
     let est = cct_estimates(&cells, &t1s);
     if let Some(p) = &a.plot {
@@ -115,5 +133,23 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
             );
         }
     }
+    Ok(0)
+}
+
+/// `dfl sweep merge OUT PARTS...`.
+fn cmd_merge(out: &std::path::Path, parts: &[PathBuf]) -> Result<i32> {
+    let mut texts = Vec::with_capacity(parts.len());
+    for p in parts {
+        let t = std::fs::read_to_string(p).map_err(|e| bad(format!("{}: {e}", p.display())))?;
+        texts.push((p.display().to_string(), t));
+    }
+    let text = merge_shards(&texts)?;
+    write_atomic(out, text.as_bytes())?;
+    println!(
+        "{} scenarios from {} shards written to {}",
+        text.lines().count() - 1,
+        parts.len(),
+        out.display()
+    );
     Ok(0)
 }
