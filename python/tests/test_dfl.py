@@ -136,7 +136,9 @@ def test_sweep_equals_cli_csv(case: dfl.Case, dfl_bin: str, tmp_path: Path) -> N
 def test_sweep_of_rows_keeps_grid_order_and_thread_count_does_not_matter(case: dfl.Case) -> None:
     full = case.sweep(SWEEP, threads=2, t_end=T_END)
     rows = full[["op", "law", "lam", "t1"]].iloc[::-1].copy()
-    rows["plant"] = "one-axis"
+    # The default case's machines are one-axis: the override and an empty cell (None, the
+    # case's models) give the same runs.
+    rows["plant"] = ["one-axis" if i % 2 else None for i in range(len(rows))]
     rows["t2"] = np.nan
     back = case.sweep(rows, threads=1, t_end=T_END)
     assert list(back.columns) == ["op", "law", "lam", "t1", "plant", "t2", "stable", "max_separation_deg"]
