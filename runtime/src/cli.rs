@@ -13,6 +13,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use serde_json::json;
 use std::path::PathBuf;
 
+mod eig;
+
 /// Exit codes, documented in `--help`.
 pub const EXIT_CHECK_FAILED: i32 = 1;
 pub const EXIT_BAD_INPUT: i32 = 2;
@@ -45,6 +47,8 @@ pub enum Command {
     Lq(LqArgs),
     /// A grid of scenarios (lambda x clearing time x op x law) in parallel.
     Sweep(SweepArgs),
+    /// Small-signal analysis: eigenvalues, damping and participation at a stage's equilibrium.
+    Eig(eig::EigArgs),
     /// Reproduce the seed's Fig. 4.2 and 4.3 scenarios with a report.
     Reproduce(ReproduceArgs),
     /// Time the study simulation (repeated runs in one process).
@@ -406,6 +410,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Cct(a) => cmd_cct(a),
         Command::Lq(a) => cmd_lq(a),
         Command::Sweep(a) => crate::sweep::cmd_sweep(a),
+        Command::Eig(a) => eig::cmd_eig(a),
         Command::Reproduce(a) => crate::reproduce::cmd_reproduce(a),
         Command::Bench(a) => crate::bench::cmd_bench(a),
     }

@@ -7,6 +7,7 @@ pub mod case;
 pub mod cct;
 pub mod cli;
 pub mod controller;
+pub mod eig;
 pub mod init;
 pub mod loadflow;
 pub mod network;

@@ -10,7 +10,7 @@ use std::sync::Once;
 
 static FONT: Once = Once::new();
 
-fn register_font() {
+pub(crate) fn register_font() {
     FONT.call_once(|| {
         // The font is compiled in; registering it cannot fail for a valid TTF.
         let _ = plotters::style::register_font(

@@ -469,6 +469,16 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
     }
     writeln!(rep)?;
 
+    let post_fault = fault_for(&case, 0.5, 0.5, None)?;
+    for plant in [PlantKind::OneAxis, PlantKind::TwoAxis] {
+        rep.push_str(&crate::eig::report::least_damped_section(
+            &case,
+            &["I", "II"],
+            &post_fault,
+            plant,
+        )?);
+    }
+
     writeln!(rep, "## Gains\n")?;
     writeln!(
         rep,

@@ -1,0 +1,213 @@
+//! `dfl eig`: small-signal analysis of the closed loop at a stage's equilibrium.
+
+use super::{CaseOpt, FaultArgs, LawArg, PlantArg, bad, check_op, fault_from_args};
+use crate::eig::{self, EigStage, lq::LqComparison, plot::EigSeries};
+use crate::plant::Law;
+use crate::scenario::SimSpec;
+use anyhow::Result;
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum StageArg {
+    /// The intact pre-fault network.
+    Pre,
+    /// The network after clearing (the circuit open; intact again with --reclosed).
+    Post,
+}
+
+#[derive(Args, Debug)]
+pub struct EigArgs {
+    /// Operating point name.
+    #[arg(long)]
+    pub op: String,
+    /// Control laws, comma separated (several: one text block each, one marker each in the plot).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "none")]
+    pub law: Vec<LawArg>,
+    /// Machine model of the plant.
+    #[arg(long, value_enum, default_value = "one-axis")]
+    pub plant: PlantArg,
+    /// Which network's equilibrium is linearized.
+    #[arg(long, value_enum, default_value = "post")]
+    pub stage: StageArg,
+    /// Faulted line whose circuit is opened at clearing (default: the case's first fault's line).
+    #[arg(long)]
+    pub line: Option<String>,
+    /// Faulted circuit of the line, 1-based.
+    #[arg(long, default_value_t = 1)]
+    pub circuit: usize,
+    /// Sequence I: the circuit is reclosed, so the post-fault network is the intact one.
+    #[arg(long)]
+    pub reclosed: bool,
+    /// Print one JSON object (one law only): {"eigenvalues": [...], "on_limit": [...]}.
+    #[arg(long)]
+    pub json: bool,
+    /// Plot the eigenvalues on the complex plane (SVG; PNG when the name ends in .png).
+    #[arg(long, value_name = "F.svg")]
+    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+pub fn cmd_eig(a: EigArgs) -> Result<i32> {
+    let case = a.case.load()?;
+    check_op(&case, &a.op)?;
+    if a.json && a.law.len() != 1 {
+        return Err(bad(format!(
+            "--json prints one law's analysis; --law lists {}",
+            a.law.len()
+        )));
+    }
+    let mut laws: Vec<Law> = Vec::new();
+    for l in &a.law {
+        let l = Law::from(*l);
+        if laws.contains(&l) {
+            return Err(bad(format!("--law {}: listed twice", l.name())));
+        }
+        if l != Law::None && crate::plant::PlantKind::from(a.plant) == crate::plant::PlantKind::Classical {
+            return Err(bad(format!(
+                "--law {}: the classical plant has constant E'_q and no field voltage to control (use --plant one-axis or two-axis)",
+                l.name()
+            )));
+        }
+        laws.push(l);
+    }
+    let stage = match a.stage {
+        StageArg::Pre => EigStage::Pre,
+        StageArg::Post => EigStage::Post,
+    };
+    // The equilibria depend only on the post-fault network: the fault location and
+    // times below only satisfy the scenario's checks.
+    let fa = FaultArgs {
+        law: LawArg::None,
+        plant: a.plant,
+        t2: a.reclosed.then_some(1.2),
+        t0: 0.1,
+        line: a.line.clone(),
+        circuit: a.circuit,
+        tend: None,
+        rtol: crate::scenario::DEFAULT_RTOL,
+        atol: crate::scenario::DEFAULT_ATOL,
+    };
+    let fault = fault_from_args(&case, &fa, 0.5, 0.6)?;
+    let network = match (stage, a.reclosed) {
+        (EigStage::Pre, _) => "pre-fault network (intact)".to_string(),
+        (EigStage::Post, true) => format!(
+            "post-fault network (line {} circuit {} reclosed: intact)",
+            fault.line, fault.circuit
+        ),
+        (EigStage::Post, false) => format!(
+            "post-fault network (line {} circuit {} open)",
+            fault.line, fault.circuit
+        ),
+    };
+    let mut results = Vec::new();
+    for law in &laws {
+        let spec = SimSpec::new(&case, &a.op, fault.clone(), *law, a.plant.into());
+        let mut an = eig::analyze(&case, &spec, stage)?;
+        let cmp = eig::lq::compare(&mut an)?;
+        results.push((an, cmp));
+    }
+    // The plot first: nothing is printed when it cannot be written.
+    if let Some(p) = &a.plot {
+        let series: Vec<EigSeries> = results
+            .iter()
+            .map(|(an, _)| EigSeries {
+                label: format!("law {}", an.law.name()),
+                eigenvalues: an.modes.iter().map(|m| m.eigenvalue).collect(),
+            })
+            .collect();
+        let title = format!(
+            "eigenvalues, op {}, {} plant, {}-fault equilibrium",
+            a.op,
+            crate::plant::PlantKind::from(a.plant).name(),
+            stage.name()
+        );
+        eig::plot::write_eig_plot(p, &title, &series)?;
+    }
+    for (k, (an, cmp)) in results.iter().enumerate() {
+        if a.json {
+            println!("{}", serde_json::to_string(&an.to_json())?);
+        } else {
+            if k > 0 {
+                println!();
+            }
+            print_text(an, &a.op, &network, cmp.as_ref());
+        }
+    }
+    Ok(0)
+}
+
+fn print_text(an: &eig::Analysis, op: &str, network: &str, cmp: Option<&LqComparison>) {
+    println!(
+        "small-signal analysis: op {op}, {} plant, law {}, {network}",
+        an.plant_kind.name(),
+        an.law.name()
+    );
+    println!(
+        "equilibrium: Newton {} iterations, largest residual {:.1e}; {} states after eliminating {} algebraic unknowns",
+        an.newton.iterations,
+        an.newton.residual,
+        an.plant.n_diff(),
+        an.plant.n() - an.plant.n_diff()
+    );
+    if an.on_limit.is_empty() {
+        if an.law != Law::None {
+            println!("E_f on a limit: none (every law in the loop)");
+        }
+    } else {
+        for l in &an.on_limit {
+            println!(
+                "E_f on a limit: {} at E_f,{} = {} (the law asks {:.4}): law out of the loop",
+                l.machine,
+                match l.limit {
+                    eig::Limit::Max => "max",
+                    eig::Limit::Min => "min",
+                },
+                l.e_f,
+                l.u_law
+            );
+        }
+    }
+    println!(
+        "{:>3} {:>12} {:>12} {:>10} {:>9}  dominant states",
+        "#", "real (1/s)", "imag (rad/s)", "freq (Hz)", "damping"
+    );
+    for (k, m) in an.modes.iter().enumerate() {
+        println!(
+            "{:>3} {:>12.5} {:>12.5} {:>10.4} {:>9.4}  {}",
+            k + 1,
+            m.eigenvalue.re,
+            m.eigenvalue.im,
+            m.freq_hz,
+            m.damping_ratio,
+            m.dominant.join(", ")
+        );
+    }
+    if let Some(c) = cmp {
+        let w = &c.pairs[0];
+        println!(
+            "LQ prediction (union of each machine's eig(A - B K)): largest shift {:.3e} at {:.5}{:+.5}i (LQ: {:.5}{:+.5}i); \
+             coordinate identity T A T^-1 = A - B K + E_R holds to {:.1e}",
+            c.max_shift,
+            w.computed.re,
+            w.computed.im,
+            w.predicted.re,
+            w.predicted.im,
+            c.similarity_error
+        );
+        if let Some(r) = &c.residual {
+            let t = &r.terms[0];
+            println!(
+                "residual (4.13): eigenvalues of A - B K + E_R match the closed loop to {:.1e}; the term that moves that mode most is \
+                 {}: alone it shifts it by {:.3e} (to {:.5}{:+.5}i), all other terms together by {:.3e}",
+                r.corrected_error,
+                t.name,
+                t.alone_shift,
+                t.alone.re,
+                t.alone.im,
+                t.without_shift
+            );
+        }
+    }
+}

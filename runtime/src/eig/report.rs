@@ -1,0 +1,80 @@
+//! The small-signal table of `dfl reproduce`: the least-damped mode per operating point
+//! and law at the post-fault equilibrium.
+
+use super::{EigStage, analyze};
+use crate::case::{Case, FaultScenario};
+use crate::plant::{Law, PlantKind};
+use crate::scenario::SimSpec;
+use anyhow::Result;
+use std::fmt::Write;
+
+/// Markdown section: per operating point and law, the least-damped eigenvalue of the
+/// closed loop linearized at the post-fault equilibrium of `fault` on `plant`.
+pub fn least_damped_section(
+    case: &Case,
+    ops: &[&str],
+    fault: &FaultScenario,
+    plant: PlantKind,
+) -> Result<String> {
+    let mut s = String::new();
+    writeln!(
+        s,
+        "## Small-signal: least-damped mode at the post-fault equilibrium, {} plant\n",
+        plant.name()
+    )?;
+    writeln!(
+        s,
+        "`dfl eig --stage post` on the {} plant, line {} circuit {} open: the closed loop linearized at the \
+         post-fault equilibrium (the algebraic unknowns eliminated exactly), the mode with the smallest \
+         damping ratio per law. A machine whose `E_f` sits on a limit there has its law out of the loop.\n",
+        plant.name(),
+        fault.line,
+        fault.circuit
+    )?;
+    writeln!(
+        s,
+        "| op | law | eigenvalue (1/s) | frequency (Hz) | damping ratio | dominant states | E_f on a limit |"
+    )?;
+    writeln!(s, "|---|---|---|---|---|---|---|")?;
+    for op in ops {
+        for law in Law::ALL {
+            if law != Law::None && plant == PlantKind::Classical {
+                continue;
+            }
+            let spec = SimSpec::new(case, op, fault.clone(), law, plant);
+            let an = analyze(case, &spec, EigStage::Post)?;
+            let limits = if an.on_limit.is_empty() {
+                "-".to_string()
+            } else {
+                an.on_limit
+                    .iter()
+                    .map(|l| {
+                        let at = match l.limit {
+                            super::Limit::Max => "max",
+                            super::Limit::Min => "min",
+                        };
+                        format!("{} at {at}", l.machine)
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            if let Some(m) = an.least_damped() {
+                writeln!(
+                    s,
+                    "| {op} | {} | {} | {:.4} | {:.4} | {} | {limits} |",
+                    law.name(),
+                    if m.eigenvalue.im != 0.0 {
+                        format!("{:.4} ± {:.4}i", m.eigenvalue.re, m.eigenvalue.im.abs())
+                    } else {
+                        format!("{:.4}", m.eigenvalue.re)
+                    },
+                    m.freq_hz,
+                    m.damping_ratio,
+                    m.dominant.join(", ")
+                )?;
+            }
+        }
+    }
+    writeln!(s)?;
+    Ok(s)
+}
