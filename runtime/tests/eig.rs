@@ -47,7 +47,7 @@ fn alternative_law_equals_lq_design_table_and_lq_gains() {
     let case = Case::default_study();
     let n = case.machines.len();
     let lq_gains: Vec<[f64; 3]> = (0..n)
-        .map(|k| controller::lq_design(&case, k, [500.0, 10.0, 1.0], 1.0).unwrap().k)
+        .map(|k| controller::lq_design(&case, k, [100.0, 1.0, 1.0], 0.5).unwrap().k)
         .collect();
     let table: Vec<[f64; 3]> = (0..n)
         .map(|k| controller::case_gains(&case, case.omega_0(), k).unwrap())
@@ -85,37 +85,42 @@ fn existing_law_shift_is_the_residual() {
         let r = c.residual.as_ref().expect("existing law has a residual");
         let worst = &c.pairs[0];
         println!(
-            "op {op}: largest shift {:.4e} at {:.5}{:+.5}i (LQ {:.5}{:+.5}i); first order {:.4e}{:+.4e}i by {}; \
-             similarity {:.1e}; corrected model error {:.1e}",
+            "op {op}: largest shift {:.4e} at {:.5}{:+.5}i (LQ {:.5}{:+.5}i); similarity {:.1e}; corrected model error {:.1e}",
             c.max_shift,
             worst.computed.re,
             worst.computed.im,
             worst.predicted.re,
             worst.predicted.im,
-            r.first_order_total.re,
-            r.first_order_total.im,
-            r.terms[0].name,
             c.similarity_error,
             r.corrected_error
         );
         for t in &r.terms {
-            println!("   {}: {:.4e}{:+.4e}i", t.name, t.first_order.re, t.first_order.im);
+            println!(
+                "   {}: alone {:.4e} (to {:.5}{:+.5}i), without it {:.4e}",
+                t.name, t.alone_shift, t.alone.re, t.alone.im, t.without_shift
+            );
         }
         // The law does not reproduce the LQ design: a real shift.
-        assert!(c.max_shift > 1e-4, "shift {}", c.max_shift);
+        assert!(c.max_shift > 1e-2, "shift {}", c.max_shift);
         // The shift is exactly what the residual predicts: in the output coordinates the
         // closed loop is A - B K + E_R, and its eigenvalues are the closed loop's.
         assert!(c.similarity_error <= 1e-9, "{}", c.similarity_error);
         assert!(r.corrected_error <= 1e-8 * 50.0, "{}", r.corrected_error);
         assert!(set_distance(&got, &r.corrected) <= 1e-8);
         // Without the residual the model is off by the shift.
-        assert!(set_distance(&got, &lq_union(&case, &an.plant.control.iter().map(|c| c.k).collect::<Vec<_>>())) > 1e-5);
-        // To first order the residual terms account for the largest shift.
-        let actual = worst.computed - worst.predicted;
-        let err = (actual - r.first_order_total).norm();
-        assert!(err <= 0.25 * actual.norm(), "first order {:?} vs actual {actual:?}", r.first_order_total);
-        // The named cause carries the largest first-order effect.
-        assert!(r.terms.windows(2).all(|w| w[0].first_order.norm() >= w[1].first_order.norm()));
+        let gains: Vec<[f64; 3]> = an.plant.control.iter().map(|c| c.k).collect();
+        let lq_only = lq_union(&case, &gains);
+        assert!(set_distance(&got, &lq_only) > 1e-2);
+        // Every term of E_R together gives the computed mode exactly; the named cause
+        // moves it most by itself, and leaving it out leaves a smaller shift than the
+        // full residual's.
+        let cause = &r.terms[0];
+        assert!(r.terms.iter().all(|t| t.alone_shift <= cause.alone_shift));
+        assert!(cause.alone_shift > 0.5 * c.max_shift, "{} vs {}", cause.alone_shift, c.max_shift);
+        assert!(cause.without_shift < c.max_shift);
+        // Independently of the attribution: the cause named is one of the self terms the
+        // existing law's own-frame rule gets wrong (physics of (4.13)).
+        assert!(cause.name.contains("(self)"), "{}", cause.name);
     }
 }
 
@@ -279,34 +284,39 @@ fn classical_smib_swing_mode_is_closed_form() {
 
 #[test]
 fn limits_take_the_law_out_of_the_loop() {
-    // A field-voltage ceiling below the equilibrium's E_f puts every machine on its
-    // limit: E_f is then constant and the eigenvalues are those without control.
+    // A field-voltage ceiling of 1.0 p.u. is below G2's post-fault E_f and above G1's:
+    // G2 sits on it, its E_f is constant, and its law is out of the loop. G1's alternative
+    // law stays exact and decoupled, so G1's eig(A - B K) is still among the eigenvalues,
+    // G2's is not.
     let mut case = Case::default_study();
     case.controller.e_f_max = 1.0;
     let s = spec(&case, "II", Law::Alternative, PlantKind::OneAxis);
-    let an = eig::analyze(&case, &s, EigStage::Post).unwrap();
-    assert_eq!(an.on_limit.len(), case.machines.len(), "{:?}", an.on_limit);
-    for l in &an.on_limit {
-        assert_eq!(l.limit, eig::Limit::Max);
-        assert!((l.e_f - 1.0).abs() < 1e-12, "{}", l.e_f);
-        assert!(l.u_law > 1.0);
+    let mut an = eig::analyze(&case, &s, EigStage::Post).unwrap();
+    assert_eq!(an.on_limit.len(), 1, "{:?}", an.on_limit);
+    let l = &an.on_limit[0];
+    assert_eq!(l.machine, "G2");
+    assert_eq!(l.limit, eig::Limit::Max);
+    assert!((l.e_f - 1.0).abs() < 1e-12, "{}", l.e_f);
+    assert!(l.u_law > 1.0);
+    let got = eigenvalues(&an);
+    let near = |w: &Complex64| {
+        got.iter()
+            .map(|g| (g - w).norm() / w.norm().max(1.0))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let g1 = controller::closed_loop(&case, 0, an.plant.control[0].k);
+    let g2 = controller::closed_loop(&case, 1, an.plant.control[1].k);
+    for w in &g1 {
+        assert!(near(w) <= 1e-8, "G1 LQ eigenvalue {w} missing: {got:?}");
     }
-    // No control with E_f held at the same constant: same linearization.
-    let mut none = eig::analyze(&case, &spec(&case, "II", Law::None, PlantKind::OneAxis), EigStage::Post).unwrap();
-    // (E_f fixed at its pre-fault value there, so compare with a plant whose fixed E_f
-    // equals the ceiling: rebuild by hand.)
-    for c in &mut none.plant.control {
-        c.e_f_fixed = 1.0;
-    }
-    let mut y = none.y.clone();
-    eig::solve_equilibrium(&mut none.plant, &mut y).unwrap();
-    let a = eig::state_matrix(&mut none.plant, &y).unwrap();
-    let names: Vec<String> = (0..a.nrows()).map(|k| format!("x{k}")).collect();
-    let want: Vec<Complex64> = eig::modes(&a, &names).unwrap().iter().map(|m| m.eigenvalue).collect();
-    let d = set_distance(&eigenvalues(&an), &want);
-    assert!(d <= 1e-8, "{d:e}");
+    assert!(g2.iter().all(|w| near(w) > 1e-3), "G2's law is out of the loop: {got:?}");
+    // The LQ comparison does not apply with a machine on a limit.
+    assert!(lq::compare(&mut an).unwrap().is_none());
     let js = an.to_json();
-    assert_eq!(js["on_limit"].as_array().unwrap().len(), case.machines.len());
+    let ol = js["on_limit"].as_array().unwrap();
+    assert_eq!(ol.len(), 1);
+    assert_eq!(ol[0]["machine"], "G2");
+    assert_eq!(ol[0]["limit"], "max");
 }
 
 mod common;

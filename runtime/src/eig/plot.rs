@@ -64,7 +64,8 @@ fn draw<DB: DrawingBackend>(
         ymax = ymax.max(l.im.abs());
     }
     let w = (x1 - x0).max(1.0);
-    let (x0, x1) = (x0 - 0.06 * w, x1 + 0.06 * w);
+    // Room on the left for the legend (upper left), clear of the leftmost eigenvalues.
+    let (x0, x1) = (x0 - 0.35 * w, x1 + 0.06 * w);
     let ymax = if ymax > 0.0 { ymax * 1.12 } else { 1.0 };
     let mut ctx = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 18))

@@ -78,3 +78,22 @@ pub fn least_damped_section(
     writeln!(s)?;
     Ok(s)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_has_a_row_per_operating_point_and_law() {
+        let case = Case::default_study();
+        let fault = case.faults[0].clone();
+        let s = least_damped_section(&case, &["I", "II"], &fault, PlantKind::OneAxis).unwrap();
+        let rows: Vec<&str> = s.lines().filter(|l| l.starts_with("| I |") || l.starts_with("| II |")).collect();
+        assert_eq!(rows.len(), 2 * Law::ALL.len(), "{s}");
+        for r in rows {
+            let cells: Vec<&str> = r.split('|').map(str::trim).collect();
+            let zeta: f64 = cells[5].parse().unwrap();
+            assert!((-1.0..=1.0).contains(&zeta), "{r}");
+        }
+    }
+}
