@@ -47,12 +47,19 @@ fn alternative_law_equals_lq_design_table_and_lq_gains() {
     let case = Case::default_study();
     let n = case.machines.len();
     let lq_gains: Vec<[f64; 3]> = (0..n)
-        .map(|k| controller::lq_design(&case, k, [100.0, 1.0, 1.0], 0.5).unwrap().k)
+        .map(|k| {
+            controller::lq_design(&case, k, [100.0, 1.0, 1.0], 0.5)
+                .unwrap()
+                .k
+        })
         .collect();
     let table: Vec<[f64; 3]> = (0..n)
         .map(|k| controller::case_gains(&case, case.omega_0(), k).unwrap())
         .collect();
-    assert!((lq_gains[0][0] - table[0][0]).abs() > 1e-3, "two different gain sets");
+    assert!(
+        (lq_gains[0][0] - table[0][0]).abs() > 1e-3,
+        "two different gain sets"
+    );
     for op in ["I", "II"] {
         for gains in [&table, &lq_gains] {
             let mut s = spec(&case, op, Law::Alternative, PlantKind::OneAxis);
@@ -116,7 +123,12 @@ fn existing_law_shift_is_the_residual() {
         // full residual's.
         let cause = &r.terms[0];
         assert!(r.terms.iter().all(|t| t.alone_shift <= cause.alone_shift));
-        assert!(cause.alone_shift > 0.5 * c.max_shift, "{} vs {}", cause.alone_shift, c.max_shift);
+        assert!(
+            cause.alone_shift > 0.5 * c.max_shift,
+            "{} vs {}",
+            cause.alone_shift,
+            c.max_shift
+        );
         assert!(cause.without_shift < c.max_shift);
         // Independently of the attribution: the cause named is one of the self terms the
         // existing law's own-frame rule gets wrong (physics of (4.13)).
@@ -170,7 +182,11 @@ fn no_control_matches_finite_differences() {
                 let fd = fd_eigenvalues(&mut an);
                 let d = set_distance(&got, &fd);
                 println!("{} op {op} {}: {d:.2e}", plant.name(), stage.name());
-                assert!(d <= 1e-6, "{} op {op}: {d:e}\n{got:?}\n{fd:?}", plant.name());
+                assert!(
+                    d <= 1e-6,
+                    "{} op {op}: {d:e}\n{got:?}\n{fd:?}",
+                    plant.name()
+                );
             }
         }
     }
@@ -246,7 +262,10 @@ fn classical_smib_swing_mode_is_closed_form() {
     let case = smib();
     let fault = case.faults[0].clone();
     let (omega_0, h, d, p_m) = (314.159, 4.0, 2.0, 0.8);
-    for (stage, x) in [(EigStage::Pre, 0.3 + 0.1 + 0.4), (EigStage::Post, 0.3 + 0.1 + 0.8)] {
+    for (stage, x) in [
+        (EigStage::Pre, 0.3 + 0.1 + 0.4),
+        (EigStage::Post, 0.3 + 0.1 + 0.8),
+    ] {
         let s = SimSpec::new(&case, "A", fault.clone(), Law::None, PlantKind::Classical);
         let an = eig::analyze(&case, &s, stage).unwrap();
         let e = an.plant.machines[0].e_q_prime_classical;
@@ -309,7 +328,10 @@ fn limits_take_the_law_out_of_the_loop() {
     for w in &g1 {
         assert!(near(w) <= 1e-8, "G1 LQ eigenvalue {w} missing: {got:?}");
     }
-    assert!(g2.iter().all(|w| near(w) > 1e-3), "G2's law is out of the loop: {got:?}");
+    assert!(
+        g2.iter().all(|w| near(w) > 1e-3),
+        "G2's law is out of the loop: {got:?}"
+    );
     // The LQ comparison does not apply with a machine on a limit.
     assert!(lq::compare(&mut an).unwrap().is_none());
     let js = an.to_json();
@@ -326,7 +348,16 @@ fn cli_json_contract_and_plot() {
     use serde_json::Value;
     let svg = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("eig-{}.svg", std::process::id()));
-    let o = common::dfl(&["eig", "--op", "II", "--law", "existing", "--json", "--plot", svg.to_str().unwrap()]);
+    let o = common::dfl(&[
+        "eig",
+        "--op",
+        "II",
+        "--law",
+        "existing",
+        "--json",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", common::stderr(&o));
     let v: Value = serde_json::from_str(&common::stdout(&o)).expect("one JSON object");
     let m = v.as_object().unwrap();
@@ -340,7 +371,10 @@ fn cli_json_contract_and_plot() {
         assert!(e["re"].as_f64().unwrap() < 0.0);
         let dom = e["dominant"].as_array().unwrap();
         assert!(!dom.is_empty());
-        assert!(dom.iter().all(|d| d.as_str().unwrap().ends_with(['1', '2'])));
+        assert!(
+            dom.iter()
+                .all(|d| d.as_str().unwrap().ends_with(['1', '2']))
+        );
     }
     assert!(m["on_limit"].as_array().unwrap().is_empty());
     let text = std::fs::read_to_string(&svg).unwrap();
@@ -357,15 +391,33 @@ fn cli_several_laws_and_bad_input() {
     }
     assert!(out.contains("LQ prediction"), "{out}");
     for (args, needle) in [
-        (vec!["eig", "--op", "II", "--law", "none,existing", "--json"], "--json"),
+        (
+            vec!["eig", "--op", "II", "--law", "none,existing", "--json"],
+            "--json",
+        ),
         (vec!["eig", "--op", "IX"], "--op IX"),
-        (vec!["eig", "--op", "II", "--plant", "classical", "--law", "existing"], "--law existing"),
+        (
+            vec![
+                "eig",
+                "--op",
+                "II",
+                "--plant",
+                "classical",
+                "--law",
+                "existing",
+            ],
+            "--law existing",
+        ),
         (vec!["eig", "--op", "II", "--line", "nope"], "--line nope"),
         (vec!["eig", "--op", "II", "--law", "none,none"], "twice"),
     ] {
         let o = common::dfl(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", common::stderr(&o));
-        assert!(common::stderr(&o).contains(needle), "{args:?}: {}", common::stderr(&o));
+        assert!(
+            common::stderr(&o).contains(needle),
+            "{args:?}: {}",
+            common::stderr(&o)
+        );
         assert!(common::stdout(&o).is_empty());
     }
 }

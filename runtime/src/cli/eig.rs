@@ -64,7 +64,9 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         if laws.contains(&l) {
             return Err(bad(format!("--law {}: listed twice", l.name())));
         }
-        if l != Law::None && crate::plant::PlantKind::from(a.plant) == crate::plant::PlantKind::Classical {
+        if l != Law::None
+            && crate::plant::PlantKind::from(a.plant) == crate::plant::PlantKind::Classical
+        {
             return Err(bad(format!(
                 "--law {}: the classical plant has constant E'_q and no field voltage to control (use --plant one-axis or two-axis)",
                 l.name()
@@ -187,26 +189,22 @@ fn print_text(an: &eig::Analysis, op: &str, network: &str, cmp: Option<&LqCompar
     if let Some(c) = cmp {
         let w = &c.pairs[0];
         println!(
-            "LQ prediction (union of each machine's eig(A - B K)): largest shift {:.3e} at {:.5}{:+.5}i (LQ: {:.5}{:+.5}i); \
-             coordinate identity T A T^-1 = A - B K + E_R holds to {:.1e}",
-            c.max_shift,
-            w.computed.re,
-            w.computed.im,
-            w.predicted.re,
-            w.predicted.im,
+            "LQ prediction (union of each machine's eig(A - B K)): largest shift {:.3e} at {:.5}{:+.5}i (LQ {:.5}{:+.5}i)",
+            c.max_shift, w.computed.re, w.computed.im, w.predicted.re, w.predicted.im
+        );
+        println!(
+            "  in the coordinates [Δδ, Δω, ΔP_e]: T A T^-1 = blockdiag(A - B K) + E_R to {:.1e}",
             c.similarity_error
         );
         if let Some(r) = &c.residual {
             let t = &r.terms[0];
             println!(
-                "residual (4.13): eigenvalues of A - B K + E_R match the closed loop to {:.1e}; the term that moves that mode most is \
-                 {}: alone it shifts it by {:.3e} (to {:.5}{:+.5}i), all other terms together by {:.3e}",
-                r.corrected_error,
-                t.name,
-                t.alone_shift,
-                t.alone.re,
-                t.alone.im,
-                t.without_shift
+                "  residual (4.13): eig(blockdiag(A - B K) + E_R) = the closed loop to {:.1e}; cause: {}",
+                r.corrected_error, t.name
+            );
+            println!(
+                "    (alone it moves that mode by {:.3} to {:.5}{:+.5}i; every other term together, without it: by {:.3})",
+                t.alone_shift, t.alone.re, t.alone.im, t.without_shift
             );
         }
     }

@@ -243,7 +243,11 @@ fn coordinates_and_residual(
         let e_i = src(i)[0];
         for j in 0..=n {
             let d = angle(i) - angle(j);
-            let trig = if j == i { [0.0, 1.0] } else { [d.sin(), d.cos()] };
+            let trig = if j == i {
+                [0.0, 1.0]
+            } else {
+                [d.sin(), d.cos()]
+            };
             let yij = [plant.g[(i, j)], plant.b[(i, j)]];
             let s = src(j);
             let mut cur = [0.0; 2];

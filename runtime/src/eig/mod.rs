@@ -392,7 +392,7 @@ pub fn state_matrix(plant: &mut Plant, y: &[f64]) -> Result<DMatrix<f64>, EigErr
     let mut f = vec![0.0; n];
     let mut jac = DMatrix::zeros(n, n);
     plant.eval(y, &mut f, Some(&mut jac));
-    Ok(schur_complement(&jac, nd)?)
+    schur_complement(&jac, nd)
 }
 
 /// `J_xx - J_xz J_zz^{-1} J_zx` for the leading `nd` unknowns.
@@ -466,9 +466,9 @@ pub fn modes(a: &DMatrix<f64>, names: &[String]) -> Result<Vec<Mode>, EigError> 
 pub fn eigen(
     a: &DMatrix<f64>,
 ) -> Result<(Vec<Complex64>, DMatrix<Complex64>, DMatrix<Complex64>), EigError> {
+    use faer::diag::Diag;
     use faer::dyn_stack::{MemBuffer, MemStack};
     use faer::linalg::evd::{self, ComputeEigenvectors};
-    use faer::diag::Diag;
     use faer::{Mat, Par};
     let n = a.nrows();
     if n == 0 {
@@ -541,7 +541,11 @@ pub fn eigen(
 /// distances is smallest (Hungarian algorithm); returns `pair[i]` = index into `b` for
 /// `a[i]`.
 pub fn match_eigenvalues(a: &[Complex64], b: &[Complex64]) -> Vec<usize> {
-    assert_eq!(a.len(), b.len(), "match_eigenvalues: sets of different size");
+    assert_eq!(
+        a.len(),
+        b.len(),
+        "match_eigenvalues: sets of different size"
+    );
     let cost: Vec<Vec<f64>> = a
         .iter()
         .map(|x| {
@@ -655,17 +659,21 @@ mod tests {
             4,
             4,
             &[
-                0.0, 1.0, 0.0, 0.0, -5.0, -0.3, 1.0, 0.0, 0.0, 0.0, -2.0, 1.0, 0.5, 0.0, -4.0,
-                -1.0,
+                0.0, 1.0, 0.0, 0.0, -5.0, -0.3, 1.0, 0.0, 0.0, 0.0, -2.0, 1.0, 0.5, 0.0, -4.0, -1.0,
             ],
         );
         let (l, v, w) = eigen(&a).unwrap();
         let ac = a.map(|x| Complex64::new(x, 0.0));
-        for i in 0..4 {
+        for (i, li) in l.iter().enumerate() {
             let vi = v.column(i).into_owned();
             let wi = w.column(i).into_owned();
-            assert!((&ac * &vi - &vi * l[i]).norm() < 1e-12 * vi.norm());
-            assert!((wi.adjoint() * &ac - wi.adjoint() * l[i]).norm() < 1e-12 * wi.norm());
+            assert!((&ac * &vi - &vi * *li).norm() < 1e-12 * vi.norm());
+            assert!((wi.adjoint() * &ac - wi.adjoint() * *li).norm() < 1e-12 * wi.norm());
+        }
+        let names: Vec<String> = (0..4).map(|k| format!("x{k}")).collect();
+        for m in modes(&a, &names).unwrap() {
+            assert!((m.participation.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            assert!(!m.dominant.is_empty());
         }
     }
 }

@@ -88,7 +88,10 @@ mod tests {
         let case = Case::default_study();
         let fault = case.faults[0].clone();
         let s = least_damped_section(&case, &["I", "II"], &fault, PlantKind::OneAxis).unwrap();
-        let rows: Vec<&str> = s.lines().filter(|l| l.starts_with("| I |") || l.starts_with("| II |")).collect();
+        let rows: Vec<&str> = s
+            .lines()
+            .filter(|l| l.starts_with("| I |") || l.starts_with("| II |"))
+            .collect();
         assert_eq!(rows.len(), 2 * Law::ALL.len(), "{s}");
         for r in rows {
             let cells: Vec<&str> = r.split('|').map(str::trim).collect();
