@@ -64,7 +64,7 @@ fn alternative_law_equals_lq_design_table_and_lq_gains() {
         for gains in [&table, &lq_gains] {
             let mut s = spec(&case, op, Law::Alternative, PlantKind::OneAxis);
             s.gains = Some(gains.clone());
-            let mut an = eig::analyze(&case, &s, EigStage::Post).unwrap();
+            let an = eig::analyze(&case, &s, EigStage::Post).unwrap();
             assert!(an.on_limit.is_empty(), "op {op}: {:?}", an.on_limit);
             let got = eigenvalues(&an);
             assert_eq!(got.len(), 3 * n);
@@ -72,7 +72,7 @@ fn alternative_law_equals_lq_design_table_and_lq_gains() {
             let d = set_distance(&got, &want);
             println!("op {op}, gains {gains:?}: closed loop vs union of eig(A - B K): {d:.2e}");
             assert!(d <= 1e-8, "op {op}: {d:e}\n{got:?}\n{want:?}");
-            let c = lq::compare(&mut an).unwrap().expect("comparison applies");
+            let c = lq::compare(&an).unwrap().expect("comparison applies");
             assert!(c.max_shift <= 1e-8 * 50.0, "{}", c.max_shift);
             assert!(c.similarity_error <= 1e-9, "{}", c.similarity_error);
             assert!(c.residual.is_none());
@@ -85,10 +85,10 @@ fn existing_law_shift_is_the_residual() {
     let case = Case::default_study();
     for op in ["I", "II"] {
         let s = spec(&case, op, Law::Existing, PlantKind::OneAxis);
-        let mut an = eig::analyze(&case, &s, EigStage::Post).unwrap();
+        let an = eig::analyze(&case, &s, EigStage::Post).unwrap();
         assert!(an.on_limit.is_empty());
         let got = eigenvalues(&an);
-        let c = lq::compare(&mut an).unwrap().expect("comparison applies");
+        let c = lq::compare(&an).unwrap().expect("comparison applies");
         let r = c.residual.as_ref().expect("existing law has a residual");
         let worst = &c.pairs[0];
         println!(
@@ -310,7 +310,7 @@ fn limits_take_the_law_out_of_the_loop() {
     let mut case = Case::default_study();
     case.controller.e_f_max = 1.0;
     let s = spec(&case, "II", Law::Alternative, PlantKind::OneAxis);
-    let mut an = eig::analyze(&case, &s, EigStage::Post).unwrap();
+    let an = eig::analyze(&case, &s, EigStage::Post).unwrap();
     assert_eq!(an.on_limit.len(), 1, "{:?}", an.on_limit);
     let l = &an.on_limit[0];
     assert_eq!(l.machine, "G2");
@@ -333,7 +333,7 @@ fn limits_take_the_law_out_of_the_loop() {
         "G2's law is out of the loop: {got:?}"
     );
     // The LQ comparison does not apply with a machine on a limit.
-    assert!(lq::compare(&mut an).unwrap().is_none());
+    assert!(lq::compare(&an).unwrap().is_none());
     let js = an.to_json();
     let ol = js["on_limit"].as_array().unwrap();
     assert_eq!(ol.len(), 1);

@@ -106,8 +106,8 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
     let mut results = Vec::new();
     for law in &laws {
         let spec = SimSpec::new(&case, &a.op, fault.clone(), *law, a.plant.into());
-        let mut an = eig::analyze(&case, &spec, stage)?;
-        let cmp = eig::lq::compare(&mut an)?;
+        let an = eig::analyze(&case, &spec, stage)?;
+        let cmp = eig::lq::compare(&an)?;
         results.push((an, cmp));
     }
     // The plot first: nothing is printed when it cannot be written.

@@ -86,21 +86,19 @@ struct Term {
 
 /// Compare the closed loop with the LQ design: for the alternative and existing laws on
 /// the one-axis plant with every machine's law in the loop; `None` otherwise.
-pub fn compare(analysis: &mut Analysis) -> Result<Option<LqComparison>, EigError> {
+pub fn compare(analysis: &Analysis) -> Result<Option<LqComparison>, EigError> {
     if analysis.plant_kind != PlantKind::OneAxis
         || !matches!(analysis.law, Law::Alternative | Law::Existing)
         || !analysis.on_limit.is_empty()
     {
         return Ok(None);
     }
-    let plant = &mut analysis.plant;
-    let y = analysis.y.clone();
-    let lay = plant.layout.clone();
+    let plant = &analysis.plant;
+    let y = &analysis.y;
+    let lay = &plant.layout;
     let n = lay.n_machines;
     let nd = lay.n_diff;
-    let mut f = vec![0.0; lay.n];
-    plant.eval(&y, &mut f, None);
-    let (t, terms) = coordinates_and_residual(plant, &y, &analysis.a);
+    let (t, terms) = coordinates_and_residual(plant, y, &analysis.a);
     let t_inv = t.clone().try_inverse().ok_or_else(|| EigError::Singular {
         what: "output coordinate map dz/dx",
         detail: "dP_e/dE'_q is singular".into(),
