@@ -85,6 +85,10 @@ pub enum Error {
     /// The run produced no output point (a horizon before the first grid point).
     #[error("no output point was produced")]
     NoOutput,
+    /// The small-signal analysis failed at an equilibrium (Newton, a singular block,
+    /// the eigendecomposition).
+    #[error(transparent)]
+    Eig(#[from] crate::eig::EigError),
     /// Controller gains or LQ design failed (the controller module reports text).
     #[error("{0}")]
     Controller(String),
@@ -116,6 +120,7 @@ impl Error {
             | Error::Integrator { .. }
             | Error::LimiterChattering { .. }
             | Error::NoOutput
+            | Error::Eig(_)
             | Error::Controller(_) => ErrorKind::Numerical,
             Error::Io(_) => ErrorKind::Io,
             Error::Within { source, .. } => source.kind(),

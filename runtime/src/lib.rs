@@ -8,6 +8,7 @@
 pub mod case;
 pub mod cct;
 pub mod controller;
+pub mod eig;
 pub mod error;
 pub mod fault_rules;
 pub mod init;

@@ -57,6 +57,8 @@ pub enum Command {
     Lq(LqArgs),
     /// A grid of scenarios (lambda x clearing time x op x law) in parallel.
     Sweep(SweepArgs),
+    /// Small-signal analysis: eigenvalues, damping and participation at a stage's equilibrium.
+    Eig(crate::eig::EigArgs),
     /// Reproduce the seed's Fig. 4.2 and 4.3 scenarios with a report.
     Reproduce(ReproduceArgs),
     /// Time the study simulation (repeated runs in one process).
@@ -313,7 +315,8 @@ fn flag(d: FaultDatum) -> &'static str {
     }
 }
 
-fn check_op(case: &Case, op: &str) -> Result<()> {
+/// The `--op` flag: an operating point of the case.
+pub fn check_op(case: &Case, op: &str) -> Result<()> {
     if case.operating_points.iter().any(|o| o.name == op) {
         Ok(())
     } else {
@@ -384,6 +387,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Cct(a) => cmd_cct(a),
         Command::Lq(a) => cmd_lq(a),
         Command::Sweep(a) => crate::sweep::cmd_sweep(a),
+        Command::Eig(a) => crate::eig::cmd_eig(a),
         Command::Reproduce(a) => crate::reproduce::cmd_reproduce(a),
         Command::Bench(a) => crate::bench::cmd_bench(a),
     }
