@@ -658,8 +658,8 @@ impl Plant {
             }
             if let (true, Some(k)) = (need_rate_coef, m.source_output) {
                 let coef = &mut s.src_out_rate[i];
-                for c in 0..M::N_STATES {
-                    coef[c] = yx.as_ref()[k + ny * c];
+                for (c, v) in coef.iter_mut().take(M::N_STATES).enumerate() {
+                    *v = yx.as_ref()[k + ny * c];
                 }
                 coef[M::N_STATES] = yn.as_ref()[k];
                 coef[M::N_STATES + 1] = yn.as_ref()[k + ny];
