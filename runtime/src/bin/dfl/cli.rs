@@ -55,6 +55,8 @@ pub enum Command {
     Lq(LqArgs),
     /// A grid of scenarios (lambda x clearing time x op x law) in parallel.
     Sweep(SweepArgs),
+    /// Small-signal analysis: eigenvalues, damping and participation at a stage's equilibrium.
+    Eig(crate::eig::EigArgs),
     /// Reproduce the seed's Fig. 4.2 and 4.3 scenarios with a report.
     Reproduce(ReproduceArgs),
     /// Time the study simulation (repeated runs in one process).
@@ -329,6 +331,22 @@ impl FaultArgs {
     }
 }
 
+/// The `--op` flag: an operating point of the case.
+pub fn check_op(case: &Case, op: &str) -> Result<()> {
+    study::check_op(case, op, &flag)
+}
+
+/// The checked fault scenario of the flags at `lambda`, cleared at `t1`
+/// ([`dfl_runtime::study::fault_from`]).
+pub fn fault_from_args(
+    case: &Case,
+    a: &FaultArgs,
+    lambda: f64,
+    t1: f64,
+) -> Result<dfl_runtime::case::FaultScenario> {
+    study::fault_from(case, &a.options(None), lambda, t1, &flag)
+}
+
 /// The checked spec of the flags ([`dfl_runtime::study::spec_from`]).
 pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> Result<SimSpec> {
     study::spec_from(case, op, &a.options(None), lambda, t1, &flag)
@@ -362,6 +380,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Cct(a) => cmd_cct(a),
         Command::Lq(a) => cmd_lq(a),
         Command::Sweep(a) => crate::sweep::cmd_sweep(a),
+        Command::Eig(a) => crate::eig::cmd_eig(a),
         Command::Reproduce(a) => crate::reproduce::cmd_reproduce(a),
         Command::Bench(a) => crate::bench::cmd_bench(a),
     }

@@ -3,6 +3,7 @@
 
 mod bench;
 mod cli;
+mod eig;
 mod reproduce;
 mod sweep;
 

@@ -1,0 +1,219 @@
+//! `dfl eig`: small-signal analysis of the closed loop at a stage's equilibrium.
+
+use crate::cli::{CaseOpt, FaultArgs, bad, check_op, fault_from_args, note_override, print_json};
+use clap::{Args, ValueEnum};
+use dfl_runtime::case::ModelKind;
+use dfl_runtime::eig::{self, EigStage, lq::LqComparison, plot::EigSeries};
+use dfl_runtime::error::Result;
+use dfl_runtime::models::Law;
+use dfl_runtime::scenario::{self, SimSpec};
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum StageArg {
+    /// The intact pre-fault network.
+    Pre,
+    /// The network after clearing (the circuit open; intact again with --reclosed).
+    Post,
+}
+
+#[derive(Args, Debug)]
+pub struct EigArgs {
+    /// Operating point name.
+    #[arg(long)]
+    pub op: String,
+    /// Control laws, comma separated (several: one text block each, one marker each in the plot).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "none")]
+    pub law: Vec<Law>,
+    /// Machine model of every machine (default: each machine's model in the case).
+    #[arg(long, value_enum)]
+    pub plant: Option<ModelKind>,
+    /// Which network's equilibrium is linearized.
+    #[arg(long, value_enum, default_value = "post")]
+    pub stage: StageArg,
+    /// Faulted line whose circuit is opened at clearing (default: the case's first fault's line).
+    #[arg(long)]
+    pub line: Option<String>,
+    /// Faulted circuit of the line, 1-based.
+    #[arg(long, default_value_t = 1)]
+    pub circuit: usize,
+    /// Sequence I: the circuit is reclosed, so the post-fault network is the intact one.
+    #[arg(long)]
+    pub reclosed: bool,
+    /// Print one JSON object (one law only): {"eigenvalues": [...], "on_limit": [...]}.
+    #[arg(long)]
+    pub json: bool,
+    /// Plot the eigenvalues on the complex plane (SVG; PNG when the name ends in .png).
+    #[arg(long, value_name = "F.svg")]
+    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+pub fn cmd_eig(a: EigArgs) -> Result<i32> {
+    let case = a.case.load()?;
+    check_op(&case, &a.op)?;
+    if a.json && a.law.len() != 1 {
+        return Err(bad(format!(
+            "--json prints one law's analysis; --law lists {}",
+            a.law.len()
+        )));
+    }
+    let mut laws: Vec<Law> = Vec::new();
+    // A machine whose model has no field input (classical: constant E'_q).
+    let fieldless = case
+        .machines
+        .iter()
+        .find(|m| !a.plant.unwrap_or(m.model).has_field());
+    for &l in &a.law {
+        if laws.contains(&l) {
+            return Err(bad(format!("--law {}: listed twice", l.name())));
+        }
+        if let Some(m) = fieldless
+            && l != Law::None
+        {
+            return Err(bad(format!(
+                "--law {}: machine {} is on the {} model, with constant E'_q and no field voltage to control (use --plant one-axis or two-axis)",
+                l.name(),
+                m.name,
+                a.plant.unwrap_or(m.model).name()
+            )));
+        }
+        laws.push(l);
+    }
+    let stage = match a.stage {
+        StageArg::Pre => EigStage::Pre,
+        StageArg::Post => EigStage::Post,
+    };
+    // The equilibria depend only on the post-fault network: the fault location and
+    // times below only satisfy the scenario's checks.
+    let fa = FaultArgs {
+        law: Law::None,
+        plant: a.plant,
+        t2: a.reclosed.then_some(1.2),
+        t0: 0.1,
+        line: a.line.clone(),
+        circuit: a.circuit,
+        tend: None,
+        rtol: scenario::DEFAULT_RTOL,
+        atol: scenario::DEFAULT_ATOL,
+    };
+    let fault = fault_from_args(&case, &fa, 0.5, 0.6)?;
+    let network = match (stage, a.reclosed) {
+        (EigStage::Pre, _) => "pre-fault network (intact)".to_string(),
+        (EigStage::Post, true) => format!(
+            "post-fault network (line {} circuit {} reclosed: intact)",
+            fault.line, fault.circuit
+        ),
+        (EigStage::Post, false) => format!(
+            "post-fault network (line {} circuit {} open)",
+            fault.line, fault.circuit
+        ),
+    };
+    note_override(&case, a.plant);
+    let mut results = Vec::new();
+    for law in &laws {
+        let spec = SimSpec::new(&case, &a.op, fault.clone(), *law, a.plant);
+        let an = eig::analyze(&case, &spec, stage)?;
+        let cmp = eig::lq::compare(&an)?;
+        results.push((an, cmp));
+    }
+    // The plot first: nothing is printed when it cannot be written.
+    if let Some(p) = &a.plot {
+        let series: Vec<EigSeries> = results
+            .iter()
+            .map(|(an, _)| EigSeries {
+                label: format!("law {}", an.law.name()),
+                eigenvalues: an.modes.iter().map(|m| m.eigenvalue).collect(),
+            })
+            .collect();
+        let title = format!(
+            "eigenvalues, op {}, {} plant, {}-fault equilibrium",
+            a.op,
+            scenario::plant_name(&case, a.plant),
+            stage.name()
+        );
+        eig::plot::write_eig_plot(p, &title, &series)?;
+    }
+    for (k, (an, cmp)) in results.iter().enumerate() {
+        if a.json {
+            print_json(&an.to_json());
+        } else {
+            if k > 0 {
+                println!();
+            }
+            print_text(an, &a.op, &network, cmp.as_ref());
+        }
+    }
+    Ok(0)
+}
+
+fn print_text(an: &eig::Analysis, op: &str, network: &str, cmp: Option<&LqComparison>) {
+    println!(
+        "small-signal analysis: op {op}, {} plant, law {}, {network}",
+        an.plant_name,
+        an.law.name()
+    );
+    println!(
+        "equilibrium: Newton {} iterations, largest residual {:.1e}; {} states after eliminating {} algebraic unknowns",
+        an.newton.iterations,
+        an.newton.residual,
+        an.plant.n_diff(),
+        an.plant.n() - an.plant.n_diff()
+    );
+    if an.on_limit.is_empty() {
+        if an.law != Law::None {
+            println!("E_f on a limit: none (every law in the loop)");
+        }
+    } else {
+        for l in &an.on_limit {
+            println!(
+                "E_f on a limit: {} at E_f,{} = {} (the law asks {:.4}): law out of the loop",
+                l.machine,
+                match l.limit {
+                    eig::Limit::Max => "max",
+                    eig::Limit::Min => "min",
+                },
+                l.e_f,
+                l.u_law
+            );
+        }
+    }
+    println!(
+        "{:>3} {:>12} {:>12} {:>10} {:>9}  dominant states",
+        "#", "real (1/s)", "imag (rad/s)", "freq (Hz)", "damping"
+    );
+    for (k, m) in an.modes.iter().enumerate() {
+        println!(
+            "{:>3} {:>12.5} {:>12.5} {:>10.4} {:>9.4}  {}",
+            k + 1,
+            m.eigenvalue.re,
+            m.eigenvalue.im,
+            m.freq_hz,
+            m.damping_ratio,
+            m.dominant.join(", ")
+        );
+    }
+    if let Some(c) = cmp {
+        let w = &c.pairs[0];
+        println!(
+            "LQ prediction (union of each machine's eig(A - B K)): largest shift {:.3e} at {:.5}{:+.5}i (LQ {:.5}{:+.5}i)",
+            c.max_shift, w.computed.re, w.computed.im, w.predicted.re, w.predicted.im
+        );
+        println!(
+            "  in the coordinates [Δδ, Δω, ΔP_e]: T A T^-1 = blockdiag(A - B K) + E_R to {:.1e}",
+            c.similarity_error
+        );
+        if let Some(r) = &c.residual {
+            let t = &r.terms[0];
+            println!(
+                "  residual (4.13): eig(blockdiag(A - B K) + E_R) = the closed loop to {:.1e}; cause: {}",
+                r.corrected_error, t.name
+            );
+            println!(
+                "    (alone it moves that mode by {:.3} to {:.5}{:+.5}i; every other term together, without it: by {:.3})",
+                t.alone_shift, t.alone.re, t.alone.im, t.without_shift
+            );
+        }
+    }
+}
