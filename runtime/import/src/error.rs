@@ -38,6 +38,10 @@ pub enum Problem {
     ColumnCount { found: usize, expected: String },
     #[error("the file ends inside the {section} section (no terminating 0 record)")]
     Truncated { section: String },
+    #[error("the file ends before this matrix's closing '{close}'")]
+    Unclosed { close: char },
+    #[error("the file ends inside this {lines}-line record")]
+    CutRecord { lines: usize },
     #[error("the file ends inside this record (no terminating '/')")]
     UnterminatedRecord,
     #[error("bus {bus} is not in {network_file}")]

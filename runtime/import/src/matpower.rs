@@ -92,9 +92,7 @@ fn statements(text: &str, file: &str) -> Result<(String, Vec<(String, Value)>), 
                         line,
                         format!("mpc.{name}"),
                         "",
-                        Problem::Truncated {
-                            section: format!("mpc.{name} matrix (no closing '{close}')"),
-                        },
+                        Problem::Unclosed { close },
                     ));
                 };
                 i += 1;

@@ -200,12 +200,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, ImportError> {
                                 more.push(Record::new(file, l, section, split_free_format(t).0));
                             }
                             None => {
-                                return Err(rec.error(
-                                    "",
-                                    Problem::Truncated {
-                                        section: "transformer (a four-line record)".into(),
-                                    },
-                                ));
+                                return Err(rec.error("", Problem::CutRecord { lines: 4 }));
                             }
                         }
                     }
