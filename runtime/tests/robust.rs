@@ -513,9 +513,19 @@ fn apply(text: &str, muts: &[Mutation]) -> String {
     lines.join("\n") + "\n"
 }
 
+/// 64 cases (the CI default) unless `PROPTEST_CASES` asks for another number: a long
+/// randomized run is `PROPTEST_CASES=5000 cargo test --release -p dfl-runtime --test robust
+/// mutated` (or `cargo xtask soak`).
+fn proptest_cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(64)
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
-        cases: 64,
+        cases: proptest_cases(),
         failure_persistence: None,
         ..ProptestConfig::default()
     })]

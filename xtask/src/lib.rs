@@ -11,6 +11,7 @@ pub mod emit_md;
 pub mod emit_rust;
 pub mod ir;
 pub mod python;
+pub mod soak;
 pub mod tree;
 
 use std::path::{Path, PathBuf};

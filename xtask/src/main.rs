@@ -40,6 +40,29 @@ enum Command {
     /// bench-report markers.
     #[command(args_override_self = true)]
     BenchReport(BenchReportArgs),
+    /// Run the randomized tests with many cases and the fuzz targets for a set time
+    ///
+    /// A third of the time goes to the proptests (rounds of `cargo test --release` with
+    /// PROPTEST_CASES sized to the time left), two thirds to the cargo-fuzz targets (case
+    /// parsing and the importers; skipped with a message when cargo-fuzz is missing).
+    /// Prints what ran and what it found; fails when it found something.
+    #[command(args_override_self = true)]
+    Soak(SoakArgs),
+}
+
+#[derive(Debug, Args)]
+struct SoakArgs {
+    /// Time to spend, in minutes (builds not counted)
+    #[arg(long, value_name = "M", default_value_t = 10.0, value_parser = minutes, allow_hyphen_values = true)]
+    minutes: f64,
+}
+
+/// The value of `--minutes`: a positive number.
+fn minutes(v: &str) -> Result<f64, String> {
+    v.parse::<f64>()
+        .ok()
+        .filter(|m| m.is_finite() && *m > 0.0)
+        .ok_or_else(|| "needs a positive number of minutes".into())
 }
 
 #[derive(Debug, Args)]
@@ -222,6 +245,10 @@ fn main() -> ExitCode {
         Command::Gen(a) => run(&a.options()).map(drop),
         Command::BenchCompare(a) => xtask::bench_compare::run(&a.options()),
         Command::BenchReport(a) => xtask::bench_report::run(&a.options()),
+        Command::Soak(a) => xtask::soak::run(&xtask::soak::SoakOptions {
+            root: project_root(),
+            minutes: a.minutes,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
