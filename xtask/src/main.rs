@@ -382,6 +382,18 @@ mod tests {
     }
 
     #[test]
+    fn soak_minutes() {
+        let Command::Soak(a) = parse(&["soak"]).unwrap() else {
+            panic!()
+        };
+        assert_eq!(a.minutes, 10.0);
+        let Command::Soak(a) = parse(&["soak", "--minutes", "0.5"]).unwrap() else {
+            panic!()
+        };
+        assert_eq!(a.minutes, 0.5);
+    }
+
+    #[test]
     fn help_default_tolerances_round_trip() {
         let t = Tolerances(SWEEP_TOLERANCES.to_vec());
         assert_eq!(t.to_string(), "1e-3,1e-4,1e-5,1e-6,1e-7");
@@ -427,6 +439,8 @@ mod tests {
                 "--tolerances",
                 "'1e-4,,1e-5'",
             ),
+            (&["soak", "--minutes", "0"][..], "--minutes", "'0'"),
+            (&["soak", "--minutes", "x"][..], "--minutes", "'x'"),
         ] {
             let e = parse(args).unwrap_err();
             assert_eq!(e.kind(), ErrorKind::ValueValidation, "{args:?}");

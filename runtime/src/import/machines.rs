@@ -1,0 +1,179 @@
+//! PSS/E machine models to the simulator's: `GENCLS` to the classical model; `GENROU`
+//! and `GENSAL` to the two-axis model (or to the one-axis model, seed (4.1)-(4.4), when
+//! asked), dropping the subtransient circuits and saturation, with a warning that names
+//! the machine and every dropped parameter. Data stay on the machine's own MVA base.
+
+use dfl_import::{Generator, MachineModel, MachineRecord};
+
+/// Which model GENROU/GENSAL records become (`dfl case import --model`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DetailedAs {
+    #[default]
+    TwoAxis,
+    OneAxis,
+}
+
+/// The simulator's model of an imported machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Model {
+    Classical,
+    OneAxis,
+    TwoAxis,
+}
+
+/// Machine data as the simulator's models need them, p.u. on `mbase_mva`, times in s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MachineData {
+    pub model: Model,
+    pub mbase_mva: f64,
+    pub h_s: f64,
+    /// PSS/E's D (p.u. torque per p.u. speed deviation).
+    pub d_pu: f64,
+    pub r_a_pu: f64,
+    pub x_d_prime_pu: f64,
+    /// `None` for a classical machine.
+    pub x_d_pu: Option<f64>,
+    pub x_q_pu: Option<f64>,
+    pub x_q_prime_pu: Option<f64>,
+    pub t_do_prime_s: Option<f64>,
+    pub t_qo_prime_s: Option<f64>,
+}
+
+/// The result of mapping one machine record: its data, or the list of data that are
+/// missing, and the warnings (dropped parameters).
+pub struct Mapped {
+    pub data: Result<MachineData, Vec<String>>,
+    pub warnings: Vec<String>,
+}
+
+fn list(params: &[(&str, f64)], names: &[&str]) -> String {
+    params
+        .iter()
+        .filter(|(n, _)| names.contains(n))
+        .map(|(n, v)| format!("{n} = {v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Maps machine `name` (generator `g`, its DYR record `rec`, if any).
+pub fn map_machine(
+    name: &str,
+    g: &Generator,
+    rec: Option<&MachineRecord>,
+    detailed_as: DetailedAs,
+    dyr_file: Option<&str>,
+) -> Mapped {
+    let mut warnings = Vec::new();
+    let Some(rec) = rec else {
+        let why = match dyr_file {
+            None => "no dynamic data file (--dyr) was given".to_string(),
+            Some(f) => format!("{f} has no machine record for bus {} id '{}'", g.bus, g.id),
+        };
+        return Mapped {
+            data: Err(vec![format!(
+                "machine {name}: no machine model (H, D, x'_d, ...): {why}"
+            )]),
+            warnings,
+        };
+    };
+    let params = rec.model.parameters();
+    let (r_a, zx) = g.zsource.unwrap_or((0.0, f64::NAN));
+    let data = match &rec.model {
+        MachineModel::Gencls(m) => {
+            // x'_d is the RAW generator's source reactance (ZSORCE X, machine base).
+            if g.zsource.is_none() || !(zx > 0.0) {
+                Err(vec![format!(
+                    "machine {name}: GENCLS needs x'_d, which is the generator's source reactance ZSORCE (ZX) in a PSS/E RAW file; {} has none",
+                    if g.zsource.is_none() { "a MATPOWER file" } else { "this generator" }
+                )])
+            } else {
+                Ok(MachineData {
+                    model: Model::Classical,
+                    mbase_mva: g.mbase_mva,
+                    h_s: m.h,
+                    d_pu: m.d,
+                    r_a_pu: r_a,
+                    x_d_prime_pu: zx,
+                    x_d_pu: None,
+                    x_q_pu: None,
+                    x_q_prime_pu: None,
+                    t_do_prime_s: None,
+                    t_qo_prime_s: None,
+                })
+            }
+        }
+        MachineModel::Genrou(m) => {
+            let (model, dropped): (Model, &[&str]) = match detailed_as {
+                DetailedAs::TwoAxis => (
+                    Model::TwoAxis,
+                    &["T''do", "T''qo", "X''d", "Xl", "S(1.0)", "S(1.2)"],
+                ),
+                DetailedAs::OneAxis => (
+                    Model::OneAxis,
+                    &["T''do", "T'qo", "T''qo", "X'q", "X''d", "Xl", "S(1.0)", "S(1.2)"],
+                ),
+            };
+            warnings.push(format!(
+                "machine {name} (GENROU at bus {} id '{}', {}:{}): mapped to the {} model; dropped {}",
+                g.bus,
+                g.id,
+                dyr_file.unwrap_or("dyr"),
+                rec.line,
+                if model == Model::TwoAxis { "two-axis" } else { "one-axis" },
+                list(&params, dropped)
+            ));
+            Ok(MachineData {
+                model,
+                mbase_mva: g.mbase_mva,
+                h_s: m.h,
+                d_pu: m.d,
+                r_a_pu: if g.zsource.is_some() { r_a } else { 0.0 },
+                x_d_prime_pu: m.x_d_prime,
+                x_d_pu: Some(m.x_d),
+                x_q_pu: Some(m.x_q),
+                x_q_prime_pu: (model == Model::TwoAxis).then_some(m.x_q_prime),
+                t_do_prime_s: Some(m.t_d0_prime),
+                t_qo_prime_s: (model == Model::TwoAxis).then_some(m.t_q0_prime),
+            })
+        }
+        MachineModel::Gensal(m) => {
+            // A salient-pole machine has no q-axis transient circuit: x'_q = x_q, so the
+            // two-axis E'_d has no forcing and stays 0; its time constant is then immaterial
+            // and set to T''qo.
+            let (model, dropped): (Model, &[&str]) = match detailed_as {
+                DetailedAs::TwoAxis => (
+                    Model::TwoAxis,
+                    &["T''do", "X''d", "Xl", "S(1.0)", "S(1.2)"],
+                ),
+                DetailedAs::OneAxis => (
+                    Model::OneAxis,
+                    &["T''do", "T''qo", "X''d", "Xl", "S(1.0)", "S(1.2)"],
+                ),
+            };
+            warnings.push(format!(
+                "machine {name} (GENSAL at bus {} id '{}', {}:{}): mapped to the {} model{}; dropped {}",
+                g.bus,
+                g.id,
+                dyr_file.unwrap_or("dyr"),
+                rec.line,
+                if model == Model::TwoAxis { "two-axis" } else { "one-axis" },
+                if model == Model::TwoAxis { " with x'_q = x_q (no q-axis transient circuit; T'_qo set to T''qo)" } else { "" },
+                list(&params, dropped)
+            ));
+            Ok(MachineData {
+                model,
+                mbase_mva: g.mbase_mva,
+                h_s: m.h,
+                d_pu: m.d,
+                r_a_pu: if g.zsource.is_some() { r_a } else { 0.0 },
+                x_d_prime_pu: m.x_d_prime,
+                x_d_pu: Some(m.x_d),
+                x_q_pu: Some(m.x_q),
+                x_q_prime_pu: (model == Model::TwoAxis).then_some(m.x_q),
+                t_do_prime_s: Some(m.t_d0_prime),
+                t_qo_prime_s: (model == Model::TwoAxis).then_some(m.t_q0_subtransient),
+            })
+        }
+    };
+    Mapped { data, warnings }
+}
