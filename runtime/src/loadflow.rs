@@ -352,9 +352,10 @@ pub fn solve_case(
 ) -> Result<CaseLoadFlow, LoadFlowError> {
     let network = Network::new(case, stage)?;
     let mut specs = vec![BusSpec::Pq { p: 0.0, q: 0.0 }; network.nodes().len()];
+    let v_inf = network.infinite_voltage();
     specs[network.infinite_node()] = BusSpec::Slack {
-        v: case.infinite_bus.v_pu,
-        angle: case.infinite_bus.angle_deg.to_radians(),
+        v: v_inf.norm(),
+        angle: v_inf.arg(),
     };
     for (m, &node) in case.machines.iter().zip(network.machine_nodes()) {
         let sp = op.setpoint(&m.name).ok_or_else(|| LoadFlowError::BadSpec {

@@ -354,7 +354,11 @@ impl Network {
         if let Stage::BusFault(name) = stage {
             nodes[bus(name)?].grounded = true;
         }
-        let infinite = bus(&case.infinite_bus.bus)?;
+        let ib = case.infinite_bus.as_ref().ok_or(NetworkError::Unknown {
+            kind: "infinite bus",
+            name: String::new(),
+        })?;
+        let infinite = bus(&ib.bus)?;
         if nodes[infinite].grounded {
             return Err(NetworkError::GroundsInfiniteBus {
                 bus: nodes[infinite].name.clone(),
@@ -370,10 +374,7 @@ impl Network {
             branches,
             shunts,
             infinite,
-            infinite_v: Complex64::from_polar(
-                case.infinite_bus.v_pu,
-                case.infinite_bus.angle_deg.to_radians(),
-            ),
+            infinite_v: Complex64::from_polar(ib.v_pu, ib.angle_deg.to_radians()),
             machine_nodes,
             machine_names: case.machines.iter().map(|m| m.name.clone()).collect(),
             machine_x_d_prime: case.machines.iter().map(|m| m.x_d_prime_pu).collect(),

@@ -30,8 +30,8 @@
 
 use crate::case::{
     Bus, BusKind, Case, Controller, ControllerMachine, FaultScenario, GainDesign, Gains,
-    InfiniteBus, Line, Load, Machine, MachineSetpoint, ModelKind, OperatingPoint, Simulation,
-    Stability, Transformer,
+    InfiniteBus, Line, Load, LoadModel, Machine, MachineSetpoint, ModelKind, OperatingPoint,
+    Simulation, Stability, Transformer,
 };
 use std::collections::BTreeSet;
 
@@ -95,15 +95,24 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
         .map(|i| Bus {
             name: t(i),
             kind: BusKind::Terminal,
+            base_kv: None,
+            g_shunt_pu: 0.0,
+            b_shunt_pu: 0.0,
         })
         .collect();
     buses.extend((0..n).map(|i| Bus {
         name: h(i),
         kind: BusKind::Ht,
+        base_kv: None,
+        g_shunt_pu: 0.0,
+        b_shunt_pu: 0.0,
     }));
     buses.push(Bus {
         name: inf.clone(),
         kind: BusKind::Infinite,
+        base_kv: None,
+        g_shunt_pu: 0.0,
+        b_shunt_pu: 0.0,
     });
 
     let transformers: Vec<Transformer> = (0..n)
@@ -113,6 +122,10 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
             to: h(i),
             x_pu: r4(rng.uniform(0.10, 0.15)),
             r_pu: 0.0,
+            b_shunt_pu: 0.0,
+            tap_ratio: 1.0,
+            phase_shift_deg: 0.0,
+            in_service: true,
         })
         .collect();
 
@@ -126,6 +139,7 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
             r_pu: r4(x / 10.0),
             b_shunt_pu: 0.0,
             circuits,
+            in_service: true,
         }
     };
     let mut lines = Vec::new();
@@ -196,6 +210,7 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
                 bus: h(i),
                 p_pu: p,
                 q_pu: q,
+                model: LoadModel::Impedance,
             });
         }
     }
@@ -216,6 +231,7 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
             d_pu: r4(rng.uniform(2.0, 5.0)),
             k_e: 1.0,
             x_ad_pu: Some(1.712),
+            mva_base: None,
         })
         .collect();
 
@@ -293,14 +309,16 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
         transformers,
         loads,
         machines,
-        infinite_bus: InfiniteBus {
+        infinite_bus: Some(InfiniteBus {
             bus: inf,
             v_pu: 1.0,
             angle_deg: 0.0,
-        },
+        }),
+        slack: None,
         operating_points: vec![op],
         controller,
         faults: vec![fault],
+        disturbances: Vec::new(),
         simulation: Simulation {
             t_end_s: 5.0,
             out_step_s: 0.01,

@@ -126,6 +126,78 @@ impl Case {
         self.machines.iter().position(|m| m.name == name)
     }
 
+    /// Machine `name`.
+    pub fn machine(&self, name: &str) -> Option<&Machine> {
+        self.machines.iter().find(|m| m.name == name)
+    }
+
+    /// Transformer `name`.
+    pub fn transformer(&self, name: &str) -> Option<&Transformer> {
+        self.transformers.iter().find(|t| t.name == name)
+    }
+
+    /// Disturbance `name`, or [`CaseError::Unknown`].
+    pub fn disturbance(&self, name: &str) -> Result<&Disturbance, CaseError> {
+        self.disturbances
+            .iter()
+            .find(|d| d.name == name)
+            .ok_or_else(|| CaseError::Unknown {
+                kind: "disturbance",
+                name: name.to_string(),
+                known: names(self.disturbances.iter().map(|d| d.name.as_str())),
+            })
+    }
+
+    /// The branch a name in an event refers to: a line or transformer by exact name
+    /// first, else `LINE#k` for circuit `k` of a multi-circuit line. `None` when
+    /// nothing matches (or the circuit is out of range).
+    pub fn branch_ref(&self, name: &str) -> Option<BranchRef> {
+        if let Some(i) = self.lines.iter().position(|l| l.name == name) {
+            return Some(BranchRef::Line {
+                index: i,
+                circuit: None,
+            });
+        }
+        if let Some(i) = self.transformers.iter().position(|t| t.name == name) {
+            return Some(BranchRef::Transformer { index: i });
+        }
+        let (line, k) = name.rsplit_once('#')?;
+        let k: usize = k.parse().ok()?;
+        let i = self.lines.iter().position(|l| l.name == line)?;
+        (k >= 1 && k <= self.lines[i].circuits).then_some(BranchRef::Line {
+            index: i,
+            circuit: Some(k),
+        })
+    }
+
+    /// The operating point to use: `name` when given, else the case's only one
+    /// (a case with one operating point needs no `--op`); [`CaseError::Unknown`]
+    /// naming the choices when there are several and none is given.
+    pub fn operating_point_or_only(
+        &self,
+        name: Option<&str>,
+    ) -> Result<&OperatingPoint, CaseError> {
+        match name {
+            Some(n) => self.operating_point(n),
+            None if self.operating_points.len() == 1 => Ok(&self.operating_points[0]),
+            None => Err(CaseError::Unknown {
+                kind: "operating point (the case has several: choose one)",
+                name: String::new(),
+                known: names(self.operating_points.iter().map(|o| o.name.as_str())),
+            }),
+        }
+    }
+
+    /// The case with every machine's data on the system base ([`Machine::on_system_base`]);
+    /// a clone when no machine has an `mva_base`.
+    pub fn on_system_base(&self) -> Case {
+        let mut c = self.clone();
+        for m in &mut c.machines {
+            *m = m.on_system_base(self.base_mva);
+        }
+        c
+    }
+
     /// Line `name`.
     pub fn line(&self, name: &str) -> Option<&Line> {
         self.lines.iter().find(|l| l.name == name)

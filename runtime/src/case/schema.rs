@@ -22,10 +22,21 @@ pub enum BusKind {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Bus {
-    /// Unique name.
+    /// Unique name (imported buses are named by their number, `"7"`).
     pub name: String,
     /// Terminal, HT or infinite.
     pub kind: BusKind,
+    /// Nominal voltage, kV (informational; everything is per unit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_kv: Option<f64>,
+    /// Shunt conductance to ground, p.u. on the system base at 1 p.u. voltage (MATPOWER
+    /// `Gs / baseMVA`): it draws `g_shunt_pu |V|²` of active power. Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub g_shunt_pu: f64,
+    /// Shunt susceptance to ground, p.u. at 1 p.u. voltage (MATPOWER `Bs / baseMVA`;
+    /// positive = capacitive, it injects `b_shunt_pu |V|²` of reactive power). Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub b_shunt_pu: f64,
 }
 
 /// A transmission line: `circuits` identical parallel circuits, each with the stated
@@ -51,27 +62,73 @@ pub struct Line {
     /// Number of identical parallel circuits (default 1).
     #[serde(default = "one")]
     pub circuits: usize,
+    /// In service (default true). An out-of-service line is not part of the network
+    /// until an event closes it.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub in_service: bool,
 }
 
-/// A two-winding transformer at nominal ratio: a series impedance `r_pu + j x_pu`.
+/// A two-winding transformer (or phase shifter): a series impedance `r_pu + j x_pu`
+/// with total charging `b_shunt_pu` behind an ideal transformer of complex ratio
+/// `t = tap_ratio e^{j phase_shift_deg}` on the `from` side (MATPOWER's branch model,
+/// `makeYbus`): with `y_s = 1/(r + jx)`,
+/// `Y_ff = (y_s + j b/2) / |t|²`, `Y_ft = -y_s / conj(t)`, `Y_tf = -y_s / t`,
+/// `Y_tt = y_s + j b/2`. At the defaults (`1`, `0`, `0`) it is the plain series
+/// impedance of the seed's step-up transformers.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Transformer {
     /// Unique name.
     pub name: String,
-    /// One end.
+    /// The tap side.
     pub from: String,
-    /// Other end.
+    /// The other end (impedance side).
     pub to: String,
     /// Leakage reactance.
     pub x_pu: f64,
     /// Winding resistance (default 0).
     #[serde(default)]
     pub r_pu: f64,
+    /// Total charging susceptance (MATPOWER `b`; default 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub b_shunt_pu: f64,
+    /// Off-nominal turns ratio `|t|` on the `from` side (MATPOWER `ratio`, whose 0
+    /// means 1; here it must be positive). Default 1.
+    #[serde(default = "one_f64", skip_serializing_if = "is_one")]
+    pub tap_ratio: f64,
+    /// Phase shift `arg t`, degrees (MATPOWER `angle`; positive: the `from` voltage
+    /// leads). Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub phase_shift_deg: f64,
+    /// In service (default true).
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub in_service: bool,
 }
 
-/// A constant-impedance load, specified by the power it draws at 1 p.u. voltage; it
-/// enters the network as the shunt admittance `p_pu - j q_pu`.
+/// How a load behaves.
+///
+/// The ZIP choice of this simulator: in the **load flow** a load is either constant
+/// impedance (`impedance`, the seed's and the default) or constant power (`power`, the
+/// MATPOWER/PSS/E `Pd`, `Qd`); in the **transient** every load is a constant
+/// admittance, a `power` load being converted at its solved pre-disturbance voltage,
+/// `y = (P - jQ) / |V_0|²` (it draws exactly `P + jQ` at `V_0`). No constant-current or
+/// voltage-dependent part is modelled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LoadModel {
+    /// Constant impedance: `p_pu + j q_pu` drawn at 1 p.u. voltage, the shunt admittance
+    /// `p_pu - j q_pu` throughout.
+    #[default]
+    Impedance,
+    /// Constant power `p_pu + j q_pu` in the load flow (a PQ specification), then the
+    /// constant admittance that draws it at the solved voltage.
+    Power,
+}
+
+/// A load. With `model = "impedance"` (the default) it is specified by the power it
+/// draws at 1 p.u. voltage and enters the network as the shunt admittance
+/// `p_pu - j q_pu`; with `model = "power"` it draws `p_pu + j q_pu` in the load flow
+/// and is a constant admittance at the solved voltage in the transient ([`LoadModel`]).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Load {
@@ -80,10 +137,13 @@ pub struct Load {
     pub name: Option<String>,
     /// Bus it is connected to.
     pub bus: String,
-    /// Active power drawn at 1 p.u. voltage.
+    /// Active power drawn (at 1 p.u. voltage for `impedance`).
     pub p_pu: f64,
-    /// Reactive power drawn at 1 p.u. voltage (positive = inductive).
+    /// Reactive power drawn (positive = inductive).
     pub q_pu: f64,
+    /// Constant impedance (default) or constant power in the load flow.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub model: LoadModel,
 }
 
 /// Machine model.
@@ -104,7 +164,9 @@ pub enum ModelKind {
 pub struct Machine {
     /// Unique name.
     pub name: String,
-    /// Its terminal bus (kind `terminal`, one machine per bus).
+    /// Its terminal bus (kind `terminal`). Several machines may share a bus: they then
+    /// need the same `v_t_pu` at every operating point and share the bus's reactive
+    /// power in proportion to their MVA bases (equally when the bases are equal).
     pub bus: String,
     /// Classical, one-axis or two-axis.
     pub model: ModelKind,
@@ -135,9 +197,33 @@ pub struct Machine {
     /// d-axis magnetizing reactance `x_ad`, `E_q = x_ad I_f` (4.10); reports only.
     #[serde(default)]
     pub x_ad_pu: Option<f64>,
+    /// The machine's own MVA base, when its data (reactances, `H`, `D`) are per unit on
+    /// it rather than on the system base (`Case::base_mva`). Converted with
+    /// `x_sys = x S_sys / S_mach`, `H_sys = H S_mach / S_sys`, `D_sys = D S_mach / S_sys`
+    /// ([`Machine::on_system_base`]). Absent: the data are on the system base.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mva_base: Option<f64>,
 }
 
 impl Machine {
+    /// This machine with its data on the system base `system_mva` (and `mva_base`
+    /// cleared): reactances times `system_mva / mva_base`, `H` and `D` times
+    /// `mva_base / system_mva`. Unchanged when `mva_base` is absent.
+    pub fn on_system_base(&self, system_mva: f64) -> Machine {
+        let mut m = self.clone();
+        if let Some(s_m) = self.mva_base {
+            let z = system_mva / s_m;
+            m.x_d_pu *= z;
+            m.x_d_prime_pu *= z;
+            m.x_q_pu = m.x_q_pu.map(|x| x * z);
+            m.x_q_prime_pu = m.x_q_prime_pu.map(|x| x * z);
+            m.x_ad_pu = m.x_ad_pu.map(|x| x * z);
+            m.h_s /= z;
+            m.d_pu /= z;
+            m.mva_base = None;
+        }
+        m
+    }
     /// `x_q`: the given value or the default assumption `x_d`.
     pub fn x_q(&self) -> f64 {
         self.x_q_pu.unwrap_or(self.x_d_pu)
@@ -166,13 +252,31 @@ pub struct InfiniteBus {
     pub angle_deg: f64,
 }
 
+/// A slack *machine* (instead of an infinite bus): its terminal bus is the load flow's
+/// reference, with `|V| = v_t_pu` of its set point and the angle `angle_deg`; its active
+/// power is the load flow's balance (its set point's `p_m_pu` is ignored and replaced
+/// by the solved value for the transient). Other machines on the same bus keep their
+/// `p_m_pu` (MATPOWER's rule: the first generator at the reference bus takes the
+/// balance).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlackMachine {
+    /// The machine.
+    pub machine: String,
+    /// Voltage angle of its terminal bus (default 0); the source file's convention is
+    /// kept (every angle the load flow reports is in this frame).
+    #[serde(default)]
+    pub angle_deg: f64,
+}
+
 /// Set point of one machine at an operating point.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MachineSetpoint {
     /// The machine.
     pub machine: String,
-    /// Mechanical power `P_m` (= terminal `P` in the load flow, lossless stator).
+    /// Mechanical power `P_m` (= terminal `P` in the load flow, lossless stator);
+    /// ignored for the slack machine ([`SlackMachine`]).
     pub p_m_pu: f64,
     /// Terminal voltage magnitude `|V_t|`.
     pub v_t_pu: f64,
@@ -390,16 +494,24 @@ pub struct Case {
     pub loads: Vec<Load>,
     /// Machines.
     pub machines: Vec<Machine>,
-    /// The infinite bus.
-    pub infinite_bus: InfiniteBus,
+    /// The infinite bus (the slack of the load flow). Exactly one of `infinite_bus` and
+    /// `slack` is given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub infinite_bus: Option<InfiniteBus>,
+    /// The slack machine, for a case without an infinite bus.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slack: Option<SlackMachine>,
     /// Named pre-fault operating points.
     pub operating_points: Vec<OperatingPoint>,
     /// Controller data.
     #[serde(default)]
     pub controller: Controller,
-    /// Named fault scenarios.
+    /// Named fault scenarios (a line fault, clearing, optional reclosing).
     #[serde(default)]
     pub faults: Vec<FaultScenario>,
+    /// Named disturbances: general timed event lists ([`Event`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub disturbances: Vec<Disturbance>,
     /// Simulation settings.
     #[serde(default)]
     pub simulation: Simulation,
@@ -408,6 +520,174 @@ pub struct Case {
     pub stability: Stability,
 }
 
+/// A named disturbance: a list of timed network events, applied in time order (events
+/// at the same instant in list order). The legacy [`FaultScenario`] is the special case
+/// `line-fault` at `t0`, `open` of the faulted circuit at `t1` (which also removes the
+/// fault), `close` at `t2` ([`FaultScenario::events`]).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disturbance {
+    /// Unique name (shared with `faults`: a name is a fault or a disturbance).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// The operating point the source pairs with it (informational default).
+    #[serde(default)]
+    pub operating_point: Option<String>,
+    /// The events.
+    pub events: Vec<Event>,
+}
+
+/// One timed network event. In a case file, an inline table with a `kind`:
+/// `{ kind = "bus-fault", t_s = 1.0, bus = "7", r_f_pu = 0.0, x_f_pu = 0.0 }`,
+/// `{ kind = "line-fault", t_s = 1.0, line = "7-5", lambda = 0.5 }`,
+/// `{ kind = "clear-fault", t_s = 1.1 }`,
+/// `{ kind = "open", t_s = 1.1, branches = ["7-5"] }`,
+/// `{ kind = "close", t_s = 2.0, branches = ["7-5"] }`,
+/// `{ kind = "trip-machine", t_s = 1.5, machine = "G2" }`.
+///
+/// A branch is named by its line or transformer name; `NAME#k` selects circuit `k` of
+/// a multi-circuit line (an exact name match comes first, so imported parallel lines
+/// named `"FROM-TO#CKT"` are found as such). A line name alone means all its circuits.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Event {
+    /// Three-phase fault from `bus` to ground through `r_f_pu + j x_f_pu` (both 0, the
+    /// default: a bolted fault, the bus is grounded).
+    BusFault {
+        /// Time, s.
+        t_s: f64,
+        /// The faulted bus.
+        bus: String,
+        /// Fault resistance (default 0).
+        #[serde(default)]
+        r_f_pu: f64,
+        /// Fault reactance (default 0).
+        #[serde(default)]
+        x_f_pu: f64,
+    },
+    /// Three-phase fault on circuit `circuit` of `line` at fraction `lambda` from its
+    /// `from` bus, through `r_f_pu + j x_f_pu` (default bolted).
+    LineFault {
+        /// Time, s.
+        t_s: f64,
+        /// The line.
+        line: String,
+        /// 1-based circuit (default 1).
+        #[serde(default = "one")]
+        circuit: usize,
+        /// Location, `0..=1`.
+        lambda: f64,
+        /// Fault resistance (default 0).
+        #[serde(default)]
+        r_f_pu: f64,
+        /// Fault reactance (default 0).
+        #[serde(default)]
+        x_f_pu: f64,
+    },
+    /// Every fault applied so far is removed (the network otherwise unchanged).
+    ClearFault {
+        /// Time, s.
+        t_s: f64,
+    },
+    /// The branches are opened (taken out of service); a fault on an opened circuit goes
+    /// with it.
+    Open {
+        /// Time, s.
+        t_s: f64,
+        /// Branch names (see [`Event`]).
+        branches: Vec<String>,
+    },
+    /// The branches are closed (put back into service, healthy).
+    Close {
+        /// Time, s.
+        t_s: f64,
+        /// Branch names.
+        branches: Vec<String>,
+    },
+    /// The machine is disconnected from its terminal bus (its current is zero from then
+    /// on).
+    TripMachine {
+        /// Time, s.
+        t_s: f64,
+        /// The machine.
+        machine: String,
+    },
+}
+
+impl Event {
+    /// The event's time, s.
+    pub fn t_s(&self) -> f64 {
+        match self {
+            Event::BusFault { t_s, .. }
+            | Event::LineFault { t_s, .. }
+            | Event::ClearFault { t_s }
+            | Event::Open { t_s, .. }
+            | Event::Close { t_s, .. }
+            | Event::TripMachine { t_s, .. } => *t_s,
+        }
+    }
+}
+
+impl FaultScenario {
+    /// The scenario as a timed event list: the line fault at `t0`, the faulted circuit
+    /// opened at `t1` (removing the fault), closed again at `t2` when reclosed.
+    pub fn events(&self) -> Vec<Event> {
+        let circuit = format!("{}#{}", self.line, self.circuit);
+        let mut ev = vec![
+            Event::LineFault {
+                t_s: self.t0_s,
+                line: self.line.clone(),
+                circuit: self.circuit,
+                lambda: self.lambda,
+                r_f_pu: 0.0,
+                x_f_pu: 0.0,
+            },
+            Event::Open {
+                t_s: self.t1_s,
+                branches: vec![circuit.clone()],
+            },
+        ];
+        if let Some(t2) = self.t2_s {
+            ev.push(Event::Close {
+                t_s: t2,
+                branches: vec![circuit],
+            });
+        }
+        ev
+    }
+}
+
+/// What a branch name in an event resolves to ([`Case::branch_ref`](crate::case::Case::branch_ref)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BranchRef {
+    /// `lines[index]`: all its circuits (`circuit: None`) or one (1-based).
+    Line {
+        /// Index into `Case::lines`.
+        index: usize,
+        /// 1-based circuit, or all.
+        circuit: Option<usize>,
+    },
+    /// `transformers[index]`.
+    Transformer {
+        /// Index into `Case::transformers`.
+        index: usize,
+    },
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
+}
+fn is_true(b: &bool) -> bool {
+    *b
+}
+fn is_default<T: Default + PartialEq>(x: &T) -> bool {
+    *x == T::default()
+}
 fn one() -> usize {
     1
 }

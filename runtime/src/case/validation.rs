@@ -42,12 +42,25 @@ impl Case {
             .iter()
             .filter(|b| b.kind == BusKind::Infinite)
             .count();
-        if n_inf != 1 {
+        let want_inf = usize::from(self.infinite_bus.is_some());
+        if n_inf != want_inf {
             v.push(
                 "buses",
                 format!("{n_inf} infinite buses"),
-                "exactly one bus must have kind = \"infinite\"",
+                if want_inf == 1 {
+                    "exactly one bus must have kind = \"infinite\""
+                } else {
+                    "a case with a slack machine has no bus of kind \"infinite\""
+                },
             );
+        }
+        for (k, b) in self.buses.iter().enumerate() {
+            let p = format!("buses[{k}]");
+            if let Some(kv) = b.base_kv {
+                v.positive(&format!("{p}.base_kv"), kv);
+            }
+            v.finite(&format!("{p}.g_shunt_pu"), b.g_shunt_pu);
+            v.finite(&format!("{p}.b_shunt_pu"), b.b_shunt_pu);
         }
 
         // Branches.
@@ -86,6 +99,26 @@ impl Case {
                 );
             }
             v.impedance(&p, t.r_pu, t.x_pu);
+            v.finite(&format!("{p}.b_shunt_pu"), t.b_shunt_pu);
+            v.positive(&format!("{p}.tap_ratio"), t.tap_ratio);
+            v.finite(&format!("{p}.phase_shift_deg"), t.phase_shift_deg);
+        }
+        for (k, name) in self
+            .lines
+            .iter()
+            .map(|l| &l.name)
+            .chain(self.transformers.iter().map(|t| &t.name))
+            .enumerate()
+        {
+            if let Some(j) = self.lines.iter().position(|l| &l.name == name)
+                && k >= self.lines.len()
+            {
+                v.push(
+                    &format!("transformers[{}].name", k - self.lines.len()),
+                    name,
+                    format!("a line has this name (lines[{j}]): branch names must be unique"),
+                );
+            }
         }
         for (k, l) in self.loads.iter().enumerate() {
             let p = format!("loads[{k}]");
@@ -111,12 +144,9 @@ impl Case {
                 ),
                 Some(_) => {}
             }
-            if !machine_buses.insert(m.bus.as_str()) {
-                v.push(
-                    &format!("{p}.bus"),
-                    &m.bus,
-                    "another machine already sits on this bus (one machine per terminal bus)",
-                );
+            machine_buses.insert(m.bus.as_str());
+            if let Some(s) = m.mva_base {
+                v.positive(&format!("{p}.mva_base"), s);
             }
             v.positive(&format!("{p}.x_d_pu"), m.x_d_pu);
             v.positive(&format!("{p}.x_d_prime_pu"), m.x_d_prime_pu);
@@ -152,9 +182,27 @@ impl Case {
             }
         }
 
-        // Infinite bus.
-        {
-            let ib = &self.infinite_bus;
+        // Infinite bus or slack machine.
+        match (&self.infinite_bus, &self.slack) {
+            (None, None) => v.push(
+                "infinite_bus",
+                "missing",
+                "give an infinite bus (`[infinite_bus]`) or a slack machine (`[slack]`)",
+            ),
+            (Some(_), Some(s)) => v.push(
+                "slack.machine",
+                &s.machine,
+                "a case has either an infinite bus or a slack machine, not both",
+            ),
+            _ => {}
+        }
+        if let Some(s) = &self.slack {
+            if self.machine_index(&s.machine).is_none() {
+                v.push("slack.machine", &s.machine, "no such machine");
+            }
+            v.finite("slack.angle_deg", s.angle_deg);
+        }
+        if let Some(ib) = &self.infinite_bus {
             match self.bus_index(&ib.bus) {
                 None => v.bus_ref("infinite_bus.bus", &ib.bus, false),
                 Some(b) if self.buses[b].kind != BusKind::Infinite => v.push(
@@ -194,6 +242,24 @@ impl Case {
                 v.positive(&format!("{q}.v_t_pu"), s.v_t_pu);
                 if let Some(d) = s.delta_deg {
                     v.finite(&format!("{q}.delta_deg"), d);
+                }
+            }
+            // Machines sharing a bus hold one voltage.
+            for (j, s) in op.machines.iter().enumerate() {
+                let Some(bus) = self.machine(&s.machine).map(|m| &m.bus) else {
+                    continue;
+                };
+                if let Some(o) = op.machines[..j].iter().find(|o| {
+                    self.machine(&o.machine).is_some_and(|m| &m.bus == bus) && o.v_t_pu != s.v_t_pu
+                }) {
+                    v.push(
+                        &format!("{p}.machines[{j}].v_t_pu"),
+                        num(s.v_t_pu),
+                        format!(
+                            "machine `{}` shares bus `{bus}` with `{}`, whose v_t_pu = {}: machines on one bus need one voltage",
+                            s.machine, o.machine, num(o.v_t_pu)
+                        ),
+                    );
                 }
             }
             for m in &self.machines {
@@ -276,8 +342,10 @@ impl Case {
                             ),
                         );
                     }
-                    let inf = &self.infinite_bus.bus;
-                    if (f.lambda == 0.0 && &l.from == inf) || (f.lambda == 1.0 && &l.to == inf) {
+                    let inf = self.infinite_bus.as_ref().map(|b| &b.bus);
+                    if (f.lambda == 0.0 && Some(&l.from) == inf)
+                        || (f.lambda == 1.0 && Some(&l.to) == inf)
+                    {
                         v.push(
                             &format!("{p}.lambda"),
                             f.lambda,
@@ -340,6 +408,41 @@ impl Case {
             }
         }
 
+        // Disturbances.
+        v.unique(
+            "disturbances",
+            self.disturbances.iter().map(|d| d.name.as_str()),
+        );
+        for (k, d) in self.disturbances.iter().enumerate() {
+            let p = format!("disturbances[{k}]");
+            if self.faults.iter().any(|f| f.name == d.name) {
+                v.push(
+                    &format!("{p}.name"),
+                    &d.name,
+                    "a fault scenario has this name",
+                );
+            }
+            if let Some(op) = &d.operating_point
+                && self.operating_point(op).is_err()
+            {
+                v.push(
+                    &format!("{p}.operating_point"),
+                    op,
+                    "no such operating point",
+                );
+            }
+            if d.events.is_empty() {
+                v.push(
+                    &format!("{p}.events"),
+                    "[]",
+                    "at least one event is required",
+                );
+            }
+            for (j, e) in d.events.iter().enumerate() {
+                self.check_event(v, &format!("{p}.events[{j}]"), e);
+            }
+        }
+
         v.positive("simulation.t_end_s", self.simulation.t_end_s);
         v.positive("simulation.out_step_s", self.simulation.out_step_s);
         let (t_end, out_step) = (self.simulation.t_end_s, self.simulation.out_step_s);
@@ -357,6 +460,104 @@ impl Case {
             "stability.max_separation_deg",
             self.stability.max_separation_deg,
         );
+    }
+}
+
+impl Case {
+    fn check_event(&self, v: &mut Validator, p: &str, e: &Event) {
+        let t = e.t_s();
+        let t_end = self.simulation.t_end_s;
+        if !(t.is_finite() && t >= 0.0) {
+            v.push(
+                &format!("{p}.t_s"),
+                num(t),
+                "must be non-negative and finite (s)",
+            );
+        } else if t_end.is_finite() && !(t < t_end) {
+            v.push(
+                &format!("{p}.t_s"),
+                num(t),
+                format!("must be before the horizon simulation.t_end_s = {t_end} (s)"),
+            );
+        }
+        let fault_impedance = |v: &mut Validator, r: f64, x: f64| {
+            v.non_negative(&format!("{p}.r_f_pu"), r);
+            v.finite(&format!("{p}.x_f_pu"), x);
+        };
+        match e {
+            Event::BusFault {
+                bus,
+                r_f_pu,
+                x_f_pu,
+                ..
+            } => {
+                match self.bus_index(bus) {
+                    None => v.bus_ref(&format!("{p}.bus"), bus, false),
+                    Some(b) => {
+                        if self.buses[b].kind == BusKind::Infinite
+                            && *r_f_pu == 0.0
+                            && *x_f_pu == 0.0
+                        {
+                            v.push(
+                                &format!("{p}.bus"),
+                                bus,
+                                "a bolted fault would ground the infinite bus",
+                            );
+                        }
+                    }
+                }
+                fault_impedance(v, *r_f_pu, *x_f_pu);
+            }
+            Event::LineFault {
+                line,
+                circuit,
+                lambda,
+                r_f_pu,
+                x_f_pu,
+                ..
+            } => {
+                match self.line(line) {
+                    None => v.push(&format!("{p}.line"), line, "no such line"),
+                    Some(l) if *circuit == 0 || *circuit > l.circuits => v.push(
+                        &format!("{p}.circuit"),
+                        circuit,
+                        format!(
+                            "line `{}` has circuits 1..={} (1-based)",
+                            l.name, l.circuits
+                        ),
+                    ),
+                    Some(_) => {}
+                }
+                if !(0.0..=1.0).contains(lambda) {
+                    v.push(
+                        &format!("{p}.lambda"),
+                        lambda,
+                        "must be in [0, 1] (fraction of the line length from `from`)",
+                    );
+                }
+                fault_impedance(v, *r_f_pu, *x_f_pu);
+            }
+            Event::ClearFault { .. } => {}
+            Event::Open { branches, .. } | Event::Close { branches, .. } => {
+                if branches.is_empty() {
+                    v.push(&format!("{p}.branches"), "[]", "name at least one branch");
+                }
+                for (i, b) in branches.iter().enumerate() {
+                    if self.branch_ref(b).is_none() {
+                        v.push(
+                            &format!("{p}.branches[{i}]"),
+                            b,
+                            "no such line, transformer or line circuit (`LINE#k`)",
+                        );
+                    }
+                }
+            }
+            Event::TripMachine { machine, .. } => {
+                if self.machine_index(machine).is_none() {
+                    v.push(&format!("{p}.machine"), machine, "no such machine");
+                }
+            }
+        }
     }
 }
 
