@@ -333,6 +333,7 @@ mod tests {
             bus: "H1".into(),
             p_pu: 0.3,
             q_pu: 0.1,
+            model: Default::default(),
         });
         for op in ["I", "II"] {
             let eq = initialize(&case, op).unwrap();

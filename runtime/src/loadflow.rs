@@ -533,6 +533,7 @@ machines = [ { machine = "G", p_m_pu = 0.8, v_t_pu = 1.05 } ]
             bus: "H2".into(),
             p_pu: 0.5,
             q_pu: 0.2,
+            model: Default::default(),
         });
         let op = case.operating_point("I").unwrap();
         let lf = solve_case(&case, op, &Stage::Intact, &Options::default()).unwrap();

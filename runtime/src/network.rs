@@ -718,6 +718,7 @@ mod tests {
             bus: "H2".into(),
             p_pu: 0.4,
             q_pu: 0.1,
+            model: Default::default(),
         });
         for stage in [
             Stage::Intact,
@@ -827,12 +828,14 @@ mod tests {
             bus: "H1".into(),
             p_pu: 0.0,
             q_pu: 1.0 / (0.25 * 1.1),
+            model: Default::default(),
         });
         c2.loads.push(crate::case::Load {
             name: None,
             bus: "H2".into(),
             p_pu: 0.0,
             q_pu: 1.0 / (0.75 * 1.1),
+            model: Default::default(),
         });
         let hand = Network::new(&c2, &Stage::Intact).unwrap().reduce().unwrap();
         assert!(max_diff(&at(0.25).b, &hand.b) < 1e-12);
@@ -873,6 +876,9 @@ mod tests {
         c.buses.push(crate::case::Bus {
             name: "X".into(),
             kind: crate::case::BusKind::Ht,
+            base_kv: None,
+            g_shunt_pu: 0.0,
+            b_shunt_pu: 0.0,
         });
         let e = Network::new(&c, &Stage::Intact)
             .unwrap()
@@ -886,6 +892,9 @@ mod tests {
         c.buses.push(crate::case::Bus {
             name: "Y".into(),
             kind: crate::case::BusKind::Ht,
+            base_kv: None,
+            g_shunt_pu: 0.0,
+            b_shunt_pu: 0.0,
         });
         c.lines.push(crate::case::Line {
             name: "X-Y".into(),
@@ -895,6 +904,7 @@ mod tests {
             r_pu: 0.0,
             b_shunt_pu: 0.0,
             circuits: 1,
+            in_service: true,
         });
         let e = Network::new(&c, &Stage::Intact)
             .unwrap()
