@@ -352,9 +352,10 @@ pub fn solve_case(
 ) -> Result<CaseLoadFlow, LoadFlowError> {
     let network = Network::new(case, stage)?;
     let mut specs = vec![BusSpec::Pq { p: 0.0, q: 0.0 }; network.nodes().len()];
+    let v_inf = network.infinite_voltage();
     specs[network.infinite_node()] = BusSpec::Slack {
-        v: case.infinite_bus.v_pu,
-        angle: case.infinite_bus.angle_deg.to_radians(),
+        v: v_inf.norm(),
+        angle: v_inf.arg(),
     };
     for (m, &node) in case.machines.iter().zip(network.machine_nodes()) {
         let sp = op.setpoint(&m.name).ok_or_else(|| LoadFlowError::BadSpec {
@@ -532,6 +533,7 @@ machines = [ { machine = "G", p_m_pu = 0.8, v_t_pu = 1.05 } ]
             bus: "H2".into(),
             p_pu: 0.5,
             q_pu: 0.2,
+            model: Default::default(),
         });
         let op = case.operating_point("I").unwrap();
         let lf = solve_case(&case, op, &Stage::Intact, &Options::default()).unwrap();

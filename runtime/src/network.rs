@@ -354,7 +354,11 @@ impl Network {
         if let Stage::BusFault(name) = stage {
             nodes[bus(name)?].grounded = true;
         }
-        let infinite = bus(&case.infinite_bus.bus)?;
+        let ib = case.infinite_bus.as_ref().ok_or(NetworkError::Unknown {
+            kind: "infinite bus",
+            name: String::new(),
+        })?;
+        let infinite = bus(&ib.bus)?;
         if nodes[infinite].grounded {
             return Err(NetworkError::GroundsInfiniteBus {
                 bus: nodes[infinite].name.clone(),
@@ -370,10 +374,7 @@ impl Network {
             branches,
             shunts,
             infinite,
-            infinite_v: Complex64::from_polar(
-                case.infinite_bus.v_pu,
-                case.infinite_bus.angle_deg.to_radians(),
-            ),
+            infinite_v: Complex64::from_polar(ib.v_pu, ib.angle_deg.to_radians()),
             machine_nodes,
             machine_names: case.machines.iter().map(|m| m.name.clone()).collect(),
             machine_x_d_prime: case.machines.iter().map(|m| m.x_d_prime_pu).collect(),
@@ -717,6 +718,7 @@ mod tests {
             bus: "H2".into(),
             p_pu: 0.4,
             q_pu: 0.1,
+            model: Default::default(),
         });
         for stage in [
             Stage::Intact,
@@ -826,12 +828,14 @@ mod tests {
             bus: "H1".into(),
             p_pu: 0.0,
             q_pu: 1.0 / (0.25 * 1.1),
+            model: Default::default(),
         });
         c2.loads.push(crate::case::Load {
             name: None,
             bus: "H2".into(),
             p_pu: 0.0,
             q_pu: 1.0 / (0.75 * 1.1),
+            model: Default::default(),
         });
         let hand = Network::new(&c2, &Stage::Intact).unwrap().reduce().unwrap();
         assert!(max_diff(&at(0.25).b, &hand.b) < 1e-12);
@@ -872,6 +876,9 @@ mod tests {
         c.buses.push(crate::case::Bus {
             name: "X".into(),
             kind: crate::case::BusKind::Ht,
+            base_kv: None,
+            g_shunt_pu: 0.0,
+            b_shunt_pu: 0.0,
         });
         let e = Network::new(&c, &Stage::Intact)
             .unwrap()
@@ -885,6 +892,9 @@ mod tests {
         c.buses.push(crate::case::Bus {
             name: "Y".into(),
             kind: crate::case::BusKind::Ht,
+            base_kv: None,
+            g_shunt_pu: 0.0,
+            b_shunt_pu: 0.0,
         });
         c.lines.push(crate::case::Line {
             name: "X-Y".into(),
@@ -894,6 +904,7 @@ mod tests {
             r_pu: 0.0,
             b_shunt_pu: 0.0,
             circuits: 1,
+            in_service: true,
         });
         let e = Network::new(&c, &Stage::Intact)
             .unwrap()
