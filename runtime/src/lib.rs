@@ -7,6 +7,7 @@ pub mod case;
 pub mod cct;
 pub mod cli;
 pub mod controller;
+pub mod import;
 pub mod init;
 pub mod loadflow;
 pub mod network;

@@ -1,0 +1,424 @@
+//! `dfl case import`: a MATPOWER (`.m`) or PSS/E RAW (`.raw`) network, with machine
+//! dynamics from a DYR file, to an ordinary case ([`Case`]), following issue 11's
+//! contract: buses named by their number (`"7"`), branches `"FROM-TO"` (`"FROM-TO#CKT"`
+//! for parallel circuits), machines in the source file's generator order, machine data
+//! on their own MVA base (`mva_base`), loads constant power in the load flow, the slack
+//! bus's first generator the slack machine, the base frequency from the RAW header
+//! (MATPOWER: 60 Hz unless given).
+//!
+//! Parsing is `dfl_import`'s job; this module only converts. Every simplification is a
+//! warning; machine data the files do not have are listed in [`Imported::missing`] (the
+//! case is then load-flow only, the missing numbers are NaN and validation names them).
+
+pub mod machines;
+pub mod names;
+
+use std::path::{Path, PathBuf};
+
+use dfl_import::{BusType, Dyr, ImportError, Network, NetworkFormat, SourceFormat};
+
+use crate::case::{
+    Bus, BusKind, Case, Controller, Line, Load, LoadModel, Machine, MachineSetpoint, ModelKind,
+    OperatingPoint, SlackMachine, Simulation, Stability, Transformer,
+};
+pub use machines::DetailedAs;
+use machines::{MachineData, Model, map_machine};
+
+/// MATPOWER files carry no frequency.
+pub const MATPOWER_DEFAULT_FREQUENCY_HZ: f64 = 60.0;
+
+/// The name of the single operating point of an imported case.
+pub const OPERATING_POINT: &str = "base";
+
+/// Import options (the flags of `dfl case import`).
+#[derive(Debug, Clone, Default)]
+pub struct ImportOptions {
+    /// DYR file with the machine models.
+    pub dyr: Option<PathBuf>,
+    /// What GENROU/GENSAL become (`--model two-axis|one-axis`).
+    pub detailed_as: DetailedAs,
+    /// Base frequency (`--frequency`): MATPOWER's (default 60 Hz); for RAW it overrides
+    /// the header's, with a warning when they differ.
+    pub frequency_hz: Option<f64>,
+}
+
+/// An imported case with what the import had to say about it.
+#[derive(Debug, Clone)]
+pub struct Imported {
+    pub case: Case,
+    /// Every simplification and skipped record, `file:line: message`.
+    pub warnings: Vec<String>,
+    /// Machine data the source files do not have (empty: the case can be simulated).
+    pub missing: Vec<String>,
+    /// The files read, for the header of the written case.
+    pub sources: Vec<String>,
+}
+
+/// An import failure: a parse error (file, line, field, value) or a network the case
+/// format cannot represent.
+#[derive(Debug, thiserror::Error)]
+pub enum ConvertError {
+    #[error(transparent)]
+    Parse(#[from] ImportError),
+    #[error("{file}: {message}")]
+    Network { file: String, message: String },
+}
+
+/// Is this a path the importers read (`.m`, `.raw`)?
+pub fn is_importable(path: &Path) -> bool {
+    NetworkFormat::from_path(path).is_some()
+}
+
+/// Reads and converts `path` (and `opts.dyr`).
+pub fn import_file(path: &Path, opts: &ImportOptions) -> Result<Imported, ConvertError> {
+    let net = dfl_import::read_network(path)?;
+    let dyr = match &opts.dyr {
+        Some(d) => Some(dfl_import::read_dyr(d)?),
+        None => None,
+    };
+    convert(&net, dyr.as_ref(), opts)
+}
+
+fn pu(x: f64, base: f64) -> f64 {
+    x / base
+}
+
+/// Converts a parsed network (and machine records) to a case.
+pub fn convert(
+    net: &Network,
+    dyr: Option<&Dyr>,
+    opts: &ImportOptions,
+) -> Result<Imported, ConvertError> {
+    let fail = |message: String| ConvertError::Network {
+        file: net.file.clone(),
+        message,
+    };
+    let mut warnings: Vec<String> = net.warnings.iter().map(|w| w.to_string()).collect();
+    let mut missing = Vec::new();
+    let mut sources = vec![format!(
+        "{} ({})",
+        net.file,
+        match net.format {
+            SourceFormat::Matpower => "MATPOWER case, version 2".to_string(),
+            SourceFormat::PsseRaw { version } => format!("PSS/E RAW, revision {version}"),
+        }
+    )];
+    let by_gen = match dyr {
+        Some(d) => {
+            warnings.extend(d.warnings.iter().map(|w| w.to_string()));
+            sources.push(format!("{} (PSS/E DYR)", d.file));
+            dfl_import::match_machines(net, d)?
+        }
+        None => vec![None; net.generators.len()],
+    };
+    let base = net.base_mva;
+    let frequency_hz = match (net.base_frequency_hz, opts.frequency_hz) {
+        (Some(h), Some(f)) if h != f => {
+            warnings.push(format!(
+                "{}: --frequency {f} Hz overrides the header's base frequency {h} Hz",
+                net.file
+            ));
+            f
+        }
+        (Some(h), _) => h,
+        (None, Some(f)) => f,
+        (None, None) => MATPOWER_DEFAULT_FREQUENCY_HZ,
+    };
+
+    // Generators in service, in file order, are the machines.
+    let gens: Vec<usize> = (0..net.generators.len())
+        .filter(|&k| {
+            let g = &net.generators[k];
+            if !g.in_service {
+                warnings.push(format!(
+                    "{}:{}: generator at bus {} id '{}' is out of service: not imported",
+                    net.file, g.line, g.bus, g.id
+                ));
+            }
+            g.in_service
+        })
+        .collect();
+    let in_service: Vec<dfl_import::Generator> =
+        gens.iter().map(|&k| net.generators[k].clone()).collect();
+    let machine_names = names::machine_names(&in_service);
+
+    // Buses.
+    let mut buses = Vec::new();
+    let mut loads = Vec::new();
+    let mut isolated = Vec::new();
+    let mut slack_bus = None;
+    for b in &net.buses {
+        if b.kind == BusType::Isolated {
+            warnings.push(format!(
+                "{}:{}: bus {} is isolated (type 4): not imported, nor its branches",
+                net.file, b.line, b.number
+            ));
+            isolated.push(b.number);
+            continue;
+        }
+        let has_machine = in_service.iter().any(|g| g.bus == b.number);
+        match b.kind {
+            BusType::Slack => {
+                if let Some(first) = slack_bus {
+                    return Err(fail(format!(
+                        "buses {first} and {} are both reference (slack) buses; one is supported",
+                        b.number
+                    )));
+                }
+                slack_bus = Some(b.number);
+            }
+            BusType::Pv if !has_machine => warnings.push(format!(
+                "{}:{}: bus {} is a PV bus without an in-service generator: imported as a PQ bus",
+                net.file, b.line, b.number
+            )),
+            BusType::Pq if has_machine => warnings.push(format!(
+                "{}:{}: bus {} is a PQ bus with a generator: its generator is imported as a PV machine at Vg",
+                net.file, b.line, b.number
+            )),
+            _ => {}
+        }
+        buses.push(Bus {
+            name: names::bus_name(b.number),
+            kind: if has_machine {
+                BusKind::Terminal
+            } else {
+                BusKind::Ht
+            },
+            base_kv: (b.base_kv > 0.0).then_some(b.base_kv),
+            g_shunt_pu: pu(b.gs_mw, base),
+            b_shunt_pu: pu(b.bs_mvar, base),
+        });
+        if b.pd_mw != 0.0 || b.qd_mvar != 0.0 {
+            loads.push(Load {
+                name: None,
+                bus: names::bus_name(b.number),
+                p_pu: pu(b.pd_mw, base),
+                q_pu: pu(b.qd_mvar, base),
+                model: LoadModel::Power,
+            });
+        }
+    }
+    let slack_bus = slack_bus.ok_or_else(|| fail("no reference (slack, type 3) bus".into()))?;
+
+    // Branches.
+    let branch_names = names::branch_names(&net.branches);
+    let mut lines = Vec::new();
+    let mut transformers = Vec::new();
+    for (br, name) in net.branches.iter().zip(branch_names) {
+        if isolated.contains(&br.from) || isolated.contains(&br.to) {
+            continue;
+        }
+        let (from, to) = (names::bus_name(br.from), names::bus_name(br.to));
+        if br.transformer {
+            transformers.push(Transformer {
+                name,
+                from,
+                to,
+                x_pu: br.x,
+                r_pu: br.r,
+                b_shunt_pu: br.b,
+                tap_ratio: br.ratio,
+                phase_shift_deg: br.angle_deg,
+                in_service: br.in_service,
+            });
+        } else {
+            lines.push(Line {
+                name,
+                from,
+                to,
+                x_pu: br.x,
+                r_pu: br.r,
+                b_shunt_pu: br.b,
+                circuits: 1,
+                in_service: br.in_service,
+            });
+        }
+    }
+
+    // Machines and their set points.
+    let dyr_file = dyr.map(|d| d.file.as_str());
+    let mut machines = Vec::new();
+    let mut setpoints = Vec::new();
+    for ((g, &k), name) in in_service.iter().zip(&gens).zip(&machine_names) {
+        let rec = by_gen[k].and_then(|i| dyr.map(|d| &d.machines[i]));
+        let mapped = map_machine(name, g, rec, opts.detailed_as, dyr_file);
+        warnings.extend(mapped.warnings);
+        let data = match mapped.data {
+            Ok(d) => {
+                if d.r_a_pu != 0.0 {
+                    warnings.push(format!(
+                        "{}:{}: machine {name}: source resistance ZR = {} dropped (the machine models have no stator resistance)",
+                        net.file, g.line, d.r_a_pu
+                    ));
+                }
+                Some(d)
+            }
+            Err(m) => {
+                missing.extend(m);
+                None
+            }
+        };
+        machines.push(machine(name, g, data.as_ref()));
+        setpoints.push(MachineSetpoint {
+            machine: name.clone(),
+            p_m_pu: pu(g.pg_mw, base),
+            v_t_pu: g.vg_pu,
+            delta_deg: None,
+        });
+    }
+    let slack_machine = in_service
+        .iter()
+        .position(|g| g.bus == slack_bus)
+        .ok_or_else(|| fail(format!("the reference bus {slack_bus} has no in-service generator")))?;
+    let slack_angle = net.bus(slack_bus).map_or(0.0, |b| b.va_deg);
+
+    let stem = Path::new(&net.file)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("imported")
+        .to_string();
+    let case = Case {
+        name: stem,
+        description: if net.title.is_empty() {
+            format!("imported from {}", net.file)
+        } else {
+            format!("imported from {}: {}", net.file, net.title)
+        },
+        base_mva: base,
+        frequency_hz: Some(frequency_hz),
+        omega_0_rad_s: None,
+        buses,
+        lines,
+        transformers,
+        loads,
+        machines,
+        infinite_bus: None,
+        slack: Some(SlackMachine {
+            machine: machine_names[slack_machine].clone(),
+            angle_deg: slack_angle,
+        }),
+        operating_points: vec![OperatingPoint {
+            name: OPERATING_POINT.to_string(),
+            description: format!("dispatch and voltage set points of {}", net.file),
+            machines: setpoints,
+        }],
+        controller: Controller::default(),
+        faults: Vec::new(),
+        disturbances: Vec::new(),
+        simulation: Simulation::default(),
+        stability: Stability::default(),
+    };
+    Ok(Imported {
+        case,
+        warnings,
+        missing,
+        sources,
+    })
+}
+
+/// The case's machine record. Missing data are NaN (validation names them).
+fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Machine {
+    let nan = f64::NAN;
+    let Some(d) = d else {
+        return Machine {
+            name: name.to_string(),
+            bus: names::bus_name(g.bus),
+            model: ModelKind::Classical,
+            x_d_pu: nan,
+            x_d_prime_pu: g.zsource.map_or(nan, |z| z.1),
+            x_q_pu: None,
+            x_q_prime_pu: None,
+            t_do_prime_s: nan,
+            t_qo_prime_s: None,
+            h_s: nan,
+            d_pu: nan,
+            k_e: 1.0,
+            x_ad_pu: None,
+            mva_base: Some(g.mbase_mva),
+        };
+    };
+    match d.model {
+        // Classical (GENCLS has no x_d, x_q, T'do): x_d = x_q = x'_q = x'_d, so that the
+        // one- and two-axis plants at constant E_f behave exactly as the classical model
+        // (E'_q and E'_d stay constant); T'_do = CLASSICAL_T_DO_S is a placeholder that
+        // matters only if a control law drives E_f on a classical machine.
+        Model::Classical => Machine {
+            name: name.to_string(),
+            bus: names::bus_name(g.bus),
+            model: ModelKind::Classical,
+            x_d_pu: d.x_d_prime_pu,
+            x_d_prime_pu: d.x_d_prime_pu,
+            x_q_pu: Some(d.x_d_prime_pu),
+            x_q_prime_pu: Some(d.x_d_prime_pu),
+            t_do_prime_s: CLASSICAL_T_DO_S,
+            t_qo_prime_s: None,
+            h_s: d.h_s,
+            d_pu: d.d_pu,
+            k_e: 1.0,
+            x_ad_pu: None,
+            mva_base: Some(d.mbase_mva),
+        },
+        Model::OneAxis | Model::TwoAxis => Machine {
+            name: name.to_string(),
+            bus: names::bus_name(g.bus),
+            model: if d.model == Model::TwoAxis {
+                ModelKind::TwoAxis
+            } else {
+                ModelKind::OneAxis
+            },
+            x_d_pu: d.x_d_pu.unwrap_or(nan),
+            x_d_prime_pu: d.x_d_prime_pu,
+            x_q_pu: d.x_q_pu,
+            x_q_prime_pu: d.x_q_prime_pu,
+            t_do_prime_s: d.t_do_prime_s.unwrap_or(nan),
+            t_qo_prime_s: d.t_qo_prime_s,
+            h_s: d.h_s,
+            d_pu: d.d_pu,
+            k_e: 1.0,
+            x_ad_pu: None,
+            mva_base: Some(d.mbase_mva),
+        },
+    }
+}
+
+/// `t_do_prime_s` written for GENCLS machines (see [`machine`]).
+pub const CLASSICAL_T_DO_S: f64 = 1.0;
+
+impl Imported {
+    /// The case as TOML with a header naming the sources, the warnings and what is
+    /// missing. [`Case::from_toml_str`] of it gives back the same case.
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        let mut s = String::new();
+        s.push_str("# Imported by `dfl case import` from\n");
+        for src in &self.sources {
+            s.push_str(&format!("#   {src}\n"));
+        }
+        s.push_str(
+            "# Buses are named by their number, branches FROM-TO (FROM-TO#CKT where parallel),\n\
+             # machines G<bus> in the source's generator order; machine data on their own MVA\n\
+             # base (mva_base); loads constant power in the load flow.\n",
+        );
+        if self.case.machines.iter().any(|m| m.model == ModelKind::Classical && m.h_s.is_finite()) {
+            s.push_str(&format!(
+                "# GENCLS has no x_d, x_q, T'do: x_d = x_q = x'_q = x'_d (the one- and two-axis\n\
+                 # plants then behave as classical at constant E_f); t_do_prime_s = {CLASSICAL_T_DO_S} is a\n\
+                 # placeholder that matters only if a law drives E_f on such a machine.\n"
+            ));
+        }
+        if !self.missing.is_empty() {
+            s.push_str("# LOAD-FLOW ONLY: machine data missing (written as nan):\n");
+            for m in &self.missing {
+                s.push_str(&format!("#   {m}\n"));
+            }
+        }
+        if !self.warnings.is_empty() {
+            s.push_str("# Warnings:\n");
+            for w in &self.warnings {
+                s.push_str(&format!("#   {w}\n"));
+            }
+        }
+        s.push('\n');
+        s.push_str(&toml::to_string(&self.case)?);
+        Ok(s)
+    }
+}
