@@ -121,9 +121,10 @@ impl From<PlantArg> for PlantKind {
 
 #[derive(Args, Debug)]
 pub struct LoadflowArgs {
-    /// Operating point name (I or II in the study case).
+    /// Operating point name (I or II in the study case); optional when the case has
+    /// only one.
     #[arg(long)]
-    pub op: String,
+    pub op: Option<String>,
     #[command(flatten)]
     pub case: CaseOpt,
     /// Print one JSON object.
@@ -452,15 +453,19 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
 fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     let plant: PlantKind = a.plant.into();
     let case = crate::scenario::with_plant(&a.case.load()?, plant);
-    check_op(&case, &a.op)?;
-    let eq = init::initialize(&case, &a.op)?;
+    let op_name = match &a.op {
+        Some(op) => op.clone(),
+        None => case.operating_point_or_only(None)?.name.clone(),
+    };
+    check_op(&case, &op_name)?;
+    let eq = init::initialize(&case, &op_name)?;
     let delta = eq.deltas_deg();
     let e_q_prime: Vec<f64> = eq.machines.iter().map(|m| m.e_q_prime).collect();
     let e_f: Vec<f64> = eq.machines.iter().map(|m| m.e_f).collect();
     let p_e: Vec<f64> = eq.machines.iter().map(|m| m.p_e).collect();
     let q_e: Vec<f64> = eq.machines.iter().map(|m| m.q_e).collect();
     let v_t: Vec<f64> = eq.machines.iter().map(|m| m.v_t.norm()).collect();
-    let op = case.operating_point(&a.op)?;
+    let op = case.operating_point(&op_name)?;
     let printed: Vec<Option<f64>> = case
         .machines
         .iter()
@@ -471,13 +476,16 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
             "delta_deg": delta, "e_q_prime": e_q_prime, "e_f": e_f, "p_e": p_e, "q_e": q_e, "v_t": v_t,
             "seed_delta_deg": printed, "iterations": eq.load_flow.solution.iterations,
             "mismatch": eq.load_flow.solution.max_mismatch,
+            "buses": eq.load_flow.bus_voltages().iter().map(|b| json!({
+                "name": b.name, "v_pu": b.v_pu, "angle_deg": b.angle_deg,
+            })).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string(&v)?);
         return Ok(0);
     }
     println!(
         "load flow, operating point {} ({} plant): {} iterations, mismatch {:.1e}",
-        a.op,
+        op_name,
         plant.name(),
         eq.load_flow.solution.iterations,
         eq.load_flow.solution.max_mismatch

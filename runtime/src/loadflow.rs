@@ -7,7 +7,7 @@
 //! fault stage) have voltage 0 and are left out. The Jacobian is dense and solved by
 //! LU: the cases are small.
 
-use crate::case::{Case, CaseError, OperatingPoint};
+use crate::case::{Case, CaseError, LoadModel, OperatingPoint};
 use crate::network::{Network, NetworkError, Stage};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
@@ -323,10 +323,22 @@ pub struct MachineTerminal {
     pub node: usize,
     /// Terminal voltage phasor `V_t`.
     pub v: Complex64,
-    /// Power delivered at the terminal, `P + jQ = V_t conj(I_t)`.
+    /// Power delivered at the terminal, `P + jQ = V_t conj(I_t)` (zero for a tripped
+    /// machine).
     pub s: Complex64,
     /// Terminal current out of the machine, `I_t = conj(S / V_t)`.
     pub i: Complex64,
+}
+
+/// Solved voltage of one case bus.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BusVoltage {
+    /// Bus name.
+    pub name: String,
+    /// `|V|`, p.u.
+    pub v_pu: f64,
+    /// Angle, degrees, in the frame of the slack's given angle.
+    pub angle_deg: f64,
 }
 
 /// A load flow of a case at an operating point in one stage.
@@ -338,12 +350,41 @@ pub struct CaseLoadFlow {
     pub solution: Solution,
     /// Per machine, case order.
     pub machines: Vec<MachineTerminal>,
-    /// Complex power injected by the infinite bus into the network.
+    /// Complex power injected into the network at the slack bus (the infinite bus, or
+    /// the slack machine's terminal bus).
     pub slack_power: Complex64,
 }
 
-/// Solves the load flow of `case` at operating point `op` in configuration `stage`:
-/// machine terminals PV with `P_m`, `|V_t|`, the infinite bus slack, the rest PQ.
+impl CaseLoadFlow {
+    /// Voltage of every case bus (fault nodes left out), case order.
+    pub fn bus_voltages(&self) -> Vec<BusVoltage> {
+        self.network
+            .nodes()
+            .iter()
+            .zip(&self.solution.voltages)
+            .filter(|(n, _)| n.bus.is_some())
+            .map(|(n, v)| BusVoltage {
+                name: n.name.clone(),
+                v_pu: v.norm(),
+                angle_deg: v.arg().to_degrees(),
+            })
+            .collect()
+    }
+}
+
+/// Solves the load flow of `case` at operating point `op` in configuration `stage`.
+///
+/// Slack: the infinite bus, or the slack machine's terminal bus (`|V| = v_t_pu`, the
+/// case's `slack.angle_deg`). Every other bus with connected machines is PV
+/// (`P` = the sum of their `p_m_pu` less the bus's constant-power load, `|V| = v_t_pu`);
+/// every other bus is PQ with its constant-power loads (`model = "power"`) as
+/// specification. Constant-impedance loads, bus shunts, line charging and transformer
+/// taps are in the admittance matrix.
+///
+/// Per machine, `S` is the bus's injection plus its constant-power load: a machine
+/// alone on its bus takes all of it; machines sharing a bus take `P = p_m_pu` (the
+/// slack machine: the rest of the bus's `P`) and shares of `Q` in proportion to their
+/// MVA bases (`mva_base`, the system base when absent).
 pub fn solve_case(
     case: &Case,
     op: &OperatingPoint,
@@ -351,13 +392,40 @@ pub fn solve_case(
     opts: &Options,
 ) -> Result<CaseLoadFlow, LoadFlowError> {
     let network = Network::new(case, stage)?;
-    let mut specs = vec![BusSpec::Pq { p: 0.0, q: 0.0 }; network.nodes().len()];
-    let v_inf = network.infinite_voltage();
-    specs[network.infinite_node()] = BusSpec::Slack {
-        v: v_inf.norm(),
-        angle: v_inf.arg(),
-    };
-    for (m, &node) in case.machines.iter().zip(network.machine_nodes()) {
+    let n_nodes = network.nodes().len();
+    let mut load_s = vec![Complex64::new(0.0, 0.0); n_nodes];
+    for l in case.loads.iter().filter(|l| l.model == LoadModel::Power) {
+        if let Some(k) = network.node_index(&l.bus) {
+            load_s[k] += Complex64::new(l.p_pu, l.q_pu);
+        }
+    }
+    let mut specs: Vec<BusSpec> = load_s
+        .iter()
+        .map(|s| BusSpec::Pq { p: -s.re, q: -s.im })
+        .collect();
+    if let (Some(k), Some((v, angle))) = (network.infinite_node(), network.infinite_spec()) {
+        specs[k] = BusSpec::Slack { v, angle };
+    }
+    let slack_machine = case
+        .slack
+        .as_ref()
+        .map(|s| {
+            case.machine_index(&s.machine)
+                .map(|k| (k, s.angle_deg.to_radians()))
+                .ok_or_else(|| LoadFlowError::BadSpec {
+                    bus: String::new(),
+                    message: format!("slack machine `{}` is not in the case", s.machine),
+                })
+        })
+        .transpose()?;
+    let in_service = network.machine_in_service().to_vec();
+    let mut setpoints = Vec::with_capacity(case.machines.len());
+    for (k, (m, &node)) in case
+        .machines
+        .iter()
+        .zip(network.machine_nodes())
+        .enumerate()
+    {
         let sp = op.setpoint(&m.name).ok_or_else(|| LoadFlowError::BadSpec {
             bus: network.nodes()[node].name.clone(),
             message: format!(
@@ -365,25 +433,79 @@ pub fn solve_case(
                 op.name, m.name
             ),
         })?;
+        setpoints.push(sp);
+        if !in_service[k] {
+            if slack_machine.is_some_and(|(s, _)| s == k) {
+                return Err(LoadFlowError::BadSpec {
+                    bus: network.nodes()[node].name.clone(),
+                    message: format!("the slack machine `{}` is tripped", m.name),
+                });
+            }
+            continue;
+        }
         if network.nodes()[node].grounded {
             return Err(LoadFlowError::BadSpec {
                 bus: network.nodes()[node].name.clone(),
                 message: format!("terminal of machine `{}` is grounded", m.name),
             });
         }
-        specs[node] = BusSpec::Pv {
-            p: sp.p_m_pu,
-            v: sp.v_t_pu,
+        let is_slack = slack_machine.is_some_and(|(s, _)| s == k);
+        specs[node] = match (specs[node], is_slack) {
+            (_, true) => BusSpec::Slack {
+                v: sp.v_t_pu,
+                angle: slack_machine.map_or(0.0, |(_, a)| a),
+            },
+            (s @ BusSpec::Slack { .. }, false) => s,
+            (BusSpec::Pv { p, v }, false) => BusSpec::Pv {
+                p: p + sp.p_m_pu,
+                v,
+            },
+            (BusSpec::Pq { p, .. }, false) => BusSpec::Pv {
+                p: if p == 0.0 { sp.p_m_pu } else { p + sp.p_m_pu },
+                v: sp.v_t_pu,
+            },
         };
     }
     let solution = solve(&network, &specs, opts)?;
+
+    let base = |m: &crate::case::Machine| m.mva_base.unwrap_or(case.base_mva);
     let machines = case
         .machines
         .iter()
         .zip(network.machine_nodes())
-        .map(|(m, &node)| {
+        .enumerate()
+        .map(|(k, (m, &node))| {
             let v = solution.voltages[node];
-            let s = solution.injections[node];
+            if !in_service[k] {
+                let z = Complex64::new(0.0, 0.0);
+                return MachineTerminal {
+                    name: m.name.clone(),
+                    node,
+                    v,
+                    s: z,
+                    i: z,
+                };
+            }
+            let mut total = solution.injections[node];
+            if load_s[node] != Complex64::new(0.0, 0.0) {
+                total += load_s[node];
+            }
+            let peers: Vec<usize> = (0..case.machines.len())
+                .filter(|&j| j != k && in_service[j] && network.machine_nodes()[j] == node)
+                .collect();
+            let s = if peers.is_empty() {
+                total
+            } else {
+                let is_slack = |j: usize| slack_machine.is_some_and(|(s, _)| s == j);
+                let p = if is_slack(k) {
+                    total.re - peers.iter().map(|&j| setpoints[j].p_m_pu).sum::<f64>()
+                } else {
+                    setpoints[k].p_m_pu
+                };
+                let w_all: f64 =
+                    base(m) + peers.iter().map(|&j| base(&case.machines[j])).sum::<f64>();
+                Complex64::new(p, total.im * base(m) / w_all)
+            };
             MachineTerminal {
                 name: m.name.clone(),
                 node,
@@ -393,13 +515,56 @@ pub fn solve_case(
             }
         })
         .collect();
-    let slack_power = solution.injections[network.infinite_node()];
+    let slack_node = network
+        .infinite_node()
+        .or(slack_machine.map(|(k, _)| network.machine_nodes()[k]));
+    let slack_power = slack_node.map_or(Complex64::new(0.0, 0.0), |k| solution.injections[k]);
     Ok(CaseLoadFlow {
         network,
         solution,
         machines,
         slack_power,
     })
+}
+
+/// The case the transient simulation runs on, after the intact load flow at
+/// operating point `op_name`: machine data on the system base, every `power` load
+/// replaced by the constant-impedance load that draws the same power at its solved
+/// voltage (`p + jq` at 1 p.u. becomes `(p + jq)/|V_0|²`), and the slack machine's
+/// `p_m_pu` at that operating point set to its solved active power. A case with
+/// neither (the seed's study) comes back equal.
+pub fn transient_case(case: &Case, op_name: &str) -> Result<Case, LoadFlowError> {
+    let mut out = case.on_system_base();
+    let has_power = out.loads.iter().any(|l| l.model == LoadModel::Power);
+    if !has_power && out.slack.is_none() {
+        return Ok(out);
+    }
+    let op = out.operating_point(op_name)?.clone();
+    let lf = solve_case(&out, &op, &Stage::Intact, &Options::default())?;
+    for l in out.loads.iter_mut().filter(|l| l.model == LoadModel::Power) {
+        let k = lf
+            .network
+            .node_index(&l.bus)
+            .ok_or_else(|| LoadFlowError::BadSpec {
+                bus: l.bus.clone(),
+                message: "no such bus".into(),
+            })?;
+        let v2 = lf.solution.voltages[k].norm_sqr();
+        l.p_pu /= v2;
+        l.q_pu /= v2;
+        l.model = LoadModel::Impedance;
+    }
+    if let Some(s) = &out.slack {
+        let k = out.machine_index(&s.machine).unwrap_or(0);
+        let p = lf.machines[k].s.re;
+        let name = s.machine.clone();
+        if let Some(o) = out.operating_points.iter_mut().find(|o| o.name == op_name)
+            && let Some(sp) = o.machines.iter_mut().find(|m| m.machine == name)
+        {
+            sp.p_m_pu = p;
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -485,7 +650,7 @@ machines = [ { machine = "G", p_m_pu = 0.8, v_t_pu = 1.05 } ]
             let op = case.operating_point(op_name).unwrap();
             let lf = solve_case(&case, op, &Stage::Intact, &Options::default()).unwrap();
             let mut specs = vec![BusSpec::Pq { p: 0.0, q: 0.0 }; lf.network.nodes().len()];
-            specs[lf.network.infinite_node()] = BusSpec::Slack { v: 1.0, angle: 0.0 };
+            specs[lf.network.infinite_node().unwrap()] = BusSpec::Slack { v: 1.0, angle: 0.0 };
             for m in &lf.machines {
                 let sp = op.setpoint(&m.name).unwrap();
                 specs[m.node] = BusSpec::Pv {

@@ -22,7 +22,7 @@
 //! EMF phasors and the infinite bus voltage, and `I` the currents injected into the
 //! network (out of the machines' internal sources, into the infinite bus node).
 
-use crate::case::{Case, FaultScenario};
+use crate::case::{BranchRef, Case, Event, FaultScenario, LoadModel};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -70,6 +70,294 @@ pub enum Stage {
     CircuitOpen(CircuitRef),
     /// A bolted fault directly on a bus (the bus is grounded).
     BusFault(String),
+    /// A general configuration: faults (with impedance), switched branches and
+    /// tripped machines, as built from timed events by [`event_schedule`].
+    Configured(Configuration),
+}
+
+/// A three-phase fault of a [`Configuration`]; the impedance `r_f + j x_f` to ground is
+/// zero for a bolted fault (the faulted point is grounded).
+#[derive(Debug, Clone, PartialEq)]
+pub enum NetworkFault {
+    /// At a bus.
+    Bus {
+        /// The bus.
+        bus: String,
+        /// Fault resistance, p.u.
+        r_f: f64,
+        /// Fault reactance, p.u.
+        x_f: f64,
+    },
+    /// On one circuit of a line at fraction `lambda` from its `from` bus.
+    Line {
+        /// Circuit and location.
+        location: FaultLocation,
+        /// Fault resistance, p.u.
+        r_f: f64,
+        /// Fault reactance, p.u.
+        x_f: f64,
+    },
+}
+
+/// A network configuration relative to the case as written: faults present, branch
+/// switchings applied in order (`(name, closed)`, names as in
+/// [`Case::branch_ref`]), tripped machines.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Configuration {
+    /// Faults present.
+    pub faults: Vec<NetworkFault>,
+    /// Branch switchings in the order applied: `true` closes, `false` opens.
+    pub switched: Vec<(String, bool)>,
+    /// Disconnected machines.
+    pub tripped: Vec<String>,
+}
+
+/// The configurations of a timed event list with their start times: the case's own
+/// network from 0, then one stage per distinct event time (events in time order, same
+/// instant in list order). Opening a circuit removes the faults on it.
+pub fn event_schedule(case: &Case, events: &[Event]) -> Result<Vec<ScheduledStage>, NetworkError> {
+    let mut order: Vec<usize> = (0..events.len()).collect();
+    order.sort_by(|&a, &b| events[a].t_s().total_cmp(&events[b].t_s()));
+    let mut cfg = Configuration::default();
+    let mut out = vec![ScheduledStage {
+        t_start_s: 0.0,
+        stage: Stage::Configured(cfg.clone()),
+    }];
+    for (pos, &i) in order.iter().enumerate() {
+        let e = &events[i];
+        match e {
+            Event::BusFault {
+                bus,
+                r_f_pu,
+                x_f_pu,
+                ..
+            } => cfg.faults.push(NetworkFault::Bus {
+                bus: bus.clone(),
+                r_f: *r_f_pu,
+                x_f: *x_f_pu,
+            }),
+            Event::LineFault {
+                line,
+                circuit,
+                lambda,
+                r_f_pu,
+                x_f_pu,
+                ..
+            } => cfg.faults.push(NetworkFault::Line {
+                location: FaultLocation {
+                    circuit: CircuitRef {
+                        line: line.clone(),
+                        circuit: *circuit,
+                    },
+                    lambda: *lambda,
+                },
+                r_f: *r_f_pu,
+                x_f: *x_f_pu,
+            }),
+            Event::ClearFault { .. } => cfg.faults.clear(),
+            Event::Open { branches, .. } | Event::Close { branches, .. } => {
+                let close = matches!(e, Event::Close { .. });
+                for b in branches {
+                    let r = case.branch_ref(b).ok_or_else(|| NetworkError::Unknown {
+                        kind: "branch",
+                        name: b.clone(),
+                    })?;
+                    if !close && let BranchRef::Line { index, circuit } = r {
+                        let name = &case.lines[index].name;
+                        cfg.faults.retain(|f| match f {
+                            NetworkFault::Line { location, .. } => {
+                                !(&location.circuit.line == name
+                                    && circuit.is_none_or(|c| c == location.circuit.circuit))
+                            }
+                            NetworkFault::Bus { .. } => true,
+                        });
+                    }
+                    cfg.switched.push((b.clone(), close));
+                }
+            }
+            Event::TripMachine { machine, .. } => {
+                if !cfg.tripped.contains(machine) {
+                    cfg.tripped.push(machine.clone());
+                }
+            }
+        }
+        let t = e.t_s();
+        let last_at_t = order.get(pos + 1).is_none_or(|&n| events[n].t_s() != t);
+        if last_at_t {
+            let stage = Stage::Configured(cfg.clone());
+            match out.last_mut() {
+                Some(s) if s.t_start_s == t => s.stage = stage,
+                _ => out.push(ScheduledStage {
+                    t_start_s: t,
+                    stage,
+                }),
+            }
+        }
+    }
+    // Validate every stage against the case (names, circuits, lambda).
+    for s in &out {
+        resolve_stage(case, &s.stage)?;
+    }
+    Ok(out)
+}
+
+/// The first stage of `schedule` whose network splits into several islands with a
+/// source ([`Network::source_islands`]): its start time and the islands' bus names.
+/// `None` when no stage islands the system.
+pub fn first_islanding(
+    case: &Case,
+    schedule: &[ScheduledStage],
+) -> Result<Option<(f64, Vec<Vec<String>>)>, NetworkError> {
+    for s in schedule {
+        let net = Network::new(case, &s.stage)?;
+        let isl = net.source_islands();
+        if isl.len() > 1 {
+            let names = isl
+                .iter()
+                .map(|i| {
+                    i.iter()
+                        .filter(|&&k| net.nodes[k].bus.is_some())
+                        .map(|&k| net.nodes[k].name.clone())
+                        .collect()
+                })
+                .collect();
+            return Ok(Some((s.t_start_s, names)));
+        }
+    }
+    Ok(None)
+}
+
+/// A fault resolved against the case: indices, and the fault admittance (`None`:
+/// bolted, the point is grounded).
+#[derive(Debug, Clone, Copy)]
+enum ResolvedFault {
+    Bus {
+        bus: usize,
+        y_f: Option<Complex64>,
+    },
+    Line {
+        line: usize,
+        circuit: usize,
+        lambda: f64,
+        y_f: Option<Complex64>,
+    },
+}
+
+/// A stage resolved against the case: which circuits, transformers and machines are in
+/// service, and the faults.
+struct ResolvedState {
+    line_on: Vec<Vec<bool>>,
+    transformer_on: Vec<bool>,
+    machine_on: Vec<bool>,
+    faults: Vec<ResolvedFault>,
+}
+
+fn fault_admittance(r_f: f64, x_f: f64) -> Result<Option<Complex64>, NetworkError> {
+    if !(r_f.is_finite() && r_f >= 0.0 && x_f.is_finite()) {
+        return Err(NetworkError::BadFaultImpedance { r_f, x_f });
+    }
+    Ok((r_f != 0.0 || x_f != 0.0).then(|| branch_y(r_f, x_f)))
+}
+
+fn resolve_circuit(case: &Case, c: &CircuitRef) -> Result<usize, NetworkError> {
+    let li = case
+        .lines
+        .iter()
+        .position(|l| l.name == c.line)
+        .ok_or_else(|| NetworkError::Unknown {
+            kind: "line",
+            name: c.line.clone(),
+        })?;
+    let circuits = case.lines[li].circuits;
+    if c.circuit == 0 || c.circuit > circuits {
+        return Err(NetworkError::NoSuchCircuit {
+            line: c.line.clone(),
+            circuit: c.circuit,
+            circuits,
+        });
+    }
+    Ok(li)
+}
+
+fn resolve_line_fault(
+    case: &Case,
+    f: &FaultLocation,
+    y_f: Option<Complex64>,
+) -> Result<ResolvedFault, NetworkError> {
+    let line = resolve_circuit(case, &f.circuit)?;
+    if !(0.0..=1.0).contains(&f.lambda) {
+        return Err(NetworkError::BadLambda { lambda: f.lambda });
+    }
+    Ok(ResolvedFault::Line {
+        line,
+        circuit: f.circuit.circuit,
+        lambda: f.lambda,
+        y_f,
+    })
+}
+
+fn resolve_stage(case: &Case, stage: &Stage) -> Result<ResolvedState, NetworkError> {
+    let mut st = ResolvedState {
+        line_on: case
+            .lines
+            .iter()
+            .map(|l| vec![l.in_service; l.circuits])
+            .collect(),
+        transformer_on: case.transformers.iter().map(|t| t.in_service).collect(),
+        machine_on: vec![true; case.machines.len()],
+        faults: Vec::new(),
+    };
+    let bus = |name: &str| {
+        case.bus_index(name).ok_or_else(|| NetworkError::Unknown {
+            kind: "bus",
+            name: name.to_string(),
+        })
+    };
+    match stage {
+        Stage::Intact => {}
+        Stage::FaultOn(f) => st.faults.push(resolve_line_fault(case, f, None)?),
+        Stage::CircuitOpen(c) => {
+            let li = resolve_circuit(case, c)?;
+            st.line_on[li][c.circuit - 1] = false;
+        }
+        Stage::BusFault(name) => st.faults.push(ResolvedFault::Bus {
+            bus: bus(name)?,
+            y_f: None,
+        }),
+        Stage::Configured(cfg) => {
+            for f in &cfg.faults {
+                st.faults.push(match f {
+                    NetworkFault::Bus { bus: b, r_f, x_f } => ResolvedFault::Bus {
+                        bus: bus(b)?,
+                        y_f: fault_admittance(*r_f, *x_f)?,
+                    },
+                    NetworkFault::Line { location, r_f, x_f } => {
+                        resolve_line_fault(case, location, fault_admittance(*r_f, *x_f)?)?
+                    }
+                });
+            }
+            for (name, closed) in &cfg.switched {
+                match case.branch_ref(name).ok_or_else(|| NetworkError::Unknown {
+                    kind: "branch",
+                    name: name.clone(),
+                })? {
+                    BranchRef::Line { index, circuit } => match circuit {
+                        Some(c) => st.line_on[index][c - 1] = *closed,
+                        None => st.line_on[index].iter_mut().for_each(|x| *x = *closed),
+                    },
+                    BranchRef::Transformer { index } => st.transformer_on[index] = *closed,
+                }
+            }
+            for m in &cfg.tripped {
+                let k = case.machine_index(m).ok_or_else(|| NetworkError::Unknown {
+                    kind: "machine",
+                    name: m.clone(),
+                })?;
+                st.machine_on[k] = false;
+            }
+        }
+    }
+    Ok(st)
 }
 
 /// A stage together with the time it starts.
@@ -156,6 +444,14 @@ pub enum NetworkError {
         /// Number of circuits.
         circuits: usize,
     },
+    /// A fault impedance with negative or non-finite resistance or non-finite reactance.
+    #[error("fault impedance r_f = {r_f}, x_f = {x_f}: r_f must be >= 0 and both finite (p.u.)")]
+    BadFaultImpedance {
+        /// Resistance.
+        r_f: f64,
+        /// Reactance.
+        x_f: f64,
+    },
     /// `lambda` outside `[0, 1]`.
     #[error("fault location lambda = {lambda} is outside [0, 1]")]
     BadLambda {
@@ -213,6 +509,9 @@ pub struct Branch {
     pub y_from: Complex64,
     /// Shunt admittance at `to`.
     pub y_to: Complex64,
+    /// Complex ratio `t` of an ideal transformer on the `from` side (1 for lines):
+    /// MATPOWER's branch model, see [`crate::case::Transformer`].
+    pub tap: Complex64,
 }
 
 /// The network of one stage (buses only, no machine internal nodes).
@@ -221,11 +520,12 @@ pub struct Network {
     nodes: Vec<Node>,
     branches: Vec<Branch>,
     shunts: Vec<Complex64>,
-    infinite: usize,
-    infinite_v: Complex64,
+    infinite: Option<usize>,
+    infinite_spec: Option<(f64, f64)>,
     machine_nodes: Vec<usize>,
     machine_names: Vec<String>,
     machine_x_d_prime: Vec<f64>,
+    machine_in_service: Vec<bool>,
 }
 
 fn branch_y(r: f64, x: f64) -> Complex64 {
@@ -233,8 +533,11 @@ fn branch_y(r: f64, x: f64) -> Complex64 {
 }
 
 impl Network {
-    /// Builds the network of `case` in configuration `stage`.
+    /// Builds the network of `case` in configuration `stage`. Machine data are taken
+    /// on the system base ([`Case::on_system_base`]); `power` loads are left out (they
+    /// are specifications of the load flow, see [`crate::loadflow`]).
     pub fn new(case: &Case, stage: &Stage) -> Result<Network, NetworkError> {
+        let state = resolve_stage(case, stage)?;
         let mut nodes: Vec<Node> = case
             .buses
             .iter()
@@ -252,40 +555,29 @@ impl Network {
             })
         };
         let mut branches = Vec::new();
+        let mut fault_shunts: Vec<(usize, Complex64)> = Vec::new();
         let j = Complex64::new(0.0, 1.0);
+        let one = Complex64::new(1.0, 0.0);
 
-        // Validate the stage's circuit reference.
-        let (faulted, opened) = match stage {
-            Stage::FaultOn(f) => (Some(f), Some(&f.circuit)),
-            Stage::CircuitOpen(c) => (None, Some(c)),
-            _ => (None, None),
-        };
-        if let Some(c) = opened {
-            let line = case.line(&c.line).ok_or_else(|| NetworkError::Unknown {
-                kind: "line",
-                name: c.line.clone(),
-            })?;
-            if c.circuit == 0 || c.circuit > line.circuits {
-                return Err(NetworkError::NoSuchCircuit {
-                    line: c.line.clone(),
-                    circuit: c.circuit,
-                    circuits: line.circuits,
-                });
-            }
-        }
-        if let Some(f) = faulted
-            && !(0.0..=1.0).contains(&f.lambda)
-        {
-            return Err(NetworkError::BadLambda { lambda: f.lambda });
-        }
-
-        for line in &case.lines {
+        for (li, line) in case.lines.iter().enumerate() {
             let from = bus(&line.from)?;
             let to = bus(&line.to)?;
             let y1 = branch_y(line.r_pu, line.x_pu);
             let b1 = j * line.b_shunt_pu;
-            let removed = usize::from(opened.is_some_and(|c| c.line == line.name));
-            let healthy = line.circuits - removed;
+            let on = &state.line_on[li];
+            let line_faults: Vec<&ResolvedFault> = state
+                .faults
+                .iter()
+                .filter(|f| matches!(f, ResolvedFault::Line { line, circuit, .. } if *line == li && on[*circuit - 1]))
+                .collect();
+            let faulted = |c: usize| {
+                line_faults
+                    .iter()
+                    .any(|f| matches!(f, ResolvedFault::Line { circuit, .. } if *circuit == c))
+            };
+            let healthy = (1..=line.circuits)
+                .filter(|&c| on[c - 1] && !faulted(c))
+                .count();
             if healthy > 0 {
                 let n = healthy as f64;
                 branches.push(Branch {
@@ -295,75 +587,119 @@ impl Network {
                     y_series: y1 * n,
                     y_from: b1 * n * 0.5,
                     y_to: b1 * n * 0.5,
+                    tap: one,
                 });
             }
-            if let Some(f) = faulted.filter(|f| f.circuit.line == line.name) {
-                let lam = f.lambda;
+            for f in line_faults {
+                let ResolvedFault::Line {
+                    circuit,
+                    lambda: lam,
+                    y_f,
+                    ..
+                } = *f
+                else {
+                    continue;
+                };
                 if lam == 0.0 || lam == 1.0 {
-                    // The fault sits on a bus: ground it, keep the circuit as it is.
-                    nodes[if lam == 0.0 { from } else { to }].grounded = true;
+                    // The fault sits on a bus: ground it (or load it with the fault
+                    // admittance), keep the circuit as it is.
+                    let at = if lam == 0.0 { from } else { to };
+                    match y_f {
+                        None => nodes[at].grounded = true,
+                        Some(y) => fault_shunts.push((at, y)),
+                    }
                     branches.push(Branch {
-                        name: format!("{}#{}", line.name, f.circuit.circuit),
+                        name: format!("{}#{}", line.name, circuit),
                         from,
                         to,
                         y_series: y1,
                         y_from: b1 * 0.5,
                         y_to: b1 * 0.5,
+                        tap: one,
                     });
                 } else {
                     let fnode = nodes.len();
                     nodes.push(Node {
-                        name: format!("F({}#{}@{})", line.name, f.circuit.circuit, lam),
+                        name: format!("F({}#{}@{})", line.name, circuit, lam),
                         bus: None,
-                        grounded: true,
+                        grounded: y_f.is_none(),
                     });
+                    if let Some(y) = y_f {
+                        fault_shunts.push((fnode, y));
+                    }
                     branches.push(Branch {
-                        name: format!("{}#{}a", line.name, f.circuit.circuit),
+                        name: format!("{}#{}a", line.name, circuit),
                         from,
                         to: fnode,
                         y_series: y1 / lam,
                         y_from: b1 * lam * 0.5,
                         y_to: b1 * lam * 0.5,
+                        tap: one,
                     });
                     let mu = 1.0 - lam;
                     branches.push(Branch {
-                        name: format!("{}#{}b", line.name, f.circuit.circuit),
+                        name: format!("{}#{}b", line.name, circuit),
                         from: fnode,
                         to,
                         y_series: y1 / mu,
                         y_from: b1 * mu * 0.5,
                         y_to: b1 * mu * 0.5,
+                        tap: one,
                     });
                 }
             }
         }
-        for t in &case.transformers {
+        for (ti, t) in case.transformers.iter().enumerate() {
+            let (from, to) = (bus(&t.from)?, bus(&t.to)?);
+            if !state.transformer_on[ti] {
+                continue;
+            }
+            let half_b = j * t.b_shunt_pu * 0.5;
             branches.push(Branch {
                 name: t.name.clone(),
-                from: bus(&t.from)?,
-                to: bus(&t.to)?,
+                from,
+                to,
                 y_series: branch_y(t.r_pu, t.x_pu),
-                y_from: Complex64::new(0.0, 0.0),
-                y_to: Complex64::new(0.0, 0.0),
+                y_from: half_b,
+                y_to: half_b,
+                tap: Complex64::from_polar(t.tap_ratio, t.phase_shift_deg.to_radians()),
             });
         }
         let mut shunts = vec![Complex64::new(0.0, 0.0); nodes.len()];
         for l in &case.loads {
-            shunts[bus(&l.bus)?] += Complex64::new(l.p_pu, -l.q_pu);
+            let k = bus(&l.bus)?;
+            if l.model == LoadModel::Impedance {
+                shunts[k] += Complex64::new(l.p_pu, -l.q_pu);
+            }
         }
-        if let Stage::BusFault(name) = stage {
-            nodes[bus(name)?].grounded = true;
+        for (k, b) in case.buses.iter().enumerate() {
+            if b.g_shunt_pu != 0.0 || b.b_shunt_pu != 0.0 {
+                shunts[k] += Complex64::new(b.g_shunt_pu, b.b_shunt_pu);
+            }
         }
-        let ib = case.infinite_bus.as_ref().ok_or(NetworkError::Unknown {
-            kind: "infinite bus",
-            name: String::new(),
-        })?;
-        let infinite = bus(&ib.bus)?;
-        if nodes[infinite].grounded {
-            return Err(NetworkError::GroundsInfiniteBus {
-                bus: nodes[infinite].name.clone(),
-            });
+        for f in &state.faults {
+            if let ResolvedFault::Bus { bus: k, y_f } = *f {
+                match y_f {
+                    None => nodes[k].grounded = true,
+                    Some(y) => fault_shunts.push((k, y)),
+                }
+            }
         }
+        for (k, y) in fault_shunts {
+            shunts[k] += y;
+        }
+        let (infinite, infinite_spec) = match &case.infinite_bus {
+            Some(ib) => {
+                let k = bus(&ib.bus)?;
+                if nodes[k].grounded {
+                    return Err(NetworkError::GroundsInfiniteBus {
+                        bus: nodes[k].name.clone(),
+                    });
+                }
+                (Some(k), Some((ib.v_pu, ib.angle_deg.to_radians())))
+            }
+            None => (None, None),
+        };
         let machine_nodes = case
             .machines
             .iter()
@@ -374,10 +710,15 @@ impl Network {
             branches,
             shunts,
             infinite,
-            infinite_v: Complex64::from_polar(ib.v_pu, ib.angle_deg.to_radians()),
+            infinite_spec,
             machine_nodes,
             machine_names: case.machines.iter().map(|m| m.name.clone()).collect(),
-            machine_x_d_prime: case.machines.iter().map(|m| m.x_d_prime_pu).collect(),
+            machine_x_d_prime: case
+                .machines
+                .iter()
+                .map(|m| m.on_system_base(case.base_mva).x_d_prime_pu)
+                .collect(),
+            machine_in_service: state.machine_on,
         })
     }
 
@@ -396,14 +737,47 @@ impl Network {
         self.nodes.iter().position(|n| n.name == name)
     }
 
-    /// Node index of the infinite bus.
-    pub fn infinite_node(&self) -> usize {
+    /// Node index of the infinite bus, if the case has one.
+    pub fn infinite_node(&self) -> Option<usize> {
         self.infinite
     }
 
-    /// Voltage phasor of the infinite bus.
+    /// Voltage magnitude and angle (rad) of the infinite bus as the case gives them.
+    pub fn infinite_spec(&self) -> Option<(f64, f64)> {
+        self.infinite_spec
+    }
+
+    /// Voltage phasor of the infinite bus (0 without one).
     pub fn infinite_voltage(&self) -> Complex64 {
-        self.infinite_v
+        match self.infinite_spec {
+            Some((v, a)) => Complex64::from_polar(v, a),
+            None => Complex64::new(0.0, 0.0),
+        }
+    }
+
+    /// Whether each machine (case order) is connected (not tripped) in this stage.
+    pub fn machine_in_service(&self) -> &[bool] {
+        &self.machine_in_service
+    }
+
+    /// Islands of the branch topology (grounding by a fault does not split it) that hold
+    /// a source: a connected machine's terminal or the infinite bus, as node lists. More
+    /// than one means the configuration has split the system.
+    pub fn source_islands(&self) -> Vec<Vec<usize>> {
+        let edges: Vec<(usize, usize)> = self.branches.iter().map(|b| (b.from, b.to)).collect();
+        components(self.nodes.len(), &edges, |_| true)
+            .into_iter()
+            .filter(|isl| {
+                isl.iter().any(|k| {
+                    Some(*k) == self.infinite
+                        || self
+                            .machine_nodes
+                            .iter()
+                            .zip(&self.machine_in_service)
+                            .any(|(m, &on)| on && m == k)
+                })
+            })
+            .collect()
     }
 
     /// Node index of each machine's terminal bus, in case machine order.
@@ -421,10 +795,18 @@ impl Network {
             y[(k, k)] += s;
         }
         for b in &self.branches {
-            y[(b.from, b.from)] += b.y_series + b.y_from;
-            y[(b.to, b.to)] += b.y_series + b.y_to;
-            y[(b.from, b.to)] -= b.y_series;
-            y[(b.to, b.from)] -= b.y_series;
+            if b.tap == Complex64::new(1.0, 0.0) {
+                y[(b.from, b.from)] += b.y_series + b.y_from;
+                y[(b.to, b.to)] += b.y_series + b.y_to;
+                y[(b.from, b.to)] -= b.y_series;
+                y[(b.to, b.from)] -= b.y_series;
+            } else {
+                // MATPOWER makeYbus: Yff = Ytt / |t|², Yft = -Ys / conj(t), Ytf = -Ys / t.
+                y[(b.from, b.from)] += (b.y_series + b.y_from) / b.tap.norm_sqr();
+                y[(b.to, b.to)] += b.y_series + b.y_to;
+                y[(b.from, b.to)] -= b.y_series / b.tap.conj();
+                y[(b.to, b.from)] -= b.y_series / b.tap;
+            }
         }
         y
     }
@@ -466,6 +848,9 @@ impl Network {
             .zip(&self.machine_x_d_prime)
             .enumerate()
         {
+            if !self.machine_in_service[k] {
+                continue; // tripped: its internal node is isolated (zero row and column)
+            }
             let ys = branch_y(0.0, x);
             let i = n + k;
             y[(i, i)] += ys;
@@ -474,9 +859,9 @@ impl Network {
             y[(t, i)] -= ys;
             extra.push((i, t));
         }
-        let kept: Vec<usize> = (n..ne).chain(std::iter::once(self.infinite)).collect();
+        let kept: Vec<usize> = (n..ne).chain(self.infinite).collect();
         let elim: Vec<usize> = (0..n)
-            .filter(|&k| !self.nodes[k].grounded && k != self.infinite)
+            .filter(|&k| !self.nodes[k].grounded && Some(k) != self.infinite)
             .collect();
 
         // Islands of eliminated nodes with no path to a kept node and no shunt.
@@ -530,7 +915,23 @@ impl Network {
             (&ykk + &yke * &recovery, recovery)
         };
         let mut names = self.machine_names.clone();
-        names.push(self.nodes[self.infinite].name.clone());
+        let (yred, recovery) = match self.infinite {
+            Some(k) => {
+                names.push(self.nodes[k].name.clone());
+                (yred, recovery)
+            }
+            None => {
+                // Same layout, zero infinite-bus row and column.
+                names.push(String::new());
+                let z = Complex64::new(0.0, 0.0);
+                let mut y = DMatrix::from_element(m + 1, m + 1, z);
+                y.view_mut((0, 0), (m, m)).copy_from(&yred);
+                let mut r = DMatrix::from_element(recovery.nrows(), m + 1, z);
+                r.view_mut((0, 0), (recovery.nrows(), m))
+                    .copy_from(&recovery);
+                (y, r)
+            }
+        };
         Ok(ReducedNetwork {
             g: yred.map(|z| z.re),
             b: yred.map(|z| z.im),
@@ -578,17 +979,19 @@ fn components(n: usize, edges: &[(usize, usize)], keep: impl Fn(usize) -> bool) 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReducedNetwork {
     /// Conductance part `G` of the reduced admittance, `(n_machines + 1)²`, machines
-    /// then the infinite bus.
+    /// then the infinite bus (a zero row and column when the case has none; a tripped
+    /// machine's row and column are zero too).
     pub g: DMatrix<f64>,
     /// Susceptance part `B`, same layout.
     pub b: DMatrix<f64>,
-    /// Names of the reduced nodes: machine names, then the infinite bus.
+    /// Names of the reduced nodes: machine names, then the infinite bus (empty when the
+    /// case has none).
     pub names: Vec<String>,
     y: DMatrix<Complex64>,
     recovery: DMatrix<Complex64>,
     elim: Vec<usize>,
     n_nodes: usize,
-    infinite: usize,
+    infinite: Option<usize>,
     machine_nodes: Vec<usize>,
 }
 
@@ -631,7 +1034,9 @@ impl ReducedNetwork {
             "one source per reduced node"
         );
         let mut v = vec![Complex64::new(0.0, 0.0); self.n_nodes];
-        v[self.infinite] = sources[self.names.len() - 1];
+        if let Some(k) = self.infinite {
+            v[k] = sources[self.names.len() - 1];
+        }
         for (r, &node) in self.elim.iter().enumerate() {
             v[node] = (0..sources.len())
                 .map(|c| self.recovery[(r, c)] * sources[c])
@@ -762,7 +1167,7 @@ mod tests {
                 a[(i, i)] = Complex64::new(1.0, 0.0);
                 rhs[i] = e[mi];
             }
-            let inf = pos(net.infinite_node());
+            let inf = pos(net.infinite_node().unwrap());
             let mut full_inf_row = nalgebra::DVector::from_element(na, Complex64::new(0.0, 0.0));
             for c in 0..na {
                 full_inf_row[c] = a[(inf, c)];

@@ -62,6 +62,14 @@ pub enum CaseError {
         /// All problems found (at least one).
         issues: Vec<Issue>,
     },
+    /// No name was given and the case has several candidates.
+    #[error("the case has several {kind}s ({known}): name one (--op)")]
+    Ambiguous {
+        /// What was looked up (`operating point`).
+        kind: &'static str,
+        /// The names the case has, comma separated.
+        known: String,
+    },
     /// A name given by the caller (operating point, fault, machine...) is not in the case.
     #[error("unknown {kind} `{name}` (known: {known})")]
     Unknown {

@@ -180,9 +180,8 @@ impl Case {
         match name {
             Some(n) => self.operating_point(n),
             None if self.operating_points.len() == 1 => Ok(&self.operating_points[0]),
-            None => Err(CaseError::Unknown {
-                kind: "operating point (the case has several: choose one)",
-                name: String::new(),
+            None => Err(CaseError::Ambiguous {
+                kind: "operating point",
                 known: names(self.operating_points.iter().map(|o| o.name.as_str())),
             }),
         }
