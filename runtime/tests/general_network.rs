@@ -452,3 +452,44 @@ angle_deg"#,
     let e = study.operating_point_or_only(None).unwrap_err().to_string();
     assert!(e.contains("I, II"), "{e}");
 }
+
+/// Bus `VM`, `VA` columns of a MATPOWER v2 file's `mpc.bus` table, in file order.
+fn matpower_bus_solution(text: &str) -> Vec<(String, f64, f64)> {
+    let body = text
+        .split("mpc.bus = [")
+        .nth(1)
+        .and_then(|s| s.split("];").next())
+        .expect("mpc.bus table");
+    body.lines()
+        .map(|l| l.trim().trim_end_matches(';'))
+        .filter(|l| !l.is_empty())
+        .map(|l| {
+            let c: Vec<&str> = l.split_whitespace().collect();
+            (
+                c[0].to_string(),
+                c[7].parse().unwrap(),
+                c[8].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// IEEE 39 (taps, shunts, loads at generator buses, machines on their own bases) against
+/// the solution printed in the MATPOWER file it was transcribed from.
+#[test]
+fn ieee39_load_flow_matches_matpower_solution() {
+    let case = Case::from_toml_str_checked(include_str!("fixtures/ieee39_hand.toml")).unwrap();
+    let want = matpower_bus_solution(include_str!("fixtures/ieee39_gencls.m"));
+    let sol = lf(&case, &Stage::Intact);
+    let got = sol.bus_voltages();
+    assert_eq!(got.len(), 39);
+    let (mut dv, mut da) = (0.0_f64, 0.0_f64);
+    for (b, (name, vm, va)) in got.iter().zip(&want) {
+        assert_eq!(&b.name, name);
+        dv = dv.max((b.v_pu - vm).abs());
+        da = da.max((b.angle_deg - va).abs());
+    }
+    println!("IEEE 39: largest |V| difference {dv:.2e} p.u., angle {da:.2e} deg");
+    assert!(dv < 1e-6, "|V| differs by {dv}");
+    assert!(da < 1e-4, "angle differs by {da} deg");
+}
