@@ -53,15 +53,19 @@ pub enum Command {
 
 #[derive(Args, Debug, Clone)]
 pub struct CaseOpt {
-    /// Case file (TOML); default: the embedded study system of the seed.
+    /// Case file (TOML; or MATPOWER .m / PSS/E .raw, imported with --dyr); default: the
+    /// embedded study system of the seed.
     #[arg(long = "case", value_name = "F")]
     pub case: Option<PathBuf>,
+    /// PSS/E DYR machine data for a .m or .raw --case.
+    #[arg(long = "dyr", value_name = "F", requires = "case")]
+    pub dyr: Option<PathBuf>,
 }
 
 impl CaseOpt {
     pub fn load(&self) -> Result<Case> {
         match &self.case {
-            Some(p) => Ok(Case::load(p)?),
+            Some(p) => crate::import_cmd::load_case(p, self.dyr.as_deref()),
             None => Ok(Case::default_study()),
         }
     }
@@ -69,6 +73,9 @@ impl CaseOpt {
 
 #[derive(Args, Debug)]
 pub struct CaseArgs {
+    /// `dfl case import FILE`: MATPOWER or PSS/E RAW (+ DYR) to a TOML case.
+    #[command(subcommand)]
+    pub action: Option<CaseAction>,
     /// Print the embedded default case (the seed's study system).
     #[arg(long)]
     pub print_default: bool,
@@ -81,6 +88,12 @@ pub struct CaseArgs {
     pub seed: Option<u64>,
     #[command(flatten)]
     pub case: CaseOpt,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum CaseAction {
+    /// Import a MATPOWER (.m) or PSS/E RAW (.raw, with --dyr) file as a TOML case.
+    Import(crate::import_cmd::ImportArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -413,6 +426,9 @@ pub fn run(cli: Cli) -> Result<i32> {
 }
 
 fn cmd_case(a: CaseArgs) -> Result<i32> {
+    if let Some(CaseAction::Import(i)) = a.action {
+        return crate::import_cmd::cmd_import(i);
+    }
     if a.print_default {
         print!("{DEFAULT_CASE}");
         return Ok(0);

@@ -8,6 +8,7 @@ pub mod cct;
 pub mod cli;
 pub mod controller;
 pub mod import;
+pub mod import_cmd;
 pub mod init;
 pub mod loadflow;
 pub mod network;

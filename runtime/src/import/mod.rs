@@ -277,12 +277,18 @@ pub fn convert(
         .and_then(|s| s.to_str())
         .unwrap_or("imported")
         .to_string();
+    // The file's name without its directory: the case does not depend on where it was read.
+    let file_name = Path::new(&net.file)
+        .file_name()
+        .and_then(|s| s.to_str())
+        .unwrap_or(&net.file)
+        .to_string();
     let case = Case {
         name: stem,
         description: if net.title.is_empty() {
-            format!("imported from {}", net.file)
+            format!("imported from {file_name}")
         } else {
-            format!("imported from {}: {}", net.file, net.title)
+            format!("imported from {file_name}: {}", net.title)
         },
         base_mva: base,
         frequency_hz: Some(frequency_hz),
@@ -299,7 +305,7 @@ pub fn convert(
         }),
         operating_points: vec![OperatingPoint {
             name: OPERATING_POINT.to_string(),
-            description: format!("dispatch and voltage set points of {}", net.file),
+            description: format!("dispatch and voltage set points of {file_name}"),
             machines: setpoints,
         }],
         controller: Controller::default(),

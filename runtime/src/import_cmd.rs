@@ -1,0 +1,120 @@
+//! The command-line side of the importers: `dfl case import FILE [--dyr F] [--out
+//! case.toml] [--model two-axis|one-axis] [--frequency HZ]`, and `--case` with a `.m` or
+//! `.raw` file (with `--dyr F`) for every other command. Kept apart from `cli.rs` so that
+//! moving the CLI moves this file whole.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use clap::{Args, ValueEnum};
+
+use crate::case::Case;
+use crate::import::{ConvertError, DetailedAs, ImportOptions, Imported, import_file};
+
+/// `dfl case import`.
+#[derive(Args, Debug, Clone)]
+pub struct ImportArgs {
+    /// MATPOWER (.m, version 2) or PSS/E RAW (.raw, revision 32 or 33) file.
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// PSS/E dynamic data (DYR) with the machine models (GENCLS, GENSAL, GENROU).
+    #[arg(long, value_name = "F")]
+    pub dyr: Option<PathBuf>,
+    /// Write the case here (TOML) instead of stdout.
+    #[arg(long, value_name = "F")]
+    pub out: Option<PathBuf>,
+    /// What GENROU and GENSAL become.
+    #[arg(long, value_enum, default_value = "two-axis")]
+    pub model: DetailedModel,
+    /// Base frequency in Hz (MATPOWER files have none: 60 Hz by default; PSS/E RAW: from
+    /// its header unless given).
+    #[arg(long, value_name = "HZ")]
+    pub frequency: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum DetailedModel {
+    TwoAxis,
+    OneAxis,
+}
+
+fn bad(e: impl std::fmt::Display) -> anyhow::Error {
+    crate::cli::bad(e.to_string())
+}
+
+fn run_import(file: &Path, opts: &ImportOptions) -> Result<Imported> {
+    import_file(file, opts).map_err(|e| match e {
+        ConvertError::Parse(p) => bad(p),
+        n @ ConvertError::Network { .. } => bad(n),
+    })
+}
+
+/// `dfl case import`: the case on stdout or in `--out`, the warnings on stderr.
+pub fn cmd_import(a: ImportArgs) -> Result<i32> {
+    if let Some(f) = a.frequency
+        && !(f.is_finite() && f > 0.0)
+    {
+        return Err(bad(format!("--frequency {f}: must be a positive number of Hz")));
+    }
+    let opts = ImportOptions {
+        dyr: a.dyr.clone(),
+        detailed_as: match a.model {
+            DetailedModel::TwoAxis => DetailedAs::TwoAxis,
+            DetailedModel::OneAxis => DetailedAs::OneAxis,
+        },
+        frequency_hz: a.frequency,
+    };
+    let imp = run_import(&a.file, &opts)?;
+    for w in &imp.warnings {
+        eprintln!("warning: {w}");
+    }
+    for m in &imp.missing {
+        eprintln!("load-flow only: {m}");
+    }
+    let text = imp.to_toml()?;
+    match &a.out {
+        Some(p) => {
+            crate::output::write_atomic(p, text.as_bytes())?;
+            eprintln!(
+                "wrote {} ({} buses, {} branches, {} machines)",
+                p.display(),
+                imp.case.buses.len(),
+                imp.case.lines.len() + imp.case.transformers.len(),
+                imp.case.machines.len()
+            );
+        }
+        None => print!("{text}"),
+    }
+    Ok(0)
+}
+
+/// `--case FILE [--dyr F]`: a TOML case, or a `.m`/`.raw` file imported on the fly (its
+/// warnings on stderr). A load-flow-only import (machine data missing) is refused with
+/// the list of what is missing.
+pub fn load_case(path: &Path, dyr: Option<&Path>) -> Result<Case> {
+    if !crate::import::is_importable(path) {
+        if dyr.is_some() {
+            return Err(bad(format!(
+                "--dyr is for a .m or .raw --case; {} is a TOML case",
+                path.display()
+            )));
+        }
+        return Ok(Case::load(path)?);
+    }
+    let opts = ImportOptions {
+        dyr: dyr.map(Path::to_path_buf),
+        ..ImportOptions::default()
+    };
+    let imp = run_import(path, &opts)?;
+    for w in &imp.warnings {
+        eprintln!("warning: {w}");
+    }
+    if !imp.missing.is_empty() {
+        return Err(bad(format!(
+            "{}: machine data missing (the case is load-flow only):\n  {}",
+            path.display(),
+            imp.missing.join("\n  ")
+        )));
+    }
+    Ok(imp.case)
+}
