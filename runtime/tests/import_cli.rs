@@ -1,0 +1,102 @@
+//! `dfl case import` and `--case FILE.raw --dyr F` on the command line: output, warnings,
+//! exit codes and messages naming file, line and field.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn dfl() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dfl"))
+}
+
+fn cases() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("cases")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dfl-import-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn import_writes_a_case_that_loads_and_warns_on_stderr() {
+    let out = tmp("kundur.toml");
+    let o = dfl()
+        .args(["case", "import"])
+        .arg(cases().join("kundur/kundur.raw"))
+        .arg("--dyr")
+        .arg(cases().join("kundur/kundur_full.dyr"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("warning: ") && err.contains("EXDC2 (exciter) at bus 1 id '1'"), "{err}");
+    assert!(err.contains("machine G1 (GENROU at bus 1 id '1'"), "{err}");
+    let case = dfl_runtime::case::Case::load(&out).unwrap();
+    case.validate().unwrap();
+    assert_eq!(case.machines.len(), 4);
+    // `dfl case --case` on the written file describes it.
+    let o = dfl().arg("case").arg("--case").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn case_flag_takes_raw_with_dyr_and_refuses_a_load_flow_only_import() {
+    let o = dfl()
+        .args(["loadflow", "--json", "--case"])
+        .arg(cases().join("wscc9/wscc9_gencls.raw"))
+        .arg("--dyr")
+        .arg(cases().join("wscc9/wscc9_gencls.dyr"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["delta_deg"].as_array().unwrap().len(), 3);
+    let o = dfl()
+        .args(["loadflow", "--case"])
+        .arg(cases().join("wscc9/wscc9_gencls.m"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("machine data missing (the case is load-flow only)")
+            && err.contains("machine G2: no machine model"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_files_exit_2_naming_file_line_and_field() {
+    let raw = std::fs::read_to_string(cases().join("wscc9/wscc9_gencls.raw")).unwrap();
+    let cut = tmp("cut.raw");
+    std::fs::write(&cut, raw.lines().take(20).collect::<Vec<_>>().join("\n")).unwrap();
+    let o = dfl().args(["case", "import"]).arg(&cut).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("cut.raw:20: generator record: the file ends inside the generator section"),
+        "{err}"
+    );
+    let dyr = tmp("missing_bus.dyr");
+    std::fs::write(&dyr, "1 'GENCLS' 1 23.64 0 /\n77 'GENCLS' 1 6.4 0 /\n").unwrap();
+    let o = dfl()
+        .args(["case", "import"])
+        .arg(cases().join("wscc9/wscc9_gencls.raw"))
+        .arg("--dyr")
+        .arg(&dyr)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("missing_bus.dyr:2: GENCLS record, field IBUS: bus 77 is not in"), "{err}");
+    let m = std::fs::read_to_string(cases().join("wscc9/wscc9_gencls.m")).unwrap();
+    let bad = tmp("bad.m");
+    std::fs::write(&bad, m.replace("\t1.04\t100\t1\t450\t0;", "\t1.04\t100\t1\t450;")).unwrap();
+    let o = dfl().args(["case", "import"]).arg(&bad).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.m:22: mpc.gen record: the row has 9 columns, expected 10 or 21 or 25"), "{err}");
+}
