@@ -54,7 +54,9 @@ pub fn cmd_import(a: ImportArgs) -> Result<i32> {
     if let Some(f) = a.frequency
         && !(f.is_finite() && f > 0.0)
     {
-        return Err(bad(format!("--frequency {f}: must be a positive number of Hz")));
+        return Err(bad(format!(
+            "--frequency {f}: must be a positive number of Hz"
+        )));
     }
     let opts = ImportOptions {
         dyr: a.dyr.clone(),

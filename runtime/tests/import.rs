@@ -24,9 +24,21 @@ fn import(net: &str, dyr: Option<&str>) -> Imported {
 
 /// The shipped systems: network file, DYR file, the imported TOML beside them.
 const SHIPPED: [(&str, &str, &str); 3] = [
-    ("wscc9/wscc9_gencls.raw", "wscc9/wscc9_gencls.dyr", "wscc9/wscc9.toml"),
-    ("kundur/kundur.raw", "kundur/kundur_full.dyr", "kundur/kundur.toml"),
-    ("ieee39/ieee39_gencls.raw", "ieee39/ieee39_gencls.dyr", "ieee39/ieee39.toml"),
+    (
+        "wscc9/wscc9_gencls.raw",
+        "wscc9/wscc9_gencls.dyr",
+        "wscc9/wscc9.toml",
+    ),
+    (
+        "kundur/kundur.raw",
+        "kundur/kundur_full.dyr",
+        "kundur/kundur.toml",
+    ),
+    (
+        "ieee39/ieee39_gencls.raw",
+        "ieee39/ieee39_gencls.dyr",
+        "ieee39/ieee39.toml",
+    ),
 ];
 
 #[test]
@@ -46,12 +58,22 @@ fn shipped_sources_import_to_valid_cases() {
     assert_eq!(c.slack.as_ref().unwrap().machine, "G1");
     assert!(c.machines.iter().all(|m| m.model == ModelKind::Classical));
     // x'_d from the RAW generator's ZSORCE, H from the DYR record, on the machine base.
-    assert_eq!((c.machines[1].x_d_prime_pu, c.machines[1].h_s), (0.1198, 6.4));
+    assert_eq!(
+        (c.machines[1].x_d_prime_pu, c.machines[1].h_s),
+        (0.1198, 6.4)
+    );
     assert_eq!(c.machines[1].mva_base, Some(100.0));
     assert!(c.transformers.iter().any(|t| t.name == "4-1"));
-    assert!(c.lines.iter().any(|l| l.name == "5-4" && l.b_shunt_pu == 0.176));
+    assert!(
+        c.lines
+            .iter()
+            .any(|l| l.name == "5-4" && l.b_shunt_pu == 0.176)
+    );
     assert_eq!(c.loads.len(), 3);
-    assert_eq!((c.loads[0].bus.as_str(), c.loads[0].p_pu, c.loads[0].q_pu), ("5", 1.25, 0.5));
+    assert_eq!(
+        (c.loads[0].bus.as_str(), c.loads[0].p_pu, c.loads[0].q_pu),
+        ("5", 1.25, 0.5)
+    );
 
     // Kundur: parallel circuits named with their id, GENROU to two-axis with a warning
     // naming the machine and the dropped parameters, exciters and governors named.
@@ -61,15 +83,24 @@ fn shipped_sources_import_to_valid_cases() {
     assert!(lines.contains(&"7-8#3"));
     let g1 = &k.case.machines[0];
     assert_eq!(g1.model, ModelKind::TwoAxis);
-    assert_eq!((g1.x_d_pu, g1.x_q_pu, g1.x_d_prime_pu, g1.x_q_prime_pu), (1.8, Some(1.7), 0.3, Some(0.55)));
-    assert_eq!((g1.t_do_prime_s, g1.t_qo_prime_s, g1.h_s, g1.mva_base), (8.0, Some(0.4), 6.5, Some(900.0)));
+    assert_eq!(
+        (g1.x_d_pu, g1.x_q_pu, g1.x_d_prime_pu, g1.x_q_prime_pu),
+        (1.8, Some(1.7), 0.3, Some(0.55))
+    );
+    assert_eq!(
+        (g1.t_do_prime_s, g1.t_qo_prime_s, g1.h_s, g1.mva_base),
+        (8.0, Some(0.4), 6.5, Some(900.0))
+    );
     let w = k.warnings.join("\n");
     assert!(
         w.contains("machine G1 (GENROU at bus 1 id '1', ")
             && w.contains("mapped to the two-axis model; dropped T''do = 0.03, T''qo = 0.05, X''d = 0.25, Xl = 0.06, S(1.0) = 0, S(1.2) = 0"),
         "{w}"
     );
-    assert!(w.contains("EXDC2 (exciter) at bus 3 id '1' is not modelled: skipped"), "{w}");
+    assert!(
+        w.contains("EXDC2 (exciter) at bus 3 id '1' is not modelled: skipped"),
+        "{w}"
+    );
     assert!(w.contains("TGOV1 (governor) at bus 2 id '1'"), "{w}");
 }
 
@@ -82,12 +113,26 @@ fn one_axis_on_request_drops_the_q_axis_too() {
         frequency_hz: None,
     };
     let imp = import_file(&dir.join("ieee39/ieee39_gencls.raw"), &opts).unwrap();
-    assert!(imp.case.machines.iter().all(|m| m.model == ModelKind::OneAxis));
+    assert!(
+        imp.case
+            .machines
+            .iter()
+            .all(|m| m.model == ModelKind::OneAxis)
+    );
     // The RAW file's generator order: 39 first.
-    assert_eq!((imp.case.machines[0].name.as_str(), imp.case.machines[1].name.as_str()), ("G39", "G30"));
+    assert_eq!(
+        (
+            imp.case.machines[0].name.as_str(),
+            imp.case.machines[1].name.as_str()
+        ),
+        ("G39", "G30")
+    );
     let w = imp.warnings.join("\n");
     assert!(w.contains("machine G30 (GENROU at bus 30 id '1', "), "{w}");
-    assert!(w.contains("one-axis model; dropped T''do = 0.03, T'qo = 1.5, T''qo = 0.04, X'q = 0.69"), "{w}");
+    assert!(
+        w.contains("one-axis model; dropped T''do = 0.03, T'qo = 1.5, T''qo = 0.04, X'q = 0.69"),
+        "{w}"
+    );
     imp.case.validate().unwrap();
 }
 
@@ -96,13 +141,23 @@ fn matpower_without_dyr_is_load_flow_only_and_names_what_is_missing() {
     let m = import("wscc9/wscc9_gencls.m", None);
     assert_eq!(m.case.frequency_hz, Some(60.0));
     assert_eq!(m.missing.len(), 3);
-    assert!(m.missing[0].starts_with("machine G1: no machine model (H, D, x'_d, ...): no dynamic data file (--dyr) was given"), "{:?}", m.missing);
+    assert!(
+        m.missing[0].starts_with(
+            "machine G1: no machine model (H, D, x'_d, ...): no dynamic data file (--dyr) was given"
+        ),
+        "{:?}",
+        m.missing
+    );
     let e = m.case.validate().unwrap_err().to_string();
     assert!(e.contains("machines[0].h_s"), "{e}");
     // With the DYR: GENCLS needs x'_d, which MATPOWER does not have.
     let m = import("wscc9/wscc9_gencls.m", Some("wscc9/wscc9_gencls.dyr"));
     assert_eq!(m.missing.len(), 3);
-    assert!(m.missing[2].contains("machine G3: GENCLS needs x'_d"), "{:?}", m.missing);
+    assert!(
+        m.missing[2].contains("machine G3: GENCLS needs x'_d"),
+        "{:?}",
+        m.missing
+    );
     // --frequency for MATPOWER.
     let dir = cases_dir();
     let opts = ImportOptions {
@@ -120,7 +175,10 @@ fn imported_toml_round_trips() {
         let text = imp.to_toml().unwrap();
         let back = Case::from_toml_str(&text).unwrap_or_else(|e| panic!("{net}: {e}"));
         assert_eq!(back, imp.case, "{net}");
-        assert_eq!(toml::to_string(&back).unwrap(), toml::to_string(&imp.case).unwrap());
+        assert_eq!(
+            toml::to_string(&back).unwrap(),
+            toml::to_string(&imp.case).unwrap()
+        );
     }
 }
 
@@ -131,7 +189,12 @@ fn shipped_tomls_are_the_import_of_the_files_beside_them() {
         let shipped = std::fs::read_to_string(cases_dir().join(toml_path))
             .unwrap_or_else(|e| panic!("{toml_path}: {e}"));
         // The header names the files as given on the command line: compare the body.
-        let body = |s: &str| s.lines().skip_while(|l| l.starts_with('#') || l.is_empty()).collect::<Vec<_>>().join("\n");
+        let body = |s: &str| {
+            s.lines()
+                .skip_while(|l| l.starts_with('#') || l.is_empty())
+                .collect::<Vec<_>>()
+                .join("\n")
+        };
         assert_eq!(
             body(&shipped),
             body(&imp.to_toml().unwrap()),
@@ -156,7 +219,11 @@ fn shipped_cases_load_flow_reproduces_the_files_solution() {
         // the PQ buses' mismatch is up to 4.7e-4 p.u. (and the slack's P 0.19 p.u. off its
         // PG). Its load flow is held to what that solution allows; WSCC 9 and IEEE 39 to
         // issue 11's 1e-6 p.u. / 1e-4 deg.
-        let (tol_v, tol_a) = if net.starts_with("kundur") { (1e-5, 3e-3) } else { (1e-6, 1e-4) };
+        let (tol_v, tol_a) = if net.starts_with("kundur") {
+            (1e-5, 3e-3)
+        } else {
+            (1e-6, 1e-4)
+        };
         let (mut dv, mut da) = (0.0f64, 0.0f64);
         for b in sol.bus_voltages() {
             let s = src.bus(b.name.parse().unwrap()).unwrap();
@@ -164,6 +231,9 @@ fn shipped_cases_load_flow_reproduces_the_files_solution() {
             da = da.max((b.angle_deg - s.va_deg).abs());
         }
         eprintln!("{net}: max |dV| = {dv:.2e} p.u., max |dVa| = {da:.2e} deg");
-        assert!(dv <= tol_v && da <= tol_a, "{net}: |dV| {dv:e} p.u., |dVa| {da:e} deg");
+        assert!(
+            dv <= tol_v && da <= tol_a,
+            "{net}: |dV| {dv:e} p.u., |dVa| {da:e} deg"
+        );
     }
 }

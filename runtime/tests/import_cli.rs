@@ -32,7 +32,10 @@ fn import_writes_a_case_that_loads_and_warns_on_stderr() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("warning: ") && err.contains("EXDC2 (exciter) at bus 1 id '1'"), "{err}");
+    assert!(
+        err.contains("warning: ") && err.contains("EXDC2 (exciter) at bus 1 id '1'"),
+        "{err}"
+    );
     assert!(err.contains("machine G1 (GENROU at bus 1 id '1'"), "{err}");
     let case = dfl_runtime::case::Case::load(&out).unwrap();
     case.validate().unwrap();
@@ -91,12 +94,22 @@ fn bad_files_exit_2_naming_file_line_and_field() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("missing_bus.dyr:2: GENCLS record, field IBUS: bus 77 is not in"), "{err}");
+    assert!(
+        err.contains("missing_bus.dyr:2: GENCLS record, field IBUS: bus 77 is not in"),
+        "{err}"
+    );
     let m = std::fs::read_to_string(cases().join("wscc9/wscc9_gencls.m")).unwrap();
     let bad = tmp("bad.m");
-    std::fs::write(&bad, m.replace("\t1.04\t100\t1\t450\t0;", "\t1.04\t100\t1\t450;")).unwrap();
+    std::fs::write(
+        &bad,
+        m.replace("\t1.04\t100\t1\t450\t0;", "\t1.04\t100\t1\t450;"),
+    )
+    .unwrap();
     let o = dfl().args(["case", "import"]).arg(&bad).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("bad.m:22: mpc.gen record: the row has 9 columns, expected 10 or 21 or 25"), "{err}");
+    assert!(
+        err.contains("bad.m:22: mpc.gen record: the row has 9 columns, expected 10 or 21 or 25"),
+        "{err}"
+    );
 }

@@ -44,7 +44,11 @@ pub struct FuzzTarget {
     pub flags: &'static [&'static str],
 }
 
-const SHIPPED: &[&str] = &["../../cases/wscc9", "../../cases/kundur", "../../cases/ieee39"];
+const SHIPPED: &[&str] = &[
+    "../../cases/wscc9",
+    "../../cases/kundur",
+    "../../cases/ieee39",
+];
 
 pub const FUZZ_TARGETS: [FuzzTarget; 4] = [
     FuzzTarget {
@@ -145,7 +149,8 @@ pub fn run(opts: &SoakOptions) -> Result<()> {
         opts.minutes,
         prop_budget,
         fuzz_budget,
-        fuzz.as_deref().unwrap_or("cargo-fuzz not installed: fuzz targets skipped; cargo install cargo-fuzz"),
+        fuzz.as_deref()
+            .unwrap_or("cargo-fuzz not installed: fuzz targets skipped; cargo install cargo-fuzz"),
     ));
 
     // Builds first, not counted.
@@ -154,9 +159,20 @@ pub fn run(opts: &SoakOptions) -> Result<()> {
         eprintln!("soak: building {} --test {} (release)", p.package, p.test);
         run_checked(
             Command::new(cargo())
-                .args(["test", "--release", "-p", p.package, "--test", p.test, "--no-run"])
+                .args([
+                    "test",
+                    "--release",
+                    "-p",
+                    p.package,
+                    "--test",
+                    p.test,
+                    "--no-run",
+                ])
                 .current_dir(root),
-            &format!("cargo test --release -p {} --test {} --no-run", p.package, p.test),
+            &format!(
+                "cargo test --release -p {} --test {} --no-run",
+                p.package, p.test
+            ),
         )?;
     }
     if fuzz.is_some() {
@@ -181,10 +197,26 @@ pub fn run(opts: &SoakOptions) -> Result<()> {
         let start = Instant::now();
         let (mut rounds, mut cases_total, mut cases) = (0u32, 0u64, 64u32);
         loop {
-            eprintln!("soak: {}::{} round {} with PROPTEST_CASES={cases}", p.test, p.name, rounds + 1);
+            eprintln!(
+                "soak: {}::{} round {} with PROPTEST_CASES={cases}",
+                p.test,
+                p.name,
+                rounds + 1
+            );
             let t = Instant::now();
             let out = Command::new(cargo())
-                .args(["test", "--release", "-q", "-p", p.package, "--test", p.test, "--", p.name, "--exact"])
+                .args([
+                    "test",
+                    "--release",
+                    "-q",
+                    "-p",
+                    p.package,
+                    "--test",
+                    p.test,
+                    "--",
+                    p.name,
+                    "--exact",
+                ])
                 .env("PROPTEST_CASES", cases.to_string())
                 .current_dir(root)
                 .output()
@@ -195,18 +227,30 @@ pub fn run(opts: &SoakOptions) -> Result<()> {
             if !out.status.success() {
                 let minimal: Vec<&str> = text
                     .lines()
-                    .filter(|l| l.contains("minimal failing input") || l.contains("panicked") || l.contains("Test failed"))
+                    .filter(|l| {
+                        l.contains("minimal failing input")
+                            || l.contains("panicked")
+                            || l.contains("Test failed")
+                    })
                     .collect();
                 findings.push(format!(
                     "proptest {}::{} failed in round {rounds} (PROPTEST_CASES={cases}):\n  {}",
                     p.test,
                     p.name,
-                    if minimal.is_empty() { text.trim().to_string() } else { minimal.join("\n  ") }
+                    if minimal.is_empty() {
+                        text.trim().to_string()
+                    } else {
+                        minimal.join("\n  ")
+                    }
                 ));
                 break;
             }
             if !text.contains("1 passed") {
-                bail!("cargo test ran no test named {} in {}:\n{text}", p.name, p.test);
+                bail!(
+                    "cargo test ran no test named {} in {}:\n{text}",
+                    p.name,
+                    p.test
+                );
             }
             cases_total += u64::from(cases);
             let left = per_prop - start.elapsed().as_secs_f64();

@@ -47,11 +47,19 @@ pub enum Problem {
     #[error("bus {bus} is not in {network_file}")]
     UnknownBus { bus: i64, network_file: String },
     #[error("no in-service generator at bus {bus} with id '{id}' in {network_file}")]
-    UnknownGenerator { bus: i64, id: String, network_file: String },
+    UnknownGenerator {
+        bus: i64,
+        id: String,
+        network_file: String,
+    },
     #[error("bus {bus} is defined twice (first on line {first_line})")]
     DuplicateBus { bus: i64, first_line: usize },
     #[error("generator at bus {bus} id '{id}' already has a machine model (line {first_line})")]
-    DuplicateModel { bus: i64, id: String, first_line: usize },
+    DuplicateModel {
+        bus: i64,
+        id: String,
+        first_line: usize,
+    },
     #[error("{0}")]
     Unsupported(String),
     #[error("{0}")]
@@ -68,7 +76,10 @@ pub enum ImportError {
         source: std::io::Error,
     },
     #[error("{at}: {problem}")]
-    At { at: Location, problem: Problem },
+    At {
+        at: Box<Location>,
+        problem: Box<Problem>,
+    },
 }
 
 impl ImportError {
@@ -80,13 +91,13 @@ impl ImportError {
         problem: Problem,
     ) -> Self {
         ImportError::At {
-            at: Location {
+            at: Box::new(Location {
                 file: file.to_string(),
                 line,
                 record: record.into(),
                 field: field.into(),
-            },
-            problem,
+            }),
+            problem: Box::new(problem),
         }
     }
 

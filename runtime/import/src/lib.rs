@@ -13,7 +13,9 @@ pub mod network;
 pub mod psse_raw;
 mod record;
 
-pub use dyr::{Dyr, Gencls, Gensal, Genrou, MachineModel, MachineRecord, match_machines, parse_dyr};
+pub use dyr::{
+    Dyr, Gencls, Genrou, Gensal, MachineModel, MachineRecord, match_machines, parse_dyr,
+};
 pub use error::{ImportError, Location, Problem, Warning};
 pub use matpower::parse_matpower;
 pub use network::{Branch, Bus, BusType, Generator, Network, SourceFormat, Transformer2W};

@@ -20,8 +20,8 @@ const GEN_COLUMNS: [&str; 10] = [
     "bus", "Pg", "Qg", "Qmax", "Qmin", "Vg", "mBase", "status", "Pmax", "Pmin",
 ];
 const BRANCH_COLUMNS: [&str; 13] = [
-    "fbus", "tbus", "r", "x", "b", "rateA", "rateB", "rateC", "ratio", "angle", "status",
-    "angmin", "angmax",
+    "fbus", "tbus", "r", "x", "b", "rateA", "rateB", "rateC", "ratio", "angle", "status", "angmin",
+    "angmax",
 ];
 
 /// One matrix row as written: its line and cells.
@@ -145,7 +145,11 @@ fn statements(text: &str, file: &str) -> Result<(String, Vec<(String, Value)>), 
             }
             out.push((name, Value::Matrix { line, rows }));
         } else {
-            let text = value.trim_end_matches(';').trim().trim_matches('\'').to_string();
+            let text = value
+                .trim_end_matches(';')
+                .trim()
+                .trim_matches('\'')
+                .to_string();
             out.push((name, Value::Scalar { line, text }));
         }
     }
@@ -168,7 +172,13 @@ impl Cells<'_> {
     }
 
     fn error(&self, k: usize, problem: Problem) -> ImportError {
-        ImportError::at(self.file, self.row.line, self.matrix, self.field(k), problem)
+        ImportError::at(
+            self.file,
+            self.row.line,
+            self.matrix,
+            self.field(k),
+            problem,
+        )
     }
 
     fn num(&self, k: usize) -> Result<f64, ImportError> {

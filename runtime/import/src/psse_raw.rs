@@ -81,11 +81,7 @@ fn terminator(fields: &[String]) -> Option<bool> {
 /// Parses a PSS/E RAW file's text; `file` names it in errors and warnings.
 pub fn parse_raw(text: &str, file: &str) -> Result<Network, ImportError> {
     let mut lines = Lines {
-        lines: text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l))
-            .collect(),
+        lines: text.lines().enumerate().map(|(i, l)| (i + 1, l)).collect(),
         pos: 0,
     };
     let (line, header) = lines.next().ok_or_else(|| {
@@ -97,7 +93,12 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, ImportError> {
             Problem::Missing("the file is empty".into()),
         )
     })?;
-    let head = Record::new(file, line, "case identification", split_free_format(header).0);
+    let head = Record::new(
+        file,
+        line,
+        "case identification",
+        split_free_format(header).0,
+    );
     let ic = head.int_or(0, "IC", 0)?;
     if ic != 0 {
         return Err(head.error(
@@ -137,7 +138,9 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, ImportError> {
     }
     let mut net = Network {
         file: file.to_string(),
-        format: SourceFormat::PsseRaw { version: rev as u32 },
+        format: SourceFormat::PsseRaw {
+            version: rev as u32,
+        },
         base_mva,
         base_frequency_hz: Some(base_frequency_hz),
         title: title
@@ -410,7 +413,8 @@ fn read_branch(net: &mut Network, rec: &Record) -> Result<(), ImportError> {
             "X",
             Problem::OutOfRange {
                 value: "0".into(),
-                expected: "a nonzero impedance (R = X = 0 is a zero-impedance line, not supported)".into(),
+                expected: "a nonzero impedance (R = X = 0 is a zero-impedance line, not supported)"
+                    .into(),
             },
         ));
     }
@@ -474,24 +478,26 @@ fn read_transformer(net: &mut Network, rec: &Record, more: &[Record]) -> Result<
     };
     let kv_i = net.buses[kf].base_kv;
     let kv_j = net.buses[kt].base_kv;
-    let tap = |windv: f64, nomv: f64, kv: f64, field: &str, l: &Record| -> Result<f64, ImportError> {
-        let v = match t.cw {
-            1 => windv,
-            2 => windv / kv,
-            _ => windv * if nomv > 0.0 { nomv } else { kv } / kv,
+    let tap =
+        |windv: f64, nomv: f64, kv: f64, field: &str, l: &Record| -> Result<f64, ImportError> {
+            let v = match t.cw {
+                1 => windv,
+                2 => windv / kv,
+                _ => windv * if nomv > 0.0 { nomv } else { kv } / kv,
+            };
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(l.error(
+                    field,
+                    Problem::OutOfRange {
+                        value: windv.to_string(),
+                        expected: "a positive winding ratio (CW = 2 and 3 need the bus base kV)"
+                            .into(),
+                    },
+                ))
+            }
         };
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            Err(l.error(
-                field,
-                Problem::OutOfRange {
-                    value: windv.to_string(),
-                    expected: "a positive winding ratio (CW = 2 and 3 need the bus base kV)".into(),
-                },
-            ))
-        }
-    };
     let t1 = tap(t.windv1, t.nomv1, kv_i, "WINDV1", l3)?;
     let t2 = tap(t.windv2, t.nomv2, kv_j, "WINDV2", l4)?;
     // Series impedance on the system base.

@@ -8,7 +8,7 @@ const WSCC9_DYR: &str = include_str!("../../cases/wscc9/wscc9_gencls.dyr");
 
 fn located(e: &ImportError) -> (&str, usize, &str, &str, &Problem) {
     match e {
-        ImportError::At { at, problem } => (&at.file, at.line, &at.record, &at.field, problem),
+        ImportError::At { at, problem } => (&at.file, at.line, &at.record, &at.field, &**problem),
         ImportError::Io { .. } => panic!("not located: {e}"),
     }
 }
@@ -16,7 +16,11 @@ fn located(e: &ImportError) -> (&str, usize, &str, &str, &Problem) {
 #[test]
 fn truncated_raw_names_the_section_and_line() {
     // Cut inside the generator data (after its second record).
-    let cut: String = WSCC9_RAW.lines().take(20).map(|l| format!("{l}\n")).collect();
+    let cut: String = WSCC9_RAW
+        .lines()
+        .take(20)
+        .map(|l| format!("{l}\n"))
+        .collect();
     let e = parse_raw(&cut, "cut.raw").unwrap_err();
     let (file, line, record, _, problem) = located(&e);
     assert_eq!((file, line, record), ("cut.raw", 20, "generator"));
@@ -26,9 +30,16 @@ fn truncated_raw_names_the_section_and_line() {
         "cut.raw:20: generator record: the file ends inside the generator section (no terminating 0 record)"
     );
     // Cut inside a four-line transformer record.
-    let cut: String = WSCC9_RAW.lines().take(32).map(|l| format!("{l}\n")).collect();
+    let cut: String = WSCC9_RAW
+        .lines()
+        .take(32)
+        .map(|l| format!("{l}\n"))
+        .collect();
     let e = parse_raw(&cut, "cut.raw").unwrap_err();
-    assert_eq!(e.to_string(), "cut.raw:30: transformer record: the file ends inside this 4-line record");
+    assert_eq!(
+        e.to_string(),
+        "cut.raw:30: transformer record: the file ends inside this 4-line record"
+    );
 }
 
 #[test]
@@ -41,10 +52,17 @@ fn raw_non_number_names_field_and_value() {
     );
     let bad = WSCC9_RAW.replace("0, 100.00, 33, 0, 1, 60.00", "0, 100.00, 31, 0, 1, 60.00");
     let e = parse_raw(&bad, "old.raw").unwrap_err();
-    assert!(e.to_string().starts_with("old.raw:1: case identification record, field REV: PSS/E revision 31"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("old.raw:1: case identification record, field REV: PSS/E revision 31"),
+        "{e}"
+    );
     let bad = WSCC9_RAW.replace("5, '1 ', 1, 1, 1, 125, 50", "55, '1 ', 1, 1, 1, 125, 50");
     let e = parse_raw(&bad, "bad.raw").unwrap_err();
-    assert_eq!(e.to_string(), "bad.raw:14: load record, field I: bus 55 is not in bad.raw");
+    assert_eq!(
+        e.to_string(),
+        "bad.raw:14: load record, field I: bus 55 is not in bad.raw"
+    );
 }
 
 #[test]
@@ -57,7 +75,11 @@ fn dyr_record_for_a_missing_bus() {
         "wscc9.dyr:3: GENCLS record, field IBUS: bus 30 is not in wscc9.raw"
     );
     // A bus without that generator id.
-    let dyr = parse_dyr(&WSCC9_DYR.replace("3 'GENCLS' 1", "3 'GENCLS' 2"), "wscc9.dyr").unwrap();
+    let dyr = parse_dyr(
+        &WSCC9_DYR.replace("3 'GENCLS' 1", "3 'GENCLS' 2"),
+        "wscc9.dyr",
+    )
+    .unwrap();
     let e = match_machines(&net, &dyr).unwrap_err();
     assert_eq!(
         e.to_string(),
@@ -65,16 +87,31 @@ fn dyr_record_for_a_missing_bus() {
     );
     // A non-number parameter, a wrong parameter count, an unterminated record.
     let e = parse_dyr("1 'GENCLS' 1 2.x3 0 /\n", "a.dyr").unwrap_err();
-    assert_eq!(e.to_string(), "a.dyr:1: GENCLS record, field H: '2.x3' is not a number");
+    assert_eq!(
+        e.to_string(),
+        "a.dyr:1: GENCLS record, field H: '2.x3' is not a number"
+    );
     let e = parse_dyr("1 'GENCLS' 1 2.3 /\n", "a.dyr").unwrap_err();
-    assert!(e.to_string().starts_with("a.dyr:1: GENCLS record: GENCLS at bus 1 id '1' has 1 parameters, expected 2"), "{e}");
+    assert!(
+        e.to_string().starts_with(
+            "a.dyr:1: GENCLS record: GENCLS at bus 1 id '1' has 1 parameters, expected 2"
+        ),
+        "{e}"
+    );
     let e = parse_dyr("1 'GENCLS' 1 3 0 /\n2 'GENROU' 1 1 2\n 3 4\n", "a.dyr").unwrap_err();
-    assert!(e.to_string().starts_with("a.dyr:2: DYR 'GENROU' record: the file ends inside this record"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("a.dyr:2: DYR 'GENROU' record: the file ends inside this record"),
+        "{e}"
+    );
 }
 
 #[test]
 fn matpower_wrong_column_count_and_non_number() {
-    let bad = WSCC9_M.replace("\t2\t2\t0\t0\t0\t0\t1\t1.025\t9.35067113\t18\t1\t1.1\t0.9;", "\t2\t2\t0\t0\t0\t0\t1\t1.025\t9.35067113\t18\t1\t1.1;");
+    let bad = WSCC9_M.replace(
+        "\t2\t2\t0\t0\t0\t0\t1\t1.025\t9.35067113\t18\t1\t1.1\t0.9;",
+        "\t2\t2\t0\t0\t0\t0\t1\t1.025\t9.35067113\t18\t1\t1.1;",
+    );
     let e = parse_matpower(&bad, "bad.m").unwrap_err();
     assert_eq!(
         e.to_string(),
@@ -82,7 +119,11 @@ fn matpower_wrong_column_count_and_non_number() {
     );
     let bad = WSCC9_M.replace("\t163\t4.903196473", "\t1,63\t4.903196473");
     let e = parse_matpower(&bad, "bad.m").unwrap_err();
-    assert!(e.to_string().starts_with("bad.m:23: mpc.gen record: the row has 11 columns"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("bad.m:23: mpc.gen record: the row has 11 columns"),
+        "{e}"
+    );
     let bad = WSCC9_M.replace("\t0.0119\t0.1008", "\t0.0119\t0.1O08");
     let e = parse_matpower(&bad, "bad.m").unwrap_err();
     assert_eq!(
@@ -91,12 +132,15 @@ fn matpower_wrong_column_count_and_non_number() {
     );
     let bad = WSCC9_M.replace("mpc.version = '2';", "mpc.version = '1';");
     let e = parse_matpower(&bad, "v1.m").unwrap_err();
-    assert!(e.to_string().starts_with("v1.m:4: mpc.version record: MATPOWER case format version '1'"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("v1.m:4: mpc.version record: MATPOWER case format version '1'"),
+        "{e}"
+    );
     let cut = &WSCC9_M[..WSCC9_M.rfind("];").unwrap()];
     let e = parse_matpower(cut, "cut.m").unwrap_err();
     assert_eq!(
         e.to_string(),
         "cut.m:28: mpc.branch record: the file ends before this matrix's closing ']'"
     );
-
 }

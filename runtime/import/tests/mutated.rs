@@ -6,14 +6,35 @@ use dfl_import::{ImportError, match_machines, parse_dyr, parse_matpower, parse_r
 use proptest::prelude::*;
 
 const FILES: [(&str, &str); 8] = [
-    ("wscc9_gencls.raw", include_str!("../../cases/wscc9/wscc9_gencls.raw")),
-    ("wscc9_gencls.m", include_str!("../../cases/wscc9/wscc9_gencls.m")),
-    ("wscc9_gencls.dyr", include_str!("../../cases/wscc9/wscc9_gencls.dyr")),
+    (
+        "wscc9_gencls.raw",
+        include_str!("../../cases/wscc9/wscc9_gencls.raw"),
+    ),
+    (
+        "wscc9_gencls.m",
+        include_str!("../../cases/wscc9/wscc9_gencls.m"),
+    ),
+    (
+        "wscc9_gencls.dyr",
+        include_str!("../../cases/wscc9/wscc9_gencls.dyr"),
+    ),
     ("kundur.raw", include_str!("../../cases/kundur/kundur.raw")),
-    ("kundur_full.dyr", include_str!("../../cases/kundur/kundur_full.dyr")),
-    ("ieee39_gencls.raw", include_str!("../../cases/ieee39/ieee39_gencls.raw")),
-    ("ieee39_gencls.m", include_str!("../../cases/ieee39/ieee39_gencls.m")),
-    ("ieee39_genrou.dyr", include_str!("../../cases/ieee39/ieee39_genrou.dyr")),
+    (
+        "kundur_full.dyr",
+        include_str!("../../cases/kundur/kundur_full.dyr"),
+    ),
+    (
+        "ieee39_gencls.raw",
+        include_str!("../../cases/ieee39/ieee39_gencls.raw"),
+    ),
+    (
+        "ieee39_gencls.m",
+        include_str!("../../cases/ieee39/ieee39_gencls.m"),
+    ),
+    (
+        "ieee39_genrou.dyr",
+        include_str!("../../cases/ieee39/ieee39_genrou.dyr"),
+    ),
 ];
 
 /// 64 cases unless `PROPTEST_CASES` asks for another number.
@@ -105,9 +126,19 @@ fn check_located(e: &ImportError, file: &str, text: &str) -> Result<(), TestCase
         .ok_or_else(|| TestCaseError::fail(format!("error without a location: {e}")))?;
     prop_assert_eq!(&at.file, file);
     let n = text.lines().count();
-    prop_assert!(at.line >= 1 && at.line <= n + 1, "line {} of {}: {}", at.line, n, e);
+    prop_assert!(
+        at.line >= 1 && at.line <= n + 1,
+        "line {} of {}: {}",
+        at.line,
+        n,
+        e
+    );
     let shown = e.to_string();
-    prop_assert!(shown.starts_with(&format!("{file}:{}:", at.line)), "{}", shown);
+    prop_assert!(
+        shown.starts_with(&format!("{file}:{}:", at.line)),
+        "{}",
+        shown
+    );
     Ok(())
 }
 

@@ -84,7 +84,11 @@ pub fn map_machine(
             if g.zsource.is_none() || !(zx > 0.0) {
                 Err(vec![format!(
                     "machine {name}: GENCLS needs x'_d, which is the generator's source reactance ZSORCE (ZX) in a PSS/E RAW file; {} has none",
-                    if g.zsource.is_none() { "a MATPOWER file" } else { "this generator" }
+                    if g.zsource.is_none() {
+                        "a MATPOWER file"
+                    } else {
+                        "this generator"
+                    }
                 )])
             } else {
                 Ok(MachineData {
@@ -110,7 +114,9 @@ pub fn map_machine(
                 ),
                 DetailedAs::OneAxis => (
                     Model::OneAxis,
-                    &["T''do", "T'qo", "T''qo", "X'q", "X''d", "Xl", "S(1.0)", "S(1.2)"],
+                    &[
+                        "T''do", "T'qo", "T''qo", "X'q", "X''d", "Xl", "S(1.0)", "S(1.2)",
+                    ],
                 ),
             };
             warnings.push(format!(
@@ -141,10 +147,9 @@ pub fn map_machine(
             // two-axis E'_d has no forcing and stays 0; its time constant is then immaterial
             // and set to T''qo.
             let (model, dropped): (Model, &[&str]) = match detailed_as {
-                DetailedAs::TwoAxis => (
-                    Model::TwoAxis,
-                    &["T''do", "X''d", "Xl", "S(1.0)", "S(1.2)"],
-                ),
+                DetailedAs::TwoAxis => {
+                    (Model::TwoAxis, &["T''do", "X''d", "Xl", "S(1.0)", "S(1.2)"])
+                }
                 DetailedAs::OneAxis => (
                     Model::OneAxis,
                     &["T''do", "T''qo", "X''d", "Xl", "S(1.0)", "S(1.2)"],

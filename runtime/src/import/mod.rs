@@ -19,7 +19,7 @@ use dfl_import::{BusType, Dyr, ImportError, Network, NetworkFormat, SourceFormat
 
 use crate::case::{
     Bus, BusKind, Case, Controller, Line, Load, LoadModel, Machine, MachineSetpoint, ModelKind,
-    OperatingPoint, SlackMachine, Simulation, Stability, Transformer,
+    OperatingPoint, Simulation, SlackMachine, Stability, Transformer,
 };
 pub use machines::DetailedAs;
 use machines::{MachineData, Model, map_machine};
@@ -269,7 +269,11 @@ pub fn convert(
     let slack_machine = in_service
         .iter()
         .position(|g| g.bus == slack_bus)
-        .ok_or_else(|| fail(format!("the reference bus {slack_bus} has no in-service generator")))?;
+        .ok_or_else(|| {
+            fail(format!(
+                "the reference bus {slack_bus} has no in-service generator"
+            ))
+        })?;
     let slack_angle = net.bus(slack_bus).map_or(0.0, |b| b.va_deg);
 
     let stem = Path::new(&net.file)
@@ -404,7 +408,12 @@ impl Imported {
              # machines G<bus> in the source's generator order; machine data on their own MVA\n\
              # base (mva_base); loads constant power in the load flow.\n",
         );
-        if self.case.machines.iter().any(|m| m.model == ModelKind::Classical && m.h_s.is_finite()) {
+        if self
+            .case
+            .machines
+            .iter()
+            .any(|m| m.model == ModelKind::Classical && m.h_s.is_finite())
+        {
             s.push_str(&format!(
                 "# GENCLS has no x_d, x_q, T'do: x_d = x_q = x'_q = x'_d (the one- and two-axis\n\
                  # plants then behave as classical at constant E_f); t_do_prime_s = {CLASSICAL_T_DO_S} is a\n\
