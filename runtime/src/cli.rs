@@ -509,9 +509,13 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
             v_t[k]
         );
     }
-    println!(
-        "angles relative to the infinite bus; the seed's printed angles are not an equilibrium of its model (physics notes)"
-    );
+    if case.infinite_bus.is_some() {
+        println!(
+            "angles relative to the infinite bus; the seed's printed angles are not an equilibrium of its model (physics notes)"
+        );
+    } else {
+        println!("angles in the load flow's frame (the slack machine's bus at its given angle)");
+    }
     Ok(0)
 }
 

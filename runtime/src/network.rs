@@ -201,13 +201,21 @@ pub fn event_schedule(case: &Case, events: &[Event]) -> Result<Vec<ScheduledStag
     Ok(out)
 }
 
+/// A stage that splits the system into several islands with a source.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Islanding {
+    /// Start time of the stage, s.
+    pub t_s: f64,
+    /// Bus names of each island with a source.
+    pub islands: Vec<Vec<String>>,
+}
+
 /// The first stage of `schedule` whose network splits into several islands with a
-/// source ([`Network::source_islands`]): its start time and the islands' bus names.
-/// `None` when no stage islands the system.
+/// source ([`Network::source_islands`]). `None` when no stage islands the system.
 pub fn first_islanding(
     case: &Case,
     schedule: &[ScheduledStage],
-) -> Result<Option<(f64, Vec<Vec<String>>)>, NetworkError> {
+) -> Result<Option<Islanding>, NetworkError> {
     for s in schedule {
         let net = Network::new(case, &s.stage)?;
         let isl = net.source_islands();
@@ -221,7 +229,10 @@ pub fn first_islanding(
                         .collect()
                 })
                 .collect();
-            return Ok(Some((s.t_start_s, names)));
+            return Ok(Some(Islanding {
+                t_s: s.t_start_s,
+                islands: names,
+            }));
         }
     }
     Ok(None)

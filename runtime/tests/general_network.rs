@@ -329,7 +329,8 @@ fn events_build_configurations_and_report_islanding() {
         branches: vec!["9-6".into(), "8-9".into()],
     }];
     let sched = event_schedule(&case, &ev).unwrap();
-    let (t, islands) = first_islanding(&case, &sched).unwrap().expect("islanded");
+    let isl = first_islanding(&case, &sched).unwrap().expect("islanded");
+    let (t, islands) = (isl.t_s, isl.islands);
     assert_eq!(t, 1.0);
     assert_eq!(islands.len(), 2);
     assert!(
