@@ -180,6 +180,15 @@ pub fn equilibrium(
     op: &OperatingPoint,
     stage: &Stage,
 ) -> Result<Equilibrium, InitError> {
+    // Constant-power loads as admittances at the solved voltage, machine data on the
+    // system base, the slack machine's P_m solved (loadflow::transient_case).
+    let converted;
+    let case = if loadflow::needs_transient_conversion(case) {
+        converted = loadflow::transient_case(case, &op.name)?;
+        &converted
+    } else {
+        case
+    };
     let load_flow = loadflow::solve_case(case, op, stage, &Options::default())?;
     let machines = case
         .machines

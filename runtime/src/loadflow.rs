@@ -527,6 +527,14 @@ pub fn solve_case(
     })
 }
 
+/// Whether [`transient_case`] changes `case`: it has a slack machine, a `power` load
+/// or a machine with its own `mva_base`.
+pub fn needs_transient_conversion(case: &Case) -> bool {
+    case.slack.is_some()
+        || case.loads.iter().any(|l| l.model == LoadModel::Power)
+        || case.machines.iter().any(|m| m.mva_base.is_some())
+}
+
 /// The case the transient simulation runs on, after the intact load flow at
 /// operating point `op_name`: machine data on the system base, every `power` load
 /// replaced by the constant-impedance load that draws the same power at its solved
@@ -534,11 +542,10 @@ pub fn solve_case(
 /// `p_m_pu` at that operating point set to its solved active power. A case with
 /// neither (the seed's study) comes back equal.
 pub fn transient_case(case: &Case, op_name: &str) -> Result<Case, LoadFlowError> {
-    let mut out = case.on_system_base();
-    let has_power = out.loads.iter().any(|l| l.model == LoadModel::Power);
-    if !has_power && out.slack.is_none() {
-        return Ok(out);
+    if !needs_transient_conversion(case) {
+        return Ok(case.clone());
     }
+    let mut out = case.on_system_base();
     let op = out.operating_point(op_name)?.clone();
     let lf = solve_case(&out, &op, &Stage::Intact, &Options::default())?;
     for l in out.loads.iter_mut().filter(|l| l.model == LoadModel::Power) {

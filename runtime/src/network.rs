@@ -463,6 +463,15 @@ pub enum NetworkError {
         /// Reactance.
         x_f: f64,
     },
+    /// A constant-power load is a load-flow specification: the transient network needs
+    /// it as an admittance at the solved voltage first.
+    #[error(
+        "constant-power load at bus `{bus}` must be converted to an admittance at its solved voltage before the network is reduced (loadflow::transient_case)"
+    )]
+    UnconvertedPowerLoad {
+        /// Its bus.
+        bus: String,
+    },
     /// `lambda` outside `[0, 1]`.
     #[error("fault location lambda = {lambda} is outside [0, 1]")]
     BadLambda {
@@ -537,6 +546,7 @@ pub struct Network {
     machine_names: Vec<String>,
     machine_x_d_prime: Vec<f64>,
     machine_in_service: Vec<bool>,
+    power_load_bus: Option<String>,
 }
 
 fn branch_y(r: f64, x: f64) -> Complex64 {
@@ -730,6 +740,11 @@ impl Network {
                 .map(|m| m.on_system_base(case.base_mva).x_d_prime_pu)
                 .collect(),
             machine_in_service: state.machine_on,
+            power_load_bus: case
+                .loads
+                .iter()
+                .find(|l| l.model == LoadModel::Power)
+                .map(|l| l.bus.clone()),
         })
     }
 
@@ -847,6 +862,9 @@ impl Network {
     /// and the infinite bus (last). Errors when the eliminated part is singular,
     /// naming a bus.
     pub fn reduce(&self) -> Result<ReducedNetwork, NetworkError> {
+        if let Some(bus) = &self.power_load_bus {
+            return Err(NetworkError::UnconvertedPowerLoad { bus: bus.clone() });
+        }
         let n = self.nodes.len();
         let m = self.machine_nodes.len();
         let ne = n + m; // extended: nodes, then internal nodes

@@ -225,6 +225,9 @@ pub fn check_times(fault: &FaultScenario, t_end: f64) -> Result<()> {
 pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
     check_times(&spec.fault, spec.t_end)?;
     let case = with_plant(case, spec.plant);
+    // Power loads as admittances at the solved voltage, machine data on the system
+    // base, the slack machine's P_m solved; the study case comes back unchanged.
+    let case = crate::loadflow::transient_case(&case, &spec.op)?;
     let op = case.operating_point(&spec.op)?.clone();
     let pre = init::equilibrium(&case, &op, &Stage::Intact)
         .with_context(|| format!("pre-fault equilibrium of operating point {}", spec.op))?;
