@@ -494,3 +494,25 @@ fn ieee39_load_flow_matches_matpower_solution() {
     assert!(dv < 1e-6, "|V| differs by {dv}");
     assert!(da < 1e-4, "angle differs by {da} deg");
 }
+
+/// The machines' initial state on WSCC 9 (slack machine, power loads) is an equilibrium
+/// of the reduced network the transient uses: reduced currents equal the machines'
+/// currents and `P_e` equals the `P_m` the plant gets (the slack's solved power).
+#[test]
+fn wscc9_initial_state_is_an_equilibrium_of_the_transient_network() {
+    let case = wscc9();
+    let eq = dfl_runtime::init::initialize(&case, "base").unwrap();
+    let tc = transient_case(&case, "base").unwrap();
+    let cur = eq.reduced.currents(&eq.sources());
+    for (k, m) in eq.machines.iter().enumerate() {
+        let i = eq.load_flow.machines[k].i;
+        assert!(
+            (cur[k] - i).norm() < 1e-10,
+            "machine {k}: {} vs {i}",
+            cur[k]
+        );
+        let p_m = tc.operating_points[0].machines[k].p_m_pu;
+        assert_relative_eq!(m.p_e, p_m, epsilon = 1e-10);
+    }
+    assert_eq!(eq.infinite_voltage, Complex64::new(0.0, 0.0));
+}
