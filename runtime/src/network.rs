@@ -201,13 +201,21 @@ pub fn event_schedule(case: &Case, events: &[Event]) -> Result<Vec<ScheduledStag
     Ok(out)
 }
 
+/// A stage that splits the system into several islands with a source.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Islanding {
+    /// Start time of the stage, s.
+    pub t_s: f64,
+    /// Bus names of each island with a source.
+    pub islands: Vec<Vec<String>>,
+}
+
 /// The first stage of `schedule` whose network splits into several islands with a
-/// source ([`Network::source_islands`]): its start time and the islands' bus names.
-/// `None` when no stage islands the system.
+/// source ([`Network::source_islands`]). `None` when no stage islands the system.
 pub fn first_islanding(
     case: &Case,
     schedule: &[ScheduledStage],
-) -> Result<Option<(f64, Vec<Vec<String>>)>, NetworkError> {
+) -> Result<Option<Islanding>, NetworkError> {
     for s in schedule {
         let net = Network::new(case, &s.stage)?;
         let isl = net.source_islands();
@@ -221,7 +229,10 @@ pub fn first_islanding(
                         .collect()
                 })
                 .collect();
-            return Ok(Some((s.t_start_s, names)));
+            return Ok(Some(Islanding {
+                t_s: s.t_start_s,
+                islands: names,
+            }));
         }
     }
     Ok(None)
@@ -452,6 +463,15 @@ pub enum NetworkError {
         /// Reactance.
         x_f: f64,
     },
+    /// A constant-power load is a load-flow specification: the transient network needs
+    /// it as an admittance at the solved voltage first.
+    #[error(
+        "constant-power load at bus `{bus}` must be converted to an admittance at its solved voltage before the network is reduced (loadflow::transient_case)"
+    )]
+    UnconvertedPowerLoad {
+        /// Its bus.
+        bus: String,
+    },
     /// `lambda` outside `[0, 1]`.
     #[error("fault location lambda = {lambda} is outside [0, 1]")]
     BadLambda {
@@ -526,6 +546,7 @@ pub struct Network {
     machine_names: Vec<String>,
     machine_x_d_prime: Vec<f64>,
     machine_in_service: Vec<bool>,
+    power_load_bus: Option<String>,
 }
 
 fn branch_y(r: f64, x: f64) -> Complex64 {
@@ -719,6 +740,11 @@ impl Network {
                 .map(|m| m.on_system_base(case.base_mva).x_d_prime_pu)
                 .collect(),
             machine_in_service: state.machine_on,
+            power_load_bus: case
+                .loads
+                .iter()
+                .find(|l| l.model == LoadModel::Power)
+                .map(|l| l.bus.clone()),
         })
     }
 
@@ -836,6 +862,9 @@ impl Network {
     /// and the infinite bus (last). Errors when the eliminated part is singular,
     /// naming a bus.
     pub fn reduce(&self) -> Result<ReducedNetwork, NetworkError> {
+        if let Some(bus) = &self.power_load_bus {
+            return Err(NetworkError::UnconvertedPowerLoad { bus: bus.clone() });
+        }
         let n = self.nodes.len();
         let m = self.machine_nodes.len();
         let ne = n + m; // extended: nodes, then internal nodes
