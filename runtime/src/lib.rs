@@ -7,6 +7,8 @@ pub mod case;
 pub mod cct;
 pub mod cli;
 pub mod controller;
+pub mod import;
+pub mod import_cmd;
 pub mod init;
 pub mod loadflow;
 pub mod network;

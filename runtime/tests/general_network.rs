@@ -516,3 +516,102 @@ fn wscc9_initial_state_is_an_equilibrium_of_the_transient_network() {
     }
     assert_eq!(eq.infinite_voltage, Complex64::new(0.0, 0.0));
 }
+
+/// Load flow of a shipped imported case against the source file's printed solution,
+/// buses in file order.
+fn check_shipped(case_toml: &str, want: &[(String, f64, f64)], tol_v: f64, tol_deg: f64) {
+    let case = Case::from_toml_str_checked(case_toml).unwrap();
+    let sol = lf(&case, &Stage::Intact);
+    let got = sol.bus_voltages();
+    assert_eq!(got.len(), want.len());
+    let (mut dv, mut da) = (0.0_f64, 0.0_f64);
+    for (b, (name, vm, va)) in got.iter().zip(want) {
+        assert_eq!(&b.name, name);
+        dv = dv.max((b.v_pu - vm).abs());
+        da = da.max((b.angle_deg - va).abs());
+    }
+    println!(
+        "{}: largest |V| difference {dv:.2e} p.u., angle {da:.2e} deg",
+        case.name
+    );
+    assert!(dv < tol_v, "{}: |V| differs by {dv}", case.name);
+    assert!(da < tol_deg, "{}: angle differs by {da} deg", case.name);
+}
+
+/// The importer's shipped WSCC 9 and IEEE 39 (from the RAW files) load-flow to the
+/// MATPOWER files' VM/VA columns to 1e-6 p.u. and 1e-4 deg.
+#[test]
+fn shipped_wscc9_and_ieee39_match_matpower_solution() {
+    check_shipped(
+        include_str!("../cases/wscc9/wscc9.toml"),
+        &matpower_bus_solution(include_str!("../cases/wscc9/wscc9_gencls.m")),
+        1e-6,
+        1e-4,
+    );
+    check_shipped(
+        include_str!("../cases/ieee39/ieee39.toml"),
+        &matpower_bus_solution(include_str!("../cases/ieee39/ieee39_gencls.m")),
+        1e-6,
+        1e-4,
+    );
+}
+
+/// Kundur's two-area system has only its RAW file, whose bus records print `VM` to 5
+/// decimals and `VA` to 4, and that printed solution is itself loose: on this network
+/// it leaves a power mismatch of about 7e-4 p.u. at the PQ buses (asserted below
+/// 2e-3), and its generator `PG`, `QG` are not the solved values. So the agreement
+/// asked for is only that of the printed solution: 2e-5 p.u. and 5e-3 deg (measured:
+/// 8.3e-6 p.u., 2.4e-3 deg).
+#[test]
+fn shipped_kundur_matches_its_raw_solution() {
+    let raw = include_str!("../cases/kundur/kundur.raw");
+    let want: Vec<(String, f64, f64)> = raw
+        .lines()
+        .skip(3)
+        .take_while(|l| !l.trim_start().starts_with("0 /"))
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').map(str::trim).collect();
+            (
+                c[0].to_string(),
+                c[7].parse().unwrap(),
+                c[8].parse().unwrap(),
+            )
+        })
+        .collect();
+    let case = Case::from_toml_str_checked(include_str!("../cases/kundur/kundur.toml")).unwrap();
+    let sol = lf(&case, &Stage::Intact);
+    // Power mismatch of the printed solution on this Y-bus at the PQ buses (zero
+    // injection or constant-power load): how well the source's own solution converged.
+    let net = &sol.network;
+    let y = net.ybus();
+    let v: Vec<Complex64> = want
+        .iter()
+        .map(|(_, vm, va)| Complex64::from_polar(*vm, va.to_radians()))
+        .collect();
+    let mut worst = 0.0_f64;
+    for (k, node) in net.nodes().iter().enumerate() {
+        if net.machine_nodes().contains(&k) {
+            continue;
+        }
+        let s: Complex64 = v[k]
+            * (0..v.len())
+                .map(|j| y[(k, j)] * v[j])
+                .sum::<Complex64>()
+                .conj();
+        let load: Complex64 = case
+            .loads
+            .iter()
+            .filter(|l| l.bus == node.name)
+            .map(|l| Complex64::new(l.p_pu, l.q_pu))
+            .sum();
+        worst = worst.max((s + load).norm());
+    }
+    println!("kundur: printed solution's mismatch {worst:.2e} p.u.");
+    assert!(worst > 1e-4 && worst < 2e-3, "{worst}");
+    check_shipped(
+        include_str!("../cases/kundur/kundur.toml"),
+        &want,
+        2e-5,
+        5e-3,
+    );
+}
