@@ -14,6 +14,16 @@
 //! I); [`Stage::FaultOn`] has a bolted three-phase fault at fraction `lambda` of one
 //! circuit; [`Stage::CircuitOpen`] has that circuit removed (post-fault, sequence II).
 //! [`fault_schedule`] turns a [`FaultScenario`] into the timed list of stages.
+//! [`Stage::Configured`] is the general case: faults with an impedance, branches
+//! opened or closed, machines tripped; [`event_schedule`] builds it from a timed
+//! [`Event`] list and [`first_islanding`] reports a stage that splits the system.
+//!
+//! # Branches
+//! Lines are pi models; transformers are MATPOWER's branch (tap `t` on the `from`
+//! side, `makeYbus`); bus shunts and constant-impedance loads are shunt admittances.
+//! Constant-power loads are not in the network: the load flow takes them as
+//! specifications, and [`crate::loadflow::transient_case`] turns them into
+//! admittances before the network is reduced.
 //!
 //! # Reduction
 //! [`Network::reduce`] adds one internal node per machine behind `j x'_d` and eliminates
@@ -21,6 +31,8 @@
 //! (machine order) and the infinite bus (last), so that `I = Y E` with `E` the internal
 //! EMF phasors and the infinite bus voltage, and `I` the currents injected into the
 //! network (out of the machines' internal sources, into the infinite bus node).
+//! Without an infinite bus the layout is kept with a zero last row and column (and a
+//! zero infinite-bus voltage); a tripped machine's row and column are zero.
 
 use crate::case::{BranchRef, Case, Event, FaultScenario, LoadModel};
 use nalgebra::DMatrix;

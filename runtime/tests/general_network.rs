@@ -615,3 +615,46 @@ fn shipped_kundur_matches_its_raw_solution() {
         5e-3,
     );
 }
+
+/// `dfl loadflow --case F --json` on a case with one operating point: no `--op`, and
+/// `buses: [{name, v_pu, angle_deg}]` with the slack's given angle kept.
+#[test]
+fn loadflow_json_lists_buses_without_op() {
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/wscc9_hand.toml"
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dfl"))
+        .args([
+            "loadflow",
+            "--case",
+            fixture,
+            "--plant",
+            "classical",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let buses = v["buses"].as_array().unwrap();
+    assert_eq!(buses.len(), 9);
+    for (b, (vm, va)) in buses.iter().zip(WSCC9_SOLUTION) {
+        assert!((b["v_pu"].as_f64().unwrap() - vm).abs() < 1e-6, "{b}");
+        assert!((b["angle_deg"].as_f64().unwrap() - va).abs() < 1e-4, "{b}");
+    }
+    assert_eq!(buses[0]["name"], "1");
+    assert!((buses[0]["angle_deg"].as_f64().unwrap() - 1.92536096e-16).abs() < 1e-15);
+    // The study case has two operating points: --op is needed and the error names them.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dfl"))
+        .args(["loadflow", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("I, II") && err.contains("--op"), "{err}");
+}
