@@ -10,6 +10,7 @@ pub mod cct;
 pub mod controller;
 pub mod error;
 pub mod fault_rules;
+pub mod import;
 pub mod init;
 pub mod loadflow;
 pub mod models;

@@ -280,6 +280,12 @@ pub fn check_times(fault: &FaultScenario, t_end: f64) -> Result<()> {
 pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
     check_times(&spec.fault, spec.t_end)?;
     let case = with_plant(case, spec.plant);
+    // Power loads as admittances at the solved voltage, machine data on the system
+    // base, the slack machine's P_m solved; the study case comes back unchanged.
+    let case = crate::loadflow::transient_case(&case, &spec.op).map_err(|e| Error::Init {
+        context: format!("transient case of operating point {}", spec.op),
+        source: e.into(),
+    })?;
     let op = case.operating_point(&spec.op)?.clone();
     let pre = init::equilibrium(&case, &op, &Stage::Intact).map_err(|source| Error::Init {
         context: format!("pre-fault equilibrium of operating point {}", spec.op),

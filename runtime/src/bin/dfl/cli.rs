@@ -65,15 +65,19 @@ pub enum Command {
 
 #[derive(Args, Debug, Clone)]
 pub struct CaseOpt {
-    /// Case file (TOML); default: the embedded study system of the seed.
+    /// Case file (TOML; or MATPOWER .m / PSS/E .raw, imported with --dyr); default: the
+    /// embedded study system of the seed.
     #[arg(long = "case", value_name = "F")]
     pub case: Option<PathBuf>,
+    /// PSS/E DYR machine data for a .m or .raw --case.
+    #[arg(long = "dyr", value_name = "F", requires = "case")]
+    pub dyr: Option<PathBuf>,
 }
 
 impl CaseOpt {
     pub fn load(&self) -> Result<Case> {
         match &self.case {
-            Some(p) => Ok(Case::load(p)?),
+            Some(p) => crate::import_cmd::load_case(p, self.dyr.as_deref()),
             None => Ok(Case::default_study()),
         }
     }
@@ -81,6 +85,9 @@ impl CaseOpt {
 
 #[derive(Args, Debug)]
 pub struct CaseArgs {
+    /// `dfl case import FILE`: MATPOWER or PSS/E RAW (+ DYR) to a TOML case.
+    #[command(subcommand)]
+    pub action: Option<CaseAction>,
     /// Print the embedded default case (the seed's study system).
     #[arg(long)]
     pub print_default: bool,
@@ -95,11 +102,18 @@ pub struct CaseArgs {
     pub case: CaseOpt,
 }
 
+#[derive(Subcommand, Debug)]
+pub enum CaseAction {
+    /// Import a MATPOWER (.m) or PSS/E RAW (.raw, with --dyr) file as a TOML case.
+    Import(crate::import_cmd::ImportArgs),
+}
+
 #[derive(Args, Debug)]
 pub struct LoadflowArgs {
-    /// Operating point name (I or II in the study case).
+    /// Operating point name (I or II in the study case); optional when the case has
+    /// only one.
     #[arg(long)]
-    pub op: String,
+    pub op: Option<String>,
     #[command(flatten)]
     pub case: CaseOpt,
     /// Print one JSON object.
@@ -390,6 +404,9 @@ pub fn run(cli: Cli) -> Result<i32> {
 }
 
 fn cmd_case(a: CaseArgs) -> Result<i32> {
+    if let Some(CaseAction::Import(i)) = a.action {
+        return crate::import_cmd::cmd_import(i);
+    }
     if a.print_default {
         print!("{DEFAULT_CASE}");
         return Ok(0);
@@ -435,9 +452,13 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     note_override(&loaded, a.plant);
     let plant_name = dfl_runtime::scenario::plant_name(&loaded, a.plant);
     let case = dfl_runtime::scenario::with_plant(&loaded, a.plant);
-    check_op(&case, &a.op)?;
-    let eq = init::initialize(&case, &a.op).map_err(|source| Error::Init {
-        context: format!("operating point {}", a.op),
+    let op_name = match &a.op {
+        Some(op) => op.clone(),
+        None => case.operating_point_or_only(None)?.name.clone(),
+    };
+    check_op(&case, &op_name)?;
+    let eq = init::initialize(&case, &op_name).map_err(|source| Error::Init {
+        context: format!("operating point {op_name}"),
         source,
     })?;
     let delta = eq.deltas_deg();
@@ -446,7 +467,7 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     let p_e: Vec<f64> = eq.machines.iter().map(|m| m.p_e).collect();
     let q_e: Vec<f64> = eq.machines.iter().map(|m| m.q_e).collect();
     let v_t: Vec<f64> = eq.machines.iter().map(|m| m.v_t.norm()).collect();
-    let op = case.operating_point(&a.op)?;
+    let op = case.operating_point(&op_name)?;
     let printed: Vec<Option<f64>> = case
         .machines
         .iter()
@@ -457,13 +478,16 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
             "delta_deg": delta, "e_q_prime": e_q_prime, "e_f": e_f, "p_e": p_e, "q_e": q_e, "v_t": v_t,
             "seed_delta_deg": printed, "iterations": eq.load_flow.solution.iterations,
             "mismatch": eq.load_flow.solution.max_mismatch,
+            "buses": eq.load_flow.bus_voltages().iter().map(|b| json!({
+                "name": b.name, "v_pu": b.v_pu, "angle_deg": b.angle_deg,
+            })).collect::<Vec<_>>(),
         });
         print_json(&v);
         return Ok(0);
     }
     println!(
         "load flow, operating point {} ({} plant): {} iterations, mismatch {:.1e}",
-        a.op, plant_name, eq.load_flow.solution.iterations, eq.load_flow.solution.max_mismatch
+        op_name, plant_name, eq.load_flow.solution.iterations, eq.load_flow.solution.max_mismatch
     );
     println!(
         "{:<8} {:>12} {:>12} {:>10} {:>10} {:>10} {:>10} {:>8}",
@@ -484,9 +508,13 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
             v_t[k]
         );
     }
-    println!(
-        "angles relative to the infinite bus; the seed's printed angles are not an equilibrium of its model (physics notes)"
-    );
+    if case.infinite_bus.is_some() {
+        println!(
+            "angles relative to the infinite bus; the seed's printed angles are not an equilibrium of its model (physics notes)"
+        );
+    } else {
+        println!("angles in the load flow's frame (the slack machine's bus at its given angle)");
+    }
     Ok(0)
 }
 

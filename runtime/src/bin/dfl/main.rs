@@ -3,6 +3,7 @@
 
 mod bench;
 mod cli;
+mod import_cmd;
 mod reproduce;
 mod sweep;
 
