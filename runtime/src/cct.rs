@@ -22,6 +22,11 @@ pub fn critical_clearing_time(
     tol: f64,
     max: f64,
 ) -> Result<CctBracket> {
+    if spec.events.is_some() {
+        return Err(crate::error::Error::BadInput(
+            "a CCT search varies the clearing time t1: give the fault with flags (--fault-bus or --line), not as a disturbance with fixed times".into(),
+        ));
+    }
     let mut spec = spec.clone();
     spec.stop_when_unstable = true;
     spec.record_rows = false;

@@ -82,6 +82,14 @@ pub enum Error {
         /// Stages of the spec's fault sequence.
         sequence: usize,
     },
+    /// A switching stage splits the network into several islands with a source.
+    #[error("the network splits into {} islands at t = {t_s} s: {}", islands.len(), islands.iter().map(|i| format!("[{}]", i.join(", "))).collect::<Vec<_>>().join(" "))]
+    Islanded {
+        /// Start of the islanding stage, s.
+        t_s: f64,
+        /// Bus names of each island with a source.
+        islands: Vec<Vec<String>>,
+    },
     /// The run produced no output point (a horizon before the first grid point).
     #[error("no output point was produced")]
     NoOutput,
@@ -104,7 +112,11 @@ impl Error {
     /// The kind of failure, for the exit code.
     pub fn kind(&self) -> ErrorKind {
         match self {
-            Error::BadInput(_) | Error::Case(_) | Error::Plant(_) | Error::StageMismatch { .. } => {
+            Error::BadInput(_)
+            | Error::Case(_)
+            | Error::Plant(_)
+            | Error::StageMismatch { .. }
+            | Error::Islanded { .. } => {
                 ErrorKind::BadInput
             }
             Error::Init {

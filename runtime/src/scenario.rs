@@ -5,7 +5,8 @@ use crate::case::{Case, FaultScenario, ModelKind};
 use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
 use crate::models::{Law, machine_data};
-use crate::network::{Network, Stage};
+use crate::case::Event;
+use crate::network::{Network, ScheduledStage, Stage};
 use crate::plant::{ControllerParams, Plant};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
 use nalgebra::DMatrix;
@@ -57,6 +58,72 @@ pub struct SimSpec {
     /// verdict, the separation and the final angles, and skip it; `limited_samples`
     /// is then 0.
     pub record_rows: bool,
+    /// A bus fault instead of the line fault of `fault` (whose `t0_s`, `t1_s`, `t2_s`
+    /// it keeps; `lambda`, `line` and `circuit` are then unused).
+    pub bus_fault: Option<BusFault>,
+    /// A timed event list (a case's `[[disturbances]]`) instead of `fault` and
+    /// `bus_fault`; its times are fixed (no CCT search).
+    pub events: Option<Vec<Event>>,
+    /// Reference machine (index) of the reported angles; `None`: the infinite bus, or
+    /// the centre of inertia when the case has none.
+    pub angle_ref: Option<usize>,
+}
+
+/// A three-phase bus fault at `t0` through `r_f + j x_f`, removed at `t1` together with
+/// opening `open`, which are reclosed at `t2` (the times are those of
+/// [`SimSpec::fault`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BusFault {
+    /// Faulted bus.
+    pub bus: String,
+    /// Fault resistance, p.u.
+    pub r_f: f64,
+    /// Fault reactance, p.u.
+    pub x_f: f64,
+    /// Branches opened at `t1` (names as in [`Case::branch_ref`]).
+    pub open: Vec<String>,
+}
+
+impl BusFault {
+    /// The timed events for the fault times `t0`, `t1` and an optional reclosing `t2`.
+    pub fn events(&self, t0: f64, t1: f64, t2: Option<f64>) -> Vec<Event> {
+        let mut e = vec![
+            Event::BusFault {
+                t_s: t0,
+                bus: self.bus.clone(),
+                r_f_pu: self.r_f,
+                x_f_pu: self.x_f,
+            },
+            Event::ClearFault { t_s: t1 },
+        ];
+        if !self.open.is_empty() {
+            e.push(Event::Open {
+                t_s: t1,
+                branches: self.open.clone(),
+            });
+            if let Some(t2) = t2 {
+                e.push(Event::Close {
+                    t_s: t2,
+                    branches: self.open.clone(),
+                });
+            }
+        }
+        e
+    }
+}
+
+/// The network stages of `spec` with their start times: from its event list, its bus
+/// fault, or its line fault ([`crate::network::fault_schedule`]).
+pub fn schedule(case: &Case, spec: &SimSpec) -> Result<Vec<ScheduledStage>> {
+    let events = match (&spec.events, &spec.bus_fault) {
+        (Some(e), _) => e.clone(),
+        (None, Some(b)) => b.events(spec.fault.t0_s, spec.fault.t1_s, spec.fault.t2_s),
+        (None, None) => return Ok(crate::network::fault_schedule(&spec.fault)),
+    };
+    crate::network::event_schedule(case, &events).map_err(|source| Error::Network {
+        context: "switching events".into(),
+        source,
+    })
 }
 
 impl SimSpec {
@@ -80,6 +147,9 @@ impl SimSpec {
             stop_when_unstable: false,
             gains: None,
             record_rows: true,
+            bus_fault: None,
+            events: None,
+            angle_ref: None,
         }
     }
 }
@@ -278,7 +348,9 @@ pub fn check_times(fault: &FaultScenario, t_end: f64) -> Result<()> {
 
 /// Load flows, initial state and stage networks for `spec`.
 pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
-    check_times(&spec.fault, spec.t_end)?;
+    if spec.events.is_none() {
+        check_times(&spec.fault, spec.t_end)?;
+    }
     let case = with_plant(case, spec.plant);
     // Power loads as admittances at the solved voltage, machine data on the system
     // base, the slack machine's P_m solved; the study case comes back unchanged.
@@ -291,7 +363,20 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         context: format!("pre-fault equilibrium of operating point {}", spec.op),
         source,
     })?;
-    let post = init::equilibrium(&case, &op, &spec.fault.post_fault_stage()).map_err(|source| {
+    let sched = schedule(&case, spec)?;
+    if let Some(isl) = crate::network::first_islanding(&case, &sched).map_err(|source| {
+        Error::Network {
+            context: "islanding check".into(),
+            source,
+        }
+    })? {
+        return Err(Error::Islanded {
+            t_s: isl.t_s,
+            islands: isl.islands,
+        });
+    }
+    let post_stage = sched.last().map_or(Stage::Intact, |s| s.stage.clone());
+    let post = init::equilibrium(&case, &op, &post_stage).map_err(|source| {
         Error::Init {
             context: format!(
                 "post-fault equilibrium (controller target), operating point {}",
@@ -301,7 +386,7 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         }
     })?;
     let mut stages = Vec::new();
-    for s in crate::network::fault_schedule(&spec.fault) {
+    for s in sched {
         let red = Network::new(&case, &s.stage)
             .and_then(|n| n.reduce())
             .map_err(|source| Error::Network {
@@ -349,9 +434,18 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
         })?;
         machines.push(machine_data(m, omega_0, sp.p_m_pu, mi.e_q_prime));
         let gains = match &spec.gains {
+            // No law: the gains are never used.
+            _ if spec.law == Law::None => [0.0; 3],
             Some(g) => *g
                 .get(k)
                 .ok_or_else(|| Error::BadInput(format!("no gains given for machine {}", m.name)))?,
+            None if case.controller.machine(&m.name).is_none() => {
+                return Err(Error::BadInput(format!(
+                    "law {} needs gains: controller.machines has no entry for machine {} (give a [[controller.machines]] table with gains, or lq weights with design = \"lq\")",
+                    spec.law.name(),
+                    m.name
+                )));
+            }
             None => crate::controller::case_gains(case, omega_0, k)
                 .map_err(|e| Error::Controller(format!("{e:#}")))?,
         };
@@ -492,13 +586,20 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let e_q_cols: Vec<Option<usize>> = (0..n).map(|i| plant.layout.state(i, "e_q_prime")).collect();
     let e_d_cols: Option<Vec<Option<usize>>> = has_e_d_prime(&plant.models)
         .then(|| (0..n).map(|i| plant.layout.state(i, "e_d_prime")).collect());
-    let include_inf = stab.include_infinite_bus;
+    // Without an infinite bus the criterion is the largest separation between two
+    // machines (a case's include_infinite_bus has nothing to include then).
+    let include_inf = stab.include_infinite_bus && prep.case.infinite_bus.is_some();
+    // Reported angles: relative to the infinite bus, a reference machine, or the
+    // centre of inertia (weights H_i on the system base).
+    let reference = AngleReference::new(&prep.case, spec.angle_ref, theta_inf)?;
 
     // Stage boundaries from the spec's switching times (the prepared networks do not
     // depend on them, so one preparation serves every clearing time): stage k runs from
     // its start to the next start (or t_end).
-    check_times(&spec.fault, spec.t_end)?;
-    let schedule = crate::network::fault_schedule(&spec.fault);
+    if spec.events.is_none() {
+        check_times(&spec.fault, spec.t_end)?;
+    }
+    let schedule = schedule(&prep.case, spec)?;
     if schedule.len() != prep.stages.len() {
         return Err(Error::StageMismatch {
             prepared: prep.stages.len(),
@@ -537,7 +638,8 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                 max_sep = max_sep.max(sep);
                 last_t = Some(tt);
                 last_deg.clear();
-                last_deg.extend(deltas.iter().map(|&k| (yy[k] - theta_inf).to_degrees()));
+                let r = reference.of(yy, &deltas);
+                last_deg.extend(deltas.iter().map(|&k| (yy[k] - r).to_degrees()));
                 if spec.record_rows {
                     raw_t.push(tt);
                     raw_y.extend_from_slice(yy);
@@ -592,8 +694,9 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             let lay = &plant.layout;
             let mut row = Vec::with_capacity(hdr.len());
             row.push(*t);
+            let r = reference.of(yy, &deltas);
             for i in 0..n {
-                row.push((yy[lay.delta(i)] - theta_inf).to_degrees());
+                row.push((yy[lay.delta(i)] - r).to_degrees());
             }
             for i in 0..n {
                 row.push(plant.omega_0 + yy[lay.omega(i)]);
@@ -626,8 +729,8 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     Ok(SimResult {
         stable: t_unstable.is_none(),
         max_separation_deg: max_sep,
-        delta0_deg: prep.pre.deltas_deg(),
-        delta_post_deg: prep.post.deltas_deg(),
+        delta0_deg: reference.equilibrium_deg(&prep.pre),
+        delta_post_deg: reference.equilibrium_deg(&prep.post),
         final_deg,
         t_final,
         header: hdr,
@@ -638,4 +741,61 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         limited_samples,
         t_unstable,
     })
+}
+
+/// The angle the reported rotor angles are measured from.
+#[derive(Clone, Debug)]
+enum AngleReference {
+    /// A fixed angle (the infinite bus), rad.
+    Fixed(f64),
+    /// Machine `k`'s rotor angle.
+    Machine(usize),
+    /// The centre of inertia: weights `H_i / sum H` (system base).
+    CentreOfInertia(Vec<f64>),
+}
+
+impl AngleReference {
+    fn new(case: &Case, machine: Option<usize>, theta_inf: f64) -> Result<AngleReference> {
+        if let Some(k) = machine {
+            if k >= case.machines.len() {
+                return Err(Error::BadInput(format!(
+                    "angle reference machine {} out of range 1..={}",
+                    k + 1,
+                    case.machines.len()
+                )));
+            }
+            return Ok(AngleReference::Machine(k));
+        }
+        if case.infinite_bus.is_some() {
+            return Ok(AngleReference::Fixed(theta_inf));
+        }
+        Ok(AngleReference::CentreOfInertia(coi_weights(case)))
+    }
+
+    /// The reference angle (rad) for the rotor angles `deltas` of `y`.
+    fn of(&self, y: &[f64], deltas: &[usize]) -> f64 {
+        match self {
+            AngleReference::Fixed(t) => *t,
+            AngleReference::Machine(k) => y[deltas[*k]],
+            AngleReference::CentreOfInertia(w) => {
+                w.iter().zip(deltas).map(|(w, &k)| w * y[k]).sum()
+            }
+        }
+    }
+
+    /// The rotor angles of an equilibrium relative to this reference, degrees.
+    fn equilibrium_deg(&self, eq: &Equilibrium) -> Vec<f64> {
+        let d: Vec<f64> = eq.machines.iter().map(|m| m.delta).collect();
+        let idx: Vec<usize> = (0..d.len()).collect();
+        let r = self.of(&d, &idx);
+        d.iter().map(|x| (x - r).to_degrees()).collect()
+    }
+}
+
+/// Centre-of-inertia weights `H_i / sum_j H_j` of the machines of `case`, with `H` on
+/// the system base (`case` as prepared: [`Case::on_system_base`]).
+pub fn coi_weights(case: &Case) -> Vec<f64> {
+    let h: Vec<f64> = case.on_system_base().machines.iter().map(|m| m.h_s).collect();
+    let total: f64 = h.iter().sum();
+    h.iter().map(|x| x / total).collect()
 }

@@ -415,6 +415,12 @@ fn bench_fault_args(a: &BenchArgs) -> FaultArgs {
         t0: 0.1,
         line: None,
         circuit: 1,
+        fault_bus: None,
+        r_f: 0.0,
+        x_f: 0.0,
+        open: Vec::new(),
+        disturbance: None,
+        angle_ref: None,
         tend: None,
         rtol: a.rtol,
         atol: a.atol,
@@ -434,7 +440,7 @@ fn bench_cct(a: BenchArgs) -> Result<i32> {
     }
     let case = a.case.load()?;
     let fa = bench_fault_args(&a);
-    let spec = spec_from(&case, "II", &fa, 0.005, fa.t0 + a.tol)?;
+    let spec = spec_from(&case, "II", &fa, Some(0.005), fa.t0 + a.tol)?;
     // Warm-up, then the timed searches (each one prepares the load flow, equilibria and
     // stage networks once and bisects, as `dfl cct` does).
     let mut last = critical_clearing_time(&case, &spec, a.tol, CCT_MAX)?;
@@ -525,7 +531,7 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
     let fa = bench_fault_args(&a);
     let mut jobs = Vec::with_capacity(a.scenarios);
     for (lambda, t1) in sweep_grid(a.scenarios) {
-        let mut spec = spec_from(&case, "II", &fa, lambda, t1)?;
+        let mut spec = spec_from(&case, "II", &fa, Some(lambda), t1)?;
         spec.stop_when_unstable = true;
         spec.record_rows = false;
         jobs.push(spec);

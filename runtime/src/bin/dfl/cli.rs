@@ -146,6 +146,25 @@ pub struct FaultArgs {
     /// Faulted circuit of the line, 1-based.
     #[arg(long, default_value_t = 1)]
     pub circuit: usize,
+    /// Three-phase fault at this bus (instead of a line fault) from --t0 to --t1.
+    #[arg(long, value_name = "B", conflicts_with = "line")]
+    pub fault_bus: Option<String>,
+    /// Fault resistance (p.u.; default: a bolted fault).
+    #[arg(long = "r-f", value_name = "R", default_value_t = 0.0)]
+    pub r_f: f64,
+    /// Fault reactance (p.u.; default: a bolted fault).
+    #[arg(long = "x-f", value_name = "X", default_value_t = 0.0)]
+    pub x_f: f64,
+    /// Branches opened at --t1 with the bus fault (reclosed at --t2), `A-B[,C-D...]`.
+    #[arg(long, value_name = "A-B", value_delimiter = ',', requires = "fault_bus")]
+    pub open: Vec<String>,
+    /// A case `[[disturbances]]` entry by name (its timed events; no other fault flag).
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["line", "fault_bus"])]
+    pub disturbance: Option<String>,
+    /// Report angles relative to this machine (default: the infinite bus, or the centre
+    /// of inertia when the case has none).
+    #[arg(long, value_name = "NAME")]
+    pub angle_ref: Option<String>,
     /// Horizon (s); default from the case (5 s for the study).
     #[arg(long)]
     pub tend: Option<f64>,
@@ -159,15 +178,15 @@ pub struct FaultArgs {
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
-    /// Operating point name.
+    /// Operating point name (optional when the case has only one).
     #[arg(long)]
-    pub op: String,
-    /// Fault location as a fraction of the circuit from its from-bus (0..=1).
+    pub op: Option<String>,
+    /// Line-fault location as a fraction of the circuit from its from-bus (0..=1).
     #[arg(long)]
-    pub lambda: f64,
-    /// Clearing time t1 (s): the faulted circuit is opened.
-    #[arg(long)]
-    pub t1: f64,
+    pub lambda: Option<f64>,
+    /// Clearing time t1 (s): the faulted circuit (or the --open branches) is opened.
+    #[arg(long, required_unless_present = "disturbance")]
+    pub t1: Option<f64>,
     #[command(flatten)]
     pub fault: FaultArgs,
     /// Output grid step (s); default from the case (0.01 s).
@@ -191,10 +210,12 @@ pub struct SimulateArgs {
 
 #[derive(Args, Debug)]
 pub struct CctArgs {
+    /// Operating point name (optional when the case has only one).
     #[arg(long)]
-    pub op: String,
+    pub op: Option<String>,
+    /// Line-fault location (fraction of the circuit from its from-bus).
     #[arg(long)]
-    pub lambda: f64,
+    pub lambda: Option<f64>,
     #[command(flatten)]
     pub fault: FaultArgs,
     /// Bisection tolerance on t1 (s).
@@ -280,7 +301,45 @@ pub fn print_json(v: &serde_json::Value) {
 }
 
 /// Build the fault scenario from flags.
-pub fn fault_from_args(case: &Case, a: &FaultArgs, lambda: f64, t1: f64) -> Result<FaultScenario> {
+pub fn fault_from_args(
+    case: &Case,
+    a: &FaultArgs,
+    lambda: Option<f64>,
+    t1: f64,
+) -> Result<FaultScenario> {
+    if let Some(bus) = &a.fault_bus {
+        if case.bus_index(bus).is_none() {
+            return Err(bad(format!("--fault-bus {bus}: no such bus in the case")));
+        }
+        if !(a.r_f.is_finite() && a.r_f >= 0.0 && a.x_f.is_finite()) {
+            return Err(bad(format!(
+                "--r-f {} --x-f {}: the fault impedance must be finite with r_f >= 0",
+                a.r_f, a.x_f
+            )));
+        }
+        if let Some(b) = a.open.iter().find(|b| case.branch_ref(b).is_none()) {
+            return Err(bad(format!(
+                "--open {b}: no such line or transformer in the case"
+            )));
+        }
+        if let Some(x) = violations(a.t0, t1, a.t2, 0.0, a.tend, |d| flag(d).into()).first() {
+            return Err(bad(format!("{} {}: {}", flag(x.datum), x.value, x.rule)));
+        }
+        return Ok(FaultScenario {
+            name: "cli".into(),
+            description: String::new(),
+            operating_point: None,
+            line: String::new(),
+            circuit: 1,
+            lambda: 0.0,
+            t0_s: a.t0,
+            t1_s: t1,
+            t2_s: a.t2,
+        });
+    }
+    let lambda = lambda.ok_or_else(|| {
+        bad("--lambda is required for a line fault (or give --fault-bus B, or --disturbance NAME)")
+    })?;
     let line = match &a.line {
         Some(l) => l.clone(),
         None => case.faults.first().map(|f| f.line.clone()).ok_or_else(|| {
@@ -327,6 +386,14 @@ fn flag(d: FaultDatum) -> &'static str {
     }
 }
 
+/// The operating point of `--op`, or the case's only one.
+pub fn op_name(case: &Case, op: &Option<String>) -> Result<String> {
+    match op {
+        Some(o) => Ok(o.clone()),
+        None => Ok(case.operating_point_or_only(None)?.name.clone()),
+    }
+}
+
 fn check_op(case: &Case, op: &str) -> Result<()> {
     if case.operating_points.iter().any(|o| o.name == op) {
         Ok(())
@@ -343,10 +410,57 @@ fn check_op(case: &Case, op: &str) -> Result<()> {
     }
 }
 
-pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> Result<SimSpec> {
+pub fn spec_from(
+    case: &Case,
+    op: &str,
+    a: &FaultArgs,
+    lambda: Option<f64>,
+    t1: f64,
+) -> Result<SimSpec> {
     check_op(case, op)?;
-    let fault = fault_from_args(case, a, lambda, t1)?;
-    let mut spec = SimSpec::new(case, op, fault, a.law, a.plant);
+    let mut spec = if let Some(name) = &a.disturbance {
+        let d = case
+            .disturbances
+            .iter()
+            .find(|d| &d.name == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = case.disturbances.iter().map(|d| d.name.as_str()).collect();
+                bad(format!(
+                    "--disturbance {name}: no such disturbance in the case (disturbances: {})",
+                    if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                ))
+            })?;
+        // The line-fault fields are unused with an event list.
+        let placeholder = FaultScenario {
+            name: d.name.clone(),
+            description: d.description.clone(),
+            operating_point: d.operating_point.clone(),
+            line: String::new(),
+            circuit: 1,
+            lambda: 0.0,
+            t0_s: 0.0,
+            t1_s: 0.0,
+            t2_s: None,
+        };
+        let mut s = SimSpec::new(case, op, placeholder, a.law, a.plant);
+        s.events = Some(d.events.clone());
+        s
+    } else {
+        let fault = fault_from_args(case, a, lambda, t1)?;
+        let mut s = SimSpec::new(case, op, fault, a.law, a.plant);
+        s.bus_fault = a.fault_bus.as_ref().map(|bus| dfl_runtime::scenario::BusFault {
+            bus: bus.clone(),
+            r_f: a.r_f,
+            x_f: a.x_f,
+            open: a.open.clone(),
+        });
+        s
+    };
+    if let Some(name) = &a.angle_ref {
+        spec.angle_ref = Some(case.machine_index(name).ok_or_else(|| {
+            bad(format!("--angle-ref {name}: no such machine in the case"))
+        })?);
+    }
     if let Some(t) = a.tend {
         if let Some(points) = dfl_runtime::case::excess_output_points(t, spec.out_step) {
             return Err(bad(format!(
@@ -521,7 +635,8 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
 fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     let case = a.case.load()?;
     note_override(&case, a.fault.plant);
-    let mut spec = spec_from(&case, &a.op, &a.fault, a.lambda, a.t1)?;
+    let op = op_name(&case, &a.op)?;
+    let mut spec = spec_from(&case, &op, &a.fault, a.lambda, a.t1.unwrap_or(0.0))?;
     if let Some(s) = a.out_step {
         if !(s > 0.0 && s.is_finite()) {
             return Err(bad(format!("--out-step {s}: must be positive")));
@@ -615,7 +730,8 @@ fn cmd_cct(a: CctArgs) -> Result<i32> {
     if !(a.max > a.tol && a.max.is_finite()) {
         return Err(bad(format!("--max {}: must be larger than --tol", a.max)));
     }
-    let spec = spec_from(&case, &a.op, &a.fault, a.lambda, a.fault.t0 + a.tol)?;
+    let op = op_name(&case, &a.op)?;
+    let spec = spec_from(&case, &op, &a.fault, a.lambda, a.fault.t0 + a.tol)?;
     let b = critical_clearing_time(&case, &spec, a.tol, a.max)?;
     if a.json {
         print_json(
@@ -627,9 +743,13 @@ fn cmd_cct(a: CctArgs) -> Result<i32> {
                 .unwrap_or_else(|| "none".into())
         };
         println!(
-            "CCT bracket (op {}, λ = {}, law {}, {} plant): last stable t1 = {}, first unstable t1 = {} ({} simulations)",
-            a.op,
-            a.lambda,
+            "CCT bracket (op {}, fault {}, law {}, {} plant): last stable t1 = {}, first unstable t1 = {} ({} simulations)",
+            op,
+            a.fault
+                .fault_bus
+                .as_ref()
+                .map(|b| format!("bus {b}"))
+                .unwrap_or_else(|| format!("{}", a.lambda.unwrap_or(f64::NAN))),
             a.fault.law.name(),
             dfl_runtime::scenario::plant_name(&case, a.fault.plant),
             f(b.lower_s),

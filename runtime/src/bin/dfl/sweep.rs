@@ -26,7 +26,7 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
                 for &t1 in &t1s {
                     let mut fa = a.fault.clone();
                     fa.law = *law;
-                    let mut spec = spec_from(&case, op, &fa, lambda, t1)?;
+                    let mut spec = spec_from(&case, op, &fa, Some(lambda), t1)?;
                     spec.stop_when_unstable = true;
                     spec.record_rows = false;
                     jobs.push(spec);
