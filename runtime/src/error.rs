@@ -116,9 +116,7 @@ impl Error {
             | Error::Case(_)
             | Error::Plant(_)
             | Error::StageMismatch { .. }
-            | Error::Islanded { .. } => {
-                ErrorKind::BadInput
-            }
+            | Error::Islanded { .. } => ErrorKind::BadInput,
             Error::Init {
                 source: InitError::Case(_),
                 ..

@@ -1,11 +1,11 @@
 //! One fault study: load flow and initial state, the controller targets, the network
 //! stages, and the stage-by-stage implicit integration with consistent restarts.
 
+use crate::case::Event;
 use crate::case::{Case, FaultScenario, ModelKind};
 use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
 use crate::models::{Law, machine_data};
-use crate::case::Event;
 use crate::network::{Network, ScheduledStage, Stage};
 use crate::plant::{ControllerParams, Plant};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
@@ -364,26 +364,24 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         source,
     })?;
     let sched = schedule(&case, spec)?;
-    if let Some(isl) = crate::network::first_islanding(&case, &sched).map_err(|source| {
-        Error::Network {
+    if let Some(isl) =
+        crate::network::first_islanding(&case, &sched).map_err(|source| Error::Network {
             context: "islanding check".into(),
             source,
-        }
-    })? {
+        })?
+    {
         return Err(Error::Islanded {
             t_s: isl.t_s,
             islands: isl.islands,
         });
     }
     let post_stage = sched.last().map_or(Stage::Intact, |s| s.stage.clone());
-    let post = init::equilibrium(&case, &op, &post_stage).map_err(|source| {
-        Error::Init {
-            context: format!(
-                "post-fault equilibrium (controller target), operating point {}",
-                spec.op
-            ),
-            source,
-        }
+    let post = init::equilibrium(&case, &op, &post_stage).map_err(|source| Error::Init {
+        context: format!(
+            "post-fault equilibrium (controller target), operating point {}",
+            spec.op
+        ),
+        source,
     })?;
     let mut stages = Vec::new();
     for s in sched {
@@ -795,7 +793,12 @@ impl AngleReference {
 /// Centre-of-inertia weights `H_i / sum_j H_j` of the machines of `case`, with `H` on
 /// the system base (`case` as prepared: [`Case::on_system_base`]).
 pub fn coi_weights(case: &Case) -> Vec<f64> {
-    let h: Vec<f64> = case.on_system_base().machines.iter().map(|m| m.h_s).collect();
+    let h: Vec<f64> = case
+        .on_system_base()
+        .machines
+        .iter()
+        .map(|m| m.h_s)
+        .collect();
     let total: f64 = h.iter().sum();
     h.iter().map(|x| x / total).collect()
 }

@@ -156,7 +156,12 @@ pub struct FaultArgs {
     #[arg(long = "x-f", value_name = "X", default_value_t = 0.0)]
     pub x_f: f64,
     /// Branches opened at --t1 with the bus fault (reclosed at --t2), `A-B[,C-D...]`.
-    #[arg(long, value_name = "A-B", value_delimiter = ',', requires = "fault_bus")]
+    #[arg(
+        long,
+        value_name = "A-B",
+        value_delimiter = ',',
+        requires = "fault_bus"
+    )]
     pub open: Vec<String>,
     /// A case `[[disturbances]]` entry by name (its timed events; no other fault flag).
     #[arg(long, value_name = "NAME", conflicts_with_all = ["line", "fault_bus"])]
@@ -427,7 +432,11 @@ pub fn spec_from(
                 let names: Vec<&str> = case.disturbances.iter().map(|d| d.name.as_str()).collect();
                 bad(format!(
                     "--disturbance {name}: no such disturbance in the case (disturbances: {})",
-                    if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
                 ))
             })?;
         // The line-fault fields are unused with an event list.
@@ -448,18 +457,22 @@ pub fn spec_from(
     } else {
         let fault = fault_from_args(case, a, lambda, t1)?;
         let mut s = SimSpec::new(case, op, fault, a.law, a.plant);
-        s.bus_fault = a.fault_bus.as_ref().map(|bus| dfl_runtime::scenario::BusFault {
-            bus: bus.clone(),
-            r_f: a.r_f,
-            x_f: a.x_f,
-            open: a.open.clone(),
-        });
+        s.bus_fault = a
+            .fault_bus
+            .as_ref()
+            .map(|bus| dfl_runtime::scenario::BusFault {
+                bus: bus.clone(),
+                r_f: a.r_f,
+                x_f: a.x_f,
+                open: a.open.clone(),
+            });
         s
     };
     if let Some(name) = &a.angle_ref {
-        spec.angle_ref = Some(case.machine_index(name).ok_or_else(|| {
-            bad(format!("--angle-ref {name}: no such machine in the case"))
-        })?);
+        spec.angle_ref = Some(
+            case.machine_index(name)
+                .ok_or_else(|| bad(format!("--angle-ref {name}: no such machine in the case")))?,
+        );
     }
     if let Some(t) = a.tend {
         if let Some(points) = dfl_runtime::case::excess_output_points(t, spec.out_step) {

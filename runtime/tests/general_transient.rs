@@ -1,0 +1,319 @@
+//! Transients on the shipped general cases (slack machine, no infinite bus): bus faults
+//! cleared by opening a line, the CCT search, angles relative to the centre of inertia,
+//! islanding and the law checks (issue 11, items 2 and 3).
+
+use dfl_runtime::case::Case;
+use dfl_runtime::scenario::coi_weights;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn case_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(name)
+        .join(format!("{name}.toml"))
+}
+
+fn dfl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dfl"))
+        .args(args)
+        .output()
+        .expect("run dfl")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "dfl failed: {}", stderr(o));
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dfl-general-transient-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// The CSV table: header and rows.
+fn read_csv(p: &PathBuf) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+/// `dfl simulate` of a bus fault cleared by opening a line, no `--op` (one operating
+/// point), classical machines, no control: the CSV's angle columns are in machine order
+/// and relative to the centre of inertia (inertia-weighted sum zero at every point).
+fn bus_fault_run(case: &str, bus: &str, open: &str, n: usize) -> serde_json::Value {
+    let path = case_path(case);
+    let out = tmp(&format!("{case}.csv"));
+    let v = json(&dfl(&[
+        "simulate",
+        "--case",
+        path.to_str().unwrap(),
+        "--fault-bus",
+        bus,
+        "--t0",
+        "0.1",
+        "--t1",
+        "0.15",
+        "--open",
+        open,
+        "--tend",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]));
+    let (header, rows) = read_csv(&out);
+    assert_eq!(header[0], "t");
+    for i in 1..=n {
+        assert_eq!(header[i], format!("delta_{i}_deg"));
+        assert_eq!(header[n + i], format!("omega_{i}"));
+    }
+    assert!(rows.len() >= 300, "{} rows", rows.len());
+    let w = coi_weights(&Case::load(&path).unwrap());
+    assert_eq!(w.len(), n);
+    for r in &rows {
+        let s: f64 = (0..n).map(|i| w[i] * r[1 + i]).sum();
+        assert!(
+            s.abs() < 1e-9,
+            "t = {}: sum H_i delta_i / sum H = {s}",
+            r[0]
+        );
+    }
+    // The pre-fault and post-fault equilibria are reported in the same frame.
+    for key in ["delta0_deg", "delta_post_deg", "final_deg"] {
+        let d: Vec<f64> = v[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let s: f64 = d.iter().zip(&w).map(|(d, w)| d * w).sum();
+        assert!(s.abs() < 1e-9, "{key}: weighted sum {s}");
+    }
+    v
+}
+
+#[test]
+fn wscc9_bus_fault_cleared_by_opening_a_line() {
+    let v = bus_fault_run("wscc9", "7", "7-5", 3);
+    assert_eq!(v["stable"], true, "{v}");
+    // A real swing: the machines separate during and after the fault.
+    assert!(v["max_separation_deg"].as_f64().unwrap() > 20.0, "{v}");
+}
+
+#[test]
+fn ieee39_bus_fault_cleared_by_opening_a_line() {
+    let v = bus_fault_run("ieee39", "16", "16-17", 10);
+    assert!(v["max_separation_deg"].as_f64().unwrap() > 10.0, "{v}");
+}
+
+#[test]
+fn wscc9_angle_ref_machine_column_is_zero() {
+    let path = case_path("wscc9");
+    let out = tmp("wscc9_ref.csv");
+    let o = dfl(&[
+        "simulate",
+        "--case",
+        path.to_str().unwrap(),
+        "--fault-bus",
+        "7",
+        "--t0",
+        "0.1",
+        "--t1",
+        "0.15",
+        "--open",
+        "7-5",
+        "--tend",
+        "1",
+        "--angle-ref",
+        "G2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, rows) = read_csv(&out);
+    assert!(rows.iter().all(|r| r[2] == 0.0));
+    assert!(rows.iter().any(|r| r[1].abs() > 1.0));
+}
+
+/// `dfl cct` with the bus-fault flags: a bracket whose width is the tolerance, stable
+/// below and unstable above (checked by simulating both ends); `upper_s` null when stable
+/// to `--max`.
+#[test]
+fn wscc9_cct_of_a_bus_fault_brackets_the_stability_boundary() {
+    let path = case_path("wscc9");
+    let p = path.to_str().unwrap();
+    let base = [
+        "--case",
+        p,
+        "--fault-bus",
+        "7",
+        "--open",
+        "7-5",
+        "--t0",
+        "0.1",
+        "--tend",
+        "3",
+    ];
+    let mut args = vec!["cct", "--json", "--tol", "1e-3"];
+    args.extend_from_slice(&base);
+    let b = json(&dfl(&args));
+    let lo = b["lower_s"].as_f64().expect("lower_s");
+    let hi = b["upper_s"].as_f64().expect("upper_s");
+    assert!(lo > 0.1 && hi > lo && hi - lo <= 1e-3 + 1e-12, "{b}");
+    for (t1, stable) in [(lo, true), (hi, false)] {
+        let t = t1.to_string();
+        let mut a = vec!["simulate", "--json", "--t1", &t];
+        a.extend_from_slice(&base);
+        let v = json(&dfl(&a));
+        assert_eq!(v["stable"], stable, "t1 = {t1}: {v}");
+    }
+    let mut args = vec!["cct", "--json", "--max", "0.02", "--tol", "1e-3"];
+    args.extend_from_slice(&base);
+    let b = json(&dfl(&args));
+    assert!(b["upper_s"].is_null(), "{b}");
+    assert!(b["lower_s"].as_f64().is_some(), "{b}");
+}
+
+/// Opening the transformer of G1 islands its bus: an input error naming the islands,
+/// exit code 2, no panic and no output file.
+#[test]
+fn islanding_event_is_an_input_error() {
+    let path = case_path("wscc9");
+    let out = tmp("island.csv");
+    let o = dfl(&[
+        "simulate",
+        "--case",
+        path.to_str().unwrap(),
+        "--fault-bus",
+        "4",
+        "--t0",
+        "0.1",
+        "--t1",
+        "0.15",
+        "--open",
+        "4-1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("splits into 2 islands at t = 0.15 s"), "{e}");
+    assert!(e.contains("[1]"), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(!out.exists());
+}
+
+/// `--law none` needs no controller gains (the shipped cases have none); a law does and
+/// says which table is missing.
+#[test]
+fn law_none_needs_no_gains_and_a_law_names_the_missing_table() {
+    let path = case_path("wscc9");
+    let p = path.to_str().unwrap();
+    let common = [
+        "simulate",
+        "--case",
+        p,
+        "--fault-bus",
+        "7",
+        "--t0",
+        "0.1",
+        "--t1",
+        "0.15",
+        "--open",
+        "7-5",
+        "--tend",
+        "1",
+        "--plant",
+        "one-axis",
+    ];
+    let mut a = common.to_vec();
+    a.extend_from_slice(&["--law", "none"]);
+    let o = dfl(&a);
+    // The imported classical data may lack one-axis parameters; whatever the outcome it
+    // must not be the missing-gains error.
+    assert!(
+        !stderr(&o).contains("controller.machines"),
+        "{}",
+        stderr(&o)
+    );
+    let o = dfl(&[
+        "simulate",
+        "--case",
+        p,
+        "--fault-bus",
+        "7",
+        "--t0",
+        "0.1",
+        "--t1",
+        "0.15",
+        "--tend",
+        "1",
+        "--law",
+        "none",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut a = common.to_vec();
+    a.extend_from_slice(&["--law", "proposed"]);
+    let o = dfl(&a);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("law proposed needs gains: controller.machines has no entry for machine G1"),
+        "{e}"
+    );
+}
+
+/// A case's `[[disturbances]]` entry run by name: a line fault, the line opened and
+/// reclosed; a CCT of it is refused (its times are fixed).
+#[test]
+fn case_disturbance_by_name() {
+    let mut text = std::fs::read_to_string(case_path("wscc9")).unwrap();
+    text.push_str(
+        r#"
+[[disturbances]]
+name = "reclose"
+events = [
+  { kind = "line-fault", t_s = 0.1, line = "7-5", lambda = 0.5 },
+  { kind = "open", t_s = 0.2, branches = ["7-5"] },
+  { kind = "close", t_s = 0.6, branches = ["7-5"] },
+]
+"#,
+    );
+    let p = tmp("wscc9_dist.toml");
+    std::fs::write(&p, text).unwrap();
+    let ps = p.to_str().unwrap();
+    let v = json(&dfl(&[
+        "simulate",
+        "--case",
+        ps,
+        "--disturbance",
+        "reclose",
+        "--tend",
+        "2",
+        "--json",
+    ]));
+    // Reclosed: the final network is the intact one, so the post-fault equilibrium is
+    // the pre-fault one.
+    assert_eq!(v["delta0_deg"], v["delta_post_deg"], "{v}");
+    assert!(v["max_separation_deg"].as_f64().unwrap() > 20.0, "{v}");
+    let o = dfl(&["cct", "--case", ps, "--disturbance", "reclose"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("fixed times"), "{}", stderr(&o));
+    let o = dfl(&["simulate", "--case", ps, "--disturbance", "nope"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("disturbances: reclose"),
+        "{}",
+        stderr(&o)
+    );
+}
