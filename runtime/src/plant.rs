@@ -119,6 +119,9 @@ pub struct Layout {
     pub machines: Vec<MachineSlots>,
     /// Rows of the output-derivative block (sum of the machines' outputs).
     n_outputs: usize,
+    /// Rotor-angle and speed indices per machine, contiguous for the network loops.
+    deltas: Vec<usize>,
+    omegas: Vec<usize>,
 }
 
 impl Layout {
@@ -160,6 +163,8 @@ impl Layout {
             rates,
             psi,
             n: next,
+            deltas: machines.iter().map(|m| m.delta).collect(),
+            omegas: machines.iter().map(|m| m.omega).collect(),
             machines,
             n_outputs: y0,
         };
@@ -210,12 +215,14 @@ impl Layout {
         self.machines[i].x0 + c
     }
     /// Index of machine i's rotor angle.
+    #[inline]
     pub fn delta(&self, i: usize) -> usize {
-        self.machines[i].delta
+        self.deltas[i]
     }
     /// Index of machine i's speed deviation.
+    #[inline]
     pub fn omega(&self, i: usize) -> usize {
-        self.machines[i].omega
+        self.omegas[i]
     }
     /// Index of machine i's state named `name`, if its model has it.
     pub fn state(&self, i: usize, name: &str) -> Option<usize> {
@@ -512,11 +519,12 @@ impl Plant {
     /// (and with `jac` their unit derivative rows).
     fn sources(&mut self, y: &[f64], jac: bool) {
         let (lay, s) = (&self.layout, &mut self.scratch);
+        let value = |slot: Slot| match slot {
+            Slot::Const(v) => v,
+            Slot::Unknown(k) => y[k],
+        };
         for (i, m) in lay.machines.iter().enumerate() {
-            s.src[i] = m.source.map(|slot| match slot {
-                Slot::Const(v) => v,
-                Slot::Unknown(k) => y[k],
-            });
+            s.src[i] = [value(m.source[0]), value(m.source[1])];
             if jac {
                 for (c, slot) in m.source.iter().enumerate() {
                     if let Slot::Unknown(k) = *slot {
@@ -658,8 +666,8 @@ impl Plant {
             }
             if let (true, Some(k)) = (need_rate_coef, m.source_output) {
                 let coef = &mut s.src_out_rate[i];
-                for c in 0..M::N_STATES {
-                    coef[c] = yx.as_ref()[k + ny * c];
+                for (c, w) in coef[..M::N_STATES].iter_mut().enumerate() {
+                    *w = yx.as_ref()[k + ny * c];
                 }
                 coef[M::N_STATES] = yn.as_ref()[k];
                 coef[M::N_STATES + 1] = yn.as_ref()[k + ny];
@@ -752,8 +760,8 @@ impl Plant {
                     &yij,
                     &mut c,
                 );
-                jsum[0] += c[0];
-                jsum[1] += c[1];
+                jsum[0] += c[network::pair_current_rates_trig_j::J_D];
+                jsum[1] += c[network::pair_current_rates_trig_j::J_Q];
                 if let Some(jac) = jac.as_deref_mut() {
                     let mut ds = [0.0; 4];
                     let mut dsr = [0.0; 4];
@@ -1103,8 +1111,8 @@ fn network_currents(
     for (i, sg) in signals.iter_mut().enumerate().take(n) {
         let mut cur = [0.0; 2];
         network::machine_frame_currents(&[are[i], aim[i]], &sc[i], &mut cur);
-        sg.i_d = cur[0];
-        sg.i_q = cur[1];
+        sg.i_d = cur[network::machine_frame_currents_i::I_D];
+        sg.i_q = cur[network::machine_frame_currents_i::I_Q];
     }
     if let Some(trig) = trig {
         for i in 0..n {
