@@ -59,14 +59,16 @@ pub fn run_specs(
     // location and sequence, not on the clearing time: prepare each distinct one once.
     let key = |s: &SimSpec| {
         format!(
-            "{}|{:?}|{}|{}|{:?}|{:?}|{:?}",
+            "{}|{:?}|{}|{}|{:?}|{:?}|{:?}|{:?}|{:?}",
             s.op,
             s.plant,
             s.fault.line,
             s.fault.circuit,
             s.fault.lambda.to_bits(),
             s.fault.t0_s.to_bits(),
-            s.fault.t2_s.is_some()
+            s.fault.t2_s.is_some(),
+            s.bus_fault,
+            s.events
         )
     };
     // One preparation per distinct fault (first job with each key), found in O(jobs).

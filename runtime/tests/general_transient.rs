@@ -317,3 +317,56 @@ events = [
         stderr(&o)
     );
 }
+
+/// `dfl screen` on WSCC 9: one object per branch end (law none), the generator
+/// transformers reported as islanding (no numbers), and each CCT the one `dfl cct` finds
+/// for the same fault with the same search settings.
+#[test]
+fn wscc9_screen_line_ends() {
+    let path = case_path("wscc9");
+    let p = path.to_str().unwrap();
+    let o = dfl(&["screen", "--case", p, "--laws", "none", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2 * 9, "{v}");
+    for r in rows {
+        let b = r["branch"].as_str().unwrap();
+        let islands = r["islands"].as_bool().unwrap();
+        // The three generator step-up transformers island their machine.
+        assert_eq!(islands, ["4-1", "2-7", "9-3"].contains(&b), "{r}");
+        if islands {
+            assert!(r["lower_s"].is_null() && r["upper_s"].is_null(), "{r}");
+        }
+    }
+    // Ranked by the uncontrolled CCT: the shortest first.
+    let first = &rows[0];
+    assert_eq!(first["branch"], "7-5");
+    assert_eq!(first["end_bus"], "7");
+    let lo = first["lower_s"].as_f64().unwrap();
+    let hi = first["upper_s"].as_f64().unwrap();
+    let b = json(&dfl(&[
+        "cct",
+        "--case",
+        p,
+        "--fault-bus",
+        "7",
+        "--open",
+        "7-5",
+        "--t0",
+        "0.1",
+        "--tol",
+        "1e-3",
+        "--max",
+        "1",
+        "--json",
+    ]));
+    assert!(
+        (b["lower_s"].as_f64().unwrap() - 0.1 - lo).abs() < 1e-12,
+        "{b} vs {first}"
+    );
+    assert!(
+        (b["upper_s"].as_f64().unwrap() - 0.1 - hi).abs() < 1e-12,
+        "{b} vs {first}"
+    );
+}

@@ -57,6 +57,8 @@ pub enum Command {
     Lq(LqArgs),
     /// A grid of scenarios (lambda x clearing time x op x law) in parallel.
     Sweep(SweepArgs),
+    /// Contingency screening: the CCT of a fault at each branch end (or bus) per law.
+    Screen(crate::screen::ScreenArgs),
     /// Reproduce the seed's Fig. 4.2 and 4.3 scenarios with a report.
     Reproduce(ReproduceArgs),
     /// Time the study simulation (repeated runs in one process).
@@ -525,6 +527,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Cct(a) => cmd_cct(a),
         Command::Lq(a) => cmd_lq(a),
         Command::Sweep(a) => crate::sweep::cmd_sweep(a),
+        Command::Screen(a) => crate::screen::cmd_screen(a),
         Command::Reproduce(a) => crate::reproduce::cmd_reproduce(a),
         Command::Bench(a) => crate::bench::cmd_bench(a),
     }

@@ -5,6 +5,7 @@ mod bench;
 mod cli;
 mod import_cmd;
 mod reproduce;
+mod screen;
 mod sweep;
 
 use clap::Parser;

@@ -1,0 +1,372 @@
+//! `dfl screen`: contingency screening (issue 11, item 6). For every branch (or the
+//! given ones) a three-phase fault at each end cleared by opening the branch
+//! (`--faults line-ends`), or a fault at every bus cleared without opening anything
+//! (`--faults bus`); the CCT by bisection on t1 per law, in parallel with a progress
+//! bar; a table ranked by the uncontrolled CCT. Contingencies that island the network
+//! or stay stable to the search limit are reported as such.
+
+use crate::cli::{CaseOpt, bad, check_tolerances, op_name, print_json};
+use clap::{Args, ValueEnum};
+use dfl_runtime::case::{Case, FaultScenario, ModelKind};
+use dfl_runtime::cct::critical_clearing_time;
+use dfl_runtime::error::{Error, Result};
+use dfl_runtime::models::Law;
+use dfl_runtime::output::write_atomic;
+use dfl_runtime::scenario::{BusFault, SimSpec};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum FaultSet {
+    /// A fault at each end of every branch, cleared by opening the branch.
+    LineEnds,
+    /// A fault at every bus, cleared without opening a branch.
+    Bus,
+}
+
+#[derive(Args, Debug)]
+pub struct ScreenArgs {
+    /// Operating point name (optional when the case has only one).
+    #[arg(long)]
+    pub op: Option<String>,
+    /// Laws to screen, comma-separated (`none` is always run: the ranking uses it).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "none")]
+    pub laws: Vec<Law>,
+    /// Machine model of every machine (default: each machine's model in the case).
+    #[arg(long, value_enum)]
+    pub plant: Option<ModelKind>,
+    /// Which contingencies.
+    #[arg(long, value_enum, default_value = "line-ends")]
+    pub faults: FaultSet,
+    /// Only these branches (line-ends), comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub branches: Option<Vec<String>>,
+    /// Fault inception time (s).
+    #[arg(long, default_value_t = 0.1)]
+    pub t0: f64,
+    /// Bisection tolerance on t1 (s).
+    #[arg(long, default_value_t = 1e-3)]
+    pub tol: f64,
+    /// Longest fault duration searched, t1 - t0 (s).
+    #[arg(long, default_value_t = 1.0)]
+    pub max: f64,
+    /// Horizon (s); default from the case.
+    #[arg(long)]
+    pub tend: Option<f64>,
+    /// Integrator relative tolerance.
+    #[arg(long, default_value_t = 1e-6)]
+    pub rtol: f64,
+    /// Integrator absolute tolerance.
+    #[arg(long, default_value_t = 1e-7)]
+    pub atol: f64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Write the results as CSV.
+    #[arg(long, value_name = "F.csv")]
+    pub out: Option<PathBuf>,
+    /// Print a JSON array, one object per contingency and law.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+/// One contingency: the faulted bus and the branch opened at clearing (`None`: none).
+#[derive(Clone, Debug)]
+struct Contingency {
+    branch: Option<String>,
+    end_bus: String,
+}
+
+/// The CCT of one contingency under one law.
+#[derive(Clone, Debug)]
+struct Row {
+    contingency: Contingency,
+    law: Law,
+    /// Fault duration of the last stable clearing, s (t1 - t0).
+    lower_s: Option<f64>,
+    /// Fault duration of the first unstable clearing, s; `None`: stable to `--max`.
+    upper_s: Option<f64>,
+    /// The clearing islands the network (no CCT).
+    islands: bool,
+}
+
+fn contingencies(case: &Case, a: &ScreenArgs) -> Result<Vec<Contingency>> {
+    let mut out = Vec::new();
+    match a.faults {
+        FaultSet::Bus => {
+            if a.branches.is_some() {
+                return Err(bad("--branches is for --faults line-ends"));
+            }
+            for b in &case.buses {
+                out.push(Contingency {
+                    branch: None,
+                    end_bus: b.name.clone(),
+                });
+            }
+        }
+        FaultSet::LineEnds => {
+            let all: Vec<(String, String, String)> = case
+                .lines
+                .iter()
+                .map(|l| (l.name.clone(), l.from.clone(), l.to.clone()))
+                .chain(
+                    case.transformers
+                        .iter()
+                        .map(|t| (t.name.clone(), t.from.clone(), t.to.clone())),
+                )
+                .collect();
+            let chosen: Vec<&(String, String, String)> = match &a.branches {
+                None => all.iter().collect(),
+                Some(names) => {
+                    let mut v = Vec::new();
+                    for n in names {
+                        v.push(all.iter().find(|b| &b.0 == n).ok_or_else(|| {
+                            bad(format!("--branches {n}: no such line or transformer"))
+                        })?);
+                    }
+                    v
+                }
+            };
+            for (name, from, to) in chosen {
+                for end in [from, to] {
+                    out.push(Contingency {
+                        branch: Some(name.clone()),
+                        end_bus: end.clone(),
+                    });
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) -> Result<Row> {
+    let fault = FaultScenario {
+        name: "screen".into(),
+        description: String::new(),
+        operating_point: None,
+        line: String::new(),
+        circuit: 1,
+        lambda: 0.0,
+        t0_s: a.t0,
+        t1_s: a.t0 + a.tol,
+        t2_s: None,
+    };
+    let mut spec = SimSpec::new(case, op, fault, law, a.plant);
+    if let Some(t) = a.tend {
+        spec.t_end = t;
+    }
+    spec.rtol = a.rtol;
+    spec.atol = a.atol;
+    spec.bus_fault = Some(BusFault {
+        bus: c.end_bus.clone(),
+        r_f: 0.0,
+        x_f: 0.0,
+        open: c.branch.iter().cloned().collect(),
+    });
+    let row = |lower_s, upper_s, islands| Row {
+        contingency: c.clone(),
+        law,
+        lower_s,
+        upper_s,
+        islands,
+    };
+    match critical_clearing_time(case, &spec, a.tol, a.max) {
+        Ok(b) => Ok(row(
+            b.lower_s.map(|t| t - a.t0),
+            b.upper_s.map(|t| t - a.t0),
+            false,
+        )),
+        Err(Error::Islanded { .. }) => Ok(row(None, None, true)),
+        Err(e) => Err(e.within(format!(
+            "fault at bus {}{}, law {}",
+            c.end_bus,
+            c.branch
+                .as_ref()
+                .map(|b| format!(" cleared by opening {b}"))
+                .unwrap_or_default(),
+            law.name()
+        ))),
+    }
+}
+
+fn fmt_s(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:.4}")).unwrap_or_default()
+}
+
+/// The CCT in words for the table: a number, `stable to the limit`, `islands`, or
+/// `unstable at once`.
+fn cct_text(r: &Row, max: f64) -> String {
+    if r.islands {
+        "islands".into()
+    } else if r.upper_s.is_none() {
+        format!("stable to {max} s")
+    } else {
+        match r.lower_s {
+            Some(l) => format!("{l:.4}"),
+            None => "unstable at once".into(),
+        }
+    }
+}
+
+pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
+    let case = a.case.load()?;
+    crate::cli::note_override(&case, a.plant);
+    let op = op_name(&case, &a.op)?;
+    if !case.operating_points.iter().any(|o| o.name == op) {
+        return Err(bad(format!("--op {op}: no such operating point")));
+    }
+    if !(a.tol > 0.0 && a.tol.is_finite()) {
+        return Err(bad(format!("--tol {}: must be positive", a.tol)));
+    }
+    if !(a.max > a.tol && a.max.is_finite()) {
+        return Err(bad(format!("--max {}: must be larger than --tol", a.max)));
+    }
+    if !(a.t0 >= 0.0 && a.t0.is_finite()) {
+        return Err(bad(format!("--t0 {}: must be >= 0", a.t0)));
+    }
+    if let Some(t) = a.tend
+        && !(t > a.t0 + a.max)
+    {
+        return Err(bad(format!(
+            "--tend {t}: must be after --t0 + --max = {} s",
+            a.t0 + a.max
+        )));
+    }
+    check_tolerances(a.rtol, a.atol)?;
+    if let Some(0) = a.threads {
+        return Err(bad("--threads 0: need at least one thread"));
+    }
+    let mut laws = vec![Law::None];
+    for l in &a.laws {
+        if !laws.contains(l) {
+            laws.push(*l);
+        }
+    }
+    let cont = contingencies(&case, &a)?;
+    let jobs: Vec<(usize, Law)> = (0..cont.len())
+        .flat_map(|k| laws.iter().map(move |&l| (k, l)))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| bad(format!("--threads: {e}")))?;
+    let bar = if a.json {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(jobs.len() as u64);
+        b.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} CCT searches, eta {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b
+    };
+    let rows: Vec<Result<Row>> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&(k, law)| {
+                let r = screen_one(&case, &op, &a, &cont[k], law);
+                bar.inc(1);
+                r
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let rows: Vec<Row> = rows.into_iter().collect::<Result<_>>()?;
+    // Rank the contingencies by the uncontrolled CCT (shortest first; islanding and
+    // stable-to-the-limit last).
+    let key = |k: usize| {
+        let r = rows
+            .iter()
+            .find(|r| r.law == Law::None && same(&r.contingency, &cont[k]))
+            .expect("law none is always run");
+        match (r.islands, r.upper_s, r.lower_s) {
+            (true, _, _) => f64::INFINITY,
+            (false, None, _) => f64::MAX,
+            (false, Some(_), l) => l.unwrap_or(0.0),
+        }
+    };
+    let mut order: Vec<usize> = (0..cont.len()).collect();
+    order.sort_by(|&x, &y| key(x).total_cmp(&key(y)));
+    let ranked: Vec<&Row> = order
+        .iter()
+        .flat_map(|&k| laws.iter().map(move |&l| (k, l)))
+        .map(|(k, l)| {
+            rows.iter()
+                .find(|r| r.law == l && same(&r.contingency, &cont[k]))
+                .expect("every job has a row")
+        })
+        .collect();
+    if let Some(p) = &a.out {
+        let mut text = String::from("branch,end_bus,law,lower_s,upper_s,islands\n");
+        for r in &ranked {
+            text.push_str(&format!(
+                "{},{},{},{},{},{}\n",
+                r.contingency.branch.clone().unwrap_or_default(),
+                r.contingency.end_bus,
+                r.law.name(),
+                fmt_s(r.lower_s),
+                fmt_s(r.upper_s),
+                r.islands as u8
+            ));
+        }
+        write_atomic(p, text.as_bytes())?;
+    }
+    if a.json {
+        let v: Vec<serde_json::Value> = ranked
+            .iter()
+            .map(|r| {
+                json!({
+                    "branch": r.contingency.branch,
+                    "end_bus": r.contingency.end_bus,
+                    "law": r.law.name(),
+                    "lower_s": r.lower_s,
+                    "upper_s": r.upper_s,
+                    "islands": r.islands,
+                })
+            })
+            .collect();
+        print_json(&serde_json::Value::Array(v));
+        return Ok(0);
+    }
+    println!(
+        "contingency screening, op {op}: fault at t0 = {} s, CCT = t1 - t0 by bisection to {} s, searched to {} s",
+        a.t0, a.tol, a.max
+    );
+    let mut head = format!("{:<12} {:>8}", "branch", "end bus");
+    for l in &laws {
+        head.push_str(&format!(" {:>18}", format!("CCT {} (s)", l.name())));
+        if *l != Law::None {
+            head.push_str(&format!(" {:>10}", "gain (s)"));
+        }
+    }
+    println!("{head}");
+    for chunk in ranked.chunks(laws.len()) {
+        let c = &chunk[0].contingency;
+        let mut line = format!(
+            "{:<12} {:>8}",
+            c.branch.clone().unwrap_or_else(|| "-".into()),
+            c.end_bus
+        );
+        let base = chunk[0];
+        for r in chunk {
+            line.push_str(&format!(" {:>18}", cct_text(r, a.max)));
+            if r.law != Law::None {
+                let gain = match (r.lower_s, base.lower_s, r.upper_s, base.upper_s) {
+                    (Some(x), Some(y), Some(_), Some(_)) => format!("{:+.4}", x - y),
+                    _ => "-".into(),
+                };
+                line.push_str(&format!(" {gain:>10}"));
+            }
+        }
+        println!("{line}");
+    }
+    Ok(0)
+}
+
+fn same(a: &Contingency, b: &Contingency) -> bool {
+    a.branch == b.branch && a.end_bus == b.end_bus
+}
