@@ -4,6 +4,8 @@
 //! `dfl simulate` on the same RAW + DYR files; the rotor angles relative to the centre of
 //! inertia and to machine 1 must agree within 0.05 deg on the reference's 0.01 s grid,
 //! and the load flow's bus voltages within 1e-6 p.u.
+// `!(a <= b)` is deliberate: it also fails on NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use serde_json::Value;
 use std::collections::BTreeMap;

@@ -230,7 +230,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         return Err(bad(format!("--t0 {}: must be >= 0", a.t0)));
     }
     if let Some(t) = a.tend
-        && !(t > a.t0 + a.max)
+        && (t.is_nan() || t <= a.t0 + a.max)
     {
         return Err(bad(format!(
             "--tend {t}: must be after --t0 + --max = {} s",
