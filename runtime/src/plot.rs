@@ -199,3 +199,141 @@ pub fn angle_columns(r: &SimResult) -> (Vec<f64>, Vec<Vec<f64>>) {
         .collect();
     (t, d)
 }
+
+/// The value of one bar of a [`BarChart`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bar {
+    /// A number (drawn as a bar of that height).
+    Value(f64),
+    /// Stable through the search limit: drawn to the limit, hollow, not as a number.
+    StableToLimit,
+    /// No value (the contingency islands the network): no bar, an `x` on the axis.
+    None,
+}
+
+/// Grouped bars: one group per category (x), one bar per series (colour).
+pub struct BarChart {
+    pub title: String,
+    pub y_label: String,
+    /// Category labels along x.
+    pub categories: Vec<String>,
+    /// (legend label, one bar per category).
+    pub series: Vec<(String, Vec<Bar>)>,
+    /// The search limit (height of a [`Bar::StableToLimit`] bar).
+    pub limit: f64,
+}
+
+/// Write a bar chart as SVG (or PNG for a `.png` path) atomically.
+pub fn write_bar_svg(path: &Path, chart: &BarChart) -> Result<(), IoError> {
+    // About 60 px per category, at least 14 px per bar.
+    let per = (14 * chart.series.len().max(1)).max(60);
+    let width = (160 + per * chart.categories.len()).clamp(900, 8000);
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        let tmp = path.with_extension("tmp.png");
+        let drawn = draw_bars(
+            BitMapBackend::new(&tmp, (width as u32, 560)).into_drawing_area(),
+            chart,
+        )
+        .map_err(|e| IoError::new(path, "drawing", e));
+        return rename_into_place(&tmp, path, drawn);
+    }
+    let mut buf = String::new();
+    draw_bars(
+        SVGBackend::with_string(&mut buf, (width as u32, 560)).into_drawing_area(),
+        chart,
+    )
+    .map_err(|e| IoError::new(path, "rendering", e))?;
+    write_atomic(path, buf.as_bytes())
+}
+
+fn draw_bars<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    chart: &BarChart,
+) -> std::io::Result<()> {
+    register_font();
+    root.fill(&WHITE).map_err(plot_error)?;
+    let n = chart.categories.len().max(1);
+    let m = chart.series.len().max(1);
+    let y1 = chart.limit * 1.08;
+    let mut ctx = ChartBuilder::on(&root)
+        .caption(&chart.title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(-0.5f64..n as f64 - 0.5, 0f64..y1)
+        .map_err(plot_error)?;
+    let cats = chart.categories.clone();
+    ctx.configure_mesh()
+        .disable_x_mesh()
+        .x_labels(2 * n + 1)
+        .label_style(("sans-serif", 13))
+        .x_label_formatter(&|x: &f64| {
+            // Category k is centred on x = k.
+            if (x - x.round()).abs() < 1e-9 && *x >= 0.0 {
+                cats.get(x.round() as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .x_label_style(("sans-serif", 10))
+        .y_desc(chart.y_label.as_str())
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(plot_error)?;
+    let w = 0.8 / m as f64;
+    for (s, (label, bars)) in chart.series.iter().enumerate() {
+        let color = COLORS[s % COLORS.len()];
+        let filled: Vec<Rectangle<(f64, f64)>> = bars
+            .iter()
+            .enumerate()
+            .filter_map(|(k, b)| {
+                let x = k as f64 - 0.4 + s as f64 * w;
+                match b {
+                    Bar::Value(v) if v.is_finite() => {
+                        Some(Rectangle::new([(x, 0.0), (x + w, *v)], color.filled()))
+                    }
+                    _ => None,
+                }
+            })
+            .collect();
+        ctx.draw_series(filled)
+            .map_err(plot_error)?
+            .label(label.clone())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
+        let hollow: Vec<Rectangle<(f64, f64)>> = bars
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| matches!(b, Bar::StableToLimit))
+            .map(|(k, _)| {
+                let x = k as f64 - 0.4 + s as f64 * w;
+                Rectangle::new(
+                    [(x, 0.0), (x + w, chart.limit)],
+                    ShapeStyle::from(&color).stroke_width(1),
+                )
+            })
+            .collect();
+        ctx.draw_series(hollow).map_err(plot_error)?;
+        let none: Vec<Cross<(f64, f64), i32>> = bars
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| matches!(b, Bar::None))
+            .map(|(k, _)| {
+                let x = k as f64 - 0.4 + (s as f64 + 0.5) * w;
+                Cross::new((x, chart.limit * 0.02), 4, ShapeStyle::from(&color))
+            })
+            .collect();
+        ctx.draw_series(none).map_err(plot_error)?;
+    }
+    ctx.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(plot_error)?;
+    root.present().map_err(plot_error)?;
+    Ok(())
+}

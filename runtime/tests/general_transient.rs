@@ -325,8 +325,30 @@ events = [
 fn wscc9_screen_line_ends() {
     let path = case_path("wscc9");
     let p = path.to_str().unwrap();
-    let o = dfl(&["screen", "--case", p, "--laws", "none", "--json"]);
+    let svg = tmp("screen.svg");
+    let csv = tmp("screen.csv");
+    let o = dfl(&[
+        "screen",
+        "--case",
+        p,
+        "--laws",
+        "none",
+        "--json",
+        "--plot",
+        svg.to_str().unwrap(),
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    let (h, rows_csv) = {
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let mut l = text.lines();
+        let h = l.next().unwrap().to_string();
+        (h, l.count())
+    };
+    assert_eq!(h, "branch,end_bus,law,lower_s,upper_s,islands");
+    assert_eq!(rows_csv, 18);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = v.as_array().unwrap();
     assert_eq!(rows.len(), 2 * 9, "{v}");

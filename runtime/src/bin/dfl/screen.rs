@@ -67,6 +67,10 @@ pub struct ScreenArgs {
     /// Write the results as CSV.
     #[arg(long, value_name = "F.csv")]
     pub out: Option<PathBuf>,
+    /// Write a bar plot (bars per contingency, one colour per law; hollow to the limit:
+    /// stable to the search limit; a cross: islanding) as SVG.
+    #[arg(long, value_name = "F.svg")]
+    pub plot: Option<PathBuf>,
     /// Print a JSON array, one object per contingency and law.
     #[arg(long)]
     pub json: bool,
@@ -314,6 +318,51 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
             ));
         }
         write_atomic(p, text.as_bytes())?;
+    }
+    if let Some(p) = &a.plot {
+        use dfl_runtime::plot::{Bar, BarChart, write_bar_svg};
+        let chunks: Vec<&[&Row]> = ranked.chunks(laws.len()).collect();
+        let categories = chunks
+            .iter()
+            .map(|c| {
+                let k = &c[0].contingency;
+                match &k.branch {
+                    Some(b) => format!("{b} @{}", k.end_bus),
+                    None => format!("bus {}", k.end_bus),
+                }
+            })
+            .collect();
+        let series = laws
+            .iter()
+            .enumerate()
+            .map(|(j, l)| {
+                let bars = chunks
+                    .iter()
+                    .map(|c| {
+                        let r = c[j];
+                        if r.islands {
+                            Bar::None
+                        } else if r.upper_s.is_none() {
+                            Bar::StableToLimit
+                        } else {
+                            Bar::Value(r.lower_s.unwrap_or(0.0))
+                        }
+                    })
+                    .collect();
+                (format!("law {}", l.name()), bars)
+            })
+            .collect();
+        let chart = BarChart {
+            title: format!(
+                "critical clearing time per contingency, op {op} (hollow: stable to {} s; x: islands)",
+                a.max
+            ),
+            y_label: "CCT, t1 - t0 (s)".into(),
+            categories,
+            series,
+            limit: a.max,
+        };
+        write_bar_svg(p, &chart)?;
     }
     if a.json {
         let v: Vec<serde_json::Value> = ranked
