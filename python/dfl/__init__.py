@@ -126,11 +126,12 @@ class Case:
     def loadflow(self, op: str, plant: Optional[str] = None) -> dict[str, Any]:
         """Load flow and machine state of operating point ``op`` (``plant``: a model for
         every machine; None: the case's per-machine models): the ``dfl loadflow --json``
-        fields; lists as numpy arrays (``seed_delta_deg`` with NaN where the case has none)."""
+        fields; number lists as numpy arrays (``seed_delta_deg`` with NaN where the case has none),
+        ``buses`` as a list of ``{name, v_pu, angle_deg}`` dicts."""
         v = json.loads(self._native.loadflow_json(op, plant))
         out: dict[str, Any] = {}
         for k, x in v.items():
-            if isinstance(x, list):
+            if isinstance(x, list) and not any(isinstance(e, dict) for e in x):
                 out[k] = np.array([np.nan if e is None else e for e in x], dtype=float)
             else:
                 out[k] = x

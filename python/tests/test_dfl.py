@@ -92,7 +92,9 @@ def test_loadflow_equals_cli(case: dfl.Case, dfl_bin: str) -> None:
     lf = case.loadflow("II")
     assert set(lf) == set(ref)
     for k, v in ref.items():
-        if isinstance(v, list):
+        if isinstance(v, list) and v and isinstance(v[0], dict):
+            assert lf[k] == v  # buses: [{name, v_pu, angle_deg}]
+        elif isinstance(v, list):
             want = np.array([np.nan if x is None else x for x in v], dtype=float)
             np.testing.assert_array_equal(lf[k], want)
             assert isinstance(lf[k], np.ndarray)

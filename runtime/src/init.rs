@@ -169,6 +169,15 @@ pub fn equilibrium(
     op: &OperatingPoint,
     stage: &Stage,
 ) -> Result<Equilibrium, InitError> {
+    // Constant-power loads as admittances at the solved voltage, machine data on the
+    // system base, the slack machine's P_m solved (loadflow::transient_case).
+    let converted;
+    let case = if loadflow::needs_transient_conversion(case) {
+        converted = loadflow::transient_case(case, &op.name)?;
+        &converted
+    } else {
+        case
+    };
     let load_flow = loadflow::solve_case(case, op, stage, &Options::default())?;
     let machines = case
         .machines
@@ -322,6 +331,7 @@ mod tests {
             bus: "H1".into(),
             p_pu: 0.3,
             q_pu: 0.1,
+            model: Default::default(),
         });
         for op in ["I", "II"] {
             let eq = initialize(&case, op).unwrap();

@@ -11,6 +11,7 @@ pub mod controller;
 pub mod eig;
 pub mod error;
 pub mod fault_rules;
+pub mod import;
 pub mod init;
 pub mod loadflow;
 pub mod lq_check;

@@ -288,7 +288,7 @@ pub fn simulate_summary(r: &scenario::SimResult) -> Value {
 /// Load flow and machine state of operating point `op` with the `plant` override (`None`:
 /// the case's per-machine models): the
 /// `dfl loadflow --json` object (`delta_deg`, `e_q_prime`, `e_f`, `p_e`, `q_e`, `v_t`,
-/// `seed_delta_deg`, `iterations`, `mismatch`).
+/// `seed_delta_deg`, `iterations`, `mismatch`, `buses`: `[{name, v_pu, angle_deg}]`).
 pub fn loadflow_report(
     case: &Case,
     op: &str,
@@ -318,6 +318,9 @@ pub fn loadflow_report(
         "seed_delta_deg": printed,
         "iterations": eq.load_flow.solution.iterations,
         "mismatch": eq.load_flow.solution.max_mismatch,
+        "buses": eq.load_flow.bus_voltages().iter().map(|b| json!({
+            "name": b.name, "v_pu": b.v_pu, "angle_deg": b.angle_deg,
+        })).collect::<Vec<_>>(),
     }))
 }
 

@@ -1,9 +1,10 @@
 //! The `dfl` command line: flags, the small commands, and the exit code of an error.
 
 use clap::{Args, Parser, Subcommand};
-use dfl_runtime::case::{Case, DEFAULT_CASE, ModelKind};
+use dfl_runtime::case::{Case, DEFAULT_CASE, FaultScenario, ModelKind};
+use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, ErrorKind, IoError, Result};
-use dfl_runtime::fault_rules::FaultDatum;
+use dfl_runtime::fault_rules::{FaultDatum, violations};
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_csv;
 use dfl_runtime::plot::{angle_columns, power_angle_chart, write_svg};
@@ -57,6 +58,8 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Small-signal analysis: eigenvalues, damping and participation at a stage's equilibrium.
     Eig(crate::eig::EigArgs),
+    /// Contingency screening: the CCT of a fault at each branch end (or bus) per law.
+    Screen(crate::screen::ScreenArgs),
     /// Reproduce the seed's Fig. 4.2 and 4.3 scenarios with a report.
     Reproduce(ReproduceArgs),
     /// Time the study simulation (repeated runs in one process).
@@ -65,15 +68,19 @@ pub enum Command {
 
 #[derive(Args, Debug, Clone)]
 pub struct CaseOpt {
-    /// Case file (TOML); default: the embedded study system of the seed.
+    /// Case file (TOML; or MATPOWER .m / PSS/E .raw, imported with --dyr); default: the
+    /// embedded study system of the seed.
     #[arg(long = "case", value_name = "F")]
     pub case: Option<PathBuf>,
+    /// PSS/E DYR machine data for a .m or .raw --case.
+    #[arg(long = "dyr", value_name = "F", requires = "case")]
+    pub dyr: Option<PathBuf>,
 }
 
 impl CaseOpt {
     pub fn load(&self) -> Result<Case> {
         match &self.case {
-            Some(p) => Ok(Case::load(p)?),
+            Some(p) => crate::import_cmd::load_case(p, self.dyr.as_deref()),
             None => Ok(Case::default_study()),
         }
     }
@@ -81,6 +88,9 @@ impl CaseOpt {
 
 #[derive(Args, Debug)]
 pub struct CaseArgs {
+    /// `dfl case import FILE`: MATPOWER or PSS/E RAW (+ DYR) to a TOML case.
+    #[command(subcommand)]
+    pub action: Option<CaseAction>,
     /// Print the embedded default case (the seed's study system).
     #[arg(long)]
     pub print_default: bool,
@@ -95,11 +105,18 @@ pub struct CaseArgs {
     pub case: CaseOpt,
 }
 
+#[derive(Subcommand, Debug)]
+pub enum CaseAction {
+    /// Import a MATPOWER (.m) or PSS/E RAW (.raw, with --dyr) file as a TOML case.
+    Import(crate::import_cmd::ImportArgs),
+}
+
 #[derive(Args, Debug)]
 pub struct LoadflowArgs {
-    /// Operating point name (I or II in the study case).
+    /// Operating point name (I or II in the study case); optional when the case has
+    /// only one.
     #[arg(long)]
-    pub op: String,
+    pub op: Option<String>,
     #[command(flatten)]
     pub case: CaseOpt,
     /// Print one JSON object.
@@ -132,6 +149,30 @@ pub struct FaultArgs {
     /// Faulted circuit of the line, 1-based.
     #[arg(long, default_value_t = 1)]
     pub circuit: usize,
+    /// Three-phase fault at this bus (instead of a line fault) from --t0 to --t1.
+    #[arg(long, value_name = "B", conflicts_with = "line")]
+    pub fault_bus: Option<String>,
+    /// Fault resistance (p.u.; default: a bolted fault).
+    #[arg(long = "r-f", value_name = "R", default_value_t = 0.0)]
+    pub r_f: f64,
+    /// Fault reactance (p.u.; default: a bolted fault).
+    #[arg(long = "x-f", value_name = "X", default_value_t = 0.0)]
+    pub x_f: f64,
+    /// Branches opened at --t1 with the bus fault (reclosed at --t2), `A-B[,C-D...]`.
+    #[arg(
+        long,
+        value_name = "A-B",
+        value_delimiter = ',',
+        requires = "fault_bus"
+    )]
+    pub open: Vec<String>,
+    /// A case `[[disturbances]]` entry by name (its timed events; no other fault flag).
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["line", "fault_bus"])]
+    pub disturbance: Option<String>,
+    /// Report angles relative to this machine (default: the infinite bus, or the centre
+    /// of inertia when the case has none).
+    #[arg(long, value_name = "NAME")]
+    pub angle_ref: Option<String>,
     /// Horizon (s); default from the case (5 s for the study).
     #[arg(long)]
     pub tend: Option<f64>,
@@ -145,15 +186,15 @@ pub struct FaultArgs {
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
-    /// Operating point name.
+    /// Operating point name (optional when the case has only one).
     #[arg(long)]
-    pub op: String,
-    /// Fault location as a fraction of the circuit from its from-bus (0..=1).
+    pub op: Option<String>,
+    /// Line-fault location as a fraction of the circuit from its from-bus (0..=1).
     #[arg(long)]
-    pub lambda: f64,
-    /// Clearing time t1 (s): the faulted circuit is opened.
-    #[arg(long)]
-    pub t1: f64,
+    pub lambda: Option<f64>,
+    /// Clearing time t1 (s): the faulted circuit (or the --open branches) is opened.
+    #[arg(long, required_unless_present = "disturbance")]
+    pub t1: Option<f64>,
     #[command(flatten)]
     pub fault: FaultArgs,
     /// Output grid step (s); default from the case (0.01 s).
@@ -177,10 +218,12 @@ pub struct SimulateArgs {
 
 #[derive(Args, Debug)]
 pub struct CctArgs {
+    /// Operating point name (optional when the case has only one).
     #[arg(long)]
-    pub op: String,
+    pub op: Option<String>,
+    /// Line-fault location (fraction of the circuit from its from-bus).
     #[arg(long)]
-    pub lambda: f64,
+    pub lambda: Option<f64>,
     #[command(flatten)]
     pub fault: FaultArgs,
     /// Bisection tolerance on t1 (s).
@@ -336,20 +379,141 @@ pub fn check_op(case: &Case, op: &str) -> Result<()> {
     study::check_op(case, op, &flag)
 }
 
-/// The checked fault scenario of the flags at `lambda`, cleared at `t1`
-/// ([`dfl_runtime::study::fault_from`]).
+/// Build the fault scenario from flags.
 pub fn fault_from_args(
     case: &Case,
     a: &FaultArgs,
-    lambda: f64,
+    lambda: Option<f64>,
     t1: f64,
-) -> Result<dfl_runtime::case::FaultScenario> {
+) -> Result<FaultScenario> {
+    if let Some(bus) = &a.fault_bus {
+        if case.bus_index(bus).is_none() {
+            return Err(bad(format!("--fault-bus {bus}: no such bus in the case")));
+        }
+        if !(a.r_f.is_finite() && a.r_f >= 0.0 && a.x_f.is_finite()) {
+            return Err(bad(format!(
+                "--r-f {} --x-f {}: the fault impedance must be finite with r_f >= 0",
+                a.r_f, a.x_f
+            )));
+        }
+        if let Some(b) = a.open.iter().find(|b| case.branch_ref(b).is_none()) {
+            return Err(bad(format!(
+                "--open {b}: no such line or transformer in the case"
+            )));
+        }
+        if let Some(x) = violations(a.t0, t1, a.t2, 0.0, a.tend, |d| {
+            flag(Field::Fault(d)).into()
+        })
+        .first()
+        {
+            return Err(bad(format!(
+                "{} {}: {}",
+                flag(Field::Fault(x.datum)),
+                x.value,
+                x.rule
+            )));
+        }
+        return Ok(FaultScenario {
+            name: "cli".into(),
+            description: String::new(),
+            operating_point: None,
+            line: String::new(),
+            circuit: 1,
+            lambda: 0.0,
+            t0_s: a.t0,
+            t1_s: t1,
+            t2_s: a.t2,
+        });
+    }
+    let lambda = lambda.ok_or_else(|| {
+        bad("--lambda is required for a line fault (or give --fault-bus B, or --disturbance NAME)")
+    })?;
     study::fault_from(case, &a.options(None), lambda, t1, &flag)
 }
 
-/// The checked spec of the flags ([`dfl_runtime::study::spec_from`]).
-pub fn spec_from(case: &Case, op: &str, a: &FaultArgs, lambda: f64, t1: f64) -> Result<SimSpec> {
-    study::spec_from(case, op, &a.options(None), lambda, t1, &flag)
+/// The operating point of `--op`, or the case's only one.
+pub fn op_name(case: &Case, op: &Option<String>) -> Result<String> {
+    match op {
+        Some(o) => Ok(o.clone()),
+        None => Ok(case.operating_point_or_only(None)?.name.clone()),
+    }
+}
+
+/// The checked spec of the flags: a `--disturbance`, a `--fault-bus` or a line fault.
+pub fn spec_from(
+    case: &Case,
+    op: &str,
+    a: &FaultArgs,
+    lambda: Option<f64>,
+    t1: f64,
+) -> Result<SimSpec> {
+    check_op(case, op)?;
+    let mut spec = if let Some(name) = &a.disturbance {
+        let d = case
+            .disturbances
+            .iter()
+            .find(|d| &d.name == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = case.disturbances.iter().map(|d| d.name.as_str()).collect();
+                bad(format!(
+                    "--disturbance {name}: no such disturbance in the case (disturbances: {})",
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
+                ))
+            })?;
+        // The line-fault fields are unused with an event list.
+        let placeholder = FaultScenario {
+            name: d.name.clone(),
+            description: d.description.clone(),
+            operating_point: d.operating_point.clone(),
+            line: String::new(),
+            circuit: 1,
+            lambda: 0.0,
+            t0_s: 0.0,
+            t1_s: 0.0,
+            t2_s: None,
+        };
+        let mut s = SimSpec::new(case, op, placeholder, a.law, a.plant);
+        s.events = Some(d.events.clone());
+        s
+    } else {
+        let fault = fault_from_args(case, a, lambda, t1)?;
+        let mut s = SimSpec::new(case, op, fault, a.law, a.plant);
+        s.bus_fault = a
+            .fault_bus
+            .as_ref()
+            .map(|bus| dfl_runtime::scenario::BusFault {
+                bus: bus.clone(),
+                r_f: a.r_f,
+                x_f: a.x_f,
+                open: a.open.clone(),
+            });
+        s
+    };
+    if let Some(name) = &a.angle_ref {
+        spec.angle_ref = Some(
+            case.machine_index(name)
+                .ok_or_else(|| bad(format!("--angle-ref {name}: no such machine in the case")))?,
+        );
+    }
+    if let Some(t) = a.tend {
+        if let Some(points) = dfl_runtime::case::excess_output_points(t, spec.out_step) {
+            return Err(bad(format!(
+                "--tend {}: gives {points:.3e} output points at the case's output step {} s; at most {}",
+                dfl_runtime::case::num(t),
+                spec.out_step,
+                dfl_runtime::case::MAX_OUTPUT_POINTS
+            )));
+        }
+        spec.t_end = t;
+    }
+    check_tolerances(a.rtol, a.atol)?;
+    spec.rtol = a.rtol;
+    spec.atol = a.atol;
+    Ok(spec)
 }
 
 /// The `--rtol` and `--atol` flags.
@@ -381,12 +545,16 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Lq(a) => cmd_lq(a),
         Command::Sweep(a) => crate::sweep::cmd_sweep(a),
         Command::Eig(a) => crate::eig::cmd_eig(a),
+        Command::Screen(a) => crate::screen::cmd_screen(a),
         Command::Reproduce(a) => crate::reproduce::cmd_reproduce(a),
         Command::Bench(a) => crate::bench::cmd_bench(a),
     }
 }
 
 fn cmd_case(a: CaseArgs) -> Result<i32> {
+    if let Some(CaseAction::Import(i)) = a.action {
+        return crate::import_cmd::cmd_import(i);
+    }
     if a.print_default {
         print!("{DEFAULT_CASE}");
         return Ok(0);
@@ -431,7 +599,11 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     let loaded = a.case.load()?;
     note_override(&loaded, a.plant);
     let plant_name = dfl_runtime::scenario::plant_name(&loaded, a.plant);
-    let v = study::loadflow_report(&loaded, &a.op, a.plant, &flag)?;
+    let op_name = match &a.op {
+        Some(op) => op.clone(),
+        None => loaded.operating_point_or_only(None)?.name.clone(),
+    };
+    let v = study::loadflow_report(&loaded, &op_name, a.plant, &flag)?;
     if a.json {
         print_json(&v);
         return Ok(0);
@@ -449,7 +621,7 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
         .unwrap_or_default();
     println!(
         "load flow, operating point {} ({} plant): {} iterations, mismatch {:.1e}",
-        a.op,
+        op_name,
         plant_name,
         v["iterations"],
         v["mismatch"].as_f64().unwrap_or(f64::NAN)
@@ -473,17 +645,35 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
             v_t[k]
         );
     }
-    println!(
-        "angles relative to the infinite bus; the seed's printed angles are not an equilibrium of its model (physics notes)"
-    );
+    if loaded.infinite_bus.is_some() {
+        println!(
+            "angles relative to the infinite bus; the seed's printed angles are not an equilibrium of its model (physics notes)"
+        );
+    } else {
+        println!("angles in the load flow's frame (the slack machine's bus at its given angle)");
+    }
     Ok(0)
 }
 
 fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     let case = a.case.load()?;
     note_override(&case, a.fault.plant);
-    let o = a.fault.options(a.out_step);
-    let spec = study::spec_from(&case, &a.op, &o, a.lambda, a.t1, &flag)?;
+    let op = op_name(&case, &a.op)?;
+    let mut spec = spec_from(&case, &op, &a.fault, a.lambda, a.t1.unwrap_or(0.0))?;
+    if let Some(s) = a.out_step {
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(bad(format!("--out-step {s}: must be positive")));
+        }
+        if let Some(points) = dfl_runtime::case::excess_output_points(spec.t_end, s) {
+            return Err(bad(format!(
+                "--out-step {}: gives {points:.3e} output points over {} s; at most {}",
+                dfl_runtime::case::num(s),
+                spec.t_end,
+                dfl_runtime::case::MAX_OUTPUT_POINTS
+            )));
+        }
+        spec.out_step = s;
+    }
     let r = simulate(&case, &spec)?;
     if let Some(p) = &a.out {
         write_csv(p, &r.header, &r.rows)?;
@@ -543,8 +733,15 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
 fn cmd_cct(a: CctArgs) -> Result<i32> {
     let case = a.case.load()?;
     note_override(&case, a.fault.plant);
-    let o = a.fault.options(None);
-    let b = study::cct_checked(&case, &a.op, a.lambda, &o, a.tol, a.max, &flag)?;
+    if !(a.tol > 0.0 && a.tol.is_finite()) {
+        return Err(bad(format!("--tol {}: must be positive", a.tol)));
+    }
+    if !(a.max > a.tol && a.max.is_finite()) {
+        return Err(bad(format!("--max {}: must be larger than --tol", a.max)));
+    }
+    let op = op_name(&case, &a.op)?;
+    let spec = spec_from(&case, &op, &a.fault, a.lambda, a.fault.t0 + a.tol)?;
+    let b = critical_clearing_time(&case, &spec, a.tol, a.max)?;
     if a.json {
         print_json(
             &json!({"lower_s": b.lower_s, "upper_s": b.upper_s, "simulations": b.simulations}),
@@ -555,9 +752,13 @@ fn cmd_cct(a: CctArgs) -> Result<i32> {
                 .unwrap_or_else(|| "none".into())
         };
         println!(
-            "CCT bracket (op {}, λ = {}, law {}, {} plant): last stable t1 = {}, first unstable t1 = {} ({} simulations)",
-            a.op,
-            a.lambda,
+            "CCT bracket (op {}, fault {}, law {}, {} plant): last stable t1 = {}, first unstable t1 = {} ({} simulations)",
+            op,
+            a.fault
+                .fault_bus
+                .as_ref()
+                .map(|b| format!("bus {b}"))
+                .unwrap_or_else(|| format!("{}", a.lambda.unwrap_or(f64::NAN))),
             a.fault.law.name(),
             dfl_runtime::scenario::plant_name(&case, a.fault.plant),
             f(b.lower_s),

@@ -94,11 +94,17 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         t0: 0.1,
         line: a.line.clone(),
         circuit: a.circuit,
+        fault_bus: None,
+        r_f: 0.0,
+        x_f: 0.0,
+        open: Vec::new(),
+        disturbance: None,
+        angle_ref: None,
         tend: None,
         rtol: scenario::DEFAULT_RTOL,
         atol: scenario::DEFAULT_ATOL,
     };
-    let fault = fault_from_args(&case, &fa, 0.5, 0.6)?;
+    let fault = fault_from_args(&case, &fa, Some(0.5), 0.6)?;
     let network = match (stage, a.reclosed) {
         (EigStage::Pre, _) => "pre-fault network (intact)".to_string(),
         (EigStage::Post, true) => format!(

@@ -4,7 +4,9 @@
 mod bench;
 mod cli;
 mod eig;
+mod import_cmd;
 mod reproduce;
+mod screen;
 mod sweep;
 
 use clap::Parser;
