@@ -19,9 +19,9 @@ pub enum StageArg {
 
 #[derive(Args, Debug)]
 pub struct EigArgs {
-    /// Operating point name.
+    /// Operating point name (optional when the case has only one).
     #[arg(long)]
-    pub op: String,
+    pub op: Option<String>,
     /// Control laws, comma separated (several: one text block each, one marker each in the plot).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "none")]
     pub law: Vec<Law>,
@@ -52,7 +52,8 @@ pub struct EigArgs {
 
 pub fn cmd_eig(a: EigArgs) -> Result<i32> {
     let case = a.case.load()?;
-    check_op(&case, &a.op)?;
+    let op = crate::cli::op_name(&case, &a.op)?;
+    check_op(&case, &op)?;
     if a.json && a.law.len() != 1 {
         return Err(bad(format!(
             "--json prints one law's analysis; --law lists {}",
@@ -119,7 +120,7 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
     note_override(&case, a.plant);
     let mut results = Vec::new();
     for law in &laws {
-        let spec = SimSpec::new(&case, &a.op, fault.clone(), *law, a.plant);
+        let spec = SimSpec::new(&case, &op, fault.clone(), *law, a.plant);
         let an = eig::analyze(&case, &spec, stage)?;
         let cmp = eig::lq::compare(&an)?;
         results.push((an, cmp));
@@ -135,7 +136,7 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
             .collect();
         let title = format!(
             "eigenvalues, op {}, {} plant, {}-fault equilibrium",
-            a.op,
+            op,
             scenario::plant_name(&case, a.plant),
             stage.name()
         );
@@ -148,7 +149,7 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
             if k > 0 {
                 println!();
             }
-            print_text(an, &a.op, &network, cmp.as_ref());
+            print_text(an, &op, &network, cmp.as_ref());
         }
     }
     Ok(0)
