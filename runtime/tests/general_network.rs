@@ -480,7 +480,7 @@ fn matpower_bus_solution(text: &str) -> Vec<(String, f64, f64)> {
 #[test]
 fn ieee39_load_flow_matches_matpower_solution() {
     let case = Case::from_toml_str_checked(include_str!("fixtures/ieee39_hand.toml")).unwrap();
-    let want = matpower_bus_solution(include_str!("fixtures/ieee39_gencls.m"));
+    let want = matpower_bus_solution(include_str!("../cases/ieee39/ieee39_gencls.m"));
     let sol = lf(&case, &Stage::Intact);
     let got = sol.bus_voltages();
     assert_eq!(got.len(), 39);
