@@ -54,6 +54,12 @@ fn arg_name(f: Field) -> &'static str {
         Field::Machine => "machine",
         Field::Q => "q",
         Field::R => "r",
+        Field::FaultBus => "fault_bus",
+        Field::FaultR => "r_f",
+        Field::FaultX => "x_f",
+        Field::Open => "open",
+        Field::Disturbance => "disturbance",
+        Field::AngleRef => "angle_ref",
     }
 }
 
@@ -130,6 +136,7 @@ fn options(
         rtol,
         atol,
         out_step,
+        ..RunOptions::default()
     })
 }
 
@@ -220,7 +227,7 @@ impl Case {
         )?;
         let case = &self.inner;
         let r = run(py, || {
-            let spec = study::spec_from(case, op, &o, lam, t1, &arg_name)?;
+            let spec = study::spec_from(case, op, &o, Some(lam), t1, &arg_name)?;
             simulate(case, &spec)
         })?;
         Ok(Run { r })
@@ -249,7 +256,7 @@ impl Case {
         let o = options(law, plant, t2, t0, line, circuit, t_end, None, rtol, atol)?;
         let case = &self.inner;
         let b = run(py, || {
-            study::cct_checked(case, op, lam, &o, tol, max, &arg_name)
+            study::cct_checked(case, op, Some(lam), &o, tol, max, &arg_name)
         })?;
         serde_json::to_string(&b).map_err(|e| NumericalError::new_err(e.to_string()))
     }
@@ -308,7 +315,7 @@ impl Case {
                 atol,
             )
             .map_err(within)?;
-            let mut spec = study::spec_from(case, op, &o, *lam, *t1, &arg_name)
+            let mut spec = study::spec_from(case, op, &o, Some(*lam), *t1, &arg_name)
                 .map_err(|e| to_py(e.within(format!("grid row {k}"))))?;
             spec.stop_when_unstable = true;
             spec.record_rows = false;

@@ -2,11 +2,48 @@
 //! `(Q, R)` on the generated compensated model (4.11), (4.12), (4.16) through the CARE.
 
 use crate::case::{Case, GainDesign};
-use anyhow::{Context, Result, bail};
 use dfl_generated::lq;
-use dfl_numerics::care::solve_care;
+use dfl_numerics::care::{CareError, solve_care};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
+
+/// Why a machine's gains could not be had.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerError {
+    /// The case's `[[controller.machines]]` has no entry for the machine.
+    #[error("controller.machines has no entry for machine {machine}")]
+    NoEntry { machine: String },
+    /// `design = "table"` without a gain table for the machine.
+    #[error("controller.machines[{machine}].gains missing (design = \"table\")")]
+    NoGains { machine: String },
+    /// `design = "lq"` without LQ weights for the machine.
+    #[error("controller.machines[{machine}].lq missing (design = \"lq\")")]
+    NoWeights { machine: String },
+    /// An LQ weight out of range.
+    #[error("{what} = {value}: {rule}")]
+    BadWeight {
+        what: &'static str,
+        value: f64,
+        rule: &'static str,
+    },
+    /// The CARE of the LQ design has no stabilizing solution or did not converge.
+    #[error("LQ design for machine {machine}: {source}")]
+    Care {
+        machine: String,
+        #[source]
+        source: CareError,
+    },
+}
+
+impl ControllerError {
+    /// Whether the failure is in the case's data (not in the computation).
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(self, ControllerError::Care { .. })
+    }
+}
+
+/// Result with a [`ControllerError`].
+pub type Result<T, E = ControllerError> = std::result::Result<T, E>;
 
 /// The linear DFL-compensated model `(A, B)` of one machine (states `[Δδ, Δω, ΔP_e]`).
 pub fn compensated_model(
@@ -52,16 +89,26 @@ pub fn closed_loop(case: &Case, machine: usize, gains: [f64; 3]) -> Vec<Complex6
 pub fn lq_design(case: &Case, machine: usize, q: [f64; 3], r: f64) -> Result<Design> {
     let m = &case.machines[machine];
     if !(r > 0.0 && r.is_finite()) {
-        bail!("R = {r}: must be positive and finite");
+        return Err(ControllerError::BadWeight {
+            what: "R",
+            value: r,
+            rule: "must be positive and finite",
+        });
     }
     if let Some(bad) = q.iter().find(|v| !(**v >= 0.0 && v.is_finite())) {
-        bail!("Q diagonal entry {bad}: must be >= 0 and finite");
+        return Err(ControllerError::BadWeight {
+            what: "Q diagonal entry",
+            value: *bad,
+            rule: "must be >= 0 and finite",
+        });
     }
     let (a, b) = compensated_model(case.omega_0(), m.h_s, m.d_pu, m.t_do_prime_s);
     let qm = DMatrix::from_diagonal(&DVector::from_row_slice(&q));
     let rm = DMatrix::from_element(1, 1, r);
-    let sol = solve_care(&a, &b, &qm, &rm)
-        .with_context(|| format!("LQ design for machine {}", m.name))?;
+    let sol = solve_care(&a, &b, &qm, &rm).map_err(|source| ControllerError::Care {
+        machine: m.name.clone(),
+        source,
+    })?;
     let k = [sol.k[(0, 0)], sol.k[(0, 1)], sol.k[(0, 2)]];
     Ok(Design {
         k,
@@ -75,23 +122,19 @@ pub fn case_gains(case: &Case, _omega_0: f64, machine: usize) -> Result<[f64; 3]
     let c = case
         .controller
         .machine(&m.name)
-        .with_context(|| format!("controller.machines has no entry for machine {}", m.name))?;
+        .ok_or_else(|| ControllerError::NoEntry {
+            machine: m.name.clone(),
+        })?;
     match case.controller.design {
         GainDesign::Table => {
-            let g = c.gains.with_context(|| {
-                format!(
-                    "controller.machines[{}].gains missing (design = \"table\")",
-                    m.name
-                )
+            let g = c.gains.ok_or_else(|| ControllerError::NoGains {
+                machine: m.name.clone(),
             })?;
             Ok([g.k_delta, g.k_omega, g.k_p])
         }
         GainDesign::Lq => {
-            let w = c.lq.with_context(|| {
-                format!(
-                    "controller.machines[{}].lq missing (design = \"lq\")",
-                    m.name
-                )
+            let w = c.lq.ok_or_else(|| ControllerError::NoWeights {
+                machine: m.name.clone(),
             })?;
             Ok(lq_design(case, machine, w.q, w.r)?.k)
         }

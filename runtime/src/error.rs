@@ -97,9 +97,9 @@ pub enum Error {
     /// the eigendecomposition).
     #[error(transparent)]
     Eig(#[from] crate::eig::EigError),
-    /// Controller gains or LQ design failed (the controller module reports text).
-    #[error("{0}")]
-    Controller(String),
+    /// Controller gains: missing from the case, or the LQ design failed.
+    #[error(transparent)]
+    Controller(#[from] crate::controller::ControllerError),
     /// An output file or directory could not be written.
     #[error(transparent)]
     Io(#[from] IoError),
@@ -130,8 +130,9 @@ impl Error {
             | Error::Integrator { .. }
             | Error::LimiterChattering { .. }
             | Error::NoOutput
-            | Error::Eig(_)
-            | Error::Controller(_) => ErrorKind::Numerical,
+            | Error::Eig(_) => ErrorKind::Numerical,
+            Error::Controller(e) if e.is_bad_input() => ErrorKind::BadInput,
+            Error::Controller(_) => ErrorKind::Numerical,
             Error::Io(_) => ErrorKind::Io,
             Error::Within { source, .. } => source.kind(),
         }

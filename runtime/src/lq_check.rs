@@ -6,8 +6,7 @@
 //! report `generated/derivations/lq.md` computes the same in modelgen (a test compares them).
 
 use crate::case::Case;
-use crate::controller::{case_gains, closed_loop, compensated_model, lq_design};
-use anyhow::Result;
+use crate::controller::{Result, case_gains, closed_loop, compensated_model, lq_design};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use serde::Serialize;

@@ -444,8 +444,7 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
                     m.name
                 )));
             }
-            None => crate::controller::case_gains(case, omega_0, k)
-                .map_err(|e| Error::Controller(format!("{e:#}")))?,
+            None => crate::controller::case_gains(case, omega_0, k)?,
         };
         control.push(ControllerParams {
             k: gains,

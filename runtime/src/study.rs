@@ -83,6 +83,31 @@ pub enum Field {
     Q,
     /// LQ: R.
     R,
+    /// Bus of a three-phase bus fault.
+    FaultBus,
+    /// Fault resistance `r_f`.
+    FaultR,
+    /// Fault reactance `x_f`.
+    FaultX,
+    /// Branches opened at the clearing time with a bus fault.
+    Open,
+    /// A case `[[disturbances]]` entry by name.
+    Disturbance,
+    /// Machine the reported angles are relative to.
+    AngleRef,
+}
+
+/// A three-phase fault at a bus through `r_f + j x_f`, removed at the clearing time
+/// together with opening the branches `open` (reclosed at `t2`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BusFaultOptions {
+    pub bus: String,
+    /// Fault resistance (p.u., >= 0).
+    pub r_f: f64,
+    /// Fault reactance (p.u.).
+    pub x_f: f64,
+    /// Branch names (`A-B`, `A-B#2`) opened at the clearing time.
+    pub open: Vec<String>,
 }
 
 /// The fault and model options of one run (the `dfl simulate` flags but op, lambda, t1).
@@ -104,6 +129,13 @@ pub struct RunOptions {
     pub atol: f64,
     /// Output grid step (s); `None`: the case's.
     pub out_step: Option<f64>,
+    /// A bus fault instead of a line fault (`line`, `circuit` and `lambda` unused).
+    pub bus_fault: Option<BusFaultOptions>,
+    /// A case `[[disturbances]]` entry by name: its timed events replace the fault.
+    pub disturbance: Option<String>,
+    /// Report angles relative to this machine (default: the infinite bus, or the
+    /// centre of inertia without one).
+    pub angle_ref: Option<String>,
 }
 
 impl Default for RunOptions {
@@ -121,6 +153,9 @@ impl Default for RunOptions {
             rtol: scenario::DEFAULT_RTOL,
             atol: scenario::DEFAULT_ATOL,
             out_step: None,
+            bus_fault: None,
+            disturbance: None,
+            angle_ref: None,
         }
     }
 }
@@ -145,14 +180,47 @@ pub fn check_op(case: &Case, op: &str, name: Names) -> Result<()> {
     )))
 }
 
-/// The fault scenario of `o` at `lambda`, cleared at `t1`, checked.
+/// The fault scenario of `o` at `lambda`, cleared at `t1`, checked. With a bus fault in
+/// `o` the scenario carries only the times (its bus, impedance and opened branches are
+/// checked here and travel in [`SimSpec::bus_fault`]); a line fault needs `lambda`.
 pub fn fault_from(
     case: &Case,
     o: &RunOptions,
-    lambda: f64,
+    lambda: Option<f64>,
     t1: f64,
     name: Names,
 ) -> Result<FaultScenario> {
+    if let Some(bf) = &o.bus_fault {
+        check_bus_fault(case, bf, name)?;
+        let fname = |d| name(Field::Fault(d)).to_string();
+        if let Some(x) = violations(o.t0, t1, o.t2, 0.0, o.t_end, fname).first() {
+            return Err(Error::bad_input(format!(
+                "{} {}: {}",
+                name(Field::Fault(x.datum)),
+                x.value,
+                x.rule
+            )));
+        }
+        return Ok(FaultScenario {
+            name: "cli".into(),
+            description: String::new(),
+            operating_point: None,
+            line: String::new(),
+            circuit: 1,
+            lambda: 0.0,
+            t0_s: o.t0,
+            t1_s: t1,
+            t2_s: o.t2,
+        });
+    }
+    let lambda = lambda.ok_or_else(|| {
+        Error::bad_input(format!(
+            "{} is required for a line fault (or give {} B, or {} NAME)",
+            name(Field::Fault(FaultDatum::Lambda)),
+            name(Field::FaultBus),
+            name(Field::Disturbance)
+        ))
+    })?;
     let line = match &o.line {
         Some(l) => l.clone(),
         None => case.faults.first().map(|f| f.line.clone()).ok_or_else(|| {
@@ -200,6 +268,34 @@ pub fn fault_from(
     })
 }
 
+/// Check a bus fault: the bus and the opened branches exist, the impedance is finite
+/// with `r_f >= 0`.
+pub fn check_bus_fault(case: &Case, bf: &BusFaultOptions, name: Names) -> Result<()> {
+    if case.bus_index(&bf.bus).is_none() {
+        return Err(Error::bad_input(format!(
+            "{} {}: no such bus in the case",
+            name(Field::FaultBus),
+            bf.bus
+        )));
+    }
+    if !(bf.r_f.is_finite() && bf.r_f >= 0.0 && bf.x_f.is_finite()) {
+        return Err(Error::bad_input(format!(
+            "{} {} {} {}: the fault impedance must be finite with r_f >= 0",
+            name(Field::FaultR),
+            bf.r_f,
+            name(Field::FaultX),
+            bf.x_f
+        )));
+    }
+    if let Some(b) = bf.open.iter().find(|b| case.branch_ref(b).is_none()) {
+        return Err(Error::bad_input(format!(
+            "{} {b}: no such line or transformer in the case",
+            name(Field::Open)
+        )));
+    }
+    Ok(())
+}
+
 /// Check integrator tolerances.
 pub fn check_tolerances(rtol: f64, atol: f64, name: Names) -> Result<()> {
     if !(rtol > 0.0 && rtol < 1.0) {
@@ -217,19 +313,68 @@ pub fn check_tolerances(rtol: f64, atol: f64, name: Names) -> Result<()> {
     Ok(())
 }
 
-/// The checked spec of one run at operating point `op`, fault location `lambda`,
-/// clearing time `t1` with options `o`.
+/// The checked spec of one run at operating point `op` with options `o`: a disturbance
+/// of the case, a bus fault, or a line fault at `lambda`; cleared at `t1`.
 pub fn spec_from(
     case: &Case,
     op: &str,
     o: &RunOptions,
-    lambda: f64,
+    lambda: Option<f64>,
     t1: f64,
     name: Names,
 ) -> Result<SimSpec> {
     check_op(case, op, name)?;
-    let fault = fault_from(case, o, lambda, t1, name)?;
-    let mut spec = SimSpec::new(case, op, fault, o.law, o.plant);
+    let mut spec = if let Some(dname) = &o.disturbance {
+        let d = case
+            .disturbances
+            .iter()
+            .find(|d| &d.name == dname)
+            .ok_or_else(|| {
+                let names: Vec<&str> = case.disturbances.iter().map(|d| d.name.as_str()).collect();
+                Error::bad_input(format!(
+                    "{} {dname}: no such disturbance in the case (disturbances: {})",
+                    name(Field::Disturbance),
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
+                ))
+            })?;
+        // The line-fault fields are unused with an event list.
+        let placeholder = FaultScenario {
+            name: d.name.clone(),
+            description: d.description.clone(),
+            operating_point: d.operating_point.clone(),
+            line: String::new(),
+            circuit: 1,
+            lambda: 0.0,
+            t0_s: 0.0,
+            t1_s: 0.0,
+            t2_s: None,
+        };
+        let mut s = SimSpec::new(case, op, placeholder, o.law, o.plant);
+        s.events = Some(d.events.clone());
+        s
+    } else {
+        let fault = fault_from(case, o, lambda, t1, name)?;
+        let mut s = SimSpec::new(case, op, fault, o.law, o.plant);
+        s.bus_fault = o.bus_fault.as_ref().map(|b| scenario::BusFault {
+            bus: b.bus.clone(),
+            r_f: b.r_f,
+            x_f: b.x_f,
+            open: b.open.clone(),
+        });
+        s
+    };
+    if let Some(m) = &o.angle_ref {
+        spec.angle_ref = Some(case.machine_index(m).ok_or_else(|| {
+            Error::bad_input(format!(
+                "{} {m}: no such machine in the case",
+                name(Field::AngleRef)
+            ))
+        })?);
+    }
     if let Some(t) = o.t_end {
         if let Some(points) = excess_output_points(t, spec.out_step) {
             return Err(Error::bad_input(format!(
@@ -329,12 +474,19 @@ pub fn loadflow_report(
 pub fn cct_checked(
     case: &Case,
     op: &str,
-    lambda: f64,
+    lambda: Option<f64>,
     o: &RunOptions,
     tol: f64,
     max: f64,
     name: Names,
 ) -> Result<CctBracket> {
+    check_cct_search(tol, max, name)?;
+    let spec = spec_from(case, op, o, lambda, o.t0 + tol, name)?;
+    critical_clearing_time(case, &spec, tol, max)
+}
+
+/// Check a CCT search's bisection tolerance `tol` and longest duration `max` (s).
+pub fn check_cct_search(tol: f64, max: f64, name: Names) -> Result<()> {
     if !(tol > 0.0 && tol.is_finite()) {
         return Err(Error::bad_input(format!(
             "{} {tol}: must be positive",
@@ -348,8 +500,7 @@ pub fn cct_checked(
             name(Field::Tol)
         )));
     }
-    let spec = spec_from(case, op, o, lambda, o.t0 + tol, name)?;
-    critical_clearing_time(case, &spec, tol, max)
+    Ok(())
 }
 
 /// Gains of machine `machine` (1-based) and the closed-loop eigenvalues: an LQ design
@@ -392,13 +543,11 @@ pub fn lq_report(
                     name(Field::Q)
                 )));
             }
-            let d = controller::lq_design(case, k, q3, r)
-                .map_err(|e| Error::Controller(format!("{e:#}")))?;
+            let d = controller::lq_design(case, k, q3, r)?;
             (d.k, d.eigenvalues, "lq")
         }
         None => {
-            let g = controller::case_gains(case, case.omega_0(), k)
-                .map_err(|e| Error::Controller(format!("{e:#}")))?;
+            let g = controller::case_gains(case, case.omega_0(), k)?;
             (g, controller::closed_loop(case, k, g), "case")
         }
     };

@@ -1,23 +1,37 @@
 //! The integration loop does not allocate: the number of heap allocations of one
 //! simulation does not grow with its number of steps, events and output points.
 //!
-//! Counted with a counting global allocator (this test binary only). Each count is of
-//! one `simulate_prepared` on a prepared case, `record_rows` off (a recorded trajectory
-//! allocates one row per output point by design).
+//! Counted with a counting global allocator (this test binary only), per thread: the
+//! test harness's own threads allocate at times of their choosing, and a simulation runs
+//! on the calling thread. Each count is of one `simulate_prepared` on a prepared case,
+//! `record_rows` off (a recorded trajectory allocates one row per output point by design).
 
 use dfl_runtime::case::Case;
 use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{SimSpec, prepare, simulate_prepared};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
 
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread (const-initialised, no destructor: usable from
+    /// inside the allocator).
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn tick() {
+    // `try_with`: the slot may be gone while a thread is being torn down.
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        tick();
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc(layout) }
     }
@@ -26,7 +40,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        tick();
         // SAFETY: as for `alloc`/`dealloc`.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -47,10 +61,10 @@ fn count(law: Law, plant: ModelKind, t_end: f64) -> (usize, usize, usize) {
     let prep = prepare(&case, &spec).unwrap();
     // Warm-up (lazy statics, first-use buffers).
     simulate_prepared(&prep, &spec).unwrap();
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocs();
     let r = simulate_prepared(&prep, &spec).unwrap();
-    let allocs = ALLOCS.load(Ordering::Relaxed) - before;
-    (allocs, r.stats.steps, r.limiter_switches)
+    let n = allocs() - before;
+    (n, r.stats.steps, r.limiter_switches)
 }
 
 #[test]

@@ -541,8 +541,8 @@ pub enum IntegratorError {
 }
 
 /// Most points [`OutputGrid::uniform`] builds (a larger grid is an input error, not an
-/// allocation failure).
-pub const MAX_UNIFORM_POINTS: usize = 100_000_000;
+/// allocation failure). The simulator's case check and flags use the same bound.
+pub const MAX_UNIFORM_POINTS: usize = 10_000_000;
 
 /// A strictly increasing list of output times with a cursor (see the module
 /// docs for the reporting rule across consecutive `integrate` calls).

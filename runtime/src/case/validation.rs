@@ -546,14 +546,15 @@ impl Case {
     }
 }
 
-/// Most output points a simulation records (`t_end_s / out_step_s`).
-pub const MAX_OUTPUT_POINTS: usize = 10_000_000;
+/// Most output points a simulation records (`t_end_s / out_step_s`): the integrator's
+/// bound on an output grid, checked here first so the error names the field.
+pub const MAX_OUTPUT_POINTS: usize = dfl_numerics::radau5::MAX_UNIFORM_POINTS;
 
 /// The number of output points `t_end / out_step` when it exceeds [`MAX_OUTPUT_POINTS`]
 /// (an overflow to infinity counts), for the case check and the `--tend`/`--out-step` flags.
 pub fn excess_output_points(t_end: f64, out_step: f64) -> Option<f64> {
     let points = t_end / out_step;
-    (points > MAX_OUTPUT_POINTS as f64).then_some(points)
+    (points >= MAX_OUTPUT_POINTS as f64).then_some(points)
 }
 
 /// A number as written by a human: plain for ordinary magnitudes, exponent form for

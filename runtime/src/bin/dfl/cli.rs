@@ -1,15 +1,15 @@
 //! The `dfl` command line: flags, the small commands, and the exit code of an error.
 
 use clap::{Args, Parser, Subcommand};
-use dfl_runtime::case::{Case, DEFAULT_CASE, FaultScenario, ModelKind};
+use dfl_runtime::case::{Case, DEFAULT_CASE, ModelKind};
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, ErrorKind, IoError, Result};
-use dfl_runtime::fault_rules::{FaultDatum, violations};
+use dfl_runtime::fault_rules::FaultDatum;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_csv;
 use dfl_runtime::plot::{angle_columns, power_angle_chart, write_svg};
 use dfl_runtime::scenario::{SimSpec, simulate};
-use dfl_runtime::study::{self, Field, RunOptions};
+use dfl_runtime::study::{self, BusFaultOptions, Field, RunOptions};
 use serde_json::{Value, json};
 use std::path::PathBuf;
 
@@ -353,6 +353,12 @@ pub fn flag(f: Field) -> &'static str {
         Field::Machine => "--machine",
         Field::Q => "--q",
         Field::R => "--r",
+        Field::FaultBus => "--fault-bus",
+        Field::FaultR => "--r-f",
+        Field::FaultX => "--x-f",
+        Field::Open => "--open",
+        Field::Disturbance => "--disturbance",
+        Field::AngleRef => "--angle-ref",
     }
 }
 
@@ -370,65 +376,16 @@ impl FaultArgs {
             rtol: self.rtol,
             atol: self.atol,
             out_step,
+            bus_fault: self.fault_bus.as_ref().map(|bus| BusFaultOptions {
+                bus: bus.clone(),
+                r_f: self.r_f,
+                x_f: self.x_f,
+                open: self.open.clone(),
+            }),
+            disturbance: self.disturbance.clone(),
+            angle_ref: self.angle_ref.clone(),
         }
     }
-}
-
-/// The `--op` flag: an operating point of the case.
-pub fn check_op(case: &Case, op: &str) -> Result<()> {
-    study::check_op(case, op, &flag)
-}
-
-/// Build the fault scenario from flags.
-pub fn fault_from_args(
-    case: &Case,
-    a: &FaultArgs,
-    lambda: Option<f64>,
-    t1: f64,
-) -> Result<FaultScenario> {
-    if let Some(bus) = &a.fault_bus {
-        if case.bus_index(bus).is_none() {
-            return Err(bad(format!("--fault-bus {bus}: no such bus in the case")));
-        }
-        if !(a.r_f.is_finite() && a.r_f >= 0.0 && a.x_f.is_finite()) {
-            return Err(bad(format!(
-                "--r-f {} --x-f {}: the fault impedance must be finite with r_f >= 0",
-                a.r_f, a.x_f
-            )));
-        }
-        if let Some(b) = a.open.iter().find(|b| case.branch_ref(b).is_none()) {
-            return Err(bad(format!(
-                "--open {b}: no such line or transformer in the case"
-            )));
-        }
-        if let Some(x) = violations(a.t0, t1, a.t2, 0.0, a.tend, |d| {
-            flag(Field::Fault(d)).into()
-        })
-        .first()
-        {
-            return Err(bad(format!(
-                "{} {}: {}",
-                flag(Field::Fault(x.datum)),
-                x.value,
-                x.rule
-            )));
-        }
-        return Ok(FaultScenario {
-            name: "cli".into(),
-            description: String::new(),
-            operating_point: None,
-            line: String::new(),
-            circuit: 1,
-            lambda: 0.0,
-            t0_s: a.t0,
-            t1_s: t1,
-            t2_s: a.t2,
-        });
-    }
-    let lambda = lambda.ok_or_else(|| {
-        bad("--lambda is required for a line fault (or give --fault-bus B, or --disturbance NAME)")
-    })?;
-    study::fault_from(case, &a.options(None), lambda, t1, &flag)
 }
 
 /// The operating point of `--op`, or the case's only one.
@@ -439,7 +396,8 @@ pub fn op_name(case: &Case, op: &Option<String>) -> Result<String> {
     }
 }
 
-/// The checked spec of the flags: a `--disturbance`, a `--fault-bus` or a line fault.
+/// The checked spec of the flags: a `--disturbance`, a `--fault-bus` or a line fault
+/// ([`study::spec_from`] with the flags' names).
 pub fn spec_from(
     case: &Case,
     op: &str,
@@ -447,73 +405,7 @@ pub fn spec_from(
     lambda: Option<f64>,
     t1: f64,
 ) -> Result<SimSpec> {
-    check_op(case, op)?;
-    let mut spec = if let Some(name) = &a.disturbance {
-        let d = case
-            .disturbances
-            .iter()
-            .find(|d| &d.name == name)
-            .ok_or_else(|| {
-                let names: Vec<&str> = case.disturbances.iter().map(|d| d.name.as_str()).collect();
-                bad(format!(
-                    "--disturbance {name}: no such disturbance in the case (disturbances: {})",
-                    if names.is_empty() {
-                        "none".to_string()
-                    } else {
-                        names.join(", ")
-                    }
-                ))
-            })?;
-        // The line-fault fields are unused with an event list.
-        let placeholder = FaultScenario {
-            name: d.name.clone(),
-            description: d.description.clone(),
-            operating_point: d.operating_point.clone(),
-            line: String::new(),
-            circuit: 1,
-            lambda: 0.0,
-            t0_s: 0.0,
-            t1_s: 0.0,
-            t2_s: None,
-        };
-        let mut s = SimSpec::new(case, op, placeholder, a.law, a.plant);
-        s.events = Some(d.events.clone());
-        s
-    } else {
-        let fault = fault_from_args(case, a, lambda, t1)?;
-        let mut s = SimSpec::new(case, op, fault, a.law, a.plant);
-        s.bus_fault = a
-            .fault_bus
-            .as_ref()
-            .map(|bus| dfl_runtime::scenario::BusFault {
-                bus: bus.clone(),
-                r_f: a.r_f,
-                x_f: a.x_f,
-                open: a.open.clone(),
-            });
-        s
-    };
-    if let Some(name) = &a.angle_ref {
-        spec.angle_ref = Some(
-            case.machine_index(name)
-                .ok_or_else(|| bad(format!("--angle-ref {name}: no such machine in the case")))?,
-        );
-    }
-    if let Some(t) = a.tend {
-        if let Some(points) = dfl_runtime::case::excess_output_points(t, spec.out_step) {
-            return Err(bad(format!(
-                "--tend {}: gives {points:.3e} output points at the case's output step {} s; at most {}",
-                dfl_runtime::case::num(t),
-                spec.out_step,
-                dfl_runtime::case::MAX_OUTPUT_POINTS
-            )));
-        }
-        spec.t_end = t;
-    }
-    check_tolerances(a.rtol, a.atol)?;
-    spec.rtol = a.rtol;
-    spec.atol = a.atol;
-    Ok(spec)
+    study::spec_from(case, op, &a.options(None), lambda, t1, &flag)
 }
 
 /// The `--rtol` and `--atol` flags.
@@ -659,21 +551,14 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     let case = a.case.load()?;
     note_override(&case, a.fault.plant);
     let op = op_name(&case, &a.op)?;
-    let mut spec = spec_from(&case, &op, &a.fault, a.lambda, a.t1.unwrap_or(0.0))?;
-    if let Some(s) = a.out_step {
-        if !(s > 0.0 && s.is_finite()) {
-            return Err(bad(format!("--out-step {s}: must be positive")));
-        }
-        if let Some(points) = dfl_runtime::case::excess_output_points(spec.t_end, s) {
-            return Err(bad(format!(
-                "--out-step {}: gives {points:.3e} output points over {} s; at most {}",
-                dfl_runtime::case::num(s),
-                spec.t_end,
-                dfl_runtime::case::MAX_OUTPUT_POINTS
-            )));
-        }
-        spec.out_step = s;
-    }
+    let spec = study::spec_from(
+        &case,
+        &op,
+        &a.fault.options(a.out_step),
+        a.lambda,
+        a.t1.unwrap_or(0.0),
+        &flag,
+    )?;
     let r = simulate(&case, &spec)?;
     if let Some(p) = &a.out {
         write_csv(p, &r.header, &r.rows)?;
@@ -733,12 +618,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
 fn cmd_cct(a: CctArgs) -> Result<i32> {
     let case = a.case.load()?;
     note_override(&case, a.fault.plant);
-    if !(a.tol > 0.0 && a.tol.is_finite()) {
-        return Err(bad(format!("--tol {}: must be positive", a.tol)));
-    }
-    if !(a.max > a.tol && a.max.is_finite()) {
-        return Err(bad(format!("--max {}: must be larger than --tol", a.max)));
-    }
+    study::check_cct_search(a.tol, a.max, &flag)?;
     let op = op_name(&case, &a.op)?;
     let spec = spec_from(&case, &op, &a.fault, a.lambda, a.fault.t0 + a.tol)?;
     let b = critical_clearing_time(&case, &spec, a.tol, a.max)?;
@@ -779,13 +659,10 @@ fn cmd_lq(a: LqArgs) -> Result<i32> {
                 a.machine
             )));
         }
-        let c = dfl_runtime::lq_check::check_table(&case, a.machine - 1)
-            .map_err(|e| Error::Controller(format!("{e:#}")))?;
+        let c = dfl_runtime::lq_check::check_table(&case, a.machine - 1)?;
         match a.json {
-            true => println!(
-                "{}",
-                serde_json::to_string(&c).map_err(|e| Error::Controller(e.to_string()))?
-            ),
+            // A struct of numbers, strings and arrays: serialization cannot fail.
+            true => print_json(&json!(c)),
             false => println!("{}", c.summary()),
         }
         return Ok(0);

@@ -1,12 +1,13 @@
 //! `dfl eig`: small-signal analysis of the closed loop at a stage's equilibrium.
 
-use crate::cli::{CaseOpt, FaultArgs, bad, check_op, fault_from_args, note_override, print_json};
+use crate::cli::{CaseOpt, FaultArgs, bad, flag, note_override, print_json};
 use clap::{Args, ValueEnum};
 use dfl_runtime::case::ModelKind;
 use dfl_runtime::eig::{self, EigStage, lq::LqComparison, plot::EigSeries};
 use dfl_runtime::error::Result;
 use dfl_runtime::models::Law;
 use dfl_runtime::scenario::{self, SimSpec};
+use dfl_runtime::study;
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -53,7 +54,7 @@ pub struct EigArgs {
 pub fn cmd_eig(a: EigArgs) -> Result<i32> {
     let case = a.case.load()?;
     let op = crate::cli::op_name(&case, &a.op)?;
-    check_op(&case, &op)?;
+    study::check_op(&case, &op, &flag)?;
     if a.json && a.law.len() != 1 {
         return Err(bad(format!(
             "--json prints one law's analysis; --law lists {}",
@@ -105,7 +106,7 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         rtol: scenario::DEFAULT_RTOL,
         atol: scenario::DEFAULT_ATOL,
     };
-    let fault = fault_from_args(&case, &fa, Some(0.5), 0.6)?;
+    let fault = study::fault_from(&case, &fa.options(None), Some(0.5), 0.6, &flag)?;
     let network = match (stage, a.reclosed) {
         (EigStage::Pre, _) => "pre-fault network (intact)".to_string(),
         (EigStage::Post, true) => format!(

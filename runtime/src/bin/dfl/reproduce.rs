@@ -505,8 +505,7 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
     );
     writeln!(rep, "|---|---|---|---|---|");
     for k in 0..case.machines.len() {
-        let g = controller::case_gains(&case, case.omega_0(), k)
-            .map_err(|e| Error::Controller(format!("{e:#}")))?;
+        let g = controller::case_gains(&case, case.omega_0(), k)?;
         let ev = controller::closed_loop(&case, k, g);
         writeln!(
             rep,
