@@ -103,6 +103,10 @@ pub enum Error {
     /// An output file or directory could not be written.
     #[error(transparent)]
     Io(#[from] IoError),
+    /// One failure shared by several scenarios of a sweep (the preparation of their
+    /// fault); its kind is the inner one's.
+    #[error(transparent)]
+    Shared(std::sync::Arc<Error>),
     /// Another error, with where it happened (`Fig. 4.2a`); its kind is the inner one's.
     #[error("{context}: {source}")]
     Within {
@@ -134,6 +138,7 @@ impl Error {
             | Error::Controller(_) => ErrorKind::Numerical,
             Error::Io(_) => ErrorKind::Io,
             Error::Within { source, .. } => source.kind(),
+            Error::Shared(source) => source.kind(),
         }
     }
 

@@ -37,6 +37,25 @@ pub struct Chart<'a> {
     pub series: Vec<Series<'a>>,
     /// Optional horizontal reference lines (value, label).
     pub hlines: Vec<(f64, String)>,
+    /// Points drawn as markers, not values on a line (a bound: "stable to the limit").
+    pub markers: Vec<Markers>,
+}
+
+/// The shape of a [`Markers`] set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Marker {
+    /// A triangle pointing up (a lower bound: the value is above).
+    Up,
+    /// A triangle pointing down (an upper bound: the value is below).
+    Down,
+}
+
+/// A set of marker points with one legend entry (drawn in black); each point is
+/// `(series index, x, y)` and takes that series' colour.
+pub struct Markers {
+    pub label: String,
+    pub shape: Marker,
+    pub points: Vec<(usize, f64, f64)>,
 }
 
 const COLORS: [RGBColor; 6] = [
@@ -97,6 +116,12 @@ fn draw<DB: DrawingBackend>(
                 }
             }
         }
+        for &(_, x, y) in chart.markers.iter().flat_map(|m| &m.points) {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
         for (v, _) in &chart.hlines {
             y0 = y0.min(*v);
             y1 = y1.max(*v);
@@ -136,16 +161,55 @@ fn draw<DB: DrawingBackend>(
         for (k, s) in chart.series.iter().enumerate() {
             let color = COLORS[k % COLORS.len()];
             let style = ShapeStyle::from(&color).stroke_width(2);
-            ctx.draw_series(LineSeries::new(
-                s.x.iter()
-                    .zip(s.y)
-                    .filter(|(x, y)| x.is_finite() && y.is_finite())
-                    .map(|(&x, &y)| (x, y)),
-                style,
-            ))
+            // A non-finite value breaks the line; a point alone between breaks is a dot.
+            let mut runs: Vec<Vec<(f64, f64)>> = vec![vec![]];
+            for (&x, &y) in s.x.iter().zip(s.y) {
+                if x.is_finite() && y.is_finite() {
+                    runs.last_mut().expect("one run at least").push((x, y));
+                } else if !runs.last().expect("one run at least").is_empty() {
+                    runs.push(vec![]);
+                }
+            }
+            let mut legend = Some(s.label.clone());
+            for run in runs {
+                if run.len() == 1 {
+                    ctx.draw_series(run.iter().map(|&p| Circle::new(p, 3, style.filled())))
+                        .map_err(plot_error)?;
+                    continue;
+                }
+                let drawn = ctx
+                    .draw_series(LineSeries::new(run, style))
+                    .map_err(plot_error)?;
+                if let Some(label) = legend.take() {
+                    drawn
+                        .label(label)
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                }
+            }
+            if let Some(label) = legend {
+                // No line was drawn: the legend entry still names the series.
+                ctx.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                    .map_err(plot_error)?
+                    .label(label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            }
+        }
+        for m in &chart.markers {
+            let shape = m.shape;
+            let tri = move |(x, y): (i32, i32), size: i32, style: ShapeStyle| {
+                let s = if shape == Marker::Up { -size } else { size };
+                Polygon::new(
+                    vec![(x - size, y - s / 2), (x + size, y - s / 2), (x, y + s)],
+                    style,
+                )
+            };
+            ctx.draw_series(m.points.iter().map(|&(k, x, y)| {
+                let color = COLORS[k % COLORS.len()];
+                EmptyElement::at((x, y)) + tri((0, 0), 7, color.filled())
+            }))
             .map_err(plot_error)?
-            .label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            .label(m.label.clone())
+            .legend(move |(x, y)| tri((x + 10, y), 6, BLACK.filled()));
         }
         ctx.configure_series_labels()
             .background_style(WHITE.mix(0.85))
@@ -187,6 +251,7 @@ pub fn power_angle_chart<'a>(title: String, t: &'a [f64], deltas: &'a [Vec<f64>]
             })
             .collect(),
         hlines: vec![],
+        markers: vec![],
     }
 }
 

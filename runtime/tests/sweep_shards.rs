@@ -48,7 +48,7 @@ fn shards_merge_to_the_unsharded_csv() {
     let first = std::fs::read_to_string(&parts[0]).unwrap();
     assert!(
         first.starts_with(
-            "scenario,op,law,lambda,t1,stable,max_separation_deg\n0,II,none,0.005,0.2,"
+            "scenario,op,law,lambda,t1,stable,max_separation_deg,error\n0,II,none,0.005,0.2,"
         ),
         "{first}"
     );

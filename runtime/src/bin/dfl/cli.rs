@@ -286,9 +286,24 @@ pub struct SweepArgs {
     /// grid) and a `# shard K/N of TOTAL` last line. Join with `dfl sweep merge`.
     #[arg(long, value_name = "K/N", conflicts_with = "plot")]
     pub shard: Option<String>,
-    /// CSV of the grid.
-    #[arg(long, value_name = "F.csv", default_value = "sweep.csv")]
-    pub out: PathBuf,
+    /// CSV of the grid [default: sweep.csv]. Rows are written to `F.csv.part` in grid
+    /// order as they finish (flushed in batches); the file is renamed to F.csv when the
+    /// last row is written, so F.csv is never half written. A scenario that fails is a
+    /// row with its message in the last column, `error` (`stable` and
+    /// `max_separation_deg` then empty); the sweep goes on, exits 0 and says on stderr
+    /// how many failed.
+    #[arg(long, value_name = "F.csv")]
+    pub out: Option<PathBuf>,
+    /// Continue an interrupted sweep from `F.csv.part` (give the same other flags): its
+    /// rows are checked to be the first rows of this grid, a torn last line is dropped,
+    /// the remaining scenarios run, and F.csv comes out byte for byte as an
+    /// uninterrupted run writes it. Works with --shard.
+    #[arg(long, value_name = "F.csv")]
+    pub resume: Option<PathBuf>,
+    /// Stop at the first failed scenario (in grid order) and exit with its error's code
+    /// (2 bad input, 3 numerical); the rows before it stay in F.csv.part.
+    #[arg(long)]
+    pub fail_fast: bool,
     /// SVG plot of the CCT estimate against lambda per law.
     #[arg(long, value_name = "F.svg")]
     pub plot: Option<PathBuf>,

@@ -623,6 +623,7 @@ fn figure_section(
             y_label: "rotor angle relative to the infinite bus (deg)",
             series,
             hlines: vec![],
+            markers: vec![],
         };
         write_svg(
             &out.join(format!("fig_{}{suffix}.svg", fig.id.replace('.', "_"))),

@@ -1,139 +1,307 @@
-//! `dfl sweep`: a grid of scenarios run in parallel ([`dfl_runtime::sweep::run_specs`]),
-//! written as CSV, with the CCT estimate per law and an optional plot.
+//! `dfl sweep`: a grid of scenarios run in parallel and streamed to CSV in grid order
+//! ([`dfl_runtime::sweep::run_stream`], [`dfl_runtime::sweep::part`]), with the CCT
+//! estimate per law and an optional plot; `--resume` continues an interrupted sweep.
 
 use crate::cli::{SweepAction, SweepArgs, bad, parse_grid, print_json, spec_from};
 use dfl_runtime::error::Result;
 use dfl_runtime::output::write_atomic;
-use dfl_runtime::plot::{Chart, Series, write_svg};
+use dfl_runtime::plot::{Chart, Marker, Markers, Series, write_svg};
+use dfl_runtime::scenario::SimSpec;
+use dfl_runtime::sweep::part::{PartWriter, Recorded, ShardOf, part_path};
 use dfl_runtime::sweep::{
-    cct_estimates, merge_shards, parse_shard, run_specs, shard_csv, shard_range, sweep_csv,
+    CctTracker, Estimate, Grid, Point, StreamLimits, merge_shards, parse_shard, run_stream,
+    shard_range,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// The output file: `--resume F` or `--out F` (the same when both are given).
+fn out_path(a: &SweepArgs) -> Result<PathBuf> {
+    match (&a.out, &a.resume) {
+        (Some(o), Some(r)) if o != r => Err(bad(format!(
+            "--resume {} with --out {}: give the same file (or only --resume)",
+            r.display(),
+            o.display()
+        ))),
+        (_, Some(r)) => Ok(r.clone()),
+        (Some(o), None) => Ok(o.clone()),
+        (None, None) => Ok(PathBuf::from("sweep.csv")),
+    }
+}
+
+/// Scenario `i` at `p`, in words (for messages).
+fn describe(i: usize, p: &Point) -> String {
+    format!(
+        "scenario {i} (op {}, law {}, lambda {}, t1 {})",
+        p.op,
+        p.law.name(),
+        p.lambda,
+        p.t1
+    )
+}
 
 pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
     if let Some(SweepAction::Merge { out, parts }) = &a.action {
         return cmd_merge(out, parts);
     }
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    let out = out_path(&a)?;
     let case = a.case.load()?;
     crate::cli::note_override(&case, a.fault.plant);
-    let lambdas = parse_grid("--lambda", &a.lambda)?;
-    let t1s = parse_grid("--t1", &a.t1)?;
+    let grid = Grid {
+        ops: a.op.clone(),
+        laws: a.laws.clone(),
+        lambdas: parse_grid("--lambda", &a.lambda)?,
+        t1s: parse_grid("--t1", &a.t1)?,
+    };
     if let Some(t) = a.threads
         && t == 0
     {
         return Err(bad("--threads 0: need at least one thread"));
     }
-    let mut jobs = Vec::new();
-    for op in &a.op {
-        for law in &a.laws {
-            for &lambda in &lambdas {
-                for &t1 in &t1s {
-                    let mut fa = a.fault.clone();
-                    fa.law = *law;
-                    let mut spec = spec_from(&case, op, &fa, Some(lambda), t1)?;
-                    spec.stop_when_unstable = true;
-                    spec.record_rows = false;
-                    jobs.push(spec);
-                }
-            }
+    let spec_at = |p: &Point| -> Result<SimSpec> {
+        let mut fa = a.fault.clone();
+        fa.law = p.law;
+        let mut spec = spec_from(&case, p.op, &fa, Some(p.lambda), p.t1)?;
+        spec.stop_when_unstable = true;
+        spec.record_rows = false;
+        Ok(spec)
+    };
+    // Bad flags fail before anything runs: every value of every axis is checked (with
+    // the first value of the others); each scenario's spec is built when it runs.
+    if !grid.is_empty() {
+        let first = grid.point(0);
+        for op in &grid.ops {
+            spec_at(&Point { op, ..first })?;
+        }
+        for &lambda in &grid.lambdas {
+            spec_at(&Point { lambda, ..first })?;
+        }
+        for &t1 in &grid.t1s {
+            spec_at(&Point { t1, ..first })?;
         }
     }
-    let total = jobs.len();
+    let total = grid.len();
     let range = match shard {
         Some((k, n)) => shard_range(total, k, n),
         None => 0..total,
     };
-    let jobs = &jobs[range.clone()];
+    let shard_of = shard.map(|(k, n)| ShardOf { k, n, total });
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0))
         .build()
         .map_err(|e| bad(format!("--threads: {e}")))?;
+
+    let mut tracker = CctTracker::new(&grid, range.start);
+    let mut failed = 0usize;
+    let mut first_failure: Option<String> = None;
+    let mut note = |i: usize, stable: Option<bool>, msg: Option<&str>| {
+        if let Some(m) = msg {
+            failed += 1;
+            if first_failure.is_none() {
+                first_failure = Some(format!("{}: {m}", describe(i, &grid.point(i))));
+            }
+        }
+        tracker.push(stable);
+    };
+    let (mut writer, done) = if a.resume.is_some() {
+        let mut i = range.start;
+        let (w, done) = PartWriter::resume(
+            &out,
+            shard_of,
+            range.clone(),
+            |i| grid.point(i),
+            |r| {
+                match r {
+                    Recorded::Ran(s) => note(i, Some(s), None),
+                    Recorded::Failed(m) => note(i, None, Some(&m)),
+                }
+                i += 1;
+            },
+        )?;
+        (w, done)
+    } else {
+        (PartWriter::create(&out, shard_of)?, 0)
+    };
+    let todo = range.start + done..range.end;
+    if a.resume.is_some() && !a.quiet && !a.json {
+        eprintln!(
+            "resuming {}: {done} of {} scenarios done, {} to run",
+            part_path(&out).display(),
+            range.len(),
+            todo.len()
+        );
+    }
     let bar = if a.quiet || a.json {
         ProgressBar::hidden()
     } else {
-        let b = ProgressBar::new(jobs.len() as u64);
+        let b = ProgressBar::new(todo.len() as u64);
         b.set_style(
             ProgressStyle::with_template("{bar:40} {pos}/{len} scenarios, {per_sec}, eta {eta}")
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         b
     };
-    let cells = run_specs(&case, jobs, &pool, &bar);
+    let streamed = run_stream(
+        &case,
+        todo,
+        |i| spec_at(&grid.point(i)),
+        &pool,
+        &bar,
+        StreamLimits::default(),
+        |i, o| {
+            let p = grid.point(i);
+            let o = match o {
+                Err(e) if a.fail_fast => {
+                    writer.flush()?;
+                    return Err(e.within(format!(
+                        "{} (--fail-fast; the rows before it are in {})",
+                        describe(i, &p),
+                        part_path(&out).display()
+                    )));
+                }
+                o => o,
+            };
+            match &o {
+                Err(e) => note(i, None, Some(&e.to_string())),
+                Ok(c) => note(i, Some(c.stable), None),
+            }
+            writer.write(i, &p, &o)?;
+            Ok(())
+        },
+    );
     bar.finish_and_clear();
-    let cells = cells?;
+    streamed?;
+    writer.finish()?;
+    let est = tracker.finish();
+    let ran = range.len();
+    if let Some(first) = &first_failure {
+        eprintln!(
+            "{failed} of {ran} scenarios failed (error rows in {}); the first: {first}",
+            out.display()
+        );
+    }
     if let Some((k, n)) = shard {
-        let text = shard_csv(&cells, range.start, k, n, total);
-        write_atomic(&a.out, text.as_bytes())?;
         if a.json {
-            print_json(
-                &json!({"scenarios": cells.len(), "shard": format!("{k}/{n}"), "first": range.start, "total": total}),
-            );
+            print_json(&json!({
+                "scenarios": ran, "failed": failed, "shard": format!("{k}/{n}"),
+                "first": range.start, "total": total
+            }));
         } else {
             println!(
                 "shard {k}/{n}: scenarios {}..{} of {total} written to {}",
                 range.start,
                 range.end,
-                a.out.display()
+                out.display()
             );
         }
         return Ok(0);
     }
-    let text = sweep_csv(&cells);
-    write_atomic(&a.out, text.as_bytes())?;
-    let est = cct_estimates(&cells, &t1s);
     if let Some(p) = &a.plot {
-        let mut xs: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
-        for (op, law, lambda, cct) in &est {
-            let label = format!("op {op}, law {}", law.name());
-            let entry = match xs.iter_mut().position(|e| e.0 == label) {
-                Some(i) => &mut xs[i],
-                None => {
-                    xs.push((label, vec![], vec![]));
-                    xs.last_mut().expect("just pushed")
-                }
-            };
-            entry.1.push(*lambda);
-            entry
-                .2
-                .push(cct.map(|c| c - a.fault.t0).unwrap_or(f64::NAN));
-        }
-        let chart = Chart {
-            title: "critical fault duration (grid estimate) against fault location".into(),
-            x_label: "fault location λ (fraction of the circuit from its from-bus)",
-            y_label: "largest stable t1 - t0 on the grid (s)",
-            series: xs
-                .iter()
-                .map(|(l, x, y)| Series {
-                    label: l.clone(),
-                    x,
-                    y,
-                })
-                .collect(),
-            hlines: vec![],
-        };
-        write_svg(p, &chart)?;
+        plot(p, &grid, &est, a.fault.t0)?;
     }
     if a.json {
         let v: Vec<_> = est
             .iter()
-            .map(|(op, law, lambda, cct)| json!({"op": op, "law": law.name(), "lambda": lambda, "last_stable_t1": cct}))
+            .map(|e| {
+                json!({
+                    "op": e.op, "law": e.law.name(), "lambda": e.lambda,
+                    "last_stable_t1": e.last_stable_t1, "stable_to_limit": e.stable_to_limit,
+                    "failed": e.failed
+                })
+            })
             .collect();
-        print_json(&json!({"scenarios": cells.len(), "cct": v}));
+        print_json(&json!({"scenarios": ran, "failed": failed, "cct": v}));
     } else {
-        println!("{} scenarios written to {}", cells.len(), a.out.display());
-        for (op, law, lambda, cct) in &est {
+        println!("{ran} scenarios written to {}", out.display());
+        for e in &est {
+            let what = match (e.last_stable_t1, e.stable_to_limit) {
+                (Some(c), true) => {
+                    format!("{c:.4} s (stable to the limit: the CCT is beyond the grid)")
+                }
+                (Some(c), false) => format!("{c:.4} s"),
+                (None, _) => "none".into(),
+            };
+            let fails = if e.failed > 0 {
+                format!(" ({} failed)", e.failed)
+            } else {
+                String::new()
+            };
             println!(
-                "op {op} law {:<11} lambda {lambda:<8} last stable t1 on the grid: {}",
-                law.name(),
-                cct.map(|c| format!("{c:.4} s"))
-                    .unwrap_or_else(|| "none".into())
+                "op {} law {:<11} lambda {:<8} last stable t1 on the grid: {what}{fails}",
+                e.op,
+                e.law.name(),
+                e.lambda
             );
         }
     }
     Ok(0)
+}
+
+/// The estimate plot: per (op, law) a line of the largest stable fault duration against
+/// lambda; a lambda stable through the grid's largest t1 is a marker at that limit and a
+/// lambda with no stable t1 a marker at the smallest, not numbers.
+fn plot(path: &Path, grid: &Grid, est: &[Estimate], t0: f64) -> Result<()> {
+    let t_max = grid.t1s.iter().copied().fold(f64::NEG_INFINITY, f64::max) - t0;
+    let t_min = grid.t1s.iter().copied().fold(f64::INFINITY, f64::min) - t0;
+    let mut lines: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
+    let mut limit = Markers {
+        label: format!(
+            "stable to the limit (every t1 up to {:.4} s stable)",
+            t_max + t0
+        ),
+        shape: Marker::Up,
+        points: Vec::new(),
+    };
+    let mut none = Markers {
+        label: format!("no stable t1 (unstable from t1 = {:.4} s)", t_min + t0),
+        shape: Marker::Down,
+        points: Vec::new(),
+    };
+    for e in est {
+        let label = format!("op {}, law {}", e.op, e.law.name());
+        let k = match lines.iter().position(|l| l.0 == label) {
+            Some(k) => k,
+            None => {
+                lines.push((label, vec![], vec![]));
+                lines.len() - 1
+            }
+        };
+        let y = match (e.last_stable_t1, e.stable_to_limit) {
+            (Some(_), true) => {
+                limit.points.push((k, e.lambda, t_max));
+                f64::NAN
+            }
+            (Some(c), false) => c - t0,
+            (None, _) => {
+                none.points.push((k, e.lambda, t_min));
+                f64::NAN
+            }
+        };
+        lines[k].1.push(e.lambda);
+        lines[k].2.push(y);
+    }
+    let chart = Chart {
+        title: "critical fault duration (grid estimate) against fault location".into(),
+        x_label: "fault location λ (fraction of the circuit from its from-bus)",
+        y_label: "largest stable t1 - t0 on the grid (s)",
+        series: lines
+            .iter()
+            .map(|(l, x, y)| Series {
+                label: l.clone(),
+                x,
+                y,
+            })
+            .collect(),
+        hlines: vec![],
+        markers: [limit, none]
+            .into_iter()
+            .filter(|m| !m.points.is_empty())
+            .collect(),
+    };
+    write_svg(path, &chart)?;
+    Ok(())
 }
 
 /// `dfl sweep merge OUT PARTS...`.
