@@ -136,7 +136,20 @@ fn draw<DB: DrawingBackend>(
             x1 = x0 + 1.0;
         }
         let pad = ((y1 - y0) * 0.06).max(1e-6);
-        let (y0, y1) = (y0 - pad, y1 + pad);
+        // Room above the markers (often at the top: a bound) for the legend.
+        let top = if chart.markers.is_empty() {
+            pad
+        } else {
+            ((y1 - y0) * 0.3).max(0.05 * y1.abs()).max(1e-6)
+        };
+        let (y0, y1) = (y0 - pad, y1 + top);
+        // Markers at the ends of the x range stay whole.
+        let (x0, x1) = if chart.markers.is_empty() {
+            (x0, x1)
+        } else {
+            let p = (x1 - x0) * 0.02;
+            (x0 - p, x1 + p)
+        };
         let mut ctx = ChartBuilder::on(&root)
             .caption(&chart.title, ("sans-serif", 20))
             .margin(14)
@@ -203,9 +216,12 @@ fn draw<DB: DrawingBackend>(
                     style,
                 )
             };
+            // Side by side when several series share a point: a few pixels apart.
+            let n = chart.series.len().max(1) as i32;
             ctx.draw_series(m.points.iter().map(|&(k, x, y)| {
                 let color = COLORS[k % COLORS.len()];
-                EmptyElement::at((x, y)) + tri((0, 0), 7, color.filled())
+                let dx = (2 * (k as i32 % n) - (n - 1)) * 5;
+                EmptyElement::at((x, y)) + tri((dx, 0), 6, color.filled())
             }))
             .map_err(plot_error)?
             .label(m.label.clone())

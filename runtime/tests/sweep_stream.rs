@@ -21,7 +21,7 @@ fn part(out: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// A grid of 2 x 2 x 8 x 6 = 192 scenarios that takes some seconds in a debug build.
+/// A grid of 2 x 2 x 8 x 12 = 384 scenarios that takes some seconds in a debug build.
 const KILL_GRID: [&str; 14] = [
     "sweep",
     "--op",
@@ -31,7 +31,7 @@ const KILL_GRID: [&str; 14] = [
     "--lambda",
     "0.005:0.99:8",
     "--t1",
-    "0.2:0.7:6",
+    "0.2:0.7:12",
     "--tend",
     "1.5",
     "--threads",
@@ -172,4 +172,190 @@ fn resume_refuses_the_part_of_another_grid() {
         "{}",
         stderr(&o)
     );
+}
+
+/// A case with a third operating point beyond the steady-state limit: its load flow
+/// fails, so every scenario on it fails while the others run.
+fn case_with_a_failing_op() -> PathBuf {
+    let o = dfl(&["case", "--print-default"]);
+    let mut text = stdout(&o);
+    text.push_str(
+        r#"
+[[operating_points]]
+name = "III"
+description = "G1 far beyond its steady-state limit: no load-flow solution"
+
+[[operating_points.machines]]
+machine = "G1"
+p_m_pu = 9.0
+v_t_pu = 0.95
+delta_deg = 48.51
+
+[[operating_points.machines]]
+machine = "G2"
+p_m_pu = 0.4
+v_t_pu = 0.95
+delta_deg = 50.0
+"#,
+    );
+    let path = tmp("failing-op.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_failed_scenario_is_an_error_row_and_fail_fast_stops_with_its_code() {
+    let case = case_with_a_failing_op();
+    let out = tmp("errors.csv");
+    let grid = [
+        "sweep",
+        "--case",
+        case.to_str().unwrap(),
+        "--op",
+        "II,III,I",
+        "--laws",
+        "none",
+        "--lambda",
+        "0.5",
+        "--t1",
+        "0.2",
+        "--tend",
+        "1",
+        "--quiet",
+    ];
+    let o = dfl(&args_with(&grid, &["--out", out.to_str().unwrap()]));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "op,law,lambda,t1,stable,max_separation_deg,error");
+    assert_eq!(lines.len(), 4, "{text}");
+    assert!(
+        lines[1].starts_with("II,none,0.5,0.2,1,") && lines[1].ends_with(','),
+        "{text}"
+    );
+    assert!(
+        lines[2].starts_with(
+            "III,none,0.5,0.2,,,pre-fault equilibrium of operating point III: load flow did not converge"
+        ),
+        "{text}"
+    );
+    assert!(
+        lines[3].starts_with("I,none,0.5,0.2,") && lines[3].ends_with(','),
+        "{text}"
+    );
+    let e = stderr(&o);
+    assert!(
+        e.contains("1 of 3 scenarios failed (error rows in")
+            && e.contains("the first: scenario 1 (op III, law none, lambda 0.5, t1 0.2): pre-fault equilibrium"),
+        "{e}"
+    );
+    assert!(stdout(&o).contains("op III law none"), "{}", stdout(&o));
+
+    // --fail-fast: exit 3 (numerical), the rows before it in the .part file, no CSV.
+    let ff = tmp("fail-fast.csv");
+    let o = dfl(&args_with(
+        &grid,
+        &["--out", ff.to_str().unwrap(), "--fail-fast"],
+    ));
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(
+        stderr(&o)
+            .contains("error: scenario 1 (op III, law none, lambda 0.5, t1 0.2) (--fail-fast"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!ff.exists());
+    let kept = std::fs::read_to_string(part(&ff)).unwrap();
+    assert_eq!(
+        kept,
+        lines[..2]
+            .iter()
+            .map(|l| format!("{l}\n"))
+            .collect::<String>()
+    );
+}
+
+/// Run `dfl args` and return its peak resident set (kB, `ru_maxrss` from `wait4`) and
+/// wall time; fails the test if it does not exit 0.
+fn peak_rss_kb(args: &[&str]) -> (i64, Duration) {
+    let t0 = Instant::now();
+    let child = Command::new(env!("CARGO_BIN_EXE_dfl"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut status = 0;
+    // SAFETY: plain wait4 on our own child's pid with valid out-pointers; `child` is not
+    // waited for again.
+    let ru = unsafe {
+        let mut ru: libc::rusage = std::mem::zeroed();
+        let r = libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut ru);
+        assert_eq!(r, child.id() as libc::pid_t, "wait4 failed");
+        ru
+    };
+    assert!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "dfl {args:?}: status {status}"
+    );
+    (ru.ru_maxrss, t0.elapsed())
+}
+
+/// A sweep of `n_lambda x n_t1` short runs (classical plant, 0.25 s horizon).
+fn short_runs(n_lambda: usize, n_t1: usize, out: &Path) -> (i64, Duration) {
+    let lambda = format!("0.005:0.99:{n_lambda}");
+    let t1 = format!("0.15:0.24:{n_t1}");
+    peak_rss_kb(&[
+        "sweep",
+        "--laws",
+        "none",
+        "--plant",
+        "classical",
+        "--tend",
+        "0.25",
+        "--lambda",
+        &lambda,
+        "--t1",
+        &t1,
+        "--threads",
+        "2",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
+/// CI-sized: 10^4 and 10^5 scenarios have the same peak memory (the rows stream out;
+/// keeping them, or a spec per scenario, would add tens of MB).
+#[test]
+fn sweep_memory_does_not_grow_with_the_grid() {
+    let small = tmp("rss-small.csv");
+    let large = tmp("rss-large.csv");
+    let (rss_small, _) = short_runs(100, 100, &small);
+    let (rss_large, wall) = short_runs(100, 1000, &large);
+    assert_eq!(
+        std::fs::read_to_string(&large).unwrap().lines().count(),
+        100_001
+    );
+    eprintln!("peak RSS: 10^4 scenarios {rss_small} kB, 10^5 {rss_large} kB ({wall:?})");
+    assert!(
+        rss_large < rss_small + 4 * 1024,
+        "peak RSS grew from {rss_small} kB (10^4 scenarios) to {rss_large} kB (10^5)"
+    );
+}
+
+/// The issue's test: 10^6 short runs under a fixed peak RSS. Ignored by default: about
+/// six minutes of two cores in a debug build (run with `--ignored`).
+#[test]
+#[ignore = "10^6 scenarios: minutes in a debug build; sweep_memory_does_not_grow_with_the_grid is the CI-sized check"]
+fn a_million_scenarios_stay_under_64_mb() {
+    let out = tmp("rss-million.csv");
+    let (rss, wall) = short_runs(1000, 1000, &out);
+    eprintln!("peak RSS of 10^6 scenarios: {rss} kB in {wall:?}");
+    assert!(rss < 64 * 1024, "peak RSS {rss} kB");
+    let lines =
+        std::io::BufRead::lines(std::io::BufReader::new(std::fs::File::open(&out).unwrap()))
+            .count();
+    assert_eq!(lines, 1_000_001);
+    let _ = std::fs::remove_file(&out);
 }

@@ -35,7 +35,9 @@ pub fn exit_code(e: &Error) -> i32 {
     about = "Transient-stability simulator for DFL excitation control of multimachine power systems",
     after_help = "Exit codes: 0 success; 1 the run finished but a requested check failed (e.g. --require-stable); \
                   2 bad input (case file, flags); 3 numerical failure (load flow, integrator); \
-                  4 an output could not be written (the message names the path; no partial file is left)."
+                  4 an output could not be written (the message names the path; no partial file is left, \
+                  except a sweep's clearly named OUT.part, kept for --resume). A sweep whose scenarios fail \
+                  still exits 0 (error rows, a count on stderr) unless --fail-fast."
 )]
 pub struct Cli {
     #[command(subcommand)]

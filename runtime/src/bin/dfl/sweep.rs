@@ -125,7 +125,7 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
         (PartWriter::create(&out, shard_of)?, 0)
     };
     let todo = range.start + done..range.end;
-    if a.resume.is_some() && !a.quiet && !a.json {
+    if a.resume.is_some() && !a.json {
         eprintln!(
             "resuming {}: {done} of {} scenarios done, {} to run",
             part_path(&out).display(),
