@@ -136,11 +136,14 @@ fn draw<DB: DrawingBackend>(
             x1 = x0 + 1.0;
         }
         let pad = ((y1 - y0) * 0.06).max(1e-6);
-        // Room above the markers (often at the top: a bound) for the legend.
+        // Room above the markers (often at the top: a bound) for the legend: about 20 px
+        // per entry of a plot area about 460 px high.
         let top = if chart.markers.is_empty() {
             pad
         } else {
-            ((y1 - y0) * 0.3).max(0.05 * y1.abs()).max(1e-6)
+            let entries = chart.series.len() + chart.markers.len() + chart.hlines.len();
+            let f = ((entries * 20 + 24) as f64 / 460.0).min(0.8);
+            (f * (y1 - y0 + pad) / (1.0 - f)).max(pad)
         };
         let (y0, y1) = (y0 - pad, y1 + top);
         // Markers at the ends of the x range stay whole.

@@ -277,6 +277,10 @@ fn a_failed_scenario_is_an_error_row_and_fail_fast_stops_with_its_code() {
 
 /// Run `dfl args` and return its peak resident set (kB, `ru_maxrss` from `wait4`) and
 /// wall time; fails the test if it does not exit 0.
+#[allow(
+    clippy::zombie_processes,
+    reason = "reaped by libc::wait4, which also gives its rusage"
+)]
 fn peak_rss_kb(args: &[&str]) -> (i64, Duration) {
     let t0 = Instant::now();
     let child = Command::new(env!("CARGO_BIN_EXE_dfl"))

@@ -306,7 +306,9 @@ pub struct SweepArgs {
     /// (2 bad input, 3 numerical); the rows before it stay in F.csv.part.
     #[arg(long)]
     pub fail_fast: bool,
-    /// SVG plot of the CCT estimate against lambda per law.
+    /// SVG plot of the CCT estimate against lambda per law; a lambda stable at every t1
+    /// of the grid is drawn as "stable to the limit" (a triangle at the grid's largest
+    /// t1), one with no stable t1 as a downward triangle at the smallest, not as values.
     #[arg(long, value_name = "F.svg")]
     pub plot: Option<PathBuf>,
     /// No progress bar.
