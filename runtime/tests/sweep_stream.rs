@@ -330,9 +330,9 @@ fn short_runs(n_lambda: usize, n_t1: usize, out: &Path) -> (i64, Duration) {
 }
 
 /// CI-sized: 10^4 and 10^5 scenarios have the same peak memory (the rows stream out).
-/// Measured when this test was written: 14.4 MB and 14.9 MB; the previous
+/// Measured when this test was written: 14 444 KiB and 14 888 KiB (`ru_maxrss`); the previous
 /// implementation, which built a spec per scenario and kept every result, peaked at
-/// 22.7 MB and 92.3 MB on the same two sweeps.
+/// 22 676 KiB and 92 328 KiB on the same two sweeps.
 #[test]
 fn sweep_memory_does_not_grow_with_the_grid() {
     let small = tmp("rss-small.csv");
@@ -351,7 +351,7 @@ fn sweep_memory_does_not_grow_with_the_grid() {
 }
 
 /// The test: 10^6 short runs under a fixed peak RSS. Ignored by default: 634 s
-/// wall in a debug build on 2 threads of a busy 2-core machine (peak RSS 18.6 MB), when
+/// wall in a debug build on 2 threads of a busy 2-core machine (peak RSS 18 644 KiB), when
 /// measured; run with `--ignored`.
 #[test]
 #[ignore = "10^6 scenarios: minutes in a debug build; sweep_memory_does_not_grow_with_the_grid is the CI-sized check"]
