@@ -246,3 +246,136 @@ where
         result
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::DEFAULT_CASE;
+    use crate::models::Law;
+    use crate::study::{self, RunOptions};
+
+    fn case() -> Case {
+        Case::from_toml_str(DEFAULT_CASE).unwrap()
+    }
+
+    /// Scenario `i` of a 3 lambda x 4 t1 grid of short runs; lambda index 1 on an
+    /// operating point that does not exist, so its scenarios fail.
+    fn spec(case: &Case, i: usize) -> Result<SimSpec> {
+        let lambda = [0.1, 0.5, 0.9][i / 4];
+        let t1 = [0.15, 0.2, 0.3, 0.45][i % 4];
+        let o = RunOptions {
+            t_end: Some(0.6),
+            ..RunOptions::default()
+        };
+        let mut s = study::spec_from(case, "II", &o, lambda, t1, &|_| "field")?;
+        if i / 4 == 1 {
+            s.op = "nowhere".into();
+        }
+        s.stop_when_unstable = true;
+        s.record_rows = false;
+        Ok(s)
+    }
+
+    fn run(case: &Case, limits: StreamLimits, threads: usize) -> Vec<(usize, String)> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut got = Vec::new();
+        run_stream(
+            case,
+            0..12,
+            |i| spec(case, i),
+            &pool,
+            &ProgressBar::hidden(),
+            limits,
+            |i, o| {
+                got.push((
+                    i,
+                    match o {
+                        Ok(c) => format!("{} {} {}", c.law.name(), c.stable, c.max_separation_deg),
+                        Err(e) => format!("error: {e}"),
+                    },
+                ));
+                Ok(())
+            },
+        )
+        .unwrap();
+        got
+    }
+
+    #[test]
+    fn outcomes_come_in_order_whatever_the_window_and_cache() {
+        let case = case();
+        let reference = run(&case, StreamLimits::default(), 1);
+        assert_eq!(
+            reference.iter().map(|r| r.0).collect::<Vec<_>>(),
+            (0..12).collect::<Vec<_>>()
+        );
+        for (i, r) in &reference {
+            assert_eq!(r.starts_with("error: "), (4..8).contains(i), "{i}: {r}");
+        }
+        assert!(reference[4].1.contains("nowhere"), "{}", reference[4].1);
+        assert!(reference[0].1.starts_with(Law::None.name()));
+        // A window of one scenario, a cache of one preparation (evicted at every lambda).
+        for (window, prepared) in [(1, 1), (2, 1), (3, 2)] {
+            assert_eq!(
+                run(&case, StreamLimits { window, prepared }, 2),
+                reference,
+                "window {window}, cache {prepared}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_sink_error_stops_the_sweep_and_is_returned() {
+        let case = case();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let mut seen = 0;
+        let r = run_stream(
+            &case,
+            0..12,
+            |i| spec(&case, i),
+            &pool,
+            &ProgressBar::hidden(),
+            StreamLimits::default(),
+            |i, _| {
+                seen += 1;
+                if i == 2 {
+                    Err(Error::bad_input("disk full"))
+                } else {
+                    Ok(())
+                }
+            },
+        );
+        assert_eq!(r.unwrap_err().to_string(), "disk full");
+        assert_eq!(seen, 3);
+    }
+
+    #[test]
+    fn a_panicking_scenario_reaches_the_caller_instead_of_hanging() {
+        let case = case();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            run_stream(
+                &case,
+                0..12,
+                |i| {
+                    assert!(i != 5, "scenario 5 panics");
+                    spec(&case, i)
+                },
+                &pool,
+                &ProgressBar::hidden(),
+                StreamLimits::default(),
+                |_, _| Ok(()),
+            )
+        }));
+        assert!(r.is_err());
+    }
+}
