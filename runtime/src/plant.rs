@@ -8,10 +8,11 @@
 //!   E'_q, E'_d);
 //! - algebraic, per machine, only where the configuration needs them:
 //!   `E_f` (a control law is active: the law with its limits is solved in the implicit
-//!   step, across machines), `j_d = dI_d/dt`, `j_q = dI_q/dt` (the law measures current
-//!   derivatives: alternative and proposed laws), and a network source that depends on
-//!   the currents (the two-axis `ψ = E'_d + (x'_q - x'_d) I_q`, the d-axis source behind
-//!   `x'_d`), one per machine whose model has one.
+//!   step, across machines), `j_d = dI_d/dt`, `j_q = dI_q/dt` only with [`RateForm::Implicit`] (the law measures
+//!   current derivatives: alternative and proposed laws; by default they are computed
+//!   explicitly in each evaluation, see [`RateForm::Eliminated`]), and a network source
+//!   that depends on the currents (the two-axis `ψ = E'_d + (x'_q - x'_d) I_q`, the
+//!   d-axis source behind `x'_d`), one per machine whose model has one.
 //!
 //! One evaluation is: sources, network currents (and their Jacobian), per-machine
 //! blocks (dynamics and outputs), current rates, laws with limiters; each a function
@@ -51,6 +52,21 @@ pub struct ControllerParams {
 /// resolved or skipped depending on the step sequence). Normal operation (`|I_q| >= 0.05`)
 /// is untouched. Evaluations inside the band count as guard hits.
 pub const I_Q_GUARD: f64 = 0.05;
+
+/// How the current rates `j_d = dI_d/dt`, `j_q = dI_q/dt` that a law measures enter the DAE.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RateForm {
+    /// Computed explicitly in each evaluation from the states and `E_f` (the machines'
+    /// dynamics and the pair rate kernels), with their exact derivative rows chained into
+    /// the law's Jacobian row: no algebraic unknowns for them. Used unless some machine's
+    /// network source depends on the currents (two-axis `ψ`, whose rate reads `j_q`):
+    /// such a plant falls back to [`RateForm::Implicit`].
+    #[default]
+    Eliminated,
+    /// `j_d`, `j_q` per machine as algebraic unknowns with residual `j - j(y)` (the
+    /// original formulation; kept as the reference of the eliminated one).
+    Implicit,
+}
 
 /// A plant that cannot be built as configured.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -111,7 +127,10 @@ pub struct Layout {
     pub n_machines: usize,
     pub n_diff: usize,
     pub ef: Option<usize>,
+    /// First current-rate unknown (`j_d`, `j_q` per machine), with [`RateForm::Implicit`].
     pub rates: Option<usize>,
+    /// Whether the law measures the current rates (computed in every evaluation).
+    pub measures_rates: bool,
     /// First algebraic source unknown (see [`MachineSlots::psi`]).
     pub psi: Option<usize>,
     pub n: usize,
@@ -125,7 +144,12 @@ pub struct Layout {
 }
 
 impl Layout {
-    fn new(models: &[ModelKind], law: Law, data: &[MachineParams]) -> Result<Self, PlantError> {
+    fn new(
+        models: &[ModelKind],
+        law: Law,
+        data: &[MachineParams],
+        rate_form: RateForm,
+    ) -> Result<Self, PlantError> {
         let n_machines = models.len();
         let mut machines = Vec::with_capacity(n_machines);
         let (mut x0, mut y0) = (0, 0);
@@ -145,7 +169,11 @@ impl Layout {
             })
         };
         let ef = take(1, law != Law::None);
-        let rates = take(2, law.needs_rates());
+        let measures_rates = law.needs_rates();
+        // An output source's rate reads the current rates: keep them implicit there.
+        let implicit =
+            rate_form == RateForm::Implicit || machines.iter().any(|m| m.source_output.is_some());
+        let rates = take(2, measures_rates && implicit);
         let psi = machines
             .iter()
             .any(|m| m.source_output.is_some())
@@ -161,6 +189,7 @@ impl Layout {
             n_diff,
             ef,
             rates,
+            measures_rates,
             psi,
             n: next,
             deltas: machines.iter().map(|m| m.delta).collect(),
@@ -364,9 +393,13 @@ struct Scratch {
     src_out_rate: Vec<Vec<f64>>,
     d_src: DMatrix<f64>,      // 2n x N
     d_src_rate: DMatrix<f64>, // 2n x N
-    d_net: DMatrix<f64>,      // 2n x N  (i_d, i_q)
-    d_dx: DMatrix<f64>,       // n_diff x N
-    d_y_out: DMatrix<f64>,    // (sum of outputs) x N
+    /// Current rates `[j_d, j_q]` per machine of the last evaluation (with a law that
+    /// measures them), and their derivative rows `d j / dy` (2n x N).
+    rates: Vec<[f64; 2]>,
+    d_rate: DMatrix<f64>,
+    d_net: DMatrix<f64>,   // 2n x N  (i_d, i_q)
+    d_dx: DMatrix<f64>,    // n_diff x N
+    d_y_out: DMatrix<f64>, // (sum of outputs) x N
 }
 
 /// What one evaluation computes.
@@ -389,6 +422,27 @@ impl Plant {
         control: Vec<ControllerParams>,
         infinite_bus: [f64; 2],
     ) -> Result<Self, PlantError> {
+        Self::with_rate_form(
+            models,
+            law,
+            omega_0,
+            machines,
+            control,
+            infinite_bus,
+            RateForm::default(),
+        )
+    }
+
+    /// [`Plant::new`] with the current rates in the form `rate_form`.
+    pub fn with_rate_form(
+        models: Vec<ModelKind>,
+        law: Law,
+        omega_0: f64,
+        machines: Vec<MachineParams>,
+        control: Vec<ControllerParams>,
+        infinite_bus: [f64; 2],
+        rate_form: RateForm,
+    ) -> Result<Self, PlantError> {
         let n = machines.len();
         if models.len() != n || control.len() != n {
             return Err(PlantError::Shape(format!(
@@ -398,7 +452,7 @@ impl Plant {
                 control.len()
             )));
         }
-        let layout = Layout::new(&models, law, &machines)?;
+        let layout = Layout::new(&models, law, &machines, rate_form)?;
         let big_n = layout.n;
         let src_out_rate = layout
             .machines
@@ -426,6 +480,8 @@ impl Plant {
                 src_out_rate,
                 d_src: DMatrix::zeros(2 * n, big_n),
                 d_src_rate: DMatrix::zeros(2 * n, big_n),
+                rates: vec![[0.0; 2]; n],
+                d_rate: DMatrix::zeros(2 * n, big_n),
                 d_net: DMatrix::zeros(2 * n, big_n),
                 d_dx: DMatrix::zeros(layout.n_diff, big_n),
                 d_y_out: DMatrix::zeros(layout.n_outputs, big_n),
@@ -480,7 +536,7 @@ impl Plant {
             s.d_net.fill(0.0);
             s.d_dx.fill(0.0);
             // Read only with a law (outputs, current rates) or an output source.
-            if lay.rates.is_some() {
+            if lay.measures_rates {
                 s.d_src_rate.fill(0.0);
             }
             if lay.ef.is_some() || lay.psi.is_some() {
@@ -489,7 +545,7 @@ impl Plant {
         }
         self.sources(y, want.jac);
         // Pair sin/cos only for the pair kernels (Jacobian, current rates).
-        let need_trig = want.jac || self.layout.rates.is_some();
+        let need_trig = want.jac || self.layout.measures_rates;
         self.currents(y, need_trig);
         if want.jac {
             self.network_jacobian();
@@ -497,8 +553,8 @@ impl Plant {
         for i in 0..self.layout.n_machines {
             with_model!(self.models[i], M => self.machine_block::<M>(i, y, f, jac.as_deref_mut(), want));
         }
-        if let Some(ro) = self.layout.rates {
-            self.current_rates(ro, y, f, jac.as_deref_mut());
+        if self.layout.measures_rates {
+            self.current_rates(self.layout.rates, y, f, jac.as_deref_mut());
         }
         if let Some(eo) = self.layout.ef {
             with_law!(self.law, L => self.law_block::<L>(eo, y, f, jac.as_deref_mut()), ());
@@ -681,10 +737,19 @@ impl Plant {
         }
     }
 
-    /// Current derivatives along the dynamics (algebraic `j_d`, `j_q` at `ro`).
+    /// Current derivatives `j = dI/dt` of every machine along the dynamics, into
+    /// `scratch.rates` (and with `jac` their derivative rows `d j / dy` into
+    /// `scratch.d_rate`). With the implicit form (`ro`, [`RateForm::Implicit`]) the
+    /// rates are also the algebraic unknowns at `ro`: their residual rows `y_j - j(y)`
+    /// go into `f` and `jac`.
+    ///
+    /// `j_i = sum_k pair_current_rates(src_k, d src_k / dt, ...)`, and each source's rate
+    /// is a state's derivative `f` (computed above with this evaluation's `E_f`) or an
+    /// output's along the dynamics; the latter (two-axis `ψ`) reads the current rates
+    /// themselves, so it is only used with the implicit form (see [`Layout::new`]).
     fn current_rates(
         &mut self,
-        ro: usize,
+        ro: Option<usize>,
         y: &[f64],
         f: &mut [f64],
         mut jac: Option<&mut DMatrix<f64>>,
@@ -692,6 +757,9 @@ impl Plant {
         let (lay, s) = (&self.layout, &mut self.scratch);
         let n = lay.n_machines;
         let want = jac.is_some();
+        if want {
+            s.d_rate.fill(0.0);
+        }
         for (i, m) in lay.machines.iter().enumerate() {
             // d/dt of each source component: a state's derivative, or an output's along
             // the dynamics and the current rates (affine outputs: modelgen checks it).
@@ -707,6 +775,7 @@ impl Plant {
                     }
                     continue;
                 }
+                let ro = ro.expect("an output source's rate reads the implicit current rates");
                 let coef = &s.src_out_rate[i];
                 let mut v = 0.0;
                 for (st, &w) in coef[..m.nx].iter().enumerate() {
@@ -738,15 +807,11 @@ impl Plant {
             s.src_rate[i] = rate;
         }
         s.src_rate[n] = [0.0, 0.0];
+        let nr_src = s.d_src.nrows();
+        let nr_rate = s.d_rate.nrows();
         for i in 0..n {
             let wi = y[lay.omega(i)];
             let mut jsum = [0.0; 2];
-            if let Some(jac) = jac.as_deref_mut() {
-                for k in 0..lay.n {
-                    jac[(ro + 2 * i, k)] = 0.0;
-                    jac[(ro + 2 * i + 1, k)] = 0.0;
-                }
-            }
             for j in 0..=n {
                 let yij = [self.g[(i, j)], self.b[(i, j)]];
                 let t = s.trig[i * (n + 1) + j];
@@ -762,7 +827,7 @@ impl Plant {
                 );
                 jsum[0] += c[network::pair_current_rates_trig_j::J_D];
                 jsum[1] += c[network::pair_current_rates_trig_j::J_Q];
-                if let Some(jac) = jac.as_deref_mut() {
+                if want {
                     let mut ds = [0.0; 4];
                     let mut dsr = [0.0; 4];
                     let mut dt = [0.0; 4];
@@ -780,17 +845,15 @@ impl Plant {
                     );
                     let da = angle_derivative(&dt, t);
                     for r in 0..2 {
-                        let row = ro + 2 * i + r;
-                        jac[(row, lay.delta(i))] -= da[r];
-                        jac[(row, lay.omega(i))] -= dar[r];
+                        let row = 2 * i + r;
+                        s.d_rate[(row, lay.delta(i))] += da[r];
+                        s.d_rate[(row, lay.omega(i))] += dar[r];
                         if j < n {
-                            jac[(row, lay.delta(j))] -= da[r + 2];
-                            jac[(row, lay.omega(j))] -= dar[r + 2];
-                            let nr_src = s.d_src.nrows();
-                            let nr_jac = jac.nrows();
+                            s.d_rate[(row, lay.delta(j))] += da[r + 2];
+                            s.d_rate[(row, lay.omega(j))] += dar[r + 2];
                             let src_sl = s.d_src.as_slice();
                             let rate_sl = s.d_src_rate.as_slice();
-                            let jac_sl = jac.as_mut_slice();
+                            let out_sl = s.d_rate.as_mut_slice();
                             for c in 0..2 {
                                 let w1 = ds[r + 2 * c];
                                 let w2 = dsr[r + 2 * c];
@@ -799,7 +862,7 @@ impl Plant {
                                     let v = w1 * src_sl[sr + k * nr_src]
                                         + w2 * rate_sl[sr + k * nr_src];
                                     if v != 0.0 {
-                                        jac_sl[row + k * nr_jac] -= v;
+                                        out_sl[row + k * nr_rate] += v;
                                     }
                                 }
                             }
@@ -807,11 +870,17 @@ impl Plant {
                     }
                 }
             }
+            s.rates[i] = jsum;
+            let Some(ro) = ro else { continue };
             f[ro + 2 * i] = y[ro + 2 * i] - jsum[0];
             f[ro + 2 * i + 1] = y[ro + 2 * i + 1] - jsum[1];
             if let Some(jac) = jac.as_deref_mut() {
-                jac[(ro + 2 * i, ro + 2 * i)] += 1.0;
-                jac[(ro + 2 * i + 1, ro + 2 * i + 1)] += 1.0;
+                for r in 0..2 {
+                    for k in 0..lay.n {
+                        jac[(ro + 2 * i + r, k)] = -s.d_rate[(2 * i + r, k)];
+                    }
+                    jac[(ro + 2 * i + r, ro + 2 * i + r)] += 1.0;
+                }
             }
         }
     }
@@ -832,6 +901,7 @@ impl Plant {
                 &self.machines[i],
                 i,
                 y,
+                self.scratch.rates[i],
             );
             let c = &self.control[i];
             let u = lv.nd[0] * lv.inv;
@@ -895,12 +965,14 @@ impl Plant {
             let out_row = |k: usize| m.y0 + k;
             let row = match MeasurementSource::of(name) {
                 Some(MeasurementSource::Current(c)) => Some((&s.d_net, 2 * i + c)),
-                Some(MeasurementSource::Rate(c)) => {
-                    if let Some(ro) = lay.rates {
+                Some(MeasurementSource::Rate(c)) => match lay.rates {
+                    Some(ro) => {
                         jac[(eo + i, ro + 2 * i + c)] -= g;
+                        None
                     }
-                    None
-                }
+                    // Eliminated: j_c's own derivative row (chain rule).
+                    None => Some((&s.d_rate, 2 * i + c)),
+                },
                 Some(MeasurementSource::ActivePower) => {
                     Some((&s.d_y_out, with_model!(m.model, M => out_row(M::P_E))))
                 }
@@ -920,9 +992,16 @@ impl Plant {
     /// The laws' unlimited field voltages `u_law` at `y` (into `signals`), computed
     /// exactly as in [`Plant::eval`] but without the dynamics, the current rates (the
     /// law reads `j_d`, `j_q` from `y`) and any derivative: the event functions need
-    /// only these.
+    /// only these. With eliminated current rates the law needs the dynamics (the rates
+    /// follow from them): a whole residual evaluation.
     fn eval_law_values(&mut self, y: &[f64]) {
         if self.layout.ef.is_none() {
+            return;
+        }
+        if self.layout.measures_rates && self.layout.rates.is_none() {
+            let mut f = std::mem::take(&mut self.fbuf);
+            self.eval_with(y, &mut f, None, true);
+            self.fbuf = f;
             return;
         }
         self.sources(y, false);
@@ -934,7 +1013,7 @@ impl Plant {
         }
         with_law!(self.law, L => {
             for i in 0..self.layout.n_machines {
-                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &self.machines[i], i, y);
+                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &self.machines[i], i, y, [0.0; 2]);
                 if lv.guarded {
                     self.guard_hits += 1;
                 }
@@ -957,7 +1036,8 @@ impl Plant {
 }
 
 /// Law `L` of machine `i` at `y`, from the measurements in `sg` (currents, `P_e`, `Q_e`
-/// of this evaluation) and `j_d`, `j_q` from `y`.
+/// of this evaluation) and `j_d`, `j_q`: from `y` with implicit rates, else `rates` (this
+/// evaluation's, see [`Plant::current_rates`]).
 fn law_value<L: ControlLaw>(
     lay: &Layout,
     sg: &MachineSignals,
@@ -965,14 +1045,15 @@ fn law_value<L: ControlLaw>(
     m: &MachineParams,
     i: usize,
     y: &[f64],
+    rates: [f64; 2],
 ) -> LawValue<L> {
     let mut x = L::X::default();
     for (v, &k) in x.as_mut().iter_mut().zip(&lay.machines[i].law_x) {
         *v = y[k];
     }
-    let (j_d, j_q) = match lay.rates {
-        Some(ro) => (y[ro + 2 * i], y[ro + 2 * i + 1]),
-        None => (0.0, 0.0),
+    let [j_d, j_q] = match lay.rates {
+        Some(ro) => [y[ro + 2 * i], y[ro + 2 * i + 1]],
+        None => rates,
     };
     let meas = L::measurements(&Measurements {
         i_d: sg.i_d,
@@ -1244,7 +1325,21 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
             0
         }
     }
-    /// Limiter events: `u - E_f,max` and `u - E_f,min` per machine.
+    /// Limiter events: `u - E_f,max` and `u - E_f,min` per machine, `u` the law's
+    /// unlimited field voltage. On a free limiter `u` is the unknown `E_f` itself: its
+    /// events are component events (tested exactly on the continuous extension); on a
+    /// limit, `u` is the law evaluated at `y` (tested at sample points).
+    fn event_components(&self, components: &mut [Option<usize>]) {
+        let Some(eo) = self.layout.ef else {
+            return;
+        };
+        for i in 0..self.layout.n_machines {
+            if self.limiter[i] == LimitMode::Free {
+                components[2 * i] = Some(eo + i);
+                components[2 * i + 1] = Some(eo + i);
+            }
+        }
+    }
     fn event_directions(&self, dirs: &mut [i8]) {
         for i in 0..self.layout.n_machines {
             let (up, lo) = match self.limiter[i] {
@@ -1262,9 +1357,17 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
         y: &[f64],
         g: &mut [f64],
     ) -> Result<(), dfl_numerics::radau5::SystemError> {
-        self.eval_law_values(y);
+        let Some(eo) = self.layout.ef else {
+            return Ok(());
+        };
+        if self.limiter.iter().any(|m| *m != LimitMode::Free) {
+            self.eval_law_values(y);
+        }
         for i in 0..self.layout.n_machines {
-            let u = self.signals[i].u_law;
+            let u = match self.limiter[i] {
+                LimitMode::Free => y[eo + i],
+                _ => self.signals[i].u_law,
+            };
             g[2 * i] = u - self.control[i].e_f_max;
             g[2 * i + 1] = u - self.control[i].e_f_min;
         }

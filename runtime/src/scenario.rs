@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
 use crate::models::{Law, machine_data};
 use crate::network::{Network, ScheduledStage, Stage};
-use crate::plant::{ControllerParams, Plant};
+use crate::plant::{ControllerParams, Plant, RateForm};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
 use nalgebra::DMatrix;
 
@@ -67,6 +67,9 @@ pub struct SimSpec {
     /// Reference machine (index) of the reported angles; `None`: the infinite bus, or
     /// the centre of inertia when the case has none.
     pub angle_ref: Option<usize>,
+    /// How a law's current rates enter the DAE (eliminated by default; the implicit
+    /// form is the reference the tests compare against).
+    pub rate_form: RateForm,
 }
 
 /// A three-phase bus fault at `t0` through `r_f + j x_f`, removed at `t1` together with
@@ -150,6 +153,7 @@ impl SimSpec {
             bus_fault: None,
             events: None,
             angle_ref: None,
+            rate_form: RateForm::default(),
         }
     }
 }
@@ -456,13 +460,14 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
         });
     }
     let v_inf = prep.pre.infinite_voltage;
-    let mut plant = Plant::new(
+    let mut plant = Plant::with_rate_form(
         case.machines.iter().map(|m| m.model).collect(),
         spec.law,
         omega_0,
         machines,
         control,
         [v_inf.norm(), v_inf.arg()],
+        spec.rate_form,
     )?;
     let (_, g, b) = &prep.stages[0];
     plant.set_network(g, b);

@@ -88,7 +88,14 @@
 //!   fires in the step `(t_prev, t_new]` when `g_i(t_prev) ≠ 0` and
 //!   `g_i(t_new)` is zero or of the opposite sign (in the allowed direction).
 //!   An even number of sign changes within one step is not seen (limit
-//!   `h_max` if that matters).
+//!   `h_max` if that matters, or test interior points:
+//!   [`Options::event_substeps`]) — except for *component events*
+//!   ([`DaeSystem::event_components`]: `g_i = y[k_i] - c_i`), whose values on
+//!   the continuous extension are cubics in `t`: they are tested at the roots
+//!   of each cubic's derivative inside the step, between which every `g_i` is
+//!   monotone, so every sign change of the polynomial is seen, at the cost of
+//!   at most `2 m` cheap evaluations per step and a root search only where a
+//!   sign changes.
 //! * An event with `g_i(t0) == 0` exactly — typically the event just located,
 //!   at a restart — is disarmed until it leaves zero, so it does not fire
 //!   again at the restart point.
@@ -308,6 +315,18 @@ pub trait DaeSystem {
     /// only when `g` rises (from `< 0` to `>= 0`), `< 0` only when it falls
     /// (from `> 0` to `<= 0`). Default: leave all 0.
     fn event_directions(&self, _dirs: &mut [i8]) {}
+
+    /// Component events: event `i` with `components[i] = Some(k)` is one unknown
+    /// against a level, `g_i(t, y) = y[k] - c_i` (`c_i` constant during an
+    /// [`Radau5::integrate`] call); `components` (`len == n_events()`) is pre-filled
+    /// with `None` (a general event) and read once at the start of each `integrate`
+    /// call. The integrator tests component events exactly on the continuous
+    /// extension: each is a cubic in `t` over the step, monotone between the roots of
+    /// its derivative, so testing `g` at those roots (besides the
+    /// [`Options::event_substeps`] uniform points, used only while some event is
+    /// general) sees every sign change of the polynomial inside the step. Default:
+    /// all general.
+    fn event_components(&self, _components: &mut [Option<usize>]) {}
 }
 
 /// Absolute tolerance: one value for all components or one per component.
@@ -406,7 +425,9 @@ pub struct Options {
     /// (default 1: the step end only). With `k > 1` they are also tested on the
     /// dense output at `k - 1` equally spaced interior points, so an excursion
     /// that starts and ends inside one step (a double sign change, invisible at
-    /// the step ends) is caught when it is longer than about `h / k`.
+    /// the step ends) is caught when it is longer than about `h / k`. Not used
+    /// for component events ([`DaeSystem::event_components`]), which are tested
+    /// exactly.
     pub event_substeps: usize,
 }
 
@@ -697,6 +718,12 @@ pub struct Radau5 {
     ev_fired: Vec<EventInfo>,
     /// Dense-output state for event evaluation.
     ye: Vec<f64>,
+    /// The unknown of each component event ([`DaeSystem::event_components`]).
+    ev_comp: Vec<Option<usize>>,
+    /// Some event is general (not a component event).
+    ev_general: bool,
+    /// Interior test points of the current step.
+    ev_points: Vec<f64>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -815,6 +842,9 @@ impl Radau5 {
             ev_trial: Vec::new(),
             ev_dir: Vec::new(),
             ev_fired: Vec::new(),
+            ev_comp: Vec::new(),
+            ev_general: false,
+            ev_points: Vec::new(),
             ye: vec![0.0; n],
         };
         s.set_options(opts)?;
@@ -1259,6 +1289,21 @@ impl Radau5 {
         self.ev_dir.clear();
         self.ev_dir.resize(m, 0);
         self.ev_fired.reserve(m);
+        self.ev_comp.clear();
+        self.ev_comp.resize(m, None);
+        if m > 0 {
+            sys.event_components(&mut self.ev_comp);
+        }
+        if let Some(k) = self.ev_comp.iter().flatten().find(|&&k| k >= self.n) {
+            return Err(IntegratorError::InvalidInput(format!(
+                "event component {k} out of range (n = {})",
+                self.n
+            )));
+        }
+        self.ev_general = self.ev_comp.iter().any(Option::is_none);
+        self.ev_points.clear();
+        self.ev_points
+            .reserve(2 * m + self.opts.event_substeps.max(1));
         if m > 0 {
             sys.event_directions(&mut self.ev_dir);
             sys.events(x, &self.y, &mut self.ev_old)
@@ -1675,13 +1720,13 @@ impl Radau5 {
         if let Some(index) = self.ev_new.iter().position(|v| !v.is_finite()) {
             return Err(IntegratorError::EventNonFinite { t: x, index });
         }
-        let k_sub = self.opts.event_substeps.max(1);
+        self.event_test_points(x_prev, x);
         let mut a = x_prev;
-        if k_sub > 1 {
+        if !self.ev_points.is_empty() {
             // Test interior points first: the earliest bracket wins.
             self.ev_left.copy_from_slice(&self.ev_old);
-            for k in 1..k_sub {
-                let s = x_prev + (x - x_prev) * (k as f64) / (k_sub as f64);
+            for p in 0..self.ev_points.len() {
+                let s = self.ev_points[p];
                 self.eval_events_dense(sys, s)?;
                 let fired =
                     (0..m).any(|i| crossed(self.ev_left[i], self.ev_trial[i], self.ev_dir[i]));
@@ -1706,6 +1751,59 @@ impl Radau5 {
             self.ev_old.copy_from_slice(&self.ev_new);
         }
         Ok(event_t)
+    }
+
+    /// Interior points of the accepted step `(x_prev, x)` at which the event functions
+    /// are tested, ascending, into `ev_points`: for the component events the roots of
+    /// the time derivative of each one's cubic (between them every such `g_i` is
+    /// monotone, so the end values of each piece show every sign change), and while
+    /// some event is general the `event_substeps - 1` uniform points.
+    fn event_test_points(&mut self, x_prev: f64, x: f64) {
+        self.ev_points.clear();
+        if self.ev_general {
+            let k_sub = self.opts.event_substeps.max(1);
+            for k in 1..k_sub {
+                self.ev_points
+                    .push(x_prev + (x - x_prev) * (k as f64) / (k_sub as f64));
+            }
+        }
+        let n = self.n;
+        let h = self.hold;
+        // p(s) = c0 + s (c1 + (s - a) (c2 + (s - b) c3)), s = (t - x) / h in [-1, 0]
+        // (see `dense_eval`): p'(s) = d1 + d2 s + d3 s^2.
+        let (a, b) = (C2M1, C1M1);
+        for &k in self.ev_comp.iter().flatten() {
+            let (c1, c2, c3) = (self.cont[k + n], self.cont[k + 2 * n], self.cont[k + 3 * n]);
+            let d1 = c1 - a * c2 + a * b * c3;
+            let d2 = 2.0 * (c2 - (a + b) * c3);
+            let d3 = 3.0 * c3;
+            let mut push = |s: f64| {
+                let t = x + s * h;
+                if s.is_finite() && t > x_prev && t < x {
+                    self.ev_points.push(t);
+                }
+            };
+            if d3 == 0.0 {
+                if d2 != 0.0 {
+                    push(-d1 / d2);
+                }
+                continue;
+            }
+            let disc = d2 * d2 - 4.0 * d3 * d1;
+            if disc < 0.0 {
+                continue;
+            }
+            // Roots without cancellation: q = -(d2 + sign(d2) sqrt(disc)) / 2.
+            let q = -0.5 * (d2 + d2.signum() * disc.sqrt());
+            if q != 0.0 {
+                push(q / d3);
+                push(d1 / q);
+            } else {
+                push(0.0);
+            }
+        }
+        self.ev_points.sort_unstable_by(f64::total_cmp);
+        self.ev_points.dedup();
     }
 
     /// Dense output: `out` at the pending grid points up to `upto` in the accepted step

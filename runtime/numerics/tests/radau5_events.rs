@@ -635,3 +635,86 @@ fn interior_points_catch_a_double_crossing_inside_one_step() {
         }
     }
 }
+
+/// The oscillator `y1 = sin t` with the event `g = y1 - level` (`level` just below the
+/// amplitude 1, a graze: `g > 0` only within about 0.045 of `t = π/2`), optionally declared
+/// a component event.
+struct Graze {
+    inner: EvSys,
+    level: f64,
+    component: bool,
+}
+
+impl DaeSystem for Graze {
+    fn n(&self) -> usize {
+        2
+    }
+    fn n_diff(&self) -> usize {
+        2
+    }
+    fn residual(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), SystemError> {
+        self.inner.residual(t, y, f)
+    }
+    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<(), SystemError> {
+        self.inner.jacobian(t, y, jac)
+    }
+    fn n_events(&self) -> usize {
+        1
+    }
+    fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) -> Result<(), SystemError> {
+        g[0] = y[0] - self.level;
+        Ok(())
+    }
+    fn event_components(&self, components: &mut [Option<usize>]) {
+        if self.component {
+            components[0] = Some(0);
+        }
+    }
+}
+
+/// Fixed steps of 0.5 put the graze strictly inside the step (1.5, 2.0]: the step-end
+/// test misses it; the exact component test finds both crossings, at the roots of the
+/// continuous extension, close to `asin(level)` and `π - asin(level)`.
+#[test]
+fn component_events_catch_a_graze_inside_one_step() {
+    let level = 0.999;
+    let run = |component: bool, substeps: usize| {
+        let mut sys = Graze {
+            inner: oscillator(1.0),
+            level,
+            component,
+        };
+        let opts = Options {
+            fixed_step: Some(0.5),
+            event_substeps: substeps,
+            ..opts(1e-10, 1e-12)
+        };
+        let mut solver = Radau5::new(2, 2, opts).unwrap();
+        let mut y = [0.0, 1.0];
+        let mut grid = OutputGrid::empty();
+        let mut t = 0.0;
+        let mut times = Vec::new();
+        while t < 3.0 {
+            let out = solver
+                .integrate(&mut sys, t, &mut y, 3.0, &mut grid, no_out)
+                .unwrap();
+            t = out.t;
+            if let Some(ev) = out.event {
+                times.push(ev.t);
+            }
+        }
+        times
+    };
+    assert!(
+        run(false, 1).is_empty(),
+        "the step ends do not see the graze"
+    );
+    let times = run(true, 1);
+    assert_eq!(times.len(), 2, "both crossings: {times:?}");
+    let exact = [level.asin(), PI - level.asin()];
+    for (t, e) in times.iter().zip(exact) {
+        // Fixed steps of 0.5: the continuous extension (order 3) is accurate to ~1e-4
+        // here, the crossing times (slope ~0.045) to a few 1e-3.
+        assert!((t - e).abs() < 5e-3, "crossing at {t}, exact {e}");
+    }
+}
