@@ -8,11 +8,12 @@
 //!   E'_q, E'_d);
 //! - algebraic, per machine, only where the configuration needs them:
 //!   `E_f` (a control law is active: the law with its limits is solved in the implicit
-//!   step, across machines), `j_d = dI_d/dt`, `j_q = dI_q/dt` only with [`RateForm::Implicit`] (the law measures
-//!   current derivatives: alternative and proposed laws; by default they are computed
-//!   explicitly in each evaluation, see [`RateForm::Eliminated`]), and a network source
-//!   that depends on the currents (the two-axis `ψ = E'_d + (x'_q - x'_d) I_q`, the
-//!   d-axis source behind `x'_d`), one per machine whose model has one.
+//!   step, across machines), `j_d = dI_d/dt`, `j_q = dI_q/dt` only with
+//!   [`RateForm::Implicit`] (the law measures current derivatives: alternative and
+//!   proposed laws; by default they are computed explicitly in each evaluation, see
+//!   [`RateForm::Eliminated`]), and a network source that depends on the currents (the
+//!   two-axis `ψ = E'_d + (x'_q - x'_d) I_q`, the d-axis source behind `x'_d`), one per
+//!   machine whose model has one.
 //!
 //! One evaluation is: sources, network currents (and their Jacobian), per-machine
 //! blocks (dynamics and outputs), current rates, laws with limiters; each a function
