@@ -14,6 +14,7 @@ True
 
 from __future__ import annotations
 
+import functools
 import itertools
 import os
 import json
@@ -36,13 +37,23 @@ class SimulationResult:
 
     def __init__(self, run: Any) -> None:
         self._run = run
-        self.summary: dict[str, Any] = json.loads(run.summary_json())
+        self.library_seconds: float = run.library_seconds
+        """Wall-clock seconds the Rust library spent on the run (the rest of the call's time
+        is the Python binding's overhead)."""
+
+    @functools.cached_property
+    def summary(self) -> dict[str, Any]:
         """The ``dfl simulate --json`` fields (``stable``, ``max_separation_deg``, ...)."""
+        return json.loads(self._run.summary_json())
+
+    @functools.cached_property
+    def frame(self) -> pd.DataFrame:
+        """The ``dfl simulate --out`` table: the CSV's columns, ``t`` as index (built on first
+        access: a study that reads only ``summary`` does not pay for the DataFrame)."""
+        run = self._run
         header = list(run.header)
         values = np.frombuffer(run.rows_bytes(), dtype="<f8").reshape(run.n_rows, len(header))
-        frame = pd.DataFrame(values[:, 1:], columns=header[1:], index=pd.Index(values[:, 0], name=header[0]))
-        self.frame: pd.DataFrame = frame
-        """The ``dfl simulate --out`` table: the CSV's columns, ``t`` as index."""
+        return pd.DataFrame(values[:, 1:], columns=header[1:], index=pd.Index(values[:, 0], name=header[0]))
 
     def csv_text(self) -> str:
         """The trajectory as the ``dfl simulate --out`` CSV text (byte-identical)."""

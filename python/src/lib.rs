@@ -219,11 +219,13 @@ impl Case {
             law, plant, t2, t0, line, circuit, t_end, out_step, rtol, atol,
         )?;
         let case = &self.inner;
-        let r = run(py, || {
+        let (r, library_seconds) = run(py, || {
+            let start = std::time::Instant::now();
             let spec = study::spec_from(case, op, &o, lam, t1, &arg_name)?;
-            simulate(case, &spec)
+            let r = simulate(case, &spec)?;
+            Ok((r, start.elapsed().as_secs_f64()))
         })?;
-        Ok(Run { r })
+        Ok(Run { r, library_seconds })
     }
 
     /// `dfl cct --json` as JSON text.
@@ -332,6 +334,7 @@ impl Case {
 #[pyclass(frozen, module = "dfl._native")]
 struct Run {
     r: SimResult,
+    library_seconds: f64,
 }
 
 #[pymethods]
@@ -340,6 +343,13 @@ impl Run {
     #[getter]
     fn header(&self) -> Vec<String> {
         self.r.header.clone()
+    }
+
+    /// Wall-clock seconds the library spent on this run (preparing and simulating, timed in
+    /// Rust without the GIL): the Python call's overhead is the rest (`python/bench/overhead.py`).
+    #[getter]
+    fn library_seconds(&self) -> f64 {
+        self.library_seconds
     }
 
     /// Number of output rows.
