@@ -26,6 +26,7 @@ machine the numbers move with the other load.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import platform
 import statistics
@@ -39,7 +40,7 @@ import dfl
 import dfl.distributed
 from dfl import _grid_frame
 
-STUDY = dict(op="II", lam=0.005, t1=0.64)
+STUDY: dict[str, Any] = {"op": "II", "lam": 0.005, "t1": 0.64}
 
 
 def median_us(xs: list[float]) -> float:
@@ -72,7 +73,7 @@ def simulation_overhead(case: dfl.Case, repeat: int) -> None:
     ]
     for law, n in (("none", repeat), ("proposed", max(repeat // 4, 10))):
         for name, call in calls:
-            walls, libs = time_calls(lambda: call(law), lambda r: r.library_seconds, n)
+            walls, libs = time_calls(functools.partial(call, law), lambda r: r.library_seconds, n)
             lib = median_us(libs)
             over = median_us([w - x for w, x in zip(walls, libs)])
             share = 100 * over / lib

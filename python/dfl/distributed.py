@@ -27,7 +27,7 @@ from __future__ import annotations
 import functools
 import os
 import re
-from typing import Any, Mapping, Optional, Sequence, Union
+from typing import Any, Mapping, Optional, Sequence, Union, overload
 
 import pandas as pd
 
@@ -80,6 +80,33 @@ def _run_chunk(
     pq.write_table(pa.Table.from_pandas(result, preserve_index=False), tmp)
     os.replace(tmp, parquet_file)
     return len(result)
+
+
+@overload
+def sweep(
+    client: Any,
+    case: Case,
+    grid: Grid,
+    chunk_size: int = ...,
+    threads: Optional[int] = ...,
+    to_parquet: None = ...,
+    retries: int = ...,
+    **options: Any,
+) -> pd.DataFrame: ...
+
+
+@overload
+def sweep(
+    client: Any,
+    case: Case,
+    grid: Grid,
+    chunk_size: int = ...,
+    threads: Optional[int] = ...,
+    *,
+    to_parquet: Union[str, "os.PathLike[str]"],
+    retries: int = ...,
+    **options: Any,
+) -> str: ...
 
 
 def sweep(
