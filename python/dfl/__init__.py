@@ -224,8 +224,13 @@ class Case:
         ``grid``: a DataFrame with one row per scenario and columns ``op``, ``law``,
         ``lam``, ``t1`` (optional ``t2``, ``plant``), or a dict of lists whose Cartesian
         product is taken (in the dict's key order, last key fastest). Returns the grid's
-        columns plus ``stable`` (bool) and ``max_separation_deg``, in grid order; each run
-        stops once unstable, as in ``dfl sweep``."""
+        columns plus ``stable`` (pandas' nullable ``boolean``), ``max_separation_deg``
+        (float) and ``error`` (object), in grid order; each run stops once unstable, as in
+        ``dfl sweep``. A scenario that fails (no load-flow solution for its operating point,
+        a failed fault preparation or simulation) does not fail the sweep: its row has
+        ``stable`` <NA>, ``max_separation_deg`` NaN and the message in ``error``, which is
+        None for every scenario that ran. Bad input (a bad grid value) raises
+        :class:`InputError` naming the row before anything runs."""
         frame = _grid_frame(grid)
         has_t2 = "t2" in frame.columns
         has_plant = "plant" in frame.columns
@@ -238,12 +243,13 @@ class Case:
                 str(r["op"]), str(r["law"]), _float(k, "lam", r["lam"]), _float(k, "t1", r["t1"]),
                 t2, _plant(r["plant"]) if has_plant else None,
             ))
-        stable, sep = self._native.sweep(
+        stable, sep, error = self._native.sweep(
             scenarios, threads=threads, t0=t0, line=line, circuit=circuit, t_end=t_end, rtol=rtol, atol=atol,
         )
         out = frame.copy()
-        out["stable"] = np.array(stable, dtype=bool)
-        out["max_separation_deg"] = np.array(sep, dtype=float)
+        out["stable"] = pd.array(stable, dtype="boolean")
+        out["max_separation_deg"] = np.array([np.nan if x is None else x for x in sep], dtype=float)
+        out["error"] = pd.Series(error, index=out.index, dtype=object)
         return out
 
     def __repr__(self) -> str:

@@ -11,8 +11,9 @@ The same code runs on one machine (``distributed.LocalCluster``) and on a real c
 
 A task whose worker dies is run again elsewhere by the scheduler (up to the scheduler's
 ``distributed.scheduler.allowed-failures``); a task that raises is retried ``retries``
-times. A scenario that fails numerically does not fail its chunk: it comes back as a row
-whose ``error`` column holds the message (see :meth:`dfl.Case.sweep`).
+times. A scenario that fails (no load-flow solution, a failed simulation) does not fail
+its chunk: it comes back as a row whose ``error`` column holds the message and whose
+``stable`` and ``max_separation_deg`` are missing (see :meth:`dfl.Case.sweep`).
 
 >>> from distributed import Client, LocalCluster
 >>> import dfl, dfl.distributed
@@ -58,6 +59,7 @@ def _run_chunk(
     threads: Optional[int],
     options: dict[str, Any],
     parquet_file: Optional[str],
+    parquet_schema: Any = None,
 ) -> Union[pd.DataFrame, int]:
     """One Dask task: the chunk's scenarios (plain column lists) on the case given as TOML.
 
@@ -77,7 +79,9 @@ def _run_chunk(
     import pyarrow.parquet as pq
 
     tmp = f"{parquet_file}.tmp-{os.getpid()}"
-    pq.write_table(pa.Table.from_pandas(result, preserve_index=False), tmp)
+    # One schema for every chunk (a chunk whose `error` or `plant` cells are all None
+    # would otherwise get a column of type null).
+    pq.write_table(pa.Table.from_pandas(result, schema=parquet_schema, preserve_index=False), tmp)
     os.replace(tmp, parquet_file)
     return len(result)
 
@@ -134,9 +138,11 @@ def sweep(
     ``to_parquet=DIR``: for grids too large to gather, each worker writes its chunk's
     result frame with pyarrow to ``DIR/part-NNNNNN.parquet`` (one file per chunk, numbered in
     grid order; DIR must be reachable by every worker, e.g. a shared file system) and nothing
-    but row counts travels back; returns DIR as a string. ``pandas.read_parquet(DIR)`` or
+    but row counts travel back; returns DIR as a string. ``pandas.read_parquet(DIR)`` or
     ``dask.dataframe.read_parquet(DIR)`` reads it (the chunks in file-name order, which is
-    grid order)."""
+    grid order). Every file has one Arrow schema: the grid's columns as pyarrow infers them
+    from the grid, ``stable`` bool, ``max_separation_deg`` double, ``error`` string (all
+    nullable); pandas 3 reads ``error`` back as its string dtype (NaN where None)."""
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise InputError(f"chunk_size {chunk_size!r}: expected a positive integer")
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
@@ -150,7 +156,9 @@ def sweep(
     frame = _grid_frame(grid)
     text = case.to_toml()
     directory: Optional[str] = None
+    schema = None
     if to_parquet is not None:
+        schema = _result_schema(frame)
         directory = os.fspath(to_parquet)
         os.makedirs(directory, exist_ok=True)
         stale = [f for f in os.listdir(directory) if f.startswith("part-") and f.endswith(".parquet")]
@@ -165,7 +173,7 @@ def sweep(
         target = None if directory is None else _chunk_file(directory, k)
         futures.append(
             client.submit(
-                _run_chunk, text, start, columns, threads, dict(options), target,
+                _run_chunk, text, start, columns, threads, dict(options), target, schema,
                 key=f"dfl-sweep-chunk-{k}-{_token(text, start, columns, threads, options, target)}",
                 retries=retries,
             )
@@ -185,6 +193,19 @@ def sweep(
     for c in gathered.columns[len(frame.columns) :]:
         out[c] = gathered[c]  # both frames have the RangeIndex 0..n
     return out
+
+
+def _result_schema(frame: pd.DataFrame) -> Any:
+    """The Arrow schema of a sweep's result: the grid's columns as pyarrow infers them
+    from the whole grid, then ``stable`` (bool), ``max_separation_deg`` (double) and
+    ``error`` (string), each nullable."""
+    import pyarrow as pa
+
+    grid = pa.Schema.from_pandas(frame, preserve_index=False).remove_metadata()
+    return pa.schema(
+        list(grid)
+        + [pa.field("stable", pa.bool_()), pa.field("max_separation_deg", pa.float64()), pa.field("error", pa.string())]
+    )
 
 
 def _token(*parts: Any) -> str:

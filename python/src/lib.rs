@@ -15,7 +15,7 @@ use dfl_runtime::models::Law;
 use dfl_runtime::output::csv_string;
 use dfl_runtime::scenario::{SimResult, simulate};
 use dfl_runtime::study::{self, Field, RunOptions};
-use dfl_runtime::sweep::run_specs;
+use dfl_runtime::sweep::run_outcomes;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -132,6 +132,10 @@ fn options(
         out_step,
     })
 }
+
+/// The columns of a sweep: `stable`, `max_separation_deg` (both `None` where the scenario
+/// failed) and `error` (`None` where it ran).
+type SweepColumns = (Vec<Option<bool>>, Vec<Option<f64>>, Vec<Option<String>>);
 
 /// A case: network, machines, operating points, controller, faults.
 #[pyclass(frozen, module = "dfl._native")]
@@ -273,9 +277,11 @@ impl Case {
     }
 
     /// A sweep: one scenario per `(op, law, lam, t1, t2, plant)`, run in parallel on
-    /// `threads` Rust threads (`None`: all cores). Returns `(stable, max_separation_deg)`
-    /// lists in scenario order. The first bad scenario raises `InputError` naming its
-    /// row (0-based) and field.
+    /// `threads` Rust threads (`None`: all cores). Returns `(stable, max_separation_deg,
+    /// error)` lists in scenario order: a scenario that failed (its operating point's load
+    /// flow, its fault's preparation, its simulation) has `None, None, message`, one that
+    /// ran `stable, max_separation_deg, None`. Bad input fails before anything runs: the
+    /// first bad scenario raises `InputError` naming its row (0-based) and field.
     #[pyo3(signature = (scenarios, threads = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn sweep(
@@ -289,7 +295,7 @@ impl Case {
         t_end: Option<f64>,
         rtol: f64,
         atol: f64,
-    ) -> PyResult<(Vec<bool>, Vec<f64>)> {
+    ) -> PyResult<SweepColumns> {
         if threads == Some(0) {
             return Err(InputError::new_err("threads 0: need at least one thread"));
         }
@@ -316,16 +322,31 @@ impl Case {
             spec.record_rows = false;
             jobs.push(spec);
         }
-        let cells = run(py, || {
+        let outcomes = run(py, || {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads.unwrap_or(0))
                 .build()
                 .map_err(|e| Error::bad_input(format!("threads: {e}")))?;
-            run_specs(case, &jobs, &pool, &indicatif::ProgressBar::hidden())
+            Ok(run_outcomes(
+                case,
+                &jobs,
+                &pool,
+                &indicatif::ProgressBar::hidden(),
+            ))
         })?;
         Ok((
-            cells.iter().map(|c| c.stable).collect(),
-            cells.iter().map(|c| c.max_separation_deg).collect(),
+            outcomes
+                .iter()
+                .map(|o| o.as_ref().ok().map(|c| c.stable))
+                .collect(),
+            outcomes
+                .iter()
+                .map(|o| o.as_ref().ok().map(|c| c.max_separation_deg))
+                .collect(),
+            outcomes
+                .iter()
+                .map(|o| o.as_ref().err().map(|e| e.to_string()))
+                .collect(),
         ))
     }
 }

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import dfl
+from cases import heavy_case_toml
 
 REPO = Path(__file__).resolve().parents[2]
 # A short horizon keeps the debug-built CLI quick; the fault sequence is the study's.
@@ -123,10 +124,13 @@ def test_sweep_equals_cli_csv(case: dfl.Case, dfl_bin: str, tmp_path: Path) -> N
     with open(out, newline="") as f:
         rows = list(csv.DictReader(f))
     ref = {k: [row[k] for row in rows] for k in rows[0]}
+    assert ref.pop("error") == [""] * len(rows)
     ref = {k: v if k in ("op", "law") else np.array([float(x) for x in v]) for k, v in ref.items()}
     got = case.sweep(SWEEP, threads=2, t_end=T_END)
-    assert list(got.columns) == ["op", "law", "lam", "t1", "stable", "max_separation_deg"]
-    assert got["stable"].dtype == bool
+    assert list(got.columns) == ["op", "law", "lam", "t1", "stable", "max_separation_deg", "error"]
+    assert got["stable"].dtype == "boolean"
+    assert got["error"].dtype == object
+    assert all(e is None for e in got["error"])
     assert list(got["op"]) == list(ref["op"]) and list(got["law"]) == list(ref["law"])
     np.testing.assert_array_equal(got["lam"].to_numpy(), ref["lambda"])
     np.testing.assert_array_equal(got["t1"].to_numpy(), ref["t1"])
@@ -143,9 +147,34 @@ def test_sweep_of_rows_keeps_grid_order_and_thread_count_does_not_matter(case: d
     rows["plant"] = ["one-axis" if i % 2 else None for i in range(len(rows))]
     rows["t2"] = np.nan
     back = case.sweep(rows, threads=1, t_end=T_END)
-    assert list(back.columns) == ["op", "law", "lam", "t1", "plant", "t2", "stable", "max_separation_deg"]
+    assert list(back.columns) == ["op", "law", "lam", "t1", "plant", "t2", "stable", "max_separation_deg", "error"]
     np.testing.assert_array_equal(back["max_separation_deg"].to_numpy(), full["max_separation_deg"].to_numpy()[::-1])
     np.testing.assert_array_equal(back["stable"].to_numpy(), full["stable"].to_numpy()[::-1])
+
+
+def test_failed_scenarios_are_error_rows_as_in_the_cli(dfl_bin: str, tmp_path: Path) -> None:
+    case_file = tmp_path / "heavy.toml"
+    case_file.write_text(heavy_case_toml())
+    out = tmp_path / "sweep.csv"
+    p = cli(dfl_bin, "sweep", "--case", str(case_file), "--op", "II,heavy", "--laws", "none", "--lambda", "0.005,0.5",
+            "--t1", "0.3,0.7", "--tend", str(T_END), "--quiet", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    with open(out, newline="") as f:
+        rows = list(csv.DictReader(f))
+    got = dfl.Case.load(case_file).sweep(
+        {"op": ["II", "heavy"], "law": ["none"], "lam": [0.005, 0.5], "t1": [0.3, 0.7]}, threads=2, t_end=T_END
+    )
+    assert len(got) == len(rows) == 8
+    failed = got["op"] == "heavy"
+    # The failed rows: no verdict, the CLI's message; the others ran and have no error.
+    assert got.loc[failed, "stable"].isna().all() and got.loc[failed, "max_separation_deg"].isna().all()
+    assert list(got.loc[failed, "error"]) == [r["error"] for r in rows if r["op"] == "heavy"]
+    assert all("operating point heavy: load flow did not converge" in e for e in got.loc[failed, "error"])
+    assert all(e is None for e in got.loc[~failed, "error"])
+    assert got.loc[~failed, "stable"].notna().all()
+    assert list(got.loc[~failed, "stable"]) == [r["stable"] == "1" for r in rows if r["op"] == "II"]
+    np.testing.assert_array_equal(got.loc[~failed, "max_separation_deg"].to_numpy(),
+                                  [float(r["max_separation_deg"]) for r in rows if r["op"] == "II"])
 
 
 def test_input_errors_name_the_field(case: dfl.Case, dfl_bin: str) -> None:

@@ -20,6 +20,7 @@ distributed = pytest.importorskip("distributed")
 
 import dfl  # noqa: E402
 import dfl.distributed  # noqa: E402
+from cases import heavy_case_toml  # noqa: E402
 
 # A short horizon keeps the runs quick; the fault sequence is the study's.
 T_END = 2.0
@@ -37,6 +38,15 @@ def client() -> Iterator[Any]:
 @pytest.fixture(scope="module")
 def case() -> dfl.Case:
     return dfl.Case.default()
+
+
+def assert_read_back_equal(back: pd.DataFrame, want: pd.DataFrame) -> None:
+    """A sweep read back from Parquet equals the sweep, but for the dtype of `error`:
+    object with None in memory, pandas 3's string dtype with NaN read back."""
+    assert_frame_equal(back.drop(columns="error"), want.drop(columns="error"))
+    assert list(back["error"].isna()) == list(want["error"].isna())
+    ran = want["error"].isna()
+    assert list(back.loc[~ran, "error"]) == list(want.loc[~ran, "error"])
 
 
 def test_sweep_on_the_cluster_equals_the_local_sweep(client: Any, case: dfl.Case) -> None:
@@ -69,7 +79,7 @@ def test_sweep_to_parquet_writes_one_file_per_chunk_that_read_back_equal(
     path = dfl.distributed.sweep(client, case, GRID, chunk_size=10, threads=1, to_parquet=out, t_end=T_END)
     assert path == str(out)
     assert sorted(p.name for p in out.iterdir()) == [f"part-{k:06d}.parquet" for k in range(4)]
-    assert_frame_equal(pd.read_parquet(out), want)
+    assert_read_back_equal(pd.read_parquet(out), want)
     import dask
     import dask.dataframe as dd
 
@@ -78,10 +88,28 @@ def test_sweep_to_parquet_writes_one_file_per_chunk_that_read_back_equal(
     with dask.config.set({"dataframe.convert-string": False}):
         lazy = dd.read_parquet(str(out))
         assert lazy.npartitions == 4
-        assert_frame_equal(lazy.compute().reset_index(drop=True), want)
+        assert_read_back_equal(lazy.compute().reset_index(drop=True), want)
     # A second sweep into the same directory would mix two sweeps' parts: refused.
     with pytest.raises(dfl.InputError, match=r"already holds part files"):
         dfl.distributed.sweep(client, case, GRID, chunk_size=10, to_parquet=out, t_end=T_END)
+
+
+def test_failed_scenarios_come_back_as_error_rows_not_lost_chunks(client: Any, tmp_path: Path) -> None:
+    case = dfl.Case.from_toml(heavy_case_toml())
+    # Every scenario at op `heavy` fails (no load-flow solution); chunks of 5 mix failed
+    # and good rows, and some chunks fail entirely.
+    grid = {"op": ["II", "heavy", "I"], "law": ["none", "proposed"], "lam": [0.005, 0.5], "t1": [0.3, 0.5, 0.7]}
+    want = case.sweep(grid, threads=2, t_end=T_END)
+    failed = want["op"] == "heavy"
+    assert failed.sum() == 12 and want.loc[failed, "error"].notna().all() and want.loc[failed, "stable"].isna().all()
+    assert want.loc[~failed, "error"].isna().all() and want.loc[~failed, "stable"].notna().all()
+    got = dfl.distributed.sweep(client, case, grid, chunk_size=5, threads=1, t_end=T_END)
+    assert_frame_equal(got, want)
+    # The same rows through Parquet: one schema for every part (a part with no failed row
+    # has an all-None `error`); pandas 3 reads `error` back as its string dtype.
+    out = tmp_path / "parts"
+    dfl.distributed.sweep(client, case, grid, chunk_size=5, threads=1, to_parquet=out, t_end=T_END)
+    assert_read_back_equal(pd.read_parquet(out), want)
 
 
 def test_bad_input_is_an_input_error_naming_the_grid_row(client: Any, case: dfl.Case) -> None:
