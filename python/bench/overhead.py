@@ -12,12 +12,14 @@
    call's time minus its library time (median over the calls), also as a share of the
    library time; the target is <= 5 %.
 2. A sweep (op II, laws none and proposed, a lambda x t1 grid of ``--scenarios``): the
-   Python layer of ``case.sweep`` (grid frame, scenario tuples, result columns) against the
-   native sweep it calls, one Rust thread.
+   Python layer of ``case.sweep`` (grid frame, scenario tuples, result columns: the call's
+   time minus that of the native sweep inside it) against the native sweep, one Rust
+   thread.
 3. The same grid on a ``distributed.LocalCluster(n_workers=2, processes=True,
    threads_per_worker=1)`` with ``dfl.distributed.sweep`` (one Rust thread per chunk)
-   against the local ``case.sweep(grid, threads=2)``: scenarios/s of each (after one warm-up
-   run of each, the cluster's start-up not counted), and the results checked equal.
+   against the local ``case.sweep(grid, threads=2)``: scenarios/s of each (median of three
+   alternating runs after one warm-up run of each, the cluster's start-up not counted),
+   the results checked equal.
 
 Prints Markdown tables (the README quotes them). Machine-dependent: on a shared 2-core
 machine the numbers move with the other load.
@@ -38,7 +40,6 @@ from pandas.testing import assert_frame_equal
 
 import dfl
 import dfl.distributed
-from dfl import _grid_frame
 
 STUDY: dict[str, Any] = {"op": "II", "lam": 0.005, "t1": 0.64}
 
@@ -95,44 +96,60 @@ def grid(scenarios: int) -> dict[str, list[Any]]:
             "t1": list(np.linspace(0.15, 1.0, max(scenarios // (2 * side), 1)))}
 
 
+class _TimedNative:
+    """The native case, timing each ``sweep`` call (the rest of ``case.sweep`` is Python)."""
+
+    def __init__(self, native: Any) -> None:
+        self._native = native
+        self.seconds = 0.0
+
+    def sweep(self, *args: Any, **kwargs: Any) -> Any:
+        t = time.perf_counter()
+        r = self._native.sweep(*args, **kwargs)
+        self.seconds = time.perf_counter() - t
+        return r
+
+
 def sweep_overhead(case: dfl.Case, g: dict[str, list[Any]], n: int) -> None:
-    frame = _grid_frame(g)
-    scenarios = [(str(r.op), str(r.law), float(r.lam), float(r.t1), None, None) for r in frame.itertuples(index=False)]
-    native = case._native
-    native.sweep(scenarios[:50], threads=1)  # warm-up
-    nat, py = [], []
+    timed = _TimedNative(case._native)
+    proxy = dfl.Case(timed)
+    proxy.sweep(g, threads=1)  # warm-up
+    rows = []
     for _ in range(3):
         t = time.perf_counter()
-        native.sweep(scenarios, threads=1)
-        nat.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        case.sweep(g, threads=1)
-        py.append(time.perf_counter() - t)
-    t_nat, t_py = min(nat), min(py)
-    print(f"### Python layer of case.sweep ({n} scenarios, 1 Rust thread, fastest of 3)")
+        proxy.sweep(g, threads=1)
+        total = time.perf_counter() - t
+        rows.append((total - timed.seconds, timed.seconds))
+    python_s = statistics.median(r[0] for r in rows)
+    native_s = statistics.median(r[1] for r in rows)
+    print(f"### Python layer of case.sweep ({n} scenarios, 1 Rust thread, median of 3)")
     print()
-    print("| native sweep s | case.sweep s | Python layer µs/scenario | share |")
-    print("|---:|---:|---:|---:|")
-    print(f"| {t_nat:.3f} | {t_py:.3f} | {1e6 * (t_py - t_nat) / n:.2f} | {100 * (t_py - t_nat) / t_nat:.1f} % |")
+    print("| native sweep s | Python layer s (grid frame, scenario tuples, result columns) | µs/scenario | share | target ≤ 5 % |")
+    print("|---:|---:|---:|---:|---|")
+    share = 100 * python_s / native_s
+    print(f"| {native_s:.3f} | {python_s:.4f} | {1e6 * python_s / n:.2f} | {share:.1f} % | {'met' if share <= 5 else 'missed'} |")
     print()
 
 
 def distributed_throughput(case: dfl.Case, g: dict[str, list[Any]], n: int, chunk_size: int) -> None:
     from distributed import Client, LocalCluster
 
+    local_s, remote_s = [], []
     with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None,
                       silence_logs=50) as cluster, Client(cluster) as client:
         local = case.sweep(g, threads=2)  # warm-up
-        t = time.perf_counter()
-        local = case.sweep(g, threads=2)
-        t_local = time.perf_counter() - t
         dfl.distributed.sweep(client, case, g, chunk_size=chunk_size, threads=1)  # warm-up: workers import dfl
-        t = time.perf_counter()
-        remote = dfl.distributed.sweep(client, case, g, chunk_size=chunk_size, threads=1)
-        t_remote = time.perf_counter() - t
-    assert_frame_equal(remote, local)
+        for _ in range(3):  # alternating, so a change of the machine's load hits both
+            t = time.perf_counter()
+            local = case.sweep(g, threads=2)
+            local_s.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            remote = dfl.distributed.sweep(client, case, g, chunk_size=chunk_size, threads=1)
+            remote_s.append(time.perf_counter() - t)
+            assert_frame_equal(remote, local)
+    t_local, t_remote = statistics.median(local_s), statistics.median(remote_s)
     chunks = -(-n // chunk_size)
-    print(f"### Distributed sweep ({n} scenarios: op II, laws none and proposed, λ × t1; results equal)")
+    print(f"### Distributed sweep ({n} scenarios: op II, laws none and proposed, λ × t1; median of 3 alternating runs; results equal)")
     print()
     print("| run | s | scenarios/s |")
     print("|---|---:|---:|")

@@ -44,7 +44,7 @@ class SimulationResult:
     @functools.cached_property
     def summary(self) -> dict[str, Any]:
         """The ``dfl simulate --json`` fields (``stable``, ``max_separation_deg``, ...)."""
-        return json.loads(self._run.summary_json())
+        return self._run.summary_dict()
 
     @functools.cached_property
     def frame(self) -> pd.DataFrame:

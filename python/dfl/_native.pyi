@@ -1,7 +1,7 @@
 """Type stubs of the extension module ``dfl._native`` (see python/src/lib.rs)."""
 
 from os import PathLike
-from typing import Optional, Union
+from typing import Any, Optional, Union
 
 class InputError(ValueError):
     """Bad input: the message names the field and value."""
@@ -18,6 +18,7 @@ class Run:
     def library_seconds(self) -> float: ...
     def rows_bytes(self) -> bytes: ...
     def summary_json(self) -> str: ...
+    def summary_dict(self) -> dict[str, Any]: ...
     def csv_text(self) -> str: ...
 
 class Case:

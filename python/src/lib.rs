@@ -16,10 +16,11 @@ use dfl_runtime::output::csv_string;
 use dfl_runtime::scenario::{SimResult, simulate};
 use dfl_runtime::study::{self, Field, RunOptions};
 use dfl_runtime::sweep::run_outcomes;
+use pyo3::IntoPyObjectExt;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyBytes;
+use pyo3::types::{PyBytes, PyDict, PyList};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 create_exception!(
@@ -395,10 +396,50 @@ impl Run {
         study::simulate_summary(&self.r).to_string()
     }
 
+    /// `dfl simulate --json` as a Python dict (what `json.loads(summary_json())` gives,
+    /// built directly: no text in between).
+    fn summary_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_to_py(py, &study::simulate_summary(&self.r))
+    }
+
     /// The `dfl simulate --out` CSV text.
     fn csv_text(&self) -> PyResult<String> {
         csv_string(&self.r.header, &self.r.rows)
             .map_err(|e| NumericalError::new_err(format!("formatting CSV: {e}")))
+    }
+}
+
+/// A JSON value as the Python object `json.loads` makes of its text (numbers as `int`
+/// where the JSON has an integer, else `float`: the same `f64`).
+fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    use serde_json::Value;
+    match v {
+        Value::Null => Ok(py.None().into_bound(py)),
+        Value::Bool(b) => b.into_bound_py_any(py),
+        Value::Number(n) => {
+            if let Some(i) = n.as_i64() {
+                i.into_bound_py_any(py)
+            } else if let Some(u) = n.as_u64() {
+                u.into_bound_py_any(py)
+            } else {
+                n.as_f64().unwrap_or(f64::NAN).into_bound_py_any(py)
+            }
+        }
+        Value::String(s) => s.into_bound_py_any(py),
+        Value::Array(a) => {
+            let list = PyList::empty(py);
+            for x in a {
+                list.append(json_to_py(py, x)?)?;
+            }
+            Ok(list.into_any())
+        }
+        Value::Object(m) => {
+            let dict = PyDict::new(py);
+            for (k, x) in m {
+                dict.set_item(k, json_to_py(py, x)?)?;
+            }
+            Ok(dict.into_any())
+        }
     }
 }
 
