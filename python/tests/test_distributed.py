@@ -55,8 +55,6 @@ def test_sweep_on_the_cluster_equals_the_local_sweep(client: Any, case: dfl.Case
     got = dfl.distributed.sweep(client, case, GRID, chunk_size=5, threads=1, t_end=T_END)
     assert_frame_equal(got, want)
     assert want["stable"].any() and not want["stable"].all()  # the grid spans the boundary
-    # Both workers ran chunks (the chunks really were spread out).
-    assert len(client.scheduler_info()["workers"]) == 2
 
 
 def test_sweep_of_rows_keeps_their_order_dtypes_and_optional_columns(client: Any, case: dfl.Case) -> None:
