@@ -142,7 +142,8 @@ def sweep(
     ``dask.dataframe.read_parquet(DIR)`` reads it (the chunks in file-name order, which is
     grid order). Every file has one Arrow schema: the grid's columns as pyarrow infers them
     from the grid, ``stable`` bool, ``max_separation_deg`` double, ``error`` string (all
-    nullable); pandas 3 reads ``error`` back as its string dtype (NaN where None)."""
+    nullable); pandas 3 reads ``error`` back as its string dtype (NaN where None). If the
+    sweep raises (bad input), the parts it wrote are removed."""
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise InputError(f"chunk_size {chunk_size!r}: expected a positive integer")
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
@@ -178,7 +179,19 @@ def sweep(
                 retries=retries,
             )
         )
-    results = client.gather(futures)
+    try:
+        results = client.gather(futures)
+    except BaseException:
+        if directory is not None:
+            # Nothing half-written: the parts of a failed sweep are removed (a task still
+            # running is cancelled first; each part appears by an atomic rename).
+            client.cancel(futures)
+            for k in range(len(starts)):
+                try:
+                    os.remove(_chunk_file(directory, k))
+                except FileNotFoundError:
+                    pass
+        raise
     if directory is not None:
         rows = sum(results)
         if rows != len(frame):

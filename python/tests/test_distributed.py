@@ -110,7 +110,7 @@ def test_failed_scenarios_come_back_as_error_rows_not_lost_chunks(client: Any, t
     assert_read_back_equal(pd.read_parquet(out), want)
 
 
-def test_bad_input_is_an_input_error_naming_the_grid_row(client: Any, case: dfl.Case) -> None:
+def test_bad_input_is_an_input_error_naming_the_grid_row(client: Any, case: dfl.Case, tmp_path: Path) -> None:
     grid = {"op": ["II"], "law": ["none"], "lam": [0.1, 0.2, 0.3, 0.4, 0.5, 1.5], "t1": [0.3]}
     with pytest.raises(dfl.InputError, match=r"^grid row 5: lam 1.5: ") as local:
         case.sweep(grid)
@@ -118,6 +118,11 @@ def test_bad_input_is_an_input_error_naming_the_grid_row(client: Any, case: dfl.
     with pytest.raises(dfl.InputError, match=r"^grid row 5: lam 1.5: ") as remote:
         dfl.distributed.sweep(client, case, grid, chunk_size=2, retries=0)
     assert str(remote.value) == str(local.value)
+    # Into Parquet: the chunks before the bad one had written their parts; none is left.
+    out = tmp_path / "parts"
+    with pytest.raises(dfl.InputError, match=r"^grid row 5: lam 1.5: "):
+        dfl.distributed.sweep(client, case, grid, chunk_size=2, retries=0, to_parquet=out)
+    assert list(out.iterdir()) == []
     with pytest.raises(dfl.InputError, match=r"^chunk_size 0: "):
         dfl.distributed.sweep(client, case, grid, chunk_size=0)
     with pytest.raises(dfl.InputError, match=r"^unknown option\(s\) tend "):
