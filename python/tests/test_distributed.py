@@ -11,16 +11,15 @@ import time
 from pathlib import Path
 from typing import Any, Iterator
 
+import distributed
 import numpy as np
 import pandas as pd
 import pytest
 from pandas.testing import assert_frame_equal
 
-distributed = pytest.importorskip("distributed")
-
-import dfl  # noqa: E402
-import dfl.distributed  # noqa: E402
-from cases import heavy_case_toml  # noqa: E402
+import dfl
+import dfl.distributed
+from cases import heavy_case_toml
 
 # A short horizon keeps the runs quick; the fault sequence is the study's.
 T_END = 2.0
