@@ -35,7 +35,9 @@ pub fn exit_code(e: &Error) -> i32 {
     about = "Transient-stability simulator for DFL excitation control of multimachine power systems",
     after_help = "Exit codes: 0 success; 1 the run finished but a requested check failed (e.g. --require-stable); \
                   2 bad input (case file, flags); 3 numerical failure (load flow, integrator); \
-                  4 an output could not be written (the message names the path; no partial file is left)."
+                  4 an output could not be written (the message names the path; no partial file is left, \
+                  except a sweep's clearly named OUT.part, kept for --resume). A sweep whose scenarios fail \
+                  still exits 0 (error rows, a count on stderr) unless --fail-fast."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -304,7 +306,9 @@ pub struct SweepArgs {
     /// (2 bad input, 3 numerical); the rows before it stay in F.csv.part.
     #[arg(long)]
     pub fail_fast: bool,
-    /// SVG plot of the CCT estimate against lambda per law.
+    /// SVG plot of the CCT estimate against lambda per law; a lambda stable at every t1
+    /// of the grid is drawn as "stable to the limit" (a triangle at the grid's largest
+    /// t1), one with no stable t1 as a downward triangle at the smallest, not as values.
     #[arg(long, value_name = "F.svg")]
     pub plot: Option<PathBuf>,
     /// No progress bar.
