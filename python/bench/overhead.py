@@ -61,7 +61,7 @@ def time_calls(call: Callable[[], Any], library: Callable[[Any], float], repeat:
 
 
 def simulation_overhead(case: dfl.Case, repeat: int) -> None:
-    print("### Python call overhead per simulation (study simulation: op II, λ = 0.005, t1 = 0.64 s, 5 s)")
+    print("**Python call overhead per simulation (study simulation: op II, λ = 0.005, t1 = 0.64 s, 5 s)**")
     print()
     print("| law | call | calls | library µs | call µs | overhead µs | overhead / library | target ≤ 5 % |")
     print("|---|---|---:|---:|---:|---:|---:|---|")
@@ -122,7 +122,7 @@ def sweep_overhead(case: dfl.Case, g: dict[str, list[Any]], n: int) -> None:
         rows.append((total - timed.seconds, timed.seconds))
     python_s = statistics.median(r[0] for r in rows)
     native_s = statistics.median(r[1] for r in rows)
-    print(f"### Python layer of case.sweep ({n} scenarios, 1 Rust thread, median of 3)")
+    print(f"**Python layer of case.sweep ({n} scenarios, 1 Rust thread, median of 3)**")
     print()
     print("| native sweep s | Python layer s (grid frame, scenario tuples, result columns) | µs/scenario | share | target ≤ 5 % |")
     print("|---:|---:|---:|---:|---|")
@@ -149,7 +149,7 @@ def distributed_throughput(case: dfl.Case, g: dict[str, list[Any]], n: int, chun
             assert_frame_equal(remote, local)
     t_local, t_remote = statistics.median(local_s), statistics.median(remote_s)
     chunks = -(-n // chunk_size)
-    print(f"### Distributed sweep ({n} scenarios: op II, laws none and proposed, λ × t1; median of 3 alternating runs; results equal)")
+    print(f"**Distributed sweep ({n} scenarios: op II, laws none and proposed, λ × t1; median of 3 alternating runs; results equal)**")
     print()
     print("| run | s | scenarios/s |")
     print("|---|---:|---:|")
