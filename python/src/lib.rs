@@ -15,11 +15,12 @@ use dfl_runtime::models::Law;
 use dfl_runtime::output::csv_string;
 use dfl_runtime::scenario::{SimResult, simulate};
 use dfl_runtime::study::{self, Field, RunOptions};
-use dfl_runtime::sweep::run_specs;
+use dfl_runtime::sweep::run_outcomes;
+use pyo3::IntoPyObjectExt;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyBytes;
+use pyo3::types::{PyBytes, PyDict, PyList};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 create_exception!(
@@ -140,6 +141,10 @@ fn options(
     })
 }
 
+/// The columns of a sweep: `stable`, `max_separation_deg` (both `None` where the scenario
+/// failed) and `error` (`None` where it ran).
+type SweepColumns = (Vec<Option<bool>>, Vec<Option<f64>>, Vec<Option<String>>);
+
 /// A case: network, machines, operating points, controller, faults.
 #[pyclass(frozen, module = "dfl._native")]
 struct Case {
@@ -226,11 +231,13 @@ impl Case {
             law, plant, t2, t0, line, circuit, t_end, out_step, rtol, atol,
         )?;
         let case = &self.inner;
-        let r = run(py, || {
+        let (r, library_seconds) = run(py, || {
+            let start = std::time::Instant::now();
             let spec = study::spec_from(case, op, &o, Some(lam), t1, &arg_name)?;
-            simulate(case, &spec)
+            let r = simulate(case, &spec)?;
+            Ok((r, start.elapsed().as_secs_f64()))
         })?;
-        Ok(Run { r })
+        Ok(Run { r, library_seconds })
     }
 
     /// `dfl cct --json` as JSON text.
@@ -278,9 +285,11 @@ impl Case {
     }
 
     /// A sweep: one scenario per `(op, law, lam, t1, t2, plant)`, run in parallel on
-    /// `threads` Rust threads (`None`: all cores). Returns `(stable, max_separation_deg)`
-    /// lists in scenario order. The first bad scenario raises `InputError` naming its
-    /// row (0-based) and field.
+    /// `threads` Rust threads (`None`: all cores). Returns `(stable, max_separation_deg,
+    /// error)` lists in scenario order: a scenario that failed (its operating point's load
+    /// flow, its fault's preparation, its simulation) has `None, None, message`, one that
+    /// ran `stable, max_separation_deg, None`. Bad input fails before anything runs: the
+    /// first bad scenario raises `InputError` naming its row (0-based) and field.
     #[pyo3(signature = (scenarios, threads = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn sweep(
@@ -294,7 +303,7 @@ impl Case {
         t_end: Option<f64>,
         rtol: f64,
         atol: f64,
-    ) -> PyResult<(Vec<bool>, Vec<f64>)> {
+    ) -> PyResult<SweepColumns> {
         if threads == Some(0) {
             return Err(InputError::new_err("threads 0: need at least one thread"));
         }
@@ -321,16 +330,31 @@ impl Case {
             spec.record_rows = false;
             jobs.push(spec);
         }
-        let cells = run(py, || {
+        let outcomes = run(py, || {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads.unwrap_or(0))
                 .build()
                 .map_err(|e| Error::bad_input(format!("threads: {e}")))?;
-            run_specs(case, &jobs, &pool, &indicatif::ProgressBar::hidden())
+            Ok(run_outcomes(
+                case,
+                &jobs,
+                &pool,
+                &indicatif::ProgressBar::hidden(),
+            ))
         })?;
         Ok((
-            cells.iter().map(|c| c.stable).collect(),
-            cells.iter().map(|c| c.max_separation_deg).collect(),
+            outcomes
+                .iter()
+                .map(|o| o.as_ref().ok().map(|c| c.stable))
+                .collect(),
+            outcomes
+                .iter()
+                .map(|o| o.as_ref().ok().map(|c| c.max_separation_deg))
+                .collect(),
+            outcomes
+                .iter()
+                .map(|o| o.as_ref().err().map(|e| e.to_string()))
+                .collect(),
         ))
     }
 }
@@ -339,6 +363,7 @@ impl Case {
 #[pyclass(frozen, module = "dfl._native")]
 struct Run {
     r: SimResult,
+    library_seconds: f64,
 }
 
 #[pymethods]
@@ -347,6 +372,13 @@ impl Run {
     #[getter]
     fn header(&self) -> Vec<String> {
         self.r.header.clone()
+    }
+
+    /// Wall-clock seconds the library spent on this run (preparing and simulating, timed in
+    /// Rust without the GIL): the Python call's overhead is the rest (`python/bench/overhead.py`).
+    #[getter]
+    fn library_seconds(&self) -> f64 {
+        self.library_seconds
     }
 
     /// Number of output rows.
@@ -371,10 +403,50 @@ impl Run {
         study::simulate_summary(&self.r).to_string()
     }
 
+    /// `dfl simulate --json` as a Python dict (what `json.loads(summary_json())` gives,
+    /// built directly: no text in between).
+    fn summary_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_to_py(py, &study::simulate_summary(&self.r))
+    }
+
     /// The `dfl simulate --out` CSV text.
     fn csv_text(&self) -> PyResult<String> {
         csv_string(&self.r.header, &self.r.rows)
             .map_err(|e| NumericalError::new_err(format!("formatting CSV: {e}")))
+    }
+}
+
+/// A JSON value as the Python object `json.loads` makes of its text (numbers as `int`
+/// where the JSON has an integer, else `float`: the same `f64`).
+fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    use serde_json::Value;
+    match v {
+        Value::Null => Ok(py.None().into_bound(py)),
+        Value::Bool(b) => b.into_bound_py_any(py),
+        Value::Number(n) => {
+            if let Some(i) = n.as_i64() {
+                i.into_bound_py_any(py)
+            } else if let Some(u) = n.as_u64() {
+                u.into_bound_py_any(py)
+            } else {
+                n.as_f64().unwrap_or(f64::NAN).into_bound_py_any(py)
+            }
+        }
+        Value::String(s) => s.into_bound_py_any(py),
+        Value::Array(a) => {
+            let list = PyList::empty(py);
+            for x in a {
+                list.append(json_to_py(py, x)?)?;
+            }
+            Ok(list.into_any())
+        }
+        Value::Object(m) => {
+            let dict = PyDict::new(py);
+            for (k, x) in m {
+                dict.set_item(k, json_to_py(py, x)?)?;
+            }
+            Ok(dict.into_any())
+        }
     }
 }
 
