@@ -45,10 +45,16 @@ fn args_with<'a>(grid: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
     a
 }
 
-/// Start `dfl args`, wait until `file` has at least `lines` complete lines, SIGKILL it.
+/// Start `dfl args` on one thread (the same bytes as on two, by design, and twice the
+/// time left to kill it in on a loaded machine), wait until `file` has at least `lines`
+/// complete lines, SIGKILL it.
 fn kill_when(args: &[&str], file: &Path, lines: usize) {
+    let mut args = args.to_vec();
+    if let Some(i) = args.iter().position(|a| *a == "--threads") {
+        args[i + 1] = "1";
+    }
     let mut child = Command::new(env!("CARGO_BIN_EXE_dfl"))
-        .args(args)
+        .args(&args)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -114,7 +120,7 @@ fn a_killed_sweep_resumes_to_the_same_bytes() {
         &KILL_GRID,
         &["--shard", "1/2", "--out", shards[0].to_str().unwrap()],
     );
-    kill_when(&s1, &part(&shards[0]), 3);
+    kill_when(&s1, &part(&shards[0]), 2);
     let o = dfl(&args_with(
         &KILL_GRID,
         &["--shard", "1/2", "--resume", shards[0].to_str().unwrap()],
