@@ -349,6 +349,9 @@ pub struct Plant {
     pub guard_hits: u64,
     /// Limiter mode per machine (used when a law is active).
     pub limiter: Vec<LimitMode>,
+    /// The laws' angle reference: `None`, the network frame (an infinite bus fixes it);
+    /// `Some(w)`, the centre of inertia with weights `w` (see [`Plant::set_law_reference`]).
+    law_reference: Option<Vec<f64>>,
     scratch: Scratch,
     fbuf: Vec<f64>,
 }
@@ -417,6 +420,7 @@ impl Plant {
             signals: vec![MachineSignals::default(); n],
             guard_hits: 0,
             limiter: vec![LimitMode::Free; n],
+            law_reference: None,
             fbuf: vec![0.0; big_n],
             scratch: Scratch {
                 src: vec![[0.0; 2]; n + 1],
@@ -438,6 +442,47 @@ impl Plant {
     pub fn set_network(&mut self, g: &DMatrix<f64>, b: &DMatrix<f64>) {
         self.g.copy_from(g);
         self.b.copy_from(b);
+    }
+
+    /// Measure the laws' angles and speeds from the centre of inertia with weights `w`
+    /// (`w_i = H_i / sum H`, summing to 1), or from the network frame (`None`, the
+    /// default, for a case with an infinite bus). With the centre of inertia every law
+    /// sees `Δδ_i = (δ_i - δ_COI) - (δ_0,i - δ_0,COI)` and `Δω_i = ω_i - ω_COI`, with
+    /// `δ_COI = sum_k w_k δ_k`, `ω_COI = sum_k w_k ω_k` and `δ_0,COI = sum_k w_k δ_0,k`
+    /// over the targets: the deviations of (4.15), (4.18) and the proposed law from the
+    /// operating point, blind to a common drift of every machine. Their Jacobian rows
+    /// carry the coupling `∂Δδ_i/∂δ_j = [i = j] - w_j` (the same for ω) exactly.
+    pub fn set_law_reference(&mut self, weights: Option<Vec<f64>>) -> Result<(), PlantError> {
+        if let Some(w) = &weights
+            && w.len() != self.layout.n_machines
+        {
+            return Err(PlantError::Shape(format!(
+                "{} centre-of-inertia weights for {} machines",
+                w.len(),
+                self.layout.n_machines
+            )));
+        }
+        self.law_reference = weights;
+        Ok(())
+    }
+
+    /// The laws' angle reference: the centre-of-inertia weights, `None` for the network
+    /// frame.
+    pub fn law_reference(&self) -> Option<&[f64]> {
+        self.law_reference.as_deref()
+    }
+
+    /// `[δ_COI - δ_0,COI, ω_COI]` at `y` under the centre-of-inertia law reference,
+    /// `None` in the network frame.
+    fn law_frame(&self, y: &[f64]) -> Option<[f64; 2]> {
+        let w = self.law_reference.as_ref()?;
+        let lay = &self.layout;
+        let (mut d, mut o) = (0.0, 0.0);
+        for (i, wi) in w.iter().enumerate() {
+            d += wi * (y[lay.delta(i)] - self.control[i].delta_0);
+            o += wi * y[lay.omega(i)];
+        }
+        Some([d, o])
     }
 
     /// Change the controllers' target angles (rad), e.g. at fault inception.
@@ -824,6 +869,7 @@ impl Plant {
         f: &mut [f64],
         mut jac: Option<&mut DMatrix<f64>>,
     ) {
+        let frame = self.law_frame(y);
         for i in 0..self.layout.n_machines {
             let lv = law_value::<L>(
                 &self.layout,
@@ -832,6 +878,7 @@ impl Plant {
                 &self.machines[i],
                 i,
                 y,
+                frame,
             );
             let c = &self.control[i];
             let u = lv.nd[0] * lv.inv;
@@ -885,6 +932,22 @@ impl Plant {
         for (cc, &col) in m.law_x.iter().enumerate() {
             let g = wn * dx[2 * cc] + wd * dx[1 + 2 * cc];
             jac[(eo + i, col)] -= g;
+            // Centre-of-inertia reference: the law's angle (speed) is δ_i - sum w_j δ_j
+            // (ω_i - sum w_j ω_j), so every machine's angle (speed) enters with -w_j.
+            if let Some(w) = &self.law_reference
+                && g != 0.0
+            {
+                let cols = if col == m.delta {
+                    &lay.deltas
+                } else if col == m.omega {
+                    &lay.omegas
+                } else {
+                    continue;
+                };
+                for (wj, &cj) in w.iter().zip(cols) {
+                    jac[(eo + i, cj)] += g * wj;
+                }
+            }
         }
         // w.r.t. the measurements (2 x n_meas)
         for (mi, name) in L::MEASUREMENT_NAMES.iter().enumerate() {
@@ -932,9 +995,10 @@ impl Plant {
             self.signals[i].p_e = p_e;
             self.signals[i].q_e = q_e;
         }
+        let frame = self.law_frame(y);
         with_law!(self.law, L => {
             for i in 0..self.layout.n_machines {
-                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &self.machines[i], i, y);
+                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &self.machines[i], i, y, frame);
                 if lv.guarded {
                     self.guard_hits += 1;
                 }
@@ -957,7 +1021,9 @@ impl Plant {
 }
 
 /// Law `L` of machine `i` at `y`, from the measurements in `sg` (currents, `P_e`, `Q_e`
-/// of this evaluation) and `j_d`, `j_q` from `y`.
+/// of this evaluation) and `j_d`, `j_q` from `y`; `frame` is `[δ_COI - δ_0,COI, ω_COI]`
+/// under the centre-of-inertia reference ([`Plant::set_law_reference`]), subtracted
+/// from the law's angle and speed.
 fn law_value<L: ControlLaw>(
     lay: &Layout,
     sg: &MachineSignals,
@@ -965,10 +1031,16 @@ fn law_value<L: ControlLaw>(
     m: &MachineParams,
     i: usize,
     y: &[f64],
+    frame: Option<[f64; 2]>,
 ) -> LawValue<L> {
     let mut x = L::X::default();
-    for (v, &k) in x.as_mut().iter_mut().zip(&lay.machines[i].law_x) {
-        *v = y[k];
+    let slots = &lay.machines[i];
+    for (v, &k) in x.as_mut().iter_mut().zip(&slots.law_x) {
+        *v = match frame {
+            Some([d, _]) if k == slots.delta => y[k] - d,
+            Some([_, o]) if k == slots.omega => y[k] - o,
+            _ => y[k],
+        };
     }
     let (j_d, j_q) = match lay.rates {
         Some(ro) => (y[ro + 2 * i], y[ro + 2 * i + 1]),

@@ -447,11 +447,12 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
             None => crate::controller::case_gains(case, omega_0, k)
                 .map_err(|e| Error::Controller(format!("{e:#}")))?,
         };
+        let [e_f_min, e_f_max] = case.controller.limits(&m.name);
         control.push(ControllerParams {
             k: gains,
             delta_0: mi.delta,
-            e_f_min: case.controller.e_f_min,
-            e_f_max: case.controller.e_f_max,
+            e_f_min,
+            e_f_max,
             e_f_fixed: mi.e_f,
         });
     }
@@ -464,6 +465,13 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
         control,
         [v_inf.norm(), v_inf.arg()],
     )?;
+    // Without an infinite bus the laws measure angles and speeds from the centre of
+    // inertia (docs/case.md, "Angle reference of the laws").
+    if spec.law != Law::None && law_angle_reference(case) == LawAngleReference::CentreOfInertia {
+        plant
+            .set_law_reference(Some(coi_weights(case)))
+            .map_err(Error::from)?;
+    }
     let (_, g, b) = &prep.stages[0];
     plant.set_network(g, b);
     Ok(plant)
@@ -801,4 +809,33 @@ pub fn coi_weights(case: &Case) -> Vec<f64> {
         .collect();
     let total: f64 = h.iter().sum();
     h.iter().map(|x| x / total).collect()
+}
+
+/// The frame in which the control laws measure rotor angles and speeds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LawAngleReference {
+    /// The network frame fixed by the infinite bus (the seed's system).
+    InfiniteBus,
+    /// The centre of inertia of the machines' angles and speeds (no infinite bus).
+    CentreOfInertia,
+}
+
+impl LawAngleReference {
+    /// The words the reports print after "law angle reference: ".
+    pub fn describe(self) -> &'static str {
+        match self {
+            LawAngleReference::InfiniteBus => "infinite bus",
+            LawAngleReference::CentreOfInertia => "centre of inertia",
+        }
+    }
+}
+
+/// The laws' angle reference on `case`: the infinite bus when it has one, else the centre
+/// of inertia ([`crate::plant::Plant::set_law_reference`], weights [`coi_weights`]).
+pub fn law_angle_reference(case: &Case) -> LawAngleReference {
+    if case.infinite_bus.is_some() {
+        LawAngleReference::InfiniteBus
+    } else {
+        LawAngleReference::CentreOfInertia
+    }
 }

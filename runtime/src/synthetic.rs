@@ -275,6 +275,8 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
                     k_p: 60.0,
                 }),
                 lq: None,
+                e_f_min: None,
+                e_f_max: None,
             })
             .collect(),
     };

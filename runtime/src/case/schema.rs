@@ -351,6 +351,12 @@ pub struct ControllerMachine {
     /// LQ weights (required when `design = "lq"`).
     #[serde(default)]
     pub lq: Option<LqWeights>,
+    /// This machine's lower field-voltage limit, p.u. (default: `controller.e_f_min`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub e_f_min: Option<f64>,
+    /// This machine's upper field-voltage limit, p.u. (default: `controller.e_f_max`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub e_f_max: Option<f64>,
 }
 
 /// Controller defaults.
@@ -386,6 +392,16 @@ impl Controller {
     /// Controller data for machine `name`, if given.
     pub fn machine(&self, name: &str) -> Option<&ControllerMachine> {
         self.machines.iter().find(|m| m.machine == name)
+    }
+
+    /// Field-voltage limits `[e_f_min, e_f_max]` of machine `name`: its own entry's, else
+    /// the controller's defaults.
+    pub fn limits(&self, name: &str) -> [f64; 2] {
+        let cm = self.machine(name);
+        [
+            cm.and_then(|c| c.e_f_min).unwrap_or(self.e_f_min),
+            cm.and_then(|c| c.e_f_max).unwrap_or(self.e_f_max),
+        ]
     }
 }
 

@@ -297,6 +297,20 @@ impl Case {
                 v.finite(&format!("{p}.gains.k_omega"), g.k_omega);
                 v.finite(&format!("{p}.gains.k_p"), g.k_p);
             }
+            if let Some(x) = cm.e_f_min {
+                v.finite(&format!("{p}.e_f_min"), x);
+            }
+            if let Some(x) = cm.e_f_max {
+                v.finite(&format!("{p}.e_f_max"), x);
+            }
+            let [lo, hi] = c.limits(&cm.machine);
+            if (cm.e_f_min.is_some() || cm.e_f_max.is_some()) && !(lo < hi) {
+                v.push(
+                    &format!("{p}.e_f_max"),
+                    hi,
+                    format!("must exceed this machine's e_f_min = {lo} (p.u.)"),
+                );
+            }
             if let Some(lq) = &cm.lq {
                 for (i, q) in lq.q.iter().enumerate() {
                     v.non_negative(&format!("{p}.lq.q[{i}]"), *q);

@@ -40,6 +40,17 @@ pub struct ImportOptions {
     /// Base frequency (`--frequency`): MATPOWER's (default 60 Hz); for RAW it overrides
     /// the header's, with a warning when they differ.
     pub frequency_hz: Option<f64>,
+    /// A TOML file with a `[controller]` table (the case schema's) that replaces the
+    /// imported case's default controller (`--controller`): gains or LQ weights and
+    /// field-voltage limits per machine for the control laws.
+    pub controller: Option<PathBuf>,
+}
+
+/// The `--controller` file: one `[controller]` table.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControllerFile {
+    controller: Controller,
 }
 
 /// An imported case with what the import had to say about it.
@@ -52,6 +63,9 @@ pub struct Imported {
     pub missing: Vec<String>,
     /// The files read, for the header of the written case.
     pub sources: Vec<String>,
+    /// The leading comment lines of the `--controller` file (where its weights and
+    /// limits come from), repeated in the written case's header.
+    pub controller_notes: Vec<String>,
 }
 
 /// An import failure: a parse error (file, line, field, value) or a network the case
@@ -62,6 +76,9 @@ pub enum ConvertError {
     Parse(#[from] ImportError),
     #[error("{file}: {message}")]
     Network { file: String, message: String },
+    /// The `--controller` file cannot be read, parsed, or does not fit the case.
+    #[error("{file}: {message}")]
+    Controller { file: String, message: String },
 }
 
 /// Is this a path the importers read (`.m`, `.raw`)?
@@ -76,7 +93,46 @@ pub fn import_file(path: &Path, opts: &ImportOptions) -> Result<Imported, Conver
         Some(d) => Some(dfl_import::read_dyr(d)?),
         None => None,
     };
-    convert(&net, dyr.as_ref(), opts)
+    let mut imp = convert(&net, dyr.as_ref(), opts)?;
+    if let Some(c) = &opts.controller {
+        imp.set_controller(c)?;
+    }
+    Ok(imp)
+}
+
+impl Imported {
+    /// Replace the case's controller by the `[controller]` table of the TOML file `path`
+    /// (its leading comment lines go into the written case's header) and validate the
+    /// result: machine names, gains or LQ weights for every machine, limits.
+    pub fn set_controller(&mut self, path: &Path) -> Result<(), ConvertError> {
+        let file = path.display().to_string();
+        let fail = |message: String| ConvertError::Controller {
+            file: file.clone(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
+        let parsed: ControllerFile = toml::from_str(&text).map_err(|e| {
+            let at = e
+                .span()
+                .map(|s| {
+                    let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
+                    format!("line {line}: ")
+                })
+                .unwrap_or_default();
+            fail(format!("{at}{}", e.message().trim_end()))
+        })?;
+        self.case.controller = parsed.controller;
+        self.case
+            .validate()
+            .map_err(|e| fail(format!("the controller does not fit the case: {e}")))?;
+        self.sources.push(format!("{file} (controller data)"));
+        self.controller_notes = text
+            .lines()
+            .take_while(|l| l.starts_with('#'))
+            .map(|l| l.trim_start_matches('#').trim_end().to_string())
+            .collect();
+        Ok(())
+    }
 }
 
 fn pu(x: f64, base: f64) -> f64 {
@@ -323,6 +379,7 @@ pub fn convert(
         warnings,
         missing,
         sources,
+        controller_notes: Vec::new(),
     })
 }
 
@@ -419,6 +476,12 @@ impl Imported {
                  # plants then behave as classical at constant E_f); t_do_prime_s = {CLASSICAL_T_DO_S} is a\n\
                  # placeholder that matters only if a law drives E_f on such a machine.\n"
             ));
+        }
+        if !self.controller_notes.is_empty() {
+            s.push_str("# Controller data:\n");
+            for n in &self.controller_notes {
+                s.push_str(&format!("#  {n}\n"));
+            }
         }
         if !self.missing.is_empty() {
             s.push_str("# LOAD-FLOW ONLY: machine data missing (written as nan):\n");

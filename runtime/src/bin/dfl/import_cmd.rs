@@ -30,6 +30,10 @@ pub struct ImportArgs {
     /// its header unless given).
     #[arg(long, value_name = "HZ")]
     pub frequency: Option<f64>,
+    /// TOML file with a `[controller]` table (design, gains or LQ weights, field-voltage
+    /// limits per machine) that replaces the imported case's empty controller.
+    #[arg(long, value_name = "F")]
+    pub controller: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -45,7 +49,7 @@ fn bad(e: impl std::fmt::Display) -> Error {
 fn run_import(file: &Path, opts: &ImportOptions) -> Result<Imported> {
     import_file(file, opts).map_err(|e| match e {
         ConvertError::Parse(p) => bad(p),
-        n @ ConvertError::Network { .. } => bad(n),
+        n @ (ConvertError::Network { .. } | ConvertError::Controller { .. }) => bad(n),
     })
 }
 
@@ -65,6 +69,7 @@ pub fn cmd_import(a: ImportArgs) -> Result<i32> {
             DetailedModel::OneAxis => DetailedAs::OneAxis,
         },
         frequency_hz: a.frequency,
+        controller: a.controller.clone(),
     };
     let imp = run_import(&a.file, &opts)?;
     for w in &imp.warnings {
