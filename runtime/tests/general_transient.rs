@@ -384,11 +384,11 @@ fn wscc9_screen_line_ends() {
         "--json",
     ]));
     assert!(
-        (b["lower_s"].as_f64().unwrap() - 0.1 - lo).abs() < 1e-12,
+        (b["lower_s"].as_f64().unwrap() - lo).abs() < 1e-12,
         "{b} vs {first}"
     );
     assert!(
-        (b["upper_s"].as_f64().unwrap() - 0.1 - hi).abs() < 1e-12,
+        (b["upper_s"].as_f64().unwrap() - hi).abs() < 1e-12,
         "{b} vs {first}"
     );
 }

@@ -116,7 +116,9 @@ pub struct Mode {
     pub eigenvalue: Complex64,
     /// `|Im λ| / 2π`.
     pub freq_hz: f64,
-    /// `-Re λ / |λ|` (0 for `λ = 0`).
+    /// `-Re λ / |λ|`; NaN (JSON null, printed n/a) for a zero eigenvalue, `|λ| <=`
+    /// [`ZERO_EIGENVALUE`] times the spectral radius (at least 1), such as the common
+    /// rotation of every machine of a case without an infinite bus.
     pub damping_ratio: f64,
     /// Participation factor of each state (normalized to sum 1), state order.
     pub participation: Vec<f64>,
@@ -179,6 +181,7 @@ impl Analysis {
     pub fn least_damped(&self) -> Option<&Mode> {
         self.modes
             .iter()
+            .filter(|m| !m.damping_ratio.is_nan())
             .min_by(|a, b| a.damping_ratio.total_cmp(&b.damping_ratio))
     }
 }
@@ -226,8 +229,16 @@ pub fn analyze_prepared(prep: &Prepared, spec: &SimSpec, stage: EigStage) -> Res
         Some(f) => f,
         None => {
             let e = last_err.expect("at least one guess was tried");
+            // Centre-of-inertia laws fix no absolute angle or frequency: with no governor
+            // the closed loop rests only where its steady state balances the power
+            // exactly, which a law that moves the operating point generally breaks.
+            let note = if plant.law_reference().is_some() {
+                " (no infinite bus: the laws act on deviations from the centre of inertia,                  blind to a common drift; without governors the closed loop has an equilibrium                  at rest only where its steady state balances the power exactly, and a law whose                  steady state differs from the load flow's generally has none: the system then                  drifts in frequency)"
+            } else {
+                ""
+            };
             return Err(Error::from(e).within(format!(
-                "{}-fault equilibrium of operating point {}, law {}, {} plant",
+                "{}-fault equilibrium of operating point {}, law {}, {} plant{note}",
                 stage.name(),
                 spec.op,
                 spec.law.name(),
@@ -336,13 +347,26 @@ pub fn solve_equilibrium(plant: &mut Plant, y: &mut [f64]) -> Result<NewtonRepor
         if !r.is_finite() {
             break;
         }
-        let lu = jac.clone().lu();
         let rhs = nalgebra::DVector::from_iterator(n, f.iter().map(|v| -v));
-        let Some(dy) = lu.solve(&rhs) else {
-            return Err(EigError::Singular {
+        let dy = if plant.law_reference().is_some() {
+            // Centre-of-inertia laws without an infinite bus: a common rotation of every
+            // rotor angle leaves F unchanged, so J is singular along it. The minimum-norm
+            // (SVD) step leaves that rotation alone.
+            let svd = jac.clone().svd(true, true);
+            let tol = SVD_RANK_TOL * svd.singular_values.max();
+            svd.solve(&rhs, tol).map_err(|e| EigError::Singular {
                 what: "Jacobian",
-                detail: format!("Newton iteration {it}"),
-            });
+                detail: format!("Newton iteration {it}: {e}"),
+            })?
+        } else {
+            let lu = jac.clone().lu();
+            let Some(dy) = lu.solve(&rhs) else {
+                return Err(EigError::Singular {
+                    what: "Jacobian",
+                    detail: format!("Newton iteration {it}"),
+                });
+            };
+            dy
         };
         // At rounding level the residual may no longer decrease: converged when the
         // Newton correction itself is negligible.
@@ -419,11 +443,22 @@ pub fn schur_complement(jac: &DMatrix<f64>, nd: usize) -> Result<DMatrix<f64>, E
     Ok(jxx - jxz * s)
 }
 
+/// Relative size below which an eigenvalue counts as zero (no damping ratio). Without an
+/// infinite bus the common rotation of the machines is a double zero eigenvalue (a Jordan
+/// block with zero damping), which the eigensolver returns only to about the square root
+/// of the machine precision (1e-8 here), hence 1e-6 rather than a rounding-level bound.
+pub const ZERO_EIGENVALUE: f64 = 1e-6;
+
+/// Singular values below this fraction of the largest are treated as zero in the
+/// equilibrium Newton step of centre-of-inertia laws ([`solve_equilibrium`]).
+const SVD_RANK_TOL: f64 = 1e-10;
+
 /// Eigenvalues of `a` with frequency, damping and participation factors (state names
 /// `names`), rightmost first.
 pub fn modes(a: &DMatrix<f64>, names: &[String]) -> Result<Vec<Mode>, EigError> {
     let n = a.nrows();
     let (lambda, right, left) = eigen(a)?;
+    let scale = lambda.iter().map(|l| l.norm()).fold(1.0, f64::max);
     let mut out = Vec::with_capacity(n);
     for i in 0..n {
         let l = lambda[i];
@@ -449,7 +484,11 @@ pub fn modes(a: &DMatrix<f64>, names: &[String]) -> Result<Vec<Mode>, EigError> 
         out.push(Mode {
             eigenvalue: l,
             freq_hz: l.im.abs() / (2.0 * std::f64::consts::PI),
-            damping_ratio: if mag > 0.0 { -l.re / mag } else { 0.0 },
+            damping_ratio: if mag > ZERO_EIGENVALUE * scale {
+                -l.re / mag
+            } else {
+                f64::NAN
+            },
             participation: p,
             dominant: order.into_iter().map(|k| names[k].clone()).collect(),
         });

@@ -105,6 +105,14 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         rtol: scenario::DEFAULT_RTOL,
         atol: scenario::DEFAULT_ATOL,
     };
+    // The pre-fault equilibrium needs no faulted line: on a case without a fault
+    // scenario and without --line, a bus fault cleared without opening anything stands in
+    // (its post-fault network is the intact one).
+    let mut fa = fa;
+    let stand_in = (stage == EigStage::Pre && a.line.is_none() && case.faults.is_empty())
+        .then(|| case.buses.first().map(|b| b.name.clone()))
+        .flatten();
+    fa.fault_bus = stand_in.clone();
     let fault = fault_from_args(&case, &fa, Some(0.5), 0.6)?;
     let network = match (stage, a.reclosed) {
         (EigStage::Pre, _) => "pre-fault network (intact)".to_string(),
@@ -120,7 +128,13 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
     note_override(&case, a.plant);
     let mut results = Vec::new();
     for law in &laws {
-        let spec = SimSpec::new(&case, &op, fault.clone(), *law, a.plant);
+        let mut spec = SimSpec::new(&case, &op, fault.clone(), *law, a.plant);
+        spec.bus_fault = stand_in.as_ref().map(|bus| scenario::BusFault {
+            bus: bus.clone(),
+            r_f: 0.0,
+            x_f: 0.0,
+            open: Vec::new(),
+        });
         let an = eig::analyze(&case, &spec, stage)?;
         let cmp = eig::lq::compare(&an)?;
         results.push((an, cmp));
@@ -191,13 +205,19 @@ fn print_text(an: &eig::Analysis, op: &str, network: &str, cmp: Option<&LqCompar
         "#", "real (1/s)", "imag (rad/s)", "freq (Hz)", "damping"
     );
     for (k, m) in an.modes.iter().enumerate() {
+        // A zero eigenvalue has no damping ratio (eig::Mode::damping_ratio is NaN).
+        let damping = if m.damping_ratio.is_nan() {
+            "n/a".to_string()
+        } else {
+            format!("{:.4}", m.damping_ratio)
+        };
         println!(
-            "{:>3} {:>12.5} {:>12.5} {:>10.4} {:>9.4}  {}",
+            "{:>3} {:>12.5} {:>12.5} {:>10.4} {:>9}  {}",
             k + 1,
             m.eigenvalue.re,
             m.eigenvalue.im,
             m.freq_hz,
-            m.damping_ratio,
+            damping,
             m.dominant.join(", ")
         );
     }

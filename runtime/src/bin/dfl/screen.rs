@@ -16,6 +16,7 @@ use dfl_runtime::scenario::{BusFault, SimSpec};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::json;
+use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -71,7 +72,11 @@ pub struct ScreenArgs {
     /// stable to the search limit; a cross: islanding) as SVG.
     #[arg(long, value_name = "F.svg")]
     pub plot: Option<PathBuf>,
-    /// Print a JSON array, one object per contingency and law.
+    /// Print a JSON array, one object per contingency and law:
+    /// `{branch, end_bus, law, lower_s, upper_s, islands}`, `lower_s`/`upper_s` the last
+    /// stable and first unstable clearing time t1 (s from t = 0, as `dfl cct`), `upper_s`
+    /// null when stable to t1 = t0 + --max, both null when the clearing islands the network.
+    /// The CSV has the same columns.
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
@@ -90,9 +95,9 @@ struct Contingency {
 struct Row {
     contingency: Contingency,
     law: Law,
-    /// Fault duration of the last stable clearing, s (t1 - t0).
+    /// Last stable clearing time t1, s from t = 0 (as `dfl cct`'s `lower_s`).
     lower_s: Option<f64>,
-    /// Fault duration of the first unstable clearing, s; `None`: stable to `--max`.
+    /// First unstable clearing time t1, s; `None`: stable to `t0 + --max`.
     upper_s: Option<f64>,
     /// The clearing islands the network (no CCT).
     islands: bool,
@@ -180,11 +185,7 @@ fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) 
         islands,
     };
     match critical_clearing_time(case, &spec, a.tol, a.max) {
-        Ok(b) => Ok(row(
-            b.lower_s.map(|t| t - a.t0),
-            b.upper_s.map(|t| t - a.t0),
-            false,
-        )),
+        Ok(b) => Ok(row(b.lower_s, b.upper_s, false)),
         Err(Error::Islanded { .. }) => Ok(row(None, None, true)),
         Err(e) => Err(e.within(format!(
             "fault at bus {}{}, law {}",
@@ -202,13 +203,13 @@ fn fmt_s(v: Option<f64>) -> String {
     v.map(|x| format!("{x:.4}")).unwrap_or_default()
 }
 
-/// The CCT in words for the table: a number, `stable to the limit`, `islands`, or
-/// `unstable at once`.
-fn cct_text(r: &Row, max: f64) -> String {
+/// The CCT in words for the table: a number (the clearing time t1), `stable to t1 =
+/// limit`, `islands`, or `unstable at once`.
+fn cct_text(r: &Row, limit: f64) -> String {
     if r.islands {
         "islands".into()
     } else if r.upper_s.is_none() {
-        format!("stable to {max} s")
+        format!("stable to {limit}")
     } else {
         match r.lower_s {
             Some(l) => format!("{l:.4}"),
@@ -354,13 +355,14 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
             .collect();
         let chart = BarChart {
             title: format!(
-                "critical clearing time per contingency, op {op} (hollow: stable to {} s; x: islands)",
-                a.max
+                "critical clearing time per contingency, op {op}, fault at t0 = {} s (hollow: stable to t1 = {} s; x: islands)",
+                a.t0,
+                a.t0 + a.max
             ),
-            y_label: "CCT, t1 - t0 (s)".into(),
+            y_label: "critical clearing time t1 (s)".into(),
             categories,
             series,
-            limit: a.max,
+            limit: a.t0 + a.max,
         };
         write_bar_svg(p, &chart)?;
     }
@@ -382,9 +384,19 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         return Ok(0);
     }
     println!(
-        "contingency screening, op {op}: fault at t0 = {} s, CCT = t1 - t0 by bisection to {} s, searched to {} s",
-        a.t0, a.tol, a.max
+        "contingency screening, op {op}: fault at t0 = {} s; CCT = the critical clearing time t1 (s from t = 0, as dfl cct) by bisection to {} s, searched to t1 = {} s; gain = CCT with the law - CCT without control",
+        a.t0,
+        a.tol,
+        a.t0 + a.max
     );
+    if laws.iter().any(|l| *l != Law::None)
+        && dfl_runtime::scenario::law_angle_reference(&case) == CentreOfInertia
+    {
+        println!(
+            "law angle reference: {}",
+            dfl_runtime::scenario::law_angle_reference(&case).describe()
+        );
+    }
     let mut head = format!("{:<12} {:>8}", "branch", "end bus");
     for l in &laws {
         head.push_str(&format!(" {:>18}", format!("CCT {} (s)", l.name())));
@@ -402,7 +414,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         );
         let base = chunk[0];
         for r in chunk {
-            line.push_str(&format!(" {:>18}", cct_text(r, a.max)));
+            line.push_str(&format!(" {:>18}", cct_text(r, a.t0 + a.max)));
             if r.law != Law::None {
                 let gain = match (r.lower_s, base.lower_s, r.upper_s, base.upper_s) {
                     (Some(x), Some(y), Some(_), Some(_)) => format!("{:+.4}", x - y),
