@@ -467,7 +467,7 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
     )?;
     // Without an infinite bus the laws measure angles and speeds from the centre of
     // inertia (docs/case.md, "Angle reference of the laws").
-    if spec.law != Law::None && law_angle_reference(case) == LawAngleReference::CentreOfInertia && std::env::var("DFL_NO_COI").is_err() {
+    if spec.law != Law::None && law_angle_reference(case) == LawAngleReference::CentreOfInertia {
         plant
             .set_law_reference(Some(coi_weights(case)))
             .map_err(Error::from)?;

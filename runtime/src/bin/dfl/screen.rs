@@ -12,11 +12,11 @@ use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, Result};
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
+use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
 use dfl_runtime::scenario::{BusFault, SimSpec};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::json;
-use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
