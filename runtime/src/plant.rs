@@ -1295,6 +1295,36 @@ impl Plant {
         changed
     }
 
+    /// Put every free limiter whose law value at `y` lies outside its limits on the
+    /// violated limit; returns whether any changed. After a limiter event the restart
+    /// point can leave a just-freed machine's law value a rounding step beyond the limit
+    /// it left (a law value that only touches the limit and turns back): its event
+    /// function then starts on the wrong side and no later crossing is seen, so `E_f`
+    /// would follow the law through the limit unnoticed.
+    pub fn clamp_free_limiters(&mut self, y: &[f64]) -> bool {
+        if self.layout.ef.is_none() {
+            return false;
+        }
+        self.eval_law_values(y);
+        let mut changed = false;
+        for i in 0..self.layout.n_machines {
+            if self.limiter[i] != LimitMode::Free {
+                continue;
+            }
+            let (u, c) = (self.signals[i].u_law, &self.control[i]);
+            let m = if u > c.e_f_max {
+                LimitMode::AtMax
+            } else if u < c.e_f_min {
+                LimitMode::AtMin
+            } else {
+                continue;
+            };
+            self.limiter[i] = m;
+            changed = true;
+        }
+        changed
+    }
+
     /// Switch the limiter of event `index` (2 per machine: upper, lower limit).
     pub fn switch_limiter(&mut self, index: usize) {
         let i = index / 2;

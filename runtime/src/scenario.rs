@@ -24,6 +24,10 @@ pub const EVENT_SUBSTEPS: usize = 8;
 /// limiter event.
 pub const RESTART_STEP_FRACTION: f64 = 0.2;
 
+/// Residual bound of the second attempt of a consistent restart whose first Newton
+/// iteration stalled at rounding level ([`restart`]).
+pub const RESTART_LOOSE_RESIDUAL: f64 = 1e-8;
+
 /// Newton contraction rate up to which the integrator keeps its Jacobian.
 pub const JACOBIAN_REUSE_THETA: f64 = 0.05;
 
@@ -216,9 +220,26 @@ fn restart(
         return Ok(());
     }
     for _ in 0..8 {
-        solver
-            .solve_algebraic(plant, t, y, &ConsistencyOptions::default())
-            .map_err(|e| integrator_error(plant, format!("consistent restart at t = {t} s"), e))?;
+        let y_before = y.to_vec();
+        let first = solver.solve_algebraic(plant, t, y, &ConsistencyOptions::default());
+        if let Err(dfl_numerics::radau5::IntegratorError::ConsistencyFailure { .. }) = first {
+            // The laws' E_f equations (terms of size T'_do K / I_q) can stall Newton at
+            // rounding level a little above 1e-10 (seen on Kundur's two-axis machines
+            // at limiter events); retry once from the same point with a looser residual
+            // bound. Runs that pass the first attempt are unchanged.
+            y.copy_from_slice(&y_before);
+            let loose = ConsistencyOptions {
+                residual_tol: RESTART_LOOSE_RESIDUAL,
+                ..ConsistencyOptions::default()
+            };
+            solver.solve_algebraic(plant, t, y, &loose).map_err(|e| {
+                integrator_error(plant, format!("consistent restart at t = {t} s"), e)
+            })?;
+        } else {
+            first.map_err(|e| {
+                integrator_error(plant, format!("consistent restart at t = {t} s"), e)
+            })?;
+        }
         if !settle || !plant.settle_limiters(y) {
             break;
         }
@@ -684,6 +705,9 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                         });
                     }
                     restart(&mut plant, &mut solver, t, &mut y, false)?;
+                    if plant.clamp_free_limiters(&y) {
+                        restart(&mut plant, &mut solver, t, &mut y, false)?;
+                    }
                     // A limiter switch changes the dynamics only mildly (E_f is
                     // continuous through it): continue with the controller's last
                     // proposal instead of restarting from a tiny step.

@@ -111,6 +111,7 @@ fn one_axis_on_request_drops_the_q_axis_too() {
         dyr: Some(dir.join("ieee39/ieee39_genrou.dyr")),
         detailed_as: DetailedAs::OneAxis,
         frequency_hz: None,
+        controller: None,
     };
     let imp = import_file(&dir.join("ieee39/ieee39_gencls.raw"), &opts).unwrap();
     assert!(
@@ -236,4 +237,94 @@ fn shipped_cases_load_flow_reproduces_the_files_solution() {
             "{net}: |dV| {dv:e} p.u., |dVa| {da:e} deg"
         );
     }
+}
+
+/// The shipped cases with machine dynamics and an LQ controller for the laws: network,
+/// DYR (GENROU as two-axis), `--controller` file, the TOML beside them.
+const CONTROLLED: [(&str, &str, &str, &str); 2] = [
+    (
+        "ieee39/ieee39_gencls.raw",
+        "ieee39/ieee39_genrou.dyr",
+        "ieee39/lq_controller.toml",
+        "ieee39/ieee39_genrou.toml",
+    ),
+    (
+        "kundur/kundur.raw",
+        "kundur/kundur_full.dyr",
+        "kundur/lq_controller.toml",
+        "kundur/kundur_lq.toml",
+    ),
+];
+
+/// `dfl case import --controller`: each controlled shipped case is the current import of
+/// its files, two-axis with `design = "lq"` weights and field-voltage limits for every
+/// machine, the controller file's notes (where weights and limits come from) in the header.
+#[test]
+fn controlled_shipped_cases_are_the_import_of_their_files() {
+    for (net, dyr, ctl, toml_path) in CONTROLLED {
+        let dir = cases_dir();
+        let opts = ImportOptions {
+            dyr: Some(dir.join(dyr)),
+            controller: Some(dir.join(ctl)),
+            ..ImportOptions::default()
+        };
+        let imp = import_file(&dir.join(net), &opts).unwrap_or_else(|e| panic!("{e}"));
+        let text = imp.to_toml().unwrap();
+        assert!(text.contains("# Controller data:\n#   LQ weights"), "{text}");
+        let shipped = std::fs::read_to_string(dir.join(toml_path)).unwrap();
+        let body = |s: &str| {
+            s.lines()
+                .skip_while(|l| l.starts_with('#') || l.is_empty())
+                .collect::<Vec<_>>()
+                .join("\n")
+        };
+        assert_eq!(
+            body(&shipped),
+            body(&text),
+            "{toml_path} is stale: regenerate with dfl case import --controller"
+        );
+        let case = Case::load(dir.join(toml_path)).unwrap();
+        assert_eq!(case.controller.design, dfl_runtime::case::GainDesign::Lq);
+        for m in &case.machines {
+            assert_eq!(m.model, ModelKind::TwoAxis, "{toml_path} {}", m.name);
+            let c = case.controller.machine(&m.name).expect("an entry per machine");
+            assert!(c.lq.is_some() && c.e_f_min.is_some() && c.e_f_max.is_some());
+        }
+    }
+}
+
+/// A `--controller` file naming a machine the case lacks, or with a limit pair the wrong
+/// way round, is refused naming the file and the field.
+#[test]
+fn controller_file_errors_name_the_file_and_field() {
+    let dir = std::env::temp_dir().join(format!("dfl-import-ctl-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        let opts = ImportOptions {
+            dyr: Some(cases_dir().join("kundur/kundur_full.dyr")),
+            controller: Some(p),
+            ..ImportOptions::default()
+        };
+        import_file(&cases_dir().join("kundur/kundur.raw"), &opts)
+            .err()
+            .expect("refused")
+            .to_string()
+    };
+    let e = run(
+        "ghost.toml",
+        "[controller]\ndesign = \"lq\"\n[[controller.machines]]\nmachine = \"G9\"\nlq = { q = [1.0, 1.0, 1.0], r = 1.0 }\n",
+    );
+    assert!(e.contains("ghost.toml") && e.contains("G9"), "{e}");
+    let e = run(
+        "limits.toml",
+        "[controller]\n[[controller.machines]]\nmachine = \"G1\"\ngains = { k_delta = -1.0, k_omega = -1.0, k_p = 1.0 }\ne_f_min = 2.0\ne_f_max = 1.0\n",
+    );
+    assert!(
+        e.contains("limits.toml") && e.contains("controller.machines[0].e_f_max"),
+        "{e}"
+    );
+    let e = run("typo.toml", "[controller]\ne_f_maxx = 3.0\n");
+    assert!(e.contains("typo.toml") && e.contains("line 2"), "{e}");
 }
