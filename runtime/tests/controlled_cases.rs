@@ -1,0 +1,376 @@
+//! DFL control on cases without an infinite bus (issue 11, item 4): the laws measure
+//! angles and speeds from the centre of inertia (exact Jacobian, blind to a common
+//! rotation and drift), per-machine field-voltage limits, and the shipped controlled cases
+//! (IEEE 39 and Kundur, GENROU as two-axis, LQ design) through `simulate`, `cct`, `screen`
+//! and `eig` with no control and with each law.
+
+use dfl_runtime::case::{Case, FaultScenario};
+use dfl_runtime::plant::{Law, Plant};
+use dfl_runtime::scenario::{BusFault, Prepared, SimSpec, build_plant, initial_vector, prepare};
+use nalgebra::DMatrix;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn case_path(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(rel)
+}
+
+const KUNDUR: &str = "kundur/kundur_lq.toml";
+const IEEE39: &str = "ieee39/ieee39_genrou.toml";
+
+fn dfl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dfl"))
+        .args(args)
+        .output()
+        .expect("run dfl")
+}
+
+fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "dfl failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_str(&ok(o)).expect("JSON on stdout")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dfl-controlled-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// Kundur (controlled) with a bus fault at bus 7 cleared at 0.2 s by opening 7-8#1.
+fn kundur_plant(law: Law) -> (Prepared, Plant, Vec<f64>) {
+    let case = Case::load(case_path(KUNDUR)).unwrap();
+    let fault = FaultScenario {
+        name: "bus7".into(),
+        description: String::new(),
+        operating_point: None,
+        line: String::new(),
+        circuit: 1,
+        lambda: 0.0,
+        t0_s: 0.1,
+        t1_s: 0.2,
+        t2_s: None,
+    };
+    let mut spec = SimSpec::new(&case, "base", fault, law, None);
+    spec.bus_fault = Some(BusFault {
+        bus: "7".into(),
+        r_f: 0.0,
+        x_f: 0.0,
+        open: vec!["7-8#1".into()],
+    });
+    let prep = prepare(&case, &spec).unwrap();
+    let plant = build_plant(&prep, &spec).unwrap();
+    let y = initial_vector(&prep, &plant);
+    (prep, plant, y)
+}
+
+/// Away from equilibrium, deterministically.
+fn perturbed(mut y: Vec<f64>) -> Vec<f64> {
+    for (k, v) in y.iter_mut().enumerate() {
+        *v += 0.05 * ((k as f64 * 1.7).sin() + 0.3);
+    }
+    y
+}
+
+/// With the centre-of-inertia reference every law's Jacobian row carries the coupling to
+/// all machines' angles and speeds: the assembled Jacobian against central finite
+/// differences of the residual, per law, in the fault-on and post-fault networks.
+#[test]
+fn centre_of_inertia_laws_jacobian_matches_finite_differences() {
+    for law in [Law::Existing, Law::Alternative, Law::Proposed] {
+        let (prep, mut plant, y) = kundur_plant(law);
+        let w = plant.law_reference().expect("no infinite bus: COI reference");
+        assert_eq!(w.len(), 4);
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        let y = perturbed(y);
+        for stage in 1..prep.stages.len() {
+            let (_, g, b) = &prep.stages[stage];
+            plant.set_network(g, b);
+            let n = plant.n();
+            let mut f = vec![0.0; n];
+            let mut jac = DMatrix::zeros(n, n);
+            plant.eval(&y, &mut f, Some(&mut jac));
+            for c in 0..n {
+                let h = 1e-6 * (1.0 + y[c].abs());
+                let (mut yp, mut ym) = (y.clone(), y.clone());
+                yp[c] += h;
+                ym[c] -= h;
+                let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+                plant.eval(&yp, &mut fp, None);
+                plant.eval(&ym, &mut fm, None);
+                for r in 0..n {
+                    let fd = (fp[r] - fm[r]) / (2.0 * h);
+                    let an = jac[(r, c)];
+                    let tol = 1e-6 * (1.0 + fd.abs().max(an.abs()));
+                    assert!(
+                        (fd - an).abs() <= tol,
+                        "{law:?} stage {stage}: dF[{}]/dy[{}] analytic {an} vs FD {fd}",
+                        plant.layout.name(r),
+                        plant.layout.name(c)
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The laws' field voltages do not change when every rotor angle is rotated by the same
+/// amount and every speed shifted by the same amount (a common drift is no angle error),
+/// with the centre-of-inertia reference; in the network frame they do.
+#[test]
+fn centre_of_inertia_laws_are_blind_to_a_common_rotation_and_drift() {
+    for law in [Law::Existing, Law::Alternative, Law::Proposed] {
+        let (prep, mut plant, y) = kundur_plant(law);
+        let (_, g, b) = &prep.stages[prep.stages.len() - 1];
+        plant.set_network(g, b);
+        let y = perturbed(y);
+        let mut shifted = y.clone();
+        for i in 0..plant.layout.n_machines {
+            shifted[plant.layout.delta(i)] += 0.3;
+            shifted[plant.layout.omega(i)] += 0.7;
+        }
+        let ef = plant.layout.ef.expect("a law has E_f unknowns");
+        let rows = ef..ef + plant.layout.n_machines;
+        let n = plant.n();
+        let residual = |plant: &mut Plant, y: &[f64]| {
+            let mut f = vec![0.0; n];
+            plant.eval(y, &mut f, None);
+            f
+        };
+        let (f0, f1) = (residual(&mut plant, &y), residual(&mut plant, &shifted));
+        for r in rows.clone() {
+            assert!(
+                (f0[r] - f1[r]).abs() <= 1e-9 * (1.0 + f0[r].abs()),
+                "{law:?}: {} moved from {} to {}",
+                plant.layout.name(r),
+                f0[r],
+                f1[r]
+            );
+        }
+        plant.set_law_reference(None).unwrap();
+        let (g0, g1) = (residual(&mut plant, &y), residual(&mut plant, &shifted));
+        assert!(
+            rows.clone().any(|r| (g0[r] - g1[r]).abs() > 1e-3),
+            "{law:?}: the network-frame law should see the common rotation"
+        );
+    }
+}
+
+/// Per-machine field-voltage limits override the controller's defaults in the plant; a
+/// reversed pair is refused naming the field.
+#[test]
+fn per_machine_field_voltage_limits_reach_the_plant() {
+    let (_, plant, _) = kundur_plant(Law::Proposed);
+    for c in &plant.control {
+        assert_eq!((c.e_f_min, c.e_f_max), (-4.16, 5.2));
+    }
+    let mut case = Case::load(case_path(KUNDUR)).unwrap();
+    case.controller.machines[2].e_f_max = Some(4.0);
+    case.controller.e_f_max = 7.0;
+    assert_eq!(case.controller.limits("G3"), [-4.16, 4.0]);
+    assert_eq!(case.controller.limits("G1"), [-4.16, 5.2]);
+    case.validate().unwrap();
+    case.controller.machines[2].e_f_min = Some(4.5);
+    let e = case.validate().unwrap_err().to_string();
+    assert!(e.contains("controller.machines[2].e_f_max"), "{e}");
+}
+
+/// `dfl simulate`, `cct` and `screen` on the shipped controlled Kundur case, short
+/// horizon, with no control and with each law; the law's angle reference is printed.
+#[test]
+fn kundur_controlled_runs_every_command_with_every_law() {
+    let p = case_path(KUNDUR);
+    let p = p.to_str().unwrap();
+    for law in ["none", "existing", "alternative", "proposed"] {
+        let out = ok(&dfl(&[
+            "simulate",
+            "--case",
+            p,
+            "--fault-bus",
+            "7",
+            "--t0",
+            "0.1",
+            "--t1",
+            "0.2",
+            "--open",
+            "7-8#1",
+            "--law",
+            law,
+            "--tend",
+            "1",
+        ]));
+        assert!(out.starts_with("stable"), "{law}: {out}");
+        assert_eq!(
+            out.contains("law angle reference: centre of inertia"),
+            law != "none",
+            "{out}"
+        );
+        let b = json(&dfl(&[
+            "cct",
+            "--case",
+            p,
+            "--fault-bus",
+            "7",
+            "--open",
+            "7-8#1",
+            "--law",
+            law,
+            "--tol",
+            "0.02",
+            "--max",
+            "0.3",
+            "--tend",
+            "1",
+            "--json",
+        ]));
+        assert!(b["lower_s"].is_number() || b["upper_s"].is_number(), "{b}");
+    }
+    let v = json(&dfl(&[
+        "screen",
+        "--case",
+        p,
+        "--laws",
+        "existing,alternative,proposed",
+        "--branches",
+        "7-8#1",
+        "--tol",
+        "0.02",
+        "--max",
+        "0.3",
+        "--tend",
+        "1",
+        "--threads",
+        "1",
+        "--json",
+    ]));
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2 * 4, "{v}");
+    for r in rows {
+        assert_eq!(r["branch"], "7-8#1");
+        // Clearing times t1 (after t0 = 0.1 s), as dfl cct.
+        if let Some(l) = r["lower_s"].as_f64() {
+            assert!(l > 0.1, "{r}");
+        }
+    }
+}
+
+/// The same on IEEE 39 (10 two-axis machines): simulate with each law, a CCT with the
+/// proposed law, and a one-branch screen with and without it.
+#[test]
+fn ieee39_controlled_runs_every_command_with_every_law() {
+    let p = case_path(IEEE39);
+    let p = p.to_str().unwrap();
+    let fault = [
+        "--fault-bus",
+        "16",
+        "--t0",
+        "0.1",
+        "--open",
+        "16-17",
+        "--tend",
+        "0.6",
+    ];
+    for law in ["none", "existing", "alternative", "proposed"] {
+        let mut args = vec!["simulate", "--case", p, "--t1", "0.15", "--law", law];
+        args.extend(fault);
+        let out = ok(&dfl(&args));
+        assert!(out.starts_with("stable"), "{law}: {out}");
+    }
+    let mut args = vec![
+        "cct", "--case", p, "--law", "proposed", "--tol", "0.05", "--max", "0.4", "--json",
+    ];
+    args.extend(fault);
+    let b = json(&dfl(&args));
+    assert!(b["lower_s"].as_f64().unwrap() > 0.1, "{b}");
+    let v = json(&dfl(&[
+        "screen",
+        "--case",
+        p,
+        "--laws",
+        "proposed",
+        "--branches",
+        "16-17",
+        "--tol",
+        "0.05",
+        "--max",
+        "0.4",
+        "--tend",
+        "0.6",
+        "--threads",
+        "1",
+        "--json",
+    ]));
+    assert_eq!(v.as_array().unwrap().len(), 4, "{v}");
+}
+
+/// `dfl cct --lambda A:B:N`: one bisected CCT per λ, as a table, as a JSON array of
+/// `{lambda, lower_s, upper_s}` (each equal to the single-λ search), and as a plot.
+#[test]
+fn cct_lambda_curve() {
+    let base = ["cct", "--op", "II", "--tol", "1e-2", "--max", "1"];
+    let svg = tmp("cct_curve.svg");
+    let mut args = base.to_vec();
+    args.extend([
+        "--lambda",
+        "0.2:0.8:3",
+        "--json",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    let v = json(&dfl(&args));
+    let rows = v.as_array().expect("an array for a λ curve");
+    assert_eq!(rows.len(), 3);
+    for (r, l) in rows.iter().zip([0.2, 0.5, 0.8]) {
+        assert!((r["lambda"].as_f64().unwrap() - l).abs() < 1e-12, "{r}");
+        let mut one = base.to_vec();
+        let ls = format!("{l}");
+        one.extend(["--lambda", ls.as_str(), "--json"]);
+        let single = json(&dfl(&one));
+        assert!(single.is_object(), "single λ keeps the object form");
+        assert_eq!(r["lower_s"], single["lower_s"], "λ = {l}");
+        assert_eq!(r["upper_s"], single["upper_s"], "λ = {l}");
+    }
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    let mut args = base.to_vec();
+    args.extend(["--lambda", "0.2:0.8:3"]);
+    let text = ok(&dfl(&args));
+    assert!(text.contains("lambda") && text.contains("0.5000"), "{text}");
+    let mut args = base.to_vec();
+    args.extend(["--lambda", "0.2:1.5:3"]);
+    let o = dfl(&args);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("outside [0, 1]"));
+}
+
+/// `dfl eig --stage pre` needs no `--line` on a case without a fault scenario, and the
+/// common rotation's zero eigenvalues have no damping ratio (n/a, JSON null).
+#[test]
+fn eig_pre_fault_without_line_and_zero_eigenvalue_damping() {
+    let p = case_path(KUNDUR);
+    let p = p.to_str().unwrap();
+    let text = ok(&dfl(&["eig", "--case", p, "--stage", "pre"]));
+    assert!(text.contains("pre-fault network (intact)"), "{text}");
+    let zero_rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.split_whitespace().nth(4) == Some("n/a"))
+        .collect();
+    assert!(!zero_rows.is_empty(), "{text}");
+    assert!(!text.contains("-1.0000"), "{text}");
+    let v = json(&dfl(&["eig", "--case", p, "--stage", "pre", "--json"]));
+    let ev = v["eigenvalues"].as_array().unwrap();
+    let nulls = ev.iter().filter(|e| e["damping_ratio"].is_null()).count();
+    assert_eq!(nulls, zero_rows.len(), "{v}");
+    for e in ev.iter().filter(|e| e["damping_ratio"].is_null()) {
+        let (re, im) = (e["re"].as_f64().unwrap(), e["im"].as_f64().unwrap());
+        assert!(re.hypot(im) < 1e-5, "{e}");
+    }
+}
