@@ -88,7 +88,9 @@ fn perturbed(mut y: Vec<f64>) -> Vec<f64> {
 fn centre_of_inertia_laws_jacobian_matches_finite_differences() {
     for law in [Law::Existing, Law::Alternative, Law::Proposed] {
         let (prep, mut plant, y) = kundur_plant(law);
-        let w = plant.law_reference().expect("no infinite bus: COI reference");
+        let w = plant
+            .law_reference()
+            .expect("no infinite bus: COI reference");
         assert_eq!(w.len(), 4);
         assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         let y = perturbed(y);

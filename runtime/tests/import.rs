@@ -270,7 +270,10 @@ fn controlled_shipped_cases_are_the_import_of_their_files() {
         };
         let imp = import_file(&dir.join(net), &opts).unwrap_or_else(|e| panic!("{e}"));
         let text = imp.to_toml().unwrap();
-        assert!(text.contains("# Controller data:\n#   LQ weights"), "{text}");
+        assert!(
+            text.contains("# Controller data:\n#   LQ weights"),
+            "{text}"
+        );
         let shipped = std::fs::read_to_string(dir.join(toml_path)).unwrap();
         let body = |s: &str| {
             s.lines()
@@ -287,7 +290,10 @@ fn controlled_shipped_cases_are_the_import_of_their_files() {
         assert_eq!(case.controller.design, dfl_runtime::case::GainDesign::Lq);
         for m in &case.machines {
             assert_eq!(m.model, ModelKind::TwoAxis, "{toml_path} {}", m.name);
-            let c = case.controller.machine(&m.name).expect("an entry per machine");
+            let c = case
+                .controller
+                .machine(&m.name)
+                .expect("an entry per machine");
             assert!(c.lq.is_some() && c.e_f_min.is_some() && c.e_f_max.is_some());
         }
     }
@@ -308,8 +314,7 @@ fn controller_file_errors_name_the_file_and_field() {
             ..ImportOptions::default()
         };
         import_file(&cases_dir().join("kundur/kundur.raw"), &opts)
-            .err()
-            .expect("refused")
+            .expect_err("refused")
             .to_string()
     };
     let e = run(
