@@ -220,14 +220,13 @@ fn restart(
         return Ok(());
     }
     for _ in 0..8 {
-        let y_before = y.to_vec();
         let first = solver.solve_algebraic(plant, t, y, &ConsistencyOptions::default());
         if let Err(dfl_numerics::radau5::IntegratorError::ConsistencyFailure { .. }) = first {
             // The laws' E_f equations (terms of size T'_do K / I_q) can stall Newton at
             // rounding level a little above 1e-10 (seen on Kundur's two-axis machines
             // at limiter events); retry once from the same point with a looser residual
-            // bound. Runs that pass the first attempt are unchanged.
-            y.copy_from_slice(&y_before);
+            // bound, from where it stalled (no copy: the step loop does not allocate).
+            // Runs that pass the first attempt are unchanged.
             let loose = ConsistencyOptions {
                 residual_tol: RESTART_LOOSE_RESIDUAL,
                 ..ConsistencyOptions::default()
