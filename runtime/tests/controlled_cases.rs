@@ -375,4 +375,14 @@ fn eig_pre_fault_without_line_and_zero_eigenvalue_damping() {
         let (re, im) = (e["re"].as_f64().unwrap(), e["im"].as_f64().unwrap());
         assert!(re.hypot(im) < 1e-5, "{e}");
     }
+    // The proposed law regulates E_q I_q, not P_e (x_q != x_d here): its steady state is
+    // not the load flow's, and with centre-of-inertia laws and no governor the closed loop
+    // has no equilibrium at rest; eig says why instead of linearizing elsewhere.
+    let o = dfl(&["eig", "--case", p, "--stage", "pre", "--law", "proposed"]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("no equilibrium found") && e.contains("centre of inertia"),
+        "{e}"
+    );
 }
