@@ -1,5 +1,5 @@
 //! The command-line side of the importers: `dfl case import FILE [--dyr F] [--out
-//! case.toml] [--model two-axis|one-axis] [--frequency HZ]`, and `--case` with a `.m` or
+//! case.toml] [--model two-axis|one-axis] [--frequency HZ] [--controller F]`, and `--case` with a `.m` or
 //! `.raw` file (with `--dyr F`) for every other command. Kept apart from `cli.rs` so that
 //! moving the CLI moves this file whole.
 
