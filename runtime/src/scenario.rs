@@ -24,6 +24,10 @@ pub const EVENT_SUBSTEPS: usize = 8;
 /// limiter event.
 pub const RESTART_STEP_FRACTION: f64 = 0.2;
 
+/// Residual bound of the second attempt of a consistent restart whose first Newton
+/// iteration stalled at rounding level ([`restart`]).
+pub const RESTART_LOOSE_RESIDUAL: f64 = 1e-8;
+
 /// Newton contraction rate up to which the integrator keeps its Jacobian.
 pub const JACOBIAN_REUSE_THETA: f64 = 0.05;
 
@@ -220,9 +224,25 @@ fn restart(
         return Ok(());
     }
     for _ in 0..8 {
-        solver
-            .solve_algebraic(plant, t, y, &ConsistencyOptions::default())
-            .map_err(|e| integrator_error(plant, format!("consistent restart at t = {t} s"), e))?;
+        let first = solver.solve_algebraic(plant, t, y, &ConsistencyOptions::default());
+        if let Err(dfl_numerics::radau5::IntegratorError::ConsistencyFailure { .. }) = first {
+            // The laws' E_f equations (terms of size T'_do K / I_q) can stall Newton at
+            // rounding level a little above 1e-10 (seen on Kundur's two-axis machines
+            // at limiter events); retry once from the same point with a looser residual
+            // bound, from where it stalled (no copy: the step loop does not allocate).
+            // Runs that pass the first attempt are unchanged.
+            let loose = ConsistencyOptions {
+                residual_tol: RESTART_LOOSE_RESIDUAL,
+                ..ConsistencyOptions::default()
+            };
+            solver.solve_algebraic(plant, t, y, &loose).map_err(|e| {
+                integrator_error(plant, format!("consistent restart at t = {t} s"), e)
+            })?;
+        } else {
+            first.map_err(|e| {
+                integrator_error(plant, format!("consistent restart at t = {t} s"), e)
+            })?;
+        }
         if !settle || !plant.settle_limiters(y) {
             break;
         }
@@ -450,11 +470,12 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
             }
             None => crate::controller::case_gains(case, omega_0, k)?,
         };
+        let [e_f_min, e_f_max] = case.controller.limits(&m.name);
         control.push(ControllerParams {
             k: gains,
             delta_0: mi.delta,
-            e_f_min: case.controller.e_f_min,
-            e_f_max: case.controller.e_f_max,
+            e_f_min,
+            e_f_max,
             e_f_fixed: mi.e_f,
         });
     }
@@ -468,6 +489,13 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
         [v_inf.norm(), v_inf.arg()],
         spec.rate_form,
     )?;
+    // Without an infinite bus the laws measure angles and speeds from the centre of
+    // inertia (docs/case.md, "Angle reference of the laws").
+    if spec.law != Law::None && law_angle_reference(case) == LawAngleReference::CentreOfInertia {
+        plant
+            .set_law_reference(Some(coi_weights(case)))
+            .map_err(Error::from)?;
+    }
     let (_, g, b) = &prep.stages[0];
     plant.set_network(g, b);
     Ok(plant)
@@ -680,6 +708,9 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                         });
                     }
                     restart(&mut plant, &mut solver, t, &mut y, false)?;
+                    if plant.clamp_free_limiters(&y) {
+                        restart(&mut plant, &mut solver, t, &mut y, false)?;
+                    }
                     // A limiter switch changes the dynamics only mildly (E_f is
                     // continuous through it): continue with the controller's last
                     // proposal instead of restarting from a tiny step.
@@ -805,4 +836,33 @@ pub fn coi_weights(case: &Case) -> Vec<f64> {
         .collect();
     let total: f64 = h.iter().sum();
     h.iter().map(|x| x / total).collect()
+}
+
+/// The frame in which the control laws measure rotor angles and speeds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LawAngleReference {
+    /// The network frame fixed by the infinite bus (the seed's system).
+    InfiniteBus,
+    /// The centre of inertia of the machines' angles and speeds (no infinite bus).
+    CentreOfInertia,
+}
+
+impl LawAngleReference {
+    /// The words the reports print after "law angle reference: ".
+    pub fn describe(self) -> &'static str {
+        match self {
+            LawAngleReference::InfiniteBus => "infinite bus",
+            LawAngleReference::CentreOfInertia => "centre of inertia",
+        }
+    }
+}
+
+/// The laws' angle reference on `case`: the infinite bus when it has one, else the centre
+/// of inertia ([`crate::plant::Plant::set_law_reference`], weights [`coi_weights`]).
+pub fn law_angle_reference(case: &Case) -> LawAngleReference {
+    if case.infinite_bus.is_some() {
+        LawAngleReference::InfiniteBus
+    } else {
+        LawAngleReference::CentreOfInertia
+    }
 }

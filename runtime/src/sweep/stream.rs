@@ -267,7 +267,7 @@ mod tests {
             t_end: Some(0.6),
             ..RunOptions::default()
         };
-        let mut s = study::spec_from(case, "II", &o, lambda, t1, &|_| "field")?;
+        let mut s = study::spec_from(case, "II", &o, Some(lambda), t1, &|_| "field")?;
         if i / 4 == 1 {
             s.op = "nowhere".into();
         }
