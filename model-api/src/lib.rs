@@ -34,6 +34,8 @@ pub struct MachineData {
     pub x_q: f64,
     /// `x'_q`.
     pub x_q_prime: f64,
+    /// Stator (armature) resistance `r_a`: the source sits behind `r_a + j x'_d`.
+    pub r_a: f64,
     /// `T'_do` (s).
     pub t_do_prime: f64,
     /// `T'_qo` (s).
@@ -55,6 +57,7 @@ pub const MACHINE_DATA_FIELDS: &[&str] = &[
     "x_d_prime",
     "x_q",
     "x_q_prime",
+    "r_a",
     "t_do_prime",
     "t_qo_prime",
     "k_e",
@@ -138,6 +141,7 @@ impl MachineData {
             "x_d_prime" => self.x_d_prime,
             "x_q" => self.x_q,
             "x_q_prime" => self.x_q_prime,
+            "r_a" => self.r_a,
             "t_do_prime" => self.t_do_prime,
             "t_qo_prime" => self.t_qo_prime,
             "k_e" => self.k_e,

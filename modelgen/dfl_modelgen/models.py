@@ -4,6 +4,23 @@ Equations are written once, against named symbols; parameters live in their own
 vector ``p`` (ANDES style), apart from the equations.  The machine sees the network
 only through its own d-q currents ``net = [i_d, i_q]`` (convention of the physics notes:
 ``I_q = sum_j E'_qj (G cos d_ij + B sin d_ij)``, ``I_d = sum_j E'_qj (G sin d_ij - B cos d_ij)``).
+
+Stator (armature) resistance ``r_a``.  Every model's source sits behind the impedance
+``r_a + j x'_d`` (the network reduction's internal admittance is ``1/(r_a + j x'_d)``):
+``V_t = E - (r_a + j x'_d) I_t`` in the network frame.  Mapped to the machine frame with
+``X_d + j X_q = j X e^{-j delta}`` (the physics notes) this is
+
+    V_d = E_d + x'_d I_q - r_a I_d,    V_q = E_q - x'_d I_d - r_a I_q,
+
+with the source ``[E_q, E_d]`` = ``[E'_q, 0]`` (classical, one-axis) or
+``[E'_q, E'_d + (x'_q - x'_d) I_q]`` (two-axis, so ``V_d = E'_d + x'_q I_q - r_a I_d``).
+The electrical power of the swing equation is the air-gap power at that source,
+``P_e = E_d I_d + E_q I_q = P_t + r_a |I|^2`` with the terminal ``P_t = V_d I_d + V_q I_q``
+(checked symbolically in :func:`check_air_gap_power`); as a function of the EMFs and
+currents it does not contain ``r_a``, and neither do the field equations, so ``rhs``
+and the DFL laws (written in ``E'_q``, ``I_d``, ``I_q`` and their rates) are unchanged
+by it: ``r_a`` reaches the dynamics through the reduced network's ``G``, ``B``.  It
+enters the terminal voltage outputs and the steady state (``E' = V_t + (r_a + j x') I_t``).
 """
 
 from __future__ import annotations
@@ -12,6 +29,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
+from . import algebra
 from .symbols import SX, Vec
 
 
@@ -71,9 +89,14 @@ def _terminal(suffix: str, p_names: list[str]) -> tuple[Vec, Vec, Vec]:
     return v_t, i_t, p
 
 
-def _q_axis_angle(v_t: Vec, i_t: Vec, x: SX) -> SX:
-    """Angle of V_t + j x I_t: the q axis of a machine whose EMF sits behind ``x``."""
-    return ca.atan2(v_t["v_im"] + x * i_t["i_re"], v_t["v_re"] - x * i_t["i_im"])
+def _q_axis_angle(v_t: Vec, i_t: Vec, x: SX, r_a: SX) -> SX:
+    """Angle of V_t + (r_a + j x) I_t: the q axis of a machine whose EMF sits behind
+    ``r_a + j x`` (written as the lossless form plus the r_a terms, so that r_a = 0
+    evaluates exactly as before)."""
+    return ca.atan2(
+        v_t["v_im"] + x * i_t["i_re"] + r_a * i_t["i_im"],
+        v_t["v_re"] - x * i_t["i_im"] + r_a * i_t["i_re"],
+    )
 
 
 def _to_dq(re: SX, im: SX, delta: SX) -> tuple[SX, SX]:
@@ -85,14 +108,15 @@ def _to_dq(re: SX, im: SX, delta: SX) -> tuple[SX, SX]:
 def _steady(
     v_t: Vec, i_t: Vec, p: Vec, delta: SX, x_qp: SX, two_axis: bool
 ) -> tuple[dict[str, SX], SX, SX]:
-    """The aux quantities at q-axis angle ``delta``; also (e_q_prime, e_d_prime)."""
-    xdp = p["x_d_prime"]
+    """The aux quantities at q-axis angle ``delta``; also (e_q_prime, e_d_prime).
+    Stator: V_d = E_d + x' I_q - r_a I_d, V_q = E_q - x'_d I_d - r_a I_q (module doc)."""
+    xdp, r_a = p["x_d_prime"], p["r_a"]
     i_d, i_q = _to_dq(i_t["i_re"], i_t["i_im"], delta)
     v_d, v_q = _to_dq(v_t["v_re"], v_t["v_im"], delta)
-    e_q_prime = v_q + xdp * i_d
+    e_q_prime = v_q + xdp * i_d + r_a * i_q
     if two_axis:
-        e_d_prime = v_d - x_qp * i_q
-        e_d_source = v_d - xdp * i_q
+        e_d_prime = v_d - x_qp * i_q + r_a * i_d
+        e_d_source = v_d - xdp * i_q + r_a * i_d
     else:
         # On the q axis by construction (v_d - x'_d i_q = 0 up to rounding).
         e_d_prime = SX(0)
@@ -145,8 +169,8 @@ def classical(suffix: str = "") -> Machine:
     ]
     # Steady state: the EMF behind x'_d from the terminal condition (its E'_q is the
     # constant parameter; E_f is the value a flux-decay machine would need).
-    v_t, i_t, pi = _terminal(suffix, ["x_d", "x_d_prime"])
-    delta0 = _q_axis_angle(v_t, i_t, pi["x_d_prime"])
+    v_t, i_t, pi = _terminal(suffix, ["x_d", "x_d_prime", "r_a"])
+    delta0 = _q_axis_angle(v_t, i_t, pi["x_d_prime"], pi["r_a"])
     aux, _, _ = _steady(v_t, i_t, pi, delta0, pi["x_d_prime"], False)
     init = Steady(v_t, i_t, pi, {"delta": delta0, "omega_dev": SX(0)}, aux)
     return Machine(
@@ -172,15 +196,15 @@ def flux_decay(suffix: str = "") -> Machine:
     p = Vec.of(
         "p",
         "Machine parameters.",
-        ["omega_0", "h", "d", "t_do_prime", "x_d", "x_d_prime", "p_m"],
+        ["omega_0", "h", "d", "t_do_prime", "x_d", "x_d_prime", "p_m", "r_a"],
         suffix,
     )
     i_d, i_q, eqp = net["i_d"], net["i_q"], x["e_q_prime"]
     e_q = eqp + (p["x_d"] - p["x_d_prime"]) * i_d
     p_e = eqp * i_q
     q_e = eqp * i_d
-    v_d = p["x_d_prime"] * i_q
-    v_q = eqp - p["x_d_prime"] * i_d
+    v_d = p["x_d_prime"] * i_q - p["r_a"] * i_d
+    v_q = eqp - p["x_d_prime"] * i_d - p["r_a"] * i_q
     v_t = ca.sqrt(v_d**2 + v_q**2)
     dd, dw = _swing(x, p, p_e)
     de = (u["e_f"] - e_q) / p["t_do_prime"]
@@ -210,8 +234,8 @@ def flux_decay(suffix: str = "") -> Machine:
     ]
     # Steady state, state by state: delta on the EMF behind x'_d, no speed deviation,
     # E'_q from the terminal condition; E_f = E_q holds dE'_q/dt = 0.
-    vt, it, pi = _terminal(suffix, ["x_d", "x_d_prime"])
-    delta0 = _q_axis_angle(vt, it, pi["x_d_prime"])
+    vt, it, pi = _terminal(suffix, ["x_d", "x_d_prime", "r_a"])
+    delta0 = _q_axis_angle(vt, it, pi["x_d_prime"], pi["r_a"])
     aux, e_q_prime0, _ = _steady(vt, it, pi, delta0, pi["x_d_prime"], False)
     x0 = {"delta": delta0, "omega_dev": SX(0), "e_q_prime": e_q_prime0}
     return Machine(
@@ -253,6 +277,7 @@ def two_axis(suffix: str = "") -> Machine:
             "x_q",
             "x_q_prime",
             "p_m",
+            "r_a",
         ],
         suffix,
     )
@@ -263,8 +288,8 @@ def two_axis(suffix: str = "") -> Machine:
     p_e = edp * i_d + eqp * i_q + (xqp - xdp) * i_d * i_q
     e_d_source = edp + (xqp - xdp) * i_q
     q_e = eqp * i_d - e_d_source * i_q
-    v_d = edp + xqp * i_q
-    v_q = eqp - xdp * i_d
+    v_d = edp + xqp * i_q - p["r_a"] * i_d
+    v_q = eqp - xdp * i_d - p["r_a"] * i_q
     v_t = ca.sqrt(v_d**2 + v_q**2)
     dd, dw = _swing(x, p, p_e)
     de_q = (u["e_f"] - e_q) / p["t_do_prime"]
@@ -298,8 +323,8 @@ def two_axis(suffix: str = "") -> Machine:
     # Steady state, state by state: delta on the q axis (angle of V_t + j x_q I_t), no
     # speed deviation, E'_q and E'_d from the terminal condition (dE'_d/dt = 0 holds:
     # E'_d = (x_q - x'_q) I_q); E_f = E_q holds dE'_q/dt = 0.
-    vt, it, pi = _terminal(suffix, ["x_d", "x_d_prime", "x_q", "x_q_prime"])
-    delta0 = _q_axis_angle(vt, it, pi["x_q"])
+    vt, it, pi = _terminal(suffix, ["x_d", "x_d_prime", "x_q", "x_q_prime", "r_a"])
+    delta0 = _q_axis_angle(vt, it, pi["x_q"], pi["r_a"])
     aux, e_q_prime0, e_d_prime0 = _steady(vt, it, pi, delta0, pi["x_q_prime"], True)
     x0 = {"delta": delta0, "omega_dev": SX(0), "e_q_prime": e_q_prime0, "e_d_prime": e_d_prime0}
     return Machine(
@@ -316,3 +341,18 @@ def two_axis(suffix: str = "") -> Machine:
         ("x.e_q_prime", "y.e_d_source"),
         Steady(vt, it, pi, x0, aux),
     )
+
+
+def check_air_gap_power(m: Machine) -> bool:
+    """P_e = P_t + r_a |I|^2 symbolically, with the terminal power P_t = V_d I_d + V_q I_q
+    from the model's own stator equations (``v_d``, ``v_q`` in its equation list); raises
+    if not.  Models without stator outputs (classical) have nothing to check."""
+    eqs = {e.name: e.rhs for e in m.eqs}
+    if "v_d" not in eqs:
+        return False
+    i_d, i_q = m.net["i_d"], m.net["i_q"]
+    p_t = eqs["v_d"] * i_d + eqs["v_q"] * i_q
+    r = m.ex("p_e") - p_t - m.p["r_a"] * (i_d**2 + i_q**2)
+    if not algebra.is_zero(r):
+        raise ArithmeticError(f"{m.kind}: P_e is not the air-gap power P_t + r_a |I|^2")
+    return True

@@ -51,6 +51,7 @@ LATEX: dict[str, tuple[str, str]] = {
     "x_d_prime": ("x'_{d}", "x'_{d%s}"),
     "x_q": ("x_{q}", "x_{q%s}"),
     "x_q_prime": ("x'_{q}", "x'_{q%s}"),
+    "r_a": ("r_{a}", "r_{a%s}"),
     "k_e": ("k_{e}", "k_{e%s}"),
     "u_f": ("u_{f}", "u_{f%s}"),
     "v_f": ("v_{f}", "v_{f%s}"),

@@ -41,12 +41,16 @@ def eq_raw(label: str, name: str, ltx: str, txt: str, note: str = "") -> dict[st
 
 
 def model_section(m: models.Machine, title: str, intro: str) -> dict[str, Any]:
-    return {
+    sec: dict[str, Any] = {
         "id": m.kind,
         "title": title,
         "intro": intro,
         "equations": [eq(e.label, e.name, e.lhs, e.lhs_text, e.rhs, e.note) for e in m.eqs],
     }
+    if models.check_air_gap_power(m):
+        # P_e = V_d I_d + V_q I_q + r_a (I_d^2 + I_q^2), exactly (models.check_air_gap_power)
+        sec["checks"] = {"air_gap_power_symbolic": True}
+    return sec
 
 
 def network_section() -> dict[str, Any]:

@@ -20,6 +20,7 @@ from dfl_modelgen import (
     catalogue,
     ir,
     laws,
+    models,
     network,
     nmachine,
     report,
@@ -304,3 +305,47 @@ def test_study_case_bad_branch_field_is_named(tmp_path: Path) -> None:
     for op in case.ops:
         for pt in studycase.load_flow(case, op):
             assert abs(pt.p_e - pt.p_m) < 1e-9
+
+
+def test_stator_resistance_air_gap_power_and_steady_state() -> None:
+    """P_e = P_t + r_a |I|^2 for the models with stator equations, and each steady state
+    satisfies V_t = E - (r_a + j x') I_t with the EMF on its q axis, at r_a != 0."""
+    for m in (models.flux_decay(), models.two_axis()):
+        assert models.check_air_gap_power(m)
+    assert not models.check_air_gap_power(models.classical())
+    # A machine with a different p_e (the terminal power) fails the check.
+    m = models.flux_decay()
+    eqs = {e.name: e.rhs for e in m.eqs}
+    p_t = eqs["v_d"] * m.net["i_d"] + eqs["v_q"] * m.net["i_q"]
+    bad = dataclasses.replace(m, y=[p_t] + m.y[1:])
+    with pytest.raises(ArithmeticError):
+        models.check_air_gap_power(bad)
+    rng = random.Random(11)
+    for make in (models.classical, models.flux_decay, models.two_axis):
+        st = make().init
+        assert st is not None
+        f = ca.Function(
+            "s",
+            [st.v_t.sx, st.i_t.sx, st.p.sx],
+            [ca.vertcat(st.x0["delta"], *st.aux.values())],
+        )
+        names = list(st.aux)
+        for _ in range(20):
+            v = complex(rng.uniform(0.9, 1.1), rng.uniform(-0.5, 0.5))
+            i = complex(rng.uniform(-2, 2), rng.uniform(-2, 2))
+            p = {"x_d": 1.8, "x_d_prime": 0.3, "x_q": 1.7, "x_q_prime": 0.55}
+            p["r_a"] = rng.uniform(0.005, 0.08)
+            pv = [p[n] for n in st.p.names]
+            out = [float(x) for x in f([v.real, v.imag], [i.real, i.imag], pv).full().ravel()]
+            delta, aux = out[0], dict(zip(names, out[1:], strict=True))
+            # Machine frame: X_d + j X_q = j X e^{-j delta}.
+            rot = 1j * complex(math.cos(-delta), math.sin(-delta))
+            vdq, idq = v * rot, i * rot
+            assert abs(vdq.real - aux["v_d"]) < 1e-12 and abs(idq.imag - aux["i_q"]) < 1e-12
+            xqp = p["x_q_prime"] if make is models.two_axis else p["x_d_prime"]
+            r = p["r_a"]
+            i_d, i_q = aux["i_d"], aux["i_q"]
+            assert abs(aux["v_d"] - (aux["e_d_prime"] + xqp * i_q - r * i_d)) < 1e-12
+            assert abs(aux["v_q"] - (aux["e_q_prime"] - p["x_d_prime"] * i_d - r * i_q)) < 1e-12
+            p_t = (v * i.conjugate()).real
+            assert abs(aux["p_e"] - (p_t + r * abs(i) ** 2)) < 1e-12

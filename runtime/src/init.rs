@@ -6,12 +6,15 @@
 //! model's equations), in the machine's d-q frame with the convention
 //! `X_d + j X_q = j X e^{-j delta}` ([`crate::network::to_dq`]):
 //!
-//! - classical and one-axis: `E' = V_t + j x'_d I_t`, `delta = arg E'`, `E'_q = |E'|`;
-//! - two-axis: `delta = arg(V_t + j x_q I_t)` (the q axis), `E'_q = V_q + x'_d I_d`,
-//!   `E'_d = V_d - x'_q I_q`;
+//! - classical and one-axis: `E' = V_t + (r_a + j x'_d) I_t`, `delta = arg E'`,
+//!   `E'_q = |E'|`;
+//! - two-axis: `delta = arg(V_t + (r_a + j x_q) I_t)` (the q axis),
+//!   `E'_q = V_q + x'_d I_d + r_a I_q`, `E'_d = V_d - x'_q I_q + r_a I_d`;
 //!
 //! and in every case `E_f = E_q = E'_q + (x_d - x'_d) I_d` (so `dE'_q/dt = 0`), with
-//! `I_d > 0` for an over-excited machine. Speeds start at `omega_dev = 0`.
+//! `I_d > 0` for an over-excited machine. Speeds start at `omega_dev = 0`. With a stator
+//! resistance the electrical power `p_e` is the air-gap power `P_t + r_a |I_t|^2`, which
+//! is the mechanical power the plant is given (`scenario::build_plant`).
 
 use crate::case::{Case, FaultScenario, Machine, ModelKind, OperatingPoint};
 use crate::loadflow::{self, CaseLoadFlow, LoadFlowError, Options};
@@ -54,8 +57,8 @@ pub struct MachineInit {
     pub v_d: f64,
     /// See `v_d`.
     pub v_q: f64,
-    /// Electrical power at the source behind `x'_d`:
-    /// `E'_q I_q + E'_d I_d + (x'_q - x'_d) I_d I_q` (= terminal `P`, lossless stator).
+    /// Electrical (air-gap) power at the source behind `r_a + j x'_d`:
+    /// `E'_q I_q + E'_d I_d + (x'_q - x'_d) I_d I_q` (= terminal `P` + `r_a |I_t|^2`).
     pub p_e: f64,
     /// Reactive power at the source behind `x'_d`: `E'_q I_d - e_d_source I_q`
     /// (`E'_q I_d` for one-axis).
@@ -240,8 +243,20 @@ mod tests {
                 _ => m.x_d_prime_pu,
             };
             let p_e = mi.e_d_prime * i_d + mi.e_q_prime * i_q + (xqp - m.x_d_prime_pu) * i_d * i_q;
-            let p_m = op.setpoint(&m.name).unwrap().p_m_pu;
+            // Air-gap power = terminal P + the stator loss r_a |I|^2.
+            let p_m = op.setpoint(&m.name).unwrap().p_m_pu + m.r_a_pu * (i_d * i_d + i_q * i_q);
             assert_relative_eq!(p_e, p_m, epsilon = 1e-10);
+            // Stator equations with r_a (two-axis form; x'_q = x'_d otherwise).
+            assert_relative_eq!(
+                mi.v_d,
+                mi.e_d_prime + xqp * i_q - m.r_a_pu * i_d,
+                epsilon = 1e-10
+            );
+            assert_relative_eq!(
+                mi.v_q,
+                mi.e_q_prime - m.x_d_prime_pu * i_d - m.r_a_pu * i_q,
+                epsilon = 1e-10
+            );
             assert_relative_eq!(mi.p_e, p_m, epsilon = 1e-10);
             // Terminal Q from the load flow equals the machine-frame one.
             assert_relative_eq!(
@@ -361,6 +376,33 @@ mod tests {
         }
         let eq = initialize(&case, "I").unwrap();
         check_equilibrium(&case, &eq);
+    }
+
+    #[test]
+    fn stator_resistance_equilibria() {
+        for model in [ModelKind::Classical, ModelKind::OneAxis, ModelKind::TwoAxis] {
+            let mut case = Case::default_study();
+            case.lines[1].r_pu = 0.03;
+            for (k, m) in case.machines.iter_mut().enumerate() {
+                m.model = model;
+                m.r_a_pu = 0.01 + 0.02 * k as f64;
+                m.x_q_prime_pu = Some(0.45);
+            }
+            for op in ["I", "II"] {
+                let eq = initialize(&case, op).unwrap();
+                check_equilibrium(&case, &eq);
+                let lossless = {
+                    let mut c = case.clone();
+                    c.machines.iter_mut().for_each(|m| m.r_a_pu = 0.0);
+                    initialize(&c, op).unwrap()
+                };
+                // r_a moves the internal EMF (and the angle) but not the load flow.
+                for (a, b) in eq.machines.iter().zip(&lossless.machines) {
+                    assert_relative_eq!((a.v_t - b.v_t).norm(), 0.0, epsilon = 1e-10);
+                    assert!((a.delta - b.delta).abs() > 1e-4, "{model:?}");
+                }
+            }
+        }
     }
 
     #[test]

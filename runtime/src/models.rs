@@ -131,6 +131,7 @@ pub fn machine_data(
         d: m.d_pu,
         x_d: m.x_d_pu,
         x_d_prime: m.x_d_prime_pu,
+        r_a: m.r_a_pu,
         x_q: m.x_q(),
         x_q_prime: m.x_q_prime(),
         t_do_prime: m.t_do_prime_s,

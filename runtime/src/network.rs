@@ -556,7 +556,9 @@ pub struct Network {
     infinite_spec: Option<(f64, f64)>,
     machine_nodes: Vec<usize>,
     machine_names: Vec<String>,
-    machine_x_d_prime: Vec<f64>,
+    /// Each machine's internal impedance `(r_a, x'_d)` (system base): its source sits
+    /// behind `r_a + j x'_d`.
+    machine_z: Vec<(f64, f64)>,
     machine_in_service: Vec<bool>,
     power_load_bus: Option<String>,
 }
@@ -746,10 +748,13 @@ impl Network {
             infinite_spec,
             machine_nodes,
             machine_names: case.machines.iter().map(|m| m.name.clone()).collect(),
-            machine_x_d_prime: case
+            machine_z: case
                 .machines
                 .iter()
-                .map(|m| m.on_system_base(case.base_mva).x_d_prime_pu)
+                .map(|m| {
+                    let m = m.on_system_base(case.base_mva);
+                    (m.r_a_pu, m.x_d_prime_pu)
+                })
                 .collect(),
             machine_in_service: state.machine_on,
             power_load_bus: case
@@ -870,7 +875,7 @@ impl Network {
             .collect()
     }
 
-    /// Kron reduction to the machines' internal nodes (behind `j x'_d`, machine order)
+    /// Kron reduction to the machines' internal nodes (behind `r_a + j x'_d`, machine order)
     /// and the infinite bus (last). Errors when the eliminated part is singular,
     /// naming a bus.
     pub fn reduce(&self) -> Result<ReducedNetwork, NetworkError> {
@@ -883,16 +888,16 @@ impl Network {
         let mut y = DMatrix::from_element(ne, ne, Complex64::new(0.0, 0.0));
         y.view_mut((0, 0), (n, n)).copy_from(&self.ybus());
         let mut extra = Vec::new();
-        for (k, (&t, &x)) in self
+        for (k, (&t, &(r_a, x))) in self
             .machine_nodes
             .iter()
-            .zip(&self.machine_x_d_prime)
+            .zip(&self.machine_z)
             .enumerate()
         {
             if !self.machine_in_service[k] {
                 continue; // tripped: its internal node is isolated (zero row and column)
             }
-            let ys = branch_y(0.0, x);
+            let ys = branch_y(r_a, x);
             let i = n + k;
             y[(i, i)] += ys;
             y[(t, t)] += ys;
@@ -1166,6 +1171,8 @@ mod tests {
             q_pu: 0.1,
             model: Default::default(),
         });
+        // A stator resistance on one machine: its source sits behind r_a + j x'_d.
+        case.machines[1].r_a_pu = 0.02;
         for stage in [
             Stage::Intact,
             fault(0.3),
@@ -1201,7 +1208,7 @@ mod tests {
             for (mi, mach) in case.machines.iter().enumerate() {
                 let t = pos(net.machine_nodes()[mi]);
                 let i = active.len() + mi;
-                let ys = Complex64::new(0.0, -1.0 / mach.x_d_prime_pu);
+                let ys = Complex64::new(1.0, 0.0) / Complex64::new(mach.r_a_pu, mach.x_d_prime_pu);
                 a[(t, t)] += ys;
                 a[(t, i)] -= ys;
                 // Row i: V_i = E_i.
@@ -1219,7 +1226,8 @@ mod tests {
             let v = a.lu().solve(&rhs).unwrap();
             for (mi, mach) in case.machines.iter().enumerate() {
                 let t = pos(net.machine_nodes()[mi]);
-                let i_full = (v[active.len() + mi] - v[t]) / Complex64::new(0.0, mach.x_d_prime_pu);
+                let i_full = (v[active.len() + mi] - v[t])
+                    / Complex64::new(mach.r_a_pu, mach.x_d_prime_pu);
                 assert_relative_eq!((i_full - i_red[mi]).norm(), 0.0, epsilon = 1e-12);
                 // Terminal voltage recovery.
                 let vt = red.terminal_voltages(&e)[mi];

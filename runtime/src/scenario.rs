@@ -430,7 +430,10 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
                 spec.op, m.name
             ))
         })?;
-        machines.push(machine_data(m, omega_0, sp.p_m_pu, mi.e_q_prime));
+        // P_m holds the equilibrium: the air-gap power, the set point's terminal P plus
+        // the stator loss r_a |I_t|^2 (exactly the set point when r_a = 0).
+        let p_m = sp.p_m_pu + m.r_a_pu * mi.i_t.norm_sqr();
+        machines.push(machine_data(m, omega_0, p_m, mi.e_q_prime));
         let gains = match &spec.gains {
             // No law: the gains are never used.
             _ if spec.law == Law::None => [0.0; 3],

@@ -223,6 +223,7 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
             model: ModelKind::OneAxis,
             x_d_pu: r4(rng.uniform(1.6, 2.4)),
             x_d_prime_pu: r4(rng.uniform(0.25, 0.35)),
+            r_a_pu: 0.0,
             x_q_pu: None,
             x_q_prime_pu: None,
             t_do_prime_s: r4(rng.uniform(5.0, 8.0)),

@@ -213,11 +213,10 @@ fn wscc9_agrees_with_andes() {
     validate("wscc9");
 }
 
-/// Fails today: the IEEE 39 RAW file gives the machines a source resistance (ZSORCE R,
-/// up to 0.0615 p.u.), which ANDES keeps and the runtime's machine models drop (the
-/// importer warns); the angles already differ by up to 0.9 deg at t = 0.
+/// The IEEE 39 RAW file gives the machines a stator (source) resistance, ZSORCE R up to
+/// 0.0615 p.u. on the machine base: imported as `r_a_pu`, the EMF behind
+/// `r_a + j x'_d` and the air-gap power in the swing equation, as ANDES' GENCLS.
 #[test]
-#[ignore = "stator resistance not modelled: IEEE 39 angles differ from ANDES by up to 20 deg (see the doc comment)"]
 fn ieee39_agrees_with_andes() {
     validate("ieee39");
 }

@@ -175,6 +175,13 @@ pub struct Machine {
     pub x_d_pu: f64,
     /// Transient d-axis reactance `x'_d`; the internal EMF sits behind it.
     pub x_d_prime_pu: f64,
+    /// Stator (armature) resistance `r_a` (default 0): the internal EMF sits behind
+    /// `r_a + j x'_d` (`V_d = E_d + x'_d I_q - r_a I_d`, `V_q = E_q - x'_d I_d - r_a I_q`,
+    /// `dfl_modelgen.models`), and the swing equation's `P_e` is the air-gap power
+    /// `P_t + r_a |I|^2`. On the machine's `mva_base` when that is given, like `x'_d`.
+    /// Imported from GENCLS `ZSORCE` R and GENROU/GENSAL `RA`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub r_a_pu: f64,
     /// Synchronous q-axis reactance `x_q` (two-axis only; default `x_d`, an assumption).
     #[serde(default)]
     pub x_q_pu: Option<f64>,
@@ -216,6 +223,7 @@ impl Machine {
             let z = system_mva / s_m;
             m.x_d_pu *= z;
             m.x_d_prime_pu *= z;
+            m.r_a_pu *= z;
             m.x_q_pu = m.x_q_pu.map(|x| x * z);
             m.x_q_prime_pu = m.x_q_prime_pu.map(|x| x * z);
             m.x_ad_pu = m.x_ad_pu.map(|x| x * z);

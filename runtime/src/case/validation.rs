@@ -150,6 +150,7 @@ impl Case {
             }
             v.positive(&format!("{p}.x_d_pu"), m.x_d_pu);
             v.positive(&format!("{p}.x_d_prime_pu"), m.x_d_prime_pu);
+            v.non_negative(&format!("{p}.r_a_pu"), m.r_a_pu);
             v.positive(&format!("{p}.t_do_prime_s"), m.t_do_prime_s);
             v.positive(&format!("{p}.h_s"), m.h_s);
             v.non_negative(&format!("{p}.d_pu"), m.d_pu);

@@ -341,6 +341,7 @@ fn coordinates_and_residual(
             p[pi::T_DO_PRIME] = m.t_do_prime;
             p[pi::X_D] = m.x_d;
             p[pi::X_D_PRIME] = m.x_d_prime;
+            p[pi::R_A] = m.r_a;
             p[pi::P_M] = m.p_m;
         }
         let x = [

@@ -244,15 +244,7 @@ pub fn convert(
         let mapped = map_machine(name, g, rec, opts.detailed_as, dyr_file);
         warnings.extend(mapped.warnings);
         let data = match mapped.data {
-            Ok(d) => {
-                if d.r_a_pu != 0.0 {
-                    warnings.push(format!(
-                        "{}:{}: machine {name}: source resistance ZR = {} dropped (the machine models have no stator resistance)",
-                        net.file, g.line, d.r_a_pu
-                    ));
-                }
-                Some(d)
-            }
+            Ok(d) => Some(d),
             Err(m) => {
                 missing.extend(m);
                 None
@@ -316,7 +308,12 @@ pub fn convert(
         faults: Vec::new(),
         disturbances: Vec::new(),
         simulation: Simulation::default(),
-        stability: Stability::default(),
+        // A slack machine, no infinite bus: the criterion is the largest separation
+        // between two machines, which is what the runtime applies.
+        stability: Stability {
+            include_infinite_bus: false,
+            ..Stability::default()
+        },
     };
     Ok(Imported {
         case,
@@ -336,6 +333,7 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             model: ModelKind::Classical,
             x_d_pu: nan,
             x_d_prime_pu: g.zsource.map_or(nan, |z| z.1),
+            r_a_pu: g.zsource.map_or(0.0, |z| z.0),
             x_q_pu: None,
             x_q_prime_pu: None,
             t_do_prime_s: nan,
@@ -358,6 +356,7 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             model: ModelKind::Classical,
             x_d_pu: d.x_d_prime_pu,
             x_d_prime_pu: d.x_d_prime_pu,
+            r_a_pu: d.r_a_pu,
             x_q_pu: Some(d.x_d_prime_pu),
             x_q_prime_pu: Some(d.x_d_prime_pu),
             t_do_prime_s: CLASSICAL_T_DO_S,
@@ -378,6 +377,7 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             },
             x_d_pu: d.x_d_pu.unwrap_or(nan),
             x_d_prime_pu: d.x_d_prime_pu,
+            r_a_pu: d.r_a_pu,
             x_q_pu: d.x_q_pu,
             x_q_prime_pu: d.x_q_prime_pu,
             t_do_prime_s: d.t_do_prime_s.unwrap_or(nan),
@@ -408,6 +408,12 @@ impl Imported {
              # machines G<bus> in the source's generator order; machine data on their own MVA\n\
              # base (mva_base); loads constant power in the load flow.\n",
         );
+        if self.case.machines.iter().any(|m| m.r_a_pu != 0.0) {
+            s.push_str(
+                "# Stator resistance r_a_pu from the RAW generator's source impedance ZSORCE R\n\
+                 # (GENCLS, GENROU, GENSAL alike; machine base): the EMF sits behind r_a + j x'_d.\n",
+            );
+        }
         if self
             .case
             .machines
