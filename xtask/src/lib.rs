@@ -5,6 +5,7 @@
 //! changed files are written (atomically), extra files are removed, unchanged files keep
 //! their mtime. `--check` writes nothing and fails on any difference.
 
+pub mod bench_andes;
 pub mod bench_compare;
 pub mod bench_report;
 pub mod emit_descriptor;

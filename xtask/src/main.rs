@@ -114,6 +114,20 @@ struct BenchCompareArgs {
     /// the fastest setting of each within 0.01 deg
     #[arg(long, value_name = "R1,R2,...", value_parser = tolerances, allow_hyphen_values = true)]
     tolerances: Option<Tolerances>,
+    /// Compare with a peer simulator instead: `andes` times IEEE 39 (classical, one fault,
+    /// 5 s) with `dfl simulate` and with ANDES (the venv of modelgen/bench/andes/), at equal
+    /// accuracy against a tight dfl reference
+    #[arg(long, value_name = "PEER", value_parser = ["andes"])]
+    peer: Option<String>,
+    /// --peer andes: timed `dfl simulate` processes per tolerance
+    #[arg(long, value_name = "N", default_value_t = 5, value_parser = positive, allow_hyphen_values = true)]
+    dfl_runs: usize,
+    /// --peer andes: timed ANDES runs per setting
+    #[arg(long, value_name = "N", default_value_t = 3, value_parser = positive, allow_hyphen_values = true)]
+    andes_repeat: usize,
+    /// --peer andes: ANDES fixed steps in seconds (besides its stock settings)
+    #[arg(long, value_name = "H1,H2,...", value_delimiter = ',', default_values_t = [0.01, 0.001])]
+    andes_steps: Vec<f64>,
 }
 
 #[derive(Debug, Args)]
@@ -243,6 +257,14 @@ fn main() -> ExitCode {
     // Usage errors exit with 2, --help with 0 (clap).
     let result = match Cli::parse().command {
         Command::Gen(a) => run(&a.options()).map(drop),
+        Command::BenchCompare(a) if a.peer.is_some() => {
+            xtask::bench_andes::run(&xtask::bench_andes::AndesOptions {
+                root: project_root(),
+                repeat: a.dfl_runs,
+                andes_repeat: a.andes_repeat,
+                andes_steps: a.andes_steps,
+            })
+        }
         Command::BenchCompare(a) => xtask::bench_compare::run(&a.options()),
         Command::BenchReport(a) => xtask::bench_report::run(&a.options()),
         Command::Soak(a) => xtask::soak::run(&xtask::soak::SoakOptions {

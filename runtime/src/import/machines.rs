@@ -2,6 +2,9 @@
 //! and `GENSAL` to the two-axis model (or to the one-axis model, seed (4.1)-(4.4), when
 //! asked), dropping the subtransient circuits and saturation, with a warning that names
 //! the machine and every dropped parameter. Data stay on the machine's own MVA base.
+//! The stator resistance `r_a` of every model is the RAW generator's source resistance
+//! ZSORCE R (PSS/E's GENCLS, GENROU, GENSAL have no RA of their own; ANDES reads it the
+//! same way); a MATPOWER generator has none (0).
 
 use dfl_import::{Generator, MachineModel, MachineRecord};
 
