@@ -9,7 +9,7 @@
 //! trajectory, dfl at rtol 1e-10, atol 1e-12 (which agrees with ANDES' committed 1 ms
 //! reference to the validation test's numbers): every run's accuracy is its largest
 //! deviation, over the 0.01 s output grid and the ten machines, of the rotor angle to the
-//! centre of inertia from it. For each ANDES setting the table names dfl's fastest tolerance
+//! centre of inertia from it. For each ANDES setting the table names dfl's loosest tolerance
 //! (of [`DFL_TOLERANCES`], atol = rtol/10) whose deviation is at most ANDES' deviation.
 //!
 //! Timings: dfl is the wall clock of the whole `dfl simulate` process (reading the RAW and
@@ -26,13 +26,13 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use serde_json::Value;
 
-use crate::bench_compare::{build_dfl, machine_description, sci, tol};
+use crate::bench_compare::{atol_for, build_dfl, machine_description, sci, tol};
 use crate::python::{TempDir, tail};
 
 /// The scenario of `modelgen/bench/andes/reference.py` that [`scenario_args`] replays.
 pub const SCENARIO: &str = "ieee39_bus4_zf_cleared";
 
-/// dfl's relative tolerances tried (atol = rtol / 10), loose to tight.
+/// dfl's relative tolerances tried (atol = rtol / 10, [`atol_for`]), loose to tight.
 pub const DFL_TOLERANCES: [f64; 6] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8];
 /// The tight reference's tolerances.
 pub const REFERENCE_TOL: (f64, f64) = (1e-10, 1e-12);
@@ -188,11 +188,11 @@ pub fn andes_runs(v: &Value) -> Result<Vec<AndesRun>> {
     Ok(out)
 }
 
-/// dfl's fastest run whose deviation is at most `err` (ties: the looser tolerance).
-pub fn fastest_within(dfl: &[DflRun], err: f64) -> Option<&DflRun> {
-    dfl.iter()
-        .filter(|d| d.max_err_deg <= err)
-        .min_by(|a, b| a.median_s.total_cmp(&b.median_s))
+/// dfl's loosest tolerance (`dfl` is loose to tight) whose deviation is at most `err`:
+/// the setting at equal (or better) accuracy. Chosen by tolerance, not by the measured
+/// time, so that timing noise between tolerances does not pick the setting.
+pub fn loosest_within(dfl: &[DflRun], err: f64) -> Option<&DflRun> {
+    dfl.iter().find(|d| d.max_err_deg <= err)
 }
 
 /// The printed table: each ANDES setting next to dfl at equal (or better) accuracy.
@@ -201,9 +201,9 @@ pub fn table(dfl: &[DflRun], andes: &[AndesRun]) -> String {
         "| ANDES setting | ANDES time | ANDES steps | ANDES max dev (deg) | dfl at equal accuracy | dfl time | dfl max dev (deg) | ANDES / dfl |\n|---|---|---|---|---|---|---|---|\n",
     );
     for a in andes {
-        let (d_set, d_t, d_e, ratio) = match fastest_within(dfl, a.max_err_deg) {
+        let (d_set, d_t, d_e, ratio) = match loosest_within(dfl, a.max_err_deg) {
             Some(d) => (
-                format!("rtol {}, atol {}", tol(d.rtol), tol(d.rtol / 10.0)),
+                format!("rtol {}, atol {}", tol(d.rtol), tol(atol_for(d.rtol))),
                 format!("{:.1} ms", d.median_s * 1e3),
                 sci(Some(d.max_err_deg)),
                 format!("{:.0}x", a.median_s / d.median_s),
@@ -266,10 +266,11 @@ pub fn run(o: &AndesOptions) -> Result<()> {
     for &rtol in &DFL_TOLERANCES {
         let out = tmp.0.join(format!("dfl-{}.csv", tol(rtol)));
         // A warm-up run (page cache), then the timed ones.
-        simulate(&dfl, root, rtol, rtol / 10.0, &out)?;
+        let atol = atol_for(rtol);
+        simulate(&dfl, root, rtol, atol, &out)?;
         let mut walls = Vec::new();
         for _ in 0..o.repeat {
-            walls.push(simulate(&dfl, root, rtol, rtol / 10.0, &out)?);
+            walls.push(simulate(&dfl, root, rtol, atol, &out)?);
         }
         let err = max_deviation(
             &read_angles(&std::fs::read_to_string(&out)?)?,
@@ -353,8 +354,9 @@ mod tests {
             DflRun { rtol: 1e-5, median_s: 0.08, max_err_deg: 0.01 },
             DflRun { rtol: 1e-7, median_s: 0.12, max_err_deg: 1e-4 },
         ];
-        assert_eq!(fastest_within(&dfl, 0.02).unwrap().rtol, 1e-5);
-        assert!(fastest_within(&dfl, 1e-5).is_none());
+        assert_eq!(loosest_within(&dfl, 0.02).unwrap().rtol, 1e-5);
+        assert_eq!(loosest_within(&dfl, 0.5).unwrap().rtol, 1e-3);
+        assert!(loosest_within(&dfl, 1e-5).is_none());
         let v = json!({"results": [
             {"setup": "stock", "settings": {"method": "trapezoid", "tstep": 0.0333, "fixt": 1},
              "median_s": 2.0, "steps": 180, "max_err_deg": 0.5},
