@@ -18,7 +18,23 @@ fn kernels(c: &mut Criterion) {
     let x = [0.7, 0.01, 1.05];
     let u = [1.8];
     let net = [0.3, 0.6];
-    let p = [8.0, 2.0, 0.9, 0.3, 6.0, 1.0, 0.8];
+    // The parameters by name (the generated index constants), r_a = 0.
+    let p = {
+        use flux_decay::rhs_p as pi;
+        let mut p = [0.0; pi::LEN];
+        for (k, v) in [
+            (pi::OMEGA_0, 8.0),
+            (pi::H, 2.0),
+            (pi::D, 0.9),
+            (pi::T_DO_PRIME, 0.3),
+            (pi::X_D, 6.0),
+            (pi::X_D_PRIME, 1.0),
+            (pi::P_M, 0.8),
+        ] {
+            p[k] = v;
+        }
+        p
+    };
     c.bench_function("flux_decay::rhs", |b| {
         b.iter(|| {
             let mut dx = [0.0; 3];

@@ -888,12 +888,7 @@ impl Network {
         let mut y = DMatrix::from_element(ne, ne, Complex64::new(0.0, 0.0));
         y.view_mut((0, 0), (n, n)).copy_from(&self.ybus());
         let mut extra = Vec::new();
-        for (k, (&t, &(r_a, x))) in self
-            .machine_nodes
-            .iter()
-            .zip(&self.machine_z)
-            .enumerate()
-        {
+        for (k, (&t, &(r_a, x))) in self.machine_nodes.iter().zip(&self.machine_z).enumerate() {
             if !self.machine_in_service[k] {
                 continue; // tripped: its internal node is isolated (zero row and column)
             }
@@ -1226,8 +1221,8 @@ mod tests {
             let v = a.lu().solve(&rhs).unwrap();
             for (mi, mach) in case.machines.iter().enumerate() {
                 let t = pos(net.machine_nodes()[mi]);
-                let i_full = (v[active.len() + mi] - v[t])
-                    / Complex64::new(mach.r_a_pu, mach.x_d_prime_pu);
+                let i_full =
+                    (v[active.len() + mi] - v[t]) / Complex64::new(mach.r_a_pu, mach.x_d_prime_pu);
                 assert_relative_eq!((i_full - i_red[mi]).norm(), 0.0, epsilon = 1e-12);
                 // Terminal voltage recovery.
                 let vt = red.terminal_voltages(&e)[mi];

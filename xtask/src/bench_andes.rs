@@ -129,7 +129,11 @@ pub fn max_deviation(a: &[(f64, Vec<f64>)], b: &[(f64, Vec<f64>)]) -> Result<f64
         }
     }
     if matched != a.len() || matched != b.len() {
-        bail!("output grids differ ({matched} of {} / {} points)", a.len(), b.len());
+        bail!(
+            "output grids differ ({matched} of {} / {} points)",
+            a.len(),
+            b.len()
+        );
     }
     Ok(worst)
 }
@@ -208,7 +212,12 @@ pub fn table(dfl: &[DflRun], andes: &[AndesRun]) -> String {
                 sci(Some(d.max_err_deg)),
                 format!("{:.0}x", a.median_s / d.median_s),
             ),
-            None => ("none as accurate".into(), "-".into(), "-".into(), "-".into()),
+            None => (
+                "none as accurate".into(),
+                "-".into(),
+                "-".into(),
+                "-".into(),
+            ),
         };
         s.push_str(&format!(
             "| {} | {:.2} s | {} | {} | {d_set} | {d_t} | {d_e} | {ratio} |\n",
@@ -223,7 +232,8 @@ pub fn table(dfl: &[DflRun], andes: &[AndesRun]) -> String {
 
 /// The dfl tolerance table.
 pub fn dfl_table(dfl: &[DflRun]) -> String {
-    let mut s = String::from("| dfl rtol (atol = rtol/10) | time | max dev (deg) |\n|---|---|---|\n");
+    let mut s =
+        String::from("| dfl rtol (atol = rtol/10) | time | max dev (deg) |\n|---|---|---|\n");
     for d in dfl {
         s.push_str(&format!(
             "| {} | {:.1} ms | {} |\n",
@@ -272,11 +282,12 @@ pub fn run(o: &AndesOptions) -> Result<()> {
         for _ in 0..o.repeat {
             walls.push(simulate(&dfl, root, rtol, atol, &out)?);
         }
-        let err = max_deviation(
-            &read_angles(&std::fs::read_to_string(&out)?)?,
-            &ref_angles,
-        )?;
-        eprintln!("dfl rtol {}: {:.1} ms, {err:.2e} deg", tol(rtol), median(walls.clone()) * 1e3);
+        let err = max_deviation(&read_angles(&std::fs::read_to_string(&out)?)?, &ref_angles)?;
+        eprintln!(
+            "dfl rtol {}: {:.1} ms, {err:.2e} deg",
+            tol(rtol),
+            median(walls.clone()) * 1e3
+        );
         dfl_runs.push(DflRun {
             rtol,
             median_s: median(walls),
@@ -301,7 +312,11 @@ pub fn run(o: &AndesOptions) -> Result<()> {
         .output()
         .with_context(|| format!("cannot run {}", py.display()))?;
     if !out.status.success() {
-        bail!("bench_ieee39.py failed ({}):\n{}", out.status, tail(&out, 20));
+        bail!(
+            "bench_ieee39.py failed ({}):\n{}",
+            out.status,
+            tail(&out, 20)
+        );
     }
     let v: Value = serde_json::from_slice(&out.stdout).context("bench_ieee39.py output")?;
     let andes = andes_runs(&v)?;
@@ -343,16 +358,29 @@ mod tests {
     #[test]
     fn angles_deviation_and_selection() {
         let a = read_angles("t,delta_1_deg,delta_2_deg,omega_1\n0,1,2,0\n0.01,1.5,2,0\n").unwrap();
-        let b = read_angles("t,delta_1_deg,delta_2_deg,omega_1\n0,1,2.1,0\n0.01,1.5,2,0\n").unwrap();
+        let b =
+            read_angles("t,delta_1_deg,delta_2_deg,omega_1\n0,1,2.1,0\n0.01,1.5,2,0\n").unwrap();
         assert!((max_deviation(&a, &b).unwrap() - 0.1).abs() < 1e-12);
         let c = read_angles("t,delta_1_deg,delta_2_deg\n0,1,2\n").unwrap();
         assert!(max_deviation(&a, &c).is_err());
         assert!(read_angles("x,y\n1,2\n").is_err());
 
         let dfl = vec![
-            DflRun { rtol: 1e-3, median_s: 0.05, max_err_deg: 0.3 },
-            DflRun { rtol: 1e-5, median_s: 0.08, max_err_deg: 0.01 },
-            DflRun { rtol: 1e-7, median_s: 0.12, max_err_deg: 1e-4 },
+            DflRun {
+                rtol: 1e-3,
+                median_s: 0.05,
+                max_err_deg: 0.3,
+            },
+            DflRun {
+                rtol: 1e-5,
+                median_s: 0.08,
+                max_err_deg: 0.01,
+            },
+            DflRun {
+                rtol: 1e-7,
+                median_s: 0.12,
+                max_err_deg: 1e-4,
+            },
         ];
         assert_eq!(loosest_within(&dfl, 0.02).unwrap().rtol, 1e-5);
         assert_eq!(loosest_within(&dfl, 0.5).unwrap().rtol, 1e-3);
@@ -367,6 +395,9 @@ mod tests {
         assert_eq!(andes.len(), 2);
         let t = table(&dfl, &andes);
         assert!(t.contains("| ANDES stock TDS (trapezoid, tstep 0.0333, fixt 1) | 2.00 s | 180 | 5.00e-1 | rtol 1e-3, atol 1e-4 | 50.0 ms | 3.00e-1 | 40x |"), "{t}");
-        assert!(t.contains("fixed h = 1 ms") && t.contains("none as accurate"), "{t}");
+        assert!(
+            t.contains("fixed h = 1 ms") && t.contains("none as accurate"),
+            "{t}"
+        );
     }
 }
