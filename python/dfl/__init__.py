@@ -151,7 +151,7 @@ class Case:
     def simulate(
         self,
         op: str,
-        lam: float,
+        lam: Optional[float],
         t1: float,
         t2: Optional[float] = None,
         law: str = "none",
@@ -163,21 +163,36 @@ class Case:
         t0: float = 0.1,
         line: Optional[str] = None,
         circuit: int = 1,
+        fault_bus: Optional[str] = None,
+        r_f: float = 0.0,
+        x_f: float = 0.0,
+        open: Optional[Sequence[str]] = None,
+        disturbance: Optional[str] = None,
+        angle_ref: Optional[str] = None,
     ) -> SimulationResult:
         """Simulate one fault: at ``t0`` on ``line`` (default: the case's first fault's)
         at ``lam`` from its from-bus, cleared at ``t1``, reclosed at ``t2`` (sequence I)
         or not (``None``: sequence II). ``plant`` sets every machine's model (None: the
-        case's per-machine models). As ``dfl simulate``."""
+        case's per-machine models). As ``dfl simulate``.
+
+        Instead of a line fault: ``fault_bus`` (``lam=None``), a three-phase fault at that
+        bus through ``r_f + j x_f`` from ``t0``, removed at ``t1`` with the branches
+        ``open`` opened (reclosed at ``t2``), as ``--fault-bus B --r-f R --x-f X --open
+        A-B,...``; or ``disturbance``, a case ``[[disturbances]]`` entry by name (its timed
+        events; ``lam`` and ``t1`` unused). ``angle_ref`` names the machine the reported
+        angles are relative to (default: the infinite bus, or the centre of inertia)."""
         run = self._native.simulate(
             op, lam, t1, t2=t2, law=law, plant=plant, t0=t0, line=line, circuit=circuit,
-            t_end=t_end, out_step=out_step, rtol=rtol, atol=atol,
+            t_end=t_end, out_step=out_step, rtol=rtol, atol=atol, fault_bus=fault_bus,
+            r_f=r_f, x_f=x_f, open=None if open is None else [str(b) for b in open],
+            disturbance=disturbance, angle_ref=angle_ref,
         )
         return SimulationResult(run)
 
     def cct(
         self,
         op: str,
-        lam: float,
+        lam: Optional[float],
         law: str = "none",
         plant: Optional[str] = None,
         t2: Optional[float] = None,
@@ -189,13 +204,19 @@ class Case:
         t0: float = 0.1,
         line: Optional[str] = None,
         circuit: int = 1,
+        fault_bus: Optional[str] = None,
+        r_f: float = 0.0,
+        x_f: float = 0.0,
+        open: Optional[Sequence[str]] = None,
     ) -> dict[str, Any]:
         """Critical clearing time bracket by bisection on t1 (``dfl cct --json`` fields:
-        ``lower_s``, ``upper_s``, ``simulations``)."""
+        ``lower_s``, ``upper_s``, ``simulations``), of a line fault at ``lam`` or of a
+        bus fault (``fault_bus``, ``r_f``, ``x_f``, ``open`` as in :meth:`simulate`)."""
         return json.loads(
             self._native.cct_json(
                 op, lam, tol=tol, max=max, t2=t2, law=law, plant=plant, t0=t0, line=line,
-                circuit=circuit, t_end=t_end, rtol=rtol, atol=atol,
+                circuit=circuit, t_end=t_end, rtol=rtol, atol=atol, fault_bus=fault_bus,
+                r_f=r_f, x_f=x_f, open=None if open is None else [str(b) for b in open],
             )
         )
 

@@ -37,7 +37,7 @@ class Case:
     def simulate(
         self,
         op: str,
-        lam: float,
+        lam: Optional[float],
         t1: float,
         t2: Optional[float] = None,
         law: str = "none",
@@ -49,11 +49,17 @@ class Case:
         out_step: Optional[float] = None,
         rtol: float = 1e-6,
         atol: float = 1e-7,
+        fault_bus: Optional[str] = None,
+        r_f: float = 0.0,
+        x_f: float = 0.0,
+        open: Optional[list[str]] = None,
+        disturbance: Optional[str] = None,
+        angle_ref: Optional[str] = None,
     ) -> Run: ...
     def cct_json(
         self,
         op: str,
-        lam: float,
+        lam: Optional[float],
         tol: float = 1e-4,
         max: float = 3.0,
         t2: Optional[float] = None,
@@ -65,6 +71,10 @@ class Case:
         t_end: Optional[float] = None,
         rtol: float = 1e-6,
         atol: float = 1e-7,
+        fault_bus: Optional[str] = None,
+        r_f: float = 0.0,
+        x_f: float = 0.0,
+        open: Optional[list[str]] = None,
     ) -> str: ...
     def lq_json(self, machine: int, q: Optional[list[float]] = None, r: float = 1.0) -> str: ...
     def sweep(

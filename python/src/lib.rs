@@ -14,7 +14,7 @@ use dfl_runtime::fault_rules::FaultDatum;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::csv_string;
 use dfl_runtime::scenario::{SimResult, simulate};
-use dfl_runtime::study::{self, Field, RunOptions};
+use dfl_runtime::study::{self, BusFaultOptions, Field, RunOptions};
 use dfl_runtime::sweep::run_outcomes;
 use pyo3::IntoPyObjectExt;
 use pyo3::create_exception;
@@ -141,6 +141,38 @@ fn options(
     })
 }
 
+/// `o` with a bus fault, a case disturbance or an angle reference (as the `dfl` flags
+/// `--fault-bus B --r-f R --x-f X --open A-B,...`, `--disturbance NAME`, `--angle-ref M`).
+fn with_events(
+    mut o: RunOptions,
+    fault_bus: Option<String>,
+    r_f: f64,
+    x_f: f64,
+    open: Option<Vec<String>>,
+    disturbance: Option<String>,
+    angle_ref: Option<String>,
+) -> PyResult<RunOptions> {
+    if fault_bus.is_none() && open.as_ref().is_some_and(|v| !v.is_empty()) {
+        return Err(InputError::new_err(
+            "open: branches are opened with a bus fault (give fault_bus)",
+        ));
+    }
+    if disturbance.is_some() && (fault_bus.is_some() || o.line.is_some()) {
+        return Err(InputError::new_err(
+            "disturbance: its timed events replace the fault (no fault_bus or line with it)",
+        ));
+    }
+    o.bus_fault = fault_bus.map(|bus| BusFaultOptions {
+        bus,
+        r_f,
+        x_f,
+        open: open.unwrap_or_default(),
+    });
+    o.disturbance = disturbance;
+    o.angle_ref = angle_ref;
+    Ok(o)
+}
+
 /// The columns of a sweep: `stable`, `max_separation_deg` (both `None` where the scenario
 /// failed) and `error` (`None` where it ran).
 type SweepColumns = (Vec<Option<bool>>, Vec<Option<f64>>, Vec<Option<String>>);
@@ -208,13 +240,13 @@ impl Case {
     }
 
     /// One simulation; the result holds the trajectory table and the summary.
-    #[pyo3(signature = (op, lam, t1, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, out_step = None, rtol = 1e-6, atol = 1e-7))]
+    #[pyo3(signature = (op, lam, t1, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, out_step = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, disturbance = None, angle_ref = None))]
     #[allow(clippy::too_many_arguments)]
     fn simulate(
         &self,
         py: Python<'_>,
         op: &str,
-        lam: f64,
+        lam: Option<f64>,
         t1: f64,
         t2: Option<f64>,
         law: &str,
@@ -226,14 +258,28 @@ impl Case {
         out_step: Option<f64>,
         rtol: f64,
         atol: f64,
+        fault_bus: Option<String>,
+        r_f: f64,
+        x_f: f64,
+        open: Option<Vec<String>>,
+        disturbance: Option<String>,
+        angle_ref: Option<String>,
     ) -> PyResult<Run> {
-        let o = options(
-            law, plant, t2, t0, line, circuit, t_end, out_step, rtol, atol,
+        let o = with_events(
+            options(
+                law, plant, t2, t0, line, circuit, t_end, out_step, rtol, atol,
+            )?,
+            fault_bus,
+            r_f,
+            x_f,
+            open,
+            disturbance,
+            angle_ref,
         )?;
         let case = &self.inner;
         let (r, library_seconds) = run(py, || {
             let start = std::time::Instant::now();
-            let spec = study::spec_from(case, op, &o, Some(lam), t1, &arg_name)?;
+            let spec = study::spec_from(case, op, &o, lam, t1, &arg_name)?;
             let r = simulate(case, &spec)?;
             Ok((r, start.elapsed().as_secs_f64()))
         })?;
@@ -241,13 +287,13 @@ impl Case {
     }
 
     /// `dfl cct --json` as JSON text.
-    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7))]
+    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None))]
     #[allow(clippy::too_many_arguments)]
     fn cct_json(
         &self,
         py: Python<'_>,
         op: &str,
-        lam: f64,
+        lam: Option<f64>,
         tol: f64,
         max: f64,
         t2: Option<f64>,
@@ -259,11 +305,23 @@ impl Case {
         t_end: Option<f64>,
         rtol: f64,
         atol: f64,
+        fault_bus: Option<String>,
+        r_f: f64,
+        x_f: f64,
+        open: Option<Vec<String>>,
     ) -> PyResult<String> {
-        let o = options(law, plant, t2, t0, line, circuit, t_end, None, rtol, atol)?;
+        let o = with_events(
+            options(law, plant, t2, t0, line, circuit, t_end, None, rtol, atol)?,
+            fault_bus,
+            r_f,
+            x_f,
+            open,
+            None,
+            None,
+        )?;
         let case = &self.inner;
         let b = run(py, || {
-            study::cct_checked(case, op, Some(lam), &o, tol, max, &arg_name)
+            study::cct_checked(case, op, lam, &o, tol, max, &arg_name)
         })?;
         serde_json::to_string(&b).map_err(|e| NumericalError::new_err(e.to_string()))
     }

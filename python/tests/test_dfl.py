@@ -113,6 +113,30 @@ def test_cct_and_lq_equal_cli(case: dfl.Case, dfl_bin: str) -> None:
     np.testing.assert_array_equal(lq["eigenvalues"], np.array([complex(a, b) for a, b in ref["eigenvalues"]]))
 
 
+def test_bus_fault_equals_cli(dfl_bin: str, tmp_path: Path) -> None:
+    # WSCC 9 (slack machine, no infinite bus): a fault through j0.01 at bus 7 cleared by
+    # opening 7-5, as `dfl simulate --fault-bus 7 --x-f 0.01 --open 7-5`.
+    path = REPO / "runtime" / "cases" / "wscc9" / "wscc9.toml"
+    w = dfl.Case.load(path)
+    (op,) = w.operating_points
+    out = tmp_path / "bus.csv"
+    args = ["simulate", "--case", str(path), "--fault-bus", "7", "--x-f", "0.01", "--t0", "0.1", "--t1", "0.2",
+            "--open", "7-5", "--tend", "1.5"]
+    summary = cli_json(dfl_bin, *args, "--out", str(out))
+    r = w.simulate(op=op, lam=None, t1=0.2, t0=0.1, fault_bus="7", x_f=0.01, open=["7-5"], t_end=1.5)
+    assert r.csv_text() == out.read_text()
+    assert r.summary == summary
+    ref = cli_json(dfl_bin, "cct", "--case", str(path), "--fault-bus", "7", "--open", "7-5", "--tol", "0.01",
+                   "--max", "0.5", "--tend", "1.5")
+    assert w.cct(op=op, lam=None, fault_bus="7", open=["7-5"], tol=0.01, max=0.5, t_end=1.5) == ref
+    with pytest.raises(dfl.InputError, match="fault_bus 99: no such bus"):
+        w.simulate(op=op, lam=None, t1=0.2, fault_bus="99")
+    with pytest.raises(dfl.InputError, match="open: branches are opened with a bus fault"):
+        w.simulate(op=op, lam=0.5, t1=0.2, line="7-5", open=["7-5"])
+    with pytest.raises(dfl.InputError, match="lam is required for a line fault"):
+        w.simulate(op=op, lam=None, t1=0.2, line="7-5")
+
+
 SWEEP = {"op": ["II"], "law": ["none", "proposed"], "lam": [0.005, 0.5], "t1": [0.2, 0.45, 0.7]}
 
 
