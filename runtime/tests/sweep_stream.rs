@@ -46,13 +46,14 @@ fn args_with<'a>(grid: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
 }
 
 /// Start `dfl args` on one thread (the same bytes as on two, by design, and twice the
-/// time left to kill it in on a loaded machine), wait until `file` has at least `lines`
-/// complete lines, SIGKILL it.
+/// time left to kill it in) flushing every row (a fast machine may finish a shard before
+/// the 0.5 s flush), wait until `file` has at least `lines` complete lines, SIGKILL it.
 fn kill_when(args: &[&str], file: &Path, lines: usize) {
     let mut args = args.to_vec();
     if let Some(i) = args.iter().position(|a| *a == "--threads") {
         args[i + 1] = "1";
     }
+    args.extend_from_slice(&["--flush-rows", "1"]);
     let mut child = Command::new(env!("CARGO_BIN_EXE_dfl"))
         .args(&args)
         .stdout(Stdio::null())
@@ -74,7 +75,7 @@ fn kill_when(args: &[&str], file: &Path, lines: usize) {
             t0.elapsed() < Duration::from_secs(600),
             "no rows after 600 s"
         );
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(2));
     }
     child.kill().unwrap(); // SIGKILL
     let st = child.wait().unwrap();
@@ -116,19 +117,21 @@ fn a_killed_sweep_resumes_to_the_same_bytes() {
 
     // A shard, killed and resumed, merges with the others to the same file.
     let shards: Vec<PathBuf> = (1..=2).map(|k| tmp(&format!("shard-{k}.csv"))).collect();
-    let s1 = args_with(
+    // Shard 1/2 runs whole; shard 2/2 (operating point II: runs that last their horizon,
+    // the slower half) is killed and resumed.
+    let o = dfl(&args_with(
         &KILL_GRID,
         &["--shard", "1/2", "--out", shards[0].to_str().unwrap()],
-    );
-    kill_when(&s1, &part(&shards[0]), 2);
-    let o = dfl(&args_with(
-        &KILL_GRID,
-        &["--shard", "1/2", "--resume", shards[0].to_str().unwrap()],
     ));
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let o = dfl(&args_with(
+    let s2 = args_with(
         &KILL_GRID,
         &["--shard", "2/2", "--out", shards[1].to_str().unwrap()],
+    );
+    kill_when(&s2, &part(&shards[1]), 2);
+    let o = dfl(&args_with(
+        &KILL_GRID,
+        &["--shard", "2/2", "--resume", shards[1].to_str().unwrap()],
     ));
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let merged = tmp("merged.csv");

@@ -12,8 +12,9 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// Rows buffered at most before they are written out.
-const FLUSH_ROWS: usize = 1024;
+/// Rows buffered at most before they are written out (default of
+/// [`PartWriter::with_flush_rows`]).
+pub const FLUSH_ROWS: usize = 1024;
 /// Longest time a finished row waits in the buffer.
 const FLUSH_AFTER: Duration = Duration::from_millis(500);
 
@@ -59,6 +60,7 @@ pub struct PartWriter {
     w: csv::Writer<File>,
     shard: Option<ShardOf>,
     pending: usize,
+    flush_rows: usize,
     last_flush: Instant,
 }
 
@@ -93,8 +95,17 @@ impl PartWriter {
                 .from_writer(f),
             shard,
             pending: 0,
+            flush_rows: FLUSH_ROWS,
             last_flush: Instant::now(),
         }
+    }
+
+    /// Write the buffered rows out after at most `n` rows (at least 1; default
+    /// [`FLUSH_ROWS`]), or [`FLUSH_AFTER`] after the last flush, whichever comes first:
+    /// fewer rows lost to a kill, more writes.
+    pub fn with_flush_rows(mut self, n: usize) -> Self {
+        self.flush_rows = n.max(1);
+        self
     }
 
     /// Continue the `OUT.part` of an interrupted sweep of scenarios `range` (whose
@@ -224,7 +235,7 @@ impl PartWriter {
         };
         r.map_err(|e| self.io_error(e))?;
         self.pending += 1;
-        if self.pending >= FLUSH_ROWS || self.last_flush.elapsed() >= FLUSH_AFTER {
+        if self.pending >= self.flush_rows || self.last_flush.elapsed() >= FLUSH_AFTER {
             self.flush()?;
         }
         Ok(())

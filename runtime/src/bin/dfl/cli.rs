@@ -310,6 +310,10 @@ pub struct SweepArgs {
     /// uninterrupted run writes it. Works with --shard.
     #[arg(long, value_name = "F.csv")]
     pub resume: Option<PathBuf>,
+    /// Rows written to F.csv.part at most between two flushes (also flushed 0.5 s after
+    /// the last flush): 1 loses at most the running scenarios to a kill.
+    #[arg(long, value_name = "N", default_value_t = dfl_runtime::sweep::part::FLUSH_ROWS)]
+    pub flush_rows: usize,
     /// Stop at the first failed scenario (in grid order) and exit with its error's code
     /// (2 bad input, 3 numerical); the rows before it stay in F.csv.part.
     #[arg(long)]

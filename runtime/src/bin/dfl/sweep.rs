@@ -60,6 +60,9 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
     {
         return Err(bad("--threads 0: need at least one thread"));
     }
+    if a.flush_rows == 0 {
+        return Err(bad("--flush-rows 0: need at least one row per flush"));
+    }
     let spec_at = |p: &Point| -> Result<SimSpec> {
         let mut fa = a.fault.clone();
         fa.law = p.law;
@@ -120,9 +123,9 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
                 i += 1;
             },
         )?;
-        (w, done)
+        (w.with_flush_rows(a.flush_rows), done)
     } else {
-        (PartWriter::create(&out, shard_of)?, 0)
+        (PartWriter::create(&out, shard_of)?.with_flush_rows(a.flush_rows), 0)
     };
     let todo = range.start + done..range.end;
     if a.resume.is_some() && !a.json {
