@@ -125,7 +125,10 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
         )?;
         (w.with_flush_rows(a.flush_rows), done)
     } else {
-        (PartWriter::create(&out, shard_of)?.with_flush_rows(a.flush_rows), 0)
+        (
+            PartWriter::create(&out, shard_of)?.with_flush_rows(a.flush_rows),
+            0,
+        )
     };
     let todo = range.start + done..range.end;
     if a.resume.is_some() && !a.json {
