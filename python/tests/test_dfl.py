@@ -252,8 +252,9 @@ def test_case_errors_name_file_line_and_field(tmp_path: Path) -> None:
 def test_runs_release_the_gil(case: dfl.Case) -> None:
     # A sweep runs in a second thread; this thread keeps executing Python meanwhile.
     # If the call held the GIL, no tick of this thread could fall in its middle half.
-    grid = {"op": ["II"], "law": ["none", "proposed"], "lam": list(np.linspace(0.005, 0.99, 10)),
-            "t1": list(np.linspace(0.2, 0.9, 10))}
+    # 1000 scenarios: about 0.5 s on an idle core of the CI machine (200 were under 0.1 s).
+    grid = {"op": ["II"], "law": ["none", "proposed"], "lam": list(np.linspace(0.005, 0.99, 20)),
+            "t1": list(np.linspace(0.2, 0.9, 25))}
     span: dict[str, float] = {}
 
     def work() -> None:
