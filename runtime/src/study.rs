@@ -190,37 +190,48 @@ pub fn fault_from(
     t1: f64,
     name: Names,
 ) -> Result<FaultScenario> {
-    if let Some(bf) = &o.bus_fault {
-        check_bus_fault(case, bf, name)?;
-        let fname = |d| name(Field::Fault(d)).to_string();
-        if let Some(x) = violations(o.t0, t1, o.t2, 0.0, o.t_end, fname).first() {
-            return Err(Error::bad_input(format!(
-                "{} {}: {}",
-                name(Field::Fault(x.datum)),
-                x.value,
-                x.rule
-            )));
+    let (line, circuit, lambda) = match &o.bus_fault {
+        Some(bf) => {
+            check_bus_fault(case, bf, name)?;
+            (String::new(), 1, 0.0)
         }
-        return Ok(FaultScenario {
-            name: "cli".into(),
-            description: String::new(),
-            operating_point: None,
-            line: String::new(),
-            circuit: 1,
-            lambda: 0.0,
-            t0_s: o.t0,
-            t1_s: t1,
-            t2_s: o.t2,
-        });
+        None => {
+            let lambda = lambda.ok_or_else(|| {
+                Error::bad_input(format!(
+                    "{} is required for a line fault (or give {} B, or {} NAME)",
+                    name(Field::Fault(FaultDatum::Lambda)),
+                    name(Field::FaultBus),
+                    name(Field::Disturbance)
+                ))
+            })?;
+            (line_fault(case, o, name)?, o.circuit, lambda)
+        }
+    };
+    let fname = |d| name(Field::Fault(d)).to_string();
+    if let Some(x) = violations(o.t0, t1, o.t2, lambda, o.t_end, fname).first() {
+        return Err(Error::bad_input(format!(
+            "{} {}: {}",
+            name(Field::Fault(x.datum)),
+            x.value,
+            x.rule
+        )));
     }
-    let lambda = lambda.ok_or_else(|| {
-        Error::bad_input(format!(
-            "{} is required for a line fault (or give {} B, or {} NAME)",
-            name(Field::Fault(FaultDatum::Lambda)),
-            name(Field::FaultBus),
-            name(Field::Disturbance)
-        ))
-    })?;
+    Ok(FaultScenario {
+        name: "cli".into(),
+        description: String::new(),
+        operating_point: None,
+        line,
+        circuit,
+        lambda,
+        t0_s: o.t0,
+        t1_s: t1,
+        t2_s: o.t2,
+    })
+}
+
+/// The faulted line of `o` (the case's first fault's when `o` names none), checked
+/// with its circuit.
+fn line_fault(case: &Case, o: &RunOptions, name: Names) -> Result<String> {
     let line = match &o.line {
         Some(l) => l.clone(),
         None => case.faults.first().map(|f| f.line.clone()).ok_or_else(|| {
@@ -246,26 +257,7 @@ pub fn fault_from(
             l.circuits
         )));
     }
-    let fname = |d| name(Field::Fault(d)).to_string();
-    if let Some(x) = violations(o.t0, t1, o.t2, lambda, o.t_end, fname).first() {
-        return Err(Error::bad_input(format!(
-            "{} {}: {}",
-            name(Field::Fault(x.datum)),
-            x.value,
-            x.rule
-        )));
-    }
-    Ok(FaultScenario {
-        name: "cli".into(),
-        description: String::new(),
-        operating_point: None,
-        line,
-        circuit: o.circuit,
-        lambda,
-        t0_s: o.t0,
-        t1_s: t1,
-        t2_s: o.t2,
-    })
+    Ok(line)
 }
 
 /// Check a bus fault: the bus and the opened branches exist, the impedance is finite
