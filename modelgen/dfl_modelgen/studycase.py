@@ -228,6 +228,31 @@ def ab(a_fn: Callable[..., Any], case: Case, m: Machine) -> tuple[np.ndarray, np
     return np.array(a.full()), np.array(b.full())
 
 
+# Digits kept of the numbers that come out of LAPACK (eigenvalues, the CARE, the
+# return-difference minimum): their last bits depend on the BLAS kernels the CPU selects,
+# and the report must be the same on every machine (`cargo xtask gen --check`). Eleven
+# significant digits (of the largest entry of a vector) sit far above the differences seen
+# between machines (1e-14) and below the tolerances of the checks that read them (1e-9).
+SIGNIFICANT = 11
+# The frequency of the return-difference minimum sits in a flat valley (the bounded search
+# stops at xatol 1e-10 on a function flat to second order): seven digits.
+SIGNIFICANT_FREQ = 7
+
+
+def rounded(x: float, scale: float, digits: int = SIGNIFICANT) -> float:
+    """`x` rounded to `digits` significant digits of `scale` (`|x| <= scale`), so a
+    component that is zero up to rounding (an imaginary part of a real eigenvalue) is 0."""
+    if scale == 0.0 or not math.isfinite(scale):
+        return float(x)
+    q = 10.0 ** (math.floor(math.log10(abs(scale))) - digits + 1)
+    return float(round(x / q) * q) + 0.0
+
+
+def rounded_vec(xs: Any) -> list[float]:
+    scale = max(abs(float(x)) for x in xs)
+    return [float(f"{rounded(float(x), scale):.{SIGNIFICANT + 2}g}") for x in xs]
+
+
 def return_difference_min(
     a: np.ndarray, b: np.ndarray, k: np.ndarray, w_lo: float = 1e-3, w_hi: float = 1e3
 ) -> tuple[float, float]:
@@ -247,12 +272,13 @@ def return_difference_min(
         mag, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10}
     )
     w = float(r.x) if r.fun <= vals[i] else float(grid[i])
-    return mag(w), w
+    w = float(f"{w:.{SIGNIFICANT_FREQ}g}")
+    return float(f"{mag(w):.{SIGNIFICANT}g}"), w
 
 
 def eig(a: np.ndarray) -> list[list[float]]:
-    ev = sorted(np.linalg.eigvals(a), key=lambda c: (c.real, c.imag))
-    return [[float(c.real), float(c.imag)] for c in ev]
+    ev = sorted(np.linalg.eigvals(a), key=lambda c: (round(c.real, 8), round(c.imag, 8)))
+    return [rounded_vec([c.real, c.imag]) for c in ev]
 
 
 def lq(a: np.ndarray, b: np.ndarray, q: list[float], r: float) -> np.ndarray:
@@ -281,7 +307,7 @@ def gain_table(a_fn: Callable[..., Any], case: Case) -> list[dict[str, Any]]:
                 "eigenvalues_omega_rad_s": eig(a - b @ k[None, :]),
                 "eigenvalues_omega_pu": eig(a - b @ k_pu[None, :]),
                 "lq_q_500_10_1_r_1": {
-                    "k": [float(x) for x in kq],
+                    "k": rounded_vec(kq),
                     "eigenvalues": eig(a - b @ kq[None, :]),
                     "return_difference_min": return_difference_min(a, b, kq)[0],
                 },
