@@ -3,18 +3,24 @@
 //! * [`radau5`] — 3-stage Radau IIA (order 5) integrator for semi-explicit
 //!   index-1 DAEs `M y' = F(t, y)` with analytic Jacobian, error control and
 //!   dense output, after Hairer & Wanner's `RADAU5`.
+//! * [`rodas`] — Rodas5P, an 8-stage linearly implicit Rosenbrock method (order
+//!   5(4), stiffly accurate) for the same problem class and the same API, with its
+//!   own dense output; one Jacobian and one LU per step, no Newton iteration.
 //! * [`care`] — continuous algebraic Riccati equation by the matrix sign
 //!   function, with the LQ gain and closed-loop eigenvalues.
 //! * [`fit`] — least-squares fits of measured series (the exponent of a power law).
 
 pub mod care;
+mod events;
 pub mod fit;
 mod lu;
 pub mod radau5;
 mod reduced;
+pub mod rodas;
 
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
 pub use radau5::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
     OutputGrid, Radau5, Stats, SystemError, Tolerance,
 };
+pub use rodas::Rodas5P;

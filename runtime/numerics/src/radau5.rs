@@ -231,13 +231,13 @@ fn eigen_constants() -> (f64, f64, f64) {
     (1.0 / u1, alph / cno, beta / cno)
 }
 
-const UROUND: f64 = f64::EPSILON;
+pub(crate) const UROUND: f64 = f64::EPSILON;
 
 /// Whether an event with value `old` at the step start and `new` at a later
 /// point has fired: `old ≠ 0` and `new` is zero or of the opposite sign, in
 /// the allowed direction (`dir`: 0 both, > 0 rising only, < 0 falling only).
 /// An event with `old == 0` is disarmed until it moves away from zero.
-fn crossed(old: f64, new: f64, dir: i8) -> bool {
+pub(crate) fn crossed(old: f64, new: f64, dir: i8) -> bool {
     if old == 0.0 || !(new == 0.0 || (new > 0.0) != (old > 0.0)) {
         return false;
     }
@@ -257,6 +257,224 @@ fn dense_eval(cont: &[f64], x: f64, hold: f64, t: f64, out: &mut [f64]) {
         *o = cont[i]
             + s * (cont[i + n] + (s - C2M1) * (cont[i + 2 * n] + (s - C1M1) * cont[i + 3 * n]));
     }
+}
+
+/// Newton on the algebraic rows `F_alg(t, y) = 0` in the algebraic unknowns (the first
+/// `nd` components of `y` are left unchanged), with the algebraic block of the analytic
+/// Jacobian factored by `alg`; `tmp` (length `n`) and `jac` (`n x n`) are scratch.
+/// Shared by [`Radau5::solve_algebraic`] and [`crate::rodas::Rodas5P::solve_algebraic`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn solve_algebraic_dense<S: DaeSystem + ?Sized>(
+    sys: &mut S,
+    t: f64,
+    y: &mut [f64],
+    opts: &ConsistencyOptions,
+    nd: usize,
+    tmp: &mut [f64],
+    jac: &mut DMatrix<f64>,
+    alg: &mut DenseLu<f64>,
+    stats: &mut Stats,
+) -> Result<usize, IntegratorError> {
+    let n = y.len();
+    if nd == n {
+        return Ok(0);
+    }
+    let sys_err = |source| IntegratorError::System { t, h: 0.0, source };
+    let mut step_converged = false;
+    for iter in 0..=opts.max_iter {
+        sys.residual(t, y, tmp).map_err(sys_err)?;
+        stats.rhs_evals += 1;
+        if let Some(i) = tmp.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t,
+                h: 0.0,
+                component: i,
+            });
+        }
+        let (mut rmax, mut worst) = (0.0, nd);
+        for i in nd..n {
+            if tmp[i].abs() > rmax {
+                rmax = tmp[i].abs();
+                worst = i;
+            }
+        }
+        if rmax <= opts.residual_tol || step_converged {
+            return Ok(iter);
+        }
+        if iter == opts.max_iter {
+            return Err(IntegratorError::ConsistencyFailure {
+                t,
+                component: worst,
+                residual: rmax,
+            });
+        }
+        jac.fill(0.0);
+        sys.jacobian(t, y, jac).map_err(sys_err)?;
+        stats.jacobian_evals += 1;
+        if let Some(k) = jac.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t,
+                h: 0.0,
+                component: k % n,
+            });
+        }
+        for j in nd..n {
+            for i in nd..n {
+                alg.a[(i - nd, j - nd)] = jac[(i, j)];
+            }
+        }
+        stats.lu_factorizations += 1;
+        alg.factor().map_err(|k| IntegratorError::SingularMatrix {
+            t,
+            h: 0.0,
+            component: nd + k,
+        })?;
+        let rhs = &mut tmp[nd..];
+        alg.solve(rhs);
+        step_converged = true;
+        for (yi, &d) in y[nd..].iter_mut().zip(&tmp[nd..]) {
+            *yi -= d;
+            if d.abs() > opts.step_tol * (1.0 + yi.abs()) {
+                step_converged = false;
+            }
+        }
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t,
+                h: 0.0,
+                component: i,
+            });
+        }
+    }
+    unreachable!("loop returns at iter == max_iter")
+}
+
+/// Hairer's starting-step heuristic (`HINIT` of `DOP853`; Hairer, Nørsett & Wanner,
+/// *Solving ODE I*, Sect. II.4) on the differential components (the first `nd`), with
+/// `fy = F(x, y)` and the error weights `scal`; `expo` is `1 / (q + 1)` for an error
+/// estimate of order `q`. One residual evaluation into the scratch `tmp`, `tmp2`.
+/// Shared by Radau5 (exponent 1/4) and Rodas5P (1/5).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn starting_step<S: DaeSystem + ?Sized>(
+    sys: &mut S,
+    x: f64,
+    y: &[f64],
+    fy: &[f64],
+    scal: &[f64],
+    nd: usize,
+    hmax: f64,
+    expo: f64,
+    tmp: &mut [f64],
+    tmp2: &mut [f64],
+    stats: &mut Stats,
+) -> Result<f64, IntegratorError> {
+    if nd == 0 {
+        return Ok(1e-6f64.min(hmax));
+    }
+    let (mut dnf, mut dny) = (0.0, 0.0);
+    for i in 0..nd {
+        dnf += (fy[i] / scal[i]).powi(2);
+        dny += (y[i] / scal[i]).powi(2);
+    }
+    let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+        1e-6
+    } else {
+        (dny / dnf).sqrt() * 0.01
+    };
+    h = h.min(hmax);
+    // Explicit Euler step on the differential part (algebraic part kept).
+    for i in 0..y.len() {
+        tmp[i] = if i < nd { y[i] + h * fy[i] } else { y[i] };
+    }
+    sys.residual(x + h, tmp, tmp2)
+        .map_err(|source| IntegratorError::System { t: x, h, source })?;
+    stats.rhs_evals += 1;
+    let mut der2 = 0.0;
+    for i in 0..nd {
+        der2 += ((tmp2[i] - fy[i]) / scal[i]).powi(2);
+    }
+    let der2 = der2.sqrt() / h;
+    let der12 = der2.max(dnf.sqrt());
+    let h1 = if !der12.is_finite() {
+        1e-6
+    } else if der12 <= 1e-15 {
+        (h * 1e-3).max(1e-6)
+    } else {
+        (0.01 / der12).powf(expo)
+    };
+    Ok((100.0 * h).min(h1).min(hmax))
+}
+
+/// Check `opts` for a system of `n` unknowns (the rules of [`Radau5::set_options`],
+/// shared with [`crate::rodas::Rodas5P::set_options`]).
+pub(crate) fn validate_options(opts: &Options, n: usize) -> Result<(), IntegratorError> {
+    let bad = |m: String| Err(IntegratorError::InvalidInput(m));
+    if !(opts.rtol.is_finite() && opts.rtol > 10.0 * UROUND) {
+        return bad(format!(
+            "rtol must be finite and > 10·eps, got {}",
+            opts.rtol
+        ));
+    }
+    match &opts.atol {
+        Tolerance::Scalar(a) => {
+            if !(a.is_finite() && *a > 0.0) {
+                return bad(format!("atol must be finite and > 0, got {a}"));
+            }
+        }
+        Tolerance::PerComponent(v) => {
+            if v.len() != n {
+                return bad(format!("atol has {} entries, expected {}", v.len(), n));
+            }
+            if let Some(a) = v.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
+                return bad(format!("atol entries must be finite and > 0, got {a}"));
+            }
+        }
+    }
+    if let Some(h0) = opts.h0
+        && !(h0.is_finite() && h0 > 0.0)
+    {
+        return bad(format!("h0 must be finite and > 0, got {h0}"));
+    }
+    if let Some(hf) = opts.fixed_step
+        && !(hf.is_finite() && hf > 0.0)
+    {
+        return bad(format!("fixed_step must be finite and > 0, got {hf}"));
+    }
+    if opts.h_max.is_nan() || opts.h_max <= 0.0 || !(opts.h_min.is_finite() && opts.h_min >= 0.0) {
+        return bad("need h_max > 0 and finite h_min >= 0".into());
+    }
+    if opts.newton_max_iter == 0 || opts.max_steps == 0 {
+        return bad("newton_max_iter and max_steps must be > 0".into());
+    }
+    if let Some(ft) = opts.newton_tol
+        && !(ft.is_finite() && ft > 0.0)
+    {
+        return bad(format!("newton_tol must be finite and > 0, got {ft}"));
+    }
+    let in_range = |v: f64, lo: f64, hi: f64| v > lo && v <= hi;
+    if !in_range(opts.safety, 0.0, 1.0)
+        || !in_range(opts.fac_min, 0.0, 1.0)
+        || !in_range(opts.fac_max, 1.0 - f64::EPSILON, f64::MAX)
+    {
+        return bad("need 0 < safety <= 1, 0 < fac_min <= 1 <= fac_max".into());
+    }
+    if !(opts.event_tol.is_finite() && opts.event_tol >= 0.0) {
+        return bad(format!(
+            "event_tol must be finite and >= 0, got {}",
+            opts.event_tol
+        ));
+    }
+    let (q1, q2) = opts.lu_reuse_band;
+    if !(q1 <= 1.0 && q2 >= 1.0) {
+        return bad("lu_reuse_band must contain 1".into());
+    }
+    let (s1, s2) = opts.lu_stale_band;
+    if !(s1 > 0.0 && s1 <= 1.0 && s2 >= 1.0 && s2.is_finite()) {
+        return bad(format!(
+            "lu_stale_band must be a finite band (lo, hi) with 0 < lo <= 1 <= hi, got ({s1}, {s2})"
+        ));
+    }
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------
@@ -293,6 +511,21 @@ pub trait DaeSystem {
     /// is zeroed by the integrator before each call, so only nonzero entries
     /// need to be written.
     fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<(), SystemError>;
+
+    /// The analytic partial derivative `∂F/∂t` at `(t, y)` into `dfdt` (`len == n`),
+    /// needed by the Rosenbrock method ([`crate::rodas::Rodas5P`]; Radau5 never calls
+    /// it). Returns `Ok(false)` when `F` does not depend on `t` explicitly, leaving
+    /// `dfdt` untouched: the default, right for a system that is autonomous between
+    /// the caller's switching instants. A non-autonomous system must override it (the
+    /// integrators never differentiate numerically).
+    fn time_derivative(
+        &mut self,
+        _t: f64,
+        _y: &[f64],
+        _dfdt: &mut [f64],
+    ) -> Result<bool, SystemError> {
+        Ok(false)
+    }
 
     /// Number of event functions (default 0: no events). Read once at the
     /// start of each [`Radau5::integrate`] call.
@@ -631,11 +864,11 @@ impl OutputGrid {
         self.next = 0;
     }
 
-    fn peek(&self) -> Option<f64> {
+    pub(crate) fn peek(&self) -> Option<f64> {
         self.points.get(self.next).copied()
     }
 
-    fn advance(&mut self) {
+    pub(crate) fn advance(&mut self) {
         self.next += 1;
     }
 }
@@ -853,75 +1086,7 @@ impl Radau5 {
 
     /// Replace the options (validated).
     pub fn set_options(&mut self, opts: Options) -> Result<(), IntegratorError> {
-        let bad = |m: String| Err(IntegratorError::InvalidInput(m));
-        if !(opts.rtol.is_finite() && opts.rtol > 10.0 * UROUND) {
-            return bad(format!(
-                "rtol must be finite and > 10·eps, got {}",
-                opts.rtol
-            ));
-        }
-        match &opts.atol {
-            Tolerance::Scalar(a) => {
-                if !(a.is_finite() && *a > 0.0) {
-                    return bad(format!("atol must be finite and > 0, got {a}"));
-                }
-            }
-            Tolerance::PerComponent(v) => {
-                if v.len() != self.n {
-                    return bad(format!("atol has {} entries, expected {}", v.len(), self.n));
-                }
-                if let Some(a) = v.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
-                    return bad(format!("atol entries must be finite and > 0, got {a}"));
-                }
-            }
-        }
-        if let Some(h0) = opts.h0
-            && !(h0.is_finite() && h0 > 0.0)
-        {
-            return bad(format!("h0 must be finite and > 0, got {h0}"));
-        }
-        if let Some(hf) = opts.fixed_step
-            && !(hf.is_finite() && hf > 0.0)
-        {
-            return bad(format!("fixed_step must be finite and > 0, got {hf}"));
-        }
-        if opts.h_max.is_nan()
-            || opts.h_max <= 0.0
-            || !(opts.h_min.is_finite() && opts.h_min >= 0.0)
-        {
-            return bad("need h_max > 0 and finite h_min >= 0".into());
-        }
-        if opts.newton_max_iter == 0 || opts.max_steps == 0 {
-            return bad("newton_max_iter and max_steps must be > 0".into());
-        }
-        if let Some(ft) = opts.newton_tol
-            && !(ft.is_finite() && ft > 0.0)
-        {
-            return bad(format!("newton_tol must be finite and > 0, got {ft}"));
-        }
-        let in_range = |v: f64, lo: f64, hi: f64| v > lo && v <= hi;
-        if !in_range(opts.safety, 0.0, 1.0)
-            || !in_range(opts.fac_min, 0.0, 1.0)
-            || !in_range(opts.fac_max, 1.0 - f64::EPSILON, f64::MAX)
-        {
-            return bad("need 0 < safety <= 1, 0 < fac_min <= 1 <= fac_max".into());
-        }
-        if !(opts.event_tol.is_finite() && opts.event_tol >= 0.0) {
-            return bad(format!(
-                "event_tol must be finite and >= 0, got {}",
-                opts.event_tol
-            ));
-        }
-        let (q1, q2) = opts.lu_reuse_band;
-        if !(q1 <= 1.0 && q2 >= 1.0) {
-            return bad("lu_reuse_band must contain 1".into());
-        }
-        let (s1, s2) = opts.lu_stale_band;
-        if !(s1 > 0.0 && s1 <= 1.0 && s2 >= 1.0 && s2.is_finite()) {
-            return bad(format!(
-                "lu_stale_band must be a finite band (lo, hi) with 0 < lo <= 1 <= hi, got ({s1}, {s2})"
-            ));
-        }
+        validate_options(&opts, self.n)?;
         // RADAU5 tolerance transformation.
         let expm = 2.0 / 3.0;
         self.rtol_t = 0.1 * opts.rtol.powf(expm);
@@ -1046,80 +1211,17 @@ impl Radau5 {
                 component: i,
             });
         }
-        let (n, nd) = (self.n, self.n_diff);
-        if nd == n {
-            return Ok(0);
-        }
-        let sys_err = |source| IntegratorError::System { t, h: 0.0, source };
-        let mut step_converged = false;
-        for iter in 0..=opts.max_iter {
-            sys.residual(t, y, &mut self.tmp).map_err(sys_err)?;
-            self.stats.rhs_evals += 1;
-            if let Some(i) = self.tmp.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: i,
-                });
-            }
-            let (mut rmax, mut worst) = (0.0, nd);
-            for i in nd..n {
-                if self.tmp[i].abs() > rmax {
-                    rmax = self.tmp[i].abs();
-                    worst = i;
-                }
-            }
-            if rmax <= opts.residual_tol || step_converged {
-                return Ok(iter);
-            }
-            if iter == opts.max_iter {
-                return Err(IntegratorError::ConsistencyFailure {
-                    t,
-                    component: worst,
-                    residual: rmax,
-                });
-            }
-            self.jac.fill(0.0);
-            sys.jacobian(t, y, &mut self.jac).map_err(sys_err)?;
-            self.stats.jacobian_evals += 1;
-            if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: k % n,
-                });
-            }
-            for j in nd..n {
-                for i in nd..n {
-                    self.alg.a[(i - nd, j - nd)] = self.jac[(i, j)];
-                }
-            }
-            self.stats.lu_factorizations += 1;
-            self.alg
-                .factor()
-                .map_err(|k| IntegratorError::SingularMatrix {
-                    t,
-                    h: 0.0,
-                    component: nd + k,
-                })?;
-            let rhs = &mut self.tmp[nd..];
-            self.alg.solve(rhs);
-            step_converged = true;
-            for (yi, &d) in y[nd..].iter_mut().zip(&self.tmp[nd..]) {
-                *yi -= d;
-                if d.abs() > opts.step_tol * (1.0 + yi.abs()) {
-                    step_converged = false;
-                }
-            }
-            if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: i,
-                });
-            }
-        }
-        unreachable!("loop returns at iter == max_iter")
+        solve_algebraic_dense(
+            sys,
+            t,
+            y,
+            opts,
+            self.n_diff,
+            &mut self.tmp,
+            &mut self.jac,
+            &mut self.alg,
+            &mut self.stats,
+        )
     }
 
     /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`).
@@ -1948,46 +2050,19 @@ impl Radau5 {
         x: f64,
         hmax: f64,
     ) -> Result<f64, IntegratorError> {
-        let nd = self.n_diff;
-        if nd == 0 {
-            return Ok(1e-6f64.min(hmax));
-        }
-        let (mut dnf, mut dny) = (0.0, 0.0);
-        for i in 0..nd {
-            dnf += (self.fy[i] / self.scal[i]).powi(2);
-            dny += (self.y[i] / self.scal[i]).powi(2);
-        }
-        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
-            1e-6
-        } else {
-            (dny / dnf).sqrt() * 0.01
-        };
-        h = h.min(hmax);
-        // Explicit Euler step on the differential part (algebraic part kept).
-        for i in 0..self.n {
-            self.tmp[i] = if i < nd {
-                self.y[i] + h * self.fy[i]
-            } else {
-                self.y[i]
-            };
-        }
-        sys.residual(x + h, &self.tmp, &mut self.tmp2)
-            .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.stats.rhs_evals += 1;
-        let mut der2 = 0.0;
-        for i in 0..nd {
-            der2 += ((self.tmp2[i] - self.fy[i]) / self.scal[i]).powi(2);
-        }
-        let der2 = der2.sqrt() / h;
-        let der12 = der2.max(dnf.sqrt());
-        let h1 = if !der12.is_finite() {
-            1e-6
-        } else if der12 <= 1e-15 {
-            (h * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der12).powf(0.25)
-        };
-        Ok((100.0 * h).min(h1).min(hmax))
+        starting_step(
+            sys,
+            x,
+            &self.y,
+            &self.fy,
+            &self.scal,
+            self.n_diff,
+            hmax,
+            0.25,
+            &mut self.tmp,
+            &mut self.tmp2,
+            &mut self.stats,
+        )
     }
 
     /// Bookkeeping when the output callback stopped the integration: an event

@@ -1,0 +1,1059 @@
+//! Linearly implicit Rosenbrock–Wanner integrator Rodas5P for semi-explicit index-1
+//! DAEs `M y' = F(t, y)`, `M = diag(1, …, 1, 0, …, 0)`: the problem class, the
+//! [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`] and
+//! [`EventInfo`] semantics of [`crate::radau5`] (read its module docs: output grids
+//! across piecewise calls, events, consistent restarts).
+//!
+//! # Method
+//!
+//! G. Steinebach, *Construction of Rosenbrock–Wanner method Rodas5P and numerical
+//! benchmarks within the Julia Differential Equations package*, BIT Numer. Math. 63, 27
+//! (2023): 8 stages, order 5 with an embedded order-4 solution, stiffly accurate and
+//! L-stable, with the order conditions for index-1 DAEs with a singular mass matrix
+//! satisfied (the method PowerSimulationsDynamics.jl uses for such DAEs). One step from
+//! `(x, y)` with the exact Jacobian `J = ∂F/∂y(x, y)`:
+//!
+//! ```text
+//! (M/(hγ) − J) k_i = F(x + c_i h, y + Σ_{j<i} a_ij k_j) + h d_i ∂F/∂t + M Σ_{j<i} (C_ij/h) k_j
+//! y_new = y + Σ_{j<8} a_8j k_j + k_8,        error estimate k_8
+//! ```
+//!
+//! one Jacobian, one LU of `M/(hγ) − J` (singleton rows eliminated as in Radau5), 8
+//! residuals and 8 solves per step, no Newton iteration. `∂F/∂t` comes from
+//! [`DaeSystem::time_derivative`] (default: autonomous, zero). The coefficients (`A`,
+//! `C`, `c`, `d`, `γ` and the dense-output matrix `H`) are those of `Rodas5PTableau`
+//! in SciML/OrdinaryDiffEq.jl, file
+//! `lib/OrdinaryDiffEqRosenbrock/src/rosenbrock_tableaus.jl` (constants `RODAS5PA`,
+//! `RODAS5PC`, `RODAS5Pc`, `RODAS5Pd`, `RODAS5PH`), digits as published there; the
+//! tests check the convergence order on an ODE and on an index-1 DAE with known
+//! solutions (`runtime/numerics/tests/rodas.rs`).
+//!
+//! # Dense output
+//!
+//! The method's own interpolant (`H`, three rows): with `θ = (t − x_old)/h` and `κ_r =
+//! Σ_i H_ri k_i`, `y(θ) = (1 − θ) y_old + θ (y_new + (1 − θ)(κ_1 + θ (κ_2 + θ κ_3)))`, a
+//! quartic in `θ` through both step ends, covering the algebraic components too. Output
+//! points and events use it. A component event (`g_i = y[k] − c`) is tested at the
+//! roots of the quartic's derivative inside the step (a cubic; found by splitting the
+//! step at the roots of its derivative and bisecting each sign change), between which
+//! the quartic is monotone, so every sign change inside the step is seen.
+//!
+//! # Error control
+//!
+//! The local error `k_8` in the RMS norm with weights `atol_i + rtol·max(|y_i|,
+//! |y_new,i|)` (the user tolerances as given: no RADAU5-style transformation; algebraic
+//! components included unless [`Options::algebraic_in_error`] is false); new step `h ·
+//! clamp(safety · err^(−1/5))` combined with Gustafsson's predictive controller
+//! ([`Options::predictive_controller`]). A Jacobian and a factorization at every step
+//! (a rejected step refactors at the same Jacobian). The Newton options of [`Options`]
+//! (`newton_*`, `jacobian_reuse_theta`, `lu_reuse_band`, `lu_stale_band`) do not apply.
+//!
+//! The step loop performs no heap allocation (event buffers are sized at the start of
+//! each `integrate` call).
+
+use crate::events::{EventTracker, cubic_roots_in_unit};
+use crate::lu::DenseLu;
+use crate::radau5::{
+    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Stats,
+    Tolerance, UROUND, solve_algebraic_dense, starting_step, validate_options,
+};
+use crate::reduced::{ShiftedLu, Singletons};
+use nalgebra::DMatrix;
+
+/// Stages.
+const S: usize = 8;
+
+/// Rodas5P coefficients (SciML/OrdinaryDiffEq.jl, `rosenbrock_tableaus.jl`,
+/// `Rodas5PTableau`), digits as published there.
+#[allow(clippy::excessive_precision, clippy::unreadable_literal)]
+mod tableau {
+    use super::S;
+    pub const GAMMA: f64 = 0.21193756319429014;
+    /// `a_ij` (strictly lower triangular).
+    pub const A: [[f64; S]; S] = [
+        [0.0; S],
+        [3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [
+            2.849394379747939,
+            0.45842242204463923,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            -6.954028509809101,
+            2.489845061869568,
+            -10.358996098473584,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            2.8029986275628964,
+            0.5072464736228206,
+            -0.3988312541770524,
+            -0.04721187230404641,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            -7.502846399306121,
+            2.561846144803919,
+            -11.627539656261098,
+            -0.18268767659942256,
+            0.030198172008377946,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            -7.502846399306121,
+            2.561846144803919,
+            -11.627539656261098,
+            -0.18268767659942256,
+            0.030198172008377946,
+            1.0,
+            0.0,
+            0.0,
+        ],
+        [
+            -7.502846399306121,
+            2.561846144803919,
+            -11.627539656261098,
+            -0.18268767659942256,
+            0.030198172008377946,
+            1.0,
+            1.0,
+            0.0,
+        ],
+    ];
+    /// `C_ij` (strictly lower triangular, `S × (S − 1)`).
+    pub const C: [[f64; S - 1]; S] = [
+        [0.0; S - 1],
+        [-14.155112264123755, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [
+            -17.97296035885952,
+            -2.859693295451294,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            147.12150275711716,
+            -1.41221402718213,
+            71.68940251302358,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            165.43517024871676,
+            -0.4592823456491126,
+            42.90938336958603,
+            -5.961986721573306,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            24.854864614690072,
+            -3.0009227002832186,
+            47.4931110020768,
+            5.5814197821558125,
+            -0.6610691825249471,
+            0.0,
+            0.0,
+        ],
+        [
+            30.91273214028599,
+            -3.1208243349937974,
+            77.79954646070892,
+            34.28646028294783,
+            -19.097331116725623,
+            -28.087943162872662,
+            0.0,
+        ],
+        [
+            37.80277123390563,
+            -3.2571969029072276,
+            112.26918849496327,
+            66.9347231244047,
+            -40.06618937091002,
+            -54.66780262877968,
+            -9.48861652309627,
+        ],
+    ];
+    /// Stage times `c_i`.
+    pub const CT: [f64; S] = [
+        0.0,
+        0.6358126895828704,
+        0.4095798393397535,
+        0.9769306725060716,
+        0.4288403609558664,
+        1.0,
+        1.0,
+        1.0,
+    ];
+    /// `d_i = Σ_j γ_ij` (weights of `∂F/∂t`).
+    pub const D: [f64; S] = [
+        0.21193756319429014,
+        -0.42387512638858027,
+        -0.3384627126235924,
+        1.8046452872882734,
+        2.325825639765069,
+        0.0,
+        0.0,
+        0.0,
+    ];
+    /// Dense-output matrix `H` (3 × S).
+    pub const H: [[f64; S]; 3] = [
+        [
+            25.948786856663858,
+            -2.5579724845846235,
+            10.433815404888879,
+            -2.3679251022685204,
+            0.524948541321073,
+            1.1241088310450404,
+            0.4272876194431874,
+            -0.17202221070155493,
+        ],
+        [
+            -9.91568850695171,
+            -0.9689944594115154,
+            3.0438037242978453,
+            -24.495224566215796,
+            20.176138334709044,
+            15.98066361424651,
+            -6.789040303419874,
+            -6.710236069923372,
+        ],
+        [
+            11.419903575922262,
+            2.8879645146136994,
+            72.92137995996029,
+            80.12511834622643,
+            -52.072871366152654,
+            -59.78993625266729,
+            -0.15582684282751913,
+            4.883087185713722,
+        ],
+    ];
+}
+use tableau::*;
+
+/// The continuous extension over `[x_old, x_old + h]` at `t` (see the module docs),
+/// from `y0 = y(x_old)`, `y1 = y(x_old + h)` and `kd = [κ_1 | κ_2 | κ_3]`.
+fn dense_eval(y0: &[f64], y1: &[f64], kd: &[f64], x_old: f64, h: f64, t: f64, out: &mut [f64]) {
+    let n = out.len();
+    let th = (t - x_old) / h;
+    let th1 = 1.0 - th;
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = th1 * y0[i] + th * (y1[i] + th1 * (kd[i] + th * (kd[n + i] + th * kd[2 * n + i])));
+    }
+}
+
+/// Rodas5P integrator workspace for systems of a fixed size (create once, reuse for any
+/// number of [`Rodas5P::integrate`] calls; each call restarts the method).
+#[derive(Debug, Clone)]
+pub struct Rodas5P {
+    n: usize,
+    n_diff: usize,
+    opts: Options,
+    atol: Vec<f64>,
+    /// Current state and `F` there.
+    y: Vec<f64>,
+    fy: Vec<f64>,
+    /// `∂F/∂t` at the current point, when the system has it (`has_dt`).
+    dfdt: Vec<f64>,
+    has_dt: bool,
+    /// Stage increments `k_1 … k_8`, flat (stride `n`).
+    k: Vec<f64>,
+    /// Stage point, stage right-hand side / step result.
+    u: Vec<f64>,
+    rhs: Vec<f64>,
+    y_new: Vec<f64>,
+    /// State at the start of the last accepted step, and its dense coefficients.
+    y_old: Vec<f64>,
+    kd: Vec<f64>,
+    scal: Vec<f64>,
+    tmp: Vec<f64>,
+    tmp2: Vec<f64>,
+    jac: DMatrix<f64>,
+    lu: ShiftedLu<f64>,
+    pattern: Singletons,
+    alg: DenseLu<f64>,
+    /// Last accepted step `[x - hold, x]`.
+    x: f64,
+    hold: f64,
+    dense_valid: bool,
+    worst: usize,
+    h_suggest: Option<f64>,
+    h_next: Option<f64>,
+    stats: Stats,
+    ev: EventTracker,
+}
+
+/// The step loop's state during one [`Rodas5P::integrate`] call.
+struct Loop {
+    t_end: f64,
+    hmax: f64,
+    n_err: usize,
+    x: f64,
+    h: f64,
+    last: bool,
+    first: bool,
+    reject: bool,
+    /// Jacobian (and `∂F/∂t`) at the current point are needed.
+    need_jac: bool,
+    nsing: usize,
+    nonfinite_count: usize,
+    naccpt: usize,
+    hacc: f64,
+    erracc: f64,
+    nsteps: usize,
+}
+
+/// How [`Rodas5P::integrate`] starts: done at once, or with the loop's state.
+enum Start {
+    Done(Outcome),
+    Run(Loop),
+}
+
+/// Error estimate exponent: `1 / (q + 1)` with the embedded order `q = 4`.
+const ERR_EXP: f64 = 0.2;
+
+impl Rodas5P {
+    /// Workspace for systems with `n` unknowns of which the first `n_diff` are
+    /// differential.
+    pub fn new(n: usize, n_diff: usize, opts: Options) -> Result<Self, IntegratorError> {
+        if n == 0 || n_diff > n {
+            return Err(IntegratorError::InvalidInput(format!(
+                "need n > 0 and n_diff <= n (n = {n}, n_diff = {n_diff})"
+            )));
+        }
+        let mut s = Self {
+            n,
+            n_diff,
+            opts: Options::default(),
+            atol: vec![0.0; n],
+            y: vec![0.0; n],
+            fy: vec![0.0; n],
+            dfdt: vec![0.0; n],
+            has_dt: false,
+            k: vec![0.0; S * n],
+            u: vec![0.0; n],
+            rhs: vec![0.0; n],
+            y_new: vec![0.0; n],
+            y_old: vec![0.0; n],
+            kd: vec![0.0; 3 * n],
+            scal: vec![1.0; n],
+            tmp: vec![0.0; n],
+            tmp2: vec![0.0; n],
+            jac: DMatrix::zeros(n, n),
+            lu: ShiftedLu::new(n),
+            pattern: Singletons::new(n),
+            alg: DenseLu::new(n - n_diff),
+            x: 0.0,
+            hold: 0.0,
+            dense_valid: false,
+            worst: 0,
+            h_suggest: None,
+            h_next: None,
+            stats: Stats::default(),
+            ev: EventTracker::default(),
+        };
+        s.set_options(opts)?;
+        Ok(s)
+    }
+
+    /// Replace the options (validated as for Radau5).
+    pub fn set_options(&mut self, opts: Options) -> Result<(), IntegratorError> {
+        validate_options(&opts, self.n)?;
+        for i in 0..self.n {
+            self.atol[i] = match &opts.atol {
+                Tolerance::Scalar(a) => *a,
+                Tolerance::PerComponent(v) => v[i],
+            };
+        }
+        if !opts.eliminate_singletons {
+            self.pattern = Singletons::new(self.n);
+        }
+        self.opts = opts;
+        Ok(())
+    }
+
+    pub fn options(&self) -> &Options {
+        &self.opts
+    }
+
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    pub fn n_diff(&self) -> usize {
+        self.n_diff
+    }
+
+    /// Counters since construction or [`Rodas5P::reset_stats`] (`newton_iters` stays 0:
+    /// the method has no Newton iteration; `lu_factorizations` counts one per step
+    /// attempt and per consistency-solve iteration).
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    pub fn reset_stats(&mut self) {
+        self.stats = Stats::default();
+    }
+
+    /// Step size the controller proposed after the last completed `integrate` call.
+    pub fn suggested_step(&self) -> Option<f64> {
+        self.h_suggest
+    }
+
+    /// Initial step for the next [`Rodas5P::integrate`] call only (as
+    /// [`crate::radau5::Radau5::set_initial_step`]).
+    pub fn set_initial_step(&mut self, h0: Option<f64>) {
+        self.h_next = h0.filter(|h| h.is_finite() && *h > 0.0);
+    }
+
+    /// Interval of the last accepted step, on which [`Rodas5P::dense_output`] is valid.
+    pub fn last_step(&self) -> Option<(f64, f64)> {
+        self.dense_valid.then_some((self.x - self.hold, self.x))
+    }
+
+    /// The continuous extension of the last accepted step at `t` (false, `out`
+    /// untouched, if no step was taken or `out.len() != n`).
+    pub fn dense_output(&self, t: f64, out: &mut [f64]) -> bool {
+        if !self.dense_valid || out.len() != self.n {
+            return false;
+        }
+        dense_eval(
+            &self.y_old,
+            &self.y,
+            &self.kd,
+            self.x - self.hold,
+            self.hold,
+            t,
+            out,
+        );
+        true
+    }
+
+    /// Events fired at the time returned by the last [`Rodas5P::integrate`] call,
+    /// sorted by index (empty if that call returned no event).
+    pub fn fired_events(&self) -> &[crate::radau5::EventInfo] {
+        self.ev.fired()
+    }
+
+    fn check_system<Y: DaeSystem + ?Sized>(&self, sys: &Y) -> Result<(), IntegratorError> {
+        if sys.n() != self.n || sys.n_diff() != self.n_diff {
+            return Err(IntegratorError::InvalidInput(format!(
+                "system has n = {}, n_diff = {}, workspace has n = {}, n_diff = {}",
+                sys.n(),
+                sys.n_diff(),
+                self.n,
+                self.n_diff
+            )));
+        }
+        Ok(())
+    }
+
+    /// Make the algebraic components of `y` consistent at `t` (as
+    /// [`crate::radau5::Radau5::solve_algebraic`], the same Newton iteration).
+    pub fn solve_algebraic<Y: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut Y,
+        t: f64,
+        y: &mut [f64],
+        opts: &ConsistencyOptions,
+    ) -> Result<usize, IntegratorError> {
+        self.check_system(sys)?;
+        if y.len() != self.n {
+            return Err(IntegratorError::InvalidInput(format!(
+                "y has length {}, expected {}",
+                y.len(),
+                self.n
+            )));
+        }
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t,
+                h: 0.0,
+                component: i,
+            });
+        }
+        solve_algebraic_dense(
+            sys,
+            t,
+            y,
+            opts,
+            self.n_diff,
+            &mut self.tmp,
+            &mut self.jac,
+            &mut self.alg,
+            &mut self.stats,
+        )
+    }
+
+    /// Error weights `atol + rtol·|v|` into `scal`.
+    fn compute_scal(&mut self) {
+        let rtol = self.opts.rtol;
+        for ((s, &a), &y) in self.scal.iter_mut().zip(&self.atol).zip(&self.y) {
+            *s = a + rtol * y.abs();
+        }
+    }
+
+    /// `fy = F(x, y)`; non-finite values are an error.
+    fn eval_fy<Y: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut Y,
+        x: f64,
+        h: f64,
+    ) -> Result<(), IntegratorError> {
+        sys.residual(x, &self.y, &mut self.fy)
+            .map_err(|source| IntegratorError::System { t: x, h, source })?;
+        self.stats.rhs_evals += 1;
+        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t: x,
+                h,
+                component: i,
+            });
+        }
+        Ok(())
+    }
+
+    /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`): the contract of
+    /// [`crate::radau5::Radau5::integrate`] (output points, stops, events, the state
+    /// returned in `y`).
+    pub fn integrate<Y, O>(
+        &mut self,
+        sys: &mut Y,
+        t0: f64,
+        y: &mut [f64],
+        t_end: f64,
+        grid: &mut OutputGrid,
+        mut out: O,
+    ) -> Result<Outcome, IntegratorError>
+    where
+        Y: DaeSystem + ?Sized,
+        O: FnMut(f64, &[f64]) -> Control,
+    {
+        let mut st = match self.start(sys, t0, y, t_end, grid, &mut out)? {
+            Start::Done(outcome) => return Ok(outcome),
+            Start::Run(st) => st,
+        };
+        loop {
+            self.count_step(&mut st)?;
+            if st.need_jac {
+                self.new_jacobian(sys, &st)?;
+                st.need_jac = false;
+            }
+            if !self.factor(&mut st)? {
+                continue;
+            }
+            match self.stages(sys, st.x, st.h)? {
+                Some(i) => {
+                    st.nonfinite_count += 1;
+                    if st.nonfinite_count > self.opts.max_nonfinite_retries
+                        || self.opts.fixed_step.is_some()
+                    {
+                        return Err(IntegratorError::NonFinite {
+                            t: st.x,
+                            h: st.h,
+                            component: i,
+                        });
+                    }
+                    self.worst = i;
+                    st.h *= 0.5;
+                    st.reject = true;
+                    st.last = false;
+                    continue;
+                }
+                None => st.nonfinite_count = 0,
+            }
+            let err = if self.opts.fixed_step.is_some() {
+                0.0
+            } else {
+                self.error_norm(st.n_err)
+            };
+            let safe = self.opts.safety;
+            let facl = 1.0 / self.opts.fac_min;
+            let facr = 1.0 / self.opts.fac_max;
+            let quot = facr.max(facl.min(err.powf(ERR_EXP) / safe));
+            let hnew = st.h / quot;
+            if err <= 1.0 {
+                if let Some(outcome) =
+                    self.accept(sys, &mut st, err, quot, hnew, y, grid, &mut out)?
+                {
+                    return Ok(outcome);
+                }
+            } else {
+                st.reject = true;
+                st.last = false;
+                self.stats.rejected += 1;
+                st.h = if st.first { st.h * 0.1 } else { hnew };
+            }
+        }
+    }
+
+    /// Check the input, report grid points at or before `t0`, `F` and the event
+    /// functions at `t0`, the first step; or the outcome when there is nothing to
+    /// integrate (a stop at `t0`, or `t_end == t0`).
+    fn start<Y, O>(
+        &mut self,
+        sys: &mut Y,
+        t0: f64,
+        y: &[f64],
+        t_end: f64,
+        grid: &mut OutputGrid,
+        out: &mut O,
+    ) -> Result<Start, IntegratorError>
+    where
+        Y: DaeSystem + ?Sized,
+        O: FnMut(f64, &[f64]) -> Control,
+    {
+        self.check_system(sys)?;
+        let n = self.n;
+        let nd = self.n_diff;
+        if y.len() != n {
+            return Err(IntegratorError::InvalidInput(format!(
+                "y has length {}, expected {n}",
+                y.len()
+            )));
+        }
+        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
+            return Err(IntegratorError::InvalidInput(format!(
+                "need finite t0 <= t_end (t0 = {t0}, t_end = {t_end})"
+            )));
+        }
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t: t0,
+                h: 0.0,
+                component: i,
+            });
+        }
+        self.dense_valid = false;
+        self.ev.clear_fired();
+        self.y.copy_from_slice(y);
+        while let Some(p) = grid.peek() {
+            if p < t0 {
+                grid.advance();
+            } else if p == t0 {
+                grid.advance();
+                if out(p, y) == Control::Stop {
+                    return Ok(Start::Done(Outcome {
+                        t: t0,
+                        stopped: true,
+                        event: None,
+                    }));
+                }
+            } else {
+                break;
+            }
+        }
+        if t_end == t0 {
+            return Ok(Start::Done(Outcome {
+                t: t0,
+                stopped: false,
+                event: None,
+            }));
+        }
+        let opts = &self.opts;
+        let fixed = opts.fixed_step;
+        let n_err = if opts.algebraic_in_error || nd == 0 {
+            n
+        } else {
+            nd
+        };
+        let x = t0;
+        let hmax = opts.h_max.min(t_end - t0);
+        let h_once = self.h_next.take();
+        let auto_h0 = fixed.is_none() && h_once.is_none() && opts.h0.is_none() && opts.auto_h0;
+        let mut h = fixed
+            .or(h_once)
+            .or(opts.h0)
+            .unwrap_or(1e-6)
+            .min(hmax)
+            .min(t_end - t0);
+        let (substeps, ev_tol) = (opts.event_substeps, opts.event_tol);
+        self.eval_fy(sys, x, h)?;
+        self.compute_scal();
+        if auto_h0 {
+            h = starting_step(
+                sys,
+                x,
+                &self.y,
+                &self.fy,
+                &self.scal,
+                nd,
+                hmax,
+                ERR_EXP,
+                &mut self.tmp,
+                &mut self.tmp2,
+                &mut self.stats,
+            )?
+            .min(hmax)
+            .min(t_end - t0);
+        }
+        let mut last = false;
+        if x + h * 1.0001 >= t_end {
+            h = t_end - x;
+            last = true;
+        }
+        self.ev.start(sys, x, &self.y, h, substeps, ev_tol)?;
+        self.hold = h;
+        self.worst = 0;
+        Ok(Start::Run(Loop {
+            t_end,
+            hmax,
+            n_err,
+            x,
+            h,
+            last,
+            first: true,
+            reject: false,
+            need_jac: true,
+            nsing: 0,
+            nonfinite_count: 0,
+            naccpt: 0,
+            hacc: h,
+            erracc: 1.0,
+            nsteps: 0,
+        }))
+    }
+
+    /// Count a step attempt; too many steps or a step below `h_min` or the rounding of
+    /// `x` is an error.
+    fn count_step(&mut self, st: &mut Loop) -> Result<(), IntegratorError> {
+        let (x, h) = (st.x, st.h);
+        let max_steps = self.opts.max_steps;
+        st.nsteps += 1;
+        self.stats.steps += 1;
+        if st.nsteps > max_steps {
+            return Err(IntegratorError::TooManySteps {
+                t: x,
+                h,
+                component: self.worst,
+                max_steps,
+            });
+        }
+        if 0.1 * h.abs() <= x.abs() * UROUND || (h < self.opts.h_min && !st.last) {
+            if st.nonfinite_count > 0 {
+                return Err(IntegratorError::NonFinite {
+                    t: x,
+                    h,
+                    component: self.worst,
+                });
+            }
+            return Err(IntegratorError::StepSizeUnderflow {
+                t: x,
+                h,
+                component: self.worst,
+            });
+        }
+        Ok(())
+    }
+
+    /// `J` (and `∂F/∂t`) at the current point; the singleton pattern from `J`.
+    fn new_jacobian<Y: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut Y,
+        st: &Loop,
+    ) -> Result<(), IntegratorError> {
+        let (x, h, n) = (st.x, st.h, self.n);
+        let sys_err = |source| IntegratorError::System { t: x, h, source };
+        self.jac.fill(0.0);
+        sys.jacobian(x, &self.y, &mut self.jac).map_err(sys_err)?;
+        self.stats.jacobian_evals += 1;
+        if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
+            return Err(IntegratorError::NonFinite {
+                t: x,
+                h,
+                component: k % n,
+            });
+        }
+        self.has_dt = sys
+            .time_derivative(x, &self.y, &mut self.dfdt)
+            .map_err(sys_err)?;
+        if self.has_dt
+            && let Some(i) = self.dfdt.iter().position(|v| !v.is_finite())
+        {
+            return Err(IntegratorError::NonFinite {
+                t: x,
+                h,
+                component: i,
+            });
+        }
+        if self.opts.eliminate_singletons {
+            self.pattern.analyze(&self.jac, self.n_diff);
+        }
+        Ok(())
+    }
+
+    /// Factor `M/(hγ) − J`; `false` when singular and the step was halved.
+    fn factor(&mut self, st: &mut Loop) -> Result<bool, IntegratorError> {
+        self.stats.lu_factorizations += 1;
+        let shift = 1.0 / (st.h * GAMMA);
+        if let Err(k) = self.lu.factor(&self.jac, self.n_diff, shift, &self.pattern) {
+            st.nsing += 1;
+            if st.nsing >= 5 || self.opts.fixed_step.is_some() {
+                return Err(IntegratorError::SingularMatrix {
+                    t: st.x,
+                    h: st.h,
+                    component: k,
+                });
+            }
+            self.worst = k;
+            st.h *= 0.5;
+            st.reject = true;
+            st.last = false;
+            return Ok(false);
+        }
+        Ok(true)
+    }
+
+    /// The 8 stages of a step of size `h` from `(x, y)`; the result in `y_new`, the
+    /// error estimate `k_8`. `Some(i)` when a stage residual was not finite (component
+    /// `i`).
+    fn stages<Y: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut Y,
+        x: f64,
+        h: f64,
+    ) -> Result<Option<usize>, IntegratorError> {
+        let (n, nd) = (self.n, self.n_diff);
+        let inv_h = 1.0 / h;
+        for s in 0..S {
+            if s == 0 {
+                self.rhs.copy_from_slice(&self.fy);
+            } else {
+                self.u.copy_from_slice(&self.y);
+                for j in 0..s {
+                    let a = A[s][j];
+                    if a != 0.0 {
+                        let kj = &self.k[j * n..(j + 1) * n];
+                        for (u, &k) in self.u.iter_mut().zip(kj) {
+                            *u += a * k;
+                        }
+                    }
+                }
+                sys.residual(x + CT[s] * h, &self.u, &mut self.rhs)
+                    .map_err(|source| IntegratorError::System { t: x, h, source })?;
+                self.stats.rhs_evals += 1;
+                if let Some(i) = self.rhs.iter().position(|v| !v.is_finite()) {
+                    return Ok(Some(i));
+                }
+                for j in 0..s {
+                    let c = C[s][j] * inv_h;
+                    let kj = &self.k[j * n..j * n + nd];
+                    for (r, &k) in self.rhs[..nd].iter_mut().zip(kj) {
+                        *r += c * k;
+                    }
+                }
+            }
+            if self.has_dt && D[s] != 0.0 {
+                let hd = h * D[s];
+                for (r, &d) in self.rhs.iter_mut().zip(&self.dfdt) {
+                    *r += hd * d;
+                }
+            }
+            self.lu.solve(&mut self.rhs);
+            self.k[s * n..(s + 1) * n].copy_from_slice(&self.rhs);
+        }
+        // Stiffly accurate: y_new = (the last stage point) + k_8.
+        let k8 = &self.k[(S - 1) * n..];
+        for i in 0..n {
+            self.y_new[i] = self.u[i] + k8[i];
+        }
+        if let Some(i) = self.y_new.iter().position(|v| !v.is_finite()) {
+            return Ok(Some(i));
+        }
+        Ok(None)
+    }
+
+    /// RMS of `k_8 / (atol + rtol·max(|y|, |y_new|))` over the first `n_err`
+    /// components, the worst recorded; at least 1e-10, non-finite as 1e10.
+    fn error_norm(&mut self, n_err: usize) -> f64 {
+        let n = self.n;
+        let rtol = self.opts.rtol;
+        let k8 = &self.k[(S - 1) * n..];
+        let mut sum = 0.0;
+        let mut qmax = -1.0;
+        for i in 0..n_err {
+            let sc = self.atol[i] + rtol * self.y[i].abs().max(self.y_new[i].abs());
+            let q = (k8[i] / sc).powi(2);
+            sum += q;
+            if q > qmax {
+                qmax = q;
+                self.worst = i;
+            }
+        }
+        let err = (sum / n_err as f64).sqrt();
+        if err.is_finite() {
+            err.max(1e-10)
+        } else {
+            1e10
+        }
+    }
+
+    /// An accepted step: state and dense output, events, output points, the next step
+    /// (or the outcome of the call).
+    #[allow(clippy::too_many_arguments)]
+    fn accept<Y, O>(
+        &mut self,
+        sys: &mut Y,
+        st: &mut Loop,
+        err: f64,
+        quot: f64,
+        hnew: f64,
+        y: &mut [f64],
+        grid: &mut OutputGrid,
+        out: &mut O,
+    ) -> Result<Option<Outcome>, IntegratorError>
+    where
+        Y: DaeSystem + ?Sized,
+        O: FnMut(f64, &[f64]) -> Control,
+    {
+        let n = self.n;
+        let h = st.h;
+        self.stats.accepted += 1;
+        st.naccpt += 1;
+        st.first = false;
+        // Gustafsson's predictive controller.
+        let mut hnew = hnew;
+        if self.opts.predictive_controller {
+            let safe = self.opts.safety;
+            let facl = 1.0 / self.opts.fac_min;
+            let facr = 1.0 / self.opts.fac_max;
+            if st.naccpt > 1 {
+                let facgus = (st.hacc / h) * (err * err / st.erracc).powf(ERR_EXP) / safe;
+                let facgus = facr.max(facl.min(facgus));
+                hnew = h / quot.max(facgus);
+            }
+            st.hacc = h;
+            st.erracc = err.max(1e-2);
+        }
+        let x_prev = st.x;
+        let x = if st.last { st.t_end } else { st.x + h };
+        st.x = x;
+        // Dense coefficients κ_r = Σ_i H_ri k_i.
+        self.kd.fill(0.0);
+        for (r, hr) in H.iter().enumerate() {
+            let kd = &mut self.kd[r * n..(r + 1) * n];
+            for (s, &w) in hr.iter().enumerate() {
+                let ks = &self.k[s * n..(s + 1) * n];
+                for (o, &k) in kd.iter_mut().zip(ks) {
+                    *o += w * k;
+                }
+            }
+        }
+        std::mem::swap(&mut self.y_old, &mut self.y);
+        self.y.copy_from_slice(&self.y_new);
+        self.x = x;
+        self.hold = h;
+        self.dense_valid = true;
+
+        let event_t = if self.ev.m() > 0 {
+            self.ev.begin_points(x_prev, x);
+            let comps = self.ev.components().len();
+            for e in 0..comps {
+                let Some(k) = self.ev.components()[e] else {
+                    continue;
+                };
+                // p(θ) = a + e1 θ + e2 θ² + e3 θ³ + e4 θ⁴ (see `dense_eval`).
+                let (a, b) = (self.y_old[k], self.y[k]);
+                let (c0, c1, c2) = (self.kd[k], self.kd[n + k], self.kd[2 * n + k]);
+                let (e1, e2, e3, e4) = (b - a + c0, c1 - c0, c2 - c1, -c2);
+                let pts = &mut self.ev.points;
+                cubic_roots_in_unit([e1, 2.0 * e2, 3.0 * e3, 4.0 * e4], |th| {
+                    let t = x_prev + th * h;
+                    if t > x_prev && t < x {
+                        pts.push(t);
+                    }
+                });
+            }
+            let (y0, y1, kd) = (&self.y_old, &self.y, &self.kd);
+            let dense = |t: f64, o: &mut [f64]| dense_eval(y0, y1, kd, x_prev, h, t, o);
+            self.ev.step(sys, x_prev, x, h, y1, &dense)?
+        } else {
+            None
+        };
+        let event = event_t.map(|_| self.ev.fired()[0]);
+        let upto = event_t.unwrap_or(x);
+        while let Some(p) = grid.peek() {
+            if p > upto {
+                break;
+            }
+            grid.advance();
+            let ev = if Some(p) == event_t { event } else { None };
+            let value: &[f64] = if p == x {
+                &self.y
+            } else {
+                dense_eval(&self.y_old, &self.y, &self.kd, x_prev, h, p, &mut self.tmp);
+                &self.tmp
+            };
+            if out(p, value) == Control::Stop {
+                y.copy_from_slice(value);
+                if ev.is_some() {
+                    self.stats.events += 1;
+                } else {
+                    self.ev.clear_fired();
+                }
+                return Ok(Some(Outcome {
+                    t: p,
+                    stopped: true,
+                    event: ev,
+                }));
+            }
+        }
+        if let Some(te) = event_t {
+            dense_eval(&self.y_old, &self.y, &self.kd, x_prev, h, te, y);
+            self.stats.events += 1;
+            self.h_suggest = Some(hnew.min(st.hmax));
+            return Ok(Some(Outcome {
+                t: te,
+                stopped: false,
+                event,
+            }));
+        }
+        if st.last {
+            y.copy_from_slice(&self.y);
+            self.h_suggest = Some(hnew.min(st.hmax));
+            return Ok(Some(Outcome {
+                t: st.t_end,
+                stopped: false,
+                event: None,
+            }));
+        }
+        // The next step: F and J at the new point.
+        self.eval_fy(sys, x, h)?;
+        st.need_jac = true;
+        let mut hnew = hnew.min(st.hmax);
+        if st.reject {
+            hnew = hnew.min(h);
+        }
+        st.reject = false;
+        if let Some(hf) = self.opts.fixed_step {
+            hnew = hf;
+        }
+        if x + hnew * 1.0001 >= st.t_end {
+            st.h = st.t_end - x;
+            st.last = true;
+        } else {
+            st.h = hnew;
+        }
+        Ok(None)
+    }
+}
