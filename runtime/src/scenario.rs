@@ -8,7 +8,8 @@ use crate::init::{self, Equilibrium};
 use crate::models::{Law, machine_data};
 use crate::network::{Network, ScheduledStage, Stage};
 use crate::plant::{ControllerParams, Plant, RateForm};
-use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
+use crate::integrator::{Integrator, Method};
+use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Stats};
 use nalgebra::DMatrix;
 
 /// Largest integrator step (s).
@@ -54,6 +55,8 @@ pub struct SimSpec {
     /// Integrator tolerances.
     pub rtol: f64,
     pub atol: f64,
+    /// Integration method (`--method`; Radau IIA by default).
+    pub method: Method,
     /// End the run as soon as the stability criterion is violated (CCT searches).
     pub stop_when_unstable: bool,
     /// Outer-loop gains per machine `[k_delta, k_omega, k_p]`; `None`: from the case.
@@ -151,6 +154,7 @@ impl SimSpec {
             out_step: case.simulation.out_step_s,
             rtol: DEFAULT_RTOL,
             atol: DEFAULT_ATOL,
+            method: Method::default(),
             stop_when_unstable: false,
             gains: None,
             record_rows: true,
@@ -182,6 +186,8 @@ pub struct SimResult {
     pub rows: Vec<Vec<f64>>,
     /// Integrator statistics.
     pub stats: Stats,
+    /// The integration method that ran.
+    pub method: Method,
     /// Residual evaluations in which the `I_q` guard of a law was active.
     pub guard_hits: u64,
     /// Output samples at which some machine's `E_f` sat on a limit.
@@ -215,7 +221,7 @@ fn separation_of(y: &[f64], deltas: &[usize], theta_inf: f64, include_inf: bool)
 /// modes (at a stage start, from the law's value), then solve the algebraic unknowns.
 fn restart(
     plant: &mut Plant,
-    solver: &mut Radau5,
+    solver: &mut Integrator,
     t: f64,
     y: &mut [f64],
     settle: bool,
@@ -578,12 +584,13 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         jacobian_reuse_theta: JACOBIAN_REUSE_THETA,
         ..Options::default()
     };
-    let mut solver =
-        Radau5::new(plant.n(), plant.n_diff(), opts).map_err(|source| Error::Integrator {
-            context: "integrator".into(),
+    let mut solver = Integrator::new(spec.method, plant.n(), plant.n_diff(), opts).map_err(
+        |source| Error::Integrator {
+            context: format!("integrator {}", spec.method.name()),
             source,
             unknown: None,
-        })?;
+        },
+    )?;
     let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| {
         Error::Integrator {
             context: "output grid".into(),
@@ -772,6 +779,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         header: hdr,
         rows,
         stats: solver.stats(),
+        method: solver.method(),
         limiter_switches,
         guard_hits: plant.guard_hits,
         limited_samples,

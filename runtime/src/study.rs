@@ -4,6 +4,7 @@
 
 use crate::case::{Case, FaultScenario, ModelKind};
 use crate::error::{Error, Result};
+use crate::integrator::Method;
 use crate::models::Law;
 use crate::scenario::SimSpec;
 
@@ -127,6 +128,8 @@ pub struct RunOptions {
     pub t_end: Option<f64>,
     pub rtol: f64,
     pub atol: f64,
+    /// Integration method.
+    pub method: Method,
     /// Output grid step (s); `None`: the case's.
     pub out_step: Option<f64>,
     /// A bus fault instead of a line fault (`line`, `circuit` and `lambda` unused).
@@ -140,7 +143,8 @@ pub struct RunOptions {
 
 impl Default for RunOptions {
     /// The `dfl simulate` defaults: no law, the case's machine models, sequence II, `t0 = 0.1` s,
-    /// circuit 1, the case's horizon and output step, `rtol = 1e-6`, `atol = 1e-7`.
+    /// circuit 1, the case's horizon and output step, `rtol = 1e-6`, `atol = 1e-7`,
+    /// Radau IIA.
     fn default() -> Self {
         RunOptions {
             law: Law::None,
@@ -152,6 +156,7 @@ impl Default for RunOptions {
             t_end: None,
             rtol: scenario::DEFAULT_RTOL,
             atol: scenario::DEFAULT_ATOL,
+            method: Method::default(),
             out_step: None,
             bus_fault: None,
             disturbance: None,
@@ -382,6 +387,7 @@ pub fn spec_from(
     check_tolerances(o.rtol, o.atol, name)?;
     spec.rtol = o.rtol;
     spec.atol = o.atol;
+    spec.method = o.method;
     if let Some(s) = o.out_step {
         if !(s > 0.0 && s.is_finite()) {
             return Err(Error::bad_input(format!(
@@ -411,6 +417,7 @@ pub fn simulate_summary(r: &scenario::SimResult) -> Value {
         "delta0_deg": r.delta0_deg,
         "delta_post_deg": r.delta_post_deg,
         "final_deg": r.final_deg,
+        "method": r.method.name(),
         "steps": r.stats.accepted,
         "rejected_steps": r.stats.rejected,
         "jacobian_evals": r.stats.jacobian_evals,

@@ -7,6 +7,7 @@
 //! `record_rows` off (a recorded trajectory allocates one row per output point by design).
 
 use dfl_runtime::case::Case;
+use dfl_runtime::integrator::Method;
 use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{SimSpec, prepare, simulate_prepared};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -50,14 +51,15 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 /// Allocations of one simulation of the study fault (op II, lambda 0.005, t1 = 0.64 s)
-/// up to `t_end`, and its step and limiter-switch counts.
-fn count(law: Law, plant: ModelKind, t_end: f64) -> (usize, usize, usize) {
+/// up to `t_end` with `method`, and its step and limiter-switch counts.
+fn count(law: Law, plant: ModelKind, method: Method, t_end: f64) -> (usize, usize, usize) {
     let case = Case::default_study();
     let mut fault = case.fault("near-h1-0.66").unwrap().clone();
     fault.t1_s = 0.64;
     let mut spec = SimSpec::new(&case, "II", fault, law, plant);
     spec.t_end = t_end;
     spec.record_rows = false;
+    spec.method = method;
     let prep = prepare(&case, &spec).unwrap();
     // Warm-up (lazy statics, first-use buffers).
     simulate_prepared(&prep, &spec).unwrap();
@@ -69,25 +71,30 @@ fn count(law: Law, plant: ModelKind, t_end: f64) -> (usize, usize, usize) {
 
 #[test]
 fn allocations_do_not_grow_with_steps() {
-    for (law, plant) in [
-        (Law::None, ModelKind::OneAxis),
-        (Law::Proposed, ModelKind::OneAxis),
-        (Law::Existing, ModelKind::TwoAxis),
+    for (law, plant, method) in [
+        (Law::None, ModelKind::OneAxis, Method::Radau5),
+        (Law::Proposed, ModelKind::OneAxis, Method::Radau5),
+        (Law::Existing, ModelKind::TwoAxis, Method::Radau5),
+        (Law::None, ModelKind::OneAxis, Method::Rodas5P),
+        (Law::Proposed, ModelKind::OneAxis, Method::Rodas5P),
+        (Law::Existing, ModelKind::TwoAxis, Method::Rodas5P),
     ] {
-        let (a_short, steps_short, sw_short) = count(law, plant, 1.5);
-        let (a_long, steps_long, sw_long) = count(law, plant, 5.0);
+        let (a_short, steps_short, sw_short) = count(law, plant, method, 1.5);
+        let (a_long, steps_long, sw_long) = count(law, plant, method, 5.0);
         assert!(
             steps_long > steps_short + 50,
-            "{} on {}: the long run should take many more steps ({steps_short} vs {steps_long})",
+            "{} on {} ({}): the long run should take many more steps ({steps_short} vs {steps_long})",
             law.name(),
-            plant.name()
+            plant.name(),
+            method.name()
         );
         assert_eq!(
             a_short,
             a_long,
-            "{} on {}: {a_short} allocations in 1.5 s ({steps_short} steps, {sw_short} limiter switches) but {a_long} in 5 s ({steps_long} steps, {sw_long} switches)",
+            "{} on {} ({}): {a_short} allocations in 1.5 s ({steps_short} steps, {sw_short} limiter switches) but {a_long} in 5 s ({steps_long} steps, {sw_long} switches)",
             law.name(),
-            plant.name()
+            plant.name(),
+            method.name()
         );
     }
 }

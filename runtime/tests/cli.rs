@@ -270,3 +270,38 @@ fn bench_json_shape() {
     let o = dfl(&["bench", "--repeat", "0"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+#[test]
+fn method_flag_selects_the_integrator() {
+    let base = [
+        "simulate", "--op", "II", "--lambda", "0.005", "--t1", "0.64", "--json",
+    ];
+    let radau = dfl_json(&base);
+    assert_eq!(radau["method"], "radau5", "the default method");
+    let mut args = base.to_vec();
+    args.extend(["--method", "rodas5p"]);
+    let rodas = dfl_json(&args);
+    assert_eq!(rodas["method"], "rodas5p");
+    assert_eq!(rodas["stable"], Value::Bool(true), "seed: stable at t1 = 0.64 s");
+    let (a, b) = (numbers(&radau, "final_deg"), numbers(&rodas, "final_deg"));
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() < 0.01, "final angles {a:?} vs {b:?}");
+    }
+    let m = dfl_json(&[
+        "bench", "--scenario", "study", "--method", "rodas5p", "--repeat", "2", "--json",
+    ]);
+    assert_eq!(m["method"], "rodas5p");
+    assert!(m["max_dev_deg"].as_f64().unwrap() < 0.01);
+    let m = dfl_json(&[
+        "cct", "--op", "II", "--lambda", "0.005", "--tol", "1e-2", "--max", "1", "--method",
+        "rodas5p", "--json",
+    ]);
+    let (lo, hi) = (m["lower_s"].as_f64().unwrap(), m["upper_s"].as_f64().unwrap());
+    assert!(lo < 0.66 && hi > 0.64, "seed bracket 0.64..0.66 s: [{lo}, {hi}]");
+    expect_bad(
+        &[
+            "simulate", "--op", "II", "--lambda", "0.005", "--t1", "0.6", "--method", "bdf",
+        ],
+        Some("bdf"),
+    );
+}

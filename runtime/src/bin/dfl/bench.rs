@@ -17,6 +17,7 @@ use dfl_numerics::fit::loglog_slope;
 use dfl_runtime::case::ModelKind;
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, Result};
+use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::scenario::plant_name;
@@ -75,6 +76,10 @@ pub struct BenchArgs {
     /// Integrator absolute tolerance (the simulator's default).
     #[arg(long, default_value_t = dfl_runtime::scenario::DEFAULT_ATOL)]
     pub atol: f64,
+    /// Integration method of the timed runs (the tight reference of `study` is always
+    /// Radau IIA).
+    #[arg(long, value_enum, default_value = "radau5")]
+    pub method: Method,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -208,6 +213,7 @@ pub fn export_problem(
         "atol": spec.atol,
         "times": times,
         "dfl": {
+            "method": spec.method.name(),
             "delta_deg": angle_rows(last),
             "median_us": timing.median_us,
             "min_us": timing.min_us,
@@ -285,7 +291,8 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
     let repeat = a.repeat.unwrap_or(200);
     let case = a.case.load()?;
     check_tolerances(a.rtol, a.atol)?;
-    let spec = study_spec(&case, a.law, a.plant, a.rtol, a.atol)?;
+    let mut spec = study_spec(&case, a.law, a.plant, a.rtol, a.atol)?;
+    spec.method = a.method;
     let plant_models = plant_name(&case, spec.plant);
     if a.export_problem.is_some()
         && (plant_models != ModelKind::OneAxis.name() || spec.law != Law::None)
@@ -302,6 +309,7 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
     let mut tight = spec.clone();
     tight.rtol = 1e-10;
     tight.atol = 1e-12;
+    tight.method = Method::Radau5;
     let reference = simulate_prepared(&prep, &tight)?;
 
     // Warm-up.
@@ -356,6 +364,7 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
             "median_full_us": full.median_us,
             "min_full_us": full.min_us,
             "scenario": "study",
+            "method": spec.method.name(),
             "law": spec.law.name(),
             "plant": plant_name(&case, spec.plant),
             "repeat": repeat,
@@ -367,9 +376,10 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
         return Ok(0);
     }
     println!(
-        "bench study: op II, lambda = 0.005, t1 = 0.64 s, sequence II, 5 s, law {}, {} plant",
+        "bench study: op II, lambda = 0.005, t1 = 0.64 s, sequence II, 5 s, law {}, {} plant, method {}",
         spec.law.name(),
-        plant_name(&case, spec.plant)
+        plant_name(&case, spec.plant),
+        spec.method.name()
     );
     println!(
         "{} timed runs after {warm} warm-up runs ({} {}, {machine} threads)",
@@ -400,7 +410,7 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
         s.newton_iters
     );
     println!(
-        "max angle deviation from the tight reference (rtol 1e-10, atol 1e-12): {max_dev:.2e} deg"
+        "max angle deviation from the tight reference (radau5, rtol 1e-10, atol 1e-12): {max_dev:.2e} deg"
     );
     println!("peak RSS: {}", rss_text());
     Ok(0)
@@ -424,6 +434,7 @@ fn bench_fault_args(a: &BenchArgs) -> FaultArgs {
         tend: None,
         rtol: a.rtol,
         atol: a.atol,
+        method: a.method,
     }
 }
 
@@ -461,6 +472,7 @@ fn bench_cct(a: BenchArgs) -> Result<i32> {
             "lower_s": last.lower_s,
             "upper_s": last.upper_s,
             "scenario": "cct",
+            "method": spec.method.name(),
             "tol": a.tol,
             "max": CCT_MAX,
             "law": spec.law.name(),
@@ -574,6 +586,7 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
             })).collect::<Vec<_>>(),
             "stable_scenarios": stable,
             "scenario": "sweep",
+            "method": a.method.name(),
             "law": a.law.name(),
             "plant": plant_name(&case, a.plant),
             "repeat": repeat,
@@ -680,6 +693,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         let mut spec = SimSpec::new(&case, "I", fault, a.law, a.plant);
         spec.rtol = a.rtol;
         spec.atol = a.atol;
+        spec.method = a.method;
         if let Some(t) = a.tend {
             spec.t_end = t;
         }
@@ -760,6 +774,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             "jacobian_exponent": jacobian_exponent,
             "tend_override": a.tend,
             "scenario": "scaling",
+            "method": a.method.name(),
             "seed": dfl_runtime::synthetic::DEFAULT_SEED,
             "law": a.law.name(),
             // The synthetic cases are one-axis.

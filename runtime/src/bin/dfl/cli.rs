@@ -5,6 +5,7 @@ use dfl_runtime::case::{Case, DEFAULT_CASE, ModelKind};
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, ErrorKind, IoError, Result};
 use dfl_runtime::fault_rules::FaultDatum;
+use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_csv;
 use dfl_runtime::plot::{angle_columns, power_angle_chart, write_svg};
@@ -185,6 +186,9 @@ pub struct FaultArgs {
     /// Integrator absolute tolerance.
     #[arg(long, default_value_t = 1e-7)]
     pub atol: f64,
+    /// Integration method: Radau IIA (the reference) or the Rosenbrock method Rodas5P.
+    #[arg(long, value_enum, default_value = "radau5")]
+    pub method: Method,
 }
 
 #[derive(Args, Debug)]
@@ -406,6 +410,7 @@ impl FaultArgs {
             t_end: self.tend,
             rtol: self.rtol,
             atol: self.atol,
+            method: self.method,
             out_step,
             bus_fault: self.fault_bus.as_ref().map(|bus| BusFaultOptions {
                 bus: bus.clone(),

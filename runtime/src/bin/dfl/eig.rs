@@ -105,6 +105,7 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         tend: None,
         rtol: scenario::DEFAULT_RTOL,
         atol: scenario::DEFAULT_ATOL,
+        method: Default::default(),
     };
     // The pre-fault equilibrium needs no faulted line: on a case without a fault
     // scenario and without --line, a bus fault cleared without opening anything stands in

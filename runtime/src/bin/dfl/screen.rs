@@ -7,6 +7,7 @@
 
 use crate::cli::{CaseOpt, bad, check_tolerances, op_name, print_json};
 use clap::{Args, ValueEnum};
+use dfl_runtime::integrator::Method;
 use dfl_runtime::case::{Case, FaultScenario, ModelKind};
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, Result};
@@ -62,6 +63,9 @@ pub struct ScreenArgs {
     /// Integrator absolute tolerance.
     #[arg(long, default_value_t = 1e-7)]
     pub atol: f64,
+    /// Integration method: Radau IIA (the reference) or the Rosenbrock method Rodas5P.
+    #[arg(long, value_enum, default_value = "radau5")]
+    pub method: Method,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -171,6 +175,7 @@ fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) 
     }
     spec.rtol = a.rtol;
     spec.atol = a.atol;
+    spec.method = a.method;
     spec.bus_fault = Some(BusFault {
         bus: c.end_bus.clone(),
         r_f: 0.0,

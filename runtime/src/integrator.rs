@@ -1,0 +1,159 @@
+//! The integration method of a run ([`Method`], `--method`) and the workspace the
+//! scenario runner drives ([`Integrator`]): Radau IIA (the default and the reference) or
+//! the Rosenbrock method Rodas5P, both from `dfl_numerics` with the same problem class,
+//! output grid, event and restart semantics.
+
+use dfl_numerics::radau5::{
+    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
+    OutputGrid, Radau5, Stats,
+};
+use dfl_numerics::rodas::Rodas5P;
+
+/// Integration method.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// 3-stage Radau IIA, order 5, simplified Newton with Jacobian reuse (the reference).
+    #[default]
+    Radau5,
+    /// Rodas5P, 8-stage linearly implicit Rosenbrock method, order 5(4): one Jacobian
+    /// and one LU per step, no Newton iteration.
+    #[value(name = "rodas5p")]
+    #[serde(rename = "rodas5p")]
+    Rodas5P,
+}
+
+impl Method {
+    /// Name as used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Radau5 => "radau5",
+            Method::Rodas5P => "rodas5p",
+        }
+    }
+    /// All methods, in command-line order.
+    pub const ALL: [Method; 2] = [Method::Radau5, Method::Rodas5P];
+
+    /// The method of a name ([`Method::name`]); `None` for any other.
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// An integrator workspace of either method.
+#[derive(Debug, Clone)]
+pub enum Integrator {
+    Radau5(Box<Radau5>),
+    Rodas5P(Box<Rodas5P>),
+}
+
+impl Integrator {
+    /// A workspace of `method` for `n` unknowns, the first `n_diff` differential.
+    pub fn new(
+        method: Method,
+        n: usize,
+        n_diff: usize,
+        opts: Options,
+    ) -> Result<Self, IntegratorError> {
+        Ok(match method {
+            Method::Radau5 => Integrator::Radau5(Box::new(Radau5::new(n, n_diff, opts)?)),
+            Method::Rodas5P => Integrator::Rodas5P(Box::new(Rodas5P::new(n, n_diff, opts)?)),
+        })
+    }
+
+    pub fn method(&self) -> Method {
+        match self {
+            Integrator::Radau5(_) => Method::Radau5,
+            Integrator::Rodas5P(_) => Method::Rodas5P,
+        }
+    }
+
+    /// [`Radau5::integrate`] / [`Rodas5P::integrate`].
+    pub fn integrate<S, O>(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        y: &mut [f64],
+        t_end: f64,
+        grid: &mut OutputGrid,
+        out: O,
+    ) -> Result<Outcome, IntegratorError>
+    where
+        S: DaeSystem + ?Sized,
+        O: FnMut(f64, &[f64]) -> Control,
+    {
+        match self {
+            Integrator::Radau5(r) => r.integrate(sys, t0, y, t_end, grid, out),
+            Integrator::Rodas5P(r) => r.integrate(sys, t0, y, t_end, grid, out),
+        }
+    }
+
+    /// Consistent algebraic unknowns at `t` (the same Newton iteration for both).
+    pub fn solve_algebraic<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        y: &mut [f64],
+        opts: &ConsistencyOptions,
+    ) -> Result<usize, IntegratorError> {
+        match self {
+            Integrator::Radau5(r) => r.solve_algebraic(sys, t, y, opts),
+            Integrator::Rodas5P(r) => r.solve_algebraic(sys, t, y, opts),
+        }
+    }
+
+    pub fn fired_events(&self) -> &[EventInfo] {
+        match self {
+            Integrator::Radau5(r) => r.fired_events(),
+            Integrator::Rodas5P(r) => r.fired_events(),
+        }
+    }
+
+    pub fn suggested_step(&self) -> Option<f64> {
+        match self {
+            Integrator::Radau5(r) => r.suggested_step(),
+            Integrator::Rodas5P(r) => r.suggested_step(),
+        }
+    }
+
+    pub fn set_initial_step(&mut self, h0: Option<f64>) {
+        match self {
+            Integrator::Radau5(r) => r.set_initial_step(h0),
+            Integrator::Rodas5P(r) => r.set_initial_step(h0),
+        }
+    }
+
+    pub fn stats(&self) -> Stats {
+        match self {
+            Integrator::Radau5(r) => r.stats(),
+            Integrator::Rodas5P(r) => r.stats(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Method;
+
+    #[test]
+    fn names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(Method::from_name(m.name()), Some(m));
+            let v = <Method as clap::ValueEnum>::to_possible_value(&m).unwrap();
+            assert_eq!(v.get_name(), m.name());
+            assert_eq!(serde_json::to_value(m).unwrap(), m.name());
+        }
+        assert_eq!(Method::from_name("bdf"), None);
+        assert_eq!(Method::default(), Method::Radau5);
+    }
+}
