@@ -16,6 +16,9 @@
 //! per tolerance and method, with the fastest setting of each method whose error is at most
 //! [`MAX_ERR_DEG`]. A tolerance equal to the default pair reuses the main run. Every error is
 //! taken against one reference trajectory (the main run's; see `bench_compare.py`).
+//! Each tolerance also runs `dfl bench --method rodas5p --rtol R --atol R/10` (rows
+//! [`DFL_RODAS5P`]; its error is that run's `max_dev_deg`, against the same tight Radau5
+//! reference, which `dfl bench` recomputes deterministically in every run).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -48,6 +51,8 @@ pub const MAX_ERR_DEG: f64 = 0.01;
 
 /// Method names in the work-precision table (the script's names for CasADi).
 pub const DFL: &str = "dfl";
+/// dfl with `--method rodas5p` (the Rosenbrock method; [`DFL`] is the default, Radau IIA).
+pub const DFL_RODAS5P: &str = "dfl rodas5p";
 pub const CVODES: &str = "casadi cvodes";
 pub const IDAS: &str = "casadi idas";
 
@@ -264,6 +269,9 @@ pub fn wp_rows(sweep: &Value) -> Vec<WpRow> {
         if let Some(d) = e.get("dfl") {
             out.extend(row(DFL, d));
         }
+        if let Some(d) = e.get("dfl_rodas5p") {
+            out.extend(row(DFL_RODAS5P, d));
+        }
         for r in e
             .get("results")
             .and_then(Value::as_array)
@@ -344,9 +352,12 @@ pub fn wp_table(rows: &[WpRow], max_err: f64) -> String {
     s
 }
 
-/// The line under [`wp_table`] that explains the mark.
+/// The line under [`wp_table`] that explains the mark and the dfl methods.
 pub fn wp_legend(max_err: f64) -> String {
-    format!("Marked *: the fastest setting of its method whose largest error is ≤ {max_err} deg.")
+    format!(
+        "Marked *: the fastest setting of its method whose largest error is ≤ {max_err} deg. \
+         {DFL}: Radau IIA (the default `--method radau5`); {DFL_RODAS5P}: `--method rodas5p`."
+    )
 }
 
 /// "dfl 123.4 µs at rtol 1e-4 (largest error 2.10e-3 deg)", or why there is none.
@@ -398,6 +409,15 @@ pub fn wp_summary(rows: &[WpRow], max_err: f64) -> Vec<String> {
             "CVODES / dfl at ≤ {max_err} deg: not defined (a method has no setting within {max_err} deg)"
         )),
     }
+    if let (Some(d), Some(c)) = (
+        fastest_within(rows, DFL_RODAS5P, max_err),
+        fastest_within(rows, CVODES, max_err),
+    ) {
+        out.push(format!(
+            "CVODES / {DFL_RODAS5P} at ≤ {max_err} deg, each at its fastest such setting: {:.2}×",
+            c.median_us / d.median_us
+        ));
+    }
     out
 }
 
@@ -433,6 +453,13 @@ pub fn wp_json(rows: &[WpRow], max_err: f64) -> Value {
         "rows": rows.iter().map(row).collect::<Vec<_>>(),
         "fastest_within_max_err": fastest,
         "cvodes_over_dfl_at_max_err": ratio,
+        "cvodes_over_dfl_rodas5p_at_max_err": match (
+            fastest_within(rows, DFL_RODAS5P, max_err),
+            fastest_within(rows, CVODES, max_err),
+        ) {
+            (Some(d), Some(c)) => Some(c.median_us / d.median_us),
+            _ => None,
+        },
     })
 }
 
@@ -465,6 +492,19 @@ fn run_dfl_bench(
     tolerances: Option<(f64, f64)>,
     problem: &Path,
 ) -> Result<Value> {
+    run_dfl_bench_method(dfl, root, repeat, tolerances, Some(problem), None)
+}
+
+/// `dfl bench --scenario study --repeat N --json [--rtol R --atol A] [--method M]
+/// [--export-problem F]`: its JSON.
+fn run_dfl_bench_method(
+    dfl: &Path,
+    root: &Path,
+    repeat: usize,
+    tolerances: Option<(f64, f64)>,
+    problem: Option<&Path>,
+    method: Option<&str>,
+) -> Result<Value> {
     let repeat = repeat.to_string();
     let mut args: Vec<String> = ["bench", "--scenario", "study", "--repeat", repeat.as_str()]
         .map(String::from)
@@ -472,11 +512,16 @@ fn run_dfl_bench(
     if let Some((r, a)) = tolerances {
         args.extend(["--rtol".into(), tol(r), "--atol".into(), tol(a)]);
     }
-    args.extend(["--json".into(), "--export-problem".into()]);
-    eprintln!("running dfl {} {} ...", args.join(" "), problem.display());
+    if let Some(m) = method {
+        args.extend(["--method".into(), m.into()]);
+    }
+    args.push("--json".into());
+    if let Some(p) = problem {
+        args.extend(["--export-problem".into(), p.display().to_string()]);
+    }
+    eprintln!("running dfl {} ...", args.join(" "));
     let out = Command::new(dfl)
         .args(&args)
-        .arg(problem)
         .current_dir(root)
         .output()
         .with_context(|| format!("cannot run {}", dfl.display()))?;
@@ -500,6 +545,7 @@ pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
 
     // The sweep's problems: the main run's file where the tolerances are its own.
     let mut sweep_runs: Vec<SweepRun> = Vec::new();
+    let mut rodas_runs: Vec<std::result::Result<Value, String>> = Vec::new();
     if !o.tolerances.is_empty() {
         let main: Value = serde_json::from_slice(
             &std::fs::read(&problem)
@@ -525,6 +571,23 @@ pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
                     })
             };
             sweep_runs.push((rtol, atol, run));
+            let rodas = run_dfl_bench_method(
+                &dfl,
+                root,
+                o.repeat,
+                Some((rtol, atol)),
+                None,
+                Some("rodas5p"),
+            )
+            .map(|v| rodas_entry(&v))
+            .map_err(|e| {
+                format!(
+                    "{DFL_RODAS5P} at rtol {}: {}",
+                    tol(rtol),
+                    format!("{e:#}").lines().next().unwrap_or("")
+                )
+            });
+            rodas_runs.push(rodas);
         }
     }
 
@@ -599,9 +662,36 @@ pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
                 }),
             });
         }
+        for (entry, rodas) in sweep.iter_mut().zip(rodas_runs) {
+            match rodas {
+                Ok(v) => entry["dfl_rodas5p"] = v,
+                Err(e) => {
+                    if !entry["errors"].is_array() {
+                        entry["errors"] = Value::Array(Vec::new());
+                    }
+                    if let Some(a) = entry["errors"].as_array_mut() {
+                        a.push(Value::String(e));
+                    }
+                }
+            }
+        }
         cmp["sweep"] = Value::Array(sweep);
     }
     Ok((dfl_json, cmp))
+}
+
+/// The sweep entry of a `dfl bench --method rodas5p --json` run: its timing, steps and
+/// error against the tight Radau5 reference (`max_dev_deg`) as `max_err_ref_deg`.
+pub fn rodas_entry(v: &Value) -> Value {
+    serde_json::json!({
+        "median_us": v.get("median_us"),
+        "steps": v.get("steps"),
+        "rhs_evals": v.get("rhs_evals"),
+        "jacobian_evals": v.get("jacobian_evals"),
+        "repeat": v.get("repeat"),
+        "max_err_ref_deg": v.get("max_dev_deg"),
+        "method": v.get("method"),
+    })
 }
 
 /// `cargo xtask bench-compare`.
@@ -663,7 +753,7 @@ pub fn run(o: &BenchOptions) -> Result<()> {
     if let Some(wp) = &wp {
         println!();
         println!(
-            "Work-precision: dfl, CVODES and IDAS at each relative tolerance rtol, absolute \
+            "Work-precision: dfl (Radau IIA and Rodas5P), CVODES and IDAS at each relative tolerance rtol, absolute \
              tolerance rtol/10 (scipy at the default tolerance only, above); errors against one \
              tight reference (dfl at rtol 1e-10, atol 1e-12) for every tolerance."
         );
@@ -832,6 +922,28 @@ mod tests {
         assert!(sum[2].contains("not defined"));
         assert!(wp_json(&r, MAX_ERR_DEG)["cvodes_over_dfl_at_max_err"].is_null());
         assert!(wp_rows(&json!(null)).is_empty());
+    }
+
+    #[test]
+    fn rodas_rows_per_tolerance() {
+        let bench = json!({"median_us": 90.0, "steps": 60, "rhs_evals": 480,
+            "jacobian_evals": 60, "repeat": 50, "max_dev_deg": 5e-3, "method": "rodas5p"});
+        let sw = json!([{"rtol": 1e-4, "atol": 1e-5,
+            "dfl": {"median_us": 100.0, "steps": 70, "max_err_ref_deg": 4e-3},
+            "dfl_rodas5p": rodas_entry(&bench),
+            "results": [{"method": "casadi cvodes", "median_us": 450.0, "steps": 90,
+                         "max_err_ref_deg": 9e-3}]}]);
+        let r = wp_rows(&sw);
+        assert_eq!(wp_methods(&r), vec![DFL, DFL_RODAS5P, CVODES]);
+        let d = fastest_within(&r, DFL_RODAS5P, MAX_ERR_DEG).unwrap();
+        assert_eq!((d.median_us, d.max_err_ref_deg), (90.0, Some(5e-3)));
+        assert_eq!(d.steps, "60 (480 f-evals)");
+        let t = wp_table(&r, MAX_ERR_DEG);
+        assert!(t.contains("| 1e-4 | dfl rodas5p * | 90.0 |"), "{t}");
+        let sum = wp_summary(&r, MAX_ERR_DEG);
+        assert!(sum.last().unwrap().contains("CVODES / dfl rodas5p"));
+        assert!(sum.last().unwrap().ends_with(": 5.00×"), "{sum:?}");
+        assert_eq!(wp_json(&r, MAX_ERR_DEG)["cvodes_over_dfl_rodas5p_at_max_err"], 5.0);
     }
 
     #[test]

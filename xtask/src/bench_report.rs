@@ -4,7 +4,7 @@
 //! the date, with one row per target: target | measured | met or missed (by how much).
 //!
 //! Runs, each in its own process: `dfl bench --scenario study --json` (law none, then
-//! proposed), `--scenario cct`, `--scenario sweep`, `--scenario scaling --sizes 3,10,30,100`,
+//! proposed; then both with `--method rodas5p`), `--scenario cct`, `--scenario sweep`, `--scenario scaling --sizes 3,10,30,100`,
 //! `--scenario scaling --sizes 300` (alone, for its peak RSS; with a shorter `--tend` when
 //! the 5 s run would take more than about 30 s), and the comparison of
 //! `cargo xtask bench-compare` (dfl and CasADi CVODES/IDAS in the same run) with its
@@ -199,6 +199,9 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
 pub struct Measured {
     pub study_none: Result<Value, String>,
     pub study_proposed: Result<Value, String>,
+    /// The same two study runs with `--method rodas5p`.
+    pub study_none_rodas5p: Result<Value, String>,
+    pub study_proposed_rodas5p: Result<Value, String>,
     pub cct: Result<Value, String>,
     pub sweep: Result<Value, String>,
     pub scaling: Result<Value, String>,
@@ -263,6 +266,26 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "--json",
         ],
     ));
+    let study_rodas = |law: &str| {
+        e(run_dfl(
+            &dfl,
+            root,
+            &[
+                "bench",
+                "--scenario",
+                "study",
+                "--law",
+                law,
+                "--method",
+                "rodas5p",
+                "--repeat",
+                &rep,
+                "--json",
+            ],
+        ))
+    };
+    let study_none_rodas5p = study_rodas("none");
+    let study_proposed_rodas5p = study_rodas("proposed");
     let crep = o.cct_repeat.to_string();
     let cct = e(run_dfl(
         &dfl,
@@ -339,6 +362,8 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     Ok(Measured {
         study_none,
         study_proposed,
+        study_none_rodas5p,
+        study_proposed_rodas5p,
         cct,
         sweep,
         scaling,
@@ -561,11 +586,17 @@ pub fn section(m: &Measured) -> String {
 
     // Details.
     s.push_str("\n**Study simulation** (`dfl bench --scenario study`, op II, λ = 0.005, t1 = 0.64 s, 5 s):\n\n");
-    s.push_str("| law | median µs | min µs | steps | rhs evals | Jacobians | LU | max_dev_deg | peak RSS (KiB) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    for (name, v) in [("none", &none), ("proposed", &prop)] {
+    s.push_str("| law | method | median µs | min µs | steps | rhs evals | Jacobians | LU | max_dev_deg | peak RSS (KiB) |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    let (rodas_none, rodas_prop) = (ok(&m.study_none_rodas5p), ok(&m.study_proposed_rodas5p));
+    for (name, method, v) in [
+        ("none", "radau5", &none),
+        ("proposed", "radau5", &prop),
+        ("none", "rodas5p", &rodas_none),
+        ("proposed", "rodas5p", &rodas_prop),
+    ] {
         if let Some(v) = v {
             s.push_str(&format!(
-                "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {name} | {method} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 opt(num(v, "median_us"), 1),
                 opt(num(v, "min_us"), 1),
                 v["steps"],
@@ -659,6 +690,8 @@ pub fn section(m: &Measured) -> String {
     for (name, r) in [
         ("study (none)", &m.study_none),
         ("study (proposed)", &m.study_proposed),
+        ("study (none, rodas5p)", &m.study_none_rodas5p),
+        ("study (proposed, rodas5p)", &m.study_proposed_rodas5p),
         ("cct", &m.cct),
         ("sweep", &m.sweep),
         ("scaling", &m.scaling),
@@ -855,6 +888,10 @@ mod tests {
         let m = Measured {
             study_none: skipped(),
             study_proposed: skipped(),
+            study_none_rodas5p: Ok(json!({"median_us": 250.0, "min_us": 240.0, "steps": 110,
+                "rhs_evals": 880, "jacobian_evals": 110, "lu_factorizations": 110,
+                "max_dev_deg": 3e-4, "peak_rss_kb": 9000})),
+            study_proposed_rodas5p: skipped(),
             cct: skipped(),
             sweep: skipped(),
             scaling: skipped(),
@@ -879,6 +916,8 @@ mod tests {
              | ≤ 100 µs: missed by 60.0 µs (1.60× the limit); ≥ 18×: missed by 12.00× (33 % of the target) |"
         ), "{s}");
         assert!(s.contains("(at the default rtol 1e-6, atol 1e-7)"));
+        assert!(s.contains("| none | rodas5p | 250.0 | 240.0 | 110 | 880 | 110 | 110 | 3.00e-4 | 9000 |"), "{s}");
+        assert!(s.contains("study (proposed, rodas5p): skipped"));
         assert!(s.contains("`cargo xtask bench-compare --tolerances 1e-4,1e-6`"));
         assert!(s.contains("| 1e-4 | dfl * | 160.0 | - | 5.00e-3 | 90 | 0 |"));
         assert!(s.contains("| 1e-6 | casadi cvodes * | 960.0 |"));
