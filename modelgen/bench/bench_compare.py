@@ -49,7 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from dfl_modelgen.models import flux_decay  # noqa: E402
 from dfl_modelgen.network import pair_current_expr  # noqa: E402
 
-PARAM_NAMES = ["omega_0", "h", "d", "t_do_prime", "x_d", "x_d_prime", "p_m"]
+PARAM_NAMES = ["omega_0", "h", "d", "t_do_prime", "x_d", "x_d_prime", "p_m", "r_a"]
 
 
 class Problem:

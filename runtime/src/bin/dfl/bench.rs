@@ -182,6 +182,7 @@ pub fn export_problem(
                 "x_d": m.x_d,
                 "x_d_prime": m.x_d_prime,
                 "p_m": m.p_m,
+                "r_a": m.r_a,
                 "e_f": c.e_f_fixed,
             })
         })
