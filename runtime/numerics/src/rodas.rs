@@ -251,6 +251,30 @@ mod tableau {
 }
 use tableau::*;
 
+/// `C` padded to `S` columns (the stage combinations are [`dot8`]s).
+const CP: [[f64; S]; S] = {
+    let mut p = [[0.0; S]; S];
+    let mut i = 0;
+    while i < S {
+        let mut j = 0;
+        while j < S - 1 {
+            p[i][j] = C[i][j];
+            j += 1;
+        }
+        i += 1;
+    }
+    p
+};
+
+/// `Σ_j w_j k_j` over the 8 stages.
+#[inline(always)]
+fn dot8(w: &[f64; S], k: &[f64]) -> f64 {
+    let k: &[f64; S] = k.try_into().expect("a stage row has S entries");
+    (w[0] * k[0] + w[1] * k[1])
+        + (w[2] * k[2] + w[3] * k[3])
+        + ((w[4] * k[4] + w[5] * k[5]) + (w[6] * k[6] + w[7] * k[7]))
+}
+
 /// The continuous extension over `[x_old, x_old + h]` at `t` (see the module docs),
 /// from `y0 = y(x_old)`, `y1 = y(x_old + h)` and `kd = [κ_1 | κ_2 | κ_3]`.
 fn dense_eval(y0: &[f64], y1: &[f64], kd: &[f64], x_old: f64, h: f64, t: f64, out: &mut [f64]) {
@@ -276,7 +300,8 @@ pub struct Rodas5P {
     /// `∂F/∂t` at the current point, when the system has it (`has_dt`).
     dfdt: Vec<f64>,
     has_dt: bool,
-    /// Stage increments `k_1 … k_8`, flat (stride `n`).
+    /// Stage increments, component-major: `k[i * S + s]` is component `i` of `k_{s+1}`, so
+    /// every stage combination is an 8-term dot product with a tableau row (zero-padded).
     k: Vec<f64>,
     /// Stage point, stage right-hand side / step result.
     u: Vec<f64>,
@@ -835,19 +860,16 @@ impl Rodas5P {
     ) -> Result<Option<usize>, IntegratorError> {
         let (n, nd) = (self.n, self.n_diff);
         let inv_h = 1.0 / h;
+        // The dot products read every stage slot (with zero weights beyond the current
+        // stage): clear the last attempt's values, which may be non-finite.
+        self.k.fill(0.0);
         for s in 0..S {
             if s == 0 {
                 self.rhs.copy_from_slice(&self.fy);
             } else {
-                self.u.copy_from_slice(&self.y);
-                for j in 0..s {
-                    let a = A[s][j];
-                    if a != 0.0 {
-                        let kj = &self.k[j * n..(j + 1) * n];
-                        for (u, &k) in self.u.iter_mut().zip(kj) {
-                            *u += a * k;
-                        }
-                    }
+                let a = &A[s];
+                for ((u, &y), ki) in self.u.iter_mut().zip(&self.y).zip(self.k.chunks_exact(S)) {
+                    *u = y + dot8(a, ki);
                 }
                 sys.residual(x + CT[s] * h, &self.u, &mut self.rhs)
                     .map_err(|source| IntegratorError::System { t: x, h, source })?;
@@ -855,12 +877,9 @@ impl Rodas5P {
                 if let Some(i) = self.rhs.iter().position(|v| !v.is_finite()) {
                     return Ok(Some(i));
                 }
-                for j in 0..s {
-                    let c = C[s][j] * inv_h;
-                    let kj = &self.k[j * n..j * n + nd];
-                    for (r, &k) in self.rhs[..nd].iter_mut().zip(kj) {
-                        *r += c * k;
-                    }
+                let c = &CP[s];
+                for (r, ki) in self.rhs[..nd].iter_mut().zip(self.k.chunks_exact(S)) {
+                    *r += inv_h * dot8(c, ki);
                 }
             }
             if self.has_dt && D[s] != 0.0 {
@@ -870,12 +889,13 @@ impl Rodas5P {
                 }
             }
             self.lu.solve(&mut self.rhs);
-            self.k[s * n..(s + 1) * n].copy_from_slice(&self.rhs);
+            for (ki, &r) in self.k.chunks_exact_mut(S).zip(&self.rhs) {
+                ki[s] = r;
+            }
         }
         // Stiffly accurate: y_new = (the last stage point) + k_8.
-        let k8 = &self.k[(S - 1) * n..];
         for i in 0..n {
-            self.y_new[i] = self.u[i] + k8[i];
+            self.y_new[i] = self.u[i] + self.k[i * S + S - 1];
         }
         if let Some(i) = self.y_new.iter().position(|v| !v.is_finite()) {
             return Ok(Some(i));
@@ -886,14 +906,12 @@ impl Rodas5P {
     /// RMS of `k_8 / (atol + rtol·max(|y|, |y_new|))` over the first `n_err`
     /// components, the worst recorded; at least 1e-10, non-finite as 1e10.
     fn error_norm(&mut self, n_err: usize) -> f64 {
-        let n = self.n;
         let rtol = self.opts.rtol;
-        let k8 = &self.k[(S - 1) * n..];
         let mut sum = 0.0;
         let mut qmax = -1.0;
         for i in 0..n_err {
             let sc = self.atol[i] + rtol * self.y[i].abs().max(self.y_new[i].abs());
-            let q = (k8[i] / sc).powi(2);
+            let q = (self.k[i * S + S - 1] / sc).powi(2);
             sum += q;
             if q > qmax {
                 qmax = q;
@@ -949,14 +967,9 @@ impl Rodas5P {
         let x = if st.last { st.t_end } else { st.x + h };
         st.x = x;
         // Dense coefficients κ_r = Σ_i H_ri k_i.
-        self.kd.fill(0.0);
-        for (r, hr) in H.iter().enumerate() {
-            let kd = &mut self.kd[r * n..(r + 1) * n];
-            for (s, &w) in hr.iter().enumerate() {
-                let ks = &self.k[s * n..(s + 1) * n];
-                for (o, &k) in kd.iter_mut().zip(ks) {
-                    *o += w * k;
-                }
+        for (i, ki) in self.k.chunks_exact(S).enumerate() {
+            for (r, hr) in H.iter().enumerate() {
+                self.kd[r * n + i] = dot8(hr, ki);
             }
         }
         std::mem::swap(&mut self.y_old, &mut self.y);

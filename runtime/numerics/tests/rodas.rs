@@ -206,7 +206,10 @@ fn ignoring_the_time_derivative_loses_the_order() {
         errs.push((y[0] - exact[0]).abs().max((y[1] - exact[1]).abs()));
     }
     let p = orders(&errs);
-    assert!(p[0] < 3.5, "order {p:?} without the time derivative, errors {errs:?}");
+    assert!(
+        p[0] < 3.5,
+        "order {p:?} without the time derivative, errors {errs:?}"
+    );
 }
 
 #[test]
@@ -228,7 +231,10 @@ fn order_five_fixed_step_index1_dae_both_components() {
     let (py, pz) = (orders(&ey), orders(&ez));
     eprintln!("dae errors y {ey:?} {py:?}, z {ez:?} {pz:?}");
     for o in py.iter().chain(&pz) {
-        assert!(*o > 4.5, "orders y {py:?} z {pz:?}; errors y {ey:?} z {ez:?}");
+        assert!(
+            *o > 4.5,
+            "orders y {py:?} z {pz:?}; errors y {ey:?} z {ez:?}"
+        );
     }
 }
 
@@ -477,12 +483,7 @@ impl DaeSystem for Limiter {
         }
         Ok(())
     }
-    fn time_derivative(
-        &mut self,
-        t: f64,
-        _y: &[f64],
-        d: &mut [f64],
-    ) -> Result<bool, SystemError> {
+    fn time_derivative(&mut self, t: f64, _y: &[f64], d: &mut [f64]) -> Result<bool, SystemError> {
         d[0] = 0.0;
         d[1] = if self.limited { 0.0 } else { -3.0 * t.cos() };
         Ok(true)
