@@ -5,10 +5,10 @@ use crate::case::Event;
 use crate::case::{Case, FaultScenario, ModelKind};
 use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
+use crate::integrator::{Integrator, Method};
 use crate::models::{Law, machine_data};
 use crate::network::{Network, ScheduledStage, Stage};
 use crate::plant::{ControllerParams, Plant, RateForm};
-use crate::integrator::{Integrator, Method};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Stats};
 use nalgebra::DMatrix;
 
@@ -584,13 +584,14 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         jacobian_reuse_theta: JACOBIAN_REUSE_THETA,
         ..Options::default()
     };
-    let mut solver = Integrator::new(spec.method, plant.n(), plant.n_diff(), opts).map_err(
-        |source| Error::Integrator {
-            context: format!("integrator {}", spec.method.name()),
-            source,
-            unknown: None,
-        },
-    )?;
+    let mut solver =
+        Integrator::new(spec.method, plant.n(), plant.n_diff(), opts).map_err(|source| {
+            Error::Integrator {
+                context: format!("integrator {}", spec.method.name()),
+                source,
+                unknown: None,
+            }
+        })?;
     let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| {
         Error::Integrator {
             context: "output grid".into(),

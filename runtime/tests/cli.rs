@@ -282,13 +282,24 @@ fn method_flag_selects_the_integrator() {
     args.extend(["--method", "rodas5p"]);
     let rodas = dfl_json(&args);
     assert_eq!(rodas["method"], "rodas5p");
-    assert_eq!(rodas["stable"], Value::Bool(true), "seed: stable at t1 = 0.64 s");
+    assert_eq!(
+        rodas["stable"],
+        Value::Bool(true),
+        "seed: stable at t1 = 0.64 s"
+    );
     let (a, b) = (numbers(&radau, "final_deg"), numbers(&rodas, "final_deg"));
     for (x, y) in a.iter().zip(&b) {
         assert!((x - y).abs() < 0.01, "final angles {a:?} vs {b:?}");
     }
     let m = dfl_json(&[
-        "bench", "--scenario", "study", "--method", "rodas5p", "--repeat", "2", "--json",
+        "bench",
+        "--scenario",
+        "study",
+        "--method",
+        "rodas5p",
+        "--repeat",
+        "2",
+        "--json",
     ]);
     assert_eq!(m["method"], "rodas5p");
     assert!(m["max_dev_deg"].as_f64().unwrap() < 0.01);
@@ -296,8 +307,14 @@ fn method_flag_selects_the_integrator() {
         "cct", "--op", "II", "--lambda", "0.005", "--tol", "1e-2", "--max", "1", "--method",
         "rodas5p", "--json",
     ]);
-    let (lo, hi) = (m["lower_s"].as_f64().unwrap(), m["upper_s"].as_f64().unwrap());
-    assert!(lo < 0.66 && hi > 0.64, "seed bracket 0.64..0.66 s: [{lo}, {hi}]");
+    let (lo, hi) = (
+        m["lower_s"].as_f64().unwrap(),
+        m["upper_s"].as_f64().unwrap(),
+    );
+    assert!(
+        lo < 0.66 && hi > 0.64,
+        "seed bracket 0.64..0.66 s: [{lo}, {hi}]"
+    );
     expect_bad(
         &[
             "simulate", "--op", "II", "--lambda", "0.005", "--t1", "0.6", "--method", "bdf",

@@ -102,7 +102,13 @@ fn rodas5p_trajectories_agree_with_radau5_to_the_tolerance() {
 #[test]
 fn first_limiter_switch_instant_agrees() {
     let case = Case::default_study();
-    let base = spec(&case, 0.64, Law::Proposed, ModelKind::OneAxis, Method::Radau5);
+    let base = spec(
+        &case,
+        0.64,
+        Law::Proposed,
+        ModelKind::OneAxis,
+        Method::Radau5,
+    );
     let prep = prepare(&case, &base).unwrap();
     let first_event = |method: Method, rtol: f64| -> (f64, usize) {
         let mut plant = build_plant(&prep, &base).unwrap();
@@ -152,6 +158,10 @@ fn first_limiter_switch_instant_agrees() {
     for m in Method::ALL {
         let (t, i) = first_event(m, 1e-6);
         assert_eq!(i, i5);
-        assert!((t - t5).abs() < 1e-4, "{} at rtol 1e-6: {t} vs {t5}", m.name());
+        assert!(
+            (t - t5).abs() < 1e-4,
+            "{} at rtol 1e-6: {t} vs {t5}",
+            m.name()
+        );
     }
 }

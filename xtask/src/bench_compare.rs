@@ -943,7 +943,10 @@ mod tests {
         let sum = wp_summary(&r, MAX_ERR_DEG);
         assert!(sum.last().unwrap().contains("CVODES / dfl rodas5p"));
         assert!(sum.last().unwrap().ends_with(": 5.00×"), "{sum:?}");
-        assert_eq!(wp_json(&r, MAX_ERR_DEG)["cvodes_over_dfl_rodas5p_at_max_err"], 5.0);
+        assert_eq!(
+            wp_json(&r, MAX_ERR_DEG)["cvodes_over_dfl_rodas5p_at_max_err"],
+            5.0
+        );
     }
 
     #[test]

@@ -916,7 +916,12 @@ mod tests {
              | ≤ 100 µs: missed by 60.0 µs (1.60× the limit); ≥ 18×: missed by 12.00× (33 % of the target) |"
         ), "{s}");
         assert!(s.contains("(at the default rtol 1e-6, atol 1e-7)"));
-        assert!(s.contains("| none | rodas5p | 250.0 | 240.0 | 110 | 880 | 110 | 110 | 3.00e-4 | 9000 |"), "{s}");
+        assert!(
+            s.contains(
+                "| none | rodas5p | 250.0 | 240.0 | 110 | 880 | 110 | 110 | 3.00e-4 | 9000 |"
+            ),
+            "{s}"
+        );
         assert!(s.contains("study (proposed, rodas5p): skipped"));
         assert!(s.contains("`cargo xtask bench-compare --tolerances 1e-4,1e-6`"));
         assert!(s.contains("| 1e-4 | dfl * | 160.0 | - | 5.00e-3 | 90 | 0 |"));

@@ -292,9 +292,9 @@ pub(crate) fn solve_algebraic_dense<S: DaeSystem + ?Sized>(
             });
         }
         let (mut rmax, mut worst) = (0.0, nd);
-        for i in nd..n {
-            if tmp[i].abs() > rmax {
-                rmax = tmp[i].abs();
+        for (i, v) in tmp.iter().enumerate().skip(nd) {
+            if v.abs() > rmax {
+                rmax = v.abs();
                 worst = i;
             }
         }

@@ -7,10 +7,10 @@
 
 use crate::cli::{CaseOpt, bad, check_tolerances, op_name, print_json};
 use clap::{Args, ValueEnum};
-use dfl_runtime::integrator::Method;
 use dfl_runtime::case::{Case, FaultScenario, ModelKind};
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, Result};
+use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
