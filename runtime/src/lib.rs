@@ -17,6 +17,7 @@ pub mod loadflow;
 pub mod lq_check;
 pub mod models;
 pub mod network;
+pub mod network_dae;
 pub mod output;
 pub mod plant;
 pub mod plot;

@@ -834,24 +834,44 @@ impl Network {
     pub fn ybus(&self) -> DMatrix<Complex64> {
         let n = self.nodes.len();
         let mut y = DMatrix::from_element(n, n, Complex64::new(0.0, 0.0));
+        for (r, c, v) in self.ybus_entries() {
+            y[(r, c)] += v;
+        }
+        y
+    }
+
+    /// The entries of [`Network::ybus`] as `(row, col, value)` terms (repeated positions
+    /// add up): shunts, then each branch's four terms. The sparse form of the bus
+    /// admittance, for the unreduced network DAE ([`crate::network_dae`]).
+    pub fn ybus_entries(&self) -> Vec<(usize, usize, Complex64)> {
+        let mut e = Vec::with_capacity(self.shunts.len() + 4 * self.branches.len());
         for (k, s) in self.shunts.iter().enumerate() {
-            y[(k, k)] += s;
+            e.push((k, k, *s));
         }
         for b in &self.branches {
             if b.tap == Complex64::new(1.0, 0.0) {
-                y[(b.from, b.from)] += b.y_series + b.y_from;
-                y[(b.to, b.to)] += b.y_series + b.y_to;
-                y[(b.from, b.to)] -= b.y_series;
-                y[(b.to, b.from)] -= b.y_series;
+                e.push((b.from, b.from, b.y_series + b.y_from));
+                e.push((b.to, b.to, b.y_series + b.y_to));
+                e.push((b.from, b.to, -b.y_series));
+                e.push((b.to, b.from, -b.y_series));
             } else {
                 // MATPOWER makeYbus: Yff = Ytt / |t|², Yft = -Ys / conj(t), Ytf = -Ys / t.
-                y[(b.from, b.from)] += (b.y_series + b.y_from) / b.tap.norm_sqr();
-                y[(b.to, b.to)] += b.y_series + b.y_to;
-                y[(b.from, b.to)] -= b.y_series / b.tap.conj();
-                y[(b.to, b.from)] -= b.y_series / b.tap;
+                e.push((b.from, b.from, (b.y_series + b.y_from) / b.tap.norm_sqr()));
+                e.push((b.to, b.to, b.y_series + b.y_to));
+                e.push((b.from, b.to, -b.y_series / b.tap.conj()));
+                e.push((b.to, b.from, -b.y_series / b.tap));
             }
         }
-        y
+        e
+    }
+
+    /// Each machine's internal admittance `1 / (r_a + j x'_d)` (system base), case
+    /// order: the admittance behind which [`Network::reduce`] places its source.
+    pub fn machine_admittances(&self) -> Vec<Complex64> {
+        self.machine_z
+            .iter()
+            .map(|&(r, x)| branch_y(r, x))
+            .collect()
     }
 
     /// Connected components of the non-grounded nodes (through branches between

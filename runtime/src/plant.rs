@@ -89,7 +89,7 @@ pub enum PlantError {
 
 /// A network source component of one machine: a constant or an unknown of `y`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Slot {
+pub(crate) enum Slot {
     Const(f64),
     Unknown(usize),
 }
@@ -112,9 +112,9 @@ pub struct MachineSlots {
     /// First row of the machine's outputs in the output-derivative block.
     y0: usize,
     /// The network source `[e_q, e_d]`.
-    source: [Slot; 2],
+    pub(crate) source: [Slot; 2],
     /// Output index of the algebraic source (with `psi`).
-    source_output: Option<usize>,
+    pub(crate) source_output: Option<usize>,
     /// Output indices of `e_q` and `v_t` (absent from the classical model).
     e_q: Option<usize>,
     v_t: Option<usize>,
@@ -145,7 +145,9 @@ pub struct Layout {
 }
 
 impl Layout {
-    fn new(
+    /// The layout of a plant on `models` under `law` (also the machine part of the
+    /// unreduced network form, [`crate::network_dae`]).
+    pub(crate) fn new(
         models: &[ModelKind],
         law: Law,
         data: &[MachineParams],

@@ -7,8 +7,11 @@ use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
 use crate::models::{Law, machine_data};
 use crate::network::{Network, ScheduledStage, Stage};
-use crate::plant::{ControllerParams, Plant, RateForm};
-use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid, Radau5, Stats};
+use crate::network_dae::{NetworkForm, UnreducedNetwork, UnreducedPlant};
+use crate::plant::{ControllerParams, Layout, MachineParams, MachineSignals, Plant, RateForm};
+use dfl_numerics::radau5::{
+    ConsistencyOptions, Control, DaeSystem, Options, OutputGrid, Radau5, Stats,
+};
 use nalgebra::DMatrix;
 
 /// Largest integrator step (s).
@@ -74,6 +77,9 @@ pub struct SimSpec {
     /// How a law's current rates enter the DAE (eliminated by default; the implicit
     /// form is the reference the tests compare against).
     pub rate_form: RateForm,
+    /// The network form (`--network`): Kron-reduced (default), unreduced (bus voltages
+    /// as unknowns, sparse LU; runs without a law), or chosen by size.
+    pub network: NetworkForm,
 }
 
 /// A three-phase bus fault at `t0` through `r_f + j x_f`, removed at `t1` together with
@@ -158,6 +164,7 @@ impl SimSpec {
             events: None,
             angle_ref: None,
             rate_form: RateForm::default(),
+            network: NetworkForm::default(),
         }
     }
 }
@@ -213,8 +220,8 @@ fn separation_of(y: &[f64], deltas: &[usize], theta_inf: f64, include_inf: bool)
 
 /// Consistent restart after a switching instant or limiter event: set the limiter
 /// modes (at a stage start, from the law's value), then solve the algebraic unknowns.
-fn restart(
-    plant: &mut Plant,
+fn restart<P: StudyPlant>(
+    plant: &mut P,
     solver: &mut Radau5,
     t: f64,
     y: &mut [f64],
@@ -251,8 +258,8 @@ fn restart(
 }
 
 /// An integrator error with the offending unknown named.
-fn integrator_error(
-    plant: &Plant,
+fn integrator_error<P: StudyPlant>(
+    plant: &P,
     context: String,
     e: dfl_numerics::radau5::IntegratorError,
 ) -> Error {
@@ -268,7 +275,7 @@ fn integrator_error(
     };
     let unknown = comp
         .filter(|&c| c < plant.n())
-        .map(|c| format!("unknown {c} = {}", plant.layout.name(c)));
+        .map(|c| format!("unknown {c} = {}", plant.unknown_name(c)));
     Error::Integrator {
         context,
         source: e,
@@ -284,8 +291,12 @@ pub struct Prepared {
     pub post: Equilibrium,
     /// (start time when prepared, reduced G, reduced B) per stage, in the order of
     /// [`crate::network::fault_schedule`]; a simulation takes the times from its spec.
+    /// In the unreduced form the matrices are empty (0 x 0): see `unreduced`.
     pub stages: Vec<(f64, DMatrix<f64>, DMatrix<f64>)>,
     pub theta_inf: f64,
+    /// The stage networks in the unreduced form (the spec's [`SimSpec::network`]
+    /// resolved to [`NetworkForm::Unreduced`]), `None` in the reduced form.
+    pub unreduced: Option<UnreducedNetwork>,
 }
 
 /// A copy of `case` with every machine on model `plant`, or `case` itself for `None`.
@@ -407,19 +418,39 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         ),
         source,
     })?;
+    let form = spec.network.resolve(case.machines.len(), spec.law);
+    if form == NetworkForm::Unreduced && spec.law != Law::None {
+        return Err(Error::BadInput(format!(
+            "--network unreduced: runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there); use --network reduced or --law none",
+            spec.law.name()
+        )));
+    }
     let mut stages = Vec::new();
+    let mut nets = Vec::new();
     for s in sched {
-        let red = Network::new(&case, &s.stage)
-            .and_then(|n| n.reduce())
-            .map_err(|source| Error::Network {
-                context: format!(
-                    "network of stage {:?} starting at t = {} s",
-                    s.stage, s.t_start_s
-                ),
-                source,
-            })?;
+        let context = || {
+            format!(
+                "network of stage {:?} starting at t = {} s",
+                s.stage, s.t_start_s
+            )
+        };
+        let net = Network::new(&case, &s.stage).map_err(|source| Error::Network {
+            context: context(),
+            source,
+        })?;
+        if form == NetworkForm::Unreduced {
+            stages.push((s.t_start_s, DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)));
+            nets.push(net);
+            continue;
+        }
+        let red = net.reduce().map_err(|source| Error::Network {
+            context: context(),
+            source,
+        })?;
         stages.push((s.t_start_s, red.g.clone(), red.b.clone()));
     }
+    let unreduced = (form == NetworkForm::Unreduced)
+        .then(|| UnreducedNetwork::new(&nets, pre.infinite_voltage));
     let theta_inf = pre.infinite_voltage.arg();
     Ok(Prepared {
         case,
@@ -427,11 +458,66 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         post,
         stages,
         theta_inf,
+        unreduced,
     })
 }
 
-/// Build the plant for a prepared case.
+/// Build the plant for a prepared case (reduced network form).
 pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
+    if prep.unreduced.is_some() {
+        return Err(Error::BadInput(
+            "the case was prepared for the unreduced network form: use build_unreduced_plant"
+                .into(),
+        ));
+    }
+    let case = &prep.case;
+    let omega_0 = case.omega_0();
+    let (machines, control) = machine_inputs(prep, spec)?;
+    let v_inf = prep.pre.infinite_voltage;
+    let mut plant = Plant::with_rate_form(
+        case.machines.iter().map(|m| m.model).collect(),
+        spec.law,
+        omega_0,
+        machines,
+        control,
+        [v_inf.norm(), v_inf.arg()],
+        spec.rate_form,
+    )?;
+    // Without an infinite bus the laws measure angles and speeds from the centre of
+    // inertia (docs/case.md, "Angle reference of the laws").
+    if spec.law != Law::None && law_angle_reference(case) == LawAngleReference::CentreOfInertia {
+        plant
+            .set_law_reference(Some(coi_weights(case)))
+            .map_err(Error::from)?;
+    }
+    let (_, g, b) = &prep.stages[0];
+    plant.set_network(g, b);
+    Ok(plant)
+}
+
+/// Build the plant for a case prepared in the unreduced network form (no law), in its
+/// first stage.
+pub fn build_unreduced_plant(prep: &Prepared, spec: &SimSpec) -> Result<UnreducedPlant> {
+    let net = prep.unreduced.clone().ok_or_else(|| {
+        Error::BadInput("the case was prepared for the reduced network form".into())
+    })?;
+    let case = &prep.case;
+    let (machines, control) = machine_inputs(prep, spec)?;
+    let plant = UnreducedPlant::new(
+        case.machines.iter().map(|m| m.model).collect(),
+        case.omega_0(),
+        machines,
+        control.iter().map(|c| c.e_f_fixed).collect(),
+        net,
+    )?;
+    Ok(plant)
+}
+
+/// The machine data and controller data of every machine of a prepared case.
+fn machine_inputs(
+    prep: &Prepared,
+    spec: &SimSpec,
+) -> Result<(Vec<MachineParams>, Vec<ControllerParams>)> {
     let case = &prep.case;
     let omega_0 = case.omega_0();
     if spec.law != Law::None
@@ -482,32 +568,23 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
             e_f_fixed: mi.e_f,
         });
     }
-    let v_inf = prep.pre.infinite_voltage;
-    let mut plant = Plant::with_rate_form(
-        case.machines.iter().map(|m| m.model).collect(),
-        spec.law,
-        omega_0,
-        machines,
-        control,
-        [v_inf.norm(), v_inf.arg()],
-        spec.rate_form,
-    )?;
-    // Without an infinite bus the laws measure angles and speeds from the centre of
-    // inertia (docs/case.md, "Angle reference of the laws").
-    if spec.law != Law::None && law_angle_reference(case) == LawAngleReference::CentreOfInertia {
-        plant
-            .set_law_reference(Some(coi_weights(case)))
-            .map_err(Error::from)?;
-    }
-    let (_, g, b) = &prep.stages[0];
-    plant.set_network(g, b);
-    Ok(plant)
+    Ok((machines, control))
 }
 
 /// Initial unknown vector (states and algebraic variables) of the plant.
 pub fn initial_vector(prep: &Prepared, plant: &Plant) -> Vec<f64> {
-    let lay = &plant.layout;
-    let mut y = vec![0.0; lay.n];
+    initial_unknowns(prep, &plant.layout, plant.layout.n)
+}
+
+/// Initial unknown vector of the unreduced plant: the machine part as for the reduced
+/// plant, bus voltages zero (the consistent restart at the first stage solves them).
+pub fn initial_unreduced_vector(prep: &Prepared, plant: &UnreducedPlant) -> Vec<f64> {
+    initial_unknowns(prep, &plant.layout, DaeSystem::n(plant))
+}
+
+/// The machine part of the initial unknowns in `layout`, zeros up to `n`.
+fn initial_unknowns(prep: &Prepared, lay: &Layout, n: usize) -> Vec<f64> {
+    let mut y = vec![0.0; n];
     for (i, mi) in prep.pre.machines.iter().enumerate() {
         for (c, v) in mi.state.iter().enumerate() {
             y[lay.x(i, c)] = *v;
@@ -557,11 +634,136 @@ pub fn simulate(case: &Case, spec: &SimSpec) -> Result<SimResult> {
     simulate_prepared(&prep, spec)
 }
 
-/// Run one simulation on a prepared case.
+/// Run one simulation on a prepared case (in the network form it was prepared for).
 pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
-    let mut plant = build_plant(prep, spec)?;
-    let n = plant.layout.n_machines;
-    let mut y = initial_vector(prep, &plant);
+    if prep.unreduced.is_some() {
+        let plant = build_unreduced_plant(prep, spec)?;
+        let y = initial_unreduced_vector(prep, &plant);
+        run(prep, spec, plant, y)
+    } else {
+        let plant = build_plant(prep, spec)?;
+        let y = initial_vector(prep, &plant);
+        run(prep, spec, plant, y)
+    }
+}
+
+/// What the simulation loop needs of a plant, in either network form.
+trait StudyPlant: DaeSystem {
+    fn layout(&self) -> &Layout;
+    fn models(&self) -> &[ModelKind];
+    fn omega_0(&self) -> f64;
+    /// The constant `E'_q` of machine `i` (a model without that state).
+    fn e_q_const(&self, i: usize) -> f64;
+    fn law(&self) -> Law;
+    /// Install stage `k` of `prep`.
+    fn set_stage(&mut self, prep: &Prepared, k: usize);
+    fn set_targets(&mut self, delta_0: &[f64]);
+    fn settle_limiters(&mut self, y: &[f64]) -> bool;
+    fn clamp_free_limiters(&mut self, y: &[f64]) -> bool;
+    fn switch_limiter(&mut self, index: usize);
+    /// Evaluate at `y` for the machine outputs in [`StudyPlant::signals`].
+    fn eval_signals(&mut self, y: &[f64], f: &mut [f64]);
+    fn signals(&self) -> &[MachineSignals];
+    fn guard_hits(&self) -> u64;
+    fn unknown_name(&self, k: usize) -> String;
+}
+
+impl StudyPlant for Plant {
+    fn layout(&self) -> &Layout {
+        &self.layout
+    }
+    fn models(&self) -> &[ModelKind] {
+        &self.models
+    }
+    fn omega_0(&self) -> f64 {
+        self.omega_0
+    }
+    fn e_q_const(&self, i: usize) -> f64 {
+        self.machines[i].e_q_prime
+    }
+    fn law(&self) -> Law {
+        self.law
+    }
+    fn set_stage(&mut self, prep: &Prepared, k: usize) {
+        let (_, g, b) = &prep.stages[k];
+        self.set_network(g, b);
+    }
+    fn set_targets(&mut self, delta_0: &[f64]) {
+        Plant::set_targets(self, delta_0);
+    }
+    fn settle_limiters(&mut self, y: &[f64]) -> bool {
+        Plant::settle_limiters(self, y)
+    }
+    fn clamp_free_limiters(&mut self, y: &[f64]) -> bool {
+        Plant::clamp_free_limiters(self, y)
+    }
+    fn switch_limiter(&mut self, index: usize) {
+        Plant::switch_limiter(self, index);
+    }
+    fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
+        self.eval(y, f, None);
+    }
+    fn signals(&self) -> &[MachineSignals] {
+        &self.signals
+    }
+    fn guard_hits(&self) -> u64 {
+        self.guard_hits
+    }
+    fn unknown_name(&self, k: usize) -> String {
+        self.layout.name(k)
+    }
+}
+
+impl StudyPlant for UnreducedPlant {
+    fn layout(&self) -> &Layout {
+        &self.layout
+    }
+    fn models(&self) -> &[ModelKind] {
+        &self.models
+    }
+    fn omega_0(&self) -> f64 {
+        self.omega_0
+    }
+    fn e_q_const(&self, i: usize) -> f64 {
+        self.machines[i].e_q_prime
+    }
+    fn law(&self) -> Law {
+        Law::None
+    }
+    fn set_stage(&mut self, _prep: &Prepared, k: usize) {
+        UnreducedPlant::set_stage(self, k);
+    }
+    // No law: no targets, no limiters.
+    fn set_targets(&mut self, _delta_0: &[f64]) {}
+    fn settle_limiters(&mut self, _y: &[f64]) -> bool {
+        false
+    }
+    fn clamp_free_limiters(&mut self, _y: &[f64]) -> bool {
+        false
+    }
+    fn switch_limiter(&mut self, _index: usize) {}
+    fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
+        UnreducedPlant::eval_signals(self, y, f);
+    }
+    fn signals(&self) -> &[MachineSignals] {
+        &self.signals
+    }
+    fn guard_hits(&self) -> u64 {
+        0
+    }
+    fn unknown_name(&self, k: usize) -> String {
+        self.name(k)
+    }
+}
+
+/// The simulation loop of [`simulate_prepared`] on `plant` from `y`.
+fn run<P: StudyPlant>(
+    prep: &Prepared,
+    spec: &SimSpec,
+    mut plant: P,
+    mut y: Vec<f64>,
+) -> Result<SimResult> {
+    let n = plant.layout().n_machines;
     let opts = Options {
         rtol: spec.rtol,
         atol: spec.atol.into(),
@@ -597,7 +799,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let post_targets: Vec<f64> = prep.post.machines.iter().map(|m| m.delta).collect();
     let pre_targets: Vec<f64> = prep.pre.machines.iter().map(|m| m.delta).collect();
 
-    let hdr = header(&plant.models);
+    let hdr = header(plant.models());
     let mut rows: Vec<Vec<f64>> = Vec::with_capacity(grid.points().len());
     let mut max_sep: f64 = 0.0;
     let mut t_unstable = None;
@@ -613,12 +815,17 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     // The last output point: time and rotor angles (deg), overwritten in place.
     let mut last_t: Option<f64> = None;
     let mut last_deg: Vec<f64> = Vec::with_capacity(n);
-    let deltas: Vec<usize> = (0..n).map(|i| plant.layout.delta(i)).collect();
+    let deltas: Vec<usize> = (0..n).map(|i| plant.layout().delta(i)).collect();
     // Output columns: E'_q (the state, or the classical model's constant) and E'_d (the
     // state, 0 for a model without it), by name.
-    let e_q_cols: Vec<Option<usize>> = (0..n).map(|i| plant.layout.state(i, "e_q_prime")).collect();
-    let e_d_cols: Option<Vec<Option<usize>>> = has_e_d_prime(&plant.models)
-        .then(|| (0..n).map(|i| plant.layout.state(i, "e_d_prime")).collect());
+    let e_q_cols: Vec<Option<usize>> = (0..n)
+        .map(|i| plant.layout().state(i, "e_q_prime"))
+        .collect();
+    let e_d_cols: Option<Vec<Option<usize>>> = has_e_d_prime(plant.models()).then(|| {
+        (0..n)
+            .map(|i| plant.layout().state(i, "e_d_prime"))
+            .collect()
+    });
     // Without an infinite bus the criterion is the largest separation between two
     // machines (a case's include_infinite_bus has nothing to include then).
     let include_inf = stab.include_infinite_bus && prep.case.infinite_bus.is_some();
@@ -653,8 +860,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     }
 
     for (t_start, t_stop, k) in bounds {
-        let (_, g, b) = &prep.stages[k];
-        plant.set_network(g, b);
+        plant.set_stage(prep, k);
         // The controller aims at the equilibrium of the network that follows the fault.
         plant.set_targets(if k == 0 { &pre_targets } else { &post_targets });
         raw_t.clear();
@@ -726,8 +932,8 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         }
         // Recorded rows (raw_t is empty unless spec.record_rows).
         for (t, yy) in raw_t.iter().zip(raw_y.chunks_exact(n_unknowns)) {
-            plant.eval(yy, &mut fbuf, None);
-            let lay = &plant.layout;
+            plant.eval_signals(yy, &mut fbuf);
+            let lay = plant.layout();
             let mut row = Vec::with_capacity(hdr.len());
             row.push(*t);
             let r = reference.of(yy, &deltas);
@@ -735,23 +941,23 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                 row.push((yy[lay.delta(i)] - r).to_degrees());
             }
             for i in 0..n {
-                row.push(plant.omega_0 + yy[lay.omega(i)]);
+                row.push(plant.omega_0() + yy[lay.omega(i)]);
             }
             for (i, col) in e_q_cols.iter().enumerate() {
-                row.push(col.map_or(plant.machines[i].e_q_prime, |k| yy[k]));
+                row.push(col.map_or(plant.e_q_const(i), |k| yy[k]));
             }
             for i in 0..n {
-                row.push(plant.signals[i].e_f);
+                row.push(plant.signals()[i].e_f);
             }
             for i in 0..n {
-                row.push(plant.signals[i].p_e);
+                row.push(plant.signals()[i].p_e);
             }
             if let Some(cols) = &e_d_cols {
                 for col in cols {
                     row.push(col.map_or(0.0, |k| yy[k]));
                 }
             }
-            if plant.signals.iter().any(|s| s.limited) && plant.law != Law::None {
+            if plant.signals().iter().any(|s| s.limited) && plant.law() != Law::None {
                 limited_samples += 1;
             }
             rows.push(row);
@@ -773,7 +979,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         rows,
         stats: solver.stats(),
         limiter_switches,
-        guard_hits: plant.guard_hits,
+        guard_hits: plant.guard_hits(),
         limited_samples,
         t_unstable,
     })

@@ -136,6 +136,8 @@ pub struct RunOptions {
     /// Report angles relative to this machine (default: the infinite bus, or the
     /// centre of inertia without one).
     pub angle_ref: Option<String>,
+    /// Network form (`--network`): reduced (default), unreduced or auto.
+    pub network: crate::network_dae::NetworkForm,
 }
 
 impl Default for RunOptions {
@@ -156,6 +158,7 @@ impl Default for RunOptions {
             bus_fault: None,
             disturbance: None,
             angle_ref: None,
+            network: crate::network_dae::NetworkForm::default(),
         }
     }
 }
@@ -359,6 +362,7 @@ pub fn spec_from(
         });
         s
     };
+    spec.network = o.network;
     if let Some(m) = &o.angle_ref {
         spec.angle_ref = Some(case.machine_index(m).ok_or_else(|| {
             Error::bad_input(format!(

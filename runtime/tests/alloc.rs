@@ -7,6 +7,7 @@
 //! `record_rows` off (a recorded trajectory allocates one row per output point by design).
 
 use dfl_runtime::case::Case;
+use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{SimSpec, prepare, simulate_prepared};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -51,13 +52,14 @@ static GLOBAL: Counting = Counting;
 
 /// Allocations of one simulation of the study fault (op II, lambda 0.005, t1 = 0.64 s)
 /// up to `t_end`, and its step and limiter-switch counts.
-fn count(law: Law, plant: ModelKind, t_end: f64) -> (usize, usize, usize) {
+fn count(law: Law, plant: ModelKind, network: NetworkForm, t_end: f64) -> (usize, usize, usize) {
     let case = Case::default_study();
     let mut fault = case.fault("near-h1-0.66").unwrap().clone();
     fault.t1_s = 0.64;
     let mut spec = SimSpec::new(&case, "II", fault, law, plant);
     spec.t_end = t_end;
     spec.record_rows = false;
+    spec.network = network;
     let prep = prepare(&case, &spec).unwrap();
     // Warm-up (lazy statics, first-use buffers).
     simulate_prepared(&prep, &spec).unwrap();
@@ -69,13 +71,16 @@ fn count(law: Law, plant: ModelKind, t_end: f64) -> (usize, usize, usize) {
 
 #[test]
 fn allocations_do_not_grow_with_steps() {
-    for (law, plant) in [
-        (Law::None, ModelKind::OneAxis),
-        (Law::Proposed, ModelKind::OneAxis),
-        (Law::Existing, ModelKind::TwoAxis),
+    for (law, plant, network) in [
+        (Law::None, ModelKind::OneAxis, NetworkForm::Reduced),
+        (Law::Proposed, ModelKind::OneAxis, NetworkForm::Reduced),
+        (Law::Existing, ModelKind::TwoAxis, NetworkForm::Reduced),
+        // The unreduced form: sparse Jacobian and faer's sparse LU in the step loop.
+        (Law::None, ModelKind::OneAxis, NetworkForm::Unreduced),
+        (Law::None, ModelKind::TwoAxis, NetworkForm::Unreduced),
     ] {
-        let (a_short, steps_short, sw_short) = count(law, plant, 1.5);
-        let (a_long, steps_long, sw_long) = count(law, plant, 5.0);
+        let (a_short, steps_short, sw_short) = count(law, plant, network, 1.5);
+        let (a_long, steps_long, sw_long) = count(law, plant, network, 5.0);
         assert!(
             steps_long > steps_short + 50,
             "{} on {}: the long run should take many more steps ({steps_short} vs {steps_long})",
@@ -85,7 +90,7 @@ fn allocations_do_not_grow_with_steps() {
         assert_eq!(
             a_short,
             a_long,
-            "{} on {}: {a_short} allocations in 1.5 s ({steps_short} steps, {sw_short} limiter switches) but {a_long} in 5 s ({steps_long} steps, {sw_long} switches)",
+            "{} on {} ({network:?}): {a_short} allocations in 1.5 s ({steps_short} steps, {sw_short} limiter switches) but {a_long} in 5 s ({steps_long} steps, {sw_long} switches)",
             law.name(),
             plant.name()
         );

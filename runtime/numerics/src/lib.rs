@@ -5,16 +5,21 @@
 //!   dense output, after Hairer & Wanner's `RADAU5`.
 //! * [`care`] — continuous algebraic Riccati equation by the matrix sign
 //!   function, with the LQ gain and closed-loop eigenvalues.
+//! * [`sparse`] — the CSC pattern of a sparse Jacobian (the integrator then uses a
+//!   sparse LU, faer's, with the symbolic analysis reused across steps).
 //! * [`fit`] — least-squares fits of measured series (the exponent of a power law).
 
 pub mod care;
 pub mod fit;
+mod linsolve;
 mod lu;
 pub mod radau5;
 mod reduced;
+pub mod sparse;
 
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
 pub use radau5::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
     OutputGrid, Radau5, Stats, SystemError, Tolerance,
 };
+pub use sparse::SparsePattern;

@@ -178,8 +178,8 @@
 //! # Ok::<(), IntegratorError>(())
 //! ```
 
-use crate::lu::DenseLu;
-use crate::reduced::{ShiftedLu, Singletons};
+use crate::linsolve::{JacobianError, LinearSolver};
+pub use crate::sparse::SparsePattern;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -293,6 +293,30 @@ pub trait DaeSystem {
     /// is zeroed by the integrator before each call, so only nonzero entries
     /// need to be written.
     fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<(), SystemError>;
+
+    /// The structure of `∂F/∂y` when the system offers a sparse Jacobian (default
+    /// `None`: dense). With a pattern the integrator calls [`DaeSystem::sparse_jacobian`]
+    /// instead of [`DaeSystem::jacobian`] and factors its iteration matrices with a
+    /// sparse LU whose symbolic analysis is reused while the pattern is unchanged. Read
+    /// at the start of each [`Radau5::integrate`] and [`Radau5::solve_algebraic`] call;
+    /// it must not change during one.
+    fn jacobian_pattern(&self) -> Option<&SparsePattern> {
+        None
+    }
+
+    /// Evaluate `∂F/∂y` on [`DaeSystem::jacobian_pattern`] into `values` (one per
+    /// stored entry, column by column; zeroed by the integrator before each call).
+    /// Called only for a system that offers a pattern.
+    fn sparse_jacobian(
+        &mut self,
+        _t: f64,
+        _y: &[f64],
+        _values: &mut [f64],
+    ) -> Result<(), SystemError> {
+        Err(SystemError::new(
+            "the system offers a Jacobian pattern but no sparse Jacobian",
+        ))
+    }
 
     /// Number of event functions (default 0: no events). Read once at the
     /// start of each [`Radau5::integrate`] call.
@@ -690,12 +714,8 @@ pub struct Radau5 {
     tmp2: Vec<f64>,
     cont: Vec<f64>,
     zc: Vec<Complex64>,
-    jac: DMatrix<f64>,
-    e1: ShiftedLu<f64>,
-    e2: ShiftedLu<Complex64>,
-    /// Rows eliminated before the dense LU (from the last Jacobian).
-    pattern: Singletons,
-    alg: DenseLu<f64>,
+    /// Jacobian, iteration matrices and their LU (dense or sparse).
+    lin: LinearSolver,
     // dense output of the last accepted step [x_old, x]
     x: f64,
     hold: f64,
@@ -823,11 +843,7 @@ impl Radau5 {
             tmp2: vec![0.0; n],
             cont: vec![0.0; 4 * n],
             zc: vec![Complex64::new(0.0, 0.0); n],
-            jac: DMatrix::zeros(n, n),
-            e1: ShiftedLu::new(n),
-            e2: ShiftedLu::new(n),
-            pattern: Singletons::new(n),
-            alg: DenseLu::new(n - n_diff),
+            lin: LinearSolver::new(n, n_diff),
             x: 0.0,
             hold: 0.0,
             dense_valid: false,
@@ -936,9 +952,10 @@ impl Radau5 {
         self.fnewt = opts
             .newton_tol
             .unwrap_or_else(|| (10.0 * UROUND / self.rtol_t).max(0.03f64.min(self.rtol_t.sqrt())));
+        self.lin.eliminate_singletons = opts.eliminate_singletons;
         if !opts.eliminate_singletons {
             // Nothing eliminated: the full matrices are factored.
-            self.pattern = Singletons::new(self.n);
+            self.lin.reset_singletons();
         }
         self.opts = opts;
         Ok(())
@@ -1050,6 +1067,9 @@ impl Radau5 {
         if nd == n {
             return Ok(0);
         }
+        self.lin
+            .prepare(sys)
+            .map_err(IntegratorError::InvalidInput)?;
         let sys_err = |source| IntegratorError::System { t, h: 0.0, source };
         let mut step_converged = false;
         for iter in 0..=opts.max_iter {
@@ -1079,31 +1099,27 @@ impl Radau5 {
                     residual: rmax,
                 });
             }
-            self.jac.fill(0.0);
-            sys.jacobian(t, y, &mut self.jac).map_err(sys_err)?;
-            self.stats.jacobian_evals += 1;
-            if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: k % n,
-                });
-            }
-            for j in nd..n {
-                for i in nd..n {
-                    self.alg.a[(i - nd, j - nd)] = self.jac[(i, j)];
+            match self.lin.jacobian(sys, t, y) {
+                Ok(()) => {}
+                Err(JacobianError::System(source)) => return Err(sys_err(source)),
+                Err(JacobianError::NonFinite(component)) => {
+                    return Err(IntegratorError::NonFinite {
+                        t,
+                        h: 0.0,
+                        component,
+                    });
                 }
             }
+            self.stats.jacobian_evals += 1;
             self.stats.lu_factorizations += 1;
-            self.alg
-                .factor()
-                .map_err(|k| IntegratorError::SingularMatrix {
+            self.lin
+                .factor_algebraic()
+                .map_err(|component| IntegratorError::SingularMatrix {
                     t,
                     h: 0.0,
-                    component: nd + k,
+                    component,
                 })?;
-            let rhs = &mut self.tmp[nd..];
-            self.alg.solve(rhs);
+            self.lin.solve_algebraic(&mut self.tmp);
             step_converged = true;
             for (yi, &d) in y[nd..].iter_mut().zip(&self.tmp[nd..]) {
                 *yi -= d;
@@ -1211,6 +1227,9 @@ impl Radau5 {
                 component: i,
             });
         }
+        self.lin
+            .prepare(sys)
+            .map_err(IntegratorError::InvalidInput)?;
         self.dense_valid = false;
         self.ev_fired.clear();
         self.y.copy_from_slice(y);
@@ -1346,24 +1365,18 @@ impl Radau5 {
         sys: &mut S,
         st: &mut StepLoop,
     ) -> Result<bool, IntegratorError> {
-        let n = self.n;
-        let nd = self.n_diff;
         let (x, h) = (st.x, st.h);
         if let Next::NewJacobian = st.next {
-            self.jac.fill(0.0);
-            sys.jacobian(x, &self.y, &mut self.jac)
-                .map_err(|source| IntegratorError::System { t: x, h, source })?;
+            match self.lin.jacobian(sys, x, &self.y) {
+                Ok(()) => {}
+                Err(JacobianError::System(source)) => {
+                    return Err(IntegratorError::System { t: x, h, source });
+                }
+                Err(JacobianError::NonFinite(component)) => {
+                    return Err(IntegratorError::NonFinite { t: x, h, component });
+                }
+            }
             self.stats.jacobian_evals += 1;
-            if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t: x,
-                    h,
-                    component: k % n,
-                });
-            }
-            if self.opts.eliminate_singletons {
-                self.pattern.analyze(&self.jac, nd);
-            }
             st.caljac = true;
             st.next = Next::NewLu;
         }
@@ -1374,10 +1387,7 @@ impl Radau5 {
             let betan = self.beta / h;
             let shift = Complex64::new(alphn, betan);
             self.stats.lu_factorizations += 1;
-            let res = self
-                .e1
-                .factor(&self.jac, nd, fac1, &self.pattern)
-                .and_then(|_| self.e2.factor(&self.jac, nd, shift, &self.pattern));
+            let res = self.lin.factor(fac1, shift);
             if let Err(k) = res {
                 st.nsing += 1;
                 self.stats.newton_failures += 1;
@@ -2188,8 +2198,8 @@ impl Radau5 {
                     zc[i] = Complex64::new(r2, r3);
                 }
             }
-            self.e1.solve(&mut self.z1);
-            self.e2.solve(&mut self.zc);
+            self.lin.solve_real(&mut self.z1);
+            self.lin.solve_complex(&mut self.zc);
             for ((z2, z3), c) in self.z2.iter_mut().zip(self.z3.iter_mut()).zip(&self.zc) {
                 *z2 = c.re;
                 *z3 = c.im;
@@ -2282,7 +2292,7 @@ impl Radau5 {
                 tmp[i] = tmp2[i] + fy[i];
             }
         }
-        self.e1.solve(&mut self.tmp);
+        self.lin.solve_real(&mut self.tmp);
         let mut err = self.error_norm(n_err);
         if err >= 1.0 && refine {
             // tmp ← F(x, y + tmp) + tmp2, filtered again.
@@ -2296,7 +2306,7 @@ impl Radau5 {
                 for i in 0..n {
                     self.tmp[i] = self.w2[i] + self.tmp2[i];
                 }
-                self.e1.solve(&mut self.tmp);
+                self.lin.solve_real(&mut self.tmp);
                 err = self.error_norm(n_err);
             }
         }

@@ -18,10 +18,12 @@ use dfl_runtime::case::ModelKind;
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, Result};
 use dfl_runtime::models::Law;
+use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::scenario::plant_name;
 use dfl_runtime::scenario::{
-    Prepared, SimResult, SimSpec, build_plant, initial_vector, prepare, simulate, simulate_prepared,
+    Prepared, SimResult, SimSpec, build_plant, build_unreduced_plant, initial_unreduced_vector,
+    initial_vector, prepare, simulate, simulate_prepared,
 };
 use dfl_runtime::study::study_spec;
 use serde_json::json;
@@ -69,6 +71,9 @@ pub struct BenchArgs {
     /// Machine model of every machine (default: each machine's model in the case).
     #[arg(long, value_enum)]
     pub plant: Option<ModelKind>,
+    /// scaling, cct, sweep: network form (reduced, unreduced, or auto: by machine count).
+    #[arg(long, value_enum, default_value = "reduced")]
+    pub network: NetworkForm,
     /// Integrator relative tolerance (the simulator's default).
     #[arg(long, default_value_t = dfl_runtime::scenario::DEFAULT_RTOL)]
     pub rtol: f64,
@@ -424,6 +429,7 @@ fn bench_fault_args(a: &BenchArgs) -> FaultArgs {
         tend: None,
         rtol: a.rtol,
         atol: a.atol,
+        network: a.network,
     }
 }
 
@@ -602,20 +608,58 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
 /// Median wall time (µs) of one residual and of one Jacobian evaluation of the plant
 /// (the network and machine kernels, what the integrator calls) at the initial state on
 /// the last stage's network: the "network part" of a step, without the linear algebra.
+/// In the unreduced form the Jacobian is the sparse one (values on its pattern).
 fn network_part_us(prep: &Prepared, spec: &SimSpec) -> Result<(f64, f64)> {
     use dfl_numerics::radau5::DaeSystem;
-    let mut plant = build_plant(prep, spec)?;
-    let (_, g, b) = prep
+    let last = prep
         .stages
-        .last()
+        .len()
+        .checked_sub(1)
         .ok_or_else(|| bad("the prepared case has no network stage"))?;
+    if prep.unreduced.is_some() {
+        let mut plant = build_unreduced_plant(prep, spec)?;
+        plant.set_stage(last);
+        let y = initial_unreduced_vector(prep, &plant);
+        let mut f = vec![0.0; plant.n()];
+        let nnz = plant.jacobian_pattern().map_or(0, |p| p.nnz());
+        let mut vals = vec![0.0; nnz];
+        let residual = time_batches(&mut || {
+            plant
+                .residual(0.0, std::hint::black_box(&y), &mut f)
+                .map_err(|e| system_error("residual", e))
+        })?;
+        let jacobian = time_batches(&mut || {
+            vals.fill(0.0);
+            plant
+                .sparse_jacobian(0.0, std::hint::black_box(&y), &mut vals)
+                .map_err(|e| system_error("jacobian", e))
+        })?;
+        return Ok((residual, jacobian));
+    }
+    let mut plant = build_plant(prep, spec)?;
+    let (_, g, b) = &prep.stages[last];
     plant.set_network(g, b);
     let y = initial_vector(prep, &plant);
     let n = plant.n();
     let mut f = vec![0.0; n];
     let mut jac = nalgebra::DMatrix::zeros(n, n);
-    // 5 batches of about 4 ms each (at least 3 evaluations per batch); the median batch.
-    let time_batches = |run: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
+    let residual = time_batches(&mut || {
+        plant
+            .residual(0.0, std::hint::black_box(&y), &mut f)
+            .map_err(|e| system_error("residual", e))
+    })?;
+    let jacobian = time_batches(&mut || {
+        plant
+            .jacobian(0.0, std::hint::black_box(&y), &mut jac)
+            .map_err(|e| system_error("jacobian", e))
+    })?;
+    Ok((residual, jacobian))
+}
+
+/// Median wall time (µs) of `run`: 5 batches of about 4 ms each (at least 3 calls per
+/// batch), the median batch.
+fn time_batches(run: &mut dyn FnMut() -> Result<()>) -> Result<f64> {
+    {
         let t = Instant::now();
         run()?;
         let once = t.elapsed().as_secs_f64().max(1e-8);
@@ -629,18 +673,7 @@ fn network_part_us(prep: &Prepared, spec: &SimSpec) -> Result<(f64, f64)> {
             per.push(t.elapsed().as_secs_f64() / reps as f64);
         }
         Ok(summarize(per).median_us * 1e6)
-    };
-    let residual = time_batches(&mut || {
-        plant
-            .residual(0.0, std::hint::black_box(&y), &mut f)
-            .map_err(|e| system_error("residual", e))
-    })?;
-    let jacobian = time_batches(&mut || {
-        plant
-            .jacobian(0.0, std::hint::black_box(&y), &mut jac)
-            .map_err(|e| system_error("jacobian", e))
-    })?;
-    Ok((residual, jacobian))
+    }
 }
 
 /// A plant evaluation failure outside the integrator.
@@ -680,6 +713,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         let mut spec = SimSpec::new(&case, "I", fault, a.law, a.plant);
         spec.rtol = a.rtol;
         spec.atol = a.atol;
+        spec.network = a.network;
         if let Some(t) = a.tend {
             spec.t_end = t;
         }
@@ -709,8 +743,14 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         let s = summarize(secs).median_us; // seconds
         let steps = last.stats.steps;
         let (residual_us, jacobian_us) = network_part_us(&prep, &spec)?;
+        let form = if prep.unreduced.is_some() {
+            NetworkForm::Unreduced
+        } else {
+            NetworkForm::Reduced
+        };
         rows.push(json!({
             "n": n,
+            "network": form.name(),
             "seconds": s,
             "steps": steps,
             "us_per_step": s * 1e6 / steps.max(1) as f64,
@@ -764,6 +804,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             "law": a.law.name(),
             // The synthetic cases are one-axis.
             "plant": a.plant.unwrap_or(ModelKind::OneAxis).name(),
+            "network": a.network.name(),
             "peak_rss_kb": peak_rss_kb(),
             "machine": machine_json(),
         });
@@ -779,20 +820,31 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         println!("note: horizon {t} s (--tend) instead of the case's 5 s");
     }
     println!(
-        "{:>6} {:>10} {:>12} {:>8} {:>12} {:>6} {:>14} {:>14}",
-        "N", "t_end (s)", "time (s)", "steps", "us/step", "runs", "residual us", "jacobian us"
+        "{:>6} {:>10} {:>10} {:>12} {:>8} {:>12} {:>6} {:>14} {:>14} {:>10}",
+        "N",
+        "network",
+        "t_end (s)",
+        "time (s)",
+        "steps",
+        "us/step",
+        "runs",
+        "residual us",
+        "jacobian us",
+        "prep (s)"
     );
     for r in &rows {
         println!(
-            "{:>6} {:>10} {:>12.6} {:>8} {:>12.2} {:>6} {:>14.3} {:>14.3}",
+            "{:>6} {:>10} {:>10} {:>12.6} {:>8} {:>12.2} {:>6} {:>14.3} {:>14.3} {:>10.3}",
             r["n"].as_u64().unwrap_or(0),
+            r["network"].as_str().unwrap_or("-"),
             r["t_end"].as_f64().unwrap_or(f64::NAN),
             r["seconds"].as_f64().unwrap_or(f64::NAN),
             r["steps"].as_u64().unwrap_or(0),
             r["us_per_step"].as_f64().unwrap_or(f64::NAN),
             r["runs"].as_u64().unwrap_or(0),
             r["residual_us"].as_f64().unwrap_or(f64::NAN),
-            r["jacobian_us"].as_f64().unwrap_or(f64::NAN)
+            r["jacobian_us"].as_f64().unwrap_or(f64::NAN),
+            r["prepare_seconds"].as_f64().unwrap_or(f64::NAN)
         );
     }
     let fmt = |e: Option<f64>| e.map_or("-".to_string(), |e| format!("{e:.2}"));

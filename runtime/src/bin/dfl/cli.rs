@@ -6,6 +6,7 @@ use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::error::{Error, ErrorKind, IoError, Result};
 use dfl_runtime::fault_rules::FaultDatum;
 use dfl_runtime::models::Law;
+use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::output::write_csv;
 use dfl_runtime::plot::{angle_columns, power_angle_chart, write_svg};
 use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
@@ -185,6 +186,11 @@ pub struct FaultArgs {
     /// Integrator absolute tolerance.
     #[arg(long, default_value_t = 1e-7)]
     pub atol: f64,
+    /// Network form: the Kron-reduced dense admittance (reduced), bus voltages as
+    /// unknowns with a sparse LU (unreduced; runs without a law), or by size (auto:
+    /// unreduced from 30 machines without a law).
+    #[arg(long, value_enum, default_value = "reduced")]
+    pub network: NetworkForm,
 }
 
 #[derive(Args, Debug)]
@@ -415,6 +421,7 @@ impl FaultArgs {
             }),
             disturbance: self.disturbance.clone(),
             angle_ref: self.angle_ref.clone(),
+            network: self.network,
         }
     }
 }

@@ -105,6 +105,8 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         tend: None,
         rtol: scenario::DEFAULT_RTOL,
         atol: scenario::DEFAULT_ATOL,
+        // The linearization reads the reduced network's plant.
+        network: dfl_runtime::network_dae::NetworkForm::Reduced,
     };
     // The pre-fault equilibrium needs no faulted line: on a case without a fault
     // scenario and without --line, a bus fault cleared without opening anything stands in

@@ -1,0 +1,626 @@
+//! The unreduced network form of the plant (`--network unreduced`): the bus voltages
+//! as algebraic unknowns instead of the Kron-reduced admittance between the machines'
+//! internal nodes ([`crate::network::Network::reduce`]).
+//!
+//! Unknowns: the machine part of the plant's layout ([`crate::plant::Layout`] without a
+//! law: states, then the two-axis sources `ψ`), then `V_re`, `V_im` of every network
+//! node: the case buses in case order, then the fault nodes of the stages' line faults
+//! (a node of one stage is an unknown in every stage).
+//!
+//! Equations, per stage:
+//! - each machine `i` (in service) is its source `E_i = source_phasor(src_i, δ_i)` (seed
+//!   (4.7), (4.8)) behind its internal admittance `y_i = 1 / (r_a + j x'_d)` at its
+//!   terminal bus `t(i)`: it injects `I_i = y_i (E_i - V_t(i))` (network frame), whose
+//!   machine-frame components `machine_frame_currents(I_i, δ_i)` are the `i_d`, `i_q`
+//!   of its dynamics; a tripped machine injects nothing;
+//! - each node `k` that is neither grounded (a bolted fault), absent from the stage (a
+//!   fault node of another stage), nor the infinite bus has Kirchhoff's current law
+//!   `sum_j Y'_kj V_j - sum_{i at k} y_i E_i = 0` (real and imaginary parts), with `Y'`
+//!   the stage's bus admittance (lines, transformers, constant-impedance loads, shunts,
+//!   fault admittances: [`crate::network::Network::ybus_entries`]) plus each connected
+//!   machine's `y_i` on its terminal diagonal;
+//! - a grounded or absent node has `V = 0`, the infinite bus `V = V_inf`.
+//!
+//! The machine currents equal those of the reduced form for the same states (the Kron
+//! reduction eliminates exactly these node equations), so both forms have the same
+//! trajectories; `runtime/tests/network_forms.rs` checks it. The Jacobian is sparse
+//! (each machine row couples to its own unknowns and its terminal voltage, each node row
+//! to its neighbours and its machines) on one pattern, the union over the stages, so
+//! the integrator's sparse LU ([`dfl_numerics::SparsePattern`]) analyses it once per
+//! run. Runs with a control law are not supported in this form (the laws measure the
+//! current rates, which here would need the voltage rates); [`build`] says so.
+
+use crate::models::with_model;
+use crate::network::Network;
+use crate::plant::{Layout, MachineParams, MachineSignals, RateForm, Slot};
+use dfl_generated::network;
+use dfl_model_api::MachineModel;
+use dfl_numerics::SparsePattern;
+use dfl_numerics::radau5::{DaeSystem, SystemError};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+pub use crate::models::{Law, ModelKind};
+
+/// The network form a simulation uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum NetworkForm {
+    /// The Kron-reduced dense admittance between the machines' internal nodes.
+    #[default]
+    Reduced,
+    /// Bus voltages as algebraic unknowns, a sparse Jacobian and a sparse LU.
+    Unreduced,
+    /// Unreduced from [`AUTO_UNREDUCED_MIN_MACHINES`] machines on (runs without a law),
+    /// reduced otherwise.
+    Auto,
+}
+
+/// Machine count from which [`NetworkForm::Auto`] takes the unreduced form (runs
+/// without a control law); see README, "Large systems", for the measured crossover.
+pub const AUTO_UNREDUCED_MIN_MACHINES: usize = 30;
+
+impl NetworkForm {
+    /// The form's name as the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            NetworkForm::Reduced => "reduced",
+            NetworkForm::Unreduced => "unreduced",
+            NetworkForm::Auto => "auto",
+        }
+    }
+
+    /// The form a run of `n_machines` machines under `law` uses: `Auto` resolved.
+    pub fn resolve(self, n_machines: usize, law: Law) -> NetworkForm {
+        match self {
+            NetworkForm::Auto if law == Law::None && n_machines >= AUTO_UNREDUCED_MIN_MACHINES => {
+                NetworkForm::Unreduced
+            }
+            NetworkForm::Auto => NetworkForm::Reduced,
+            f => f,
+        }
+    }
+}
+
+/// One stage of the unreduced network.
+#[derive(Clone, Debug)]
+struct StageNet {
+    /// Bus admittance terms `(row, col, g, b)` over the unified nodes, machines'
+    /// internal admittances included, rows of fixed nodes left out.
+    entries: Vec<(usize, usize, f64, f64)>,
+    /// Per node: `None` for a KCL row, `Some(V)` for a fixed voltage.
+    fixed: Vec<Option<[f64; 2]>>,
+    /// Machines connected in this stage.
+    machine_on: Vec<bool>,
+}
+
+/// The network of every stage of a run over one node set (built once per preparation).
+#[derive(Clone, Debug)]
+pub struct UnreducedNetwork {
+    /// Node names: the case buses, then the stages' fault nodes.
+    pub node_names: Vec<String>,
+    /// Terminal node of each machine.
+    machine_nodes: Vec<usize>,
+    /// Internal admittance `[g, b]` of each machine.
+    machine_y: Vec<[f64; 2]>,
+    stages: Vec<StageNet>,
+}
+
+impl UnreducedNetwork {
+    /// The stage networks `nets` (in schedule order, of one case) over their union of
+    /// nodes, with the infinite-bus voltage `v_inf` (the load flow's).
+    pub fn new(nets: &[Network], v_inf: Complex64) -> UnreducedNetwork {
+        let mut node_names: Vec<String> = Vec::new();
+        let mut maps: Vec<Vec<usize>> = Vec::new();
+        for net in nets {
+            let map = net
+                .nodes()
+                .iter()
+                .map(|nd| match node_names.iter().position(|m| *m == nd.name) {
+                    Some(k) => k,
+                    None => {
+                        node_names.push(nd.name.clone());
+                        node_names.len() - 1
+                    }
+                })
+                .collect();
+            maps.push(map);
+        }
+        let nn = node_names.len();
+        let first = nets.first();
+        let machine_y: Vec<[f64; 2]> = first
+            .map(|n| n.machine_admittances())
+            .unwrap_or_default()
+            .iter()
+            .map(|y| [y.re, y.im])
+            .collect();
+        let machine_nodes: Vec<usize> = match (first, maps.first()) {
+            (Some(n), Some(map)) => n.machine_nodes().iter().map(|&k| map[k]).collect(),
+            _ => Vec::new(),
+        };
+        let stages = nets
+            .iter()
+            .zip(&maps)
+            .map(|(net, map)| {
+                let mut fixed = vec![Some([0.0, 0.0]); nn];
+                for (k, nd) in net.nodes().iter().enumerate() {
+                    if !nd.grounded {
+                        fixed[map[k]] = None;
+                    }
+                }
+                if let Some(k) = net.infinite_node() {
+                    fixed[map[k]] = Some([v_inf.re, v_inf.im]);
+                }
+                let mut entries: Vec<(usize, usize, f64, f64)> = net
+                    .ybus_entries()
+                    .into_iter()
+                    .map(|(r, c, v)| (map[r], map[c], v.re, v.im))
+                    .filter(|e| fixed[e.0].is_none())
+                    .collect();
+                let machine_on = net.machine_in_service().to_vec();
+                for (i, &t) in machine_nodes.iter().enumerate() {
+                    if machine_on[i] && fixed[t].is_none() {
+                        entries.push((t, t, machine_y[i][0], machine_y[i][1]));
+                    }
+                }
+                StageNet {
+                    entries,
+                    fixed,
+                    machine_on,
+                }
+            })
+            .collect();
+        UnreducedNetwork {
+            node_names,
+            machine_nodes,
+            machine_y,
+            stages,
+        }
+    }
+
+    /// Number of nodes (two voltage unknowns each).
+    pub fn n_nodes(&self) -> usize {
+        self.node_names.len()
+    }
+
+    /// Number of stages.
+    pub fn n_stages(&self) -> usize {
+        self.stages.len()
+    }
+}
+
+/// The plant in the unreduced network form, without a control law.
+pub struct UnreducedPlant {
+    pub models: Vec<ModelKind>,
+    pub omega_0: f64,
+    pub machines: Vec<MachineParams>,
+    /// Field voltage of each machine (constant: no law).
+    pub e_f: Vec<f64>,
+    /// The machine part of the unknowns (states, two-axis sources).
+    pub layout: Layout,
+    pub signals: Vec<MachineSignals>,
+    net: UnreducedNetwork,
+    stage: usize,
+    /// First voltage unknown.
+    v0: usize,
+    n: usize,
+    pattern: SparsePattern,
+    /// Jacobian values of the dense [`DaeSystem::jacobian`] path.
+    values: Vec<f64>,
+    /// Residual scratch of the Jacobian evaluations.
+    fbuf: Vec<f64>,
+}
+
+/// Derivatives of one machine's `[i_d, i_q]`: w.r.t. its angle, its two source
+/// components and its terminal voltage `[re, im]`.
+#[derive(Clone, Copy, Default)]
+struct NetDerivs {
+    delta: [f64; 2],
+    src: [[f64; 2]; 2],
+    v: [[f64; 2]; 2],
+}
+
+/// One machine's network quantities at `y`.
+#[derive(Clone, Copy, Default)]
+struct MachineNet {
+    /// `[sin δ, cos δ]`.
+    sc: [f64; 2],
+    src: [f64; 2],
+    /// Source phasor `E` and injected current `I` (network frame).
+    e: [f64; 2],
+    /// `[i_d, i_q]`.
+    dq: [f64; 2],
+}
+
+/// `y · v` for a complex admittance `y = [g, b]` and phasor `v`.
+#[inline]
+fn cmul(y: [f64; 2], v: [f64; 2]) -> [f64; 2] {
+    [y[0] * v[0] - y[1] * v[1], y[0] * v[1] + y[1] * v[0]]
+}
+
+impl UnreducedPlant {
+    /// The plant of machines on `models` with data `machines` and constant field
+    /// voltages `e_f` on the network `net`, starting in stage 0.
+    pub fn new(
+        models: Vec<ModelKind>,
+        omega_0: f64,
+        machines: Vec<MachineParams>,
+        e_f: Vec<f64>,
+        net: UnreducedNetwork,
+    ) -> Result<Self, crate::plant::PlantError> {
+        let layout = Layout::new(&models, Law::None, &machines, RateForm::default())?;
+        let v0 = layout.n;
+        let n = v0 + 2 * net.n_nodes();
+        let mut plant = UnreducedPlant {
+            signals: vec![MachineSignals::default(); models.len()],
+            models,
+            omega_0,
+            machines,
+            e_f,
+            layout,
+            net,
+            stage: 0,
+            v0,
+            n,
+            pattern: SparsePattern::default(),
+            values: Vec::new(),
+            fbuf: vec![0.0; n],
+        };
+        plant.pattern = plant.build_pattern();
+        plant.values = vec![0.0; plant.pattern.nnz()];
+        Ok(plant)
+    }
+
+    /// Switch to stage `k` of the network.
+    pub fn set_stage(&mut self, k: usize) {
+        self.stage = k.min(self.net.n_stages().saturating_sub(1));
+    }
+
+    /// Index of node `k`'s real voltage part (the imaginary part follows).
+    pub fn voltage(&self, k: usize) -> usize {
+        self.v0 + 2 * k
+    }
+
+    /// Readable name of unknown `k`.
+    pub fn name(&self, k: usize) -> String {
+        if k < self.v0 {
+            return self.layout.name(k);
+        }
+        let node = (k - self.v0) / 2;
+        let part = if (k - self.v0) % 2 == 0 { "re" } else { "im" };
+        match self.net.node_names.get(node) {
+            Some(b) => format!("v_{part}_{b}"),
+            None => format!("unknown_{k}"),
+        }
+    }
+
+    /// The unknowns machine `i`'s currents depend on: angle, sources (or `None`), and
+    /// terminal voltage.
+    fn machine_cols(&self, i: usize) -> (usize, [Option<usize>; 2], [usize; 2]) {
+        let m = &self.layout.machines[i];
+        let src = m.source.map(|s| match s {
+            Slot::Unknown(k) => Some(k),
+            Slot::Const(_) => None,
+        });
+        let vt = self.voltage(self.net.machine_nodes[i]);
+        (m.delta, src, [vt, vt + 1])
+    }
+
+    /// The union of the stages' Jacobian patterns.
+    fn build_pattern(&self) -> SparsePattern {
+        let mut e: Vec<(usize, usize)> = Vec::new();
+        for (i, m) in self.layout.machines.iter().enumerate() {
+            let (d, src, vt) = self.machine_cols(i);
+            let mut cols: Vec<usize> = (m.x0..m.x0 + m.nx).collect();
+            cols.push(d);
+            cols.extend(src.iter().flatten());
+            cols.extend(vt);
+            let mut rows: Vec<usize> = (m.x0..m.x0 + m.nx).collect();
+            rows.extend(m.psi);
+            for &r in &rows {
+                for &c in &cols {
+                    e.push((r, c));
+                }
+            }
+            // The terminal node's KCL rows: the injection y_i E_i.
+            for r in vt {
+                e.push((r, d));
+                for &c in src.iter().flatten() {
+                    e.push((r, c));
+                }
+            }
+        }
+        for st in &self.net.stages {
+            for &(r, c, _, _) in &st.entries {
+                let (vr, vc) = (self.voltage(r), self.voltage(c));
+                for (a, b) in [(vr, vc), (vr, vc + 1), (vr + 1, vc), (vr + 1, vc + 1)] {
+                    e.push((a, b));
+                }
+            }
+        }
+        SparsePattern::from_entries(self.n, &e).expect("pattern entries are in range")
+    }
+
+    /// Machine `i`'s network quantities at `y` (zero current when tripped).
+    fn machine_net(&self, i: usize, y: &[f64]) -> MachineNet {
+        let m = &self.layout.machines[i];
+        let src = m.source.map(|s| match s {
+            Slot::Unknown(k) => y[k],
+            Slot::Const(v) => v,
+        });
+        let (sn, cs) = y[m.delta].sin_cos();
+        let sc = [sn, cs];
+        let mut e = [0.0; 2];
+        network::source_phasor(&src, &sc, &mut e);
+        let mut dq = [0.0; 2];
+        if self.net.stages[self.stage].machine_on[i] {
+            let vt = self.voltage(self.net.machine_nodes[i]);
+            let cur = cmul(self.net.machine_y[i], [e[0] - y[vt], e[1] - y[vt + 1]]);
+            let mut c = [0.0; 2];
+            network::machine_frame_currents(&cur, &sc, &mut c);
+            dq = [
+                c[network::machine_frame_currents_i::I_D],
+                c[network::machine_frame_currents_i::I_Q],
+            ];
+        }
+        MachineNet { sc, src, e, dq }
+    }
+
+    /// Derivatives of machine `i`'s `[i_d, i_q]`, from the generated kernels (each is
+    /// linear in its phasor input and in `[sin, cos]`, so these are exact).
+    fn net_derivs(&self, i: usize, mn: &MachineNet, y: &[f64]) -> NetDerivs {
+        if !self.net.stages[self.stage].machine_on[i] {
+            return NetDerivs::default();
+        }
+        let yi = self.net.machine_y[i];
+        let vt = self.voltage(self.net.machine_nodes[i]);
+        let dsc = [mn.sc[1], -mn.sc[0]];
+        let mf = |v: [f64; 2], sc: &[f64; 2]| {
+            let mut c = [0.0; 2];
+            network::machine_frame_currents(&v, sc, &mut c);
+            [
+                c[network::machine_frame_currents_i::I_D],
+                c[network::machine_frame_currents_i::I_Q],
+            ]
+        };
+        let cur = cmul(yi, [mn.e[0] - y[vt], mn.e[1] - y[vt + 1]]);
+        let mut de = [0.0; 2];
+        network::source_phasor(&mn.src, &dsc, &mut de);
+        let a = mf(cur, &dsc);
+        let b = mf(cmul(yi, de), &mn.sc);
+        let mut d = NetDerivs {
+            delta: [a[0] + b[0], a[1] + b[1]],
+            ..NetDerivs::default()
+        };
+        for c in 0..2 {
+            let mut unit = [0.0; 2];
+            unit[c] = 1.0;
+            let mut des = [0.0; 2];
+            network::source_phasor(&unit, &mn.sc, &mut des);
+            d.src[c] = mf(cmul(yi, des), &mn.sc);
+            let dv = cmul(yi, unit);
+            d.v[c] = mf([-dv[0], -dv[1]], &mn.sc);
+        }
+        d
+    }
+
+    /// Machine `i` on model `M`: its dynamics (and ψ residual) into `f`, its outputs into
+    /// `signals`; with `jac`, its rows of the Jacobian on the pattern.
+    fn machine_block<M: MachineModel>(
+        &mut self,
+        i: usize,
+        y: &[f64],
+        f: &mut [f64],
+        jac: Option<&mut [f64]>,
+    ) {
+        let mn = self.machine_net(i, y);
+        let m = &self.layout.machines[i];
+        let xo = m.x0;
+        let mut x = M::X::default();
+        x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
+        let p = M::params(&self.machines[i]);
+        let e_f = self.e_f[i];
+        let mut dx = M::X::default();
+        M::rhs(&x, e_f, &mn.dq, &p, &mut dx);
+        f[xo..xo + M::N_STATES].copy_from_slice(dx.as_ref());
+        let mut out = M::Y::default();
+        M::outputs(&x, &mn.dq, &p, &mut out);
+        let o = out.as_ref();
+        let sg = &mut self.signals[i];
+        sg.i_d = mn.dq[0];
+        sg.i_q = mn.dq[1];
+        sg.p_e = o[M::P_E];
+        sg.q_e = o[M::Q_E];
+        sg.e_f = e_f;
+        if let (Some(ps), Some(k)) = (m.psi, m.source_output) {
+            f[ps] = y[ps] - o[k];
+        }
+        let Some(jac) = jac else { return };
+        let nd = self.net_derivs(i, &mn, y);
+        let (dcol, src, vt) = self.machine_cols(i);
+        let pat = &self.pattern;
+        let mut add = |r: usize, c: usize, v: f64| {
+            if v != 0.0 {
+                let k = pat.position(r, c).expect("entry in the pattern");
+                jac[k] += v;
+            }
+        };
+        // d(row)/dy from d(row)/d net (a pair of weights) through the current derivatives.
+        let chain = |r: usize, w: [f64; 2], add: &mut dyn FnMut(usize, usize, f64)| {
+            add(r, dcol, w[0] * nd.delta[0] + w[1] * nd.delta[1]);
+            for c in 0..2 {
+                if let Some(k) = src[c] {
+                    add(r, k, w[0] * nd.src[c][0] + w[1] * nd.src[c][1]);
+                }
+                add(r, vt[c], w[0] * nd.v[c][0] + w[1] * nd.v[c][1]);
+            }
+        };
+        let nx = M::N_STATES;
+        let mut jx = M::DxDx::default();
+        let mut ju = M::X::default();
+        let mut jn = M::DxDnet::default();
+        M::rhs_jacobian(&x, e_f, &mn.dq, &p, &mut jx, &mut ju, &mut jn);
+        let (jx, jn) = (jx.as_ref(), jn.as_ref());
+        for r in 0..nx {
+            for c in 0..nx {
+                add(xo + r, xo + c, jx[r + nx * c]);
+            }
+            chain(xo + r, [jn[r], jn[r + nx]], &mut add);
+        }
+        if let (Some(ps), Some(k)) = (m.psi, m.source_output) {
+            let ny = M::N_OUTPUTS;
+            let mut yx = M::DyDx::default();
+            let mut yn = M::DyDnet::default();
+            M::outputs_jacobian(&x, &mn.dq, &p, &mut yx, &mut yn);
+            let (yx, yn) = (yx.as_ref(), yn.as_ref());
+            add(ps, ps, 1.0);
+            for c in 0..nx {
+                add(ps, xo + c, -yx[k + ny * c]);
+            }
+            chain(ps, [-yn[k], -yn[k + ny]], &mut add);
+        }
+    }
+
+    /// Residual and (with `jac`) Jacobian values on the pattern.
+    fn eval(&mut self, y: &[f64], f: &mut [f64], mut jac: Option<&mut [f64]>) {
+        for i in 0..self.layout.n_machines {
+            with_model!(self.models[i], M => self.machine_block::<M>(i, y, f, jac.as_deref_mut()));
+        }
+        let st = &self.net.stages[self.stage];
+        let v0 = self.v0;
+        // Node rows: fixed voltages, or KCL.
+        for (k, fx) in st.fixed.iter().enumerate() {
+            let r = v0 + 2 * k;
+            match fx {
+                Some(v) => {
+                    f[r] = y[r] - v[0];
+                    f[r + 1] = y[r + 1] - v[1];
+                }
+                None => {
+                    f[r] = 0.0;
+                    f[r + 1] = 0.0;
+                }
+            }
+        }
+        for &(r, c, g, b) in &st.entries {
+            let (vr, vc) = (v0 + 2 * r, v0 + 2 * c);
+            let i = cmul([g, b], [y[vc], y[vc + 1]]);
+            f[vr] += i[0];
+            f[vr + 1] += i[1];
+        }
+        for i in 0..self.layout.n_machines {
+            let t = self.net.machine_nodes[i];
+            if !st.machine_on[i] || st.fixed[t].is_some() {
+                continue;
+            }
+            let m = &self.layout.machines[i];
+            let src = m.source.map(|s| match s {
+                Slot::Unknown(k) => y[k],
+                Slot::Const(v) => v,
+            });
+            let (sn, cs) = y[m.delta].sin_cos();
+            let mut e = [0.0; 2];
+            network::source_phasor(&src, &[sn, cs], &mut e);
+            let inj = cmul(self.net.machine_y[i], e);
+            f[v0 + 2 * t] -= inj[0];
+            f[v0 + 2 * t + 1] -= inj[1];
+        }
+        let Some(jac) = jac else { return };
+        let pat = &self.pattern;
+        let mut add = |r: usize, c: usize, v: f64| {
+            let k = pat.position(r, c).expect("entry in the pattern");
+            jac[k] += v;
+        };
+        for (k, fx) in st.fixed.iter().enumerate() {
+            if fx.is_some() {
+                let r = v0 + 2 * k;
+                add(r, r, 1.0);
+                add(r + 1, r + 1, 1.0);
+            }
+        }
+        for &(r, c, g, b) in &st.entries {
+            let (vr, vc) = (v0 + 2 * r, v0 + 2 * c);
+            add(vr, vc, g);
+            add(vr, vc + 1, -b);
+            add(vr + 1, vc, b);
+            add(vr + 1, vc + 1, g);
+        }
+        for i in 0..self.layout.n_machines {
+            let t = self.net.machine_nodes[i];
+            if !st.machine_on[i] || st.fixed[t].is_some() {
+                continue;
+            }
+            let m = &self.layout.machines[i];
+            let yi = self.net.machine_y[i];
+            let src = m.source.map(|s| match s {
+                Slot::Unknown(k) => y[k],
+                Slot::Const(v) => v,
+            });
+            let (sn, cs) = y[m.delta].sin_cos();
+            let r = v0 + 2 * t;
+            let mut de = [0.0; 2];
+            network::source_phasor(&src, &[cs, -sn], &mut de);
+            let d = cmul(yi, de);
+            add(r, m.delta, -d[0]);
+            add(r + 1, m.delta, -d[1]);
+            for (c, slot) in m.source.iter().enumerate() {
+                if let Slot::Unknown(k) = *slot {
+                    let mut unit = [0.0; 2];
+                    unit[c] = 1.0;
+                    let mut des = [0.0; 2];
+                    network::source_phasor(&unit, &[sn, cs], &mut des);
+                    let d = cmul(yi, des);
+                    add(r, k, -d[0]);
+                    add(r + 1, k, -d[1]);
+                }
+            }
+        }
+    }
+
+    /// The machine outputs at `y` into `signals` (`P_e`, `Q_e`, currents, `E_f`).
+    pub fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
+        self.eval(y, f, None);
+    }
+}
+
+impl DaeSystem for UnreducedPlant {
+    fn n(&self) -> usize {
+        self.n
+    }
+    fn n_diff(&self) -> usize {
+        self.layout.n_diff
+    }
+    fn residual(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), SystemError> {
+        self.eval(y, f, None);
+        Ok(())
+    }
+    fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<(), SystemError> {
+        let mut vals = std::mem::take(&mut self.values);
+        let mut f = std::mem::take(&mut self.fbuf);
+        vals.fill(0.0);
+        self.eval(y, &mut f, Some(&mut vals));
+        self.fbuf = f;
+        let (cp, ri) = (self.pattern.col_ptr(), self.pattern.row_idx());
+        for c in 0..self.n {
+            for k in cp[c]..cp[c + 1] {
+                jac[(ri[k], c)] += vals[k];
+            }
+        }
+        self.values = vals;
+        Ok(())
+    }
+    fn jacobian_pattern(&self) -> Option<&SparsePattern> {
+        Some(&self.pattern)
+    }
+    fn sparse_jacobian(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), SystemError> {
+        // The residual is needed only for the machine outputs along the way.
+        let mut f = std::mem::take(&mut self.fbuf);
+        self.eval(y, &mut f, Some(values));
+        self.fbuf = f;
+        Ok(())
+    }
+}
