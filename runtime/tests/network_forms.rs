@@ -56,6 +56,7 @@ fn max_dev_deg(c: &Case, spec: &SimSpec) -> f64 {
         }
     }
     assert!(swing > 1.0, "the run should swing: {swing} deg");
+    eprintln!("max deviation {dev:.3e} deg, swing {swing:.1} deg");
     dev
 }
 
