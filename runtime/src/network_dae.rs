@@ -40,7 +40,7 @@ use dfl_numerics::radau5::{DaeSystem, SystemError};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-pub use crate::models::{Law, ModelKind};
+use crate::models::{Law, ModelKind};
 
 /// The network form a simulation uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -57,7 +57,7 @@ pub enum NetworkForm {
 
 /// Machine count from which [`NetworkForm::Auto`] takes the unreduced form (runs
 /// without a control law); see README, "Large systems", for the measured crossover.
-pub const AUTO_UNREDUCED_MIN_MACHINES: usize = 30;
+pub const AUTO_UNREDUCED_MIN_MACHINES: usize = 50;
 
 impl NetworkForm {
     /// The form's name as the command line spells it.
@@ -208,6 +208,8 @@ pub struct UnreducedPlant {
     values: Vec<f64>,
     /// Residual scratch of the Jacobian evaluations.
     fbuf: Vec<f64>,
+    /// Each machine's network quantities of the current evaluation.
+    mnet: Vec<MachineNet>,
 }
 
 /// Derivatives of one machine's `[i_d, i_q]`: w.r.t. its angle, its two source
@@ -264,7 +266,9 @@ impl UnreducedPlant {
             pattern: SparsePattern::default(),
             values: Vec::new(),
             fbuf: vec![0.0; n],
+            mnet: Vec::new(),
         };
+        plant.mnet = vec![MachineNet::default(); plant.layout.n_machines];
         plant.pattern = plant.build_pattern();
         plant.values = vec![0.0; plant.pattern.nnz()];
         Ok(plant)
@@ -413,6 +417,7 @@ impl UnreducedPlant {
         jac: Option<&mut [f64]>,
     ) {
         let mn = self.machine_net(i, y);
+        self.mnet[i] = mn;
         let m = &self.layout.machines[i];
         let xo = m.x0;
         let mut x = M::X::default();
@@ -512,15 +517,7 @@ impl UnreducedPlant {
             if !st.machine_on[i] || st.fixed[t].is_some() {
                 continue;
             }
-            let m = &self.layout.machines[i];
-            let src = m.source.map(|s| match s {
-                Slot::Unknown(k) => y[k],
-                Slot::Const(v) => v,
-            });
-            let (sn, cs) = y[m.delta].sin_cos();
-            let mut e = [0.0; 2];
-            network::source_phasor(&src, &[sn, cs], &mut e);
-            let inj = cmul(self.net.machine_y[i], e);
+            let inj = cmul(self.net.machine_y[i], self.mnet[i].e);
             f[v0 + 2 * t] -= inj[0];
             f[v0 + 2 * t + 1] -= inj[1];
         }
@@ -551,11 +548,8 @@ impl UnreducedPlant {
             }
             let m = &self.layout.machines[i];
             let yi = self.net.machine_y[i];
-            let src = m.source.map(|s| match s {
-                Slot::Unknown(k) => y[k],
-                Slot::Const(v) => v,
-            });
-            let (sn, cs) = y[m.delta].sin_cos();
+            let MachineNet { sc, src, .. } = self.mnet[i];
+            let [sn, cs] = sc;
             let r = v0 + 2 * t;
             let mut de = [0.0; 2];
             network::source_phasor(&src, &[cs, -sn], &mut de);

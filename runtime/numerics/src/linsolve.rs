@@ -101,13 +101,11 @@ struct Sparse {
     vals_r: Vec<f64>,
     vals_c: Vec<Complex64>,
     vals_a: Vec<f64>,
-    /// Row index of each entry (for the differential/algebraic split).
     scratch: Scratch,
 }
 
 impl Sparse {
     fn new(pattern: &SparsePattern) -> Result<Self, String> {
-        let n = pattern.n();
         let sym = Self::symbolic_ref(pattern);
         let symbolic = factorize_symbolic_lu(sym, Default::default())
             .map_err(|e| format!("sparse LU symbolic analysis failed: {e:?}"))?;
@@ -118,7 +116,6 @@ impl Sparse {
             symbolic.solve_in_place_scratch::<Complex64>(1, Par::Seq),
         ]);
         let nnz = pattern.nnz();
-        debug_assert_eq!(pattern.col_ptr().len(), n + 1);
         Ok(Sparse {
             pattern: pattern.clone(),
             jac: vec![0.0; nnz],
@@ -404,11 +401,5 @@ impl LinearSolver {
                 );
             }
         }
-    }
-
-    /// Whether the sparse form is in use.
-    #[cfg(test)]
-    pub fn is_sparse(&self) -> bool {
-        matches!(self.form, Form::Sparse(_))
     }
 }

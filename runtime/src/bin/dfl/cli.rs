@@ -188,7 +188,7 @@ pub struct FaultArgs {
     pub atol: f64,
     /// Network form: the Kron-reduced dense admittance (reduced), bus voltages as
     /// unknowns with a sparse LU (unreduced; runs without a law), or by size (auto:
-    /// unreduced from 30 machines without a law).
+    /// unreduced from 50 machines without a law).
     #[arg(long, value_enum, default_value = "reduced")]
     pub network: NetworkForm,
 }
