@@ -357,10 +357,12 @@ impl LinearSolver {
                 let s = &mut **s;
                 let (cp, ri) = (s.pattern.col_ptr(), s.pattern.row_idx());
                 for j in 0..n {
-                    for k in cp[j]..cp[j + 1] {
-                        let i = ri[k];
-                        s.vals_a[k] = if i >= nd {
-                            s.jac[k]
+                    let col = cp[j]..cp[j + 1];
+                    let (rows, vals, jac) =
+                        (&ri[col.clone()], &mut s.vals_a[col.clone()], &s.jac[col]);
+                    for ((v, &i), &jv) in vals.iter_mut().zip(rows).zip(jac) {
+                        *v = if i >= nd {
+                            jv
                         } else if i == j {
                             1.0
                         } else {
