@@ -290,7 +290,11 @@ impl UnreducedPlant {
             return self.layout.name(k);
         }
         let node = (k - self.v0) / 2;
-        let part = if (k - self.v0).is_multiple_of(2) { "re" } else { "im" };
+        let part = if (k - self.v0).is_multiple_of(2) {
+            "re"
+        } else {
+            "im"
+        };
         match self.net.node_names.get(node) {
             Some(b) => format!("v_{part}_{b}"),
             None => format!("unknown_{k}"),

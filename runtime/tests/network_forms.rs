@@ -177,3 +177,47 @@ fn unreduced_form_refuses_a_law_and_auto_picks_by_size() {
         NetworkForm::Reduced
     );
 }
+
+/// `dfl simulate --network`: the unreduced form on the command line agrees with the
+/// reduced one (default tolerances: to about the tolerance), and a law in the unreduced
+/// form is bad input (exit 2) naming the flag.
+#[test]
+fn cli_network_flag() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/wscc9/wscc9.toml");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            "--case",
+            path.to_str().unwrap(),
+            "--fault-bus",
+            "7",
+            "--t0",
+            "0.1",
+            "--t1",
+            "0.15",
+            "--open",
+            "7-5",
+            "--tend",
+            "1",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        std::process::Command::new(env!("CARGO_BIN_EXE_dfl"))
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let json = |o: &std::process::Output| -> serde_json::Value {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let a = json(&run(&[]));
+    let b = json(&run(&["--network", "unreduced"]));
+    let sep = |v: &serde_json::Value| v["max_separation_deg"].as_f64().unwrap();
+    assert!(sep(&a) > 20.0, "{a}");
+    assert!((sep(&a) - sep(&b)).abs() < 1e-2, "{a}\n{b}");
+    let bad = run(&["--network", "unreduced", "--law", "proposed"]);
+    assert_eq!(bad.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(msg.contains("--network unreduced"), "{msg}");
+}
