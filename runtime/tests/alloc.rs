@@ -8,6 +8,7 @@
 
 use dfl_runtime::case::Case;
 use dfl_runtime::integrator::Method;
+use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{SimSpec, prepare, simulate_prepared};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -51,8 +52,14 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 /// Allocations of one simulation of the study fault (op II, lambda 0.005, t1 = 0.64 s)
-/// up to `t_end` with `method`, and its step and limiter-switch counts.
-fn count(law: Law, plant: ModelKind, method: Method, t_end: f64) -> (usize, usize, usize) {
+/// up to `t_end` with `method` on the `network` form, and its step and limiter-switch counts.
+fn count(
+    law: Law,
+    plant: ModelKind,
+    method: Method,
+    network: NetworkForm,
+    t_end: f64,
+) -> (usize, usize, usize) {
     let case = Case::default_study();
     let mut fault = case.fault("near-h1-0.66").unwrap().clone();
     fault.t1_s = 0.64;
@@ -60,6 +67,7 @@ fn count(law: Law, plant: ModelKind, method: Method, t_end: f64) -> (usize, usiz
     spec.t_end = t_end;
     spec.record_rows = false;
     spec.method = method;
+    spec.network = network;
     let prep = prepare(&case, &spec).unwrap();
     // Warm-up (lazy statics, first-use buffers).
     simulate_prepared(&prep, &spec).unwrap();
@@ -71,16 +79,21 @@ fn count(law: Law, plant: ModelKind, method: Method, t_end: f64) -> (usize, usiz
 
 #[test]
 fn allocations_do_not_grow_with_steps() {
-    for (law, plant, method) in [
-        (Law::None, ModelKind::OneAxis, Method::Radau5),
-        (Law::Proposed, ModelKind::OneAxis, Method::Radau5),
-        (Law::Existing, ModelKind::TwoAxis, Method::Radau5),
-        (Law::None, ModelKind::OneAxis, Method::Rodas5P),
-        (Law::Proposed, ModelKind::OneAxis, Method::Rodas5P),
-        (Law::Existing, ModelKind::TwoAxis, Method::Rodas5P),
+    use NetworkForm::{Reduced, Unreduced};
+    for (law, plant, method, network) in [
+        (Law::None, ModelKind::OneAxis, Method::Radau5, Reduced),
+        (Law::Proposed, ModelKind::OneAxis, Method::Radau5, Reduced),
+        (Law::Existing, ModelKind::TwoAxis, Method::Radau5, Reduced),
+        (Law::None, ModelKind::OneAxis, Method::Rodas5P, Reduced),
+        (Law::Proposed, ModelKind::OneAxis, Method::Rodas5P, Reduced),
+        (Law::Existing, ModelKind::TwoAxis, Method::Rodas5P, Reduced),
+        // The unreduced form: sparse Jacobian and faer's sparse LU in the step loop.
+        (Law::None, ModelKind::OneAxis, Method::Radau5, Unreduced),
+        (Law::None, ModelKind::TwoAxis, Method::Radau5, Unreduced),
+        (Law::None, ModelKind::TwoAxis, Method::Rodas5P, Unreduced),
     ] {
-        let (a_short, steps_short, sw_short) = count(law, plant, method, 1.5);
-        let (a_long, steps_long, sw_long) = count(law, plant, method, 5.0);
+        let (a_short, steps_short, sw_short) = count(law, plant, method, network, 1.5);
+        let (a_long, steps_long, sw_long) = count(law, plant, method, network, 5.0);
         assert!(
             steps_long > steps_short + 50,
             "{} on {} ({}): the long run should take many more steps ({steps_short} vs {steps_long})",
@@ -91,7 +104,7 @@ fn allocations_do_not_grow_with_steps() {
         assert_eq!(
             a_short,
             a_long,
-            "{} on {} ({}): {a_short} allocations in 1.5 s ({steps_short} steps, {sw_short} limiter switches) but {a_long} in 5 s ({steps_long} steps, {sw_long} switches)",
+            "{} on {} ({}, {network:?}): {a_short} allocations in 1.5 s ({steps_short} steps, {sw_short} limiter switches) but {a_long} in 5 s ({steps_long} steps, {sw_long} switches)",
             law.name(),
             plant.name(),
             method.name()

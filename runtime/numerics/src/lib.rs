@@ -8,15 +8,19 @@
 //!   own dense output; one Jacobian and one LU per step, no Newton iteration.
 //! * [`care`] — continuous algebraic Riccati equation by the matrix sign
 //!   function, with the LQ gain and closed-loop eigenvalues.
+//! * [`sparse`] — the CSC pattern of a sparse Jacobian (the integrator then uses a
+//!   sparse LU, faer's, with the symbolic analysis reused across steps).
 //! * [`fit`] — least-squares fits of measured series (the exponent of a power law).
 
 pub mod care;
 mod events;
 pub mod fit;
+mod linsolve;
 mod lu;
 pub mod radau5;
 mod reduced;
 pub mod rodas;
+pub mod sparse;
 
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
 pub use radau5::{
@@ -24,3 +28,4 @@ pub use radau5::{
     OutputGrid, Radau5, Stats, SystemError, Tolerance,
 };
 pub use rodas::Rodas5P;
+pub use sparse::SparsePattern;

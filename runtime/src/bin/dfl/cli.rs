@@ -7,6 +7,7 @@ use dfl_runtime::error::{Error, ErrorKind, IoError, Result};
 use dfl_runtime::fault_rules::FaultDatum;
 use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
+use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::output::write_csv;
 use dfl_runtime::plot::{angle_columns, power_angle_chart, write_svg};
 use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
@@ -189,6 +190,11 @@ pub struct FaultArgs {
     /// Integration method: Radau IIA (the reference) or the Rosenbrock method Rodas5P.
     #[arg(long, value_enum, default_value = "radau5")]
     pub method: Method,
+    /// Network form: the Kron-reduced dense admittance (reduced), bus voltages as
+    /// unknowns with a sparse LU (unreduced; runs without a law), or by size (auto:
+    /// unreduced from 50 machines without a law).
+    #[arg(long, value_enum, default_value = "reduced")]
+    pub network: NetworkForm,
 }
 
 #[derive(Args, Debug)]
@@ -420,6 +426,7 @@ impl FaultArgs {
             }),
             disturbance: self.disturbance.clone(),
             angle_ref: self.angle_ref.clone(),
+            network: self.network,
         }
     }
 }

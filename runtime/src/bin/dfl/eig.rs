@@ -106,6 +106,8 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         rtol: scenario::DEFAULT_RTOL,
         atol: scenario::DEFAULT_ATOL,
         method: Default::default(),
+        // The linearization reads the reduced network's plant.
+        network: dfl_runtime::network_dae::NetworkForm::Reduced,
     };
     // The pre-fault equilibrium needs no faulted line: on a case without a fault
     // scenario and without --line, a bus fault cleared without opening anything stands in
