@@ -13,6 +13,7 @@ pub mod error;
 pub mod fault_rules;
 pub mod import;
 pub mod init;
+pub mod limiter_restart;
 pub mod loadflow;
 pub mod lq_check;
 pub mod models;

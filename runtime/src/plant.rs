@@ -54,6 +54,17 @@ pub struct ControllerParams {
 /// is untouched. Evaluations inside the band count as guard hits.
 pub const I_Q_GUARD: f64 = 0.05;
 
+/// Largest excess of a just-freed limiter's law value beyond its limit, relative to
+/// `1 + |u|`, that [`Plant::clamp_free_limiters`] leaves free when the value moves
+/// inward and is back inside within [`KNIFE_EDGE_S`] at its present rate (the error of
+/// the event location and the consistent restart, seen up to a few 1e-6 here).
+pub const KNIFE_EDGE: f64 = 1e-6;
+
+/// Longest time (s) a knife-edge release may stay outside its limit
+/// ([`KNIFE_EDGE`]): far below any step of the runs, so the field voltage's excursion
+/// (at most `KNIFE_EDGE (1 + |u|)` for at most this long) is invisible to the states.
+pub const KNIFE_EDGE_S: f64 = 1e-6;
+
 /// How the current rates `j_d = dI_d/dt`, `j_q = dI_q/dt` that a law measures enter the DAE.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum RateForm {
@@ -1379,33 +1390,80 @@ impl Plant {
     }
 
     /// Put every free limiter whose law value at `y` lies outside its limits on the
-    /// violated limit; returns whether any changed. After a limiter event the restart
-    /// point can leave a just-freed machine's law value a rounding step beyond the limit
-    /// it left (a law value that only touches the limit and turns back): its event
-    /// function then starts on the wrong side and no later crossing is seen, so `E_f`
-    /// would follow the law through the limit unnoticed.
-    pub fn clamp_free_limiters(&mut self, y: &[f64]) -> bool {
-        if self.layout.ef.is_none() {
+    /// violated limit, unless it is moving back inside; returns whether any changed.
+    /// After a limiter event the restart point can leave a just-freed machine's law
+    /// value a rounding step beyond the limit it left. If the law only touched the
+    /// limit and turns back, its event function would start on the wrong side and no
+    /// later crossing would be seen, so `E_f` would follow the law through the limit
+    /// unnoticed: re-clamp. If it is moving inward (a knife-edge release: the release is
+    /// right and only the restart point is a hair outside), keep it free, which saves
+    /// a release and re-clamp at once (two restarts).
+    ///
+    /// `y` is consistent and `alg_rates` are the rates of the algebraic unknowns there
+    /// along the solution ([`dfl_numerics::radau5::Radau5::algebraic_rates`], indexed
+    /// from the first algebraic unknown); without them every limiter outside is
+    /// re-clamped. "Moving inward" needs the excess within [`KNIFE_EDGE`] and the
+    /// machine's `E_f` rate pointing inside.
+    pub fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
+        let Some(eo) = self.layout.ef else {
             return false;
-        }
+        };
         self.eval_law_values(y);
+        let nd = self.layout.n_diff;
         let mut changed = false;
         for i in 0..self.layout.n_machines {
             if self.limiter[i] != LimitMode::Free {
                 continue;
             }
             let (u, c) = (self.signals[i].u_law, &self.control[i]);
-            let m = if u > c.e_f_max {
-                LimitMode::AtMax
+            let rate = alg_rates.map(|r| r[eo + i - nd]);
+            // The rate towards the inside.
+            let (m, excess, inward) = if u > c.e_f_max {
+                (LimitMode::AtMax, u - c.e_f_max, rate.map_or(0.0, |r| -r))
             } else if u < c.e_f_min {
-                LimitMode::AtMin
+                (LimitMode::AtMin, c.e_f_min - u, rate.unwrap_or(0.0))
             } else {
                 continue;
             };
+            if inward > 0.0
+                && excess <= KNIFE_EDGE * (1.0 + u.abs())
+                && excess <= KNIFE_EDGE_S * inward
+            {
+                continue;
+            }
             self.limiter[i] = m;
             changed = true;
         }
         changed
+    }
+
+    /// The shortest time in which a free limiter's `E_f` would reach the limit it moves
+    /// towards at its present rate (`alg_rates` as in [`Plant::clamp_free_limiters`],
+    /// `y` consistent): a bound for the first step after a restart, so that a fast swing
+    /// of the law from one limit to the other is crossed in one or two steps instead of
+    /// being found by a cascade of failed large steps. `None` when no free limiter
+    /// moves.
+    pub fn time_to_limit(&self, y: &[f64], alg_rates: &[f64]) -> Option<f64> {
+        let eo = self.layout.ef?;
+        let nd = self.layout.n_diff;
+        let mut best: Option<f64> = None;
+        for i in 0..self.layout.n_machines {
+            if self.limiter[i] != LimitMode::Free {
+                continue;
+            }
+            let (e, r, c) = (y[eo + i], alg_rates[eo + i - nd], &self.control[i]);
+            let tau = if r > 0.0 {
+                (c.e_f_max - e) / r
+            } else if r < 0.0 {
+                (e - c.e_f_min) / -r
+            } else {
+                continue;
+            };
+            if tau.is_finite() && tau > 0.0 {
+                best = Some(best.map_or(tau, |b: f64| b.min(tau)));
+            }
+        }
+        best
     }
 
     /// Switch the limiter of event `index` (2 per machine: upper, lower limit).

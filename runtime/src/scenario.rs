@@ -5,6 +5,7 @@ use crate::case::Event;
 use crate::case::{Case, FaultScenario, ModelKind};
 use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
+use crate::limiter_restart::LimiterRestart;
 use crate::models::{Law, machine_data};
 use crate::network::{Network, ScheduledStage, Stage};
 use crate::plant::{ControllerParams, Plant, RateForm};
@@ -17,12 +18,24 @@ pub const H_MAX: f64 = 0.1;
 /// a law's `E_f` off a limit (a few ms while a fault drives `I_q` through zero) starts and
 /// ends inside one step; tested only at step ends it was missed at some tolerances and
 /// found at others, and the runs parted by up to 0.9 deg. Testing 8 points per step on the
-/// dense output catches it (`runtime/tests/study.rs` compares with tight references).
+/// dense output catches it (`runtime/tests/study.rs` compares with tight references). The
+/// cubic that interpolates the law's value at the step's four collocation nodes does not:
+/// it missed a 7 ms excursion at t = 3.49 s of the proposed-law study (0.27 deg from the
+/// tight reference), so the on-limit events are still sampled.
 pub const EVENT_SUBSTEPS: usize = 8;
 
-/// Fraction of the controller's last proposed step used as the first step after a
+/// Fraction of the reference step ([`restart_step`]) used as the first step after a
 /// limiter event.
-pub const RESTART_STEP_FRACTION: f64 = 0.2;
+pub const RESTART_STEP_FRACTION: f64 = 0.1;
+
+/// Accepted steps a segment between limiter events needs for its last step proposal to
+/// be taken as the step size of the smooth dynamics ([`restart_step`]).
+pub const RESTART_HISTORY_STEPS: usize = 2;
+
+/// Multiple of the time a free limiter's `E_f` needs to reach its next limit at its
+/// present rate ([`Plant::time_to_limit`]) up to which the first step after a limiter
+/// event may go.
+pub const RESTART_TRANSIT_FACTOR: f64 = 2.0;
 
 /// Residual bound of the second attempt of a consistent restart whose first Newton
 /// iteration stalled at rounding level ([`restart`]).
@@ -213,7 +226,7 @@ fn separation_of(y: &[f64], deltas: &[usize], theta_inf: f64, include_inf: bool)
 
 /// Consistent restart after a switching instant or limiter event: set the limiter
 /// modes (at a stage start, from the law's value), then solve the algebraic unknowns.
-fn restart(
+pub(crate) fn restart(
     plant: &mut Plant,
     solver: &mut Radau5,
     t: f64,
@@ -610,6 +623,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
     let mut raw_y: Vec<f64> = Vec::with_capacity(grid.points().len() * n_unknowns);
     let mut fbuf = vec![0.0; plant.n()];
     let mut limiter_switches = 0usize;
+    let mut limiter_restart = LimiterRestart::new(&plant);
     // The last output point: time and rotor angles (deg), overwritten in place.
     let mut last_t: Option<f64> = None;
     let mut last_deg: Vec<f64> = Vec::with_capacity(n);
@@ -661,6 +675,9 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
         raw_y.clear();
         let mut t = t_start;
         restart(&mut plant, &mut solver, t, &mut y, true)?;
+        // The consistent solve evaluated the Jacobian on this stage's network: keep it.
+        solver.reuse_restart_jacobian();
+        limiter_restart.segment_start(&solver);
         loop {
             let mut unstable_now = false;
             // Per output point: the separation, the instability time and the last point
@@ -700,9 +717,6 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
             match outcome.event {
                 Some(_) => {
                     t = outcome.t;
-                    for e in solver.fired_events() {
-                        plant.switch_limiter(e.index);
-                    }
                     limiter_switches += 1;
                     if limiter_switches > MAX_LIMITER_SWITCHES {
                         return Err(Error::LimiterChattering {
@@ -710,16 +724,7 @@ pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
                             t,
                         });
                     }
-                    restart(&mut plant, &mut solver, t, &mut y, false)?;
-                    if plant.clamp_free_limiters(&y) {
-                        restart(&mut plant, &mut solver, t, &mut y, false)?;
-                    }
-                    // A limiter switch changes the dynamics only mildly (E_f is
-                    // continuous through it): continue with the controller's last
-                    // proposal instead of restarting from a tiny step.
-                    solver.set_initial_step(
-                        solver.suggested_step().map(|h| h * RESTART_STEP_FRACTION),
-                    );
+                    limiter_restart.after_event(&mut plant, &mut solver, t, &mut y)?;
                 }
                 None => break,
             }

@@ -724,6 +724,11 @@ pub struct Radau5 {
     ev_general: bool,
     /// Interior test points of the current step.
     ev_points: Vec<f64>,
+    /// `jac` and the algebraic block's LU `alg` are those of the last
+    /// [`Radau5::solve_algebraic`] call (from its last Newton iteration), unchanged since.
+    alg_jac: bool,
+    /// One-shot: start the next `integrate` call with `jac` ([`Radau5::reuse_restart_jacobian`]).
+    reuse_jac: bool,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -845,6 +850,8 @@ impl Radau5 {
             ev_comp: Vec::new(),
             ev_general: false,
             ev_points: Vec::new(),
+            alg_jac: false,
+            reuse_jac: false,
             ye: vec![0.0; n],
         };
         s.set_options(opts)?;
@@ -1051,6 +1058,8 @@ impl Radau5 {
             return Ok(0);
         }
         let sys_err = |source| IntegratorError::System { t, h: 0.0, source };
+        self.alg_jac = false;
+        self.reuse_jac = false;
         let mut step_converged = false;
         for iter in 0..=opts.max_iter {
             sys.residual(t, y, &mut self.tmp).map_err(sys_err)?;
@@ -1102,6 +1111,7 @@ impl Radau5 {
                     h: 0.0,
                     component: nd + k,
                 })?;
+            self.alg_jac = true;
             let rhs = &mut self.tmp[nd..];
             self.alg.solve(rhs);
             step_converged = true;
@@ -1120,6 +1130,53 @@ impl Radau5 {
             }
         }
         unreachable!("loop returns at iter == max_iter")
+    }
+
+    /// Start the next [`Radau5::integrate`] call with the Jacobian of the last
+    /// [`Radau5::solve_algebraic`] call (taken at its last Newton iterate, with the
+    /// system as it is now) instead of evaluating a new one; one-shot. Returns whether
+    /// that Jacobian is available (the call computed one and nothing has replaced it);
+    /// if not, the next call evaluates its own as usual. For a restart at an event
+    /// after which only the mode of some algebraic equations changed: the consistent
+    /// solve already evaluated the Jacobian there.
+    pub fn reuse_restart_jacobian(&mut self) -> bool {
+        self.reuse_jac = self.alg_jac;
+        self.reuse_jac
+    }
+
+    /// The rates of the algebraic unknowns along the solution at a consistent point
+    /// `(t, y)` of an index-1 DAE: `y_a' = -(∂F_a/∂y_a)^{-1} (∂F_a/∂y_d) y_d'`, with
+    /// `y_d' = F_d(t, y)` (one residual evaluation) and the Jacobian and algebraic LU of
+    /// the last [`Radau5::solve_algebraic`] call (its last Newton iterate: an estimate to
+    /// the accuracy of that iterate). Writes `out[k - n_diff]` for each algebraic `k`
+    /// (`out.len() == n - n_diff`) and returns true; returns false (and leaves `out`
+    /// alone) when that Jacobian is not available ([`Radau5::reuse_restart_jacobian`]).
+    pub fn algebraic_rates<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        y: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, IntegratorError> {
+        let (n, nd) = (self.n, self.n_diff);
+        if !self.alg_jac || y.len() != n || out.len() != n - nd {
+            return Ok(false);
+        }
+        sys.residual(t, y, &mut self.tmp)
+            .map_err(|source| IntegratorError::System { t, h: 0.0, source })?;
+        self.stats.rhs_evals += 1;
+        for i in nd..n {
+            let mut v = 0.0;
+            for k in 0..nd {
+                v += self.jac[(i, k)] * self.tmp[k];
+            }
+            self.tmp2[i] = v;
+        }
+        self.alg.solve(&mut self.tmp2[nd..]);
+        for (o, &v) in out.iter_mut().zip(&self.tmp2[nd..]) {
+            *o = -v;
+        }
+        Ok(true)
     }
 
     /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`).
@@ -1316,6 +1373,10 @@ impl Radau5 {
         self.faccon = 1.0;
         self.hold = h;
         self.worst = 0;
+        let reuse = std::mem::take(&mut self.reuse_jac) && self.alg_jac;
+        if reuse && self.opts.eliminate_singletons {
+            self.pattern.analyze(&self.jac, nd);
+        }
         Ok(Start::Run(StepLoop {
             t_end,
             hmax,
@@ -1334,7 +1395,11 @@ impl Radau5 {
             hacc: h,
             erracc: 1.0,
             nsteps: 0,
-            next: Next::NewJacobian,
+            next: if reuse {
+                Next::NewLu
+            } else {
+                Next::NewJacobian
+            },
             h_lu: 0.0,
         }))
     }
@@ -1354,6 +1419,7 @@ impl Radau5 {
             sys.jacobian(x, &self.y, &mut self.jac)
                 .map_err(|source| IntegratorError::System { t: x, h, source })?;
             self.stats.jacobian_evals += 1;
+            self.alg_jac = false;
             if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
                 return Err(IntegratorError::NonFinite {
                     t: x,

@@ -1,0 +1,92 @@
+//! The restart after a field-voltage limiter event (the scenario loop's part that is
+//! about limiters): switch the modes that fired, make the algebraic unknowns consistent,
+//! re-clamp a just-freed limiter only if its law moves outward, and choose the first
+//! step from the step-size history and the free limiters' rates, keeping the Jacobian
+//! the consistent solve evaluated at the restart point.
+
+use crate::error::Result;
+use crate::plant::Plant;
+use crate::scenario::{
+    RESTART_HISTORY_STEPS, RESTART_STEP_FRACTION, RESTART_TRANSIT_FACTOR, restart,
+};
+use dfl_numerics::radau5::Radau5;
+
+/// State kept across the limiter events of one run (allocated once, before the step
+/// loop).
+pub struct LimiterRestart {
+    /// Rates of the algebraic unknowns at the restart point.
+    alg_rates: Vec<f64>,
+    /// The step proposal at the end of the last segment of at least
+    /// [`RESTART_HISTORY_STEPS`] accepted steps: the step size of the smooth dynamics,
+    /// kept across the short segments of a fast swing between the limits (whose own
+    /// proposals are set by the swing, not by the dynamics after it).
+    h_smooth: Option<f64>,
+    /// Accepted steps when the current segment began.
+    accepted_at_start: usize,
+}
+
+impl LimiterRestart {
+    pub fn new(plant: &Plant) -> Self {
+        LimiterRestart {
+            alg_rates: vec![0.0; plant.n() - plant.n_diff()],
+            h_smooth: None,
+            accepted_at_start: 0,
+        }
+    }
+
+    /// A new segment begins (a stage start): its step history starts afresh.
+    pub fn segment_start(&mut self, solver: &Radau5) {
+        self.accepted_at_start = solver.stats().accepted;
+    }
+
+    /// After the integrator stopped at a limiter event at `t` with state `y`: switch the
+    /// fired limiters, restart consistently and set up the next `integrate` call.
+    pub fn after_event(
+        &mut self,
+        plant: &mut Plant,
+        solver: &mut Radau5,
+        t: f64,
+        y: &mut [f64],
+    ) -> Result<()> {
+        let h_sugg = solver.suggested_step();
+        let accepted = solver.stats().accepted;
+        if accepted - self.accepted_at_start >= RESTART_HISTORY_STEPS {
+            self.h_smooth = h_sugg;
+        }
+        for e in solver.fired_events() {
+            plant.switch_limiter(e.index);
+        }
+        restart(plant, solver, t, y, false)?;
+        let mut rates = self.rates(plant, solver, t, y)?;
+        if plant.clamp_free_limiters(y, rates.then_some(&self.alg_rates[..])) {
+            restart(plant, solver, t, y, false)?;
+            rates = self.rates(plant, solver, t, y)?;
+        }
+        // A limiter switch changes the dynamics only mildly (E_f is continuous through
+        // it): continue from the step size of the smooth dynamics instead of a tiny
+        // step, but cross a fast swing of a free law to its next limit in about one step.
+        let h_ref = match (h_sugg, self.h_smooth) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
+        };
+        let mut h0 = h_ref.map(|h| h * RESTART_STEP_FRACTION);
+        if rates && let Some(tau) = plant.time_to_limit(y, &self.alg_rates) {
+            let cap = RESTART_TRANSIT_FACTOR * tau;
+            h0 = Some(h0.map_or(cap, |h| h.min(cap)));
+        }
+        solver.set_initial_step(h0);
+        solver.reuse_restart_jacobian();
+        self.accepted_at_start = solver.stats().accepted;
+        Ok(())
+    }
+
+    fn rates(&mut self, plant: &mut Plant, solver: &mut Radau5, t: f64, y: &[f64]) -> Result<bool> {
+        solver
+            .algebraic_rates(plant, t, y, &mut self.alg_rates)
+            .map_err(|source| crate::Error::Integrator {
+                context: format!("algebraic rates at the limiter restart at t = {t} s"),
+                source,
+                unknown: None,
+            })
+    }
+}
