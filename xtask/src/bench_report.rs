@@ -4,7 +4,9 @@
 //! the date, with one row per target: target | measured | met or missed (by how much).
 //!
 //! Runs, each in its own process: `dfl bench --scenario study --json` (law none, then
-//! proposed), `--scenario cct`, `--scenario sweep`, `--scenario scaling --sizes 3,10,30,100`,
+//! proposed, existing and alternative, each timing the uncontrolled study in the same run
+//! for issue 12's ratio), `--scenario cct` (no control, then the proposed law),
+//! `--scenario sweep` (no control at 1 and 2 threads, then the proposed law at 2), `--scenario scaling --sizes 3,10,30,100`,
 //! `--scenario scaling --sizes 300` (alone, for its peak RSS; with a shorter `--tend` when
 //! the 5 s run would take more than about 30 s), and the comparison of
 //! `cargo xtask bench-compare` (dfl and CasADi CVODES/IDAS in the same run) with its
@@ -164,6 +166,162 @@ pub fn accuracy_target(wp: Option<&[WpRow]>) -> (String, String) {
     (measured, format!("≤ 100 µs: {time}; ≥ 18×: {speed}"))
 }
 
+/// The target table of issue 12 (controlled runs as cheap as uncontrolled ones, the
+/// study near the limit, large systems sparse).
+pub fn issue12_table(
+    m: &Measured,
+    wp: Option<&[WpRow]>,
+    sizes: &[Value],
+    rss_300: Option<f64>,
+    tend_300: Option<f64>,
+) -> String {
+    let ok = |r: &Result<Value, String>| r.as_ref().ok().cloned();
+    let mut s = String::from(
+        "The targets of issue 12:\n\n| target | measured | met or missed |\n|---|---|---|\n",
+    );
+    let mut row = |t: &str, meas: String, v: String| {
+        s.push_str(&format!("| {t} | {meas} | {v} |\n"));
+    };
+    for (law, r) in [
+        ("proposed", &m.study_proposed),
+        ("existing", &m.study_existing),
+        ("alternative", &m.study_alternative),
+    ] {
+        let v = ok(r);
+        let ratio = v.as_ref().and_then(|v| num(v, "ratio_to_none"));
+        let dev = v.as_ref().and_then(|v| num(v, "max_dev_deg"));
+        let meas = match &v {
+            Some(v) => format!(
+                "{}× ({} µs vs {} µs uncontrolled, same run; {} steps, {} limiter switches; max_dev_deg {})",
+                opt(ratio, 2),
+                opt(num(v, "median_us"), 1),
+                opt(num(v, "none_median_us"), 1),
+                v["steps"],
+                v["limiter_switches"],
+                dev.map_or("-".into(), |d| format!("{d:.2e}"))
+            ),
+            None => "not run".into(),
+        };
+        let acc = if dev.is_some_and(|d| d <= MAX_ERR_DEG) {
+            "accuracy met"
+        } else {
+            "accuracy missed or not measured"
+        };
+        row(
+            &format!(
+                "study simulation, {law} law ≤ 1.5× the uncontrolled study, max_dev_deg ≤ 0.01"
+            ),
+            meas,
+            format!("{}; {acc}", verdict_max(ratio, 1.5, "×", 2)),
+        );
+    }
+    let d = wp.and_then(|w| fastest_within(w, DFL, MAX_ERR_DEG));
+    let c = wp.and_then(|w| fastest_within(w, CVODES, MAX_ERR_DEG));
+    let ratio = match (d, c) {
+        (Some(d), Some(c)) if d.median_us > 0.0 => Some(c.median_us / d.median_us),
+        _ => None,
+    };
+    row(
+        "study simulation, no control, ≥ 14× faster than CasADi CVODES, each at its fastest tolerance within 0.01 deg",
+        match (d, c) {
+            (Some(d), Some(c)) => format!(
+                "{}× (dfl {:.1} µs at rtol {}, CVODES {:.1} µs at rtol {}; work-precision sweep below)",
+                opt(ratio, 2),
+                d.median_us,
+                tol(d.rtol),
+                c.median_us,
+                tol(c.rtol)
+            ),
+            _ => "work-precision sweep not run or no setting within 0.01 deg".into(),
+        },
+        verdict_min(ratio, 14.0, "×", 2),
+    );
+    let cct = ok(&m.cct_proposed);
+    let cct_ms = cct
+        .as_ref()
+        .and_then(|v| num(v, "median_us"))
+        .map(|u| u / 1000.0);
+    row(
+        "one CCT to 0.1 ms with the proposed law ≤ 5 ms",
+        format!(
+            "{} ms ({} simulations)",
+            opt(cct_ms, 2),
+            cct.as_ref()
+                .and_then(|v| v["simulations"].as_u64())
+                .map_or("-".into(), |n| n.to_string())
+        ),
+        verdict_max(cct_ms, 5.0, "ms", 2),
+    );
+    let sw = ok(&m.sweep_proposed);
+    let sw2 = sw.as_ref().and_then(|v| {
+        v["threads"]
+            .as_array()?
+            .iter()
+            .find(|r| r["threads"] == 2)
+            .and_then(|r| num(r, "seconds"))
+    });
+    row(
+        &format!(
+            "{}-scenario sweep with the proposed law ≤ 2 s on 2 threads",
+            sw.as_ref()
+                .and_then(|v| v["scenarios"].as_u64())
+                .unwrap_or(0)
+        ),
+        format!(
+            "{} s (median of {} runs)",
+            opt(sw2, 3),
+            sw.as_ref().and_then(|v| v["repeat"].as_u64()).unwrap_or(1)
+        ),
+        verdict_max(sw2, 2.0, "s", 3),
+    );
+    let secs = |n: u64| {
+        sizes
+            .iter()
+            .find(|r| r["n"] == n)
+            .and_then(|r| num(r, "seconds"))
+    };
+    let n300_ms = secs(300).map(|x| x * 1000.0);
+    row(
+        "N = 300, 5 s simulation ≤ 100 ms",
+        format!(
+            "{} ms{}",
+            opt(n300_ms, 1),
+            tend_300.map_or(String::new(), |t| format!(" (horizon {t} s)"))
+        ),
+        if tend_300.is_some() {
+            "missed (not a 5 s run: the horizon was shortened)".into()
+        } else {
+            verdict_max(n300_ms, 100.0, "ms", 1)
+        },
+    );
+    let n1000 = secs(1000);
+    row(
+        "N = 1000, 5 s simulation ≤ 1 s; peak RSS ≤ 200 MB",
+        n1000.map_or(
+            "not run by this report (dense Kron-reduced form)".into(),
+            |x| format!("{x:.3} s"),
+        ),
+        n1000.map_or("not measured".into(), |x| verdict_max(Some(x), 1.0, "s", 3)),
+    );
+    let pts: Vec<(f64, f64)> = sizes
+        .iter()
+        .filter_map(|r| Some((num(r, "n")?, num(r, "us_per_step")?)))
+        .collect();
+    let top = pts.iter().map(|p| p.0).fold(0.0, f64::max);
+    let exponent = loglog_slope(&pts);
+    row(
+        "per-step exponent against N ≤ 1.5 up to N = 1000",
+        format!("{} (sizes up to N = {top})", opt(exponent, 2)),
+        verdict_max(exponent, 1.5, "", 2),
+    );
+    row(
+        "peak RSS of N = 300 (reported; the target is at N = 1000)",
+        format!("{} MB", opt(rss_300, 1)),
+        "-".into(),
+    );
+    s
+}
+
 /// Replaces the text between the markers of `readme` by `body`; adds a "## Performance"
 /// section with the markers at the end when they are absent.
 pub fn splice(readme: &str, body: &str) -> Result<String> {
@@ -199,7 +357,14 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
 pub struct Measured {
     pub study_none: Result<Value, String>,
     pub study_proposed: Result<Value, String>,
+    /// The study with the existing and the alternative law (each with the uncontrolled
+    /// study timed in the same run, `ratio_to_none`).
+    pub study_existing: Result<Value, String>,
+    pub study_alternative: Result<Value, String>,
     pub cct: Result<Value, String>,
+    /// One CCT search and the 10 000-scenario sweep (2 threads) with the proposed law.
+    pub cct_proposed: Result<Value, String>,
+    pub sweep_proposed: Result<Value, String>,
     pub sweep: Result<Value, String>,
     pub scaling: Result<Value, String>,
     pub scaling_300: Result<Value, String>,
@@ -249,20 +414,25 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         root,
         &["bench", "--scenario", "study", "--repeat", &rep, "--json"],
     ));
-    let study_proposed = e(run_dfl(
-        &dfl,
-        root,
-        &[
-            "bench",
-            "--scenario",
-            "study",
-            "--law",
-            "proposed",
-            "--repeat",
-            &rep,
-            "--json",
-        ],
-    ));
+    let study_law = |law: &str| {
+        e(run_dfl(
+            &dfl,
+            root,
+            &[
+                "bench",
+                "--scenario",
+                "study",
+                "--law",
+                law,
+                "--repeat",
+                &rep,
+                "--json",
+            ],
+        ))
+    };
+    let study_proposed = study_law("proposed");
+    let study_existing = study_law("existing");
+    let study_alternative = study_law("alternative");
     let crep = o.cct_repeat.to_string();
     let cct = e(run_dfl(
         &dfl,
@@ -278,7 +448,41 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "--json",
         ],
     ));
+    let cct_proposed = e(run_dfl(
+        &dfl,
+        root,
+        &[
+            "bench",
+            "--scenario",
+            "cct",
+            "--law",
+            "proposed",
+            "--tol",
+            "1e-4",
+            "--repeat",
+            &crep,
+            "--json",
+        ],
+    ));
     let sc = o.scenarios.to_string();
+    let sweep_proposed = e(run_dfl(
+        &dfl,
+        root,
+        &[
+            "bench",
+            "--scenario",
+            "sweep",
+            "--law",
+            "proposed",
+            "--scenarios",
+            &sc,
+            "--threads",
+            "2",
+            "--repeat",
+            "3",
+            "--json",
+        ],
+    ));
     let sweep = e(run_dfl(
         &dfl,
         root,
@@ -339,7 +543,11 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     Ok(Measured {
         study_none,
         study_proposed,
+        study_existing,
+        study_alternative,
         cct,
+        cct_proposed,
+        sweep_proposed,
         sweep,
         scaling,
         scaling_300,
@@ -439,10 +647,11 @@ pub fn section(m: &Measured) -> String {
     let mut s = String::new();
     s.push_str(&format!(
         "Produced by `cargo xtask bench-report` on {} on {} ({}; load average {} at the start, \
-         the 2 cores shared with other work). Times are wall clock medians; the targets are those \
-         of issue 4.\n\n",
+         the 2 cores shared with other work). Times are wall clock medians.\n\n",
         m.date, m.machine, m.rustc, m.loadavg
     ));
+    s.push_str(&issue12_table(m, wp.as_deref(), &sizes, rss_300, tend_300));
+    s.push_str("\nThe targets of issue 4 (earlier):\n\n");
     s.push_str("| target | measured | met or missed |\n|---|---|---|\n");
     let mut row = |t: &str, meas: String, v: String| {
         s.push_str(&format!("| {t} | {meas} | {v} |\n"));
@@ -562,7 +771,14 @@ pub fn section(m: &Measured) -> String {
     // Details.
     s.push_str("\n**Study simulation** (`dfl bench --scenario study`, op II, λ = 0.005, t1 = 0.64 s, 5 s):\n\n");
     s.push_str("| law | median µs | min µs | steps | rhs evals | Jacobians | LU | max_dev_deg | peak RSS (KiB) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    for (name, v) in [("none", &none), ("proposed", &prop)] {
+    let existing = ok(&m.study_existing);
+    let alternative = ok(&m.study_alternative);
+    for (name, v) in [
+        ("none", &none),
+        ("existing", &existing),
+        ("alternative", &alternative),
+        ("proposed", &prop),
+    ] {
         if let Some(v) = v {
             s.push_str(&format!(
                 "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
@@ -855,7 +1071,11 @@ mod tests {
         let m = Measured {
             study_none: skipped(),
             study_proposed: skipped(),
+            study_existing: skipped(),
+            study_alternative: skipped(),
             cct: skipped(),
+            cct_proposed: skipped(),
+            sweep_proposed: skipped(),
             sweep: skipped(),
             scaling: skipped(),
             scaling_300: skipped(),
@@ -879,6 +1099,13 @@ mod tests {
              | ≤ 100 µs: missed by 60.0 µs (1.60× the limit); ≥ 18×: missed by 12.00× (33 % of the target) |"
         ), "{s}");
         assert!(s.contains("(at the default rtol 1e-6, atol 1e-7)"));
+        // Issue 12's CVODES row: 960 / 160 = 6× against 14×.
+        assert!(s.contains(
+            "| study simulation, no control, ≥ 14× faster than CasADi CVODES, each at its fastest tolerance within 0.01 deg \
+             | 6.00× (dfl 160.0 µs at rtol 1e-4, CVODES 960.0 µs at rtol 1e-6; work-precision sweep below) \
+             | missed by 8.00× (43 % of the target) |"
+        ), "{s}");
+        assert!(s.contains("| study simulation, proposed law ≤ 1.5× the uncontrolled study, max_dev_deg ≤ 0.01 | not run |"));
         assert!(s.contains("`cargo xtask bench-compare --tolerances 1e-4,1e-6`"));
         assert!(s.contains("| 1e-4 | dfl * | 160.0 | - | 5.00e-3 | 90 | 0 |"));
         assert!(s.contains("| 1e-6 | casadi cvodes * | 960.0 |"));

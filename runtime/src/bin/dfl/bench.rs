@@ -310,14 +310,35 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
     for _ in 1..warm {
         last = simulate_prepared(&prep, &spec)?;
     }
+    // With a law, the uncontrolled study in the same run (alternating with the law's
+    // runs, so both see the same machine load): the ratio of issue 12's target 1.
+    let none_prep = match spec.law {
+        Law::None => None,
+        _ => {
+            let s = study_spec(&case, Law::None, a.plant, a.rtol, a.atol)?;
+            let p = prepare(&case, &s)?;
+            for _ in 0..warm {
+                std::hint::black_box(simulate_prepared(&p, &s)?);
+            }
+            Some((s, p))
+        }
+    };
     let mut times = Vec::with_capacity(repeat);
+    let mut none_times = Vec::with_capacity(repeat);
     for _ in 0..repeat {
         let t = Instant::now();
         let r = simulate_prepared(&prep, &spec)?;
         times.push(t.elapsed().as_secs_f64() * 1e6);
         last = std::hint::black_box(r);
+        if let Some((s, p)) = &none_prep {
+            let t = Instant::now();
+            std::hint::black_box(simulate_prepared(p, s)?);
+            none_times.push(t.elapsed().as_secs_f64() * 1e6);
+        }
     }
     let per_run = summarize(times);
+    let none_run = (!none_times.is_empty()).then(|| summarize(none_times));
+    let ratio_to_none = none_run.map(|n| per_run.median_us / n.median_us);
 
     // Full simulation (load flows, equilibria, network reduction included).
     let n_full = repeat.min(50);
@@ -355,6 +376,8 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
             "limiter_switches": last.limiter_switches,
             "median_full_us": full.median_us,
             "min_full_us": full.min_us,
+            "none_median_us": none_run.map(|n| n.median_us),
+            "ratio_to_none": ratio_to_none,
             "scenario": "study",
             "law": spec.law.name(),
             "plant": plant_name(&case, spec.plant),
@@ -382,6 +405,16 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
         "{:<28} {:>9.1} us {:>9.1} us {:>9.1} us",
         "simulate_prepared", per_run.median_us, per_run.min_us, per_run.max_us
     );
+    if let Some(n) = none_run {
+        println!(
+            "{:<28} {:>9.1} us {:>9.1} us {:>9.1} us  (same run, alternating; ratio of medians {:.2})",
+            "simulate_prepared, law none",
+            n.median_us,
+            n.min_us,
+            n.max_us,
+            per_run.median_us / n.median_us
+        );
+    }
     println!(
         "{:<28} {:>9.1} us {:>9.1} us {:>9.1} us",
         format!("simulate (full, {n_full} runs)"),
