@@ -76,8 +76,10 @@ fn restart_reuses_the_consistent_solves_jacobian() {
                 .unwrap();
         }
         let mut grid = OutputGrid::empty();
-        s.integrate(&mut Square, 0.0, &mut y, 1.0, &mut grid, |_, _| Control::Continue)
-            .unwrap();
+        s.integrate(&mut Square, 0.0, &mut y, 1.0, &mut grid, |_, _| {
+            Control::Continue
+        })
+        .unwrap();
         (y, s.stats().jacobian_evals - before)
     };
     let (ya, ja) = run(false);
@@ -85,7 +87,10 @@ fn restart_reuses_the_consistent_solves_jacobian() {
     assert_eq!(jb + 1, ja, "Jacobians: {jb} with reuse, {ja} without");
     let e = (-1.0f64).exp();
     for (y, exact) in [(ya, [2.0 * e, 4.0 * e * e]), (yb, [2.0 * e, 4.0 * e * e])] {
-        assert!((y[0] - exact[0]).abs() < 1e-7 && (y[1] - exact[1]).abs() < 1e-7, "{y:?}");
+        assert!(
+            (y[0] - exact[0]).abs() < 1e-7 && (y[1] - exact[1]).abs() < 1e-7,
+            "{y:?}"
+        );
     }
     assert!((ya[0] - yb[0]).abs() < 1e-7);
 }
