@@ -1,0 +1,83 @@
+//! The restart rules of the field-voltage limiters (`Plant::clamp_free_limiters`,
+//! `Plant::time_to_limit`) on the study plant under the proposed law: a just-freed
+//! limiter a hair outside its limit stays free only while its `E_f` moves inward; the
+//! first step after a release is bounded by the time to the next limit.
+
+use dfl_runtime::case::Case;
+use dfl_runtime::plant::{KNIFE_EDGE, Law, LimitMode, ModelKind, Plant};
+use dfl_runtime::scenario::{SimSpec, build_plant, initial_vector, prepare};
+
+/// The study plant (op II, proposed law) at its pre-fault point, the E_f rows of the
+/// algebraic rates' index, and machine 0's law value there.
+fn plant() -> (Plant, Vec<f64>, usize, f64) {
+    let case = Case::default_study();
+    let fault = case.fault("near-h1-0.66").unwrap().clone();
+    let spec = SimSpec::new(&case, "II", fault, Law::Proposed, ModelKind::OneAxis);
+    let prep = prepare(&case, &spec).unwrap();
+    let mut p = build_plant(&prep, &spec).unwrap();
+    let y = initial_vector(&prep, &p);
+    let ef = p.layout.ef.unwrap() - p.layout.n_diff;
+    // The law's value at y (settle from the pre-fault point: every limiter free).
+    assert!(!p.settle_limiters(&y));
+    let u = p.signals[0].u_law;
+    (p, y, ef, u)
+}
+
+/// Rates of the algebraic unknowns with machine 0's E_f rate `r` (others 0).
+fn rates(p: &Plant, ef: usize, r: f64) -> Vec<f64> {
+    let mut v = vec![0.0; p.layout.n - p.layout.n_diff];
+    v[ef] = r;
+    v
+}
+
+#[test]
+fn a_knife_edge_release_stays_free_only_while_moving_inward() {
+    let (mut p, y, ef, u) = plant();
+    let hair = 1e-3 * KNIFE_EDGE * (1.0 + u.abs());
+    // Upper limit just below the law's value: a hair outside.
+    p.control[0].e_f_max = u - hair;
+    // Moving inward (down) fast enough to be back within 1 µs: stays free.
+    assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, -1.0))));
+    assert_eq!(p.limiter[0], LimitMode::Free);
+    // Moving outward: re-clamped.
+    assert!(p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
+    assert_eq!(p.limiter[0], LimitMode::AtMax);
+    // Without the rates: re-clamped.
+    p.limiter[0] = LimitMode::Free;
+    assert!(p.clamp_free_limiters(&y, None));
+    assert_eq!(p.limiter[0], LimitMode::AtMax);
+    // Inward but too slow to be back within KNIFE_EDGE_S: re-clamped.
+    p.limiter[0] = LimitMode::Free;
+    assert!(p.clamp_free_limiters(&y, Some(&rates(&p, ef, -1e-6))));
+    // Inward but further out than KNIFE_EDGE: re-clamped.
+    p.limiter[0] = LimitMode::Free;
+    p.control[0].e_f_max = u - 10.0 * KNIFE_EDGE * (1.0 + u.abs());
+    assert!(p.clamp_free_limiters(&y, Some(&rates(&p, ef, -1e6))));
+    assert_eq!(p.limiter[0], LimitMode::AtMax);
+    // The lower limit, mirrored.
+    p.limiter[0] = LimitMode::Free;
+    p.control[0].e_f_max = u + 1.0;
+    p.control[0].e_f_min = u + hair;
+    assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
+    assert!(p.clamp_free_limiters(&y, Some(&rates(&p, ef, -1.0))));
+    assert_eq!(p.limiter[0], LimitMode::AtMin);
+}
+
+#[test]
+fn time_to_limit_is_the_distance_over_the_rate_of_the_free_limiters() {
+    let (mut p, y, ef, _) = plant();
+    let e = y[p.layout.ef.unwrap()];
+    let (lo, hi) = (p.control[0].e_f_min, p.control[0].e_f_max);
+    // Only machine 0 moves.
+    let t_up = p.time_to_limit(&y, &rates(&p, ef, 2.0)).unwrap();
+    assert!((t_up - (hi - e) / 2.0).abs() <= 1e-12 * t_up, "{t_up}");
+    let t_down = p.time_to_limit(&y, &rates(&p, ef, -4.0)).unwrap();
+    assert!(
+        (t_down - (e - lo) / 4.0).abs() <= 1e-12 * t_down,
+        "{t_down}"
+    );
+    assert_eq!(p.time_to_limit(&y, &rates(&p, ef, 0.0)), None);
+    // A limiter on a limit does not move.
+    p.limiter[0] = LimitMode::AtMax;
+    assert_eq!(p.time_to_limit(&y, &rates(&p, ef, 2.0)), None);
+}
