@@ -112,6 +112,29 @@ impl Integrator {
         }
     }
 
+    /// [`Radau5::reuse_restart_jacobian`]; the Rosenbrock method evaluates a Jacobian
+    /// every step anyway (false: nothing reused).
+    pub fn reuse_restart_jacobian(&mut self) -> bool {
+        match self {
+            Integrator::Radau5(r) => r.reuse_restart_jacobian(),
+            Integrator::Rodas5P(_) => false,
+        }
+    }
+
+    /// [`Radau5::algebraic_rates`]; `Ok(false)` (not available) with Rodas5P.
+    pub fn algebraic_rates<S: DaeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        y: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, IntegratorError> {
+        match self {
+            Integrator::Radau5(r) => r.algebraic_rates(sys, t, y, out),
+            Integrator::Rodas5P(_) => Ok(false),
+        }
+    }
+
     pub fn fired_events(&self) -> &[EventInfo] {
         match self {
             Integrator::Radau5(r) => r.fired_events(),

@@ -4,7 +4,10 @@
 //! the date, with one row per target: target | measured | met or missed (by how much).
 //!
 //! Runs, each in its own process: `dfl bench --scenario study --json` (law none, then
-//! proposed; then both with `--method rodas5p`), `--scenario cct`, `--scenario sweep`, `--scenario scaling --sizes 3,10,30,100`,
+//! proposed, existing and alternative, each timing the uncontrolled study in the same run
+//! for issue 12's ratio; then none and proposed with `--method rodas5p`), `--scenario cct`
+//! (no control, then the proposed law), `--scenario sweep` (no control at 1 and 2 threads,
+//! then the proposed law at 2), `--scenario scaling --sizes 3,10,30,100`,
 //! `--scenario scaling --sizes 300` (alone, for its peak RSS; with a shorter `--tend` when
 //! the 5 s run would take more than about 30 s), and the comparison of
 //! `cargo xtask bench-compare` (dfl and CasADi CVODES/IDAS in the same run) with its
@@ -164,6 +167,162 @@ pub fn accuracy_target(wp: Option<&[WpRow]>) -> (String, String) {
     (measured, format!("≤ 100 µs: {time}; ≥ 18×: {speed}"))
 }
 
+/// The target table of issue 12 (controlled runs as cheap as uncontrolled ones, the
+/// study near the limit, large systems sparse).
+pub fn issue12_table(
+    m: &Measured,
+    wp: Option<&[WpRow]>,
+    sizes: &[Value],
+    rss_300: Option<f64>,
+    tend_300: Option<f64>,
+) -> String {
+    let ok = |r: &Result<Value, String>| r.as_ref().ok().cloned();
+    let mut s = String::from(
+        "The targets of issue 12:\n\n| target | measured | met or missed |\n|---|---|---|\n",
+    );
+    let mut row = |t: &str, meas: String, v: String| {
+        s.push_str(&format!("| {t} | {meas} | {v} |\n"));
+    };
+    for (law, r) in [
+        ("proposed", &m.study_proposed),
+        ("existing", &m.study_existing),
+        ("alternative", &m.study_alternative),
+    ] {
+        let v = ok(r);
+        let ratio = v.as_ref().and_then(|v| num(v, "ratio_to_none"));
+        let dev = v.as_ref().and_then(|v| num(v, "max_dev_deg"));
+        let meas = match &v {
+            Some(v) => format!(
+                "{}× ({} µs vs {} µs uncontrolled, same run; {} steps, {} limiter switches; max_dev_deg {})",
+                opt(ratio, 2),
+                opt(num(v, "median_us"), 1),
+                opt(num(v, "none_median_us"), 1),
+                v["steps"],
+                v["limiter_switches"],
+                dev.map_or("-".into(), |d| format!("{d:.2e}"))
+            ),
+            None => "not run".into(),
+        };
+        let acc = if dev.is_some_and(|d| d <= MAX_ERR_DEG) {
+            "accuracy met"
+        } else {
+            "accuracy missed or not measured"
+        };
+        row(
+            &format!(
+                "study simulation, {law} law ≤ 1.5× the uncontrolled study, max_dev_deg ≤ 0.01"
+            ),
+            meas,
+            format!("{}; {acc}", verdict_max(ratio, 1.5, "×", 2)),
+        );
+    }
+    let d = wp.and_then(|w| fastest_within(w, DFL, MAX_ERR_DEG));
+    let c = wp.and_then(|w| fastest_within(w, CVODES, MAX_ERR_DEG));
+    let ratio = match (d, c) {
+        (Some(d), Some(c)) if d.median_us > 0.0 => Some(c.median_us / d.median_us),
+        _ => None,
+    };
+    row(
+        "study simulation, no control, ≥ 14× faster than CasADi CVODES, each at its fastest tolerance within 0.01 deg",
+        match (d, c) {
+            (Some(d), Some(c)) => format!(
+                "{}× (dfl {:.1} µs at rtol {}, CVODES {:.1} µs at rtol {}; work-precision sweep below)",
+                opt(ratio, 2),
+                d.median_us,
+                tol(d.rtol),
+                c.median_us,
+                tol(c.rtol)
+            ),
+            _ => "work-precision sweep not run or no setting within 0.01 deg".into(),
+        },
+        verdict_min(ratio, 14.0, "×", 2),
+    );
+    let cct = ok(&m.cct_proposed);
+    let cct_ms = cct
+        .as_ref()
+        .and_then(|v| num(v, "median_us"))
+        .map(|u| u / 1000.0);
+    row(
+        "one CCT to 0.1 ms with the proposed law ≤ 5 ms",
+        format!(
+            "{} ms ({} simulations)",
+            opt(cct_ms, 2),
+            cct.as_ref()
+                .and_then(|v| v["simulations"].as_u64())
+                .map_or("-".into(), |n| n.to_string())
+        ),
+        verdict_max(cct_ms, 5.0, "ms", 2),
+    );
+    let sw = ok(&m.sweep_proposed);
+    let sw2 = sw.as_ref().and_then(|v| {
+        v["threads"]
+            .as_array()?
+            .iter()
+            .find(|r| r["threads"] == 2)
+            .and_then(|r| num(r, "seconds"))
+    });
+    row(
+        &format!(
+            "{}-scenario sweep with the proposed law ≤ 2 s on 2 threads",
+            sw.as_ref()
+                .and_then(|v| v["scenarios"].as_u64())
+                .unwrap_or(0)
+        ),
+        format!(
+            "{} s (median of {} runs)",
+            opt(sw2, 3),
+            sw.as_ref().and_then(|v| v["repeat"].as_u64()).unwrap_or(1)
+        ),
+        verdict_max(sw2, 2.0, "s", 3),
+    );
+    let secs = |n: u64| {
+        sizes
+            .iter()
+            .find(|r| r["n"] == n)
+            .and_then(|r| num(r, "seconds"))
+    };
+    let n300_ms = secs(300).map(|x| x * 1000.0);
+    row(
+        "N = 300, 5 s simulation ≤ 100 ms",
+        format!(
+            "{} ms{}",
+            opt(n300_ms, 1),
+            tend_300.map_or(String::new(), |t| format!(" (horizon {t} s)"))
+        ),
+        if tend_300.is_some() {
+            "missed (not a 5 s run: the horizon was shortened)".into()
+        } else {
+            verdict_max(n300_ms, 100.0, "ms", 1)
+        },
+    );
+    let n1000 = secs(1000);
+    row(
+        "N = 1000, 5 s simulation ≤ 1 s; peak RSS ≤ 200 MB",
+        n1000.map_or(
+            "not run by this report (dense Kron-reduced form)".into(),
+            |x| format!("{x:.3} s"),
+        ),
+        n1000.map_or("not measured".into(), |x| verdict_max(Some(x), 1.0, "s", 3)),
+    );
+    let pts: Vec<(f64, f64)> = sizes
+        .iter()
+        .filter_map(|r| Some((num(r, "n")?, num(r, "us_per_step")?)))
+        .collect();
+    let top = pts.iter().map(|p| p.0).fold(0.0, f64::max);
+    let exponent = loglog_slope(&pts);
+    row(
+        "per-step exponent against N ≤ 1.5 up to N = 1000",
+        format!("{} (sizes up to N = {top})", opt(exponent, 2)),
+        verdict_max(exponent, 1.5, "", 2),
+    );
+    row(
+        "peak RSS of N = 300 (reported; the target is at N = 1000)",
+        format!("{} MB", opt(rss_300, 1)),
+        "-".into(),
+    );
+    s
+}
+
 /// Replaces the text between the markers of `readme` by `body`; adds a "## Performance"
 /// section with the markers at the end when they are absent.
 pub fn splice(readme: &str, body: &str) -> Result<String> {
@@ -202,7 +361,14 @@ pub struct Measured {
     /// The same two study runs with `--method rodas5p`.
     pub study_none_rodas5p: Result<Value, String>,
     pub study_proposed_rodas5p: Result<Value, String>,
+    /// The study with the existing and the alternative law (each with the uncontrolled
+    /// study timed in the same run, `ratio_to_none`).
+    pub study_existing: Result<Value, String>,
+    pub study_alternative: Result<Value, String>,
     pub cct: Result<Value, String>,
+    /// One CCT search and the 10 000-scenario sweep (2 threads) with the proposed law.
+    pub cct_proposed: Result<Value, String>,
+    pub sweep_proposed: Result<Value, String>,
     pub sweep: Result<Value, String>,
     pub scaling: Result<Value, String>,
     pub scaling_300: Result<Value, String>,
@@ -252,21 +418,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         root,
         &["bench", "--scenario", "study", "--repeat", &rep, "--json"],
     ));
-    let study_proposed = e(run_dfl(
-        &dfl,
-        root,
-        &[
-            "bench",
-            "--scenario",
-            "study",
-            "--law",
-            "proposed",
-            "--repeat",
-            &rep,
-            "--json",
-        ],
-    ));
-    let study_rodas = |law: &str| {
+    let study_law = |law: &str, method: &str| {
         e(run_dfl(
             &dfl,
             root,
@@ -277,15 +429,18 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
                 "--law",
                 law,
                 "--method",
-                "rodas5p",
+                method,
                 "--repeat",
                 &rep,
                 "--json",
             ],
         ))
     };
-    let study_none_rodas5p = study_rodas("none");
-    let study_proposed_rodas5p = study_rodas("proposed");
+    let study_proposed = study_law("proposed", "radau5");
+    let study_existing = study_law("existing", "radau5");
+    let study_alternative = study_law("alternative", "radau5");
+    let study_none_rodas5p = study_law("none", "rodas5p");
+    let study_proposed_rodas5p = study_law("proposed", "rodas5p");
     let crep = o.cct_repeat.to_string();
     let cct = e(run_dfl(
         &dfl,
@@ -301,7 +456,41 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "--json",
         ],
     ));
+    let cct_proposed = e(run_dfl(
+        &dfl,
+        root,
+        &[
+            "bench",
+            "--scenario",
+            "cct",
+            "--law",
+            "proposed",
+            "--tol",
+            "1e-4",
+            "--repeat",
+            &crep,
+            "--json",
+        ],
+    ));
     let sc = o.scenarios.to_string();
+    let sweep_proposed = e(run_dfl(
+        &dfl,
+        root,
+        &[
+            "bench",
+            "--scenario",
+            "sweep",
+            "--law",
+            "proposed",
+            "--scenarios",
+            &sc,
+            "--threads",
+            "2",
+            "--repeat",
+            "3",
+            "--json",
+        ],
+    ));
     let sweep = e(run_dfl(
         &dfl,
         root,
@@ -364,7 +553,11 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         study_proposed,
         study_none_rodas5p,
         study_proposed_rodas5p,
+        study_existing,
+        study_alternative,
         cct,
+        cct_proposed,
+        sweep_proposed,
         sweep,
         scaling,
         scaling_300,
@@ -464,10 +657,11 @@ pub fn section(m: &Measured) -> String {
     let mut s = String::new();
     s.push_str(&format!(
         "Produced by `cargo xtask bench-report` on {} on {} ({}; load average {} at the start, \
-         the 2 cores shared with other work). Times are wall clock medians; the targets are those \
-         of issue 4.\n\n",
+         the 2 cores shared with other work). Times are wall clock medians.\n\n",
         m.date, m.machine, m.rustc, m.loadavg
     ));
+    s.push_str(&issue12_table(m, wp.as_deref(), &sizes, rss_300, tend_300));
+    s.push_str("\nThe targets of issue 4 (earlier):\n\n");
     s.push_str("| target | measured | met or missed |\n|---|---|---|\n");
     let mut row = |t: &str, meas: String, v: String| {
         s.push_str(&format!("| {t} | {meas} | {v} |\n"));
@@ -587,9 +781,13 @@ pub fn section(m: &Measured) -> String {
     // Details.
     s.push_str("\n**Study simulation** (`dfl bench --scenario study`, op II, λ = 0.005, t1 = 0.64 s, 5 s):\n\n");
     s.push_str("| law | method | median µs | min µs | steps | rhs evals | Jacobians | LU | max_dev_deg | peak RSS (KiB) |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    let existing = ok(&m.study_existing);
+    let alternative = ok(&m.study_alternative);
     let (rodas_none, rodas_prop) = (ok(&m.study_none_rodas5p), ok(&m.study_proposed_rodas5p));
     for (name, method, v) in [
         ("none", "radau5", &none),
+        ("existing", "radau5", &existing),
+        ("alternative", "radau5", &alternative),
         ("proposed", "radau5", &prop),
         ("none", "rodas5p", &rodas_none),
         ("proposed", "rodas5p", &rodas_prop),
@@ -892,7 +1090,11 @@ mod tests {
                 "rhs_evals": 880, "jacobian_evals": 110, "lu_factorizations": 110,
                 "max_dev_deg": 3e-4, "peak_rss_kb": 9000})),
             study_proposed_rodas5p: skipped(),
+            study_existing: skipped(),
+            study_alternative: skipped(),
             cct: skipped(),
+            cct_proposed: skipped(),
+            sweep_proposed: skipped(),
             sweep: skipped(),
             scaling: skipped(),
             scaling_300: skipped(),
@@ -923,6 +1125,13 @@ mod tests {
             "{s}"
         );
         assert!(s.contains("study (proposed, rodas5p): skipped"));
+        // Issue 12's CVODES row: 960 / 160 = 6× against 14×.
+        assert!(s.contains(
+            "| study simulation, no control, ≥ 14× faster than CasADi CVODES, each at its fastest tolerance within 0.01 deg \
+             | 6.00× (dfl 160.0 µs at rtol 1e-4, CVODES 960.0 µs at rtol 1e-6; work-precision sweep below) \
+             | missed by 8.00× (43 % of the target) |"
+        ), "{s}");
+        assert!(s.contains("| study simulation, proposed law ≤ 1.5× the uncontrolled study, max_dev_deg ≤ 0.01 | not run |"));
         assert!(s.contains("`cargo xtask bench-compare --tolerances 1e-4,1e-6`"));
         assert!(s.contains("| 1e-4 | dfl * | 160.0 | - | 5.00e-3 | 90 | 0 |"));
         assert!(s.contains("| 1e-6 | casadi cvodes * | 960.0 |"));

@@ -384,6 +384,33 @@ impl LinearSolver {
         }
     }
 
+    /// `out[i] = sum_{k < nd} J[i][k] x[k]` for the algebraic rows `i >= nd` of the last
+    /// Jacobian (`out[..nd]` is left alone; `x.len() == out.len() == n`).
+    pub fn mul_alg_diff(&self, x: &[f64], out: &mut [f64]) {
+        let (n, nd) = (self.n, self.nd);
+        out[nd..n].fill(0.0);
+        match &self.form {
+            Form::Unset => unreachable!("LinearSolver::prepare runs first"),
+            Form::Dense(d) => {
+                for (k, &xk) in x.iter().enumerate().take(nd) {
+                    for (i, o) in out.iter_mut().enumerate().take(n).skip(nd) {
+                        *o += d.jac[(i, k)] * xk;
+                    }
+                }
+            }
+            Form::Sparse(s) => {
+                let (cp, ri) = (s.pattern.col_ptr(), s.pattern.row_idx());
+                for (k, &xk) in x.iter().enumerate().take(nd) {
+                    for e in cp[k]..cp[k + 1] {
+                        if ri[e] >= nd {
+                            out[ri[e]] += s.jac[e] * xk;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Solve `J_zz x_z = b_z` in place in `b[nd..]` (`b.len() == n`; `b[..nd]` is
     /// overwritten with zeros by the sparse form).
     pub fn solve_algebraic(&mut self, b: &mut [f64]) {
