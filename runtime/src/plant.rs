@@ -41,6 +41,13 @@ pub struct ControllerParams {
     pub e_f_max: f64,
     /// Field voltage when no law is active (pre-fault value).
     pub e_f_fixed: f64,
+    /// `y_0 - P_m`: how far the inner loop's reference `y_0` sits from `P_m`. The laws
+    /// as derived (`0`, the default) drive their output `y` (`E'_q I_q`, or `E_q I_q` for
+    /// the proposed law) by `dy/dt = -(y - P_m)/T'_do + v/T'_do`; with an offset,
+    /// `dy/dt = -(y - y_0)/T'_do + v/T'_do`, which adds `y_0 - P_m` to the law's numerator
+    /// (its coefficient there is exactly 1, as that of `v`). [`Plant::anchor_laws`] sets
+    /// it from an operating point.
+    pub y_offset: f64,
 }
 
 /// Guard of the laws' `1 / I_q` (per unit current). Outside `|I_q| < eps` the laws use
@@ -540,6 +547,54 @@ impl Plant {
             o += wi * y[lay.omega(i)];
         }
         Some([d, o])
+    }
+
+    /// Anchor every law's inner reference at the operating point `y` (an equilibrium of
+    /// the plant with the laws' `E_f` unknowns at their operating values, `Δδ = 0`,
+    /// `ω = 0`): sets each machine's [`ControllerParams::y_offset`] so that its unlimited
+    /// law returns exactly `y`'s `E_f` there, i.e. `y_0` is the law output's value at the
+    /// operating point. Then the operating point is an equilibrium of the closed loop.
+    ///
+    /// Why: at rest a law needs `y - y_0 = v = 0`, but `y` equals `P_e = P_m` only for
+    /// the one-axis model under the existing and alternative laws; the two-axis `P_e` has
+    /// `E'_d I_d + (x'_q - x'_d) I_d I_q` besides `E'_q I_q`, and the proposed law's
+    /// `E_q I_q` differs from `P_e` on every model. With an infinite bus each machine's
+    /// angle absorbs the difference (the closed loop rests at `δ ≠ δ_0`); with the
+    /// centre-of-inertia reference the `n` angle offsets it would need have only `n - 1`
+    /// degrees of freedom and the power no longer balances, so the closed loop has no
+    /// equilibrium at rest and drifts. The offset is found from the generated law itself
+    /// (two evaluations, the numerator being affine in it), so no law formula is restated.
+    pub fn anchor_laws(&mut self, y: &[f64]) -> Result<(), PlantError> {
+        let Some(eo) = self.layout.ef else {
+            return Ok(());
+        };
+        let n = self.layout.n_machines;
+        let guard_hits = self.guard_hits;
+        let mut u = [Vec::with_capacity(n), Vec::with_capacity(n)];
+        for (k, offset) in [0.0, 1.0].into_iter().enumerate() {
+            for c in self.control.iter_mut() {
+                c.y_offset = offset;
+            }
+            self.eval_law_values(y);
+            u[k].extend(self.signals.iter().map(|s| s.u_law));
+        }
+        self.guard_hits = guard_hits;
+        for i in 0..n {
+            // u(offset) = u0 + offset * inv: inv = u1 - u0.
+            let inv = u[1][i] - u[0][i];
+            let offset = (y[eo + i] - u[0][i]) / inv;
+            if !offset.is_finite() || inv == 0.0 {
+                for c in self.control.iter_mut() {
+                    c.y_offset = 0.0;
+                }
+                return Err(PlantError::Shape(format!(
+                    "cannot anchor the law of machine {} at the operating point: its field voltage does not depend on the inner reference there (1/I_q = {inv})",
+                    i + 1
+                )));
+            }
+            self.control[i].y_offset = offset;
+        }
+        Ok(())
     }
 
     /// Change the controllers' target angles (rad), e.g. at fault inception.
@@ -1147,6 +1202,8 @@ fn law_value<L: ControlLaw>(
     let p = L::params(m);
     let mut nd = [0.0; 2];
     L::field_voltage(&x, &meas, &k, &p, &mut nd);
+    // Inner reference y_0 instead of P_m (ControllerParams::y_offset).
+    nd[0] += c.y_offset;
     let (inv, d_inv, guarded) = guarded_inverse(nd[1]);
     LawValue {
         x,

@@ -480,6 +480,7 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
             e_f_min,
             e_f_max,
             e_f_fixed: mi.e_f,
+            y_offset: 0.0,
         });
     }
     let v_inf = prep.pre.infinite_voltage;
@@ -501,6 +502,14 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
     }
     let (_, g, b) = &prep.stages[0];
     plant.set_network(g, b);
+    // Centre-of-inertia laws aim their inner loop at the operating point's own output
+    // (Plant::anchor_laws): otherwise the two-axis model and the proposed law leave the
+    // closed loop with no equilibrium at rest. With an infinite bus the laws stay as the
+    // seed derives them (the angle absorbs the difference).
+    if plant.law_reference().is_some() {
+        let y0 = initial_vector(prep, &plant);
+        plant.anchor_laws(&y0).map_err(Error::from)?;
+    }
     Ok(plant)
 }
 

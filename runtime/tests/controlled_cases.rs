@@ -1,8 +1,9 @@
 //! DFL control on cases without an infinite bus (issue 11, item 4): the laws measure
 //! angles and speeds from the centre of inertia (exact Jacobian, blind to a common
 //! rotation and drift), per-machine field-voltage limits, and the shipped controlled cases
-//! (IEEE 39 and Kundur, GENROU as two-axis, LQ design) through `simulate`, `cct`, `screen`
-//! and `eig` with no control and with each law.
+//! (WSCC 9, IEEE 39 and Kundur, GENROU as two-axis, LQ design) through `simulate`, `cct`,
+//! `screen` and `eig` with no control and with each law, and the closed loop's rest at the
+//! operating point (the laws anchored there, `Plant::anchor_laws`).
 
 use dfl_runtime::case::{Case, FaultScenario};
 use dfl_runtime::plant::{Law, Plant};
@@ -19,6 +20,11 @@ fn case_path(rel: &str) -> PathBuf {
 
 const KUNDUR: &str = "kundur/kundur_lq.toml";
 const IEEE39: &str = "ieee39/ieee39_genrou.toml";
+const WSCC9: &str = "wscc9/wscc9_lq.toml";
+const WSCC9_ONE_AXIS: &str = "wscc9/wscc9_lq_one_axis.toml";
+/// Every shipped case with field dynamics and a controller.
+const CONTROLLED: [&str; 4] = [WSCC9, WSCC9_ONE_AXIS, KUNDUR, IEEE39];
+const LAWS: [Law; 3] = [Law::Existing, Law::Alternative, Law::Proposed];
 
 fn dfl(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_dfl"))
@@ -48,9 +54,14 @@ fn tmp(name: &str) -> PathBuf {
 
 /// Kundur (controlled) with a bus fault at bus 7 cleared at 0.2 s by opening 7-8#1.
 fn kundur_plant(law: Law) -> (Prepared, Plant, Vec<f64>) {
-    let case = Case::load(case_path(KUNDUR)).unwrap();
+    bus_fault_plant(KUNDUR, law, "7", "7-8#1")
+}
+
+/// Case `rel` with a bus fault at `bus` (0.1 s to 0.2 s) cleared by opening `open`.
+fn bus_fault_plant(rel: &str, law: Law, bus: &str, open: &str) -> (Prepared, Plant, Vec<f64>) {
+    let case = Case::load(case_path(rel)).unwrap();
     let fault = FaultScenario {
-        name: "bus7".into(),
+        name: format!("bus{bus}"),
         description: String::new(),
         operating_point: None,
         line: String::new(),
@@ -62,15 +73,112 @@ fn kundur_plant(law: Law) -> (Prepared, Plant, Vec<f64>) {
     };
     let mut spec = SimSpec::new(&case, "base", fault, law, None);
     spec.bus_fault = Some(BusFault {
-        bus: "7".into(),
+        bus: bus.into(),
         r_f: 0.0,
         x_f: 0.0,
-        open: vec!["7-8#1".into()],
+        open: vec![open.into()],
     });
     let prep = prepare(&case, &spec).unwrap();
     let plant = build_plant(&prep, &spec).unwrap();
     let y = initial_vector(&prep, &plant);
     (prep, plant, y)
+}
+
+/// Largest residual entry of `plant` at `y` (pre-fault network as built).
+fn largest_residual(plant: &mut Plant, y: &[f64]) -> (f64, String) {
+    let mut f = vec![0.0; plant.n()];
+    plant.eval(y, &mut f, None);
+    let (k, v) = f
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        .unwrap();
+    (v.abs(), plant.layout.name(k))
+}
+
+/// The pre-fault operating point is an equilibrium of the closed loop with every law on
+/// every controlled case: the laws' inner loops are anchored there (`y_0`, the law
+/// output's own value, instead of `P_m`). Without the anchor the two-axis machines (whose
+/// `P_e` is not `E'_q I_q`) and the proposed law (`E_q I_q`) leave the `E_f` equations
+/// far from zero at the operating point: the failure `dfl eig --law` reported.
+#[test]
+fn operating_point_is_an_equilibrium_of_every_closed_loop() {
+    for rel in CONTROLLED {
+        let bus = if rel == KUNDUR { "7" } else { "5" };
+        let open = match rel {
+            KUNDUR => "7-8#1",
+            IEEE39 => "5-6",
+            _ => "5-4",
+        };
+        for law in LAWS {
+            let (_, mut plant, y) = bus_fault_plant(rel, law, bus, open);
+            let (r, at) = largest_residual(&mut plant, &y);
+            assert!(r < 1e-9, "{rel} {law:?}: residual {r:e} in {at}");
+            let anchored: Vec<f64> = plant.control.iter().map(|c| c.y_offset).collect();
+            for c in plant.control.iter_mut() {
+                c.y_offset = 0.0;
+            }
+            let (r0, at0) = largest_residual(&mut plant, &y);
+            let one_axis_existing = rel == WSCC9_ONE_AXIS && law != Law::Proposed;
+            if one_axis_existing {
+                // One-axis: y = E'_q I_q is P_e itself, nothing to anchor.
+                assert!(r0 < 1e-9, "{rel} {law:?}: {r0:e} in {at0}");
+                assert!(anchored.iter().all(|o| o.abs() < 1e-9), "{anchored:?}");
+            } else {
+                assert!(r0 > 1e-3, "{rel} {law:?}: unanchored residual {r0:e}");
+                assert!(at0.starts_with("e_f"), "{rel} {law:?}: {at0}");
+            }
+        }
+    }
+}
+
+/// A run without a disturbance (a bus "fault" through 1e9 p.u.) stays at the operating
+/// point for 10 s with every law on WSCC 9 and Kundur (their closed loops are
+/// small-signal stable at it; IEEE 39's alternative and proposed laws are not, see
+/// `eig_on_every_controlled_case_with_every_law`).
+#[test]
+fn undisturbed_controlled_run_stays_put() {
+    for (rel, bus) in [(WSCC9, "5"), (KUNDUR, "7")] {
+        let p = case_path(rel);
+        for law in ["existing", "alternative", "proposed"] {
+            let out = ok(&dfl(&[
+                "simulate",
+                "--case",
+                p.to_str().unwrap(),
+                "--fault-bus",
+                bus,
+                "--r-f",
+                "1e9",
+                "--x-f",
+                "1e9",
+                "--t0",
+                "0.1",
+                "--t1",
+                "0.2",
+                "--law",
+                law,
+                "--tend",
+                "10",
+            ]));
+            let angles = |prefix: &str| -> Vec<f64> {
+                let line = out
+                    .lines()
+                    .find(|l| l.starts_with(prefix))
+                    .unwrap_or_else(|| panic!("{out}"));
+                line.rsplit(':')
+                    .next()
+                    .unwrap()
+                    .split(',')
+                    .map(|v| v.trim().parse().unwrap())
+                    .collect()
+            };
+            let (pre, fin) = (angles("pre-fault delta"), angles("final delta"));
+            assert_eq!(pre.len(), fin.len());
+            for (a, b) in pre.iter().zip(&fin) {
+                assert!((a - b).abs() < 1e-3, "{rel} {law}: {pre:?} -> {fin:?}");
+            }
+        }
+    }
 }
 
 /// Away from equilibrium, deterministically.
@@ -314,6 +422,76 @@ fn ieee39_controlled_runs_every_command_with_every_law() {
     assert_eq!(v.as_array().unwrap().len(), 4, "{v}");
 }
 
+/// The same on WSCC 9 with field dynamics (Anderson & Fouad's machines, two-axis):
+/// simulate, cct and a two-branch screen with no control and with each law; the
+/// one-axis variant simulates with each law.
+#[test]
+fn wscc9_controlled_runs_every_command_with_every_law() {
+    let p = case_path(WSCC9);
+    let p = p.to_str().unwrap();
+    let fault = [
+        "--fault-bus",
+        "7",
+        "--t0",
+        "0.1",
+        "--open",
+        "7-5",
+        "--tend",
+        "1",
+    ];
+    for law in ["none", "existing", "alternative", "proposed"] {
+        let mut args = vec!["simulate", "--case", p, "--t1", "0.15", "--law", law];
+        args.extend(fault);
+        let out = ok(&dfl(&args));
+        assert!(out.starts_with("stable"), "{law}: {out}");
+        let mut args = vec![
+            "cct", "--case", p, "--law", law, "--tol", "0.02", "--max", "0.5", "--json",
+        ];
+        args.extend(fault);
+        let b = json(&dfl(&args));
+        assert!(b["lower_s"].as_f64().unwrap() > 0.1, "{law}: {b}");
+    }
+    let one = case_path(WSCC9_ONE_AXIS);
+    for law in ["none", "existing", "alternative", "proposed"] {
+        let mut args = vec![
+            "simulate",
+            "--case",
+            one.to_str().unwrap(),
+            "--t1",
+            "0.15",
+            "--law",
+            law,
+        ];
+        args.extend(fault);
+        let out = ok(&dfl(&args));
+        assert!(out.starts_with("stable"), "one-axis {law}: {out}");
+    }
+    let v = json(&dfl(&[
+        "screen",
+        "--case",
+        p,
+        "--laws",
+        "existing,alternative,proposed",
+        "--branches",
+        "7-5,9-6",
+        "--tol",
+        "0.02",
+        "--max",
+        "0.5",
+        "--tend",
+        "1",
+        "--threads",
+        "1",
+        "--json",
+    ]));
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2 * 2 * 4, "{v}");
+    for r in rows {
+        assert!(r["branch"] == "7-5" || r["branch"] == "9-6", "{r}");
+        assert!(r["lower_s"].is_number() || r["upper_s"].is_number(), "{r}");
+    }
+}
+
 /// `dfl cct --lambda A:B:N`: one bisected CCT per λ, as a table, as a JSON array of
 /// `{lambda, lower_s, upper_s}` (each equal to the single-λ search), and as a plot.
 #[test]
@@ -375,14 +553,45 @@ fn eig_pre_fault_without_line_and_zero_eigenvalue_damping() {
         let (re, im) = (e["re"].as_f64().unwrap(), e["im"].as_f64().unwrap());
         assert!(re.hypot(im) < 1e-5, "{e}");
     }
-    // The proposed law regulates E_q I_q, not P_e (x_q != x_d here): its steady state is
-    // not the load flow's, and with centre-of-inertia laws and no governor the closed loop
-    // has no equilibrium at rest; eig says why instead of linearizing elsewhere.
-    let o = dfl(&["eig", "--case", p, "--stage", "pre", "--law", "proposed"]);
-    assert!(!o.status.success());
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        e.contains("no equilibrium found") && e.contains("centre of inertia"),
-        "{e}"
-    );
+}
+
+/// `dfl eig --law` on every controlled case: the pre-fault operating point is the
+/// closed-loop equilibrium (Newton needs no iteration), and the common rotation of the
+/// machines (the centre-of-inertia laws see none of it) is the double zero eigenvalue,
+/// reported with no damping ratio (JSON null). WSCC 9 and Kundur are stable with every
+/// law; on IEEE 39 the alternative and proposed laws have a right-half-plane pair.
+#[test]
+fn eig_on_every_controlled_case_with_every_law() {
+    for rel in CONTROLLED {
+        let p = case_path(rel);
+        let p = p.to_str().unwrap();
+        for law in ["existing", "alternative", "proposed"] {
+            let text = ok(&dfl(&["eig", "--case", p, "--stage", "pre", "--law", law]));
+            assert!(
+                text.contains("equilibrium: Newton 0 iterations"),
+                "{rel} {law}: {text}"
+            );
+            let v = json(&dfl(&[
+                "eig", "--case", p, "--stage", "pre", "--law", law, "--json",
+            ]));
+            let ev = v["eigenvalues"].as_array().unwrap();
+            let zeros: Vec<_> = ev.iter().filter(|e| e["damping_ratio"].is_null()).collect();
+            assert_eq!(zeros.len(), 2, "{rel} {law}: {v}");
+            for e in zeros {
+                let (re, im) = (e["re"].as_f64().unwrap(), e["im"].as_f64().unwrap());
+                assert!(re.hypot(im) < 1e-5, "{e}");
+            }
+            let rightmost = ev
+                .iter()
+                .filter(|e| !e["damping_ratio"].is_null())
+                .map(|e| e["re"].as_f64().unwrap())
+                .fold(f64::NEG_INFINITY, f64::max);
+            let unstable = rel == IEEE39 && law != "existing";
+            assert_eq!(
+                rightmost > 0.0,
+                unstable,
+                "{rel} {law}: rightmost {rightmost}"
+            );
+        }
+    }
 }

@@ -240,19 +240,36 @@ fn shipped_cases_load_flow_reproduces_the_files_solution() {
 }
 
 /// The shipped cases with machine dynamics and an LQ controller for the laws: network,
-/// DYR (GENROU as two-axis), `--controller` file, the TOML beside them.
-const CONTROLLED: [(&str, &str, &str, &str); 2] = [
+/// DYR (GENROU as two-axis, or one-axis with `--model one-axis`), `--controller` file,
+/// the TOML beside them.
+const CONTROLLED: [(&str, &str, &str, &str, DetailedAs); 4] = [
     (
         "ieee39/ieee39_gencls.raw",
         "ieee39/ieee39_genrou.dyr",
         "ieee39/lq_controller.toml",
         "ieee39/ieee39_genrou.toml",
+        DetailedAs::TwoAxis,
     ),
     (
         "kundur/kundur.raw",
         "kundur/kundur_full.dyr",
         "kundur/lq_controller.toml",
         "kundur/kundur_lq.toml",
+        DetailedAs::TwoAxis,
+    ),
+    (
+        "wscc9/wscc9_gencls.raw",
+        "wscc9/wscc9_af.dyr",
+        "wscc9/lq_controller.toml",
+        "wscc9/wscc9_lq.toml",
+        DetailedAs::TwoAxis,
+    ),
+    (
+        "wscc9/wscc9_gencls.raw",
+        "wscc9/wscc9_af.dyr",
+        "wscc9/lq_controller.toml",
+        "wscc9/wscc9_lq_one_axis.toml",
+        DetailedAs::OneAxis,
     ),
 ];
 
@@ -261,11 +278,12 @@ const CONTROLLED: [(&str, &str, &str, &str); 2] = [
 /// machine, the controller file's notes (where weights and limits come from) in the header.
 #[test]
 fn controlled_shipped_cases_are_the_import_of_their_files() {
-    for (net, dyr, ctl, toml_path) in CONTROLLED {
+    for (net, dyr, ctl, toml_path, detailed_as) in CONTROLLED {
         let dir = cases_dir();
         let opts = ImportOptions {
             dyr: Some(dir.join(dyr)),
             controller: Some(dir.join(ctl)),
+            detailed_as,
             ..ImportOptions::default()
         };
         let imp = import_file(&dir.join(net), &opts).unwrap_or_else(|e| panic!("{e}"));
@@ -289,7 +307,11 @@ fn controlled_shipped_cases_are_the_import_of_their_files() {
         let case = Case::load(dir.join(toml_path)).unwrap();
         assert_eq!(case.controller.design, dfl_runtime::case::GainDesign::Lq);
         for m in &case.machines {
-            assert_eq!(m.model, ModelKind::TwoAxis, "{toml_path} {}", m.name);
+            let model = match detailed_as {
+                DetailedAs::TwoAxis => ModelKind::TwoAxis,
+                DetailedAs::OneAxis => ModelKind::OneAxis,
+            };
+            assert_eq!(m.model, model, "{toml_path} {}", m.name);
             let c = case
                 .controller
                 .machine(&m.name)

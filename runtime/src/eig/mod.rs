@@ -233,7 +233,10 @@ pub fn analyze_prepared(prep: &Prepared, spec: &SimSpec, stage: EigStage) -> Res
             // the closed loop rests only where its steady state balances the power
             // exactly, which a law that moves the operating point generally breaks.
             let note = if plant.law_reference().is_some() {
-                " (no infinite bus: the laws act on deviations from the centre of inertia,                  blind to a common drift; without governors the closed loop has an equilibrium                  at rest only where its steady state balances the power exactly, and a law whose                  steady state differs from the load flow's generally has none: the system then                  drifts in frequency)"
+                " (no infinite bus: the laws act on deviations from the centre of inertia, \
+                 anchored at the pre-fault operating point; without governors a network \
+                 other than the pre-fault one generally has no equilibrium at rest where \
+                 the mechanical powers balance: the system then drifts in frequency)"
             } else {
                 ""
             };
