@@ -307,6 +307,64 @@ pub struct BarChart {
     pub limit: f64,
 }
 
+/// `title` split into lines at word boundaries so that each fits `width` px at `size` px.
+pub(crate) fn wrap_title(
+    title: &str,
+    size: u32,
+    width: u32,
+    measure: impl Fn(&str, u32) -> u32,
+) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut cur = String::new();
+    for word in title.split_whitespace() {
+        let trial = if cur.is_empty() {
+            word.to_string()
+        } else {
+            format!("{cur} {word}")
+        };
+        if !cur.is_empty() && measure(&trial, size) > width {
+            lines.push(std::mem::replace(&mut cur, word.to_string()));
+        } else {
+            cur = trial;
+        }
+    }
+    if !cur.is_empty() {
+        lines.push(cur);
+    }
+    lines
+}
+
+/// Draw `title` centred at the top of `root`, wrapped to the area's width less `margin`
+/// on each side (a single-line caption wider than a narrow chart is clipped at both
+/// edges); returns the area below it.
+fn title_lines<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    size: u32,
+    margin: u32,
+) -> std::io::Result<DrawingArea<DB, plotters::coord::Shift>> {
+    let (w, _) = root.dim_in_pixel();
+    let style = TextStyle::from(("sans-serif", size).into_font()).pos(
+        plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Top,
+        ),
+    );
+    let measure = |t: &str, _| root.estimate_text_size(t, &style).map_or(u32::MAX, |s| s.0);
+    let lines = wrap_title(title, size, w.saturating_sub(2 * margin), measure);
+    let line_h = size + size / 4;
+    for (k, line) in lines.iter().enumerate() {
+        root.draw(&Text::new(
+            line.clone(),
+            ((w / 2) as i32, (margin + k as u32 * line_h) as i32),
+            style.clone(),
+        ))
+        .map_err(plot_error)?;
+    }
+    let top = margin + lines.len() as u32 * line_h;
+    Ok(root.clone().split_vertically(top).1)
+}
+
 /// Write a bar chart as SVG (or PNG for a `.png` path) atomically.
 pub fn write_bar_svg(path: &Path, chart: &BarChart) -> Result<(), IoError> {
     // About 60 px per category, at least 14 px per bar.
@@ -342,8 +400,8 @@ fn draw_bars<DB: DrawingBackend>(
     let n = chart.categories.len().max(1);
     let m = chart.series.len().max(1);
     let y1 = chart.limit * 1.08;
-    let mut ctx = ChartBuilder::on(&root)
-        .caption(&chart.title, ("sans-serif", 20))
+    let plot_area = title_lines(&root, &chart.title, 20, 14)?;
+    let mut ctx = ChartBuilder::on(&plot_area)
         .margin(14)
         .x_label_area_size(40)
         .y_label_area_size(64)
@@ -420,4 +478,59 @@ fn draw_bars<DB: DrawingBackend>(
         .map_err(plot_error)?;
     root.present().map_err(plot_error)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn titles_wrap_at_words_to_the_width() {
+        let measure = |t: &str, size: u32| t.chars().count() as u32 * size / 2;
+        let lines = wrap_title("aaaa bbbb cccc dddd", 10, 50, measure);
+        assert_eq!(lines, ["aaaa bbbb", "cccc dddd"]);
+        // A word longer than the width stays whole on its own line.
+        assert_eq!(wrap_title("x abcdefghijklmnop y", 10, 20, measure).len(), 3);
+        assert_eq!(wrap_title("short", 10, 500, measure), ["short"]);
+    }
+
+    /// The screening plot's long title on a narrow (900 px) chart comes out on several
+    /// lines, each within the chart's width, every word of it kept.
+    #[test]
+    fn long_bar_chart_title_is_wrapped_not_clipped() {
+        let title = "critical clearing time per contingency, op base, fault at t0 = 0.1 s (hollow: stable to t1 = 1.1 s; x: islands)";
+        let chart = BarChart {
+            title: title.into(),
+            y_label: "t1 (s)".into(),
+            categories: vec!["7-5 @7".into(), "9-6 @9".into()],
+            series: vec![("law none".into(), vec![Bar::Value(0.3), Bar::StableToLimit])],
+            limit: 1.1,
+        };
+        let dir = std::env::temp_dir().join(format!("dfl-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("bars.svg");
+        write_bar_svg(&p, &chart).unwrap();
+        let svg = std::fs::read_to_string(&p).unwrap();
+        let words: Vec<&str> = title.split_whitespace().collect();
+        let lines: Vec<String> = svg
+            .split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let body = t.split_once('>')?.1.split_once("</text>")?.0;
+                Some(body.trim().to_string())
+            })
+            .filter(|b| b.starts_with("critical") || b.contains("islands)"))
+            .collect();
+        assert!(lines.len() >= 2, "{lines:?}");
+        let joined = lines.join(" ");
+        assert_eq!(joined.split_whitespace().collect::<Vec<_>>(), words);
+        register_font();
+        let style = TextStyle::from(("sans-serif", 20).into_font());
+        let mut buf = String::new();
+        let root = SVGBackend::with_string(&mut buf, (900, 560)).into_drawing_area();
+        for l in &lines {
+            let (w, _) = root.estimate_text_size(l, &style).unwrap();
+            assert!(w <= 900 - 28, "{l}: {w} px");
+        }
+    }
 }

@@ -466,7 +466,9 @@ fn wscc9_controlled_runs_every_command_with_every_law() {
         let out = ok(&dfl(&args));
         assert!(out.starts_with("stable"), "one-axis {law}: {out}");
     }
-    let v = json(&dfl(&[
+    let csv = tmp("wscc9_screen.csv");
+    let svg = tmp("wscc9_screen.svg");
+    let text = ok(&dfl(&[
         "screen",
         "--case",
         p,
@@ -482,13 +484,49 @@ fn wscc9_controlled_runs_every_command_with_every_law() {
         "1",
         "--threads",
         "1",
-        "--json",
+        "--out",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
     ]));
-    let rows = v.as_array().unwrap();
-    assert_eq!(rows.len(), 2 * 2 * 4, "{v}");
-    for r in rows {
-        assert!(r["branch"] == "7-5" || r["branch"] == "9-6", "{r}");
-        assert!(r["lower_s"].is_number() || r["upper_s"].is_number(), "{r}");
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    // branch,end_bus,law,lower_s,upper_s,islands
+    let table = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<&str>> = table
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2 * 2 * 4, "{table}");
+    for r in &rows {
+        assert!(r[0] == "7-5" || r[0] == "9-6", "{r:?}");
+        assert!(!r[3].is_empty() || !r[4].is_empty(), "{r:?}");
+    }
+    // The per-law summary under the table, against counts from the CSV rows.
+    let num = |v: &str| v.parse::<f64>().ok();
+    for law in ["existing", "alternative", "proposed"] {
+        let (mut longer, mut shorter) = (0, 0);
+        for none in rows.iter().filter(|r| r[2] == "none") {
+            let with = rows
+                .iter()
+                .find(|r| r[2] == law && r[0] == none[0] && r[1] == none[1])
+                .unwrap();
+            if let (Some(x), Some(y), Some(_), Some(_)) =
+                (num(none[3]), num(with[3]), num(none[4]), num(with[4]))
+            {
+                if y - x >= 0.02 {
+                    longer += 1;
+                } else if y - x <= -0.02 {
+                    shorter += 1;
+                }
+            }
+        }
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("law {law} vs none, 4 contingencies")))
+            .unwrap_or_else(|| panic!("{text}"));
+        assert!(line.contains(&format!("CCT longer in {longer}")), "{line}");
+        assert!(line.contains(&format!("shorter in {shorter}")), "{line}");
     }
 }
 

@@ -425,7 +425,109 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         }
         println!("{line}");
     }
+    for (j, l) in laws.iter().enumerate().skip(1) {
+        let pairs: Vec<(&Row, &Row)> = ranked.chunks(laws.len()).map(|c| (c[0], c[j])).collect();
+        println!("{}", summary(*l, &pairs, a.tol));
+    }
     Ok(0)
+}
+
+/// How a law's CCT compares with the uncontrolled one on one contingency.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Outcome {
+    Islands,
+    /// Both numbers: the difference (law - none), s.
+    Gain(f64),
+    /// The law is stable to the search limit where no control has a CCT.
+    MadeStableToLimit,
+    /// The law is unstable at once where no control has a CCT or is stable to the limit.
+    MadeUnstableAtOnce,
+    /// No control is unstable at once; the law has a CCT or is stable to the limit.
+    Rescued,
+    /// Stable to the limit, or unstable at once, both with and without the law.
+    Both,
+    /// No control is stable to the limit, the law has a CCT.
+    LostStableToLimit,
+}
+
+fn outcome(none: &Row, law: &Row) -> Outcome {
+    // (stable to the limit, unstable at once, CCT)
+    let kind = |r: &Row| match (r.upper_s, r.lower_s) {
+        (None, _) => (true, false, None),
+        (Some(_), None) => (false, true, None),
+        (Some(_), Some(l)) => (false, false, Some(l)),
+    };
+    if none.islands || law.islands {
+        return Outcome::Islands;
+    }
+    match (kind(none), kind(law)) {
+        ((_, _, Some(x)), (_, _, Some(y))) => Outcome::Gain(y - x),
+        ((false, false, _), (true, _, _)) => Outcome::MadeStableToLimit,
+        ((false, false, _), (_, true, _)) | ((true, _, _), (_, true, _)) => {
+            Outcome::MadeUnstableAtOnce
+        }
+        ((_, true, _), (_, false, _)) => Outcome::Rescued,
+        ((true, _, _), (false, false, _)) => Outcome::LostStableToLimit,
+        _ => Outcome::Both,
+    }
+}
+
+/// One law's summary against no control over the non-islanding contingencies: how many
+/// CCTs it lengthens, leaves (within the bisection tolerance `tol`), shortens, makes
+/// stable to the limit or unstable at once, and the largest gain and loss.
+fn summary(law: Law, pairs: &[(&Row, &Row)], tol: f64) -> String {
+    let name = |r: &Row| {
+        let c = &r.contingency;
+        match &c.branch {
+            Some(b) => format!("{b} at bus {}", c.end_bus),
+            None => format!("bus {}", c.end_bus),
+        }
+    };
+    let outcomes: Vec<(Outcome, &Row)> = pairs.iter().map(|(n, l)| (outcome(n, l), *l)).collect();
+    let count = |f: &dyn Fn(Outcome) -> bool| outcomes.iter().filter(|(o, _)| f(*o)).count();
+    let total = count(&|o| o != Outcome::Islands);
+    let gains: Vec<(f64, &Row)> = outcomes
+        .iter()
+        .filter_map(|(o, r)| match o {
+            Outcome::Gain(g) => Some((*g, *r)),
+            _ => None,
+        })
+        .collect();
+    let longer = gains.iter().filter(|(g, _)| *g >= tol).count();
+    let shorter = gains.iter().filter(|(g, _)| *g <= -tol).count();
+    let same = gains.len() - longer - shorter;
+    let best = gains.iter().max_by(|a, b| a.0.total_cmp(&b.0));
+    let worst = gains.iter().min_by(|a, b| a.0.total_cmp(&b.0));
+    let mut text = format!(
+        "law {} vs none, {total} contingencies that do not island: CCT longer in {longer}",
+        law.name()
+    );
+    if let Some((g, r)) = best.filter(|(g, _)| *g >= tol) {
+        text.push_str(&format!(" (at most {g:+.4} s, {})", name(r)));
+    }
+    text.push_str(&format!(
+        ", the same (within {tol} s) in {same}, shorter in {shorter}"
+    ));
+    if let Some((g, r)) = worst.filter(|(g, _)| *g <= -tol) {
+        text.push_str(&format!(" (at most {g:+.4} s, {})", name(r)));
+    }
+    text.push_str(&format!(
+        "; stable to the limit in {} that have a CCT without control; unstable at once in {} that are not without control; a CCT or stable to the limit in {} of the {} unstable at once without control",
+        count(&|o| o == Outcome::MadeStableToLimit),
+        count(&|o| o == Outcome::MadeUnstableAtOnce),
+        count(&|o| o == Outcome::Rescued),
+        pairs
+            .iter()
+            .filter(|(n, _)| !n.islands && n.upper_s.is_some() && n.lower_s.is_none())
+            .count()
+    ));
+    let lost = count(&|o| o == Outcome::LostStableToLimit);
+    if lost > 0 {
+        text.push_str(&format!(
+            "; a CCT in {lost} that are stable to the limit without control"
+        ));
+    }
+    text
 }
 
 fn same(a: &Contingency, b: &Contingency) -> bool {
