@@ -230,8 +230,10 @@ pub fn analyze_prepared(prep: &Prepared, spec: &SimSpec, stage: EigStage) -> Res
         None => {
             let e = last_err.expect("at least one guess was tried");
             // Centre-of-inertia laws fix no absolute angle or frequency: with no governor
-            // the closed loop rests only where its steady state balances the power
-            // exactly, which a law that moves the operating point generally breaks.
+            // the closed loop rests only where the electrical powers balance the fixed
+            // mechanical ones. The laws are anchored at the pre-fault operating point
+            // (Plant::anchor_laws), which is such a rest point; another network's
+            // load-flow point generally is not.
             let note = if plant.law_reference().is_some() {
                 " (no infinite bus: the laws act on deviations from the centre of inertia, \
                  anchored at the pre-fault operating point; without governors a network \
