@@ -1511,13 +1511,20 @@ impl Plant {
                 continue;
             }
             let (e, r, c) = (y[eo + i], alg_rates[eo + i - nd], &self.control[i]);
-            let tau = if r > 0.0 {
-                (c.e_f_max - e) / r
+            let (gap, limit) = if r > 0.0 {
+                (c.e_f_max - e, c.e_f_max)
             } else if r < 0.0 {
-                (e - c.e_f_min) / -r
+                (e - c.e_f_min, c.e_f_min)
             } else {
                 continue;
             };
+            // A limiter just released at the limit it heads back to (a knife edge) sits
+            // there already: that limit is its own next event, not a transit to cap the
+            // step by (its tau would be ~0, and a first step of 1e-15 s underflows).
+            if gap <= KNIFE_EDGE * (1.0 + limit.abs()) {
+                continue;
+            }
+            let tau = gap / r.abs();
             if tau.is_finite() && tau > 0.0 {
                 best = Some(best.map_or(tau, |b: f64| b.min(tau)));
             }

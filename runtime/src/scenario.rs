@@ -26,18 +26,9 @@ pub const H_MAX: f64 = 0.1;
 /// tight reference), so the on-limit events are still sampled.
 pub const EVENT_SUBSTEPS: usize = 8;
 
-/// Fraction of the reference step ([`restart_step`]) used as the first step after a
+/// Fraction of the controller's last proposed step used as the first step after a
 /// limiter event.
-pub const RESTART_STEP_FRACTION: f64 = 0.1;
-
-/// Accepted steps a segment between limiter events needs for its last step proposal to
-/// be taken as the step size of the smooth dynamics ([`restart_step`]).
-pub const RESTART_HISTORY_STEPS: usize = 2;
-
-/// Multiple of the time a free limiter's `E_f` needs to reach its next limit at its
-/// present rate ([`Plant::time_to_limit`]) up to which the first step after a limiter
-/// event may go.
-pub const RESTART_TRANSIT_FACTOR: f64 = 2.0;
+pub const RESTART_STEP_FRACTION: f64 = 0.2;
 
 /// Residual bound of the second attempt of a consistent restart whose first Newton
 /// iteration stalled at rounding level ([`restart`]).
@@ -686,8 +677,6 @@ pub(crate) trait StudyPlant: DaeSystem {
     fn set_targets(&mut self, delta_0: &[f64]);
     fn settle_limiters(&mut self, y: &[f64]) -> bool;
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool;
-    /// [`Plant::time_to_limit`].
-    fn time_to_limit(&self, y: &[f64], alg_rates: &[f64]) -> Option<f64>;
     fn switch_limiter(&mut self, index: usize);
     /// Evaluate at `y` for the machine outputs in [`StudyPlant::signals`].
     fn eval_signals(&mut self, y: &[f64], f: &mut [f64]);
@@ -724,9 +713,6 @@ impl StudyPlant for Plant {
     }
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
         Plant::clamp_free_limiters(self, y, alg_rates)
-    }
-    fn time_to_limit(&self, y: &[f64], alg_rates: &[f64]) -> Option<f64> {
-        Plant::time_to_limit(self, y, alg_rates)
     }
     fn switch_limiter(&mut self, index: usize) {
         Plant::switch_limiter(self, index);
@@ -771,9 +757,6 @@ impl StudyPlant for UnreducedPlant {
     }
     fn clamp_free_limiters(&mut self, _y: &[f64], _alg_rates: Option<&[f64]>) -> bool {
         false
-    }
-    fn time_to_limit(&self, _y: &[f64], _alg_rates: &[f64]) -> Option<f64> {
-        None
     }
     fn switch_limiter(&mut self, _index: usize) {}
     fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
@@ -906,7 +889,6 @@ fn run<P: StudyPlant>(
         restart(&mut plant, &mut solver, t, &mut y, true)?;
         // The consistent solve evaluated the Jacobian on this stage's network: keep it.
         solver.reuse_restart_jacobian();
-        limiter_restart.segment_start(&solver);
         loop {
             let mut unstable_now = false;
             // Per output point: the separation, the instability time and the last point
