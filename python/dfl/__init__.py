@@ -169,6 +169,8 @@ class Case:
         open: Optional[Sequence[str]] = None,
         disturbance: Optional[str] = None,
         angle_ref: Optional[str] = None,
+        method: str = "radau5",
+        network: str = "reduced",
     ) -> SimulationResult:
         """Simulate one fault: at ``t0`` on ``line`` (default: the case's first fault's)
         at ``lam`` from its from-bus, cleared at ``t1``, reclosed at ``t2`` (sequence I)
@@ -180,12 +182,17 @@ class Case:
         ``open`` opened (reclosed at ``t2``), as ``--fault-bus B --r-f R --x-f X --open
         A-B,...``; or ``disturbance``, a case ``[[disturbances]]`` entry by name (its timed
         events; ``lam`` and ``t1`` unused). ``angle_ref`` names the machine the reported
-        angles are relative to (default: the infinite bus, or the centre of inertia)."""
+        angles are relative to (default: the infinite bus, or the centre of inertia).
+
+        ``method``: the integrator, as ``--method`` (``radau5``, the default and reference,
+        or ``rodas5p``); ``network``: the network form, as ``--network`` (``reduced``, the
+        Kron-reduced dense form; ``unreduced``, bus voltages as unknowns with a sparse LU,
+        runs without a law only; ``auto``)."""
         run = self._native.simulate(
             op, lam, t1, t2=t2, law=law, plant=plant, t0=t0, line=line, circuit=circuit,
             t_end=t_end, out_step=out_step, rtol=rtol, atol=atol, fault_bus=fault_bus,
             r_f=r_f, x_f=x_f, open=None if open is None else [str(b) for b in open],
-            disturbance=disturbance, angle_ref=angle_ref,
+            disturbance=disturbance, angle_ref=angle_ref, method=method, network=network,
         )
         return SimulationResult(run)
 
@@ -208,15 +215,19 @@ class Case:
         r_f: float = 0.0,
         x_f: float = 0.0,
         open: Optional[Sequence[str]] = None,
+        method: str = "radau5",
+        network: str = "reduced",
     ) -> dict[str, Any]:
         """Critical clearing time bracket by bisection on t1 (``dfl cct --json`` fields:
         ``lower_s``, ``upper_s``, ``simulations``), of a line fault at ``lam`` or of a
-        bus fault (``fault_bus``, ``r_f``, ``x_f``, ``open`` as in :meth:`simulate`)."""
+        bus fault (``fault_bus``, ``r_f``, ``x_f``, ``open``, ``method``, ``network`` as in
+        :meth:`simulate`)."""
         return json.loads(
             self._native.cct_json(
                 op, lam, tol=tol, max=max, t2=t2, law=law, plant=plant, t0=t0, line=line,
                 circuit=circuit, t_end=t_end, rtol=rtol, atol=atol, fault_bus=fault_bus,
                 r_f=r_f, x_f=x_f, open=None if open is None else [str(b) for b in open],
+                method=method, network=network,
             )
         )
 
@@ -239,6 +250,8 @@ class Case:
         t0: float = 0.1,
         line: Optional[str] = None,
         circuit: int = 1,
+        method: str = "radau5",
+        network: str = "reduced",
     ) -> pd.DataFrame:
         """Run a grid of scenarios in parallel on ``threads`` Rust threads (None: all cores).
 
@@ -251,7 +264,8 @@ class Case:
         a failed fault preparation or simulation) does not fail the sweep: its row has
         ``stable`` <NA>, ``max_separation_deg`` NaN and the message in ``error``, which is
         None for every scenario that ran. Bad input (a bad grid value) raises
-        :class:`InputError` naming the row before anything runs."""
+        :class:`InputError` naming the row before anything runs. ``method`` and ``network``
+        as in :meth:`simulate`, for every scenario."""
         frame = _grid_frame(grid)
         has_t2 = "t2" in frame.columns
         has_plant = "plant" in frame.columns
@@ -266,6 +280,7 @@ class Case:
             ))
         stable, sep, error = self._native.sweep(
             scenarios, threads=threads, t0=t0, line=line, circuit=circuit, t_end=t_end, rtol=rtol, atol=atol,
+            method=method, network=network,
         )
         out = frame.copy()
         out["stable"] = pd.array(stable, dtype="boolean")

@@ -55,6 +55,8 @@ class Case:
         open: Optional[list[str]] = None,
         disturbance: Optional[str] = None,
         angle_ref: Optional[str] = None,
+        method: str = "radau5",
+        network: str = "reduced",
     ) -> Run: ...
     def cct_json(
         self,
@@ -75,6 +77,8 @@ class Case:
         r_f: float = 0.0,
         x_f: float = 0.0,
         open: Optional[list[str]] = None,
+        method: str = "radau5",
+        network: str = "reduced",
     ) -> str: ...
     def lq_json(self, machine: int, q: Optional[list[float]] = None, r: float = 1.0) -> str: ...
     def sweep(
@@ -87,4 +91,6 @@ class Case:
         t_end: Optional[float] = None,
         rtol: float = 1e-6,
         atol: float = 1e-7,
+        method: str = "radau5",
+        network: str = "reduced",
     ) -> tuple[list[Optional[bool]], list[Optional[float]], list[Optional[str]]]: ...

@@ -130,7 +130,7 @@ def sweep(
     threads per chunk on the worker (None: all of the worker machine's cores; set it to the
     worker's ``threads_per_worker`` share to avoid oversubscribing). ``retries``: how many
     times a task that raises is run again. ``options``: ``t_end``, ``rtol``, ``atol``, ``t0``,
-    ``line``, ``circuit``, passed to every chunk's :meth:`dfl.Case.sweep`.
+    ``line``, ``circuit``, ``method``, ``network``, passed to every chunk's :meth:`dfl.Case.sweep`.
 
     Returns the DataFrame a local ``case.sweep(grid, **options)`` returns (the grid's
     columns and dtypes, then the result columns, in grid order, with a fresh RangeIndex).
@@ -150,7 +150,7 @@ def sweep(
         raise InputError(f"retries {retries!r}: expected a non-negative integer")
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
         raise InputError(f"threads {threads!r}: expected a positive integer or None")
-    known = {"t_end", "rtol", "atol", "t0", "line", "circuit"}
+    known = {"t_end", "rtol", "atol", "t0", "line", "circuit", "method", "network"}
     unknown = sorted(set(options) - known)
     if unknown:
         raise InputError(f"unknown option(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})")

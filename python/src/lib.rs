@@ -11,7 +11,9 @@ use dfl_runtime::case::Case as RtCase;
 use dfl_runtime::case::ModelKind;
 use dfl_runtime::error::{Error, ErrorKind};
 use dfl_runtime::fault_rules::FaultDatum;
+use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
+use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::output::csv_string;
 use dfl_runtime::scenario::{SimResult, simulate};
 use dfl_runtime::study::{self, BusFaultOptions, Field, RunOptions};
@@ -61,6 +63,7 @@ fn arg_name(f: Field) -> &'static str {
         Field::Open => "open",
         Field::Disturbance => "disturbance",
         Field::AngleRef => "angle_ref",
+        Field::Network => "network",
     }
 }
 
@@ -97,6 +100,22 @@ fn parse_law(s: &str) -> PyResult<Law> {
     })
 }
 
+/// The integration method (`--method`): `radau5`, `rodas5p`, ...
+fn parse_method(s: &str) -> PyResult<Method> {
+    Method::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        InputError::new_err(format!("method {s:?}: expected one of {}", names.join(", ")))
+    })
+}
+
+/// The network form (`--network`): `reduced`, `unreduced` or `auto`.
+fn parse_network(s: &str) -> PyResult<NetworkForm> {
+    NetworkForm::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = NetworkForm::ALL.iter().map(|f| f.name()).collect();
+        InputError::new_err(format!("network {s:?}: expected one of {}", names.join(", ")))
+    })
+}
+
 /// The plant override: `None` keeps the case's per-machine models.
 fn parse_plant(s: Option<&str>) -> PyResult<Option<ModelKind>> {
     let Some(s) = s else { return Ok(None) };
@@ -125,9 +144,13 @@ fn options(
     out_step: Option<f64>,
     rtol: f64,
     atol: f64,
+    method: &str,
+    network: &str,
 ) -> PyResult<RunOptions> {
     Ok(RunOptions {
         law: parse_law(law)?,
+        method: parse_method(method)?,
+        network: parse_network(network)?,
         plant: parse_plant(plant)?,
         t2,
         t0,
@@ -240,7 +263,7 @@ impl Case {
     }
 
     /// One simulation; the result holds the trajectory table and the summary.
-    #[pyo3(signature = (op, lam, t1, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, out_step = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, disturbance = None, angle_ref = None))]
+    #[pyo3(signature = (op, lam, t1, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, out_step = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, disturbance = None, angle_ref = None, method = "radau5", network = "reduced"))]
     #[allow(clippy::too_many_arguments)]
     fn simulate(
         &self,
@@ -264,10 +287,12 @@ impl Case {
         open: Option<Vec<String>>,
         disturbance: Option<String>,
         angle_ref: Option<String>,
+        method: &str,
+        network: &str,
     ) -> PyResult<Run> {
         let o = with_events(
             options(
-                law, plant, t2, t0, line, circuit, t_end, out_step, rtol, atol,
+                law, plant, t2, t0, line, circuit, t_end, out_step, rtol, atol, method, network,
             )?,
             fault_bus,
             r_f,
@@ -287,7 +312,7 @@ impl Case {
     }
 
     /// `dfl cct --json` as JSON text.
-    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None))]
+    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, method = "radau5", network = "reduced"))]
     #[allow(clippy::too_many_arguments)]
     fn cct_json(
         &self,
@@ -309,9 +334,13 @@ impl Case {
         r_f: f64,
         x_f: f64,
         open: Option<Vec<String>>,
+        method: &str,
+        network: &str,
     ) -> PyResult<String> {
         let o = with_events(
-            options(law, plant, t2, t0, line, circuit, t_end, None, rtol, atol)?,
+            options(
+                law, plant, t2, t0, line, circuit, t_end, None, rtol, atol, method, network,
+            )?,
             fault_bus,
             r_f,
             x_f,
@@ -348,7 +377,7 @@ impl Case {
     /// flow, its fault's preparation, its simulation) has `None, None, message`, one that
     /// ran `stable, max_separation_deg, None`. Bad input fails before anything runs: the
     /// first bad scenario raises `InputError` naming its row (0-based) and field.
-    #[pyo3(signature = (scenarios, threads = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7))]
+    #[pyo3(signature = (scenarios, threads = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, method = "radau5", network = "reduced"))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn sweep(
         &self,
@@ -361,6 +390,8 @@ impl Case {
         t_end: Option<f64>,
         rtol: f64,
         atol: f64,
+        method: &str,
+        network: &str,
     ) -> PyResult<SweepColumns> {
         if threads == Some(0) {
             return Err(InputError::new_err("threads 0: need at least one thread"));
@@ -380,6 +411,8 @@ impl Case {
                 None,
                 rtol,
                 atol,
+                method,
+                network,
             )
             .map_err(within)?;
             let mut spec = study::spec_from(case, op, &o, Some(*lam), *t1, &arg_name)

@@ -274,3 +274,52 @@ def test_runs_release_the_gil(case: dfl.Case) -> None:
     inside = [x for x in ticks if start + q < x < end - q]
     assert end - start > 0.1, "the sweep is too short to tell"
     assert len(inside) >= 5, (end - start, len(inside))
+
+
+def test_method_and_network_equal_cli(dfl_bin: str, tmp_path: Path) -> None:
+    # The integrator (`--method`) and the network form (`--network`) reach the run: the same
+    # CSV text as the CLI, for a simulation, a CCT and a sweep.
+    path = REPO / "runtime" / "cases" / "wscc9" / "wscc9.toml"
+    w = dfl.Case.load(path)
+    (op,) = w.operating_points
+    out = tmp_path / "m.csv"
+    args = ["simulate", "--case", str(path), "--fault-bus", "7", "--x-f", "0.01", "--t1", "0.2", "--open", "7-5",
+            "--tend", "1.0", "--method", "rodas5p", "--network", "unreduced"]
+    summary = cli_json(dfl_bin, *args, "--out", str(out))
+    r = w.simulate(op=op, lam=None, t1=0.2, fault_bus="7", x_f=0.01, open=["7-5"], t_end=1.0,
+                   method="rodas5p", network="unreduced")
+    assert r.csv_text() == out.read_text()
+    assert r.summary == summary
+    # A different method is a different run (not the default silently).
+    d = w.simulate(op=op, lam=None, t1=0.2, fault_bus="7", x_f=0.01, open=["7-5"], t_end=1.0)
+    assert d.csv_text() != r.csv_text()
+    ref = cli_json(dfl_bin, "cct", "--case", str(path), "--fault-bus", "7", "--open", "7-5", "--tol", "0.01",
+                   "--max", "0.5", "--tend", "1.0", "--method", "rodas5p")
+    assert w.cct(op=op, lam=None, fault_bus="7", open=["7-5"], tol=0.01, max=0.5, t_end=1.0, method="rodas5p") == ref
+
+
+def test_sweep_method_equals_cli(case: dfl.Case, dfl_bin: str, tmp_path: Path) -> None:
+    out = tmp_path / "sweep.csv"
+    p = cli(dfl_bin, "sweep", "--op", "II", "--laws", "none,proposed", "--lambda", "0.5", "--t1", "0.2,0.7",
+            "--tend", str(T_END), "--method", "rodas5p", "--quiet", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    got = case.sweep({"op": ["II"], "law": ["none", "proposed"], "lam": [0.5], "t1": [0.2, 0.7]}, t_end=T_END,
+                     method="rodas5p")
+    with out.open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(got) == 4
+    for row, (_, g) in zip(rows, got.iterrows()):
+        assert row["law"] == g["law"]
+        assert (row["stable"] == "1") == bool(g["stable"])
+        assert float(row["max_separation_deg"]) == g["max_separation_deg"]
+
+
+def test_method_and_network_errors_name_the_argument(case: dfl.Case) -> None:
+    with pytest.raises(dfl.InputError, match=r'^method "euler": expected one of radau5, rodas5p'):
+        case.simulate(op="II", lam=0.5, t1=0.64, method="euler")
+    with pytest.raises(dfl.InputError, match=r'^network "sparse": expected one of reduced, unreduced, auto'):
+        case.simulate(op="II", lam=0.5, t1=0.64, network="sparse")
+    with pytest.raises(dfl.InputError, match=r"^network unreduced: runs with law proposed are not supported"):
+        case.simulate(op="II", lam=0.5, t1=0.64, law="proposed", network="unreduced")
+    with pytest.raises(dfl.InputError, match=r'^grid row 0: method "euler"'):
+        case.sweep({"op": ["II"], "law": ["none"], "lam": [0.5], "t1": [0.3]}, method="euler")

@@ -69,6 +69,18 @@ impl NetworkForm {
         }
     }
 
+    /// Every form, in command-line order.
+    pub const ALL: [NetworkForm; 3] = [
+        NetworkForm::Reduced,
+        NetworkForm::Unreduced,
+        NetworkForm::Auto,
+    ];
+
+    /// The form of a name ([`NetworkForm::name`]); `None` for any other.
+    pub fn from_name(name: &str) -> Option<NetworkForm> {
+        NetworkForm::ALL.into_iter().find(|f| f.name() == name)
+    }
+
     /// The form a run of `n_machines` machines under `law` uses: `Auto` resolved.
     pub fn resolve(self, n_machines: usize, law: Law) -> NetworkForm {
         match self {
@@ -620,5 +632,23 @@ impl DaeSystem for UnreducedPlant {
         self.eval(y, &mut f, Some(values));
         self.fbuf = f;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod names {
+    use super::NetworkForm;
+    use clap::ValueEnum;
+
+    /// The command line's names (clap's), `name()` and `from_name` agree for every form.
+    #[test]
+    fn command_line_names_round_trip() {
+        assert_eq!(NetworkForm::value_variants(), &NetworkForm::ALL[..]);
+        for f in NetworkForm::ALL {
+            let clap_name = f.to_possible_value().expect("a named form");
+            assert_eq!(clap_name.get_name(), f.name());
+            assert_eq!(NetworkForm::from_name(f.name()), Some(f));
+        }
+        assert_eq!(NetworkForm::from_name("sparse"), None);
     }
 }

@@ -96,6 +96,8 @@ pub enum Field {
     Disturbance,
     /// Machine the reported angles are relative to.
     AngleRef,
+    /// Network form (reduced, unreduced, auto).
+    Network,
 }
 
 /// A three-phase fault at a bus through `r_f + j x_f`, removed at the clearing time
@@ -368,6 +370,18 @@ pub fn spec_from(
         s
     };
     spec.network = o.network;
+    if o.law != Law::None
+        && o.network.resolve(case.machines.len(), o.law)
+            == crate::network_dae::NetworkForm::Unreduced
+    {
+        return Err(Error::bad_input(format!(
+            "{} {}: runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there); use {} reduced or law none",
+            name(Field::Network),
+            o.network.name(),
+            o.law.name(),
+            name(Field::Network),
+        )));
+    }
     if let Some(m) = &o.angle_ref {
         spec.angle_ref = Some(case.machine_index(m).ok_or_else(|| {
             Error::bad_input(format!(

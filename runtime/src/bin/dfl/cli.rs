@@ -400,6 +400,7 @@ pub fn flag(f: Field) -> &'static str {
         Field::Open => "--open",
         Field::Disturbance => "--disturbance",
         Field::AngleRef => "--angle-ref",
+        Field::Network => "--network",
     }
 }
 
