@@ -104,7 +104,10 @@ fn parse_law(s: &str) -> PyResult<Law> {
 fn parse_method(s: &str) -> PyResult<Method> {
     Method::from_name(s).ok_or_else(|| {
         let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-        InputError::new_err(format!("method {s:?}: expected one of {}", names.join(", ")))
+        InputError::new_err(format!(
+            "method {s:?}: expected one of {}",
+            names.join(", ")
+        ))
     })
 }
 
@@ -112,7 +115,10 @@ fn parse_method(s: &str) -> PyResult<Method> {
 fn parse_network(s: &str) -> PyResult<NetworkForm> {
     NetworkForm::from_name(s).ok_or_else(|| {
         let names: Vec<&str> = NetworkForm::ALL.iter().map(|f| f.name()).collect();
-        InputError::new_err(format!("network {s:?}: expected one of {}", names.join(", ")))
+        InputError::new_err(format!(
+            "network {s:?}: expected one of {}",
+            names.join(", ")
+        ))
     })
 }
 
