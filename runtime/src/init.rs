@@ -139,8 +139,10 @@ pub struct Equilibrium {
     pub load_flow: CaseLoadFlow,
     /// Per machine, case order.
     pub machines: Vec<MachineInit>,
-    /// The stage's network reduced to internal nodes and the infinite bus.
-    pub reduced: ReducedNetwork,
+    /// The stage's network reduced to internal nodes and the infinite bus; `None` from
+    /// [`equilibrium_with`] without the reduction (the unreduced network form needs
+    /// none, and at a thousand buses the dense reduction is most of the preparation).
+    pub reduced: Option<ReducedNetwork>,
     /// Infinite-bus voltage phasor.
     pub infinite_voltage: Complex64,
 }
@@ -166,29 +168,48 @@ impl Equilibrium {
 }
 
 /// The equilibrium of `case` at operating point `op` in configuration `stage`: a load
-/// flow with the machines' `P_m`, `|V_t|`, then each machine's steady state.
+/// flow with the machines' `P_m`, `|V_t|`, then each machine's steady state, and the
+/// stage's reduced network.
 pub fn equilibrium(
     case: &Case,
     op: &OperatingPoint,
     stage: &Stage,
 ) -> Result<Equilibrium, InitError> {
+    equilibrium_with(case, op, stage, &Options::default(), true)
+}
+
+/// [`equilibrium`] with load-flow options `opts` (e.g. sparse Newton steps), and the
+/// Kron reduction only when `reduce`. Each machine's steady state needs only its own
+/// terminal voltage and current from the load flow ([`init_machine`]), never the
+/// reduced network, so the equilibrium is the same either way.
+pub fn equilibrium_with(
+    case: &Case,
+    op: &OperatingPoint,
+    stage: &Stage,
+    opts: &Options,
+    reduce: bool,
+) -> Result<Equilibrium, InitError> {
     // Constant-power loads as admittances at the solved voltage, machine data on the
     // system base, the slack machine's P_m solved (loadflow::transient_case).
     let converted;
     let case = if loadflow::needs_transient_conversion(case) {
-        converted = loadflow::transient_case(case, &op.name)?;
+        converted = loadflow::transient_case_with(case, &op.name, opts)?;
         &converted
     } else {
         case
     };
-    let load_flow = loadflow::solve_case(case, op, stage, &Options::default())?;
+    let load_flow = loadflow::solve_case(case, op, stage, opts)?;
     let machines = case
         .machines
         .iter()
         .zip(&load_flow.machines)
         .map(|(m, t)| init_machine(m, t.v, t.i))
         .collect();
-    let reduced = load_flow.network.reduce()?;
+    let reduced = if reduce {
+        Some(load_flow.network.reduce()?)
+    } else {
+        None
+    };
     let infinite_voltage = load_flow.network.infinite_voltage();
     Ok(Equilibrium {
         operating_point: op.name.clone(),
@@ -232,7 +253,7 @@ mod tests {
     /// E_f = E_q, and (one-axis) the physics-notes pair formulas agree.
     fn check_equilibrium(case: &Case, eq: &Equilibrium) {
         let sources = eq.sources();
-        let cur = eq.reduced.currents(&sources);
+        let cur = eq.reduced.as_ref().unwrap().currents(&sources);
         let op = case.operating_point(&eq.operating_point).unwrap();
         for (k, (m, mi)) in case.machines.iter().zip(&eq.machines).enumerate() {
             let (i_d, i_q) = to_dq(cur[k], mi.delta);
@@ -285,7 +306,8 @@ mod tests {
                         (eq.infinite_voltage.norm(), eq.infinite_voltage.arg())
                     };
                     let dij = mi.delta - d_j;
-                    let (g, b) = (eq.reduced.g[(k, jx)], eq.reduced.b[(k, jx)]);
+                    let red = eq.reduced.as_ref().unwrap();
+                    let (g, b) = (red.g[(k, jx)], red.b[(k, jx)]);
                     iq += e_j * (g * dij.cos() + b * dij.sin());
                     id += e_j * (g * dij.sin() - b * dij.cos());
                 }
@@ -295,7 +317,7 @@ mod tests {
             }
         }
         // Terminal voltages recovered from the reduction equal the load flow's.
-        let vt = eq.reduced.terminal_voltages(&sources);
+        let vt = eq.reduced.as_ref().unwrap().terminal_voltages(&sources);
         for (v, t) in vt.iter().zip(&eq.load_flow.machines) {
             assert_relative_eq!((v - t.v).norm(), 0.0, epsilon = 1e-10);
         }
@@ -350,7 +372,7 @@ mod tests {
         });
         for op in ["I", "II"] {
             let eq = initialize(&case, op).unwrap();
-            assert!(eq.reduced.g.abs().max() > 1e-3);
+            assert!(eq.reduced.as_ref().unwrap().g.abs().max() > 1e-3);
             check_equilibrium(&case, &eq);
         }
     }
@@ -438,7 +460,11 @@ mod tests {
         assert!(eq.load_flow.machines[0].s.im > 0.0 && m.i_d > 0.0);
         assert_relative_eq!(m.e_f, m.e_q_prime + 1.5 * m.i_d, epsilon = 1e-14);
         // Reduced network of an SMIB: B_12 = 1/x.
-        assert_relative_eq!(eq.reduced.b[(0, 1)], 1.0 / x, epsilon = 1e-12);
+        assert_relative_eq!(
+            eq.reduced.as_ref().unwrap().b[(0, 1)],
+            1.0 / x,
+            epsilon = 1e-12
+        );
         check_equilibrium(&case, &eq);
     }
 

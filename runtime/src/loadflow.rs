@@ -4,8 +4,9 @@
 //! Machine terminal buses are PV (`P = P_m`, `|V| = |V_t|`), the infinite bus is the
 //! slack (magnitude and angle fixed), every other bus is PQ with zero injection
 //! (constant-impedance loads are part of the admittance matrix). Grounded nodes (a
-//! fault stage) have voltage 0 and are left out. The Jacobian is dense and solved by
-//! LU: the cases are small.
+//! fault stage) have voltage 0 and are left out. The Newton steps are dense (Jacobian
+//! and LU) for small networks and sparse from [`SPARSE_MIN_NODES`] nodes on (the
+//! Jacobian on the bus admittance's pattern, faer's sparse LU): [`LinearForm`].
 
 use crate::case::{Case, CaseError, LoadModel, OperatingPoint};
 use crate::network::{Network, NetworkError, Stage};
@@ -38,6 +39,35 @@ pub enum BusSpec {
     },
 }
 
+/// The linear algebra of the Newton steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LinearForm {
+    /// Dense Jacobian (O(n²) to assemble) and dense LU (O(n³)): small cases.
+    Dense,
+    /// Jacobian on the bus admittance's sparsity pattern and faer's sparse LU
+    /// ([`dfl_numerics::SparseLu`], symbolic analysis once per solve).
+    Sparse,
+    /// Dense below [`SPARSE_MIN_NODES`] non-grounded nodes, sparse from there on.
+    #[default]
+    Auto,
+}
+
+/// Non-grounded node count from which [`LinearForm::Auto`] solves sparse. Every case
+/// in `runtime/cases/` (IEEE 39 the largest) and the seed's study stay below it, so
+/// their load flows are the dense ones they always were.
+pub const SPARSE_MIN_NODES: usize = 100;
+
+impl LinearForm {
+    /// Whether a load flow over `n_active` non-grounded nodes solves sparse.
+    pub fn is_sparse(self, n_active: usize) -> bool {
+        match self {
+            LinearForm::Dense => false,
+            LinearForm::Sparse => true,
+            LinearForm::Auto => n_active >= SPARSE_MIN_NODES,
+        }
+    }
+}
+
 /// Solver settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Options {
@@ -45,6 +75,8 @@ pub struct Options {
     pub tolerance: f64,
     /// Newton iterations allowed (default 30).
     pub max_iterations: usize,
+    /// Dense or sparse Newton steps (default [`LinearForm::Auto`]).
+    pub linear: LinearForm,
 }
 
 impl Default for Options {
@@ -52,6 +84,7 @@ impl Default for Options {
         Options {
             tolerance: 1e-12,
             max_iterations: 30,
+            linear: LinearForm::Auto,
         }
     }
 }
@@ -161,9 +194,7 @@ pub fn solve(net: &Network, specs: &[BusSpec], opts: &Options) -> Result<Solutio
         }
     }
 
-    let ybus_full = net.ybus();
     let na = active.len();
-    let y = DMatrix::from_fn(na, na, |r, c| ybus_full[(active[r], active[c])]);
     let spec: Vec<BusSpec> = active.iter().map(|&k| specs[k]).collect();
     let slack_angle = match spec[active.iter().position(|&k| k == slack).unwrap_or(0)] {
         BusSpec::Slack { angle, .. } => angle,
@@ -191,6 +222,18 @@ pub fn solve(net: &Network, specs: &[BusSpec], opts: &Options) -> Result<Solutio
         .filter(|&i| matches!(spec[i], BusSpec::Pq { .. }))
         .collect();
     let nu = ang_idx.len() + mag_idx.len();
+    if opts.linear.is_sparse(na) {
+        let p = Problem {
+            nodes,
+            active: &active,
+            spec: &spec,
+            ang_idx: &ang_idx,
+            mag_idx: &mag_idx,
+        };
+        return newton_sparse(net, &p, vm, va, opts);
+    }
+    let ybus_full = net.ybus();
+    let y = DMatrix::from_fn(na, na, |r, c| ybus_full[(active[r], active[c])]);
 
     let power = |vm: &[f64], va: &[f64]| {
         let v: Vec<Complex64> = (0..na)
@@ -309,6 +352,240 @@ pub fn solve(net: &Network, specs: &[BusSpec], opts: &Options) -> Result<Solutio
         }
         for (r, &i) in mag_idx.iter().enumerate() {
             vm[i] += dx[ang_idx.len() + r];
+        }
+        iterations += 1;
+    }
+}
+
+/// The unknowns of a load flow over the non-grounded nodes `active`: the angles of
+/// `ang_idx` (every bus but the slack), then the magnitudes of `mag_idx` (PQ buses);
+/// equations in the same order (`P` of `ang_idx`, `Q` of `mag_idx`).
+struct Problem<'a> {
+    nodes: &'a [crate::network::Node],
+    active: &'a [usize],
+    spec: &'a [BusSpec],
+    ang_idx: &'a [usize],
+    mag_idx: &'a [usize],
+}
+
+impl Problem<'_> {
+    /// Mismatch `spec - S` in equation order.
+    fn mismatch(&self, s: &[Complex64]) -> Vec<f64> {
+        let mut f = vec![0.0; self.ang_idx.len() + self.mag_idx.len()];
+        for (r, &i) in self.ang_idx.iter().enumerate() {
+            if let BusSpec::Pv { p, .. } | BusSpec::Pq { p, .. } = self.spec[i] {
+                f[r] = p - s[i].re;
+            }
+        }
+        for (r, &i) in self.mag_idx.iter().enumerate() {
+            if let BusSpec::Pq { q, .. } = self.spec[i] {
+                f[self.ang_idx.len() + r] = q - s[i].im;
+            }
+        }
+        f
+    }
+
+    /// Largest mismatch (NaN first) and the name of its bus.
+    fn worst(&self, f: &[f64]) -> (f64, String) {
+        let (mut r, mut m) = (0, 0.0_f64);
+        for (k, x) in f.iter().enumerate() {
+            if x.is_nan() || x.abs() > m {
+                r = k;
+                m = x.abs();
+            }
+        }
+        let bus = if r < self.ang_idx.len() {
+            self.ang_idx.get(r)
+        } else {
+            self.mag_idx.get(r - self.ang_idx.len())
+        };
+        let name = bus
+            .map(|&i| self.nodes[self.active[i]].name.clone())
+            .unwrap_or_default();
+        (m, name)
+    }
+}
+
+/// One Jacobian entry of [`newton_sparse`]: `d(P or Q of bus i)/d(angle or magnitude of
+/// the bus in row i's admittance entry e)`, accumulated at `pos` of the values.
+struct JacSlot {
+    i: usize,
+    /// Index into the admittance rows' entries (`row_ptr` order).
+    e: usize,
+    is_p: bool,
+    is_angle: bool,
+    pos: usize,
+}
+
+/// The Newton iteration of [`solve`] with the Jacobian on the sparsity pattern of the
+/// bus admittance (each bus's `P`, `Q` depend on its neighbours' angles and magnitudes
+/// only) and faer's sparse LU; the same equations, unknowns, start and convergence test
+/// as the dense iteration, so both converge to the same solution.
+fn newton_sparse(
+    net: &Network,
+    p: &Problem<'_>,
+    mut vm: Vec<f64>,
+    mut va: Vec<f64>,
+    opts: &Options,
+) -> Result<Solution, LoadFlowError> {
+    let nodes = p.nodes;
+    let na = p.active.len();
+    // Admittance rows over the active nodes (CSR, columns sorted, duplicates summed).
+    let mut local = vec![usize::MAX; nodes.len()];
+    for (r, &k) in p.active.iter().enumerate() {
+        local[k] = r;
+    }
+    let mut terms: Vec<(usize, usize, Complex64)> = net
+        .ybus_entries()
+        .into_iter()
+        .filter(|&(r, c, _)| local[r] != usize::MAX && local[c] != usize::MAX)
+        .map(|(r, c, v)| (local[r], local[c], v))
+        .collect();
+    terms.sort_by_key(|&(r, c, _)| (r, c));
+    let mut row_ptr = vec![0usize; na + 1];
+    let mut col: Vec<usize> = Vec::with_capacity(terms.len());
+    let mut val: Vec<Complex64> = Vec::with_capacity(terms.len());
+    let mut last = None;
+    for &(r, c, v) in &terms {
+        if last == Some((r, c)) {
+            *val.last_mut().expect("a previous term") += v;
+        } else {
+            col.push(c);
+            val.push(v);
+            row_ptr[r + 1] = col.len();
+            last = Some((r, c));
+        }
+    }
+    for r in 0..na {
+        row_ptr[r + 1] = row_ptr[r + 1].max(row_ptr[r]);
+    }
+    drop(terms);
+
+    // Equation / unknown index of each active bus's angle and magnitude.
+    let nang = p.ang_idx.len();
+    let nu = nang + p.mag_idx.len();
+    let mut ang_of = vec![usize::MAX; na];
+    let mut mag_of = vec![usize::MAX; na];
+    for (r, &i) in p.ang_idx.iter().enumerate() {
+        ang_of[i] = r;
+    }
+    for (r, &i) in p.mag_idx.iter().enumerate() {
+        mag_of[i] = nang + r;
+    }
+    let mut entries = Vec::new();
+    let mut slot_keys = Vec::new();
+    for i in 0..na {
+        for e in row_ptr[i]..row_ptr[i + 1] {
+            let k = col[e];
+            for (row, is_p) in [(ang_of[i], true), (mag_of[i], false)] {
+                if row == usize::MAX {
+                    continue;
+                }
+                for (c, is_angle) in [(ang_of[k], true), (mag_of[k], false)] {
+                    if c == usize::MAX {
+                        continue;
+                    }
+                    entries.push((row, c));
+                    slot_keys.push((i, e, is_p, is_angle, row, c));
+                }
+            }
+        }
+    }
+    let pattern = dfl_numerics::SparsePattern::from_entries(nu, &entries)
+        .expect("load-flow Jacobian entries are in range");
+    drop(entries);
+    let slots: Vec<JacSlot> = slot_keys
+        .into_iter()
+        .map(|(i, e, is_p, is_angle, row, c)| JacSlot {
+            i,
+            e,
+            is_p,
+            is_angle,
+            pos: pattern
+                .position(row, c)
+                .expect("the entry is in the pattern"),
+        })
+        .collect();
+    let mut lu =
+        dfl_numerics::SparseLu::new(&pattern).map_err(|_| LoadFlowError::SingularJacobian {
+            iteration: 0,
+            mismatch: f64::NAN,
+        })?;
+    let mut values = vec![0.0; pattern.nnz()];
+
+    let zero = Complex64::new(0.0, 0.0);
+    let mut v = vec![zero; na];
+    let mut cur = vec![zero; na];
+    let mut s = vec![zero; na];
+    let mut iterations = 0;
+    loop {
+        for i in 0..na {
+            v[i] = Complex64::from_polar(vm[i], va[i]);
+        }
+        for i in 0..na {
+            cur[i] = (row_ptr[i]..row_ptr[i + 1])
+                .map(|e| val[e] * v[col[e]])
+                .sum();
+            s[i] = v[i] * cur[i].conj();
+        }
+        let mut f = p.mismatch(&s);
+        let (m, bus) = p.worst(&f);
+        if m < opts.tolerance {
+            let mut voltages = vec![zero; nodes.len()];
+            let mut injections = voltages.clone();
+            for (r, &k) in p.active.iter().enumerate() {
+                voltages[k] = v[r];
+                injections[k] = s[r];
+            }
+            return Ok(Solution {
+                voltages,
+                injections,
+                iterations,
+                max_mismatch: m,
+            });
+        }
+        if iterations >= opts.max_iterations || !m.is_finite() {
+            return Err(LoadFlowError::NotConverged {
+                iterations,
+                mismatch: m,
+                bus,
+            });
+        }
+        // The dense iteration's dS/dVa and dS/dVm, entry by entry.
+        let j = Complex64::new(0.0, 1.0);
+        values.fill(0.0);
+        for sl in &slots {
+            let (i, k) = (sl.i, col[sl.e]);
+            let y = val[sl.e];
+            let z = if sl.is_angle {
+                let d = if i == k { cur[i] } else { zero };
+                j * v[i] * (d - y * v[k]).conj()
+            } else {
+                let uk = v[k] / vm[k];
+                let mut t = v[i] * (y * uk).conj();
+                if i == k {
+                    t += cur[i].conj() * uk;
+                }
+                t
+            };
+            values[sl.pos] += if sl.is_p { z.re } else { z.im };
+        }
+        let singular = LoadFlowError::SingularJacobian {
+            iteration: iterations,
+            mismatch: m,
+        };
+        if lu.factor(&values).is_err() {
+            return Err(singular);
+        }
+        lu.solve_in_place(&mut f);
+        if !f.iter().all(|x| x.is_finite()) {
+            return Err(singular);
+        }
+        for (r, &i) in p.ang_idx.iter().enumerate() {
+            va[i] += f[r];
+        }
+        for (r, &i) in p.mag_idx.iter().enumerate() {
+            vm[i] += f[nang + r];
         }
         iterations += 1;
     }
@@ -542,12 +819,21 @@ pub fn needs_transient_conversion(case: &Case) -> bool {
 /// `p_m_pu` at that operating point set to its solved active power. A case with
 /// neither (the seed's study) comes back equal.
 pub fn transient_case(case: &Case, op_name: &str) -> Result<Case, LoadFlowError> {
+    transient_case_with(case, op_name, &Options::default())
+}
+
+/// [`transient_case`] with load-flow options `opts`.
+pub fn transient_case_with(
+    case: &Case,
+    op_name: &str,
+    opts: &Options,
+) -> Result<Case, LoadFlowError> {
     if !needs_transient_conversion(case) {
         return Ok(case.clone());
     }
     let mut out = case.on_system_base();
     let op = out.operating_point(op_name)?.clone();
-    let lf = solve_case(&out, &op, &Stage::Intact, &Options::default())?;
+    let lf = solve_case(&out, &op, &Stage::Intact, opts)?;
     for l in out.loads.iter_mut().filter(|l| l.model == LoadModel::Power) {
         let k = lf
             .network
@@ -769,6 +1055,56 @@ machines = [ { machine = "G", p_m_pu = 0.8, v_t_pu = 1.05 } ]
             matches!(&e, LoadFlowError::NoSlack { bus, .. } if bus == "T2" || bus == "H2"),
             "{e}"
         );
+    }
+
+    /// The sparse Newton steps converge to the dense ones' solution, in as many
+    /// iterations, on the lossy study case with a load and on a synthetic 30-machine
+    /// case (with a fault stage: a grounded fault node left out), and an infeasible
+    /// transfer is reported as such.
+    #[test]
+    fn sparse_and_dense_newton_agree() {
+        let mut study = Case::default_study();
+        study.lines[1].r_pu = 0.04;
+        study.lines[0].b_shunt_pu = 0.2;
+        study.loads.push(crate::case::Load {
+            name: None,
+            bus: "H2".into(),
+            p_pu: 0.5,
+            q_pu: 0.2,
+            model: LoadModel::Power,
+        });
+        let synth = crate::synthetic::synthetic_case(30, crate::synthetic::DEFAULT_SEED);
+        let fault = synth.faults[0].clone();
+        let stages = [Stage::Intact, fault.post_fault_stage()];
+        let with = |linear| Options {
+            linear,
+            ..Default::default()
+        };
+        for (case, op) in [(&study, "I"), (&synth, "I")] {
+            let op = case.operating_point(op).unwrap();
+            for st in &stages[..if std::ptr::eq(case, &synth) { 2 } else { 1 }] {
+                let d = solve_case(case, op, st, &with(LinearForm::Dense)).unwrap();
+                let s = solve_case(case, op, st, &with(LinearForm::Sparse)).unwrap();
+                assert_eq!(d.solution.iterations, s.solution.iterations);
+                for (a, b) in d.solution.voltages.iter().zip(&s.solution.voltages) {
+                    assert!((a - b).norm() < 1e-12, "{a} vs {b}");
+                }
+                assert!((d.slack_power - s.slack_power).norm() < 1e-10);
+            }
+        }
+        let mut bad = two_bus();
+        bad.operating_points[0].machines[0].p_m_pu = 5.0;
+        let op = bad.operating_point("A").unwrap();
+        let e = solve_case(&bad, op, &Stage::Intact, &with(LinearForm::Sparse)).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                LoadFlowError::NotConverged { .. } | LoadFlowError::SingularJacobian { .. }
+            ),
+            "{e}"
+        );
+        assert!(LinearForm::Auto.is_sparse(SPARSE_MIN_NODES));
+        assert!(!LinearForm::Auto.is_sparse(SPARSE_MIN_NODES - 1));
     }
 
     #[test]

@@ -110,17 +110,17 @@ impl UnreducedNetwork {
     /// nodes, with the infinite-bus voltage `v_inf` (the load flow's).
     pub fn new(nets: &[Network], v_inf: Complex64) -> UnreducedNetwork {
         let mut node_names: Vec<String> = Vec::new();
+        let mut index: std::collections::HashMap<String, usize> = Default::default();
         let mut maps: Vec<Vec<usize>> = Vec::new();
         for net in nets {
             let map = net
                 .nodes()
                 .iter()
-                .map(|nd| match node_names.iter().position(|m| *m == nd.name) {
-                    Some(k) => k,
-                    None => {
+                .map(|nd| {
+                    *index.entry(nd.name.clone()).or_insert_with(|| {
                         node_names.push(nd.name.clone());
                         node_names.len() - 1
-                    }
+                    })
                 })
                 .collect();
             maps.push(map);

@@ -395,17 +395,40 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         check_times(&spec.fault, spec.t_end)?;
     }
     let case = with_plant(case, spec.plant);
+    let form = spec.network.resolve(case.machines.len(), spec.law);
+    if form == NetworkForm::Unreduced && spec.law != Law::None {
+        return Err(Error::BadInput(format!(
+            "--network unreduced: runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there); use --network reduced or --law none",
+            spec.law.name()
+        )));
+    }
+    // The unreduced form never forms a dense matrix: sparse load flows, no Kron
+    // reduction of the equilibria (each machine's steady state follows from its own
+    // terminal voltage and current). The reduced form keeps the dense path of old.
+    let unreduced = form == NetworkForm::Unreduced;
+    let lf_opts = crate::loadflow::Options {
+        linear: if unreduced {
+            crate::loadflow::LinearForm::Sparse
+        } else {
+            crate::loadflow::LinearForm::Auto
+        },
+        ..Default::default()
+    };
     // Power loads as admittances at the solved voltage, machine data on the system
     // base, the slack machine's P_m solved; the study case comes back unchanged.
-    let case = crate::loadflow::transient_case(&case, &spec.op).map_err(|e| Error::Init {
-        context: format!("transient case of operating point {}", spec.op),
-        source: e.into(),
+    let case = crate::loadflow::transient_case_with(&case, &spec.op, &lf_opts).map_err(|e| {
+        Error::Init {
+            context: format!("transient case of operating point {}", spec.op),
+            source: e.into(),
+        }
     })?;
     let op = case.operating_point(&spec.op)?.clone();
-    let pre = init::equilibrium(&case, &op, &Stage::Intact).map_err(|source| Error::Init {
-        context: format!("pre-fault equilibrium of operating point {}", spec.op),
-        source,
-    })?;
+    let pre = init::equilibrium_with(&case, &op, &Stage::Intact, &lf_opts, !unreduced).map_err(
+        |source| Error::Init {
+            context: format!("pre-fault equilibrium of operating point {}", spec.op),
+            source,
+        },
+    )?;
     let sched = schedule(&case, spec)?;
     if let Some(isl) =
         crate::network::first_islanding(&case, &sched).map_err(|source| Error::Network {
@@ -419,20 +442,15 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         });
     }
     let post_stage = sched.last().map_or(Stage::Intact, |s| s.stage.clone());
-    let post = init::equilibrium(&case, &op, &post_stage).map_err(|source| Error::Init {
-        context: format!(
-            "post-fault equilibrium (controller target), operating point {}",
-            spec.op
-        ),
-        source,
-    })?;
-    let form = spec.network.resolve(case.machines.len(), spec.law);
-    if form == NetworkForm::Unreduced && spec.law != Law::None {
-        return Err(Error::BadInput(format!(
-            "--network unreduced: runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there); use --network reduced or --law none",
-            spec.law.name()
-        )));
-    }
+    let post = init::equilibrium_with(&case, &op, &post_stage, &lf_opts, !unreduced).map_err(
+        |source| Error::Init {
+            context: format!(
+                "post-fault equilibrium (controller target), operating point {}",
+                spec.op
+            ),
+            source,
+        },
+    )?;
     let mut stages = Vec::new();
     let mut nets = Vec::new();
     for s in sched {

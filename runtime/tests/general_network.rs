@@ -503,7 +503,7 @@ fn wscc9_initial_state_is_an_equilibrium_of_the_transient_network() {
     let case = wscc9();
     let eq = dfl_runtime::init::initialize(&case, "base").unwrap();
     let tc = transient_case(&case, "base").unwrap();
-    let cur = eq.reduced.currents(&eq.sources());
+    let cur = eq.reduced.as_ref().unwrap().currents(&eq.sources());
     for (k, m) in eq.machines.iter().enumerate() {
         let i = eq.load_flow.machines[k].i;
         assert!(

@@ -10,6 +10,7 @@
 
 use dfl_numerics::radau5::DaeSystem;
 use dfl_runtime::case::Case;
+use dfl_runtime::init::Equilibrium;
 use dfl_runtime::models::Law;
 use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::scenario::{
@@ -104,6 +105,63 @@ fn synthetic_30_line_and_bus_faults_same_in_both_forms() {
     let bus = bus_fault_spec(&c, "H7", &[], 1.5);
     let dev = max_dev_deg(&c, &bus);
     assert!(dev <= 1e-6, "synthetic 30, bus fault: {dev} deg");
+}
+
+/// Largest difference of the two operating points (states, field voltages, terminal
+/// phasors of every machine, every bus voltage).
+fn equilibrium_diff(a: &Equilibrium, b: &Equilibrium) -> f64 {
+    let mut d = 0.0f64;
+    assert_eq!(a.machines.len(), b.machines.len());
+    for (x, y) in a.machines.iter().zip(&b.machines) {
+        for (p, q) in x.state.iter().zip(&y.state) {
+            d = d.max((p - q).abs());
+        }
+        d = d
+            .max((x.e_f - y.e_f).abs())
+            .max((x.e_d_source - y.e_d_source).abs())
+            .max((x.v_t - y.v_t).norm())
+            .max((x.i_t - y.i_t).norm());
+    }
+    let (va, vb) = (
+        &a.load_flow.solution.voltages,
+        &b.load_flow.solution.voltages,
+    );
+    assert_eq!(va.len(), vb.len());
+    for (p, q) in va.iter().zip(vb) {
+        d = d.max((p - q).norm());
+    }
+    d.max((a.infinite_voltage - b.infinite_voltage).norm())
+}
+
+/// The preparation of the unreduced form (sparse load flows, no Kron reduction) finds
+/// the operating point of the dense one (dense load flows, reduced networks), pre- and
+/// post-fault, to 1e-9, on WSCC 9 (slack machine, constant-power loads), IEEE 39 and
+/// the synthetic 30-machine case.
+#[test]
+fn unreduced_prepare_matches_dense_operating_point() {
+    let w = case("wscc9/wscc9.toml");
+    let i = case("ieee39/ieee39_genrou.toml");
+    let s = dfl_runtime::synthetic::synthetic_case(30, dfl_runtime::synthetic::DEFAULT_SEED);
+    let s_spec = SimSpec::new(&s, "I", s.faults[0].clone(), Law::None, None);
+    for (name, c, spec) in [
+        ("WSCC 9", &w, bus_fault_spec(&w, "7", &["7-5"], 2.0)),
+        ("IEEE 39", &i, bus_fault_spec(&i, "16", &["16-17"], 1.5)),
+        ("synthetic 30", &s, s_spec),
+    ] {
+        let mut spec = spec;
+        spec.network = NetworkForm::Reduced;
+        let dense = prepare(c, &spec).unwrap();
+        spec.network = NetworkForm::Unreduced;
+        let sparse = prepare(c, &spec).unwrap();
+        assert!(dense.pre.reduced.is_some() && dense.post.reduced.is_some());
+        assert!(sparse.pre.reduced.is_none() && sparse.post.reduced.is_none());
+        let pre = equilibrium_diff(&dense.pre, &sparse.pre);
+        let post = equilibrium_diff(&dense.post, &sparse.post);
+        eprintln!("{name}: pre-fault {pre:.2e}, post-fault {post:.2e}");
+        assert!(pre <= 1e-9 && post <= 1e-9, "{name}: {pre:e}, {post:e}");
+        // The post-fault operating point is another one (the comparison sees a change).
+        assert!(equilibrium_diff(&sparse.pre, &sparse.post) > 1e-6, "{name}");
+    }
 }
 
 /// The sparse Jacobian of the unreduced form against central differences of its
@@ -220,4 +278,39 @@ fn cli_network_flag() {
     assert_eq!(bad.status.code(), Some(2));
     let msg = String::from_utf8_lossy(&bad.stderr);
     assert!(msg.contains("--network unreduced"), "{msg}");
+}
+
+/// The unreduced form prepares a large case without a dense matrix: sparse load flows
+/// converge and every machine delivers its set point's `P` at its `|V_t|` pre- and
+/// post-fault. Its time and memory are benchmarks (`dfl bench --scenario scaling --sizes
+/// 1000 --network unreduced`: `prepare_seconds`, `peak_rss_kb`), not asserted here.
+fn prepare_large(n: usize) {
+    let c = dfl_runtime::synthetic::synthetic_case(n, dfl_runtime::synthetic::DEFAULT_SEED);
+    let mut spec = SimSpec::new(&c, "I", c.faults[0].clone(), Law::None, None);
+    spec.network = NetworkForm::Unreduced;
+    let prep = prepare(&c, &spec).unwrap();
+    assert!(prep.unreduced.is_some() && prep.pre.reduced.is_none());
+    let op = c.operating_point("I").unwrap();
+    for eq in [&prep.pre, &prep.post] {
+        let sol = &eq.load_flow.solution;
+        assert!(sol.max_mismatch < 1e-12 && sol.iterations > 0);
+        assert_eq!(eq.machines.len(), n);
+        for t in &eq.load_flow.machines {
+            let sp = op.setpoint(&t.name).unwrap();
+            assert!((t.s.re - sp.p_m_pu).abs() < 1e-9, "{}", t.name);
+            assert!((t.v.norm() - sp.v_t_pu).abs() < 1e-12, "{}", t.name);
+        }
+    }
+}
+
+#[test]
+fn unreduced_prepare_of_300_machines() {
+    prepare_large(300);
+}
+
+/// 25 s in a debug build: `cargo test -p dfl-runtime --test network_forms -- --ignored`.
+#[test]
+#[ignore]
+fn unreduced_prepare_of_1000_machines() {
+    prepare_large(1000);
 }
