@@ -12,6 +12,12 @@
 //!   HT degree is about 3.5 (fewer when the graph has no room), then `N/10 + 1` ties
 //!   `Hk-INF` on evenly spaced HT buses (random offset). For `N = 1` the single tie is
 //!   a double circuit so that the fault scenario leaves the machine connected;
+//!   with `--topology grid` ([`Topology::Grid`]; `N >= 3`) the ring and chords are
+//!   replaced by a lattice: `HT i` at column `i mod c`, row `i div c` with
+//!   `c = ceil(sqrt(N))`, a line to the right and one down, and with probability 0.15
+//!   the down-right diagonal of the cell (planar, degree at most 6, average about 4.3
+//!   for large N); the ties, loads, machines and operating point are drawn as for the
+//!   random topology (the same stream, after the lattice's draws);
 //! - constant-impedance loads `Li` on each HT bus with probability 0.85 (at least one),
 //!   `P` uniform in 0.3–0.8, `Q` in 0.1–0.3 p.u. at 1 p.u. voltage;
 //! - machines `Gi` on `Ti`, one-axis, `x_d` 1.6–2.4, `x'_d` 0.25–0.35, `T'_do` 5–8 s,
@@ -82,9 +88,35 @@ fn r4(x: f64) -> f64 {
 /// The default seed of `dfl case --synthetic N`.
 pub const DEFAULT_SEED: u64 = 1;
 
-/// Builds the synthetic case of `n` machines (`n >= 1`) from `seed` (see the module
-/// documentation for the construction).
+/// The HT network of a synthetic case (`dfl case --synthetic N --topology T`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Topology {
+    /// A ring and random chords (the default): an expander-like graph, heavy LU fill.
+    #[default]
+    Random,
+    /// A planar lattice with a few local diagonals: bounded degree, the LU fill of a
+    /// real transmission grid.
+    Grid,
+}
+
+impl Topology {
+    /// The name as the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Topology::Random => "random",
+            Topology::Grid => "grid",
+        }
+    }
+}
+
+/// Builds the synthetic case of `n` machines (`n >= 1`) from `seed` on the random
+/// topology (see the module documentation for the construction).
 pub fn synthetic_case(n: usize, seed: u64) -> Case {
+    synthetic_case_with(n, seed, Topology::Random)
+}
+
+/// Builds the synthetic case of `n` machines (`n >= 1`) from `seed` on `topology`.
+pub fn synthetic_case_with(n: usize, seed: u64, topology: Topology) -> Case {
     assert!(n >= 1, "a synthetic case needs at least one machine");
     let mut rng = SplitMix64::new(seed);
     let t = |i: usize| format!("T{}", i + 1);
@@ -154,8 +186,24 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
             false
         }
     };
-    // Ring.
-    if n == 2 {
+    if topology == Topology::Grid && n >= 3 {
+        // Lattice: HT bus i at column i % cols, row i / cols; right and down
+        // neighbours, and the down-right diagonal of a cell with probability 0.15 (one
+        // diagonal per cell at most: the graph stays planar, degree at most 6).
+        let cols = (n as f64).sqrt().ceil() as usize;
+        for i in 0..n {
+            if (i + 1) % cols != 0 && i + 1 < n {
+                add_edge(&mut rng, &mut lines, i, i + 1, 1);
+            }
+            if i + cols < n {
+                add_edge(&mut rng, &mut lines, i, i + cols, 1);
+            }
+            if (i + 1) % cols != 0 && i + cols + 1 < n && rng.next_f64() < 0.15 {
+                add_edge(&mut rng, &mut lines, i, i + cols + 1, 1);
+            }
+        }
+    } else if n == 2 {
+        // Ring.
         add_edge(&mut rng, &mut lines, 0, 1, 2);
     } else if n >= 3 {
         for i in 0..n {
@@ -163,7 +211,7 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
         }
     }
     // Chords: average degree ~3.5, i.e. about 0.75 n chords on top of the ring.
-    if n >= 4 {
+    if n >= 4 && topology == Topology::Random {
         let target = (3 * n).div_ceil(4);
         let mut added = 0;
         let mut attempts = 0;
@@ -295,11 +343,23 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
         t2_s: None,
     };
 
+    let (name, flag, mesh) = match topology {
+        Topology::Random => (
+            format!("synthetic-{n}-seed-{seed}"),
+            String::new(),
+            "meshed HT network",
+        ),
+        Topology::Grid => (
+            format!("synthetic-grid-{n}-seed-{seed}"),
+            " --topology grid".to_string(),
+            "lattice HT network",
+        ),
+    };
     Case {
-        name: format!("synthetic-{n}-seed-{seed}"),
+        name,
         description: format!(
-            "synthetic case (dfl case --synthetic {n} --seed {seed}): {n} one-axis machines, \
-             meshed HT network with {} lines, {} tie(s) to the infinite bus, {} constant-impedance loads",
+            "synthetic case (dfl case --synthetic {n} --seed {seed}{flag}): {n} one-axis machines, \
+             {mesh} with {} lines, {} tie(s) to the infinite bus, {} constant-impedance loads",
             lines.len(),
             tied.len(),
             loads.len()
@@ -335,10 +395,23 @@ pub fn synthetic_case(n: usize, seed: u64) -> Case {
 
 /// The synthetic case as TOML text, with a header comment naming how it was made.
 pub fn synthetic_toml(n: usize, seed: u64) -> Result<String, toml::ser::Error> {
-    let case = synthetic_case(n, seed);
+    synthetic_toml_with(n, seed, Topology::Random)
+}
+
+/// [`synthetic_toml`] on `topology`.
+pub fn synthetic_toml_with(
+    n: usize,
+    seed: u64,
+    topology: Topology,
+) -> Result<String, toml::ser::Error> {
+    let case = synthetic_case_with(n, seed, topology);
     let body = toml::to_string(&case)?;
+    let flag = match topology {
+        Topology::Random => String::new(),
+        Topology::Grid => " --topology grid".to_string(),
+    };
     Ok(format!(
-        "# Synthetic case generated by `dfl case --synthetic {n} --seed {seed}` \
+        "# Synthetic case generated by `dfl case --synthetic {n} --seed {seed}{flag}` \
          (runtime/src/synthetic.rs, SplitMix64).\n\n{body}"
     ))
 }
@@ -382,6 +455,47 @@ mod tests {
         let avg = 2.0 * ht_lines as f64 / 30.0;
         assert!((3.0..=4.0).contains(&avg), "{avg}");
         assert_eq!(c.lines.iter().filter(|l| l.to == "INF").count(), 4);
+    }
+
+    /// The lattice: bounded degree, planar by Euler's bound, connected (its load flow
+    /// converges), and a different network from the random one.
+    #[test]
+    fn grid_topology() {
+        for n in [3, 10, 30, 100, 300] {
+            let c = synthetic_case_with(n, DEFAULT_SEED, Topology::Grid);
+            c.validate().unwrap();
+            let ht: Vec<&Line> = c.lines.iter().filter(|l| l.to != "INF").collect();
+            let mut degree = std::collections::HashMap::new();
+            for l in &ht {
+                *degree.entry(&l.from).or_insert(0usize) += 1;
+                *degree.entry(&l.to).or_insert(0usize) += 1;
+            }
+            assert!(degree.values().all(|&d| d <= 6), "N = {n}");
+            assert!(
+                ht.len() <= 3 * n - 6 || n < 3,
+                "N = {n}: {} lines",
+                ht.len()
+            );
+            if n >= 100 {
+                let avg = 2.0 * ht.len() as f64 / n as f64;
+                assert!((3.5..=4.8).contains(&avg), "N = {n}: {avg}");
+            }
+            assert_ne!(c, synthetic_case(n, DEFAULT_SEED));
+            if n > 100 {
+                continue; // the TOML round trip of 1000 machines is slow in debug
+            }
+            let text = synthetic_toml_with(n, 3, Topology::Grid).unwrap();
+            assert!(text.contains("--topology grid"));
+            assert_eq!(
+                Case::from_toml_str(&text).unwrap(),
+                synthetic_case_with(n, 3, Topology::Grid)
+            );
+        }
+        for n in [3, 10, 30] {
+            let c = synthetic_case_with(n, DEFAULT_SEED, Topology::Grid);
+            let eq = init::initialize(&c, "I").unwrap_or_else(|e| panic!("N = {n}: {e}"));
+            assert_eq!(eq.machines.len(), n);
+        }
     }
 
     #[test]

@@ -27,7 +27,7 @@ use dfl_runtime::scenario::{
     initial_vector, prepare, simulate, simulate_prepared,
 };
 use dfl_runtime::study::study_spec;
-use serde_json::json;
+use serde_json::{Value, json};
 use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -66,6 +66,9 @@ pub struct BenchArgs {
     /// scaling: horizon (s) instead of 5 s (reported in the output).
     #[arg(long)]
     pub tend: Option<f64>,
+    /// scaling: network of the synthetic cases (random chords or a planar grid).
+    #[arg(long, value_enum, default_value = "random")]
+    pub topology: dfl_runtime::synthetic::Topology,
     /// Control law.
     #[arg(long, value_enum, default_value = "none")]
     pub law: Law,
@@ -703,6 +706,34 @@ fn network_part_us(prep: &Prepared, spec: &SimSpec) -> Result<(f64, f64)> {
     Ok((residual, jacobian))
 }
 
+/// The unreduced form's sparse Jacobian size and the fill of its iteration matrix: `(nnz
+/// of J, nnz of L + U)` of `(1/h) M - J` at the initial point of the last stage with
+/// `h = 0.01 s` (the integrator's COLAMD ordering, [`dfl_numerics::lu_fill`]); `None`
+/// in the reduced form.
+fn unreduced_fill(prep: &Prepared, spec: &SimSpec) -> Result<Option<(usize, usize)>> {
+    use dfl_numerics::radau5::DaeSystem;
+    if prep.unreduced.is_none() {
+        return Ok(None);
+    }
+    let mut plant = build_unreduced_plant(prep, spec)?;
+    plant.set_stage(prep.stages.len().saturating_sub(1));
+    let y = initial_unreduced_vector(prep, &plant);
+    let Some(pattern) = plant.jacobian_pattern().cloned() else {
+        return Ok(None);
+    };
+    let mut vals = vec![0.0; pattern.nnz()];
+    plant
+        .sparse_jacobian(0.0, &y, &mut vals)
+        .map_err(|e| system_error("jacobian", e))?;
+    vals.iter_mut().for_each(|v| *v = -*v);
+    for j in 0..plant.n_diff() {
+        vals[pattern.diag(j)] += 100.0;
+    }
+    let fill = dfl_numerics::lu_fill(&pattern, &vals)
+        .map_err(|e| bad(format!("fill of the iteration matrix: {e}")))?;
+    Ok(Some((pattern.nnz(), fill)))
+}
+
 /// Median wall time (µs) of `run`: 5 batches of about 4 ms each (at least 3 calls per
 /// batch), the median batch.
 fn time_batches(run: &mut dyn FnMut() -> Result<()>) -> Result<f64> {
@@ -751,7 +782,11 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
     let max_repeat = a.repeat.unwrap_or(20);
     let mut rows = Vec::new();
     for &n in &a.sizes {
-        let case = dfl_runtime::synthetic::synthetic_case(n, dfl_runtime::synthetic::DEFAULT_SEED);
+        let case = dfl_runtime::synthetic::synthetic_case_with(
+            n,
+            dfl_runtime::synthetic::DEFAULT_SEED,
+            a.topology,
+        );
         let fault = case
             .faults
             .first()
@@ -791,6 +826,10 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         let s = summarize(secs).median_us; // seconds
         let steps = last.stats.steps;
         let (residual_us, jacobian_us) = network_part_us(&prep, &spec)?;
+        let (jacobian_nnz, lu_nnz) = match unreduced_fill(&prep, &spec)? {
+            Some((a, b)) => (json!(a), json!(b)),
+            None => (Value::Null, Value::Null),
+        };
         let form = if prep.unreduced.is_some() {
             NetworkForm::Unreduced
         } else {
@@ -811,6 +850,9 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             "lu_factorizations": last.stats.lu_factorizations,
             "residual_us": residual_us,
             "jacobian_us": jacobian_us,
+            "topology": a.topology.name(),
+            "jacobian_nnz": jacobian_nnz,
+            "lu_nnz": lu_nnz,
         }));
     }
     let pts: Vec<(f64, f64)> = rows
@@ -854,6 +896,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             // The synthetic cases are one-axis.
             "plant": a.plant.unwrap_or(ModelKind::OneAxis).name(),
             "network": a.network.name(),
+            "topology": a.topology.name(),
             "peak_rss_kb": peak_rss_kb(),
             "machine": machine_json(),
         });
@@ -861,7 +904,8 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         return Ok(0);
     }
     println!(
-        "bench scaling: `dfl case --synthetic N` (seed {}), op I, fault ring-1 (lambda 0.5, t0 0.1 s, t1 0.2 s), law {}",
+        "bench scaling: `dfl case --synthetic N --topology {}` (seed {}), op I, fault on the first line (lambda 0.5, t0 0.1 s, t1 0.2 s), law {}",
+        a.topology.name(),
         dfl_runtime::synthetic::DEFAULT_SEED,
         a.law.name()
     );
@@ -869,7 +913,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         println!("note: horizon {t} s (--tend) instead of the case's 5 s");
     }
     println!(
-        "{:>6} {:>10} {:>10} {:>12} {:>8} {:>12} {:>6} {:>14} {:>14} {:>10}",
+        "{:>6} {:>10} {:>10} {:>12} {:>8} {:>12} {:>6} {:>14} {:>14} {:>10} {:>10} {:>10}",
         "N",
         "network",
         "t_end (s)",
@@ -879,11 +923,14 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         "runs",
         "residual us",
         "jacobian us",
-        "prep (s)"
+        "prep (s)",
+        "J nnz",
+        "L+U nnz"
     );
+    let count = |v: &Value| v.as_u64().map_or("-".to_string(), |x| x.to_string());
     for r in &rows {
         println!(
-            "{:>6} {:>10} {:>10} {:>12.6} {:>8} {:>12.2} {:>6} {:>14.3} {:>14.3} {:>10.3}",
+            "{:>6} {:>10} {:>10} {:>12.6} {:>8} {:>12.2} {:>6} {:>14.3} {:>14.3} {:>10.3} {:>10} {:>10}",
             r["n"].as_u64().unwrap_or(0),
             r["network"].as_str().unwrap_or("-"),
             r["t_end"].as_f64().unwrap_or(f64::NAN),
@@ -893,7 +940,9 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             r["runs"].as_u64().unwrap_or(0),
             r["residual_us"].as_f64().unwrap_or(f64::NAN),
             r["jacobian_us"].as_f64().unwrap_or(f64::NAN),
-            r["prepare_seconds"].as_f64().unwrap_or(f64::NAN)
+            r["prepare_seconds"].as_f64().unwrap_or(f64::NAN),
+            count(&r["jacobian_nnz"]),
+            count(&r["lu_nnz"])
         );
     }
     let fmt = |e: Option<f64>| e.map_or("-".to_string(), |e| format!("{e:.2}"));

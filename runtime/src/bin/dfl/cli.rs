@@ -106,6 +106,10 @@ pub struct CaseArgs {
     /// Seed of the synthetic case (same N and seed give byte-identical output).
     #[arg(long, value_name = "S", requires = "synthetic")]
     pub seed: Option<u64>,
+    /// Network of the synthetic case: random (a ring with random chords, the default) or
+    /// grid (a planar lattice with a few local diagonals).
+    #[arg(long, value_enum, requires = "synthetic")]
+    pub topology: Option<dfl_runtime::synthetic::Topology>,
     #[command(flatten)]
     pub case: CaseOpt,
 }
@@ -499,8 +503,9 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
             return Err(bad("--synthetic 0: at least one machine is required"));
         }
         let seed = a.seed.unwrap_or(dfl_runtime::synthetic::DEFAULT_SEED);
-        let text = dfl_runtime::synthetic::synthetic_toml(n, seed)
-            .map_err(|e| bad(format!("--synthetic {n}: {e}")))?;
+        let text =
+            dfl_runtime::synthetic::synthetic_toml_with(n, seed, a.topology.unwrap_or_default())
+                .map_err(|e| bad(format!("--synthetic {n}: {e}")))?;
         use std::io::Write;
         let mut out = std::io::stdout().lock();
         match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
