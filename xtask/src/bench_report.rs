@@ -9,7 +9,9 @@
 //! (no control, then the proposed law), `--scenario sweep` (no control at 1 and 2 threads,
 //! then the proposed law at 2), `--scenario scaling --sizes 3,10,30,100`,
 //! `--scenario scaling --sizes 300` (alone, for its peak RSS; with a shorter `--tend` when
-//! the 5 s run would take more than about 30 s), and the comparison of
+//! the 5 s run would take more than about 30 s), `--scenario scaling --network unreduced
+//! --sizes 30,100,300,1000` on `--topology grid` and on `random` (issue 12's large-system
+//! rows: the grid's figures, the random topology's beside them), and the comparison of
 //! `cargo xtask bench-compare` (dfl and CasADi CVODES/IDAS in the same run) with its
 //! work-precision sweep over [`SWEEP_TOLERANCES`] (`--tolerances`), from which the
 //! accuracy target's row takes, for dfl and for CVODES, the fastest setting whose largest
@@ -32,6 +34,9 @@ pub const END: &str = "<!-- bench-report:end -->";
 
 /// Relative tolerances of the report's work-precision sweep (absolute tolerance rtol/10).
 pub const SWEEP_TOLERANCES: [f64; 5] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7];
+
+/// Machine counts of the unreduced-form scaling runs (issue 12's large-system targets).
+pub const UNREDUCED_SIZES: &str = "30,100,300,1000";
 
 #[derive(Debug, Clone)]
 pub struct ReportOptions {
@@ -169,13 +174,7 @@ pub fn accuracy_target(wp: Option<&[WpRow]>) -> (String, String) {
 
 /// The target table of issue 12 (controlled runs as cheap as uncontrolled ones, the
 /// study near the limit, large systems sparse).
-pub fn issue12_table(
-    m: &Measured,
-    wp: Option<&[WpRow]>,
-    sizes: &[Value],
-    rss_300: Option<f64>,
-    tend_300: Option<f64>,
-) -> String {
+pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
     let ok = |r: &Result<Value, String>| r.as_ref().ok().cloned();
     let mut s = String::from(
         "The targets of issue 12:\n\n| target | measured | met or missed |\n|---|---|---|\n",
@@ -275,51 +274,110 @@ pub fn issue12_table(
         ),
         verdict_max(sw2, 2.0, "s", 3),
     );
-    let secs = |n: u64| {
-        sizes
+    // Large systems: the unreduced form on the grid topology (a planar meshed network,
+    // the realistic case), the random topology's figure beside it.
+    let (grid, random) = (ok(&m.scaling_grid), ok(&m.scaling_random));
+    let at = |v: &Option<Value>, n: u64, key: &str| {
+        v.as_ref()?["sizes"]
+            .as_array()?
             .iter()
             .find(|r| r["n"] == n)
-            .and_then(|r| num(r, "seconds"))
+            .and_then(|r| num(r, key))
     };
-    let n300_ms = secs(300).map(|x| x * 1000.0);
+    let random_note = |n: u64, scale: f64, unit: &str, prec: usize| {
+        at(&random, n, "seconds").map_or(String::new(), |x| {
+            format!("; random topology {:.prec$} {unit}", x * scale)
+        })
+    };
+    let n300_ms = at(&grid, 300, "seconds").map(|x| x * 1000.0);
     row(
-        "N = 300, 5 s simulation ≤ 100 ms",
+        "N = 300, 5 s simulation ≤ 100 ms (unreduced form, grid topology)",
         format!(
             "{} ms{}",
             opt(n300_ms, 1),
-            tend_300.map_or(String::new(), |t| format!(" (horizon {t} s)"))
+            random_note(300, 1000.0, "ms", 1)
         ),
-        if tend_300.is_some() {
-            "missed (not a 5 s run: the horizon was shortened)".into()
-        } else {
-            verdict_max(n300_ms, 100.0, "ms", 1)
-        },
+        verdict_max(n300_ms, 100.0, "ms", 1),
     );
-    let n1000 = secs(1000);
+    let n1000 = at(&grid, 1000, "seconds");
     row(
-        "N = 1000, 5 s simulation ≤ 1 s; peak RSS ≤ 200 MB",
-        n1000.map_or(
-            "not run by this report (dense Kron-reduced form)".into(),
-            |x| format!("{x:.3} s"),
+        "N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology)",
+        format!("{} s{}", opt(n1000, 3), random_note(1000, 1.0, "s", 3)),
+        verdict_max(n1000, 1.0, "s", 3),
+    );
+    let rss = |v: &Option<Value>| mb(v.as_ref().and_then(|v| num(v, "peak_rss_kb")));
+    let (rss_grid, rss_random) = (rss(&grid), rss(&random));
+    row(
+        "peak RSS at N = 1000 ≤ 200 MB (the process that ran N = 30..1000)",
+        format!(
+            "{} MB (random topology {} MB)",
+            opt(rss_grid, 1),
+            opt(rss_random, 1)
         ),
-        n1000.map_or("not measured".into(), |x| verdict_max(Some(x), 1.0, "s", 3)),
+        verdict_max(rss_grid, 200.0, "MB", 1),
     );
-    let pts: Vec<(f64, f64)> = sizes
-        .iter()
-        .filter_map(|r| Some((num(r, "n")?, num(r, "us_per_step")?)))
-        .collect();
-    let top = pts.iter().map(|p| p.0).fold(0.0, f64::max);
-    let exponent = loglog_slope(&pts);
+    let slope = |v: &Option<Value>| {
+        let pts: Vec<(f64, f64)> = v
+            .as_ref()
+            .and_then(|v| v["sizes"].as_array().cloned())
+            .unwrap_or_default()
+            .iter()
+            .filter_map(|r| Some((num(r, "n")?, num(r, "us_per_step")?)))
+            .collect();
+        loglog_slope(&pts)
+    };
+    let (e_grid, e_random) = (slope(&grid), slope(&random));
     row(
-        "per-step exponent against N ≤ 1.5 up to N = 1000",
-        format!("{} (sizes up to N = {top})", opt(exponent, 2)),
-        verdict_max(exponent, 1.5, "", 2),
+        &format!("per-step exponent against N ≤ 1.5, N = {UNREDUCED_SIZES} (unreduced form)"),
+        format!(
+            "{} grid topology ({} random)",
+            opt(e_grid, 2),
+            opt(e_random, 2)
+        ),
+        verdict_max(e_grid, 1.5, "", 2),
     );
-    row(
-        "peak RSS of N = 300 (reported; the target is at N = 1000)",
-        format!("{} MB", opt(rss_300, 1)),
-        "-".into(),
-    );
+    s
+}
+
+/// The table of the unreduced-form scaling runs, both topologies.
+fn unreduced_section(grid: &Option<Value>, random: &Option<Value>) -> String {
+    let mut s = String::new();
+    if grid.is_none() && random.is_none() {
+        return s;
+    }
+    s.push_str(&format!(
+        "\n**Scaling, unreduced form** (`dfl bench --scenario scaling --network unreduced \
+         --topology grid|random --sizes {UNREDUCED_SIZES}`, one process per topology; fault on \
+         the first line, no control; J: nonzeros of the sparse Jacobian, L+U: of the LU factors \
+         of its iteration matrix, COLAMD order):\n\n\
+         | topology | N | time per simulation (s) | prepare (s) | steps | µs per step | LU factorizations | J nnz | L+U nnz |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+    ));
+    for (name, v) in [("grid", grid), ("random", random)] {
+        let Some(v) = v else { continue };
+        for r in v["sizes"].as_array().into_iter().flatten() {
+            s.push_str(&format!(
+                "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                r["n"],
+                opt(num(r, "seconds"), 4),
+                opt(num(r, "prepare_seconds"), 3),
+                r["steps"],
+                opt(num(r, "us_per_step"), 1),
+                r["lu_factorizations"],
+                r["jacobian_nnz"],
+                r["lu_nnz"]
+            ));
+        }
+    }
+    for (name, v) in [("grid", grid), ("random", random)] {
+        let Some(v) = v else { continue };
+        s.push_str(&format!(
+            "\n{name}: fitted per-step exponent {} (N ≥ 30), peak RSS {} MB.",
+            opt(num(v, "exponent"), 2),
+            opt(mb(num(v, "peak_rss_kb")), 1)
+        ));
+    }
+    s.push('\n');
     s
 }
 
@@ -372,6 +430,10 @@ pub struct Measured {
     pub sweep: Result<Value, String>,
     pub scaling: Result<Value, String>,
     pub scaling_300: Result<Value, String>,
+    /// The unreduced form (`--network unreduced`) at [`UNREDUCED_SIZES`] on the grid and
+    /// the random topology (`--topology`), one process each.
+    pub scaling_grid: Result<Value, String>,
+    pub scaling_random: Result<Value, String>,
     pub compare: Result<(Value, Value), String>,
     pub machine: String,
     pub date: String,
@@ -538,6 +600,30 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         args.extend(["--tend", t.as_str()]);
     }
     let scaling_300 = e(run_dfl(&dfl, root, &args));
+    // The unreduced form up to N = 1000, one process per topology (its peak RSS is that
+    // of the largest size, N = 1000, or more).
+    let unreduced = |topology: &str| {
+        e(run_dfl(
+            &dfl,
+            root,
+            &[
+                "bench",
+                "--scenario",
+                "scaling",
+                "--network",
+                "unreduced",
+                "--topology",
+                topology,
+                "--sizes",
+                UNREDUCED_SIZES,
+                "--repeat",
+                "5",
+                "--json",
+            ],
+        ))
+    };
+    let scaling_grid = unreduced("grid");
+    let scaling_random = unreduced("random");
     let compare = bench_compare::collect(&BenchOptions {
         root: root.clone(),
         repeat: o.compare_repeat,
@@ -561,6 +647,8 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         sweep,
         scaling,
         scaling_300,
+        scaling_grid,
+        scaling_random,
         compare,
         machine: bench_compare::machine_description(),
         date,
@@ -660,7 +748,7 @@ pub fn section(m: &Measured) -> String {
          the 2 cores shared with other work). Times are wall clock medians.\n\n",
         m.date, m.machine, m.rustc, m.loadavg
     ));
-    s.push_str(&issue12_table(m, wp.as_deref(), &sizes, rss_300, tend_300));
+    s.push_str(&issue12_table(m, wp.as_deref()));
     s.push_str("\nThe targets of issue 4 (earlier):\n\n");
     s.push_str("| target | measured | met or missed |\n|---|---|---|\n");
     let mut row = |t: &str, meas: String, v: String| {
@@ -870,6 +958,10 @@ pub fn section(m: &Measured) -> String {
             ))
         ));
     }
+    s.push_str(&unreduced_section(
+        &ok(&m.scaling_grid),
+        &ok(&m.scaling_random),
+    ));
     if let (Some(d), Some(c)) = (&cmp_dfl, &cmp) {
         match bench_compare::rows(d, c) {
             Ok(rows) => {
@@ -894,6 +986,8 @@ pub fn section(m: &Measured) -> String {
         ("sweep", &m.sweep),
         ("scaling", &m.scaling),
         ("scaling N = 300", &m.scaling_300),
+        ("scaling, unreduced, grid", &m.scaling_grid),
+        ("scaling, unreduced, random", &m.scaling_random),
     ] {
         if let Err(e) = r {
             failures.push(format!("{name}: {}", e.lines().next().unwrap_or("")));
@@ -1061,6 +1155,79 @@ mod tests {
         );
     }
 
+    /// Issue 12's large-system rows come from the unreduced-form runs: the grid's
+    /// figures judged, the random topology's beside them, the exponent fitted to the
+    /// grid's N = 30..1000.
+    #[test]
+    fn large_system_rows_from_the_unreduced_runs() {
+        use serde_json::json;
+        let run = |k: f64, rss: f64| {
+            // µs per step = k N^1.25; 100 steps.
+            let sizes: Vec<Value> = [30.0f64, 100.0, 300.0, 1000.0]
+                .iter()
+                .map(|&n| {
+                    let us = k * n.powf(1.25);
+                    json!({"n": n as u64, "us_per_step": us, "seconds": us * 100.0 / 1e6,
+                           "prepare_seconds": 0.1, "steps": 100, "lu_factorizations": 20,
+                           "jacobian_nnz": 50 * n as u64, "lu_nnz": 150 * n as u64})
+                })
+                .collect();
+            Ok::<Value, String>(json!({"sizes": sizes, "exponent": 1.25, "peak_rss_kb": rss}))
+        };
+        let skipped = || Err::<Value, String>("skipped".into());
+        let m = Measured {
+            study_none: skipped(),
+            study_proposed: skipped(),
+            study_none_rodas5p: skipped(),
+            study_proposed_rodas5p: skipped(),
+            study_existing: skipped(),
+            study_alternative: skipped(),
+            cct: skipped(),
+            cct_proposed: skipped(),
+            sweep_proposed: skipped(),
+            sweep: skipped(),
+            scaling: skipped(),
+            scaling_300: skipped(),
+            scaling_grid: run(1.0, 80_000.0),
+            scaling_random: run(4.0, 300_000.0),
+            compare: Err("skipped".into()),
+            machine: "test machine".into(),
+            date: "today".into(),
+            loadavg: "0".into(),
+            rustc: "rustc".into(),
+        };
+        let t = issue12_table(&m, None);
+        // 300^1.25 µs x 100 steps = 124.9 ms: missed; 1000^1.25 x 100 = 0.562 s: met.
+        assert!(
+            t.contains("| N = 300, 5 s simulation ≤ 100 ms (unreduced form, grid topology) | 124.9 ms; random topology 499.4 ms | missed"),
+            "{t}"
+        );
+        assert!(
+            t.contains("| N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology) | 0.562 s; random topology 2.249 s | met"),
+            "{t}"
+        );
+        assert!(
+            t.contains("| 81.9 MB (random topology 307.2 MB) | met"),
+            "{t}"
+        );
+        assert!(
+            t.contains("| 1.25 grid topology (1.25 random) | met"),
+            "{t}"
+        );
+        let s = section(&m);
+        assert!(s.contains("| grid | 1000 | 0.5623 | 0.100 | 100 |"), "{s}");
+        assert!(s.contains("| random | 30 |"), "{s}");
+        // Not run: not measured, no table.
+        let m = Measured {
+            scaling_grid: skipped(),
+            scaling_random: skipped(),
+            ..m
+        };
+        let t = issue12_table(&m, None);
+        assert!(t.contains("| N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology) | - s | not measured"), "{t}");
+        assert!(!section(&m).contains("Scaling, unreduced form"));
+    }
+
     #[test]
     fn section_with_a_sweep() {
         use serde_json::json;
@@ -1098,6 +1265,8 @@ mod tests {
             sweep: skipped(),
             scaling: skipped(),
             scaling_300: skipped(),
+            scaling_grid: skipped(),
+            scaling_random: skipped(),
             compare: Ok((dfl, cmp)),
             machine: "test machine".into(),
             date: "today".into(),
