@@ -583,11 +583,23 @@ impl Network {
                 grounded: false,
             })
             .collect();
+        // Bus indices by name, once (a linear search per branch is quadratic in the
+        // case size: a fifth of a 2000-bus case's run time).
+        let index: std::collections::HashMap<&str, usize> = case
+            .buses
+            .iter()
+            .enumerate()
+            .rev()
+            .map(|(k, b)| (b.name.as_str(), k))
+            .collect();
         let bus = |name: &str| {
-            case.bus_index(name).ok_or_else(|| NetworkError::Unknown {
-                kind: "bus",
-                name: name.to_string(),
-            })
+            index
+                .get(name)
+                .copied()
+                .ok_or_else(|| NetworkError::Unknown {
+                    kind: "bus",
+                    name: name.to_string(),
+                })
         };
         let mut branches = Vec::new();
         let mut fault_shunts: Vec<(usize, Complex64)> = Vec::new();
