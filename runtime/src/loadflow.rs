@@ -475,8 +475,7 @@ fn newton_sparse(
     let mut entries = Vec::new();
     let mut slot_keys = Vec::new();
     for i in 0..na {
-        for e in row_ptr[i]..row_ptr[i + 1] {
-            let k = col[e];
+        for (e, &k) in col.iter().enumerate().take(row_ptr[i + 1]).skip(row_ptr[i]) {
             for (row, is_p) in [(ang_of[i], true), (mag_of[i], false)] {
                 if row == usize::MAX {
                     continue;

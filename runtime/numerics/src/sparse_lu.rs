@@ -156,19 +156,18 @@ mod tests {
             entries.push((i - 1, i));
         }
         let p = SparsePattern::from_entries(n, &entries).unwrap();
-        let mut vals = vec![0.0; p.nnz()];
-        for j in 0..n {
-            for k in p.col_ptr()[j]..p.col_ptr()[j + 1] {
-                vals[k] = if p.row_idx()[k] == j { 4.0 } else { -1.0 };
-            }
-        }
+        // Column of each stored entry.
+        let col_of: Vec<usize> = (0..p.nnz())
+            .map(|k| p.col_ptr().partition_point(|&c| c <= k) - 1)
+            .collect();
+        let vals: Vec<f64> = (0..p.nnz())
+            .map(|k| if p.row_idx()[k] == col_of[k] { 4.0 } else { -1.0 })
+            .collect();
         let x: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
         // b = A x.
         let mut b = vec![0.0; n];
-        for j in 0..n {
-            for k in p.col_ptr()[j]..p.col_ptr()[j + 1] {
-                b[p.row_idx()[k]] += vals[k] * x[j];
-            }
+        for (k, (&r, &c)) in p.row_idx().iter().zip(&col_of).enumerate() {
+            b[r] += vals[k] * x[c];
         }
         let mut lu = SparseLu::new(&p).unwrap();
         lu.factor(&vals).unwrap();
