@@ -161,7 +161,13 @@ mod tests {
             .map(|k| p.col_ptr().partition_point(|&c| c <= k) - 1)
             .collect();
         let vals: Vec<f64> = (0..p.nnz())
-            .map(|k| if p.row_idx()[k] == col_of[k] { 4.0 } else { -1.0 })
+            .map(|k| {
+                if p.row_idx()[k] == col_of[k] {
+                    4.0
+                } else {
+                    -1.0
+                }
+            })
             .collect();
         let x: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
         // b = A x.
