@@ -29,7 +29,8 @@
 //! - controller: the gain table with the study's round values `k_delta = -20`,
 //!   `k_omega = -8`, `k_p = 60` for every machine, `-3 <= E_f <= 6`;
 //! - one fault scenario `ring-1` on the first line (the first ring line when there is a
-//!   ring): `lambda = 0.5`, `t0 = 0.1 s`, `t1 = 0.2 s` (sequence II);
+//!   ring; on the grid the lattice line `H1-H2`, under the same name): `lambda = 0.5`,
+//!   `t0 = 0.1 s`, `t1 = 0.2 s` (sequence II);
 //! - simulation horizon 5 s, output step 0.01 s; stability limit 180°.
 //!
 //! Drawn values are rounded to 4 decimals so the TOML is readable.
