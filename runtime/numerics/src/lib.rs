@@ -6,6 +6,9 @@
 //! * [`rodas`] — Rodas5P, an 8-stage linearly implicit Rosenbrock method (order
 //!   5(4), stiffly accurate) for the same problem class and the same API, with its
 //!   own dense output; one Jacobian and one LU per step, no Newton iteration.
+//! * [`bdf`] — variable-step, variable-order (1–5) BDF/NDF (Shampine & Reichelt,
+//!   `ode15s`; scipy's difference-array form) for the same problem class and API:
+//!   simplified Newton with Jacobian and LU reuse across steps.
 //! * [`care`] — continuous algebraic Riccati equation by the matrix sign
 //!   function, with the LQ gain and closed-loop eigenvalues.
 //! * [`sparse`] — the CSC pattern of a sparse Jacobian (the integrator then uses a
@@ -17,6 +20,7 @@ mod events;
 pub mod fit;
 mod linsolve;
 mod lu;
+pub mod bdf;
 pub mod radau5;
 mod reduced;
 pub mod rodas;
@@ -27,5 +31,6 @@ pub use radau5::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
     OutputGrid, Radau5, Stats, SystemError, Tolerance,
 };
+pub use bdf::Bdf;
 pub use rodas::Rodas5P;
 pub use sparse::SparsePattern;

@@ -303,6 +303,31 @@ impl LinearSolver {
         }
     }
 
+    /// Factor `fac1 M - J` only (the real matrix of a one-matrix method such as
+    /// [`crate::bdf::Bdf`]; [`LinearSolver::solve_real`] then solves with it). `Err(k)`:
+    /// singular at unknown `k`.
+    pub fn factor_real(&mut self, fac1: f64) -> Result<(), usize> {
+        let nd = self.nd;
+        match &mut self.form {
+            Form::Unset => unreachable!("LinearSolver::prepare runs first"),
+            Form::Dense(d) => d.e1.factor(&d.jac, nd, fac1, &d.pattern),
+            Form::Sparse(s) => {
+                let s = &mut **s;
+                Sparse::shifted(&s.pattern, &s.jac, nd, fac1, |v| v, &mut s.vals_r);
+                let sym = Sparse::symbolic_ref(&s.pattern);
+                let stack = MemStack::new(&mut s.scratch.mem);
+                let r = s.symbolic.factorize_numeric_lu(
+                    &mut s.real,
+                    SparseColMatRef::new(sym, &s.vals_r),
+                    Par::Seq,
+                    stack,
+                    Default::default(),
+                );
+                r.map(|_| ()).map_err(|e| s.failed_column(e))
+            }
+        }
+    }
+
     /// Solve `(fac1 M - J) x = b` in place.
     pub fn solve_real(&mut self, b: &mut [f64]) {
         match &mut self.form {
