@@ -1,12 +1,13 @@
 //! The integration method of a run ([`Method`], `--method`) and the workspace the
 //! scenario runner drives ([`Integrator`]): Radau IIA (the default and the reference) or
-//! the Rosenbrock method Rodas5P, both from `dfl_numerics` with the same problem class,
-//! output grid, event and restart semantics.
+//! the Rosenbrock method Rodas5P or the variable-order BDF/NDF, all from `dfl_numerics`
+//! with the same problem class, output grid, event and restart semantics.
 
 use dfl_numerics::radau5::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
     OutputGrid, Radau5, Stats,
 };
+use dfl_numerics::bdf::Bdf;
 use dfl_numerics::rodas::Rodas5P;
 
 /// Integration method.
@@ -31,6 +32,9 @@ pub enum Method {
     #[value(name = "rodas5p")]
     #[serde(rename = "rodas5p")]
     Rodas5P,
+    /// Variable-step, variable-order (1-5) BDF/NDF (Shampine & Reichelt, `ode15s`):
+    /// simplified Newton with the Jacobian and LU kept across steps.
+    Bdf,
 }
 
 impl Method {
@@ -39,10 +43,11 @@ impl Method {
         match self {
             Method::Radau5 => "radau5",
             Method::Rodas5P => "rodas5p",
+            Method::Bdf => "bdf",
         }
     }
     /// All methods, in command-line order.
-    pub const ALL: [Method; 2] = [Method::Radau5, Method::Rodas5P];
+    pub const ALL: [Method; 3] = [Method::Radau5, Method::Rodas5P, Method::Bdf];
 
     /// The method of a name ([`Method::name`]); `None` for any other.
     pub fn from_name(name: &str) -> Option<Method> {
@@ -55,6 +60,7 @@ impl Method {
 pub enum Integrator {
     Radau5(Box<Radau5>),
     Rodas5P(Box<Rodas5P>),
+    Bdf(Box<Bdf>),
 }
 
 impl Integrator {
@@ -68,6 +74,7 @@ impl Integrator {
         Ok(match method {
             Method::Radau5 => Integrator::Radau5(Box::new(Radau5::new(n, n_diff, opts)?)),
             Method::Rodas5P => Integrator::Rodas5P(Box::new(Rodas5P::new(n, n_diff, opts)?)),
+            Method::Bdf => Integrator::Bdf(Box::new(Bdf::new(n, n_diff, opts)?)),
         })
     }
 
@@ -75,10 +82,11 @@ impl Integrator {
         match self {
             Integrator::Radau5(_) => Method::Radau5,
             Integrator::Rodas5P(_) => Method::Rodas5P,
+            Integrator::Bdf(_) => Method::Bdf,
         }
     }
 
-    /// [`Radau5::integrate`] / [`Rodas5P::integrate`].
+    /// [`Radau5::integrate`] / [`Rodas5P::integrate`] / [`Bdf::integrate`].
     pub fn integrate<S, O>(
         &mut self,
         sys: &mut S,
@@ -95,6 +103,7 @@ impl Integrator {
         match self {
             Integrator::Radau5(r) => r.integrate(sys, t0, y, t_end, grid, out),
             Integrator::Rodas5P(r) => r.integrate(sys, t0, y, t_end, grid, out),
+            Integrator::Bdf(r) => r.integrate(sys, t0, y, t_end, grid, out),
         }
     }
 
@@ -109,19 +118,20 @@ impl Integrator {
         match self {
             Integrator::Radau5(r) => r.solve_algebraic(sys, t, y, opts),
             Integrator::Rodas5P(r) => r.solve_algebraic(sys, t, y, opts),
+            Integrator::Bdf(r) => r.solve_algebraic(sys, t, y, opts),
         }
     }
 
     /// [`Radau5::reuse_restart_jacobian`]; the Rosenbrock method evaluates a Jacobian
-    /// every step anyway (false: nothing reused).
+    /// every step anyway, the BDF one at the start of each call (false: nothing reused).
     pub fn reuse_restart_jacobian(&mut self) -> bool {
         match self {
             Integrator::Radau5(r) => r.reuse_restart_jacobian(),
-            Integrator::Rodas5P(_) => false,
+            Integrator::Rodas5P(_) | Integrator::Bdf(_) => false,
         }
     }
 
-    /// [`Radau5::algebraic_rates`]; `Ok(false)` (not available) with Rodas5P.
+    /// [`Radau5::algebraic_rates`]; `Ok(false)` (not available) with Rodas5P and BDF.
     pub fn algebraic_rates<S: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
@@ -131,7 +141,7 @@ impl Integrator {
     ) -> Result<bool, IntegratorError> {
         match self {
             Integrator::Radau5(r) => r.algebraic_rates(sys, t, y, out),
-            Integrator::Rodas5P(_) => Ok(false),
+            Integrator::Rodas5P(_) | Integrator::Bdf(_) => Ok(false),
         }
     }
 
@@ -139,6 +149,7 @@ impl Integrator {
         match self {
             Integrator::Radau5(r) => r.fired_events(),
             Integrator::Rodas5P(r) => r.fired_events(),
+            Integrator::Bdf(r) => r.fired_events(),
         }
     }
 
@@ -146,6 +157,7 @@ impl Integrator {
         match self {
             Integrator::Radau5(r) => r.suggested_step(),
             Integrator::Rodas5P(r) => r.suggested_step(),
+            Integrator::Bdf(r) => r.suggested_step(),
         }
     }
 
@@ -153,6 +165,7 @@ impl Integrator {
         match self {
             Integrator::Radau5(r) => r.set_initial_step(h0),
             Integrator::Rodas5P(r) => r.set_initial_step(h0),
+            Integrator::Bdf(r) => r.set_initial_step(h0),
         }
     }
 
@@ -160,6 +173,7 @@ impl Integrator {
         match self {
             Integrator::Radau5(r) => r.stats(),
             Integrator::Rodas5P(r) => r.stats(),
+            Integrator::Bdf(r) => r.stats(),
         }
     }
 }
@@ -176,7 +190,8 @@ mod tests {
             assert_eq!(v.get_name(), m.name());
             assert_eq!(serde_json::to_value(m).unwrap(), m.name());
         }
-        assert_eq!(Method::from_name("bdf"), None);
+        assert_eq!(Method::from_name("bdf"), Some(Method::Bdf));
+        assert_eq!(Method::from_name("ode15s"), None);
         assert_eq!(Method::default(), Method::Radau5);
     }
 }

@@ -40,14 +40,19 @@
 //!   + c_LU)` (CVODE's `2/(1 + γ̄)`, A. C. Hindmarsh et al., *SUNDIALS*, ACM TOMS 31,
 //!   363 (2005), and the CVODE guide, Sect. 2.1). A failure with a stale LU refactors
 //!   at the current `c` first.
-//! * Convergence test of CVODE: the iteration stops when the Newton error, estimated as
-//!   `‖Δ‖·min(1, ρ)` with the convergence rate `ρ` remembered across steps (reset to 1 at
-//!   each factorization), is at most [`NEWTON_ERROR_FRACTION`] of the error-test
-//!   tolerance (`‖Δ‖` scaled by the error constant). So a step whose predictor is good
-//!   costs one residual and one solve. At most [`NEWTON_MAX_ITER`] iterations (scipy's
-//!   `NEWTON_MAXITER`); divergence (`ρ ≥ 1`, or a rate too slow to converge in the
-//!   remaining iterations) fails early. [`Options::newton_tol`], when set, replaces the
-//!   fraction.
+//! * Convergence test in the error-test norm (CVODE's form, Hindmarsh et al. Sect.
+//!   2.1): the iteration stops when the Newton error, estimated as `C_k ‖Δ‖ min(1, ρ)`
+//!   with the error constant `C_k`, the scaled correction `‖Δ‖` and the rate `ρ =
+//!   ‖Δ‖/‖Δ_prev‖` measured in this solve (1 on the first iteration: a first iterate is
+//!   accepted when its correction alone is within the bound), is at most
+//!   [`NEWTON_ERROR_FRACTION`] of the error tolerance. A good predictor thus costs one
+//!   residual and one solve. CVODE also trusts a rate remembered from earlier steps on
+//!   the first iteration; with an aged Jacobian that let algebraic components through
+//!   inconsistent by more than the tolerance (the next corrections then do not shrink
+//!   with `h`: step-size underflow on the index-1 test DAE), so it is not done here. At
+//!   most [`NEWTON_MAX_ITER`] iterations (scipy's `NEWTON_MAXITER`); divergence (`ρ ≥
+//!   1`, or a rate too slow to converge in the remaining iterations) fails early.
+//!   [`Options::newton_tol`], when set, replaces the fraction.
 //! * Step size and order as scipy (Shampine & Reichelt Sect. 2.3): after `k + 1` steps of
 //!   the same size, the error estimates of orders `k − 1`, `k`, `k + 1` (from `D_k`, `d`
 //!   and `D_{k+2}`) each propose a step `err_q^{−1/(q+1)}`; the largest wins, times the
@@ -339,8 +344,6 @@ struct Loop {
     jac_current: bool,
     /// `c` of the current factorization (`None`: none valid).
     c_lu: Option<f64>,
-    /// Newton convergence rate remembered across steps (CVODE's `crate`).
-    rate: f64,
     nsing: usize,
     nonfinite_count: usize,
     nsteps: usize,
@@ -670,7 +673,6 @@ impl Bdf {
                         break Err(comp);
                     }
                     st.c_lu = Some(c);
-                    st.rate = 1.0;
                 }
                 let c_lu = st.c_lu.expect("factored above");
                 match self.newton(sys, t_new, c, c_lu, k, &mut st)? {
@@ -781,7 +783,8 @@ impl Bdf {
     ) -> Result<Newton, IntegratorError> {
         let (n, nd) = (self.n, self.n_diff);
         let inv_c = 1.0 / c;
-        // Stale c: CVODE's correction scaling.
+        // Stale c: CVODE's correction scaling, on the differential components (the
+        // algebraic rows of the matrix do not depend on c).
         let scale = if c_lu == c { 1.0 } else { 2.0 * c / (c + c_lu) };
         let econst = ERROR_CONST[order];
         self.y_new.copy_from_slice(&self.y_pred);
@@ -805,7 +808,7 @@ impl Bdf {
             self.stats.newton_iters += 1;
             let mut sum = 0.0;
             for i in 0..n {
-                let dy = self.rhs[i] * scale;
+                let dy = if i < nd { self.rhs[i] * scale } else { self.rhs[i] };
                 self.rhs[i] = dy;
                 sum += (dy / self.scal[i]).powi(2);
             }
@@ -820,16 +823,16 @@ impl Bdf {
                     || r.powi((NEWTON_MAX_ITER - it) as i32) / (1.0 - r) * norm * econst
                         > st.newton_tol
                 {
-                    st.rate = st.rate.max(r.min(1.0));
                     return Ok(Newton::Failed);
                 }
-                st.rate = (0.3 * st.rate).max(r);
             }
             for i in 0..n {
                 self.y_new[i] += self.rhs[i];
                 self.corr[i] += self.rhs[i];
             }
-            if norm == 0.0 || norm * st.rate.min(1.0) * econst <= st.newton_tol {
+            // The rate measured in this solve (none on the first iteration).
+            let rate = if it == 0 { 1.0 } else { (norm / norm_old).min(1.0) };
+            if norm == 0.0 || norm * rate * econst <= st.newton_tol {
                 return Ok(Newton::Converged(it + 1));
             }
             norm_old = norm;
@@ -1014,7 +1017,6 @@ impl Bdf {
             last: false,
             jac_current: true,
             c_lu: None,
-            rate: 1.0,
             nsing: 0,
             nonfinite_count: 0,
             nsteps: 0,

@@ -187,7 +187,8 @@ pub struct FaultArgs {
     /// Integrator absolute tolerance.
     #[arg(long, default_value_t = 1e-7)]
     pub atol: f64,
-    /// Integration method: Radau IIA (the reference) or the Rosenbrock method Rodas5P.
+    /// Integration method: Radau IIA (the reference), the Rosenbrock method Rodas5P or the
+    /// variable-order BDF (NDF).
     #[arg(long, value_enum, default_value = "radau5")]
     pub method: Method,
     /// Network form: the Kron-reduced dense admittance (reduced), bus voltages as

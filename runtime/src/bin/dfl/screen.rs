@@ -63,7 +63,8 @@ pub struct ScreenArgs {
     /// Integrator absolute tolerance.
     #[arg(long, default_value_t = 1e-7)]
     pub atol: f64,
-    /// Integration method: Radau IIA (the reference) or the Rosenbrock method Rodas5P.
+    /// Integration method: Radau IIA (the reference), the Rosenbrock method Rodas5P or the
+    /// variable-order BDF (NDF).
     #[arg(long, value_enum, default_value = "radau5")]
     pub method: Method,
     /// Worker threads (default: all cores).
