@@ -3,11 +3,11 @@
 //! the Rosenbrock method Rodas5P or the variable-order BDF/NDF, all from `dfl_numerics`
 //! with the same problem class, output grid, event and restart semantics.
 
+use dfl_numerics::bdf::Bdf;
 use dfl_numerics::radau5::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
     OutputGrid, Radau5, Stats,
 };
-use dfl_numerics::bdf::Bdf;
 use dfl_numerics::rodas::Rodas5P;
 
 /// Integration method.

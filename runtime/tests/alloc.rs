@@ -91,6 +91,11 @@ fn allocations_do_not_grow_with_steps() {
         (Law::None, ModelKind::OneAxis, Method::Radau5, Unreduced),
         (Law::None, ModelKind::TwoAxis, Method::Radau5, Unreduced),
         (Law::None, ModelKind::TwoAxis, Method::Rodas5P, Unreduced),
+        (Law::None, ModelKind::OneAxis, Method::Bdf, Reduced),
+        (Law::Proposed, ModelKind::OneAxis, Method::Bdf, Reduced),
+        (Law::Existing, ModelKind::TwoAxis, Method::Bdf, Reduced),
+        (Law::None, ModelKind::OneAxis, Method::Bdf, Unreduced),
+        (Law::None, ModelKind::TwoAxis, Method::Bdf, Unreduced),
     ] {
         let (a_short, steps_short, sw_short) = count(law, plant, method, network, 1.5);
         let (a_long, steps_long, sw_long) = count(law, plant, method, network, 5.0);

@@ -1,4 +1,4 @@
-//! The integration methods on the study system: Rodas5P against Radau IIA (the
+//! The integration methods on the study system: Rodas5P and BDF against Radau IIA (the
 //! reference) — trajectories to the tolerance, the same stability verdicts, and the
 //! instant of a limiter switch located by each.
 
@@ -34,7 +34,7 @@ fn max_angle_deviation(a: &SimResult, b: &SimResult) -> f64 {
 }
 
 #[test]
-fn rodas5p_trajectories_agree_with_radau5_to_the_tolerance() {
+fn every_method_agrees_with_radau5_to_the_tolerance() {
     let case = Case::default_study();
     for (law, plant) in [
         (Law::None, ModelKind::OneAxis),
@@ -48,51 +48,53 @@ fn rodas5p_trajectories_agree_with_radau5_to_the_tolerance() {
         tight.atol = 1e-12;
         let reference = simulate_prepared(&prep, &tight).unwrap();
         assert_eq!(reference.method, Method::Radau5);
-        let radau = simulate_prepared(&prep, &base).unwrap();
-        let rodas_spec = SimSpec {
-            method: Method::Rodas5P,
-            ..base.clone()
-        };
-        let rodas = simulate_prepared(&prep, &rodas_spec).unwrap();
-        assert_eq!(rodas.method, Method::Rodas5P);
-        let (d_radau, d_rodas) = (
-            max_angle_deviation(&radau, &reference),
-            max_angle_deviation(&rodas, &reference),
-        );
-        eprintln!(
-            "{} / {}: default tolerance, max angle deviation from the tight Radau5 run: radau5 {d_radau:.2e} deg ({} steps), rodas5p {d_rodas:.2e} deg ({} steps, {} Jacobians); limiter switches {} / {}",
-            law.name(),
-            plant.name(),
-            radau.stats.accepted,
-            rodas.stats.accepted,
-            rodas.stats.jacobian_evals,
-            radau.limiter_switches,
-            rodas.limiter_switches
-        );
-        // The accuracy bar, at the default tolerance.
-        assert!(d_rodas <= 0.01, "rodas5p deviates {d_rodas} deg");
-        assert_eq!(rodas.stable, reference.stable);
-        assert!((rodas.max_separation_deg - reference.max_separation_deg).abs() < 0.01);
-        // Tight Rodas5P against tight Radau5: the two methods solve the same equations.
-        let rodas_tight = simulate_prepared(
-            &prep,
-            &SimSpec {
-                method: Method::Rodas5P,
-                ..tight.clone()
-            },
-        )
-        .unwrap();
-        let d_tight = max_angle_deviation(&rodas_tight, &reference);
-        eprintln!(
-            "  tight: rodas5p vs radau5 {d_tight:.2e} deg, limiter switches {} / {}",
-            rodas_tight.limiter_switches, reference.limiter_switches
-        );
-        assert!(d_tight < 1e-5, "tight runs differ by {d_tight} deg");
-        // The switch counts need not agree exactly: an excursion of E_f off a limit
-        // that lasts less than a step is a general event (the law's value on a limit),
-        // caught at the sub-step test points, whose places depend on the step sequence.
-        if law != Law::None {
-            assert!(rodas.limiter_switches > 0 && rodas_tight.limiter_switches > 0);
+        for method in Method::ALL {
+            let run_spec = SimSpec {
+                method,
+                ..base.clone()
+            };
+            let run = simulate_prepared(&prep, &run_spec).unwrap();
+            assert_eq!(run.method, method);
+            let d = max_angle_deviation(&run, &reference);
+            eprintln!(
+                "{} / {}: default tolerance, max angle deviation from the tight Radau5 run: {} {d:.2e} deg ({} steps, {} residuals, {} Jacobians); limiter switches {} / {}",
+                law.name(),
+                plant.name(),
+                method.name(),
+                run.stats.accepted,
+                run.stats.rhs_evals,
+                run.stats.jacobian_evals,
+                run.limiter_switches,
+                reference.limiter_switches
+            );
+            // The accuracy bar, at the default tolerance.
+            assert!(d <= 0.01, "{} deviates {d} deg", method.name());
+            assert_eq!(run.stable, reference.stable);
+            assert!((run.max_separation_deg - reference.max_separation_deg).abs() < 0.01);
+            // Tight runs against tight Radau5: the methods solve the same equations.
+            let run_tight = simulate_prepared(
+                &prep,
+                &SimSpec {
+                    method,
+                    ..tight.clone()
+                },
+            )
+            .unwrap();
+            let d_tight = max_angle_deviation(&run_tight, &reference);
+            eprintln!(
+                "  tight: {} vs radau5 {d_tight:.2e} deg, limiter switches {} / {}",
+                method.name(),
+                run_tight.limiter_switches,
+                reference.limiter_switches
+            );
+            assert!(d_tight < 1e-5, "tight runs differ by {d_tight} deg");
+            // The switch counts need not agree exactly: an excursion of E_f off a limit
+            // that lasts less than a step is a general event (the law's value on a
+            // limit), caught at the sub-step test points, whose places depend on the
+            // step sequence.
+            if law != Law::None {
+                assert!(run.limiter_switches > 0 && run_tight.limiter_switches > 0);
+            }
         }
     }
 }
@@ -149,11 +151,16 @@ fn first_limiter_switch_instant_agrees() {
         (ev.t, ev.index)
     };
     let (t5, i5) = first_event(Method::Radau5, 1e-10);
-    let (tp, ip) = first_event(Method::Rodas5P, 1e-10);
-    eprintln!("first limiter switch: radau5 t = {t5} (event {i5}), rodas5p t = {tp} (event {ip})");
-    assert_eq!(i5, ip);
     assert!(t5 > 0.1 && t5 < 0.64);
-    assert!((t5 - tp).abs() < 1e-7, "{t5} vs {tp}");
+    for m in [Method::Rodas5P, Method::Bdf] {
+        let (tp, ip) = first_event(m, 1e-10);
+        eprintln!(
+            "first limiter switch: radau5 t = {t5} (event {i5}), {} t = {tp} (event {ip})",
+            m.name()
+        );
+        assert_eq!(i5, ip);
+        assert!((t5 - tp).abs() < 1e-7, "{}: {t5} vs {tp}", m.name());
+    }
     // At the default tolerance both stay within 1e-4 s of the tight instant.
     for m in Method::ALL {
         let (t, i) = first_event(m, 1e-6);

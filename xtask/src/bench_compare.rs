@@ -16,9 +16,10 @@
 //! per tolerance and method, with the fastest setting of each method whose error is at most
 //! [`MAX_ERR_DEG`]. A tolerance equal to the default pair reuses the main run. Every error is
 //! taken against one reference trajectory (the main run's; see `bench_compare.py`).
-//! Each tolerance also runs `dfl bench --method rodas5p --rtol R --atol R/10` (rows
-//! [`DFL_RODAS5P`]; its error is that run's `max_dev_deg`, against the same tight Radau5
-//! reference, which `dfl bench` recomputes deterministically in every run).
+//! Each tolerance also runs `dfl bench --method rodas5p --rtol R --atol R/10` and `dfl
+//! bench --method bdf ...` (rows [`DFL_RODAS5P`], [`DFL_BDF`]; the error of each is that
+//! run's `max_dev_deg`, against the same tight Radau5 reference, which `dfl bench`
+//! recomputes deterministically in every run).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -53,6 +54,13 @@ pub const MAX_ERR_DEG: f64 = 0.01;
 pub const DFL: &str = "dfl";
 /// dfl with `--method rodas5p` (the Rosenbrock method; [`DFL`] is the default, Radau IIA).
 pub const DFL_RODAS5P: &str = "dfl rodas5p";
+/// dfl with `--method bdf` (the variable-order BDF/NDF).
+pub const DFL_BDF: &str = "dfl bdf";
+/// The sweep's extra dfl methods: (`--method` name, sweep-entry key, row name).
+pub const DFL_EXTRA_METHODS: [(&str, &str, &str); 2] = [
+    ("rodas5p", "dfl_rodas5p", DFL_RODAS5P),
+    ("bdf", "dfl_bdf", DFL_BDF),
+];
 pub const CVODES: &str = "casadi cvodes";
 pub const IDAS: &str = "casadi idas";
 
@@ -269,8 +277,10 @@ pub fn wp_rows(sweep: &Value) -> Vec<WpRow> {
         if let Some(d) = e.get("dfl") {
             out.extend(row(DFL, d));
         }
-        if let Some(d) = e.get("dfl_rodas5p") {
-            out.extend(row(DFL_RODAS5P, d));
+        for (_, key, name) in DFL_EXTRA_METHODS {
+            if let Some(d) = e.get(key) {
+                out.extend(row(name, d));
+            }
         }
         for r in e
             .get("results")
@@ -328,6 +338,15 @@ pub fn wp_methods(rows: &[WpRow]) -> Vec<&str> {
     m
 }
 
+/// The fastest setting within `max_err` deg over every dfl method (Radau IIA and
+/// [`DFL_EXTRA_METHODS`]), for a target that asks for the fastest dfl.
+pub fn fastest_dfl_within(rows: &[WpRow], max_err: f64) -> Option<&WpRow> {
+    std::iter::once(DFL)
+        .chain(DFL_EXTRA_METHODS.iter().map(|m| m.2))
+        .filter_map(|m| fastest_within(rows, m, max_err))
+        .min_by(|a, b| a.median_us.total_cmp(&b.median_us))
+}
+
 /// The Markdown work-precision table; the fastest setting of each method within `max_err`
 /// deg is marked `*` (see [`wp_legend`]).
 pub fn wp_table(rows: &[WpRow], max_err: f64) -> String {
@@ -356,7 +375,8 @@ pub fn wp_table(rows: &[WpRow], max_err: f64) -> String {
 pub fn wp_legend(max_err: f64) -> String {
     format!(
         "Marked *: the fastest setting of its method whose largest error is ≤ {max_err} deg. \
-         {DFL}: Radau IIA (the default `--method radau5`); {DFL_RODAS5P}: `--method rodas5p`."
+         {DFL}: Radau IIA (the default `--method radau5`); {DFL_RODAS5P}: `--method rodas5p`; \
+         {DFL_BDF}: `--method bdf`."
     )
 }
 
@@ -409,14 +429,16 @@ pub fn wp_summary(rows: &[WpRow], max_err: f64) -> Vec<String> {
             "CVODES / dfl at ≤ {max_err} deg: not defined (a method has no setting within {max_err} deg)"
         )),
     }
-    if let (Some(d), Some(c)) = (
-        fastest_within(rows, DFL_RODAS5P, max_err),
-        fastest_within(rows, CVODES, max_err),
-    ) {
-        out.push(format!(
-            "CVODES / {DFL_RODAS5P} at ≤ {max_err} deg, each at its fastest such setting: {:.2}×",
-            c.median_us / d.median_us
-        ));
+    for (_, _, name) in DFL_EXTRA_METHODS {
+        if let (Some(d), Some(c)) = (
+            fastest_within(rows, name, max_err),
+            fastest_within(rows, CVODES, max_err),
+        ) {
+            out.push(format!(
+                "CVODES / {name} at ≤ {max_err} deg, each at its fastest such setting: {:.2}×",
+                c.median_us / d.median_us
+            ));
+        }
     }
     out
 }
@@ -455,6 +477,13 @@ pub fn wp_json(rows: &[WpRow], max_err: f64) -> Value {
         "cvodes_over_dfl_at_max_err": ratio,
         "cvodes_over_dfl_rodas5p_at_max_err": match (
             fastest_within(rows, DFL_RODAS5P, max_err),
+            fastest_within(rows, CVODES, max_err),
+        ) {
+            (Some(d), Some(c)) => Some(c.median_us / d.median_us),
+            _ => None,
+        },
+        "cvodes_over_dfl_bdf_at_max_err": match (
+            fastest_within(rows, DFL_BDF, max_err),
             fastest_within(rows, CVODES, max_err),
         ) {
             (Some(d), Some(c)) => Some(c.median_us / d.median_us),
@@ -545,7 +574,8 @@ pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
 
     // The sweep's problems: the main run's file where the tolerances are its own.
     let mut sweep_runs: Vec<SweepRun> = Vec::new();
-    let mut rodas_runs: Vec<std::result::Result<Value, String>> = Vec::new();
+    // Per tolerance, the extra methods' entries ([`DFL_EXTRA_METHODS`] order).
+    let mut extra_runs: Vec<Vec<std::result::Result<Value, String>>> = Vec::new();
     if !o.tolerances.is_empty() {
         let main: Value = serde_json::from_slice(
             &std::fs::read(&problem)
@@ -571,23 +601,28 @@ pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
                     })
             };
             sweep_runs.push((rtol, atol, run));
-            let rodas = run_dfl_bench_method(
-                &dfl,
-                root,
-                o.repeat,
-                Some((rtol, atol)),
-                None,
-                Some("rodas5p"),
-            )
-            .map(|v| rodas_entry(&v))
-            .map_err(|e| {
-                format!(
-                    "{DFL_RODAS5P} at rtol {}: {}",
-                    tol(rtol),
-                    format!("{e:#}").lines().next().unwrap_or("")
-                )
-            });
-            rodas_runs.push(rodas);
+            let extra = DFL_EXTRA_METHODS
+                .iter()
+                .map(|&(method, _, name)| {
+                    run_dfl_bench_method(
+                        &dfl,
+                        root,
+                        o.repeat,
+                        Some((rtol, atol)),
+                        None,
+                        Some(method),
+                    )
+                    .map(|v| rodas_entry(&v))
+                    .map_err(|e| {
+                        format!(
+                            "{name} at rtol {}: {}",
+                            tol(rtol),
+                            format!("{e:#}").lines().next().unwrap_or("")
+                        )
+                    })
+                })
+                .collect();
+            extra_runs.push(extra);
         }
     }
 
@@ -662,15 +697,17 @@ pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
                 }),
             });
         }
-        for (entry, rodas) in sweep.iter_mut().zip(rodas_runs) {
-            match rodas {
-                Ok(v) => entry["dfl_rodas5p"] = v,
-                Err(e) => {
-                    if !entry["errors"].is_array() {
-                        entry["errors"] = Value::Array(Vec::new());
-                    }
-                    if let Some(a) = entry["errors"].as_array_mut() {
-                        a.push(Value::String(e));
+        for (entry, extra) in sweep.iter_mut().zip(extra_runs) {
+            for ((_, key, _), run) in DFL_EXTRA_METHODS.iter().zip(extra) {
+                match run {
+                    Ok(v) => entry[*key] = v,
+                    Err(e) => {
+                        if !entry["errors"].is_array() {
+                            entry["errors"] = Value::Array(Vec::new());
+                        }
+                        if let Some(a) = entry["errors"].as_array_mut() {
+                            a.push(Value::String(e));
+                        }
                     }
                 }
             }
@@ -680,7 +717,7 @@ pub fn collect(o: &BenchOptions) -> Result<(Value, Value)> {
     Ok((dfl_json, cmp))
 }
 
-/// The sweep entry of a `dfl bench --method rodas5p --json` run: its timing, steps and
+/// The sweep entry of a `dfl bench --method rodas5p|bdf --json` run: its timing, steps and
 /// error against the tight Radau5 reference (`max_dev_deg`) as `max_err_ref_deg`.
 pub fn rodas_entry(v: &Value) -> Value {
     serde_json::json!({
@@ -922,6 +959,42 @@ mod tests {
         assert!(sum[2].contains("not defined"));
         assert!(wp_json(&r, MAX_ERR_DEG)["cvodes_over_dfl_at_max_err"].is_null());
         assert!(wp_rows(&json!(null)).is_empty());
+    }
+
+    #[test]
+    fn bdf_rows_beside_rodas_rows() {
+        let rodas = json!({"median_us": 90.0, "steps": 60, "rhs_evals": 480,
+            "jacobian_evals": 60, "repeat": 50, "max_dev_deg": 5e-3, "method": "rodas5p"});
+        let bdf = json!({"median_us": 75.0, "steps": 230, "rhs_evals": 400,
+            "jacobian_evals": 3, "repeat": 50, "max_dev_deg": 2e-2, "method": "bdf"});
+        let bdf_tight = json!({"median_us": 120.0, "steps": 300, "rhs_evals": 560,
+            "jacobian_evals": 3, "repeat": 50, "max_dev_deg": 3e-3, "method": "bdf"});
+        let sw = json!([{"rtol": 1e-5, "atol": 1e-6,
+            "dfl": {"median_us": 100.0, "steps": 70, "max_err_ref_deg": 4e-3},
+            "dfl_rodas5p": rodas_entry(&rodas), "dfl_bdf": rodas_entry(&bdf),
+            "results": [{"method": "casadi cvodes", "median_us": 600.0, "steps": 90,
+                         "max_err_ref_deg": 9e-3}]},
+            {"rtol": 1e-6, "atol": 1e-7, "dfl_bdf": rodas_entry(&bdf_tight)}]);
+        let r = wp_rows(&sw);
+        assert_eq!(wp_methods(&r), vec![DFL, DFL_RODAS5P, DFL_BDF, CVODES]);
+        // The 1e-5 BDF run misses 0.01 deg: its fastest accurate setting is at 1e-6.
+        let d = fastest_within(&r, DFL_BDF, MAX_ERR_DEG).unwrap();
+        assert_eq!((d.rtol, d.median_us), (1e-6, 120.0));
+        assert_eq!(d.steps, "300 (560 f-evals)");
+        let t = wp_table(&r, MAX_ERR_DEG);
+        assert!(t.contains("| 1e-6 | dfl bdf * | 120.0 |"), "{t}");
+        assert!(t.contains("| 1e-5 | dfl bdf | 75.0 |"), "{t}");
+        let sum = wp_summary(&r, MAX_ERR_DEG);
+        assert!(sum.last().unwrap().contains("CVODES / dfl bdf"), "{sum:?}");
+        assert!(sum.last().unwrap().ends_with(": 5.00×"), "{sum:?}");
+        assert_eq!(
+            wp_json(&r, MAX_ERR_DEG)["cvodes_over_dfl_bdf_at_max_err"],
+            5.0
+        );
+        assert!(wp_legend(MAX_ERR_DEG).contains("`--method bdf`"));
+        // The fastest dfl method within 0.01 deg: Rodas5P's 90 µs.
+        let best = fastest_dfl_within(&r, MAX_ERR_DEG).unwrap();
+        assert_eq!((best.method.as_str(), best.median_us), (DFL_RODAS5P, 90.0));
     }
 
     #[test]

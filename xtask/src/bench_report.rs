@@ -23,7 +23,8 @@ use dfl_numerics::fit::loglog_slope;
 use serde_json::Value;
 
 use crate::bench_compare::{
-    self, BenchOptions, CVODES, DFL, MAX_ERR_DEG, WpRow, describe_fastest, fastest_within, sci, tol,
+    self, BenchOptions, CVODES, DFL, MAX_ERR_DEG, WpRow, describe_fastest, fastest_dfl_within,
+    fastest_within, sci, tol,
 };
 use crate::python::tail;
 
@@ -216,7 +217,8 @@ pub fn issue12_table(
             format!("{}; {acc}", verdict_max(ratio, 1.5, "×", 2)),
         );
     }
-    let d = wp.and_then(|w| fastest_within(w, DFL, MAX_ERR_DEG));
+    // The fastest dfl method (Radau IIA, Rodas5P or BDF), each at its fastest setting.
+    let d = wp.and_then(|w| fastest_dfl_within(w, MAX_ERR_DEG));
     let c = wp.and_then(|w| fastest_within(w, CVODES, MAX_ERR_DEG));
     let ratio = match (d, c) {
         (Some(d), Some(c)) if d.median_us > 0.0 => Some(c.median_us / d.median_us),
@@ -226,8 +228,9 @@ pub fn issue12_table(
         "study simulation, no control, ≥ 14× faster than CasADi CVODES, each at its fastest tolerance within 0.01 deg",
         match (d, c) {
             (Some(d), Some(c)) => format!(
-                "{}× (dfl {:.1} µs at rtol {}, CVODES {:.1} µs at rtol {}; work-precision sweep below)",
+                "{}× ({} {:.1} µs at rtol {}, CVODES {:.1} µs at rtol {}; work-precision sweep below)",
                 opt(ratio, 2),
+                d.method,
                 d.median_us,
                 tol(d.rtol),
                 c.median_us,

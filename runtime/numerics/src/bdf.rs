@@ -40,19 +40,18 @@
 //!   + c_LU)` (CVODE's `2/(1 + γ̄)`, A. C. Hindmarsh et al., *SUNDIALS*, ACM TOMS 31,
 //!   363 (2005), and the CVODE guide, Sect. 2.1). A failure with a stale LU refactors
 //!   at the current `c` first.
-//! * Convergence test in the error-test norm (CVODE's form, Hindmarsh et al. Sect.
-//!   2.1): the iteration stops when the Newton error, estimated as `C_k ‖Δ‖ min(1, ρ)`
-//!   with the error constant `C_k`, the scaled correction `‖Δ‖` and the rate `ρ =
-//!   ‖Δ‖/‖Δ_prev‖` measured in this solve (1 on the first iteration: a first iterate is
-//!   accepted when its correction alone is within the bound), is at most
-//!   [`NEWTON_ERROR_FRACTION`] of the error tolerance. A good predictor thus costs one
-//!   residual and one solve. CVODE also trusts a rate remembered from earlier steps on
-//!   the first iteration; with an aged Jacobian that let algebraic components through
-//!   inconsistent by more than the tolerance (the next corrections then do not shrink
-//!   with `h`: step-size underflow on the index-1 test DAE), so it is not done here. At
-//!   most [`NEWTON_MAX_ITER`] iterations (scipy's `NEWTON_MAXITER`); divergence (`ρ ≥
-//!   1`, or a rate too slow to converge in the remaining iterations) fails early.
-//!   [`Options::newton_tol`], when set, replaces the fraction.
+//! * Convergence test in the error-test norm (the form of CVODE's test, Hindmarsh et
+//!   al. Sect. 2.1): the iteration stops when the last correction, scaled by the error
+//!   constant, `C_k ‖Δ‖`, is at most [`NEWTON_ERROR_FRACTION`] of the error tolerance
+//!   (for a contracting iteration the remaining Newton error is smaller). A good
+//!   predictor thus costs one residual and one solve. CVODE multiplies by `min(1, ρ)`
+//!   with a convergence rate `ρ` remembered from earlier steps or measured in this
+//!   solve; both let the index-1 test DAE's algebraic component through inconsistent by
+//!   more than the tolerance here (the next corrections then do not shrink with `h`: a
+//!   step-size underflow), so neither is used. At most [`NEWTON_MAX_ITER`] iterations
+//!   (scipy's `NEWTON_MAXITER`); divergence (`ρ ≥ 1`, or a rate too slow to converge in
+//!   the remaining iterations) fails early. [`Options::newton_tol`], when set,
+//!   replaces the fraction.
 //! * Step size and order as scipy (Shampine & Reichelt Sect. 2.3): after `k + 1` steps of
 //!   the same size, the error estimates of orders `k − 1`, `k`, `k + 1` (from `D_k`, `d`
 //!   and `D_{k+2}`) each propose a step `err_q^{−1/(q+1)}`; the largest wins, times the
@@ -666,7 +665,14 @@ impl Bdf {
                     if let Err(comp) = self.lin.factor_real(1.0 / c) {
                         st.c_lu = None;
                         if !st.jac_current {
-                            jacobian_at(&mut self.lin, &mut self.stats, sys, t_new, &self.y_pred, h)?;
+                            jacobian_at(
+                                &mut self.lin,
+                                &mut self.stats,
+                                sys,
+                                t_new,
+                                &self.y_pred,
+                                h,
+                            )?;
                             st.jac_current = true;
                             continue;
                         }
@@ -697,7 +703,14 @@ impl Bdf {
                             continue;
                         }
                         if !st.jac_current {
-                            jacobian_at(&mut self.lin, &mut self.stats, sys, t_new, &self.y_pred, h)?;
+                            jacobian_at(
+                                &mut self.lin,
+                                &mut self.stats,
+                                sys,
+                                t_new,
+                                &self.y_pred,
+                                h,
+                            )?;
                             st.jac_current = true;
                             st.c_lu = None;
                             continue;
@@ -808,7 +821,11 @@ impl Bdf {
             self.stats.newton_iters += 1;
             let mut sum = 0.0;
             for i in 0..n {
-                let dy = if i < nd { self.rhs[i] * scale } else { self.rhs[i] };
+                let dy = if i < nd {
+                    self.rhs[i] * scale
+                } else {
+                    self.rhs[i]
+                };
                 self.rhs[i] = dy;
                 sum += (dy / self.scal[i]).powi(2);
             }
@@ -830,9 +847,7 @@ impl Bdf {
                 self.y_new[i] += self.rhs[i];
                 self.corr[i] += self.rhs[i];
             }
-            // The rate measured in this solve (none on the first iteration).
-            let rate = if it == 0 { 1.0 } else { (norm / norm_old).min(1.0) };
-            if norm == 0.0 || norm * rate * econst <= st.newton_tol {
+            if norm == 0.0 || norm * econst <= st.newton_tol {
                 return Ok(Newton::Converged(it + 1));
             }
             norm_old = norm;

@@ -15,22 +15,22 @@
 //!   sparse LU, faer's, with the symbolic analysis reused across steps).
 //! * [`fit`] — least-squares fits of measured series (the exponent of a power law).
 
+pub mod bdf;
 pub mod care;
 mod events;
 pub mod fit;
 mod linsolve;
 mod lu;
-pub mod bdf;
 pub mod radau5;
 mod reduced;
 pub mod rodas;
 pub mod sparse;
 
+pub use bdf::Bdf;
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
 pub use radau5::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
     OutputGrid, Radau5, Stats, SystemError, Tolerance,
 };
-pub use bdf::Bdf;
 pub use rodas::Rodas5P;
 pub use sparse::SparsePattern;

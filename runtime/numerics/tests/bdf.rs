@@ -253,7 +253,10 @@ fn component_events_see_a_double_crossing_the_step_ends_miss() {
     let (general, hmin) = run(false);
     let (times, _) = run(true);
     eprintln!("general {general:?}, component {times:?}, smallest step {hmin}");
-    assert!(general.len() < 2, "the step ends miss the graze: {general:?}");
+    assert!(
+        general.len() < 2,
+        "the step ends miss the graze: {general:?}"
+    );
     assert_eq!(times.len(), 2, "both crossings: {times:?}");
     let exact = [level.asin(), PI - level.asin()];
     for (t, e) in times.iter().zip(exact) {
@@ -352,8 +355,14 @@ fn bad_input_and_system_errors_are_typed() {
         Err(IntegratorError::InvalidInput(_))
     ));
     let mut b = Bdf::new(2, 2, Options::default()).unwrap();
-    assert!(matches!(b.set_max_order(0), Err(IntegratorError::InvalidInput(_))));
-    assert!(matches!(b.set_max_order(6), Err(IntegratorError::InvalidInput(_))));
+    assert!(matches!(
+        b.set_max_order(0),
+        Err(IntegratorError::InvalidInput(_))
+    ));
+    assert!(matches!(
+        b.set_max_order(6),
+        Err(IntegratorError::InvalidInput(_))
+    ));
     let mut s = manufactured();
     let mut y = [1.0];
     assert!(matches!(

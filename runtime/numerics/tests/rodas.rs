@@ -197,7 +197,6 @@ fn stiff_van_der_pol() {
     assert!(r.stats().accepted < 2000, "{:?}", r.stats());
 }
 
-
 #[test]
 fn oscillator_roots_match_k_pi_over_omega_and_grid_points_reported_once() {
     let omega = 2.0;

@@ -150,7 +150,6 @@ pub fn no_out(_: f64, _: &[f64]) -> Control {
     Control::Continue
 }
 
-
 /// y1' = y2, y2' = −ω² y1 with the event g = y1 (a component event when `component`).
 pub fn oscillator_events(omega: f64, component: bool) -> FnSys {
     let w2 = omega * omega;
