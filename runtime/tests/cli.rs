@@ -278,47 +278,52 @@ fn method_flag_selects_the_integrator() {
     ];
     let radau = dfl_json(&base);
     assert_eq!(radau["method"], "radau5", "the default method");
-    let mut args = base.to_vec();
-    args.extend(["--method", "rodas5p"]);
-    let rodas = dfl_json(&args);
-    assert_eq!(rodas["method"], "rodas5p");
-    assert_eq!(
-        rodas["stable"],
-        Value::Bool(true),
-        "seed: stable at t1 = 0.64 s"
-    );
-    let (a, b) = (numbers(&radau, "final_deg"), numbers(&rodas, "final_deg"));
-    for (x, y) in a.iter().zip(&b) {
-        assert!((x - y).abs() < 0.01, "final angles {a:?} vs {b:?}");
+    for method in ["rodas5p", "bdf"] {
+        let mut args = base.to_vec();
+        args.extend(["--method", method]);
+        let run = dfl_json(&args);
+        assert_eq!(run["method"], method);
+        assert_eq!(
+            run["stable"],
+            Value::Bool(true),
+            "seed: stable at t1 = 0.64 s"
+        );
+        let (a, b) = (numbers(&radau, "final_deg"), numbers(&run, "final_deg"));
+        for (x, y) in a.iter().zip(&b) {
+            assert!(
+                (x - y).abs() < 0.01,
+                "{method}: final angles {a:?} vs {b:?}"
+            );
+        }
+        let m = dfl_json(&[
+            "bench",
+            "--scenario",
+            "study",
+            "--method",
+            method,
+            "--repeat",
+            "2",
+            "--json",
+        ]);
+        assert_eq!(m["method"], method);
+        assert!(m["max_dev_deg"].as_f64().unwrap() < 0.01);
+        let m = dfl_json(&[
+            "cct", "--op", "II", "--lambda", "0.005", "--tol", "1e-2", "--max", "1", "--method",
+            method, "--json",
+        ]);
+        let (lo, hi) = (
+            m["lower_s"].as_f64().unwrap(),
+            m["upper_s"].as_f64().unwrap(),
+        );
+        assert!(
+            lo < 0.66 && hi > 0.64,
+            "{method}: seed bracket 0.64..0.66 s: [{lo}, {hi}]"
+        );
     }
-    let m = dfl_json(&[
-        "bench",
-        "--scenario",
-        "study",
-        "--method",
-        "rodas5p",
-        "--repeat",
-        "2",
-        "--json",
-    ]);
-    assert_eq!(m["method"], "rodas5p");
-    assert!(m["max_dev_deg"].as_f64().unwrap() < 0.01);
-    let m = dfl_json(&[
-        "cct", "--op", "II", "--lambda", "0.005", "--tol", "1e-2", "--max", "1", "--method",
-        "rodas5p", "--json",
-    ]);
-    let (lo, hi) = (
-        m["lower_s"].as_f64().unwrap(),
-        m["upper_s"].as_f64().unwrap(),
-    );
-    assert!(
-        lo < 0.66 && hi > 0.64,
-        "seed bracket 0.64..0.66 s: [{lo}, {hi}]"
-    );
     expect_bad(
         &[
-            "simulate", "--op", "II", "--lambda", "0.005", "--t1", "0.6", "--method", "bdf",
+            "simulate", "--op", "II", "--lambda", "0.005", "--t1", "0.6", "--method", "ode15s",
         ],
-        Some("bdf"),
+        Some("ode15s"),
     );
 }

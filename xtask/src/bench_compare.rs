@@ -790,7 +790,7 @@ pub fn run(o: &BenchOptions) -> Result<()> {
     if let Some(wp) = &wp {
         println!();
         println!(
-            "Work-precision: dfl (Radau IIA and Rodas5P), CVODES and IDAS at each relative tolerance rtol, absolute \
+            "Work-precision: dfl (Radau IIA, Rodas5P and BDF), CVODES and IDAS at each relative tolerance rtol, absolute \
              tolerance rtol/10 (scipy at the default tolerance only, above); errors against one \
              tight reference (dfl at rtol 1e-10, atol 1e-12) for every tolerance."
         );

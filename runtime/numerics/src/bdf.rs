@@ -144,6 +144,7 @@ const ND: usize = MAX_ORDER + 3;
 
 /// scipy's `compute_R(order, factor)`: `R[i][j] = Π_{l≤i} M[l][j]` with `M[0][·] = 1`,
 /// `M[i][j] = (i − 1 − ρ j)/i` for `i, j ≥ 1`, `M[i][0] = 0` for `i ≥ 1`.
+#[allow(clippy::needless_range_loop)] // the matrix recurrence reads best indexed
 fn compute_r(order: usize, factor: f64) -> [[f64; MAX_ORDER + 1]; MAX_ORDER + 1] {
     let mut r = [[0.0; MAX_ORDER + 1]; MAX_ORDER + 1];
     for v in r[0].iter_mut().take(order + 1) {
@@ -611,6 +612,7 @@ impl Bdf {
     /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`): the contract of
     /// [`crate::radau5::Radau5::integrate`] (output points, stops, events, the state
     /// returned in `y`).
+    #[allow(clippy::needless_range_loop)] // component loops over several buffers
     pub fn integrate<Y, O>(
         &mut self,
         sys: &mut Y,
@@ -857,6 +859,7 @@ impl Bdf {
 
     /// RMS of `econst · corr / (atol + rtol·max(|D_0|, |y_new|))` over the first `n_err`
     /// components; non-finite as 1e10.
+    #[allow(clippy::needless_range_loop)]
     fn error_norm(&mut self, econst: f64, n_err: usize) -> f64 {
         let rtol = self.opts.rtol;
         let v = &self.corr;
