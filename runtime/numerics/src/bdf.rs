@@ -60,6 +60,9 @@
 //!   err^{−1/(k+1)})` at the same order. [`Options::predictive_controller`], the Radau
 //!   Newton options (`newton_max_iter`, `jacobian_reuse_theta`, `lu_reuse_band`,
 //!   `lu_stale_band`) do not apply.
+//! * [`Options::fixed_step`] (reference and test runs): every converged step is accepted
+//!   at the fixed size and the order stays 1 (backward Euler), since order selection
+//!   needs the error estimates; [`Bdf::set_max_order`] caps the order of adaptive runs.
 //! * Start (each call): order 1, `D_1 = h y'(t_0)` with the differential rates from `F`
 //!   and the algebraic rates `z' = −F_z⁻¹ (F_x x' + ∂F_z/∂t)` from the Jacobian (so the
 //!   first predictor is first-order accurate in every component); the initial step as
