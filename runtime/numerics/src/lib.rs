@@ -6,6 +6,9 @@
 //! * [`rodas`] — Rodas5P, an 8-stage linearly implicit Rosenbrock method (order
 //!   5(4), stiffly accurate) for the same problem class and the same API, with its
 //!   own dense output; one Jacobian and one LU per step, no Newton iteration.
+//! * [`bdf`] — variable-step, variable-order (1–5) BDF/NDF (Shampine & Reichelt,
+//!   `ode15s`; scipy's difference-array form) for the same problem class and API:
+//!   simplified Newton with Jacobian and LU reuse across steps.
 //! * [`care`] — continuous algebraic Riccati equation by the matrix sign
 //!   function, with the LQ gain and closed-loop eigenvalues.
 //! * [`sparse`] — the CSC pattern of a sparse Jacobian (the integrator then uses a
@@ -14,6 +17,7 @@
 //!   integrator (faer's, COLAMD ordering), and the fill-in of its factors.
 //! * [`fit`] — least-squares fits of measured series (the exponent of a power law).
 
+pub mod bdf;
 pub mod care;
 mod events;
 pub mod fit;
@@ -25,6 +29,7 @@ pub mod rodas;
 pub mod sparse;
 pub mod sparse_lu;
 
+pub use bdf::Bdf;
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
 pub use radau5::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
