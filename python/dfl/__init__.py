@@ -185,7 +185,7 @@ class Case:
         angles are relative to (default: the infinite bus, or the centre of inertia).
 
         ``method``: the integrator, as ``--method`` (``radau5``, the default and reference,
-        or ``rodas5p``); ``network``: the network form, as ``--network`` (``reduced``, the
+        ``rodas5p`` or ``bdf``); ``network``: the network form, as ``--network`` (``reduced``, the
         Kron-reduced dense form; ``unreduced``, bus voltages as unknowns with a sparse LU,
         runs without a law only; ``auto``)."""
         run = self._native.simulate(
