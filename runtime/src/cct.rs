@@ -2,6 +2,7 @@
 
 use crate::case::Case;
 use crate::error::Result;
+use crate::profile::Profile;
 use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
 
 /// Bracket of the critical clearing time.
@@ -13,6 +14,10 @@ pub struct CctBracket {
     pub upper_s: Option<f64>,
     /// Simulations run.
     pub simulations: usize,
+    /// The summed profile of the simulations when the spec asked for one
+    /// ([`SimSpec::profile`]).
+    #[serde(skip)]
+    pub profile: Option<Profile>,
 }
 
 /// Search the CCT of `spec` (its `fault.t1_s` is varied) in `(t0, t0 + max]` to `tol`.
@@ -37,6 +42,7 @@ pub fn critical_clearing_time(
         None => t0 + max,
     };
     let mut runs = 0usize;
+    let mut profile: Option<Profile> = None;
     let mut stable_at = |t1: f64, prep: &mut Option<Prepared>| -> Result<bool> {
         let mut s = spec.clone();
         s.fault.t1_s = t1;
@@ -46,7 +52,11 @@ pub fn critical_clearing_time(
             *prep = Some(prepare(case, &s)?);
         }
         let p = prep.as_ref().expect("prepared above");
-        Ok(simulate_prepared(p, &s)?.stable)
+        let r = simulate_prepared(p, &s)?;
+        if let Some(pr) = &r.profile {
+            profile.get_or_insert_with(Profile::default).add(pr);
+        }
+        Ok(r.stable)
     };
     let mut prep = None;
     let first = (t0 + tol).min(hi_limit);
@@ -55,6 +65,7 @@ pub fn critical_clearing_time(
             lower_s: None,
             upper_s: Some(first),
             simulations: runs,
+            profile,
         });
     }
     if stable_at(hi_limit, &mut prep)? {
@@ -62,6 +73,7 @@ pub fn critical_clearing_time(
             lower_s: Some(hi_limit),
             upper_s: None,
             simulations: runs,
+            profile,
         });
     }
     let (mut lo, mut hi) = (first, hi_limit);
@@ -77,5 +89,6 @@ pub fn critical_clearing_time(
         lower_s: Some(lo),
         upper_s: Some(hi),
         simulations: runs,
+        profile,
     })
 }

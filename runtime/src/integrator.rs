@@ -3,6 +3,7 @@
 //! the Rosenbrock method Rodas5P, both from `dfl_numerics` with the same problem class,
 //! output grid, event and restart semantics.
 
+use dfl_numerics::Timings;
 use dfl_numerics::radau5::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
     OutputGrid, Radau5, Stats,
@@ -153,6 +154,22 @@ impl Integrator {
         match self {
             Integrator::Radau5(r) => r.set_initial_step(h0),
             Integrator::Rodas5P(r) => r.set_initial_step(h0),
+        }
+    }
+
+    /// [`Radau5::set_timing`] / [`Rodas5P::set_timing`].
+    pub fn set_timing(&mut self, on: bool) {
+        match self {
+            Integrator::Radau5(r) => r.set_timing(on),
+            Integrator::Rodas5P(r) => r.set_timing(on),
+        }
+    }
+
+    /// [`Radau5::timings`] / [`Rodas5P::timings`].
+    pub fn timings(&self) -> Timings {
+        match self {
+            Integrator::Radau5(r) => r.timings(),
+            Integrator::Rodas5P(r) => r.timings(),
         }
     }
 

@@ -23,6 +23,7 @@ pub mod network_dae;
 pub mod output;
 pub mod plant;
 pub mod plot;
+pub mod profile;
 pub mod scenario;
 pub mod study;
 pub mod sweep;

@@ -11,6 +11,9 @@ use crate::models::{Law, machine_data};
 use crate::network::{Network, ScheduledStage, Stage};
 use crate::network_dae::{NetworkForm, UnreducedNetwork, UnreducedPlant};
 use crate::plant::{ControllerParams, Layout, MachineParams, MachineSignals, Plant, RateForm};
+use crate::profile::{
+    self, PlantTimes, Profile, Profiled, RunClock, integrate_section, restart_section,
+};
 use dfl_numerics::radau5::{ConsistencyOptions, Control, DaeSystem, Options, OutputGrid, Stats};
 use nalgebra::DMatrix;
 
@@ -85,6 +88,9 @@ pub struct SimSpec {
     /// The network form (`--network`): Kron-reduced (default), unreduced (bus voltages
     /// as unknowns, sparse LU; runs without a law), or chosen by size.
     pub network: NetworkForm,
+    /// Split the run's wall time into phases ([`crate::profile`], `dfl bench
+    /// --profile`); the result's [`SimResult::profile`]. Off by default.
+    pub profile: bool,
 }
 
 /// A three-phase bus fault at `t0` through `r_f + j x_f`, removed at `t1` together with
@@ -170,6 +176,7 @@ impl SimSpec {
             events: None,
             angle_ref: None,
             rate_form: RateForm::default(),
+            profile: false,
             network: NetworkForm::default(),
         }
     }
@@ -205,6 +212,8 @@ pub struct SimResult {
     pub t_unstable: Option<f64>,
     /// Field-voltage limiter switches (events located by the integrator).
     pub limiter_switches: usize,
+    /// The phases of the run's wall time when [`SimSpec::profile`] was set.
+    pub profile: Option<Profile>,
 }
 
 /// Bound on limiter switches in one run (chattering guard).
@@ -653,14 +662,24 @@ pub fn simulate(case: &Case, spec: &SimSpec) -> Result<SimResult> {
 
 /// Run one simulation on a prepared case (in the network form it was prepared for).
 pub fn simulate_prepared(prep: &Prepared, spec: &SimSpec) -> Result<SimResult> {
+    // A profiled run wraps the plant in timers (a separate instantiation of the loop:
+    // the default one reads no clock).
     if prep.unreduced.is_some() {
         let plant = build_unreduced_plant(prep, spec)?;
         let y = initial_unreduced_vector(prep, &plant);
-        run(prep, spec, plant, y)
+        if spec.profile {
+            run(prep, spec, Profiled::new(plant), y)
+        } else {
+            run(prep, spec, plant, y)
+        }
     } else {
         let plant = build_plant(prep, spec)?;
         let y = initial_vector(prep, &plant);
-        run(prep, spec, plant, y)
+        if spec.profile {
+            run(prep, spec, Profiled::new(plant), y)
+        } else {
+            run(prep, spec, plant, y)
+        }
     }
 }
 
@@ -683,6 +702,58 @@ pub(crate) trait StudyPlant: DaeSystem {
     fn signals(&self) -> &[MachineSignals];
     fn guard_hits(&self) -> u64;
     fn unknown_name(&self, k: usize) -> String;
+    /// The timers of a profiled plant ([`crate::profile::Profiled`]); `None` otherwise.
+    fn plant_times(&mut self) -> Option<&mut PlantTimes> {
+        None
+    }
+}
+
+impl<P: StudyPlant> StudyPlant for Profiled<P> {
+    fn layout(&self) -> &Layout {
+        self.inner.layout()
+    }
+    fn models(&self) -> &[ModelKind] {
+        self.inner.models()
+    }
+    fn omega_0(&self) -> f64 {
+        self.inner.omega_0()
+    }
+    fn e_q_const(&self, i: usize) -> f64 {
+        self.inner.e_q_const(i)
+    }
+    fn law(&self) -> Law {
+        self.inner.law()
+    }
+    fn set_stage(&mut self, prep: &Prepared, k: usize) {
+        self.inner.set_stage(prep, k);
+    }
+    fn set_targets(&mut self, delta_0: &[f64]) {
+        self.inner.set_targets(delta_0);
+    }
+    fn settle_limiters(&mut self, y: &[f64]) -> bool {
+        self.inner.settle_limiters(y)
+    }
+    fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
+        self.inner.clamp_free_limiters(y, alg_rates)
+    }
+    fn switch_limiter(&mut self, index: usize) {
+        self.inner.switch_limiter(index);
+    }
+    fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
+        self.inner.eval_signals(y, f);
+    }
+    fn signals(&self) -> &[MachineSignals] {
+        self.inner.signals()
+    }
+    fn guard_hits(&self) -> u64 {
+        self.inner.guard_hits()
+    }
+    fn unknown_name(&self, k: usize) -> String {
+        self.inner.unknown_name(k)
+    }
+    fn plant_times(&mut self) -> Option<&mut PlantTimes> {
+        Some(&mut self.times)
+    }
 }
 
 impl StudyPlant for Plant {
@@ -780,6 +851,7 @@ fn run<P: StudyPlant>(
     mut plant: P,
     mut y: Vec<f64>,
 ) -> Result<SimResult> {
+    let mut clock = plant.plant_times().is_some().then(RunClock::start);
     let n = plant.layout().n_machines;
     let opts = Options {
         rtol: spec.rtol,
@@ -805,6 +877,7 @@ fn run<P: StudyPlant>(
                 unknown: None,
             }
         })?;
+    solver.set_timing(clock.is_some());
     let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| {
         Error::Integrator {
             context: "output grid".into(),
@@ -886,33 +959,38 @@ fn run<P: StudyPlant>(
         raw_t.clear();
         raw_y.clear();
         let mut t = t_start;
-        restart(&mut plant, &mut solver, t, &mut y, true)?;
-        // The consistent solve evaluated the Jacobian on this stage's network: keep it.
-        solver.reuse_restart_jacobian();
+        restart_section(&mut clock, &mut plant, &mut solver, |plant, solver| {
+            restart(plant, solver, t, &mut y, true)?;
+            // The consistent solve evaluated the Jacobian on this stage's network: keep it.
+            solver.reuse_restart_jacobian();
+            Ok::<(), Error>(())
+        })?;
         loop {
             let mut unstable_now = false;
             // Per output point: the separation, the instability time and the last point
             // here; the unknown vectors are kept only to build the recorded rows after
             // the stage (which evaluates the plant, busy in the integrator here).
-            let out = solver.integrate(&mut plant, t, &mut y, t_stop, &mut grid, |tt, yy| {
-                let sep = separation_of(yy, &deltas, theta_inf, include_inf);
-                max_sep = max_sep.max(sep);
-                last_t = Some(tt);
-                last_deg.clear();
-                let r = reference.of(yy, &deltas);
-                last_deg.extend(deltas.iter().map(|&k| (yy[k] - r).to_degrees()));
-                if spec.record_rows {
-                    raw_t.push(tt);
-                    raw_y.extend_from_slice(yy);
-                }
-                if sep > limit && t_unstable.is_none() {
-                    t_unstable = Some(tt);
-                    if spec.stop_when_unstable {
-                        unstable_now = true;
-                        return Control::Stop;
+            let out = integrate_section(&mut clock, &mut plant, &mut solver, |plant, solver| {
+                solver.integrate(plant, t, &mut y, t_stop, &mut grid, |tt, yy| {
+                    let sep = separation_of(yy, &deltas, theta_inf, include_inf);
+                    max_sep = max_sep.max(sep);
+                    last_t = Some(tt);
+                    last_deg.clear();
+                    let r = reference.of(yy, &deltas);
+                    last_deg.extend(deltas.iter().map(|&k| (yy[k] - r).to_degrees()));
+                    if spec.record_rows {
+                        raw_t.push(tt);
+                        raw_y.extend_from_slice(yy);
                     }
-                }
-                Control::Continue
+                    if sep > limit && t_unstable.is_none() {
+                        t_unstable = Some(tt);
+                        if spec.stop_when_unstable {
+                            unstable_now = true;
+                            return Control::Stop;
+                        }
+                    }
+                    Control::Continue
+                })
             });
             let outcome = out.map_err(|e| {
                 integrator_error(
@@ -935,7 +1013,9 @@ fn run<P: StudyPlant>(
                             t,
                         });
                     }
-                    limiter_restart.after_event(&mut plant, &mut solver, t, &mut y)?;
+                    restart_section(&mut clock, &mut plant, &mut solver, |plant, solver| {
+                        limiter_restart.after_event(plant, solver, t, &mut y)
+                    })?;
                 }
                 None => break,
             }
@@ -978,6 +1058,10 @@ fn run<P: StudyPlant>(
     }
     let t_final = last_t.ok_or(Error::NoOutput)?;
     let final_deg = last_deg;
+    let profile = match (clock, plant.plant_times()) {
+        (Some(c), Some(times)) => Some(profile::finish(c, *times, solver.timings())),
+        _ => None,
+    };
     Ok(SimResult {
         stable: t_unstable.is_none(),
         max_separation_deg: max_sep,
@@ -990,6 +1074,7 @@ fn run<P: StudyPlant>(
         stats: solver.stats(),
         method: solver.method(),
         limiter_switches,
+        profile,
         guard_hits: plant.guard_hits(),
         limited_samples,
         t_unstable,

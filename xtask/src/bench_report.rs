@@ -14,6 +14,12 @@
 //! work-precision sweep over [`SWEEP_TOLERANCES`] (`--tolerances`), from which the
 //! accuracy target's row takes, for dfl and for CVODES, the fastest setting whose largest
 //! error against the tight reference is at most 0.01 deg.
+//!
+//! The study runs (law none and each law with Radau IIA), the CCT and the sweep with the
+//! proposed law run with `--profile`: under each issue-12 target they miss, a row gives
+//! the profile of that run ([`profile_row`], the phases of `dfl_runtime::profile` by
+//! share of the wall time) and the cut the target takes. Any other row can use
+//! [`profile_row`] on a run's `profile` object the same way.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -180,8 +186,13 @@ pub fn issue12_table(
     let mut s = String::from(
         "The targets of issue 12:\n\n| target | measured | met or missed |\n|---|---|---|\n",
     );
-    let mut row = |t: &str, meas: String, v: String| {
+    // A missed row is followed by the profile of the run it measured, if that run was
+    // profiled (`--profile`): where the time goes, and how much of it has to go.
+    let mut row = |t: &str, meas: String, v: String, prof: Option<String>| {
         s.push_str(&format!("| {t} | {meas} | {v} |\n"));
+        if let Some(p) = prof.filter(|_| v.starts_with("missed") || v.contains(": missed")) {
+            s.push_str(&p);
+        }
     };
     for (law, r) in [
         ("proposed", &m.study_proposed),
@@ -208,12 +219,25 @@ pub fn issue12_table(
         } else {
             "accuracy missed or not measured"
         };
+        let prof = v.as_ref().and_then(|v| {
+            profile_row(
+                &format!("{law} law"),
+                &v["profile"],
+                ratio.map(|r| 1.5 / r),
+                Some(format!(
+                    "{} steps vs {} uncontrolled",
+                    v["steps"],
+                    ok(&m.study_none).map_or(Value::Null, |n| n["steps"].clone())
+                )),
+            )
+        });
         row(
             &format!(
                 "study simulation, {law} law ≤ 1.5× the uncontrolled study, max_dev_deg ≤ 0.01"
             ),
             meas,
             format!("{}; {acc}", verdict_max(ratio, 1.5, "×", 2)),
+            prof,
         );
     }
     let d = wp.and_then(|w| fastest_within(w, DFL, MAX_ERR_DEG));
@@ -236,6 +260,14 @@ pub fn issue12_table(
             _ => "work-precision sweep not run or no setting within 0.01 deg".into(),
         },
         verdict_min(ratio, 14.0, "×", 2),
+        ok(&m.study_none).and_then(|v| {
+            profile_row(
+                "no control",
+                &v["profile"],
+                ratio.map(|r| r / 14.0),
+                Some(format!("{} steps", v["steps"])),
+            )
+        }),
     );
     let cct = ok(&m.cct_proposed);
     let cct_ms = cct
@@ -252,6 +284,18 @@ pub fn issue12_table(
                 .map_or("-".into(), |n| n.to_string())
         ),
         verdict_max(cct_ms, 5.0, "ms", 2),
+        cct.as_ref().and_then(|v| {
+            profile_row(
+                "CCT search, per simulation",
+                &v["profile"],
+                cct_ms.map(|c| 5.0 / c),
+                Some(format!(
+                    "{} simulations; search {} ms profiled",
+                    v["simulations"],
+                    opt(num(&v["profile"], "search_wall_s").map(|s| s * 1e3), 2)
+                )),
+            )
+        }),
     );
     let sw = ok(&m.sweep_proposed);
     let sw2 = sw.as_ref().and_then(|v| {
@@ -274,6 +318,17 @@ pub fn issue12_table(
             sw.as_ref().and_then(|v| v["repeat"].as_u64()).unwrap_or(1)
         ),
         verdict_max(sw2, 2.0, "s", 3),
+        sw.as_ref().and_then(|v| {
+            profile_row(
+                "sweep, per scenario (one thread, a sample)",
+                &v["profile"],
+                sw2.map(|x| 2.0 / x),
+                Some(format!(
+                    "preparation {} µs per scenario besides",
+                    opt(num(&v["profile"], "prepare_s").map(|s| s * 1e6), 1)
+                )),
+            )
+        }),
     );
     let secs = |n: u64| {
         sizes
@@ -294,6 +349,7 @@ pub fn issue12_table(
         } else {
             verdict_max(n300_ms, 100.0, "ms", 1)
         },
+        None,
     );
     let n1000 = secs(1000);
     row(
@@ -303,6 +359,7 @@ pub fn issue12_table(
             |x| format!("{x:.3} s"),
         ),
         n1000.map_or("not measured".into(), |x| verdict_max(Some(x), 1.0, "s", 3)),
+        None,
     );
     let pts: Vec<(f64, f64)> = sizes
         .iter()
@@ -314,13 +371,63 @@ pub fn issue12_table(
         "per-step exponent against N ≤ 1.5 up to N = 1000",
         format!("{} (sizes up to N = {top})", opt(exponent, 2)),
         verdict_max(exponent, 1.5, "", 2),
+        None,
     );
     row(
         "peak RSS of N = 300 (reported; the target is at N = 1000)",
         format!("{} MB", opt(rss_300, 1)),
         "-".into(),
+        None,
     );
     s
+}
+
+/// The table row under a missed target: the profile `p` (a `dfl bench --profile`
+/// JSON `profile` object) of the run behind it, phases by share of the wall time, and
+/// `keep` (the share of today's time the target allows, e.g. 1.5 / ratio) as the cut it
+/// takes. `None` when the run was not profiled.
+pub fn profile_row(
+    what: &str,
+    p: &Value,
+    keep: Option<f64>,
+    note: Option<String>,
+) -> Option<String> {
+    let phases = p.get("phases")?.as_object()?;
+    let mut parts: Vec<(f64, String)> = phases
+        .iter()
+        .filter_map(|(name, ph)| {
+            let share = num(ph, "share")?;
+            let us = num(ph, "s")? * 1e6;
+            let count = num(ph, "count").unwrap_or(0.0);
+            let calls = if count > 0.0 {
+                format!(", {count:.0}×")
+            } else {
+                String::new()
+            };
+            Some((
+                share,
+                format!("{name} {:.1} % ({us:.0} µs{calls})", 100.0 * share),
+            ))
+        })
+        .collect();
+    parts.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let list: Vec<String> = parts.into_iter().map(|p| p.1).collect();
+    let wall_us = num(p, "wall_s")? * 1e6;
+    let runs = p["runs"].as_u64().unwrap_or(0);
+    let take = match keep {
+        Some(k) if k < 1.0 => format!(
+            "the target allows {:.0} % of today's time: {:.0} of every 100 µs must go",
+            100.0 * k,
+            100.0 * (1.0 - k)
+        ),
+        _ => "no cut needed".into(),
+    };
+    Some(format!(
+        "| ↳ profile, {what} (`--profile`, {runs} profiled runs, {wall_us:.0} µs each; {:.0} % attributed) | {} | {take}{} |\n",
+        100.0 * num(p, "attributed_share").unwrap_or(0.0),
+        list.join("; "),
+        note.map_or(String::new(), |n| format!("; {n}")),
+    ))
 }
 
 /// Replaces the text between the markers of `readme` by `body`; adds a "## Performance"
@@ -416,7 +523,15 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     let study_none = e(run_dfl(
         &dfl,
         root,
-        &["bench", "--scenario", "study", "--repeat", &rep, "--json"],
+        &[
+            "bench",
+            "--scenario",
+            "study",
+            "--repeat",
+            &rep,
+            "--profile",
+            "--json",
+        ],
     ));
     let study_law = |law: &str, method: &str| {
         e(run_dfl(
@@ -432,6 +547,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
                 method,
                 "--repeat",
                 &rep,
+                "--profile",
                 "--json",
             ],
         ))
@@ -469,6 +585,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "1e-4",
             "--repeat",
             &crep,
+            "--profile",
             "--json",
         ],
     ));
@@ -488,6 +605,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "2",
             "--repeat",
             "3",
+            "--profile",
             "--json",
         ],
     ));
@@ -973,6 +1091,27 @@ mod tests {
         let s = splice("a\n", "x").unwrap();
         assert!(s.contains("## Performance") && s.contains(START) && s.contains(END));
         assert!(splice(&format!("{END}{START}"), "x").is_err());
+    }
+
+    #[test]
+    fn profile_row_lists_phases_by_share() {
+        let p = serde_json::json!({
+            "runs": 10, "wall_s": 0.004, "attributed_share": 0.97,
+            "phases": {
+                "residuals": {"s": 0.001, "share": 0.25, "count": 3000.0},
+                "event_tests": {"s": 0.002, "share": 0.5, "count": 300.0},
+                "rest": {"s": 0.0008, "share": 0.2, "count": 0.0},
+            }
+        });
+        let r = profile_row("proposed law", &p, Some(0.25), Some("390 steps".into())).unwrap();
+        assert_eq!(
+            r,
+            "| ↳ profile, proposed law (`--profile`, 10 profiled runs, 4000 µs each; 97 % attributed) \
+             | event_tests 50.0 % (2000 µs, 300×); residuals 25.0 % (1000 µs, 3000×); rest 20.0 % (800 µs) \
+             | the target allows 25 % of today's time: 75 of every 100 µs must go; 390 steps |\n"
+        );
+        // A run without a profile gives no row.
+        assert!(profile_row("x", &serde_json::Value::Null, Some(0.5), None).is_none());
     }
 
     #[test]

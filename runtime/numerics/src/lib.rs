@@ -10,6 +10,8 @@
 //!   function, with the LQ gain and closed-loop eigenvalues.
 //! * [`sparse`] — the CSC pattern of a sparse Jacobian (the integrator then uses a
 //!   sparse LU, faer's, with the symbolic analysis reused across steps).
+//! * [`timing`] — optional wall-clock accounting of the integrators' factorizations,
+//!   solves and event location (for profiles; off by default).
 //! * [`fit`] — least-squares fits of measured series (the exponent of a power law).
 
 pub mod care;
@@ -21,6 +23,7 @@ pub mod radau5;
 mod reduced;
 pub mod rodas;
 pub mod sparse;
+pub mod timing;
 
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
 pub use radau5::{
@@ -29,3 +32,4 @@ pub use radau5::{
 };
 pub use rodas::Rodas5P;
 pub use sparse::SparsePattern;
+pub use timing::Timings;

@@ -24,6 +24,7 @@ use crate::lu::DenseLu;
 use crate::radau5::{DaeSystem, SystemError};
 use crate::reduced::{ShiftedLu, Singletons};
 use crate::sparse::SparsePattern;
+use crate::timing::{Part, Timings, tick};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -179,6 +180,9 @@ pub(crate) struct LinearSolver {
     form: Form,
     /// Eliminate singleton rows before the dense LU.
     pub eliminate_singletons: bool,
+    /// Time the factorizations and solves into `timings`.
+    pub timing: bool,
+    pub timings: Timings,
 }
 
 impl LinearSolver {
@@ -188,6 +192,8 @@ impl LinearSolver {
             nd,
             form: Form::Unset,
             eliminate_singletons: true,
+            timing: false,
+            timings: Timings::default(),
         }
     }
 
@@ -260,6 +266,13 @@ impl LinearSolver {
 
     /// Factor `fac1 M - J` and `shift M - J`. `Err(k)`: singular at unknown `k`.
     pub fn factor(&mut self, fac1: f64, shift: Complex64) -> Result<(), usize> {
+        let t = tick(self.timing);
+        let r = self.factor_untimed(fac1, shift);
+        self.timings.add(t, Part::Factor);
+        r
+    }
+
+    fn factor_untimed(&mut self, fac1: f64, shift: Complex64) -> Result<(), usize> {
         let nd = self.nd;
         match &mut self.form {
             Form::Unset => unreachable!("LinearSolver::prepare runs first"),
@@ -305,6 +318,12 @@ impl LinearSolver {
 
     /// Solve `(fac1 M - J) x = b` in place.
     pub fn solve_real(&mut self, b: &mut [f64]) {
+        let t = tick(self.timing);
+        self.solve_real_untimed(b);
+        self.timings.add(t, Part::Solve);
+    }
+
+    fn solve_real_untimed(&mut self, b: &mut [f64]) {
         match &mut self.form {
             Form::Unset => unreachable!("LinearSolver::prepare runs first"),
             Form::Dense(d) => d.e1.solve(b),
@@ -323,6 +342,12 @@ impl LinearSolver {
 
     /// Solve `(shift M - J) x = b` in place.
     pub fn solve_complex(&mut self, b: &mut [Complex64]) {
+        let t = tick(self.timing);
+        self.solve_complex_untimed(b);
+        self.timings.add(t, Part::Solve);
+    }
+
+    fn solve_complex_untimed(&mut self, b: &mut [Complex64]) {
         match &mut self.form {
             Form::Unset => unreachable!("LinearSolver::prepare runs first"),
             Form::Dense(d) => d.e2.solve(b),
@@ -342,6 +367,13 @@ impl LinearSolver {
     /// Factor the algebraic block `J_zz` of the last Jacobian. `Err(k)`: singular at
     /// unknown `k`.
     pub fn factor_algebraic(&mut self) -> Result<(), usize> {
+        let t = tick(self.timing);
+        let r = self.factor_algebraic_untimed();
+        self.timings.add(t, Part::Factor);
+        r
+    }
+
+    fn factor_algebraic_untimed(&mut self) -> Result<(), usize> {
         let (n, nd) = (self.n, self.nd);
         match &mut self.form {
             Form::Unset => unreachable!("LinearSolver::prepare runs first"),
@@ -414,6 +446,12 @@ impl LinearSolver {
     /// Solve `J_zz x_z = b_z` in place in `b[nd..]` (`b.len() == n`; `b[..nd]` is
     /// overwritten with zeros by the sparse form).
     pub fn solve_algebraic(&mut self, b: &mut [f64]) {
+        let t = tick(self.timing);
+        self.solve_algebraic_untimed(b);
+        self.timings.add(t, Part::Solve);
+    }
+
+    fn solve_algebraic_untimed(&mut self, b: &mut [f64]) {
         let nd = self.nd;
         match &mut self.form {
             Form::Unset => unreachable!("LinearSolver::prepare runs first"),

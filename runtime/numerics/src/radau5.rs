@@ -181,6 +181,7 @@
 use crate::linsolve::{JacobianError, LinearSolver};
 use crate::lu::DenseLu;
 pub use crate::sparse::SparsePattern;
+use crate::timing::{Part, Timings, tick};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -1155,6 +1156,18 @@ impl Radau5 {
         self.stats = Stats::default();
     }
 
+    /// Time the factorizations, solves and event location from now on (`true`, the
+    /// totals reset) or stop timing (`false`, the default). See [`crate::timing`].
+    pub fn set_timing(&mut self, on: bool) {
+        self.lin.timing = on;
+        self.lin.timings = Timings::default();
+    }
+
+    /// The totals timed since [`Radau5::set_timing`] (all zero when off).
+    pub fn timings(&self) -> Timings {
+        self.lin.timings
+    }
+
     /// Step size the controller proposed after the last completed
     /// `integrate` call (useful as `h0` for a continuation without
     /// discontinuity).
@@ -1857,7 +1870,10 @@ impl Radau5 {
 
         // Events: sign changes of g over (x_prev, x].
         let event_t = if st.m > 0 {
-            self.step_events(sys, x_prev, x, h)?
+            let tk = tick(self.lin.timing);
+            let r = self.step_events(sys, x_prev, x, h);
+            self.lin.timings.add(tk, Part::Events);
+            r?
         } else {
             None
         };

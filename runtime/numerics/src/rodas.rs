@@ -58,6 +58,7 @@ use crate::radau5::{
     Tolerance, UROUND, solve_algebraic_dense, starting_step, validate_options,
 };
 use crate::reduced::{ShiftedLu, Singletons};
+use crate::timing::{Part, Timings, tick};
 use nalgebra::DMatrix;
 
 /// Stages.
@@ -326,6 +327,9 @@ pub struct Rodas5P {
     h_next: Option<f64>,
     stats: Stats,
     ev: EventTracker,
+    /// Time the factorizations, solves and event location ([`crate::timing`]).
+    timing: bool,
+    timings: Timings,
 }
 
 /// The step loop's state during one [`Rodas5P::integrate`] call.
@@ -396,6 +400,8 @@ impl Rodas5P {
             h_next: None,
             stats: Stats::default(),
             ev: EventTracker::default(),
+            timing: false,
+            timings: Timings::default(),
         };
         s.set_options(opts)?;
         Ok(s)
@@ -438,6 +444,18 @@ impl Rodas5P {
 
     pub fn reset_stats(&mut self) {
         self.stats = Stats::default();
+    }
+
+    /// Time the factorizations, solves and event location from now on (`true`, the
+    /// totals reset) or stop timing (`false`, the default). See [`crate::timing`].
+    pub fn set_timing(&mut self, on: bool) {
+        self.timing = on;
+        self.timings = Timings::default();
+    }
+
+    /// The totals timed since [`Rodas5P::set_timing`] (all zero when off).
+    pub fn timings(&self) -> Timings {
+        self.timings
     }
 
     /// Step size the controller proposed after the last completed `integrate` call.
@@ -831,7 +849,10 @@ impl Rodas5P {
     fn factor(&mut self, st: &mut Loop) -> Result<bool, IntegratorError> {
         self.stats.lu_factorizations += 1;
         let shift = 1.0 / (st.h * GAMMA);
-        if let Err(k) = self.lu.factor(&self.jac, self.n_diff, shift, &self.pattern) {
+        let tk = tick(self.timing);
+        let res = self.lu.factor(&self.jac, self.n_diff, shift, &self.pattern);
+        self.timings.add(tk, Part::Factor);
+        if let Err(k) = res {
             st.nsing += 1;
             if st.nsing >= 5 || self.opts.fixed_step.is_some() {
                 return Err(IntegratorError::SingularMatrix {
@@ -888,7 +909,9 @@ impl Rodas5P {
                     *r += hd * d;
                 }
             }
+            let tk = tick(self.timing);
             self.lu.solve(&mut self.rhs);
+            self.timings.add(tk, Part::Solve);
             for (ki, &r) in self.k.chunks_exact_mut(S).zip(&self.rhs) {
                 ki[s] = r;
             }
@@ -979,6 +1002,7 @@ impl Rodas5P {
         self.dense_valid = true;
 
         let event_t = if self.ev.m() > 0 {
+            let tk = tick(self.timing);
             self.ev.begin_points(x_prev, x);
             let comps = self.ev.components().len();
             for e in 0..comps {
@@ -999,7 +1023,9 @@ impl Rodas5P {
             }
             let (y0, y1, kd) = (&self.y_old, &self.y, &self.kd);
             let dense = |t: f64, o: &mut [f64]| dense_eval(y0, y1, kd, x_prev, h, t, o);
-            self.ev.step(sys, x_prev, x, h, y1, &dense)?
+            let r = self.ev.step(sys, x_prev, x, h, y1, &dense);
+            self.timings.add(tk, Part::Events);
+            r?
         } else {
             None
         };

@@ -21,6 +21,7 @@ use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::output::write_atomic;
+use dfl_runtime::profile::Profile;
 use dfl_runtime::scenario::plant_name;
 use dfl_runtime::scenario::{
     Prepared, SimResult, SimSpec, build_plant, build_unreduced_plant, initial_unreduced_vector,
@@ -85,6 +86,11 @@ pub struct BenchArgs {
     /// Radau IIA).
     #[arg(long, value_enum, default_value = "radau5")]
     pub method: Method,
+    /// study, cct, sweep: also split the wall time of separate, profiled runs into
+    /// phases (residuals, Jacobians, event tests, LU factor / solve, restarts, the rest;
+    /// `profile` in the JSON). The timed runs are never profiled.
+    #[arg(long)]
+    pub profile: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -364,6 +370,18 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
         std::hint::black_box(r);
     }
     let full = summarize(full);
+    // Profiles: separate runs after the timed ones (the law's, and the uncontrolled
+    // study's when a law is on).
+    let n_prof = repeat.clamp(1, 50);
+    let profile = if a.profile {
+        Some(profile_runs(&prep, &spec, n_prof)?)
+    } else {
+        None
+    };
+    let none_profile = match (&none_prep, a.profile) {
+        (Some((s, p)), true) => Some(profile_runs(p, s, n_prof)?),
+        _ => None,
+    };
     let max_dev = max_angle_deviation_deg(&last, &reference);
     let s = last.stats;
     let machine = std::thread::available_parallelism()
@@ -392,6 +410,8 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
             "min_full_us": full.min_us,
             "none_median_us": none_run.map(|n| n.median_us),
             "ratio_to_none": ratio_to_none,
+            "profile": profile.as_ref().map(Profile::to_json),
+            "none_profile": none_profile.as_ref().map(Profile::to_json),
             "scenario": "study",
             "method": spec.method.name(),
             "law": spec.law.name(),
@@ -451,6 +471,12 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
     println!(
         "max angle deviation from the tight reference (radau5, rtol 1e-10, atol 1e-12): {max_dev:.2e} deg"
     );
+    if let Some(p) = &profile {
+        print_profile(&format!("profile, law {}", spec.law.name()), p);
+    }
+    if let Some(p) = &none_profile {
+        print_profile("profile, law none", p);
+    }
     println!("peak RSS: {}", rss_text());
     Ok(0)
 }
@@ -503,11 +529,28 @@ fn bench_cct(a: BenchArgs) -> Result<i32> {
         last = std::hint::black_box(b);
     }
     let tm = summarize(times);
+    // Profile: one more search with profiled simulations (the sum over its runs; the
+    // search's own wall time, preparation included, beside it).
+    let profile = if a.profile {
+        let mut s = spec.clone();
+        s.profile = true;
+        let t = Instant::now();
+        let b = critical_clearing_time(&case, &s, a.tol, CCT_MAX)?;
+        let wall = t.elapsed().as_secs_f64();
+        Some((b.profile.unwrap_or_default(), wall))
+    } else {
+        None
+    };
     if a.json {
         let v = json!({
             "median_us": tm.median_us,
             "min_us": tm.min_us,
             "max_us": tm.max_us,
+            "profile": profile.as_ref().map(|(p, wall)| {
+                let mut v = p.to_json();
+                v["search_wall_s"] = json!(wall);
+                v
+            }),
             "simulations": last.simulations,
             "lower_s": last.lower_s,
             "upper_s": last.upper_s,
@@ -541,6 +584,10 @@ fn bench_cct(a: BenchArgs) -> Result<i32> {
         f(last.lower_s),
         f(last.upper_s)
     );
+    if let Some((p, wall)) = &profile {
+        println!("profiled search: {:.1} us in all", wall * 1e6);
+        print_profile("profile of its simulations (per simulation)", p);
+    }
     println!("peak RSS: {}", rss_text());
     Ok(0)
 }
@@ -614,8 +661,20 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
         let cores = (cpu_seconds() - cpu0) / wall;
         rows.push((t, timing.median_us, timing.min_us, cores));
     }
+    // Profile: a sequential pass over an evenly spread sample of the scenarios, each
+    // prepared and simulated (profiled) as one sweep scenario.
+    let profile = if a.profile {
+        Some(profile_sample(&case, &jobs, 500)?)
+    } else {
+        None
+    };
     if a.json {
         let v = json!({
+            "profile": profile.as_ref().map(|(p, prep_s)| {
+                let mut v = p.to_json();
+                v["prepare_s"] = json!(prep_s / p.runs.max(1) as f64);
+                v
+            }),
             "scenarios": jobs.len(),
             "threads": rows.iter().map(|&(t, s, smin, c)| json!({
                 "threads": t,
@@ -648,8 +707,75 @@ fn bench_sweep(a: BenchArgs) -> Result<i32> {
             jobs.len() as f64 / s
         );
     }
+    if let Some((p, prep_s)) = &profile {
+        println!(
+            "profiled sample of {} scenarios, one thread: preparation {:.1} us per scenario",
+            p.runs,
+            prep_s / p.runs.max(1) as f64 * 1e6
+        );
+        print_profile("profile of the simulations (per scenario)", p);
+    }
     println!("peak RSS: {}", rss_text());
     Ok(0)
+}
+
+/// The summed profile of `k` profiled runs of `spec` on `prep`.
+fn profile_runs(prep: &Prepared, spec: &SimSpec, k: usize) -> Result<Profile> {
+    let mut s = spec.clone();
+    s.profile = true;
+    let mut sum = Profile::default();
+    for _ in 0..k {
+        let r = simulate_prepared(prep, &s)?;
+        sum.add(&r.profile.unwrap_or_default());
+    }
+    Ok(sum)
+}
+
+/// The summed profile of up to `k` of `jobs` (evenly spread), each prepared and run
+/// profiled, with the summed preparation time (s).
+fn profile_sample(
+    case: &dfl_runtime::case::Case,
+    jobs: &[SimSpec],
+    k: usize,
+) -> Result<(Profile, f64)> {
+    let stride = jobs.len().div_ceil(k.max(1)).max(1);
+    let mut sum = Profile::default();
+    let mut prep_s = 0.0;
+    for spec in jobs.iter().step_by(stride) {
+        let mut s = spec.clone();
+        s.profile = true;
+        let t = Instant::now();
+        let prep = prepare(case, &s)?;
+        prep_s += t.elapsed().as_secs_f64();
+        let r = simulate_prepared(&prep, &s)?;
+        sum.add(&r.profile.unwrap_or_default());
+    }
+    Ok((sum, prep_s))
+}
+
+/// Print a profile: per run, each phase's time, share and count.
+fn print_profile(title: &str, p: &Profile) {
+    let k = p.runs.max(1) as f64;
+    println!(
+        "{title} ({} runs, {:.1} us per run):",
+        p.runs,
+        p.wall_s / k * 1e6
+    );
+    for name in dfl_runtime::profile::PHASES {
+        let ph = p.phase(name).unwrap_or_default();
+        println!(
+            "  {name:<12} {:>9.1} us {:>6.1} %  {:>8.1} calls",
+            ph.s / k * 1e6,
+            100.0 * ph.s / p.wall_s.max(f64::MIN_POSITIVE),
+            ph.count as f64 / k
+        );
+    }
+    println!(
+        "  attributed {:.1} % of the wall time; event-function calls {:.1} per run ({:.1} us)",
+        100.0 * p.attributed_s() / p.wall_s.max(f64::MIN_POSITIVE),
+        p.event_function_calls as f64 / k,
+        p.event_function_s / k * 1e6
+    );
 }
 
 /// Median wall time (µs) of one residual and of one Jacobian evaluation of the plant
