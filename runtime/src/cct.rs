@@ -60,22 +60,11 @@ pub fn critical_clearing_time(
     };
     let mut prep = None;
     let first = (t0 + tol).min(hi_limit);
-    if !stable_at(first, &mut prep)? {
-        return Ok(CctBracket {
-            lower_s: None,
-            upper_s: Some(first),
-            simulations: runs,
-            profile,
-        });
-    }
-    if stable_at(hi_limit, &mut prep)? {
-        return Ok(CctBracket {
-            lower_s: Some(hi_limit),
-            upper_s: None,
-            simulations: runs,
-            profile,
-        });
-    }
+    // Bisect on [first, hi_limit] as if `first` were stable and `hi_limit` unstable, and
+    // simulate an end of the bracket only if the search never moved off it: the
+    // midpoints, and so the bracket, are those of testing both ends first, and a
+    // search that leaves both ends (the usual case) saves the two runs, one of them
+    // (`first`: a fault cleared at once) a stable run over the whole horizon.
     let (mut lo, mut hi) = (first, hi_limit);
     while hi - lo > tol {
         let mid = 0.5 * (lo + hi);
@@ -84,6 +73,22 @@ pub fn critical_clearing_time(
         } else {
             hi = mid;
         }
+    }
+    if lo == first && !stable_at(first, &mut prep)? {
+        return Ok(CctBracket {
+            lower_s: None,
+            upper_s: Some(first),
+            simulations: runs,
+            profile,
+        });
+    }
+    if hi == hi_limit && stable_at(hi_limit, &mut prep)? {
+        return Ok(CctBracket {
+            lower_s: Some(hi_limit),
+            upper_s: None,
+            simulations: runs,
+            profile,
+        });
     }
     Ok(CctBracket {
         lower_s: Some(lo),
