@@ -12,6 +12,9 @@
 //!   inclusive (their residuals, Jacobians and factorizations count here, not above).
 //! * `rest`: the remainder of the integrator calls (step control, Newton updates,
 //!   dense output, the output callback).
+//! * `output`: building the recorded output rows after each stage (the machine
+//!   outputs at every output point; absent when the run records none, as in CCT
+//!   searches and sweeps).
 //!
 //! Every phase is a set of disjoint intervals inside the run, so the phases add up to
 //! at most the wall time; what is not in any (setting up the run, building the output
@@ -26,7 +29,7 @@ use serde_json::json;
 use std::time::Instant;
 
 /// Names of the phases, in report order.
-pub const PHASES: [&str; 7] = [
+pub const PHASES: [&str; 8] = [
     "residuals",
     "jacobians",
     "event_tests",
@@ -34,6 +37,7 @@ pub const PHASES: [&str; 7] = [
     "solve",
     "restarts",
     "rest",
+    "output",
 ];
 
 /// Wall time (s) and count of one phase.
@@ -51,7 +55,7 @@ pub struct Profile {
     /// Wall time of the runs (s), from the start of the simulation loop to its result.
     pub wall_s: f64,
     /// Per phase, in the order of [`PHASES`].
-    pub phases: [PhaseTime; 7],
+    pub phases: [PhaseTime; 8],
     /// Calls of the plant's event functions in the integrator calls and the time they
     /// took: those on accepted steps are part of `event_tests` (the rest of that phase
     /// is the component-event roots and the root refinement's bookkeeping), the one at
@@ -206,6 +210,7 @@ pub(crate) struct RunClock {
     restart: PhaseTime,
     /// Integrator timings accrued inside restarts (counted as restart time).
     in_restarts: Timings,
+    output: PhaseTime,
 }
 
 impl RunClock {
@@ -215,6 +220,7 @@ impl RunClock {
             integrate_s: 0.0,
             restart: PhaseTime::default(),
             in_restarts: Timings::default(),
+            output: PhaseTime::default(),
         }
     }
 }
@@ -239,6 +245,18 @@ fn plus(a: Timings, b: Timings) -> Timings {
         events_s: a.events_s + b.events_s,
         event_steps: a.event_steps + b.event_steps,
     }
+}
+
+/// Run `f` (building a stage's output rows) as a timed section of `clock`, if any.
+pub(crate) fn output_section<R>(clock: &mut Option<RunClock>, f: impl FnOnce() -> R) -> R {
+    let Some(c) = clock else {
+        return f();
+    };
+    let t0 = Instant::now();
+    let r = f();
+    c.output.s += t0.elapsed().as_secs_f64();
+    c.output.count += 1;
+    r
 }
 
 /// Run `f` (one integrator call) as a timed section of `clock`, if any.
@@ -307,6 +325,7 @@ pub(crate) fn finish(clock: RunClock, plant: PlantTimes, solver: Timings) -> Pro
         },
         clock.restart,
         PhaseTime { s: rest, count: 0 },
+        clock.output,
     ];
     Profile {
         runs: 1,

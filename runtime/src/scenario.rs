@@ -12,7 +12,8 @@ use crate::network::{Network, ScheduledStage, Stage};
 use crate::network_dae::{NetworkForm, UnreducedNetwork, UnreducedPlant};
 use crate::plant::{ControllerParams, Layout, MachineParams, MachineSignals, Plant, RateForm};
 use crate::profile::{
-    self, PlantTimes, Profile, Profiled, RunClock, integrate_section, restart_section,
+    self, PlantTimes, Profile, Profiled, RunClock, integrate_section, output_section,
+    restart_section,
 };
 use dfl_numerics::radau5::{ConsistencyOptions, Control, DaeSystem, Options, OutputGrid, Stats};
 use nalgebra::DMatrix;
@@ -1021,37 +1022,39 @@ fn run<P: StudyPlant>(
             }
         }
         // Recorded rows (raw_t is empty unless spec.record_rows).
-        for (t, yy) in raw_t.iter().zip(raw_y.chunks_exact(n_unknowns)) {
-            plant.eval_signals(yy, &mut fbuf);
-            let lay = plant.layout();
-            let mut row = Vec::with_capacity(hdr.len());
-            row.push(*t);
-            let r = reference.of(yy, &deltas);
-            for i in 0..n {
-                row.push((yy[lay.delta(i)] - r).to_degrees());
-            }
-            for i in 0..n {
-                row.push(plant.omega_0() + yy[lay.omega(i)]);
-            }
-            for (i, col) in e_q_cols.iter().enumerate() {
-                row.push(col.map_or(plant.e_q_const(i), |k| yy[k]));
-            }
-            for i in 0..n {
-                row.push(plant.signals()[i].e_f);
-            }
-            for i in 0..n {
-                row.push(plant.signals()[i].p_e);
-            }
-            if let Some(cols) = &e_d_cols {
-                for col in cols {
-                    row.push(col.map_or(0.0, |k| yy[k]));
+        output_section(&mut clock, || {
+            for (t, yy) in raw_t.iter().zip(raw_y.chunks_exact(n_unknowns)) {
+                plant.eval_signals(yy, &mut fbuf);
+                let lay = plant.layout();
+                let mut row = Vec::with_capacity(hdr.len());
+                row.push(*t);
+                let r = reference.of(yy, &deltas);
+                for i in 0..n {
+                    row.push((yy[lay.delta(i)] - r).to_degrees());
                 }
+                for i in 0..n {
+                    row.push(plant.omega_0() + yy[lay.omega(i)]);
+                }
+                for (i, col) in e_q_cols.iter().enumerate() {
+                    row.push(col.map_or(plant.e_q_const(i), |k| yy[k]));
+                }
+                for i in 0..n {
+                    row.push(plant.signals()[i].e_f);
+                }
+                for i in 0..n {
+                    row.push(plant.signals()[i].p_e);
+                }
+                if let Some(cols) = &e_d_cols {
+                    for col in cols {
+                        row.push(col.map_or(0.0, |k| yy[k]));
+                    }
+                }
+                if plant.signals().iter().any(|s| s.limited) && plant.law() != Law::None {
+                    limited_samples += 1;
+                }
+                rows.push(row);
             }
-            if plant.signals().iter().any(|s| s.limited) && plant.law() != Law::None {
-                limited_samples += 1;
-            }
-            rows.push(row);
-        }
+        });
         if stopped {
             break;
         }
