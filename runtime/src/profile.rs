@@ -62,6 +62,9 @@ pub struct Profile {
     /// the start of each integrator call is part of `rest`.
     pub event_function_calls: u64,
     pub event_function_s: f64,
+    /// Wall time (s) of each stage of the run (pre-fault, fault-on, post-fault, ...),
+    /// the same time as the phases, split by stage instead.
+    pub stages_s: Vec<f64>,
 }
 
 impl Profile {
@@ -88,6 +91,12 @@ impl Profile {
         }
         self.event_function_calls += other.event_function_calls;
         self.event_function_s += other.event_function_s;
+        if self.stages_s.len() < other.stages_s.len() {
+            self.stages_s.resize(other.stages_s.len(), 0.0);
+        }
+        for (a, b) in self.stages_s.iter_mut().zip(&other.stages_s) {
+            *a += b;
+        }
     }
 
     /// The bench JSON `profile` object: per run, seconds, shares of the wall time and
@@ -112,6 +121,7 @@ impl Profile {
             "unattributed_s": (wall - attributed) / k,
             "event_function_calls": self.event_function_calls as f64 / k,
             "event_function_s": self.event_function_s / k,
+            "stages_s": self.stages_s.iter().map(|s| s / k).collect::<Vec<_>>(),
         })
     }
 }
@@ -211,6 +221,7 @@ pub(crate) struct RunClock {
     /// Integrator timings accrued inside restarts (counted as restart time).
     in_restarts: Timings,
     output: PhaseTime,
+    stages: Vec<f64>,
 }
 
 impl RunClock {
@@ -221,7 +232,16 @@ impl RunClock {
             restart: PhaseTime::default(),
             in_restarts: Timings::default(),
             output: PhaseTime::default(),
+            stages: Vec::new(),
         }
+    }
+
+    /// Stage `k` (started at `t0`) is done.
+    pub(crate) fn stage_done(&mut self, k: usize, t0: Instant) {
+        if self.stages.len() <= k {
+            self.stages.resize(k + 1, 0.0);
+        }
+        self.stages[k] += t0.elapsed().as_secs_f64();
     }
 }
 
@@ -333,5 +353,6 @@ pub(crate) fn finish(clock: RunClock, plant: PlantTimes, solver: Timings) -> Pro
         phases,
         event_function_calls: plant.events.count,
         event_function_s: plant.events.s,
+        stages_s: clock.stages,
     }
 }

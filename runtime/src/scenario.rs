@@ -954,6 +954,7 @@ fn run<P: StudyPlant>(
     }
 
     for (t_start, t_stop, k) in bounds {
+        let stage_clock = clock.as_ref().map(|_| std::time::Instant::now());
         plant.set_stage(prep, k);
         // The controller aims at the equilibrium of the network that follows the fault.
         plant.set_targets(if k == 0 { &pre_targets } else { &post_targets });
@@ -1055,6 +1056,9 @@ fn run<P: StudyPlant>(
                 rows.push(row);
             }
         });
+        if let (Some(c), Some(t0)) = (clock.as_mut(), stage_clock) {
+            c.stage_done(k, t0);
+        }
         if stopped {
             break;
         }

@@ -50,6 +50,9 @@ fn check(law: Law, method: Method) {
     assert!(count("residuals") > 0 && count("residuals") <= r.stats.rhs_evals as u64);
     assert!(count("factor") > 0 && count("factor") <= r.stats.lu_factorizations as u64);
     assert!(count("solve") >= r.stats.newton_iters as u64 || method == Method::Rodas5P);
+    // By stage: three stages, together within the wall time.
+    assert_eq!(p.stages_s.len(), 3, "{what}");
+    assert!(p.stages_s.iter().sum::<f64>() <= p.wall_s, "{what}");
     // The output rows are built once per stage (pre-fault, fault-on, post-fault).
     assert_eq!(count("output"), 3, "{what}");
     // One restart per stage plus one per limiter event.

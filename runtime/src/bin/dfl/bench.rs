@@ -753,6 +753,10 @@ fn profile_sample(
     Ok((sum, prep_s))
 }
 
+fn k_runs(p: &Profile) -> f64 {
+    p.runs.max(1) as f64
+}
+
 /// Print a profile: per run, each phase's time, share and count.
 fn print_profile(title: &str, p: &Profile) {
     let k = p.runs.max(1) as f64;
@@ -770,6 +774,13 @@ fn print_profile(title: &str, p: &Profile) {
             ph.count as f64 / k
         );
     }
+    let stages: Vec<String> = p
+        .stages_s
+        .iter()
+        .enumerate()
+        .map(|(k, s)| format!("stage {k} {:.1} us", s / k_runs(p) * 1e6))
+        .collect();
+    println!("  by stage: {}", stages.join(", "));
     println!(
         "  attributed {:.1} % of the wall time; event-function calls {:.1} per run ({:.1} us)",
         100.0 * p.attributed_s() / p.wall_s.max(f64::MIN_POSITIVE),
