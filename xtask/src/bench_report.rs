@@ -1201,6 +1201,69 @@ mod tests {
     }
 
     #[test]
+    fn missed_issue12_rows_carry_their_profile() {
+        use serde_json::json;
+        let prof = json!({"runs": 2, "wall_s": 0.004, "attributed_share": 0.99,
+            "phases": {"event_tests": {"s": 0.002, "share": 0.5, "count": 300.0}}});
+        let study = |ratio: f64| {
+            Ok(json!({"ratio_to_none": ratio, "median_us": 600.0 * ratio,
+                "none_median_us": 600.0, "steps": 390, "limiter_switches": 55,
+                "max_dev_deg": 4e-4, "profile": prof.clone()}))
+        };
+        let skipped = || Err::<Value, String>("skipped".into());
+        let m = Measured {
+            study_none: Ok(json!({"steps": 151})),
+            study_proposed: study(6.4),
+            study_none_rodas5p: skipped(),
+            study_proposed_rodas5p: skipped(),
+            // Met: no profile row under it.
+            study_existing: study(1.2),
+            study_alternative: skipped(),
+            cct: skipped(),
+            cct_proposed: Ok(json!({"median_us": 29400.0, "simulations": 15,
+                "profile": {"runs": 15, "wall_s": 0.0026, "search_wall_s": 0.039,
+                    "attributed_share": 0.99,
+                    "phases": {"residuals": {"s": 0.00064, "share": 0.25, "count": 1650.0}}}})),
+            sweep_proposed: skipped(),
+            sweep: skipped(),
+            scaling: skipped(),
+            scaling_300: skipped(),
+            compare: Err("skipped".into()),
+            machine: "test machine".into(),
+            date: "today".into(),
+            loadavg: "0".into(),
+            rustc: "rustc".into(),
+        };
+        let t = issue12_table(&m, None, &[], None, None);
+        let lines: Vec<&str> = t.lines().collect();
+        let at = |needle: &str| lines.iter().position(|l| l.contains(needle)).unwrap();
+        let p = at("| study simulation, proposed law");
+        assert!(
+            lines[p + 1].starts_with("| ↳ profile, proposed law (`--profile`, 2 profiled runs, 4000 µs each; 99 % attributed) | event_tests 50.0 % (2000 µs, 300×) | the target allows 23 % of today's time"),
+            "{t}"
+        );
+        assert!(
+            lines[p + 1].ends_with("; 390 steps vs 151 uncontrolled |"),
+            "{t}"
+        );
+        let e = at("| study simulation, existing law");
+        assert!(lines[e].contains("| met"), "{t}");
+        assert!(!lines[e + 1].contains("↳ profile"), "{t}");
+        let c = at("| one CCT to 0.1 ms with the proposed law");
+        assert!(
+            lines[c + 1].starts_with("| ↳ profile, CCT search, per simulation"),
+            "{t}"
+        );
+        assert!(
+            lines[c + 1].contains("15 simulations; search 39.00 ms profiled"),
+            "{t}"
+        );
+        // Not profiled (skipped): no row.
+        let sw = at("scenario sweep with the proposed law");
+        assert!(!lines[sw + 1].contains("↳ profile"), "{t}");
+    }
+
+    #[test]
     fn section_with_a_sweep() {
         use serde_json::json;
         let dfl = json!({"median_us": 320.0, "steps": 159, "repeat": 50, "max_dev_deg": 4e-4});
