@@ -1,8 +1,9 @@
 //! In-process profile of a simulation run (`dfl bench ... --profile`,
 //! [`crate::scenario::SimSpec::profile`]): the run's wall time split into phases.
 //!
-//! * `residuals`, `jacobians`: the plant's `F` and `∂F/∂y` called by the integrator's
-//!   step loop, timed by the wrapper [`Profiled`] around the plant.
+//! * `residuals`, `jacobians`: the plant's `F` and `∂F/∂y` (and `∂F/∂t`, which
+//!   Rodas5P asks for) called by the integrator's step loop, timed by the wrapper
+//!   [`Profiled`] around the plant.
 //! * `event_tests`: event location on accepted steps (the general-event samples, each
 //!   a call of the plant's event functions, and the component-event roots), timed by
 //!   the integrator ([`dfl_numerics::Timings::events_s`]).

@@ -86,9 +86,10 @@ pub struct BenchArgs {
     /// Radau IIA).
     #[arg(long, value_enum, default_value = "radau5")]
     pub method: Method,
-    /// study, cct, sweep: also split the wall time of separate, profiled runs into
-    /// phases (residuals, Jacobians, event tests, LU factor / solve, restarts, the rest;
-    /// `profile` in the JSON). The timed runs are never profiled.
+    /// Also split the wall time of separate, profiled runs into phases (residuals,
+    /// Jacobians, event tests, LU factor / solve, restarts, the rest, output rows;
+    /// `profile` in the JSON: study, cct, sweep, and each scaling row). The timed runs
+    /// are never profiled.
     #[arg(long)]
     pub profile: bool,
     /// Print one JSON object.
@@ -928,6 +929,12 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         let s = summarize(secs).median_us; // seconds
         let steps = last.stats.steps;
         let (residual_us, jacobian_us) = network_part_us(&prep, &spec)?;
+        // With --profile, one more (profiled) run of this size.
+        let profile = if a.profile {
+            Some(profile_runs(&prep, &spec, 1)?)
+        } else {
+            None
+        };
         let form = if prep.unreduced.is_some() {
             NetworkForm::Unreduced
         } else {
@@ -948,6 +955,7 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
             "lu_factorizations": last.stats.lu_factorizations,
             "residual_us": residual_us,
             "jacobian_us": jacobian_us,
+            "profile": profile.as_ref().map(Profile::to_json),
         }));
     }
     let pts: Vec<(f64, f64)> = rows
