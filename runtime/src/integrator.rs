@@ -3,6 +3,7 @@
 //! the Rosenbrock method Rodas5P or the variable-order BDF/NDF, all from `dfl_numerics`
 //! with the same problem class, output grid, event and restart semantics.
 
+use dfl_numerics::Timings;
 use dfl_numerics::bdf::Bdf;
 use dfl_numerics::radau5::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
@@ -166,6 +167,24 @@ impl Integrator {
             Integrator::Radau5(r) => r.set_initial_step(h0),
             Integrator::Rodas5P(r) => r.set_initial_step(h0),
             Integrator::Bdf(r) => r.set_initial_step(h0),
+        }
+    }
+
+    /// [`Radau5::set_timing`] / [`Rodas5P::set_timing`] / [`Bdf::set_timing`].
+    pub fn set_timing(&mut self, on: bool) {
+        match self {
+            Integrator::Radau5(r) => r.set_timing(on),
+            Integrator::Rodas5P(r) => r.set_timing(on),
+            Integrator::Bdf(b) => b.set_timing(on),
+        }
+    }
+
+    /// [`Radau5::timings`] / [`Rodas5P::timings`] / [`Bdf::timings`].
+    pub fn timings(&self) -> Timings {
+        match self {
+            Integrator::Radau5(r) => r.timings(),
+            Integrator::Rodas5P(r) => r.timings(),
+            Integrator::Bdf(b) => b.timings(),
         }
     }
 

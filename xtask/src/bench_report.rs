@@ -16,6 +16,12 @@
 //! work-precision sweep over [`SWEEP_TOLERANCES`] (`--tolerances`), from which the
 //! accuracy target's row takes, for dfl and for CVODES, the fastest setting whose largest
 //! error against the tight reference is at most 0.01 deg.
+//!
+//! The study runs (law none and each law with Radau IIA), the CCT and the sweep with the
+//! proposed law run with `--profile`: under each issue-12 target they miss, a row gives
+//! the profile of that run ([`profile_row`], the phases of `dfl_runtime::profile` by
+//! share of the wall time) and the cut the target takes. Any other row can use
+//! [`profile_row`] on a run's `profile` object the same way.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -180,8 +186,13 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
     let mut s = String::from(
         "The targets of issue 12:\n\n| target | measured | met or missed |\n|---|---|---|\n",
     );
-    let mut row = |t: &str, meas: String, v: String| {
+    // A missed row is followed by the profile of the run it measured, if that run was
+    // profiled (`--profile`): where the time goes, and how much of it has to go.
+    let mut row = |t: &str, meas: String, v: String, prof: Option<String>| {
         s.push_str(&format!("| {t} | {meas} | {v} |\n"));
+        if let Some(p) = prof.filter(|_| v.starts_with("missed") || v.contains(": missed")) {
+            s.push_str(&p);
+        }
     };
     for (law, r) in [
         ("proposed", &m.study_proposed),
@@ -208,12 +219,25 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
         } else {
             "accuracy missed or not measured"
         };
+        let prof = v.as_ref().and_then(|v| {
+            profile_row(
+                &format!("{law} law"),
+                &v["profile"],
+                ratio.map(|r| 1.5 / r),
+                Some(format!(
+                    "{} steps vs {} uncontrolled",
+                    v["steps"],
+                    ok(&m.study_none).map_or(Value::Null, |n| n["steps"].clone())
+                )),
+            )
+        });
         row(
             &format!(
                 "study simulation, {law} law ≤ 1.5× the uncontrolled study, max_dev_deg ≤ 0.01"
             ),
             meas,
             format!("{}; {acc}", verdict_max(ratio, 1.5, "×", 2)),
+            prof,
         );
     }
     // The fastest dfl method (Radau IIA, Rodas5P or BDF), each at its fastest setting.
@@ -238,6 +262,14 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
             _ => "work-precision sweep not run or no setting within 0.01 deg".into(),
         },
         verdict_min(ratio, 14.0, "×", 2),
+        ok(&m.study_none).and_then(|v| {
+            profile_row(
+                "no control",
+                &v["profile"],
+                ratio.map(|r| r / 14.0),
+                Some(format!("{} steps", v["steps"])),
+            )
+        }),
     );
     let cct = ok(&m.cct_proposed);
     let cct_ms = cct
@@ -254,6 +286,18 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
                 .map_or("-".into(), |n| n.to_string())
         ),
         verdict_max(cct_ms, 5.0, "ms", 2),
+        cct.as_ref().and_then(|v| {
+            profile_row(
+                "CCT search, per simulation",
+                &v["profile"],
+                cct_ms.map(|c| 5.0 / c),
+                Some(format!(
+                    "{} simulations; search {} ms profiled",
+                    v["simulations"],
+                    opt(num(&v["profile"], "search_wall_s").map(|s| s * 1e3), 2)
+                )),
+            )
+        }),
     );
     let sw = ok(&m.sweep_proposed);
     let sw2 = sw.as_ref().and_then(|v| {
@@ -276,6 +320,17 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
             sw.as_ref().and_then(|v| v["repeat"].as_u64()).unwrap_or(1)
         ),
         verdict_max(sw2, 2.0, "s", 3),
+        sw.as_ref().and_then(|v| {
+            profile_row(
+                "sweep, per scenario (one thread, a sample)",
+                &v["profile"],
+                sw2.map(|x| 2.0 / x),
+                Some(format!(
+                    "preparation {} µs per scenario besides",
+                    opt(num(&v["profile"], "prepare_s").map(|s| s * 1e6), 1)
+                )),
+            )
+        }),
     );
     // Large systems: the unreduced form on the grid topology (a planar meshed network,
     // the realistic case), the random topology's figure beside it.
@@ -292,6 +347,14 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
             format!("; random topology {:.prec$} {unit}", x * scale)
         })
     };
+    // The profile of one run of size `n` (grid topology), under its target's row.
+    let at_profile = |v: &Option<Value>, n: u64, keep: Option<f64>| {
+        let r = v.as_ref()?["sizes"]
+            .as_array()?
+            .iter()
+            .find(|r| r["n"] == n)?;
+        profile_row(&format!("N = {n}, one run"), &r["profile"], keep, None)
+    };
     let n300_ms = at(&grid, 300, "seconds").map(|x| x * 1000.0);
     row(
         "N = 300, 5 s simulation ≤ 100 ms (unreduced form, grid topology)",
@@ -301,12 +364,14 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
             random_note(300, 1000.0, "ms", 1)
         ),
         verdict_max(n300_ms, 100.0, "ms", 1),
+        at_profile(&grid, 300, n300_ms.map(|x| 100.0 / x)),
     );
     let n1000 = at(&grid, 1000, "seconds");
     row(
         "N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology)",
         format!("{} s{}", opt(n1000, 3), random_note(1000, 1.0, "s", 3)),
         verdict_max(n1000, 1.0, "s", 3),
+        at_profile(&grid, 1000, n1000.map(|x| 1.0 / x)),
     );
     let rss = |v: &Option<Value>| mb(v.as_ref().and_then(|v| num(v, "peak_rss_kb")));
     let (rss_grid, rss_random) = (rss(&grid), rss(&random));
@@ -318,6 +383,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
             opt(rss_random, 1)
         ),
         verdict_max(rss_grid, 200.0, "MB", 1),
+        None,
     );
     let slope = |v: &Option<Value>| {
         let pts: Vec<(f64, f64)> = v
@@ -338,6 +404,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
             opt(e_random, 2)
         ),
         verdict_max(e_grid, 1.5, "", 2),
+        None,
     );
     s
 }
@@ -382,6 +449,54 @@ fn unreduced_section(grid: &Option<Value>, random: &Option<Value>) -> String {
     }
     s.push('\n');
     s
+}
+
+/// The table row under a missed target: the profile `p` (a `dfl bench --profile`
+/// JSON `profile` object) of the run behind it, phases by share of the wall time, and
+/// `keep` (the share of today's time the target allows, e.g. 1.5 / ratio) as the cut it
+/// takes. `None` when the run was not profiled.
+pub fn profile_row(
+    what: &str,
+    p: &Value,
+    keep: Option<f64>,
+    note: Option<String>,
+) -> Option<String> {
+    let phases = p.get("phases")?.as_object()?;
+    let mut parts: Vec<(f64, String)> = phases
+        .iter()
+        .filter_map(|(name, ph)| {
+            let share = num(ph, "share")?;
+            let us = num(ph, "s")? * 1e6;
+            let count = num(ph, "count").unwrap_or(0.0);
+            let calls = if count > 0.0 {
+                format!(", {count:.0}×")
+            } else {
+                String::new()
+            };
+            Some((
+                share,
+                format!("{name} {:.1} % ({us:.0} µs{calls})", 100.0 * share),
+            ))
+        })
+        .collect();
+    parts.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let list: Vec<String> = parts.into_iter().map(|p| p.1).collect();
+    let wall_us = num(p, "wall_s")? * 1e6;
+    let runs = p["runs"].as_u64().unwrap_or(0);
+    let take = match keep {
+        Some(k) if k < 1.0 => format!(
+            "the target allows {:.0} % of today's time: {:.0} of every 100 µs must go",
+            100.0 * k,
+            100.0 * (1.0 - k)
+        ),
+        _ => "no cut needed".into(),
+    };
+    Some(format!(
+        "| ↳ profile, {what} (`--profile`, {runs} profiled runs, {wall_us:.0} µs each; {:.0} % attributed) | {} | {take}{} |\n",
+        100.0 * num(p, "attributed_share").unwrap_or(0.0),
+        list.join("; "),
+        note.map_or(String::new(), |n| format!("; {n}")),
+    ))
 }
 
 /// Replaces the text between the markers of `readme` by `body`; adds a "## Performance"
@@ -481,7 +596,15 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     let study_none = e(run_dfl(
         &dfl,
         root,
-        &["bench", "--scenario", "study", "--repeat", &rep, "--json"],
+        &[
+            "bench",
+            "--scenario",
+            "study",
+            "--repeat",
+            &rep,
+            "--profile",
+            "--json",
+        ],
     ));
     let study_law = |law: &str, method: &str| {
         e(run_dfl(
@@ -497,6 +620,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
                 method,
                 "--repeat",
                 &rep,
+                "--profile",
                 "--json",
             ],
         ))
@@ -534,6 +658,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "1e-4",
             "--repeat",
             &crep,
+            "--profile",
             "--json",
         ],
     ));
@@ -553,6 +678,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "2",
             "--repeat",
             "3",
+            "--profile",
             "--json",
         ],
     ));
@@ -605,25 +731,27 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     let scaling_300 = e(run_dfl(&dfl, root, &args));
     // The unreduced form up to N = 1000, one process per topology (its peak RSS is that
     // of the largest size, N = 1000, or more).
+    // The grid run also profiles one more run of each size (`--profile`): the profile
+    // rows under the N = 300 and N = 1000 targets.
     let unreduced = |topology: &str| {
-        e(run_dfl(
-            &dfl,
-            root,
-            &[
-                "bench",
-                "--scenario",
-                "scaling",
-                "--network",
-                "unreduced",
-                "--topology",
-                topology,
-                "--sizes",
-                UNREDUCED_SIZES,
-                "--repeat",
-                "5",
-                "--json",
-            ],
-        ))
+        let mut args = vec![
+            "bench",
+            "--scenario",
+            "scaling",
+            "--network",
+            "unreduced",
+            "--topology",
+            topology,
+            "--sizes",
+            UNREDUCED_SIZES,
+            "--repeat",
+            "5",
+            "--json",
+        ];
+        if topology == "grid" {
+            args.push("--profile");
+        }
+        e(run_dfl(&dfl, root, &args))
     };
     let scaling_grid = unreduced("grid");
     let scaling_random = unreduced("random");
@@ -1073,6 +1201,27 @@ mod tests {
     }
 
     #[test]
+    fn profile_row_lists_phases_by_share() {
+        let p = serde_json::json!({
+            "runs": 10, "wall_s": 0.004, "attributed_share": 0.97,
+            "phases": {
+                "residuals": {"s": 0.001, "share": 0.25, "count": 3000.0},
+                "event_tests": {"s": 0.002, "share": 0.5, "count": 300.0},
+                "rest": {"s": 0.0008, "share": 0.2, "count": 0.0},
+            }
+        });
+        let r = profile_row("proposed law", &p, Some(0.25), Some("390 steps".into())).unwrap();
+        assert_eq!(
+            r,
+            "| ↳ profile, proposed law (`--profile`, 10 profiled runs, 4000 µs each; 97 % attributed) \
+             | event_tests 50.0 % (2000 µs, 300×); residuals 25.0 % (1000 µs, 3000×); rest 20.0 % (800 µs) \
+             | the target allows 25 % of today's time: 75 of every 100 µs must go; 390 steps |\n"
+        );
+        // A run without a profile gives no row.
+        assert!(profile_row("x", &serde_json::Value::Null, Some(0.5), None).is_none());
+    }
+
+    #[test]
     fn verdicts_and_slope() {
         assert!(verdict_max(Some(50.0), 100.0, "µs", 1).starts_with("met"));
         assert_eq!(
@@ -1172,7 +1321,11 @@ mod tests {
                     let us = k * n.powf(1.25);
                     json!({"n": n as u64, "us_per_step": us, "seconds": us * 100.0 / 1e6,
                            "prepare_seconds": 0.1, "steps": 100, "lu_factorizations": 20,
-                           "jacobian_nnz": 50 * n as u64, "lu_nnz": 150 * n as u64})
+                           "jacobian_nnz": 50 * n as u64, "lu_nnz": 150 * n as u64,
+                           "profile": {"runs": 1, "wall_s": us * 100.0 / 1e6,
+                               "attributed_share": 0.98,
+                               "phases": {"factor": {"s": us * 60.0 / 1e6, "share": 0.6,
+                                                     "count": 20.0}}}})
                 })
                 .collect();
             Ok::<Value, String>(json!({"sizes": sizes, "exponent": 1.25, "peak_rss_kb": rss}))
@@ -1209,6 +1362,17 @@ mod tests {
             t.contains("| N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology) | 0.562 s; random topology 2.249 s | met"),
             "{t}"
         );
+        // The missed N = 300 row carries its run's profile; the met N = 1000 row does not.
+        let lines: Vec<&str> = t.lines().collect();
+        let at = |needle: &str| lines.iter().position(|l| l.contains(needle)).unwrap();
+        let p = at("| N = 300, 5 s simulation");
+        assert!(
+            lines[p + 1].starts_with("| ↳ profile, N = 300, one run (`--profile`, 1 profiled runs, 124854 µs each; 98 % attributed) | factor 60.0 % (74912 µs, 20×) | the target allows 80 % of today's time"),
+            "{}",
+            lines[p + 1]
+        );
+        let q = at("| N = 1000, 5 s simulation");
+        assert!(!lines[q + 1].contains("↳ profile"), "{t}");
         assert!(
             t.contains("| 81.9 MB (random topology 307.2 MB) | met"),
             "{t}"
@@ -1229,6 +1393,71 @@ mod tests {
         let t = issue12_table(&m, None);
         assert!(t.contains("| N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology) | - s | not measured"), "{t}");
         assert!(!section(&m).contains("Scaling, unreduced form"));
+    }
+
+    #[test]
+    fn missed_issue12_rows_carry_their_profile() {
+        use serde_json::json;
+        let prof = json!({"runs": 2, "wall_s": 0.004, "attributed_share": 0.99,
+            "phases": {"event_tests": {"s": 0.002, "share": 0.5, "count": 300.0}}});
+        let study = |ratio: f64| {
+            Ok(json!({"ratio_to_none": ratio, "median_us": 600.0 * ratio,
+                "none_median_us": 600.0, "steps": 390, "limiter_switches": 55,
+                "max_dev_deg": 4e-4, "profile": prof.clone()}))
+        };
+        let skipped = || Err::<Value, String>("skipped".into());
+        let m = Measured {
+            study_none: Ok(json!({"steps": 151})),
+            study_proposed: study(6.4),
+            study_none_rodas5p: skipped(),
+            study_proposed_rodas5p: skipped(),
+            // Met: no profile row under it.
+            study_existing: study(1.2),
+            study_alternative: skipped(),
+            cct: skipped(),
+            cct_proposed: Ok(json!({"median_us": 29400.0, "simulations": 15,
+                "profile": {"runs": 15, "wall_s": 0.0026, "search_wall_s": 0.039,
+                    "attributed_share": 0.99,
+                    "phases": {"residuals": {"s": 0.00064, "share": 0.25, "count": 1650.0}}}})),
+            sweep_proposed: skipped(),
+            sweep: skipped(),
+            scaling: skipped(),
+            scaling_300: skipped(),
+            scaling_grid: skipped(),
+            scaling_random: skipped(),
+            compare: Err("skipped".into()),
+            machine: "test machine".into(),
+            date: "today".into(),
+            loadavg: "0".into(),
+            rustc: "rustc".into(),
+        };
+        let t = issue12_table(&m, None);
+        let lines: Vec<&str> = t.lines().collect();
+        let at = |needle: &str| lines.iter().position(|l| l.contains(needle)).unwrap();
+        let p = at("| study simulation, proposed law");
+        assert!(
+            lines[p + 1].starts_with("| ↳ profile, proposed law (`--profile`, 2 profiled runs, 4000 µs each; 99 % attributed) | event_tests 50.0 % (2000 µs, 300×) | the target allows 23 % of today's time"),
+            "{t}"
+        );
+        assert!(
+            lines[p + 1].ends_with("; 390 steps vs 151 uncontrolled |"),
+            "{t}"
+        );
+        let e = at("| study simulation, existing law");
+        assert!(lines[e].contains("| met"), "{t}");
+        assert!(!lines[e + 1].contains("↳ profile"), "{t}");
+        let c = at("| one CCT to 0.1 ms with the proposed law");
+        assert!(
+            lines[c + 1].starts_with("| ↳ profile, CCT search, per simulation"),
+            "{t}"
+        );
+        assert!(
+            lines[c + 1].contains("15 simulations; search 39.00 ms profiled"),
+            "{t}"
+        );
+        // Not profiled (skipped): no row.
+        let sw = at("scenario sweep with the proposed law");
+        assert!(!lines[sw + 1].contains("↳ profile"), "{t}");
     }
 
     #[test]

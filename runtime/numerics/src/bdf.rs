@@ -83,6 +83,7 @@
 //! at the start of each `integrate` call).
 
 use crate::events::EventTracker;
+use crate::timing::{Part, Timings, tick};
 use crate::linsolve::{JacobianError, LinearSolver};
 use crate::radau5::{
     ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Stats,
@@ -331,6 +332,9 @@ pub struct Bdf {
     h_next: Option<f64>,
     stats: Stats,
     ev: EventTracker,
+    /// Time the factorizations, solves and event location ([`crate::timing`]).
+    timing: bool,
+    timings: Timings,
 }
 
 /// The step loop's state during one [`Bdf::integrate`] call.
@@ -406,6 +410,8 @@ impl Bdf {
             h_next: None,
             stats: Stats::default(),
             ev: EventTracker::default(),
+            timing: false,
+            timings: Timings::default(),
         };
         s.set_options(opts)?;
         Ok(s)
@@ -450,6 +456,18 @@ impl Bdf {
 
     pub fn n_diff(&self) -> usize {
         self.n_diff
+    }
+
+    /// Start timing the factorizations, solves and event location (`true`, the totals
+    /// reset) or stop timing (`false`, the default). See [`crate::timing`].
+    pub fn set_timing(&mut self, on: bool) {
+        self.timing = on;
+        self.timings = Timings::default();
+    }
+
+    /// The totals timed since [`Bdf::set_timing`] (all zero when off).
+    pub fn timings(&self) -> Timings {
+        self.timings
     }
 
     /// Counters since construction or [`Bdf::reset_stats`] (`lu_factorizations` counts
@@ -667,7 +685,10 @@ impl Bdf {
                 };
                 if fresh {
                     self.stats.lu_factorizations += 1;
-                    if let Err(comp) = self.lin.factor_real(1.0 / c) {
+                    let tk = tick(self.timing);
+                    let factored = self.lin.factor_real(1.0 / c);
+                    self.timings.add(tk, Part::Factor);
+                    if let Err(comp) = factored {
                         st.c_lu = None;
                         if !st.jac_current {
                             jacobian_at(
@@ -822,7 +843,9 @@ impl Bdf {
             for i in 0..nd {
                 self.rhs[i] -= (self.psi[i] + self.corr[i]) * inv_c;
             }
+            let tk = tick(self.timing);
             self.lin.solve_real(&mut self.rhs);
+            self.timings.add(tk, Part::Solve);
             self.stats.newton_iters += 1;
             let mut sum = 0.0;
             for i in 0..n {
@@ -1169,7 +1192,10 @@ impl Bdf {
             }
             let (dd, order) = (&self.dd, k);
             let dense = |t: f64, o: &mut [f64]| dense_eval(dd, n, order, x, h, t, o);
-            self.ev.step(sys, x_prev, x, h, &self.y_new, &dense)?
+            let tk = tick(self.timing);
+            let found = self.ev.step(sys, x_prev, x, h, &self.y_new, &dense);
+            self.timings.add(tk, Part::Events);
+            found?
         } else {
             None
         };

@@ -15,6 +15,8 @@
 //!   sparse LU, faer's, with the symbolic analysis reused across steps).
 //! * [`sparse_lu`] — a real sparse LU on a fixed pattern for callers outside the
 //!   integrator (faer's, COLAMD ordering), and the fill-in of its factors.
+//! * [`timing`] — optional wall-clock accounting of the integrators' factorizations,
+//!   solves and event location (for profiles; off by default).
 //! * [`fit`] — least-squares fits of measured series (the exponent of a power law).
 
 pub mod bdf;
@@ -28,6 +30,7 @@ mod reduced;
 pub mod rodas;
 pub mod sparse;
 pub mod sparse_lu;
+pub mod timing;
 
 pub use bdf::Bdf;
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
@@ -38,3 +41,4 @@ pub use radau5::{
 pub use rodas::Rodas5P;
 pub use sparse::SparsePattern;
 pub use sparse_lu::{SparseLu, SparseLuError, lu_fill};
+pub use timing::Timings;
