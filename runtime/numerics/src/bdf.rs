@@ -83,12 +83,12 @@
 //! at the start of each `integrate` call).
 
 use crate::events::EventTracker;
-use crate::timing::{Part, Timings, tick};
 use crate::linsolve::{JacobianError, LinearSolver};
 use crate::radau5::{
     ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Stats,
     Tolerance, UROUND, starting_step, validate_options,
 };
+use crate::timing::{Part, Timings, tick};
 
 /// Highest order.
 pub const MAX_ORDER: usize = 5;
