@@ -45,8 +45,11 @@ impl LimiterRestart {
         // tiny step. (A first step from the longer step history, capped by the free
         // laws' transit time to their next limit (`Plant::time_to_limit`), saved step
         // attempts on the study but led WSCC 9's two-axis case with the proposed law
-        // into a step-size underflow at t = 0.4549 s during a long bus fault; kept out
-        // until that is understood.)
+        // into a step-size underflow at t = 0.4549 s during a long bus fault. The cause
+        // was a blind event, since fixed: a knife-edge release left the lower limit's
+        // event function a rounding step on the wrong side, so E_f followed the law
+        // through the limit (see `Plant::clamp_free_limiters`). The heuristic is not
+        // reinstated: it needs measuring again.)
         let h0 = h_sugg.map(|h| h * RESTART_STEP_FRACTION);
         solver.set_initial_step(h0);
         solver.reuse_restart_jacobian();

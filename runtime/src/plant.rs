@@ -399,6 +399,11 @@ pub struct Plant {
     pub guard_hits: u64,
     /// Limiter mode per machine (used when a law is active).
     pub limiter: Vec<LimitMode>,
+    /// Per machine, how far a free limiter's event threshold is moved outward after a
+    /// knife-edge release ([`Plant::clamp_free_limiters`]): `> 0` the upper limit's,
+    /// `< 0` the lower limit's, `0` none. Twice the release's excess, so the event
+    /// function starts on the inside and a later outward turn is still seen.
+    release_shift: Vec<f64>,
     /// The laws' angle reference: `None`, the network frame (an infinite bus fixes it);
     /// `Some(w)`, the centre of inertia with weights `w` (see [`Plant::set_law_reference`]).
     law_reference: Option<Vec<f64>>,
@@ -495,6 +500,7 @@ impl Plant {
             signals: vec![MachineSignals::default(); n],
             guard_hits: 0,
             limiter: vec![LimitMode::Free; n],
+            release_shift: vec![0.0; n],
             law_reference: None,
             fbuf: vec![0.0; big_n],
             scratch: Scratch {
@@ -1431,6 +1437,7 @@ impl Plant {
             return false;
         }
         self.eval_law_values(y);
+        self.release_shift.fill(0.0);
         let mut changed = false;
         for i in 0..self.layout.n_machines {
             let u = self.signals[i].u_law;
@@ -1463,11 +1470,18 @@ impl Plant {
     /// from the first algebraic unknown); without them every limiter outside is
     /// re-clamped. "Moving inward" needs the excess within [`KNIFE_EDGE`] and the
     /// machine's `E_f` rate pointing inside.
+    ///
+    /// A limiter left free that way has its event threshold moved outward by twice the
+    /// excess until the next restart (`release_shift`, used by the event functions), so
+    /// its event function starts inside: if the law turns outward again right after the
+    /// release, the crossing is still found (at most `2 KNIFE_EDGE (1 + |u|)` beyond the
+    /// limit) instead of `E_f` following the law through the limit unseen.
     pub fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
         let Some(eo) = self.layout.ef else {
             return false;
         };
         self.eval_law_values(y);
+        self.release_shift.fill(0.0);
         let nd = self.layout.n_diff;
         let mut changed = false;
         for i in 0..self.layout.n_machines {
@@ -1488,6 +1502,11 @@ impl Plant {
                 && excess <= KNIFE_EDGE * (1.0 + u.abs())
                 && excess <= KNIFE_EDGE_S * inward
             {
+                self.release_shift[i] = if m == LimitMode::AtMax {
+                    2.0 * excess
+                } else {
+                    -2.0 * excess
+                };
                 continue;
             }
             self.limiter[i] = m;
@@ -1535,6 +1554,7 @@ impl Plant {
     /// Switch the limiter of event `index` (2 per machine: upper, lower limit).
     pub fn switch_limiter(&mut self, index: usize) {
         let i = index / 2;
+        self.release_shift[i] = 0.0;
         let upper = index.is_multiple_of(2);
         self.limiter[i] = match (self.limiter[i], upper) {
             (LimitMode::Free, true) => LimitMode::AtMax,
@@ -1592,12 +1612,12 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
             self.eval_law_values(y);
         }
         for i in 0..self.layout.n_machines {
-            let u = match self.limiter[i] {
-                LimitMode::Free => y[eo + i],
-                _ => self.signals[i].u_law,
+            let (u, shift) = match self.limiter[i] {
+                LimitMode::Free => (y[eo + i], self.release_shift[i]),
+                _ => (self.signals[i].u_law, 0.0),
             };
-            g[2 * i] = u - self.control[i].e_f_max;
-            g[2 * i + 1] = u - self.control[i].e_f_min;
+            g[2 * i] = u - self.control[i].e_f_max - shift.max(0.0);
+            g[2 * i + 1] = u - self.control[i].e_f_min - shift.min(0.0);
         }
         Ok(())
     }

@@ -63,6 +63,64 @@ fn a_knife_edge_release_stays_free_only_while_moving_inward() {
     assert_eq!(p.limiter[0], LimitMode::AtMin);
 }
 
+/// Machine 0's limiter events `[upper, lower]` at `y` (the plant's event functions).
+fn events(p: &mut Plant, y: &[f64]) -> [f64; 2] {
+    use dfl_numerics::radau5::DaeSystem;
+    let mut g = vec![0.0; p.n_events()];
+    p.events(0.0, y, &mut g).unwrap();
+    [g[0], g[1]]
+}
+
+/// A limiter left free a hair outside its limit (moving inward) must still see a later
+/// outward turn: its event function starts inside (the threshold moved out by twice the
+/// excess), not on the wrong side where the crossing could never be found (the law
+/// would then drive E_f through the limit unseen: WSCC 9, two-axis, proposed law, with
+/// a first step capped at 7.4e-8 s, ran E_f_1 to -212 and the step size to underflow).
+#[test]
+fn a_knife_edge_release_keeps_its_event_armed() {
+    let (mut p, y, ef, u) = plant();
+    // The event functions read the unknown E_f (the law's value at a consistent point;
+    // here the pre-fault vector, so compare with the unshifted E_f - limit).
+    let e_f = y[p.layout.ef.unwrap()];
+    let hair = 1e-3 * KNIFE_EDGE * (1.0 + u.abs());
+    p.control[0].e_f_max = u + 1.0;
+    // The lower limit a hair above the law's value: free, moving up (inward).
+    p.control[0].e_f_min = u + hair;
+    assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
+    assert_eq!(p.limiter[0], LimitMode::Free);
+    let [up, lo] = events(&mut p, &y);
+    // Unshifted, g_lo = E_f - E_f,min = -hair at a consistent point (E_f = u): the wrong
+    // side of a falling event. Shifted by twice the excess: +hair, inside.
+    let want = (e_f - (u + hair)) + 2.0 * hair;
+    assert!((lo - want).abs() < 1e-12, "g_lo = {lo}, want {want}");
+    assert_eq!(up, e_f - (u + 1.0), "the other limit's event is unchanged");
+    // The upper limit, mirrored.
+    p.control[0].e_f_min = u - 1.0;
+    p.control[0].e_f_max = u - hair;
+    assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, -1.0))));
+    let [up, lo] = events(&mut p, &y);
+    let want = (e_f - (u - hair)) - 2.0 * hair;
+    assert!((up - want).abs() < 1e-12, "g_up = {up}, want {want}");
+    assert_eq!(lo, e_f - (u - 1.0));
+    // A re-clamp, or a later switch, drops the shift.
+    assert!(p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
+    assert_eq!(p.limiter[0], LimitMode::AtMax);
+    p.control[0].e_f_max = u + 1.0;
+    p.limiter[0] = LimitMode::Free;
+    assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
+    assert_eq!(events(&mut p, &y), [e_f - (u + 1.0), e_f - (u - 1.0)]);
+    p.control[0].e_f_min = u + hair;
+    assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
+    p.switch_limiter(1);
+    assert_eq!(p.limiter[0], LimitMode::AtMin);
+    p.limiter[0] = LimitMode::Free;
+    assert_eq!(
+        events(&mut p, &y)[1],
+        e_f - (u + hair),
+        "switched: no shift left"
+    );
+}
+
 #[test]
 fn time_to_limit_is_the_distance_over_the_rate_of_the_free_limiters() {
     let (mut p, y, ef, _) = plant();
