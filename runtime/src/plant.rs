@@ -87,6 +87,13 @@ pub enum RateForm {
     Implicit,
 }
 
+/// How far to move a free limiter's event threshold outward when its `E_f` (or the
+/// law) sits `excess >= 0` beyond `limit`: twice the excess plus a few rounding units,
+/// so the event function starts strictly inside (an exact zero would disarm it).
+fn arming_shift(excess: f64, limit: f64) -> f64 {
+    2.0 * excess.max(0.0) + 4.0 * f64::EPSILON * (1.0 + limit.abs())
+}
+
 /// A plant that cannot be built as configured.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
@@ -1475,7 +1482,9 @@ impl Plant {
     /// excess until the next restart (`release_shift`, used by the event functions), so
     /// its event function starts inside: if the law turns outward again right after the
     /// release, the crossing is still found (at most `2 KNIFE_EDGE (1 + |u|)` beyond the
-    /// limit) instead of `E_f` following the law through the limit unseen.
+    /// limit) instead of `E_f` following the law through the limit unseen. Likewise a
+    /// free limiter whose law is inside but whose unknown `E_f` (what the event functions
+    /// read; equal to the law to the consistency tolerance) sits on or beyond a limit.
     pub fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
         let Some(eo) = self.layout.ef else {
             return false;
@@ -1489,6 +1498,7 @@ impl Plant {
                 continue;
             }
             let (u, c) = (self.signals[i].u_law, &self.control[i]);
+            let e = y[eo + i];
             let rate = alg_rates.map(|r| r[eo + i - nd]);
             // The rate towards the inside.
             let (m, excess, inward) = if u > c.e_f_max {
@@ -1496,6 +1506,15 @@ impl Plant {
             } else if u < c.e_f_min {
                 (LimitMode::AtMin, c.e_f_min - u, rate.unwrap_or(0.0))
             } else {
+                // The law is inside, but the event functions read the unknown `E_f`,
+                // which equals the law only to the consistency solve's tolerance: on or
+                // a hair beyond a limit, its event would start disarmed (zero) or on
+                // the wrong side. Arm it.
+                if e >= c.e_f_max {
+                    self.release_shift[i] = arming_shift(e - c.e_f_max, c.e_f_max);
+                } else if e <= c.e_f_min {
+                    self.release_shift[i] = -arming_shift(c.e_f_min - e, c.e_f_min);
+                }
                 continue;
             };
             if inward > 0.0
@@ -1503,9 +1522,9 @@ impl Plant {
                 && excess <= KNIFE_EDGE_S * inward
             {
                 self.release_shift[i] = if m == LimitMode::AtMax {
-                    2.0 * excess
+                    arming_shift(excess.max(e - c.e_f_max), c.e_f_max)
                 } else {
-                    -2.0 * excess
+                    -arming_shift(excess.max(c.e_f_min - e), c.e_f_min)
                 };
                 continue;
             }

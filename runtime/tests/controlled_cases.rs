@@ -633,3 +633,53 @@ fn eig_on_every_controlled_case_with_every_law() {
         }
     }
 }
+
+/// WSCC 9 two-axis with the proposed law through a long bus fault at bus 5 (cleared at
+/// 0.5 s by opening 7-5): with the first step after a limiter restart taken from the step
+/// history (a heuristic since taken out), a limiter was released at t = 0.375 s with the
+/// law a hair inside E_f,min but the unknown E_f a rounding step outside; its event
+/// started on the wrong side, E_f followed the law through the limit unseen and the step
+/// size underflowed at t = 0.4549 s. (The arming itself is tested in limiter_restart.rs.)
+/// The run must get through the fault with every E_f within its limits.
+#[test]
+fn wscc9_long_bus_fault_keeps_field_voltages_within_limits() {
+    let p = case_path(WSCC9);
+    let out = tmp("wscc9_bus5.csv");
+    let args = [
+        "simulate",
+        "--case",
+        p.to_str().unwrap(),
+        "--fault-bus",
+        "5",
+        "--t0",
+        "0.1",
+        "--t1",
+        "0.5",
+        "--open",
+        "7-5",
+        "--law",
+        "proposed",
+        "--tend",
+        "0.6",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    ok(&dfl(&args));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let cols: Vec<usize> = (0..header.len())
+        .filter(|&k| header[k].starts_with("e_f_"))
+        .collect();
+    assert_eq!(cols.len(), 3, "{header:?}");
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for line in lines {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        for &k in &cols {
+            lo = lo.min(v[k]);
+            hi = hi.max(v[k]);
+        }
+    }
+    // The case's limits: -3 <= E_f <= 6 (runtime/cases/wscc9/lq_controller.toml).
+    assert!(lo >= -3.0 - 1e-6 && hi <= 6.0 + 1e-6, "E_f in [{lo}, {hi}]");
+}

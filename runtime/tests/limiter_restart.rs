@@ -79,28 +79,38 @@ fn events(p: &mut Plant, y: &[f64]) -> [f64; 2] {
 #[test]
 fn a_knife_edge_release_keeps_its_event_armed() {
     let (mut p, y, ef, u) = plant();
-    // The event functions read the unknown E_f (the law's value at a consistent point;
-    // here the pre-fault vector, so compare with the unshifted E_f - limit).
+    // The event functions read the unknown E_f, equal to the law's value only at a
+    // consistent point; here (the pre-fault vector) they differ, as they do by the
+    // consistency tolerance after a restart.
     let e_f = y[p.layout.ef.unwrap()];
+    let shift = |excess: f64, limit: f64| 2.0 * excess + 4.0 * f64::EPSILON * (1.0 + limit.abs());
     let hair = 1e-3 * KNIFE_EDGE * (1.0 + u.abs());
     p.control[0].e_f_max = u + 1.0;
     // The lower limit a hair above the law's value: free, moving up (inward).
-    p.control[0].e_f_min = u + hair;
+    let lo_lim = u + hair;
+    p.control[0].e_f_min = lo_lim;
     assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
     assert_eq!(p.limiter[0], LimitMode::Free);
     let [up, lo] = events(&mut p, &y);
-    // Unshifted, g_lo = E_f - E_f,min = -hair at a consistent point (E_f = u): the wrong
-    // side of a falling event. Shifted by twice the excess: +hair, inside.
-    let want = (e_f - (u + hair)) + 2.0 * hair;
-    assert!((lo - want).abs() < 1e-12, "g_lo = {lo}, want {want}");
+    // Unshifted, g_lo = E_f - E_f,min (-hair at a consistent point: the wrong side of a
+    // falling event); shifted by twice the larger excess, it starts inside.
+    let want = (e_f - lo_lim) + shift(hair.max(lo_lim - e_f), lo_lim);
+    assert!(
+        lo > 0.0 && (lo - want).abs() < 1e-12,
+        "g_lo = {lo}, want {want}"
+    );
     assert_eq!(up, e_f - (u + 1.0), "the other limit's event is unchanged");
     // The upper limit, mirrored.
     p.control[0].e_f_min = u - 1.0;
-    p.control[0].e_f_max = u - hair;
+    let up_lim = u - hair;
+    p.control[0].e_f_max = up_lim;
     assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, -1.0))));
     let [up, lo] = events(&mut p, &y);
-    let want = (e_f - (u - hair)) - 2.0 * hair;
-    assert!((up - want).abs() < 1e-12, "g_up = {up}, want {want}");
+    let want = (e_f - up_lim) - shift(hair.max(e_f - up_lim), up_lim);
+    assert!(
+        up < 0.0 && (up - want).abs() < 1e-12,
+        "g_up = {up}, want {want}"
+    );
     assert_eq!(lo, e_f - (u - 1.0));
     // A re-clamp, or a later switch, drops the shift.
     assert!(p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
@@ -109,16 +119,46 @@ fn a_knife_edge_release_keeps_its_event_armed() {
     p.limiter[0] = LimitMode::Free;
     assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
     assert_eq!(events(&mut p, &y), [e_f - (u + 1.0), e_f - (u - 1.0)]);
-    p.control[0].e_f_min = u + hair;
+    p.control[0].e_f_min = lo_lim;
     assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, 1.0))));
     p.switch_limiter(1);
     assert_eq!(p.limiter[0], LimitMode::AtMin);
     p.limiter[0] = LimitMode::Free;
     assert_eq!(
         events(&mut p, &y)[1],
-        e_f - (u + hair),
+        e_f - lo_lim,
         "switched: no shift left"
     );
+}
+
+/// The law inside its limits but the unknown E_f (what the events read) on or a hair
+/// beyond one, as after a consistent restart to the solve's tolerance (WSCC 9, two-axis,
+/// proposed law: law -2.9999999999995, E_f -3.0000000000000018 at E_f,min = -3): the
+/// limiter stays free and its event starts armed, strictly inside.
+#[test]
+fn a_free_limiter_whose_e_f_sits_on_its_limit_is_armed() {
+    let (mut p, y, ef, u) = plant();
+    let e_f = y[p.layout.ef.unwrap()];
+    assert!(u != e_f, "the fixture needs E_f apart from the law's value");
+    for excess in [0.0, 1e-12] {
+        p.limiter[0] = LimitMode::Free;
+        if u > e_f {
+            // E_f at or below the lower limit, the law above it.
+            p.control[0].e_f_max = u + 1.0;
+            p.control[0].e_f_min = e_f + excess;
+            assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, 0.0))));
+            assert_eq!(p.limiter[0], LimitMode::Free);
+            let lo = events(&mut p, &y)[1];
+            assert!(lo > 0.0, "excess {excess}: g_lo = {lo}");
+        } else {
+            p.control[0].e_f_min = u - 1.0;
+            p.control[0].e_f_max = e_f - excess;
+            assert!(!p.clamp_free_limiters(&y, Some(&rates(&p, ef, 0.0))));
+            assert_eq!(p.limiter[0], LimitMode::Free);
+            let up = events(&mut p, &y)[0];
+            assert!(up < 0.0, "excess {excess}: g_up = {up}");
+        }
+    }
 }
 
 #[test]
