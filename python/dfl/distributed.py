@@ -183,14 +183,20 @@ def sweep(
         results = client.gather(futures)
     except BaseException:
         if directory is not None:
-            # Nothing half-written: the parts of a failed sweep are removed (a task still
-            # running is cancelled first; each part appears by an atomic rename).
-            client.cancel(futures)
-            for k in range(len(starts)):
-                try:
-                    os.remove(_chunk_file(directory, k))
-                except FileNotFoundError:
-                    pass
+            # Nothing half-written: the parts of a failed sweep are removed. A task already
+            # running on a worker cannot be stopped (cancelling only drops its result, the
+            # thread goes on and may still write its part), so wait until every task has
+            # ended, then remove the parts and any temporary file of an interrupted write.
+            from distributed import wait
+
+            # (The directory held no part file when the sweep began: every one is ours.)
+            wait(futures)
+            for name in os.listdir(directory):
+                if name.startswith("part-") and (name.endswith(".parquet") or ".parquet.tmp-" in name):
+                    try:
+                        os.remove(os.path.join(directory, name))
+                    except FileNotFoundError:
+                        pass
         raise
     if directory is not None:
         rows = sum(results)
