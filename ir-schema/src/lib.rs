@@ -17,7 +17,7 @@ pub struct Group {
 }
 
 /// A group that is a machine model or a control law (docs/ir.md, "descriptor").
-#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(tag = "trait", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Descriptor {
     /// `impl MachineModel for <type_name>`.
@@ -32,6 +32,49 @@ pub enum Descriptor {
         /// Whether the field voltage depends on the current rates `j_d`, `j_q`.
         measures_rates: bool,
     },
+    /// `pub static MODEL: ComponentModel` (an exciter, governor or stabilizer).
+    Component {
+        type_name: String,
+        /// `exciter`, `governor` or `stabilizer`.
+        role: String,
+        /// PSS/E record names the model implements.
+        records: Vec<String>,
+        /// The output variable: `x.<state>` or `z.<algebraic>`.
+        output: String,
+        /// The signal solved at initialization (`v_ref`, `p_ref`), if any.
+        setpoint: Option<String>,
+        params: Vec<ComponentParam>,
+        limiters: Vec<ComponentLimiter>,
+        #[serde(default)]
+        notes: Vec<String>,
+    },
+}
+
+/// A parameter of a component descriptor.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComponentParam {
+    pub name: String,
+    pub doc: String,
+    /// 1-based position in the DYR record after `bus 'MODEL' id`.
+    pub dyr: Option<usize>,
+    /// `positive`, `nonneg`, `nonzero` or `any`.
+    pub check: String,
+    pub unit: String,
+    pub default: Option<f64>,
+}
+
+/// A limit of a component descriptor.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComponentLimiter {
+    pub name: String,
+    /// `clip`, `anti_windup` or `rate`.
+    pub kind: String,
+    /// The variable it acts on (a state or algebraic name).
+    pub var: String,
+    pub lo: String,
+    pub hi: String,
 }
 
 #[derive(Debug, Clone, Deserialize)]

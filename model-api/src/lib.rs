@@ -12,6 +12,11 @@
 //! Array types are associated types (`[f64; N]`) so generic code stays allocation-free
 //! and monomorphized.
 
+pub mod component;
+pub use component::{
+    ComponentModel, ComponentParam, LimitKind, Limiter, ParamCheck, Role, VarRef,
+};
+
 /// A fixed-size `f64` buffer (`[f64; N]`).
 pub trait Buf: Copy + Default + AsRef<[f64]> + AsMut<[f64]> {}
 impl<const N: usize> Buf for [f64; N] where [f64; N]: Default {}

@@ -186,6 +186,6 @@ def network_group() -> Group:
 
 def groups() -> list[Group]:
     gs = [classical_group(), flux_decay_group(), two_axis_group(), network_group()]
-    from . import laws, lq
+    from . import controls, laws, lq
 
-    return gs + laws.groups() + [lq.group()]
+    return gs + laws.groups() + [lq.group()] + controls.groups()

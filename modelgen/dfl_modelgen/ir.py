@@ -48,6 +48,12 @@ KNOWN_OPS = {
     "assign",
     "sign",
     "hypot",
+    "lt",
+    "le",
+    "eq",
+    "ne",
+    "not",
+    "if_else_zero",
 }
 
 N_CHECKS = 8
@@ -271,6 +277,7 @@ def interpret(fn: dict[str, Any], inputs: list[list[float]]) -> list[list[float]
         "log": math.log,
         "fabs": abs,
         "assign": lambda a: a,
+        "not": lambda a: float(not a),
     }
     bi: dict[str, Callable[[float, float], float]] = {
         "add": lambda a, b: a + b,
@@ -282,6 +289,11 @@ def interpret(fn: dict[str, Any], inputs: list[list[float]]) -> list[list[float]
         "fmin": min,
         "fmax": max,
         "atan2": math.atan2,
+        "lt": lambda a, b: float(a < b),
+        "le": lambda a, b: float(a <= b),
+        "eq": lambda a, b: float(a == b),
+        "ne": lambda a, b: float(a != b),
+        "if_else_zero": lambda a, b: b if a != 0 else 0.0,
     }
     for ins in fn["algorithm"]:
         op = ins["op"]

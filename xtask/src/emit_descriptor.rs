@@ -102,6 +102,27 @@ pub fn emit(g: &Group) -> Result<Option<TokenStream>> {
             type_name,
             measures_rates,
         } => law(g, type_name, *measures_rates),
+        Descriptor::Component {
+            type_name,
+            role,
+            records,
+            output,
+            setpoint,
+            params,
+            limiters,
+            notes,
+        } => check_type_name(type_name).and_then(|_| {
+            crate::emit_component::emit(
+                g,
+                role,
+                records,
+                output,
+                setpoint.as_deref(),
+                params,
+                limiters,
+                notes,
+            )
+        }),
     }
     .with_context(|| format!("descriptor of group `{}`", g.group))?;
     Ok(Some(ts))

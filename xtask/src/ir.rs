@@ -5,7 +5,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result, bail, ensure};
-pub use dfl_ir_schema::{Check, Descriptor, Function, Group, Instr, JacobianSpec, Port};
+pub use dfl_ir_schema::{
+    Check, ComponentLimiter, ComponentParam, Descriptor, Function, Group, Instr, JacobianSpec, Port,
+};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 

@@ -1,0 +1,196 @@
+"""Control blocks, the building blocks of exciters, governors and stabilizers.
+
+Each block adds its variables, equations, limits and initial guesses to a
+:class:`~dfl_modelgen.components.Component` and returns its output (a symbol or an
+expression). Names are the block's name plus a suffix where a block has more than one
+variable. Transfer functions are written in the "multiply by T" form of ANDES, so that a
+zero time constant in a machine's data makes the state algebraic instead of dividing by
+zero (see :mod:`components`).
+
+Closed forms (the runtime's block tests check each against them):
+
+- ``lag``: ``K / (1 + s T)``: step ``K (1 - e^{-t/T})``, ramp ``K (t - T (1 - e^{-t/T}))``;
+- ``lead_lag``: ``K (1 + s T1) / (1 + s T2)``: step ``K (1 + (T1/T2 - 1) e^{-t/T2})``;
+- ``washout``: ``K s T / (1 + s T)`` (PSS/E's form): step ``K e^{-t/T}``;
+- ``integrator``: ``K / s``: step ``K t``;
+- ``pi``: ``K_p + K_i / s``: step ``K_p + K_i t``;
+- the limited variants reach a limit at the instant the unlimited response crosses it
+  and (non-windup) leave it the instant the input turns back.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from .components import Component
+from .symbols import SX
+
+
+def gain(u: SX, k: SX | float) -> SX:
+    """``K u`` (no variable)."""
+    return k * u
+
+
+def lag(
+    c: Component,
+    name: str,
+    u: SX,
+    k: SX | float,
+    t: SX | float,
+    doc: str = "",
+    label: str = "",
+) -> SX:
+    """First-order lag ``K / (1 + s T)``: state ``name``, ``T dy/dt = K u - y``."""
+    y = c.state(name, doc or f"Output of the lag {name}.")
+    c.diff(y, k * u - y, t, k * u, label)
+    return y
+
+
+def lag_anti_windup(
+    c: Component,
+    name: str,
+    u: SX,
+    k: SX | float,
+    t: SX | float,
+    lo: SX | float,
+    hi: SX | float,
+    doc: str = "",
+    label: str = "",
+    lo_doc: str = "",
+    hi_doc: str = "",
+) -> SX:
+    """Lag with a non-windup limit on its state: ``lo <= y <= hi``."""
+    y = lag(c, name, u, k, t, doc, label)
+    c.limit(name + "_lim", "anti_windup", y, lo, hi, lo_doc=lo_doc, hi_doc=hi_doc)
+    return y
+
+
+def integrator(
+    c: Component,
+    name: str,
+    u: SX,
+    k: SX | float,
+    init: SX | float | None = None,
+    doc: str = "",
+    label: str = "",
+) -> SX:
+    """Integrator ``K / s``: ``dy/dt = K u``."""
+    y = c.state(name, doc or f"Output of the integrator {name}.")
+    c.diff(y, k * u, 1.0, init, label)
+    return y
+
+
+def integrator_anti_windup(
+    c: Component,
+    name: str,
+    u: SX,
+    k: SX | float,
+    lo: SX | float,
+    hi: SX | float,
+    init: SX | float | None = None,
+    doc: str = "",
+    label: str = "",
+    lo_doc: str = "",
+    hi_doc: str = "",
+) -> SX:
+    """Integrator with a non-windup limit on its state."""
+    y = integrator(c, name, u, k, init, doc, label)
+    c.limit(name + "_lim", "anti_windup", y, lo, hi, lo_doc=lo_doc, hi_doc=hi_doc)
+    return y
+
+
+def washout(
+    c: Component,
+    name: str,
+    u: SX,
+    k: SX | float,
+    t: SX | float,
+    doc: str = "",
+    label: str = "",
+) -> SX:
+    """Washout ``K s T / (1 + s T)``: state ``name`` (the lag of the input,
+    ``T dx/dt = u - x``), output ``K (u - x)`` (``T`` must be positive)."""
+    x = c.state(name, doc or f"Lagged input of the washout {name}.")
+    c.diff(x, u - x, t, u, label)
+    return k * (u - x)
+
+
+def lead_lag(
+    c: Component,
+    name: str,
+    u: SX,
+    t1: SX | float,
+    t2: SX | float,
+    k: SX | float = 1.0,
+    doc: str = "",
+    label: str = "",
+) -> SX:
+    """Lead-lag ``K (1 + s T1) / (1 + s T2)``: state ``name`` (``T2 dx/dt = u - x``)
+    and algebraic output ``name_y`` with ``T2 y = K T1 (u - x) + K T2 x``. With
+    ``T2 = 0`` in the data the block is the gain ``K`` (PSS/E reads a lead-lag with zero
+    time constants as bypassed): the output equation becomes ``y = K u``."""
+    t1, t2 = SX(t1), SX(t2)
+    x = c.state(name, doc or f"State of the lead-lag {name}.")
+    y = c.alg(name + "_y", f"Output of the lead-lag {name}.")
+    c.diff(x, u - x, t2, u, label)
+    bypass = t2 <= 0
+    g = ca.if_else(bypass, k * u - y, k * t1 * (u - x) + k * t2 * x - t2 * y, True)
+    c.algeq(y, g, k * u, label)
+    return y
+
+
+def clip(
+    c: Component,
+    name: str,
+    u: SX,
+    lo: SX | float,
+    hi: SX | float,
+    doc: str = "",
+    label: str = "",
+    lo_doc: str = "",
+    hi_doc: str = "",
+) -> SX:
+    """Windup (hard) limit: algebraic ``name = clamp(u, lo, hi)``."""
+    z = c.alg(name, doc or f"Limited value {name}.")
+    c.algeq(z, u - z, u, label)
+    c.limit(name + "_lim", "clip", z, lo, hi, u, lo_doc, hi_doc)
+    return z
+
+
+def pi_controller(
+    c: Component,
+    name: str,
+    u: SX,
+    kp: SX | float,
+    ki: SX | float,
+    init: SX | float | None = None,
+    doc: str = "",
+    label: str = "",
+) -> SX:
+    """PI ``K_p + K_i / s``: integrator state ``name``, output ``K_p u + x``."""
+    x = integrator(c, name, u, ki, init, doc, label)
+    return kp * u + x
+
+
+def rate_limit(
+    c: Component,
+    x: SX,
+    rlo: SX | float,
+    rhi: SX | float,
+    lo_doc: str = "",
+    hi_doc: str = "",
+) -> None:
+    """Limit the rate of state ``x``: ``rlo <= dx/dt <= rhi`` (its time constant must be
+    positive)."""
+    v = c.var_of(x)
+    if v.eq is None or v.t_const is None:
+        raise ValueError(f"{c.kind}: rate limit on {v.name} before its equation")
+    c.limit(v.name + "_rate", "rate", x, rlo, rhi, v.eq / v.t_const, lo_doc, hi_doc)
+
+
+def define(c: Component, name: str, expr: SX, doc: str, label: str = "") -> SX:
+    """An algebraic variable equal to ``expr`` (to name an intermediate signal that
+    several blocks read or a limit acts on)."""
+    z = c.alg(name, doc)
+    c.algeq(z, expr - z, expr, label)
+    return z
