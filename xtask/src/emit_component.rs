@@ -34,7 +34,13 @@ fn names_of(f: &Function, port: &str, input: bool) -> Result<Vec<String>> {
 
 /// A wrapper `fn #wrapper(<slice args>)` calling kernel `f`; `args` maps each wrapper
 /// argument name to its Rust expression (a slice) and whether it is an output.
-fn wrapper(f: &Function, wrapper: &str, sig: TokenStream, args: &[(&str, TokenStream, bool)]) -> Result<TokenStream> {
+fn wrapper(
+    f: &Function,
+    wrapper: &str,
+    sig: TokenStream,
+    prelude: TokenStream,
+    args: &[(&str, TokenStream, bool)],
+) -> Result<TokenStream> {
     let kernel = format_ident!("{}", f.name);
     let mut binds = Vec::new();
     let mut call = Vec::new();
@@ -57,6 +63,7 @@ fn wrapper(f: &Function, wrapper: &str, sig: TokenStream, args: &[(&str, TokenSt
     Ok(quote! {
         #[allow(clippy::too_many_arguments)]
         fn #w #sig {
+            #prelude
             #(#binds)*
             #kernel(#(#call),*);
         }
@@ -209,6 +216,7 @@ pub fn emit(
         eqs,
         "model_equations",
         sig_eq,
+        quote! {},
         &[
             ("x", quote! { x }, false),
             ("z", quote! { z }, false),
@@ -223,8 +231,8 @@ pub fn emit(
         .iter()
         .enumerate()
         .map(|(k, n)| {
-            let k = lit(k);
-            (*n, quote! { j[#k] }, true)
+            let jk = format_ident!("j{}", k);
+            (*n, quote! { #jk }, true)
         })
         .chain([
             ("x", quote! { x }, false),
@@ -233,11 +241,18 @@ pub fn emit(
             ("p", quote! { p }, false),
         ])
         .collect();
-    let w_eqj = wrapper(eqs_j, "model_equations_jacobian", sig_j, &jac_args)?;
+    let w_eqj = wrapper(
+        eqs_j,
+        "model_equations_jacobian",
+        sig_j,
+        quote! { let [j0, j1, j2, j3, j4, j5] = j; },
+        &jac_args,
+    )?;
     let w_tc = wrapper(
         tc,
         "model_time_constants",
         quote! { (p: &[f64], t: &mut [f64]) },
+        quote! {},
         &[("p", quote! { p }, false), ("t", quote! { t }, true)],
     )?;
     let sig_l = quote! { (x: &[f64], z: &[f64], s: &[f64], p: &[f64], u: &mut [f64], lo: &mut [f64], hi: &mut [f64]) };
@@ -248,6 +263,7 @@ pub fn emit(
                 l,
                 "model_limits",
                 sig_l,
+                quote! {},
                 &[
                     ("x", quote! { x }, false),
                     ("z", quote! { z }, false),
@@ -266,8 +282,8 @@ pub fn emit(
                 .iter()
                 .enumerate()
                 .map(|(k, n)| {
-                    let k = lit(k);
-                    (*n, quote! { j[#k] }, true)
+                    let jk = format_ident!("j{}", k);
+                    (*n, quote! { #jk }, true)
                 })
                 .chain([
                     ("x", quote! { x }, false),
@@ -276,7 +292,8 @@ pub fn emit(
                     ("p", quote! { p }, false),
                 ])
                 .collect();
-            (w_l, wrapper(lj, "model_limits_jacobian", sig_lj, &args)?)
+            let prelude = quote! { let [j0, j1, j2, j3, j4, j5, j6, j7, j8] = j; };
+            (w_l, wrapper(lj, "model_limits_jacobian", sig_lj, prelude, &args)?)
         }
         (None, None) => (
             quote! { fn model_limits #sig_l { let _ = (x, z, s, p, u, lo, hi); } },
@@ -288,6 +305,7 @@ pub fn emit(
         guess,
         "model_init_guess",
         quote! { (s: &[f64], p: &[f64], out0: &[f64], v0: &mut [f64]) },
+        quote! {},
         &[
             ("s", quote! { s }, false),
             ("p", quote! { p }, false),

@@ -516,6 +516,16 @@ pub fn emit_lib(ir: &IrSet) -> Result<String> {
         quote! { #[doc = #d] #[rustfmt::skip] pub mod #m; }
     });
     let hash = &ir.hash;
+    let components = ir.groups.iter().filter_map(|g| {
+        matches!(
+            g.group.descriptor,
+            Some(dfl_ir_schema::Descriptor::Component { .. })
+        )
+        .then(|| {
+            let m = format_ident!("{}", g.group.group);
+            quote! { &#m::MODEL }
+        })
+    });
     render(
         hash,
         quote! {
@@ -523,6 +533,8 @@ pub fn emit_lib(ir: &IrSet) -> Result<String> {
             //! see `docs/ir.md`. Every function is allocation-free straight-line code.
             //! The modules are formatted by the generator (prettyplease), hence `rustfmt::skip`.
             #(#mods)*
+            /// Every control component (exciters, governors, stabilizers), by group name order.
+            pub static COMPONENTS: &[&dfl_model_api::ComponentModel] = &[#(#components),*];
             /// Table of all kernels with slice-based entry points (tests, tooling).
             #[rustfmt::skip]
             pub mod registry;
