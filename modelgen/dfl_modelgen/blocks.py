@@ -12,7 +12,9 @@ Closed forms (the runtime's block tests check each against them):
 - ``lag``: ``K / (1 + s T)``: step ``K (1 - e^{-t/T})``, ramp ``K (t - T (1 - e^{-t/T}))``;
 - ``lead_lag``: ``K (1 + s T1) / (1 + s T2)``: step ``K (1 + (T1/T2 - 1) e^{-t/T2})``;
 - ``washout``: ``K s T / (1 + s T)`` (PSS/E's form): step ``K e^{-t/T}``;
-- ``integrator``: ``K / s``: step ``K t``;
+- ``rate_feedback``: ``s K / (1 + s T)`` (the rate feedback of DC and AC exciters, ANDES's
+  ``Washout``): step ``(K/T) e^{-t/T}``, ramp ``K (1 - e^{-t/T})``;
+- ``integrator``: ``K / (s T)``: step ``K t / T``;
 - ``pi``: ``K_p + K_i / s``: step ``K_p + K_i t``;
 - the limited variants reach a limit at the instant the unlimited response crosses it
   and (non-windup) leave it the instant the input turns back.
@@ -73,10 +75,12 @@ def integrator(
     init: SX | float | None = None,
     doc: str = "",
     label: str = "",
+    t: SX | float = 1.0,
 ) -> SX:
-    """Integrator ``K / s``: ``dy/dt = K u``."""
+    """Integrator ``K / (s T)``: ``T dy/dt = K u`` (``T`` = 1 by default; a zero ``T`` in
+    the data makes ``y`` algebraic, ``0 = K u``)."""
     y = c.state(name, doc or f"Output of the integrator {name}.")
-    c.diff(y, k * u, 1.0, init, label)
+    c.diff(y, k * u, t, init, label)
     return y
 
 
@@ -92,9 +96,10 @@ def integrator_anti_windup(
     label: str = "",
     lo_doc: str = "",
     hi_doc: str = "",
+    t: SX | float = 1.0,
 ) -> SX:
-    """Integrator with a non-windup limit on its state."""
-    y = integrator(c, name, u, k, init, doc, label)
+    """Integrator ``K / (s T)`` with a non-windup limit on its state."""
+    y = integrator(c, name, u, k, init, doc, label, t)
     c.limit(name + "_lim", "anti_windup", y, lo, hi, lo_doc=lo_doc, hi_doc=hi_doc)
     return y
 
@@ -113,6 +118,23 @@ def washout(
     x = c.state(name, doc or f"Lagged input of the washout {name}.")
     c.diff(x, u - x, t, u, label)
     return k * (u - x)
+
+
+def rate_feedback(
+    c: Component,
+    name: str,
+    u: SX,
+    k: SX | float,
+    t: SX | float,
+    doc: str = "",
+    label: str = "",
+) -> SX:
+    """Rate feedback ``s K / (1 + s T)`` (the stabilizing feedback ``s K_F / (1 + s T_F)``
+    of the exciters; ANDES's ``Washout``): state ``name`` (``T dx/dt = u - x``, at rest
+    ``x = u``), output ``(K / T) (u - x)``, zero at rest. ``T`` must be positive.
+
+    Closed forms: step ``(K/T) e^{-t/T}``; ramp of slope 1 ``K (1 - e^{-t/T})``."""
+    return washout(c, name, u, k / t, t, doc or f"Lagged input of the rate feedback {name}.", label)
 
 
 def lead_lag(
@@ -194,3 +216,39 @@ def define(c: Component, name: str, expr: SX, doc: str, label: str = "") -> SX:
     z = c.alg(name, doc)
     c.algeq(z, expr - z, expr, label)
     return z
+
+
+# -- exciter saturation ------------------------------------------------------------------
+
+
+def quad_saturation_coeffs(
+    e_1: SX | float, s_e1: SX | float, e_2: SX | float, s_e2: SX | float
+) -> tuple[SX, SX]:
+    """Coefficients ``(A, B)`` of the quadratic exciter saturation through the two points
+    ``S_E(E_1) = S_E1``, ``S_E(E_2) = S_E2`` (ANDES's ``ExcQuadSat``, including its data
+    correction). The saturation term is ``V_X = S_E(E) E = B (E - A)^2`` for ``E > A``,
+    else 0 (:func:`quad_saturation`); through the two points
+
+        ``a = sqrt(S_E1 E_1 / (S_E2 E_2))``, ``A = E_2 - (E_1 - E_2) / (a - 1)``,
+        ``B = S_E2 E_2 (a - 1)^2 / (E_1 - E_2)^2``
+
+    (so ``(E_1 - A) / (E_2 - A) = a``). Data correction as ANDES: when ``S_E2 = 0``,
+    ``E_2`` and ``S_E2`` are each raised by 2 (so ``S_E1 = S_E2 = 0`` gives ``A = E_1``,
+    ``B = 0``: no saturation); ``B = 0`` when ``a = 0`` (``S_E1 E_1 = 0``). The data must
+    keep ``S_E1 E_1 / (S_E2 E_2) >= 0``, ``a != 1`` and ``E_1 != E_2`` (the usual
+    ``0 <= S_E1 < S_E2``, ``0 < E_1 < E_2`` does)."""
+    e_1, s_e1, e_2, s_e2 = SX(e_1), SX(s_e1), SX(e_2), SX(s_e2)
+    unset = s_e2 == 0
+    e2c = ca.if_else(unset, e_2 + 2, e_2)
+    se2c = ca.if_else(unset, s_e2 + 2, s_e2)
+    a = ca.if_else(se2c != 0, ca.sqrt(s_e1 * e_1 / (se2c * e2c)), 0)
+    big_a = e2c - (e_1 - e2c) / (a - 1)
+    big_b = ca.if_else(a != 0, se2c * e2c * (a - 1) ** 2 / (e_1 - e2c) ** 2, 0)
+    return big_a, big_b
+
+
+def quad_saturation(e: SX, a: SX, b: SX) -> SX:
+    """Quadratic exciter saturation term ``V_X = S_E(E) E = B (E - A)^2`` for ``E > A``,
+    else 0 (coefficients from :func:`quad_saturation_coeffs`). Continuous with its first
+    derivative at ``E = A`` (the switch needs no event)."""
+    return ca.if_else(e > a, b * (e - a) ** 2, 0)
