@@ -5,6 +5,7 @@ rest, zero time constants, and the generation path."""
 from __future__ import annotations
 
 import math
+import random
 from collections.abc import Callable
 
 import casadi as ca
@@ -198,3 +199,108 @@ def test_generation_path() -> None:
         for k in g.kernels:
             ir.to_ir(g.name, k)
     assert {"ieeet1", "exdc2", "esdc1a", "sexs"} <= {g.name for g in controls.groups()}
+
+
+def _andes_sat(q: dict[str, float], e: float) -> float:
+    return quad_sat(q["e_1"], q["s_e1"], q["e_2"], q["s_e2"], e)
+
+
+def _andes_ieeet1(q: dict[str, float]) -> dict[str, float]:
+    """ANDES IEEET1's e_str, transcribed (names mapped to this project's)."""
+    wf_y = q["k_f"] * (q["e_fd"] - q["x_f"]) / q["t_f"]
+    vi = q["v_ref"] - q["v_m"] + q["v_s"]
+    return {
+        "v_m": q["v_t"] - q["v_m"],
+        "x_f": q["e_fd"] - q["x_f"],
+        "v_r": q["k_a"] * (vi - wf_y) - q["v_r"],
+        "e_fd": q["v_r"] - (q["e_fd"] * q["k_e"] + _andes_sat(q, q["e_fd"])),
+    }
+
+
+def _andes_exdc2(q: dict[str, float]) -> dict[str, float]:
+    """ANDES EXDC2's e_str, transcribed (T_B > 0; Δω = 0 so that its saturation switch
+    on the output is the switch on V_P)."""
+    w_y = q["k_f"] * (q["v_p"] - q["x_f"]) / q["t_f"]
+    vi = q["v_ref"] - q["v_m"] - w_y + q["v_s"]
+    omega = 1 + q["omega_dev_pu"]
+    return {
+        "v_m": q["v_t"] - q["v_m"],
+        "x_f": q["v_p"] - q["x_f"],
+        "v_ll": vi - q["v_ll"],
+        "v_ll_y": q["t_c"] * (vi - q["v_ll"]) + q["v_ll"] * q["t_b"] - q["v_ll_y"] * q["t_b"],
+        "v_r": q["k_a"] * q["v_ll_y"] - q["v_r"],
+        "v_p": q["v_r"] - q["k_e"] * q["v_p"] - _andes_sat(q, q["v_p"]),
+        "e_fd": omega * q["v_p"] - q["e_fd"],
+    }
+
+
+def _andes_esdc1a(q: dict[str, float]) -> dict[str, float]:
+    """ANDES ESDC1A's e_str, transcribed (T_B > 0)."""
+    wf_y = q["k_f"] * (q["e_fd"] - q["x_f"]) / q["t_f"]
+    vi = q["v_ref"] - q["v_t"] - wf_y + q["v_s"]
+    return {
+        "x_f": q["e_fd"] - q["x_f"],
+        "v_ll": vi - q["v_ll"],
+        "v_ll_y": q["t_c"] * (vi - q["v_ll"]) + q["v_ll"] * q["t_b"] - q["v_ll_y"] * q["t_b"],
+        "v_r": q["k_a"] * q["v_ll_y"] - q["v_r"],
+        "e_fd": q["v_r"] - (q["e_fd"] * q["k_e"] + _andes_sat(q, q["e_fd"])),
+    }
+
+
+def _andes_sexs(q: dict[str, float]) -> dict[str, float]:
+    """ANDES SEXS's e_str, transcribed (T_B > 0)."""
+    vi = q["v_ref"] - q["v_t"] + q["v_s"]
+    t_a = q["t_a_t_b"] * q["t_b"]
+    return {
+        "v_ll": vi - q["v_ll"],
+        "v_ll_y": t_a * (vi - q["v_ll"]) + q["v_ll"] * q["t_b"] - q["v_ll_y"] * q["t_b"],
+        "e_fd": q["k"] * q["v_ll_y"] - q["e_fd"],
+    }
+
+
+ANDES = [
+    (exciters_dc.ieeet1, IEEET1_REC, _andes_ieeet1),
+    (exciters_dc.exdc2, KUNDUR_EXDC2, _andes_exdc2),
+    (
+        exciters_dc.exdc2,
+        "0.02 50.0 0.05 2.0 0.5 5.2 -4.16 0.8 0.83 0.0754 1.246 0.0" " 2.8 0.04 3.73 0.33",
+        _andes_exdc2,
+    ),
+    (exciters_dc.esdc1a, ESDC1A_REC, _andes_esdc1a),
+    (exciters_dc.sexs, SEXS_REC, _andes_sexs),
+]
+
+
+@pytest.mark.parametrize(("make", "rec", "andes"), ANDES)
+def test_equations_match_andes_off_rest(
+    make: Callable[[], Component], rec: str, andes: Callable[[dict[str, float]], dict[str, float]]
+) -> None:
+    """Away from rest (the rate feedback, the lead-lag and the saturation all active),
+    f and g equal ANDES's residuals."""
+    c = make()
+    p = record(c, rec)
+    fn = ca.Function(
+        "fg",
+        [c.vec_x().sx, c.vec_z().sx, c.vec_s().sx, c.vec_p().sx],
+        [ca.vertcat(*[v.eq for v in c.states + c.algebraics])],
+    )
+    rng = random.Random(7)
+    for _ in range(20):
+        q = dict(p)
+        for v in c.vars:
+            q[v.name] = rng.uniform(1.5, 4.0)
+        for n in c.signal_names():
+            q[n] = {"v_t": rng.uniform(0.9, 1.1), "v_s": rng.uniform(-0.05, 0.05)}.get(
+                n, rng.uniform(1.0, 1.2) if n == "v_ref" else 0.0
+            )
+        ours = fn(
+            [q[v.name] for v in c.states],
+            [q[v.name] for v in c.algebraics],
+            [q[n] for n in c.signal_names()],
+            [q[pp.name] for pp in c.params],
+        )
+        ref = andes(q)
+        names = [v.name for v in c.states + c.algebraics]
+        assert sorted(ref) == sorted(names)
+        for i, n in enumerate(names):
+            assert abs(float(ours[i]) - ref[n]) < 1e-12 * (1 + abs(ref[n])), (c.kind, n)
