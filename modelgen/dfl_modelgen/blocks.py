@@ -14,6 +14,11 @@ Closed forms (the runtime's block tests check each against them):
 - ``washout``: ``K s T / (1 + s T)`` (PSS/E's form): step ``K e^{-t/T}``;
 - ``integrator``: ``K / s``: step ``K t``;
 - ``pi``: ``K_p + K_i / s``: step ``K_p + K_i t``;
+- ``pi_track_anti_windup``: ``K_p + K_i / s`` with a windup limit on its output and
+  tracking feedback into its integrator (closed form in its docstring);
+- ``hv_gate`` / ``lv_gate``: ``max(u1, u2)`` / ``min(u1, u2)``;
+- ``rectifier_fex``: the rectifier regulation function ``F_EX(I_N)`` of IEEE 421.5 / PSS/E
+  (its docstring);
 - the limited variants reach a limit at the instant the unlimited response crosses it
   and (non-windup) leave it the instant the input turns back.
 """
@@ -194,3 +199,85 @@ def define(c: Component, name: str, expr: SX, doc: str, label: str = "") -> SX:
     z = c.alg(name, doc)
     c.algeq(z, expr - z, expr, label)
     return z
+
+
+def pi_track_anti_windup(
+    c: Component,
+    name: str,
+    u: SX,
+    kp: SX | float,
+    ki: SX | float,
+    ks: SX | float,
+    lo: SX | float,
+    hi: SX | float,
+    init: SX | float | None = None,
+    doc: str = "",
+    label: str = "",
+    lo_doc: str = "",
+    hi_doc: str = "",
+) -> SX:
+    """PI ``K_p + K_i / s`` whose output is clipped, ``y = clamp(K_p u + x, lo, hi)``,
+    with tracking anti-windup (ANDES ``PITrackAW``): integrator state ``name``,
+    ``dx/dt = K_i (u - K_s (K_p u + x - y))``, output the algebraic ``name_y``.
+
+    Closed form: inside the limits ``y = K_p u + K_i ∫u`` (a PI). On the upper limit,
+    for a constant input ``u``, ``x`` relaxes with time constant ``1 / (K_i K_s)`` to
+    ``hi - K_p u + u / K_s``: the unlimited sum stays ``u / K_s`` beyond the limit (the
+    wind-up is bounded), and ``y`` leaves the limit as soon as that sum comes back inside.
+    With ``K_i = 0`` the state is constant (``dx/dt = 0``), so its rest value is not set
+    by the equations.
+    """
+    x = c.state(name, doc or f"Integrator state of the PI {name}.")
+    ys = kp * u + x
+    y = clip(
+        c, name + "_y", ys, lo, hi, f"Output of the PI {name} (limited).", label, lo_doc, hi_doc
+    )
+    c.diff(x, ki * (u - ks * (ys - y)), 1.0, init, label)
+    return y
+
+
+def hv_gate(
+    c: Component, name: str, u1: SX | float, u2: SX | float, doc: str = "", label: str = ""
+) -> SX:
+    """High-value gate ``y = max(u1, u2)`` (an algebraic variable). C0 in its inputs: the
+    runtime needs no event for it (the Jacobian switches where ``u1 = u2``)."""
+    return define(c, name, ca.fmax(u1, u2), doc or f"High-value gate {name}.", label)
+
+
+def lv_gate(
+    c: Component, name: str, u1: SX | float, u2: SX | float, doc: str = "", label: str = ""
+) -> SX:
+    """Low-value gate ``y = min(u1, u2)`` (an algebraic variable); C0 like ``hv_gate``."""
+    return define(c, name, ca.fmin(u1, u2), doc or f"Low-value gate {name}.", label)
+
+
+def rectifier_fex(i_n: SX) -> SX:
+    """Rectifier regulation function ``F_EX(I_N)`` of IEEE 421.5 / PSS/E (an expression, no
+    variable), with ``I_N = K_C I_fd / V_E``::
+
+        F_EX = 1                       I_N <= 0
+             = 1 - 0.577 I_N           0 < I_N <= 0.433
+             = sqrt(0.75 - I_N^2)      0.433 < I_N <= 0.75
+             = 1.732 (1 - I_N)         0.75 < I_N <= 1
+             = 0                       I_N > 1
+
+    Continuous up to PSS/E's rounded constants (jumps of 1.5e-4 at ``I_N = 0.433`` and
+    1.3e-5 at 0.75; exactly at 0 and 1), with kinks at the break points: no event (the
+    runtime steps over the kinks like over a gate's). The square root's argument is
+    clamped to its own branch so that the discarded branches stay finite (their
+    derivatives are multiplied by zero in the Jacobian, and NaN times zero is NaN).
+    """
+    i_mid = ca.fmax(ca.fmin(i_n, 0.75), 0.433)
+    return ca.if_else(
+        i_n <= 0,
+        1.0,
+        ca.if_else(
+            i_n <= 0.433,
+            1.0 - 0.577 * i_n,
+            ca.if_else(
+                i_n <= 0.75,
+                ca.sqrt(0.75 - i_mid**2),
+                ca.if_else(i_n <= 1.0, 1.732 * (1.0 - i_n), 0.0),
+            ),
+        ),
+    )
