@@ -7,12 +7,12 @@ from __future__ import annotations
 
 from ..catalogue_types import Group
 from ..components import Component, group
-from . import exciters_dc, governors
+from . import exciters_dc, exciters_st, governors
 
 
 def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
     """Every component with its check-vector sampling ranges (overrides)."""
-    return governors.declarations() + exciters_dc.declarations()
+    return governors.declarations() + exciters_dc.declarations() + exciters_st.declarations()
 
 
 def groups() -> list[Group]:
