@@ -14,6 +14,16 @@ Closed forms (the runtime's block tests check each against them):
 - ``washout``: ``K s T / (1 + s T)`` (PSS/E's form): step ``K e^{-t/T}``;
 - ``integrator``: ``K / s``: step ``K t``;
 - ``pi``: ``K_p + K_i / s``: step ``K_p + K_i t``;
+- ``lag_2nd_order``: ``K / (1 + s T1 + s^2 T2)``: with distinct poles ``p1, p2`` (roots
+  of ``T2 s^2 + T1 s + 1``) step ``K (1 + (p2 e^{p1 t} - p1 e^{p2 t}) / (p1 - p2))``;
+  with ``T2 = 0`` the first-order lag of ``T1``;
+- ``lead_lag_2nd_order``: ``(1 + s T3 + s^2 T4) / (1 + s T1 + s^2 T2)``: step
+  ``1 + ((1 + T3 p1 + T4 p1^2) e^{p1 t} / p1 - (1 + T3 p2 + T4 p2^2) e^{p2 t} / p2)
+  / (T2 (p1 - p2))`` (distinct poles as above); with ``T2 = 0`` the gain 1;
+- ``washout_or_lag``: ``s K / (1 + s T)`` (ANDES's form; ``K`` a time constant) where
+  ``K > 0``, else the lag ``1 / (1 + s T)``: step ``(K / T) e^{-t/T}``, else
+  ``1 - e^{-t/T}``;
+- ``lv_gate``, ``hv_gate``: ``min(u1, u2)``, ``max(u1, u2)``: C0, no event at the switch;
 - the limited variants reach a limit at the instant the unlimited response crosses it
   and (non-windup) leave it the instant the input turns back.
 """
@@ -193,4 +203,123 @@ def define(c: Component, name: str, expr: SX, doc: str, label: str = "") -> SX:
     several blocks read or a limit acts on)."""
     z = c.alg(name, doc)
     c.algeq(z, expr - z, expr, label)
+    return z
+
+
+def lag_2nd_order(
+    c: Component,
+    name: str,
+    u: SX,
+    k: SX | float,
+    t1: SX | float,
+    t2: SX | float,
+    doc: str = "",
+    label: str = "",
+) -> SX:
+    """Second-order lag ``K / (1 + s T1 + s^2 T2)`` (ANDES ``Lag2ndOrd``): states
+    ``name_x`` and output ``name``, ``T2 dx/dt = K u - y - T1 x``, ``dy/dt = x``; rest
+    ``x = 0``, ``y = K u``. With ``T2 = 0`` (the data's zero) ``x`` is algebraic and the
+    block is the first-order lag ``K / (1 + s T1)``, as in ANDES. With ``T1 = T2 = 0``
+    ANDES's equations force ``y = K u`` through ``x = K du/dt`` (an index-2 system); here
+    the block is the gain ``K`` with ``y`` algebraic and ``x = 0``: the same output."""
+    t1, t2 = SX(t1), SX(t2)
+    bypass = ca.fmax(t1, t2) <= 0
+    x = c.state(name + "_x", f"Rate state of the second-order lag {name}.")
+    y = c.state(name, doc or f"Output of the second-order lag {name}.")
+    c.diff(x, ca.if_else(bypass, -x, k * u - y - t1 * x, True), t2, 0.0, label)
+    c.diff(y, ca.if_else(bypass, k * u - y, x, True), ca.if_else(bypass, 0.0, 1.0), k * u, label)
+    return y
+
+
+def lead_lag_2nd_order(
+    c: Component,
+    name: str,
+    u: SX,
+    t1: SX | float,
+    t2: SX | float,
+    t3: SX | float,
+    t4: SX | float,
+    doc: str = "",
+    label: str = "",
+) -> SX:
+    """Second-order lead-lag ``(1 + s T3 + s^2 T4) / (1 + s T1 + s^2 T2)`` (ANDES
+    ``LeadLag2ndOrd`` with ``zero_out``): states ``name_x1`` (``T2 dx1/dt = u - x2 - T1
+    x1``), ``name_x2`` (``dx2/dt = x1``) and algebraic output ``name_y`` with ``T2 y = T2
+    x2 + T2 T3 x1 + T4 (u - x2 - T1 x1)``; rest ``x1 = 0``, ``x2 = y = u``. With ``T2 = 0``
+    the block is bypassed, ``y = u``, whatever ``T1``, ``T3``, ``T4`` (ANDES's test of the
+    denominator); ``x1`` is then algebraic and ``x2`` the lag ``1 / (1 + s T1)`` of ``u``.
+    With ``T1 = T2 = 0`` (ANDES: index 2, ``x1 = du/dt``) ``x1 = 0`` and ``x2 = u`` are
+    algebraic here: the output is the same."""
+    t1, t2, t3, t4 = SX(t1), SX(t2), SX(t3), SX(t4)
+    bypass = t2 <= 0
+    both = ca.fmax(t1, t2) <= 0
+    x1 = c.state(name + "_x1", f"First state of the second-order lead-lag {name}.")
+    x2 = c.state(name + "_x2", doc or f"Second state of the second-order lead-lag {name}.")
+    y = c.alg(name + "_y", f"Output of the second-order lead-lag {name}.")
+    c.diff(x1, ca.if_else(both, -x1, u - x2 - t1 * x1, True), t2, 0.0, label)
+    c.diff(x2, ca.if_else(both, u - x2, x1, True), ca.if_else(both, 0.0, 1.0), u, label)
+    g = t2 * x2 + t2 * t3 * x1 + t4 * (u - x2 - t1 * x1) - t2 * y
+    c.algeq(y, ca.if_else(bypass, u - y, g, True), u, label)
+    return y
+
+
+def washout_or_lag(
+    c: Component,
+    name: str,
+    u: SX,
+    k: SX | float,
+    t: SX | float,
+    doc: str = "",
+    label: str = "",
+) -> SX:
+    """ANDES's ``WashoutOrLag``: the washout ``s K / (1 + s T)`` where ``K > 0`` (``K`` is
+    a time constant, PSS/E's ``T5 s / (1 + s T6)`` of IEEEST), the lag ``1 / (1 + s T)``
+    where ``K <= 0``. State ``name`` (``T dx/dt = u - x``), algebraic output ``name_y``
+    with ``T y = K (u - x)`` (washout) or ``T y = T x`` (lag); rest ``x = u``, ``y = 0``
+    (washout) or ``u`` (lag). ``T`` must be positive (ANDES's block is singular at
+    ``T = 0``)."""
+    k, t = SX(k), SX(t)
+    is_lag = k <= 0
+    x = c.state(name, doc or f"Lagged input of the washout {name}.")
+    y = c.alg(name + "_y", f"Output of the washout {name}.")
+    c.diff(x, u - x, t, u, label)
+    c.algeq(
+        y,
+        ca.if_else(is_lag, t * x, k * (u - x), True) - t * y,
+        ca.if_else(is_lag, u, 0.0, True),
+        label,
+    )
+    return y
+
+
+def lv_gate(c: Component, name: str, u1: SX, u2: SX, doc: str = "", label: str = "") -> SX:
+    """Low-value gate ``min(u1, u2)`` (ANDES ``LVGate``), written ``fmin``: continuous,
+    with a kink and no event where the inputs cross (ANDES switches a flag there)."""
+    return define(c, name, ca.fmin(u1, u2), doc or f"Low-value gate {name}.", label)
+
+
+def hv_gate(c: Component, name: str, u1: SX, u2: SX, doc: str = "", label: str = "") -> SX:
+    """High-value gate ``max(u1, u2)`` (ANDES ``HVGate``), written ``fmax`` (see
+    :func:`lv_gate`)."""
+    return define(c, name, ca.fmax(u1, u2), doc or f"High-value gate {name}.", label)
+
+
+def cutoff(
+    c: Component,
+    name: str,
+    y: SX,
+    u: SX,
+    lo: SX | float,
+    hi: SX | float,
+    doc: str = "",
+    label: str = "",
+    lo_doc: str = "",
+    hi_doc: str = "",
+) -> SX:
+    """Output switch: algebraic ``name = y`` while ``lo < u < hi``, ``0`` outside (a
+    ``cutoff`` limit, see :mod:`components`; ANDES's ``Limiter`` flag ``zi`` times
+    ``y``)."""
+    z = c.alg(name, doc or f"{name}: {y} while {lo} < {u} < {hi}, else 0.")
+    c.algeq(z, y - z, y, label)
+    c.limit(name + "_cut", "cutoff", z, lo, hi, u, lo_doc, hi_doc)
     return z

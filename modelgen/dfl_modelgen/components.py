@@ -27,7 +27,14 @@ inside a step). Each :class:`Limiter` names the variable it acts on and its kind
   is held (``dx/dt = 0``); it is released when ``f`` points back inside. Events: free,
   ``x - hi`` and ``x - lo``; on a limit, ``f``.
 - ``rate`` (a rate limit on a state, ``rlo <= dx/dt <= rhi``): ``dx/dt = clamp(f/T, rlo,
-  rhi)``. Events ``f/T - rhi``, ``f/T - rlo``.
+  rhi)``. Events ``f/T - rhi``, ``f/T - rlo``. A state may carry both a ``rate`` and an
+  ``anti_windup`` limit (ANDES's ``AntiWindupRate``): the rate clamp applies first, then
+  the position hold tests the clamped rate.
+- ``cutoff`` (an algebraic output switched off while a monitored quantity ``u`` is
+  outside ``lo < u < hi``, ANDES's ``Limiter`` flag ``zi`` multiplying the output): inside,
+  the declared residual holds; outside (``u >= hi`` or ``u <= lo``) the runtime uses
+  ``-z`` (the variable is zero). Events ``u - hi``, ``u - lo``. A stabilizer's output
+  cutoff by terminal voltage (PSS/E's VCU, VCL) is one.
 
 Initialization: the component rests with its output at the value its machine needs at
 the load-flow point (``out0``: the exciter's ``E_fd``, the governor's ``P_m``; a
@@ -76,8 +83,12 @@ OUTPUTS: dict[str, str] = {"exciter": "e_fd", "governor": "p_m", "stabilizer": "
 # The setpoint a role solves for at initialization (a stabilizer has none).
 SETPOINTS: dict[str, str | None] = {"exciter": "v_ref", "governor": "p_ref", "stabilizer": None}
 
-Check = Literal["positive", "nonneg", "any", "nonzero"]
-LimitKind = Literal["clip", "anti_windup", "rate"]
+# Parameter checks. ``one_of``: the value must be one of ``Param.allowed`` (a mode switch
+# such as a stabilizer's input code; ``Param.reason`` says why the other values are
+# refused). The descriptor carries ``allowed`` and ``reason`` only for ``one_of``, so the
+# JSON of the other checks is unchanged.
+Check = Literal["positive", "nonneg", "any", "nonzero", "one_of"]
+LimitKind = Literal["clip", "anti_windup", "rate", "cutoff"]
 
 
 @dataclass
@@ -91,6 +102,9 @@ class Param:
     sx: SX
     unit: str = ""
     default: float | None = None
+    # check "one_of" only: the allowed values and why the others are refused.
+    allowed: tuple[float, ...] = ()
+    reason: str = ""
 
 
 @dataclass
@@ -112,8 +126,8 @@ class Limiter:
     var: str
     lo: SX
     hi: SX
-    # clip: the unlimited value; rate: f / T (the unlimited rate); anti_windup: unused
-    # (the runtime reads the state and f).
+    # clip: the unlimited value; rate: f / T (the unlimited rate); cutoff: the monitored
+    # quantity; anti_windup: unused (the runtime reads the state and f).
     u: SX
     lo_doc: str
     hi_doc: str
@@ -147,11 +161,19 @@ class Component:
         check: Check = "any",
         unit: str = "",
         default: float | None = None,
+        allowed: tuple[float, ...] = (),
+        reason: str = "",
     ) -> SX:
         if any(p.name == name for p in self.params):
             raise ValueError(f"{self.kind}: parameter {name} declared twice")
+        if (check == "one_of") != bool(allowed):
+            raise ValueError(f"{self.kind}: {name}: allowed values go with check one_of")
+        if check == "one_of" and not reason:
+            raise ValueError(f"{self.kind}: {name}: say why the other values are refused")
         s = sym(name)
-        self.params.append(Param(name, doc, dyr, check, s, unit, default))
+        self.params.append(
+            Param(name, doc, dyr, check, s, unit, default, tuple(float(a) for a in allowed), reason)
+        )
         return s
 
     def signal(self, name: str) -> SX:
@@ -222,8 +244,8 @@ class Component:
         hi_doc: str = "",
     ) -> None:
         v = self.var_of(var)
-        if kind == "clip" and v.kind != "z":
-            raise ValueError(f"{self.kind}: a clip limit acts on an algebraic variable")
+        if kind in ("clip", "cutoff") and v.kind != "z":
+            raise ValueError(f"{self.kind}: a {kind} limit acts on an algebraic variable")
         if kind in ("anti_windup", "rate") and v.kind != "x":
             raise ValueError(f"{self.kind}: a {kind} limit acts on a state")
         self.limiters.append(
@@ -388,7 +410,8 @@ def group(c: Component, ranges: dict[str, tuple[float, float]] | None = None) ->
         lk = Kernel(
             "limits",
             f"{c.kind}: per limit, the limited quantity u (clip: the unlimited value; rate: "
-            "the unlimited rate f/T; anti-windup: the state) and its bounds.",
+            "the unlimited rate f/T; cutoff: the monitored quantity; anti-windup: the state) "
+            "and its bounds.",
             [],
             ins,
             [
@@ -408,6 +431,10 @@ def group(c: Component, ranges: dict[str, tuple[float, float]] | None = None) ->
     guess = [guess[order[v.name]] for v in c.states + c.algebraics]
     guess_names = [v.name for v in c.states + c.algebraics]
     sp = SETPOINTS[c.role]
+    if sp is not None and sp in c.signals:
+        for n, e in zip(guess_names, guess, strict=True):
+            if ca.depends_on(e, c.signals[sp]):
+                raise ValueError(f"{c.kind}: the initial guess of {n} uses the setpoint {sp}")
     if sp is not None:
         spg = SX(0) if c.setpoint_init is None else c.setpoint_init
         allv = ca.vertcat(*[v.sx for v in c.vars])
@@ -436,17 +463,7 @@ def group(c: Component, ranges: dict[str, tuple[float, float]] | None = None) ->
         "records": c.records,
         "output": f"{out_var.kind}.{out_var.name}",
         "setpoint": SETPOINTS[c.role],
-        "params": [
-            {
-                "name": pp.name,
-                "doc": pp.doc,
-                "dyr": pp.dyr,
-                "check": pp.check,
-                "unit": pp.unit,
-                "default": pp.default,
-            }
-            for pp in c.params
-        ],
+        "params": [_param_descriptor(pp) for pp in c.params],
         "limiters": [
             {"name": lim.name, "kind": lim.kind, "var": lim.var, "lo": lim.lo_doc, "hi": lim.hi_doc}
             for lim in c.limiters
@@ -454,6 +471,21 @@ def group(c: Component, ranges: dict[str, tuple[float, float]] | None = None) ->
         "notes": c.notes,
     }
     return Group(c.kind, c.doc, kernels, descriptor)
+
+
+def _param_descriptor(pp: Param) -> dict[str, object]:
+    d: dict[str, object] = {
+        "name": pp.name,
+        "doc": pp.doc,
+        "dyr": pp.dyr,
+        "check": pp.check,
+        "unit": pp.unit,
+        "default": pp.default,
+    }
+    if pp.check == "one_of":
+        d["allowed"] = list(pp.allowed)
+        d["reason"] = pp.reason
+    return d
 
 
 def _defined(e: SX | None) -> SX:

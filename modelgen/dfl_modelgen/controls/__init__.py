@@ -7,12 +7,12 @@ from __future__ import annotations
 
 from ..catalogue_types import Group
 from ..components import Component, group
-from . import governors
+from . import governors, stabilizers
 
 
 def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
     """Every component with its check-vector sampling ranges (overrides)."""
-    return governors.declarations()
+    return governors.declarations() + stabilizers.declarations()
 
 
 def groups() -> list[Group]:

@@ -1,0 +1,283 @@
+"""Power system stabilizers (output: the stabilizing signal v_s into the exciter; no
+setpoint; at rest the output is zero wherever the washout is a washout)."""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from .. import blocks
+from ..components import Component
+from ..symbols import SX
+
+# Input codes (PSS/E ICS) the project can feed, and why the others are refused.
+MODES = (0, 1, 3, 4, 5)
+MODES_REASON = (
+    "input codes 2 (bus frequency deviation) and 6 (dV/dt of the bus voltage) need signals "
+    "the project does not provide yet; allowed: 0 (no input, as ANDES), 1 (speed "
+    "deviation), 3 (electrical power), 4 (mechanical power change, ANDES's accelerating "
+    "power), 5 (terminal voltage)"
+)
+MODE_NOTES = [
+    "Input codes (ANDES): 1 speed deviation omega - 1; 3 electrical power p_e (machine base; "
+    "ANDES te/SnSb); 4 ANDES's 'accelerating power' tm - tm0, the change of mechanical power "
+    "(not PSS/E's p_m - p_e), read here as p_m on the machine base: the constant p_m0 is "
+    "removed by the washout (exact while the washout is one) and, unlike ANDES, whose tm - "
+    "tm0 is on the system base, the signal is on the machine base; 5 terminal voltage; 0 no "
+    "input (ANDES). Codes 2 (bus frequency) and 6 (dV/dt) are refused by the parameter check.",
+    "The remote bus IB is read and ignored: every signal is the machine's own (ANDES reads a "
+    "remote bus's voltage for code 5 and for the voltage cutoff when IB != 0).",
+    "Zero time constants as ANDES: a lead-lag with a zero lag time constant is the gain 1 "
+    "(zero_out), a second-order block with a zero s^2 denominator coefficient is bypassed; "
+    "a washout with a zero numerator time constant becomes the lag 1/(1 + s T) (ANDES "
+    "WashoutOrLag), so the output no longer rests at zero (the exciter's v_ref absorbs it).",
+]
+
+
+def _input(c: Component, mode: SX) -> SX:
+    """The signal of input code ``mode`` (0: none). Codes are compared within 0.5 so that
+    the kernels' random check vectors exercise every branch."""
+    sigs = {
+        1: c.signal("omega_dev_pu"),
+        3: c.signal("p_e"),
+        4: c.signal("p_m"),
+        5: c.signal("v_t"),
+    }
+    out = SX(0)
+    for k, s in sigs.items():
+        out = out + ca.if_else(ca.fabs(mode - k) < 0.5, s, 0.0, True)
+    return out
+
+
+def ieeest() -> Component:
+    """PSS/E IEEEST (ANDES ``IEEEST``): input signal of code ICS, the filters
+    1/(1 + A1 s + A2 s^2) and (1 + A5 s + A6 s^2)/(1 + A3 s + A4 s^2), lead-lags (1 + s
+    T1)/(1 + s T2) and (1 + s T3)/(1 + s T4), gain KS, washout T5 s/(1 + s T6), output
+    limits LSMIN..LSMAX (windup) and the output cutoff VCL < V_t < VCU (zero: no cutoff).
+    DYR record: ICS IB A1 A2 A3 A4 A5 A6 T1 T2 T3 T4 T5 T6 KS LSMAX LSMIN VCU VCL."""
+    c = Component(
+        "ieeest",
+        "stabilizer",
+        ["IEEEST"],
+        "IEEEST stabilizer (PSS/E, as ANDES): selectable input, second-order filters, two "
+        "lead-lags, gain, washout, output limits, output cutoff by terminal voltage.",
+    )
+    mode = c.param(
+        "ics",
+        "Input signal code ICS (1 speed, 3 electrical power, 4 mechanical power change, 5 "
+        "terminal voltage; 0 none).",
+        1,
+        "one_of",
+        allowed=MODES,
+        reason=MODES_REASON,
+    )
+    c.param("ib", "Remote bus IB for the input signal (read, ignored: see the notes).", 2)
+    a = [
+        c.param(
+            f"a_{i}",
+            f"Filter coefficient A{i} (s{'^2' if i % 2 == 0 else ''}): "
+            + ("denominator" if i <= 4 else "numerator")
+            + f" of {'1/(1 + A1 s + A2 s^2)' if i <= 2 else '(1 + A5 s + A6 s^2)/(1 + A3 s + A4 s^2)'}.",
+            2 + i,
+            "nonneg",
+            "s^2" if i % 2 == 0 else "s",
+        )
+        for i in range(1, 7)
+    ]
+    t = [
+        c.param(
+            f"t_{i}",
+            [
+                "Lead-lag 1 lead time constant T1 (s).",
+                "Lead-lag 1 lag time constant T2 (s).",
+                "Lead-lag 2 lead time constant T3 (s).",
+                "Lead-lag 2 lag time constant T4 (s).",
+                "Washout numerator time constant T5 (s; 0: the washout is the lag 1/(1 + s T6)).",
+                "Washout time constant T6 (s).",
+            ][i - 1],
+            8 + i,
+            "positive" if i == 6 else "nonneg",
+            "s",
+        )
+        for i in range(1, 7)
+    ]
+    k_s = c.param("k_s", "Stabilizer gain KS (p.u.).", 15)
+    ls_max = c.param("ls_max", "Maximum stabilizer output LSMAX (p.u.).", 16)
+    ls_min = c.param("ls_min", "Minimum stabilizer output LSMIN (p.u.).", 17)
+    vcu = c.param("vcu", "Output cutoff above this terminal voltage VCU (p.u.; 0: none).", 18)
+    vcl = c.param("vcl", "Output cutoff below this terminal voltage VCL (p.u.; 0: none).", 19)
+    v_t = c.signal("v_t")
+    sig = blocks.define(c, "sig", _input(c, mode), "Input signal of code ICS.")
+    f1 = blocks.lag_2nd_order(c, "f1", sig, 1.0, a[0], a[1], "Output of the filter A1, A2.")
+    f2 = blocks.lead_lag_2nd_order(c, "f2", f1, a[2], a[3], a[4], a[5])
+    ll1 = blocks.lead_lag(c, "ll1", f2, t[0], t[1], doc="State of lead-lag 1.")
+    ll2 = blocks.lead_lag(c, "ll2", ll1, t[2], t[3], doc="State of lead-lag 2.")
+    wo = blocks.washout_or_lag(c, "wo", k_s * ll2, t[4], t[5], "Lagged input of the washout.")
+    v_ss = blocks.clip(
+        c,
+        "v_ss",
+        wo,
+        ls_min,
+        ls_max,
+        "Limited stabilizer signal.",
+        lo_doc="ls_min",
+        hi_doc="ls_max",
+    )
+    hi = ca.if_else(vcu == 0, 999.0, vcu, True)
+    lo = ca.if_else(vcl == 0, -999.0, vcl, True)
+    out = blocks.cutoff(
+        c,
+        "v_s_out",
+        v_ss,
+        v_t,
+        lo,
+        hi,
+        "Stabilizer output v_s (zero outside VCL < V_t < VCU).",
+        lo_doc="vcl (0: -999)",
+        hi_doc="vcu (0: 999)",
+    )
+    c.set_output(out)
+    c.notes += MODE_NOTES + [
+        "The washout is ANDES's T5 s/(1 + s T6) after the gain KS; T6 must be positive.",
+        "Output cutoff as ANDES: v_s = 0 where V_t >= VCU or V_t <= VCL (absolute voltages; a "
+        "zero VCU or VCL is replaced by +999 or -999). PSS/E ignores a VCU or VCL that is not "
+        "positive; ANDES replaces only exact zeros.",
+    ]
+    return c
+
+
+def st2cut() -> Component:
+    """PSS/E ST2CUT (ANDES ``ST2CUT``): two inputs of codes ICS1, ICS2 through the
+    transducers K1/(1 + s T1), K2/(1 + s T2), summed, the washout T3 s/(1 + s T4), three
+    lead-lags (1 + s T5)/(1 + s T6), (1 + s T7)/(1 + s T8), (1 + s T9)/(1 + s T10),
+    output limits LSMIN..LSMAX (windup); VCU, VCL must be zero (see the notes). DYR
+    record: ICS1 IB1 ICS2 IB2 K1 K2 T1 T2 T3 T4 T5 T6 T7 T8 T9 T10 LSMAX LSMIN VCU VCL."""
+    c = Component(
+        "st2cut",
+        "stabilizer",
+        ["ST2CUT"],
+        "ST2CUT stabilizer (PSS/E, as ANDES): two selectable inputs with transducers, "
+        "washout, three lead-lags, output limits.",
+    )
+    mode1 = c.param(
+        "ics_1",
+        "Input 1 signal code ICS1 (1 speed, 3 electrical power, 4 mechanical power change, 5 "
+        "terminal voltage; 0 none).",
+        1,
+        "one_of",
+        allowed=MODES,
+        reason=MODES_REASON,
+    )
+    c.param("ib_1", "Remote bus IB1 for input 1 (read, ignored: see the notes).", 2)
+    mode2 = c.param(
+        "ics_2",
+        "Input 2 signal code ICS2 (as ICS1; 0 none).",
+        3,
+        "one_of",
+        allowed=MODES,
+        reason=MODES_REASON,
+    )
+    c.param("ib_2", "Remote bus IB2 for input 2 (read, ignored: see the notes).", 4)
+    k1 = c.param("k_1", "Input 1 transducer gain K1 (p.u.).", 5)
+    k2 = c.param("k_2", "Input 2 transducer gain K2 (p.u.).", 6)
+    docs = [
+        "Input 1 transducer time constant T1 (s).",
+        "Input 2 transducer time constant T2 (s).",
+        "Washout numerator time constant T3 (s; 0: the washout is the lag 1/(1 + s T4)).",
+        "Washout time constant T4 (s).",
+        "Lead-lag 1 lead time constant T5 (s).",
+        "Lead-lag 1 lag time constant T6 (s).",
+        "Lead-lag 2 lead time constant T7 (s).",
+        "Lead-lag 2 lag time constant T8 (s).",
+        "Lead-lag 3 lead time constant T9 (s).",
+        "Lead-lag 3 lag time constant T10 (s).",
+    ]
+    t = [
+        c.param(f"t_{i}", docs[i - 1], 6 + i, "positive" if i == 4 else "nonneg", "s")
+        for i in range(1, 11)
+    ]
+    ls_max = c.param("ls_max", "Maximum stabilizer output LSMAX (p.u.).", 17)
+    ls_min = c.param("ls_min", "Minimum stabilizer output LSMIN (p.u.).", 18)
+    cut_reason = (
+        "ANDES reads VCU and VCL relative to the rest terminal voltage (cutoff outside "
+        "v_t0 + VCL .. v_t0 + VCU), which needs the rest value of v_t as a signal; only 0 (no "
+        "cutoff) is supported"
+    )
+    c.param(
+        "vcu",
+        "Output cutoff voltage VCU (p.u., ANDES: above the rest voltage; must be 0: none).",
+        19,
+        "one_of",
+        allowed=(0,),
+        reason=cut_reason,
+    )
+    c.param(
+        "vcl",
+        "Output cutoff voltage VCL (p.u., ANDES: below the rest voltage; must be 0: none).",
+        20,
+        "one_of",
+        allowed=(0,),
+        reason=cut_reason,
+    )
+    sig1 = blocks.define(c, "sig_1", _input(c, mode1), "Input 1 signal of code ICS1.")
+    sig2 = blocks.define(c, "sig_2", _input(c, mode2), "Input 2 signal of code ICS2.")
+    l1 = blocks.lag(c, "l_1", sig1, k1, t[0], "Input 1 transducer output.")
+    l2 = blocks.lag(c, "l_2", sig2, k2, t[1], "Input 2 transducer output.")
+    wo = blocks.washout_or_lag(c, "wo", l1 + l2, t[2], t[3], "Lagged input of the washout.")
+    ll1 = blocks.lead_lag(c, "ll1", wo, t[4], t[5], doc="State of lead-lag 1.")
+    ll2 = blocks.lead_lag(c, "ll2", ll1, t[6], t[7], doc="State of lead-lag 2.")
+    ll3 = blocks.lead_lag(c, "ll3", ll2, t[8], t[9], doc="State of lead-lag 3.")
+    out = blocks.clip(
+        c,
+        "v_s_out",
+        ll3,
+        ls_min,
+        ls_max,
+        "Stabilizer output v_s (limited).",
+        lo_doc="ls_min",
+        hi_doc="ls_max",
+    )
+    c.set_output(out)
+    c.notes += MODE_NOTES + [
+        "The washout is ANDES's T3 s/(1 + s T4) on the sum of the transducer outputs; T4 must "
+        "be positive.",
+        "No output cutoff: ANDES's VCU/VCL cutoff is relative to the rest voltage (v_t0 + VCU, "
+        "v_t0 + VCL; PSS/E's is absolute), which needs the rest terminal voltage as a signal; "
+        "VCU and VCL must be 0 (ANDES then cuts nothing).",
+    ]
+    return c
+
+
+def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
+    common = {
+        "omega_dev_pu": (-0.02, 0.02),
+        "ib": (0.0, 0.0),
+        "ib_1": (0.0, 0.0),
+        "ib_2": (0.0, 0.0),
+        "ls_max": (0.05, 0.2),
+        "ls_min": (-0.2, -0.05),
+        "v_t": (0.9, 1.1),
+    }
+    return [
+        (
+            ieeest(),
+            {
+                **common,
+                "ics": (-0.4, 5.4),
+                "k_s": (-3.0, 3.0),
+                "vcu": (0.0, 1.3),
+                "vcl": (0.0, 0.9),
+            },
+        ),
+        (
+            st2cut(),
+            {
+                **common,
+                "ics_1": (-0.4, 5.4),
+                "ics_2": (-0.4, 5.4),
+                "k_1": (0.0, 10.0),
+                "k_2": (0.0, 10.0),
+                "vcu": (0.0, 0.0),
+                "vcl": (0.0, 0.0),
+            },
+        ),
+    ]

@@ -1,0 +1,332 @@
+"""Governors (TGOV1, IEEEG1, GAST, HYGOV) and stabilizers (IEEEST, ST2CUT): each rests
+at the load-flow point of its machine (initial guess + Newton on f = 0, g = 0 and, for a
+governor, P_m = P_m0 in the states, algebraic variables and p_ref) with every limit inside
+its bounds; zero time constants still initialize; the new blocks have their transfer
+functions; the kernels lower to the IR."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from dfl_modelgen import blocks, controls, ir
+from dfl_modelgen.components import SETPOINTS, Component, group
+from dfl_modelgen.controls import governors, stabilizers
+
+# IEEE 14's records (the fields after bus 'MODEL' id).
+IEEE14 = {
+    "ieeeg1": "0 0 20.0 0.1 0.0 0.2 1.0 -1.0 0.95 0.0 0.1 0.0 0.0 0.0 0.0 0.0 0.0 0.3 0.0 8.72 0.7 0.0",
+    "ieeest": "3 0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.75 1.0 4.2 -2.0 0.1 -0.1 0.0 0.0",
+    "st2cut_1": "1 0 0 0 0.0 0.0 0.0 0.0 30.0 30.0 0.23 0.025 0.23 0.025 0.0 0.0 0.06 -0.06 0.0 0.0",
+    "st2cut_2": "1 0 0 0 10.0 0.0 0.0 0.0 3.0 3.0 0.15 0.05 0.15 0.05 0.15 0.05 0.05 -0.05 0.0 0.0",
+    "tgov1": "0.05 0.05 1.05 0.3 1.0 2.1 0.0",
+}
+# Typical data (PSS/E manual examples).
+TYPICAL = {
+    # R T1 T2 T3 AT KT VMAX VMIN DTURB
+    "gast": "0.05 0.4 0.1 3.0 1.0 2.0 1.0 -0.05 0.0",
+    # R r Tr Tf Tg VELM GMAX GMIN TW At DTURB qNL
+    "hygov": "0.04 0.3 5.0 0.05 0.5 0.2 1.0 0.0 1.0 1.2 0.5 0.08",
+}
+P_M0 = 0.4
+REST = {"omega_dev_pu": 0.0, "p_e": P_M0, "p_m": P_M0, "v_t": 1.02}
+
+BUILDERS = {
+    "tgov1": governors.tgov1,
+    "ieeeg1": governors.ieeeg1,
+    "gast": governors.gast,
+    "hygov": governors.hygov,
+    "ieeest": stabilizers.ieeest,
+    "st2cut": stabilizers.st2cut,
+}
+
+
+def record(c: Component, fields: str) -> dict[str, float]:
+    vals = [float(v) for v in fields.split()]
+    by_pos = {p.dyr: p for p in c.params if p.dyr is not None}
+    assert len(vals) == max(by_pos), f"{c.kind}: record length"
+    out = {}
+    for p in c.params:
+        v = vals[p.dyr - 1] if p.dyr is not None else p.default
+        assert v is not None, p.name
+        out[p.name] = v
+    return out
+
+
+def check_params(c: Component, p: dict[str, float]) -> None:
+    for q in c.params:
+        v = p[q.name]
+        ok = {
+            "any": True,
+            "positive": v > 0,
+            "nonneg": v >= 0,
+            "nonzero": v != 0,
+            "one_of": v in q.allowed,
+        }[q.check]
+        assert ok, f"{c.kind}: {q.name} = {v} fails {q.check}"
+
+
+def rest(c: Component, p: dict[str, float], out0: float | None = None) -> dict[str, float]:
+    """Initial guess + Newton; returns every variable (and the setpoint) at rest."""
+    c.finish()
+    sp = SETPOINTS[c.role]
+    if out0 is None:
+        out0 = P_M0 if sp is not None else 0.0
+    vs = c.states + c.algebraics
+    unknowns = [v.sx for v in vs] + ([c.signals[sp]] if sp else [])
+    names = [v.name for v in vs] + ([sp] if sp else [])
+    res = [v.eq for v in c.states] + [v.eq for v in c.algebraics]
+    if sp:
+        res.append(c.var(c.output).sx - c.out0)
+    fixed_syms = [q.sx for q in c.params] + [c.out0]
+    fixed_vals = [p[q.name] for q in c.params] + [out0]
+    for n, s in c.signals.items():
+        if n != sp:
+            fixed_syms.append(s)
+            fixed_vals.append(REST[n])
+    w = ca.vertcat(*unknowns)
+    r = ca.vertcat(*res)
+    fr = ca.Function("r", [w, ca.vertcat(*fixed_syms)], [r, ca.jacobian(r, w)])
+    # the initial guess (as the init_guess kernel computes it)
+    guess = c.init_values()
+    if sp:
+        allv = ca.vertcat(*[v.sx for v in c.vars])
+        spg = ca.SX(0) if c.setpoint_init is None else c.setpoint_init
+        guess.append(ca.substitute(spg, allv, ca.vertcat(*c.init_values())))
+    order = {v.name: i for i, v in enumerate(c.vars)}
+    g_exprs = [guess[order[v.name]] for v in vs] + (guess[-1:] if sp else [])
+    fg = ca.Function("g", [ca.vertcat(*fixed_syms)], [ca.vertcat(*g_exprs)])
+    fv = ca.DM(fixed_vals)
+    x = np.array(fg(fv)).ravel()
+    assert np.all(np.isfinite(x)), f"{c.kind}: initial guess {dict(zip(names, x, strict=True))}"
+    for _ in range(30):
+        rv, jv = fr(x, fv)
+        rv = np.array(rv).ravel()
+        if np.max(np.abs(rv)) < 1e-12:
+            break
+        x = x - np.linalg.solve(np.array(jv), rv)
+    rv = np.array(fr(x, fv)[0]).ravel()
+    assert np.max(np.abs(rv)) < 1e-12, f"{c.kind}: Newton residual {rv}"
+    sol = dict(zip(names, x.tolist(), strict=True))
+    # every limit inside its bounds
+    env = ca.vertcat(*unknowns, *fixed_syms)
+    envv = ca.DM(list(x) + fixed_vals)
+    for lim in c.limiters:
+        u = c.var(lim.var).sx if lim.kind == "anti_windup" else lim.u
+        fu = ca.Function("l", [env], [u, lim.lo, lim.hi])
+        uv, lo, hi = (float(a) for a in fu(envv))
+        assert lo < uv < hi, f"{c.kind}: limit {lim.name}: {uv} not in ({lo}, {hi})"
+    return sol
+
+
+def output(c: Component, sol: dict[str, float]) -> float:
+    return sol[c.output]
+
+
+@pytest.mark.parametrize(
+    "kind, fields",
+    [
+        ("tgov1", IEEE14["tgov1"]),
+        ("ieeeg1", IEEE14["ieeeg1"]),
+        ("gast", TYPICAL["gast"]),
+        ("hygov", TYPICAL["hygov"]),
+        ("ieeest", IEEE14["ieeest"]),
+        ("st2cut", IEEE14["st2cut_1"]),
+        ("st2cut", IEEE14["st2cut_2"]),
+    ],
+)
+def test_rest(kind: str, fields: str) -> None:
+    c = BUILDERS[kind]()
+    p = record(c, fields)
+    check_params(c, p)
+    sol = rest(c, p)
+    if c.role == "governor":
+        assert abs(output(c, sol) - P_M0) < 1e-12
+    else:
+        assert abs(output(c, sol)) < 1e-12
+
+
+def _zero_time_constants(c: Component, p: dict[str, float], keep: tuple[str, ...] = ()) -> None:
+    for q in c.params:
+        if q.unit == "s" and q.check == "nonneg" and q.name not in keep:
+            p[q.name] = 0.0
+
+
+@pytest.mark.parametrize(
+    "kind, fields, keep",
+    [
+        ("tgov1", IEEE14["tgov1"], ()),
+        ("ieeeg1", IEEE14["ieeeg1"], ()),
+        ("gast", TYPICAL["gast"], ()),
+        ("hygov", TYPICAL["hygov"], ()),
+        # the washouts' numerator time constants stay (zero: a lag, below)
+        ("ieeest", IEEE14["ieeest"], ("t_5",)),
+        ("st2cut", IEEE14["st2cut_2"], ("t_3",)),
+    ],
+)
+def test_zero_time_constants_initialize(kind: str, fields: str, keep: tuple[str, ...]) -> None:
+    c = BUILDERS[kind]()
+    p = record(c, fields)
+    _zero_time_constants(c, p, keep)
+    sol = rest(c, p)
+    assert abs(output(c, sol) - (P_M0 if c.role == "governor" else 0.0)) < 1e-12
+
+
+def test_ieeest_every_filter_active_and_every_mode() -> None:
+    c = stabilizers.ieeest()
+    p = record(c, IEEE14["ieeest"])
+    p.update({f"a_{i}": 0.1 * i for i in range(1, 7)})
+    p.update({"t_1": 0.2, "t_2": 0.05, "t_3": 0.3, "vcu": 1.1, "vcl": 0.8})
+    for mode, sig in [(0, 0.0), (1, 0.0), (3, P_M0), (4, P_M0), (5, 1.02)]:
+        p["ics"] = float(mode)
+        sol = rest(c, p)
+        assert abs(sol["sig"] - sig) < 1e-12
+        assert abs(sol["f2_y"] - sig) < 1e-12
+        assert abs(output(c, sol)) < 1e-12
+
+
+def test_washout_zero_numerator_is_a_lag() -> None:
+    c = stabilizers.ieeest()
+    p = record(c, IEEE14["ieeest"])
+    p.update({"t_5": 0.0, "ics": 5.0, "k_s": 0.05})
+    sol = rest(c, p)
+    assert abs(output(c, sol) - 0.05 * 1.02) < 1e-12
+    c = stabilizers.st2cut()
+    p = record(c, IEEE14["st2cut_2"])
+    p.update({"t_3": 0.0, "ics_1": 5.0, "k_1": 0.04})
+    sol = rest(c, p)
+    assert abs(output(c, sol) - 0.04 * 1.02) < 1e-12
+
+
+def test_ieeeg1_low_pressure_fractions_scale_the_reference() -> None:
+    c = governors.ieeeg1()
+    p = record(c, IEEE14["ieeeg1"])
+    p.update({"t_5": 7.0, "t_6": 0.5, "k_1": 0.2, "k_2": 0.1, "k_3": 0.3, "k_4": 0.2})
+    sol = rest(c, p)
+    hp = (0.2 + 0.3 + 0.3 + 0.7) / (0.2 + 0.1 + 0.3 + 0.2 + 0.3 + 0.7)
+    assert abs(sol["p_ref"] - P_M0 / hp) < 1e-12
+
+
+def test_hygov_rest_values() -> None:
+    c = governors.hygov()
+    p = record(c, TYPICAL["hygov"])
+    sol = rest(c, p)
+    q0 = P_M0 / p["a_t"] + p["q_nl"]
+    for n in ("q", "g", "c_g", "x_i"):
+        assert abs(sol[n] - q0) < 1e-12
+    assert abs(sol["h"] - 1.0) < 1e-12
+    assert abs(sol["p_ref"] - p["r"] * q0) < 1e-12
+
+
+def test_checks_refuse_unsupported_modes() -> None:
+    for c, names in [
+        (stabilizers.ieeest(), ["ics"]),
+        (stabilizers.st2cut(), ["ics_1", "ics_2", "vcu", "vcl"]),
+        (governors.ieeeg1(), ["jbus"]),
+    ]:
+        for n in names:
+            q = next(q for q in c.params if q.name == n)
+            assert q.check == "one_of" and q.reason
+    q = next(q for q in stabilizers.ieeest().params if q.name == "ics")
+    assert q.allowed == (0.0, 1.0, 3.0, 4.0, 5.0)
+    assert "2" in q.reason and "6" in q.reason
+
+
+def test_descriptor_backwards_compatible() -> None:
+    for g in controls.groups():
+        assert g.descriptor is not None
+        for d in g.descriptor["params"]:
+            base = {"name", "doc", "dyr", "check", "unit", "default"}
+            if d["check"] == "one_of":
+                assert set(d) == base | {"allowed", "reason"}
+            else:
+                assert set(d) == base
+        for lim in g.descriptor["limiters"]:
+            assert lim["kind"] in ("clip", "anti_windup", "rate", "cutoff")
+
+
+def test_dyr_positions_cover_the_records() -> None:
+    lengths = {"tgov1": 7, "ieeeg1": 22, "gast": 9, "hygov": 12, "ieeest": 19, "st2cut": 20}
+    for kind, n in lengths.items():
+        c = BUILDERS[kind]()
+        assert sorted(p.dyr for p in c.params if p.dyr is not None) == list(range(1, n + 1))
+
+
+def test_ieeest_cutoff_bounds() -> None:
+    c = stabilizers.ieeest()
+    lim = next(lim for lim in c.limiters if lim.kind == "cutoff")
+    vcu = next(q.sx for q in c.params if q.name == "vcu")
+    vcl = next(q.sx for q in c.params if q.name == "vcl")
+    f = ca.Function("b", [vcu, vcl], [lim.lo, lim.hi])
+    assert [float(a) for a in f(0.0, 0.0)] == [-999.0, 999.0]
+    assert [float(a) for a in f(1.1, 0.8)] == [0.8, 1.1]
+    assert ca.is_equal(lim.u, c.signals["v_t"])
+
+
+def test_kernels_lower_to_ir() -> None:
+    for g in controls.groups():
+        for k in g.kernels:
+            ir.to_ir(g.name, k)
+
+
+# -- transfer functions of the new blocks ----------------------------------------------
+
+
+def _transfer(build, s_values: list[complex]) -> list[complex]:
+    """H(s) of a block fed by signal v_t, from the linear DAE (T dx/dt = f, 0 = g)."""
+    c = Component("t", "stabilizer", [], "test")
+    u = c.signal("v_t")
+    y = build(c, u)
+    if not c.vars or not any(ca.is_equal(v.sx, y) for v in c.vars):
+        y = blocks.define(c, "out", y, "out")
+    c.set_output(y)
+    c.finish()
+    x = ca.vertcat(*[v.sx for v in c.states])
+    z = ca.vertcat(*[v.sx for v in c.algebraics]) if c.algebraics else ca.SX(0, 1)
+    f = ca.vertcat(*[v.eq for v in c.states])
+    g = ca.vertcat(*[v.eq for v in c.algebraics]) if c.algebraics else ca.SX(0, 1)
+    t = ca.vertcat(*[v.t_const for v in c.states])
+    w = ca.vertcat(x, z)
+    res = ca.vertcat(f, g)
+    fj = ca.Function("j", [w, u], [ca.jacobian(res, w), ca.jacobian(res, u), t])
+    n = x.shape[0]
+    a, b, tv = (np.array(m) for m in fj(np.zeros(w.shape[0]), 0.0))
+    e = np.zeros_like(a)
+    e[:n, :n] = np.diag(tv.ravel())
+    k = [v.name for v in c.states + c.algebraics].index(c.output)
+    return [complex(np.linalg.solve(sv * e - a, b)[k, 0]) for sv in s_values]
+
+
+S = [0.3j, 1.7j, 0.5 + 2.0j]
+
+
+@pytest.mark.parametrize("t1, t2", [(0.4, 0.05), (0.3, 0.0), (0.0, 0.0), (0.0, 0.2)])
+def test_lag_2nd_order_transfer(t1: float, t2: float) -> None:
+    h = _transfer(lambda c, u: blocks.lag_2nd_order(c, "f", u, 2.0, t1, t2), S)
+    for s, hv in zip(S, h, strict=True):
+        assert abs(hv - 2.0 / (1 + s * t1 + s * s * t2)) < 1e-12
+
+
+@pytest.mark.parametrize(
+    "t1, t2, t3, t4",
+    [(0.4, 0.05, 0.2, 0.01), (0.0, 0.1, 0.3, 0.02), (0.3, 0.0, 0.2, 0.1), (0.0, 0.0, 0.5, 0.5)],
+)
+def test_lead_lag_2nd_order_transfer(t1: float, t2: float, t3: float, t4: float) -> None:
+    h = _transfer(lambda c, u: blocks.lead_lag_2nd_order(c, "f", u, t1, t2, t3, t4), S)
+    for s, hv in zip(S, h, strict=True):
+        want = (1 + s * t3 + s * s * t4) / (1 + s * t1 + s * s * t2) if t2 > 0 else 1.0
+        assert abs(hv - want) < 1e-12
+
+
+@pytest.mark.parametrize("k", [0.0, 1.5])
+def test_washout_or_lag_transfer(k: float) -> None:
+    h = _transfer(lambda c, u: blocks.washout_or_lag(c, "w", u, k, 0.7), S)
+    for s, hv in zip(S, h, strict=True):
+        want = s * k / (1 + 0.7 * s) if k > 0 else 1 / (1 + 0.7 * s)
+        assert abs(hv - want) < 1e-12
+
+
+def test_groups_build() -> None:
+    for c, r in controls.declarations():
+        group(c, r)
