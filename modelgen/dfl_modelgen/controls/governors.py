@@ -40,6 +40,10 @@ def tgov1() -> Component:
     # P_ref R = P_m at rest (no speed deviation): the guess is exact.
     c.var("p_d").init = c.out0
     c.setpoint_init = c.out0 * r
+    c.notes += [
+        "As ANDES 2.0.0 (TGOV1Model): P_ref enters before the droop, P_d = (P_ref - Δω)/R; "
+        "T1 = 0 makes the valve a gain; T3 = 0 makes the reheat lead-lag the gain 1 (zero_out).",
+    ]
     return c
 
 
@@ -261,7 +265,9 @@ def hygov() -> Component:
         "As ANDES: the gate servo integrator x_i integrates the filtered error with gain 1 "
         "(PSS/E: 1/(r Tr)); Tr is read but unused.",
         "As ANDES: the rate limits act on dx_i/dt, -VELM - e_f/r <= dx_i/dt <= VELM - e_f/r "
-        "(AntiWindupRate), and the position limits GMIN/GMAX on x_i (non-windup), not on c.",
+        "(AntiWindupRate), and the position limits GMIN/GMAX on x_i (non-windup), not on c "
+        "(PSS/E, as OpenIPSL: |dc/dt| <= VELM and GMIN <= c <= GMAX on the integrator of "
+        "c = (1 + s Tr)/(r Tr s) e_f).",
         "As ANDES: the input lead-lag of some HYGOV variants is absent; P_ref is the setpoint "
         "(ANDES: the constant R q_0).",
         "Tw = 0 makes the flow algebraic, q = g (the positive root of 1 = (q/g)^2).",

@@ -29,7 +29,8 @@ MODE_NOTES = [
     "Zero time constants as ANDES: a lead-lag with a zero lag time constant is the gain 1 "
     "(zero_out), a second-order block with a zero s^2 denominator coefficient is bypassed; "
     "a washout with a zero numerator time constant becomes the lag 1/(1 + s T) (ANDES "
-    "WashoutOrLag), so the output no longer rests at zero (the exciter's v_ref absorbs it).",
+    "WashoutOrLag; PSS/E, as OpenIPSL reads it, gives the gain 0), so the output no longer "
+    "rests at zero (the exciter's v_ref absorbs it).",
 ]
 
 
@@ -138,6 +139,9 @@ def ieeest() -> Component:
     c.set_output(out)
     c.notes += MODE_NOTES + [
         "The washout is ANDES's T5 s/(1 + s T6) after the gain KS; T6 must be positive.",
+        "As ANDES: A4 = 0 bypasses the second filter whatever A3, A5, A6 (PSS/E, as OpenIPSL "
+        "reads it, keeps (1 + A5 s + A6 s^2)/(1 + A3 s)); A2 = 0 makes the first filter the "
+        "lag 1/(1 + A1 s), A1 = A2 = 0 the gain 1.",
         "Output cutoff as ANDES: v_s = 0 where V_t >= VCU or V_t <= VCL (absolute voltages; a "
         "zero VCU or VCL is replaced by +999 or -999). PSS/E ignores a VCU or VCL that is not "
         "positive; ANDES replaces only exact zeros.",
