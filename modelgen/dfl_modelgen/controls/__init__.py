@@ -7,12 +7,17 @@ from __future__ import annotations
 
 from ..catalogue_types import Group
 from ..components import Component, group
-from . import exciters_dc, exciters_st, governors
+from . import exciters_dc, exciters_st, governors, stabilizers
 
 
 def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
     """Every component with its check-vector sampling ranges (overrides)."""
-    return governors.declarations() + exciters_dc.declarations() + exciters_st.declarations()
+    return (
+        governors.declarations()
+        + exciters_dc.declarations()
+        + exciters_st.declarations()
+        + stabilizers.declarations()
+    )
 
 
 def groups() -> list[Group]:
