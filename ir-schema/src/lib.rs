@@ -62,6 +62,12 @@ pub struct ComponentParam {
     pub check: String,
     pub unit: String,
     pub default: Option<f64>,
+    /// `one_of` only: the allowed values.
+    #[serde(default)]
+    pub allowed: Option<Vec<f64>>,
+    /// `one_of` only: why the other values are refused.
+    #[serde(default)]
+    pub reason: Option<String>,
 }
 
 /// A limit of a component descriptor.
@@ -69,7 +75,7 @@ pub struct ComponentParam {
 #[serde(deny_unknown_fields)]
 pub struct ComponentLimiter {
     pub name: String,
-    /// `clip`, `anti_windup` or `rate`.
+    /// `clip`, `anti_windup`, `rate` or `cutoff`.
     pub kind: String,
     /// The variable it acts on (a state or algebraic name).
     pub var: String,

@@ -32,7 +32,7 @@ impl Role {
 }
 
 /// What values a parameter may take (checked when a case is read).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ParamCheck {
     /// Any finite value.
     Any,
@@ -42,6 +42,8 @@ pub enum ParamCheck {
     Nonneg,
     /// Finite and `!= 0`.
     Nonzero,
+    /// One of these values (a mode switch); the text says why the others are refused.
+    OneOf(&'static [f64], &'static str),
 }
 
 impl ParamCheck {
@@ -53,15 +55,20 @@ impl ParamCheck {
                 ParamCheck::Positive => v > 0.0,
                 ParamCheck::Nonneg => v >= 0.0,
                 ParamCheck::Nonzero => v != 0.0,
+                ParamCheck::OneOf(allowed, _) => allowed.contains(&v),
             }
     }
     /// What is required, for messages.
-    pub fn requirement(self) -> &'static str {
+    pub fn requirement(self) -> String {
         match self {
-            ParamCheck::Any => "must be finite",
-            ParamCheck::Positive => "must be positive",
-            ParamCheck::Nonneg => "must be zero or positive",
-            ParamCheck::Nonzero => "must be nonzero",
+            ParamCheck::Any => "must be finite".into(),
+            ParamCheck::Positive => "must be positive".into(),
+            ParamCheck::Nonneg => "must be zero or positive".into(),
+            ParamCheck::Nonzero => "must be nonzero".into(),
+            ParamCheck::OneOf(allowed, reason) => {
+                let list: Vec<String> = allowed.iter().map(|a| format!("{a}")).collect();
+                format!("must be one of {} ({reason})", list.join(", "))
+            }
         }
     }
 }
@@ -103,8 +110,13 @@ pub enum LimitKind {
     /// released when `f` points back inside. Events: free, `x - hi`, `x - lo`; on a
     /// limit, `f`.
     AntiWindup,
-    /// Rate limit of a state, `lo <= dx/dt <= hi`. Events `f/T - hi`, `f/T - lo`.
+    /// Rate limit of a state, `lo <= dx/dt <= hi`. Events `f/T - hi`, `f/T - lo`. A
+    /// state may carry a rate and an anti-windup limit: the rate clamp applies first.
     Rate,
+    /// Output cutoff of an algebraic variable: while the monitored `u` is outside
+    /// `lo < u < hi` its residual is `-z` (the variable is zero). Events `u - hi`,
+    /// `u - lo`.
+    Cutoff,
 }
 
 /// One limit of a component.

@@ -76,6 +76,7 @@ SIGNALS: dict[str, str] = {
     "v_s": "Stabilizer output into the exciter's summing point (p.u.).",
     "v_ref": "Voltage reference (setpoint, solved at initialization).",
     "p_ref": "Power (load) reference (setpoint, solved at initialization).",
+    "u": "Input of a block test fixture (the groups named block_*, never a machine's).",
 }
 
 # What a component's output drives, by role.

@@ -70,13 +70,30 @@ fn wrapper(
     })
 }
 
-fn check_lit(c: &str) -> Result<TokenStream> {
+fn check_lit(p: &ComponentParam) -> Result<TokenStream> {
+    let c = p.check.as_str();
+    ensure!(
+        (c == "one_of") == p.allowed.is_some() && p.allowed.is_some() == p.reason.is_some(),
+        "parameter `{}`: `allowed` and `reason` go with check one_of",
+        p.name
+    );
     Ok(match c {
         "any" => quote! { dfl_model_api::ParamCheck::Any },
         "positive" => quote! { dfl_model_api::ParamCheck::Positive },
         "nonneg" => quote! { dfl_model_api::ParamCheck::Nonneg },
         "nonzero" => quote! { dfl_model_api::ParamCheck::Nonzero },
-        _ => bail!("parameter check `{c}` is not any, positive, nonneg or nonzero"),
+        "one_of" => {
+            let allowed = p.allowed.as_deref().unwrap_or_default();
+            ensure!(
+                !allowed.is_empty() && allowed.iter().all(|a| a.is_finite()),
+                "parameter `{}`: one_of needs finite allowed values",
+                p.name
+            );
+            let vals = allowed.iter().map(|a| Literal::f64_unsuffixed(*a));
+            let reason = p.reason.as_deref().unwrap_or_default();
+            quote! { dfl_model_api::ParamCheck::OneOf(&[#(#vals),*], #reason) }
+        }
+        _ => bail!("parameter check `{c}` is not any, positive, nonneg, nonzero or one_of"),
     })
 }
 
@@ -153,7 +170,7 @@ pub fn emit(
         .iter()
         .map(|p| -> Result<TokenStream> {
             let (name, doc, unit) = (&p.name, &p.doc, &p.unit);
-            let check = check_lit(&p.check)?;
+            let check = check_lit(p)?;
             let dyr = match p.dyr {
                 Some(k) => {
                     let k = lit(k);
@@ -191,14 +208,16 @@ pub fn emit(
                 "clip" => quote! { dfl_model_api::LimitKind::Clip },
                 "anti_windup" => quote! { dfl_model_api::LimitKind::AntiWindup },
                 "rate" => quote! { dfl_model_api::LimitKind::Rate },
-                k => bail!("limit kind `{k}` is not clip, anti_windup or rate"),
+                "cutoff" => quote! { dfl_model_api::LimitKind::Cutoff },
+                k => bail!("limit kind `{k}` is not clip, anti_windup, rate or cutoff"),
             };
             let var = var_ref(&l.var, &states, &algs)?;
             ensure!(
                 matches!(
                     (l.kind.as_str(), l.var.as_str()),
-                    ("clip", v) if algs.iter().any(|a| a == v)
-                ) || (l.kind != "clip" && states.iter().any(|s| s == &l.var)),
+                    ("clip" | "cutoff", v) if algs.iter().any(|a| a == v)
+                ) || (matches!(l.kind.as_str(), "anti_windup" | "rate")
+                    && states.iter().any(|s| s == &l.var)),
                 "limit `{}` ({}) acts on `{}` of the wrong kind",
                 l.name,
                 l.kind,

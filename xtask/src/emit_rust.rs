@@ -516,16 +516,23 @@ pub fn emit_lib(ir: &IrSet) -> Result<String> {
         quote! { #[doc = #d] #[rustfmt::skip] pub mod #m; }
     });
     let hash = &ir.hash;
-    let components = ir.groups.iter().filter_map(|g| {
-        matches!(
-            g.group.descriptor,
-            Some(dfl_ir_schema::Descriptor::Component { .. })
-        )
-        .then(|| {
-            let m = format_ident!("{}", g.group.group);
-            quote! { &#m::MODEL }
-        })
-    });
+    // Block test fixtures (groups `block_*`) are components too, listed apart.
+    let component_list = |fixtures: bool| {
+        ir.groups
+            .iter()
+            .filter(move |g| {
+                matches!(
+                    g.group.descriptor,
+                    Some(dfl_ir_schema::Descriptor::Component { .. })
+                ) && g.group.group.starts_with("block_") == fixtures
+            })
+            .map(|g| {
+                let m = format_ident!("{}", g.group.group);
+                quote! { &#m::MODEL }
+            })
+    };
+    let components = component_list(false);
+    let fixtures = component_list(true);
     render(
         hash,
         quote! {
@@ -535,6 +542,9 @@ pub fn emit_lib(ir: &IrSet) -> Result<String> {
             #(#mods)*
             /// Every control component (exciters, governors, stabilizers), by group name order.
             pub static COMPONENTS: &[&dfl_model_api::ComponentModel] = &[#(#components),*];
+            /// The block test fixtures (groups `block_*`: one control block each, driven by
+            /// the test input `u`), not part of the library.
+            pub static BLOCK_FIXTURES: &[&dfl_model_api::ComponentModel] = &[#(#fixtures),*];
             /// Table of all kernels with slice-based entry points (tests, tooling).
             #[rustfmt::skip]
             pub mod registry;

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from ..catalogue_types import Group
 from ..components import Component, group
-from . import exciters_dc, exciters_st, governors, stabilizers
+from . import exciters_dc, exciters_st, fixtures, governors, stabilizers
 
 
 def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
@@ -17,6 +17,7 @@ def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
         + exciters_dc.declarations()
         + exciters_st.declarations()
         + stabilizers.declarations()
+        + fixtures.declarations()
     )
 
 
