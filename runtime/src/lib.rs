@@ -7,6 +7,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 pub mod case;
 pub mod cct;
+pub mod control;
 pub mod controller;
 pub mod eig;
 pub mod error;
