@@ -23,8 +23,12 @@ pub enum Descriptor {
     /// `impl MachineModel for <type_name>`.
     MachineModel {
         type_name: String,
-        /// The network source `[e_q, e_d]`: `x.<state>`, `p.<param>`, `y.<output>` or `0`.
+        /// The network source `[e_q, e_d]`: `x.<state>`, `p.<param>`, `y.<output>`
+        /// (affine in the states and currents), `s.<output>` (affine in the states alone)
+        /// or `0`.
         source: [String; 2],
+        /// The `MachineData` field the source sits behind (`r_a + j x`).
+        source_reactance: String,
     },
     /// `impl ControlLaw for <type_name>`.
     ControlLaw {

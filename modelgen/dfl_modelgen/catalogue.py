@@ -21,6 +21,7 @@ def _machine_group(
         rhs_eqs,
         ins_rhs,
         [OutPort("dx", "State derivative.", _vc(m.dx), m.dx_names)],
+        ranges=m.ranges,
     )
     outputs = Kernel(
         "outputs",
@@ -28,6 +29,7 @@ def _machine_group(
         y_eqs,
         [m.x, m.net, m.p],
         [OutPort("y", "Outputs.", _vc(m.y), m.y_names)],
+        ranges=m.ranges,
     )
     wrt_rhs = ["x"] + (["u"] if m.u is not None else []) + ["net"]
     ks = [
@@ -55,9 +57,49 @@ def _machine_group(
                         list(st.aux),
                     ),
                 ],
+                ranges=m.ranges,
             )
         )
+    if m.newton is not None:
+        nw = m.newton
+        res = Kernel(
+            "steady_state_residual",
+            "Steady-state residual in z = (states, e_f) at the terminal voltage v_t and "
+            "current i_t: every state derivative but the speed's, and the stator's V_d, "
+            "V_q minus the load flow's (the model's own equations at net = i_t in the "
+            "machine frame). The generated steady state refines the closed form by "
+            "Newton's method on it.",
+            [],
+            [nw.z, nw.v_t, nw.i_t, nw.p],
+            [OutPort("r", "Residual.", _vc(nw.r), nw.r_names)],
+            ranges=m.ranges,
+        )
+        ks += [
+            res,
+            jacobian_kernel(res, "r", ["z"]),
+            Kernel(
+                "steady_state_quantities",
+                "The steady-state quantities at z = (states, e_f).",
+                [],
+                [nw.z, nw.v_t, nw.i_t, nw.p],
+                [
+                    OutPort(
+                        "aux", "Steady-state quantities.", _vc(list(nw.aux.values())), list(nw.aux)
+                    )
+                ],
+                ranges=m.ranges,
+            ),
+        ]
     for src in m.source:
+        if src.startswith("s."):
+            # Evaluated by the plant from the states with its constant Jacobian row: it
+            # must be affine in the states, free of the currents, and read few states.
+            e = m.ex(src[2:])
+            jx = ca.jacobian(e, m.x.sx)
+            if ca.depends_on(e, m.net.sx) or ca.depends_on(jx, m.x.sx):
+                raise ValueError(f"{m.kind}: source {src} is not affine in the states alone")
+            if sum(ca.depends_on(e, s) for s in ca.vertsplit(m.x.sx)) > 4:
+                raise ValueError(f"{m.kind}: source {src} reads more than 4 states")
         if src.startswith("y."):
             # The plant differentiates an output source along the dynamics with its
             # (constant) output Jacobian: it must be affine in the states and currents.
@@ -69,6 +111,7 @@ def _machine_group(
         "trait": "machine_model",
         "type_name": "".join(w.capitalize() for w in m.kind.split("_")),
         "source": list(m.source),
+        "source_reactance": m.source_reactance,
     }
     return Group(m.kind, doc, ks, descriptor)
 
@@ -110,6 +153,32 @@ def two_axis_group() -> Group:
         "Two-axis dynamics: swing (4.1), (4.2), d- and q-axis transient EMFs.",
         ["4.1", "4.2", "4.3", "4.4"],
         ["4.4"],
+    )
+
+
+def genrou_group() -> Group:
+    m = models.genrou()
+    return _machine_group(
+        m,
+        "GENROU: round-rotor subtransient machine with quadratic saturation of |psi''| "
+        "(PSS/E, ANDES 2.0 equations, x''_q = x''_d). The network sees [psi''_d, psi''_q] "
+        "behind r_a + j x''_d.",
+        "GENROU dynamics: swing (4.1), (4.2), E'_q, E'_d and the damper fluxes.",
+        ["4.1", "4.2"],
+        [],
+    )
+
+
+def gensal_group() -> Group:
+    m = models.gensal()
+    return _machine_group(
+        m,
+        "GENSAL: salient-pole subtransient machine, quadratic saturation of E'_q (d axis "
+        "only; PSS/E, OpenIPSL equations, x''_q = x''_d). The network sees "
+        "[psi''_d, psi''_q] behind r_a + j x''_d.",
+        "GENSAL dynamics: swing (4.1), (4.2), E'_q, psi_kd and psi''_q.",
+        ["4.1", "4.2"],
+        [],
     )
 
 
@@ -185,7 +254,14 @@ def network_group() -> Group:
 
 
 def groups() -> list[Group]:
-    gs = [classical_group(), flux_decay_group(), two_axis_group(), network_group()]
+    gs = [
+        classical_group(),
+        flux_decay_group(),
+        two_axis_group(),
+        genrou_group(),
+        gensal_group(),
+        network_group(),
+    ]
     from . import laws, lq
 
     return gs + laws.groups() + [lq.group()]

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 
 from . import algebra
-from .symbols import SX, Vec
+from .symbols import SX, Vec, sym
 
 
 @dataclass(frozen=True)
@@ -57,9 +57,16 @@ class Machine:
     y: list[SX]
     y_names: list[str]
     eqs: list[Eq] = field(default_factory=list)
-    # Network source [e_q, e_d] behind x'_d: "x.<state>", "p.<param>", "y.<output>", "0".
+    # Network source [e_q, e_d] behind r_a + j x (x: the MachineData field named by
+    # ``source_reactance``): "x.<state>", "p.<param>", "y.<output>" (affine in the states
+    # and currents), "s.<output>" (affine in the states alone, no currents) or "0".
     source: tuple[str, str] = ("0", "0")
     init: Steady | None = None
+    source_reactance: str = "x_d_prime"
+    # The steady state refined by Newton's method in (states, e_f) (GENROU, GENSAL).
+    newton: SteadyNewton | None = None
+    # Sampling ranges of the IR check points for names whose default range does not fit.
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def ex(self, name: str) -> SX:
         """An output expression by name."""
@@ -77,6 +84,23 @@ class Steady:
     i_t: Vec
     p: Vec
     x0: dict[str, SX]
+    aux: dict[str, SX]
+
+
+@dataclass
+class SteadyNewton:
+    """The steady state as the root of ``r(z) = 0`` in the unknowns ``z`` = (states, e_f)
+    at the terminal voltage ``v_t`` and current ``i_t``: every state derivative but the
+    speed's (``P_m`` is set to ``P_e`` afterwards) and the two stator equations, with the
+    network currents ``net`` = the machine-frame ``i_t`` at ``delta``; ``aux`` the
+    steady-state quantities as functions of ``z``."""
+
+    z: Vec
+    v_t: Vec
+    i_t: Vec
+    p: Vec
+    r: list[SX]
+    r_names: list[str]
     aux: dict[str, SX]
 
 
@@ -127,6 +151,7 @@ def _steady(
     aux = {
         "e_q_prime": e_q_prime,
         "e_d_prime": e_d_prime,
+        "e_q_source": e_q_prime,
         "e_d_source": e_d_source,
         "e_q": e_q,
         "e_f": e_q,  # dE'_q/dt = 0
@@ -343,6 +368,496 @@ def two_axis(suffix: str = "") -> Machine:
     )
 
 
+# ---------------------------------------------------------------------------------------
+# Subtransient models (PSS/E GENROU, GENSAL), in ANDES 2.0's and OpenIPSL's equations.
+#
+# Both take X''_q = X''_d (as PSS/E does), so the network sees the subtransient flux
+# (psi''_d, psi''_q) behind the one impedance r_a + j X''_d:
+#     V_d = psi''_q + X''_d I_q - r_a I_d,    V_q = psi''_d - X''_d I_d - r_a I_q,
+# i.e. the source [E_q, E_d] = [psi''_d, psi''_q] of the module docstring (the d-axis
+# flux psi''_d drives the q-axis voltage).  The stator has no speed-voltage terms (ANDES
+# ``Flux0``), and the air-gap power is P_e = psi''_d I_q + psi''_q I_d (ANDES ``te``).
+# Saturation is PSS/E's quadratic one, S(1.0) and S(1.2) given (ANDES ``ExcQuadSat``).
+
+SUBTRANSIENT_RANGES: dict[str, tuple[float, float]] = {
+    # x_l < X''_d < X'_d < X'_q < X_q, X_d (sampled so that every ordering holds).
+    "x_l": (0.05, 0.12),
+    "x_d_dprime": (0.15, 0.25),
+    "x_d_prime": (0.28, 0.4),
+    "x_q_prime": (0.45, 0.7),
+    "x_d": (1.0, 2.2),
+    "x_q": (0.9, 2.0),
+    "t_do_dprime": (0.02, 0.08),
+    "t_qo_dprime": (0.02, 0.1),
+    "s_1_0": (0.02, 0.15),
+    "s_1_2": (0.2, 0.6),
+    "e_q_prime": (0.8, 1.3),
+    "e_d_prime": (-0.5, 0.5),
+    "psi_kd": (0.7, 1.2),
+    "psi_kq": (-0.6, 0.6),
+    "psi_q_dprime": (-0.6, 0.6),
+}
+
+
+def quadratic_saturation(s_1_0: SX, s_1_2: SX) -> tuple[SX, SX]:
+    """PSS/E's quadratic saturation S(E) = B (E - A)^2 / E through (1.0, S(1.0)) and
+    (1.2, S(1.2)) (ANDES ``ExcQuadSat``): a = sqrt(S(1.0) / (1.2 S(1.2))),
+    A = 1.2 - (1.0 - 1.2) / (a - 1), B = 1.2 S(1.2) (a - 1)^2 / (1.0 - 1.2)^2.
+    S(1.0) = 0 gives B = 0 (no saturation, as ANDES and PSS/E); S(1.2) = 0 (then also
+    S(1.0) = 0, case validation) is kept finite by ANDES's correction of the zero."""
+    den = 1.2 * s_1_2 + (1 - ca.sign(s_1_2))
+    a = ca.sqrt(s_1_0 / den)
+    sat_a = 1.2 - (1.0 - 1.2) / (a - 1)
+    sat_b = ca.sign(s_1_0) * 1.2 * s_1_2 * (a - 1) ** 2 / (1.0 - 1.2) ** 2
+    return sat_a, sat_b
+
+
+def saturation(e: SX, sat_a: SX, sat_b: SX) -> SX:
+    """S_e(e) = B (e - A)^2 / e above A, 0 below: ``max(e - A, 0)^2`` keeps it C1 at A
+    (no event).  Written ``((t + |t|) / 2)^2`` with t = e - A, which is max(t, 0)^2
+    exactly, so that its derivative ``(t + |t|)/2 (1 + sign t)`` stays in the IR's ops
+    (CasADi differentiates ``fmax`` into a comparison)."""
+    t = e - sat_a
+    return sat_b * ((t + ca.fabs(t)) / 2) ** 2 / e
+
+
+def _subtransient_params(extra: list[str]) -> list[str]:
+    return ["omega_0", "h", "d", "p_m", "r_a", "x_d", "x_q", "x_d_prime"] + extra
+
+
+def _newton(m: Machine, suffix: str, v_d_name: str = "v_d", v_q_name: str = "v_q") -> SteadyNewton:
+    """The steady-state residual of model ``m`` in z = (states, e_f) at (v_t, i_t): every
+    state derivative except the speed's, and V_d, V_q of the stator equals the load
+    flow's; the model's own expressions with net = the machine-frame i_t at delta."""
+    assert m.u is not None
+    vt, it, _ = _terminal(suffix, [])
+    z = Vec.wrap(
+        "z",
+        "Steady-state unknowns: the states, then the field voltage e_f.",
+        list(m.x.components) + [("e_f", m.u["e_f"])],
+    )
+    delta = m.x["delta"]
+    i_d, i_q = _to_dq(it["i_re"], it["i_im"], delta)
+    v_d, v_q = _to_dq(vt["v_re"], vt["v_im"], delta)
+    sub_from = ca.vertcat(m.net["i_d"], m.net["i_q"])
+    sub_to = ca.vertcat(i_d, i_q)
+
+    def at(e: SX) -> SX:
+        return ca.substitute(e, sub_from, sub_to)
+
+    rows, names = [], []
+    for e, n in zip(m.dx, m.dx_names, strict=True):
+        if n == "omega_dev_dot":
+            continue
+        rows.append(at(e))
+        names.append(n)
+    rows += [at(m.ex(v_d_name)) - v_d, at(m.ex(v_q_name)) - v_q]
+    names += ["v_d", "v_q"]
+    swing_only = {"omega_0", "h", "d", "p_m"}
+    p = Vec.wrap(
+        "p",
+        "Machine parameters.",
+        [(n, m.p[n]) for n in m.p.names if n not in swing_only],
+    )
+    src = [m.ex(s[2:]) if s[:2] in ("y.", "s.") else m.x[s[2:]] for s in m.source]
+    aux = {
+        "e_q_prime": m.x["e_q_prime"],
+        "e_d_prime": m.x["e_d_prime"] if "e_d_prime" in m.x.names else SX(0),
+        "e_q_source": at(src[0]),
+        "e_d_source": at(src[1]),
+        "e_q": at(m.ex("e_q")),
+        "e_f": m.u["e_f"],
+        "i_d": i_d,
+        "i_q": i_q,
+        "v_d": v_d,
+        "v_q": v_q,
+        "p_e": at(m.ex("p_e")),
+        "q_e": at(m.ex("q_e")),
+    }
+    return SteadyNewton(z, vt, it, p, rows, names, aux)
+
+
+def genrou(suffix: str = "") -> Machine:
+    """PSS/E GENROU (round rotor, subtransient, quadratic saturation of |psi''|), the
+    equations of ANDES 2.0 ``GENROU`` (``Flux0`` stator) with X''_q = X''_d.
+
+    States: delta, omega_dev, e_q_prime (E'_q, ANDES e1q), e_d_prime (E'_d, e1d),
+    psi_kd (d-axis damper flux, ANDES e2d, OpenIPSL PSIkd), psi_kq (q-axis damper flux,
+    ANDES e2q, OpenIPSL PSIkq)."""
+    x = Vec.of(
+        "x",
+        "Machine state.",
+        ["delta", "omega_dev", "e_q_prime", "e_d_prime", "psi_kd", "psi_kq"],
+        suffix,
+    )
+    u = Vec.of("u", "Field voltage E_f (PSS/E EFD).", ["e_f"], suffix)
+    net = Vec.of("net", "Machine d-q currents from the network.", ["i_d", "i_q"], suffix)
+    p = Vec.of(
+        "p",
+        "Machine parameters.",
+        _subtransient_params(
+            [
+                "x_q_prime",
+                "x_d_dprime",
+                "x_l",
+                "t_do_prime",
+                "t_qo_prime",
+                "t_do_dprime",
+                "t_qo_dprime",
+                "s_1_0",
+                "s_1_2",
+            ]
+        ),
+        suffix,
+    )
+    i_d, i_q = net["i_d"], net["i_q"]
+    eqp, edp, pkd, pkq = x["e_q_prime"], x["e_d_prime"], x["psi_kd"], x["psi_kq"]
+    xd, xq, xd1, xq1 = p["x_d"], p["x_q"], p["x_d_prime"], p["x_q_prime"]
+    xd2, xl, r_a = p["x_d_dprime"], p["x_l"], p["r_a"]
+    # ANDES's gamma_d1, gamma_q1, gamma_d2, gamma_q2, gamma_qd (X''_q = X''_d).
+    gd1 = (xd2 - xl) / (xd1 - xl)
+    gq1 = (xd2 - xl) / (xq1 - xl)
+    gd2 = (xd1 - xd2) / (xd1 - xl) ** 2
+    gq2 = (xq1 - xd2) / (xq1 - xl) ** 2
+    gqd = (xq - xl) / (xd - xl)
+    psi_dd = gd1 * eqp + gd2 * (xd1 - xl) * pkd
+    psi_qd = gq1 * edp + (1 - gq1) * pkq
+    psi = ca.sqrt(psi_dd**2 + psi_qd**2)
+    sat_a, sat_b = quadratic_saturation(p["s_1_0"], p["s_1_2"])
+    s_e = saturation(psi, sat_a, sat_b)
+    xad_ifd = eqp + (xd - xd1) * (gd1 * i_d - gd2 * pkd + gd2 * eqp) + s_e * psi_dd
+    xaq_i1q = edp + (xq - xq1) * (gq2 * edp - gq2 * pkq - gq1 * i_q) + s_e * psi_qd * gqd
+    v_d = psi_qd + xd2 * i_q - r_a * i_d
+    v_q = psi_dd - xd2 * i_d - r_a * i_q
+    v_t = ca.sqrt(v_d**2 + v_q**2)
+    p_e = psi_dd * i_q + psi_qd * i_d
+    q_e = psi_dd * i_d - psi_qd * i_q
+    dd, dw = _swing(x, p, p_e)
+    de_q = (u["e_f"] - xad_ifd) / p["t_do_prime"]
+    de_d = -xaq_i1q / p["t_qo_prime"]
+    dpkd = (-pkd + eqp - (xd1 - xl) * i_d) / p["t_do_dprime"]
+    dpkq = (-pkq + edp + (xq1 - xl) * i_q) / p["t_qo_dprime"]
+    # Display symbols for the report.
+    s_psi_dd, s_psi_qd, s_psi = sym("psi_d_dprime"), sym("psi_q_dprime"), sym("psi_dprime")
+    s_se, s_a, s_b, s_xad = sym("s_e"), sym("sat_a"), sym("sat_b"), sym("xad_ifd")
+    s_xaq = sym("xaq_i1q")
+    g1d = sym("x_d_dprime") - sym("x_l")
+    eqs = [
+        Eq("4.1", "delta_dot", r"\dot\delta", "delta_dot", dd, "delta is the q-axis angle."),
+        Eq("4.2", "omega_dev_dot", r"\Delta\dot\omega", "omega_dev_dot", dw, "erratum 1"),
+        Eq(
+            "",
+            "e_q_prime_dot",
+            r"\dot E'_{q}",
+            "e_q_prime_dot",
+            (u["e_f"] - s_xad) / p["t_do_prime"],
+            "ANDES e1q.",
+        ),
+        Eq("", "e_d_prime_dot", r"\dot E'_{d}", "e_d_prime_dot", -s_xaq / p["t_qo_prime"]),
+        Eq("", "psi_kd_dot", r"\dot\psi_{kd}", "psi_kd_dot", dpkd, "ANDES e2d."),
+        Eq("", "psi_kq_dot", r"\dot\psi_{kq}", "psi_kq_dot", dpkq, "ANDES e2q."),
+        Eq(
+            "",
+            "psi_d_dprime",
+            r"\psi''_{d}",
+            "psi_d_dprime",
+            (g1d * eqp + (xd1 - xd2) * pkd) / (xd1 - xl),
+            "q-axis source behind r_a + j x''_d.",
+        ),
+        Eq(
+            "",
+            "psi_q_dprime",
+            r"\psi''_{q}",
+            "psi_q_dprime",
+            (g1d * edp + (xq1 - xd2) * pkq) / (xq1 - xl),
+            "d-axis source behind r_a + j x''_d (x''_q = x''_d).",
+        ),
+        Eq("", "psi_dprime", r"|\psi''|", "psi_dprime", ca.sqrt(s_psi_dd**2 + s_psi_qd**2)),
+        Eq(
+            "",
+            "sat_a",
+            "A_{s}",
+            "sat_a",
+            sat_a,
+            "Quadratic saturation through (1.0, S(1.0)), (1.2, S(1.2)) (ANDES ExcQuadSat).",
+        ),
+        Eq("", "sat_b", "B_{s}", "sat_b", sat_b),
+        Eq(
+            "",
+            "s_e",
+            "S_{e}",
+            "s_e",
+            saturation(s_psi, s_a, s_b),
+            "B (|psi''| - A)^2 / |psi''| above A, else 0.",
+        ),
+        Eq(
+            "",
+            "xad_ifd",
+            "X_{ad} I_{fd}",
+            "xad_ifd",
+            eqp + (xd - xd1) * (gd1 * i_d - gd2 * pkd + gd2 * eqp) + s_se * s_psi_dd,
+            "Field current in PSS/E's base (ANDES XadIfd); E_f in steady state.",
+        ),
+        Eq(
+            "",
+            "xaq_i1q",
+            "X_{aq} I_{1q}",
+            "xaq_i1q",
+            edp + (xq - xq1) * (gq2 * edp - gq2 * pkq - gq1 * i_q) + s_se * s_psi_qd * gqd,
+        ),
+        Eq("", "p_e", "P_{e}", "p_e", s_psi_dd * i_q + s_psi_qd * i_d, "Air-gap power (ANDES te)."),
+        Eq("", "q_e", "Q_{e}", "q_e", s_psi_dd * i_d - s_psi_qd * i_q),
+        Eq("", "v_d", "V_{d}", "v_d", s_psi_qd + xd2 * i_q - r_a * i_d),
+        Eq("", "v_q", "V_{q}", "v_q", s_psi_dd - xd2 * i_d - r_a * i_q),
+        Eq("", "v_t", "V_{t}", "v_t", ca.sqrt(sym("v_d") ** 2 + sym("v_q") ** 2)),
+    ]
+    y_names = [
+        "p_e",
+        "q_e",
+        "e_q",
+        "v_t",
+        "v_d",
+        "v_q",
+        "xad_ifd",
+        "psi_d_dprime",
+        "psi_q_dprime",
+        "s_e",
+    ]
+    # E_q: the field equation's counterpart of E_f (T'_do dE'_q/dt = E_f - E_q), the
+    # one-axis E_q; here X_ad I_fd.
+    y = [p_e, q_e, xad_ifd, v_t, v_d, v_q, xad_ifd, psi_dd, psi_qd, s_e]
+    m = Machine(
+        "genrou",
+        x,
+        u,
+        net,
+        p,
+        [dd, dw, de_q, de_d, dpkd, dpkq],
+        [
+            "delta_dot",
+            "omega_dev_dot",
+            "e_q_prime_dot",
+            "e_d_prime_dot",
+            "psi_kd_dot",
+            "psi_kq_dot",
+        ],
+        y,
+        y_names,
+        eqs,
+        ("s.psi_d_dprime", "s.psi_q_dprime"),
+        source_reactance="x_d_dprime",
+        ranges=SUBTRANSIENT_RANGES,
+    )
+    # Steady state in closed form (ANDES/OpenIPSL): psi'' = V_t + (r_a + j X''_d) I_t
+    # is known from the terminal condition, so S_e(|psi''|) is; then dE'_d/dt = 0 with
+    # the damper fluxes at rest gives psi''_q (1 + S_e gamma_qd) = (X_q - X''_d) I_q,
+    # whose root is delta = arg(k psi'' + j (X_q - X''_d) I_t), k = 1 + S_e gamma_qd.
+    # This is exact (the saturation depends on |psi''| only); the generated steady
+    # state still refines it by Newton's method on the residual (SteadyNewton).
+    sp = ["x_d", "x_q", "x_d_prime", "x_q_prime", "x_d_dprime", "x_l", "r_a", "s_1_0", "s_1_2"]
+    vt, it, pi = _terminal(suffix, sp)
+    xd2s = pi["x_d_dprime"]
+    psi_re = vt["v_re"] + pi["r_a"] * it["i_re"] - xd2s * it["i_im"]
+    psi_im = vt["v_im"] + pi["r_a"] * it["i_im"] + xd2s * it["i_re"]
+    psi_abs = ca.sqrt(psi_re**2 + psi_im**2)
+    sa, sb = quadratic_saturation(pi["s_1_0"], pi["s_1_2"])
+    se0 = saturation(psi_abs, sa, sb)
+    k = 1 + se0 * (pi["x_q"] - pi["x_l"]) / (pi["x_d"] - pi["x_l"])
+    c = pi["x_q"] - xd2s
+    delta0 = ca.atan2(k * psi_im + c * it["i_re"], k * psi_re - c * it["i_im"])
+    i_d0, i_q0 = _to_dq(it["i_re"], it["i_im"], delta0)
+    v_d0, v_q0 = _to_dq(vt["v_re"], vt["v_im"], delta0)
+    psi_qd0, psi_dd0 = _to_dq(psi_re, psi_im, delta0)
+    e_q_prime0 = psi_dd0 + (pi["x_d_prime"] - xd2s) * i_d0
+    e_d_prime0 = psi_qd0 - (pi["x_q_prime"] - xd2s) * i_q0
+    pkd0 = e_q_prime0 - (pi["x_d_prime"] - pi["x_l"]) * i_d0
+    pkq0 = e_d_prime0 + (pi["x_q_prime"] - pi["x_l"]) * i_q0
+    e_f0 = e_q_prime0 + (pi["x_d"] - pi["x_d_prime"]) * i_d0 + se0 * psi_dd0
+    x0 = {
+        "delta": delta0,
+        "omega_dev": SX(0),
+        "e_q_prime": e_q_prime0,
+        "e_d_prime": e_d_prime0,
+        "psi_kd": pkd0,
+        "psi_kq": pkq0,
+    }
+    aux = {
+        "e_q_prime": e_q_prime0,
+        "e_d_prime": e_d_prime0,
+        "e_q_source": psi_dd0,
+        "e_d_source": psi_qd0,
+        "e_q": e_f0,
+        "e_f": e_f0,
+        "i_d": i_d0,
+        "i_q": i_q0,
+        "v_d": v_d0,
+        "v_q": v_q0,
+        "p_e": psi_dd0 * i_q0 + psi_qd0 * i_d0,
+        "q_e": psi_dd0 * i_d0 - psi_qd0 * i_q0,
+    }
+    m.init = Steady(vt, it, pi, x0, aux)
+    m.newton = _newton(m, suffix)
+    return m
+
+
+def gensal(suffix: str = "") -> Machine:
+    """PSS/E GENSAL (salient pole: no q-axis transient circuit, quadratic saturation on
+    the d axis only, of E'_q), in OpenIPSL's verified equations (ANDES 2.0 has no
+    GENSAL), X''_q = X''_d.
+
+    States: delta, omega_dev, e_q_prime (E'_q), psi_kd (d-axis damper flux),
+    psi_q_dprime (the q-axis subtransient flux psi''_q, OpenIPSL PSIppq)."""
+    x = Vec.of(
+        "x",
+        "Machine state.",
+        ["delta", "omega_dev", "e_q_prime", "psi_kd", "psi_q_dprime"],
+        suffix,
+    )
+    u = Vec.of("u", "Field voltage E_f (PSS/E EFD).", ["e_f"], suffix)
+    net = Vec.of("net", "Machine d-q currents from the network.", ["i_d", "i_q"], suffix)
+    p = Vec.of(
+        "p",
+        "Machine parameters.",
+        _subtransient_params(
+            ["x_d_dprime", "x_l", "t_do_prime", "t_do_dprime", "t_qo_dprime", "s_1_0", "s_1_2"]
+        ),
+        suffix,
+    )
+    i_d, i_q = net["i_d"], net["i_q"]
+    eqp, pkd, pqd = x["e_q_prime"], x["psi_kd"], x["psi_q_dprime"]
+    xd, xq, xd1 = p["x_d"], p["x_q"], p["x_d_prime"]
+    xd2, xl, r_a = p["x_d_dprime"], p["x_l"], p["r_a"]
+    k1d = (xd1 - xd2) * (xd - xd1) / (xd1 - xl) ** 2
+    k3d = (xd2 - xl) / (xd1 - xl)
+    k4d = (xd1 - xd2) / (xd1 - xl)
+    psi_dd = k3d * eqp + k4d * pkd
+    sat_a, sat_b = quadratic_saturation(p["s_1_0"], p["s_1_2"])
+    s_e = saturation(eqp, sat_a, sat_b)
+    xad_ifd = k1d * (eqp - pkd - (xd1 - xl) * i_d) + (xd - xd1) * i_d + (1 + s_e) * eqp
+    v_d = pqd + xd2 * i_q - r_a * i_d
+    v_q = psi_dd - xd2 * i_d - r_a * i_q
+    v_t = ca.sqrt(v_d**2 + v_q**2)
+    p_e = psi_dd * i_q + pqd * i_d
+    q_e = psi_dd * i_d - pqd * i_q
+    dd, dw = _swing(x, p, p_e)
+    de_q = (u["e_f"] - xad_ifd) / p["t_do_prime"]
+    dpkd = (eqp - pkd - (xd1 - xl) * i_d) / p["t_do_dprime"]
+    dpqd = (-pqd + (xq - xd2) * i_q) / p["t_qo_dprime"]
+    s_psi_dd, s_se, s_xad = sym("psi_d_dprime"), sym("s_e"), sym("xad_ifd")
+    eqs = [
+        Eq("4.1", "delta_dot", r"\dot\delta", "delta_dot", dd, "delta is the q-axis angle."),
+        Eq("4.2", "omega_dev_dot", r"\Delta\dot\omega", "omega_dev_dot", dw, "erratum 1"),
+        Eq(
+            "",
+            "e_q_prime_dot",
+            r"\dot E'_{q}",
+            "e_q_prime_dot",
+            (u["e_f"] - s_xad) / p["t_do_prime"],
+        ),
+        Eq("", "psi_kd_dot", r"\dot\psi_{kd}", "psi_kd_dot", dpkd),
+        Eq(
+            "",
+            "psi_q_dprime_dot",
+            r"\dot\psi''_{q}",
+            "psi_q_dprime_dot",
+            dpqd,
+            "d-axis source behind r_a + j x''_d (x''_q = x''_d).",
+        ),
+        Eq(
+            "",
+            "psi_d_dprime",
+            r"\psi''_{d}",
+            "psi_d_dprime",
+            ((xd2 - xl) * eqp + (xd1 - xd2) * pkd) / (xd1 - xl),
+            "q-axis source behind r_a + j x''_d.",
+        ),
+        Eq("", "sat_a", "A_{s}", "sat_a", sat_a, "ANDES ExcQuadSat, as for GENROU."),
+        Eq("", "sat_b", "B_{s}", "sat_b", sat_b),
+        Eq(
+            "",
+            "s_e",
+            "S_{e}",
+            "s_e",
+            saturation(eqp, sym("sat_a"), sym("sat_b")),
+            "Saturation of E'_q (d axis only; OpenIPSL GENSAL).",
+        ),
+        Eq(
+            "",
+            "xad_ifd",
+            "X_{ad} I_{fd}",
+            "xad_ifd",
+            k1d * (eqp - pkd - (xd1 - xl) * i_d) + (xd - xd1) * i_d + (1 + s_se) * eqp,
+            "Field current in PSS/E's base; E_f in steady state.",
+        ),
+        Eq("", "p_e", "P_{e}", "p_e", s_psi_dd * i_q + pqd * i_d, "Air-gap power."),
+        Eq("", "q_e", "Q_{e}", "q_e", s_psi_dd * i_d - pqd * i_q),
+        Eq("", "v_d", "V_{d}", "v_d", pqd + xd2 * i_q - r_a * i_d),
+        Eq("", "v_q", "V_{q}", "v_q", s_psi_dd - xd2 * i_d - r_a * i_q),
+        Eq("", "v_t", "V_{t}", "v_t", ca.sqrt(sym("v_d") ** 2 + sym("v_q") ** 2)),
+    ]
+    y_names = ["p_e", "q_e", "e_q", "v_t", "v_d", "v_q", "xad_ifd", "psi_d_dprime", "s_e"]
+    y = [p_e, q_e, xad_ifd, v_t, v_d, v_q, xad_ifd, psi_dd, s_e]
+    m = Machine(
+        "gensal",
+        x,
+        u,
+        net,
+        p,
+        [dd, dw, de_q, dpkd, dpqd],
+        ["delta_dot", "omega_dev_dot", "e_q_prime_dot", "psi_kd_dot", "psi_q_dprime_dot"],
+        y,
+        y_names,
+        eqs,
+        ("s.psi_d_dprime", "x.psi_q_dprime"),
+        source_reactance="x_d_dprime",
+        ranges=SUBTRANSIENT_RANGES,
+    )
+    # Steady state in closed form (OpenIPSL): psi''_q = (X_q - X''_d) I_q puts the q
+    # axis on psi'' + j (X_q - X''_d) I_t, psi'' = V_t + (r_a + j X''_d) I_t (no
+    # saturation on the q axis, so this is exact); E'_q = psi''_d + (X'_d - X''_d) I_d,
+    # E_f = X_ad I_fd with S_e(E'_q).  Refined by Newton's method as for GENROU.
+    sp = ["x_d", "x_q", "x_d_prime", "x_d_dprime", "x_l", "r_a", "s_1_0", "s_1_2"]
+    vt, it, pi = _terminal(suffix, sp)
+    xd2s = pi["x_d_dprime"]
+    psi_re = vt["v_re"] + pi["r_a"] * it["i_re"] - xd2s * it["i_im"]
+    psi_im = vt["v_im"] + pi["r_a"] * it["i_im"] + xd2s * it["i_re"]
+    c = pi["x_q"] - xd2s
+    delta0 = ca.atan2(psi_im + c * it["i_re"], psi_re - c * it["i_im"])
+    i_d0, i_q0 = _to_dq(it["i_re"], it["i_im"], delta0)
+    v_d0, v_q0 = _to_dq(vt["v_re"], vt["v_im"], delta0)
+    psi_qd0, psi_dd0 = _to_dq(psi_re, psi_im, delta0)
+    e_q_prime0 = psi_dd0 + (pi["x_d_prime"] - xd2s) * i_d0
+    pkd0 = e_q_prime0 - (pi["x_d_prime"] - pi["x_l"]) * i_d0
+    sa, sb = quadratic_saturation(pi["s_1_0"], pi["s_1_2"])
+    e_f0 = (1 + saturation(e_q_prime0, sa, sb)) * e_q_prime0 + (
+        pi["x_d"] - pi["x_d_prime"]
+    ) * i_d0
+    x0 = {
+        "delta": delta0,
+        "omega_dev": SX(0),
+        "e_q_prime": e_q_prime0,
+        "psi_kd": pkd0,
+        "psi_q_dprime": psi_qd0,
+    }
+    aux = {
+        "e_q_prime": e_q_prime0,
+        "e_d_prime": SX(0),
+        "e_q_source": psi_dd0,
+        "e_d_source": psi_qd0,
+        "e_q": e_f0,
+        "e_f": e_f0,
+        "i_d": i_d0,
+        "i_q": i_q0,
+        "v_d": v_d0,
+        "v_q": v_q0,
+        "p_e": psi_dd0 * i_q0 + psi_qd0 * i_d0,
+        "q_e": psi_dd0 * i_d0 - psi_qd0 * i_q0,
+    }
+    m.init = Steady(vt, it, pi, x0, aux)
+    m.newton = _newton(m, suffix)
+    return m
+
+
 def check_air_gap_power(m: Machine) -> bool:
     """P_e = P_t + r_a |I|^2 symbolically, with the terminal power P_t = V_d I_d + V_q I_q
     from the model's own stator equations (``v_d``, ``v_q`` in its equation list); raises
@@ -351,7 +866,11 @@ def check_air_gap_power(m: Machine) -> bool:
     if "v_d" not in eqs:
         return False
     i_d, i_q = m.net["i_d"], m.net["i_q"]
-    p_t = eqs["v_d"] * i_d + eqs["v_q"] * i_q
+    # The stator outputs where the model has them (its equation list may print them
+    # with display symbols), else the equations.
+    v_d = m.ex("v_d") if "v_d" in m.y_names else eqs["v_d"]
+    v_q = m.ex("v_q") if "v_q" in m.y_names else eqs["v_q"]
+    p_t = v_d * i_d + v_q * i_q
     r = m.ex("p_e") - p_t - m.p["r_a"] * (i_d**2 + i_q**2)
     if not algebra.is_zero(r):
         raise ArithmeticError(f"{m.kind}: P_e is not the air-gap power P_t + r_a |I|^2")

@@ -676,6 +676,19 @@ def build(groups: list[Any]) -> dict[str, Any]:
             "Two-axis model",
             "Physics-notes form; x_q, x'_q, T'_qo are assumptions (not seed data).",
         ),
+        model_section(
+            models.genrou(),
+            "GENROU (round rotor, subtransient, saturation of |psi''|)",
+            "PSS/E GENROU in ANDES 2.0's equations (Flux0 stator, x''_q = x''_d): the source "
+            "[psi''_d, psi''_q] sits behind r_a + j x''_d; states E'_q, E'_d and the damper "
+            "fluxes psi_kd, psi_kq (ANDES e1q, e1d, e2d, e2q).",
+        ),
+        model_section(
+            models.gensal(),
+            "GENSAL (salient pole, subtransient, saturation of E'_q)",
+            "PSS/E GENSAL in OpenIPSL's equations (x''_q = x''_d): the source "
+            "[psi''_d, psi''_q] sits behind r_a + j x''_d; states E'_q, psi_kd, psi''_q.",
+        ),
         network_section(),
     ]
     extra, ta, r1 = proposed_extra(lw["proposed"], ops, case.path.name)

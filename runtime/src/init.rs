@@ -37,8 +37,11 @@ pub struct MachineInit {
     pub e_q_prime: f64,
     /// d-axis transient EMF `E'_d` (two-axis only, else 0).
     pub e_d_prime: f64,
-    /// d-axis EMF behind `x'_d` that the network sees,
-    /// `E'_d + (x'_q - x'_d) I_q` (0 for classical and one-axis).
+    /// q-axis source behind the source reactance that the network sees: `E'_q`, or
+    /// GENROU's/GENSAL's `psi''_d` (behind `x''_d`).
+    pub e_q_source: f64,
+    /// d-axis source that the network sees: `E'_d + (x'_q - x'_d) I_q` (two-axis), 0
+    /// (classical and one-axis), `psi''_q` (GENROU, GENSAL).
     pub e_d_source: f64,
     /// EMF behind `x_d`, `E_q = E'_q + (x_d - x'_d) I_d`.
     pub e_q: f64,
@@ -67,6 +70,8 @@ pub struct MachineInit {
     pub v_t: Complex64,
     /// Terminal current phasor out of the machine (network frame).
     pub i_t: Complex64,
+    /// How the generated steady state was found (Newton's residual for GENROU/GENSAL).
+    pub solve: dfl_model_api::SteadySolve,
     /// State vector in the generated kernels' order: classical `[delta, omega_dev]`,
     /// one-axis `[delta, omega_dev, e_q_prime]`, two-axis
     /// `[delta, omega_dev, e_q_prime, e_d_prime]`.
@@ -74,10 +79,10 @@ pub struct MachineInit {
 }
 
 impl MachineInit {
-    /// The internal source phasor behind `x'_d` in the network frame,
-    /// `(E'_q - j e_d_source) e^{j delta}`, as fed to [`ReducedNetwork::currents`].
+    /// The internal source phasor behind the source reactance in the network frame,
+    /// `(e_q_source - j e_d_source) e^{j delta}`, as fed to [`ReducedNetwork::currents`].
     pub fn source(&self) -> Complex64 {
-        from_dq(self.e_d_source, self.e_q_prime, self.delta)
+        from_dq(self.e_d_source, self.e_q_source, self.delta)
     }
 }
 
@@ -99,6 +104,7 @@ pub fn init_machine(m: &Machine, v_t: Complex64, i_t: Complex64) -> MachineInit 
         omega_dev,
         e_q_prime: ss.e_q_prime,
         e_d_prime: ss.e_d_prime,
+        e_q_source: ss.e_q_source,
         e_d_source: ss.e_d_source,
         e_q: ss.e_q,
         e_f: ss.e_f,
@@ -112,6 +118,7 @@ pub fn init_machine(m: &Machine, v_t: Complex64, i_t: Complex64) -> MachineInit 
         q_e: ss.q_e,
         v_t,
         i_t,
+        solve: ss.solve,
         state,
     }
 }
@@ -128,6 +135,18 @@ pub enum InitError {
     /// A case lookup failed.
     #[error(transparent)]
     Case(#[from] crate::case::CaseError),
+    /// A machine's steady state did not converge at its load-flow point.
+    #[error(
+        "machine {machine} ({model} model): no steady state at its load-flow point (V_t = {v_t}, I_t = {i_t}): Newton's method left a residual of {residual:e} after {iterations} iterations"
+    )]
+    SteadyState {
+        machine: String,
+        model: &'static str,
+        v_t: Complex64,
+        i_t: Complex64,
+        residual: f64,
+        iterations: u32,
+    },
 }
 
 /// An equilibrium of the whole system in one stage.
@@ -199,12 +218,22 @@ pub fn equilibrium_with(
         case
     };
     let load_flow = loadflow::solve_case(case, op, stage, opts)?;
-    let machines = case
+    let machines: Vec<MachineInit> = case
         .machines
         .iter()
         .zip(&load_flow.machines)
         .map(|(m, t)| init_machine(m, t.v, t.i))
         .collect();
+    if let Some(mi) = machines.iter().find(|mi| !mi.solve.converged) {
+        return Err(InitError::SteadyState {
+            machine: mi.name.clone(),
+            model: mi.model.name(),
+            v_t: mi.v_t,
+            i_t: mi.i_t,
+            residual: mi.solve.residual,
+            iterations: mi.solve.iterations,
+        });
+    }
     let reduced = if reduce {
         Some(load_flow.network.reduce()?)
     } else {

@@ -51,10 +51,18 @@ impl ModelKind {
             ModelKind::Classical => "classical",
             ModelKind::OneAxis => "one-axis",
             ModelKind::TwoAxis => "two-axis",
+            ModelKind::Genrou => "genrou",
+            ModelKind::Gensal => "gensal",
         }
     }
     /// All models, in command-line order.
-    pub const ALL: [ModelKind; 3] = [ModelKind::Classical, ModelKind::OneAxis, ModelKind::TwoAxis];
+    pub const ALL: [ModelKind; 5] = [
+        ModelKind::Classical,
+        ModelKind::OneAxis,
+        ModelKind::TwoAxis,
+        ModelKind::Genrou,
+        ModelKind::Gensal,
+    ];
     /// Number of differential states (from the generated descriptor).
     pub fn n_states(self) -> usize {
         crate::with_model!(self, M => M::N_STATES)
@@ -67,6 +75,25 @@ impl ModelKind {
     pub fn has_field(self) -> bool {
         crate::with_model!(self, M => M::HAS_FIELD)
     }
+    /// The [`MachineData`] field its network source sits behind (`r_a + j x`), from the
+    /// generated descriptor: `x_d_prime` or `x_d_dprime`.
+    pub fn source_reactance(self) -> &'static str {
+        crate::with_model!(self, M => M::SOURCE_REACTANCE)
+    }
+    /// Whether the DFL laws apply: they are derived with the source `E'_q` behind
+    /// `x'_d` (seed chapter 4), so not for a model whose source sits behind another
+    /// reactance (GENROU, GENSAL: `psi''` behind `x''_d`).
+    pub fn supports_dfl_laws(self) -> bool {
+        self.has_field() && self.source_reactance() == "x_d_prime"
+    }
+}
+
+/// The source reactance of case machine `m` (on its data's base), the field its
+/// model's descriptor names ([`ModelKind::source_reactance`]).
+pub fn source_reactance(m: &crate::case::Machine) -> f64 {
+    let name = m.model.source_reactance();
+    // Names checked by xtask against MACHINE_DATA_FIELDS.
+    machine_data(m, 0.0, 0.0, 0.0).get(name).unwrap_or(f64::NAN)
 }
 
 /// Runs `$body` with the type alias `$m` for the generated descriptor of machine model
@@ -85,6 +112,14 @@ macro_rules! with_model {
             }
             $crate::case::ModelKind::TwoAxis => {
                 type $m = ::dfl_generated::two_axis::TwoAxis;
+                $body
+            }
+            $crate::case::ModelKind::Genrou => {
+                type $m = ::dfl_generated::genrou::Genrou;
+                $body
+            }
+            $crate::case::ModelKind::Gensal => {
+                type $m = ::dfl_generated::gensal::Gensal;
                 $body
             }
         }
@@ -139,5 +174,13 @@ pub fn machine_data(
         k_e: m.k_e,
         p_m,
         e_q_prime,
+        // Absent outside GENROU/GENSAL (validation requires them there): NaN, so a
+        // model that read one by mistake would show it.
+        x_d_dprime: m.x_d_dprime_pu.unwrap_or(f64::NAN),
+        x_l: m.x_l_pu.unwrap_or(f64::NAN),
+        t_do_dprime: m.t_do_dprime_s.unwrap_or(f64::NAN),
+        t_qo_dprime: m.t_qo_dprime_s.unwrap_or(f64::NAN),
+        s_1_0: m.s_1_0.unwrap_or(0.0),
+        s_1_2: m.s_1_2.unwrap_or(0.0),
     }
 }

@@ -765,7 +765,7 @@ impl Network {
                 .iter()
                 .map(|m| {
                     let m = m.on_system_base(case.base_mva);
-                    (m.r_a_pu, m.x_d_prime_pu)
+                    (m.r_a_pu, crate::models::source_reactance(&m))
                 })
                 .collect(),
             machine_in_service: state.machine_on,

@@ -32,9 +32,9 @@
 
 use crate::models::with_model;
 use crate::network::Network;
-use crate::plant::{Layout, MachineParams, MachineSignals, RateForm, Slot};
+use crate::plant::{Layout, MachineParams, MachineSignals, RateForm, Terms};
 use dfl_generated::network;
-use dfl_model_api::MachineModel;
+use dfl_model_api::{Buf, MachineModel};
 use dfl_numerics::SparsePattern;
 use dfl_numerics::radau5::{DaeSystem, SystemError};
 use nalgebra::DMatrix;
@@ -315,12 +315,9 @@ impl UnreducedPlant {
 
     /// The unknowns machine `i`'s currents depend on: angle, sources (or `None`), and
     /// terminal voltage.
-    fn machine_cols(&self, i: usize) -> (usize, [Option<usize>; 2], [usize; 2]) {
+    fn machine_cols(&self, i: usize) -> (usize, [Terms; 2], [usize; 2]) {
         let m = &self.layout.machines[i];
-        let src = m.source.map(|s| match s {
-            Slot::Unknown(k) => Some(k),
-            Slot::Const(_) => None,
-        });
+        let src = m.source.map(|s| s.terms());
         let vt = self.voltage(self.net.machine_nodes[i]);
         (m.delta, src, [vt, vt + 1])
     }
@@ -332,7 +329,7 @@ impl UnreducedPlant {
             let (d, src, vt) = self.machine_cols(i);
             let mut cols: Vec<usize> = (m.x0..m.x0 + m.nx).collect();
             cols.push(d);
-            cols.extend(src.iter().flatten());
+            cols.extend(src.iter().flat_map(|t| t.iter().map(|(k, _)| k)));
             cols.extend(vt);
             let mut rows: Vec<usize> = (m.x0..m.x0 + m.nx).collect();
             rows.extend(m.psi);
@@ -344,7 +341,7 @@ impl UnreducedPlant {
             // The terminal node's KCL rows: the injection y_i E_i.
             for r in vt {
                 e.push((r, d));
-                for &c in src.iter().flatten() {
+                for c in src.iter().flat_map(|t| t.iter().map(|(k, _)| k)) {
                     e.push((r, c));
                 }
             }
@@ -363,10 +360,7 @@ impl UnreducedPlant {
     /// Machine `i`'s network quantities at `y` (zero current when tripped).
     fn machine_net(&self, i: usize, y: &[f64]) -> MachineNet {
         let m = &self.layout.machines[i];
-        let src = m.source.map(|s| match s {
-            Slot::Unknown(k) => y[k],
-            Slot::Const(v) => v,
-        });
+        let src = m.source.map(|s| s.value(y));
         let (sn, cs) = y[m.delta].sin_cos();
         let sc = [sn, cs];
         let mut e = [0.0; 2];
@@ -436,14 +430,14 @@ impl UnreducedPlant {
         self.mnet[i] = mn;
         let m = &self.layout.machines[i];
         let xo = m.x0;
-        let mut x = M::X::default();
+        let mut x = M::X::zeros();
         x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
         let p = M::params(&self.machines[i]);
         let e_f = self.e_f[i];
-        let mut dx = M::X::default();
+        let mut dx = M::X::zeros();
         M::rhs(&x, e_f, &mn.dq, &p, &mut dx);
         f[xo..xo + M::N_STATES].copy_from_slice(dx.as_ref());
-        let mut out = M::Y::default();
+        let mut out = M::Y::zeros();
         M::outputs(&x, &mn.dq, &p, &mut out);
         let o = out.as_ref();
         let sg = &mut self.signals[i];
@@ -469,16 +463,16 @@ impl UnreducedPlant {
         let chain = |r: usize, w: [f64; 2], add: &mut dyn FnMut(usize, usize, f64)| {
             add(r, dcol, w[0] * nd.delta[0] + w[1] * nd.delta[1]);
             for c in 0..2 {
-                if let Some(k) = src[c] {
-                    add(r, k, w[0] * nd.src[c][0] + w[1] * nd.src[c][1]);
+                for (k, a) in src[c].iter() {
+                    add(r, k, a * (w[0] * nd.src[c][0] + w[1] * nd.src[c][1]));
                 }
                 add(r, vt[c], w[0] * nd.v[c][0] + w[1] * nd.v[c][1]);
             }
         };
         let nx = M::N_STATES;
-        let mut jx = M::DxDx::default();
-        let mut ju = M::X::default();
-        let mut jn = M::DxDnet::default();
+        let mut jx = M::DxDx::zeros();
+        let mut ju = M::X::zeros();
+        let mut jn = M::DxDnet::zeros();
         M::rhs_jacobian(&x, e_f, &mn.dq, &p, &mut jx, &mut ju, &mut jn);
         let (jx, jn) = (jx.as_ref(), jn.as_ref());
         for r in 0..nx {
@@ -489,8 +483,8 @@ impl UnreducedPlant {
         }
         if let (Some(ps), Some(k)) = (m.psi, m.source_output) {
             let ny = M::N_OUTPUTS;
-            let mut yx = M::DyDx::default();
-            let mut yn = M::DyDnet::default();
+            let mut yx = M::DyDx::zeros();
+            let mut yn = M::DyDnet::zeros();
             M::outputs_jacobian(&x, &mn.dq, &p, &mut yx, &mut yn);
             let (yx, yn) = (yx.as_ref(), yn.as_ref());
             add(ps, ps, 1.0);
@@ -573,14 +567,14 @@ impl UnreducedPlant {
             add(r, m.delta, -d[0]);
             add(r + 1, m.delta, -d[1]);
             for (c, slot) in m.source.iter().enumerate() {
-                if let Slot::Unknown(k) = *slot {
+                for (k, a) in slot.terms().iter() {
                     let mut unit = [0.0; 2];
                     unit[c] = 1.0;
                     let mut des = [0.0; 2];
                     network::source_phasor(&unit, &[sn, cs], &mut des);
                     let d = cmul(yi, des);
-                    add(r, k, -d[0]);
-                    add(r + 1, k, -d[1]);
+                    add(r, k, -a * d[0]);
+                    add(r + 1, k, -a * d[1]);
                 }
             }
         }

@@ -21,7 +21,9 @@
 //! per stage by the scenario; everything here is allocation-free after construction.
 
 use dfl_generated::network;
-use dfl_model_api::{LawGains, MachineModel, MeasurementSource, Measurements, Source};
+use dfl_model_api::{
+    Buf, LawGains, MAX_AFFINE_TERMS, MachineModel, MeasurementSource, Measurements, Source,
+};
 use nalgebra::DMatrix;
 
 use crate::models::{ControlLaw, with_law, with_model};
@@ -112,11 +114,58 @@ pub enum PlantError {
     Shape(String),
 }
 
-/// A network source component of one machine: a constant or an unknown of `y`.
+/// A network source component of one machine: a constant, an unknown of `y`, or an
+/// affine combination `c + sum_k w_k y[k]` of the machine's states (a
+/// [`Source::StateAffine`] output, e.g. GENROU's `psi''_d`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Slot {
     Const(f64),
     Unknown(usize),
+    Affine { c: f64, terms: Terms },
+}
+
+/// The `(unknown, weight)` terms of a source slot: at most [`MAX_AFFINE_TERMS`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Terms {
+    n: usize,
+    t: [(usize, f64); MAX_AFFINE_TERMS],
+}
+
+impl Terms {
+    const NONE: Terms = Terms {
+        n: 0,
+        t: [(0, 0.0); MAX_AFFINE_TERMS],
+    };
+    fn one(k: usize) -> Terms {
+        let mut t = Terms::NONE;
+        t.t[0] = (k, 1.0);
+        t.n = 1;
+        t
+    }
+    pub(crate) fn iter(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.t[..self.n].iter().copied()
+    }
+}
+
+impl Slot {
+    /// The slot's value at `y`.
+    #[inline]
+    pub(crate) fn value(&self, y: &[f64]) -> f64 {
+        match *self {
+            Slot::Const(v) => v,
+            Slot::Unknown(k) => y[k],
+            Slot::Affine { c, terms } => terms.iter().fold(c, |a, (k, w)| a + w * y[k]),
+        }
+    }
+    /// Its derivative: `(unknown, d slot / d unknown)` pairs (none for a constant).
+    #[inline]
+    pub(crate) fn terms(&self) -> Terms {
+        match *self {
+            Slot::Const(_) => Terms::NONE,
+            Slot::Unknown(k) => Terms::one(k),
+            Slot::Affine { terms, .. } => terms,
+        }
+    }
 }
 
 /// Where machine `i`'s unknowns are.
@@ -310,6 +359,7 @@ fn slots<M: MachineModel>(
             source_output = Some(k);
             Slot::Unknown(usize::MAX)
         }
+        Source::StateAffine(k) => state_affine::<M>(k, x0, data),
     });
     let out = |name: &str| M::OUTPUT_NAMES.iter().position(|n| *n == name);
     MachineSlots {
@@ -328,6 +378,32 @@ fn slots<M: MachineModel>(
     }
 }
 
+/// The slot of output `k` of model `M`, affine in the states alone (modelgen checks it):
+/// its value at zero states and its constant derivative row, from the generated
+/// `outputs` and `outputs_jacobian` (machine states from `x0` in `y`).
+fn state_affine<M: MachineModel>(k: usize, x0: usize, data: &MachineParams) -> Slot {
+    let p = M::params(data);
+    let (x, net) = (M::X::zeros(), [0.0; 2]);
+    let mut y = M::Y::zeros();
+    M::outputs(&x, &net, &p, &mut y);
+    let mut yx = M::DyDx::zeros();
+    let mut yn = M::DyDnet::zeros();
+    M::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
+    let ny = M::N_OUTPUTS;
+    let mut terms = Terms::NONE;
+    for c in 0..M::N_STATES {
+        let w = yx.as_ref()[k + ny * c];
+        if w != 0.0 && terms.n < MAX_AFFINE_TERMS {
+            terms.t[terms.n] = (x0 + c, w);
+            terms.n += 1;
+        }
+    }
+    Slot::Affine {
+        c: y.as_ref()[k],
+        terms,
+    }
+}
+
 /// Indices in `y` of law `L`'s state inputs on machine `i`, by name.
 fn law_states<L: ControlLaw>(
     law: Law,
@@ -342,6 +418,12 @@ fn law_states<L: ControlLaw>(
     };
     if !m.model.has_field() {
         return Err(err("the model has no field input (constant E'_q)".into()));
+    }
+    if !m.model.supports_dfl_laws() {
+        return Err(err(format!(
+            "the DFL laws are derived for a source E'_q behind x'_d, and this model's source sits behind {} (law synthesis for it is not done)",
+            m.model.source_reactance()
+        )));
     }
     L::STATE_NAMES
         .iter()
@@ -702,16 +784,12 @@ impl Plant {
     /// (and with `jac` their unit derivative rows).
     fn sources(&mut self, y: &[f64], jac: bool) {
         let (lay, s) = (&self.layout, &mut self.scratch);
-        let value = |slot: Slot| match slot {
-            Slot::Const(v) => v,
-            Slot::Unknown(k) => y[k],
-        };
         for (i, m) in lay.machines.iter().enumerate() {
-            s.src[i] = [value(m.source[0]), value(m.source[1])];
+            s.src[i] = [m.source[0].value(y), m.source[1].value(y)];
             if jac {
                 for (c, slot) in m.source.iter().enumerate() {
-                    if let Slot::Unknown(k) = *slot {
-                        s.d_src[(2 * i + c, k)] = 1.0;
+                    for (k, w) in slot.terms().iter() {
+                        s.d_src[(2 * i + c, k)] = w;
                     }
                 }
             }
@@ -752,12 +830,14 @@ impl Plant {
                     s.d_net[(2 * i + r, lay.delta(i))] += d_ang[r];
                     if j < n {
                         s.d_net[(2 * i + r, lay.delta(j))] += d_ang[r + 2];
-                        // d_src rows have one nonzero (1.0): the source unknowns.
+                        // d_src rows: the source's terms (one 1.0 for a source unknown).
                         for c in 0..2 {
                             let w = d_src[r + 2 * c];
-                            if let (true, Slot::Unknown(k)) = (w != 0.0, lay.machines[j].source[c])
-                            {
-                                s.d_net[(2 * i + r, k)] += w * 1.0;
+                            if w == 0.0 {
+                                continue;
+                            }
+                            for (k, a) in lay.machines[j].source[c].terms().iter() {
+                                s.d_net[(2 * i + r, k)] += w * a;
                             }
                         }
                     }
@@ -785,14 +865,14 @@ impl Plant {
         };
         self.signals[i].e_f = e_f;
         let xo = m.x0;
-        let mut x = M::X::default();
+        let mut x = M::X::zeros();
         x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
         let p = M::params(&self.machines[i]);
-        let mut dx = M::X::default();
+        let mut dx = M::X::zeros();
         M::rhs(&x, e_f, &net, &p, &mut dx);
         f[xo..xo + M::N_STATES].copy_from_slice(dx.as_ref());
         if want.signals || m.psi.is_some() {
-            let mut out = M::Y::default();
+            let mut out = M::Y::zeros();
             M::outputs(&x, &net, &p, &mut out);
             let out = out.as_ref();
             let sg = &mut self.signals[i];
@@ -807,9 +887,9 @@ impl Plant {
         let need_y_jac = want.jac && (lay.ef.is_some() || m.psi.is_some());
         let need_rate_coef = lay.rates.is_some() && m.psi.is_some();
         if want.jac {
-            let mut jx = M::DxDx::default();
-            let mut ju = M::X::default();
-            let mut jn = M::DxDnet::default();
+            let mut jx = M::DxDx::zeros();
+            let mut ju = M::X::zeros();
+            let mut jn = M::DxDnet::zeros();
             M::rhs_jacobian(&x, e_f, &net, &p, &mut jx, &mut ju, &mut jn);
             let nx = M::N_STATES;
             chain(
@@ -830,8 +910,8 @@ impl Plant {
             }
         }
         if need_y_jac || need_rate_coef {
-            let mut yx = M::DyDx::default();
-            let mut yn = M::DyDnet::default();
+            let mut yx = M::DyDx::zeros();
+            let mut yn = M::DyDnet::zeros();
             M::outputs_jacobian(&x, &net, &p, &mut yx, &mut yn);
             let ny = M::N_OUTPUTS;
             if need_y_jac {
@@ -892,6 +972,17 @@ impl Plant {
             // the dynamics and the current rates (affine outputs: modelgen checks it).
             let mut rate = [0.0; 2];
             for (c, slot) in m.source.iter().enumerate() {
+                if let Slot::Affine { terms, .. } = *slot {
+                    // Affine in the states: the weighted state derivatives.
+                    rate[c] = terms.iter().fold(0.0, |a, (k, w)| a + w * f[k]);
+                    if want {
+                        for col in 0..lay.n {
+                            s.d_src_rate[(2 * i + c, col)] =
+                                terms.iter().fold(0.0, |a, (k, w)| a + w * s.d_dx[(k, col)]);
+                        }
+                    }
+                    continue;
+                }
                 let Slot::Unknown(k) = *slot else { continue };
                 if Some(k) != m.psi {
                     rate[c] = f[k];
@@ -1073,8 +1164,8 @@ impl Plant {
     ) {
         let (lay, s) = (&self.layout, &self.scratch);
         let m = &lay.machines[i];
-        let mut dx = L::DfDx::default();
-        let mut dm = L::DfDm::default();
+        let mut dx = L::DfDx::zeros();
+        let mut dm = L::DfDm::zeros();
         L::field_voltage_jacobian(&lv.x, &lv.meas, &lv.k, &lv.p, &mut dx, &mut dm);
         let (dx, dm) = (dx.as_ref(), dm.as_ref());
         // u = num * inv(den): du = inv * dnum + num * inv'(den) * dden
@@ -1171,11 +1262,11 @@ impl Plant {
     /// `[P_e, Q_e]` of machine `i` on model `M` at `y` (currents from `signals`).
     fn powers<M: MachineModel>(&self, i: usize, y: &[f64]) -> [f64; 2] {
         let xo = self.layout.machines[i].x0;
-        let mut x = M::X::default();
+        let mut x = M::X::zeros();
         x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
         let p = M::params(&self.machines[i]);
         let net = [self.signals[i].i_d, self.signals[i].i_q];
-        let mut out = M::Y::default();
+        let mut out = M::Y::zeros();
         M::outputs(&x, &net, &p, &mut out);
         [out.as_ref()[M::P_E], out.as_ref()[M::Q_E]]
     }
@@ -1197,7 +1288,7 @@ fn law_value<L: ControlLaw>(
     rates: [f64; 2],
     frame: Option<[f64; 2]>,
 ) -> LawValue<L> {
-    let mut x = L::X::default();
+    let mut x = L::X::zeros();
     let slots = &lay.machines[i];
     for (v, &k) in x.as_mut().iter_mut().zip(&slots.law_x) {
         *v = match frame {

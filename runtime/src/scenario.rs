@@ -574,6 +574,16 @@ fn machine_inputs(
             m.model.name()
         )));
     }
+    if spec.law != Law::None
+        && let Some(m) = case.machines.iter().find(|m| !m.model.supports_dfl_laws())
+    {
+        return Err(Error::BadInput(format!(
+            "law {} cannot control machine {} ({} model): the DFL laws are derived for a source E'_q behind x'_d, and this model's source psi'' sits behind x''_d (law synthesis for it is not done); use --law none, or --plant one-axis or two-axis",
+            spec.law.name(),
+            m.name,
+            m.model.name()
+        )));
+    }
     let mut machines = Vec::new();
     let mut control = Vec::new();
     for (k, (m, mi)) in case.machines.iter().zip(&prep.pre.machines).enumerate() {

@@ -280,6 +280,12 @@ pub fn synthetic_case_with(n: usize, seed: u64, topology: Topology) -> Case {
             h_s: r4(rng.uniform(3.0, 6.0)),
             d_pu: r4(rng.uniform(2.0, 5.0)),
             k_e: 1.0,
+            x_d_dprime_pu: None,
+            x_l_pu: None,
+            t_do_dprime_s: None,
+            t_qo_dprime_s: None,
+            s_1_0: None,
+            s_1_2: None,
             x_ad_pu: Some(1.712),
             mva_base: None,
         })

@@ -3,8 +3,11 @@
 //! steady state an equilibrium of the model's own equations, at CasADi's check points
 //! (`generated/ir/*.json`, no Python needed).
 
-use dfl_generated::{classical, flux_decay, law_alternative, law_existing, law_proposed, two_axis};
+use dfl_generated::{
+    classical, flux_decay, genrou, gensal, law_alternative, law_existing, law_proposed, two_axis,
+};
 use dfl_model_api::{
+    Buf,
     ControlLaw, LAW_GAIN_FIELDS, LawGains, MACHINE_DATA_FIELDS, MEASUREMENT_FIELDS, MachineData,
     MachineModel, MeasurementSource, Measurements, STEADY_STATE_FIELDS, Source,
 };
@@ -52,6 +55,12 @@ fn distinct_data() -> MachineData {
         k_e: v("k_e"),
         p_m: v("p_m"),
         e_q_prime: v("e_q_prime"),
+        x_d_dprime: v("x_d_dprime"),
+        x_l: v("x_l"),
+        t_do_dprime: v("t_do_dprime"),
+        t_qo_dprime: v("t_qo_dprime"),
+        s_1_0: v("s_1_0"),
+        s_1_2: v("s_1_2"),
     }
 }
 
@@ -82,6 +91,12 @@ fn data_from(names: &[String], p: &[f64], base: MachineData) -> MachineData {
             "k_e" => &mut d.k_e,
             "p_m" => &mut d.p_m,
             "e_q_prime" => &mut d.e_q_prime,
+            "x_d_dprime" => &mut d.x_d_dprime,
+            "x_l" => &mut d.x_l,
+            "t_do_dprime" => &mut d.t_do_dprime,
+            "t_qo_dprime" => &mut d.t_qo_dprime,
+            "s_1_0" => &mut d.s_1_0,
+            "s_1_2" => &mut d.s_1_2,
             other => panic!("{other} is not a MachineData field"),
         };
         *slot = *v;
@@ -121,6 +136,7 @@ fn check_machine<M: MachineModel>(group_name: &str) {
             Source::State(i) => assert!(i < M::N_STATES),
             Source::Output(i) => assert!(i < M::N_OUTPUTS),
             Source::Data(n) => assert!(p_names.iter().any(|c| c == n)),
+            Source::StateAffine(i) => assert!(i < M::N_OUTPUTS),
             Source::Zero => {}
         }
     }
@@ -136,10 +152,10 @@ fn check_machine<M: MachineModel>(group_name: &str) {
         let d = data_from(&p_names, p_in, data);
         let p = M::params(&d);
         assert_eq!(p.as_ref(), p_in.as_slice());
-        let mut x = M::X::default();
+        let mut x = M::X::zeros();
         x.as_mut().copy_from_slice(x_in);
         let net = [net_in[0], net_in[1]];
-        let mut dx = M::X::default();
+        let mut dx = M::X::zeros();
         M::rhs(&x, e_f, &net, &p, &mut dx);
         for (a, b) in dx.as_ref().iter().zip(&c.outputs[0]) {
             assert!(close(*a, *b, 1e-12), "{group_name}::rhs {a} vs CasADi {b}");
@@ -161,9 +177,18 @@ fn check_machine<M: MachineModel>(group_name: &str) {
                 "{group_name}::steady_state x0 {a} vs CasADi {b}"
             );
         }
+        // A Newton refinement (GENROU, GENSAL) converged; a closed form took none.
+        assert!(ss.solve.converged, "{group_name}: check {ci}: {:?}", ss.solve);
+        let newton = g.functions.iter().any(|f| f.name == "steady_state_residual");
+        if newton {
+            assert!(ss.solve.residual < dfl_model_api::STEADY_STATE_TOL, "{:?}", ss.solve);
+        } else {
+            assert_eq!((ss.solve.iterations, ss.solve.residual), (0, 0.0));
+        }
         let aux = [
             ss.e_q_prime,
             ss.e_d_prime,
+            ss.e_q_source,
             ss.e_d_source,
             ss.e_q,
             ss.e_f,
@@ -189,9 +214,11 @@ fn check_machine<M: MachineModel>(group_name: &str) {
         d.d = 1.0;
         d.t_do_prime = 6.0;
         d.t_qo_prime = 0.5;
+        d.t_do_dprime = 0.05;
+        d.t_qo_dprime = 0.04;
         let p = M::params(&d);
         let net = [ss.i_d, ss.i_q];
-        let mut dx = M::X::default();
+        let mut dx = M::X::zeros();
         M::rhs(&x0, ss.e_f, &net, &p, &mut dx);
         for (k, v) in dx.as_ref().iter().enumerate() {
             assert!(
@@ -200,7 +227,7 @@ fn check_machine<M: MachineModel>(group_name: &str) {
                 M::STATE_NAMES[k]
             );
         }
-        let mut y = M::Y::default();
+        let mut y = M::Y::zeros();
         M::outputs(&x0, &net, &p, &mut y);
         for (name, want) in [
             ("p_e", ss.p_e),
@@ -224,6 +251,8 @@ fn machine_descriptors_match_their_kernels() {
     check_machine::<classical::Classical>("classical");
     check_machine::<flux_decay::FluxDecay>("flux_decay");
     check_machine::<two_axis::TwoAxis>("two_axis");
+    check_machine::<genrou::Genrou>("genrou");
+    check_machine::<gensal::Gensal>("gensal");
 }
 
 fn check_law<L: ControlLaw>(group_name: &str) {
@@ -269,7 +298,7 @@ fn check_law<L: ControlLaw>(group_name: &str) {
         assert_eq!(p.as_ref(), c.inputs[3].as_slice());
         assert_eq!(k.as_ref(), c.inputs[2].as_slice());
         assert_eq!(m.as_ref(), c.inputs[1].as_slice());
-        let mut x = L::X::default();
+        let mut x = L::X::zeros();
         x.as_mut().copy_from_slice(&c.inputs[0]);
         let mut e_f = [0.0; 2];
         L::field_voltage(&x, &m, &k, &p, &mut e_f);
@@ -295,4 +324,70 @@ fn law_descriptors_match_their_kernels() {
     check_law::<law_existing::Existing>("law_existing");
     check_law::<law_alternative::Alternative>("law_alternative");
     check_law::<law_proposed::Proposed>("law_proposed");
+}
+
+/// The generated GENROU and GENSAL steady states with saturation active (S(1.0) = 0.1,
+/// S(1.2) = 0.4, |psi''| and E'_q above the saturation threshold A) make every state
+/// derivative zero to 1e-10 at a load-flow point, with E_f = X_ad I_fd; and the same
+/// from a perturbed start would not (the residual is not trivially zero).
+#[test]
+fn subtransient_steady_states_with_saturation_are_equilibria() {
+    fn check<M: MachineModel>(name: &str) {
+        let d = MachineData {
+            omega_0: 2.0 * std::f64::consts::PI * 60.0,
+            h: 4.0,
+            d: 0.0,
+            x_d: 1.8,
+            x_q: 1.75,
+            x_d_prime: 0.6,
+            x_q_prime: 0.8,
+            x_d_dprime: 0.23,
+            x_l: 0.15,
+            r_a: 0.005,
+            t_do_prime: 6.5,
+            t_qo_prime: 0.2,
+            t_do_dprime: 0.06,
+            t_qo_dprime: 0.05,
+            s_1_0: 0.1,
+            s_1_2: 0.4,
+            k_e: 1.0,
+            ..MachineData::default()
+        };
+        // V_t = 1.03 at 12 degrees delivering P = 0.9, Q = 0.35 (over-excited).
+        let v = (1.03_f64, 12f64.to_radians());
+        let v_t = [v.0 * v.1.cos(), v.0 * v.1.sin()];
+        let (p, q) = (0.9, 0.35);
+        // I = conj(S / V).
+        let vv = v_t[0] * v_t[0] + v_t[1] * v_t[1];
+        let i_t = [
+            (p * v_t[0] + q * v_t[1]) / vv,
+            (p * v_t[1] - q * v_t[0]) / vv,
+        ];
+        let (x0, ss) = M::steady_state(&d, &v_t, &i_t);
+        assert!(ss.solve.converged, "{name}: {:?}", ss.solve);
+        let mut dm = d;
+        dm.p_m = ss.p_e;
+        let pp = M::params(&dm);
+        let net = [ss.i_d, ss.i_q];
+        let mut dx = M::X::zeros();
+        M::rhs(&x0, ss.e_f, &net, &pp, &mut dx);
+        let worst = dx.as_ref().iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        assert!(worst < 1e-10, "{name}: largest state derivative {worst:e}");
+        let mut y = M::Y::zeros();
+        M::outputs(&x0, &net, &pp, &mut y);
+        let out = |n: &str| y.as_ref()[M::OUTPUT_NAMES.iter().position(|o| *o == n).unwrap()];
+        assert!(out("s_e") > 0.01, "{name}: saturation inactive ({})", out("s_e"));
+        assert!((out("xad_ifd") - ss.e_f).abs() < 1e-12);
+        assert!((out("v_t") - v.0).abs() < 1e-12, "{name}: V_t {}", out("v_t"));
+        // Terminal power: P = V_d I_d + V_q I_q.
+        let p_t = out("v_d") * ss.i_d + out("v_q") * ss.i_q;
+        assert!((p_t - p).abs() < 1e-12, "{name}: P_t {p_t}");
+        // The residual is not trivially zero: a perturbed E'_q breaks it.
+        let mut xb = x0;
+        xb.as_mut()[2] += 1e-3;
+        M::rhs(&xb, ss.e_f, &net, &pp, &mut dx);
+        assert!(dx.as_ref().iter().any(|v| v.abs() > 1e-5), "{name}");
+    }
+    check::<genrou::Genrou>("genrou");
+    check::<gensal::Gensal>("gensal");
 }

@@ -97,7 +97,11 @@ pub fn emit(g: &Group) -> Result<Option<TokenStream>> {
         return Ok(None);
     };
     let ts = match d {
-        Descriptor::MachineModel { type_name, source } => machine(g, type_name, source),
+        Descriptor::MachineModel {
+            type_name,
+            source,
+            source_reactance,
+        } => machine(g, type_name, source, source_reactance),
         Descriptor::ControlLaw {
             type_name,
             measures_rates,
@@ -116,7 +120,17 @@ fn check_type_name(t: &str) -> Result<Ident> {
     Ok(format_ident!("{}", t))
 }
 
-fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStream> {
+fn machine(
+    g: &Group,
+    type_name: &str,
+    source: &[String; 2],
+    source_reactance: &str,
+) -> Result<TokenStream> {
+    ensure!(
+        MACHINE_DATA_FIELDS.contains(&source_reactance),
+        "source_reactance `{source_reactance}` is not a field of MachineData (fields: {})",
+        MACHINE_DATA_FIELDS.join(", ")
+    );
     let ty = check_type_name(type_name)?;
     let rhs = function(g, "rhs")?;
     let rhs_j = function(g, "rhs_jacobian")?;
@@ -221,7 +235,15 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
                     let c = const_ident(name);
                     quote! { dfl_model_api::Source::Output(outputs_y::#c) }
                 }
-                _ => bail!("source `{s}`: kind `{kind}` is not x, p or y"),
+                "s" => {
+                    ensure!(
+                        y_names.iter().any(|c| c == name),
+                        "source `{s}`: no output `{name}`"
+                    );
+                    let c = const_ident(name);
+                    quote! { dfl_model_api::Source::StateAffine(outputs_y::#c) }
+                }
+                _ => bail!("source `{s}`: kind `{kind}` is not x, p, y or s"),
             })
         })
         .collect::<Result<Vec<_>>>()?;
@@ -255,11 +277,7 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
         )
     };
     let n_aux = lit(STEADY_STATE_FIELDS.len());
-    let aux_fields = STEADY_STATE_FIELDS.iter().map(|f| {
-        let id = format_ident!("{}", f);
-        let c = const_ident(f);
-        quote! { #id: aux[steady_state_aux::#c] }
-    });
+
     let doc = format!(
         " The `{group}` machine model as a [`dfl_model_api::MachineModel`]: states {}.",
         states
@@ -269,6 +287,7 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
             .join(", ")
     );
     let nx_l = lit(nx);
+    let steady_body = steady_body(g, states, &aux_fields_ts(), &steady_params, &nx_l, &n_aux)?;
     Ok(quote! {
         #[doc = #doc]
         #[derive(Debug, Clone, Copy, Default)]
@@ -280,6 +299,7 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
             const OUTPUT_NAMES: &'static [&'static str] = #out_list;
             const HAS_FIELD: bool = #has_field;
             const SOURCE: [dfl_model_api::Source; 2] = [#(#src),*];
+            const SOURCE_REACTANCE: &'static str = #source_reactance;
             const DELTA: usize = rhs_x::DELTA;
             const OMEGA_DEV: usize = rhs_x::OMEGA_DEV;
             const P_E: usize = outputs_y::P_E;
@@ -336,13 +356,109 @@ fn machine(g: &Group, type_name: &str, source: &[String; 2]) -> Result<TokenStre
                 v_t: &[f64; 2],
                 i_t: &[f64; 2],
             ) -> (#tx, dfl_model_api::SteadyState) {
-                let p = #steady_params;
-                let mut x0 = [0.0; #nx_l];
-                let mut aux = [0.0; #n_aux];
-                self::steady_state(v_t, i_t, &p, &mut x0, &mut aux);
-                (x0, dfl_model_api::SteadyState { #(#aux_fields),* })
+                #steady_body
             }
         }
+    })
+}
+
+fn aux_fields_ts() -> Vec<TokenStream> {
+    STEADY_STATE_FIELDS
+        .iter()
+        .map(|f| {
+            let id = format_ident!("{}", f);
+            let c = const_ident(f);
+            quote! { #id: aux[steady_state_aux::#c] }
+        })
+        .collect()
+}
+
+/// The body of `MachineModel::steady_state`: the closed form `steady_state`, refined by
+/// Newton's method on `steady_state_residual` in z = (states, e_f) when the group has
+/// that kernel (with its Jacobian and `steady_state_quantities`).
+fn steady_body(
+    g: &Group,
+    states: &[String],
+    aux_fields: &[TokenStream],
+    steady_params: &TokenStream,
+    nx_l: &Literal,
+    n_aux: &Literal,
+) -> Result<TokenStream> {
+    let closed = quote! {
+        let p = #steady_params;
+        let mut x0 = [0.0; #nx_l];
+        let mut aux = [0.0; #n_aux];
+        self::steady_state(v_t, i_t, &p, &mut x0, &mut aux);
+    };
+    let Some(res) = g.functions.iter().find(|f| f.name == "steady_state_residual") else {
+        return Ok(quote! {
+            #closed
+            let solve = dfl_model_api::SteadySolve { iterations: 0, residual: 0.0, converged: true };
+            (x0, dfl_model_api::SteadyState { #(#aux_fields,)* solve })
+        });
+    };
+    let res_j = function(g, "steady_state_residual_jacobian")?;
+    let aux_k = function(g, "steady_state_quantities")?;
+    let z = components(res, port(res, "z", true)?)?;
+    let nx = states.len();
+    ensure!(
+        z.len() == nx + 1 && z[..nx] == *states && z[nx] == "e_f",
+        "`steady_state_residual` input `z` must be the states of `rhs` then `e_f`"
+    );
+    ensure!(
+        len_of(res, "r", false)? == nx + 1,
+        "`steady_state_residual` output `r` must have {} entries",
+        nx + 1
+    );
+    ensure!(
+        len_of(res_j, "d_r_d_z", false)? == (nx + 1) * (nx + 1),
+        "`steady_state_residual_jacobian` output `d_r_d_z` must be square"
+    );
+    let rp = named(g, res, port(res, "p", true)?, MACHINE_DATA_FIELDS, "MachineData")?;
+    ensure!(
+        components(aux_k, port(aux_k, "p", true)?)? == rp,
+        "`steady_state_quantities` and `steady_state_residual` must take the same parameters `p`"
+    );
+    let aux_names = components(aux_k, port(aux_k, "aux", false)?)?;
+    let closed_aux = components(function(g, "steady_state")?, port(function(g, "steady_state")?, "aux", false)?)?;
+    ensure!(
+        aux_names == closed_aux,
+        "`steady_state_quantities` must name the aux of `steady_state` in the same order"
+    );
+    let data = format_ident!("data");
+    let res_params = by_name(&data, rp);
+    let nz = lit(nx + 1);
+    let nzz = lit((nx + 1) * (nx + 1));
+    let ef = lit(nx);
+    Ok(quote! {
+        #closed
+        // Newton refinement of the closed form in z = (states, e_f).
+        let pr = #res_params;
+        let mut z = [0.0; #nz];
+        z[..#nx_l].copy_from_slice(&x0);
+        z[#ef] = aux[steady_state_aux::E_F];
+        let (mut r, mut jac, mut step, mut best) = ([0.0; #nz], [0.0; #nzz], [0.0; #nz], [0.0; #nz]);
+        let solve = dfl_model_api::newton(
+            &mut z,
+            &mut r,
+            &mut jac,
+            &mut step,
+            &mut best,
+            dfl_model_api::STEADY_STATE_TOL,
+            dfl_model_api::STEADY_STATE_MAX_ITER,
+            |z, r, jac| {
+                let zz: &[f64; #nz] = z.try_into().unwrap_or(&[f64::NAN; #nz]);
+                let mut rr = [0.0; #nz];
+                let mut jj = [0.0; #nzz];
+                self::steady_state_residual(zz, v_t, i_t, &pr, &mut rr);
+                self::steady_state_residual_jacobian(zz, v_t, i_t, &pr, &mut jj);
+                r.copy_from_slice(&rr);
+                jac.copy_from_slice(&jj);
+            },
+        );
+        x0.copy_from_slice(&z[..#nx_l]);
+        self::steady_state_quantities(&z, v_t, i_t, &pr, &mut aux);
+        (x0, dfl_model_api::SteadyState { #(#aux_fields,)* solve })
     })
 }
 

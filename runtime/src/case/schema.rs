@@ -157,6 +157,12 @@ pub enum ModelKind {
     OneAxis,
     /// Two-axis model of the physics notes (states `delta, omega_dev, e_q_prime, e_d_prime`).
     TwoAxis,
+    /// PSS/E GENROU: round rotor, subtransient, saturation of `|psi''|` (states `delta,
+    /// omega_dev, e_q_prime, e_d_prime, psi_kd, psi_kq`); source behind `r_a + j x''_d`.
+    Genrou,
+    /// PSS/E GENSAL: salient pole, subtransient, saturation of `E'_q` (states `delta,
+    /// omega_dev, e_q_prime, psi_kd, psi_q_dprime`); source behind `r_a + j x''_d`.
+    Gensal,
 }
 
 /// A synchronous machine.
@@ -202,6 +208,26 @@ pub struct Machine {
     /// Exciter gain `k_e`, `E_f = k_e u_f` (4.9) (default 1).
     #[serde(default = "one_f64")]
     pub k_e: f64,
+    /// Subtransient reactance `x''_d` (= `x''_q`; GENROU and GENSAL only, required there):
+    /// their source `psi''` sits behind `r_a + j x''_d`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_d_dprime_pu: Option<f64>,
+    /// Stator leakage reactance `x_l` (GENROU and GENSAL only, required there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_l_pu: Option<f64>,
+    /// d-axis open-circuit subtransient time constant `T''_do` (GENROU, GENSAL).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_do_dprime_s: Option<f64>,
+    /// q-axis open-circuit subtransient time constant `T''_qo` (GENROU, GENSAL).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_qo_dprime_s: Option<f64>,
+    /// Saturation factor `S(1.0)` of PSS/E's quadratic saturation (GENROU, GENSAL;
+    /// default 0: no saturation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub s_1_0: Option<f64>,
+    /// Saturation factor `S(1.2)` (GENROU, GENSAL; default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub s_1_2: Option<f64>,
     /// d-axis magnetizing reactance `x_ad`, `E_q = x_ad I_f` (4.10); reports only.
     #[serde(default)]
     pub x_ad_pu: Option<f64>,
@@ -226,6 +252,8 @@ impl Machine {
             m.r_a_pu *= z;
             m.x_q_pu = m.x_q_pu.map(|x| x * z);
             m.x_q_prime_pu = m.x_q_prime_pu.map(|x| x * z);
+            m.x_d_dprime_pu = m.x_d_dprime_pu.map(|x| x * z);
+            m.x_l_pu = m.x_l_pu.map(|x| x * z);
             m.x_ad_pu = m.x_ad_pu.map(|x| x * z);
             m.h_s /= z;
             m.d_pu /= z;
@@ -240,6 +268,11 @@ impl Machine {
     /// `x'_q`: the given value or the default assumption `x'_d`.
     pub fn x_q_prime(&self) -> f64 {
         self.x_q_prime_pu.unwrap_or(self.x_d_prime_pu)
+    }
+    /// Whether the model has the subtransient circuits (GENROU, GENSAL), whose data
+    /// `x_d_dprime_pu`, `x_l_pu`, `t_do_dprime_s`, `t_qo_dprime_s` are then required.
+    pub fn is_subtransient(&self) -> bool {
+        matches!(self.model, ModelKind::Genrou | ModelKind::Gensal)
     }
     /// `T'_qo`: the given value or [`DEFAULT_T_QO_PRIME_S`].
     pub fn t_qo_prime(&self) -> f64 {

@@ -181,6 +181,7 @@ impl Case {
                     format!("must be >= x'_q = {}", m.x_q_prime()),
                 );
             }
+            check_subtransient(v, &p, m);
         }
 
         // Infinite bus or slack machine.
@@ -662,5 +663,82 @@ impl Validator {
                 self.push(&format!("{field}[{k}].name"), n, "duplicate name");
             }
         }
+    }
+}
+
+/// The subtransient data of machine `m` (path `p`): required for GENROU and GENSAL,
+/// `x_l < x''_d <= x'_d` (and `x''_d <= x'_q` for GENROU), time constants > 0,
+/// `S(1.2) >= S(1.0) >= 0`.
+fn check_subtransient(v: &mut Validator, p: &str, m: &super::Machine) {
+    let sub = m.is_subtransient();
+    let model = m.model.name();
+    let req = |v: &mut Validator, field: &str, x: Option<f64>| -> Option<f64> {
+        match x {
+            None if sub => {
+                v.push(
+                    &format!("{p}.{field}"),
+                    "missing",
+                    format!("the {model} model needs it"),
+                );
+                None
+            }
+            None => None,
+            Some(x) => {
+                v.positive(&format!("{p}.{field}"), x);
+                Some(x)
+            }
+        }
+    };
+    let xdd = req(v, "x_d_dprime_pu", m.x_d_dprime_pu);
+    let xl = m.x_l_pu;
+    match xl {
+        None if sub => v.push(
+            &format!("{p}.x_l_pu"),
+            "missing",
+            format!("the {model} model needs it"),
+        ),
+        Some(x) => v.non_negative(&format!("{p}.x_l_pu"), x),
+        None => {}
+    }
+    req(v, "t_do_dprime_s", m.t_do_dprime_s);
+    req(v, "t_qo_dprime_s", m.t_qo_dprime_s);
+    if let Some(xdd) = xdd {
+        if xdd > m.x_d_prime_pu {
+            v.push(
+                &format!("{p}.x_d_dprime_pu"),
+                xdd,
+                format!("must be <= x_d_prime_pu = {}", m.x_d_prime_pu),
+            );
+        }
+        if m.model == super::ModelKind::Genrou && xdd > m.x_q_prime() {
+            v.push(
+                &format!("{p}.x_d_dprime_pu"),
+                xdd,
+                format!("must be <= x'_q = {} (x''_q = x''_d)", m.x_q_prime()),
+            );
+        }
+        if let Some(xl) = xl
+            && xl >= xdd
+        {
+            v.push(
+                &format!("{p}.x_l_pu"),
+                xl,
+                format!("must be < x_d_dprime_pu = {xdd}"),
+            );
+        }
+    }
+    let (s10, s12) = (m.s_1_0.unwrap_or(0.0), m.s_1_2.unwrap_or(0.0));
+    if let Some(s) = m.s_1_0 {
+        v.non_negative(&format!("{p}.s_1_0"), s);
+    }
+    if let Some(s) = m.s_1_2 {
+        v.non_negative(&format!("{p}.s_1_2"), s);
+    }
+    if s12 < s10 {
+        v.push(
+            &format!("{p}.s_1_2"),
+            s12,
+            format!("must be >= s_1_0 = {s10} (S(1.2) >= S(1.0))"),
+        );
     }
 }

@@ -79,6 +79,9 @@ pub enum ConvertError {
     /// The `--controller` file cannot be read, parsed, or does not fit the case.
     #[error("{file}: {message}")]
     Controller { file: String, message: String },
+    /// A machine record's parameter is out of range (`file:line: record: field`).
+    #[error("{0}")]
+    Machine(String),
 }
 
 /// Is this a path the importers read (`.m`, `.raw`)?
@@ -298,6 +301,9 @@ pub fn convert(
     for ((g, &k), name) in in_service.iter().zip(&gens).zip(&machine_names) {
         let rec = by_gen[k].and_then(|i| dyr.map(|d| &d.machines[i]));
         let mapped = map_machine(name, g, rec, opts.detailed_as, dyr_file);
+        if let Some(e) = mapped.error {
+            return Err(ConvertError::Machine(e));
+        }
         warnings.extend(mapped.warnings);
         let data = match mapped.data {
             Ok(d) => Some(d),
@@ -398,6 +404,12 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             h_s: nan,
             d_pu: nan,
             k_e: 1.0,
+            x_d_dprime_pu: None,
+            x_l_pu: None,
+            t_do_dprime_s: None,
+            t_qo_dprime_s: None,
+            s_1_0: None,
+            s_1_2: None,
             x_ad_pu: None,
             mva_base: Some(g.mbase_mva),
         };
@@ -421,16 +433,23 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             h_s: d.h_s,
             d_pu: d.d_pu,
             k_e: 1.0,
+            x_d_dprime_pu: None,
+            x_l_pu: None,
+            t_do_dprime_s: None,
+            t_qo_dprime_s: None,
+            s_1_0: None,
+            s_1_2: None,
             x_ad_pu: None,
             mva_base: Some(d.mbase_mva),
         },
-        Model::OneAxis | Model::TwoAxis => Machine {
+        Model::OneAxis | Model::TwoAxis | Model::Genrou | Model::Gensal => Machine {
             name: name.to_string(),
             bus: names::bus_name(g.bus),
-            model: if d.model == Model::TwoAxis {
-                ModelKind::TwoAxis
-            } else {
-                ModelKind::OneAxis
+            model: match d.model {
+                Model::TwoAxis => ModelKind::TwoAxis,
+                Model::Genrou => ModelKind::Genrou,
+                Model::Gensal => ModelKind::Gensal,
+                _ => ModelKind::OneAxis,
             },
             x_d_pu: d.x_d_pu.unwrap_or(nan),
             x_d_prime_pu: d.x_d_prime_pu,
@@ -442,6 +461,12 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             h_s: d.h_s,
             d_pu: d.d_pu,
             k_e: 1.0,
+            x_d_dprime_pu: d.sub.as_ref().map(|s| s.x_d_dprime_pu),
+            x_l_pu: d.sub.as_ref().map(|s| s.x_l_pu),
+            t_do_dprime_s: d.sub.as_ref().map(|s| s.t_do_dprime_s),
+            t_qo_dprime_s: d.sub.as_ref().map(|s| s.t_qo_dprime_s),
+            s_1_0: d.sub.as_ref().map(|s| s.s_1_0),
+            s_1_2: d.sub.as_ref().map(|s| s.s_1_2),
             x_ad_pu: None,
             mva_base: Some(d.mbase_mva),
         },

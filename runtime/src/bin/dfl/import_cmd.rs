@@ -23,9 +23,10 @@ pub struct ImportArgs {
     /// Write the case here (TOML) instead of stdout.
     #[arg(long, value_name = "F")]
     pub out: Option<PathBuf>,
-    /// What GENROU and GENSAL become.
-    #[arg(long, value_enum, default_value = "two-axis")]
-    pub model: DetailedModel,
+    /// Reduce GENROU and GENSAL to this model (dropping their subtransient and
+    /// saturation data, with a warning each); without it they stay GENROU and GENSAL.
+    #[arg(long, value_enum)]
+    pub model: Option<DetailedModel>,
     /// Base frequency in Hz (MATPOWER files have none: 60 Hz by default; PSS/E RAW: from
     /// its header unless given).
     #[arg(long, value_name = "HZ")]
@@ -49,7 +50,9 @@ fn bad(e: impl std::fmt::Display) -> Error {
 fn run_import(file: &Path, opts: &ImportOptions) -> Result<Imported> {
     import_file(file, opts).map_err(|e| match e {
         ConvertError::Parse(p) => bad(p),
-        n @ (ConvertError::Network { .. } | ConvertError::Controller { .. }) => bad(n),
+        n @ (ConvertError::Network { .. }
+        | ConvertError::Controller { .. }
+        | ConvertError::Machine(_)) => bad(n),
     })
 }
 
@@ -65,8 +68,9 @@ pub fn cmd_import(a: ImportArgs) -> Result<i32> {
     let opts = ImportOptions {
         dyr: a.dyr.clone(),
         detailed_as: match a.model {
-            DetailedModel::TwoAxis => DetailedAs::TwoAxis,
-            DetailedModel::OneAxis => DetailedAs::OneAxis,
+            None => DetailedAs::Native,
+            Some(DetailedModel::TwoAxis) => DetailedAs::TwoAxis,
+            Some(DetailedModel::OneAxis) => DetailedAs::OneAxis,
         },
         frequency_hz: a.frequency,
         controller: a.controller.clone(),
