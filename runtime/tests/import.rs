@@ -14,9 +14,16 @@ fn cases_dir() -> PathBuf {
 }
 
 fn import(net: &str, dyr: Option<&str>) -> Imported {
+    import_as(net, dyr, DetailedAs::TwoAxis)
+}
+
+/// `dfl case import NET --dyr DYR` with GENROU/GENSAL as `detailed_as` (the shipped
+/// commands of runtime/cases/README.md: `--model two-axis` for kundur, native for IEEE 14).
+fn import_as(net: &str, dyr: Option<&str>, detailed_as: DetailedAs) -> Imported {
     let dir = cases_dir();
     let opts = ImportOptions {
         dyr: dyr.map(|d| dir.join(d)),
+        detailed_as,
         ..ImportOptions::default()
     };
     import_file(&dir.join(net), &opts).unwrap_or_else(|e| panic!("{e}"))
@@ -310,6 +317,7 @@ fn controlled_shipped_cases_are_the_import_of_their_files() {
             let model = match detailed_as {
                 DetailedAs::TwoAxis => ModelKind::TwoAxis,
                 DetailedAs::OneAxis => ModelKind::OneAxis,
+                DetailedAs::Native => ModelKind::Genrou,
             };
             assert_eq!(m.model, model, "{toml_path} {}", m.name);
             let c = case
@@ -354,4 +362,66 @@ fn controller_file_errors_name_the_file_and_field() {
     );
     let e = run("typo.toml", "[controller]\ne_f_maxx = 3.0\n");
     assert!(e.contains("typo.toml") && e.contains("line 2"), "{e}");
+}
+
+/// IEEE 14 imported without `--model`: its GENROU records stay GENROU machines with all
+/// their data (subtransient, saturation), the shipped `ieee14.toml` is that import, and
+/// it validates.
+#[test]
+fn ieee14_keeps_genrou_with_all_its_data() {
+    let imp = import_as(
+        "ieee14/ieee14.raw",
+        Some("ieee14/ieee14.dyr"),
+        DetailedAs::Native,
+    );
+    assert!(imp.missing.is_empty(), "{:?}", imp.missing);
+    imp.case.validate().unwrap();
+    assert_eq!(imp.case.machines.len(), 5);
+    for m in &imp.case.machines {
+        assert_eq!(m.model, ModelKind::Genrou, "{}", m.name);
+        assert!(m.x_d_dprime_pu.is_some() && m.x_l_pu.is_some());
+        assert_eq!((m.s_1_0, m.s_1_2), (Some(0.09), Some(0.38)), "{}", m.name);
+        assert_eq!(m.t_do_dprime_s, Some(0.06));
+    }
+    let shipped = std::fs::read_to_string(cases_dir().join("ieee14/ieee14.toml")).unwrap();
+    let body = |s: &str| {
+        s.lines()
+            .skip_while(|l| l.starts_with('#') || l.is_empty())
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(body(&shipped), body(&imp.to_toml().unwrap()), "ieee14.toml is stale");
+    // --model two-axis is the stated reduction.
+    let two = import_as(
+        "ieee14/ieee14.raw",
+        Some("ieee14/ieee14.dyr"),
+        DetailedAs::TwoAxis,
+    );
+    assert!(two.case.machines.iter().all(|m| m.model == ModelKind::TwoAxis));
+}
+
+/// A GENROU parameter out of range is an import error naming the file, line, record
+/// and field.
+#[test]
+fn genrou_parameter_out_of_range_names_file_line_record_field() {
+    let dir = std::env::temp_dir().join(format!("dfl-import-genrou-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let dyr = std::fs::read_to_string(cases_dir().join("ieee14/ieee14.dyr")).unwrap();
+    // Machine 2's X''d (0.23 -> 0.7, above its X'd = 0.6).
+    let bad = dyr.replacen("0.80000      0.28000", "0.80000      0.70000", 1);
+    assert_ne!(bad, dyr);
+    let f = dir.join("bad.dyr");
+    std::fs::write(&f, bad).unwrap();
+    let opts = ImportOptions {
+        dyr: Some(f.clone()),
+        ..ImportOptions::default()
+    };
+    let e = import_file(&cases_dir().join("ieee14/ieee14.raw"), &opts)
+        .err()
+        .expect("an out-of-range X''d is refused")
+        .to_string();
+    assert!(e.contains("bad.dyr:16:"), "{e}");
+    assert!(e.contains("GENROU record for bus 2"), "{e}");
+    assert!(e.contains("X''d = 0.7: must be <= X'd = 0.6"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
 }
