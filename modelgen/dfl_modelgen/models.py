@@ -829,9 +829,7 @@ def gensal(suffix: str = "") -> Machine:
     e_q_prime0 = psi_dd0 + (pi["x_d_prime"] - xd2s) * i_d0
     pkd0 = e_q_prime0 - (pi["x_d_prime"] - pi["x_l"]) * i_d0
     sa, sb = quadratic_saturation(pi["s_1_0"], pi["s_1_2"])
-    e_f0 = (1 + saturation(e_q_prime0, sa, sb)) * e_q_prime0 + (
-        pi["x_d"] - pi["x_d_prime"]
-    ) * i_d0
+    e_f0 = (1 + saturation(e_q_prime0, sa, sb)) * e_q_prime0 + (pi["x_d"] - pi["x_d_prime"]) * i_d0
     x0 = {
         "delta": delta0,
         "omega_dev": SX(0),

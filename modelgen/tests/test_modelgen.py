@@ -117,6 +117,19 @@ def test_catalogue_names(files: dict[str, str]) -> None:
         "classical": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian", "steady_state"],
         "flux_decay": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian", "steady_state"],
         "two_axis": ["rhs", "outputs", "rhs_jacobian", "outputs_jacobian", "steady_state"],
+        **{
+            g: [
+                "rhs",
+                "outputs",
+                "rhs_jacobian",
+                "outputs_jacobian",
+                "steady_state",
+                "steady_state_residual",
+                "steady_state_residual_jacobian",
+                "steady_state_quantities",
+            ]
+            for g in ("genrou", "gensal")
+        },
         "network": [
             "pair_currents",
             "pair_currents_jacobian",
@@ -349,3 +362,42 @@ def test_stator_resistance_air_gap_power_and_steady_state() -> None:
             assert abs(aux["v_q"] - (aux["e_q_prime"] - p["x_d_prime"] * i_d - r * i_q)) < 1e-12
             p_t = (v * i.conjugate()).real
             assert abs(aux["p_e"] - (p_t + r * abs(i) ** 2)) < 1e-12
+
+
+def test_quadratic_saturation_passes_through_its_two_points() -> None:
+    """S(1.0) and S(1.2) are reproduced; S(1.0) = 0 (and S(1.2) = 0) mean no saturation."""
+    for s10, s12 in [(0.1, 0.4), (0.09, 0.38), (0.02, 0.2)]:
+        a, b = models.quadratic_saturation(ca.DM(s10), ca.DM(s12))
+        assert abs(float(models.saturation(ca.DM(1.0), a, b)) - s10) < 1e-14
+        assert abs(float(models.saturation(ca.DM(1.2), a, b)) - s12) < 1e-14
+    for s10, s12 in [(0.0, 0.0), (0.0, 0.3)]:
+        a, b = models.quadratic_saturation(ca.DM(s10), ca.DM(s12))
+        assert float(models.saturation(ca.DM(1.5), a, b)) == 0.0
+
+
+def test_subtransient_closed_form_steady_state_is_exact() -> None:
+    """The closed-form GENROU/GENSAL steady state zeroes the Newton residual (saturation
+    active), so the generated Newton refinement starts at the root."""
+    rng = random.Random(5)
+    for make in (models.genrou, models.gensal):
+        m = make()
+        st, nw = m.init, m.newton
+        assert st is not None and nw is not None
+        g = ca.Function(
+            "g",
+            [st.v_t.sx, st.i_t.sx, st.p.sx],
+            [ca.vertcat(*[st.x0[n] for n in m.x.names], st.aux["e_f"])],
+        )
+        r = ca.Function("r", [nw.z.sx, nw.v_t.sx, nw.i_t.sx, nw.p.sx], [ca.vertcat(*nw.r)])
+        for _ in range(20):
+            vals = {
+                "x_d": 1.8, "x_q": 1.75, "x_d_prime": 0.6, "x_q_prime": 0.8,
+                "x_d_dprime": 0.23, "x_l": 0.15, "r_a": rng.uniform(0, 0.02),
+                "s_1_0": 0.1, "s_1_2": 0.4, "t_do_prime": 6.5, "t_qo_prime": 0.2,
+                "t_do_dprime": 0.06, "t_qo_dprime": 0.05,
+            }  # fmt: skip
+            v = [rng.uniform(0.95, 1.1), rng.uniform(-0.4, 0.4)]
+            i = [rng.uniform(0.2, 1.2), rng.uniform(-0.6, 0.3)]
+            z = g(v, i, [vals[n] for n in st.p.names])
+            res = r(z, v, i, [vals[n] for n in nw.p.names])
+            assert float(ca.mmax(ca.fabs(res))) < 1e-12, (m.kind, res)
