@@ -278,6 +278,7 @@ def interpret(fn: dict[str, Any], inputs: list[list[float]]) -> list[list[float]
         "fabs": abs,
         "assign": lambda a: a,
         "not": lambda a: float(not a),
+        "sign": lambda a: -1.0 if a < 0 else (1.0 if a > 0 else a),
     }
     bi: dict[str, Callable[[float, float], float]] = {
         "add": lambda a, b: a + b,

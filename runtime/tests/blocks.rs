@@ -40,16 +40,6 @@ impl Run {
     fn var(&self, name: &str) -> usize {
         self.sys_vars.iter().find(|(n, _)| *n == name).unwrap().1
     }
-    /// The recorded value of unknown `k` at output time `t` (an output point).
-    fn at(&self, k: usize, t: f64) -> f64 {
-        let i = self
-            .trace
-            .t
-            .iter()
-            .position(|tt| (tt - t).abs() < 1e-12)
-            .unwrap_or_else(|| panic!("no output at t = {t}"));
-        self.trace.y[i][k]
-    }
 }
 
 /// Simulate fixture `name` from rest at `u = 0` (its initial guess: every block of the
@@ -129,7 +119,9 @@ fn lag_with_zero_time_constant_is_a_gain() {
         2.0,
         &[],
     );
-    check(&r, r.out, |s| 3.0 * (2.0 * s).sin(), 1e-12, "lag T = 0");
+    // An algebraic unknown: exact at the steps (Newton to 1e-9 relative), between them
+    // the collocation polynomial's dense output.
+    check(&r, r.out, |s| 3.0 * (2.0 * s).sin(), 1e-6, "lag T = 0");
 }
 
 #[test]
@@ -210,7 +202,7 @@ fn integrator_reaches_and_leaves_its_limit() {
 /// below 1, later.
 #[test]
 fn non_windup_and_windup_limits_reach_and_release_at_their_closed_form_instants() {
-    let input = || -> Input { Box::new(|s: f64| if s < 2.0 { 1.0 } else { 2.0 - 0.5 * (s - 2.0) }) };
+    let input = || -> Input { Box::new(|s: f64| if s < 2.0 { 1.0 } else { 2.0 - 0.5 * s }) };
     let p = [("k", 2.0), ("t", 1.0), ("lo", -5.0), ("hi", 1.0)];
     let ln2 = std::f64::consts::LN_2;
 
