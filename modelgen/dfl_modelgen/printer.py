@@ -52,6 +52,26 @@ LATEX: dict[str, tuple[str, str]] = {
     "x_q": ("x_{q}", "x_{q%s}"),
     "x_q_prime": ("x'_{q}", "x'_{q%s}"),
     "r_a": ("r_{a}", "r_{a%s}"),
+    "x_d_dprime": ("x''_{d}", "x''_{d%s}"),
+    "x_l": ("x_{l}", "x_{l%s}"),
+    "t_do_dprime": ("T''_{do}", "T''_{do%s}"),
+    "t_qo_dprime": ("T''_{qo}", "T''_{qo%s}"),
+    "s_1_0": ("S_{1.0}", "S_{1.0%s}"),
+    "s_1_2": ("S_{1.2}", "S_{1.2%s}"),
+    "psi_kd": (r"\psi_{kd}", r"\psi_{kd%s}"),
+    "psi_kq": (r"\psi_{kq}", r"\psi_{kq%s}"),
+    "psi_d_dprime": (r"\psi''_{d}", r"\psi''_{d%s}"),
+    "psi_q_dprime": (r"\psi''_{q}", r"\psi''_{q%s}"),
+    "psi_dprime": (r"|\psi''|", r"|\psi''_{%s}|"),
+    "s_e": ("S_{e}", "S_{e%s}"),
+    "sat_a": ("A_{s}", "A_{s%s}"),
+    "sat_b": ("B_{s}", "B_{s%s}"),
+    "xad_ifd": ("X_{ad} I_{fd}", "X_{ad} I_{fd%s}"),
+    "xaq_i1q": ("X_{aq} I_{1q}", "X_{aq} I_{1q%s}"),
+    "psi_kd_dot": (r"\dot\psi_{kd}", r"\dot\psi_{kd%s}"),
+    "psi_kq_dot": (r"\dot\psi_{kq}", r"\dot\psi_{kq%s}"),
+    "psi_q_dprime_dot": (r"\dot\psi''_{q}", r"\dot\psi''_{q%s}"),
+    "e_q_source": ("E^{s}_{q}", "E^{s}_{q%s}"),
     "k_e": ("k_{e}", "k_{e%s}"),
     "u_f": ("u_{f}", "u_{f%s}"),
     "v_f": ("v_{f}", "v_{f%s}"),
@@ -140,12 +160,38 @@ class _P:
             ca.OP_EXP: "exp",
             ca.OP_LOG: "log",
             ca.OP_FABS: "abs",
+            ca.OP_SIGN: "sgn",
         }.get(op)
         if fn is not None:
             inner = self.go(a)[0]
+            if self.latex and fn == "sgn":
+                return r"\operatorname{sgn}\left(" + inner + r"\right)", P_ATOM
             if self.latex:
                 return "\\" + fn + r"\left(" + inner + r"\right)", P_ATOM
             return fn + "(" + inner + ")", P_ATOM
+        two = {ca.OP_FMIN: "min", ca.OP_FMAX: "max"}.get(op)
+        if two is not None:
+            lhs, rhs = self.go(a)[0], self.go(x.dep(1))[0]
+            if self.latex:
+                return rf"\{two}\left({lhs}, {rhs}\right)", P_ATOM
+            return f"{two}({lhs}, {rhs})", P_ATOM
+        rel = {
+            ca.OP_LT: ("<", "<"),
+            ca.OP_LE: ("<=", r"\le"),
+            ca.OP_EQ: ("==", "="),
+            ca.OP_NE: ("!=", r"\ne"),
+        }.get(op)
+        if rel is not None:
+            lhs, rhs = self.go(a)[0], self.go(x.dep(1))[0]
+            return f"[{lhs} {rel[1] if self.latex else rel[0]} {rhs}]", P_ATOM
+        if op == ca.OP_NOT:
+            inner = self.go(a)[0]
+            return (r"\lnot " if self.latex else "not ") + inner, P_ATOM
+        if op == ca.OP_IF_ELSE_ZERO:
+            cond, val = self.go(a)[0], self.go(x.dep(1))[0]
+            if self.latex:
+                return rf"\left({val}\ \text{{if}}\ {cond}\ \text{{else}}\ 0\right)", P_ATOM
+            return f"({val} if {cond} else 0)", P_ATOM
         raise ValueError(f"printer: unsupported op {op}")
 
     def wrap(self, x: SX, min_prec: int) -> str:

@@ -8,8 +8,19 @@ from typing import Any
 
 import casadi as ca
 
-from . import algebra, laws, lq, models, network, seedcheck, studycase, twoaxis_check
-from .printer import latex, text
+from . import (
+    algebra,
+    components,
+    controls,
+    laws,
+    lq,
+    models,
+    network,
+    seedcheck,
+    studycase,
+    twoaxis_check,
+)
+from .printer import latex, latex_name, text
 from .symbols import SX, sym
 
 X_DD = sym("x_dd")
@@ -645,6 +656,92 @@ def braking_term(lw: dict[str, laws.Law], s: Any) -> dict[str, Any]:
     }
 
 
+def _abbreviate(
+    exprs: list[SX], live: SX, defs: list[tuple[str, SX]], seen: dict[str, SX]
+) -> list[SX]:
+    """``exprs`` with every maximal non-trivial subexpression of parameters alone (not
+    depending on ``live``: states, algebraics, signals) replaced by a named constant
+    ``c_k``, appended to ``defs`` (the same subexpression, by its text, gets one name)."""
+
+    def go(e: SX) -> SX:
+        if e.is_symbolic() or e.is_constant():
+            return e
+        if not ca.depends_on(e, live):
+            key = str(e)
+            if key not in seen:
+                name = f"c_{len(defs) + 1}"
+                seen[key] = sym(name)
+                defs.append((name, e))
+            return seen[key]
+        deps = [go(e.dep(i)) for i in range(e.n_dep())]
+        if len(deps) == 1:
+            return SX.unary(e.op(), deps[0])
+        return SX.binary(e.op(), deps[0], deps[1])
+
+    return [go(e) for e in exprs]
+
+
+def component_section(c: components.Component) -> dict[str, Any]:
+    """One control component: records, parameters (DYR positions and checks), the state
+    and algebraic equations as declared (``T dx/dt = f``, ``0 = g``), the limits, the
+    output and the rest point each variable starts from."""
+    rows = ["| DYR | parameter | unit | check | meaning |", "|---|---|---|---|---|"]
+    for pp in c.params:
+        chk: str = pp.check
+        if pp.check == "one_of":
+            chk = "one of " + ", ".join(f"{a:g}" for a in pp.allowed)
+        rows.append(
+            f"| {pp.dyr if pp.dyr is not None else '-'} | `{pp.name}` | {pp.unit or '-'} "
+            f"| {chk} | {pp.doc} |"
+        )
+    sig = ", ".join(f"`{n}`" for n in c.signals)
+    intro = (
+        f"{c.doc}\n\nRole: {c.role}. PSS/E records: {', '.join(c.records)}. "
+        f"Signals: {sig or 'none'}. Output: `{c.output}`.\n\n" + "\n".join(rows)
+    )
+    if c.notes:
+        intro += "\n\nNotes:\n\n" + "\n".join(f"- {n}" for n in c.notes)
+    live = ca.vertcat(*[v.sx for v in c.vars], *c.signals.values(), c.out0)
+    defs: list[tuple[str, SX]] = []
+    seen: dict[str, SX] = {}
+
+    def ab(e: SX) -> SX:
+        return _abbreviate([e], live, defs, seen)[0]
+
+    eqs: list[dict[str, Any]] = []
+    for v in c.vars:
+        init = "" if v.init is None else f"rest: {text(ab(v.init))}"
+        assert v.eq is not None
+        if v.kind == "x":
+            assert v.t_const is not None
+            t = text(v.t_const)
+            lhs_t = f"{t} d{v.name}/dt" if t != "1" else f"d{v.name}/dt"
+            vn = latex_name(v.name)
+            lhs_l = rf"{latex(v.t_const)}\,\dot{{{vn}}}" if t != "1" else rf"\dot{{{vn}}}"
+            eqs.append(eq(v.label, v.name, lhs_l, lhs_t, ab(v.eq), f"{v.doc} {init}".strip()))
+        else:
+            eqs.append(
+                eq(v.label, v.name, "0", "0", ab(v.eq), f"{v.doc} ({v.name}) {init}".strip())
+            )
+    for lim in c.limiters:
+        lo, hi, u = ab(lim.lo), ab(lim.hi), ab(lim.u)
+        eqs.append(
+            eq_raw(
+                "",
+                lim.name,
+                rf"{latex(lo)} \le {latex_name(lim.var)} \le {latex(hi)}",
+                f"{text(lo)} <= {lim.var} <= {text(hi)}",
+                f"{lim.kind} limit on {lim.var}"
+                + ("" if lim.kind == "anti_windup" else f", unlimited value {text(u)}"),
+            )
+        )
+    if defs:
+        intro += "\n\nConstants of the parameters in the equations below:\n\n" + "\n".join(
+            f"- `{n} = {text(e)}`" for n, e in defs
+        )
+    return {"id": c.kind, "title": f"{c.kind.upper()} ({c.role})", "intro": intro, "equations": eqs}
+
+
 def build(groups: list[Any]) -> dict[str, Any]:
     lws, s = laws.cached()
     lw = {law.name: law for law in lws}
@@ -676,6 +773,19 @@ def build(groups: list[Any]) -> dict[str, Any]:
             "Two-axis model",
             "Physics-notes form; x_q, x'_q, T'_qo are assumptions (not seed data).",
         ),
+        model_section(
+            models.genrou(),
+            "GENROU (round rotor, subtransient, saturation of |psi''|)",
+            "PSS/E GENROU in ANDES 2.0's equations (Flux0 stator, x''_q = x''_d): the source "
+            "[psi''_d, psi''_q] sits behind r_a + j x''_d; states E'_q, E'_d and the damper "
+            "fluxes psi_kd, psi_kq (ANDES e1q, e1d, e2d, e2q).",
+        ),
+        model_section(
+            models.gensal(),
+            "GENSAL (salient pole, subtransient, saturation of E'_q)",
+            "PSS/E GENSAL in OpenIPSL's equations (x''_q = x''_d): the source "
+            "[psi''_d, psi''_q] sits behind r_a + j x''_d; states E'_q, psi_kd, psi''_q.",
+        ),
         network_section(),
     ]
     extra, ta, r1 = proposed_extra(lw["proposed"], ops, case.path.name)
@@ -684,6 +794,9 @@ def build(groups: list[Any]) -> dict[str, Any]:
             law_section(law, seed, s, ta, r1, extra if law.name == "proposed" else None)
         )
     sections.append(lq_section(case))
+    for c, _ in controls.declarations():
+        if not c.kind.startswith("block_"):
+            sections.append(component_section(c))
     pe_ok = bool(ta["p_e_residual_max_abs"] < 1e-8)
     errata += [
         {

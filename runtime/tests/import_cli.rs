@@ -36,10 +36,16 @@ fn import_writes_a_case_that_loads_and_warns_on_stderr() {
         err.contains("warning: ") && err.contains("EXDC2 (exciter) at bus 1 id '1'"),
         "{err}"
     );
-    assert!(err.contains("machine G1 (GENROU at bus 1 id '1'"), "{err}");
+    // GENROU is kept as such: no reduction, so no warning about dropped parameters.
+    assert!(!err.contains("machine G1 (GENROU at bus 1 id '1'"), "{err}");
     let case = dfl_runtime::case::Case::load(&out).unwrap();
     case.validate().unwrap();
     assert_eq!(case.machines.len(), 4);
+    assert!(
+        case.machines
+            .iter()
+            .all(|m| m.model == dfl_runtime::case::ModelKind::Genrou)
+    );
     // `dfl case --case` on the written file describes it.
     let o = dfl().arg("case").arg("--case").arg(&out).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

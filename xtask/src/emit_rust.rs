@@ -533,6 +533,23 @@ pub fn emit_lib(ir: &IrSet) -> Result<String> {
     };
     let components = component_list(false);
     let fixtures = component_list(true);
+    // The lists name `dfl_model_api`: only an IR with components has them (a kernel-only
+    // IR, such as the emitter's test fixtures, compiles without that crate).
+    let has_components = ir.groups.iter().any(|g| {
+        matches!(
+            g.group.descriptor,
+            Some(dfl_ir_schema::Descriptor::Component { .. })
+        )
+    });
+    let lists = has_components.then(|| {
+        quote! {
+            /// Every control component (exciters, governors, stabilizers), by group name order.
+            pub static COMPONENTS: &[&dfl_model_api::ComponentModel] = &[#(#components),*];
+            /// The block test fixtures (groups `block_*`: one control block each, driven by
+            /// the test input `u`), not part of the library.
+            pub static BLOCK_FIXTURES: &[&dfl_model_api::ComponentModel] = &[#(#fixtures),*];
+        }
+    });
     render(
         hash,
         quote! {
@@ -540,11 +557,7 @@ pub fn emit_lib(ir: &IrSet) -> Result<String> {
             //! see `docs/ir.md`. Every function is allocation-free straight-line code.
             //! The modules are formatted by the generator (prettyplease), hence `rustfmt::skip`.
             #(#mods)*
-            /// Every control component (exciters, governors, stabilizers), by group name order.
-            pub static COMPONENTS: &[&dfl_model_api::ComponentModel] = &[#(#components),*];
-            /// The block test fixtures (groups `block_*`: one control block each, driven by
-            /// the test input `u`), not part of the library.
-            pub static BLOCK_FIXTURES: &[&dfl_model_api::ComponentModel] = &[#(#fixtures),*];
+            #lists
             /// Table of all kernels with slice-based entry points (tests, tooling).
             #[rustfmt::skip]
             pub mod registry;
