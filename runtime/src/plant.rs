@@ -26,8 +26,13 @@ use dfl_model_api::{
 };
 use nalgebra::DMatrix;
 
+use crate::control::External;
 use crate::models::{ControlLaw, with_law, with_model};
 pub use crate::models::{Law, ModelKind};
+
+mod controls;
+pub use controls::{ComponentData, EXTERNAL_SIGNALS, MachineControls, N_EXTERNAL};
+use controls::Controls;
 
 /// Parameters of one machine, named as the kernels' parameters (per unit, s, rad/s).
 pub type MachineParams = dfl_model_api::MachineData;
@@ -112,6 +117,16 @@ pub enum PlantError {
     /// Inconsistent input lengths.
     #[error("{0}")]
     Shape(String),
+    /// A control component cannot be attached to its machine as given (or cannot rest
+    /// at the operating point).
+    #[error("machine {machine} ({model} model): {role} {component} {reason}")]
+    Component {
+        machine: usize,
+        model: &'static str,
+        role: &'static str,
+        component: String,
+        reason: String,
+    },
 }
 
 /// A network source component of one machine: a constant, an unknown of `y`, or an
@@ -194,13 +209,25 @@ pub struct MachineSlots {
     v_t: Option<usize>,
     /// Indices in `y` of the law's state inputs (empty without a law).
     law_x: Vec<usize>,
+    /// Index in `y` of the exciter's output (the machine's `E_fd`), with an exciter.
+    pub(crate) e_fd: Option<usize>,
+    /// Index in `y` of the governor's output (`P_m` on the machine base), with a governor.
+    pub(crate) p_m: Option<usize>,
+    /// `S_machine / S_system` (1 without components).
+    pub(crate) mva_ratio: f64,
+    /// Whether some component reads this machine's signals or drives its inputs.
+    pub(crate) controlled: bool,
 }
 
 /// Layout of the unknown vector.
 #[derive(Clone, Debug)]
 pub struct Layout {
     pub n_machines: usize,
+    /// Number of differential unknowns: the machine states, then the components'
+    /// differential states.
     pub n_diff: usize,
+    /// Number of machine states (the first differential unknowns).
+    pub n_machine_states: usize,
     pub ef: Option<usize>,
     /// First current-rate unknown (`j_d`, `j_q` per machine), with [`RateForm::Implicit`].
     pub rates: Option<usize>,
@@ -216,6 +243,10 @@ pub struct Layout {
     /// Rotor-angle and speed indices per machine, contiguous for the network loops.
     deltas: Vec<usize>,
     omegas: Vec<usize>,
+    /// Component unknowns: `(index in y, variable name, machine)`.
+    component_vars: Vec<(usize, &'static str, usize)>,
+    /// First component algebraic unknown (after every other algebraic unknown).
+    components_alg: usize,
 }
 
 impl Layout {
@@ -227,6 +258,19 @@ impl Layout {
         data: &[MachineParams],
         rate_form: RateForm,
     ) -> Result<Self, PlantError> {
+        Self::with_components(models, law, data, rate_form, 0, 0)
+    }
+
+    /// [`Layout::new`] with room for `comp_diff` differential component unknowns (after
+    /// the machine states) and `comp_alg` algebraic ones (at the end of `y`).
+    fn with_components(
+        models: &[ModelKind],
+        law: Law,
+        data: &[MachineParams],
+        rate_form: RateForm,
+        comp_diff: usize,
+        comp_alg: usize,
+    ) -> Result<Self, PlantError> {
         let n_machines = models.len();
         let mut machines = Vec::with_capacity(n_machines);
         let (mut x0, mut y0) = (0, 0);
@@ -236,7 +280,8 @@ impl Layout {
             y0 += with_model!(model, M => M::N_OUTPUTS);
             machines.push(m);
         }
-        let n_diff = x0;
+        let n_machine_states = x0;
+        let n_diff = x0 + comp_diff;
         let mut next = n_diff;
         let mut take = |width: usize, on: bool| {
             on.then(|| {
@@ -261,14 +306,18 @@ impl Layout {
                 next += 1;
             }
         }
+        let components_alg = next;
         let mut lay = Layout {
             n_machines,
             n_diff,
+            n_machine_states,
             ef,
             rates,
             measures_rates,
             psi,
-            n: next,
+            n: next + comp_alg,
+            component_vars: Vec::new(),
+            components_alg,
             deltas: machines.iter().map(|m| m.delta).collect(),
             omegas: machines.iter().map(|m| m.omega).collect(),
             machines,
@@ -289,7 +338,7 @@ impl Layout {
     }
     /// Readable name of unknown `k` (e.g. `e_q_prime_2`, `e_f_1`, `j_q_2`).
     pub fn name(&self, k: usize) -> String {
-        if k < self.n_diff {
+        if k < self.n_machine_states {
             for (i, m) in self.machines.iter().enumerate() {
                 if (m.x0..m.x0 + m.nx).contains(&k) {
                     return format!("{}_{}", m.model.state_names()[k - m.x0], i + 1);
@@ -313,6 +362,9 @@ impl Layout {
         }
         if let Some(i) = self.machines.iter().position(|m| m.psi == Some(k)) {
             return format!("psi_{}", i + 1);
+        }
+        if let Some((_, name, i)) = self.component_vars.iter().find(|(v, ..)| *v == k) {
+            return format!("{name}_{}", i + 1);
         }
         format!("unknown_{k}")
     }
@@ -375,6 +427,10 @@ fn slots<M: MachineModel>(
         e_q: out("e_q"),
         v_t: out("v_t"),
         law_x: Vec::new(),
+        e_fd: None,
+        p_m: None,
+        mva_ratio: 1.0,
+        controlled: false,
     }
 }
 
@@ -496,6 +552,8 @@ pub struct Plant {
     /// The laws' angle reference: `None`, the network frame (an infinite bus fixes it);
     /// `Some(w)`, the centre of inertia with weights `w` (see [`Plant::set_law_reference`]).
     law_reference: Option<Vec<f64>>,
+    /// Control components attached to the machines ([`Plant::with_components`]).
+    comp: Option<Box<Controls>>,
     scratch: Scratch,
     fbuf: Vec<f64>,
 }
@@ -516,8 +574,10 @@ struct Scratch {
     rates: Vec<[f64; 2]>,
     d_rate: DMatrix<f64>,
     d_net: DMatrix<f64>,   // 2n x N  (i_d, i_q)
-    d_dx: DMatrix<f64>,    // n_diff x N
+    d_dx: DMatrix<f64>,    // n_machine_states x N
     d_y_out: DMatrix<f64>, // (sum of outputs) x N
+    /// Outputs of the machines that components read (sum of outputs).
+    y_out: Vec<f64>,
 }
 
 /// What one evaluation computes.
@@ -561,6 +621,38 @@ impl Plant {
         infinite_bus: [f64; 2],
         rate_form: RateForm,
     ) -> Result<Self, PlantError> {
+        Self::with_components(
+            models,
+            law,
+            omega_0,
+            machines,
+            control,
+            infinite_bus,
+            rate_form,
+            Vec::new(),
+        )
+    }
+
+    /// [`Plant::with_rate_form`] with control components on the machines: `components`
+    /// has one entry per machine, or is empty (no components: the plant of
+    /// [`Plant::with_rate_form`]). A machine's exciter output is its field voltage, its
+    /// governor's its mechanical power. Component differential states follow the
+    /// machine states, component algebraic unknowns end `y`. Fails if a component does
+    /// not fit its role or machine (a signal the machine model lacks, a parameter out
+    /// of range), or with a control law (the laws replace the exciter and are derived at
+    /// constant `P_m`). Before a run the components must rest at the operating point:
+    /// [`Plant::init_components`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_components(
+        models: Vec<ModelKind>,
+        law: Law,
+        omega_0: f64,
+        machines: Vec<MachineParams>,
+        control: Vec<ControllerParams>,
+        infinite_bus: [f64; 2],
+        rate_form: RateForm,
+        components: Vec<MachineControls>,
+    ) -> Result<Self, PlantError> {
         let n = machines.len();
         if models.len() != n || control.len() != n {
             return Err(PlantError::Shape(format!(
@@ -570,7 +662,35 @@ impl Plant {
                 control.len()
             )));
         }
-        let layout = Layout::new(&models, law, &machines, rate_form)?;
+        if !components.is_empty() && components.len() != n {
+            return Err(PlantError::Shape(format!(
+                "{} component sets for {} machines",
+                components.len(),
+                n
+            )));
+        }
+        let any = components.iter().any(|c| !c.is_empty());
+        if any && law != Law::None {
+            let i = components.iter().position(|c| !c.is_empty()).unwrap_or(0);
+            return Err(PlantError::Shape(format!(
+                "law {} with control components (machine {}): the law replaces the exciter and is derived at constant P_m; use law none with components",
+                law.name(),
+                i + 1
+            )));
+        }
+        let (layout, comp) = if any {
+            let (mut comp, roles) = Controls::new(&models, &components)?;
+            let (cd, ca) = (comp.bank.n_diff(), comp.bank.n_alg());
+            let mut layout = Layout::with_components(&models, law, &machines, rate_form, cd, ca)?;
+            let (mut next_diff, mut next_alg) = (layout.n_machine_states, layout.components_alg);
+            comp.bank.place(&mut next_diff, &mut next_alg);
+            debug_assert_eq!((next_diff, next_alg), (layout.n_diff, layout.n));
+            let e_f_fixed: Vec<f64> = control.iter().map(|c| c.e_f_fixed).collect();
+            comp.wire(&mut layout, &roles, &machines, &components, &e_f_fixed, omega_0)?;
+            (layout, Some(Box::new(comp)))
+        } else {
+            (Layout::new(&models, law, &machines, rate_form)?, None)
+        };
         let big_n = layout.n;
         let src_out_rate = layout
             .machines
@@ -591,6 +711,7 @@ impl Plant {
             limiter: vec![LimitMode::Free; n],
             release_shift: vec![0.0; n],
             law_reference: None,
+            comp,
             fbuf: vec![0.0; big_n],
             scratch: Scratch {
                 src: vec![[0.0; 2]; n + 1],
@@ -603,8 +724,9 @@ impl Plant {
                 rates: vec![[0.0; 2]; n],
                 d_rate: DMatrix::zeros(2 * n, big_n),
                 d_net: DMatrix::zeros(2 * n, big_n),
-                d_dx: DMatrix::zeros(layout.n_diff, big_n),
+                d_dx: DMatrix::zeros(layout.n_machine_states, big_n),
                 d_y_out: DMatrix::zeros(layout.n_outputs, big_n),
+                y_out: vec![0.0; layout.n_outputs],
             },
             layout,
         })
@@ -748,7 +870,7 @@ impl Plant {
             if lay.measures_rates {
                 s.d_src_rate.fill(0.0);
             }
-            if lay.ef.is_some() || lay.psi.is_some() {
+            if lay.ef.is_some() || lay.psi.is_some() || self.comp.is_some() {
                 s.d_y_out.fill(0.0);
             }
         }
@@ -768,14 +890,47 @@ impl Plant {
         if let Some(eo) = self.layout.ef {
             with_law!(self.law, L => self.law_block::<L>(eo, y, f, jac.as_deref_mut()), ());
         }
-        if let Some(jac) = jac {
+        if let Some(jac) = jac.as_deref_mut() {
             let (lay, s) = (&self.layout, &self.scratch);
             let nr = jac.nrows();
             let nd = s.d_dx.nrows();
+            let nm = lay.n_machine_states;
             let src = s.d_dx.as_slice();
             let dst = jac.as_mut_slice();
             for k in 0..lay.n {
-                dst[k * nr..k * nr + lay.n_diff].copy_from_slice(&src[k * nd..k * nd + lay.n_diff]);
+                dst[k * nr..k * nr + nm].copy_from_slice(&src[k * nd..k * nd + nm]);
+            }
+        }
+        if self.comp.is_some() {
+            self.component_block(y, f, jac);
+        }
+    }
+
+    /// The components' rows of `F` (and of the Jacobian, their rows overwritten), from
+    /// this evaluation's machine signals.
+    fn component_block(&mut self, y: &[f64], f: &mut [f64], jac: Option<&mut DMatrix<f64>>) {
+        let Some(comp) = self.comp.as_deref_mut() else {
+            return;
+        };
+        let (lay, s) = (&self.layout, &self.scratch);
+        comp.external(lay, &self.signals, &s.y_out, &s.d_y_out, &s.d_net, y, jac.is_some());
+        match jac {
+            Some(jac) => {
+                for &(k, ..) in &lay.component_vars {
+                    jac.row_mut(k).fill(0.0);
+                }
+                let ext = External {
+                    values: &comp.ext,
+                    rows: Some(&comp.ext_rows),
+                };
+                comp.bank.residual_jacobian(y, &ext, f, jac);
+            }
+            None => {
+                let ext = External {
+                    values: &comp.ext,
+                    rows: None,
+                };
+                comp.bank.residual(y, &ext, f);
             }
         }
     }
@@ -859,22 +1014,31 @@ impl Plant {
         let (lay, s) = (&self.layout, &mut self.scratch);
         let m = &lay.machines[i];
         let net = [self.signals[i].i_d, self.signals[i].i_q];
-        let e_f = match lay.ef {
-            Some(o) => y[o + i],
-            None => self.control[i].e_f_fixed,
+        let e_f = match (lay.ef, m.e_fd) {
+            (Some(o), _) => y[o + i],
+            (None, Some(k)) => y[k],
+            (None, None) => self.control[i].e_f_fixed,
         };
         self.signals[i].e_f = e_f;
         let xo = m.x0;
         let mut x = M::X::zeros();
         x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
-        let p = M::params(&self.machines[i]);
+        // A governor's output is P_m on the machine base.
+        let mut data = self.machines[i];
+        if let Some(k) = m.p_m {
+            data.p_m = y[k] * m.mva_ratio;
+        }
+        let p = M::params(&data);
         let mut dx = M::X::zeros();
         M::rhs(&x, e_f, &net, &p, &mut dx);
         f[xo..xo + M::N_STATES].copy_from_slice(dx.as_ref());
-        if want.signals || m.psi.is_some() {
+        if want.signals || m.psi.is_some() || m.controlled {
             let mut out = M::Y::zeros();
             M::outputs(&x, &net, &p, &mut out);
             let out = out.as_ref();
+            if m.controlled {
+                s.y_out[m.y0..m.y0 + M::N_OUTPUTS].copy_from_slice(out);
+            }
             let sg = &mut self.signals[i];
             sg.p_e = out[M::P_E];
             sg.q_e = out[M::Q_E];
@@ -884,7 +1048,7 @@ impl Plant {
                 f[ps] = y[ps] - out[k];
             }
         }
-        let need_y_jac = want.jac && (lay.ef.is_some() || m.psi.is_some());
+        let need_y_jac = want.jac && (lay.ef.is_some() || m.psi.is_some() || m.controlled);
         let need_rate_coef = lay.rates.is_some() && m.psi.is_some();
         if want.jac {
             let mut jx = M::DxDx::zeros();
@@ -906,6 +1070,22 @@ impl Plant {
             if let (Some(o), true) = (lay.ef, M::HAS_FIELD) {
                 for (r, &v) in ju.as_ref().iter().enumerate() {
                     s.d_dx[(xo + r, o + i)] += v;
+                }
+            } else if let (Some(k), true) = (m.e_fd, M::HAS_FIELD) {
+                for (r, &v) in ju.as_ref().iter().enumerate() {
+                    s.d_dx[(xo + r, k)] += v;
+                }
+            }
+            if let Some(k) = m.p_m {
+                // The dynamics are affine in P_m (it enters the swing equation alone and
+                // linearly), so the difference of the right-hand sides one unit apart is
+                // the exact column, times d P_m / d y[k] = S_machine / S_system.
+                let mut data1 = data;
+                data1.p_m += 1.0;
+                let mut dx1 = M::X::zeros();
+                M::rhs(&x, e_f, &net, &M::params(&data1), &mut dx1);
+                for (r, (&a, &b)) in dx1.as_ref().iter().zip(dx.as_ref()).enumerate() {
+                    s.d_dx[(xo + r, k)] += (a - b) * m.mva_ratio;
                 }
             }
         }
@@ -1661,8 +1841,197 @@ impl Plant {
         best
     }
 
-    /// Switch the limiter of event `index` (2 per machine: upper, lower limit).
+    /// Number of field-voltage limiter event functions (the first event functions;
+    /// the components' follow).
+    fn n_law_events(&self) -> usize {
+        if self.layout.ef.is_some() {
+            2 * self.layout.n_machines
+        } else {
+            0
+        }
+    }
+
+    /// Whether the plant carries control components.
+    pub fn has_components(&self) -> bool {
+        self.comp.is_some()
+    }
+
+    /// At a restart from a consistent `y`: put each component limit in the mode its
+    /// values call for and arm its event functions ([`crate::control::Bank::settle`]).
+    /// Returns whether a mode changed (then re-solve the algebraic unknowns and call
+    /// again).
+    pub fn settle_components(&mut self, y: &[f64]) -> bool {
+        if self.comp.is_none() {
+            return false;
+        }
+        let mut f = std::mem::take(&mut self.fbuf);
+        self.eval_with(y, &mut f, None, false);
+        self.fbuf = f;
+        let Some(comp) = self.comp.as_deref_mut() else {
+            return false;
+        };
+        let ext = External {
+            values: &comp.ext,
+            rows: None,
+        };
+        comp.bank.settle(y, &ext)
+    }
+
+    /// Put every component at rest at the operating point `y` (machine states and
+    /// algebraic sources of an equilibrium at the machines' fixed `E_f` and `P_m`):
+    /// governors, then stabilizers, then exciters ([`crate::control::init::rest`] with
+    /// the signals at `y`; the exciter's output at the machine's `E_f`, the governor's at
+    /// its `P_m` on the machine base); writes their unknowns into `y` (kept for
+    /// [`Plant::component_rest`]) and sets the setpoints (`v_ref`, `p_ref`). Fails,
+    /// naming the machine and component, if a component cannot rest there.
+    pub fn init_components(&mut self, y: &mut [f64]) -> Result<(), PlantError> {
+        if self.comp.is_none() {
+            return Ok(());
+        }
+        // Outputs at their operating values first (the machine signals do not depend on
+        // them, but the residual is then the rest's).
+        for (i, m) in self.layout.machines.iter().enumerate() {
+            if let Some(k) = m.e_fd {
+                y[k] = self.control[i].e_f_fixed;
+            }
+            if let Some(k) = m.p_m {
+                y[k] = self.machines[i].p_m / m.mva_ratio;
+            }
+        }
+        let mut f = std::mem::take(&mut self.fbuf);
+        self.eval_with(y, &mut f, None, true);
+        self.fbuf = f;
+        let Some(mut comp) = self.comp.take() else {
+            return Ok(());
+        };
+        let r = self.rest_components(&mut comp, y);
+        comp.initialized = r.is_ok();
+        self.comp = Some(comp);
+        r
+    }
+
+    fn rest_components(&self, comp: &mut Controls, y: &mut [f64]) -> Result<(), PlantError> {
+        use crate::control::SignalSrc;
+        comp.rest.clear();
+        for (i, att) in comp.attached.iter().enumerate() {
+            let Some(att) = att else { continue };
+            let m = &self.layout.machines[i];
+            let p_m = self.machines[i].p_m / m.mva_ratio;
+            for (k, out0) in [
+                (att.governor, p_m),
+                (att.stabilizer, 0.0),
+                (att.exciter, self.control[i].e_f_fixed),
+            ] {
+                let Some(k) = k else { continue };
+                let inst = &comp.bank.instances[k];
+                let s: Vec<f64> = inst
+                    .signals
+                    .iter()
+                    .map(|src| match *src {
+                        SignalSrc::Const(c) => c,
+                        SignalSrc::Unknown(u) => y[u],
+                        SignalSrc::External(e) => comp.ext[e],
+                    })
+                    .collect();
+                let rest = crate::control::init::rest(inst.model, &inst.p, &s, out0).map_err(
+                    |e| PlantError::Component {
+                        machine: i + 1,
+                        model: m.model.name(),
+                        role: inst.model.role.name(),
+                        component: inst.model.name.to_string(),
+                        reason: format!("cannot rest at the operating point: {e}"),
+                    },
+                )?;
+                for (&v, &val) in inst.vars.iter().zip(&rest.vars) {
+                    y[v] = val;
+                    comp.rest.push((v, val));
+                }
+                if let (Some(sp), Some(val)) = (inst.model.setpoint, rest.setpoint) {
+                    comp.bank.instances[k].signals[sp] = SignalSrc::Const(val);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Write the components' rest values (from [`Plant::init_components`]) into `y`;
+    /// returns whether the components were initialized (always true without components).
+    pub fn component_rest(&self, y: &mut [f64]) -> bool {
+        let Some(comp) = self.comp.as_deref() else {
+            return true;
+        };
+        for &(k, v) in &comp.rest {
+            y[k] = v;
+        }
+        comp.initialized
+    }
+
+    /// The setpoint (`v_ref`, `p_ref`) of machine `machine`'s (0-based) component of
+    /// role `role`, if it has one with a setpoint.
+    pub fn setpoint(&self, machine: usize, role: dfl_model_api::Role) -> Option<f64> {
+        let (inst, sp) = self.component(machine, role)?;
+        match inst.signals[sp?] {
+            crate::control::SignalSrc::Const(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// Change that setpoint (a step in a reference); false if there is none.
+    pub fn set_setpoint(&mut self, machine: usize, role: dfl_model_api::Role, value: f64) -> bool {
+        let Some(k) = self.component_index(machine, role) else {
+            return false;
+        };
+        let Some(comp) = self.comp.as_deref_mut() else {
+            return false;
+        };
+        let inst = &mut comp.bank.instances[k];
+        let Some(sp) = inst.model.setpoint else {
+            return false;
+        };
+        inst.signals[sp] = crate::control::SignalSrc::Const(value);
+        true
+    }
+
+    /// Index in `y` of the output of machine `machine`'s component of role `role`.
+    pub fn component_output(&self, machine: usize, role: dfl_model_api::Role) -> Option<usize> {
+        self.component(machine, role).map(|(i, _)| i.output_index())
+    }
+
+    /// The component instances (all machines), e.g. to read their limit modes.
+    pub fn components(&self) -> &[crate::control::Instance] {
+        self.comp.as_deref().map_or(&[], |c| &c.bank.instances[..])
+    }
+
+    fn component_index(&self, machine: usize, role: dfl_model_api::Role) -> Option<usize> {
+        use dfl_model_api::Role;
+        let att = self.comp.as_deref()?.attached.get(machine)?.as_ref()?;
+        match role {
+            Role::Exciter => att.exciter,
+            Role::Governor => att.governor,
+            Role::Stabilizer => att.stabilizer,
+        }
+    }
+
+    fn component(
+        &self,
+        machine: usize,
+        role: dfl_model_api::Role,
+    ) -> Option<(&crate::control::Instance, Option<usize>)> {
+        let k = self.component_index(machine, role)?;
+        let inst = &self.comp.as_deref()?.bank.instances[k];
+        Some((inst, inst.model.setpoint))
+    }
+
+    /// Switch the limiter of event `index`: the field-voltage limiters' first (2 per
+    /// machine: upper, lower limit), then the components' ([`crate::control::Bank::switch`]).
     pub fn switch_limiter(&mut self, index: usize) {
+        let nl = self.n_law_events();
+        if index >= nl {
+            if let Some(comp) = self.comp.as_deref_mut() {
+                comp.bank.switch(index - nl);
+            }
+            return;
+        }
         let i = index / 2;
         self.release_shift[i] = 0.0;
         let upper = index.is_multiple_of(2);
@@ -1677,11 +2046,7 @@ impl Plant {
 
 impl dfl_numerics::radau5::DaeSystem for Plant {
     fn n_events(&self) -> usize {
-        if self.layout.ef.is_some() {
-            2 * self.layout.n_machines
-        } else {
-            0
-        }
+        self.n_law_events() + self.comp.as_deref().map_or(0, |c| c.bank.n_events())
     }
     /// Limiter events: `u - E_f,max` and `u - E_f,min` per machine, `u` the law's
     /// unlimited field voltage. On a free limiter `u` is the unknown `E_f` itself: its
@@ -1699,6 +2064,13 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
         }
     }
     fn event_directions(&self, dirs: &mut [i8]) {
+        let nl = self.n_law_events();
+        if let Some(comp) = self.comp.as_deref() {
+            comp.bank.event_directions(&mut dirs[nl..]);
+        }
+        if self.layout.ef.is_none() {
+            return;
+        }
         for i in 0..self.layout.n_machines {
             let (up, lo) = match self.limiter[i] {
                 LimitMode::Free => (1, -1),
@@ -1715,6 +2087,19 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
         y: &[f64],
         g: &mut [f64],
     ) -> Result<(), dfl_numerics::radau5::SystemError> {
+        if self.comp.is_some() {
+            let nl = self.n_law_events();
+            let mut f = std::mem::take(&mut self.fbuf);
+            self.eval_with(y, &mut f, None, false);
+            self.fbuf = f;
+            if let Some(comp) = self.comp.as_deref_mut() {
+                let ext = External {
+                    values: &comp.ext,
+                    rows: None,
+                };
+                comp.bank.events(y, &ext, &mut g[nl..]);
+            }
+        }
         let Some(eo) = self.layout.ef else {
             return Ok(());
         };

@@ -10,7 +10,9 @@ use crate::limiter_restart::LimiterRestart;
 use crate::models::{Law, machine_data};
 use crate::network::{Network, ScheduledStage, Stage};
 use crate::network_dae::{NetworkForm, UnreducedNetwork, UnreducedPlant};
-use crate::plant::{ControllerParams, Layout, MachineParams, MachineSignals, Plant, RateForm};
+use crate::plant::{
+    ControllerParams, Layout, MachineControls, MachineParams, MachineSignals, Plant, RateForm,
+};
 use crate::profile::{
     self, PlantTimes, Profile, Profiled, RunClock, integrate_section, output_section,
     restart_section,
@@ -246,6 +248,11 @@ pub(crate) fn restart<P: StudyPlant>(
     settle: bool,
 ) -> Result<()> {
     if plant.n() == plant.n_diff() {
+        for _ in 0..8 {
+            if !plant.settle_components(y) {
+                break;
+            }
+        }
         return Ok(());
     }
     for _ in 0..8 {
@@ -267,6 +274,11 @@ pub(crate) fn restart<P: StudyPlant>(
             first.map_err(|e| {
                 integrator_error(plant, format!("consistent restart at t = {t} s"), e)
             })?;
+        }
+        // Component limits settle at every restart (their modes set, their event
+        // functions armed); a changed mode needs the algebraic unknowns again.
+        if plant.settle_components(y) {
+            continue;
         }
         if !settle || !plant.settle_limiters(y) {
             break;
@@ -626,9 +638,58 @@ fn machine_inputs(
     Ok((machines, control))
 }
 
-/// Initial unknown vector (states and algebraic variables) of the plant.
+/// Initial unknown vector (states and algebraic variables) of the plant, with its
+/// components' rest values ([`Plant::init_components`]; zeros if it did not run).
 pub fn initial_vector(prep: &Prepared, plant: &Plant) -> Vec<f64> {
-    initial_unknowns(prep, &plant.layout, plant.layout.n)
+    let mut y = initial_unknowns(prep, &plant.layout, plant.layout.n);
+    plant.component_rest(&mut y);
+    y
+}
+
+/// [`build_plant`] with control components on the machines (`controls`, one entry per
+/// machine; [`Plant::with_components`]), put at rest at the pre-fault operating point
+/// ([`Plant::init_components`]): [`initial_vector`] then includes their unknowns.
+pub fn build_plant_with_components(
+    prep: &Prepared,
+    spec: &SimSpec,
+    controls: Vec<MachineControls>,
+) -> Result<Plant> {
+    if prep.unreduced.is_some() {
+        return Err(Error::BadInput(
+            "control components run in the reduced network form only".into(),
+        ));
+    }
+    let case = &prep.case;
+    let (machines, control) = machine_inputs(prep, spec)?;
+    let v_inf = prep.pre.infinite_voltage;
+    let mut plant = Plant::with_components(
+        case.machines.iter().map(|m| m.model).collect(),
+        spec.law,
+        case.omega_0(),
+        machines,
+        control,
+        [v_inf.norm(), v_inf.arg()],
+        spec.rate_form,
+        controls,
+    )?;
+    let (_, g, b) = &prep.stages[0];
+    plant.set_network(g, b);
+    let mut y0 = initial_unknowns(prep, &plant.layout, plant.layout.n);
+    plant.init_components(&mut y0)?;
+    Ok(plant)
+}
+
+/// Run one simulation of a plant built for `prep` (e.g. by
+/// [`build_plant_with_components`], possibly changed since, such as a setpoint step)
+/// from `y`.
+pub fn simulate_plant(prep: &Prepared, spec: &SimSpec, plant: Plant, y: Vec<f64>) -> Result<SimResult> {
+    if prep.unreduced.is_some() {
+        return Err(Error::BadInput(
+            "the case was prepared for the unreduced network form: a dense plant cannot run it"
+                .into(),
+        ));
+    }
+    run(prep, spec, plant, y)
 }
 
 /// Initial unknown vector of the unreduced plant: the machine part as for the reduced
@@ -724,6 +785,11 @@ pub(crate) trait StudyPlant: DaeSystem {
     fn set_stage(&mut self, prep: &Prepared, k: usize);
     fn set_targets(&mut self, delta_0: &[f64]);
     fn settle_limiters(&mut self, y: &[f64]) -> bool;
+    /// Settle the control components' limit modes at a consistent restart point
+    /// ([`Plant::settle_components`]); whether a mode changed.
+    fn settle_components(&mut self, _y: &[f64]) -> bool {
+        false
+    }
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool;
     fn switch_limiter(&mut self, index: usize);
     /// Evaluate at `y` for the machine outputs in [`StudyPlant::signals`].
@@ -761,6 +827,9 @@ impl<P: StudyPlant> StudyPlant for Profiled<P> {
     }
     fn settle_limiters(&mut self, y: &[f64]) -> bool {
         self.inner.settle_limiters(y)
+    }
+    fn settle_components(&mut self, y: &[f64]) -> bool {
+        self.inner.settle_components(y)
     }
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
         self.inner.clamp_free_limiters(y, alg_rates)
@@ -810,6 +879,9 @@ impl StudyPlant for Plant {
     }
     fn settle_limiters(&mut self, y: &[f64]) -> bool {
         Plant::settle_limiters(self, y)
+    }
+    fn settle_components(&mut self, y: &[f64]) -> bool {
+        Plant::settle_components(self, y)
     }
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
         Plant::clamp_free_limiters(self, y, alg_rates)
