@@ -31,8 +31,8 @@ use crate::models::{ControlLaw, with_law, with_model};
 pub use crate::models::{Law, ModelKind};
 
 mod controls;
-pub use controls::{ComponentData, EXTERNAL_SIGNALS, MachineControls, N_EXTERNAL};
 use controls::Controls;
+pub use controls::{ComponentData, EXTERNAL_SIGNALS, MachineControls, N_EXTERNAL};
 
 /// Parameters of one machine, named as the kernels' parameters (per unit, s, rad/s).
 pub type MachineParams = dfl_model_api::MachineData;
@@ -686,7 +686,14 @@ impl Plant {
             comp.bank.place(&mut next_diff, &mut next_alg);
             debug_assert_eq!((next_diff, next_alg), (layout.n_diff, layout.n));
             let e_f_fixed: Vec<f64> = control.iter().map(|c| c.e_f_fixed).collect();
-            comp.wire(&mut layout, &roles, &machines, &components, &e_f_fixed, omega_0)?;
+            comp.wire(
+                &mut layout,
+                &roles,
+                &machines,
+                &components,
+                &e_f_fixed,
+                omega_0,
+            )?;
             (layout, Some(Box::new(comp)))
         } else {
             (Layout::new(&models, law, &machines, rate_form)?, None)
@@ -913,7 +920,15 @@ impl Plant {
             return;
         };
         let (lay, s) = (&self.layout, &self.scratch);
-        comp.external(lay, &self.signals, &s.y_out, &s.d_y_out, &s.d_net, y, jac.is_some());
+        comp.external(
+            lay,
+            &self.signals,
+            &s.y_out,
+            &s.d_y_out,
+            &s.d_net,
+            y,
+            jac.is_some(),
+        );
         match jac {
             Some(jac) => {
                 for &(k, ..) in &lay.component_vars {
@@ -1933,15 +1948,16 @@ impl Plant {
                         SignalSrc::External(e) => comp.ext[e],
                     })
                     .collect();
-                let rest = crate::control::init::rest(inst.model, &inst.p, &s, out0).map_err(
-                    |e| PlantError::Component {
-                        machine: i + 1,
-                        model: m.model.name(),
-                        role: inst.model.role.name(),
-                        component: inst.model.name.to_string(),
-                        reason: format!("cannot rest at the operating point: {e}"),
-                    },
-                )?;
+                let rest =
+                    crate::control::init::rest(inst.model, &inst.p, &s, out0).map_err(|e| {
+                        PlantError::Component {
+                            machine: i + 1,
+                            model: m.model.name(),
+                            role: inst.model.role.name(),
+                            component: inst.model.name.to_string(),
+                            reason: format!("cannot rest at the operating point: {e}"),
+                        }
+                    })?;
                 for (&v, &val) in inst.vars.iter().zip(&rest.vars) {
                     y[v] = val;
                     comp.rest.push((v, val));

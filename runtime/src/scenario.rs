@@ -681,15 +681,20 @@ pub fn build_plant_with_components(
 
 /// Run one simulation of a plant built for `prep` (e.g. by
 /// [`build_plant_with_components`], possibly changed since, such as a setpoint step)
-/// from `y`.
-pub fn simulate_plant(prep: &Prepared, spec: &SimSpec, plant: Plant, y: Vec<f64>) -> Result<SimResult> {
+/// from `y`; also returns the unknowns at the end of the run.
+pub fn simulate_plant(
+    prep: &Prepared,
+    spec: &SimSpec,
+    plant: Plant,
+    y: Vec<f64>,
+) -> Result<(SimResult, Vec<f64>)> {
     if prep.unreduced.is_some() {
         return Err(Error::BadInput(
             "the case was prepared for the unreduced network form: a dense plant cannot run it"
                 .into(),
         ));
     }
-    run(prep, spec, plant, y)
+    run_final(prep, spec, plant, y)
 }
 
 /// Initial unknown vector of the unreduced plant: the machine part as for the reduced
@@ -946,12 +951,17 @@ impl StudyPlant for UnreducedPlant {
 }
 
 /// The simulation loop of [`simulate_prepared`] on `plant` from `y`.
-fn run<P: StudyPlant>(
+fn run<P: StudyPlant>(prep: &Prepared, spec: &SimSpec, plant: P, y: Vec<f64>) -> Result<SimResult> {
+    run_final(prep, spec, plant, y).map(|(r, _)| r)
+}
+
+/// [`run`], also returning the unknowns at the end of the run.
+fn run_final<P: StudyPlant>(
     prep: &Prepared,
     spec: &SimSpec,
     mut plant: P,
     mut y: Vec<f64>,
-) -> Result<SimResult> {
+) -> Result<(SimResult, Vec<f64>)> {
     let mut clock = plant.plant_times().is_some().then(RunClock::start);
     let n = plant.layout().n_machines;
     let opts = Options {
@@ -1169,23 +1179,26 @@ fn run<P: StudyPlant>(
         (Some(c), Some(times)) => Some(profile::finish(c, *times, solver.timings())),
         _ => None,
     };
-    Ok(SimResult {
-        stable: t_unstable.is_none(),
-        max_separation_deg: max_sep,
-        delta0_deg: reference.equilibrium_deg(&prep.pre),
-        delta_post_deg: reference.equilibrium_deg(&prep.post),
-        final_deg,
-        t_final,
-        header: hdr,
-        rows,
-        stats: solver.stats(),
-        method: solver.method(),
-        limiter_switches,
-        profile,
-        guard_hits: plant.guard_hits(),
-        limited_samples,
-        t_unstable,
-    })
+    Ok((
+        SimResult {
+            stable: t_unstable.is_none(),
+            max_separation_deg: max_sep,
+            delta0_deg: reference.equilibrium_deg(&prep.pre),
+            delta_post_deg: reference.equilibrium_deg(&prep.post),
+            final_deg,
+            t_final,
+            header: hdr,
+            rows,
+            stats: solver.stats(),
+            method: solver.method(),
+            limiter_switches,
+            profile,
+            guard_hits: plant.guard_hits(),
+            limited_samples,
+            t_unstable,
+        },
+        y,
+    ))
 }
 
 /// The angle the reported rotor angles are measured from.

@@ -170,7 +170,9 @@ fn instances(
             }
         }
         if role == Role::Exciter && !model.has_field() {
-            return Err(err("drives E_fd, but the machine model has no field input".into()));
+            return Err(err(
+                "drives E_fd, but the machine model has no field input".into()
+            ));
         }
         if role == Role::Stabilizer && c.exciter.is_none() {
             return Err(err(
@@ -288,7 +290,9 @@ impl Controls {
                                 SignalSrc::Const(machines[i].p_m / ratio),
                                 SignalSrc::Unknown,
                             ),
-                            "e_fd" => e_fd.map_or(SignalSrc::Const(e_f_fixed[i]), SignalSrc::Unknown),
+                            "e_fd" => {
+                                e_fd.map_or(SignalSrc::Const(e_f_fixed[i]), SignalSrc::Unknown)
+                            }
                             "v_s" => v_s.map_or(SignalSrc::Const(0.0), SignalSrc::Unknown),
                             _ => {
                                 return Err(refuse(
@@ -296,7 +300,9 @@ impl Controls {
                                     model,
                                     role,
                                     m.name,
-                                    format!("reads signal {name}, which a machine does not provide"),
+                                    format!(
+                                        "reads signal {name}, which a machine does not provide"
+                                    ),
                                 ));
                             }
                         }

@@ -1,0 +1,383 @@
+//! Control components on the dense plant: IEEE 14 (GENROU machines) with the exciters,
+//! governors and stabilizers of its DYR file (ESST3A, EXST1, TGOV1, IEEEG1, IEEEST,
+//! ST2CUT). The assembled Jacobian against central finite differences, the rest point
+//! from the load flow (residual and a 10 s run without disturbance), a voltage-reference
+//! step through the components' limit events, and the refusals (a signal the machine
+//! model lacks, a law with an exciter).
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use dfl_model_api::{ComponentModel, Role};
+use dfl_runtime::case::{Case, FaultScenario, ModelKind};
+use dfl_runtime::control;
+use dfl_runtime::plant::{ComponentData, Law, MachineControls, Plant};
+use dfl_runtime::scenario::{
+    Prepared, SimSpec, build_plant_with_components, initial_vector, prepare, simulate_plant,
+};
+use nalgebra::DMatrix;
+
+fn case_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee14")
+}
+
+fn ieee14() -> Case {
+    Case::load(case_dir().join("ieee14.toml")).unwrap()
+}
+
+/// The DYR records of IEEE 14: `(bus, record) -> numeric fields after bus 'MODEL' id`.
+fn dyr_records() -> HashMap<(String, String), Vec<f64>> {
+    let text = std::fs::read_to_string(case_dir().join("ieee14.dyr")).unwrap();
+    let mut out = HashMap::new();
+    for rec in text.split('/') {
+        let tok: Vec<&str> = rec.split_whitespace().collect();
+        if tok.len() < 3 || !tok[1].starts_with('\'') {
+            continue;
+        }
+        let Ok(vals) = tok[3..]
+            .iter()
+            .map(|t| t.parse::<f64>())
+            .collect::<Result<Vec<_>, _>>()
+        else {
+            continue;
+        };
+        out.insert(
+            (tok[0].to_string(), tok[1].trim_matches('\'').to_string()),
+            vals,
+        );
+    }
+    out
+}
+
+/// The parameters of `model` from a DYR record's fields (by each parameter's `dyr`
+/// position, else its default).
+fn params_from_dyr(model: &ComponentModel, vals: &[f64]) -> Vec<f64> {
+    model
+        .params
+        .iter()
+        .map(|p| {
+            p.dyr
+                .and_then(|k| vals.get(k - 1).copied())
+                .or(p.default)
+                .unwrap_or_else(|| panic!("{}: no value for {}", model.name, p.name))
+        })
+        .collect()
+}
+
+/// Every machine's components from the DYR file (`mva_ratio` per machine).
+fn dyr_controls(case: &Case, mva_ratio: &[f64]) -> Vec<MachineControls> {
+    let recs = dyr_records();
+    case.machines
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let mut c = MachineControls::none(mva_ratio[i]);
+            for ((bus, rec), vals) in &recs {
+                if *bus != m.bus {
+                    continue;
+                }
+                let Some(model) = control::model_for_record(rec) else {
+                    continue;
+                };
+                let d = Some(ComponentData {
+                    model,
+                    params: params_from_dyr(model, vals),
+                });
+                match model.role {
+                    Role::Exciter => c.exciter = d,
+                    Role::Governor => c.governor = d,
+                    Role::Stabilizer => c.stabilizer = d,
+                }
+            }
+            c
+        })
+        .collect()
+}
+
+fn no_fault() -> FaultScenario {
+    FaultScenario {
+        name: "rest".into(),
+        description: String::new(),
+        operating_point: None,
+        line: String::new(),
+        circuit: 1,
+        lambda: 0.0,
+        t0_s: 0.1,
+        t1_s: 0.2,
+        t2_s: None,
+    }
+}
+
+fn spec(case: &Case, law: Law, t_end: f64) -> SimSpec {
+    let mut s = SimSpec::new(case, "base", no_fault(), law, None);
+    s.events = Some(Vec::new());
+    s.t_end = t_end;
+    s.out_step = 0.5;
+    s
+}
+
+fn prepared(case: &Case, t_end: f64) -> (Prepared, SimSpec) {
+    let sp = spec(case, Law::None, t_end);
+    (prepare(case, &sp).unwrap(), sp)
+}
+
+/// `dF/dy` of `plant` at `y` against central differences of its residual.
+fn check_jacobian(plant: &mut Plant, y: &[f64], what: &str) {
+    let n = plant.n();
+    let mut f = vec![0.0; n];
+    let mut jac = DMatrix::from_element(n, n, f64::NAN);
+    plant.eval(y, &mut f, Some(&mut jac));
+    for c in 0..n {
+        let h = 1e-6 * (1.0 + y[c].abs());
+        let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
+        yp[c] += h;
+        ym[c] -= h;
+        let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+        plant.eval(&yp, &mut fp, None);
+        plant.eval(&ym, &mut fm, None);
+        for r in 0..n {
+            let fd = (fp[r] - fm[r]) / (2.0 * h);
+            let an = jac[(r, c)];
+            let tol = 1e-6 * (1.0 + fd.abs().max(an.abs()));
+            assert!(
+                (fd - an).abs() <= tol,
+                "{what}: dF[{}]/dy[{}] analytic {an} vs FD {fd}",
+                plant.layout.name(r),
+                plant.layout.name(c)
+            );
+        }
+    }
+}
+
+#[test]
+fn jacobian_with_components_matches_finite_differences() {
+    let case = ieee14();
+    let (prep, sp) = prepared(&case, 1.0);
+    // Machine 2 on a machine base of 80 % of the system's: the base conversions of the
+    // powers, the currents and P_m enter the rows.
+    let mut ratio = vec![1.0; case.machines.len()];
+    ratio[1] = 0.8;
+    let controls = dyr_controls(&case, &ratio);
+    let roles: usize = controls
+        .iter()
+        .map(|c| {
+            [
+                c.exciter.is_some(),
+                c.governor.is_some(),
+                c.stabilizer.is_some(),
+            ]
+            .iter()
+            .filter(|b| **b)
+            .count()
+        })
+        .sum();
+    assert_eq!(
+        roles, 13,
+        "IEEE 14's DYR: 5 exciters, 5 governors, 3 stabilizers"
+    );
+    let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+    assert!(plant.has_components());
+    assert!(plant.n_diff() > plant.layout.n_machine_states);
+    let mut y = initial_vector(&prep, &plant);
+    for (k, v) in y.iter_mut().enumerate() {
+        *v += 0.01 * ((k as f64 * 1.7).sin() + 0.3);
+    }
+    check_jacobian(&mut plant, &y, "all limits free");
+    // Every component limit onto its upper side (clip and cutoff rows become bounds and
+    // zeros, anti-windup states are held, rate-limited states follow the rate bound).
+    use dfl_numerics::radau5::DaeSystem;
+    let ne = plant.n_events();
+    assert!(ne > 0);
+    for e in (0..ne).step_by(2) {
+        plant.switch_limiter(e);
+    }
+    check_jacobian(&mut plant, &y, "limits on their upper side");
+    // Component unknowns are named after their variable and machine.
+    let names: Vec<String> = (0..plant.n()).map(|k| plant.layout.name(k)).collect();
+    assert!(names.iter().any(|s| s == "p_mech_1"), "{names:?}");
+    assert!(
+        names.iter().all(|s| !s.starts_with("unknown_")),
+        "{names:?}"
+    );
+}
+
+#[test]
+fn components_rest_at_the_load_flow_point_for_10_s() {
+    let case = ieee14();
+    let (prep, sp) = prepared(&case, 10.0);
+    let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+    let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+    let y0 = initial_vector(&prep, &plant);
+    let mut f = vec![0.0; plant.n()];
+    plant.eval(&y0, &mut f, None);
+    let (k, worst) =
+        f.iter().enumerate().fold(
+            (0, 0.0_f64),
+            |a, (k, v)| if v.abs() > a.1 { (k, v.abs()) } else { a },
+        );
+    assert!(
+        worst < 1e-10,
+        "residual {worst:e} at {}",
+        plant.layout.name(k)
+    );
+    // Each exciter's output is its machine's E_f, each governor's its P_m.
+    for (i, mi) in prep.pre.machines.iter().enumerate() {
+        let e = plant.component_output(i, Role::Exciter).unwrap();
+        assert!(
+            (y0[e] - mi.e_f).abs() < 1e-11,
+            "machine {}: E_fd {} vs {}",
+            i + 1,
+            y0[e],
+            mi.e_f
+        );
+        let g = plant.component_output(i, Role::Governor).unwrap();
+        assert!((y0[g] - plant.machines[i].p_m).abs() < 1e-11);
+        assert!(
+            plant
+                .setpoint(i, Role::Exciter)
+                .is_some_and(|v| v.is_finite())
+        );
+    }
+    let n = plant.n();
+    let names: Vec<String> = (0..n).map(|k| plant.layout.name(k)).collect();
+    let n_diff = plant.n_diff();
+    let (r, y_end) = simulate_plant(&prep, &sp, plant, y0.clone()).unwrap();
+    assert!(r.stable);
+    assert!((r.t_final - 10.0).abs() < 1e-9);
+    // G6's TGOV1 valve rests exactly on its lower limit (P_m = V_MIN = 0.3 in the
+    // data): its mode may switch at a rounding-level crossing, nothing else may.
+    assert!(
+        r.limiter_switches <= 2,
+        "{} limit events at rest",
+        r.limiter_switches
+    );
+    let first = &r.rows[0];
+    let mut drift = 0.0_f64;
+    for row in &r.rows {
+        for (c, name) in r.header.iter().enumerate() {
+            let scale = if name.ends_with("_deg") {
+                1f64.to_radians()
+            } else {
+                1.0
+            };
+            if name != "t" {
+                drift = drift.max(((row[c] - first[c]) * scale).abs());
+            }
+        }
+    }
+    // Every unknown at the end (machine and component states, algebraic variables).
+    let (k, end_drift) = y_end
+        .iter()
+        .zip(&y0)
+        .enumerate()
+        .fold((0, 0.0_f64), |a, (k, (e, s))| {
+            if (e - s).abs() > a.1 {
+                (k, (e - s).abs())
+            } else {
+                a
+            }
+        });
+    eprintln!(
+        "IEEE 14 GENROU with components ({n} unknowns, {n_diff} differential): largest drift over 10 s {drift:e} (recorded columns), {end_drift:e} (unknowns at 10 s, at {})",
+        names[k]
+    );
+    assert!(drift < 1e-8, "largest drift {drift:e}");
+    assert!(
+        end_drift < 1e-8,
+        "largest drift {end_drift:e} at {}",
+        names[k]
+    );
+}
+
+#[test]
+fn voltage_reference_step_raises_the_field_through_limit_events() {
+    let case = ieee14();
+    let (prep, sp) = prepared(&case, 5.0);
+    let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+    let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+    let y0 = initial_vector(&prep, &plant);
+    // Machine 1 (ESST3A, input limits +-0.2): a reference step of 0.3 drives its
+    // voltage error past the limit.
+    let v_ref = plant.setpoint(0, Role::Exciter).unwrap();
+    assert!(plant.set_setpoint(0, Role::Exciter, v_ref + 0.3));
+    let e_q0 = y0[plant.layout.state(0, "e_q_prime").unwrap()];
+    let (r, y_end) = simulate_plant(&prep, &sp, plant, y0.clone()).unwrap();
+    assert!((r.t_final - 5.0).abs() < 1e-9);
+    assert!(r.limiter_switches > 0, "no component limit event fired");
+    let col = |name: &str| r.header.iter().position(|h| h == name).unwrap();
+    let last = r.rows.last().unwrap();
+    let (e_f0, e_f1) = (r.rows[0][col("e_f_1")], last[col("e_f_1")]);
+    eprintln!(
+        "v_ref step: {} limit events, E_fd {e_f0} -> {e_f1}, E'_q {e_q0} -> {}",
+        r.limiter_switches,
+        last[col("e_q_prime_1")]
+    );
+    // A higher voltage reference raises the field voltage and the field flux.
+    assert!(e_f1 > e_f0 + 0.05, "E_fd {e_f0} -> {e_f1}");
+    assert!(last[col("e_q_prime_1")] > e_q0 + 1e-3);
+    // The terminal voltage rises towards the new reference (a plant of the same build
+    // evaluates it at the start and at the end).
+    let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+    let mut probe = build_plant_with_components(&prep, &sp, controls).unwrap();
+    let mut f = vec![0.0; probe.n()];
+    probe.eval(&y0, &mut f, None);
+    let v_t0 = probe.signals[0].v_t;
+    probe.eval(&y_end, &mut f, None);
+    let v_t1 = probe.signals[0].v_t;
+    eprintln!(
+        "V_t of G1: {v_t0} -> {v_t1} (reference {v_ref} -> {})",
+        v_ref + 0.3
+    );
+    assert!(v_t1 > v_t0 + 0.01, "V_t {v_t0} -> {v_t1}");
+    assert!((v_ref + 0.3 - v_t1).abs() < (v_ref + 0.3 - v_t0).abs());
+}
+
+#[test]
+fn components_needing_signals_the_machine_lacks_are_refused() {
+    let mut case = ieee14();
+    for m in &mut case.machines {
+        m.model = ModelKind::TwoAxis;
+    }
+    let (prep, sp) = prepared(&case, 1.0);
+    // ESST3A reads v_d, v_q and xad_ifd: the two-axis model has none of them.
+    let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+    let e = build_plant_with_components(&prep, &sp, controls)
+        .err()
+        .expect("ESST3A on a two-axis machine is refused")
+        .to_string();
+    assert!(e.contains("machine 1 (two-axis model)"), "{e}");
+    assert!(e.contains("exciter esst3a"), "{e}");
+    assert!(e.contains("reads v_d"), "{e}");
+}
+
+#[test]
+fn a_law_with_an_exciter_is_refused() {
+    let case = Case::default_study();
+    let fault = case.fault("near-h1-0.66").unwrap().clone();
+    let sp = SimSpec::new(&case, "II", fault, Law::Proposed, Some(ModelKind::OneAxis));
+    let prep = prepare(&case, &sp).unwrap();
+    let sexs = control::model("sexs").unwrap();
+    let params: Vec<f64> = sexs
+        .params
+        .iter()
+        .map(|p| p.default.unwrap_or(1.0))
+        .collect();
+    let mut controls: Vec<MachineControls> = (0..case.machines.len())
+        .map(|_| MachineControls::none(1.0))
+        .collect();
+    controls[0].exciter = Some(ComponentData {
+        model: sexs,
+        params,
+    });
+    let e = build_plant_with_components(&prep, &sp, controls)
+        .err()
+        .expect("a law with an exciter is refused")
+        .to_string();
+    assert!(e.contains("law proposed") && e.contains("machine 1"), "{e}");
+    // Without components the same constructor builds the plant of build_plant.
+    let none: Vec<MachineControls> = (0..case.machines.len())
+        .map(|_| MachineControls::none(1.0))
+        .collect();
+    let p = build_plant_with_components(&prep, &sp, none).unwrap();
+    assert!(!p.has_components());
+}
