@@ -153,10 +153,12 @@ fn check_jacobian(plant: &mut Plant, y: &[f64], what: &str) {
 fn jacobian_with_components_matches_finite_differences() {
     let case = ieee14();
     let (prep, sp) = prepared(&case, 1.0);
-    // Machine 2 on a machine base of 80 % of the system's: the base conversions of the
-    // powers, the currents and P_m enter the rows.
+    // Machines 1 (ESST3A reads the currents, ST2CUT the powers) and 2 on machine bases
+    // unlike the system's: the base conversions of the currents, powers and P_m enter
+    // the rows.
     let mut ratio = vec![1.0; case.machines.len()];
-    ratio[1] = 0.8;
+    ratio[0] = 0.8;
+    ratio[1] = 1.25;
     let controls = dyr_controls(&case, &ratio);
     let roles: usize = controls
         .iter()
