@@ -88,8 +88,7 @@ fn dfl_laws_are_refused_on_genrou() {
         let sp = spec(&case, law);
         let e = prepare(&case, &sp)
             .and_then(|p| build_plant(&p, &sp).map(|_| ()))
-            .err()
-            .expect("a DFL law on GENROU is refused")
+            .expect_err("a DFL law on GENROU is refused")
             .to_string();
         assert!(e.contains("machine G1 (genrou model)"), "{e}");
         assert!(e.contains(law.name()), "{e}");

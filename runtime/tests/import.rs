@@ -417,8 +417,7 @@ fn genrou_parameter_out_of_range_names_file_line_record_field() {
         ..ImportOptions::default()
     };
     let e = import_file(&cases_dir().join("ieee14/ieee14.raw"), &opts)
-        .err()
-        .expect("an out-of-range X''d is refused")
+        .expect_err("an out-of-range X''d is refused")
         .to_string();
     assert!(e.contains("bad.dyr:16:"), "{e}");
     assert!(e.contains("GENROU record for bus 2"), "{e}");

@@ -96,6 +96,9 @@ pub(crate) struct Attached {
     measures: [Measure; N_EXTERNAL],
 }
 
+/// Per machine, its components' roles and indices in the bank.
+pub(crate) type Roles = Vec<Vec<(Role, usize)>>;
+
 /// The plant's control components.
 pub(crate) struct Controls {
     pub(crate) bank: Bank,
@@ -213,7 +216,7 @@ impl Controls {
     pub(crate) fn new(
         models: &[ModelKind],
         controls: &[MachineControls],
-    ) -> Result<(Controls, Vec<Vec<(Role, usize)>>), PlantError> {
+    ) -> Result<(Controls, Roles), PlantError> {
         let mut bank = Bank::default();
         let mut roles = Vec::with_capacity(models.len());
         for (i, (&model, c)) in models.iter().zip(controls).enumerate() {
@@ -243,7 +246,7 @@ impl Controls {
     pub(crate) fn wire(
         &mut self,
         lay: &mut Layout,
-        roles: &[Vec<(Role, usize)>],
+        roles: &Roles,
         machines: &[MachineParams],
         controls: &[MachineControls],
         e_f_fixed: &[f64],
@@ -319,8 +322,8 @@ impl Controls {
             self.attached[i] = Some(att);
         }
         lay.component_vars.clear();
-        for i in 0..n {
-            for &(_, k) in &roles[i] {
+        for (i, mine) in roles.iter().enumerate() {
+            for &(_, k) in mine {
                 let inst = &self.bank.instances[k];
                 let nx = inst.model.n_x();
                 for (p, &v) in inst.vars.iter().enumerate() {
