@@ -671,12 +671,37 @@ pub fn build_plant_with_components(
         [v_inf.norm(), v_inf.arg()],
         spec.rate_form,
         controls,
-    )?;
+    )
+    .map_err(|e| named_machine(case, e))?;
     let (_, g, b) = &prep.stages[0];
     plant.set_network(g, b);
     let mut y0 = initial_unknowns(prep, &plant.layout, plant.layout.n);
-    plant.init_components(&mut y0)?;
+    plant
+        .init_components(&mut y0)
+        .map_err(|e| named_machine(case, e))?;
     Ok(plant)
+}
+
+/// A component error with the machine named as in `case` (the plant numbers them).
+fn named_machine(case: &Case, e: crate::plant::PlantError) -> Error {
+    match e {
+        crate::plant::PlantError::Component {
+            machine,
+            model,
+            role,
+            component,
+            reason,
+        } => {
+            let name = case
+                .machines
+                .get(machine.wrapping_sub(1))
+                .map_or_else(|| machine.to_string(), |m| m.name.clone());
+            Error::BadInput(format!(
+                "machine {name} ({model} model): {role} {component} {reason}"
+            ))
+        }
+        e => e.into(),
+    }
 }
 
 /// Run one simulation of a plant built for `prep` (e.g. by
@@ -692,6 +717,11 @@ pub fn simulate_plant(
         return Err(Error::BadInput(
             "the case was prepared for the unreduced network form: a dense plant cannot run it"
                 .into(),
+        ));
+    }
+    if !plant.component_rest(&mut vec![0.0; plant.n()]) {
+        return Err(Error::BadInput(
+            "the plant's control components were not put at rest (Plant::init_components)".into(),
         ));
     }
     run_final(prep, spec, plant, y)

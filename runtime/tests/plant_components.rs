@@ -347,7 +347,7 @@ fn components_needing_signals_the_machine_lacks_are_refused() {
         .err()
         .expect("ESST3A on a two-axis machine is refused")
         .to_string();
-    assert!(e.contains("machine 1 (two-axis model)"), "{e}");
+    assert!(e.contains("machine G1 (two-axis model)"), "{e}");
     assert!(e.contains("exciter esst3a"), "{e}");
     assert!(e.contains("reads v_d"), "{e}");
 }
@@ -382,4 +382,57 @@ fn a_law_with_an_exciter_is_refused() {
         .collect();
     let p = build_plant_with_components(&prep, &sp, none).unwrap();
     assert!(!p.has_components());
+}
+
+#[test]
+fn misplaced_or_unrestable_components_are_refused_naming_the_machine() {
+    let case = ieee14();
+    let (prep, sp) = prepared(&case, 1.0);
+    let ones = vec![1.0; case.machines.len()];
+    let build = |controls: Vec<MachineControls>| {
+        build_plant_with_components(&prep, &sp, controls)
+            .err()
+            .expect("refused")
+            .to_string()
+    };
+    // A governor attached as the exciter.
+    let mut c = dyr_controls(&case, &ones);
+    c[1].exciter = c[1].governor.clone();
+    let e = build(c);
+    assert!(
+        e.contains("machine G2 (genrou model): exciter ieeeg1 is a governor model"),
+        "{e}"
+    );
+    // A stabilizer without an exciter.
+    let mut c = dyr_controls(&case, &ones);
+    c[0].exciter = None;
+    let e = build(c);
+    assert!(
+        e.contains("machine G1 (genrou model): stabilizer st2cut") && e.contains("no exciter"),
+        "{e}"
+    );
+    // Too few parameters.
+    let mut c = dyr_controls(&case, &ones);
+    c[2].governor.as_mut().unwrap().params.pop();
+    let e = build(c);
+    assert!(
+        e.contains("machine G3 (genrou model): governor ieeeg1 takes 22 parameters, 21 given"),
+        "{e}"
+    );
+    // A valve limit below the operating point's P_m (G1's P_m exceeds 0.8): no rest point.
+    let mut c = dyr_controls(&case, &ones);
+    let tgov1 = c[0].governor.as_mut().unwrap();
+    let v_max = tgov1
+        .model
+        .params
+        .iter()
+        .position(|p| p.name == "v_max")
+        .unwrap();
+    tgov1.params[v_max] = 0.5;
+    let e = build(c);
+    assert!(
+        e.contains("machine G1 (genrou model): governor tgov1 cannot rest at the operating point"),
+        "{e}"
+    );
+    assert!(e.contains("above its limit"), "{e}");
 }
