@@ -436,3 +436,55 @@ fn misplaced_or_unrestable_components_are_refused_naming_the_machine() {
     );
     assert!(e.contains("above its limit"), "{e}");
 }
+
+#[test]
+fn short_bus_fault_rides_through_with_the_components() {
+    use dfl_runtime::case::Event;
+    let case = ieee14();
+    let mut sp = spec(&case, Law::None, 8.0);
+    // A bolted fault at bus 4 for 80 ms, cleared without a topology change.
+    sp.events = Some(vec![
+        Event::BusFault {
+            t_s: 0.5,
+            bus: "4".into(),
+            r_f_pu: 0.0,
+            x_f_pu: 0.0,
+        },
+        Event::ClearFault { t_s: 0.58 },
+    ]);
+    let prep = prepare(&case, &sp).unwrap();
+    let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+    let plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+    let y0 = initial_vector(&prep, &plant);
+    let (r, y_end) = simulate_plant(&prep, &sp, plant, y0.clone()).unwrap();
+    assert!(r.stable);
+    assert!((r.t_final - 8.0).abs() < 1e-9);
+    // The voltage dip drives the exciters onto their limits (and off again).
+    assert!(
+        r.limiter_switches >= 2,
+        "{} limit events",
+        r.limiter_switches
+    );
+    // After clearing, the machines return towards the pre-fault point: terminal
+    // voltages within 1 % of the operating point's.
+    let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+    let mut probe = build_plant_with_components(&prep, &sp, controls).unwrap();
+    let mut f = vec![0.0; probe.n()];
+    probe.eval(&y0, &mut f, None);
+    let v0: Vec<f64> = probe.signals.iter().map(|s| s.v_t).collect();
+    probe.eval(&y_end, &mut f, None);
+    for (i, s) in probe.signals.iter().enumerate() {
+        eprintln!("G{}: V_t {} -> {}", i + 1, v0[i], s.v_t);
+        assert!(
+            (s.v_t - v0[i]).abs() < 0.01 * v0[i],
+            "machine {}: V_t {} -> {}",
+            i + 1,
+            v0[i],
+            s.v_t
+        );
+    }
+    eprintln!(
+        "bus fault: {} limit events, {:?}",
+        r.limiter_switches, r.stats
+    );
+}
