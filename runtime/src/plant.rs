@@ -13,10 +13,14 @@
 //!   proposed laws; by default they are computed explicitly in each evaluation, see
 //!   [`RateForm::Eliminated`]), and a network source that depends on the currents (the
 //!   two-axis `ψ = E'_d + (x'_q - x'_d) I_q`, the d-axis source behind `x'_d`), one per
-//!   machine whose model has one.
+//!   machine whose model has one;
+//! - control components ([`Plant::with_components`]): their differential states after
+//!   the machine states (in `n_diff`), their algebraic states and variables at the end
+//!   of `y`; an exciter's output is its machine's `E_f`, a governor's its `P_m`.
 //!
 //! One evaluation is: sources, network currents (and their Jacobian), per-machine
-//! blocks (dynamics and outputs), current rates, laws with limiters; each a function
+//! blocks (dynamics and outputs), current rates, laws with limiters, control components
+//! (their external signals from the machine outputs, then the bank); each a function
 //! below. The reduced network `Y = G + jB` (machines, then the infinite bus) is swapped
 //! per stage by the scenario; everything here is allocation-free after construction.
 
@@ -336,7 +340,8 @@ impl Layout {
         }
         Ok(lay)
     }
-    /// Readable name of unknown `k` (e.g. `e_q_prime_2`, `e_f_1`, `j_q_2`).
+    /// Readable name of unknown `k` (e.g. `e_q_prime_2`, `e_f_1`, `j_q_2`; a component's
+    /// variable and its machine, e.g. `v_r_3`).
     pub fn name(&self, k: usize) -> String {
         if k < self.n_machine_states {
             for (i, m) in self.machines.iter().enumerate() {
