@@ -724,7 +724,11 @@ pub fn simulate_plant(
             "the plant's control components were not put at rest (Plant::init_components)".into(),
         ));
     }
-    run_final(prep, spec, plant, y)
+    if spec.profile {
+        run_final(prep, spec, Profiled::new(plant), y)
+    } else {
+        run_final(prep, spec, plant, y)
+    }
 }
 
 /// Initial unknown vector of the unreduced plant: the machine part as for the reduced

@@ -488,3 +488,79 @@ fn short_bus_fault_rides_through_with_the_components() {
         r.limiter_switches, r.stats
     );
 }
+
+/// SEXS exciter (reads `v_t` only) and TGOV1 governor with typical data.
+fn sexs_tgov1(mva_ratio: f64) -> MachineControls {
+    let named = |model: &'static ComponentModel, values: &[(&str, f64)]| ComponentData {
+        model,
+        params: model
+            .params
+            .iter()
+            .map(|p| {
+                values
+                    .iter()
+                    .find(|(n, _)| *n == p.name)
+                    .map(|(_, v)| *v)
+                    .or(p.default)
+                    .unwrap_or_else(|| panic!("{}: no value for {}", model.name, p.name))
+            })
+            .collect(),
+    };
+    let mut c = MachineControls::none(mva_ratio);
+    c.exciter = Some(named(
+        control::model("sexs").unwrap(),
+        &[
+            ("t_a_t_b", 0.1),
+            ("t_b", 10.0),
+            ("k", 100.0),
+            ("t_e", 0.05),
+            ("e_min", -3.0),
+            ("e_max", 6.0),
+        ],
+    ));
+    c.governor = Some(named(
+        control::model("tgov1").unwrap(),
+        &[
+            ("r", 0.05),
+            ("t_1", 0.5),
+            ("v_max", 10.0),
+            ("v_min", 0.0),
+            ("t_2", 1.0),
+            ("t_3", 3.0),
+            ("d_t", 0.0),
+        ],
+    ));
+    c
+}
+
+#[test]
+fn components_on_two_axis_and_one_axis_machines() {
+    // The default study (two machines and an infinite bus) on the two-axis model (its
+    // algebraic source psi couples with the components' rows) and on the one-axis model.
+    for kind in [ModelKind::TwoAxis, ModelKind::OneAxis] {
+        let case = Case::default_study();
+        let mut sp = spec(&case, Law::None, 5.0);
+        sp.plant = Some(kind);
+        sp.op = "II".into();
+        let prep = prepare(&case, &sp).unwrap();
+        let controls = vec![sexs_tgov1(1.0), sexs_tgov1(0.5)];
+        let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+        let y0 = initial_vector(&prep, &plant);
+        let mut f = vec![0.0; plant.n()];
+        plant.eval(&y0, &mut f, None);
+        let worst = f.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        assert!(worst < 1e-10, "{kind:?}: residual at rest {worst:e}");
+        let mut y = y0.clone();
+        for (k, v) in y.iter_mut().enumerate() {
+            *v += 0.01 * ((k as f64 * 1.3).cos() + 0.2);
+        }
+        check_jacobian(&mut plant, &y, &format!("{kind:?}"));
+        let (r, y_end) = simulate_plant(&prep, &sp, plant, y0.clone()).unwrap();
+        assert!(r.stable);
+        let drift = y_end
+            .iter()
+            .zip(&y0)
+            .fold(0.0_f64, |a, (e, s)| a.max((e - s).abs()));
+        assert!(drift < 1e-8, "{kind:?}: drift {drift:e} over 5 s at rest");
+    }
+}
