@@ -79,12 +79,15 @@ pub struct ComponentParam {
 #[serde(deny_unknown_fields)]
 pub struct ComponentLimiter {
     pub name: String,
-    /// `clip`, `anti_windup`, `rate` or `cutoff`.
+    /// `clip`, `anti_windup`, `anti_windup_moving`, `rate` or `cutoff`.
     pub kind: String,
     /// The variable it acts on (a state or algebraic name).
     pub var: String,
     pub lo: String,
     pub hi: String,
+    /// `anti_windup_moving` only: the state held while `var` is on a limit.
+    #[serde(default)]
+    pub held: Option<String>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -110,6 +110,15 @@ pub enum LimitKind {
     /// released when `f` points back inside. Events: free, `x - hi`, `x - lo`; on a
     /// limit, `f`.
     AntiWindup,
+    /// Non-windup limit whose bounds move with the signals, on an algebraic output `z`
+    /// that follows a held state `x` ([`Limiter::held`]) while free (`0 = x - z`, the
+    /// state's equation reading `z`). It goes onto a bound when `x` is beyond it and
+    /// the state's `f` points outward (ANDES's anti-windup test: a bound falling faster
+    /// than a just-released output leaves it free above the bound); there `z = bound` and
+    /// `x` is held (an algebraic `x`: `x = bound`); released when `f` points back inside,
+    /// and at the release `x` restarts from `z`. Events: free, `min(x - hi, f)`,
+    /// `max(x - lo, f)`; on a limit, `f`.
+    AntiWindupMoving,
     /// Rate limit of a state, `lo <= dx/dt <= hi`. Events `f/T - hi`, `f/T - lo`. A
     /// state may carry a rate and an anti-windup limit: the rate clamp applies first.
     Rate,
@@ -132,6 +141,8 @@ pub struct Limiter {
     /// messages.
     pub lo: &'static str,
     pub hi: &'static str,
+    /// The state held while the limit is active ([`LimitKind::AntiWindupMoving`] only).
+    pub held: Option<VarRef>,
 }
 
 /// `f, g = equations(x, z, s, p)`.

@@ -81,6 +81,40 @@ def lag_anti_windup(
     return y
 
 
+def lag_anti_windup_moving(
+    c: Component,
+    name: str,
+    u: SX,
+    k: SX | float,
+    t: SX | float,
+    lo: SX,
+    hi: SX,
+    doc: str = "",
+    label: str = "",
+    lo_doc: str = "",
+    hi_doc: str = "",
+) -> SX:
+    """Lag ``K / (1 + s T)`` with a non-windup limit whose bounds move with the signals:
+    output ``name`` (algebraic), held state ``name + "_x"`` with ``T dx/dt = K u - y``
+    (the output in the feedback, so the release test reads the bound), ``0 = x - y``
+    while free (see :data:`~dfl_modelgen.components.LimitKind` ``anti_windup_moving``)."""
+    x = c.state(name + "_x", f"State of the lag {name} (held while {name} is limited).")
+    y = c.alg(name, doc or f"Output of the lag {name}.")
+    c.diff(x, k * u - y, t, k * u, label)
+    c.algeq(y, x - y, x)
+    c.limit(
+        name + "_lim",
+        "anti_windup_moving",
+        y,
+        lo,
+        hi,
+        lo_doc=lo_doc,
+        hi_doc=hi_doc,
+        held=x,
+    )
+    return y
+
+
 def integrator(
     c: Component,
     name: str,

@@ -30,6 +30,18 @@ inside a step). Each :class:`Limiter` names the variable it acts on and its kind
   rhi)``. Events ``f/T - rhi``, ``f/T - rlo``. A state may carry both a ``rate`` and an
   ``anti_windup`` limit (ANDES's ``AntiWindupRate``): the rate clamp applies first, then
   the position hold tests the clamped rate.
+- ``anti_windup_moving`` (a non-windup limit whose bounds move with the signals, e.g.
+  ``V_RMIN V_T <= V_R <= V_RMAX V_T``, ANDES's ``LagAntiWindup`` with ``VarService``
+  bounds): it acts on an algebraic output ``z`` that follows a *held* state ``x`` while
+  free (``0 = x - z``; the state's own equation reads ``z``). The output goes onto a
+  bound when ``x`` is beyond it and ``f`` points outward (ANDES's test: a bound that
+  falls faster than a just-released output leaves the output free above it); there
+  ``z = bound`` and ``x`` is held; it is released when the state's ``f`` (read at ``z =
+  bound``) points back inside, and at the release the runtime sets ``x = z``, so the
+  output follows the moving bound exactly while limited and is continuous at the
+  release. Events: free, ``min(x - hi, f)`` and ``max(x - lo, f)``; on a limit, ``f``. A
+  held state with a zero time constant is algebraic; on a limit its row is ``x =
+  bound`` as well.
 - ``cutoff`` (an algebraic output switched off while a monitored quantity ``u`` is
   outside ``lo < u < hi``, ANDES's ``Limiter`` flag ``zi`` multiplying the output): inside,
   the declared residual holds; outside (``u >= hi`` or ``u <= lo``) the runtime uses
@@ -89,7 +101,7 @@ SETPOINTS: dict[str, str | None] = {"exciter": "v_ref", "governor": "p_ref", "st
 # refused). The descriptor carries ``allowed`` and ``reason`` only for ``one_of``, so the
 # JSON of the other checks is unchanged.
 Check = Literal["positive", "nonneg", "any", "nonzero", "one_of"]
-LimitKind = Literal["clip", "anti_windup", "rate", "cutoff"]
+LimitKind = Literal["clip", "anti_windup", "anti_windup_moving", "rate", "cutoff"]
 
 
 @dataclass
@@ -132,6 +144,8 @@ class Limiter:
     u: SX
     lo_doc: str
     hi_doc: str
+    # anti_windup_moving only: the state held while the output sits on a limit.
+    held: str = ""
 
 
 @dataclass
@@ -243,14 +257,31 @@ class Component:
         u: SX | float = 0.0,
         lo_doc: str = "",
         hi_doc: str = "",
+        held: SX | None = None,
     ) -> None:
         v = self.var_of(var)
-        if kind in ("clip", "cutoff") and v.kind != "z":
+        if kind in ("clip", "cutoff", "anti_windup_moving") and v.kind != "z":
             raise ValueError(f"{self.kind}: a {kind} limit acts on an algebraic variable")
         if kind in ("anti_windup", "rate") and v.kind != "x":
             raise ValueError(f"{self.kind}: a {kind} limit acts on a state")
+        held_name = ""
+        if kind == "anti_windup_moving":
+            if held is None or self.var_of(held).kind != "x":
+                raise ValueError(f"{self.kind}: a {kind} limit needs the state it holds")
+            held_name = self.var_of(held).name
+            u = held
         self.limiters.append(
-            Limiter(name, kind, v.name, SX(lo), SX(hi), SX(u), lo_doc or str(lo), hi_doc or str(hi))
+            Limiter(
+                name,
+                kind,
+                v.name,
+                SX(lo),
+                SX(hi),
+                SX(u),
+                lo_doc or str(lo),
+                hi_doc or str(hi),
+                held_name,
+            )
         )
 
     def set_output(self, var: SX) -> None:
@@ -466,7 +497,14 @@ def group(c: Component, ranges: dict[str, tuple[float, float]] | None = None) ->
         "setpoint": SETPOINTS[c.role],
         "params": [_param_descriptor(pp) for pp in c.params],
         "limiters": [
-            {"name": lim.name, "kind": lim.kind, "var": lim.var, "lo": lim.lo_doc, "hi": lim.hi_doc}
+            {
+                "name": lim.name,
+                "kind": lim.kind,
+                "var": lim.var,
+                "lo": lim.lo_doc,
+                "hi": lim.hi_doc,
+                **({"held": lim.held} if lim.held else {}),
+            }
             for lim in c.limiters
         ],
         "notes": c.notes,

@@ -732,7 +732,13 @@ def component_section(c: components.Component) -> dict[str, Any]:
                 rf"{latex(lo)} \le {latex_name(lim.var)} \le {latex(hi)}",
                 f"{text(lo)} <= {lim.var} <= {text(hi)}",
                 f"{lim.kind} limit on {lim.var}"
-                + ("" if lim.kind == "anti_windup" else f", unlimited value {text(u)}"),
+                + (
+                    ""
+                    if lim.kind == "anti_windup"
+                    else f", holding {lim.held}"
+                    if lim.held
+                    else f", unlimited value {text(u)}"
+                ),
             )
         )
     if defs:

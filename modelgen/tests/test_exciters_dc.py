@@ -113,7 +113,33 @@ CASES = [
     (exciters_dc.ieeet1, IEEET1_REC, 1.0, 2.45),
     (exciters_dc.esdc1a, ESDC1A_REC, 1.0, 2.45),
     (exciters_dc.sexs, SEXS_REC, 1.0, 2.0),
+    (exciters_dc.ieeex1, KUNDUR_EXDC2, 1.0, 1.9),
+    (exciters_dc.esdc2a, ESDC1A_REC, 0.97, 2.45),
 ]
+
+
+@pytest.mark.parametrize(
+    ("make", "rec"), [(exciters_dc.ieeex1, KUNDUR_EXDC2), (exciters_dc.esdc2a, ESDC1A_REC)]
+)
+def test_regulator_limits_move_with_the_terminal_voltage(
+    make: Callable[[], Component], rec: str
+) -> None:
+    """IEEEX1 and ESDC2A: V_RMIN V_T <= V_R <= V_RMAX V_T on the regulator's output (a
+    moving non-windup limit holding the regulator's lag state), the same diagram as
+    EXDC2 / ESDC1A otherwise."""
+    c = make()
+    p = record(c, rec)
+    lim = next(lim for lim in c.limiters if lim.var == "v_r")
+    assert lim.kind == "anti_windup_moving" and lim.held == "v_r_x"
+    f = ca.Function("b", [c.signals["v_t"], c.vec_p().sx], [lim.lo, lim.hi])
+    for v_t in (0.5, 1.0, 1.07):
+        lo, hi = (float(x) for x in f(v_t, [p[q.name] for q in c.params]))
+        assert lo == pytest.approx(p["v_rmin"] * v_t, abs=1e-15)
+        assert hi == pytest.approx(p["v_rmax"] * v_t, abs=1e-15)
+    # The regulator lag reads its limited output (the release test at the bound).
+    x = c.var("v_r_x")
+    assert x.eq is not None and ca.depends_on(x.eq, c.var("v_r").sx)
+    assert not ca.depends_on(x.eq, x.sx)
 
 
 @pytest.mark.parametrize(("make", "rec", "v_t", "e0"), CASES)

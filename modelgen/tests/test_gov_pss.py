@@ -243,7 +243,10 @@ def test_descriptor_backwards_compatible() -> None:
             else:
                 assert set(d) == base
         for lim in g.descriptor["limiters"]:
-            assert lim["kind"] in ("clip", "anti_windup", "rate", "cutoff")
+            kinds = ("clip", "anti_windup", "anti_windup_moving", "rate", "cutoff")
+            assert lim["kind"] in kinds
+            # Only a moving non-windup limit names the state it holds.
+            assert ("held" in lim) == (lim["kind"] == "anti_windup_moving")
 
 
 def test_dyr_positions_cover_the_records() -> None:

@@ -1897,6 +1897,15 @@ impl Plant {
         comp.bank.settle(y, &ext)
     }
 
+    /// Restart the held state of every just-released moving non-windup component limit
+    /// from the limit's output ([`crate::control::Bank::apply_resets`]); called before the
+    /// consistent solve of each restart.
+    pub fn apply_component_resets(&mut self, y: &mut [f64]) {
+        if let Some(comp) = self.comp.as_deref_mut() {
+            comp.bank.apply_resets(y);
+        }
+    }
+
     /// Put every component at rest at the operating point `y` (machine states and
     /// algebraic sources of an equilibrium at the machines' fixed `E_f` and `P_m`):
     /// governors, then stabilizers, then exciters ([`crate::control::init::rest`] with

@@ -249,6 +249,7 @@ pub(crate) fn restart<P: StudyPlant>(
 ) -> Result<()> {
     if plant.n() == plant.n_diff() {
         for _ in 0..8 {
+            plant.apply_component_resets(y);
             if !plant.settle_components(y) {
                 break;
             }
@@ -256,6 +257,8 @@ pub(crate) fn restart<P: StudyPlant>(
         return Ok(());
     }
     for _ in 0..8 {
+        // A just-released moving limit's held state restarts from its output first.
+        plant.apply_component_resets(y);
         let first = solver.solve_algebraic(plant, t, y, &ConsistencyOptions::default());
         if let Err(dfl_numerics::radau5::IntegratorError::ConsistencyFailure { .. }) = first {
             // The laws' E_f equations (terms of size T'_do K / I_q) can stall Newton at
@@ -829,6 +832,9 @@ pub(crate) trait StudyPlant: DaeSystem {
     fn settle_components(&mut self, _y: &[f64]) -> bool {
         false
     }
+    /// Restart the held states of just-released moving component limits from their
+    /// outputs ([`Plant::apply_component_resets`]).
+    fn apply_component_resets(&mut self, _y: &mut [f64]) {}
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool;
     fn switch_limiter(&mut self, index: usize);
     /// Evaluate at `y` for the machine outputs in [`StudyPlant::signals`].
@@ -869,6 +875,9 @@ impl<P: StudyPlant> StudyPlant for Profiled<P> {
     }
     fn settle_components(&mut self, y: &[f64]) -> bool {
         self.inner.settle_components(y)
+    }
+    fn apply_component_resets(&mut self, y: &mut [f64]) {
+        self.inner.apply_component_resets(y);
     }
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
         self.inner.clamp_free_limiters(y, alg_rates)
@@ -921,6 +930,9 @@ impl StudyPlant for Plant {
     }
     fn settle_components(&mut self, y: &[f64]) -> bool {
         Plant::settle_components(self, y)
+    }
+    fn apply_component_resets(&mut self, y: &mut [f64]) {
+        Plant::apply_component_resets(self, y);
     }
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
         Plant::clamp_free_limiters(self, y, alg_rates)

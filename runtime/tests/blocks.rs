@@ -271,3 +271,52 @@ fn rate_limit_holds_then_releases() {
     assert_eq!(ev.len(), 1, "events {:?}", r.trace.events);
     assert!((ev[0] - 1.0).abs() < 1e-8, "rate limit released at {}", ev[0]);
 }
+
+/// Non-windup limit with a moving bound `lo <= y <= h_0 + h_1 u`: `T y' = K u - y` with
+/// `K = 2`, `T = 1`, `h_0 = 0.5`, `h_1 = 0.25`. Input `u = 1` to `t = 2`, then the ramp
+/// `u = t - 1` to `t = 3`, then `u = 8 - 2t`. `y = 2 (1 - e^{-t})` reaches the bound
+/// `0.75` at `t = ln 1.6`; on the bound `y = 0.5 + 0.25 u` follows it (up the ramp and
+/// down again) while `K u` stays above it, and is released the instant `2u = 0.5 + 0.25
+/// u`, `u = 2/7`, `t = 27/7`, from `y = 4/7`; then `y = 20 - 4t - 4 e^{-(t - 27/7)}`
+/// (continuous at the release: the held state restarts from the output, not from where
+/// it was held). The bound then falls faster than `y` for 0.25 s, so `y` is above it, but
+/// with `y' < 0` it stays free (ANDES's anti-windup test): no second limit event.
+#[test]
+fn moving_non_windup_limit_follows_its_bound_and_releases_from_it() {
+    let u: Input = Box::new(|s: f64| {
+        if s < 2.0 {
+            1.0
+        } else if s < 3.0 {
+            s - 1.0
+        } else {
+            8.0 - 2.0 * s
+        }
+    });
+    let p = [("k", 2.0), ("t", 1.0), ("lo", -10.0), ("h_0", 0.5), ("h_1", 0.25)];
+    let r = simulate("block_lag_non_windup_moving", &p, u, 5.0, &[2.0, 3.0]);
+    let (t_hit, t_rel) = (1.6_f64.ln(), 27.0 / 7.0);
+    let bound = |s: f64| {
+        let u = if s < 2.0 {
+            1.0
+        } else if s < 3.0 {
+            s - 1.0
+        } else {
+            8.0 - 2.0 * s
+        };
+        0.5 + 0.25 * u
+    };
+    let exact = move |s: f64| {
+        if s <= t_hit {
+            2.0 * (1.0 - (-s).exp())
+        } else if s <= t_rel {
+            bound(s)
+        } else {
+            20.0 - 4.0 * s - 4.0 * (-(s - t_rel)).exp()
+        }
+    };
+    check(&r, r.out, exact, 1e-7, "moving non-windup lag");
+    let ev: Vec<f64> = r.trace.events.iter().map(|e| e.0).collect();
+    assert_eq!(ev.len(), 2, "events {:?}", r.trace.events);
+    assert!((ev[0] - t_hit).abs() < 1e-8, "limit reached at {}", ev[0]);
+    assert!((ev[1] - t_rel).abs() < 1e-8, "limit released at {}", ev[1]);
+}

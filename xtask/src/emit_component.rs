@@ -207,15 +207,18 @@ pub fn emit(
             let kind = match l.kind.as_str() {
                 "clip" => quote! { dfl_model_api::LimitKind::Clip },
                 "anti_windup" => quote! { dfl_model_api::LimitKind::AntiWindup },
+                "anti_windup_moving" => quote! { dfl_model_api::LimitKind::AntiWindupMoving },
                 "rate" => quote! { dfl_model_api::LimitKind::Rate },
                 "cutoff" => quote! { dfl_model_api::LimitKind::Cutoff },
-                k => bail!("limit kind `{k}` is not clip, anti_windup, rate or cutoff"),
+                k => bail!(
+                    "limit kind `{k}` is not clip, anti_windup, anti_windup_moving, rate or cutoff"
+                ),
             };
             let var = var_ref(&l.var, &states, &algs)?;
             ensure!(
                 matches!(
                     (l.kind.as_str(), l.var.as_str()),
-                    ("clip" | "cutoff", v) if algs.iter().any(|a| a == v)
+                    ("clip" | "cutoff" | "anti_windup_moving", v) if algs.iter().any(|a| a == v)
                 ) || (matches!(l.kind.as_str(), "anti_windup" | "rate")
                     && states.iter().any(|s| s == &l.var)),
                 "limit `{}` ({}) acts on `{}` of the wrong kind",
@@ -223,9 +226,27 @@ pub fn emit(
                 l.kind,
                 l.var
             );
+            let held = match (l.kind.as_str(), &l.held) {
+                ("anti_windup_moving", Some(h)) => {
+                    ensure!(
+                        states.iter().any(|s| s == h),
+                        "limit `{}` holds `{h}`, which is not a state",
+                        l.name
+                    );
+                    let r = var_ref(h, &states, &algs)?;
+                    quote! { Some(#r) }
+                }
+                ("anti_windup_moving", None) => {
+                    bail!("limit `{}` (anti_windup_moving) names no held state", l.name)
+                }
+                (_, Some(_)) => bail!("limit `{}` ({}) cannot hold a state", l.name, l.kind),
+                (_, None) => quote! { None },
+            };
             let (name, lo, hi) = (&l.name, &l.lo, &l.hi);
             Ok(quote! {
-                dfl_model_api::Limiter { name: #name, kind: #kind, var: #var, lo: #lo, hi: #hi }
+                dfl_model_api::Limiter {
+                    name: #name, kind: #kind, var: #var, lo: #lo, hi: #hi, held: #held,
+                }
             })
         })
         .collect::<Result<Vec<_>>>()?;

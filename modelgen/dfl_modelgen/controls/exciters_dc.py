@@ -107,13 +107,16 @@ def _dc1(
     lead_lag: bool,
     speed_multiplier: bool,
     vrmax_zero_unlimited: bool,
+    limits_times_v_t: bool = False,
 ) -> None:
     """The DC1 exciter's equations (see the module doc).
 
     ``sensed_lag``: the regulator compares V_ref with the lagged terminal voltage
     1/(1 + s T_R) V_T (else with V_T itself); ``lead_lag``: the lead-lag
     (1 + s T_C)/(1 + s T_B) before the regulator; ``speed_multiplier``: E_fd = (1 + Δω) E
-    (else E_fd = E); ``vrmax_zero_unlimited``: V_RMAX = 0 in the data reads as 999."""
+    (else E_fd = E); ``vrmax_zero_unlimited``: V_RMAX = 0 in the data reads as 999;
+    ``limits_times_v_t``: the regulator's limits are V_RMIN V_T <= V_R <= V_RMAX V_T
+    (moving with the terminal voltage), else V_RMIN <= V_R <= V_RMAX."""
     v_t = c.signal("v_t")
     v_s = c.signal("v_s")
     v_ref = c.setpoint()
@@ -141,18 +144,32 @@ def _dc1(
         hi_doc = "v_rmax (999 when v_rmax = 0)"
     else:
         v_rmax, hi_doc = p["v_rmax"], "v_rmax"
-    blocks.lag_anti_windup(
-        c,
-        "v_r",
-        u_r,
-        p["k_a"],
-        p["t_a"],
-        p["v_rmin"],
-        v_rmax,
-        "Regulator output V_R.",
-        lo_doc="v_rmin",
-        hi_doc=hi_doc,
-    )
+    if limits_times_v_t:
+        blocks.lag_anti_windup_moving(
+            c,
+            "v_r",
+            u_r,
+            p["k_a"],
+            p["t_a"],
+            p["v_rmin"] * v_t,
+            v_rmax * v_t,
+            "Regulator output V_R.",
+            lo_doc="v_rmin * v_t",
+            hi_doc=hi_doc + " * v_t",
+        )
+    else:
+        blocks.lag_anti_windup(
+            c,
+            "v_r",
+            u_r,
+            p["k_a"],
+            p["t_a"],
+            p["v_rmin"],
+            v_rmax,
+            "Regulator output V_R.",
+            lo_doc="v_rmin",
+            hi_doc=hi_doc,
+        )
     v_r = c.var("v_r")
     v_r.init = v_r0
     v_fe = p["k_e"] * e + blocks.quad_saturation(e, sat_a, sat_b)
@@ -258,6 +275,80 @@ def esdc1a() -> Component:
     return c
 
 
+def ieeex1() -> Component:
+    """PSS/E IEEEX1, IEEE Type 1 (1979) DC exciter as ANDES implements it: EXDC2's
+    diagram without the speed multiplier, the regulator's non-windup limits scaled by the
+    terminal voltage. DYR record: TR KA TA TB TC VRMAX VRMIN KE TE KF TF1 SWITCH E1 SE(E1)
+    E2 SE(E2)."""
+    c = Component(
+        "ieeex1",
+        "exciter",
+        ["IEEEX1"],
+        "IEEEX1 IEEE Type 1 DC exciter (PSS/E, as ANDES): transducer lag, lead-lag, "
+        "regulator with non-windup limits V_RMIN V_T <= V_R <= V_RMAX V_T, exciter with "
+        "quadratic saturation, rate feedback.",
+    )
+    p = _declare(c, EXDC2_LAYOUT)
+    _dc1(
+        c,
+        p,
+        sensed_lag=True,
+        lead_lag=True,
+        speed_multiplier=False,
+        vrmax_zero_unlimited=False,
+        limits_times_v_t=True,
+    )
+    c.notes += [
+        _SAT_NOTE,
+        "The regulator limits move with the terminal voltage V_T (ANDES's VRMAX * v): a "
+        "non-windup limit with moving bounds, exact at events (the held regulator state "
+        "restarts from the bound it leaves).",
+        "T_B = 0 bypasses the lead-lag (gain 1), as ANDES's zero_out.",
+        _KE_NOTE,
+    ]
+    return c
+
+
+def esdc2a() -> Component:
+    """PSS/E ESDC2A, IEEE 421.5 DC2A exciter as ANDES implements it: ESDC1A's diagram
+    with the regulator's non-windup limits scaled by the terminal voltage. DYR record:
+    TR KA TA TB TC VRMAX VRMIN KE TE KF TF1 SWITCH E1 SE(E1) E2 SE(E2)."""
+    c = Component(
+        "esdc2a",
+        "exciter",
+        ["ESDC2A"],
+        "ESDC2A IEEE DC2A exciter (PSS/E, as ANDES): lead-lag, regulator with non-windup "
+        "limits V_RMIN V_T <= V_R <= V_RMAX V_T, exciter with quadratic saturation, rate "
+        "feedback.",
+    )
+    p = _declare(
+        c,
+        ESDC1A_LAYOUT,
+        {"v_rmax": "0: 999, as ANDES", "t_r": "not used, as in ANDES"},
+    )
+    _dc1(
+        c,
+        p,
+        sensed_lag=False,
+        lead_lag=True,
+        speed_multiplier=False,
+        vrmax_zero_unlimited=True,
+        limits_times_v_t=True,
+    )
+    c.notes += [
+        _SAT_NOTE,
+        "ANDES: the regulator compares V_ref with the terminal voltage V_T itself (T_R "
+        "has no effect), as in ESDC1A.",
+        "The regulator limits move with the terminal voltage V_T (ANDES's VRMAX * v), "
+        "exact at events as in IEEEX1.",
+        "ANDES: the under-excitation HV gate is omitted (no UEL input).",
+        "VRMAX = 0 reads as VRMAX = 999 (ANDES).",
+        "T_B = 0 bypasses the lead-lag (gain 1), as ANDES's zero_out.",
+        _KE_NOTE,
+    ]
+    return c
+
+
 def sexs() -> Component:
     """PSS/E SEXS, simplified excitation system: lead-lag (1 + s T_A)/(1 + s T_B) with
     T_A = (TA/TB) T_B, then K/(1 + s T_E) with non-windup limits EMIN <= E_fd <= EMAX.
@@ -319,6 +410,8 @@ def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
         (ieeet1(), _DC_RANGES),
         (exdc2(), _DC_RANGES),
         (esdc1a(), _DC_RANGES),
+        (ieeex1(), _DC_RANGES),
+        (esdc2a(), _DC_RANGES),
         (
             sexs(),
             {

@@ -69,6 +69,23 @@ def lag_non_windup() -> Component:
     return c
 
 
+def lag_non_windup_moving() -> Component:
+    c, u = _fixture(
+        "lag_non_windup_moving",
+        "Test fixture: lag with non-windup limits lo <= y <= h_0 + h_1 u (moving with the input).",
+    )
+    k = c.param("k", "Gain K.", None)
+    t = c.param("t", "Time constant T (s).", None, "nonneg", "s")
+    lo = c.param("lo", "Lower limit.", None)
+    h0 = c.param("h_0", "Upper limit at u = 0.", None)
+    h1 = c.param("h_1", "Slope of the upper limit in u.", None)
+    y = blocks.lag_anti_windup_moving(
+        c, "y", u, k, t, lo, h0 + h1 * u, lo_doc="lo", hi_doc="h_0 + h_1 u"
+    )
+    c.set_output(y)
+    return c
+
+
 def lag_windup() -> Component:
     c, u = _fixture("lag_windup", "Test fixture: lag followed by a windup (hard) limit.")
     k = c.param("k", "Gain K.", None)
@@ -95,5 +112,15 @@ def lag_rate() -> Component:
 def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
     return [
         (f(), {"u": (-1.0, 1.0)})
-        for f in (lag, lead_lag, washout, integrator, pi, lag_non_windup, lag_windup, lag_rate)
+        for f in (
+            lag,
+            lead_lag,
+            washout,
+            integrator,
+            pi,
+            lag_non_windup,
+            lag_non_windup_moving,
+            lag_windup,
+            lag_rate,
+        )
     ]

@@ -155,6 +155,7 @@ pub fn run(
 /// Consistent algebraic unknowns at `t` and settled limit modes.
 fn restart(sys: &mut Driven, solver: &mut Integrator, t: f64, y: &mut [f64]) -> Result<(), IntegratorError> {
     for _ in 0..8 {
+        sys.bank.apply_resets(y);
         if sys.n > sys.n_diff {
             solver.solve_algebraic(sys, t, y, &ConsistencyOptions::default())?;
         }

@@ -184,7 +184,9 @@ pub fn rest(model: &'static ComponentModel, p: &[f64], s: &[f64], out0: f64) -> 
             let tol = 1e-9 * (1.0 + hi[l].abs().max(lo[l].abs()));
             let (val, quantity) = match lim.kind {
                 LimitKind::Rate => (0.0, "the rate of change"),
-                LimitKind::AntiWindup => (u[l], model.var_name(lim.var)),
+                LimitKind::AntiWindup | LimitKind::AntiWindupMoving => {
+                    (u[l], model.var_name(lim.var))
+                }
                 LimitKind::Clip | LimitKind::Cutoff => (u[l], model.var_name(lim.var)),
             };
             // A cut-off output outside its window at rest simply starts cut off.

@@ -88,6 +88,9 @@ pub struct Instance {
     /// Per limit, the outward shift of the upper- and lower-side event thresholds set
     /// at the last restart ([`Bank::settle`]); zero unless a value sat on a bound.
     arm: Vec<[f64; 2]>,
+    /// Per limit, whether a moving non-windup limit was just released: its held state
+    /// restarts from the output ([`Bank::apply_resets`]).
+    reset: Vec<bool>,
     scratch: Scratch,
 }
 
@@ -167,6 +170,7 @@ impl Instance {
             signals,
             modes: vec![Mode::Free; n_l],
             arm: vec![[0.0; 2]; n_l],
+            reset: vec![false; n_l],
             scratch: sc,
         }
     }
@@ -247,12 +251,24 @@ impl Instance {
         let target = if alg { VarRef::Alg(i) } else { VarRef::State(i) };
         let mut rate = None;
         for (l, lim) in self.model.limiters.iter().enumerate() {
+            let m = self.modes[l];
+            if lim.held == Some(target) {
+                // The state a moving non-windup limit holds (its output is `lim.var`).
+                if m != Mode::Free {
+                    return if self.is_differential(i) {
+                        Row::Held
+                    } else {
+                        Row::Bound(l, m == Mode::AtMax)
+                    };
+                }
+                continue;
+            }
             if lim.var != target {
                 continue;
             }
-            let m = self.modes[l];
             match (lim.kind, m) {
                 (_, Mode::Free) => {}
+                (LimitKind::AntiWindupMoving, _) => return Row::Bound(l, m == Mode::AtMax),
                 (LimitKind::Clip, _) => return Row::Bound(l, m == Mode::AtMax),
                 (LimitKind::Cutoff, _) => return Row::Zero,
                 (LimitKind::AntiWindup, _) => {
@@ -412,10 +428,38 @@ impl Instance {
                     Mode::AtMin => [-1.0, sc.f[i]],
                 }
             }
+            LimitKind::AntiWindupMoving => {
+                let Some(VarRef::State(i)) = lim.held else {
+                    unreachable!("a moving non-windup limit holds a state (checked by xtask)")
+                };
+                let (x, f) = (sc.x[i], sc.f[i]);
+                match self.modes[l] {
+                    // Free: the output goes onto a bound when the held state (equal to the
+                    // output) is beyond it *and* its rate points outward, as ANDES's
+                    // anti-windup decides; a bound that falls faster than a just-released
+                    // output leaves the output free above it (no chattering). On a bound:
+                    // the state's rate read at the bound (release when inward).
+                    Mode::Free => [(x - hi).min(f), (x - lo).max(f)],
+                    Mode::AtMax => [sc.f[i], 1.0],
+                    Mode::AtMin => [-1.0, sc.f[i]],
+                }
+            }
             LimitKind::Clip | LimitKind::Rate | LimitKind::Cutoff => {
                 let u = sc.u[l];
                 [u - hi, u - lo]
             }
+        }
+    }
+
+    /// After limit `l` left mode `old`: a moving non-windup limit just released marks its
+    /// held state for a restart from the output ([`Bank::apply_resets`]).
+    fn mark_release(&mut self, l: usize, old: Mode) {
+        let lim = &self.model.limiters[l];
+        if lim.kind == LimitKind::AntiWindupMoving
+            && old != Mode::Free
+            && self.modes[l] == Mode::Free
+        {
+            self.reset[l] = true;
         }
     }
 
@@ -539,6 +583,30 @@ impl Bank {
         }
     }
 
+    /// Restart the held state of every just-released moving non-windup limit from the
+    /// limit's output: `x = z`, with `z` still at the bound it sat on (call before the
+    /// consistent solve of a restart, and again after a [`Bank::settle`] that changed a
+    /// mode). The output is continuous through the release and the state resumes from
+    /// it, as the block diagram's lag does. Returns whether a state was set.
+    pub fn apply_resets(&mut self, y: &mut [f64]) -> bool {
+        let mut any = false;
+        for inst in &mut self.instances {
+            for (l, lim) in inst.model.limiters.iter().enumerate() {
+                if !std::mem::take(&mut inst.reset[l]) {
+                    continue;
+                }
+                if let Some(VarRef::State(i)) = lim.held
+                    && inst.is_differential(i)
+                {
+                    let z = inst.index(lim.var);
+                    y[inst.vars[i]] = y[z];
+                    any = true;
+                }
+            }
+        }
+        any
+    }
+
     /// Switch the limit of event `index` (fired in its direction).
     pub fn switch(&mut self, index: usize) {
         let (l, side) = (index / 2, index % 2);
@@ -547,12 +615,14 @@ impl Bank {
             let n = inst.model.limiters.len();
             if k < n {
                 inst.arm[k] = [0.0; 2];
-                inst.modes[k] = match (inst.modes[k], side) {
+                let old = inst.modes[k];
+                inst.modes[k] = match (old, side) {
                     (Mode::Free, 0) => Mode::AtMax,
                     (Mode::Free, _) => Mode::AtMin,
                     (Mode::AtMax, 0) | (Mode::AtMin, 1) => Mode::Free,
                     (m, _) => m,
                 };
+                inst.mark_release(k, old);
                 return;
             }
             k -= n;
@@ -587,7 +657,9 @@ impl Bank {
                     _ => None,
                 };
                 if let Some(m) = new {
+                    let old = inst.modes[l];
                     inst.modes[l] = m;
+                    inst.mark_release(l, old);
                     changed = true;
                     continue;
                 }
