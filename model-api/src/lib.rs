@@ -13,9 +13,7 @@
 //! and monomorphized.
 
 pub mod component;
-pub use component::{
-    ComponentModel, ComponentParam, LimitKind, Limiter, ParamCheck, Role, VarRef,
-};
+pub use component::{ComponentModel, ComponentParam, LimitKind, Limiter, ParamCheck, Role, VarRef};
 
 /// A fixed-size `f64` buffer (`[f64; N]`, any `N`: the standard `Default` stops at 32).
 pub trait Buf: Copy + AsRef<[f64]> + AsMut<[f64]> {
@@ -477,8 +475,13 @@ pub fn newton(
     mut eval: impl FnMut(&[f64], &mut [f64], &mut [f64]),
 ) -> SteadySolve {
     let norm = |r: &[f64]| {
-        r.iter()
-            .fold(0.0_f64, |m, v| if v.is_nan() { f64::INFINITY } else { m.max(v.abs()) })
+        r.iter().fold(0.0_f64, |m, v| {
+            if v.is_nan() {
+                f64::INFINITY
+            } else {
+                m.max(v.abs())
+            }
+        })
     };
     eval(z, r, jac);
     let mut res = norm(r);

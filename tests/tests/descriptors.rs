@@ -7,9 +7,8 @@ use dfl_generated::{
     classical, flux_decay, genrou, gensal, law_alternative, law_existing, law_proposed, two_axis,
 };
 use dfl_model_api::{
-    Buf,
-    ControlLaw, LAW_GAIN_FIELDS, LawGains, MACHINE_DATA_FIELDS, MEASUREMENT_FIELDS, MachineData,
-    MachineModel, MeasurementSource, Measurements, STEADY_STATE_FIELDS, Source,
+    Buf, ControlLaw, LAW_GAIN_FIELDS, LawGains, MACHINE_DATA_FIELDS, MEASUREMENT_FIELDS,
+    MachineData, MachineModel, MeasurementSource, Measurements, STEADY_STATE_FIELDS, Source,
 };
 use dfl_tests::{Function, Group, groups};
 
@@ -178,10 +177,21 @@ fn check_machine<M: MachineModel>(group_name: &str) {
             );
         }
         // A Newton refinement (GENROU, GENSAL) converged; a closed form took none.
-        assert!(ss.solve.converged, "{group_name}: check {ci}: {:?}", ss.solve);
-        let newton = g.functions.iter().any(|f| f.name == "steady_state_residual");
+        assert!(
+            ss.solve.converged,
+            "{group_name}: check {ci}: {:?}",
+            ss.solve
+        );
+        let newton = g
+            .functions
+            .iter()
+            .any(|f| f.name == "steady_state_residual");
         if newton {
-            assert!(ss.solve.residual < dfl_model_api::STEADY_STATE_TOL, "{:?}", ss.solve);
+            assert!(
+                ss.solve.residual < dfl_model_api::STEADY_STATE_TOL,
+                "{:?}",
+                ss.solve
+            );
         } else {
             assert_eq!((ss.solve.iterations, ss.solve.residual), (0, 0.0));
         }
@@ -376,9 +386,17 @@ fn subtransient_steady_states_with_saturation_are_equilibria() {
         let mut y = M::Y::zeros();
         M::outputs(&x0, &net, &pp, &mut y);
         let out = |n: &str| y.as_ref()[M::OUTPUT_NAMES.iter().position(|o| *o == n).unwrap()];
-        assert!(out("s_e") > 0.01, "{name}: saturation inactive ({})", out("s_e"));
+        assert!(
+            out("s_e") > 0.01,
+            "{name}: saturation inactive ({})",
+            out("s_e")
+        );
         assert!((out("xad_ifd") - ss.e_f).abs() < 1e-12);
-        assert!((out("v_t") - v.0).abs() < 1e-12, "{name}: V_t {}", out("v_t"));
+        assert!(
+            (out("v_t") - v.0).abs() < 1e-12,
+            "{name}: V_t {}",
+            out("v_t")
+        );
         // Terminal power: P = V_d I_d + V_q I_q.
         let p_t = out("v_d") * ss.i_d + out("v_q") * ss.i_q;
         assert!((p_t - p).abs() < 1e-12, "{name}: P_t {p_t}");

@@ -47,9 +47,18 @@ fn wrapper(
     for (i, p) in f.inputs.iter().chain(&f.outputs).enumerate() {
         let is_out = i >= f.inputs.len();
         let Some((_, expr, out)) = args.iter().find(|(n, _, _)| *n == p.name) else {
-            bail!("kernel `{}` port `{}` has no wrapper argument", f.name, p.name);
+            bail!(
+                "kernel `{}` port `{}` has no wrapper argument",
+                f.name,
+                p.name
+            );
         };
-        ensure!(*out == is_out, "kernel `{}` port `{}`: direction", f.name, p.name);
+        ensure!(
+            *out == is_out,
+            "kernel `{}` port `{}`: direction",
+            f.name,
+            p.name
+        );
         let v = format_ident!("a_{}", p.name);
         let n = lit(p.len());
         if is_out {
@@ -131,10 +140,22 @@ pub fn emit(
     let signals = names_of(eqs, "s", true)?;
     let p_names = names_of(eqs, "p", true)?;
     let want: Vec<String> = params.iter().map(|p| p.name.clone()).collect();
-    ensure!(p_names == want, "descriptor parameters {want:?} differ from kernel `p` {p_names:?}");
-    ensure!(names_of(eqs, "f", false)? == states, "`f` must name the states");
-    ensure!(names_of(eqs, "g", false)? == algs, "`g` must name the algebraic variables");
-    ensure!(names_of(tc, "t", false)? == states, "`time_constants` must name the states");
+    ensure!(
+        p_names == want,
+        "descriptor parameters {want:?} differ from kernel `p` {p_names:?}"
+    );
+    ensure!(
+        names_of(eqs, "f", false)? == states,
+        "`f` must name the states"
+    );
+    ensure!(
+        names_of(eqs, "g", false)? == algs,
+        "`g` must name the algebraic variables"
+    );
+    ensure!(
+        names_of(tc, "t", false)? == states,
+        "`time_constants` must name the states"
+    );
     let mut v0 = states.clone();
     v0.extend(algs.iter().cloned());
     let role_t = match role {
@@ -156,7 +177,10 @@ pub fn emit(
         }
     };
     let guess_names = names_of(guess, "v0", false)?;
-    ensure!(guess_names == v0, "`init_guess` output {guess_names:?} must be {v0:?}");
+    ensure!(
+        guess_names == v0,
+        "`init_guess` output {guess_names:?} must be {v0:?}"
+    );
     let Some((okind, oname)) = output.split_once('.') else {
         bail!("output `{output}` is not `x.<state>` or `z.<algebraic>`");
     };
@@ -237,7 +261,10 @@ pub fn emit(
                     quote! { Some(#r) }
                 }
                 ("anti_windup_moving", None) => {
-                    bail!("limit `{}` (anti_windup_moving) names no held state", l.name)
+                    bail!(
+                        "limit `{}` (anti_windup_moving) names no held state",
+                        l.name
+                    )
                 }
                 (_, Some(_)) => bail!("limit `{}` ({}) cannot hold a state", l.name, l.kind),
                 (_, None) => quote! { None },
@@ -251,7 +278,8 @@ pub fn emit(
         })
         .collect::<Result<Vec<_>>>()?;
 
-    let sig_eq = quote! { (x: &[f64], z: &[f64], s: &[f64], p: &[f64], f: &mut [f64], g: &mut [f64]) };
+    let sig_eq =
+        quote! { (x: &[f64], z: &[f64], s: &[f64], p: &[f64], f: &mut [f64], g: &mut [f64]) };
     let w_eq = wrapper(
         eqs,
         "model_equations",
@@ -267,20 +295,22 @@ pub fn emit(
         ],
     )?;
     let sig_j = quote! { (x: &[f64], z: &[f64], s: &[f64], p: &[f64], j: &mut [&mut [f64]; 6]) };
-    let jac_args: Vec<(&str, TokenStream, bool)> = ["d_f_d_x", "d_f_d_z", "d_f_d_s", "d_g_d_x", "d_g_d_z", "d_g_d_s"]
-        .iter()
-        .enumerate()
-        .map(|(k, n)| {
-            let jk = format_ident!("j{}", k);
-            (*n, quote! { #jk }, true)
-        })
-        .chain([
-            ("x", quote! { x }, false),
-            ("z", quote! { z }, false),
-            ("s", quote! { s }, false),
-            ("p", quote! { p }, false),
-        ])
-        .collect();
+    let jac_args: Vec<(&str, TokenStream, bool)> = [
+        "d_f_d_x", "d_f_d_z", "d_f_d_s", "d_g_d_x", "d_g_d_z", "d_g_d_s",
+    ]
+    .iter()
+    .enumerate()
+    .map(|(k, n)| {
+        let jk = format_ident!("j{}", k);
+        (*n, quote! { #jk }, true)
+    })
+    .chain([
+        ("x", quote! { x }, false),
+        ("z", quote! { z }, false),
+        ("s", quote! { s }, false),
+        ("p", quote! { p }, false),
+    ])
+    .collect();
     let w_eqj = wrapper(
         eqs_j,
         "model_equations_jacobian",
@@ -333,7 +363,10 @@ pub fn emit(
                 ])
                 .collect();
             let prelude = quote! { let [j0, j1, j2, j3, j4, j5, j6, j7, j8] = j; };
-            (w_l, wrapper(lj, "model_limits_jacobian", sig_lj, prelude, &args)?)
+            (
+                w_l,
+                wrapper(lj, "model_limits_jacobian", sig_lj, prelude, &args)?,
+            )
         }
         (None, None) => (
             quote! { fn model_limits #sig_l { let _ = (x, z, s, p, u, lo, hi); } },

@@ -411,7 +411,11 @@ fn steady_body(
         let mut aux = [0.0; #n_aux];
         self::steady_state(v_t, i_t, &p, &mut x0, &mut aux);
     };
-    let Some(res) = g.functions.iter().find(|f| f.name == "steady_state_residual") else {
+    let Some(res) = g
+        .functions
+        .iter()
+        .find(|f| f.name == "steady_state_residual")
+    else {
         return Ok(quote! {
             #closed
             let solve = dfl_model_api::SteadySolve { iterations: 0, residual: 0.0, converged: true };
@@ -435,13 +439,22 @@ fn steady_body(
         len_of(res_j, "d_r_d_z", false)? == (nx + 1) * (nx + 1),
         "`steady_state_residual_jacobian` output `d_r_d_z` must be square"
     );
-    let rp = named(g, res, port(res, "p", true)?, MACHINE_DATA_FIELDS, "MachineData")?;
+    let rp = named(
+        g,
+        res,
+        port(res, "p", true)?,
+        MACHINE_DATA_FIELDS,
+        "MachineData",
+    )?;
     ensure!(
         components(aux_k, port(aux_k, "p", true)?)? == rp,
         "`steady_state_quantities` and `steady_state_residual` must take the same parameters `p`"
     );
     let aux_names = components(aux_k, port(aux_k, "aux", false)?)?;
-    let closed_aux = components(function(g, "steady_state")?, port(function(g, "steady_state")?, "aux", false)?)?;
+    let closed_aux = components(
+        function(g, "steady_state")?,
+        port(function(g, "steady_state")?, "aux", false)?,
+    )?;
     ensure!(
         aux_names == closed_aux,
         "`steady_state_quantities` must name the aux of `steady_state` in the same order"
