@@ -250,7 +250,7 @@ pub struct Layout {
     /// Component unknowns: `(index in y, variable name, machine)`.
     component_vars: Vec<(usize, &'static str, usize)>,
     /// First component algebraic unknown (after every other algebraic unknown).
-    components_alg: usize,
+    pub(crate) components_alg: usize,
 }
 
 impl Layout {

@@ -94,6 +94,10 @@ pub struct SimSpec {
     /// Split the run's wall time into phases ([`crate::profile`], `dfl bench
     /// --profile`); the result's [`SimResult::profile`]. Off by default.
     pub profile: bool,
+    /// Record every unknown of the control components (states and algebraic variables,
+    /// named `<variable>_<machine>`) in the output table too (`dfl simulate --states
+    /// all`). Off by default.
+    pub component_columns: bool,
 }
 
 /// A three-phase bus fault at `t0` through `r_f + j x_f`, removed at `t1` together with
@@ -181,6 +185,7 @@ impl SimSpec {
             rate_form: RateForm::default(),
             profile: false,
             network: NetworkForm::default(),
+            component_columns: false,
         }
     }
 }
@@ -327,6 +332,46 @@ pub struct Prepared {
     /// The stage networks in the unreduced form (the spec's [`SimSpec::network`]
     /// resolved to [`NetworkForm::Unreduced`]), `None` in the reduced form.
     pub unreduced: Option<UnreducedNetwork>,
+    /// The control components the plant runs, one entry per machine ([`run_controls`]);
+    /// empty when no machine runs one ([`build_plant`] then builds the plant without).
+    pub controls: Vec<MachineControls>,
+}
+
+/// The control components the plant of `spec` runs on `case`'s machines: the case's
+/// exciters, governors and stabilizers ([`Case::machine_controls`]) under law none; under
+/// a law, which replaces every machine's exciter and stabilizer, none (a governor is
+/// refused: the plant does not run one together with a law). Empty when no machine runs
+/// a component.
+pub fn run_controls(case: &Case, law: Law) -> Result<Vec<MachineControls>> {
+    if !case.has_components() {
+        return Ok(Vec::new());
+    }
+    if law != Law::None {
+        if let Some(m) = case.machines.iter().find(|m| m.governor.is_some()) {
+            return Err(Error::BadInput(format!(
+                "law {} with machine {}'s governor {}: the laws replace the exciter and stabilizer and are derived at constant P_m, and the plant does not run a governor together with a law; use --law none (the case's own controls), or remove the governor from machine {} in the case file",
+                law.name(),
+                m.name,
+                m.governor.as_ref().map_or("", |g| g.model.as_str()),
+                m.name
+            )));
+        }
+        return Ok(Vec::new());
+    }
+    Ok(case.machine_controls())
+}
+
+/// What drives each machine's field voltage in a run of `case` under `law` (machine
+/// order): `law NAME`, `exciter MODEL`, or `constant`.
+pub fn field_drives(case: &Case, law: Law) -> Vec<String> {
+    case.machines
+        .iter()
+        .map(|m| match (&m.exciter, law) {
+            (_, l) if l != Law::None => format!("law {}", l.name()),
+            (Some(e), _) => format!("exciter {}", e.model),
+            (None, _) => "constant".to_string(),
+        })
+        .collect()
 }
 
 /// A copy of `case` with every machine on model `plant`, or `case` itself for `None`.
@@ -416,8 +461,23 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
     if spec.events.is_none() {
         check_times(&spec.fault, spec.t_end)?;
     }
+    let controls = run_controls(case, spec.law)?;
     let case = with_plant(case, spec.plant);
-    let form = spec.network.resolve(case.machines.len(), spec.law);
+    let mut form = spec.network.resolve(case.machines.len(), spec.law);
+    if !controls.is_empty() && form == NetworkForm::Unreduced {
+        if spec.network == NetworkForm::Auto {
+            form = NetworkForm::Reduced;
+        } else {
+            let m = case
+                .machines
+                .iter()
+                .find(|m| m.exciter.is_some() || m.governor.is_some() || m.stabilizer.is_some())
+                .map_or("", |m| m.name.as_str());
+            return Err(Error::BadInput(format!(
+                "--network unreduced: machine {m} has control components (exciter, governor or stabilizer), which run in the reduced network form only; use --network reduced"
+            )));
+        }
+    }
     if form == NetworkForm::Unreduced && spec.law != Law::None {
         return Err(Error::BadInput(format!(
             "--network unreduced: runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there); use --network reduced or --law none",
@@ -507,16 +567,22 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         stages,
         theta_inf,
         unreduced,
+        controls,
     })
 }
 
-/// Build the plant for a prepared case (reduced network form).
+/// Build the plant for a prepared case (reduced network form), with the control
+/// components of [`Prepared::controls`] when there are any
+/// ([`build_plant_with_components`]).
 pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
     if prep.unreduced.is_some() {
         return Err(Error::BadInput(
             "the case was prepared for the unreduced network form: use build_unreduced_plant"
                 .into(),
         ));
+    }
+    if !prep.controls.is_empty() {
+        return build_plant_with_components(prep, spec, prep.controls.clone());
     }
     let case = &prep.case;
     let omega_0 = case.omega_0();
@@ -766,7 +832,7 @@ fn has_e_d_prime(models: &[ModelKind]) -> bool {
 pub fn header(models: &[ModelKind]) -> Vec<String> {
     let n = models.len();
     let mut h = vec!["t".to_string()];
-    for q in ["delta", "omega", "e_q_prime", "e_f", "p_e"] {
+    for q in ["delta", "omega", "e_q_prime", "e_f", "p_e", "p_m"] {
         for i in 1..=n {
             h.push(if q == "delta" {
                 format!("delta_{i}_deg")
@@ -819,6 +885,9 @@ pub(crate) trait StudyPlant: DaeSystem {
     fn omega_0(&self) -> f64;
     /// The constant `E'_q` of machine `i` (a model without that state).
     fn e_q_const(&self, i: usize) -> f64;
+    /// Machine `i`'s mechanical power on the system base at `y`: its governor's output,
+    /// or the constant of the operating point.
+    fn p_m_at(&self, i: usize, y: &[f64]) -> f64;
     fn law(&self) -> Law;
     /// Install stage `k` of `prep`.
     fn set_stage(&mut self, prep: &Prepared, k: usize);
@@ -854,6 +923,9 @@ impl<P: StudyPlant> StudyPlant for Profiled<P> {
     }
     fn e_q_const(&self, i: usize) -> f64 {
         self.inner.e_q_const(i)
+    }
+    fn p_m_at(&self, i: usize, y: &[f64]) -> f64 {
+        self.inner.p_m_at(i, y)
     }
     fn law(&self) -> Law {
         self.inner.law()
@@ -906,6 +978,10 @@ impl StudyPlant for Plant {
     fn e_q_const(&self, i: usize) -> f64 {
         self.machines[i].e_q_prime
     }
+    fn p_m_at(&self, i: usize, y: &[f64]) -> f64 {
+        let m = &self.layout.machines[i];
+        m.p_m.map_or(self.machines[i].p_m, |k| y[k] * m.mva_ratio)
+    }
     fn law(&self) -> Law {
         self.law
     }
@@ -954,6 +1030,10 @@ impl StudyPlant for UnreducedPlant {
     }
     fn e_q_const(&self, i: usize) -> f64 {
         self.machines[i].e_q_prime
+    }
+    fn p_m_at(&self, i: usize, y: &[f64]) -> f64 {
+        let m = &self.layout.machines[i];
+        m.p_m.map_or(self.machines[i].p_m, |k| y[k] * m.mva_ratio)
     }
     fn law(&self) -> Law {
         Law::None
@@ -1036,7 +1116,17 @@ fn run_final<P: StudyPlant>(
     let post_targets: Vec<f64> = prep.post.machines.iter().map(|m| m.delta).collect();
     let pre_targets: Vec<f64> = prep.pre.machines.iter().map(|m| m.delta).collect();
 
-    let hdr = header(plant.models());
+    let mut hdr = header(plant.models());
+    // The control components' unknowns (`--states all`): indices and names.
+    let comp_cols: Vec<usize> = if spec.component_columns {
+        let lay = plant.layout();
+        (lay.n_machine_states..lay.n_diff)
+            .chain(lay.components_alg..lay.n)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    hdr.extend(comp_cols.iter().map(|&k| plant.unknown_name(k)));
     let mut rows: Vec<Vec<f64>> = Vec::with_capacity(grid.points().len());
     let mut max_sep: f64 = 0.0;
     let mut t_unstable = None;
@@ -1189,11 +1279,15 @@ fn run_final<P: StudyPlant>(
                 for i in 0..n {
                     row.push(plant.signals()[i].p_e);
                 }
+                for i in 0..n {
+                    row.push(plant.p_m_at(i, yy));
+                }
                 if let Some(cols) = &e_d_cols {
                     for col in cols {
                         row.push(col.map_or(0.0, |k| yy[k]));
                     }
                 }
+                row.extend(comp_cols.iter().map(|&k| yy[k]));
                 if plant.signals().iter().any(|s| s.limited) && plant.law() != Law::None {
                     limited_samples += 1;
                 }

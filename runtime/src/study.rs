@@ -450,7 +450,8 @@ pub fn simulate_summary(r: &scenario::SimResult) -> Value {
 /// Load flow and machine state of operating point `op` with the `plant` override (`None`:
 /// the case's per-machine models): the
 /// `dfl loadflow --json` object (`delta_deg`, `e_q_prime`, `e_f`, `p_e`, `q_e`, `v_t`,
-/// `seed_delta_deg`, `iterations`, `mismatch`, `buses`: `[{name, v_pu, angle_deg}]`).
+/// `seed_delta_deg`, `iterations`, `mismatch`, `buses`: `[{name, v_pu, angle_deg}]`,
+/// `machines`: the machine names in the order of the per-machine arrays).
 pub fn loadflow_report(
     case: &Case,
     op: &str,
@@ -477,6 +478,7 @@ pub fn loadflow_report(
         "p_e": m.iter().map(|m| m.p_e).collect::<Vec<_>>(),
         "q_e": m.iter().map(|m| m.q_e).collect::<Vec<_>>(),
         "v_t": m.iter().map(|m| m.v_t.norm()).collect::<Vec<_>>(),
+        "machines": case.machines.iter().map(|m| m.name.as_str()).collect::<Vec<_>>(),
         "seed_delta_deg": printed,
         "iterations": eq.load_flow.solution.iterations,
         "mismatch": eq.load_flow.solution.max_mismatch,

@@ -288,6 +288,9 @@ pub fn synthetic_case_with(n: usize, seed: u64, topology: Topology) -> Case {
             s_1_2: None,
             x_ad_pu: Some(1.712),
             mva_base: None,
+            exciter: None,
+            governor: None,
+            stabilizer: None,
         })
         .collect();
 

@@ -134,16 +134,37 @@ pub struct MachineRecord {
     pub line: usize,
 }
 
-/// A parsed DYR file: the machine records in file order and a warning per skipped record.
+/// A record of a model other than a machine model (an exciter, governor, stabilizer or
+/// anything else) at a bus: kept with its raw fields so that a converter that knows the
+/// model can read it. The parser also warns that it skipped it ([`Dyr::warnings`], same
+/// line).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OtherRecord {
+    /// The generator's bus.
+    pub bus: i64,
+    /// The generator's id.
+    pub id: String,
+    /// The model name, upper case and trimmed (`ESST3A`).
+    pub model: String,
+    /// The fields after `bus 'MODEL' id`, as written.
+    pub fields: Vec<String>,
+    /// First line of the record.
+    pub line: usize,
+}
+
+/// A parsed DYR file: the machine records in file order, the other records at a bus, and
+/// a warning per skipped record.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dyr {
     pub file: String,
     pub machines: Vec<MachineRecord>,
+    /// Records of other models at a bus, in file order (each also warned about).
+    pub others: Vec<OtherRecord>,
     pub warnings: Vec<Warning>,
 }
 
 /// What a skipped model is, for the warning (a short list of common PSS/E models).
-fn model_class(name: &str) -> &'static str {
+pub fn model_class(name: &str) -> &'static str {
     const EXCITERS: [&str; 16] = [
         "EXDC1", "EXDC2", "EXST1", "ESST1A", "ESST3A", "ESST4B", "ESDC1A", "ESDC2A", "ESAC1A",
         "IEEET1", "IEEEX1", "SEXS", "SCRX", "EXAC1", "IEEET3", "REXS",
@@ -168,6 +189,7 @@ pub fn parse_dyr(text: &str, file: &str) -> Result<Dyr, ImportError> {
     let mut dyr = Dyr {
         file: file.to_string(),
         machines: Vec::new(),
+        others: Vec::new(),
         warnings: Vec::new(),
     };
     let mut fields: Vec<String> = Vec::new();
@@ -224,6 +246,13 @@ fn read_record(dyr: &mut Dyr, mut rec: Record) -> Result<(), ImportError> {
                     "{model} ({}) at bus {bus} id '{id}' is not modelled: skipped",
                     model_class(&model)
                 ),
+            });
+            dyr.others.push(OtherRecord {
+                bus,
+                id,
+                model,
+                fields: rec.fields.iter().skip(3).cloned().collect(),
+                line: rec.line,
             });
             return Ok(());
         }

@@ -13,8 +13,11 @@ pub mod network;
 pub mod psse_raw;
 mod record;
 
+pub use record::parse_number;
+
 pub use dyr::{
-    Dyr, Gencls, Genrou, Gensal, MachineModel, MachineRecord, match_machines, parse_dyr,
+    Dyr, Gencls, Genrou, Gensal, MachineModel, MachineRecord, OtherRecord, match_machines, model_class,
+    parse_dyr,
 };
 pub use error::{ImportError, Location, Problem, Warning};
 pub use matpower::parse_matpower;

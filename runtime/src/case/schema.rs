@@ -237,6 +237,83 @@ pub struct Machine {
     /// ([`Machine::on_system_base`]). Absent: the data are on the system base.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mva_base: Option<f64>,
+    /// The machine's exciter (`[machines.exciter]`): drives its field voltage `E_fd` when
+    /// no law does. Absent: a constant field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exciter: Option<ComponentEntry>,
+    /// The machine's governor (`[machines.governor]`): drives its mechanical power `P_m`.
+    /// Absent: a constant `P_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub governor: Option<ComponentEntry>,
+    /// The machine's stabilizer (`[machines.stabilizer]`): its signal enters the
+    /// exciter (an exciter is then required).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stabilizer: Option<ComponentEntry>,
+}
+
+/// One control component of a machine in a case file: the library model's name
+/// (`model = "esst3a"`, see `docs/models.md`) and its parameters by name, in the order
+/// written (`k_a = 200.0`). A parameter left out takes the model's default when it has
+/// one. Names and values are checked by [`super::Case::validate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComponentEntry {
+    /// The model's case-file name (`ieeet1`, `esst3a`, `tgov1`, ...).
+    pub model: String,
+    /// Parameters as written: `(name, value)`.
+    pub params: Vec<(String, f64)>,
+}
+
+impl ComponentEntry {
+    /// The value written for parameter `name`.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.params.iter().find(|(n, _)| n == name).map(|p| p.1)
+    }
+}
+
+impl Serialize for ComponentEntry {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(1 + self.params.len()))?;
+        m.serialize_entry("model", &self.model)?;
+        for (k, v) in &self.params {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for ComponentEntry {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = ComponentEntry;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a table with `model = \"NAME\"` and numeric parameters")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<ComponentEntry, A::Error> {
+                let mut model = None;
+                let mut params: Vec<(String, f64)> = Vec::new();
+                while let Some(key) = map.next_key::<String>()? {
+                    if key == "model" {
+                        model = Some(map.next_value::<String>()?);
+                    } else {
+                        let v = map.next_value::<f64>().map_err(|_| {
+                            serde::de::Error::custom(format!(
+                                "parameter `{key}` must be a number"
+                            ))
+                        })?;
+                        params.push((key, v));
+                    }
+                }
+                let model = model.ok_or_else(|| serde::de::Error::missing_field("model"))?;
+                Ok(ComponentEntry { model, params })
+            }
+        }
+        d.deserialize_map(V)
+    }
 }
 
 impl Machine {

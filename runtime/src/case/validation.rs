@@ -182,6 +182,7 @@ impl Case {
                 );
             }
             check_subtransient(v, &p, m);
+            check_components(v, &p, m);
         }
 
         // Infinite bus or slack machine.
@@ -739,6 +740,94 @@ fn check_subtransient(v: &mut Validator, p: &str, m: &super::Machine) {
             &format!("{p}.s_1_2"),
             s12,
             format!("must be >= s_1_0 = {s10} (S(1.2) >= S(1.0))"),
+        );
+    }
+}
+
+/// The control components of machine `m` (path `p`): a library model of the entry's role,
+/// every parameter known, given or defaulted, and allowed by its check; a stabilizer
+/// only with an exciter.
+fn check_components(v: &mut Validator, p: &str, m: &super::Machine) {
+    use dfl_model_api::Role;
+    for (role, entry) in [
+        (Role::Exciter, &m.exciter),
+        (Role::Governor, &m.governor),
+        (Role::Stabilizer, &m.stabilizer),
+    ] {
+        let Some(e) = entry else { continue };
+        let q = format!("{p}.{}", role.name());
+        let who = format!("machine {} {}", m.name, role.name());
+        let Some(model) = crate::control::model(&e.model) else {
+            let known: Vec<&str> = dfl_generated::COMPONENTS
+                .iter()
+                .filter(|c| c.role == role)
+                .map(|c| c.name)
+                .collect();
+            v.push(
+                &format!("{q}.model"),
+                format!("\"{}\"", e.model),
+                format!(
+                    "{who}: unknown model (known {}s: {})",
+                    role.name(),
+                    known.join(", ")
+                ),
+            );
+            continue;
+        };
+        if model.role != role {
+            v.push(
+                &format!("{q}.model"),
+                format!("\"{}\"", e.model),
+                format!(
+                    "{who}: {} is a {} model, not {} {}",
+                    model.name,
+                    model.role.name(),
+                    if role == Role::Exciter { "an" } else { "a" },
+                    role.name()
+                ),
+            );
+            continue;
+        }
+        for (name, value) in &e.params {
+            match model.params.iter().find(|c| c.name == name.as_str()) {
+                None => {
+                    let known: Vec<&str> = model.params.iter().map(|c| c.name).collect();
+                    v.push(
+                        &format!("{q}.{name}"),
+                        num(*value),
+                        format!(
+                            "{who}: {} has no parameter {name} (its parameters: {})",
+                            model.name,
+                            known.join(", ")
+                        ),
+                    );
+                }
+                Some(c) if !c.check.allows(*value) => v.push(
+                    &format!("{q}.{name}"),
+                    num(*value),
+                    format!("{who} {}: {}", model.name, c.check.requirement()),
+                ),
+                Some(_) => {}
+            }
+        }
+        for c in model.params {
+            if c.default.is_none() && e.get(c.name).is_none() {
+                v.push(
+                    &format!("{q}.{}", c.name),
+                    "missing",
+                    format!("{who} {}: required ({})", model.name, c.doc),
+                );
+            }
+        }
+    }
+    if m.stabilizer.is_some() && m.exciter.is_none() {
+        v.push(
+            &format!("{p}.stabilizer"),
+            m.stabilizer.as_ref().map_or(String::new(), |s| format!("\"{}\"", s.model)),
+            format!(
+                "machine {}: a stabilizer needs an exciter (its signal enters the exciter): give [machines.exciter]",
+                m.name
+            ),
         );
     }
 }

@@ -10,6 +10,7 @@
 //! warning; machine data the files do not have are listed in [`Imported::missing`] (the
 //! case is then load-flow only, the missing numbers are NaN and validation names them).
 
+pub mod components;
 pub mod machines;
 pub mod names;
 
@@ -44,6 +45,10 @@ pub struct ImportOptions {
     /// imported case's default controller (`--controller`): gains or LQ weights and
     /// field-voltage limits per machine for the control laws.
     pub controller: Option<PathBuf>,
+    /// Leave the DYR's exciters, governors and stabilizers out of the case
+    /// (`--no-components`; each is warned about): by default each record of the
+    /// component library becomes the machine's `exciter`, `governor` or `stabilizer`.
+    pub no_components: bool,
 }
 
 /// The `--controller` file: one `[controller]` table.
@@ -164,7 +169,19 @@ pub fn convert(
     )];
     let by_gen = match dyr {
         Some(d) => {
-            warnings.extend(d.warnings.iter().map(|w| w.to_string()));
+            // The records of library components are read below (their own warnings).
+            let library: Vec<usize> = d
+                .others
+                .iter()
+                .filter(|r| crate::control::model_for_record(&r.model).is_some())
+                .map(|r| r.line)
+                .collect();
+            warnings.extend(
+                d.warnings
+                    .iter()
+                    .filter(|w| !library.contains(&w.line))
+                    .map(|w| w.to_string()),
+            );
             sources.push(format!("{} (PSS/E DYR)", d.file));
             dfl_import::match_machines(net, d)?
         }
@@ -320,6 +337,12 @@ pub fn convert(
             delta_deg: None,
         });
     }
+    if let Some(d) = dyr {
+        let keys: Vec<(i64, String)> = in_service.iter().map(|g| (g.bus, g.id.clone())).collect();
+        let w = components::attach(d, &keys, &mut machines, !opts.no_components)
+            .map_err(ConvertError::Machine)?;
+        warnings.extend(w);
+    }
     let slack_machine = in_service
         .iter()
         .position(|g| g.bus == slack_bus)
@@ -412,6 +435,9 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             s_1_2: None,
             x_ad_pu: None,
             mva_base: Some(g.mbase_mva),
+            exciter: None,
+            governor: None,
+            stabilizer: None,
         };
     };
     match d.model {
@@ -441,6 +467,9 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             s_1_2: None,
             x_ad_pu: None,
             mva_base: Some(d.mbase_mva),
+            exciter: None,
+            governor: None,
+            stabilizer: None,
         },
         Model::OneAxis | Model::TwoAxis | Model::Genrou | Model::Gensal => Machine {
             name: name.to_string(),
@@ -469,6 +498,9 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             s_1_2: d.sub.as_ref().map(|s| s.s_1_2),
             x_ad_pu: None,
             mva_base: Some(d.mbase_mva),
+            exciter: None,
+            governor: None,
+            stabilizer: None,
         },
     }
 }

@@ -230,8 +230,20 @@ pub struct SimulateArgs {
     /// Exit with code 1 if the run is unstable.
     #[arg(long)]
     pub require_stable: bool,
+    /// Extra columns of --out: `all` adds every unknown of every control component
+    /// (exciter, governor, stabilizer states and algebraic variables), named
+    /// `<variable>_<machine number>`.
+    #[arg(long, value_enum, value_name = "WHICH")]
+    pub states: Option<StatesArg>,
     #[command(flatten)]
     pub case: CaseOpt,
+}
+
+/// `dfl simulate --states`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StatesArg {
+    /// Every control component's unknowns.
+    All,
 }
 
 #[derive(Args, Debug)]
@@ -609,7 +621,11 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
         a.t1.unwrap_or(0.0),
         &flag,
     )?;
+    let mut spec = spec;
+    spec.component_columns = a.states == Some(StatesArg::All);
     let r = simulate(&case, &spec)?;
+    let drives = dfl_runtime::scenario::field_drives(&case, spec.law);
+    let machines: Vec<&str> = case.machines.iter().map(|m| m.name.as_str()).collect();
     if let Some(p) = &a.out {
         write_csv(p, &r.header, &r.rows)?;
     }
@@ -627,9 +643,17 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
         write_svg(p, &power_angle_chart(title, &t, &d))?;
     }
     if a.json {
-        let v = study::simulate_summary(&r);
+        let mut v = study::simulate_summary(&r);
+        v["machines"] = json!(machines);
+        v["field_drive"] = json!(drives);
         print_json(&v);
     } else {
+        let list: Vec<String> = machines
+            .iter()
+            .zip(&drives)
+            .map(|(m, d)| format!("{m}: {d}"))
+            .collect();
+        eprintln!("field voltage: {}", list.join(", "));
         println!(
             "{}: max separation {:.3} deg{}",
             if r.stable { "stable" } else { "UNSTABLE" },

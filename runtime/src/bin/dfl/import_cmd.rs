@@ -17,7 +17,9 @@ pub struct ImportArgs {
     /// MATPOWER (.m, version 2) or PSS/E RAW (.raw, revision 32 or 33) file.
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
-    /// PSS/E dynamic data (DYR) with the machine models (GENCLS, GENSAL, GENROU).
+    /// PSS/E dynamic data (DYR) with the machine models (GENCLS, GENSAL, GENROU) and their
+    /// exciters, governors and stabilizers (the models of docs/models.md; others are
+    /// skipped with a warning).
     #[arg(long, value_name = "F")]
     pub dyr: Option<PathBuf>,
     /// Write the case here (TOML) instead of stdout.
@@ -35,6 +37,10 @@ pub struct ImportArgs {
     /// limits per machine) that replaces the imported case's empty controller.
     #[arg(long, value_name = "F")]
     pub controller: Option<PathBuf>,
+    /// Leave the DYR's exciters, governors and stabilizers out of the case (a warning
+    /// each): the machines keep a constant field and mechanical power under `--law none`.
+    #[arg(long)]
+    pub no_components: bool,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -74,6 +80,7 @@ pub fn cmd_import(a: ImportArgs) -> Result<i32> {
         },
         frequency_hz: a.frequency,
         controller: a.controller.clone(),
+        no_components: a.no_components,
     };
     let imp = run_import(&a.file, &opts)?;
     for w in &imp.warnings {
