@@ -347,7 +347,18 @@ pub fn run_controls(case: &Case, law: Law) -> Result<Vec<MachineControls>> {
         return Ok(Vec::new());
     }
     if law != Law::None {
-        if let Some(m) = case.machines.iter().find(|m| m.governor.is_some()) {
+        // A machine model the laws cannot drive is refused when the plant is built
+        // (that refusal comes first).
+        let lawful = case
+            .machines
+            .iter()
+            .all(|m| m.model.has_field() && m.model.supports_dfl_laws());
+        if let Some(m) = case
+            .machines
+            .iter()
+            .find(|m| m.governor.is_some())
+            .filter(|_| lawful)
+        {
             return Err(Error::BadInput(format!(
                 "law {} with machine {}'s governor {}: the laws replace the exciter and stabilizer and are derived at constant P_m, and the plant does not run a governor together with a law; use --law none (the case's own controls), or remove the governor from machine {} in the case file",
                 law.name(),
@@ -461,8 +472,8 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
     if spec.events.is_none() {
         check_times(&spec.fault, spec.t_end)?;
     }
-    let controls = run_controls(case, spec.law)?;
     let case = with_plant(case, spec.plant);
+    let controls = run_controls(&case, spec.law)?;
     let mut form = spec.network.resolve(case.machines.len(), spec.law);
     if !controls.is_empty() && form == NetworkForm::Unreduced {
         if spec.network == NetworkForm::Auto {

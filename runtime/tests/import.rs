@@ -24,6 +24,8 @@ fn import_as(net: &str, dyr: Option<&str>, detailed_as: DetailedAs) -> Imported 
     let opts = ImportOptions {
         dyr: dyr.map(|d| dir.join(d)),
         detailed_as,
+        // The reduced Kundur cases are imported with --no-components (README).
+        no_components: net.starts_with("kundur") && detailed_as != DetailedAs::Native,
         ..ImportOptions::default()
     };
     import_file(&dir.join(net), &opts).unwrap_or_else(|e| panic!("{e}"))
@@ -105,7 +107,7 @@ fn shipped_sources_import_to_valid_cases() {
         "{w}"
     );
     assert!(
-        w.contains("EXDC2 (exciter) at bus 3 id '1' is not modelled: skipped"),
+        w.contains("EXDC2 (exciter) at bus 3 id '1': left out"),
         "{w}"
     );
     assert!(w.contains("TGOV1 (governor) at bus 2 id '1'"), "{w}");
@@ -119,6 +121,7 @@ fn one_axis_on_request_drops_the_q_axis_too() {
         detailed_as: DetailedAs::OneAxis,
         frequency_hz: None,
         controller: None,
+        no_components: false,
     };
     let imp = import_file(&dir.join("ieee39/ieee39_gencls.raw"), &opts).unwrap();
     assert!(
@@ -291,6 +294,8 @@ fn controlled_shipped_cases_are_the_import_of_their_files() {
             dyr: Some(dir.join(dyr)),
             controller: Some(dir.join(ctl)),
             detailed_as,
+            // Kundur's TGOV1 governors cannot run with a law: left out (README).
+            no_components: net.starts_with("kundur"),
             ..ImportOptions::default()
         };
         let imp = import_file(&dir.join(net), &opts).unwrap_or_else(|e| panic!("{e}"));
@@ -423,4 +428,182 @@ fn genrou_parameter_out_of_range_names_file_line_record_field() {
     assert!(e.contains("GENROU record for bus 2"), "{e}");
     assert!(e.contains("X''d = 0.7: must be <= X'd = 0.6"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `body` of a written case: the lines after the header comments.
+fn body(s: &str) -> String {
+    s.lines()
+        .skip_while(|l| l.starts_with('#') || l.is_empty())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The DYR's exciters, governors and stabilizers become the machines' components (by
+/// their DYR positions), the written case lists them, and loading it gives the same
+/// components; the shipped `ieee14.toml` and `kundur_full.toml` carry them.
+#[test]
+fn components_are_imported_and_round_trip() {
+    use dfl_model_api::Role;
+    let imp = import_as(
+        "ieee14/ieee14.raw",
+        Some("ieee14/ieee14.dyr"),
+        DetailedAs::Native,
+    );
+    let c = &imp.case;
+    let roles = |m: &dfl_runtime::case::Machine| {
+        [&m.exciter, &m.governor, &m.stabilizer]
+            .map(|e| e.as_ref().map(|e| e.model.clone()).unwrap_or_default())
+    };
+    assert_eq!(roles(&c.machines[0]), ["esst3a", "tgov1", "st2cut"]);
+    assert_eq!(roles(&c.machines[1]), ["exst1", "ieeeg1", "st2cut"]);
+    // ESST3A of G1: K_A is value 7 of the record, T_R value 1.
+    let e = c.machines[0].exciter.as_ref().unwrap();
+    assert_eq!(e.get("k_a"), Some(20.0));
+    assert_eq!(e.get("t_r"), Some(0.02));
+    // No warning names a record the library implements.
+    for w in &imp.warnings {
+        assert!(
+            !w.contains("ESST3A") && !w.contains("TGOV1") && !w.contains("ST2CUT"),
+            "{w}"
+        );
+    }
+    let text = imp.to_toml().unwrap();
+    assert!(text.contains("[machines.exciter]\nmodel = \"esst3a\"\n"), "{text}");
+    let back = Case::from_toml_str_checked(&text).unwrap();
+    assert_eq!(back, imp.case);
+    let (a, b) = (back.machine_controls(), imp.case.machine_controls());
+    let n: usize = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| {
+            let mut k = 0;
+            for (r, p, q) in [
+                (Role::Exciter, &x.exciter, &y.exciter),
+                (Role::Governor, &x.governor, &y.governor),
+                (Role::Stabilizer, &x.stabilizer, &y.stabilizer),
+            ] {
+                assert_eq!(p.is_some(), q.is_some(), "{r:?}");
+                if let (Some(p), Some(q)) = (p, q) {
+                    assert_eq!(p.model.name, q.model.name);
+                    assert_eq!(p.params, q.params);
+                    assert!(p.params.iter().all(|v| v.is_finite()));
+                    assert_eq!(p.model.role, r);
+                    k += 1;
+                }
+            }
+            k
+        })
+        .sum();
+    assert_eq!(n, 13, "IEEE 14: 5 exciters, 5 governors, 3 stabilizers");
+    // The shipped files are these imports.
+    let shipped = std::fs::read_to_string(cases_dir().join("ieee14/ieee14.toml")).unwrap();
+    assert_eq!(body(&shipped), body(&text), "ieee14.toml is stale");
+    let k = import_as(
+        "kundur/kundur.raw",
+        Some("kundur/kundur_full.dyr"),
+        DetailedAs::Native,
+    );
+    assert!(k.case.machines.iter().all(|m| {
+        m.model == ModelKind::Genrou
+            && m.exciter.as_ref().is_some_and(|e| e.model == "exdc2")
+            && m.governor.as_ref().is_some_and(|g| g.model == "tgov1")
+            && m.stabilizer.is_none()
+    }));
+    let shipped = std::fs::read_to_string(cases_dir().join("kundur/kundur_full.toml")).unwrap();
+    assert_eq!(body(&shipped), body(&k.to_toml().unwrap()), "kundur_full.toml is stale");
+    Case::load(cases_dir().join("kundur/kundur_full.toml")).unwrap();
+}
+
+/// Write `text` as `name` in a fresh directory and import IEEE 14's RAW with it as DYR.
+fn import_with_dyr(name: &str, text: &str) -> Result<Imported, String> {
+    let dir = std::env::temp_dir().join(format!("dfl-import-comp-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join(name);
+    std::fs::write(&f, text).unwrap();
+    let opts = ImportOptions {
+        dyr: Some(f),
+        ..ImportOptions::default()
+    };
+    let r = import_file(&cases_dir().join("ieee14/ieee14.raw"), &opts).map_err(|e| e.to_string());
+    std::fs::remove_dir_all(&dir).ok();
+    r
+}
+
+/// A component parameter that fails its check, a record with too few values, and a
+/// second exciter on one machine are import errors naming the file, line, record and
+/// field; a component the library lacks is a warning naming file and line.
+#[test]
+fn component_record_errors_name_file_line_record_field() {
+    let dyr = std::fs::read_to_string(cases_dir().join("ieee14/ieee14.dyr")).unwrap();
+    // G1's TGOV1 (line 14): T1 = 0.05 -> -0.05 (a time constant, zero or positive).
+    let tgov1 = "      1 'TGOV1'  1    0.50000E-01  0.50000E-01   1.0500      0.30000";
+    assert!(dyr.contains(tgov1));
+    let bad = dyr.replacen(
+        tgov1,
+        "      1 'TGOV1'  1    0.50000E-01  -0.50000E-01   1.0500      0.30000",
+        1,
+    );
+    let e = import_with_dyr("bad.dyr", &bad).expect_err("T1 < 0 refused");
+    assert!(e.contains("bad.dyr:14: TGOV1 record for bus 1 id '1' (machine G1)"), "{e}");
+    assert!(e.contains("tgov1 t_1 (value 2) = -0.05: must be zero or positive"), "{e}");
+    // The same record cut short after three values.
+    let short = dyr.replacen(
+        &format!("{tgov1}\n          1.0000       2.1000       0.0000      /"),
+        "      1 'TGOV1'  1    0.50000E-01  0.50000E-01   1.0500  /",
+        1,
+    );
+    assert_ne!(short, dyr);
+    let e = import_with_dyr("short.dyr", &short).expect_err("too few values refused");
+    assert!(e.contains("short.dyr:14: TGOV1 record for bus 1 id '1' (machine G1)"), "{e}");
+    assert!(e.contains("v_min (value 4) missing: the record has 3 values"), "{e}");
+    // A second exciter on G1 (a SEXS record appended).
+    let twice = format!("{dyr}\n      1 'SEXS' 1  0.1 10.0 100.0 0.05 -3.0 6.0 /\n");
+    let e = import_with_dyr("twice.dyr", &twice).expect_err("a second exciter refused");
+    assert!(e.contains("twice.dyr:") && e.contains("SEXS record for bus 1 id '1'"), "{e}");
+    assert!(e.contains("a second exciter") && e.contains("twice.dyr:9"), "{e}");
+    // A model outside the library: warned about with file and line, skipped.
+    let other = format!("{dyr}\n      1 'ESAC1A' 1  0.1 10.0 /\n");
+    let imp = import_with_dyr("other.dyr", &other).unwrap();
+    assert!(
+        imp.warnings
+            .iter()
+            .any(|w| w.contains("other.dyr:") && w.contains("ESAC1A (exciter) at bus 1 id '1' is not modelled: skipped")),
+        "{:?}",
+        imp.warnings
+    );
+}
+
+/// A hand edit of a case's components is checked at load: unknown model (the known ones
+/// listed), wrong role, unknown and missing parameters, a failed check, a stabilizer
+/// without an exciter, each naming the machine and field with its line.
+#[test]
+fn edited_components_are_checked_at_load() {
+    let text = std::fs::read_to_string(cases_dir().join("ieee14/ieee14.toml")).unwrap();
+    let err = |t: &str| Case::from_toml_str_checked(t).expect_err("refused").to_string();
+    let line_of = |t: &str, pat: &str| t.lines().position(|l| l == pat).unwrap() + 1;
+    let t = text.replacen("model = \"esst3a\"", "model = \"esst9z\"", 1);
+    let e = err(&t);
+    let l = line_of(&t, "model = \"esst9z\"");
+    assert!(
+        e.contains(&format!(":{l}: machines[0].exciter.model = \"esst9z\": machine G1 exciter: unknown model (known exciters: ")),
+        "{e}"
+    );
+    assert!(e.contains("esst3a") && e.contains("sexs"), "{e}");
+    let t = text.replacen("model = \"esst3a\"", "model = \"tgov1\"", 1);
+    let e = err(&t);
+    assert!(e.contains("machines[0].exciter.model = \"tgov1\": machine G1 exciter: tgov1 is a governor model, not an exciter"), "{e}");
+    let t = text.replacen("k_a = 20.0", "k_aa = 20.0", 1);
+    let e = err(&t);
+    assert!(e.contains("machines[0].exciter.k_aa = 20: machine G1 exciter: esst3a has no parameter k_aa"), "{e}");
+    assert!(e.contains("machines[0].exciter.k_a = missing: machine G1 exciter esst3a: required"), "{e}");
+    let t = text.replacen("k_a = 20.0", "k_a = -20.0", 1);
+    let e = err(&t);
+    let l = line_of(&t, "k_a = -20.0");
+    assert!(e.contains(&format!(":{l}: machines[0].exciter.k_a = -20: machine G1 exciter esst3a: must be positive")), "{e}");
+    // G1 without its exciter keeps its stabilizer.
+    let start = text.find("[machines.exciter]").unwrap();
+    let end = start + text[start..].find("[machines.governor]").unwrap();
+    let t = format!("{}{}", &text[..start], &text[end..]);
+    let e = err(&t);
+    assert!(e.contains("machines[0].stabilizer = \"st2cut\": machine G1: a stabilizer needs an exciter"), "{e}");
 }

@@ -32,10 +32,9 @@ fn import_writes_a_case_that_loads_and_warns_on_stderr() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("warning: ") && err.contains("EXDC2 (exciter) at bus 1 id '1'"),
-        "{err}"
-    );
+    assert!(err.contains("warning: ") && err.contains("'TOGGLE'"), "{err}");
+    // EXDC2 and TGOV1 are library components: imported, not warned about.
+    assert!(!err.contains("EXDC2") && !err.contains("TGOV1"), "{err}");
     // GENROU is kept as such: no reduction, so no warning about dropped parameters.
     assert!(!err.contains("machine G1 (GENROU at bus 1 id '1'"), "{err}");
     let case = dfl_runtime::case::Case::load(&out).unwrap();
@@ -46,6 +45,28 @@ fn import_writes_a_case_that_loads_and_warns_on_stderr() {
             .iter()
             .all(|m| m.model == dfl_runtime::case::ModelKind::Genrou)
     );
+    assert!(case.machines.iter().all(|m| {
+        m.exciter.as_ref().is_some_and(|e| e.model == "exdc2")
+            && m.governor.as_ref().is_some_and(|g| g.model == "tgov1")
+    }));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("[machines.exciter]\nmodel = \"exdc2\"\n"), "{text}");
+    // --no-components leaves them out, a warning each.
+    let o = dfl()
+        .args(["case", "import"])
+        .arg(cases().join("kundur/kundur.raw"))
+        .arg("--dyr")
+        .arg(cases().join("kundur/kundur_full.dyr"))
+        .arg("--no-components")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("kundur_full.dyr:4: EXDC2 (exciter) at bus 1 id '1': left out"),
+        "{err}"
+    );
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("[machines.exciter]"));
     // `dfl case --case` on the written file describes it.
     let o = dfl().arg("case").arg("--case").arg(&out).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -116,6 +137,35 @@ fn bad_files_exit_2_naming_file_line_and_field() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         err.contains("bad.m:22: mpc.gen record: the row has 9 columns, expected 10 or 21 or 25"),
+        "{err}"
+    );
+}
+
+/// A bad component value in the DYR: exit code 2, the message names file:line, record,
+/// field and value.
+#[test]
+fn import_refuses_a_bad_component_parameter() {
+    let dyr = std::fs::read_to_string(cases().join("kundur/kundur_full.dyr")).unwrap();
+    // G1's EXDC2 K_A (value 2) = 20 -> -20.
+    let bad = dyr.replacen(
+        "1 'EXDC2 ' 1    0.20000E-01   20.000",
+        "1 'EXDC2 ' 1    0.20000E-01   -20.000",
+        1,
+    );
+    assert_ne!(bad, dyr);
+    let f = tmp("bad_ka.dyr");
+    std::fs::write(&f, bad).unwrap();
+    let o = dfl()
+        .args(["case", "import"])
+        .arg(cases().join("kundur/kundur.raw"))
+        .arg("--dyr")
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad_ka.dyr:4: EXDC2 record for bus 1 id '1' (machine G1): exdc2 k_a (value 2) = -20: must be positive"),
         "{err}"
     );
 }

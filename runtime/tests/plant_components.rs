@@ -5,7 +5,6 @@
 //! step through the components' limit events, and the refusals (a signal the machine
 //! model lacks, a law with an exciter).
 
-use std::collections::HashMap;
 use std::path::PathBuf;
 
 use dfl_model_api::{ComponentModel, Role};
@@ -25,70 +24,14 @@ fn ieee14() -> Case {
     Case::load(case_dir().join("ieee14.toml")).unwrap()
 }
 
-/// The DYR records of IEEE 14: `(bus, record) -> numeric fields after bus 'MODEL' id`.
-fn dyr_records() -> HashMap<(String, String), Vec<f64>> {
-    let text = std::fs::read_to_string(case_dir().join("ieee14.dyr")).unwrap();
-    let mut out = HashMap::new();
-    for rec in text.split('/') {
-        let tok: Vec<&str> = rec.split_whitespace().collect();
-        if tok.len() < 3 || !tok[1].starts_with('\'') {
-            continue;
-        }
-        let Ok(vals) = tok[3..]
-            .iter()
-            .map(|t| t.parse::<f64>())
-            .collect::<Result<Vec<_>, _>>()
-        else {
-            continue;
-        };
-        out.insert(
-            (tok[0].to_string(), tok[1].trim_matches('\'').to_string()),
-            vals,
-        );
-    }
-    out
-}
-
-/// The parameters of `model` from a DYR record's fields (by each parameter's `dyr`
-/// position, else its default).
-fn params_from_dyr(model: &ComponentModel, vals: &[f64]) -> Vec<f64> {
-    model
-        .params
-        .iter()
-        .map(|p| {
-            p.dyr
-                .and_then(|k| vals.get(k - 1).copied())
-                .or(p.default)
-                .unwrap_or_else(|| panic!("{}: no value for {}", model.name, p.name))
-        })
-        .collect()
-}
-
-/// Every machine's components from the DYR file (`mva_ratio` per machine).
+/// Every machine's components as `ieee14.toml` lists them (imported from its DYR file by
+/// `dfl case import`), on machine bases `mva_ratio` times the system's.
 fn dyr_controls(case: &Case, mva_ratio: &[f64]) -> Vec<MachineControls> {
-    let recs = dyr_records();
-    case.machines
-        .iter()
-        .enumerate()
-        .map(|(i, m)| {
-            let mut c = MachineControls::none(mva_ratio[i]);
-            for ((bus, rec), vals) in &recs {
-                if *bus != m.bus {
-                    continue;
-                }
-                let Some(model) = control::model_for_record(rec) else {
-                    continue;
-                };
-                let d = Some(ComponentData {
-                    model,
-                    params: params_from_dyr(model, vals),
-                });
-                match model.role {
-                    Role::Exciter => c.exciter = d,
-                    Role::Governor => c.governor = d,
-                    Role::Stabilizer => c.stabilizer = d,
-                }
-            }
+    case.machine_controls()
+        .into_iter()
+        .zip(mva_ratio)
+        .map(|(mut c, r)| {
+            c.mva_ratio = *r;
             c
         })
         .collect()

@@ -309,6 +309,16 @@ impl<'de> Deserialize<'de> for ComponentEntry {
                     }
                 }
                 let model = model.ok_or_else(|| serde::de::Error::missing_field("model"))?;
+                // In the model's parameter order (names it lacks after, as written), so
+                // that a case reads back as it was written.
+                if let Some(m) = crate::control::model(&model) {
+                    params.sort_by_key(|(k, _)| {
+                        m.params
+                            .iter()
+                            .position(|p| p.name == k.as_str())
+                            .unwrap_or(usize::MAX)
+                    });
+                }
                 Ok(ComponentEntry { model, params })
             }
         }

@@ -1,0 +1,236 @@
+//! The case's exciters, governors and stabilizers on the command line: `dfl simulate` on
+//! the shipped IEEE 14 runs them (E_fd, P_m and `--states all` columns, at rest until a
+//! late disturbance), `--json` names the machines and what drives each field, a law with
+//! a governor is refused naming the machine, and a bad hand edit of a component names
+//! the file, line and field.
+
+use serde_json::Value;
+use std::path::PathBuf;
+
+mod common;
+use common::{dfl, stderr, stdout};
+
+fn ieee14() -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases/ieee14/ieee14.toml")
+        .display()
+        .to_string()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dfl-components-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+const MACHINES: [&str; 5] = ["G1", "G2", "G3", "G6", "G8"];
+
+#[test]
+fn simulate_runs_the_shipped_components_at_rest() {
+    let out = tmp("ieee14.csv");
+    let case = ieee14();
+    // A bus fault at t = 1.9 s: the rows before it are the undisturbed operating point.
+    let o = dfl(&[
+        "simulate",
+        "--case",
+        &case,
+        "--fault-bus",
+        "4",
+        "--t0",
+        "1.9",
+        "--t1",
+        "1.95",
+        "--tend",
+        "2",
+        "--out-step",
+        "0.1",
+        "--states",
+        "all",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["stable"], true);
+    let names: Vec<&str> = v["machines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap())
+        .collect();
+    assert_eq!(names, MACHINES);
+    let drives: Vec<&str> = v["field_drive"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        drives,
+        [
+            "exciter esst3a",
+            "exciter exst1",
+            "exciter esst3a",
+            "exciter esst3a",
+            "exciter esst3a"
+        ]
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+    };
+    for i in 1..=5 {
+        col(&format!("e_f_{i}"));
+        col(&format!("p_m_{i}"));
+    }
+    // Component unknowns, by variable and machine number: G1's TGOV1 output and ESST3A
+    // field voltage, G2's EXST1 regulator.
+    let (p_mech, e_fd) = (col("p_mech_1"), col("e_fd_1"));
+    col("v_r_2");
+    // G1's governor output (machine base, 100 MVA = the system base) is its P_m, the
+    // exciter's output its E_fd.
+    let r0 = &rows[0];
+    assert!((r0[p_mech] - r0[col("p_m_1")]).abs() < 1e-9, "{r0:?}");
+    assert!((r0[e_fd] - r0[col("e_f_1")]).abs() < 1e-9, "{r0:?}");
+    assert!(r0[col("e_f_1")] > 1.0, "E_fd of G1 {}", r0[col("e_f_1")]);
+    // At rest until the fault: no column moves.
+    let t = col("t");
+    let mut drift = 0.0_f64;
+    for r in rows.iter().filter(|r| r[t] < 1.85) {
+        for (c, h) in header.iter().enumerate() {
+            if *h != "t" {
+                let scale = if h.ends_with("_deg") {
+                    1f64.to_radians()
+                } else {
+                    1.0
+                };
+                drift = drift.max(((r[c] - r0[c]) * scale).abs());
+            }
+        }
+    }
+    assert!(drift < 1e-7, "drift {drift:e} before the fault");
+    assert!(rows.iter().filter(|r| r[t] < 1.85).count() >= 18);
+    // Without --json: what drives each field, on stderr.
+    let o = dfl(&[
+        "simulate", "--case", &case, "--fault-bus", "4", "--t0", "0.5", "--t1", "0.55",
+        "--tend", "0.6",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("field voltage: G1: exciter esst3a, G2: exciter exst1"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn loadflow_and_simulate_json_name_the_machines() {
+    let o = dfl(&["loadflow", "--case", &ieee14(), "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let names: Vec<&str> = v["machines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap())
+        .collect();
+    assert_eq!(names, MACHINES);
+    assert_eq!(v["e_f"].as_array().unwrap().len(), 5);
+    // The study case: no components, a law drives every field.
+    let o = dfl(&[
+        "simulate", "--op", "II", "--lambda", "0.5", "--t1", "0.2", "--tend", "0.5", "--law",
+        "proposed", "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["machines"].as_array().unwrap().len(), 2, "{v}");
+    assert_eq!(v["field_drive"][0], "law proposed", "{v}");
+    let o = dfl(&[
+        "simulate", "--op", "II", "--lambda", "0.5", "--t1", "0.2", "--tend", "0.5", "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["field_drive"][1], "constant", "{v}");
+}
+
+#[test]
+fn a_law_with_the_case_governors_is_refused_naming_the_machine() {
+    let o = dfl(&[
+        "simulate",
+        "--case",
+        &ieee14(),
+        "--plant",
+        "two-axis",
+        "--law",
+        "proposed",
+        "--fault-bus",
+        "4",
+        "--t0",
+        "0.5",
+        "--t1",
+        "0.55",
+        "--tend",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("law proposed with machine G1's governor tgov1")
+            && e.contains("use --law none"),
+        "{e}"
+    );
+    // Components run in the reduced network form only.
+    let o = dfl(&[
+        "simulate", "--case", &ieee14(), "--network", "unreduced", "--fault-bus", "4", "--t0",
+        "0.5", "--t1", "0.55", "--tend", "1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("machine G1 has control components"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_bad_component_edit_names_file_line_and_field() {
+    let text = std::fs::read_to_string(ieee14()).unwrap();
+    let edited = text.replacen("k_a = 20.0", "k_a = -20.0", 1);
+    let line = edited.lines().position(|l| l == "k_a = -20.0").unwrap() + 1;
+    let f = tmp("edited.toml");
+    std::fs::write(&f, edited).unwrap();
+    let o = dfl(&[
+        "simulate",
+        "--case",
+        f.to_str().unwrap(),
+        "--fault-bus",
+        "4",
+        "--t1",
+        "0.2",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains(&format!(
+            "edited.toml:{line}: machines[0].exciter.k_a = -20: machine G1 exciter esst3a: must be positive"
+        )),
+        "{e}"
+    );
+    // An unknown model lists the known ones.
+    let edited = text.replacen("model = \"tgov1\"", "model = \"tgov9\"", 1);
+    std::fs::write(&f, edited).unwrap();
+    let o = dfl(&["case", "--case", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("machines[0].governor.model = \"tgov9\": machine G1 governor: unknown model (known governors: ")
+            && e.contains("tgov1")
+            && e.contains("hygov"),
+        "{e}"
+    );
+}
