@@ -48,7 +48,12 @@ fn simulate(name: &str, p: &[(&str, f64)], u: Input, t_end: f64, breaks: &[f64])
     let m = fixture(name);
     let p = params(m, p);
     let inst = Instance::new(m, p.clone(), vec![SignalSrc::External(0)]);
-    let mut sys = Driven::new(Bank { instances: vec![inst] }, vec![u]);
+    let mut sys = Driven::new(
+        Bank {
+            instances: vec![inst],
+        },
+        vec![u],
+    );
     let inst = &sys.bank.instances[0];
     let mut v0 = vec![0.0; m.n_x() + m.n_z()];
     (m.init_guess)(&[0.0], &p, &[0.0], &mut v0);
@@ -100,7 +105,13 @@ fn lag_step_and_ramp() {
     let (k, t) = (2.0, 0.5);
     let r = simulate("block_lag", &[("k", k), ("t", t)], step(), 3.0, &[]);
     check(&r, r.out, |s| k * (1.0 - (-s / t).exp()), 1e-7, "lag step");
-    let r = simulate("block_lag", &[("k", k), ("t", t)], Box::new(|s| s), 3.0, &[]);
+    let r = simulate(
+        "block_lag",
+        &[("k", k), ("t", t)],
+        Box::new(|s| s),
+        3.0,
+        &[],
+    );
     check(
         &r,
         r.out,
@@ -148,7 +159,13 @@ fn lead_lag_step_and_bypass() {
         1.0,
         &[],
     );
-    check(&r, r.out, |s| k * s * s, 1e-12, "lead-lag bypassed (T1 = T2 = 0)");
+    check(
+        &r,
+        r.out,
+        |s| k * s * s,
+        1e-12,
+        "lead-lag bypassed (T1 = T2 = 0)",
+    );
 }
 
 #[test]
@@ -219,8 +236,16 @@ fn non_windup_and_windup_limits_reach_and_release_at_their_closed_form_instants(
     check(&r, r.out, exact, 1e-7, "non-windup lag");
     let ev: Vec<f64> = r.trace.events.iter().map(|e| e.0).collect();
     assert_eq!(ev.len(), 2, "events {:?}", r.trace.events);
-    assert!((ev[0] - ln2).abs() < 1e-8, "non-windup limit reached at {}", ev[0]);
-    assert!((ev[1] - 3.0).abs() < 1e-8, "non-windup limit released at {}", ev[1]);
+    assert!(
+        (ev[0] - ln2).abs() < 1e-8,
+        "non-windup limit reached at {}",
+        ev[0]
+    );
+    assert!(
+        (ev[1] - 3.0).abs() < 1e-8,
+        "non-windup limit released at {}",
+        ev[1]
+    );
 
     let r = simulate("block_lag_windup", &p, input(), 6.0, &[2.0]);
     // The lag's state: y(2) = 2 (1 - e^{-2}); for t >= 2, y = 5 - t + C e^{-(t - 2)}.
@@ -239,13 +264,24 @@ fn non_windup_and_windup_limits_reach_and_release_at_their_closed_form_instants(
         if state(m) > 1.0 { a = m } else { b = m }
     }
     let t_rel = 0.5 * (a + b);
-    assert!(t_rel > 3.0 + 0.1, "the windup release comes later than the non-windup one");
+    assert!(
+        t_rel > 3.0 + 0.1,
+        "the windup release comes later than the non-windup one"
+    );
     check(&r, r.var("y"), state, 1e-7, "windup lag state");
     check(&r, r.out, |s| state(s).min(1.0), 1e-7, "windup lag output");
     let ev: Vec<f64> = r.trace.events.iter().map(|e| e.0).collect();
     assert_eq!(ev.len(), 2, "events {:?}", r.trace.events);
-    assert!((ev[0] - ln2).abs() < 1e-8, "windup limit reached at {}", ev[0]);
-    assert!((ev[1] - t_rel).abs() < 1e-8, "windup limit released at {} (closed form {t_rel})", ev[1]);
+    assert!(
+        (ev[0] - ln2).abs() < 1e-8,
+        "windup limit reached at {}",
+        ev[0]
+    );
+    assert!(
+        (ev[1] - t_rel).abs() < 1e-8,
+        "windup limit released at {} (closed form {t_rel})",
+        ev[1]
+    );
 }
 
 /// Rate limit: `T y' = K u - y` with `|y'| <= 0.5`, step `K u = 1`: `y = t / 2` until the
@@ -269,5 +305,9 @@ fn rate_limit_holds_then_releases() {
     check(&r, r.out, exact, 1e-7, "rate-limited lag");
     let ev: Vec<f64> = r.trace.events.iter().map(|e| e.0).collect();
     assert_eq!(ev.len(), 1, "events {:?}", r.trace.events);
-    assert!((ev[0] - 1.0).abs() < 1e-8, "rate limit released at {}", ev[0]);
+    assert!(
+        (ev[0] - 1.0).abs() < 1e-8,
+        "rate limit released at {}",
+        ev[0]
+    );
 }

@@ -109,13 +109,13 @@ fn simulate_json_and_csv() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "t,delta_1_deg,delta_2_deg,omega_1,omega_2,e_q_prime_1,e_q_prime_2,e_f_1,e_f_2,p_e_1,p_e_2"
+        "t,delta_1_deg,delta_2_deg,omega_1,omega_2,e_q_prime_1,e_q_prime_2,e_f_1,e_f_2,p_e_1,p_e_2,p_m_1,p_m_2"
     );
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 501);
     for r in &rows {
         let v: Vec<f64> = r.split(',').map(|x| x.parse().unwrap()).collect();
-        assert_eq!(v.len(), 11);
+        assert_eq!(v.len(), 13);
     }
 
     let f2 = tmp("two-axis.csv");
@@ -136,7 +136,7 @@ fn simulate_json_and_csv() {
     let text = std::fs::read_to_string(&f2).unwrap();
     assert_eq!(
         text.lines().next().unwrap(),
-        "t,delta_1_deg,delta_2_deg,omega_1,omega_2,e_q_prime_1,e_q_prime_2,e_f_1,e_f_2,p_e_1,p_e_2,e_d_prime_1,e_d_prime_2"
+        "t,delta_1_deg,delta_2_deg,omega_1,omega_2,e_q_prime_1,e_q_prime_2,e_f_1,e_f_2,p_e_1,p_e_2,p_m_1,p_m_2,e_d_prime_1,e_d_prime_2"
     );
 }
 

@@ -121,8 +121,17 @@ fn simulate_runs_the_shipped_components_at_rest() {
     assert!(rows.iter().filter(|r| r[t] < 1.85).count() >= 18);
     // Without --json: what drives each field, on stderr.
     let o = dfl(&[
-        "simulate", "--case", &case, "--fault-bus", "4", "--t0", "0.5", "--t1", "0.55",
-        "--tend", "0.6",
+        "simulate",
+        "--case",
+        &case,
+        "--fault-bus",
+        "4",
+        "--t0",
+        "0.5",
+        "--t1",
+        "0.55",
+        "--tend",
+        "0.6",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(
@@ -184,17 +193,31 @@ fn a_law_with_the_case_governors_is_refused_naming_the_machine() {
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
     assert!(
-        e.contains("law proposed with machine G1's governor tgov1")
-            && e.contains("use --law none"),
+        e.contains("law proposed with machine G1's governor tgov1") && e.contains("use --law none"),
         "{e}"
     );
     // Components run in the reduced network form only.
     let o = dfl(&[
-        "simulate", "--case", &ieee14(), "--network", "unreduced", "--fault-bus", "4", "--t0",
-        "0.5", "--t1", "0.55", "--tend", "1",
+        "simulate",
+        "--case",
+        &ieee14(),
+        "--network",
+        "unreduced",
+        "--fault-bus",
+        "4",
+        "--t0",
+        "0.5",
+        "--t1",
+        "0.55",
+        "--tend",
+        "1",
     ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("machine G1 has control components"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("machine G1 has control components"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

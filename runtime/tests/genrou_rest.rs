@@ -50,14 +50,23 @@ fn ieee14_genrou_stays_at_rest_for_10_s() {
     let y0 = initial_vector(&prep, &plant);
     let mut f = vec![0.0; plant.n()];
     plant.eval(&y0, &mut f, None);
-    let (k, worst) = f
-        .iter()
-        .enumerate()
-        .fold((0, 0.0_f64), |a, (k, v)| if v.abs() > a.1 { (k, v.abs()) } else { a });
-    assert!(worst < 1e-10, "residual {worst:e} at {}", plant.layout.name(k));
+    let (k, worst) =
+        f.iter().enumerate().fold(
+            (0, 0.0_f64),
+            |a, (k, v)| if v.abs() > a.1 { (k, v.abs()) } else { a },
+        );
+    assert!(
+        worst < 1e-10,
+        "residual {worst:e} at {}",
+        plant.layout.name(k)
+    );
     // Saturation is active at this operating point (S(1.0) = 0.09, S(1.2) = 0.38): the
     // field voltage exceeds its unsaturated value.
-    let sat = prep.pre.machines.iter().any(|mi| mi.e_f > mi.e_q_prime + 1e-3);
+    let sat = prep
+        .pre
+        .machines
+        .iter()
+        .any(|mi| mi.e_f > mi.e_q_prime + 1e-3);
     assert!(sat);
     // 10 s at rest: every recorded state column stays at its initial value.
     let r = simulate_prepared(&prep, &sp).unwrap();
@@ -67,7 +76,11 @@ fn ieee14_genrou_stays_at_rest_for_10_s() {
     let mut drift = 0.0_f64;
     for row in &r.rows {
         for (c, name) in r.header.iter().enumerate() {
-            let scale = if name.ends_with("_deg") { 1f64.to_radians() } else { 1.0 };
+            let scale = if name.ends_with("_deg") {
+                1f64.to_radians()
+            } else {
+                1.0
+            };
             if name.starts_with("delta_")
                 || name.starts_with("omega_")
                 || name.starts_with("e_q_prime_")

@@ -395,14 +395,23 @@ fn ieee14_keeps_genrou_with_all_its_data() {
             .collect::<Vec<_>>()
             .join("\n")
     };
-    assert_eq!(body(&shipped), body(&imp.to_toml().unwrap()), "ieee14.toml is stale");
+    assert_eq!(
+        body(&shipped),
+        body(&imp.to_toml().unwrap()),
+        "ieee14.toml is stale"
+    );
     // --model two-axis is the stated reduction.
     let two = import_as(
         "ieee14/ieee14.raw",
         Some("ieee14/ieee14.dyr"),
         DetailedAs::TwoAxis,
     );
-    assert!(two.case.machines.iter().all(|m| m.model == ModelKind::TwoAxis));
+    assert!(
+        two.case
+            .machines
+            .iter()
+            .all(|m| m.model == ModelKind::TwoAxis)
+    );
 }
 
 /// A GENROU parameter out of range is an import error naming the file, line, record
@@ -468,7 +477,10 @@ fn components_are_imported_and_round_trip() {
         );
     }
     let text = imp.to_toml().unwrap();
-    assert!(text.contains("[machines.exciter]\nmodel = \"esst3a\"\n"), "{text}");
+    assert!(
+        text.contains("[machines.exciter]\nmodel = \"esst3a\"\n"),
+        "{text}"
+    );
     let back = Case::from_toml_str_checked(&text).unwrap();
     assert_eq!(back, imp.case);
     let (a, b) = (back.machine_controls(), imp.case.machine_controls());
@@ -510,7 +522,11 @@ fn components_are_imported_and_round_trip() {
             && m.stabilizer.is_none()
     }));
     let shipped = std::fs::read_to_string(cases_dir().join("kundur/kundur_full.toml")).unwrap();
-    assert_eq!(body(&shipped), body(&k.to_toml().unwrap()), "kundur_full.toml is stale");
+    assert_eq!(
+        body(&shipped),
+        body(&k.to_toml().unwrap()),
+        "kundur_full.toml is stale"
+    );
     Case::load(cases_dir().join("kundur/kundur_full.toml")).unwrap();
 }
 
@@ -544,8 +560,14 @@ fn component_record_errors_name_file_line_record_field() {
         1,
     );
     let e = import_with_dyr("bad.dyr", &bad).expect_err("T1 < 0 refused");
-    assert!(e.contains("bad.dyr:14: TGOV1 record for bus 1 id '1' (machine G1)"), "{e}");
-    assert!(e.contains("tgov1 t_1 (value 2) = -0.05: must be zero or positive"), "{e}");
+    assert!(
+        e.contains("bad.dyr:14: TGOV1 record for bus 1 id '1' (machine G1)"),
+        "{e}"
+    );
+    assert!(
+        e.contains("tgov1 t_1 (value 2) = -0.05: must be zero or positive"),
+        "{e}"
+    );
     // The same record cut short after three values.
     let short = dyr.replacen(
         &format!("{tgov1}\n          1.0000       2.1000       0.0000      /"),
@@ -554,20 +576,31 @@ fn component_record_errors_name_file_line_record_field() {
     );
     assert_ne!(short, dyr);
     let e = import_with_dyr("short.dyr", &short).expect_err("too few values refused");
-    assert!(e.contains("short.dyr:14: TGOV1 record for bus 1 id '1' (machine G1)"), "{e}");
-    assert!(e.contains("v_min (value 4) missing: the record has 3 values"), "{e}");
+    assert!(
+        e.contains("short.dyr:14: TGOV1 record for bus 1 id '1' (machine G1)"),
+        "{e}"
+    );
+    assert!(
+        e.contains("v_min (value 4) missing: the record has 3 values"),
+        "{e}"
+    );
     // A second exciter on G1 (a SEXS record appended).
     let twice = format!("{dyr}\n      1 'SEXS' 1  0.1 10.0 100.0 0.05 -3.0 6.0 /\n");
     let e = import_with_dyr("twice.dyr", &twice).expect_err("a second exciter refused");
-    assert!(e.contains("twice.dyr:") && e.contains("SEXS record for bus 1 id '1'"), "{e}");
-    assert!(e.contains("a second exciter") && e.contains("twice.dyr:9"), "{e}");
+    assert!(
+        e.contains("twice.dyr:") && e.contains("SEXS record for bus 1 id '1'"),
+        "{e}"
+    );
+    assert!(
+        e.contains("a second exciter") && e.contains("twice.dyr:9"),
+        "{e}"
+    );
     // A model outside the library: warned about with file and line, skipped.
     let other = format!("{dyr}\n      1 'ESAC1A' 1  0.1 10.0 /\n");
     let imp = import_with_dyr("other.dyr", &other).unwrap();
     assert!(
-        imp.warnings
-            .iter()
-            .any(|w| w.contains("other.dyr:") && w.contains("ESAC1A (exciter) at bus 1 id '1' is not modelled: skipped")),
+        imp.warnings.iter().any(|w| w.contains("other.dyr:")
+            && w.contains("ESAC1A (exciter) at bus 1 id '1' is not modelled: skipped")),
         "{:?}",
         imp.warnings
     );
@@ -579,7 +612,11 @@ fn component_record_errors_name_file_line_record_field() {
 #[test]
 fn edited_components_are_checked_at_load() {
     let text = std::fs::read_to_string(cases_dir().join("ieee14/ieee14.toml")).unwrap();
-    let err = |t: &str| Case::from_toml_str_checked(t).expect_err("refused").to_string();
+    let err = |t: &str| {
+        Case::from_toml_str_checked(t)
+            .expect_err("refused")
+            .to_string()
+    };
     let line_of = |t: &str, pat: &str| t.lines().position(|l| l == pat).unwrap() + 1;
     let t = text.replacen("model = \"esst3a\"", "model = \"esst9z\"", 1);
     let e = err(&t);
@@ -594,16 +631,34 @@ fn edited_components_are_checked_at_load() {
     assert!(e.contains("machines[0].exciter.model = \"tgov1\": machine G1 exciter: tgov1 is a governor model, not an exciter"), "{e}");
     let t = text.replacen("k_a = 20.0", "k_aa = 20.0", 1);
     let e = err(&t);
-    assert!(e.contains("machines[0].exciter.k_aa = 20: machine G1 exciter: esst3a has no parameter k_aa"), "{e}");
-    assert!(e.contains("machines[0].exciter.k_a = missing: machine G1 exciter esst3a: required"), "{e}");
+    assert!(
+        e.contains(
+            "machines[0].exciter.k_aa = 20: machine G1 exciter: esst3a has no parameter k_aa"
+        ),
+        "{e}"
+    );
+    assert!(
+        e.contains("machines[0].exciter.k_a = missing: machine G1 exciter esst3a: required"),
+        "{e}"
+    );
     let t = text.replacen("k_a = 20.0", "k_a = -20.0", 1);
     let e = err(&t);
     let l = line_of(&t, "k_a = -20.0");
-    assert!(e.contains(&format!(":{l}: machines[0].exciter.k_a = -20: machine G1 exciter esst3a: must be positive")), "{e}");
+    assert!(
+        e.contains(&format!(
+            ":{l}: machines[0].exciter.k_a = -20: machine G1 exciter esst3a: must be positive"
+        )),
+        "{e}"
+    );
     // G1 without its exciter keeps its stabilizer.
     let start = text.find("[machines.exciter]").unwrap();
     let end = start + text[start..].find("[machines.governor]").unwrap();
     let t = format!("{}{}", &text[..start], &text[end..]);
     let e = err(&t);
-    assert!(e.contains("machines[0].stabilizer = \"st2cut\": machine G1: a stabilizer needs an exciter"), "{e}");
+    assert!(
+        e.contains(
+            "machines[0].stabilizer = \"st2cut\": machine G1: a stabilizer needs an exciter"
+        ),
+        "{e}"
+    );
 }

@@ -32,7 +32,10 @@ fn import_writes_a_case_that_loads_and_warns_on_stderr() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("warning: ") && err.contains("'TOGGLE'"), "{err}");
+    assert!(
+        err.contains("warning: ") && err.contains("'TOGGLE'"),
+        "{err}"
+    );
     // EXDC2 and TGOV1 are library components: imported, not warned about.
     assert!(!err.contains("EXDC2") && !err.contains("TGOV1"), "{err}");
     // GENROU is kept as such: no reduction, so no warning about dropped parameters.
@@ -50,7 +53,10 @@ fn import_writes_a_case_that_loads_and_warns_on_stderr() {
             && m.governor.as_ref().is_some_and(|g| g.model == "tgov1")
     }));
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(text.contains("[machines.exciter]\nmodel = \"exdc2\"\n"), "{text}");
+    assert!(
+        text.contains("[machines.exciter]\nmodel = \"exdc2\"\n"),
+        "{text}"
+    );
     // --no-components leaves them out, a warning each.
     let o = dfl()
         .args(["case", "import"])

@@ -16,8 +16,8 @@ mod record;
 pub use record::parse_number;
 
 pub use dyr::{
-    Dyr, Gencls, Genrou, Gensal, MachineModel, MachineRecord, OtherRecord, match_machines, model_class,
-    parse_dyr,
+    Dyr, Gencls, Genrou, Gensal, MachineModel, MachineRecord, OtherRecord, match_machines,
+    model_class, parse_dyr,
 };
 pub use error::{ImportError, Location, Problem, Warning};
 pub use matpower::parse_matpower;

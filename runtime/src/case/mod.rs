@@ -125,7 +125,8 @@ impl Case {
         self.machines
             .iter()
             .map(|m| {
-                let mut c = MachineControls::none(m.mva_base.unwrap_or(self.base_mva) / self.base_mva);
+                let mut c =
+                    MachineControls::none(m.mva_base.unwrap_or(self.base_mva) / self.base_mva);
                 c.exciter = data(&m.exciter);
                 c.governor = data(&m.governor);
                 c.stabilizer = data(&m.stabilizer);

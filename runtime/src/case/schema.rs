@@ -301,9 +301,7 @@ impl<'de> Deserialize<'de> for ComponentEntry {
                         model = Some(map.next_value::<String>()?);
                     } else {
                         let v = map.next_value::<f64>().map_err(|_| {
-                            serde::de::Error::custom(format!(
-                                "parameter `{key}` must be a number"
-                            ))
+                            serde::de::Error::custom(format!("parameter `{key}` must be a number"))
                         })?;
                         params.push((key, v));
                     }

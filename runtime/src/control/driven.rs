@@ -127,7 +127,11 @@ pub fn run(
     restart(sys, &mut solver, 0.0, &mut y)?;
     let mut grid = OutputGrid::new(out_times.to_vec())?;
     let mut t = 0.0;
-    let mut stops: Vec<f64> = breaks.iter().copied().filter(|b| *b > 0.0 && *b < t_end).collect();
+    let mut stops: Vec<f64> = breaks
+        .iter()
+        .copied()
+        .filter(|b| *b > 0.0 && *b < t_end)
+        .collect();
     stops.push(t_end);
     for stop in stops {
         while t < stop {
@@ -153,7 +157,12 @@ pub fn run(
 }
 
 /// Consistent algebraic unknowns at `t` and settled limit modes.
-fn restart(sys: &mut Driven, solver: &mut Integrator, t: f64, y: &mut [f64]) -> Result<(), IntegratorError> {
+fn restart(
+    sys: &mut Driven,
+    solver: &mut Integrator,
+    t: f64,
+    y: &mut [f64],
+) -> Result<(), IntegratorError> {
     for _ in 0..8 {
         if sys.n > sys.n_diff {
             solver.solve_algebraic(sys, t, y, &ConsistencyOptions::default())?;

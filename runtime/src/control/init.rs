@@ -59,7 +59,12 @@ pub struct Rest {
 /// The rest point of `model` with parameters `p` and signals `s` (the setpoint's entry is
 /// ignored), its output at `out0` (a stabilizer's output is not prescribed: `out0` only
 /// feeds the guess).
-pub fn rest(model: &'static ComponentModel, p: &[f64], s: &[f64], out0: f64) -> Result<Rest, InitError> {
+pub fn rest(
+    model: &'static ComponentModel,
+    p: &[f64],
+    s: &[f64],
+    out0: f64,
+) -> Result<Rest, InitError> {
     let (nx, nz, ns) = (model.n_x(), model.n_z(), model.n_s());
     let sp = model.setpoint;
     let n = nx + nz + usize::from(sp.is_some());
@@ -109,12 +114,13 @@ pub fn rest(model: &'static ComponentModel, p: &[f64], s: &[f64], out0: f64) -> 
         if sp.is_some() {
             r[nx + nz] = v[out_at] - out0;
         }
-        let (worst, res) = r
-            .iter()
-            .enumerate()
-            .fold((0, 0.0_f64), |(wi, wv), (i, x)| {
-                if !(x.abs() <= wv) { (i, x.abs()) } else { (wi, wv) }
-            });
+        let (worst, res) = r.iter().enumerate().fold((0, 0.0_f64), |(wi, wv), (i, x)| {
+            if !(x.abs() <= wv) {
+                (i, x.abs())
+            } else {
+                (wi, wv)
+            }
+        });
         if res <= INIT_TOL {
             break;
         }
@@ -227,11 +233,16 @@ fn free_variable(jm: DMatrix<f64>) -> usize {
         .singular_values
         .iter()
         .enumerate()
-        .fold((0, f64::INFINITY), |(bi, bv), (i, s)| if *s < bv { (i, *s) } else { (bi, bv) })
+        .fold(
+            (0, f64::INFINITY),
+            |(bi, bv), (i, s)| if *s < bv { (i, *s) } else { (bi, bv) },
+        )
         .0;
     v_t.row(k)
         .iter()
         .enumerate()
-        .fold((0, -1.0_f64), |(bi, bv), (i, x)| if x.abs() > bv { (i, x.abs()) } else { (bi, bv) })
+        .fold((0, -1.0_f64), |(bi, bv), (i, x)| {
+            if x.abs() > bv { (i, x.abs()) } else { (bi, bv) }
+        })
         .0
 }

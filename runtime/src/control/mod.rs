@@ -244,7 +244,11 @@ impl Instance {
 
     /// The row kind of state `i` (`alg = false`) or algebraic variable `i`.
     fn row(&self, i: usize, alg: bool) -> Row {
-        let target = if alg { VarRef::Alg(i) } else { VarRef::State(i) };
+        let target = if alg {
+            VarRef::Alg(i)
+        } else {
+            VarRef::State(i)
+        };
         let mut rate = None;
         for (l, lim) in self.model.limiters.iter().enumerate() {
             if lim.var != target {
@@ -278,7 +282,11 @@ impl Instance {
             let r = match self.row(i, false) {
                 Row::Declared => {
                     let f = self.scratch.f[i];
-                    if self.is_differential(i) { f / self.t[i] } else { f }
+                    if self.is_differential(i) {
+                        f / self.t[i]
+                    } else {
+                        f
+                    }
                 }
                 Row::Held => 0.0,
                 Row::Bound(l, up) => self.bound(l, up) - v,
@@ -300,7 +308,11 @@ impl Instance {
     }
 
     fn bound(&self, l: usize, up: bool) -> f64 {
-        if up { self.scratch.hi[l] } else { self.scratch.lo[l] }
+        if up {
+            self.scratch.hi[l]
+        } else {
+            self.scratch.lo[l]
+        }
     }
 
     /// Jacobian rows (after [`Instance::residual`] at the same point).

@@ -76,7 +76,12 @@ pub struct Mapped {
 /// The first PSS/E-range violation among GENROU/GENSAL parameters `params` (PSS/E
 /// names), as `field = value: reason`.
 fn out_of_range(params: &[(&str, f64)], genrou: bool) -> Option<String> {
-    let v = |n: &str| params.iter().find(|(k, _)| *k == n).map_or(f64::NAN, |p| p.1);
+    let v = |n: &str| {
+        params
+            .iter()
+            .find(|(k, _)| *k == n)
+            .map_or(f64::NAN, |p| p.1)
+    };
     let mut times = vec!["T'do", "T''do", "T''qo", "H"];
     if genrou {
         times.insert(2, "T'qo");
@@ -95,7 +100,12 @@ fn out_of_range(params: &[(&str, f64)], genrou: bool) -> Option<String> {
             ("Xl", "X''d", true),
         ]
     } else {
-        &[("X'd", "Xd", false), ("X''d", "X'd", false), ("X''d", "Xq", false), ("Xl", "X''d", true)]
+        &[
+            ("X'd", "Xd", false),
+            ("X''d", "X'd", false),
+            ("X''d", "Xq", false),
+            ("Xl", "X''d", true),
+        ]
     };
     for &(lo, hi, strict) in order {
         let (a, b) = (v(lo), v(hi));
