@@ -30,7 +30,15 @@ fn fingerprints(plant_kind: ModelKind, law: Law) -> [u64; 2] {
     sp.t_end = 3.0;
     let prep = prepare(&case, &sp).unwrap();
     let r = simulate_prepared(&prep, &sp).unwrap();
-    let run = fingerprint(r.rows.iter().flatten());
+    // The columns the plant wrote before components (the mechanical power columns
+    // `p_m_<k>` came with the governors).
+    let keep: Vec<bool> = r.header.iter().map(|h| !h.starts_with("p_m_")).collect();
+    assert!(keep.iter().any(|k| !k), "the run writes p_m columns");
+    let run = fingerprint(
+        r.rows
+            .iter()
+            .flat_map(|row| row.iter().zip(&keep).filter(|(_, k)| **k).map(|(v, _)| v)),
+    );
     let mut plant = build_plant(&prep, &sp).unwrap();
     let mut y = initial_vector(&prep, &plant);
     for (k, v) in y.iter_mut().enumerate() {
