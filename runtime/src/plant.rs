@@ -248,7 +248,7 @@ pub struct Layout {
     deltas: Vec<usize>,
     omegas: Vec<usize>,
     /// Component unknowns: `(index in y, variable name, machine)`.
-    component_vars: Vec<(usize, &'static str, usize)>,
+    component_vars: Vec<(usize, &'static str, usize, &'static str)>,
     /// First component algebraic unknown (after every other algebraic unknown).
     pub(crate) components_alg: usize,
 }
@@ -368,10 +368,17 @@ impl Layout {
         if let Some(i) = self.machines.iter().position(|m| m.psi == Some(k)) {
             return format!("psi_{}", i + 1);
         }
-        if let Some((_, name, i)) = self.component_vars.iter().find(|(v, ..)| *v == k) {
+        if let Some((_, name, i, _)) = self.component_vars.iter().find(|(v, ..)| *v == k) {
             return format!("{name}_{}", i + 1);
         }
         format!("unknown_{k}")
+    }
+    /// The control component (its model name, e.g. `esst3a`) that owns unknown `k`, if any.
+    pub fn component_of(&self, k: usize) -> Option<&'static str> {
+        self.component_vars
+            .iter()
+            .find(|(v, ..)| *v == k)
+            .map(|(.., model)| *model)
     }
     /// Index of machine i's state component c (in its model's state order).
     pub fn x(&self, i: usize, c: usize) -> usize {

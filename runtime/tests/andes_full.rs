@@ -251,6 +251,25 @@ fn validate_modes(system: &str) {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    // A component's state names its component (`x_f_1 (exdc2)`), a machine's does not.
+    let names: Vec<&str> = v["eigenvalues"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|e| e["dominant"].as_array().unwrap())
+        .map(|d| d.as_str().unwrap())
+        .collect();
+    let models: &[&str] = match system {
+        "ieee14" => &["esst3a", "exst1", "tgov1", "ieeeg1", "ieeest", "st2cut"],
+        _ => &["exdc2", "tgov1"],
+    };
+    assert!(
+        names
+            .iter()
+            .any(|n| models.iter().any(|m| n.ends_with(&format!(" ({m})")))),
+        "{system}: no dominant state names its component: {names:?}"
+    );
+    assert!(names.iter().any(|n| n.starts_with("omega_dev_") && !n.contains('(')));
     let ours: Vec<(f64, f64)> = v["eigenvalues"]
         .as_array()
         .unwrap()

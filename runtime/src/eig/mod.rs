@@ -253,7 +253,13 @@ pub fn analyze_prepared(prep: &Prepared, spec: &SimSpec, stage: EigStage) -> Res
     };
     let on_limit = limited_machines(&mut plant, &y, prep);
     let a = state_matrix(&mut plant, &y)?;
-    let state_names: Vec<String> = (0..plant.n_diff()).map(|k| plant.layout.name(k)).collect();
+    // A control component's state names its component: `v_r_3 (esst3a)`.
+    let state_names: Vec<String> = (0..plant.n_diff())
+        .map(|k| match plant.layout.component_of(k) {
+            Some(model) => format!("{} ({model})", plant.layout.name(k)),
+            None => plant.layout.name(k),
+        })
+        .collect();
     let modes = modes(&a, &state_names)?;
     Ok(Analysis {
         law: spec.law,

@@ -332,7 +332,7 @@ impl Controls {
                     } else {
                         inst.model.algebraics[p - nx]
                     };
-                    lay.component_vars.push((v, name, i));
+                    lay.component_vars.push((v, name, i, inst.model.name));
                 }
             }
         }
