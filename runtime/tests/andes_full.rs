@@ -269,7 +269,11 @@ fn validate_modes(system: &str) {
             .any(|n| models.iter().any(|m| n.ends_with(&format!(" ({m})")))),
         "{system}: no dominant state names its component: {names:?}"
     );
-    assert!(names.iter().any(|n| n.starts_with("omega_dev_") && !n.contains('(')));
+    assert!(
+        names
+            .iter()
+            .any(|n| n.starts_with("omega_dev_") && !n.contains('('))
+    );
     let ours: Vec<(f64, f64)> = v["eigenvalues"]
         .as_array()
         .unwrap()
