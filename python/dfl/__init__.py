@@ -138,11 +138,12 @@ class Case:
         """Load flow and machine state of operating point ``op`` (``plant``: a model for
         every machine; None: the case's per-machine models): the ``dfl loadflow --json``
         fields; number lists as numpy arrays (``seed_delta_deg`` with NaN where the case has none),
-        ``buses`` as a list of ``{name, v_pu, angle_deg}`` dicts."""
+        ``buses`` as a list of ``{name, v_pu, angle_deg}`` dicts, ``machines`` the machine
+        names in the order of the arrays."""
         v = json.loads(self._native.loadflow_json(op, plant))
         out: dict[str, Any] = {}
         for k, x in v.items():
-            if isinstance(x, list) and not any(isinstance(e, dict) for e in x):
+            if isinstance(x, list) and all(e is None or isinstance(e, (int, float)) for e in x):
                 out[k] = np.array([np.nan if e is None else e for e in x], dtype=float)
             else:
                 out[k] = x

@@ -308,13 +308,19 @@ impl Case {
             angle_ref,
         )?;
         let case = &self.inner;
-        let (r, library_seconds) = run(py, || {
+        let (r, summary, library_seconds) = run(py, || {
             let start = std::time::Instant::now();
             let spec = study::spec_from(case, op, &o, lam, t1, &arg_name)?;
             let r = simulate(case, &spec)?;
-            Ok((r, start.elapsed().as_secs_f64()))
+            let seconds = start.elapsed().as_secs_f64();
+            let summary = study::simulate_report(case, spec.law, &r);
+            Ok((r, summary, seconds))
         })?;
-        Ok(Run { r, library_seconds })
+        Ok(Run {
+            r,
+            summary,
+            library_seconds,
+        })
     }
 
     /// `dfl cct --json` as JSON text.
@@ -460,6 +466,8 @@ impl Case {
 #[pyclass(frozen, module = "dfl._native")]
 struct Run {
     r: SimResult,
+    /// The `dfl simulate --json` object.
+    summary: serde_json::Value,
     library_seconds: f64,
 }
 
@@ -497,13 +505,13 @@ impl Run {
 
     /// `dfl simulate --json` as JSON text.
     fn summary_json(&self) -> String {
-        study::simulate_summary(&self.r).to_string()
+        self.summary.to_string()
     }
 
     /// `dfl simulate --json` as a Python dict (what `json.loads(summary_json())` gives,
     /// built directly: no text in between).
     fn summary_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        json_to_py(py, &study::simulate_summary(&self.r))
+        json_to_py(py, &self.summary)
     }
 
     /// The `dfl simulate --out` CSV text.

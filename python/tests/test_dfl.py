@@ -67,6 +67,8 @@ def test_simulate_equals_cli_csv_and_json(case: dfl.Case, dfl_bin: str, tmp_path
     text = out.read_text()
     assert r.csv_text() == text
     assert r.summary == summary
+    assert r.summary["machines"] == case.machines
+    assert r.summary["field_drive"] == ["law proposed"] * len(case.machines)
     # The frame holds the same numbers: every float parses back to the same bits.
     lines = text.splitlines()
     ref = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
@@ -95,6 +97,8 @@ def test_loadflow_equals_cli(case: dfl.Case, dfl_bin: str) -> None:
     for k, v in ref.items():
         if isinstance(v, list) and v and isinstance(v[0], dict):
             assert lf[k] == v  # buses: [{name, v_pu, angle_deg}]
+        elif k == "machines":
+            assert lf[k] == v == case.machines
         elif isinstance(v, list):
             want = np.array([np.nan if x is None else x for x in v], dtype=float)
             np.testing.assert_array_equal(lf[k], want)

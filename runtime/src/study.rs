@@ -447,6 +447,22 @@ pub fn simulate_summary(r: &scenario::SimResult) -> Value {
     })
 }
 
+/// The `dfl simulate --json` object of a run of `case` under `law`: [`simulate_summary`]
+/// with `machines` (the machine names, in the order of the per-machine arrays) and
+/// `field_drive` (per machine what drives its field: `exciter <model>`, `law <name>` or
+/// `constant`, [`scenario::field_drives`]).
+pub fn simulate_report(case: &Case, law: crate::models::Law, r: &scenario::SimResult) -> Value {
+    let mut v = simulate_summary(r);
+    v["machines"] = json!(
+        case.machines
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect::<Vec<_>>()
+    );
+    v["field_drive"] = json!(scenario::field_drives(case, law));
+    v
+}
+
 /// Load flow and machine state of operating point `op` with the `plant` override (`None`:
 /// the case's per-machine models): the
 /// `dfl loadflow --json` object (`delta_deg`, `e_q_prime`, `e_f`, `p_e`, `q_e`, `v_t`,

@@ -643,10 +643,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
         write_svg(p, &power_angle_chart(title, &t, &d))?;
     }
     if a.json {
-        let mut v = study::simulate_summary(&r);
-        v["machines"] = json!(machines);
-        v["field_drive"] = json!(drives);
-        print_json(&v);
+        print_json(&study::simulate_report(&case, spec.law, &r));
     } else {
         let list: Vec<String> = machines
             .iter()
