@@ -865,9 +865,9 @@ def _f(x: Any) -> Any:
 
 
 def _num(x: Any) -> Any:
-    if isinstance(x, (np.floating, float)):
+    if isinstance(x, np.floating | float):
         return _f(x)
-    if isinstance(x, (np.integer, int)):
+    if isinstance(x, np.integer | int):
         return int(x)
     if x is None:
         return None
@@ -894,9 +894,9 @@ def device_dump(model: Any, i: int, ss: Any) -> dict[str, Any]:
             val = s.v[i] if np.ndim(s.v) else s.v
         except (TypeError, IndexError):
             continue
-        if isinstance(val, (complex, np.complexfloating)):
+        if isinstance(val, complex | np.complexfloating):
             services[name] = [_f(np.real(val)), _f(np.imag(val))]
-        elif isinstance(val, (float, int, np.floating, np.integer)):
+        elif isinstance(val, float | int | np.floating | np.integer):
             services[name] = _f(val)
     init = {}
     for name, var in list(model.states.items()) + list(model.algebs.items()):
