@@ -15,7 +15,8 @@ pub use dfl_model_api::{ControlLaw, MachineData, MachineModel};
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum Law {
-    /// `E_f` held at its pre-fault value.
+    /// No DFL law: the case's own exciters, governors and stabilizers (a machine without
+    /// an exciter holds `E_f` at its pre-fault value).
     None,
     /// Existing DFL law (4.14)/(4.15).
     Existing,
