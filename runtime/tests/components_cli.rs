@@ -1,8 +1,8 @@
 //! The case's exciters, governors and stabilizers on the command line: `dfl simulate` on
 //! the shipped IEEE 14 runs them (E_fd, P_m and `--states all` columns, at rest until a
 //! late disturbance), `--json` names the machines and what drives each field, a law with
-//! a governor is refused naming the machine, and a bad hand edit of a component names
-//! the file, line and field.
+//! a governor is refused naming the machine, a bad hand edit of a component names the
+//! file, line and field, and `dfl cct` runs the components.
 
 use serde_json::Value;
 use std::path::PathBuf;
@@ -255,5 +255,66 @@ fn a_bad_component_edit_names_file_line_and_field() {
             && e.contains("tgov1")
             && e.contains("hygov"),
         "{e}"
+    );
+}
+
+/// `dfl cct` runs the case's components: on Kundur's full models (EXDC2, TGOV1), the
+/// bisected bracket of a bus-7 fault from t = 1 s is tight, `dfl simulate` is stable when
+/// the fault clears at its lower end and unstable at its upper end, and the components
+/// change the answer (the same network with constant field voltage and mechanical power,
+/// `--no-components`, gives another critical time).
+#[test]
+fn cct_runs_the_case_components() {
+    let case = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases/kundur/kundur_full.toml")
+        .display()
+        .to_string();
+    let fault = [
+        "--fault-bus",
+        "7",
+        "--x-f",
+        "1e-4",
+        "--t0",
+        "1.0",
+        "--tend",
+        "5",
+    ];
+    let cct = |case: &str| -> (f64, f64) {
+        let mut args = vec!["cct", "--case", case, "--json"];
+        args.extend(fault);
+        let v: Value = serde_json::from_str(&stdout(&dfl(&args))).unwrap();
+        (
+            v["lower_s"].as_f64().unwrap(),
+            v["upper_s"].as_f64().unwrap(),
+        )
+    };
+    let (lo, hi) = cct(&case);
+    assert!(lo < hi && hi - lo < 1e-3, "bracket [{lo}, {hi}]");
+    assert!(lo > 1.1 && hi < 3.0, "critical clearing at [{lo}, {hi}] s");
+    for (t1, stable) in [(lo, true), (hi, false)] {
+        let t1 = t1.to_string();
+        let mut args = vec!["simulate", "--case", &case, "--json", "--t1", &t1];
+        args.extend(fault);
+        let v: Value = serde_json::from_str(&stdout(&dfl(&args))).unwrap();
+        assert_eq!(v["stable"], stable, "clearing at {t1} s");
+    }
+    // The same files without the components.
+    let bare = tmp("kundur_bare.toml");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/kundur");
+    let (raw, dyr) = (dir.join("kundur.raw"), dir.join("kundur_full.dyr"));
+    dfl(&[
+        "case",
+        "import",
+        raw.to_str().unwrap(),
+        "--dyr",
+        dyr.to_str().unwrap(),
+        "--no-components",
+        "--out",
+        bare.to_str().unwrap(),
+    ]);
+    let (lo_bare, hi_bare) = cct(bare.to_str().unwrap());
+    assert!(
+        (lo_bare - lo).abs() > 1e-3,
+        "components: [{lo}, {hi}]; none: [{lo_bare}, {hi_bare}]"
     );
 }
