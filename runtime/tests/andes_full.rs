@@ -21,8 +21,11 @@
 
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
+
+mod common;
+use common::{col, read_csv};
 
 const ANGLE_TOL_DEG: f64 = 0.05;
 const SPEED_TOL_PU: f64 = 1e-5;
@@ -53,25 +56,6 @@ fn case_file(system: &str) -> PathBuf {
         "kundur" => cases().join("kundur/kundur_full.toml"),
         s => panic!("no shipped case for {s}"),
     }
-}
-
-/// Header and rows of a CSV file of numbers.
-fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .filter(|l| !l.is_empty())
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
-}
-
-fn col(header: &[String], name: &str) -> usize {
-    header
-        .iter()
-        .position(|h| h == name)
-        .unwrap_or_else(|| panic!("no column {name}"))
 }
 
 /// Largest differences of one scenario: `[delta_coi deg, omega p.u., E_fd p.u., P_m p.u.]`

@@ -9,8 +9,11 @@
 
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
+
+mod common;
+use common::{col, read_csv};
 
 const ANGLE_TOL_DEG: f64 = 0.05;
 const LOADFLOW_TOL_PU: f64 = 1e-6;
@@ -26,25 +29,6 @@ fn reference_dir() -> PathBuf {
 fn manifest() -> Value {
     let text = std::fs::read_to_string(reference_dir().join("manifest.json")).unwrap();
     serde_json::from_str(&text).unwrap()
-}
-
-/// Header and rows of a CSV file of numbers.
-fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .filter(|l| !l.is_empty())
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
-}
-
-fn col(header: &[String], name: &str) -> usize {
-    header
-        .iter()
-        .position(|h| h == name)
-        .unwrap_or_else(|| panic!("no column {name}"))
 }
 
 /// The RAW and DYR files of a system.
