@@ -256,14 +256,18 @@ impl Instance {
         let mut rate = None;
         for (l, lim) in self.model.limiters.iter().enumerate() {
             let m = self.modes[l];
+            // A state held on a bound: its own non-windup limit's, or a moving limit's
+            // whose output (`lim.var`) follows it. An algebraic state sits on the bound.
+            let held = || {
+                if self.is_differential(i) {
+                    Row::Held
+                } else {
+                    Row::Bound(l, m == Mode::AtMax)
+                }
+            };
             if lim.held == Some(target) {
-                // The state a moving non-windup limit holds (its output is `lim.var`).
                 if m != Mode::Free {
-                    return if self.is_differential(i) {
-                        Row::Held
-                    } else {
-                        Row::Bound(l, m == Mode::AtMax)
-                    };
+                    return held();
                 }
                 continue;
             }
@@ -272,16 +276,11 @@ impl Instance {
             }
             match (lim.kind, m) {
                 (_, Mode::Free) => {}
-                (LimitKind::AntiWindupMoving, _) => return Row::Bound(l, m == Mode::AtMax),
-                (LimitKind::Clip, _) => return Row::Bound(l, m == Mode::AtMax),
-                (LimitKind::Cutoff, _) => return Row::Zero,
-                (LimitKind::AntiWindup, _) => {
-                    return if self.is_differential(i) {
-                        Row::Held
-                    } else {
-                        Row::Bound(l, m == Mode::AtMax)
-                    };
+                (LimitKind::Clip | LimitKind::AntiWindupMoving, _) => {
+                    return Row::Bound(l, m == Mode::AtMax);
                 }
+                (LimitKind::Cutoff, _) => return Row::Zero,
+                (LimitKind::AntiWindup, _) => return held(),
                 (LimitKind::Rate, _) => rate = Some(Row::Rate(l, m == Mode::AtMax)),
             }
         }
@@ -427,33 +426,26 @@ impl Instance {
         let lim = &self.model.limiters[l];
         let (lo, hi) = (sc.lo[l], sc.hi[l]);
         match lim.kind {
-            LimitKind::AntiWindup => {
-                let VarRef::State(i) = lim.var else {
-                    unreachable!("anti-windup limits act on states (checked by xtask)")
-                };
-                let x = sc.x[i];
-                match self.modes[l] {
-                    // Free: the state against its bounds; on a bound: the unlimited
-                    // rate's sign (f points inside: release).
-                    Mode::Free => [x - hi, x - lo],
-                    Mode::AtMax => [sc.f[i], 1.0],
-                    Mode::AtMin => [-1.0, sc.f[i]],
-                }
-            }
-            LimitKind::AntiWindupMoving => {
-                let Some(VarRef::State(i)) = lim.held else {
-                    unreachable!("a moving non-windup limit holds a state (checked by xtask)")
+            LimitKind::AntiWindup | LimitKind::AntiWindupMoving => {
+                // The state held on a bound: the limited state itself, or the one a moving
+                // limit's output follows.
+                let moving = lim.kind == LimitKind::AntiWindupMoving;
+                let held = if moving { lim.held } else { Some(lim.var) };
+                let Some(VarRef::State(i)) = held else {
+                    unreachable!("a non-windup limit holds a state (checked by xtask)")
                 };
                 let (x, f) = (sc.x[i], sc.f[i]);
                 match self.modes[l] {
-                    // Free: the output goes onto a bound when the held state (equal to the
-                    // output) is beyond it *and* its rate points outward, as ANDES's
-                    // anti-windup decides; a bound that falls faster than a just-released
-                    // output leaves the output free above it (no chattering). On a bound:
-                    // the state's rate read at the bound (release when inward).
-                    Mode::Free => [(x - hi).min(f), (x - lo).max(f)],
-                    Mode::AtMax => [sc.f[i], 1.0],
-                    Mode::AtMin => [-1.0, sc.f[i]],
+                    // Free: the state against its bounds. A moving limit's output goes onto
+                    // a bound only when the held state (equal to the output) is beyond it
+                    // *and* its rate points outward, as ANDES's anti-windup decides: a bound
+                    // that falls faster than a just-released output leaves the output free
+                    // above it (no chattering).
+                    Mode::Free if moving => [(x - hi).min(f), (x - lo).max(f)],
+                    Mode::Free => [x - hi, x - lo],
+                    // On a bound: the unlimited rate's sign (f points inside: release).
+                    Mode::AtMax => [f, 1.0],
+                    Mode::AtMin => [-1.0, f],
                 }
             }
             LimitKind::Clip | LimitKind::Rate | LimitKind::Cutoff => {
