@@ -682,10 +682,13 @@ impl Plant {
             )));
         }
         let any = components.iter().any(|c| !c.is_empty());
-        if any && law != Law::None {
-            let i = components.iter().position(|c| !c.is_empty()).unwrap_or(0);
+        if law != Law::None
+            && let Some(i) = components
+                .iter()
+                .position(|c| c.exciter.is_some() || c.stabilizer.is_some())
+        {
             return Err(PlantError::Shape(format!(
-                "law {} with control components (machine {}): the law replaces the exciter and is derived at constant P_m; use law none with components",
+                "law {} with an exciter or stabilizer on machine {}: the law drives the field voltage, so it runs with governors only; use law none for the machine's own exciter and stabilizer",
                 law.name(),
                 i + 1
             )));
@@ -1050,11 +1053,7 @@ impl Plant {
         let xo = m.x0;
         let mut x = M::X::zeros();
         x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
-        // A governor's output is P_m on the machine base.
-        let mut data = self.machines[i];
-        if let Some(k) = m.p_m {
-            data.p_m = y[k] * m.mva_ratio;
-        }
+        let data = machine_at(lay, &self.machines, i, y);
         let p = M::params(&data);
         let mut dx = M::X::zeros();
         M::rhs(&x, e_f, &net, &p, &mut dx);
@@ -1320,11 +1319,12 @@ impl Plant {
     ) {
         let frame = self.law_frame(y);
         for i in 0..self.layout.n_machines {
+            let data = machine_at(&self.layout, &self.machines, i, y);
             let lv = law_value::<L>(
                 &self.layout,
                 &self.signals[i],
                 &self.control[i],
-                &self.machines[i],
+                &data,
                 i,
                 y,
                 self.scratch.rates[i],
@@ -1356,6 +1356,27 @@ impl Plant {
                 jac[(eo + i, eo + i)] = 1.0;
                 if inside {
                     self.law_jacobian::<L>(i, eo, &lv, jac);
+                    if let Some(k) = self.layout.machines[i].p_m {
+                        // A governor's P_m: the laws are affine in P_m (it enters the
+                        // outer loop's P_e - P_m and the inner loop's reference alone
+                        // and linearly, never the denominator), so the difference of
+                        // the laws one unit apart is the exact column, times
+                        // d P_m / d y[k] = S_machine / S_system.
+                        let mut data1 = data;
+                        data1.p_m += 1.0;
+                        let lv1 = law_value::<L>(
+                            &self.layout,
+                            &self.signals[i],
+                            &self.control[i],
+                            &data1,
+                            i,
+                            y,
+                            self.scratch.rates[i],
+                            frame,
+                        );
+                        let ratio = self.layout.machines[i].mva_ratio;
+                        jac[(eo + i, k)] -= (lv1.nd[0] * lv1.inv - u) * ratio;
+                    }
                 }
             }
         }
@@ -1457,7 +1478,8 @@ impl Plant {
         let frame = self.law_frame(y);
         with_law!(self.law, L => {
             for i in 0..self.layout.n_machines {
-                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &self.machines[i], i, y, [0.0; 2], frame);
+                let data = machine_at(&self.layout, &self.machines, i, y);
+                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &data, i, y, [0.0; 2], frame);
                 if lv.guarded {
                     self.guard_hits += 1;
                 }
@@ -1477,6 +1499,17 @@ impl Plant {
         M::outputs(&x, &net, &p, &mut out);
         [out.as_ref()[M::P_E], out.as_ref()[M::Q_E]]
     }
+}
+
+/// Machine `i`'s data at `y`: with a governor its `P_m` is the governor's output `y[k]`
+/// (machine base) times `S_machine / S_system`, else the operating point's.
+fn machine_at(lay: &Layout, machines: &[MachineParams], i: usize, y: &[f64]) -> MachineParams {
+    let mut data = machines[i];
+    let m = &lay.machines[i];
+    if let Some(k) = m.p_m {
+        data.p_m = y[k] * m.mva_ratio;
+    }
+    data
 }
 
 /// Law `L` of machine `i` at `y`, from the measurements in `sg` (currents, `P_e`, `Q_e`

@@ -341,38 +341,24 @@ pub struct Prepared {
 }
 
 /// The control components the plant of `spec` runs on `case`'s machines: the case's
-/// exciters, governors and stabilizers ([`Case::machine_controls`]) under law none; under
-/// a law, which replaces every machine's exciter and stabilizer, none (a governor is
-/// refused: the plant does not run one together with a law). Empty when no machine runs
-/// a component.
+/// exciters, governors and stabilizers ([`Case::machine_controls`]) under law none;
+/// under a law, which replaces every machine's exciter and stabilizer, its governors
+/// (the law reads the governor's `P_m`). Empty when no machine runs a component.
 pub fn run_controls(case: &Case, law: Law) -> Result<Vec<MachineControls>> {
     if !case.has_components() {
         return Ok(Vec::new());
     }
+    let mut controls = case.machine_controls();
     if law != Law::None {
-        // A machine model the laws cannot drive is refused when the plant is built
-        // (that refusal comes first).
-        let lawful = case
-            .machines
-            .iter()
-            .all(|m| m.model.has_field() && m.model.supports_dfl_laws());
-        if let Some(m) = case
-            .machines
-            .iter()
-            .find(|m| m.governor.is_some())
-            .filter(|_| lawful)
-        {
-            return Err(Error::BadInput(format!(
-                "law {} with machine {}'s governor {}: the laws replace the exciter and stabilizer and are derived at constant P_m, and the plant does not run a governor together with a law; use --law none (the case's own controls), or remove the governor from machine {} in the case file",
-                law.name(),
-                m.name,
-                m.governor.as_ref().map_or("", |g| g.model.as_str()),
-                m.name
-            )));
+        for c in &mut controls {
+            c.exciter = None;
+            c.stabilizer = None;
         }
-        return Ok(Vec::new());
+        if controls.iter().all(MachineControls::is_empty) {
+            return Ok(Vec::new());
+        }
     }
-    Ok(case.machine_controls())
+    Ok(controls)
 }
 
 /// What drives each machine's field voltage in a run of `case` under `law` (machine
@@ -384,6 +370,18 @@ pub fn field_drives(case: &Case, law: Law) -> Vec<String> {
             (_, l) if l != Law::None => format!("law {}", l.name()),
             (Some(e), _) => format!("exciter {}", e.model),
             (None, _) => "constant".to_string(),
+        })
+        .collect()
+}
+
+/// What drives each machine's mechanical power in a run of `case` (machine order; the
+/// same under every law, which keeps the governors): `governor MODEL` or `constant`.
+pub fn mechanical_drives(case: &Case) -> Vec<String> {
+    case.machines
+        .iter()
+        .map(|m| match &m.governor {
+            Some(g) => format!("governor {}", g.model),
+            None => "constant".to_string(),
         })
         .collect()
 }
@@ -611,24 +609,29 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
         [v_inf.norm(), v_inf.arg()],
         spec.rate_form,
     )?;
-    // Without an infinite bus the laws measure angles and speeds from the centre of
-    // inertia (docs/case.md, "Angle reference of the laws").
+    let (_, g, b) = &prep.stages[0];
+    plant.set_network(g, b);
+    set_up_laws(prep, spec, &mut plant)?;
+    Ok(plant)
+}
+
+/// The laws' angle reference and anchoring on a plant in its first stage (components
+/// at rest). Without an infinite bus the laws measure angles and speeds from the centre
+/// of inertia (docs/case.md, "Angle reference of the laws") and aim their inner loop at
+/// the operating point's own output ([`Plant::anchor_laws`]): otherwise the two-axis
+/// model and the proposed law leave the closed loop with no equilibrium at rest. With
+/// an infinite bus the laws stay as the seed derives them (the angle absorbs the
+/// difference).
+fn set_up_laws(prep: &Prepared, spec: &SimSpec, plant: &mut Plant) -> Result<()> {
+    let case = &prep.case;
     if spec.law != Law::None && law_angle_reference(case) == LawAngleReference::CentreOfInertia {
         plant
             .set_law_reference(Some(coi_weights(case)))
             .map_err(Error::from)?;
-    }
-    let (_, g, b) = &prep.stages[0];
-    plant.set_network(g, b);
-    // Centre-of-inertia laws aim their inner loop at the operating point's own output
-    // (Plant::anchor_laws): otherwise the two-axis model and the proposed law leave the
-    // closed loop with no equilibrium at rest. With an infinite bus the laws stay as the
-    // seed derives them (the angle absorbs the difference).
-    if plant.law_reference().is_some() {
-        let y0 = initial_vector(prep, &plant);
+        let y0 = initial_vector(prep, plant);
         plant.anchor_laws(&y0).map_err(Error::from)?;
     }
-    Ok(plant)
+    Ok(())
 }
 
 /// Build the plant for a case prepared in the unreduced network form (no law), in its
@@ -759,6 +762,7 @@ pub fn build_plant_with_components(
     plant
         .init_components(&mut y0)
         .map_err(|e| named_machine(case, e))?;
+    set_up_laws(prep, spec, &mut plant)?;
     Ok(plant)
 }
 

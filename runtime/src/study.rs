@@ -450,7 +450,8 @@ pub fn simulate_summary(r: &scenario::SimResult) -> Value {
 /// The `dfl simulate --json` object of a run of `case` under `law`: [`simulate_summary`]
 /// with `machines` (the machine names, in the order of the per-machine arrays) and
 /// `field_drive` (per machine what drives its field: `exciter <model>`, `law <name>` or
-/// `constant`, [`scenario::field_drives`]).
+/// `constant`, [`scenario::field_drives`]) and `mechanical_drive` (what drives its `P_m`:
+/// `governor <model>` or `constant`, [`scenario::mechanical_drives`]).
 pub fn simulate_report(case: &Case, law: crate::models::Law, r: &scenario::SimResult) -> Value {
     let mut v = simulate_summary(r);
     v["machines"] = json!(
@@ -460,6 +461,7 @@ pub fn simulate_report(case: &Case, law: crate::models::Law, r: &scenario::SimRe
             .collect::<Vec<_>>()
     );
     v["field_drive"] = json!(scenario::field_drives(case, law));
+    v["mechanical_drive"] = json!(scenario::mechanical_drives(case));
     v
 }
 

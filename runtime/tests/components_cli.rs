@@ -1,7 +1,7 @@
 //! The case's exciters, governors and stabilizers on the command line: `dfl simulate` on
 //! the shipped IEEE 14 runs them (E_fd, P_m and `--states all` columns, at rest until a
-//! late disturbance), `--json` names the machines and what drives each field, a law with
-//! a governor is refused naming the machine, a bad hand edit of a component names the
+//! late disturbance), `--json` names the machines and what drives each field and each
+//! mechanical power, a law keeps the case's governors, a bad hand edit of a component names the
 //! file, line and field, and `dfl cct` runs the components.
 
 use serde_json::Value;
@@ -172,30 +172,81 @@ fn loadflow_and_simulate_json_name_the_machines() {
 }
 
 #[test]
-fn a_law_with_the_case_governors_is_refused_naming_the_machine() {
-    let o = dfl(&[
-        "simulate",
-        "--case",
-        &ieee14(),
-        "--plant",
-        "two-axis",
-        "--law",
-        "proposed",
+fn a_law_keeps_the_case_governors() {
+    // Kundur's full case on two-axis machines: each law replaces the EXDC2 exciters and
+    // reads the TGOV1 governors' P_m.
+    let kundur = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/kundur/kundur_full.toml");
+    let kundur = kundur.to_str().unwrap();
+    let csv = tmp("law-governor.csv");
+    let fault = [
         "--fault-bus",
-        "4",
+        "7",
         "--t0",
         "0.5",
         "--t1",
-        "0.55",
+        "0.6",
         "--tend",
-        "1",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
+        "3",
+    ];
+    let mut args = vec![
+        "simulate", "--case", kundur, "--plant", "two-axis", "--law", "proposed", "--json", "--out",
+    ];
+    args.push(csv.to_str().unwrap());
+    args.extend(fault);
+    let o = dfl(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["stable"], true, "{v}");
+    for k in 0..4 {
+        assert_eq!(v["field_drive"][k], "law proposed", "{v}");
+        assert_eq!(v["mechanical_drive"][k], "governor tgov1", "{v}");
+    }
+    let (header, rows) = common::read_csv(&csv);
+    for k in 1..=4 {
+        let c = common::col(&header, &format!("p_m_{k}"));
+        let (lo, hi) = rows
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, r| {
+                (a.0.min(r[c]), a.1.max(r[c]))
+            });
+        assert!(
+            hi - lo > 1e-3,
+            "G{k}: the governor's P_m stays at {lo}..{hi}"
+        );
+    }
+    // Without --json the drives are on stderr.
+    let mut args = vec![
+        "simulate",
+        "--case",
+        kundur,
+        "--plant",
+        "two-axis",
+        "--law",
+        "alternative",
+    ];
+    args.extend(fault);
+    let o = dfl(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
-        e.contains("law proposed with machine G1's governor tgov1") && e.contains("use --law none"),
+        e.contains("field voltage: G1: law alternative")
+            && e.contains("mechanical power: G1: governor tgov1"),
         "{e}"
     );
+    // GENROU has no law yet: refused naming the machine and the model.
+    let mut args = vec!["simulate", "--case", kundur, "--law", "proposed"];
+    args.extend(fault);
+    let o = dfl(&args);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("machine G1 (genrou model)"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn components_run_in_the_reduced_network_form_only() {
     // Components run in the reduced network form only.
     let o = dfl(&[
         "simulate",

@@ -250,15 +250,26 @@ fn shipped_cases_load_flow_reproduces_the_files_solution() {
 }
 
 /// The shipped cases with machine dynamics and an LQ controller for the laws: network,
-/// DYR (GENROU as two-axis, or one-axis with `--model one-axis`), `--controller` file,
-/// the TOML beside them.
-const CONTROLLED: [(&str, &str, &str, &str, DetailedAs); 4] = [
+/// DYR (GENROU as two-axis, or one-axis with `--model one-axis`, or kept), `--controller`
+/// file, the TOML beside them, whether the DYR's exciters, governors and stabilizers are
+/// kept (`kundur_lq.toml` leaves Kundur's out, so its law runs keep a constant `P_m`;
+/// `kundur_full.toml` keeps them).
+const CONTROLLED: [(&str, &str, &str, &str, DetailedAs, bool); 5] = [
+    (
+        "kundur/kundur.raw",
+        "kundur/kundur_full.dyr",
+        "kundur/lq_controller.toml",
+        "kundur/kundur_full.toml",
+        DetailedAs::Native,
+        true,
+    ),
     (
         "ieee39/ieee39_gencls.raw",
         "ieee39/ieee39_genrou.dyr",
         "ieee39/lq_controller.toml",
         "ieee39/ieee39_genrou.toml",
         DetailedAs::TwoAxis,
+        true,
     ),
     (
         "kundur/kundur.raw",
@@ -266,6 +277,7 @@ const CONTROLLED: [(&str, &str, &str, &str, DetailedAs); 4] = [
         "kundur/lq_controller.toml",
         "kundur/kundur_lq.toml",
         DetailedAs::TwoAxis,
+        false,
     ),
     (
         "wscc9/wscc9_gencls.raw",
@@ -273,6 +285,7 @@ const CONTROLLED: [(&str, &str, &str, &str, DetailedAs); 4] = [
         "wscc9/lq_controller.toml",
         "wscc9/wscc9_lq.toml",
         DetailedAs::TwoAxis,
+        true,
     ),
     (
         "wscc9/wscc9_gencls.raw",
@@ -280,6 +293,7 @@ const CONTROLLED: [(&str, &str, &str, &str, DetailedAs); 4] = [
         "wscc9/lq_controller.toml",
         "wscc9/wscc9_lq_one_axis.toml",
         DetailedAs::OneAxis,
+        true,
     ),
 ];
 
@@ -288,14 +302,13 @@ const CONTROLLED: [(&str, &str, &str, &str, DetailedAs); 4] = [
 /// machine, the controller file's notes (where weights and limits come from) in the header.
 #[test]
 fn controlled_shipped_cases_are_the_import_of_their_files() {
-    for (net, dyr, ctl, toml_path, detailed_as) in CONTROLLED {
+    for (net, dyr, ctl, toml_path, detailed_as, components) in CONTROLLED {
         let dir = cases_dir();
         let opts = ImportOptions {
             dyr: Some(dir.join(dyr)),
             controller: Some(dir.join(ctl)),
             detailed_as,
-            // Kundur's TGOV1 governors cannot run with a law: left out (README).
-            no_components: net.starts_with("kundur"),
+            no_components: !components,
             ..ImportOptions::default()
         };
         let imp = import_file(&dir.join(net), &opts).unwrap_or_else(|e| panic!("{e}"));
@@ -521,12 +534,8 @@ fn components_are_imported_and_round_trip() {
             && m.governor.as_ref().is_some_and(|g| g.model == "tgov1")
             && m.stabilizer.is_none()
     }));
-    let shipped = std::fs::read_to_string(cases_dir().join("kundur/kundur_full.toml")).unwrap();
-    assert_eq!(
-        body(&shipped),
-        body(&k.to_toml().unwrap()),
-        "kundur_full.toml is stale"
-    );
+    // kundur_full.toml is this import with a controller
+    // (controlled_shipped_cases_are_the_import_of_their_files).
     Case::load(cases_dir().join("kundur/kundur_full.toml")).unwrap();
 }
 

@@ -507,3 +507,169 @@ fn components_on_two_axis_and_one_axis_machines() {
         assert!(drift < 1e-8, "{kind:?}: drift {drift:e} over 5 s at rest");
     }
 }
+
+/// The TGOV1 governor of [`sexs_tgov1`] alone (under a law the exciter is the law's).
+fn tgov1_only(mva_ratio: f64) -> MachineControls {
+    let mut c = sexs_tgov1(mva_ratio);
+    c.exciter = None;
+    c
+}
+
+#[test]
+fn laws_with_governors_rest_and_match_finite_differences() {
+    // Every law on the one-axis and two-axis default study with a TGOV1 governor on each
+    // machine (machine 2 on a base half the system's): the law reads the governor's P_m,
+    // so its row has a P_m column (checked against central differences, with the law
+    // free and on a limit), and the operating point rests for 5 s.
+    for kind in [ModelKind::OneAxis, ModelKind::TwoAxis] {
+        for law in [Law::Existing, Law::Alternative, Law::Proposed] {
+            let what = format!("{kind:?}, law {}", law.name());
+            let case = Case::default_study();
+            let mut sp = spec(&case, law, 5.0);
+            sp.plant = Some(kind);
+            sp.op = "II".into();
+            let prep = prepare(&case, &sp).unwrap();
+            let controls = vec![tgov1_only(1.0), tgov1_only(0.5)];
+            let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+            assert!(plant.has_components(), "{what}");
+            let y0 = initial_vector(&prep, &plant);
+            // The laws' outputs equal P_e only on the one-axis model and for the
+            // existing and alternative laws: otherwise with the infinite bus the closed
+            // loop rests at other angles than the load flow's (Plant::anchor_laws),
+            // governors or not.
+            let rests = kind == ModelKind::OneAxis && law != Law::Proposed;
+            let mut f = vec![0.0; plant.n()];
+            plant.eval(&y0, &mut f, None);
+            let worst = f.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            assert!(
+                !rests || worst < 1e-10,
+                "{what}: residual at rest {worst:e}"
+            );
+            let g = plant.component_output(1, Role::Governor).unwrap();
+            let mut y = y0.clone();
+            for (k, v) in y.iter_mut().enumerate() {
+                *v += 0.01 * ((k as f64 * 1.3).cos() + 0.2);
+            }
+            // The governor's output away from its rest value, so that P_m differs from
+            // the operating point's.
+            y[g] += 0.05;
+            check_jacobian(&mut plant, &y, &format!("{what}, law free"));
+            plant.switch_limiter(0);
+            check_jacobian(&mut plant, &y, &format!("{what}, machine 1 on E_f,max"));
+            plant.switch_limiter(0);
+            if !rests {
+                continue;
+            }
+            let (r, y_end) = simulate_plant(&prep, &sp, plant, y0.clone()).unwrap();
+            assert!(r.stable, "{what}");
+            assert_eq!(r.limiter_switches, 0, "{what}");
+            let drift = y_end
+                .iter()
+                .zip(&y0)
+                .fold(0.0_f64, |a, (e, s)| a.max((e - s).abs()));
+            assert!(drift < 1e-8, "{what}: drift {drift:e} over 5 s at rest");
+        }
+    }
+}
+
+#[test]
+fn a_law_reads_its_governors_mechanical_power() {
+    // The default study's fault under the proposed law, with and without TGOV1 governors
+    // (one-axis machines). With governors, P_m falls while the machines speed up in the
+    // swings, and the law, which aims P_e at P_m, brings both machines back to rest at
+    // the post-fault operating point: the speed to zero and P_m to its reference (a
+    // constant reference and no load change: the droop ends where it began).
+    let case = Case::default_study();
+    let fault = case.fault("near-h1-0.66").unwrap().clone();
+    let mut sp = SimSpec::new(&case, "II", fault, Law::Proposed, Some(ModelKind::OneAxis));
+    sp.t_end = 20.0;
+    sp.out_step = 0.01;
+    let prep = prepare(&case, &sp).unwrap();
+    let plant =
+        build_plant_with_components(&prep, &sp, vec![tgov1_only(1.0), tgov1_only(1.0)]).unwrap();
+    let p_m0: Vec<f64> = plant.machines.iter().map(|m| m.p_m).collect();
+    let y0 = initial_vector(&prep, &plant);
+    let (r, _) = simulate_plant(&prep, &sp, plant, y0).unwrap();
+    assert!(r.stable);
+    let col = |name: &str| {
+        r.header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", r.header))
+    };
+    for (i, p0) in p_m0.iter().enumerate() {
+        let (pc, wc) = (
+            col(&format!("p_m_{}", i + 1)),
+            col(&format!("omega_{}", i + 1)),
+        );
+        let swing = r
+            .rows
+            .iter()
+            .map(|row| (row[pc] - p0).abs())
+            .fold(0.0, f64::max);
+        assert!(swing > 1e-3, "machine {}: P_m moved by {swing}", i + 1);
+        let last = r.rows.last().unwrap();
+        let speed = last[wc] - case.omega_0();
+        assert!(
+            speed.abs() < 1e-3,
+            "machine {}: speed deviation {speed} rad/s at the end",
+            i + 1
+        );
+        assert!(
+            (last[pc] - p0).abs() < 1e-4,
+            "machine {}: P_m {} at the end, reference {p0}",
+            i + 1,
+            last[pc]
+        );
+    }
+}
+
+#[test]
+fn laws_with_kundurs_governors_rest_at_the_load_flow_point() {
+    // The full Kundur case (no infinite bus: centre-of-inertia laws, anchored at the
+    // operating point) on two-axis machines under each law: its EXDC2 exciters give way
+    // to the law, its TGOV1 governors stay. The operating point is the closed loop's
+    // rest: residual, Jacobian and 10 s without disturbance.
+    let case =
+        Case::load(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/kundur/kundur_full.toml"))
+            .unwrap();
+    for law in [Law::Existing, Law::Alternative, Law::Proposed] {
+        let what = format!("law {}", law.name());
+        let mut sp = spec(&case, law, 10.0);
+        sp.plant = Some(ModelKind::TwoAxis);
+        let prep = prepare(&case, &sp).unwrap();
+        assert_eq!(prep.controls.len(), case.machines.len(), "{what}");
+        assert!(
+            prep.controls
+                .iter()
+                .all(|c| c.governor.is_some() && c.exciter.is_none() && c.stabilizer.is_none()),
+            "{what}: governors only"
+        );
+        let mut plant = dfl_runtime::scenario::build_plant(&prep, &sp).unwrap();
+        let y0 = initial_vector(&prep, &plant);
+        let mut f = vec![0.0; plant.n()];
+        plant.eval(&y0, &mut f, None);
+        let (k, worst) =
+            f.iter().enumerate().fold(
+                (0, 0.0_f64),
+                |a, (k, v)| if v.abs() > a.1 { (k, v.abs()) } else { a },
+            );
+        assert!(
+            worst < 1e-10,
+            "{what}: residual {worst:e} at {}",
+            plant.layout.name(k)
+        );
+        let mut y = y0.clone();
+        for (k, v) in y.iter_mut().enumerate() {
+            *v += 0.005 * ((k as f64 * 0.7).sin() + 0.1);
+        }
+        check_jacobian(&mut plant, &y, &what);
+        let (r, y_end) = simulate_plant(&prep, &sp, plant, y0.clone()).unwrap();
+        assert!(r.stable, "{what}");
+        let drift = y_end
+            .iter()
+            .zip(&y0)
+            .fold(0.0_f64, |a, (e, s)| a.max((e - s).abs()));
+        assert!(drift < 1e-8, "{what}: drift {drift:e} over 10 s at rest");
+    }
+}

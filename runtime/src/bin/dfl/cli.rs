@@ -651,6 +651,15 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
             .map(|(m, d)| format!("{m}: {d}"))
             .collect();
         eprintln!("field voltage: {}", list.join(", "));
+        let mech = dfl_runtime::scenario::mechanical_drives(&case);
+        if mech.iter().any(|d| d != "constant") {
+            let list: Vec<String> = machines
+                .iter()
+                .zip(&mech)
+                .map(|(m, d)| format!("{m}: {d}"))
+                .collect();
+            eprintln!("mechanical power: {}", list.join(", "));
+        }
         println!(
             "{}: max separation {:.3} deg{}",
             if r.stable { "stable" } else { "UNSTABLE" },
