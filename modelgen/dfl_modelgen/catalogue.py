@@ -262,6 +262,6 @@ def groups() -> list[Group]:
         gensal_group(),
         network_group(),
     ]
-    from . import controls, laws, lq
+    from . import controls, laws, lq, synthesis
 
-    return gs + laws.groups() + [lq.group()] + controls.groups()
+    return gs + laws.groups() + synthesis.groups() + [lq.group()] + controls.groups()

@@ -18,6 +18,7 @@ from . import (
     network,
     seedcheck,
     studycase,
+    synthesis,
     twoaxis_check,
 )
 from .printer import latex, latex_name, text
@@ -799,6 +800,7 @@ def build(groups: list[Any]) -> dict[str, Any]:
         sections.append(
             law_section(law, seed, s, ta, r1, extra if law.name == "proposed" else None)
         )
+    sections.append(synthesis_section())
     sections.append(lq_section(case))
     for c, _ in controls.declarations():
         if not c.kind.startswith("block_"):
@@ -855,4 +857,103 @@ def build(groups: list[Any]) -> dict[str, Any]:
         "sections": sections,
         "errata": errata,
         "errata_verdicts": [{"erratum": k, "verdict": v} for k, v in sorted(verdicts.items())],
+    }
+
+
+def synthesis_section() -> dict[str, Any]:
+    """The laws synthesized from each machine model (``--law exact``): relative degree,
+    input gain, domain, zero dynamics, the verdicts on the seed's laws, and what every
+    law reads and whether it is measurable at the terminals."""
+    syn = synthesis.cached()
+    ver = synthesis.verdicts()
+    eqs: list[dict[str, Any]] = []
+    checks: dict[str, Any] = {}
+    for sy in syn:
+        t_do = sy.model.p["t_do_prime"]
+        eqs.append(
+            eq(
+                "",
+                f"l_g_p_e_{sy.kind}",
+                rf"L_g P_e\big|_{{\text{{{sy.kind}}}}}",
+                f"L_g P_e ({sy.kind})",
+                algebra.normal(sy.den / t_do),
+                f"the law's domain: den = T'_do L_g P_e = {text(sy.den)} != 0 (the run-time "
+                "guard); relative degree 1.",
+            )
+        )
+        if sy.zero_states and sy.a_z.numel() == 1:
+            eqs.append(
+                eq(
+                    "",
+                    f"zero_dynamics_{sy.kind}",
+                    rf"A_z\big|_{{\text{{{sy.kind}}}}}",
+                    f"A_z ({sy.kind})",
+                    algebra.normal(sy.a_z),
+                    f"zero dynamics of {', '.join(sy.zero_states)} with P_e held by the law "
+                    "and the currents held.",
+                )
+            )
+        checks[sy.kind] = {
+            "relative_degree": 1,
+            "den": text(sy.den),
+            "zero_dynamics_states": ", ".join(sy.zero_states) or "none",
+            "zero_dynamics_kernel": (
+                f"law_exact_{sy.kind}::zero_dynamics ({len(sy.zero_states)} x "
+                f"{len(sy.zero_states)})"
+                if sy.zero_states
+                else "none"
+            ),
+        }
+    one = ver["flux_decay"]
+    a, e = one["equals_alternative_4_18"], one["equals_existing_4_15_under_its_rate_rule"]
+    two = ver["two_axis"]["equals_proposed_plus_uncancelled"]
+    checks["one_axis_equals_4_18"] = {k: v for k, v in a.items()}
+    checks["one_axis_equals_4_15_under_its_rate_rule"] = {k: v for k, v in e.items()}
+    checks["two_axis_equals_proposed_plus_uncancelled"] = {
+        k: (text(v) if k == "r" else v) for k, v in two.items()
+    }
+    verdict = (
+        "On the one-axis model the synthesized law is the alternative law (4.18): "
+        f"{'yes' if a['symbolic'] else 'no'} (symbolic; {a['points']} points, max abs diff "
+        f"{a['max_abs_diff']:.3g}); with the existing law's own-frame rate rule for the "
+        "currents it is the existing law (4.15): "
+        f"{'yes' if e['symbolic'] else 'no'} (symbolic; max abs diff {e['max_abs_diff']:.3g}). "
+        "On the two-axis model it is the proposed law plus the term the proposed law leaves "
+        f"uncancelled, -(r + T'_do dr/dt)/I_q with r = P_e - E_q I_q = {text(two['r'])}: "
+        f"{'yes' if two['symbolic'] else 'no'} (symbolic; max abs diff "
+        f"{two['max_abs_diff']:.3g})."
+    )
+    rows = [
+        "| law | model | reads | not measurable at the terminals |",
+        "|---|---|---|---|",
+    ]
+    notes: dict[str, str] = {}
+    for r in synthesis.measurement_rows():
+        rows.append(
+            f"| {r['law']} | {r['model']} | {', '.join(f'`{n}`' for n in r['reads'])} "
+            f"| {', '.join(f'`{n}`' for n in r['needs_observer']) or '-'} |"
+        )
+        for n, how in r["how"].items():
+            notes.setdefault(n, how)
+    how = "\n".join(f"- `{n}`: {h}" for n, h in sorted(notes.items()))
+    intro = (
+        "For each machine model with the field voltage E_f as input and its electrical "
+        "power P_e as output (the model's `p_e` output), with the terminal currents and "
+        "their rates j_d, j_q measured: dP_e/dt = L_f P_e + L_g P_e E_f along the model "
+        "(CasADi jacobians of P_e and the model's right-hand side), and the law E_f = "
+        "((v - (P_e - P_m))/T'_do - L_f P_e) / L_g P_e makes T'_do dP_e/dt = -(P_e - P_m) + v "
+        "exactly: the seed's linear design model (4.11)-(4.13) with its outer loop v = "
+        "-k_delta (delta - delta_0) - k_omega omega_dev - k_p (P_e - P_m), so the same gains "
+        "apply. The states besides delta, omega_dev and e_q_prime are its zero dynamics. "
+        "`--law exact` runs it on every model with a field.\n\n"
+        "What each law reads (states and measurements; parameters, gains and P_m aside) "
+        "and how each quantity is obtained at the machine:\n\n" + "\n".join(rows) + "\n\n" + how
+    )
+    return {
+        "id": "law_exact",
+        "title": "Laws synthesized from the machine models (--law exact)",
+        "intro": intro,
+        "equations": eqs,
+        "checks": checks,
+        "verdict": verdict,
     }

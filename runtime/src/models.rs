@@ -4,7 +4,8 @@
 //!
 //! Adding a machine model: one modelgen function (`modelgen/dfl_modelgen/models.py`),
 //! `cargo xtask gen`, a variant of [`ModelKind`] and one arm in [`with_model!`]; a law:
-//! one modelgen law, a variant of [`Law`] and one arm in [`with_law!`].
+//! one modelgen law, a variant of [`Law`] and one arm in [`with_law!`]; the synthesized
+//! law of a new model: one entry in `modelgen/dfl_modelgen/synthesis.py` and one arm.
 
 pub use crate::case::ModelKind;
 pub use dfl_model_api::{ControlLaw, MachineData, MachineModel};
@@ -24,6 +25,10 @@ pub enum Law {
     Alternative,
     /// Proposed (two-axis) DFL law of section 4.3.
     Proposed,
+    /// The feedback-linearizing law synthesized from each machine's own model
+    /// (`modelgen/dfl_modelgen/synthesis.py`): `T'_do dP_e/dt = -(P_e - P_m) + v` exactly
+    /// along the model, with measured current rates, on every model with a field.
+    Exact,
 }
 
 impl Law {
@@ -34,14 +39,33 @@ impl Law {
             Law::Existing => "existing",
             Law::Alternative => "alternative",
             Law::Proposed => "proposed",
+            Law::Exact => "exact",
         }
     }
     /// All laws, in command-line order.
-    pub const ALL: [Law; 4] = [Law::None, Law::Existing, Law::Alternative, Law::Proposed];
+    pub const ALL: [Law; 5] = [
+        Law::None,
+        Law::Existing,
+        Law::Alternative,
+        Law::Proposed,
+        Law::Exact,
+    ];
+    /// The seed's study: no control and the seed's three laws.
+    pub const SEED: [Law; 4] = [Law::None, Law::Existing, Law::Alternative, Law::Proposed];
     /// Whether the law measures the current derivatives `j_d`, `j_q` (from its
-    /// generated descriptor).
+    /// generated descriptors; the synthesized laws all do).
     pub fn needs_rates(self) -> bool {
-        crate::with_law!(self, L => L::MEASURES_RATES, false)
+        crate::with_law!(self, ModelKind::TwoAxis, L => L::MEASURES_RATES, false)
+    }
+    /// Whether the law can drive a machine on `model`: every law needs a field input;
+    /// the seed's three laws are derived for a source `E'_q` behind `x'_d` (one-axis,
+    /// two-axis), the synthesized law for every model with a field.
+    pub fn supports(self, model: ModelKind) -> bool {
+        match self {
+            Law::None => true,
+            Law::Exact => model.has_field(),
+            _ => model.supports_dfl_laws(),
+        }
     }
 }
 
@@ -127,25 +151,44 @@ macro_rules! with_model {
     };
 }
 
-/// Runs `$body` with the type alias `$l` for the generated descriptor of law `$law`,
-/// or evaluates `$none` for [`Law::None`]: the only dispatch on [`Law`].
+/// Runs `$body` with the type alias `$l` for the generated descriptor of law `$law` on a
+/// machine of model `$model` (the synthesized law has one per model; the seed's laws
+/// one for all), or evaluates `$none` for [`Law::None`] (and for the synthesized law on
+/// a model without a field, which no plant builds): the only dispatch on [`Law`].
 #[macro_export]
 macro_rules! with_law {
-    ($law:expr, $l:ident => $body:expr, $none:expr) => {
-        match $law {
-            $crate::models::Law::None => $none,
-            $crate::models::Law::Existing => {
+    ($law:expr, $model:expr, $l:ident => $body:expr, $none:expr) => {
+        match ($law, $model) {
+            ($crate::models::Law::None, _) => $none,
+            ($crate::models::Law::Existing, _) => {
                 type $l = ::dfl_generated::law_existing::Existing;
                 $body
             }
-            $crate::models::Law::Alternative => {
+            ($crate::models::Law::Alternative, _) => {
                 type $l = ::dfl_generated::law_alternative::Alternative;
                 $body
             }
-            $crate::models::Law::Proposed => {
+            ($crate::models::Law::Proposed, _) => {
                 type $l = ::dfl_generated::law_proposed::Proposed;
                 $body
             }
+            ($crate::models::Law::Exact, $crate::case::ModelKind::OneAxis) => {
+                type $l = ::dfl_generated::law_exact_flux_decay::ExactFluxDecay;
+                $body
+            }
+            ($crate::models::Law::Exact, $crate::case::ModelKind::TwoAxis) => {
+                type $l = ::dfl_generated::law_exact_two_axis::ExactTwoAxis;
+                $body
+            }
+            ($crate::models::Law::Exact, $crate::case::ModelKind::Genrou) => {
+                type $l = ::dfl_generated::law_exact_genrou::ExactGenrou;
+                $body
+            }
+            ($crate::models::Law::Exact, $crate::case::ModelKind::Gensal) => {
+                type $l = ::dfl_generated::law_exact_gensal::ExactGensal;
+                $body
+            }
+            ($crate::models::Law::Exact, $crate::case::ModelKind::Classical) => $none,
         }
     };
 }

@@ -335,7 +335,7 @@ impl Layout {
                 }
             }
             if law != Law::None {
-                m.law_x = with_law!(law, L => law_states::<L>(law, i, m)?, Vec::new());
+                m.law_x = with_law!(law, m.model, L => law_states::<L>(law, i, m)?, Vec::new());
             }
         }
         Ok(lay)
@@ -487,9 +487,9 @@ fn law_states<L: ControlLaw>(
     if !m.model.has_field() {
         return Err(err("the model has no field input (constant E'_q)".into()));
     }
-    if !m.model.supports_dfl_laws() {
+    if !law.supports(m.model) {
         return Err(err(format!(
-            "the DFL laws are derived for a source E'_q behind x'_d, and this model's source sits behind {} (law synthesis for it is not done)",
+            "the seed's DFL laws are derived for a source E'_q behind x'_d, and this model's source sits behind {} (law exact is synthesized from the model itself)",
             m.model.source_reactance()
         )));
     }
@@ -849,6 +849,36 @@ impl Plant {
         Ok(())
     }
 
+    /// Per machine, its law's own-input loop factor at `y`: the pivot of its `E_f`
+    /// equation once its own current-rate unknowns are eliminated (the Schur complement
+    /// of its `[E_f, j_d, j_q]` block of `dF/dy`; with eliminated rates, the `E_f`
+    /// diagonal). It is `1 - dE_f,law/dj dj/dE_f`: the law measures current rates that
+    /// its own field voltage drives (through the self admittance), and where the factor
+    /// vanishes, so does the network's input gain `L_g P_e`, and the law cannot be
+    /// solved for `E_f` (the law's domain on a network, beyond `den != 0`). Empty
+    /// without a law.
+    pub fn law_loop_factors(&mut self, y: &[f64]) -> Vec<f64> {
+        let Some(eo) = self.layout.ef else {
+            return Vec::new();
+        };
+        let n = self.layout.n;
+        let mut f = vec![0.0; n];
+        let mut jac = DMatrix::zeros(n, n);
+        self.eval(y, &mut f, Some(&mut jac));
+        (0..self.layout.n_machines)
+            .map(|i| {
+                let e = eo + i;
+                let Some(ro) = self.layout.rates else {
+                    return jac[(e, e)];
+                };
+                let idx = [e, ro + 2 * i, ro + 2 * i + 1];
+                let b = nalgebra::Matrix3::from_fn(|r, c| jac[(idx[r], idx[c])]);
+                let rr = b.fixed_view::<2, 2>(1, 1).determinant();
+                b.determinant() / rr
+            })
+            .collect()
+    }
+
     /// Change the controllers' target angles (rad), e.g. at fault inception.
     pub fn set_targets(&mut self, delta_0: &[f64]) {
         for (c, d) in self.control.iter_mut().zip(delta_0) {
@@ -910,7 +940,10 @@ impl Plant {
             self.current_rates(self.layout.rates, y, f, jac.as_deref_mut());
         }
         if let Some(eo) = self.layout.ef {
-            with_law!(self.law, L => self.law_block::<L>(eo, y, f, jac.as_deref_mut()), ());
+            let frame = self.law_frame(y);
+            for i in 0..self.layout.n_machines {
+                with_law!(self.law, self.models[i], L => self.law_row::<L>(i, eo, frame, y, f, jac.as_deref_mut()), ());
+            }
         }
         if let Some(jac) = jac.as_deref_mut() {
             let (lay, s) = (&self.layout, &self.scratch);
@@ -1309,16 +1342,18 @@ impl Plant {
         }
     }
 
-    /// Control law `L` with guard and limiter on every machine (algebraic `E_f` at `eo`).
-    fn law_block<L: ControlLaw>(
+    /// Control law `L` with guard and limiter on machine `i` (algebraic `E_f` at `eo`;
+    /// `frame` from [`Plant::law_frame`]).
+    fn law_row<L: ControlLaw>(
         &mut self,
+        i: usize,
         eo: usize,
+        frame: Option<[f64; 2]>,
         y: &[f64],
         f: &mut [f64],
-        mut jac: Option<&mut DMatrix<f64>>,
+        jac: Option<&mut DMatrix<f64>>,
     ) {
-        let frame = self.law_frame(y);
-        for i in 0..self.layout.n_machines {
+        {
             let data = machine_at(&self.layout, &self.machines, i, y);
             let lv = law_value::<L>(
                 &self.layout,
@@ -1349,7 +1384,7 @@ impl Plant {
             sg.u_law = u;
             sg.guarded = lv.guarded;
             sg.limited = !inside;
-            if let Some(jac) = jac.as_deref_mut() {
+            if let Some(jac) = jac {
                 for k in 0..self.layout.n {
                     jac[(eo + i, k)] = 0.0;
                 }
@@ -1476,16 +1511,16 @@ impl Plant {
             self.signals[i].q_e = q_e;
         }
         let frame = self.law_frame(y);
-        with_law!(self.law, L => {
-            for i in 0..self.layout.n_machines {
+        for i in 0..self.layout.n_machines {
+            with_law!(self.law, self.models[i], L => {
                 let data = machine_at(&self.layout, &self.machines, i, y);
                 let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &data, i, y, [0.0; 2], frame);
                 if lv.guarded {
                     self.guard_hits += 1;
                 }
                 self.signals[i].u_law = lv.nd[0] * lv.inv;
-            }
-        }, ());
+            }, ());
+        }
     }
 
     /// `[P_e, Q_e]` of machine `i` on model `M` at `y` (currents from `signals`).

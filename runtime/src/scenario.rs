@@ -295,6 +295,34 @@ pub(crate) fn restart<P: StudyPlant>(
     Ok(())
 }
 
+/// Below this own-input loop factor a failed run names the law's domain as the cause.
+const LAW_LOOP_EDGE: f64 = 0.05;
+
+/// After a failed step under a law: a note naming each machine whose law is at the edge
+/// of its domain at `y` (the last accepted point), where the law's own field voltage
+/// reaches its measured current rates with a loop factor near zero
+/// ([`Plant::law_loop_factors`]), or an empty string.
+fn law_domain_note<P: StudyPlant>(plant: &mut P, case: &Case, t: f64, y: &[f64]) -> String {
+    let factors = plant.law_loop_factors(y);
+    let edge: Vec<String> = factors
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| **d < LAW_LOOP_EDGE)
+        .map(|(i, d)| {
+            let name = case.machines.get(i).map_or("?", |m| m.name.as_str());
+            format!("machine {name} (loop factor {d:.3})")
+        })
+        .collect();
+    if edge.is_empty() {
+        return String::new();
+    }
+    format!(
+        "; at t = {t} s law {} is at or beyond the edge of its domain: {}: the law measures current rates its own field voltage drives, and where the network's input gain L_g P_e vanishes (loop factor 0) it cannot be solved for E_f",
+        plant.law().name(),
+        edge.join(", ")
+    )
+}
+
 /// An integrator error with the offending unknown named.
 fn integrator_error<P: StudyPlant>(
     plant: &P,
@@ -669,11 +697,9 @@ fn machine_inputs(
             m.model.name()
         )));
     }
-    if spec.law != Law::None
-        && let Some(m) = case.machines.iter().find(|m| !m.model.supports_dfl_laws())
-    {
+    if let Some(m) = case.machines.iter().find(|m| !spec.law.supports(m.model)) {
         return Err(Error::BadInput(format!(
-            "law {} cannot control machine {} ({} model): the DFL laws are derived for a source E'_q behind x'_d, and this model's source psi'' sits behind x''_d (law synthesis for it is not done); use --law none, or --plant one-axis or two-axis",
+            "law {} cannot control machine {} ({} model): the seed's DFL laws are derived for a source E'_q behind x'_d, and this model's source psi'' sits behind x''_d; use --law exact (synthesized from the model), --law none, or --plant one-axis or two-axis",
             spec.law.name(),
             m.name,
             m.model.name()
@@ -926,6 +952,11 @@ pub(crate) trait StudyPlant: DaeSystem {
     fn signals(&self) -> &[MachineSignals];
     fn guard_hits(&self) -> u64;
     fn unknown_name(&self, k: usize) -> String;
+    /// Per machine under a law, its law's own-input loop factor at `y`
+    /// ([`Plant::law_loop_factors`]); empty without a law.
+    fn law_loop_factors(&mut self, _y: &[f64]) -> Vec<f64> {
+        Vec::new()
+    }
     /// The timers of a profiled plant ([`crate::profile::Profiled`]); `None` otherwise.
     fn plant_times(&mut self) -> Option<&mut PlantTimes> {
         None
@@ -1042,6 +1073,9 @@ impl StudyPlant for Plant {
     }
     fn unknown_name(&self, k: usize) -> String {
         self.layout.name(k)
+    }
+    fn law_loop_factors(&mut self, y: &[f64]) -> Vec<f64> {
+        Plant::law_loop_factors(self, y)
     }
 }
 
@@ -1165,6 +1199,13 @@ fn run_final<P: StudyPlant>(
     let mut raw_t: Vec<f64> = Vec::with_capacity(grid.points().len());
     let mut raw_y: Vec<f64> = Vec::with_capacity(grid.points().len() * n_unknowns);
     let mut fbuf = vec![0.0; plant.n()];
+    // Under a law, the last output point (time, unknowns), where a failed run examines
+    // the law's domain (law_domain_note); allocated here, not in the step loop.
+    let watch_law = plant.law() != Law::None;
+    let mut last_point: (f64, Vec<f64>) = (
+        0.0,
+        Vec::with_capacity(if watch_law { n_unknowns } else { 0 }),
+    );
     let mut limiter_switches = 0usize;
     let mut limiter_restart = LimiterRestart::new(&plant);
     // The last output point: time and rotor angles (deg), overwritten in place.
@@ -1235,6 +1276,11 @@ fn run_final<P: StudyPlant>(
             // the stage (which evaluates the plant, busy in the integrator here).
             let out = integrate_section(&mut clock, &mut plant, &mut solver, |plant, solver| {
                 solver.integrate(plant, t, &mut y, t_stop, &mut grid, |tt, yy| {
+                    if watch_law {
+                        last_point.0 = tt;
+                        last_point.1.clear();
+                        last_point.1.extend_from_slice(yy);
+                    }
                     let sep = separation_of(yy, &deltas, theta_inf, include_inf);
                     max_sep = max_sep.max(sep);
                     last_t = Some(tt);
@@ -1256,11 +1302,17 @@ fn run_final<P: StudyPlant>(
                 })
             });
             let outcome = out.map_err(|e| {
-                integrator_error(
-                    &plant,
-                    format!("integration failed in stage {k} ({t_start} s to {t_stop} s)"),
-                    e,
-                )
+                let mut context =
+                    format!("integration failed in stage {k} ({t_start} s to {t_stop} s)");
+                if watch_law {
+                    let (tp, yp) = if last_point.1.is_empty() {
+                        (t, &y)
+                    } else {
+                        (last_point.0, &last_point.1)
+                    };
+                    context.push_str(&law_domain_note(&mut plant, &prep.case, tp, yp));
+                }
+                integrator_error(&plant, context, e)
             })?;
             if unstable_now || outcome.stopped {
                 stopped = unstable_now;

@@ -213,6 +213,11 @@ fn default_tolerance_agrees_with_tight_reference() {
     // without control), including the saturating, limiter-switching runs.
     for plant in [ModelKind::OneAxis, ModelKind::TwoAxis] {
         for law in Law::ALL {
+            // The synthesized two-axis law leaves its domain at this fault
+            // (law_synthesis.rs: the run fails naming the machine).
+            if law == Law::Exact && plant == ModelKind::TwoAxis {
+                continue;
+            }
             for t1 in [0.64, 0.66] {
                 let s = spec(&case, t1, law, plant);
                 let a = run(&case, &s);

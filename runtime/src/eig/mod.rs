@@ -166,14 +166,22 @@ pub struct Analysis {
     pub modes: Vec<Mode>,
     pub on_limit: Vec<OnLimit>,
     pub newton: NewtonReport,
+    /// The machine names, in the order of the per-machine vectors.
+    pub machine_names: Vec<String>,
+    /// Per machine, its law's own-input loop factor at the equilibrium
+    /// ([`Plant::law_loop_factors`]); empty without a law.
+    pub law_loop_factors: Vec<f64>,
 }
 
 impl Analysis {
-    /// `{"eigenvalues": [...], "on_limit": [...]}` (the command line's JSON contract).
+    /// `{"eigenvalues": [...], "on_limit": [...], "machines": [...], "law_loop_factors":
+    /// [...]}` (the command line's JSON contract).
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "eigenvalues": self.modes.iter().map(Mode::to_json).collect::<Vec<_>>(),
             "on_limit": self.on_limit,
+            "machines": self.machine_names,
+            "law_loop_factors": self.law_loop_factors,
         })
     }
 
@@ -261,7 +269,10 @@ pub fn analyze_prepared(prep: &Prepared, spec: &SimSpec, stage: EigStage) -> Res
         })
         .collect();
     let modes = modes(&a, &state_names)?;
+    let law_loop_factors = plant.law_loop_factors(&y);
     Ok(Analysis {
+        law_loop_factors,
+        machine_names: prep.case.machines.iter().map(|m| m.name.clone()).collect(),
         law: spec.law,
         plant_name: scenario::plant_name(&prep.case, None),
         stage,

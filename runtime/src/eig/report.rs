@@ -39,7 +39,7 @@ pub fn least_damped_section(
     );
     writeln!(s, "|---|---|---|---|---|---|---|");
     for op in ops {
-        for law in Law::ALL {
+        for law in Law::SEED {
             if law != Law::None && !plant.has_field() {
                 continue;
             }
@@ -104,7 +104,7 @@ mod tests {
             .lines()
             .filter(|l| l.starts_with("| I |") || l.starts_with("| II |"))
             .collect();
-        assert_eq!(rows.len(), 2 * Law::ALL.len(), "{s}");
+        assert_eq!(rows.len(), 2 * Law::SEED.len(), "{s}");
         for r in rows {
             let cells: Vec<&str> = r.split('|').map(str::trim).collect();
             let zeta: f64 = cells[5].parse().unwrap();

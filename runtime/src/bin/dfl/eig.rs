@@ -186,6 +186,18 @@ fn print_text(an: &eig::Analysis, op: &str, network: &str, cmp: Option<&LqCompar
         an.plant.n_diff(),
         an.plant.n() - an.plant.n_diff()
     );
+    if an.law != Law::None {
+        let list: Vec<String> = an
+            .machine_names
+            .iter()
+            .zip(&an.law_loop_factors)
+            .map(|(m, d)| format!("{m} {d:.3}"))
+            .collect();
+        println!(
+            "law own-input loop factors (1 - dE_f/dj dj/dE_f; 1: no loop, <= 0: beyond the law's network singularity): {}",
+            list.join(", ")
+        );
+    }
     if an.on_limit.is_empty() {
         if an.law != Law::None {
             println!("E_f on a limit: none (every law in the loop)");

@@ -425,7 +425,7 @@ pub fn cmd_reproduce(a: ReproduceArgs) -> Result<i32> {
     let mut jobs: Vec<(&str, f64, Law)> = Vec::new();
     for op in ["II", "I"] {
         for lambda in [0.005, 0.5, 0.99] {
-            for law in Law::ALL {
+            for law in Law::SEED {
                 jobs.push((op, lambda, law));
             }
         }
