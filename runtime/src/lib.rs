@@ -9,6 +9,7 @@ pub mod case;
 pub mod cct;
 pub mod control;
 pub mod controller;
+pub mod design;
 pub mod eig;
 pub mod error;
 pub mod fault_rules;

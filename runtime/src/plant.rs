@@ -1354,7 +1354,7 @@ impl Plant {
         jac: Option<&mut DMatrix<f64>>,
     ) {
         {
-            let data = machine_at(&self.layout, &self.machines, i, y);
+            let data = self.machines[i];
             let lv = law_value::<L>(
                 &self.layout,
                 &self.signals[i],
@@ -1391,27 +1391,6 @@ impl Plant {
                 jac[(eo + i, eo + i)] = 1.0;
                 if inside {
                     self.law_jacobian::<L>(i, eo, &lv, jac);
-                    if let Some(k) = self.layout.machines[i].p_m {
-                        // A governor's P_m: the laws are affine in P_m (it enters the
-                        // outer loop's P_e - P_m and the inner loop's reference alone
-                        // and linearly, never the denominator), so the difference of
-                        // the laws one unit apart is the exact column, times
-                        // d P_m / d y[k] = S_machine / S_system.
-                        let mut data1 = data;
-                        data1.p_m += 1.0;
-                        let lv1 = law_value::<L>(
-                            &self.layout,
-                            &self.signals[i],
-                            &self.control[i],
-                            &data1,
-                            i,
-                            y,
-                            self.scratch.rates[i],
-                            frame,
-                        );
-                        let ratio = self.layout.machines[i].mva_ratio;
-                        jac[(eo + i, k)] -= (lv1.nd[0] * lv1.inv - u) * ratio;
-                    }
                 }
             }
         }
@@ -1513,7 +1492,7 @@ impl Plant {
         let frame = self.law_frame(y);
         for i in 0..self.layout.n_machines {
             with_law!(self.law, self.models[i], L => {
-                let data = machine_at(&self.layout, &self.machines, i, y);
+                let data = self.machines[i];
                 let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &data, i, y, [0.0; 2], frame);
                 if lv.guarded {
                     self.guard_hits += 1;

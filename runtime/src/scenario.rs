@@ -371,7 +371,8 @@ pub struct Prepared {
 /// The control components the plant of `spec` runs on `case`'s machines: the case's
 /// exciters, governors and stabilizers ([`Case::machine_controls`]) under law none;
 /// under a law, which replaces every machine's exciter and stabilizer, its governors
-/// (the law reads the governor's `P_m`). Empty when no machine runs a component.
+/// (the law keeps the operating point's `P_m` as its reference). Empty when no machine
+/// runs a component.
 pub fn run_controls(case: &Case, law: Law) -> Result<Vec<MachineControls>> {
     if !case.has_components() {
         return Ok(Vec::new());

@@ -368,7 +368,15 @@ fn cli_json_contract_and_plot() {
     let v: Value = serde_json::from_str(&common::stdout(&o)).expect("one JSON object");
     let m = v.as_object().unwrap();
     let keys: Vec<&str> = m.keys().map(String::as_str).collect();
-    assert_eq!(keys, ["eigenvalues", "on_limit"]);
+    assert_eq!(
+        keys,
+        ["eigenvalues", "on_limit", "machines", "law_loop_factors"]
+    );
+    assert_eq!(m["machines"].as_array().unwrap().len(), 2);
+    // The existing law reads no current rate: no own-input loop.
+    for d in m["law_loop_factors"].as_array().unwrap() {
+        assert!((d.as_f64().unwrap() - 1.0).abs() < 1e-12, "{d}");
+    }
     let ev = m["eigenvalues"].as_array().unwrap();
     assert_eq!(ev.len(), 6);
     for e in ev {

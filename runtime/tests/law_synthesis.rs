@@ -245,11 +245,14 @@ fn on_genrou_the_closed_loop_holds_along_a_fault_trajectory() {
             let x = &y[m.x0..m.x0 + m.nx];
             let net = [plant.signals[i].i_d, plant.signals[i].i_q];
             let j = [y[ro + 2 * i], y[ro + 2 * i + 1]];
+            // The governor drives the machine's P_m; the law's reference is the
+            // operating point's (docs/case.md, "What runs").
             let g = plant
                 .component_output(i, dfl_model_api::Role::Governor)
                 .unwrap();
             let ratio = case.machines[i].mva_base.unwrap_or(case.base_mva) / case.base_mva;
             let mut data = plant.machines[i];
+            let p_m0 = data.p_m;
             data.p_m = y[g] * ratio;
             let p = Genrou::params(&data);
             let mut xs = [0.0; 6];
@@ -273,9 +276,9 @@ fn on_genrou_the_closed_loop_holds_along_a_fault_trajectory() {
             p_e_dot += yn[k] * j[0] + yn[k + ny] * j[1];
             let v = -c.k[0] * (y[m.delta] - d_coi - c.delta_0)
                 - c.k[1] * (y[m.omega] - w_coi)
-                - c.k[2] * (plant.signals[i].p_e - data.p_m);
+                - c.k[2] * (plant.signals[i].p_e - p_m0);
             // The anchored inner reference (Plant::anchor_laws) adds its offset to v.
-            let resid = data.t_do_prime * p_e_dot - (v + c.y_offset - (p_e - data.p_m));
+            let resid = data.t_do_prime * p_e_dot - (v + c.y_offset - (p_e - p_m0));
             worst = worst.max(resid.abs());
             checked += 1;
         }

@@ -518,9 +518,9 @@ fn tgov1_only(mva_ratio: f64) -> MachineControls {
 #[test]
 fn laws_with_governors_rest_and_match_finite_differences() {
     // Every law on the one-axis and two-axis default study with a TGOV1 governor on each
-    // machine (machine 2 on a base half the system's): the law reads the governor's P_m,
-    // so its row has a P_m column (checked against central differences, with the law
-    // free and on a limit), and the operating point rests for 5 s.
+    // machine (machine 2 on a base half the system's): the plant's Jacobian against
+    // central differences, with the law free and on a limit, and the operating point
+    // rests for 5 s.
     for kind in [ModelKind::OneAxis, ModelKind::TwoAxis] {
         for law in [Law::Existing, Law::Alternative, Law::Proposed] {
             let what = format!("{kind:?}, law {}", law.name());
@@ -573,12 +573,11 @@ fn laws_with_governors_rest_and_match_finite_differences() {
 }
 
 #[test]
-fn a_law_reads_its_governors_mechanical_power() {
-    // The default study's fault under the proposed law, with and without TGOV1 governors
-    // (one-axis machines). With governors, P_m falls while the machines speed up in the
-    // swings, and the law, which aims P_e at P_m, brings both machines back to rest at
-    // the post-fault operating point: the speed to zero and P_m to its reference (a
-    // constant reference and no load change: the droop ends where it began).
+fn a_law_with_governors_returns_to_rest() {
+    // The default study's fault under the proposed law with TGOV1 governors (one-axis
+    // machines): the governors move P_m in the swings, and the closed loop comes back to
+    // rest at the post-fault operating point, the speed at zero and P_m at its reference
+    // (a constant reference and no load change: the droop ends where it began).
     let case = Case::default_study();
     let fault = case.fault("near-h1-0.66").unwrap().clone();
     let mut sp = SimSpec::new(&case, "II", fault, Law::Proposed, Some(ModelKind::OneAxis));

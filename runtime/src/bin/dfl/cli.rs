@@ -63,6 +63,9 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Small-signal analysis: eigenvalues, damping and participation at a stage's equilibrium.
     Eig(crate::eig::EigArgs),
+    /// LQ weights for a law that maximize the closed loop's smallest electromechanical
+    /// damping ratio; writes a controller table.
+    Design(crate::design::DesignArgs),
     /// Contingency screening: the CCT of a fault at each branch end (or bus) per law.
     Screen(crate::screen::ScreenArgs),
     /// Reproduce the seed's Fig. 4.2 and 4.3 scenarios with a report.
@@ -498,6 +501,7 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Lq(a) => cmd_lq(a),
         Command::Sweep(a) => crate::sweep::cmd_sweep(a),
         Command::Eig(a) => crate::eig::cmd_eig(a),
+        Command::Design(a) => crate::design::cmd_design(a),
         Command::Screen(a) => crate::screen::cmd_screen(a),
         Command::Reproduce(a) => crate::reproduce::cmd_reproduce(a),
         Command::Bench(a) => crate::bench::cmd_bench(a),

@@ -87,58 +87,19 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         StageArg::Pre => EigStage::Pre,
         StageArg::Post => EigStage::Post,
     };
-    // The equilibria depend only on the post-fault network: the fault location and
-    // times below only satisfy the scenario's checks.
-    let fa = FaultArgs {
-        law: Law::None,
-        plant: a.plant,
-        t2: a.reclosed.then_some(1.2),
-        t0: 0.1,
-        line: a.line.clone(),
-        circuit: a.circuit,
-        fault_bus: None,
-        r_f: 0.0,
-        x_f: 0.0,
-        open: Vec::new(),
-        disturbance: None,
-        angle_ref: None,
-        tend: None,
-        rtol: scenario::DEFAULT_RTOL,
-        atol: scenario::DEFAULT_ATOL,
-        method: Default::default(),
-        // The linearization reads the reduced network's plant.
-        network: dfl_runtime::network_dae::NetworkForm::Reduced,
-    };
-    // The pre-fault equilibrium needs no faulted line: on a case without a fault
-    // scenario and without --line, a bus fault cleared without opening anything stands in
-    // (its post-fault network is the intact one).
-    let mut fa = fa;
-    let stand_in = (stage == EigStage::Pre && a.line.is_none() && case.faults.is_empty())
-        .then(|| case.buses.first().map(|b| b.name.clone()))
-        .flatten();
-    fa.fault_bus = stand_in.clone();
-    let fault = study::fault_from(&case, &fa.options(None), Some(0.5), 0.6, &flag)?;
-    let network = match (stage, a.reclosed) {
-        (EigStage::Pre, _) => "pre-fault network (intact)".to_string(),
-        (EigStage::Post, true) => format!(
-            "post-fault network (line {} circuit {} reclosed: intact)",
-            fault.line, fault.circuit
-        ),
-        (EigStage::Post, false) => format!(
-            "post-fault network (line {} circuit {} open)",
-            fault.line, fault.circuit
-        ),
-    };
+    let (specs, network) = linearization_specs(
+        &case,
+        &op,
+        &laws,
+        a.plant,
+        stage,
+        a.line.clone(),
+        a.circuit,
+        a.reclosed,
+    )?;
     note_override(&case, a.plant);
     let mut results = Vec::new();
-    for law in &laws {
-        let mut spec = SimSpec::new(&case, &op, fault.clone(), *law, a.plant);
-        spec.bus_fault = stand_in.as_ref().map(|bus| scenario::BusFault {
-            bus: bus.clone(),
-            r_f: 0.0,
-            x_f: 0.0,
-            open: Vec::new(),
-        });
+    for spec in specs {
         let an = eig::analyze(&case, &spec, stage)?;
         let cmp = eig::lq::compare(&an)?;
         results.push((an, cmp));
@@ -259,4 +220,75 @@ fn print_text(an: &eig::Analysis, op: &str, network: &str, cmp: Option<&LqCompar
             );
         }
     }
+}
+
+/// The specs whose `stage` equilibria `dfl eig` (and `dfl design`) linearize, one per law
+/// of `laws`, and the network's description.
+#[allow(clippy::too_many_arguments)]
+pub fn linearization_specs(
+    case: &dfl_runtime::case::Case,
+    op: &str,
+    laws: &[Law],
+    plant: Option<ModelKind>,
+    stage: EigStage,
+    line: Option<String>,
+    circuit: usize,
+    reclosed: bool,
+) -> Result<(Vec<SimSpec>, String)> {
+    // The equilibria depend only on the post-fault network: the fault location and
+    // times below only satisfy the scenario's checks.
+    let fa = FaultArgs {
+        law: Law::None,
+        plant,
+        t2: reclosed.then_some(1.2),
+        t0: 0.1,
+        line: line.clone(),
+        circuit,
+        fault_bus: None,
+        r_f: 0.0,
+        x_f: 0.0,
+        open: Vec::new(),
+        disturbance: None,
+        angle_ref: None,
+        tend: None,
+        rtol: scenario::DEFAULT_RTOL,
+        atol: scenario::DEFAULT_ATOL,
+        method: Default::default(),
+        // The linearization reads the reduced network's plant.
+        network: dfl_runtime::network_dae::NetworkForm::Reduced,
+    };
+    // The pre-fault equilibrium needs no faulted line: on a case without a fault
+    // scenario and without --line, a bus fault cleared without opening anything stands in
+    // (its post-fault network is the intact one).
+    let mut fa = fa;
+    let stand_in = (stage == EigStage::Pre && line.is_none() && case.faults.is_empty())
+        .then(|| case.buses.first().map(|b| b.name.clone()))
+        .flatten();
+    fa.fault_bus = stand_in.clone();
+    let fault = study::fault_from(case, &fa.options(None), Some(0.5), 0.6, &flag)?;
+    let network = match (stage, reclosed) {
+        (EigStage::Pre, _) => "pre-fault network (intact)".to_string(),
+        (EigStage::Post, true) => format!(
+            "post-fault network (line {} circuit {} reclosed: intact)",
+            fault.line, fault.circuit
+        ),
+        (EigStage::Post, false) => format!(
+            "post-fault network (line {} circuit {} open)",
+            fault.line, fault.circuit
+        ),
+    };
+    let specs = laws
+        .iter()
+        .map(|law| {
+            let mut spec = SimSpec::new(case, op, fault.clone(), *law, plant);
+            spec.bus_fault = stand_in.as_ref().map(|bus| scenario::BusFault {
+                bus: bus.clone(),
+                r_f: 0.0,
+                x_f: 0.0,
+                open: Vec::new(),
+            });
+            spec
+        })
+        .collect();
+    Ok((specs, network))
 }

@@ -3,6 +3,7 @@
 
 mod bench;
 mod cli;
+mod design;
 mod eig;
 mod import_cmd;
 mod reproduce;
