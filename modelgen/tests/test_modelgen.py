@@ -235,7 +235,7 @@ def test_mutated_damping_changes_erratum_1() -> None:
 
 def test_operating_point_residual_and_gain_table(files: dict[str, str]) -> None:
     """r = P_e - E_q I_q at the study's operating points and the gain-table analysis, as
-    computed for the reports (issue 10's quoted figures)."""
+    computed for the reports (the figures docs/physics.md quotes)."""
     rep = json.loads(files["report.json"])
     sec = {x["id"]: x for x in rep["sections"]}
     ops = sec["law_proposed"]["checks"]["r_at_operating_points"]

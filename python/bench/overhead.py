@@ -21,7 +21,7 @@
    alternating runs after one warm-up run of each, the cluster's start-up not counted),
    the results checked equal.
 
-Prints Markdown tables (the README quotes them). Machine-dependent: on a shared 2-core
+Prints Markdown tables (docs/python.md quotes them). Machine-dependent: on a shared 2-core
 machine the numbers move with the other load.
 """
 

@@ -279,7 +279,7 @@ mod tests {
 
     /// The state is an equilibrium of the reduced-network model: currents from the
     /// reduced network with the initial sources equal the machine's, P_e = P_m,
-    /// E_f = E_q, and (one-axis) the physics-notes pair formulas agree.
+    /// E_f = E_q, and (one-axis) the pair formulas of docs/physics.md, "Conventions", agree.
     fn check_equilibrium(case: &Case, eq: &Equilibrium) {
         let sources = eq.sources();
         let cur = eq.reduced.as_ref().unwrap().currents(&sources);

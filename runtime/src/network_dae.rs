@@ -56,7 +56,8 @@ pub enum NetworkForm {
 }
 
 /// Machine count from which [`NetworkForm::Auto`] takes the unreduced form (runs
-/// without a control law); see README, "Large systems", for the measured crossover.
+/// without a control law), about where the unreduced form overtakes the reduced one
+/// (docs/numerics.md, "Large systems").
 pub const AUTO_UNREDUCED_MIN_MACHINES: usize = 50;
 
 impl NetworkForm {

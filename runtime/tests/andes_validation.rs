@@ -1,4 +1,4 @@
-//! Validation against ANDES (issue 11, item 7): every scenario of
+//! Validation against ANDES on the classical cases: every scenario of
 //! `runtime/cases/reference/andes/manifest.json` (classical machines, constant-impedance
 //! loads, a three-phase bus fault cleared with optional branch openings) is replayed with
 //! `dfl simulate` on the same RAW + DYR files; the rotor angles relative to the centre of

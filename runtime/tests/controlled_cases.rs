@@ -1,4 +1,4 @@
-//! DFL control on cases without an infinite bus (issue 11, item 4): the laws measure
+//! DFL control on cases without an infinite bus: the laws measure
 //! angles and speeds from the centre of inertia (exact Jacobian, blind to a common
 //! rotation and drift), per-machine field-voltage limits, and the shipped controlled cases
 //! (WSCC 9, IEEE 39 and Kundur, GENROU as two-axis, LQ design) through `simulate`, `cct`,

@@ -1,4 +1,4 @@
-//! General networks (issue 11, item 2): slack machine, constant-power loads, shunts,
+//! General networks (docs/case.md): slack machine, constant-power loads, shunts,
 //! taps and phase shifters, branch status, machine bases, several machines per bus,
 //! timed events, islanding and the reduction without an infinite bus.
 
@@ -12,7 +12,7 @@ use num_complex::Complex64;
 
 const WSCC9: &str = include_str!("fixtures/wscc9_hand.toml");
 
-/// Bus `VM`, `VA` (deg) of `../shared/cases/wscc9_gencls.m`, buses 1..9.
+/// Bus `VM`, `VA` (deg) of `runtime/cases/wscc9/wscc9_gencls.m`, buses 1..9.
 const WSCC9_SOLUTION: [(f64, f64); 9] = [
     (1.04, 1.92536096e-16),
     (1.025, 9.35067113),

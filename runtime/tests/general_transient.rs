@@ -1,6 +1,6 @@
 //! Transients on the shipped general cases (slack machine, no infinite bus): bus faults
 //! cleared by opening a line, the CCT search, angles relative to the centre of inertia,
-//! islanding and the law checks (issue 11, items 2 and 3).
+//! islanding and the law checks.
 
 use dfl_runtime::case::Case;
 use dfl_runtime::scenario::coi_weights;

@@ -1,5 +1,5 @@
 //! `dfl case import` as a library: the shipped source files (`runtime/cases/*/`) convert
-//! to valid cases named as issue 11's contract says, round-trip through TOML, and their
+//! to valid cases named as docs/import.md says, round-trip through TOML, and their
 //! load flow reproduces the files' own solution (bus VM, VA).
 
 use std::path::{Path, PathBuf};
@@ -229,7 +229,7 @@ fn shipped_cases_load_flow_reproduces_the_files_solution() {
         // its VM/VA are not a converged solution of its own data: at the printed voltages
         // the PQ buses' mismatch is up to 4.7e-4 p.u. (and the slack's P 0.19 p.u. off its
         // PG). Its load flow is held to what that solution allows; WSCC 9 and IEEE 39 to
-        // issue 11's 1e-6 p.u. / 1e-4 deg.
+        // 1e-6 p.u. / 1e-4 deg.
         let (tol_v, tol_a) = if net.starts_with("kundur") {
             (1e-5, 3e-3)
         } else {

@@ -1,5 +1,5 @@
 //! Output that cannot be written: exit code 4, a message naming the path, and no partial
-//! or temporary file left behind (issue 15). The simulated mid-write failure (a full
+//! or temporary file left behind. The simulated mid-write failure (a full
 //! disk) is tested on `output::write_atomic_with` in the library.
 
 use std::path::{Path, PathBuf};

@@ -1,5 +1,5 @@
 //! `dfl lq --check-table` (runtime::lq_check) against the numbers modelgen computed for
-//! the derivation report (generated/ir/report.json), and issue 10's quoted figures.
+//! the derivation report (generated/ir/report.json), and the figures docs/physics.md quotes.
 
 use dfl_runtime::case::Case;
 use dfl_runtime::{init, lq_check};

@@ -67,7 +67,7 @@ fn every_method_agrees_with_radau5_to_the_tolerance() {
                 run.limiter_switches,
                 reference.limiter_switches
             );
-            // The accuracy bar, at the default tolerance.
+            // The accuracy bar (0.01 deg), at the default tolerance.
             assert!(d <= 0.01, "{} deviates {d} deg", method.name());
             assert_eq!(run.stable, reference.stable);
             assert!((run.max_separation_deg - reference.max_separation_deg).abs() < 0.01);

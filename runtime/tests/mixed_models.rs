@@ -1,4 +1,4 @@
-//! Mixed machine models in one case (issue 9): each machine keeps the model its case
+//! Mixed machine models in one case: each machine keeps the model its case
 //! entry names, and a mixed run equals the same machines run on uniform plants where
 //! that is exact. The study network is cut into two machines that each see only the
 //! infinite bus (the H1-H2 line removed, a second H1-INF circuit added), so the reduced network has no

@@ -1,4 +1,4 @@
-//! The two network forms (issue 12, "Large systems"): the Kron-reduced dense admittance
+//! The two network forms (docs/numerics.md, "Large systems"): the Kron-reduced dense admittance
 //! and the unreduced form (bus voltages as algebraic unknowns, sparse Jacobian, sparse
 //! LU) give the same trajectories, on WSCC 9 (classical), IEEE 39 with GENROU as
 //! two-axis, and a synthetic 30-machine case with a line fault and a bus fault.

@@ -1,4 +1,4 @@
-//! Input robustness (issue 5): every bad case value gets an error naming the file, line,
+//! Input robustness: every bad case value gets an error naming the file, line,
 //! field and value with exit code 2; flags are checked; output files are written
 //! atomically; runs are deterministic across runs and thread counts; a closed stdout
 //! does not panic; and a proptest mutating the default case never panics.

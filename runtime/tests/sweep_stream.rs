@@ -1,4 +1,4 @@
-//! Streaming sweeps (issue 15 item 2, issue 13's error rows): a sweep killed with SIGKILL
+//! Streaming sweeps and their error rows: a sweep killed with SIGKILL
 //! resumes to the same bytes as an uninterrupted run; memory does not grow with the
 //! grid; a failing scenario is an error row, not a failed sweep, unless `--fail-fast`.
 
@@ -338,10 +338,8 @@ fn short_runs(n_lambda: usize, n_t1: usize, out: &Path) -> (i64, Duration) {
     ])
 }
 
-/// CI-sized: 10^4 and 10^5 scenarios have the same peak memory (the rows stream out).
-/// Measured when this test was written: 14 444 KiB and 14 888 KiB (`ru_maxrss`); the previous
-/// implementation, which built a spec per scenario and kept every result, peaked at
-/// 22 676 KiB and 92 328 KiB on the same two sweeps.
+/// CI-sized: 10^4 and 10^5 scenarios have the same peak memory (the rows stream out, and no
+/// spec or result is kept per scenario); `--nocapture` prints both peaks.
 #[test]
 fn sweep_memory_does_not_grow_with_the_grid() {
     let small = tmp("rss-small.csv");
@@ -359,9 +357,8 @@ fn sweep_memory_does_not_grow_with_the_grid() {
     );
 }
 
-/// The issue's test: 10^6 short runs under a fixed peak RSS. Ignored by default: 634 s
-/// wall in a debug build on 2 threads of a busy 2-core machine (peak RSS 18 644 KiB), when
-/// measured; run with `--ignored`.
+/// 10^6 short runs under a fixed peak RSS. Ignored by default (minutes in a debug build);
+/// run with `--ignored`.
 #[test]
 #[ignore = "10^6 scenarios: minutes in a debug build; sweep_memory_does_not_grow_with_the_grid is the CI-sized check"]
 fn a_million_scenarios_stay_under_64_mb() {

@@ -512,7 +512,7 @@ fn ensure_venv_creates_and_stamps() {
 }
 
 /// A kernel parameter that is not a `MachineData` field fails generation, naming it
-/// (issue 9: the parameter struct is built from the case data by name).
+/// (the parameter struct is built from the case data by name).
 #[test]
 fn descriptor_parameter_name_mismatch_fails_generation() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../generated/ir");

@@ -1,34 +1,32 @@
-//! Every file in `../shared/cases/` (the public benchmark systems, see its README) parses;
-//! the RAW and MATPOWER versions of the same system agree record by record; the DYR
-//! records bind to their generators; skipped records are warned about by name.
+//! Every source file shipped in `runtime/cases/*/` (the public benchmark systems, see
+//! `runtime/cases/README.md`) parses; the RAW and MATPOWER versions of the same system agree
+//! record by record; the DYR records bind to their generators; skipped records are warned
+//! about by name.
 
 use std::path::{Path, PathBuf};
 
 use dfl_import::{MachineModel, Network, match_machines, read_dyr, read_network};
 
-/// `../shared/cases` beside the repository root (`DFL_SHARED_CASES` overrides), or `None`
-/// with a message when it is not there.
-fn shared_cases() -> Option<PathBuf> {
-    let dir = match std::env::var_os("DFL_SHARED_CASES") {
-        Some(d) => PathBuf::from(d),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/cases"),
-    };
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipped: {} is missing (set DFL_SHARED_CASES to the shared cases directory)",
-            dir.display()
-        );
-        None
-    }
+/// The systems shipped in `runtime/cases/`, one directory each.
+const SYSTEMS: [&str; 4] = ["wscc9", "kundur", "ieee39", "ieee14"];
+
+fn cases_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases")
+}
+
+/// A shipped source file by name: `runtime/cases/<system>/<name>`, the system being the
+/// name's stem up to its first `_` (`ieee39_genrou.dyr` -> `ieee39/`).
+fn shipped(name: &str) -> PathBuf {
+    let stem = Path::new(name).file_stem().unwrap().to_str().unwrap();
+    let system = stem.split('_').next().unwrap();
+    cases_dir().join(system).join(name)
 }
 
 #[test]
-fn every_shared_file_parses() {
-    let Some(dir) = shared_cases() else { return };
-    let mut names: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
+fn every_shipped_file_parses() {
+    let mut names: Vec<PathBuf> = SYSTEMS
+        .iter()
+        .flat_map(|system| std::fs::read_dir(cases_dir().join(system)).unwrap())
         .map(|e| e.unwrap().path())
         .collect();
     names.sort();
@@ -68,13 +66,12 @@ fn every_shared_file_parses() {
             _ => {}
         }
     }
-    assert_eq!(seen, 12, "files read in {}", dir.display());
+    assert_eq!(seen, 13, "files read in {}", cases_dir().display());
 }
 
 #[test]
 fn wscc9_raw_header_and_records() {
-    let Some(dir) = shared_cases() else { return };
-    let net = read_network(&dir.join("wscc9_gencls.raw")).unwrap();
+    let net = read_network(&shipped("wscc9_gencls.raw")).unwrap();
     assert_eq!(
         net.format,
         dfl_import::SourceFormat::PsseRaw { version: 33 }
@@ -166,10 +163,9 @@ fn assert_same_network(raw: &Network, m: &Network) {
 
 #[test]
 fn raw_and_matpower_versions_agree() {
-    let Some(dir) = shared_cases() else { return };
     for system in ["wscc9_gencls", "ieee39_gencls"] {
-        let raw = read_network(&dir.join(format!("{system}.raw"))).unwrap();
-        let m = read_network(&dir.join(format!("{system}.m"))).unwrap();
+        let raw = read_network(&shipped(&format!("{system}.raw"))).unwrap();
+        let m = read_network(&shipped(&format!("{system}.m"))).unwrap();
         assert_eq!(m.base_frequency_hz, None);
         assert_same_network(&raw, &m);
     }
@@ -177,8 +173,7 @@ fn raw_and_matpower_versions_agree() {
 
 #[test]
 fn dyr_machine_models_by_name_and_skipped_records_warned() {
-    let Some(dir) = shared_cases() else { return };
-    let dyr = read_dyr(&dir.join("kundur_full.dyr")).unwrap();
+    let dyr = read_dyr(&shipped("kundur_full.dyr")).unwrap();
     assert_eq!(dyr.machines.len(), 4);
     let MachineModel::Genrou(g) = &dyr.machines[2].model else {
         panic!("GENROU expected")
@@ -211,7 +206,7 @@ fn dyr_machine_models_by_name_and_skipped_records_warned() {
     );
     assert!(msgs[0].contains("kundur_full.dyr:"), "{}", msgs[0]);
 
-    let ieee14 = read_dyr(&dir.join("ieee14.dyr")).unwrap();
+    let ieee14 = read_dyr(&shipped("ieee14.dyr")).unwrap();
     let w: Vec<String> = ieee14.warnings.iter().map(|w| w.to_string()).collect();
     assert!(
         w.iter()
@@ -219,7 +214,7 @@ fn dyr_machine_models_by_name_and_skipped_records_warned() {
         "{w:#?}"
     );
 
-    let cls = read_dyr(&dir.join("wscc9_gencls.dyr")).unwrap();
+    let cls = read_dyr(&shipped("wscc9_gencls.dyr")).unwrap();
     assert_eq!(
         cls.machines
             .iter()
@@ -232,8 +227,7 @@ fn dyr_machine_models_by_name_and_skipped_records_warned() {
 
 #[test]
 fn raw_v32_switched_shunts_and_parallel_circuits() {
-    let Some(dir) = shared_cases() else { return };
-    let k = read_network(&dir.join("kundur.raw")).unwrap();
+    let k = read_network(&shipped("kundur.raw")).unwrap();
     assert_eq!(k.format, dfl_import::SourceFormat::PsseRaw { version: 32 });
     let circuits: Vec<&str> = k
         .branches
@@ -251,7 +245,7 @@ fn raw_v32_switched_shunts_and_parallel_circuits() {
     assert_eq!((t.r, t.x), (1e-3, 1.2e-2));
     assert_eq!(k.generators[0].mbase_mva, 900.0);
 
-    let n14 = read_network(&dir.join("ieee14.raw")).unwrap();
+    let n14 = read_network(&shipped("ieee14.raw")).unwrap();
     assert_eq!(n14.bus(9).unwrap().bs_mvar, 19.0);
     assert!(
         n14.warnings

@@ -300,7 +300,7 @@ mod tests {
         assert_eq!(g1.k_p, 55.4999);
         assert_eq!(c.simulation.t_end_s, 5.0);
         assert_eq!(c.stability.max_separation_deg, 180.0);
-        // Two-axis defaults: the physics-notes assumption.
+        // Two-axis defaults: the assumption of docs/physics.md, "The study system".
         let m = &c.machines[0];
         assert_eq!(m.x_q(), m.x_d_pu);
         assert_eq!(m.x_q_prime(), m.x_d_prime_pu);

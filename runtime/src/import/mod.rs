@@ -1,6 +1,6 @@
 //! `dfl case import`: a MATPOWER (`.m`) or PSS/E RAW (`.raw`) network, with machine
-//! dynamics from a DYR file, to an ordinary case ([`Case`]), following issue 11's
-//! contract: buses named by their number (`"7"`), branches `"FROM-TO"` (`"FROM-TO#CKT"`
+//! dynamics from a DYR file, to an ordinary case ([`Case`]), following the naming and
+//! conversion contract of docs/import.md: buses named by their number (`"7"`), branches `"FROM-TO"` (`"FROM-TO#CKT"`
 //! for parallel circuits), machines in the source file's generator order, machine data
 //! on their own MVA base (`mva_base`), loads constant power in the load flow, the slack
 //! bus's first generator the slack machine, the base frequency from the RAW header

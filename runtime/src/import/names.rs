@@ -1,4 +1,4 @@
-//! Names of imported elements (issue 11's contract): buses by their number in the source
+//! Names of imported elements (docs/import.md): buses by their number in the source
 //! file (`"7"`), branches `"FROM-TO"` and, where circuits between the same two buses are
 //! parallel, `"FROM-TO#CKT"`; machines `"G<bus>"`, or `"G<bus>#<id>"` where a bus has
 //! several generators.

@@ -1,4 +1,4 @@
-//! `dfl screen`: contingency screening (issue 11, item 6). For every branch (or the
+//! `dfl screen`: contingency screening. For every branch (or the
 //! given ones) a three-phase fault at each end cleared by opening the branch
 //! (`--faults line-ends`), or a fault at every bus cleared without opening anything
 //! (`--faults bus`); the CCT by bisection on t1 per law, in parallel with a progress
