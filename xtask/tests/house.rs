@@ -120,13 +120,17 @@ fn unfenced_lines(text: &str) -> Vec<&str> {
     out
 }
 
-/// The lines of `text` outside fenced code, inline code spans removed: links are only
-/// read from the prose.
+/// The lines of `text` outside fenced code, inline code spans removed (a span may go on
+/// over a line break, never past the end of a paragraph): links are only read from the
+/// prose.
 fn prose_lines(text: &str) -> Vec<String> {
     let mut out = Vec::new();
+    let mut in_code = false;
     for line in unfenced_lines(text) {
         let mut s = String::new();
-        let mut in_code = false;
+        if line.trim().is_empty() {
+            in_code = false;
+        }
         for c in line.chars() {
             if c == '`' {
                 in_code = !in_code;
