@@ -24,7 +24,7 @@ fn import_as(net: &str, dyr: Option<&str>, detailed_as: DetailedAs) -> Imported 
     let opts = ImportOptions {
         dyr: dyr.map(|d| dir.join(d)),
         detailed_as,
-        // The reduced Kundur cases are imported with --no-components (README).
+        // The reduced Kundur cases are imported with --no-components (runtime/cases/README.md).
         no_components: net.starts_with("kundur") && detailed_as != DetailedAs::Native,
         ..ImportOptions::default()
     };
@@ -294,7 +294,7 @@ fn controlled_shipped_cases_are_the_import_of_their_files() {
             dyr: Some(dir.join(dyr)),
             controller: Some(dir.join(ctl)),
             detailed_as,
-            // Kundur's TGOV1 governors cannot run with a law: left out (README).
+            // Kundur's TGOV1 governors cannot run with a law: left out (runtime/cases/README.md).
             no_components: net.starts_with("kundur"),
             ..ImportOptions::default()
         };
