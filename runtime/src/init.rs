@@ -325,7 +325,7 @@ mod tests {
                     epsilon = 1e-10
                 );
             } else {
-                // Pair formulas of the physics notes (E'_d = 0 everywhere).
+                // Pair formulas of docs/physics.md, "Conventions" (E'_d = 0 everywhere).
                 let n = sources.len();
                 let (mut iq, mut id) = (0.0, 0.0);
                 for jx in 0..n {

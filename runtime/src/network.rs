@@ -4,7 +4,7 @@
 //! # Frames
 //! Phasors are in the common network frame (the infinite bus at `angle_deg`, normally
 //! 0). A machine at rotor angle `delta` sees a network phasor `X` with d-q components
-//! given by `X_d + j X_q = j X e^{-j delta}` (physics notes), i.e.
+//! given by `X_d + j X_q = j X e^{-j delta}` (docs/physics.md), i.e.
 //! `X_q = Re(X e^{-j delta})`, `X_d = -Im(X e^{-j delta})`, and conversely
 //! `X = (X_q - j X_d) e^{j delta}`; see [`to_dq`] and [`from_dq`]. An EMF `E'_q` on the
 //! q axis is therefore the phasor `E'_q e^{j delta}`.

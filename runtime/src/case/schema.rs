@@ -155,7 +155,7 @@ pub enum ModelKind {
     Classical,
     /// One-axis flux-decay model, seed (4.1)-(4.4) (states `delta, omega_dev, e_q_prime`).
     OneAxis,
-    /// Two-axis model of the physics notes (states `delta, omega_dev, e_q_prime, e_d_prime`).
+    /// Two-axis model of docs/physics.md (states `delta, omega_dev, e_q_prime, e_d_prime`).
     TwoAxis,
     /// PSS/E GENROU: round rotor, subtransient, saturation of `|psi''|` (states `delta,
     /// omega_dev, e_q_prime, e_d_prime, psi_kd, psi_kq`); source behind `r_a + j x''_d`.

@@ -601,7 +601,7 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     }
     if loaded.infinite_bus.is_some() {
         println!(
-            "angles relative to the infinite bus; the seed's printed angles are not an equilibrium of its model (physics notes)"
+            "angles relative to the infinite bus; the seed's printed angles are not an equilibrium of its model (docs/physics.md)"
         );
     } else {
         println!("angles in the load flow's frame (the slack machine's bus at its given angle)");

@@ -718,7 +718,7 @@ fn figure_section(
     if plant == ModelKind::TwoAxis {
         writeln!(
             *rep,
-            "The two-axis plant uses the stated assumption x_q = x_d, x'_q = x'_d, T'_qo = 0.5 s (physics notes); \
+            "The two-axis plant uses the stated assumption x_q = x_d, x'_q = x'_d, T'_qo = 0.5 s (docs/physics.md); \
              the seed gives no two-axis data. The proposed law is built for this model: in steady state \
              E_q I_q = P_e only when x_q = x_d (erratum 5 in generated/derivations/errata.md).\n"
         );
