@@ -147,7 +147,7 @@ def two_axis_group() -> Group:
     m = models.two_axis()
     return _machine_group(
         m,
-        "Two-axis machine model (chapter 3 form, x_q, x'_q, T'_qo added; physics notes). "
+        "Two-axis machine model (chapter 3 form, x_q, x'_q, T'_qo added; docs/physics.md). "
         "The network sees E'_q and e_d_source = E'_d + (x'_q - x'_d) I_q behind x'_d. "
         "q_e = E'_q I_d - e_d_source I_q is the reactive power at that source.",
         "Two-axis dynamics: swing (4.1), (4.2), d- and q-axis transient EMFs.",

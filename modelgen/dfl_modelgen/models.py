@@ -2,13 +2,13 @@
 
 Equations are written once, against named symbols; parameters live in their own
 vector ``p`` (ANDES style), apart from the equations.  The machine sees the network
-only through its own d-q currents ``net = [i_d, i_q]`` (convention of the physics notes:
+only through its own d-q currents ``net = [i_d, i_q]`` (convention of docs/physics.md:
 ``I_q = sum_j E'_qj (G cos d_ij + B sin d_ij)``, ``I_d = sum_j E'_qj (G sin d_ij - B cos d_ij)``).
 
 Stator (armature) resistance ``r_a``.  Every model's source sits behind the impedance
 ``r_a + j x'_d`` (the network reduction's internal admittance is ``1/(r_a + j x'_d)``):
 ``V_t = E - (r_a + j x'_d) I_t`` in the network frame.  Mapped to the machine frame with
-``X_d + j X_q = j X e^{-j delta}`` (the physics notes) this is
+``X_d + j X_q = j X e^{-j delta}`` (docs/physics.md) this is
 
     V_d = E_d + x'_d I_q - r_a I_d,    V_q = E_q - x'_d I_d - r_a I_q,
 

@@ -1,6 +1,6 @@
 """Reduced network between internal nodes: pair currents and their time derivatives.
 
-The pair contribution is derived from complex arithmetic (physics notes):
+The pair contribution is derived from complex arithmetic (docs/physics.md):
 network-frame source ``E_j = (e_q,j - j e_d,j) e^{j delta_j}`` (from
 ``X_d + j X_q = j X e^{-j delta}``), current ``I_i = sum_j Y_ij E_j`` with
 ``Y_ij = G_ij + j B_ij``, machine frame ``I_d + j I_q = j I_i e^{-j delta_i}``.

@@ -389,7 +389,7 @@ def proposed_extra(
                 "r_steady",
                 r2_ss,
                 "two-axis steady state: zero iff x_q = x_d (symbolic), so zero at every "
-                "equilibrium with x_q = x_d (the physics notes' default two-axis assumption)",
+                "equilibrium with x_q = x_d (the default two-axis assumption of docs/physics.md)",
             ),
             eq(
                 "prop",

@@ -5,7 +5,7 @@ Readings (how the printed symbols are mapped onto the consistent plant):
 * ``literal``: I_d as printed in (4.7) (= -I_d of the consistent convention),
   omega absolute (omega_0 + omega_dev), lossless network Y'_ij = B_ij;
 * ``I_d (4.7), deviation speeds``; ``consistent I_d, absolute speeds``;
-* ``consistent``: I_d of the physics notes, omega = omega_dev.
+* ``consistent``: I_d of docs/physics.md, omega = omega_dev.
 The plant is always the consistent one (with G = 0 to match the lossless Y').
 Numbers: >= 1000 random points on the symbolic 3-machine + infinite-bus system,
 machine 1; points with |I_q,1| < 0.2 are skipped for laws that divide by I_q.
@@ -213,7 +213,7 @@ def rows(lw: dict[str, laws.Law], s: NSystem, v: SX) -> list[Row]:
             None,
             r"E_{q_i} = E'_{q_i} + (x_{d_i} - x'_{d_i}) I_{d_i}",
             lambda ns: ns.e_q,
-            "E_q = E'_q + (x_d - x'_d) I_d  (I_d of the physics notes)",
+            "E_q = E'_q + (x_d - x'_d) I_d  (I_d of docs/physics.md)",
             lambda ns: s.e_q_prime[0] + (s.x_d[0] - s.x_d_prime[0]) * s.i_d[0],
             "The physical definition (E_q, the EMF behind x_d, = E_f in steady state): "
             "not an erratum; it fails only with the printed (4.7) sign of I_d.",
