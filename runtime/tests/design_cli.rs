@@ -58,8 +58,8 @@ fn import_with(controller: &Path, out: &Path) {
 
 #[test]
 fn the_design_printed_is_the_design_written() {
-    // Kundur's shipped weights leave the proposed law under 5 % damping in one
-    // inter-area mode; the design raises it to the target.
+    // Kundur's shipped weights give the proposed law 6.6 % damping in one inter-area
+    // mode; the design raises it to 10 %.
     let ctl = tmp("proposed.toml");
     let case = cases().join("kundur/kundur_lq.toml");
     let o = dfl(&[
@@ -69,15 +69,15 @@ fn the_design_printed_is_the_design_written() {
         "--law",
         "proposed",
         "--min-damping",
-        "0.05",
+        "0.1",
         "--out",
         ctl.to_str().unwrap(),
     ]);
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(0), "{out}\n{}", stderr(&o));
-    assert!(out.contains("target damping ratio 0.05 reached"), "{out}");
+    assert!(out.contains("target damping ratio 0.1 reached"), "{out}");
     let (re, im, zeta) = first_after_mode(&out);
-    assert!(zeta >= 0.05, "{out}");
+    assert!(zeta >= 0.1, "{out}");
     let text = std::fs::read_to_string(&ctl).unwrap();
     assert!(text.starts_with("# Designed by"), "{text}");
     let imported = tmp("kundur_designed.toml");
@@ -109,7 +109,7 @@ fn the_design_printed_is_the_design_written() {
         .filter(|e| e["im"].as_f64().unwrap() > 1e-3)
         .filter_map(|e| e["damping_ratio"].as_f64())
         .fold(f64::INFINITY, f64::min);
-    assert!(least >= 0.05 - 1e-6, "least damping ratio {least}");
+    assert!(least >= 0.1 - 1e-6, "least damping ratio {least}");
 }
 
 #[test]
@@ -123,7 +123,7 @@ fn a_missed_target_is_said_and_exits_1() {
         "--law",
         "proposed",
         "--min-damping",
-        "0.05",
+        "0.5",
         "--max-evaluations",
         "1",
         "--out",
@@ -132,8 +132,8 @@ fn a_missed_target_is_said_and_exits_1() {
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(1), "{out}\n{}", stderr(&o));
     assert!(
-        out.contains("target damping ratio 0.05 not reached")
-            && out.contains("stays at damping ratio 0.0255"),
+        out.contains("target damping ratio 0.5 not reached")
+            && out.contains("stays at damping ratio 0.0663"),
         "{out}"
     );
     // Still written: the best found.

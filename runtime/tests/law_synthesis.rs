@@ -403,13 +403,13 @@ fn bus_fault_scenario() -> dfl_runtime::case::FaultScenario {
     }
 }
 
-/// The modes of `law` on IEEE 39 (GENROU data as two-axis, or on `plant`) at the
-/// pre-fault operating point, rightmost first.
+/// The modes of `law` on IEEE 39 (GENROU data as two-axis, or on `plant`) with the
+/// reference weights `Q = diag(500, 10, 1)` (`lq_reference.toml`) at the pre-fault
+/// operating point, rightmost first.
 fn ieee39_modes(law: Law, plant: Option<ModelKind>) -> Vec<dfl_runtime::eig::Mode> {
-    let case = Case::load(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee39/ieee39_genrou.toml"),
-    )
-    .unwrap();
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee39");
+    let mut case = Case::load(dir.join("ieee39_genrou.toml")).unwrap();
+    dfl_runtime::import::apply_controller_file(&mut case, &dir.join("lq_reference.toml")).unwrap();
     // The pre-fault equilibrium needs no fault: a bus fault that opens nothing stands in.
     let mut sp = SimSpec::new(&case, "base", bus_fault_scenario(), law, plant);
     sp.bus_fault = Some(dfl_runtime::scenario::BusFault {
@@ -436,7 +436,7 @@ fn rightmost(modes: &[dfl_runtime::eig::Mode]) -> num_complex::Complex64 {
 fn on_ieee39_the_exact_law_restores_the_designed_spectrum() {
     // The key figure of docs/laws.md, "The IEEE 39 question". On the two-axis machines
     // the alternative and proposed laws, which linearize E'_q I_q and E_q I_q rather
-    // than P_e there, are unstable with the shipped per-machine LQ weights; the law
+    // than P_e there, are unstable with the reference per-machine LQ weights; the law
     // synthesized for P_e with the same gains and the same centre-of-inertia reference
     // is stable, and its electromechanical modes are those of the designed chain: the
     // one-axis plant under the alternative law (which is the exact law there), the

@@ -108,37 +108,47 @@ pub fn import_file(path: &Path, opts: &ImportOptions) -> Result<Imported, Conver
     Ok(imp)
 }
 
+/// Replace `case`'s controller by the `[controller]` table of the TOML file `path` (as
+/// `dfl design` writes it) and validate the result: machine names, gains or LQ weights
+/// for every machine, limits. Returns the file's leading comment lines. On an error
+/// (naming the file, and the line or field) `case` is left as it was.
+pub fn apply_controller_file(case: &mut Case, path: &Path) -> Result<Vec<String>, ConvertError> {
+    let file = path.display().to_string();
+    let fail = |message: String| ConvertError::Controller {
+        file: file.clone(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
+    let parsed: ControllerFile = toml::from_str(&text).map_err(|e| {
+        let at = e
+            .span()
+            .map(|s| {
+                let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
+                format!("line {line}: ")
+            })
+            .unwrap_or_default();
+        fail(format!("{at}{}", e.message().trim_end()))
+    })?;
+    let mut with = case.clone();
+    with.controller = parsed.controller;
+    with.validate()
+        .map_err(|e| fail(format!("the controller does not fit the case: {e}")))?;
+    *case = with;
+    Ok(text
+        .lines()
+        .take_while(|l| l.starts_with('#'))
+        .map(|l| l.trim_start_matches('#').trim_end().to_string())
+        .collect())
+}
+
 impl Imported {
     /// Replace the case's controller by the `[controller]` table of the TOML file `path`
-    /// (its leading comment lines go into the written case's header) and validate the
-    /// result: machine names, gains or LQ weights for every machine, limits.
+    /// ([`apply_controller_file`]; its leading comment lines go into the written case's
+    /// header).
     pub fn set_controller(&mut self, path: &Path) -> Result<(), ConvertError> {
-        let file = path.display().to_string();
-        let fail = |message: String| ConvertError::Controller {
-            file: file.clone(),
-            message,
-        };
-        let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
-        let parsed: ControllerFile = toml::from_str(&text).map_err(|e| {
-            let at = e
-                .span()
-                .map(|s| {
-                    let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
-                    format!("line {line}: ")
-                })
-                .unwrap_or_default();
-            fail(format!("{at}{}", e.message().trim_end()))
-        })?;
-        self.case.controller = parsed.controller;
-        self.case
-            .validate()
-            .map_err(|e| fail(format!("the controller does not fit the case: {e}")))?;
-        self.sources.push(format!("{file} (controller data)"));
-        self.controller_notes = text
-            .lines()
-            .take_while(|l| l.starts_with('#'))
-            .map(|l| l.trim_start_matches('#').trim_end().to_string())
-            .collect();
+        self.controller_notes = apply_controller_file(&mut self.case, path)?;
+        self.sources
+            .push(format!("{} (controller data)", path.display()));
         Ok(())
     }
 }

@@ -83,14 +83,22 @@ pub struct CaseOpt {
     /// PSS/E DYR machine data for a .m or .raw --case.
     #[arg(long = "dyr", value_name = "F", requires = "case")]
     pub dyr: Option<PathBuf>,
+    /// Controller file (a `[controller]` table, as `dfl design` writes it) replacing the
+    /// case's controller.
+    #[arg(long = "controller", value_name = "F")]
+    pub controller: Option<PathBuf>,
 }
 
 impl CaseOpt {
     pub fn load(&self) -> Result<Case> {
-        match &self.case {
-            Some(p) => crate::import_cmd::load_case(p, self.dyr.as_deref()),
-            None => Ok(Case::default_study()),
+        let mut case = match &self.case {
+            Some(p) => crate::import_cmd::load_case(p, self.dyr.as_deref())?,
+            None => Case::default_study(),
+        };
+        if let Some(p) = &self.controller {
+            dfl_runtime::import::apply_controller_file(&mut case, p).map_err(|e| bad(e.to_string()))?;
         }
+        Ok(case)
     }
 }
 
