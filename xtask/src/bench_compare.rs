@@ -47,7 +47,7 @@ pub struct BenchOptions {
 }
 
 /// Largest angle error against the tight reference (deg) at which a setting counts as
-/// accurate enough: issue 4's "at max_dev_deg ≤ 0.01".
+/// accurate enough: the targets' "at max_dev_deg ≤ 0.01".
 pub const MAX_ERR_DEG: f64 = 0.01;
 
 /// Method names in the work-precision table (the script's names for CasADi).

@@ -1,5 +1,5 @@
 //! `cargo xtask soak [--minutes M]`: the randomized tests with many cases and the fuzz
-//! targets, for a set time; prints what ran and what it found (issue 15).
+//! targets, for a set time; prints what ran and what it found.
 //!
 //! A third of the time goes to the proptests (in rounds, each a `cargo test --release` of
 //! one property with `PROPTEST_CASES` sized from the previous round's rate, a fresh random

@@ -1,4 +1,4 @@
-"""ANDES' side of ``cargo xtask bench-compare --peer andes`` (issue 11, "Speed").
+"""ANDES' side of ``cargo xtask bench-compare --peer andes`` (``--system ieee39``).
 
     python bench_ieee39.py REFERENCE_CSV [--scenario NAME] [--repeat N] [--steps H1,H2,...]
 

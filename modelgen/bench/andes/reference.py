@@ -1,14 +1,14 @@
-"""Reference trajectories from ANDES for the peer-validation tests (issue 11, item 7).
+"""Reference trajectories from ANDES for the peer-validation tests of the classical cases.
 
     python reference.py [CASES_DIR] [--out DIR] [--step H] [--only NAME ...]
 
-Reads ``wscc9_gencls.raw/.dyr`` and ``ieee39_gencls.raw/.dyr`` from ``CASES_DIR`` (default:
-``../shared/cases`` relative to the repository root, i.e. beside the repository), solves
+Reads ``wscc9/wscc9_gencls.raw/.dyr`` and ``ieee39/ieee39_gencls.raw/.dyr`` from ``CASES_DIR``
+(default: the repository's ``runtime/cases``, the shipped copies), solves
 the load flow, and simulates the scenarios of ``SCENARIOS`` with ANDES' implicit trapezoidal
 method at a fixed step, all machines classical (``GENCLS``), loads converted to constant
 impedance at the solved voltage. After every switching event (fault on, fault off, branch
 opened) the network is re-solved with the states held (see ``resolve_network``) before the
-next step, which removes ANDES' stock post-event error (``../shared/cases/README.md``).
+next step, which removes ANDES' stock post-event error.
 
 Every run is repeated at half the step; the largest difference is the reference's own error
 bound, recorded in the manifest and checked against ``SELF_CONSISTENCY_LIMIT_DEG``.
@@ -41,7 +41,7 @@ from typing import Any
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[2]
-DEFAULT_CASES = REPO.parent / "shared" / "cases"
+DEFAULT_CASES = REPO / "runtime" / "cases"
 DEFAULT_OUT = REPO / "runtime" / "cases" / "reference" / "andes"
 PYCODE = HERE / ".pycode"
 
@@ -75,7 +75,7 @@ BOLTED_SENSITIVITY_LIMIT_DEG = 0.005
 @dataclass(frozen=True)
 class Scenario:
     name: str
-    system: str  # file stem in the cases folder
+    system: str  # folder in the cases directory (SYSTEMS gives the file stem)
     fault_bus: int
     t_fault: float
     t_clear: float
@@ -629,8 +629,8 @@ def main() -> int:
     systems_out: dict[str, Any] = {}
     tables: dict[str, Any] = {}
     for system, stem in SYSTEMS.items():
-        raw = read_raw(cases / f"{stem}.raw")
-        lf, ss = load_flow(cases, system, raw)
+        raw = read_raw(cases / system / f"{stem}.raw")
+        lf, ss = load_flow(cases / system, system, raw)
         machines, m_sys = machines_table(ss, raw)
         tables[system] = (raw, lf, machines, m_sys)
         branches = {}
@@ -676,10 +676,10 @@ def main() -> int:
             check(len(ckts) == 1, f"{sc.name}: branch {name} has circuits {ckts}")
             a, b = name.split("-")
             opened.append({"name": name, "from": int(a), "to": int(b), "ckt": ckts[0]})
-        run = simulate(cases, sc, step, order)
-        half = simulate(cases, sc, step / 2, order)
+        run = simulate(cases / sc.system, sc, step, order)
+        half = simulate(cases / sc.system, sc, step / 2, order)
         self_diff = max_angle_diff(run, half, m_sys)
-        stock = simulate(cases, sc, step, order, reinit=False)
+        stock = simulate(cases / sc.system, sc, step, order, reinit=False)
         stock_diff = max_angle_diff(run, stock, m_sys)
         check(
             self_diff["coi_deg"] < SELF_CONSISTENCY_LIMIT_DEG
@@ -730,7 +730,7 @@ def main() -> int:
             f"max separation {entry['max_separation_deg']:.2f} deg"
         )
         if sc.bolted:
-            tenth = simulate(cases, sc, step, order, x_f=sc.x_f / 10)
+            tenth = simulate(cases / sc.system, sc, step, order, x_f=sc.x_f / 10)
             sens = max_angle_diff(run, tenth, m_sys)
             check(
                 sens["coi_deg"] < BOLTED_SENSITIVITY_LIMIT_DEG

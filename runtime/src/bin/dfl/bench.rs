@@ -335,7 +335,7 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
         last = simulate_prepared(&prep, &spec)?;
     }
     // With a law, the uncontrolled study in the same run (alternating with the law's
-    // runs, so both see the same machine load): the ratio of issue 12's target 1.
+    // runs, so both see the same machine load): the controlled-to-uncontrolled ratio.
     let none_prep = match spec.law {
         Law::None => None,
         _ => {
