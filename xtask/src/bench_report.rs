@@ -1,28 +1,34 @@
-//! `cargo xtask bench-report`: runs every benchmark of the speed issue with the release
-//! `dfl` and writes the performance section of README.md (between
-//! `<!-- bench-report:start -->` and `<!-- bench-report:end -->`), naming the machine and
-//! the date, with one row per target: target | measured | met or missed (by how much).
+//! `cargo xtask bench-report`: runs every benchmark with the release `dfl` and writes the
+//! whole of `docs/performance.md` ([`PAGE`]; atomically, a temporary file renamed over it):
+//! the machine and the date of the run at the top, then one table of the targets, one row
+//! per target (target | measured | met or missed (by how much) | the exact command that
+//! produced the figure), then the details of each run, each under its command.
 //!
 //! Runs, each in its own process: `dfl bench --scenario study --json` (law none, then
 //! proposed, existing and alternative, each timing the uncontrolled study in the same run
-//! for issue 12's ratio; then none and proposed with `--method rodas5p`), `--scenario cct`
-//! (no control, then the proposed law), `--scenario sweep` (no control at 1 and 2 threads,
-//! then the proposed law at 2), `--scenario scaling --sizes 3,10,30,100`,
-//! `--scenario scaling --sizes 300` (alone, for its peak RSS; with a shorter `--tend` when
-//! the 5 s run would take more than about 30 s), `--scenario scaling --network unreduced
-//! --sizes 30,100,300,1000` on `--topology grid` and on `random` (issue 12's large-system
-//! rows: the grid's figures, the random topology's beside them), and the comparison of
-//! `cargo xtask bench-compare` (dfl and CasADi CVODES/IDAS in the same run) with its
-//! work-precision sweep over [`SWEEP_TOLERANCES`] (`--tolerances`), from which the
-//! accuracy target's row takes, for dfl and for CVODES, the fastest setting whose largest
-//! error against the tight reference is at most 0.01 deg.
+//! for the controlled-to-uncontrolled ratio; then none and proposed with `--method
+//! rodas5p`), `--scenario cct` (no control, then the proposed law), `--scenario sweep` (no
+//! control at 1 and 2 threads, then the proposed law at 2), `--scenario scaling --sizes
+//! 3,10,30,100`, `--scenario scaling --sizes 300` (alone, for its peak RSS; with a shorter
+//! `--tend` when the 5 s run would take more than about 30 s), `--scenario scaling
+//! --network unreduced --sizes 30,100,300,1000` on `--topology grid` and on `random` (the
+//! large-system rows: the grid's figures, the random topology's beside them), the
+//! comparison of `cargo xtask bench-compare` (dfl and CasADi CVODES/IDAS in the same run)
+//! with its work-precision sweep over [`SWEEP_TOLERANCES`] (`--tolerances`), from which the
+//! accuracy rows take, for dfl and for CVODES, the fastest setting whose largest error
+//! against the tight reference is at most 0.01 deg, and, when the ANDES venv of
+//! `modelgen/bench/andes/` exists, `cargo xtask bench-compare --peer andes --system
+//! ieee14-full` (the full IEEE 14 against ANDES; without the venv its row says how to
+//! create it). `--only` runs some of these groups ([`GROUPS`]); the others' rows say "not
+//! run".
 //!
 //! The study runs (law none and each law with Radau IIA), the CCT and the sweep with the
-//! proposed law run with `--profile`: under each issue-12 target they miss, a row gives
-//! the profile of that run ([`profile_row`], the phases of `dfl_runtime::profile` by
-//! share of the wall time) and the cut the target takes. Any other row can use
-//! [`profile_row`] on a run's `profile` object the same way.
+//! proposed law run with `--profile`: under each target they miss, a row gives the profile
+//! of that run ([`profile_row`], the phases of `dfl_runtime::profile` by share of the wall
+//! time) and the cut the target takes. Any other row can use [`profile_row`] on a run's
+//! `profile` object the same way.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -30,19 +36,35 @@ use anyhow::{Context, Result, bail};
 use dfl_numerics::fit::loglog_slope;
 use serde_json::Value;
 
+use crate::bench_andes::{self, FullComparison};
 use crate::bench_compare::{
     self, BenchOptions, CVODES, DFL, MAX_ERR_DEG, WpRow, describe_fastest, fastest_dfl_within,
     fastest_within, sci, tol,
 };
 use crate::python::tail;
 
-pub const START: &str = "<!-- bench-report:start -->";
-pub const END: &str = "<!-- bench-report:end -->";
+/// The page bench-report writes, relative to the repository root.
+pub const PAGE: &str = "docs/performance.md";
+
+/// The groups of runs `--only` selects from.
+pub const GROUPS: [&str; 7] = [
+    "study",
+    "cct",
+    "sweep",
+    "scaling",
+    "unreduced",
+    "compare",
+    "andes",
+];
+
+/// The header of the target table.
+pub const TARGET_HEADER: &str =
+    "| target | measured | met or missed | command |\n|---|---|---|---|\n";
 
 /// Relative tolerances of the report's work-precision sweep (absolute tolerance rtol/10).
 pub const SWEEP_TOLERANCES: [f64; 5] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7];
 
-/// Machine counts of the unreduced-form scaling runs (issue 12's large-system targets).
+/// Machine counts of the unreduced-form scaling runs (the large-system targets).
 pub const UNREDUCED_SIZES: &str = "30,100,300,1000";
 
 #[derive(Debug, Clone)]
@@ -61,10 +83,16 @@ pub struct ReportOptions {
     pub no_scipy: bool,
     /// Horizon of the N = 300 run; `None`: 5 s unless that is estimated above ~30 s.
     pub tend_300: Option<f64>,
-    /// Print the section instead of writing README.md.
+    /// Print the page instead of writing it.
     pub dry_run: bool,
     /// Relative tolerances of the bench-compare sweep (default [`SWEEP_TOLERANCES`]).
     pub tolerances: Vec<f64>,
+    /// The full IEEE 14 against ANDES: timed `dfl simulate` processes per tolerance and
+    /// timed ANDES runs per setting.
+    pub andes_dfl_runs: usize,
+    pub andes_repeat: usize,
+    /// The groups of [`GROUPS`] to run (empty: all).
+    pub only: Vec<String>,
 }
 
 fn run_dfl(dfl: &Path, root: &Path, args: &[&str]) -> Result<Value> {
@@ -179,25 +207,79 @@ pub fn accuracy_target(wp: Option<&[WpRow]>) -> (String, String) {
     (measured, format!("≤ 100 µs: {time}; ≥ 18×: {speed}"))
 }
 
-/// The target table of issue 12 (controlled runs as cheap as uncontrolled ones, the
-/// study near the limit, large systems sparse).
-pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
+/// The row of the full IEEE 14 against ANDES: (measured, verdict), judged on the
+/// comparison's headline row ([`bench_andes::headline`], ANDES at the 5 ms step).
+pub fn andes_full_target(r: &Result<FullComparison, String>) -> (String, String) {
+    let c = match r {
+        Ok(c) => c,
+        Err(e) => {
+            return (
+                e.lines().next().unwrap_or("").to_string(),
+                "not measured".into(),
+            );
+        }
+    };
+    let Some(h) = bench_andes::headline(&c.rows) else {
+        return ("no ANDES run".into(), "not measured".into());
+    };
+    let a = &h.andes;
+    let dfl = match &h.dfl {
+        Some(d) => format!(
+            "dfl {:.1} ms at rtol {} (max dev {} deg)",
+            d.median_s * 1e3,
+            tol(d.rtol),
+            sci(Some(d.max_err_deg))
+        ),
+        None => "no dfl tolerance as accurate".into(),
+    };
+    (
+        format!(
+            "{} ({dfl}; {}: {:.2} s, max dev {} deg vs its 1.25 ms run, {} deg vs dfl's tight run)",
+            h.ratio.map_or("-".into(), |r| format!("{r:.0}×")),
+            a.setting,
+            a.median_s,
+            sci(Some(a.max_err_deg)),
+            sci(Some(a.max_err_vs_dfl_deg))
+        ),
+        bench_andes::ratio_verdict(h.ratio),
+    )
+}
+
+/// The commands of the runs `keys` (fields of [`Measured`]) as a table cell.
+pub fn commands_cell(m: &Measured, keys: &[&str]) -> String {
+    let v: Vec<String> = keys
+        .iter()
+        .filter_map(|k| m.commands.get(k))
+        .map(|c| format!("`{c}`"))
+        .collect();
+    if v.is_empty() {
+        "-".into()
+    } else {
+        v.join("; ")
+    }
+}
+
+/// The target rows of the controlled runs (as cheap as uncontrolled ones), the study near
+/// the accuracy limit against CVODES, the CCT and sweep with the proposed law, and the
+/// large systems (sparse, unreduced form); a missed row followed by its run's profile.
+pub fn control_and_scale_rows(m: &Measured, wp: Option<&[WpRow]>) -> String {
     let ok = |r: &Result<Value, String>| r.as_ref().ok().cloned();
-    let mut s = String::from(
-        "The targets of issue 12:\n\n| target | measured | met or missed |\n|---|---|---|\n",
-    );
+    let mut s = String::new();
     // A missed row is followed by the profile of the run it measured, if that run was
     // profiled (`--profile`): where the time goes, and how much of it has to go.
-    let mut row = |t: &str, meas: String, v: String, prof: Option<String>| {
-        s.push_str(&format!("| {t} | {meas} | {v} |\n"));
+    let mut row = |keys: &[&str], t: &str, meas: String, v: String, prof: Option<String>| {
+        s.push_str(&format!(
+            "| {t} | {meas} | {v} | {} |\n",
+            commands_cell(m, keys)
+        ));
         if let Some(p) = prof.filter(|_| v.starts_with("missed") || v.contains(": missed")) {
             s.push_str(&p);
         }
     };
-    for (law, r) in [
-        ("proposed", &m.study_proposed),
-        ("existing", &m.study_existing),
-        ("alternative", &m.study_alternative),
+    for (law, key, r) in [
+        ("proposed", "study_proposed", &m.study_proposed),
+        ("existing", "study_existing", &m.study_existing),
+        ("alternative", "study_alternative", &m.study_alternative),
     ] {
         let v = ok(r);
         let ratio = v.as_ref().and_then(|v| num(v, "ratio_to_none"));
@@ -232,6 +314,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
             )
         });
         row(
+            &[key],
             &format!(
                 "study simulation, {law} law ≤ 1.5× the uncontrolled study, max_dev_deg ≤ 0.01"
             ),
@@ -248,6 +331,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
         _ => None,
     };
     row(
+        &["compare"],
         "study simulation, no control, ≥ 14× faster than CasADi CVODES, each at its fastest tolerance within 0.01 deg",
         match (d, c) {
             (Some(d), Some(c)) => format!(
@@ -277,6 +361,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
         .and_then(|v| num(v, "median_us"))
         .map(|u| u / 1000.0);
     row(
+        &["cct_proposed"],
         "one CCT to 0.1 ms with the proposed law ≤ 5 ms",
         format!(
             "{} ms ({} simulations)",
@@ -308,6 +393,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
             .and_then(|r| num(r, "seconds"))
     });
     row(
+        &["sweep_proposed"],
         &format!(
             "{}-scenario sweep with the proposed law ≤ 2 s on 2 threads",
             sw.as_ref()
@@ -357,6 +443,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
     };
     let n300_ms = at(&grid, 300, "seconds").map(|x| x * 1000.0);
     row(
+        &["scaling_grid", "scaling_random"],
         "N = 300, 5 s simulation ≤ 100 ms (unreduced form, grid topology)",
         format!(
             "{} ms{}",
@@ -368,6 +455,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
     );
     let n1000 = at(&grid, 1000, "seconds");
     row(
+        &["scaling_grid", "scaling_random"],
         "N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology)",
         format!("{} s{}", opt(n1000, 3), random_note(1000, 1.0, "s", 3)),
         verdict_max(n1000, 1.0, "s", 3),
@@ -376,6 +464,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
     let rss = |v: &Option<Value>| mb(v.as_ref().and_then(|v| num(v, "peak_rss_kb")));
     let (rss_grid, rss_random) = (rss(&grid), rss(&random));
     row(
+        &["scaling_grid", "scaling_random"],
         "peak RSS at N = 1000 ≤ 200 MB (the process that ran N = 30..1000)",
         format!(
             "{} MB (random topology {} MB)",
@@ -397,6 +486,7 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
     };
     let (e_grid, e_random) = (slope(&grid), slope(&random));
     row(
+        &["scaling_grid", "scaling_random"],
         &format!("per-step exponent against N ≤ 1.5, N = {UNREDUCED_SIZES} (unreduced form)"),
         format!(
             "{} grid topology ({} random)",
@@ -410,14 +500,13 @@ pub fn issue12_table(m: &Measured, wp: Option<&[WpRow]>) -> String {
 }
 
 /// The table of the unreduced-form scaling runs, both topologies.
-fn unreduced_section(grid: &Option<Value>, random: &Option<Value>) -> String {
+fn unreduced_section(grid: &Option<Value>, random: &Option<Value>, commands: &str) -> String {
     let mut s = String::new();
     if grid.is_none() && random.is_none() {
         return s;
     }
     s.push_str(&format!(
-        "\n**Scaling, unreduced form** (`dfl bench --scenario scaling --network unreduced \
-         --topology grid|random --sizes {UNREDUCED_SIZES}`, one process per topology; fault on \
+        "\n**Scaling, unreduced form** ({commands}; one process per topology; fault on \
          the first line, no control; J: nonzeros of the sparse Jacobian, L+U: of the LU factors \
          of its iteration matrix, COLAMD order):\n\n\
          | topology | N | time per simulation (s) | prepare (s) | steps | µs per step | LU factorizations | J nnz | L+U nnz |\n\
@@ -492,38 +581,16 @@ pub fn profile_row(
         _ => "no cut needed".into(),
     };
     Some(format!(
-        "| ↳ profile, {what} (`--profile`, {runs} profiled runs, {wall_us:.0} µs each; {:.0} % attributed) | {} | {take}{} |\n",
+        "| ↳ profile, {what} (`--profile`, {runs} profiled runs, {wall_us:.0} µs each; {:.0} % attributed) | {} | {take}{} | the run above |\n",
         100.0 * num(p, "attributed_share").unwrap_or(0.0),
         list.join("; "),
         note.map_or(String::new(), |n| format!("; {n}")),
     ))
 }
 
-/// Replaces the text between the markers of `readme` by `body`; adds a "## Performance"
-/// section with the markers at the end when they are absent.
-pub fn splice(readme: &str, body: &str) -> Result<String> {
-    match (readme.find(START), readme.find(END)) {
-        (Some(a), Some(b)) if a < b => {
-            let head = &readme[..a + START.len()];
-            let rest = &readme[b..];
-            Ok(format!(
-                "{head}\n{}{rest}",
-                body.trim_end().to_string() + "\n"
-            ))
-        }
-        (None, None) => {
-            let mut s = readme.trim_end().to_string();
-            s.push_str(&format!(
-                "\n\n## Performance\n\n{START}\n{}\n{END}\n",
-                body.trim_end()
-            ));
-            Ok(s)
-        }
-        _ => bail!("README.md: the bench-report markers are malformed ({START} ... {END})"),
-    }
-}
-
-fn write_atomic(path: &Path, text: &str) -> Result<()> {
+/// Writes `text` to `path` through a temporary file beside it, renamed over `path`: a
+/// reader sees the old page or the new one, never a part.
+pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
     let tmp = path.with_extension("md.bench-report.tmp");
     std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))?;
@@ -553,6 +620,10 @@ pub struct Measured {
     pub scaling_grid: Result<Value, String>,
     pub scaling_random: Result<Value, String>,
     pub compare: Result<(Value, Value), String>,
+    /// The full IEEE 14 against ANDES (`bench-compare --peer andes --system ieee14-full`).
+    pub andes_full: Result<FullComparison, String>,
+    /// The command of each run, by the name of its field here.
+    pub commands: BTreeMap<&'static str, String>,
     pub machine: String,
     pub date: String,
     pub loadavg: String,
@@ -591,11 +662,22 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     let dfl = bench_compare::build_dfl(root)?;
     let date = date_utc();
     let load = loadavg();
-    let e = |r: Result<Value>| r.map_err(|e| format!("{e:#}"));
+    let selected = |g: &str| o.only.is_empty() || o.only.iter().any(|x| x == g);
+    let skipped = || format!("not run (--only {})", o.only.join(","));
+    let mut commands: BTreeMap<&'static str, String> = BTreeMap::new();
+    // One `dfl` process of group `group`: its command is recorded under `key` (run or
+    // not), its JSON or why there is none returned.
+    let mut go = |key: &'static str, group: &str, args: &[&str]| -> Result<Value, String> {
+        commands.insert(key, format!("dfl {}", args.join(" ")));
+        if !selected(group) {
+            return Err(skipped());
+        }
+        run_dfl(&dfl, root, args).map_err(|e| format!("{e:#}"))
+    };
     let rep = o.repeat.to_string();
-    let study_none = e(run_dfl(
-        &dfl,
-        root,
+    let study_none = go(
+        "study_none",
+        "study",
         &[
             "bench",
             "--scenario",
@@ -605,11 +687,11 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "--profile",
             "--json",
         ],
-    ));
-    let study_law = |law: &str, method: &str| {
-        e(run_dfl(
-            &dfl,
-            root,
+    );
+    let mut study_law = |key: &'static str, law: &str, method: &str| {
+        go(
+            key,
+            "study",
             &[
                 "bench",
                 "--scenario",
@@ -623,17 +705,17 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
                 "--profile",
                 "--json",
             ],
-        ))
+        )
     };
-    let study_proposed = study_law("proposed", "radau5");
-    let study_existing = study_law("existing", "radau5");
-    let study_alternative = study_law("alternative", "radau5");
-    let study_none_rodas5p = study_law("none", "rodas5p");
-    let study_proposed_rodas5p = study_law("proposed", "rodas5p");
+    let study_proposed = study_law("study_proposed", "proposed", "radau5");
+    let study_existing = study_law("study_existing", "existing", "radau5");
+    let study_alternative = study_law("study_alternative", "alternative", "radau5");
+    let study_none_rodas5p = study_law("study_none_rodas5p", "none", "rodas5p");
+    let study_proposed_rodas5p = study_law("study_proposed_rodas5p", "proposed", "rodas5p");
     let crep = o.cct_repeat.to_string();
-    let cct = e(run_dfl(
-        &dfl,
-        root,
+    let cct = go(
+        "cct",
+        "cct",
         &[
             "bench",
             "--scenario",
@@ -644,10 +726,10 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             &crep,
             "--json",
         ],
-    ));
-    let cct_proposed = e(run_dfl(
-        &dfl,
-        root,
+    );
+    let cct_proposed = go(
+        "cct_proposed",
+        "cct",
         &[
             "bench",
             "--scenario",
@@ -661,11 +743,11 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "--profile",
             "--json",
         ],
-    ));
+    );
     let sc = o.scenarios.to_string();
-    let sweep_proposed = e(run_dfl(
-        &dfl,
-        root,
+    let sweep_proposed = go(
+        "sweep_proposed",
+        "sweep",
         &[
             "bench",
             "--scenario",
@@ -681,10 +763,10 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "--profile",
             "--json",
         ],
-    ));
-    let sweep = e(run_dfl(
-        &dfl,
-        root,
+    );
+    let sweep = go(
+        "sweep",
+        "sweep",
         &[
             "bench",
             "--scenario",
@@ -697,10 +779,10 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "3",
             "--json",
         ],
-    ));
-    let scaling = e(run_dfl(
-        &dfl,
-        root,
+    );
+    let scaling = go(
+        "scaling",
+        "scaling",
         &[
             "bench",
             "--scenario",
@@ -709,7 +791,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "3,10,30,100",
             "--json",
         ],
-    ));
+    );
     // N = 300: estimate the 5 s run from N = 100 and the fitted exponent (at least 3.5:
     // the dense factorizations dominate there and the fit over small N underestimates).
     let tend = o.tend_300.or_else(|| {
@@ -728,12 +810,12 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     if let Some(t) = &tend_s {
         args.extend(["--tend", t.as_str()]);
     }
-    let scaling_300 = e(run_dfl(&dfl, root, &args));
+    let scaling_300 = go("scaling_300", "scaling", &args);
     // The unreduced form up to N = 1000, one process per topology (its peak RSS is that
     // of the largest size, N = 1000, or more).
     // The grid run also profiles one more run of each size (`--profile`): the profile
     // rows under the N = 300 and N = 1000 targets.
-    let unreduced = |topology: &str| {
+    let mut unreduced = |key: &'static str, topology: &str| {
         let mut args = vec![
             "bench",
             "--scenario",
@@ -751,20 +833,65 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         if topology == "grid" {
             args.push("--profile");
         }
-        e(run_dfl(&dfl, root, &args))
+        go(key, "unreduced", &args)
     };
-    let scaling_grid = unreduced("grid");
-    let scaling_random = unreduced("random");
-    let compare = bench_compare::collect(&BenchOptions {
-        root: root.clone(),
-        repeat: o.compare_repeat,
-        casadi_repeat: o.casadi_repeat,
-        scipy_repeat: o.scipy_repeat,
-        no_scipy: o.no_scipy,
-        json: true,
-        tolerances: o.tolerances.clone(),
-    })
-    .map_err(|e| format!("{e:#}"));
+    let scaling_grid = unreduced("scaling_grid", "grid");
+    let scaling_random = unreduced("scaling_random", "random");
+    let tols: Vec<String> = o.tolerances.iter().map(|&r| tol(r)).collect();
+    commands.insert(
+        "compare",
+        format!(
+            "cargo xtask bench-compare --repeat {} --casadi-repeat {} --scipy-repeat {}{}{}",
+            o.compare_repeat,
+            o.casadi_repeat,
+            o.scipy_repeat,
+            if o.no_scipy { " --no-scipy" } else { "" },
+            if tols.is_empty() {
+                String::new()
+            } else {
+                format!(" --tolerances {}", tols.join(","))
+            }
+        ),
+    );
+    let compare = if selected("compare") {
+        bench_compare::collect(&BenchOptions {
+            root: root.clone(),
+            repeat: o.compare_repeat,
+            casadi_repeat: o.casadi_repeat,
+            scipy_repeat: o.scipy_repeat,
+            no_scipy: o.no_scipy,
+            json: true,
+            tolerances: o.tolerances.clone(),
+        })
+        .map_err(|e| format!("{e:#}"))
+    } else {
+        Err(skipped())
+    };
+    commands.insert(
+        "andes_full",
+        bench_andes::full_command(o.andes_dfl_runs, o.andes_repeat),
+    );
+    let andes_full = if !selected("andes") {
+        Err(skipped())
+    } else if !bench_andes::venv_python(root).exists() {
+        Err(format!(
+            "not run: no ANDES venv ({} not found); create it with `{}`",
+            bench_andes::venv_python(root)
+                .strip_prefix(root)
+                .unwrap_or(&bench_andes::venv_python(root))
+                .display(),
+            bench_andes::VENV_HOWTO
+        ))
+    } else {
+        bench_andes::collect_full(&bench_andes::AndesOptions {
+            root: root.clone(),
+            system: bench_andes::PeerSystem::Ieee14Full,
+            repeat: o.andes_dfl_runs,
+            andes_repeat: o.andes_repeat,
+            andes_steps: None,
+        })
+        .map_err(|e| format!("{e:#}"))
+    };
     Ok(Measured {
         study_none,
         study_proposed,
@@ -781,6 +908,8 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         scaling_grid,
         scaling_random,
         compare,
+        andes_full,
+        commands,
         machine: bench_compare::machine_description(),
         date,
         loadavg: load,
@@ -788,8 +917,8 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     })
 }
 
-/// The Markdown section (between the markers).
-pub fn section(m: &Measured) -> String {
+/// The whole of `docs/performance.md`.
+pub fn page(m: &Measured) -> String {
     let ok = |r: &Result<Value, String>| r.as_ref().ok().cloned();
     let none = ok(&m.study_none);
     let prop = ok(&m.study_proposed);
@@ -875,22 +1004,35 @@ pub fn section(m: &Measured) -> String {
 
     let mut s = String::new();
     s.push_str(&format!(
-        "Produced by `cargo xtask bench-report` on {} on {} ({}; load average {} at the start, \
-         the 2 cores shared with other work). Times are wall clock medians.\n\n",
+        "# Performance\n\n\
+         Written by `cargo xtask bench-report` (the whole page; do not edit it by hand). \
+         Run on {} on {} ({}; load average {} at the start, the cores shared with other \
+         work). Times are wall clock medians. Each figure names the command that produced \
+         it, run from the repository root (`dfl` is the release build \
+         `cargo build --release -p dfl-runtime --bin dfl`).\n\n## Targets\n\n",
         m.date, m.machine, m.rustc, m.loadavg
     ));
-    s.push_str(&issue12_table(m, wp.as_deref()));
-    s.push_str("\nThe targets of issue 4 (earlier):\n\n");
-    s.push_str("| target | measured | met or missed |\n|---|---|---|\n");
-    let mut row = |t: &str, meas: String, v: String| {
-        s.push_str(&format!("| {t} | {meas} | {v} |\n"));
+    s.push_str(TARGET_HEADER);
+    s.push_str(&control_and_scale_rows(m, wp.as_deref()));
+    let none_key = if cmp_dfl_us.is_some() {
+        "compare"
+    } else {
+        "study_none"
+    };
+    let mut row = |keys: &[&str], t: &str, meas: String, v: String| {
+        s.push_str(&format!(
+            "| {t} | {meas} | {v} | {} |\n",
+            commands_cell(m, keys)
+        ));
     };
     row(
+        &[none_key],
         "study simulation, no control ≤ 100 µs",
         format!("{} µs ({none_src})", opt(none_us, 1)),
         verdict_max(none_us, 100.0, "µs", 1),
     );
     row(
+        &["compare"],
         "… ≥ 18× faster than CasADi CVODES in the same run",
         match (ratio, cvodes_us) {
             (Some(r), Some(c)) => format!("{r:.2}× (CVODES {c:.1} µs)"),
@@ -899,6 +1041,7 @@ pub fn section(m: &Measured) -> String {
         verdict_min(ratio, 18.0, "×", 2),
     );
     row(
+        &[none_key],
         "… at max_dev_deg ≤ 0.01",
         format!(
             "{} deg",
@@ -908,16 +1051,19 @@ pub fn section(m: &Measured) -> String {
     );
     let (meas, verdict) = accuracy_target(wp.as_deref());
     row(
+        &["compare"],
         "study simulation, no control, at max_dev_deg ≤ 0.01: fastest dfl setting vs fastest CVODES setting",
         meas,
         verdict,
     );
     row(
+        &["study_proposed"],
         "study simulation, proposed law ≤ 200 µs",
         format!("{} µs", opt(prop_us, 1)),
         verdict_max(prop_us, 200.0, "µs", 1),
     );
     row(
+        &["cct"],
         "one CCT to 0.1 ms ≤ 3 ms",
         format!(
             "{} ms ({} simulations)",
@@ -929,6 +1075,7 @@ pub fn section(m: &Measured) -> String {
         verdict_max(cct_us.map(|u| u / 1000.0), 3.0, "ms", 2),
     );
     row(
+        &["sweep"],
         &format!(
             "{}-scenario sweep ≤ 1 s on 2 threads",
             sweep
@@ -947,11 +1094,13 @@ pub fn section(m: &Measured) -> String {
         verdict_max(sweep2, 1.0, "s", 3),
     );
     row(
+        &["scaling"],
         "N = 100, 5 s simulation ≤ 100 ms",
         format!("{} ms", opt(n100.map(|x| x * 1000.0), 1)),
         verdict_max(n100.map(|x| x * 1000.0), 100.0, "ms", 1),
     );
     row(
+        &["scaling", "scaling_300"],
         "per-step exponent against N, network part (one residual evaluation) ≤ 2",
         format!(
             "{} (Jacobian evaluation: {})",
@@ -961,6 +1110,7 @@ pub fn section(m: &Measured) -> String {
         verdict_max(residual_exponent, 2.0, "", 2),
     );
     row(
+        &["scaling", "scaling_300"],
         "per-step exponent against N, whole step (reported: includes the O(N^3) factorizations)",
         format!(
             "{} (all sizes; {} for N ≥ 30)",
@@ -970,11 +1120,13 @@ pub fn section(m: &Measured) -> String {
         "-".to_string(),
     );
     row(
+        &["study_none"],
         "peak RSS of the study simulation ≤ 20 MB",
         format!("{} MB", opt(rss_study, 1)),
         verdict_max(rss_study, 20.0, "MB", 1),
     );
     row(
+        &["scaling_300"],
         "peak RSS of N = 300 (reported, no target)",
         format!(
             "{} MB{}",
@@ -982,6 +1134,18 @@ pub fn section(m: &Measured) -> String {
             tend_300.map_or(String::new(), |t| format!(" (horizon {t} s)"))
         ),
         "-".into(),
+    );
+    let (meas, verdict) = andes_full_target(&m.andes_full);
+    row(
+        &["andes_full"],
+        &format!(
+            "full IEEE 14 (GENROU, exciters, governors, stabilizers), 10 s bus fault cleared: \
+             dfl (the whole `dfl simulate` process) ≥ {:.0}× faster than ANDES' TDS.run() at \
+             equal accuracy",
+            bench_andes::FULL_TARGET_RATIO
+        ),
+        meas,
+        verdict,
     );
     s.push_str("\nMB = 10^6 bytes (`ru_maxrss` of the `dfl bench` process). ");
     let default_tol =
@@ -997,8 +1161,22 @@ pub fn section(m: &Measured) -> String {
          picked from the measured numbers; the other figures from the `dfl bench` runs below.\n",
     ));
 
-    // Details.
-    s.push_str("\n**Study simulation** (`dfl bench --scenario study`, op II, λ = 0.005, t1 = 0.64 s, 5 s):\n\n");
+    // Details, each under the commands of its runs.
+    s.push_str("\n## Details\n");
+    s.push_str(&format!(
+        "\n**Study simulation** (op II, λ = 0.005, t1 = 0.64 s, 5 s; {}):\n\n",
+        commands_cell(
+            m,
+            &[
+                "study_none",
+                "study_existing",
+                "study_alternative",
+                "study_proposed",
+                "study_none_rodas5p",
+                "study_proposed_rodas5p"
+            ]
+        )
+    ));
     s.push_str("| law | method | median µs | min µs | steps | rhs evals | Jacobians | LU | max_dev_deg | peak RSS (KiB) |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     let existing = ok(&m.study_existing);
     let alternative = ok(&m.study_alternative);
@@ -1027,8 +1205,9 @@ pub fn section(m: &Measured) -> String {
     }
     if let Some(v) = &cct {
         s.push_str(&format!(
-            "\n**CCT** (`dfl bench --scenario cct`, op II, λ = 0.005, no control, bisection to 0.1 ms): \
+            "\n**CCT** ({}; op II, λ = 0.005, no control, bisection to 0.1 ms): \
              median {} µs, min {} µs, max {} µs over {} searches; {} simulations each; bracket [{}, {}] s.\n",
+            commands_cell(m, &["cct"]),
             opt(num(v, "median_us"), 0),
             opt(num(v, "min_us"), 0),
             opt(num(v, "max_us"), 0),
@@ -1040,12 +1219,15 @@ pub fn section(m: &Measured) -> String {
     }
     if let Some(v) = &sweep {
         s.push_str(&format!(
-            "\n**Sweep** (`dfl bench --scenario sweep`, {} scenarios, λ × t1 grid on op II, no control, \
+            "\n**Sweep** ({}; {} scenarios, λ × t1 grid on op II, no control, \
              stop when unstable, {} stable; each scenario prepared and simulated as `dfl sweep` does; \
              median and fastest of {} runs per thread count). \
              CPU use is the process's CPU seconds per wall second: below the thread count when \
              the cores were busy with other work:\n\n| threads | seconds (median) | seconds (fastest) | scenarios/s (median) | CPU use (cores) |\n|---:|---:|---:|---:|---:|\n",
-            v["scenarios"], v["stable_scenarios"], v["repeat"]
+            commands_cell(m, &["sweep"]),
+            v["scenarios"],
+            v["stable_scenarios"],
+            v["repeat"]
         ));
         for r in v["threads"].as_array().into_iter().flatten() {
             s.push_str(&format!(
@@ -1059,11 +1241,12 @@ pub fn section(m: &Measured) -> String {
         }
     }
     if !sizes.is_empty() {
-        s.push_str(
-            "\n**Scaling** (`dfl bench --scenario scaling`, `dfl case --synthetic N`, seed 1, op I, \
+        s.push_str(&format!(
+            "\n**Scaling** ({}; the systems of `dfl case --synthetic N`, seed 1, op I, \
              fault ring-1, no control; residual and Jacobian: one evaluation of the plant on the \
              post-fault network, the network part of a step):\n\n| N | horizon (s) | time per simulation (s) | steps | µs per step | LU factorizations | µs per residual | µs per Jacobian |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
-        );
+            commands_cell(m, &["scaling", "scaling_300"])
+        ));
         for r in &sizes {
             s.push_str(&format!(
                 "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
@@ -1092,13 +1275,15 @@ pub fn section(m: &Measured) -> String {
     s.push_str(&unreduced_section(
         &ok(&m.scaling_grid),
         &ok(&m.scaling_random),
+        &commands_cell(m, &["scaling_grid", "scaling_random"]),
     ));
     if let (Some(d), Some(c)) = (&cmp_dfl, &cmp) {
         match bench_compare::rows(d, c) {
             Ok(rows) => {
-                s.push_str(
-                "\n**Comparison** (`cargo xtask bench-compare`, the study scenario without control, same tolerances and output grid):\n\n",
-            );
+                s.push_str(&format!(
+                    "\n**Comparison** ({}; the study scenario without control, same tolerances and output grid):\n\n",
+                    commands_cell(m, &["compare"])
+                ));
                 s.push_str(&bench_compare::table(&rows));
             }
             Err(e) => s.push_str(&format!("\nbench-compare: {e:#}\n")),
@@ -1106,6 +1291,13 @@ pub fn section(m: &Measured) -> String {
     }
     if let (Some(wp), Some(sw)) = (&wp, &sweep_json) {
         s.push_str(&work_precision_section(wp, sw));
+    }
+    if let Ok(c) = &m.andes_full {
+        s.push_str(&format!(
+            "\n**Full IEEE 14 against ANDES** ({}):\n\n",
+            commands_cell(m, &["andes_full"])
+        ));
+        s.push_str(&bench_andes::full_report(c));
     }
     let mut failures = vec![];
     for (name, r) in [
@@ -1126,6 +1318,12 @@ pub fn section(m: &Measured) -> String {
     }
     if let Err(e) = &m.compare {
         failures.push(format!("bench-compare: {}", e.lines().next().unwrap_or("")));
+    }
+    if let Err(e) = &m.andes_full {
+        failures.push(format!(
+            "full IEEE 14 against ANDES: {}",
+            e.lines().next().unwrap_or("")
+        ));
     }
     if !failures.is_empty() {
         s.push_str("\nNot measured in this run:\n");
@@ -1171,18 +1369,18 @@ pub fn work_precision_section(wp: &[WpRow], sweep: &Value) -> String {
 /// `cargo xtask bench-report`.
 pub fn run(o: &ReportOptions) -> Result<()> {
     let m = measure(o)?;
-    let body = section(&m);
+    let text = page(&m);
     if o.dry_run {
-        print!("{body}");
+        print!("{text}");
         return Ok(());
     }
-    let readme = o.root.join("README.md");
-    let text = std::fs::read_to_string(&readme)
-        .with_context(|| format!("cannot read {}", readme.display()))?;
-    let new = splice(&text, &body)?;
-    write_atomic(&readme, &new)?;
-    print!("{body}");
-    eprintln!("README.md: performance section updated");
+    let path = o.root.join(PAGE);
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    write_atomic(&path, &text)?;
+    print!("{text}");
+    eprintln!("{PAGE} written");
     Ok(())
 }
 
@@ -1191,13 +1389,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn splice_replaces_only_between_markers() {
-        let r = format!("a\n{START}\nold\n{END}\nb\n");
-        let s = splice(&r, "new").unwrap();
-        assert_eq!(s, format!("a\n{START}\nnew\n{END}\nb\n"));
-        let s = splice("a\n", "x").unwrap();
-        assert!(s.contains("## Performance") && s.contains(START) && s.contains(END));
-        assert!(splice(&format!("{END}{START}"), "x").is_err());
+    fn write_atomic_replaces_the_whole_file() {
+        let dir = crate::python::TempDir::new("bench-report-test").unwrap();
+        let p = dir.0.join("performance.md");
+        std::fs::write(&p, "old page, longer than the new one\n").unwrap();
+        write_atomic(&p, "# new\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "# new\n");
+        // No temporary file left beside it.
+        let names: Vec<_> = std::fs::read_dir(&dir.0).unwrap().collect();
+        assert_eq!(names.len(), 1);
     }
 
     #[test]
@@ -1215,7 +1415,7 @@ mod tests {
             r,
             "| ↳ profile, proposed law (`--profile`, 10 profiled runs, 4000 µs each; 97 % attributed) \
              | event_tests 50.0 % (2000 µs, 300×); residuals 25.0 % (1000 µs, 3000×); rest 20.0 % (800 µs) \
-             | the target allows 25 % of today's time: 75 of every 100 µs must go; 390 steps |\n"
+             | the target allows 25 % of today's time: 75 of every 100 µs must go; 390 steps | the run above |\n"
         );
         // A run without a profile gives no row.
         assert!(profile_row("x", &serde_json::Value::Null, Some(0.5), None).is_none());
@@ -1307,7 +1507,7 @@ mod tests {
         );
     }
 
-    /// Issue 12's large-system rows come from the unreduced-form runs: the grid's
+    /// The large-system rows come from the unreduced-form runs: the grid's
     /// figures judged, the random topology's beside them, the exponent fitted to the
     /// grid's N = 30..1000.
     #[test]
@@ -1347,12 +1547,14 @@ mod tests {
             scaling_grid: run(1.0, 80_000.0),
             scaling_random: run(4.0, 300_000.0),
             compare: Err("skipped".into()),
+            andes_full: Err("skipped".into()),
+            commands: BTreeMap::new(),
             machine: "test machine".into(),
             date: "today".into(),
             loadavg: "0".into(),
             rustc: "rustc".into(),
         };
-        let t = issue12_table(&m, None);
+        let t = control_and_scale_rows(&m, None);
         // 300^1.25 µs x 100 steps = 124.9 ms: missed; 1000^1.25 x 100 = 0.562 s: met.
         assert!(
             t.contains("| N = 300, 5 s simulation ≤ 100 ms (unreduced form, grid topology) | 124.9 ms; random topology 499.4 ms | missed"),
@@ -1381,7 +1583,7 @@ mod tests {
             t.contains("| 1.25 grid topology (1.25 random) | met"),
             "{t}"
         );
-        let s = section(&m);
+        let s = page(&m);
         assert!(s.contains("| grid | 1000 | 0.5623 | 0.100 | 100 |"), "{s}");
         assert!(s.contains("| random | 30 |"), "{s}");
         // Not run: not measured, no table.
@@ -1390,13 +1592,13 @@ mod tests {
             scaling_random: skipped(),
             ..m
         };
-        let t = issue12_table(&m, None);
+        let t = control_and_scale_rows(&m, None);
         assert!(t.contains("| N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology) | - s | not measured"), "{t}");
-        assert!(!section(&m).contains("Scaling, unreduced form"));
+        assert!(!page(&m).contains("Scaling, unreduced form"));
     }
 
     #[test]
-    fn missed_issue12_rows_carry_their_profile() {
+    fn missed_rows_carry_their_profile() {
         use serde_json::json;
         let prof = json!({"runs": 2, "wall_s": 0.004, "attributed_share": 0.99,
             "phases": {"event_tests": {"s": 0.002, "share": 0.5, "count": 300.0}}});
@@ -1426,12 +1628,14 @@ mod tests {
             scaling_grid: skipped(),
             scaling_random: skipped(),
             compare: Err("skipped".into()),
+            andes_full: Err("skipped".into()),
+            commands: BTreeMap::new(),
             machine: "test machine".into(),
             date: "today".into(),
             loadavg: "0".into(),
             rustc: "rustc".into(),
         };
-        let t = issue12_table(&m, None);
+        let t = control_and_scale_rows(&m, None);
         let lines: Vec<&str> = t.lines().collect();
         let at = |needle: &str| lines.iter().position(|l| l.contains(needle)).unwrap();
         let p = at("| study simulation, proposed law");
@@ -1440,7 +1644,7 @@ mod tests {
             "{t}"
         );
         assert!(
-            lines[p + 1].ends_with("; 390 steps vs 151 uncontrolled |"),
+            lines[p + 1].ends_with("; 390 steps vs 151 uncontrolled | the run above |"),
             "{t}"
         );
         let e = at("| study simulation, existing law");
@@ -1500,12 +1704,14 @@ mod tests {
             scaling_grid: skipped(),
             scaling_random: skipped(),
             compare: Ok((dfl, cmp)),
+            andes_full: Err("not run: no ANDES venv".into()),
+            commands: BTreeMap::new(),
             machine: "test machine".into(),
             date: "today".into(),
             loadavg: "0".into(),
             rustc: "rustc".into(),
         };
-        let s = section(&m);
+        let s = page(&m);
         // The default-tolerance rows keep their meaning.
         assert!(
             s.contains("| study simulation, no control ≤ 100 µs | 320.0 µs (bench-compare run) |")
@@ -1526,7 +1732,7 @@ mod tests {
             "{s}"
         );
         assert!(s.contains("study (proposed, rodas5p): skipped"));
-        // Issue 12's CVODES row: 960 / 160 = 6× against 14×.
+        // The CVODES row at the fastest settings: 960 / 160 = 6× against 14×.
         assert!(s.contains(
             "| study simulation, no control, ≥ 14× faster than CasADi CVODES, each at its fastest tolerance within 0.01 deg \
              | 6.00× (dfl 160.0 µs at rtol 1e-4, CVODES 960.0 µs at rtol 1e-6; work-precision sweep below) \
@@ -1544,8 +1750,140 @@ mod tests {
         if let Ok((_, c)) = &mut m.compare {
             c.as_object_mut().unwrap().remove("sweep");
         }
-        let s = section(&m);
+        let s = page(&m);
         assert!(s.contains("| work-precision sweep not run | not measured |"));
         assert!(!s.contains("**Work-precision**"));
+    }
+
+    fn skipped_measured() -> Measured {
+        let skipped = || Err::<Value, String>("not run (--only andes)".into());
+        Measured {
+            study_none: skipped(),
+            study_proposed: skipped(),
+            study_none_rodas5p: skipped(),
+            study_proposed_rodas5p: skipped(),
+            study_existing: skipped(),
+            study_alternative: skipped(),
+            cct: skipped(),
+            cct_proposed: skipped(),
+            sweep_proposed: skipped(),
+            sweep: skipped(),
+            scaling: skipped(),
+            scaling_300: skipped(),
+            scaling_grid: skipped(),
+            scaling_random: skipped(),
+            compare: Err("not run (--only andes)".into()),
+            andes_full: Err("not run (--only andes)".into()),
+            commands: BTreeMap::new(),
+            machine: "test machine (2 threads)".into(),
+            date: "2026-12-24 01:00 UTC".into(),
+            loadavg: "1.00 1.00 1.00".into(),
+            rustc: "rustc 1.x".into(),
+        }
+    }
+
+    /// The page: title, the run's machine and date, one target table with a command per
+    /// figure, the full IEEE 14 row (measured, or how to create the venv), the details.
+    #[test]
+    fn page_rendering() {
+        use crate::bench_andes::{
+            DflRun, FullAndesRun, FullComparison, FullScenario, full_command, full_rows,
+        };
+        use serde_json::json;
+        let mut m = skipped_measured();
+        m.commands.insert(
+            "study_proposed",
+            "dfl bench --scenario study --law proposed --method radau5 --repeat 200 --profile --json".into(),
+        );
+        m.commands.insert("andes_full", full_command(5, 3));
+        m.study_proposed = Ok(json!({"ratio_to_none": 1.2, "median_us": 720.0,
+            "none_median_us": 600.0, "steps": 200, "limiter_switches": 4, "max_dev_deg": 4e-4}));
+        m.andes_full = Err(format!(
+            "not run: no ANDES venv (modelgen/bench/andes/.venv/bin/python not found); create it with `{}`",
+            crate::bench_andes::VENV_HOWTO
+        ));
+        let p = page(&m);
+        assert!(
+            p.starts_with("# Performance\n\nWritten by `cargo xtask bench-report`"),
+            "{p}"
+        );
+        assert!(p.contains("Run on 2026-12-24 01:00 UTC on test machine (2 threads) (rustc 1.x;"));
+        assert!(p.contains(&format!("## Targets\n\n{TARGET_HEADER}")), "{p}");
+        assert!(p.contains(
+            "| study simulation, proposed law ≤ 1.5× the uncontrolled study, max_dev_deg ≤ 0.01 \
+             | 1.20× (720.0 µs vs 600.0 µs uncontrolled, same run; 200 steps, 4 limiter switches; max_dev_deg 4.00e-4) \
+             | met (80 % of the limit); accuracy met \
+             | `dfl bench --scenario study --law proposed --method radau5 --repeat 200 --profile --json` |"
+        ), "{p}");
+        // No command recorded: "-".
+        assert!(
+            p.contains("| one CCT to 0.1 ms ≤ 3 ms | - ms (- simulations) | not measured | - |"),
+            "{p}"
+        );
+        let andes_row = p.lines().find(|l| l.starts_with("| full IEEE 14")).unwrap();
+        assert!(
+            andes_row.contains("not run: no ANDES venv")
+                && andes_row.contains("python3 -m venv .venv"),
+            "{andes_row}"
+        );
+        assert!(andes_row.ends_with("| not measured | `cargo xtask bench-compare --peer andes --system ieee14-full --dfl-runs 5 --andes-repeat 3` |"), "{andes_row}");
+        assert!(p.contains("\n## Details\n"));
+        assert!(p.contains("- full IEEE 14 against ANDES: not run: no ANDES venv"));
+        assert!(!p.to_lowercase().contains("issue"), "{p}");
+        assert!(!p.contains("**Full IEEE 14 against ANDES**"));
+
+        // Measured: the headline row (5 ms) is judged; the details carry the tables.
+        let andes = vec![
+            FullAndesRun {
+                setting: "ANDES trapezoid, fixed h = 5 ms".into(),
+                step_s: Some(0.005),
+                median_s: 30.0,
+                steps: 2000,
+                max_err_deg: 6e-3,
+                max_err_vs_dfl_deg: 8e-3,
+            },
+            FullAndesRun {
+                setting: "ANDES stock TDS".into(),
+                step_s: None,
+                median_s: 2.0,
+                steps: 330,
+                max_err_deg: 0.3,
+                max_err_vs_dfl_deg: 0.3,
+            },
+        ];
+        let dfl = vec![
+            DflRun {
+                rtol: 1e-4,
+                median_s: 0.04,
+                max_err_deg: 0.05,
+            },
+            DflRun {
+                rtol: 1e-6,
+                median_s: 0.06,
+                max_err_deg: 1e-3,
+            },
+        ];
+        m.andes_full = Ok(FullComparison {
+            scenario: FullScenario {
+                args: vec![],
+                weights: vec![1.0; 5],
+                description: "fault at bus 4".into(),
+            },
+            rows: full_rows(&dfl, &andes),
+            dfl,
+            andes_json: json!({"versions": {"andes": "2.0.0"},
+                "andes_reference": {"csv": "runtime/cases/reference/andes/full/ieee14_bus4_cleared.csv", "step_s": 0.00125},
+                "dfl_reference_vs_andes_reference_deg": 0.004}),
+            dfl_repeat: 5,
+            andes_repeat: 3,
+            machine: "test machine".into(),
+        });
+        let p = page(&m);
+        let andes_row = p.lines().find(|l| l.starts_with("| full IEEE 14")).unwrap();
+        assert!(andes_row.contains("| 500× (dfl 60.0 ms at rtol 1e-6 (max dev 1.00e-3 deg); ANDES trapezoid, fixed h = 5 ms: 30.00 s, max dev 6.00e-3 deg vs its 1.25 ms run, 8.00e-3 deg vs dfl's tight run) | met (≥ 300×) |"), "{andes_row}");
+        assert!(p.contains("**Full IEEE 14 against ANDES** (`cargo xtask bench-compare --peer andes --system ieee14-full"));
+        assert!(p.contains("| ANDES stock TDS | 2.00 s | 330 | 3.00e-1 | 3.00e-1 | rtol 1e-4, atol 1e-5 | 40.0 ms | 5.00e-2 | 50× | missed (17 % of the 300× target) |"), "{p}");
+        assert!(p.contains("which differs from ANDES' finest step by 4.00e-3 deg"));
+        assert!(!p.contains("- full IEEE 14 against ANDES"));
     }
 }

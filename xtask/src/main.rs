@@ -33,11 +33,13 @@ enum Command {
     /// CVODES and IDAS and scipy solve_ivp LSODA/BDF/Radau, and prints a table.
     #[command(args_override_self = true)]
     BenchCompare(BenchCompareArgs),
-    /// Run every benchmark and rewrite README.md's performance section
+    /// Run every benchmark and write docs/performance.md
     ///
-    /// Runs every `dfl bench` scenario (study none/proposed, cct, sweep, scaling, N = 300
-    /// alone) and bench-compare, then rewrites README.md's performance section between the
-    /// bench-report markers.
+    /// Runs every `dfl bench` scenario (study with each law, cct, sweep, scaling, N = 300
+    /// alone, the unreduced form), bench-compare and, when the ANDES venv of
+    /// modelgen/bench/andes/ exists, the full IEEE 14 against ANDES; then writes the whole of
+    /// docs/performance.md (the machine and date, the targets with the figures and the
+    /// commands that produced them, the details), through a temporary file renamed over it.
     #[command(args_override_self = true)]
     BenchReport(BenchReportArgs),
     /// Run the randomized tests with many cases and the fuzz targets for a set time
@@ -114,20 +116,25 @@ struct BenchCompareArgs {
     /// the fastest setting of each within 0.01 deg
     #[arg(long, value_name = "R1,R2,...", value_parser = tolerances, allow_hyphen_values = true)]
     tolerances: Option<Tolerances>,
-    /// Compare with a peer simulator instead: `andes` times IEEE 39 (classical, one fault,
-    /// 5 s) with `dfl simulate` and with ANDES (the venv of modelgen/bench/andes/), at equal
-    /// accuracy against a tight dfl reference
+    /// Compare with a peer simulator instead: `andes` times one fault scenario with `dfl
+    /// simulate` (the whole process) and with ANDES' TDS.run() (the venv of
+    /// modelgen/bench/andes/), at equal accuracy (--system)
     #[arg(long, value_name = "PEER", value_parser = ["andes"])]
     peer: Option<String>,
+    /// --peer andes: `ieee39` (all machines classical, bus fault, 5 s) or `ieee14-full`
+    /// (GENROU with exciters, governors, stabilizers; bus fault cleared, 10 s)
+    #[arg(long, value_name = "SYSTEM", value_parser = xtask::bench_andes::PeerSystem::NAMES, default_value = "ieee39")]
+    system: String,
     /// --peer andes: timed `dfl simulate` processes per tolerance
     #[arg(long, value_name = "N", default_value_t = 5, value_parser = positive, allow_hyphen_values = true)]
     dfl_runs: usize,
     /// --peer andes: timed ANDES runs per setting
     #[arg(long, value_name = "N", default_value_t = 3, value_parser = positive, allow_hyphen_values = true)]
     andes_repeat: usize,
-    /// --peer andes: ANDES fixed steps in seconds (besides its stock settings)
-    #[arg(long, value_name = "H1,H2,...", value_delimiter = ',', default_values_t = [0.01, 0.001])]
-    andes_steps: Vec<f64>,
+    /// --peer andes: ANDES fixed steps in seconds (besides its stock settings) [default:
+    /// 0.01,0.001 for ieee39, 0.005 for ieee14-full]
+    #[arg(long, value_name = "H1,H2,...", value_delimiter = ',')]
+    andes_steps: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Args)]
@@ -150,9 +157,19 @@ struct BenchReportArgs {
     /// estimated above ~30 s]
     #[arg(long = "tend-300", value_name = "T", value_parser = horizon, allow_hyphen_values = true)]
     tend_300: Option<f64>,
-    /// Print the section instead of writing README.md (still runs every benchmark)
+    /// Print the page instead of writing docs/performance.md (still runs the benchmarks)
     #[arg(long)]
     dry_run: bool,
+    /// The full IEEE 14 against ANDES: timed `dfl simulate` processes per tolerance
+    #[arg(long, value_name = "N", default_value_t = 5, value_parser = positive, allow_hyphen_values = true)]
+    andes_dfl_runs: usize,
+    /// The full IEEE 14 against ANDES: timed ANDES runs per setting (about 30 s each)
+    #[arg(long, value_name = "N", default_value_t = 3, value_parser = positive, allow_hyphen_values = true)]
+    andes_repeat: usize,
+    /// Run only these groups of benchmarks (the others' rows say "not run"): study, cct,
+    /// sweep, scaling, unreduced, compare, andes
+    #[arg(long, value_name = "G1,G2,...", value_delimiter = ',', value_parser = xtask::bench_report::GROUPS)]
+    only: Vec<String>,
     /// Relative tolerances of bench-compare's work-precision sweep
     #[arg(
         long,
@@ -249,6 +266,9 @@ impl BenchReportArgs {
             tend_300: self.tend_300,
             dry_run: self.dry_run,
             tolerances: self.tolerances.0,
+            andes_dfl_runs: self.andes_dfl_runs,
+            andes_repeat: self.andes_repeat,
+            only: self.only,
         }
     }
 }
@@ -260,6 +280,8 @@ fn main() -> ExitCode {
         Command::BenchCompare(a) if a.peer.is_some() => {
             xtask::bench_andes::run(&xtask::bench_andes::AndesOptions {
                 root: project_root(),
+                // One of PeerSystem::NAMES (clap checked it).
+                system: xtask::bench_andes::PeerSystem::parse(&a.system).expect("a --system name"),
                 repeat: a.dfl_runs,
                 andes_repeat: a.andes_repeat,
                 andes_steps: a.andes_steps,
@@ -343,6 +365,25 @@ mod tests {
         let o = compare(&[]);
         assert_eq!((o.repeat, o.casadi_repeat, o.scipy_repeat), (500, 200, 10));
         assert!(!o.no_scipy && !o.json && o.tolerances.is_empty());
+        let Command::BenchCompare(a) = parse(&["bench-compare", "--peer", "andes"]).unwrap() else {
+            panic!()
+        };
+        assert_eq!((a.system.as_str(), a.andes_steps), ("ieee39", None));
+        let Command::BenchCompare(a) = parse(&[
+            "bench-compare",
+            "--peer",
+            "andes",
+            "--system",
+            "ieee14-full",
+            "--andes-steps",
+            "0.005,0.0025",
+        ])
+        .unwrap() else {
+            panic!()
+        };
+        assert_eq!(a.system, "ieee14-full");
+        assert_eq!(a.andes_steps, Some(vec![0.005, 0.0025]));
+        assert!(parse(&["bench-compare", "--system", "ieee14"]).is_err());
         let o = compare(&[
             "--repeat",
             "7",
@@ -373,6 +414,12 @@ mod tests {
         assert_eq!((o.casadi_repeat, o.scipy_repeat), (200, 10));
         assert!(!o.no_scipy && !o.dry_run && o.tend_300.is_none());
         assert_eq!(o.tolerances, SWEEP_TOLERANCES.to_vec());
+        assert_eq!((o.andes_dfl_runs, o.andes_repeat), (5, 3));
+        assert!(o.only.is_empty());
+        let o = report(&["--only", "andes,study", "--andes-repeat", "1"]);
+        assert_eq!(o.only, vec!["andes", "study"]);
+        assert_eq!(o.andes_repeat, 1);
+        assert!(parse(&["bench-report", "--only", "andes,bogus"]).is_err());
         let o = report(&[
             "--repeat",
             "1",
