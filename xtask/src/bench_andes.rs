@@ -433,7 +433,7 @@ fn run_ieee39(o: &AndesOptions) -> Result<()> {
 /// comparison replays (as `runtime/tests/andes_full.rs` does).
 pub const FULL_SCENARIO: &str = "ieee14_bus4_cleared";
 /// dfl's relative tolerances tried (atol = rtol / 10), loose to tight.
-pub const FULL_TOLERANCES: [f64; 6] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8];
+pub const FULL_TOLERANCES: [f64; 7] = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8];
 /// dfl's tight run, the reference of dfl's deviations.
 pub const FULL_REFERENCE_TOL: (f64, f64) = (1e-10, 1e-12);
 /// ANDES' fixed steps (s) with the reference's settings: the reference's check step.
@@ -548,7 +548,9 @@ pub fn full_andes_runs(v: &Value) -> Result<Vec<FullAndesRun>> {
             None => format!(
                 "ANDES stock TDS ({}, tstep {}, fixt {}, tol {}, honest {})",
                 s["method"].as_str().unwrap_or("?"),
-                s["tstep"],
+                s["tstep"]
+                    .as_f64()
+                    .map_or_else(|| s["tstep"].to_string(), |h| format!("{h:.4}")),
                 s["fixt"],
                 s["tol"],
                 s["honest"]
@@ -768,10 +770,10 @@ pub fn full_report(c: &FullComparison) -> String {
     let mut s = format!(
         "bench-compare --peer andes --system ieee14-full: IEEE 14, full models \
          (runtime/cases/ieee14/ieee14.toml; ANDES: runtime/cases/reference/ieee14.raw + .dyr), \
-         scenario {FULL_SCENARIO}: {}, to 10 s\n",
+         scenario {FULL_SCENARIO}: {}, to 10 s\n\n",
         c.scenario.description
     );
-    s.push_str(&format!("machine: {}\n", c.machine));
+    s.push_str(&format!("machine: {}\n\n", c.machine));
     s.push_str(&format!(
         "ANDES {}, python {}, numpy {}\n\n",
         v["versions"]["andes"].as_str().unwrap_or("?"),
@@ -784,7 +786,8 @@ pub fn full_report(c: &FullComparison) -> String {
     s.push('\n');
     if let Some(h) = headline(&c.rows) {
         s.push_str(&format!(
-            "target: dfl ≥ {FULL_TARGET_RATIO:.0}× faster than ANDES ({}) at equal accuracy: {} — {}\n",
+            "target (judged on ANDES with the reference's settings at its largest step): dfl ≥ \
+             {FULL_TARGET_RATIO:.0}× faster than ANDES ({}) at equal accuracy: {} — {}\n",
             h.andes.setting,
             h.ratio.map_or("-".into(), |r| format!("{r:.0}×")),
             ratio_verdict(h.ratio)
