@@ -596,14 +596,15 @@ fn eig_pre_fault_without_line_and_zero_eigenvalue_damping() {
 /// `dfl eig --law` on every controlled case: the pre-fault operating point is the
 /// closed-loop equilibrium (Newton needs no iteration), and the common rotation of the
 /// machines (the centre-of-inertia laws see none of it) is the double zero eigenvalue,
-/// reported with no damping ratio (JSON null). WSCC 9 and Kundur are stable with every
-/// law; on IEEE 39 the alternative and proposed laws have a right-half-plane pair.
+/// reported with no damping ratio (JSON null). With the shipped designs (`dfl design`,
+/// docs/laws.md) every case is stable with every law and every oscillatory mode has at
+/// least 5 % damping.
 #[test]
 fn eig_on_every_controlled_case_with_every_law() {
     for rel in CONTROLLED {
         let p = case_path(rel);
         let p = p.to_str().unwrap();
-        for law in ["existing", "alternative", "proposed"] {
+        for law in ["existing", "alternative", "proposed", "exact"] {
             let text = ok(&dfl(&["eig", "--case", p, "--stage", "pre", "--law", law]));
             assert!(
                 text.contains("equilibrium: Newton 0 iterations"),
@@ -624,12 +625,13 @@ fn eig_on_every_controlled_case_with_every_law() {
                 .filter(|e| !e["damping_ratio"].is_null())
                 .map(|e| e["re"].as_f64().unwrap())
                 .fold(f64::NEG_INFINITY, f64::max);
-            let unstable = rel == IEEE39 && law != "existing";
-            assert_eq!(
-                rightmost > 0.0,
-                unstable,
-                "{rel} {law}: rightmost {rightmost}"
-            );
+            assert!(rightmost < 0.0, "{rel} {law}: rightmost {rightmost}");
+            let least = ev
+                .iter()
+                .filter(|e| e["im"].as_f64().unwrap() > 1e-3)
+                .filter_map(|e| e["damping_ratio"].as_f64())
+                .fold(f64::INFINITY, f64::min);
+            assert!(least >= 0.05, "{rel} {law}: least damping ratio {least}");
         }
     }
 }

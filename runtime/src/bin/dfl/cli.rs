@@ -96,7 +96,8 @@ impl CaseOpt {
             None => Case::default_study(),
         };
         if let Some(p) = &self.controller {
-            dfl_runtime::import::apply_controller_file(&mut case, p).map_err(|e| bad(e.to_string()))?;
+            dfl_runtime::import::apply_controller_file(&mut case, p)
+                .map_err(|e| bad(e.to_string()))?;
         }
         Ok(case)
     }
