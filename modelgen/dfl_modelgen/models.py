@@ -104,6 +104,18 @@ class SteadyNewton:
     aux: dict[str, SX]
 
 
+# Added under the square root of |V_t|^2: far below the rounding of any working voltage
+# (|V_t| is unchanged to the last bit above 1e-4 p.u.), it keeps d|V_t|/dV finite at a
+# bolted fault on the machine's terminals, where |V_t| = 0 and the plain derivative is
+# 0/0 (an exciter's voltage transducer reads |V_t|).
+V_T_FLOOR_SQ = 1e-24
+
+
+def terminal_magnitude(v_d: SX, v_q: SX) -> SX:
+    """|V_t| = sqrt(V_d^2 + V_q^2 + V_T_FLOOR_SQ): exact to rounding, differentiable at 0."""
+    return ca.sqrt(v_d**2 + v_q**2 + V_T_FLOOR_SQ)
+
+
 def _terminal(suffix: str, p_names: list[str]) -> tuple[Vec, Vec, Vec]:
     v_t = Vec.of("v_t", "Terminal voltage, network frame.", ["v_re", "v_im"], suffix)
     i_t = Vec.of(
@@ -230,7 +242,7 @@ def flux_decay(suffix: str = "") -> Machine:
     q_e = eqp * i_d
     v_d = p["x_d_prime"] * i_q - p["r_a"] * i_d
     v_q = eqp - p["x_d_prime"] * i_d - p["r_a"] * i_q
-    v_t = ca.sqrt(v_d**2 + v_q**2)
+    v_t = terminal_magnitude(v_d, v_q)
     dd, dw = _swing(x, p, p_e)
     de = (u["e_f"] - e_q) / p["t_do_prime"]
     eqs = [
@@ -315,7 +327,7 @@ def two_axis(suffix: str = "") -> Machine:
     q_e = eqp * i_d - e_d_source * i_q
     v_d = edp + xqp * i_q - p["r_a"] * i_d
     v_q = eqp - xdp * i_d - p["r_a"] * i_q
-    v_t = ca.sqrt(v_d**2 + v_q**2)
+    v_t = terminal_magnitude(v_d, v_q)
     dd, dw = _swing(x, p, p_e)
     de_q = (u["e_f"] - e_q) / p["t_do_prime"]
     de_d = (-edp + (xq - xqp) * i_q) / p["t_qo_prime"]
@@ -529,7 +541,7 @@ def genrou(suffix: str = "") -> Machine:
     xaq_i1q = edp + (xq - xq1) * (gq2 * edp - gq2 * pkq - gq1 * i_q) + s_e * psi_qd * gqd
     v_d = psi_qd + xd2 * i_q - r_a * i_d
     v_q = psi_dd - xd2 * i_d - r_a * i_q
-    v_t = ca.sqrt(v_d**2 + v_q**2)
+    v_t = terminal_magnitude(v_d, v_q)
     p_e = psi_dd * i_q + psi_qd * i_d
     q_e = psi_dd * i_d - psi_qd * i_q
     dd, dw = _swing(x, p, p_e)
@@ -736,7 +748,7 @@ def gensal(suffix: str = "") -> Machine:
     xad_ifd = k1d * (eqp - pkd - (xd1 - xl) * i_d) + (xd - xd1) * i_d + (1 + s_e) * eqp
     v_d = pqd + xd2 * i_q - r_a * i_d
     v_q = psi_dd - xd2 * i_d - r_a * i_q
-    v_t = ca.sqrt(v_d**2 + v_q**2)
+    v_t = terminal_magnitude(v_d, v_q)
     p_e = psi_dd * i_q + pqd * i_d
     q_e = psi_dd * i_d - pqd * i_q
     dd, dw = _swing(x, p, p_e)

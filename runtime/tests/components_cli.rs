@@ -369,3 +369,41 @@ fn cct_runs_the_case_components() {
         "components: [{lo}, {hi}]; none: [{lo_bare}, {hi_bare}]"
     );
 }
+
+#[test]
+fn screen_reports_a_failed_search_and_goes_on() {
+    // IEEE 14's G2 sits on bus 2: a bolted fault there shorts its terminals, where the
+    // network's input gain of its law vanishes, so the synthesized law cannot be solved
+    // for E_f at the fault's start. The screen reports that contingency as failed, with
+    // the message, and screens the others; the case's own exciters (whose voltage
+    // transducers read |V_t| = 0 there) ride through the same faults.
+    let ctl = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee14/lq_controller.toml");
+    let o = dfl(&[
+        "screen",
+        "--case",
+        &ieee14(),
+        "--controller",
+        ctl.to_str().unwrap(),
+        "--laws",
+        "none,exact",
+        "--branches",
+        "1-2",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 4, "{v}");
+    for r in rows {
+        let failed = r["law"] == "exact" && r["end_bus"] == "2";
+        assert_eq!(r["error"].is_string(), failed, "{r}");
+        assert_eq!(r["lower_s"].is_number(), !failed, "{r}");
+        if failed {
+            assert!(
+                r["error"].as_str().unwrap().contains("law exact")
+                    && r["error"].as_str().unwrap().contains("e_f_2"),
+                "{r}"
+            );
+        }
+    }
+}

@@ -78,9 +78,10 @@ pub struct ScreenArgs {
     #[arg(long, value_name = "F.svg")]
     pub plot: Option<PathBuf>,
     /// Print a JSON array, one object per contingency and law:
-    /// `{branch, end_bus, law, lower_s, upper_s, islands}`, `lower_s`/`upper_s` the last
-    /// stable and first unstable clearing time t1 (s from t = 0, as `dfl cct`), `upper_s`
-    /// null when stable to t1 = t0 + --max, both null when the clearing islands the network.
+    /// `{branch, end_bus, law, lower_s, upper_s, islands, error}`, `lower_s`/`upper_s` the
+    /// last stable and first unstable clearing time t1 (s from t = 0, as `dfl cct`),
+    /// `upper_s` null when stable to t1 = t0 + --max, both null when the clearing islands
+    /// the network or the search failed (`error`: the integrator's message, else null).
     /// The CSV has the same columns.
     #[arg(long)]
     pub json: bool,
@@ -106,6 +107,9 @@ struct Row {
     upper_s: Option<f64>,
     /// The clearing islands the network (no CCT).
     islands: bool,
+    /// The integrator failed in the search (the message; no CCT), e.g. a law that
+    /// leaves its domain at a bolted fault on its machine's terminals.
+    failed: Option<String>,
 }
 
 fn contingencies(case: &Case, a: &ScreenArgs) -> Result<Vec<Contingency>> {
@@ -189,19 +193,27 @@ fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) 
         lower_s,
         upper_s,
         islands,
+        failed: None,
     };
+    let within = format!(
+        "fault at bus {}{}, law {}",
+        c.end_bus,
+        c.branch
+            .as_ref()
+            .map(|b| format!(" cleared by opening {b}"))
+            .unwrap_or_default(),
+        law.name()
+    );
     match critical_clearing_time(case, &spec, a.tol, a.max) {
         Ok(b) => Ok(row(b.lower_s, b.upper_s, false)),
         Err(Error::Islanded { .. }) => Ok(row(None, None, true)),
-        Err(e) => Err(e.within(format!(
-            "fault at bus {}{}, law {}",
-            c.end_bus,
-            c.branch
-                .as_ref()
-                .map(|b| format!(" cleared by opening {b}"))
-                .unwrap_or_default(),
-            law.name()
-        ))),
+        // A numerical failure is this contingency's result (reported, counted), not the
+        // screen's end.
+        Err(e @ Error::Integrator { .. }) => Ok(Row {
+            failed: Some(format!("{within}: {e}")),
+            ..row(None, None, false)
+        }),
+        Err(e) => Err(e.within(within)),
     }
 }
 
@@ -212,7 +224,9 @@ fn fmt_s(v: Option<f64>) -> String {
 /// The CCT in words for the table: a number (the clearing time t1), `stable to t1 =
 /// limit`, `islands`, or `unstable at once`.
 fn cct_text(r: &Row, limit: f64) -> String {
-    if r.islands {
+    if r.failed.is_some() {
+        "failed".into()
+    } else if r.islands {
         "islands".into()
     } else if r.upper_s.is_none() {
         format!("stable to {limit}")
@@ -294,7 +308,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
             .iter()
             .find(|r| r.law == Law::None && same(&r.contingency, &cont[k]))
             .expect("law none is always run");
-        match (r.islands, r.upper_s, r.lower_s) {
+        match (r.islands || r.failed.is_some(), r.upper_s, r.lower_s) {
             (true, _, _) => f64::INFINITY,
             (false, None, _) => f64::MAX,
             (false, Some(_), l) => l.unwrap_or(0.0),
@@ -312,16 +326,20 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         })
         .collect();
     if let Some(p) = &a.out {
-        let mut text = String::from("branch,end_bus,law,lower_s,upper_s,islands\n");
+        let mut text = String::from("branch,end_bus,law,lower_s,upper_s,islands,error\n");
         for r in &ranked {
             text.push_str(&format!(
-                "{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{}\n",
                 r.contingency.branch.clone().unwrap_or_default(),
                 r.contingency.end_bus,
                 r.law.name(),
                 fmt_s(r.lower_s),
                 fmt_s(r.upper_s),
-                r.islands as u8
+                r.islands as u8,
+                r.failed
+                    .as_ref()
+                    .map(|m| format!("\"{}\"", m.replace('"', "\"\"")))
+                    .unwrap_or_default()
             ));
         }
         write_atomic(p, text.as_bytes())?;
@@ -347,7 +365,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
                     .iter()
                     .map(|c| {
                         let r = c[j];
-                        if r.islands {
+                        if r.islands || r.failed.is_some() {
                             Bar::None
                         } else if r.upper_s.is_none() {
                             Bar::StableToLimit
@@ -383,6 +401,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
                     "lower_s": r.lower_s,
                     "upper_s": r.upper_s,
                     "islands": r.islands,
+                    "error": r.failed,
                 })
             })
             .collect();
@@ -435,6 +454,9 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         let pairs: Vec<(&Row, &Row)> = ranked.chunks(laws.len()).map(|c| (c[0], c[j])).collect();
         println!("{}", summary(*l, &pairs, a.tol));
     }
+    for r in ranked.iter().filter(|r| r.failed.is_some()) {
+        println!("failed: {}", r.failed.as_deref().unwrap_or_default());
+    }
     Ok(0)
 }
 
@@ -454,6 +476,8 @@ enum Outcome {
     Both,
     /// No control is stable to the limit, the law has a CCT.
     LostStableToLimit,
+    /// The search failed for either (no comparison).
+    Failed,
 }
 
 fn outcome(none: &Row, law: &Row) -> Outcome {
@@ -465,6 +489,9 @@ fn outcome(none: &Row, law: &Row) -> Outcome {
     };
     if none.islands || law.islands {
         return Outcome::Islands;
+    }
+    if none.failed.is_some() || law.failed.is_some() {
+        return Outcome::Failed;
     }
     match (kind(none), kind(law)) {
         ((_, _, Some(x)), (_, _, Some(y))) => Outcome::Gain(y - x),
@@ -491,7 +518,7 @@ fn summary(law: Law, pairs: &[(&Row, &Row)], tol: f64) -> String {
     };
     let outcomes: Vec<(Outcome, &Row)> = pairs.iter().map(|(n, l)| (outcome(n, l), *l)).collect();
     let count = |f: &dyn Fn(Outcome) -> bool| outcomes.iter().filter(|(o, _)| f(*o)).count();
-    let total = count(&|o| o != Outcome::Islands);
+    let total = count(&|o| o != Outcome::Islands && o != Outcome::Failed);
     let gains: Vec<(f64, &Row)> = outcomes
         .iter()
         .filter_map(|(o, r)| match o {
@@ -524,9 +551,17 @@ fn summary(law: Law, pairs: &[(&Row, &Row)], tol: f64) -> String {
         count(&|o| o == Outcome::Rescued),
         pairs
             .iter()
-            .filter(|(n, _)| !n.islands && n.upper_s.is_some() && n.lower_s.is_none())
+            .filter(|(n, _)| {
+                !n.islands && n.failed.is_none() && n.upper_s.is_some() && n.lower_s.is_none()
+            })
             .count()
     ));
+    let failed = count(&|o| o == Outcome::Failed);
+    if failed > 0 {
+        text.push_str(&format!(
+            "; failed (no CCT, for the law or without control) in {failed}, left out"
+        ));
+    }
     let lost = count(&|o| o == Outcome::LostStableToLimit);
     if lost > 0 {
         text.push_str(&format!(
