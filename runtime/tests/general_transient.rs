@@ -347,7 +347,7 @@ fn wscc9_screen_line_ends() {
         let h = l.next().unwrap().to_string();
         (h, l.count())
     };
-    assert_eq!(h, "branch,end_bus,law,lower_s,upper_s,islands");
+    assert_eq!(h, "branch,end_bus,law,lower_s,upper_s,islands,error");
     assert_eq!(rows_csv, 18);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = v.as_array().unwrap();
