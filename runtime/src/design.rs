@@ -30,7 +30,7 @@ pub const EM_SHARE: f64 = 0.2;
 
 /// The range of each weight `q` (`r = 1`): wide enough for every shipped case's
 /// design, narrow enough that the gains stay those of a field voltage with limits
-/// (`k_delta` up to about `sqrt(1e5)`, some ten times the seed's).
+/// (`k_delta` up to about `sqrt(1e5)`, some fourteen times the seed's).
 pub const WEIGHT_RANGE: [f64; 2] = [1e-4, 1e5];
 
 /// Evaluations (closed-loop eigenvalue problems, one per law) a design spends at most
