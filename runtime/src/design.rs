@@ -113,14 +113,18 @@ pub fn judge(modes: &[Mode], state_names: &[String]) -> Judged {
 /// The closed loops of `specs` (one per law, each prepared in `preps`) with weights `q`
 /// (`r = 1`) on every machine, judged together: the worst law's damping and stability.
 fn evaluate(preps: &[Prepared], specs: &[SimSpec], stage: EigStage, q: [f64; 3]) -> Result<Judged> {
+    // The gains depend on the machines' data and the weights only, not on the law.
+    let case = &preps
+        .first()
+        .ok_or_else(|| Error::BadInput("a design needs at least one law".into()))?
+        .case;
+    let gains = (0..case.machines.len())
+        .map(|i| lq_design(case, i, q, 1.0).map(|d| d.k).map_err(Error::from))
+        .collect::<Result<Vec<_>>>()?;
     let mut worst: Option<Judged> = None;
     for (prep, spec) in preps.iter().zip(specs) {
-        let case = &prep.case;
-        let gains = (0..case.machines.len())
-            .map(|i| lq_design(case, i, q, 1.0).map(|d| d.k).map_err(Error::from))
-            .collect::<Result<Vec<_>>>()?;
         let mut spec = spec.clone();
-        spec.gains = Some(gains);
+        spec.gains = Some(gains.clone());
         let an = eig::analyze_prepared(prep, &spec, stage)?;
         let j = judge(&an.modes, &an.state_names);
         worst = Some(match worst {

@@ -373,6 +373,13 @@ impl Layout {
         }
         format!("unknown_{k}")
     }
+    /// Machine `i`'s mechanical power on the system base at `y`: its governor's output
+    /// `y[k]` (machine base) times `S_machine / S_system`, else `p_m0`, the operating
+    /// point's.
+    pub(crate) fn p_m_at(&self, i: usize, p_m0: f64, y: &[f64]) -> f64 {
+        let m = &self.machines[i];
+        m.p_m.map_or(p_m0, |k| y[k] * m.mva_ratio)
+    }
     /// The control component (its model name, e.g. `esst3a`) that owns unknown `k`, if any.
     pub fn component_of(&self, k: usize) -> Option<&'static str> {
         self.component_vars
@@ -1086,7 +1093,8 @@ impl Plant {
         let xo = m.x0;
         let mut x = M::X::zeros();
         x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
-        let data = machine_at(lay, &self.machines, i, y);
+        let mut data = self.machines[i];
+        data.p_m = lay.p_m_at(i, data.p_m, y);
         let p = M::params(&data);
         let mut dx = M::X::zeros();
         M::rhs(&x, e_f, &net, &p, &mut dx);
@@ -1353,45 +1361,42 @@ impl Plant {
         f: &mut [f64],
         jac: Option<&mut DMatrix<f64>>,
     ) {
-        {
-            let data = self.machines[i];
-            let lv = law_value::<L>(
-                &self.layout,
-                &self.signals[i],
-                &self.control[i],
-                &data,
-                i,
-                y,
-                self.scratch.rates[i],
-                frame,
-            );
-            let c = &self.control[i];
-            let u = lv.nd[0] * lv.inv;
-            // The limiter is a mode (free or on a limit), switched by events, so that
-            // each mode's algebraic equation is smooth for the Newton iteration.
-            let mode = self.limiter[i];
-            let target = match mode {
-                LimitMode::Free => u,
-                LimitMode::AtMax => c.e_f_max,
-                LimitMode::AtMin => c.e_f_min,
-            };
-            let inside = mode == LimitMode::Free;
-            f[eo + i] = y[eo + i] - target;
-            if lv.guarded {
-                self.guard_hits += 1;
+        let lv = law_value::<L>(
+            &self.layout,
+            &self.signals[i],
+            &self.control[i],
+            &self.machines[i],
+            i,
+            y,
+            self.scratch.rates[i],
+            frame,
+        );
+        let c = &self.control[i];
+        let u = lv.nd[0] * lv.inv;
+        // The limiter is a mode (free or on a limit), switched by events, so that
+        // each mode's algebraic equation is smooth for the Newton iteration.
+        let mode = self.limiter[i];
+        let target = match mode {
+            LimitMode::Free => u,
+            LimitMode::AtMax => c.e_f_max,
+            LimitMode::AtMin => c.e_f_min,
+        };
+        let inside = mode == LimitMode::Free;
+        f[eo + i] = y[eo + i] - target;
+        if lv.guarded {
+            self.guard_hits += 1;
+        }
+        let sg = &mut self.signals[i];
+        sg.u_law = u;
+        sg.guarded = lv.guarded;
+        sg.limited = !inside;
+        if let Some(jac) = jac {
+            for k in 0..self.layout.n {
+                jac[(eo + i, k)] = 0.0;
             }
-            let sg = &mut self.signals[i];
-            sg.u_law = u;
-            sg.guarded = lv.guarded;
-            sg.limited = !inside;
-            if let Some(jac) = jac {
-                for k in 0..self.layout.n {
-                    jac[(eo + i, k)] = 0.0;
-                }
-                jac[(eo + i, eo + i)] = 1.0;
-                if inside {
-                    self.law_jacobian::<L>(i, eo, &lv, jac);
-                }
+            jac[(eo + i, eo + i)] = 1.0;
+            if inside {
+                self.law_jacobian::<L>(i, eo, &lv, jac);
             }
         }
     }
@@ -1492,8 +1497,7 @@ impl Plant {
         let frame = self.law_frame(y);
         for i in 0..self.layout.n_machines {
             with_law!(self.law, self.models[i], L => {
-                let data = self.machines[i];
-                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &data, i, y, [0.0; 2], frame);
+                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &self.machines[i], i, y, [0.0; 2], frame);
                 if lv.guarded {
                     self.guard_hits += 1;
                 }
@@ -1513,17 +1517,6 @@ impl Plant {
         M::outputs(&x, &net, &p, &mut out);
         [out.as_ref()[M::P_E], out.as_ref()[M::Q_E]]
     }
-}
-
-/// Machine `i`'s data at `y`: with a governor its `P_m` is the governor's output `y[k]`
-/// (machine base) times `S_machine / S_system`, else the operating point's.
-fn machine_at(lay: &Layout, machines: &[MachineParams], i: usize, y: &[f64]) -> MachineParams {
-    let mut data = machines[i];
-    let m = &lay.machines[i];
-    if let Some(k) = m.p_m {
-        data.p_m = y[k] * m.mva_ratio;
-    }
-    data
 }
 
 /// Law `L` of machine `i` at `y`, from the measurements in `sg` (currents, `P_e`, `Q_e`

@@ -1035,8 +1035,7 @@ impl StudyPlant for Plant {
         self.machines[i].e_q_prime
     }
     fn p_m_at(&self, i: usize, y: &[f64]) -> f64 {
-        let m = &self.layout.machines[i];
-        m.p_m.map_or(self.machines[i].p_m, |k| y[k] * m.mva_ratio)
+        self.layout.p_m_at(i, self.machines[i].p_m, y)
     }
     fn law(&self) -> Law {
         self.law
@@ -1094,8 +1093,7 @@ impl StudyPlant for UnreducedPlant {
         self.machines[i].e_q_prime
     }
     fn p_m_at(&self, i: usize, y: &[f64]) -> f64 {
-        let m = &self.layout.machines[i];
-        m.p_m.map_or(self.machines[i].p_m, |k| y[k] * m.mva_ratio)
+        self.layout.p_m_at(i, self.machines[i].p_m, y)
     }
     fn law(&self) -> Law {
         Law::None

@@ -16,6 +16,9 @@ use dfl_runtime::case::{Case, ModelKind};
 use dfl_runtime::plant::Law;
 use dfl_runtime::scenario::{SimSpec, build_plant, initial_vector, prepare, simulate_plant};
 
+mod common;
+use common::check_jacobian;
+
 /// A small deterministic generator (xorshift), uniform in `[lo, hi)`.
 struct Rng(u64);
 
@@ -177,23 +180,7 @@ fn on_genrou_the_closed_loop_holds_along_a_fault_trajectory() {
     let mut checked = 0;
     // A bus fault at bus 7 from 0.5 s to 0.6 s; the states after the clearing.
     for t_end in [0.7, 0.9, 1.2, 1.6, 2.5, 4.0] {
-        let mut sp = SimSpec::new(
-            &case,
-            "base",
-            dfl_runtime::case::FaultScenario {
-                name: "bus 7".into(),
-                description: String::new(),
-                operating_point: None,
-                line: String::new(),
-                circuit: 1,
-                lambda: 0.0,
-                t0_s: 0.5,
-                t1_s: 0.6,
-                t2_s: None,
-            },
-            Law::Exact,
-            None,
-        );
+        let mut sp = SimSpec::new(&case, "base", bus_fault_scenario(), Law::Exact, None);
         sp.bus_fault = Some(dfl_runtime::scenario::BusFault {
             bus: "7".into(),
             r_f: 0.0,
@@ -322,7 +309,6 @@ fn genrou_and_gensal_exact_law_jacobians_match_finite_differences() {
     // Kundur's full case under the synthesized law (its TGOV1 governors kept) on GENROU
     // and on GENSAL machines (the same data read as salient pole), in the fault-on and
     // post-fault networks of a bus fault, away from the equilibrium.
-    use nalgebra::DMatrix;
     for model in [ModelKind::Genrou, ModelKind::Gensal] {
         let mut case = Case::load(
             PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/kundur/kundur_full.toml"),
@@ -331,23 +317,7 @@ fn genrou_and_gensal_exact_law_jacobians_match_finite_differences() {
         for m in &mut case.machines {
             m.model = model;
         }
-        let mut sp = SimSpec::new(
-            &case,
-            "base",
-            dfl_runtime::case::FaultScenario {
-                name: "bus 7".into(),
-                description: String::new(),
-                operating_point: None,
-                line: String::new(),
-                circuit: 1,
-                lambda: 0.0,
-                t0_s: 0.5,
-                t1_s: 0.6,
-                t2_s: None,
-            },
-            Law::Exact,
-            None,
-        );
+        let mut sp = SimSpec::new(&case, "base", bus_fault_scenario(), Law::Exact, None);
         sp.bus_fault = Some(dfl_runtime::scenario::BusFault {
             bus: "7".into(),
             r_f: 0.0,
@@ -362,29 +332,7 @@ fn genrou_and_gensal_exact_law_jacobians_match_finite_differences() {
         }
         for (stage, (_, g, b)) in prep.stages.iter().enumerate() {
             plant.set_network(g, b);
-            let n = plant.n();
-            let mut f = vec![0.0; n];
-            let mut jac = DMatrix::zeros(n, n);
-            plant.eval(&y, &mut f, Some(&mut jac));
-            for c in 0..n {
-                let h = 1e-6 * (1.0 + y[c].abs());
-                let (mut yp, mut ym) = (y.clone(), y.clone());
-                yp[c] += h;
-                ym[c] -= h;
-                let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-                plant.eval(&yp, &mut fp, None);
-                plant.eval(&ym, &mut fm, None);
-                for r in 0..n {
-                    let fd = (fp[r] - fm[r]) / (2.0 * h);
-                    let an = jac[(r, c)];
-                    assert!(
-                        (fd - an).abs() <= 1e-6 * (1.0 + fd.abs().max(an.abs())),
-                        "{model:?} stage {stage}: dF[{}]/dy[{}] analytic {an} vs FD {fd}",
-                        plant.layout.name(r),
-                        plant.layout.name(c)
-                    );
-                }
-            }
+            check_jacobian(&mut plant, &y, &format!("{model:?} stage {stage}"));
         }
     }
 }

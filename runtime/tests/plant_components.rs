@@ -10,11 +10,13 @@ use std::path::PathBuf;
 use dfl_model_api::{ComponentModel, Role};
 use dfl_runtime::case::{Case, FaultScenario, ModelKind};
 use dfl_runtime::control;
-use dfl_runtime::plant::{ComponentData, Law, MachineControls, Plant};
+use dfl_runtime::plant::{ComponentData, Law, MachineControls};
 use dfl_runtime::scenario::{
     Prepared, SimSpec, build_plant_with_components, initial_vector, prepare, simulate_plant,
 };
-use nalgebra::DMatrix;
+
+mod common;
+use common::check_jacobian;
 
 fn case_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee14")
@@ -62,34 +64,6 @@ fn spec(case: &Case, law: Law, t_end: f64) -> SimSpec {
 fn prepared(case: &Case, t_end: f64) -> (Prepared, SimSpec) {
     let sp = spec(case, Law::None, t_end);
     (prepare(case, &sp).unwrap(), sp)
-}
-
-/// `dF/dy` of `plant` at `y` against central differences of its residual.
-fn check_jacobian(plant: &mut Plant, y: &[f64], what: &str) {
-    let n = plant.n();
-    let mut f = vec![0.0; n];
-    let mut jac = DMatrix::from_element(n, n, f64::NAN);
-    plant.eval(y, &mut f, Some(&mut jac));
-    for c in 0..n {
-        let h = 1e-6 * (1.0 + y[c].abs());
-        let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
-        yp[c] += h;
-        ym[c] -= h;
-        let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-        plant.eval(&yp, &mut fp, None);
-        plant.eval(&ym, &mut fm, None);
-        for r in 0..n {
-            let fd = (fp[r] - fm[r]) / (2.0 * h);
-            let an = jac[(r, c)];
-            let tol = 1e-6 * (1.0 + fd.abs().max(an.abs()));
-            assert!(
-                (fd - an).abs() <= tol,
-                "{what}: dF[{}]/dy[{}] analytic {an} vs FD {fd}",
-                plant.layout.name(r),
-                plant.layout.name(c)
-            );
-        }
-    }
 }
 
 #[test]

@@ -1,4 +1,5 @@
-//! Helpers shared by the integration tests that run the `dfl` binary.
+//! Helpers shared by the integration tests: running the `dfl` binary, reading its CSV,
+//! and checking a plant's Jacobian.
 #![allow(dead_code)]
 
 use std::path::Path;
@@ -46,4 +47,34 @@ pub fn col(header: &[String], name: &str) -> usize {
         .iter()
         .position(|h| h == name)
         .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// `dF/dy` of `plant` at `y` against central differences of its residual (step
+/// `1e-6 (1 + |y_c|)`, tolerance `1e-6 (1 + max(|FD|, |analytic|))`); `what` names the
+/// case in a failure.
+pub fn check_jacobian(plant: &mut dfl_runtime::plant::Plant, y: &[f64], what: &str) {
+    let n = plant.n();
+    let mut f = vec![0.0; n];
+    let mut jac = nalgebra::DMatrix::from_element(n, n, f64::NAN);
+    plant.eval(y, &mut f, Some(&mut jac));
+    for c in 0..n {
+        let h = 1e-6 * (1.0 + y[c].abs());
+        let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
+        yp[c] += h;
+        ym[c] -= h;
+        let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+        plant.eval(&yp, &mut fp, None);
+        plant.eval(&ym, &mut fm, None);
+        for r in 0..n {
+            let fd = (fp[r] - fm[r]) / (2.0 * h);
+            let an = jac[(r, c)];
+            let tol = 1e-6 * (1.0 + fd.abs().max(an.abs()));
+            assert!(
+                (fd - an).abs() <= tol,
+                "{what}: dF[{}]/dy[{}] analytic {an} vs FD {fd}",
+                plant.layout.name(r),
+                plant.layout.name(c)
+            );
+        }
+    }
 }

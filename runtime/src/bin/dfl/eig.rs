@@ -237,7 +237,7 @@ pub fn linearization_specs(
 ) -> Result<(Vec<SimSpec>, String)> {
     // The equilibria depend only on the post-fault network: the fault location and
     // times below only satisfy the scenario's checks.
-    let fa = FaultArgs {
+    let mut fa = FaultArgs {
         law: Law::None,
         plant,
         t2: reclosed.then_some(1.2),
@@ -260,7 +260,6 @@ pub fn linearization_specs(
     // The pre-fault equilibrium needs no faulted line: on a case without a fault
     // scenario and without --line, a bus fault cleared without opening anything stands in
     // (its post-fault network is the intact one).
-    let mut fa = fa;
     let stand_in = (stage == EigStage::Pre && line.is_none() && case.faults.is_empty())
         .then(|| case.buses.first().map(|b| b.name.clone()))
         .flatten();
