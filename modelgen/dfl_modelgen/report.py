@@ -907,8 +907,8 @@ def synthesis_section() -> dict[str, Any]:
     one = ver["flux_decay"]
     a, e = one["equals_alternative_4_18"], one["equals_existing_4_15_under_its_rate_rule"]
     two = ver["two_axis"]["equals_proposed_plus_uncancelled"]
-    checks["one_axis_equals_4_18"] = {k: v for k, v in a.items()}
-    checks["one_axis_equals_4_15_under_its_rate_rule"] = {k: v for k, v in e.items()}
+    checks["one_axis_equals_4_18"] = dict(a)
+    checks["one_axis_equals_4_15_under_its_rate_rule"] = dict(e)
     checks["two_axis_equals_proposed_plus_uncancelled"] = {
         k: (text(v) if k == "r" else v) for k, v in two.items()
     }

@@ -339,28 +339,30 @@ def _from_source(model: models.Machine, name: str) -> bool:
 
 def measurement_rows() -> list[dict[str, Any]]:
     """Per law and model, each quantity the law reads and how it is obtained."""
+    syn = cached()
+    model_of = {s.kind: s.model for s in syn}
     rows: list[dict[str, Any]] = []
-    seed_laws = laws.cached()[0]
-    for ctor, kind in MODELS[:2]:
-        m = ctor()
-        for law in seed_laws:
-            loc = law.loc
-            e = ca.substitute(law.num, loc.v, sym("v_outer"))
-            names = reads([loc.x, loc.meas], ca.vertcat(e, law.den))
-            # The outer loop reads delta, omega_dev, p_e.
-            names = sorted(set(names) | {"delta", "omega_dev", "p_e"}, key=_order)
-            rows.append({"law": law.name, "model": kind, "reads": names})
-    for s in cached():
-        names = reads([s.model.x, s.meas], ca.vertcat(s.num, s.den))
-        rows.append({"law": "exact", "model": s.kind, "reads": sorted(names, key=_order)})
+    # The seed's laws are written in local quantities, the same on both of their models.
+    seed_reads = []
+    for law in laws.cached()[0]:
+        loc = law.loc
+        e = ca.substitute(law.num, loc.v, sym("v_outer"))
+        names = reads([loc.x, loc.meas], ca.vertcat(e, law.den))
+        # The outer loop reads delta, omega_dev, p_e.
+        seed_reads.append(
+            (law.name, sorted(set(names) | {"delta", "omega_dev", "p_e"}, key=_order))
+        )
+    for _, kind in MODELS[:2]:
+        rows += [{"law": name, "model": kind, "reads": names} for name, names in seed_reads]
+    for sy in syn:
+        names = reads([sy.model.x, sy.meas], ca.vertcat(sy.num, sy.den))
+        rows.append({"law": "exact", "model": sy.kind, "reads": sorted(names, key=_order)})
     for r in rows:
-        m = dict(MODELS_BY_KIND)[r["model"]]()
+        m = model_of[r["model"]]
         r["how"] = {n: measurability(m, n) for n in r["reads"]}
         r["needs_observer"] = [n for n in r["reads"] if r["how"][n].startswith("not")]
     return rows
 
-
-MODELS_BY_KIND = [(kind, ctor) for ctor, kind in MODELS]
 
 _ORDER = ["delta", "omega_dev", "e_q_prime", "e_d_prime", "psi_kd", "psi_kq", "psi_q_dprime"]
 
