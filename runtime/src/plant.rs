@@ -865,13 +865,21 @@ impl Plant {
     /// solved for `E_f` (the law's domain on a network, beyond `den != 0`). Empty
     /// without a law.
     pub fn law_loop_factors(&mut self, y: &[f64]) -> Vec<f64> {
-        let Some(eo) = self.layout.ef else {
+        if self.layout.ef.is_none() {
             return Vec::new();
-        };
+        }
         let n = self.layout.n;
         let mut f = vec![0.0; n];
         let mut jac = DMatrix::zeros(n, n);
         self.eval(y, &mut f, Some(&mut jac));
+        self.law_loop_factors_of(&jac)
+    }
+
+    /// [`Plant::law_loop_factors`] from `dF/dy` already evaluated at the point.
+    pub fn law_loop_factors_of(&self, jac: &DMatrix<f64>) -> Vec<f64> {
+        let Some(eo) = self.layout.ef else {
+            return Vec::new();
+        };
         (0..self.layout.n_machines)
             .map(|i| {
                 let e = eo + i;

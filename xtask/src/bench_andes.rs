@@ -133,6 +133,75 @@ fn simulate(dfl: &Path, root: &Path, rtol: f64, atol: f64, out: &Path) -> Result
     simulate_with(dfl, &scenario_args(root), rtol, atol, out)
 }
 
+/// Output rows `(t, angles)` of a run, as [`read_angles`] reads them.
+type Angles = Vec<(f64, Vec<f64>)>;
+
+/// dfl on the scenario `args` at each relative tolerance of `tolerances` (atol from
+/// [`atol_for`]): a warm-up run (page cache), then `repeat` timed runs (median wall
+/// time), and the largest deviation of its angles, as `angles` maps them, from
+/// `reference`'s. The CSVs go into `dir`.
+fn time_dfl(
+    dfl: &Path,
+    args: &[String],
+    tolerances: &[f64],
+    repeat: usize,
+    dir: &Path,
+    reference: &[(f64, Vec<f64>)],
+    angles: &dyn Fn(Angles) -> Result<Angles>,
+) -> Result<Vec<DflRun>> {
+    let mut runs = Vec::new();
+    for &rtol in tolerances {
+        let out = dir.join(format!("dfl-{}.csv", tol(rtol)));
+        let atol = atol_for(rtol);
+        simulate_with(dfl, args, rtol, atol, &out)?;
+        let mut walls = Vec::new();
+        for _ in 0..repeat {
+            walls.push(simulate_with(dfl, args, rtol, atol, &out)?);
+        }
+        let run = angles(read_angles(&std::fs::read_to_string(&out)?)?)?;
+        let err = max_deviation(&run, reference)?;
+        eprintln!(
+            "dfl rtol {}: {:.1} ms, {err:.2e} deg",
+            tol(rtol),
+            median(walls.clone()) * 1e3
+        );
+        runs.push(DflRun {
+            rtol,
+            median_s: median(walls),
+            max_err_deg: err,
+        });
+    }
+    Ok(runs)
+}
+
+/// Runs the ANDES script `script` of `modelgen/bench/andes/` with the ANDES venv's
+/// `python` on the dfl reference CSV `reference`, `extra` arguments, `--repeat` and
+/// `--steps`; returns its JSON output.
+fn run_andes_script(
+    python: &Path,
+    root: &Path,
+    script: &str,
+    reference: &Path,
+    extra: &[&str],
+    repeat: usize,
+    steps: &[String],
+) -> Result<Value> {
+    let out = Command::new(python)
+        .arg(script)
+        .arg(reference)
+        .args(extra)
+        .args(["--repeat", &repeat.to_string()])
+        .args(["--steps", &steps.join(",")])
+        .current_dir(root.join("modelgen").join("bench").join("andes"))
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .output()
+        .with_context(|| format!("cannot run {}", python.display()))?;
+    if !out.status.success() {
+        bail!("{script} failed ({}):\n{}", out.status, tail(&out, 20));
+    }
+    serde_json::from_slice(&out.stdout).with_context(|| format!("{script} output"))
+}
+
 /// `t` and the `delta_k_deg` columns of a `dfl simulate` CSV.
 pub fn read_angles(text: &str) -> Result<Vec<(f64, Vec<f64>)>> {
     let mut lines = text.lines();
@@ -341,28 +410,15 @@ fn run_ieee39(o: &AndesOptions) -> Result<()> {
     );
     simulate(&dfl, root, REFERENCE_TOL.0, REFERENCE_TOL.1, &reference)?;
     let ref_angles = read_angles(&std::fs::read_to_string(&reference)?)?;
-    let mut dfl_runs = Vec::new();
-    for &rtol in &DFL_TOLERANCES {
-        let out = tmp.0.join(format!("dfl-{}.csv", tol(rtol)));
-        // A warm-up run (page cache), then the timed ones.
-        let atol = atol_for(rtol);
-        simulate(&dfl, root, rtol, atol, &out)?;
-        let mut walls = Vec::new();
-        for _ in 0..o.repeat {
-            walls.push(simulate(&dfl, root, rtol, atol, &out)?);
-        }
-        let err = max_deviation(&read_angles(&std::fs::read_to_string(&out)?)?, &ref_angles)?;
-        eprintln!(
-            "dfl rtol {}: {:.1} ms, {err:.2e} deg",
-            tol(rtol),
-            median(walls.clone()) * 1e3
-        );
-        dfl_runs.push(DflRun {
-            rtol,
-            median_s: median(walls),
-            max_err_deg: err,
-        });
-    }
+    let dfl_runs = time_dfl(
+        &dfl,
+        &scenario_args(root),
+        &DFL_TOLERANCES,
+        o.repeat,
+        &tmp.0,
+        &ref_angles,
+        &|a| Ok(a),
+    )?;
     let steps: Vec<String> = o
         .andes_steps
         .as_deref()
@@ -375,25 +431,15 @@ fn run_ieee39(o: &AndesOptions) -> Result<()> {
         steps.join(", "),
         o.andes_repeat
     );
-    let dir = root.join("modelgen").join("bench").join("andes");
-    let out = Command::new(&py)
-        .arg("bench_ieee39.py")
-        .arg(&reference)
-        .args(["--scenario", SCENARIO])
-        .args(["--repeat", &o.andes_repeat.to_string()])
-        .args(["--steps", &steps.join(",")])
-        .current_dir(&dir)
-        .env("PYTHONDONTWRITEBYTECODE", "1")
-        .output()
-        .with_context(|| format!("cannot run {}", py.display()))?;
-    if !out.status.success() {
-        bail!(
-            "bench_ieee39.py failed ({}):\n{}",
-            out.status,
-            tail(&out, 20)
-        );
-    }
-    let v: Value = serde_json::from_slice(&out.stdout).context("bench_ieee39.py output")?;
+    let v = run_andes_script(
+        &py,
+        root,
+        "bench_ieee39.py",
+        &reference,
+        &["--scenario", SCENARIO],
+        o.andes_repeat,
+        &steps,
+    )?;
     let andes = andes_runs(&v)?;
     println!(
         "bench-compare --peer andes: IEEE 39 (ieee39_gencls.raw/.dyr), all machines classical, \
@@ -700,29 +746,15 @@ pub fn collect_full(o: &AndesOptions) -> Result<FullComparison> {
         &read_angles(&std::fs::read_to_string(&reference)?)?,
         &sc.weights,
     )?;
-    let mut dfl_runs = Vec::new();
-    for &rtol in &FULL_TOLERANCES {
-        let out = tmp.0.join(format!("dfl-{}.csv", tol(rtol)));
-        let atol = atol_for(rtol);
-        // A warm-up run (page cache), then the timed ones.
-        simulate_with(&dfl, &sc.args, rtol, atol, &out)?;
-        let mut walls = Vec::new();
-        for _ in 0..o.repeat {
-            walls.push(simulate_with(&dfl, &sc.args, rtol, atol, &out)?);
-        }
-        let coi = to_coi(&read_angles(&std::fs::read_to_string(&out)?)?, &sc.weights)?;
-        let err = max_deviation(&coi, &ref_coi)?;
-        eprintln!(
-            "dfl rtol {}: {:.1} ms, {err:.2e} deg",
-            tol(rtol),
-            median(walls.clone()) * 1e3
-        );
-        dfl_runs.push(DflRun {
-            rtol,
-            median_s: median(walls),
-            max_err_deg: err,
-        });
-    }
+    let dfl_runs = time_dfl(
+        &dfl,
+        &sc.args,
+        &FULL_TOLERANCES,
+        o.repeat,
+        &tmp.0,
+        &ref_coi,
+        &|a| to_coi(&a, &sc.weights),
+    )?;
     let steps: Vec<String> = o
         .andes_steps
         .as_deref()
@@ -735,23 +767,15 @@ pub fn collect_full(o: &AndesOptions) -> Result<FullComparison> {
         steps.join(", "),
         o.andes_repeat
     );
-    let out = Command::new(&py)
-        .arg("bench_ieee14_full.py")
-        .arg(&reference)
-        .args(["--repeat", &o.andes_repeat.to_string()])
-        .args(["--steps", &steps.join(",")])
-        .current_dir(root.join("modelgen").join("bench").join("andes"))
-        .env("PYTHONDONTWRITEBYTECODE", "1")
-        .output()
-        .with_context(|| format!("cannot run {}", py.display()))?;
-    if !out.status.success() {
-        bail!(
-            "bench_ieee14_full.py failed ({}):\n{}",
-            out.status,
-            tail(&out, 20)
-        );
-    }
-    let v: Value = serde_json::from_slice(&out.stdout).context("bench_ieee14_full.py output")?;
+    let v = run_andes_script(
+        &py,
+        root,
+        "bench_ieee14_full.py",
+        &reference,
+        &[],
+        o.andes_repeat,
+        &steps,
+    )?;
     let andes = full_andes_runs(&v)?;
     Ok(FullComparison {
         rows: full_rows(&dfl_runs, &andes),

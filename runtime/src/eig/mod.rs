@@ -260,7 +260,11 @@ pub fn analyze_prepared(prep: &Prepared, spec: &SimSpec, stage: EigStage) -> Res
         }
     };
     let on_limit = limited_machines(&mut plant, &y, prep);
-    let a = state_matrix(&mut plant, &y)?;
+    // dF/dy once: the state matrix and the laws' loop factors both read it.
+    let n = plant.n();
+    let mut jac = DMatrix::zeros(n, n);
+    plant.eval(&y, &mut vec![0.0; n], Some(&mut jac));
+    let a = schur_complement(&jac, plant.n_diff())?;
     // A control component's state names its component: `v_r_3 (esst3a)`.
     let state_names: Vec<String> = (0..plant.n_diff())
         .map(|k| match plant.layout.component_of(k) {
@@ -269,7 +273,7 @@ pub fn analyze_prepared(prep: &Prepared, spec: &SimSpec, stage: EigStage) -> Res
         })
         .collect();
     let modes = modes(&a, &state_names)?;
-    let law_loop_factors = plant.law_loop_factors(&y);
+    let law_loop_factors = plant.law_loop_factors_of(&jac);
     Ok(Analysis {
         law_loop_factors,
         machine_names: prep.case.machines.iter().map(|m| m.name.clone()).collect(),
@@ -433,18 +437,8 @@ pub fn solve_equilibrium(plant: &mut Plant, y: &mut [f64]) -> Result<NewtonRepor
     })
 }
 
-/// The state matrix `A = J_xx - J_xz J_zz^{-1} J_zx` at `y` (generated Jacobian, exact
-/// elimination of the algebraic unknowns).
-pub fn state_matrix(plant: &mut Plant, y: &[f64]) -> Result<DMatrix<f64>, EigError> {
-    let n = plant.n();
-    let nd = plant.n_diff();
-    let mut f = vec![0.0; n];
-    let mut jac = DMatrix::zeros(n, n);
-    plant.eval(y, &mut f, Some(&mut jac));
-    schur_complement(&jac, nd)
-}
-
-/// `J_xx - J_xz J_zz^{-1} J_zx` for the leading `nd` unknowns.
+/// `J_xx - J_xz J_zz^{-1} J_zx` for the leading `nd` unknowns: the state matrix `A` from
+/// `dF/dy` (the generated Jacobian; exact elimination of the algebraic unknowns).
 pub fn schur_complement(jac: &DMatrix<f64>, nd: usize) -> Result<DMatrix<f64>, EigError> {
     let n = jac.nrows();
     let jxx = jac.view((0, 0), (nd, nd)).into_owned();

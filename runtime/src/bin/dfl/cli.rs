@@ -658,20 +658,19 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     if a.json {
         print_json(&study::simulate_report(&case, spec.law, &r));
     } else {
-        let list: Vec<String> = machines
-            .iter()
-            .zip(&drives)
-            .map(|(m, d)| format!("{m}: {d}"))
-            .collect();
-        eprintln!("field voltage: {}", list.join(", "));
-        let mech = dfl_runtime::scenario::mechanical_drives(&case);
-        if mech.iter().any(|d| d != "constant") {
+        // "G1: law proposed, G2: ..." for one list of drives in machine order.
+        let per_machine = |ds: &[String]| -> String {
             let list: Vec<String> = machines
                 .iter()
-                .zip(&mech)
+                .zip(ds)
                 .map(|(m, d)| format!("{m}: {d}"))
                 .collect();
-            eprintln!("mechanical power: {}", list.join(", "));
+            list.join(", ")
+        };
+        eprintln!("field voltage: {}", per_machine(&drives));
+        let mech = dfl_runtime::scenario::mechanical_drives(&case);
+        if mech.iter().any(|d| d != "constant") {
+            eprintln!("mechanical power: {}", per_machine(&mech));
         }
         println!(
             "{}: max separation {:.3} deg{}",
