@@ -5,7 +5,9 @@
 use dfl_runtime::case::Case;
 use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{SimSpec, build_plant, initial_vector, prepare};
-use nalgebra::DMatrix;
+
+mod common;
+use common::check_jacobian;
 
 fn check(plant_kind: ModelKind, law: Law, x_q_prime: Option<f64>) {
     check_case(Case::default_study(), Some(plant_kind), law, x_q_prime);
@@ -31,30 +33,11 @@ fn check_case(mut case: Case, plant: Option<ModelKind>, law: Law, x_q_prime: Opt
     for stage in 1..prep.stages.len() {
         let (_, g, b) = &prep.stages[stage];
         plant.set_network(g, b);
-        let n = plant.n();
-        let mut f = vec![0.0; n];
-        let mut jac = DMatrix::zeros(n, n);
-        plant.eval(&y, &mut f, Some(&mut jac));
-        for c in 0..n {
-            let h = 1e-6 * (1.0 + y[c].abs());
-            let mut yp = y.clone();
-            let mut ym = y.clone();
-            yp[c] += h;
-            ym[c] -= h;
-            let mut fp = vec![0.0; n];
-            let mut fm = vec![0.0; n];
-            plant.eval(&yp, &mut fp, None);
-            plant.eval(&ym, &mut fm, None);
-            for r in 0..n {
-                let fd = (fp[r] - fm[r]) / (2.0 * h);
-                let an = jac[(r, c)];
-                let tol = 1e-6 * (1.0 + fd.abs().max(an.abs()));
-                assert!(
-                    (fd - an).abs() <= tol,
-                    "{plant_kind:?}/{law:?} stage {stage}: dF[{r}]/dy[{c}] analytic {an} vs FD {fd}"
-                );
-            }
-        }
+        check_jacobian(
+            &mut plant,
+            &y,
+            &format!("{plant_kind:?}/{law:?} stage {stage}"),
+        );
     }
 }
 
