@@ -64,6 +64,8 @@ fn arg_name(f: Field) -> &'static str {
         Field::Disturbance => "disturbance",
         Field::AngleRef => "angle_ref",
         Field::Network => "network",
+        Field::Law => "law",
+        Field::Plant => "plant",
     }
 }
 

@@ -20,24 +20,26 @@ pub struct CctBracket {
     pub profile: Option<Profile>,
 }
 
-/// Search the CCT of `spec` (its `fault.t1_s` is varied) in `(t0, t0 + max]` to `tol`.
+/// Search the CCT of `spec` (its disturbance's clearing time is varied) in `(t0, t0 + max]` to `tol`.
 pub fn critical_clearing_time(
     case: &Case,
     spec: &SimSpec,
     tol: f64,
     max: f64,
 ) -> Result<CctBracket> {
-    if spec.events.is_some() {
-        return Err(crate::error::Error::BadInput(
-            "a CCT search varies the clearing time t1: give the fault with flags (--fault-bus or --line), not as a disturbance with fixed times".into(),
-        ));
-    }
     let mut spec = spec.clone();
     spec.stop_when_unstable = true;
     spec.record_rows = false;
-    let t0 = spec.fault.t0_s;
+    // An event list has no clearing time to search (the front door says so by name).
+    let times = spec.disturbance.times().ok_or_else(|| {
+        crate::error::Error::bad_input(format!(
+            "{}: a CCT search varies the clearing time, and a list of timed events has none",
+            spec.disturbance.describe()
+        ))
+    })?;
+    let t0 = times.t0_s;
     // t2 (sequence I) must stay after t1: the search is limited below it.
-    let hi_limit = match spec.fault.t2_s {
+    let hi_limit = match times.t2_s {
         Some(t2) => (t0 + max).min(t2 - 1e-9),
         None => t0 + max,
     };
@@ -45,7 +47,7 @@ pub fn critical_clearing_time(
     let mut profile: Option<Profile> = None;
     let mut stable_at = |t1: f64, prep: &mut Option<Prepared>| -> Result<bool> {
         let mut s = spec.clone();
-        s.fault.t1_s = t1;
+        s.disturbance.set_clearing_time(t1)?;
         runs += 1;
         // The equilibria and stage networks do not depend on t1: prepare once.
         if prep.is_none() {

@@ -10,6 +10,7 @@ pub mod cct;
 pub mod control;
 pub mod controller;
 pub mod design;
+pub mod disturbance;
 pub mod eig;
 pub mod error;
 pub mod fault_rules;

@@ -67,6 +67,27 @@ impl Law {
             _ => model.supports_dfl_laws(),
         }
     }
+
+    /// Why this law cannot control a machine on `model` (`None`: it can): the one rule,
+    /// which the front door checks with machine names and the plant keeps as its own
+    /// guard.
+    pub fn misfit(self, model: ModelKind) -> Option<String> {
+        if self == Law::None {
+            return None;
+        }
+        if !model.has_field() {
+            return Some(
+                "the law needs field dynamics, and the model has no field input (constant E'_q): take a one-axis or two-axis plant".into(),
+            );
+        }
+        if !self.supports(model) {
+            return Some(format!(
+                "the seed's DFL laws are derived for a source E'_q behind x'_d, and this model's source sits behind {}: take law exact (synthesized from the model itself), law none, or a one-axis or two-axis plant",
+                model.source_reactance()
+            ));
+        }
+        None
+    }
 }
 
 impl ModelKind {

@@ -109,9 +109,7 @@ fn arming_shift(excess: f64, limit: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
     /// The law needs a field input or a state the machine's model lacks.
-    #[error(
-        "law {law} cannot control machine {machine} ({model} model): {reason}; use --plant one-axis or two-axis"
-    )]
+    #[error("law {law} cannot control machine {machine} ({model} model): {reason}")]
     LawNeedsField {
         law: &'static str,
         machine: usize,
@@ -485,20 +483,13 @@ fn law_states<L: ControlLaw>(
     i: usize,
     m: &MachineSlots,
 ) -> Result<Vec<usize>, PlantError> {
-    let err = |reason: String| PlantError::LawNeedsField {
-        law: law.name(),
-        machine: i + 1,
-        model: m.model.name(),
-        reason,
-    };
-    if !m.model.has_field() {
-        return Err(err("the model has no field input (constant E'_q)".into()));
-    }
-    if !law.supports(m.model) {
-        return Err(err(format!(
-            "the seed's DFL laws are derived for a source E'_q behind x'_d, and this model's source sits behind {} (law exact is synthesized from the model itself)",
-            m.model.source_reactance()
-        )));
+    if let Some(reason) = law.misfit(m.model) {
+        return Err(PlantError::LawNeedsField {
+            law: law.name(),
+            machine: i + 1,
+            model: m.model.name(),
+            reason,
+        });
     }
     L::STATE_NAMES
         .iter()
@@ -508,7 +499,12 @@ fn law_states<L: ControlLaw>(
                 .iter()
                 .position(|n| n == s)
                 .map(|c| m.x0 + c)
-                .ok_or_else(|| err(format!("the model has no state {s}")))
+                .ok_or_else(|| PlantError::LawNeedsField {
+                    law: law.name(),
+                    machine: i + 1,
+                    model: m.model.name(),
+                    reason: format!("the law reads state {s}, which the model lacks"),
+                })
         })
         .collect()
 }

@@ -1,8 +1,8 @@
 //! One fault study: load flow and initial state, the controller targets, the network
 //! stages, and the stage-by-stage implicit integration with consistent restarts.
 
-use crate::case::Event;
-use crate::case::{Case, FaultScenario, ModelKind};
+use crate::case::{Case, ModelKind};
+use crate::disturbance::Disturbance;
 use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
 use crate::integrator::{Integrator, Method};
@@ -53,8 +53,8 @@ pub const DEFAULT_ATOL: f64 = 1e-7;
 pub struct SimSpec {
     /// Operating point name (`I`, `II`).
     pub op: String,
-    /// The fault: circuit, `lambda`, `t0`, `t1`, optional `t2` (sequence I).
-    pub fault: FaultScenario,
+    /// What disturbs the system: a line fault, a bus fault or timed events.
+    pub disturbance: Disturbance,
     pub law: Law,
     /// Machine model overriding every machine's model in the case (`--plant`); `None`:
     /// each machine on the model its case entry names.
@@ -76,12 +76,6 @@ pub struct SimSpec {
     /// verdict, the separation and the final angles, and skip it; `limited_samples`
     /// is then 0.
     pub record_rows: bool,
-    /// A bus fault instead of the line fault of `fault` (whose `t0_s`, `t1_s`, `t2_s`
-    /// it keeps; `lambda`, `line` and `circuit` are then unused).
-    pub bus_fault: Option<BusFault>,
-    /// A timed event list (a case's `[[disturbances]]`) instead of `fault` and
-    /// `bus_fault`; its times are fixed (no CCT search).
-    pub events: Option<Vec<Event>>,
     /// Reference machine (index) of the reported angles; `None`: the infinite bus, or
     /// the centre of inertia when the case has none.
     pub angle_ref: Option<usize>,
@@ -100,61 +94,9 @@ pub struct SimSpec {
     pub component_columns: bool,
 }
 
-/// A three-phase bus fault at `t0` through `r_f + j x_f`, removed at `t1` together with
-/// opening `open`, which are reclosed at `t2` (the times are those of
-/// [`SimSpec::fault`]).
-#[derive(Clone, Debug, PartialEq)]
-pub struct BusFault {
-    /// Faulted bus.
-    pub bus: String,
-    /// Fault resistance, p.u.
-    pub r_f: f64,
-    /// Fault reactance, p.u.
-    pub x_f: f64,
-    /// Branches opened at `t1` (names as in [`Case::branch_ref`]).
-    pub open: Vec<String>,
-}
-
-impl BusFault {
-    /// The timed events for the fault times `t0`, `t1` and an optional reclosing `t2`.
-    pub fn events(&self, t0: f64, t1: f64, t2: Option<f64>) -> Vec<Event> {
-        let mut e = vec![
-            Event::BusFault {
-                t_s: t0,
-                bus: self.bus.clone(),
-                r_f_pu: self.r_f,
-                x_f_pu: self.x_f,
-            },
-            Event::ClearFault { t_s: t1 },
-        ];
-        if !self.open.is_empty() {
-            e.push(Event::Open {
-                t_s: t1,
-                branches: self.open.clone(),
-            });
-            if let Some(t2) = t2 {
-                e.push(Event::Close {
-                    t_s: t2,
-                    branches: self.open.clone(),
-                });
-            }
-        }
-        e
-    }
-}
-
-/// The network stages of `spec` with their start times: from its event list, its bus
-/// fault, or its line fault ([`crate::network::fault_schedule`]).
+/// The network stages of `spec` with their start times ([`Disturbance::schedule`]).
 pub fn schedule(case: &Case, spec: &SimSpec) -> Result<Vec<ScheduledStage>> {
-    let events = match (&spec.events, &spec.bus_fault) {
-        (Some(e), _) => e.clone(),
-        (None, Some(b)) => b.events(spec.fault.t0_s, spec.fault.t1_s, spec.fault.t2_s),
-        (None, None) => return Ok(crate::network::fault_schedule(&spec.fault)),
-    };
-    crate::network::event_schedule(case, &events).map_err(|source| Error::Network {
-        context: "switching events".into(),
-        source,
-    })
+    spec.disturbance.schedule(case)
 }
 
 impl SimSpec {
@@ -162,13 +104,13 @@ impl SimSpec {
     pub fn new(
         case: &Case,
         op: &str,
-        fault: FaultScenario,
+        disturbance: impl Into<Disturbance>,
         law: Law,
         plant: impl Into<Option<ModelKind>>,
     ) -> Self {
         SimSpec {
             op: op.to_string(),
-            fault,
+            disturbance: disturbance.into(),
             law,
             plant: plant.into(),
             t_end: case.simulation.t_end_s,
@@ -179,8 +121,6 @@ impl SimSpec {
             stop_when_unstable: false,
             gains: None,
             record_rows: true,
-            bus_fault: None,
-            events: None,
             angle_ref: None,
             rate_form: RateForm::default(),
             profile: false,
@@ -468,63 +408,62 @@ pub fn override_note(case: &Case, plant: Option<ModelKind>) -> Option<String> {
     })
 }
 
-/// Check the time data of a fault against the horizon ([`crate::fault_rules`]).
-pub fn check_times(fault: &FaultScenario, t_end: f64) -> Result<()> {
-    use crate::fault_rules::{FaultDatum, violations};
-    let name = |d: FaultDatum| match d {
-        FaultDatum::T0 => "t0",
-        FaultDatum::T1 => "t1",
-        FaultDatum::T2 => "t2",
-        FaultDatum::Lambda => "lambda",
-        FaultDatum::Horizon => "t_end",
-    };
-    let v = violations(
-        fault.t0_s,
-        fault.t1_s,
-        fault.t2_s,
-        fault.lambda,
-        Some(t_end),
-        |d| name(d).to_string(),
-    );
-    match v.first() {
-        Some(x) => Err(Error::BadInput(format!(
-            "{} = {}: {}",
-            name(x.datum),
-            x.value,
-            x.rule
-        ))),
-        None => Ok(()),
+/// Why a run cannot take the unreduced network form that its spec names.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FormConflict {
+    /// The run is under a law (the laws measure current rates, which need the
+    /// bus-voltage rates in that form).
+    Law(Law),
+    /// The machine (name) has control components, which run in the reduced form only.
+    Components(String),
+}
+
+impl FormConflict {
+    /// The reason in words (no option names: the caller adds its own).
+    pub fn reason(&self) -> String {
+        match self {
+            FormConflict::Law(l) => format!(
+                "runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there)",
+                l.name()
+            ),
+            FormConflict::Components(m) => format!(
+                "machine {m} has control components (exciter, governor or stabilizer), which run in the reduced network form only"
+            ),
+        }
+    }
+}
+
+/// The network form a run of `spec` takes on `case` (its machine models as the spec
+/// overrides them): [`NetworkForm::resolve`], with `Auto` kept reduced where the
+/// unreduced form cannot run; an explicitly unreduced spec that cannot run is a
+/// [`FormConflict`].
+pub fn network_form(case: &Case, spec: &SimSpec) -> std::result::Result<NetworkForm, FormConflict> {
+    let form = spec.network.resolve(case.machines.len(), spec.law);
+    if form != NetworkForm::Unreduced {
+        return Ok(form);
+    }
+    if spec.law != Law::None {
+        return Err(FormConflict::Law(spec.law));
+    }
+    let with_components = case
+        .machines
+        .iter()
+        .find(|m| m.exciter.is_some() || m.governor.is_some() || m.stabilizer.is_some());
+    match with_components {
+        Some(_) if spec.network == NetworkForm::Auto => Ok(NetworkForm::Reduced),
+        Some(m) => Err(FormConflict::Components(m.name.clone())),
+        None => Ok(form),
     }
 }
 
 /// Load flows, initial state and stage networks for `spec`.
+///
+/// `spec` is taken as checked at the front door ([`crate::study::validate`]): the fault
+/// times, tolerances, laws and network form.
 pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
-    if spec.events.is_none() {
-        check_times(&spec.fault, spec.t_end)?;
-    }
     let case = with_plant(case, spec.plant);
     let controls = run_controls(&case, spec.law)?;
-    let mut form = spec.network.resolve(case.machines.len(), spec.law);
-    if !controls.is_empty() && form == NetworkForm::Unreduced {
-        if spec.network == NetworkForm::Auto {
-            form = NetworkForm::Reduced;
-        } else {
-            let m = case
-                .machines
-                .iter()
-                .find(|m| m.exciter.is_some() || m.governor.is_some() || m.stabilizer.is_some())
-                .map_or("", |m| m.name.as_str());
-            return Err(Error::BadInput(format!(
-                "--network unreduced: machine {m} has control components (exciter, governor or stabilizer), which run in the reduced network form only; use --network reduced"
-            )));
-        }
-    }
-    if form == NetworkForm::Unreduced && spec.law != Law::None {
-        return Err(Error::BadInput(format!(
-            "--network unreduced: runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there); use --network reduced or --law none",
-            spec.law.name()
-        )));
-    }
+    let form = network_form(&case, spec).map_err(|c| Error::bad_input(c.reason()))?;
     // The unreduced form never forms a dense matrix: sparse load flows, no Kron
     // reduction of the equilibria (each machine's steady state follows from its own
     // terminal voltage and current). The reduced form keeps the dense path of old.
@@ -637,7 +576,8 @@ pub fn build_plant(prep: &Prepared, spec: &SimSpec) -> Result<Plant> {
         control,
         [v_inf.norm(), v_inf.arg()],
         spec.rate_form,
-    )?;
+    )
+    .map_err(|e| named_machine(case, e))?;
     let (_, g, b) = &prep.stages[0];
     plant.set_network(g, b);
     set_up_laws(prep, spec, &mut plant)?;
@@ -688,24 +628,6 @@ fn machine_inputs(
 ) -> Result<(Vec<MachineParams>, Vec<ControllerParams>)> {
     let case = &prep.case;
     let omega_0 = case.omega_0();
-    if spec.law != Law::None
-        && let Some(m) = case.machines.iter().find(|m| !m.model.has_field())
-    {
-        return Err(Error::BadInput(format!(
-            "law {} needs field dynamics, but machine {} has the {} model (constant E'_q): use --plant one-axis or two-axis",
-            spec.law.name(),
-            m.name,
-            m.model.name()
-        )));
-    }
-    if let Some(m) = case.machines.iter().find(|m| !spec.law.supports(m.model)) {
-        return Err(Error::BadInput(format!(
-            "law {} cannot control machine {} ({} model): the seed's DFL laws are derived for a source E'_q behind x'_d, and this model's source psi'' sits behind x''_d; use --law exact (synthesized from the model), --law none, or --plant one-axis or two-axis",
-            spec.law.name(),
-            m.name,
-            m.model.name()
-        )));
-    }
     let mut machines = Vec::new();
     let mut control = Vec::new();
     for (k, (m, mi)) in case.machines.iter().zip(&prep.pre.machines).enumerate() {
@@ -809,6 +731,20 @@ fn named_machine(case: &Case, e: crate::plant::PlantError) -> Error {
                 .map_or_else(|| machine.to_string(), |m| m.name.clone());
             Error::BadInput(format!(
                 "machine {name} ({model} model): {role} {component} {reason}"
+            ))
+        }
+        crate::plant::PlantError::LawNeedsField {
+            law,
+            machine,
+            model,
+            reason,
+        } => {
+            let name = case
+                .machines
+                .get(machine.wrapping_sub(1))
+                .map_or_else(|| machine.to_string(), |m| m.name.clone());
+            Error::BadInput(format!(
+                "law {law} cannot control machine {name} ({model} model): {reason}"
             ))
         }
         e => e.into(),
@@ -1231,9 +1167,6 @@ fn run_final<P: StudyPlant>(
     // Stage boundaries from the spec's switching times (the prepared networks do not
     // depend on them, so one preparation serves every clearing time): stage k runs from
     // its start to the next start (or t_end).
-    if spec.events.is_none() {
-        check_times(&spec.fault, spec.t_end)?;
-    }
     let schedule = schedule(&prep.case, spec)?;
     if schedule.len() != prep.stages.len() {
         return Err(Error::StageMismatch {

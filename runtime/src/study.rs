@@ -59,6 +59,7 @@ pub fn study_spec(
 
 use crate::case::excess_output_points;
 use crate::cct::{CctBracket, critical_clearing_time};
+use crate::disturbance::{BusFault, Disturbance};
 use crate::fault_rules::{FaultDatum, violations};
 use crate::{controller, init, scenario};
 use serde_json::{Value, json};
@@ -98,6 +99,10 @@ pub enum Field {
     AngleRef,
     /// Network form (reduced, unreduced, auto).
     Network,
+    /// Control law.
+    Law,
+    /// Machine-model override of every machine.
+    Plant,
 }
 
 /// A three-phase fault at a bus through `r_f + j x_f`, removed at the clearing time
@@ -190,58 +195,58 @@ pub fn check_op(case: &Case, op: &str, name: Names) -> Result<()> {
     )))
 }
 
-/// The fault scenario of `o` at `lambda`, cleared at `t1`, checked. With a bus fault in
-/// `o` the scenario carries only the times (its bus, impedance and opened branches are
-/// checked here and travel in [`SimSpec::bus_fault`]); a line fault needs `lambda`.
-pub fn fault_from(
+/// The disturbance of `o`: the case's `[[disturbances]]` entry it names, its bus fault,
+/// or a line fault at `lambda` (on its line, or the case's first fault's); a fault is
+/// cleared at `t1`. The names are looked up here; the values are checked with the rest
+/// of the spec by [`validate`].
+pub fn disturbance_from(
     case: &Case,
     o: &RunOptions,
     lambda: Option<f64>,
     t1: f64,
     name: Names,
-) -> Result<FaultScenario> {
-    let (line, circuit, lambda) = match &o.bus_fault {
-        Some(bf) => {
-            check_bus_fault(case, bf, name)?;
-            (String::new(), 1, 0.0)
-        }
-        None => {
-            let lambda = lambda.ok_or_else(|| {
+) -> Result<Disturbance> {
+    if let Some(dname) = &o.disturbance {
+        let d = case
+            .disturbances
+            .iter()
+            .find(|d| &d.name == dname)
+            .ok_or_else(|| {
+                let names: Vec<&str> = case.disturbances.iter().map(|d| d.name.as_str()).collect();
                 Error::bad_input(format!(
-                    "{} is required for a line fault (or give {} B, or {} NAME)",
-                    name(Field::Fault(FaultDatum::Lambda)),
-                    name(Field::FaultBus),
-                    name(Field::Disturbance)
+                    "{} {dname}: no such disturbance in the case (disturbances: {})",
+                    name(Field::Disturbance),
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
                 ))
             })?;
-            (line_fault(case, o, name)?, o.circuit, lambda)
-        }
-    };
-    let fname = |d| name(Field::Fault(d)).to_string();
-    if let Some(x) = violations(o.t0, t1, o.t2, lambda, o.t_end, fname).first() {
-        return Err(Error::bad_input(format!(
-            "{} {}: {}",
-            name(Field::Fault(x.datum)),
-            x.value,
-            x.rule
-        )));
+        return Ok(Disturbance::Events {
+            name: d.name.clone(),
+            events: d.events.clone(),
+        });
     }
-    Ok(FaultScenario {
-        name: "cli".into(),
-        description: String::new(),
-        operating_point: None,
-        line,
-        circuit,
-        lambda,
-        t0_s: o.t0,
-        t1_s: t1,
-        t2_s: o.t2,
-    })
-}
-
-/// The faulted line of `o` (the case's first fault's when `o` names none), checked
-/// with its circuit.
-fn line_fault(case: &Case, o: &RunOptions, name: Names) -> Result<String> {
+    if let Some(bf) = &o.bus_fault {
+        return Ok(Disturbance::BusFault(BusFault {
+            bus: bf.bus.clone(),
+            r_f: bf.r_f,
+            x_f: bf.x_f,
+            open: bf.open.clone(),
+            t0_s: o.t0,
+            t1_s: t1,
+            t2_s: o.t2,
+        }));
+    }
+    let lambda = lambda.ok_or_else(|| {
+        Error::bad_input(format!(
+            "{} is required for a line fault (or give {} B, or {} NAME)",
+            name(Field::Fault(FaultDatum::Lambda)),
+            name(Field::FaultBus),
+            name(Field::Disturbance)
+        ))
+    })?;
     let line = match &o.line {
         Some(l) => l.clone(),
         None => case.faults.first().map(|f| f.line.clone()).ok_or_else(|| {
@@ -251,28 +256,45 @@ fn line_fault(case: &Case, o: &RunOptions, name: Names) -> Result<String> {
             ))
         })?,
     };
-    let Some(l) = case.line(&line) else {
+    Ok(Disturbance::LineFault(FaultScenario {
+        name: "cli".into(),
+        description: String::new(),
+        operating_point: None,
+        line,
+        circuit: o.circuit,
+        lambda,
+        t0_s: o.t0,
+        t1_s: t1,
+        t2_s: o.t2,
+    }))
+}
+
+/// Check a line fault's line and circuit.
+fn check_line_fault(case: &Case, f: &FaultScenario, name: Names) -> Result<()> {
+    let Some(l) = case.line(&f.line) else {
         let names: Vec<&str> = case.lines.iter().map(|l| l.name.as_str()).collect();
         return Err(Error::bad_input(format!(
-            "{} {line}: no such line in the case (lines: {})",
+            "{} {}: no such line in the case (lines: {})",
             name(Field::Line),
+            f.line,
             names.join(", ")
         )));
     };
-    if o.circuit == 0 || o.circuit > l.circuits {
+    if f.circuit == 0 || f.circuit > l.circuits {
         return Err(Error::bad_input(format!(
-            "{} {}: line `{line}` has circuits 1..={} (1-based)",
+            "{} {}: line `{}` has circuits 1..={} (1-based)",
             name(Field::Circuit),
-            o.circuit,
+            f.circuit,
+            f.line,
             l.circuits
         )));
     }
-    Ok(line)
+    Ok(())
 }
 
 /// Check a bus fault: the bus and the opened branches exist, the impedance is finite
 /// with `r_f >= 0`.
-pub fn check_bus_fault(case: &Case, bf: &BusFaultOptions, name: Names) -> Result<()> {
+pub fn check_bus_fault(case: &Case, bf: &BusFault, name: Names) -> Result<()> {
     if case.bus_index(&bf.bus).is_none() {
         return Err(Error::bad_input(format!(
             "{} {}: no such bus in the case",
@@ -315,8 +337,106 @@ pub fn check_tolerances(rtol: f64, atol: f64, name: Names) -> Result<()> {
     Ok(())
 }
 
+/// Every check of a spec, in one place (the front door: [`spec_from`] calls it, and so
+/// should any caller that builds a [`SimSpec`] itself); what runs after it
+/// ([`scenario::prepare`], the stage loop, the plant) takes the spec as checked. The
+/// messages name the spec's data the way the caller does (`name`).
+pub fn validate(case: &Case, spec: &SimSpec, name: Names) -> Result<()> {
+    check_op(case, &spec.op, name)?;
+    let lambda = match &spec.disturbance {
+        Disturbance::LineFault(f) => {
+            check_line_fault(case, f, name)?;
+            f.lambda
+        }
+        Disturbance::BusFault(b) => {
+            check_bus_fault(case, b, name)?;
+            0.0
+        }
+        // A case's event list was checked with the case (its times are the case's).
+        Disturbance::Events { .. } => 0.0,
+    };
+    let horizon = name(Field::Fault(FaultDatum::Horizon));
+    if let Some(t) = spec.disturbance.times() {
+        let fname = |d| name(Field::Fault(d)).to_string();
+        if let Some(x) = violations(t.t0_s, t.t1_s, t.t2_s, lambda, Some(spec.t_end), fname).first()
+        {
+            return Err(Error::bad_input(format!(
+                "{} {}: {}",
+                name(Field::Fault(x.datum)),
+                x.value,
+                x.rule
+            )));
+        }
+    } else if !(spec.t_end > 0.0 && spec.t_end.is_finite()) {
+        return Err(Error::bad_input(format!(
+            "{horizon} {}: must be positive",
+            spec.t_end
+        )));
+    }
+    check_tolerances(spec.rtol, spec.atol, name)?;
+    if !(spec.out_step > 0.0 && spec.out_step.is_finite()) {
+        return Err(Error::bad_input(format!(
+            "{} {}: must be positive",
+            name(Field::OutStep),
+            spec.out_step
+        )));
+    }
+    if let Some(points) = excess_output_points(spec.t_end, spec.out_step) {
+        return Err(Error::bad_input(format!(
+            "{horizon} {} with {} {}: gives {points:.3e} output points; at most {}",
+            crate::case::num(spec.t_end),
+            name(Field::OutStep),
+            crate::case::num(spec.out_step),
+            crate::case::MAX_OUTPUT_POINTS
+        )));
+    }
+    if let Some(k) = spec.angle_ref
+        && k >= case.machines.len()
+    {
+        return Err(Error::bad_input(format!(
+            "{} {}: the case has machines 1..={}",
+            name(Field::AngleRef),
+            k + 1,
+            case.machines.len()
+        )));
+    }
+    let plant_case = scenario::with_plant(case, spec.plant);
+    if let Err(conflict) = scenario::network_form(&plant_case, spec) {
+        let fix = match conflict {
+            scenario::FormConflict::Law(_) => {
+                format!(
+                    "{} reduced or {} none",
+                    name(Field::Network),
+                    name(Field::Law)
+                )
+            }
+            scenario::FormConflict::Components(_) => format!("{} reduced", name(Field::Network)),
+        };
+        return Err(Error::bad_input(format!(
+            "{} {}: {}; use {fix}",
+            name(Field::Network),
+            spec.network.name(),
+            conflict.reason()
+        )));
+    }
+    for m in &plant_case.machines {
+        if let Some(reason) = spec.law.misfit(m.model) {
+            return Err(Error::bad_input(format!(
+                "{} {}: cannot control machine {} ({} model): {reason} ({} one-axis or two-axis)",
+                name(Field::Law),
+                spec.law.name(),
+                m.name,
+                m.model.name(),
+                name(Field::Plant)
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// The checked spec of one run at operating point `op` with options `o`: a disturbance
-/// of the case, a bus fault, or a line fault at `lambda`; cleared at `t1`.
+/// of the case, a bus fault, or a line fault at `lambda`; cleared at `t1`
+/// ([`disturbance_from`], [`validate`]).
 pub fn spec_from(
     case: &Case,
     op: &str,
@@ -326,62 +446,9 @@ pub fn spec_from(
     name: Names,
 ) -> Result<SimSpec> {
     check_op(case, op, name)?;
-    let mut spec = if let Some(dname) = &o.disturbance {
-        let d = case
-            .disturbances
-            .iter()
-            .find(|d| &d.name == dname)
-            .ok_or_else(|| {
-                let names: Vec<&str> = case.disturbances.iter().map(|d| d.name.as_str()).collect();
-                Error::bad_input(format!(
-                    "{} {dname}: no such disturbance in the case (disturbances: {})",
-                    name(Field::Disturbance),
-                    if names.is_empty() {
-                        "none".to_string()
-                    } else {
-                        names.join(", ")
-                    }
-                ))
-            })?;
-        // The line-fault fields are unused with an event list.
-        let placeholder = FaultScenario {
-            name: d.name.clone(),
-            description: d.description.clone(),
-            operating_point: d.operating_point.clone(),
-            line: String::new(),
-            circuit: 1,
-            lambda: 0.0,
-            t0_s: 0.0,
-            t1_s: 0.0,
-            t2_s: None,
-        };
-        let mut s = SimSpec::new(case, op, placeholder, o.law, o.plant);
-        s.events = Some(d.events.clone());
-        s
-    } else {
-        let fault = fault_from(case, o, lambda, t1, name)?;
-        let mut s = SimSpec::new(case, op, fault, o.law, o.plant);
-        s.bus_fault = o.bus_fault.as_ref().map(|b| scenario::BusFault {
-            bus: b.bus.clone(),
-            r_f: b.r_f,
-            x_f: b.x_f,
-            open: b.open.clone(),
-        });
-        s
-    };
+    let disturbance = disturbance_from(case, o, lambda, t1, name)?;
+    let mut spec = SimSpec::new(case, op, disturbance, o.law, o.plant);
     spec.network = o.network;
-    if o.law != Law::None
-        && o.network.resolve(case.machines.len(), o.law)
-            == crate::network_dae::NetworkForm::Unreduced
-    {
-        return Err(Error::bad_input(format!(
-            "{} {}: runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there); use {} reduced or law none",
-            name(Field::Network),
-            o.network.name(),
-            o.law.name(),
-            name(Field::Network),
-        )));
-    }
     if let Some(m) = &o.angle_ref {
         spec.angle_ref = Some(case.machine_index(m).ok_or_else(|| {
             Error::bad_input(format!(
@@ -391,39 +458,15 @@ pub fn spec_from(
         })?);
     }
     if let Some(t) = o.t_end {
-        if let Some(points) = excess_output_points(t, spec.out_step) {
-            return Err(Error::bad_input(format!(
-                "{} {}: gives {points:.3e} output points at the case's output step {} s; at most {}",
-                name(Field::Fault(FaultDatum::Horizon)),
-                crate::case::num(t),
-                spec.out_step,
-                crate::case::MAX_OUTPUT_POINTS
-            )));
-        }
         spec.t_end = t;
     }
-    check_tolerances(o.rtol, o.atol, name)?;
     spec.rtol = o.rtol;
     spec.atol = o.atol;
     spec.method = o.method;
     if let Some(s) = o.out_step {
-        if !(s > 0.0 && s.is_finite()) {
-            return Err(Error::bad_input(format!(
-                "{} {s}: must be positive",
-                name(Field::OutStep)
-            )));
-        }
-        if let Some(points) = excess_output_points(spec.t_end, s) {
-            return Err(Error::bad_input(format!(
-                "{} {}: gives {points:.3e} output points over {} s; at most {}",
-                name(Field::OutStep),
-                crate::case::num(s),
-                spec.t_end,
-                crate::case::MAX_OUTPUT_POINTS
-            )));
-        }
         spec.out_step = s;
     }
+    validate(case, &spec, name)?;
     Ok(spec)
 }
 
@@ -517,13 +560,22 @@ pub fn cct_checked(
     max: f64,
     name: Names,
 ) -> Result<CctBracket> {
-    check_cct_search(tol, max, name)?;
+    check_cct_search(o, tol, max, name)?;
     let spec = spec_from(case, op, o, lambda, o.t0 + tol, name)?;
     critical_clearing_time(case, &spec, tol, max)
 }
 
-/// Check a CCT search's bisection tolerance `tol` and longest duration `max` (s).
-pub fn check_cct_search(tol: f64, max: f64, name: Names) -> Result<()> {
+/// Check a CCT search: a fault whose clearing time can move (not a case's event list,
+/// whose times are fixed), bisection tolerance `tol` and longest duration `max` (s).
+pub fn check_cct_search(o: &RunOptions, tol: f64, max: f64, name: Names) -> Result<()> {
+    if let Some(d) = &o.disturbance {
+        return Err(Error::bad_input(format!(
+            "{} {d}: a CCT search varies the clearing time, and a disturbance's times are fixed: give the fault as {} B or {} L",
+            name(Field::Disturbance),
+            name(Field::FaultBus),
+            name(Field::Line)
+        )));
+    }
     if !(tol > 0.0 && tol.is_finite()) {
         return Err(Error::bad_input(format!(
             "{} {tol}: must be positive",

@@ -13,13 +13,13 @@ fn reference(case: &Case, spec: &SimSpec, tol: f64, max: f64) -> (Option<f64>, O
     let mut runs = 0;
     let mut stable = |t1: f64| {
         let mut s = spec.clone();
-        s.fault.t1_s = t1;
+        s.disturbance.set_clearing_time(t1).unwrap();
         s.stop_when_unstable = true;
         s.record_rows = false;
         runs += 1;
         simulate(case, &s).unwrap().stable
     };
-    let t0 = spec.fault.t0_s;
+    let t0 = spec.disturbance.times().unwrap().t0_s;
     let (first, last) = (t0 + tol, t0 + max);
     if !stable(first) {
         return (None, Some(first), runs);

@@ -5,9 +5,10 @@
 //! `screen` and `eig` with no control and with each law, and the closed loop's rest at the
 //! operating point (the laws anchored there, `Plant::anchor_laws`).
 
-use dfl_runtime::case::{Case, FaultScenario};
+use dfl_runtime::case::Case;
+use dfl_runtime::disturbance::BusFault;
 use dfl_runtime::plant::{Law, Plant};
-use dfl_runtime::scenario::{BusFault, Prepared, SimSpec, build_plant, initial_vector, prepare};
+use dfl_runtime::scenario::{Prepared, SimSpec, build_plant, initial_vector, prepare};
 use nalgebra::DMatrix;
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -60,24 +61,16 @@ fn kundur_plant(law: Law) -> (Prepared, Plant, Vec<f64>) {
 /// Case `rel` with a bus fault at `bus` (0.1 s to 0.2 s) cleared by opening `open`.
 fn bus_fault_plant(rel: &str, law: Law, bus: &str, open: &str) -> (Prepared, Plant, Vec<f64>) {
     let case = Case::load(case_path(rel)).unwrap();
-    let fault = FaultScenario {
-        name: format!("bus{bus}"),
-        description: String::new(),
-        operating_point: None,
-        line: String::new(),
-        circuit: 1,
-        lambda: 0.0,
-        t0_s: 0.1,
-        t1_s: 0.2,
-        t2_s: None,
-    };
-    let mut spec = SimSpec::new(&case, "base", fault, law, None);
-    spec.bus_fault = Some(BusFault {
+    let fault = BusFault {
         bus: bus.into(),
         r_f: 0.0,
         x_f: 0.0,
         open: vec![open.into()],
-    });
+        t0_s: 0.1,
+        t1_s: 0.2,
+        t2_s: None,
+    };
+    let spec = SimSpec::new(&case, "base", fault, law, None);
     let prep = prepare(&case, &spec).unwrap();
     let plant = build_plant(&prep, &spec).unwrap();
     let y = initial_vector(&prep, &plant);

@@ -308,7 +308,11 @@ events = [
     assert!(v["max_separation_deg"].as_f64().unwrap() > 20.0, "{v}");
     let o = dfl(&["cct", "--case", ps, "--disturbance", "reclose"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("fixed times"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--disturbance reclose: a CCT search varies the clearing time"),
+        "{}",
+        stderr(&o)
+    );
     let o = dfl(&["simulate", "--case", ps, "--disturbance", "nope"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(

@@ -3,7 +3,8 @@
 //! state is an equilibrium of the plant, and 10 s without a disturbance at constant E_f
 //! and P_m stay there; the DFL laws are refused on it, naming the machine and model.
 
-use dfl_runtime::case::{Case, FaultScenario, ModelKind};
+use dfl_runtime::case::{Case, ModelKind};
+use dfl_runtime::disturbance::Disturbance;
 use dfl_runtime::plant::Law;
 use dfl_runtime::scenario::{SimSpec, build_plant, initial_vector, prepare, simulate_prepared};
 use std::path::PathBuf;
@@ -13,23 +14,16 @@ fn ieee14() -> Case {
     Case::load(p).unwrap()
 }
 
-fn no_fault() -> FaultScenario {
-    FaultScenario {
+/// No disturbance: an empty event list.
+fn no_fault() -> Disturbance {
+    Disturbance::Events {
         name: "rest".into(),
-        description: String::new(),
-        operating_point: None,
-        line: String::new(),
-        circuit: 1,
-        lambda: 0.0,
-        t0_s: 0.1,
-        t1_s: 0.2,
-        t2_s: None,
+        events: Vec::new(),
     }
 }
 
 fn spec(case: &Case, law: Law) -> SimSpec {
     let mut s = SimSpec::new(case, "base", no_fault(), law, None);
-    s.events = Some(Vec::new());
     s.t_end = 10.0;
     s.out_step = 0.5;
     s
@@ -98,10 +92,19 @@ fn ieee14_genrou_stays_at_rest_for_10_s() {
 fn dfl_laws_are_refused_on_genrou() {
     let case = ieee14();
     for law in [Law::Existing, Law::Alternative, Law::Proposed] {
-        let sp = spec(&case, law);
+        let mut sp = spec(&case, law);
+        // The front door refuses the spec, naming the machine, the model and the law.
+        let e = dfl_runtime::study::validate(&case, &sp, &|_| "field")
+            .expect_err("a DFL law on GENROU is refused")
+            .to_string();
+        assert!(e.contains("machine G1 (genrou model)"), "{e}");
+        assert!(e.contains(law.name()), "{e}");
+        // The plant keeps the same rule as its own guard (a spec built past the front
+        // door), with gains given so that nothing else stops it first.
+        sp.gains = Some(vec![[1.0, 1.0, 1.0]; case.machines.len()]);
         let e = prepare(&case, &sp)
             .and_then(|p| build_plant(&p, &sp).map(|_| ()))
-            .expect_err("a DFL law on GENROU is refused")
+            .expect_err("the plant refuses a DFL law on GENROU")
             .to_string();
         assert!(e.contains("machine G1 (genrou model)"), "{e}");
         assert!(e.contains(law.name()), "{e}");

@@ -180,13 +180,13 @@ fn on_genrou_the_closed_loop_holds_along_a_fault_trajectory() {
     let mut checked = 0;
     // A bus fault at bus 7 from 0.5 s to 0.6 s; the states after the clearing.
     for t_end in [0.7, 0.9, 1.2, 1.6, 2.5, 4.0] {
-        let mut sp = SimSpec::new(&case, "base", bus_fault_scenario(), Law::Exact, None);
-        sp.bus_fault = Some(dfl_runtime::scenario::BusFault {
-            bus: "7".into(),
-            r_f: 0.0,
-            x_f: 0.0,
-            open: Vec::new(),
-        });
+        let mut sp = SimSpec::new(
+            &case,
+            "base",
+            bus_fault_scenario("7".into(), Vec::new()),
+            Law::Exact,
+            None,
+        );
         sp.t_end = t_end;
         // The current rates as algebraic unknowns, so that the check reads the ones the
         // law measured.
@@ -317,13 +317,13 @@ fn genrou_and_gensal_exact_law_jacobians_match_finite_differences() {
         for m in &mut case.machines {
             m.model = model;
         }
-        let mut sp = SimSpec::new(&case, "base", bus_fault_scenario(), Law::Exact, None);
-        sp.bus_fault = Some(dfl_runtime::scenario::BusFault {
-            bus: "7".into(),
-            r_f: 0.0,
-            x_f: 0.0,
-            open: vec!["7-8#1".into()],
-        });
+        let sp = SimSpec::new(
+            &case,
+            "base",
+            bus_fault_scenario("7".into(), vec!["7-8#1".into()]),
+            Law::Exact,
+            None,
+        );
         let prep = prepare(&case, &sp).unwrap();
         let mut plant = build_plant(&prep, &sp).unwrap();
         let mut y = initial_vector(&prep, &plant);
@@ -337,14 +337,13 @@ fn genrou_and_gensal_exact_law_jacobians_match_finite_differences() {
     }
 }
 
-fn bus_fault_scenario() -> dfl_runtime::case::FaultScenario {
-    dfl_runtime::case::FaultScenario {
-        name: "bus fault".into(),
-        description: String::new(),
-        operating_point: None,
-        line: String::new(),
-        circuit: 1,
-        lambda: 0.0,
+/// A bolted fault at `bus` from 0.5 s to 0.6 s, cleared by opening `open`.
+fn bus_fault_scenario(bus: String, open: Vec<String>) -> dfl_runtime::disturbance::BusFault {
+    dfl_runtime::disturbance::BusFault {
+        bus,
+        r_f: 0.0,
+        x_f: 0.0,
+        open,
         t0_s: 0.5,
         t1_s: 0.6,
         t2_s: None,
@@ -359,13 +358,13 @@ fn ieee39_modes(law: Law, plant: Option<ModelKind>) -> Vec<dfl_runtime::eig::Mod
     let mut case = Case::load(dir.join("ieee39_genrou.toml")).unwrap();
     dfl_runtime::import::apply_controller_file(&mut case, &dir.join("lq_reference.toml")).unwrap();
     // The pre-fault equilibrium needs no fault: a bus fault that opens nothing stands in.
-    let mut sp = SimSpec::new(&case, "base", bus_fault_scenario(), law, plant);
-    sp.bus_fault = Some(dfl_runtime::scenario::BusFault {
-        bus: case.buses[0].name.clone(),
-        r_f: 0.0,
-        x_f: 0.0,
-        open: Vec::new(),
-    });
+    let sp = SimSpec::new(
+        &case,
+        "base",
+        bus_fault_scenario(case.buses[0].name.clone(), Vec::new()),
+        law,
+        plant,
+    );
     dfl_runtime::eig::analyze(&case, &sp, dfl_runtime::eig::EigStage::Pre)
         .unwrap()
         .modes

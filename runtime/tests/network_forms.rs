@@ -218,7 +218,12 @@ fn unreduced_form_refuses_a_law_and_auto_picks_by_size() {
     let err = prepare(&c, &spec)
         .err()
         .expect("a law in the unreduced form");
-    assert!(err.to_string().contains("--network unreduced"), "{err}");
+    // The library names no option: the front door (study::validate) adds the caller's.
+    let err = err.to_string();
+    assert!(
+        err.contains("unreduced network form") && !err.contains("--"),
+        "{err}"
+    );
     assert_eq!(
         NetworkForm::Auto.resolve(3, Law::None),
         NetworkForm::Reduced

@@ -8,8 +8,9 @@
 use std::path::PathBuf;
 
 use dfl_model_api::{ComponentModel, Role};
-use dfl_runtime::case::{Case, FaultScenario, ModelKind};
+use dfl_runtime::case::{Case, ModelKind};
 use dfl_runtime::control;
+use dfl_runtime::disturbance::Disturbance;
 use dfl_runtime::plant::{ComponentData, Law, MachineControls};
 use dfl_runtime::scenario::{
     Prepared, SimSpec, build_plant_with_components, initial_vector, prepare, simulate_plant,
@@ -39,23 +40,16 @@ fn dyr_controls(case: &Case, mva_ratio: &[f64]) -> Vec<MachineControls> {
         .collect()
 }
 
-fn no_fault() -> FaultScenario {
-    FaultScenario {
+/// No disturbance: an empty event list.
+fn no_fault() -> Disturbance {
+    Disturbance::Events {
         name: "rest".into(),
-        description: String::new(),
-        operating_point: None,
-        line: String::new(),
-        circuit: 1,
-        lambda: 0.0,
-        t0_s: 0.1,
-        t1_s: 0.2,
-        t2_s: None,
+        events: Vec::new(),
     }
 }
 
 fn spec(case: &Case, law: Law, t_end: f64) -> SimSpec {
     let mut s = SimSpec::new(case, "base", no_fault(), law, None);
-    s.events = Some(Vec::new());
     s.t_end = t_end;
     s.out_step = 0.5;
     s
@@ -360,15 +354,18 @@ fn short_bus_fault_rides_through_with_the_components() {
     let case = ieee14();
     let mut sp = spec(&case, Law::None, 8.0);
     // A bolted fault at bus 4 for 80 ms, cleared without a topology change.
-    sp.events = Some(vec![
-        Event::BusFault {
-            t_s: 0.5,
-            bus: "4".into(),
-            r_f_pu: 0.0,
-            x_f_pu: 0.0,
-        },
-        Event::ClearFault { t_s: 0.58 },
-    ]);
+    sp.disturbance = Disturbance::Events {
+        name: "bus 4 fault".into(),
+        events: vec![
+            Event::BusFault {
+                t_s: 0.5,
+                bus: "4".into(),
+                r_f_pu: 0.0,
+                x_f_pu: 0.0,
+            },
+            Event::ClearFault { t_s: 0.58 },
+        ],
+    };
     let prep = prepare(&case, &sp).unwrap();
     let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
     let plant = build_plant_with_components(&prep, &sp, controls).unwrap();

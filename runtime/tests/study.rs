@@ -46,7 +46,7 @@ fn run(case: &Case, s: &SimSpec) -> SimResult {
             "simulate (law {}, plant {}, t1 {}, rtol {}): {e:#}",
             s.law.name(),
             s.plant.map_or("case models", |p| p.name()),
-            s.fault.t1_s,
+            s.disturbance.times().unwrap().t1_s,
             s.rtol
         )
     });
@@ -54,7 +54,7 @@ fn run(case: &Case, s: &SimSpec) -> SimResult {
         "  [{} / {} / t1 = {} / rtol {:e}] {} steps, {:.2} s wall, max separation {:.3} deg, stable {}",
         s.law.name(),
         s.plant.map_or("case models", |p| p.name()),
-        s.fault.t1_s,
+        s.disturbance.times().unwrap().t1_s,
         s.rtol,
         r.stats.accepted,
         t.elapsed().as_secs_f64(),
@@ -417,7 +417,7 @@ fn output_grid_is_exact_and_stages_switch_on_time() {
     // Before the fault the plant sits at its equilibrium: the fault-on network must not
     // act before t0, also when t0 falls between output points.
     let mut s = spec(&case, 0.3, Law::None, ModelKind::OneAxis);
-    s.fault.t0_s = 0.105;
+    s.disturbance.line_fault_mut().unwrap().t0_s = 0.105;
     let late = run(&case, &s);
     let (d1, p1) = (col(&late, "delta_1_deg"), col(&late, "p_e_1"));
     let pm1 = case
@@ -453,7 +453,7 @@ fn output_grid_is_exact_and_stages_switch_on_time() {
     let t1 = 0.3;
     for t2 in [1.2, 1.234] {
         let mut s1 = spec(&case, t1, Law::None, ModelKind::OneAxis);
-        s1.fault.t2_s = Some(t2);
+        s1.disturbance.line_fault_mut().unwrap().t2_s = Some(t2);
         let seq1 = run(&case, &s1);
         assert_eq!(seq1.rows.len(), 501);
         let mut first_diff = None;

@@ -210,7 +210,7 @@ pub fn analyze_prepared(prep: &Prepared, spec: &SimSpec, stage: EigStage) -> Res
     };
     let (_, g, b) = net.ok_or_else(|| Error::StageMismatch {
         prepared: 0,
-        sequence: crate::network::fault_schedule(&spec.fault).len(),
+        sequence: spec.disturbance.schedule(&prep.case).map_or(0, |s| s.len()),
     })?;
     plant.set_network(g, b);
     let targets: Vec<f64> = eq.machines.iter().map(|m| m.delta).collect();

@@ -33,18 +33,7 @@ impl Default for StreamLimits {
 /// The preparation key of a spec: everything [`prepare`] depends on (operating point,
 /// plant, fault location and sequence, bus fault, events), not the law or clearing time.
 pub fn prep_key(s: &SimSpec) -> String {
-    format!(
-        "{}|{:?}|{}|{}|{:?}|{:?}|{:?}|{:?}|{:?}",
-        s.op,
-        s.plant,
-        s.fault.line,
-        s.fault.circuit,
-        s.fault.lambda.to_bits(),
-        s.fault.t0_s.to_bits(),
-        s.fault.t2_s.is_some(),
-        s.bus_fault,
-        s.events
-    )
+    format!("{}|{:?}|{}", s.op, s.plant, s.disturbance.preparation_key())
 }
 
 type Shared = std::result::Result<Arc<Prepared>, Arc<Error>>;
@@ -111,8 +100,8 @@ fn run_one(case: &Case, cache: &PrepCache, spec: Result<SimSpec>) -> Outcome {
     Ok(Cell {
         op: spec.op.clone(),
         law: spec.law,
-        lambda: spec.fault.lambda,
-        t1: spec.fault.t1_s,
+        lambda: spec.disturbance.lambda().unwrap_or(f64::NAN),
+        t1: spec.disturbance.times().map_or(f64::NAN, |t| t.t1_s),
         stable: r.stable,
         max_separation_deg: r.max_separation_deg,
     })

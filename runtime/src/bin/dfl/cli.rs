@@ -3,6 +3,7 @@
 use clap::{Args, Parser, Subcommand};
 use dfl_runtime::case::{Case, DEFAULT_CASE, ModelKind};
 use dfl_runtime::cct::critical_clearing_time;
+use dfl_runtime::disturbance::Disturbance;
 use dfl_runtime::error::{Error, ErrorKind, IoError, Result};
 use dfl_runtime::fault_rules::FaultDatum;
 use dfl_runtime::integrator::Method;
@@ -430,6 +431,8 @@ pub fn flag(f: Field) -> &'static str {
         Field::Disturbance => "--disturbance",
         Field::AngleRef => "--angle-ref",
         Field::Network => "--network",
+        Field::Law => "--law",
+        Field::Plant => "--plant",
     }
 }
 
@@ -644,12 +647,19 @@ fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     }
     if let Some(p) = &a.plot {
         let (t, d) = angle_columns(&r);
-        let seq = if spec.fault.t2_s.is_some() { "I" } else { "II" };
+        let fault = match &spec.disturbance {
+            Disturbance::LineFault(f) => format!(
+                "λ = {}, t1 = {} s, sequence {}",
+                f.lambda,
+                f.t1_s,
+                if f.t2_s.is_some() { "I" } else { "II" }
+            ),
+            Disturbance::BusFault(b) => format!("fault at bus {}, t1 = {} s", b.bus, b.t1_s),
+            Disturbance::Events { name, .. } => format!("disturbance {name}"),
+        };
         let title = format!(
-            "op {}, λ = {}, t1 = {} s, sequence {seq}, law {}, {} plant",
+            "op {}, {fault}, law {}, {} plant",
             spec.op,
-            spec.fault.lambda,
-            spec.fault.t1_s,
             spec.law.name(),
             dfl_runtime::scenario::plant_name(&case, spec.plant)
         );
@@ -729,7 +739,7 @@ fn cct_lambdas(s: &Option<String>) -> Result<(Option<Vec<f64>>, bool)> {
 fn cmd_cct(a: CctArgs) -> Result<i32> {
     let case = a.case.load()?;
     note_override(&case, a.fault.plant);
-    study::check_cct_search(a.tol, a.max, &flag)?;
+    study::check_cct_search(&a.fault.options(None), a.tol, a.max, &flag)?;
     let op = op_name(&case, &a.op)?;
     let (lambdas, curve) = cct_lambdas(&a.lambda)?;
     if curve && a.fault.fault_bus.is_some() {

@@ -264,30 +264,24 @@ pub fn linearization_specs(
         .then(|| case.buses.first().map(|b| b.name.clone()))
         .flatten();
     fa.fault_bus = stand_in.clone();
-    let fault = study::fault_from(case, &fa.options(None), Some(0.5), 0.6, &flag)?;
-    let network = match (stage, reclosed) {
-        (EigStage::Pre, _) => "pre-fault network (intact)".to_string(),
-        (EigStage::Post, true) => format!(
+    let disturbance = study::disturbance_from(case, &fa.options(None), Some(0.5), 0.6, &flag)?;
+    let network = match (stage, disturbance.line_fault()) {
+        (EigStage::Pre, _) | (EigStage::Post, None) => "pre-fault network (intact)".to_string(),
+        (EigStage::Post, Some(f)) if reclosed => format!(
             "post-fault network (line {} circuit {} reclosed: intact)",
-            fault.line, fault.circuit
+            f.line, f.circuit
         ),
-        (EigStage::Post, false) => format!(
+        (EigStage::Post, Some(f)) => format!(
             "post-fault network (line {} circuit {} open)",
-            fault.line, fault.circuit
+            f.line, f.circuit
         ),
     };
     let specs = laws
         .iter()
         .map(|law| {
-            let mut spec = SimSpec::new(case, op, fault.clone(), *law, plant);
-            spec.bus_fault = stand_in.as_ref().map(|bus| scenario::BusFault {
-                bus: bus.clone(),
-                r_f: 0.0,
-                x_f: 0.0,
-                open: Vec::new(),
-            });
-            spec
+            let spec = SimSpec::new(case, op, disturbance.clone(), *law, plant);
+            study::validate(case, &spec, &flag).map(|()| spec)
         })
-        .collect();
+        .collect::<Result<Vec<_>>>()?;
     Ok((specs, network))
 }

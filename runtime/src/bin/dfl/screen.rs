@@ -5,16 +5,18 @@
 //! bar; a table ranked by the uncontrolled CCT. Contingencies that island the network
 //! or stay stable to the search limit are reported as such.
 
-use crate::cli::{CaseOpt, bad, check_tolerances, op_name, print_json};
+use crate::cli::{CaseOpt, bad, check_tolerances, flag, op_name, print_json};
 use clap::{Args, ValueEnum};
-use dfl_runtime::case::{Case, FaultScenario, ModelKind};
+use dfl_runtime::case::{Case, ModelKind};
 use dfl_runtime::cct::critical_clearing_time;
+use dfl_runtime::disturbance::BusFault;
 use dfl_runtime::error::{Error, Result};
 use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
-use dfl_runtime::scenario::{BusFault, SimSpec};
+use dfl_runtime::scenario::SimSpec;
+use dfl_runtime::study;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::json;
@@ -162,14 +164,14 @@ fn contingencies(case: &Case, a: &ScreenArgs) -> Result<Vec<Contingency>> {
     Ok(out)
 }
 
-fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) -> Result<Row> {
-    let fault = FaultScenario {
-        name: "screen".into(),
-        description: String::new(),
-        operating_point: None,
-        line: String::new(),
-        circuit: 1,
-        lambda: 0.0,
+/// The spec of contingency `c` under `law`: its end-bus fault cleared at `t0 + tol` (the
+/// CCT search moves the clearing time).
+fn spec_of(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) -> SimSpec {
+    let fault = BusFault {
+        bus: c.end_bus.clone(),
+        r_f: 0.0,
+        x_f: 0.0,
+        open: c.branch.iter().cloned().collect(),
         t0_s: a.t0,
         t1_s: a.t0 + a.tol,
         t2_s: None,
@@ -181,12 +183,11 @@ fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) 
     spec.rtol = a.rtol;
     spec.atol = a.atol;
     spec.method = a.method;
-    spec.bus_fault = Some(BusFault {
-        bus: c.end_bus.clone(),
-        r_f: 0.0,
-        x_f: 0.0,
-        open: c.branch.iter().cloned().collect(),
-    });
+    spec
+}
+
+fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) -> Result<Row> {
+    let spec = spec_of(case, op, a, c, law);
     let row = |lower_s, upper_s, islands| Row {
         contingency: c.clone(),
         law,
@@ -273,6 +274,13 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         }
     }
     let cont = contingencies(&case, &a)?;
+    // The front door, once per law: the contingencies differ only in the bus and the
+    // branch, which the screen takes from the case itself.
+    if let Some(c) = cont.first() {
+        for &law in &laws {
+            study::validate(&case, &spec_of(&case, &op, &a, c, law), &flag)?;
+        }
+    }
     let jobs: Vec<(usize, Law)> = (0..cont.len())
         .flat_map(|k| laws.iter().map(move |&l| (k, l)))
         .collect();
