@@ -17,7 +17,6 @@ pub mod fault_rules;
 pub mod import;
 pub mod init;
 pub mod integrator;
-pub mod limiter_restart;
 pub mod loadflow;
 pub mod lq_check;
 pub mod models;

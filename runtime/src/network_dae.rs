@@ -630,6 +630,51 @@ impl DaeSystem for UnreducedPlant {
     }
 }
 
+impl crate::plant::StudyPlant for UnreducedPlant {
+    fn layout(&self) -> &Layout {
+        &self.layout
+    }
+    fn models(&self) -> &[ModelKind] {
+        &self.models
+    }
+    fn omega_0(&self) -> f64 {
+        self.omega_0
+    }
+    fn e_q_const(&self, i: usize) -> f64 {
+        self.machines[i].e_q_prime
+    }
+    fn p_m_at(&self, i: usize, y: &[f64]) -> f64 {
+        self.layout.p_m_at(i, self.machines[i].p_m, y)
+    }
+    fn law(&self) -> Law {
+        Law::None
+    }
+    fn set_stage(&mut self, _stages: &[crate::plant::ReducedStage], k: usize) {
+        UnreducedPlant::set_stage(self, k);
+    }
+    // No law: no targets, no limiters.
+    fn set_targets(&mut self, _delta_0: &[f64]) {}
+    fn settle_limiters(&mut self, _y: &[f64]) -> bool {
+        false
+    }
+    fn clamp_free_limiters(&mut self, _y: &[f64], _alg_rates: Option<&[f64]>) -> bool {
+        false
+    }
+    fn switch_limiter(&mut self, _index: usize) {}
+    fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
+        UnreducedPlant::eval_signals(self, y, f);
+    }
+    fn signals(&self) -> &[MachineSignals] {
+        &self.signals
+    }
+    fn guard_hits(&self) -> u64 {
+        0
+    }
+    fn unknown_name(&self, k: usize) -> String {
+        self.name(k)
+    }
+}
+
 #[cfg(test)]
 mod names {
     use super::NetworkForm;

@@ -35,8 +35,10 @@ use crate::models::{ControlLaw, with_law, with_model};
 pub use crate::models::{Law, ModelKind};
 
 mod controls;
+mod study_plant;
 use controls::Controls;
 pub use controls::{ComponentData, EXTERNAL_SIGNALS, MachineControls, N_EXTERNAL};
+pub use study_plant::{ReducedStage, StudyPlant};
 
 /// Parameters of one machine, named as the kernels' parameters (per unit, s, rad/s).
 pub type MachineParams = dfl_model_api::MachineData;

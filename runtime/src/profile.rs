@@ -22,7 +22,9 @@
 //! rows) is `unattributed`. With profiling off (the default) the plant is not wrapped
 //! and the integrator reads no clock.
 
-use crate::scenario::StudyPlant;
+use crate::case::ModelKind;
+use crate::models::Law;
+use crate::plant::{Layout, MachineSignals, ReducedStage, StudyPlant};
 use dfl_numerics::radau5::{DaeSystem, SystemError};
 use dfl_numerics::{SparsePattern, Timings};
 use nalgebra::DMatrix;
@@ -281,7 +283,7 @@ pub(crate) fn output_section<R>(clock: &mut Option<RunClock>, f: impl FnOnce() -
 }
 
 /// Run `f` (one integrator call) as a timed section of `clock`, if any.
-pub(crate) fn integrate_section<P: StudyPlant, R>(
+pub(crate) fn integrate_section<P: StudyPlant + Timed, R>(
     clock: &mut Option<RunClock>,
     plant: &mut P,
     solver: &mut crate::integrator::Integrator,
@@ -299,7 +301,7 @@ pub(crate) fn integrate_section<P: StudyPlant, R>(
 /// Run `f` (a consistent restart) as a timed section of `clock`, if any: all its time
 /// is restart time; the plant's and the integrator's timers it advanced are taken back
 /// out of their phases.
-pub(crate) fn restart_section<P: StudyPlant, R>(
+pub(crate) fn restart_section<P: StudyPlant + Timed, R>(
     clock: &mut Option<RunClock>,
     plant: &mut P,
     solver: &mut crate::integrator::Integrator,
@@ -357,3 +359,76 @@ pub(crate) fn finish(clock: RunClock, plant: PlantTimes, solver: Timings) -> Pro
         stages_s: clock.stages,
     }
 }
+
+impl<P: StudyPlant> StudyPlant for Profiled<P> {
+    fn layout(&self) -> &Layout {
+        self.inner.layout()
+    }
+    fn models(&self) -> &[ModelKind] {
+        self.inner.models()
+    }
+    fn omega_0(&self) -> f64 {
+        self.inner.omega_0()
+    }
+    fn e_q_const(&self, i: usize) -> f64 {
+        self.inner.e_q_const(i)
+    }
+    fn p_m_at(&self, i: usize, y: &[f64]) -> f64 {
+        self.inner.p_m_at(i, y)
+    }
+    fn law(&self) -> Law {
+        self.inner.law()
+    }
+    fn set_stage(&mut self, stages: &[ReducedStage], k: usize) {
+        self.inner.set_stage(stages, k);
+    }
+    fn set_targets(&mut self, delta_0: &[f64]) {
+        self.inner.set_targets(delta_0);
+    }
+    fn settle_limiters(&mut self, y: &[f64]) -> bool {
+        self.inner.settle_limiters(y)
+    }
+    fn settle_components(&mut self, y: &[f64]) -> bool {
+        self.inner.settle_components(y)
+    }
+    fn apply_component_resets(&mut self, y: &mut [f64]) {
+        self.inner.apply_component_resets(y);
+    }
+    fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
+        self.inner.clamp_free_limiters(y, alg_rates)
+    }
+    fn switch_limiter(&mut self, index: usize) {
+        self.inner.switch_limiter(index);
+    }
+    fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
+        self.inner.eval_signals(y, f);
+    }
+    fn signals(&self) -> &[MachineSignals] {
+        self.inner.signals()
+    }
+    fn guard_hits(&self) -> u64 {
+        self.inner.guard_hits()
+    }
+    fn unknown_name(&self, k: usize) -> String {
+        self.inner.unknown_name(k)
+    }
+}
+
+/// A plant whose phase times a run can read: [`Profiled`] has timers, the plain plants
+/// none.
+pub trait Timed {
+    /// The plant's timers; `None` for a plant without.
+    fn plant_times(&mut self) -> Option<&mut PlantTimes> {
+        None
+    }
+}
+
+impl<P> Timed for Profiled<P> {
+    fn plant_times(&mut self) -> Option<&mut PlantTimes> {
+        Some(&mut self.times)
+    }
+}
+
+impl Timed for crate::plant::Plant {}
+
+impl Timed for crate::network_dae::UnreducedPlant {}

@@ -496,7 +496,10 @@ fn components_are_imported_and_round_trip() {
     );
     let back = Case::from_toml_str_checked(&text).unwrap();
     assert_eq!(back, imp.case);
-    let (a, b) = (back.machine_controls(), imp.case.machine_controls());
+    let (a, b) = (
+        dfl_runtime::plant::MachineControls::of_case(&back),
+        dfl_runtime::plant::MachineControls::of_case(&imp.case),
+    );
     let n: usize = a
         .iter()
         .zip(&b)

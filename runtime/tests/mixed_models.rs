@@ -6,7 +6,7 @@
 
 use dfl_runtime::case::{Case, FaultScenario, ModelKind};
 use dfl_runtime::plant::Law;
-use dfl_runtime::scenario::{SimResult, SimSpec, override_note, plant_name, simulate};
+use dfl_runtime::scenario::{SimResult, SimSpec, overridden_models, plant_name, simulate};
 
 /// The study case with decoupled machines, `G1` on `m1`, `G2` on `m2`.
 fn decoupled(m1: ModelKind, m2: ModelKind) -> Case {
@@ -116,13 +116,12 @@ fn the_plant_flag_overrides_the_case_models_and_says_so() {
     let case = decoupled(ModelKind::Classical, ModelKind::TwoAxis);
     assert_eq!(plant_name(&case, None), "mixed (G1 classical, G2 two-axis)");
     assert_eq!(plant_name(&case, Some(ModelKind::OneAxis)), "one-axis");
-    let note = override_note(&case, Some(ModelKind::TwoAxis)).expect("a note");
-    assert!(
-        note.contains("--plant two-axis") && note.contains("G1 classical"),
-        "{note}"
+    // G2 is already two-axis: only G1 changes.
+    assert_eq!(
+        overridden_models(&case, Some(ModelKind::TwoAxis)),
+        ["G1 classical"]
     );
-    assert!(!note.contains("G2"), "G2 is already two-axis: {note}");
-    assert_eq!(override_note(&case, None), None);
+    assert!(overridden_models(&case, None).is_empty());
     // A law on a classical machine is refused, naming the machine.
     let spec = SimSpec::new(&case, "II", fault(), Law::Proposed, None);
     let err = simulate(&case, &spec).unwrap_err().to_string();

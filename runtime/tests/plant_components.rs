@@ -30,7 +30,7 @@ fn ieee14() -> Case {
 /// Every machine's components as `ieee14.toml` lists them (imported from its DYR file by
 /// `dfl case import`), on machine bases `mva_ratio` times the system's.
 fn dyr_controls(case: &Case, mva_ratio: &[f64]) -> Vec<MachineControls> {
-    case.machine_controls()
+    MachineControls::of_case(case)
         .into_iter()
         .zip(mva_ratio)
         .map(|(mut c, r)| {

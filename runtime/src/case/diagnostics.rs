@@ -63,7 +63,7 @@ pub enum CaseError {
         issues: Vec<Issue>,
     },
     /// No name was given and the case has several candidates.
-    #[error("the case has several {kind}s ({known}): name one (--op)")]
+    #[error("the case has several {kind}s ({known}): name one")]
     Ambiguous {
         /// What was looked up (`operating point`).
         kind: &'static str,

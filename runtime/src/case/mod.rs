@@ -106,35 +106,6 @@ impl Case {
             .any(|m| m.exciter.is_some() || m.governor.is_some() || m.stabilizer.is_some())
     }
 
-    /// Every machine's control components with their parameters in the models' order (a
-    /// parameter not written takes its default) and the machine's MVA base over the
-    /// system's. For a validated case ([`Case::validate`]); an entry whose model is not
-    /// in the library is left out, a parameter neither written nor defaulted is NaN.
-    pub fn machine_controls(&self) -> Vec<crate::plant::MachineControls> {
-        use crate::plant::{ComponentData, MachineControls};
-        let data = |e: &Option<ComponentEntry>| {
-            let e = e.as_ref()?;
-            let model = crate::control::model(&e.model)?;
-            let params = model
-                .params
-                .iter()
-                .map(|p| e.get(p.name).or(p.default).unwrap_or(f64::NAN))
-                .collect();
-            Some(ComponentData { model, params })
-        };
-        self.machines
-            .iter()
-            .map(|m| {
-                let mut c =
-                    MachineControls::none(m.mva_base.unwrap_or(self.base_mva) / self.base_mva);
-                c.exciter = data(&m.exciter);
-                c.governor = data(&m.governor);
-                c.stabilizer = data(&m.stabilizer);
-                c
-            })
-            .collect()
-    }
-
     /// The seed's study system ([`DEFAULT_CASE`]), parsed and validated.
     pub fn default_study() -> Case {
         let case = Case::from_toml_str(DEFAULT_CASE).expect("embedded study case parses (tested)");

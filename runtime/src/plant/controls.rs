@@ -13,6 +13,7 @@ use dfl_model_api::{ComponentModel, MachineModel, Role};
 use nalgebra::DMatrix;
 
 use super::{Layout, MachineParams, PlantError};
+use crate::case::Case;
 use crate::control::{Bank, Instance, SignalSrc};
 use crate::models::{ModelKind, with_model};
 
@@ -387,5 +388,35 @@ impl Controls {
                 }
             }
         }
+    }
+}
+
+impl MachineControls {
+    /// Every machine's control components of `case` with their parameters in the models' order (a
+    /// parameter not written takes its default) and the machine's MVA base over the
+    /// system's. For a validated case ([`Case::validate`](crate::case::Case::validate)); an entry whose model is not
+    /// in the library is left out, a parameter neither written nor defaulted is NaN.
+    pub fn of_case(case: &Case) -> Vec<MachineControls> {
+        let data = |e: &Option<crate::case::ComponentEntry>| {
+            let e = e.as_ref()?;
+            let model = crate::control::model(&e.model)?;
+            let params = model
+                .params
+                .iter()
+                .map(|p| e.get(p.name).or(p.default).unwrap_or(f64::NAN))
+                .collect();
+            Some(ComponentData { model, params })
+        };
+        case.machines
+            .iter()
+            .map(|m| {
+                let mut c =
+                    MachineControls::none(m.mva_base.unwrap_or(case.base_mva) / case.base_mva);
+                c.exciter = data(&m.exciter);
+                c.governor = data(&m.governor);
+                c.stabilizer = data(&m.stabilizer);
+                c
+            })
+            .collect()
     }
 }

@@ -128,7 +128,7 @@ impl PartWriter {
             } else {
                 String::new()
             };
-            Error::bad_input(format!("--resume: cannot read {name}: {e}{hint}"))
+            Error::bad_input(format!("cannot read {name}: {e}{hint}"))
         })?;
         let bad = |line: usize, m: String| Error::bad_input(format!("{name}: line {line}: {m}"));
         let want_header = super::csv_text([header(shard)]);
@@ -143,7 +143,7 @@ impl PartWriter {
             line.clear();
             let n = r
                 .read_until(b'\n', &mut line)
-                .map_err(|e| Error::bad_input(format!("--resume: reading {name}: {e}")))?;
+                .map_err(|e| Error::bad_input(format!("reading {name}: {e}")))?;
             if n == 0 || line.last() != Some(&b'\n') {
                 // End of the file, or a torn last line: dropped.
                 if line_no == 0 {
@@ -215,7 +215,7 @@ impl PartWriter {
         IoError::new(
             &self.out,
             format!(
-                "writing {} (the rows written so far stay there: free the space and continue with --resume)",
+                "writing {} (the rows written so far stay there: free the space and resume the sweep)",
                 self.part.display()
             ),
             e.into(),
@@ -461,6 +461,6 @@ mod tests {
             .err()
             .unwrap()
             .to_string();
-        assert!(e.contains("--resume: cannot read"), "{e}");
+        assert!(e.contains("cannot read"), "{e}");
     }
 }

@@ -10,7 +10,7 @@ pub const SHARD_INDEX_COLUMN: &str = "scenario";
 pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let bad = || {
         crate::error::Error::bad_input(format!(
-            "--shard {s}: expected K/N with 1 <= K <= N (the K-th of N shards)"
+            "shard {s}: expected K/N with 1 <= K <= N (the K-th of N shards)"
         ))
     };
     let (k, n) = s.split_once('/').ok_or_else(bad)?;
@@ -42,7 +42,7 @@ pub fn merge_shards(parts: &[(String, String)]) -> Result<String> {
         let mut lines: Vec<&str> = text.lines().collect();
         let trailer = lines.pop().unwrap_or_default();
         let spec = trailer.strip_prefix("# shard ").ok_or_else(|| {
-            bad("not a shard of `dfl sweep --shard` (no `# shard K/N of TOTAL` last line)".into())
+            bad("not a shard of a sweep grid (no `# shard K/N of TOTAL` last line)".into())
         })?;
         let (kn, total) = spec
             .split_once(" of ")
@@ -148,10 +148,7 @@ mod shard_tests {
         assert_eq!(parse_shard("2/5").unwrap(), (2, 5));
         for bad in ["0/5", "6/5", "5", "a/b", "1/0"] {
             let e = parse_shard(bad).unwrap_err().to_string();
-            assert!(
-                e.starts_with(&format!("--shard {bad}: expected K/N")),
-                "{e}"
-            );
+            assert!(e.starts_with(&format!("shard {bad}: expected K/N")), "{e}");
         }
     }
 }

@@ -11,7 +11,8 @@
 //! networks are prepared once; each timed run is one [`simulate_prepared`], the
 //! per-run work. One full [`simulate`] (preparation included) is timed as well.
 
-use crate::cli::{CaseOpt, FaultArgs, bad, check_tolerances, print_json, spec_from};
+use crate::args::{CaseOpt, FaultArgs, bad, check_tolerances, spec_from};
+use crate::out::print_json;
 use clap::{Args, ValueEnum};
 use dfl_numerics::fit::loglog_slope;
 use dfl_runtime::case::ModelKind;

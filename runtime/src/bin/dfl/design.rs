@@ -1,6 +1,7 @@
 //! `dfl design`: LQ weights for the multimachine closed loop ([`dfl_runtime::design`]).
 
-use crate::cli::{CaseOpt, bad, note_override};
+use crate::args::{CaseOpt, bad};
+use crate::out::note_override;
 use clap::Args;
 use dfl_runtime::case::ModelKind;
 use dfl_runtime::design::{self, Judged};
@@ -69,7 +70,7 @@ pub fn cmd_design(a: DesignArgs) -> Result<i32> {
         )));
     }
     let case = a.case.load()?;
-    let op = crate::cli::op_name(&case, &a.op)?;
+    let op = crate::args::op_name(&case, &a.op)?;
     let (specs, _) = crate::eig::linearization_specs(
         &case,
         &op,

@@ -1,6 +1,7 @@
 //! `dfl eig`: small-signal analysis of the closed loop at a stage's equilibrium.
 
-use crate::cli::{CaseOpt, FaultArgs, bad, flag, note_override, print_json};
+use crate::args::{CaseOpt, FaultArgs, bad, flag};
+use crate::out::{note_override, print_json};
 use clap::{Args, ValueEnum};
 use dfl_runtime::case::ModelKind;
 use dfl_runtime::eig::{self, EigStage, lq::LqComparison, plot::EigSeries};
@@ -53,7 +54,7 @@ pub struct EigArgs {
 
 pub fn cmd_eig(a: EigArgs) -> Result<i32> {
     let case = a.case.load()?;
-    let op = crate::cli::op_name(&case, &a.op)?;
+    let op = crate::args::op_name(&case, &a.op)?;
     study::check_op(&case, &op, &flag)?;
     if a.json && a.law.len() != 1 {
         return Err(bad(format!(

@@ -50,7 +50,7 @@ pub enum DetailedModel {
 }
 
 fn bad(e: impl std::fmt::Display) -> Error {
-    crate::cli::bad(e.to_string())
+    Error::bad_input(e.to_string())
 }
 
 fn run_import(file: &Path, opts: &ImportOptions) -> Result<Imported> {

@@ -2,7 +2,8 @@
 //! CSV and SVG power-angle plots per figure and `report.md` comparing what the seed
 //! says with what the simulator finds. Disagreements are reported, not hidden.
 
-use crate::cli::ReproduceArgs;
+use crate::args::CaseOpt;
+use clap::Args;
 use dfl_runtime::case::{Case, FaultScenario};
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::controller;
@@ -13,6 +14,7 @@ use dfl_runtime::output::{write_atomic, write_csv};
 use dfl_runtime::plot::{Chart, Series, angle_columns, write_svg};
 use dfl_runtime::scenario::{SimResult, SimSpec, simulate};
 use rayon::prelude::*;
+use std::path::PathBuf;
 
 /// The report text; `writeln!` into it cannot fail (it is a `String`).
 #[derive(Default)]
@@ -724,4 +726,13 @@ fn figure_section(
         );
     }
     Ok(agree_count)
+}
+
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Output directory.
+    #[arg(long, default_value = "out/reproduce")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub case: CaseOpt,
 }

@@ -5,7 +5,8 @@
 //! bar; a table ranked by the uncontrolled CCT. Contingencies that island the network
 //! or stay stable to the search limit are reported as such.
 
-use crate::cli::{CaseOpt, bad, check_tolerances, flag, op_name, print_json};
+use crate::args::{CaseOpt, bad, check_tolerances, flag, op_name};
+use crate::out::print_json;
 use clap::{Args, ValueEnum};
 use dfl_runtime::case::{Case, ModelKind};
 use dfl_runtime::cct::critical_clearing_time;
@@ -241,7 +242,7 @@ fn cct_text(r: &Row, limit: f64) -> String {
 
 pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
     let case = a.case.load()?;
-    crate::cli::note_override(&case, a.plant);
+    crate::out::note_override(&case, a.plant);
     let op = op_name(&case, &a.op)?;
     if !case.operating_points.iter().any(|o| o.name == op) {
         return Err(bad(format!("--op {op}: no such operating point")));

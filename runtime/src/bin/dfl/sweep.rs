@@ -2,8 +2,12 @@
 //! ([`dfl_runtime::sweep::run_stream`], [`dfl_runtime::sweep::part`]), with the CCT
 //! estimate per law and an optional plot; `--resume` continues an interrupted sweep.
 
-use crate::cli::{SweepAction, SweepArgs, bad, parse_grid, print_json, spec_from};
+use crate::args::{CaseOpt, FaultArgs};
+use crate::args::{bad, parse_grid, spec_from};
+use crate::out::print_json;
+use clap::{Args, Subcommand};
 use dfl_runtime::error::Result;
+use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::plot::{Chart, Marker, Markers, Series, write_svg};
 use dfl_runtime::scenario::SimSpec;
@@ -45,10 +49,15 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
     if let Some(SweepAction::Merge { out, parts }) = &a.action {
         return cmd_merge(out, parts);
     }
-    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    let shard = a
+        .shard
+        .as_deref()
+        .map(parse_shard)
+        .transpose()
+        .map_err(|e| bad(format!("--{e}")))?;
     let out = out_path(&a)?;
     let case = a.case.load()?;
-    crate::cli::note_override(&case, a.fault.plant);
+    crate::out::note_override(&case, a.fault.plant);
     let grid = Grid {
         ops: a.op.clone(),
         laws: a.laws.clone(),
@@ -122,7 +131,11 @@ pub fn cmd_sweep(a: SweepArgs) -> Result<i32> {
                 }
                 i += 1;
             },
-        )?;
+        )
+        .map_err(|e| match e.kind() {
+            dfl_runtime::error::ErrorKind::BadInput => bad(format!("--resume: {e}")),
+            _ => e,
+        })?;
         (w.with_flush_rows(a.flush_rows), done)
     } else {
         (
@@ -326,4 +339,81 @@ fn cmd_merge(out: &std::path::Path, parts: &[PathBuf]) -> Result<i32> {
         out.display()
     );
     Ok(0)
+}
+
+#[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// Operating points, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "II")]
+    pub op: Vec<String>,
+    /// Laws, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "none,proposed")]
+    pub laws: Vec<Law>,
+    /// Fault locations: comma-separated values, or start:stop:count.
+    #[arg(long, default_value = "0.005:0.99:12")]
+    pub lambda: String,
+    /// Clearing times t1 (s): comma-separated values, or start:stop:count.
+    #[arg(long, default_value = "0.15:1.0:18")]
+    pub t1: String,
+    #[command(flatten)]
+    pub fault: FaultArgs,
+    /// Threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run only the K-th of N deterministic shards of the grid (contiguous blocks, 1-based
+    /// K), for batch schedulers; the CSV gets a first `scenario` column (index in the whole
+    /// grid) and a `# shard K/N of TOTAL` last line. Join with `dfl sweep merge`.
+    #[arg(long, value_name = "K/N", conflicts_with = "plot")]
+    pub shard: Option<String>,
+    /// CSV of the grid [default: sweep.csv]. Rows are written to `F.csv.part` in grid
+    /// order as they finish (flushed in batches); the file is renamed to F.csv when the
+    /// last row is written, so F.csv is never half written. A scenario that fails is a
+    /// row with its message in the last column, `error` (`stable` and
+    /// `max_separation_deg` then empty); the sweep goes on, exits 0 and says on stderr
+    /// how many failed.
+    #[arg(long, value_name = "F.csv")]
+    pub out: Option<PathBuf>,
+    /// Continue an interrupted sweep from `F.csv.part` (give the same other flags): its
+    /// rows are checked to be the first rows of this grid, a torn last line is dropped,
+    /// the remaining scenarios run, and F.csv comes out byte for byte as an
+    /// uninterrupted run writes it. Works with --shard.
+    #[arg(long, value_name = "F.csv")]
+    pub resume: Option<PathBuf>,
+    /// Rows written to F.csv.part at most between two flushes (also flushed 0.5 s after
+    /// the last flush): 1 loses at most the running scenarios to a kill.
+    #[arg(long, value_name = "N", default_value_t = dfl_runtime::sweep::part::FLUSH_ROWS)]
+    pub flush_rows: usize,
+    /// Stop at the first failed scenario (in grid order) and exit with its error's code
+    /// (2 bad input, 3 numerical); the rows before it stay in F.csv.part.
+    #[arg(long)]
+    pub fail_fast: bool,
+    /// SVG plot of the CCT estimate against lambda per law; a lambda stable at every t1
+    /// of the grid is drawn as "stable to the limit" (a triangle at the grid's largest
+    /// t1), one with no stable t1 as a downward triangle at the smallest, not as values.
+    #[arg(long, value_name = "F.svg")]
+    pub plot: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub case: CaseOpt,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum SweepAction {
+    /// Join the CSVs of all shards of `dfl sweep --shard K/N` (any order) into the CSV of
+    /// the whole grid, as one unsharded `dfl sweep` writes it.
+    Merge {
+        /// The joined CSV.
+        #[arg(value_name = "OUT.csv")]
+        out: PathBuf,
+        /// The shards' CSVs.
+        #[arg(value_name = "PARTS", required = true)]
+        parts: Vec<PathBuf>,
+    },
 }

@@ -4,9 +4,10 @@
 //! fraction of the last step proposal, keeping the Jacobian the consistent solve
 //! evaluated at the restart point.
 
+use super::restart::{RESTART_STEP_FRACTION, restart};
 use crate::error::Result;
 use crate::integrator::Integrator;
-use crate::scenario::{RESTART_STEP_FRACTION, StudyPlant, restart};
+use crate::plant::StudyPlant;
 
 /// State kept across the limiter events of one run (allocated once, before the step
 /// loop).
