@@ -4,6 +4,8 @@ use super::prepare::coi_weights;
 use crate::case::{Case, ModelKind};
 use crate::error::{Error, Result};
 use crate::init::Equilibrium;
+use crate::models::Law;
+use crate::plant::StudyPlant;
 
 /// Whether the output table has `e_d_prime_*` columns: some machine has that state.
 pub(super) fn has_e_d_prime(models: &[ModelKind]) -> bool {
@@ -83,5 +85,94 @@ impl AngleReference {
         let idx: Vec<usize> = (0..d.len()).collect();
         let r = self.of(&d, &idx);
         d.iter().map(|x| (x - r).to_degrees()).collect()
+    }
+}
+
+/// The output table of a run as it is recorded: the columns ([`header`], then the
+/// control components' unknowns when asked for), the rows, and the samples at which a
+/// law's `E_f` sat on a limit.
+pub(super) struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+    /// Output samples at which some machine's `E_f` sat on a limit (under a law).
+    pub limited_samples: usize,
+    /// Unknowns of the rotor angles, per machine.
+    deltas: Vec<usize>,
+    /// `E'_q` per machine: its state, or `None` for the classical model's constant.
+    e_q_cols: Vec<Option<usize>>,
+    /// `E'_d` per machine (its state, 0 for a model without it) when some model has it.
+    e_d_cols: Option<Vec<Option<usize>>>,
+    /// The control components' unknowns recorded (`--states all`).
+    comp_cols: Vec<usize>,
+    /// Residual scratch of the signal evaluation.
+    fbuf: Vec<f64>,
+}
+
+impl Table {
+    /// An empty table for `plant`, with room for `points` rows; with the control
+    /// components' unknowns as columns when `components` is set.
+    pub fn new<P: StudyPlant>(plant: &P, components: bool, points: usize) -> Table {
+        let lay = plant.layout();
+        let n = lay.n_machines;
+        let mut header = header(plant.models());
+        let comp_cols: Vec<usize> = if components {
+            (lay.n_machine_states..lay.n_diff)
+                .chain(lay.components_alg..lay.n)
+                .collect()
+        } else {
+            Vec::new()
+        };
+        header.extend(comp_cols.iter().map(|&k| plant.unknown_name(k)));
+        Table {
+            header,
+            rows: Vec::with_capacity(points),
+            limited_samples: 0,
+            deltas: (0..n).map(|i| lay.delta(i)).collect(),
+            e_q_cols: (0..n).map(|i| lay.state(i, "e_q_prime")).collect(),
+            e_d_cols: has_e_d_prime(plant.models())
+                .then(|| (0..n).map(|i| lay.state(i, "e_d_prime")).collect()),
+            comp_cols,
+            fbuf: vec![0.0; plant.n()],
+        }
+    }
+
+    /// Append the rows of the output points `times` with unknowns `ys` (flat, stride
+    /// `plant.n()`): the plant's signals are evaluated at each.
+    pub fn push<P: StudyPlant>(
+        &mut self,
+        plant: &mut P,
+        reference: &AngleReference,
+        times: &[f64],
+        ys: &[f64],
+    ) {
+        let n = self.deltas.len();
+        let stride = plant.n();
+        for (t, yy) in times.iter().zip(ys.chunks_exact(stride)) {
+            plant.eval_signals(yy, &mut self.fbuf);
+            let mut row = Vec::with_capacity(self.header.len());
+            row.push(*t);
+            let r = reference.of(yy, &self.deltas);
+            row.extend(self.deltas.iter().map(|&k| (yy[k] - r).to_degrees()));
+            let lay = plant.layout();
+            for i in 0..n {
+                row.push(plant.omega_0() + yy[lay.omega(i)]);
+            }
+            for (i, col) in self.e_q_cols.iter().enumerate() {
+                row.push(col.map_or(plant.e_q_const(i), |k| yy[k]));
+            }
+            row.extend(plant.signals()[..n].iter().map(|s| s.e_f));
+            row.extend(plant.signals()[..n].iter().map(|s| s.p_e));
+            for i in 0..n {
+                row.push(plant.p_m_at(i, yy));
+            }
+            if let Some(cols) = &self.e_d_cols {
+                row.extend(cols.iter().map(|col| col.map_or(0.0, |k| yy[k])));
+            }
+            row.extend(self.comp_cols.iter().map(|&k| yy[k]));
+            if plant.law() != Law::None && plant.signals().iter().any(|s| s.limited) {
+                self.limited_samples += 1;
+            }
+            self.rows.push(row);
+        }
     }
 }

@@ -7,7 +7,7 @@ use super::limiter_restart::LimiterRestart;
 use super::prepare::{
     Prepared, build_plant, build_unreduced_plant, initial_unreduced_vector, initial_vector, prepare,
 };
-use super::record::{AngleReference, has_e_d_prime, header};
+use super::record::{AngleReference, Table};
 use super::restart::restart;
 use super::spec::{SimResult, SimSpec, schedule};
 use crate::case::Case;
@@ -130,30 +130,7 @@ fn run_final<P: StudyPlant + Timed>(
 ) -> Result<(SimResult, Vec<f64>)> {
     let mut clock = plant.plant_times().is_some().then(RunClock::start);
     let n = plant.layout().n_machines;
-    let opts = Options {
-        rtol: spec.rtol,
-        atol: spec.atol.into(),
-        h_max: H_MAX,
-        event_substeps: EVENT_SUBSTEPS,
-        // Start each stage with Hairer's starting-step estimate instead of 1e-6 (a
-        // stage begins at every switching and limiter event: the ramp-up from 1e-6
-        // cost about 10 steps per study run).
-        auto_h0: true,
-        // Keep the Jacobian while the Newton contraction stays below 0.05 (RADAU5's
-        // default 0.001 re-evaluated it at every other step; measured on the study
-        // runs: 79 -> 7 Jacobians without control, 339 -> 143 with the proposed law, the
-        // run 15-20 % faster at the same accuracy).
-        jacobian_reuse_theta: JACOBIAN_REUSE_THETA,
-        ..Options::default()
-    };
-    let mut solver =
-        Integrator::new(spec.method, plant.n(), plant.n_diff(), opts).map_err(|source| {
-            Error::Integrator {
-                context: format!("integrator {}", spec.method.name()),
-                source,
-                unknown: None,
-            }
-        })?;
+    let mut solver = solver_for(spec, &plant)?;
     solver.set_timing(clock.is_some());
     let mut grid = OutputGrid::uniform(0.0, spec.out_step, spec.t_end).map_err(|source| {
         Error::Integrator {
@@ -168,28 +145,14 @@ fn run_final<P: StudyPlant + Timed>(
     let post_targets: Vec<f64> = prep.post.machines.iter().map(|m| m.delta).collect();
     let pre_targets: Vec<f64> = prep.pre.machines.iter().map(|m| m.delta).collect();
 
-    let mut hdr = header(plant.models());
-    // The control components' unknowns (`--states all`): indices and names.
-    let comp_cols: Vec<usize> = if spec.component_columns {
-        let lay = plant.layout();
-        (lay.n_machine_states..lay.n_diff)
-            .chain(lay.components_alg..lay.n)
-            .collect()
-    } else {
-        Vec::new()
-    };
-    hdr.extend(comp_cols.iter().map(|&k| plant.unknown_name(k)));
-    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(grid.points().len());
     let mut max_sep: f64 = 0.0;
     let mut t_unstable = None;
-    let mut limited_samples = 0usize;
     let mut stopped = false;
     // Output points of the current stage: times and the unknown vectors, flat
     // (stride `plant.n()`), reused across stages so that the step loop does not allocate.
     let n_unknowns = plant.n();
     let mut raw_t: Vec<f64> = Vec::with_capacity(grid.points().len());
     let mut raw_y: Vec<f64> = Vec::with_capacity(grid.points().len() * n_unknowns);
-    let mut fbuf = vec![0.0; plant.n()];
     // Under a law, the last output point (time, unknowns), where a failed run examines
     // the law's domain (law_domain_note); allocated here, not in the step loop.
     let watch_law = plant.law() != Law::None;
@@ -203,45 +166,15 @@ fn run_final<P: StudyPlant + Timed>(
     let mut last_t: Option<f64> = None;
     let mut last_deg: Vec<f64> = Vec::with_capacity(n);
     let deltas: Vec<usize> = (0..n).map(|i| plant.layout().delta(i)).collect();
-    // Output columns: E'_q (the state, or the classical model's constant) and E'_d (the
-    // state, 0 for a model without it), by name.
-    let e_q_cols: Vec<Option<usize>> = (0..n)
-        .map(|i| plant.layout().state(i, "e_q_prime"))
-        .collect();
-    let e_d_cols: Option<Vec<Option<usize>>> = has_e_d_prime(plant.models()).then(|| {
-        (0..n)
-            .map(|i| plant.layout().state(i, "e_d_prime"))
-            .collect()
-    });
     // Without an infinite bus the criterion is the largest separation between two
     // machines (a case's include_infinite_bus has nothing to include then).
     let include_inf = stab.include_infinite_bus && prep.case.infinite_bus.is_some();
     // Reported angles: relative to the infinite bus, a reference machine, or the
     // centre of inertia (weights H_i on the system base).
     let reference = AngleReference::new(&prep.case, spec.angle_ref, theta_inf)?;
+    let mut table = Table::new(&plant, spec.component_columns, grid.points().len());
 
-    // Stage boundaries from the spec's switching times (the prepared networks do not
-    // depend on them, so one preparation serves every clearing time): stage k runs from
-    // its start to the next start (or t_end).
-    let schedule = schedule(&prep.case, spec)?;
-    if schedule.len() != prep.stages.len() {
-        return Err(Error::StageMismatch {
-            prepared: prep.stages.len(),
-            sequence: schedule.len(),
-        });
-    }
-    let mut bounds: Vec<(f64, f64, usize)> = Vec::new();
-    for (k, st) in schedule.iter().enumerate() {
-        if st.t_start_s >= spec.t_end {
-            break;
-        }
-        let t_stop = schedule
-            .get(k + 1)
-            .map(|s| s.t_start_s)
-            .unwrap_or(spec.t_end)
-            .min(spec.t_end);
-        bounds.push((st.t_start_s, t_stop, k));
-    }
+    let bounds = stage_bounds(prep, spec)?;
 
     for (t_start, t_stop, k) in bounds {
         let stage_clock = clock.as_ref().map(|_| std::time::Instant::now());
@@ -325,41 +258,7 @@ fn run_final<P: StudyPlant + Timed>(
         }
         // Recorded rows (raw_t is empty unless spec.record_rows).
         output_section(&mut clock, || {
-            for (t, yy) in raw_t.iter().zip(raw_y.chunks_exact(n_unknowns)) {
-                plant.eval_signals(yy, &mut fbuf);
-                let lay = plant.layout();
-                let mut row = Vec::with_capacity(hdr.len());
-                row.push(*t);
-                let r = reference.of(yy, &deltas);
-                for i in 0..n {
-                    row.push((yy[lay.delta(i)] - r).to_degrees());
-                }
-                for i in 0..n {
-                    row.push(plant.omega_0() + yy[lay.omega(i)]);
-                }
-                for (i, col) in e_q_cols.iter().enumerate() {
-                    row.push(col.map_or(plant.e_q_const(i), |k| yy[k]));
-                }
-                for i in 0..n {
-                    row.push(plant.signals()[i].e_f);
-                }
-                for i in 0..n {
-                    row.push(plant.signals()[i].p_e);
-                }
-                for i in 0..n {
-                    row.push(plant.p_m_at(i, yy));
-                }
-                if let Some(cols) = &e_d_cols {
-                    for col in cols {
-                        row.push(col.map_or(0.0, |k| yy[k]));
-                    }
-                }
-                row.extend(comp_cols.iter().map(|&k| yy[k]));
-                if plant.signals().iter().any(|s| s.limited) && plant.law() != Law::None {
-                    limited_samples += 1;
-                }
-                rows.push(row);
-            }
+            table.push(&mut plant, &reference, &raw_t, &raw_y);
         });
         if let (Some(c), Some(t0)) = (clock.as_mut(), stage_clock) {
             c.stage_done(k, t0);
@@ -382,16 +281,69 @@ fn run_final<P: StudyPlant + Timed>(
             delta_post_deg: reference.equilibrium_deg(&prep.post),
             final_deg,
             t_final,
-            header: hdr,
-            rows,
+            header: table.header,
+            rows: table.rows,
             stats: solver.stats(),
             method: solver.method(),
             limiter_switches,
             profile,
             guard_hits: plant.guard_hits(),
-            limited_samples,
+            limited_samples: table.limited_samples,
             t_unstable,
         },
         y,
     ))
+}
+
+/// The stages of the run with their time spans, `(start, stop, stage index)`: from the
+/// spec's switching times (the prepared networks do not depend on them, so one
+/// preparation serves every clearing time); stage k runs from its start to the next
+/// start (or `t_end`), and a stage starting at or after `t_end` does not run.
+fn stage_bounds(prep: &Prepared, spec: &SimSpec) -> Result<Vec<(f64, f64, usize)>> {
+    let schedule = schedule(&prep.case, spec)?;
+    if schedule.len() != prep.stages.len() {
+        return Err(Error::StageMismatch {
+            prepared: prep.stages.len(),
+            sequence: schedule.len(),
+        });
+    }
+    let mut bounds: Vec<(f64, f64, usize)> = Vec::new();
+    for (k, st) in schedule.iter().enumerate() {
+        if st.t_start_s >= spec.t_end {
+            break;
+        }
+        let t_stop = schedule
+            .get(k + 1)
+            .map(|s| s.t_start_s)
+            .unwrap_or(spec.t_end)
+            .min(spec.t_end);
+        bounds.push((st.t_start_s, t_stop, k));
+    }
+    Ok(bounds)
+}
+
+/// The integrator of `spec`'s method for `plant`, with the run's options.
+fn solver_for<P: StudyPlant>(spec: &SimSpec, plant: &P) -> Result<Integrator> {
+    let opts = Options {
+        rtol: spec.rtol,
+        atol: spec.atol.into(),
+        h_max: H_MAX,
+        event_substeps: EVENT_SUBSTEPS,
+        // Start each stage with Hairer's starting-step estimate, not a fixed tiny step: a
+        // stage begins at every switching and limiter event, and a ramp-up from 1e-6
+        // costs about ten steps each time.
+        auto_h0: true,
+        // Keep the Jacobian while the Newton contraction stays below 0.05: RADAU5's
+        // default 0.001 re-evaluates it at about every other step of these runs, at the
+        // same accuracy.
+        jacobian_reuse_theta: JACOBIAN_REUSE_THETA,
+        ..Options::default()
+    };
+    Integrator::new(spec.method, plant.n(), plant.n_diff(), opts).map_err(|source| {
+        Error::Integrator {
+            context: format!("integrator {}", spec.method.name()),
+            source,
+            unknown: None,
+        }
+    })
 }
