@@ -29,7 +29,7 @@ pub struct BusFault {
     pub r_f: f64,
     /// Fault reactance, p.u.
     pub x_f: f64,
-    /// Branches opened at `t1_s` (names as in [`Case::branch_ref`]).
+    /// Branches opened at `t1_s` (names as in [`Case::branch_refs`]).
     pub open: Vec<String>,
     /// Fault inception (s).
     pub t0_s: f64,

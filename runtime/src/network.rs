@@ -170,19 +170,24 @@ pub fn event_schedule(case: &Case, events: &[Event]) -> Result<Vec<ScheduledStag
             Event::Open { branches, .. } | Event::Close { branches, .. } => {
                 let close = matches!(e, Event::Close { .. });
                 for b in branches {
-                    let r = case.branch_ref(b).ok_or_else(|| NetworkError::Unknown {
-                        kind: "branch",
-                        name: b.clone(),
-                    })?;
-                    if !close && let BranchRef::Line { index, circuit } = r {
-                        let name = &case.lines[index].name;
-                        cfg.faults.retain(|f| match f {
-                            NetworkFault::Line { location, .. } => {
-                                !(&location.circuit.line == name
-                                    && circuit.is_none_or(|c| c == location.circuit.circuit))
-                            }
-                            NetworkFault::Bus { .. } => true,
+                    let refs = case.branch_refs(b);
+                    if refs.is_empty() {
+                        return Err(NetworkError::Unknown {
+                            kind: "branch",
+                            name: b.clone(),
                         });
+                    }
+                    for r in refs {
+                        if !close && let BranchRef::Line { index, circuit } = r {
+                            let name = &case.lines[index].name;
+                            cfg.faults.retain(|f| match f {
+                                NetworkFault::Line { location, .. } => {
+                                    !(&location.circuit.line == name
+                                        && circuit.is_none_or(|c| c == location.circuit.circuit))
+                                }
+                                NetworkFault::Bus { .. } => true,
+                            });
+                        }
                     }
                     cfg.switched.push((b.clone(), close));
                 }
@@ -360,15 +365,21 @@ fn resolve_stage(case: &Case, stage: &Stage) -> Result<ResolvedState, NetworkErr
                 });
             }
             for (name, closed) in &cfg.switched {
-                match case.branch_ref(name).ok_or_else(|| NetworkError::Unknown {
-                    kind: "branch",
-                    name: name.clone(),
-                })? {
-                    BranchRef::Line { index, circuit } => match circuit {
-                        Some(c) => st.line_on[index][c - 1] = *closed,
-                        None => st.line_on[index].iter_mut().for_each(|x| *x = *closed),
-                    },
-                    BranchRef::Transformer { index } => st.transformer_on[index] = *closed,
+                let refs = case.branch_refs(name);
+                if refs.is_empty() {
+                    return Err(NetworkError::Unknown {
+                        kind: "branch",
+                        name: name.clone(),
+                    });
+                }
+                for r in refs {
+                    match r {
+                        BranchRef::Line { index, circuit } => match circuit {
+                            Some(c) => st.line_on[index][c - 1] = *closed,
+                            None => st.line_on[index].iter_mut().for_each(|x| *x = *closed),
+                        },
+                        BranchRef::Transformer { index } => st.transformer_on[index] = *closed,
+                    }
                 }
             }
             for m in &cfg.tripped {

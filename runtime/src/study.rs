@@ -311,10 +311,11 @@ pub fn check_bus_fault(case: &Case, bf: &BusFault, name: Names) -> Result<()> {
             bf.x_f
         )));
     }
-    if let Some(b) = bf.open.iter().find(|b| case.branch_ref(b).is_none()) {
+    if let Some(b) = bf.open.iter().find(|b| case.branch_refs(b).is_empty()) {
         return Err(Error::bad_input(format!(
-            "{} {b}: no such line or transformer in the case",
-            name(Field::Open)
+            "{} {b}: no such line or transformer in the case (nearest: {})",
+            name(Field::Open),
+            case.nearest_branch_names(b, 3).join(", ")
         )));
     }
     Ok(())

@@ -351,7 +351,10 @@ fn wscc9_screen_line_ends() {
         let h = l.next().unwrap().to_string();
         (h, l.count())
     };
-    assert_eq!(h, "branch,end_bus,law,lower_s,upper_s,islands,error");
+    assert_eq!(
+        h,
+        "branch,end_bus,law,lower_s,upper_s,islands,failure,error"
+    );
     assert_eq!(rows_csv, 18);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = v.as_array().unwrap();
@@ -395,4 +398,122 @@ fn wscc9_screen_line_ends() {
         (b["upper_s"].as_f64().unwrap() - hi).abs() < 1e-12,
         "{b} vs {first}"
     );
+}
+
+/// WSCC 9 with a radial load bus `10` behind line `9-10` and a second circuit of `8-9`
+/// written as its own branch `8-9#2`.
+fn wscc9_radial() -> PathBuf {
+    let text = std::fs::read_to_string(case_path("wscc9")).unwrap();
+    let i = text.find("[[lines]]").unwrap();
+    let j = text.find("[[loads]]").unwrap();
+    let case = format!(
+        "{}[[buses]]\nname = \"10\"\nkind = \"ht\"\nbase_kv = 230.0\n\n{}\
+         [[lines]]\nname = \"9-10\"\nfrom = \"9\"\nto = \"10\"\nx_pu = 0.05\nr_pu = 0.005\ncircuits = 1\n\n\
+         [[lines]]\nname = \"8-9#2\"\nfrom = \"8\"\nto = \"9\"\nx_pu = 0.1008\nr_pu = 0.0119\nb_shunt_pu = 0.209\ncircuits = 1\n\n\
+         [[loads]]\nbus = \"10\"\np_pu = 0.1\nq_pu = 0.02\nmodel = \"power\"\n\n{}",
+        &text[..i],
+        &text[i..j],
+        &text[j..]
+    );
+    let p = tmp("wscc9_radial.toml");
+    std::fs::write(&p, case).unwrap();
+    p
+}
+
+#[test]
+fn screen_survives_contingencies_without_a_post_fault_solution() {
+    let p = wscc9_radial();
+    let p = p.to_str().unwrap();
+    // Opening 9-10 leaves bus 10 (a load) without a source: no post-fault equilibrium.
+    // The screen reports it as its row and goes on; a named circuit from the other end
+    // (9-8: both circuits of 8-9) is screened as well.
+    let o = dfl(&["screen", "--case", p, "--branches", "9-10,9-8", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v = json(&o);
+    let rows = v.as_array().unwrap();
+    let branches: Vec<&str> = rows.iter().map(|r| r["branch"].as_str().unwrap()).collect();
+    assert_eq!(rows.len(), 6, "two ends of 9-10, 8-9 and 8-9#2: {v}");
+    assert!(
+        branches.contains(&"8-9") && branches.contains(&"8-9#2"),
+        "{v}"
+    );
+    for r in rows {
+        if r["branch"] == "9-10" {
+            assert_eq!(r["failure"], "no solution", "{r}");
+            assert!(
+                r["error"]
+                    .as_str()
+                    .unwrap()
+                    .contains("bus `10` is not connected"),
+                "{r}"
+            );
+        } else {
+            assert!(
+                r["failure"].is_null() && r["lower_s"].as_f64().is_some(),
+                "{r}"
+            );
+        }
+    }
+    // An unknown name lists the nearest existing ones.
+    let o = dfl(&["screen", "--case", p, "--branches", "9-11"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nearest: 9-10"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_line_name_opens_all_its_circuits_from_either_end() {
+    let p = wscc9_radial();
+    let p = p.to_str().unwrap();
+    let case = Case::load(p).unwrap();
+    let all = case.branch_refs("8-9");
+    assert_eq!(all.len(), 1, "the exact name is that branch only: {all:?}");
+    let both = case.branch_refs("9-8");
+    assert_eq!(
+        both.len(),
+        2,
+        "from the other end: every circuit of 8-9: {both:?}"
+    );
+    assert!(case.branch_refs("9-11").is_empty());
+    // Opening 9-8 with a fault at 8 is the same run as opening both by name.
+    let run = |open: &str| {
+        json(&dfl(&[
+            "simulate",
+            "--case",
+            p,
+            "--fault-bus",
+            "8",
+            "--open",
+            open,
+            "--t1",
+            "0.2",
+            "--tend",
+            "1",
+            "--json",
+        ]))
+    };
+    let a = run("9-8");
+    let b = run("8-9,8-9#2");
+    assert_eq!(a["final_deg"], b["final_deg"]);
+    assert_ne!(a["final_deg"], run("8-9")["final_deg"]);
+}
+
+#[test]
+fn screen_takes_a_fault_impedance() {
+    let path = case_path("wscc9");
+    let p = path.to_str().unwrap();
+    let cct = |extra: &[&str]| {
+        let mut args = vec!["screen", "--case", p, "--branches", "8-9", "--json"];
+        args.extend(extra);
+        let v = json(&dfl(&args));
+        v[0]["lower_s"].as_f64().unwrap()
+    };
+    let bolted = cct(&[]);
+    let through = cct(&["--r-f", "0.0", "--x-f", "0.05"]);
+    assert!(
+        through > bolted,
+        "a fault through 0.05 p.u. is cleared later: {through} vs {bolted}"
+    );
+    let o = dfl(&["screen", "--case", p, "--r-f=-1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--r-f -1"), "{}", stderr(&o));
 }

@@ -21,7 +21,7 @@ pub use diagnostics::{CaseError, Issue};
 pub use schema::*;
 pub use validation::{MAX_OUTPUT_POINTS, excess_output_points, num};
 
-use diagnostics::{line_col, locate_issues, located_parse_message, with_suggestion};
+use diagnostics::{edit_distance, line_col, locate_issues, located_parse_message, with_suggestion};
 use std::path::Path;
 use validation::Validator;
 
@@ -155,9 +155,91 @@ impl Case {
             })
     }
 
-    /// The branch a name in an event refers to: a line or transformer by exact name
-    /// first, else `LINE#k` for circuit `k` of a multi-circuit line. `None` when
-    /// nothing matches (or the circuit is out of range).
+    /// The branches a name refers to (empty when none): a line or transformer by exact
+    /// name, or `LINE#k` for circuit `k` of a multi-circuit line; else every branch whose
+    /// name without its `#k` circuit suffix is `name` (parallel circuits written as
+    /// separate branches, `A-B#1` and `A-B#2`, are all of `A-B`), and either way also
+    /// from the other end (`B-A` for a branch named after its ends `A-B`).
+    pub fn branch_refs(&self, name: &str) -> Vec<BranchRef> {
+        if let Some(r) = self.branch_ref(name) {
+            return vec![r];
+        }
+        // The name with its ends swapped, as a branch named `FROM-TO` is named from
+        // the other end.
+        let reversed = |base: &str, from: &str, to: &str| {
+            base == format!("{from}-{to}") && name == format!("{to}-{from}")
+        };
+        let base_of = |n: &str| -> String {
+            match n.rsplit_once('#') {
+                Some((b, k)) if !b.is_empty() && k.parse::<usize>().is_ok() => b.to_string(),
+                _ => n.to_string(),
+            }
+        };
+        let mut out = Vec::new();
+        for (index, l) in self.lines.iter().enumerate() {
+            let base = base_of(&l.name);
+            if base == name || reversed(&base, &l.from, &l.to) {
+                out.push(BranchRef::Line {
+                    index,
+                    circuit: None,
+                });
+            }
+        }
+        for (index, t) in self.transformers.iter().enumerate() {
+            let base = base_of(&t.name);
+            if base == name || reversed(&base, &t.from, &t.to) {
+                out.push(BranchRef::Transformer { index });
+            }
+        }
+        if out.is_empty()
+            && let Some((q, k)) = name.rsplit_once('#')
+            && let Ok(k) = k.parse::<usize>()
+        {
+            // `B-A#k`: circuit k of the branch `A-B`, from the other end.
+            for (index, l) in self.lines.iter().enumerate() {
+                if l.name == format!("{}-{}", l.from, l.to) && q == format!("{}-{}", l.to, l.from) {
+                    if (1..=l.circuits).contains(&k) {
+                        out.push(BranchRef::Line {
+                            index,
+                            circuit: Some(k),
+                        });
+                    }
+                } else if l.name == format!("{}-{}#{k}", l.from, l.to)
+                    && q == format!("{}-{}", l.to, l.from)
+                {
+                    out.push(BranchRef::Line {
+                        index,
+                        circuit: None,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The names of the case's branches closest to `name` (edit distance), at most
+    /// `k`: for a message about a name that names no branch.
+    pub fn nearest_branch_names(&self, name: &str, k: usize) -> Vec<String> {
+        let mut all: Vec<String> = Vec::new();
+        for l in &self.lines {
+            all.push(l.name.clone());
+            if l.circuits > 1 {
+                all.extend((1..=l.circuits).map(|c| format!("{}#{c}", l.name)));
+            }
+        }
+        all.extend(self.transformers.iter().map(|t| t.name.clone()));
+        let mut scored: Vec<(usize, String)> = all
+            .into_iter()
+            .map(|n| (edit_distance(name, &n), n))
+            .collect();
+        scored.sort();
+        scored.into_iter().take(k).map(|(_, n)| n).collect()
+    }
+
+    /// The branch a name refers to exactly: a line or transformer by name, else
+    /// `LINE#k` for circuit `k` of a multi-circuit line. `None` when nothing matches
+    /// (or the circuit is out of range); [`Case::branch_refs`] also finds parallel
+    /// circuits and names from the other end.
     pub fn branch_ref(&self, name: &str) -> Option<BranchRef> {
         if let Some(i) = self.lines.iter().position(|l| l.name == name) {
             return Some(BranchRef::Line {

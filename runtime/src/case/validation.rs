@@ -545,11 +545,14 @@ impl Case {
                     v.push(&format!("{p}.branches"), "[]", "name at least one branch");
                 }
                 for (i, b) in branches.iter().enumerate() {
-                    if self.branch_ref(b).is_none() {
+                    if self.branch_refs(b).is_empty() {
                         v.push(
                             &format!("{p}.branches[{i}]"),
                             b,
-                            "no such line, transformer or line circuit (`LINE#k`)",
+                            &format!(
+                                "no such line, transformer or line circuit (`LINE#k`); nearest: {}",
+                                self.nearest_branch_names(b, 3).join(", ")
+                            ),
                         );
                     }
                 }

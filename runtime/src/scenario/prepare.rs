@@ -81,10 +81,14 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
     let post_stage = sched.last().map_or(Stage::Intact, |s| s.stage.clone());
     let post = init::equilibrium_with(&case, &op, &post_stage, &lf_opts, !unreduced).map_err(
         |source| Error::Init {
-            context: format!(
-                "post-fault equilibrium (controller target), operating point {}",
-                spec.op
-            ),
+            context: if spec.law == Law::None {
+                format!("post-fault equilibrium, operating point {}", spec.op)
+            } else {
+                format!(
+                    "post-fault equilibrium (the laws' target), operating point {}",
+                    spec.op
+                )
+            },
             source,
         },
     )?;

@@ -8,10 +8,10 @@
 use crate::args::{CaseOpt, bad, check_tolerances, flag, op_name};
 use crate::out::print_json;
 use clap::{Args, ValueEnum};
-use dfl_runtime::case::{Case, ModelKind};
+use dfl_runtime::case::{BranchRef, Case, ModelKind};
 use dfl_runtime::cct::critical_clearing_time;
 use dfl_runtime::disturbance::BusFault;
-use dfl_runtime::error::{Error, Result};
+use dfl_runtime::error::{Error, ErrorKind, Result};
 use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
@@ -57,6 +57,12 @@ pub struct ScreenArgs {
     /// Longest fault duration searched, t1 - t0 (s).
     #[arg(long, default_value_t = 1.0)]
     pub max: f64,
+    /// Fault resistance (p.u. on the system base, >= 0).
+    #[arg(long = "r-f", default_value_t = 0.0)]
+    pub r_f: f64,
+    /// Fault reactance (p.u. on the system base); 0 with `--r-f 0`: a bolted fault.
+    #[arg(long = "x-f", default_value_t = 0.0)]
+    pub x_f: f64,
     /// Horizon (s); default from the case.
     #[arg(long)]
     pub tend: Option<f64>,
@@ -81,11 +87,13 @@ pub struct ScreenArgs {
     #[arg(long, value_name = "F.svg")]
     pub plot: Option<PathBuf>,
     /// Print a JSON array, one object per contingency and law:
-    /// `{branch, end_bus, law, lower_s, upper_s, islands, error}`, `lower_s`/`upper_s` the
-    /// last stable and first unstable clearing time t1 (s from t = 0, as `dfl cct`),
-    /// `upper_s` null when stable to t1 = t0 + --max, both null when the clearing islands
-    /// the network or the search failed (`error`: the integrator's message, else null).
-    /// The CSV has the same columns.
+    /// `{branch, end_bus, law, lower_s, upper_s, islands, failure, error}`,
+    /// `lower_s`/`upper_s` the last stable and first unstable clearing time t1 (s from t =
+    /// 0, as `dfl cct`), `upper_s` null when stable to t1 = t0 + --max, both null when the
+    /// clearing islands the network or the search failed; `failure` says why there is no
+    /// CCT (`islanded`, `no solution`: the post-fault network or equilibrium has none,
+    /// `diverged`: the integrator failed), `error` the message. The CSV has the same
+    /// columns.
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
@@ -110,9 +118,23 @@ struct Row {
     upper_s: Option<f64>,
     /// The clearing islands the network (no CCT).
     islands: bool,
-    /// The integrator failed in the search (the message; no CCT), e.g. a law that
-    /// leaves its domain at a bolted fault on its machine's terminals.
+    /// The search failed (the message; no CCT): the integrator (e.g. a law that leaves
+    /// its domain at a bolted fault on its machine's terminals), or the post-fault
+    /// network or equilibrium has no solution.
     failed: Option<String>,
+    /// Why there is no CCT: `islanded`, `no solution` or `diverged`.
+    failure: Option<&'static str>,
+}
+
+/// The kind of a contingency's failure, by its error: the integrator's (`diverged`), or
+/// the post-fault network or equilibrium (`no solution`).
+fn failure_kind(e: &Error) -> &'static str {
+    match e {
+        Error::Integrator { .. } | Error::LimiterChattering { .. } => "diverged",
+        Error::Within { source, .. } => failure_kind(source),
+        Error::Shared(inner) => failure_kind(inner),
+        _ => "no solution",
+    }
 }
 
 fn contingencies(case: &Case, a: &ScreenArgs) -> Result<Vec<Contingency>> {
@@ -143,11 +165,28 @@ fn contingencies(case: &Case, a: &ScreenArgs) -> Result<Vec<Contingency>> {
             let chosen: Vec<&(String, String, String)> = match &a.branches {
                 None => all.iter().collect(),
                 Some(names) => {
+                    // A name as events take it ([`Case::branch_refs`]): parallel
+                    // circuits and the name from the other end included.
                     let mut v = Vec::new();
                     for n in names {
-                        v.push(all.iter().find(|b| &b.0 == n).ok_or_else(|| {
-                            bad(format!("--branches {n}: no such line or transformer"))
-                        })?);
+                        let refs = case.branch_refs(n);
+                        if refs.is_empty() {
+                            return Err(bad(format!(
+                                "--branches {n}: no such line or transformer (nearest: {})",
+                                case.nearest_branch_names(n, 3).join(", ")
+                            )));
+                        }
+                        for r in refs {
+                            let name = match r {
+                                BranchRef::Line { index, .. } => &case.lines[index].name,
+                                BranchRef::Transformer { index } => &case.transformers[index].name,
+                            };
+                            if let Some(b) = all.iter().find(|b| &b.0 == name)
+                                && !v.contains(&b)
+                            {
+                                v.push(b);
+                            }
+                        }
                     }
                     v
                 }
@@ -170,8 +209,8 @@ fn contingencies(case: &Case, a: &ScreenArgs) -> Result<Vec<Contingency>> {
 fn spec_of(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) -> SimSpec {
     let fault = BusFault {
         bus: c.end_bus.clone(),
-        r_f: 0.0,
-        x_f: 0.0,
+        r_f: a.r_f,
+        x_f: a.x_f,
         open: c.branch.iter().cloned().collect(),
         t0_s: a.t0,
         t1_s: a.t0 + a.tol,
@@ -196,6 +235,7 @@ fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) 
         upper_s,
         islands,
         failed: None,
+        failure: islands.then_some("islanded"),
     };
     let within = format!(
         "fault at bus {}{}, law {}",
@@ -209,10 +249,12 @@ fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) 
     match critical_clearing_time(case, &spec, a.tol, a.max) {
         Ok(b) => Ok(row(b.lower_s, b.upper_s, false)),
         Err(Error::Islanded { .. }) => Ok(row(None, None, true)),
-        // A numerical failure is this contingency's result (reported, counted), not the
-        // screen's end.
-        Err(e @ Error::Integrator { .. }) => Ok(Row {
+        // A numerical failure (the integrator, or a post-fault network or equilibrium
+        // without a solution) is this contingency's result, reported and counted, not
+        // the screen's end; bad input ends it.
+        Err(e) if e.kind() == ErrorKind::Numerical => Ok(Row {
             failed: Some(format!("{within}: {e}")),
+            failure: Some(failure_kind(&e)),
             ..row(None, None, false)
         }),
         Err(e) => Err(e.within(within)),
@@ -335,16 +377,17 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         })
         .collect();
     if let Some(p) = &a.out {
-        let mut text = String::from("branch,end_bus,law,lower_s,upper_s,islands,error\n");
+        let mut text = String::from("branch,end_bus,law,lower_s,upper_s,islands,failure,error\n");
         for r in &ranked {
             text.push_str(&format!(
-                "{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{}\n",
                 r.contingency.branch.clone().unwrap_or_default(),
                 r.contingency.end_bus,
                 r.law.name(),
                 fmt_s(r.lower_s),
                 fmt_s(r.upper_s),
                 r.islands as u8,
+                r.failure.unwrap_or_default(),
                 r.failed
                     .as_ref()
                     .map(|m| format!("\"{}\"", m.replace('"', "\"\"")))
@@ -410,6 +453,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
                     "lower_s": r.lower_s,
                     "upper_s": r.upper_s,
                     "islands": r.islands,
+                    "failure": r.failure,
                     "error": r.failed,
                 })
             })
