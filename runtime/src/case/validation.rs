@@ -549,7 +549,7 @@ impl Case {
                         v.push(
                             &format!("{p}.branches[{i}]"),
                             b,
-                            &format!(
+                            format!(
                                 "no such line, transformer or line circuit (`LINE#k`); nearest: {}",
                                 self.nearest_branch_names(b, 3).join(", ")
                             ),
