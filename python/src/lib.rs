@@ -66,6 +66,7 @@ fn arg_name(f: Field) -> &'static str {
         Field::Network => "network",
         Field::Law => "law",
         Field::Plant => "plant",
+        Field::Branches => "branches",
     }
 }
 

@@ -27,6 +27,7 @@ pub mod plant;
 pub mod plot;
 pub mod profile;
 pub mod scenario;
+pub mod screen;
 pub mod study;
 pub mod sweep;
 pub mod synthetic;

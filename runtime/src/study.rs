@@ -103,6 +103,8 @@ pub enum Field {
     Law,
     /// Machine-model override of every machine.
     Plant,
+    /// Screening: the branches whose ends are faulted.
+    Branches,
 }
 
 /// A three-phase fault at a bus through `r_f + j x_f`, removed at the clearing time

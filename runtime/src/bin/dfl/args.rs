@@ -162,6 +162,7 @@ pub fn flag(f: Field) -> &'static str {
         Field::Network => "--network",
         Field::Law => "--law",
         Field::Plant => "--plant",
+        Field::Branches => "--branches",
     }
 }
 

@@ -7,29 +7,17 @@
 
 use crate::args::{CaseOpt, bad, check_tolerances, flag, op_name};
 use crate::out::print_json;
-use clap::{Args, ValueEnum};
-use dfl_runtime::case::{BranchRef, Case, ModelKind};
-use dfl_runtime::cct::critical_clearing_time;
-use dfl_runtime::disturbance::BusFault;
-use dfl_runtime::error::{Error, ErrorKind, Result};
+use clap::Args;
+use dfl_runtime::case::ModelKind;
+use dfl_runtime::error::Result;
 use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
-use dfl_runtime::scenario::SimSpec;
-use dfl_runtime::study;
+use dfl_runtime::screen::{self, FaultSet, ScreenOptions, ScreenRow};
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use serde_json::json;
 use std::path::PathBuf;
-
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum FaultSet {
-    /// A fault at each end of every branch, cleared by opening the branch.
-    LineEnds,
-    /// A fault at every bus, cleared without opening a branch.
-    Bus,
-}
 
 #[derive(Args, Debug)]
 pub struct ScreenArgs {
@@ -100,166 +88,27 @@ pub struct ScreenArgs {
     pub case: CaseOpt,
 }
 
-/// One contingency: the faulted bus and the branch opened at clearing (`None`: none).
-#[derive(Clone, Debug)]
-struct Contingency {
-    branch: Option<String>,
-    end_bus: String,
-}
-
-/// The CCT of one contingency under one law.
-#[derive(Clone, Debug)]
-struct Row {
-    contingency: Contingency,
-    law: Law,
-    /// Last stable clearing time t1, s from t = 0 (as `dfl cct`'s `lower_s`).
-    lower_s: Option<f64>,
-    /// First unstable clearing time t1, s; `None`: stable to `t0 + --max`.
-    upper_s: Option<f64>,
-    /// The clearing islands the network (no CCT).
-    islands: bool,
-    /// The search failed (the message; no CCT): the integrator (e.g. a law that leaves
-    /// its domain at a bolted fault on its machine's terminals), or the post-fault
-    /// network or equilibrium has no solution.
-    failed: Option<String>,
-    /// Why there is no CCT: `islanded`, `no solution` or `diverged`.
-    failure: Option<&'static str>,
-}
-
-/// The kind of a contingency's failure, by its error: the integrator's (`diverged`), or
-/// the post-fault network or equilibrium (`no solution`).
-fn failure_kind(e: &Error) -> &'static str {
-    match e {
-        Error::Integrator { .. } | Error::LimiterChattering { .. } => "diverged",
-        Error::Within { source, .. } => failure_kind(source),
-        Error::Shared(inner) => failure_kind(inner),
-        _ => "no solution",
-    }
-}
-
-fn contingencies(case: &Case, a: &ScreenArgs) -> Result<Vec<Contingency>> {
-    let mut out = Vec::new();
-    match a.faults {
-        FaultSet::Bus => {
-            if a.branches.is_some() {
-                return Err(bad("--branches is for --faults line-ends"));
-            }
-            for b in &case.buses {
-                out.push(Contingency {
-                    branch: None,
-                    end_bus: b.name.clone(),
-                });
-            }
-        }
-        FaultSet::LineEnds => {
-            let all: Vec<(String, String, String)> = case
-                .lines
-                .iter()
-                .map(|l| (l.name.clone(), l.from.clone(), l.to.clone()))
-                .chain(
-                    case.transformers
-                        .iter()
-                        .map(|t| (t.name.clone(), t.from.clone(), t.to.clone())),
-                )
-                .collect();
-            let chosen: Vec<&(String, String, String)> = match &a.branches {
-                None => all.iter().collect(),
-                Some(names) => {
-                    // A name as events take it ([`Case::branch_refs`]): parallel
-                    // circuits and the name from the other end included.
-                    let mut v = Vec::new();
-                    for n in names {
-                        let refs = case.branch_refs(n);
-                        if refs.is_empty() {
-                            return Err(bad(format!(
-                                "--branches {n}: no such line or transformer (nearest: {})",
-                                case.nearest_branch_names(n, 3).join(", ")
-                            )));
-                        }
-                        for r in refs {
-                            let name = match r {
-                                BranchRef::Line { index, .. } => &case.lines[index].name,
-                                BranchRef::Transformer { index } => &case.transformers[index].name,
-                            };
-                            if let Some(b) = all.iter().find(|b| &b.0 == name)
-                                && !v.contains(&b)
-                            {
-                                v.push(b);
-                            }
-                        }
-                    }
-                    v
-                }
-            };
-            for (name, from, to) in chosen {
-                for end in [from, to] {
-                    out.push(Contingency {
-                        branch: Some(name.clone()),
-                        end_bus: end.clone(),
-                    });
-                }
-            }
+impl ScreenArgs {
+    /// The library's screening options of these flags.
+    fn options(&self) -> ScreenOptions {
+        ScreenOptions {
+            faults: self.faults,
+            branches: self.branches.clone(),
+            plant: self.plant,
+            t0: self.t0,
+            tol: self.tol,
+            max: self.max,
+            t_end: self.tend,
+            r_f: self.r_f,
+            x_f: self.x_f,
+            rtol: self.rtol,
+            atol: self.atol,
+            method: self.method,
         }
     }
-    Ok(out)
 }
 
-/// The spec of contingency `c` under `law`: its end-bus fault cleared at `t0 + tol` (the
-/// CCT search moves the clearing time).
-fn spec_of(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) -> SimSpec {
-    let fault = BusFault {
-        bus: c.end_bus.clone(),
-        r_f: a.r_f,
-        x_f: a.x_f,
-        open: c.branch.iter().cloned().collect(),
-        t0_s: a.t0,
-        t1_s: a.t0 + a.tol,
-        t2_s: None,
-    };
-    let mut spec = SimSpec::new(case, op, fault, law, a.plant);
-    if let Some(t) = a.tend {
-        spec.t_end = t;
-    }
-    spec.rtol = a.rtol;
-    spec.atol = a.atol;
-    spec.method = a.method;
-    spec
-}
-
-fn screen_one(case: &Case, op: &str, a: &ScreenArgs, c: &Contingency, law: Law) -> Result<Row> {
-    let spec = spec_of(case, op, a, c, law);
-    let row = |lower_s, upper_s, islands| Row {
-        contingency: c.clone(),
-        law,
-        lower_s,
-        upper_s,
-        islands,
-        failed: None,
-        failure: islands.then_some("islanded"),
-    };
-    let within = format!(
-        "fault at bus {}{}, law {}",
-        c.end_bus,
-        c.branch
-            .as_ref()
-            .map(|b| format!(" cleared by opening {b}"))
-            .unwrap_or_default(),
-        law.name()
-    );
-    match critical_clearing_time(case, &spec, a.tol, a.max) {
-        Ok(b) => Ok(row(b.lower_s, b.upper_s, false)),
-        Err(Error::Islanded { .. }) => Ok(row(None, None, true)),
-        // A numerical failure (the integrator, or a post-fault network or equilibrium
-        // without a solution) is this contingency's result, reported and counted, not
-        // the screen's end; bad input ends it.
-        Err(e) if e.kind() == ErrorKind::Numerical => Ok(Row {
-            failed: Some(format!("{within}: {e}")),
-            failure: Some(failure_kind(&e)),
-            ..row(None, None, false)
-        }),
-        Err(e) => Err(e.within(within)),
-    }
-}
+type Row = ScreenRow;
 
 fn fmt_s(v: Option<f64>) -> String {
     v.map(|x| format!("{x:.4}")).unwrap_or_default()
@@ -268,7 +117,7 @@ fn fmt_s(v: Option<f64>) -> String {
 /// The CCT in words for the table: a number (the clearing time t1), `stable to t1 =
 /// limit`, `islands`, or `unstable at once`.
 fn cct_text(r: &Row, limit: f64) -> String {
-    if r.failed.is_some() {
+    if r.error.is_some() {
         "failed".into()
     } else if r.islands {
         "islands".into()
@@ -286,26 +135,6 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
     let case = a.case.load()?;
     crate::out::note_override(&case, a.plant);
     let op = op_name(&case, &a.op)?;
-    if !case.operating_points.iter().any(|o| o.name == op) {
-        return Err(bad(format!("--op {op}: no such operating point")));
-    }
-    if !(a.tol > 0.0 && a.tol.is_finite()) {
-        return Err(bad(format!("--tol {}: must be positive", a.tol)));
-    }
-    if !(a.max > a.tol && a.max.is_finite()) {
-        return Err(bad(format!("--max {}: must be larger than --tol", a.max)));
-    }
-    if !(a.t0 >= 0.0 && a.t0.is_finite()) {
-        return Err(bad(format!("--t0 {}: must be >= 0", a.t0)));
-    }
-    if let Some(t) = a.tend
-        && (t.is_nan() || t <= a.t0 + a.max)
-    {
-        return Err(bad(format!(
-            "--tend {t}: must be after --t0 + --max = {} s",
-            a.t0 + a.max
-        )));
-    }
     check_tolerances(a.rtol, a.atol)?;
     if let Some(0) = a.threads {
         return Err(bad("--threads 0: need at least one thread"));
@@ -316,66 +145,29 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
             laws.push(*l);
         }
     }
-    let cont = contingencies(&case, &a)?;
-    // The front door, once per law: the contingencies differ only in the bus and the
-    // branch, which the screen takes from the case itself.
-    if let Some(c) = cont.first() {
-        for &law in &laws {
-            study::validate(&case, &spec_of(&case, &op, &a, c, law), &flag)?;
-        }
-    }
-    let jobs: Vec<(usize, Law)> = (0..cont.len())
-        .flat_map(|k| laws.iter().map(move |&l| (k, l)))
-        .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| bad(format!("--threads: {e}")))?;
+    let opts = a.options();
+    let cont = screen::check(&case, &op, &laws, &opts, &flag)?;
     let bar = if a.json {
         ProgressBar::hidden()
     } else {
-        let b = ProgressBar::new(jobs.len() as u64);
+        let b = ProgressBar::new((cont.len() * laws.len()) as u64);
         b.set_style(
             ProgressStyle::with_template("{bar:40} {pos}/{len} CCT searches, eta {eta}")
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         b
     };
-    let rows: Vec<Result<Row>> = pool.install(|| {
-        jobs.par_iter()
-            .map(|&(k, law)| {
-                let r = screen_one(&case, &op, &a, &cont[k], law);
-                bar.inc(1);
-                r
-            })
-            .collect()
-    });
+    let rows = screen::screen(
+        &case,
+        &op,
+        &laws,
+        &opts,
+        &cont,
+        a.threads.unwrap_or(0),
+        &|| bar.inc(1),
+    )?;
     bar.finish_and_clear();
-    let rows: Vec<Row> = rows.into_iter().collect::<Result<_>>()?;
-    // Rank the contingencies by the uncontrolled CCT (shortest first; islanding and
-    // stable-to-the-limit last).
-    let key = |k: usize| {
-        let r = rows
-            .iter()
-            .find(|r| r.law == Law::None && same(&r.contingency, &cont[k]))
-            .expect("law none is always run");
-        match (r.islands || r.failed.is_some(), r.upper_s, r.lower_s) {
-            (true, _, _) => f64::INFINITY,
-            (false, None, _) => f64::MAX,
-            (false, Some(_), l) => l.unwrap_or(0.0),
-        }
-    };
-    let mut order: Vec<usize> = (0..cont.len()).collect();
-    order.sort_by(|&x, &y| key(x).total_cmp(&key(y)));
-    let ranked: Vec<&Row> = order
-        .iter()
-        .flat_map(|&k| laws.iter().map(move |&l| (k, l)))
-        .map(|(k, l)| {
-            rows.iter()
-                .find(|r| r.law == l && same(&r.contingency, &cont[k]))
-                .expect("every job has a row")
-        })
-        .collect();
+    let ranked: Vec<&Row> = rows.iter().collect();
     if let Some(p) = &a.out {
         let mut text = String::from("branch,end_bus,law,lower_s,upper_s,islands,failure,error\n");
         for r in &ranked {
@@ -388,7 +180,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
                 fmt_s(r.upper_s),
                 r.islands as u8,
                 r.failure.unwrap_or_default(),
-                r.failed
+                r.error
                     .as_ref()
                     .map(|m| format!("\"{}\"", m.replace('"', "\"\"")))
                     .unwrap_or_default()
@@ -417,7 +209,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
                     .iter()
                     .map(|c| {
                         let r = c[j];
-                        if r.islands || r.failed.is_some() {
+                        if r.islands || r.error.is_some() {
                             Bar::None
                         } else if r.upper_s.is_none() {
                             Bar::StableToLimit
@@ -454,7 +246,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
                     "upper_s": r.upper_s,
                     "islands": r.islands,
                     "failure": r.failure,
-                    "error": r.failed,
+                    "error": r.error,
                 })
             })
             .collect();
@@ -507,8 +299,8 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         let pairs: Vec<(&Row, &Row)> = ranked.chunks(laws.len()).map(|c| (c[0], c[j])).collect();
         println!("{}", summary(*l, &pairs, a.tol));
     }
-    for r in ranked.iter().filter(|r| r.failed.is_some()) {
-        println!("failed: {}", r.failed.as_deref().unwrap_or_default());
+    for r in ranked.iter().filter(|r| r.error.is_some()) {
+        println!("failed: {}", r.error.as_deref().unwrap_or_default());
     }
     Ok(0)
 }
@@ -543,7 +335,7 @@ fn outcome(none: &Row, law: &Row) -> Outcome {
     if none.islands || law.islands {
         return Outcome::Islands;
     }
-    if none.failed.is_some() || law.failed.is_some() {
+    if none.error.is_some() || law.error.is_some() {
         return Outcome::Failed;
     }
     match (kind(none), kind(law)) {
@@ -605,7 +397,7 @@ fn summary(law: Law, pairs: &[(&Row, &Row)], tol: f64) -> String {
         pairs
             .iter()
             .filter(|(n, _)| {
-                !n.islands && n.failed.is_none() && n.upper_s.is_some() && n.lower_s.is_none()
+                !n.islands && n.error.is_none() && n.upper_s.is_some() && n.lower_s.is_none()
             })
             .count()
     ));
@@ -622,8 +414,4 @@ fn summary(law: Law, pairs: &[(&Row, &Row)], tol: f64) -> String {
         ));
     }
     text
-}
-
-fn same(a: &Contingency, b: &Contingency) -> bool {
-    a.branch == b.branch && a.end_bus == b.end_bus
 }
