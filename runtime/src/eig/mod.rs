@@ -677,6 +677,65 @@ fn min_cost_assignment(cost: &[Vec<f64>]) -> Vec<usize> {
     pair
 }
 
+/// The specs whose `stage` equilibria `dfl eig` (and `dfl design`) linearize, one per law
+/// of `laws`, and the network's description.
+#[allow(clippy::too_many_arguments)]
+pub fn linearization_specs(
+    case: &crate::case::Case,
+    op: &str,
+    laws: &[Law],
+    plant: Option<crate::case::ModelKind>,
+    stage: EigStage,
+    line: Option<String>,
+    circuit: usize,
+    reclosed: bool,
+    name: crate::study::Names,
+) -> Result<(Vec<SimSpec>, String)> {
+    // The equilibria depend only on the post-fault network: the fault location and
+    // times below only satisfy the scenario's checks.
+    let mut o = crate::study::RunOptions {
+        plant,
+        t2: reclosed.then_some(1.2),
+        line: line.clone(),
+        circuit,
+        // The linearization reads the reduced network's plant.
+        network: crate::network_dae::NetworkForm::Reduced,
+        ..Default::default()
+    };
+    // The pre-fault equilibrium needs no faulted line: on a case without a fault
+    // scenario and without --line, a bus fault cleared without opening anything stands in
+    // (its post-fault network is the intact one).
+    let stand_in = (stage == EigStage::Pre && line.is_none() && case.faults.is_empty())
+        .then(|| case.buses.first().map(|b| b.name.clone()))
+        .flatten();
+    o.bus_fault = stand_in.map(|bus| crate::study::BusFaultOptions {
+        bus,
+        r_f: 0.0,
+        x_f: 0.0,
+        open: Vec::new(),
+    });
+    let disturbance = crate::study::disturbance_from(case, &o, Some(0.5), 0.6, name)?;
+    let network = match (stage, disturbance.line_fault()) {
+        (EigStage::Pre, _) | (EigStage::Post, None) => "pre-fault network (intact)".to_string(),
+        (EigStage::Post, Some(f)) if reclosed => format!(
+            "post-fault network (line {} circuit {} reclosed: intact)",
+            f.line, f.circuit
+        ),
+        (EigStage::Post, Some(f)) => format!(
+            "post-fault network (line {} circuit {} open)",
+            f.line, f.circuit
+        ),
+    };
+    let specs = laws
+        .iter()
+        .map(|law| {
+            let spec = SimSpec::new(case, op, disturbance.clone(), *law, plant);
+            crate::study::validate(case, &spec, name).map(|()| spec)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((specs, network))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -71,7 +71,7 @@ pub fn cmd_design(a: DesignArgs) -> Result<i32> {
     }
     let case = a.case.load()?;
     let op = crate::args::op_name(&case, &a.op)?;
-    let (specs, _) = crate::eig::linearization_specs(
+    let (specs, _) = dfl_runtime::eig::linearization_specs(
         &case,
         &op,
         &a.law,
@@ -80,6 +80,7 @@ pub fn cmd_design(a: DesignArgs) -> Result<i32> {
         None,
         1,
         false,
+        &crate::args::flag,
     )?;
     note_override(&case, a.plant);
     let preps = specs

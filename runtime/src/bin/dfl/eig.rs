@@ -1,13 +1,13 @@
 //! `dfl eig`: small-signal analysis of the closed loop at a stage's equilibrium.
 
-use crate::args::{CaseOpt, FaultArgs, bad, flag};
+use crate::args::{CaseOpt, bad, flag};
 use crate::out::{note_override, print_json};
 use clap::{Args, ValueEnum};
 use dfl_runtime::case::ModelKind;
 use dfl_runtime::eig::{self, EigStage, lq::LqComparison, plot::EigSeries};
 use dfl_runtime::error::Result;
 use dfl_runtime::models::Law;
-use dfl_runtime::scenario::{self, SimSpec};
+use dfl_runtime::scenario;
 use dfl_runtime::study;
 use std::path::PathBuf;
 
@@ -63,24 +63,9 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         )));
     }
     let mut laws: Vec<Law> = Vec::new();
-    // A machine whose model has no field input (classical: constant E'_q).
-    let fieldless = case
-        .machines
-        .iter()
-        .find(|m| !a.plant.unwrap_or(m.model).has_field());
     for &l in &a.law {
         if laws.contains(&l) {
             return Err(bad(format!("--law {}: listed twice", l.name())));
-        }
-        if let Some(m) = fieldless
-            && l != Law::None
-        {
-            return Err(bad(format!(
-                "--law {}: machine {} is on the {} model, with constant E'_q and no field voltage to control (use --plant one-axis or two-axis)",
-                l.name(),
-                m.name,
-                a.plant.unwrap_or(m.model).name()
-            )));
         }
         laws.push(l);
     }
@@ -88,7 +73,7 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         StageArg::Pre => EigStage::Pre,
         StageArg::Post => EigStage::Post,
     };
-    let (specs, network) = linearization_specs(
+    let (specs, network) = eig::linearization_specs(
         &case,
         &op,
         &laws,
@@ -97,6 +82,7 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
         a.line.clone(),
         a.circuit,
         a.reclosed,
+        &flag,
     )?;
     note_override(&case, a.plant);
     let mut results = Vec::new();
@@ -221,68 +207,4 @@ fn print_text(an: &eig::Analysis, op: &str, network: &str, cmp: Option<&LqCompar
             );
         }
     }
-}
-
-/// The specs whose `stage` equilibria `dfl eig` (and `dfl design`) linearize, one per law
-/// of `laws`, and the network's description.
-#[allow(clippy::too_many_arguments)]
-pub fn linearization_specs(
-    case: &dfl_runtime::case::Case,
-    op: &str,
-    laws: &[Law],
-    plant: Option<ModelKind>,
-    stage: EigStage,
-    line: Option<String>,
-    circuit: usize,
-    reclosed: bool,
-) -> Result<(Vec<SimSpec>, String)> {
-    // The equilibria depend only on the post-fault network: the fault location and
-    // times below only satisfy the scenario's checks.
-    let mut fa = FaultArgs {
-        law: Law::None,
-        plant,
-        t2: reclosed.then_some(1.2),
-        t0: 0.1,
-        line: line.clone(),
-        circuit,
-        fault_bus: None,
-        r_f: 0.0,
-        x_f: 0.0,
-        open: Vec::new(),
-        disturbance: None,
-        angle_ref: None,
-        tend: None,
-        rtol: scenario::DEFAULT_RTOL,
-        atol: scenario::DEFAULT_ATOL,
-        method: Default::default(),
-        // The linearization reads the reduced network's plant.
-        network: dfl_runtime::network_dae::NetworkForm::Reduced,
-    };
-    // The pre-fault equilibrium needs no faulted line: on a case without a fault
-    // scenario and without --line, a bus fault cleared without opening anything stands in
-    // (its post-fault network is the intact one).
-    let stand_in = (stage == EigStage::Pre && line.is_none() && case.faults.is_empty())
-        .then(|| case.buses.first().map(|b| b.name.clone()))
-        .flatten();
-    fa.fault_bus = stand_in.clone();
-    let disturbance = study::disturbance_from(case, &fa.options(None), Some(0.5), 0.6, &flag)?;
-    let network = match (stage, disturbance.line_fault()) {
-        (EigStage::Pre, _) | (EigStage::Post, None) => "pre-fault network (intact)".to_string(),
-        (EigStage::Post, Some(f)) if reclosed => format!(
-            "post-fault network (line {} circuit {} reclosed: intact)",
-            f.line, f.circuit
-        ),
-        (EigStage::Post, Some(f)) => format!(
-            "post-fault network (line {} circuit {} open)",
-            f.line, f.circuit
-        ),
-    };
-    let specs = laws
-        .iter()
-        .map(|law| {
-            let spec = SimSpec::new(case, op, disturbance.clone(), *law, plant);
-            study::validate(case, &spec, &flag).map(|()| spec)
-        })
-        .collect::<Result<Vec<_>>>()?;
-    Ok((specs, network))
 }
