@@ -28,8 +28,8 @@ from ._native import InputError, NumericalError
 
 __all__ = ["Case", "SimulationResult", "InputError", "NumericalError"]
 
-_GRID_REQUIRED = ("op", "law", "lam", "t1")
-_GRID_OPTIONAL = ("t2", "plant")
+_GRID_REQUIRED = ("op", "law", "t1")
+_GRID_OPTIONAL = ("lam", "t2", "plant", "fault_bus", "open")
 
 
 class SimulationResult:
@@ -77,12 +77,34 @@ def _grid_frame(grid: Union[pd.DataFrame, Mapping[str, Sequence[Any]]]) -> pd.Da
     else:
         raise InputError(f"grid: expected a DataFrame or a dict of lists, got {type(grid).__name__}")
     missing = [c for c in _GRID_REQUIRED if c not in frame.columns]
+    if "lam" not in frame.columns and "fault_bus" not in frame.columns:
+        missing.append("lam (or fault_bus)")
     if missing:
-        raise InputError(f"grid: missing column(s) {', '.join(missing)} (needs op, law, lam, t1; optional t2, plant)")
+        raise InputError(
+            f"grid: missing column(s) {', '.join(missing)} (needs op, law, t1 and lam or fault_bus; optional t2, plant, open)"
+        )
     unknown = [c for c in frame.columns if c not in _GRID_REQUIRED + _GRID_OPTIONAL]
     if unknown:
-        raise InputError(f"grid: unknown column(s) {', '.join(map(str, unknown))} (known: op, law, lam, t1, t2, plant)")
+        raise InputError(
+            f"grid: unknown column(s) {', '.join(map(str, unknown))} (known: op, law, lam, t1, t2, plant, fault_bus, open)"
+        )
     return frame
+
+
+def _missing(v: Any) -> bool:
+    """An empty grid cell: None or NaN."""
+    return v is None or (isinstance(v, float) and np.isnan(v))
+
+
+def _open(row: int, v: Any) -> Optional[list[str]]:
+    """A grid's ``open`` cell: branch names as a list, or one comma-separated string."""
+    if _missing(v):
+        return None
+    if isinstance(v, str):
+        return [b.strip() for b in v.split(",") if b.strip()]
+    if hasattr(v, "__iter__"):
+        return [str(b) for b in v]
+    raise InputError(f"grid row {row}: open {v!r}: expected branch names (a list, or 'A-B,C-D')")
 
 
 def _float(row: int, name: str, v: Any) -> float:
@@ -241,6 +263,89 @@ class Case:
         v["eigenvalues"] = np.array([complex(re, im) for re, im in v["eigenvalues"]])
         return v
 
+    def eig(
+        self,
+        op: Optional[str] = None,
+        law: str = "none",
+        plant: Optional[str] = None,
+        stage: str = "post",
+        line: Optional[str] = None,
+        circuit: int = 1,
+        reclosed: bool = False,
+    ) -> pd.DataFrame:
+        """Small-signal analysis at the ``stage`` equilibrium (``"pre"``: the intact network;
+        ``"post"``: ``line`` circuit ``circuit`` open, or reclosed), as ``dfl eig --json``: one
+        row per mode with ``re``, ``im`` (1/s, rad/s), ``freq_hz``, ``damping_ratio`` (NaN for a
+        zero eigenvalue) and ``dominant`` (the dominant states). ``attrs`` carries
+        ``on_limit``, ``machines`` and ``law_loop_factors``. ``op``: None for a case's only
+        operating point."""
+        op = self._only_op(op)
+        v = json.loads(self._native.eig_json(op, law=law, plant=plant, stage=stage, line=line, circuit=circuit, reclosed=reclosed))
+        modes = v["eigenvalues"]
+        frame = pd.DataFrame(
+            {
+                "re": np.array([m["re"] for m in modes], dtype=float),
+                "im": np.array([m["im"] for m in modes], dtype=float),
+                "freq_hz": np.array([m["freq_hz"] for m in modes], dtype=float),
+                "damping_ratio": np.array([np.nan if m["damping_ratio"] is None else m["damping_ratio"] for m in modes], dtype=float),
+                "dominant": pd.Series([list(m["dominant"]) for m in modes], dtype=object),
+            }
+        )
+        frame.attrs["on_limit"] = v["on_limit"]
+        frame.attrs["machines"] = v["machines"]
+        frame.attrs["law_loop_factors"] = np.array(v["law_loop_factors"], dtype=float)
+        return frame
+
+    def screen(
+        self,
+        op: Optional[str] = None,
+        laws: Sequence[str] = ("none",),
+        faults: str = "line-ends",
+        branches: Optional[Sequence[str]] = None,
+        plant: Optional[str] = None,
+        t0: float = 0.1,
+        tol: float = 1e-3,
+        max: float = 1.0,
+        t_end: Optional[float] = None,
+        r_f: float = 0.0,
+        x_f: float = 0.0,
+        rtol: float = 1e-6,
+        atol: float = 1e-7,
+        method: str = "radau5",
+        threads: Optional[int] = None,
+    ) -> pd.DataFrame:
+        """Contingency screening, as ``dfl screen --json``: the CCT of a fault at each end of
+        every branch (``faults="line-ends"``, or only ``branches``) cleared by opening it, or
+        at every bus (``"bus"``), per law of ``laws`` (``none`` always), through ``r_f + j x_f``,
+        in parallel on ``threads`` Rust threads (None: all cores). One row per contingency and
+        law, ranked by the uncontrolled CCT: ``branch``, ``end_bus``, ``law``, ``lower_s``,
+        ``upper_s`` (the last stable and first unstable clearing time t1; ``upper_s`` NaN when
+        stable to ``t0 + max``), ``islands``, ``failure`` (``islanded``, ``no solution``,
+        ``diverged`` or None) and ``error``. A contingency without a CCT is its row; bad input
+        raises :class:`InputError`."""
+        op = self._only_op(op)
+        rows = json.loads(
+            self._native.screen_json(
+                op, [str(x) for x in laws], faults=faults,
+                branches=None if branches is None else [str(b) for b in branches], plant=plant,
+                t0=t0, tol=tol, max=max, t_end=t_end, r_f=r_f, x_f=x_f, rtol=rtol, atol=atol,
+                method=method, threads=threads,
+            )
+        )
+        frame = pd.DataFrame(rows, columns=["branch", "end_bus", "law", "lower_s", "upper_s", "islands", "failure", "error"])
+        for c in ("lower_s", "upper_s"):
+            frame[c] = pd.to_numeric(frame[c], errors="coerce").astype(float)
+        frame["islands"] = frame["islands"].astype(bool)
+        return frame
+
+    def _only_op(self, op: Optional[str]) -> str:
+        if op is not None:
+            return op
+        ops = self.operating_points
+        if len(ops) != 1:
+            raise InputError(f"op: the case has several operating points ({', '.join(ops)}): name one")
+        return ops[0]
+
     def sweep(
         self,
         grid: Union[pd.DataFrame, Mapping[str, Sequence[Any]]],
@@ -257,7 +362,9 @@ class Case:
         """Run a grid of scenarios in parallel on ``threads`` Rust threads (None: all cores).
 
         ``grid``: a DataFrame with one row per scenario and columns ``op``, ``law``,
-        ``lam``, ``t1`` (optional ``t2``, ``plant``), or a dict of lists whose Cartesian
+        ``lam``, ``t1`` (optional ``t2``, ``plant``; ``fault_bus`` for a bolted bus fault
+        instead of a line fault, ``lam`` then empty, with ``open`` the branches it opens at
+        ``t1``, a list or ``"A-B,C-D"``), or a dict of lists whose Cartesian
         product is taken (in the dict's key order, last key fastest). Returns the grid's
         columns plus ``stable`` (pandas' nullable ``boolean``), ``max_separation_deg``
         (float) and ``error`` (object), in grid order; each run stops once unstable, as in
@@ -268,16 +375,20 @@ class Case:
         :class:`InputError` naming the row before anything runs. ``method`` and ``network``
         as in :meth:`simulate`, for every scenario."""
         frame = _grid_frame(grid)
-        has_t2 = "t2" in frame.columns
-        has_plant = "plant" in frame.columns
         scenarios = []
         for k, row in enumerate(frame.itertuples(index=False)):
             r = row._asdict()
-            t2 = r["t2"] if has_t2 else None
-            t2 = None if t2 is None or (isinstance(t2, float) and np.isnan(t2)) else _float(k, "t2", t2)
+            t2 = r.get("t2")
+            t2 = None if _missing(t2) else _float(k, "t2", t2)
+            bus = r.get("fault_bus")
+            bus = None if _missing(bus) else str(bus)
+            lam = r.get("lam")
+            lam = None if _missing(lam) else _float(k, "lam", lam)
+            if lam is None and bus is None:
+                raise InputError(f"grid row {k}: lam is required for a line fault (or give fault_bus)")
             scenarios.append((
-                str(r["op"]), str(r["law"]), _float(k, "lam", r["lam"]), _float(k, "t1", r["t1"]),
-                t2, _plant(r["plant"]) if has_plant else None,
+                str(r["op"]), str(r["law"]), lam, _float(k, "t1", r["t1"]),
+                t2, _plant(r.get("plant")), bus, _open(k, r.get("open")),
             ))
         stable, sep, error = self._native.sweep(
             scenarios, threads=threads, t0=t0, line=line, circuit=circuit, t_end=t_end, rtol=rtol, atol=atol,

@@ -81,9 +81,39 @@ class Case:
         network: str = "reduced",
     ) -> str: ...
     def lq_json(self, machine: int, q: Optional[list[float]] = None, r: float = 1.0) -> str: ...
+    def eig_json(
+        self,
+        op: str,
+        law: str = "none",
+        plant: Optional[str] = None,
+        stage: str = "post",
+        line: Optional[str] = None,
+        circuit: int = 1,
+        reclosed: bool = False,
+    ) -> str: ...
+    def screen_json(
+        self,
+        op: str,
+        laws: list[str],
+        faults: str = "line-ends",
+        branches: Optional[list[str]] = None,
+        plant: Optional[str] = None,
+        t0: float = 0.1,
+        tol: float = 1e-3,
+        max: float = 1.0,
+        t_end: Optional[float] = None,
+        r_f: float = 0.0,
+        x_f: float = 0.0,
+        rtol: float = 1e-6,
+        atol: float = 1e-7,
+        method: str = "radau5",
+        threads: Optional[int] = None,
+    ) -> str: ...
     def sweep(
         self,
-        scenarios: list[tuple[str, str, float, float, Optional[float], Optional[str]]],
+        scenarios: list[
+            tuple[str, str, Optional[float], float, Optional[float], Optional[str], Optional[str], Optional[list[str]]]
+        ],
         threads: Optional[int] = None,
         t0: float = 0.1,
         line: Optional[str] = None,

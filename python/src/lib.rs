@@ -386,7 +386,134 @@ impl Case {
         Ok(v.to_string())
     }
 
-    /// A sweep: one scenario per `(op, law, lam, t1, t2, plant)`, run in parallel on
+    /// `dfl eig --json` of one law as JSON text: the modes at the `stage` equilibrium
+    /// (`pre` or `post`: the faulted circuit of `line` opened, or reclosed).
+    #[pyo3(signature = (op, law = "none", plant = None, stage = "post", line = None, circuit = 1, reclosed = false))]
+    #[allow(clippy::too_many_arguments)]
+    fn eig_json(
+        &self,
+        py: Python<'_>,
+        op: &str,
+        law: &str,
+        plant: Option<&str>,
+        stage: &str,
+        line: Option<String>,
+        circuit: usize,
+        reclosed: bool,
+    ) -> PyResult<String> {
+        let law = parse_law(law)?;
+        let plant = parse_plant(plant)?;
+        let stage = match stage {
+            "pre" => dfl_runtime::eig::EigStage::Pre,
+            "post" => dfl_runtime::eig::EigStage::Post,
+            other => {
+                return Err(InputError::new_err(format!(
+                    "stage {other:?}: expected \"pre\" or \"post\""
+                )));
+            }
+        };
+        let case = &self.inner;
+        let v = run(py, || {
+            study::check_op(case, op, &arg_name)?;
+            let (specs, _) = dfl_runtime::eig::linearization_specs(
+                case,
+                op,
+                &[law],
+                plant,
+                stage,
+                line,
+                circuit,
+                reclosed,
+                &arg_name,
+            )?;
+            let an = dfl_runtime::eig::analyze(case, &specs[0], stage)?;
+            Ok(an.to_json())
+        })?;
+        Ok(v.to_string())
+    }
+
+    /// `dfl screen --json` as JSON text: the CCT of a fault at each branch end (`faults
+    /// = "line-ends"`, of `branches` or all) or at every bus (`"bus"`) per law (`none`
+    /// always), ranked by the uncontrolled CCT, on `threads` Rust threads.
+    #[pyo3(signature = (op, laws, faults = "line-ends", branches = None, plant = None, t0 = 0.1, tol = 1e-3, max = 1.0, t_end = None, r_f = 0.0, x_f = 0.0, rtol = 1e-6, atol = 1e-7, method = "radau5", threads = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn screen_json(
+        &self,
+        py: Python<'_>,
+        op: &str,
+        laws: Vec<String>,
+        faults: &str,
+        branches: Option<Vec<String>>,
+        plant: Option<&str>,
+        t0: f64,
+        tol: f64,
+        max: f64,
+        t_end: Option<f64>,
+        r_f: f64,
+        x_f: f64,
+        rtol: f64,
+        atol: f64,
+        method: &str,
+        threads: Option<usize>,
+    ) -> PyResult<String> {
+        use dfl_runtime::screen::{self, FaultSet, ScreenOptions};
+        if threads == Some(0) {
+            return Err(InputError::new_err("threads 0: need at least one thread"));
+        }
+        let faults = match faults {
+            "line-ends" => FaultSet::LineEnds,
+            "bus" => FaultSet::Bus,
+            other => {
+                return Err(InputError::new_err(format!(
+                    "faults {other:?}: expected \"line-ends\" or \"bus\""
+                )));
+            }
+        };
+        let laws = laws
+            .iter()
+            .map(|l| parse_law(l))
+            .collect::<PyResult<Vec<_>>>()?;
+        let opts = ScreenOptions {
+            faults,
+            branches,
+            plant: parse_plant(plant)?,
+            t0,
+            tol,
+            max,
+            t_end,
+            r_f,
+            x_f,
+            rtol,
+            atol,
+            method: parse_method(method)?,
+        };
+        let case = &self.inner;
+        let rows = run(py, || {
+            let mut all = vec![Law::None];
+            all.extend(laws.iter().filter(|l| **l != Law::None));
+            let cont = screen::check(case, op, &all, &opts, &arg_name)?;
+            screen::screen(case, op, &all, &opts, &cont, threads.unwrap_or(0), &|| {})
+        })?;
+        let v: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|r| {
+                serde_json::json!({
+                    "branch": r.contingency.branch,
+                    "end_bus": r.contingency.end_bus,
+                    "law": r.law.name(),
+                    "lower_s": r.lower_s,
+                    "upper_s": r.upper_s,
+                    "islands": r.islands,
+                    "failure": r.failure,
+                    "error": r.error,
+                })
+            })
+            .collect();
+        Ok(serde_json::Value::Array(v).to_string())
+    }
+
+    /// A sweep: one scenario per `(op, law, lam, t1, t2, plant, fault_bus, open)` (a bus
+    /// fault when `fault_bus` is given, `lam` then unused; else a line fault at `lam`), run in parallel on
     /// `threads` Rust threads (`None`: all cores). Returns `(stable, max_separation_deg,
     /// error)` lists in scenario order: a scenario that failed (its operating point's load
     /// flow, its fault's preparation, its simulation) has `None, None, message`, one that
@@ -397,7 +524,16 @@ impl Case {
     fn sweep(
         &self,
         py: Python<'_>,
-        scenarios: Vec<(String, String, f64, f64, Option<f64>, Option<String>)>,
+        scenarios: Vec<(
+            String,
+            String,
+            Option<f64>,
+            f64,
+            Option<f64>,
+            Option<String>,
+            Option<String>,
+            Option<Vec<String>>,
+        )>,
         threads: Option<usize>,
         t0: f64,
         line: Option<String>,
@@ -413,7 +549,7 @@ impl Case {
         }
         let case = &self.inner;
         let mut jobs = Vec::with_capacity(scenarios.len());
-        for (k, (op, law, lam, t1, t2, plant)) in scenarios.iter().enumerate() {
+        for (k, (op, law, lam, t1, t2, plant, fault_bus, open)) in scenarios.iter().enumerate() {
             let within = |e: PyErr| InputError::new_err(format!("grid row {k}: {}", e.value(py)));
             let o = options(
                 law,
@@ -429,8 +565,9 @@ impl Case {
                 method,
                 network,
             )
+            .and_then(|o| with_events(o, fault_bus.clone(), 0.0, 0.0, open.clone(), None, None))
             .map_err(within)?;
-            let mut spec = study::spec_from(case, op, &o, Some(*lam), *t1, &arg_name)
+            let mut spec = study::spec_from(case, op, &o, *lam, *t1, &arg_name)
                 .map_err(|e| to_py(e.within(format!("grid row {k}"))))?;
             spec.stop_when_unstable = true;
             spec.record_rows = false;

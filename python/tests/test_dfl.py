@@ -327,3 +327,55 @@ def test_method_and_network_errors_name_the_argument(case: dfl.Case) -> None:
         case.simulate(op="II", lam=0.5, t1=0.64, law="proposed", network="unreduced")
     with pytest.raises(dfl.InputError, match=r'^grid row 0: method "euler"'):
         case.sweep({"op": ["II"], "law": ["none"], "lam": [0.5], "t1": [0.3]}, method="euler")
+
+
+WSCC9 = REPO / "runtime" / "cases" / "wscc9" / "wscc9.toml"
+IEEE14 = REPO / "runtime" / "cases" / "ieee14" / "ieee14.toml"
+
+
+def test_eig_equals_cli(dfl_bin: str) -> None:
+    # IEEE 14 with its exciters, governors and stabilizer: the pre-fault modes.
+    w = dfl.Case.load(IEEE14)
+    ref = cli_json(dfl_bin, "eig", "--case", str(IEEE14), "--stage", "pre")
+    modes = w.eig(stage="pre")
+    assert list(modes.columns) == ["re", "im", "freq_hz", "damping_ratio", "dominant"]
+    assert len(modes) == len(ref["eigenvalues"])
+    assert np.array_equal(modes["re"].to_numpy(), np.array([m["re"] for m in ref["eigenvalues"]]))
+    assert np.array_equal(modes["im"].to_numpy(), np.array([m["im"] for m in ref["eigenvalues"]]))
+    assert modes["dominant"].iloc[0] == ref["eigenvalues"][0]["dominant"]
+    assert modes.attrs["machines"] == ref["machines"]
+    with pytest.raises(dfl.InputError, match='stage "mid"'):
+        w.eig(stage="mid")
+
+
+def test_screen_equals_cli(dfl_bin: str) -> None:
+    w = dfl.Case.load(WSCC9)
+    ref = cli_json(dfl_bin, "screen", "--case", str(WSCC9), "--branches", "7-5,8-9", "--x-f", "0.01")
+    frame = w.screen(branches=["7-5", "8-9"], x_f=0.01, threads=2)
+    assert list(frame.columns) == ["branch", "end_bus", "law", "lower_s", "upper_s", "islands", "failure", "error"]
+    assert len(frame) == len(ref) == 4
+    for (_, row), r in zip(frame.iterrows(), ref):
+        assert (row["branch"], row["end_bus"], row["law"]) == (r["branch"], r["end_bus"], r["law"])
+        assert row["lower_s"] == r["lower_s"]
+        assert (np.isnan(row["upper_s"]) and r["upper_s"] is None) or row["upper_s"] == r["upper_s"]
+        assert row["failure"] == r["failure"] and row["error"] == r["error"]
+    # Ranked by the uncontrolled CCT, shortest first.
+    cct = frame["lower_s"].to_numpy()
+    assert np.all(np.diff(cct) >= 0)
+    with pytest.raises(dfl.InputError, match="branches 9-11: no such line or transformer"):
+        w.screen(branches=["9-11"])
+    with pytest.raises(dfl.InputError, match='faults "all"'):
+        w.screen(faults="all")
+
+
+def test_sweep_of_bus_faults_equals_simulate() -> None:
+    w = dfl.Case.load(WSCC9)
+    (op,) = w.operating_points
+    grid = {"op": [op], "law": ["none"], "fault_bus": ["7"], "open": ["7-5"], "t1": [0.2, 0.5]}
+    out = w.sweep(grid, t_end=1.5)
+    assert list(out["stable"]) == [True, False]
+    for k, t1 in enumerate([0.2, 0.5]):
+        r = w.simulate(op=op, lam=None, t1=t1, fault_bus="7", open=["7-5"], t_end=1.5)
+        assert bool(out["stable"][k]) == r.summary["stable"]
+    with pytest.raises(dfl.InputError, match="grid row 0: lam is required for a line fault"):
+        w.sweep({"op": [op], "law": ["none"], "t1": [0.2], "fault_bus": [None]})
