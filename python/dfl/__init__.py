@@ -193,7 +193,7 @@ class Case:
         disturbance: Optional[str] = None,
         angle_ref: Optional[str] = None,
         method: str = "radau5",
-        network: str = "reduced",
+        network: str = "auto",
     ) -> SimulationResult:
         """Simulate one fault: at ``t0`` on ``line`` (default: the case's first fault's)
         at ``lam`` from its from-bus, cleared at ``t1``, reclosed at ``t2`` (sequence I)
@@ -239,7 +239,7 @@ class Case:
         x_f: float = 0.0,
         open: Optional[Sequence[str]] = None,
         method: str = "radau5",
-        network: str = "reduced",
+        network: str = "auto",
     ) -> dict[str, Any]:
         """Critical clearing time bracket by bisection on t1 (``dfl cct --json`` fields:
         ``lower_s``, ``upper_s``, ``simulations``), of a line fault at ``lam`` or of a
@@ -357,7 +357,7 @@ class Case:
         line: Optional[str] = None,
         circuit: int = 1,
         method: str = "radau5",
-        network: str = "reduced",
+        network: str = "auto",
     ) -> pd.DataFrame:
         """Run a grid of scenarios in parallel on ``threads`` Rust threads (None: all cores).
 

@@ -56,7 +56,7 @@ class Case:
         disturbance: Optional[str] = None,
         angle_ref: Optional[str] = None,
         method: str = "radau5",
-        network: str = "reduced",
+        network: str = "auto",
     ) -> Run: ...
     def cct_json(
         self,
@@ -78,7 +78,7 @@ class Case:
         x_f: float = 0.0,
         open: Optional[list[str]] = None,
         method: str = "radau5",
-        network: str = "reduced",
+        network: str = "auto",
     ) -> str: ...
     def lq_json(self, machine: int, q: Optional[list[float]] = None, r: float = 1.0) -> str: ...
     def eig_json(
@@ -122,5 +122,5 @@ class Case:
         rtol: float = 1e-6,
         atol: float = 1e-7,
         method: str = "radau5",
-        network: str = "reduced",
+        network: str = "auto",
     ) -> tuple[list[Optional[bool]], list[Optional[float]], list[Optional[str]]]: ...

@@ -272,7 +272,7 @@ impl Case {
     }
 
     /// One simulation; the result holds the trajectory table and the summary.
-    #[pyo3(signature = (op, lam, t1, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, out_step = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, disturbance = None, angle_ref = None, method = "radau5", network = "reduced"))]
+    #[pyo3(signature = (op, lam, t1, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, out_step = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, disturbance = None, angle_ref = None, method = "radau5", network = "auto"))]
     #[allow(clippy::too_many_arguments)]
     fn simulate(
         &self,
@@ -327,7 +327,7 @@ impl Case {
     }
 
     /// `dfl cct --json` as JSON text.
-    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, method = "radau5", network = "reduced"))]
+    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, method = "radau5", network = "auto"))]
     #[allow(clippy::too_many_arguments)]
     fn cct_json(
         &self,
@@ -519,7 +519,7 @@ impl Case {
     /// flow, its fault's preparation, its simulation) has `None, None, message`, one that
     /// ran `stable, max_separation_deg, None`. Bad input fails before anything runs: the
     /// first bad scenario raises `InputError` naming its row (0-based) and field.
-    #[pyo3(signature = (scenarios, threads = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, method = "radau5", network = "reduced"))]
+    #[pyo3(signature = (scenarios, threads = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, method = "radau5", network = "auto"))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn sweep(
         &self,

@@ -46,12 +46,13 @@ use crate::models::{Law, ModelKind};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum NetworkForm {
     /// The Kron-reduced dense admittance between the machines' internal nodes.
-    #[default]
     Reduced,
     /// Bus voltages as algebraic unknowns, a sparse Jacobian and a sparse LU.
     Unreduced,
-    /// Unreduced from [`AUTO_UNREDUCED_MIN_MACHINES`] machines on (runs without a law),
-    /// reduced otherwise.
+    /// Unreduced from [`AUTO_UNREDUCED_MIN_MACHINES`] machines on (runs without a law
+    /// or control components), reduced otherwise: the default, so that a large system
+    /// takes the sparse path without a flag.
+    #[default]
     Auto,
 }
 

@@ -148,7 +148,7 @@ pub struct RunOptions {
     /// Report angles relative to this machine (default: the infinite bus, or the
     /// centre of inertia without one).
     pub angle_ref: Option<String>,
-    /// Network form (`--network`): reduced (default), unreduced or auto.
+    /// Network form (`--network`): auto (by size, the default), reduced or unreduced.
     pub network: crate::network_dae::NetworkForm,
 }
 

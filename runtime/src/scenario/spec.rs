@@ -53,8 +53,8 @@ pub struct SimSpec {
     /// How a law's current rates enter the DAE (eliminated by default; the implicit
     /// form is the reference the tests compare against).
     pub rate_form: RateForm,
-    /// The network form (`--network`): Kron-reduced (default), unreduced (bus voltages
-    /// as unknowns, sparse LU; runs without a law), or chosen by size.
+    /// The network form (`--network`): chosen by size (auto, the default), Kron-reduced,
+    /// or unreduced (bus voltages as unknowns, sparse LU; runs without a law).
     pub network: NetworkForm,
     /// Split the run's wall time into phases ([`crate::profile`], `dfl bench
     /// --profile`); the result's [`SimResult::profile`]. Off by default.

@@ -99,10 +99,11 @@ pub struct FaultArgs {
     /// variable-order BDF (NDF).
     #[arg(long, value_enum, default_value = "radau5")]
     pub method: Method,
-    /// Network form: the Kron-reduced dense admittance (reduced), bus voltages as
-    /// unknowns with a sparse LU (unreduced; runs without a law), or by size (auto:
-    /// unreduced from 50 machines without a law).
-    #[arg(long, value_enum, default_value = "reduced")]
+    /// Network form: by size (auto, the default: unreduced from 50 machines without a
+    /// law or control components, else reduced), the Kron-reduced dense admittance
+    /// (reduced), or bus voltages as unknowns with a sparse LU (unreduced; runs without a
+    /// law).
+    #[arg(long, value_enum, default_value = "auto")]
     pub network: NetworkForm,
 }
 
