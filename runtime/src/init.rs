@@ -208,6 +208,7 @@ pub fn equilibrium_with(
     opts: &Options,
     reduce: bool,
 ) -> Result<Equilibrium, InitError> {
+    case.require_dynamics()?;
     // Constant-power loads as admittances at the solved voltage, machine data on the
     // system base, the slack machine's P_m solved (loadflow::transient_case).
     let converted;

@@ -290,6 +290,8 @@ pub fn synthetic_case_with(n: usize, seed: u64, topology: Topology) -> Case {
             mva_base: None,
             exciter: None,
             governor: None,
+            q_max_mvar: None,
+            q_min_mvar: None,
             stabilizer: None,
         })
         .collect();
@@ -316,6 +318,7 @@ pub fn synthetic_case_with(n: usize, seed: u64, topology: Topology) -> Case {
                 p_m_pu: r4((p * scale).clamp(0.3, 0.9)),
                 v_t_pu: r4(v),
                 delta_deg: None,
+                q_pu: None,
             })
             .collect(),
     };

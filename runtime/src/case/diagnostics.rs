@@ -80,6 +80,36 @@ pub enum CaseError {
         /// The names the case has, comma separated.
         known: String,
     },
+    /// A dynamic study of a case whose machines (some or all) are load-flow sources only.
+    #[error(
+        "{} of {total} machines have no dynamic data (load-flow sources only): {}; \
+         a dynamic study needs them: import with a DYR file (`dfl case import FILE --dyr F.dyr`) \
+         or with stated typical data (`dfl case import FILE --default-dynamics classical|one-axis`), \
+         or write x_d_pu, x_d_prime_pu, t_do_prime_s, h_s, d_pu for each",
+        machines.len(),
+        list_some(machines)
+    )]
+    NoDynamics {
+        /// The machines without dynamic data.
+        machines: Vec<String>,
+        /// How many machines the case has.
+        total: usize,
+    },
+}
+
+/// Up to ten names, then how many more.
+fn list_some(names: &[String]) -> String {
+    const SHOWN: usize = 10;
+    let mut s = names
+        .iter()
+        .take(SHOWN)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > SHOWN {
+        s.push_str(&format!(" and {} more", names.len() - SHOWN));
+    }
+    s
 }
 
 fn origin(file: &Option<PathBuf>) -> String {

@@ -99,6 +99,42 @@ impl Case {
         Ok(case)
     }
 
+    /// The machines without dynamic data (load-flow sources only), case order.
+    pub fn machines_without_dynamics(&self) -> Vec<&str> {
+        self.machines
+            .iter()
+            .filter(|m| !m.has_dynamics())
+            .map(|m| m.name.as_str())
+            .collect()
+    }
+
+    /// `Ok` when every machine has dynamic data; otherwise [`CaseError::NoDynamics`]
+    /// listing those without and how to give them. Every dynamic study (initialization,
+    /// simulation, CCT, eigenvalues, screening) starts with it; the load flow does not
+    /// need it.
+    pub fn require_dynamics(&self) -> Result<(), CaseError> {
+        let without = self.machines_without_dynamics();
+        if without.is_empty() {
+            return Ok(());
+        }
+        Err(CaseError::NoDynamics {
+            machines: without.into_iter().map(str::to_string).collect(),
+            total: self.machines.len(),
+        })
+    }
+
+    /// This case with every machine's reactive limits removed (`q_max_mvar`,
+    /// `q_min_mvar`): its load flow holds every PV bus's voltage whatever the reactive
+    /// power (`--no-q-limits`).
+    pub fn without_q_limits(&self) -> Case {
+        let mut c = self.clone();
+        for m in &mut c.machines {
+            m.q_max_mvar = None;
+            m.q_min_mvar = None;
+        }
+        c
+    }
+
     /// Whether some machine lists an exciter, governor or stabilizer.
     pub fn has_components(&self) -> bool {
         self.machines

@@ -175,11 +175,16 @@ pub struct Machine {
     /// need the same `v_t_pu` at every operating point and share the bus's reactive
     /// power in proportion to their MVA bases (equally when the bases are equal).
     pub bus: String,
-    /// Classical, one-axis or two-axis.
+    /// Classical, one-axis or two-axis. A machine that gives none of the dynamic data
+    /// ([`Machine::DYNAMIC_FIELDS`]: `x_d_pu`, `x_d_prime_pu`, `t_do_prime_s`, `h_s`,
+    /// `d_pu`) is a load-flow source only (a PV bus, or the slack): the load flow runs,
+    /// the dynamic commands refuse the case ([`super::Case::require_dynamics`]).
     pub model: ModelKind,
     /// Synchronous d-axis reactance `x_d`.
+    #[serde(default = "not_given", skip_serializing_if = "is_not_given")]
     pub x_d_pu: f64,
     /// Transient d-axis reactance `x'_d`; the internal EMF sits behind it.
+    #[serde(default = "not_given", skip_serializing_if = "is_not_given")]
     pub x_d_prime_pu: f64,
     /// Stator (armature) resistance `r_a` (default 0): the internal EMF sits behind
     /// `r_a + j x'_d` (`V_d = E_d + x'_d I_q - r_a I_d`, `V_q = E_q - x'_d I_d - r_a I_q`,
@@ -195,15 +200,18 @@ pub struct Machine {
     #[serde(default)]
     pub x_q_prime_pu: Option<f64>,
     /// d-axis open-circuit transient time constant `T'_do`.
+    #[serde(default = "not_given", skip_serializing_if = "is_not_given")]
     pub t_do_prime_s: f64,
     /// q-axis open-circuit transient time constant `T'_qo` (two-axis only; default
     /// [`DEFAULT_T_QO_PRIME_S`], an assumption).
     #[serde(default)]
     pub t_qo_prime_s: Option<f64>,
     /// Inertia constant `H`.
+    #[serde(default = "not_given", skip_serializing_if = "is_not_given")]
     pub h_s: f64,
     /// Damping `D` of seed (4.2), acting on the speed deviation in rad/s:
     /// `d(omega_dev)/dt = -D/(2H) omega_dev + omega_0/(2H) (P_m - P_e)`.
+    #[serde(default = "not_given", skip_serializing_if = "is_not_given")]
     pub d_pu: f64,
     /// Exciter gain `k_e`, `E_f = k_e u_f` (4.9) (default 1).
     #[serde(default = "one_f64")]
@@ -237,6 +245,15 @@ pub struct Machine {
     /// ([`Machine::on_system_base`]). Absent: the data are on the system base.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mva_base: Option<f64>,
+    /// Upper reactive-power limit of the machine, MVAr (MATPOWER `Qmax`, PSS/E `QT`):
+    /// the load flow holds the bus voltage while the bus's machines stay within their
+    /// limits and holds `Q` at the limit otherwise ([`crate::loadflow::Options::q_limits`]).
+    /// Absent: unlimited.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q_max_mvar: Option<f64>,
+    /// Lower reactive-power limit, MVAr (MATPOWER `Qmin`, PSS/E `QB`). Absent: unlimited.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q_min_mvar: Option<f64>,
     /// The machine's exciter (`[machines.exciter]`): drives its field voltage `E_fd` when
     /// no law does. Absent: a constant field.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -325,6 +342,28 @@ impl<'de> Deserialize<'de> for ComponentEntry {
 }
 
 impl Machine {
+    /// The dynamic data a machine gives all of, or (a load-flow-only machine) none of.
+    pub const DYNAMIC_FIELDS: [&'static str; 5] =
+        ["x_d_pu", "x_d_prime_pu", "t_do_prime_s", "h_s", "d_pu"];
+
+    /// The [`Machine::DYNAMIC_FIELDS`] with their values (NaN: not given).
+    pub fn dynamic_data(&self) -> [(&'static str, f64); 5] {
+        let f = Self::DYNAMIC_FIELDS;
+        [
+            (f[0], self.x_d_pu),
+            (f[1], self.x_d_prime_pu),
+            (f[2], self.t_do_prime_s),
+            (f[3], self.h_s),
+            (f[4], self.d_pu),
+        ]
+    }
+
+    /// Whether the machine has dynamic data (any of [`Machine::DYNAMIC_FIELDS`] given;
+    /// validation requires all of them then). Without: a load-flow source only.
+    pub fn has_dynamics(&self) -> bool {
+        self.dynamic_data().iter().any(|(_, x)| !x.is_nan())
+    }
+
     /// This machine with its data on the system base `system_mva` (and `mva_base`
     /// cleared): reactances times `system_mva / mva_base`, `H` and `D` times
     /// `mva_base / system_mva`. Unchanged when `mva_base` is absent.
@@ -410,6 +449,11 @@ pub struct MachineSetpoint {
     /// The rotor angle printed in the source, for reports only (not used to initialize).
     #[serde(default)]
     pub delta_deg: Option<f64>,
+    /// The machine's reactive power as the source file gives it (MATPOWER `Qg`, PSS/E
+    /// `QG`). Machines sharing a bus split the bus's solved `Q` as these say (each its
+    /// own, the difference by MVA base); absent on any of them: by MVA base alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q_pu: Option<f64>,
 }
 
 /// A named pre-fault operating point.
@@ -833,6 +877,13 @@ fn is_default<T: Default + PartialEq>(x: &T) -> bool {
 }
 fn one() -> usize {
     1
+}
+/// A dynamic datum not written in the case file (a load-flow-only machine).
+fn not_given() -> f64 {
+    f64::NAN
+}
+fn is_not_given(x: &f64) -> bool {
+    x.is_nan()
 }
 fn one_f64() -> f64 {
     1.0
