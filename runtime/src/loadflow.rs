@@ -8,6 +8,9 @@
 //! and LU) for small networks and sparse from [`SPARSE_MIN_NODES`] nodes on (the
 //! Jacobian on the bus admittance's pattern, faer's sparse LU): [`LinearForm`].
 
+pub mod q_limits;
+pub mod report;
+
 use crate::case::{Case, CaseError, LoadModel, OperatingPoint};
 use crate::network::{Network, NetworkError, Stage};
 use nalgebra::{DMatrix, DVector};
@@ -77,6 +80,10 @@ pub struct Options {
     pub max_iterations: usize,
     /// Dense or sparse Newton steps (default [`LinearForm::Auto`]).
     pub linear: LinearForm,
+    /// Enforce the machines' reactive limits (`q_max_mvar`, `q_min_mvar`) in
+    /// [`solve_case`]: PV to PQ at a limit and back ([`q_limits`]); default on. Machines
+    /// without limits are unlimited either way.
+    pub q_limits: bool,
 }
 
 impl Default for Options {
@@ -85,6 +92,7 @@ impl Default for Options {
             tolerance: 1e-12,
             max_iterations: 30,
             linear: LinearForm::Auto,
+            q_limits: true,
         }
     }
 }
@@ -142,6 +150,14 @@ pub enum LoadFlowError {
         /// What is wrong.
         message: String,
     },
+    /// PV/PQ switching at the reactive limits did not settle.
+    #[error(
+        "the reactive limits did not settle: buses still switched between PV and PQ after {rounds} load flows"
+    )]
+    QLimitsUnsettled {
+        /// Load flows solved.
+        rounds: usize,
+    },
     /// Building the network failed.
     #[error(transparent)]
     Network(#[from] NetworkError),
@@ -153,6 +169,17 @@ pub enum LoadFlowError {
 /// Solves the load flow of `net` with one [`BusSpec`] per node (specifications of
 /// grounded nodes must be `Pq` and are ignored).
 pub fn solve(net: &Network, specs: &[BusSpec], opts: &Options) -> Result<Solution, LoadFlowError> {
+    solve_from(net, specs, opts, None)
+}
+
+/// [`solve`] starting from the voltages `start` (indexed like [`Network::nodes`]; the
+/// specified magnitudes and the slack's angle are kept), or from a flat start.
+pub fn solve_from(
+    net: &Network,
+    specs: &[BusSpec],
+    opts: &Options,
+    start: Option<&[Complex64]>,
+) -> Result<Solution, LoadFlowError> {
     let nodes = net.nodes();
     if specs.len() != nodes.len() {
         return Err(LoadFlowError::BadSpec {
@@ -200,18 +227,21 @@ pub fn solve(net: &Network, specs: &[BusSpec], opts: &Options) -> Result<Solutio
         BusSpec::Slack { angle, .. } => angle,
         _ => 0.0,
     };
+    let begin = |i: usize| start.map(|v| v[active[i]]).filter(|v| v.norm() > 0.0);
     let mut vm: Vec<f64> = spec
         .iter()
-        .map(|s| match *s {
+        .enumerate()
+        .map(|(i, s)| match *s {
             BusSpec::Slack { v, .. } | BusSpec::Pv { v, .. } => v,
-            BusSpec::Pq { .. } => 1.0,
+            BusSpec::Pq { .. } => begin(i).map_or(1.0, |v| v.norm()),
         })
         .collect();
     let mut va: Vec<f64> = spec
         .iter()
-        .map(|s| match *s {
+        .enumerate()
+        .map(|(i, s)| match *s {
             BusSpec::Slack { angle, .. } => angle,
-            _ => slack_angle,
+            _ => begin(i).map_or(slack_angle, |v| v.arg()),
         })
         .collect();
     // Unknown ordering: angles of non-slack buses, then magnitudes of PQ buses.
@@ -629,6 +659,26 @@ pub struct CaseLoadFlow {
     /// Complex power injected into the network at the slack bus (the infinite bus, or
     /// the slack machine's terminal bus).
     pub slack_power: Complex64,
+    /// The machines that ended on a reactive limit (their bus then holds `Q`, not
+    /// `|V|`), case order; empty without limits or with [`Options::q_limits`] off.
+    pub q_limited: Vec<QLimited>,
+}
+
+/// A machine on a reactive limit after the load flow.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QLimited {
+    /// Machine name.
+    pub machine: String,
+    /// Its bus.
+    pub bus: String,
+    /// The limit.
+    pub limit: q_limits::Limit,
+    /// Its reactive power there, MVAr.
+    pub q_mvar: f64,
+    /// The voltage its bus reached, p.u., and the set point it could not hold.
+    pub v_pu: f64,
+    /// The set point, p.u.
+    pub v_set_pu: f64,
 }
 
 impl CaseLoadFlow {
@@ -742,10 +792,54 @@ pub fn solve_case(
             },
         };
     }
-    let solution = solve(&network, &specs, opts)?;
+    // Reactive limits of the PV buses: their machines' limits summed (unlimited where
+    // one has none), less the bus's constant-power load.
+    let sys = case.base_mva;
+    let mut bus_limits: Vec<q_limits::BusLimits> = Vec::new();
+    if opts.q_limits {
+        for (node, spec) in specs.iter().enumerate() {
+            if !matches!(spec, BusSpec::Pv { .. }) {
+                continue;
+            }
+            let on_bus: Vec<&crate::case::Machine> = case
+                .machines
+                .iter()
+                .enumerate()
+                .filter(|&(k, _)| in_service[k] && network.machine_nodes()[k] == node)
+                .map(|(_, m)| m)
+                .collect();
+            let sum = |f: fn(&crate::case::Machine) -> Option<f64>, none: f64| {
+                on_bus
+                    .iter()
+                    .map(|m| f(m).map_or(none, |q| q / sys))
+                    .sum::<f64>()
+            };
+            let q_max = sum(|m| m.q_max_mvar, f64::INFINITY);
+            let q_min = sum(|m| m.q_min_mvar, f64::NEG_INFINITY);
+            if q_max.is_finite() || q_min.is_finite() {
+                bus_limits.push(q_limits::BusLimits {
+                    node,
+                    q_min: q_min - load_s[node].im,
+                    q_max: q_max - load_s[node].im,
+                });
+            }
+        }
+    }
+    let v_set: Vec<f64> = bus_limits
+        .iter()
+        .map(|b| match specs[b.node] {
+            BusSpec::Pv { v, .. } => v,
+            _ => f64::NAN,
+        })
+        .collect();
+    let (solution, ended) = q_limits::solve_limited(&network, &specs, &bus_limits, opts)?;
+    let mut limit_of: Vec<Option<q_limits::Limit>> = vec![None; n_nodes];
+    for (b, l) in bus_limits.iter().zip(&ended) {
+        limit_of[b.node] = *l;
+    }
 
     let base = |m: &crate::case::Machine| m.mva_base.unwrap_or(case.base_mva);
-    let machines = case
+    let machines: Vec<MachineTerminal> = case
         .machines
         .iter()
         .zip(network.machine_nodes())
@@ -778,9 +872,19 @@ pub fn solve_case(
                 } else {
                     setpoints[k].p_m_pu
                 };
-                let w_all: f64 =
-                    base(m) + peers.iter().map(|&j| base(&case.machines[j])).sum::<f64>();
-                Complex64::new(p, total.im * base(m) / w_all)
+                let q = match limit_of[node] {
+                    // On the bus's limit, each machine is on its own.
+                    Some(q_limits::Limit::Max) => m.q_max_mvar.unwrap_or(f64::NAN) / sys,
+                    Some(q_limits::Limit::Min) => m.q_min_mvar.unwrap_or(f64::NAN) / sys,
+                    None => share_q(
+                        total.im,
+                        (base(m), setpoints[k].q_pu),
+                        peers
+                            .iter()
+                            .map(|&j| (base(&case.machines[j]), setpoints[j].q_pu)),
+                    ),
+                };
+                Complex64::new(p, q)
             };
             MachineTerminal {
                 name: m.name.clone(),
@@ -795,12 +899,53 @@ pub fn solve_case(
         .infinite_node()
         .or(slack_machine.map(|(k, _)| network.machine_nodes()[k]));
     let slack_power = slack_node.map_or(Complex64::new(0.0, 0.0), |k| solution.injections[k]);
+    let mut q_limited = Vec::new();
+    for (b, (l, &v_set_pu)) in bus_limits.iter().zip(ended.iter().zip(&v_set)) {
+        let Some(limit) = *l else { continue };
+        for (k, t) in machines.iter().enumerate() {
+            if t.node == b.node && in_service[k] {
+                q_limited.push((
+                    k,
+                    QLimited {
+                        machine: t.name.clone(),
+                        bus: case.machines[k].bus.clone(),
+                        limit,
+                        q_mvar: t.s.im * sys,
+                        v_pu: t.v.norm(),
+                        v_set_pu,
+                    },
+                ));
+            }
+        }
+    }
+    q_limited.sort_by_key(|(k, _)| *k);
     Ok(CaseLoadFlow {
         network,
         solution,
         machines,
         slack_power,
+        q_limited: q_limited.into_iter().map(|(_, q)| q).collect(),
     })
+}
+
+/// The reactive power `q_total` of a bus shared among its machines, `(MVA base, the
+/// file's Q)` of this one first: each takes its file's `Q` and a share of the rest in
+/// proportion to its MVA base when every machine on the bus has a file `Q`; by MVA base
+/// alone otherwise.
+fn share_q(
+    q_total: f64,
+    this: (f64, Option<f64>),
+    peers: impl Iterator<Item = (f64, Option<f64>)> + Clone,
+) -> f64 {
+    let w_all: f64 = this.0 + peers.clone().map(|p| p.0).sum::<f64>();
+    let given: Option<f64> = std::iter::once(this)
+        .chain(peers)
+        .map(|p| p.1)
+        .sum::<Option<f64>>();
+    match (this.1, given) {
+        (Some(q), Some(q_file)) => q + (q_total - q_file) * this.0 / w_all,
+        _ => q_total * this.0 / w_all,
+    }
 }
 
 /// Whether [`transient_case`] changes `case`: it has a slack machine, a `power` load

@@ -1,0 +1,55 @@
+//! The load flow of a case as data for a report: bus voltages, each machine's terminal
+//! power and voltage, the machines on a reactive limit. For every case, with or
+//! without dynamic data (the network's load flow needs none).
+
+use serde_json::{Value, json};
+
+use super::{CaseLoadFlow, Options, QLimited, solve_case};
+use crate::case::Case;
+use crate::network::Stage;
+
+/// The intact network's load flow of `case` at operating point `op_name`.
+pub fn network_load_flow(
+    case: &Case,
+    op_name: &str,
+    opts: &Options,
+) -> Result<CaseLoadFlow, super::LoadFlowError> {
+    let op = case.operating_point(op_name)?;
+    solve_case(case, op, &Stage::Intact, opts)
+}
+
+/// The machines on a reactive limit as JSON objects (`machine`, `bus`, `limit` =
+/// `"q_max"`/`"q_min"`, `q_mvar`, `v_pu`, `v_set_pu`).
+pub fn q_limited_json(q: &[QLimited]) -> Value {
+    Value::Array(
+        q.iter()
+            .map(|q| {
+                json!({
+                    "machine": q.machine, "bus": q.bus, "limit": q.limit.name(),
+                    "q_mvar": q.q_mvar, "v_pu": q.v_pu, "v_set_pu": q.v_set_pu,
+                })
+            })
+            .collect(),
+    )
+}
+
+/// The load flow `lf` of `case` as one JSON object: `iterations`, `mismatch`, `buses`
+/// (`name`, `v_pu`, `angle_deg`), `machines` (`name`, `bus`, `p_mw`, `q_mvar`, `v_pu`,
+/// `angle_deg`), `q_limited` ([`q_limited_json`]), `slack_mw`, `slack_mvar`.
+pub fn network_json(case: &Case, lf: &CaseLoadFlow) -> Value {
+    let s = case.base_mva;
+    json!({
+        "iterations": lf.solution.iterations,
+        "mismatch": lf.solution.max_mismatch,
+        "buses": lf.bus_voltages().iter().map(|b| json!({
+            "name": b.name, "v_pu": b.v_pu, "angle_deg": b.angle_deg,
+        })).collect::<Vec<_>>(),
+        "machines": lf.machines.iter().zip(&case.machines).map(|(t, m)| json!({
+            "name": t.name, "bus": m.bus, "p_mw": t.s.re * s, "q_mvar": t.s.im * s,
+            "v_pu": t.v.norm(), "angle_deg": t.v.arg().to_degrees(),
+        })).collect::<Vec<_>>(),
+        "q_limited": q_limited_json(&lf.q_limited),
+        "slack_mw": lf.slack_power.re * s,
+        "slack_mvar": lf.slack_power.im * s,
+    })
+}
