@@ -26,6 +26,9 @@ fn import_as(net: &str, dyr: Option<&str>, detailed_as: DetailedAs) -> Imported 
         detailed_as,
         // The reduced Kundur cases are imported with --no-components (runtime/cases/README.md).
         no_components: net.starts_with("kundur") && detailed_as != DetailedAs::Native,
+        // IEEE 14 is imported with --no-q-limits: its generators' limits bind, and the
+        // ANDES reference it is checked against holds their voltages (README there).
+        no_q_limits: net.starts_with("ieee14"),
         ..ImportOptions::default()
     };
     import_file(&dir.join(net), &opts).unwrap_or_else(|e| panic!("{e}"))
@@ -122,6 +125,8 @@ fn one_axis_on_request_drops_the_q_axis_too() {
         frequency_hz: None,
         controller: None,
         no_components: false,
+        no_q_limits: false,
+        default_dynamics: None,
     };
     let imp = import_file(&dir.join("ieee39/ieee39_gencls.raw"), &opts).unwrap();
     assert!(
@@ -159,16 +164,33 @@ fn matpower_without_dyr_is_load_flow_only_and_names_what_is_missing() {
         "{:?}",
         m.missing
     );
-    let e = m.case.validate().unwrap_err().to_string();
-    assert!(e.contains("machines[0].h_s"), "{e}");
-    // With the DYR: GENCLS needs x'_d, which MATPOWER does not have.
-    let m = import("wscc9/wscc9_gencls.m", Some("wscc9/wscc9_gencls.dyr"));
-    assert_eq!(m.missing.len(), 3);
-    assert!(
-        m.missing[2].contains("machine G3: GENCLS needs x'_d"),
-        "{:?}",
-        m.missing
-    );
+    // A load-flow-only case is valid and its load flow runs; a dynamic study refuses it
+    // naming the machines.
+    m.case.validate().unwrap();
+    let op = m.case.operating_point("base").unwrap();
+    let lf = solve_case(&m.case, op, &Stage::Intact, &Options::default()).unwrap();
+    assert!(lf.solution.max_mismatch < 1e-10);
+    let e = m.case.require_dynamics().unwrap_err().to_string();
+    assert!(e.starts_with("3 of 3 machines have no dynamic data"), "{e}");
+    assert!(e.contains("G1, G2, G3"), "{e}");
+    // With the DYR: GENCLS needs x'_d, which MATPOWER does not have; the load flow
+    // runs all the same (IEEE 39 too).
+    for (net, dyr) in [
+        ("wscc9/wscc9_gencls.m", "wscc9/wscc9_gencls.dyr"),
+        ("ieee39/ieee39_gencls.m", "ieee39/ieee39_gencls.dyr"),
+    ] {
+        let m = import(net, Some(dyr));
+        assert_eq!(m.missing.len(), m.case.machines.len(), "{net}");
+        assert!(
+            m.missing[0].contains("GENCLS needs x'_d"),
+            "{:?}",
+            m.missing
+        );
+        let op = m.case.operating_point("base").unwrap();
+        let lf = solve_case(&m.case, op, &Stage::Intact, &Options::default()).unwrap();
+        assert!(lf.solution.max_mismatch < 1e-10, "{net}");
+        assert!(lf.q_limited.is_empty(), "{net}: {:?}", lf.q_limited);
+    }
     // --frequency for MATPOWER.
     let dir = cases_dir();
     let opts = ImportOptions {

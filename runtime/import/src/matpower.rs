@@ -1,5 +1,6 @@
 //! MATPOWER case files, version 2 (`mpc.version = '2'`): `mpc.baseMVA`, `mpc.bus`,
-//! `mpc.gen`, `mpc.branch`; `mpc.gencost` and every other field are ignored.
+//! `mpc.gen`, `mpc.branch`, and the generators' fuel from the optional `mpc.genfuel`
+//! (for stated default dynamics); `mpc.gencost` and every other field are ignored.
 //!
 //! Column layouts as in MATPOWER's `caseformat` (`help caseformat`):
 //! - bus (13, or 17 with OPF results): `bus_i type Pd Qd Gs Bs area Vm Va baseKV zone Vmax
@@ -34,6 +35,8 @@ struct Row {
 enum Value {
     Scalar { line: usize, text: String },
     Matrix { line: usize, rows: Vec<Row> },
+    /// A cell array of strings (`mpc.genfuel = { 'coal'; ... };`), each with its line.
+    Cells { line: usize, items: Vec<(usize, String)> },
 }
 
 /// Removes a `%` comment (outside single-quoted strings).
@@ -101,6 +104,18 @@ fn statements(text: &str, file: &str) -> Result<(String, Vec<(String, Value)>), 
                 body.push((l, c));
             }
             if close == '}' {
+                // Quoted strings in order (`'ng'; 'coal'`); anything else is skipped.
+                let mut items = Vec::new();
+                for (l, piece) in &body {
+                    let piece = piece.split('}').next().unwrap_or("");
+                    let mut parts = piece.split('\'');
+                    parts.next();
+                    while let Some(text) = parts.next() {
+                        items.push((*l, text.trim().to_string()));
+                        parts.next();
+                    }
+                }
+                out.push((name, Value::Cells { line, items }));
                 continue;
             }
             let mut rows = Vec::new();
@@ -251,6 +266,15 @@ fn matrix<'a>(
                 format!("mpc.{name}"),
                 "",
                 Problem::Unsupported(format!("'{text}' is not a matrix")),
+            ));
+        }
+        Some((_, Value::Cells { line, .. })) => {
+            return Err(ImportError::at(
+                file,
+                *line,
+                format!("mpc.{name}"),
+                "",
+                Problem::Unsupported("a cell array is not a matrix".to_string()),
             ));
         }
         None => {
@@ -417,6 +441,20 @@ pub fn parse_matpower(text: &str, file: &str) -> Result<Network, ImportError> {
             ));
         }
         let id = (net.generators.iter().filter(|g| g.bus == bus).count() + 1).to_string();
+        // mBase is information only to MATPOWER's load flow; 0 (as some distributed
+        // files have) is the system base.
+        let mut mbase_mva = c.num(6)?;
+        if !(mbase_mva > 0.0) {
+            net.warnings.push(crate::Warning {
+                file: file.to_string(),
+                line: row.line,
+                message: format!(
+                    "mpc.gen: generator at bus {bus}: mBase = {}: not positive, the system base {} MVA is used",
+                    row.cells[6], net.base_mva
+                ),
+            });
+            mbase_mva = net.base_mva;
+        }
         net.generators.push(Generator {
             bus,
             id,
@@ -425,11 +463,12 @@ pub fn parse_matpower(text: &str, file: &str) -> Result<Network, ImportError> {
             qmax_mvar: c.limit(3)?,
             qmin_mvar: c.limit(4)?,
             vg_pu: c.positive(5)?,
-            mbase_mva: c.positive(6)?,
+            mbase_mva,
             in_service: c.num(7)? > 0.0,
             zsource: None,
             pmax_mw: c.limit(8)?,
             pmin_mw: c.limit(9)?,
+            fuel: None,
             line: row.line,
         });
     }
@@ -494,6 +533,26 @@ pub fn parse_matpower(text: &str, file: &str) -> Result<Network, ImportError> {
             transformer: tap != 0.0 || angle != 0.0,
             line: row.line,
         });
+    }
+    // The generators' fuel (MATPOWER's optional `mpc.genfuel`, one per gen row).
+    if let Some((_, Value::Cells { line, items })) =
+        st.iter().rev().find(|(n, _)| n == "genfuel")
+    {
+        if items.len() == net.generators.len() {
+            for (g, (_, fuel)) in net.generators.iter_mut().zip(items) {
+                g.fuel = Some(fuel.clone());
+            }
+        } else {
+            net.warnings.push(crate::Warning {
+                file: file.to_string(),
+                line: *line,
+                message: format!(
+                    "mpc.genfuel has {} entries for {} generators: not used",
+                    items.len(),
+                    net.generators.len()
+                ),
+            });
+        }
     }
     Ok(net)
 }

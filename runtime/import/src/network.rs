@@ -85,6 +85,9 @@ pub struct Generator {
     pub zsource: Option<(f64, f64)>,
     pub pmax_mw: f64,
     pub pmin_mw: f64,
+    /// The unit's fuel as the file names it (MATPOWER `mpc.genfuel`: `coal`, `ng`,
+    /// `nuclear`, `hydro`, `wind`, `solar`, ...); `None` when the file has none.
+    pub fuel: Option<String>,
     pub line: usize,
 }
 

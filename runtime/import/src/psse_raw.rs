@@ -377,6 +377,18 @@ fn read_generator(net: &mut Network, rec: &Record) -> Result<(), ImportError> {
             )),
         ));
     }
+    let mut mbase_mva = rec.num_or(8, "MBASE", net.base_mva)?;
+    if !(mbase_mva > 0.0) {
+        net.warnings.push(Warning {
+            file: rec.file.to_string(),
+            line: rec.line,
+            message: format!(
+                "generator at bus {bus} id '{id}': MBASE = {mbase_mva}: not positive, the system base {} MVA is used",
+                net.base_mva
+            ),
+        });
+        mbase_mva = net.base_mva;
+    }
     net.generators.push(Generator {
         bus,
         id,
@@ -385,11 +397,12 @@ fn read_generator(net: &mut Network, rec: &Record) -> Result<(), ImportError> {
         qmax_mvar: rec.num_or(4, "QT", 9999.0)?,
         qmin_mvar: rec.num_or(5, "QB", -9999.0)?,
         vg_pu: rec.positive_or(6, "VS", 1.0)?,
-        mbase_mva: rec.positive_or(8, "MBASE", net.base_mva)?,
+        mbase_mva,
         zsource: Some((rec.num_or(9, "ZR", 0.0)?, rec.num_or(10, "ZX", 1.0)?)),
         in_service: in_service(rec, 14, "STAT")?,
         pmax_mw: rec.num_or(16, "PT", 9999.0)?,
         pmin_mw: rec.num_or(17, "PB", -9999.0)?,
+        fuel: None,
         line: rec.line,
     });
     Ok(())

@@ -327,6 +327,28 @@ pub fn map_machine(
                 )
             })
         }
+        // Every model: an inertia and a transient reactance that can be physical.
+        (model, Ok(d)) => {
+            let record = model.name();
+            let bad = if !(d.h_s > 0.0 && d.h_s.is_finite()) {
+                Some(format!("H = {}: must be > 0", d.h_s))
+            } else if !(d.x_d_prime_pu > 0.0 && d.x_d_prime_pu.is_finite()) {
+                Some(format!("X'd = {}: must be > 0", d.x_d_prime_pu))
+            } else if !(d.d_pu >= 0.0) {
+                Some(format!("D = {}: must be >= 0", d.d_pu))
+            } else {
+                None
+            };
+            bad.map(|why| {
+                format!(
+                    "{}:{}: {record} record for bus {} id '{}' (machine {name}): {why}",
+                    dyr_file.unwrap_or("dyr"),
+                    rec.line,
+                    g.bus,
+                    g.id
+                )
+            })
+        }
         _ => None,
     };
     Mapped {

@@ -11,6 +11,7 @@
 //! case is then load-flow only, the missing numbers are NaN and validation names them).
 
 pub mod components;
+pub mod defaults;
 pub mod machines;
 pub mod names;
 
@@ -22,6 +23,7 @@ use crate::case::{
     Bus, BusKind, Case, Controller, Line, Load, LoadModel, Machine, MachineSetpoint, ModelKind,
     OperatingPoint, Simulation, SlackMachine, Stability, Transformer,
 };
+pub use defaults::DefaultDynamics;
 pub use machines::DetailedAs;
 use machines::{MachineData, Model, map_machine};
 
@@ -49,6 +51,12 @@ pub struct ImportOptions {
     /// (`--no-components`; each is warned about): by default each record of the
     /// component library becomes the machine's `exciter`, `governor` or `stabilizer`.
     pub no_components: bool,
+    /// Leave the generators' reactive limits out of the case (`--no-q-limits`): its
+    /// load flow then holds every PV bus's voltage, as ANDES's does by default.
+    pub no_q_limits: bool,
+    /// Stated typical dynamics for the machines without data (`--default-dynamics`;
+    /// [`defaults`]); without it they stay load-flow sources.
+    pub default_dynamics: Option<DefaultDynamics>,
 }
 
 /// The `--controller` file: one `[controller]` table.
@@ -71,6 +79,9 @@ pub struct Imported {
     /// The leading comment lines of the `--controller` file (where its weights and
     /// limits come from), repeated in the written case's header.
     pub controller_notes: Vec<String>,
+    /// The machines given stated default dynamics ([`ImportOptions::default_dynamics`]),
+    /// one line per kind of unit: the values, their source, the machines.
+    pub assumed: Vec<String>,
 }
 
 /// An import failure: a parse error (file, line, field, value) or a network the case
@@ -325,6 +336,8 @@ pub fn convert(
     let dyr_file = dyr.map(|d| d.file.as_str());
     let mut machines = Vec::new();
     let mut setpoints = Vec::new();
+    // Default dynamics given, per kind: (typical data, stated default?, machines).
+    let mut assumed: Vec<(defaults::Typical, bool, Vec<String>)> = Vec::new();
     for ((g, &k), name) in in_service.iter().zip(&gens).zip(&machine_names) {
         let rec = by_gen[k].and_then(|i| dyr.map(|d| &d.machines[i]));
         let mapped = map_machine(name, g, rec, opts.detailed_as, dyr_file);
@@ -335,16 +348,32 @@ pub fn convert(
         let data = match mapped.data {
             Ok(d) => Some(d),
             Err(m) => {
-                missing.extend(m);
+                if opts.default_dynamics.is_none() {
+                    missing.extend(m);
+                }
                 None
             }
         };
-        machines.push(machine(name, g, data.as_ref()));
+        let mut m = machine(name, g, data.as_ref());
+        if let (None, Some(model)) = (&data, opts.default_dynamics) {
+            let (t, stated) = defaults::typical_for(g.fuel.as_deref());
+            defaults::apply(&mut m, model, &t);
+            match assumed.iter_mut().find(|a| a.0 == t && a.1 == stated) {
+                Some(a) => a.2.push(name.clone()),
+                None => assumed.push((t, stated, vec![name.clone()])),
+            }
+        }
+        if opts.no_q_limits {
+            m.q_max_mvar = None;
+            m.q_min_mvar = None;
+        }
+        machines.push(m);
         setpoints.push(MachineSetpoint {
             machine: name.clone(),
             p_m_pu: pu(g.pg_mw, base),
             v_t_pu: g.vg_pu,
             delta_deg: None,
+            q_pu: Some(pu(g.qg_mvar, base)),
         });
     }
     if let Some(d) = dyr {
@@ -410,17 +439,55 @@ pub fn convert(
             ..Stability::default()
         },
     };
+    let model_name = match opts.default_dynamics {
+        Some(DefaultDynamics::OneAxis) => "one-axis",
+        _ => "classical",
+    };
+    let assumed = assumed
+        .into_iter()
+        .map(|(t, stated, names)| {
+            let what = if stated {
+                "no fuel a synchronous unit has (none given, wind, solar): the stated default, a"
+            } else {
+                "by fuel: a"
+            };
+            let data = match opts.default_dynamics {
+                Some(DefaultDynamics::OneAxis) => format!(
+                    "H = {} s, x_d = x_q = {}, x'_d = {}, T'do = {} s",
+                    t.h_s, t.x_d_pu, t.x_d_prime_pu, t.t_do_prime_s
+                ),
+                _ => format!("H = {} s, x'_d = {}", t.h_s, t.x_d_prime_pu),
+            };
+            format!(
+                "{model_name}, {what} {}: {data}, D = 0 on the machine's mva_base ({} machines): {}",
+                t.kind,
+                names.len(),
+                names.join(", ")
+            )
+        })
+        .collect();
     Ok(Imported {
         case,
         warnings,
         missing,
         sources,
         controller_notes: Vec::new(),
+        assumed,
     })
 }
 
-/// The case's machine record. Missing data are NaN (validation names them).
+/// The case's machine record; without data `d`, a load-flow source (no dynamic data,
+/// none written). Reactive limits from the generator record where it has them.
 fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Machine {
+    let m = machine_data(name, g, d);
+    Machine {
+        q_max_mvar: g.qmax_mvar.is_finite().then_some(g.qmax_mvar),
+        q_min_mvar: g.qmin_mvar.is_finite().then_some(g.qmin_mvar),
+        ..m
+    }
+}
+
+fn machine_data(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Machine {
     let nan = f64::NAN;
     let Some(d) = d else {
         return Machine {
@@ -428,8 +495,8 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             bus: names::bus_name(g.bus),
             model: ModelKind::Classical,
             x_d_pu: nan,
-            x_d_prime_pu: g.zsource.map_or(nan, |z| z.1),
-            r_a_pu: g.zsource.map_or(0.0, |z| z.0),
+            x_d_prime_pu: nan,
+            r_a_pu: 0.0,
             x_q_pu: None,
             x_q_prime_pu: None,
             t_do_prime_s: nan,
@@ -445,6 +512,8 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             s_1_2: None,
             x_ad_pu: None,
             mva_base: Some(g.mbase_mva),
+            q_max_mvar: None,
+            q_min_mvar: None,
             exciter: None,
             governor: None,
             stabilizer: None,
@@ -477,6 +546,8 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             s_1_2: None,
             x_ad_pu: None,
             mva_base: Some(d.mbase_mva),
+            q_max_mvar: None,
+            q_min_mvar: None,
             exciter: None,
             governor: None,
             stabilizer: None,
@@ -508,6 +579,8 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             s_1_2: d.sub.as_ref().map(|s| s.s_1_2),
             x_ad_pu: None,
             mva_base: Some(d.mbase_mva),
+            q_max_mvar: None,
+            q_min_mvar: None,
             exciter: None,
             governor: None,
             stabilizer: None,
@@ -556,8 +629,20 @@ impl Imported {
                 s.push_str(&format!("#  {n}\n"));
             }
         }
+        if !self.assumed.is_empty() {
+            s.push_str(
+                "# DEFAULT DYNAMICS, ASSUMED, NOT DATA (`--default-dynamics`; typical values,\n\
+                 # docs/import.md \"Default dynamics\"): the source has no dynamic data for\n",
+            );
+            for a in &self.assumed {
+                s.push_str(&format!("#   {a}\n"));
+            }
+        }
         if !self.missing.is_empty() {
-            s.push_str("# LOAD-FLOW ONLY: machine data missing (written as nan):\n");
+            s.push_str(
+                "# LOAD-FLOW ONLY: machines without dynamic data (PV sources in the load flow;\n\
+                 # the dynamic commands refuse the case until they have data):\n",
+            );
             for m in &self.missing {
                 s.push_str(&format!("#   {m}\n"));
             }
