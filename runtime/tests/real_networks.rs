@@ -1,0 +1,189 @@
+//! Real networks as distributed, without dynamic data: MATPOWER's `case_ACTIVSg2000.m`
+//! (2,000 buses, 432 generators in service; `runtime/cases/activsg2000/`) imports to a
+//! load-flow-only case with no NaN written, its load flow with the generators' reactive
+//! limits reproduces the solved state stored in the file, and a dynamic study refuses
+//! the case naming the machines without data.
+
+use std::path::{Path, PathBuf};
+
+use dfl_runtime::case::{Case, CaseError};
+use dfl_runtime::import::{ImportOptions, Imported, import_file};
+use dfl_runtime::loadflow::{Options, solve_case};
+use dfl_runtime::network::{Network, Stage};
+use num_complex::Complex64;
+
+fn cases_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("cases")
+}
+
+fn activsg2000() -> Imported {
+    let path = cases_dir().join("activsg2000/case_ACTIVSg2000.m");
+    import_file(&path, &ImportOptions::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The file's stored bus voltages (VM p.u., VA deg) by bus name, parsed here from the
+/// `mpc.bus` matrix directly (columns `bus_i ... Vm Va`), independently of the importer.
+fn stored_voltages() -> Vec<(String, f64, f64)> {
+    let text =
+        std::fs::read_to_string(cases_dir().join("activsg2000/case_ACTIVSg2000.m")).unwrap();
+    let start = text.find("mpc.bus = [").unwrap();
+    let end = start + text[start..].find("];").unwrap();
+    text[start..end]
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let c: Vec<&str> = l.trim().trim_end_matches(';').split_whitespace().collect();
+            (c.len() >= 9).then(|| (c[0].to_string(), c[7].parse().unwrap(), c[8].parse().unwrap()))
+        })
+        .collect()
+}
+
+/// The largest active and reactive mismatch (MW, MVAr) of voltages `v` (by node) in the
+/// imported case's network with its generators' file Pg, Qg and loads, the slack bus
+/// left out (how far the stored state is from a solution of the file's own data), and
+/// the signed sum of the active mismatches over every bus (MW).
+fn mismatch_mw(case: &Case, net: &Network, v: &[Complex64]) -> (f64, f64, f64) {
+    let n = net.nodes().len();
+    let mut cur = vec![Complex64::new(0.0, 0.0); n];
+    for (r, c, y) in net.ybus_entries() {
+        cur[r] += y * v[c];
+    }
+    let mut spec = vec![Complex64::new(0.0, 0.0); n];
+    let op = &case.operating_points[0];
+    for m in &case.machines {
+        let sp = op.setpoint(&m.name).unwrap();
+        let k = net.node_index(&m.bus).unwrap();
+        spec[k] += Complex64::new(sp.p_m_pu, sp.q_pu.unwrap());
+    }
+    for l in &case.loads {
+        let k = net.node_index(&l.bus).unwrap();
+        spec[k] -= Complex64::new(l.p_pu, l.q_pu);
+    }
+    let slack = net
+        .node_index(&case.machine(&case.slack.as_ref().unwrap().machine).unwrap().bus)
+        .unwrap();
+    let (mut p, mut q) = (0.0_f64, 0.0_f64);
+    let mut total = 0.0;
+    for k in 0..n {
+        total += (spec[k] - v[k] * cur[k].conj()).re * case.base_mva;
+    }
+    for k in (0..n).filter(|&k| k != slack) {
+        let d = (spec[k] - v[k] * cur[k].conj()) * case.base_mva;
+        p = p.max(d.re.abs());
+        q = q.max(d.im.abs());
+    }
+    (p, q, total)
+}
+
+#[test]
+fn activsg2000_load_flow_matches_the_stored_solution_with_q_limits() {
+    let imp = activsg2000();
+    let case = &imp.case;
+    assert_eq!(case.buses.len(), 2000);
+    assert_eq!(case.machines.len(), 432);
+    // Load-flow only: every machine lacks dynamics, and nothing NaN is written.
+    assert_eq!(case.machines_without_dynamics().len(), 432);
+    assert_eq!(imp.missing.len(), 432);
+    let text = imp.to_toml().unwrap();
+    assert!(!text.to_ascii_lowercase().contains("nan"), "NaN in the case");
+    let back = Case::from_toml_str_checked(&text).unwrap_or_else(|e| panic!("{e}"));
+    // (Debug form: the dynamic data not given are NaN in memory, and NaN != NaN.)
+    assert!(format!("{back:?}") == format!("{case:?}"), "round trip differs");
+
+    let stored = stored_voltages();
+    assert_eq!(stored.len(), 2000);
+    let op = case.operating_point("base").unwrap();
+
+    // The stored state solves the file's own data (Pg, Qg per generator) to 0.06 MW.
+    let net = Network::new(case, &Stage::Intact).unwrap();
+    let mut v = vec![Complex64::new(0.0, 0.0); net.nodes().len()];
+    for (name, vm, va) in &stored {
+        v[net.node_index(name).unwrap()] = Complex64::from_polar(*vm, va.to_radians());
+    }
+    let (p_mm, q_mm, imbalance) = mismatch_mw(case, &net, &v);
+    println!(
+        "stored state: largest mismatch {p_mm:.4} MW, {q_mm:.4} MVAr; the mismatches sum to {imbalance:.3} MW"
+    );
+    assert!(p_mm < 0.06 && q_mm < 0.06, "{p_mm} MW, {q_mm} MVAr");
+
+    let lf = solve_case(case, op, &Stage::Intact, &Options::default()).unwrap();
+    let (mut dvm, mut dva) = (0.0_f64, 0.0_f64);
+    let solved = lf.bus_voltages();
+    let slack = &case.slack.as_ref().unwrap().machine;
+    let slack_bus = &case.machine(slack).unwrap().bus;
+    let mut dva: Vec<f64> = Vec::new();
+    for (name, vm, va) in &stored {
+        let b = solved.iter().find(|b| &b.name == name).unwrap();
+        dvm = dvm.max((b.v_pu - vm).abs());
+        if name != slack_bus {
+            dva.push(b.angle_deg - va);
+        }
+    }
+    let lo = dva.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = dva.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let shift = 0.5 * (lo + hi);
+    let p_slack_file = 1236.1; // the file's Pg of the slack generator (bus 7098)
+    let p_slack = lf.machines[case.machine_index(slack).unwrap()].s.re * case.base_mva;
+    println!(
+        "with Q limits: {} iterations, max |dVM| = {dvm:.2e} p.u.; VA - stored in [{lo:.4}, {hi:.4}] deg \
+         (the slack bus 0), i.e. {shift:.4} deg +- {:.4}; slack P {p_slack:.2} MW (file {p_slack_file}); {} machines on a limit",
+        lf.solution.iterations,
+        0.5 * (hi - lo),
+        lf.q_limited.len()
+    );
+    assert!(dvm < 1e-4, "VM differs by {dvm}");
+    // The stored state leaves the imbalance above (its bus mismatches' sum) to the
+    // slack, which takes it as extra generation; that flow out of the slack bus shifts
+    // every other angle by one common amount. Up to that shift, the angles agree within
+    // 0.01 deg.
+    assert!(
+        (p_slack - p_slack_file + imbalance).abs() < 0.2,
+        "slack P {p_slack} vs {p_slack_file} - ({imbalance})"
+    );
+    assert!(shift.abs() < 0.05, "common shift {shift} deg");
+    assert!(0.5 * (hi - lo) < 0.01, "VA spread {lo}..{hi} deg");
+    assert!(!lf.q_limited.is_empty());
+    for q in &lf.q_limited {
+        let m = case.machine(&q.machine).unwrap();
+        let limit = match q.limit {
+            dfl_runtime::loadflow::q_limits::Limit::Max => m.q_max_mvar,
+            dfl_runtime::loadflow::q_limits::Limit::Min => m.q_min_mvar,
+        };
+        assert!((q.q_mvar - limit.unwrap()).abs() < 1e-6, "{q:?}");
+    }
+
+    // Without the limits the generators hold voltages their limits do not allow: the
+    // stored state is not reproduced.
+    let free = Options {
+        q_limits: false,
+        ..Options::default()
+    };
+    let lf = solve_case(case, op, &Stage::Intact, &free).unwrap();
+    assert!(lf.q_limited.is_empty());
+    let dvm_free = stored
+        .iter()
+        .map(|(name, vm, _)| {
+            let b = lf.bus_voltages().into_iter().find(|b| &b.name == name).unwrap();
+            (b.v_pu - vm).abs()
+        })
+        .fold(0.0_f64, f64::max);
+    println!("without Q limits: max |dVM| = {dvm_free:.2e} p.u.");
+    assert!(dvm_free > 1e-3, "{dvm_free}");
+}
+
+#[test]
+fn a_dynamic_study_refuses_a_load_flow_only_case_naming_its_machines() {
+    let imp = activsg2000();
+    let e = dfl_runtime::init::initialize(&imp.case, "base").unwrap_err();
+    let text = e.to_string();
+    assert!(
+        matches!(
+            &e,
+            dfl_runtime::init::InitError::Case(CaseError::NoDynamics { machines, total })
+                if machines.len() == 432 && *total == 432
+        ),
+        "{text}"
+    );
+    assert!(text.contains(&imp.case.machines[0].name), "{text}");
+    assert!(text.contains("--dyr") && text.contains("--default-dynamics"), "{text}");
+}
