@@ -87,6 +87,10 @@ pub struct CaseOpt {
     /// case's controller.
     #[arg(long = "controller", value_name = "F")]
     pub controller: Option<PathBuf>,
+    /// Lift the machines' reactive limits (`q_max_mvar`, `q_min_mvar`): every PV bus
+    /// holds its voltage in the load flow whatever its reactive power.
+    #[arg(long)]
+    pub no_q_limits: bool,
 }
 
 impl CaseOpt {
@@ -98,6 +102,9 @@ impl CaseOpt {
         if let Some(p) = &self.controller {
             dfl_runtime::import::apply_controller_file(&mut case, p)
                 .map_err(|e| bad(e.to_string()))?;
+        }
+        if self.no_q_limits {
+            case = case.without_q_limits();
         }
         Ok(case)
     }
@@ -570,8 +577,12 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
         Some(op) => op.clone(),
         None => loaded.operating_point_or_only(None)?.name.clone(),
     };
-    let v = study::loadflow_report(&loaded, &op_name, a.plant, &flag)?;
+    if !loaded.machines_without_dynamics().is_empty() {
+        return crate::network_loadflow::print_network_load_flow(&loaded, &op_name, a.json);
+    }
+    let mut v = study::loadflow_report(&loaded, &op_name, a.plant, &flag)?;
     if a.json {
+        v["q_limited"] = crate::network_loadflow::q_limited(&loaded, &op_name)?;
         print_json(&v);
         return Ok(0);
     }
@@ -619,6 +630,7 @@ fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     } else {
         println!("angles in the load flow's frame (the slack machine's bus at its given angle)");
     }
+    crate::network_loadflow::print_q_limits_of(&loaded, &op_name)?;
     Ok(0)
 }
 

@@ -9,7 +9,9 @@ use clap::{Args, ValueEnum};
 
 use dfl_runtime::case::Case;
 use dfl_runtime::error::{Error, Result};
-use dfl_runtime::import::{ConvertError, DetailedAs, ImportOptions, Imported, import_file};
+use dfl_runtime::import::{
+    ConvertError, DefaultDynamics, DetailedAs, ImportOptions, Imported, import_file,
+};
 
 /// `dfl case import`.
 #[derive(Args, Debug, Clone)]
@@ -22,6 +24,12 @@ pub struct ImportArgs {
     /// skipped with a warning).
     #[arg(long, value_name = "F")]
     pub dyr: Option<PathBuf>,
+    /// Give each machine without dynamic data (no DYR record) stated typical data of this
+    /// model (docs/import.md, "Default dynamics"): inertia by the unit's fuel or type
+    /// where the file gives it, on the machine's MVA base; written per machine with a
+    /// header saying they are assumed, not data.
+    #[arg(long, value_enum, value_name = "MODEL")]
+    pub default_dynamics: Option<DefaultModel>,
     /// Write the case here (TOML) instead of stdout.
     #[arg(long, value_name = "F")]
     pub out: Option<PathBuf>,
@@ -41,6 +49,18 @@ pub struct ImportArgs {
     /// each): the machines keep a constant field and mechanical power under `--law none`.
     #[arg(long)]
     pub no_components: bool,
+    /// Leave the generators' reactive limits (MATPOWER Qmax/Qmin, PSS/E QT/QB) out of
+    /// the case: its load flow then holds every PV bus's voltage whatever the reactive
+    /// power, as ANDES's does by default.
+    #[arg(long)]
+    pub no_q_limits: bool,
+}
+
+/// `--default-dynamics`: the model of the stated typical data.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum DefaultModel {
+    Classical,
+    OneAxis,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -81,6 +101,11 @@ pub fn cmd_import(a: ImportArgs) -> Result<i32> {
         frequency_hz: a.frequency,
         controller: a.controller.clone(),
         no_components: a.no_components,
+        no_q_limits: a.no_q_limits,
+        default_dynamics: a.default_dynamics.map(|d| match d {
+            DefaultModel::Classical => DefaultDynamics::Classical,
+            DefaultModel::OneAxis => DefaultDynamics::OneAxis,
+        }),
     };
     let imp = run_import(&a.file, &opts)?;
     for w in &imp.warnings {

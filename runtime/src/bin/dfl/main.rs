@@ -6,6 +6,7 @@ mod cli;
 mod design;
 mod eig;
 mod import_cmd;
+mod network_loadflow;
 mod reproduce;
 mod screen;
 mod sweep;
