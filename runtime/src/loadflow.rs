@@ -1251,6 +1251,61 @@ machines = [ { machine = "G", p_m_pu = 0.8, v_t_pu = 1.05 } ]
         assert!(!LinearForm::Auto.is_sparse(SPARSE_MIN_NODES - 1));
     }
 
+    /// Two machines close together, B holding a high voltage with little reactive
+    /// power to give, A a lower one: without limits A absorbs more than its `q_min`
+    /// allows and B gives more than its `q_max`. Both switch to PQ; with B on its limit
+    /// A's voltage falls below its set point, so A goes back to PV: only B ends on a
+    /// limit, A holds its voltage inside its limits.
+    #[test]
+    fn q_limits_switch_to_pq_and_back() {
+        let case = Case::from_toml_str(
+            r#"
+name = "q-limits"
+omega_0_rad_s = 314.159
+buses = [ { name = "B", kind = "terminal" }, { name = "A", kind = "terminal" }, { name = "INF", kind = "infinite" } ]
+lines = [ { name = "INF-B", from = "INF", to = "B", x_pu = 0.2 }, { name = "B-A", from = "B", to = "A", x_pu = 0.05 } ]
+infinite_bus = { bus = "INF", v_pu = 1.0 }
+
+[[machines]]
+name = "GB"
+bus = "B"
+model = "classical"
+q_max_mvar = 50.0
+
+[[machines]]
+name = "GA"
+bus = "A"
+model = "classical"
+q_min_mvar = -100.0
+
+[[operating_points]]
+name = "A"
+machines = [ { machine = "GB", p_m_pu = 0.5, v_t_pu = 1.1 }, { machine = "GA", p_m_pu = 0.2, v_t_pu = 1.0 } ]
+"#,
+        )
+        .unwrap();
+        case.validate().unwrap();
+        let op = case.operating_point("A").unwrap();
+        let free = Options {
+            q_limits: false,
+            ..Options::default()
+        };
+        let lf = solve_case(&case, op, &Stage::Intact, &free).unwrap();
+        assert!(
+            lf.machines[0].s.im > 0.5 && lf.machines[1].s.im < -1.0,
+            "{:?}",
+            lf.machines
+        );
+        let lf = solve_case(&case, op, &Stage::Intact, &Options::default()).unwrap();
+        assert_eq!(lf.q_limited.len(), 1, "{:?}", lf.q_limited);
+        assert_eq!(lf.q_limited[0].machine, "GB");
+        assert_relative_eq!(lf.machines[0].s.im, 0.5, epsilon = 1e-10);
+        assert!(lf.machines[0].v.norm() < 1.1);
+        assert_relative_eq!(lf.machines[1].v.norm(), 1.0, epsilon = 1e-12);
+        assert!(lf.machines[1].s.im > -1.0, "{:?}", lf.machines[1]);
+        assert!(lf.solution.max_mismatch < 1e-12);
+    }
+
     #[test]
     fn post_fault_network_solves() {
         let case = Case::default_study();

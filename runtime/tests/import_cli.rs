@@ -79,7 +79,7 @@ fn import_writes_a_case_that_loads_and_warns_on_stderr() {
 }
 
 #[test]
-fn case_flag_takes_raw_with_dyr_and_refuses_a_load_flow_only_import() {
+fn case_flag_takes_raw_with_dyr_and_runs_the_load_flow_of_a_load_flow_only_import() {
     let o = dfl()
         .args(["loadflow", "--json", "--case"])
         .arg(cases().join("wscc9/wscc9_gencls.raw"))
@@ -90,18 +90,59 @@ fn case_flag_takes_raw_with_dyr_and_refuses_a_load_flow_only_import() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["delta_deg"].as_array().unwrap().len(), 3);
+    // MATPOWER without dynamic data: the network's load flow runs, with the machines'
+    // P, Q, |V|; a dynamic command refuses the case with one message naming them.
     let o = dfl()
-        .args(["loadflow", "--case"])
+        .args(["loadflow", "--json", "--case"])
         .arg(cases().join("wscc9/wscc9_gencls.m"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let m = v["machines"].as_array().unwrap();
+    assert_eq!(m.len(), 3);
+    assert!((m[1]["p_mw"].as_f64().unwrap() - 163.0).abs() < 1e-9, "{v}");
+    assert!(
+        (m[1]["v_pu"].as_f64().unwrap() - 1.025).abs() < 1e-12,
+        "{v}"
+    );
+    assert_eq!(v["buses"].as_array().unwrap().len(), 9);
+    assert_eq!(v["q_limited"].as_array().unwrap().len(), 0);
+    let o = dfl()
+        .args(["simulate", "--case"])
+        .arg(cases().join("wscc9/wscc9_gencls.m"))
+        .args(["--fault-bus", "7", "--t1", "0.2"])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("machine data missing (the case is load-flow only)")
-            && err.contains("machine G2: no machine model"),
+        err.contains("3 of 3 machines have no dynamic data (load-flow sources only): G1, G2, G3")
+            && err.contains("--default-dynamics"),
         "{err}"
     );
+    // Reactive limits: IEEE 14's RAW (limits on) puts four machines on a limit, which
+    // `--no-q-limits` lifts.
+    let lf = |extra: &[&str]| {
+        let o = dfl()
+            .args(["loadflow", "--json", "--case"])
+            .arg(cases().join("ieee14/ieee14.raw"))
+            .arg("--dyr")
+            .arg(cases().join("ieee14/ieee14.dyr"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["q_limited"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|q| q["machine"].as_str().unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(lf(&[]), ["G2", "G3", "G6", "G8"]);
+    assert!(lf(&["--no-q-limits"]).is_empty());
 }
 
 #[test]

@@ -24,8 +24,7 @@ fn activsg2000() -> Imported {
 /// The file's stored bus voltages (VM p.u., VA deg) by bus name, parsed here from the
 /// `mpc.bus` matrix directly (columns `bus_i ... Vm Va`), independently of the importer.
 fn stored_voltages() -> Vec<(String, f64, f64)> {
-    let text =
-        std::fs::read_to_string(cases_dir().join("activsg2000/case_ACTIVSg2000.m")).unwrap();
+    let text = std::fs::read_to_string(cases_dir().join("activsg2000/case_ACTIVSg2000.m")).unwrap();
     let start = text.find("mpc.bus = [").unwrap();
     let end = start + text[start..].find("];").unwrap();
     text[start..end]
@@ -33,7 +32,13 @@ fn stored_voltages() -> Vec<(String, f64, f64)> {
         .skip(1)
         .filter_map(|l| {
             let c: Vec<&str> = l.trim().trim_end_matches(';').split_whitespace().collect();
-            (c.len() >= 9).then(|| (c[0].to_string(), c[7].parse().unwrap(), c[8].parse().unwrap()))
+            (c.len() >= 9).then(|| {
+                (
+                    c[0].to_string(),
+                    c[7].parse().unwrap(),
+                    c[8].parse().unwrap(),
+                )
+            })
         })
         .collect()
 }
@@ -60,7 +65,12 @@ fn mismatch_mw(case: &Case, net: &Network, v: &[Complex64]) -> (f64, f64, f64) {
         spec[k] -= Complex64::new(l.p_pu, l.q_pu);
     }
     let slack = net
-        .node_index(&case.machine(&case.slack.as_ref().unwrap().machine).unwrap().bus)
+        .node_index(
+            &case
+                .machine(&case.slack.as_ref().unwrap().machine)
+                .unwrap()
+                .bus,
+        )
         .unwrap();
     let (mut p, mut q) = (0.0_f64, 0.0_f64);
     let mut total = 0.0;
@@ -85,10 +95,16 @@ fn activsg2000_load_flow_matches_the_stored_solution_with_q_limits() {
     assert_eq!(case.machines_without_dynamics().len(), 432);
     assert_eq!(imp.missing.len(), 432);
     let text = imp.to_toml().unwrap();
-    assert!(!text.to_ascii_lowercase().contains("nan"), "NaN in the case");
+    assert!(
+        !text.to_ascii_lowercase().contains("nan"),
+        "NaN in the case"
+    );
     let back = Case::from_toml_str_checked(&text).unwrap_or_else(|e| panic!("{e}"));
     // (Debug form: the dynamic data not given are NaN in memory, and NaN != NaN.)
-    assert!(format!("{back:?}") == format!("{case:?}"), "round trip differs");
+    assert!(
+        format!("{back:?}") == format!("{case:?}"),
+        "round trip differs"
+    );
 
     let stored = stored_voltages();
     assert_eq!(stored.len(), 2000);
@@ -163,7 +179,11 @@ fn activsg2000_load_flow_matches_the_stored_solution_with_q_limits() {
     let dvm_free = stored
         .iter()
         .map(|(name, vm, _)| {
-            let b = lf.bus_voltages().into_iter().find(|b| &b.name == name).unwrap();
+            let b = lf
+                .bus_voltages()
+                .into_iter()
+                .find(|b| &b.name == name)
+                .unwrap();
             (b.v_pu - vm).abs()
         })
         .fold(0.0_f64, f64::max);
@@ -185,5 +205,81 @@ fn a_dynamic_study_refuses_a_load_flow_only_case_naming_its_machines() {
         "{text}"
     );
     assert!(text.contains(&imp.case.machines[0].name), "{text}");
-    assert!(text.contains("--dyr") && text.contains("--default-dynamics"), "{text}");
+    assert!(
+        text.contains("--dyr") && text.contains("--default-dynamics"),
+        "{text}"
+    );
+}
+
+fn three_bus(opts: &ImportOptions) -> Imported {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("import/tests/files/three_bus_as_distributed.m");
+    import_file(&path, opts).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A file as distributed (mBase = 0, an out-of-service generator, two generators on one
+/// bus, a series capacitor, parallel circuits, a phase-shifting tap) imports to a valid
+/// load-flow-only case; its load flow splits bus 2's reactive power as the file's Qg
+/// says, and `--default-dynamics` gives each machine the stated data of its fuel.
+#[test]
+fn a_file_as_distributed_imports_solves_and_splits_q_as_the_file() {
+    let imp = three_bus(&ImportOptions::default());
+    let w = imp.warnings.join("\n");
+    assert!(
+        w.contains("mBase = 0: not positive, the system base 100 MVA is used"),
+        "{w}"
+    );
+    assert!(
+        w.contains("generator at bus 2 id '2' is out of service"),
+        "{w}"
+    );
+    let case = &imp.case;
+    case.validate().unwrap();
+    assert_eq!(case.machines.len(), 3);
+    assert!(
+        case.lines.iter().any(|l| l.x_pu < 0.0),
+        "the series capacitor"
+    );
+    let op = case.operating_point("base").unwrap();
+    let lf = solve_case(case, op, &Stage::Intact, &Options::default()).unwrap();
+    assert!(lf.solution.max_mismatch < 1e-10);
+    // Bus 2: G2#1 (Qg 30 MVAr, mBase 0 -> 100 MVA) and G2#3 (Qg 5, mBase 50) share the
+    // bus's Q: each its own Qg and the rest by MVA base (100 : 50).
+    let (a, b) = (&lf.machines[1], &lf.machines[2]);
+    assert_eq!((a.name.as_str(), b.name.as_str()), ("G2#1", "G2#3"));
+    let total = (a.s.im + b.s.im) * 100.0;
+    let rest = total - (30.0 + 5.0);
+    assert!((a.s.im * 100.0 - (30.0 + rest * 100.0 / 150.0)).abs() < 1e-9);
+    assert!((b.s.im * 100.0 - (5.0 + rest * 50.0 / 150.0)).abs() < 1e-9);
+    println!(
+        "bus 2: Q = {total:.3} MVAr split {:.3} + {:.3}",
+        a.s.im * 100.0,
+        b.s.im * 100.0
+    );
+
+    let with = three_bus(&ImportOptions {
+        default_dynamics: Some(dfl_runtime::import::DefaultDynamics::OneAxis),
+        ..ImportOptions::default()
+    });
+    with.case.validate().unwrap();
+    with.case.require_dynamics().unwrap();
+    assert!(with.missing.is_empty());
+    let h: Vec<f64> = with.case.machines.iter().map(|m| m.h_s).collect();
+    assert_eq!(
+        h,
+        [4.0, 3.0, 4.0],
+        "coal, hydro, solar (the stated default)"
+    );
+    let text = with.to_toml().unwrap();
+    assert!(
+        text.contains("# DEFAULT DYNAMICS, ASSUMED, NOT DATA"),
+        "{text}"
+    );
+    assert!(
+        text.contains("stated default, a two-pole thermal unit"),
+        "{text}"
+    );
+    // The case with default dynamics initializes (a dynamic study can start).
+    let back = Case::from_toml_str_checked(&text).unwrap();
+    dfl_runtime::init::initialize(&back, "base").unwrap();
 }

@@ -62,8 +62,8 @@ const BAD: &[Bad] = &[
     Bad { key: "x_d_prime_pu", nth: 0, value: "0.0", field: "machines[0].x_d_prime_pu", shown: "0", says: "must be positive and finite (p.u.)" },
     Bad { key: "x_d_pu", nth: 1, value: "-1.0", field: "machines[1].x_d_pu", shown: "-1", says: "(p.u.)" },
     Bad { key: "t_do_prime_s", nth: 0, value: "-6.9", field: "machines[0].t_do_prime_s", shown: "-6.9", says: "must be positive and finite (s)" },
-    Bad { key: "x_pu", nth: 0, value: "0.0", field: "transformers[0].x_pu", shown: "0", says: "(p.u.)" },
-    Bad { key: "x_pu", nth: 3, value: "-0.53", field: "lines[1].x_pu", shown: "-0.53", says: "must be positive and finite (p.u.)" },
+    Bad { key: "x_pu", nth: 0, value: "0.0", field: "transformers[0].x_pu", shown: "0", says: "a zero series impedance (r_pu = x_pu = 0) is no branch" },
+    Bad { key: "x_pu", nth: 3, value: "nan", field: "lines[1].x_pu", shown: "NaN", says: "must be finite (p.u.)" },
     Bad { key: "lambda", nth: 0, value: "1.5", field: "faults[0].lambda", shown: "1.5", says: "[0, 1]" },
     Bad { key: "lambda", nth: 2, value: "-0.01", field: "faults[2].lambda", shown: "-0.01", says: "[0, 1]" },
     Bad { key: "t0_s", nth: 0, value: "-0.1", field: "faults[0].t0_s", shown: "-0.1", says: "(s)" },
@@ -198,9 +198,14 @@ fn parse_errors_name_line_and_key() {
         "{msg}"
     );
     // Missing required field.
+    // (The five dynamic data are all given or all left out: a load-flow-only machine.)
     let text = DEFAULT_CASE.replacen("h_s = 4.0\n", "", 1);
     let msg = Case::from_toml_str_checked(&text).unwrap_err().to_string();
-    assert!(msg.contains("h_s") && msg.contains("line "), "{msg}");
+    assert!(
+        msg.contains("machines[0].h_s = missing: give all of x_d_pu")
+            && msg.contains("or none (a load-flow-only machine)"),
+        "{msg}"
+    );
     // Not TOML at all.
     let msg = Case::from_toml_str_checked("[[machines]\nx = ")
         .unwrap_err()

@@ -33,10 +33,19 @@ struct Row {
 
 /// `mpc.NAME = value;` statements: scalars and strings as text, matrices as rows.
 enum Value {
-    Scalar { line: usize, text: String },
-    Matrix { line: usize, rows: Vec<Row> },
+    Scalar {
+        line: usize,
+        text: String,
+    },
+    Matrix {
+        line: usize,
+        rows: Vec<Row>,
+    },
     /// A cell array of strings (`mpc.genfuel = { 'coal'; ... };`), each with its line.
-    Cells { line: usize, items: Vec<(usize, String)> },
+    Cells {
+        line: usize,
+        items: Vec<(usize, String)>,
+    },
 }
 
 /// Removes a `%` comment (outside single-quoted strings).
@@ -535,9 +544,7 @@ pub fn parse_matpower(text: &str, file: &str) -> Result<Network, ImportError> {
         });
     }
     // The generators' fuel (MATPOWER's optional `mpc.genfuel`, one per gen row).
-    if let Some((_, Value::Cells { line, items })) =
-        st.iter().rev().find(|(n, _)| n == "genfuel")
-    {
+    if let Some((_, Value::Cells { line, items })) = st.iter().rev().find(|(n, _)| n == "genfuel") {
         if items.len() == net.generators.len() {
             for (g, (_, fuel)) in net.generators.iter_mut().zip(items) {
                 g.fuel = Some(fuel.clone());

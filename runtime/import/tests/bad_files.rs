@@ -144,3 +144,36 @@ fn matpower_wrong_column_count_and_non_number() {
         "cut.m:28: mpc.branch record: the file ends before this matrix's closing ']'"
     );
 }
+
+/// What distributed MATPOWER files carry reads as MATPOWER defines it: `mBase = 0` is
+/// the system base with a warning naming the line, the fuel of each generator from
+/// `mpc.genfuel`, a series capacitor's negative reactance kept.
+#[test]
+fn matpower_as_distributed_mbase_zero_fuel_series_capacitor() {
+    let text = include_str!("files/three_bus_as_distributed.m");
+    let net = parse_matpower(text, "three_bus_as_distributed.m").unwrap();
+    assert_eq!(net.generators[1].mbase_mva, 100.0);
+    let w: Vec<String> = net.warnings.iter().map(|w| w.to_string()).collect();
+    assert!(
+        w.iter().any(|w| w
+            .starts_with("three_bus_as_distributed.m:23: mpc.gen: generator at bus 2: mBase = 0")),
+        "{w:?}"
+    );
+    let fuels: Vec<Option<&str>> = net.generators.iter().map(|g| g.fuel.as_deref()).collect();
+    assert_eq!(
+        fuels,
+        [Some("coal"), Some("hydro"), Some("wind"), Some("solar")]
+    );
+    assert_eq!(net.branches[3].x, -0.02);
+    // A genfuel list of the wrong length is not used, with a warning.
+    let short = text.replace("\t'wind';\n", "");
+    let net = parse_matpower(&short, "short.m").unwrap();
+    assert!(net.generators.iter().all(|g| g.fuel.is_none()));
+    assert!(
+        net.warnings.iter().any(|w| w
+            .message
+            .contains("mpc.genfuel has 3 entries for 4 generators")),
+        "{:?}",
+        net.warnings
+    );
+}

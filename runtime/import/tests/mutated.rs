@@ -5,7 +5,11 @@
 use dfl_import::{ImportError, match_machines, parse_dyr, parse_matpower, parse_raw};
 use proptest::prelude::*;
 
-const FILES: [(&str, &str); 8] = [
+const FILES: [(&str, &str); 9] = [
+    (
+        "three_bus_as_distributed.m",
+        include_str!("files/three_bus_as_distributed.m"),
+    ),
     (
         "wscc9_gencls.raw",
         include_str!("../../cases/wscc9/wscc9_gencls.raw"),

@@ -346,7 +346,7 @@ impl Machine {
     pub const DYNAMIC_FIELDS: [&'static str; 5] =
         ["x_d_pu", "x_d_prime_pu", "t_do_prime_s", "h_s", "d_pu"];
 
-    /// The [`Machine::DYNAMIC_FIELDS`] with their values (NaN: not given).
+    /// The [`Machine::DYNAMIC_FIELDS`] with their values ([`NOT_GIVEN`]: not given).
     pub fn dynamic_data(&self) -> [(&'static str, f64); 5] {
         let f = Self::DYNAMIC_FIELDS;
         [
@@ -358,7 +358,7 @@ impl Machine {
         ]
     }
 
-    /// Whether the machine has dynamic data (any of [`Machine::DYNAMIC_FIELDS`] given;
+    /// Whether the machine has dynamic data (any of [`Machine::DYNAMIC_FIELDS`] a number;
     /// validation requires all of them then). Without: a load-flow source only.
     pub fn has_dynamics(&self) -> bool {
         self.dynamic_data().iter().any(|(_, x)| !x.is_nan())
@@ -878,10 +878,19 @@ fn is_default<T: Default + PartialEq>(x: &T) -> bool {
 fn one() -> usize {
     1
 }
-/// A dynamic datum not written in the case file (a load-flow-only machine).
-fn not_given() -> f64 {
-    f64::NAN
+/// A dynamic datum not written in the case file (a load-flow-only machine): a NaN of
+/// its own payload, so that validation tells it from a `nan` written in the file.
+pub const NOT_GIVEN: f64 = f64::from_bits(0x7ff8_0000_0000_d1f1);
+
+/// Whether `x` is [`NOT_GIVEN`].
+pub fn is_not_given_value(x: f64) -> bool {
+    x.to_bits() == NOT_GIVEN.to_bits()
 }
+
+fn not_given() -> f64 {
+    NOT_GIVEN
+}
+/// Never written: not given, or NaN (no NaN in a written case).
 fn is_not_given(x: &f64) -> bool {
     x.is_nan()
 }

@@ -488,7 +488,7 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
 }
 
 fn machine_data(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Machine {
-    let nan = f64::NAN;
+    let nan = crate::case::NOT_GIVEN;
     let Some(d) = d else {
         return Machine {
             name: name.to_string(),

@@ -94,7 +94,15 @@ pub struct CaseOpt {
 }
 
 impl CaseOpt {
+    /// The case for a dynamic study: refused when some machine has no dynamic data.
     pub fn load(&self) -> Result<Case> {
+        let case = self.load_any()?;
+        case.require_dynamics()?;
+        Ok(case)
+    }
+
+    /// The case, with or without dynamic data (the load flow needs none).
+    pub fn load_any(&self) -> Result<Case> {
         let mut case = match &self.case {
             Some(p) => crate::import_cmd::load_case(p, self.dyr.as_deref())?,
             None => Case::default_study(),
@@ -552,7 +560,7 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
             _ => return Ok(0),
         }
     }
-    let case = a.case.load()?;
+    let case = a.case.load_any()?;
     case.validate()?;
     println!(
         "case {}: {} buses, {} lines, {} machines, operating points: {}",
@@ -570,7 +578,7 @@ fn cmd_case(a: CaseArgs) -> Result<i32> {
 }
 
 fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
-    let loaded = a.case.load()?;
+    let loaded = a.case.load_any()?;
     note_override(&loaded, a.plant);
     let plant_name = dfl_runtime::scenario::plant_name(&loaded, a.plant);
     let op_name = match &a.op {

@@ -134,8 +134,9 @@ pub fn cmd_import(a: ImportArgs) -> Result<i32> {
 }
 
 /// `--case FILE [--dyr F]`: a TOML case, or a `.m`/`.raw` file imported on the fly (its
-/// warnings on stderr). A load-flow-only import (machine data missing) is refused with
-/// the list of what is missing.
+/// warnings on stderr). A load-flow-only import (machine data missing) is a case like
+/// any other: `dfl loadflow` runs on it, the dynamic commands refuse it
+/// (`Case::require_dynamics`).
 pub fn load_case(path: &Path, dyr: Option<&Path>) -> Result<Case> {
     if !dfl_runtime::import::is_importable(path) {
         if dyr.is_some() {
@@ -153,13 +154,6 @@ pub fn load_case(path: &Path, dyr: Option<&Path>) -> Result<Case> {
     let imp = run_import(path, &opts)?;
     for w in &imp.warnings {
         eprintln!("warning: {w}");
-    }
-    if !imp.missing.is_empty() {
-        return Err(bad(format!(
-            "{}: machine data missing (the case is load-flow only):\n  {}",
-            path.display(),
-            imp.missing.join("\n  ")
-        )));
     }
     Ok(imp.case)
 }

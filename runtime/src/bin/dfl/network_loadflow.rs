@@ -45,9 +45,11 @@ pub fn print_network_load_flow(case: &Case, op: &str, json: bool) -> Result<i32>
         );
     }
     let buses = lf.bus_voltages();
-    let (lo, hi) = buses.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x.v_pu), b.max(x.v_pu))
-    });
+    let (lo, hi) = buses
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x.v_pu), b.max(x.v_pu))
+        });
     println!(
         "{} buses: |V| from {lo:.4} to {hi:.4} p.u.; slack {:.3} MW, {:.3} MVAr (--json for every bus)",
         buses.len(),

@@ -58,7 +58,7 @@ impl Case {
                 continue;
             }
             for (field, x) in m.dynamic_data() {
-                if x.is_nan() {
+                if super::is_not_given_value(x) {
                     v.push(
                         &format!("{p}.{field}"),
                         "missing",
@@ -79,7 +79,7 @@ impl Case {
 fn check_dynamics(v: &mut Validator, p: &str, m: &super::Machine) {
     for (field, x) in m.dynamic_data() {
         match field {
-            _ if x.is_nan() => {}
+            _ if super::is_not_given_value(x) => {}
             "d_pu" => v.non_negative(&format!("{p}.{field}"), x),
             _ => v.positive(&format!("{p}.{field}"), x),
         }
