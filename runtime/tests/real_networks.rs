@@ -123,7 +123,7 @@ fn activsg2000_load_flow_matches_the_stored_solution_with_q_limits() {
     assert!(p_mm < 0.06 && q_mm < 0.06, "{p_mm} MW, {q_mm} MVAr");
 
     let lf = solve_case(case, op, &Stage::Intact, &Options::default()).unwrap();
-    let (mut dvm, mut dva) = (0.0_f64, 0.0_f64);
+    let mut dvm = 0.0_f64;
     let solved = lf.bus_voltages();
     let slack = &case.slack.as_ref().unwrap().machine;
     let slack_bus = &case.machine(slack).unwrap().bus;

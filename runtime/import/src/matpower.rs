@@ -453,7 +453,7 @@ pub fn parse_matpower(text: &str, file: &str) -> Result<Network, ImportError> {
         // mBase is information only to MATPOWER's load flow; 0 (as some distributed
         // files have) is the system base.
         let mut mbase_mva = c.num(6)?;
-        if !(mbase_mva > 0.0) {
+        if mbase_mva.is_nan() || mbase_mva <= 0.0 {
             net.warnings.push(crate::Warning {
                 file: file.to_string(),
                 line: row.line,

@@ -378,7 +378,7 @@ fn read_generator(net: &mut Network, rec: &Record) -> Result<(), ImportError> {
         ));
     }
     let mut mbase_mva = rec.num_or(8, "MBASE", net.base_mva)?;
-    if !(mbase_mva > 0.0) {
+    if mbase_mva.is_nan() || mbase_mva <= 0.0 {
         net.warnings.push(Warning {
             file: rec.file.to_string(),
             line: rec.line,
