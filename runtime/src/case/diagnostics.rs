@@ -63,7 +63,7 @@ pub enum CaseError {
         issues: Vec<Issue>,
     },
     /// No name was given and the case has several candidates.
-    #[error("the case has several {kind}s ({known}): name one (--op)")]
+    #[error("the case has several {kind}s ({known}): name one")]
     Ambiguous {
         /// What was looked up (`operating point`).
         kind: &'static str,
@@ -83,8 +83,8 @@ pub enum CaseError {
     /// A dynamic study of a case whose machines (some or all) are load-flow sources only.
     #[error(
         "{} of {total} machines have no dynamic data (load-flow sources only): {}; \
-         a dynamic study needs them: import with a DYR file (`dfl case import FILE --dyr F.dyr`) \
-         or with stated typical data (`dfl case import FILE --default-dynamics classical|one-axis`), \
+         a dynamic study needs them: import the network with a DYR file's machine records, \
+         or with the import's stated default dynamics (docs/import.md), \
          or write x_d_pu, x_d_prime_pu, t_do_prime_s, h_s, d_pu for each",
         machines.len(),
         list_some(machines)

@@ -1,7 +1,6 @@
 //! `dfl loadflow` on the network alone: for a case whose machines (some or all) have
 //! no dynamic data, the bus voltages and each machine's terminal power; for every case,
-//! the machines that ended on a reactive limit. Kept apart from `cli.rs` so that moving
-//! the CLI moves this file whole.
+//! the machines that ended on a reactive limit.
 
 use dfl_runtime::case::Case;
 use dfl_runtime::error::Result;
@@ -10,7 +9,7 @@ use dfl_runtime::loadflow::{CaseLoadFlow, Options};
 
 fn solve(case: &Case, op: &str) -> Result<CaseLoadFlow> {
     network_load_flow(case, op, &Options::default())
-        .map_err(|e| crate::cli::bad(format!("operating point {op}: {e}")))
+        .map_err(|e| crate::args::bad(format!("operating point {op}: {e}")))
 }
 
 /// The network's load flow of `case` at `op`: JSON (`--json`) or a table of the machines
@@ -18,7 +17,7 @@ fn solve(case: &Case, op: &str) -> Result<CaseLoadFlow> {
 pub fn print_network_load_flow(case: &Case, op: &str, json: bool) -> Result<i32> {
     let lf = solve(case, op)?;
     if json {
-        crate::cli::print_json(&network_json(case, &lf));
+        crate::out::print_json(&network_json(case, &lf));
         return Ok(0);
     }
     let without = case.machines_without_dynamics().len();
