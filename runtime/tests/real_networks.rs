@@ -206,9 +206,10 @@ fn a_dynamic_study_refuses_a_load_flow_only_case_naming_its_machines() {
     );
     assert!(text.contains(&imp.case.machines[0].name), "{text}");
     assert!(
-        text.contains("--dyr") && text.contains("--default-dynamics"),
+        text.contains("a DYR file's machine records") && text.contains("stated default dynamics"),
         "{text}"
     );
+    assert!(!text.contains("--"), "the library names no flags: {text}");
 }
 
 fn three_bus(opts: &ImportOptions) -> Imported {
