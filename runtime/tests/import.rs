@@ -190,6 +190,26 @@ fn matpower_without_dyr_is_load_flow_only_and_names_what_is_missing() {
         let lf = solve_case(&m.case, op, &Stage::Intact, &Options::default()).unwrap();
         assert!(lf.solution.max_mismatch < 1e-10, "{net}");
         assert!(lf.q_limited.is_empty(), "{net}: {:?}", lf.q_limited);
+        // --default-dynamics: the GENCLS records keep their H and D, x'_d is the stated
+        // default; the case initializes.
+        let opts = ImportOptions {
+            dyr: Some(cases_dir().join(dyr)),
+            default_dynamics: Some(dfl_runtime::import::DefaultDynamics::Classical),
+            ..ImportOptions::default()
+        };
+        let d = import_file(&cases_dir().join(net), &opts).unwrap();
+        assert!(d.missing.is_empty());
+        let raw = import(&net.replace(".m", ".raw"), Some(dyr));
+        for (a, b) in d.case.machines.iter().zip(&raw.case.machines) {
+            assert_eq!((a.h_s, a.d_pu), (b.h_s, b.d_pu), "{net}: {}", a.name);
+            assert_eq!(a.x_d_prime_pu, 0.3);
+        }
+        assert!(
+            d.assumed[0].contains("H and D from the GENCLS record"),
+            "{:?}",
+            d.assumed
+        );
+        dfl_runtime::init::initialize(&d.case, "base").unwrap();
     }
     // --frequency for MATPOWER.
     let dir = cases_dir();

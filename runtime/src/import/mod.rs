@@ -336,8 +336,9 @@ pub fn convert(
     let dyr_file = dyr.map(|d| d.file.as_str());
     let mut machines = Vec::new();
     let mut setpoints = Vec::new();
-    // Default dynamics given, per kind: (typical data, stated default?, machines).
-    let mut assumed: Vec<(defaults::Typical, bool, Vec<String>)> = Vec::new();
+    // Default dynamics given, per kind: (typical data, stated default?, H and D from a
+    // GENCLS record?, machines).
+    let mut assumed: Vec<(defaults::Typical, bool, bool, Vec<String>)> = Vec::new();
     for ((g, &k), name) in in_service.iter().zip(&gens).zip(&machine_names) {
         let rec = by_gen[k].and_then(|i| dyr.map(|d| &d.machines[i]));
         let mapped = map_machine(name, g, rec, opts.detailed_as, dyr_file);
@@ -358,9 +359,31 @@ pub fn convert(
         if let (None, Some(model)) = (&data, opts.default_dynamics) {
             let (t, stated) = defaults::typical_for(g.fuel.as_deref());
             defaults::apply(&mut m, model, &t);
-            match assumed.iter_mut().find(|a| a.0 == t && a.1 == stated) {
-                Some(a) => a.2.push(name.clone()),
-                None => assumed.push((t, stated, vec![name.clone()])),
+            // A GENCLS record without x'_d (a MATPOWER network): its own H and D.
+            let gencls = match rec.map(|r| (&r.model, r.line)) {
+                Some((dfl_import::MachineModel::Gencls(c), line)) => {
+                    if !(c.h > 0.0 && c.h.is_finite() && c.d >= 0.0) {
+                        return Err(ConvertError::Machine(format!(
+                            "{}:{line}: GENCLS record for bus {} id '{}' (machine {name}): H = {}, D = {}: H must be > 0, D >= 0",
+                            dyr_file.unwrap_or("dyr"),
+                            g.bus,
+                            g.id,
+                            c.h,
+                            c.d
+                        )));
+                    }
+                    m.h_s = c.h;
+                    m.d_pu = c.d;
+                    true
+                }
+                _ => false,
+            };
+            match assumed
+                .iter_mut()
+                .find(|a| a.0 == t && a.1 == stated && a.2 == gencls)
+            {
+                Some(a) => a.3.push(name.clone()),
+                None => assumed.push((t, stated, gencls, vec![name.clone()])),
             }
         }
         if opts.no_q_limits {
@@ -445,21 +468,26 @@ pub fn convert(
     };
     let assumed = assumed
         .into_iter()
-        .map(|(t, stated, names)| {
+        .map(|(t, stated, gencls, names)| {
             let what = if stated {
                 "no fuel a synchronous unit has (none given, wind, solar): the stated default, a"
             } else {
                 "by fuel: a"
             };
+            let h = if gencls {
+                "H and D from the GENCLS record".to_string()
+            } else {
+                format!("H = {} s, D = 0", t.h_s)
+            };
             let data = match opts.default_dynamics {
                 Some(DefaultDynamics::OneAxis) => format!(
-                    "H = {} s, x_d = x_q = {}, x'_d = {}, T'do = {} s",
-                    t.h_s, t.x_d_pu, t.x_d_prime_pu, t.t_do_prime_s
+                    "{h}, x_d = x_q = {}, x'_d = {}, T'do = {} s",
+                    t.x_d_pu, t.x_d_prime_pu, t.t_do_prime_s
                 ),
-                _ => format!("H = {} s, x'_d = {}", t.h_s, t.x_d_prime_pu),
+                _ => format!("{h}, x'_d = {}", t.x_d_prime_pu),
             };
             format!(
-                "{model_name}, {what} {}: {data}, D = 0 on the machine's mva_base ({} machines): {}",
+                "{model_name}, {what} {}: {data} on the machine's mva_base ({} machines): {}",
                 t.kind,
                 names.len(),
                 names.join(", ")
