@@ -11,6 +11,7 @@
 //! case is then load-flow only, the missing numbers are NaN and validation names them).
 
 pub mod components;
+pub mod defaults;
 pub mod machines;
 pub mod names;
 
@@ -22,6 +23,7 @@ use crate::case::{
     Bus, BusKind, Case, Controller, Line, Load, LoadModel, Machine, MachineSetpoint, ModelKind,
     OperatingPoint, Simulation, SlackMachine, Stability, Transformer,
 };
+pub use defaults::DefaultDynamics;
 pub use machines::DetailedAs;
 use machines::{MachineData, Model, map_machine};
 
@@ -49,6 +51,12 @@ pub struct ImportOptions {
     /// (`--no-components`; each is warned about): by default each record of the
     /// component library becomes the machine's `exciter`, `governor` or `stabilizer`.
     pub no_components: bool,
+    /// Leave the generators' reactive limits out of the case (`--no-q-limits`): its
+    /// load flow then holds every PV bus's voltage, as ANDES's does by default.
+    pub no_q_limits: bool,
+    /// Stated typical dynamics for the machines without data (`--default-dynamics`;
+    /// [`defaults`]); without it they stay load-flow sources.
+    pub default_dynamics: Option<DefaultDynamics>,
 }
 
 /// The `--controller` file: one `[controller]` table.
@@ -71,6 +79,9 @@ pub struct Imported {
     /// The leading comment lines of the `--controller` file (where its weights and
     /// limits come from), repeated in the written case's header.
     pub controller_notes: Vec<String>,
+    /// The machines given stated default dynamics ([`ImportOptions::default_dynamics`]),
+    /// one line per kind of unit: the values, their source, the machines.
+    pub assumed: Vec<String>,
 }
 
 /// An import failure: a parse error (file, line, field, value) or a network the case
@@ -325,6 +336,9 @@ pub fn convert(
     let dyr_file = dyr.map(|d| d.file.as_str());
     let mut machines = Vec::new();
     let mut setpoints = Vec::new();
+    // Default dynamics given, per kind: (typical data, stated default?, H and D from a
+    // GENCLS record?, machines).
+    let mut assumed: Vec<(defaults::Typical, bool, bool, Vec<String>)> = Vec::new();
     for ((g, &k), name) in in_service.iter().zip(&gens).zip(&machine_names) {
         let rec = by_gen[k].and_then(|i| dyr.map(|d| &d.machines[i]));
         let mapped = map_machine(name, g, rec, opts.detailed_as, dyr_file);
@@ -335,16 +349,54 @@ pub fn convert(
         let data = match mapped.data {
             Ok(d) => Some(d),
             Err(m) => {
-                missing.extend(m);
+                if opts.default_dynamics.is_none() {
+                    missing.extend(m);
+                }
                 None
             }
         };
-        machines.push(machine(name, g, data.as_ref()));
+        let mut m = machine(name, g, data.as_ref());
+        if let (None, Some(model)) = (&data, opts.default_dynamics) {
+            let (t, stated) = defaults::typical_for(g.fuel.as_deref());
+            defaults::apply(&mut m, model, &t);
+            // A GENCLS record without x'_d (a MATPOWER network): its own H and D.
+            let gencls = match rec.map(|r| (&r.model, r.line)) {
+                Some((dfl_import::MachineModel::Gencls(c), line)) => {
+                    if !(c.h > 0.0 && c.h.is_finite() && c.d >= 0.0) {
+                        return Err(ConvertError::Machine(format!(
+                            "{}:{line}: GENCLS record for bus {} id '{}' (machine {name}): H = {}, D = {}: H must be > 0, D >= 0",
+                            dyr_file.unwrap_or("dyr"),
+                            g.bus,
+                            g.id,
+                            c.h,
+                            c.d
+                        )));
+                    }
+                    m.h_s = c.h;
+                    m.d_pu = c.d;
+                    true
+                }
+                _ => false,
+            };
+            match assumed
+                .iter_mut()
+                .find(|a| a.0 == t && a.1 == stated && a.2 == gencls)
+            {
+                Some(a) => a.3.push(name.clone()),
+                None => assumed.push((t, stated, gencls, vec![name.clone()])),
+            }
+        }
+        if opts.no_q_limits {
+            m.q_max_mvar = None;
+            m.q_min_mvar = None;
+        }
+        machines.push(m);
         setpoints.push(MachineSetpoint {
             machine: name.clone(),
             p_m_pu: pu(g.pg_mw, base),
             v_t_pu: g.vg_pu,
             delta_deg: None,
+            q_pu: Some(pu(g.qg_mvar, base)),
         });
     }
     if let Some(d) = dyr {
@@ -410,26 +462,69 @@ pub fn convert(
             ..Stability::default()
         },
     };
+    let model_name = match opts.default_dynamics {
+        Some(DefaultDynamics::OneAxis) => "one-axis",
+        _ => "classical",
+    };
+    let assumed = assumed
+        .into_iter()
+        .map(|(t, stated, gencls, names)| {
+            let what = if stated {
+                "no fuel a synchronous unit has (none given, wind, solar): the stated default, a"
+            } else {
+                "by fuel: a"
+            };
+            let h = if gencls {
+                "H and D from the GENCLS record".to_string()
+            } else {
+                format!("H = {} s, D = 0", t.h_s)
+            };
+            let data = match opts.default_dynamics {
+                Some(DefaultDynamics::OneAxis) => format!(
+                    "{h}, x_d = x_q = {}, x'_d = {}, T'do = {} s",
+                    t.x_d_pu, t.x_d_prime_pu, t.t_do_prime_s
+                ),
+                _ => format!("{h}, x'_d = {}", t.x_d_prime_pu),
+            };
+            format!(
+                "{model_name}, {what} {}: {data} on the machine's mva_base ({} machines): {}",
+                t.kind,
+                names.len(),
+                names.join(", ")
+            )
+        })
+        .collect();
     Ok(Imported {
         case,
         warnings,
         missing,
         sources,
         controller_notes: Vec::new(),
+        assumed,
     })
 }
 
-/// The case's machine record. Missing data are NaN (validation names them).
+/// The case's machine record; without data `d`, a load-flow source (no dynamic data,
+/// none written). Reactive limits from the generator record where it has them.
 fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Machine {
-    let nan = f64::NAN;
+    let m = machine_data(name, g, d);
+    Machine {
+        q_max_mvar: g.qmax_mvar.is_finite().then_some(g.qmax_mvar),
+        q_min_mvar: g.qmin_mvar.is_finite().then_some(g.qmin_mvar),
+        ..m
+    }
+}
+
+fn machine_data(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Machine {
+    let nan = crate::case::NOT_GIVEN;
     let Some(d) = d else {
         return Machine {
             name: name.to_string(),
             bus: names::bus_name(g.bus),
             model: ModelKind::Classical,
             x_d_pu: nan,
-            x_d_prime_pu: g.zsource.map_or(nan, |z| z.1),
-            r_a_pu: g.zsource.map_or(0.0, |z| z.0),
+            x_d_prime_pu: nan,
+            r_a_pu: 0.0,
             x_q_pu: None,
             x_q_prime_pu: None,
             t_do_prime_s: nan,
@@ -445,6 +540,8 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             s_1_2: None,
             x_ad_pu: None,
             mva_base: Some(g.mbase_mva),
+            q_max_mvar: None,
+            q_min_mvar: None,
             exciter: None,
             governor: None,
             stabilizer: None,
@@ -477,6 +574,8 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             s_1_2: None,
             x_ad_pu: None,
             mva_base: Some(d.mbase_mva),
+            q_max_mvar: None,
+            q_min_mvar: None,
             exciter: None,
             governor: None,
             stabilizer: None,
@@ -508,6 +607,8 @@ fn machine(name: &str, g: &dfl_import::Generator, d: Option<&MachineData>) -> Ma
             s_1_2: d.sub.as_ref().map(|s| s.s_1_2),
             x_ad_pu: None,
             mva_base: Some(d.mbase_mva),
+            q_max_mvar: None,
+            q_min_mvar: None,
             exciter: None,
             governor: None,
             stabilizer: None,
@@ -556,8 +657,20 @@ impl Imported {
                 s.push_str(&format!("#  {n}\n"));
             }
         }
+        if !self.assumed.is_empty() {
+            s.push_str(
+                "# DEFAULT DYNAMICS, ASSUMED, NOT DATA (`--default-dynamics`; typical values,\n\
+                 # docs/import.md \"Default dynamics\"): the source has no dynamic data for\n",
+            );
+            for a in &self.assumed {
+                s.push_str(&format!("#   {a}\n"));
+            }
+        }
         if !self.missing.is_empty() {
-            s.push_str("# LOAD-FLOW ONLY: machine data missing (written as nan):\n");
+            s.push_str(
+                "# LOAD-FLOW ONLY: machines without dynamic data (PV sources in the load flow;\n\
+                 # the dynamic commands refuse the case until they have data):\n",
+            );
             for m in &self.missing {
                 s.push_str(&format!("#   {m}\n"));
             }

@@ -25,10 +25,26 @@ pub struct CaseOpt {
     /// case's controller.
     #[arg(long = "controller", value_name = "F")]
     pub controller: Option<PathBuf>,
+    /// Lift the machines' reactive limits (`q_max_mvar`, `q_min_mvar`): every PV bus
+    /// holds its voltage in the load flow whatever its reactive power.
+    #[arg(long)]
+    pub no_q_limits: bool,
 }
 
 impl CaseOpt {
+    /// The case for a dynamic study: refused when some machine has no dynamic data.
     pub fn load(&self) -> Result<Case> {
+        let case = self.load_any()?;
+        case.require_dynamics().map_err(|e| {
+            bad(format!(
+                "{e}\n(dfl case import FILE --dyr F.dyr, or dfl case import FILE --default-dynamics classical|one-axis)"
+            ))
+        })?;
+        Ok(case)
+    }
+
+    /// The case, with or without dynamic data (the load flow needs none).
+    pub fn load_any(&self) -> Result<Case> {
         let mut case = match &self.case {
             Some(p) => crate::import_cmd::load_case(p, self.dyr.as_deref())?,
             None => Case::default_study(),
@@ -36,6 +52,9 @@ impl CaseOpt {
         if let Some(p) = &self.controller {
             dfl_runtime::import::apply_controller_file(&mut case, p)
                 .map_err(|e| bad(e.to_string()))?;
+        }
+        if self.no_q_limits {
+            case = case.without_q_limits();
         }
         Ok(case)
     }

@@ -62,7 +62,7 @@ pub fn cmd_case(a: CaseArgs) -> Result<i32> {
             _ => return Ok(0),
         }
     }
-    let case = a.case.load()?;
+    let case = a.case.load_any()?;
     case.validate()?;
     println!(
         "case {}: {} buses, {} lines, {} machines, operating points: {}",

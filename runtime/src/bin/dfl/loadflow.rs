@@ -25,12 +25,16 @@ pub struct LoadflowArgs {
 }
 
 pub fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
-    let loaded = a.case.load()?;
+    let loaded = a.case.load_any()?;
     note_override(&loaded, a.plant);
     let plant_name = dfl_runtime::scenario::plant_name(&loaded, a.plant);
     let op_name = op_name(&loaded, &a.op)?;
-    let v = study::loadflow_report(&loaded, &op_name, a.plant, &flag)?;
+    if !loaded.machines_without_dynamics().is_empty() {
+        return crate::network_loadflow::print_network_load_flow(&loaded, &op_name, a.json);
+    }
+    let mut v = study::loadflow_report(&loaded, &op_name, a.plant, &flag)?;
     if a.json {
+        v["q_limited"] = crate::network_loadflow::q_limited(&loaded, &op_name)?;
         print_json(&v);
         return Ok(0);
     }
@@ -78,5 +82,6 @@ pub fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     } else {
         println!("angles in the load flow's frame (the slack machine's bus at its given angle)");
     }
+    crate::network_loadflow::print_q_limits_of(&loaded, &op_name)?;
     Ok(0)
 }

@@ -10,6 +10,7 @@ mod eig;
 mod import_cmd;
 mod loadflow;
 mod lq;
+mod network_loadflow;
 mod out;
 mod reproduce;
 mod screen;
