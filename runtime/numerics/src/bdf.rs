@@ -1,7 +1,7 @@
 //! Variable-step, variable-order (1–5) backward differentiation formulas for
 //! semi-explicit index-1 DAEs `M y' = F(t, y)`, `M = diag(1, …, 1, 0, …, 0)`: the problem
 //! class, the [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`]
-//! and [`EventInfo`] semantics of [`crate::radau5`] (read its module docs: output grids
+//! and [`EventInfo`] semantics of [`crate::problem`] (read its module docs: output grids
 //! across piecewise calls, events, consistent restarts). Each `integrate` call restarts
 //! the method at order 1 (a call boundary is where the caller switches the system).
 //!
@@ -83,11 +83,13 @@
 //! at the start of each `integrate` call).
 
 use crate::events::EventTracker;
-use crate::linsolve::{JacobianError, LinearSolver};
-use crate::radau5::{
-    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Stats,
-    Tolerance, UROUND, starting_step, validate_options,
+use crate::init::{self, jacobian as jacobian_at};
+use crate::linsolve::LinearSolver;
+use crate::problem::{
+    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
+    OutputGrid, Stats, Tolerance, UROUND, validate_options,
 };
+use crate::start;
 use crate::timing::{Part, Timings, tick};
 
 /// Highest order.
@@ -276,25 +278,6 @@ fn roots_in_unit(c: &[f64], out: &mut [f64; 8]) -> usize {
     count
 }
 
-/// `J` at `(t, y)` into the linear solver; counted.
-fn jacobian_at<Y: DaeSystem + ?Sized>(
-    lin: &mut LinearSolver,
-    stats: &mut Stats,
-    sys: &mut Y,
-    t: f64,
-    y: &[f64],
-    h: f64,
-) -> Result<(), IntegratorError> {
-    stats.jacobian_evals += 1;
-    match lin.jacobian(sys, t, y) {
-        Ok(()) => Ok(()),
-        Err(JacobianError::System(source)) => Err(IntegratorError::System { t, h, source }),
-        Err(JacobianError::NonFinite(component)) => {
-            Err(IntegratorError::NonFinite { t, h, component })
-        }
-    }
-}
-
 /// Variable-order BDF (NDF) integrator workspace for systems of a fixed size (create
 /// once, reuse for any number of [`Bdf::integrate`] calls; each call restarts the method
 /// at order 1).
@@ -332,9 +315,6 @@ pub struct Bdf {
     h_next: Option<f64>,
     stats: Stats,
     ev: EventTracker,
-    /// Time the factorizations, solves and event location ([`crate::timing`]).
-    timing: bool,
-    timings: Timings,
 }
 
 /// The step loop's state during one [`Bdf::integrate`] call.
@@ -410,8 +390,6 @@ impl Bdf {
             h_next: None,
             stats: Stats::default(),
             ev: EventTracker::default(),
-            timing: false,
-            timings: Timings::default(),
         };
         s.set_options(opts)?;
         Ok(s)
@@ -461,13 +439,13 @@ impl Bdf {
     /// Start timing the factorizations, solves and event location (`true`, the totals
     /// reset) or stop timing (`false`, the default). See [`crate::timing`].
     pub fn set_timing(&mut self, on: bool) {
-        self.timing = on;
-        self.timings = Timings::default();
+        self.lin.timing = on;
+        self.lin.timings = Timings::default();
     }
 
     /// The totals timed since [`Bdf::set_timing`] (all zero when off).
     pub fn timings(&self) -> Timings {
-        self.timings
+        self.lin.timings
     }
 
     /// Counters since construction or [`Bdf::reset_stats`] (`lu_factorizations` counts
@@ -525,25 +503,12 @@ impl Bdf {
 
     /// Events fired at the time returned by the last [`Bdf::integrate`] call, sorted by
     /// index (empty if that call returned no event).
-    pub fn fired_events(&self) -> &[crate::radau5::EventInfo] {
+    pub fn fired_events(&self) -> &[EventInfo] {
         self.ev.fired()
     }
 
-    fn check_system<Y: DaeSystem + ?Sized>(&self, sys: &Y) -> Result<(), IntegratorError> {
-        if sys.n() != self.n || sys.n_diff() != self.n_diff {
-            return Err(IntegratorError::InvalidInput(format!(
-                "system has n = {}, n_diff = {}, workspace has n = {}, n_diff = {}",
-                sys.n(),
-                sys.n_diff(),
-                self.n,
-                self.n_diff
-            )));
-        }
-        Ok(())
-    }
-
-    /// Make the algebraic components of `y` consistent at `t`: the Newton iteration of
-    /// [`crate::radau5::Radau5::solve_algebraic`] (dense or sparse by the system).
+    /// Make the algebraic components of `y` consistent at `t`: the shared Newton
+    /// iteration of [`crate::init`] (dense or sparse by the system), as for every method.
     pub fn solve_algebraic<Y: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut Y,
@@ -551,87 +516,19 @@ impl Bdf {
         y: &mut [f64],
         opts: &ConsistencyOptions,
     ) -> Result<usize, IntegratorError> {
-        self.check_system(sys)?;
-        if y.len() != self.n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {}",
-                y.len(),
-                self.n
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t,
-                h: 0.0,
-                component: i,
-            });
-        }
-        let (n, nd) = (self.n, self.n_diff);
-        if nd == n {
-            return Ok(0);
-        }
-        self.lin
-            .prepare(sys)
-            .map_err(IntegratorError::InvalidInput)?;
-        let sys_err = |source| IntegratorError::System { t, h: 0.0, source };
-        let mut step_converged = false;
-        for iter in 0..=opts.max_iter {
-            sys.residual(t, y, &mut self.tmp).map_err(sys_err)?;
-            self.stats.rhs_evals += 1;
-            if let Some(i) = self.tmp.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: i,
-                });
-            }
-            let (mut rmax, mut worst) = (0.0, nd);
-            for i in nd..n {
-                if self.tmp[i].abs() > rmax {
-                    rmax = self.tmp[i].abs();
-                    worst = i;
-                }
-            }
-            if rmax <= opts.residual_tol || step_converged {
-                return Ok(iter);
-            }
-            if iter == opts.max_iter {
-                return Err(IntegratorError::ConsistencyFailure {
-                    t,
-                    component: worst,
-                    residual: rmax,
-                });
-            }
-            jacobian_at(&mut self.lin, &mut self.stats, sys, t, y, 0.0)?;
-            self.stats.lu_factorizations += 1;
-            self.lin
-                .factor_algebraic()
-                .map_err(|component| IntegratorError::SingularMatrix {
-                    t,
-                    h: 0.0,
-                    component,
-                })?;
-            self.lin.solve_algebraic(&mut self.tmp);
-            step_converged = true;
-            for (yi, &d) in y[nd..].iter_mut().zip(&self.tmp[nd..]) {
-                *yi -= d;
-                if d.abs() > opts.step_tol * (1.0 + yi.abs()) {
-                    step_converged = false;
-                }
-            }
-            if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: i,
-                });
-            }
-        }
-        unreachable!("loop returns at iter == max_iter")
+        init::solve_algebraic(
+            &mut self.lin,
+            &mut self.stats,
+            sys,
+            t,
+            y,
+            opts,
+            &mut self.tmp,
+        )
     }
 
     /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`): the contract of
-    /// [`crate::radau5::Radau5::integrate`] (output points, stops, events, the state
+    /// [`crate::problem`] (output points, stops, events, the state
     /// returned in `y`).
     #[allow(clippy::needless_range_loop)] // component loops over several buffers
     pub fn integrate<Y, O>(
@@ -685,9 +582,7 @@ impl Bdf {
                 };
                 if fresh {
                     self.stats.lu_factorizations += 1;
-                    let tk = tick(self.timing);
                     let factored = self.lin.factor_real(1.0 / c);
-                    self.timings.add(tk, Part::Factor);
                     if let Err(comp) = factored {
                         st.c_lu = None;
                         if !st.jac_current {
@@ -843,9 +738,7 @@ impl Bdf {
             for i in 0..nd {
                 self.rhs[i] -= (self.psi[i] + self.corr[i]) * inv_c;
             }
-            let tk = tick(self.timing);
             self.lin.solve_real(&mut self.rhs);
-            self.timings.add(tk, Part::Solve);
             self.stats.newton_iters += 1;
             let mut sum = 0.0;
             for i in 0..n {
@@ -919,73 +812,19 @@ impl Bdf {
         Y: DaeSystem + ?Sized,
         O: FnMut(f64, &[f64]) -> Control,
     {
-        self.check_system(sys)?;
-        let n = self.n;
-        let nd = self.n_diff;
-        if y.len() != n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {n}",
-                y.len()
-            )));
-        }
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegratorError::InvalidInput(format!(
-                "need finite t0 <= t_end (t0 = {t0}, t_end = {t_end})"
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: t0,
-                h: 0.0,
-                component: i,
-            });
-        }
         self.dense_valid = false;
         self.ev.clear_fired();
-        while let Some(p) = grid.peek() {
-            if p < t0 {
-                grid.advance();
-            } else if p == t0 {
-                grid.advance();
-                if out(p, y) == Control::Stop {
-                    return Ok(Start::Done(Outcome {
-                        t: t0,
-                        stopped: true,
-                        event: None,
-                    }));
-                }
-            } else {
-                break;
-            }
-        }
-        if t_end == t0 {
-            return Ok(Start::Done(Outcome {
-                t: t0,
-                stopped: false,
-                event: None,
-            }));
+        if let Some(done) = start::begin(sys, self.n, self.n_diff, t0, y, t_end, grid, out)? {
+            return Ok(Start::Done(done));
         }
         self.lin
             .prepare(sys)
             .map_err(IntegratorError::InvalidInput)?;
+        let (n, nd) = (self.n, self.n_diff);
+        let first = start::first_step(&self.opts, &mut self.h_next, n, nd, t0, t_end);
+        let (hmax, n_err, x, mut h) = (first.hmax, first.n_err, t0, first.h);
         let opts = &self.opts;
-        let fixed = opts.fixed_step;
-        let n_err = if opts.algebraic_in_error || nd == 0 {
-            n
-        } else {
-            nd
-        };
         let newton_tol = opts.newton_tol.unwrap_or(NEWTON_ERROR_FRACTION);
-        let x = t0;
-        let hmax = opts.h_max.min(t_end - t0);
-        let h_once = self.h_next.take();
-        let auto_h0 = fixed.is_none() && h_once.is_none() && opts.h0.is_none() && opts.auto_h0;
-        let mut h = fixed
-            .or(h_once)
-            .or(opts.h0)
-            .unwrap_or(1e-6)
-            .min(hmax)
-            .min(t_end - t0);
         let (substeps, ev_tol) = (opts.event_substeps, opts.event_tol);
         // F at t0: the differential rates.
         sys.residual(x, y, &mut self.fy)
@@ -1001,8 +840,8 @@ impl Bdf {
         for ((s, &a), &v) in self.scal.iter_mut().zip(&self.atol).zip(y) {
             *s = a + self.opts.rtol * v.abs();
         }
-        if auto_h0 {
-            h = starting_step(
+        if first.auto {
+            h = start::starting_step(
                 sys,
                 x,
                 y,
@@ -1028,18 +867,13 @@ impl Bdf {
         if nd < n {
             self.stats.lu_factorizations += 1;
             if self.lin.factor_algebraic().is_ok() {
-                self.lin.mul_alg_diff(&self.fy, &mut self.tmp2);
                 let has_dt = sys
                     .time_derivative(x, y, &mut self.dfdt)
                     .map_err(|source| IntegratorError::System { t: x, h, source })?;
-                if has_dt {
-                    for i in nd..n {
-                        self.tmp2[i] += self.dfdt[i];
-                    }
-                }
-                self.lin.solve_algebraic(&mut self.tmp2);
+                let dfdt = has_dt.then_some(&self.dfdt[..]);
+                init::algebraic_rates(&mut self.lin, &self.fy, dfdt, &mut self.tmp2);
                 for i in nd..n {
-                    let z = -self.tmp2[i];
+                    let z = self.tmp2[i];
                     self.d[n + i] = if z.is_finite() { h * z } else { 0.0 };
                 }
             }
@@ -1068,39 +902,24 @@ impl Bdf {
         }))
     }
 
-    /// Count a step attempt; too many steps or a step below `h_min` or the rounding of
-    /// `x` is an error.
+    /// Count a step attempt; too many steps or a step below `h_min` (unless it reaches
+    /// `t_end`) or the rounding of `x` is an error.
     fn count_step(&mut self, st: &mut Loop) -> Result<(), IntegratorError> {
         let (x, h) = (st.x, st.h);
-        let max_steps = self.opts.max_steps;
-        st.nsteps += 1;
-        self.stats.steps += 1;
-        if st.nsteps > max_steps {
-            return Err(IntegratorError::TooManySteps {
-                t: x,
-                h,
-                component: self.worst,
-                max_steps,
-            });
-        }
         let remaining = st.t_end - x;
-        if (0.1 * h.abs() <= x.abs() * UROUND || (h < self.opts.h_min && h < remaining))
-            && !(st.last && h >= remaining)
-        {
-            if st.nonfinite_count > 0 {
-                return Err(IntegratorError::NonFinite {
-                    t: x,
-                    h,
-                    component: self.worst,
-                });
-            }
-            return Err(IntegratorError::StepSizeUnderflow {
-                t: x,
-                h,
-                component: self.worst,
-            });
-        }
-        Ok(())
+        let too_small = (0.1 * h.abs() <= x.abs() * UROUND
+            || (h < self.opts.h_min && h < remaining))
+            && !(st.last && h >= remaining);
+        start::count_step(
+            &self.opts,
+            &mut self.stats,
+            &mut st.nsteps,
+            x,
+            h,
+            too_small,
+            st.nonfinite_count > 0,
+            self.worst,
+        )
     }
 
     /// An accepted step: history, dense output, events, output points, the next step
@@ -1192,9 +1011,9 @@ impl Bdf {
             }
             let (dd, order) = (&self.dd, k);
             let dense = |t: f64, o: &mut [f64]| dense_eval(dd, n, order, x, h, t, o);
-            let tk = tick(self.timing);
+            let tk = tick(self.lin.timing);
             let found = self.ev.step(sys, x_prev, x, h, &self.y_new, &dense);
-            self.timings.add(tk, Part::Events);
+            self.lin.timings.add(tk, Part::Events);
             found?
         } else {
             None

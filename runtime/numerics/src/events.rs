@@ -1,14 +1,29 @@
 //! Event detection and location on a step's continuous extension, for an integrator
 //! that supplies the extension as a closure: the semantics of the module docs of
-//! [`crate::radau5`] (section *Events*), with the same direction filter, disarming of
+//! [`crate::problem`] (section *Events*), with the direction filter, disarming of
 //! events at zero, component events tested at the critical points of their
 //! polynomial, and the Illinois location to the right end of the final bracket.
 //!
-//! Used by [`crate::rodas::Rodas5P`]. [`crate::radau5::Radau5`] keeps its own copy of
-//! this logic (its event code is being edited separately; moving it onto this
-//! tracker is a follow-up), so the two share [`crossed`] and the tolerance rule.
+//! Used by every method: [`crate::radau5::Radau5`] (on its collocation polynomial),
+//! [`crate::rodas::Rodas5P`] and [`crate::bdf::Bdf`]; each pushes its component events'
+//! critical points, the roots of its own polynomial's derivative.
 
-use crate::radau5::{DaeSystem, EventInfo, IntegratorError, UROUND, crossed};
+use crate::problem::{DaeSystem, EventInfo, IntegratorError, UROUND};
+
+/// Whether an event with value `old` at the step start and `new` at a later
+/// point has fired: `old ≠ 0` and `new` is zero or of the opposite sign, in
+/// the allowed direction (`dir`: 0 both, > 0 rising only, < 0 falling only).
+/// An event with `old == 0` is disarmed until it moves away from zero.
+pub(crate) fn crossed(old: f64, new: f64, dir: i8) -> bool {
+    if old == 0.0 || !(new == 0.0 || (new > 0.0) != (old > 0.0)) {
+        return false;
+    }
+    match dir {
+        0 => true,
+        d if d > 0 => old < 0.0,
+        _ => old > 0.0,
+    }
+}
 
 /// The buffers and configuration of the event functions during one `integrate` call.
 /// Sized by [`EventTracker::start`], outside the step loop; allocation-free after.

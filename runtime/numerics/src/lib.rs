@@ -1,5 +1,23 @@
 //! Numerics: implicit DAE integration and Riccati equations. Knows nothing about power systems.
 //!
+//! The integrators share one core, and a method file holds its coefficients and its step:
+//!
+//! * [`problem`] — the problem API every method implements: [`DaeSystem`], [`Options`],
+//!   [`OutputGrid`], [`Outcome`], [`EventInfo`], [`Stats`], [`IntegratorError`], and the
+//!   semantics of output grids and events across consecutive calls.
+//! * [`method`] — [`Stepper`], the trait over the methods (a caller holds a
+//!   `Box<dyn Stepper>`).
+//! * `init` — the consistent-initialization Newton solve and the algebraic rates, over
+//!   the linear solver (dense or sparse), used by every method.
+//! * `start` — the start of every `integrate` call: input checks, the grid points at
+//!   `t0`, the first step (and Hairer's starting-step heuristic), the step-attempt guard.
+//! * `events` — the event tracker every method uses: test points, sign changes, Illinois
+//!   location on the method's continuous extension.
+//! * `linsolve` — the Jacobian and the iteration matrices with their LU, dense
+//!   (singleton rows eliminated, `reduced`, `lu`) or sparse (faer).
+//!
+//! The methods, and the rest of the crate:
+//!
 //! * [`radau5`] — 3-stage Radau IIA (order 5) integrator for semi-explicit
 //!   index-1 DAEs `M y' = F(t, y)` with analytic Jacobian, error control and
 //!   dense output, after Hairer & Wanner's `RADAU5`.
@@ -23,21 +41,27 @@ pub mod bdf;
 pub mod care;
 mod events;
 pub mod fit;
+mod init;
 mod linsolve;
 mod lu;
+pub mod method;
+pub mod problem;
 pub mod radau5;
 mod reduced;
 pub mod rodas;
 pub mod sparse;
 pub mod sparse_lu;
+mod start;
 pub mod timing;
 
 pub use bdf::Bdf;
 pub use care::{CareError, CareOptions, CareSolution, solve_care, solve_care_with};
-pub use radau5::{
+pub use method::Stepper;
+pub use problem::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
-    OutputGrid, Radau5, Stats, SystemError, Tolerance,
+    OutputGrid, Stats, SystemError, Tolerance,
 };
+pub use radau5::Radau5;
 pub use rodas::Rodas5P;
 pub use sparse::SparsePattern;
 pub use sparse_lu::{SparseLu, SparseLuError, lu_fill};

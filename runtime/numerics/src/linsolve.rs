@@ -21,8 +21,8 @@
 //! shrunk) and the consistency solve reports as non-finite.
 
 use crate::lu::DenseLu;
-use crate::radau5::{DaeSystem, SystemError};
-use crate::reduced::{ShiftedLu, Singletons};
+use crate::problem::{DaeSystem, SystemError};
+use crate::reduced::{ShiftScalar, ShiftedLu, Singletons};
 use crate::sparse::SparsePattern;
 use crate::timing::{Part, Timings, tick};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -136,16 +136,15 @@ impl Sparse {
     }
 
     /// Fill `vals` with `S - J` (`shift` on the diagonal of the first `nd` columns).
-    fn shifted<T: Copy + std::ops::Add<Output = T>>(
+    fn shifted<T: ShiftScalar>(
         pattern: &SparsePattern,
         jac: &[f64],
         nd: usize,
         shift: T,
-        real: impl Fn(f64) -> T,
         vals: &mut [T],
     ) {
         for (v, &j) in vals.iter_mut().zip(jac) {
-            *v = real(-j);
+            *v = T::real(-j);
         }
         for j in 0..nd {
             let d = pattern.diag(j);
@@ -153,14 +152,112 @@ impl Sparse {
         }
     }
 
+    /// The numeric LU of the matrix with values `vals` on the pattern into `lu` (the
+    /// symbolic analysis reused). `Err(k)`: singular at unknown `k`.
+    fn factor_numeric<T: faer::traits::ComplexField>(
+        symbolic: &SymbolicLu<usize>,
+        pattern: &SparsePattern,
+        scratch: &mut Scratch,
+        lu: &mut NumericLu<usize, T>,
+        vals: &[T],
+    ) -> Result<(), usize> {
+        let sym = Self::symbolic_ref(pattern);
+        let stack = MemStack::new(&mut scratch.mem);
+        symbolic
+            .factorize_numeric_lu(
+                lu,
+                SparseColMatRef::new(sym, vals),
+                Par::Seq,
+                stack,
+                Default::default(),
+            )
+            .map(|_| ())
+            .map_err(|e| Self::failed_column(symbolic, pattern, e))
+    }
+
+    /// Solve with the factors `lu` in place.
+    fn solve<T: faer::traits::ComplexField>(
+        symbolic: &SymbolicLu<usize>,
+        scratch: &mut Scratch,
+        lu: &NumericLu<usize, T>,
+        b: &mut [T],
+    ) {
+        let lu = LuRef::new_unchecked(symbolic, lu);
+        let n = b.len();
+        lu.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(b, n, 1),
+            Par::Seq,
+            MemStack::new(&mut scratch.mem),
+        );
+    }
+
     /// Map faer's failure to the unknown (column) where it broke down.
-    fn failed_column(&self, e: faer::sparse::linalg::LuError) -> usize {
+    fn failed_column(
+        symbolic: &SymbolicLu<usize>,
+        pattern: &SparsePattern,
+        e: faer::sparse::linalg::LuError,
+    ) -> usize {
         match e {
             faer::sparse::linalg::LuError::SymbolicSingular { index } => {
-                self.symbolic.col_perm().arrays().0[index.min(self.pattern.n() - 1)]
+                symbolic.col_perm().arrays().0[index.min(pattern.n() - 1)]
             }
             faer::sparse::linalg::LuError::Generic(_) => 0,
         }
+    }
+}
+
+/// The parts of the sparse form every iteration matrix shares, borrowed beside the
+/// factors and values of one of them.
+struct SparseShared<'a> {
+    pattern: &'a SparsePattern,
+    jac: &'a [f64],
+    symbolic: &'a SymbolicLu<usize>,
+    scratch: &'a mut Scratch,
+}
+
+/// The scalars of the iteration matrices: `f64` for the real matrix `fac1 M - J` (every
+/// method's), `Complex64` for Radau IIA's complex one. Each selects its own factors.
+trait IterationScalar: ShiftScalar + faer::traits::ComplexField {
+    /// The dense Jacobian, singleton pattern and this scalar's factors.
+    fn dense(d: &mut Dense) -> (&DMatrix<f64>, &Singletons, &mut ShiftedLu<Self>);
+    /// The shared sparse parts, this scalar's factors and its values buffer.
+    fn sparse(s: &mut Sparse) -> (SparseShared<'_>, &mut NumericLu<usize, Self>, &mut [Self]);
+}
+
+impl IterationScalar for f64 {
+    fn dense(d: &mut Dense) -> (&DMatrix<f64>, &Singletons, &mut ShiftedLu<f64>) {
+        (&d.jac, &d.pattern, &mut d.e1)
+    }
+    fn sparse(s: &mut Sparse) -> (SparseShared<'_>, &mut NumericLu<usize, f64>, &mut [f64]) {
+        let shared = SparseShared {
+            pattern: &s.pattern,
+            jac: &s.jac,
+            symbolic: &s.symbolic,
+            scratch: &mut s.scratch,
+        };
+        (shared, &mut s.real, &mut s.vals_r)
+    }
+}
+
+impl IterationScalar for Complex64 {
+    fn dense(d: &mut Dense) -> (&DMatrix<f64>, &Singletons, &mut ShiftedLu<Complex64>) {
+        (&d.jac, &d.pattern, &mut d.e2)
+    }
+    fn sparse(
+        s: &mut Sparse,
+    ) -> (
+        SparseShared<'_>,
+        &mut NumericLu<usize, Complex64>,
+        &mut [Complex64],
+    ) {
+        let shared = SparseShared {
+            pattern: &s.pattern,
+            jac: &s.jac,
+            symbolic: &s.symbolic,
+            scratch: &mut s.scratch,
+        };
+        (shared, &mut s.complex, &mut s.vals_c)
     }
 }
 
@@ -183,6 +280,9 @@ pub(crate) struct LinearSolver {
     /// Time the factorizations and solves into `timings`.
     pub timing: bool,
     pub timings: Timings,
+    /// The algebraic block's LU is that of the Jacobian held (factored since the last
+    /// [`LinearSolver::jacobian`]; cleared by the consistency solve at its start).
+    pub algebraic_current: bool,
 }
 
 impl LinearSolver {
@@ -194,7 +294,18 @@ impl LinearSolver {
             eliminate_singletons: true,
             timing: false,
             timings: Timings::default(),
+            algebraic_current: false,
         }
+    }
+
+    /// Unknowns.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Differential unknowns (the first ones).
+    pub fn n_diff(&self) -> usize {
+        self.nd
     }
 
     /// Choose the form for `sys`: sparse when it offers a pattern (re-analyzed only when
@@ -239,6 +350,7 @@ impl LinearSolver {
         y: &[f64],
     ) -> Result<(), JacobianError> {
         let (n, nd) = (self.n, self.nd);
+        self.algebraic_current = false;
         match &mut self.form {
             Form::Unset => unreachable!("LinearSolver::prepare runs first"),
             Form::Dense(d) => {
@@ -264,129 +376,66 @@ impl LinearSolver {
         Ok(())
     }
 
-    /// Factor `fac1 M - J` and `shift M - J`. `Err(k)`: singular at unknown `k`.
+    /// Factor `fac1 M - J` and `shift M - J` (the two matrices of Radau IIA). `Err(k)`:
+    /// singular at unknown `k`.
     pub fn factor(&mut self, fac1: f64, shift: Complex64) -> Result<(), usize> {
         let t = tick(self.timing);
-        let r = self.factor_untimed(fac1, shift);
+        let r = self
+            .factor_untimed(fac1)
+            .and_then(|_| self.factor_untimed(shift));
         self.timings.add(t, Part::Factor);
         r
     }
 
-    fn factor_untimed(&mut self, fac1: f64, shift: Complex64) -> Result<(), usize> {
+    /// Factor `fac1 M - J` only (the matrix of a one-matrix method such as
+    /// [`crate::bdf::Bdf`] or [`crate::rodas::Rodas5P`]; [`LinearSolver::solve_real`]
+    /// then solves with it). `Err(k)`: singular at unknown `k`.
+    pub fn factor_real(&mut self, fac1: f64) -> Result<(), usize> {
+        let t = tick(self.timing);
+        let r = self.factor_untimed(fac1);
+        self.timings.add(t, Part::Factor);
+        r
+    }
+
+    /// Factor `shift M - J` into the factors of `T`'s iteration matrix.
+    fn factor_untimed<T: IterationScalar>(&mut self, shift: T) -> Result<(), usize> {
         let nd = self.nd;
         match &mut self.form {
             Form::Unset => unreachable!("LinearSolver::prepare runs first"),
             Form::Dense(d) => {
-                d.e1.factor(&d.jac, nd, fac1, &d.pattern)
-                    .and_then(|_| d.e2.factor(&d.jac, nd, shift, &d.pattern))
+                let (jac, pattern, lu) = T::dense(d);
+                lu.factor(jac, nd, shift, pattern)
             }
             Form::Sparse(s) => {
-                let s = &mut **s;
-                Sparse::shifted(&s.pattern, &s.jac, nd, fac1, |v| v, &mut s.vals_r);
-                Sparse::shifted(
-                    &s.pattern,
-                    &s.jac,
-                    nd,
-                    shift,
-                    |v| Complex64::new(v, 0.0),
-                    &mut s.vals_c,
-                );
-                let sym = Sparse::symbolic_ref(&s.pattern);
-                let stack = MemStack::new(&mut s.scratch.mem);
-                let r = s.symbolic.factorize_numeric_lu(
-                    &mut s.real,
-                    SparseColMatRef::new(sym, &s.vals_r),
-                    Par::Seq,
-                    stack,
-                    Default::default(),
-                );
-                if let Err(e) = r {
-                    return Err(s.failed_column(e));
-                }
-                let stack = MemStack::new(&mut s.scratch.mem);
-                let r = s.symbolic.factorize_numeric_lu(
-                    &mut s.complex,
-                    SparseColMatRef::new(sym, &s.vals_c),
-                    Par::Seq,
-                    stack,
-                    Default::default(),
-                );
-                r.map(|_| ()).map_err(|e| s.failed_column(e))
-            }
-        }
-    }
-
-    /// Factor `fac1 M - J` only (the real matrix of a one-matrix method such as
-    /// [`crate::bdf::Bdf`]; [`LinearSolver::solve_real`] then solves with it). `Err(k)`:
-    /// singular at unknown `k`.
-    pub fn factor_real(&mut self, fac1: f64) -> Result<(), usize> {
-        let nd = self.nd;
-        match &mut self.form {
-            Form::Unset => unreachable!("LinearSolver::prepare runs first"),
-            Form::Dense(d) => d.e1.factor(&d.jac, nd, fac1, &d.pattern),
-            Form::Sparse(s) => {
-                let s = &mut **s;
-                Sparse::shifted(&s.pattern, &s.jac, nd, fac1, |v| v, &mut s.vals_r);
-                let sym = Sparse::symbolic_ref(&s.pattern);
-                let stack = MemStack::new(&mut s.scratch.mem);
-                let r = s.symbolic.factorize_numeric_lu(
-                    &mut s.real,
-                    SparseColMatRef::new(sym, &s.vals_r),
-                    Par::Seq,
-                    stack,
-                    Default::default(),
-                );
-                r.map(|_| ()).map_err(|e| s.failed_column(e))
+                let (m, lu, vals) = T::sparse(s);
+                Sparse::shifted(m.pattern, m.jac, nd, shift, vals);
+                Sparse::factor_numeric(m.symbolic, m.pattern, m.scratch, lu, vals)
             }
         }
     }
 
     /// Solve `(fac1 M - J) x = b` in place.
     pub fn solve_real(&mut self, b: &mut [f64]) {
-        let t = tick(self.timing);
-        self.solve_real_untimed(b);
-        self.timings.add(t, Part::Solve);
-    }
-
-    fn solve_real_untimed(&mut self, b: &mut [f64]) {
-        match &mut self.form {
-            Form::Unset => unreachable!("LinearSolver::prepare runs first"),
-            Form::Dense(d) => d.e1.solve(b),
-            Form::Sparse(s) => {
-                let lu = LuRef::new_unchecked(&s.symbolic, &s.real);
-                let n = b.len();
-                lu.solve_in_place_with_conj(
-                    Conj::No,
-                    MatMut::from_column_major_slice_mut(b, n, 1),
-                    Par::Seq,
-                    MemStack::new(&mut s.scratch.mem),
-                );
-            }
-        }
+        self.solve(b)
     }
 
     /// Solve `(shift M - J) x = b` in place.
     pub fn solve_complex(&mut self, b: &mut [Complex64]) {
-        let t = tick(self.timing);
-        self.solve_complex_untimed(b);
-        self.timings.add(t, Part::Solve);
+        self.solve(b)
     }
 
-    fn solve_complex_untimed(&mut self, b: &mut [Complex64]) {
+    /// Solve with `T`'s iteration matrix in place (timed).
+    fn solve<T: IterationScalar>(&mut self, b: &mut [T]) {
+        let t = tick(self.timing);
         match &mut self.form {
             Form::Unset => unreachable!("LinearSolver::prepare runs first"),
-            Form::Dense(d) => d.e2.solve(b),
+            Form::Dense(d) => T::dense(d).2.solve(b),
             Form::Sparse(s) => {
-                let lu = LuRef::new_unchecked(&s.symbolic, &s.complex);
-                let n = b.len();
-                lu.solve_in_place_with_conj(
-                    Conj::No,
-                    MatMut::from_column_major_slice_mut(b, n, 1),
-                    Par::Seq,
-                    MemStack::new(&mut s.scratch.mem),
-                );
+                let (m, lu, _) = T::sparse(s);
+                Sparse::solve(m.symbolic, m.scratch, lu, b);
             }
         }
+        self.timings.add(t, Part::Solve);
     }
 
     /// Factor the algebraic block `J_zz` of the last Jacobian. `Err(k)`: singular at
@@ -395,6 +444,7 @@ impl LinearSolver {
         let t = tick(self.timing);
         let r = self.factor_algebraic_untimed();
         self.timings.add(t, Part::Factor);
+        self.algebraic_current = r.is_ok();
         r
     }
 
@@ -427,16 +477,13 @@ impl LinearSolver {
                         };
                     }
                 }
-                let sym = Sparse::symbolic_ref(&s.pattern);
-                let stack = MemStack::new(&mut s.scratch.mem);
-                let r = s.symbolic.factorize_numeric_lu(
+                Sparse::factor_numeric(
+                    &s.symbolic,
+                    &s.pattern,
+                    &mut s.scratch,
                     &mut s.alg,
-                    SparseColMatRef::new(sym, &s.vals_a),
-                    Par::Seq,
-                    stack,
-                    Default::default(),
-                );
-                r.map(|_| ()).map_err(|e| s.failed_column(e))
+                    &s.vals_a,
+                )
             }
         }
     }
@@ -483,14 +530,8 @@ impl LinearSolver {
             Form::Dense(d) => d.alg.solve(&mut b[nd..]),
             Form::Sparse(s) => {
                 b[..nd].fill(0.0);
-                let lu = LuRef::new_unchecked(&s.symbolic, &s.alg);
-                let n = b.len();
-                lu.solve_in_place_with_conj(
-                    Conj::No,
-                    MatMut::from_column_major_slice_mut(b, n, 1),
-                    Par::Seq,
-                    MemStack::new(&mut s.scratch.mem),
-                );
+                let s = &mut **s;
+                Sparse::solve(&s.symbolic, &mut s.scratch, &s.alg, b);
             }
         }
     }

@@ -55,83 +55,8 @@
 //! `rtol' = 0.1·rtol^(2/3)`, `atol' = rtol'·atol/rtol`, which makes the
 //! attained global error roughly proportional to the requested tolerance.
 //!
-//! # Piecewise integration and output grids
-//!
-//! [`Radau5::integrate`] integrates from `t0` to exactly `t_end` (the last step
-//! is stretched or shortened to land on `t_end`, so switching instants are hit
-//! exactly). Output points come from an [`OutputGrid`] which carries a cursor,
-//! so a caller integrating stage by stage over `[t0, t1]`, `[t1, t2]`, … with
-//! the same grid receives every grid point exactly once:
-//!
-//! * a call reports the pending points `p` with `t0 < p ≤ t_end`, in order;
-//! * a pending point `p == t0` is reported with the initial value `y0` — this
-//!   only happens for the very first stage, because a point on a stage
-//!   boundary has already been consumed by the stage *ending* there;
-//! * hence a point exactly on a boundary is reported once, with the
-//!   pre-switch (left-limit) state of the stage ending there;
-//! * pending points `p < t0` (the caller jumped ahead) are skipped.
-//!
-//! After a discontinuity the caller makes the algebraic variables consistent
-//! again with [`Radau5::solve_algebraic`] and calls `integrate` for the next
-//! stage; each call restarts the method (fresh Jacobian, zero Newton starting
-//! values), so no information leaks across the discontinuity.
-//!
-//! # Events
-//!
-//! A system may define event functions `g(t, y)` ([`DaeSystem::n_events`],
-//! [`DaeSystem::events`], optional direction filter
-//! [`DaeSystem::event_directions`]; the defaults define none). They serve
-//! mode switching, e.g. a limiter whose clamped and free laws are each kept
-//! smooth in the algebraic equations:
-//!
-//! * `g` is evaluated at `t0` and at the end of every accepted step. Event `i`
-//!   fires in the step `(t_prev, t_new]` when `g_i(t_prev) ≠ 0` and
-//!   `g_i(t_new)` is zero or of the opposite sign (in the allowed direction).
-//!   An even number of sign changes within one step is not seen (limit
-//!   `h_max` if that matters, or test interior points:
-//!   [`Options::event_substeps`]) — except for *component events*
-//!   ([`DaeSystem::event_components`]: `g_i = y[k_i] - c_i`), whose values on
-//!   the continuous extension are cubics in `t`: they are tested at the roots
-//!   of each cubic's derivative inside the step, between which every `g_i` is
-//!   monotone, so every sign change of the polynomial is seen, at the cost of
-//!   at most `2 m` cheap evaluations per step and a root search only where a
-//!   sign changes.
-//! * An event with `g_i(t0) == 0` exactly — typically the event just located,
-//!   at a restart — is disarmed until it leaves zero, so it does not fire
-//!   again at the restart point.
-//! * The root is located on the continuous extension (the collocation
-//!   polynomial, which covers the algebraic components too) by the Illinois
-//!   variant of regula falsi with forced bisection steps, down to a bracket of
-//!   width `max(Options::event_tol, 4·ε·(|t| + |h|))`. The located time is the
-//!   *right* end of the final bracket, where `g_i` is already zero or of the
-//!   new sign, so restarting there cannot re-fire `i`.
-//! * If several events fire in one step, the earliest is returned; every
-//!   event whose sign has changed by that time is listed by
-//!   [`Radau5::fired_events`] (sorted by index), and [`Outcome::event`] is the
-//!   first of them.
-//! * [`Radau5::integrate`] then reports the pending output points
-//!   `p ≤ t_event` (from the continuous extension), sets `y` to the
-//!   continuous-extension state at `t_event` and returns with
-//!   `Outcome { t: t_event, stopped: false, event: Some(..) }`. A grid point
-//!   exactly at `t_event` is therefore reported once, with the pre-switch
-//!   state, by the call ending at the event — the same rule as for a stage
-//!   boundary. If the output callback stops at a point before the event, the
-//!   event is not reported (it is found again when the caller continues);
-//!   if it stops at a point equal to `t_event`, the outcome carries both
-//!   `stopped: true` and the event.
-//! * The state at the event comes from the continuous extension (order 3),
-//!   so its algebraic part satisfies `0 = F_alg` only approximately. The
-//!   caller switches the mode, calls [`Radau5::solve_algebraic`] at
-//!   `t_event`, and continues with `integrate(.., t_event, ..)` (a fresh
-//!   restart; [`Radau5::suggested_step`] is a reasonable `h0`).
-//! * Non-finite `g` is [`IntegratorError::EventNonFinite`]. Event evaluations
-//!   are not counted in [`Stats::rhs_evals`]; returned events are counted in
-//!   [`Stats::events`]. With no events the step sequence and results are
-//!   bit-for-bit those of the integrator without event support.
-//!
-//! The workspace [`Radau5`] holds every buffer; the step loop performs no heap
-//! allocation (event buffers are sized at the start of each `integrate` call
-//! and reused).
+//! The problem API it implements (the DAE, options, output grids across consecutive
+//! calls, events and their semantics) is [`crate::problem`], re-exported here.
 //!
 //! # Example
 //!
@@ -178,11 +103,17 @@
 //! # Ok::<(), IntegratorError>(())
 //! ```
 
-use crate::linsolve::{JacobianError, LinearSolver};
-use crate::lu::DenseLu;
+use crate::events::EventTracker;
+use crate::init;
+use crate::linsolve::LinearSolver;
+pub use crate::problem::{
+    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, MAX_UNIFORM_POINTS,
+    Options, Outcome, OutputGrid, Stats, SystemError, Tolerance,
+};
+use crate::problem::{UROUND, validate_options};
 pub use crate::sparse::SparsePattern;
+use crate::start;
 use crate::timing::{Part, Timings, tick};
-use nalgebra::DMatrix;
 use num_complex::Complex64;
 
 // ---------------------------------------------------------------------------
@@ -233,23 +164,6 @@ fn eigen_constants() -> (f64, f64, f64) {
     (1.0 / u1, alph / cno, beta / cno)
 }
 
-pub(crate) const UROUND: f64 = f64::EPSILON;
-
-/// Whether an event with value `old` at the step start and `new` at a later
-/// point has fired: `old ≠ 0` and `new` is zero or of the opposite sign, in
-/// the allowed direction (`dir`: 0 both, > 0 rising only, < 0 falling only).
-/// An event with `old == 0` is disarmed until it moves away from zero.
-pub(crate) fn crossed(old: f64, new: f64, dir: i8) -> bool {
-    if old == 0.0 || !(new == 0.0 || (new > 0.0) != (old > 0.0)) {
-        return false;
-    }
-    match dir {
-        0 => true,
-        d if d > 0 => old < 0.0,
-        _ => old > 0.0,
-    }
-}
-
 /// Evaluate the collocation polynomial of the step ending at `x` (length
 /// `hold`) with coefficients `cont` (4 blocks of `n`) at `t`.
 fn dense_eval(cont: &[f64], x: f64, hold: f64, t: f64, out: &mut [f64]) {
@@ -258,665 +172,6 @@ fn dense_eval(cont: &[f64], x: f64, hold: f64, t: f64, out: &mut [f64]) {
     for (i, o) in out.iter_mut().enumerate() {
         *o = cont[i]
             + s * (cont[i + n] + (s - C2M1) * (cont[i + 2 * n] + (s - C1M1) * cont[i + 3 * n]));
-    }
-}
-
-/// Newton on the algebraic rows `F_alg(t, y) = 0` in the algebraic unknowns (the first
-/// `nd` components of `y` are left unchanged), with the algebraic block of the analytic
-/// Jacobian factored by `alg`; `tmp` (length `n`) and `jac` (`n x n`) are scratch.
-/// Used by [`crate::rodas::Rodas5P::solve_algebraic`] (dense only); [`Radau5::solve_algebraic`]
-/// runs the same iteration through its [`LinearSolver`] (dense or sparse).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn solve_algebraic_dense<S: DaeSystem + ?Sized>(
-    sys: &mut S,
-    t: f64,
-    y: &mut [f64],
-    opts: &ConsistencyOptions,
-    nd: usize,
-    tmp: &mut [f64],
-    jac: &mut DMatrix<f64>,
-    alg: &mut DenseLu<f64>,
-    stats: &mut Stats,
-) -> Result<usize, IntegratorError> {
-    let n = y.len();
-    if nd == n {
-        return Ok(0);
-    }
-    let sys_err = |source| IntegratorError::System { t, h: 0.0, source };
-    let mut step_converged = false;
-    for iter in 0..=opts.max_iter {
-        sys.residual(t, y, tmp).map_err(sys_err)?;
-        stats.rhs_evals += 1;
-        if let Some(i) = tmp.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t,
-                h: 0.0,
-                component: i,
-            });
-        }
-        let (mut rmax, mut worst) = (0.0, nd);
-        for (i, v) in tmp.iter().enumerate().skip(nd) {
-            if v.abs() > rmax {
-                rmax = v.abs();
-                worst = i;
-            }
-        }
-        if rmax <= opts.residual_tol || step_converged {
-            return Ok(iter);
-        }
-        if iter == opts.max_iter {
-            return Err(IntegratorError::ConsistencyFailure {
-                t,
-                component: worst,
-                residual: rmax,
-            });
-        }
-        jac.fill(0.0);
-        sys.jacobian(t, y, jac).map_err(sys_err)?;
-        stats.jacobian_evals += 1;
-        if let Some(k) = jac.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t,
-                h: 0.0,
-                component: k % n,
-            });
-        }
-        for j in nd..n {
-            for i in nd..n {
-                alg.a[(i - nd, j - nd)] = jac[(i, j)];
-            }
-        }
-        stats.lu_factorizations += 1;
-        alg.factor().map_err(|k| IntegratorError::SingularMatrix {
-            t,
-            h: 0.0,
-            component: nd + k,
-        })?;
-        let rhs = &mut tmp[nd..];
-        alg.solve(rhs);
-        step_converged = true;
-        for (yi, &d) in y[nd..].iter_mut().zip(&tmp[nd..]) {
-            *yi -= d;
-            if d.abs() > opts.step_tol * (1.0 + yi.abs()) {
-                step_converged = false;
-            }
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t,
-                h: 0.0,
-                component: i,
-            });
-        }
-    }
-    unreachable!("loop returns at iter == max_iter")
-}
-
-/// Hairer's starting-step heuristic (`HINIT` of `DOP853`; Hairer, Nørsett & Wanner,
-/// *Solving ODE I*, Sect. II.4) on the differential components (the first `nd`), with
-/// `fy = F(x, y)` and the error weights `scal`; `expo` is `1 / (q + 1)` for an error
-/// estimate of order `q`. One residual evaluation into the scratch `tmp`, `tmp2`.
-/// Shared by Radau5 (exponent 1/4) and Rodas5P (1/5).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn starting_step<S: DaeSystem + ?Sized>(
-    sys: &mut S,
-    x: f64,
-    y: &[f64],
-    fy: &[f64],
-    scal: &[f64],
-    nd: usize,
-    hmax: f64,
-    expo: f64,
-    tmp: &mut [f64],
-    tmp2: &mut [f64],
-    stats: &mut Stats,
-) -> Result<f64, IntegratorError> {
-    if nd == 0 {
-        return Ok(1e-6f64.min(hmax));
-    }
-    let (mut dnf, mut dny) = (0.0, 0.0);
-    for i in 0..nd {
-        dnf += (fy[i] / scal[i]).powi(2);
-        dny += (y[i] / scal[i]).powi(2);
-    }
-    let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
-        1e-6
-    } else {
-        (dny / dnf).sqrt() * 0.01
-    };
-    h = h.min(hmax);
-    // Explicit Euler step on the differential part (algebraic part kept).
-    for i in 0..y.len() {
-        tmp[i] = if i < nd { y[i] + h * fy[i] } else { y[i] };
-    }
-    sys.residual(x + h, tmp, tmp2)
-        .map_err(|source| IntegratorError::System { t: x, h, source })?;
-    stats.rhs_evals += 1;
-    let mut der2 = 0.0;
-    for i in 0..nd {
-        der2 += ((tmp2[i] - fy[i]) / scal[i]).powi(2);
-    }
-    let der2 = der2.sqrt() / h;
-    let der12 = der2.max(dnf.sqrt());
-    let h1 = if !der12.is_finite() {
-        1e-6
-    } else if der12 <= 1e-15 {
-        (h * 1e-3).max(1e-6)
-    } else {
-        (0.01 / der12).powf(expo)
-    };
-    Ok((100.0 * h).min(h1).min(hmax))
-}
-
-/// Check `opts` for a system of `n` unknowns (the rules of [`Radau5::set_options`],
-/// shared with [`crate::rodas::Rodas5P::set_options`]).
-pub(crate) fn validate_options(opts: &Options, n: usize) -> Result<(), IntegratorError> {
-    let bad = |m: String| Err(IntegratorError::InvalidInput(m));
-    if !(opts.rtol.is_finite() && opts.rtol > 10.0 * UROUND) {
-        return bad(format!(
-            "rtol must be finite and > 10·eps, got {}",
-            opts.rtol
-        ));
-    }
-    match &opts.atol {
-        Tolerance::Scalar(a) => {
-            if !(a.is_finite() && *a > 0.0) {
-                return bad(format!("atol must be finite and > 0, got {a}"));
-            }
-        }
-        Tolerance::PerComponent(v) => {
-            if v.len() != n {
-                return bad(format!("atol has {} entries, expected {}", v.len(), n));
-            }
-            if let Some(a) = v.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
-                return bad(format!("atol entries must be finite and > 0, got {a}"));
-            }
-        }
-    }
-    if let Some(h0) = opts.h0
-        && !(h0.is_finite() && h0 > 0.0)
-    {
-        return bad(format!("h0 must be finite and > 0, got {h0}"));
-    }
-    if let Some(hf) = opts.fixed_step
-        && !(hf.is_finite() && hf > 0.0)
-    {
-        return bad(format!("fixed_step must be finite and > 0, got {hf}"));
-    }
-    if opts.h_max.is_nan() || opts.h_max <= 0.0 || !(opts.h_min.is_finite() && opts.h_min >= 0.0) {
-        return bad("need h_max > 0 and finite h_min >= 0".into());
-    }
-    if opts.newton_max_iter == 0 || opts.max_steps == 0 {
-        return bad("newton_max_iter and max_steps must be > 0".into());
-    }
-    if let Some(ft) = opts.newton_tol
-        && !(ft.is_finite() && ft > 0.0)
-    {
-        return bad(format!("newton_tol must be finite and > 0, got {ft}"));
-    }
-    let in_range = |v: f64, lo: f64, hi: f64| v > lo && v <= hi;
-    if !in_range(opts.safety, 0.0, 1.0)
-        || !in_range(opts.fac_min, 0.0, 1.0)
-        || !in_range(opts.fac_max, 1.0 - f64::EPSILON, f64::MAX)
-    {
-        return bad("need 0 < safety <= 1, 0 < fac_min <= 1 <= fac_max".into());
-    }
-    if !(opts.event_tol.is_finite() && opts.event_tol >= 0.0) {
-        return bad(format!(
-            "event_tol must be finite and >= 0, got {}",
-            opts.event_tol
-        ));
-    }
-    let (q1, q2) = opts.lu_reuse_band;
-    if !(q1 <= 1.0 && q2 >= 1.0) {
-        return bad("lu_reuse_band must contain 1".into());
-    }
-    let (s1, s2) = opts.lu_stale_band;
-    if !(s1 > 0.0 && s1 <= 1.0 && s2 >= 1.0 && s2.is_finite()) {
-        return bad(format!(
-            "lu_stale_band must be a finite band (lo, hi) with 0 < lo <= 1 <= hi, got ({s1}, {s2})"
-        ));
-    }
-    Ok(())
-}
-
-// ---------------------------------------------------------------------------
-// Public API
-// ---------------------------------------------------------------------------
-
-/// Error reported by a [`DaeSystem`] callback (e.g. a model evaluation that
-/// cannot proceed). Propagated unchanged inside [`IntegratorError::System`].
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{message}")]
-pub struct SystemError {
-    pub message: String,
-}
-
-impl SystemError {
-    pub fn new(message: impl Into<String>) -> Self {
-        Self {
-            message: message.into(),
-        }
-    }
-}
-
-/// A semi-explicit index-1 DAE `M y' = F(t, y)` with
-/// `M = diag(1 × n_diff, 0 × (n − n_diff))`.
-pub trait DaeSystem {
-    /// Total number of unknowns.
-    fn n(&self) -> usize;
-    /// Number of differential unknowns; they come first in `y`.
-    fn n_diff(&self) -> usize;
-    /// Evaluate `F(t, y)` into `f` (`f.len() == n`). Rows `n_diff..` are the
-    /// algebraic residuals. Non-finite values are treated as errors.
-    fn residual(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), SystemError>;
-    /// Evaluate the analytic Jacobian `∂F/∂y` into `jac` (`n × n`). The buffer
-    /// is zeroed by the integrator before each call, so only nonzero entries
-    /// need to be written.
-    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<(), SystemError>;
-
-    /// The analytic partial derivative `∂F/∂t` at `(t, y)` into `dfdt` (`len == n`),
-    /// needed by the Rosenbrock method ([`crate::rodas::Rodas5P`]; Radau5 never calls
-    /// it). Returns `Ok(false)` when `F` does not depend on `t` explicitly, leaving
-    /// `dfdt` untouched: the default, right for a system that is autonomous between
-    /// the caller's switching instants. A non-autonomous system must override it (the
-    /// integrators never differentiate numerically).
-    fn time_derivative(
-        &mut self,
-        _t: f64,
-        _y: &[f64],
-        _dfdt: &mut [f64],
-    ) -> Result<bool, SystemError> {
-        Ok(false)
-    }
-
-    /// The structure of `∂F/∂y` when the system offers a sparse Jacobian (default
-    /// `None`: dense). With a pattern the integrator calls [`DaeSystem::sparse_jacobian`]
-    /// instead of [`DaeSystem::jacobian`] and factors its iteration matrices with a
-    /// sparse LU whose symbolic analysis is reused while the pattern is unchanged. Read
-    /// at the start of each [`Radau5::integrate`] and [`Radau5::solve_algebraic`] call;
-    /// it must not change during one.
-    fn jacobian_pattern(&self) -> Option<&SparsePattern> {
-        None
-    }
-
-    /// Evaluate `∂F/∂y` on [`DaeSystem::jacobian_pattern`] into `values` (one per
-    /// stored entry, column by column; zeroed by the integrator before each call).
-    /// Called only for a system that offers a pattern.
-    fn sparse_jacobian(
-        &mut self,
-        _t: f64,
-        _y: &[f64],
-        _values: &mut [f64],
-    ) -> Result<(), SystemError> {
-        Err(SystemError::new(
-            "the system offers a Jacobian pattern but no sparse Jacobian",
-        ))
-    }
-
-    /// Number of event functions (default 0: no events). Read once at the
-    /// start of each [`Radau5::integrate`] call.
-    fn n_events(&self) -> usize {
-        0
-    }
-
-    /// Evaluate the event functions `g(t, y)` into `g` (`g.len() ==
-    /// n_events()`). An event fires where a component changes sign (see the
-    /// module docs, section *Events*). Called on step-end states and on
-    /// dense-output states, so `y` need not satisfy the algebraic equations
-    /// exactly. Non-finite values are errors
-    /// ([`IntegratorError::EventNonFinite`]).
-    fn events(&mut self, _t: f64, _y: &[f64], _g: &mut [f64]) -> Result<(), SystemError> {
-        Ok(())
-    }
-
-    /// Direction filter per event, written into `dirs` (`dirs.len() ==
-    /// n_events()`, pre-filled with 0): `0` fires on both crossings, `> 0`
-    /// only when `g` rises (from `< 0` to `>= 0`), `< 0` only when it falls
-    /// (from `> 0` to `<= 0`). Default: leave all 0.
-    fn event_directions(&self, _dirs: &mut [i8]) {}
-
-    /// Component events: event `i` with `components[i] = Some(k)` is one unknown
-    /// against a level, `g_i(t, y) = y[k] - c_i` (`c_i` constant during an
-    /// [`Radau5::integrate`] call); `components` (`len == n_events()`) is pre-filled
-    /// with `None` (a general event) and read once at the start of each `integrate`
-    /// call. The integrator tests component events exactly on the continuous
-    /// extension: each is a cubic in `t` over the step, monotone between the roots of
-    /// its derivative, so testing `g` at those roots (besides the
-    /// [`Options::event_substeps`] uniform points, used only while some event is
-    /// general) sees every sign change of the polynomial inside the step. Default:
-    /// all general.
-    fn event_components(&self, _components: &mut [Option<usize>]) {}
-}
-
-/// Absolute tolerance: one value for all components or one per component.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Tolerance {
-    Scalar(f64),
-    PerComponent(Vec<f64>),
-}
-
-impl From<f64> for Tolerance {
-    fn from(v: f64) -> Self {
-        Tolerance::Scalar(v)
-    }
-}
-
-impl From<Vec<f64>> for Tolerance {
-    fn from(v: Vec<f64>) -> Self {
-        Tolerance::PerComponent(v)
-    }
-}
-
-/// Integrator options. Defaults follow `RADAU5`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Options {
-    /// Relative tolerance (> 10·ε).
-    pub rtol: f64,
-    /// Absolute tolerance(s) (> 0).
-    pub atol: Tolerance,
-    /// Initial step size; `None` → `1e-6`, or the starting-step heuristic
-    /// if [`Options::auto_h0`] (clipped to `h_max` and the interval length).
-    /// A one-shot [`Radau5::set_initial_step`] overrides it.
-    pub h0: Option<f64>,
-    /// When `h0` is `None`: estimate the initial step at every
-    /// [`Radau5::integrate`] call with Hairer's starting-step heuristic
-    /// (Hairer, Nørsett & Wanner, *Solving ODE I*, Sect. II.4; `HINIT` of
-    /// `DOP853`) on the differential components, in the controller's scaled
-    /// norm and with the exponent 1/4 of the error estimate. Costs one extra
-    /// residual evaluation per call and avoids the ramp-up from `1e-6` after
-    /// every restart. Default false (bit-for-bit the `1e-6` behaviour).
-    pub auto_h0: bool,
-    /// Maximum step size.
-    pub h_max: f64,
-    /// Minimum step size; a smaller required step is a
-    /// [`IntegratorError::StepSizeUnderflow`]. Steps below `10·ε·|t|` always are.
-    pub h_min: f64,
-    /// Maximum number of step attempts per [`Radau5::integrate`] call.
-    pub max_steps: usize,
-    /// Maximum simplified-Newton iterations per step (`NIT`, default 7).
-    pub newton_max_iter: usize,
-    /// Newton stopping tolerance in the scaled norm (`FNEWT`); `None` →
-    /// `max(10ε/rtol', min(0.03, √rtol'))`.
-    pub newton_tol: Option<f64>,
-    /// Keep the Jacobian for the next step when the Newton contraction rate is
-    /// at most this (`THET`, default 0.001). Negative → recompute every step.
-    pub jacobian_reuse_theta: f64,
-    /// Keep the current step size and LU factorizations when the proposed
-    /// `h_new/h` lies in this band (`QUOT1`, `QUOT2`; default `(1.0, 1.2)`).
-    pub lu_reuse_band: (f64, f64),
-    /// Keep the LU factorizations, built for a step `h_lu`, for a new step `h` with
-    /// `h / h_lu` in this band (and the Jacobian kept): the simplified Newton iteration
-    /// then uses the current `h` in its right-hand sides and the matrices of `h_lu`, an
-    /// inexact iteration matrix that converges more slowly (a Newton failure with a stale
-    /// matrix refactors at the current `h` before the step is shrunk). The error
-    /// estimate is filtered by the `h_lu` matrix. Worth it when a factorization costs
-    /// much more than a Newton iteration (large dense systems). Default `(1.0, 1.0)`:
-    /// never (RADAU5's behaviour).
-    pub lu_stale_band: (f64, f64),
-    /// Eliminate differential rows of the Jacobian with a single off-diagonal entry
-    /// (kinematic rows such as `δ' = ω_b ω`) before the dense LU: exact block
-    /// elimination, about 0.3 of the factorization cost when one unknown in three has
-    /// such a row. Default true; false factors the full matrices (RADAU5's way).
-    pub eliminate_singletons: bool,
-    /// Safety factor of the step-size controller (default 0.9).
-    pub safety: f64,
-    /// Bounds on `h_new/h_old` (default 0.2 and 8.0).
-    pub fac_min: f64,
-    pub fac_max: f64,
-    /// Gustafsson predictive step-size controller (default true).
-    pub predictive_controller: bool,
-    /// Include algebraic components in the local error norm (default true,
-    /// as `RADAU5` does for index-1 variables). When false, only the
-    /// differential components control the step size.
-    pub algebraic_in_error: bool,
-    /// Fixed step size (testing and reference runs): no error control, every
-    /// converged step is accepted, Newton failure is an error. The final step
-    /// is shortened to hit `t_end`.
-    pub fixed_step: Option<f64>,
-    /// Consecutive step attempts with non-finite stage residuals (the step is
-    /// halved each time) before [`IntegratorError::NonFinite`] is returned.
-    pub max_nonfinite_retries: usize,
-    /// Absolute time tolerance of event location (width of the final
-    /// bracket). Never below `4·ε·(|t| + |h|)`; the default 0.0 means exactly
-    /// that, i.e. roots are located to machine precision.
-    pub event_tol: f64,
-    /// Points per accepted step at which the event functions are tested
-    /// (default 1: the step end only). With `k > 1` they are also tested on the
-    /// dense output at `k - 1` equally spaced interior points, so an excursion
-    /// that starts and ends inside one step (a double sign change, invisible at
-    /// the step ends) is caught when it is longer than about `h / k`. Not used
-    /// for component events ([`DaeSystem::event_components`]), which are tested
-    /// exactly.
-    pub event_substeps: usize,
-}
-
-impl Default for Options {
-    fn default() -> Self {
-        Self {
-            rtol: 1e-6,
-            atol: Tolerance::Scalar(1e-6),
-            h0: None,
-            auto_h0: false,
-            h_max: f64::INFINITY,
-            h_min: 0.0,
-            max_steps: 100_000,
-            newton_max_iter: 7,
-            newton_tol: None,
-            jacobian_reuse_theta: 0.001,
-            lu_reuse_band: (1.0, 1.2),
-            lu_stale_band: (1.0, 1.0),
-            eliminate_singletons: true,
-            safety: 0.9,
-            fac_min: 0.2,
-            fac_max: 8.0,
-            predictive_controller: true,
-            algebraic_in_error: true,
-            fixed_step: None,
-            max_nonfinite_retries: 10,
-            event_tol: 0.0,
-            event_substeps: 1,
-        }
-    }
-}
-
-/// Counters, cumulative over all calls since construction or
-/// [`Radau5::reset_stats`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Stats {
-    /// Step attempts (accepted, rejected by error test, or failed in Newton).
-    pub steps: usize,
-    pub accepted: usize,
-    /// Steps rejected by the error test.
-    pub rejected: usize,
-    /// Evaluations of `F`.
-    pub rhs_evals: usize,
-    pub jacobian_evals: usize,
-    /// LU decompositions; each integrator decomposition (real + complex
-    /// matrix pair) counts once, each consistency-solve factorization once.
-    pub lu_factorizations: usize,
-    /// Simplified-Newton iterations (each is one real and one complex solve).
-    pub newton_iters: usize,
-    /// Step attempts abandoned because Newton diverged, converged too slowly,
-    /// hit a singular matrix or produced non-finite values.
-    pub newton_failures: usize,
-    /// Events returned by [`Radau5::integrate`] (one per call that stopped at
-    /// an event, however many components fired there).
-    pub events: usize,
-}
-
-/// Returned by the output callback.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Control {
-    Continue,
-    /// End the integration at this output point.
-    Stop,
-}
-
-/// Result of a successful [`Radau5::integrate`] call.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Outcome {
-    /// Time reached: `t_end`, the output point at which the callback
-    /// returned [`Control::Stop`], or the located event time.
-    pub t: f64,
-    /// Whether the callback stopped the integration.
-    pub stopped: bool,
-    /// The event located at [`Outcome::t`], if the integration stopped at an
-    /// event (the lowest-index one if several fired at that time; all of them
-    /// are listed by [`Radau5::fired_events`]).
-    pub event: Option<EventInfo>,
-}
-
-/// An event located by [`Radau5::integrate`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EventInfo {
-    /// Index of the event function (into the `g` of [`DaeSystem::events`]).
-    pub index: usize,
-    /// Located time (right end of the final bracket: `g_index` is zero or
-    /// has already changed sign there).
-    pub t: f64,
-    /// `+1` if `g_index` rose (from negative), `-1` if it fell (from positive).
-    pub direction: i8,
-}
-
-/// Errors of the integrator. Time `t` is the start of the failing step, `h` the
-/// step size being attempted, `component` the index (into `y`) of the worst
-/// component of the most recent error / Newton norm (or of the offending
-/// value), so callers can name the variable.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum IntegratorError {
-    #[error("Newton iteration failed at t = {t}, h = {h} (worst component {component})")]
-    NewtonFailure { t: f64, h: f64, component: usize },
-    #[error("step size underflow at t = {t}, h = {h} (worst component {component})")]
-    StepSizeUnderflow { t: f64, h: f64, component: usize },
-    #[error("too many steps ({max_steps}) at t = {t}, h = {h} (worst component {component})")]
-    TooManySteps {
-        t: f64,
-        h: f64,
-        component: usize,
-        max_steps: usize,
-    },
-    #[error("non-finite value from the system at t = {t}, h = {h} (component {component})")]
-    NonFinite { t: f64, h: f64, component: usize },
-    #[error("singular iteration matrix at t = {t}, h = {h} (pivot column {component})")]
-    SingularMatrix { t: f64, h: f64, component: usize },
-    #[error(
-        "consistent algebraic initialization failed at t = {t}: residual {residual} in component {component}"
-    )]
-    ConsistencyFailure {
-        t: f64,
-        component: usize,
-        residual: f64,
-    },
-    #[error("system callback failed at t = {t}, h = {h}: {source}")]
-    System {
-        t: f64,
-        h: f64,
-        #[source]
-        source: SystemError,
-    },
-    #[error("non-finite event function value at t = {t} (event {index})")]
-    EventNonFinite { t: f64, index: usize },
-    #[error("invalid input: {0}")]
-    InvalidInput(String),
-}
-
-/// Most points [`OutputGrid::uniform`] builds (a larger grid is an input error, not an
-/// allocation failure). The simulator's case check and flags use the same bound.
-pub const MAX_UNIFORM_POINTS: usize = 10_000_000;
-
-/// A strictly increasing list of output times with a cursor (see the module
-/// docs for the reporting rule across consecutive `integrate` calls).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct OutputGrid {
-    points: Vec<f64>,
-    next: usize,
-}
-
-impl OutputGrid {
-    /// Grid from strictly increasing finite points.
-    pub fn new(points: Vec<f64>) -> Result<Self, IntegratorError> {
-        if points.iter().any(|p| !p.is_finite()) {
-            return Err(IntegratorError::InvalidInput(
-                "output grid contains non-finite points".into(),
-            ));
-        }
-        if points.windows(2).any(|w| w[1] <= w[0]) {
-            return Err(IntegratorError::InvalidInput(
-                "output grid must be strictly increasing".into(),
-            ));
-        }
-        Ok(Self { points, next: 0 })
-    }
-
-    /// `t0, t0 + dt, t0 + 2dt, …` up to `t_end` (included when it is a
-    /// multiple of `dt` up to a relative `1e-9`); points are `t0 + k·dt`.
-    pub fn uniform(t0: f64, dt: f64, t_end: f64) -> Result<Self, IntegratorError> {
-        if !(t0.is_finite() && t_end.is_finite() && dt.is_finite() && dt > 0.0 && t_end >= t0) {
-            return Err(IntegratorError::InvalidInput(format!(
-                "invalid uniform grid t0 = {t0}, dt = {dt}, t_end = {t_end}"
-            )));
-        }
-        let span = (t_end - t0) / dt + 1e-9;
-        if span >= MAX_UNIFORM_POINTS as f64 {
-            return Err(IntegratorError::InvalidInput(format!(
-                "uniform grid t0 = {t0:e}, dt = {dt:e}, t_end = {t_end:e} has {span:.3e} points, more than {MAX_UNIFORM_POINTS}"
-            )));
-        }
-        let count = span.floor() as usize;
-        Self::new((0..=count).map(|k| t0 + k as f64 * dt).collect())
-    }
-
-    /// No output points.
-    pub fn empty() -> Self {
-        Self::default()
-    }
-
-    pub fn points(&self) -> &[f64] {
-        &self.points
-    }
-
-    /// Index of the next point to be reported.
-    pub fn next_index(&self) -> usize {
-        self.next
-    }
-
-    /// Points not yet reported.
-    pub fn remaining(&self) -> &[f64] {
-        &self.points[self.next..]
-    }
-
-    /// Make all points pending again.
-    pub fn rewind(&mut self) {
-        self.next = 0;
-    }
-
-    pub(crate) fn peek(&self) -> Option<f64> {
-        self.points.get(self.next).copied()
-    }
-
-    pub(crate) fn advance(&mut self) {
-        self.next += 1;
-    }
-}
-
-/// Options of [`Radau5::solve_algebraic`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ConsistencyOptions {
-    /// Converged when `max |F_alg| ≤ residual_tol` …
-    pub residual_tol: f64,
-    /// … or when the last Newton update satisfies `|Δz_i| ≤ step_tol·(1 + |z_i|)`.
-    pub step_tol: f64,
-    pub max_iter: usize,
-}
-
-impl Default for ConsistencyOptions {
-    fn default() -> Self {
-        Self {
-            residual_tol: 1e-10,
-            step_tol: 1e-12,
-            max_iter: 25,
-        }
     }
 }
 
@@ -962,27 +217,8 @@ pub struct Radau5 {
     /// One-shot initial step for the next `integrate` call.
     h_next: Option<f64>,
     stats: Stats,
-    // events (sized per integrate call, outside the step loop)
-    /// g at the step start (reference signs).
-    ev_old: Vec<f64>,
-    /// g at the left end of the current sub-interval (event sub-steps).
-    ev_left: Vec<f64>,
-    /// g at the step end, during location g at the current right bracket end.
-    ev_new: Vec<f64>,
-    ev_trial: Vec<f64>,
-    ev_dir: Vec<i8>,
-    ev_fired: Vec<EventInfo>,
-    /// Dense-output state for event evaluation.
-    ye: Vec<f64>,
-    /// The unknown of each component event ([`DaeSystem::event_components`]).
-    ev_comp: Vec<Option<usize>>,
-    /// Some event is general (not a component event).
-    ev_general: bool,
-    /// Interior test points of the current step.
-    ev_points: Vec<f64>,
-    /// `jac` and the algebraic block's LU `alg` are those of the last
-    /// [`Radau5::solve_algebraic`] call (from its last Newton iteration), unchanged since.
-    alg_jac: bool,
+    /// The event functions of the current call ([`crate::events`]).
+    ev: EventTracker,
     /// One-shot: start the next `integrate` call with `jac` ([`Radau5::reuse_restart_jacobian`]).
     reuse_jac: bool,
 }
@@ -1093,18 +329,8 @@ impl Radau5 {
             h_suggest: None,
             h_next: None,
             stats: Stats::default(),
-            ev_old: Vec::new(),
-            ev_left: Vec::new(),
-            ev_new: Vec::new(),
-            ev_trial: Vec::new(),
-            ev_dir: Vec::new(),
-            ev_fired: Vec::new(),
-            ev_comp: Vec::new(),
-            ev_general: false,
-            ev_points: Vec::new(),
-            alg_jac: false,
+            ev: EventTracker::default(),
             reuse_jac: false,
-            ye: vec![0.0; n],
         };
         s.set_options(opts)?;
         Ok(s)
@@ -1204,19 +430,6 @@ impl Radau5 {
         true
     }
 
-    fn check_system<S: DaeSystem + ?Sized>(&self, sys: &S) -> Result<(), IntegratorError> {
-        if sys.n() != self.n || sys.n_diff() != self.n_diff {
-            return Err(IntegratorError::InvalidInput(format!(
-                "system has n = {}, n_diff = {}, workspace has n = {}, n_diff = {}",
-                sys.n(),
-                sys.n_diff(),
-                self.n,
-                self.n_diff
-            )));
-        }
-        Ok(())
-    }
-
     fn compute_scal(&mut self) {
         let rtol = self.rtol_t;
         for ((s, &a), &y) in self.scal.iter_mut().zip(&self.atol_t).zip(&self.y) {
@@ -1227,7 +440,8 @@ impl Radau5 {
     /// Make the algebraic components of `y` consistent at time `t`: Newton on
     /// `F_alg(t, y_diff, y_alg) = 0` in the algebraic unknowns, using the
     /// algebraic rows and columns of the analytic Jacobian; the differential
-    /// components are left unchanged. Returns the number of Newton iterations.
+    /// components are left unchanged. Returns the number of Newton iterations
+    /// (the shared solve of [`crate::init`]).
     pub fn solve_algebraic<S: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
@@ -1235,97 +449,16 @@ impl Radau5 {
         y: &mut [f64],
         opts: &ConsistencyOptions,
     ) -> Result<usize, IntegratorError> {
-        self.check_system(sys)?;
-        if y.len() != self.n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {}",
-                y.len(),
-                self.n
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t,
-                h: 0.0,
-                component: i,
-            });
-        }
-        let (n, nd) = (self.n, self.n_diff);
-        if nd == n {
-            return Ok(0);
-        }
-        self.lin
-            .prepare(sys)
-            .map_err(IntegratorError::InvalidInput)?;
-        let sys_err = |source| IntegratorError::System { t, h: 0.0, source };
-        self.alg_jac = false;
         self.reuse_jac = false;
-        let mut step_converged = false;
-        for iter in 0..=opts.max_iter {
-            sys.residual(t, y, &mut self.tmp).map_err(sys_err)?;
-            self.stats.rhs_evals += 1;
-            if let Some(i) = self.tmp.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: i,
-                });
-            }
-            let (mut rmax, mut worst) = (0.0, nd);
-            for i in nd..n {
-                if self.tmp[i].abs() > rmax {
-                    rmax = self.tmp[i].abs();
-                    worst = i;
-                }
-            }
-            if rmax <= opts.residual_tol || step_converged {
-                return Ok(iter);
-            }
-            if iter == opts.max_iter {
-                return Err(IntegratorError::ConsistencyFailure {
-                    t,
-                    component: worst,
-                    residual: rmax,
-                });
-            }
-            match self.lin.jacobian(sys, t, y) {
-                Ok(()) => {}
-                Err(JacobianError::System(source)) => return Err(sys_err(source)),
-                Err(JacobianError::NonFinite(component)) => {
-                    return Err(IntegratorError::NonFinite {
-                        t,
-                        h: 0.0,
-                        component,
-                    });
-                }
-            }
-            self.stats.jacobian_evals += 1;
-            self.stats.lu_factorizations += 1;
-            self.lin
-                .factor_algebraic()
-                .map_err(|component| IntegratorError::SingularMatrix {
-                    t,
-                    h: 0.0,
-                    component,
-                })?;
-            self.alg_jac = true;
-            self.lin.solve_algebraic(&mut self.tmp);
-            step_converged = true;
-            for (yi, &d) in y[nd..].iter_mut().zip(&self.tmp[nd..]) {
-                *yi -= d;
-                if d.abs() > opts.step_tol * (1.0 + yi.abs()) {
-                    step_converged = false;
-                }
-            }
-            if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: i,
-                });
-            }
-        }
-        unreachable!("loop returns at iter == max_iter")
+        init::solve_algebraic(
+            &mut self.lin,
+            &mut self.stats,
+            sys,
+            t,
+            y,
+            opts,
+            &mut self.tmp,
+        )
     }
 
     /// Start the next [`Radau5::integrate`] call with the Jacobian of the last
@@ -1336,7 +469,7 @@ impl Radau5 {
     /// after which only the mode of some algebraic equations changed: the consistent
     /// solve already evaluated the Jacobian there.
     pub fn reuse_restart_jacobian(&mut self) -> bool {
-        self.reuse_jac = self.alg_jac;
+        self.reuse_jac = self.lin.algebraic_current;
         self.reuse_jac
     }
 
@@ -1355,17 +488,14 @@ impl Radau5 {
         out: &mut [f64],
     ) -> Result<bool, IntegratorError> {
         let (n, nd) = (self.n, self.n_diff);
-        if !self.alg_jac || y.len() != n || out.len() != n - nd {
+        if !self.lin.algebraic_current || y.len() != n || out.len() != n - nd {
             return Ok(false);
         }
         sys.residual(t, y, &mut self.tmp)
             .map_err(|source| IntegratorError::System { t, h: 0.0, source })?;
         self.stats.rhs_evals += 1;
-        self.lin.mul_alg_diff(&self.tmp, &mut self.tmp2);
-        self.lin.solve_algebraic(&mut self.tmp2);
-        for (o, &v) in out.iter_mut().zip(&self.tmp2[nd..]) {
-            *o = -v;
-        }
+        init::algebraic_rates(&mut self.lin, &self.tmp, None, &mut self.tmp2);
+        out.copy_from_slice(&self.tmp2[nd..]);
         Ok(true)
     }
 
@@ -1437,142 +567,38 @@ impl Radau5 {
         S: DaeSystem + ?Sized,
         O: FnMut(f64, &[f64]) -> Control,
     {
-        self.check_system(sys)?;
-        let n = self.n;
-        let nd = self.n_diff;
-        if y.len() != n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {n}",
-                y.len()
-            )));
-        }
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegratorError::InvalidInput(format!(
-                "need finite t0 <= t_end (t0 = {t0}, t_end = {t_end})"
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: t0,
-                h: 0.0,
-                component: i,
-            });
+        self.dense_valid = false;
+        self.ev.clear_fired();
+        if let Some(done) = start::begin(sys, self.n, self.n_diff, t0, y, t_end, grid, out)? {
+            return Ok(Start::Done(done));
         }
         self.lin
             .prepare(sys)
             .map_err(IntegratorError::InvalidInput)?;
-        self.dense_valid = false;
-        self.ev_fired.clear();
         self.y.copy_from_slice(y);
-
-        // Grid points at or before t0.
-        while let Some(p) = grid.peek() {
-            if p < t0 {
-                grid.advance();
-            } else if p == t0 {
-                grid.advance();
-                if out(p, y) == Control::Stop {
-                    return Ok(Start::Done(Outcome {
-                        t: t0,
-                        stopped: true,
-                        event: None,
-                    }));
-                }
-            } else {
-                break;
-            }
-        }
-        if t_end == t0 {
-            return Ok(Start::Done(Outcome {
-                t: t0,
-                stopped: false,
-                event: None,
-            }));
-        }
-
-        let opts = &self.opts;
-        let fixed = opts.fixed_step;
-        let n_err = if opts.algebraic_in_error || nd == 0 {
-            n
-        } else {
-            nd
-        };
-        let x = t0;
-        let hmax = opts.h_max.min(t_end - t0);
-        let h_once = self.h_next.take();
-        let auto_h0 = fixed.is_none() && h_once.is_none() && opts.h0.is_none() && opts.auto_h0;
-        let mut h = fixed
-            .or(h_once)
-            .or(opts.h0)
-            .unwrap_or(1e-6)
-            .min(hmax)
-            .min(t_end - t0);
-        let mut last = false;
-        if x + h * 1.0001 >= t_end {
-            h = t_end - x;
-            last = true;
-        }
-
+        let first = start::first_step(&self.opts, &mut self.h_next, self.n, self.n_diff, t0, t_end);
+        let (hmax, x) = (first.hmax, t0);
+        let (mut h, mut last) = start::clip_to_end(x, first.h, t_end);
         // F at the initial point.
         self.eval_fy(sys, x, h)?;
         self.compute_scal();
-        if auto_h0 {
-            h = self.starting_step(sys, x, hmax)?.min(hmax).min(t_end - t0);
-            last = x + h * 1.0001 >= t_end;
-            if last {
-                h = t_end - x;
-            }
+        if first.auto {
+            let h0 = self.starting_step(sys, x, hmax)?.min(hmax).min(t_end - t0);
+            (h, last) = start::clip_to_end(x, h0, t_end);
         }
-
-        // Event functions at the initial point (buffers sized here, outside
-        // the step loop; no reallocation when the count is unchanged).
-        let m = sys.n_events();
-        for v in [
-            &mut self.ev_old,
-            &mut self.ev_new,
-            &mut self.ev_trial,
-            &mut self.ev_left,
-        ] {
-            v.clear();
-            v.resize(m, 0.0);
-        }
-        self.ev_dir.clear();
-        self.ev_dir.resize(m, 0);
-        self.ev_fired.reserve(m);
-        self.ev_comp.clear();
-        self.ev_comp.resize(m, None);
-        if m > 0 {
-            sys.event_components(&mut self.ev_comp);
-        }
-        if let Some(k) = self.ev_comp.iter().flatten().find(|&&k| k >= self.n) {
-            return Err(IntegratorError::InvalidInput(format!(
-                "event component {k} out of range (n = {})",
-                self.n
-            )));
-        }
-        self.ev_general = self.ev_comp.iter().any(Option::is_none);
-        self.ev_points.clear();
-        self.ev_points
-            .reserve(2 * m + self.opts.event_substeps.max(1));
-        if m > 0 {
-            sys.event_directions(&mut self.ev_dir);
-            sys.events(x, &self.y, &mut self.ev_old)
-                .map_err(|source| IntegratorError::System { t: x, h, source })?;
-            if let Some(index) = self.ev_old.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::EventNonFinite { t: x, index });
-            }
-        }
-
+        // Event functions at the initial point (buffers sized outside the step loop).
+        let (substeps, ev_tol) = (self.opts.event_substeps, self.opts.event_tol);
+        self.ev.start(sys, x, &self.y, h, substeps, ev_tol)?;
         self.faccon = 1.0;
         self.hold = h;
         self.worst = 0;
         // The reused Jacobian's singleton pattern was read when it was evaluated.
-        let reuse = std::mem::take(&mut self.reuse_jac) && self.alg_jac;
+        let reuse = std::mem::take(&mut self.reuse_jac) && self.lin.algebraic_current;
         Ok(Start::Run(StepLoop {
             t_end,
             hmax,
-            n_err,
-            m,
+            n_err: first.n_err,
+            m: self.ev.m(),
             x,
             h,
             last,
@@ -1604,17 +630,7 @@ impl Radau5 {
     ) -> Result<bool, IntegratorError> {
         let (x, h) = (st.x, st.h);
         if let Next::NewJacobian = st.next {
-            match self.lin.jacobian(sys, x, &self.y) {
-                Ok(()) => {}
-                Err(JacobianError::System(source)) => {
-                    return Err(IntegratorError::System { t: x, h, source });
-                }
-                Err(JacobianError::NonFinite(component)) => {
-                    return Err(IntegratorError::NonFinite { t: x, h, component });
-                }
-            }
-            self.stats.jacobian_evals += 1;
-            self.alg_jac = false;
+            init::jacobian(&mut self.lin, &mut self.stats, sys, x, &self.y, h)?;
             st.caljac = true;
             st.next = Next::NewLu;
         }
@@ -1654,34 +670,17 @@ impl Radau5 {
     /// Count one step attempt; fail on too many steps or a step size below `h_min` or
     /// the rounding of `x`.
     fn count_step(&mut self, st: &mut StepLoop) -> Result<(), IntegratorError> {
-        let (x, h) = (st.x, st.h);
-        let max_steps = self.opts.max_steps;
-        st.nsteps += 1;
-        self.stats.steps += 1;
-        if st.nsteps > max_steps {
-            return Err(IntegratorError::TooManySteps {
-                t: x,
-                h,
-                component: self.worst,
-                max_steps,
-            });
-        }
-        if 0.1 * h.abs() <= x.abs() * UROUND || (h < self.opts.h_min && !st.last) {
-            if st.nonfinite_count > 0 {
-                // The step collapsed while the system kept returning NaN/Inf.
-                return Err(IntegratorError::NonFinite {
-                    t: x,
-                    h,
-                    component: self.worst,
-                });
-            }
-            return Err(IntegratorError::StepSizeUnderflow {
-                t: x,
-                h,
-                component: self.worst,
-            });
-        }
-        Ok(())
+        let too_small = start::too_small(&self.opts, st.x, st.h, st.last);
+        start::count_step(
+            &self.opts,
+            &mut self.stats,
+            &mut st.nsteps,
+            st.x,
+            st.h,
+            too_small,
+            st.nonfinite_count > 0,
+            self.worst,
+        )
     }
 
     /// Starting values of the stage increments `z` and their transforms `w` for a step
@@ -1877,7 +876,7 @@ impl Radau5 {
         } else {
             None
         };
-        let event = event_t.map(|_| self.ev_fired[0]);
+        let event = event_t.map(|_| self.ev.fired()[0]);
         let upto = event_t.unwrap_or(x);
         if let Some(outcome) = self.emit_output(grid, out, y, upto, event_t, event) {
             return Ok(Some(outcome));
@@ -1953,10 +952,9 @@ impl Radau5 {
         }
     }
 
-    /// Event location over the accepted step `(x_prev, x]` (of size `h`): the event
-    /// functions at `x` and at `event_substeps - 1` interior points of the dense output,
-    /// the earliest bracket refined by [`Radau5::locate_events`]. The event time, with
-    /// the fired events in `ev_fired`; `ev_old` holds `g` at the right end otherwise.
+    /// Event location over the accepted step `(x_prev, x]` (of size `h`) by the shared
+    /// [`EventTracker`] on the collocation polynomial: the event time, with the fired
+    /// events listed by the tracker.
     fn step_events<S: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
@@ -1964,66 +962,27 @@ impl Radau5 {
         x: f64,
         h: f64,
     ) -> Result<Option<f64>, IntegratorError> {
-        let m = self.ev_old.len();
-        let mut event_t = None;
-        sys.events(x, &self.y, &mut self.ev_new)
-            .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        if let Some(index) = self.ev_new.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::EventNonFinite { t: x, index });
-        }
-        self.event_test_points(x_prev, x);
-        let mut a = x_prev;
-        if !self.ev_points.is_empty() {
-            // Test interior points first: the earliest bracket wins.
-            self.ev_left.copy_from_slice(&self.ev_old);
-            for p in 0..self.ev_points.len() {
-                let s = self.ev_points[p];
-                self.eval_events_dense(sys, s)?;
-                let fired =
-                    (0..m).any(|i| crossed(self.ev_left[i], self.ev_trial[i], self.ev_dir[i]));
-                if fired {
-                    self.ev_old.copy_from_slice(&self.ev_left);
-                    self.ev_new.copy_from_slice(&self.ev_trial);
-                    event_t = self.locate_events(sys, a, s)?;
-                    break;
-                }
-                self.ev_left.copy_from_slice(&self.ev_trial);
-                a = s;
-            }
-            if event_t.is_none() {
-                // Last sub-interval (a, x]; ev_new still holds g(x).
-                self.ev_old.copy_from_slice(&self.ev_left);
-            }
-        }
-        if event_t.is_none() {
-            event_t = self.locate_events(sys, a, x)?;
-        }
-        if event_t.is_none() {
-            self.ev_old.copy_from_slice(&self.ev_new);
-        }
-        Ok(event_t)
+        self.ev.begin_points(x_prev, x);
+        self.component_event_points(x_prev, x);
+        let (cont, x_end, hold) = (&self.cont, self.x, self.hold);
+        let dense = |t: f64, out: &mut [f64]| dense_eval(cont, x_end, hold, t, out);
+        self.ev.step(sys, x_prev, x, h, &self.y, &dense)
     }
 
-    /// Interior points of the accepted step `(x_prev, x)` at which the event functions
-    /// are tested, ascending, into `ev_points`: for the component events the roots of
-    /// the time derivative of each one's cubic (between them every such `g_i` is
-    /// monotone, so the end values of each piece show every sign change), and while
-    /// some event is general the `event_substeps - 1` uniform points.
-    fn event_test_points(&mut self, x_prev: f64, x: f64) {
-        self.ev_points.clear();
-        if self.ev_general {
-            let k_sub = self.opts.event_substeps.max(1);
-            for k in 1..k_sub {
-                self.ev_points
-                    .push(x_prev + (x - x_prev) * (k as f64) / (k_sub as f64));
-            }
-        }
+    /// The critical points of the component events in the accepted step `(x_prev, x)`,
+    /// pushed to the tracker's test points: the roots of the time derivative of each
+    /// one's cubic (between them every such `g_i` is monotone, so the end values of each
+    /// piece show every sign change).
+    fn component_event_points(&mut self, x_prev: f64, x: f64) {
         let n = self.n;
         let h = self.hold;
         // p(s) = c0 + s (c1 + (s - a) (c2 + (s - b) c3)), s = (t - x) / h in [-1, 0]
         // (see `dense_eval`): p'(s) = d1 + d2 s + d3 s^2.
         let (a, b) = (C2M1, C1M1);
-        for &k in self.ev_comp.iter().flatten() {
+        for e in 0..self.ev.components().len() {
+            let Some(k) = self.ev.components()[e] else {
+                continue;
+            };
             let (c1, c2, c3) = (self.cont[k + n], self.cont[k + 2 * n], self.cont[k + 3 * n]);
             let d1 = c1 - a * c2 + a * b * c3;
             let d2 = 2.0 * (c2 - (a + b) * c3);
@@ -2031,7 +990,7 @@ impl Radau5 {
             let mut push = |s: f64| {
                 let t = x + s * h;
                 if s.is_finite() && t > x_prev && t < x {
-                    self.ev_points.push(t);
+                    self.ev.points.push(t);
                 }
             };
             if d3 == 0.0 {
@@ -2053,8 +1012,6 @@ impl Radau5 {
                 push(0.0);
             }
         }
-        self.ev_points.sort_unstable_by(f64::total_cmp);
-        self.ev_points.dedup();
     }
 
     /// Dense output: `out` at the pending grid points up to `upto` in the accepted step
@@ -2199,7 +1156,7 @@ impl Radau5 {
         x: f64,
         hmax: f64,
     ) -> Result<f64, IntegratorError> {
-        starting_step(
+        start::starting_step(
             sys,
             x,
             &self.y,
@@ -2221,7 +1178,7 @@ impl Radau5 {
         if with_event {
             self.stats.events += 1;
         } else {
-            self.ev_fired.clear();
+            self.ev.clear_fired();
         }
     }
 
@@ -2229,129 +1186,7 @@ impl Radau5 {
     /// call, sorted by index (empty if that call returned no event). The
     /// first one is [`Outcome::event`].
     pub fn fired_events(&self) -> &[EventInfo] {
-        &self.ev_fired
-    }
-
-    /// Evaluate the event functions on the dense-output state at `t` into
-    /// `ev_trial`.
-    fn eval_events_dense<S: DaeSystem + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        t: f64,
-    ) -> Result<(), IntegratorError> {
-        dense_eval(&self.cont, self.x, self.hold, t, &mut self.ye);
-        sys.events(t, &self.ye, &mut self.ev_trial)
-            .map_err(|source| IntegratorError::System {
-                t,
-                h: self.hold,
-                source,
-            })?;
-        if let Some(index) = self.ev_trial.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::EventNonFinite { t, index });
-        }
-        Ok(())
-    }
-
-    /// On `(x_prev, b_end]` inside the accepted step, with `ev_old = g(x_prev)`
-    /// and `ev_new = g(b_end)`: locate the earliest event time in the step (if
-    /// any fires), leaving `ev_new = g(t_event)` and the fired events in
-    /// `ev_fired`.
-    fn locate_events<S: DaeSystem + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        x_prev: f64,
-        b_end: f64,
-    ) -> Result<Option<f64>, IntegratorError> {
-        let m = self.ev_old.len();
-        let mut b = b_end;
-        let mut any = false;
-        for i in 0..m {
-            let go = self.ev_old[i];
-            // `ev_new` holds g at the current right end `b`; an event whose
-            // sign has not changed on (x_prev, b] cannot be the earliest.
-            if !crossed(go, self.ev_new[i], self.ev_dir[i]) {
-                continue;
-            }
-            any = true;
-            b = self.illinois(sys, i, x_prev, go, b)?;
-        }
-        if !any {
-            return Ok(None);
-        }
-        self.ev_fired.clear();
-        for i in 0..m {
-            let go = self.ev_old[i];
-            if crossed(go, self.ev_new[i], self.ev_dir[i]) {
-                self.ev_fired.push(EventInfo {
-                    index: i,
-                    t: b,
-                    direction: if go < 0.0 { 1 } else { -1 },
-                });
-            }
-        }
-        debug_assert!(!self.ev_fired.is_empty());
-        Ok(Some(b))
-    }
-
-    /// Illinois (modified regula falsi) for event `i` on `[a, b]`, where
-    /// `g_i(a) = fa ≠ 0` and `g_i(b) = ev_new[i]` is zero or of the opposite
-    /// sign. Returns the right end of the final bracket (width ≤ tolerance),
-    /// keeping `ev_new = g(b)`. A bisection step is forced whenever three
-    /// iterations failed to halve the bracket, so convergence is guaranteed.
-    fn illinois<S: DaeSystem + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        i: usize,
-        mut a: f64,
-        mut fa: f64,
-        mut b: f64,
-    ) -> Result<f64, IntegratorError> {
-        const MAX_ITER: usize = 500;
-        let positive = fa > 0.0;
-        let mut fb = self.ev_new[i];
-        let mut side = 0i8;
-        let mut bisect = false;
-        let mut width_ref = b - a;
-        let h = self.hold;
-        for iter in 1..=MAX_ITER {
-            let tol = self.opts.event_tol.max(4.0 * UROUND * (b.abs() + h.abs()));
-            if b - a <= tol || self.ev_new[i] == 0.0 {
-                break;
-            }
-            let half = 0.5 * tol;
-            let c = if bisect {
-                0.5 * (a + b)
-            } else {
-                b - fb * (b - a) / (fb - fa)
-            };
-            let c = if c.is_finite() { c } else { 0.5 * (a + b) };
-            // Stay at least half a tolerance inside the bracket.
-            let c = c.clamp(a + half, b - half);
-            self.eval_events_dense(sys, c)?;
-            let fc = self.ev_trial[i];
-            if fc == 0.0 || (fc > 0.0) != positive {
-                b = c;
-                fb = fc;
-                self.ev_new.copy_from_slice(&self.ev_trial);
-                if side == -1 {
-                    fa *= 0.5;
-                }
-                side = -1;
-            } else {
-                a = c;
-                fa = fc;
-                if side == 1 {
-                    fb *= 0.5;
-                }
-                side = 1;
-            }
-            bisect = false;
-            if iter % 3 == 0 {
-                bisect = b - a > 0.5 * width_ref;
-                width_ref = b - a;
-            }
-        }
-        Ok(b)
+        self.ev.fired()
     }
 
     /// Simplified Newton iteration for the stage equations. On entry `z*`/`w*`

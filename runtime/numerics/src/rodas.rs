@@ -1,8 +1,8 @@
 //! Linearly implicit Rosenbrock–Wanner integrator Rodas5P for semi-explicit index-1
 //! DAEs `M y' = F(t, y)`, `M = diag(1, …, 1, 0, …, 0)`: the problem class, the
 //! [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`] and
-//! [`EventInfo`] semantics of [`crate::radau5`] (read its module docs: output grids
-//! across piecewise calls, events, consistent restarts).
+//! [`crate::problem::EventInfo`] semantics of [`crate::problem`] (read its module docs:
+//! output grids across piecewise calls, events, consistent restarts).
 //!
 //! # Method
 //!
@@ -18,7 +18,8 @@
 //! y_new = y + Σ_{j<8} a_8j k_j + k_8,        error estimate k_8
 //! ```
 //!
-//! one Jacobian, one LU of `M/(hγ) − J` (singleton rows eliminated as in Radau5), 8
+//! one Jacobian, one LU of `M/(hγ) − J` (the shared [`LinearSolver`]: dense with
+//! singleton rows eliminated, or faer's sparse LU for a system with a pattern), 8
 //! residuals and 8 solves per step, no Newton iteration. `∂F/∂t` comes from
 //! [`DaeSystem::time_derivative`] (default: autonomous, zero). The coefficients (`A`,
 //! `C`, `c`, `d`, `γ` and the dense-output matrix `H`) are those of `Rodas5PTableau`
@@ -52,14 +53,14 @@
 //! each `integrate` call).
 
 use crate::events::{EventTracker, cubic_roots_in_unit};
-use crate::lu::DenseLu;
-use crate::radau5::{
-    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Stats,
-    Tolerance, UROUND, solve_algebraic_dense, starting_step, validate_options,
+use crate::init;
+use crate::linsolve::LinearSolver;
+use crate::problem::{
+    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
+    OutputGrid, Stats, Tolerance, validate_options,
 };
-use crate::reduced::{ShiftedLu, Singletons};
+use crate::start;
 use crate::timing::{Part, Timings, tick};
-use nalgebra::DMatrix;
 
 /// Stages.
 const S: usize = 8;
@@ -314,10 +315,9 @@ pub struct Rodas5P {
     scal: Vec<f64>,
     tmp: Vec<f64>,
     tmp2: Vec<f64>,
-    jac: DMatrix<f64>,
-    lu: ShiftedLu<f64>,
-    pattern: Singletons,
-    alg: DenseLu<f64>,
+    /// The Jacobian and the LU of `M/(hγ) − J` (dense or sparse by the system), and the
+    /// consistency solve's algebraic LU.
+    lin: LinearSolver,
     /// Last accepted step `[x - hold, x]`.
     x: f64,
     hold: f64,
@@ -327,9 +327,6 @@ pub struct Rodas5P {
     h_next: Option<f64>,
     stats: Stats,
     ev: EventTracker,
-    /// Time the factorizations, solves and event location ([`crate::timing`]).
-    timing: bool,
-    timings: Timings,
 }
 
 /// The step loop's state during one [`Rodas5P::integrate`] call.
@@ -388,10 +385,7 @@ impl Rodas5P {
             scal: vec![1.0; n],
             tmp: vec![0.0; n],
             tmp2: vec![0.0; n],
-            jac: DMatrix::zeros(n, n),
-            lu: ShiftedLu::new(n),
-            pattern: Singletons::new(n),
-            alg: DenseLu::new(n - n_diff),
+            lin: LinearSolver::new(n, n_diff),
             x: 0.0,
             hold: 0.0,
             dense_valid: false,
@@ -400,8 +394,6 @@ impl Rodas5P {
             h_next: None,
             stats: Stats::default(),
             ev: EventTracker::default(),
-            timing: false,
-            timings: Timings::default(),
         };
         s.set_options(opts)?;
         Ok(s)
@@ -416,8 +408,9 @@ impl Rodas5P {
                 Tolerance::PerComponent(v) => v[i],
             };
         }
+        self.lin.eliminate_singletons = opts.eliminate_singletons;
         if !opts.eliminate_singletons {
-            self.pattern = Singletons::new(self.n);
+            self.lin.reset_singletons();
         }
         self.opts = opts;
         Ok(())
@@ -449,13 +442,13 @@ impl Rodas5P {
     /// Time the factorizations, solves and event location from now on (`true`, the
     /// totals reset) or stop timing (`false`, the default). See [`crate::timing`].
     pub fn set_timing(&mut self, on: bool) {
-        self.timing = on;
-        self.timings = Timings::default();
+        self.lin.timing = on;
+        self.lin.timings = Timings::default();
     }
 
     /// The totals timed since [`Rodas5P::set_timing`] (all zero when off).
     pub fn timings(&self) -> Timings {
-        self.timings
+        self.lin.timings
     }
 
     /// Step size the controller proposed after the last completed `integrate` call.
@@ -494,25 +487,12 @@ impl Rodas5P {
 
     /// Events fired at the time returned by the last [`Rodas5P::integrate`] call,
     /// sorted by index (empty if that call returned no event).
-    pub fn fired_events(&self) -> &[crate::radau5::EventInfo] {
+    pub fn fired_events(&self) -> &[EventInfo] {
         self.ev.fired()
     }
 
-    fn check_system<Y: DaeSystem + ?Sized>(&self, sys: &Y) -> Result<(), IntegratorError> {
-        if sys.n() != self.n || sys.n_diff() != self.n_diff {
-            return Err(IntegratorError::InvalidInput(format!(
-                "system has n = {}, n_diff = {}, workspace has n = {}, n_diff = {}",
-                sys.n(),
-                sys.n_diff(),
-                self.n,
-                self.n_diff
-            )));
-        }
-        Ok(())
-    }
-
-    /// Make the algebraic components of `y` consistent at `t` (as
-    /// [`crate::radau5::Radau5::solve_algebraic`], the same Newton iteration).
+    /// Make the algebraic components of `y` consistent at `t`: the shared Newton
+    /// iteration of [`crate::init`] (dense or sparse by the system), as for every method.
     pub fn solve_algebraic<Y: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut Y,
@@ -520,31 +500,14 @@ impl Rodas5P {
         y: &mut [f64],
         opts: &ConsistencyOptions,
     ) -> Result<usize, IntegratorError> {
-        self.check_system(sys)?;
-        if y.len() != self.n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {}",
-                y.len(),
-                self.n
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t,
-                h: 0.0,
-                component: i,
-            });
-        }
-        solve_algebraic_dense(
+        init::solve_algebraic(
+            &mut self.lin,
+            &mut self.stats,
             sys,
             t,
             y,
             opts,
-            self.n_diff,
             &mut self.tmp,
-            &mut self.jac,
-            &mut self.alg,
-            &mut self.stats,
         )
     }
 
@@ -577,7 +540,7 @@ impl Rodas5P {
     }
 
     /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`): the contract of
-    /// [`crate::radau5::Radau5::integrate`] (output points, stops, events, the state
+    /// [`crate::problem`] (output points, stops, events, the state
     /// returned in `y`).
     pub fn integrate<Y, O>(
         &mut self,
@@ -666,75 +629,24 @@ impl Rodas5P {
         Y: DaeSystem + ?Sized,
         O: FnMut(f64, &[f64]) -> Control,
     {
-        self.check_system(sys)?;
-        let n = self.n;
-        let nd = self.n_diff;
-        if y.len() != n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {n}",
-                y.len()
-            )));
-        }
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegratorError::InvalidInput(format!(
-                "need finite t0 <= t_end (t0 = {t0}, t_end = {t_end})"
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: t0,
-                h: 0.0,
-                component: i,
-            });
-        }
         self.dense_valid = false;
         self.ev.clear_fired();
+        if let Some(done) = start::begin(sys, self.n, self.n_diff, t0, y, t_end, grid, out)? {
+            return Ok(Start::Done(done));
+        }
+        self.lin
+            .prepare(sys)
+            .map_err(IntegratorError::InvalidInput)?;
         self.y.copy_from_slice(y);
-        while let Some(p) = grid.peek() {
-            if p < t0 {
-                grid.advance();
-            } else if p == t0 {
-                grid.advance();
-                if out(p, y) == Control::Stop {
-                    return Ok(Start::Done(Outcome {
-                        t: t0,
-                        stopped: true,
-                        event: None,
-                    }));
-                }
-            } else {
-                break;
-            }
-        }
-        if t_end == t0 {
-            return Ok(Start::Done(Outcome {
-                t: t0,
-                stopped: false,
-                event: None,
-            }));
-        }
+        let nd = self.n_diff;
+        let first = start::first_step(&self.opts, &mut self.h_next, self.n, nd, t0, t_end);
+        let (hmax, n_err, x, mut h) = (first.hmax, first.n_err, t0, first.h);
         let opts = &self.opts;
-        let fixed = opts.fixed_step;
-        let n_err = if opts.algebraic_in_error || nd == 0 {
-            n
-        } else {
-            nd
-        };
-        let x = t0;
-        let hmax = opts.h_max.min(t_end - t0);
-        let h_once = self.h_next.take();
-        let auto_h0 = fixed.is_none() && h_once.is_none() && opts.h0.is_none() && opts.auto_h0;
-        let mut h = fixed
-            .or(h_once)
-            .or(opts.h0)
-            .unwrap_or(1e-6)
-            .min(hmax)
-            .min(t_end - t0);
         let (substeps, ev_tol) = (opts.event_substeps, opts.event_tol);
         self.eval_fy(sys, x, h)?;
         self.compute_scal();
-        if auto_h0 {
-            h = starting_step(
+        if first.auto {
+            h = start::starting_step(
                 sys,
                 x,
                 &self.y,
@@ -750,11 +662,7 @@ impl Rodas5P {
             .min(hmax)
             .min(t_end - t0);
         }
-        let mut last = false;
-        if x + h * 1.0001 >= t_end {
-            h = t_end - x;
-            last = true;
-        }
+        let (h, last) = start::clip_to_end(x, h, t_end);
         self.ev.start(sys, x, &self.y, h, substeps, ev_tol)?;
         self.hold = h;
         self.worst = 0;
@@ -780,53 +688,29 @@ impl Rodas5P {
     /// Count a step attempt; too many steps or a step below `h_min` or the rounding of
     /// `x` is an error.
     fn count_step(&mut self, st: &mut Loop) -> Result<(), IntegratorError> {
-        let (x, h) = (st.x, st.h);
-        let max_steps = self.opts.max_steps;
-        st.nsteps += 1;
-        self.stats.steps += 1;
-        if st.nsteps > max_steps {
-            return Err(IntegratorError::TooManySteps {
-                t: x,
-                h,
-                component: self.worst,
-                max_steps,
-            });
-        }
-        if 0.1 * h.abs() <= x.abs() * UROUND || (h < self.opts.h_min && !st.last) {
-            if st.nonfinite_count > 0 {
-                return Err(IntegratorError::NonFinite {
-                    t: x,
-                    h,
-                    component: self.worst,
-                });
-            }
-            return Err(IntegratorError::StepSizeUnderflow {
-                t: x,
-                h,
-                component: self.worst,
-            });
-        }
-        Ok(())
+        let too_small = start::too_small(&self.opts, st.x, st.h, st.last);
+        start::count_step(
+            &self.opts,
+            &mut self.stats,
+            &mut st.nsteps,
+            st.x,
+            st.h,
+            too_small,
+            st.nonfinite_count > 0,
+            self.worst,
+        )
     }
 
-    /// `J` (and `∂F/∂t`) at the current point; the singleton pattern from `J`.
+    /// `J` (and `∂F/∂t`) at the current point into the linear solver (which reads the
+    /// singleton pattern from it).
     fn new_jacobian<Y: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut Y,
         st: &Loop,
     ) -> Result<(), IntegratorError> {
-        let (x, h, n) = (st.x, st.h, self.n);
+        let (x, h) = (st.x, st.h);
         let sys_err = |source| IntegratorError::System { t: x, h, source };
-        self.jac.fill(0.0);
-        sys.jacobian(x, &self.y, &mut self.jac).map_err(sys_err)?;
-        self.stats.jacobian_evals += 1;
-        if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: x,
-                h,
-                component: k % n,
-            });
-        }
+        init::jacobian(&mut self.lin, &mut self.stats, sys, x, &self.y, h)?;
         self.has_dt = sys
             .time_derivative(x, &self.y, &mut self.dfdt)
             .map_err(sys_err)?;
@@ -839,9 +723,6 @@ impl Rodas5P {
                 component: i,
             });
         }
-        if self.opts.eliminate_singletons {
-            self.pattern.analyze(&self.jac, self.n_diff);
-        }
         Ok(())
     }
 
@@ -849,9 +730,7 @@ impl Rodas5P {
     fn factor(&mut self, st: &mut Loop) -> Result<bool, IntegratorError> {
         self.stats.lu_factorizations += 1;
         let shift = 1.0 / (st.h * GAMMA);
-        let tk = tick(self.timing);
-        let res = self.lu.factor(&self.jac, self.n_diff, shift, &self.pattern);
-        self.timings.add(tk, Part::Factor);
+        let res = self.lin.factor_real(shift);
         if let Err(k) = res {
             st.nsing += 1;
             if st.nsing >= 5 || self.opts.fixed_step.is_some() {
@@ -909,9 +788,7 @@ impl Rodas5P {
                     *r += hd * d;
                 }
             }
-            let tk = tick(self.timing);
-            self.lu.solve(&mut self.rhs);
-            self.timings.add(tk, Part::Solve);
+            self.lin.solve_real(&mut self.rhs);
             for (ki, &r) in self.k.chunks_exact_mut(S).zip(&self.rhs) {
                 ki[s] = r;
             }
@@ -1002,7 +879,7 @@ impl Rodas5P {
         self.dense_valid = true;
 
         let event_t = if self.ev.m() > 0 {
-            let tk = tick(self.timing);
+            let tk = tick(self.lin.timing);
             self.ev.begin_points(x_prev, x);
             let comps = self.ev.components().len();
             for e in 0..comps {
@@ -1024,7 +901,7 @@ impl Rodas5P {
             let (y0, y1, kd) = (&self.y_old, &self.y, &self.kd);
             let dense = |t: f64, o: &mut [f64]| dense_eval(y0, y1, kd, x_prev, h, t, o);
             let r = self.ev.step(sys, x_prev, x, h, y1, &dense);
-            self.timings.add(tk, Part::Events);
+            self.lin.timings.add(tk, Part::Events);
             r?
         } else {
             None
