@@ -3,13 +3,12 @@
 //! the Rosenbrock method Rodas5P or the variable-order BDF/NDF, all from `dfl_numerics`
 //! with the same problem class, output grid, event and restart semantics.
 
-use dfl_numerics::Timings;
 use dfl_numerics::bdf::Bdf;
-use dfl_numerics::radau5::{
-    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
-    OutputGrid, Radau5, Stats,
-};
 use dfl_numerics::rodas::Rodas5P;
+use dfl_numerics::{
+    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
+    OutputGrid, Radau5, Stats, Stepper, Timings,
+};
 
 /// Integration method.
 #[derive(
@@ -56,12 +55,28 @@ impl Method {
     }
 }
 
-/// An integrator workspace of either method.
+/// An integrator workspace of any method: the method's workspace behind
+/// [`dfl_numerics::Stepper`], so that every operation goes through the trait.
 #[derive(Debug, Clone)]
-pub enum Integrator {
-    Radau5(Box<Radau5>),
-    Rodas5P(Box<Rodas5P>),
-    Bdf(Box<Bdf>),
+pub struct Integrator {
+    method: Method,
+    stepper: Box<dyn Stepper>,
+}
+
+impl Method {
+    /// A workspace of this method for `n` unknowns, the first `n_diff` differential.
+    fn workspace(
+        self,
+        n: usize,
+        n_diff: usize,
+        opts: Options,
+    ) -> Result<Box<dyn Stepper>, IntegratorError> {
+        Ok(match self {
+            Method::Radau5 => Box::new(Radau5::new(n, n_diff, opts)?),
+            Method::Rodas5P => Box::new(Rodas5P::new(n, n_diff, opts)?),
+            Method::Bdf => Box::new(Bdf::new(n, n_diff, opts)?),
+        })
+    }
 }
 
 impl Integrator {
@@ -72,22 +87,17 @@ impl Integrator {
         n_diff: usize,
         opts: Options,
     ) -> Result<Self, IntegratorError> {
-        Ok(match method {
-            Method::Radau5 => Integrator::Radau5(Box::new(Radau5::new(n, n_diff, opts)?)),
-            Method::Rodas5P => Integrator::Rodas5P(Box::new(Rodas5P::new(n, n_diff, opts)?)),
-            Method::Bdf => Integrator::Bdf(Box::new(Bdf::new(n, n_diff, opts)?)),
+        Ok(Integrator {
+            method,
+            stepper: method.workspace(n, n_diff, opts)?,
         })
     }
 
     pub fn method(&self) -> Method {
-        match self {
-            Integrator::Radau5(_) => Method::Radau5,
-            Integrator::Rodas5P(_) => Method::Rodas5P,
-            Integrator::Bdf(_) => Method::Bdf,
-        }
+        self.method
     }
 
-    /// [`Radau5::integrate`] / [`Rodas5P::integrate`] / [`Bdf::integrate`].
+    /// [`Stepper::integrate`]: from `t0` to exactly `t_end`.
     pub fn integrate<S, O>(
         &mut self,
         sys: &mut S,
@@ -95,105 +105,67 @@ impl Integrator {
         y: &mut [f64],
         t_end: f64,
         grid: &mut OutputGrid,
-        out: O,
+        mut out: O,
     ) -> Result<Outcome, IntegratorError>
     where
-        S: DaeSystem + ?Sized,
+        S: DaeSystem,
         O: FnMut(f64, &[f64]) -> Control,
     {
-        match self {
-            Integrator::Radau5(r) => r.integrate(sys, t0, y, t_end, grid, out),
-            Integrator::Rodas5P(r) => r.integrate(sys, t0, y, t_end, grid, out),
-            Integrator::Bdf(r) => r.integrate(sys, t0, y, t_end, grid, out),
-        }
+        self.stepper.integrate(sys, t0, y, t_end, grid, &mut out)
     }
 
-    /// Consistent algebraic unknowns at `t` (the same Newton iteration for both).
-    pub fn solve_algebraic<S: DaeSystem + ?Sized>(
+    /// Consistent algebraic unknowns at `t` (the same Newton iteration for every method).
+    pub fn solve_algebraic<S: DaeSystem>(
         &mut self,
         sys: &mut S,
         t: f64,
         y: &mut [f64],
         opts: &ConsistencyOptions,
     ) -> Result<usize, IntegratorError> {
-        match self {
-            Integrator::Radau5(r) => r.solve_algebraic(sys, t, y, opts),
-            Integrator::Rodas5P(r) => r.solve_algebraic(sys, t, y, opts),
-            Integrator::Bdf(r) => r.solve_algebraic(sys, t, y, opts),
-        }
+        self.stepper.solve_algebraic(sys, t, y, opts)
     }
 
     /// [`Radau5::reuse_restart_jacobian`]; the Rosenbrock method evaluates a Jacobian
     /// every step anyway, the BDF one at the start of each call (false: nothing reused).
     pub fn reuse_restart_jacobian(&mut self) -> bool {
-        match self {
-            Integrator::Radau5(r) => r.reuse_restart_jacobian(),
-            Integrator::Rodas5P(_) | Integrator::Bdf(_) => false,
-        }
+        self.stepper.reuse_restart_jacobian()
     }
 
     /// [`Radau5::algebraic_rates`]; `Ok(false)` (not available) with Rodas5P and BDF.
-    pub fn algebraic_rates<S: DaeSystem + ?Sized>(
+    pub fn algebraic_rates<S: DaeSystem>(
         &mut self,
         sys: &mut S,
         t: f64,
         y: &[f64],
         out: &mut [f64],
     ) -> Result<bool, IntegratorError> {
-        match self {
-            Integrator::Radau5(r) => r.algebraic_rates(sys, t, y, out),
-            Integrator::Rodas5P(_) | Integrator::Bdf(_) => Ok(false),
-        }
+        self.stepper.algebraic_rates(sys, t, y, out)
     }
 
     pub fn fired_events(&self) -> &[EventInfo] {
-        match self {
-            Integrator::Radau5(r) => r.fired_events(),
-            Integrator::Rodas5P(r) => r.fired_events(),
-            Integrator::Bdf(r) => r.fired_events(),
-        }
+        self.stepper.fired_events()
     }
 
     pub fn suggested_step(&self) -> Option<f64> {
-        match self {
-            Integrator::Radau5(r) => r.suggested_step(),
-            Integrator::Rodas5P(r) => r.suggested_step(),
-            Integrator::Bdf(r) => r.suggested_step(),
-        }
+        self.stepper.suggested_step()
     }
 
     pub fn set_initial_step(&mut self, h0: Option<f64>) {
-        match self {
-            Integrator::Radau5(r) => r.set_initial_step(h0),
-            Integrator::Rodas5P(r) => r.set_initial_step(h0),
-            Integrator::Bdf(r) => r.set_initial_step(h0),
-        }
+        self.stepper.set_initial_step(h0)
     }
 
-    /// [`Radau5::set_timing`] / [`Rodas5P::set_timing`] / [`Bdf::set_timing`].
+    /// Time the factorizations, solves and event location ([`Stepper::set_timing`]).
     pub fn set_timing(&mut self, on: bool) {
-        match self {
-            Integrator::Radau5(r) => r.set_timing(on),
-            Integrator::Rodas5P(r) => r.set_timing(on),
-            Integrator::Bdf(b) => b.set_timing(on),
-        }
+        self.stepper.set_timing(on)
     }
 
-    /// [`Radau5::timings`] / [`Rodas5P::timings`] / [`Bdf::timings`].
+    /// The totals timed since [`Integrator::set_timing`].
     pub fn timings(&self) -> Timings {
-        match self {
-            Integrator::Radau5(r) => r.timings(),
-            Integrator::Rodas5P(r) => r.timings(),
-            Integrator::Bdf(b) => b.timings(),
-        }
+        self.stepper.timings()
     }
 
     pub fn stats(&self) -> Stats {
-        match self {
-            Integrator::Radau5(r) => r.stats(),
-            Integrator::Rodas5P(r) => r.stats(),
-            Integrator::Bdf(r) => r.stats(),
-        }
+        self.stepper.stats()
     }
 }
 
