@@ -74,7 +74,10 @@ fn runs() -> String {
             "study-existing-two-axis",
             study(Law::Existing, ModelKind::TwoAxis),
         ),
-        ("wscc9-bus-fault-reduced", wscc9_bus_fault(NetworkForm::Reduced)),
+        (
+            "wscc9-bus-fault-reduced",
+            wscc9_bus_fault(NetworkForm::Reduced),
+        ),
         (
             "wscc9-bus-fault-unreduced",
             wscc9_bus_fault(NetworkForm::Unreduced),
@@ -101,9 +104,18 @@ fn runs() -> String {
         if name == "study-proposed-one-axis" {
             assert!(r.limiter_switches > 0, "the proposed law switches limiters");
         }
-        writeln!(text, "# {name} {} rows {} columns", r.rows.len(), r.header.len()).unwrap();
+        writeln!(
+            text,
+            "# {name} {} rows {} columns",
+            r.rows.len(),
+            r.header.len()
+        )
+        .unwrap();
         for row in &r.rows {
-            let hex: Vec<String> = row.iter().map(|v| format!("{:016x}", v.to_bits())).collect();
+            let hex: Vec<String> = row
+                .iter()
+                .map(|v| format!("{:016x}", v.to_bits()))
+                .collect();
             writeln!(text, "{}", hex.join(" ")).unwrap();
         }
     }
@@ -140,7 +152,10 @@ fn radau5_trajectories_are_bit_identical_to_the_stored_ones() {
                     .collect()
             };
             let (gv, wv) = (bits(g), bits(w));
-            let col = gv.iter().zip(&wv).position(|(a, b)| a.to_bits() != b.to_bits());
+            let col = gv
+                .iter()
+                .zip(&wv)
+                .position(|(a, b)| a.to_bits() != b.to_bits());
             panic!(
                 "{run}: row {row} (t = {}) differs first in column {col:?}: got {:?}, stored {:?}",
                 wv[0],
@@ -150,5 +165,8 @@ fn radau5_trajectories_are_bit_identical_to_the_stored_ones() {
         }
         row += 1;
     }
-    assert!(got_lines.next().is_none(), "the runs have more rows than stored");
+    assert!(
+        got_lines.next().is_none(),
+        "the runs have more rows than stored"
+    );
 }

@@ -1,9 +1,13 @@
-//! The sparse linear algebra of the integrator: a system that offers a Jacobian pattern
-//! ([`DaeSystem::jacobian_pattern`]) is integrated with faer's sparse LU and gives the
+//! The sparse linear algebra of the integrators: a system that offers a Jacobian pattern
+//! ([`DaeSystem::jacobian_pattern`]) is integrated by every method with faer's sparse LU
+//! (its dense Jacobian is refused, so a method on the dense path fails) and gives the
 //! same solution as the dense path; the consistency solve works on the sparse form; a
 //! structurally singular iteration matrix is reported.
 
+use dfl_numerics::Stepper;
+use dfl_numerics::bdf::Bdf;
 use dfl_numerics::radau5::*;
+use dfl_numerics::rodas::Rodas5P;
 use nalgebra::DMatrix;
 
 /// A ring of `m` damped oscillators `x_k' = v_k`, `v_k' = -x_k - 0.1 v_k + z_k`, each
@@ -82,8 +86,26 @@ impl DaeSystem for Ring {
         Ok(())
     }
     fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<(), SystemError> {
+        if self.sparse {
+            return Err(SystemError::new(
+                "dense Jacobian asked of the sparse system",
+            ));
+        }
         self.entries(&mut |i, j, v| jac[(i, j)] += v, y, false);
         Ok(())
+    }
+    fn time_derivative(
+        &mut self,
+        t: f64,
+        _y: &[f64],
+        dfdt: &mut [f64],
+    ) -> Result<bool, SystemError> {
+        let m = self.m;
+        dfdt[..2 * m].fill(0.0);
+        for k in 0..m {
+            dfdt[2 * m + k] = -t.cos() / (k + 1) as f64;
+        }
+        Ok(true)
     }
     fn jacobian_pattern(&self) -> Option<&SparsePattern> {
         self.sparse.then_some(&self.pattern)
@@ -104,18 +126,30 @@ impl DaeSystem for Ring {
     }
 }
 
-fn solve(sys: &mut Ring) -> (Vec<f64>, Stats, usize) {
+/// A workspace of each method for `sys`, at rtol 1e-8, atol 1e-10.
+fn methods(sys: &Ring) -> Vec<(&'static str, Box<dyn Stepper>)> {
+    let (n, nd) = (sys.n(), sys.n_diff());
+    let opts = Options {
+        rtol: 1e-8,
+        atol: 1e-10.into(),
+        ..Options::default()
+    };
+    vec![
+        (
+            "radau5",
+            Box::new(Radau5::new(n, nd, opts.clone()).unwrap()),
+        ),
+        (
+            "rodas5p",
+            Box::new(Rodas5P::new(n, nd, opts.clone()).unwrap()),
+        ),
+        ("bdf", Box::new(Bdf::new(n, nd, opts).unwrap())),
+    ]
+}
+
+/// The consistent start and the state at t = 10 by `s`.
+fn solve(s: &mut dyn Stepper, sys: &mut Ring) -> (Vec<f64>, Stats, usize) {
     let n = sys.n();
-    let mut s = Radau5::new(
-        n,
-        sys.n_diff(),
-        Options {
-            rtol: 1e-8,
-            atol: 1e-10.into(),
-            ..Options::default()
-        },
-    )
-    .unwrap();
     let mut y: Vec<f64> = (0..n)
         .map(|i| if i < sys.m { 0.1 * i as f64 } else { 0.0 })
         .collect();
@@ -123,29 +157,41 @@ fn solve(sys: &mut Ring) -> (Vec<f64>, Stats, usize) {
         .solve_algebraic(sys, 0.0, &mut y, &ConsistencyOptions::default())
         .unwrap();
     let mut grid = OutputGrid::empty();
-    s.integrate(sys, 0.0, &mut y, 10.0, &mut grid, |_, _| Control::Continue)
-        .unwrap();
+    s.integrate(sys, 0.0, &mut y, 10.0, &mut grid, &mut |_, _| {
+        Control::Continue
+    })
+    .unwrap();
     (y, s.stats(), iters)
 }
 
 #[test]
 fn sparse_and_dense_paths_agree() {
     let m = 40;
-    let (yd, sd, _) = solve(&mut Ring::new(m, false));
-    let (ys, ss, iters) = solve(&mut Ring::new(m, true));
-    // The algebraic part is linear: one Newton step, then the check.
-    assert!(iters <= 2, "{iters} consistency iterations");
-    let dev = yd
-        .iter()
-        .zip(&ys)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    let size = yd.iter().map(|a| a.abs()).fold(0.0, f64::max);
-    assert!(size > 0.1, "a solution that moves: {size}");
-    // Same method, same steps up to rounding of the two LUs.
-    assert!(dev < 1e-9, "sparse vs dense: {dev}");
-    assert!(ss.steps.abs_diff(sd.steps) <= 2, "{ss:?} vs {sd:?}");
-    assert!(ss.lu_factorizations > 0 && ss.jacobian_evals > 0);
+    let (dense, sparse) = (Ring::new(m, false), Ring::new(m, true));
+    for ((name, mut sd), (_, mut ss)) in methods(&dense).into_iter().zip(methods(&sparse)) {
+        let (yd, std, _) = solve(&mut *sd, &mut Ring::new(m, false));
+        let (ys, sts, iters) = solve(&mut *ss, &mut Ring::new(m, true));
+        // The algebraic part is linear: one Newton step, then the check.
+        assert!(iters <= 2, "{name}: {iters} consistency iterations");
+        let dev = yd
+            .iter()
+            .zip(&ys)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let size = yd.iter().map(|a| a.abs()).fold(0.0, f64::max);
+        assert!(size > 0.1, "{name}: a solution that moves: {size}");
+        // Same method, same steps up to rounding of the two LUs.
+        eprintln!(
+            "{name}: sparse vs dense {dev:.2e}, {} / {} steps",
+            sts.steps, std.steps
+        );
+        assert!(dev < 1e-9, "{name}: sparse vs dense: {dev}");
+        assert!(
+            sts.steps.abs_diff(std.steps) <= 2,
+            "{name}: {sts:?} vs {std:?}"
+        );
+        assert!(sts.lu_factorizations > 0 && sts.jacobian_evals > 0);
+    }
 }
 
 #[test]
