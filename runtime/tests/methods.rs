@@ -1,13 +1,15 @@
 //! The integration methods on the study system: Rodas5P and BDF against Radau IIA (the
 //! reference) — trajectories to the tolerance, the same stability verdicts, and the
-//! instant of a limiter switch located by each.
+//! instant of a limiter switch located by each; every method on the unreduced network
+//! form (sparse LU) against the same method on the reduced one.
 
 use dfl_numerics::radau5::{ConsistencyOptions, Control, Options, OutputGrid};
-use dfl_runtime::case::Case;
+use dfl_runtime::case::{Case, FaultScenario};
 use dfl_runtime::integrator::{Integrator, Method};
+use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::plant::{Law, ModelKind};
 use dfl_runtime::scenario::{
-    H_MAX, SimResult, SimSpec, build_plant, initial_vector, prepare, simulate_prepared,
+    BusFault, H_MAX, SimResult, SimSpec, build_plant, initial_vector, prepare, simulate_prepared,
 };
 
 /// The study fault (op II, lambda 0.005, t0 0.1 s, sequence II) cleared at `t1`.
@@ -169,6 +171,62 @@ fn first_limiter_switch_instant_agrees() {
             (t - t5).abs() < 1e-4,
             "{} at rtol 1e-6: {t} vs {t5}",
             m.name()
+        );
+    }
+}
+
+/// Every method on WSCC 9 (a bolted fault at bus 7 cleared by opening line 7-5) in the
+/// unreduced form, whose Jacobian is sparse (the integrators factor it with the sparse
+/// LU), and in the reduced form (dense): the same trajectory at a tight tolerance.
+#[test]
+fn every_method_agrees_across_network_forms() {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/wscc9/wscc9.toml");
+    let case = Case::load(path).unwrap();
+    let op = case.operating_points[0].name.clone();
+    let fault = FaultScenario {
+        name: "bus-7".into(),
+        description: String::new(),
+        operating_point: None,
+        line: String::new(),
+        circuit: 0,
+        lambda: 0.0,
+        t0_s: 0.1,
+        t1_s: 0.25,
+        t2_s: None,
+    };
+    let mut base = SimSpec::new(&case, &op, fault, Law::None, None);
+    base.bus_fault = Some(BusFault {
+        bus: "7".into(),
+        r_f: 0.0,
+        x_f: 0.0,
+        open: vec!["7-5".into()],
+    });
+    base.t_end = 2.0;
+    base.rtol = 1e-10;
+    base.atol = 1e-10;
+    for method in Method::ALL {
+        let run = |network: NetworkForm| {
+            let sp = SimSpec {
+                method,
+                network,
+                ..base.clone()
+            };
+            let prep = prepare(&case, &sp).unwrap();
+            assert_eq!(prep.unreduced.is_some(), network == NetworkForm::Unreduced);
+            simulate_prepared(&prep, &sp).unwrap()
+        };
+        let (reduced, unreduced) = (run(NetworkForm::Reduced), run(NetworkForm::Unreduced));
+        let d = max_angle_deviation(&unreduced, &reduced);
+        eprintln!(
+            "{}: unreduced vs reduced {d:.2e} deg ({} / {} steps)",
+            method.name(),
+            unreduced.stats.accepted,
+            reduced.stats.accepted
+        );
+        assert!(
+            d < 1e-5,
+            "{}: the network forms differ by {d} deg",
+            method.name()
         );
     }
 }
