@@ -90,6 +90,7 @@ fn allocations_do_not_grow_with_steps() {
         // The unreduced form: sparse Jacobian and faer's sparse LU in the step loop.
         (Law::None, ModelKind::OneAxis, Method::Radau5, Unreduced),
         (Law::None, ModelKind::TwoAxis, Method::Radau5, Unreduced),
+        (Law::None, ModelKind::OneAxis, Method::Rodas5P, Unreduced),
         (Law::None, ModelKind::TwoAxis, Method::Rodas5P, Unreduced),
         (Law::None, ModelKind::OneAxis, Method::Bdf, Reduced),
         (Law::Proposed, ModelKind::OneAxis, Method::Bdf, Reduced),

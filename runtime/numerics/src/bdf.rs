@@ -82,15 +82,15 @@
 //! The step loop performs no heap allocation (all buffers are sized at construction or
 //! at the start of each `integrate` call).
 
-use crate::events::EventTracker;
 use crate::init::{self, jacobian as jacobian_at};
-use crate::linsolve::LinearSolver;
+use crate::method::Core;
+pub use crate::method::Stepper;
 use crate::problem::{
-    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
-    OutputGrid, Stats, Tolerance, UROUND, validate_options,
+    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid,
+    Tolerance, UROUND, validate_options,
 };
 use crate::start;
-use crate::timing::{Part, Timings, tick};
+use crate::timing::{Part, tick};
 
 /// Highest order.
 pub const MAX_ORDER: usize = 5;
@@ -280,15 +280,16 @@ fn roots_in_unit(c: &[f64], out: &mut [f64; 8]) -> usize {
 
 /// Variable-order BDF (NDF) integrator workspace for systems of a fixed size (create
 /// once, reuse for any number of [`Bdf::integrate`] calls; each call restarts the method
-/// at order 1).
+/// at order 1). Its counters ([`Stepper::stats`]): `lu_factorizations` counts each
+/// factorization of `M/c − J` and of the algebraic block.
 #[derive(Debug, Clone)]
 pub struct Bdf {
     n: usize,
     n_diff: usize,
-    opts: Options,
+    /// Options, counters, linear solver, events and step proposals ([`Core`]).
+    pub(crate) core: Core,
     max_order: usize,
     atol: Vec<f64>,
-    lin: LinearSolver,
     /// Differences `D_0..D_{MAX_ORDER+2}`, row `j` at `d[j n..(j + 1) n]`.
     d: Vec<f64>,
     dtmp: Vec<f64>,
@@ -311,10 +312,6 @@ pub struct Bdf {
     hold: f64,
     dense_valid: bool,
     worst: usize,
-    h_suggest: Option<f64>,
-    h_next: Option<f64>,
-    stats: Stats,
-    ev: EventTracker,
 }
 
 /// The step loop's state during one [`Bdf::integrate`] call.
@@ -364,10 +361,9 @@ impl Bdf {
         let mut s = Self {
             n,
             n_diff,
-            opts: Options::default(),
+            core: Core::new(n, n_diff),
             max_order: MAX_ORDER,
             atol: vec![0.0; n],
-            lin: LinearSolver::new(n, n_diff),
             d: vec![0.0; ND * n],
             dtmp: vec![0.0; (MAX_ORDER + 1) * n],
             dd: vec![0.0; (MAX_ORDER + 1) * n],
@@ -386,10 +382,6 @@ impl Bdf {
             hold: 0.0,
             dense_valid: false,
             worst: 0,
-            h_suggest: None,
-            h_next: None,
-            stats: Stats::default(),
-            ev: EventTracker::default(),
         };
         s.set_options(opts)?;
         Ok(s)
@@ -404,11 +396,11 @@ impl Bdf {
                 Tolerance::PerComponent(v) => v[i],
             };
         }
-        self.lin.eliminate_singletons = opts.eliminate_singletons;
+        self.core.lin.eliminate_singletons = opts.eliminate_singletons;
         if !opts.eliminate_singletons {
-            self.lin.reset_singletons();
+            self.core.lin.reset_singletons();
         }
-        self.opts = opts;
+        self.core.opts = opts;
         Ok(())
     }
 
@@ -424,49 +416,12 @@ impl Bdf {
         Ok(())
     }
 
-    pub fn options(&self) -> &Options {
-        &self.opts
-    }
-
     pub fn n(&self) -> usize {
         self.n
     }
 
     pub fn n_diff(&self) -> usize {
         self.n_diff
-    }
-
-    /// Start timing the factorizations, solves and event location (`true`, the totals
-    /// reset) or stop timing (`false`, the default). See [`crate::timing`].
-    pub fn set_timing(&mut self, on: bool) {
-        self.lin.timing = on;
-        self.lin.timings = Timings::default();
-    }
-
-    /// The totals timed since [`Bdf::set_timing`] (all zero when off).
-    pub fn timings(&self) -> Timings {
-        self.lin.timings
-    }
-
-    /// Counters since construction or [`Bdf::reset_stats`] (`lu_factorizations` counts
-    /// each factorization of `M/c − J` and of the algebraic block).
-    pub fn stats(&self) -> Stats {
-        self.stats
-    }
-
-    pub fn reset_stats(&mut self) {
-        self.stats = Stats::default();
-    }
-
-    /// Step size the controller proposed after the last completed `integrate` call.
-    pub fn suggested_step(&self) -> Option<f64> {
-        self.h_suggest
-    }
-
-    /// Initial step for the next [`Bdf::integrate`] call only (as
-    /// [`crate::radau5::Radau5::set_initial_step`]).
-    pub fn set_initial_step(&mut self, h0: Option<f64>) {
-        self.h_next = h0.filter(|h| h.is_finite() && *h > 0.0);
     }
 
     /// Interval of the last accepted step, on which [`Bdf::dense_output`] is valid.
@@ -501,12 +456,6 @@ impl Bdf {
         }
     }
 
-    /// Events fired at the time returned by the last [`Bdf::integrate`] call, sorted by
-    /// index (empty if that call returned no event).
-    pub fn fired_events(&self) -> &[EventInfo] {
-        self.ev.fired()
-    }
-
     /// Make the algebraic components of `y` consistent at `t`: the shared Newton
     /// iteration of [`crate::init`] (dense or sparse by the system), as for every method.
     pub fn solve_algebraic<Y: DaeSystem + ?Sized>(
@@ -517,8 +466,8 @@ impl Bdf {
         opts: &ConsistencyOptions,
     ) -> Result<usize, IntegratorError> {
         init::solve_algebraic(
-            &mut self.lin,
-            &mut self.stats,
+            &mut self.core.lin,
+            &mut self.core.stats,
             sys,
             t,
             y,
@@ -571,7 +520,7 @@ impl Bdf {
                 }
                 self.y_pred[i] = p;
                 self.psi[i] = s / alpha;
-                self.scal[i] = self.atol[i] + self.opts.rtol * p.abs();
+                self.scal[i] = self.atol[i] + self.core.opts.rtol * p.abs();
             }
             let c = h / alpha;
             let outcome = loop {
@@ -581,14 +530,14 @@ impl Bdf {
                     None => true,
                 };
                 if fresh {
-                    self.stats.lu_factorizations += 1;
-                    let factored = self.lin.factor_real(1.0 / c);
+                    self.core.stats.lu_factorizations += 1;
+                    let factored = self.core.lin.factor_real(1.0 / c);
                     if let Err(comp) = factored {
                         st.c_lu = None;
                         if !st.jac_current {
                             jacobian_at(
-                                &mut self.lin,
-                                &mut self.stats,
+                                &mut self.core.lin,
+                                &mut self.core.stats,
                                 sys,
                                 t_new,
                                 &self.y_pred,
@@ -608,8 +557,8 @@ impl Bdf {
                         if let Newton::NonFinite(i) = r {
                             self.worst = i;
                             st.nonfinite_count += 1;
-                            if st.nonfinite_count > self.opts.max_nonfinite_retries
-                                || self.opts.fixed_step.is_some()
+                            if st.nonfinite_count > self.core.opts.max_nonfinite_retries
+                                || self.core.opts.fixed_step.is_some()
                             {
                                 return Err(IntegratorError::NonFinite {
                                     t: x,
@@ -625,8 +574,8 @@ impl Bdf {
                         }
                         if !st.jac_current {
                             jacobian_at(
-                                &mut self.lin,
-                                &mut self.stats,
+                                &mut self.core.lin,
+                                &mut self.core.stats,
                                 sys,
                                 t_new,
                                 &self.y_pred,
@@ -644,8 +593,8 @@ impl Bdf {
                 Ok(it) => it,
                 Err(comp) => {
                     if comp == usize::MAX {
-                        self.stats.newton_failures += 1;
-                        if self.opts.fixed_step.is_some() {
+                        self.core.stats.newton_failures += 1;
+                        if self.core.opts.fixed_step.is_some() {
                             return Err(IntegratorError::NewtonFailure {
                                 t: x,
                                 h,
@@ -655,7 +604,7 @@ impl Bdf {
                     } else {
                         st.nsing += 1;
                         self.worst = comp;
-                        if st.nsing >= 5 || self.opts.fixed_step.is_some() {
+                        if st.nsing >= 5 || self.core.opts.fixed_step.is_some() {
                             return Err(IntegratorError::SingularMatrix {
                                 t: x,
                                 h,
@@ -673,16 +622,17 @@ impl Bdf {
             for i in 0..n {
                 self.y_new[i] = self.y_pred[i] + self.corr[i];
             }
-            let err = if self.opts.fixed_step.is_some() {
+            let err = if self.core.opts.fixed_step.is_some() {
                 0.0
             } else {
                 self.error_norm(ERROR_CONST[k], st.n_err)
             };
-            let safety = self.opts.safety * (2 * NEWTON_MAX_ITER + 1) as f64
+            let safety = self.core.opts.safety * (2 * NEWTON_MAX_ITER + 1) as f64
                 / (2 * NEWTON_MAX_ITER + n_iter) as f64;
             if err > 1.0 {
-                self.stats.rejected += 1;
+                self.core.stats.rejected += 1;
                 let factor = self
+                    .core
                     .opts
                     .fac_min
                     .max(safety * err.powf(-1.0 / (k as f64 + 1.0)));
@@ -731,15 +681,15 @@ impl Bdf {
                     h: st.h,
                     source,
                 })?;
-            self.stats.rhs_evals += 1;
+            self.core.stats.rhs_evals += 1;
             if let Some(i) = self.rhs.iter().position(|v| !v.is_finite()) {
                 return Ok(Newton::NonFinite(i));
             }
             for i in 0..nd {
                 self.rhs[i] -= (self.psi[i] + self.corr[i]) * inv_c;
             }
-            self.lin.solve_real(&mut self.rhs);
-            self.stats.newton_iters += 1;
+            self.core.lin.solve_real(&mut self.rhs);
+            self.core.stats.newton_iters += 1;
             let mut sum = 0.0;
             for i in 0..n {
                 let dy = if i < nd {
@@ -780,7 +730,7 @@ impl Bdf {
     /// components; non-finite as 1e10.
     #[allow(clippy::needless_range_loop)]
     fn error_norm(&mut self, econst: f64, n_err: usize) -> f64 {
-        let rtol = self.opts.rtol;
+        let rtol = self.core.opts.rtol;
         let v = &self.corr;
         let mut sum = 0.0;
         let mut qmax = -1.0;
@@ -813,23 +763,24 @@ impl Bdf {
         O: FnMut(f64, &[f64]) -> Control,
     {
         self.dense_valid = false;
-        self.ev.clear_fired();
+        self.core.ev.clear_fired();
         if let Some(done) = start::begin(sys, self.n, self.n_diff, t0, y, t_end, grid, out)? {
             return Ok(Start::Done(done));
         }
-        self.lin
+        self.core
+            .lin
             .prepare(sys)
             .map_err(IntegratorError::InvalidInput)?;
         let (n, nd) = (self.n, self.n_diff);
-        let first = start::first_step(&self.opts, &mut self.h_next, n, nd, t0, t_end);
+        let first = start::first_step(&self.core.opts, &mut self.core.h_next, n, nd, t0, t_end);
         let (hmax, n_err, x, mut h) = (first.hmax, first.n_err, t0, first.h);
-        let opts = &self.opts;
+        let opts = &self.core.opts;
         let newton_tol = opts.newton_tol.unwrap_or(NEWTON_ERROR_FRACTION);
         let (substeps, ev_tol) = (opts.event_substeps, opts.event_tol);
         // F at t0: the differential rates.
         sys.residual(x, y, &mut self.fy)
             .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.stats.rhs_evals += 1;
+        self.core.stats.rhs_evals += 1;
         if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
             return Err(IntegratorError::NonFinite {
                 t: x,
@@ -838,7 +789,7 @@ impl Bdf {
             });
         }
         for ((s, &a), &v) in self.scal.iter_mut().zip(&self.atol).zip(y) {
-            *s = a + self.opts.rtol * v.abs();
+            *s = a + self.core.opts.rtol * v.abs();
         }
         if first.auto {
             h = start::starting_step(
@@ -852,36 +803,36 @@ impl Bdf {
                 0.5,
                 &mut self.tmp,
                 &mut self.tmp2,
-                &mut self.stats,
+                &mut self.core.stats,
             )?
             .min(hmax)
             .min(t_end - t0);
         }
         // The Jacobian at t0 (kept for the first steps) and the algebraic rates.
-        jacobian_at(&mut self.lin, &mut self.stats, sys, x, y, h)?;
+        jacobian_at(&mut self.core.lin, &mut self.core.stats, sys, x, y, h)?;
         self.d.fill(0.0);
         self.d[..n].copy_from_slice(y);
         for i in 0..nd {
             self.d[n + i] = h * self.fy[i];
         }
         if nd < n {
-            self.stats.lu_factorizations += 1;
-            if self.lin.factor_algebraic().is_ok() {
+            self.core.stats.lu_factorizations += 1;
+            if self.core.lin.factor_algebraic().is_ok() {
                 let has_dt = sys
                     .time_derivative(x, y, &mut self.dfdt)
                     .map_err(|source| IntegratorError::System { t: x, h, source })?;
                 let dfdt = has_dt.then_some(&self.dfdt[..]);
-                init::algebraic_rates(&mut self.lin, &self.fy, dfdt, &mut self.tmp2);
+                init::algebraic_rates(&mut self.core.lin, &self.fy, dfdt, &mut self.tmp2);
                 for i in nd..n {
                     let z = self.tmp2[i];
                     self.d[n + i] = if z.is_finite() { h * z } else { 0.0 };
                 }
             }
         }
-        self.ev.start(sys, x, y, h, substeps, ev_tol)?;
+        self.core.ev.start(sys, x, y, h, substeps, ev_tol)?;
         // Component events: up to MAX_ORDER - 1 critical points each.
-        let m = self.ev.m();
-        self.ev.points.reserve(MAX_ORDER * m + substeps.max(1));
+        let m = self.core.ev.m();
+        self.core.ev.points.reserve(MAX_ORDER * m + substeps.max(1));
         self.hold = h;
         self.worst = 0;
         Ok(Start::Run(Loop {
@@ -908,11 +859,11 @@ impl Bdf {
         let (x, h) = (st.x, st.h);
         let remaining = st.t_end - x;
         let too_small = (0.1 * h.abs() <= x.abs() * UROUND
-            || (h < self.opts.h_min && h < remaining))
+            || (h < self.core.opts.h_min && h < remaining))
             && !(st.last && h >= remaining);
         start::count_step(
-            &self.opts,
-            &mut self.stats,
+            &self.core.opts,
+            &mut self.core.stats,
             &mut st.nsteps,
             x,
             h,
@@ -941,7 +892,7 @@ impl Bdf {
     {
         let n = self.n;
         let (h, k) = (st.h, st.order);
-        self.stats.accepted += 1;
+        self.core.stats.accepted += 1;
         st.nsing = 0;
         st.jac_current = false;
         // D_{k+2} = d − D_{k+1}, D_{k+1} = d, D_i += D_{i+1} for i = k..0 (scipy).
@@ -971,11 +922,11 @@ impl Bdf {
         self.dense_valid = true;
         st.n_equal += 1;
 
-        let event_t = if self.ev.m() > 0 {
-            self.ev.begin_points(x_prev, x);
-            let comps = self.ev.components().len();
+        let event_t = if self.core.ev.m() > 0 {
+            self.core.ev.begin_points(x_prev, x);
+            let comps = self.core.ev.components().len();
             for e in 0..comps {
-                let Some(c) = self.ev.components()[e] else {
+                let Some(c) = self.core.ev.components()[e] else {
                     continue;
                 };
                 // The polynomial in u = (t − x_prev)/h: s = (t − x)/h = u − 1.
@@ -1005,20 +956,20 @@ impl Bdf {
                 for &u in &roots[..nr] {
                     let t = x_prev + u * h;
                     if t > x_prev && t < x {
-                        self.ev.points.push(t);
+                        self.core.ev.points.push(t);
                     }
                 }
             }
             let (dd, order) = (&self.dd, k);
             let dense = |t: f64, o: &mut [f64]| dense_eval(dd, n, order, x, h, t, o);
-            let tk = tick(self.lin.timing);
-            let found = self.ev.step(sys, x_prev, x, h, &self.y_new, &dense);
-            self.lin.timings.add(tk, Part::Events);
+            let tk = tick(self.core.lin.timing);
+            let found = self.core.ev.step(sys, x_prev, x, h, &self.y_new, &dense);
+            self.core.lin.timings.add(tk, Part::Events);
             found?
         } else {
             None
         };
-        let event = event_t.map(|_| self.ev.fired()[0]);
+        let event = event_t.map(|_| self.core.ev.fired()[0]);
         let upto = event_t.unwrap_or(x);
         while let Some(p) = grid.peek() {
             if p > upto {
@@ -1035,11 +986,11 @@ impl Bdf {
             if out(p, value) == Control::Stop {
                 y.copy_from_slice(value);
                 if ev.is_some() {
-                    self.stats.events += 1;
+                    self.core.stats.events += 1;
                 } else {
-                    self.ev.clear_fired();
+                    self.core.ev.clear_fired();
                 }
-                self.h_suggest = Some(h.min(st.hmax));
+                self.core.h_suggest = Some(h.min(st.hmax));
                 return Ok(Some(Outcome {
                     t: p,
                     stopped: true,
@@ -1049,8 +1000,8 @@ impl Bdf {
         }
         if let Some(te) = event_t {
             dense_eval(&self.dd, n, k, x, h, te, y);
-            self.stats.events += 1;
-            self.h_suggest = Some(h.min(st.hmax));
+            self.core.stats.events += 1;
+            self.core.h_suggest = Some(h.min(st.hmax));
             return Ok(Some(Outcome {
                 t: te,
                 stopped: false,
@@ -1059,7 +1010,7 @@ impl Bdf {
         }
         if st.last {
             y.copy_from_slice(&self.y_new);
-            self.h_suggest = Some(h.min(st.hmax));
+            self.core.h_suggest = Some(h.min(st.hmax));
             return Ok(Some(Outcome {
                 t: st.t_end,
                 stopped: false,
@@ -1067,7 +1018,7 @@ impl Bdf {
             }));
         }
         // Order and step selection after k + 1 steps of the same size (scipy).
-        if self.opts.fixed_step.is_none() && st.n_equal > k {
+        if self.core.opts.fixed_step.is_none() && st.n_equal > k {
             let inf = f64::INFINITY;
             let err_m = if k > 1 {
                 self.diff_norm(ERROR_CONST[k - 1], k, st.n_err)
@@ -1096,7 +1047,7 @@ impl Bdf {
             }
             let new_order = k + best - 1;
             st.order = new_order;
-            let mut factor = (safety * f[best]).min(self.opts.fac_max);
+            let mut factor = (safety * f[best]).min(self.core.opts.fac_max);
             if st.h * factor > st.hmax {
                 factor = st.hmax / st.h;
             }
@@ -1111,7 +1062,7 @@ impl Bdf {
     /// The error norm of `econst · D_j` (the order-change estimates).
     fn diff_norm(&mut self, econst: f64, j: usize, n_err: usize) -> f64 {
         let n = self.n;
-        let rtol = self.opts.rtol;
+        let rtol = self.core.opts.rtol;
         let mut sum = 0.0;
         for i in 0..n_err {
             let sc = self.atol[i] + rtol * self.y_new[i].abs();

@@ -7,8 +7,11 @@
 //! per residual or output point, nothing allocated).
 
 use crate::bdf::Bdf;
+use crate::events::EventTracker;
+use crate::linsolve::LinearSolver;
 use crate::problem::{
-    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Outcome, OutputGrid, Stats,
+    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
+    OutputGrid, Stats,
 };
 use crate::radau5::Radau5;
 use crate::rodas::Rodas5P;
@@ -56,18 +59,84 @@ pub trait Stepper: std::fmt::Debug + Send {
         Ok(false)
     }
 
-    /// Events fired at the time the last `integrate` call returned.
-    fn fired_events(&self) -> &[EventInfo];
-    /// The controller's step proposal after the last call.
-    fn suggested_step(&self) -> Option<f64>;
-    /// A one-shot initial step for the next call.
-    fn set_initial_step(&mut self, h0: Option<f64>);
-    /// Time the factorizations, solves and event location (or stop).
-    fn set_timing(&mut self, on: bool);
-    fn timings(&self) -> Timings;
-    fn stats(&self) -> Stats;
+    /// The parts of the workspace every method shares.
+    fn core(&self) -> &Core;
+    fn core_mut(&mut self) -> &mut Core;
+
+    /// The options in force.
+    fn options(&self) -> &Options {
+        &self.core().opts
+    }
+    /// Counters, cumulative over all calls since construction or
+    /// [`Stepper::reset_stats`] (the method's docs say what each counts for it).
+    fn stats(&self) -> Stats {
+        self.core().stats
+    }
+    fn reset_stats(&mut self) {
+        self.core_mut().stats = Stats::default();
+    }
+    /// Time the factorizations, solves and event location from now on (`true`, the
+    /// totals reset) or stop timing (`false`, the default). See [`crate::timing`].
+    fn set_timing(&mut self, on: bool) {
+        let lin = &mut self.core_mut().lin;
+        lin.timing = on;
+        lin.timings = Timings::default();
+    }
+    /// The totals timed since [`Stepper::set_timing`] (all zero when off).
+    fn timings(&self) -> Timings {
+        self.core().lin.timings
+    }
+    /// Step size the controller proposed after the last completed `integrate` call
+    /// (useful as `h0` for a continuation without discontinuity).
+    fn suggested_step(&self) -> Option<f64> {
+        self.core().h_suggest
+    }
+    /// Initial step for the next `integrate` call only (overrides [`Options::h0`] and
+    /// [`Options::auto_h0`]; ignored with [`Options::fixed_step`]). Typical use after
+    /// an event or switching instant that changes the dynamics only mildly:
+    /// `solver.set_initial_step(solver.suggested_step())`, which continues with the
+    /// controller's last proposal instead of restarting from a tiny step. `None` or a
+    /// non-finite / non-positive value clears it.
+    fn set_initial_step(&mut self, h0: Option<f64>) {
+        self.core_mut().h_next = h0.filter(|h| h.is_finite() && *h > 0.0);
+    }
+    /// Events fired at the time returned by the last `integrate` call, sorted by
+    /// index (empty if that call returned no event); the first is [`Outcome::event`].
+    fn fired_events(&self) -> &[EventInfo] {
+        self.core().ev.fired()
+    }
     /// A copy of the workspace.
     fn boxed_clone(&self) -> Box<dyn Stepper>;
+}
+
+/// The parts of a workspace every method shares: the options, the counters, the linear
+/// solver (Jacobian, iteration matrices and their LU), the event tracker and the step
+/// proposals across calls.
+#[derive(Debug, Clone)]
+pub struct Core {
+    pub(crate) opts: Options,
+    pub(crate) stats: Stats,
+    pub(crate) lin: LinearSolver,
+    pub(crate) ev: EventTracker,
+    /// The controller's proposal after the last call.
+    pub(crate) h_suggest: Option<f64>,
+    /// One-shot initial step for the next call.
+    pub(crate) h_next: Option<f64>,
+}
+
+impl Core {
+    /// For `n` unknowns, the first `n_diff` differential (the options are the
+    /// defaults until the method sets its own).
+    pub(crate) fn new(n: usize, n_diff: usize) -> Self {
+        Core {
+            opts: Options::default(),
+            stats: Stats::default(),
+            lin: LinearSolver::new(n, n_diff),
+            ev: EventTracker::default(),
+            h_suggest: None,
+            h_next: None,
+        }
+    }
 }
 
 impl Clone for Box<dyn Stepper> {
@@ -99,23 +168,11 @@ macro_rules! forward_common {
         ) -> Result<usize, IntegratorError> {
             Self::solve_algebraic(self, sys, t, y, opts)
         }
-        fn fired_events(&self) -> &[EventInfo] {
-            Self::fired_events(self)
+        fn core(&self) -> &Core {
+            &self.core
         }
-        fn suggested_step(&self) -> Option<f64> {
-            Self::suggested_step(self)
-        }
-        fn set_initial_step(&mut self, h0: Option<f64>) {
-            Self::set_initial_step(self, h0)
-        }
-        fn set_timing(&mut self, on: bool) {
-            Self::set_timing(self, on)
-        }
-        fn timings(&self) -> Timings {
-            Self::timings(self)
-        }
-        fn stats(&self) -> Stats {
-            Self::stats(self)
+        fn core_mut(&mut self) -> &mut Core {
+            &mut self.core
         }
         fn boxed_clone(&self) -> Box<dyn Stepper> {
             Box::new(self.clone())

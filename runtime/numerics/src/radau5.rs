@@ -103,9 +103,9 @@
 //! # Ok::<(), IntegratorError>(())
 //! ```
 
-use crate::events::EventTracker;
 use crate::init;
-use crate::linsolve::LinearSolver;
+use crate::method::Core;
+pub use crate::method::Stepper;
 pub use crate::problem::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, MAX_UNIFORM_POINTS,
     Options, Outcome, OutputGrid, Stats, SystemError, Tolerance,
@@ -113,7 +113,7 @@ pub use crate::problem::{
 use crate::problem::{UROUND, validate_options};
 pub use crate::sparse::SparsePattern;
 use crate::start;
-use crate::timing::{Part, Timings, tick};
+use crate::timing::{Part, tick};
 use num_complex::Complex64;
 
 // ---------------------------------------------------------------------------
@@ -183,7 +183,8 @@ fn dense_eval(cont: &[f64], x: f64, hold: f64, t: f64, out: &mut [f64]) {
 pub struct Radau5 {
     n: usize,
     n_diff: usize,
-    opts: Options,
+    /// Options, counters, linear solver, events and step proposals ([`Core`]).
+    pub(crate) core: Core,
     // transformed tolerances
     rtol_t: f64,
     atol_t: Vec<f64>,
@@ -205,20 +206,12 @@ pub struct Radau5 {
     tmp2: Vec<f64>,
     cont: Vec<f64>,
     zc: Vec<Complex64>,
-    /// Jacobian, iteration matrices and their LU (dense or sparse).
-    lin: LinearSolver,
     // dense output of the last accepted step [x_old, x]
     x: f64,
     hold: f64,
     dense_valid: bool,
     faccon: f64,
     worst: usize,
-    h_suggest: Option<f64>,
-    /// One-shot initial step for the next `integrate` call.
-    h_next: Option<f64>,
-    stats: Stats,
-    /// The event functions of the current call ([`crate::events`]).
-    ev: EventTracker,
     /// One-shot: start the next `integrate` call with `jac` ([`Radau5::reuse_restart_jacobian`]).
     reuse_jac: bool,
 }
@@ -300,7 +293,7 @@ impl Radau5 {
         let mut s = Self {
             n,
             n_diff,
-            opts: Options::default(),
+            core: Core::new(n, n_diff),
             rtol_t: 0.0,
             atol_t: vec![0.0; n],
             fnewt: 0.0,
@@ -320,16 +313,11 @@ impl Radau5 {
             tmp2: vec![0.0; n],
             cont: vec![0.0; 4 * n],
             zc: vec![Complex64::new(0.0, 0.0); n],
-            lin: LinearSolver::new(n, n_diff),
             x: 0.0,
             hold: 0.0,
             dense_valid: false,
             faccon: 1.0,
             worst: 0,
-            h_suggest: None,
-            h_next: None,
-            stats: Stats::default(),
-            ev: EventTracker::default(),
             reuse_jac: false,
         };
         s.set_options(opts)?;
@@ -353,17 +341,13 @@ impl Radau5 {
         self.fnewt = opts
             .newton_tol
             .unwrap_or_else(|| (10.0 * UROUND / self.rtol_t).max(0.03f64.min(self.rtol_t.sqrt())));
-        self.lin.eliminate_singletons = opts.eliminate_singletons;
+        self.core.lin.eliminate_singletons = opts.eliminate_singletons;
         if !opts.eliminate_singletons {
             // Nothing eliminated: the full matrices are factored.
-            self.lin.reset_singletons();
+            self.core.lin.reset_singletons();
         }
-        self.opts = opts;
+        self.core.opts = opts;
         Ok(())
-    }
-
-    pub fn options(&self) -> &Options {
-        &self.opts
     }
 
     pub fn n(&self) -> usize {
@@ -372,44 +356,6 @@ impl Radau5 {
 
     pub fn n_diff(&self) -> usize {
         self.n_diff
-    }
-
-    pub fn stats(&self) -> Stats {
-        self.stats
-    }
-
-    pub fn reset_stats(&mut self) {
-        self.stats = Stats::default();
-    }
-
-    /// Time the factorizations, solves and event location from now on (`true`, the
-    /// totals reset) or stop timing (`false`, the default). See [`crate::timing`].
-    pub fn set_timing(&mut self, on: bool) {
-        self.lin.timing = on;
-        self.lin.timings = Timings::default();
-    }
-
-    /// The totals timed since [`Radau5::set_timing`] (all zero when off).
-    pub fn timings(&self) -> Timings {
-        self.lin.timings
-    }
-
-    /// Step size the controller proposed after the last completed
-    /// `integrate` call (useful as `h0` for a continuation without
-    /// discontinuity).
-    pub fn suggested_step(&self) -> Option<f64> {
-        self.h_suggest
-    }
-
-    /// Initial step for the next [`Radau5::integrate`] call only (overrides
-    /// [`Options::h0`] and [`Options::auto_h0`]; ignored with
-    /// [`Options::fixed_step`]). Typical use after an event or switching
-    /// instant that changes the dynamics only mildly:
-    /// `solver.set_initial_step(solver.suggested_step())`, which continues
-    /// with the controller's last proposal instead of restarting from a tiny
-    /// step. `None` or a non-finite / non-positive value clears it.
-    pub fn set_initial_step(&mut self, h0: Option<f64>) {
-        self.h_next = h0.filter(|h| h.is_finite() && *h > 0.0);
     }
 
     /// Interval `[t_old, t]` of the last accepted step, on which
@@ -451,8 +397,8 @@ impl Radau5 {
     ) -> Result<usize, IntegratorError> {
         self.reuse_jac = false;
         init::solve_algebraic(
-            &mut self.lin,
-            &mut self.stats,
+            &mut self.core.lin,
+            &mut self.core.stats,
             sys,
             t,
             y,
@@ -469,7 +415,7 @@ impl Radau5 {
     /// after which only the mode of some algebraic equations changed: the consistent
     /// solve already evaluated the Jacobian there.
     pub fn reuse_restart_jacobian(&mut self) -> bool {
-        self.reuse_jac = self.lin.algebraic_current;
+        self.reuse_jac = self.core.lin.algebraic_current;
         self.reuse_jac
     }
 
@@ -488,13 +434,13 @@ impl Radau5 {
         out: &mut [f64],
     ) -> Result<bool, IntegratorError> {
         let (n, nd) = (self.n, self.n_diff);
-        if !self.lin.algebraic_current || y.len() != n || out.len() != n - nd {
+        if !self.core.lin.algebraic_current || y.len() != n || out.len() != n - nd {
             return Ok(false);
         }
         sys.residual(t, y, &mut self.tmp)
             .map_err(|source| IntegratorError::System { t, h: 0.0, source })?;
-        self.stats.rhs_evals += 1;
-        init::algebraic_rates(&mut self.lin, &self.tmp, None, &mut self.tmp2);
+        self.core.stats.rhs_evals += 1;
+        init::algebraic_rates(&mut self.core.lin, &self.tmp, None, &mut self.tmp2);
         out.copy_from_slice(&self.tmp2[nd..]);
         Ok(true)
     }
@@ -568,15 +514,23 @@ impl Radau5 {
         O: FnMut(f64, &[f64]) -> Control,
     {
         self.dense_valid = false;
-        self.ev.clear_fired();
+        self.core.ev.clear_fired();
         if let Some(done) = start::begin(sys, self.n, self.n_diff, t0, y, t_end, grid, out)? {
             return Ok(Start::Done(done));
         }
-        self.lin
+        self.core
+            .lin
             .prepare(sys)
             .map_err(IntegratorError::InvalidInput)?;
         self.y.copy_from_slice(y);
-        let first = start::first_step(&self.opts, &mut self.h_next, self.n, self.n_diff, t0, t_end);
+        let first = start::first_step(
+            &self.core.opts,
+            &mut self.core.h_next,
+            self.n,
+            self.n_diff,
+            t0,
+            t_end,
+        );
         let (hmax, x) = (first.hmax, t0);
         let (mut h, mut last) = start::clip_to_end(x, first.h, t_end);
         // F at the initial point.
@@ -587,18 +541,18 @@ impl Radau5 {
             (h, last) = start::clip_to_end(x, h0, t_end);
         }
         // Event functions at the initial point (buffers sized outside the step loop).
-        let (substeps, ev_tol) = (self.opts.event_substeps, self.opts.event_tol);
-        self.ev.start(sys, x, &self.y, h, substeps, ev_tol)?;
+        let (substeps, ev_tol) = (self.core.opts.event_substeps, self.core.opts.event_tol);
+        self.core.ev.start(sys, x, &self.y, h, substeps, ev_tol)?;
         self.faccon = 1.0;
         self.hold = h;
         self.worst = 0;
         // The reused Jacobian's singleton pattern was read when it was evaluated.
-        let reuse = std::mem::take(&mut self.reuse_jac) && self.lin.algebraic_current;
+        let reuse = std::mem::take(&mut self.reuse_jac) && self.core.lin.algebraic_current;
         Ok(Start::Run(StepLoop {
             t_end,
             hmax,
             n_err: first.n_err,
-            m: self.ev.m(),
+            m: self.core.ev.m(),
             x,
             h,
             last,
@@ -630,7 +584,7 @@ impl Radau5 {
     ) -> Result<bool, IntegratorError> {
         let (x, h) = (st.x, st.h);
         if let Next::NewJacobian = st.next {
-            init::jacobian(&mut self.lin, &mut self.stats, sys, x, &self.y, h)?;
+            init::jacobian(&mut self.core.lin, &mut self.core.stats, sys, x, &self.y, h)?;
             st.caljac = true;
             st.next = Next::NewLu;
         }
@@ -640,12 +594,12 @@ impl Radau5 {
             let alphn = self.alph / h;
             let betan = self.beta / h;
             let shift = Complex64::new(alphn, betan);
-            self.stats.lu_factorizations += 1;
-            let res = self.lin.factor(fac1, shift);
+            self.core.stats.lu_factorizations += 1;
+            let res = self.core.lin.factor(fac1, shift);
             if let Err(k) = res {
                 st.nsing += 1;
-                self.stats.newton_failures += 1;
-                if st.nsing >= 5 || self.opts.fixed_step.is_some() {
+                self.core.stats.newton_failures += 1;
+                if st.nsing >= 5 || self.core.opts.fixed_step.is_some() {
                     return Err(IntegratorError::SingularMatrix {
                         t: x,
                         h,
@@ -670,10 +624,10 @@ impl Radau5 {
     /// Count one step attempt; fail on too many steps or a step size below `h_min` or
     /// the rounding of `x`.
     fn count_step(&mut self, st: &mut StepLoop) -> Result<(), IntegratorError> {
-        let too_small = start::too_small(&self.opts, st.x, st.h, st.last);
+        let too_small = start::too_small(&self.core.opts, st.x, st.h, st.last);
         start::count_step(
-            &self.opts,
-            &mut self.stats,
+            &self.core.opts,
+            &mut self.core.stats,
             &mut st.nsteps,
             st.x,
             st.h,
@@ -731,10 +685,10 @@ impl Radau5 {
         sys: &mut S,
         st: &mut StepLoop,
     ) -> Result<Option<usize>, IntegratorError> {
-        let nit = self.opts.newton_max_iter;
-        let thet = self.opts.jacobian_reuse_theta;
-        let fixed = self.opts.fixed_step;
-        let max_nonfinite = self.opts.max_nonfinite_retries;
+        let nit = self.core.opts.newton_max_iter;
+        let thet = self.core.opts.jacobian_reuse_theta;
+        let fixed = self.core.opts.fixed_step;
+        let max_nonfinite = self.core.opts.max_nonfinite_retries;
         let (x, h) = (st.x, st.h);
         self.faccon = self.faccon.max(UROUND).powf(0.8);
         st.theta = thet.abs();
@@ -746,7 +700,7 @@ impl Radau5 {
             }
             failure => failure,
         };
-        self.stats.newton_failures += 1;
+        self.core.stats.newton_failures += 1;
         let factor = match failure {
             NewtonResult::Shrink(f) => f,
             NewtonResult::NonFinite(i) => {
@@ -807,13 +761,13 @@ impl Radau5 {
         st: &StepLoop,
         newt: usize,
     ) -> Result<(f64, f64, f64), IntegratorError> {
-        let nit = self.opts.newton_max_iter;
-        let safe = self.opts.safety;
-        let facl = 1.0 / self.opts.fac_min;
-        let facr = 1.0 / self.opts.fac_max;
+        let nit = self.core.opts.newton_max_iter;
+        let safe = self.core.opts.safety;
+        let facl = 1.0 / self.core.opts.fac_min;
+        let facr = 1.0 / self.core.opts.fac_max;
         let cfac = safe * (1 + 2 * nit) as f64;
         let h = st.h;
-        let err = if self.opts.fixed_step.is_some() {
+        let err = if self.core.opts.fixed_step.is_some() {
             0.0
         } else {
             self.estimate_error(sys, st.x, h, st.first || st.reject, st.n_err)?
@@ -848,7 +802,7 @@ impl Radau5 {
         let h = st.h;
         st.first = false;
         st.naccpt += 1;
-        self.stats.accepted += 1;
+        self.core.stats.accepted += 1;
         let hnew = self.predictive_step(st, err, quot, hnew);
         self.hold = h;
         let x_prev = st.x;
@@ -869,14 +823,14 @@ impl Radau5 {
 
         // Events: sign changes of g over (x_prev, x].
         let event_t = if st.m > 0 {
-            let tk = tick(self.lin.timing);
+            let tk = tick(self.core.lin.timing);
             let r = self.step_events(sys, x_prev, x, h);
-            self.lin.timings.add(tk, Part::Events);
+            self.core.lin.timings.add(tk, Part::Events);
             r?
         } else {
             None
         };
-        let event = event_t.map(|_| self.ev.fired()[0]);
+        let event = event_t.map(|_| self.core.ev.fired()[0]);
         let upto = event_t.unwrap_or(x);
         if let Some(outcome) = self.emit_output(grid, out, y, upto, event_t, event) {
             return Ok(Some(outcome));
@@ -885,8 +839,8 @@ impl Radau5 {
         if let Some(te) = event_t {
             dense_eval(&self.cont, self.x, self.hold, te, &mut self.tmp);
             y.copy_from_slice(&self.tmp);
-            self.stats.events += 1;
-            self.h_suggest = Some(hnew.min(st.hmax));
+            self.core.stats.events += 1;
+            self.core.h_suggest = Some(hnew.min(st.hmax));
             return Ok(Some(Outcome {
                 t: te,
                 stopped: false,
@@ -896,7 +850,7 @@ impl Radau5 {
 
         if st.last {
             y.copy_from_slice(&self.y);
-            self.h_suggest = Some(hnew.min(st.hmax));
+            self.core.h_suggest = Some(hnew.min(st.hmax));
             return Ok(Some(Outcome {
                 t: st.t_end,
                 stopped: false,
@@ -910,12 +864,12 @@ impl Radau5 {
     /// Gustafsson's predictive controller (when enabled): the step proposal after an
     /// accepted step of error `err` with the standard proposal `hnew = h / quot`.
     fn predictive_step(&mut self, st: &mut StepLoop, err: f64, quot: f64, hnew: f64) -> f64 {
-        if !self.opts.predictive_controller {
+        if !self.core.opts.predictive_controller {
             return hnew;
         }
-        let safe = self.opts.safety;
-        let facl = 1.0 / self.opts.fac_min;
-        let facr = 1.0 / self.opts.fac_max;
+        let safe = self.core.opts.safety;
+        let facl = 1.0 / self.core.opts.fac_min;
+        let facr = 1.0 / self.core.opts.fac_max;
         let h = st.h;
         let mut hnew = hnew;
         if st.naccpt > 1 {
@@ -962,11 +916,11 @@ impl Radau5 {
         x: f64,
         h: f64,
     ) -> Result<Option<f64>, IntegratorError> {
-        self.ev.begin_points(x_prev, x);
+        self.core.ev.begin_points(x_prev, x);
         self.component_event_points(x_prev, x);
         let (cont, x_end, hold) = (&self.cont, self.x, self.hold);
         let dense = |t: f64, out: &mut [f64]| dense_eval(cont, x_end, hold, t, out);
-        self.ev.step(sys, x_prev, x, h, &self.y, &dense)
+        self.core.ev.step(sys, x_prev, x, h, &self.y, &dense)
     }
 
     /// The critical points of the component events in the accepted step `(x_prev, x)`,
@@ -979,8 +933,8 @@ impl Radau5 {
         // p(s) = c0 + s (c1 + (s - a) (c2 + (s - b) c3)), s = (t - x) / h in [-1, 0]
         // (see `dense_eval`): p'(s) = d1 + d2 s + d3 s^2.
         let (a, b) = (C2M1, C1M1);
-        for e in 0..self.ev.components().len() {
-            let Some(k) = self.ev.components()[e] else {
+        for e in 0..self.core.ev.components().len() {
+            let Some(k) = self.core.ev.components()[e] else {
                 continue;
             };
             let (c1, c2, c3) = (self.cont[k + n], self.cont[k + 2 * n], self.cont[k + 3 * n]);
@@ -990,7 +944,7 @@ impl Radau5 {
             let mut push = |s: f64| {
                 let t = x + s * h;
                 if s.is_finite() && t > x_prev && t < x {
-                    self.ev.points.push(t);
+                    self.core.ev.points.push(t);
                 }
             };
             if d3 == 0.0 {
@@ -1067,15 +1021,15 @@ impl Radau5 {
         hnew: f64,
     ) -> Result<(), IntegratorError> {
         let (x, h) = (st.x, st.h);
-        let thet = self.opts.jacobian_reuse_theta;
-        let (quot1, quot2) = self.opts.lu_reuse_band;
+        let thet = self.core.opts.jacobian_reuse_theta;
+        let (quot1, quot2) = self.core.opts.lu_reuse_band;
         self.eval_fy(sys, x, h)?;
         let mut hnew = hnew.min(st.hmax);
         if st.reject {
             hnew = hnew.min(h);
         }
         st.reject = false;
-        if let Some(hf) = self.opts.fixed_step {
+        if let Some(hf) = self.core.opts.fixed_step {
             hnew = hf;
         }
         if x + hnew * 1.0001 >= st.t_end {
@@ -1109,7 +1063,7 @@ impl Radau5 {
         } else {
             st.h = hnew;
         }
-        self.stats.rejected += 1;
+        self.core.stats.rejected += 1;
         st.next = if st.caljac {
             Next::NewLu
         } else {
@@ -1130,7 +1084,7 @@ impl Radau5 {
     ) -> Result<(), IntegratorError> {
         sys.residual(x, &self.y, &mut self.fy)
             .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.stats.rhs_evals += 1;
+        self.core.stats.rhs_evals += 1;
         if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
             return Err(IntegratorError::NonFinite {
                 t: x,
@@ -1143,7 +1097,7 @@ impl Radau5 {
 
     /// Keep the LU factored at `h_lu` for a step `h` (`Options::lu_stale_band`)?
     fn stale_ok(&self, h: f64, h_lu: f64) -> bool {
-        let (stale_lo, stale_hi) = self.opts.lu_stale_band;
+        let (stale_lo, stale_hi) = self.core.opts.lu_stale_band;
         h != h_lu && h >= stale_lo * h_lu && h <= stale_hi * h_lu
     }
 
@@ -1167,7 +1121,7 @@ impl Radau5 {
             0.25,
             &mut self.tmp,
             &mut self.tmp2,
-            &mut self.stats,
+            &mut self.core.stats,
         )
     }
 
@@ -1176,17 +1130,10 @@ impl Radau5 {
     /// found again when the caller continues).
     fn finish_stop(&mut self, with_event: bool) {
         if with_event {
-            self.stats.events += 1;
+            self.core.stats.events += 1;
         } else {
-            self.ev.clear_fired();
+            self.core.ev.clear_fired();
         }
-    }
-
-    /// Events fired at the time returned by the last [`Radau5::integrate`]
-    /// call, sorted by index (empty if that call returned no event). The
-    /// first one is [`Outcome::event`].
-    pub fn fired_events(&self) -> &[EventInfo] {
-        self.ev.fired()
     }
 
     /// Simplified Newton iteration for the stage equations. On entry `z*`/`w*`
@@ -1202,7 +1149,7 @@ impl Radau5 {
         fnewt: f64,
         theta: &mut f64,
     ) -> Result<NewtonResult, IntegratorError> {
-        let fixed_step = self.opts.fixed_step.is_some();
+        let fixed_step = self.core.opts.fixed_step.is_some();
         let n = self.n;
         let nd = self.n_diff;
         let alphn = self.alph / h;
@@ -1221,7 +1168,7 @@ impl Radau5 {
                 }
                 sys.residual(x + ck * h, &self.tmp, z)
                     .map_err(|source| IntegratorError::System { t: x, h, source })?;
-                self.stats.rhs_evals += 1;
+                self.core.stats.rhs_evals += 1;
                 if let Some(i) = z.iter().position(|v| !v.is_finite()) {
                     self.worst = i;
                     return Ok(NewtonResult::NonFinite(i));
@@ -1247,13 +1194,13 @@ impl Radau5 {
                     zc[i] = Complex64::new(r2, r3);
                 }
             }
-            self.lin.solve_real(&mut self.z1);
-            self.lin.solve_complex(&mut self.zc);
+            self.core.lin.solve_real(&mut self.z1);
+            self.core.lin.solve_complex(&mut self.zc);
             for ((z2, z3), c) in self.z2.iter_mut().zip(self.z3.iter_mut()).zip(&self.zc) {
                 *z2 = c.re;
                 *z3 = c.im;
             }
-            self.stats.newton_iters += 1;
+            self.core.stats.newton_iters += 1;
             newt += 1;
 
             let mut sum = 0.0;
@@ -1341,7 +1288,7 @@ impl Radau5 {
                 tmp[i] = tmp2[i] + fy[i];
             }
         }
-        self.lin.solve_real(&mut self.tmp);
+        self.core.lin.solve_real(&mut self.tmp);
         let mut err = self.error_norm(n_err);
         if err >= 1.0 && refine {
             // tmp ← F(x, y + tmp) + tmp2, filtered again.
@@ -1350,12 +1297,12 @@ impl Radau5 {
             }
             sys.residual(x, &self.w1, &mut self.w2)
                 .map_err(|source| IntegratorError::System { t: x, h, source })?;
-            self.stats.rhs_evals += 1;
+            self.core.stats.rhs_evals += 1;
             if self.w2.iter().all(|v| v.is_finite()) {
                 for i in 0..n {
                     self.tmp[i] = self.w2[i] + self.tmp2[i];
                 }
-                self.lin.solve_real(&mut self.tmp);
+                self.core.lin.solve_real(&mut self.tmp);
                 err = self.error_norm(n_err);
             }
         }

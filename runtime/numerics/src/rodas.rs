@@ -52,15 +52,16 @@
 //! The step loop performs no heap allocation (event buffers are sized at the start of
 //! each `integrate` call).
 
-use crate::events::{EventTracker, cubic_roots_in_unit};
+use crate::events::cubic_roots_in_unit;
 use crate::init;
-use crate::linsolve::LinearSolver;
+use crate::method::Core;
+pub use crate::method::Stepper;
 use crate::problem::{
-    ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
-    OutputGrid, Stats, Tolerance, validate_options,
+    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid,
+    Tolerance, validate_options,
 };
 use crate::start;
-use crate::timing::{Part, Timings, tick};
+use crate::timing::{Part, tick};
 
 /// Stages.
 const S: usize = 8;
@@ -289,12 +290,16 @@ fn dense_eval(y0: &[f64], y1: &[f64], kd: &[f64], x_old: f64, h: f64, t: f64, ou
 }
 
 /// Rodas5P integrator workspace for systems of a fixed size (create once, reuse for any
-/// number of [`Rodas5P::integrate`] calls; each call restarts the method).
+/// number of [`Rodas5P::integrate`] calls; each call restarts the method). Its
+/// counters ([`Stepper::stats`]): `newton_iters` stays 0 (the method has no Newton
+/// iteration); `lu_factorizations` counts one per step attempt and per consistency-solve
+/// iteration.
 #[derive(Debug, Clone)]
 pub struct Rodas5P {
     n: usize,
     n_diff: usize,
-    opts: Options,
+    /// Options, counters, linear solver, events and step proposals ([`Core`]).
+    pub(crate) core: Core,
     atol: Vec<f64>,
     /// Current state and `F` there.
     y: Vec<f64>,
@@ -315,18 +320,11 @@ pub struct Rodas5P {
     scal: Vec<f64>,
     tmp: Vec<f64>,
     tmp2: Vec<f64>,
-    /// The Jacobian and the LU of `M/(hγ) − J` (dense or sparse by the system), and the
-    /// consistency solve's algebraic LU.
-    lin: LinearSolver,
     /// Last accepted step `[x - hold, x]`.
     x: f64,
     hold: f64,
     dense_valid: bool,
     worst: usize,
-    h_suggest: Option<f64>,
-    h_next: Option<f64>,
-    stats: Stats,
-    ev: EventTracker,
 }
 
 /// The step loop's state during one [`Rodas5P::integrate`] call.
@@ -370,7 +368,7 @@ impl Rodas5P {
         let mut s = Self {
             n,
             n_diff,
-            opts: Options::default(),
+            core: Core::new(n, n_diff),
             atol: vec![0.0; n],
             y: vec![0.0; n],
             fy: vec![0.0; n],
@@ -385,15 +383,10 @@ impl Rodas5P {
             scal: vec![1.0; n],
             tmp: vec![0.0; n],
             tmp2: vec![0.0; n],
-            lin: LinearSolver::new(n, n_diff),
             x: 0.0,
             hold: 0.0,
             dense_valid: false,
             worst: 0,
-            h_suggest: None,
-            h_next: None,
-            stats: Stats::default(),
-            ev: EventTracker::default(),
         };
         s.set_options(opts)?;
         Ok(s)
@@ -408,16 +401,12 @@ impl Rodas5P {
                 Tolerance::PerComponent(v) => v[i],
             };
         }
-        self.lin.eliminate_singletons = opts.eliminate_singletons;
+        self.core.lin.eliminate_singletons = opts.eliminate_singletons;
         if !opts.eliminate_singletons {
-            self.lin.reset_singletons();
+            self.core.lin.reset_singletons();
         }
-        self.opts = opts;
+        self.core.opts = opts;
         Ok(())
-    }
-
-    pub fn options(&self) -> &Options {
-        &self.opts
     }
 
     pub fn n(&self) -> usize {
@@ -426,40 +415,6 @@ impl Rodas5P {
 
     pub fn n_diff(&self) -> usize {
         self.n_diff
-    }
-
-    /// Counters since construction or [`Rodas5P::reset_stats`] (`newton_iters` stays 0:
-    /// the method has no Newton iteration; `lu_factorizations` counts one per step
-    /// attempt and per consistency-solve iteration).
-    pub fn stats(&self) -> Stats {
-        self.stats
-    }
-
-    pub fn reset_stats(&mut self) {
-        self.stats = Stats::default();
-    }
-
-    /// Time the factorizations, solves and event location from now on (`true`, the
-    /// totals reset) or stop timing (`false`, the default). See [`crate::timing`].
-    pub fn set_timing(&mut self, on: bool) {
-        self.lin.timing = on;
-        self.lin.timings = Timings::default();
-    }
-
-    /// The totals timed since [`Rodas5P::set_timing`] (all zero when off).
-    pub fn timings(&self) -> Timings {
-        self.lin.timings
-    }
-
-    /// Step size the controller proposed after the last completed `integrate` call.
-    pub fn suggested_step(&self) -> Option<f64> {
-        self.h_suggest
-    }
-
-    /// Initial step for the next [`Rodas5P::integrate`] call only (as
-    /// [`crate::radau5::Radau5::set_initial_step`]).
-    pub fn set_initial_step(&mut self, h0: Option<f64>) {
-        self.h_next = h0.filter(|h| h.is_finite() && *h > 0.0);
     }
 
     /// Interval of the last accepted step, on which [`Rodas5P::dense_output`] is valid.
@@ -485,12 +440,6 @@ impl Rodas5P {
         true
     }
 
-    /// Events fired at the time returned by the last [`Rodas5P::integrate`] call,
-    /// sorted by index (empty if that call returned no event).
-    pub fn fired_events(&self) -> &[EventInfo] {
-        self.ev.fired()
-    }
-
     /// Make the algebraic components of `y` consistent at `t`: the shared Newton
     /// iteration of [`crate::init`] (dense or sparse by the system), as for every method.
     pub fn solve_algebraic<Y: DaeSystem + ?Sized>(
@@ -501,8 +450,8 @@ impl Rodas5P {
         opts: &ConsistencyOptions,
     ) -> Result<usize, IntegratorError> {
         init::solve_algebraic(
-            &mut self.lin,
-            &mut self.stats,
+            &mut self.core.lin,
+            &mut self.core.stats,
             sys,
             t,
             y,
@@ -513,7 +462,7 @@ impl Rodas5P {
 
     /// Error weights `atol + rtol·|v|` into `scal`.
     fn compute_scal(&mut self) {
-        let rtol = self.opts.rtol;
+        let rtol = self.core.opts.rtol;
         for ((s, &a), &y) in self.scal.iter_mut().zip(&self.atol).zip(&self.y) {
             *s = a + rtol * y.abs();
         }
@@ -528,7 +477,7 @@ impl Rodas5P {
     ) -> Result<(), IntegratorError> {
         sys.residual(x, &self.y, &mut self.fy)
             .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.stats.rhs_evals += 1;
+        self.core.stats.rhs_evals += 1;
         if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
             return Err(IntegratorError::NonFinite {
                 t: x,
@@ -571,8 +520,8 @@ impl Rodas5P {
             match self.stages(sys, st.x, st.h)? {
                 Some(i) => {
                     st.nonfinite_count += 1;
-                    if st.nonfinite_count > self.opts.max_nonfinite_retries
-                        || self.opts.fixed_step.is_some()
+                    if st.nonfinite_count > self.core.opts.max_nonfinite_retries
+                        || self.core.opts.fixed_step.is_some()
                     {
                         return Err(IntegratorError::NonFinite {
                             t: st.x,
@@ -588,14 +537,14 @@ impl Rodas5P {
                 }
                 None => st.nonfinite_count = 0,
             }
-            let err = if self.opts.fixed_step.is_some() {
+            let err = if self.core.opts.fixed_step.is_some() {
                 0.0
             } else {
                 self.error_norm(st.n_err)
             };
-            let safe = self.opts.safety;
-            let facl = 1.0 / self.opts.fac_min;
-            let facr = 1.0 / self.opts.fac_max;
+            let safe = self.core.opts.safety;
+            let facl = 1.0 / self.core.opts.fac_min;
+            let facr = 1.0 / self.core.opts.fac_max;
             let quot = facr.max(facl.min(err.powf(ERR_EXP) / safe));
             let hnew = st.h / quot;
             if err <= 1.0 {
@@ -607,7 +556,7 @@ impl Rodas5P {
             } else {
                 st.reject = true;
                 st.last = false;
-                self.stats.rejected += 1;
+                self.core.stats.rejected += 1;
                 st.h = if st.first { st.h * 0.1 } else { hnew };
             }
         }
@@ -630,18 +579,26 @@ impl Rodas5P {
         O: FnMut(f64, &[f64]) -> Control,
     {
         self.dense_valid = false;
-        self.ev.clear_fired();
+        self.core.ev.clear_fired();
         if let Some(done) = start::begin(sys, self.n, self.n_diff, t0, y, t_end, grid, out)? {
             return Ok(Start::Done(done));
         }
-        self.lin
+        self.core
+            .lin
             .prepare(sys)
             .map_err(IntegratorError::InvalidInput)?;
         self.y.copy_from_slice(y);
         let nd = self.n_diff;
-        let first = start::first_step(&self.opts, &mut self.h_next, self.n, nd, t0, t_end);
+        let first = start::first_step(
+            &self.core.opts,
+            &mut self.core.h_next,
+            self.n,
+            nd,
+            t0,
+            t_end,
+        );
         let (hmax, n_err, x, mut h) = (first.hmax, first.n_err, t0, first.h);
-        let opts = &self.opts;
+        let opts = &self.core.opts;
         let (substeps, ev_tol) = (opts.event_substeps, opts.event_tol);
         self.eval_fy(sys, x, h)?;
         self.compute_scal();
@@ -657,13 +614,13 @@ impl Rodas5P {
                 ERR_EXP,
                 &mut self.tmp,
                 &mut self.tmp2,
-                &mut self.stats,
+                &mut self.core.stats,
             )?
             .min(hmax)
             .min(t_end - t0);
         }
         let (h, last) = start::clip_to_end(x, h, t_end);
-        self.ev.start(sys, x, &self.y, h, substeps, ev_tol)?;
+        self.core.ev.start(sys, x, &self.y, h, substeps, ev_tol)?;
         self.hold = h;
         self.worst = 0;
         Ok(Start::Run(Loop {
@@ -688,10 +645,10 @@ impl Rodas5P {
     /// Count a step attempt; too many steps or a step below `h_min` or the rounding of
     /// `x` is an error.
     fn count_step(&mut self, st: &mut Loop) -> Result<(), IntegratorError> {
-        let too_small = start::too_small(&self.opts, st.x, st.h, st.last);
+        let too_small = start::too_small(&self.core.opts, st.x, st.h, st.last);
         start::count_step(
-            &self.opts,
-            &mut self.stats,
+            &self.core.opts,
+            &mut self.core.stats,
             &mut st.nsteps,
             st.x,
             st.h,
@@ -710,7 +667,7 @@ impl Rodas5P {
     ) -> Result<(), IntegratorError> {
         let (x, h) = (st.x, st.h);
         let sys_err = |source| IntegratorError::System { t: x, h, source };
-        init::jacobian(&mut self.lin, &mut self.stats, sys, x, &self.y, h)?;
+        init::jacobian(&mut self.core.lin, &mut self.core.stats, sys, x, &self.y, h)?;
         self.has_dt = sys
             .time_derivative(x, &self.y, &mut self.dfdt)
             .map_err(sys_err)?;
@@ -728,12 +685,12 @@ impl Rodas5P {
 
     /// Factor `M/(hγ) − J`; `false` when singular and the step was halved.
     fn factor(&mut self, st: &mut Loop) -> Result<bool, IntegratorError> {
-        self.stats.lu_factorizations += 1;
+        self.core.stats.lu_factorizations += 1;
         let shift = 1.0 / (st.h * GAMMA);
-        let res = self.lin.factor_real(shift);
+        let res = self.core.lin.factor_real(shift);
         if let Err(k) = res {
             st.nsing += 1;
-            if st.nsing >= 5 || self.opts.fixed_step.is_some() {
+            if st.nsing >= 5 || self.core.opts.fixed_step.is_some() {
                 return Err(IntegratorError::SingularMatrix {
                     t: st.x,
                     h: st.h,
@@ -773,7 +730,7 @@ impl Rodas5P {
                 }
                 sys.residual(x + CT[s] * h, &self.u, &mut self.rhs)
                     .map_err(|source| IntegratorError::System { t: x, h, source })?;
-                self.stats.rhs_evals += 1;
+                self.core.stats.rhs_evals += 1;
                 if let Some(i) = self.rhs.iter().position(|v| !v.is_finite()) {
                     return Ok(Some(i));
                 }
@@ -788,7 +745,7 @@ impl Rodas5P {
                     *r += hd * d;
                 }
             }
-            self.lin.solve_real(&mut self.rhs);
+            self.core.lin.solve_real(&mut self.rhs);
             for (ki, &r) in self.k.chunks_exact_mut(S).zip(&self.rhs) {
                 ki[s] = r;
             }
@@ -806,7 +763,7 @@ impl Rodas5P {
     /// RMS of `k_8 / (atol + rtol·max(|y|, |y_new|))` over the first `n_err`
     /// components, the worst recorded; at least 1e-10, non-finite as 1e10.
     fn error_norm(&mut self, n_err: usize) -> f64 {
-        let rtol = self.opts.rtol;
+        let rtol = self.core.opts.rtol;
         let mut sum = 0.0;
         let mut qmax = -1.0;
         for i in 0..n_err {
@@ -846,15 +803,15 @@ impl Rodas5P {
     {
         let n = self.n;
         let h = st.h;
-        self.stats.accepted += 1;
+        self.core.stats.accepted += 1;
         st.naccpt += 1;
         st.first = false;
         // Gustafsson's predictive controller.
         let mut hnew = hnew;
-        if self.opts.predictive_controller {
-            let safe = self.opts.safety;
-            let facl = 1.0 / self.opts.fac_min;
-            let facr = 1.0 / self.opts.fac_max;
+        if self.core.opts.predictive_controller {
+            let safe = self.core.opts.safety;
+            let facl = 1.0 / self.core.opts.fac_min;
+            let facr = 1.0 / self.core.opts.fac_max;
             if st.naccpt > 1 {
                 let facgus = (st.hacc / h) * (err * err / st.erracc).powf(ERR_EXP) / safe;
                 let facgus = facr.max(facl.min(facgus));
@@ -878,19 +835,19 @@ impl Rodas5P {
         self.hold = h;
         self.dense_valid = true;
 
-        let event_t = if self.ev.m() > 0 {
-            let tk = tick(self.lin.timing);
-            self.ev.begin_points(x_prev, x);
-            let comps = self.ev.components().len();
+        let event_t = if self.core.ev.m() > 0 {
+            let tk = tick(self.core.lin.timing);
+            self.core.ev.begin_points(x_prev, x);
+            let comps = self.core.ev.components().len();
             for e in 0..comps {
-                let Some(k) = self.ev.components()[e] else {
+                let Some(k) = self.core.ev.components()[e] else {
                     continue;
                 };
                 // p(θ) = a + e1 θ + e2 θ² + e3 θ³ + e4 θ⁴ (see `dense_eval`).
                 let (a, b) = (self.y_old[k], self.y[k]);
                 let (c0, c1, c2) = (self.kd[k], self.kd[n + k], self.kd[2 * n + k]);
                 let (e1, e2, e3, e4) = (b - a + c0, c1 - c0, c2 - c1, -c2);
-                let pts = &mut self.ev.points;
+                let pts = &mut self.core.ev.points;
                 cubic_roots_in_unit([e1, 2.0 * e2, 3.0 * e3, 4.0 * e4], |th| {
                     let t = x_prev + th * h;
                     if t > x_prev && t < x {
@@ -900,13 +857,13 @@ impl Rodas5P {
             }
             let (y0, y1, kd) = (&self.y_old, &self.y, &self.kd);
             let dense = |t: f64, o: &mut [f64]| dense_eval(y0, y1, kd, x_prev, h, t, o);
-            let r = self.ev.step(sys, x_prev, x, h, y1, &dense);
-            self.lin.timings.add(tk, Part::Events);
+            let r = self.core.ev.step(sys, x_prev, x, h, y1, &dense);
+            self.core.lin.timings.add(tk, Part::Events);
             r?
         } else {
             None
         };
-        let event = event_t.map(|_| self.ev.fired()[0]);
+        let event = event_t.map(|_| self.core.ev.fired()[0]);
         let upto = event_t.unwrap_or(x);
         while let Some(p) = grid.peek() {
             if p > upto {
@@ -923,9 +880,9 @@ impl Rodas5P {
             if out(p, value) == Control::Stop {
                 y.copy_from_slice(value);
                 if ev.is_some() {
-                    self.stats.events += 1;
+                    self.core.stats.events += 1;
                 } else {
-                    self.ev.clear_fired();
+                    self.core.ev.clear_fired();
                 }
                 return Ok(Some(Outcome {
                     t: p,
@@ -936,8 +893,8 @@ impl Rodas5P {
         }
         if let Some(te) = event_t {
             dense_eval(&self.y_old, &self.y, &self.kd, x_prev, h, te, y);
-            self.stats.events += 1;
-            self.h_suggest = Some(hnew.min(st.hmax));
+            self.core.stats.events += 1;
+            self.core.h_suggest = Some(hnew.min(st.hmax));
             return Ok(Some(Outcome {
                 t: te,
                 stopped: false,
@@ -946,7 +903,7 @@ impl Rodas5P {
         }
         if st.last {
             y.copy_from_slice(&self.y);
-            self.h_suggest = Some(hnew.min(st.hmax));
+            self.core.h_suggest = Some(hnew.min(st.hmax));
             return Ok(Some(Outcome {
                 t: st.t_end,
                 stopped: false,
@@ -961,7 +918,7 @@ impl Rodas5P {
             hnew = hnew.min(h);
         }
         st.reject = false;
-        if let Some(hf) = self.opts.fixed_step {
+        if let Some(hf) = self.core.opts.fixed_step {
             hnew = hf;
         }
         if x + hnew * 1.0001 >= st.t_end {
