@@ -86,8 +86,7 @@ use crate::init::{self, jacobian as jacobian_at};
 use crate::method::Core;
 pub use crate::method::Stepper;
 use crate::problem::{
-    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid,
-    Tolerance, UROUND, validate_options,
+    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, UROUND,
 };
 use crate::start;
 use crate::timing::{Part, tick};
@@ -289,7 +288,6 @@ pub struct Bdf {
     /// Options, counters, linear solver, events and step proposals ([`Core`]).
     pub(crate) core: Core,
     max_order: usize,
-    atol: Vec<f64>,
     /// Differences `D_0..D_{MAX_ORDER+2}`, row `j` at `d[j n..(j + 1) n]`.
     d: Vec<f64>,
     dtmp: Vec<f64>,
@@ -363,7 +361,6 @@ impl Bdf {
             n_diff,
             core: Core::new(n, n_diff),
             max_order: MAX_ORDER,
-            atol: vec![0.0; n],
             d: vec![0.0; ND * n],
             dtmp: vec![0.0; (MAX_ORDER + 1) * n],
             dd: vec![0.0; (MAX_ORDER + 1) * n],
@@ -387,21 +384,9 @@ impl Bdf {
         Ok(s)
     }
 
-    /// Replace the options (validated as for Radau5).
+    /// Replace the options (validated as for every method).
     pub fn set_options(&mut self, opts: Options) -> Result<(), IntegratorError> {
-        validate_options(&opts, self.n)?;
-        for i in 0..self.n {
-            self.atol[i] = match &opts.atol {
-                Tolerance::Scalar(a) => *a,
-                Tolerance::PerComponent(v) => v[i],
-            };
-        }
-        self.core.lin.eliminate_singletons = opts.eliminate_singletons;
-        if !opts.eliminate_singletons {
-            self.core.lin.reset_singletons();
-        }
-        self.core.opts = opts;
-        Ok(())
+        self.core.set_options(opts)
     }
 
     /// Cap the order (1..=[`MAX_ORDER`], default [`MAX_ORDER`]); with 1 the method is
@@ -414,14 +399,6 @@ impl Bdf {
         }
         self.max_order = k;
         Ok(())
-    }
-
-    pub fn n(&self) -> usize {
-        self.n
-    }
-
-    pub fn n_diff(&self) -> usize {
-        self.n_diff
     }
 
     /// Interval of the last accepted step, on which [`Bdf::dense_output`] is valid.
@@ -520,7 +497,7 @@ impl Bdf {
                 }
                 self.y_pred[i] = p;
                 self.psi[i] = s / alpha;
-                self.scal[i] = self.atol[i] + self.core.opts.rtol * p.abs();
+                self.scal[i] = self.core.atol[i] + self.core.opts.rtol * p.abs();
             }
             let c = h / alpha;
             let outcome = loop {
@@ -735,7 +712,7 @@ impl Bdf {
         let mut sum = 0.0;
         let mut qmax = -1.0;
         for i in 0..n_err {
-            let sc = self.atol[i] + rtol * self.d[i].abs().max(self.y_new[i].abs());
+            let sc = self.core.atol[i] + rtol * self.d[i].abs().max(self.y_new[i].abs());
             let q = (econst * v[i] / sc).powi(2);
             sum += q;
             if q > qmax {
@@ -788,7 +765,7 @@ impl Bdf {
                 component: i,
             });
         }
-        for ((s, &a), &v) in self.scal.iter_mut().zip(&self.atol).zip(y) {
+        for ((s, &a), &v) in self.scal.iter_mut().zip(&self.core.atol).zip(y) {
             *s = a + self.core.opts.rtol * v.abs();
         }
         if first.auto {
@@ -1065,7 +1042,7 @@ impl Bdf {
         let rtol = self.core.opts.rtol;
         let mut sum = 0.0;
         for i in 0..n_err {
-            let sc = self.atol[i] + rtol * self.y_new[i].abs();
+            let sc = self.core.atol[i] + rtol * self.y_new[i].abs();
             sum += (econst * self.d[j * n + i] / sc).powi(2);
         }
         let e = (sum / n_err as f64).sqrt();

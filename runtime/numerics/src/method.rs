@@ -13,6 +13,7 @@ use crate::problem::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, Options, Outcome,
     OutputGrid, Stats,
 };
+use crate::problem::{Tolerance, validate_options};
 use crate::radau5::Radau5;
 use crate::rodas::Rodas5P;
 use crate::timing::Timings;
@@ -63,6 +64,14 @@ pub trait Stepper: std::fmt::Debug + Send {
     fn core(&self) -> &Core;
     fn core_mut(&mut self) -> &mut Core;
 
+    /// Unknowns.
+    fn n(&self) -> usize {
+        self.core().lin.n()
+    }
+    /// Differential unknowns (the first ones).
+    fn n_diff(&self) -> usize {
+        self.core().lin.n_diff()
+    }
     /// The options in force.
     fn options(&self) -> &Options {
         &self.core().opts
@@ -115,6 +124,8 @@ pub trait Stepper: std::fmt::Debug + Send {
 #[derive(Debug, Clone)]
 pub struct Core {
     pub(crate) opts: Options,
+    /// The absolute tolerance of each component, as given.
+    pub(crate) atol: Vec<f64>,
     pub(crate) stats: Stats,
     pub(crate) lin: LinearSolver,
     pub(crate) ev: EventTracker,
@@ -130,12 +141,34 @@ impl Core {
     pub(crate) fn new(n: usize, n_diff: usize) -> Self {
         Core {
             opts: Options::default(),
+            atol: vec![0.0; n],
             stats: Stats::default(),
             lin: LinearSolver::new(n, n_diff),
             ev: EventTracker::default(),
             h_suggest: None,
             h_next: None,
         }
+    }
+}
+
+impl Core {
+    /// Validate and take `opts`: the per-component absolute tolerances and the linear
+    /// solver's singleton elimination from them.
+    pub(crate) fn set_options(&mut self, opts: Options) -> Result<(), IntegratorError> {
+        validate_options(&opts, self.lin.n())?;
+        for (i, a) in self.atol.iter_mut().enumerate() {
+            *a = match &opts.atol {
+                Tolerance::Scalar(a) => *a,
+                Tolerance::PerComponent(v) => v[i],
+            };
+        }
+        self.lin.eliminate_singletons = opts.eliminate_singletons;
+        if !opts.eliminate_singletons {
+            // Nothing eliminated: the full matrices are factored.
+            self.lin.reset_singletons();
+        }
+        self.opts = opts;
+        Ok(())
     }
 }
 

@@ -106,11 +106,11 @@
 use crate::init;
 use crate::method::Core;
 pub use crate::method::Stepper;
+use crate::problem::UROUND;
 pub use crate::problem::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, MAX_UNIFORM_POINTS,
     Options, Outcome, OutputGrid, Stats, SystemError, Tolerance,
 };
-use crate::problem::{UROUND, validate_options};
 pub use crate::sparse::SparsePattern;
 use crate::start;
 use crate::timing::{Part, tick};
@@ -324,38 +324,21 @@ impl Radau5 {
         Ok(s)
     }
 
-    /// Replace the options (validated).
+    /// Replace the options (validated), with RADAU5's tolerance transformation.
     pub fn set_options(&mut self, opts: Options) -> Result<(), IntegratorError> {
-        validate_options(&opts, self.n)?;
+        self.core.set_options(opts)?;
+        let opts = &self.core.opts;
         // RADAU5 tolerance transformation.
         let expm = 2.0 / 3.0;
         self.rtol_t = 0.1 * opts.rtol.powf(expm);
         let quot = self.rtol_t / opts.rtol;
-        for i in 0..self.n {
-            let a = match &opts.atol {
-                Tolerance::Scalar(a) => *a,
-                Tolerance::PerComponent(v) => v[i],
-            };
-            self.atol_t[i] = a * quot;
+        for (t, &a) in self.atol_t.iter_mut().zip(&self.core.atol) {
+            *t = a * quot;
         }
         self.fnewt = opts
             .newton_tol
             .unwrap_or_else(|| (10.0 * UROUND / self.rtol_t).max(0.03f64.min(self.rtol_t.sqrt())));
-        self.core.lin.eliminate_singletons = opts.eliminate_singletons;
-        if !opts.eliminate_singletons {
-            // Nothing eliminated: the full matrices are factored.
-            self.core.lin.reset_singletons();
-        }
-        self.core.opts = opts;
         Ok(())
-    }
-
-    pub fn n(&self) -> usize {
-        self.n
-    }
-
-    pub fn n_diff(&self) -> usize {
-        self.n_diff
     }
 
     /// Interval `[t_old, t]` of the last accepted step, on which

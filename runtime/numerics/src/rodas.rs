@@ -58,7 +58,6 @@ use crate::method::Core;
 pub use crate::method::Stepper;
 use crate::problem::{
     ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid,
-    Tolerance, validate_options,
 };
 use crate::start;
 use crate::timing::{Part, tick};
@@ -300,7 +299,6 @@ pub struct Rodas5P {
     n_diff: usize,
     /// Options, counters, linear solver, events and step proposals ([`Core`]).
     pub(crate) core: Core,
-    atol: Vec<f64>,
     /// Current state and `F` there.
     y: Vec<f64>,
     fy: Vec<f64>,
@@ -369,7 +367,6 @@ impl Rodas5P {
             n,
             n_diff,
             core: Core::new(n, n_diff),
-            atol: vec![0.0; n],
             y: vec![0.0; n],
             fy: vec![0.0; n],
             dfdt: vec![0.0; n],
@@ -392,29 +389,9 @@ impl Rodas5P {
         Ok(s)
     }
 
-    /// Replace the options (validated as for Radau5).
+    /// Replace the options (validated as for every method).
     pub fn set_options(&mut self, opts: Options) -> Result<(), IntegratorError> {
-        validate_options(&opts, self.n)?;
-        for i in 0..self.n {
-            self.atol[i] = match &opts.atol {
-                Tolerance::Scalar(a) => *a,
-                Tolerance::PerComponent(v) => v[i],
-            };
-        }
-        self.core.lin.eliminate_singletons = opts.eliminate_singletons;
-        if !opts.eliminate_singletons {
-            self.core.lin.reset_singletons();
-        }
-        self.core.opts = opts;
-        Ok(())
-    }
-
-    pub fn n(&self) -> usize {
-        self.n
-    }
-
-    pub fn n_diff(&self) -> usize {
-        self.n_diff
+        self.core.set_options(opts)
     }
 
     /// Interval of the last accepted step, on which [`Rodas5P::dense_output`] is valid.
@@ -463,7 +440,7 @@ impl Rodas5P {
     /// Error weights `atol + rtol·|v|` into `scal`.
     fn compute_scal(&mut self) {
         let rtol = self.core.opts.rtol;
-        for ((s, &a), &y) in self.scal.iter_mut().zip(&self.atol).zip(&self.y) {
+        for ((s, &a), &y) in self.scal.iter_mut().zip(&self.core.atol).zip(&self.y) {
             *s = a + rtol * y.abs();
         }
     }
@@ -767,7 +744,7 @@ impl Rodas5P {
         let mut sum = 0.0;
         let mut qmax = -1.0;
         for i in 0..n_err {
-            let sc = self.atol[i] + rtol * self.y[i].abs().max(self.y_new[i].abs());
+            let sc = self.core.atol[i] + rtol * self.y[i].abs().max(self.y_new[i].abs());
             let q = (self.k[i * S + S - 1] / sc).powi(2);
             sum += q;
             if q > qmax {
