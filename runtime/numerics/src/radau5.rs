@@ -497,23 +497,11 @@ impl Radau5 {
         O: FnMut(f64, &[f64]) -> Control,
     {
         self.dense_valid = false;
-        self.core.ev.clear_fired();
-        if let Some(done) = start::begin(sys, self.n, self.n_diff, t0, y, t_end, grid, out)? {
-            return Ok(Start::Done(done));
-        }
-        self.core
-            .lin
-            .prepare(sys)
-            .map_err(IntegratorError::InvalidInput)?;
+        let first = match self.core.begin(sys, t0, y, t_end, grid, out)? {
+            start::Begin::Done(done) => return Ok(Start::Done(done)),
+            start::Begin::Run(first) => first,
+        };
         self.y.copy_from_slice(y);
-        let first = start::first_step(
-            &self.core.opts,
-            &mut self.core.h_next,
-            self.n,
-            self.n_diff,
-            t0,
-            t_end,
-        );
         let (hmax, x) = (first.hmax, t0);
         let (mut h, mut last) = start::clip_to_end(x, first.h, t_end);
         // F at the initial point.

@@ -556,24 +556,12 @@ impl Rodas5P {
         O: FnMut(f64, &[f64]) -> Control,
     {
         self.dense_valid = false;
-        self.core.ev.clear_fired();
-        if let Some(done) = start::begin(sys, self.n, self.n_diff, t0, y, t_end, grid, out)? {
-            return Ok(Start::Done(done));
-        }
-        self.core
-            .lin
-            .prepare(sys)
-            .map_err(IntegratorError::InvalidInput)?;
+        let first = match self.core.begin(sys, t0, y, t_end, grid, out)? {
+            start::Begin::Done(done) => return Ok(Start::Done(done)),
+            start::Begin::Run(first) => first,
+        };
         self.y.copy_from_slice(y);
         let nd = self.n_diff;
-        let first = start::first_step(
-            &self.core.opts,
-            &mut self.core.h_next,
-            self.n,
-            nd,
-            t0,
-            t_end,
-        );
         let (hmax, n_err, x, mut h) = (first.hmax, first.n_err, t0, first.h);
         let opts = &self.core.opts;
         let (substeps, ev_tol) = (opts.event_substeps, opts.event_tol);

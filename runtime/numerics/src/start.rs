@@ -4,6 +4,7 @@
 
 use crate::init::check_finite;
 pub(crate) use crate::init::check_shape;
+use crate::method::Core;
 use crate::problem::{
     Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Stats, UROUND,
 };
@@ -57,6 +58,43 @@ where
         }));
     }
     Ok(None)
+}
+
+/// How a call starts: over at once, or with its first step.
+pub(crate) enum Begin {
+    Done(Outcome),
+    Run(FirstStep),
+}
+
+impl Core {
+    /// The start of a call shared by every method: forget the last call's events,
+    /// check the input and report the grid points at or before `t0` ([`begin`]), choose
+    /// the linear solver's form for `sys`, and the [`FirstStep`].
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn begin<S, O>(
+        &mut self,
+        sys: &S,
+        t0: f64,
+        y: &[f64],
+        t_end: f64,
+        grid: &mut OutputGrid,
+        out: &mut O,
+    ) -> Result<Begin, IntegratorError>
+    where
+        S: DaeSystem + ?Sized,
+        O: FnMut(f64, &[f64]) -> Control,
+    {
+        let (n, nd) = (self.lin.n(), self.lin.n_diff());
+        self.ev.clear_fired();
+        if let Some(done) = begin(sys, n, nd, t0, y, t_end, grid, out)? {
+            return Ok(Begin::Done(done));
+        }
+        self.lin
+            .prepare(sys)
+            .map_err(IntegratorError::InvalidInput)?;
+        let first = first_step(&self.opts, &mut self.h_next, n, nd, t0, t_end);
+        Ok(Begin::Run(first))
+    }
 }
 
 /// The first step of a call over `[t0, t_end]`, before the heuristic.
