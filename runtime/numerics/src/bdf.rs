@@ -85,6 +85,7 @@
 use crate::init::{self, jacobian as jacobian_at};
 use crate::method::Core;
 pub use crate::method::Stepper;
+use crate::output::Accepted;
 use crate::problem::{
     ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, UROUND,
 };
@@ -941,53 +942,19 @@ impl Bdf {
         } else {
             None
         };
-        let event = event_t.map(|_| self.core.ev.fired()[0]);
-        let upto = event_t.unwrap_or(x);
-        while let Some(p) = grid.peek() {
-            if p > upto {
-                break;
-            }
-            grid.advance();
-            let ev = if Some(p) == event_t { event } else { None };
-            let value: &[f64] = if p == x {
-                &self.y_new
-            } else {
-                dense_eval(&self.dd, n, k, x, h, p, &mut self.tmp);
-                &self.tmp
-            };
-            if out(p, value) == Control::Stop {
-                y.copy_from_slice(value);
-                if ev.is_some() {
-                    self.core.stats.events += 1;
-                } else {
-                    self.core.ev.clear_fired();
-                }
-                self.core.h_suggest = Some(h.min(st.hmax));
-                return Ok(Some(Outcome {
-                    t: p,
-                    stopped: true,
-                    event: ev,
-                }));
-            }
-        }
-        if let Some(te) = event_t {
-            dense_eval(&self.dd, n, k, x, h, te, y);
-            self.core.stats.events += 1;
-            self.core.h_suggest = Some(h.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: te,
-                stopped: false,
-                event,
-            }));
-        }
-        if st.last {
-            y.copy_from_slice(&self.y_new);
-            self.core.h_suggest = Some(h.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: st.t_end,
-                stopped: false,
-                event: None,
-            }));
+        let dd = &self.dd;
+        let step = Accepted {
+            x,
+            y_end: &self.y_new,
+            dense: |t: f64, o: &mut [f64]| dense_eval(dd, n, k, x, h, t, o),
+            event_t,
+            last: st.last,
+            t_end: st.t_end,
+            h_suggest: h.min(st.hmax),
+            suggest_on_stop: true,
+        };
+        if let Some(outcome) = self.core.conclude(grid, out, y, &mut self.tmp, step) {
+            return Ok(Some(outcome));
         }
         // Order and step selection after k + 1 steps of the same size (scipy).
         if self.core.opts.fixed_step.is_none() && st.n_equal > k {

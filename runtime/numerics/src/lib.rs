@@ -13,6 +13,8 @@
 //!   `t0`, the first step (and Hairer's starting-step heuristic), the step-attempt guard.
 //! * `events` — the event tracker every method uses: test points, sign changes, Illinois
 //!   location on the method's continuous extension.
+//! * `output` — the end of an accepted step: its output points and how a call ends
+//!   (output stop, event, `t_end`).
 //! * `linsolve` — the Jacobian and the iteration matrices with their LU, dense
 //!   (singleton rows eliminated, `reduced`, `lu`) or sparse (faer).
 //!
@@ -45,6 +47,7 @@ mod init;
 mod linsolve;
 mod lu;
 pub mod method;
+mod output;
 pub mod problem;
 pub mod radau5;
 mod reduced;

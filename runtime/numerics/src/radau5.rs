@@ -106,6 +106,7 @@
 use crate::init;
 use crate::method::Core;
 pub use crate::method::Stepper;
+use crate::output::Accepted;
 use crate::problem::UROUND;
 pub use crate::problem::{
     ConsistencyOptions, Control, DaeSystem, EventInfo, IntegratorError, MAX_UNIFORM_POINTS,
@@ -801,32 +802,19 @@ impl Radau5 {
         } else {
             None
         };
-        let event = event_t.map(|_| self.core.ev.fired()[0]);
-        let upto = event_t.unwrap_or(x);
-        if let Some(outcome) = self.emit_output(grid, out, y, upto, event_t, event) {
+        let (cont, x_end, hold) = (&self.cont, self.x, self.hold);
+        let step = Accepted {
+            x,
+            y_end: &self.y,
+            dense: |t: f64, o: &mut [f64]| dense_eval(cont, x_end, hold, t, o),
+            event_t,
+            last: st.last,
+            t_end: st.t_end,
+            h_suggest: hnew.min(st.hmax),
+            suggest_on_stop: false,
+        };
+        if let Some(outcome) = self.core.conclude(grid, out, y, &mut self.tmp, step) {
             return Ok(Some(outcome));
-        }
-
-        if let Some(te) = event_t {
-            dense_eval(&self.cont, self.x, self.hold, te, &mut self.tmp);
-            y.copy_from_slice(&self.tmp);
-            self.core.stats.events += 1;
-            self.core.h_suggest = Some(hnew.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: te,
-                stopped: false,
-                event,
-            }));
-        }
-
-        if st.last {
-            y.copy_from_slice(&self.y);
-            self.core.h_suggest = Some(hnew.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: st.t_end,
-                stopped: false,
-                event: None,
-            }));
         }
         self.plan_next_step(sys, st, hnew)?;
         Ok(None)
@@ -937,49 +925,6 @@ impl Radau5 {
                 push(0.0);
             }
         }
-    }
-
-    /// Dense output: `out` at the pending grid points up to `upto` in the accepted step
-    /// (the step value itself at its end). The outcome when `out` stops the run, with
-    /// `y` set to the value at that point.
-    fn emit_output<O>(
-        &mut self,
-        grid: &mut OutputGrid,
-        out: &mut O,
-        y: &mut [f64],
-        upto: f64,
-        event_t: Option<f64>,
-        event: Option<EventInfo>,
-    ) -> Option<Outcome>
-    where
-        O: FnMut(f64, &[f64]) -> Control,
-    {
-        let x = self.x;
-        while let Some(p) = grid.peek() {
-            if p > upto {
-                break;
-            }
-            grid.advance();
-            // An event located exactly at a stopping output point is
-            // reported with it (otherwise it would be lost on restart).
-            let ev = if Some(p) == event_t { event } else { None };
-            let value = if p == x {
-                &self.y
-            } else {
-                dense_eval(&self.cont, self.x, self.hold, p, &mut self.tmp);
-                &self.tmp
-            };
-            if out(p, value) == Control::Stop {
-                y.copy_from_slice(value);
-                self.finish_stop(ev.is_some());
-                return Some(Outcome {
-                    t: p,
-                    stopped: true,
-                    event: ev,
-                });
-            }
-        }
-        None
     }
 
     /// After an accepted step that does not end the call: `F` at the new point and the
@@ -1094,17 +1039,6 @@ impl Radau5 {
             &mut self.tmp2,
             &mut self.core.stats,
         )
-    }
-
-    /// Bookkeeping when the output callback stopped the integration: an event
-    /// at the stopping point counts, an event beyond it is forgotten (it is
-    /// found again when the caller continues).
-    fn finish_stop(&mut self, with_event: bool) {
-        if with_event {
-            self.core.stats.events += 1;
-        } else {
-            self.core.ev.clear_fired();
-        }
     }
 
     /// Simplified Newton iteration for the stage equations. On entry `z*`/`w*`

@@ -56,6 +56,7 @@ use crate::events::cubic_roots_in_unit;
 use crate::init;
 use crate::method::Core;
 pub use crate::method::Stepper;
+use crate::output::Accepted;
 use crate::problem::{
     ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid,
 };
@@ -828,52 +829,19 @@ impl Rodas5P {
         } else {
             None
         };
-        let event = event_t.map(|_| self.core.ev.fired()[0]);
-        let upto = event_t.unwrap_or(x);
-        while let Some(p) = grid.peek() {
-            if p > upto {
-                break;
-            }
-            grid.advance();
-            let ev = if Some(p) == event_t { event } else { None };
-            let value: &[f64] = if p == x {
-                &self.y
-            } else {
-                dense_eval(&self.y_old, &self.y, &self.kd, x_prev, h, p, &mut self.tmp);
-                &self.tmp
-            };
-            if out(p, value) == Control::Stop {
-                y.copy_from_slice(value);
-                if ev.is_some() {
-                    self.core.stats.events += 1;
-                } else {
-                    self.core.ev.clear_fired();
-                }
-                return Ok(Some(Outcome {
-                    t: p,
-                    stopped: true,
-                    event: ev,
-                }));
-            }
-        }
-        if let Some(te) = event_t {
-            dense_eval(&self.y_old, &self.y, &self.kd, x_prev, h, te, y);
-            self.core.stats.events += 1;
-            self.core.h_suggest = Some(hnew.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: te,
-                stopped: false,
-                event,
-            }));
-        }
-        if st.last {
-            y.copy_from_slice(&self.y);
-            self.core.h_suggest = Some(hnew.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: st.t_end,
-                stopped: false,
-                event: None,
-            }));
+        let (y0, y1, kd) = (&self.y_old, &self.y, &self.kd);
+        let step = Accepted {
+            x,
+            y_end: y1,
+            dense: |t: f64, o: &mut [f64]| dense_eval(y0, y1, kd, x_prev, h, t, o),
+            event_t,
+            last: st.last,
+            t_end: st.t_end,
+            h_suggest: hnew.min(st.hmax),
+            suggest_on_stop: false,
+        };
+        if let Some(outcome) = self.core.conclude(grid, out, y, &mut self.tmp, step) {
+            return Ok(Some(outcome));
         }
         // The next step: F and J at the new point.
         self.eval_fy(sys, x, h)?;
