@@ -751,16 +751,7 @@ impl Bdf {
         let newton_tol = opts.newton_tol.unwrap_or(NEWTON_ERROR_FRACTION);
         let (substeps, ev_tol) = (opts.event_substeps, opts.event_tol);
         // F at t0: the differential rates.
-        sys.residual(x, y, &mut self.fy)
-            .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.core.stats.rhs_evals += 1;
-        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: x,
-                h,
-                component: i,
-            });
-        }
+        init::residual(sys, &mut self.core.stats, x, y, &mut self.fy, h)?;
         for ((s, &a), &v) in self.scal.iter_mut().zip(&self.core.atol).zip(y) {
             *s = a + self.core.opts.rtol * v.abs();
         }

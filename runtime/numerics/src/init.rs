@@ -26,6 +26,25 @@ pub(crate) fn jacobian<S: DaeSystem + ?Sized>(
     }
 }
 
+/// `f = F(t, y)`, counted in `stats`; a non-finite value is an error (`h` is the step
+/// size the errors name).
+pub(crate) fn residual<S: DaeSystem + ?Sized>(
+    sys: &mut S,
+    stats: &mut Stats,
+    t: f64,
+    y: &[f64],
+    f: &mut [f64],
+    h: f64,
+) -> Result<(), IntegratorError> {
+    sys.residual(t, y, f)
+        .map_err(|source| IntegratorError::System { t, h, source })?;
+    stats.rhs_evals += 1;
+    if let Some(i) = f.iter().position(|v| !v.is_finite()) {
+        return Err(IntegratorError::NonFinite { t, h, component: i });
+    }
+    Ok(())
+}
+
 /// The system and `y` fit a workspace of `n` unknowns, `nd` differential.
 pub(crate) fn check_shape<S: DaeSystem + ?Sized>(
     sys: &S,

@@ -998,17 +998,7 @@ impl Radau5 {
         x: f64,
         h: f64,
     ) -> Result<(), IntegratorError> {
-        sys.residual(x, &self.y, &mut self.fy)
-            .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.core.stats.rhs_evals += 1;
-        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: x,
-                h,
-                component: i,
-            });
-        }
-        Ok(())
+        init::residual(sys, &mut self.core.stats, x, &self.y, &mut self.fy, h)
     }
 
     /// Keep the LU factored at `h_lu` for a step `h` (`Options::lu_stale_band`)?

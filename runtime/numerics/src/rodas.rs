@@ -453,17 +453,7 @@ impl Rodas5P {
         x: f64,
         h: f64,
     ) -> Result<(), IntegratorError> {
-        sys.residual(x, &self.y, &mut self.fy)
-            .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.core.stats.rhs_evals += 1;
-        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: x,
-                h,
-                component: i,
-            });
-        }
-        Ok(())
+        init::residual(sys, &mut self.core.stats, x, &self.y, &mut self.fy, h)
     }
 
     /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`): the contract of
