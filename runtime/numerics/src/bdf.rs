@@ -1,7 +1,7 @@
 //! Variable-step, variable-order (1–5) backward differentiation formulas for
 //! semi-explicit index-1 DAEs `M y' = F(t, y)`, `M = diag(1, …, 1, 0, …, 0)`: the problem
-//! class, the [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`]
-//! and [`EventInfo`] semantics of [`crate::problem`] (read its module docs: output grids
+//! class, the [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`](crate::problem::Stats)
+//! and [`EventInfo`](crate::problem::EventInfo) semantics of [`crate::problem`] (read its module docs: output grids
 //! across piecewise calls, events, consistent restarts). Each `integrate` call restarts
 //! the method at order 1 (a call boundary is where the caller switches the system).
 //!
@@ -24,7 +24,7 @@
 //! ```
 //!
 //! by a simplified Newton iteration with `M − c J` (factored as `M/c − J` by the same
-//! [`LinearSolver`] as Radau IIA's real matrix: dense with singleton rows eliminated, or
+//! linear solver as Radau IIA's real matrix: dense with singleton rows eliminated, or
 //! faer's sparse LU), the exact Jacobian `J = ∂F/∂y`. The local error estimate is
 //! `(κ_k γ_k + 1/(k+1)) d`, in the RMS norm with weights `atol_i + rtol·max(|y_n,i|,
 //! |y_{n+1},i|)` (algebraic components included unless [`Options::algebraic_in_error`]
@@ -77,7 +77,7 @@
 //! the roots of the polynomial's derivative inside the step (between which it is
 //! monotone), found by recursive splitting at the roots of the higher derivatives and
 //! bisection, so every sign change inside the step is seen; general events through
-//! [`EventTracker`] as with Rodas5P.
+//! event tracker as with Rodas5P.
 //!
 //! The step loop performs no heap allocation (all buffers are sized at construction or
 //! at the start of each `integrate` call).
@@ -435,7 +435,7 @@ impl Bdf {
     }
 
     /// Make the algebraic components of `y` consistent at `t`: the shared Newton
-    /// iteration of [`crate::init`] (dense or sparse by the system), as for every method.
+    /// iteration of `init` (dense or sparse by the system), as for every method.
     pub fn solve_algebraic<Y: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut Y,

@@ -32,7 +32,7 @@ pub trait Stepper: std::fmt::Debug + Send {
         out: &mut dyn FnMut(f64, &[f64]) -> Control,
     ) -> Result<Outcome, IntegratorError>;
 
-    /// Consistent algebraic unknowns at `t` (the shared solve of [`crate::init`]); the
+    /// Consistent algebraic unknowns at `t` (the shared solve of `init`); the
     /// number of Newton iterations.
     fn solve_algebraic(
         &mut self,

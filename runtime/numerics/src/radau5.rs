@@ -371,7 +371,7 @@ impl Radau5 {
     /// `F_alg(t, y_diff, y_alg) = 0` in the algebraic unknowns, using the
     /// algebraic rows and columns of the analytic Jacobian; the differential
     /// components are left unchanged. Returns the number of Newton iterations
-    /// (the shared solve of [`crate::init`]).
+    /// (the shared solve of `init`).
     pub fn solve_algebraic<S: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut S,

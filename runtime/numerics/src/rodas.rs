@@ -1,6 +1,6 @@
 //! Linearly implicit Rosenbrock–Wanner integrator Rodas5P for semi-explicit index-1
 //! DAEs `M y' = F(t, y)`, `M = diag(1, …, 1, 0, …, 0)`: the problem class, the
-//! [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`] and
+//! [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`](crate::problem::Stats) and
 //! [`crate::problem::EventInfo`] semantics of [`crate::problem`] (read its module docs:
 //! output grids across piecewise calls, events, consistent restarts).
 //!
@@ -18,7 +18,7 @@
 //! y_new = y + Σ_{j<8} a_8j k_j + k_8,        error estimate k_8
 //! ```
 //!
-//! one Jacobian, one LU of `M/(hγ) − J` (the shared [`LinearSolver`]: dense with
+//! one Jacobian, one LU of `M/(hγ) − J` (the shared linear solver: dense with
 //! singleton rows eliminated, or faer's sparse LU for a system with a pattern), 8
 //! residuals and 8 solves per step, no Newton iteration. `∂F/∂t` comes from
 //! [`DaeSystem::time_derivative`] (default: autonomous, zero). The coefficients (`A`,
@@ -419,7 +419,7 @@ impl Rodas5P {
     }
 
     /// Make the algebraic components of `y` consistent at `t`: the shared Newton
-    /// iteration of [`crate::init`] (dense or sparse by the system), as for every method.
+    /// iteration of `init` (dense or sparse by the system), as for every method.
     pub fn solve_algebraic<Y: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut Y,
