@@ -1003,6 +1003,10 @@ impl Bdf {
     }
 }
 
+impl Stepper for Bdf {
+    crate::method::forward_common!();
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,7 +6,6 @@
 //! The system and the output callback are passed as trait objects (one indirect call
 //! per residual or output point, nothing allocated).
 
-use crate::bdf::Bdf;
 use crate::events::EventTracker;
 use crate::linsolve::LinearSolver;
 use crate::problem::{
@@ -14,8 +13,6 @@ use crate::problem::{
     OutputGrid, Stats,
 };
 use crate::problem::{Tolerance, validate_options};
-use crate::radau5::Radau5;
-use crate::rodas::Rodas5P;
 use crate::timing::Timings;
 
 /// An integrator workspace of any method (see the method's inherent functions of the
@@ -178,7 +175,8 @@ impl Clone for Box<dyn Stepper> {
     }
 }
 
-/// The forwarding functions every method shares.
+/// The forwarding functions every method shares: each method's `impl Stepper` (in its
+/// own file) invokes it.
 macro_rules! forward_common {
     () => {
         fn integrate(
@@ -213,26 +211,4 @@ macro_rules! forward_common {
     };
 }
 
-impl Stepper for Radau5 {
-    forward_common!();
-    fn reuse_restart_jacobian(&mut self) -> bool {
-        Radau5::reuse_restart_jacobian(self)
-    }
-    fn algebraic_rates(
-        &mut self,
-        sys: &mut dyn DaeSystem,
-        t: f64,
-        y: &[f64],
-        out: &mut [f64],
-    ) -> Result<bool, IntegratorError> {
-        Radau5::algebraic_rates(self, sys, t, y, out)
-    }
-}
-
-impl Stepper for Rodas5P {
-    forward_common!();
-}
-
-impl Stepper for Bdf {
-    forward_common!();
-}
+pub(crate) use forward_common;

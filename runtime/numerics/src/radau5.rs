@@ -1226,3 +1226,19 @@ impl Radau5 {
         }
     }
 }
+
+impl Stepper for Radau5 {
+    crate::method::forward_common!();
+    fn reuse_restart_jacobian(&mut self) -> bool {
+        Radau5::reuse_restart_jacobian(self)
+    }
+    fn algebraic_rates(
+        &mut self,
+        sys: &mut dyn DaeSystem,
+        t: f64,
+        y: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, IntegratorError> {
+        Radau5::algebraic_rates(self, sys, t, y, out)
+    }
+}

@@ -853,3 +853,7 @@ impl Rodas5P {
         Ok(None)
     }
 }
+
+impl Stepper for Rodas5P {
+    crate::method::forward_common!();
+}
