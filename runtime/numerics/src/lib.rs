@@ -11,6 +11,7 @@
 //!   the linear solver (dense or sparse), used by every method.
 //! * `start` — the start of every `integrate` call: input checks, the grid points at
 //!   `t0`, the first step (and Hairer's starting-step heuristic), the step-attempt guard.
+//! * `stepsize` — Gustafsson's predictive step-size controller of the one-step methods.
 //! * `events` — the event tracker every method uses: test points, sign changes, Illinois
 //!   location on the method's continuous extension.
 //! * `output` — the end of an accepted step: its output points and how a call ends
@@ -55,6 +56,7 @@ pub mod rodas;
 pub mod sparse;
 pub mod sparse_lu;
 mod start;
+mod stepsize;
 pub mod timing;
 
 pub use bdf::Bdf;

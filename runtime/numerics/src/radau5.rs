@@ -114,6 +114,7 @@ pub use crate::problem::{
 };
 pub use crate::sparse::SparsePattern;
 use crate::start;
+use crate::stepsize::Predictive;
 use crate::timing::{Part, tick};
 use num_complex::Complex64;
 
@@ -269,10 +270,8 @@ struct StepLoop {
     nsing: usize,
     /// Consecutive non-finite Newton failures.
     nonfinite_count: usize,
-    /// Accepted steps, and the previous accepted step and error (predictive controller).
-    naccpt: usize,
-    hacc: f64,
-    erracc: f64,
+    /// Gustafsson's controller: the accepted steps and the last one's size and error.
+    pred: Predictive,
     /// Step attempts.
     nsteps: usize,
     /// What the next attempt needs: a Jacobian, an LU or neither.
@@ -534,9 +533,7 @@ impl Radau5 {
             theta: 0.0,
             nsing: 0,
             nonfinite_count: 0,
-            naccpt: 0,
-            hacc: h,
-            erracc: 1.0,
+            pred: Predictive::new(h),
             nsteps: 0,
             next: if reuse {
                 Next::NewLu
@@ -773,7 +770,6 @@ impl Radau5 {
     {
         let h = st.h;
         st.first = false;
-        st.naccpt += 1;
         self.core.stats.accepted += 1;
         let hnew = self.predictive_step(st, err, quot, hnew);
         self.hold = h;
@@ -823,23 +819,7 @@ impl Radau5 {
     /// Gustafsson's predictive controller (when enabled): the step proposal after an
     /// accepted step of error `err` with the standard proposal `hnew = h / quot`.
     fn predictive_step(&mut self, st: &mut StepLoop, err: f64, quot: f64, hnew: f64) -> f64 {
-        if !self.core.opts.predictive_controller {
-            return hnew;
-        }
-        let safe = self.core.opts.safety;
-        let facl = 1.0 / self.core.opts.fac_min;
-        let facr = 1.0 / self.core.opts.fac_max;
-        let h = st.h;
-        let mut hnew = hnew;
-        if st.naccpt > 1 {
-            let facgus = (st.hacc / h) * (err * err / st.erracc).powf(0.25) / safe;
-            let facgus = facr.max(facl.min(facgus));
-            let quot = quot.max(facgus);
-            hnew = h / quot;
-        }
-        st.hacc = h;
-        st.erracc = err.max(1e-2);
-        hnew
+        st.pred.accept(&self.core.opts, st.h, err, quot, hnew, 0.25)
     }
 
     /// `y += z3` (the step's end value) and the coefficients of the collocation

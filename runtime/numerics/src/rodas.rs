@@ -61,6 +61,7 @@ use crate::problem::{
     ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid,
 };
 use crate::start;
+use crate::stepsize::Predictive;
 use crate::timing::{Part, tick};
 
 /// Stages.
@@ -340,9 +341,8 @@ struct Loop {
     need_jac: bool,
     nsing: usize,
     nonfinite_count: usize,
-    naccpt: usize,
-    hacc: f64,
-    erracc: f64,
+    /// Gustafsson's controller: the accepted steps and the last one's size and error.
+    pred: Predictive,
     nsteps: usize,
 }
 
@@ -591,9 +591,7 @@ impl Rodas5P {
             need_jac: true,
             nsing: 0,
             nonfinite_count: 0,
-            naccpt: 0,
-            hacc: h,
-            erracc: 1.0,
+            pred: Predictive::new(h),
             nsteps: 0,
         }))
     }
@@ -760,22 +758,9 @@ impl Rodas5P {
         let n = self.n;
         let h = st.h;
         self.core.stats.accepted += 1;
-        st.naccpt += 1;
         st.first = false;
         // Gustafsson's predictive controller.
-        let mut hnew = hnew;
-        if self.core.opts.predictive_controller {
-            let safe = self.core.opts.safety;
-            let facl = 1.0 / self.core.opts.fac_min;
-            let facr = 1.0 / self.core.opts.fac_max;
-            if st.naccpt > 1 {
-                let facgus = (st.hacc / h) * (err * err / st.erracc).powf(ERR_EXP) / safe;
-                let facgus = facr.max(facl.min(facgus));
-                hnew = h / quot.max(facgus);
-            }
-            st.hacc = h;
-            st.erracc = err.max(1e-2);
-        }
+        let hnew = st.pred.accept(&self.core.opts, h, err, quot, hnew, ERR_EXP);
         let x_prev = st.x;
         let x = if st.last { st.t_end } else { st.x + h };
         st.x = x;
