@@ -1,6 +1,6 @@
-//! No import circle between the source files of the runtime library and of the `dfl`
-//! binary: each file's module may use others only in one direction, so that a file can
-//! be read (and changed) knowing what it stands on.
+//! No import circle between the source files of the runtime library, the `dfl` binary
+//! and the integrators (`dfl_numerics`): each file's module may use others only in one
+//! direction, so that a file can be read (and changed) knowing what it stands on.
 //!
 //! A file's dependencies are the modules its code names: `crate::a::b` paths and `use`
 //! trees, `super::` paths, and its own child modules named relatively (`child::item`).
@@ -319,4 +319,9 @@ fn the_runtime_library_has_no_import_circle() {
 #[test]
 fn the_dfl_binary_has_no_import_circle() {
     check("runtime/src/bin/dfl", "main.rs", &[]);
+}
+
+#[test]
+fn the_integrators_have_no_import_circle() {
+    check("runtime/numerics/src", "lib.rs", &[]);
 }

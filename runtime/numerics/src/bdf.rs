@@ -1,7 +1,7 @@
 //! Variable-step, variable-order (1–5) backward differentiation formulas for
 //! semi-explicit index-1 DAEs `M y' = F(t, y)`, `M = diag(1, …, 1, 0, …, 0)`: the problem
-//! class, the [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`]
-//! and [`EventInfo`] semantics of [`crate::radau5`] (read its module docs: output grids
+//! class, the [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`](crate::problem::Stats)
+//! and [`EventInfo`](crate::problem::EventInfo) semantics of [`crate::problem`] (read its module docs: output grids
 //! across piecewise calls, events, consistent restarts). Each `integrate` call restarts
 //! the method at order 1 (a call boundary is where the caller switches the system).
 //!
@@ -24,7 +24,7 @@
 //! ```
 //!
 //! by a simplified Newton iteration with `M − c J` (factored as `M/c − J` by the same
-//! [`LinearSolver`] as Radau IIA's real matrix: dense with singleton rows eliminated, or
+//! linear solver as Radau IIA's real matrix: dense with singleton rows eliminated, or
 //! faer's sparse LU), the exact Jacobian `J = ∂F/∂y`. The local error estimate is
 //! `(κ_k γ_k + 1/(k+1)) d`, in the RMS norm with weights `atol_i + rtol·max(|y_n,i|,
 //! |y_{n+1},i|)` (algebraic components included unless [`Options::algebraic_in_error`]
@@ -77,18 +77,20 @@
 //! the roots of the polynomial's derivative inside the step (between which it is
 //! monotone), found by recursive splitting at the roots of the higher derivatives and
 //! bisection, so every sign change inside the step is seen; general events through
-//! [`EventTracker`] as with Rodas5P.
+//! event tracker as with Rodas5P.
 //!
 //! The step loop performs no heap allocation (all buffers are sized at construction or
 //! at the start of each `integrate` call).
 
-use crate::events::EventTracker;
-use crate::linsolve::{JacobianError, LinearSolver};
-use crate::radau5::{
-    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Stats,
-    Tolerance, UROUND, starting_step, validate_options,
+use crate::init::{self, jacobian as jacobian_at};
+use crate::method::Core;
+pub use crate::method::Stepper;
+use crate::output::Accepted;
+use crate::problem::{
+    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, UROUND,
 };
-use crate::timing::{Part, Timings, tick};
+use crate::start;
+use crate::timing::{Part, tick};
 
 /// Highest order.
 pub const MAX_ORDER: usize = 5;
@@ -276,36 +278,17 @@ fn roots_in_unit(c: &[f64], out: &mut [f64; 8]) -> usize {
     count
 }
 
-/// `J` at `(t, y)` into the linear solver; counted.
-fn jacobian_at<Y: DaeSystem + ?Sized>(
-    lin: &mut LinearSolver,
-    stats: &mut Stats,
-    sys: &mut Y,
-    t: f64,
-    y: &[f64],
-    h: f64,
-) -> Result<(), IntegratorError> {
-    stats.jacobian_evals += 1;
-    match lin.jacobian(sys, t, y) {
-        Ok(()) => Ok(()),
-        Err(JacobianError::System(source)) => Err(IntegratorError::System { t, h, source }),
-        Err(JacobianError::NonFinite(component)) => {
-            Err(IntegratorError::NonFinite { t, h, component })
-        }
-    }
-}
-
 /// Variable-order BDF (NDF) integrator workspace for systems of a fixed size (create
 /// once, reuse for any number of [`Bdf::integrate`] calls; each call restarts the method
-/// at order 1).
+/// at order 1). Its counters ([`Stepper::stats`]): `lu_factorizations` counts each
+/// factorization of `M/c − J` and of the algebraic block.
 #[derive(Debug, Clone)]
 pub struct Bdf {
     n: usize,
     n_diff: usize,
-    opts: Options,
+    /// Options, counters, linear solver, events and step proposals ([`Core`]).
+    pub(crate) core: Core,
     max_order: usize,
-    atol: Vec<f64>,
-    lin: LinearSolver,
     /// Differences `D_0..D_{MAX_ORDER+2}`, row `j` at `d[j n..(j + 1) n]`.
     d: Vec<f64>,
     dtmp: Vec<f64>,
@@ -328,13 +311,6 @@ pub struct Bdf {
     hold: f64,
     dense_valid: bool,
     worst: usize,
-    h_suggest: Option<f64>,
-    h_next: Option<f64>,
-    stats: Stats,
-    ev: EventTracker,
-    /// Time the factorizations, solves and event location ([`crate::timing`]).
-    timing: bool,
-    timings: Timings,
 }
 
 /// The step loop's state during one [`Bdf::integrate`] call.
@@ -384,10 +360,8 @@ impl Bdf {
         let mut s = Self {
             n,
             n_diff,
-            opts: Options::default(),
+            core: Core::new(n, n_diff),
             max_order: MAX_ORDER,
-            atol: vec![0.0; n],
-            lin: LinearSolver::new(n, n_diff),
             d: vec![0.0; ND * n],
             dtmp: vec![0.0; (MAX_ORDER + 1) * n],
             dd: vec![0.0; (MAX_ORDER + 1) * n],
@@ -406,32 +380,14 @@ impl Bdf {
             hold: 0.0,
             dense_valid: false,
             worst: 0,
-            h_suggest: None,
-            h_next: None,
-            stats: Stats::default(),
-            ev: EventTracker::default(),
-            timing: false,
-            timings: Timings::default(),
         };
         s.set_options(opts)?;
         Ok(s)
     }
 
-    /// Replace the options (validated as for Radau5).
+    /// Replace the options (validated as for every method).
     pub fn set_options(&mut self, opts: Options) -> Result<(), IntegratorError> {
-        validate_options(&opts, self.n)?;
-        for i in 0..self.n {
-            self.atol[i] = match &opts.atol {
-                Tolerance::Scalar(a) => *a,
-                Tolerance::PerComponent(v) => v[i],
-            };
-        }
-        self.lin.eliminate_singletons = opts.eliminate_singletons;
-        if !opts.eliminate_singletons {
-            self.lin.reset_singletons();
-        }
-        self.opts = opts;
-        Ok(())
+        self.core.set_options(opts)
     }
 
     /// Cap the order (1..=[`MAX_ORDER`], default [`MAX_ORDER`]); with 1 the method is
@@ -444,51 +400,6 @@ impl Bdf {
         }
         self.max_order = k;
         Ok(())
-    }
-
-    pub fn options(&self) -> &Options {
-        &self.opts
-    }
-
-    pub fn n(&self) -> usize {
-        self.n
-    }
-
-    pub fn n_diff(&self) -> usize {
-        self.n_diff
-    }
-
-    /// Start timing the factorizations, solves and event location (`true`, the totals
-    /// reset) or stop timing (`false`, the default). See [`crate::timing`].
-    pub fn set_timing(&mut self, on: bool) {
-        self.timing = on;
-        self.timings = Timings::default();
-    }
-
-    /// The totals timed since [`Bdf::set_timing`] (all zero when off).
-    pub fn timings(&self) -> Timings {
-        self.timings
-    }
-
-    /// Counters since construction or [`Bdf::reset_stats`] (`lu_factorizations` counts
-    /// each factorization of `M/c − J` and of the algebraic block).
-    pub fn stats(&self) -> Stats {
-        self.stats
-    }
-
-    pub fn reset_stats(&mut self) {
-        self.stats = Stats::default();
-    }
-
-    /// Step size the controller proposed after the last completed `integrate` call.
-    pub fn suggested_step(&self) -> Option<f64> {
-        self.h_suggest
-    }
-
-    /// Initial step for the next [`Bdf::integrate`] call only (as
-    /// [`crate::radau5::Radau5::set_initial_step`]).
-    pub fn set_initial_step(&mut self, h0: Option<f64>) {
-        self.h_next = h0.filter(|h| h.is_finite() && *h > 0.0);
     }
 
     /// Interval of the last accepted step, on which [`Bdf::dense_output`] is valid.
@@ -523,27 +434,8 @@ impl Bdf {
         }
     }
 
-    /// Events fired at the time returned by the last [`Bdf::integrate`] call, sorted by
-    /// index (empty if that call returned no event).
-    pub fn fired_events(&self) -> &[crate::radau5::EventInfo] {
-        self.ev.fired()
-    }
-
-    fn check_system<Y: DaeSystem + ?Sized>(&self, sys: &Y) -> Result<(), IntegratorError> {
-        if sys.n() != self.n || sys.n_diff() != self.n_diff {
-            return Err(IntegratorError::InvalidInput(format!(
-                "system has n = {}, n_diff = {}, workspace has n = {}, n_diff = {}",
-                sys.n(),
-                sys.n_diff(),
-                self.n,
-                self.n_diff
-            )));
-        }
-        Ok(())
-    }
-
-    /// Make the algebraic components of `y` consistent at `t`: the Newton iteration of
-    /// [`crate::radau5::Radau5::solve_algebraic`] (dense or sparse by the system).
+    /// Make the algebraic components of `y` consistent at `t`: the shared Newton
+    /// iteration of `init` (dense or sparse by the system), as for every method.
     pub fn solve_algebraic<Y: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut Y,
@@ -551,87 +443,19 @@ impl Bdf {
         y: &mut [f64],
         opts: &ConsistencyOptions,
     ) -> Result<usize, IntegratorError> {
-        self.check_system(sys)?;
-        if y.len() != self.n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {}",
-                y.len(),
-                self.n
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t,
-                h: 0.0,
-                component: i,
-            });
-        }
-        let (n, nd) = (self.n, self.n_diff);
-        if nd == n {
-            return Ok(0);
-        }
-        self.lin
-            .prepare(sys)
-            .map_err(IntegratorError::InvalidInput)?;
-        let sys_err = |source| IntegratorError::System { t, h: 0.0, source };
-        let mut step_converged = false;
-        for iter in 0..=opts.max_iter {
-            sys.residual(t, y, &mut self.tmp).map_err(sys_err)?;
-            self.stats.rhs_evals += 1;
-            if let Some(i) = self.tmp.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: i,
-                });
-            }
-            let (mut rmax, mut worst) = (0.0, nd);
-            for i in nd..n {
-                if self.tmp[i].abs() > rmax {
-                    rmax = self.tmp[i].abs();
-                    worst = i;
-                }
-            }
-            if rmax <= opts.residual_tol || step_converged {
-                return Ok(iter);
-            }
-            if iter == opts.max_iter {
-                return Err(IntegratorError::ConsistencyFailure {
-                    t,
-                    component: worst,
-                    residual: rmax,
-                });
-            }
-            jacobian_at(&mut self.lin, &mut self.stats, sys, t, y, 0.0)?;
-            self.stats.lu_factorizations += 1;
-            self.lin
-                .factor_algebraic()
-                .map_err(|component| IntegratorError::SingularMatrix {
-                    t,
-                    h: 0.0,
-                    component,
-                })?;
-            self.lin.solve_algebraic(&mut self.tmp);
-            step_converged = true;
-            for (yi, &d) in y[nd..].iter_mut().zip(&self.tmp[nd..]) {
-                *yi -= d;
-                if d.abs() > opts.step_tol * (1.0 + yi.abs()) {
-                    step_converged = false;
-                }
-            }
-            if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-                return Err(IntegratorError::NonFinite {
-                    t,
-                    h: 0.0,
-                    component: i,
-                });
-            }
-        }
-        unreachable!("loop returns at iter == max_iter")
+        init::solve_algebraic(
+            &mut self.core.lin,
+            &mut self.core.stats,
+            sys,
+            t,
+            y,
+            opts,
+            &mut self.tmp,
+        )
     }
 
     /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`): the contract of
-    /// [`crate::radau5::Radau5::integrate`] (output points, stops, events, the state
+    /// [`crate::problem`] (output points, stops, events, the state
     /// returned in `y`).
     #[allow(clippy::needless_range_loop)] // component loops over several buffers
     pub fn integrate<Y, O>(
@@ -674,7 +498,7 @@ impl Bdf {
                 }
                 self.y_pred[i] = p;
                 self.psi[i] = s / alpha;
-                self.scal[i] = self.atol[i] + self.opts.rtol * p.abs();
+                self.scal[i] = self.core.atol[i] + self.core.opts.rtol * p.abs();
             }
             let c = h / alpha;
             let outcome = loop {
@@ -684,16 +508,14 @@ impl Bdf {
                     None => true,
                 };
                 if fresh {
-                    self.stats.lu_factorizations += 1;
-                    let tk = tick(self.timing);
-                    let factored = self.lin.factor_real(1.0 / c);
-                    self.timings.add(tk, Part::Factor);
+                    self.core.stats.lu_factorizations += 1;
+                    let factored = self.core.lin.factor_real(1.0 / c);
                     if let Err(comp) = factored {
                         st.c_lu = None;
                         if !st.jac_current {
                             jacobian_at(
-                                &mut self.lin,
-                                &mut self.stats,
+                                &mut self.core.lin,
+                                &mut self.core.stats,
                                 sys,
                                 t_new,
                                 &self.y_pred,
@@ -713,8 +535,8 @@ impl Bdf {
                         if let Newton::NonFinite(i) = r {
                             self.worst = i;
                             st.nonfinite_count += 1;
-                            if st.nonfinite_count > self.opts.max_nonfinite_retries
-                                || self.opts.fixed_step.is_some()
+                            if st.nonfinite_count > self.core.opts.max_nonfinite_retries
+                                || self.core.opts.fixed_step.is_some()
                             {
                                 return Err(IntegratorError::NonFinite {
                                     t: x,
@@ -730,8 +552,8 @@ impl Bdf {
                         }
                         if !st.jac_current {
                             jacobian_at(
-                                &mut self.lin,
-                                &mut self.stats,
+                                &mut self.core.lin,
+                                &mut self.core.stats,
                                 sys,
                                 t_new,
                                 &self.y_pred,
@@ -749,8 +571,8 @@ impl Bdf {
                 Ok(it) => it,
                 Err(comp) => {
                     if comp == usize::MAX {
-                        self.stats.newton_failures += 1;
-                        if self.opts.fixed_step.is_some() {
+                        self.core.stats.newton_failures += 1;
+                        if self.core.opts.fixed_step.is_some() {
                             return Err(IntegratorError::NewtonFailure {
                                 t: x,
                                 h,
@@ -760,7 +582,7 @@ impl Bdf {
                     } else {
                         st.nsing += 1;
                         self.worst = comp;
-                        if st.nsing >= 5 || self.opts.fixed_step.is_some() {
+                        if st.nsing >= 5 || self.core.opts.fixed_step.is_some() {
                             return Err(IntegratorError::SingularMatrix {
                                 t: x,
                                 h,
@@ -778,16 +600,17 @@ impl Bdf {
             for i in 0..n {
                 self.y_new[i] = self.y_pred[i] + self.corr[i];
             }
-            let err = if self.opts.fixed_step.is_some() {
+            let err = if self.core.opts.fixed_step.is_some() {
                 0.0
             } else {
                 self.error_norm(ERROR_CONST[k], st.n_err)
             };
-            let safety = self.opts.safety * (2 * NEWTON_MAX_ITER + 1) as f64
+            let safety = self.core.opts.safety * (2 * NEWTON_MAX_ITER + 1) as f64
                 / (2 * NEWTON_MAX_ITER + n_iter) as f64;
             if err > 1.0 {
-                self.stats.rejected += 1;
+                self.core.stats.rejected += 1;
                 let factor = self
+                    .core
                     .opts
                     .fac_min
                     .max(safety * err.powf(-1.0 / (k as f64 + 1.0)));
@@ -836,17 +659,15 @@ impl Bdf {
                     h: st.h,
                     source,
                 })?;
-            self.stats.rhs_evals += 1;
+            self.core.stats.rhs_evals += 1;
             if let Some(i) = self.rhs.iter().position(|v| !v.is_finite()) {
                 return Ok(Newton::NonFinite(i));
             }
             for i in 0..nd {
                 self.rhs[i] -= (self.psi[i] + self.corr[i]) * inv_c;
             }
-            let tk = tick(self.timing);
-            self.lin.solve_real(&mut self.rhs);
-            self.timings.add(tk, Part::Solve);
-            self.stats.newton_iters += 1;
+            self.core.lin.solve_real(&mut self.rhs);
+            self.core.stats.newton_iters += 1;
             let mut sum = 0.0;
             for i in 0..n {
                 let dy = if i < nd {
@@ -887,12 +708,12 @@ impl Bdf {
     /// components; non-finite as 1e10.
     #[allow(clippy::needless_range_loop)]
     fn error_norm(&mut self, econst: f64, n_err: usize) -> f64 {
-        let rtol = self.opts.rtol;
+        let rtol = self.core.opts.rtol;
         let v = &self.corr;
         let mut sum = 0.0;
         let mut qmax = -1.0;
         for i in 0..n_err {
-            let sc = self.atol[i] + rtol * self.d[i].abs().max(self.y_new[i].abs());
+            let sc = self.core.atol[i] + rtol * self.d[i].abs().max(self.y_new[i].abs());
             let q = (econst * v[i] / sc).powi(2);
             sum += q;
             if q > qmax {
@@ -919,90 +740,23 @@ impl Bdf {
         Y: DaeSystem + ?Sized,
         O: FnMut(f64, &[f64]) -> Control,
     {
-        self.check_system(sys)?;
-        let n = self.n;
-        let nd = self.n_diff;
-        if y.len() != n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {n}",
-                y.len()
-            )));
-        }
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegratorError::InvalidInput(format!(
-                "need finite t0 <= t_end (t0 = {t0}, t_end = {t_end})"
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: t0,
-                h: 0.0,
-                component: i,
-            });
-        }
         self.dense_valid = false;
-        self.ev.clear_fired();
-        while let Some(p) = grid.peek() {
-            if p < t0 {
-                grid.advance();
-            } else if p == t0 {
-                grid.advance();
-                if out(p, y) == Control::Stop {
-                    return Ok(Start::Done(Outcome {
-                        t: t0,
-                        stopped: true,
-                        event: None,
-                    }));
-                }
-            } else {
-                break;
-            }
-        }
-        if t_end == t0 {
-            return Ok(Start::Done(Outcome {
-                t: t0,
-                stopped: false,
-                event: None,
-            }));
-        }
-        self.lin
-            .prepare(sys)
-            .map_err(IntegratorError::InvalidInput)?;
-        let opts = &self.opts;
-        let fixed = opts.fixed_step;
-        let n_err = if opts.algebraic_in_error || nd == 0 {
-            n
-        } else {
-            nd
+        let first = match self.core.begin(sys, t0, y, t_end, grid, out)? {
+            start::Begin::Done(done) => return Ok(Start::Done(done)),
+            start::Begin::Run(first) => first,
         };
+        let (n, nd) = (self.n, self.n_diff);
+        let (hmax, n_err, x, mut h) = (first.hmax, first.n_err, t0, first.h);
+        let opts = &self.core.opts;
         let newton_tol = opts.newton_tol.unwrap_or(NEWTON_ERROR_FRACTION);
-        let x = t0;
-        let hmax = opts.h_max.min(t_end - t0);
-        let h_once = self.h_next.take();
-        let auto_h0 = fixed.is_none() && h_once.is_none() && opts.h0.is_none() && opts.auto_h0;
-        let mut h = fixed
-            .or(h_once)
-            .or(opts.h0)
-            .unwrap_or(1e-6)
-            .min(hmax)
-            .min(t_end - t0);
         let (substeps, ev_tol) = (opts.event_substeps, opts.event_tol);
         // F at t0: the differential rates.
-        sys.residual(x, y, &mut self.fy)
-            .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.stats.rhs_evals += 1;
-        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: x,
-                h,
-                component: i,
-            });
+        init::residual(sys, &mut self.core.stats, x, y, &mut self.fy, h)?;
+        for ((s, &a), &v) in self.scal.iter_mut().zip(&self.core.atol).zip(y) {
+            *s = a + self.core.opts.rtol * v.abs();
         }
-        for ((s, &a), &v) in self.scal.iter_mut().zip(&self.atol).zip(y) {
-            *s = a + self.opts.rtol * v.abs();
-        }
-        if auto_h0 {
-            h = starting_step(
+        if first.auto {
+            h = start::starting_step(
                 sys,
                 x,
                 y,
@@ -1013,41 +767,36 @@ impl Bdf {
                 0.5,
                 &mut self.tmp,
                 &mut self.tmp2,
-                &mut self.stats,
+                &mut self.core.stats,
             )?
             .min(hmax)
             .min(t_end - t0);
         }
         // The Jacobian at t0 (kept for the first steps) and the algebraic rates.
-        jacobian_at(&mut self.lin, &mut self.stats, sys, x, y, h)?;
+        jacobian_at(&mut self.core.lin, &mut self.core.stats, sys, x, y, h)?;
         self.d.fill(0.0);
         self.d[..n].copy_from_slice(y);
         for i in 0..nd {
             self.d[n + i] = h * self.fy[i];
         }
         if nd < n {
-            self.stats.lu_factorizations += 1;
-            if self.lin.factor_algebraic().is_ok() {
-                self.lin.mul_alg_diff(&self.fy, &mut self.tmp2);
+            self.core.stats.lu_factorizations += 1;
+            if self.core.lin.factor_algebraic().is_ok() {
                 let has_dt = sys
                     .time_derivative(x, y, &mut self.dfdt)
                     .map_err(|source| IntegratorError::System { t: x, h, source })?;
-                if has_dt {
-                    for i in nd..n {
-                        self.tmp2[i] += self.dfdt[i];
-                    }
-                }
-                self.lin.solve_algebraic(&mut self.tmp2);
+                let dfdt = has_dt.then_some(&self.dfdt[..]);
+                init::algebraic_rates(&mut self.core.lin, &self.fy, dfdt, &mut self.tmp2);
                 for i in nd..n {
-                    let z = -self.tmp2[i];
+                    let z = self.tmp2[i];
                     self.d[n + i] = if z.is_finite() { h * z } else { 0.0 };
                 }
             }
         }
-        self.ev.start(sys, x, y, h, substeps, ev_tol)?;
+        self.core.ev.start(sys, x, y, h, substeps, ev_tol)?;
         // Component events: up to MAX_ORDER - 1 critical points each.
-        let m = self.ev.m();
-        self.ev.points.reserve(MAX_ORDER * m + substeps.max(1));
+        let m = self.core.ev.m();
+        self.core.ev.points.reserve(MAX_ORDER * m + substeps.max(1));
         self.hold = h;
         self.worst = 0;
         Ok(Start::Run(Loop {
@@ -1068,39 +817,24 @@ impl Bdf {
         }))
     }
 
-    /// Count a step attempt; too many steps or a step below `h_min` or the rounding of
-    /// `x` is an error.
+    /// Count a step attempt; too many steps or a step below `h_min` (unless it reaches
+    /// `t_end`) or the rounding of `x` is an error.
     fn count_step(&mut self, st: &mut Loop) -> Result<(), IntegratorError> {
         let (x, h) = (st.x, st.h);
-        let max_steps = self.opts.max_steps;
-        st.nsteps += 1;
-        self.stats.steps += 1;
-        if st.nsteps > max_steps {
-            return Err(IntegratorError::TooManySteps {
-                t: x,
-                h,
-                component: self.worst,
-                max_steps,
-            });
-        }
         let remaining = st.t_end - x;
-        if (0.1 * h.abs() <= x.abs() * UROUND || (h < self.opts.h_min && h < remaining))
-            && !(st.last && h >= remaining)
-        {
-            if st.nonfinite_count > 0 {
-                return Err(IntegratorError::NonFinite {
-                    t: x,
-                    h,
-                    component: self.worst,
-                });
-            }
-            return Err(IntegratorError::StepSizeUnderflow {
-                t: x,
-                h,
-                component: self.worst,
-            });
-        }
-        Ok(())
+        let too_small = (0.1 * h.abs() <= x.abs() * UROUND
+            || (h < self.core.opts.h_min && h < remaining))
+            && !(st.last && h >= remaining);
+        start::count_step(
+            &self.core.opts,
+            &mut self.core.stats,
+            &mut st.nsteps,
+            x,
+            h,
+            too_small,
+            st.nonfinite_count > 0,
+            self.worst,
+        )
     }
 
     /// An accepted step: history, dense output, events, output points, the next step
@@ -1122,7 +856,7 @@ impl Bdf {
     {
         let n = self.n;
         let (h, k) = (st.h, st.order);
-        self.stats.accepted += 1;
+        self.core.stats.accepted += 1;
         st.nsing = 0;
         st.jac_current = false;
         // D_{k+2} = d − D_{k+1}, D_{k+1} = d, D_i += D_{i+1} for i = k..0 (scipy).
@@ -1152,11 +886,11 @@ impl Bdf {
         self.dense_valid = true;
         st.n_equal += 1;
 
-        let event_t = if self.ev.m() > 0 {
-            self.ev.begin_points(x_prev, x);
-            let comps = self.ev.components().len();
+        let event_t = if self.core.ev.m() > 0 {
+            self.core.ev.begin_points(x_prev, x);
+            let comps = self.core.ev.components().len();
             for e in 0..comps {
-                let Some(c) = self.ev.components()[e] else {
+                let Some(c) = self.core.ev.components()[e] else {
                     continue;
                 };
                 // The polynomial in u = (t − x_prev)/h: s = (t − x)/h = u − 1.
@@ -1186,69 +920,35 @@ impl Bdf {
                 for &u in &roots[..nr] {
                     let t = x_prev + u * h;
                     if t > x_prev && t < x {
-                        self.ev.points.push(t);
+                        self.core.ev.points.push(t);
                     }
                 }
             }
             let (dd, order) = (&self.dd, k);
             let dense = |t: f64, o: &mut [f64]| dense_eval(dd, n, order, x, h, t, o);
-            let tk = tick(self.timing);
-            let found = self.ev.step(sys, x_prev, x, h, &self.y_new, &dense);
-            self.timings.add(tk, Part::Events);
+            let tk = tick(self.core.lin.timing);
+            let found = self.core.ev.step(sys, x_prev, x, h, &self.y_new, &dense);
+            self.core.lin.timings.add(tk, Part::Events);
             found?
         } else {
             None
         };
-        let event = event_t.map(|_| self.ev.fired()[0]);
-        let upto = event_t.unwrap_or(x);
-        while let Some(p) = grid.peek() {
-            if p > upto {
-                break;
-            }
-            grid.advance();
-            let ev = if Some(p) == event_t { event } else { None };
-            let value: &[f64] = if p == x {
-                &self.y_new
-            } else {
-                dense_eval(&self.dd, n, k, x, h, p, &mut self.tmp);
-                &self.tmp
-            };
-            if out(p, value) == Control::Stop {
-                y.copy_from_slice(value);
-                if ev.is_some() {
-                    self.stats.events += 1;
-                } else {
-                    self.ev.clear_fired();
-                }
-                self.h_suggest = Some(h.min(st.hmax));
-                return Ok(Some(Outcome {
-                    t: p,
-                    stopped: true,
-                    event: ev,
-                }));
-            }
-        }
-        if let Some(te) = event_t {
-            dense_eval(&self.dd, n, k, x, h, te, y);
-            self.stats.events += 1;
-            self.h_suggest = Some(h.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: te,
-                stopped: false,
-                event,
-            }));
-        }
-        if st.last {
-            y.copy_from_slice(&self.y_new);
-            self.h_suggest = Some(h.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: st.t_end,
-                stopped: false,
-                event: None,
-            }));
+        let dd = &self.dd;
+        let step = Accepted {
+            x,
+            y_end: &self.y_new,
+            dense: |t: f64, o: &mut [f64]| dense_eval(dd, n, k, x, h, t, o),
+            event_t,
+            last: st.last,
+            t_end: st.t_end,
+            h_suggest: h.min(st.hmax),
+            suggest_on_stop: true,
+        };
+        if let Some(outcome) = self.core.conclude(grid, out, y, &mut self.tmp, step) {
+            return Ok(Some(outcome));
         }
         // Order and step selection after k + 1 steps of the same size (scipy).
-        if self.opts.fixed_step.is_none() && st.n_equal > k {
+        if self.core.opts.fixed_step.is_none() && st.n_equal > k {
             let inf = f64::INFINITY;
             let err_m = if k > 1 {
                 self.diff_norm(ERROR_CONST[k - 1], k, st.n_err)
@@ -1277,7 +977,7 @@ impl Bdf {
             }
             let new_order = k + best - 1;
             st.order = new_order;
-            let mut factor = (safety * f[best]).min(self.opts.fac_max);
+            let mut factor = (safety * f[best]).min(self.core.opts.fac_max);
             if st.h * factor > st.hmax {
                 factor = st.hmax / st.h;
             }
@@ -1292,15 +992,19 @@ impl Bdf {
     /// The error norm of `econst · D_j` (the order-change estimates).
     fn diff_norm(&mut self, econst: f64, j: usize, n_err: usize) -> f64 {
         let n = self.n;
-        let rtol = self.opts.rtol;
+        let rtol = self.core.opts.rtol;
         let mut sum = 0.0;
         for i in 0..n_err {
-            let sc = self.atol[i] + rtol * self.y_new[i].abs();
+            let sc = self.core.atol[i] + rtol * self.y_new[i].abs();
             sum += (econst * self.d[j * n + i] / sc).powi(2);
         }
         let e = (sum / n_err as f64).sqrt();
         if e.is_finite() { e } else { f64::INFINITY }
     }
+}
+
+impl Stepper for Bdf {
+    crate::method::forward_common!();
 }
 
 #[cfg(test)]

@@ -1,8 +1,8 @@
 //! Linearly implicit Rosenbrock–Wanner integrator Rodas5P for semi-explicit index-1
 //! DAEs `M y' = F(t, y)`, `M = diag(1, …, 1, 0, …, 0)`: the problem class, the
-//! [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`] and
-//! [`EventInfo`] semantics of [`crate::radau5`] (read its module docs: output grids
-//! across piecewise calls, events, consistent restarts).
+//! [`DaeSystem`] trait, [`Options`], [`OutputGrid`], [`Control`], [`Stats`](crate::problem::Stats) and
+//! [`crate::problem::EventInfo`] semantics of [`crate::problem`] (read its module docs:
+//! output grids across piecewise calls, events, consistent restarts).
 //!
 //! # Method
 //!
@@ -18,7 +18,8 @@
 //! y_new = y + Σ_{j<8} a_8j k_j + k_8,        error estimate k_8
 //! ```
 //!
-//! one Jacobian, one LU of `M/(hγ) − J` (singleton rows eliminated as in Radau5), 8
+//! one Jacobian, one LU of `M/(hγ) − J` (the shared linear solver: dense with
+//! singleton rows eliminated, or faer's sparse LU for a system with a pattern), 8
 //! residuals and 8 solves per step, no Newton iteration. `∂F/∂t` comes from
 //! [`DaeSystem::time_derivative`] (default: autonomous, zero). The coefficients (`A`,
 //! `C`, `c`, `d`, `γ` and the dense-output matrix `H`) are those of `Rodas5PTableau`
@@ -51,15 +52,17 @@
 //! The step loop performs no heap allocation (event buffers are sized at the start of
 //! each `integrate` call).
 
-use crate::events::{EventTracker, cubic_roots_in_unit};
-use crate::lu::DenseLu;
-use crate::radau5::{
-    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid, Stats,
-    Tolerance, UROUND, solve_algebraic_dense, starting_step, validate_options,
+use crate::events::cubic_roots_in_unit;
+use crate::init;
+use crate::method::Core;
+pub use crate::method::Stepper;
+use crate::output::Accepted;
+use crate::problem::{
+    ConsistencyOptions, Control, DaeSystem, IntegratorError, Options, Outcome, OutputGrid,
 };
-use crate::reduced::{ShiftedLu, Singletons};
-use crate::timing::{Part, Timings, tick};
-use nalgebra::DMatrix;
+use crate::start;
+use crate::stepsize::Predictive;
+use crate::timing::{Part, tick};
 
 /// Stages.
 const S: usize = 8;
@@ -288,13 +291,16 @@ fn dense_eval(y0: &[f64], y1: &[f64], kd: &[f64], x_old: f64, h: f64, t: f64, ou
 }
 
 /// Rodas5P integrator workspace for systems of a fixed size (create once, reuse for any
-/// number of [`Rodas5P::integrate`] calls; each call restarts the method).
+/// number of [`Rodas5P::integrate`] calls; each call restarts the method). Its
+/// counters ([`Stepper::stats`]): `newton_iters` stays 0 (the method has no Newton
+/// iteration); `lu_factorizations` counts one per step attempt and per consistency-solve
+/// iteration.
 #[derive(Debug, Clone)]
 pub struct Rodas5P {
     n: usize,
     n_diff: usize,
-    opts: Options,
-    atol: Vec<f64>,
+    /// Options, counters, linear solver, events and step proposals ([`Core`]).
+    pub(crate) core: Core,
     /// Current state and `F` there.
     y: Vec<f64>,
     fy: Vec<f64>,
@@ -314,22 +320,11 @@ pub struct Rodas5P {
     scal: Vec<f64>,
     tmp: Vec<f64>,
     tmp2: Vec<f64>,
-    jac: DMatrix<f64>,
-    lu: ShiftedLu<f64>,
-    pattern: Singletons,
-    alg: DenseLu<f64>,
     /// Last accepted step `[x - hold, x]`.
     x: f64,
     hold: f64,
     dense_valid: bool,
     worst: usize,
-    h_suggest: Option<f64>,
-    h_next: Option<f64>,
-    stats: Stats,
-    ev: EventTracker,
-    /// Time the factorizations, solves and event location ([`crate::timing`]).
-    timing: bool,
-    timings: Timings,
 }
 
 /// The step loop's state during one [`Rodas5P::integrate`] call.
@@ -346,9 +341,8 @@ struct Loop {
     need_jac: bool,
     nsing: usize,
     nonfinite_count: usize,
-    naccpt: usize,
-    hacc: f64,
-    erracc: f64,
+    /// Gustafsson's controller: the accepted steps and the last one's size and error.
+    pred: Predictive,
     nsteps: usize,
 }
 
@@ -373,8 +367,7 @@ impl Rodas5P {
         let mut s = Self {
             n,
             n_diff,
-            opts: Options::default(),
-            atol: vec![0.0; n],
+            core: Core::new(n, n_diff),
             y: vec![0.0; n],
             fy: vec![0.0; n],
             dfdt: vec![0.0; n],
@@ -388,85 +381,18 @@ impl Rodas5P {
             scal: vec![1.0; n],
             tmp: vec![0.0; n],
             tmp2: vec![0.0; n],
-            jac: DMatrix::zeros(n, n),
-            lu: ShiftedLu::new(n),
-            pattern: Singletons::new(n),
-            alg: DenseLu::new(n - n_diff),
             x: 0.0,
             hold: 0.0,
             dense_valid: false,
             worst: 0,
-            h_suggest: None,
-            h_next: None,
-            stats: Stats::default(),
-            ev: EventTracker::default(),
-            timing: false,
-            timings: Timings::default(),
         };
         s.set_options(opts)?;
         Ok(s)
     }
 
-    /// Replace the options (validated as for Radau5).
+    /// Replace the options (validated as for every method).
     pub fn set_options(&mut self, opts: Options) -> Result<(), IntegratorError> {
-        validate_options(&opts, self.n)?;
-        for i in 0..self.n {
-            self.atol[i] = match &opts.atol {
-                Tolerance::Scalar(a) => *a,
-                Tolerance::PerComponent(v) => v[i],
-            };
-        }
-        if !opts.eliminate_singletons {
-            self.pattern = Singletons::new(self.n);
-        }
-        self.opts = opts;
-        Ok(())
-    }
-
-    pub fn options(&self) -> &Options {
-        &self.opts
-    }
-
-    pub fn n(&self) -> usize {
-        self.n
-    }
-
-    pub fn n_diff(&self) -> usize {
-        self.n_diff
-    }
-
-    /// Counters since construction or [`Rodas5P::reset_stats`] (`newton_iters` stays 0:
-    /// the method has no Newton iteration; `lu_factorizations` counts one per step
-    /// attempt and per consistency-solve iteration).
-    pub fn stats(&self) -> Stats {
-        self.stats
-    }
-
-    pub fn reset_stats(&mut self) {
-        self.stats = Stats::default();
-    }
-
-    /// Time the factorizations, solves and event location from now on (`true`, the
-    /// totals reset) or stop timing (`false`, the default). See [`crate::timing`].
-    pub fn set_timing(&mut self, on: bool) {
-        self.timing = on;
-        self.timings = Timings::default();
-    }
-
-    /// The totals timed since [`Rodas5P::set_timing`] (all zero when off).
-    pub fn timings(&self) -> Timings {
-        self.timings
-    }
-
-    /// Step size the controller proposed after the last completed `integrate` call.
-    pub fn suggested_step(&self) -> Option<f64> {
-        self.h_suggest
-    }
-
-    /// Initial step for the next [`Rodas5P::integrate`] call only (as
-    /// [`crate::radau5::Radau5::set_initial_step`]).
-    pub fn set_initial_step(&mut self, h0: Option<f64>) {
-        self.h_next = h0.filter(|h| h.is_finite() && *h > 0.0);
+        self.core.set_options(opts)
     }
 
     /// Interval of the last accepted step, on which [`Rodas5P::dense_output`] is valid.
@@ -492,27 +418,8 @@ impl Rodas5P {
         true
     }
 
-    /// Events fired at the time returned by the last [`Rodas5P::integrate`] call,
-    /// sorted by index (empty if that call returned no event).
-    pub fn fired_events(&self) -> &[crate::radau5::EventInfo] {
-        self.ev.fired()
-    }
-
-    fn check_system<Y: DaeSystem + ?Sized>(&self, sys: &Y) -> Result<(), IntegratorError> {
-        if sys.n() != self.n || sys.n_diff() != self.n_diff {
-            return Err(IntegratorError::InvalidInput(format!(
-                "system has n = {}, n_diff = {}, workspace has n = {}, n_diff = {}",
-                sys.n(),
-                sys.n_diff(),
-                self.n,
-                self.n_diff
-            )));
-        }
-        Ok(())
-    }
-
-    /// Make the algebraic components of `y` consistent at `t` (as
-    /// [`crate::radau5::Radau5::solve_algebraic`], the same Newton iteration).
+    /// Make the algebraic components of `y` consistent at `t`: the shared Newton
+    /// iteration of `init` (dense or sparse by the system), as for every method.
     pub fn solve_algebraic<Y: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut Y,
@@ -520,38 +427,21 @@ impl Rodas5P {
         y: &mut [f64],
         opts: &ConsistencyOptions,
     ) -> Result<usize, IntegratorError> {
-        self.check_system(sys)?;
-        if y.len() != self.n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {}",
-                y.len(),
-                self.n
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t,
-                h: 0.0,
-                component: i,
-            });
-        }
-        solve_algebraic_dense(
+        init::solve_algebraic(
+            &mut self.core.lin,
+            &mut self.core.stats,
             sys,
             t,
             y,
             opts,
-            self.n_diff,
             &mut self.tmp,
-            &mut self.jac,
-            &mut self.alg,
-            &mut self.stats,
         )
     }
 
     /// Error weights `atol + rtol·|v|` into `scal`.
     fn compute_scal(&mut self) {
-        let rtol = self.opts.rtol;
-        for ((s, &a), &y) in self.scal.iter_mut().zip(&self.atol).zip(&self.y) {
+        let rtol = self.core.opts.rtol;
+        for ((s, &a), &y) in self.scal.iter_mut().zip(&self.core.atol).zip(&self.y) {
             *s = a + rtol * y.abs();
         }
     }
@@ -563,21 +453,11 @@ impl Rodas5P {
         x: f64,
         h: f64,
     ) -> Result<(), IntegratorError> {
-        sys.residual(x, &self.y, &mut self.fy)
-            .map_err(|source| IntegratorError::System { t: x, h, source })?;
-        self.stats.rhs_evals += 1;
-        if let Some(i) = self.fy.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: x,
-                h,
-                component: i,
-            });
-        }
-        Ok(())
+        init::residual(sys, &mut self.core.stats, x, &self.y, &mut self.fy, h)
     }
 
     /// Integrate from `t0` to exactly `t_end` (`t_end >= t0`): the contract of
-    /// [`crate::radau5::Radau5::integrate`] (output points, stops, events, the state
+    /// [`crate::problem`] (output points, stops, events, the state
     /// returned in `y`).
     pub fn integrate<Y, O>(
         &mut self,
@@ -608,8 +488,8 @@ impl Rodas5P {
             match self.stages(sys, st.x, st.h)? {
                 Some(i) => {
                     st.nonfinite_count += 1;
-                    if st.nonfinite_count > self.opts.max_nonfinite_retries
-                        || self.opts.fixed_step.is_some()
+                    if st.nonfinite_count > self.core.opts.max_nonfinite_retries
+                        || self.core.opts.fixed_step.is_some()
                     {
                         return Err(IntegratorError::NonFinite {
                             t: st.x,
@@ -625,14 +505,14 @@ impl Rodas5P {
                 }
                 None => st.nonfinite_count = 0,
             }
-            let err = if self.opts.fixed_step.is_some() {
+            let err = if self.core.opts.fixed_step.is_some() {
                 0.0
             } else {
                 self.error_norm(st.n_err)
             };
-            let safe = self.opts.safety;
-            let facl = 1.0 / self.opts.fac_min;
-            let facr = 1.0 / self.opts.fac_max;
+            let safe = self.core.opts.safety;
+            let facl = 1.0 / self.core.opts.fac_min;
+            let facr = 1.0 / self.core.opts.fac_max;
             let quot = facr.max(facl.min(err.powf(ERR_EXP) / safe));
             let hnew = st.h / quot;
             if err <= 1.0 {
@@ -644,7 +524,7 @@ impl Rodas5P {
             } else {
                 st.reject = true;
                 st.last = false;
-                self.stats.rejected += 1;
+                self.core.stats.rejected += 1;
                 st.h = if st.first { st.h * 0.1 } else { hnew };
             }
         }
@@ -666,75 +546,20 @@ impl Rodas5P {
         Y: DaeSystem + ?Sized,
         O: FnMut(f64, &[f64]) -> Control,
     {
-        self.check_system(sys)?;
-        let n = self.n;
-        let nd = self.n_diff;
-        if y.len() != n {
-            return Err(IntegratorError::InvalidInput(format!(
-                "y has length {}, expected {n}",
-                y.len()
-            )));
-        }
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegratorError::InvalidInput(format!(
-                "need finite t0 <= t_end (t0 = {t0}, t_end = {t_end})"
-            )));
-        }
-        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: t0,
-                h: 0.0,
-                component: i,
-            });
-        }
         self.dense_valid = false;
-        self.ev.clear_fired();
-        self.y.copy_from_slice(y);
-        while let Some(p) = grid.peek() {
-            if p < t0 {
-                grid.advance();
-            } else if p == t0 {
-                grid.advance();
-                if out(p, y) == Control::Stop {
-                    return Ok(Start::Done(Outcome {
-                        t: t0,
-                        stopped: true,
-                        event: None,
-                    }));
-                }
-            } else {
-                break;
-            }
-        }
-        if t_end == t0 {
-            return Ok(Start::Done(Outcome {
-                t: t0,
-                stopped: false,
-                event: None,
-            }));
-        }
-        let opts = &self.opts;
-        let fixed = opts.fixed_step;
-        let n_err = if opts.algebraic_in_error || nd == 0 {
-            n
-        } else {
-            nd
+        let first = match self.core.begin(sys, t0, y, t_end, grid, out)? {
+            start::Begin::Done(done) => return Ok(Start::Done(done)),
+            start::Begin::Run(first) => first,
         };
-        let x = t0;
-        let hmax = opts.h_max.min(t_end - t0);
-        let h_once = self.h_next.take();
-        let auto_h0 = fixed.is_none() && h_once.is_none() && opts.h0.is_none() && opts.auto_h0;
-        let mut h = fixed
-            .or(h_once)
-            .or(opts.h0)
-            .unwrap_or(1e-6)
-            .min(hmax)
-            .min(t_end - t0);
+        self.y.copy_from_slice(y);
+        let nd = self.n_diff;
+        let (hmax, n_err, x, mut h) = (first.hmax, first.n_err, t0, first.h);
+        let opts = &self.core.opts;
         let (substeps, ev_tol) = (opts.event_substeps, opts.event_tol);
         self.eval_fy(sys, x, h)?;
         self.compute_scal();
-        if auto_h0 {
-            h = starting_step(
+        if first.auto {
+            h = start::starting_step(
                 sys,
                 x,
                 &self.y,
@@ -745,17 +570,13 @@ impl Rodas5P {
                 ERR_EXP,
                 &mut self.tmp,
                 &mut self.tmp2,
-                &mut self.stats,
+                &mut self.core.stats,
             )?
             .min(hmax)
             .min(t_end - t0);
         }
-        let mut last = false;
-        if x + h * 1.0001 >= t_end {
-            h = t_end - x;
-            last = true;
-        }
-        self.ev.start(sys, x, &self.y, h, substeps, ev_tol)?;
+        let (h, last) = start::clip_to_end(x, h, t_end);
+        self.core.ev.start(sys, x, &self.y, h, substeps, ev_tol)?;
         self.hold = h;
         self.worst = 0;
         Ok(Start::Run(Loop {
@@ -770,9 +591,7 @@ impl Rodas5P {
             need_jac: true,
             nsing: 0,
             nonfinite_count: 0,
-            naccpt: 0,
-            hacc: h,
-            erracc: 1.0,
+            pred: Predictive::new(h),
             nsteps: 0,
         }))
     }
@@ -780,53 +599,29 @@ impl Rodas5P {
     /// Count a step attempt; too many steps or a step below `h_min` or the rounding of
     /// `x` is an error.
     fn count_step(&mut self, st: &mut Loop) -> Result<(), IntegratorError> {
-        let (x, h) = (st.x, st.h);
-        let max_steps = self.opts.max_steps;
-        st.nsteps += 1;
-        self.stats.steps += 1;
-        if st.nsteps > max_steps {
-            return Err(IntegratorError::TooManySteps {
-                t: x,
-                h,
-                component: self.worst,
-                max_steps,
-            });
-        }
-        if 0.1 * h.abs() <= x.abs() * UROUND || (h < self.opts.h_min && !st.last) {
-            if st.nonfinite_count > 0 {
-                return Err(IntegratorError::NonFinite {
-                    t: x,
-                    h,
-                    component: self.worst,
-                });
-            }
-            return Err(IntegratorError::StepSizeUnderflow {
-                t: x,
-                h,
-                component: self.worst,
-            });
-        }
-        Ok(())
+        let too_small = start::too_small(&self.core.opts, st.x, st.h, st.last);
+        start::count_step(
+            &self.core.opts,
+            &mut self.core.stats,
+            &mut st.nsteps,
+            st.x,
+            st.h,
+            too_small,
+            st.nonfinite_count > 0,
+            self.worst,
+        )
     }
 
-    /// `J` (and `∂F/∂t`) at the current point; the singleton pattern from `J`.
+    /// `J` (and `∂F/∂t`) at the current point into the linear solver (which reads the
+    /// singleton pattern from it).
     fn new_jacobian<Y: DaeSystem + ?Sized>(
         &mut self,
         sys: &mut Y,
         st: &Loop,
     ) -> Result<(), IntegratorError> {
-        let (x, h, n) = (st.x, st.h, self.n);
+        let (x, h) = (st.x, st.h);
         let sys_err = |source| IntegratorError::System { t: x, h, source };
-        self.jac.fill(0.0);
-        sys.jacobian(x, &self.y, &mut self.jac).map_err(sys_err)?;
-        self.stats.jacobian_evals += 1;
-        if let Some(k) = self.jac.iter().position(|v| !v.is_finite()) {
-            return Err(IntegratorError::NonFinite {
-                t: x,
-                h,
-                component: k % n,
-            });
-        }
+        init::jacobian(&mut self.core.lin, &mut self.core.stats, sys, x, &self.y, h)?;
         self.has_dt = sys
             .time_derivative(x, &self.y, &mut self.dfdt)
             .map_err(sys_err)?;
@@ -839,22 +634,17 @@ impl Rodas5P {
                 component: i,
             });
         }
-        if self.opts.eliminate_singletons {
-            self.pattern.analyze(&self.jac, self.n_diff);
-        }
         Ok(())
     }
 
     /// Factor `M/(hγ) − J`; `false` when singular and the step was halved.
     fn factor(&mut self, st: &mut Loop) -> Result<bool, IntegratorError> {
-        self.stats.lu_factorizations += 1;
+        self.core.stats.lu_factorizations += 1;
         let shift = 1.0 / (st.h * GAMMA);
-        let tk = tick(self.timing);
-        let res = self.lu.factor(&self.jac, self.n_diff, shift, &self.pattern);
-        self.timings.add(tk, Part::Factor);
+        let res = self.core.lin.factor_real(shift);
         if let Err(k) = res {
             st.nsing += 1;
-            if st.nsing >= 5 || self.opts.fixed_step.is_some() {
+            if st.nsing >= 5 || self.core.opts.fixed_step.is_some() {
                 return Err(IntegratorError::SingularMatrix {
                     t: st.x,
                     h: st.h,
@@ -894,7 +684,7 @@ impl Rodas5P {
                 }
                 sys.residual(x + CT[s] * h, &self.u, &mut self.rhs)
                     .map_err(|source| IntegratorError::System { t: x, h, source })?;
-                self.stats.rhs_evals += 1;
+                self.core.stats.rhs_evals += 1;
                 if let Some(i) = self.rhs.iter().position(|v| !v.is_finite()) {
                     return Ok(Some(i));
                 }
@@ -909,9 +699,7 @@ impl Rodas5P {
                     *r += hd * d;
                 }
             }
-            let tk = tick(self.timing);
-            self.lu.solve(&mut self.rhs);
-            self.timings.add(tk, Part::Solve);
+            self.core.lin.solve_real(&mut self.rhs);
             for (ki, &r) in self.k.chunks_exact_mut(S).zip(&self.rhs) {
                 ki[s] = r;
             }
@@ -929,11 +717,11 @@ impl Rodas5P {
     /// RMS of `k_8 / (atol + rtol·max(|y|, |y_new|))` over the first `n_err`
     /// components, the worst recorded; at least 1e-10, non-finite as 1e10.
     fn error_norm(&mut self, n_err: usize) -> f64 {
-        let rtol = self.opts.rtol;
+        let rtol = self.core.opts.rtol;
         let mut sum = 0.0;
         let mut qmax = -1.0;
         for i in 0..n_err {
-            let sc = self.atol[i] + rtol * self.y[i].abs().max(self.y_new[i].abs());
+            let sc = self.core.atol[i] + rtol * self.y[i].abs().max(self.y_new[i].abs());
             let q = (self.k[i * S + S - 1] / sc).powi(2);
             sum += q;
             if q > qmax {
@@ -969,23 +757,10 @@ impl Rodas5P {
     {
         let n = self.n;
         let h = st.h;
-        self.stats.accepted += 1;
-        st.naccpt += 1;
+        self.core.stats.accepted += 1;
         st.first = false;
         // Gustafsson's predictive controller.
-        let mut hnew = hnew;
-        if self.opts.predictive_controller {
-            let safe = self.opts.safety;
-            let facl = 1.0 / self.opts.fac_min;
-            let facr = 1.0 / self.opts.fac_max;
-            if st.naccpt > 1 {
-                let facgus = (st.hacc / h) * (err * err / st.erracc).powf(ERR_EXP) / safe;
-                let facgus = facr.max(facl.min(facgus));
-                hnew = h / quot.max(facgus);
-            }
-            st.hacc = h;
-            st.erracc = err.max(1e-2);
-        }
+        let hnew = st.pred.accept(&self.core.opts, h, err, quot, hnew, ERR_EXP);
         let x_prev = st.x;
         let x = if st.last { st.t_end } else { st.x + h };
         st.x = x;
@@ -1001,19 +776,19 @@ impl Rodas5P {
         self.hold = h;
         self.dense_valid = true;
 
-        let event_t = if self.ev.m() > 0 {
-            let tk = tick(self.timing);
-            self.ev.begin_points(x_prev, x);
-            let comps = self.ev.components().len();
+        let event_t = if self.core.ev.m() > 0 {
+            let tk = tick(self.core.lin.timing);
+            self.core.ev.begin_points(x_prev, x);
+            let comps = self.core.ev.components().len();
             for e in 0..comps {
-                let Some(k) = self.ev.components()[e] else {
+                let Some(k) = self.core.ev.components()[e] else {
                     continue;
                 };
                 // p(θ) = a + e1 θ + e2 θ² + e3 θ³ + e4 θ⁴ (see `dense_eval`).
                 let (a, b) = (self.y_old[k], self.y[k]);
                 let (c0, c1, c2) = (self.kd[k], self.kd[n + k], self.kd[2 * n + k]);
                 let (e1, e2, e3, e4) = (b - a + c0, c1 - c0, c2 - c1, -c2);
-                let pts = &mut self.ev.points;
+                let pts = &mut self.core.ev.points;
                 cubic_roots_in_unit([e1, 2.0 * e2, 3.0 * e3, 4.0 * e4], |th| {
                     let t = x_prev + th * h;
                     if t > x_prev && t < x {
@@ -1023,58 +798,25 @@ impl Rodas5P {
             }
             let (y0, y1, kd) = (&self.y_old, &self.y, &self.kd);
             let dense = |t: f64, o: &mut [f64]| dense_eval(y0, y1, kd, x_prev, h, t, o);
-            let r = self.ev.step(sys, x_prev, x, h, y1, &dense);
-            self.timings.add(tk, Part::Events);
+            let r = self.core.ev.step(sys, x_prev, x, h, y1, &dense);
+            self.core.lin.timings.add(tk, Part::Events);
             r?
         } else {
             None
         };
-        let event = event_t.map(|_| self.ev.fired()[0]);
-        let upto = event_t.unwrap_or(x);
-        while let Some(p) = grid.peek() {
-            if p > upto {
-                break;
-            }
-            grid.advance();
-            let ev = if Some(p) == event_t { event } else { None };
-            let value: &[f64] = if p == x {
-                &self.y
-            } else {
-                dense_eval(&self.y_old, &self.y, &self.kd, x_prev, h, p, &mut self.tmp);
-                &self.tmp
-            };
-            if out(p, value) == Control::Stop {
-                y.copy_from_slice(value);
-                if ev.is_some() {
-                    self.stats.events += 1;
-                } else {
-                    self.ev.clear_fired();
-                }
-                return Ok(Some(Outcome {
-                    t: p,
-                    stopped: true,
-                    event: ev,
-                }));
-            }
-        }
-        if let Some(te) = event_t {
-            dense_eval(&self.y_old, &self.y, &self.kd, x_prev, h, te, y);
-            self.stats.events += 1;
-            self.h_suggest = Some(hnew.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: te,
-                stopped: false,
-                event,
-            }));
-        }
-        if st.last {
-            y.copy_from_slice(&self.y);
-            self.h_suggest = Some(hnew.min(st.hmax));
-            return Ok(Some(Outcome {
-                t: st.t_end,
-                stopped: false,
-                event: None,
-            }));
+        let (y0, y1, kd) = (&self.y_old, &self.y, &self.kd);
+        let step = Accepted {
+            x,
+            y_end: y1,
+            dense: |t: f64, o: &mut [f64]| dense_eval(y0, y1, kd, x_prev, h, t, o),
+            event_t,
+            last: st.last,
+            t_end: st.t_end,
+            h_suggest: hnew.min(st.hmax),
+            suggest_on_stop: false,
+        };
+        if let Some(outcome) = self.core.conclude(grid, out, y, &mut self.tmp, step) {
+            return Ok(Some(outcome));
         }
         // The next step: F and J at the new point.
         self.eval_fy(sys, x, h)?;
@@ -1084,7 +826,7 @@ impl Rodas5P {
             hnew = hnew.min(h);
         }
         st.reject = false;
-        if let Some(hf) = self.opts.fixed_step {
+        if let Some(hf) = self.core.opts.fixed_step {
             hnew = hf;
         }
         if x + hnew * 1.0001 >= st.t_end {
@@ -1095,4 +837,8 @@ impl Rodas5P {
         }
         Ok(None)
     }
+}
+
+impl Stepper for Rodas5P {
+    crate::method::forward_common!();
 }
