@@ -103,6 +103,8 @@ pub enum Field {
     Law,
     /// Machine-model override of every machine.
     Plant,
+    /// Screening: the branches whose ends are faulted.
+    Branches,
 }
 
 /// A three-phase fault at a bus through `r_f + j x_f`, removed at the clearing time
@@ -146,7 +148,7 @@ pub struct RunOptions {
     /// Report angles relative to this machine (default: the infinite bus, or the
     /// centre of inertia without one).
     pub angle_ref: Option<String>,
-    /// Network form (`--network`): reduced (default), unreduced or auto.
+    /// Network form (`--network`): auto (by size, the default), reduced or unreduced.
     pub network: crate::network_dae::NetworkForm,
 }
 
@@ -311,10 +313,11 @@ pub fn check_bus_fault(case: &Case, bf: &BusFault, name: Names) -> Result<()> {
             bf.x_f
         )));
     }
-    if let Some(b) = bf.open.iter().find(|b| case.branch_ref(b).is_none()) {
+    if let Some(b) = bf.open.iter().find(|b| case.branch_refs(b).is_empty()) {
         return Err(Error::bad_input(format!(
-            "{} {b}: no such line or transformer in the case",
-            name(Field::Open)
+            "{} {b}: no such line or transformer in the case (nearest: {})",
+            name(Field::Open),
+            case.nearest_branch_names(b, 3).join(", ")
         )));
     }
     Ok(())
