@@ -159,7 +159,7 @@ fn matpower_without_dyr_is_load_flow_only_and_names_what_is_missing() {
     assert_eq!(m.missing.len(), 3);
     assert!(
         m.missing[0].starts_with(
-            "machine G1: no machine model (H, D, x'_d, ...): no dynamic data file (--dyr) was given"
+            "machine G1: no machine model (H, D, x'_d, ...): no dynamic data file was given"
         ),
         "{:?}",
         m.missing

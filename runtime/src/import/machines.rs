@@ -153,7 +153,7 @@ pub fn map_machine(
     let mut warnings = Vec::new();
     let Some(rec) = rec else {
         let why = match dyr_file {
-            None => "no dynamic data file (--dyr) was given".to_string(),
+            None => "no dynamic data file was given".to_string(),
             Some(f) => format!("{f} has no machine record for bus {} id '{}'", g.bus, g.id),
         };
         return Mapped {

@@ -179,7 +179,6 @@ pub fn convert(
         message,
     };
     let mut warnings: Vec<String> = net.warnings.iter().map(|w| w.to_string()).collect();
-    let mut missing = Vec::new();
     let mut sources = vec![format!(
         "{} ({})",
         net.file,
@@ -190,37 +189,13 @@ pub fn convert(
     )];
     let by_gen = match dyr {
         Some(d) => {
-            // The records of library components are read below (their own warnings).
-            let library: Vec<usize> = d
-                .others
-                .iter()
-                .filter(|r| crate::control::model_for_record(&r.model).is_some())
-                .map(|r| r.line)
-                .collect();
-            warnings.extend(
-                d.warnings
-                    .iter()
-                    .filter(|w| !library.contains(&w.line))
-                    .map(|w| w.to_string()),
-            );
+            warnings.extend(dyr_warnings(d));
             sources.push(format!("{} (PSS/E DYR)", d.file));
             dfl_import::match_machines(net, d)?
         }
         None => vec![None; net.generators.len()],
     };
-    let base = net.base_mva;
-    let frequency_hz = match (net.base_frequency_hz, opts.frequency_hz) {
-        (Some(h), Some(f)) if h != f => {
-            warnings.push(format!(
-                "{}: --frequency {f} Hz overrides the header's base frequency {h} Hz",
-                net.file
-            ));
-            f
-        }
-        (Some(h), _) => h,
-        (None, Some(f)) => f,
-        (None, None) => MATPOWER_DEFAULT_FREQUENCY_HZ,
-    };
+    let frequency_hz = frequency_of(net, opts, &mut warnings);
 
     // Generators in service, in file order, are the machines.
     let gens: Vec<usize> = (0..net.generators.len())
@@ -239,7 +214,139 @@ pub fn convert(
         gens.iter().map(|&k| net.generators[k].clone()).collect();
     let machine_names = names::machine_names(&in_service);
 
-    // Buses.
+    let (buses, loads, isolated, slack_bus) = buses_and_loads(net, &in_service, &mut warnings)?;
+    let (lines, transformers) = branches(net, &isolated);
+    let Machines {
+        machines,
+        setpoints,
+        missing,
+        assumed,
+    } = machines_of(
+        net,
+        dyr,
+        opts,
+        &in_service,
+        &gens,
+        &by_gen,
+        &machine_names,
+        &mut warnings,
+    )?;
+    let slack_machine = in_service
+        .iter()
+        .position(|g| g.bus == slack_bus)
+        .ok_or_else(|| {
+            fail(format!(
+                "the reference bus {slack_bus} has no in-service generator"
+            ))
+        })?;
+    let slack_angle = net.bus(slack_bus).map_or(0.0, |b| b.va_deg);
+    let stem = Path::new(&net.file)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("imported")
+        .to_string();
+    // The file's name without its directory: the case does not depend on where it was read.
+    let file_name = Path::new(&net.file)
+        .file_name()
+        .and_then(|s| s.to_str())
+        .unwrap_or(&net.file)
+        .to_string();
+    let case = Case {
+        name: stem,
+        description: if net.title.is_empty() {
+            format!("imported from {file_name}")
+        } else {
+            format!("imported from {file_name}: {}", net.title)
+        },
+        base_mva: net.base_mva,
+        frequency_hz: Some(frequency_hz),
+        omega_0_rad_s: None,
+        buses,
+        lines,
+        transformers,
+        loads,
+        machines,
+        infinite_bus: None,
+        slack: Some(SlackMachine {
+            machine: machine_names[slack_machine].clone(),
+            angle_deg: slack_angle,
+        }),
+        operating_points: vec![OperatingPoint {
+            name: OPERATING_POINT.to_string(),
+            description: format!("dispatch and voltage set points of {file_name}"),
+            machines: setpoints,
+        }],
+        controller: Controller::default(),
+        faults: Vec::new(),
+        disturbances: Vec::new(),
+        simulation: Simulation::default(),
+        // A slack machine, no infinite bus: the criterion is the largest separation
+        // between two machines, which is what the runtime applies.
+        stability: Stability {
+            include_infinite_bus: false,
+            ..Stability::default()
+        },
+    };
+    let assumed = assumed_lines(assumed, opts);
+    Ok(Imported {
+        case,
+        warnings,
+        missing,
+        sources,
+        controller_notes: Vec::new(),
+        assumed,
+    })
+}
+
+/// The DYR file's own warnings, but those of the records the component library reads
+/// (they give their own).
+fn dyr_warnings(d: &Dyr) -> Vec<String> {
+    let library: Vec<usize> = d
+        .others
+        .iter()
+        .filter(|r| crate::control::model_for_record(&r.model).is_some())
+        .map(|r| r.line)
+        .collect();
+    d.warnings
+        .iter()
+        .filter(|w| !library.contains(&w.line))
+        .map(|w| w.to_string())
+        .collect()
+}
+
+/// The base frequency: the given one (a warning where it overrides the file's header),
+/// the header's, or MATPOWER's default.
+fn frequency_of(net: &Network, opts: &ImportOptions, warnings: &mut Vec<String>) -> f64 {
+    match (net.base_frequency_hz, opts.frequency_hz) {
+        (Some(h), Some(f)) if h != f => {
+            warnings.push(format!(
+                "{}: the given frequency {f} Hz overrides the header's base frequency {h} Hz",
+                net.file
+            ));
+            f
+        }
+        (Some(h), _) => h,
+        (None, Some(f)) => f,
+        (None, None) => MATPOWER_DEFAULT_FREQUENCY_HZ,
+    }
+}
+
+/// The buses and loads of a network, the numbers of its isolated buses (left out) and
+/// its reference bus.
+type BusesAndLoads = (Vec<Bus>, Vec<Load>, Vec<i64>, i64);
+
+/// The buses and loads of the network (isolated buses left out, their numbers
+/// returned) and the reference bus.
+fn buses_and_loads(
+    net: &Network,
+    in_service: &[dfl_import::Generator],
+    warnings: &mut Vec<String>,
+) -> Result<BusesAndLoads, ConvertError> {
+    let fail = |message: String| ConvertError::Network {
+        file: net.file.clone(),
+        message,
+    };
+    let base = net.base_mva;
     let mut buses = Vec::new();
     let mut loads = Vec::new();
     let mut isolated = Vec::new();
@@ -297,7 +404,11 @@ pub fn convert(
     }
     let slack_bus = slack_bus.ok_or_else(|| fail("no reference (slack, type 3) bus".into()))?;
 
-    // Branches.
+    Ok((buses, loads, isolated, slack_bus))
+}
+
+/// The lines and transformers of the network, but those to an isolated bus.
+fn branches(net: &Network, isolated: &[i64]) -> (Vec<Line>, Vec<Transformer>) {
     let branch_names = names::branch_names(&net.branches);
     let mut lines = Vec::new();
     let mut transformers = Vec::new();
@@ -332,14 +443,41 @@ pub fn convert(
         }
     }
 
-    // Machines and their set points.
+    (lines, transformers)
+}
+
+/// The machines of the case with their set points, the machines without dynamic data
+/// (when no default is asked for), and the default dynamics given, per kind.
+struct Machines {
+    machines: Vec<Machine>,
+    setpoints: Vec<MachineSetpoint>,
+    missing: Vec<String>,
+    /// (typical data, stated default?, H and D from a GENCLS record?, machines).
+    assumed: Vec<(defaults::Typical, bool, bool, Vec<String>)>,
+}
+
+/// The in-service generators `in_service` (file indices `gens`, DYR records `by_gen`)
+/// as machines named `machine_names`, with their DYR components.
+#[allow(clippy::too_many_arguments)]
+fn machines_of(
+    net: &Network,
+    dyr: Option<&Dyr>,
+    opts: &ImportOptions,
+    in_service: &[dfl_import::Generator],
+    gens: &[usize],
+    by_gen: &[Option<usize>],
+    machine_names: &[String],
+    warnings: &mut Vec<String>,
+) -> Result<Machines, ConvertError> {
+    let base = net.base_mva;
+    let mut missing = Vec::new();
     let dyr_file = dyr.map(|d| d.file.as_str());
     let mut machines = Vec::new();
     let mut setpoints = Vec::new();
     // Default dynamics given, per kind: (typical data, stated default?, H and D from a
     // GENCLS record?, machines).
     let mut assumed: Vec<(defaults::Typical, bool, bool, Vec<String>)> = Vec::new();
-    for ((g, &k), name) in in_service.iter().zip(&gens).zip(&machine_names) {
+    for ((g, &k), name) in in_service.iter().zip(gens).zip(machine_names) {
         let rec = by_gen[k].and_then(|i| dyr.map(|d| &d.machines[i]));
         let mapped = map_machine(name, g, rec, opts.detailed_as, dyr_file);
         if let Some(e) = mapped.error {
@@ -405,68 +543,24 @@ pub fn convert(
             .map_err(ConvertError::Machine)?;
         warnings.extend(w);
     }
-    let slack_machine = in_service
-        .iter()
-        .position(|g| g.bus == slack_bus)
-        .ok_or_else(|| {
-            fail(format!(
-                "the reference bus {slack_bus} has no in-service generator"
-            ))
-        })?;
-    let slack_angle = net.bus(slack_bus).map_or(0.0, |b| b.va_deg);
-
-    let stem = Path::new(&net.file)
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("imported")
-        .to_string();
-    // The file's name without its directory: the case does not depend on where it was read.
-    let file_name = Path::new(&net.file)
-        .file_name()
-        .and_then(|s| s.to_str())
-        .unwrap_or(&net.file)
-        .to_string();
-    let case = Case {
-        name: stem,
-        description: if net.title.is_empty() {
-            format!("imported from {file_name}")
-        } else {
-            format!("imported from {file_name}: {}", net.title)
-        },
-        base_mva: base,
-        frequency_hz: Some(frequency_hz),
-        omega_0_rad_s: None,
-        buses,
-        lines,
-        transformers,
-        loads,
+    Ok(Machines {
         machines,
-        infinite_bus: None,
-        slack: Some(SlackMachine {
-            machine: machine_names[slack_machine].clone(),
-            angle_deg: slack_angle,
-        }),
-        operating_points: vec![OperatingPoint {
-            name: OPERATING_POINT.to_string(),
-            description: format!("dispatch and voltage set points of {file_name}"),
-            machines: setpoints,
-        }],
-        controller: Controller::default(),
-        faults: Vec::new(),
-        disturbances: Vec::new(),
-        simulation: Simulation::default(),
-        // A slack machine, no infinite bus: the criterion is the largest separation
-        // between two machines, which is what the runtime applies.
-        stability: Stability {
-            include_infinite_bus: false,
-            ..Stability::default()
-        },
-    };
+        setpoints,
+        missing,
+        assumed,
+    })
+}
+
+/// The case header's lines on the default dynamics given.
+fn assumed_lines(
+    assumed: Vec<(defaults::Typical, bool, bool, Vec<String>)>,
+    opts: &ImportOptions,
+) -> Vec<String> {
     let model_name = match opts.default_dynamics {
         Some(DefaultDynamics::OneAxis) => "one-axis",
         _ => "classical",
     };
-    let assumed = assumed
+    assumed
         .into_iter()
         .map(|(t, stated, gencls, names)| {
             let what = if stated {
@@ -493,15 +587,7 @@ pub fn convert(
                 names.join(", ")
             )
         })
-        .collect();
-    Ok(Imported {
-        case,
-        warnings,
-        missing,
-        sources,
-        controller_notes: Vec::new(),
-        assumed,
-    })
+        .collect()
 }
 
 /// The case's machine record; without data `d`, a load-flow source (no dynamic data,
