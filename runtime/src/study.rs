@@ -515,6 +515,7 @@ pub fn simulate_report(case: &Case, law: crate::models::Law, r: &scenario::SimRe
 /// the case's per-machine models): the
 /// `dfl loadflow --json` object (`delta_deg`, `e_q_prime`, `e_f`, `p_e`, `q_e`, `v_t`,
 /// `seed_delta_deg`, `iterations`, `mismatch`, `buses`: `[{name, v_pu, angle_deg}]`,
+/// `q_limited`: the machines that ended on a reactive limit,
 /// `machines`: the machine names in the order of the per-machine arrays).
 pub fn loadflow_report(
     case: &Case,
@@ -544,6 +545,7 @@ pub fn loadflow_report(
         "v_t": m.iter().map(|m| m.v_t.norm()).collect::<Vec<_>>(),
         "machines": case.machines.iter().map(|m| m.name.as_str()).collect::<Vec<_>>(),
         "seed_delta_deg": printed,
+        "q_limited": crate::loadflow::report::q_limited_json(&eq.load_flow.q_limited),
         "iterations": eq.load_flow.solution.iterations,
         "mismatch": eq.load_flow.solution.max_mismatch,
         "buses": eq.load_flow.bus_voltages().iter().map(|b| json!({

@@ -32,9 +32,8 @@ pub fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     if !loaded.machines_without_dynamics().is_empty() {
         return crate::network_loadflow::print_network_load_flow(&loaded, &op_name, a.json);
     }
-    let mut v = study::loadflow_report(&loaded, &op_name, a.plant, &flag)?;
+    let v = study::loadflow_report(&loaded, &op_name, a.plant, &flag)?;
     if a.json {
-        v["q_limited"] = crate::network_loadflow::q_limited(&loaded, &op_name)?;
         print_json(&v);
         return Ok(0);
     }

@@ -4,7 +4,7 @@
 
 use dfl_runtime::case::Case;
 use dfl_runtime::error::Result;
-use dfl_runtime::loadflow::report::{network_json, network_load_flow, q_limited_json};
+use dfl_runtime::loadflow::report::{network_json, network_load_flow};
 use dfl_runtime::loadflow::{CaseLoadFlow, Options};
 
 fn solve(case: &Case, op: &str) -> Result<CaseLoadFlow> {
@@ -57,12 +57,6 @@ pub fn print_network_load_flow(case: &Case, op: &str, json: bool) -> Result<i32>
     );
     print_q_limited(&lf);
     Ok(0)
-}
-
-/// The machines on a reactive limit in the load flow of `case` at `op`, as a JSON array
-/// for `--json` output.
-pub fn q_limited(case: &Case, op: &str) -> Result<serde_json::Value> {
-    Ok(q_limited_json(&solve(case, op)?.q_limited))
 }
 
 /// Print the machines on a reactive limit in the load flow of `case` at `op`.
