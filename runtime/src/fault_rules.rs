@@ -1,7 +1,7 @@
 //! The rules a fault's data obey, in one place: `0 <= t0 < t1 < t2` (all finite; `t2`
 //! only for a reclosing sequence), `0 <= lambda <= 1`, and a horizon after `t0`. The case
-//! check, [`crate::scenario::check_times`] and the `dfl` flags all call [`violations`]
-//! and differ only in how they name the data (`faults[2].t1_s`, `t1`, `--t1`).
+//! check and the front door ([`crate::study::validate`]) call [`violations`] and differ
+//! only in how they name the data (`faults[2].t1_s`, `t1` in Python, `--t1`).
 
 /// One datum of a fault.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -208,7 +208,7 @@ pub fn mechanical_drives(case: &Case) -> Vec<String> {
 }
 
 /// The control components the plant of `spec` runs on `case`'s machines: the case's
-/// exciters, governors and stabilizers ([`Case::machine_controls`]) under law none;
+/// exciters, governors and stabilizers ([`MachineControls::of_case`]) under law none;
 /// under a law, which replaces every machine's exciter and stabilizer, its governors
 /// (the law keeps the operating point's `P_m` as its reference). Empty when no machine
 /// runs a component.

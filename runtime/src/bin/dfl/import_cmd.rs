@@ -1,7 +1,6 @@
 //! The command-line side of the importers: `dfl case import FILE [--dyr F] [--out
 //! case.toml] [--model two-axis|one-axis] [--frequency HZ] [--controller F]`, and `--case` with a `.m` or
-//! `.raw` file (with `--dyr F`) for every other command. Kept apart from `cli.rs` so that
-//! moving the CLI moves this file whole.
+//! `.raw` file (with `--dyr F`) for every other command.
 
 use std::path::{Path, PathBuf};
 
