@@ -18,6 +18,7 @@ import functools
 import itertools
 import os
 import json
+import warnings
 from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
@@ -26,7 +27,12 @@ import pandas as pd
 from . import _native
 from ._native import InputError, NumericalError
 
-__all__ = ["Case", "SimulationResult", "InputError", "NumericalError"]
+__all__ = ["Case", "SimulationResult", "InputError", "NumericalError", "CaseImportWarning"]
+
+
+class CaseImportWarning(UserWarning):
+    """What an import had to say about the files: a skipped record, a simplification,
+    a machine without dynamic data (``file:line: message``, as ``dfl case import`` prints)."""
 
 _GRID_REQUIRED = ("op", "law", "t1")
 _GRID_OPTIONAL = ("lam", "t2", "plant", "fault_bus", "open")
@@ -136,6 +142,36 @@ class Case:
     def load(path: Union[str, "os.PathLike[str]"]) -> "Case":
         """Read, parse and validate a case file (TOML); errors name the file, line and field."""
         return Case(_native.Case.load(path))
+
+    @staticmethod
+    def import_file(
+        path: Union[str, "os.PathLike[str]"],
+        dyr: Optional[Union[str, "os.PathLike[str]"]] = None,
+        model: Optional[str] = None,
+        frequency: Optional[float] = None,
+        controller: Optional[Union[str, "os.PathLike[str]"]] = None,
+        no_components: bool = False,
+        no_q_limits: bool = False,
+        default_dynamics: Optional[str] = None,
+    ) -> "Case":
+        """Import a MATPOWER (``.m``) or PSS/E RAW (``.raw``, revision 32 or 33) file, with
+        the machine models, exciters, governors and stabilizers of ``dyr``, as ``dfl case
+        import`` does (its options under these names: ``model`` ``"two-axis"`` or
+        ``"one-axis"`` reduces GENROU and GENSAL; ``default_dynamics`` ``"classical"`` or
+        ``"one-axis"`` gives machines without data stated typical data). Each warning of
+        the import (a skipped record, a simplification, a machine without dynamic data)
+        is issued as a :class:`CaseImportWarning`; bad input raises :class:`InputError`
+        naming the file, line and field."""
+        native, warns, missing = _native.Case.import_file(
+            path, dyr=dyr, model=model, frequency=None if frequency is None else float(frequency),
+            controller=controller, no_components=no_components, no_q_limits=no_q_limits,
+            default_dynamics=default_dynamics,
+        )
+        for w in warns:
+            warnings.warn(w, CaseImportWarning, stacklevel=2)
+        for m in missing:
+            warnings.warn(f"load-flow only: {m}", CaseImportWarning, stacklevel=2)
+        return Case(native)
 
     @staticmethod
     def from_toml(text: str) -> "Case":
@@ -313,6 +349,8 @@ class Case:
         atol: float = 1e-7,
         method: str = "radau5",
         threads: Optional[int] = None,
+        top: Optional[int] = None,
+        rank_t1: Optional[float] = None,
     ) -> pd.DataFrame:
         """Contingency screening, as ``dfl screen --json``: the CCT of a fault at each end of
         every branch (``faults="line-ends"``, or only ``branches``) cleared by opening it, or
@@ -322,20 +360,33 @@ class Case:
         ``upper_s`` (the last stable and first unstable clearing time t1; ``upper_s`` NaN when
         stable to ``t0 + max``), ``islands``, ``failure`` (``islanded``, ``no solution``,
         ``diverged`` or None) and ``error``. A contingency without a CCT is its row; bad input
-        raises :class:`InputError`."""
+        raises :class:`InputError`.
+
+        ``top=K`` screens as ``dfl screen --top K``: every contingency is run once without
+        control, cleared at ``rank_t1`` (default ``t0 + 0.1``), ranked (unstable first, then
+        by the largest separation), and CCTs are searched for the worst K only; the frame
+        then also has ``rank``, ``stable_at_rank_t1``, ``max_separation_at_rank_deg`` and
+        ``cct_searched``, with one law-none row per contingency not searched."""
         op = self._only_op(op)
         rows = json.loads(
             self._native.screen_json(
                 op, [str(x) for x in laws], faults=faults,
                 branches=None if branches is None else [str(b) for b in branches], plant=plant,
                 t0=t0, tol=tol, max=max, t_end=t_end, r_f=r_f, x_f=x_f, rtol=rtol, atol=atol,
-                method=method, threads=threads,
+                method=method, threads=threads, top=top, rank_t1=rank_t1,
             )
         )
-        frame = pd.DataFrame(rows, columns=["branch", "end_bus", "law", "lower_s", "upper_s", "islands", "failure", "error"])
-        for c in ("lower_s", "upper_s"):
+        columns = ["branch", "end_bus", "law", "lower_s", "upper_s", "islands", "failure", "error"]
+        if top is not None:
+            columns += ["rank", "stable_at_rank_t1", "max_separation_at_rank_deg", "cct_searched"]
+        frame = pd.DataFrame(rows, columns=columns)
+        for c in ("lower_s", "upper_s") + (("max_separation_at_rank_deg",) if top is not None else ()):
             frame[c] = pd.to_numeric(frame[c], errors="coerce").astype(float)
         frame["islands"] = frame["islands"].astype(bool)
+        if top is not None:
+            frame["rank"] = frame["rank"].astype(int)
+            frame["stable_at_rank_t1"] = frame["stable_at_rank_t1"].astype("boolean")
+            frame["cct_searched"] = frame["cct_searched"].astype(bool)
         return frame
 
     def _only_op(self, op: Optional[str]) -> str:

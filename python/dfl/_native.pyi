@@ -27,6 +27,17 @@ class Case:
     @staticmethod
     def load(path: Union[str, PathLike[str]]) -> Case: ...
     @staticmethod
+    def import_file(
+        path: Union[str, PathLike[str]],
+        dyr: Optional[Union[str, PathLike[str]]] = None,
+        model: Optional[str] = None,
+        frequency: Optional[float] = None,
+        controller: Optional[Union[str, PathLike[str]]] = None,
+        no_components: bool = False,
+        no_q_limits: bool = False,
+        default_dynamics: Optional[str] = None,
+    ) -> tuple[Case, list[str], list[str]]: ...
+    @staticmethod
     def from_toml(text: str) -> Case: ...
     def to_toml(self) -> str: ...
     @property
@@ -108,6 +119,8 @@ class Case:
         atol: float = 1e-7,
         method: str = "radau5",
         threads: Optional[int] = None,
+        top: Optional[int] = None,
+        rank_t1: Optional[float] = None,
     ) -> str: ...
     def sweep(
         self,

@@ -67,6 +67,8 @@ fn arg_name(f: Field) -> &'static str {
         Field::Law => "law",
         Field::Plant => "plant",
         Field::Branches => "branches",
+        Field::Top => "top",
+        Field::RankT1 => "rank_t1",
     }
 }
 
@@ -230,6 +232,57 @@ impl Case {
     fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Case> {
         let inner = run(py, || Ok(RtCase::load(&path)?))?;
         Ok(Case { inner })
+    }
+
+    /// Import a MATPOWER (`.m`) or PSS/E RAW (`.raw`) file, with its DYR, as `dfl case
+    /// import` does (the same options under the Python names). Returns the case, the
+    /// import's warnings and the machines without dynamic data (`load-flow only`).
+    #[staticmethod]
+    #[pyo3(signature = (path, dyr = None, model = None, frequency = None, controller = None, no_components = false, no_q_limits = false, default_dynamics = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn import_file(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        dyr: Option<std::path::PathBuf>,
+        model: Option<&str>,
+        frequency: Option<f64>,
+        controller: Option<std::path::PathBuf>,
+        no_components: bool,
+        no_q_limits: bool,
+        default_dynamics: Option<&str>,
+    ) -> PyResult<(Case, Vec<String>, Vec<String>)> {
+        use dfl_runtime::import::{DefaultDynamics, DetailedAs, ImportOptions};
+        let detailed_as = match model {
+            None => DetailedAs::Native,
+            Some("two-axis") => DetailedAs::TwoAxis,
+            Some("one-axis") => DetailedAs::OneAxis,
+            Some(m) => {
+                return Err(InputError::new_err(format!(
+                    "model = {m:?}: must be None (GENROU and GENSAL as they are), \"two-axis\" or \"one-axis\""
+                )));
+            }
+        };
+        let default_dynamics = match default_dynamics {
+            None => None,
+            Some("classical") => Some(DefaultDynamics::Classical),
+            Some("one-axis") => Some(DefaultDynamics::OneAxis),
+            Some(d) => {
+                return Err(InputError::new_err(format!(
+                    "default_dynamics = {d:?}: must be None, \"classical\" or \"one-axis\""
+                )));
+            }
+        };
+        let opts = ImportOptions {
+            dyr,
+            detailed_as,
+            frequency_hz: frequency,
+            controller,
+            no_components,
+            no_q_limits,
+            default_dynamics,
+        };
+        let imp = run(py, || Ok(dfl_runtime::import::import_file(&path, &opts)?))?;
+        Ok((Case { inner: imp.case }, imp.warnings, imp.missing))
     }
 
     /// Parse and validate a case from TOML text.
@@ -435,7 +488,7 @@ impl Case {
     /// `dfl screen --json` as JSON text: the CCT of a fault at each branch end (`faults
     /// = "line-ends"`, of `branches` or all) or at every bus (`"bus"`) per law (`none`
     /// always), ranked by the uncontrolled CCT, on `threads` Rust threads.
-    #[pyo3(signature = (op, laws, faults = "line-ends", branches = None, plant = None, t0 = 0.1, tol = 1e-3, max = 1.0, t_end = None, r_f = 0.0, x_f = 0.0, rtol = 1e-6, atol = 1e-7, method = "radau5", threads = None))]
+    #[pyo3(signature = (op, laws, faults = "line-ends", branches = None, plant = None, t0 = 0.1, tol = 1e-3, max = 1.0, t_end = None, r_f = 0.0, x_f = 0.0, rtol = 1e-6, atol = 1e-7, method = "radau5", threads = None, top = None, rank_t1 = None))]
     #[allow(clippy::too_many_arguments)]
     fn screen_json(
         &self,
@@ -455,8 +508,15 @@ impl Case {
         atol: f64,
         method: &str,
         threads: Option<usize>,
+        top: Option<usize>,
+        rank_t1: Option<f64>,
     ) -> PyResult<String> {
-        use dfl_runtime::screen::{self, FaultSet, ScreenOptions};
+        use dfl_runtime::screen::{self, FaultSet, ScreenOptions, report};
+        if rank_t1.is_some() && top.is_none() {
+            return Err(InputError::new_err(
+                "rank_t1 is the clearing time of a ranking screen: give top too",
+            ));
+        }
         if threads == Some(0) {
             return Err(InputError::new_err("threads 0: need at least one thread"));
         }
@@ -488,28 +548,23 @@ impl Case {
             method: parse_method(method)?,
         };
         let case = &self.inner;
-        let rows = run(py, || {
+        let v = run(py, || {
             let mut all = vec![Law::None];
             all.extend(laws.iter().filter(|l| **l != Law::None));
-            let cont = screen::check(case, op, &all, &opts, &arg_name)?;
-            screen::screen(case, op, &all, &opts, &cont, threads.unwrap_or(0), &|| {})
+            let threads = threads.unwrap_or(0);
+            let (cont, ranked) = match top {
+                None => (screen::check(case, op, &all, &opts, &arg_name)?, None),
+                Some(top) => {
+                    let t1 = rank_t1.unwrap_or(t0 + 0.1);
+                    let cont = screen::check_rank(case, op, &all, &opts, t1, top, &arg_name)?;
+                    let ranked = screen::rank(case, op, &opts, &cont, t1, threads, &|| {})?;
+                    (screen::worst(&ranked, top), Some(ranked))
+                }
+            };
+            let rows = screen::screen(case, op, &all, &opts, &cont, threads, &|| {})?;
+            Ok(report::json_rows(&report::output_rows(&rows, ranked.as_deref())))
         })?;
-        let v: Vec<serde_json::Value> = rows
-            .iter()
-            .map(|r| {
-                serde_json::json!({
-                    "branch": r.contingency.branch,
-                    "end_bus": r.contingency.end_bus,
-                    "law": r.law.name(),
-                    "lower_s": r.lower_s,
-                    "upper_s": r.upper_s,
-                    "islands": r.islands,
-                    "failure": r.failure,
-                    "error": r.error,
-                })
-            })
-            .collect();
-        Ok(serde_json::Value::Array(v).to_string())
+        Ok(v.to_string())
     }
 
     /// A sweep: one scenario per `(op, law, lam, t1, t2, plant, fault_bus, open)` (a bus

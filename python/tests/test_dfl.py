@@ -107,6 +107,46 @@ def test_loadflow_equals_cli(case: dfl.Case, dfl_bin: str) -> None:
             assert lf[k] == v
 
 
+def test_import_file_equals_cli(dfl_bin: str) -> None:
+    # The full IEEE 14 (GENROU, exciters, governors, a stabilizer) imported from Python
+    # is the case `dfl case import` writes, and its warnings are the CLI's, as warnings.
+    raw = REPO / "runtime" / "cases" / "ieee14" / "ieee14.raw"
+    dyr = REPO / "runtime" / "cases" / "ieee14" / "ieee14.dyr"
+    p = cli(dfl_bin, "case", "import", str(raw), "--dyr", str(dyr), "--no-q-limits")
+    assert p.returncode == 0, p.stderr
+    with pytest.warns(dfl.CaseImportWarning) as record:
+        case = dfl.Case.import_file(raw, dyr=dyr, no_q_limits=True)
+    cli_warnings = [ln.removeprefix("warning: ") for ln in p.stderr.splitlines() if ln.startswith("warning: ")]
+    assert cli_warnings, "the IEEE 14 files import with warnings (the ones the CLI prints)"
+    assert [str(w.message) for w in record] == cli_warnings
+    assert dfl.Case.from_toml(p.stdout).to_toml() == case.to_toml()
+    assert len(case.machines) == 5
+    # A network without dynamic data: a load-flow case, each machine named in a warning.
+    with pytest.warns(dfl.CaseImportWarning, match="load-flow only") as record:
+        lf_only = dfl.Case.import_file(raw)
+    assert sum("load-flow only" in str(w.message) for w in record) == len(lf_only.machines) == 5
+    lf = lf_only.loadflow("base")
+    assert lf["machines"] == lf_only.machines
+    assert len(lf["buses"]) == 14 and lf["mismatch"] < 1e-8
+
+
+def test_import_file_bad_input(tmp_path: Path) -> None:
+    raw = REPO / "runtime" / "cases" / "ieee14" / "ieee14.raw"
+    with pytest.raises(dfl.InputError, match=r"frequency 0 Hz"):
+        dfl.Case.import_file(raw, frequency=0.0)
+    with pytest.raises(dfl.InputError, match=r"model = \"three-axis\""):
+        dfl.Case.import_file(raw, model="three-axis")
+    with pytest.raises(dfl.InputError, match=r"default_dynamics = \"gencls\""):
+        dfl.Case.import_file(raw, default_dynamics="gencls")
+    missing = tmp_path / "nothing.raw"
+    with pytest.raises(dfl.InputError, match=re.escape(str(missing))):
+        dfl.Case.import_file(missing)
+    bad = tmp_path / "bad.m"
+    bad.write_text("function mpc = bad\nmpc.version = '2';\nmpc.baseMVA = abc;\n")
+    with pytest.raises(dfl.InputError, match=r"bad\.m:3"):
+        dfl.Case.import_file(bad)
+
+
 def test_cct_and_lq_equal_cli(case: dfl.Case, dfl_bin: str) -> None:
     ref = cli_json(dfl_bin, "cct", "--op", "II", "--lambda", "0.5", "--tol", "0.02", "--max", "1", "--tend", str(T_END))
     assert case.cct(op="II", lam=0.5, tol=0.02, max=1.0, t_end=T_END) == ref

@@ -105,6 +105,10 @@ pub enum Field {
     Plant,
     /// Screening: the branches whose ends are faulted.
     Branches,
+    /// Ranking screen: how many of the worst contingencies get a CCT search.
+    Top,
+    /// Ranking screen: the fixed clearing time t1 every contingency is run with.
+    RankT1,
 }
 
 /// A three-phase fault at a bus through `r_f + j x_f`, removed at the clearing time

@@ -517,3 +517,124 @@ fn screen_takes_a_fault_impedance() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--r-f -1"), "{}", stderr(&o));
 }
+
+/// `dfl screen --top K`: every contingency run once at a fixed clearing time and ranked,
+/// CCTs for the worst K only. Checked against the full screen's own bisection (a
+/// contingency unstable at the ranking time has its CCT before it, a stable one after)
+/// and against `dfl simulate` of the same fault.
+#[test]
+fn ranking_screen_searches_the_worst_only() {
+    let path = case_path("wscc9");
+    let p = path.to_str().unwrap();
+    let full = json(&dfl(&["screen", "--case", p, "--json"]));
+    let full = full.as_array().unwrap();
+    let key = |r: &serde_json::Value| {
+        (
+            r["branch"].as_str().unwrap().to_string(),
+            r["end_bus"].as_str().unwrap().to_string(),
+        )
+    };
+    // A ranking time between two CCTs, so that some faults are unstable and some stable.
+    let mut ccts: Vec<f64> = full.iter().filter_map(|r| r["lower_s"].as_f64()).collect();
+    ccts.sort_by(f64::total_cmp);
+    ccts.dedup();
+    assert!(ccts.len() >= 4, "{full:?}");
+    let t1 = 0.5 * (ccts[1] + ccts[2]);
+    let t1s = format!("{t1}");
+    let o = dfl(&[
+        "screen",
+        "--case",
+        p,
+        "--top",
+        "3",
+        "--rank-t1",
+        &t1s,
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json(&o);
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), full.len(), "one row per contingency: {v}");
+    let searched: Vec<&serde_json::Value> =
+        rows.iter().filter(|r| r["cct_searched"] == true).collect();
+    assert_eq!(searched.len(), 3, "{v}");
+    let mut ranks: Vec<u64> = rows.iter().map(|r| r["rank"].as_u64().unwrap()).collect();
+    ranks.sort();
+    assert_eq!(ranks, (1..=rows.len() as u64).collect::<Vec<_>>());
+    let mut unstable = 0;
+    for r in rows {
+        let f = full.iter().find(|x| key(x) == key(r)).unwrap();
+        match r["stable_at_rank_t1"].as_bool() {
+            Some(false) => {
+                unstable += 1;
+                let upper = f["upper_s"].as_f64().unwrap();
+                assert!(upper <= t1 + 1e-3, "unstable at {t1} s, CCT {f} ({r})");
+            }
+            Some(true) => {
+                if let Some(lower) = f["lower_s"].as_f64() {
+                    assert!(lower >= t1 - 1e-3, "stable at {t1} s, CCT {f} ({r})");
+                }
+            }
+            None => assert_eq!(r["failure"], "islanded", "{r}"),
+        }
+        if r["cct_searched"] == true {
+            // The searched CCTs are the full screen's, and the worst ranked first.
+            assert_eq!(r["lower_s"], f["lower_s"], "{r} vs {f}");
+            assert_eq!(r["upper_s"], f["upper_s"], "{r} vs {f}");
+            assert!(r["rank"].as_u64().unwrap() <= 3, "{r}");
+        }
+    }
+    assert!(unstable >= 2, "{v}");
+    // A stable ranking run is the `dfl simulate` of that fault.
+    let stable = rows
+        .iter()
+        .find(|r| r["stable_at_rank_t1"] == true)
+        .unwrap();
+    let (b, bus) = key(stable);
+    let sim = json(&dfl(&[
+        "simulate",
+        "--case",
+        p,
+        "--fault-bus",
+        &bus,
+        "--open",
+        &b,
+        "--t1",
+        &t1s,
+        "--json",
+    ]));
+    let a = stable["max_separation_at_rank_deg"].as_f64().unwrap();
+    let s = sim["max_separation_deg"].as_f64().unwrap();
+    assert!((a - s).abs() < 1e-6 * s.abs().max(1.0), "{a} vs {s}");
+    // The CSV has the ranking columns.
+    let csv = tmp("ranked.csv");
+    let o = dfl(&[
+        "screen",
+        "--case",
+        p,
+        "--top",
+        "1",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("ranking: 18 contingencies"));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with(
+        "branch,end_bus,law,lower_s,upper_s,islands,failure,error,rank,stable_at_rank_t1,max_separation_at_rank_deg,cct_searched\n"
+    ));
+    assert_eq!(text.lines().count(), 1 + full.len());
+    // Bad input names the flag.
+    for (args, want) in [
+        (vec!["--top", "0"], "--top 0"),
+        (vec!["--top", "2", "--rank-t1", "0.05"], "--rank-t1 0.05"),
+    ] {
+        let mut a = vec!["screen", "--case", p];
+        a.extend(args);
+        let o = dfl(&a);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{}", stderr(&o));
+    }
+    let o = dfl(&["screen", "--case", p, "--rank-t1", "0.3"]);
+    assert_eq!(o.status.code(), Some(2), "--rank-t1 needs --top");
+}

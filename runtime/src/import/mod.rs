@@ -98,6 +98,17 @@ pub enum ConvertError {
     /// A machine record's parameter is out of range (`file:line: record: field`).
     #[error("{0}")]
     Machine(String),
+    /// An import option is out of range (the field and value).
+    #[error("{0}")]
+    Option(String),
+}
+
+impl From<ConvertError> for crate::error::Error {
+    /// Every import failure is bad input (a file that cannot be read included): the
+    /// message names the file, line, field and value.
+    fn from(e: ConvertError) -> Self {
+        crate::error::Error::bad_input(e.to_string())
+    }
 }
 
 /// Is this a path the importers read (`.m`, `.raw`)?
@@ -107,6 +118,13 @@ pub fn is_importable(path: &Path) -> bool {
 
 /// Reads and converts `path` (and `opts.dyr`).
 pub fn import_file(path: &Path, opts: &ImportOptions) -> Result<Imported, ConvertError> {
+    if let Some(f) = opts.frequency_hz
+        && !(f.is_finite() && f > 0.0)
+    {
+        return Err(ConvertError::Option(format!(
+            "frequency {f} Hz: must be a positive number of Hz"
+        )));
+    }
     let net = dfl_import::read_network(path)?;
     let dyr = match &opts.dyr {
         Some(d) => Some(dfl_import::read_dyr(d)?),

@@ -183,6 +183,8 @@ pub fn flag(f: Field) -> &'static str {
         Field::Law => "--law",
         Field::Plant => "--plant",
         Field::Branches => "--branches",
+        Field::Top => "--top",
+        Field::RankT1 => "--rank-t1",
     }
 }
 

@@ -8,9 +8,7 @@ use clap::{Args, ValueEnum};
 
 use dfl_runtime::case::Case;
 use dfl_runtime::error::{Error, Result};
-use dfl_runtime::import::{
-    ConvertError, DefaultDynamics, DetailedAs, ImportOptions, Imported, import_file,
-};
+use dfl_runtime::import::{DefaultDynamics, DetailedAs, ImportOptions, Imported, import_file};
 
 /// `dfl case import`.
 #[derive(Args, Debug, Clone)]
@@ -73,12 +71,7 @@ fn bad(e: impl std::fmt::Display) -> Error {
 }
 
 fn run_import(file: &Path, opts: &ImportOptions) -> Result<Imported> {
-    import_file(file, opts).map_err(|e| match e {
-        ConvertError::Parse(p) => bad(p),
-        n @ (ConvertError::Network { .. }
-        | ConvertError::Controller { .. }
-        | ConvertError::Machine(_)) => bad(n),
-    })
+    Ok(import_file(file, opts)?)
 }
 
 /// `dfl case import`: the case on stdout or in `--out`, the warnings on stderr.

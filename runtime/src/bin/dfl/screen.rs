@@ -14,9 +14,8 @@ use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
-use dfl_runtime::screen::{self, FaultSet, ScreenOptions, ScreenRow};
+use dfl_runtime::screen::{self, FaultSet, Ranked, ScreenOptions, ScreenRow, report};
 use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::json;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -64,6 +63,15 @@ pub struct ScreenArgs {
     /// variable-order BDF (NDF).
     #[arg(long, value_enum, default_value = "radau5")]
     pub method: Method,
+    /// Screen a large system as operators do: run every contingency once without control
+    /// cleared at `--rank-t1`, rank them (unstable first, the earliest loss of
+    /// synchronism first, then the largest rotor-angle separation), and search CCTs only
+    /// for the worst K. The outputs list every contingency with its ranking.
+    #[arg(long, value_name = "K")]
+    pub top: Option<usize>,
+    /// The clearing time t1 of the ranking runs (s from t = 0; default t0 + 0.1 s).
+    #[arg(long, value_name = "S", requires = "top")]
+    pub rank_t1: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -81,7 +89,10 @@ pub struct ScreenArgs {
     /// clearing islands the network or the search failed; `failure` says why there is no
     /// CCT (`islanded`, `no solution`: the post-fault network or equilibrium has none,
     /// `diverged`: the integrator failed), `error` the message. The CSV has the same
-    /// columns.
+    /// columns. With `--top`, every row also has `rank` (1: the worst at the ranking
+    /// clearing time), `stable_at_rank_t1`, `max_separation_at_rank_deg` and
+    /// `cct_searched` (false for the contingencies outside the worst K: one row each,
+    /// law none, without CCT).
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
@@ -109,10 +120,6 @@ impl ScreenArgs {
 }
 
 type Row = ScreenRow;
-
-fn fmt_s(v: Option<f64>) -> String {
-    v.map(|x| format!("{x:.4}")).unwrap_or_default()
-}
 
 /// The CCT in words for the table: a number (the clearing time t1), `stable to t1 =
 /// limit`, `islands`, or `unstable at once`.
@@ -146,48 +153,48 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         }
     }
     let opts = a.options();
-    let cont = screen::check(&case, &op, &laws, &opts, &flag)?;
-    let bar = if a.json {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::new((cont.len() * laws.len()) as u64);
-        b.set_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} CCT searches, eta {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        b
+    let ranking = match a.top {
+        None => None,
+        Some(top) => Some((top, a.rank_t1.unwrap_or(a.t0 + 0.1))),
     };
-    let rows = screen::screen(
-        &case,
-        &op,
-        &laws,
-        &opts,
-        &cont,
-        a.threads.unwrap_or(0),
-        &|| bar.inc(1),
-    )?;
-    bar.finish_and_clear();
-    let ranked: Vec<&Row> = rows.iter().collect();
-    if let Some(p) = &a.out {
-        let mut text = String::from("branch,end_bus,law,lower_s,upper_s,islands,failure,error\n");
-        for r in &ranked {
-            text.push_str(&format!(
-                "{},{},{},{},{},{},{},{}\n",
-                r.contingency.branch.clone().unwrap_or_default(),
-                r.contingency.end_bus,
-                r.law.name(),
-                fmt_s(r.lower_s),
-                fmt_s(r.upper_s),
-                r.islands as u8,
-                r.failure.unwrap_or_default(),
-                r.error
-                    .as_ref()
-                    .map(|m| format!("\"{}\"", m.replace('"', "\"\"")))
-                    .unwrap_or_default()
-            ));
+    let cont = match ranking {
+        None => screen::check(&case, &op, &laws, &opts, &flag)?,
+        Some((top, t1)) => screen::check_rank(&case, &op, &laws, &opts, t1, top, &flag)?,
+    };
+    let progress = |n: usize, what: &str| {
+        if a.json {
+            ProgressBar::hidden()
+        } else {
+            let b = ProgressBar::new(n as u64);
+            b.set_style(
+                ProgressStyle::with_template(&format!(
+                    "{{bar:40}} {{pos}}/{{len}} {what}, eta {{eta}}"
+                ))
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            b
         }
+    };
+    let threads = a.threads.unwrap_or(0);
+    let (ranking_runs, searched) = match ranking {
+        None => (None, cont),
+        Some((top, t1)) => {
+            let bar = progress(cont.len(), &format!("runs cleared at t1 = {t1} s"));
+            let ranked = screen::rank(&case, &op, &opts, &cont, t1, threads, &|| bar.inc(1))?;
+            bar.finish_and_clear();
+            let worst = screen::worst(&ranked, top);
+            (Some((t1, ranked)), worst)
+        }
+    };
+    let bar = progress(searched.len() * laws.len(), "CCT searches");
+    let rows = screen::screen(&case, &op, &laws, &opts, &searched, threads, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let out_rows = report::output_rows(&rows, ranking_runs.as_ref().map(|(_, r)| r.as_slice()));
+    if let Some(p) = &a.out {
+        let text = report::csv_text(&out_rows, ranking_runs.is_some());
         write_atomic(p, text.as_bytes())?;
     }
+    let ranked: Vec<&Row> = rows.iter().collect();
     if let Some(p) = &a.plot {
         use dfl_runtime::plot::{Bar, BarChart, write_bar_svg};
         let chunks: Vec<&[&Row]> = ranked.chunks(laws.len()).collect();
@@ -235,22 +242,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         write_bar_svg(p, &chart)?;
     }
     if a.json {
-        let v: Vec<serde_json::Value> = ranked
-            .iter()
-            .map(|r| {
-                json!({
-                    "branch": r.contingency.branch,
-                    "end_bus": r.contingency.end_bus,
-                    "law": r.law.name(),
-                    "lower_s": r.lower_s,
-                    "upper_s": r.upper_s,
-                    "islands": r.islands,
-                    "failure": r.failure,
-                    "error": r.error,
-                })
-            })
-            .collect();
-        print_json(&serde_json::Value::Array(v));
+        print_json(&report::json_rows(&out_rows));
         return Ok(0);
     }
     println!(
@@ -259,6 +251,9 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         a.tol,
         a.t0 + a.max
     );
+    if let Some((t1, r)) = &ranking_runs {
+        print_ranking(*t1, r, ranked.len() / laws.len());
+    }
     if laws.iter().any(|l| *l != Law::None)
         && dfl_runtime::scenario::law_angle_reference(&case) == CentreOfInertia
     {
@@ -303,6 +298,40 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         println!("failed: {}", r.error.as_deref().unwrap_or_default());
     }
     Ok(0)
+}
+
+/// The ranking in words: the counts, and the worst contingencies.
+fn print_ranking(t1: f64, ranked: &[Ranked], searched: usize) {
+    let unstable = ranked.iter().filter(|r| r.stable == Some(false)).count();
+    let failed = ranked.iter().filter(|r| r.stable.is_none()).count();
+    println!(
+        "ranking: {} contingencies cleared at t1 = {t1} s without control: {unstable} unstable, {} stable, {failed} without a run (islanding, no post-fault solution, a failed integration); CCTs searched for the worst {searched}",
+        ranked.len(),
+        ranked.len() - unstable - failed
+    );
+    println!(
+        "{:>6} {:<12} {:>8} {:>10} {:>22}",
+        "rank", "branch", "end bus", "at t1", "max separation (deg)"
+    );
+    for (k, r) in ranked.iter().enumerate().take(searched.max(10)) {
+        let c = &r.contingency;
+        let verdict = match (r.stable, r.t_unstable) {
+            (Some(true), _) => "stable".to_string(),
+            (Some(false), Some(t)) => format!("lost {t:.3} s"),
+            (Some(false), None) => "unstable".to_string(),
+            (None, _) => r.failure.unwrap_or("failed").to_string(),
+        };
+        println!(
+            "{:>6} {:<12} {:>8} {:>10} {:>22}",
+            k + 1,
+            c.branch.clone().unwrap_or_else(|| "-".into()),
+            c.end_bus,
+            verdict,
+            r.max_separation_deg
+                .map(|x| format!("{x:.2}"))
+                .unwrap_or_else(|| "-".into())
+        );
+    }
 }
 
 /// How a law's CCT compares with the uncontrolled one on one contingency.

@@ -4,6 +4,11 @@
 //! per law, in parallel, ranked by the uncontrolled CCT. A contingency without a CCT is a
 //! row that says why (it islands the network, it has no post-fault solution, the
 //! integrator failed); bad input ends the screen.
+//!
+//! A large system is screened as operators do ([`rank`], then [`screen`] on the [`worst`]):
+//! every contingency is first run once at a fixed clearing time and ranked (unstable
+//! first, the earliest loss of synchronism first, then the stable ones by their largest
+//! rotor-angle separation), and the CCT is searched only for the worst `K`.
 
 use crate::case::{BranchRef, Case, ModelKind};
 use crate::cct::critical_clearing_time;
@@ -14,6 +19,11 @@ use crate::models::Law;
 use crate::scenario::SimSpec;
 use crate::study::{self, Field, Names};
 use rayon::prelude::*;
+
+mod rank;
+pub mod report;
+
+pub use rank::{Ranked, check_rank, rank, worst};
 
 /// Which contingencies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -176,13 +186,25 @@ pub fn contingencies(case: &Case, opts: &ScreenOptions, name: Names) -> Result<V
 /// The spec of contingency `c` under `law`: its end-bus fault cleared at `t0 + tol` (the
 /// CCT search moves the clearing time).
 pub fn spec_of(case: &Case, op: &str, opts: &ScreenOptions, c: &Contingency, law: Law) -> SimSpec {
+    spec_at(case, op, opts, c, law, opts.t0 + opts.tol)
+}
+
+/// The spec of contingency `c` under `law`, cleared at `t1_s`.
+pub(crate) fn spec_at(
+    case: &Case,
+    op: &str,
+    opts: &ScreenOptions,
+    c: &Contingency,
+    law: Law,
+    t1_s: f64,
+) -> SimSpec {
     let fault = BusFault {
         bus: c.end_bus.clone(),
         r_f: opts.r_f,
         x_f: opts.x_f,
         open: c.branch.iter().cloned().collect(),
         t0_s: opts.t0,
-        t1_s: opts.t0 + opts.tol,
+        t1_s,
         t2_s: None,
     };
     let mut spec = SimSpec::new(case, op, fault, law, opts.plant);
@@ -229,7 +251,7 @@ pub fn check(
 
 /// The kind of a contingency's failure, by its error: the integrator's (`diverged`), or
 /// the post-fault network or equilibrium (`no solution`).
-fn failure_kind(e: &Error) -> &'static str {
+pub(crate) fn failure_kind(e: &Error) -> &'static str {
     match e {
         Error::Integrator { .. } | Error::LimiterChattering { .. } => "diverged",
         Error::Within { source, .. } => failure_kind(source),
