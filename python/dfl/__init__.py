@@ -197,7 +197,9 @@ class Case:
         every machine; None: the case's per-machine models): the ``dfl loadflow --json``
         fields; number lists as numpy arrays (``seed_delta_deg`` with NaN where the case has none),
         ``buses`` as a list of ``{name, v_pu, angle_deg}`` dicts, ``machines`` the machine
-        names in the order of the arrays."""
+        names in the order of the arrays. A case with machines without dynamic data (an
+        import without a DYR) gets the network's load flow, ``network_only`` True: per
+        machine ``bus``, ``p_e``, ``q_e``, ``p_mw``, ``q_mvar``, ``v_t``, ``v_angle_deg``."""
         v = json.loads(self._native.loadflow_json(op, plant))
         out: dict[str, Any] = {}
         for k, x in v.items():

@@ -122,11 +122,15 @@ def test_import_file_equals_cli(dfl_bin: str) -> None:
     assert dfl.Case.from_toml(p.stdout).to_toml() == case.to_toml()
     assert len(case.machines) == 5
     # A network without dynamic data: a load-flow case, each machine named in a warning.
-    with pytest.warns(dfl.CaseImportWarning, match="load-flow only") as record:
+    with pytest.warns(dfl.CaseImportWarning) as record:
         lf_only = dfl.Case.import_file(raw)
     assert sum("load-flow only" in str(w.message) for w in record) == len(lf_only.machines) == 5
     lf = lf_only.loadflow("base")
-    assert lf["machines"] == lf_only.machines
+    assert lf["network_only"] is True and lf["machines"] == lf_only.machines
+    ref = cli_json(dfl_bin, "loadflow", "--case", str(raw))
+    assert set(lf) == set(ref) and lf["buses"] == ref["buses"] and lf["bus"] == ref["bus"]
+    for k in ("p_e", "q_e", "v_t"):
+        np.testing.assert_array_equal(lf[k], np.array(ref[k]))
     assert len(lf["buses"]) == 14 and lf["mismatch"] < 1e-8
 
 
@@ -406,6 +410,26 @@ def test_screen_equals_cli(dfl_bin: str) -> None:
         w.screen(branches=["9-11"])
     with pytest.raises(dfl.InputError, match='faults "all"'):
         w.screen(faults="all")
+
+
+def test_ranking_screen_equals_cli(dfl_bin: str) -> None:
+    w = dfl.Case.load(WSCC9)
+    ref = cli_json(dfl_bin, "screen", "--case", str(WSCC9), "--top", "2", "--rank-t1", "0.3")
+    frame = w.screen(top=2, rank_t1=0.3, threads=2)
+    assert list(frame.columns)[-4:] == ["rank", "stable_at_rank_t1", "max_separation_at_rank_deg", "cct_searched"]
+    assert len(frame) == len(ref) == 18
+    for (_, row), r in zip(frame.iterrows(), ref):
+        assert (row["branch"], row["end_bus"], row["rank"]) == (r["branch"], r["end_bus"], r["rank"])
+        assert bool(row["cct_searched"]) == r["cct_searched"]
+        if r["max_separation_at_rank_deg"] is None:
+            assert np.isnan(row["max_separation_at_rank_deg"]) and r["failure"] == "islanded"
+        else:
+            assert row["max_separation_at_rank_deg"] == r["max_separation_at_rank_deg"]
+    assert int(frame["cct_searched"].sum()) == 2
+    with pytest.raises(dfl.InputError, match="top 0"):
+        w.screen(top=0)
+    with pytest.raises(dfl.InputError, match="rank_t1"):
+        w.screen(rank_t1=0.3)
 
 
 def test_sweep_of_bus_faults_equals_simulate() -> None:

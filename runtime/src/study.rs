@@ -529,6 +529,12 @@ pub fn loadflow_report(
 ) -> Result<Value> {
     let case = scenario::with_plant(case, plant);
     check_op(&case, op, name)?;
+    if !case.machines_without_dynamics().is_empty() {
+        // Machines without dynamic data are load-flow sources: the network's load flow.
+        let lf = crate::loadflow::report::network_load_flow(&case, op, &Default::default())
+            .map_err(|e| Error::bad_input(format!("operating point {op}: {e}")))?;
+        return Ok(crate::loadflow::report::network_json(&case, &lf));
+    }
     let eq = init::initialize(&case, op).map_err(|source| Error::Init {
         context: format!("operating point {op}"),
         source,

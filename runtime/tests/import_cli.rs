@@ -99,13 +99,10 @@ fn case_flag_takes_raw_with_dyr_and_runs_the_load_flow_of_a_load_flow_only_impor
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let m = v["machines"].as_array().unwrap();
-    assert_eq!(m.len(), 3);
-    assert!((m[1]["p_mw"].as_f64().unwrap() - 163.0).abs() < 1e-9, "{v}");
-    assert!(
-        (m[1]["v_pu"].as_f64().unwrap() - 1.025).abs() < 1e-12,
-        "{v}"
-    );
+    assert_eq!(v["network_only"], true, "{v}");
+    assert_eq!(v["machines"].as_array().unwrap().len(), 3);
+    assert!((v["p_mw"][1].as_f64().unwrap() - 163.0).abs() < 1e-9, "{v}");
+    assert!((v["v_t"][1].as_f64().unwrap() - 1.025).abs() < 1e-12, "{v}");
     assert_eq!(v["buses"].as_array().unwrap().len(), 9);
     assert_eq!(v["q_limited"].as_array().unwrap().len(), 0);
     let o = dfl()

@@ -33,21 +33,31 @@ pub fn q_limited_json(q: &[QLimited]) -> Value {
     )
 }
 
-/// The load flow `lf` of `case` as one JSON object: `iterations`, `mismatch`, `buses`
-/// (`name`, `v_pu`, `angle_deg`), `machines` (`name`, `bus`, `p_mw`, `q_mvar`, `v_pu`,
-/// `angle_deg`), `q_limited` ([`q_limited_json`]), `slack_mw`, `slack_mvar`.
+/// The load flow `lf` of `case` as one JSON object, the machines as columns as in the
+/// dynamic report (`dfl loadflow --json` of a case with dynamics): `network_only`
+/// (true), `iterations`, `mismatch`, `buses` (`name`, `v_pu`, `angle_deg`), `machines`
+/// (the names, in case order) and per machine `bus`, `p_e`, `q_e` (p.u. on the system
+/// base), `p_mw`, `q_mvar`, `v_t` (p.u.), `v_angle_deg`; `q_limited`
+/// ([`q_limited_json`]), `slack_mw`, `slack_mvar`.
 pub fn network_json(case: &Case, lf: &CaseLoadFlow) -> Value {
     let s = case.base_mva;
+    let col =
+        |f: &dyn Fn(&super::MachineTerminal) -> f64| lf.machines.iter().map(f).collect::<Vec<_>>();
     json!({
+        "network_only": true,
         "iterations": lf.solution.iterations,
         "mismatch": lf.solution.max_mismatch,
         "buses": lf.bus_voltages().iter().map(|b| json!({
             "name": b.name, "v_pu": b.v_pu, "angle_deg": b.angle_deg,
         })).collect::<Vec<_>>(),
-        "machines": lf.machines.iter().zip(&case.machines).map(|(t, m)| json!({
-            "name": t.name, "bus": m.bus, "p_mw": t.s.re * s, "q_mvar": t.s.im * s,
-            "v_pu": t.v.norm(), "angle_deg": t.v.arg().to_degrees(),
-        })).collect::<Vec<_>>(),
+        "machines": case.machines.iter().map(|m| m.name.as_str()).collect::<Vec<_>>(),
+        "bus": case.machines.iter().map(|m| m.bus.as_str()).collect::<Vec<_>>(),
+        "p_e": col(&|t| t.s.re),
+        "q_e": col(&|t| t.s.im),
+        "p_mw": col(&|t| t.s.re * s),
+        "q_mvar": col(&|t| t.s.im * s),
+        "v_t": col(&|t| t.v.norm()),
+        "v_angle_deg": col(&|t| t.v.arg().to_degrees()),
         "q_limited": q_limited_json(&lf.q_limited),
         "slack_mw": lf.slack_power.re * s,
         "slack_mvar": lf.slack_power.im * s,

@@ -29,14 +29,14 @@ pub fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     note_override(&loaded, a.plant);
     let plant_name = dfl_runtime::scenario::plant_name(&loaded, a.plant);
     let op_name = op_name(&loaded, &a.op)?;
-    if !loaded.machines_without_dynamics().is_empty() {
-        return crate::network_loadflow::print_network_load_flow(&loaded, &op_name, a.json);
-    }
-    let v = study::loadflow_report(&loaded, &op_name, a.plant, &flag)?;
     if a.json {
-        print_json(&v);
+        print_json(&study::loadflow_report(&loaded, &op_name, a.plant, &flag)?);
         return Ok(0);
     }
+    if !loaded.machines_without_dynamics().is_empty() {
+        return crate::network_loadflow::print_network_load_flow(&loaded, &op_name);
+    }
+    let v = study::loadflow_report(&loaded, &op_name, a.plant, &flag)?;
     let col = |k: &str| -> Vec<f64> {
         v[k].as_array()
             .map(|xs| xs.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())

@@ -4,7 +4,7 @@
 
 use dfl_runtime::case::Case;
 use dfl_runtime::error::Result;
-use dfl_runtime::loadflow::report::{network_json, network_load_flow};
+use dfl_runtime::loadflow::report::network_load_flow;
 use dfl_runtime::loadflow::{CaseLoadFlow, Options};
 
 fn solve(case: &Case, op: &str) -> Result<CaseLoadFlow> {
@@ -12,14 +12,10 @@ fn solve(case: &Case, op: &str) -> Result<CaseLoadFlow> {
         .map_err(|e| crate::args::bad(format!("operating point {op}: {e}")))
 }
 
-/// The network's load flow of `case` at `op`: JSON (`--json`) or a table of the machines
-/// and a summary of the buses.
-pub fn print_network_load_flow(case: &Case, op: &str, json: bool) -> Result<i32> {
+/// The network's load flow of `case` at `op`: a table of the machines and a summary of
+/// the buses (`--json`: [`dfl_runtime::study::loadflow_report`]).
+pub fn print_network_load_flow(case: &Case, op: &str) -> Result<i32> {
     let lf = solve(case, op)?;
-    if json {
-        crate::out::print_json(&network_json(case, &lf));
-        return Ok(0);
-    }
     let without = case.machines_without_dynamics().len();
     println!(
         "load flow, operating point {op} (network only: {without} of {} machines have no dynamic data): {} iterations, mismatch {:.1e}",
