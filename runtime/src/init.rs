@@ -211,13 +211,24 @@ pub fn equilibrium_with(
     case.require_dynamics()?;
     // Constant-power loads as admittances at the solved voltage, machine data on the
     // system base, the slack machine's P_m solved (loadflow::transient_case).
-    let converted;
-    let case = if loadflow::needs_transient_conversion(case) {
-        converted = loadflow::transient_case_with(case, &op.name, opts)?;
-        &converted
-    } else {
-        case
-    };
+    if loadflow::needs_transient_conversion(case) {
+        let converted = loadflow::transient_case_with(case, &op.name, opts)?;
+        return equilibrium_of_transient_case(&converted, op, stage, opts, reduce);
+    }
+    equilibrium_of_transient_case(case, op, stage, opts, reduce)
+}
+
+/// [`equilibrium_with`] of a case that is already the transient simulation's
+/// ([`loadflow::transient_case_with`] of the same operating point): no second
+/// conversion, so one load flow less.
+pub fn equilibrium_of_transient_case(
+    case: &Case,
+    op: &OperatingPoint,
+    stage: &Stage,
+    opts: &Options,
+    reduce: bool,
+) -> Result<Equilibrium, InitError> {
+    case.require_dynamics()?;
     let load_flow = loadflow::solve_case(case, op, stage, opts)?;
     let machines: Vec<MachineInit> = case
         .machines

@@ -535,11 +535,20 @@ pub fn loadflow_report(
             .map_err(|e| Error::bad_input(format!("operating point {op}: {e}")))?;
         return Ok(crate::loadflow::report::network_json(&case, &lf));
     }
-    let eq = init::initialize(&case, op).map_err(|source| Error::Init {
+    // The machines' steady states need no Kron reduction (dense, and the whole cost of a
+    // large system's report): the load flow and each machine's terminal quantities.
+    let point = case.operating_point(op)?;
+    let eq = init::equilibrium_with(
+        &case,
+        point,
+        &crate::network::Stage::Intact,
+        &Default::default(),
+        false,
+    )
+    .map_err(|source| Error::Init {
         context: format!("operating point {op}"),
         source,
     })?;
-    let point = case.operating_point(op)?;
     let printed: Vec<Option<f64>> = case
         .machines
         .iter()

@@ -108,6 +108,9 @@ struct Sparse {
 impl Sparse {
     fn new(pattern: &SparsePattern) -> Result<Self, String> {
         let sym = Self::symbolic_ref(pattern);
+        // faer's choice (simplicial for these matrices): its numeric factorization
+        // allocates nothing once the factors have grown, where the supernodal one
+        // allocates at every factorization (the counting-allocator test).
         let symbolic = factorize_symbolic_lu(sym, Default::default())
             .map_err(|e| format!("sparse LU symbolic analysis failed: {e:?}"))?;
         let req = StackReq::any_of(&[

@@ -40,6 +40,21 @@ fn symbolic_ref(p: &SparsePattern) -> SymbolicSparseColMatRef<'_, usize> {
     SymbolicSparseColMatRef::new_checked(p.n(), p.n(), p.col_ptr(), None, p.row_idx())
 }
 
+/// The symbolic analysis of [`SparseLu`] (the load flows' Newton steps): COLAMD and
+/// faer's supernodal factorization whatever the size. Its numeric factorization follows
+/// the structure the symbolic analysis fixed; the simplicial one (faer's choice for
+/// sparse power-network matrices) searches each column's reach again at every
+/// factorization, which made the load flows of a 2,000-bus system a third of its
+/// simulation. (It allocates at every factorization, so the integrator's iteration
+/// matrices keep the simplicial one.)
+fn symbolic_params() -> faer::sparse::linalg::lu::LuSymbolicParams<'static> {
+    faer::sparse::linalg::lu::LuSymbolicParams {
+        supernodal_flop_ratio_threshold:
+            faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL,
+        ..Default::default()
+    }
+}
+
 /// A real sparse LU on one pattern.
 pub struct SparseLu {
     pattern: SparsePattern,
@@ -51,7 +66,7 @@ pub struct SparseLu {
 impl SparseLu {
     /// The symbolic analysis of `pattern`.
     pub fn new(pattern: &SparsePattern) -> Result<Self, SparseLuError> {
-        let symbolic = factorize_symbolic_lu(symbolic_ref(pattern), Default::default())
+        let symbolic = factorize_symbolic_lu(symbolic_ref(pattern), symbolic_params())
             .map_err(|e| SparseLuError::Symbolic(format!("{e:?}")))?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),

@@ -60,12 +60,11 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         }
     })?;
     let op = case.operating_point(&spec.op)?.clone();
-    let pre = init::equilibrium_with(&case, &op, &Stage::Intact, &lf_opts, !unreduced).map_err(
-        |source| Error::Init {
+    let pre = init::equilibrium_of_transient_case(&case, &op, &Stage::Intact, &lf_opts, !unreduced)
+        .map_err(|source| Error::Init {
             context: format!("pre-fault equilibrium of operating point {}", spec.op),
             source,
-        },
-    )?;
+        })?;
     let sched = schedule(&case, spec)?;
     if let Some(isl) =
         crate::network::first_islanding(&case, &sched).map_err(|source| Error::Network {
@@ -79,19 +78,18 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         });
     }
     let post_stage = sched.last().map_or(Stage::Intact, |s| s.stage.clone());
-    let post = init::equilibrium_with(&case, &op, &post_stage, &lf_opts, !unreduced).map_err(
-        |source| Error::Init {
-            context: if spec.law == Law::None {
-                format!("post-fault equilibrium, operating point {}", spec.op)
-            } else {
-                format!(
-                    "post-fault equilibrium (the laws' target), operating point {}",
-                    spec.op
-                )
-            },
-            source,
+    let post = init::equilibrium_of_transient_case(&case, &op, &post_stage, &lf_opts, !unreduced)
+        .map_err(|source| Error::Init {
+        context: if spec.law == Law::None {
+            format!("post-fault equilibrium, operating point {}", spec.op)
+        } else {
+            format!(
+                "post-fault equilibrium (the laws' target), operating point {}",
+                spec.op
+            )
         },
-    )?;
+        source,
+    })?;
     let mut stages = Vec::new();
     let mut nets = Vec::new();
     for s in sched {
