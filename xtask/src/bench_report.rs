@@ -34,7 +34,7 @@ use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 use dfl_numerics::fit::loglog_slope;
-use serde_json::Value;
+use serde_json::{Value, json};
 
 use crate::bench_andes::{self, FullComparison};
 use crate::bench_compare::{
@@ -47,7 +47,7 @@ use crate::python::tail;
 pub const PAGE: &str = "docs/performance.md";
 
 /// The groups of runs `--only` selects from.
-pub const GROUPS: [&str; 7] = [
+pub const GROUPS: [&str; 8] = [
     "study",
     "cct",
     "sweep",
@@ -55,6 +55,7 @@ pub const GROUPS: [&str; 7] = [
     "unreduced",
     "compare",
     "andes",
+    "real",
 ];
 
 /// The header of the target table.
@@ -496,6 +497,26 @@ pub fn control_and_scale_rows(m: &Measured, wp: Option<&[WpRow]>) -> String {
         verdict_max(e_grid, 1.5, "", 2),
         None,
     );
+    let a2k = ok(&m.activsg2000);
+    let a2k_s = a2k.as_ref().and_then(|v| num(v, "median_s"));
+    row(
+        &["activsg2000"],
+        "ACTIVSg2000 (2,000 buses; 432 machines, stated classical dynamics), a 5 s bus fault ≤ 0.3 s, whole `dfl simulate` process",
+        match &a2k {
+            Some(v) => format!(
+                "{} s (median of {}; {} steps; `case.toml`: `dfl case import runtime/cases/activsg2000/case_ACTIVSg2000.m --default-dynamics classical`)",
+                opt(a2k_s, 3),
+                v["runs"],
+                v["steps"]
+            ),
+            None => match &m.activsg2000 {
+                Err(e) => format!("not run: {e}"),
+                Ok(_) => "not run".into(),
+            },
+        },
+        verdict_max(a2k_s, 0.3, "s", 3),
+        None,
+    );
     s
 }
 
@@ -619,6 +640,9 @@ pub struct Measured {
     /// the random topology (`--topology`), one process each.
     pub scaling_grid: Result<Value, String>,
     pub scaling_random: Result<Value, String>,
+    /// ACTIVSg2000 with the stated classical dynamics, a 5 s bus fault: the whole `dfl
+    /// simulate` process ([`real_network`]).
+    pub activsg2000: Result<Value, String>,
     pub compare: Result<(Value, Value), String>,
     /// The full IEEE 14 against ANDES (`bench-compare --peer andes --system ieee14-full`).
     pub andes_full: Result<FullComparison, String>,
@@ -871,6 +895,12 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         "andes_full",
         bench_andes::full_command(o.andes_dfl_runs, o.andes_repeat),
     );
+    commands.insert("activsg2000", format!("dfl {}", ACTIVSG2000_ARGS.join(" ")));
+    let activsg2000 = if selected("real") {
+        real_network(&dfl, root).map_err(|e| format!("{e:#}"))
+    } else {
+        Err(skipped())
+    };
     let andes_full = if !selected("andes") {
         Err(skipped())
     } else if !bench_andes::venv_python(root).exists() {
@@ -907,6 +937,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         scaling_300,
         scaling_grid,
         scaling_random,
+        activsg2000,
         compare,
         andes_full,
         commands,
@@ -915,6 +946,70 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         loadavg: load,
         rustc: rustc_version(),
     })
+}
+
+/// The ACTIVSg2000 run of the page: `case.toml` is the import of
+/// `runtime/cases/activsg2000/case_ACTIVSg2000.m --default-dynamics classical`.
+const ACTIVSG2000_ARGS: [&str; 10] = [
+    "simulate",
+    "--case",
+    "case.toml",
+    "--fault-bus",
+    "1001",
+    "--t1",
+    "0.2",
+    "--tend",
+    "5",
+    "--json",
+];
+
+/// ACTIVSg2000 as a user runs it: imported with the stated classical dynamics into a
+/// temporary directory, then the whole `dfl simulate` process of a 5 s bus fault timed
+/// (spawn to exit, reading the case and the load flows included) after one warm-up run:
+/// `{median_s, runs, steps, buses, machines}`.
+fn real_network(dfl: &Path, root: &Path) -> Result<Value> {
+    let dir = std::env::temp_dir().join(format!("dfl-bench-activsg2000-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let case = dir.join("case.toml");
+    let o = Command::new(dfl)
+        .arg("case")
+        .arg("import")
+        .arg(root.join("runtime/cases/activsg2000/case_ACTIVSg2000.m"))
+        .args(["--default-dynamics", "classical", "--out"])
+        .arg(&case)
+        .output()?;
+    anyhow::ensure!(
+        o.status.success(),
+        "dfl case import of ACTIVSg2000 failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let mut times = Vec::new();
+    let mut last = Value::Null;
+    for k in 0..4 {
+        let t0 = std::time::Instant::now();
+        let out = Command::new(dfl)
+            .args(ACTIVSG2000_ARGS)
+            .current_dir(&dir)
+            .output()?;
+        let wall = t0.elapsed().as_secs_f64();
+        anyhow::ensure!(
+            out.status.success(),
+            "dfl simulate on ACTIVSg2000 failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        if k > 0 {
+            times.push(wall);
+        }
+        last = serde_json::from_slice(&out.stdout)?;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    times.sort_by(f64::total_cmp);
+    Ok(json!({
+        "median_s": times[times.len() / 2],
+        "runs": times.len(),
+        "steps": last["steps"],
+        "machines": last["delta0_deg"].as_array().map_or(0, Vec::len),
+    }))
 }
 
 /// The whole of `docs/performance.md`.
@@ -1546,6 +1641,7 @@ mod tests {
             scaling_300: skipped(),
             scaling_grid: run(1.0, 80_000.0),
             scaling_random: run(4.0, 300_000.0),
+            activsg2000: Err("not run".into()),
             compare: Err("skipped".into()),
             andes_full: Err("skipped".into()),
             commands: BTreeMap::new(),
@@ -1590,6 +1686,7 @@ mod tests {
         let m = Measured {
             scaling_grid: skipped(),
             scaling_random: skipped(),
+            activsg2000: Err("not run".into()),
             ..m
         };
         let t = control_and_scale_rows(&m, None);
@@ -1627,6 +1724,7 @@ mod tests {
             scaling_300: skipped(),
             scaling_grid: skipped(),
             scaling_random: skipped(),
+            activsg2000: Err("not run".into()),
             compare: Err("skipped".into()),
             andes_full: Err("skipped".into()),
             commands: BTreeMap::new(),
@@ -1703,6 +1801,7 @@ mod tests {
             scaling_300: skipped(),
             scaling_grid: skipped(),
             scaling_random: skipped(),
+            activsg2000: Err("not run".into()),
             compare: Ok((dfl, cmp)),
             andes_full: Err("not run: no ANDES venv".into()),
             commands: BTreeMap::new(),
@@ -1772,6 +1871,7 @@ mod tests {
             scaling_300: skipped(),
             scaling_grid: skipped(),
             scaling_random: skipped(),
+            activsg2000: Err("not run".into()),
             compare: Err("not run (--only andes)".into()),
             andes_full: Err("not run (--only andes)".into()),
             commands: BTreeMap::new(),

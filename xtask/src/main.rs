@@ -167,7 +167,7 @@ struct BenchReportArgs {
     #[arg(long, value_name = "N", default_value_t = 3, value_parser = positive, allow_hyphen_values = true)]
     andes_repeat: usize,
     /// Run only these groups of benchmarks (the others' rows say "not run"): study, cct,
-    /// sweep, scaling, unreduced, compare, andes
+    /// sweep, scaling, unreduced, compare, andes, real
     #[arg(long, value_name = "G1,G2,...", value_delimiter = ',', value_parser = xtask::bench_report::GROUPS)]
     only: Vec<String>,
     /// Relative tolerances of bench-compare's work-precision sweep
