@@ -3,7 +3,7 @@
 use crate::case::Case;
 use crate::error::Result;
 use crate::profile::Profile;
-use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
+use crate::scenario::{PreFault, Prepared, SimSpec, prepare, prepare_on, simulate_prepared};
 
 /// Bracket of the critical clearing time.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -23,6 +23,19 @@ pub struct CctBracket {
 /// Search the CCT of `spec` (its disturbance's clearing time is varied) in `(t0, t0 + max]` to `tol`.
 pub fn critical_clearing_time(
     case: &Case,
+    spec: &SimSpec,
+    tol: f64,
+    max: f64,
+) -> Result<CctBracket> {
+    critical_clearing_time_on(case, None, spec, tol, max)
+}
+
+/// [`critical_clearing_time`], the fault prepared on `shared` (the pre-fault part of
+/// its operating point, law, plant and network form: [`crate::scenario::prepare_pre_fault`])
+/// when given.
+pub fn critical_clearing_time_on(
+    case: &Case,
+    shared: Option<&PreFault>,
     spec: &SimSpec,
     tol: f64,
     max: f64,
@@ -51,7 +64,10 @@ pub fn critical_clearing_time(
         runs += 1;
         // The equilibria and stage networks do not depend on t1: prepare once.
         if prep.is_none() {
-            *prep = Some(prepare(case, &s)?);
+            *prep = Some(match shared {
+                Some(p) => prepare_on(p, &s)?,
+                None => prepare(case, &s)?,
+            });
         }
         let p = prep.as_ref().expect("prepared above");
         let r = simulate_prepared(p, &s)?;

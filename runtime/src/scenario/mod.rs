@@ -13,8 +13,9 @@ mod spec;
 mod stage_loop;
 
 pub use prepare::{
-    LawAngleReference, Prepared, build_plant, build_plant_with_components, build_unreduced_plant,
-    coi_weights, initial_unreduced_vector, initial_vector, law_angle_reference, prepare,
+    LawAngleReference, PreFault, Prepared, build_plant, build_plant_with_components,
+    build_unreduced_plant, coi_weights, initial_unreduced_vector, initial_vector,
+    law_angle_reference, prepare, prepare_on, prepare_pre_fault,
 };
 pub use record::header;
 pub use restart::{RESTART_LOOSE_RESIDUAL, RESTART_STEP_FRACTION};

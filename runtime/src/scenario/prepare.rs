@@ -31,11 +31,38 @@ pub struct Prepared {
     pub controls: Vec<MachineControls>,
 }
 
+/// What every disturbance of one operating point, law, plant and network form shares:
+/// the transient case and its pre-fault equilibrium ([`prepare_pre_fault`]). A screen
+/// or a CCT search over many faults computes it once and prepares each fault on it
+/// ([`prepare_on`]).
+pub struct PreFault {
+    case: Case,
+    pre: Equilibrium,
+    controls: Vec<MachineControls>,
+    form: NetworkForm,
+    lf_opts: crate::loadflow::Options,
+    /// What it was prepared for: operating point, law, plant override, network form.
+    key: (String, Law, Option<crate::case::ModelKind>, NetworkForm),
+}
+
+impl PreFault {
+    fn fits(&self, spec: &SimSpec) -> bool {
+        self.key == (spec.op.clone(), spec.law, spec.plant, spec.network)
+    }
+}
+
 /// Load flows, initial state and stage networks for `spec`.
 ///
 /// `spec` is taken as checked at the front door ([`crate::study::validate`]): the fault
 /// times, tolerances, laws and network form.
 pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
+    prepare_on(&prepare_pre_fault(case, spec)?, spec)
+}
+
+/// The part of [`prepare`] that does not depend on the disturbance: the transient case
+/// (power loads as admittances, machine data on the system base, the slack's `P_m`)
+/// and the pre-fault equilibrium of `spec`'s operating point, law, plant and network form.
+pub fn prepare_pre_fault(case: &Case, spec: &SimSpec) -> Result<PreFault> {
     let case = with_plant(case, spec.plant);
     let controls = run_controls(&case, spec.law)?;
     let form = network_form(&case, spec).map_err(|c| Error::bad_input(c.reason()))?;
@@ -65,9 +92,35 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
             context: format!("pre-fault equilibrium of operating point {}", spec.op),
             source,
         })?;
-    let sched = schedule(&case, spec)?;
+    Ok(PreFault {
+        case,
+        pre,
+        controls,
+        form,
+        lf_opts,
+        key: (spec.op.clone(), spec.law, spec.plant, spec.network),
+    })
+}
+
+/// [`prepare`] on a [`PreFault`] of the same operating point, law, plant and network
+/// form (refused otherwise): the disturbance's stages, the post-fault equilibrium and
+/// the stage networks.
+pub fn prepare_on(shared: &PreFault, spec: &SimSpec) -> Result<Prepared> {
+    if !shared.fits(spec) {
+        return Err(Error::bad_input(format!(
+            "a pre-fault preparation of operating point {}, law {} used for operating point {}, law {}",
+            shared.key.0,
+            shared.key.1.name(),
+            spec.op,
+            spec.law.name()
+        )));
+    }
+    let (case, form, lf_opts) = (&shared.case, shared.form, &shared.lf_opts);
+    let unreduced = form == NetworkForm::Unreduced;
+    let op = case.operating_point(&spec.op)?.clone();
+    let sched = schedule(case, spec)?;
     if let Some(isl) =
-        crate::network::first_islanding(&case, &sched).map_err(|source| Error::Network {
+        crate::network::first_islanding(case, &sched).map_err(|source| Error::Network {
             context: "islanding check".into(),
             source,
         })?
@@ -78,18 +131,18 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         });
     }
     let post_stage = sched.last().map_or(Stage::Intact, |s| s.stage.clone());
-    let post = init::equilibrium_of_transient_case(&case, &op, &post_stage, &lf_opts, !unreduced)
+    let post = init::equilibrium_of_transient_case(case, &op, &post_stage, lf_opts, !unreduced)
         .map_err(|source| Error::Init {
-        context: if spec.law == Law::None {
-            format!("post-fault equilibrium, operating point {}", spec.op)
-        } else {
-            format!(
-                "post-fault equilibrium (the laws' target), operating point {}",
-                spec.op
-            )
-        },
-        source,
-    })?;
+            context: if spec.law == Law::None {
+                format!("post-fault equilibrium, operating point {}", spec.op)
+            } else {
+                format!(
+                    "post-fault equilibrium (the laws' target), operating point {}",
+                    spec.op
+                )
+            },
+            source,
+        })?;
     let mut stages = Vec::new();
     let mut nets = Vec::new();
     for s in sched {
@@ -99,7 +152,7 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
                 s.stage, s.t_start_s
             )
         };
-        let net = Network::new(&case, &s.stage).map_err(|source| Error::Network {
+        let net = Network::new(case, &s.stage).map_err(|source| Error::Network {
             context: context(),
             source,
         })?;
@@ -114,17 +167,18 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
         })?;
         stages.push((s.t_start_s, red.g.clone(), red.b.clone()));
     }
+    let pre = shared.pre.clone();
     let unreduced = (form == NetworkForm::Unreduced)
         .then(|| UnreducedNetwork::new(&nets, pre.infinite_voltage));
     let theta_inf = pre.infinite_voltage.arg();
     Ok(Prepared {
-        case,
+        case: case.clone(),
         pre,
         post,
         stages,
         theta_inf,
         unreduced,
-        controls,
+        controls: shared.controls.clone(),
     })
 }
 

@@ -11,12 +11,12 @@
 //! rotor-angle separation), and the CCT is searched only for the worst `K`.
 
 use crate::case::{BranchRef, Case, ModelKind};
-use crate::cct::critical_clearing_time;
+use crate::cct::critical_clearing_time_on;
 use crate::disturbance::BusFault;
 use crate::error::{Error, ErrorKind, Result};
 use crate::integrator::Method;
 use crate::models::Law;
-use crate::scenario::SimSpec;
+use crate::scenario::{PreFault, SimSpec};
 use crate::study::{self, Field, Names};
 use rayon::prelude::*;
 
@@ -249,6 +249,29 @@ pub fn check(
     Ok(cont)
 }
 
+/// The pre-fault part of every law's runs, shared by all contingencies (the transient
+/// case and its pre-fault equilibrium depend on the operating point and the law, not
+/// on the fault). A law whose pre-fault part fails gets none: each contingency then
+/// prepares on its own and reports the failure as its row.
+pub(crate) fn pre_fault_of(
+    case: &Case,
+    op: &str,
+    opts: &ScreenOptions,
+    contingencies: &[Contingency],
+    laws: &[Law],
+) -> Vec<(Law, PreFault)> {
+    let Some(c) = contingencies.first() else {
+        return Vec::new();
+    };
+    laws.iter()
+        .filter_map(|&law| {
+            crate::scenario::prepare_pre_fault(case, &spec_of(case, op, opts, c, law))
+                .ok()
+                .map(|p| (law, p))
+        })
+        .collect()
+}
+
 /// The kind of a contingency's failure, by its error: the integrator's (`diverged`), or
 /// the post-fault network or equilibrium (`no solution`).
 pub(crate) fn failure_kind(e: &Error) -> &'static str {
@@ -269,6 +292,7 @@ pub fn screen_one(
     opts: &ScreenOptions,
     c: &Contingency,
     law: Law,
+    shared: Option<&PreFault>,
 ) -> Result<ScreenRow> {
     let spec = spec_of(case, op, opts, c, law);
     let row = |lower_s, upper_s, islands: bool| ScreenRow {
@@ -289,7 +313,7 @@ pub fn screen_one(
             .unwrap_or_default(),
         law.name()
     );
-    match critical_clearing_time(case, &spec, opts.tol, opts.max) {
+    match critical_clearing_time_on(case, shared, &spec, opts.tol, opts.max) {
         Ok(b) => Ok(row(b.lower_s, b.upper_s, false)),
         Err(Error::Islanded { .. }) => Ok(row(None, None, true)),
         Err(e) if e.kind() == ErrorKind::Numerical => Ok(ScreenRow {
@@ -320,6 +344,7 @@ pub fn screen(
             laws_run.push(*l);
         }
     }
+    let shared = pre_fault_of(case, op, opts, contingencies, &laws_run);
     let jobs: Vec<(usize, Law)> = (0..contingencies.len())
         .flat_map(|k| laws_run.iter().map(move |&l| (k, l)))
         .collect();
@@ -330,7 +355,8 @@ pub fn screen(
     let rows: Vec<Result<ScreenRow>> = pool.install(|| {
         jobs.par_iter()
             .map(|&(k, law)| {
-                let r = screen_one(case, op, opts, &contingencies[k], law);
+                let pre = shared.iter().find(|(l, _)| *l == law).map(|(_, p)| p);
+                let r = screen_one(case, op, opts, &contingencies[k], law, pre);
                 done();
                 r
             })

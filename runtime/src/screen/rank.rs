@@ -1,10 +1,11 @@
 //! The ranking of a large screen: every contingency run once without control at a fixed
 //! clearing time, worst first.
 
-use super::{Contingency, ScreenOptions, check, failure_kind, spec_at};
+use super::{Contingency, ScreenOptions, check, failure_kind, pre_fault_of, spec_at};
 use crate::case::Case;
 use crate::error::{Error, ErrorKind, Result};
 use crate::models::Law;
+use crate::scenario::{PreFault, prepare_on, simulate_prepared};
 use crate::study::{Field, Names};
 use rayon::prelude::*;
 
@@ -83,11 +84,13 @@ pub fn rank(
         .num_threads(threads)
         .build()
         .map_err(|e| Error::bad_input(format!("worker threads: {e}")))?;
+    let shared = pre_fault_of(case, op, opts, contingencies, &[Law::None]);
+    let shared = shared.first().map(|(_, p)| p);
     let rows: Vec<Result<Ranked>> = pool.install(|| {
         contingencies
             .par_iter()
             .map(|c| {
-                let r = rank_one(case, op, opts, c, t1_s);
+                let r = rank_one(case, op, opts, c, t1_s, shared);
                 done();
                 r
             })
@@ -108,6 +111,7 @@ fn rank_one(
     opts: &ScreenOptions,
     c: &Contingency,
     t1_s: f64,
+    shared: Option<&PreFault>,
 ) -> Result<Ranked> {
     let mut spec = spec_at(case, op, opts, c, Law::None, t1_s);
     spec.stop_when_unstable = true;
@@ -120,7 +124,11 @@ fn rank_one(
         failure,
         error,
     };
-    match crate::scenario::simulate(case, &spec) {
+    let run = match shared {
+        Some(p) => prepare_on(p, &spec).and_then(|prep| simulate_prepared(&prep, &spec)),
+        None => crate::scenario::simulate(case, &spec),
+    };
+    match run {
         Ok(r) => Ok(Ranked {
             stable: Some(r.stable),
             max_separation_deg: Some(r.max_separation_deg),
