@@ -557,11 +557,13 @@ impl Case {
                 Some(top) => {
                     let t1 = rank_t1.unwrap_or(t0 + 0.1);
                     let cont = screen::check_rank(case, op, &all, &opts, t1, top, &arg_name)?;
-                    let ranked = screen::rank(case, op, &opts, &cont, t1, threads, &|| {})?;
+                    let ranked =
+                        screen::rank(case, op, &opts, &cont, t1, threads, &|| {}, Default::default())?;
                     (screen::worst(&ranked, top), Some(ranked))
                 }
             };
-            let rows = screen::screen(case, op, &all, &opts, &cont, threads, &|| {})?;
+            let rows =
+                screen::screen(case, op, &all, &opts, &cont, threads, &|| {}, Default::default())?;
             Ok(report::json_rows(&report::output_rows(&rows, ranked.as_deref())))
         })?;
         Ok(v.to_string())

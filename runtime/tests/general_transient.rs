@@ -638,3 +638,115 @@ fn ranking_screen_searches_the_worst_only() {
     let o = dfl(&["screen", "--case", p, "--rank-t1", "0.3"]);
     assert_eq!(o.status.code(), Some(2), "--rank-t1 needs --top");
 }
+
+/// A screen writing `--out F.csv` records every finished run in `F.csv.part`; `--resume
+/// F.csv` runs only what is not recorded (a torn last line dropped) and writes the file
+/// an uninterrupted screen writes, byte for byte; a record of another screen is refused.
+#[test]
+fn an_interrupted_screen_resumes_to_the_same_file() {
+    use dfl_runtime::models::Law;
+    use dfl_runtime::screen::{self, Journal, ScreenOptions, Stream};
+    let path = case_path("wscc9");
+    let p = path.to_str().unwrap();
+    let full = tmp("screen_full.csv");
+    let args = |flag: &'static str, out: &PathBuf| -> Vec<String> {
+        [
+            "screen",
+            "--case",
+            p,
+            "--top",
+            "3",
+            "--rank-t1",
+            "0.3",
+            flag,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.to_str().unwrap().to_string()])
+        .collect()
+    };
+    let run = |a: Vec<String>| dfl(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let o = run(args("--out", &full));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        !screen::journal::part_path(&full).exists(),
+        "removed when complete"
+    );
+    let reference = std::fs::read_to_string(&full).unwrap();
+    // The record an interrupted run leaves: the first ranking runs and one CCT search,
+    // then a line torn by the kill.
+    let case = Case::load(&path).unwrap();
+    let op = case.operating_points[0].name.clone();
+    let opts = ScreenOptions::default();
+    let laws = [Law::None];
+    let cont = screen::check_rank(&case, &op, &laws, &opts, 0.3, 3, &|_| "?").unwrap();
+    let ranked = screen::rank(&case, &op, &opts, &cont, 0.3, 1, &|| {}, Stream::default()).unwrap();
+    let worst = screen::worst(&ranked, 3);
+    let rows = screen::screen(
+        &case,
+        &op,
+        &laws,
+        &opts,
+        &worst[..1],
+        1,
+        &|| {},
+        Stream::default(),
+    )
+    .unwrap();
+    let resumed = tmp("screen_resumed.csv");
+    let name = screen::journal::describe_screen(&case, &op, &laws, &opts, Some((0.3, 3)));
+    let j = Journal::create(&resumed, &name).unwrap();
+    for r in ranked.iter().take(5) {
+        j.ranked(r).unwrap();
+    }
+    j.row(&rows[0]).unwrap();
+    drop(j);
+    let part = screen::journal::part_path(&resumed);
+    let mut text = std::fs::read_to_string(&part).unwrap();
+    text.push_str("rank,7-5,7,1,12.");
+    std::fs::write(&part, text).unwrap();
+    let o = run(args("--resume", &resumed));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("resuming: 5 ranking runs and 1 CCT searches recorded"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read_to_string(&resumed).unwrap(), reference);
+    assert!(!part.exists());
+    // A recorded run is taken as recorded, not run again.
+    let mut r = ranked[10].clone();
+    r.max_separation_deg = Some(99.5);
+    let j = Journal::create(&resumed, &name).unwrap();
+    j.ranked(&r).unwrap();
+    drop(j);
+    let o = run(args("--resume", &resumed));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = &r.contingency;
+    let line = format!("{},{},none", c.branch.as_deref().unwrap_or(""), c.end_bus);
+    let text = std::fs::read_to_string(&resumed).unwrap();
+    let row = text.lines().find(|l| l.starts_with(&line)).unwrap();
+    assert!(row.contains(",99.5000,"), "{row}");
+    // The record of another screen is refused, and left as it is.
+    let j = Journal::create(&resumed, &name).unwrap();
+    j.ranked(&ranked[0]).unwrap();
+    drop(j);
+    let o = dfl(&[
+        "screen",
+        "--case",
+        p,
+        "--top",
+        "3",
+        "--rank-t1",
+        "0.25",
+        "--resume",
+        resumed.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("the record is of another screen"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(part.exists());
+}

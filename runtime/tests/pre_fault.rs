@@ -8,9 +8,7 @@ use dfl_runtime::cct::{critical_clearing_time, critical_clearing_time_on};
 use dfl_runtime::disturbance::BusFault;
 use dfl_runtime::models::Law;
 use dfl_runtime::network_dae::NetworkForm;
-use dfl_runtime::scenario::{
-    SimSpec, prepare, prepare_on, prepare_pre_fault, simulate_prepared,
-};
+use dfl_runtime::scenario::{SimSpec, prepare, prepare_on, prepare_pre_fault, simulate_prepared};
 use std::path::PathBuf;
 
 fn case(name: &str) -> Case {
@@ -49,7 +47,11 @@ fn a_shared_pre_fault_part_gives_the_same_runs() {
             let spec = bus_fault(c, bus, open, law, network);
             let a = simulate_prepared(&prepare(c, &spec).unwrap(), &spec).unwrap();
             let b = simulate_prepared(&prepare_on(&shared, &spec).unwrap(), &spec).unwrap();
-            assert_eq!(a.rows, b.rows, "{} {bus} {open} {law:?} {network:?}", c.name);
+            assert_eq!(
+                a.rows, b.rows,
+                "{} {bus} {open} {law:?} {network:?}",
+                c.name
+            );
             assert_eq!(a.delta_post_deg, b.delta_post_deg);
             let ca = critical_clearing_time(c, &spec, 1e-3, 0.5).unwrap();
             let cb = critical_clearing_time_on(c, Some(&shared), &spec, 1e-3, 0.5).unwrap();
@@ -61,5 +63,8 @@ fn a_shared_pre_fault_part_gives_the_same_runs() {
     let shared = prepare_pre_fault(&wscc9_lq, &none).unwrap();
     let proposed = bus_fault(&wscc9_lq, "7", "7-5", Law::Proposed, NetworkForm::Reduced);
     let e = prepare_on(&shared, &proposed).err().unwrap().to_string();
-    assert!(e.contains("law none used for operating point") && e.contains("law proposed"), "{e}");
+    assert!(
+        e.contains("law none used for operating point") && e.contains("law proposed"),
+        "{e}"
+    );
 }

@@ -20,9 +20,11 @@ use crate::scenario::{PreFault, SimSpec};
 use crate::study::{self, Field, Names};
 use rayon::prelude::*;
 
+pub mod journal;
 mod rank;
 pub mod report;
 
+pub use journal::{Journal, Stream};
 pub use rank::{Ranked, check_rank, rank, worst};
 
 /// Which contingencies.
@@ -326,7 +328,9 @@ pub fn screen_one(
 }
 
 /// Screen `contingencies` (from [`check`]) under `laws` (law none first: the ranking
-/// uses it) on `threads` worker threads (0: all cores), calling `done` after each search;
+/// uses it) on `threads` worker threads (0: all cores), calling `done` after each search
+/// and recording it in `stream`'s journal (searches it already records are not run
+/// again);
 /// the rows ranked by the uncontrolled CCT (shortest first, then stable to the limit,
 /// then islanding and failed), each contingency's laws in the order of `laws`.
 pub fn screen(
@@ -337,6 +341,7 @@ pub fn screen(
     contingencies: &[Contingency],
     threads: usize,
     done: &(dyn Fn() + Sync),
+    stream: Stream<'_>,
 ) -> Result<Vec<ScreenRow>> {
     let mut laws_run = vec![Law::None];
     for l in laws {
@@ -355,10 +360,18 @@ pub fn screen(
     let rows: Vec<Result<ScreenRow>> = pool.install(|| {
         jobs.par_iter()
             .map(|&(k, law)| {
+                let c = &contingencies[k];
+                if let Some(r) = stream.row(c, law) {
+                    done();
+                    return Ok(r.clone());
+                }
                 let pre = shared.iter().find(|(l, _)| *l == law).map(|(_, p)| p);
-                let r = screen_one(case, op, opts, &contingencies[k], law, pre);
+                let r = screen_one(case, op, opts, c, law, pre)?;
+                if let Some(j) = stream.journal {
+                    j.row(&r)?;
+                }
                 done();
-                r
+                Ok(r)
             })
             .collect()
     });

@@ -1,6 +1,7 @@
 //! The ranking of a large screen: every contingency run once without control at a fixed
 //! clearing time, worst first.
 
+use super::journal::Stream;
 use super::{Contingency, ScreenOptions, check, failure_kind, pre_fault_of, spec_at};
 use crate::case::Case;
 use crate::error::{Error, ErrorKind, Result};
@@ -68,7 +69,8 @@ pub fn check_rank(
 }
 
 /// Run every contingency once without control, cleared at `t1_s`, on `threads` worker
-/// threads (0: all cores), calling `done` after each run; ranked worst first
+/// threads (0: all cores), calling `done` after each run, each recorded in `stream`'s
+/// journal (those it already records are not run again); ranked worst first
 /// ([`Ranked`]), ties in the order of `contingencies`. A contingency without a run
 /// (islanding, no post-fault solution, a failed integration) is its row, last.
 pub fn rank(
@@ -79,6 +81,7 @@ pub fn rank(
     t1_s: f64,
     threads: usize,
     done: &(dyn Fn() + Sync),
+    stream: Stream<'_>,
 ) -> Result<Vec<Ranked>> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -90,9 +93,16 @@ pub fn rank(
         contingencies
             .par_iter()
             .map(|c| {
-                let r = rank_one(case, op, opts, c, t1_s, shared);
+                if let Some(r) = stream.ranked(c) {
+                    done();
+                    return Ok(r.clone());
+                }
+                let r = rank_one(case, op, opts, c, t1_s, shared)?;
+                if let Some(j) = stream.journal {
+                    j.ranked(&r)?;
+                }
                 done();
-                r
+                Ok(r)
             })
             .collect()
     });

@@ -14,7 +14,9 @@ use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
-use dfl_runtime::screen::{self, FaultSet, Ranked, ScreenOptions, ScreenRow, report};
+use dfl_runtime::screen::{
+    self, FaultSet, Journal, Ranked, ScreenOptions, ScreenRow, Stream, report,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -75,9 +77,16 @@ pub struct ScreenArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Write the results as CSV.
+    /// Write the results as CSV. Every finished run is recorded in F.csv.part as it
+    /// finishes (a killed screen loses only the runs in flight; `--resume F.csv` goes
+    /// on from there); F.csv is written when the screen is complete.
     #[arg(long, value_name = "F.csv")]
     pub out: Option<PathBuf>,
+    /// Continue an interrupted screen from F.csv.part (give the same other flags: the
+    /// record names the screen and is refused for another): the recorded runs are not
+    /// run again, and the outputs are those of an uninterrupted screen.
+    #[arg(long, value_name = "F.csv")]
+    pub resume: Option<PathBuf>,
     /// Write a bar plot (bars per contingency, one colour per law; hollow to the limit:
     /// stable to the search limit; a cross: islanding) as SVG.
     #[arg(long, value_name = "F.svg")]
@@ -176,23 +185,78 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         }
     };
     let threads = a.threads.unwrap_or(0);
+    let out = match (&a.out, &a.resume) {
+        (Some(o), Some(r)) if o != r => {
+            return Err(bad(format!(
+                "--resume {} with --out {}: give the same file (or only --resume)",
+                r.display(),
+                o.display()
+            )));
+        }
+        (_, Some(r)) => Some(r.clone()),
+        (o, None) => o.clone(),
+    };
+    let name =
+        screen::journal::describe_screen(&case, &op, &laws, &opts, ranking.map(|(k, t)| (t, k)));
+    let (journal, recorded) = match (&out, &a.resume) {
+        (Some(o), Some(_)) => {
+            let (j, r) = Journal::resume(o, &name)?;
+            (Some(j), Some(r))
+        }
+        (Some(o), None) => (Some(Journal::create(o, &name)?), None),
+        (None, _) => (None, None),
+    };
+    if let Some(r) = &recorded
+        && !a.json
+    {
+        eprintln!(
+            "resuming: {} ranking runs and {} CCT searches recorded",
+            r.ranked.len(),
+            r.rows.len()
+        );
+    }
+    let stream = Stream {
+        journal: journal.as_ref(),
+        recorded: recorded.as_ref(),
+    };
     let (ranking_runs, searched) = match ranking {
         None => (None, cont),
         Some((top, t1)) => {
             let bar = progress(cont.len(), &format!("runs cleared at t1 = {t1} s"));
-            let ranked = screen::rank(&case, &op, &opts, &cont, t1, threads, &|| bar.inc(1))?;
+            let ranked = screen::rank(
+                &case,
+                &op,
+                &opts,
+                &cont,
+                t1,
+                threads,
+                &|| bar.inc(1),
+                stream,
+            )?;
             bar.finish_and_clear();
             let worst = screen::worst(&ranked, top);
             (Some((t1, ranked)), worst)
         }
     };
     let bar = progress(searched.len() * laws.len(), "CCT searches");
-    let rows = screen::screen(&case, &op, &laws, &opts, &searched, threads, &|| bar.inc(1))?;
+    let rows = screen::screen(
+        &case,
+        &op,
+        &laws,
+        &opts,
+        &searched,
+        threads,
+        &|| bar.inc(1),
+        stream,
+    )?;
     bar.finish_and_clear();
     let out_rows = report::output_rows(&rows, ranking_runs.as_ref().map(|(_, r)| r.as_slice()));
-    if let Some(p) = &a.out {
+    if let Some(p) = &out {
         let text = report::csv_text(&out_rows, ranking_runs.is_some());
         write_atomic(p, text.as_bytes())?;
+    }
+    if let Some(j) = journal {
+        j.finish()?;
     }
     let ranked: Vec<&Row> = rows.iter().collect();
     if let Some(p) = &a.plot {
