@@ -645,7 +645,7 @@ fn ranking_screen_searches_the_worst_only() {
 #[test]
 fn an_interrupted_screen_resumes_to_the_same_file() {
     use dfl_runtime::models::Law;
-    use dfl_runtime::screen::{self, Journal, ScreenOptions, Stream};
+    use dfl_runtime::screen::{self, Journal, ScreenOptions, Workers};
     let path = case_path("wscc9");
     let p = path.to_str().unwrap();
     let full = tmp("screen_full.csv");
@@ -680,19 +680,13 @@ fn an_interrupted_screen_resumes_to_the_same_file() {
     let opts = ScreenOptions::default();
     let laws = [Law::None];
     let cont = screen::check_rank(&case, &op, &laws, &opts, 0.3, 3, &|_| "?").unwrap();
-    let ranked = screen::rank(&case, &op, &opts, &cont, 0.3, 1, &|| {}, Stream::default()).unwrap();
+    let one = Workers {
+        threads: 1,
+        ..Default::default()
+    };
+    let ranked = screen::rank(&case, &op, &opts, &cont, 0.3, one).unwrap();
     let worst = screen::worst(&ranked, 3);
-    let rows = screen::screen(
-        &case,
-        &op,
-        &laws,
-        &opts,
-        &worst[..1],
-        1,
-        &|| {},
-        Stream::default(),
-    )
-    .unwrap();
+    let rows = screen::screen(&case, &op, &laws, &opts, &worst[..1], one).unwrap();
     let resumed = tmp("screen_resumed.csv");
     let name = screen::journal::describe_screen(&case, &op, &laws, &opts, Some((0.3, 3)));
     let j = Journal::create(&resumed, &name).unwrap();

@@ -55,15 +55,40 @@ pub fn describe_screen(
     s
 }
 
-/// How a screen streams: the journal its finished runs go to, and what an interrupted
-/// screen recorded (not run again).
-#[derive(Clone, Copy, Default)]
-pub struct Stream<'a> {
+/// How a screen's runs are done: on `threads` worker threads (0: all cores), `done`
+/// called after each, each recorded in `journal`, those `recorded` by an interrupted
+/// screen not run again.
+#[derive(Clone, Copy)]
+pub struct Workers<'a> {
+    pub threads: usize,
+    pub done: &'a (dyn Fn() + Sync),
     pub journal: Option<&'a Journal>,
     pub recorded: Option<&'a Recorded>,
 }
 
-impl Stream<'_> {
+const NOTHING: &(dyn Fn() + Sync) = &|| {};
+
+impl Default for Workers<'_> {
+    /// All cores, no progress, no journal.
+    fn default() -> Self {
+        Workers {
+            threads: 0,
+            done: NOTHING,
+            journal: None,
+            recorded: None,
+        }
+    }
+}
+
+impl Workers<'_> {
+    /// The worker pool.
+    pub(crate) fn pool(&self) -> Result<rayon::ThreadPool> {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads)
+            .build()
+            .map_err(|e| Error::bad_input(format!("worker threads: {e}")))
+    }
+
     /// The recorded ranking run of `c`.
     pub fn ranked(&self, c: &Contingency) -> Option<&Ranked> {
         self.recorded?.ranked.iter().find(|r| &r.contingency == c)

@@ -24,7 +24,7 @@ pub mod journal;
 mod rank;
 pub mod report;
 
-pub use journal::{Journal, Stream};
+pub use journal::{Journal, Workers};
 pub use rank::{Ranked, check_rank, rank, worst};
 
 /// Which contingencies.
@@ -328,9 +328,8 @@ pub fn screen_one(
 }
 
 /// Screen `contingencies` (from [`check`]) under `laws` (law none first: the ranking
-/// uses it) on `threads` worker threads (0: all cores), calling `done` after each search
-/// and recording it in `stream`'s journal (searches it already records are not run
-/// again);
+/// uses it) by `workers` (each search recorded in its journal; those it records already
+/// not run again);
 /// the rows ranked by the uncontrolled CCT (shortest first, then stable to the limit,
 /// then islanding and failed), each contingency's laws in the order of `laws`.
 pub fn screen(
@@ -339,10 +338,9 @@ pub fn screen(
     laws: &[Law],
     opts: &ScreenOptions,
     contingencies: &[Contingency],
-    threads: usize,
-    done: &(dyn Fn() + Sync),
-    stream: Stream<'_>,
+    workers: Workers<'_>,
 ) -> Result<Vec<ScreenRow>> {
+    let (done, stream) = (workers.done, workers);
     let mut laws_run = vec![Law::None];
     for l in laws {
         if !laws_run.contains(l) {
@@ -353,10 +351,7 @@ pub fn screen(
     let jobs: Vec<(usize, Law)> = (0..contingencies.len())
         .flat_map(|k| laws_run.iter().map(move |&l| (k, l)))
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::bad_input(format!("worker threads: {e}")))?;
+    let pool = workers.pool()?;
     let rows: Vec<Result<ScreenRow>> = pool.install(|| {
         jobs.par_iter()
             .map(|&(k, law)| {

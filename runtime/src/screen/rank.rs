@@ -1,7 +1,7 @@
 //! The ranking of a large screen: every contingency run once without control at a fixed
 //! clearing time, worst first.
 
-use super::journal::Stream;
+use super::journal::Workers;
 use super::{Contingency, ScreenOptions, check, failure_kind, pre_fault_of, spec_at};
 use crate::case::Case;
 use crate::error::{Error, ErrorKind, Result};
@@ -68,9 +68,9 @@ pub fn check_rank(
     Ok(cont)
 }
 
-/// Run every contingency once without control, cleared at `t1_s`, on `threads` worker
-/// threads (0: all cores), calling `done` after each run, each recorded in `stream`'s
-/// journal (those it already records are not run again); ranked worst first
+/// Run every contingency once without control, cleared at `t1_s`, by `workers` (each
+/// run recorded in its journal; those it records already not run again); ranked worst
+/// first
 /// ([`Ranked`]), ties in the order of `contingencies`. A contingency without a run
 /// (islanding, no post-fault solution, a failed integration) is its row, last.
 pub fn rank(
@@ -79,14 +79,10 @@ pub fn rank(
     opts: &ScreenOptions,
     contingencies: &[Contingency],
     t1_s: f64,
-    threads: usize,
-    done: &(dyn Fn() + Sync),
-    stream: Stream<'_>,
+    workers: Workers<'_>,
 ) -> Result<Vec<Ranked>> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::bad_input(format!("worker threads: {e}")))?;
+    let pool = workers.pool()?;
+    let (done, stream) = (workers.done, workers);
     let shared = pre_fault_of(case, op, opts, contingencies, &[Law::None]);
     let shared = shared.first().map(|(_, p)| p);
     let rows: Vec<Result<Ranked>> = pool.install(|| {

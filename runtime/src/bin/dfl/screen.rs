@@ -15,7 +15,7 @@ use dfl_runtime::models::Law;
 use dfl_runtime::output::write_atomic;
 use dfl_runtime::scenario::LawAngleReference::CentreOfInertia;
 use dfl_runtime::screen::{
-    self, FaultSet, Journal, Ranked, ScreenOptions, ScreenRow, Stream, report,
+    self, FaultSet, Journal, Ranked, ScreenOptions, ScreenRow, Workers, report,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -215,40 +215,34 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
             r.rows.len()
         );
     }
-    let stream = Stream {
+    let workers = Workers {
+        threads,
         journal: journal.as_ref(),
         recorded: recorded.as_ref(),
+        ..Default::default()
     };
     let (ranking_runs, searched) = match ranking {
         None => (None, cont),
         Some((top, t1)) => {
             let bar = progress(cont.len(), &format!("runs cleared at t1 = {t1} s"));
-            let ranked = screen::rank(
-                &case,
-                &op,
-                &opts,
-                &cont,
-                t1,
-                threads,
-                &|| bar.inc(1),
-                stream,
-            )?;
+            let tick = || bar.inc(1);
+            let w = Workers {
+                done: &tick,
+                ..workers
+            };
+            let ranked = screen::rank(&case, &op, &opts, &cont, t1, w)?;
             bar.finish_and_clear();
             let worst = screen::worst(&ranked, top);
             (Some((t1, ranked)), worst)
         }
     };
     let bar = progress(searched.len() * laws.len(), "CCT searches");
-    let rows = screen::screen(
-        &case,
-        &op,
-        &laws,
-        &opts,
-        &searched,
-        threads,
-        &|| bar.inc(1),
-        stream,
-    )?;
+    let tick = || bar.inc(1);
+    let w = Workers {
+        done: &tick,
+        ..workers
+    };
+    let rows = screen::screen(&case, &op, &laws, &opts, &searched, w)?;
     bar.finish_and_clear();
     let out_rows = report::output_rows(&rows, ranking_runs.as_ref().map(|(_, r)| r.as_slice()));
     if let Some(p) = &out {
