@@ -260,7 +260,24 @@ pub fn solve_from(
             ang_idx: &ang_idx,
             mag_idx: &mag_idx,
         };
-        return newton_sparse(net, &p, vm, va, opts);
+        // A large system starts from the DC load flow's angles (its angles spread over
+        // tens of degrees, phase shifters among its branches: a flat start can be too
+        // far); a smaller one from the flat start, and from the DC angles if that fails.
+        if start.is_none()
+            && na >= DC_START_MIN_NODES
+            && let Some(va) = dc_angles(net, &p, slack_angle)
+        {
+            return newton_sparse(net, &p, vm, va, opts);
+        }
+        return match newton_sparse(net, &p, vm.clone(), va, opts) {
+            Err(
+                e @ (LoadFlowError::NotConverged { .. } | LoadFlowError::SingularJacobian { .. }),
+            ) if start.is_none() => match dc_angles(net, &p, slack_angle) {
+                Some(va) => newton_sparse(net, &p, vm, va, opts),
+                None => Err(e),
+            },
+            r => r,
+        };
     }
     let ybus_full = net.ybus();
     let y = DMatrix::from_fn(na, na, |r, c| ybus_full[(active[r], active[c])]);
@@ -436,6 +453,78 @@ impl Problem<'_> {
     }
 }
 
+/// Active nodes from which a load flow without a given start starts from the DC load
+/// flow's angles ([`dc_angles`]).
+pub const DC_START_MIN_NODES: usize = 1000;
+
+/// The angles of the DC load flow over the active nodes, the start from which a large
+/// system's Newton iteration converges: each branch carries `b (theta_from - theta_to -
+/// phi)` with `b = 1 / (x |t|)` (its series reactance and tap ratio, phase shift `phi`
+/// = arg `t`, as MATPOWER's DC model), the buses inject what they are specified to, the
+/// slack sits at `slack_angle`. `None` when its matrix is singular.
+fn dc_angles(net: &Network, p: &Problem<'_>, slack_angle: f64) -> Option<Vec<f64>> {
+    let na = p.active.len();
+    let mut local = vec![usize::MAX; p.nodes.len()];
+    for (r, &k) in p.active.iter().enumerate() {
+        local[k] = r;
+    }
+    // Unknown of each active node's angle (the slack has none).
+    let mut unknown = vec![usize::MAX; na];
+    for (u, &i) in p.ang_idx.iter().enumerate() {
+        unknown[i] = u;
+    }
+    let n = p.ang_idx.len();
+    let mut rhs: Vec<f64> = p
+        .ang_idx
+        .iter()
+        .map(|&i| match p.spec[i] {
+            BusSpec::Pv { p, .. } | BusSpec::Pq { p, .. } => p,
+            BusSpec::Slack { .. } => 0.0,
+        })
+        .collect();
+    let mut terms: Vec<(usize, usize, f64)> = (0..n).map(|u| (u, u, 0.0)).collect();
+    for br in net.branches() {
+        let (f, t) = (local[br.from], local[br.to]);
+        if f == usize::MAX || t == usize::MAX || f == t || br.y_series.norm() == 0.0 {
+            continue;
+        }
+        let z = 1.0 / br.y_series;
+        let x = if z.im != 0.0 { z.im } else { z.norm() };
+        let b = 1.0 / (x * br.tap.norm());
+        let phi = br.tap.arg();
+        for (a, c, sign) in [(f, t, 1.0), (t, f, -1.0)] {
+            let ua = unknown[a];
+            if ua == usize::MAX {
+                continue;
+            }
+            terms.push((ua, ua, b));
+            if unknown[c] != usize::MAX {
+                terms.push((ua, unknown[c], -b));
+            }
+            rhs[ua] += sign * b * phi;
+        }
+    }
+    let mut entries: Vec<(usize, usize)> = terms.iter().map(|&(r, c, _)| (r, c)).collect();
+    entries.sort_unstable();
+    entries.dedup();
+    let pattern = dfl_numerics::sparse::SparsePattern::from_entries(n, &entries)?;
+    let mut values = vec![0.0; pattern.nnz()];
+    for &(r, c, v) in &terms {
+        values[pattern.position(r, c)?] += v;
+    }
+    let mut lu = dfl_numerics::sparse_lu::SparseLu::new(&pattern).ok()?;
+    lu.factor(&values).ok()?;
+    lu.solve_in_place(&mut rhs);
+    if rhs.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let mut va = vec![slack_angle; na];
+    for (u, &i) in p.ang_idx.iter().enumerate() {
+        va[i] = slack_angle + rhs[u];
+    }
+    Some(va)
+}
+
 /// One Jacobian entry of [`newton_sparse`]: `d(P or Q of bus i)/d(angle or magnitude of
 /// the bus in row i's admittance entry e)`, accumulated at `pos` of the values.
 struct JacSlot {
@@ -543,6 +632,18 @@ fn newton_sparse(
     let mut values = vec![0.0; pattern.nnz()];
 
     let zero = Complex64::new(0.0, 0.0);
+    // The smallest mismatch the arithmetic can resolve: a bus's power is a sum over its
+    // admittance row, exact to about `16 eps sum_k |Y_ik|` (1e-9 p.u. beside a 1e-5 p.u.
+    // branch, as ACTIVSg10k has; below the tolerance for ordinary rows).
+    let floor = (0..na)
+        .map(|i| {
+            (row_ptr[i]..row_ptr[i + 1])
+                .map(|e| val[e].norm())
+                .sum::<f64>()
+        })
+        .fold(0.0_f64, f64::max)
+        * 16.0
+        * f64::EPSILON;
     let mut v = vec![zero; na];
     let mut cur = vec![zero; na];
     let mut s = vec![zero; na];
@@ -559,7 +660,7 @@ fn newton_sparse(
         }
         let mut f = p.mismatch(&s);
         let (m, bus) = p.worst(&f);
-        if m < opts.tolerance {
+        if m < opts.tolerance.max(floor) {
             let mut voltages = vec![zero; nodes.len()];
             let mut injections = voltages.clone();
             for (r, &k) in p.active.iter().enumerate() {

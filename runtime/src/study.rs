@@ -532,7 +532,10 @@ pub fn loadflow_report(
     if !case.machines_without_dynamics().is_empty() {
         // Machines without dynamic data are load-flow sources: the network's load flow.
         let lf = crate::loadflow::report::network_load_flow(&case, op, &Default::default())
-            .map_err(|e| Error::bad_input(format!("operating point {op}: {e}")))?;
+            .map_err(|e| Error::Init {
+                context: format!("operating point {op}"),
+                source: e.into(),
+            })?;
         return Ok(crate::loadflow::report::network_json(&case, &lf));
     }
     // The machines' steady states need no Kron reduction (dense, and the whole cost of a

@@ -2,7 +2,9 @@
 //! (2,000 buses, 432 generators in service; `runtime/cases/activsg2000/`) imports to a
 //! load-flow-only case with no NaN written, its load flow with the generators' reactive
 //! limits reproduces the solved state stored in the file, and a dynamic study refuses
-//! the case naming the machines without data.
+//! the case naming the machines without data. MATPOWER's `case_ACTIVSg10k.m` (10,000
+//! buses, 1,937 generators in service, phase shifters, series capacitors, negative
+//! winding resistances; `runtime/cases/activsg10k/`) the same way.
 
 use std::path::{Path, PathBuf};
 
@@ -23,8 +25,8 @@ fn activsg2000() -> Imported {
 
 /// The file's stored bus voltages (VM p.u., VA deg) by bus name, parsed here from the
 /// `mpc.bus` matrix directly (columns `bus_i ... Vm Va`), independently of the importer.
-fn stored_voltages() -> Vec<(String, f64, f64)> {
-    let text = std::fs::read_to_string(cases_dir().join("activsg2000/case_ACTIVSg2000.m")).unwrap();
+fn stored_voltages(file: &str) -> Vec<(String, f64, f64)> {
+    let text = std::fs::read_to_string(cases_dir().join(file)).unwrap();
     let start = text.find("mpc.bus = [").unwrap();
     let end = start + text[start..].find("];").unwrap();
     text[start..end]
@@ -106,7 +108,7 @@ fn activsg2000_load_flow_matches_the_stored_solution_with_q_limits() {
         "round trip differs"
     );
 
-    let stored = stored_voltages();
+    let stored = stored_voltages("activsg2000/case_ACTIVSg2000.m");
     assert_eq!(stored.len(), 2000);
     let op = case.operating_point("base").unwrap();
 
@@ -189,6 +191,52 @@ fn activsg2000_load_flow_matches_the_stored_solution_with_q_limits() {
         .fold(0.0_f64, f64::max);
     println!("without Q limits: max |dVM| = {dvm_free:.2e} p.u.");
     assert!(dvm_free > 1e-3, "{dvm_free}");
+}
+
+/// ACTIVSg10k: the load flow with reactive limits (from the DC load flow's angles: the
+/// flat start is too far, a -26 deg phase shifter among its branches) reproduces the
+/// file's solved state, VM within 1e-4 p.u. and VA within 0.01 deg, every machine on a
+/// limit at it.
+#[test]
+fn activsg10k_load_flow_matches_the_stored_solution_with_q_limits() {
+    let path = cases_dir().join("activsg10k/case_ACTIVSg10k.m");
+    let imp = import_file(&path, &ImportOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let case = &imp.case;
+    assert_eq!(case.buses.len(), 10000);
+    assert_eq!(case.machines.len(), 1937);
+    assert!(case.transformers.iter().any(|t| t.r_pu < 0.0), "negative winding resistance");
+    assert!(case.transformers.iter().any(|t| t.phase_shift_deg != 0.0));
+    let op = case.operating_point("base").unwrap();
+    let lf = solve_case(case, op, &Stage::Intact, &Options::default()).unwrap();
+    let solved: std::collections::HashMap<String, (f64, f64)> = lf
+        .bus_voltages()
+        .into_iter()
+        .map(|b| (b.name, (b.v_pu, b.angle_deg)))
+        .collect();
+    let stored = stored_voltages("activsg10k/case_ACTIVSg10k.m");
+    assert_eq!(stored.len(), 10000);
+    let (mut dvm, mut dva) = (0.0_f64, 0.0_f64);
+    for (name, vm, va) in &stored {
+        let (v, a) = solved[name];
+        dvm = dvm.max((v - vm).abs());
+        dva = dva.max((a - va).abs());
+    }
+    println!(
+        "ACTIVSg10k with Q limits: {} iterations (last round), mismatch {:.1e} p.u., max |dVM| = {dvm:.2e} p.u., max |dVA| = {dva:.4} deg; {} machines on a limit",
+        lf.solution.iterations,
+        lf.solution.max_mismatch,
+        lf.q_limited.len()
+    );
+    assert!(dvm < 1e-4, "VM differs by {dvm}");
+    assert!(dva < 0.01, "VA differs by {dva} deg");
+    for q in &lf.q_limited {
+        let m = case.machine(&q.machine).unwrap();
+        let limit = match q.limit {
+            dfl_runtime::loadflow::q_limits::Limit::Max => m.q_max_mvar,
+            dfl_runtime::loadflow::q_limits::Limit::Min => m.q_min_mvar,
+        };
+        assert!((q.q_mvar - limit.unwrap()).abs() < 1e-6, "{q:?}");
+    }
 }
 
 #[test]

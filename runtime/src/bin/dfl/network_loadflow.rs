@@ -8,8 +8,10 @@ use dfl_runtime::loadflow::report::network_load_flow;
 use dfl_runtime::loadflow::{CaseLoadFlow, Options};
 
 fn solve(case: &Case, op: &str) -> Result<CaseLoadFlow> {
-    network_load_flow(case, op, &Options::default())
-        .map_err(|e| crate::args::bad(format!("operating point {op}: {e}")))
+    network_load_flow(case, op, &Options::default()).map_err(|e| dfl_runtime::error::Error::Init {
+        context: format!("operating point {op}"),
+        source: e.into(),
+    })
 }
 
 /// The network's load flow of `case` at `op`: a table of the machines and a summary of

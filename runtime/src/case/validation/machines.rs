@@ -10,9 +10,15 @@ impl Case {
         }
         v.unique("machines", self.machines.iter().map(|m| m.name.as_str()));
         let mut machine_buses = BTreeSet::new();
+        let bus_index: std::collections::HashMap<&str, usize> = self
+            .buses
+            .iter()
+            .enumerate()
+            .map(|(k, b)| (b.name.as_str(), k))
+            .collect();
         for (k, m) in self.machines.iter().enumerate() {
             let p = format!("machines[{k}]");
-            match self.bus_index(&m.bus) {
+            match bus_index.get(m.bus.as_str()).copied() {
                 None => v.bus_ref(&format!("{p}.bus"), &m.bus, false),
                 Some(b) if self.buses[b].kind != BusKind::Terminal => v.push(
                     &format!("{p}.bus"),

@@ -145,11 +145,12 @@ impl Validator {
             );
         }
     }
-    /// A branch's series impedance: `r >= 0`, `x` of either sign (a negative `x` is a
-    /// series capacitor), finite, and not both zero (a zero impedance joins two buses
-    /// into one: merge them).
+    /// A branch's series impedance: finite, `x` of either sign (a negative `x` is a
+    /// series capacitor), `r` of either sign (the star-equivalent windings of a
+    /// three-winding transformer can have a negative one, as real network files carry
+    /// them), and not both zero (a zero impedance joins two buses into one: merge them).
     fn impedance(&mut self, prefix: &str, r: f64, x: f64) {
-        self.non_negative(&format!("{prefix}.r_pu"), r);
+        self.finite(&format!("{prefix}.r_pu"), r);
         self.finite(&format!("{prefix}.x_pu"), x);
         if r == 0.0 && x == 0.0 {
             self.push(

@@ -35,7 +35,9 @@ impl Case {
 
     /// Lines and transformers: their buses, impedances, taps and names.
     pub(super) fn check_branches(&self, v: &mut Validator) {
-        let bus_exists = |name: &str| self.bus_index(name).is_some();
+        let buses: std::collections::HashSet<&str> =
+            self.buses.iter().map(|b| b.name.as_str()).collect();
+        let bus_exists = |name: &str| buses.contains(name);
         v.unique("lines", self.lines.iter().map(|l| l.name.as_str()));
         for (k, l) in self.lines.iter().enumerate() {
             let p = format!("lines[{k}]");
@@ -74,19 +76,18 @@ impl Case {
             v.positive(&format!("{p}.tap_ratio"), t.tap_ratio);
             v.finite(&format!("{p}.phase_shift_deg"), t.phase_shift_deg);
         }
-        for (k, name) in self
+        let line_index: std::collections::HashMap<&str, usize> = self
             .lines
             .iter()
-            .map(|l| &l.name)
-            .chain(self.transformers.iter().map(|t| &t.name))
             .enumerate()
-        {
-            if let Some(j) = self.lines.iter().position(|l| &l.name == name)
-                && k >= self.lines.len()
-            {
+            .rev()
+            .map(|(j, l)| (l.name.as_str(), j))
+            .collect();
+        for (k, t) in self.transformers.iter().enumerate() {
+            if let Some(j) = line_index.get(t.name.as_str()) {
                 v.push(
-                    &format!("transformers[{}].name", k - self.lines.len()),
-                    name,
+                    &format!("transformers[{k}].name"),
+                    &t.name,
                     format!("a line has this name (lines[{j}]): branch names must be unique"),
                 );
             }
@@ -95,7 +96,9 @@ impl Case {
 
     /// Loads: their buses and powers.
     pub(super) fn check_loads(&self, v: &mut Validator) {
-        let bus_exists = |name: &str| self.bus_index(name).is_some();
+        let buses: std::collections::HashSet<&str> =
+            self.buses.iter().map(|b| b.name.as_str()).collect();
+        let bus_exists = |name: &str| buses.contains(name);
         for (k, l) in self.loads.iter().enumerate() {
             let p = format!("loads[{k}]");
             v.bus_ref(&format!("{p}.bus"), &l.bus, bus_exists(&l.bus));

@@ -52,14 +52,21 @@ impl Case {
             "operating_points",
             self.operating_points.iter().map(|o| o.name.as_str()),
         );
+        // Machine buses by name (lookups in maps: a real network has thousands).
+        let bus_of: std::collections::HashMap<&str, &str> = self
+            .machines
+            .iter()
+            .map(|m| (m.name.as_str(), m.bus.as_str()))
+            .collect();
         for (k, op) in self.operating_points.iter().enumerate() {
             let p = format!("operating_points[{k}]");
+            let mut given = std::collections::HashSet::new();
             for (j, s) in op.machines.iter().enumerate() {
                 let q = format!("{p}.machines[{j}]");
-                if self.machine_index(&s.machine).is_none() {
+                if !bus_of.contains_key(s.machine.as_str()) {
                     v.push(&format!("{q}.machine"), &s.machine, "no such machine");
                 }
-                if op.machines[..j].iter().any(|o| o.machine == s.machine) {
+                if !given.insert(s.machine.as_str()) {
                     v.push(&format!("{q}.machine"), &s.machine, "given twice");
                 }
                 v.finite(&format!("{q}.p_m_pu"), s.p_m_pu);
@@ -69,13 +76,17 @@ impl Case {
                 }
             }
             // Machines sharing a bus hold one voltage.
+            // The earlier set points on each bus.
+            let mut on_bus: std::collections::HashMap<&str, Vec<&crate::case::MachineSetpoint>> =
+                std::collections::HashMap::new();
             for (j, s) in op.machines.iter().enumerate() {
-                let Some(bus) = self.machine(&s.machine).map(|m| &m.bus) else {
+                let Some(&bus) = bus_of.get(s.machine.as_str()) else {
                     continue;
                 };
-                if let Some(o) = op.machines[..j].iter().find(|o| {
-                    self.machine(&o.machine).is_some_and(|m| &m.bus == bus) && o.v_t_pu != s.v_t_pu
-                }) {
+                let earlier = on_bus.entry(bus).or_default();
+                let clash = earlier.iter().find(|o| o.v_t_pu != s.v_t_pu).copied();
+                earlier.push(s);
+                if let Some(o) = clash {
                     v.push(
                         &format!("{p}.machines[{j}].v_t_pu"),
                         num(s.v_t_pu),
@@ -87,7 +98,7 @@ impl Case {
                 }
             }
             for m in &self.machines {
-                if op.setpoint(&m.name).is_none() {
+                if !given.contains(m.name.as_str()) {
                     v.push(
                         &format!("{p}.machines"),
                         &op.name,
