@@ -460,8 +460,9 @@ pub const DC_START_MIN_NODES: usize = 1000;
 /// The angles of the DC load flow over the active nodes, the start from which a large
 /// system's Newton iteration converges: each branch carries `b (theta_from - theta_to -
 /// phi)` with `b = 1 / (x |t|)` (its series reactance and tap ratio, phase shift `phi`
-/// = arg `t`, as MATPOWER's DC model), the buses inject what they are specified to, the
-/// slack sits at `slack_angle`. `None` when its matrix is singular.
+/// = arg `t`, as MATPOWER's DC model), the buses inject what they are specified to less
+/// their shunts' conductance (constant-impedance loads at 1 p.u.), the slack sits at
+/// `slack_angle`. `None` when its matrix is singular.
 fn dc_angles(net: &Network, p: &Problem<'_>, slack_angle: f64) -> Option<Vec<f64>> {
     let na = p.active.len();
     let mut local = vec![usize::MAX; p.nodes.len()];
@@ -482,6 +483,13 @@ fn dc_angles(net: &Network, p: &Problem<'_>, slack_angle: f64) -> Option<Vec<f64
             BusSpec::Slack { .. } => 0.0,
         })
         .collect();
+    // Shunt admittances (constant-impedance loads among them) draw their conductance at
+    // about 1 p.u.
+    for (k, y) in net.shunts().iter().enumerate() {
+        if local[k] != usize::MAX && unknown[local[k]] != usize::MAX {
+            rhs[unknown[local[k]]] -= y.re;
+        }
+    }
     let mut terms: Vec<(usize, usize, f64)> = (0..n).map(|u| (u, u, 0.0)).collect();
     for br in net.branches() {
         let (f, t) = (local[br.from], local[br.to]);

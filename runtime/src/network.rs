@@ -798,6 +798,12 @@ impl Network {
         &self.branches
     }
 
+    /// The shunt admittance at each node: bus shunts, constant-impedance loads, fault
+    /// impedances (branch charging is in [`Branch`]).
+    pub fn shunts(&self) -> &[Complex64] {
+        &self.shunts
+    }
+
     /// Index of the node named `name`.
     pub fn node_index(&self, name: &str) -> Option<usize> {
         self.nodes.iter().position(|n| n.name == name)

@@ -204,7 +204,10 @@ fn activsg10k_load_flow_matches_the_stored_solution_with_q_limits() {
     let case = &imp.case;
     assert_eq!(case.buses.len(), 10000);
     assert_eq!(case.machines.len(), 1937);
-    assert!(case.transformers.iter().any(|t| t.r_pu < 0.0), "negative winding resistance");
+    assert!(
+        case.transformers.iter().any(|t| t.r_pu < 0.0),
+        "negative winding resistance"
+    );
     assert!(case.transformers.iter().any(|t| t.phase_shift_deg != 0.0));
     let op = case.operating_point("base").unwrap();
     let lf = solve_case(case, op, &Stage::Intact, &Options::default()).unwrap();
