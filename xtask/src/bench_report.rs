@@ -497,26 +497,51 @@ pub fn control_and_scale_rows(m: &Measured, wp: Option<&[WpRow]>) -> String {
         verdict_max(e_grid, 1.5, "", 2),
         None,
     );
-    let a2k = ok(&m.activsg2000);
-    let a2k_s = a2k.as_ref().and_then(|v| num(v, "median_s"));
-    row(
-        &["activsg2000"],
-        "ACTIVSg2000 (2,000 buses; 432 machines, stated classical dynamics), a 5 s bus fault ≤ 0.3 s, whole `dfl simulate` process",
-        match &a2k {
-            Some(v) => format!(
-                "{} s (median of {}; {} steps; `case.toml`: `dfl case import runtime/cases/activsg2000/case_ACTIVSg2000.m --default-dynamics classical`)",
-                opt(a2k_s, 3),
-                v["runs"],
-                v["steps"]
+    for (key, r, name, limit_s) in [
+        (
+            "activsg2000",
+            &m.activsg2000,
+            "ACTIVSg2000 (2,000 buses; 432 machines",
+            0.3,
+        ),
+        (
+            "activsg10k",
+            &m.activsg10k,
+            "ACTIVSg10k (10,000 buses; 1,937 machines",
+            3.0,
+        ),
+    ] {
+        let v = ok(r);
+        let secs = v.as_ref().and_then(|v| num(v, "median_s"));
+        let rss = mb(v.as_ref().and_then(|v| num(v, "peak_rss_kb")));
+        let file = REAL_NETWORKS
+            .iter()
+            .find(|x| x.0 == key)
+            .map_or("", |x| x.1);
+        row(
+            &[key],
+            &format!(
+                "{name}, stated classical dynamics), a 5 s bus fault ≤ {limit_s} s and ≤ 500 MB, whole `dfl simulate` process"
             ),
-            None => match &m.activsg2000 {
-                Err(e) => format!("not run: {e}"),
-                Ok(_) => "not run".into(),
+            match (&v, r) {
+                (Some(v), _) => format!(
+                    "{} s, {} MB (median of {}; {} steps; `case.toml`: `dfl case import runtime/cases/{file} --default-dynamics classical`)",
+                    opt(secs, 3),
+                    opt(rss, 1),
+                    v["runs"],
+                    v["steps"]
+                ),
+                (None, Err(e)) => format!("not run: {e}"),
+                (None, Ok(_)) => "not run".into(),
             },
-        },
-        verdict_max(a2k_s, 0.3, "s", 3),
-        None,
-    );
+            format!(
+                "{}; {}",
+                verdict_max(secs, limit_s, "s", 3),
+                verdict_max(rss, 500.0, "MB", 1)
+            ),
+            None,
+        );
+    }
     s
 }
 
@@ -643,6 +668,8 @@ pub struct Measured {
     /// ACTIVSg2000 with the stated classical dynamics, a 5 s bus fault: the whole `dfl
     /// simulate` process ([`real_network`]).
     pub activsg2000: Result<Value, String>,
+    /// The same on ACTIVSg10k.
+    pub activsg10k: Result<Value, String>,
     pub compare: Result<(Value, Value), String>,
     /// The full IEEE 14 against ANDES (`bench-compare --peer andes --system ieee14-full`).
     pub andes_full: Result<FullComparison, String>,
@@ -895,12 +922,19 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         "andes_full",
         bench_andes::full_command(o.andes_dfl_runs, o.andes_repeat),
     );
-    commands.insert("activsg2000", format!("dfl {}", ACTIVSG2000_ARGS.join(" ")));
-    let activsg2000 = if selected("real") {
-        real_network(&dfl, root).map_err(|e| format!("{e:#}"))
-    } else {
-        Err(skipped())
+    let mut real = |key: &'static str| -> Result<Value, String> {
+        let (_, file, bus) = REAL_NETWORKS
+            .iter()
+            .find(|r| r.0 == key)
+            .expect("a real network of the page");
+        commands.insert(key, format!("dfl {}", real_network_args(bus).join(" ")));
+        if !selected("real") {
+            return Err(skipped());
+        }
+        real_network(&dfl, root, file, bus).map_err(|e| format!("{e:#}"))
     };
+    let activsg2000 = real("activsg2000");
+    let activsg10k = real("activsg10k");
     let andes_full = if !selected("andes") {
         Err(skipped())
     } else if !bench_andes::venv_python(root).exists() {
@@ -938,6 +972,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         scaling_grid,
         scaling_random,
         activsg2000,
+        activsg10k,
         compare,
         andes_full,
         commands,
@@ -948,14 +983,14 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     })
 }
 
-/// The ACTIVSg2000 run of the page: `case.toml` is the import of
-/// `runtime/cases/activsg2000/case_ACTIVSg2000.m --default-dynamics classical`.
-const ACTIVSG2000_ARGS: [&str; 10] = [
+/// The real-network runs of the page: `case.toml` is the import of the system's file
+/// with `--default-dynamics classical`, in a temporary directory.
+const REAL_NETWORK_ARGS: [&str; 10] = [
     "simulate",
     "--case",
     "case.toml",
     "--fault-bus",
-    "1001",
+    "BUS",
     "--t1",
     "0.2",
     "--tend",
@@ -963,44 +998,91 @@ const ACTIVSG2000_ARGS: [&str; 10] = [
     "--json",
 ];
 
-/// ACTIVSg2000 as a user runs it: imported with the stated classical dynamics into a
+/// The real networks of the page: key, file under `runtime/cases/`, faulted bus.
+pub const REAL_NETWORKS: [(&str, &str, &str); 2] = [
+    ("activsg2000", "activsg2000/case_ACTIVSg2000.m", "1001"),
+    ("activsg10k", "activsg10k/case_ACTIVSg10k.m", "10001"),
+];
+
+/// The command of a real-network run, as the page shows it.
+fn real_network_args(bus: &str) -> Vec<String> {
+    REAL_NETWORK_ARGS
+        .iter()
+        .map(|a| if *a == "BUS" { bus } else { a }.to_string())
+        .collect()
+}
+
+/// Run `dfl args` in `dir`: wall time (s, spawn to exit), peak resident set (KiB, the
+/// child's own `wait4` rusage) and stdout.
+fn timed_process(dfl: &Path, dir: &Path, args: &[String]) -> Result<(f64, Option<f64>, Vec<u8>)> {
+    use std::io::Read;
+    let t0 = std::time::Instant::now();
+    let mut child = Command::new(dfl)
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()?;
+    let mut out = Vec::new();
+    let mut err = Vec::new();
+    if let Some(mut o) = child.stdout.take() {
+        o.read_to_end(&mut out)?;
+    }
+    if let Some(mut e) = child.stderr.take() {
+        e.read_to_end(&mut err)?;
+    }
+    let pid = child.id() as libc::pid_t;
+    let mut status = 0;
+    // SAFETY: wait4 writes only the status and the rusage it is given; the child is
+    // reaped here, and `child` is not waited on afterwards.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    let rc = unsafe { libc::wait4(pid, &mut status, 0, &mut ru) };
+    let wall = t0.elapsed().as_secs_f64();
+    anyhow::ensure!(rc == pid, "waiting for dfl failed");
+    anyhow::ensure!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "dfl {} failed: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&err)
+    );
+    let rss = (ru.ru_maxrss > 0).then_some(ru.ru_maxrss as f64);
+    Ok((wall, rss, out))
+}
+
+/// A real network as a user runs it: imported with the stated classical dynamics into a
 /// temporary directory, then the whole `dfl simulate` process of a 5 s bus fault timed
 /// (spawn to exit, reading the case and the load flows included) after one warm-up run:
-/// `{median_s, runs, steps, buses, machines}`.
-fn real_network(dfl: &Path, root: &Path) -> Result<Value> {
-    let dir = std::env::temp_dir().join(format!("dfl-bench-activsg2000-{}", std::process::id()));
+/// `{median_s, runs, steps, machines, peak_rss_kb}`.
+fn real_network(dfl: &Path, root: &Path, file: &str, bus: &str) -> Result<Value> {
+    let dir = std::env::temp_dir().join(format!("dfl-bench-real-{}-{}", bus, std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let case = dir.join("case.toml");
     let o = Command::new(dfl)
         .arg("case")
         .arg("import")
-        .arg(root.join("runtime/cases/activsg2000/case_ACTIVSg2000.m"))
+        .arg(root.join("runtime/cases").join(file))
         .args(["--default-dynamics", "classical", "--out"])
         .arg(&case)
         .output()?;
     anyhow::ensure!(
         o.status.success(),
-        "dfl case import of ACTIVSg2000 failed: {}",
+        "dfl case import of {file} failed: {}",
         String::from_utf8_lossy(&o.stderr)
     );
+    let args = real_network_args(bus);
     let mut times = Vec::new();
+    let mut rss = None;
     let mut last = Value::Null;
     for k in 0..4 {
-        let t0 = std::time::Instant::now();
-        let out = Command::new(dfl)
-            .args(ACTIVSG2000_ARGS)
-            .current_dir(&dir)
-            .output()?;
-        let wall = t0.elapsed().as_secs_f64();
-        anyhow::ensure!(
-            out.status.success(),
-            "dfl simulate on ACTIVSg2000 failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let (wall, r, out) = timed_process(dfl, &dir, &args)?;
         if k > 0 {
             times.push(wall);
         }
-        last = serde_json::from_slice(&out.stdout)?;
+        rss = match (rss, r) {
+            (Some(a), Some(b)) => Some(f64::max(a, b)),
+            (a, b) => a.or(b),
+        };
+        last = serde_json::from_slice(&out)?;
     }
     let _ = std::fs::remove_dir_all(&dir);
     times.sort_by(f64::total_cmp);
@@ -1009,6 +1091,7 @@ fn real_network(dfl: &Path, root: &Path) -> Result<Value> {
         "runs": times.len(),
         "steps": last["steps"],
         "machines": last["delta0_deg"].as_array().map_or(0, Vec::len),
+        "peak_rss_kb": rss,
     }))
 }
 
@@ -1642,6 +1725,7 @@ mod tests {
             scaling_grid: run(1.0, 80_000.0),
             scaling_random: run(4.0, 300_000.0),
             activsg2000: Err("not run".into()),
+            activsg10k: Err("not run".into()),
             compare: Err("skipped".into()),
             andes_full: Err("skipped".into()),
             commands: BTreeMap::new(),
@@ -1687,6 +1771,7 @@ mod tests {
             scaling_grid: skipped(),
             scaling_random: skipped(),
             activsg2000: Err("not run".into()),
+            activsg10k: Err("not run".into()),
             ..m
         };
         let t = control_and_scale_rows(&m, None);
@@ -1725,6 +1810,7 @@ mod tests {
             scaling_grid: skipped(),
             scaling_random: skipped(),
             activsg2000: Err("not run".into()),
+            activsg10k: Err("not run".into()),
             compare: Err("skipped".into()),
             andes_full: Err("skipped".into()),
             commands: BTreeMap::new(),
@@ -1802,6 +1888,7 @@ mod tests {
             scaling_grid: skipped(),
             scaling_random: skipped(),
             activsg2000: Err("not run".into()),
+            activsg10k: Err("not run".into()),
             compare: Ok((dfl, cmp)),
             andes_full: Err("not run: no ANDES venv".into()),
             commands: BTreeMap::new(),
@@ -1872,6 +1959,7 @@ mod tests {
             scaling_grid: skipped(),
             scaling_random: skipped(),
             activsg2000: Err("not run".into()),
+            activsg10k: Err("not run".into()),
             compare: Err("not run (--only andes)".into()),
             andes_full: Err("not run (--only andes)".into()),
             commands: BTreeMap::new(),
