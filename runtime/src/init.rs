@@ -212,24 +212,26 @@ pub fn equilibrium_with(
     // Constant-power loads as admittances at the solved voltage, machine data on the
     // system base, the slack machine's P_m solved (loadflow::transient_case).
     if loadflow::needs_transient_conversion(case) {
-        let converted = loadflow::transient_case_with(case, &op.name, opts)?;
-        return equilibrium_of_transient_case(&converted, op, stage, opts, reduce);
+        let (converted, lf) = loadflow::transient_case_and_flow(case, &op.name, opts)?;
+        return equilibrium_of_transient_case(&converted, op, stage, opts, reduce, lf.as_ref());
     }
-    equilibrium_of_transient_case(case, op, stage, opts, reduce)
+    equilibrium_of_transient_case(case, op, stage, opts, reduce, None)
 }
 
 /// [`equilibrium_with`] of a case that is already the transient simulation's
 /// ([`loadflow::transient_case_with`] of the same operating point): no second
-/// conversion, so one load flow less.
+/// conversion, so one load flow less; its load flow started from `warm` (a load flow of
+/// the same operating point, [`loadflow::solve_case_from`]) when given.
 pub fn equilibrium_of_transient_case(
     case: &Case,
     op: &OperatingPoint,
     stage: &Stage,
     opts: &Options,
     reduce: bool,
+    warm: Option<&loadflow::CaseLoadFlow>,
 ) -> Result<Equilibrium, InitError> {
     case.require_dynamics()?;
-    let load_flow = loadflow::solve_case(case, op, stage, opts)?;
+    let load_flow = loadflow::solve_case_from(case, op, stage, opts, warm)?;
     let machines: Vec<MachineInit> = case
         .machines
         .iter()

@@ -826,6 +826,22 @@ pub fn solve_case(
     stage: &Stage,
     opts: &Options,
 ) -> Result<CaseLoadFlow, LoadFlowError> {
+    solve_case_from(case, op, stage, opts, None)
+}
+
+/// [`solve_case`] started from `warm`, a load flow of the same case and operating point
+/// (another stage, or the case before its loads became admittances): its bus voltages
+/// and the reactive limits its machines ended on. A large system's equilibria after the
+/// first then take a round or two, not a solve from the flat start (a system below
+/// [`DC_START_MIN_NODES`] nodes ignores `warm`: its results stay those of the flat
+/// start, to the bit).
+pub fn solve_case_from(
+    case: &Case,
+    op: &OperatingPoint,
+    stage: &Stage,
+    opts: &Options,
+    warm: Option<&CaseLoadFlow>,
+) -> Result<CaseLoadFlow, LoadFlowError> {
     let network = Network::new(case, stage)?;
     let n_nodes = network.nodes().len();
     let mut load_s = vec![Complex64::new(0.0, 0.0); n_nodes];
@@ -941,7 +957,35 @@ pub fn solve_case(
             _ => f64::NAN,
         })
         .collect();
-    let (solution, ended) = q_limits::solve_limited(&network, &specs, &bus_limits, opts)?;
+    // Only a large system takes the warm start (where a flat or DC start costs rounds of
+    // Newton steps); a smaller one solves from its flat start, the same to the bit.
+    let warm = warm.filter(|_| network.nodes().len() >= DC_START_MIN_NODES);
+    let (start, initial) = match warm {
+        None => (None, None),
+        Some(w) => {
+            let nodes = network.nodes();
+            let mut v = vec![Complex64::new(0.0, 0.0); nodes.len()];
+            for (k, n) in w.network.nodes().iter().enumerate() {
+                if let Some(j) = network.node_index(&n.name)
+                    && !nodes[j].grounded
+                {
+                    v[j] = w.solution.voltages[k];
+                }
+            }
+            let limited: std::collections::HashMap<&str, q_limits::Limit> = w
+                .q_limited
+                .iter()
+                .map(|q| (q.bus.as_str(), q.limit))
+                .collect();
+            let initial = bus_limits
+                .iter()
+                .map(|b| limited.get(nodes[b.node].name.as_str()).copied())
+                .collect();
+            (Some(v), Some(initial))
+        }
+    };
+    let (solution, ended) =
+        q_limits::solve_limited_from(&network, &specs, &bus_limits, opts, start, initial)?;
     let mut limit_of: Vec<Option<q_limits::Limit>> = vec![None; n_nodes];
     for (b, l) in bus_limits.iter().zip(&ended) {
         limit_of[b.node] = *l;
@@ -1081,8 +1125,19 @@ pub fn transient_case_with(
     op_name: &str,
     opts: &Options,
 ) -> Result<Case, LoadFlowError> {
+    transient_case_and_flow(case, op_name, opts).map(|(c, _)| c)
+}
+
+/// [`transient_case_with`] and the load flow it was made from (`None` where the case
+/// needs no conversion), the warm start of the transient case's own load flows
+/// ([`solve_case_from`]).
+pub fn transient_case_and_flow(
+    case: &Case,
+    op_name: &str,
+    opts: &Options,
+) -> Result<(Case, Option<CaseLoadFlow>), LoadFlowError> {
     if !needs_transient_conversion(case) {
-        return Ok(case.clone());
+        return Ok((case.clone(), None));
     }
     let mut out = case.on_system_base();
     let op = out.operating_point(op_name)?.clone();
@@ -1110,7 +1165,7 @@ pub fn transient_case_with(
             sp.p_m_pu = p;
         }
     }
-    Ok(out)
+    Ok((out, Some(lf)))
 }
 
 #[cfg(test)]

@@ -59,6 +59,20 @@ pub fn solve_limited(
     limits: &[BusLimits],
     opts: &Options,
 ) -> Result<(Solution, Vec<Option<Limit>>), LoadFlowError> {
+    solve_limited_from(net, specs, limits, opts, None, None)
+}
+
+/// [`solve_limited`] from the voltages `start` (indexed like [`Network::nodes`]) and
+/// the limits `initial` (per entry of `limits`) of a load flow of the same system: a
+/// warm start that a solution of the same data leaves in one round.
+pub fn solve_limited_from(
+    net: &Network,
+    specs: &[BusSpec],
+    limits: &[BusLimits],
+    opts: &Options,
+    start: Option<Vec<num_complex::Complex64>>,
+    initial: Option<Vec<Option<Limit>>>,
+) -> Result<(Solution, Vec<Option<Limit>>), LoadFlowError> {
     let mut specs = specs.to_vec();
     let pv: Vec<(f64, f64)> = limits
         .iter()
@@ -71,7 +85,18 @@ pub fn solve_limited(
         })
         .collect::<Result<_, _>>()?;
     let mut state: Vec<Option<Limit>> = vec![None; limits.len()];
-    let mut start: Option<Vec<num_complex::Complex64>> = None;
+    if let Some(init) = initial.filter(|i| i.len() == limits.len()) {
+        for (i, b) in limits.iter().enumerate() {
+            let (p, _) = pv[i];
+            state[i] = init[i];
+            match init[i] {
+                None => {}
+                Some(Limit::Max) => specs[b.node] = BusSpec::Pq { p, q: b.q_max },
+                Some(Limit::Min) => specs[b.node] = BusSpec::Pq { p, q: b.q_min },
+            }
+        }
+    }
+    let mut start = start;
     for _ in 0..MAX_ROUNDS {
         let sol = solve_from(net, &specs, opts, start.as_deref())?;
         let mut switched = false;

@@ -80,18 +80,24 @@ pub fn prepare_pre_fault(case: &Case, spec: &SimSpec) -> Result<PreFault> {
     };
     // Power loads as admittances at the solved voltage, machine data on the system
     // base, the slack machine's P_m solved; the study case comes back unchanged.
-    let case = crate::loadflow::transient_case_with(&case, &spec.op, &lf_opts).map_err(|e| {
-        Error::Init {
+    let (case, converted) = crate::loadflow::transient_case_and_flow(&case, &spec.op, &lf_opts)
+        .map_err(|e| Error::Init {
             context: format!("transient case of operating point {}", spec.op),
             source: e.into(),
-        }
-    })?;
-    let op = case.operating_point(&spec.op)?.clone();
-    let pre = init::equilibrium_of_transient_case(&case, &op, &Stage::Intact, &lf_opts, !unreduced)
-        .map_err(|source| Error::Init {
-            context: format!("pre-fault equilibrium of operating point {}", spec.op),
-            source,
         })?;
+    let op = case.operating_point(&spec.op)?.clone();
+    let pre = init::equilibrium_of_transient_case(
+        &case,
+        &op,
+        &Stage::Intact,
+        &lf_opts,
+        !unreduced,
+        converted.as_ref(),
+    )
+    .map_err(|source| Error::Init {
+        context: format!("pre-fault equilibrium of operating point {}", spec.op),
+        source,
+    })?;
     Ok(PreFault {
         case,
         pre,
@@ -131,18 +137,25 @@ pub fn prepare_on(shared: &PreFault, spec: &SimSpec) -> Result<Prepared> {
         });
     }
     let post_stage = sched.last().map_or(Stage::Intact, |s| s.stage.clone());
-    let post = init::equilibrium_of_transient_case(case, &op, &post_stage, lf_opts, !unreduced)
-        .map_err(|source| Error::Init {
-            context: if spec.law == Law::None {
-                format!("post-fault equilibrium, operating point {}", spec.op)
-            } else {
-                format!(
-                    "post-fault equilibrium (the laws' target), operating point {}",
-                    spec.op
-                )
-            },
-            source,
-        })?;
+    let post = init::equilibrium_of_transient_case(
+        case,
+        &op,
+        &post_stage,
+        lf_opts,
+        !unreduced,
+        Some(&shared.pre.load_flow),
+    )
+    .map_err(|source| Error::Init {
+        context: if spec.law == Law::None {
+            format!("post-fault equilibrium, operating point {}", spec.op)
+        } else {
+            format!(
+                "post-fault equilibrium (the laws' target), operating point {}",
+                spec.op
+            )
+        },
+        source,
+    })?;
     let mut stages = Vec::new();
     let mut nets = Vec::new();
     for s in sched {
