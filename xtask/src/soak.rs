@@ -50,12 +50,18 @@ const SHIPPED: &[&str] = &[
     "../../cases/ieee39",
 ];
 
-pub const FUZZ_TARGETS: [FuzzTarget; 4] = [
+pub const FUZZ_TARGETS: [FuzzTarget; 5] = [
     FuzzTarget {
         dir: "runtime/fuzz",
         name: "case_parse",
         seeds: &["seeds"],
         flags: &["-dict=case.dict"],
+    },
+    FuzzTarget {
+        dir: "runtime/fuzz",
+        name: "import_convert",
+        seeds: &["../cases/wscc9", "../cases/kundur", "../cases/ieee39", "../cases/ieee14"],
+        flags: &[],
     },
     FuzzTarget {
         dir: "runtime/import/fuzz",
