@@ -60,7 +60,12 @@ pub const FUZZ_TARGETS: [FuzzTarget; 5] = [
     FuzzTarget {
         dir: "runtime/fuzz",
         name: "import_convert",
-        seeds: &["../cases/wscc9", "../cases/kundur", "../cases/ieee39", "../cases/ieee14"],
+        seeds: &[
+            "../cases/wscc9",
+            "../cases/kundur",
+            "../cases/ieee39",
+            "../cases/ieee14",
+        ],
         flags: &[],
     },
     FuzzTarget {

@@ -6,7 +6,9 @@
 use super::{Cell, Outcome};
 use crate::case::Case;
 use crate::error::{Error, Result};
-use crate::scenario::{Prepared, SimSpec, prepare, simulate_prepared};
+use crate::scenario::{
+    PreFault, Prepared, SimSpec, prepare_on, prepare_pre_fault, simulate_prepared,
+};
 use indicatif::ProgressBar;
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
@@ -37,12 +39,23 @@ pub fn prep_key(s: &SimSpec) -> String {
 }
 
 type Shared = std::result::Result<Arc<Prepared>, Arc<Error>>;
+type SharedPreFault = std::result::Result<Arc<PreFault>, Arc<Error>>;
+
+/// The key of the pre-fault part of a preparation ([`PreFault`]): what it depends on
+/// besides the case (operating point, law, plant, network form), not the disturbance.
+fn pre_fault_key(s: &SimSpec) -> String {
+    format!("{}|{:?}|{:?}|{:?}", s.op, s.law, s.plant, s.network)
+}
 
 /// Preparations by [`prep_key`], at most `cap` of them; one preparation per key even
-/// when several workers ask at once (the others wait for it).
+/// when several workers ask at once (the others wait for it). The pre-fault part of
+/// each (transient case, pre-fault equilibrium) is computed once per operating point,
+/// law, plant and network form and shared by every fault prepared on it (the runs are
+/// the same to the bit: `tests/pre_fault.rs`).
 struct PrepCache {
     cap: usize,
     inner: Mutex<CacheInner>,
+    pre: Mutex<HashMap<String, Arc<OnceLock<SharedPreFault>>>>,
 }
 
 #[derive(Default)]
@@ -56,6 +69,7 @@ impl PrepCache {
         PrepCache {
             cap: cap.max(1),
             inner: Mutex::new(CacheInner::default()),
+            pre: Mutex::new(HashMap::new()),
         }
     }
 
@@ -83,8 +97,29 @@ impl PrepCache {
                 cell
             }
         };
-        cell.get_or_init(|| prepare(case, spec).map(Arc::new).map_err(Arc::new))
-            .clone()
+        cell.get_or_init(|| {
+            let pre = self.pre_fault(case, spec)?;
+            prepare_on(&pre, spec).map(Arc::new).map_err(Arc::new)
+        })
+        .clone()
+    }
+
+    /// The pre-fault part of `spec`'s preparation, computed once per key.
+    fn pre_fault(
+        &self,
+        case: &Case,
+        spec: &SimSpec,
+    ) -> std::result::Result<Arc<PreFault>, Arc<Error>> {
+        let cell = lock(&self.pre)
+            .entry(pre_fault_key(spec))
+            .or_insert_with(|| Arc::new(OnceLock::new()))
+            .clone();
+        cell.get_or_init(|| {
+            prepare_pre_fault(case, spec)
+                .map(Arc::new)
+                .map_err(Arc::new)
+        })
+        .clone()
     }
 }
 
