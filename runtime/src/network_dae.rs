@@ -43,7 +43,7 @@ use num_complex::Complex64;
 use crate::models::{Law, ModelKind};
 
 /// The network form a simulation uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, clap::ValueEnum)]
 pub enum NetworkForm {
     /// The Kron-reduced dense admittance between the machines' internal nodes.
     Reduced,

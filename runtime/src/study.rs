@@ -515,6 +515,17 @@ pub fn simulate_report(case: &Case, law: crate::models::Law, r: &scenario::SimRe
     v
 }
 
+/// The intact network's load flow of `case` at operating point `op` (machines without
+/// dynamic data as load-flow sources); a failure names the operating point.
+pub fn network_load_flow(case: &Case, op: &str) -> Result<crate::loadflow::CaseLoadFlow> {
+    crate::loadflow::report::network_load_flow(case, op, &Default::default()).map_err(|e| {
+        Error::Init {
+            context: format!("operating point {op}"),
+            source: e.into(),
+        }
+    })
+}
+
 /// Load flow and machine state of operating point `op` with the `plant` override (`None`:
 /// the case's per-machine models): the
 /// `dfl loadflow --json` object (`delta_deg`, `e_q_prime`, `e_f`, `p_e`, `q_e`, `v_t`,
@@ -531,11 +542,7 @@ pub fn loadflow_report(
     check_op(&case, op, name)?;
     if !case.machines_without_dynamics().is_empty() {
         // Machines without dynamic data are load-flow sources: the network's load flow.
-        let lf = crate::loadflow::report::network_load_flow(&case, op, &Default::default())
-            .map_err(|e| Error::Init {
-                context: format!("operating point {op}"),
-                source: e.into(),
-            })?;
+        let lf = network_load_flow(&case, op)?;
         return Ok(crate::loadflow::report::network_json(&case, &lf));
     }
     // The machines' steady states need no Kron reduction (dense, and the whole cost of a

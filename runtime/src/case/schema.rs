@@ -148,7 +148,7 @@ pub struct Load {
 
 /// Machine model (case files, the library and the `--plant` flag; descriptors and
 /// dispatch in [`crate::models`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum ModelKind {
     /// Constant `E'_q` behind `x'_d` (states `delta, omega_dev`).

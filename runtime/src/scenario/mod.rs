@@ -13,7 +13,7 @@ mod spec;
 mod stage_loop;
 
 pub use prepare::{
-    LawAngleReference, PreFault, Prepared, build_plant, build_plant_with_components,
+    LawAngleReference, PreFault, PreFaultKey, Prepared, build_plant, build_plant_with_components,
     build_unreduced_plant, coi_weights, initial_unreduced_vector, initial_vector,
     law_angle_reference, prepare, prepare_on, prepare_pre_fault,
 };

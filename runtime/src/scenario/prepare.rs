@@ -41,13 +41,22 @@ pub struct PreFault {
     controls: Vec<MachineControls>,
     form: NetworkForm,
     lf_opts: crate::loadflow::Options,
-    /// What it was prepared for: operating point, law, plant override, network form.
-    key: (String, Law, Option<crate::case::ModelKind>, NetworkForm),
+    /// What it was prepared for ([`PreFault::key_of`]).
+    key: PreFaultKey,
 }
 
+/// What a [`PreFault`] depends on besides the case: operating point, law, plant
+/// override, network form.
+pub type PreFaultKey = (String, Law, Option<crate::case::ModelKind>, NetworkForm);
+
 impl PreFault {
+    /// The key of `spec`'s pre-fault part: specs with equal keys share one.
+    pub fn key_of(spec: &SimSpec) -> PreFaultKey {
+        (spec.op.clone(), spec.law, spec.plant, spec.network)
+    }
+
     fn fits(&self, spec: &SimSpec) -> bool {
-        self.key == (spec.op.clone(), spec.law, spec.plant, spec.network)
+        self.key == Self::key_of(spec)
     }
 }
 
@@ -104,7 +113,7 @@ pub fn prepare_pre_fault(case: &Case, spec: &SimSpec) -> Result<PreFault> {
         controls,
         form,
         lf_opts,
-        key: (spec.op.clone(), spec.law, spec.plant, spec.network),
+        key: PreFault::key_of(spec),
     })
 }
 
@@ -361,6 +370,11 @@ pub fn build_plant_with_components(
 
 /// A component error with the machine named as in `case` (the plant numbers them).
 fn named_machine(case: &Case, e: crate::plant::PlantError) -> Error {
+    let name = |machine: usize| {
+        case.machines
+            .get(machine.wrapping_sub(1))
+            .map_or_else(|| machine.to_string(), |m| m.name.clone())
+    };
     match e {
         crate::plant::PlantError::Component {
             machine,
@@ -368,29 +382,19 @@ fn named_machine(case: &Case, e: crate::plant::PlantError) -> Error {
             role,
             component,
             reason,
-        } => {
-            let name = case
-                .machines
-                .get(machine.wrapping_sub(1))
-                .map_or_else(|| machine.to_string(), |m| m.name.clone());
-            Error::BadInput(format!(
-                "machine {name} ({model} model): {role} {component} {reason}"
-            ))
-        }
+        } => Error::BadInput(format!(
+            "machine {} ({model} model): {role} {component} {reason}",
+            name(machine)
+        )),
         crate::plant::PlantError::LawNeedsField {
             law,
             machine,
             model,
             reason,
-        } => {
-            let name = case
-                .machines
-                .get(machine.wrapping_sub(1))
-                .map_or_else(|| machine.to_string(), |m| m.name.clone());
-            Error::BadInput(format!(
-                "law {law} cannot control machine {name} ({model} model): {reason}"
-            ))
-        }
+        } => Error::BadInput(format!(
+            "law {law} cannot control machine {} ({model} model): {reason}",
+            name(machine)
+        )),
         e => e.into(),
     }
 }

@@ -9,16 +9,17 @@
 use super::{Contingency, Ranked, ScreenRow};
 use crate::error::{Error, IoError, Result};
 use crate::models::Law;
+use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// What is recorded in a journal.
+/// What is recorded in a journal, by contingency (and law).
 #[derive(Clone, Debug, Default)]
 pub struct Recorded {
-    pub ranked: Vec<Ranked>,
-    pub rows: Vec<ScreenRow>,
+    pub ranked: HashMap<Contingency, Ranked>,
+    pub rows: HashMap<(Contingency, Law), ScreenRow>,
 }
 
 /// The line naming a screen in its journal: everything its rows depend on (a resumed
@@ -91,15 +92,12 @@ impl Workers<'_> {
 
     /// The recorded ranking run of `c`.
     pub fn ranked(&self, c: &Contingency) -> Option<&Ranked> {
-        self.recorded?.ranked.iter().find(|r| &r.contingency == c)
+        self.recorded?.ranked.get(c)
     }
 
     /// The recorded CCT search of `c` under `law`.
     pub fn row(&self, c: &Contingency, law: Law) -> Option<&ScreenRow> {
-        self.recorded?
-            .rows
-            .iter()
-            .find(|r| &r.contingency == c && r.law == law)
+        self.recorded?.rows.get(&(c.clone(), law))
     }
 }
 
@@ -253,8 +251,12 @@ impl Journal {
                 .and_then(|r| r.ok())
                 .and_then(|r| parse(&r));
             match entry {
-                Some(Entry::Ranked(x)) => recorded.ranked.push(x),
-                Some(Entry::Row(x)) => recorded.rows.push(x),
+                Some(Entry::Ranked(x)) => {
+                    recorded.ranked.insert(x.contingency.clone(), x);
+                }
+                Some(Entry::Row(x)) => {
+                    recorded.rows.insert((x.contingency.clone(), x.law), x);
+                }
                 None if k + 1 == lines.len() => continue,
                 None => {
                     return Err(Error::bad_input(format!(

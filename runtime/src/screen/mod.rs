@@ -83,7 +83,7 @@ impl Default for ScreenOptions {
 }
 
 /// One contingency: the faulted bus and the branch opened at clearing (`None`: none).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Contingency {
     pub branch: Option<String>,
     pub end_bus: String,
@@ -340,7 +340,6 @@ pub fn screen(
     contingencies: &[Contingency],
     workers: Workers<'_>,
 ) -> Result<Vec<ScreenRow>> {
-    let (done, stream) = (workers.done, workers);
     let mut laws_run = vec![Law::None];
     for l in laws {
         if !laws_run.contains(l) {
@@ -356,16 +355,16 @@ pub fn screen(
         jobs.par_iter()
             .map(|&(k, law)| {
                 let c = &contingencies[k];
-                if let Some(r) = stream.row(c, law) {
-                    done();
+                if let Some(r) = workers.row(c, law) {
+                    (workers.done)();
                     return Ok(r.clone());
                 }
                 let pre = shared.iter().find(|(l, _)| *l == law).map(|(_, p)| p);
                 let r = screen_one(case, op, opts, c, law, pre)?;
-                if let Some(j) = stream.journal {
+                if let Some(j) = workers.journal {
                     j.row(&r)?;
                 }
-                done();
+                (workers.done)();
                 Ok(r)
             })
             .collect()

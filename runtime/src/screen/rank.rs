@@ -82,22 +82,21 @@ pub fn rank(
     workers: Workers<'_>,
 ) -> Result<Vec<Ranked>> {
     let pool = workers.pool()?;
-    let (done, stream) = (workers.done, workers);
     let shared = pre_fault_of(case, op, opts, contingencies, &[Law::None]);
     let shared = shared.first().map(|(_, p)| p);
     let rows: Vec<Result<Ranked>> = pool.install(|| {
         contingencies
             .par_iter()
             .map(|c| {
-                if let Some(r) = stream.ranked(c) {
-                    done();
+                if let Some(r) = workers.ranked(c) {
+                    (workers.done)();
                     return Ok(r.clone());
                 }
                 let r = rank_one(case, op, opts, c, t1_s, shared)?;
-                if let Some(j) = stream.journal {
+                if let Some(j) = workers.journal {
                     j.ranked(&r)?;
                 }
-                done();
+                (workers.done)();
                 Ok(r)
             })
             .collect()

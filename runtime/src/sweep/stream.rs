@@ -7,7 +7,7 @@ use super::{Cell, Outcome};
 use crate::case::Case;
 use crate::error::{Error, Result};
 use crate::scenario::{
-    PreFault, Prepared, SimSpec, prepare_on, prepare_pre_fault, simulate_prepared,
+    PreFault, PreFaultKey, Prepared, SimSpec, prepare_on, prepare_pre_fault, simulate_prepared,
 };
 use indicatif::ProgressBar;
 use std::collections::{BTreeMap, HashMap};
@@ -41,12 +41,6 @@ pub fn prep_key(s: &SimSpec) -> String {
 type Shared = std::result::Result<Arc<Prepared>, Arc<Error>>;
 type SharedPreFault = std::result::Result<Arc<PreFault>, Arc<Error>>;
 
-/// The key of the pre-fault part of a preparation ([`PreFault`]): what it depends on
-/// besides the case (operating point, law, plant, network form), not the disturbance.
-fn pre_fault_key(s: &SimSpec) -> String {
-    format!("{}|{:?}|{:?}|{:?}", s.op, s.law, s.plant, s.network)
-}
-
 /// Preparations by [`prep_key`], at most `cap` of them; one preparation per key even
 /// when several workers ask at once (the others wait for it). The pre-fault part of
 /// each (transient case, pre-fault equilibrium) is computed once per operating point,
@@ -55,7 +49,7 @@ fn pre_fault_key(s: &SimSpec) -> String {
 struct PrepCache {
     cap: usize,
     inner: Mutex<CacheInner>,
-    pre: Mutex<HashMap<String, Arc<OnceLock<SharedPreFault>>>>,
+    pre: Mutex<HashMap<PreFaultKey, Arc<OnceLock<SharedPreFault>>>>,
 }
 
 #[derive(Default)]
@@ -111,7 +105,7 @@ impl PrepCache {
         spec: &SimSpec,
     ) -> std::result::Result<Arc<PreFault>, Arc<Error>> {
         let cell = lock(&self.pre)
-            .entry(pre_fault_key(spec))
+            .entry(PreFault::key_of(spec))
             .or_insert_with(|| Arc::new(OnceLock::new()))
             .clone();
         cell.get_or_init(|| {

@@ -188,6 +188,23 @@ pub fn flag(f: Field) -> &'static str {
     }
 }
 
+/// The output of a resumable command: `--resume F` or `--out F` (the same file when
+/// both are given), `None` without either.
+pub fn out_or_resume(
+    out: &Option<std::path::PathBuf>,
+    resume: &Option<std::path::PathBuf>,
+) -> Result<Option<std::path::PathBuf>> {
+    match (out, resume) {
+        (Some(o), Some(r)) if o != r => Err(bad(format!(
+            "--resume {} with --out {}: give the same file (or only --resume)",
+            r.display(),
+            o.display()
+        ))),
+        (_, Some(r)) => Ok(Some(r.clone())),
+        (o, None) => Ok(o.clone()),
+    }
+}
+
 /// A bad-input error (exit code 2) with this message.
 pub fn bad(msg: impl Into<String>) -> Error {
     Error::bad_input(msg)

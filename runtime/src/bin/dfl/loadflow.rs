@@ -81,6 +81,6 @@ pub fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
     } else {
         println!("angles in the load flow's frame (the slack machine's bus at its given angle)");
     }
-    crate::network_loadflow::print_q_limits_of(&loaded, &op_name)?;
+    crate::network_loadflow::print_q_limited(&v["q_limited"]);
     Ok(0)
 }

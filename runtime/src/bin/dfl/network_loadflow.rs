@@ -4,20 +4,11 @@
 
 use dfl_runtime::case::Case;
 use dfl_runtime::error::Result;
-use dfl_runtime::loadflow::report::network_load_flow;
-use dfl_runtime::loadflow::{CaseLoadFlow, Options};
-
-fn solve(case: &Case, op: &str) -> Result<CaseLoadFlow> {
-    network_load_flow(case, op, &Options::default()).map_err(|e| dfl_runtime::error::Error::Init {
-        context: format!("operating point {op}"),
-        source: e.into(),
-    })
-}
 
 /// The network's load flow of `case` at `op`: a table of the machines and a summary of
 /// the buses (`--json`: [`dfl_runtime::study::loadflow_report`]).
 pub fn print_network_load_flow(case: &Case, op: &str) -> Result<i32> {
-    let lf = solve(case, op)?;
+    let lf = dfl_runtime::study::network_load_flow(case, op)?;
     let without = case.machines_without_dynamics().len();
     println!(
         "load flow, operating point {op} (network only: {without} of {} machines have no dynamic data): {} iterations, mismatch {:.1e}",
@@ -53,33 +44,32 @@ pub fn print_network_load_flow(case: &Case, op: &str) -> Result<i32> {
         lf.slack_power.re * s,
         lf.slack_power.im * s
     );
-    print_q_limited(&lf);
+    print_q_limited(&dfl_runtime::loadflow::report::q_limited_json(
+        &lf.q_limited,
+    ));
     Ok(0)
 }
 
-/// Print the machines on a reactive limit in the load flow of `case` at `op`.
-pub fn print_q_limits_of(case: &Case, op: &str) -> Result<()> {
-    print_q_limited(&solve(case, op)?);
-    Ok(())
-}
-
-fn print_q_limited(lf: &CaseLoadFlow) {
-    if lf.q_limited.is_empty() {
+/// Print the machines on a reactive limit, as the report's `q_limited` array
+/// ([`dfl_runtime::loadflow::report::q_limited_json`]) lists them.
+pub fn print_q_limited(q_limited: &serde_json::Value) {
+    let Some(rows) = q_limited.as_array().filter(|r| !r.is_empty()) else {
         return;
-    }
+    };
     println!(
         "{} machines on a reactive limit (their buses hold Q, not |V|; --no-q-limits to lift them):",
-        lf.q_limited.len()
+        rows.len()
     );
-    for q in &lf.q_limited {
+    let num = |q: &serde_json::Value, k: &str| q[k].as_f64().unwrap_or(f64::NAN);
+    for q in rows {
         println!(
             "  {} at bus {}: {} = {:.3} MVAr, |V| = {:.4} (set point {:.4})",
-            q.machine,
-            q.bus,
-            q.limit.name(),
-            q.q_mvar,
-            q.v_pu,
-            q.v_set_pu
+            q["machine"].as_str().unwrap_or_default(),
+            q["bus"].as_str().unwrap_or_default(),
+            q["limit"].as_str().unwrap_or_default(),
+            num(q, "q_mvar"),
+            num(q, "v_pu"),
+            num(q, "v_set_pu")
         );
     }
 }

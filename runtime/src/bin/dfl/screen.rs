@@ -185,17 +185,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         }
     };
     let threads = a.threads.unwrap_or(0);
-    let out = match (&a.out, &a.resume) {
-        (Some(o), Some(r)) if o != r => {
-            return Err(bad(format!(
-                "--resume {} with --out {}: give the same file (or only --resume)",
-                r.display(),
-                o.display()
-            )));
-        }
-        (_, Some(r)) => Some(r.clone()),
-        (o, None) => o.clone(),
-    };
+    let out = crate::args::out_or_resume(&a.out, &a.resume)?;
     let name =
         screen::journal::describe_screen(&case, &op, &laws, &opts, ranking.map(|(k, t)| (t, k)));
     let (journal, recorded) = match (&out, &a.resume) {

@@ -20,18 +20,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
-/// The output file: `--resume F` or `--out F` (the same when both are given).
+/// The output file: `--resume F` or `--out F` (the same when both are given), or
+/// `sweep.csv`.
 fn out_path(a: &SweepArgs) -> Result<PathBuf> {
-    match (&a.out, &a.resume) {
-        (Some(o), Some(r)) if o != r => Err(bad(format!(
-            "--resume {} with --out {}: give the same file (or only --resume)",
-            r.display(),
-            o.display()
-        ))),
-        (_, Some(r)) => Ok(r.clone()),
-        (Some(o), None) => Ok(o.clone()),
-        (None, None) => Ok(PathBuf::from("sweep.csv")),
-    }
+    Ok(
+        crate::args::out_or_resume(&a.out, &a.resume)?
+            .unwrap_or_else(|| PathBuf::from("sweep.csv")),
+    )
 }
 
 /// Scenario `i` at `p`, in words (for messages).
