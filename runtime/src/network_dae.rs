@@ -3,9 +3,10 @@
 //! internal nodes ([`crate::network::Network::reduce`]).
 //!
 //! Unknowns: the machine part of the plant's layout ([`crate::plant::Layout`] without a
-//! law: states, then the two-axis sources `ψ`), then `V_re`, `V_im` of every network
-//! node: the case buses in case order, then the fault nodes of the stages' line faults
-//! (a node of one stage is an unknown in every stage).
+//! law: states, the components' differential states, then the two-axis sources `ψ` and
+//! the components' algebraic unknowns), then `V_re`, `V_im` of every network node: the
+//! case buses in case order, then the fault nodes of the stages' line faults (a node of
+//! one stage is an unknown in every stage).
 //!
 //! Equations, per stage:
 //! - each machine `i` (in service) is its source `E_i = source_phasor(src_i, δ_i)` (seed
@@ -28,11 +29,21 @@
 //! to its neighbours and its machines) on one pattern, the union over the stages, so
 //! the integrator's sparse LU ([`dfl_numerics::SparsePattern`]) analyses it once per
 //! run. Runs with a control law are not supported in this form (the laws measure the
-//! current rates, which here would need the voltage rates); [`build`] says so.
+//! current rates, which here would need the voltage rates); the front door says so.
+//!
+//! Control components (exciters, governors, stabilizers) run as in the reduced plant
+//! ([`crate::plant::Plant::with_components`]): the same [`crate::control::Bank`], the
+//! same external signals (machine outputs and currents, here at the terminal voltage
+//! unknowns), with sparse derivative rows on each machine's own columns (its states,
+//! its `ψ`, its terminal voltage), the same limit events and the same rest.
 
+use crate::control::{ExtRows, External, PatternSink};
 use crate::models::with_model;
 use crate::network::Network;
-use crate::plant::{Layout, MachineParams, MachineSignals, RateForm, Terms};
+use crate::plant::controls::{Controls, Measure};
+use crate::plant::{
+    Layout, MachineControls, MachineParams, MachineSignals, N_EXTERNAL, PlantError, RateForm, Terms,
+};
 use dfl_generated::network;
 use dfl_model_api::{Buf, MachineModel};
 use dfl_numerics::SparsePattern;
@@ -202,15 +213,27 @@ impl UnreducedNetwork {
     }
 }
 
-/// The plant in the unreduced network form, without a control law.
+/// The plant in the unreduced network form, without a control law, with the machines'
+/// control components (exciters, governors, stabilizers) when they have any.
 pub struct UnreducedPlant {
     pub models: Vec<ModelKind>,
     pub omega_0: f64,
     pub machines: Vec<MachineParams>,
-    /// Field voltage of each machine (constant: no law).
+    /// Field voltage of each machine without an exciter (constant: no law), and the
+    /// operating point's of each with one.
     pub e_f: Vec<f64>,
-    /// The machine part of the unknowns (states, two-axis sources).
+    /// The machine and component part of the unknowns (states, two-axis sources,
+    /// component unknowns): the voltages follow.
     pub layout: Layout,
+    /// The control components ([`UnreducedPlant::with_components`]).
+    comp: Option<Box<Controls>>,
+    /// Outputs of the machines that components read (each from its first output row).
+    y_out: Vec<f64>,
+    /// Per machine with components: its outputs' derivatives, by its states then by
+    /// `[i_d, i_q]` (column-major, `N_OUTPUTS` rows), of the last Jacobian evaluation.
+    out_jac: Vec<Vec<f64>>,
+    /// Per machine: the derivatives of its currents of the last Jacobian evaluation.
+    nd: Vec<NetDerivs>,
     pub signals: Vec<MachineSignals>,
     net: UnreducedNetwork,
     stage: usize,
@@ -262,8 +285,71 @@ impl UnreducedPlant {
         machines: Vec<MachineParams>,
         e_f: Vec<f64>,
         net: UnreducedNetwork,
-    ) -> Result<Self, crate::plant::PlantError> {
-        let layout = Layout::new(&models, Law::None, &machines, RateForm::default())?;
+    ) -> Result<Self, PlantError> {
+        Self::with_components(models, omega_0, machines, e_f, net, Vec::new())
+    }
+
+    /// [`UnreducedPlant::new`] with control components on the machines, as
+    /// [`crate::plant::Plant::with_components`] takes them (one entry per machine, or
+    /// none): an exciter drives its machine's field voltage (`e_f` is then the operating
+    /// point's, its output at rest), a governor its mechanical power. Before a run the
+    /// components must rest at the operating point: [`UnreducedPlant::init_components`].
+    pub fn with_components(
+        models: Vec<ModelKind>,
+        omega_0: f64,
+        machines: Vec<MachineParams>,
+        e_f: Vec<f64>,
+        net: UnreducedNetwork,
+        components: Vec<MachineControls>,
+    ) -> Result<Self, PlantError> {
+        let n_m = machines.len();
+        if models.len() != n_m || e_f.len() != n_m || net.machine_nodes.len() != n_m {
+            return Err(PlantError::Shape(format!(
+                "{} machine models, {} machines, {} field voltages and {} terminal nodes: must be equal",
+                models.len(),
+                n_m,
+                e_f.len(),
+                net.machine_nodes.len()
+            )));
+        }
+        if !components.is_empty() && components.len() != n_m {
+            return Err(PlantError::Shape(format!(
+                "{} component sets for {} machines",
+                components.len(),
+                n_m
+            )));
+        }
+        let (layout, comp) = if components.iter().any(|c| !c.is_empty()) {
+            let (mut comp, roles) = Controls::new(&models, &components)?;
+            let (cd, ca) = (comp.bank.n_diff(), comp.bank.n_alg());
+            let mut layout = Layout::with_components(
+                &models,
+                Law::None,
+                &[],
+                &machines,
+                RateForm::default(),
+                cd,
+                ca,
+            )?;
+            let (mut next_diff, mut next_alg) = (layout.n_machine_states, layout.components_alg);
+            comp.bank.place(&mut next_diff, &mut next_alg);
+            debug_assert_eq!((next_diff, next_alg), (layout.n_diff, layout.n));
+            comp.wire(
+                &mut layout,
+                &roles,
+                &machines,
+                &components,
+                &e_f,
+                omega_0,
+                false,
+            )?;
+            (layout, Some(Box::new(comp)))
+        } else {
+            (
+                Layout::new(&models, Law::None, &machines, RateForm::default())?,
+                None,
+            )
+        };
         let v0 = layout.n;
         let n = v0 + 2 * net.n_nodes();
         let mut plant = UnreducedPlant {
@@ -272,7 +358,11 @@ impl UnreducedPlant {
             omega_0,
             machines,
             e_f,
+            y_out: vec![0.0; layout.n_outputs],
+            out_jac: Vec::new(),
+            nd: vec![NetDerivs::default(); n_m],
             layout,
+            comp,
             net,
             stage: 0,
             v0,
@@ -282,10 +372,39 @@ impl UnreducedPlant {
             fbuf: vec![0.0; n],
             mnet: Vec::new(),
         };
-        plant.mnet = vec![MachineNet::default(); plant.layout.n_machines];
+        plant.mnet = vec![MachineNet::default(); n_m];
+        plant.size_component_rows();
         plant.pattern = plant.build_pattern();
         plant.values = vec![0.0; plant.pattern.nnz()];
         Ok(plant)
+    }
+
+    /// The columns of each controlled machine's measurements (its states, its algebraic
+    /// source, its terminal voltage) and room for their derivatives.
+    fn size_component_rows(&mut self) {
+        let Some(comp) = self.comp.as_deref_mut() else {
+            return;
+        };
+        let n_m = self.layout.n_machines;
+        comp.ext_cols = vec![Vec::new(); n_m];
+        comp.ext_vals = vec![Vec::new(); N_EXTERNAL * n_m];
+        self.out_jac = vec![Vec::new(); n_m];
+        for (i, att) in comp.attached.iter().enumerate() {
+            if att.is_none() {
+                continue;
+            }
+            let m = &self.layout.machines[i];
+            let vt = self.v0 + 2 * self.net.machine_nodes[i];
+            let mut cols: Vec<usize> = (m.x0..m.x0 + m.nx).collect();
+            cols.extend(m.psi);
+            cols.extend([vt, vt + 1]);
+            for e in 0..N_EXTERNAL {
+                comp.ext_vals[N_EXTERNAL * i + e] = vec![0.0; cols.len()];
+            }
+            comp.ext_cols[i] = cols;
+            let ny = with_model!(m.model, M => M::N_OUTPUTS);
+            self.out_jac[i] = vec![0.0; ny * (m.nx + 2)];
+        }
     }
 
     /// Switch to stage `k` of the network.
@@ -340,6 +459,10 @@ impl UnreducedPlant {
                     e.push((r, c));
                 }
             }
+            // The dynamics read the exciter's and the governor's outputs.
+            for c in m.e_fd.iter().chain(&m.p_m) {
+                e.extend((m.x0..m.x0 + m.nx).map(|r| (r, *c)));
+            }
             // The terminal node's KCL rows: the injection y_i E_i.
             for r in vt {
                 e.push((r, d));
@@ -355,6 +478,10 @@ impl UnreducedPlant {
                     e.push((a, b));
                 }
             }
+        }
+        if let Some(comp) = self.comp.as_deref() {
+            comp.bank
+                .pattern_entries(|x| &comp.ext_cols[x / N_EXTERNAL][..], &mut e);
         }
         SparsePattern::from_entries(self.n, &e).expect("pattern entries are in range")
     }
@@ -434,14 +561,19 @@ impl UnreducedPlant {
         let xo = m.x0;
         let mut x = M::X::zeros();
         x.as_mut().copy_from_slice(&y[xo..xo + M::N_STATES]);
-        let p = M::params(&self.machines[i]);
-        let e_f = self.e_f[i];
+        let mut data = self.machines[i];
+        data.p_m = self.layout.p_m_at(i, data.p_m, y);
+        let p = M::params(&data);
+        let e_f = m.e_fd.map_or(self.e_f[i], |k| y[k]);
         let mut dx = M::X::zeros();
         M::rhs(&x, e_f, &mn.dq, &p, &mut dx);
         f[xo..xo + M::N_STATES].copy_from_slice(dx.as_ref());
         let mut out = M::Y::zeros();
         M::outputs(&x, &mn.dq, &p, &mut out);
         let o = out.as_ref();
+        if m.controlled {
+            self.y_out[m.y0..m.y0 + M::N_OUTPUTS].copy_from_slice(o);
+        }
         let sg = &mut self.signals[i];
         sg.i_d = mn.dq[0];
         sg.i_q = mn.dq[1];
@@ -453,6 +585,7 @@ impl UnreducedPlant {
         }
         let Some(jac) = jac else { return };
         let nd = self.net_derivs(i, &mn, y);
+        self.nd[i] = nd;
         let (dcol, src, vt) = self.machine_cols(i);
         let pat = &self.pattern;
         let mut add = |r: usize, c: usize, v: f64| {
@@ -483,17 +616,115 @@ impl UnreducedPlant {
             }
             chain(xo + r, [jn[r], jn[r + nx]], &mut add);
         }
-        if let (Some(ps), Some(k)) = (m.psi, m.source_output) {
+        if let (Some(k), true) = (m.e_fd, M::HAS_FIELD) {
+            for (r, &v) in ju.as_ref().iter().enumerate() {
+                add(xo + r, k, v);
+            }
+        }
+        if let Some(k) = m.p_m {
+            // Affine in P_m (as in the reduced plant): the difference of the right-hand
+            // sides one unit apart is the exact column, times S_machine / S_system.
+            let mut data1 = data;
+            data1.p_m += 1.0;
+            let mut dx1 = M::X::zeros();
+            M::rhs(&x, e_f, &mn.dq, &M::params(&data1), &mut dx1);
+            for (r, (&a, &b)) in dx1.as_ref().iter().zip(dx.as_ref()).enumerate() {
+                add(xo + r, k, (a - b) * m.mva_ratio);
+            }
+        }
+        if m.psi.is_some() || m.controlled {
             let ny = M::N_OUTPUTS;
             let mut yx = M::DyDx::zeros();
             let mut yn = M::DyDnet::zeros();
             M::outputs_jacobian(&x, &mn.dq, &p, &mut yx, &mut yn);
             let (yx, yn) = (yx.as_ref(), yn.as_ref());
-            add(ps, ps, 1.0);
-            for c in 0..nx {
-                add(ps, xo + c, -yx[k + ny * c]);
+            if let (Some(ps), Some(k)) = (m.psi, m.source_output) {
+                add(ps, ps, 1.0);
+                for c in 0..nx {
+                    add(ps, xo + c, -yx[k + ny * c]);
+                }
+                chain(ps, [-yn[k], -yn[k + ny]], &mut add);
             }
-            chain(ps, [-yn[k], -yn[k + ny]], &mut add);
+            if m.controlled {
+                let oj = &mut self.out_jac[i];
+                oj[..ny * nx].copy_from_slice(yx);
+                oj[ny * nx..].copy_from_slice(yn);
+            }
+        }
+    }
+
+    /// The external signals of every controlled machine (and with `jac` their sparse
+    /// derivative rows, on each machine's columns [`Controls::ext_cols`]) from this
+    /// evaluation's outputs, currents and (with `jac`) their derivatives.
+    fn external(&mut self, y: &[f64], jac: bool) {
+        let Some(comp) = self.comp.as_deref_mut() else {
+            return;
+        };
+        for (i, att) in comp.attached.iter().enumerate() {
+            let Some(att) = att else { continue };
+            let m = &self.layout.machines[i];
+            let (nx, y0) = (m.nx, m.y0);
+            let dq = self.mnet[i].dq;
+            let ny = if jac {
+                self.out_jac[i].len() / (nx + 2)
+            } else {
+                0
+            };
+            // Column positions in ext_cols[i]: states, then psi, then the voltage.
+            let (pv, psi_pos) = (nx + usize::from(m.psi.is_some()), m.psi.map(|_| nx));
+            let nd = &self.nd[i];
+            let src = m.source.map(|s| s.terms());
+            let cols = &comp.ext_cols[i];
+            let pos = |k: usize| -> usize {
+                if (m.x0..m.x0 + nx).contains(&k) {
+                    k - m.x0
+                } else {
+                    debug_assert_eq!(Some(k), m.psi);
+                    psi_pos.expect("a source term is a state or the algebraic source")
+                }
+            };
+            for (e, ms) in att.measures.iter().enumerate() {
+                let row = N_EXTERNAL * i + e;
+                comp.ext[row] = match *ms {
+                    Measure::Output(k, sc) => sc * self.y_out[y0 + k],
+                    Measure::Current(c, sc) => sc * dq[c],
+                    Measure::Speed(sc) => sc * y[m.omega],
+                    Measure::Missing => f64::NAN,
+                };
+                if !jac {
+                    continue;
+                }
+                let vals = &mut comp.ext_vals[row];
+                vals.fill(0.0);
+                // d(signal) = w . d[i_d, i_q] (+ the state part of an output).
+                let w = match *ms {
+                    Measure::Output(k, sc) => {
+                        let oj = &self.out_jac[i];
+                        for c in 0..nx {
+                            vals[c] += sc * oj[k + ny * c];
+                        }
+                        [sc * oj[ny * nx + k], sc * oj[ny * nx + ny + k]]
+                    }
+                    Measure::Current(0, sc) => [sc, 0.0],
+                    Measure::Current(_, sc) => [0.0, sc],
+                    Measure::Speed(sc) => {
+                        vals[m.omega - m.x0] += sc;
+                        [0.0, 0.0]
+                    }
+                    Measure::Missing => [0.0, 0.0],
+                };
+                if w == [0.0, 0.0] {
+                    continue;
+                }
+                vals[m.delta - m.x0] += w[0] * nd.delta[0] + w[1] * nd.delta[1];
+                for c in 0..2 {
+                    for (k, a) in src[c].iter() {
+                        vals[pos(k)] += a * (w[0] * nd.src[c][0] + w[1] * nd.src[c][1]);
+                    }
+                    vals[pv + c] += w[0] * nd.v[c][0] + w[1] * nd.v[c][1];
+                }
+                debug_assert_eq!(vals.len(), cols.len());
+            }
         }
     }
 
@@ -502,6 +733,48 @@ impl UnreducedPlant {
         for i in 0..self.layout.n_machines {
             with_model!(self.models[i], M => self.machine_block::<M>(i, y, f, jac.as_deref_mut()));
         }
+        self.network_rows(y, f, jac.as_deref_mut());
+        if self.comp.is_some() {
+            self.external(y, jac.is_some());
+            let Some(comp) = self.comp.as_deref_mut() else {
+                return;
+            };
+            let Controls {
+                bank,
+                ext,
+                ext_cols,
+                ext_vals,
+                ..
+            } = comp;
+            match jac {
+                Some(values) => {
+                    let ext = External {
+                        values: ext,
+                        rows: Some(ExtRows::Sparse {
+                            cols: ext_cols,
+                            group: N_EXTERNAL,
+                            vals: ext_vals,
+                        }),
+                    };
+                    let mut sink = PatternSink {
+                        pattern: &self.pattern,
+                        values,
+                    };
+                    bank.residual_jacobian(y, &ext, f, &mut sink);
+                }
+                None => {
+                    let ext = External {
+                        values: ext,
+                        rows: None,
+                    };
+                    bank.residual(y, &ext, f);
+                }
+            }
+        }
+    }
+
+    /// The node rows: fixed voltages, or Kirchhoff's current law.
+    fn network_rows(&mut self, y: &[f64], f: &mut [f64], jac: Option<&mut [f64]>) {
         let st = &self.net.stages[self.stage];
         let v0 = self.v0;
         // Node rows: fixed voltages, or KCL.
@@ -586,6 +859,70 @@ impl UnreducedPlant {
     pub fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
         self.eval(y, f, None);
     }
+
+    /// Whether the plant carries control components.
+    pub fn has_components(&self) -> bool {
+        self.comp.is_some()
+    }
+
+    /// The component instances (all machines), e.g. to read their limit modes.
+    pub fn components(&self) -> &[crate::control::Instance] {
+        self.comp.as_deref().map_or(&[], |c| &c.bank.instances[..])
+    }
+
+    /// Put every component at rest at the operating point `y` (machine states, their
+    /// algebraic sources and at least the machines' terminal voltages of an equilibrium
+    /// at the machines' operating `E_f` and `P_m`), as
+    /// [`crate::plant::Plant::init_components`] does: writes their unknowns into `y`
+    /// (kept for [`UnreducedPlant::component_rest`]) and sets the setpoints.
+    pub fn init_components(&mut self, y: &mut [f64]) -> Result<(), PlantError> {
+        if self.comp.is_none() {
+            return Ok(());
+        }
+        for (i, m) in self.layout.machines.iter().enumerate() {
+            if let Some(k) = m.e_fd {
+                y[k] = self.e_f[i];
+            }
+            if let Some(k) = m.p_m {
+                y[k] = self.machines[i].p_m / m.mva_ratio;
+            }
+        }
+        let mut f = std::mem::take(&mut self.fbuf);
+        self.eval(y, &mut f, None);
+        self.fbuf = f;
+        let Some(mut comp) = self.comp.take() else {
+            return Ok(());
+        };
+        let r = comp.rest_at(&self.layout, &self.machines, &self.e_f, y);
+        comp.initialized = r.is_ok();
+        self.comp = Some(comp);
+        r
+    }
+
+    /// Write the components' rest values (from [`UnreducedPlant::init_components`])
+    /// into `y`; returns whether they were initialized (always true without components).
+    pub fn component_rest(&self, y: &mut [f64]) -> bool {
+        let Some(comp) = self.comp.as_deref() else {
+            return true;
+        };
+        for &(k, v) in &comp.rest {
+            y[k] = v;
+        }
+        comp.initialized
+    }
+
+    /// Index in `y` of machine `i`'s terminal voltage (real part; the imaginary follows).
+    pub fn terminal_voltage(&self, i: usize) -> usize {
+        self.voltage(self.net.machine_nodes[i])
+    }
+
+    /// The component values' external signals at `y` (values only), for the bank's
+    /// settle and event calls.
+    fn eval_external(&mut self, y: &[f64]) {
+        let mut f = std::mem::take(&mut self.fbuf);
+        self.eval(y, &mut f, None);
+        self.fbuf = f;
+    }
 }
 
 impl DaeSystem for UnreducedPlant {
@@ -616,6 +953,28 @@ impl DaeSystem for UnreducedPlant {
     }
     fn jacobian_pattern(&self) -> Option<&SparsePattern> {
         Some(&self.pattern)
+    }
+    fn n_events(&self) -> usize {
+        self.comp.as_deref().map_or(0, |c| c.bank.n_events())
+    }
+    fn event_directions(&self, dirs: &mut [i8]) {
+        if let Some(comp) = self.comp.as_deref() {
+            comp.bank.event_directions(dirs);
+        }
+    }
+    fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) -> Result<(), SystemError> {
+        if self.comp.is_none() {
+            return Ok(());
+        }
+        self.eval_external(y);
+        if let Some(comp) = self.comp.as_deref_mut() {
+            let ext = External {
+                values: &comp.ext,
+                rows: None,
+            };
+            comp.bank.events(y, &ext, g);
+        }
+        Ok(())
     }
     fn sparse_jacobian(
         &mut self,
@@ -653,15 +1012,38 @@ impl crate::plant::StudyPlant for UnreducedPlant {
     fn set_stage(&mut self, _stages: &[crate::plant::ReducedStage], k: usize) {
         UnreducedPlant::set_stage(self, k);
     }
-    // No law: no targets, no limiters.
+    // No law: no targets, no field-voltage limiters; the events are the components'.
     fn set_targets(&mut self, _delta_0: &[f64]) {}
     fn settle_limiters(&mut self, _y: &[f64]) -> bool {
         false
     }
+    fn settle_components(&mut self, y: &[f64]) -> bool {
+        if self.comp.is_none() {
+            return false;
+        }
+        self.eval_external(y);
+        let Some(comp) = self.comp.as_deref_mut() else {
+            return false;
+        };
+        let ext = External {
+            values: &comp.ext,
+            rows: None,
+        };
+        comp.bank.settle(y, &ext)
+    }
+    fn apply_component_resets(&mut self, y: &mut [f64]) {
+        if let Some(comp) = self.comp.as_deref_mut() {
+            comp.bank.apply_resets(y);
+        }
+    }
     fn clamp_free_limiters(&mut self, _y: &[f64], _alg_rates: Option<&[f64]>) -> bool {
         false
     }
-    fn switch_limiter(&mut self, _index: usize) {}
+    fn switch_limiter(&mut self, index: usize) {
+        if let Some(comp) = self.comp.as_deref_mut() {
+            comp.bank.switch(index);
+        }
+    }
     fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
         UnreducedPlant::eval_signals(self, y, f);
     }

@@ -34,7 +34,7 @@ use crate::control::External;
 use crate::models::{ControlLaw, with_law, with_model};
 pub use crate::models::{Law, ModelKind};
 
-mod controls;
+pub(crate) mod controls;
 mod study_plant;
 use controls::Controls;
 pub use controls::{ComponentData, EXTERNAL_SIGNALS, MachineControls, N_EXTERNAL};
@@ -61,6 +61,11 @@ pub struct ControllerParams {
     /// (its coefficient there is exactly 1, as that of `v`). [`Plant::anchor_laws`] sets
     /// it from an operating point.
     pub y_offset: f64,
+    /// Whether the plant's law drives this machine's field. A machine the law does not
+    /// cover keeps its own exciter (and stabilizer), or `e_f_fixed` without one: its
+    /// `E_f` unknown follows that source and its limiter never switches. Ignored without
+    /// a law.
+    pub law: bool,
 }
 
 /// Guard of the laws' `1 / I_q` (per unit current). Outside `|I_q| < eps` the laws use
@@ -203,7 +208,7 @@ pub struct MachineSlots {
     /// Index of the algebraic network source in `y`, if the model has one.
     pub psi: Option<usize>,
     /// First row of the machine's outputs in the output-derivative block.
-    y0: usize,
+    pub(crate) y0: usize,
     /// The network source `[e_q, e_d]`.
     pub(crate) source: [Slot; 2],
     /// Output index of the algebraic source (with `psi`).
@@ -243,7 +248,7 @@ pub struct Layout {
     /// Per machine.
     pub machines: Vec<MachineSlots>,
     /// Rows of the output-derivative block (sum of the machines' outputs).
-    n_outputs: usize,
+    pub(crate) n_outputs: usize,
     /// Rotor-angle and speed indices per machine, contiguous for the network loops.
     deltas: Vec<usize>,
     omegas: Vec<usize>,
@@ -262,14 +267,16 @@ impl Layout {
         data: &[MachineParams],
         rate_form: RateForm,
     ) -> Result<Self, PlantError> {
-        Self::with_components(models, law, data, rate_form, 0, 0)
+        Self::with_components(models, law, &[], data, rate_form, 0, 0)
     }
 
     /// [`Layout::new`] with room for `comp_diff` differential component unknowns (after
-    /// the machine states) and `comp_alg` algebraic ones (at the end of `y`).
-    fn with_components(
+    /// the machine states) and `comp_alg` algebraic ones (at the end of `y`); `law_on`
+    /// says which machines the law drives (empty: all).
+    pub(crate) fn with_components(
         models: &[ModelKind],
         law: Law,
+        law_on: &[bool],
         data: &[MachineParams],
         rate_form: RateForm,
         comp_diff: usize,
@@ -334,7 +341,7 @@ impl Layout {
                     *s = Slot::Unknown(psi.expect("an output source has a psi unknown"));
                 }
             }
-            if law != Law::None {
+            if law != Law::None && law_on.get(i).copied().unwrap_or(true) {
                 m.law_x = with_law!(law, m.model, L => law_states::<L>(law, i, m)?, Vec::new());
             }
         }
@@ -690,7 +697,8 @@ impl Plant {
         if law != Law::None
             && let Some(i) = components
                 .iter()
-                .position(|c| c.exciter.is_some() || c.stabilizer.is_some())
+                .zip(&control)
+                .position(|(c, k)| k.law && (c.exciter.is_some() || c.stabilizer.is_some()))
         {
             return Err(PlantError::Shape(format!(
                 "law {} with an exciter or stabilizer on machine {}: the law drives the field voltage, so it runs with governors only; use law none for the machine's own exciter and stabilizer",
@@ -698,10 +706,12 @@ impl Plant {
                 i + 1
             )));
         }
+        let law_on: Vec<bool> = control.iter().map(|c| c.law).collect();
         let (layout, comp) = if any {
             let (mut comp, roles) = Controls::new(&models, &components)?;
             let (cd, ca) = (comp.bank.n_diff(), comp.bank.n_alg());
-            let mut layout = Layout::with_components(&models, law, &machines, rate_form, cd, ca)?;
+            let mut layout =
+                Layout::with_components(&models, law, &law_on, &machines, rate_form, cd, ca)?;
             let (mut next_diff, mut next_alg) = (layout.n_machine_states, layout.components_alg);
             comp.bank.place(&mut next_diff, &mut next_alg);
             debug_assert_eq!((next_diff, next_alg), (layout.n_diff, layout.n));
@@ -713,10 +723,14 @@ impl Plant {
                 &components,
                 &e_f_fixed,
                 omega_0,
+                true,
             )?;
             (layout, Some(Box::new(comp)))
         } else {
-            (Layout::new(&models, law, &machines, rate_form)?, None)
+            (
+                Layout::with_components(&models, law, &law_on, &machines, rate_form, 0, 0)?,
+                None,
+            )
         };
         let big_n = layout.n;
         let src_out_rate = layout
@@ -837,6 +851,9 @@ impl Plant {
         }
         self.guard_hits = guard_hits;
         for i in 0..n {
+            if !self.control[i].law {
+                continue;
+            }
             // u(offset) = u0 + offset * inv: inv = u1 - u0.
             let inv = u[1][i] - u[0][i];
             let offset = (y[eo + i] - u[0][i]) / inv;
@@ -955,7 +972,11 @@ impl Plant {
         if let Some(eo) = self.layout.ef {
             let frame = self.law_frame(y);
             for i in 0..self.layout.n_machines {
-                with_law!(self.law, self.models[i], L => self.law_row::<L>(i, eo, frame, y, f, jac.as_deref_mut()), ());
+                if self.control[i].law {
+                    with_law!(self.law, self.models[i], L => self.law_row::<L>(i, eo, frame, y, f, jac.as_deref_mut()), ());
+                } else {
+                    self.own_field_row(i, eo, y, f, jac.as_deref_mut());
+                }
             }
         }
         if let Some(jac) = jac.as_deref_mut() {
@@ -997,7 +1018,7 @@ impl Plant {
                 }
                 let ext = External {
                     values: &comp.ext,
-                    rows: Some(&comp.ext_rows),
+                    rows: Some(crate::control::ExtRows::Dense(&comp.ext_rows)),
                 };
                 comp.bank.residual_jacobian(y, &ext, f, jac);
             }
@@ -1407,6 +1428,34 @@ impl Plant {
         }
     }
 
+    /// The `E_f` row of machine `i`, which the law does not cover: `E_f` follows the
+    /// machine's exciter output, or its fixed field voltage without an exciter.
+    fn own_field_row(
+        &mut self,
+        i: usize,
+        eo: usize,
+        y: &[f64],
+        f: &mut [f64],
+        jac: Option<&mut DMatrix<f64>>,
+    ) {
+        let k = self.layout.machines[i].e_fd;
+        let source = k.map_or(self.control[i].e_f_fixed, |k| y[k]);
+        f[eo + i] = y[eo + i] - source;
+        let sg = &mut self.signals[i];
+        sg.u_law = source;
+        sg.guarded = false;
+        sg.limited = false;
+        if let Some(jac) = jac {
+            for c in 0..self.layout.n {
+                jac[(eo + i, c)] = 0.0;
+            }
+            jac[(eo + i, eo + i)] = 1.0;
+            if let Some(k) = k {
+                jac[(eo + i, k)] = -1.0;
+            }
+        }
+    }
+
     /// Row `eo + i` of the Jacobian: `-d E_f / dy` of machine `i`'s free law.
     fn law_jacobian<L: ControlLaw>(
         &self,
@@ -1502,6 +1551,11 @@ impl Plant {
         }
         let frame = self.law_frame(y);
         for i in 0..self.layout.n_machines {
+            if !self.control[i].law {
+                let k = self.layout.machines[i].e_fd;
+                self.signals[i].u_law = k.map_or(self.control[i].e_f_fixed, |k| y[k]);
+                continue;
+            }
             with_law!(self.law, self.models[i], L => {
                 let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &self.machines[i], i, y, [0.0; 2], frame);
                 if lv.guarded {
@@ -1791,6 +1845,9 @@ impl Plant {
         self.release_shift.fill(0.0);
         let mut changed = false;
         for i in 0..self.layout.n_machines {
+            if !self.control[i].law {
+                continue;
+            }
             let u = self.signals[i].u_law;
             let c = &self.control[i];
             let m = if u >= c.e_f_max {
@@ -1838,7 +1895,7 @@ impl Plant {
         let nd = self.layout.n_diff;
         let mut changed = false;
         for i in 0..self.layout.n_machines {
-            if self.limiter[i] != LimitMode::Free {
+            if self.limiter[i] != LimitMode::Free || !self.control[i].law {
                 continue;
             }
             let (u, c) = (self.signals[i].u_law, &self.control[i]);
@@ -1889,7 +1946,7 @@ impl Plant {
         let nd = self.layout.n_diff;
         let mut best: Option<f64> = None;
         for i in 0..self.layout.n_machines {
-            if self.limiter[i] != LimitMode::Free {
+            if self.limiter[i] != LimitMode::Free || !self.control[i].law {
                 continue;
             }
             let (e, r, c) = (y[eo + i], alg_rates[eo + i - nd], &self.control[i]);
@@ -1993,48 +2050,8 @@ impl Plant {
     }
 
     fn rest_components(&self, comp: &mut Controls, y: &mut [f64]) -> Result<(), PlantError> {
-        use crate::control::SignalSrc;
-        comp.rest.clear();
-        for (i, att) in comp.attached.iter().enumerate() {
-            let Some(att) = att else { continue };
-            let m = &self.layout.machines[i];
-            let p_m = self.machines[i].p_m / m.mva_ratio;
-            for (k, out0) in [
-                (att.governor, p_m),
-                (att.stabilizer, 0.0),
-                (att.exciter, self.control[i].e_f_fixed),
-            ] {
-                let Some(k) = k else { continue };
-                let inst = &comp.bank.instances[k];
-                let s: Vec<f64> = inst
-                    .signals
-                    .iter()
-                    .map(|src| match *src {
-                        SignalSrc::Const(c) => c,
-                        SignalSrc::Unknown(u) => y[u],
-                        SignalSrc::External(e) => comp.ext[e],
-                    })
-                    .collect();
-                let rest =
-                    crate::control::init::rest(inst.model, &inst.p, &s, out0).map_err(|e| {
-                        PlantError::Component {
-                            machine: i + 1,
-                            model: m.model.name(),
-                            role: inst.model.role.name(),
-                            component: inst.model.name.to_string(),
-                            reason: format!("cannot rest at the operating point: {e}"),
-                        }
-                    })?;
-                for (&v, &val) in inst.vars.iter().zip(&rest.vars) {
-                    y[v] = val;
-                    comp.rest.push((v, val));
-                }
-                if let (Some(sp), Some(val)) = (inst.model.setpoint, rest.setpoint) {
-                    comp.bank.instances[k].signals[sp] = SignalSrc::Const(val);
-                }
-            }
-        }
-        Ok(())
+        let e_f_fixed: Vec<f64> = self.control.iter().map(|c| c.e_f_fixed).collect();
+        comp.rest_at(&self.layout, &self.machines, &e_f_fixed, y)
     }
 
     /// Write the components' rest values (from [`Plant::init_components`]) into `y`;
@@ -2140,7 +2157,7 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
             return;
         };
         for i in 0..self.layout.n_machines {
-            if self.limiter[i] == LimitMode::Free {
+            if self.limiter[i] == LimitMode::Free && self.control[i].law {
                 components[2 * i] = Some(eo + i);
                 components[2 * i + 1] = Some(eo + i);
             }
@@ -2190,6 +2207,12 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
             self.eval_law_values(y);
         }
         for i in 0..self.layout.n_machines {
+            if !self.control[i].law {
+                // No law, no limiter: strictly inside, never crossing.
+                g[2 * i] = -1.0;
+                g[2 * i + 1] = 1.0;
+                continue;
+            }
             let (u, shift) = match self.limiter[i] {
                 LimitMode::Free => (y[eo + i], self.release_shift[i]),
                 _ => (self.signals[i].u_law, 0.0),

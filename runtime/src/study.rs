@@ -417,7 +417,6 @@ pub fn validate(case: &Case, spec: &SimSpec, name: Names) -> Result<()> {
                     name(Field::Law)
                 )
             }
-            scenario::FormConflict::Components(_) => format!("{} reduced", name(Field::Network)),
         };
         return Err(Error::bad_input(format!(
             "{} {}: {}; use {fix}",
@@ -426,7 +425,14 @@ pub fn validate(case: &Case, spec: &SimSpec, name: Names) -> Result<()> {
             conflict.reason()
         )));
     }
-    for m in &plant_case.machines {
+    // The machines the law drives (a law covering none is refused when its gains are
+    // read: the first machine has none).
+    let law_on = scenario::law_machines(&plant_case, spec.law, spec.gains.is_some());
+    let any_on = law_on.contains(&true);
+    for (m, on) in plant_case.machines.iter().zip(law_on) {
+        if !on && any_on {
+            continue;
+        }
         if let Some(reason) = spec.law.misfit(m.model) {
             return Err(Error::bad_input(format!(
                 "{} {}: cannot control machine {} ({} model): {reason} ({} one-axis or two-axis)",

@@ -117,3 +117,57 @@ fn allocations_do_not_grow_with_steps() {
         );
     }
 }
+
+/// Allocations of a bus-fault run of the full Kundur system (GENROU, EXDC2 exciters,
+/// TGOV1 governors) up to `t_end` in the `network` form, and its step count.
+fn count_components(method: Method, network: NetworkForm, t_end: f64) -> (usize, usize) {
+    let path =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/kundur/kundur_full.toml");
+    let case = Case::load(path).unwrap();
+    let o = dfl_runtime::study::RunOptions {
+        t_end: Some(t_end),
+        bus_fault: Some(dfl_runtime::study::BusFaultOptions {
+            bus: "7".into(),
+            r_f: 0.0,
+            x_f: 0.0,
+            open: Vec::new(),
+        }),
+        network,
+        ..Default::default()
+    };
+    let op = case.operating_points[0].name.clone();
+    let mut spec = dfl_runtime::study::spec_from(&case, &op, &o, None, 1.0, &|_| "field").unwrap();
+    spec.record_rows = false;
+    spec.method = method;
+    let prep = prepare(&case, &spec).unwrap();
+    assert_eq!(prep.unreduced.is_some(), network == NetworkForm::Unreduced);
+    simulate_prepared(&prep, &spec).unwrap();
+    let before = allocs();
+    let r = simulate_prepared(&prep, &spec).unwrap();
+    (allocs() - before, r.stats.steps)
+}
+
+/// The same with control components, in both network forms: their evaluation (external
+/// signals, dense or sparse derivative rows, limits) allocates nothing per step.
+#[test]
+fn allocations_with_components_do_not_grow_with_steps() {
+    for (method, network) in [
+        (Method::Radau5, NetworkForm::Reduced),
+        (Method::Radau5, NetworkForm::Unreduced),
+        (Method::Rodas5P, NetworkForm::Unreduced),
+    ] {
+        let (a_short, steps_short) = count_components(method, network, 3.0);
+        let (a_long, steps_long) = count_components(method, network, 8.0);
+        assert!(
+            steps_long > steps_short + 20,
+            "{} {network:?}: the long run should take more steps ({steps_short} vs {steps_long})",
+            method.name()
+        );
+        assert_eq!(
+            a_short,
+            a_long,
+            "{} {network:?}: {a_short} allocations in 3 s ({steps_short} steps) but {a_long} in 8 s ({steps_long} steps)",
+            method.name()
+        );
+    }
+}

@@ -245,29 +245,44 @@ fn a_law_keeps_the_case_governors() {
     );
 }
 
+/// Components run in both network forms: `--network unreduced` on the full IEEE 14
+/// gives the reduced form's run (to about the default tolerance) and names its field
+/// drives the same way.
 #[test]
-fn components_run_in_the_reduced_network_form_only() {
-    // Components run in the reduced network form only.
-    let o = dfl(&[
-        "simulate",
-        "--case",
-        &ieee14(),
-        "--network",
-        "unreduced",
-        "--fault-bus",
-        "4",
-        "--t0",
-        "0.5",
-        "--t1",
-        "0.55",
-        "--tend",
-        "1",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
+fn components_run_in_the_unreduced_network_form_too() {
+    let run = |form: &str| {
+        let o = dfl(&[
+            "simulate",
+            "--case",
+            &ieee14(),
+            "--network",
+            form,
+            "--fault-bus",
+            "4",
+            "--t0",
+            "0.5",
+            "--t1",
+            "0.55",
+            "--tend",
+            "2",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let a = run("reduced");
+    let b = run("unreduced");
+    let sep = |v: &serde_json::Value| v["max_separation_deg"].as_f64().unwrap();
+    assert!(sep(&a) > 1.0, "{a}");
+    assert!((sep(&a) - sep(&b)).abs() < 1e-2, "{a}\n{b}");
+    assert_eq!(a["field_drive"], b["field_drive"]);
     assert!(
-        stderr(&o).contains("machine G1 has control components"),
-        "{}",
-        stderr(&o)
+        a["field_drive"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|d| d.as_str().unwrap().starts_with("exciter ")),
+        "{a}"
     );
 }
 

@@ -107,6 +107,122 @@ fn synthetic_30_line_and_bus_faults_same_in_both_forms() {
     assert!(dev <= 1e-6, "synthetic 30, bus fault: {dev} deg");
 }
 
+/// Largest differences of the two forms' runs of `spec` (tight tolerances): of the
+/// angle columns (deg) and of every other recorded column (speeds, field voltages,
+/// `P_e`, `P_m`), with a check that the run swings and that the exciters move.
+fn max_devs_all(c: &Case, spec: &SimSpec) -> (f64, f64) {
+    let mut spec = spec.clone();
+    spec.rtol = 1e-11;
+    spec.atol = 1e-11;
+    let a = run(c, &spec, NetworkForm::Reduced);
+    let b = run(c, &spec, NetworkForm::Unreduced);
+    assert_eq!(a.header, b.header);
+    assert_eq!(a.rows.len(), b.rows.len());
+    let n = a.delta0_deg.len();
+    let e_f: Vec<usize> = (0..a.header.len())
+        .filter(|&k| a.header[k].starts_with("e_f_"))
+        .collect();
+    assert_eq!(e_f.len(), n, "{:?}", a.header);
+    let (mut dev_delta, mut dev_rest, mut swing, mut e_f_move) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for (ra, rb) in a.rows.iter().zip(&b.rows) {
+        for k in 1..ra.len() {
+            let d = (ra[k] - rb[k]).abs();
+            if k <= n {
+                dev_delta = dev_delta.max(d);
+                swing = swing.max((ra[k] - a.rows[0][k]).abs());
+            } else {
+                dev_rest = dev_rest.max(d);
+            }
+        }
+        for &k in &e_f {
+            e_f_move = e_f_move.max((ra[k] - a.rows[0][k]).abs());
+        }
+    }
+    assert!(swing > 1.0, "the run should swing: {swing} deg");
+    assert!(
+        e_f_move > 0.1,
+        "the exciters should act: E_fd moved {e_f_move} p.u."
+    );
+    eprintln!(
+        "max deviation {dev_delta:.3e} deg, other columns {dev_rest:.3e}, swing {swing:.1} deg, E_fd moved {e_f_move:.2} p.u."
+    );
+    (dev_delta, dev_rest)
+}
+
+/// The full IEEE 14 system (GENROU with saturation, ESST3A/EXST1 exciters, TGOV1/IEEEG1
+/// governors, IEEEST/ST2CUT stabilizers): a bus fault cleared with a line trip gives
+/// the same trajectories in both forms, components' limits and all.
+#[test]
+fn ieee14_full_components_same_in_both_forms() {
+    let c = case("ieee14/ieee14.toml");
+    assert!(c.has_components());
+    let spec = bus_fault_spec(&c, "4", &["2-4"], 3.0);
+    let (dd, dr) = max_devs_all(&c, &spec);
+    assert!(dd <= 1e-6, "IEEE 14 full: {dd} deg");
+    assert!(dr <= 1e-6, "IEEE 14 full, other columns: {dr}");
+}
+
+/// The full Kundur system (GENROU with EXDC2 exciters and TGOV1 governors).
+#[test]
+fn kundur_full_components_same_in_both_forms() {
+    let c = case("kundur/kundur_full.toml");
+    assert!(c.has_components());
+    let spec = bus_fault_spec(&c, "7", &[], 3.0);
+    let (dd, dr) = max_devs_all(&c, &spec);
+    assert!(dd <= 1e-6, "Kundur full: {dd} deg");
+    assert!(dr <= 1e-6, "Kundur full, other columns: {dr}");
+}
+
+/// The sparse Jacobian of the unreduced form with control components against central
+/// differences of its residual, in every stage of a bus-fault run of the full IEEE 14.
+#[test]
+fn unreduced_jacobian_with_components_matches_differences() {
+    let c = case("ieee14/ieee14.toml");
+    let mut spec = bus_fault_spec(&c, "4", &["2-4"], 1.0);
+    spec.network = NetworkForm::Unreduced;
+    let prep = prepare(&c, &spec).unwrap();
+    let mut plant = build_unreduced_plant(&prep, &spec).unwrap();
+    assert!(plant.has_components());
+    let mut y = initial_unreduced_vector(&prep, &plant);
+    // Bus voltages away from their rest values so that every term is exercised.
+    for (k, v) in y.iter_mut().enumerate().skip(plant.layout.n) {
+        *v += 0.02 + 0.01 * (k % 7) as f64;
+    }
+    let n = plant.n();
+    let pattern = plant.jacobian_pattern().unwrap().clone();
+    for stage in 0..prep.stages.len() {
+        plant.set_stage(stage);
+        let mut vals = vec![0.0; pattern.nnz()];
+        plant.sparse_jacobian(0.0, &y, &mut vals).unwrap();
+        let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+        let mut worst = (0.0f64, 0, 0);
+        for c in 0..n {
+            let h = 1e-6 * (1.0 + y[c].abs());
+            let mut yp = y.clone();
+            yp[c] += h;
+            let mut ym = y.clone();
+            ym[c] -= h;
+            plant.residual(0.0, &yp, &mut fp).unwrap();
+            plant.residual(0.0, &ym, &mut fm).unwrap();
+            for r in 0..n {
+                let fd = (fp[r] - fm[r]) / (2.0 * h);
+                let an = pattern.position(r, c).map_or(0.0, |k| vals[k]);
+                let e = (fd - an).abs() / (1.0 + an.abs());
+                if e > worst.0 {
+                    worst = (e, r, c);
+                }
+            }
+        }
+        let (e, r, col) = worst;
+        assert!(
+            e < 1e-6,
+            "stage {stage}: worst difference {e} at d {} / d {}",
+            plant.name(r),
+            plant.name(col)
+        );
+    }
+}
+
 /// Largest difference of the two operating points (states, field voltages, terminal
 /// phasors of every machine, every bus voltage).
 fn equilibrium_diff(a: &Equilibrium, b: &Equilibrium) -> f64 {

@@ -643,3 +643,100 @@ fn laws_with_kundurs_governors_rest_at_the_load_flow_point() {
         assert!(drift < 1e-8, "{what}: drift {drift:e} over 10 s at rest");
     }
 }
+
+/// The full Kundur case with the controller's entry for G1 removed: each law drives
+/// G2-G4 only, and G1 keeps its own EXDC2 exciter (all four keep their TGOV1
+/// governors). The operating point is the closed loop's rest (residual, Jacobian with
+/// G1's `E_f` following its exciter, 10 s without disturbance), a bus fault rides
+/// through with G1's `E_f` equal to its exciter's output at every output point, and the
+/// run says per machine what drives its field.
+#[test]
+fn a_law_on_some_machines_keeps_the_others_exciters() {
+    let mut case =
+        Case::load(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/kundur/kundur_full.toml"))
+            .unwrap();
+    case.controller.machines.retain(|m| m.machine != "G1");
+    for law in [Law::Existing, Law::Exact] {
+        let what = format!("law {}", law.name());
+        let mut sp = spec(&case, law, 10.0);
+        sp.plant = Some(ModelKind::TwoAxis);
+        let prep = prepare(&case, &sp).unwrap();
+        assert!(
+            prep.controls[0].exciter.is_some(),
+            "{what}: G1 keeps its exciter"
+        );
+        assert!(
+            prep.controls[1..]
+                .iter()
+                .all(|c| c.exciter.is_none() && c.governor.is_some()),
+            "{what}: the law replaces the exciters of G2-G4"
+        );
+        assert_eq!(
+            dfl_runtime::scenario::field_drives(&case, law),
+            vec![
+                "exciter exdc2".to_string(),
+                format!("law {}", law.name()),
+                format!("law {}", law.name()),
+                format!("law {}", law.name()),
+            ]
+        );
+        let mut plant = dfl_runtime::scenario::build_plant(&prep, &sp).unwrap();
+        let exciter_name = plant
+            .layout
+            .name(plant.component_output(0, Role::Exciter).unwrap());
+        let y0 = initial_vector(&prep, &plant);
+        let mut f = vec![0.0; plant.n()];
+        plant.eval(&y0, &mut f, None);
+        let worst = f.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        assert!(worst < 1e-10, "{what}: residual {worst:e} at rest");
+        let mut y = y0.clone();
+        for (k, v) in y.iter_mut().enumerate() {
+            *v += 0.005 * ((k as f64 * 0.7).sin() + 0.1);
+        }
+        check_jacobian(&mut plant, &y, &what);
+        let (r, y_end) = simulate_plant(&prep, &sp, plant, y0.clone()).unwrap();
+        assert!(r.stable, "{what}");
+        let drift = y_end
+            .iter()
+            .zip(&y0)
+            .fold(0.0_f64, |a, (e, s)| a.max((e - s).abs()));
+        assert!(drift < 1e-8, "{what}: drift {drift:e} over 10 s at rest");
+
+        // A bus fault: G1's field follows its exciter, the others' the law.
+        let o = dfl_runtime::study::RunOptions {
+            t_end: Some(5.0),
+            bus_fault: Some(dfl_runtime::study::BusFaultOptions {
+                bus: "7".into(),
+                r_f: 0.0,
+                x_f: 0.0,
+                open: Vec::new(),
+            }),
+            law,
+            plant: Some(ModelKind::TwoAxis),
+            ..Default::default()
+        };
+        let mut sp =
+            dfl_runtime::study::spec_from(&case, "base", &o, None, 0.2, &|_| "field").unwrap();
+        sp.component_columns = true;
+        let prep = prepare(&case, &sp).unwrap();
+        let r = dfl_runtime::scenario::simulate_prepared(&prep, &sp).unwrap();
+        assert!(r.stable, "{what}: the fault rides through");
+        let col = |name: &str| {
+            r.header
+                .iter()
+                .position(|h| h == name)
+                .unwrap_or_else(|| panic!("no column {name} in {:?}", r.header))
+        };
+        let (e_f1, v_r1) = (col("e_f_1"), col(&exciter_name));
+        let (mut moved, mut gap) = (0.0_f64, 0.0_f64);
+        for row in &r.rows {
+            moved = moved.max((row[e_f1] - r.rows[0][e_f1]).abs());
+            gap = gap.max((row[e_f1] - row[v_r1]).abs());
+        }
+        assert!(moved > 0.1, "{what}: G1's exciter acts ({moved} p.u.)");
+        assert!(
+            gap < 1e-9,
+            "{what}: G1's E_f is its exciter's output (gap {gap:e})"
+        );
+    }
+}

@@ -72,7 +72,7 @@ impl DaeSystem for Driven {
         let mut f = vec![0.0; self.n];
         let ext = External {
             values: &self.ext,
-            rows: Some(&self.rows),
+            rows: Some(crate::control::ExtRows::Dense(&self.rows)),
         };
         self.bank.residual_jacobian(y, &ext, &mut f, jac);
         Ok(())

@@ -60,10 +60,77 @@ pub enum SignalSrc {
 }
 
 /// External signals of one evaluation: values and their derivative rows `d s / d y`
-/// (`rows` is `n_external x n`; `None` when only values are needed).
+/// (`None` when only values are needed).
 pub struct External<'a> {
     pub values: &'a [f64],
-    pub rows: Option<&'a DMatrix<f64>>,
+    pub rows: Option<ExtRows<'a>>,
+}
+
+/// The derivative rows `d s / d y` of the external signals.
+#[derive(Clone, Copy)]
+pub enum ExtRows<'a> {
+    /// Dense, `n_external x n` (a plant with a small dense Jacobian, a test driver).
+    Dense(&'a DMatrix<f64>),
+    /// Sparse: signal `e`'s derivatives `vals[e][k]` by the unknowns `cols[e / group][k]`
+    /// (the signals of one group, e.g. one machine's measurements, share their columns).
+    Sparse {
+        cols: &'a [Vec<usize>],
+        group: usize,
+        vals: &'a [Vec<f64>],
+    },
+}
+
+impl ExtRows<'_> {
+    /// Add `d * d s_e / d y` to row `r` of `jac`.
+    fn add_scaled<J: JacobianSink + ?Sized>(&self, jac: &mut J, r: usize, e: usize, d: f64) {
+        match *self {
+            ExtRows::Dense(rows) => {
+                for col in 0..rows.ncols() {
+                    let v = rows[(e, col)];
+                    if v != 0.0 {
+                        jac.add(r, col, d * v);
+                    }
+                }
+            }
+            ExtRows::Sparse { cols, group, vals } => {
+                for (&col, &v) in cols[e / group].iter().zip(&vals[e]) {
+                    if v != 0.0 {
+                        jac.add(r, col, d * v);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Where Jacobian entries go: a dense matrix, or the values of a sparse pattern.
+pub trait JacobianSink {
+    /// `J[r, c] += v`.
+    fn add(&mut self, r: usize, c: usize, v: f64);
+}
+
+impl JacobianSink for DMatrix<f64> {
+    #[inline]
+    fn add(&mut self, r: usize, c: usize, v: f64) {
+        self[(r, c)] += v;
+    }
+}
+
+/// The values of a sparse Jacobian on `pattern` (one per stored entry, column by column).
+pub struct PatternSink<'a> {
+    pub pattern: &'a dfl_numerics::SparsePattern,
+    pub values: &'a mut [f64],
+}
+
+impl JacobianSink for PatternSink<'_> {
+    #[inline]
+    fn add(&mut self, r: usize, c: usize, v: f64) {
+        let k = self
+            .pattern
+            .position(r, c)
+            .expect("a component's Jacobian entry is in the pattern (Bank::pattern_entries)");
+        self.values[k] += v;
+    }
 }
 
 /// A value within this much (relative to `1 + |bound|`) of a bound at a restart is on
@@ -331,7 +398,7 @@ impl Instance {
     }
 
     /// Jacobian rows (after [`Instance::residual`] at the same point).
-    fn jacobian(&mut self, ext: &External, jac: &mut DMatrix<f64>) {
+    fn jacobian<J: JacobianSink + ?Sized>(&mut self, ext: &External, jac: &mut J) {
         self.eval_jacobians();
         let (nx, nz, ns) = (self.model.n_x(), self.model.n_z(), self.model.n_s());
         for r in 0..nx + nz {
@@ -387,12 +454,12 @@ impl Instance {
             let yr = self.vars[r];
             for (c, d) in sc.row_x.iter().enumerate() {
                 if *d != 0.0 {
-                    jac[(yr, self.vars[c])] += d;
+                    jac.add(yr, self.vars[c], *d);
                 }
             }
             for (c, d) in sc.row_z.iter().enumerate() {
                 if *d != 0.0 {
-                    jac[(yr, self.vars[nx + c])] += d;
+                    jac.add(yr, self.vars[nx + c], *d);
                 }
             }
             for k in 0..ns {
@@ -402,15 +469,10 @@ impl Instance {
                 }
                 match self.signals[k] {
                     SignalSrc::Const(_) => {}
-                    SignalSrc::Unknown(u) => jac[(yr, u)] += d,
+                    SignalSrc::Unknown(u) => jac.add(yr, u, d),
                     SignalSrc::External(e) => {
-                        if let Some(rows) = ext.rows {
-                            for col in 0..rows.ncols() {
-                                let v = rows[(e, col)];
-                                if v != 0.0 {
-                                    jac[(yr, col)] += d * v;
-                                }
-                            }
+                        if let Some(rows) = &ext.rows {
+                            rows.add_scaled(jac, yr, e, d);
                         }
                     }
                 }
@@ -522,16 +584,41 @@ impl Bank {
     }
 
     /// Residual and Jacobian rows of every instance (the Jacobian entries are added).
-    pub fn residual_jacobian(
+    pub fn residual_jacobian<J: JacobianSink + ?Sized>(
         &mut self,
         y: &[f64],
         ext: &External,
         f: &mut [f64],
-        jac: &mut DMatrix<f64>,
+        jac: &mut J,
     ) {
         for inst in &mut self.instances {
             inst.residual(y, ext, f);
             inst.jacobian(ext, jac);
+        }
+    }
+
+    /// The Jacobian entries `(row, column)` the instances can write, whatever their
+    /// limits' modes: each row of an instance's unknowns by its own unknowns, by the
+    /// unknowns its signals read, and by `external_cols(e)`, the unknowns external
+    /// signal `e` depends on.
+    pub fn pattern_entries<'c>(
+        &self,
+        external_cols: impl Fn(usize) -> &'c [usize],
+        out: &mut Vec<(usize, usize)>,
+    ) {
+        for inst in &self.instances {
+            for &r in &inst.vars {
+                out.extend(inst.vars.iter().map(|&c| (r, c)));
+                for s in &inst.signals {
+                    match *s {
+                        SignalSrc::Const(_) => {}
+                        SignalSrc::Unknown(u) => out.push((r, u)),
+                        SignalSrc::External(e) => {
+                            out.extend(external_cols(e).iter().map(|&c| (r, c)));
+                        }
+                    }
+                }
+            }
         }
     }
 

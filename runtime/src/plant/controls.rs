@@ -77,7 +77,7 @@ impl MachineControls {
 
 /// Where one external signal of a machine comes from.
 #[derive(Clone, Copy, Debug)]
-enum Measure {
+pub(crate) enum Measure {
     /// Machine output `k` (offset from the machine's first output row) times `scale`.
     Output(usize, f64),
     /// Network current `c` (0: `i_d`, 1: `i_q`) times `scale`.
@@ -94,7 +94,7 @@ pub(crate) struct Attached {
     pub(crate) exciter: Option<usize>,
     pub(crate) governor: Option<usize>,
     pub(crate) stabilizer: Option<usize>,
-    measures: [Measure; N_EXTERNAL],
+    pub(crate) measures: [Measure; N_EXTERNAL],
 }
 
 /// Per machine, its components' roles and indices in the bank.
@@ -107,8 +107,13 @@ pub(crate) struct Controls {
     pub(crate) attached: Vec<Option<Attached>>,
     /// External signal values (`N_EXTERNAL` per machine) of the last evaluation.
     pub(crate) ext: Vec<f64>,
-    /// Their derivative rows (`N_EXTERNAL n x N`), with a Jacobian.
+    /// Their derivative rows (`N_EXTERNAL n x N`), with a Jacobian, on a dense plant
+    /// (empty on the unreduced plant, whose rows are sparse: `ext_cols`, `ext_vals`).
     pub(crate) ext_rows: DMatrix<f64>,
+    /// Sparse derivative rows (the unreduced plant): per machine, the unknowns its
+    /// measurements depend on; per external signal, the derivatives by those.
+    pub(crate) ext_cols: Vec<Vec<usize>>,
+    pub(crate) ext_vals: Vec<Vec<f64>>,
     /// Rest values of the component unknowns (`(index, value)`), set by
     /// [`super::Plant::init_components`].
     pub(crate) rest: Vec<(usize, f64)>,
@@ -235,6 +240,8 @@ impl Controls {
                 attached: vec![None; n],
                 ext: vec![f64::NAN; N_EXTERNAL * n],
                 ext_rows: DMatrix::zeros(0, 0),
+                ext_cols: Vec::new(),
+                ext_vals: Vec::new(),
                 rest: Vec::new(),
                 initialized: false,
             },
@@ -243,7 +250,9 @@ impl Controls {
     }
 
     /// Wire every instance's signals (the bank placed in `lay`) and fill the layout's
-    /// per-machine component slots.
+    /// per-machine component slots; `dense` allocates the dense derivative rows of the
+    /// external signals ([`Controls::ext_rows`]).
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn wire(
         &mut self,
         lay: &mut Layout,
@@ -252,9 +261,12 @@ impl Controls {
         controls: &[MachineControls],
         e_f_fixed: &[f64],
         omega_0: f64,
+        dense: bool,
     ) -> Result<(), PlantError> {
         let n = lay.n_machines;
-        self.ext_rows = DMatrix::zeros(N_EXTERNAL * n, lay.n);
+        if dense {
+            self.ext_rows = DMatrix::zeros(N_EXTERNAL * n, lay.n);
+        }
         for i in 0..n {
             if roles[i].is_empty() {
                 continue;
@@ -388,6 +400,63 @@ impl Controls {
                 }
             }
         }
+    }
+}
+
+impl Controls {
+    /// Put every component at rest (see [`super::Plant::init_components`]) from the
+    /// external signals [`Controls::ext`] of an evaluation at `y`: governors, then
+    /// stabilizers, then exciters, each output at its machine's operating value (`P_m`
+    /// on the machine base, `E_f` = `e_f_fixed`); writes their unknowns into `y`, keeps
+    /// them in [`Controls::rest`] and sets the setpoints.
+    pub(crate) fn rest_at(
+        &mut self,
+        lay: &Layout,
+        machines: &[MachineParams],
+        e_f_fixed: &[f64],
+        y: &mut [f64],
+    ) -> Result<(), PlantError> {
+        self.rest.clear();
+        for (i, att) in self.attached.iter().enumerate() {
+            let Some(att) = att else { continue };
+            let m = &lay.machines[i];
+            let p_m = machines[i].p_m / m.mva_ratio;
+            for (k, out0) in [
+                (att.governor, p_m),
+                (att.stabilizer, 0.0),
+                (att.exciter, e_f_fixed[i]),
+            ] {
+                let Some(k) = k else { continue };
+                let inst = &self.bank.instances[k];
+                let s: Vec<f64> = inst
+                    .signals
+                    .iter()
+                    .map(|src| match *src {
+                        SignalSrc::Const(c) => c,
+                        SignalSrc::Unknown(u) => y[u],
+                        SignalSrc::External(e) => self.ext[e],
+                    })
+                    .collect();
+                let rest =
+                    crate::control::init::rest(inst.model, &inst.p, &s, out0).map_err(|e| {
+                        PlantError::Component {
+                            machine: i + 1,
+                            model: m.model.name(),
+                            role: inst.model.role.name(),
+                            component: inst.model.name.to_string(),
+                            reason: format!("cannot rest at the operating point: {e}"),
+                        }
+                    })?;
+                for (&v, &val) in inst.vars.iter().zip(&rest.vars) {
+                    y[v] = val;
+                    self.rest.push((v, val));
+                }
+                if let (Some(sp), Some(val)) = (inst.model.setpoint, rest.setpoint) {
+                    self.bank.instances[k].signals[sp] = SignalSrc::Const(val);
+                }
+            }
+        }
+        Ok(())
     }
 }
 

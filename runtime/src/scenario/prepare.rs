@@ -1,7 +1,7 @@
 //! The case prepared for one run ([`Prepared`]): transient case, pre- and post-fault
 //! equilibria, stage networks; and the plant built on it with its initial unknowns.
 
-use super::spec::{SimSpec, network_form, run_controls, schedule, with_plant};
+use super::spec::{SimSpec, law_machines, network_form, run_controls, schedule, with_plant};
 use crate::case::Case;
 use crate::error::{Error, Result};
 use crate::init::{self, Equilibrium};
@@ -46,13 +46,27 @@ pub struct PreFault {
 }
 
 /// What a [`PreFault`] depends on besides the case: operating point, law, plant
-/// override, network form.
-pub type PreFaultKey = (String, Law, Option<crate::case::ModelKind>, NetworkForm);
+/// override, network form, and whether the spec gives the laws' gains itself.
+/// Whether the spec gives the laws' gains itself (then the law covers every machine,
+/// [`super::spec::law_machines`]).
+pub type PreFaultKey = (
+    String,
+    Law,
+    Option<crate::case::ModelKind>,
+    NetworkForm,
+    bool,
+);
 
 impl PreFault {
     /// The key of `spec`'s pre-fault part: specs with equal keys share one.
     pub fn key_of(spec: &SimSpec) -> PreFaultKey {
-        (spec.op.clone(), spec.law, spec.plant, spec.network)
+        (
+            spec.op.clone(),
+            spec.law,
+            spec.plant,
+            spec.network,
+            spec.gains.is_some(),
+        )
     }
 
     fn fits(&self, spec: &SimSpec) -> bool {
@@ -73,7 +87,8 @@ pub fn prepare(case: &Case, spec: &SimSpec) -> Result<Prepared> {
 /// and the pre-fault equilibrium of `spec`'s operating point, law, plant and network form.
 pub fn prepare_pre_fault(case: &Case, spec: &SimSpec) -> Result<PreFault> {
     let case = with_plant(case, spec.plant);
-    let controls = run_controls(&case, spec.law)?;
+    let law_on = law_machines(&case, spec.law, spec.gains.is_some());
+    let controls = run_controls(&case, &law_on)?;
     let form = network_form(&case, spec).map_err(|c| Error::bad_input(c.reason()))?;
     // The unreduced form never forms a dense matrix: sparse load flows, no Kron
     // reduction of the equilibria (each machine's steady state follows from its own
@@ -257,20 +272,29 @@ fn set_up_laws(prep: &Prepared, spec: &SimSpec, plant: &mut Plant) -> Result<()>
 }
 
 /// Build the plant for a case prepared in the unreduced network form (no law), in its
-/// first stage.
+/// first stage, with the control components of [`Prepared::controls`] put at rest at
+/// the pre-fault operating point ([`UnreducedPlant::init_components`]).
 pub fn build_unreduced_plant(prep: &Prepared, spec: &SimSpec) -> Result<UnreducedPlant> {
     let net = prep.unreduced.clone().ok_or_else(|| {
         Error::BadInput("the case was prepared for the reduced network form".into())
     })?;
     let case = &prep.case;
     let (machines, control) = machine_inputs(prep, spec)?;
-    let plant = UnreducedPlant::new(
+    let mut plant = UnreducedPlant::with_components(
         case.machines.iter().map(|m| m.model).collect(),
         case.omega_0(),
         machines,
         control.iter().map(|c| c.e_f_fixed).collect(),
         net,
-    )?;
+        prep.controls.clone(),
+    )
+    .map_err(|e| named_machine(case, e))?;
+    if plant.has_components() {
+        let mut y0 = unreduced_unknowns(prep, &plant);
+        plant
+            .init_components(&mut y0)
+            .map_err(|e| named_machine(case, e))?;
+    }
     Ok(plant)
 }
 
@@ -283,6 +307,9 @@ fn machine_inputs(
     let omega_0 = case.omega_0();
     let mut machines = Vec::new();
     let mut control = Vec::new();
+    let law_on = law_machines(case, spec.law, spec.gains.is_some());
+    // A law that covers no machine: the first machine lacks its gains.
+    let none_covered = spec.law != Law::None && !law_on.contains(&true);
     for (k, (m, mi)) in case.machines.iter().zip(&prep.pre.machines).enumerate() {
         let op = case.operating_point(&spec.op)?;
         let sp = op.setpoint(&m.name).ok_or_else(|| {
@@ -296,8 +323,8 @@ fn machine_inputs(
         let p_m = sp.p_m_pu + m.r_a_pu * mi.i_t.norm_sqr();
         machines.push(machine_data(m, omega_0, p_m, mi.e_q_prime));
         let gains = match &spec.gains {
-            // No law: the gains are never used.
-            _ if spec.law == Law::None => [0.0; 3],
+            // No law, or a machine the law does not cover: the gains are never used.
+            _ if spec.law == Law::None || (!law_on[k] && !none_covered) => [0.0; 3],
             Some(g) => *g
                 .get(k)
                 .ok_or_else(|| Error::BadInput(format!("no gains given for machine {}", m.name)))?,
@@ -318,6 +345,7 @@ fn machine_inputs(
             e_f_max,
             e_f_fixed: mi.e_f,
             y_offset: 0.0,
+            law: law_on[k],
         });
     }
     Ok((machines, control))
@@ -341,7 +369,8 @@ pub fn build_plant_with_components(
 ) -> Result<Plant> {
     if prep.unreduced.is_some() {
         return Err(Error::BadInput(
-            "control components run in the reduced network form only".into(),
+            "the case was prepared for the unreduced network form: use build_unreduced_plant"
+                .into(),
         ));
     }
     let case = &prep.case;
@@ -400,9 +429,27 @@ fn named_machine(case: &Case, e: crate::plant::PlantError) -> Error {
 }
 
 /// Initial unknown vector of the unreduced plant: the machine part as for the reduced
-/// plant, bus voltages zero (the consistent restart at the first stage solves them).
+/// plant, bus voltages zero (the consistent restart at the first stage solves them);
+/// with control components, their rest values and the machines' terminal voltages.
 pub fn initial_unreduced_vector(prep: &Prepared, plant: &UnreducedPlant) -> Vec<f64> {
-    initial_unknowns(prep, &plant.layout, DaeSystem::n(plant))
+    if !plant.has_components() {
+        return initial_unknowns(prep, &plant.layout, DaeSystem::n(plant));
+    }
+    let mut y = unreduced_unknowns(prep, plant);
+    plant.component_rest(&mut y);
+    y
+}
+
+/// The machine part of the unreduced plant's unknowns and each machine's terminal
+/// voltage at the pre-fault operating point (the components' rest reads them).
+fn unreduced_unknowns(prep: &Prepared, plant: &UnreducedPlant) -> Vec<f64> {
+    let mut y = initial_unknowns(prep, &plant.layout, DaeSystem::n(plant));
+    for (i, mi) in prep.pre.machines.iter().enumerate() {
+        let k = plant.terminal_voltage(i);
+        y[k] = mi.v_t.re;
+        y[k + 1] = mi.v_t.im;
+    }
+    y
 }
 
 /// The machine part of the initial unknowns in `layout`, zeros up to `n`.

@@ -182,15 +182,30 @@ pub fn plant_name(case: &Case, plant: Option<ModelKind>) -> String {
     }
 }
 
+/// Which machines a law drives (machine order): under a law, each machine that the
+/// case's controller covers (a `[[controller.machines]]` entry), or every machine when
+/// the run gives the gains itself (`explicit_gains`, e.g. a design's candidates); under
+/// law none, none. A machine the law does not cover keeps its own exciter and
+/// stabilizer, or a constant field. When a law covers no machine, the run is refused
+/// (its first machine has no gains).
+pub fn law_machines(case: &Case, law: Law, explicit_gains: bool) -> Vec<bool> {
+    case.machines
+        .iter()
+        .map(|m| law != Law::None && (explicit_gains || case.controller.machine(&m.name).is_some()))
+        .collect()
+}
+
 /// What drives each machine's field voltage in a run of `case` under `law` (machine
-/// order): `law NAME`, `exciter MODEL`, or `constant`.
+/// order, gains from the case): `law NAME` on each machine the law covers
+/// ([`law_machines`]), else `exciter MODEL`, or `constant`.
 pub fn field_drives(case: &Case, law: Law) -> Vec<String> {
     case.machines
         .iter()
-        .map(|m| match (&m.exciter, law) {
-            (_, l) if l != Law::None => format!("law {}", l.name()),
-            (Some(e), _) => format!("exciter {}", e.model),
-            (None, _) => "constant".to_string(),
+        .zip(law_machines(case, law, false))
+        .map(|(m, on)| match (&m.exciter, on) {
+            (_, true) => format!("law {}", law.name()),
+            (Some(e), false) => format!("exciter {}", e.model),
+            (None, false) => "constant".to_string(),
         })
         .collect()
 }
@@ -207,24 +222,24 @@ pub fn mechanical_drives(case: &Case) -> Vec<String> {
         .collect()
 }
 
-/// The control components the plant of `spec` runs on `case`'s machines: the case's
-/// exciters, governors and stabilizers ([`MachineControls::of_case`]) under law none;
-/// under a law, which replaces every machine's exciter and stabilizer, its governors
-/// (the law keeps the operating point's `P_m` as its reference). Empty when no machine
-/// runs a component.
-pub fn run_controls(case: &Case, law: Law) -> Result<Vec<MachineControls>> {
+/// The control components the plant runs on `case`'s machines: the case's exciters,
+/// governors and stabilizers ([`MachineControls::of_case`]), except the exciter and
+/// stabilizer of each machine a law drives (`law_on`, [`law_machines`]), which keeps its
+/// governor (the law keeps the operating point's `P_m` as its reference). Empty when no
+/// machine runs a component.
+pub fn run_controls(case: &Case, law_on: &[bool]) -> Result<Vec<MachineControls>> {
     if !case.has_components() {
         return Ok(Vec::new());
     }
     let mut controls = MachineControls::of_case(case);
-    if law != Law::None {
-        for c in &mut controls {
+    for (c, &on) in controls.iter_mut().zip(law_on) {
+        if on {
             c.exciter = None;
             c.stabilizer = None;
         }
-        if controls.iter().all(MachineControls::is_empty) {
-            return Ok(Vec::new());
-        }
+    }
+    if controls.iter().all(MachineControls::is_empty) {
+        return Ok(Vec::new());
     }
     Ok(controls)
 }
@@ -235,8 +250,6 @@ pub enum FormConflict {
     /// The run is under a law (the laws measure current rates, which need the
     /// bus-voltage rates in that form).
     Law(Law),
-    /// The machine (name) has control components, which run in the reduced form only.
-    Components(String),
 }
 
 impl FormConflict {
@@ -247,32 +260,17 @@ impl FormConflict {
                 "runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there)",
                 l.name()
             ),
-            FormConflict::Components(m) => format!(
-                "machine {m} has control components (exciter, governor or stabilizer), which run in the reduced network form only"
-            ),
         }
     }
 }
 
 /// The network form a run of `spec` takes on `case` (its machine models as the spec
-/// overrides them): [`NetworkForm::resolve`], with `Auto` kept reduced where the
-/// unreduced form cannot run; an explicitly unreduced spec that cannot run is a
-/// [`FormConflict`].
+/// overrides them): [`NetworkForm::resolve`]; an explicitly unreduced spec under a law
+/// is a [`FormConflict`]. Control components run in either form.
 pub fn network_form(case: &Case, spec: &SimSpec) -> std::result::Result<NetworkForm, FormConflict> {
     let form = spec.network.resolve(case.machines.len(), spec.law);
-    if form != NetworkForm::Unreduced {
-        return Ok(form);
-    }
-    if spec.law != Law::None {
+    if form == NetworkForm::Unreduced && spec.law != Law::None {
         return Err(FormConflict::Law(spec.law));
     }
-    let with_components = case
-        .machines
-        .iter()
-        .find(|m| m.exciter.is_some() || m.governor.is_some() || m.stabilizer.is_some());
-    match with_components {
-        Some(_) if spec.network == NetworkForm::Auto => Ok(NetworkForm::Reduced),
-        Some(m) => Err(FormConflict::Components(m.name.clone())),
-        None => Ok(form),
-    }
+    Ok(form)
 }
