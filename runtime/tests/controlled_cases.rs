@@ -678,3 +678,31 @@ fn wscc9_long_bus_fault_keeps_field_voltages_within_limits() {
     // The case's limits: -3 <= E_f <= 6 (runtime/cases/wscc9/lq_controller.toml).
     assert!(lo >= -3.0 - 1e-6 && hi <= 6.0 + 1e-6, "E_f in [{lo}, {hi}]");
 }
+
+/// The full IEEE 39 (two-axis machines with their IEEEX1 exciters, IEEEST stabilizers and
+/// TGOV1 governors, `ieee39/ieee39_full.toml`): its own AVR + PSS and every law (which
+/// replace the exciters and stabilizers and keep the governors) are small-signal stable
+/// at the operating point with at least 5 % damping in every oscillatory mode.
+#[test]
+fn full_ieee39_is_stable_and_damped_under_its_avrs_and_every_law() {
+    let p = case_path("ieee39/ieee39_full.toml");
+    let p = p.to_str().unwrap();
+    for law in ["none", "existing", "alternative", "proposed", "exact"] {
+        let v = json(&dfl(&[
+            "eig", "--case", p, "--stage", "pre", "--law", law, "--json",
+        ]));
+        let ev = v["eigenvalues"].as_array().unwrap();
+        let rightmost = ev
+            .iter()
+            .filter(|e| !e["damping_ratio"].is_null())
+            .map(|e| e["re"].as_f64().unwrap())
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(rightmost < 0.0, "{law}: rightmost {rightmost}");
+        let least = ev
+            .iter()
+            .filter(|e| e["im"].as_f64().unwrap() > 1e-3)
+            .filter_map(|e| e["damping_ratio"].as_f64())
+            .fold(f64::INFINITY, f64::min);
+        assert!(least >= 0.05, "{law}: least damping ratio {least}");
+    }
+}

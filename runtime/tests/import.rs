@@ -296,7 +296,15 @@ fn shipped_cases_load_flow_reproduces_the_files_solution() {
 /// file, the TOML beside them, whether the DYR's exciters, governors and stabilizers are
 /// kept (`kundur_lq.toml` leaves Kundur's out, so its law runs keep a constant `P_m`;
 /// `kundur_full.toml` keeps them).
-const CONTROLLED: [(&str, &str, &str, &str, DetailedAs, bool); 5] = [
+const CONTROLLED: [(&str, &str, &str, &str, DetailedAs, bool); 6] = [
+    (
+        "ieee39/ieee39_gencls.raw",
+        "ieee39/ieee39_full.dyr",
+        "ieee39/lq_controller_full.toml",
+        "ieee39/ieee39_full.toml",
+        DetailedAs::TwoAxis,
+        true,
+    ),
     (
         "kundur/kundur.raw",
         "kundur/kundur_full.dyr",

@@ -418,3 +418,70 @@ fn on_ieee39_the_exact_law_restores_the_designed_spectrum() {
         );
     }
 }
+
+/// IEEE 39 with its bus 39 an infinite bus: G39 (the aggregate of the rest of the
+/// interconnection, H = 50 s on its 1199 MVA base) replaced by the fixed voltage it holds
+/// in the load flow, so that the laws of the other nine machines measure their angles
+/// and speeds in the network frame, as the seed's laws are derived, instead of from the
+/// centre of inertia.
+fn ieee39_with_infinite_bus() -> Case {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee39");
+    let mut case = Case::load(dir.join("ieee39_genrou.toml")).unwrap();
+    dfl_runtime::import::apply_controller_file(&mut case, &dir.join("lq_reference.toml")).unwrap();
+    let slack = case.slack.take().unwrap();
+    let g = case.machine(&slack.machine).unwrap().clone();
+    let v = case.operating_points[0].setpoint(&g.name).unwrap().v_t_pu;
+    case.machines.retain(|m| m.name != g.name);
+    for op in &mut case.operating_points {
+        op.machines.retain(|m| m.machine != g.name);
+    }
+    case.controller.machines.retain(|m| m.machine != g.name);
+    let b = case.buses.iter_mut().find(|b| b.name == g.bus).unwrap();
+    b.kind = dfl_runtime::case::BusKind::Infinite;
+    case.infinite_bus = Some(dfl_runtime::case::InfiniteBus {
+        bus: g.bus.clone(),
+        v_pu: v,
+        angle_deg: slack.angle_deg,
+    });
+    case.validate().unwrap();
+    case
+}
+
+/// The infinite-bus variant of the IEEE 39 question (docs/laws.md): with the laws'
+/// angles and speeds in the network frame instead of from the centre of inertia, the
+/// alternative and proposed laws are as unstable as before (a complex pair with real
+/// part above 0.5/s, an angle and its machine's `E'_q` dominant) and the existing and
+/// exact laws as stable: the reference frame is not the cause.
+#[test]
+fn on_ieee39_with_an_infinite_bus_the_laws_behave_as_with_the_centre_of_inertia() {
+    let case = ieee39_with_infinite_bus();
+    for law in [Law::Existing, Law::Alternative, Law::Proposed, Law::Exact] {
+        let sp = SimSpec::new(
+            &case,
+            "base",
+            bus_fault_scenario(case.buses[0].name.clone(), Vec::new()),
+            law,
+            None,
+        );
+        let a = dfl_runtime::eig::analyze(&case, &sp, dfl_runtime::eig::EigStage::Pre).unwrap();
+        let r = rightmost(&a.modes);
+        let dom = &a.modes.iter().find(|m| m.eigenvalue == r).unwrap().dominant;
+        eprintln!("law {}: rightmost {r:.4} ({})", law.name(), dom.join(", "));
+        match law {
+            Law::Alternative | Law::Proposed => {
+                assert!(
+                    r.re > 0.5 && r.im > 0.5,
+                    "law {}: rightmost {r}",
+                    law.name()
+                );
+                assert!(
+                    dom.iter().any(|d| d.starts_with("delta_"))
+                        && dom.iter().any(|d| d.starts_with("e_q_prime_")),
+                    "law {}: {dom:?}",
+                    law.name()
+                );
+            }
+            _ => assert!(r.re < 0.0, "law {}: rightmost {r}", law.name()),
+        }
+    }
+}

@@ -8,6 +8,7 @@
 pub mod bench_andes;
 pub mod bench_compare;
 pub mod bench_report;
+pub mod compare_report;
 pub mod emit_component;
 pub mod emit_descriptor;
 pub mod emit_md;

@@ -50,6 +50,21 @@ enum Command {
     /// Prints what ran and what it found; fails when it found something.
     #[command(args_override_self = true)]
     Soak(SoakArgs),
+    /// Screen a system under its own AVR + PSS and the DFL laws and write its page
+    ///
+    /// Runs `dfl screen --laws ...` and `dfl eig --law L --stage pre --json` per law (release
+    /// build) for every run of the system and writes docs/compare-<SYSTEM>.md (the commands,
+    /// the least-damped mode per law, the screen's summary and the whole CCT table) with
+    /// the screens' plots beside it.
+    #[command(args_override_self = true)]
+    CompareReport(CompareReportArgs),
+}
+
+#[derive(Debug, Args)]
+struct CompareReportArgs {
+    /// The system: kundur, ieee14, ieee39, or all (every one, in turn)
+    #[arg(long, value_name = "SYSTEM", value_parser = system_name)]
+    system: String,
 }
 
 #[derive(Debug, Args)]
@@ -293,6 +308,7 @@ fn main() -> ExitCode {
             root: project_root(),
             minutes: a.minutes,
         }),
+        Command::CompareReport(a) => compare_report(&a.system),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -301,6 +317,35 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// The value of `--system`: a system of the comparison, or `all`.
+fn system_name(v: &str) -> Result<String, String> {
+    if v == "all" || xtask::compare_report::system(v).is_ok() {
+        Ok(v.to_string())
+    } else {
+        let names: Vec<&str> = xtask::compare_report::SYSTEMS
+            .iter()
+            .map(|s| s.name)
+            .collect();
+        Err(format!("one of {}, or all", names.join(", ")))
+    }
+}
+
+/// `cargo xtask compare-report --system S`: one system's page, or every one.
+fn compare_report(name: &str) -> anyhow::Result<()> {
+    use xtask::compare_report as cr;
+    let root = project_root();
+    let systems: Vec<&cr::System> = if name == "all" {
+        cr::SYSTEMS.iter().collect()
+    } else {
+        vec![cr::system(name)?]
+    };
+    for sys in systems {
+        let page = cr::run(&root, sys)?;
+        eprintln!("wrote {}", page.display());
+    }
+    Ok(())
 }
 
 #[cfg(test)]
