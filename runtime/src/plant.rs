@@ -68,6 +68,12 @@ pub struct ControllerParams {
     pub law: bool,
 }
 
+/// A machine's law whose own-input loop factor ([`Plant::law_loop_factors`]) is within
+/// this of zero cannot be solved for its field voltage: at a network change the plant
+/// holds that machine's field voltage instead ([`Plant::hold_outside_domain`]); a failed
+/// run names each machine whose factor is below it as the law's domain.
+pub const LAW_LOOP_EDGE: f64 = 0.05;
+
 /// Guard of the laws' `1 / I_q` (per unit current). Outside `|I_q| < eps` the laws use
 /// the exact `1 / I_q`; inside, the odd cubic `2 I_q / eps^2 - I_q^3 / eps^4`, which meets
 /// `1 / I_q` with value and slope at `|I_q| = eps` (C1, so Newton sees a smooth equation),
@@ -536,6 +542,8 @@ pub struct MachineSignals {
     pub limited: bool,
     /// The law's unlimited field voltage `E_f = num / den`.
     pub u_law: f64,
+    /// Whether `E_f` is held outside the law's domain ([`Plant::hold_outside_domain`]).
+    pub held: bool,
 }
 
 /// Mode of a field-voltage limiter.
@@ -578,6 +586,11 @@ pub struct Plant {
     law_reference: Option<Vec<f64>>,
     /// Control components attached to the machines ([`Plant::with_components`]).
     comp: Option<Box<Controls>>,
+    /// Per machine, the field voltage held while its law is outside its domain in the
+    /// current network ([`Plant::hold_outside_domain`]); `None`: the law (or the limiter).
+    held: Vec<Option<f64>>,
+    /// Jacobian scratch of [`Plant::hold_outside_domain`] (allocated at first use).
+    domain_jac: DMatrix<f64>,
     scratch: Scratch,
     fbuf: Vec<f64>,
 }
@@ -753,6 +766,8 @@ impl Plant {
             release_shift: vec![0.0; n],
             law_reference: None,
             comp,
+            held: vec![None; n],
+            domain_jac: DMatrix::zeros(0, 0),
             fbuf: vec![0.0; big_n],
             scratch: Scratch {
                 src: vec![[0.0; 2]; n + 1],
@@ -890,23 +905,84 @@ impl Plant {
         self.law_loop_factors_of(&jac)
     }
 
+    /// At a network change (a stage start), before the consistent solve: hold the field
+    /// voltage of each machine whose law is outside its domain in the new network (its
+    /// own-input loop factor at `y` within [`LAW_LOOP_EDGE`] of zero, with every law in
+    /// the loop),
+    /// at its value `y[E_f]`, and release every other. A bolted fault on a machine's own
+    /// terminal bus is the case: its `P_e` no longer depends on its field there (the
+    /// network's input gain `L_g P_e` vanishes) and the law cannot be solved for `E_f`;
+    /// the held field keeps its pre-event value until the next network change. Its
+    /// limiter events are off while it is held. Returns whether any machine is held.
+    pub fn hold_outside_domain(&mut self, y: &[f64]) -> bool {
+        let Some(eo) = self.layout.ef else {
+            return false;
+        };
+        self.held.fill(None);
+        // Every law in the loop, limiters free: a limiter on a limit hides the law's
+        // equation, and the consistent restart may free it.
+        let modes = std::mem::take(&mut self.limiter);
+        self.limiter = vec![LimitMode::Free; modes.len()];
+        let n = self.layout.n;
+        if self.domain_jac.nrows() != n {
+            self.domain_jac = DMatrix::zeros(n, n);
+        }
+        let mut jac = std::mem::replace(&mut self.domain_jac, DMatrix::zeros(0, 0));
+        jac.fill(0.0);
+        let mut f = std::mem::take(&mut self.fbuf);
+        let hits = self.guard_hits;
+        self.eval(y, &mut f, Some(&mut jac));
+        self.guard_hits = hits;
+        self.fbuf = f;
+        self.limiter = modes;
+        let mut any = false;
+        for i in 0..self.layout.n_machines {
+            if !self.control[i].law {
+                continue;
+            }
+            let factor = self.loop_factor_of(&jac, i);
+            // Beyond the singularity (a negative factor, common during a fault) the law
+            // can still be solved for E_f; at it, not.
+            if !(factor.abs() >= LAW_LOOP_EDGE) {
+                self.held[i] = Some(y[eo + i]);
+                self.limiter[i] = LimitMode::Free;
+                self.release_shift[i] = 0.0;
+                any = true;
+            }
+        }
+        self.domain_jac = jac;
+        any
+    }
+
+    /// Per machine, whether its field voltage is held outside its law's domain
+    /// ([`Plant::hold_outside_domain`]).
+    pub fn held(&self) -> impl Iterator<Item = bool> + '_ {
+        self.held.iter().map(Option::is_some)
+    }
+
     /// [`Plant::law_loop_factors`] from `dF/dy` already evaluated at the point.
     pub fn law_loop_factors_of(&self, jac: &DMatrix<f64>) -> Vec<f64> {
-        let Some(eo) = self.layout.ef else {
+        if self.layout.ef.is_none() {
             return Vec::new();
-        };
+        }
         (0..self.layout.n_machines)
-            .map(|i| {
-                let e = eo + i;
-                let Some(ro) = self.layout.rates else {
-                    return jac[(e, e)];
-                };
-                let idx = [e, ro + 2 * i, ro + 2 * i + 1];
-                let b = nalgebra::Matrix3::from_fn(|r, c| jac[(idx[r], idx[c])]);
-                let rr = b.fixed_view::<2, 2>(1, 1).determinant();
-                b.determinant() / rr
-            })
+            .map(|i| self.loop_factor_of(jac, i))
             .collect()
+    }
+
+    /// Machine `i`'s own-input loop factor from `dF/dy` (see [`Plant::law_loop_factors`]).
+    fn loop_factor_of(&self, jac: &DMatrix<f64>, i: usize) -> f64 {
+        let Some(eo) = self.layout.ef else {
+            return f64::NAN;
+        };
+        let e = eo + i;
+        let Some(ro) = self.layout.rates else {
+            return jac[(e, e)];
+        };
+        let idx = [e, ro + 2 * i, ro + 2 * i + 1];
+        let b = nalgebra::Matrix3::from_fn(|r, c| jac[(idx[r], idx[c])]);
+        let rr = b.fixed_view::<2, 2>(1, 1).determinant();
+        b.determinant() / rr
     }
 
     /// Change the controllers' target angles (rad), e.g. at fault inception.
@@ -1403,12 +1479,14 @@ impl Plant {
         // The limiter is a mode (free or on a limit), switched by events, so that
         // each mode's algebraic equation is smooth for the Newton iteration.
         let mode = self.limiter[i];
-        let target = match mode {
-            LimitMode::Free => u,
-            LimitMode::AtMax => c.e_f_max,
-            LimitMode::AtMin => c.e_f_min,
+        let held = self.held[i];
+        let target = match (held, mode) {
+            (Some(v), _) => v,
+            (None, LimitMode::Free) => u,
+            (None, LimitMode::AtMax) => c.e_f_max,
+            (None, LimitMode::AtMin) => c.e_f_min,
         };
-        let inside = mode == LimitMode::Free;
+        let inside = mode == LimitMode::Free && held.is_none();
         f[eo + i] = y[eo + i] - target;
         if lv.guarded {
             self.guard_hits += 1;
@@ -1416,7 +1494,8 @@ impl Plant {
         let sg = &mut self.signals[i];
         sg.u_law = u;
         sg.guarded = lv.guarded;
-        sg.limited = !inside;
+        sg.limited = mode != LimitMode::Free && held.is_none();
+        sg.held = held.is_some();
         if let Some(jac) = jac {
             for k in 0..self.layout.n {
                 jac[(eo + i, k)] = 0.0;
@@ -1845,7 +1924,7 @@ impl Plant {
         self.release_shift.fill(0.0);
         let mut changed = false;
         for i in 0..self.layout.n_machines {
-            if !self.control[i].law {
+            if !self.control[i].law || self.held[i].is_some() {
                 continue;
             }
             let u = self.signals[i].u_law;
@@ -1895,7 +1974,8 @@ impl Plant {
         let nd = self.layout.n_diff;
         let mut changed = false;
         for i in 0..self.layout.n_machines {
-            if self.limiter[i] != LimitMode::Free || !self.control[i].law {
+            if self.limiter[i] != LimitMode::Free || !self.control[i].law || self.held[i].is_some()
+            {
                 continue;
             }
             let (u, c) = (self.signals[i].u_law, &self.control[i]);
@@ -1946,7 +2026,8 @@ impl Plant {
         let nd = self.layout.n_diff;
         let mut best: Option<f64> = None;
         for i in 0..self.layout.n_machines {
-            if self.limiter[i] != LimitMode::Free || !self.control[i].law {
+            if self.limiter[i] != LimitMode::Free || !self.control[i].law || self.held[i].is_some()
+            {
                 continue;
             }
             let (e, r, c) = (y[eo + i], alg_rates[eo + i - nd], &self.control[i]);
@@ -2157,7 +2238,7 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
             return;
         };
         for i in 0..self.layout.n_machines {
-            if self.limiter[i] == LimitMode::Free && self.control[i].law {
+            if self.limiter[i] == LimitMode::Free && self.control[i].law && self.held[i].is_none() {
                 components[2 * i] = Some(eo + i);
                 components[2 * i + 1] = Some(eo + i);
             }
@@ -2207,8 +2288,8 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
             self.eval_law_values(y);
         }
         for i in 0..self.layout.n_machines {
-            if !self.control[i].law {
-                // No law, no limiter: strictly inside, never crossing.
+            if !self.control[i].law || self.held[i].is_some() {
+                // No law (or held), no limiter: strictly inside, never crossing.
                 g[2 * i] = -1.0;
                 g[2 * i + 1] = 1.0;
                 continue;

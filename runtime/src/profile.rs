@@ -412,6 +412,15 @@ impl<P: StudyPlant> StudyPlant for Profiled<P> {
     fn unknown_name(&self, k: usize) -> String {
         self.inner.unknown_name(k)
     }
+    fn hold_outside_domain(&mut self, y: &[f64]) -> bool {
+        self.inner.hold_outside_domain(y)
+    }
+    fn is_held(&self, i: usize) -> bool {
+        self.inner.is_held(i)
+    }
+    fn law_loop_factors(&mut self, y: &[f64]) -> Vec<f64> {
+        self.inner.law_loop_factors(y)
+    }
 }
 
 /// A plant whose phase times a run can read: [`Profiled`] has timers, the plain plants

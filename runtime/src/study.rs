@@ -506,8 +506,10 @@ pub fn simulate_summary(r: &scenario::SimResult) -> Value {
 /// The `dfl simulate --json` object of a run of `case` under `law`: [`simulate_summary`]
 /// with `machines` (the machine names, in the order of the per-machine arrays) and
 /// `field_drive` (per machine what drives its field: `exciter <model>`, `law <name>` or
-/// `constant`, [`scenario::field_drives`]) and `mechanical_drive` (what drives its `P_m`:
-/// `governor <model>` or `constant`, [`scenario::mechanical_drives`]).
+/// `constant`, [`scenario::field_drives`]), `mechanical_drive` (what drives its `P_m`:
+/// `governor <model>` or `constant`, [`scenario::mechanical_drives`]) and `law_holds`
+/// (`{machine, from_s, to_s}` per stage in which a machine's field was held outside its
+/// law's domain).
 pub fn simulate_report(case: &Case, law: crate::models::Law, r: &scenario::SimResult) -> Value {
     let mut v = simulate_summary(r);
     v["machines"] = json!(
@@ -518,7 +520,37 @@ pub fn simulate_report(case: &Case, law: crate::models::Law, r: &scenario::SimRe
     );
     v["field_drive"] = json!(scenario::field_drives(case, law));
     v["mechanical_drive"] = json!(scenario::mechanical_drives(case));
+    v["law_holds"] = json!(
+        r.law_holds
+            .iter()
+            .map(|h| json!({
+                "machine": case.machines.get(h.machine).map_or("?", |m| m.name.as_str()),
+                "from_s": h.from_s,
+                "to_s": h.to_s,
+            }))
+            .collect::<Vec<_>>()
+    );
     v
+}
+
+/// The stages in which a machine's field was held outside its law's domain, in words
+/// (`G2 from 0.1 s to 0.2 s, ...`), or `None` when there was none.
+pub fn law_holds_text(case: &Case, r: &scenario::SimResult) -> Option<String> {
+    if r.law_holds.is_empty() {
+        return None;
+    }
+    let list: Vec<String> = r
+        .law_holds
+        .iter()
+        .map(|h| {
+            let name = case
+                .machines
+                .get(h.machine)
+                .map_or("?", |m| m.name.as_str());
+            format!("{name} from {} s to {} s", h.from_s, h.to_s)
+        })
+        .collect();
+    Some(list.join(", "))
 }
 
 /// The intact network's load flow of `case` at operating point `op` (machines without

@@ -485,3 +485,73 @@ fn on_ieee39_with_an_infinite_bus_the_laws_behave_as_with_the_centre_of_inertia(
         }
     }
 }
+
+/// A bolted fault on a generator's own terminal bus under the exact law (the full IEEE
+/// 14 with its laws-only controller): the machine's `P_e` no longer depends on its field
+/// there, its law's own-input loop factor is zero and the law cannot be solved for
+/// `E_f`. The plant holds that machine's field at its pre-fault value through the fault
+/// stage (and only that machine, only then), the run rides through, and the law takes
+/// the field again once the fault is cleared.
+#[test]
+fn a_terminal_fault_holds_the_field_outside_the_laws_domain() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee14");
+    let mut case = Case::load(dir.join("ieee14.toml")).unwrap();
+    dfl_runtime::import::apply_controller_file(&mut case, &dir.join("lq_controller.toml")).unwrap();
+    let o = dfl_runtime::study::RunOptions {
+        law: Law::Exact,
+        t_end: Some(2.0),
+        out_step: Some(0.01),
+        bus_fault: Some(dfl_runtime::study::BusFaultOptions {
+            bus: "2".into(),
+            r_f: 0.0,
+            x_f: 0.0,
+            open: vec!["1-2".into()],
+        }),
+        ..Default::default()
+    };
+    let sp = dfl_runtime::study::spec_from(&case, "base", &o, None, 0.2, &|_| "field").unwrap();
+    let prep = prepare(&case, &sp).unwrap();
+    let r = dfl_runtime::scenario::simulate_prepared(&prep, &sp).unwrap();
+    assert!(r.stable);
+    let g2 = case.machine_index("G2").unwrap();
+    assert_eq!(
+        r.law_holds,
+        vec![dfl_runtime::scenario::LawHold {
+            machine: g2,
+            from_s: 0.1,
+            to_s: 0.2
+        }]
+    );
+    let col = r
+        .header
+        .iter()
+        .position(|h| *h == format!("e_f_{}", g2 + 1))
+        .unwrap();
+    let at = |t: f64| {
+        r.rows
+            .iter()
+            .find(|row| (row[0] - t).abs() < 1e-9)
+            .map(|row| row[col])
+            .unwrap()
+    };
+    let before = at(0.1);
+    for t in [0.11, 0.15, 0.19] {
+        assert_eq!(at(t), before, "E_f of G2 held at t = {t}");
+    }
+    assert!(
+        (at(0.3) - before).abs() > 1e-3,
+        "the law drives E_f again after the clearing: {} vs {before}",
+        at(0.3)
+    );
+    // A fault elsewhere leaves every law in its domain.
+    let mut o2 = o.clone();
+    o2.bus_fault = Some(dfl_runtime::study::BusFaultOptions {
+        bus: "4".into(),
+        r_f: 0.0,
+        x_f: 0.0,
+        open: vec!["2-4".into()],
+    });
+    let sp2 = dfl_runtime::study::spec_from(&case, "base", &o2, None, 0.2, &|_| "field").unwrap();
+    let r2 = dfl_runtime::scenario::simulate(&case, &sp2).unwrap();
+    assert!(r2.law_holds.is_empty(), "{:?}", r2.law_holds);
+}

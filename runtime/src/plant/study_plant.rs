@@ -43,6 +43,15 @@ pub trait StudyPlant: DaeSystem {
     fn unknown_name(&self, k: usize) -> String;
     /// Per machine under a law, its law's own-input loop factor at `y`
     /// ([`Plant::law_loop_factors`]); empty without a law.
+    /// At a network change, hold the field of each machine whose law is outside its
+    /// domain there ([`Plant::hold_outside_domain`]); whether any is held.
+    fn hold_outside_domain(&mut self, _y: &[f64]) -> bool {
+        false
+    }
+    /// Whether machine `i`'s field is held outside its law's domain.
+    fn is_held(&self, _i: usize) -> bool {
+        false
+    }
     fn law_loop_factors(&mut self, _y: &[f64]) -> Vec<f64> {
         Vec::new()
     }
@@ -100,6 +109,12 @@ impl StudyPlant for Plant {
     }
     fn unknown_name(&self, k: usize) -> String {
         self.layout.name(k)
+    }
+    fn hold_outside_domain(&mut self, y: &[f64]) -> bool {
+        Plant::hold_outside_domain(self, y)
+    }
+    fn is_held(&self, i: usize) -> bool {
+        self.held().nth(i).unwrap_or(false)
     }
     fn law_loop_factors(&mut self, y: &[f64]) -> Vec<f64> {
         Plant::law_loop_factors(self, y)

@@ -3,7 +3,7 @@
 
 use crate::case::Case;
 use crate::error::Error;
-use crate::plant::StudyPlant;
+use crate::plant::{LAW_LOOP_EDGE, StudyPlant};
 
 /// An integrator error with the offending unknown named.
 pub(super) fn integrator_error<P: StudyPlant>(
@@ -30,9 +30,6 @@ pub(super) fn integrator_error<P: StudyPlant>(
         unknown,
     }
 }
-
-/// Below this own-input loop factor a failed run names the law's domain as the cause.
-const LAW_LOOP_EDGE: f64 = 0.05;
 
 /// After a failed step under a law: a note naming each machine whose law is at the edge
 /// of its domain at `y` (the last accepted point), where the law's own field voltage

@@ -133,6 +133,20 @@ pub struct SimResult {
     pub limiter_switches: usize,
     /// The phases of the run's wall time when [`SimSpec::profile`] was set.
     pub profile: Option<Profile>,
+    /// Each stage in which a machine's field was held outside its law's domain
+    /// ([`crate::plant::Plant::hold_outside_domain`]), in time order.
+    pub law_holds: Vec<LawHold>,
+}
+
+/// A machine's field voltage held through one stage of a run because its law is outside
+/// its domain in that stage's network (a bolted fault on its own terminal bus).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LawHold {
+    /// Machine index (case order).
+    pub machine: usize,
+    /// The stage's span, s.
+    pub from_s: f64,
+    pub to_s: f64,
 }
 
 /// The machines whose model the override `plant` changes, as `NAME MODEL` (their own

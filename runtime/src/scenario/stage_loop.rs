@@ -9,7 +9,7 @@ use super::prepare::{
 };
 use super::record::{AngleReference, Table};
 use super::restart::restart;
-use super::spec::{SimResult, SimSpec, schedule};
+use super::spec::{LawHold, SimResult, SimSpec, schedule};
 use crate::case::Case;
 use crate::error::{Error, Result};
 use crate::integrator::Integrator;
@@ -161,6 +161,7 @@ fn run_final<P: StudyPlant + Timed>(
         Vec::with_capacity(if watch_law { n_unknowns } else { 0 }),
     );
     let mut limiter_switches = 0usize;
+    let mut law_holds: Vec<LawHold> = Vec::new();
     let mut limiter_restart = LimiterRestart::new(&plant);
     // The last output point: time and rotor angles (deg), overwritten in place.
     let mut last_t: Option<f64> = None;
@@ -181,6 +182,18 @@ fn run_final<P: StudyPlant + Timed>(
         plant.set_stage(&prep.stages, k);
         // The controller aims at the equilibrium of the network that follows the fault.
         plant.set_targets(if k == 0 { &pre_targets } else { &post_targets });
+        // A law outside its domain in this network holds its machine's field.
+        if watch_law && plant.hold_outside_domain(&y) {
+            for i in 0..n {
+                if plant.is_held(i) {
+                    law_holds.push(LawHold {
+                        machine: i,
+                        from_s: t_start,
+                        to_s: t_stop,
+                    });
+                }
+            }
+        }
         raw_t.clear();
         raw_y.clear();
         let mut t = t_start;
@@ -290,6 +303,7 @@ fn run_final<P: StudyPlant + Timed>(
             guard_hits: plant.guard_hits(),
             limited_samples: table.limited_samples,
             t_unstable,
+            law_holds,
         },
         y,
     ))
