@@ -150,6 +150,22 @@ impl<'a> Record<'a> {
         }
     }
 
+    /// A required count of further items (`0` to `100000`).
+    pub fn count(&self, index: usize, name: &str) -> Result<usize, ImportError> {
+        let v = self.int(index, name)?;
+        if (0..=100_000).contains(&v) {
+            Ok(v as usize)
+        } else {
+            Err(self.error(
+                name,
+                Problem::OutOfRange {
+                    value: self.raw(index).unwrap_or_default().to_string(),
+                    expected: "a count from 0 to 100000".into(),
+                },
+            ))
+        }
+    }
+
     /// A string field, trimmed, or the default.
     pub fn text_or(&self, index: usize, default: &str) -> String {
         self.raw(index).unwrap_or(default).to_string()
