@@ -4,7 +4,9 @@
 //! limits reproduces the solved state stored in the file, and a dynamic study refuses
 //! the case naming the machines without data. MATPOWER's `case_ACTIVSg10k.m` (10,000
 //! buses, 1,937 generators in service, phase shifters, series capacitors, negative
-//! winding resistances; `runtime/cases/activsg10k/`) the same way.
+//! winding resistances; `runtime/cases/activsg10k/`) the same way. PSS/E RAW files of
+//! revision 34 as PSS/E 34.6 wrote them (IEEE 14, ACTIVSg2000; `runtime/cases/raw34/`):
+//! their load flow reproduces the solved state stored in the file.
 
 use std::path::{Path, PathBuf};
 
@@ -334,4 +336,95 @@ fn a_file_as_distributed_imports_solves_and_splits_q_as_the_file() {
     // The case with default dynamics initializes (a dynamic study can start).
     let back = Case::from_toml_str_checked(&text).unwrap();
     dfl_runtime::init::initialize(&back, "base").unwrap();
+}
+
+/// The solved bus voltages stored in a PSS/E RAW file (VM p.u., VA deg by bus name), read
+/// here from its bus data directly (`I, 'NAME', BASKV, IDE, AREA, ZONE, OWNER, VM, VA`,
+/// between the lines that begin and end the bus data), independently of the importer.
+fn stored_raw_voltages(file: &str) -> Vec<(String, f64, f64)> {
+    let text = std::fs::read_to_string(cases_dir().join(file)).unwrap();
+    let mut lines = text.lines().skip_while(|l| !l.contains("BEGIN BUS DATA"));
+    lines.next();
+    lines
+        .take_while(|l| !l.trim_start().starts_with("0 /"))
+        .filter(|l| !l.starts_with("@!"))
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').map(str::trim).collect();
+            (
+                c[0].to_string(),
+                c[7].parse().unwrap(),
+                c[8].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// A RAW file of revision 34 as PSS/E 34.6 wrote it, imported and solved with the
+/// generators' reactive limits: the largest |dVM| (p.u.) and |dVA| (deg) from the file's
+/// stored solution, the stored state's largest bus mismatch (MW, MVAr; slack left out),
+/// and the machines that end on a limit.
+fn raw34_against_its_stored_solution(file: &str) -> (Imported, f64, f64, (f64, f64), Vec<String>) {
+    let imp = import_file(&cases_dir().join(file), &ImportOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let case = &imp.case;
+    let stored = stored_raw_voltages(file);
+    assert_eq!(stored.len(), case.buses.len());
+    let net = Network::new(case, &Stage::Intact).unwrap();
+    let mut v = vec![Complex64::new(0.0, 0.0); net.nodes().len()];
+    for (name, vm, va) in &stored {
+        v[net.node_index(name).unwrap()] = Complex64::from_polar(*vm, va.to_radians());
+    }
+    let (p_mm, q_mm, _) = mismatch_mw(case, &net, &v);
+    let op = case.operating_point("base").unwrap();
+    let lf = solve_case(case, op, &Stage::Intact, &Options::default()).unwrap();
+    let solved: std::collections::HashMap<String, (f64, f64)> = lf
+        .bus_voltages()
+        .into_iter()
+        .map(|b| (b.name, (b.v_pu, b.angle_deg)))
+        .collect();
+    let (mut dvm, mut dva) = (0.0_f64, 0.0_f64);
+    for (name, vm, va) in &stored {
+        let (v, a) = solved[name];
+        dvm = dvm.max((v - vm).abs());
+        dva = dva.max((a - va).abs());
+    }
+    let limited = lf.q_limited.iter().map(|q| q.machine.clone()).collect();
+    println!(
+        "{file}: stored state mismatch {p_mm:.4} MW, {q_mm:.4} MVAr; load flow {} iterations, max |dVM| = {dvm:.2e} p.u., max |dVA| = {dva:.4} deg; {} machines on a limit",
+        lf.solution.iterations,
+        lf.q_limited.len()
+    );
+    (imp, dvm, dva, (p_mm, q_mm), limited)
+}
+
+/// IEEE 14 as PSS/E 34.6 wrote it (revision 34; a phase shifter 5-6 of 2.541 deg): the
+/// load flow reproduces the stored VM and VA to their printed digits, with the two
+/// machines the file has at a reactive limit (G2 at QT = 50 MVAr, G6 at QB = -6 MVAr)
+/// on that limit.
+#[test]
+fn ieee14_raw34_load_flow_matches_the_stored_solution() {
+    let (imp, dvm, dva, (p_mm, q_mm), mut limited) =
+        raw34_against_its_stored_solution("raw34/ieee-14-bus_d_rename_lodf.raw");
+    assert_eq!(imp.case.buses.len(), 14);
+    assert!(p_mm < 0.01 && q_mm < 0.01, "{p_mm} MW, {q_mm} MVAr");
+    assert!(dvm < 2e-5, "VM differs by {dvm}");
+    assert!(dva < 1e-3, "VA differs by {dva} deg");
+    limited.sort();
+    assert_eq!(limited, ["G2", "G6"]);
+}
+
+/// ACTIVSg2000 as PSS/E 34.6 wrote it (revision 34: 2,000 buses, 544 generators, 861
+/// transformers, 154 switched shunts at their stored susceptance): the load flow with
+/// reactive limits reproduces the stored VM and VA.
+#[test]
+fn activsg2000_raw34_load_flow_matches_the_stored_solution() {
+    let (imp, dvm, dva, (p_mm, q_mm), limited) =
+        raw34_against_its_stored_solution("raw34/ACTIVSg2000_rename.raw");
+    assert_eq!(imp.case.buses.len(), 2000);
+    assert_eq!(imp.case.machines.len(), 432);
+    // The stored state solves the file's own data to 0.25 MW and 1.7 MVAr at every bus.
+    assert!(p_mm < 0.25 && q_mm < 1.7, "{p_mm} MW, {q_mm} MVAr");
+    assert!(dvm < 5e-5, "VM differs by {dvm}");
+    assert!(dva < 2e-3, "VA differs by {dva} deg");
+    assert!(!limited.is_empty());
 }

@@ -239,6 +239,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, ImportError> {
             match terminator(&fields) {
                 Some(true) => {
                     note_skipped(&mut net, section, count, first_record_line);
+                    note_switching(&mut net, section, count, first_record_line, &switching);
                     ended = true;
                     break 'sections;
                 }
@@ -257,9 +258,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, ImportError> {
                 "fixed shunt" => read_fixed_shunt(&mut net, &rec)?,
                 "generator" => read_generator(&mut net, &rec)?,
                 "branch" => read_branch(&mut net, &rec, rev)?,
-                "system switching device" => {
-                    read_switching_device(&mut net, &rec, &mut switching)?
-                }
+                "system switching device" => read_switching_device(&mut net, &rec, &mut switching)?,
                 "transformer" => {
                     let mut more = Vec::new();
                     for _ in 0..3 {
@@ -274,7 +273,8 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, ImportError> {
                     }
                 }
                 "multi-terminal dc line" => {
-                    let n = rec.count(1, "NCONV")? + rec.count(2, "NDCBS")? + rec.count(3, "NDCLN")?;
+                    let n =
+                        rec.count(1, "NCONV")? + rec.count(2, "NDCBS")? + rec.count(3, "NDCLN")?;
                     for _ in 0..n {
                         last_line = lines.record(file, section, || cut(n + 1))?.line;
                     }
@@ -296,31 +296,42 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, ImportError> {
             }
         }
         note_skipped(&mut net, section, count, first_record_line);
-        if section == "system switching device" && switching.in_service > 0 {
-            net.warnings.push(Warning {
-                file: net.file.clone(),
-                line: first_record_line,
-                message: format!(
-                    "{} system switching device(s) in service imported as lines of their reactance X (PSS/E joins the two buses of one whose X is below its zero-impedance threshold THRSHZ)",
-                    switching.in_service
-                ),
-            });
-        }
-        if section == "substation" && count > 0 {
-            net.warnings.push(Warning {
-                file: net.file.clone(),
-                line: first_record_line,
-                message: format!(
-                    "{count} substation(s) with {} node(s) and {} switching device(s), {} of them open: node-breaker data not imported, the bus and branch data are used (an open switching device that splits a bus is not modelled)",
-                    switching.nodes, switching.station, switching.station_open
-                ),
-            });
-        }
+        note_switching(&mut net, section, count, first_record_line, &switching);
     }
     if !ended {
         note_trailing(&mut net, &mut lines);
     }
     Ok(net)
+}
+
+/// The warnings for a system switching device or substation section just read.
+fn note_switching(
+    net: &mut Network,
+    section: &str,
+    count: usize,
+    line: usize,
+    switching: &SwitchingCount,
+) {
+    if section == "system switching device" && switching.in_service > 0 {
+        net.warnings.push(Warning {
+            file: net.file.clone(),
+            line,
+            message: format!(
+                "{} system switching device(s) in service imported as lines of their reactance X (PSS/E joins the two buses of one whose X is below its zero-impedance threshold THRSHZ)",
+                switching.in_service
+            ),
+        });
+    }
+    if section == "substation" && count > 0 {
+        net.warnings.push(Warning {
+            file: net.file.clone(),
+            line,
+            message: format!(
+                "{count} substation(s) with {} node(s) and {} switching device(s), {} of them open: node-breaker data not imported, the bus and branch data are used (an open switching device that splits a bus is not modelled)",
+                switching.nodes, switching.station, switching.station_open
+            ),
+        });
+    }
 }
 
 #[derive(Default)]
@@ -444,14 +455,18 @@ fn read_impedance_table(lines: &mut Lines, rec: &Record) -> Result<usize, Import
             }
         }
         start = 0;
-        cur = lines.record(rec.file, rec.kind, || {
+        let unended = |what: &str| {
             rec.error(
                 "",
-                Problem::Missing(
-                    "the file ends inside this impedance correction table (no point 0, 0, 0 ends it)".into(),
-                ),
+                Problem::Missing(format!(
+                    "the {what} ends inside this impedance correction table (no point 0, 0, 0 ends it)"
+                )),
             )
-        })?;
+        };
+        cur = lines.record(rec.file, rec.kind, || unended("file"))?;
+        if cur.fields.len() == 1 && terminator(&cur.fields).is_some() {
+            return Err(unended("section"));
+        }
     }
 }
 
@@ -463,7 +478,11 @@ fn read_substation(
     count: &mut SwitchingCount,
 ) -> Result<usize, ImportError> {
     let mut last = rec.line;
-    for block in ["substation node", "substation switching device", "substation terminal"] {
+    for block in [
+        "substation node",
+        "substation switching device",
+        "substation terminal",
+    ] {
         loop {
             let Some((line, text)) = lines.next() else {
                 return Err(ImportError::at(
@@ -751,7 +770,10 @@ fn read_branch(net: &mut Network, rec: &Record, rev: u32) -> Result<(), ImportEr
     let in_service = in_service(rec, gi + 4, "ST")?;
     if in_service {
         let (g_i, b_i) = (rec.num_or(gi, "GI", 0.0)?, rec.num_or(gi + 1, "BI", 0.0)?);
-        let (g_j, b_j) = (rec.num_or(gi + 2, "GJ", 0.0)?, rec.num_or(gi + 3, "BJ", 0.0)?);
+        let (g_j, b_j) = (
+            rec.num_or(gi + 2, "GJ", 0.0)?,
+            rec.num_or(gi + 3, "BJ", 0.0)?,
+        );
         add_line_shunt(net, kf, g_i, b_i);
         add_line_shunt(net, kt, g_j, b_j);
     }
@@ -788,8 +810,9 @@ fn read_switching_device(
             "X",
             Problem::OutOfRange {
                 value: rec.text_or(3, "0"),
-                expected: "a nonzero reactance (X = 0 is a zero-impedance connection, not supported)"
-                    .into(),
+                expected:
+                    "a nonzero reactance (X = 0 is a zero-impedance connection, not supported)"
+                        .into(),
             },
         ));
     }

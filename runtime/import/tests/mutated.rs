@@ -5,7 +5,7 @@
 use dfl_import::{ImportError, match_machines, parse_dyr, parse_matpower, parse_raw};
 use proptest::prelude::*;
 
-const FILES: [(&str, &str); 9] = [
+const FILES: [(&str, &str); 10] = [
     (
         "three_bus_as_distributed.m",
         include_str!("files/three_bus_as_distributed.m"),
@@ -38,6 +38,10 @@ const FILES: [(&str, &str); 9] = [
     (
         "ieee39_genrou.dyr",
         include_str!("../../cases/ieee39/ieee39_genrou.dyr"),
+    ),
+    (
+        "ieee-14-bus_d_rename_lodf.raw",
+        include_str!("../../cases/raw34/ieee-14-bus_d_rename_lodf.raw"),
     ),
 ];
 

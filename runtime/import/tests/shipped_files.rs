@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use dfl_import::{MachineModel, Network, match_machines, read_dyr, read_network};
 
 /// The systems shipped in `runtime/cases/`, one directory each.
-const SYSTEMS: [&str; 4] = ["wscc9", "kundur", "ieee39", "ieee14"];
+const SYSTEMS: [&str; 5] = ["wscc9", "kundur", "ieee39", "ieee14", "raw34"];
 
 fn cases_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases")
@@ -66,7 +66,7 @@ fn every_shipped_file_parses() {
             _ => {}
         }
     }
-    assert_eq!(seen, 13, "files read in {}", cases_dir().display());
+    assert_eq!(seen, 15, "files read in {}", cases_dir().display());
 }
 
 #[test]
