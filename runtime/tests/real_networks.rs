@@ -414,7 +414,7 @@ fn ieee14_raw34_load_flow_matches_the_stored_solution() {
 }
 
 /// ACTIVSg2000 as PSS/E 34.6 wrote it (revision 34: 2,000 buses, 544 generators, 861
-/// transformers, 154 switched shunts at their stored susceptance): the load flow with
+/// transformers, 150 switched shunts in service, at their stored susceptance): the load flow with
 /// reactive limits reproduces the stored VM and VA.
 #[test]
 fn activsg2000_raw34_load_flow_matches_the_stored_solution() {

@@ -1,5 +1,5 @@
 //! Importers for the formats users have their systems in: MATPOWER case files (version 2),
-//! PSS/E RAW (revisions 32 and 33) and PSS/E dynamic data (DYR), into neutral typed
+//! PSS/E RAW (revisions 32, 33 and 34) and PSS/E dynamic data (DYR), into neutral typed
 //! structs ([`Network`], [`Dyr`]). This crate knows nothing about the simulator's case
 //! format; the conversion to a `dfl` case lives in the runtime.
 //!

@@ -7,7 +7,7 @@
 pub enum SourceFormat {
     /// MATPOWER case file, `mpc.version = '2'`.
     Matpower,
-    /// PSS/E RAW with its revision (32 or 33).
+    /// PSS/E RAW with its revision (32, 33 or 34).
     PsseRaw { version: u32 },
 }
 
