@@ -447,7 +447,7 @@ fn read_impedance_table(lines: &mut Lines, rec: &Record) -> Result<usize, Import
                 ["T", "Re(F)", "Im(F)"][values.len() % 3]
             );
             values.push(cur.num(k, &name)?);
-            if values.len() % 3 == 0 {
+            if values.len().is_multiple_of(3) {
                 let p = &values[values.len() - 3..];
                 if (p[0] == 0.0 && p[1] == 0.0 && p[2] == 0.0) || values.len() == 3 * 99 {
                     return Ok(cur.line);
