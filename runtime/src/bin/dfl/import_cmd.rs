@@ -13,7 +13,7 @@ use dfl_runtime::import::{DefaultDynamics, DetailedAs, ImportOptions, Imported, 
 /// `dfl case import`.
 #[derive(Args, Debug, Clone)]
 pub struct ImportArgs {
-    /// MATPOWER (.m, version 2) or PSS/E RAW (.raw, revision 32 or 33) file.
+    /// MATPOWER (.m, version 2) or PSS/E RAW (.raw, revision 32, 33 or 34) file.
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
     /// PSS/E dynamic data (DYR) with the machine models (GENCLS, GENSAL, GENROU) and their
