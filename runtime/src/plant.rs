@@ -68,11 +68,17 @@ pub struct ControllerParams {
     pub law: bool,
 }
 
-/// A machine's law whose own-input loop factor ([`Plant::law_loop_factors`]) is within
-/// this of zero cannot be solved for its field voltage: at a network change the plant
-/// holds that machine's field voltage instead ([`Plant::hold_outside_domain`]); a failed
-/// run names each machine whose factor is below it as the law's domain.
+/// Below this own-input loop factor ([`Plant::law_loop_factors`]) a failed run names
+/// the machine's law as at or beyond the edge of its domain.
 pub const LAW_LOOP_EDGE: f64 = 0.05;
+
+/// A machine's own-input loop factor within this of zero at a network change is the
+/// network's, not the state's: its `P_e` does not depend on its field in that network
+/// (a bolted fault on its own terminal bus; the factor is zero to rounding there), and
+/// its law cannot be solved for `E_f`. The plant holds that machine's field instead
+/// ([`Plant::hold_outside_domain`]). Factors of states near the edge are larger by
+/// orders of magnitude (0.16 and more at the fault instants of the full IEEE 14).
+pub const LAW_HOLD_FACTOR: f64 = 1e-9;
 
 /// Guard of the laws' `1 / I_q` (per unit current). Outside `|I_q| < eps` the laws use
 /// the exact `1 / I_q`; inside, the odd cubic `2 I_q / eps^2 - I_q^3 / eps^4`, which meets
@@ -907,7 +913,7 @@ impl Plant {
 
     /// At a network change (a stage start), before the consistent solve: hold the field
     /// voltage of each machine whose law is outside its domain in the new network (its
-    /// own-input loop factor at `y` within [`LAW_LOOP_EDGE`] of zero, with every law in
+    /// own-input loop factor at `y` within [`LAW_HOLD_FACTOR`] of zero, with every law in
     /// the loop),
     /// at its value `y[E_f]`, and release every other. A bolted fault on a machine's own
     /// terminal bus is the case: its `P_e` no longer depends on its field there (the
@@ -943,7 +949,7 @@ impl Plant {
             let factor = self.loop_factor_of(&jac, i);
             // Beyond the singularity (a negative factor, common during a fault) the law
             // can still be solved for E_f; at it, not.
-            if !(factor.abs() >= LAW_LOOP_EDGE) {
+            if !(factor.abs() > LAW_HOLD_FACTOR) {
                 self.held[i] = Some(y[eo + i]);
                 self.limiter[i] = LimitMode::Free;
                 self.release_shift[i] = 0.0;

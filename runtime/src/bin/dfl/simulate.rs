@@ -112,8 +112,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
         eprintln!("field voltage: {}", per_machine(&drives));
         if let Some(h) = study::law_holds_text(&case, &r) {
             eprintln!(
-                "field held outside the law's domain (its loop factor within {} of zero in that network): {h}",
-                dfl_runtime::plant::LAW_LOOP_EDGE
+                "field held outside the law's domain (its loop factor zero in that network): {h}"
             );
         }
         let mech = dfl_runtime::scenario::mechanical_drives(&case);
