@@ -372,3 +372,60 @@ fn a_million_scenarios_stay_under_64_mb() {
     assert_eq!(lines, 1_000_001);
     let _ = std::fs::remove_file(&out);
 }
+
+/// A sweep over several laws on a case with components prepares each law on its own:
+/// law none runs the case's exciters, a law replaces them (different components, and
+/// on a large case a different network form). Each law's rows of a mixed sweep are
+/// those of a sweep of that law alone, to the byte.
+#[test]
+fn each_law_of_a_mixed_sweep_is_prepared_for_that_law() {
+    let case = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/kundur/kundur_full.toml");
+    let run = |laws: &str, name: &str| -> Vec<String> {
+        let out = tmp(name);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_dfl"))
+            .args([
+                "sweep",
+                "--case",
+                case.to_str().unwrap(),
+                "--op",
+                "base",
+                "--line",
+                "7-8#1",
+                "--plant",
+                "two-axis",
+                "--laws",
+                laws,
+                "--lambda",
+                "0.3:0.6:2",
+                "--t1",
+                "0.15:0.3:2",
+                "--tend",
+                "2",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(&out)
+            .unwrap()
+            .lines()
+            .map(str::to_string)
+            .collect()
+    };
+    let mixed = run("none,proposed", "mixed.csv");
+    for law in ["none", "proposed"] {
+        let alone = run(law, &format!("{law}.csv"));
+        let col = alone[0].split(',').position(|h| h == "law").unwrap();
+        let of_law = |rows: &[String]| -> Vec<String> {
+            rows[1..]
+                .iter()
+                .filter(|r| r.split(',').nth(col) == Some(law))
+                .cloned()
+                .collect()
+        };
+        assert_eq!(mixed[0], alone[0]);
+        assert!(!of_law(&alone).is_empty());
+        assert_eq!(of_law(&mixed), of_law(&alone), "law {law}");
+    }
+}

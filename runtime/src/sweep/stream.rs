@@ -32,10 +32,12 @@ impl Default for StreamLimits {
     }
 }
 
-/// The preparation key of a spec: everything [`prepare`] depends on (operating point,
-/// plant, fault location and sequence, bus fault, events), not the law or clearing time.
+/// The preparation key of a spec: everything [`prepare`] depends on: its pre-fault part
+/// ([`PreFault::key_of`]: operating point, law, plant, network form, whether the spec
+/// gives the gains; the law decides which components run and the network form) and the
+/// fault location and sequence, bus fault or events; not the clearing time.
 pub fn prep_key(s: &SimSpec) -> String {
-    format!("{}|{:?}|{}", s.op, s.plant, s.disturbance.preparation_key())
+    format!("{:?}|{}", PreFault::key_of(s), s.disturbance.preparation_key())
 }
 
 type Shared = std::result::Result<Arc<Prepared>, Arc<Error>>;
