@@ -15,6 +15,7 @@
 //! limit and the equilibrium solved again (until no mode changes); a machine on a limit
 //! has `E_f` constant, so its law is out of the loop in the linearization.
 
+pub mod export;
 pub mod lq;
 pub mod plot;
 pub mod report;
@@ -86,6 +87,9 @@ pub enum EigError {
     /// faer's eigendecomposition failed.
     #[error("eigendecomposition of the {n}x{n} state matrix failed: {detail}")]
     Eigen { n: usize, detail: String },
+    /// The closed loop cannot be exported as data ([`export::closed_loop`]).
+    #[error("cannot export the closed loop: {0}")]
+    Export(String),
 }
 
 /// Which limit a machine's field voltage sits on.

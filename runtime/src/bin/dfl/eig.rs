@@ -5,7 +5,7 @@ use crate::out::{note_override, print_json};
 use clap::{Args, ValueEnum};
 use dfl_runtime::case::ModelKind;
 use dfl_runtime::eig::{self, EigStage, lq::LqComparison, plot::EigSeries};
-use dfl_runtime::error::Result;
+use dfl_runtime::error::{IoError, Result};
 use dfl_runtime::models::Law;
 use dfl_runtime::scenario;
 use dfl_runtime::study;
@@ -48,6 +48,11 @@ pub struct EigArgs {
     /// Plot the eigenvalues on the complex plane (SVG; PNG when the name ends in .png).
     #[arg(long, value_name = "F.svg")]
     pub plot: Option<PathBuf>,
+    /// Write the closed loop at the equilibrium as JSON (one law only): network, machine
+    /// data, controller parameters, the laws' angle reference, the equilibrium unknowns
+    /// with their names, every eigenvalue (docs/eig.md).
+    #[arg(long, value_name = "FILE.json")]
+    pub export_loop: Option<PathBuf>,
     #[command(flatten)]
     pub case: CaseOpt,
 }
@@ -59,6 +64,12 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
     if a.json && a.law.len() != 1 {
         return Err(bad(format!(
             "--json prints one law's analysis; --law lists {}",
+            a.law.len()
+        )));
+    }
+    if a.export_loop.is_some() && a.law.len() != 1 {
+        return Err(bad(format!(
+            "--export-loop writes one law's closed loop; --law lists {}",
             a.law.len()
         )));
     }
@@ -107,6 +118,11 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
             stage.name()
         );
         eig::plot::write_eig_plot(p, &title, &series)?;
+    }
+    if let (Some(path), Some((an, _))) = (&a.export_loop, results.first()) {
+        let value = eig::export::closed_loop(an).map_err(|e| bad(e.to_string()))?;
+        let text = serde_json::to_string_pretty(&value).expect("a JSON value serializes") + "\n";
+        std::fs::write(path, text).map_err(|e| IoError::new(path, "writing", e))?;
     }
     for (k, (an, cmp)) in results.iter().enumerate() {
         if a.json {
