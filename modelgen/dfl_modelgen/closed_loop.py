@@ -59,7 +59,17 @@ MODELS: dict[str, Callable[[], models.Machine]] = {
 }
 
 # The model each synthesized (exact) law is derived from, by runtime model name.
-EXACT_KIND = {"one-axis": "flux_decay", "two-axis": "two_axis", "genrou": "genrou", "gensal": "gensal"}
+EXACT_KIND = {
+    "one-axis": "flux_decay",
+    "two-axis": "two_axis",
+    "genrou": "genrou",
+    "gensal": "gensal",
+}
+
+
+# Eigenvalues within this fraction of the spectral radius of 0 are the common rotation
+# (as the runtime's ``eig::ZERO_EIGENVALUE``).
+ZERO_EIGENVALUE = 1e-6
 
 
 class ClosedLoopError(ValueError):
@@ -231,9 +241,9 @@ def build(data: dict[str, Any]) -> ClosedLoop:
         for md in machines:
             if md["model"] not in kernels:
                 kernels[md["model"]] = _law_kernel(law, md["model"])
-        for k in kernels.values():
-            meas = next(v for v in k.inputs if v.name == "meas")
-            e = k.outputs[0].expr
+        for kern in kernels.values():
+            meas = next(v for v in kern.inputs if v.name == "meas")
+            e = kern.outputs[0].expr
             measures_rates |= any(
                 ca.depends_on(e, meas[r]) for r in ("j_d", "j_q") if r in meas.names
             )
@@ -251,7 +261,8 @@ def build(data: dict[str, Any]) -> ClosedLoop:
                     [m.x.sx, m.net.sx, m.p.sx],
                     [out, ca.jacobian(out, m.x.sx), ca.jacobian(out, m.net.sx)],
                 )
-                psi_out[i] = f_src(xs[i], cur[i], ps[i])
+                got = f_src(xs[i], cur[i], ps[i])
+                psi_out[i] = (got[0], got[1], got[2])
                 row("psi" + sfx[i], unknown("psi" + sfx[i]) - psi_out[i][0])
     # Without a law that reads them the rates are not computed (the kernel's j inputs
     # do not enter its value).
@@ -300,17 +311,17 @@ def build(data: dict[str, Any]) -> ClosedLoop:
 
     if has_law:
         for i, (m, md) in enumerate(zip(decl, machines, strict=True)):
-            c = md["controller"]
+            ctl = md["controller"]
             name = "e_f" + sfx[i]
-            if not c["law"]:
-                row(name, e_f[i] - float(c["e_f_fixed"]))
+            if not ctl["law"]:
+                row(name, e_f[i] - float(ctl["e_f_fixed"]))
                 continue
             mode = md["limiter"]
             if mode == "max":
-                row(name, e_f[i] - float(c["e_f_max"]))
+                row(name, e_f[i] - float(ctl["e_f_max"]))
                 continue
             if mode == "min":
-                row(name, e_f[i] - float(c["e_f_min"]))
+                row(name, e_f[i] - float(ctl["e_f_min"]))
                 continue
             kern = kernels[md["model"]]
             args = []
@@ -318,12 +329,12 @@ def build(data: dict[str, Any]) -> ClosedLoop:
                 vals: list[SX] = []
                 for comp in vec.names:
                     if vec.name == "x":
-                        s = xs[i][m.x.names.index(comp)]
+                        sv = xs[i][m.x.names.index(comp)]
                         if comp == "delta":
-                            s = s - frame_d
+                            sv = sv - frame_d
                         elif comp == "omega_dev":
-                            s = s - frame_o
-                        vals.append(s)
+                            sv = sv - frame_o
+                        vals.append(sv)
                     elif vec.name == "meas":
                         if comp in ("i_d", "i_q"):
                             vals.append(cur[i][("i_d", "i_q").index(comp)])
@@ -332,8 +343,8 @@ def build(data: dict[str, Any]) -> ClosedLoop:
                         else:
                             vals.append(outs[i][m.y_names.index(comp)])
                     elif vec.name == "k":
-                        gains = dict(zip(("k_delta", "k_omega", "k_p"), c["k"], strict=True))
-                        gains["delta_0"] = c["delta_0"]
+                        gains = dict(zip(("k_delta", "k_omega", "k_p"), ctl["k"], strict=True))
+                        gains["delta_0"] = ctl["delta_0"]
                         vals.append(SX(float(gains[comp])))
                     elif vec.name == "p":
                         vals.append(SX(_value(md["data"], comp)))
@@ -342,8 +353,8 @@ def build(data: dict[str, Any]) -> ClosedLoop:
                 args.append(ca.vertcat(*vals))
             f_law = ca.Function("law", [v.sx for v in kern.inputs], [kern.outputs[0].expr])
             nd = f_law(*args)
-            u = (nd[0] + float(c["y_offset"])) * _guarded_inverse(nd[1], guard)
-            row(name, e_f[i] - u)
+            u_law = (nd[0] + float(ctl["y_offset"])) * _guarded_inverse(nd[1], guard)
+            row(name, e_f[i] - u_law)
 
     missing = [names[k] for k in range(len(names)) if k not in rows]
     if missing:
@@ -377,11 +388,15 @@ def exported_eigenvalues(data: dict[str, Any]) -> np.ndarray:
     return np.array([complex(e["re"], e["im"]) for e in data["eigenvalues"]])
 
 
-def largest_mismatch(ours: np.ndarray, theirs: np.ndarray) -> float:
+def largest_mismatch(ours: np.ndarray, theirs: np.ndarray, zero: float | None = None) -> float:
     """The two spectra paired one to one (each eigenvalue to one of the other set, the
     sum of the distances smallest), the largest distance of a pair relative to the
-    larger spectral radius (at least 1); infinite for sets of different size."""
-    from scipy.optimize import linear_sum_assignment
+    larger spectral radius (at least 1); infinite for sets of different size. With
+    ``zero``, pairs whose exported eigenvalue is within ``zero`` times the radius of 0
+    (the common rotation without an infinite bus, a double zero eigenvalue that either
+    eigensolver finds only to about the square root of the machine precision) are left
+    out."""
+    from scipy.optimize import linear_sum_assignment  # type: ignore[import-untyped]
 
     if len(ours) != len(theirs):
         return math.inf
@@ -390,4 +405,39 @@ def largest_mismatch(ours: np.ndarray, theirs: np.ndarray) -> float:
     radius = max(float(np.max(np.abs(ours))), float(np.max(np.abs(theirs))), 1.0)
     d = np.abs(ours[:, None] - theirs[None, :])
     r, c = linear_sum_assignment(d)
-    return float(d[r, c].max()) / radius
+    dist = d[r, c]
+    if zero is not None:
+        dist = dist[np.abs(theirs[c]) > zero * radius]
+    return float(dist.max(initial=0.0)) / radius
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m dfl_modelgen.closed_loop FILE.json...``: per export, the residual at
+    its point, the agreement of the symbolic spectrum with dfl's and the rightmost
+    eigenvalue other than the common rotation."""
+    import sys
+
+    paths = sys.argv[1:] if argv is None else argv
+    if not paths:
+        print("usage: python -m dfl_modelgen.closed_loop FILE.json...", file=sys.stderr)
+        return 2
+    for p in paths:
+        data = load(p)
+        lin = linearize(build(data))
+        ev = exported_eigenvalues(data)
+        radius = float(np.max(np.abs(ev))) if ev.size else 0.0
+        nonzero = [e for e in lin.eigenvalues if abs(e) > ZERO_EIGENVALUE * max(radius, 1.0)]
+        right = max(nonzero, key=lambda e: (e.real, e.imag)) if nonzero else complex("nan")
+        print(
+            f"{Path(p).name}: law {data['law']}, {data['plant']} plant, {len(ev)} states; "
+            f"|F(y)| = {lin.residual:.1e}; eigenvalues against dfl eig's, relative to the "
+            f"spectral radius {radius:.4f}: all {largest_mismatch(lin.eigenvalues, ev):.1e}, "
+            f"without the common rotation "
+            f"{largest_mismatch(lin.eigenvalues, ev, ZERO_EIGENVALUE):.1e}; rightmost "
+            f"{right.real:+.4f}{right.imag:+.4f}i"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
