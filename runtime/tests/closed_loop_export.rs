@@ -4,6 +4,8 @@
 //! (`modelgen/tests/test_closed_loop.py`, which rebuilds the closed loop from them and
 //! compares its spectrum with the exported one) cannot go stale.
 
+mod common;
+
 use dfl_runtime::case::Case;
 use dfl_runtime::eig::{self, EigStage, export};
 use dfl_runtime::models::Law;
@@ -208,4 +210,51 @@ fn a_plant_with_control_components_is_not_exported() {
     let an = eig::analyze(&case, &specs[0], EigStage::Pre).unwrap();
     let e = export::closed_loop(&an).unwrap_err().to_string();
     assert!(e.contains("control components"), "{e}");
+}
+
+#[test]
+fn dfl_eig_writes_the_export_and_takes_one_law() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("closed_loop_export");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("ieee39_exact.json");
+    let case = root().join("runtime/cases/ieee39/ieee39_genrou.toml");
+    let controller = root().join("runtime/cases/ieee39/lq_reference.toml");
+    let (case, controller) = (case.to_str().unwrap(), controller.to_str().unwrap());
+    let base = [
+        "eig",
+        "--case",
+        case,
+        "--controller",
+        controller,
+        "--stage",
+        "pre",
+    ];
+    let o = common::dfl(
+        &[
+            &base[..],
+            &["--law", "exact", "--export-loop", out.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let written: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(written, export_ieee39(Law::Exact));
+    let o = common::dfl(
+        &[
+            &base[..],
+            &[
+                "--law",
+                "existing,exact",
+                "--export-loop",
+                out.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
+    assert!(!o.status.success());
+    assert!(
+        common::stderr(&o).contains("--export-loop writes one law's closed loop"),
+        "{}",
+        common::stderr(&o)
+    );
 }
