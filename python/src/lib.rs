@@ -549,23 +549,17 @@ impl Case {
         };
         let case = &self.inner;
         let v = run(py, || {
-            let mut all = vec![Law::None];
-            all.extend(laws.iter().filter(|l| **l != Law::None));
+            let ranking = top.map(|top| screen::Ranking {
+                top,
+                t1_s: rank_t1.unwrap_or(t0 + 0.1),
+            });
+            let plan = screen::plan(case, op, &laws, &opts, ranking, &arg_name)?;
             let workers = screen::Workers {
                 threads: threads.unwrap_or(0),
                 ..Default::default()
             };
-            let (cont, ranked) = match top {
-                None => (screen::check(case, op, &all, &opts, &arg_name)?, None),
-                Some(top) => {
-                    let t1 = rank_t1.unwrap_or(t0 + 0.1);
-                    let cont = screen::check_rank(case, op, &all, &opts, t1, top, &arg_name)?;
-                    let ranked = screen::rank(case, op, &opts, &cont, t1, workers)?;
-                    (screen::worst(&ranked, top), Some(ranked))
-                }
-            };
-            let rows = screen::screen(case, op, &all, &opts, &cont, workers)?;
-            Ok(report::json_rows(&report::output_rows(&rows, ranked.as_deref())))
+            let screened = screen::run(case, op, &plan, &opts, workers, &())?;
+            Ok(report::json_rows(&screened.output_rows()))
         })?;
         Ok(v.to_string())
     }

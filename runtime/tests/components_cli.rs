@@ -386,12 +386,13 @@ fn cct_runs_the_case_components() {
 }
 
 #[test]
-fn screen_reports_a_failed_search_and_goes_on() {
+fn screen_of_a_terminal_fault_holds_the_field_and_finds_the_cct() {
     // IEEE 14's G2 sits on bus 2: a bolted fault there shorts its terminals, where the
-    // network's input gain of its law vanishes, so the synthesized law cannot be solved
-    // for E_f at the fault's start. The screen reports that contingency as failed, with
-    // the message, and screens the others; the case's own exciters (whose voltage
-    // transducers read |V_t| = 0 there) ride through the same faults.
+    // network's input gain of its law vanishes and the synthesized law cannot be solved
+    // for E_f. The plant holds G2's field through the fault (the law's domain), so every
+    // search finds its CCT; the case's own exciters (whose voltage transducers read
+    // |V_t| = 0 there) ride through the same faults. (A search that fails is a row with
+    // its message: `general_transient.rs`.)
     let ctl = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee14/lq_controller.toml");
     let o = dfl(&[
         "screen",
@@ -410,15 +411,7 @@ fn screen_reports_a_failed_search_and_goes_on() {
     let rows = v.as_array().unwrap();
     assert_eq!(rows.len(), 4, "{v}");
     for r in rows {
-        let failed = r["law"] == "exact" && r["end_bus"] == "2";
-        assert_eq!(r["error"].is_string(), failed, "{r}");
-        assert_eq!(r["lower_s"].is_number(), !failed, "{r}");
-        if failed {
-            assert!(
-                r["error"].as_str().unwrap().contains("law exact")
-                    && r["error"].as_str().unwrap().contains("e_f_2"),
-                "{r}"
-            );
-        }
+        assert!(r["error"].is_null(), "{r}");
+        assert!(r["lower_s"].is_number(), "{r}");
     }
 }

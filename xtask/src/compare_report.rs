@@ -122,8 +122,8 @@ pub struct CctRow {
 }
 
 impl CctRow {
-    /// The table cell: the CCT (longest stable fault duration, s), or what there is
-    /// instead.
+    /// The table cell: the CCT (the last stable clearing time t1, s from t = 0, as `dfl
+    /// screen` and `dfl cct` report it), or what there is instead.
     pub fn cell(&self) -> String {
         if self.islands {
             return "islands".into();
@@ -135,8 +135,8 @@ impl CctRow {
             };
         }
         match (self.lower_s, self.upper_s) {
-            (Some(l), Some(_)) => format!("{:.3}", l - T0),
-            (Some(l), None) => format!("≥ {:.3}", l - T0),
+            (Some(l), Some(_)) => format!("{l:.3}"),
+            (Some(l), None) => format!("≥ {l:.3}"),
             (None, Some(_)) => "unstable at once".into(),
             (None, None) => "n/a".into(),
         }
@@ -285,8 +285,9 @@ pub fn render(sys: &System, results: &[RunResult]) -> String {
          replaces the exciter and stabilizer of each machine its controller covers and keeps\n\
          the governors ([case.md, \"What runs\"](case.md#exciters-governors-and-stabilizers)).\n\
          Every branch end is faulted (bolted) at t0 = {T0} s and cleared by opening the branch;\n\
-         a CCT is the longest stable fault duration found by bisection (s; `≥`: stable to the\n\
-         search's limit). The laws and their designs: [laws.md](laws.md).\n",
+         a CCT is the critical clearing time t1 (s from t = 0, as `dfl screen` and `dfl cct`\n\
+         report it; the fault lasts t1 - t0), found by bisection (`≥`: stable to the search's\n\
+         limit). The laws and their designs: [laws.md](laws.md).\n",
         sys.title, sys.name, sys.case, sys.conventional
     );
     for (k, (run, res)) in sys.runs.iter().zip(results).enumerate() {
@@ -439,8 +440,8 @@ mod tests {
         let t = cct_table(&rows, &["none", "exact"]);
         let lines: Vec<&str> = t.lines().collect();
         assert_eq!(lines[0], "| branch | faulted end | none | exact |");
-        assert_eq!(lines[2], "| 7-8 | 7 | 0.150 | 0.100 |");
-        assert_eq!(lines[3], "| 8-9 | 8 | unstable at once | ≥ 1.000 |");
+        assert_eq!(lines[2], "| 7-8 | 7 | 0.250 | 0.200 |");
+        assert_eq!(lines[3], "| 8-9 | 8 | unstable at once | ≥ 1.100 |");
         assert_eq!(lines[4], "| 9-10 | 9 | islands | failed (diverged) |");
     }
 

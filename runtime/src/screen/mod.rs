@@ -23,9 +23,11 @@ use rayon::prelude::*;
 pub mod journal;
 mod rank;
 pub mod report;
+mod run;
 
 pub use journal::{Journal, Workers};
 pub use rank::{Ranked, check_rank, rank, worst};
+pub use run::{Phase, Plan, Progress, Ranking, Screened, plan, run};
 
 /// Which contingencies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]

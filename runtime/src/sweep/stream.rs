@@ -37,7 +37,11 @@ impl Default for StreamLimits {
 /// gives the gains; the law decides which components run and the network form) and the
 /// fault location and sequence, bus fault or events; not the clearing time.
 pub fn prep_key(s: &SimSpec) -> String {
-    format!("{:?}|{}", PreFault::key_of(s), s.disturbance.preparation_key())
+    format!(
+        "{:?}|{}",
+        PreFault::key_of(s),
+        s.disturbance.preparation_key()
+    )
 }
 
 type Shared = std::result::Result<Arc<Prepared>, Arc<Error>>;

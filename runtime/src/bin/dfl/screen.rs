@@ -147,6 +147,50 @@ fn cct_text(r: &Row, limit: f64) -> String {
     }
 }
 
+/// The screen's progress on stderr: one bar per phase (hidden with `--json`).
+struct Bars {
+    hidden: bool,
+    bar: std::sync::Mutex<Option<ProgressBar>>,
+}
+
+impl screen::Progress for Bars {
+    fn start(&self, phase: screen::Phase, runs: usize) {
+        let b = if self.hidden {
+            ProgressBar::hidden()
+        } else {
+            let what = match phase {
+                screen::Phase::Ranking { t1_s } => format!("runs cleared at t1 = {t1_s} s"),
+                screen::Phase::Cct => "CCT searches".to_string(),
+            };
+            let b = ProgressBar::new(runs as u64);
+            b.set_style(
+                ProgressStyle::with_template(&format!(
+                    "{{bar:40}} {{pos}}/{{len}} {what}, eta {{eta}}"
+                ))
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            b
+        };
+        if let Ok(mut g) = self.bar.lock() {
+            *g = Some(b);
+        }
+    }
+    fn tick(&self) {
+        if let Ok(g) = self.bar.lock()
+            && let Some(b) = g.as_ref()
+        {
+            b.inc(1);
+        }
+    }
+    fn finish(&self) {
+        if let Ok(mut g) = self.bar.lock()
+            && let Some(b) = g.take()
+        {
+            b.finish_and_clear();
+        }
+    }
+}
+
 pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
     let case = a.case.load()?;
     crate::out::note_override(&case, a.plant);
@@ -155,39 +199,22 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
     if let Some(0) = a.threads {
         return Err(bad("--threads 0: need at least one thread"));
     }
-    let mut laws = vec![Law::None];
-    for l in &a.laws {
-        if !laws.contains(l) {
-            laws.push(*l);
-        }
-    }
     let opts = a.options();
-    let ranking = match a.top {
-        None => None,
-        Some(top) => Some((top, a.rank_t1.unwrap_or(a.t0 + 0.1))),
-    };
-    let cont = match ranking {
-        None => screen::check(&case, &op, &laws, &opts, &flag)?,
-        Some((top, t1)) => screen::check_rank(&case, &op, &laws, &opts, t1, top, &flag)?,
-    };
-    let progress = |n: usize, what: &str| {
-        if a.json {
-            ProgressBar::hidden()
-        } else {
-            let b = ProgressBar::new(n as u64);
-            b.set_style(
-                ProgressStyle::with_template(&format!(
-                    "{{bar:40}} {{pos}}/{{len}} {what}, eta {{eta}}"
-                ))
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-            );
-            b
-        }
-    };
+    let ranking = a.top.map(|top| screen::Ranking {
+        top,
+        t1_s: a.rank_t1.unwrap_or(a.t0 + 0.1),
+    });
+    let plan = screen::plan(&case, &op, &a.laws, &opts, ranking, &flag)?;
+    let laws = plan.laws.clone();
     let threads = a.threads.unwrap_or(0);
     let out = crate::args::out_or_resume(&a.out, &a.resume)?;
-    let name =
-        screen::journal::describe_screen(&case, &op, &laws, &opts, ranking.map(|(k, t)| (t, k)));
+    let name = screen::journal::describe_screen(
+        &case,
+        &op,
+        &laws,
+        &opts,
+        ranking.map(|r| (r.t1_s, r.top)),
+    );
     let (journal, recorded) = match (&out, &a.resume) {
         (Some(o), Some(_)) => {
             let (j, r) = Journal::resume(o, &name)?;
@@ -211,30 +238,16 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         recorded: recorded.as_ref(),
         ..Default::default()
     };
-    let (ranking_runs, searched) = match ranking {
-        None => (None, cont),
-        Some((top, t1)) => {
-            let bar = progress(cont.len(), &format!("runs cleared at t1 = {t1} s"));
-            let tick = || bar.inc(1);
-            let w = Workers {
-                done: &tick,
-                ..workers
-            };
-            let ranked = screen::rank(&case, &op, &opts, &cont, t1, w)?;
-            bar.finish_and_clear();
-            let worst = screen::worst(&ranked, top);
-            (Some((t1, ranked)), worst)
-        }
+    let bars = Bars {
+        hidden: a.json,
+        bar: std::sync::Mutex::new(None),
     };
-    let bar = progress(searched.len() * laws.len(), "CCT searches");
-    let tick = || bar.inc(1);
-    let w = Workers {
-        done: &tick,
-        ..workers
-    };
-    let rows = screen::screen(&case, &op, &laws, &opts, &searched, w)?;
-    bar.finish_and_clear();
-    let out_rows = report::output_rows(&rows, ranking_runs.as_ref().map(|(_, r)| r.as_slice()));
+    let screened = screen::run(&case, &op, &plan, &opts, workers, &bars)?;
+    let rows = &screened.rows;
+    let ranking_runs = ranking
+        .zip(screened.ranked.as_ref())
+        .map(|(r, ranked)| (r.t1_s, ranked));
+    let out_rows = screened.output_rows();
     if let Some(p) = &out {
         let text = report::csv_text(&out_rows, ranking_runs.is_some());
         write_atomic(p, text.as_bytes())?;
