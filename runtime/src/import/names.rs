@@ -15,24 +15,31 @@ pub fn bus_name(number: i64) -> String {
 /// transformer with the same circuit id in PSS/E, which keeps them apart) gets the
 /// transformer's `#T<CKT>`.
 pub fn branch_names(branches: &[Branch]) -> Vec<String> {
+    use std::collections::{HashMap, HashSet};
     let pair = |b: &Branch| (b.from.min(b.to), b.from.max(b.to));
-    let mut names: Vec<String> = Vec::with_capacity(branches.len());
+    let mut per_pair: HashMap<(i64, i64), usize> = HashMap::with_capacity(branches.len());
     for b in branches {
-        let parallel = branches.iter().filter(|o| pair(o) == pair(b)).count() > 1;
+        *per_pair.entry(pair(b)).or_default() += 1;
+    }
+    let mut names: Vec<String> = Vec::with_capacity(branches.len());
+    let mut taken: HashSet<String> = HashSet::with_capacity(branches.len());
+    for b in branches {
+        let parallel = per_pair[&pair(b)] > 1;
         let mut name = if parallel {
             format!("{}-{}#{}", b.from, b.to, b.circuit)
         } else {
             format!("{}-{}", b.from, b.to)
         };
-        if names.contains(&name) && b.transformer {
+        if taken.contains(&name) && b.transformer {
             name = format!("{}-{}#T{}", b.from, b.to, b.circuit);
         }
         let base = name.clone();
         let mut k = 2;
-        while names.contains(&name) {
+        while taken.contains(&name) {
             name = format!("{base}~{k}");
             k += 1;
         }
+        taken.insert(name.clone());
         names.push(name);
     }
     names
@@ -41,10 +48,15 @@ pub fn branch_names(branches: &[Branch]) -> Vec<String> {
 /// A name per generator, in order: `"G<bus>"`, or `"G<bus>#<id>"` where the bus has
 /// several generators.
 pub fn machine_names(generators: &[Generator]) -> Vec<String> {
+    let mut per_bus: std::collections::HashMap<i64, usize> =
+        std::collections::HashMap::with_capacity(generators.len());
+    for g in generators {
+        *per_bus.entry(g.bus).or_default() += 1;
+    }
     generators
         .iter()
         .map(|g| {
-            if generators.iter().filter(|o| o.bus == g.bus).count() > 1 {
+            if per_bus[&g.bus] > 1 {
                 format!("G{}#{}", g.bus, g.id)
             } else {
                 format!("G{}", g.bus)
