@@ -36,6 +36,8 @@ pub struct System {
     pub title: &'static str,
     pub case: &'static str,
     pub conventional: &'static str,
+    /// What the runs leave out and why (empty: nothing).
+    pub note: &'static str,
     pub runs: &'static [Run],
 }
 
@@ -46,6 +48,7 @@ pub const SYSTEMS: [System; 3] = [
         title: "Kundur's two-area system, full",
         case: "runtime/cases/kundur/kundur_full.toml",
         conventional: "EXDC2 exciters (no stabilizer), TGOV1 governors",
+        note: "The seed's laws (existing, alternative, proposed) are derived for a source behind x'_d and run on two-axis machines only: the second run reads the machines as two-axis, the case's own control included.",
         runs: &[
             Run {
                 label: "GENROU machines",
@@ -64,6 +67,7 @@ pub const SYSTEMS: [System; 3] = [
         title: "IEEE 14-bus system, full",
         case: "runtime/cases/ieee14/ieee14.toml",
         conventional: "ESST3A and EXST1 exciters, IEEEST and ST2CUT stabilizers, TGOV1 and IEEEG1 governors",
+        note: "Only the exact law is compared here: the seed's laws run on one-axis and two-axis machines only, and on two-axis machines the case's own ESST3A exciters cannot run (they read the terminal voltage's d and q components, which the two-axis model does not provide), so there is no `none` to compare with.",
         runs: &[Run {
             label: "GENROU machines",
             args: &["--controller", "runtime/cases/ieee14/lq_controller.toml"],
@@ -75,6 +79,7 @@ pub const SYSTEMS: [System; 3] = [
         title: "IEEE 39-bus New England system, full",
         case: "runtime/cases/ieee39/ieee39_full.toml",
         conventional: "IEEEX1 exciters, IEEEST stabilizers, TGOV1 governors (machines two-axis)",
+        note: "The machines are two-axis (`runtime/cases/README.md` says why), so every law runs.",
         runs: &[Run {
             label: "two-axis machines",
             args: &[],
@@ -290,6 +295,9 @@ pub fn render(sys: &System, results: &[RunResult]) -> String {
          limit). The laws and their designs: [laws.md](laws.md).\n",
         sys.title, sys.name, sys.case, sys.conventional
     );
+    if !sys.note.is_empty() {
+        s += &format!("\n{}\n", sys.note);
+    }
     for (k, (run, res)) in sys.runs.iter().zip(results).enumerate() {
         let laws: Vec<&str> = run.laws.split(',').collect();
         s += &format!(
