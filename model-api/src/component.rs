@@ -158,6 +158,12 @@ pub type LimitsJacobianFn = fn(&[f64], &[f64], &[f64], &[f64], &mut [&mut [f64];
 /// `v0 = init_guess(s, p, [out0])`: states, algebraic variables, then the setpoint.
 pub type InitGuessFn = fn(&[f64], &[f64], &[f64], &mut [f64]);
 
+/// `f0 = rest_equations(x, z, s, p)`: the state rows of the rest point (see
+/// [`ComponentModel::rest_equations`]).
+pub type RestEquationsFn = fn(&[f64], &[f64], &[f64], &[f64], &mut [f64]);
+/// Jacobians of the rest equations: `df0/dx, df0/dz, df0/ds` (column-major).
+pub type RestEquationsJacobianFn = fn(&[f64], &[f64], &[f64], &[f64], &mut [&mut [f64]; 3]);
+
 /// A generated component model.
 #[derive(Clone, Copy, Debug)]
 pub struct ComponentModel {
@@ -191,6 +197,14 @@ pub struct ComponentModel {
     pub limits: LimitsFn,
     pub limits_jacobian: LimitsJacobianFn,
     pub init_guess: InitGuessFn,
+    /// The state rows of the rest point where a state's own equation does not fix it
+    /// there (a state held constant through the run, `dx/dt = 0`, whose rest value an
+    /// initialization-only equation sets: an integrator with a zero gain, a rest value
+    /// kept as a constant); `f` for the other states. `None`: every state's rest row is
+    /// its `f`.
+    pub rest_equations: Option<RestEquationsFn>,
+    /// Jacobian of [`ComponentModel::rest_equations`].
+    pub rest_equations_jacobian: Option<RestEquationsJacobianFn>,
 }
 
 impl ComponentModel {

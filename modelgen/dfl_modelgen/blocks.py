@@ -17,7 +17,8 @@ Closed forms (the runtime's block tests check each against them):
 - ``integrator``: ``K / (s T)``: step ``K t / T``;
 - ``pi``: ``K_p + K_i / s``: step ``K_p + K_i t``;
 - ``pi_track_anti_windup``: ``K_p + K_i / s`` with a windup limit on its output and
-  tracking feedback into its integrator (closed form in its docstring);
+  tracking feedback into its integrator (closed form in its docstring); with ``K_i = 0``
+  the proportional ``K_p`` plus the constant its rest equation sets;
 - ``hv_gate`` / ``lv_gate``: ``max(u1, u2)`` / ``min(u1, u2)``;
 - ``rectifier_fex``: the rectifier regulation function ``F_EX(I_N)`` of IEEE 421.5 / PSS/E
   (its docstring);
@@ -325,15 +326,20 @@ def pi_track_anti_windup(
     for a constant input ``u``, ``x`` relaxes with time constant ``1 / (K_i K_s)`` to
     ``hi - K_p u + u / K_s``: the unlimited sum stays ``u / K_s`` beyond the limit (the
     wind-up is bounded), and ``y`` leaves the limit as soon as that sum comes back inside.
-    With ``K_i = 0`` the state is constant (``dx/dt = 0``), so its rest value is not set
-    by the equations.
+    With ``K_i = 0`` the block is the proportional ``y = clamp(K_p u + x, lo, hi)`` with a
+    constant ``x`` (``dx/dt = 0``), whose rest value the rest equation ``0 = u - K_s (K_p u
+    + x - y)`` sets (ANDES's closed form: the input is zero at rest, ``x`` the output
+    there). The rest row is that equation whatever ``K_i``: for ``K_i != 0`` it is the
+    state's own equation divided by ``K_i`` (the same rest point; Newton's iterates are
+    invariant to the scaling of a row).
     """
     x = c.state(name, doc or f"Integrator state of the PI {name}.")
     ys = kp * u + x
     y = clip(
         c, name + "_y", ys, lo, hi, f"Output of the PI {name} (limited).", label, lo_doc, hi_doc
     )
-    c.diff(x, ki * (u - ks * (ys - y)), 1.0, init, label)
+    track = u - ks * (ys - y)
+    c.diff(x, ki * track, 1.0, init, label, rest=track)
     return y
 
 

@@ -48,6 +48,11 @@ inside a step). Each :class:`Limiter` names the variable it acts on and its kind
   ``-z`` (the variable is zero). Events ``u - hi``, ``u - lo``. A stabilizer's output
   cutoff by terminal voltage (PSS/E's VCU, VCL) is one.
 
+A state whose equation vanishes identically at rest (an integrator with a zero gain, a
+rest value held constant through the run) declares a *rest equation* that fixes it there
+in place of ``f`` (``Component.diff(..., rest=...)``, ``Component.rest_constant``); the
+rest solve uses it, the run uses ``f`` (kernel ``rest_equations``).
+
 Initialization: the component rests with its output at the value its machine needs at
 the load-flow point (``out0``: the exciter's ``E_fd``, the governor's ``P_m``; a
 stabilizer rests at zero with no setpoint). Each variable has an initial guess (an
@@ -130,6 +135,10 @@ class Var:
     t_const: SX | None = None  # states only
     init: SX | None = None
     label: str = ""
+    # States only: the equation that fixes the state at rest in place of ``eq`` (a state
+    # whose ``eq`` vanishes identically at rest, e.g. an integrator with a zero gain or a
+    # rest value kept constant through the run); used by the rest solve only.
+    rest: SX | None = None
 
 
 @dataclass
@@ -230,14 +239,30 @@ class Component:
         raise KeyError(f"{self.kind}: {s} is not a variable")
 
     def diff(
-        self, x: SX, f: SX, t_const: SX | float, init: SX | float | None, label: str = ""
+        self,
+        x: SX,
+        f: SX,
+        t_const: SX | float,
+        init: SX | float | None,
+        label: str = "",
+        rest: SX | float | None = None,
     ) -> None:
-        """``t_const dx/dt = f``."""
+        """``t_const dx/dt = f``; ``rest``: the equation ``0 = rest`` that fixes ``x`` at
+        rest in place of ``0 = f`` (the rest solve's row of ``x``; the run uses ``f``)."""
         v = self.var_of(x)
         if v.kind != "x" or v.eq is not None:
             raise ValueError(f"{self.kind}: {v.name} is not an undefined state")
         v.eq, v.t_const, v.label = SX(f), SX(t_const), label
         v.init = None if init is None else SX(init)
+        v.rest = None if rest is None else SX(rest)
+
+    def rest_constant(self, name: str, u: SX, doc: str, label: str = "") -> SX:
+        """A constant equal to ``u`` at rest: the state ``name`` with ``dx/dt = 0`` through
+        the run and the rest equation ``0 = u - x`` (e.g. the rest terminal voltage
+        ``v_t0``)."""
+        x = self.state(name, doc)
+        self.diff(x, SX(0), 1.0, u, label, rest=u - x)
+        return x
 
     def algeq(self, z: SX, g: SX, init: SX | float | None, label: str = "") -> None:
         """``0 = g``."""
@@ -330,7 +355,11 @@ class Component:
         own = ca.vertcat(*[v.sx for v in self.vars], *self.signals.values())
         known = ca.vertcat(own, *[p.sx for p in self.params])
         for v in self.vars:
-            for what, e in (("equation", v.eq), ("time constant", v.t_const)):
+            for what, e in (
+                ("equation", v.eq),
+                ("time constant", v.t_const),
+                ("rest equation", v.rest),
+            ):
                 if e is None:
                     continue
                 free = ca.symvar(e)
@@ -415,6 +444,25 @@ def group(c: Component, ranges: dict[str, tuple[float, float]] | None = None) ->
     eqs.ranges = rg
     wrt = ["x"] + (["z"] if c.algebraics else []) + (["s"] if c.signals else [])
     kernels = [eqs, _jacobian(eqs, [o.name for o in outs], wrt)]
+    if any(v.rest is not None for v in c.states):
+        f0 = [_defined(v.eq if v.rest is None else v.rest) for v in c.states]
+        rest = Kernel(
+            "rest_equations",
+            f"{c.kind}: the state rows of the rest solve (a state's rest equation where it "
+            "declares one, else its f).",
+            eq_labels,
+            ins,
+            [
+                OutPort(
+                    "f0",
+                    "Rest rows of the states: 0 = f0.",
+                    ca.vertcat(*f0),
+                    [v.name for v in c.states],
+                )
+            ],
+        )
+        rest.ranges = rg
+        kernels += [rest, _jacobian(rest, ["f0"], wrt)]
     tc = Kernel(
         "time_constants",
         f"{c.kind}: the time constant T of each state (0: the state is algebraic).",

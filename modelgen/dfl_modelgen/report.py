@@ -712,6 +712,8 @@ def component_section(c: components.Component) -> dict[str, Any]:
     eqs: list[dict[str, Any]] = []
     for v in c.vars:
         init = "" if v.init is None else f"rest: {text(ab(v.init))}"
+        if v.rest is not None:
+            init += f"; at rest fixed by 0 = {text(ab(v.rest))} (in place of its equation)"
         assert v.eq is not None
         if v.kind == "x":
             assert v.t_const is not None

@@ -374,6 +374,55 @@ pub fn emit(
         ),
         _ => bail!("`limits` and `limits_jacobian` come together"),
     };
+    let sig_r = quote! { (x: &[f64], z: &[f64], s: &[f64], p: &[f64], f0: &mut [f64]) };
+    let sig_rj = quote! { (x: &[f64], z: &[f64], s: &[f64], p: &[f64], j: &mut [&mut [f64]; 3]) };
+    let (w_r, w_rj, rest_t, rest_j_t) = match (
+        function(g, "rest_equations"),
+        function(g, "rest_equations_jacobian"),
+    ) {
+        (Some(r), Some(rj)) => {
+            ensure!(
+                names_of(r, "f0", false)? == states,
+                "`rest_equations` output `f0` must name the states"
+            );
+            let w_r = wrapper(
+                r,
+                "model_rest_equations",
+                sig_r,
+                quote! {},
+                &[
+                    ("x", quote! { x }, false),
+                    ("z", quote! { z }, false),
+                    ("s", quote! { s }, false),
+                    ("p", quote! { p }, false),
+                    ("f0", quote! { f0 }, true),
+                ],
+            )?;
+            let args: Vec<(&str, TokenStream, bool)> = ["d_f0_d_x", "d_f0_d_z", "d_f0_d_s"]
+                .iter()
+                .enumerate()
+                .map(|(k, n)| {
+                    let jk = format_ident!("j{}", k);
+                    (*n, quote! { #jk }, true)
+                })
+                .chain([
+                    ("x", quote! { x }, false),
+                    ("z", quote! { z }, false),
+                    ("s", quote! { s }, false),
+                    ("p", quote! { p }, false),
+                ])
+                .collect();
+            let prelude = quote! { let [j0, j1, j2] = j; };
+            (
+                w_r,
+                wrapper(rj, "model_rest_equations_jacobian", sig_rj, prelude, &args)?,
+                quote! { Some(model_rest_equations) },
+                quote! { Some(model_rest_equations_jacobian) },
+            )
+        }
+        (None, None) => (quote! {}, quote! {}, quote! { None }, quote! { None }),
+        _ => bail!("`rest_equations` and `rest_equations_jacobian` come together"),
+    };
     let w_guess = wrapper(
         guess,
         "model_init_guess",
@@ -412,6 +461,8 @@ pub fn emit(
             limits: model_limits,
             limits_jacobian: model_limits_jacobian,
             init_guess: model_init_guess,
+            rest_equations: #rest_t,
+            rest_equations_jacobian: #rest_j_t,
         };
         #w_eq
         #w_eqj
@@ -419,5 +470,7 @@ pub fn emit(
         #w_l
         #w_lj
         #w_guess
+        #w_r
+        #w_rj
     })
 }

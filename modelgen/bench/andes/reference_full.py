@@ -87,6 +87,9 @@ PYCODE = HERE / ".pycode"
 # the error first order in h there, hence the smaller step.
 STEPS_S = {"ieee14": (1.25e-3, 5e-3), "kundur": (2.5e-4, 1e-3)}
 T_END_S = 10.0
+# The finer step's window runs from the fault to this long after the clearing (a multiple
+# of every system's reference and check step).
+FINE_AFTER_CLEAR_S = 0.2
 OUTPUT_STEP_S = 0.01
 NEWTON_TOL = ref.NEWTON_TOL  # 1e-10, largest Newton increment per step
 PFLOW_TOL = ref.PFLOW_TOL  # 1e-12
@@ -508,6 +511,18 @@ def output_times(sc: Scenario) -> np.ndarray:
     return np.unique(np.round(np.concatenate([grid, extra]), 10))
 
 
+def fine_window(sc: Scenario) -> tuple[float, float]:
+    """The window of the finer step: from the fault to ``FINE_AFTER_CLEAR_S`` after the
+    clearing."""
+    return sc.t_fault, sc.t_clear + FINE_AFTER_CLEAR_S
+
+
+def step_at(t: float, step: float, fine: int, window: tuple[float, float]) -> float:
+    """The step that starts at ``t``: ``step / fine`` inside ``window``, else ``step``."""
+    lo, hi = window
+    return step / fine if lo - 1e-9 <= t < hi - 1e-9 else step
+
+
 def simulate(
     cases: Path,
     sc: Scenario,
@@ -515,7 +530,11 @@ def simulate(
     raw: RawFull,
     reinit: bool = True,
     x_f_factor: float = 1.0,
+    fine: int = 1,
 ) -> Run:
+    """``fine`` > 1: the step is ``step / fine`` within :func:`fine_window` (the window's
+    ends are multiples of ``step``), so that every step ends on the grid of its size."""
+    window = fine_window(sc)
     ss, _ = load_system(cases, sc.system, sc, x_f_factor=x_f_factor)
     configure(ss, step, sc.t_end)
     check(bool(ss.PFlow.run()), f"{sc.name}: load flow did not converge")
@@ -534,7 +553,11 @@ def simulate(
 
     def fixed_calc_h(tds: Any) -> None:
         if tds.converged:
-            tds.deltat = step
+            # The step ends on the grid of its own size (k * h), so that rounding in the
+            # accumulated time does not carry over a change of step size.
+            t_now = float(tds.system.dae.t)
+            h = step_at(t_now, step, fine, window)
+            tds.deltat = (math.floor(t_now / h + 0.5) + 1) * h - t_now
         else:
             tds.deltat = 0
             tds.busted = True
@@ -632,7 +655,7 @@ def simulate(
     t0 = time.perf_counter()
     ok = ss.TDS.run()
     wall = time.perf_counter() - t0
-    label = f"{sc.name} (h={step:g}{'' if reinit else ', stock events'}" + (
+    label = f"{sc.name} (h={step:g}{f'/{fine}' if fine > 1 else ''}{'' if reinit else ', stock events'}" + (
         f", x_f/{x_f_factor:g})" if x_f_factor != 1.0 else ")"
     )
     check(bool(ok), f"{label}: ANDES TDS failed: {ss.TDS.err_msg}")
@@ -651,9 +674,11 @@ def simulate(
     ts_x = np.asarray(ss.dae.ts.x)
     ts_y = np.asarray(ss.dae.ts.y)
     steps = np.diff(ts_t)
+    want = np.asarray([step_at(float(t), step, fine, window) for t in ts_t[:-1]])
     check(
-        float(steps.max()) < step + 1e-9 and float(steps.min()) > step - 1e-9,
-        f"{label}: steps between {steps.min()} and {steps.max()} s, not h = {step} s",
+        float(np.abs(steps - want).max()) < 1e-9,
+        f"{label}: steps between {steps.min()} and {steps.max()} s, not h = {step} s"
+        + (f" (h / {fine} from {window[0]:g} s to {window[1]:g} s)" if fine > 1 else ""),
     )
     grid = output_times(sc)
     pos = np.searchsorted(ts_t, grid - 1e-9).clip(0, len(ts_t) - 1)

@@ -485,10 +485,10 @@ def esst4b() -> Component:
         "No LV gate with OEL (ANDES leaves it out).",
         "ANDES's VGMAX limit on V_G = KG E_fd (default 20, not in the PSS/E record; PSS/E "
         "has no VG limit).",
-        "KIR = 0 or KIM = 0 leaves that PI's integrator with dx/dt = 0: the rest point "
-        "does not fix it and the initialization Newton's Jacobian is singular (ANDES sets "
-        "it from its closed form: the PI's input is zero at rest). Data with KIR = 0 or "
-        "KIM = 0 is not supported.",
+        "KIR = 0 or KIM = 0 makes that PI proportional (PSS/E and ANDES accept it): its "
+        "integrator state is a constant (dx/dt = 0) that the rest equation 0 = u - K_s "
+        "(K_P u + x - y) sets, ANDES's closed form (the PI's input zero at rest, so v_ref = "
+        "V_t with KIR = 0, and the state the PI's output at rest).",
         "F_EX and V_E as in ESST3A. One-sided limits (VBMAX, VGMAX) are clips with "
         "ANDES's placeholder lower bound -9999.",
     ]

@@ -153,14 +153,16 @@ def st2cut() -> Component:
     """PSS/E ST2CUT (ANDES ``ST2CUT``): two inputs of codes ICS1, ICS2 through the
     transducers K1/(1 + s T1), K2/(1 + s T2), summed, the washout T3 s/(1 + s T4), three
     lead-lags (1 + s T5)/(1 + s T6), (1 + s T7)/(1 + s T8), (1 + s T9)/(1 + s T10),
-    output limits LSMIN..LSMAX (windup); VCU, VCL must be zero (see the notes). DYR
+    output limits LSMIN..LSMAX (windup), the output cutoff v_t0 + VCL < V_t < v_t0 + VCU
+    relative to the rest terminal voltage v_t0 (ANDES; zero: no cutoff). DYR
     record: ICS1 IB1 ICS2 IB2 K1 K2 T1 T2 T3 T4 T5 T6 T7 T8 T9 T10 LSMAX LSMIN VCU VCL."""
     c = Component(
         "st2cut",
         "stabilizer",
         ["ST2CUT"],
         "ST2CUT stabilizer (PSS/E, as ANDES): two selectable inputs with transducers, "
-        "washout, three lead-lags, output limits.",
+        "washout, three lead-lags, output limits, output cutoff relative to the rest "
+        "terminal voltage.",
     )
     mode1 = c.param(
         "ics_1",
@@ -201,26 +203,21 @@ def st2cut() -> Component:
     ]
     ls_max = c.param("ls_max", "Maximum stabilizer output LSMAX (p.u.).", 17)
     ls_min = c.param("ls_min", "Minimum stabilizer output LSMIN (p.u.).", 18)
-    cut_reason = (
-        "ANDES reads VCU and VCL relative to the rest terminal voltage (cutoff outside "
-        "v_t0 + VCL .. v_t0 + VCU), which needs the rest value of v_t as a signal; only 0 (no "
-        "cutoff) is supported"
-    )
-    c.param(
+    vcu = c.param(
         "vcu",
-        "Output cutoff voltage VCU (p.u., ANDES: above the rest voltage; must be 0: none).",
+        "Output cutoff VCU (p.u., as ANDES: above the rest terminal voltage v_t0 + VCU; 0: "
+        "none).",
         19,
-        "one_of",
-        allowed=(0,),
-        reason=cut_reason,
     )
-    c.param(
+    vcl = c.param(
         "vcl",
-        "Output cutoff voltage VCL (p.u., ANDES: below the rest voltage; must be 0: none).",
+        "Output cutoff VCL (p.u., as ANDES: below the rest terminal voltage v_t0 + VCL; 0: "
+        "none).",
         20,
-        "one_of",
-        allowed=(0,),
-        reason=cut_reason,
+    )
+    v_t = c.signal("v_t")
+    v_t0 = c.rest_constant(
+        "v_t0", v_t, "Terminal voltage at rest v_t0 (constant through the run)."
     )
     sig1 = blocks.define(c, "sig_1", _input(c, mode1), "Input 1 signal of code ICS1.")
     sig2 = blocks.define(c, "sig_2", _input(c, mode2), "Input 2 signal of code ICS2.")
@@ -230,23 +227,38 @@ def st2cut() -> Component:
     ll1 = blocks.lead_lag(c, "ll1", wo, t[4], t[5], doc="State of lead-lag 1.")
     ll2 = blocks.lead_lag(c, "ll2", ll1, t[6], t[7], doc="State of lead-lag 2.")
     ll3 = blocks.lead_lag(c, "ll3", ll2, t[8], t[9], doc="State of lead-lag 3.")
-    out = blocks.clip(
+    v_ss = blocks.clip(
         c,
-        "v_s_out",
+        "v_ss",
         ll3,
         ls_min,
         ls_max,
-        "Stabilizer output v_s (limited).",
+        "Limited stabilizer signal.",
         lo_doc="ls_min",
         hi_doc="ls_max",
+    )
+    hi = v_t0 + ca.if_else(vcu == 0, 999.0, vcu, True)
+    lo = v_t0 + ca.if_else(vcl == 0, -999.0, vcl, True)
+    out = blocks.cutoff(
+        c,
+        "v_s_out",
+        v_ss,
+        v_t,
+        lo,
+        hi,
+        "Stabilizer output v_s (zero outside v_t0 + VCL < V_t < v_t0 + VCU).",
+        lo_doc="v_t0 + vcl (0: -999)",
+        hi_doc="v_t0 + vcu (0: 999)",
     )
     c.set_output(out)
     c.notes += MODE_NOTES + [
         "The washout is ANDES's T3 s/(1 + s T4) on the sum of the transducer outputs; T4 must "
         "be positive.",
-        "No output cutoff: ANDES's VCU/VCL cutoff is relative to the rest voltage (v_t0 + VCU, "
-        "v_t0 + VCL; PSS/E's is absolute), which needs the rest terminal voltage as a signal; "
-        "VCU and VCL must be 0 (ANDES then cuts nothing).",
+        "Output cutoff as ANDES: v_s = 0 where V_t >= v_t0 + VCU or V_t <= v_t0 + VCL, "
+        "relative to the rest terminal voltage v_t0 (ANDES's VOU = VCU + v0, VOL = VCL + v0; "
+        "a zero VCU or VCL is replaced by +999 or -999 first). PSS/E's VCU, VCL are absolute "
+        "voltages. v_t0 is a state held constant (dv_t0/dt = 0) that the rest solve sets to "
+        "V_t (its rest equation 0 = V_t - v_t0).",
     ]
     return c
 
@@ -280,8 +292,9 @@ def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
                 "ics_2": (-0.4, 5.4),
                 "k_1": (0.0, 10.0),
                 "k_2": (0.0, 10.0),
-                "vcu": (0.0, 0.0),
-                "vcl": (0.0, 0.0),
+                "vcu": (0.0, 0.3),
+                "vcl": (-0.3, 0.0),
+                "v_t0": (0.9, 1.1),
             },
         ),
     ]

@@ -1,7 +1,9 @@
 //! Initialization of a component at rest: the generated initial guess refined by a Newton
 //! solve of `f = 0`, `g = 0` and `output = out0` in the states, the algebraic variables and
 //! the setpoint (`v_ref`, `p_ref`; a stabilizer has none and rests with its own output),
-//! then the check that every limited quantity sits inside its limits.
+//! then the check that every limited quantity sits inside its limits. A state whose `f`
+//! vanishes identically at rest has its row from the model's rest equations instead
+//! ([`ComponentModel::rest_equations`]).
 
 use dfl_model_api::{ComponentModel, LimitKind, VarRef};
 use nalgebra::{DMatrix, DVector};
@@ -105,6 +107,9 @@ pub fn rest(
     loop {
         let (x, z) = v[..nx + nz].split_at(nx);
         (model.equations)(x, z, &s, p, &mut f, &mut g);
+        if let Some(rest_f) = model.rest_equations {
+            rest_f(x, z, &s, p, &mut f);
+        }
         for i in 0..nx {
             r[i] = f[i];
         }
@@ -140,6 +145,14 @@ pub fn rest(
             let [a, b, c, d, e, ff] = &mut je;
             let mut js: [&mut [f64]; 6] = [a, b, c, d, e, ff];
             (model.equations_jacobian)(x, z, &s, p, &mut js);
+        }
+        if let Some(rest_j) = model.rest_equations_jacobian {
+            let [a, b, c, ..] = &mut je;
+            for j in [&mut *a, &mut *b, &mut *c] {
+                j.fill(0.0);
+            }
+            let mut js: [&mut [f64]; 3] = [a, b, c];
+            rest_j(x, z, &s, p, &mut js);
         }
         let mut jm = DMatrix::zeros(n, n);
         for i in 0..nx {
