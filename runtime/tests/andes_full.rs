@@ -44,9 +44,19 @@ fn reference_dir() -> PathBuf {
     cases().join("reference").join("andes").join("full")
 }
 
-fn manifest() -> Value {
-    let text = std::fs::read_to_string(reference_dir().join("manifest.json")).unwrap();
+/// The references of the IEEE 14 variants (one option the stock DYR does not use each;
+/// `reference_full.py --variants`).
+fn variants_dir() -> PathBuf {
+    cases().join("reference").join("andes").join("variants")
+}
+
+fn manifest_in(dir: &std::path::Path) -> Value {
+    let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
     serde_json::from_str(&text).unwrap()
+}
+
+fn manifest() -> Value {
+    manifest_in(&reference_dir())
 }
 
 /// The shipped case of a reference system.
@@ -54,6 +64,8 @@ fn case_file(system: &str) -> PathBuf {
     match system {
         "ieee14" => cases().join("ieee14/ieee14.toml"),
         "kundur" => cases().join("kundur/kundur_full.toml"),
+        "ieee14_esst4b" => cases().join("ieee14/ieee14_esst4b.toml"),
+        "ieee14_st2cut_vc" => cases().join("ieee14/ieee14_st2cut_vc.toml"),
         s => panic!("no shipped case for {s}"),
     }
 }
@@ -61,6 +73,10 @@ fn case_file(system: &str) -> PathBuf {
 /// Largest differences of one scenario: `[delta_coi deg, omega p.u., E_fd p.u., P_m p.u.]`
 /// and the failures.
 fn replay(m: &Value, s: &Value) -> ([f64; 4], Vec<String>) {
+    replay_in(&reference_dir(), m, s)
+}
+
+fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<String>) {
     let name = s["name"].as_str().unwrap();
     let system = s["system"].as_str().unwrap();
     let sys = &m["systems"][system];
@@ -130,7 +146,7 @@ fn replay(m: &Value, s: &Value) -> ([f64; 4], Vec<String>) {
     );
     let (h, ours) = read_csv(&out);
     std::fs::remove_file(&out).ok();
-    let (rh, reference) = read_csv(&reference_dir().join(s["csv"].as_str().unwrap()));
+    let (rh, reference) = read_csv(&dir.join(s["csv"].as_str().unwrap()));
     let by_t: BTreeMap<i64, &Vec<f64>> = reference
         .iter()
         .map(|r| ((r[0] * 1e6).round() as i64, r))
@@ -297,6 +313,39 @@ fn validate_modes(system: &str) {
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The variant of system `system`: its one scenario against its reference.
+fn validate_variant(system: &str) {
+    let dir = variants_dir();
+    let m = manifest_in(&dir);
+    let s: Vec<&Value> = m["scenarios"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["system"] == system)
+        .collect();
+    assert_eq!(s.len(), 1, "{system}: one scenario in the variants' manifest");
+    let (w, f) = replay_in(&dir, &m, s[0]);
+    eprintln!(
+        "{}: max |d delta_coi| = {:.2e} deg, |d omega| = {:.2e}, |d E_fd| = {:.2e}, |d P_m| = {:.2e} p.u.",
+        s[0]["name"], w[0], w[1], w[2], w[3]
+    );
+    let f: Vec<String> = f.into_iter().take(10).collect();
+    assert!(f.is_empty(), "{}", f.join("\n"));
+}
+
+/// ESST4B with KIR = 0 and KIM = 0 (both PIs proportional) on machine 6.
+#[test]
+fn ieee14_esst4b_proportional_matches_andes_through_a_bus_fault() {
+    validate_variant("ieee14_esst4b");
+}
+
+/// ST2CUT's output cutoff relative to the rest terminal voltage (VCU = 0.05, VCL = -0.1)
+/// on machine 2.
+#[test]
+fn ieee14_st2cut_cutoff_matches_andes_through_a_bus_fault() {
+    validate_variant("ieee14_st2cut_vc");
 }
 
 #[test]

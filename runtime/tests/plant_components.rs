@@ -116,9 +116,45 @@ fn jacobian_with_components_matches_finite_differences() {
 
 #[test]
 fn components_rest_at_the_load_flow_point_for_10_s() {
-    let case = ieee14();
-    let (prep, sp) = prepared(&case, 10.0);
-    let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+    rest_for_10_s(&ieee14(), "IEEE 14");
+}
+
+/// The variants of IEEE 14 whose components have states that their own equations do not
+/// fix at rest (rest equations): ESST4B with KIR = 0 and KIM = 0 on machine 6, ST2CUT with
+/// its cutoff relative to the rest voltage (VCU = 0.05, VCL = -0.1) on machine 2. Exact
+/// rest point, at rest for 10 s, Jacobian against finite differences.
+#[test]
+fn components_with_rest_equations_rest_and_match_finite_differences() {
+    for (file, what) in [
+        ("ieee14_esst4b.toml", "ESST4B with KIR = KIM = 0"),
+        ("ieee14_st2cut_vc.toml", "ST2CUT with VCU, VCL"),
+    ] {
+        let case = Case::load(case_dir().join(file)).unwrap();
+        let models: Vec<&str> = MachineControls::of_case(&case)
+            .iter()
+            .flat_map(|c| [&c.exciter, &c.stabilizer])
+            .flatten()
+            .map(|d| d.model.name)
+            .collect();
+        assert!(
+            models.contains(&"esst4b") || file != "ieee14_esst4b.toml",
+            "{models:?}"
+        );
+        rest_for_10_s(&case, what);
+        let (prep, sp) = prepared(&case, 1.0);
+        let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+        let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+        let mut y = initial_vector(&prep, &plant);
+        for (k, v) in y.iter_mut().enumerate() {
+            *v += 0.01 * ((k as f64 * 1.7).sin() + 0.3);
+        }
+        check_jacobian(&mut plant, &y, what);
+    }
+}
+
+fn rest_for_10_s(case: &Case, what: &str) {
+    let (prep, sp) = prepared(case, 10.0);
+    let controls = dyr_controls(case, &vec![1.0; case.machines.len()]);
     let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
     let y0 = initial_vector(&prep, &plant);
     let mut f = vec![0.0; plant.n()];
@@ -130,7 +166,7 @@ fn components_rest_at_the_load_flow_point_for_10_s() {
         );
     assert!(
         worst < 1e-10,
-        "residual {worst:e} at {}",
+        "{what}: residual {worst:e} at {}",
         plant.layout.name(k)
     );
     // Each exciter's output is its machine's E_f, each governor's its P_m.
@@ -191,13 +227,13 @@ fn components_rest_at_the_load_flow_point_for_10_s() {
             }
         });
     eprintln!(
-        "IEEE 14 GENROU with components ({n} unknowns, {n_diff} differential): largest drift over 10 s {drift:e} (recorded columns), {end_drift:e} (unknowns at 10 s, at {})",
+        "{what} GENROU with components ({n} unknowns, {n_diff} differential): residual at rest {worst:e}; largest drift over 10 s {drift:e} (recorded columns), {end_drift:e} (unknowns at 10 s, at {})",
         names[k]
     );
-    assert!(drift < 1e-8, "largest drift {drift:e}");
+    assert!(drift < 1e-8, "{what}: largest drift {drift:e}");
     assert!(
         end_drift < 1e-8,
-        "largest drift {end_drift:e} at {}",
+        "{what}: largest drift {end_drift:e} at {}",
         names[k]
     );
 }

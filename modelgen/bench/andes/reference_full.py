@@ -75,6 +75,8 @@ from reference import CheckFailed, check, write_csv  # noqa: E402
 REPO = HERE.parents[2]
 DEFAULT_CASES = REPO / "runtime" / "cases"
 DEFAULT_OUT = REPO / "runtime" / "cases" / "reference" / "andes" / "full"
+# --variants: the IEEE 14 system with one option the stock DYR does not use (below).
+VARIANTS_OUT = REPO / "runtime" / "cases" / "reference" / "andes" / "variants"
 PYCODE = HERE / ".pycode"
 
 # --------------------------------------------------------------------------------------
@@ -86,6 +88,16 @@ PYCODE = HERE / ".pycode"
 # regulator limits during the fault; ANDES switches a limiter at step points, which makes
 # the error first order in h there, hence the smaller step.
 STEPS_S = {"ieee14": (1.25e-3, 5e-3), "kundur": (2.5e-4, 1e-3)}
+# Per system: both steps are divided by this factor from the fault to FINE_AFTER_CLEAR_S
+# after the clearing. IEEE 14's EXST1 (machine 2) swings its field voltage to about 28 p.u.
+# in the fault, switching its limits at step points; at the system's steps its E_fd
+# differs by 0.06 p.u. between the two, at 1/32 of them by 6e-5 (the manifest's
+# step_agreement_max_abs_diff).
+FINE_FACTOR = {"ieee14": 32, "kundur": 1}
+# The variants of IEEE 14 (--variants) run at its steps.
+for _v in ("ieee14_esst4b", "ieee14_st2cut_vc"):
+    STEPS_S[_v] = STEPS_S["ieee14"]
+    FINE_FACTOR[_v] = FINE_FACTOR["ieee14"]
 T_END_S = 10.0
 # The finer step's window runs from the fault to this long after the clearing (a multiple
 # of every system's reference and check step).
@@ -123,6 +135,16 @@ SYSTEMS = {
     "ieee14": ("reference/ieee14.raw", "reference/ieee14.dyr"),
     "kundur": ("kundur/kundur.raw", "kundur/kundur_full.dyr"),
 }
+# Modified copies of ieee14.dyr (runtime/cases/README.md says what each changes), one option
+# each that the stock files do not use; made with --variants into VARIANTS_OUT.
+VARIANT_SYSTEMS = {
+    # machine 6's ESST3A replaced by an ESST4B with KIR = 0 and KIM = 0 (proportional PIs)
+    "ieee14_esst4b": ("ieee14/ieee14.raw", "ieee14/ieee14_esst4b.dyr"),
+    # machine 2's ST2CUT with VCU = 0.05, VCL = -0.1 (ANDES: relative to the rest voltage)
+    "ieee14_st2cut_vc": ("ieee14/ieee14.raw", "ieee14/ieee14_st2cut_vc.dyr"),
+}
+MAIN_SYSTEMS = tuple(SYSTEMS)
+SYSTEMS.update(VARIANT_SYSTEMS)
 
 # (name, unit, description) of the per-machine columns, in CSV order.
 QUANTITIES = (
@@ -211,6 +233,26 @@ SCENARIOS = (
     ),
 )
 TIMED_SCENARIO = "ieee14_bus4_cleared"
+VARIANT_SCENARIOS = (
+    Scenario(
+        name="ieee14_esst4b_bus4_cleared",
+        system="ieee14_esst4b",
+        fault_bus=4,
+        t_fault=1.0,
+        t_clear=1.1,
+        open_branch=None,
+        description="as ieee14_bus4_cleared, machine 6 with an ESST4B (KIR = 0, KIM = 0)",
+    ),
+    Scenario(
+        name="ieee14_st2cut_vc_bus4_cleared",
+        system="ieee14_st2cut_vc",
+        fault_bus=4,
+        t_fault=1.0,
+        t_clear=1.1,
+        open_branch=None,
+        description="as ieee14_bus4_cleared, machine 2's ST2CUT with VCU = 0.05, VCL = -0.1",
+    ),
+)
 
 
 # --------------------------------------------------------------------------------------
@@ -655,8 +697,9 @@ def simulate(
     t0 = time.perf_counter()
     ok = ss.TDS.run()
     wall = time.perf_counter() - t0
-    label = f"{sc.name} (h={step:g}{f'/{fine}' if fine > 1 else ''}{'' if reinit else ', stock events'}" + (
-        f", x_f/{x_f_factor:g})" if x_f_factor != 1.0 else ")"
+    label = (
+        f"{sc.name} (h={step:g}{f'/{fine}' if fine > 1 else ''}{'' if reinit else ', stock events'}"
+        + (f", x_f/{x_f_factor:g})" if x_f_factor != 1.0 else ")")
     )
     check(bool(ok), f"{label}: ANDES TDS failed: {ss.TDS.err_msg}")
     check(
@@ -879,7 +922,16 @@ def load_flow(cases: Path, system: str, raw: RawFull) -> tuple[dict[str, Any], A
 # The model data ANDES used
 # --------------------------------------------------------------------------------------
 
-CONTROL_MODELS = ("ESST3A", "EXST1", "EXDC2", "TGOV1", "IEEEG1", "IEEEST", "ST2CUT")
+CONTROL_MODELS = (
+    "ESST3A",
+    "ESST4B",
+    "EXST1",
+    "EXDC2",
+    "TGOV1",
+    "IEEEG1",
+    "IEEEST",
+    "ST2CUT",
+)
 DYR_MAP = yaml.safe_load((Path(andes.__file__).parent / "io" / "psse-dyr.yaml").read_text())
 
 
@@ -1310,6 +1362,18 @@ def main() -> int:
     ap.add_argument("--only", nargs="*", default=None, help="scenario names (default: all)")
     ap.add_argument("--no-timing", action="store_true", help="skip the TDS.run() timing")
     ap.add_argument(
+        "--update",
+        action="store_true",
+        help="with --system: rerun those systems and replace their entries (systems, "
+        "scenarios, files) in the committed reference, keeping the others' and the timing",
+    )
+    ap.add_argument(
+        "--variants",
+        action="store_true",
+        help="the IEEE 14 variants (VARIANT_SYSTEMS) instead, into runtime/cases/reference/"
+        "andes/variants (no timing)",
+    )
+    ap.add_argument(
         "--time-case",
         action="store_true",
         help="only run the timed scenario "
@@ -1322,18 +1386,33 @@ def main() -> int:
     if args.time_case:
         print(json.dumps(time_case(cases)))
         return 0
-    partial = args.only is not None or args.system is not None or args.no_timing
+    all_scenarios = VARIANT_SCENARIOS if args.variants else SCENARIOS
+    all_systems = tuple(VARIANT_SYSTEMS) if args.variants else MAIN_SYSTEMS
+    if args.variants:
+        args.no_timing = True
+    partial = args.only is not None or args.system is not None
+    if not args.variants:
+        partial = partial or args.no_timing
+    if args.update:
+        check(
+            args.system is not None and args.only is None and args.out is None,
+            "--update takes --system (whole systems) and writes the committed reference",
+        )
+        args.no_timing = True
+        partial = False
     if partial:
         check(
             args.out is not None,
             "a partial run (--system, --only, --no-timing) needs --out "
             "(the committed reference is complete)",
         )
-    out: Path = (args.out or DEFAULT_OUT).resolve()
+    out: Path = (args.out or (VARIANTS_OUT if args.variants else DEFAULT_OUT)).resolve()
 
-    systems = [k for k in SYSTEMS if args.system is None or k in args.system]
+    systems = [k for k in all_systems if args.system is None or k in args.system]
     scenarios = [
-        s for s in SCENARIOS if s.system in systems and (args.only is None or s.name in args.only)
+        s
+        for s in all_scenarios
+        if s.system in systems and (args.only is None or s.name in args.only)
     ]
     if args.only:
         unknown = set(args.only) - {s.name for s in scenarios}
@@ -1473,8 +1552,9 @@ def main() -> int:
         raw, m_sys, _ = tables[sc.system]
         buses = [g.bus for g in raw.generators]
         REFERENCE_STEP_S, CHECK_STEP_S = STEPS_S[sc.system]  # noqa: N806
-        run = simulate(cases, sc, REFERENCE_STEP_S, raw)
-        coarse = simulate(cases, sc, CHECK_STEP_S, raw)
+        fine = FINE_FACTOR[sc.system]
+        run = simulate(cases, sc, REFERENCE_STEP_S, raw, fine=fine)
+        coarse = simulate(cases, sc, CHECK_STEP_S, raw, fine=fine)
         conv = max_diff(run, coarse, m_sys, buses)
         failed = [
             f"{name} by {conv[name]['max']:.3e} (limit {limit:g}, machine at bus "
@@ -1487,9 +1567,11 @@ def main() -> int:
             f"{sc.name}: h = {REFERENCE_STEP_S:g} s and {CHECK_STEP_S:g} s differ: "
             + "; ".join(failed),
         )
-        stock = simulate(cases, sc, CHECK_STEP_S, raw, reinit=False)
+        stock = simulate(cases, sc, CHECK_STEP_S, raw, reinit=False, fine=fine)
         stock_diff = max_diff(stock, coarse, m_sys, buses)
-        sens_run = simulate(cases, sc, CHECK_STEP_S, raw, x_f_factor=X_F_SENSITIVITY_FACTOR)
+        sens_run = simulate(
+            cases, sc, CHECK_STEP_S, raw, x_f_factor=X_F_SENSITIVITY_FACTOR, fine=fine
+        )
         sens = max_diff(sens_run, coarse, m_sys, buses)
         stab = stability(run, m_sys, sc)
         check(
@@ -1529,6 +1611,8 @@ def main() -> int:
             "t_end_s": sc.t_end,
             "csv_step_s": REFERENCE_STEP_S,
             "steps_s": [REFERENCE_STEP_S, CHECK_STEP_S],
+            "fine_factor": fine,
+            "fine_window_s": list(fine_window(sc)) if fine > 1 else None,
             "n_steps": run.n_steps,
             "max_newton_iterations_per_step": run.max_newton_iterations,
             "network_resolved_at": run.events,
@@ -1590,7 +1674,13 @@ def main() -> int:
         "cases_directory": "runtime/cases (files below relative to it)",
         "integrator": {
             "method": "ANDES TDS, implicit trapezoidal rule, fixed step",
-            "steps_s": {k: {"reference": v[0], "check": v[1]} for k, v in STEPS_S.items()},
+            "steps_s": {
+                k: {"reference": v[0], "check": v[1]} for k, v in STEPS_S.items() if k in systems
+            },
+            "fine_factor": {k: v for k, v in FINE_FACTOR.items() if k in systems},
+            "fine_window": "both steps are divided by fine_factor[system] from t_fault_s to "
+            f"{FINE_AFTER_CLEAR_S:g} s after t_clear_s (scenarios[].fine_window_s); each step "
+            "ends on the grid of its own size",
             "reference": "the CSV trajectories are the runs at the system's reference step; "
             "every scenario is repeated at its check step (4 x) and the largest difference "
             "per quantity over the output times is scenarios[].step_agreement_max_abs_diff "
@@ -1671,6 +1761,28 @@ def main() -> int:
         "systems": systems_out,
         "scenarios": scenario_out,
     }
+
+    if args.update:
+        # The other systems' entries as committed; their files stay as they are.
+        old = json.loads((out / "manifest.json").read_text())
+        for key in ("andes_version", "python", "numpy", "scipy"):
+            check(old[key] == manifest[key], f"--update: committed {key} {old[key]}")
+        manifest["timing"] = old["timing"]
+        kept = {k: v for k, v in old["systems"].items() if k not in systems}
+        manifest["systems"] = {**kept, **systems_out}
+        order = [k for k in old["systems"] if k in manifest["systems"]]
+        manifest["systems"] = {k: manifest["systems"][k] for k in order}
+        manifest["scenarios"] = [
+            s for s in old["scenarios"] if s["system"] not in systems
+        ] + scenario_out
+        integ = manifest["integrator"]
+        for key in ("steps_s", "fine_factor"):
+            integ[key] = {
+                k: integ[key].get(k, old["integrator"].get(key, {}).get(k, FINE_FACTOR.get(k)))
+                for k in order
+            }
+        names = [sc.name for sc in SCENARIOS]
+        manifest["scenarios"].sort(key=lambda e: names.index(e["name"]))
 
     out.mkdir(parents=True, exist_ok=True)
     for name, (header, rows) in files.items():
