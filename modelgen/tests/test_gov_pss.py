@@ -12,7 +12,7 @@ import pytest
 
 from dfl_modelgen import blocks, controls, ir
 from dfl_modelgen.components import SETPOINTS, Component, group
-from dfl_modelgen.controls import governors, stabilizers
+from dfl_modelgen.controls import exciters_st, governors, stabilizers
 
 # IEEE 14's records (the fields after bus 'MODEL' id).
 IEEE14 = {
@@ -222,7 +222,7 @@ def test_hygov_rest_values() -> None:
 def test_checks_refuse_unsupported_modes() -> None:
     for c, names in [
         (stabilizers.ieeest(), ["ics"]),
-        (stabilizers.st2cut(), ["ics_1", "ics_2", "vcu", "vcl"]),
+        (stabilizers.st2cut(), ["ics_1", "ics_2"]),
         (governors.ieeeg1(), ["jbus"]),
     ]:
         for n in names:
@@ -231,6 +231,29 @@ def test_checks_refuse_unsupported_modes() -> None:
     q = next(q for q in stabilizers.ieeest().params if q.name == "ics")
     assert q.allowed == (0.0, 1.0, 3.0, 4.0, 5.0)
     assert "2" in q.reason and "6" in q.reason
+
+
+def test_rest_equations_fix_states_their_equations_leave_free() -> None:
+    """ESST4B's PI integrators with K_I = 0 and ST2CUT's v_t0: the state's equation is
+    zero at rest whatever the state, its rest equation fixes it (and only those states
+    declare one); the group has the rest_equations kernel and its Jacobian."""
+    c = exciters_st.esst4b()
+    for name, ki in (("pi_r", "k_ir"), ("pi_m", "k_im")):
+        v = c.var(name)
+        assert v.eq is not None and v.rest is not None
+        k = next(p.sx for p in c.params if p.name == ki)
+        assert ca.is_equal(ca.simplify(ca.substitute(v.eq, k, 0)), ca.SX(0))
+        assert ca.depends_on(v.rest, v.sx)
+    assert [v.name for v in c.states if v.rest is not None] == ["pi_r", "pi_m"]
+    s = stabilizers.st2cut()
+    v = s.var("v_t0")
+    assert v.eq is not None and v.rest is not None
+    assert ca.is_equal(v.eq, ca.SX(0))
+    assert ca.is_equal(ca.simplify(v.rest - (s.signals["v_t"] - v.sx)), ca.SX(0))
+    names = [k.name for k in group(stabilizers.st2cut()).kernels]
+    assert "rest_equations" in names and "rest_equations_jacobian" in names
+    names = [k.name for k in group(stabilizers.ieeest()).kernels]
+    assert "rest_equations" not in names
 
 
 def test_descriptor_backwards_compatible() -> None:

@@ -216,9 +216,7 @@ def st2cut() -> Component:
         20,
     )
     v_t = c.signal("v_t")
-    v_t0 = c.rest_constant(
-        "v_t0", v_t, "Terminal voltage at rest v_t0 (constant through the run)."
-    )
+    v_t0 = c.rest_constant("v_t0", v_t, "Terminal voltage at rest v_t0 (constant through the run).")
     sig1 = blocks.define(c, "sig_1", _input(c, mode1), "Input 1 signal of code ICS1.")
     sig2 = blocks.define(c, "sig_2", _input(c, mode2), "Input 2 signal of code ICS2.")
     l1 = blocks.lag(c, "l_1", sig1, k1, t[0], "Input 1 transducer output.")
