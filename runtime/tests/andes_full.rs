@@ -9,13 +9,15 @@
 //! 1e-3 p.u.; and the electromechanical modes of `dfl eig` within 0.5 % in frequency and
 //! 0.005 in damping ratio of ANDES's EIG.
 //!
-//! Where ANDES itself has not converged to 1e-3 the `E_fd` bound is ANDES's own error:
-//! during the fault and the first 100 ms after clearing, IEEE 14's EXST1 field voltage
-//! swings to 28 p.u. and ANDES's two step sizes (1.25 ms and 5 ms, ratio 4) differ by
-//! `D` = 0.063 p.u. there (the manifest's `step_agreement_max_abs_diff`); with its limits
-//! switched at step points the method is first order across them, so the finer run's
-//! error is about `D / 3`. In that window the bound is `max(1e-3, D / 3)`; everywhere else
-//! 1e-3.
+//! IEEE 14's EXST1 (machine 2) swings its field voltage to about 28 p.u. in the fault and
+//! switches its limits there; ANDES, first order across limits switched at step points,
+//! runs that window (the fault and 0.2 s after its clearing) at 1/32 of its steps, where
+//! its two step sizes agree in `E_fd` to the manifest's `step_agreement_max_abs_diff`, so
+//! the 1e-3 bound holds everywhere.
+//!
+//! The variants of IEEE 14 in `runtime/cases/reference/andes/variants/` (one option the
+//! stock DYR does not use each: ESST4B with KIR = KIM = 0, ST2CUT's VCU/VCL) are replayed
+//! with the same bounds.
 // `!(a <= b)` is deliberate: it also fails on NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -31,8 +33,6 @@ const ANGLE_TOL_DEG: f64 = 0.05;
 const SPEED_TOL_PU: f64 = 1e-5;
 const POWER_TOL_PU: f64 = 1e-3;
 const EFD_TOL_PU: f64 = 1e-3;
-/// After clearing, how long the fast field transient lasts (s).
-const EFD_TRANSIENT_S: f64 = 0.1;
 const FREQ_TOL_REL: f64 = 5e-3;
 const DAMPING_TOL: f64 = 5e-3;
 
@@ -156,11 +156,6 @@ fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<Stri
         s["t_clear_s"].as_f64().unwrap(),
     );
     let sum_w: f64 = weights.iter().sum();
-    // ANDES's own E_fd error through the fault (module doc): its step agreement over 3.
-    let efd_andes_error = s["step_agreement_max_abs_diff"]["efd"]["max"]
-        .as_f64()
-        .unwrap()
-        / 3.0;
     let mut worst = [0.0f64; 4];
     let mut failures = Vec::new();
     let mut matched = 0;
@@ -179,7 +174,6 @@ fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<Stri
             .map(|i| r[col(&h, &format!("delta_{i}_deg"))])
             .collect();
         let coi: f64 = d.iter().zip(&weights).map(|(a, w)| a * w).sum::<f64>() / sum_w;
-        let transient = t > t_fault && t < t_clear + EFD_TRANSIENT_S;
         for (i, b) in buses.iter().enumerate() {
             let k = i + 1;
             let efd_ref = x[col(&rh, &format!("efd_{b}"))];
@@ -189,12 +183,7 @@ fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<Stri
                 r[col(&h, &format!("e_f_{k}"))] - efd_ref,
                 r[col(&h, &format!("p_m_{k}"))] - x[col(&rh, &format!("pm_{b}"))],
             ];
-            let efd_tol = if transient {
-                EFD_TOL_PU.max(efd_andes_error)
-            } else {
-                EFD_TOL_PU
-            };
-            let tols = [ANGLE_TOL_DEG, SPEED_TOL_PU, efd_tol, POWER_TOL_PU];
+            let tols = [ANGLE_TOL_DEG, SPEED_TOL_PU, EFD_TOL_PU, POWER_TOL_PU];
             let names = [
                 "delta_coi (deg)",
                 "omega (p.u.)",
