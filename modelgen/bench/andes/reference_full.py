@@ -11,7 +11,8 @@ TGOV1), and computes with ANDES 2.0.0 (the pinned environment of ``requirements.
 1. the load flow of each system;
 2. the time-domain scenarios of ``SCENARIOS`` (10 s, three-phase fault at t = 1 s with
    ANDES' default fault impedance, cleared at 1.1 s, with or without a line opening),
-   each at the system's reference step (written) and at 4 x that (``STEPS_S``), with the
+   each at the system's reference step (written) and at 4 x that (``STEPS_S``; IEEE 14's
+   steps divided by ``FINE_FACTOR`` from the fault to 0.2 s after its clearing), with the
    largest difference between the two per quantity; after every switching event the
    algebraic variables (and the states with a zero time constant) are re-solved with the
    other states held (``resolve_dae``); the same run with ANDES' stock event handling and
@@ -23,6 +24,10 @@ TGOV1), and computes with ANDES 2.0.0 (the pinned environment of ``requirements.
    and limiter flags at t = 0, and every warning ANDES logged;
 5. the wall time of ``TDS.run()`` for the first IEEE 14 scenario at the check step (median
    of three processes ``reference_full.py --time-case``) and of those whole processes.
+
+``--variants`` runs the IEEE 14 variants (``VARIANT_SYSTEMS``, modified copies of its DYR
+file) instead, into ``runtime/cases/reference/andes/variants``; ``--update --system S``
+replaces only the entries of systems S in the committed reference.
 
 Writes into ``--out`` (default ``runtime/cases/reference/andes/full``), only after every
 check has passed; otherwise exits 1 naming the failed check and writes nothing. A partial
