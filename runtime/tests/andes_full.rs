@@ -267,7 +267,9 @@ fn validate_modes(system: &str) {
         .as_array()
         .unwrap()
         .iter()
-        .filter(|e| e["im"].as_f64().unwrap() > 0.0)
+        // Oscillatory modes; the cluster of zero eigenvalues (the angle reference,
+        // constant states such as ST2CUT's rest voltage) has no damping ratio.
+        .filter(|e| e["im"].as_f64().unwrap() > 0.0 && e["damping_ratio"].is_number())
         .map(|e| {
             (
                 e["freq_hz"].as_f64().unwrap(),
