@@ -196,6 +196,8 @@ class Scenario:
     open_branch: tuple[int, int, str] | None  # (FROM, TO, CKT) as in the RAW branch data
     description: str
     t_end: float = T_END_S
+    # The finer step's window ends this long after the clearing (fine_window).
+    fine_after_clear: float = FINE_AFTER_CLEAR_S
 
 
 SCENARIOS = (
@@ -256,6 +258,9 @@ VARIANT_SCENARIOS = (
         t_clear=1.1,
         open_branch=None,
         description="as ieee14_bus4_cleared, machine 2's ST2CUT with VCU = 0.05, VCL = -0.1",
+        # The cutoff above v_t0 + VCU releases at about 1.81 s, where E_fd's rate jumps;
+        # ANDES switches it at a step point, an error of up to a step times that jump.
+        fine_after_clear=1.0,
     ),
 )
 
@@ -559,9 +564,9 @@ def output_times(sc: Scenario) -> np.ndarray:
 
 
 def fine_window(sc: Scenario) -> tuple[float, float]:
-    """The window of the finer step: from the fault to ``FINE_AFTER_CLEAR_S`` after the
+    """The window of the finer step: from the fault to ``sc.fine_after_clear`` after the
     clearing."""
-    return sc.t_fault, sc.t_clear + FINE_AFTER_CLEAR_S
+    return sc.t_fault, sc.t_clear + sc.fine_after_clear
 
 
 def step_at(t: float, step: float, fine: int, window: tuple[float, float]) -> float:
@@ -1684,7 +1689,8 @@ def main() -> int:
             },
             "fine_factor": {k: v for k, v in FINE_FACTOR.items() if k in systems},
             "fine_window": "both steps are divided by fine_factor[system] from t_fault_s to "
-            f"{FINE_AFTER_CLEAR_S:g} s after t_clear_s (scenarios[].fine_window_s); each step "
+            f"{FINE_AFTER_CLEAR_S:g} s after t_clear_s unless a scenario says otherwise "
+            "(scenarios[].fine_window_s); each step "
             "ends on the grid of its own size",
             "reference": "the CSV trajectories are the runs at the system's reference step; "
             "every scenario is repeated at its check step (4 x) and the largest difference "
@@ -1786,7 +1792,7 @@ def main() -> int:
                 k: integ[key].get(k, old["integrator"].get(key, {}).get(k, FINE_FACTOR.get(k)))
                 for k in order
             }
-        names = [sc.name for sc in SCENARIOS]
+        names = [sc.name for sc in all_scenarios]
         manifest["scenarios"].sort(key=lambda e: names.index(e["name"]))
 
     out.mkdir(parents=True, exist_ok=True)
