@@ -316,7 +316,11 @@ fn validate_variant(system: &str) {
         .iter()
         .filter(|s| s["system"] == system)
         .collect();
-    assert_eq!(s.len(), 1, "{system}: one scenario in the variants' manifest");
+    assert_eq!(
+        s.len(),
+        1,
+        "{system}: one scenario in the variants' manifest"
+    );
     let (w, f) = replay_in(&dir, &m, s[0]);
     eprintln!(
         "{}: max |d delta_coi| = {:.2e} deg, |d omega| = {:.2e}, |d E_fd| = {:.2e}, |d P_m| = {:.2e} p.u.",
