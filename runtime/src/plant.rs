@@ -960,10 +960,24 @@ impl Plant {
         any
     }
 
-    /// Per machine, whether its field voltage is held outside its law's domain
+    /// Whether machine `i`'s field voltage is held outside its law's domain
     /// ([`Plant::hold_outside_domain`]).
-    pub fn held(&self) -> impl Iterator<Item = bool> + '_ {
-        self.held.iter().map(Option::is_some)
+    pub fn is_held(&self, i: usize) -> bool {
+        self.held[i].is_some()
+    }
+
+    /// Whether the law drives machine `i`'s field now (it covers the machine, which is
+    /// not held): then its limiter and its events are live.
+    fn law_in_loop(&self, i: usize) -> bool {
+        self.control[i].law && self.held[i].is_none()
+    }
+
+    /// The field voltage of machine `i` that the law does not cover: its exciter's output
+    /// at `y`, or its fixed field voltage without an exciter.
+    fn own_field(&self, i: usize, y: &[f64]) -> f64 {
+        self.layout.machines[i]
+            .e_fd
+            .map_or(self.control[i].e_f_fixed, |k| y[k])
     }
 
     /// [`Plant::law_loop_factors`] from `dF/dy` already evaluated at the point.
@@ -1524,7 +1538,7 @@ impl Plant {
         jac: Option<&mut DMatrix<f64>>,
     ) {
         let k = self.layout.machines[i].e_fd;
-        let source = k.map_or(self.control[i].e_f_fixed, |k| y[k]);
+        let source = self.own_field(i, y);
         f[eo + i] = y[eo + i] - source;
         let sg = &mut self.signals[i];
         sg.u_law = source;
@@ -1637,8 +1651,7 @@ impl Plant {
         let frame = self.law_frame(y);
         for i in 0..self.layout.n_machines {
             if !self.control[i].law {
-                let k = self.layout.machines[i].e_fd;
-                self.signals[i].u_law = k.map_or(self.control[i].e_f_fixed, |k| y[k]);
+                self.signals[i].u_law = self.own_field(i, y);
                 continue;
             }
             with_law!(self.law, self.models[i], L => {
@@ -1930,7 +1943,7 @@ impl Plant {
         self.release_shift.fill(0.0);
         let mut changed = false;
         for i in 0..self.layout.n_machines {
-            if !self.control[i].law || self.held[i].is_some() {
+            if !self.law_in_loop(i) {
                 continue;
             }
             let u = self.signals[i].u_law;
@@ -1980,8 +1993,7 @@ impl Plant {
         let nd = self.layout.n_diff;
         let mut changed = false;
         for i in 0..self.layout.n_machines {
-            if self.limiter[i] != LimitMode::Free || !self.control[i].law || self.held[i].is_some()
-            {
+            if self.limiter[i] != LimitMode::Free || !self.law_in_loop(i) {
                 continue;
             }
             let (u, c) = (self.signals[i].u_law, &self.control[i]);
@@ -2032,8 +2044,7 @@ impl Plant {
         let nd = self.layout.n_diff;
         let mut best: Option<f64> = None;
         for i in 0..self.layout.n_machines {
-            if self.limiter[i] != LimitMode::Free || !self.control[i].law || self.held[i].is_some()
-            {
+            if self.limiter[i] != LimitMode::Free || !self.law_in_loop(i) {
                 continue;
             }
             let (e, r, c) = (y[eo + i], alg_rates[eo + i - nd], &self.control[i]);
@@ -2244,7 +2255,7 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
             return;
         };
         for i in 0..self.layout.n_machines {
-            if self.limiter[i] == LimitMode::Free && self.control[i].law && self.held[i].is_none() {
+            if self.limiter[i] == LimitMode::Free && self.law_in_loop(i) {
                 components[2 * i] = Some(eo + i);
                 components[2 * i + 1] = Some(eo + i);
             }
@@ -2294,7 +2305,7 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
             self.eval_law_values(y);
         }
         for i in 0..self.layout.n_machines {
-            if !self.control[i].law || self.held[i].is_some() {
+            if !self.law_in_loop(i) {
                 // No law (or held), no limiter: strictly inside, never crossing.
                 g[2 * i] = -1.0;
                 g[2 * i + 1] = 1.0;

@@ -114,7 +114,7 @@ impl StudyPlant for Plant {
         Plant::hold_outside_domain(self, y)
     }
     fn is_held(&self, i: usize) -> bool {
-        self.held().nth(i).unwrap_or(false)
+        Plant::is_held(self, i)
     }
     fn law_loop_factors(&mut self, y: &[f64]) -> Vec<f64> {
         Plant::law_loop_factors(self, y)
