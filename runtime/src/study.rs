@@ -425,12 +425,9 @@ pub fn validate(case: &Case, spec: &SimSpec, name: Names) -> Result<()> {
             conflict.reason()
         )));
     }
-    // The machines the law drives (a law covering none is refused when its gains are
-    // read: the first machine has none).
     let law_on = scenario::law_machines(&plant_case, spec.law, spec.gains.is_some());
-    let any_on = law_on.contains(&true);
     for (m, on) in plant_case.machines.iter().zip(law_on) {
-        if !on && any_on {
+        if !on {
             continue;
         }
         if let Some(reason) = spec.law.misfit(m.model) {

@@ -308,8 +308,6 @@ fn machine_inputs(
     let mut machines = Vec::new();
     let mut control = Vec::new();
     let law_on = law_machines(case, spec.law, spec.gains.is_some());
-    // A law that covers no machine: the first machine lacks its gains.
-    let none_covered = spec.law != Law::None && !law_on.contains(&true);
     for (k, (m, mi)) in case.machines.iter().zip(&prep.pre.machines).enumerate() {
         let op = case.operating_point(&spec.op)?;
         let sp = op.setpoint(&m.name).ok_or_else(|| {
@@ -324,7 +322,7 @@ fn machine_inputs(
         machines.push(machine_data(m, omega_0, p_m, mi.e_q_prime));
         let gains = match &spec.gains {
             // No law, or a machine the law does not cover: the gains are never used.
-            _ if spec.law == Law::None || (!law_on[k] && !none_covered) => [0.0; 3],
+            _ if !law_on[k] => [0.0; 3],
             Some(g) => *g
                 .get(k)
                 .ok_or_else(|| Error::BadInput(format!("no gains given for machine {}", m.name)))?,

@@ -200,13 +200,22 @@ pub fn plant_name(case: &Case, plant: Option<ModelKind>) -> String {
 /// case's controller covers (a `[[controller.machines]]` entry), or every machine when
 /// the run gives the gains itself (`explicit_gains`, e.g. a design's candidates); under
 /// law none, none. A machine the law does not cover keeps its own exciter and
-/// stabilizer, or a constant field. When a law covers no machine, the run is refused
-/// (its first machine has no gains).
+/// stabilizer, or a constant field. A law whose controller covers no machine is taken
+/// to cover every one, so that the run is refused on the first machine's missing gains.
 pub fn law_machines(case: &Case, law: Law, explicit_gains: bool) -> Vec<bool> {
-    case.machines
+    if law == Law::None {
+        return vec![false; case.machines.len()];
+    }
+    let on: Vec<bool> = case
+        .machines
         .iter()
-        .map(|m| law != Law::None && (explicit_gains || case.controller.machine(&m.name).is_some()))
-        .collect()
+        .map(|m| explicit_gains || case.controller.machine(&m.name).is_some())
+        .collect();
+    if on.contains(&true) {
+        on
+    } else {
+        vec![true; on.len()]
+    }
 }
 
 /// What drives each machine's field voltage in a run of `case` under `law` (machine
