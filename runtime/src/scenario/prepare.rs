@@ -46,9 +46,8 @@ pub struct PreFault {
 }
 
 /// What a [`PreFault`] depends on besides the case: operating point, law, plant
-/// override, network form, and whether the spec gives the laws' gains itself.
-/// Whether the spec gives the laws' gains itself (then the law covers every machine,
-/// [`super::spec::law_machines`]).
+/// override, network form, and whether the spec gives the laws' gains itself (then the
+/// law covers every machine, [`super::spec::law_machines`]).
 pub type PreFaultKey = (
     String,
     Law,
