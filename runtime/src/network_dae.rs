@@ -312,44 +312,17 @@ impl UnreducedPlant {
                 net.machine_nodes.len()
             )));
         }
-        if !components.is_empty() && components.len() != n_m {
-            return Err(PlantError::Shape(format!(
-                "{} component sets for {} machines",
-                components.len(),
-                n_m
-            )));
-        }
-        let (layout, comp) = if components.iter().any(|c| !c.is_empty()) {
-            let (mut comp, roles) = Controls::new(&models, &components)?;
-            let (cd, ca) = (comp.bank.n_diff(), comp.bank.n_alg());
-            let mut layout = Layout::with_components(
-                &models,
-                Law::None,
-                &[],
-                &machines,
-                RateForm::default(),
-                cd,
-                ca,
-            )?;
-            let (mut next_diff, mut next_alg) = (layout.n_machine_states, layout.components_alg);
-            comp.bank.place(&mut next_diff, &mut next_alg);
-            debug_assert_eq!((next_diff, next_alg), (layout.n_diff, layout.n));
-            comp.wire(
-                &mut layout,
-                &roles,
-                &machines,
-                &components,
-                &e_f,
-                omega_0,
-                false,
-            )?;
-            (layout, Some(Box::new(comp)))
-        } else {
-            (
-                Layout::new(&models, Law::None, &machines, RateForm::default())?,
-                None,
-            )
-        };
+        let (layout, comp) = crate::plant::controls::layout_with_controls(
+            &models,
+            Law::None,
+            &[],
+            &machines,
+            RateForm::default(),
+            &components,
+            &e_f,
+            omega_0,
+            false,
+        )?;
         let v0 = layout.n;
         let n = v0 + 2 * net.n_nodes();
         let mut plant = UnreducedPlant {
@@ -879,22 +852,12 @@ impl UnreducedPlant {
         if self.comp.is_none() {
             return Ok(());
         }
-        for (i, m) in self.layout.machines.iter().enumerate() {
-            if let Some(k) = m.e_fd {
-                y[k] = self.e_f[i];
-            }
-            if let Some(k) = m.p_m {
-                y[k] = self.machines[i].p_m / m.mva_ratio;
-            }
-        }
-        let mut f = std::mem::take(&mut self.fbuf);
-        self.eval(y, &mut f, None);
-        self.fbuf = f;
+        Controls::seed_outputs(&self.layout, &self.machines, &self.e_f, y);
+        self.eval_external(y);
         let Some(mut comp) = self.comp.take() else {
             return Ok(());
         };
         let r = comp.rest_at(&self.layout, &self.machines, &self.e_f, y);
-        comp.initialized = r.is_ok();
         self.comp = Some(comp);
         r
     }
@@ -902,13 +865,7 @@ impl UnreducedPlant {
     /// Write the components' rest values (from [`UnreducedPlant::init_components`])
     /// into `y`; returns whether they were initialized (always true without components).
     pub fn component_rest(&self, y: &mut [f64]) -> bool {
-        let Some(comp) = self.comp.as_deref() else {
-            return true;
-        };
-        for &(k, v) in &comp.rest {
-            y[k] = v;
-        }
-        comp.initialized
+        self.comp.as_deref().is_none_or(|c| c.write_rest(y))
     }
 
     /// Index in `y` of machine `i`'s terminal voltage (real part; the imaginary follows).
@@ -916,8 +873,8 @@ impl UnreducedPlant {
         self.voltage(self.net.machine_nodes[i])
     }
 
-    /// The component values' external signals at `y` (values only), for the bank's
-    /// settle and event calls.
+    /// An evaluation at `y` without the Jacobian, for the external signals it leaves in
+    /// the components ([`Controls::ext`]): the bank's rest, settle and event calls read them.
     fn eval_external(&mut self, y: &[f64]) {
         let mut f = std::mem::take(&mut self.fbuf);
         self.eval(y, &mut f, None);

@@ -272,19 +272,10 @@ pub struct Layout {
 
 impl Layout {
     /// The layout of a plant on `models` under `law` (also the machine part of the
-    /// unreduced network form, [`crate::network_dae`]).
-    pub(crate) fn new(
-        models: &[ModelKind],
-        law: Law,
-        data: &[MachineParams],
-        rate_form: RateForm,
-    ) -> Result<Self, PlantError> {
-        Self::with_components(models, law, &[], data, rate_form, 0, 0)
-    }
-
-    /// [`Layout::new`] with room for `comp_diff` differential component unknowns (after
-    /// the machine states) and `comp_alg` algebraic ones (at the end of `y`); `law_on`
-    /// says which machines the law drives (empty: all).
+    /// unreduced network form, [`crate::network_dae`]), with room for `comp_diff`
+    /// differential component unknowns (after the machine states) and `comp_alg`
+    /// algebraic ones (at the end of `y`); `law_on` says which machines the law drives
+    /// (empty: all).
     pub(crate) fn with_components(
         models: &[ModelKind],
         law: Law,
@@ -432,7 +423,7 @@ impl Layout {
 }
 
 /// The slots of a machine on model `M` whose states start at `x0` (`psi` and the law's
-/// states are filled by [`Layout::new`]).
+/// states are filled by [`Layout::with_components`]).
 fn slots<M: MachineModel>(
     model: ModelKind,
     x0: usize,
@@ -705,14 +696,6 @@ impl Plant {
                 control.len()
             )));
         }
-        if !components.is_empty() && components.len() != n {
-            return Err(PlantError::Shape(format!(
-                "{} component sets for {} machines",
-                components.len(),
-                n
-            )));
-        }
-        let any = components.iter().any(|c| !c.is_empty());
         if law != Law::None
             && let Some(i) = components
                 .iter()
@@ -726,31 +709,18 @@ impl Plant {
             )));
         }
         let law_on: Vec<bool> = control.iter().map(|c| c.law).collect();
-        let (layout, comp) = if any {
-            let (mut comp, roles) = Controls::new(&models, &components)?;
-            let (cd, ca) = (comp.bank.n_diff(), comp.bank.n_alg());
-            let mut layout =
-                Layout::with_components(&models, law, &law_on, &machines, rate_form, cd, ca)?;
-            let (mut next_diff, mut next_alg) = (layout.n_machine_states, layout.components_alg);
-            comp.bank.place(&mut next_diff, &mut next_alg);
-            debug_assert_eq!((next_diff, next_alg), (layout.n_diff, layout.n));
-            let e_f_fixed: Vec<f64> = control.iter().map(|c| c.e_f_fixed).collect();
-            comp.wire(
-                &mut layout,
-                &roles,
-                &machines,
-                &components,
-                &e_f_fixed,
-                omega_0,
-                true,
-            )?;
-            (layout, Some(Box::new(comp)))
-        } else {
-            (
-                Layout::with_components(&models, law, &law_on, &machines, rate_form, 0, 0)?,
-                None,
-            )
-        };
+        let e_f_fixed: Vec<f64> = control.iter().map(|c| c.e_f_fixed).collect();
+        let (layout, comp) = controls::layout_with_controls(
+            &models,
+            law,
+            &law_on,
+            &machines,
+            rate_form,
+            &components,
+            &e_f_fixed,
+            omega_0,
+            true,
+        )?;
         let big_n = layout.n;
         let src_out_rate = layout
             .machines
@@ -1323,7 +1293,7 @@ impl Plant {
     /// `j_i = sum_k pair_current_rates(src_k, d src_k / dt, ...)`, and each source's rate
     /// is a state's derivative `f` (computed above with this evaluation's `E_f`) or an
     /// output's along the dynamics; the latter (two-axis `ψ`) reads the current rates
-    /// themselves, so it is only used with the implicit form (see [`Layout::new`]).
+    /// themselves, so it is only used with the implicit form (see [`Layout::with_components`]).
     fn current_rates(
         &mut self,
         ro: Option<usize>,
@@ -2127,41 +2097,23 @@ impl Plant {
         }
         // Outputs at their operating values first (the machine signals do not depend on
         // them, but the residual is then the rest's).
-        for (i, m) in self.layout.machines.iter().enumerate() {
-            if let Some(k) = m.e_fd {
-                y[k] = self.control[i].e_f_fixed;
-            }
-            if let Some(k) = m.p_m {
-                y[k] = self.machines[i].p_m / m.mva_ratio;
-            }
-        }
+        let e_f_fixed: Vec<f64> = self.control.iter().map(|c| c.e_f_fixed).collect();
+        Controls::seed_outputs(&self.layout, &self.machines, &e_f_fixed, y);
         let mut f = std::mem::take(&mut self.fbuf);
         self.eval_with(y, &mut f, None, true);
         self.fbuf = f;
         let Some(mut comp) = self.comp.take() else {
             return Ok(());
         };
-        let r = self.rest_components(&mut comp, y);
-        comp.initialized = r.is_ok();
+        let r = comp.rest_at(&self.layout, &self.machines, &e_f_fixed, y);
         self.comp = Some(comp);
         r
-    }
-
-    fn rest_components(&self, comp: &mut Controls, y: &mut [f64]) -> Result<(), PlantError> {
-        let e_f_fixed: Vec<f64> = self.control.iter().map(|c| c.e_f_fixed).collect();
-        comp.rest_at(&self.layout, &self.machines, &e_f_fixed, y)
     }
 
     /// Write the components' rest values (from [`Plant::init_components`]) into `y`;
     /// returns whether the components were initialized (always true without components).
     pub fn component_rest(&self, y: &mut [f64]) -> bool {
-        let Some(comp) = self.comp.as_deref() else {
-            return true;
-        };
-        for &(k, v) in &comp.rest {
-            y[k] = v;
-        }
-        comp.initialized
+        self.comp.as_deref().is_none_or(|c| c.write_rest(y))
     }
 
     /// The setpoint (`v_ref`, `p_ref`) of machine `machine`'s (0-based) component of

@@ -12,9 +12,10 @@
 use dfl_model_api::{ComponentModel, MachineModel, Role};
 use nalgebra::DMatrix;
 
-use super::{Layout, MachineParams, PlantError};
+use super::{Layout, MachineParams, PlantError, RateForm};
 use crate::case::Case;
 use crate::control::{Bank, Instance, SignalSrc};
+use crate::models::Law;
 use crate::models::{ModelKind, with_model};
 
 /// The machine measurements a component may read as external signals, in the order of
@@ -403,12 +404,87 @@ impl Controls {
     }
 }
 
+/// The layout of a plant on `models` under `law` (`law_on` as
+/// [`Layout::with_components`] takes it) with the control components `components` (one
+/// entry per machine, or none) placed and wired: their differential unknowns after the
+/// machine states, their algebraic ones at the end; `e_f_fixed` is each machine's field
+/// voltage without an exciter, `dense` as [`Controls::wire`]. No components (every
+/// entry empty): the plain layout and `None`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn layout_with_controls(
+    models: &[ModelKind],
+    law: Law,
+    law_on: &[bool],
+    machines: &[MachineParams],
+    rate_form: RateForm,
+    components: &[MachineControls],
+    e_f_fixed: &[f64],
+    omega_0: f64,
+    dense: bool,
+) -> Result<(Layout, Option<Box<Controls>>), PlantError> {
+    if !components.is_empty() && components.len() != machines.len() {
+        return Err(PlantError::Shape(format!(
+            "{} component sets for {} machines",
+            components.len(),
+            machines.len()
+        )));
+    }
+    if !components.iter().any(|c| !c.is_empty()) {
+        let layout = Layout::with_components(models, law, law_on, machines, rate_form, 0, 0)?;
+        return Ok((layout, None));
+    }
+    let (mut comp, roles) = Controls::new(models, components)?;
+    let (cd, ca) = (comp.bank.n_diff(), comp.bank.n_alg());
+    let mut layout = Layout::with_components(models, law, law_on, machines, rate_form, cd, ca)?;
+    let (mut next_diff, mut next_alg) = (layout.n_machine_states, layout.components_alg);
+    comp.bank.place(&mut next_diff, &mut next_alg);
+    debug_assert_eq!((next_diff, next_alg), (layout.n_diff, layout.n));
+    comp.wire(
+        &mut layout,
+        &roles,
+        machines,
+        components,
+        e_f_fixed,
+        omega_0,
+        dense,
+    )?;
+    Ok((layout, Some(Box::new(comp))))
+}
+
 impl Controls {
+    /// The exciters' and governors' outputs at the machines' operating values in `y`
+    /// (`E_f` = `e_f_fixed`, `P_m` on the machine base), before the evaluation whose
+    /// signals [`Controls::rest_at`] reads.
+    pub(crate) fn seed_outputs(
+        lay: &Layout,
+        machines: &[MachineParams],
+        e_f_fixed: &[f64],
+        y: &mut [f64],
+    ) {
+        for (i, m) in lay.machines.iter().enumerate() {
+            if let Some(k) = m.e_fd {
+                y[k] = e_f_fixed[i];
+            }
+            if let Some(k) = m.p_m {
+                y[k] = machines[i].p_m / m.mva_ratio;
+            }
+        }
+    }
+
+    /// Write the rest values of [`Controls::rest_at`] into `y`; whether it ran.
+    pub(crate) fn write_rest(&self, y: &mut [f64]) -> bool {
+        for &(k, v) in &self.rest {
+            y[k] = v;
+        }
+        self.initialized
+    }
+
     /// Put every component at rest (see [`super::Plant::init_components`]) from the
     /// external signals [`Controls::ext`] of an evaluation at `y`: governors, then
     /// stabilizers, then exciters, each output at its machine's operating value (`P_m`
     /// on the machine base, `E_f` = `e_f_fixed`); writes their unknowns into `y`, keeps
-    /// them in [`Controls::rest`] and sets the setpoints.
+    /// them in [`Controls::rest`], sets the setpoints and, when every component rests,
+    /// [`Controls::initialized`].
     pub(crate) fn rest_at(
         &mut self,
         lay: &Layout,
@@ -416,6 +492,7 @@ impl Controls {
         e_f_fixed: &[f64],
         y: &mut [f64],
     ) -> Result<(), PlantError> {
+        self.initialized = false;
         self.rest.clear();
         for (i, att) in self.attached.iter().enumerate() {
             let Some(att) = att else { continue };
@@ -456,6 +533,7 @@ impl Controls {
                 }
             }
         }
+        self.initialized = true;
         Ok(())
     }
 }
