@@ -295,22 +295,9 @@ pub fn emit(
         ],
     )?;
     let sig_j = quote! { (x: &[f64], z: &[f64], s: &[f64], p: &[f64], j: &mut [&mut [f64]; 6]) };
-    let jac_args: Vec<(&str, TokenStream, bool)> = [
+    let jac_args = jacobian_args(&[
         "d_f_d_x", "d_f_d_z", "d_f_d_s", "d_g_d_x", "d_g_d_z", "d_g_d_s",
-    ]
-    .iter()
-    .enumerate()
-    .map(|(k, n)| {
-        let jk = format_ident!("j{}", k);
-        (*n, quote! { #jk }, true)
-    })
-    .chain([
-        ("x", quote! { x }, false),
-        ("z", quote! { z }, false),
-        ("s", quote! { s }, false),
-        ("p", quote! { p }, false),
-    ])
-    .collect();
+    ]);
     let w_eqj = wrapper(
         eqs_j,
         "model_equations_jacobian",
@@ -348,20 +335,7 @@ pub fn emit(
                 "d_u_d_x", "d_u_d_z", "d_u_d_s", "d_lo_d_x", "d_lo_d_z", "d_lo_d_s", "d_hi_d_x",
                 "d_hi_d_z", "d_hi_d_s",
             ];
-            let args: Vec<(&str, TokenStream, bool)> = names
-                .iter()
-                .enumerate()
-                .map(|(k, n)| {
-                    let jk = format_ident!("j{}", k);
-                    (*n, quote! { #jk }, true)
-                })
-                .chain([
-                    ("x", quote! { x }, false),
-                    ("z", quote! { z }, false),
-                    ("s", quote! { s }, false),
-                    ("p", quote! { p }, false),
-                ])
-                .collect();
+            let args = jacobian_args(&names);
             let prelude = quote! { let [j0, j1, j2, j3, j4, j5, j6, j7, j8] = j; };
             (
                 w_l,
@@ -398,20 +372,7 @@ pub fn emit(
                     ("f0", quote! { f0 }, true),
                 ],
             )?;
-            let args: Vec<(&str, TokenStream, bool)> = ["d_f0_d_x", "d_f0_d_z", "d_f0_d_s"]
-                .iter()
-                .enumerate()
-                .map(|(k, n)| {
-                    let jk = format_ident!("j{}", k);
-                    (*n, quote! { #jk }, true)
-                })
-                .chain([
-                    ("x", quote! { x }, false),
-                    ("z", quote! { z }, false),
-                    ("s", quote! { s }, false),
-                    ("p", quote! { p }, false),
-                ])
-                .collect();
+            let args = jacobian_args(&["d_f0_d_x", "d_f0_d_z", "d_f0_d_s"]);
             let prelude = quote! { let [j0, j1, j2] = j; };
             (
                 w_r,
@@ -473,4 +434,23 @@ pub fn emit(
         #w_r
         #w_rj
     })
+}
+
+/// The wrapper arguments of a kernel Jacobian: its outputs `names`, the blocks `j0`, `j1`,
+/// ... of the wrapper's `j` array in that order, then the inputs `x`, `z`, `s`, `p`.
+fn jacobian_args(names: &[&'static str]) -> Vec<(&'static str, TokenStream, bool)> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| {
+            let jk = format_ident!("j{}", k);
+            (*n, quote! { #jk }, true)
+        })
+        .chain([
+            ("x", quote! { x }, false),
+            ("z", quote! { z }, false),
+            ("s", quote! { s }, false),
+            ("p", quote! { p }, false),
+        ])
+        .collect()
 }
