@@ -5,7 +5,7 @@ use crate::out::{note_override, print_json};
 use clap::{Args, ValueEnum};
 use dfl_runtime::case::ModelKind;
 use dfl_runtime::eig::{self, EigStage, lq::LqComparison, plot::EigSeries};
-use dfl_runtime::error::{IoError, Result};
+use dfl_runtime::error::Result;
 use dfl_runtime::models::Law;
 use dfl_runtime::scenario;
 use dfl_runtime::study;
@@ -122,7 +122,7 @@ pub fn cmd_eig(a: EigArgs) -> Result<i32> {
     if let (Some(path), Some((an, _))) = (&a.export_loop, results.first()) {
         let value = eig::export::closed_loop(an).map_err(|e| bad(e.to_string()))?;
         let text = serde_json::to_string_pretty(&value).expect("a JSON value serializes") + "\n";
-        std::fs::write(path, text).map_err(|e| IoError::new(path, "writing", e))?;
+        dfl_runtime::output::write_atomic(path, text.as_bytes())?;
     }
     for (k, (an, cmp)) in results.iter().enumerate() {
         if a.json {
