@@ -329,6 +329,18 @@ pub fn screen_one(
     }
 }
 
+/// Law none first (a screen's ranking and comparison need it), then `laws` in order,
+/// each once.
+pub(crate) fn none_first(laws: &[Law]) -> Vec<Law> {
+    let mut all = vec![Law::None];
+    for l in laws {
+        if !all.contains(l) {
+            all.push(*l);
+        }
+    }
+    all
+}
+
 /// Screen `contingencies` (from [`check`]) under `laws` (law none first: the ranking
 /// uses it) by `workers` (each search recorded in its journal; those it records already
 /// not run again);
@@ -342,12 +354,7 @@ pub fn screen(
     contingencies: &[Contingency],
     workers: Workers<'_>,
 ) -> Result<Vec<ScreenRow>> {
-    let mut laws_run = vec![Law::None];
-    for l in laws {
-        if !laws_run.contains(l) {
-            laws_run.push(*l);
-        }
-    }
+    let laws_run = none_first(laws);
     let shared = pre_fault_of(case, op, opts, contingencies, &laws_run);
     let jobs: Vec<(usize, Law)> = (0..contingencies.len())
         .flat_map(|k| laws_run.iter().map(move |&l| (k, l)))

@@ -4,7 +4,7 @@
 //! worst of them, the CCT searches), reporting its progress phase by phase.
 
 use super::{Contingency, Ranked, ScreenOptions, ScreenRow, Workers, check, check_rank};
-use super::{rank, report, screen, worst};
+use super::{none_first, rank, report, screen, worst};
 use crate::case::Case;
 use crate::error::Result;
 use crate::models::Law;
@@ -58,12 +58,7 @@ pub fn plan(
     ranking: Option<Ranking>,
     name: Names,
 ) -> Result<Plan> {
-    let mut all = vec![Law::None];
-    for l in laws {
-        if !all.contains(l) {
-            all.push(*l);
-        }
-    }
+    let all = none_first(laws);
     let contingencies = match ranking {
         None => check(case, op, &all, opts, name)?,
         Some(r) => check_rank(case, op, &all, opts, r.t1_s, r.top, name)?,
