@@ -397,6 +397,9 @@ impl<P: StudyPlant> StudyPlant for Profiled<P> {
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
         self.inner.clamp_free_limiters(y, alg_rates)
     }
+    fn time_to_limit(&self, y: &[f64], alg_rates: &[f64]) -> Option<f64> {
+        self.inner.time_to_limit(y, alg_rates)
+    }
     fn switch_limiter(&mut self, index: usize) {
         self.inner.switch_limiter(index);
     }

@@ -2,7 +2,9 @@
 //! existed: fingerprints (FNV-1a over the bits of every value) of the default study's
 //! runs and of the assembled residual and Jacobian away from equilibrium, recorded from
 //! the plant before the components were added. A change of any bit of any output changes
-//! the fingerprint.
+//! the fingerprint. The controlled runs' fingerprints also pin the scenario loop's
+//! limiter restarts (their first step, `scenario::limiter_restart`), so a change there
+//! records them anew; the residual and Jacobian fingerprints pin the plant alone.
 
 use dfl_runtime::case::{Case, ModelKind};
 use dfl_runtime::plant::Law;
@@ -61,8 +63,8 @@ fn plant_without_components_is_bit_identical() {
     ];
     let want: [[u64; 2]; 3] = [
         [12130933021862757016, 17221153983833945056],
-        [517811015464501368, 11590195416497263260],
-        [10375008731641054127, 11132736311333049250],
+        [18232110316101636922, 11590195416497263260],
+        [15196298401069927208, 11132736311333049250],
     ];
     assert_eq!(got, want);
 }

@@ -35,6 +35,11 @@ pub trait StudyPlant: DaeSystem {
     /// outputs ([`Plant::apply_component_resets`]).
     fn apply_component_resets(&mut self, _y: &mut [f64]) {}
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool;
+    /// The shortest time in which a free limiter's `E_f` reaches its next limit at its
+    /// present rate ([`Plant::time_to_limit`]); `None` without free limiters in motion.
+    fn time_to_limit(&self, _y: &[f64], _alg_rates: &[f64]) -> Option<f64> {
+        None
+    }
     fn switch_limiter(&mut self, index: usize);
     /// Evaluate at `y` for the machine outputs in [`StudyPlant::signals`].
     fn eval_signals(&mut self, y: &[f64], f: &mut [f64]);
@@ -91,6 +96,9 @@ impl StudyPlant for Plant {
     }
     fn apply_component_resets(&mut self, y: &mut [f64]) {
         Plant::apply_component_resets(self, y);
+    }
+    fn time_to_limit(&self, y: &[f64], alg_rates: &[f64]) -> Option<f64> {
+        Plant::time_to_limit(self, y, alg_rates)
     }
     fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
         Plant::clamp_free_limiters(self, y, alg_rates)

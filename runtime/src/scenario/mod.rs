@@ -18,7 +18,9 @@ pub use prepare::{
     law_angle_reference, prepare, prepare_on, prepare_pre_fault,
 };
 pub use record::header;
-pub use restart::{RESTART_LOOSE_RESIDUAL, RESTART_STEP_FRACTION};
+pub use restart::{
+    RESTART_HISTORY_STEPS, RESTART_LOOSE_RESIDUAL, RESTART_STEP_FRACTION, RESTART_TRANSIT_FACTOR,
+};
 pub use spec::{
     DEFAULT_ATOL, DEFAULT_RTOL, FormConflict, LawHold, SimResult, SimSpec, field_drives,
     law_machines, mechanical_drives, network_form, overridden_models, plant_name, run_controls,

@@ -7,9 +7,20 @@ use crate::integrator::Integrator;
 use crate::plant::StudyPlant;
 use dfl_numerics::radau5::ConsistencyOptions;
 
-/// Fraction of the controller's last proposed step used as the first step after a
+/// Fraction of the reference step (the larger of the controller's last proposal and the
+/// smooth dynamics' step, [`RESTART_HISTORY_STEPS`]) used as the first step after a
 /// limiter event.
 pub const RESTART_STEP_FRACTION: f64 = 0.2;
+
+/// Accepted steps a segment between limiter events needs for its last step proposal to
+/// be taken as the step size of the smooth dynamics: kept across the short segments of a
+/// fast swing between the limits, whose own proposals are set by the swing.
+pub const RESTART_HISTORY_STEPS: usize = 2;
+
+/// Multiple of the time a free limiter's `E_f` needs to reach its next limit at its
+/// present rate ([`crate::plant::Plant::time_to_limit`]) up to which the first step after
+/// a limiter event may go.
+pub const RESTART_TRANSIT_FACTOR: f64 = 2.0;
 
 /// Residual bound of the second attempt of a consistent restart whose first Newton
 /// iteration stalled at rounding level ([`restart`]).

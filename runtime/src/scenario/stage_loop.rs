@@ -201,6 +201,7 @@ fn run_final<P: StudyPlant + Timed>(
             restart(plant, solver, t, &mut y, true)?;
             // The consistent solve evaluated the Jacobian on this stage's network: keep it.
             solver.reuse_restart_jacobian();
+            limiter_restart.segment_start(solver);
             Ok::<(), Error>(())
         })?;
         loop {
