@@ -13,7 +13,8 @@
 //! switches its limits there; ANDES, first order across limits switched at step points,
 //! runs that window (the fault and 0.2 s after its clearing) at 1/32 of its steps, where
 //! its two step sizes agree in `E_fd` to the manifest's `step_agreement_max_abs_diff`, so
-//! the 1e-3 bound holds everywhere.
+//! the 1e-3 bound holds everywhere. Kundur's EXDC2 regulators reach their limits in the
+//! fault too; its runs take the same window at 1/8 of their steps.
 //!
 //! The variants of IEEE 14 in `runtime/cases/reference/andes/variants/` (one option the
 //! stock DYR does not use each: ESST4B with KIR = KIM = 0, ST2CUT's VCU/VCL) are replayed

@@ -97,8 +97,9 @@ STEPS_S = {"ieee14": (1.25e-3, 5e-3), "kundur": (2.5e-4, 1e-3)}
 # after the clearing. IEEE 14's EXST1 (machine 2) swings its field voltage to about 28 p.u.
 # in the fault, switching its limits at step points; at the system's steps its E_fd
 # differs by 0.06 p.u. between the two, at 1/32 of them by 6e-5 (the manifest's
-# step_agreement_max_abs_diff).
-FINE_FACTOR = {"ieee14": 32, "kundur": 1}
+# step_agreement_max_abs_diff). Kundur's EXDC2 regulators hit their limits in the fault
+# too: at its steps alone its two runs differed by 6.5e-3 p.u. in E_fd at t = 1.1 s.
+FINE_FACTOR = {"ieee14": 32, "kundur": 8}
 # The variants of IEEE 14 (--variants) run at its steps.
 for _v in ("ieee14_esst4b", "ieee14_st2cut_vc"):
     STEPS_S[_v] = STEPS_S["ieee14"]
