@@ -88,6 +88,7 @@ SIGNALS: dict[str, str] = {
     "q_e": "Reactive power at the terminal (p.u., machine base).",
     "p_m": "Mechanical power input (p.u., machine base).",
     "omega_dev_pu": "Speed deviation (omega - omega_0) / omega_0 (p.u.).",
+    "theta_t": "Terminal voltage angle (rad; network frame, the load-flow bus angle at rest).",
     "xad_ifd": "Field current in PSS/E's base, X_ad I_fd (p.u.; equals E_fd at rest).",
     "e_fd": "Field voltage applied to the machine (p.u.).",
     "v_s": "Stabilizer output into the exciter's summing point (p.u.).",

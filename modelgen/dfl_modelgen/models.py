@@ -111,6 +111,16 @@ class SteadyNewton:
 V_T_FLOOR_SQ = 1e-24
 
 
+def terminal_angle(delta: SX, v_d: SX, v_q: SX) -> SX:
+    """Angle of the terminal voltage in the network frame (the frame of the load-flow bus
+    angles): ``V = (v_d + j v_q) e^{j (delta - pi/2)}`` (:func:`_to_dq`), so ``arg V =
+    delta + atan2(v_q, v_d) - pi/2``, written ``delta + atan2(-v_d, v_q)`` (the same modulo
+    2 pi): the branch cut lies where the voltage opposes the q axis, far from any
+    operating point, and the angle follows the unwrapped rotor angle ``delta``. At zero
+    terminal voltage the angle is undefined (its derivatives are not finite)."""
+    return delta + ca.atan2(-v_d, v_q)
+
+
 def terminal_magnitude(v_d: SX, v_q: SX) -> SX:
     """|V_t| = sqrt(V_d^2 + V_q^2 + V_T_FLOOR_SQ): exact to rounding, differentiable at 0."""
     return ca.sqrt(v_d**2 + v_q**2 + V_T_FLOOR_SQ)
@@ -268,6 +278,14 @@ def flux_decay(suffix: str = "") -> Machine:
         Eq("", "v_d", "V_{d}", "v_d", v_d),
         Eq("", "v_q", "V_{q}", "v_q", v_q),
         Eq("", "v_t", "V_{t}", "v_t", v_t, "Terminal voltage magnitude."),
+        Eq(
+            "",
+            "theta_t",
+            r"\theta_{t}",
+            "theta_t",
+            terminal_angle(x["delta"], sym("v_d"), sym("v_q")),
+            "Terminal voltage angle (network frame; the load-flow bus angle at rest).",
+        ),
     ]
     # Steady state, state by state: delta on the EMF behind x'_d, no speed deviation,
     # E'_q from the terminal condition; E_f = E_q holds dE'_q/dt = 0.
@@ -283,8 +301,8 @@ def flux_decay(suffix: str = "") -> Machine:
         p,
         [dd, dw, de],
         ["delta_dot", "omega_dev_dot", "e_q_prime_dot"],
-        [p_e, q_e, e_q, v_t],
-        ["p_e", "q_e", "e_q", "v_t"],
+        [p_e, q_e, e_q, v_t, terminal_angle(x["delta"], v_d, v_q)],
+        ["p_e", "q_e", "e_q", "v_t", "theta_t"],
         eqs,
         ("x.e_q_prime", "0"),
         Steady(vt, it, pi, x0, aux),
@@ -356,6 +374,14 @@ def two_axis(suffix: str = "") -> Machine:
         Eq("", "v_d", "V_{d}", "v_d", v_d),
         Eq("", "v_q", "V_{q}", "v_q", v_q),
         Eq("", "v_t", "V_{t}", "v_t", v_t),
+        Eq(
+            "",
+            "theta_t",
+            r"\theta_{t}",
+            "theta_t",
+            terminal_angle(x["delta"], sym("v_d"), sym("v_q")),
+            "Terminal voltage angle (network frame; the load-flow bus angle at rest).",
+        ),
     ]
     # Steady state, state by state: delta on the q axis (angle of V_t + j x_q I_t), no
     # speed deviation, E'_q and E'_d from the terminal condition (dE'_d/dt = 0 holds:
@@ -372,8 +398,8 @@ def two_axis(suffix: str = "") -> Machine:
         p,
         [dd, dw, de_q, de_d],
         ["delta_dot", "omega_dev_dot", "e_q_prime_dot", "e_d_prime_dot"],
-        [p_e, q_e, e_q, v_t, e_d_source],
-        ["p_e", "q_e", "e_q", "v_t", "e_d_source"],
+        [p_e, q_e, e_q, v_t, e_d_source, terminal_angle(x["delta"], v_d, v_q)],
+        ["p_e", "q_e", "e_q", "v_t", "e_d_source", "theta_t"],
         eqs,
         ("x.e_q_prime", "y.e_d_source"),
         Steady(vt, it, pi, x0, aux),
@@ -622,6 +648,14 @@ def genrou(suffix: str = "") -> Machine:
         Eq("", "v_d", "V_{d}", "v_d", s_psi_qd + xd2 * i_q - r_a * i_d),
         Eq("", "v_q", "V_{q}", "v_q", s_psi_dd - xd2 * i_d - r_a * i_q),
         Eq("", "v_t", "V_{t}", "v_t", ca.sqrt(sym("v_d") ** 2 + sym("v_q") ** 2)),
+        Eq(
+            "",
+            "theta_t",
+            r"\theta_{t}",
+            "theta_t",
+            terminal_angle(x["delta"], sym("v_d"), sym("v_q")),
+            "Terminal voltage angle (network frame; the load-flow bus angle at rest).",
+        ),
     ]
     y_names = [
         "p_e",
@@ -634,10 +668,12 @@ def genrou(suffix: str = "") -> Machine:
         "psi_d_dprime",
         "psi_q_dprime",
         "s_e",
+        "theta_t",
     ]
     # E_q: the field equation's counterpart of E_f (T'_do dE'_q/dt = E_f - E_q), the
     # one-axis E_q; here X_ad I_fd.
     y = [p_e, q_e, xad_ifd, v_t, v_d, v_q, xad_ifd, psi_dd, psi_qd, s_e]
+    y.append(terminal_angle(x["delta"], v_d, v_q))
     m = Machine(
         "genrou",
         x,
@@ -806,9 +842,29 @@ def gensal(suffix: str = "") -> Machine:
         Eq("", "v_d", "V_{d}", "v_d", pqd + xd2 * i_q - r_a * i_d),
         Eq("", "v_q", "V_{q}", "v_q", s_psi_dd - xd2 * i_d - r_a * i_q),
         Eq("", "v_t", "V_{t}", "v_t", ca.sqrt(sym("v_d") ** 2 + sym("v_q") ** 2)),
+        Eq(
+            "",
+            "theta_t",
+            r"\theta_{t}",
+            "theta_t",
+            terminal_angle(x["delta"], sym("v_d"), sym("v_q")),
+            "Terminal voltage angle (network frame; the load-flow bus angle at rest).",
+        ),
     ]
-    y_names = ["p_e", "q_e", "e_q", "v_t", "v_d", "v_q", "xad_ifd", "psi_d_dprime", "s_e"]
+    y_names = [
+        "p_e",
+        "q_e",
+        "e_q",
+        "v_t",
+        "v_d",
+        "v_q",
+        "xad_ifd",
+        "psi_d_dprime",
+        "s_e",
+        "theta_t",
+    ]
     y = [p_e, q_e, xad_ifd, v_t, v_d, v_q, xad_ifd, psi_dd, s_e]
+    y.append(terminal_angle(x["delta"], v_d, v_q))
     m = Machine(
         "gensal",
         x,

@@ -169,9 +169,11 @@ class _P:
             if self.latex:
                 return "\\" + fn + r"\left(" + inner + r"\right)", P_ATOM
             return fn + "(" + inner + ")", P_ATOM
-        two = {ca.OP_FMIN: "min", ca.OP_FMAX: "max"}.get(op)
+        two = {ca.OP_FMIN: "min", ca.OP_FMAX: "max", ca.OP_ATAN2: "atan2"}.get(op)
         if two is not None:
             lhs, rhs = self.go(a)[0], self.go(x.dep(1))[0]
+            if self.latex and two == "atan2":
+                return rf"\operatorname{{atan2}}\left({lhs}, {rhs}\right)", P_ATOM
             if self.latex:
                 return rf"\{two}\left({lhs}, {rhs}\right)", P_ATOM
             return f"{two}({lhs}, {rhs})", P_ATOM

@@ -30,7 +30,8 @@ TYPICAL = {
     "hygov": "0.04 0.3 5.0 0.05 0.5 0.2 1.0 0.0 1.0 1.2 0.5 0.08",
 }
 P_M0 = 0.4
-REST = {"omega_dev_pu": 0.0, "p_e": P_M0, "p_m": P_M0, "v_t": 1.02}
+THETA_0 = -0.2
+REST = {"omega_dev_pu": 0.0, "p_e": P_M0, "p_m": P_M0, "v_t": 1.02, "theta_t": THETA_0}
 
 BUILDERS = {
     "tgov1": governors.tgov1,
@@ -178,12 +179,71 @@ def test_ieeest_every_filter_active_and_every_mode() -> None:
     p = record(c, IEEE14["ieeest"])
     p.update({f"a_{i}": 0.1 * i for i in range(1, 7)})
     p.update({"t_1": 0.2, "t_2": 0.05, "t_3": 0.3, "vcu": 1.1, "vcl": 0.8})
-    for mode, sig in [(0, 0.0), (1, 0.0), (3, P_M0), (4, P_M0), (5, 1.02)]:
+    for mode, sig in [(0, 0.0), (1, 0.0), (2, 0.0), (3, P_M0), (4, P_M0), (5, 1.02), (6, 0.0)]:
         p["ics"] = float(mode)
         sol = rest(c, p)
         assert abs(sol["sig"] - sig) < 1e-12
         assert abs(sol["f2_y"] - sig) < 1e-12
         assert abs(output(c, sol)) < 1e-12
+        # The filters of codes 2 and 6 rest at their input, which is zero for other codes.
+        assert sol["bf_l"] == sol["bf_w"] == (THETA_0 if mode == 2 else 0.0)
+        assert sol["dv_x"] == (1.02 if mode == 6 else 0.0)
+
+
+def _ieeest_sig(mode: float) -> tuple[ca.Function, Component]:
+    """IEEEST's input signal (the ``sig`` equation solved) with the IEEE 14 record's
+    parameters and ICS = ``mode``, as a function of the filter states ``bf_l``, ``bf_w``,
+    ``dv_x`` and the signals ``theta_t``, ``v_t`` (the other signals at REST)."""
+    c = stabilizers.ieeest()
+    p = record(c, IEEE14["ieeest"])
+    p["ics"] = mode
+    sig_eq = c.var("sig").eq
+    assert sig_eq is not None
+    expr = sig_eq + c.var("sig").sx  # 0 = expr - sig
+    others = [n for n in c.signal_names() if n not in ("theta_t", "v_t")]
+    fixed = [q.sx for q in c.params] + [c.signals[n] for n in others]
+    vals = [p[q.name] for q in c.params] + [REST[n] for n in others]
+    expr = ca.substitute(expr, ca.vertcat(*fixed), ca.DM(vals))
+    ins = [c.var(n).sx for n in ("bf_l", "bf_w", "dv_x")]
+    ins += [c.signals[n] for n in ("theta_t", "v_t")]
+    return ca.Function("sig", ins, [expr]), c
+
+
+def test_ieeest_code_2_is_andes_busfreq() -> None:
+    """ANDES BusFreq: f - 1 = (L_y - WO_x) / (2 pi fn Tw) with T_f dL_y/dt = theta - L_y and
+    T_w dWO_x/dt = L_y - WO_x; here on the filter states, the defaults Tf 0.02 s, Tw 0.1 s,
+    fn 60 Hz."""
+    f, c = _ieeest_sig(2.0)
+    assert {q.name: q.default for q in c.params if q.name in ("t_f", "t_w", "f_n")} == {
+        "t_f": 0.02,
+        "t_w": 0.1,
+        "f_n": 60.0,
+    }
+    l_y, wo_x = 0.31, 0.27
+    got = float(f(l_y, wo_x, 0.0, 0.35, 1.0))
+    assert abs(got - (l_y - wo_x) / (2 * np.pi * 60.0 * 0.1)) < 1e-15
+    # The states' equations: the lag of theta_t, the washout's lag of the lag's output.
+    for name, u, t in (("bf_l", c.signals["theta_t"], 0.02), ("bf_w", c.var("bf_l").sx, 0.1)):
+        v = c.var(name)
+        p = record(c, IEEE14["ieeest"])
+        p["ics"] = 2.0
+        fixed = ca.vertcat(*[q.sx for q in c.params])
+        vals = ca.DM([p[q.name] for q in c.params])
+        eq = ca.substitute(v.eq - (u - v.sx), fixed, vals)
+        assert ca.is_equal(ca.simplify(eq), ca.SX(0)), name
+        assert float(ca.substitute(v.t_const, fixed, vals)) == t
+
+
+def test_ieeest_code_6_is_a_washout_derivative() -> None:
+    f, c = _ieeest_sig(6.0)
+    t_d = next(q.default for q in c.params if q.name == "t_d")
+    assert t_d == 1e-3
+    assert abs(float(f(0.0, 0.0, 1.01, 0.0, 1.02)) - (1.02 - 1.01) / t_d) < 1e-12
+    # Other codes ignore both filters.
+    for mode in (0.0, 1.0, 3.0, 4.0, 5.0):
+        g, _ = _ieeest_sig(mode)
+        base = float(g(0.0, 0.0, 0.0, 0.0, 1.02))
+        assert float(g(0.3, 0.1, 0.9, 0.5, 1.02)) == base
 
 
 def test_washout_zero_numerator_is_a_lag() -> None:
@@ -229,8 +289,11 @@ def test_checks_refuse_unsupported_modes() -> None:
             q = next(q for q in c.params if q.name == n)
             assert q.check == "one_of" and q.reason
     q = next(q for q in stabilizers.ieeest().params if q.name == "ics")
-    assert q.allowed == (0.0, 1.0, 3.0, 4.0, 5.0)
-    assert "2" in q.reason and "6" in q.reason
+    assert q.allowed == (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    for n in ("ics_1", "ics_2"):
+        q = next(q for q in stabilizers.st2cut().params if q.name == n)
+        assert q.allowed == (0.0, 1.0, 3.0, 4.0, 5.0)
+        assert "2" in q.reason and "6" in q.reason
 
 
 def test_rest_equations_fix_states_their_equations_leave_free() -> None:

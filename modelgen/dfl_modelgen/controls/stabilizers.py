@@ -9,13 +9,20 @@ from .. import blocks
 from ..components import Component
 from ..symbols import SX
 
-# Input codes (PSS/E ICS) the project can feed, and why the others are refused.
+# Input codes (PSS/E ICS) the project can feed, and why the others are refused: IEEEST
+# takes every code; ST2CUT not yet 2 and 6 (their filters are IEEEST's, below).
+MODES_IEEEST = (0, 1, 2, 3, 4, 5, 6)
+MODES_IEEEST_REASON = (
+    "allowed input codes: 0 (no input, as ANDES), 1 (speed deviation), 2 (bus frequency "
+    "deviation), 3 (electrical power), 4 (mechanical power change, ANDES's accelerating "
+    "power), 5 (terminal voltage), 6 (dV/dt of the terminal voltage)"
+)
 MODES = (0, 1, 3, 4, 5)
 MODES_REASON = (
-    "input codes 2 (bus frequency deviation) and 6 (dV/dt of the bus voltage) need signals "
-    "the project does not provide yet; allowed: 0 (no input, as ANDES), 1 (speed "
-    "deviation), 3 (electrical power), 4 (mechanical power change, ANDES's accelerating "
-    "power), 5 (terminal voltage)"
+    "input codes 2 (bus frequency deviation) and 6 (dV/dt of the bus voltage) are "
+    "implemented for IEEEST only; allowed: 0 (no input, as ANDES), 1 (speed deviation), 3 "
+    "(electrical power), 4 (mechanical power change, ANDES's accelerating power), 5 "
+    "(terminal voltage)"
 )
 MODE_NOTES = [
     "Input codes (ANDES): 1 speed deviation omega - 1; 3 electrical power p_e (machine base; "
@@ -23,7 +30,7 @@ MODE_NOTES = [
     "(not PSS/E's p_m - p_e), read here as p_m on the machine base: the constant p_m0 is "
     "removed by the washout (exact while the washout is one) and, unlike ANDES, whose tm - "
     "tm0 is on the system base, the signal is on the machine base; 5 terminal voltage; 0 no "
-    "input (ANDES). Codes 2 (bus frequency) and 6 (dV/dt) are refused by the parameter check.",
+    "input (ANDES).",
     "The remote bus IB is read and ignored: every signal is the machine's own (ANDES reads a "
     "remote bus's voltage for code 5 and for the voltage cutoff when IB != 0).",
     "Zero time constants as ANDES: a lead-lag with a zero lag time constant is the gain 1 "
@@ -32,21 +39,54 @@ MODE_NOTES = [
     "WashoutOrLag; PSS/E, as OpenIPSL reads it, gives the gain 0), so the output no longer "
     "rests at zero (the exciter's v_ref absorbs it).",
 ]
+IEEEST_MODE_NOTES = [
+    "Code 2, bus frequency deviation, as ANDES's BusFreq device on the machine's bus (ANDES "
+    "adds one per IEEEST): the terminal bus angle theta_t through the lag 1/(1 + s T_f) "
+    "(state bf_l) and the washout s K/(1 + s T_w) with K = 1/(2 pi f_n) (state bf_w), "
+    "output (bf_l - bf_w)/(2 pi f_n T_w) = ANDES's f - 1; T_f = 0.02 s, T_w = 0.1 s, f_n = "
+    "60 Hz are ANDES's BusFreq defaults (not in the DYR record). ANDES filters theta - "
+    "theta_0 and rests both states at 0; here the states filter theta_t itself and rest at "
+    "theta_t: the same dynamics and output (the washout removes the constant theta_0), "
+    "without a constant state. theta_t is the machine's terminal voltage angle in the "
+    "network frame, delta + atan2(-v_d, v_q), equal to the load-flow bus angle at rest and "
+    "unwrapped with delta.",
+    "Code 6, dV/dt of the terminal voltage: ANDES's Derivative block is the backward "
+    "difference (V_now - V_prev)/h over its last step; here the derivative through the "
+    "washout s/(1 + s T_d), T_d = 1 ms (parameter t_d, not in the DYR record; state dv_x): "
+    "(V_t - dv_x)/T_d, the derivative of V_t filtered at 1/T_d = 1000 rad/s, which both "
+    "approach as ANDES's step and T_d shrink. Where V_t jumps (a network switching) its "
+    "derivative holds the impulse dV delta(t): the washout passes it whole (area dV, width "
+    "T_d); ANDES's backward difference passes the fraction h_after/(2 h_before) of it "
+    "under its trapezoidal rule (modelgen/bench/andes/reference_full.py, "
+    "restart_derivatives_across_event, gives ANDES the whole impulse for the validation).",
+    "The filter states of codes 2 and 6 are in every IEEEST: their inputs are theta_t and V_t "
+    "where ICS is 2 or 6 and 0 otherwise (the states then stay at 0); the output of the "
+    "other codes is computed by the same expressions as without them, but the states count "
+    "in the integrator's error norm and in dfl eig (eigenvalues -1/T_f, -1/T_w, -1/T_d "
+    "per IEEEST).",
+]
 
 
-def _input(c: Component, mode: SX) -> SX:
-    """The signal of input code ``mode`` (0: none). Codes are compared within 0.5 so that
-    the kernels' random check vectors exercise every branch."""
+def _input(c: Component, mode: SX, extra: dict[int, SX] | None = None) -> SX:
+    """The signal of input code ``mode`` (0: none; ``extra``: signals of further codes).
+    Codes are compared within 0.5 so that the kernels' random check vectors exercise every
+    branch."""
     sigs = {
         1: c.signal("omega_dev_pu"),
         3: c.signal("p_e"),
         4: c.signal("p_m"),
         5: c.signal("v_t"),
+        **(extra or {}),
     }
     out = SX(0)
-    for k, s in sigs.items():
-        out = out + ca.if_else(ca.fabs(mode - k) < 0.5, s, 0.0, True)
+    for k in sorted(sigs):
+        out = out + ca.if_else(_is(mode, k), sigs[k], 0.0, True)
     return out
+
+
+def _is(mode: SX, k: int) -> SX:
+    """Whether input code ``mode`` is ``k`` (within 0.5)."""
+    return ca.fabs(mode - k) < 0.5
 
 
 def ieeest() -> Component:
@@ -64,12 +104,12 @@ def ieeest() -> Component:
     )
     mode = c.param(
         "ics",
-        "Input signal code ICS (1 speed, 3 electrical power, 4 mechanical power change, 5 "
-        "terminal voltage; 0 none).",
+        "Input signal code ICS (1 speed, 2 bus frequency, 3 electrical power, 4 mechanical "
+        "power change, 5 terminal voltage, 6 dV/dt of the terminal voltage; 0 none).",
         1,
         "one_of",
-        allowed=MODES,
-        reason=MODES_REASON,
+        allowed=MODES_IEEEST,
+        reason=MODES_IEEEST_REASON,
     )
     c.param("ib", "Remote bus IB for the input signal (read, ignored: see the notes).", 2)
     a = [
@@ -106,8 +146,63 @@ def ieeest() -> Component:
     ls_min = c.param("ls_min", "Minimum stabilizer output LSMIN (p.u.).", 17)
     vcu = c.param("vcu", "Output cutoff above this terminal voltage VCU (p.u.; 0: none).", 18)
     vcl = c.param("vcl", "Output cutoff below this terminal voltage VCL (p.u.; 0: none).", 19)
+    t_f = c.param(
+        "t_f",
+        "Code 2: bus frequency filter time constant T_f (s; not in the record, ANDES BusFreq "
+        "Tf).",
+        None,
+        "nonneg",
+        "s",
+        default=0.02,
+    )
+    t_w = c.param(
+        "t_w",
+        "Code 2: bus frequency washout time constant T_w (s; not in the record, ANDES "
+        "BusFreq Tw).",
+        None,
+        "positive",
+        "s",
+        default=0.1,
+    )
+    f_n = c.param(
+        "f_n",
+        "Code 2: nominal frequency f_n of the bus frequency (Hz; not in the record, ANDES "
+        "BusFreq fn).",
+        None,
+        "positive",
+        "Hz",
+        default=60.0,
+    )
+    t_d = c.param(
+        "t_d",
+        "Code 6: time constant T_d of the derivative washout s/(1 + s T_d) (s; not in the "
+        "record).",
+        None,
+        "positive",
+        "s",
+        default=1e-3,
+    )
     v_t = c.signal("v_t")
-    sig = blocks.define(c, "sig", _input(c, mode), "Input signal of code ICS.")
+    theta_t = c.signal("theta_t")
+    # Code 2 (ANDES BusFreq): lag of the bus angle, then a washout with gain 1/(2 pi f_n).
+    bf_u = ca.if_else(_is(mode, 2), theta_t, 0.0, True)
+    bf_l = blocks.lag(c, "bf_l", bf_u, 1.0, t_f, "Code 2: lagged terminal bus angle (rad).")
+    f_dev = blocks.rate_feedback(
+        c,
+        "bf_w",
+        bf_l,
+        1.0 / (2.0 * ca.pi * f_n),
+        t_w,
+        "Code 2: lagged input of the bus frequency washout (rad).",
+    )
+    # Code 6: dV_t/dt through the washout s/(1 + s T_d).
+    dv_u = ca.if_else(_is(mode, 6), v_t, 0.0, True)
+    dv_dt = blocks.rate_feedback(
+        c, "dv_x", dv_u, 1.0, t_d, "Code 6: lagged terminal voltage of the dV/dt washout."
+    )
+    sig = blocks.define(
+        c, "sig", _input(c, mode, {2: f_dev, 6: dv_dt}), "Input signal of code ICS."
+    )
     f1 = blocks.lag_2nd_order(c, "f1", sig, 1.0, a[0], a[1], "Output of the filter A1, A2.")
     f2 = blocks.lead_lag_2nd_order(c, "f2", f1, a[2], a[3], a[4], a[5])
     ll1 = blocks.lead_lag(c, "ll1", f2, t[0], t[1], doc="State of lead-lag 1.")
@@ -137,15 +232,19 @@ def ieeest() -> Component:
         hi_doc="vcu (0: 999)",
     )
     c.set_output(out)
-    c.notes += MODE_NOTES + [
-        "The washout is ANDES's T5 s/(1 + s T6) after the gain KS; T6 must be positive.",
-        "As ANDES: A4 = 0 bypasses the second filter whatever A3, A5, A6 (PSS/E, as OpenIPSL "
-        "reads it, keeps (1 + A5 s + A6 s^2)/(1 + A3 s)); A2 = 0 makes the first filter the "
-        "lag 1/(1 + A1 s), A1 = A2 = 0 the gain 1.",
-        "Output cutoff as ANDES: v_s = 0 where V_t >= VCU or V_t <= VCL (absolute voltages; a "
-        "zero VCU or VCL is replaced by +999 or -999). PSS/E ignores a VCU or VCL that is not "
-        "positive; ANDES replaces only exact zeros.",
-    ]
+    c.notes += (
+        MODE_NOTES
+        + IEEEST_MODE_NOTES
+        + [
+            "The washout is ANDES's T5 s/(1 + s T6) after the gain KS; T6 must be positive.",
+            "As ANDES: A4 = 0 bypasses the second filter whatever A3, A5, A6 (PSS/E, as OpenIPSL "
+            "reads it, keeps (1 + A5 s + A6 s^2)/(1 + A3 s)); A2 = 0 makes the first filter the "
+            "lag 1/(1 + A1 s), A1 = A2 = 0 the gain 1.",
+            "Output cutoff as ANDES: v_s = 0 where V_t >= VCU or V_t <= VCL (absolute voltages; a "
+            "zero VCU or VCL is replaced by +999 or -999). PSS/E ignores a VCU or VCL that is not "
+            "positive; ANDES replaces only exact zeros.",
+        ]
+    )
     return c
 
 
@@ -276,8 +375,13 @@ def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
             ieeest(),
             {
                 **common,
-                "ics": (-0.4, 5.4),
+                "ics": (-0.4, 6.4),
                 "k_s": (-3.0, 3.0),
+                "theta_t": (-1.0, 1.0),
+                "t_f": (0.01, 0.05),
+                "t_w": (0.05, 0.2),
+                "f_n": (50.0, 60.0),
+                "t_d": (1e-3, 1e-2),
                 "vcu": (0.0, 1.3),
                 "vcl": (0.0, 0.9),
             },

@@ -20,7 +20,7 @@ use crate::models::{ModelKind, with_model};
 
 /// The machine measurements a component may read as external signals, in the order of
 /// each machine's block of external signals.
-pub const EXTERNAL_SIGNALS: [&str; 9] = [
+pub const EXTERNAL_SIGNALS: [&str; 10] = [
     "v_t",
     "v_d",
     "v_q",
@@ -30,6 +30,7 @@ pub const EXTERNAL_SIGNALS: [&str; 9] = [
     "q_e",
     "omega_dev_pu",
     "xad_ifd",
+    "theta_t",
 ];
 
 /// Number of external signals per machine.
@@ -213,6 +214,9 @@ fn measures<M: MachineModel>(omega_0: f64, ratio: f64) -> [Measure; N_EXTERNAL] 
         out("q_e", 1.0 / ratio),
         Measure::Speed(1.0 / omega_0),
         out("xad_ifd", 1.0),
+        // The terminal voltage angle in the network frame (rad), a machine output (its
+        // derivative rows those of the output, as for v_t).
+        out("theta_t", 1.0),
     ]
 }
 
