@@ -16,8 +16,9 @@
 //! the 1e-3 bound holds everywhere.
 //!
 //! The variants of IEEE 14 in `runtime/cases/reference/andes/variants/` (one option the
-//! stock DYR does not use each: ESST4B with KIR = KIM = 0, ST2CUT's VCU/VCL) are replayed
-//! with the same bounds.
+//! stock DYR does not use each: ESST4B with KIR = KIM = 0, ST2CUT's VCU/VCL, IEEEST's
+//! input codes 2 and 6) are replayed with the same bounds; the IEEEST variants'
+//! references carry the stabilizer outputs, bounded as `E_fd`.
 // `!(a <= b)` is deliberate: it also fails on NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -33,6 +34,8 @@ const ANGLE_TOL_DEG: f64 = 0.05;
 const SPEED_TOL_PU: f64 = 1e-5;
 const POWER_TOL_PU: f64 = 1e-3;
 const EFD_TOL_PU: f64 = 1e-3;
+/// The stabilizer outputs, where the reference has them (the IEEEST variants).
+const VS_TOL_PU: f64 = 1e-3;
 const FREQ_TOL_REL: f64 = 5e-3;
 const DAMPING_TOL: f64 = 5e-3;
 
@@ -66,6 +69,8 @@ fn case_file(system: &str) -> PathBuf {
         "kundur" => cases().join("kundur/kundur_full.toml"),
         "ieee14_esst4b" => cases().join("ieee14/ieee14_esst4b.toml"),
         "ieee14_st2cut_vc" => cases().join("ieee14/ieee14_st2cut_vc.toml"),
+        "ieee14_ieeest_freq" => cases().join("ieee14/ieee14_ieeest_freq.toml"),
+        "ieee14_ieeest_dvdt" => cases().join("ieee14/ieee14_ieeest_dvdt.toml"),
         s => panic!("no shipped case for {s}"),
     }
 }
@@ -73,10 +78,14 @@ fn case_file(system: &str) -> PathBuf {
 /// Largest differences of one scenario: `[delta_coi deg, omega p.u., E_fd p.u., P_m p.u.]`
 /// and the failures.
 fn replay(m: &Value, s: &Value) -> ([f64; 4], Vec<String>) {
-    replay_in(&reference_dir(), m, s)
+    let (w, _, f) = replay_in(&reference_dir(), m, s);
+    (w, f)
 }
 
-fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<String>) {
+/// As [`replay`], for the references in `dir`; also the largest difference of the
+/// stabilizer outputs `v_s` where the reference has them (its `vs_<bus>` columns; `None`
+/// otherwise), bounded as `E_fd`.
+fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Option<f64>, Vec<String>) {
     let name = s["name"].as_str().unwrap();
     let system = s["system"].as_str().unwrap();
     let sys = &m["systems"][system];
@@ -133,6 +142,13 @@ fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<Stri
         args.push("--open".into());
         args.push(open.join(","));
     }
+    let (rh, reference) = read_csv(&dir.join(s["csv"].as_str().unwrap()));
+    let with_vs = rh.iter().any(|c| c.starts_with("vs_"));
+    if with_vs {
+        // The components' unknowns as columns: the stabilizers' outputs `v_s_out_<k>`.
+        args.push("--states".into());
+        args.push("all".into());
+    }
     args.push("--out".into());
     args.push(out.to_str().unwrap().into());
     let o = Command::new(env!("CARGO_BIN_EXE_dfl"))
@@ -146,7 +162,6 @@ fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<Stri
     );
     let (h, ours) = read_csv(&out);
     std::fs::remove_file(&out).ok();
-    let (rh, reference) = read_csv(&dir.join(s["csv"].as_str().unwrap()));
     let by_t: BTreeMap<i64, &Vec<f64>> = reference
         .iter()
         .map(|r| ((r[0] * 1e6).round() as i64, r))
@@ -157,6 +172,7 @@ fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<Stri
     );
     let sum_w: f64 = weights.iter().sum();
     let mut worst = [0.0f64; 4];
+    let mut worst_vs = with_vs.then_some(0.0f64);
     let mut failures = Vec::new();
     let mut matched = 0;
     for r in &ours {
@@ -199,6 +215,20 @@ fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<Stri
                     ));
                 }
             }
+            if let Some(w) = worst_vs.as_mut() {
+                // A machine without a stabilizer has v_s = 0 in the reference, no column here.
+                let ours_vs = h
+                    .iter()
+                    .position(|c| *c == format!("v_s_out_{k}"))
+                    .map_or(0.0, |c| r[c]);
+                let d = ours_vs - x[col(&rh, &format!("vs_{b}"))];
+                *w = w.max(d.abs());
+                if !(d.abs() <= VS_TOL_PU) {
+                    failures.push(format!(
+                        "{name}: t = {t:.3} s, machine at bus {b}: v_s differs by {d:.3e} (bound {VS_TOL_PU:.1e})"
+                    ));
+                }
+            }
         }
     }
     assert!(
@@ -206,7 +236,7 @@ fn replay_in(dir: &std::path::Path, m: &Value, s: &Value) -> ([f64; 4], Vec<Stri
         "{name}: only {matched} of {} reference times matched",
         reference.len()
     );
-    (worst, failures)
+    (worst, worst_vs, failures)
 }
 
 fn validate_transients(system: &str) {
@@ -321,10 +351,15 @@ fn validate_variant(system: &str) {
         1,
         "{system}: one scenario in the variants' manifest"
     );
-    let (w, f) = replay_in(&dir, &m, s[0]);
+    let (w, vs, f) = replay_in(&dir, &m, s[0]);
     eprintln!(
-        "{}: max |d delta_coi| = {:.2e} deg, |d omega| = {:.2e}, |d E_fd| = {:.2e}, |d P_m| = {:.2e} p.u.",
-        s[0]["name"], w[0], w[1], w[2], w[3]
+        "{}: max |d delta_coi| = {:.2e} deg, |d omega| = {:.2e}, |d E_fd| = {:.2e}, |d P_m| = {:.2e} p.u.{}",
+        s[0]["name"],
+        w[0],
+        w[1],
+        w[2],
+        w[3],
+        vs.map_or(String::new(), |v| format!(", |d v_s| = {v:.2e} p.u."))
     );
     let f: Vec<String> = f.into_iter().take(10).collect();
     assert!(f.is_empty(), "{}", f.join("\n"));
@@ -341,6 +376,20 @@ fn ieee14_esst4b_proportional_matches_andes_through_a_bus_fault() {
 #[test]
 fn ieee14_st2cut_cutoff_matches_andes_through_a_bus_fault() {
     validate_variant("ieee14_st2cut_vc");
+}
+
+/// IEEEST with ICS = 2 (bus frequency deviation, ANDES's BusFreq) and KS = 20 on
+/// machine 3; the stabilizer outputs compared as well.
+#[test]
+fn ieee14_ieeest_bus_frequency_matches_andes_through_a_bus_fault() {
+    validate_variant("ieee14_ieeest_freq");
+}
+
+/// IEEEST with ICS = 6 (dV/dt of the terminal voltage) on machine 3, its first filter a
+/// lag (A1 = 0.05 s) and KS = -1; the stabilizer outputs compared as well.
+#[test]
+fn ieee14_ieeest_dvdt_matches_andes_through_a_bus_fault() {
+    validate_variant("ieee14_ieeest_dvdt");
 }
 
 #[test]

@@ -668,6 +668,49 @@ fn component_record_errors_name_file_line_record_field() {
     );
 }
 
+/// IEEEST's input codes 2 and 6 import (the IEEE 14 variants, whose shipped cases are that
+/// import); ICS = 7 is refused naming the codes allowed, and ST2CUT still refuses 2.
+#[test]
+fn ieeest_input_codes_2_and_6_import_and_others_are_refused() {
+    let body = |s: &str| {
+        s.lines()
+            .skip_while(|l| l.starts_with('#') || l.is_empty())
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    for (stem, ics) in [("ieee14_ieeest_freq", 2.0), ("ieee14_ieeest_dvdt", 6.0)] {
+        let imp = import_as(
+            "ieee14/ieee14.raw",
+            Some(&format!("ieee14/{stem}.dyr")),
+            DetailedAs::Native,
+        );
+        imp.case.validate().unwrap();
+        let st = imp.case.machines[2].stabilizer.as_ref().expect("machine 3's IEEEST");
+        assert_eq!((st.model.as_str(), st.get("ics")), ("ieeest", Some(ics)));
+        let shipped =
+            std::fs::read_to_string(cases_dir().join(format!("ieee14/{stem}.toml"))).unwrap();
+        assert_eq!(
+            body(&shipped),
+            body(&imp.to_toml().unwrap()),
+            "{stem}.toml is stale: regenerate with dfl case import"
+        );
+    }
+    let dyr = std::fs::read_to_string(cases_dir().join("ieee14/ieee14.dyr")).unwrap();
+    let ieeest = "      3 'IEEEST' 1          3 ";
+    assert!(dyr.contains(ieeest));
+    let bad = dyr.replacen(ieeest, "      3 'IEEEST' 1          7 ", 1);
+    let e = import_with_dyr("ics7.dyr", &bad).expect_err("ICS = 7 refused");
+    assert!(e.contains("ics7.dyr:35: IEEEST record for bus 3"), "{e}");
+    assert!(e.contains("ieeest ics (value 1) = 7"), "{e}");
+    assert!(e.contains("2 (bus frequency deviation)") && e.contains("6 (dV/dt"), "{e}");
+    let st2cut = "      2 'ST2CUT' 1          1 ";
+    assert!(dyr.contains(st2cut));
+    let bad = dyr.replacen(st2cut, "      2 'ST2CUT' 1          2 ", 1);
+    let e = import_with_dyr("st2cut2.dyr", &bad).expect_err("ST2CUT ICS1 = 2 refused");
+    assert!(e.contains("st2cut ics_1 (value 1) = 2"), "{e}");
+    assert!(e.contains("implemented for IEEEST only"), "{e}");
+}
+
 /// A hand edit of a case's components is checked at load: unknown model (the known ones
 /// listed), wrong role, unknown and missing parameters, a failed check, a stabilizer
 /// without an exciter, each naming the machine and field with its line.

@@ -174,21 +174,41 @@ fn kundur_full_components_same_in_both_forms() {
 }
 
 /// The sparse Jacobian of the unreduced form with control components against central
-/// differences of its residual, in every stage of a bus-fault run of the full IEEE 14.
+/// differences of its residual, in every stage of a bus-fault run of the full IEEE 14 and
+/// of its variants with IEEEST's input codes 2 (the terminal-angle rows) and 6.
 #[test]
 fn unreduced_jacobian_with_components_matches_differences() {
-    let c = case("ieee14/ieee14.toml");
-    let mut spec = bus_fault_spec(&c, "4", &["2-4"], 1.0);
-    spec.network = NetworkForm::Unreduced;
-    let prep = prepare(&c, &spec).unwrap();
-    let mut plant = build_unreduced_plant(&prep, &spec).unwrap();
-    assert!(plant.has_components());
-    let mut y = initial_unreduced_vector(&prep, &plant);
-    // Bus voltages away from their rest values so that every term is exercised.
-    for (k, v) in y.iter_mut().enumerate().skip(plant.layout.n) {
-        *v += 0.02 + 0.01 * (k % 7) as f64;
+    for file in [
+        "ieee14/ieee14.toml",
+        "ieee14/ieee14_ieeest_freq.toml",
+        "ieee14/ieee14_ieeest_dvdt.toml",
+    ] {
+        let c = case(file);
+        let mut spec = bus_fault_spec(&c, "4", &["2-4"], 1.0);
+        spec.network = NetworkForm::Unreduced;
+        let prep = prepare(&c, &spec).unwrap();
+        let mut plant = build_unreduced_plant(&prep, &spec).unwrap();
+        assert!(plant.has_components());
+        let mut y = initial_unreduced_vector(&prep, &plant);
+        // Bus voltages away from their rest values so that every term is exercised.
+        for (k, v) in y.iter_mut().enumerate().skip(plant.layout.n) {
+            *v += 0.02 + 0.01 * (k % 7) as f64;
+        }
+        check_sparse_jacobian(&mut plant, prep.stages.len(), &y);
     }
-    check_sparse_jacobian(&mut plant, prep.stages.len(), &y);
+}
+
+/// IEEE 14 with machine 3's IEEEST on input code 2 (bus frequency) and 6 (dV/dt): the
+/// same trajectories in both forms.
+#[test]
+fn ieee14_ieeest_codes_2_and_6_same_in_both_forms() {
+    for file in ["ieee14/ieee14_ieeest_freq.toml", "ieee14/ieee14_ieeest_dvdt.toml"] {
+        let c = case(file);
+        let spec = bus_fault_spec(&c, "4", &[], 3.0);
+        let (dd, dr) = max_devs_all(&c, &spec);
+        assert!(dd <= 1e-6, "{file}: {dd} deg");
+        assert!(dr <= 1e-6, "{file}, other columns: {dr}");
+    }
 }
 
 /// Largest difference of the two operating points (states, field voltages, terminal

@@ -152,6 +152,121 @@ fn components_with_rest_equations_rest_and_match_finite_differences() {
     }
 }
 
+/// IEEEST's input codes 2 (bus frequency, ANDES's BusFreq filter of the terminal bus
+/// angle) and 6 (dV/dt through a washout) on machine 3 of the IEEE 14 variants: exact rest
+/// point, at rest for 10 s, Jacobian (the terminal-angle rows included) against finite
+/// differences.
+#[test]
+fn ieeest_bus_frequency_and_dvdt_rest_and_match_finite_differences() {
+    for (file, ics) in [("ieee14_ieeest_freq.toml", 2.0), ("ieee14_ieeest_dvdt.toml", 6.0)] {
+        let case = Case::load(case_dir().join(file)).unwrap();
+        let c = &MachineControls::of_case(&case)[2];
+        let st = c.stabilizer.as_ref().expect("machine 3's IEEEST");
+        assert_eq!(st.model.name, "ieeest");
+        let k = st.model.params.iter().position(|p| p.name == "ics").unwrap();
+        assert_eq!(st.params[k], ics, "{file}");
+        let what = format!("IEEEST with ICS = {ics}");
+        rest_for_10_s(&case, &what);
+        let (prep, sp) = prepared(&case, 1.0);
+        let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+        let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+        let mut y = initial_vector(&prep, &plant);
+        for (k, v) in y.iter_mut().enumerate() {
+            *v += 0.01 * ((k as f64 * 1.7).sin() + 0.3);
+        }
+        check_jacobian(&mut plant, &y, &what);
+    }
+}
+
+/// An IEEEST with ICS = 2 and the IEEE 14 record's data otherwise (KS = 20).
+fn ieeest_bus_frequency() -> ComponentData {
+    let model = control::model("ieeest").unwrap();
+    let values = [
+        ("ics", 2.0),
+        ("t_4", 0.75),
+        ("t_5", 1.0),
+        ("t_6", 4.2),
+        ("k_s", 20.0),
+        ("ls_max", 0.1),
+        ("ls_min", -0.1),
+    ];
+    let params = model
+        .params
+        .iter()
+        .map(|p| {
+            values
+                .iter()
+                .find(|(n, _)| *n == p.name)
+                .map(|(_, v)| *v)
+                .or(p.default)
+                .unwrap_or(0.0)
+        })
+        .collect();
+    ComponentData { model, params }
+}
+
+/// At rest the lag of ANDES's BusFreq (IEEEST code 2) holds the terminal voltage angle
+/// `theta_t`: it equals the load-flow angle of the machine's terminal bus, on GENROU
+/// (IEEE 14, every machine) and on the two-axis and one-axis models (the default study);
+/// the plants' Jacobians with the angle rows match finite differences.
+#[test]
+fn the_terminal_angle_is_the_load_flow_bus_angle_at_rest() {
+    let check = |prep: &Prepared, plant: &dfl_runtime::plant::Plant, what: &str| {
+        let y0 = initial_vector(prep, plant);
+        let names: Vec<String> = (0..plant.n()).map(|k| plant.layout.name(k)).collect();
+        let mut seen = 0;
+        for (i, t) in prep.pre.load_flow.machines.iter().enumerate() {
+            let Some(k) = names.iter().position(|n| *n == format!("bf_l_{}", i + 1)) else {
+                continue;
+            };
+            let (theta, lf) = (y0[k], t.v.arg());
+            assert!(
+                (theta - lf).abs() < 1e-12,
+                "{what}, machine {}: theta_t {theta} vs load-flow angle {lf}",
+                i + 1
+            );
+            seen += 1;
+        }
+        assert!(seen > 0, "{what}: no IEEEST: {names:?}");
+        seen
+    };
+    let case = ieee14();
+    let (prep, sp) = prepared(&case, 1.0);
+    let mut controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+    for c in &mut controls {
+        c.stabilizer = Some(ieeest_bus_frequency());
+    }
+    let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+    assert_eq!(check(&prep, &plant, "IEEE 14"), 5);
+    let mut y = initial_vector(&prep, &plant);
+    for (k, v) in y.iter_mut().enumerate() {
+        *v += 0.01 * ((k as f64 * 1.7).sin() + 0.3);
+    }
+    check_jacobian(&mut plant, &y, "IEEE 14, IEEEST code 2 on every machine");
+    for kind in [ModelKind::TwoAxis, ModelKind::OneAxis] {
+        let case = Case::default_study();
+        let mut sp = spec(&case, Law::None, 1.0);
+        sp.plant = Some(kind);
+        sp.op = "II".into();
+        let prep = prepare(&case, &sp).unwrap();
+        let controls: Vec<MachineControls> = [1.0, 0.5]
+            .iter()
+            .map(|&r| {
+                let mut c = sexs_tgov1(r);
+                c.stabilizer = Some(ieeest_bus_frequency());
+                c
+            })
+            .collect();
+        let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+        assert_eq!(check(&prep, &plant, &format!("{kind:?}")), 2);
+        let mut y = initial_vector(&prep, &plant);
+        for (k, v) in y.iter_mut().enumerate() {
+            *v += 0.01 * ((k as f64 * 1.3).cos() + 0.2);
+        }
+        check_jacobian(&mut plant, &y, &format!("{kind:?}, IEEEST code 2"));
+    }
+}
+
 fn rest_for_10_s(case: &Case, what: &str) {
     let (prep, sp) = prepared(case, 10.0);
     let controls = dyr_controls(case, &vec![1.0; case.machines.len()]);

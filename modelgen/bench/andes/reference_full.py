@@ -100,7 +100,7 @@ STEPS_S = {"ieee14": (1.25e-3, 5e-3), "kundur": (2.5e-4, 1e-3)}
 # step_agreement_max_abs_diff).
 FINE_FACTOR = {"ieee14": 32, "kundur": 1}
 # The variants of IEEE 14 (--variants) run at its steps.
-for _v in ("ieee14_esst4b", "ieee14_st2cut_vc"):
+for _v in ("ieee14_esst4b", "ieee14_st2cut_vc", "ieee14_ieeest_freq", "ieee14_ieeest_dvdt"):
     STEPS_S[_v] = STEPS_S["ieee14"]
     FINE_FACTOR[_v] = FINE_FACTOR["ieee14"]
 T_END_S = 10.0
@@ -147,7 +147,14 @@ VARIANT_SYSTEMS = {
     "ieee14_esst4b": ("ieee14/ieee14.raw", "ieee14/ieee14_esst4b.dyr"),
     # machine 2's ST2CUT with VCU = 0.05, VCL = -0.1 (ANDES: relative to the rest voltage)
     "ieee14_st2cut_vc": ("ieee14/ieee14.raw", "ieee14/ieee14_st2cut_vc.dyr"),
+    # machine 3's IEEEST with ICS = 2 (bus frequency deviation, ANDES' BusFreq), KS = 20
+    "ieee14_ieeest_freq": ("ieee14/ieee14.raw", "ieee14/ieee14_ieeest_freq.dyr"),
+    # machine 3's IEEEST with ICS = 6 (dV/dt of the bus voltage, ANDES' Derivative)
+    "ieee14_ieeest_dvdt": ("ieee14/ieee14.raw", "ieee14/ieee14_ieeest_dvdt.dyr"),
 }
+# Systems whose CSV files also carry the stabilizer output of each machine (the "vs"
+# quantity below).
+STABILIZER_OUTPUT_SYSTEMS = ("ieee14_ieeest_freq", "ieee14_ieeest_dvdt")
 MAIN_SYSTEMS = tuple(SYSTEMS)
 SYSTEMS.update(VARIANT_SYSTEMS)
 
@@ -183,6 +190,13 @@ QUANTITIES = (
         "- D (omega - 1), so tm is a torque; at t = 0 it equals the air-gap power",
     ),
     ("vt", "pu", "terminal (generator bus) voltage magnitude"),
+    (
+        "vs",
+        "pu",
+        "stabilizer output v_s into the exciter (ANDES IEEEST/ST2CUT.vsout; 0 for a machine "
+        "without a stabilizer); only in the CSV files of the systems of "
+        "STABILIZER_OUTPUT_SYSTEMS (reference_full.py)",
+    ),
 )
 
 
@@ -261,6 +275,26 @@ VARIANT_SCENARIOS = (
         # The cutoff above v_t0 + VCU releases at about 1.81 s, where E_fd's rate jumps;
         # ANDES switches it at a step point, an error of up to a step times that jump.
         fine_after_clear=1.0,
+    ),
+    Scenario(
+        name="ieee14_ieeest_freq_bus4_cleared",
+        system="ieee14_ieeest_freq",
+        fault_bus=4,
+        t_fault=1.0,
+        t_clear=1.1,
+        open_branch=None,
+        description="as ieee14_bus4_cleared, machine 3's IEEEST with ICS = 2 (bus frequency "
+        "deviation) and KS = 20",
+    ),
+    Scenario(
+        name="ieee14_ieeest_dvdt_bus4_cleared",
+        system="ieee14_ieeest_dvdt",
+        fault_bus=4,
+        t_fault=1.0,
+        t_clear=1.1,
+        open_branch=None,
+        description="as ieee14_bus4_cleared, machine 3's IEEEST with ICS = 6 (dV/dt of the "
+        "bus voltage)",
     ),
 )
 
@@ -465,8 +499,9 @@ def resolve_dae(ss: Any) -> tuple[int, float]:
     A zero-time-constant state whose own equation does not contain it (ANDES' second-order
     filter with both time constants zero, e.g. IEEEST's F1 with A1 = A2 = 0: 0 = u - y with
     y a state) is a constraint on another state: that state (the only one with a
-    time constant in the equation) is solved for instead, i.e. the filter's output follows
-    its input across the event, as the pass-through it is."""
+    time constant in the equation, or of those the one of the same block) is solved for
+    instead, i.e. the filter's output follows its input across the event, as the
+    pass-through it is."""
     dae = ss.dae
     tds = ss.TDS
     models = ss.exist.pflow_tds
@@ -507,6 +542,12 @@ def resolve_dae(ss: Any) -> tuple[int, float]:
     return iterations, r_max
 
 
+def _block_of(x_name: str) -> tuple[str, str]:
+    """(block, device) of an ANDES state name "<block>_<var> <Model> <device>"."""
+    var, _, device = x_name.partition(" ")
+    return var.rsplit("_", 1)[0], device
+
+
 def zero_tc_unknowns(ss: Any) -> tuple[np.ndarray, np.ndarray]:
     """The zero-time-constant states (equations) and the states solved for with them in
     the post-event re-solution (see resolve_dae)."""
@@ -528,6 +569,11 @@ def zero_tc_unknowns(ss: Any) -> tuple[np.ndarray, np.ndarray]:
             unknown.append(i)
             continue
         cand = [j for j in np.flatnonzero(row) if tf[j] != 0.0 and j not in unknown]
+        if len(cand) > 1:
+            # A bypassed block after a filter (IEEEST's F2 with A3..A6 = 0 reads F1_y, a
+            # state once F1 filters): its own state is the one to solve for.
+            block = _block_of(str(dae.x_name[i]))
+            cand = [j for j in cand if _block_of(str(dae.x_name[j])) == block]
         check(
             len(cand) == 1,
             f"zero-time-constant state {dae.x_name[i]} without itself in its equation: "
@@ -676,7 +722,7 @@ def simulate(
         if switched and any(abs(t_now - te) < 1e-12 for te in event_times):
             entry: dict[str, Any] = {"t": t_now}
             if reinit:
-                iterations, r_max = resolve_dae(ss)
+                iterations, r_max = resolve_with_impulses(ss)
                 entry.update({"iterations": iterations, "residual_max": r_max})
                 entry.update(post_event_values())
             events.append(entry)
@@ -754,6 +800,8 @@ def simulate(
         "pm": cols(ts_y, g.tm.a),
         "vt": cols(ts_y, g.v.a),
     }
+    if sc.system in STABILIZER_OUTPUT_SYSTEMS:
+        q["vs"] = stabilizer_outputs(ss, order, ts_y[pos])
     return Run(
         t=grid,
         q=q,
@@ -767,6 +815,90 @@ def simulate(
         zero_tc_states=zero_names,
         zero_tc_f_max_after_events=max(zero_f_after) if zero_f_after else 0.0,
     )
+
+
+def stabilizer_outputs(ss: Any, order: list[int], y: np.ndarray) -> np.ndarray:
+    """Each machine's stabilizer output vsout (IEEEST or ST2CUT) at the rows of ``y``
+    (ANDES' algebraic values at the output times), machines in RAW order; 0 without one."""
+    out = np.zeros((y.shape[0], len(order)))
+    for k, j in enumerate(order):
+        syn = str(ss.GENROU.idx.v[j])
+        for name in ("IEEEST", "ST2CUT"):
+            model = getattr(ss, name, None)
+            if model is None:
+                continue
+            for i in range(model.n):
+                if str(model.syn.v[i]) == syn:
+                    out[:, k] = y[:, model.vsout.a[i]]
+    return out
+
+
+def derivative_inputs(ss: Any) -> list[tuple[Any, Any, np.ndarray]]:
+    """Each IEEEST with ICS = 6: (model, device position, its Derivative's last input,
+    i.e. the bus voltage at the end of the last step), for :func:`resolve_with_impulses`."""
+    out = []
+    m = getattr(ss, "IEEEST", None)
+    if m is None or m.n == 0:
+        return out
+    for i in range(m.n):
+        if float(m.MODE.v[i]) == 6.0:
+            out.append((m, i, float(m.dv._v_mem[i, -1])))
+    return out
+
+
+def resolve_with_impulses(ss: Any) -> tuple[int, float]:
+    """resolve_dae after an event, with IEEEST's dV/dt (ICS = 6) across the event as its
+    continuous-time derivative: the jump du of the bus voltage is the impulse du delta(t),
+    which IEEEST's first filter F1 (ANDES Lag2ndOrd, T2 x' = u - y - T1 x, y' = x; T1 =
+    A1, T2 = A2) turns into the jump du / A2 of its x (A2 > 0), or du / A1 of its output
+    y (A2 = 0); then the Derivative restarts from the post-event voltage (memory = the
+    value, output 0, as ANDES starts it at t = 0), and the run goes on with ANDES's
+    backward difference. ANDES itself would take the difference across the jump at the
+    re-solved post-event point, du / h_before, which its trapezoidal rule weighs by
+    h_after / 2: the fraction h_after / (2 h_before) of the impulse (1/64 at the fault
+    here, where the step becomes 32 times finer, 1/2 at the clearing), and the spike
+    makes Newton stall at rounding level at the finer step. The jump is applied until the
+    voltage no longer moves (it does not reach the voltage algebraically here: one
+    round). Without an IEEEST of ICS = 6 this is resolve_dae."""
+    devices = derivative_inputs(ss)
+    if not devices:
+        return resolve_dae(ss)
+    m = devices[0][0]
+    stock = m.dv.check_var
+
+    def restarted(dae_t: float, *args: Any, **kwargs: Any) -> None:
+        m.dv.t[:] = dae_t
+        m.dv._v_mem[:] = m.dv.u.v[:, None]
+        m.dv.v[:] = 0.0
+
+    m.dv.check_var = restarted
+    try:
+        applied = {i: u for _, i, u in devices}
+        iterations, r_max = 0, 0.0
+        for _ in range(10):
+            it, r_max = resolve_dae(ss)
+            iterations += it
+            moved = False
+            for _, i, _ in devices:
+                du = float(m.dv.u.v[i]) - applied[i]
+                if du == 0.0:
+                    continue
+                moved = True
+                applied[i] += du
+                a1, a2 = float(m.A1.v[i]), float(m.A2.v[i])
+                check(a1 > 0 or a2 > 0, "IEEEST ICS = 6 with A1 = A2 = 0: F1 must filter")
+                if a2 > 0:
+                    ss.dae.x[m.F1_x.a[i]] += du / a2
+                else:
+                    ss.dae.x[m.F1_y.a[i]] += du / a1
+            if not moved:
+                break
+            ss.vars_to_models()
+        else:
+            check(False, f"IEEEST dV/dt impulse at t={ss.dae.t}: the voltage keeps moving")
+    finally:
+        m.dv.check_var = stock
+    return iterations, r_max
 
 
 def check_connected(ss: Any, label: str) -> None:
@@ -795,6 +927,7 @@ def derived(run: Run, m_sys: np.ndarray) -> dict[str, np.ndarray]:
         "efd": run.q["efd"],
         "pm": run.q["pm"],
         "vt": run.q["vt"],
+        **({"vs": run.q["vs"]} if "vs" in run.q else {}),
     }
 
 
@@ -802,6 +935,8 @@ def max_diff(a: Run, b: Run, m_sys: np.ndarray, buses: list[int]) -> dict[str, A
     da, db = derived(a, m_sys), derived(b, m_sys)
     out = {}
     for name, _, _ in QUANTITIES:
+        if name not in da:
+            continue
         d = np.abs(da[name] - db[name])
         per_machine = d.max(axis=0)
         k = int(per_machine.argmax())
@@ -836,11 +971,12 @@ def trajectory_rows(
     run: Run, m_sys: np.ndarray, buses: list[int]
 ) -> tuple[list[str], list[list[str]]]:
     d = derived(run, m_sys)
-    header = ["t"] + [f"{name}_{b}" for name, _, _ in QUANTITIES for b in buses]
+    names = [name for name, _, _ in QUANTITIES if name in d]
+    header = ["t"] + [f"{name}_{b}" for name in names for b in buses]
     rows = []
     for i, t in enumerate(run.t):
         row = [format(float(t), ".10g")]
-        for name, _, _ in QUANTITIES:
+        for name in names:
             row += [fmt(x) for x in d[name][i]]
         rows.append(row)
     return header, rows
@@ -1781,7 +1917,8 @@ def main() -> int:
         manifest["timing"] = old["timing"]
         kept = {k: v for k, v in old["systems"].items() if k not in systems}
         manifest["systems"] = {**kept, **systems_out}
-        order = [k for k in old["systems"] if k in manifest["systems"]]
+        # The committed systems in their order, then the new ones.
+        order = list(old["systems"]) + [k for k in systems_out if k not in old["systems"]]
         manifest["systems"] = {k: manifest["systems"][k] for k in order}
         manifest["scenarios"] = [
             s for s in old["scenarios"] if s["system"] not in systems
