@@ -57,8 +57,9 @@ IEEEST_MODE_NOTES = [
     "approach as ANDES's step and T_d shrink. Where V_t jumps (a network switching) its "
     "derivative holds the impulse dV delta(t): the washout passes it whole (area dV, width "
     "T_d); ANDES's backward difference passes the fraction h_after/(2 h_before) of it "
-    "under its trapezoidal rule (modelgen/bench/andes/reference_full.py, "
-    "restart_derivatives_across_event, gives ANDES the whole impulse for the validation).",
+    "under its trapezoidal rule (the validation's ANDES runs apply the whole impulse to "
+    "IEEEST's first filter at each event: modelgen/bench/andes/reference_full.py, "
+    "resolve_with_impulses).",
     "The filter states of codes 2 and 6 are in every IEEEST: their inputs are theta_t and V_t "
     "where ICS is 2 or 6 and 0 otherwise (the states then stay at 0); the output of the "
     "other codes is computed by the same expressions as without them, but the states count "
