@@ -685,7 +685,10 @@ fn ieeest_input_codes_2_and_6_import_and_others_are_refused() {
             DetailedAs::Native,
         );
         imp.case.validate().unwrap();
-        let st = imp.case.machines[2].stabilizer.as_ref().expect("machine 3's IEEEST");
+        let st = imp.case.machines[2]
+            .stabilizer
+            .as_ref()
+            .expect("machine 3's IEEEST");
         assert_eq!((st.model.as_str(), st.get("ics")), ("ieeest", Some(ics)));
         let shipped =
             std::fs::read_to_string(cases_dir().join(format!("ieee14/{stem}.toml"))).unwrap();
@@ -702,7 +705,10 @@ fn ieeest_input_codes_2_and_6_import_and_others_are_refused() {
     let e = import_with_dyr("ics7.dyr", &bad).expect_err("ICS = 7 refused");
     assert!(e.contains("ics7.dyr:35: IEEEST record for bus 3"), "{e}");
     assert!(e.contains("ieeest ics (value 1) = 7"), "{e}");
-    assert!(e.contains("2 (bus frequency deviation)") && e.contains("6 (dV/dt"), "{e}");
+    assert!(
+        e.contains("2 (bus frequency deviation)") && e.contains("6 (dV/dt"),
+        "{e}"
+    );
     let st2cut = "      2 'ST2CUT' 1          1 ";
     assert!(dyr.contains(st2cut));
     let bad = dyr.replacen(st2cut, "      2 'ST2CUT' 1          2 ", 1);

@@ -202,7 +202,10 @@ fn unreduced_jacobian_with_components_matches_differences() {
 /// same trajectories in both forms.
 #[test]
 fn ieee14_ieeest_codes_2_and_6_same_in_both_forms() {
-    for file in ["ieee14/ieee14_ieeest_freq.toml", "ieee14/ieee14_ieeest_dvdt.toml"] {
+    for file in [
+        "ieee14/ieee14_ieeest_freq.toml",
+        "ieee14/ieee14_ieeest_dvdt.toml",
+    ] {
         let c = case(file);
         let spec = bus_fault_spec(&c, "4", &[], 3.0);
         let (dd, dr) = max_devs_all(&c, &spec);

@@ -158,12 +158,20 @@ fn components_with_rest_equations_rest_and_match_finite_differences() {
 /// differences.
 #[test]
 fn ieeest_bus_frequency_and_dvdt_rest_and_match_finite_differences() {
-    for (file, ics) in [("ieee14_ieeest_freq.toml", 2.0), ("ieee14_ieeest_dvdt.toml", 6.0)] {
+    for (file, ics) in [
+        ("ieee14_ieeest_freq.toml", 2.0),
+        ("ieee14_ieeest_dvdt.toml", 6.0),
+    ] {
         let case = Case::load(case_dir().join(file)).unwrap();
         let c = &MachineControls::of_case(&case)[2];
         let st = c.stabilizer.as_ref().expect("machine 3's IEEEST");
         assert_eq!(st.model.name, "ieeest");
-        let k = st.model.params.iter().position(|p| p.name == "ics").unwrap();
+        let k = st
+            .model
+            .params
+            .iter()
+            .position(|p| p.name == "ics")
+            .unwrap();
         assert_eq!(st.params[k], ics, "{file}");
         let what = format!("IEEEST with ICS = {ics}");
         rest_for_10_s(&case, &what);
