@@ -237,7 +237,7 @@ def test_ieeest_code_2_is_andes_busfreq() -> None:
 def test_ieeest_code_6_is_a_washout_derivative() -> None:
     f, c = _ieeest_sig(6.0)
     t_d = next(q.default for q in c.params if q.name == "t_d")
-    assert t_d == 1e-3
+    assert t_d == 1e-4
     assert abs(float(f(0.0, 0.0, 1.01, 0.0, 1.02)) - (1.02 - 1.01) / t_d) < 1e-12
     # Other codes ignore both filters.
     for mode in (0.0, 1.0, 3.0, 4.0, 5.0):

@@ -52,8 +52,8 @@ IEEEST_MODE_NOTES = [
     "unwrapped with delta.",
     "Code 6, dV/dt of the terminal voltage: ANDES's Derivative block is the backward "
     "difference (V_now - V_prev)/h over its last step; here the derivative through the "
-    "washout s/(1 + s T_d), T_d = 1 ms (parameter t_d, not in the DYR record; state dv_x): "
-    "(V_t - dv_x)/T_d, the derivative of V_t filtered at 1/T_d = 1000 rad/s, which both "
+    "washout s/(1 + s T_d), T_d = 0.1 ms (parameter t_d, not in the DYR record; state dv_x): "
+    "(V_t - dv_x)/T_d, the derivative of V_t filtered at 1/T_d = 10^4 rad/s, which both "
     "approach as ANDES's step and T_d shrink. Where V_t jumps (a network switching) its "
     "derivative holds the impulse dV delta(t): the washout passes it whole (area dV, width "
     "T_d); ANDES's backward difference passes the fraction h_after/(2 h_before) of it "
@@ -181,7 +181,7 @@ def ieeest() -> Component:
         None,
         "positive",
         "s",
-        default=1e-3,
+        default=1e-4,
     )
     v_t = c.signal("v_t")
     theta_t = c.signal("theta_t")
@@ -382,7 +382,7 @@ def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
                 "t_f": (0.01, 0.05),
                 "t_w": (0.05, 0.2),
                 "f_n": (50.0, 60.0),
-                "t_d": (1e-3, 1e-2),
+                "t_d": (1e-4, 1e-2),
                 "vcu": (0.0, 1.3),
                 "vcl": (0.0, 0.9),
             },
