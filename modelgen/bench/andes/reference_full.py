@@ -856,8 +856,9 @@ def resolve_with_impulses(ss: Any) -> tuple[int, float]:
     backward difference. ANDES itself would take the difference across the jump at the
     re-solved post-event point, du / h_before, which its trapezoidal rule weighs by
     h_after / 2: the fraction h_after / (2 h_before) of the impulse (1/64 at the fault
-    here, where the step becomes 32 times finer, 1/2 at the clearing), and the spike
-    makes Newton stall at rounding level at the finer step. The jump is applied until the
+    here, where the step becomes 32 times finer, 1/2 at the clearing); a difference over
+    the post-event step instead is a spike of du / h that the re-solution cannot bring
+    below REINIT_TOL at the finer step (3.6e-12 at the fault). The jump is applied until the
     voltage no longer moves (it does not reach the voltage algebraically here: one
     round). Without an IEEEST of ICS = 6 this is resolve_dae."""
     devices = derivative_inputs(ss)
