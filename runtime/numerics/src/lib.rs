@@ -17,7 +17,7 @@
 //! * `output` — the end of an accepted step: its output points and how a call ends
 //!   (output stop, event, `t_end`).
 //! * `linsolve` — the Jacobian and the iteration matrices with their LU, dense
-//!   (singleton rows eliminated, `reduced`, `lu`) or sparse (faer).
+//!   (singleton rows eliminated, `reduced`, `lu`) or sparse ([`refactor_lu`]).
 //!
 //! The methods, and the rest of the crate:
 //!
@@ -33,7 +33,12 @@
 //! * [`care`] — continuous algebraic Riccati equation by the matrix sign
 //!   function, with the LQ gain and closed-loop eigenvalues.
 //! * [`sparse`] — the CSC pattern of a sparse Jacobian (the integrator then uses a
-//!   sparse LU, faer's, with the symbolic analysis reused across steps).
+//!   sparse LU, [`refactor_lu`], with the ordering and the pivot sequence reused across
+//!   steps).
+//! * [`refactor_lu`] — the sparse LU of the iteration matrices (real and complex): a
+//!   left-looking LU with threshold partial pivoting that keeps its pivot sequence and
+//!   the structure of its factors and refactors the values only, the COLAMD ordering
+//!   shared by every solver on a pattern.
 //! * [`sparse_lu`] — a real sparse LU on a fixed pattern for callers outside the
 //!   integrator (faer's, COLAMD ordering), and the fill-in of its factors.
 //! * [`timing`] — optional wall-clock accounting of the integrators' factorizations,
@@ -52,6 +57,7 @@ mod output;
 pub mod problem;
 pub mod radau5;
 mod reduced;
+pub mod refactor_lu;
 pub mod rodas;
 pub mod sparse;
 pub mod sparse_lu;

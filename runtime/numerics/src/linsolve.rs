@@ -8,29 +8,30 @@
 //! * **dense** (default): `J` as a dense matrix, singleton rows eliminated before a dense
 //!   LU ([`crate::reduced`]); O(n³) per factorization;
 //! * **sparse**: for a system that offers a pattern ([`DaeSystem::jacobian_pattern`]),
-//!   `J` as values on that fixed CSC pattern and faer's sparse LU (COLAMD column
-//!   ordering, partial pivoting by rows). The symbolic analysis is done once per pattern
-//!   and reused across steps and `integrate` calls while the pattern is unchanged; each
-//!   factorization is numeric only. The consistency solve factors the full pattern with
-//!   the differential rows replaced by identity rows (the same symbolic analysis), whose
-//!   solution with zero differential right-hand side is `J_zz⁻¹ b_z`.
+//!   `J` as values on that fixed CSC pattern and the LU of [`crate::refactor_lu`]: the
+//!   COLAMD column ordering once per pattern (shared by every solver on it, so also
+//!   across the runs of a process), a factorization with threshold partial pivoting the
+//!   first time, and after that refactorizations on the kept pivot sequence and
+//!   structure of the factors (values only) while every kept pivot passes its check.
+//!   Each of the three matrices (real, complex, algebraic) keeps its own pivot sequence,
+//!   across steps and `integrate` calls while the pattern is unchanged. The consistency
+//!   solve factors the full pattern with the differential rows replaced by identity
+//!   rows, whose solution with zero differential right-hand side is `J_zz⁻¹ b_z`.
 //!
-//! The sparse LU does not detect a numerically zero pivot (only a structurally singular
-//! matrix, reported like the dense form's zero pivot): such a factorization gives a
-//! non-finite solution, which the Newton iteration treats as a failed step (the step is
-//! shrunk) and the consistency solve reports as non-finite.
+//! A matrix without a usable pivot in some column (structurally, or numerically zero
+//! there) is reported like the dense form's zero pivot; a nearly singular one gives
+//! large or non-finite solutions, which the Newton iteration treats as a failed step
+//! (the step is shrunk) and the consistency solve reports as non-finite.
 
 use crate::lu::DenseLu;
 use crate::problem::{DaeSystem, SystemError};
 use crate::reduced::{ShiftScalar, ShiftedLu, Singletons};
+use crate::refactor_lu::{FactorScalar, Ordering, RefactorLu};
 use crate::sparse::SparsePattern;
 use crate::timing::{Part, Timings, tick};
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
+use std::sync::Arc;
 
 /// Why a Jacobian evaluation failed.
 pub(crate) enum JacobianError {
@@ -62,80 +63,34 @@ impl Dense {
     }
 }
 
-/// faer's scratch memory (re-created on clone: it holds no state between calls).
-struct Scratch {
-    req: StackReq,
-    mem: MemBuffer,
-}
-
-impl Scratch {
-    fn new(req: StackReq) -> Self {
-        Scratch {
-            req,
-            mem: MemBuffer::new(req),
-        }
-    }
-}
-
-impl Clone for Scratch {
-    fn clone(&self) -> Self {
-        Scratch::new(self.req)
-    }
-}
-
-impl std::fmt::Debug for Scratch {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Scratch").field("req", &self.req).finish()
-    }
-}
-
 /// The sparse form's buffers.
 #[derive(Clone, Debug)]
 struct Sparse {
     pattern: SparsePattern,
     /// `J` on the pattern.
     jac: Vec<f64>,
-    symbolic: SymbolicLu<usize>,
-    real: NumericLu<usize, f64>,
-    complex: NumericLu<usize, Complex64>,
-    alg: NumericLu<usize, f64>,
+    real: RefactorLu<f64>,
+    complex: RefactorLu<Complex64>,
+    alg: RefactorLu<f64>,
     vals_r: Vec<f64>,
     vals_c: Vec<Complex64>,
     vals_a: Vec<f64>,
-    scratch: Scratch,
 }
 
 impl Sparse {
     fn new(pattern: &SparsePattern) -> Result<Self, String> {
-        let sym = Self::symbolic_ref(pattern);
-        // faer's choice (simplicial for these matrices): its numeric factorization
-        // allocates nothing once the factors have grown, where the supernodal one
-        // allocates at every factorization (the counting-allocator test).
-        let symbolic = factorize_symbolic_lu(sym, Default::default())
-            .map_err(|e| format!("sparse LU symbolic analysis failed: {e:?}"))?;
-        let req = StackReq::any_of(&[
-            symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
-            symbolic.factorize_numeric_lu_scratch::<Complex64>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-            symbolic.solve_in_place_scratch::<Complex64>(1, Par::Seq),
-        ]);
+        let ordering = Ordering::shared(pattern)?;
         let nnz = pattern.nnz();
         Ok(Sparse {
             pattern: pattern.clone(),
             jac: vec![0.0; nnz],
-            symbolic,
-            real: NumericLu::new(),
-            complex: NumericLu::new(),
-            alg: NumericLu::new(),
+            real: RefactorLu::new(Arc::clone(&ordering)),
+            complex: RefactorLu::new(Arc::clone(&ordering)),
+            alg: RefactorLu::new(ordering),
             vals_r: vec![0.0; nnz],
             vals_c: vec![Complex64::new(0.0, 0.0); nnz],
             vals_a: vec![0.0; nnz],
-            scratch: Scratch::new(req),
         })
-    }
-
-    fn symbolic_ref(p: &SparsePattern) -> SymbolicSparseColMatRef<'_, usize> {
-        SymbolicSparseColMatRef::new_checked(p.n(), p.n(), p.col_ptr(), None, p.row_idx())
     }
 
     /// Fill `vals` with `S - J` (`shift` on the diagonal of the first `nd` columns).
@@ -154,92 +109,23 @@ impl Sparse {
             vals[d] = vals[d] + shift;
         }
     }
-
-    /// The numeric LU of the matrix with values `vals` on the pattern into `lu` (the
-    /// symbolic analysis reused). `Err(k)`: singular at unknown `k`.
-    fn factor_numeric<T: faer::traits::ComplexField>(
-        symbolic: &SymbolicLu<usize>,
-        pattern: &SparsePattern,
-        scratch: &mut Scratch,
-        lu: &mut NumericLu<usize, T>,
-        vals: &[T],
-    ) -> Result<(), usize> {
-        let sym = Self::symbolic_ref(pattern);
-        let stack = MemStack::new(&mut scratch.mem);
-        symbolic
-            .factorize_numeric_lu(
-                lu,
-                SparseColMatRef::new(sym, vals),
-                Par::Seq,
-                stack,
-                Default::default(),
-            )
-            .map(|_| ())
-            .map_err(|e| Self::failed_column(symbolic, pattern, e))
-    }
-
-    /// Solve with the factors `lu` in place.
-    fn solve<T: faer::traits::ComplexField>(
-        symbolic: &SymbolicLu<usize>,
-        scratch: &mut Scratch,
-        lu: &NumericLu<usize, T>,
-        b: &mut [T],
-    ) {
-        let lu = LuRef::new_unchecked(symbolic, lu);
-        let n = b.len();
-        lu.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(b, n, 1),
-            Par::Seq,
-            MemStack::new(&mut scratch.mem),
-        );
-    }
-
-    /// Map faer's failure to the unknown (column) where it broke down.
-    fn failed_column(
-        symbolic: &SymbolicLu<usize>,
-        pattern: &SparsePattern,
-        e: faer::sparse::linalg::LuError,
-    ) -> usize {
-        match e {
-            faer::sparse::linalg::LuError::SymbolicSingular { index } => {
-                symbolic.col_perm().arrays().0[index.min(pattern.n() - 1)]
-            }
-            faer::sparse::linalg::LuError::Generic(_) => 0,
-        }
-    }
-}
-
-/// The parts of the sparse form every iteration matrix shares, borrowed beside the
-/// factors and values of one of them.
-struct SparseShared<'a> {
-    pattern: &'a SparsePattern,
-    jac: &'a [f64],
-    symbolic: &'a SymbolicLu<usize>,
-    scratch: &'a mut Scratch,
 }
 
 /// The scalars of the iteration matrices: `f64` for the real matrix `fac1 M - J` (every
 /// method's), `Complex64` for Radau IIA's complex one. Each selects its own factors.
-trait IterationScalar: ShiftScalar + faer::traits::ComplexField {
+trait IterationScalar: ShiftScalar + FactorScalar {
     /// The dense Jacobian, singleton pattern and this scalar's factors.
     fn dense(d: &mut Dense) -> (&DMatrix<f64>, &Singletons, &mut ShiftedLu<Self>);
-    /// The shared sparse parts, this scalar's factors and its values buffer.
-    fn sparse(s: &mut Sparse) -> (SparseShared<'_>, &mut NumericLu<usize, Self>, &mut [Self]);
+    /// The pattern, the Jacobian, this scalar's factors and its values buffer.
+    fn sparse(s: &mut Sparse) -> (&SparsePattern, &[f64], &mut RefactorLu<Self>, &mut [Self]);
 }
 
 impl IterationScalar for f64 {
     fn dense(d: &mut Dense) -> (&DMatrix<f64>, &Singletons, &mut ShiftedLu<f64>) {
         (&d.jac, &d.pattern, &mut d.e1)
     }
-    fn sparse(s: &mut Sparse) -> (SparseShared<'_>, &mut NumericLu<usize, f64>, &mut [f64]) {
-        let shared = SparseShared {
-            pattern: &s.pattern,
-            jac: &s.jac,
-            symbolic: &s.symbolic,
-            scratch: &mut s.scratch,
-        };
-        (shared, &mut s.real, &mut s.vals_r)
+    fn sparse(s: &mut Sparse) -> (&SparsePattern, &[f64], &mut RefactorLu<f64>, &mut [f64]) {
+        (&s.pattern, &s.jac, &mut s.real, &mut s.vals_r)
     }
 }
 
@@ -250,17 +136,12 @@ impl IterationScalar for Complex64 {
     fn sparse(
         s: &mut Sparse,
     ) -> (
-        SparseShared<'_>,
-        &mut NumericLu<usize, Complex64>,
+        &SparsePattern,
+        &[f64],
+        &mut RefactorLu<Complex64>,
         &mut [Complex64],
     ) {
-        let shared = SparseShared {
-            pattern: &s.pattern,
-            jac: &s.jac,
-            symbolic: &s.symbolic,
-            scratch: &mut s.scratch,
-        };
-        (shared, &mut s.complex, &mut s.vals_c)
+        (&s.pattern, &s.jac, &mut s.complex, &mut s.vals_c)
     }
 }
 
@@ -410,9 +291,9 @@ impl LinearSolver {
                 lu.factor(jac, nd, shift, pattern)
             }
             Form::Sparse(s) => {
-                let (m, lu, vals) = T::sparse(s);
-                Sparse::shifted(m.pattern, m.jac, nd, shift, vals);
-                Sparse::factor_numeric(m.symbolic, m.pattern, m.scratch, lu, vals)
+                let (pattern, jac, lu, vals) = T::sparse(s);
+                Sparse::shifted(pattern, jac, nd, shift, vals);
+                lu.factor(vals).map(|_| ())
             }
         }
     }
@@ -434,8 +315,7 @@ impl LinearSolver {
             Form::Unset => unreachable!("LinearSolver::prepare runs first"),
             Form::Dense(d) => T::dense(d).2.solve(b),
             Form::Sparse(s) => {
-                let (m, lu, _) = T::sparse(s);
-                Sparse::solve(m.symbolic, m.scratch, lu, b);
+                T::sparse(s).2.solve_in_place(b);
             }
         }
         self.timings.add(t, Part::Solve);
@@ -480,13 +360,7 @@ impl LinearSolver {
                         };
                     }
                 }
-                Sparse::factor_numeric(
-                    &s.symbolic,
-                    &s.pattern,
-                    &mut s.scratch,
-                    &mut s.alg,
-                    &s.vals_a,
-                )
+                s.alg.factor(&s.vals_a).map(|_| ())
             }
         }
     }
@@ -533,8 +407,7 @@ impl LinearSolver {
             Form::Dense(d) => d.alg.solve(&mut b[nd..]),
             Form::Sparse(s) => {
                 b[..nd].fill(0.0);
-                let s = &mut **s;
-                Sparse::solve(&s.symbolic, &mut s.scratch, &s.alg, b);
+                s.alg.solve_in_place(b);
             }
         }
     }
