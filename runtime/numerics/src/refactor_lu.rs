@@ -25,7 +25,9 @@
 //! needs more room; the refactorizations allocate nothing.
 
 use crate::sparse::SparsePattern;
+use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::SymbolicSparseColMatRef;
+use faer::sparse::linalg::amd;
 use faer::sparse::linalg::lu::factorize_symbolic_lu;
 use num_complex::Complex64;
 use std::ops::{Add, Div, Mul, Sub};
@@ -91,17 +93,52 @@ static ORDERINGS: Mutex<Vec<Arc<Ordering>>> = Mutex::new(Vec::new());
 /// Orderings [`Ordering::shared`] keeps.
 const SHARED_ORDERINGS: usize = 8;
 
+/// The fill-reducing orderings [`Ordering::with`] computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OrderingKind {
+    /// Approximate minimum degree on the pattern of `A + Aᵀ` (KLU's default), faer's
+    /// AMD: the diagonal pivots it plans are the ones the pivot choice prefers.
+    Amd,
+    /// Column approximate minimum degree (for `Aᵀ A`), the column ordering of faer's
+    /// symbolic LU analysis.
+    Colamd,
+}
+
 impl Ordering {
-    /// The COLAMD ordering of `pattern` (faer's symbolic analysis of its LU).
+    /// The [`OrderingKind::Amd`] ordering of `pattern`.
     pub fn new(pattern: &SparsePattern) -> Result<Self, String> {
+        Self::with(pattern, OrderingKind::Amd)
+    }
+
+    /// The ordering of `pattern` of that kind.
+    pub fn with(pattern: &SparsePattern, kind: OrderingKind) -> Result<Self, String> {
         let n = pattern.n();
         let sym =
             SymbolicSparseColMatRef::new_checked(n, n, pattern.col_ptr(), None, pattern.row_idx());
-        let symbolic = factorize_symbolic_lu(sym, Default::default())
-            .map_err(|e| format!("sparse LU symbolic analysis failed: {e:?}"))?;
+        let q = match kind {
+            OrderingKind::Amd => {
+                let (mut perm, mut perm_inv) = (vec![0usize; n], vec![0usize; n]);
+                let mut mem = MemBuffer::new(amd::order_scratch::<usize>(n, pattern.nnz()));
+                amd::order(
+                    &mut perm,
+                    &mut perm_inv,
+                    sym,
+                    amd::Control::default(),
+                    MemStack::new(&mut mem),
+                )
+                .map_err(|e| format!("sparse LU ordering failed: {e:?}"))?;
+                perm
+            }
+            OrderingKind::Colamd => factorize_symbolic_lu(sym, Default::default())
+                .map_err(|e| format!("sparse LU symbolic analysis failed: {e:?}"))?
+                .col_perm()
+                .arrays()
+                .0
+                .to_vec(),
+        };
         Ok(Ordering {
             pattern: pattern.clone(),
-            q: symbolic.col_perm().arrays().0.to_vec(),
+            q,
         })
     }
 
