@@ -14,7 +14,12 @@
 //! - `refactor_amd`, `refactor_colamd`: `RefactorLu` on the kept pivot sequence and
 //!   structure (values only), on the AMD ordering (the integrator's) and on COLAMD;
 //! - `pivoting_amd`: `RefactorLu` with its pivot sequence forgotten each time (the
-//!   pivoting factorization of the first step and of a fallback).
+//!   pivoting factorization of the first step and of a fallback);
+//! - with `--features bench-klu` also SuiteSparse KLU through the crate `klu-rs` 0.4 (its
+//!   vendored C sources, built by `klu_sys`; default settings: BTF, AMD, `tol` 1e-3),
+//!   `klu_analyze` once: `klu_refactor` (`klu_refactor`, then `klu_rcond`, as `klu-rs`
+//!   refactors) and `klu_factor` (a fresh numeric object each time, as KLU factors).
+//!   KLU is LGPL-2.1: the feature only builds this bench, never the simulator.
 //!
 //! The bench prints the nonzeros of the factors of each ordering before it runs.
 
@@ -139,7 +144,17 @@ fn sym(p: &SparsePattern) -> SymbolicSparseColMatRef<'_, usize> {
     SymbolicSparseColMatRef::new_checked(p.n(), p.n(), p.col_ptr(), None, p.row_idx())
 }
 
-fn bench_scalar<T: FactorScalar + faer::traits::ComplexField>(
+/// The scalars every measured LU takes.
+#[cfg(not(feature = "bench-klu"))]
+trait Scalar: FactorScalar + faer::traits::ComplexField {}
+#[cfg(not(feature = "bench-klu"))]
+impl<T: FactorScalar + faer::traits::ComplexField> Scalar for T {}
+#[cfg(feature = "bench-klu")]
+trait Scalar: FactorScalar + faer::traits::ComplexField + klu_rs::KluData {}
+#[cfg(feature = "bench-klu")]
+impl<T: FactorScalar + faer::traits::ComplexField + klu_rs::KluData> Scalar for T {}
+
+fn bench_scalar<T: Scalar>(
     c: &mut Criterion,
     name: &str,
     p: &SparsePattern,
@@ -174,6 +189,8 @@ fn bench_scalar<T: FactorScalar + faer::traits::ComplexField>(
             })
         });
     }
+    #[cfg(feature = "bench-klu")]
+    klu::bench(&mut g, p, vals, rhs);
     let mut lu = RefactorLu::<T>::new(Arc::new(Ordering::with(p, OrderingKind::Amd).unwrap()));
     g.bench_function(BenchmarkId::from_parameter("pivoting_amd"), |b| {
         let mut x = rhs.to_vec();
@@ -207,6 +224,62 @@ fn bench_scalar<T: FactorScalar + faer::traits::ComplexField>(
         })
     });
     g.finish();
+}
+
+#[cfg(feature = "bench-klu")]
+mod klu {
+    use super::*;
+    use criterion::BenchmarkGroup;
+    use criterion::measurement::WallTime;
+    use klu_rs::{FixedKluMatrix, KluData, KluMatrixBuilder, KluSettings};
+
+    /// KLU's matrix on the pattern with the values `vals` (klu-rs sorts each column's
+    /// rows, as the pattern stores them).
+    fn matrix<D: KluData>(p: &SparsePattern, vals: &[D]) -> FixedKluMatrix<i32, D> {
+        let mut builder = KluMatrixBuilder::<i32>::new(p.n() as i32);
+        for c in 0..p.n() {
+            for &r in &p.row_idx()[p.col_ptr()[c]..p.col_ptr()[c + 1]] {
+                builder.add_entry(c as i32, r as i32);
+            }
+        }
+        let m = builder
+            .finish(KluSettings::new())
+            .create_matrix::<D>()
+            .expect("KLU analyzes the pattern");
+        for (cell, &v) in m.data().iter().zip(vals) {
+            cell.set(v);
+        }
+        m
+    }
+
+    pub fn bench<T: FactorScalar + KluData>(
+        g: &mut BenchmarkGroup<'_, WallTime>,
+        p: &SparsePattern,
+        vals: &[T],
+        rhs: &[T],
+    ) {
+        let mut m = matrix(p, vals);
+        assert!(!m.lu_factorize(None), "KLU: singular");
+        g.bench_function(BenchmarkId::from_parameter("klu_refactor"), |b| {
+            let mut x = rhs.to_vec();
+            b.iter(|| {
+                // An rcond threshold of infinity: the refactorization is always kept.
+                assert!(!m.lu_factorize(Some(f64::INFINITY)));
+                x.copy_from_slice(rhs);
+                m.solve_linear_system(&mut x);
+                black_box(x[0])
+            })
+        });
+        g.bench_function(BenchmarkId::from_parameter("klu_factor"), |b| {
+            let mut x = rhs.to_vec();
+            b.iter(|| {
+                assert!(!m.lu_factorize(None));
+                x.copy_from_slice(rhs);
+                m.solve_linear_system(&mut x);
+                black_box(x[0])
+            })
+        });
+    }
 }
 
 fn benches(c: &mut Criterion) {
