@@ -37,7 +37,7 @@
 //!   steps).
 //! * [`refactor_lu`] — the sparse LU of the iteration matrices (real and complex): a
 //!   left-looking LU with threshold partial pivoting that keeps its pivot sequence and
-//!   the structure of its factors and refactors the values only, the COLAMD ordering
+//!   the structure of its factors and refactors the values only, the AMD ordering
 //!   shared by every solver on a pattern.
 //! * [`sparse_lu`] — a real sparse LU on a fixed pattern for callers outside the
 //!   integrator (faer's, COLAMD ordering), and the fill-in of its factors.

@@ -9,7 +9,7 @@
 //!   LU ([`crate::reduced`]); O(n³) per factorization;
 //! * **sparse**: for a system that offers a pattern ([`DaeSystem::jacobian_pattern`]),
 //!   `J` as values on that fixed CSC pattern and the LU of [`crate::refactor_lu`]: the
-//!   COLAMD column ordering once per pattern (shared by every solver on it, so also
+//!   AMD column ordering once per pattern (shared by every solver on it, so also
 //!   across the runs of a process), a factorization with threshold partial pivoting the
 //!   first time, and after that refactorizations on the kept pivot sequence and
 //!   structure of the factors (values only) while every kept pivot passes its check.

@@ -2,8 +2,8 @@
 //! structure of its factors between factorizations (KLU's `klu_refactor` idea), generic
 //! over `f64` and `Complex64`: the integrator's iteration matrices (`linsolve`).
 //!
-//! * [`Ordering`]: the column ordering of a pattern (COLAMD, through faer's symbolic
-//!   analysis), computed once per pattern and shared (behind an [`Arc`]) by every
+//! * [`Ordering`]: the column ordering of a pattern (AMD on `A + Aᵀ` by default, KLU's
+//!   choice, or COLAMD; faer's implementations), computed once per pattern and shared (behind an [`Arc`]) by every
 //!   factorization on it, also across solvers ([`Ordering::shared`]).
 //! * [`RefactorLu::factor`]: the first factorization, and whenever a kept pivot fails the
 //!   check below, is Gilbert and Peierls' left-looking LU: for each column in that order
