@@ -117,8 +117,11 @@ def terminal_angle(delta: SX, v_d: SX, v_q: SX) -> SX:
     delta + atan2(v_q, v_d) - pi/2``, written ``delta + atan2(-v_d, v_q)`` (the same modulo
     2 pi): the branch cut lies where the voltage opposes the q axis, far from any
     operating point, and the angle follows the unwrapped rotor angle ``delta``. At zero
-    terminal voltage the angle is undefined (its derivatives are not finite)."""
-    return delta + ca.atan2(-v_d, v_q)
+    terminal voltage (``V_d^2 + V_q^2 <= V_T_FLOOR_SQ``: a bolted fault on the machine's
+    own bus) the angle is undefined; there it is ``delta``, the q axis's direction, with
+    zero derivatives in ``v_d``, ``v_q`` (a bus-frequency filter reading it sees the step,
+    as ANDES's BusFreq sees a faulted bus's angle jump)."""
+    return delta + ca.if_else(v_d * v_d + v_q * v_q > V_T_FLOOR_SQ, ca.atan2(-v_d, v_q), 0.0, True)
 
 
 def terminal_magnitude(v_d: SX, v_q: SX) -> SX:

@@ -186,6 +186,45 @@ fn ieeest_bus_frequency_and_dvdt_rest_and_match_finite_differences() {
     }
 }
 
+/// A bolted fault on the terminal bus of the machine whose IEEEST reads the bus frequency
+/// (machine 3, bus 3): the terminal voltage is zero in the fault, its angle undefined; the
+/// machine's angle output is its rotor angle there (modelgen `terminal_angle`), with finite
+/// derivatives, and the run rides through.
+#[test]
+fn a_bolted_fault_on_the_bus_of_a_bus_frequency_stabilizer_rides_through() {
+    use dfl_runtime::case::Event;
+    let case = Case::load(case_dir().join("ieee14_ieeest_freq.toml")).unwrap();
+    let mut sp = spec(&case, Law::None, 3.0);
+    sp.disturbance = Disturbance::Events {
+        name: "bus 3 fault".into(),
+        events: vec![
+            Event::BusFault {
+                t_s: 0.5,
+                bus: "3".into(),
+                r_f_pu: 0.0,
+                x_f_pu: 0.0,
+            },
+            Event::ClearFault { t_s: 0.58 },
+        ],
+    };
+    let prep = prepare(&case, &sp).unwrap();
+    let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);
+    let plant = build_plant_with_components(&prep, &sp, controls.clone()).unwrap();
+    let y0 = initial_vector(&prep, &plant);
+    let (r, y_end) = simulate_plant(&prep, &sp, plant, y0).unwrap();
+    assert!(r.stable);
+    assert!((r.t_final - 3.0).abs() < 1e-9);
+    assert!(y_end.iter().all(|v| v.is_finite()));
+    // In the fault stage the Jacobian is finite and matches differences.
+    let mut plant = build_plant_with_components(&prep, &sp, controls).unwrap();
+    dfl_runtime::plant::StudyPlant::set_stage(&mut plant, &prep.stages, 1);
+    let mut y = initial_vector(&prep, &plant);
+    for (k, v) in y.iter_mut().enumerate() {
+        *v += 0.01 * ((k as f64 * 1.7).sin() + 0.3);
+    }
+    check_jacobian(&mut plant, &y, "IEEEST ICS = 2, bolted fault on its bus");
+}
+
 /// An IEEEST with ICS = 2 and the IEEE 14 record's data otherwise (KS = 20).
 fn ieeest_bus_frequency() -> ComponentData {
     let model = control::model("ieeest").unwrap();
