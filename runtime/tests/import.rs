@@ -668,28 +668,41 @@ fn component_record_errors_name_file_line_record_field() {
     );
 }
 
-/// IEEEST's input codes 2 and 6 import (the IEEE 14 variants, whose shipped cases are that
-/// import); ICS = 7 is refused naming the codes allowed, and ST2CUT still refuses 2.
+/// The input codes 2 and 6 import, IEEEST's and both of ST2CUT's (the IEEE 14 variants,
+/// whose shipped cases are that import); ICS = 7 is refused naming the codes allowed, in
+/// IEEEST and in either input of ST2CUT.
 #[test]
-fn ieeest_input_codes_2_and_6_import_and_others_are_refused() {
+fn input_codes_2_and_6_import_and_others_are_refused() {
     let body = |s: &str| {
         s.lines()
             .skip_while(|l| l.starts_with('#') || l.is_empty())
             .collect::<Vec<_>>()
             .join("\n")
     };
-    for (stem, ics) in [("ieee14_ieeest_freq", 2.0), ("ieee14_ieeest_dvdt", 6.0)] {
+    for (stem, machine, model, codes) in [
+        ("ieee14_ieeest_freq", 2, "ieeest", &[("ics", 2.0)][..]),
+        ("ieee14_ieeest_dvdt", 2, "ieeest", &[("ics", 6.0)][..]),
+        (
+            "ieee14_st2cut_freq_dvdt",
+            1,
+            "st2cut",
+            &[("ics_1", 2.0), ("ics_2", 6.0)][..],
+        ),
+    ] {
         let imp = import_as(
             "ieee14/ieee14.raw",
             Some(&format!("ieee14/{stem}.dyr")),
             DetailedAs::Native,
         );
         imp.case.validate().unwrap();
-        let st = imp.case.machines[2]
+        let st = imp.case.machines[machine]
             .stabilizer
             .as_ref()
-            .expect("machine 3's IEEEST");
-        assert_eq!((st.model.as_str(), st.get("ics")), ("ieeest", Some(ics)));
+            .expect("the variant's stabilizer");
+        assert_eq!(st.model.as_str(), model, "{stem}");
+        for (name, ics) in codes {
+            assert_eq!(st.get(name), Some(*ics), "{stem}: {name}");
+        }
         let shipped =
             std::fs::read_to_string(cases_dir().join(format!("ieee14/{stem}.toml"))).unwrap();
         assert_eq!(
@@ -711,10 +724,23 @@ fn ieeest_input_codes_2_and_6_import_and_others_are_refused() {
     );
     let st2cut = "      2 'ST2CUT' 1          1 ";
     assert!(dyr.contains(st2cut));
-    let bad = dyr.replacen(st2cut, "      2 'ST2CUT' 1          2 ", 1);
-    let e = import_with_dyr("st2cut2.dyr", &bad).expect_err("ST2CUT ICS1 = 2 refused");
-    assert!(e.contains("st2cut ics_1 (value 1) = 2"), "{e}");
-    assert!(e.contains("implemented for IEEEST only"), "{e}");
+    let bad = dyr.replacen(st2cut, "      2 'ST2CUT' 1          7 ", 1);
+    let e = import_with_dyr("st2cut7.dyr", &bad).expect_err("ST2CUT ICS1 = 7 refused");
+    assert!(e.contains("st2cut7.dyr:19: ST2CUT record for bus 2"), "{e}");
+    assert!(e.contains("st2cut ics_1 (value 1) = 7"), "{e}");
+    assert!(
+        e.contains("2 (bus frequency deviation)") && e.contains("6 (dV/dt"),
+        "{e}"
+    );
+    let st2cut = "      2 'ST2CUT' 1          1            0            0 ";
+    assert!(dyr.contains(st2cut));
+    let bad = dyr.replacen(
+        st2cut,
+        "      2 'ST2CUT' 1          1            0            7 ",
+        1,
+    );
+    let e = import_with_dyr("st2cut7.dyr", &bad).expect_err("ST2CUT ICS2 = 7 refused");
+    assert!(e.contains("st2cut ics_2 (value 3) = 7"), "{e}");
 }
 
 /// A hand edit of a case's components is checked at load: unknown model (the known ones

@@ -175,13 +175,15 @@ fn kundur_full_components_same_in_both_forms() {
 
 /// The sparse Jacobian of the unreduced form with control components against central
 /// differences of its residual, in every stage of a bus-fault run of the full IEEE 14 and
-/// of its variants with IEEEST's input codes 2 (the terminal-angle rows) and 6.
+/// of its variants with IEEEST's input codes 2 (the terminal-angle rows) and 6 and with
+/// ST2CUT's inputs on codes 2 and 6.
 #[test]
 fn unreduced_jacobian_with_components_matches_differences() {
     for file in [
         "ieee14/ieee14.toml",
         "ieee14/ieee14_ieeest_freq.toml",
         "ieee14/ieee14_ieeest_dvdt.toml",
+        "ieee14/ieee14_st2cut_freq_dvdt.toml",
     ] {
         let c = case(file);
         let mut spec = bus_fault_spec(&c, "4", &["2-4"], 1.0);
@@ -198,13 +200,14 @@ fn unreduced_jacobian_with_components_matches_differences() {
     }
 }
 
-/// IEEE 14 with machine 3's IEEEST on input code 2 (bus frequency) and 6 (dV/dt): the
-/// same trajectories in both forms.
+/// IEEE 14 with machine 3's IEEEST on input code 2 (bus frequency) and 6 (dV/dt), and with
+/// machine 2's ST2CUT on both (ICS1 = 2, ICS2 = 6): the same trajectories in both forms.
 #[test]
-fn ieee14_ieeest_codes_2_and_6_same_in_both_forms() {
+fn ieee14_input_codes_2_and_6_same_in_both_forms() {
     for file in [
         "ieee14/ieee14_ieeest_freq.toml",
         "ieee14/ieee14_ieeest_dvdt.toml",
+        "ieee14/ieee14_st2cut_freq_dvdt.toml",
     ] {
         let c = case(file);
         let spec = bus_fault_spec(&c, "4", &[], 3.0);

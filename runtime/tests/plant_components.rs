@@ -152,28 +152,36 @@ fn components_with_rest_equations_rest_and_match_finite_differences() {
     }
 }
 
-/// IEEEST's input codes 2 (bus frequency, ANDES's BusFreq filter of the terminal bus
-/// angle) and 6 (dV/dt through a washout) on machine 3 of the IEEE 14 variants: exact rest
-/// point, at rest for 10 s, Jacobian (the terminal-angle rows included) against finite
-/// differences.
+/// The input codes 2 (bus frequency, ANDES's BusFreq filter of the terminal bus angle) and
+/// 6 (dV/dt through a washout) of the IEEE 14 variants: machine 3's IEEEST on each, machine
+/// 2's ST2CUT on both (ICS1 = 2, ICS2 = 6, sharing the filters): exact rest point, at rest
+/// for 10 s, Jacobian (the terminal-angle rows included) against finite differences.
 #[test]
-fn ieeest_bus_frequency_and_dvdt_rest_and_match_finite_differences() {
-    for (file, ics) in [
-        ("ieee14_ieeest_freq.toml", 2.0),
-        ("ieee14_ieeest_dvdt.toml", 6.0),
+fn bus_frequency_and_dvdt_inputs_rest_and_match_finite_differences() {
+    for (file, machine, model, codes) in [
+        ("ieee14_ieeest_freq.toml", 2, "ieeest", &[("ics", 2.0)][..]),
+        ("ieee14_ieeest_dvdt.toml", 2, "ieeest", &[("ics", 6.0)][..]),
+        (
+            "ieee14_st2cut_freq_dvdt.toml",
+            1,
+            "st2cut",
+            &[("ics_1", 2.0), ("ics_2", 6.0)][..],
+        ),
     ] {
         let case = Case::load(case_dir().join(file)).unwrap();
-        let c = &MachineControls::of_case(&case)[2];
-        let st = c.stabilizer.as_ref().expect("machine 3's IEEEST");
-        assert_eq!(st.model.name, "ieeest");
-        let k = st
-            .model
-            .params
-            .iter()
-            .position(|p| p.name == "ics")
-            .unwrap();
-        assert_eq!(st.params[k], ics, "{file}");
-        let what = format!("IEEEST with ICS = {ics}");
+        let c = &MachineControls::of_case(&case)[machine];
+        let st = c.stabilizer.as_ref().expect("the variant's stabilizer");
+        assert_eq!(st.model.name, model);
+        for (name, ics) in codes {
+            let k = st
+                .model
+                .params
+                .iter()
+                .position(|p| p.name == *name)
+                .unwrap();
+            assert_eq!(st.params[k], *ics, "{file}: {name}");
+        }
+        let what = format!("{model} with {codes:?}");
         rest_for_10_s(&case, &what);
         let (prep, sp) = prepared(&case, 1.0);
         let controls = dyr_controls(&case, &vec![1.0; case.machines.len()]);

@@ -9,20 +9,13 @@ from .. import blocks
 from ..components import Component
 from ..symbols import SX
 
-# Input codes (PSS/E ICS) the project can feed, and why the others are refused: IEEEST
-# takes every code; ST2CUT not yet 2 and 6 (their filters are IEEEST's, below).
-MODES_IEEEST = (0, 1, 2, 3, 4, 5, 6)
-MODES_IEEEST_REASON = (
+# Input codes (PSS/E ICS) the project can feed: every one, in IEEEST's input and in both of
+# ST2CUT's.
+MODES = (0, 1, 2, 3, 4, 5, 6)
+MODES_REASON = (
     "allowed input codes: 0 (no input, as ANDES), 1 (speed deviation), 2 (bus frequency "
     "deviation), 3 (electrical power), 4 (mechanical power change, ANDES's accelerating "
     "power), 5 (terminal voltage), 6 (dV/dt of the terminal voltage)"
-)
-MODES = (0, 1, 3, 4, 5)
-MODES_REASON = (
-    "input codes 2 (bus frequency deviation) and 6 (dV/dt of the bus voltage) are "
-    "implemented for IEEEST only; allowed: 0 (no input, as ANDES), 1 (speed deviation), 3 "
-    "(electrical power), 4 (mechanical power change, ANDES's accelerating power), 5 "
-    "(terminal voltage)"
 )
 MODE_NOTES = [
     "Input codes (ANDES): 1 speed deviation omega - 1; 3 electrical power p_e (machine base; "
@@ -39,33 +32,110 @@ MODE_NOTES = [
     "WashoutOrLag; PSS/E, as OpenIPSL reads it, gives the gain 0), so the output no longer "
     "rests at zero (the exciter's v_ref absorbs it).",
 ]
-IEEEST_MODE_NOTES = [
-    "Code 2, bus frequency deviation, as ANDES's BusFreq device on the machine's bus (ANDES "
-    "adds one per IEEEST): the terminal bus angle theta_t through the lag 1/(1 + s T_f) "
-    "(state bf_l) and the washout s K/(1 + s T_w) with K = 1/(2 pi f_n) (state bf_w), "
-    "output (bf_l - bf_w)/(2 pi f_n T_w) = ANDES's f - 1; T_f = 0.02 s, T_w = 0.1 s, f_n = "
-    "60 Hz are ANDES's BusFreq defaults (not in the DYR record). ANDES filters theta - "
-    "theta_0 and rests both states at 0; here the states filter theta_t itself and rest at "
-    "theta_t: the same dynamics and output (the washout removes the constant theta_0), "
-    "without a constant state. theta_t is the machine's terminal voltage angle in the "
-    "network frame, delta + atan2(-v_d, v_q), equal to the load-flow bus angle at rest and "
-    "unwrapped with delta.",
-    "Code 6, dV/dt of the terminal voltage: ANDES's Derivative block is the backward "
-    "difference (V_now - V_prev)/h over its last step; here the derivative through the "
-    "washout s/(1 + s T_d), T_d = 0.1 ms (parameter t_d, not in the DYR record; state dv_x): "
-    "(V_t - dv_x)/T_d, the derivative of V_t filtered at 1/T_d = 10^4 rad/s, which both "
-    "approach as ANDES's step and T_d shrink. Where V_t jumps (a network switching) its "
-    "derivative holds the impulse dV delta(t): the washout passes it whole (area dV, width "
-    "T_d); ANDES's backward difference passes the fraction h_after/(2 h_before) of it "
-    "under its trapezoidal rule (the validation's ANDES runs apply the whole impulse to "
-    "IEEEST's first filter at each event: modelgen/bench/andes/reference_full.py, "
-    "resolve_with_impulses).",
-    "The filter states of codes 2 and 6 are in every IEEEST: their inputs are theta_t and V_t "
-    "where ICS is 2 or 6 and 0 otherwise (the states then stay at 0); the output of the "
-    "other codes is computed by the same expressions as without them, but the states count "
-    "in the integrator's error norm and in dfl eig (eigenvalues -1/T_f, -1/T_w, -1/T_d "
-    "per IEEEST).",
-]
+
+
+def filter_notes(model: str, first_filter: str) -> list[str]:
+    """Notes on the filters of codes 2 and 6 of stabilizer ``model`` (see
+    :func:`_freq_dvdt_filters`), whose first block after a code 6 input is
+    ``first_filter``."""
+    return [
+        "Code 2, bus frequency deviation, as ANDES's BusFreq device on the machine's bus "
+        f"(ANDES finds or adds one per bus for {model}): the terminal bus angle theta_t "
+        "through the lag 1/(1 + s T_f) (state bf_l) and the washout s K/(1 + s T_w) with K "
+        "= 1/(2 pi f_n) (state bf_w), output (bf_l - bf_w)/(2 pi f_n T_w) = ANDES's f - 1; "
+        "T_f = 0.02 s, T_w = 0.1 s, f_n = 60 Hz are ANDES's BusFreq defaults (not in the "
+        "DYR record). ANDES filters theta - theta_0 and rests both states at 0; here the "
+        "states filter theta_t itself and rest at theta_t: the same dynamics and output "
+        "(the washout removes the constant theta_0), without a constant state. theta_t is "
+        "the machine's terminal voltage angle in the network frame, delta + atan2(-v_d, "
+        "v_q), equal to the load-flow bus angle at rest and unwrapped with delta.",
+        "Code 6, dV/dt of the terminal voltage: ANDES's Derivative block is the backward "
+        "difference (V_now - V_prev)/h over its last step; here the derivative through the "
+        "washout s/(1 + s T_d), T_d = 0.1 ms (parameter t_d, not in the DYR record; state "
+        "dv_x): (V_t - dv_x)/T_d, the derivative of V_t filtered at 1/T_d = 10^4 rad/s, "
+        "which both approach as ANDES's step and T_d shrink. Where V_t jumps (a network "
+        "switching) its derivative holds the impulse dV delta(t): the washout passes it "
+        "whole (area dV, width T_d); ANDES's backward difference passes the fraction "
+        "h_after/(2 h_before) of it under its trapezoidal rule (the validation's ANDES "
+        f"runs apply the whole impulse to {model}'s {first_filter} at each event: "
+        "modelgen/bench/andes/reference_full.py, resolve_with_impulses).",
+        f"The filter states of codes 2 and 6 are in every {model}: their inputs are theta_t "
+        "and V_t where an input code is 2 or 6 and 0 otherwise (the states then stay at 0); "
+        "the output of the other codes is computed by the same expressions as without "
+        "them, but the states count in the integrator's error norm and in dfl eig "
+        f"(eigenvalues -1/T_f, -1/T_w, -1/T_d per {model}).",
+    ]
+
+
+def _freq_dvdt_filters(c: Component, modes: list[SX]) -> dict[int, SX]:
+    """The signals of input codes 2 (bus frequency deviation, ANDES BusFreq) and 6 (dV/dt
+    of the terminal voltage) of a stabilizer whose inputs have the codes ``modes``: one
+    bus frequency filter and one dV/dt washout, shared by the inputs (all read the
+    machine's own bus), with their parameters t_f, t_w, f_n, t_d (not in the DYR
+    record)."""
+    t_f = c.param(
+        "t_f",
+        "Code 2: bus frequency filter time constant T_f (s; not in the record, ANDES BusFreq "
+        "Tf).",
+        None,
+        "nonneg",
+        "s",
+        default=0.02,
+    )
+    t_w = c.param(
+        "t_w",
+        "Code 2: bus frequency washout time constant T_w (s; not in the record, ANDES "
+        "BusFreq Tw).",
+        None,
+        "positive",
+        "s",
+        default=0.1,
+    )
+    f_n = c.param(
+        "f_n",
+        "Code 2: nominal frequency f_n of the bus frequency (Hz; not in the record, ANDES "
+        "BusFreq fn).",
+        None,
+        "positive",
+        "Hz",
+        default=60.0,
+    )
+    t_d = c.param(
+        "t_d",
+        "Code 6: time constant T_d of the derivative washout s/(1 + s T_d) (s; not in the "
+        "record).",
+        None,
+        "positive",
+        "s",
+        default=1e-4,
+    )
+    v_t = c.signal("v_t")
+    theta_t = c.signal("theta_t")
+
+    def where_used(k: int, u: SX) -> SX:
+        """``u`` where an input has code ``k``, else 0."""
+        out = SX(0)
+        for m in reversed(modes):
+            out = ca.if_else(_is(m, k), u, out, True)
+        return out
+
+    # Code 2 (ANDES BusFreq): lag of the bus angle, then a washout with gain 1/(2 pi f_n).
+    bf_u = where_used(2, theta_t)
+    bf_l = blocks.lag(c, "bf_l", bf_u, 1.0, t_f, "Code 2: lagged terminal bus angle (rad).")
+    f_dev = blocks.rate_feedback(
+        c,
+        "bf_w",
+        bf_l,
+        1.0 / (2.0 * ca.pi * f_n),
+        t_w,
+        "Code 2: lagged input of the bus frequency washout (rad).",
+    )
+    # Code 6: dV_t/dt through the washout s/(1 + s T_d).
+    dv_u = where_used(6, v_t)
+    dv_dt = blocks.rate_feedback(
+        c, "dv_x", dv_u, 1.0, t_d, "Code 6: lagged terminal voltage of the dV/dt washout."
+    )
+    return {2: f_dev, 6: dv_dt}
 
 
 def _input(c: Component, mode: SX, extra: dict[int, SX] | None = None) -> SX:
@@ -109,8 +179,8 @@ def ieeest() -> Component:
         "power change, 5 terminal voltage, 6 dV/dt of the terminal voltage; 0 none).",
         1,
         "one_of",
-        allowed=MODES_IEEEST,
-        reason=MODES_IEEEST_REASON,
+        allowed=MODES,
+        reason=MODES_REASON,
     )
     c.param("ib", "Remote bus IB for the input signal (read, ignored: see the notes).", 2)
     a = [
@@ -147,63 +217,9 @@ def ieeest() -> Component:
     ls_min = c.param("ls_min", "Minimum stabilizer output LSMIN (p.u.).", 17)
     vcu = c.param("vcu", "Output cutoff above this terminal voltage VCU (p.u.; 0: none).", 18)
     vcl = c.param("vcl", "Output cutoff below this terminal voltage VCL (p.u.; 0: none).", 19)
-    t_f = c.param(
-        "t_f",
-        "Code 2: bus frequency filter time constant T_f (s; not in the record, ANDES BusFreq "
-        "Tf).",
-        None,
-        "nonneg",
-        "s",
-        default=0.02,
-    )
-    t_w = c.param(
-        "t_w",
-        "Code 2: bus frequency washout time constant T_w (s; not in the record, ANDES "
-        "BusFreq Tw).",
-        None,
-        "positive",
-        "s",
-        default=0.1,
-    )
-    f_n = c.param(
-        "f_n",
-        "Code 2: nominal frequency f_n of the bus frequency (Hz; not in the record, ANDES "
-        "BusFreq fn).",
-        None,
-        "positive",
-        "Hz",
-        default=60.0,
-    )
-    t_d = c.param(
-        "t_d",
-        "Code 6: time constant T_d of the derivative washout s/(1 + s T_d) (s; not in the "
-        "record).",
-        None,
-        "positive",
-        "s",
-        default=1e-4,
-    )
     v_t = c.signal("v_t")
-    theta_t = c.signal("theta_t")
-    # Code 2 (ANDES BusFreq): lag of the bus angle, then a washout with gain 1/(2 pi f_n).
-    bf_u = ca.if_else(_is(mode, 2), theta_t, 0.0, True)
-    bf_l = blocks.lag(c, "bf_l", bf_u, 1.0, t_f, "Code 2: lagged terminal bus angle (rad).")
-    f_dev = blocks.rate_feedback(
-        c,
-        "bf_w",
-        bf_l,
-        1.0 / (2.0 * ca.pi * f_n),
-        t_w,
-        "Code 2: lagged input of the bus frequency washout (rad).",
-    )
-    # Code 6: dV_t/dt through the washout s/(1 + s T_d).
-    dv_u = ca.if_else(_is(mode, 6), v_t, 0.0, True)
-    dv_dt = blocks.rate_feedback(
-        c, "dv_x", dv_u, 1.0, t_d, "Code 6: lagged terminal voltage of the dV/dt washout."
-    )
-    sig = blocks.define(
-        c, "sig", _input(c, mode, {2: f_dev, 6: dv_dt}), "Input signal of code ICS."
-    )
+    codes_2_6 = _freq_dvdt_filters(c, [mode])
+    sig = blocks.define(c, "sig", _input(c, mode, codes_2_6), "Input signal of code ICS.")
     f1 = blocks.lag_2nd_order(c, "f1", sig, 1.0, a[0], a[1], "Output of the filter A1, A2.")
     f2 = blocks.lead_lag_2nd_order(c, "f2", f1, a[2], a[3], a[4], a[5])
     ll1 = blocks.lead_lag(c, "ll1", f2, t[0], t[1], doc="State of lead-lag 1.")
@@ -235,7 +251,7 @@ def ieeest() -> Component:
     c.set_output(out)
     c.notes += (
         MODE_NOTES
-        + IEEEST_MODE_NOTES
+        + filter_notes("IEEEST", "first filter F1")
         + [
             "The washout is ANDES's T5 s/(1 + s T6) after the gain KS; T6 must be positive.",
             "As ANDES: A4 = 0 bypasses the second filter whatever A3, A5, A6 (PSS/E, as OpenIPSL "
@@ -266,8 +282,8 @@ def st2cut() -> Component:
     )
     mode1 = c.param(
         "ics_1",
-        "Input 1 signal code ICS1 (1 speed, 3 electrical power, 4 mechanical power change, 5 "
-        "terminal voltage; 0 none).",
+        "Input 1 signal code ICS1 (1 speed, 2 bus frequency, 3 electrical power, 4 mechanical "
+        "power change, 5 terminal voltage, 6 dV/dt of the terminal voltage; 0 none).",
         1,
         "one_of",
         allowed=MODES,
@@ -317,8 +333,9 @@ def st2cut() -> Component:
     )
     v_t = c.signal("v_t")
     v_t0 = c.rest_constant("v_t0", v_t, "Terminal voltage at rest v_t0 (constant through the run).")
-    sig1 = blocks.define(c, "sig_1", _input(c, mode1), "Input 1 signal of code ICS1.")
-    sig2 = blocks.define(c, "sig_2", _input(c, mode2), "Input 2 signal of code ICS2.")
+    codes_2_6 = _freq_dvdt_filters(c, [mode1, mode2])
+    sig1 = blocks.define(c, "sig_1", _input(c, mode1, codes_2_6), "Input 1 signal of code ICS1.")
+    sig2 = blocks.define(c, "sig_2", _input(c, mode2, codes_2_6), "Input 2 signal of code ICS2.")
     l1 = blocks.lag(c, "l_1", sig1, k1, t[0], "Input 1 transducer output.")
     l2 = blocks.lag(c, "l_2", sig2, k2, t[1], "Input 2 transducer output.")
     wo = blocks.washout_or_lag(c, "wo", l1 + l2, t[2], t[3], "Lagged input of the washout.")
@@ -349,15 +366,26 @@ def st2cut() -> Component:
         hi_doc="v_t0 + vcu (0: 999)",
     )
     c.set_output(out)
-    c.notes += MODE_NOTES + [
-        "The washout is ANDES's T3 s/(1 + s T4) on the sum of the transducer outputs; T4 must "
-        "be positive.",
-        "Output cutoff as ANDES: v_s = 0 where V_t >= v_t0 + VCU or V_t <= v_t0 + VCL, "
-        "relative to the rest terminal voltage v_t0 (ANDES's VOU = VCU + v0, VOL = VCL + v0; "
-        "a zero VCU or VCL is replaced by +999 or -999 first). PSS/E's VCU, VCL are absolute "
-        "voltages. v_t0 is a state held constant (dv_t0/dt = 0) that the rest solve sets to "
-        "V_t (its rest equation 0 = V_t - v_t0).",
-    ]
+    c.notes += (
+        MODE_NOTES
+        + filter_notes("ST2CUT", "transducer lag K1/(1 + s T1) or K2/(1 + s T2)")
+        + [
+            "Inputs of codes 2 and 6 share the one bus frequency filter and the one dV/dt "
+            "washout (ANDES: one BusFreq per bus, and a Derivative per input of the same bus "
+            "voltage where no remote bus is given); a code 6 input through a transducer with "
+            "a zero time constant passes the washout's narrow pulse of a voltage jump on to "
+            "the washout T3 s/(1 + s T4).",
+        ]
+        + [
+            "The washout is ANDES's T3 s/(1 + s T4) on the sum of the transducer outputs; T4 must "
+            "be positive.",
+            "Output cutoff as ANDES: v_s = 0 where V_t >= v_t0 + VCU or V_t <= v_t0 + VCL, "
+            "relative to the rest terminal voltage v_t0 (ANDES's VOU = VCU + v0, VOL = VCL + v0; "
+            "a zero VCU or VCL is replaced by +999 or -999 first). PSS/E's VCU, VCL are absolute "
+            "voltages. v_t0 is a state held constant (dv_t0/dt = 0) that the rest solve sets to "
+            "V_t (its rest equation 0 = V_t - v_t0).",
+        ]
+    )
     return c
 
 
@@ -382,7 +410,7 @@ def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
                 "t_f": (0.01, 0.05),
                 "t_w": (0.05, 0.2),
                 "f_n": (50.0, 60.0),
-                "t_d": (1e-4, 1e-2),
+                "t_d": (1e-5, 1e-2),
                 "vcu": (0.0, 1.3),
                 "vcl": (0.0, 0.9),
             },
@@ -391,8 +419,13 @@ def declarations() -> list[tuple[Component, dict[str, tuple[float, float]]]]:
             st2cut(),
             {
                 **common,
-                "ics_1": (-0.4, 5.4),
-                "ics_2": (-0.4, 5.4),
+                "ics_1": (-0.4, 6.4),
+                "ics_2": (-0.4, 6.4),
+                "theta_t": (-1.0, 1.0),
+                "t_f": (0.01, 0.05),
+                "t_w": (0.05, 0.2),
+                "f_n": (50.0, 60.0),
+                "t_d": (1e-5, 1e-2),
                 "k_1": (0.0, 10.0),
                 "k_2": (0.0, 10.0),
                 "vcu": (0.0, 0.3),
