@@ -292,8 +292,60 @@ def test_checks_refuse_unsupported_modes() -> None:
     assert q.allowed == (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
     for n in ("ics_1", "ics_2"):
         q = next(q for q in stabilizers.st2cut().params if q.name == n)
-        assert q.allowed == (0.0, 1.0, 3.0, 4.0, 5.0)
-        assert "2" in q.reason and "6" in q.reason
+        assert q.allowed == (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+        assert "2 (bus frequency deviation)" in q.reason and "6 (dV/dt" in q.reason
+
+
+@pytest.mark.parametrize(
+    "ics_1, ics_2", [(2.0, 6.0), (6.0, 2.0), (2.0, 2.0), (6.0, 6.0), (1.0, 0.0), (2.0, 5.0)]
+)
+def test_st2cut_inputs_share_one_bus_frequency_filter_and_one_dvdt_washout(
+    ics_1: float, ics_2: float
+) -> None:
+    """ST2CUT has IEEEST's filters of codes 2 and 6 once: each input of code 2 reads the
+    one BusFreq output (bf_l - bf_w)/(2 pi f_n T_w), each of code 6 the one washout
+    (V_t - dv_x)/T_d; the filters take theta_t and V_t where either input uses them, rest
+    there, and their parameters are IEEEST's."""
+    c = stabilizers.st2cut()
+    assert [n for n in ("bf_l", "bf_w", "dv_x") if c.var(n).kind == "x"] == ["bf_l", "bf_w", "dv_x"]
+    ie = {
+        q.name: q.default
+        for q in stabilizers.ieeest().params
+        if q.name in ("t_f", "t_w", "f_n", "t_d")
+    }
+    assert {q.name: q.default for q in c.params if q.name in ie} == ie
+    p = record(c, IEEE14["st2cut_2"])
+    p.update({"ics_1": ics_1, "ics_2": ics_2, "k_2": 0.5, "t_2": 0.2})
+    sol = rest(c, p)
+    codes = (ics_1, ics_2)
+    assert sol["bf_l"] == sol["bf_w"] == (THETA_0 if 2.0 in codes else 0.0)
+    assert sol["dv_x"] == (1.02 if 6.0 in codes else 0.0)
+    assert abs(output(c, sol)) < 1e-12
+    # Away from rest: the input signals as functions of the filter states and signals.
+    fixed = [q.sx for q in c.params] + [
+        c.signals[n] for n in c.signal_names() if n not in ("theta_t", "v_t")
+    ]
+    vals = [p[q.name] for q in c.params] + [
+        REST[n] for n in c.signal_names() if n not in ("theta_t", "v_t")
+    ]
+    ins = [c.var(n).sx for n in ("bf_l", "bf_w", "dv_x")] + [c.signals["theta_t"], c.signals["v_t"]]
+    x = (0.31, 0.27, 1.01, 0.35, 1.02)
+    f_dev = (0.31 - 0.27) / (2 * np.pi * 60.0 * 0.1)
+    dv_dt = (1.02 - 1.01) / 1e-4
+    for name, code in (("sig_1", ics_1), ("sig_2", ics_2)):
+        v = c.var(name)
+        assert v.eq is not None
+        expr = ca.substitute(v.eq + v.sx, ca.vertcat(*fixed), ca.DM(vals))
+        got = float(ca.Function("s", ins, [expr])(*x))
+        want = {2.0: f_dev, 6.0: dv_dt, 1.0: 0.0, 0.0: 0.0, 5.0: 1.02}[code]
+        assert abs(got - want) < 1e-9 * max(1.0, abs(want)), (name, code, got, want)
+    # The filters' inputs: theta_t and V_t where an input uses them, 0 otherwise.
+    for name, sig, code in (("bf_l", "theta_t", 2.0), ("dv_x", "v_t", 6.0)):
+        v = c.var(name)
+        assert v.eq is not None
+        expr = ca.substitute(v.eq + v.sx, ca.vertcat(*fixed), ca.DM(vals))
+        got = float(ca.Function("u", ins, [expr])(*x))
+        assert got == (x[3] if sig == "theta_t" else x[4]) * (code in codes) + 0.0, name
 
 
 def test_rest_equations_fix_states_their_equations_leave_free() -> None:
