@@ -40,7 +40,7 @@ def filter_notes(model: str, first_filter: str) -> list[str]:
     ``first_filter``."""
     return [
         "Code 2, bus frequency deviation, as ANDES's BusFreq device on the machine's bus "
-        f"(ANDES finds or adds one per bus for {model}): the terminal bus angle theta_t "
+        f"(ANDES adds one per {model}): the terminal bus angle theta_t "
         "through the lag 1/(1 + s T_f) (state bf_l) and the washout s K/(1 + s T_w) with K "
         "= 1/(2 pi f_n) (state bf_w), output (bf_l - bf_w)/(2 pi f_n T_w) = ANDES's f - 1; "
         "T_f = 0.02 s, T_w = 0.1 s, f_n = 60 Hz are ANDES's BusFreq defaults (not in the "
@@ -371,7 +371,7 @@ def st2cut() -> Component:
         + filter_notes("ST2CUT", "transducer lag K1/(1 + s T1) or K2/(1 + s T2)")
         + [
             "Inputs of codes 2 and 6 share the one bus frequency filter and the one dV/dt "
-            "washout (ANDES: one BusFreq per bus, and a Derivative per input of the same bus "
+            "washout (ANDES: one BusFreq per ST2CUT, which both inputs read, and a Derivative per input of the same bus "
             "voltage where no remote bus is given); a code 6 input through a transducer with "
             "a zero time constant passes the washout's narrow pulse of a voltage jump on to "
             "the washout T3 s/(1 + s T4).",
