@@ -18,8 +18,9 @@
 //!
 //! The variants of IEEE 14 in `runtime/cases/reference/andes/variants/` (one option the
 //! stock DYR does not use each: ESST4B with KIR = KIM = 0, ST2CUT's VCU/VCL, IEEEST's
-//! input codes 2 and 6) are replayed with the same bounds; the IEEEST variants'
-//! references carry the stabilizer outputs, bounded as `E_fd`.
+//! input codes 2 and 6, ST2CUT's inputs on codes 2 and 6) are replayed with the same
+//! bounds; the references of the variants with codes 2 and 6 carry the stabilizer
+//! outputs, bounded as `E_fd`.
 // `!(a <= b)` is deliberate: it also fails on NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -35,7 +36,7 @@ const ANGLE_TOL_DEG: f64 = 0.05;
 const SPEED_TOL_PU: f64 = 1e-5;
 const POWER_TOL_PU: f64 = 1e-3;
 const EFD_TOL_PU: f64 = 1e-3;
-/// The stabilizer outputs, where the reference has them (the IEEEST variants).
+/// The stabilizer outputs, where the reference has them (the variants with codes 2 and 6).
 const VS_TOL_PU: f64 = 1e-3;
 const FREQ_TOL_REL: f64 = 5e-3;
 const DAMPING_TOL: f64 = 5e-3;
@@ -72,6 +73,7 @@ fn case_file(system: &str) -> PathBuf {
         "ieee14_st2cut_vc" => cases().join("ieee14/ieee14_st2cut_vc.toml"),
         "ieee14_ieeest_freq" => cases().join("ieee14/ieee14_ieeest_freq.toml"),
         "ieee14_ieeest_dvdt" => cases().join("ieee14/ieee14_ieeest_dvdt.toml"),
+        "ieee14_st2cut_freq_dvdt" => cases().join("ieee14/ieee14_st2cut_freq_dvdt.toml"),
         s => panic!("no shipped case for {s}"),
     }
 }
@@ -391,6 +393,14 @@ fn ieee14_ieeest_bus_frequency_matches_andes_through_a_bus_fault() {
 #[test]
 fn ieee14_ieeest_dvdt_matches_andes_through_a_bus_fault() {
     validate_variant("ieee14_ieeest_dvdt");
+}
+
+/// ST2CUT with ICS1 = 2 (bus frequency deviation) and ICS2 = 6 (dV/dt of the terminal
+/// voltage, transducer K2 = 0.1, T2 = 0.05 s) on machine 2; the stabilizer outputs
+/// compared as well.
+#[test]
+fn ieee14_st2cut_bus_frequency_and_dvdt_match_andes_through_a_bus_fault() {
+    validate_variant("ieee14_st2cut_freq_dvdt");
 }
 
 #[test]

@@ -101,7 +101,13 @@ STEPS_S = {"ieee14": (1.25e-3, 5e-3), "kundur": (2.5e-4, 1e-3)}
 # too: at its steps alone its two runs differed by 6.5e-3 p.u. in E_fd at t = 1.1 s.
 FINE_FACTOR = {"ieee14": 32, "kundur": 8}
 # The variants of IEEE 14 (--variants) run at its steps.
-for _v in ("ieee14_esst4b", "ieee14_st2cut_vc", "ieee14_ieeest_freq", "ieee14_ieeest_dvdt"):
+for _v in (
+    "ieee14_esst4b",
+    "ieee14_st2cut_vc",
+    "ieee14_ieeest_freq",
+    "ieee14_ieeest_dvdt",
+    "ieee14_st2cut_freq_dvdt",
+):
     STEPS_S[_v] = STEPS_S["ieee14"]
     FINE_FACTOR[_v] = FINE_FACTOR["ieee14"]
 T_END_S = 10.0
@@ -152,10 +158,17 @@ VARIANT_SYSTEMS = {
     "ieee14_ieeest_freq": ("ieee14/ieee14.raw", "ieee14/ieee14_ieeest_freq.dyr"),
     # machine 3's IEEEST with ICS = 6 (dV/dt of the bus voltage, ANDES' Derivative)
     "ieee14_ieeest_dvdt": ("ieee14/ieee14.raw", "ieee14/ieee14_ieeest_dvdt.dyr"),
+    # machine 2's ST2CUT with ICS1 = 2 (bus frequency deviation) and ICS2 = 6 (dV/dt of
+    # the bus voltage), K2 = 3e-4, T2 = 1
+    "ieee14_st2cut_freq_dvdt": ("ieee14/ieee14.raw", "ieee14/ieee14_st2cut_freq_dvdt.dyr"),
 }
 # Systems whose CSV files also carry the stabilizer output of each machine (the "vs"
 # quantity below).
-STABILIZER_OUTPUT_SYSTEMS = ("ieee14_ieeest_freq", "ieee14_ieeest_dvdt")
+STABILIZER_OUTPUT_SYSTEMS = (
+    "ieee14_ieeest_freq",
+    "ieee14_ieeest_dvdt",
+    "ieee14_st2cut_freq_dvdt",
+)
 MAIN_SYSTEMS = tuple(SYSTEMS)
 SYSTEMS.update(VARIANT_SYSTEMS)
 
@@ -296,6 +309,16 @@ VARIANT_SCENARIOS = (
         open_branch=None,
         description="as ieee14_bus4_cleared, machine 3's IEEEST with ICS = 6 (dV/dt of the "
         "bus voltage)",
+    ),
+    Scenario(
+        name="ieee14_st2cut_freq_dvdt_bus4_cleared",
+        system="ieee14_st2cut_freq_dvdt",
+        fault_bus=4,
+        t_fault=1.0,
+        t_clear=1.1,
+        open_branch=None,
+        description="as ieee14_bus4_cleared, machine 2's ST2CUT with ICS1 = 2 (bus frequency "
+        "deviation) and ICS2 = 6 (dV/dt of the bus voltage), K2 = 3e-4, T2 = 1",
     ),
 )
 
@@ -834,72 +857,104 @@ def stabilizer_outputs(ss: Any, order: list[int], y: np.ndarray) -> np.ndarray:
     return out
 
 
-def derivative_inputs(ss: Any) -> list[tuple[Any, Any, np.ndarray]]:
-    """Each IEEEST with ICS = 6: (model, device position, its Derivative's last input,
-    i.e. the bus voltage at the end of the last step), for :func:`resolve_with_impulses`."""
+# The stabilizers' dV/dt inputs (ICS = 6): (model, its mode parameter, its ANDES
+# Derivative, the first filter of that input). IEEEST has one input; ST2CUT two, each with
+# its own Derivative of the same bus voltage (no remote bus here) and transducer lag.
+DERIVATIVE_INPUTS = (
+    ("IEEEST", "MODE", "dv", "F1"),
+    ("ST2CUT", "MODE", "dv", "L1"),
+    ("ST2CUT", "MODE2", "dv2", "L2"),
+)
+
+
+def derivative_inputs(ss: Any) -> list[tuple[Any, str, str, int, float]]:
+    """Each stabilizer input with ICS = 6: (model, its Derivative's name, its first filter's
+    name, device position, the Derivative's last input, i.e. the bus voltage at the end of
+    the last step), for :func:`resolve_with_impulses`."""
     out = []
-    m = getattr(ss, "IEEEST", None)
-    if m is None or m.n == 0:
-        return out
-    for i in range(m.n):
-        if float(m.MODE.v[i]) == 6.0:
-            out.append((m, i, float(m.dv._v_mem[i, -1])))
+    for name, mode, dv, first in DERIVATIVE_INPUTS:
+        m = getattr(ss, name, None)
+        if m is None or m.n == 0:
+            continue
+        for i in range(m.n):
+            if float(getattr(m, mode).v[i]) == 6.0:
+                out.append((m, dv, first, i, float(getattr(m, dv)._v_mem[i, -1])))
     return out
 
 
+def apply_impulse(ss: Any, m: Any, first: str, i: int, du: float) -> None:
+    """The impulse du delta(t) into the first filter of a dV/dt input: IEEEST's F1 (ANDES
+    Lag2ndOrd, T2 x' = u - y - T1 x, y' = x; T1 = A1, T2 = A2) jumps by du / A2 in its x
+    (A2 > 0) or by du / A1 in its output y (A2 = 0); ST2CUT's transducer L1 or L2 (ANDES
+    Lag, T y' = K u - y) by K du / T in its output y (T > 0)."""
+    if first == "F1":
+        a1, a2 = float(m.A1.v[i]), float(m.A2.v[i])
+        check(a1 > 0 or a2 > 0, "IEEEST ICS = 6 with A1 = A2 = 0: F1 must filter")
+        if a2 > 0:
+            ss.dae.x[m.F1_x.a[i]] += du / a2
+        else:
+            ss.dae.x[m.F1_y.a[i]] += du / a1
+        return
+    n = first[1]
+    k, t = float(getattr(m, f"K{n}").v[i]), float(getattr(m, f"T{n}").v[i])
+    check(t > 0, f"ST2CUT ICS = 6 with a zero transducer time constant ({first})")
+    ss.dae.x[getattr(m, f"{first}_y").a[i]] += k * du / t
+
+
 def resolve_with_impulses(ss: Any) -> tuple[int, float]:
-    """resolve_dae after an event, with IEEEST's dV/dt (ICS = 6) across the event as its
-    continuous-time derivative: the jump du of the bus voltage is the impulse du delta(t),
-    which IEEEST's first filter F1 (ANDES Lag2ndOrd, T2 x' = u - y - T1 x, y' = x; T1 =
-    A1, T2 = A2) turns into the jump du / A2 of its x (A2 > 0), or du / A1 of its output
-    y (A2 = 0); then the Derivative restarts from the post-event voltage (memory = the
-    value, output 0, as ANDES starts it at t = 0), and the run goes on with ANDES's
-    backward difference. ANDES itself would take the difference across the jump at the
-    re-solved post-event point, du / h_before, which its trapezoidal rule weighs by
-    h_after / 2: the fraction h_after / (2 h_before) of the impulse (1/64 at the fault
-    here, where the step becomes 32 times finer, 1/2 at the clearing); a difference over
-    the post-event step instead is a spike of du / h that the re-solution cannot bring
-    below REINIT_TOL at the finer step (3.6e-12 at the fault). The jump is applied until the
-    voltage no longer moves (it does not reach the voltage algebraically here: one
-    round). Without an IEEEST of ICS = 6 this is resolve_dae."""
+    """resolve_dae after an event, with a stabilizer's dV/dt (ICS = 6) across the event as
+    its continuous-time derivative: the jump du of the bus voltage is the impulse du
+    delta(t), which the input's first filter turns into a jump (:func:`apply_impulse`:
+    IEEEST's F1, ST2CUT's transducer lag); then the Derivative restarts from the
+    post-event voltage (memory = the value, output 0, as ANDES starts it at t = 0), and the
+    run goes on with ANDES's backward difference. ANDES itself would take the difference
+    across the jump at the re-solved post-event point, du / h_before, which its
+    trapezoidal rule weighs by h_after / 2: the fraction h_after / (2 h_before) of the
+    impulse (1/64 at the fault here, where the step becomes 32 times finer, 1/2 at the
+    clearing); a difference over the post-event step instead is a spike of du / h that
+    the re-solution cannot bring below REINIT_TOL at the finer step (3.6e-12 at the
+    fault). The jump is applied until the voltage no longer moves (it does not reach the
+    voltage algebraically here: one round). Without a stabilizer input of ICS = 6 this is
+    resolve_dae."""
     devices = derivative_inputs(ss)
     if not devices:
         return resolve_dae(ss)
-    m = devices[0][0]
-    stock = m.dv.check_var
+    derivs = {(id(m), dv): getattr(m, dv) for m, dv, _, _, _ in devices}
+    stock = {key: d.check_var for key, d in derivs.items()}
 
-    def restarted(dae_t: float, *args: Any, **kwargs: Any) -> None:
-        m.dv.t[:] = dae_t
-        m.dv._v_mem[:] = m.dv.u.v[:, None]
-        m.dv.v[:] = 0.0
+    def restarter(d: Any) -> Any:
+        def restarted(dae_t: float, *args: Any, **kwargs: Any) -> None:
+            d.t[:] = dae_t
+            d._v_mem[:] = d.u.v[:, None]
+            d.v[:] = 0.0
 
-    m.dv.check_var = restarted
+        return restarted
+
+    for d in derivs.values():
+        d.check_var = restarter(d)
     try:
-        applied = {i: u for _, i, u in devices}
+        applied = {(id(m), dv, i): u for m, dv, _, i, u in devices}
         iterations, r_max = 0, 0.0
         for _ in range(10):
             it, r_max = resolve_dae(ss)
             iterations += it
             moved = False
-            for _, i, _ in devices:
-                du = float(m.dv.u.v[i]) - applied[i]
+            for m, dv, first, i, _ in devices:
+                key = (id(m), dv, i)
+                du = float(getattr(m, dv).u.v[i]) - applied[key]
                 if du == 0.0:
                     continue
                 moved = True
-                applied[i] += du
-                a1, a2 = float(m.A1.v[i]), float(m.A2.v[i])
-                check(a1 > 0 or a2 > 0, "IEEEST ICS = 6 with A1 = A2 = 0: F1 must filter")
-                if a2 > 0:
-                    ss.dae.x[m.F1_x.a[i]] += du / a2
-                else:
-                    ss.dae.x[m.F1_y.a[i]] += du / a1
+                applied[key] += du
+                apply_impulse(ss, m, first, i, du)
             if not moved:
                 break
             ss.vars_to_models()
         else:
-            check(False, f"IEEEST dV/dt impulse at t={ss.dae.t}: the voltage keeps moving")
+            check(False, f"dV/dt impulse at t={ss.dae.t}: the voltage keeps moving")
     finally:
-        m.dv.check_var = stock
+        for key, d in derivs.items():
+            d.check_var = stock[key]
     return iterations, r_max
 
 
