@@ -62,7 +62,7 @@ pub struct ComponentParam {
     pub doc: String,
     /// 1-based position in the DYR record after `bus 'MODEL' id`.
     pub dyr: Option<usize>,
-    /// `positive`, `nonneg`, `nonzero` or `any`.
+    /// `positive`, `nonneg`, `nonzero`, `any`, `one_of` or `remote_bus`.
     pub check: String,
     pub unit: String,
     pub default: Option<f64>,

@@ -44,6 +44,10 @@ pub enum ParamCheck {
     Nonzero,
     /// One of these values (a mode switch); the text says why the others are refused.
     OneOf(&'static [f64], &'static str),
+    /// A bus number (a whole number `>= 0`; 0: the machine's own bus) that the model reads
+    /// and does not use: it takes the machine's own signals, and an import warns about a
+    /// record naming another bus.
+    RemoteBus,
 }
 
 impl ParamCheck {
@@ -56,6 +60,7 @@ impl ParamCheck {
                 ParamCheck::Nonneg => v >= 0.0,
                 ParamCheck::Nonzero => v != 0.0,
                 ParamCheck::OneOf(allowed, _) => allowed.contains(&v),
+                ParamCheck::RemoteBus => v >= 0.0 && v.fract() == 0.0,
             }
     }
     /// What is required, for messages.
@@ -68,6 +73,9 @@ impl ParamCheck {
             ParamCheck::OneOf(allowed, reason) => {
                 let list: Vec<String> = allowed.iter().map(|a| format!("{a}")).collect();
                 format!("must be one of {} ({reason})", list.join(", "))
+            }
+            ParamCheck::RemoteBus => {
+                "must be a bus number (a whole number >= 0; 0: the machine's own bus)".into()
             }
         }
     }

@@ -106,7 +106,9 @@ SETPOINTS: dict[str, str | None] = {"exciter": "v_ref", "governor": "p_ref", "st
 # such as a stabilizer's input code; ``Param.reason`` says why the other values are
 # refused). The descriptor carries ``allowed`` and ``reason`` only for ``one_of``, so the
 # JSON of the other checks is unchanged.
-Check = Literal["positive", "nonneg", "any", "nonzero", "one_of"]
+# remote_bus: a bus number the model reads and does not use (it takes the machine's own
+# signals); the import warns about a record that names another bus.
+Check = Literal["positive", "nonneg", "any", "nonzero", "one_of", "remote_bus"]
 LimitKind = Literal["clip", "anti_windup", "anti_windup_moving", "rate", "cutoff"]
 
 

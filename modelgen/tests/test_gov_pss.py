@@ -64,6 +64,7 @@ def check_params(c: Component, p: dict[str, float]) -> None:
             "nonneg": v >= 0,
             "nonzero": v != 0,
             "one_of": v in q.allowed,
+            "remote_bus": v >= 0 and v == int(v),
         }[q.check]
         assert ok, f"{c.kind}: {q.name} = {v} fails {q.check}"
 

@@ -743,6 +743,67 @@ fn input_codes_2_and_6_import_and_others_are_refused() {
     assert!(e.contains("st2cut ics_2 (value 3) = 7"), "{e}");
 }
 
+/// A stabilizer's remote bus (IEEEST's IB, ST2CUT's IB1, IB2) is read and not modelled:
+/// a record naming another bus imports with a warning naming the file, line, record and
+/// field; 0 or the machine's own bus is silent; a value that is not a bus number is an
+/// error.
+#[test]
+fn a_stabilizer_remote_bus_is_warned_about() {
+    let dyr = std::fs::read_to_string(cases_dir().join("ieee14/ieee14.dyr")).unwrap();
+    let ieeest = "      3 'IEEEST' 1          3            0 ";
+    assert!(dyr.contains(ieeest));
+    let with_ib = |ib: &str| {
+        dyr.replacen(
+            ieeest,
+            &format!("      3 'IEEEST' 1          3 {ib:>12} "),
+            1,
+        )
+    };
+    let remote =
+        "IEEEST record for bus 3 id '1' (machine G3): ieeest ib = 5: a remote bus is not modelled";
+    let imp = import_with_dyr("ib5.dyr", &with_ib("5")).unwrap();
+    let w: Vec<&String> = imp
+        .warnings
+        .iter()
+        .filter(|w| w.contains("remote bus"))
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", imp.warnings);
+    assert!(
+        w[0].contains("ib5.dyr:35: ") && w[0].contains(remote),
+        "{}",
+        w[0]
+    );
+    for (file, ib) in [("ib0.dyr", "0"), ("ib3.dyr", "3")] {
+        let imp = import_with_dyr(file, &with_ib(ib)).unwrap();
+        assert!(
+            !imp.warnings.iter().any(|w| w.contains("remote bus")),
+            "IB = {ib}: {:?}",
+            imp.warnings
+        );
+    }
+    let e = import_with_dyr("ib25.dyr", &with_ib("2.5")).expect_err("IB = 2.5 refused");
+    assert!(e.contains("ib25.dyr:35: IEEEST record for bus 3"), "{e}");
+    assert!(
+        e.contains("ieeest ib (value 2) = 2.5") && e.contains("must be a bus number"),
+        "{e}"
+    );
+    let st2cut = "      2 'ST2CUT' 1          1            0            0 ";
+    assert!(dyr.contains(st2cut));
+    let bad = dyr.replacen(
+        st2cut,
+        "      2 'ST2CUT' 1          1            0            0            9 ",
+        1,
+    );
+    let imp = import_with_dyr("st2cut_ib9.dyr", &bad).unwrap();
+    assert!(
+        imp.warnings
+            .iter()
+            .any(|w| w.contains("st2cut_ib9.dyr:19: ") && w.contains("st2cut ib_2 = 9")),
+        "{:?}",
+        imp.warnings
+    );
+}
+
 /// A hand edit of a case's components is checked at load: unknown model (the known ones
 /// listed), wrong role, unknown and missing parameters, a failed check, a stabilizer
 /// without an exciter, each naming the machine and field with its line.

@@ -91,6 +91,7 @@ fn check_lit(p: &ComponentParam) -> Result<TokenStream> {
         "positive" => quote! { dfl_model_api::ParamCheck::Positive },
         "nonneg" => quote! { dfl_model_api::ParamCheck::Nonneg },
         "nonzero" => quote! { dfl_model_api::ParamCheck::Nonzero },
+        "remote_bus" => quote! { dfl_model_api::ParamCheck::RemoteBus },
         "one_of" => {
             let allowed = p.allowed.as_deref().unwrap_or_default();
             ensure!(
@@ -102,7 +103,9 @@ fn check_lit(p: &ComponentParam) -> Result<TokenStream> {
             let reason = p.reason.as_deref().unwrap_or_default();
             quote! { dfl_model_api::ParamCheck::OneOf(&[#(#vals),*], #reason) }
         }
-        _ => bail!("parameter check `{c}` is not any, positive, nonneg, nonzero or one_of"),
+        _ => bail!(
+            "parameter check `{c}` is not any, positive, nonneg, nonzero, one_of or remote_bus"
+        ),
     })
 }
 

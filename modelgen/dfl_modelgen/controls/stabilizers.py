@@ -24,8 +24,9 @@ MODE_NOTES = [
     "removed by the washout (exact while the washout is one) and, unlike ANDES, whose tm - "
     "tm0 is on the system base, the signal is on the machine base; 5 terminal voltage; 0 no "
     "input (ANDES).",
-    "The remote bus IB is read and ignored: every signal is the machine's own (ANDES reads a "
-    "remote bus's voltage for code 5 and for the voltage cutoff when IB != 0).",
+    "The remote bus IB is read and not modelled: every signal is the machine's own (ANDES "
+    "reads a remote bus's voltage for code 5 and for the voltage cutoff when IB != 0); the "
+    "import warns about a record whose IB names another bus (check remote_bus).",
     "Zero time constants as ANDES: a lead-lag with a zero lag time constant is the gain 1 "
     "(zero_out), a second-order block with a zero s^2 denominator coefficient is bypassed; "
     "a washout with a zero numerator time constant becomes the lag 1/(1 + s T) (ANDES "
@@ -182,7 +183,12 @@ def ieeest() -> Component:
         allowed=MODES,
         reason=MODES_REASON,
     )
-    c.param("ib", "Remote bus IB for the input signal (read, ignored: see the notes).", 2)
+    c.param(
+        "ib",
+        "Remote bus IB for the input signal (read, not modelled: see the notes).",
+        2,
+        "remote_bus",
+    )
     a = [
         c.param(
             f"a_{i}",
@@ -289,7 +295,9 @@ def st2cut() -> Component:
         allowed=MODES,
         reason=MODES_REASON,
     )
-    c.param("ib_1", "Remote bus IB1 for input 1 (read, ignored: see the notes).", 2)
+    c.param(
+        "ib_1", "Remote bus IB1 for input 1 (read, not modelled: see the notes).", 2, "remote_bus"
+    )
     mode2 = c.param(
         "ics_2",
         "Input 2 signal code ICS2 (as ICS1; 0 none).",
@@ -298,7 +306,9 @@ def st2cut() -> Component:
         allowed=MODES,
         reason=MODES_REASON,
     )
-    c.param("ib_2", "Remote bus IB2 for input 2 (read, ignored: see the notes).", 4)
+    c.param(
+        "ib_2", "Remote bus IB2 for input 2 (read, not modelled: see the notes).", 4, "remote_bus"
+    )
     k1 = c.param("k_1", "Input 1 transducer gain K1 (p.u.).", 5)
     k2 = c.param("k_2", "Input 2 transducer gain K2 (p.u.).", 6)
     docs = [

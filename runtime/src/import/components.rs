@@ -132,6 +132,19 @@ pub(super) fn attach(
             ));
         }
         set_at[i][slot] = Some(r.line);
+        // A remote bus the model does not read (it takes the machine's own signals).
+        for (p, (name, v)) in model.params.iter().zip(&params) {
+            if p.check == dfl_model_api::ParamCheck::RemoteBus && *v != 0.0 && *v != r.bus as f64 {
+                warnings.push(format!(
+                    "{} (machine {}): {} {name} = {v}: a remote bus is not modelled; the {role} \
+                     reads machine {}'s own signals",
+                    at(&dyr.file, r),
+                    m.name,
+                    model.name,
+                    m.name
+                ));
+            }
+        }
         let entry = Some(ComponentEntry {
             model: model.name.to_string(),
             params,
