@@ -66,7 +66,7 @@ fn every_shipped_file_parses() {
             _ => {}
         }
     }
-    assert_eq!(seen, 18, "files read in {}", cases_dir().display());
+    assert_eq!(seen, 21, "files read in {}", cases_dir().display());
 }
 
 #[test]
