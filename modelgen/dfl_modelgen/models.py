@@ -124,6 +124,19 @@ def terminal_angle(delta: SX, v_d: SX, v_q: SX) -> SX:
     return delta + ca.if_else(v_d * v_d + v_q * v_q > V_T_FLOOR_SQ, ca.atan2(-v_d, v_q), 0.0, True)
 
 
+def terminal_angle_eq(delta: SX) -> Eq:
+    """The derived equation of the output ``theta_t`` (:func:`terminal_angle` of the
+    outputs ``v_d``, ``v_q``), the same in every machine model that has them."""
+    return Eq(
+        "",
+        "theta_t",
+        r"\theta_{t}",
+        "theta_t",
+        terminal_angle(delta, sym("v_d"), sym("v_q")),
+        "Terminal voltage angle (network frame; the load-flow bus angle at rest).",
+    )
+
+
 def terminal_magnitude(v_d: SX, v_q: SX) -> SX:
     """|V_t| = sqrt(V_d^2 + V_q^2 + V_T_FLOOR_SQ): exact to rounding, differentiable at 0."""
     return ca.sqrt(v_d**2 + v_q**2 + V_T_FLOOR_SQ)
@@ -281,14 +294,7 @@ def flux_decay(suffix: str = "") -> Machine:
         Eq("", "v_d", "V_{d}", "v_d", v_d),
         Eq("", "v_q", "V_{q}", "v_q", v_q),
         Eq("", "v_t", "V_{t}", "v_t", v_t, "Terminal voltage magnitude."),
-        Eq(
-            "",
-            "theta_t",
-            r"\theta_{t}",
-            "theta_t",
-            terminal_angle(x["delta"], sym("v_d"), sym("v_q")),
-            "Terminal voltage angle (network frame; the load-flow bus angle at rest).",
-        ),
+        terminal_angle_eq(x["delta"]),
     ]
     # Steady state, state by state: delta on the EMF behind x'_d, no speed deviation,
     # E'_q from the terminal condition; E_f = E_q holds dE'_q/dt = 0.
@@ -377,14 +383,7 @@ def two_axis(suffix: str = "") -> Machine:
         Eq("", "v_d", "V_{d}", "v_d", v_d),
         Eq("", "v_q", "V_{q}", "v_q", v_q),
         Eq("", "v_t", "V_{t}", "v_t", v_t),
-        Eq(
-            "",
-            "theta_t",
-            r"\theta_{t}",
-            "theta_t",
-            terminal_angle(x["delta"], sym("v_d"), sym("v_q")),
-            "Terminal voltage angle (network frame; the load-flow bus angle at rest).",
-        ),
+        terminal_angle_eq(x["delta"]),
     ]
     # Steady state, state by state: delta on the q axis (angle of V_t + j x_q I_t), no
     # speed deviation, E'_q and E'_d from the terminal condition (dE'_d/dt = 0 holds:
@@ -651,14 +650,7 @@ def genrou(suffix: str = "") -> Machine:
         Eq("", "v_d", "V_{d}", "v_d", s_psi_qd + xd2 * i_q - r_a * i_d),
         Eq("", "v_q", "V_{q}", "v_q", s_psi_dd - xd2 * i_d - r_a * i_q),
         Eq("", "v_t", "V_{t}", "v_t", ca.sqrt(sym("v_d") ** 2 + sym("v_q") ** 2)),
-        Eq(
-            "",
-            "theta_t",
-            r"\theta_{t}",
-            "theta_t",
-            terminal_angle(x["delta"], sym("v_d"), sym("v_q")),
-            "Terminal voltage angle (network frame; the load-flow bus angle at rest).",
-        ),
+        terminal_angle_eq(x["delta"]),
     ]
     y_names = [
         "p_e",
@@ -845,14 +837,7 @@ def gensal(suffix: str = "") -> Machine:
         Eq("", "v_d", "V_{d}", "v_d", pqd + xd2 * i_q - r_a * i_d),
         Eq("", "v_q", "V_{q}", "v_q", s_psi_dd - xd2 * i_d - r_a * i_q),
         Eq("", "v_t", "V_{t}", "v_t", ca.sqrt(sym("v_d") ** 2 + sym("v_q") ** 2)),
-        Eq(
-            "",
-            "theta_t",
-            r"\theta_{t}",
-            "theta_t",
-            terminal_angle(x["delta"], sym("v_d"), sym("v_q")),
-            "Terminal voltage angle (network frame; the load-flow bus angle at rest).",
-        ),
+        terminal_angle_eq(x["delta"]),
     ]
     y_names = [
         "p_e",
