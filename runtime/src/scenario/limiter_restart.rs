@@ -63,11 +63,11 @@ impl LimiterRestart {
         // A limiter switch changes the dynamics only mildly (E_f is continuous through
         // it): continue from a fraction of the step size of the smooth dynamics instead of
         // a tiny step, but cross a fast swing of a free law to its next limit in about two
-        // steps. (This first step once led WSCC 9's two-axis case with the proposed law
-        // into a step-size underflow at t = 0.4549 s during a long bus fault; the cause was
-        // a blind event, since fixed: a knife-edge release left the lower limit's event
-        // function a rounding step on the wrong side, so E_f followed the law through the
-        // limit (see `Plant::clamp_free_limiters`; `runtime/tests/controlled_cases.rs`).)
+        // steps. This relies on every free limiter's event being armed on the right side
+        // (`Plant::clamp_free_limiters`): a blind event lets E_f follow the law through
+        // the limit (`runtime/tests/controlled_cases.rs` runs WSCC 9's two-axis case with
+        // the proposed law through a long bus fault, where that showed as a step-size
+        // underflow).
         let h_ref = match (h_sugg, self.h_smooth) {
             (Some(a), Some(b)) => Some(a.max(b)),
             (a, b) => a.or(b),
@@ -78,7 +78,7 @@ impl LimiterRestart {
             h0 = Some(h0.map_or(cap, |h| h.min(cap)));
         }
         solver.set_initial_step(h0);
-        self.accepted_at_start = solver.stats().accepted;
+        self.accepted_at_start = accepted;
         solver.reuse_restart_jacobian();
         Ok(())
     }
