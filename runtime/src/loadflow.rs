@@ -6,13 +6,15 @@
 //! (constant-impedance loads are part of the admittance matrix). Grounded nodes (a
 //! fault stage) have voltage 0 and are left out. The Newton steps are dense (Jacobian
 //! and LU) for small networks and sparse from [`SPARSE_MIN_NODES`] nodes on (the
-//! Jacobian on the bus admittance's pattern, faer's sparse LU): [`LinearForm`].
+//! Jacobian on the bus admittance's pattern, the refactoring sparse LU of
+//! [`dfl_numerics::refactor_lu`]): [`LinearForm`].
 
 pub mod q_limits;
 pub mod report;
 
 use crate::case::{Case, CaseError, LoadModel, OperatingPoint};
 use crate::network::{Network, NetworkError, Stage};
+use dfl_numerics::refactor_lu::{Ordering, RefactorLu};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
@@ -47,8 +49,9 @@ pub enum BusSpec {
 pub enum LinearForm {
     /// Dense Jacobian (O(n²) to assemble) and dense LU (O(n³)): small cases.
     Dense,
-    /// Jacobian on the bus admittance's sparsity pattern and faer's sparse LU
-    /// ([`dfl_numerics::SparseLu`], symbolic analysis once per solve).
+    /// Jacobian on the bus admittance's sparsity pattern and the refactoring sparse LU
+    /// ([`dfl_numerics::refactor_lu`]: the pattern's AMD ordering, shared process-wide,
+    /// and the first step's pivot sequence reused by the later steps).
     Sparse,
     /// Dense below [`SPARSE_MIN_NODES`] non-grounded nodes, sparse from there on.
     #[default]
@@ -546,8 +549,11 @@ struct JacSlot {
 
 /// The Newton iteration of [`solve`] with the Jacobian on the sparsity pattern of the
 /// bus admittance (each bus's `P`, `Q` depend on its neighbours' angles and magnitudes
-/// only) and faer's sparse LU; the same equations, unknowns, start and convergence test
-/// as the dense iteration, so both converge to the same solution.
+/// only) and [`RefactorLu`]: the pattern's shared ordering ([`Ordering::shared`]), made
+/// at the first step (none when the start meets the tolerance), pivoting at the first
+/// factorization and refactoring on its pivot sequence at the later ones (pivoting again
+/// when a kept pivot fails its check). The same equations, unknowns, start and
+/// convergence test as the dense iteration, so both converge to the same solution.
 fn newton_sparse(
     net: &Network,
     p: &Problem<'_>,
@@ -632,11 +638,9 @@ fn newton_sparse(
                 .expect("the entry is in the pattern"),
         })
         .collect();
-    let mut lu =
-        dfl_numerics::SparseLu::new(&pattern).map_err(|_| LoadFlowError::SingularJacobian {
-            iteration: 0,
-            mismatch: f64::NAN,
-        })?;
+    // The factors, made at the first Newton step (a start that already meets the
+    // tolerance does no ordering): one ordering and pivot sequence for every step.
+    let mut lu: Option<RefactorLu<f64>> = None;
     let mut values = vec![0.0; pattern.nnz()];
 
     let zero = Complex64::new(0.0, 0.0);
@@ -708,16 +712,22 @@ fn newton_sparse(
             };
             values[sl.pos] += if sl.is_p { z.re } else { z.im };
         }
-        let singular = LoadFlowError::SingularJacobian {
+        let singular = || LoadFlowError::SingularJacobian {
             iteration: iterations,
             mismatch: m,
         };
+        let lu = match &mut lu {
+            Some(lu) => lu,
+            None => lu.insert(RefactorLu::new(
+                Ordering::shared(&pattern).map_err(|_| singular())?,
+            )),
+        };
         if lu.factor(&values).is_err() {
-            return Err(singular);
+            return Err(singular());
         }
         lu.solve_in_place(&mut f);
         if !f.iter().all(|x| x.is_finite()) {
-            return Err(singular);
+            return Err(singular());
         }
         for (r, &i) in p.ang_idx.iter().enumerate() {
             va[i] += f[r];
