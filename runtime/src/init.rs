@@ -210,10 +210,12 @@ pub fn equilibrium_with(
 ) -> Result<Equilibrium, InitError> {
     case.require_dynamics()?;
     // Constant-power loads as admittances at the solved voltage, machine data on the
-    // system base, the slack machine's P_m solved (loadflow::transient_case).
+    // system base, the slack machine's P_m solved (loadflow::transient_case): the
+    // converted case's operating point (the set points whose P the load flow solved).
     if loadflow::needs_transient_conversion(case) {
         let (converted, lf) = loadflow::transient_case_and_flow(case, &op.name, opts)?;
-        return equilibrium_of_transient_case(&converted, op, stage, opts, reduce, lf.as_ref());
+        let op = converted.operating_point(&op.name)?.clone();
+        return equilibrium_of_transient_case(&converted, &op, stage, opts, reduce, lf.as_ref());
     }
     equilibrium_of_transient_case(case, op, stage, opts, reduce, None)
 }

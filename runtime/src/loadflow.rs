@@ -161,6 +161,17 @@ pub enum LoadFlowError {
         /// Load flows solved.
         rounds: usize,
     },
+    /// The slack bus reached a reactive limit with no bus left that holds its voltage
+    /// to take the slack ([`q_limits`]).
+    #[error(
+        "the slack bus `{bus}` reached its {limit} limit and no other bus holds its voltage to take the slack: every machine bus is on a reactive limit (--no-q-limits lifts them)"
+    )]
+    NoSlackLeft {
+        /// The given slack bus.
+        bus: String,
+        /// `q_max` or `q_min`.
+        limit: &'static str,
+    },
     /// Building the network failed.
     #[error(transparent)]
     Network(#[from] NetworkError),
@@ -547,6 +558,14 @@ struct JacSlot {
     pos: usize,
 }
 
+/// The Jacobian of [`newton_sparse`]: the slot of each term, the values on its pattern
+/// and their factors.
+struct SparseJacobian {
+    slots: Vec<JacSlot>,
+    values: Vec<f64>,
+    lu: RefactorLu<f64>,
+}
+
 /// The Newton iteration of [`solve`] with the Jacobian on the sparsity pattern of the
 /// bus admittance (each bus's `P`, `Q` depend on its neighbours' angles and magnitudes
 /// only) and [`RefactorLu`]: the pattern's shared ordering ([`Ordering::shared`]), made
@@ -605,43 +624,46 @@ fn newton_sparse(
     for (r, &i) in p.mag_idx.iter().enumerate() {
         mag_of[i] = nang + r;
     }
-    let mut entries = Vec::new();
-    let mut slot_keys = Vec::new();
-    for i in 0..na {
-        for (e, &k) in col.iter().enumerate().take(row_ptr[i + 1]).skip(row_ptr[i]) {
-            for (row, is_p) in [(ang_of[i], true), (mag_of[i], false)] {
-                if row == usize::MAX {
-                    continue;
-                }
-                for (c, is_angle) in [(ang_of[k], true), (mag_of[k], false)] {
-                    if c == usize::MAX {
+    // The Jacobian's pattern, the slot of each of its terms and the factors, made at the
+    // first Newton step (a start that already meets the tolerance does no symbolic
+    // work): one pattern, ordering and pivot sequence for every step.
+    let structure = || {
+        let mut entries = Vec::new();
+        let mut slot_keys = Vec::new();
+        for i in 0..na {
+            for (e, &k) in col.iter().enumerate().take(row_ptr[i + 1]).skip(row_ptr[i]) {
+                for (row, is_p) in [(ang_of[i], true), (mag_of[i], false)] {
+                    if row == usize::MAX {
                         continue;
                     }
-                    entries.push((row, c));
-                    slot_keys.push((i, e, is_p, is_angle, row, c));
+                    for (c, is_angle) in [(ang_of[k], true), (mag_of[k], false)] {
+                        if c == usize::MAX {
+                            continue;
+                        }
+                        entries.push((row, c));
+                        slot_keys.push((i, e, is_p, is_angle, row, c));
+                    }
                 }
             }
         }
-    }
-    let pattern = dfl_numerics::SparsePattern::from_entries(nu, &entries)
-        .expect("load-flow Jacobian entries are in range");
-    drop(entries);
-    let slots: Vec<JacSlot> = slot_keys
-        .into_iter()
-        .map(|(i, e, is_p, is_angle, row, c)| JacSlot {
-            i,
-            e,
-            is_p,
-            is_angle,
-            pos: pattern
-                .position(row, c)
-                .expect("the entry is in the pattern"),
-        })
-        .collect();
-    // The factors, made at the first Newton step (a start that already meets the
-    // tolerance does no ordering): one ordering and pivot sequence for every step.
-    let mut lu: Option<RefactorLu<f64>> = None;
-    let mut values = vec![0.0; pattern.nnz()];
+        let pattern = dfl_numerics::SparsePattern::from_entries(nu, &entries)
+            .expect("load-flow Jacobian entries are in range");
+        drop(entries);
+        let slots: Vec<JacSlot> = slot_keys
+            .into_iter()
+            .map(|(i, e, is_p, is_angle, row, c)| JacSlot {
+                i,
+                e,
+                is_p,
+                is_angle,
+                pos: pattern
+                    .position(row, c)
+                    .expect("the entry is in the pattern"),
+            })
+            .collect();
+        (pattern, slots)
+    };
+    let mut jacobian: Option<SparseJacobian> = None;
 
     let zero = Complex64::new(0.0, 0.0);
     // The smallest mismatch the arithmetic can resolve: a bus's power is a sum over its
@@ -694,9 +716,25 @@ fn newton_sparse(
             });
         }
         // The dense iteration's dS/dVa and dS/dVm, entry by entry.
+        let singular = || LoadFlowError::SingularJacobian {
+            iteration: iterations,
+            mismatch: m,
+        };
+        let SparseJacobian { slots, values, lu } = match &mut jacobian {
+            Some(jac) => jac,
+            None => {
+                let (pattern, slots) = structure();
+                let ordering = Ordering::shared(&pattern).map_err(|_| singular())?;
+                jacobian.insert(SparseJacobian {
+                    slots,
+                    values: vec![0.0; pattern.nnz()],
+                    lu: RefactorLu::new(ordering),
+                })
+            }
+        };
         let j = Complex64::new(0.0, 1.0);
         values.fill(0.0);
-        for sl in &slots {
+        for sl in slots.iter() {
             let (i, k) = (sl.i, col[sl.e]);
             let y = val[sl.e];
             let z = if sl.is_angle {
@@ -712,17 +750,7 @@ fn newton_sparse(
             };
             values[sl.pos] += if sl.is_p { z.re } else { z.im };
         }
-        let singular = || LoadFlowError::SingularJacobian {
-            iteration: iterations,
-            mismatch: m,
-        };
-        let lu = match &mut lu {
-            Some(lu) => lu,
-            None => lu.insert(RefactorLu::new(
-                Ordering::shared(&pattern).map_err(|_| singular())?,
-            )),
-        };
-        if lu.factor(&values).is_err() {
+        if lu.factor(values).is_err() {
             return Err(singular());
         }
         lu.solve_in_place(&mut f);
@@ -775,12 +803,31 @@ pub struct CaseLoadFlow {
     pub solution: Solution,
     /// Per machine, case order.
     pub machines: Vec<MachineTerminal>,
-    /// Complex power injected into the network at the slack bus (the infinite bus, or
-    /// the slack machine's terminal bus).
+    /// Complex power injected into the network at the bus holding the slack (the
+    /// infinite bus, the slack machine's terminal bus, or the bus the slack moved to:
+    /// [`CaseLoadFlow::slack_moved`]).
     pub slack_power: Complex64,
     /// The machines that ended on a reactive limit (their bus then holds `Q`, not
     /// `|V|`), case order; empty without limits or with [`Options::q_limits`] off.
     pub q_limited: Vec<QLimited>,
+    /// Where the slack went when the slack machine's bus ended on a reactive limit (the
+    /// slack machine then among [`CaseLoadFlow::q_limited`]); `None` when it stayed.
+    pub slack_moved: Option<SlackMoved>,
+}
+
+/// The bus and machine that took the slack from the slack machine's bus when it ended
+/// on a reactive limit ([`q_limits`]): the bus's `P` floats, the machine takes the
+/// bus's active power less the set points of the other machines there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlackMoved {
+    /// The bus holding the slack.
+    pub bus: String,
+    /// Its first machine in service (case order).
+    pub machine: String,
+    /// Its node index.
+    pub node: usize,
+    /// The machine's index in the case.
+    pub machine_index: usize,
 }
 
 /// A machine on a reactive limit after the load flow.
@@ -824,12 +871,15 @@ impl CaseLoadFlow {
 /// (`P` = the sum of their `p_m_pu` less the bus's constant-power load, `|V| = v_t_pu`);
 /// every other bus is PQ with its constant-power loads (`model = "power"`) as
 /// specification. Constant-impedance loads, bus shunts, line charging and transformer
-/// taps are in the admittance matrix.
+/// taps are in the admittance matrix. With [`Options::q_limits`] the PV buses and the
+/// slack machine's bus are held to their machines' reactive limits ([`q_limits`]); the
+/// slack may then move to another machine's bus ([`CaseLoadFlow::slack_moved`]).
 ///
 /// Per machine, `S` is the bus's injection plus its constant-power load: a machine
 /// alone on its bus takes all of it; machines sharing a bus take `P = p_m_pu` (the
-/// slack machine: the rest of the bus's `P`) and shares of `Q` in proportion to their
-/// MVA bases (`mva_base`, the system base when absent).
+/// slack machine, and the machine the slack moved to: the rest of the bus's `P`) and
+/// shares of `Q` in proportion to their MVA bases (`mva_base`, the system base when
+/// absent).
 pub fn solve_case(
     case: &Case,
     op: &OperatingPoint,
@@ -927,13 +977,21 @@ pub fn solve_case_from(
             },
         };
     }
-    // Reactive limits of the PV buses: their machines' limits summed (unlimited where
-    // one has none), less the bus's constant-power load.
+    // Reactive limits of the PV buses and of the slack machine's bus: their machines'
+    // limits summed (unlimited where one has none), less the bus's constant-power load.
     let sys = case.base_mva;
+    let slack_node = slack_machine.map(|(k, _)| network.machine_nodes()[k]);
     let mut bus_limits: Vec<q_limits::BusLimits> = Vec::new();
     if opts.q_limits {
         for (node, spec) in specs.iter().enumerate() {
-            if !matches!(spec, BusSpec::Pv { .. }) {
+            let limited = match spec {
+                BusSpec::Pv { .. } => true,
+                BusSpec::Slack { .. } => {
+                    slack_node == Some(node) && network.infinite_node() != Some(node)
+                }
+                BusSpec::Pq { .. } => false,
+            };
+            if !limited {
                 continue;
             }
             let on_bus: Vec<&crate::case::Machine> = case
@@ -956,6 +1014,7 @@ pub fn solve_case_from(
                     node,
                     q_min: q_min - load_s[node].im,
                     q_max: q_max - load_s[node].im,
+                    p_on_limit: None,
                 });
             }
         }
@@ -963,8 +1022,8 @@ pub fn solve_case_from(
     let v_set: Vec<f64> = bus_limits
         .iter()
         .map(|b| match specs[b.node] {
-            BusSpec::Pv { v, .. } => v,
-            _ => f64::NAN,
+            BusSpec::Pv { v, .. } | BusSpec::Slack { v, .. } => v,
+            BusSpec::Pq { .. } => f64::NAN,
         })
         .collect();
     // Only a large system takes the warm start (where a flat or DC start costs rounds of
@@ -991,11 +1050,38 @@ pub fn solve_case_from(
                 .iter()
                 .map(|b| limited.get(nodes[b.node].name.as_str()).copied())
                 .collect();
+            // The slack bus on a limit holds the active power its machines delivered
+            // there.
+            for b in bus_limits.iter_mut().filter(|b| slack_node == Some(b.node)) {
+                let p: f64 = network
+                    .machine_nodes()
+                    .iter()
+                    .zip(&w.machines)
+                    .enumerate()
+                    .filter(|&(k, (&n, _))| n == b.node && in_service[k])
+                    .map(|(_, (_, t))| t.s.re)
+                    .sum();
+                b.p_on_limit = Some(p - load_s[b.node].re);
+            }
             (Some(v), Some(initial))
         }
     };
-    let (solution, ended) =
-        q_limits::solve_limited_from(&network, &specs, &bus_limits, opts, start, initial)?;
+    let q_limits::Limited {
+        solution,
+        ended,
+        slack_moved_to,
+    } = q_limits::solve_limited_from(&network, &specs, &bus_limits, opts, start, initial)?;
+    // The machine taking the moved slack: the first in service on its bus.
+    let slack_moved = slack_moved_to.and_then(|node| {
+        let k = (0..case.machines.len())
+            .find(|&k| in_service[k] && network.machine_nodes()[k] == node)?;
+        Some(SlackMoved {
+            bus: network.nodes()[node].name.clone(),
+            machine: case.machines[k].name.clone(),
+            node,
+            machine_index: k,
+        })
+    });
     let mut limit_of: Vec<Option<q_limits::Limit>> = vec![None; n_nodes];
     for (b, l) in bus_limits.iter().zip(&ended) {
         limit_of[b.node] = *l;
@@ -1029,7 +1115,10 @@ pub fn solve_case_from(
             let s = if peers.is_empty() {
                 total
             } else {
-                let is_slack = |j: usize| slack_machine.is_some_and(|(s, _)| s == j);
+                let is_slack = |j: usize| {
+                    slack_machine.is_some_and(|(s, _)| s == j)
+                        || slack_moved.as_ref().is_some_and(|m| m.machine_index == j)
+                };
                 let p = if is_slack(k) {
                     total.re - peers.iter().map(|&j| setpoints[j].p_m_pu).sum::<f64>()
                 } else {
@@ -1058,10 +1147,11 @@ pub fn solve_case_from(
             }
         })
         .collect();
-    let slack_node = network
+    let slack_holder = network
         .infinite_node()
-        .or(slack_machine.map(|(k, _)| network.machine_nodes()[k]));
-    let slack_power = slack_node.map_or(Complex64::new(0.0, 0.0), |k| solution.injections[k]);
+        .or(slack_moved.as_ref().map(|m| m.node))
+        .or(slack_node);
+    let slack_power = slack_holder.map_or(Complex64::new(0.0, 0.0), |k| solution.injections[k]);
     let mut q_limited = Vec::new();
     for (b, (l, &v_set_pu)) in bus_limits.iter().zip(ended.iter().zip(&v_set)) {
         let Some(limit) = *l else { continue };
@@ -1088,6 +1178,7 @@ pub fn solve_case_from(
         machines,
         slack_power,
         q_limited: q_limited.into_iter().map(|(_, q)| q).collect(),
+        slack_moved,
     })
 }
 
@@ -1122,9 +1213,13 @@ pub fn needs_transient_conversion(case: &Case) -> bool {
 /// The case the transient simulation runs on, after the intact load flow at
 /// operating point `op_name`: machine data on the system base, every `power` load
 /// replaced by the constant-impedance load that draws the same power at its solved
-/// voltage (`p + jq` at 1 p.u. becomes `(p + jq)/|V_0|²`), and the slack machine's
-/// `p_m_pu` at that operating point set to its solved active power. A case with
-/// neither (the seed's study) comes back equal.
+/// voltage (`p + jq` at 1 p.u. becomes `(p + jq)/|V_0|²`), and the `p_m_pu` at that
+/// operating point of the slack machine and of the machine the slack moved to
+/// ([`CaseLoadFlow::slack_moved`]) set to their solved active power; a slack that
+/// moved is the transient case's slack machine (at its bus's solved angle), the slack
+/// machine a PV machine there, so that the transient case's own load flows need not
+/// move it again (its solution is the same). A case with neither (the seed's study)
+/// comes back equal.
 pub fn transient_case(case: &Case, op_name: &str) -> Result<Case, LoadFlowError> {
     transient_case_with(case, op_name, &Options::default())
 }
@@ -1165,15 +1260,29 @@ pub fn transient_case_and_flow(
         l.q_pu /= v2;
         l.model = LoadModel::Impedance;
     }
-    if let Some(s) = &out.slack {
-        let k = out.machine_index(&s.machine).unwrap_or(0);
+    // The machines whose P the load flow solved: the slack machine and the one the
+    // slack moved to (the slack machine then holds the P it reached its limit with).
+    let solved_p = out
+        .slack
+        .as_ref()
+        .and_then(|s| out.machine_index(&s.machine))
+        .into_iter()
+        .chain(lf.slack_moved.as_ref().map(|m| m.machine_index));
+    for k in solved_p.collect::<Vec<_>>() {
         let p = lf.machines[k].s.re;
-        let name = s.machine.clone();
+        let name = out.machines[k].name.clone();
         if let Some(o) = out.operating_points.iter_mut().find(|o| o.name == op_name)
             && let Some(sp) = o.machines.iter_mut().find(|m| m.machine == name)
         {
             sp.p_m_pu = p;
         }
+    }
+    // The slack moved: the transient case has it where it went, at the bus's solved
+    // angle (the frame stays the given slack's), and the slack machine is a PV machine
+    // at its solved P, which its reactive limit holds as the load flow left it.
+    if let (Some(m), Some(s)) = (&lf.slack_moved, out.slack.as_mut()) {
+        s.machine = m.machine.clone();
+        s.angle_deg = lf.solution.voltages[m.node].arg().to_degrees();
     }
     Ok((out, Some(lf)))
 }
@@ -1478,6 +1587,186 @@ machines = [ { machine = "GB", p_m_pu = 0.5, v_t_pu = 1.1 }, { machine = "GA", p
         assert_relative_eq!(lf.machines[1].v.norm(), 1.0, epsilon = 1e-12);
         assert!(lf.machines[1].s.im > -1.0, "{:?}", lf.machines[1]);
         assert!(lf.solution.max_mismatch < 1e-12);
+    }
+
+    /// IEEE 39 with its slack machine G39 (bus 39) given a `q_min` above the reactive
+    /// power it delivers: the slack bus becomes PQ at that limit holding the active power
+    /// of the first round (the load flow without limits: no machine is limited there),
+    /// the slack moves to the first machine bus in bus order (30), and the angles stay
+    /// in the frame of bus 39 at its given angle. Checked against the same system solved
+    /// directly with those specifications, dense and sparse.
+    #[test]
+    fn slack_on_a_reactive_limit_moves_the_slack_to_the_first_pv_bus() {
+        let mut case = Case::from_toml_str(include_str!("../cases/ieee39/ieee39.toml")).unwrap();
+        let op = case.operating_point("base").unwrap().clone();
+        let free = Options {
+            q_limits: false,
+            ..Options::default()
+        };
+        let g39 = case.machine_index("G39").unwrap();
+        let g30 = case.machine_index("G30").unwrap();
+        let lf_free = solve_case(&case, &op, &Stage::Intact, &free).unwrap();
+        let q_free_mvar = lf_free.machines[g39].s.im * case.base_mva;
+        assert!(q_free_mvar < 0.0, "G39 delivers {q_free_mvar} MVAr");
+        // Within its limits as shipped: the slack stays.
+        let lf = solve_case(&case, &op, &Stage::Intact, &Options::default()).unwrap();
+        assert!(lf.slack_moved.is_none() && lf.q_limited.is_empty());
+        case.machines[g39].q_min_mvar = Some(50.0);
+        case.validate().unwrap();
+
+        let lf = solve_case(&case, &op, &Stage::Intact, &Options::default()).unwrap();
+        let names: Vec<&str> = lf.q_limited.iter().map(|q| q.machine.as_str()).collect();
+        assert_eq!(names, ["G39"], "{:?}", lf.q_limited);
+        assert_eq!(lf.q_limited[0].limit, q_limits::Limit::Min);
+        assert_relative_eq!(lf.q_limited[0].q_mvar, 50.0, epsilon = 1e-9);
+        let moved = lf.slack_moved.clone().expect("the slack moved");
+        assert_eq!((moved.bus.as_str(), moved.machine.as_str()), ("30", "G30"));
+        let net = &lf.network;
+        let (n39, n30) = (net.node_index("39").unwrap(), net.node_index("30").unwrap());
+        let given = case.slack.as_ref().unwrap().angle_deg.to_radians();
+        assert_relative_eq!(lf.solution.voltages[n39].arg(), given, epsilon = 1e-12);
+        // Bus 39 holds the active power of the first round, bus 30 its voltage.
+        let p_held = lf_free.machines[g39].s.re;
+        assert_relative_eq!(lf.machines[g39].s.re, p_held, epsilon = 1e-10);
+        let sp30 = op.setpoint("G30").unwrap();
+        assert_relative_eq!(
+            lf.solution.voltages[n30].norm(),
+            sp30.v_t_pu,
+            epsilon = 1e-12
+        );
+        // G30's P floats: it takes the change of the losses.
+        assert!(
+            (lf.machines[g30].s.re - sp30.p_m_pu).abs() > 1e-4,
+            "G30 P {} vs set point {}",
+            lf.machines[g30].s.re,
+            sp30.p_m_pu
+        );
+        assert_relative_eq!(lf.slack_power.re, lf.solution.injections[n30].re);
+
+        // The same system with bus 39 given as PQ and bus 30 as the slack.
+        let mut load = vec![Complex64::new(0.0, 0.0); net.nodes().len()];
+        for l in &case.loads {
+            load[net.node_index(&l.bus).unwrap()] += Complex64::new(l.p_pu, l.q_pu);
+        }
+        let mut specs: Vec<BusSpec> = load
+            .iter()
+            .map(|s| BusSpec::Pq { p: -s.re, q: -s.im })
+            .collect();
+        for (m, &k) in case.machines.iter().zip(net.machine_nodes()) {
+            let sp = op.setpoint(&m.name).unwrap();
+            specs[k] = BusSpec::Pv {
+                p: sp.p_m_pu - load[k].re,
+                v: sp.v_t_pu,
+            };
+        }
+        specs[n39] = BusSpec::Pq {
+            p: p_held - load[n39].re,
+            q: 50.0 / case.base_mva - load[n39].im,
+        };
+        specs[n30] = BusSpec::Slack {
+            v: sp30.v_t_pu,
+            angle: 0.0,
+        };
+        for linear in [LinearForm::Dense, LinearForm::Sparse] {
+            let opts = Options {
+                linear,
+                ..Options::default()
+            };
+            let direct = solve(net, &specs, &opts).unwrap();
+            let turn = Complex64::from_polar(1.0, given - direct.voltages[n39].arg());
+            let worst = direct
+                .voltages
+                .iter()
+                .zip(&lf.solution.voltages)
+                .map(|(d, v)| (d * turn - v).norm())
+                .fold(0.0_f64, f64::max);
+            assert!(worst < 1e-10, "{linear:?}: voltages differ by {worst}");
+            let sparse = solve_case(&case, &op, &Stage::Intact, &opts).unwrap();
+            assert_eq!(sparse.slack_moved, lf.slack_moved);
+            let worst = sparse
+                .solution
+                .voltages
+                .iter()
+                .zip(&lf.solution.voltages)
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0_f64, f64::max);
+            assert!(
+                worst < 1e-10,
+                "{linear:?} case load flow differs by {worst}"
+            );
+        }
+
+        // Without limits nothing moves.
+        let lf = solve_case(&case, &op, &Stage::Intact, &free).unwrap();
+        assert!(lf.slack_moved.is_none() && lf.q_limited.is_empty());
+    }
+
+    /// The initial state of the case above is an equilibrium: every machine's air-gap
+    /// power equals its `P_m` (the transient case's set point plus the stator loss), G30
+    /// (which took the slack, its `P` solved) and G39 (on its limit, at the `P` it
+    /// reached it with) among them.
+    #[test]
+    fn the_machine_taking_the_slack_starts_at_its_solved_power() {
+        let mut case = Case::from_toml_str(include_str!("../cases/ieee39/ieee39.toml")).unwrap();
+        let g39 = case.machine_index("G39").unwrap();
+        case.machines[g39].q_min_mvar = Some(50.0);
+        let op = case.operating_point("base").unwrap().clone();
+        let file_p30 = op.setpoint("G30").unwrap().p_m_pu;
+        let lf = solve_case(&case, &op, &Stage::Intact, &Options::default()).unwrap();
+        assert_eq!(lf.slack_moved.as_ref().unwrap().machine, "G30");
+        let eq = crate::init::equilibrium(&case, &op, &Stage::Intact).unwrap();
+        // The transient case holds the slack where it went; its load flow is the case's.
+        let tc = transient_case(&case, "base").unwrap();
+        assert_eq!(tc.slack.as_ref().unwrap().machine, "G30");
+        assert!(eq.load_flow.slack_moved.is_none());
+        let limited: Vec<&str> = eq
+            .load_flow
+            .q_limited
+            .iter()
+            .map(|q| q.machine.as_str())
+            .collect();
+        assert_eq!(limited, ["G39"]);
+        let worst = eq
+            .load_flow
+            .solution
+            .voltages
+            .iter()
+            .zip(&lf.solution.voltages)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0_f64, f64::max);
+        assert!(
+            worst < 1e-9,
+            "transient case's load flow differs by {worst}"
+        );
+        let top = tc.operating_point("base").unwrap();
+        let p30 = top.setpoint("G30").unwrap().p_m_pu;
+        assert!((p30 - file_p30).abs() > 1e-4, "{p30} vs {file_p30}");
+        for (m, mi) in tc.machines.iter().zip(&eq.machines) {
+            let p_m = top.setpoint(&m.name).unwrap().p_m_pu + m.r_a_pu * mi.i_t.norm_sqr();
+            assert!(
+                (mi.p_e - p_m).abs() < 1e-9,
+                "{}: P_e {} vs P_m {p_m}",
+                m.name,
+                mi.p_e
+            );
+        }
+    }
+
+    /// Every machine asked to absorb more than the network can take: the slack bus
+    /// reaches its limit with no bus left to take the slack.
+    #[test]
+    fn no_bus_left_for_the_slack_is_an_error() {
+        let mut case = Case::from_toml_str(include_str!("../cases/ieee39/ieee39.toml")).unwrap();
+        for m in &mut case.machines {
+            m.q_max_mvar = Some(-2000.0);
+            m.q_min_mvar = Some(-3000.0);
+        }
+        let op = case.operating_point("base").unwrap().clone();
+        let e = solve_case(&case, &op, &Stage::Intact, &Options::default()).unwrap_err();
+        assert!(
+            matches!(&e, LoadFlowError::NoSlackLeft { bus, limit: "q_max" } if bus == "39"),
+            "{e}"
+        );
     }
 
     #[test]

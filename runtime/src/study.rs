@@ -565,7 +565,8 @@ pub fn network_load_flow(case: &Case, op: &str) -> Result<crate::loadflow::CaseL
 /// the case's per-machine models): the
 /// `dfl loadflow --json` object (`delta_deg`, `e_q_prime`, `e_f`, `p_e`, `q_e`, `v_t`,
 /// `seed_delta_deg`, `iterations`, `mismatch`, `buses`: `[{name, v_pu, angle_deg}]`,
-/// `q_limited`: the machines that ended on a reactive limit,
+/// `q_limited`: the machines that ended on a reactive limit, `slack_moved`: where the
+/// slack went when the slack machine ended on one (`null`: it stayed),
 /// `machines`: the machine names in the order of the per-machine arrays).
 pub fn loadflow_report(
     case: &Case,
@@ -610,6 +611,7 @@ pub fn loadflow_report(
         "machines": case.machines.iter().map(|m| m.name.as_str()).collect::<Vec<_>>(),
         "seed_delta_deg": printed,
         "q_limited": crate::loadflow::report::q_limited_json(&eq.load_flow.q_limited),
+        "slack_moved": crate::loadflow::report::slack_moved_json(eq.load_flow.slack_moved.as_ref()),
         "iterations": eq.load_flow.solution.iterations,
         "mismatch": eq.load_flow.solution.max_mismatch,
         "buses": eq.load_flow.bus_voltages().iter().map(|b| json!({

@@ -4,7 +4,7 @@
 
 use serde_json::{Value, json};
 
-use super::{CaseLoadFlow, Options, QLimited, solve_case};
+use super::{CaseLoadFlow, Options, QLimited, SlackMoved, solve_case};
 use crate::case::Case;
 use crate::network::Stage;
 
@@ -33,12 +33,23 @@ pub fn q_limited_json(q: &[QLimited]) -> Value {
     )
 }
 
+/// Where the slack moved ([`CaseLoadFlow::slack_moved`]) as JSON: `null` when it
+/// stayed, else an object with `bus` and `machine` (the slack machine's bus ended on a
+/// reactive limit: `q_limited` lists it).
+pub fn slack_moved_json(m: Option<&SlackMoved>) -> Value {
+    m.map_or(
+        Value::Null,
+        |m| json!({ "bus": m.bus, "machine": m.machine }),
+    )
+}
+
 /// The load flow `lf` of `case` as one JSON object, the machines as columns as in the
 /// dynamic report (`dfl loadflow --json` of a case with dynamics): `network_only`
 /// (true), `iterations`, `mismatch`, `buses` (`name`, `v_pu`, `angle_deg`), `machines`
 /// (the names, in case order) and per machine `bus`, `p_e`, `q_e` (p.u. on the system
 /// base), `p_mw`, `q_mvar`, `v_t` (p.u.), `v_angle_deg`; `q_limited`
-/// ([`q_limited_json`]), `slack_mw`, `slack_mvar`.
+/// ([`q_limited_json`]), `slack_moved` ([`slack_moved_json`]), `slack_mw`, `slack_mvar`
+/// (at the bus holding the slack).
 pub fn network_json(case: &Case, lf: &CaseLoadFlow) -> Value {
     let s = case.base_mva;
     let col =
@@ -59,6 +70,7 @@ pub fn network_json(case: &Case, lf: &CaseLoadFlow) -> Value {
         "v_t": col(&|t| t.v.norm()),
         "v_angle_deg": col(&|t| t.v.arg().to_degrees()),
         "q_limited": q_limited_json(&lf.q_limited),
+        "slack_moved": slack_moved_json(lf.slack_moved.as_ref()),
         "slack_mw": lf.slack_power.re * s,
         "slack_mvar": lf.slack_power.im * s,
     })

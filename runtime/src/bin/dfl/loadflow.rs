@@ -82,5 +82,6 @@ pub fn cmd_loadflow(a: LoadflowArgs) -> Result<i32> {
         println!("angles in the load flow's frame (the slack machine's bus at its given angle)");
     }
     crate::network_loadflow::print_q_limited(&v["q_limited"]);
+    crate::network_loadflow::print_slack_moved(&v["slack_moved"], &loaded);
     Ok(0)
 }

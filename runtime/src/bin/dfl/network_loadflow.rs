@@ -38,8 +38,13 @@ pub fn print_network_load_flow(case: &Case, op: &str) -> Result<i32> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
             (a.min(x.v_pu), b.max(x.v_pu))
         });
+    let at = lf
+        .slack_moved
+        .as_ref()
+        .map(|m| format!(" at bus {}", m.bus))
+        .unwrap_or_default();
     println!(
-        "{} buses: |V| from {lo:.4} to {hi:.4} p.u.; slack {:.3} MW, {:.3} MVAr (--json for every bus)",
+        "{} buses: |V| from {lo:.4} to {hi:.4} p.u.; slack{at} {:.3} MW, {:.3} MVAr (--json for every bus)",
         buses.len(),
         lf.slack_power.re * s,
         lf.slack_power.im * s
@@ -47,7 +52,26 @@ pub fn print_network_load_flow(case: &Case, op: &str) -> Result<i32> {
     print_q_limited(&dfl_runtime::loadflow::report::q_limited_json(
         &lf.q_limited,
     ));
+    print_slack_moved(
+        &dfl_runtime::loadflow::report::slack_moved_json(lf.slack_moved.as_ref()),
+        case,
+    );
     Ok(0)
+}
+
+/// Print where the slack went when the slack machine ended on a reactive limit, as the
+/// report's `slack_moved` object ([`dfl_runtime::loadflow::report::slack_moved_json`])
+/// says (nothing when it stayed).
+pub fn print_slack_moved(slack_moved: &serde_json::Value, case: &Case) {
+    if slack_moved.is_null() {
+        return;
+    }
+    let given = case.slack.as_ref().map_or("", |s| s.machine.as_str());
+    println!(
+        "the slack machine {given} is on a reactive limit: the slack moved to bus {} (machine {}); angles still in the frame of {given}'s bus at its given angle",
+        slack_moved["bus"].as_str().unwrap_or_default(),
+        slack_moved["machine"].as_str().unwrap_or_default()
+    );
 }
 
 /// Print the machines on a reactive limit, as the report's `q_limited` array
