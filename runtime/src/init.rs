@@ -215,7 +215,14 @@ pub fn equilibrium_with(
     if loadflow::needs_transient_conversion(case) {
         let (converted, lf) = loadflow::transient_case_and_flow(case, &op.name, opts)?;
         let op = converted.operating_point(&op.name)?.clone();
-        return equilibrium_of_transient_case(&converted, &op, stage, opts, reduce, lf.as_ref());
+        let mut eq =
+            equilibrium_of_transient_case(&converted, &op, stage, opts, reduce, lf.as_ref())?;
+        // The converted case holds its slack where the given case's moved to: the
+        // equilibrium says where that was.
+        if let Some(moved) = lf.and_then(|lf| lf.slack_moved) {
+            eq.load_flow.slack_moved.get_or_insert(moved);
+        }
+        return Ok(eq);
     }
     equilibrium_of_transient_case(case, op, stage, opts, reduce, None)
 }

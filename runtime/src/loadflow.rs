@@ -1715,10 +1715,18 @@ machines = [ { machine = "GB", p_m_pu = 0.5, v_t_pu = 1.1 }, { machine = "GA", p
         let lf = solve_case(&case, &op, &Stage::Intact, &Options::default()).unwrap();
         assert_eq!(lf.slack_moved.as_ref().unwrap().machine, "G30");
         let eq = crate::init::equilibrium(&case, &op, &Stage::Intact).unwrap();
+        assert_eq!(eq.load_flow.slack_moved, lf.slack_moved);
         // The transient case holds the slack where it went; its load flow is the case's.
         let tc = transient_case(&case, "base").unwrap();
         assert_eq!(tc.slack.as_ref().unwrap().machine, "G30");
-        assert!(eq.load_flow.slack_moved.is_none());
+        let direct = solve_case(
+            &tc,
+            tc.operating_point("base").unwrap(),
+            &Stage::Intact,
+            &Options::default(),
+        )
+        .unwrap();
+        assert!(direct.slack_moved.is_none());
         let limited: Vec<&str> = eq
             .load_flow
             .q_limited
