@@ -360,13 +360,19 @@ fn stored_raw_voltages(file: &str) -> Vec<(String, f64, f64)> {
 }
 
 /// A RAW file of revision 34 as PSS/E 34.6 wrote it, imported and solved with the
-/// generators' reactive limits: the largest |dVM| (p.u.) and |dVA| (deg) from the file's
-/// stored solution, the stored state's largest bus mismatch (MW, MVAr; slack left out),
-/// and the machines that end on a limit.
+/// generators' reactive limits as PSS/E solved it, its swing bus not held to them (the
+/// slack machine's limits lifted): the largest |dVM| (p.u.) and |dVA| (deg) from the
+/// file's stored solution, the stored state's largest bus mismatch (MW, MVAr; slack left
+/// out), and the machines that end on a limit.
 fn raw34_against_its_stored_solution(file: &str) -> (Imported, f64, f64, (f64, f64), Vec<String>) {
     let imp = import_file(&cases_dir().join(file), &ImportOptions::default())
         .unwrap_or_else(|e| panic!("{e}"));
-    let case = &imp.case;
+    let mut swing_free = imp.case.clone();
+    let slack = swing_free.slack.as_ref().unwrap().machine.clone();
+    let k = swing_free.machine_index(&slack).unwrap();
+    swing_free.machines[k].q_max_mvar = None;
+    swing_free.machines[k].q_min_mvar = None;
+    let case = &swing_free;
     let stored = stored_raw_voltages(file);
     assert_eq!(stored.len(), case.buses.len());
     let net = Network::new(case, &Stage::Intact).unwrap();
@@ -398,9 +404,12 @@ fn raw34_against_its_stored_solution(file: &str) -> (Imported, f64, f64, (f64, f
 }
 
 /// IEEE 14 as PSS/E 34.6 wrote it (revision 34; a phase shifter 5-6 of 2.541 deg): the
-/// load flow reproduces the stored VM and VA to their printed digits, with the two
-/// machines the file has at a reactive limit (G2 at QT = 50 MVAr, G6 at QB = -6 MVAr)
-/// on that limit.
+/// load flow with the swing bus free, as PSS/E's, reproduces the stored VM and VA to
+/// their printed digits, with the two machines the file has at a reactive limit (G2 at
+/// QT = 50 MVAr, G6 at QB = -6 MVAr) on that limit. The stored solution has the slack
+/// machine G1 below its QB = 0 (-8.3 MVAr): held to its limits, as MATPOWER's `runpf`
+/// holds a slack, G1 ends on `q_min` and the slack moves to bus 3 (G3), the first bus
+/// holding its voltage after the first round (G2, at bus 2, reached its QT in that round).
 #[test]
 fn ieee14_raw34_load_flow_matches_the_stored_solution() {
     let (imp, dvm, dva, (p_mm, q_mm), mut limited) =
@@ -411,6 +420,31 @@ fn ieee14_raw34_load_flow_matches_the_stored_solution() {
     assert!(dva < 1e-3, "VA differs by {dva} deg");
     limited.sort();
     assert_eq!(limited, ["G2", "G6"]);
+
+    let case = &imp.case;
+    let op = case.operating_point("base").unwrap();
+    let lf = solve_case(case, op, &Stage::Intact, &Options::default()).unwrap();
+    let moved = lf.slack_moved.as_ref().expect("the slack moved");
+    assert_eq!((moved.bus.as_str(), moved.machine.as_str()), ("3", "G3"));
+    let on_limit: Vec<(&str, &str)> = lf
+        .q_limited
+        .iter()
+        .map(|q| (q.machine.as_str(), q.limit.name()))
+        .collect();
+    assert_eq!(on_limit, [("G1", "q_min"), ("G6", "q_min")]);
+    assert!(lf.q_limited[0].q_mvar.abs() < 1e-9, "{:?}", lf.q_limited[0]);
+    // The angles stay in the frame of bus 1 at its given angle.
+    let b1 = lf
+        .bus_voltages()
+        .into_iter()
+        .find(|b| b.name == "1")
+        .unwrap();
+    let given = case.slack.as_ref().unwrap().angle_deg;
+    assert!(
+        (b1.angle_deg - given).abs() < 1e-12,
+        "{} vs {given}",
+        b1.angle_deg
+    );
 }
 
 /// ACTIVSg2000 as PSS/E 34.6 wrote it (revision 34: 2,000 buses, 544 generators, 861

@@ -150,7 +150,14 @@ pub fn solve_limited_from(
             }
         }
     }
-    let entry_of = |k: usize| limits.iter().position(|b| b.node == k);
+    // The entry of the limits at each node.
+    let mut entry = vec![None; specs.len()];
+    for (i, b) in limits.iter().enumerate() {
+        if let Some(e) = entry.get_mut(b.node) {
+            *e = Some(i);
+        }
+    }
+    let entry_of = |k: usize| entry.get(k).copied().flatten();
     let limited =
         |state: &[Option<Limit>], k: usize| entry_of(k).is_some_and(|i| state[i].is_some());
     // The bus holding the slack: the given one unless it is on a limit, else the first
