@@ -1589,6 +1589,84 @@ machines = [ { machine = "GB", p_m_pu = 0.5, v_t_pu = 1.1 }, { machine = "GA", p
         assert!(lf.solution.max_mismatch < 1e-12);
     }
 
+    /// The two machines of `q_limits_switch_to_pq_and_back` with the slack machine GA at
+    /// A and a machine GC at C, where the infinite bus was, taking its power (lossless
+    /// lines: the same flows). Without limits GB gives more than its `q_max` and the slack
+    /// GA absorbs more than its `q_min` allows: both switch, the slack moves to C; with GB
+    /// on its limit A's voltage falls below its set point, so A takes the slack back. The
+    /// solution is the infinite-bus case's.
+    #[test]
+    fn the_slack_returns_when_its_voltage_recovers() {
+        let text = |slack: &str| {
+            format!(
+                r#"
+name = "q-limits"
+omega_0_rad_s = 314.159
+buses = [ {{ name = "B", kind = "terminal" }}, {{ name = "A", kind = "terminal" }}, {{ name = "C", kind = "terminal" }} ]
+lines = [ {{ name = "C-B", from = "C", to = "B", x_pu = 0.2 }}, {{ name = "B-A", from = "B", to = "A", x_pu = 0.05 }} ]
+{slack}
+
+[[machines]]
+name = "GB"
+bus = "B"
+model = "classical"
+q_max_mvar = 50.0
+
+[[machines]]
+name = "GA"
+bus = "A"
+model = "classical"
+q_min_mvar = -100.0
+
+[[machines]]
+name = "GC"
+bus = "C"
+model = "classical"
+
+[[operating_points]]
+name = "A"
+machines = [ {{ machine = "GB", p_m_pu = 0.5, v_t_pu = 1.1 }}, {{ machine = "GA", p_m_pu = 0.2, v_t_pu = 1.0 }}, {{ machine = "GC", p_m_pu = -0.7, v_t_pu = 1.0 }} ]
+"#
+            )
+        };
+        let case =
+            Case::from_toml_str(&text("slack = { machine = \"GA\", angle_deg = 5.0 }")).unwrap();
+        case.validate().unwrap();
+        let op = case.operating_point("A").unwrap();
+        let free = Options {
+            q_limits: false,
+            ..Options::default()
+        };
+        let lf = solve_case(&case, op, &Stage::Intact, &free).unwrap();
+        assert!(
+            lf.machines[0].s.im > 0.5 && lf.machines[1].s.im < -1.0,
+            "{:?}",
+            lf.machines
+        );
+        let lf = solve_case(&case, op, &Stage::Intact, &Options::default()).unwrap();
+        let names: Vec<&str> = lf.q_limited.iter().map(|q| q.machine.as_str()).collect();
+        assert_eq!(names, ["GB"]);
+        assert!(lf.slack_moved.is_none(), "{:?}", lf.slack_moved);
+        let a = lf.machines[1].v;
+        assert_relative_eq!(a.norm(), 1.0, epsilon = 1e-12);
+        assert_relative_eq!(a.arg(), 5.0_f64.to_radians(), epsilon = 1e-12);
+        assert_relative_eq!(lf.machines[2].s.re, -0.7, epsilon = 1e-10);
+        // The same system with a PV bus at A and the slack at C.
+        let inf = Case::from_toml_str(
+            &text("slack = { machine = \"GC\", angle_deg = 0.0 }").replace(
+                "name = \"GA\"\nbus = \"A\"\nmodel = \"classical\"\nq_min_mvar = -100.0",
+                "name = \"GA\"\nbus = \"A\"\nmodel = \"classical\"",
+            ),
+        )
+        .unwrap();
+        let other = solve_case(&inf, op, &Stage::Intact, &Options::default()).unwrap();
+        assert_eq!(other.q_limited.len(), 1);
+        let turn = Complex64::from_polar(1.0, a.arg() - other.machines[1].v.arg());
+        for (x, y) in lf.solution.voltages.iter().zip(&other.solution.voltages) {
+            assert!((x - y * turn).norm() < 1e-10, "{x} vs {}", y * turn);
+        }
+    }
+
     /// IEEE 39 with its slack machine G39 (bus 39) given a `q_min` above the reactive
     /// power it delivers: the slack bus becomes PQ at that limit holding the active power
     /// of the first round (the load flow without limits: no machine is limited there),
