@@ -114,6 +114,14 @@ fn run_dfl(dfl: &Path, root: &Path, args: &[&str]) -> Result<Value> {
     serde_json::from_slice(&out.stdout).with_context(|| format!("dfl {} JSON", args.join(" ")))
 }
 
+/// The last non-empty line of a failed run's message (its error), for a table cell.
+fn last_line(e: &str) -> &str {
+    e.lines()
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .map_or(e, str::trim)
+}
+
 fn num(v: &Value, k: &str) -> Option<f64> {
     v.get(k).and_then(Value::as_f64)
 }
@@ -457,22 +465,22 @@ pub fn control_and_scale_rows(m: &Measured, wp: Option<&[WpRow]>) -> String {
     let n1000 = at(&grid, 1000, "seconds");
     row(
         &["scaling_grid", "scaling_random"],
-        "N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology)",
+        "N = 1000, 5 s simulation ≤ 0.5 s (unreduced form, grid topology)",
         format!("{} s{}", opt(n1000, 3), random_note(1000, 1.0, "s", 3)),
-        verdict_max(n1000, 1.0, "s", 3),
-        at_profile(&grid, 1000, n1000.map(|x| 1.0 / x)),
+        verdict_max(n1000, 0.5, "s", 3),
+        at_profile(&grid, 1000, n1000.map(|x| 0.5 / x)),
     );
     let rss = |v: &Option<Value>| mb(v.as_ref().and_then(|v| num(v, "peak_rss_kb")));
     let (rss_grid, rss_random) = (rss(&grid), rss(&random));
     row(
         &["scaling_grid", "scaling_random"],
-        "peak RSS at N = 1000 ≤ 200 MB (the process that ran N = 30..1000)",
+        "peak RSS at N = 1000 ≤ 100 MB (the process that ran N = 30..1000)",
         format!(
             "{} MB (random topology {} MB)",
             opt(rss_grid, 1),
             opt(rss_random, 1)
         ),
-        verdict_max(rss_grid, 200.0, "MB", 1),
+        verdict_max(rss_grid, 100.0, "MB", 1),
         None,
     );
     let slope = |v: &Option<Value>| {
@@ -488,13 +496,41 @@ pub fn control_and_scale_rows(m: &Measured, wp: Option<&[WpRow]>) -> String {
     let (e_grid, e_random) = (slope(&grid), slope(&random));
     row(
         &["scaling_grid", "scaling_random"],
-        &format!("per-step exponent against N ≤ 1.5, N = {UNREDUCED_SIZES} (unreduced form)"),
+        &format!("per-step exponent against N ≤ 1.3, N = {UNREDUCED_SIZES} (unreduced form)"),
         format!(
             "{} grid topology ({} random)",
             opt(e_grid, 2),
             opt(e_random, 2)
         ),
-        verdict_max(e_grid, 1.5, "", 2),
+        verdict_max(e_grid, 1.3, "", 2),
+        None,
+    );
+    // The same sizes with the proposed law on every machine: each at most twice the
+    // uncontrolled run of its size.
+    let law = ok(&m.scaling_law);
+    let ratios: Vec<(u64, Option<f64>, Option<f64>)> = [300u64, 1000]
+        .iter()
+        .map(|&n| {
+            let t = at(&law, n, "seconds");
+            (n, t, t.zip(at(&grid, n, "seconds")).map(|(a, b)| a / b))
+        })
+        .collect();
+    let worst = ratios
+        .iter()
+        .map(|r| r.2)
+        .try_fold(0.0_f64, |w, x| x.map(|x| w.max(x)));
+    row(
+        &["scaling_law", "scaling_grid"],
+        "N = 300 and N = 1000 with the proposed law on every machine ≤ 2× the uncontrolled runs (unreduced form, grid topology)",
+        match &m.scaling_law {
+            Ok(_) => ratios
+                .iter()
+                .map(|(n, t, q)| format!("N = {n}: {} s ({}×)", opt(*t, 3), opt(*q, 2)))
+                .collect::<Vec<_>>()
+                .join("; "),
+            Err(e) => format!("not run: {}", last_line(e)),
+        },
+        verdict_max(worst, 2.0, "×", 2),
         None,
     );
     for (key, r, name, limit_s) in [
@@ -531,7 +567,7 @@ pub fn control_and_scale_rows(m: &Measured, wp: Option<&[WpRow]>) -> String {
                     v["runs"],
                     v["steps"]
                 ),
-                (None, Err(e)) => format!("not run: {e}"),
+                (None, Err(e)) => format!("not run: {}", last_line(e)),
                 (None, Ok(_)) => "not run".into(),
             },
             format!(
@@ -665,6 +701,9 @@ pub struct Measured {
     /// the random topology (`--topology`), one process each.
     pub scaling_grid: Result<Value, String>,
     pub scaling_random: Result<Value, String>,
+    /// The grid-topology run of [`Measured::scaling_grid`] with the proposed law on
+    /// every machine (`--law proposed`).
+    pub scaling_law: Result<Value, String>,
     /// ACTIVSg2000 with the stated classical dynamics, a 5 s bus fault: the whole `dfl
     /// simulate` process ([`real_network`]).
     pub activsg2000: Result<Value, String>,
@@ -888,6 +927,26 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     };
     let scaling_grid = unreduced("scaling_grid", "grid");
     let scaling_random = unreduced("scaling_random", "random");
+    let scaling_law = go(
+        "scaling_law",
+        "unreduced",
+        &[
+            "bench",
+            "--scenario",
+            "scaling",
+            "--network",
+            "unreduced",
+            "--topology",
+            "grid",
+            "--law",
+            "proposed",
+            "--sizes",
+            UNREDUCED_SIZES,
+            "--repeat",
+            "5",
+            "--json",
+        ],
+    );
     let tols: Vec<String> = o.tolerances.iter().map(|&r| tol(r)).collect();
     commands.insert(
         "compare",
@@ -971,6 +1030,7 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
         scaling_300,
         scaling_grid,
         scaling_random,
+        scaling_law,
         activsg2000,
         activsg10k,
         compare,
@@ -1724,6 +1784,7 @@ mod tests {
             scaling_300: skipped(),
             scaling_grid: run(1.0, 80_000.0),
             scaling_random: run(4.0, 300_000.0),
+            scaling_law: Err("dfl bench --law proposed failed (exit status: 1):\nError: runs with law proposed are not supported\n".into()),
             activsg2000: Err("not run".into()),
             activsg10k: Err("not run".into()),
             compare: Err("skipped".into()),
@@ -1735,16 +1796,16 @@ mod tests {
             rustc: "rustc".into(),
         };
         let t = control_and_scale_rows(&m, None);
-        // 300^1.25 µs x 100 steps = 124.9 ms: missed; 1000^1.25 x 100 = 0.562 s: met.
+        // 300^1.25 µs x 100 steps = 124.9 ms: missed; 1000^1.25 x 100 = 0.562 s: missed.
         assert!(
             t.contains("| N = 300, 5 s simulation ≤ 100 ms (unreduced form, grid topology) | 124.9 ms; random topology 499.4 ms | missed"),
             "{t}"
         );
         assert!(
-            t.contains("| N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology) | 0.562 s; random topology 2.249 s | met"),
+            t.contains("| N = 1000, 5 s simulation ≤ 0.5 s (unreduced form, grid topology) | 0.562 s; random topology 2.249 s | missed"),
             "{t}"
         );
-        // The missed N = 300 row carries its run's profile; the met N = 1000 row does not.
+        // Each missed row carries its run's profile.
         let lines: Vec<&str> = t.lines().collect();
         let at = |needle: &str| lines.iter().position(|l| l.contains(needle)).unwrap();
         let p = at("| N = 300, 5 s simulation");
@@ -1754,7 +1815,11 @@ mod tests {
             lines[p + 1]
         );
         let q = at("| N = 1000, 5 s simulation");
-        assert!(!lines[q + 1].contains("↳ profile"), "{t}");
+        assert!(
+            lines[q + 1].starts_with("| ↳ profile, N = 1000, one run"),
+            "{}",
+            lines[q + 1]
+        );
         assert!(
             t.contains("| 81.9 MB (random topology 307.2 MB) | met"),
             "{t}"
@@ -1763,19 +1828,37 @@ mod tests {
             t.contains("| 1.25 grid topology (1.25 random) | met"),
             "{t}"
         );
+        // A refused run: its error's last line, not measured.
+        assert!(
+            t.contains(
+                "| not run: Error: runs with law proposed are not supported | not measured |"
+            ),
+            "{t}"
+        );
         let s = page(&m);
         assert!(s.contains("| grid | 1000 | 0.5623 | 0.100 | 100 |"), "{s}");
         assert!(s.contains("| random | 30 |"), "{s}");
+        // With the law: 2.5 times the uncontrolled run at every size, missed.
+        let m = Measured {
+            scaling_law: run(2.5, 0.0),
+            ..m
+        };
+        let t = control_and_scale_rows(&m, None);
+        assert!(
+            t.contains("| N = 300: 0.312 s (2.50×); N = 1000: 1.406 s (2.50×) | missed by 0.50 × (1.25× the limit) |"),
+            "{t}"
+        );
         // Not run: not measured, no table.
         let m = Measured {
             scaling_grid: skipped(),
             scaling_random: skipped(),
+            scaling_law: skipped(),
             activsg2000: Err("not run".into()),
             activsg10k: Err("not run".into()),
             ..m
         };
         let t = control_and_scale_rows(&m, None);
-        assert!(t.contains("| N = 1000, 5 s simulation ≤ 1 s (unreduced form, grid topology) | - s | not measured"), "{t}");
+        assert!(t.contains("| N = 1000, 5 s simulation ≤ 0.5 s (unreduced form, grid topology) | - s | not measured"), "{t}");
         assert!(!page(&m).contains("Scaling, unreduced form"));
     }
 
@@ -1809,6 +1892,7 @@ mod tests {
             scaling_300: skipped(),
             scaling_grid: skipped(),
             scaling_random: skipped(),
+            scaling_law: skipped(),
             activsg2000: Err("not run".into()),
             activsg10k: Err("not run".into()),
             compare: Err("skipped".into()),
@@ -1887,6 +1971,7 @@ mod tests {
             scaling_300: skipped(),
             scaling_grid: skipped(),
             scaling_random: skipped(),
+            scaling_law: skipped(),
             activsg2000: Err("not run".into()),
             activsg10k: Err("not run".into()),
             compare: Ok((dfl, cmp)),
@@ -1958,6 +2043,7 @@ mod tests {
             scaling_300: skipped(),
             scaling_grid: skipped(),
             scaling_random: skipped(),
+            scaling_law: skipped(),
             activsg2000: Err("not run".into()),
             activsg10k: Err("not run".into()),
             compare: Err("not run (--only andes)".into()),
