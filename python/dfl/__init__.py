@@ -278,14 +278,20 @@ class Case:
         open: Optional[Sequence[str]] = None,
         method: str = "radau5",
         network: str = "auto",
+        scan: int = 4,
     ) -> dict[str, Any]:
         """Critical clearing time bracket by bisection on t1 (``dfl cct --json`` fields:
-        ``lower_s``, ``upper_s``, ``simulations``), of a line fault at ``lam`` or of a
-        bus fault (``fault_bus``, ``r_f``, ``x_f``, ``open``, ``method``, ``network`` as in
-        :meth:`simulate`)."""
+        ``lower_s``, ``upper_s``, ``simulations``, ``scan``, ``non_monotone``), of a line
+        fault at ``lam`` or of a bus fault (``fault_bus``, ``r_f``, ``x_f``, ``open``,
+        ``method``, ``network`` as in :meth:`simulate`). ``scan`` clearing times below the
+        bracket are checked as ``dfl cct --scan`` does: ``non_monotone`` is None or
+        ``{unstable_s, stable_s}``, an unstable clearing time found below a stable one (the
+        bracket is then the earliest boundary's)."""
+        if scan < 0:
+            raise ValueError(f"scan = {scan}: must be 0 or more")
         return json.loads(
             self._native.cct_json(
-                op, lam, tol=tol, max=max, t2=t2, law=law, plant=plant, t0=t0, line=line,
+                op, lam, tol=tol, max=max, scan=scan, t2=t2, law=law, plant=plant, t0=t0, line=line,
                 circuit=circuit, t_end=t_end, rtol=rtol, atol=atol, fault_bus=fault_bus,
                 r_f=r_f, x_f=x_f, open=None if open is None else [str(b) for b in open],
                 method=method, network=network,

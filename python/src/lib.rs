@@ -380,7 +380,7 @@ impl Case {
     }
 
     /// `dfl cct --json` as JSON text.
-    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, method = "radau5", network = "auto"))]
+    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, scan = 4, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, method = "radau5", network = "auto"))]
     #[allow(clippy::too_many_arguments)]
     fn cct_json(
         &self,
@@ -389,6 +389,7 @@ impl Case {
         lam: Option<f64>,
         tol: f64,
         max: f64,
+        scan: usize,
         t2: Option<f64>,
         law: &str,
         plant: Option<&str>,
@@ -418,7 +419,7 @@ impl Case {
         )?;
         let case = &self.inner;
         let b = run(py, || {
-            study::cct_checked(case, op, lam, &o, tol, max, &arg_name)
+            study::cct_checked(case, op, lam, &o, tol, max, scan, &arg_name)
         })?;
         serde_json::to_string(&b).map_err(|e| NumericalError::new_err(e.to_string()))
     }

@@ -58,7 +58,7 @@ pub fn study_spec(
 // `lam`): the caller passes that naming as `name`.
 
 use crate::case::excess_output_points;
-use crate::cct::{CctBracket, critical_clearing_time};
+use crate::cct::{CctBracket, critical_clearing_time_scanned};
 use crate::disturbance::{BusFault, Disturbance};
 use crate::fault_rules::{FaultDatum, violations};
 use crate::{controller, init, scenario};
@@ -619,7 +619,9 @@ pub fn loadflow_report(
 }
 
 /// CCT bracket of operating point `op`, fault location `lambda`, options `o`, bisection
-/// tolerance `tol` and longest duration `max` (s), checked as `dfl cct` does.
+/// tolerance `tol`, longest duration `max` (s) and `scan` clearing times checked below
+/// the bracket ([`critical_clearing_time_scanned`]), checked as `dfl cct` does.
+#[allow(clippy::too_many_arguments)]
 pub fn cct_checked(
     case: &Case,
     op: &str,
@@ -627,11 +629,12 @@ pub fn cct_checked(
     o: &RunOptions,
     tol: f64,
     max: f64,
+    scan: usize,
     name: Names,
 ) -> Result<CctBracket> {
     check_cct_search(o, tol, max, name)?;
     let spec = spec_from(case, op, o, lambda, o.t0 + tol, name)?;
-    critical_clearing_time(case, &spec, tol, max)
+    critical_clearing_time_scanned(case, None, &spec, tol, max, scan)
 }
 
 /// Check a CCT search: a fault whose clearing time can move (not a case's event list,

@@ -4,7 +4,7 @@
 use crate::args::{CaseOpt, FaultArgs, bad, flag, op_name, parse_grid, spec_from};
 use crate::out::{note_override, print_json};
 use clap::Args;
-use dfl_runtime::cct::critical_clearing_time;
+use dfl_runtime::cct::{CctBracket, critical_clearing_time_scanned};
 use dfl_runtime::error::Result;
 use dfl_runtime::models::Law;
 use dfl_runtime::plot::write_svg;
@@ -30,9 +30,16 @@ pub struct CctArgs {
     /// Longest fault duration searched, t1 - t0 (s).
     #[arg(long, default_value_t = 3.0)]
     pub max: f64,
-    /// `{lower_s, upper_s, simulations}` (one λ) or an array of `{lambda, lower_s,
-    /// upper_s, simulations}` (a λ curve); `lower_s`/`upper_s` are the last stable and first
-    /// unstable clearing time t1 (s from t = 0), `upper_s` null when stable to t0 + --max.
+    /// Clearing times checked below the bisection's stable end, evenly spaced from t0: an
+    /// unstable one means stability is not monotone in t1, and the earlier boundary is
+    /// bisected (a warning names both clearing times). 0: bisection only.
+    #[arg(long, value_name = "N", default_value_t = 4)]
+    pub scan: usize,
+    /// `{lower_s, upper_s, simulations, scan, non_monotone}` (one λ) or an array of
+    /// `{lambda, lower_s, upper_s, simulations, scan, non_monotone}` (a λ curve);
+    /// `lower_s`/`upper_s` are the last stable and first unstable clearing time t1 (s from
+    /// t = 0), `upper_s` null when stable to t0 + --max; `non_monotone` is null or
+    /// `{unstable_s, stable_s}` (an unstable t1 the scan found below a stable one).
     #[arg(long)]
     pub json: bool,
     /// With a λ curve: an SVG plot of the CCT against λ (a PNG for a `.png` path).
@@ -89,11 +96,10 @@ pub fn cmd_cct(a: CctArgs) -> Result<i32> {
     if !curve {
         let lambda = lambdas.as_ref().map(|v| v[0]);
         let spec = spec_from(&case, &op, &a.fault, lambda, a.fault.t0 + a.tol)?;
-        let b = critical_clearing_time(&case, &spec, a.tol, a.max)?;
+        let b = critical_clearing_time_scanned(&case, None, &spec, a.tol, a.max, a.scan)?;
+        warn_non_monotone(&b, &fault_name(lambda));
         if a.json {
-            print_json(
-                &json!({"lower_s": b.lower_s, "upper_s": b.upper_s, "simulations": b.simulations}),
-            );
+            print_json(&bracket_json(None, &b));
         } else {
             print!("{law_ref}");
             println!(
@@ -113,8 +119,9 @@ pub fn cmd_cct(a: CctArgs) -> Result<i32> {
     let mut rows = Vec::with_capacity(lambdas.len());
     for &l in &lambdas {
         let spec = spec_from(&case, &op, &a.fault, Some(l), a.fault.t0 + a.tol)?;
-        let b = critical_clearing_time(&case, &spec, a.tol, a.max)
+        let b = critical_clearing_time_scanned(&case, None, &spec, a.tol, a.max, a.scan)
             .map_err(|e| e.within(format!("λ = {l}")))?;
+        warn_non_monotone(&b, &fault_name(Some(l)));
         rows.push((l, b));
     }
     if let Some(p) = &a.plot {
@@ -167,9 +174,7 @@ pub fn cmd_cct(a: CctArgs) -> Result<i32> {
     if a.json {
         let v: Vec<Value> = rows
             .iter()
-            .map(|(l, b)| {
-                json!({"lambda": l, "lower_s": b.lower_s, "upper_s": b.upper_s, "simulations": b.simulations})
-            })
+            .map(|(l, b)| bracket_json(Some(*l), b))
             .collect();
         print_json(&Value::Array(v));
     } else {
@@ -202,4 +207,29 @@ pub fn cmd_cct(a: CctArgs) -> Result<i32> {
         }
     }
     Ok(0)
+}
+
+/// One bracket as `--json` gives it (with `lambda` on a curve).
+fn bracket_json(lambda: Option<f64>, b: &CctBracket) -> Value {
+    let mut v = json!({
+        "lower_s": b.lower_s,
+        "upper_s": b.upper_s,
+        "simulations": b.simulations,
+        "scan": b.scan,
+        "non_monotone": b.non_monotone,
+    });
+    if let Some(l) = lambda {
+        v["lambda"] = json!(l);
+    }
+    v
+}
+
+/// The warning of a search whose scan found stability not monotone in t1.
+fn warn_non_monotone(b: &CctBracket, fault: &str) {
+    if let Some(n) = &b.non_monotone {
+        eprintln!(
+            "warning: fault {fault}: stability is not monotone in the clearing time: unstable at t1 = {:.5} s below the stable t1 = {:.5} s the bisection ended on; the bracket is that of the earliest boundary found",
+            n.unstable_s, n.stable_s
+        );
+    }
 }
