@@ -278,7 +278,7 @@ class Case:
         open: Optional[Sequence[str]] = None,
         method: str = "radau5",
         network: str = "auto",
-        scan: int = 4,
+        scan: int = 8,
     ) -> dict[str, Any]:
         """Critical clearing time bracket by bisection on t1 (``dfl cct --json`` fields:
         ``lower_s``, ``upper_s``, ``simulations``, ``scan``, ``non_monotone``), of a line

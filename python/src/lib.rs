@@ -380,7 +380,7 @@ impl Case {
     }
 
     /// `dfl cct --json` as JSON text.
-    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, scan = 4, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, method = "radau5", network = "auto"))]
+    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, scan = 8, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, method = "radau5", network = "auto"))]
     #[allow(clippy::too_many_arguments)]
     fn cct_json(
         &self,

@@ -154,7 +154,7 @@ def test_import_file_bad_input(tmp_path: Path) -> None:
 def test_cct_and_lq_equal_cli(case: dfl.Case, dfl_bin: str) -> None:
     ref = cli_json(dfl_bin, "cct", "--op", "II", "--lambda", "0.5", "--tol", "0.02", "--max", "1", "--tend", str(T_END))
     assert case.cct(op="II", lam=0.5, tol=0.02, max=1.0, t_end=T_END) == ref
-    assert ref["scan"] == 4
+    assert ref["scan"] == 8
     ref0 = cli_json(dfl_bin, "cct", "--op", "II", "--lambda", "0.5", "--tol", "0.02", "--max", "1", "--tend", str(T_END),
                     "--scan", "0")
     assert case.cct(op="II", lam=0.5, tol=0.02, max=1.0, t_end=T_END, scan=0) == ref0

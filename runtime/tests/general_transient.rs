@@ -170,8 +170,8 @@ fn wscc9_cct_of_a_bus_fault_brackets_the_stability_boundary() {
     let lo = b["lower_s"].as_f64().expect("lower_s");
     let hi = b["upper_s"].as_f64().expect("upper_s");
     assert!(lo > 0.1 && hi > lo && hi - lo <= 1e-3 + 1e-12, "{b}");
-    // The default scan checked 4 clearing times below the bracket, all stable.
-    assert_eq!(b["scan"], 4, "{b}");
+    // The default scan checked 8 clearing times below the bracket, all stable.
+    assert_eq!(b["scan"], 8, "{b}");
     assert!(b["non_monotone"].is_null(), "{b}");
     let scanned = b["simulations"].as_u64().unwrap();
     let mut args = vec!["cct", "--json", "--tol", "1e-3", "--scan", "0"];
@@ -182,7 +182,7 @@ fn wscc9_cct_of_a_bus_fault_brackets_the_stability_boundary() {
         (b["lower_s"].clone(), b["upper_s"].clone()),
         "{b0}"
     );
-    assert_eq!(b0["simulations"].as_u64().unwrap() + 4, scanned, "{b0} {b}");
+    assert_eq!(b0["simulations"].as_u64().unwrap() + 8, scanned, "{b0} {b}");
     for (t1, stable) in [(lo, true), (hi, false)] {
         let t = t1.to_string();
         let mut a = vec!["simulate", "--json", "--t1", &t];

@@ -33,7 +33,7 @@ pub struct CctArgs {
     /// Clearing times checked below the bisection's stable end, evenly spaced from t0: an
     /// unstable one means stability is not monotone in t1, and the earlier boundary is
     /// bisected (a warning names both clearing times). 0: bisection only.
-    #[arg(long, value_name = "N", default_value_t = 4)]
+    #[arg(long, value_name = "N", default_value_t = 8)]
     pub scan: usize,
     /// `{lower_s, upper_s, simulations, scan, non_monotone}` (one λ) or an array of
     /// `{lambda, lower_s, upper_s, simulations, scan, non_monotone}` (a λ curve);
