@@ -939,12 +939,15 @@ impl Radau5 {
             }
             st.h = hnew;
         }
-        st.next = if st.theta <= thet {
+        // A slow contraction with matrices of another step size (`lu_stale_band`) says
+        // the matrices are stale, not the Jacobian: refactor at the new step first.
+        let stale_used = h != st.h_lu;
+        st.next = if st.theta <= thet || stale_used {
             Next::NewLu
         } else {
             Next::NewJacobian
         };
-        if st.next == Next::NewLu && self.stale_ok(st.h, st.h_lu) {
+        if st.next == Next::NewLu && st.theta <= thet && self.stale_ok(st.h, st.h_lu) {
             st.next = Next::ReuseLu;
         }
         Ok(())

@@ -726,6 +726,14 @@ fn stale_lu_band_keeps_accuracy_with_fewer_factorizations() {
         st1.lu_factorizations < st0.lu_factorizations,
         "stale band: {st1:?}\nexact LU: {st0:?}"
     );
+    // A slow contraction with matrices of another step size refactors them before it
+    // evaluates the Jacobian again: within 10 % of the Jacobians with exact matrices
+    // (evaluating one at every slow contraction with stale matrices takes half again as
+    // many here, 109 against 71).
+    assert!(
+        10 * st1.jacobian_evals <= 11 * st0.jacobian_evals,
+        "stale band: {st1:?}\nexact LU: {st0:?}"
+    );
 }
 
 #[test]

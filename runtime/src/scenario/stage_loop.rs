@@ -36,6 +36,13 @@ pub const EVENT_SUBSTEPS: usize = 8;
 /// Newton contraction rate up to which the integrator keeps its Jacobian.
 pub const JACOBIAN_REUSE_THETA: f64 = 0.05;
 
+/// The step-size ratios over which the sparse (unreduced-form) runs keep their LU
+/// factorizations across a step-size change (`Options::lu_stale_band`): there one
+/// factorization costs as much as tens of Newton iterations, and on ACTIVSg2000's 5 s
+/// bus fault the band takes the factorizations from 50 to 34 (docs/numerics.md). The
+/// dense runs keep RADAU5's behaviour (factorize at every change).
+pub const SPARSE_LU_STALE_BAND: (f64, f64) = (0.8, 1.25);
+
 /// Bound on limiter switches in one run (chattering guard).
 pub const MAX_LIMITER_SWITCHES: usize = 10_000;
 
@@ -352,6 +359,11 @@ fn solver_for<P: StudyPlant>(spec: &SimSpec, plant: &P) -> Result<Integrator> {
         // default 0.001 re-evaluates it at about every other step of these runs, at the
         // same accuracy.
         jacobian_reuse_theta: JACOBIAN_REUSE_THETA,
+        lu_stale_band: if plant.jacobian_pattern().is_some() {
+            SPARSE_LU_STALE_BAND
+        } else {
+            Options::default().lu_stale_band
+        },
         ..Options::default()
     };
     Integrator::new(spec.method, plant.n(), plant.n_diff(), opts).map_err(|source| {
