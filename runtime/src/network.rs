@@ -561,6 +561,8 @@ pub struct Branch {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Network {
     nodes: Vec<Node>,
+    /// Each node's index by name (the first node of a name), for [`Network::node_index`].
+    node_of: std::collections::HashMap<String, usize>,
     branches: Vec<Branch>,
     shunts: Vec<Complex64>,
     infinite: Option<usize>,
@@ -763,8 +765,13 @@ impl Network {
             .iter()
             .map(|m| bus(&m.bus))
             .collect::<Result<Vec<_>, _>>()?;
+        let mut node_of = std::collections::HashMap::with_capacity(nodes.len());
+        for (k, n) in nodes.iter().enumerate() {
+            node_of.entry(n.name.clone()).or_insert(k);
+        }
         Ok(Network {
             nodes,
+            node_of,
             branches,
             shunts,
             infinite,
@@ -806,7 +813,7 @@ impl Network {
 
     /// Index of the node named `name`.
     pub fn node_index(&self, name: &str) -> Option<usize> {
-        self.nodes.iter().position(|n| n.name == name)
+        self.node_of.get(name).copied()
     }
 
     /// Node index of the infinite bus, if the case has one.
