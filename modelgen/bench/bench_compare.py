@@ -20,9 +20,12 @@ once from ``F`` and reports how far each ``G``'s copy is from it (``reference_di
 The ODE is the one modelgen builds: per machine the flux-decay model
 ``dfl_modelgen.models.flux_decay`` (states ``[delta, omega_dev, e_q_prime]``, constant
 ``E_f``), its network currents from ``dfl_modelgen.network.pair_current_expr`` summed
-over the machines and the infinite bus. The reduced ``G``, ``B`` of a stage are the
-integrator's parameters; the integration restarts at every stage start from the state
-at the end of the previous stage, on dfl's output grid, with dfl's ``rtol``/``atol``.
+over the machines and the infinite bus. Each CasADi integrator runs in two formulations,
+the reduced ``G``, ``B`` of a stage as the integrator's parameters or folded into the
+right-hand side as constants (one integrator per stage), and the faster one is reported
+(``formulation``; the other's median beside it): the peer at its best. The integration
+restarts at every stage start from the state at the end of the previous stage, on dfl's
+output grid, with dfl's ``rtol``/``atol``.
 
 Timing: one CasADi integrator per stage is created once (creation time reported apart,
 ``setup_us``) and then called ``repeat`` times; a simulation is the sequence of stage
@@ -150,7 +153,21 @@ def diffs(pb: Problem, ang: np.ndarray) -> dict[str, float]:
 
 
 def run_casadi(pb: Problem, x: ca.SX, p: ca.SX, rhs: ca.SX, plugin: str, repeat: int) -> dict:
-    dae = {"x": x, "p": p, "ode": rhs}
+    """``plugin`` in both formulations, the faster reported (``formulation``, and the
+    other's median in ``other_formulation_median_us``): the peer at its best."""
+    runs = [run_casadi_form(pb, x, p, rhs, plugin, repeat, folded) for folded in (False, True)]
+    best, other = sorted(runs, key=lambda r: r["median_us"])
+    best["other_formulation_median_us"] = other["median_us"]
+    return best
+
+
+def run_casadi_form(
+    pb: Problem, x: ca.SX, p: ca.SX, rhs: ca.SX, plugin: str, repeat: int, folded: bool
+) -> dict:
+    """One formulation: the stage's reduced ``G``, ``B`` as the integrator's parameters
+    (``parameters``), or substituted into the right-hand side as constants, one
+    integrator per stage without parameters (``folded``: CasADi drops the zero and unit
+    entries' operations)."""
     opts: dict[str, Any] = {
         "abstol": pb.atol,
         "reltol": pb.rtol,
@@ -158,19 +175,23 @@ def run_casadi(pb: Problem, x: ca.SX, p: ca.SX, rhs: ca.SX, plugin: str, repeat:
         "record_time": True,
     }
     t = time.perf_counter()
+    if folded:
+        daes = [{"x": x, "ode": ca.substitute(rhs, p, ca.DM(pb.param(st)))} for st in pb.stages]
+    else:
+        daes = [{"x": x, "p": p, "ode": rhs} for _ in pb.stages]
     fs = [
         ca.integrator(f"F{k}", plugin, dae, st["t0"], st["grid"], opts)
-        for k, st in enumerate(pb.stages)
+        for k, (dae, st) in enumerate(zip(daes, pb.stages, strict=True))
     ]
     setup_us = (time.perf_counter() - t) * 1e6
-    ps = [ca.DM(pb.param(st)) for st in pb.stages]
+    ps = [None if folded else ca.DM(pb.param(st)) for st in pb.stages]
 
     def simulate() -> tuple[list[np.ndarray], dict[str, float]]:
         xk = ca.DM(pb.x0)
         out = [pb.x0.copy()]
         st_sum = {"steps": 0.0, "rhs_evals": 0.0, "internal_us": 0.0}
         for f, pk, st in zip(fs, ps, pb.stages, strict=True):
-            xf = f(x0=xk, p=pk)["xf"]
+            xf = (f(x0=xk) if pk is None else f(x0=xk, p=pk))["xf"]
             xk = xf[:, -1]
             a = np.array(xf)
             out.extend(a[:, c] for c in range(st["out"]))
@@ -190,6 +211,7 @@ def run_casadi(pb: Problem, x: ca.SX, p: ca.SX, rhs: ca.SX, plugin: str, repeat:
         internal.append(stats["internal_us"])
     r: dict[str, Any] = {
         "method": f"casadi {plugin}",
+        "formulation": "folded" if folded else "parameters",
         "repeat": repeat,
         "setup_us": setup_us,
         "steps": int(stats["steps"]),

@@ -177,11 +177,18 @@ pub fn rows(dfl: &Value, cmp: &Value) -> Result<Vec<Row>> {
     {
         let med = f(r, "median_us").context("result without median_us")?;
         let steps = steps_text(r);
-        let method = r
+        let mut method = r
             .get("method")
             .and_then(Value::as_str)
             .unwrap_or("?")
             .to_string();
+        if let Some(form) = r.get("formulation").and_then(Value::as_str) {
+            method.push_str(&format!(" ({form}"));
+            if let Some(o) = f(r, "other_formulation_median_us") {
+                method.push_str(&format!("; the other formulation {o:.1} µs"));
+            }
+            method.push(')');
+        }
         let row = Row {
             method: method.clone(),
             median_us: med,
@@ -251,6 +258,8 @@ pub struct WpRow {
     pub max_err_ref_deg: Option<f64>,
     pub steps: String,
     pub repeat: u64,
+    /// CasADi's formulation that ran faster (`parameters` or `folded`), if reported.
+    pub formulation: Option<String>,
 }
 
 /// The rows of the sweep (`compare.sweep`, one entry per tolerance), in its order: dfl
@@ -272,6 +281,10 @@ pub fn wp_rows(sweep: &Value) -> Vec<WpRow> {
                 max_err_ref_deg: f(r, "max_err_ref_deg"),
                 steps: steps_text(r),
                 repeat: r.get("repeat").and_then(Value::as_u64).unwrap_or(0),
+                formulation: r
+                    .get("formulation")
+                    .and_then(Value::as_str)
+                    .map(str::to_string),
             })
         };
         if let Some(d) = e.get("dfl") {
@@ -357,9 +370,12 @@ pub fn wp_table(rows: &[WpRow], max_err: f64) -> String {
     for r in rows {
         let best = fastest_within(rows, &r.method, max_err).is_some_and(|b| std::ptr::eq(b, r));
         s.push_str(&format!(
-            "| {} | {}{} | {:.1} | {} | {} | {} | {} |\n",
+            "| {} | {}{}{} | {:.1} | {} | {} | {} | {} |\n",
             tol(r.rtol),
             r.method,
+            r.formulation
+                .as_ref()
+                .map_or(String::new(), |f| format!(" ({f})")),
             if best { " *" } else { "" },
             r.median_us,
             r.solver_us.map_or("-".into(), |u| format!("{u:.1}")),
@@ -376,7 +392,10 @@ pub fn wp_legend(max_err: f64) -> String {
     format!(
         "Marked *: the fastest setting of its method whose largest error is ≤ {max_err} deg. \
          {DFL}: Radau IIA (the default `--method radau5`); {DFL_RODAS5P}: `--method rodas5p`; \
-         {DFL_BDF}: `--method bdf`."
+         {DFL_BDF}: `--method bdf`. Each CasADi row is its integrator's faster formulation at \
+         that tolerance: `(parameters)`, the stage's reduced G, B as the integrator's \
+         parameters; `(folded)`, folded into the right-hand side as constants, one integrator \
+         per stage."
     )
 }
 
@@ -874,7 +893,7 @@ mod tests {
                      "max_err_ref_deg": 4e-3},
              "results": [
                 {"method": "casadi cvodes", "median_us": 800.0, "internal_median_us": 500.0,
-                 "steps": 250, "rhs_evals": 300, "repeat": 20, "max_err_ref_deg": 9.5e-3},
+                 "formulation": "folded", "steps": 250, "rhs_evals": 300, "repeat": 20, "max_err_ref_deg": 9.5e-3},
                 {"method": "casadi idas", "median_us": 900.0, "steps": 300, "rhs_evals": 350,
                  "repeat": 20, "max_err_ref_deg": 2e-2}],
              "errors": []},
@@ -924,7 +943,7 @@ mod tests {
         assert!(t.contains("| 1e-3 | dfl | 150.0 | - | 2.30e-2 | 70 (400 f-evals) | 50 |"));
         assert!(t.contains("| 1e-4 | dfl * | 200.0 | - | 4.00e-3 | 100 (600 f-evals) | 50 |"));
         assert!(t.contains(
-            "| 1e-4 | casadi cvodes * | 800.0 | 500.0 | 9.50e-3 | 250 (300 f-evals) | 20 |"
+            "| 1e-4 | casadi cvodes (folded) * | 800.0 | 500.0 | 9.50e-3 | 250 (300 f-evals) | 20 |"
         ));
         assert_eq!(t.matches(" * |").count(), 2, "{t}");
 

@@ -1682,6 +1682,7 @@ mod tests {
             max_err_ref_deg: Some(err),
             steps: "-".into(),
             repeat: 1,
+            formulation: None,
         };
         dfl.iter()
             .map(|r| row(DFL, r))
