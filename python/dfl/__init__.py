@@ -359,6 +359,7 @@ class Case:
         threads: Optional[int] = None,
         top: Optional[int] = None,
         rank_t1: Optional[float] = None,
+        scan: int = 0,
     ) -> pd.DataFrame:
         """Contingency screening, as ``dfl screen --json``: the CCT of a fault at each end of
         every branch (``faults="line-ends"``, or only ``branches``) cleared by opening it, or
@@ -374,21 +375,37 @@ class Case:
         control, cleared at ``rank_t1`` (default ``t0 + 0.1``), ranked (unstable first, then
         by the largest separation), and CCTs are searched for the worst K only; the frame
         then also has ``rank``, ``stable_at_rank_t1``, ``max_separation_at_rank_deg`` and
-        ``cct_searched``, with one law-none row per contingency not searched."""
+        ``cct_searched``, with one law-none row per contingency not searched.
+
+        ``scan=N`` checks N clearing times below each CCT bracket as ``dfl screen --scan N``
+        (stability not monotone in t1); the frame then also has ``non_monotone_unstable_s``
+        and ``non_monotone_stable_s`` (NaN where the scan found nothing)."""
+        if scan < 0:
+            raise ValueError(f"scan = {scan}: must be 0 or more")
         op = self._only_op(op)
         rows = json.loads(
             self._native.screen_json(
                 op, [str(x) for x in laws], faults=faults,
                 branches=None if branches is None else [str(b) for b in branches], plant=plant,
                 t0=t0, tol=tol, max=max, t_end=t_end, r_f=r_f, x_f=x_f, rtol=rtol, atol=atol,
-                method=method, threads=threads, top=top, rank_t1=rank_t1,
+                method=method, threads=threads, top=top, rank_t1=rank_t1, scan=scan,
             )
         )
+        for r in rows:
+            nm = r.pop("non_monotone", None)
+            if scan > 0:
+                r["non_monotone_unstable_s"] = None if nm is None else nm["unstable_s"]
+                r["non_monotone_stable_s"] = None if nm is None else nm["stable_s"]
         columns = ["branch", "end_bus", "law", "lower_s", "upper_s", "islands", "failure", "error"]
         if top is not None:
             columns += ["rank", "stable_at_rank_t1", "max_separation_at_rank_deg", "cct_searched"]
+        if scan > 0:
+            columns += ["non_monotone_unstable_s", "non_monotone_stable_s"]
         frame = pd.DataFrame(rows, columns=columns)
-        for c in ("lower_s", "upper_s") + (("max_separation_at_rank_deg",) if top is not None else ()):
+        numeric = ("lower_s", "upper_s") + (("max_separation_at_rank_deg",) if top is not None else ())
+        if scan > 0:
+            numeric += ("non_monotone_unstable_s", "non_monotone_stable_s")
+        for c in numeric:
             frame[c] = pd.to_numeric(frame[c], errors="coerce").astype(float)
         frame["islands"] = frame["islands"].astype(bool)
         if top is not None:

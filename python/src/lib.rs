@@ -489,7 +489,7 @@ impl Case {
     /// `dfl screen --json` as JSON text: the CCT of a fault at each branch end (`faults
     /// = "line-ends"`, of `branches` or all) or at every bus (`"bus"`) per law (`none`
     /// always), ranked by the uncontrolled CCT, on `threads` Rust threads.
-    #[pyo3(signature = (op, laws, faults = "line-ends", branches = None, plant = None, t0 = 0.1, tol = 1e-3, max = 1.0, t_end = None, r_f = 0.0, x_f = 0.0, rtol = 1e-6, atol = 1e-7, method = "radau5", threads = None, top = None, rank_t1 = None))]
+    #[pyo3(signature = (op, laws, faults = "line-ends", branches = None, plant = None, t0 = 0.1, tol = 1e-3, max = 1.0, t_end = None, r_f = 0.0, x_f = 0.0, rtol = 1e-6, atol = 1e-7, method = "radau5", threads = None, top = None, rank_t1 = None, scan = 0))]
     #[allow(clippy::too_many_arguments)]
     fn screen_json(
         &self,
@@ -511,6 +511,7 @@ impl Case {
         threads: Option<usize>,
         top: Option<usize>,
         rank_t1: Option<f64>,
+        scan: usize,
     ) -> PyResult<String> {
         use dfl_runtime::screen::{self, FaultSet, ScreenOptions, report};
         if rank_t1.is_some() && top.is_none() {
@@ -547,6 +548,7 @@ impl Case {
             rtol,
             atol,
             method: parse_method(method)?,
+            scan,
         };
         let case = &self.inner;
         let v = run(py, || {
@@ -560,7 +562,7 @@ impl Case {
                 ..Default::default()
             };
             let screened = screen::run(case, op, &plan, &opts, workers, &())?;
-            Ok(report::json_rows(&screened.output_rows()))
+            Ok(report::json_rows(&screened.output_rows(), scan > 0))
         })?;
         Ok(v.to_string())
     }

@@ -416,6 +416,15 @@ def test_screen_equals_cli(dfl_bin: str) -> None:
         w.screen(branches=["9-11"])
     with pytest.raises(dfl.InputError, match='faults "all"'):
         w.screen(faults="all")
+    # With a scan: the same CCTs (monotone here) and the scan's two columns, as the CLI's.
+    ref = cli_json(dfl_bin, "screen", "--case", str(WSCC9), "--branches", "7-5,8-9", "--x-f", "0.01", "--scan", "4")
+    scanned = w.screen(branches=["7-5", "8-9"], x_f=0.01, threads=2, scan=4)
+    assert list(scanned.columns)[-2:] == ["non_monotone_unstable_s", "non_monotone_stable_s"]
+    assert [r["non_monotone"] for r in ref] == [None] * 4
+    assert scanned["non_monotone_unstable_s"].isna().all()
+    np.testing.assert_array_equal(scanned["lower_s"].to_numpy(), frame["lower_s"].to_numpy())
+    with pytest.raises(ValueError, match="scan = -1"):
+        w.screen(scan=-1)
 
 
 def test_ranking_screen_equals_cli(dfl_bin: str) -> None:

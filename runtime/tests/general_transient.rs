@@ -413,6 +413,53 @@ fn wscc9_screen_line_ends() {
     );
 }
 
+/// `dfl screen --scan N`: the same CCTs where stability is monotone (WSCC 9 without
+/// control), the scan's fields in the JSON and the CSV, and the scan in the record's name.
+#[test]
+fn wscc9_screen_with_a_scan() {
+    let path = case_path("wscc9");
+    let p = path.to_str().unwrap();
+    let csv = tmp("screen_scan.csv");
+    let plain = json(&dfl(&[
+        "screen",
+        "--case",
+        p,
+        "--branches",
+        "7-5,8-9",
+        "--json",
+    ]));
+    let o = dfl(&[
+        "screen",
+        "--case",
+        p,
+        "--branches",
+        "7-5,8-9",
+        "--scan",
+        "4",
+        "--json",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let scanned: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (a, b) = (plain.as_array().unwrap(), scanned.as_array().unwrap());
+    assert_eq!(a.len(), 4, "{plain}");
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        assert!(x.get("non_monotone").is_none(), "{x}");
+        assert!(y["non_monotone"].is_null(), "{y}");
+        for k in ["branch", "end_bus", "lower_s", "upper_s"] {
+            assert_eq!(x[k], y[k], "{k}: {x} vs {y}");
+        }
+    }
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(
+        text.lines().next().unwrap(),
+        "branch,end_bus,law,lower_s,upper_s,islands,failure,error,non_monotone_unstable_s,non_monotone_stable_s"
+    );
+    assert!(text.lines().skip(1).all(|l| l.ends_with(",,")), "{text}");
+}
+
 /// WSCC 9 with a radial load bus `10` behind line `9-10` and a second circuit of `8-9`
 /// written as its own branch `8-9#2`.
 fn wscc9_radial() -> PathBuf {

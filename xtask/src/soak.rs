@@ -48,6 +48,17 @@ const SHIPPED: &[&str] = &[
     "../../cases/wscc9",
     "../../cases/kundur",
     "../../cases/ieee39",
+    "../../cases/ieee14",
+];
+
+/// The RAW files written by PSS/E 34 (revision 34's record layout, switching devices);
+/// ACTIVSg2000's is 1.5 MB, cut to `-max_len` by libFuzzer.
+const SHIPPED_RAW: &[&str] = &[
+    "../../cases/wscc9",
+    "../../cases/kundur",
+    "../../cases/ieee39",
+    "../../cases/ieee14",
+    "../../cases/raw34",
 ];
 
 pub const FUZZ_TARGETS: [FuzzTarget; 5] = [
@@ -77,8 +88,8 @@ pub const FUZZ_TARGETS: [FuzzTarget; 5] = [
     FuzzTarget {
         dir: "runtime/import/fuzz",
         name: "psse_raw",
-        seeds: SHIPPED,
-        flags: &[],
+        seeds: SHIPPED_RAW,
+        flags: &["-max_len=65536"],
     },
     FuzzTarget {
         dir: "runtime/import/fuzz",

@@ -53,6 +53,9 @@ pub fn describe_screen(
     if let Some((t1, top)) = ranking {
         s.push_str(&format!(", ranked at t1 {t1}, top {top}"));
     }
+    if opts.scan > 0 {
+        s.push_str(&format!(", scan {}", opts.scan));
+    }
     s
 }
 
@@ -165,7 +168,7 @@ fn parse(rec: &csv::StringRecord) -> Option<Entry> {
             failure: failure_of(g(6)?)?,
             error: (!g(7)?.is_empty()).then(|| g(7).unwrap_or_default().to_string()),
         })),
-        "cct" if rec.len() == 9 => Some(Entry::Row(ScreenRow {
+        "cct" if rec.len() == 9 || rec.len() == 11 => Some(Entry::Row(ScreenRow {
             contingency: contingency(g(1)?, g(2)?),
             law: Law::ALL
                 .into_iter()
@@ -179,6 +182,16 @@ fn parse(rec: &csv::StringRecord) -> Option<Entry> {
             },
             failure: failure_of(g(7)?)?,
             error: (!g(8)?.is_empty()).then(|| g(8).unwrap_or_default().to_string()),
+            non_monotone: match (g(9).map(opt_f), g(10).map(opt_f)) {
+                (Some(Some(Some(unstable_s))), Some(Some(Some(stable_s)))) => {
+                    Some(crate::cct::NonMonotone {
+                        unstable_s,
+                        stable_s,
+                    })
+                }
+                (None, None) | (Some(Some(None)), Some(Some(None))) => None,
+                _ => return None,
+            },
         })),
         _ => None,
     }
@@ -327,6 +340,8 @@ impl Journal {
             (r.islands as u8).to_string(),
             r.failure.unwrap_or_default().into(),
             text(&r.error),
+            f(r.non_monotone.as_ref().map(|n| n.unstable_s)),
+            f(r.non_monotone.as_ref().map(|n| n.stable_s)),
         ])
     }
 
@@ -335,5 +350,43 @@ impl Journal {
         drop(self.file);
         std::fs::remove_file(&self.part)
             .map_err(|e| IoError::new(&self.out, format!("removing {}", self.part.display()), e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(fields: &[&str]) -> csv::StringRecord {
+        csv::StringRecord::from(fields.to_vec())
+    }
+
+    #[test]
+    fn a_cct_record_reads_back_with_and_without_the_scan_fields() {
+        let base = ["cct", "7-5", "7", "none", "0.25", "0.251", "0", "", ""];
+        let Some(Entry::Row(r)) = parse(&record(&base)) else {
+            panic!("a nine-field record")
+        };
+        assert!(r.non_monotone.is_none());
+        let mut with = base.to_vec();
+        with.extend(["0.263", "0.344"]);
+        let Some(Entry::Row(r)) = parse(&record(&with)) else {
+            panic!("an eleven-field record")
+        };
+        let n = r.non_monotone.expect("the scan's finding");
+        assert_eq!((n.unstable_s, n.stable_s), (0.263, 0.344));
+        let mut none = base.to_vec();
+        none.extend(["", ""]);
+        let Some(Entry::Row(r)) = parse(&record(&none)) else {
+            panic!("an eleven-field record without a finding")
+        };
+        assert!(r.non_monotone.is_none());
+        // One of the two, or a torn number: not a record.
+        let mut half = base.to_vec();
+        half.extend(["0.263", ""]);
+        assert!(parse(&record(&half)).is_none());
+        let mut torn = base.to_vec();
+        torn.extend(["0.263", "0.3x"]);
+        assert!(parse(&record(&torn)).is_none());
     }
 }

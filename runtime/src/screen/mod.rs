@@ -11,7 +11,7 @@
 //! rotor-angle separation), and the CCT is searched only for the worst `K`.
 
 use crate::case::{BranchRef, Case, ModelKind};
-use crate::cct::critical_clearing_time_on;
+use crate::cct::{NonMonotone, critical_clearing_time_scanned};
 use crate::disturbance::BusFault;
 use crate::error::{Error, ErrorKind, Result};
 use crate::integrator::Method;
@@ -61,6 +61,9 @@ pub struct ScreenOptions {
     pub rtol: f64,
     pub atol: f64,
     pub method: Method,
+    /// Clearing times checked below each CCT bracket for an earlier boundary (as `dfl
+    /// cct --scan`; [`crate::cct::critical_clearing_time_scanned`]); 0: bisection only.
+    pub scan: usize,
 }
 
 impl Default for ScreenOptions {
@@ -80,6 +83,7 @@ impl Default for ScreenOptions {
             rtol: crate::scenario::DEFAULT_RTOL,
             atol: crate::scenario::DEFAULT_ATOL,
             method: Method::default(),
+            scan: 0,
         }
     }
 }
@@ -117,6 +121,9 @@ pub struct ScreenRow {
     pub failure: Option<&'static str>,
     /// The message of a failed search.
     pub error: Option<String>,
+    /// The scan found stability not monotone in t1 (the bracket is the earliest
+    /// boundary's).
+    pub non_monotone: Option<NonMonotone>,
 }
 
 /// The contingencies of `opts` on `case`.
@@ -307,6 +314,7 @@ pub fn screen_one(
         islands,
         failure: islands.then_some("islanded"),
         error: None,
+        non_monotone: None,
     };
     let within = format!(
         "fault at bus {}{}, law {}",
@@ -317,8 +325,11 @@ pub fn screen_one(
             .unwrap_or_default(),
         law.name()
     );
-    match critical_clearing_time_on(case, shared, &spec, opts.tol, opts.max) {
-        Ok(b) => Ok(row(b.lower_s, b.upper_s, false)),
+    match critical_clearing_time_scanned(case, shared, &spec, opts.tol, opts.max, opts.scan) {
+        Ok(b) => Ok(ScreenRow {
+            non_monotone: b.non_monotone,
+            ..row(b.lower_s, b.upper_s, false)
+        }),
         Err(Error::Islanded { .. }) => Ok(row(None, None, true)),
         Err(e) if e.kind() == ErrorKind::Numerical => Ok(ScreenRow {
             failure: Some(failure_kind(&e)),

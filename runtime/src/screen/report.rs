@@ -48,9 +48,10 @@ impl<'a> OutRow<'a> {
     }
 
     /// The row as a JSON object: `branch, end_bus, law, lower_s, upper_s, islands,
-    /// failure, error`, and with a ranking `rank, stable_at_rank_t1,
-    /// max_separation_at_rank_deg, cct_searched`.
-    pub fn json(&self) -> serde_json::Value {
+    /// failure, error`, with a ranking `rank, stable_at_rank_t1,
+    /// max_separation_at_rank_deg, cct_searched`, and with a scan (`with_scan`)
+    /// `non_monotone` (null or `{unstable_s, stable_s}`, as `dfl cct`'s).
+    pub fn json(&self, with_scan: bool) -> serde_json::Value {
         let (lower, upper, islands, failure, error) = self.cct_fields();
         let mut o = json!({
             "branch": self.contingency.branch,
@@ -67,6 +68,9 @@ impl<'a> OutRow<'a> {
             o["stable_at_rank_t1"] = json!(rk.stable);
             o["max_separation_at_rank_deg"] = json!(rk.max_separation_deg);
             o["cct_searched"] = json!(self.cct.is_some());
+        }
+        if with_scan {
+            o["non_monotone"] = json!(self.cct.and_then(|r| r.non_monotone.as_ref()));
         }
         o
     }
@@ -114,19 +118,23 @@ pub fn output_rows<'a>(cct_rows: &'a [ScreenRow], ranked: Option<&'a [Ranked]>) 
 }
 
 /// The rows as a JSON array ([`OutRow::json`]).
-pub fn json_rows(rows: &[OutRow<'_>]) -> serde_json::Value {
-    serde_json::Value::Array(rows.iter().map(OutRow::json).collect())
+pub fn json_rows(rows: &[OutRow<'_>], with_scan: bool) -> serde_json::Value {
+    serde_json::Value::Array(rows.iter().map(|r| r.json(with_scan)).collect())
 }
 
 fn fmt_s(v: Option<f64>) -> String {
     v.map(|x| format!("{x:.4}")).unwrap_or_default()
 }
 
-/// The rows as CSV text, the JSON's columns (the ranking's when `with_rank`).
-pub fn csv_text(rows: &[OutRow<'_>], with_rank: bool) -> String {
+/// The rows as CSV text, the JSON's columns (the ranking's when `with_rank`; the scan's,
+/// `non_monotone_unstable_s` and `non_monotone_stable_s`, when `with_scan`).
+pub fn csv_text(rows: &[OutRow<'_>], with_rank: bool, with_scan: bool) -> String {
     let mut text = String::from("branch,end_bus,law,lower_s,upper_s,islands,failure,error");
     if with_rank {
         text.push_str(",rank,stable_at_rank_t1,max_separation_at_rank_deg,cct_searched");
+    }
+    if with_scan {
+        text.push_str(",non_monotone_unstable_s,non_monotone_stable_s");
     }
     text.push('\n');
     for r in rows {
@@ -156,6 +164,14 @@ pub fn csv_text(rows: &[OutRow<'_>], with_rank: bool) -> String {
                 None => Default::default(),
             };
             text.push_str(&format!(",{k},{stable},{sep},{}", r.cct.is_some() as u8));
+        }
+        if with_scan {
+            let nm = r.cct.and_then(|c| c.non_monotone.as_ref());
+            text.push_str(&format!(
+                ",{},{}",
+                fmt_s(nm.map(|n| n.unstable_s)),
+                fmt_s(nm.map(|n| n.stable_s))
+            ));
         }
         text.push('\n');
     }

@@ -74,6 +74,12 @@ pub struct ScreenArgs {
     /// The clearing time t1 of the ranking runs (s from t = 0; default t0 + 0.1 s).
     #[arg(long, value_name = "S", requires = "top")]
     pub rank_t1: Option<f64>,
+    /// Clearing times checked below each CCT bracket for an earlier boundary, as `dfl cct
+    /// --scan` (stability not monotone in t1); 0 (the default): bisection only. With N >
+    /// 0 the outputs have `non_monotone` (JSON) or `non_monotone_unstable_s`,
+    /// `non_monotone_stable_s` (CSV), and the table marks such a CCT.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub scan: usize,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -124,6 +130,7 @@ impl ScreenArgs {
             rtol: self.rtol,
             atol: self.atol,
             method: self.method,
+            scan: self.scan,
         }
     }
 }
@@ -140,9 +147,10 @@ fn cct_text(r: &Row, limit: f64) -> String {
     } else if r.upper_s.is_none() {
         format!("stable to {limit}")
     } else {
+        let mark = if r.non_monotone.is_some() { " !" } else { "" };
         match r.lower_s {
-            Some(l) => format!("{l:.4}"),
-            None => "unstable at once".into(),
+            Some(l) => format!("{l:.4}{mark}"),
+            None => format!("unstable at once{mark}"),
         }
     }
 }
@@ -249,7 +257,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         .map(|(r, ranked)| (r.t1_s, ranked));
     let out_rows = screened.output_rows();
     if let Some(p) = &out {
-        let text = report::csv_text(&out_rows, ranking_runs.is_some());
+        let text = report::csv_text(&out_rows, ranking_runs.is_some(), a.scan > 0);
         write_atomic(p, text.as_bytes())?;
     }
     if let Some(j) = journal {
@@ -303,7 +311,7 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
         write_bar_svg(p, &chart)?;
     }
     if a.json {
-        print_json(&report::json_rows(&out_rows));
+        print_json(&report::json_rows(&out_rows, a.scan > 0));
         return Ok(0);
     }
     println!(
@@ -358,7 +366,26 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
     for r in ranked.iter().filter(|r| r.error.is_some()) {
         println!("failed: {}", r.error.as_deref().unwrap_or_default());
     }
+    for r in ranked.iter() {
+        if let Some(n) = &r.non_monotone {
+            println!(
+                "!: {}, law {}: stability is not monotone in the clearing time: unstable at t1 = {:.4} s below the stable t1 = {:.4} s the bisection ended on; the CCT is the earliest boundary found",
+                fault_words(&r.contingency),
+                r.law.name(),
+                n.unstable_s,
+                n.stable_s
+            );
+        }
+    }
     Ok(0)
+}
+
+/// "fault at bus B cleared by opening X" (or without an opening).
+fn fault_words(c: &dfl_runtime::screen::Contingency) -> String {
+    match &c.branch {
+        Some(b) => format!("fault at bus {} cleared by opening {b}", c.end_bus),
+        None => format!("fault at bus {}", c.end_bus),
+    }
 }
 
 /// The ranking in words: the counts, and the worst contingencies.
