@@ -107,13 +107,13 @@ fn synthetic_30_line_and_bus_faults_same_in_both_forms() {
     assert!(dev <= 1e-6, "synthetic 30, bus fault: {dev} deg");
 }
 
-/// Largest differences of the two forms' runs of `spec` (tight tolerances): of the
-/// angle columns (deg) and of every other recorded column (speeds, field voltages,
-/// `P_e`, `P_m`), with a check that the run swings and that the exciters move.
-fn max_devs_all(c: &Case, spec: &SimSpec) -> (f64, f64) {
+/// Largest differences of the two forms' runs of `spec` at the tolerance `tol` (rtol =
+/// atol): of the angle columns (deg) and of every other recorded column (speeds, field
+/// voltages, `P_e`, `P_m`), with a check that the run swings and that the exciters move.
+fn max_devs_all(c: &Case, spec: &SimSpec, tol: f64) -> (f64, f64) {
     let mut spec = spec.clone();
-    spec.rtol = 1e-11;
-    spec.atol = 1e-11;
+    spec.rtol = tol;
+    spec.atol = tol;
     let a = run(c, &spec, NetworkForm::Reduced);
     let b = run(c, &spec, NetworkForm::Unreduced);
     assert_eq!(a.header, b.header);
@@ -157,7 +157,7 @@ fn ieee14_full_components_same_in_both_forms() {
     let c = case("ieee14/ieee14.toml");
     assert!(c.has_components());
     let spec = bus_fault_spec(&c, "4", &["2-4"], 3.0);
-    let (dd, dr) = max_devs_all(&c, &spec);
+    let (dd, dr) = max_devs_all(&c, &spec, 1e-11);
     assert!(dd <= 1e-6, "IEEE 14 full: {dd} deg");
     assert!(dr <= 1e-6, "IEEE 14 full, other columns: {dr}");
 }
@@ -168,7 +168,7 @@ fn kundur_full_components_same_in_both_forms() {
     let c = case("kundur/kundur_full.toml");
     assert!(c.has_components());
     let spec = bus_fault_spec(&c, "7", &[], 3.0);
-    let (dd, dr) = max_devs_all(&c, &spec);
+    let (dd, dr) = max_devs_all(&c, &spec, 1e-11);
     assert!(dd <= 1e-6, "Kundur full: {dd} deg");
     assert!(dr <= 1e-6, "Kundur full, other columns: {dr}");
 }
@@ -211,7 +211,13 @@ fn ieee14_input_codes_2_and_6_same_in_both_forms() {
     ] {
         let c = case(file);
         let spec = bus_fault_spec(&c, "4", &[], 3.0);
-        let (dd, dr) = max_devs_all(&c, &spec);
+        // With a dV/dt input 1e-10, not 1e-11: the dV/dt input is V_t through a 0.1 ms washout, which
+        // amplifies V_t's rounding by 1/t_d = 1e4, about 1e-12 relative in the
+        // stabilizer's filter states: at 1e-11 the step size can underflow against that
+        // noise (it did at t = 1.10 s in the unreduced form at rtol = atol = 1e-11 and
+        // 8e-12, and not at 9e-12 or 2e-11).
+        let tol = if file.contains("dvdt") { 1e-10 } else { 1e-11 };
+        let (dd, dr) = max_devs_all(&c, &spec, tol);
         assert!(dd <= 1e-6, "{file}: {dd} deg");
         assert!(dr <= 1e-6, "{file}, other columns: {dr}");
     }
