@@ -804,3 +804,32 @@ fn an_interrupted_screen_resumes_to_the_same_file() {
     );
     assert!(part.exists());
 }
+
+/// `dfl simulate` builds its output table only for `--out`, `--plot` or a law's count of
+/// samples on an E_f limit: the JSON summary is the same with and without `--out`.
+#[test]
+fn simulate_summary_does_not_depend_on_the_output_table() {
+    let path = case_path("wscc9");
+    let p = path.to_str().unwrap();
+    let csv = tmp("summary_table.csv");
+    let base = [
+        "simulate",
+        "--case",
+        p,
+        "--fault-bus",
+        "7",
+        "--open",
+        "7-5",
+        "--t1",
+        "0.2",
+        "--tend",
+        "2",
+        "--json",
+    ];
+    let without = json(&dfl(&base));
+    let mut args = base.to_vec();
+    args.extend(["--out", csv.to_str().unwrap()]);
+    let with = json(&dfl(&args));
+    assert_eq!(without, with);
+    assert!(std::fs::read_to_string(&csv).unwrap().lines().count() > 100);
+}

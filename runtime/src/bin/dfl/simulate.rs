@@ -71,6 +71,10 @@ pub fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     )?;
     let mut spec = spec;
     spec.component_columns = a.states == Some(StatesArg::All);
+    // The output table is read by --out and --plot, and by the count of samples on an
+    // E_f limit that a law's run reports; without them it is not built (on a large
+    // system its rows, the plant evaluated at every output point, are a tenth of a run).
+    spec.record_rows = a.out.is_some() || a.plot.is_some() || spec.law != Law::None;
     let r = simulate(&case, &spec)?;
     let drives = dfl_runtime::scenario::field_drives(&case, spec.law);
     let machines: Vec<&str> = case.machines.iter().map(|m| m.name.as_str()).collect();
