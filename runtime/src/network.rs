@@ -596,17 +596,16 @@ impl Network {
                 grounded: false,
             })
             .collect();
-        // Bus indices by name, once (a linear search per branch is quadratic in the
-        // case size: a fifth of a 2000-bus case's run time).
-        let index: std::collections::HashMap<&str, usize> = case
-            .buses
-            .iter()
-            .enumerate()
-            .rev()
-            .map(|(k, b)| (b.name.as_str(), k))
-            .collect();
+        // Node indices by name, once (a linear search per branch is quadratic in the
+        // case size: a fifth of a 2000-bus case's run time): the case buses here, the
+        // fault nodes added at the end; [`Network::node_index`] reads it.
+        let mut node_of: std::collections::HashMap<String, usize> =
+            std::collections::HashMap::with_capacity(nodes.len() + 1);
+        for (k, n) in nodes.iter().enumerate() {
+            node_of.entry(n.name.clone()).or_insert(k);
+        }
         let bus = |name: &str| {
-            index
+            node_of
                 .get(name)
                 .copied()
                 .ok_or_else(|| NetworkError::Unknown {
@@ -765,8 +764,7 @@ impl Network {
             .iter()
             .map(|m| bus(&m.bus))
             .collect::<Result<Vec<_>, _>>()?;
-        let mut node_of = std::collections::HashMap::with_capacity(nodes.len());
-        for (k, n) in nodes.iter().enumerate() {
+        for (k, n) in nodes.iter().enumerate().skip(case.buses.len()) {
             node_of.entry(n.name.clone()).or_insert(k);
         }
         Ok(Network {
