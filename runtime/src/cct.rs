@@ -36,6 +36,20 @@ pub struct NonMonotone {
     pub stable_s: f64,
 }
 
+impl std::fmt::Display for NonMonotone {
+    /// "stability is not monotone in the clearing time: unstable at t1 = ... s below the
+    /// stable t1 = ... s the bisection ended on", the times to the formatter's precision
+    /// (4 digits by default).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let p = f.precision().unwrap_or(4);
+        write!(
+            f,
+            "stability is not monotone in the clearing time: unstable at t1 = {:.p$} s below the stable t1 = {:.p$} s the bisection ended on",
+            self.unstable_s, self.stable_s
+        )
+    }
+}
+
 /// Search the CCT of `spec` (its disturbance's clearing time is varied) in `(t0, t0 + max]` to `tol`.
 pub fn critical_clearing_time(
     case: &Case,

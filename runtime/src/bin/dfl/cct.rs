@@ -228,8 +228,7 @@ fn bracket_json(lambda: Option<f64>, b: &CctBracket) -> Value {
 fn warn_non_monotone(b: &CctBracket, fault: &str) {
     if let Some(n) = &b.non_monotone {
         eprintln!(
-            "warning: fault {fault}: stability is not monotone in the clearing time: unstable at t1 = {:.5} s below the stable t1 = {:.5} s the bisection ended on; the bracket is that of the earliest boundary found",
-            n.unstable_s, n.stable_s
+            "warning: fault {fault}: {n:.5}; the bracket is that of the earliest boundary found"
         );
     }
 }

@@ -369,11 +369,9 @@ pub fn cmd_screen(a: ScreenArgs) -> Result<i32> {
     for r in ranked.iter() {
         if let Some(n) = &r.non_monotone {
             println!(
-                "!: {}, law {}: stability is not monotone in the clearing time: unstable at t1 = {:.4} s below the stable t1 = {:.4} s the bisection ended on; the CCT is the earliest boundary found",
+                "!: {}, law {}: {n:.4}; the CCT is the earliest boundary found",
                 fault_words(&r.contingency),
-                r.law.name(),
-                n.unstable_s,
-                n.stable_s
+                r.law.name()
             );
         }
     }
