@@ -182,15 +182,19 @@ fn parse(rec: &csv::StringRecord) -> Option<Entry> {
             },
             failure: failure_of(g(7)?)?,
             error: (!g(8)?.is_empty()).then(|| g(8).unwrap_or_default().to_string()),
-            non_monotone: match (g(9).map(opt_f), g(10).map(opt_f)) {
-                (Some(Some(Some(unstable_s))), Some(Some(Some(stable_s)))) => {
-                    Some(crate::cct::NonMonotone {
+            // The scan's two fields, written by every record (a record without them
+            // still reads).
+            non_monotone: if rec.len() == 11 {
+                match (opt_f(g(9)?)?, opt_f(g(10)?)?) {
+                    (Some(unstable_s), Some(stable_s)) => Some(crate::cct::NonMonotone {
                         unstable_s,
                         stable_s,
-                    })
+                    }),
+                    (None, None) => None,
+                    _ => return None,
                 }
-                (None, None) | (Some(Some(None)), Some(Some(None))) => None,
-                _ => return None,
+            } else {
+                None
             },
         })),
         _ => None,
