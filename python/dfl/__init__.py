@@ -230,7 +230,7 @@ class Case:
         open: Optional[Sequence[str]] = None,
         disturbance: Optional[str] = None,
         angle_ref: Optional[str] = None,
-        method: str = "radau5",
+        method: str = "auto",
         network: str = "auto",
     ) -> SimulationResult:
         """Simulate one fault: at ``t0`` on ``line`` (default: the case's first fault's)
@@ -245,8 +245,10 @@ class Case:
         events; ``lam`` and ``t1`` unused). ``angle_ref`` names the machine the reported
         angles are relative to (default: the infinite bus, or the centre of inertia).
 
-        ``method``: the integrator, as ``--method`` (``radau5``, the default and reference,
-        ``rodas5p`` or ``bdf``); ``network``: the network form, as ``--network`` (``reduced``, the
+        ``method``: the integrator, as ``--method`` (``auto``, the default: ``bdf`` in the
+        unreduced network form when nothing switches, no law and no limited control
+        component, ``radau5`` otherwise; ``radau5``, the reference; ``rodas5p``; ``bdf``);
+        ``network``: the network form, as ``--network`` (``reduced``, the
         Kron-reduced dense form; ``unreduced``, bus voltages as unknowns with a sparse LU,
         runs without a law only; ``auto``)."""
         run = self._native.simulate(
@@ -276,7 +278,7 @@ class Case:
         r_f: float = 0.0,
         x_f: float = 0.0,
         open: Optional[Sequence[str]] = None,
-        method: str = "radau5",
+        method: str = "auto",
         network: str = "auto",
         scan: int = 8,
     ) -> dict[str, Any]:
@@ -355,7 +357,7 @@ class Case:
         x_f: float = 0.0,
         rtol: float = 1e-6,
         atol: float = 1e-7,
-        method: str = "radau5",
+        method: str = "auto",
         threads: Optional[int] = None,
         top: Optional[int] = None,
         rank_t1: Optional[float] = None,
@@ -432,7 +434,7 @@ class Case:
         t0: float = 0.1,
         line: Optional[str] = None,
         circuit: int = 1,
-        method: str = "radau5",
+        method: str = "auto",
         network: str = "auto",
     ) -> pd.DataFrame:
         """Run a grid of scenarios in parallel on ``threads`` Rust threads (None: all cores).

@@ -66,7 +66,7 @@ class Case:
         open: Optional[list[str]] = None,
         disturbance: Optional[str] = None,
         angle_ref: Optional[str] = None,
-        method: str = "radau5",
+        method: str = "auto",
         network: str = "auto",
     ) -> Run: ...
     def cct_json(
@@ -88,7 +88,7 @@ class Case:
         r_f: float = 0.0,
         x_f: float = 0.0,
         open: Optional[list[str]] = None,
-        method: str = "radau5",
+        method: str = "auto",
         network: str = "auto",
     ) -> str: ...
     def lq_json(self, machine: int, q: Optional[list[float]] = None, r: float = 1.0) -> str: ...
@@ -117,7 +117,7 @@ class Case:
         x_f: float = 0.0,
         rtol: float = 1e-6,
         atol: float = 1e-7,
-        method: str = "radau5",
+        method: str = "auto",
         threads: Optional[int] = None,
         top: Optional[int] = None,
         rank_t1: Optional[float] = None,
@@ -134,6 +134,6 @@ class Case:
         t_end: Optional[float] = None,
         rtol: float = 1e-6,
         atol: float = 1e-7,
-        method: str = "radau5",
+        method: str = "auto",
         network: str = "auto",
     ) -> tuple[list[Optional[bool]], list[Optional[float]], list[Optional[str]]]: ...

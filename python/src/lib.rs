@@ -108,7 +108,7 @@ fn parse_law(s: &str) -> PyResult<Law> {
 /// The integration method (`--method`): `radau5`, `rodas5p`, ...
 fn parse_method(s: &str) -> PyResult<Method> {
     Method::from_name(s).ok_or_else(|| {
-        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        let names: Vec<&str> = Method::CHOICES.iter().map(|m| m.name()).collect();
         InputError::new_err(format!(
             "method {s:?}: expected one of {}",
             names.join(", ")
@@ -325,7 +325,7 @@ impl Case {
     }
 
     /// One simulation; the result holds the trajectory table and the summary.
-    #[pyo3(signature = (op, lam, t1, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, out_step = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, disturbance = None, angle_ref = None, method = "radau5", network = "auto"))]
+    #[pyo3(signature = (op, lam, t1, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, out_step = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, disturbance = None, angle_ref = None, method = "auto", network = "auto"))]
     #[allow(clippy::too_many_arguments)]
     fn simulate(
         &self,
@@ -380,7 +380,7 @@ impl Case {
     }
 
     /// `dfl cct --json` as JSON text.
-    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, scan = 8, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, method = "radau5", network = "auto"))]
+    #[pyo3(signature = (op, lam, tol = 1e-4, max = 3.0, scan = 8, t2 = None, law = "none", plant = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, fault_bus = None, r_f = 0.0, x_f = 0.0, open = None, method = "auto", network = "auto"))]
     #[allow(clippy::too_many_arguments)]
     fn cct_json(
         &self,
@@ -489,7 +489,7 @@ impl Case {
     /// `dfl screen --json` as JSON text: the CCT of a fault at each branch end (`faults
     /// = "line-ends"`, of `branches` or all) or at every bus (`"bus"`) per law (`none`
     /// always), ranked by the uncontrolled CCT, on `threads` Rust threads.
-    #[pyo3(signature = (op, laws, faults = "line-ends", branches = None, plant = None, t0 = 0.1, tol = 1e-3, max = 1.0, t_end = None, r_f = 0.0, x_f = 0.0, rtol = 1e-6, atol = 1e-7, method = "radau5", threads = None, top = None, rank_t1 = None, scan = 0))]
+    #[pyo3(signature = (op, laws, faults = "line-ends", branches = None, plant = None, t0 = 0.1, tol = 1e-3, max = 1.0, t_end = None, r_f = 0.0, x_f = 0.0, rtol = 1e-6, atol = 1e-7, method = "auto", threads = None, top = None, rank_t1 = None, scan = 0))]
     #[allow(clippy::too_many_arguments)]
     fn screen_json(
         &self,
@@ -574,7 +574,7 @@ impl Case {
     /// flow, its fault's preparation, its simulation) has `None, None, message`, one that
     /// ran `stable, max_separation_deg, None`. Bad input fails before anything runs: the
     /// first bad scenario raises `InputError` naming its row (0-based) and field.
-    #[pyo3(signature = (scenarios, threads = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, method = "radau5", network = "auto"))]
+    #[pyo3(signature = (scenarios, threads = None, t0 = 0.1, line = None, circuit = 1, t_end = None, rtol = 1e-6, atol = 1e-7, method = "auto", network = "auto"))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn sweep(
         &self,

@@ -369,7 +369,7 @@ def test_sweep_method_equals_cli(case: dfl.Case, dfl_bin: str, tmp_path: Path) -
 
 
 def test_method_and_network_errors_name_the_argument(case: dfl.Case) -> None:
-    with pytest.raises(dfl.InputError, match=r'^method "euler": expected one of radau5, rodas5p'):
+    with pytest.raises(dfl.InputError, match=r'^method "euler": expected one of auto, radau5, rodas5p'):
         case.simulate(op="II", lam=0.5, t1=0.64, method="euler")
     with pytest.raises(dfl.InputError, match=r'^network "sparse": expected one of reduced, unreduced, auto'):
         case.simulate(op="II", lam=0.5, t1=0.64, network="sparse")

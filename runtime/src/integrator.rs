@@ -1,7 +1,8 @@
 //! The integration method of a run ([`Method`], `--method`) and the workspace the
-//! scenario runner drives ([`Integrator`]): Radau IIA (the default and the reference) or
-//! the Rosenbrock method Rodas5P or the variable-order BDF/NDF, all from `dfl_numerics`
-//! with the same problem class, output grid, event and restart semantics.
+//! scenario runner drives ([`Integrator`]): Radau IIA (the reference), the Rosenbrock
+//! method Rodas5P or the variable-order BDF/NDF, all from `dfl_numerics` with the same
+//! problem class, output grid, event and restart semantics; by default ([`Method::Auto`])
+//! the BDF on a sparse system without events, Radau IIA otherwise.
 
 use dfl_numerics::bdf::Bdf;
 use dfl_numerics::rodas::Rodas5P;
@@ -24,8 +25,15 @@ use dfl_numerics::{
 )]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
-    /// 3-stage Radau IIA, order 5, simplified Newton with Jacobian reuse (the reference).
+    /// By the system: the BDF when its Jacobian is sparse (the unreduced network form)
+    /// and nothing in it switches (no events: no law, no limited control component),
+    /// where one real iteration matrix per factorization (Radau IIA factors a real and a
+    /// complex one) and one solve per Newton iteration make it faster at the same
+    /// accuracy; Radau IIA otherwise (docs/numerics.md, "Choosing an integrator"). The
+    /// default.
     #[default]
+    Auto,
+    /// 3-stage Radau IIA, order 5, simplified Newton with Jacobian reuse (the reference).
     Radau5,
     /// Rodas5P, 8-stage linearly implicit Rosenbrock method, order 5(4): one Jacobian
     /// and one LU per step, no Newton iteration.
@@ -41,17 +49,31 @@ impl Method {
     /// Name as used on the command line and in JSON.
     pub fn name(self) -> &'static str {
         match self {
+            Method::Auto => "auto",
             Method::Radau5 => "radau5",
             Method::Rodas5P => "rodas5p",
             Method::Bdf => "bdf",
         }
     }
-    /// All methods, in command-line order.
+    /// The methods that integrate, in command-line order ([`Method::Auto`] picks one).
     pub const ALL: [Method; 3] = [Method::Radau5, Method::Rodas5P, Method::Bdf];
 
-    /// The method of a name ([`Method::name`]); `None` for any other.
+    /// Every name `--method` takes: `auto`, then [`Method::ALL`].
+    pub const CHOICES: [Method; 4] = [Method::Auto, Method::Radau5, Method::Rodas5P, Method::Bdf];
+
+    /// The method of a name ([`Method::name`], `auto` included); `None` for any other.
     pub fn from_name(name: &str) -> Option<Method> {
-        Method::ALL.into_iter().find(|m| m.name() == name)
+        Method::CHOICES.into_iter().find(|m| m.name() == name)
+    }
+
+    /// The method that integrates a system whose Jacobian is `sparse` (or dense) and
+    /// that has `events` (or none): [`Method::Auto`] resolved, any other method itself.
+    pub fn resolve(self, sparse: bool, events: bool) -> Method {
+        match self {
+            Method::Auto if sparse && !events => Method::Bdf,
+            Method::Auto => Method::Radau5,
+            m => m,
+        }
     }
 }
 
@@ -71,8 +93,8 @@ impl Method {
         n_diff: usize,
         opts: Options,
     ) -> Result<Box<dyn Stepper>, IntegratorError> {
-        Ok(match self {
-            Method::Radau5 => Box::new(Radau5::new(n, n_diff, opts)?),
+        Ok(match self.resolve(false, true) {
+            Method::Radau5 | Method::Auto => Box::new(Radau5::new(n, n_diff, opts)?),
             Method::Rodas5P => Box::new(Rodas5P::new(n, n_diff, opts)?),
             Method::Bdf => Box::new(Bdf::new(n, n_diff, opts)?),
         })
@@ -81,18 +103,22 @@ impl Method {
 
 impl Integrator {
     /// A workspace of `method` for `n` unknowns, the first `n_diff` differential.
+    /// [`Method::Auto`] is taken as Radau IIA: resolve it first ([`Method::resolve`])
+    /// for the system at hand.
     pub fn new(
         method: Method,
         n: usize,
         n_diff: usize,
         opts: Options,
     ) -> Result<Self, IntegratorError> {
+        let method = method.resolve(false, true);
         Ok(Integrator {
             method,
             stepper: method.workspace(n, n_diff, opts)?,
         })
     }
 
+    /// The method that integrates (never [`Method::Auto`]).
     pub fn method(&self) -> Method {
         self.method
     }
@@ -175,7 +201,7 @@ mod tests {
 
     #[test]
     fn names_round_trip() {
-        for m in Method::ALL {
+        for m in Method::CHOICES {
             assert_eq!(Method::from_name(m.name()), Some(m));
             let v = <Method as clap::ValueEnum>::to_possible_value(&m).unwrap();
             assert_eq!(v.get_name(), m.name());
@@ -183,6 +209,19 @@ mod tests {
         }
         assert_eq!(Method::from_name("bdf"), Some(Method::Bdf));
         assert_eq!(Method::from_name("ode15s"), None);
-        assert_eq!(Method::default(), Method::Radau5);
+        assert_eq!(Method::default(), Method::Auto);
+    }
+
+    #[test]
+    fn auto_is_the_bdf_on_sparse_systems_without_events_and_radau_iia_otherwise() {
+        assert_eq!(Method::Auto.resolve(true, false), Method::Bdf);
+        assert_eq!(Method::Auto.resolve(true, true), Method::Radau5);
+        assert_eq!(Method::Auto.resolve(false, false), Method::Radau5);
+        assert_eq!(Method::Auto.resolve(false, true), Method::Radau5);
+        for m in Method::ALL {
+            for (sparse, events) in [(false, false), (false, true), (true, false), (true, true)] {
+                assert_eq!(m.resolve(sparse, events), m);
+            }
+        }
     }
 }

@@ -223,3 +223,53 @@ fn every_method_agrees_across_network_forms() {
         );
     }
 }
+
+/// The default method ([`Method::Auto`]): the BDF on a sparse system without events (the
+/// unreduced form of IEEE 39 with classical machines and no control components), Radau IIA
+/// on a dense one (its reduced form) and on a sparse one with events (IEEE 39 with its
+/// full dynamic data: exciters with limits, governors, stabilizers), each at the default
+/// tolerances within the study's accuracy bound (0.01 deg at every output point) of the
+/// tight Radau IIA run. A bolted fault at bus 16 cleared by opening 16-17.
+#[test]
+fn the_default_method_follows_the_system_within_the_accuracy_bound() {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee39");
+    let fault = BusFault {
+        bus: "16".into(),
+        r_f: 0.0,
+        x_f: 0.0,
+        open: vec!["16-17".into()],
+        t0_s: 0.1,
+        t1_s: 0.2,
+        t2_s: None,
+    };
+    for (file, network, expected) in [
+        ("ieee39.toml", NetworkForm::Unreduced, Method::Bdf),
+        ("ieee39.toml", NetworkForm::Reduced, Method::Radau5),
+        ("ieee39_full.toml", NetworkForm::Unreduced, Method::Radau5),
+    ] {
+        let case = Case::load(dir.join(file)).unwrap();
+        let op = case.operating_points[0].name.clone();
+        let mut sp = SimSpec::new(&case, &op, fault.clone(), Law::None, None);
+        assert_eq!(sp.method, Method::Auto, "the default");
+        sp.t_end = 3.0;
+        sp.network = network;
+        let prep = prepare(&case, &sp).unwrap();
+        let run = simulate_prepared(&prep, &sp).unwrap();
+        assert_eq!(run.method, expected, "{file}, {}", network.name());
+        let tight = SimSpec {
+            method: Method::Radau5,
+            rtol: 1e-10,
+            atol: 1e-12,
+            ..sp.clone()
+        };
+        let reference = simulate_prepared(&prep, &tight).unwrap();
+        let d = max_angle_deviation(&run, &reference);
+        eprintln!(
+            "{file}, {}: {} at the default tolerances vs tight Radau IIA: {d:.2e} deg ({} steps)",
+            network.name(),
+            run.method.name(),
+            run.stats.accepted
+        );
+        assert!(d < 0.01, "{file}, {}: {d} deg", network.name());
+    }
+}

@@ -11,6 +11,7 @@
 use dfl_numerics::radau5::DaeSystem;
 use dfl_runtime::case::Case;
 use dfl_runtime::init::Equilibrium;
+use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
 use dfl_runtime::network_dae::{NetworkForm, UnreducedPlant};
 use dfl_runtime::scenario::{
@@ -26,9 +27,12 @@ fn case(rel: &str) -> Case {
     Case::load(p).unwrap()
 }
 
+/// `spec` in `form`, on Radau IIA in both forms (the default method would take the BDF on
+/// some unreduced runs: the comparison is of the forms, not of the methods).
 fn run(c: &Case, spec: &SimSpec, form: NetworkForm) -> SimResult {
     let mut s = spec.clone();
     s.network = form;
+    s.method = Method::Radau5;
     let prep = prepare(c, &s).unwrap();
     assert_eq!(
         prep.unreduced.is_some(),

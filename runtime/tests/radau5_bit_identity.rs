@@ -28,6 +28,7 @@ fn study(law: Law, plant: ModelKind) -> (Case, SimSpec) {
     let mut fault = case.fault("near-h1-0.66").unwrap().clone();
     fault.t1_s = 0.64;
     let mut sp = SimSpec::new(&case, "II", fault, law, plant);
+    sp.method = Method::Radau5;
     sp.t_end = 3.0;
     sp.out_step = 0.02;
     (case, sp)
@@ -48,6 +49,7 @@ fn wscc9_bus_fault(network: NetworkForm) -> (Case, SimSpec) {
         t2_s: None,
     };
     let mut sp = SimSpec::new(&case, &op, fault, Law::None, None);
+    sp.method = Method::Radau5;
     sp.t_end = 2.0;
     sp.out_step = 0.02;
     sp.network = network;

@@ -344,7 +344,8 @@ fn stage_bounds(prep: &Prepared, spec: &SimSpec) -> Result<Vec<(f64, f64, usize)
     Ok(bounds)
 }
 
-/// The integrator of `spec`'s method for `plant`, with the run's options.
+/// The integrator of `spec`'s method for `plant` ([`crate::integrator::Method::Auto`] by its Jacobian's
+/// form and events), with the run's options.
 fn solver_for<P: StudyPlant>(spec: &SimSpec, plant: &P) -> Result<Integrator> {
     let opts = Options {
         rtol: spec.rtol,
@@ -366,9 +367,12 @@ fn solver_for<P: StudyPlant>(spec: &SimSpec, plant: &P) -> Result<Integrator> {
         },
         ..Options::default()
     };
-    Integrator::new(spec.method, plant.n(), plant.n_diff(), opts).map_err(|source| {
+    let method = spec
+        .method
+        .resolve(plant.jacobian_pattern().is_some(), plant.n_events() > 0);
+    Integrator::new(method, plant.n(), plant.n_diff(), opts).map_err(|source| {
         Error::Integrator {
-            context: format!("integrator {}", spec.method.name()),
+            context: format!("integrator {}", method.name()),
             source,
             unknown: None,
         }

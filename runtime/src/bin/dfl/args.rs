@@ -114,9 +114,11 @@ pub struct FaultArgs {
     /// Integrator absolute tolerance.
     #[arg(long, default_value_t = 1e-7)]
     pub atol: f64,
-    /// Integration method: Radau IIA (the reference), the Rosenbrock method Rodas5P or the
+    /// Integration method: auto (the default: the BDF in the unreduced network form
+    /// when nothing switches, no law and no limited control component; Radau IIA
+    /// otherwise), Radau IIA (the reference), the Rosenbrock method Rodas5P or the
     /// variable-order BDF (NDF).
-    #[arg(long, value_enum, default_value = "radau5")]
+    #[arg(long, value_enum, default_value = "auto")]
     pub method: Method,
     /// Network form: by size (auto, the default: unreduced from 50 machines without a
     /// law or control components, else reduced), the Kron-reduced dense admittance

@@ -86,9 +86,10 @@ pub struct BenchArgs {
     /// Integrator absolute tolerance (the simulator's default).
     #[arg(long, default_value_t = dfl_runtime::scenario::DEFAULT_ATOL)]
     pub atol: f64,
-    /// Integration method of the timed runs (the tight reference of `study` is always
-    /// Radau IIA).
-    #[arg(long, value_enum, default_value = "radau5")]
+    /// Integration method of the timed runs, as `dfl simulate --method` (auto by default:
+    /// the BDF in the unreduced network form when nothing switches, Radau IIA
+    /// otherwise; the tight reference of `study` is always Radau IIA).
+    #[arg(long, value_enum, default_value = "auto")]
     pub method: Method,
     /// Also split the wall time of separate, profiled runs into phases (residuals,
     /// Jacobians, event tests, LU factor / solve, restarts, the rest, output rows;
@@ -230,7 +231,7 @@ pub fn export_problem(
         "atol": spec.atol,
         "times": times,
         "dfl": {
-            "method": spec.method.name(),
+            "method": last.method.name(),
             "delta_deg": angle_rows(last),
             "median_us": timing.median_us,
             "min_us": timing.min_us,
@@ -418,7 +419,7 @@ fn bench_study(a: BenchArgs) -> Result<i32> {
             "profile": profile.as_ref().map(Profile::to_json),
             "none_profile": none_profile.as_ref().map(Profile::to_json),
             "scenario": "study",
-            "method": spec.method.name(),
+            "method": last.method.name(),
             "law": spec.law.name(),
             "plant": plant_name(&case, spec.plant),
             "repeat": repeat,

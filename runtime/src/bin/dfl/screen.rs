@@ -61,9 +61,11 @@ pub struct ScreenArgs {
     /// Integrator absolute tolerance.
     #[arg(long, default_value_t = 1e-7)]
     pub atol: f64,
-    /// Integration method: Radau IIA (the reference), the Rosenbrock method Rodas5P or the
+    /// Integration method: auto (the default: the BDF in the unreduced network form
+    /// when nothing switches, no law and no limited control component; Radau IIA
+    /// otherwise), Radau IIA (the reference), the Rosenbrock method Rodas5P or the
     /// variable-order BDF (NDF).
-    #[arg(long, value_enum, default_value = "radau5")]
+    #[arg(long, value_enum, default_value = "auto")]
     pub method: Method,
     /// Screen a large system as operators do: run every contingency once without control
     /// cleared at `--rank-t1`, rank them (unstable first, the earliest loss of
