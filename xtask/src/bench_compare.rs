@@ -391,7 +391,7 @@ pub fn wp_table(rows: &[WpRow], max_err: f64) -> String {
 pub fn wp_legend(max_err: f64) -> String {
     format!(
         "Marked *: the fastest setting of its method whose largest error is ≤ {max_err} deg. \
-         {DFL}: Radau IIA (the default `--method radau5`); {DFL_RODAS5P}: `--method rodas5p`; \
+         {DFL}: Radau IIA (`--method radau5`, which the default `auto` takes on the study); {DFL_RODAS5P}: `--method rodas5p`; \
          {DFL_BDF}: `--method bdf`. Each CasADi row is its integrator's faster formulation at \
          that tolerance: `(parameters)`, the stage's reduced G, B as the integrator's \
          parameters; `(folded)`, folded into the right-hand side as constants, one integrator \
