@@ -902,10 +902,10 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
     }
     let scaling_300 = go("scaling_300", "scaling", &args);
     // The unreduced form up to N = 1000, one process per topology (its peak RSS is that
-    // of the largest size, N = 1000, or more).
-    // The grid run also profiles one more run of each size (`--profile`): the profile
-    // rows under the N = 300 and N = 1000 targets.
-    let mut unreduced = |key: &'static str, topology: &str| {
+    // of the largest size, N = 1000, or more), and the grid under the proposed law.
+    // The uncontrolled grid run also profiles one more run of each size (`--profile`):
+    // the profile rows under the N = 300 and N = 1000 targets.
+    let mut unreduced = |key: &'static str, topology: &'static str, law: Option<&'static str>| {
         let mut args = vec![
             "bench",
             "--scenario",
@@ -914,39 +914,19 @@ pub fn measure(o: &ReportOptions) -> Result<Measured> {
             "unreduced",
             "--topology",
             topology,
-            "--sizes",
-            UNREDUCED_SIZES,
-            "--repeat",
-            "5",
-            "--json",
         ];
-        if topology == "grid" {
+        if let Some(l) = law {
+            args.extend(["--law", l]);
+        }
+        args.extend(["--sizes", UNREDUCED_SIZES, "--repeat", "5", "--json"]);
+        if topology == "grid" && law.is_none() {
             args.push("--profile");
         }
         go(key, "unreduced", &args)
     };
-    let scaling_grid = unreduced("scaling_grid", "grid");
-    let scaling_random = unreduced("scaling_random", "random");
-    let scaling_law = go(
-        "scaling_law",
-        "unreduced",
-        &[
-            "bench",
-            "--scenario",
-            "scaling",
-            "--network",
-            "unreduced",
-            "--topology",
-            "grid",
-            "--law",
-            "proposed",
-            "--sizes",
-            UNREDUCED_SIZES,
-            "--repeat",
-            "5",
-            "--json",
-        ],
-    );
+    let scaling_grid = unreduced("scaling_grid", "grid", None);
+    let scaling_random = unreduced("scaling_random", "random", None);
+    let scaling_law = unreduced("scaling_law", "grid", Some("proposed"));
     let tols: Vec<String> = o.tolerances.iter().map(|&r| tol(r)).collect();
     commands.insert(
         "compare",

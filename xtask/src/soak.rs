@@ -40,10 +40,12 @@ pub const PROPERTIES: [Property; 2] = [
 pub struct FuzzTarget {
     pub dir: &'static str,
     pub name: &'static str,
-    pub seeds: &'static [&'static str],
+    /// Seed directories (relative to `dir`), in groups: each group's directories in turn.
+    pub seeds: &'static [&'static [&'static str]],
     pub flags: &'static [&'static str],
 }
 
+/// The shipped cases' directories, relative to an importer fuzz directory.
 const SHIPPED: &[&str] = &[
     "../../cases/wscc9",
     "../../cases/kundur",
@@ -53,48 +55,42 @@ const SHIPPED: &[&str] = &[
 
 /// The RAW files written by PSS/E 34 (revision 34's record layout, switching devices);
 /// ACTIVSg2000's is 1.5 MB, cut to `-max_len` by libFuzzer.
-const SHIPPED_RAW: &[&str] = &[
-    "../../cases/wscc9",
-    "../../cases/kundur",
-    "../../cases/ieee39",
-    "../../cases/ieee14",
-    "../../cases/raw34",
-];
+const RAW34: &[&str] = &["../../cases/raw34"];
 
 pub const FUZZ_TARGETS: [FuzzTarget; 5] = [
     FuzzTarget {
         dir: "runtime/fuzz",
         name: "case_parse",
-        seeds: &["seeds"],
+        seeds: &[&["seeds"]],
         flags: &["-dict=case.dict"],
     },
     FuzzTarget {
         dir: "runtime/fuzz",
         name: "import_convert",
-        seeds: &[
+        seeds: &[&[
             "../cases/wscc9",
             "../cases/kundur",
             "../cases/ieee39",
             "../cases/ieee14",
-        ],
+        ]],
         flags: &[],
     },
     FuzzTarget {
         dir: "runtime/import/fuzz",
         name: "matpower",
-        seeds: SHIPPED,
+        seeds: &[SHIPPED],
         flags: &[],
     },
     FuzzTarget {
         dir: "runtime/import/fuzz",
         name: "psse_raw",
-        seeds: SHIPPED_RAW,
+        seeds: &[SHIPPED, RAW34],
         flags: &["-max_len=65536"],
     },
     FuzzTarget {
         dir: "runtime/import/fuzz",
         name: "dyr",
-        seeds: SHIPPED,
+        seeds: &[SHIPPED],
         flags: &[],
     },
 ];
@@ -304,7 +300,7 @@ pub fn run(opts: &SoakOptions) -> Result<()> {
             let mut cmd = Command::new(cargo());
             cmd.args(["fuzz", "run", "-s", "none", t.name])
                 .arg(format!("corpus/{}", t.name))
-                .args(t.seeds)
+                .args(t.seeds.iter().copied().flatten())
                 .arg("--")
                 .arg(format!("-max_total_time={per_target}"))
                 .args(t.flags)

@@ -63,6 +63,8 @@ pub mod sparse;
 pub mod sparse_lu;
 mod start;
 mod stepsize;
+#[cfg(test)]
+mod test_rng;
 pub mod timing;
 
 pub use bdf::Bdf;

@@ -838,19 +838,7 @@ mod tests {
         }
     }
 
-    /// SplitMix64 mapped to [-1, 1).
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        }
-    }
+    use crate::test_rng::Rng;
 
     trait TestScalar: LuScalar + nalgebra::ComplexField<RealField = f64> {
         fn random(rng: &mut Rng) -> Self;

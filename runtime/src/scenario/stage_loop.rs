@@ -370,11 +370,9 @@ fn solver_for<P: StudyPlant>(spec: &SimSpec, plant: &P) -> Result<Integrator> {
     let method = spec
         .method
         .resolve(plant.jacobian_pattern().is_some(), plant.n_events() > 0);
-    Integrator::new(method, plant.n(), plant.n_diff(), opts).map_err(|source| {
-        Error::Integrator {
-            context: format!("integrator {}", method.name()),
-            source,
-            unknown: None,
-        }
+    Integrator::new(method, plant.n(), plant.n_diff(), opts).map_err(|source| Error::Integrator {
+        context: format!("integrator {}", method.name()),
+        source,
+        unknown: None,
     })
 }

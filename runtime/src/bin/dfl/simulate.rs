@@ -104,15 +104,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     if a.json {
         print_json(&study::simulate_report(&case, spec.law, &r));
     } else {
-        // "G1: law proposed, G2: ..." for one list of drives in machine order.
-        let per_machine = |ds: &[String]| -> String {
-            let list: Vec<String> = machines
-                .iter()
-                .zip(ds)
-                .map(|(m, d)| format!("{m}: {d}"))
-                .collect();
-            list.join(", ")
-        };
+        let per_machine = |ds: &[String]| drives_text(&machines, ds);
         eprintln!("field voltage: {}", per_machine(&drives));
         if let Some(h) = study::law_holds_text(&case, &r) {
             eprintln!(
@@ -139,15 +131,18 @@ pub fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
                 dfl_runtime::scenario::law_angle_reference(&case).describe()
             );
         }
-        println!("pre-fault delta (deg): {}", fmt_vec(&r.delta0_deg, 4));
+        println!(
+            "pre-fault delta (deg): {}",
+            angles_text(&machines, &r.delta0_deg)
+        );
         println!(
             "post-fault equilibrium delta (deg): {}",
-            fmt_vec(&r.delta_post_deg, 4)
+            angles_text(&machines, &r.delta_post_deg)
         );
         println!(
             "final delta at t = {} s (deg): {}",
             r.t_final,
-            fmt_vec(&r.final_deg, 4)
+            angles_text(&machines, &r.final_deg)
         );
         println!(
             "integrator: {} steps ({} rejected), {} Jacobians, {} LU; law guard hits {}, samples on an E_f limit {}",
@@ -164,4 +159,135 @@ pub fn cmd_simulate(a: SimulateArgs) -> Result<i32> {
     } else {
         0
     })
+}
+
+/// Up to this many machines, the drives and angles are listed machine by machine.
+const DRIVES_LISTED: usize = 12;
+
+/// One angle per machine in words: the values in machine order for a few machines; for
+/// more, their count and range with the machines at its ends (`--json` and `--out` hold
+/// every machine's).
+fn angles_text(machines: &[&str], deg: &[f64]) -> String {
+    if deg.len() <= DRIVES_LISTED || deg.len() != machines.len() {
+        return fmt_vec(deg, 4);
+    }
+    let (mut lo, mut hi) = (0, 0);
+    for (k, v) in deg.iter().enumerate() {
+        if *v < deg[lo] {
+            lo = k;
+        }
+        if *v > deg[hi] {
+            hi = k;
+        }
+    }
+    format!(
+        "{} machines from {:.4} ({}) to {:.4} ({}); every machine's in --json or --out",
+        deg.len(),
+        deg[lo],
+        machines[lo],
+        deg[hi],
+        machines[hi]
+    )
+}
+/// Names shown per drive in the grouped form.
+const NAMES_PER_DRIVE: usize = 6;
+
+/// One list of drives in words: "G1: law proposed, G2: ..." in machine order for a few
+/// machines; for more, grouped by drive in order of first appearance, "constant on 432
+/// machines (G1004, G1006, ... and 426 more)" (`--json` lists every machine).
+fn drives_text(machines: &[&str], drives: &[String]) -> String {
+    if machines.len() <= DRIVES_LISTED {
+        let list: Vec<String> = machines
+            .iter()
+            .zip(drives)
+            .map(|(m, d)| format!("{m}: {d}"))
+            .collect();
+        return list.join(", ");
+    }
+    let mut groups: Vec<(&str, Vec<&str>)> = Vec::new();
+    for (m, d) in machines.iter().zip(drives) {
+        match groups.iter_mut().find(|(g, _)| *g == d.as_str()) {
+            Some((_, names)) => names.push(m),
+            None => groups.push((d, vec![m])),
+        }
+    }
+    let text: Vec<String> = groups
+        .iter()
+        .map(|(d, names)| {
+            let shown = names[..names.len().min(NAMES_PER_DRIVE)].join(", ");
+            let more = names.len().saturating_sub(NAMES_PER_DRIVE);
+            let tail = if more > 0 {
+                format!(", ... and {more} more")
+            } else {
+                String::new()
+            };
+            let count = if names.len() == machines.len() {
+                format!("all {} machines", names.len())
+            } else {
+                format!("{} machines", names.len())
+            };
+            format!("{d} on {count} ({shown}{tail})")
+        })
+        .collect();
+    text.join("; ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{angles_text, drives_text};
+
+    fn names(n: usize) -> Vec<String> {
+        (1..=n).map(|i| format!("G{i}")).collect()
+    }
+
+    fn refs(v: &[String]) -> Vec<&str> {
+        v.iter().map(String::as_str).collect()
+    }
+
+    #[test]
+    fn many_angles_are_a_range_with_its_machines() {
+        let m = names(3);
+        assert_eq!(
+            angles_text(&refs(&m), &[1.0, -2.5, 3.0]),
+            "1.0000, -2.5000, 3.0000"
+        );
+        let m = names(20);
+        let mut deg: Vec<f64> = (0..20).map(|k| k as f64).collect();
+        deg[7] = -16.5;
+        assert_eq!(
+            angles_text(&refs(&m), &deg),
+            "20 machines from -16.5000 (G8) to 19.0000 (G20); every machine's in --json or --out"
+        );
+    }
+
+    #[test]
+    fn a_few_machines_are_listed_one_by_one() {
+        let m = names(3);
+        let d = vec![
+            "law proposed".to_string(),
+            "constant".into(),
+            "law proposed".into(),
+        ];
+        assert_eq!(
+            drives_text(&refs(&m), &d),
+            "G1: law proposed, G2: constant, G3: law proposed"
+        );
+    }
+
+    #[test]
+    fn many_machines_are_grouped_by_drive() {
+        let m = names(20);
+        let mut d = vec!["constant".to_string(); 20];
+        d[2] = "exciter esst3a".into();
+        d[9] = "exciter esst3a".into();
+        assert_eq!(
+            drives_text(&refs(&m), &d),
+            "constant on 18 machines (G1, G2, G4, G5, G6, G7, ... and 12 more); \
+             exciter esst3a on 2 machines (G3, G10)"
+        );
+        assert_eq!(
+            drives_text(&refs(&m), &vec!["constant".to_string(); 20]),
+            "constant on all 20 machines (G1, G2, G3, G4, G5, G6, ... and 14 more)"
+        );
+    }
 }
