@@ -937,6 +937,9 @@ fn bench_scaling(a: BenchArgs) -> Result<i32> {
         spec.atol = a.atol;
         spec.method = a.method;
         spec.network = a.network;
+        // As `dfl simulate --json` without `--out` or `--plot` runs it: the output table
+        // only under a law (its samples on an E_f limit).
+        spec.record_rows = spec.law != Law::None;
         if let Some(t) = a.tend {
             spec.t_end = t;
         }
