@@ -19,6 +19,10 @@
 #[allow(dead_code, unused_imports)]
 #[path = "../src/lu.rs"]
 mod lu;
+// Its unit tests' random numbers, for `cargo clippy --all-targets` (which builds them).
+#[cfg(test)]
+#[path = "../src/test_rng.rs"]
+mod test_rng;
 
 use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use lu::{DenseLu, LuScalar};
