@@ -247,8 +247,8 @@ class Case:
 
         ``method``: the integrator, as ``--method`` (``radau5``, the default and reference,
         ``rodas5p`` or ``bdf``); ``network``: the network form, as ``--network`` (``reduced``, the
-        Kron-reduced dense form; ``unreduced``, bus voltages as unknowns with a sparse LU,
-        runs without a law only; ``auto``)."""
+        Kron-reduced dense form; ``unreduced``, bus voltages as unknowns with a sparse LU;
+        ``auto``, by size)."""
         run = self._native.simulate(
             op, lam, t1, t2=t2, law=law, plant=plant, t0=t0, line=line, circuit=circuit,
             t_end=t_end, out_step=out_step, rtol=rtol, atol=atol, fault_bus=fault_bus,

@@ -373,8 +373,6 @@ def test_method_and_network_errors_name_the_argument(case: dfl.Case) -> None:
         case.simulate(op="II", lam=0.5, t1=0.64, method="euler")
     with pytest.raises(dfl.InputError, match=r'^network "sparse": expected one of reduced, unreduced, auto'):
         case.simulate(op="II", lam=0.5, t1=0.64, network="sparse")
-    with pytest.raises(dfl.InputError, match=r"^network unreduced: runs with law proposed are not supported"):
-        case.simulate(op="II", lam=0.5, t1=0.64, law="proposed", network="unreduced")
     with pytest.raises(dfl.InputError, match=r'^grid row 0: method "euler"'):
         case.sweep({"op": ["II"], "law": ["none"], "lam": [0.5], "t1": [0.3]}, method="euler")
 

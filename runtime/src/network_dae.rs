@@ -28,8 +28,9 @@
 //! (each machine row couples to its own unknowns and its terminal voltage, each node row
 //! to its neighbours and its machines) on one pattern, the union over the stages, so
 //! the integrator's sparse LU ([`dfl_numerics::SparsePattern`]) analyses it once per
-//! run. Runs with a control law are not supported in this form (the laws measure the
-//! current rates, which here would need the voltage rates); the front door says so.
+//! run. Under a control law the field voltages are algebraic unknowns as in the reduced
+//! plant, and a law that measures current rates adds them and the bus-voltage rates as
+//! unknowns ([`law`]).
 //!
 //! Control components (exciters, governors, stabilizers) run as in the reduced plant
 //! ([`crate::plant::Plant::with_components`]): the same [`crate::control::Bank`], the
@@ -42,7 +43,8 @@ use crate::models::with_model;
 use crate::network::Network;
 use crate::plant::controls::{Controls, Measure};
 use crate::plant::{
-    Layout, MachineControls, MachineParams, MachineSignals, N_EXTERNAL, PlantError, RateForm, Terms,
+    ControllerParams, Layout, MachineControls, MachineParams, MachineSignals, N_EXTERNAL,
+    PlantError, RateForm, Terms,
 };
 use dfl_generated::network;
 use dfl_model_api::{Buf, MachineModel};
@@ -53,6 +55,8 @@ use num_complex::Complex64;
 
 use crate::models::{Law, ModelKind};
 
+mod law;
+
 /// The network form a simulation uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, clap::ValueEnum)]
 pub enum NetworkForm {
@@ -60,16 +64,15 @@ pub enum NetworkForm {
     Reduced,
     /// Bus voltages as algebraic unknowns, a sparse Jacobian and a sparse LU.
     Unreduced,
-    /// Unreduced from [`AUTO_UNREDUCED_MIN_MACHINES`] machines on (runs without a law
-    /// or control components), reduced otherwise: the default, so that a large system
-    /// takes the sparse path without a flag.
+    /// Unreduced from [`AUTO_UNREDUCED_MIN_MACHINES`] machines on, reduced otherwise: the
+    /// default, so that a large system takes the sparse path without a flag.
     #[default]
     Auto,
 }
 
-/// Machine count from which [`NetworkForm::Auto`] takes the unreduced form (runs
-/// without a control law), about where the unreduced form overtakes the reduced one
-/// (docs/numerics.md, "Large systems").
+/// Machine count from which [`NetworkForm::Auto`] takes the unreduced form, about
+/// where the unreduced form overtakes the reduced one (docs/numerics.md, "Large
+/// systems").
 pub const AUTO_UNREDUCED_MIN_MACHINES: usize = 50;
 
 impl NetworkForm {
@@ -94,10 +97,11 @@ impl NetworkForm {
         NetworkForm::ALL.into_iter().find(|f| f.name() == name)
     }
 
-    /// The form a run of `n_machines` machines under `law` uses: `Auto` resolved.
-    pub fn resolve(self, n_machines: usize, law: Law) -> NetworkForm {
+    /// The form a run of `n_machines` machines uses: `Auto` resolved (by size, with or
+    /// without a law or control components).
+    pub fn resolve(self, n_machines: usize) -> NetworkForm {
         match self {
-            NetworkForm::Auto if law == Law::None && n_machines >= AUTO_UNREDUCED_MIN_MACHINES => {
+            NetworkForm::Auto if n_machines >= AUTO_UNREDUCED_MIN_MACHINES => {
                 NetworkForm::Unreduced
             }
             NetworkForm::Auto => NetworkForm::Reduced,
@@ -247,6 +251,21 @@ pub struct UnreducedPlant {
     fbuf: Vec<f64>,
     /// Each machine's network quantities of the current evaluation.
     mnet: Vec<MachineNet>,
+    /// The control law (`Law::None`: none) and each machine's controller.
+    pub law: Law,
+    pub control: Vec<ControllerParams>,
+    /// The laws' limiter modes, holds, angle reference and guard count.
+    laws: law::LawState,
+    /// First bus-voltage-rate unknown (`dV_re/dt`, `dV_im/dt` per node, after the
+    /// voltages), when the law measures current rates.
+    w0: Option<usize>,
+    /// The two centre-of-inertia unknowns `[δ_COI - δ_0,COI, ω_COI]` (last), with the
+    /// centre-of-inertia law reference.
+    coi: Option<usize>,
+    /// Per machine under a law: the columns and values of its rate and measurement rows.
+    local: Vec<law::Local>,
+    /// Scratch of [`UnreducedPlant::hold_outside_domain`].
+    hold: law::HoldScratch,
 }
 
 /// Derivatives of one machine's `[i_d, i_q]`: w.r.t. its angle, its two source
@@ -302,29 +321,106 @@ impl UnreducedPlant {
         net: UnreducedNetwork,
         components: Vec<MachineControls>,
     ) -> Result<Self, PlantError> {
+        let control = e_f
+            .iter()
+            .map(|&e| ControllerParams {
+                k: [0.0; 3],
+                delta_0: 0.0,
+                e_f_min: f64::NEG_INFINITY,
+                e_f_max: f64::INFINITY,
+                e_f_fixed: e,
+                y_offset: 0.0,
+                law: false,
+            })
+            .collect();
+        Self::with_law(
+            models,
+            Law::None,
+            omega_0,
+            machines,
+            control,
+            net,
+            components,
+            None,
+        )
+    }
+
+    /// [`UnreducedPlant::with_components`] under the control law `law` with the
+    /// controllers `control` (one per machine; `e_f_fixed` is the field voltage of a
+    /// machine without the law and without an exciter), the laws measuring angles and
+    /// speeds from the network frame (`coi_weights` `None`) or from the centre of
+    /// inertia with those weights ([`crate::plant::Plant::set_law_reference`]). A law
+    /// that measures current rates adds the machines' rates `j_d`, `j_q` and the
+    /// bus-voltage rates as algebraic unknowns (docs/numerics.md, "Large systems").
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_law(
+        models: Vec<ModelKind>,
+        law: Law,
+        omega_0: f64,
+        machines: Vec<MachineParams>,
+        control: Vec<ControllerParams>,
+        net: UnreducedNetwork,
+        components: Vec<MachineControls>,
+        coi_weights: Option<Vec<f64>>,
+    ) -> Result<Self, PlantError> {
         let n_m = machines.len();
-        if models.len() != n_m || e_f.len() != n_m || net.machine_nodes.len() != n_m {
+        if models.len() != n_m || control.len() != n_m || net.machine_nodes.len() != n_m {
             return Err(PlantError::Shape(format!(
-                "{} machine models, {} machines, {} field voltages and {} terminal nodes: must be equal",
+                "{} machine models, {} machines, {} controllers and {} terminal nodes: must be equal",
                 models.len(),
                 n_m,
-                e_f.len(),
+                control.len(),
                 net.machine_nodes.len()
             )));
         }
+        if law != Law::None
+            && let Some(i) = components
+                .iter()
+                .zip(&control)
+                .position(|(c, k)| k.law && (c.exciter.is_some() || c.stabilizer.is_some()))
+        {
+            return Err(PlantError::Shape(format!(
+                "law {} with an exciter or stabilizer on machine {}: the law drives the field voltage, so it runs with governors only; use law none for the machine's own exciter and stabilizer",
+                law.name(),
+                i + 1
+            )));
+        }
+        if let Some(w) = &coi_weights
+            && w.len() != n_m
+        {
+            return Err(PlantError::Shape(format!(
+                "{} centre-of-inertia weights for {} machines",
+                w.len(),
+                n_m
+            )));
+        }
+        let e_f: Vec<f64> = control.iter().map(|c| c.e_f_fixed).collect();
+        let law_on: Vec<bool> = control.iter().map(|c| c.law).collect();
+        // The rates as unknowns: local rows, and the two-axis source's rate reads them.
         let (layout, comp) = crate::plant::controls::layout_with_controls(
             &models,
-            Law::None,
-            &[],
+            law,
+            &law_on,
             &machines,
-            RateForm::default(),
+            RateForm::Implicit,
             &components,
             &e_f,
             omega_0,
             false,
         )?;
         let v0 = layout.n;
-        let n = v0 + 2 * net.n_nodes();
+        let mut n = v0 + 2 * net.n_nodes();
+        let w0 = layout.rates.map(|_| {
+            let at = n;
+            n += 2 * net.n_nodes();
+            at
+        });
+        let coi_weights = coi_weights.filter(|_| law != Law::None);
+        let coi = coi_weights.as_ref().map(|_| {
+            let at = n;
+            n += 2;
+            at
+        });
         let mut plant = UnreducedPlant {
             signals: vec![MachineSignals::default(); models.len()],
             models,
@@ -344,9 +440,17 @@ impl UnreducedPlant {
             values: Vec::new(),
             fbuf: vec![0.0; n],
             mnet: Vec::new(),
+            law,
+            control,
+            laws: law::LawState::new(n_m, coi_weights),
+            w0,
+            coi,
+            local: Vec::new(),
+            hold: law::HoldScratch::default(),
         };
         plant.mnet = vec![MachineNet::default(); n_m];
         plant.size_component_rows();
+        plant.size_law_rows();
         plant.pattern = plant.build_pattern();
         plant.values = vec![0.0; plant.pattern.nnz()];
         Ok(plant)
@@ -395,14 +499,23 @@ impl UnreducedPlant {
         if k < self.v0 {
             return self.layout.name(k);
         }
-        let node = (k - self.v0) / 2;
-        let part = if (k - self.v0).is_multiple_of(2) {
+        if let Some(c) = self.coi
+            && k >= c
+        {
+            return if k == c { "delta_coi" } else { "omega_coi" }.into();
+        }
+        let (base, prefix) = match self.w0 {
+            Some(w0) if k >= w0 => (w0, "dv"),
+            _ => (self.v0, "v"),
+        };
+        let node = (k - base) / 2;
+        let part = if (k - base).is_multiple_of(2) {
             "re"
         } else {
             "im"
         };
         match self.net.node_names.get(node) {
-            Some(b) => format!("v_{part}_{b}"),
+            Some(b) => format!("{prefix}_{part}_{b}"),
             None => format!("unknown_{k}"),
         }
     }
@@ -432,8 +545,10 @@ impl UnreducedPlant {
                     e.push((r, c));
                 }
             }
-            // The dynamics read the exciter's and the governor's outputs.
-            for c in m.e_fd.iter().chain(&m.p_m) {
+            // The dynamics read the law's field voltage, the exciter's and the
+            // governor's outputs.
+            let ef = self.layout.ef.map(|o| o + i);
+            for c in ef.iter().chain(&m.e_fd).chain(&m.p_m) {
                 e.extend((m.x0..m.x0 + m.nx).map(|r| (r, *c)));
             }
             // The terminal node's KCL rows: the injection y_i E_i.
@@ -456,6 +571,7 @@ impl UnreducedPlant {
             comp.bank
                 .pattern_entries(|x| &comp.ext_cols[x / N_EXTERNAL][..], &mut e);
         }
+        self.law_pattern(&mut e);
         SparsePattern::from_entries(self.n, &e).expect("pattern entries are in range")
     }
 
@@ -537,7 +653,11 @@ impl UnreducedPlant {
         let mut data = self.machines[i];
         data.p_m = self.layout.p_m_at(i, data.p_m, y);
         let p = M::params(&data);
-        let e_f = m.e_fd.map_or(self.e_f[i], |k| y[k]);
+        let e_f = match (self.layout.ef, m.e_fd) {
+            (Some(o), _) => y[o + i],
+            (None, Some(k)) => y[k],
+            (None, None) => self.e_f[i],
+        };
         let mut dx = M::X::zeros();
         M::rhs(&x, e_f, &mn.dq, &p, &mut dx);
         f[xo..xo + M::N_STATES].copy_from_slice(dx.as_ref());
@@ -589,7 +709,7 @@ impl UnreducedPlant {
             }
             chain(xo + r, [jn[r], jn[r + nx]], &mut add);
         }
-        if let (Some(k), true) = (m.e_fd, M::HAS_FIELD) {
+        if let (Some(k), true) = (self.layout.ef.map(|o| o + i).or(m.e_fd), M::HAS_FIELD) {
             for (r, &v) in ju.as_ref().iter().enumerate() {
                 add(xo + r, k, v);
             }
@@ -707,6 +827,9 @@ impl UnreducedPlant {
             with_model!(self.models[i], M => self.machine_block::<M>(i, y, f, jac.as_deref_mut()));
         }
         self.network_rows(y, f, jac.as_deref_mut());
+        if self.law != Law::None {
+            self.law_part(y, f, jac.as_deref_mut());
+        }
         if self.comp.is_some() {
             self.external(y, jac.is_some());
             let Some(comp) = self.comp.as_deref_mut() else {
@@ -912,25 +1035,32 @@ impl DaeSystem for UnreducedPlant {
         Some(&self.pattern)
     }
     fn n_events(&self) -> usize {
-        self.comp.as_deref().map_or(0, |c| c.bank.n_events())
+        self.n_law_events() + self.comp.as_deref().map_or(0, |c| c.bank.n_events())
+    }
+    fn event_components(&self, components: &mut [Option<usize>]) {
+        self.law_event_components(components);
     }
     fn event_directions(&self, dirs: &mut [i8]) {
+        let nl = self.n_law_events();
         if let Some(comp) = self.comp.as_deref() {
-            comp.bank.event_directions(dirs);
+            comp.bank.event_directions(&mut dirs[nl..]);
         }
+        self.law_event_directions(dirs);
     }
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) -> Result<(), SystemError> {
-        if self.comp.is_none() {
-            return Ok(());
+        let nl = self.n_law_events();
+        // One evaluation for the components' signals and the laws' values on a limit.
+        if self.comp.is_some() || self.any_limited() {
+            self.eval_external(y);
         }
-        self.eval_external(y);
         if let Some(comp) = self.comp.as_deref_mut() {
             let ext = External {
                 values: &comp.ext,
                 rows: None,
             };
-            comp.bank.events(y, &ext, g);
+            comp.bank.events(y, &ext, &mut g[nl..]);
         }
+        self.law_events(y, g);
         Ok(())
     }
     fn sparse_jacobian(
@@ -964,15 +1094,16 @@ impl crate::plant::StudyPlant for UnreducedPlant {
         self.layout.p_m_at(i, self.machines[i].p_m, y)
     }
     fn law(&self) -> Law {
-        Law::None
+        self.law
     }
     fn set_stage(&mut self, _stages: &[crate::plant::ReducedStage], k: usize) {
         UnreducedPlant::set_stage(self, k);
     }
-    // No law: no targets, no field-voltage limiters; the events are the components'.
-    fn set_targets(&mut self, _delta_0: &[f64]) {}
-    fn settle_limiters(&mut self, _y: &[f64]) -> bool {
-        false
+    fn set_targets(&mut self, delta_0: &[f64]) {
+        UnreducedPlant::set_targets(self, delta_0);
+    }
+    fn settle_limiters(&mut self, y: &[f64]) -> bool {
+        UnreducedPlant::settle_limiters(self, y)
     }
     fn settle_components(&mut self, y: &[f64]) -> bool {
         if self.comp.is_none() {
@@ -993,13 +1124,14 @@ impl crate::plant::StudyPlant for UnreducedPlant {
             comp.bank.apply_resets(y);
         }
     }
-    fn clamp_free_limiters(&mut self, _y: &[f64], _alg_rates: Option<&[f64]>) -> bool {
-        false
+    fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
+        UnreducedPlant::clamp_free_limiters(self, y, alg_rates)
+    }
+    fn time_to_limit(&self, y: &[f64], alg_rates: &[f64]) -> Option<f64> {
+        UnreducedPlant::time_to_limit(self, y, alg_rates)
     }
     fn switch_limiter(&mut self, index: usize) {
-        if let Some(comp) = self.comp.as_deref_mut() {
-            comp.bank.switch(index);
-        }
+        UnreducedPlant::switch_limiter(self, index);
     }
     fn eval_signals(&mut self, y: &[f64], f: &mut [f64]) {
         UnreducedPlant::eval_signals(self, y, f);
@@ -1008,10 +1140,19 @@ impl crate::plant::StudyPlant for UnreducedPlant {
         &self.signals
     }
     fn guard_hits(&self) -> u64 {
-        0
+        UnreducedPlant::guard_hits(self)
     }
     fn unknown_name(&self, k: usize) -> String {
         self.name(k)
+    }
+    fn hold_outside_domain(&mut self, y: &[f64]) -> bool {
+        UnreducedPlant::hold_outside_domain(self, y)
+    }
+    fn is_held(&self, i: usize) -> bool {
+        UnreducedPlant::is_held(self, i)
+    }
+    fn law_loop_factors(&mut self, y: &[f64]) -> Vec<f64> {
+        UnreducedPlant::law_loop_factors(self, y)
     }
 }
 

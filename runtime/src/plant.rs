@@ -120,7 +120,7 @@ pub enum RateForm {
 /// How far to move a free limiter's event threshold outward when its `E_f` (or the
 /// law) sits `excess >= 0` beyond `limit`: twice the excess plus a few rounding units,
 /// so the event function starts strictly inside (an exact zero would disarm it).
-fn arming_shift(excess: f64, limit: f64) -> f64 {
+pub(crate) fn arming_shift(excess: f64, limit: f64) -> f64 {
     2.0 * excess.max(0.0) + 4.0 * f64::EPSILON * (1.0 + limit.abs())
 }
 
@@ -229,7 +229,7 @@ pub struct MachineSlots {
     e_q: Option<usize>,
     v_t: Option<usize>,
     /// Indices in `y` of the law's state inputs (empty without a law).
-    law_x: Vec<usize>,
+    pub(crate) law_x: Vec<usize>,
     /// Index in `y` of the exciter's output (the machine's `E_fd`), with an exciter.
     pub(crate) e_fd: Option<usize>,
     /// Index in `y` of the governor's output (`P_m` on the machine base), with a governor.
@@ -1653,7 +1653,7 @@ impl Plant {
 /// under the centre-of-inertia reference ([`Plant::set_law_reference`]), subtracted
 /// from the law's angle and speed.
 #[allow(clippy::too_many_arguments)]
-fn law_value<L: ControlLaw>(
+pub(crate) fn law_value<L: ControlLaw>(
     lay: &Layout,
     sg: &MachineSignals,
     c: &ControllerParams,
@@ -1710,15 +1710,15 @@ fn law_value<L: ControlLaw>(
 }
 
 /// One law evaluation: its inputs and `E_f = nd[0] * inv` (`inv` the guarded `1 / nd[1]`).
-struct LawValue<L: ControlLaw> {
-    x: L::X,
-    meas: L::M,
-    k: L::K,
-    p: L::P,
-    nd: [f64; 2],
-    inv: f64,
-    d_inv: f64,
-    guarded: bool,
+pub(crate) struct LawValue<L: ControlLaw> {
+    pub(crate) x: L::X,
+    pub(crate) meas: L::M,
+    pub(crate) k: L::K,
+    pub(crate) p: L::P,
+    pub(crate) nd: [f64; 2],
+    pub(crate) inv: f64,
+    pub(crate) d_inv: f64,
+    pub(crate) guarded: bool,
 }
 
 /// Up to this many machines [`network_currents`] sums row by row (in registers);

@@ -408,23 +408,6 @@ pub fn validate(case: &Case, spec: &SimSpec, name: Names) -> Result<()> {
         )));
     }
     let plant_case = scenario::with_plant(case, spec.plant);
-    if let Err(conflict) = scenario::network_form(&plant_case, spec) {
-        let fix = match conflict {
-            scenario::FormConflict::Law(_) => {
-                format!(
-                    "{} reduced or {} none",
-                    name(Field::Network),
-                    name(Field::Law)
-                )
-            }
-        };
-        return Err(Error::bad_input(format!(
-            "{} {}: {}; use {fix}",
-            name(Field::Network),
-            spec.network.name(),
-            conflict.reason()
-        )));
-    }
     let law_on = scenario::law_machines(&plant_case, spec.law, spec.gains.is_some());
     for (m, on) in plant_case.machines.iter().zip(law_on) {
         if !on {

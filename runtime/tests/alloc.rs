@@ -97,6 +97,16 @@ fn allocations_do_not_grow_with_steps() {
         (Law::Existing, ModelKind::TwoAxis, Method::Bdf, Reduced),
         (Law::None, ModelKind::OneAxis, Method::Bdf, Unreduced),
         (Law::None, ModelKind::TwoAxis, Method::Bdf, Unreduced),
+        // The laws in the unreduced form (current and bus-voltage rates as unknowns).
+        (Law::Proposed, ModelKind::OneAxis, Method::Radau5, Unreduced),
+        (Law::Existing, ModelKind::TwoAxis, Method::Radau5, Unreduced),
+        (
+            Law::Proposed,
+            ModelKind::TwoAxis,
+            Method::Rodas5P,
+            Unreduced,
+        ),
+        (Law::Proposed, ModelKind::OneAxis, Method::Bdf, Unreduced),
     ] {
         let (a_short, steps_short, sw_short) = count(law, plant, method, network, 1.5);
         let (a_long, steps_long, sw_long) = count(law, plant, method, network, 5.0);

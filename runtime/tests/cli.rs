@@ -223,11 +223,6 @@ fn bad_flags_exit_2_and_name_the_flag() {
     );
     expect_bad(&["lq", "--machine", "3"], Some("--machine"));
     expect_bad(&["lq", "--machine", "1", "--q", "1,2"], Some("--q"));
-    // A law in the unreduced form is refused before anything is prepared, naming the flag.
-    expect_bad(
-        &with(&["--t1", "0.6", "--law", "proposed", "--network", "unreduced"]),
-        Some("--network unreduced: runs with law proposed are not supported"),
-    );
     // Missing required flag: clap's usage error, also exit 2.
     expect_bad(
         &["simulate", "--op", "II", "--lambda", "0.005"],

@@ -343,39 +343,33 @@ fn check_sparse_jacobian(plant: &mut UnreducedPlant, stages: usize, y: &[f64]) {
 }
 
 #[test]
-fn unreduced_form_refuses_a_law_and_auto_picks_by_size() {
-    let c = Case::default_study();
-    let mut spec = SimSpec::new(&c, "II", c.faults[0].clone(), Law::Proposed, None);
-    spec.network = NetworkForm::Unreduced;
-    let err = prepare(&c, &spec)
-        .err()
-        .expect("a law in the unreduced form");
-    // The library names no option: the front door (study::validate) adds the caller's.
-    let err = err.to_string();
-    assert!(
-        err.contains("unreduced network form") && !err.contains("--"),
-        "{err}"
-    );
+fn auto_picks_the_form_by_size() {
+    assert_eq!(NetworkForm::Auto.resolve(3), NetworkForm::Reduced);
     assert_eq!(
-        NetworkForm::Auto.resolve(3, Law::None),
+        NetworkForm::Auto.resolve(dfl_runtime::network_dae::AUTO_UNREDUCED_MIN_MACHINES - 1),
         NetworkForm::Reduced
     );
     assert_eq!(
-        NetworkForm::Auto.resolve(
-            dfl_runtime::network_dae::AUTO_UNREDUCED_MIN_MACHINES,
-            Law::None
-        ),
+        NetworkForm::Auto.resolve(dfl_runtime::network_dae::AUTO_UNREDUCED_MIN_MACHINES),
         NetworkForm::Unreduced
     );
+    assert_eq!(NetworkForm::Reduced.resolve(1000), NetworkForm::Reduced);
+    assert_eq!(NetworkForm::Unreduced.resolve(3), NetworkForm::Unreduced);
+    // A law run takes the unreduced form by size too.
+    let c = dfl_runtime::synthetic::synthetic_case(
+        dfl_runtime::network_dae::AUTO_UNREDUCED_MIN_MACHINES,
+        dfl_runtime::synthetic::DEFAULT_SEED,
+    );
+    let spec = SimSpec::new(&c, "I", c.faults[0].clone(), Law::Proposed, None);
+    assert_eq!(spec.network, NetworkForm::Auto);
     assert_eq!(
-        NetworkForm::Auto.resolve(1000, Law::Proposed),
-        NetworkForm::Reduced
+        dfl_runtime::scenario::network_form(&c, &spec),
+        NetworkForm::Unreduced
     );
 }
 
 /// `dfl simulate --network`: the unreduced form on the command line agrees with the
-/// reduced one (default tolerances: to about the tolerance), and a law in the unreduced
-/// form is bad input (exit 2) naming the flag.
+/// reduced one (default tolerances: to about the tolerance), with and without a law.
 #[test]
 fn cli_network_flag() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/wscc9/wscc9.toml");
@@ -411,10 +405,35 @@ fn cli_network_flag() {
     let sep = |v: &serde_json::Value| v["max_separation_deg"].as_f64().unwrap();
     assert!(sep(&a) > 20.0, "{a}");
     assert!((sep(&a) - sep(&b)).abs() < 1e-2, "{a}\n{b}");
-    let bad = run(&["--network", "unreduced", "--law", "proposed"]);
-    assert_eq!(bad.status.code(), Some(2));
-    let msg = String::from_utf8_lossy(&bad.stderr);
-    assert!(msg.contains("--network unreduced"), "{msg}");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/wscc9/wscc9_lq_one_axis.toml");
+    let law = |extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            "--case",
+            path.to_str().unwrap(),
+            "--fault-bus",
+            "7",
+            "--t1",
+            "0.15",
+            "--open",
+            "7-5",
+            "--tend",
+            "1",
+            "--law",
+            "proposed",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        std::process::Command::new(env!("CARGO_BIN_EXE_dfl"))
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let a = json(&law(&["--network", "reduced"]));
+    let b = json(&law(&["--network", "unreduced"]));
+    assert!(sep(&a) > 5.0, "{a}");
+    assert!((sep(&a) - sep(&b)).abs() < 1e-2, "{a}\n{b}");
+    assert!(b["limiter_switches"].as_u64().unwrap() > 0, "{b}");
 }
 
 /// The unreduced form prepares a large case without a dense matrix: sparse load flows

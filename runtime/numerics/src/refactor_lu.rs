@@ -21,8 +21,8 @@
 //!   not finite, the matrix is factored again with pivoting.
 //!
 //! Magnitudes are [`FactorScalar::magnitude`] (`|re| + |im|` for complex values). The
-//! buffers grow at the first factorization and at a refactorization with pivoting that
-//! needs more room; the refactorizations allocate nothing.
+//! buffers grow at the first factorization (to twice its fill) and at a refactorization
+//! with pivoting that needs more room than that; the refactorizations allocate nothing.
 
 use crate::sparse::SparsePattern;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -438,6 +438,17 @@ impl<T: FactorScalar> RefactorLu<T> {
         }
         for r in self.l_idx.iter_mut() {
             *r = self.pinv[*r];
+        }
+        // At the first factorization, room for those with other pivots that follow (a
+        // limiter switch changes the matrix's values, and with them the pivots and the
+        // fill): twice its fill, so that they allocate nothing in the step loop unless
+        // their fill exceeds that.
+        if self.counts.pivoted == 1 {
+            let (nl, nu) = (self.l_idx.len(), self.u_idx.len());
+            self.l_idx.reserve(nl);
+            self.l_val.reserve(nl);
+            self.u_idx.reserve(nu);
+            self.u_val.reserve(nu);
         }
         Ok(())
     }

@@ -22,9 +22,9 @@ pub use restart::{
     RESTART_HISTORY_STEPS, RESTART_LOOSE_RESIDUAL, RESTART_STEP_FRACTION, RESTART_TRANSIT_FACTOR,
 };
 pub use spec::{
-    DEFAULT_ATOL, DEFAULT_RTOL, FormConflict, LawHold, SimResult, SimSpec, field_drives,
-    law_machines, mechanical_drives, network_form, overridden_models, plant_name, run_controls,
-    schedule, with_plant,
+    DEFAULT_ATOL, DEFAULT_RTOL, LawHold, SimResult, SimSpec, field_drives, law_machines,
+    mechanical_drives, network_form, overridden_models, plant_name, run_controls, schedule,
+    with_plant,
 };
 pub use stage_loop::{
     EVENT_SUBSTEPS, H_MAX, JACOBIAN_REUSE_THETA, MAX_LIMITER_SWITCHES, simulate, simulate_plant,

@@ -88,7 +88,7 @@ pub fn prepare_pre_fault(case: &Case, spec: &SimSpec) -> Result<PreFault> {
     let case = with_plant(case, spec.plant);
     let law_on = law_machines(&case, spec.law, spec.gains.is_some());
     let controls = run_controls(&case, &law_on)?;
-    let form = network_form(&case, spec).map_err(|c| Error::bad_input(c.reason()))?;
+    let form = network_form(&case, spec);
     // The unreduced form never forms a dense matrix: sparse load flows, no Kron
     // reduction of the equilibria (each machine's steady state follows from its own
     // terminal voltage and current). The reduced form keeps the dense path of old.
@@ -270,22 +270,29 @@ fn set_up_laws(prep: &Prepared, spec: &SimSpec, plant: &mut Plant) -> Result<()>
     Ok(())
 }
 
-/// Build the plant for a case prepared in the unreduced network form (no law), in its
-/// first stage, with the control components of [`Prepared::controls`] put at rest at
-/// the pre-fault operating point ([`UnreducedPlant::init_components`]).
+/// Build the plant for a case prepared in the unreduced network form, under the spec's
+/// law, in its first stage, with the control components of [`Prepared::controls`] put
+/// at rest at the pre-fault operating point ([`UnreducedPlant::init_components`]); the
+/// laws' angle reference and anchoring as in the reduced form ([`build_plant`]).
 pub fn build_unreduced_plant(prep: &Prepared, spec: &SimSpec) -> Result<UnreducedPlant> {
     let net = prep.unreduced.clone().ok_or_else(|| {
         Error::BadInput("the case was prepared for the reduced network form".into())
     })?;
     let case = &prep.case;
     let (machines, control) = machine_inputs(prep, spec)?;
-    let mut plant = UnreducedPlant::with_components(
+    let coi = (spec.law != Law::None
+        && law_angle_reference(case) == LawAngleReference::CentreOfInertia)
+        .then(|| coi_weights(case));
+    let anchor = coi.is_some();
+    let mut plant = UnreducedPlant::with_law(
         case.machines.iter().map(|m| m.model).collect(),
+        spec.law,
         case.omega_0(),
         machines,
-        control.iter().map(|c| c.e_f_fixed).collect(),
+        control,
         net,
         prep.controls.clone(),
+        coi,
     )
     .map_err(|e| named_machine(case, e))?;
     if plant.has_components() {
@@ -293,6 +300,10 @@ pub fn build_unreduced_plant(prep: &Prepared, spec: &SimSpec) -> Result<Unreduce
         plant
             .init_components(&mut y0)
             .map_err(|e| named_machine(case, e))?;
+    }
+    if anchor {
+        let y0 = initial_unreduced_vector(prep, &plant);
+        plant.anchor_laws(&y0).map_err(Error::from)?;
     }
     Ok(plant)
 }
@@ -427,13 +438,15 @@ fn named_machine(case: &Case, e: crate::plant::PlantError) -> Error {
 
 /// Initial unknown vector of the unreduced plant: the machine part as for the reduced
 /// plant, bus voltages zero (the consistent restart at the first stage solves them);
-/// with control components, their rest values and the machines' terminal voltages.
+/// with control components or a law, the machines' terminal voltages, the components'
+/// rest values and the law's unknowns at rest ([`UnreducedPlant::init_law_unknowns`]).
 pub fn initial_unreduced_vector(prep: &Prepared, plant: &UnreducedPlant) -> Vec<f64> {
-    if !plant.has_components() {
+    if plant.law == Law::None && !plant.has_components() {
         return initial_unknowns(prep, &plant.layout, DaeSystem::n(plant));
     }
     let mut y = unreduced_unknowns(prep, plant);
     plant.component_rest(&mut y);
+    plant.init_law_unknowns(&mut y);
     y
 }
 

@@ -54,7 +54,7 @@ pub struct SimSpec {
     /// form is the reference the tests compare against).
     pub rate_form: RateForm,
     /// The network form (`--network`): chosen by size (auto, the default), Kron-reduced,
-    /// or unreduced (bus voltages as unknowns, sparse LU; runs without a law).
+    /// or unreduced (bus voltages as unknowns, sparse LU).
     pub network: NetworkForm,
     /// Split the run's wall time into phases ([`crate::profile`], `dfl bench
     /// --profile`); the result's [`SimResult::profile`]. Off by default.
@@ -267,33 +267,8 @@ pub fn run_controls(case: &Case, law_on: &[bool]) -> Result<Vec<MachineControls>
     Ok(controls)
 }
 
-/// Why a run cannot take the unreduced network form that its spec names.
-#[derive(Clone, Debug, PartialEq)]
-pub enum FormConflict {
-    /// The run is under a law (the laws measure current rates, which need the
-    /// bus-voltage rates in that form).
-    Law(Law),
-}
-
-impl FormConflict {
-    /// The reason in words (no option names: the caller adds its own).
-    pub fn reason(&self) -> String {
-        match self {
-            FormConflict::Law(l) => format!(
-                "runs with law {} are not supported in the unreduced network form (the laws measure current rates, which need the bus-voltage rates there)",
-                l.name()
-            ),
-        }
-    }
-}
-
-/// The network form a run of `spec` takes on `case` (its machine models as the spec
-/// overrides them): [`NetworkForm::resolve`]; an explicitly unreduced spec under a law
-/// is a [`FormConflict`]. Control components run in either form.
-pub fn network_form(case: &Case, spec: &SimSpec) -> std::result::Result<NetworkForm, FormConflict> {
-    let form = spec.network.resolve(case.machines.len(), spec.law);
-    if form == NetworkForm::Unreduced && spec.law != Law::None {
-        return Err(FormConflict::Law(spec.law));
-    }
-    Ok(form)
+/// The network form a run of `spec` takes on `case`: [`NetworkForm::resolve`] on its
+/// machine count. Every law and the control components run in either form.
+pub fn network_form(case: &Case, spec: &SimSpec) -> NetworkForm {
+    spec.network.resolve(case.machines.len())
 }

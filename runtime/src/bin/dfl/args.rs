@@ -118,10 +118,9 @@ pub struct FaultArgs {
     /// variable-order BDF (NDF).
     #[arg(long, value_enum, default_value = "radau5")]
     pub method: Method,
-    /// Network form: by size (auto, the default: unreduced from 50 machines without a
-    /// law or control components, else reduced), the Kron-reduced dense admittance
-    /// (reduced), or bus voltages as unknowns with a sparse LU (unreduced; runs without a
-    /// law).
+    /// Network form: by size (auto, the default: unreduced from 50 machines, else
+    /// reduced), the Kron-reduced dense admittance (reduced), or bus voltages as unknowns
+    /// with a sparse LU (unreduced).
     #[arg(long, value_enum, default_value = "auto")]
     pub network: NetworkForm,
 }
