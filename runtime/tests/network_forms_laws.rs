@@ -204,13 +204,19 @@ fn compare(c: &Case, spec: &SimSpec, tol: f64, what: &str) -> (f64, f64, SimResu
     assert!(swing > 1.0, "{what}: the run should swing: {swing} deg");
     assert!(ef_move > 0.1, "{what}: the law should move E_f: {ef_move}");
     eprintln!(
-        "{what}: max deviation {dev:.3e} deg (t = {t_dev} s), E_f {dev_ef:.3e}, swing {swing:.1} deg, E_f moved {ef_move:.2}, {} limiter switches, {} holds",
+        "{what}: max deviation {dev:.3e} deg (t = {t_dev} s), E_f {dev_ef:.3e}, swing {swing:.1} deg, E_f moved {ef_move:.2}, {} limiter switches, {} holds, guard hits {} and {}",
         a.limiter_switches,
-        a.law_holds.len()
+        a.law_holds.len(),
+        a.guard_hits,
+        b.guard_hits
     );
     assert_eq!(a.limiter_switches, b.limiter_switches, "{what}");
     assert_eq!(a.law_holds, b.law_holds, "{what}");
     assert_eq!(a.stable, b.stable, "{what}");
+    // The I_q guard band is entered in both forms or in neither (the counts are of
+    // evaluations, which differ).
+    assert_eq!(a.guard_hits > 0, b.guard_hits > 0, "{what}");
+    assert_eq!(a.limited_samples, b.limited_samples, "{what}");
     (dev, dev_ef, a)
 }
 
@@ -257,33 +263,16 @@ fn wscc9_laws_same_in_both_forms() {
 }
 
 /// IEEE 39 with GENROU as two-axis (the algebraic source `ψ`, whose rate reads `j_q`):
-/// the existing law to 1e-6 deg. The proposed law's run of this fault does not settle
+/// the existing law to 1e-6 deg; the proposed law's run of this fault does not settle
 /// to 1e-6 deg in either form as the tolerance tightens (the reduced form's own runs at
-/// 1e-10 and 1e-11 differ by 8e-5 deg, at 1e-11 and 1e-12 by 6e-5), so there the two
-/// forms must agree to within the reduced form's own change from `tol` to `tol / 10`.
+/// 1e-10 and 1e-11 differ by 4.9e-5 deg, at 1e-11 and 1e-12 by 6e-5).
 #[test]
 fn ieee39_laws_same_in_both_forms() {
     let file = "ieee39/ieee39_genrou.toml";
     law_through_a_bus_fault(file, "16", "16-17", Law::Existing, 1e-10);
     let c = case(file);
     let spec = bus_fault_spec(&c, "16", &["16-17"], 2.0, Law::Proposed, None);
-    let (dev, _, a) = compare(&c, &spec, 1e-10, "IEEE 39 proposed");
-    let mut tight = spec.clone();
-    tight.rtol = 1e-11;
-    tight.atol = 1e-11;
-    let b = run(&c, &tight, NetworkForm::Reduced);
-    let n = a.delta0_deg.len();
-    let own = a
-        .rows
-        .iter()
-        .zip(&b.rows)
-        .flat_map(|(ra, rb)| (1..=n).map(move |k| (ra[k] - rb[k]).abs()))
-        .fold(0.0f64, f64::max);
-    eprintln!("IEEE 39 proposed: the reduced form's own change from 1e-10 to 1e-11: {own:.3e} deg");
-    assert!(
-        dev <= 1e-6 + own,
-        "IEEE 39 proposed: {dev} deg, own change {own} deg"
-    );
+    agree_within_own_change(&c, &spec, 1e-10, "IEEE 39 proposed");
 }
 
 /// A bolted fault on G2's own terminal bus under the exact law (IEEE 14, GENROU, its
@@ -303,4 +292,57 @@ fn terminal_fault_holds_alike_in_both_forms() {
     );
     assert!(dev <= 1e-6, "{dev} deg");
     assert!(dev_ef <= 1e-4, "E_f {dev_ef}");
+}
+
+/// The full Kundur system on two-axis machines under the proposed and existing laws:
+/// its EXDC2 exciters give way to the law, its TGOV1 governors stay (their `P_m` enters
+/// the rate rows), the laws measure from the centre of inertia. The Jacobian against
+/// differences, and a bus fault the same in both forms.
+#[test]
+fn kundur_laws_with_governors_in_both_forms() {
+    let c = case("kundur/kundur_full.toml");
+    let spec = bus_fault_spec(&c, "7", &[], 3.0, Law::Proposed, Some(ModelKind::TwoAxis));
+    let (mut plant, y, stages) = plant_away_from_rest(&c, &spec);
+    assert!(plant.has_components() && plant.law_reference().is_some());
+    check_sparse_jacobian(&mut plant, stages, &y, "Kundur proposed with governors");
+    agree_within_own_change(&c, &spec, 1e-10, "Kundur proposed with governors");
+    let spec = bus_fault_spec(&c, "7", &[], 3.0, Law::Existing, Some(ModelKind::TwoAxis));
+    let (dev, dev_ef, _) = compare(&c, &spec, 1e-10, "Kundur existing with governors");
+    assert!(dev <= 1e-6, "{dev} deg");
+    assert!(dev_ef <= 1e-4, "E_f {dev_ef}");
+}
+
+/// Runs whose angles do not settle to 1e-6 deg in the reduced form itself as the
+/// tolerance tightens (the proposed law on IEEE 39's and Kundur's bus faults, its `I_q`
+/// in the guard band for thousands of evaluations): the two forms at `tol` agree to
+/// within 1e-6 deg plus the reduced form's own change from `tol` to `tol / 10`.
+fn agree_within_own_change(c: &Case, spec: &SimSpec, tol: f64, what: &str) {
+    let (dev, _, _) = compare(c, spec, tol, what);
+    let own = own_change(c, spec, tol);
+    eprintln!(
+        "{what}: the reduced form's own change from {tol:.0e} to {:.0e}: {own:.3e} deg",
+        tol / 10.0
+    );
+    assert!(dev <= 1e-6 + own, "{what}: {dev} deg, own change {own} deg");
+}
+
+/// The largest change of the reduced form's angles (deg) from `rtol = atol = tol` to
+/// `tol / 10`: its own integration error at `tol`.
+fn own_change(c: &Case, spec: &SimSpec, tol: f64) -> f64 {
+    let mut a = spec.clone();
+    a.rtol = tol;
+    a.atol = tol;
+    let mut b = spec.clone();
+    b.rtol = tol / 10.0;
+    b.atol = tol / 10.0;
+    let (ra, rb) = (
+        run(c, &a, NetworkForm::Reduced),
+        run(c, &b, NetworkForm::Reduced),
+    );
+    let n = ra.delta0_deg.len();
+    ra.rows
+        .iter()
+        .zip(&rb.rows)
+        .flat_map(|(x, y)| (1..=n).map(move |k| (x[k] - y[k]).abs()))
+        .fold(0.0f64, f64::max)
 }
