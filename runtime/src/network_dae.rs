@@ -1050,8 +1050,10 @@ impl DaeSystem for UnreducedPlant {
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) -> Result<(), SystemError> {
         let nl = self.n_law_events();
         // One evaluation for the components' signals and the laws' values on a limit.
-        if self.comp.is_some() || self.any_limited() {
+        if self.comp.is_some() {
             self.eval_external(y);
+        } else if self.any_limited() {
+            self.eval_law_values(y);
         }
         if let Some(comp) = self.comp.as_deref_mut() {
             let ext = External {

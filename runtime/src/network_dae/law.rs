@@ -750,11 +750,58 @@ impl UnreducedPlant {
         self.control[i].law && self.laws.held[i].is_none()
     }
 
-    /// The laws' values `u_law` at `y` (into `signals`): a residual evaluation.
-    fn eval_law_values(&mut self, y: &[f64]) {
-        let mut f = std::mem::take(&mut self.fbuf);
-        self.eval(y, &mut f, None);
-        self.fbuf = f;
+    /// The laws' values `u_law` at `y` (into `signals`), as [`UnreducedPlant::eval`]
+    /// computes them but without the dynamics, the network rows and the rates (the
+    /// laws read `j`, the voltages and the centre-of-inertia unknowns from `y`): the
+    /// event functions and the limiters' settling need only these. With control
+    /// components a whole residual evaluation (their signals too).
+    pub(super) fn eval_law_values(&mut self, y: &[f64]) {
+        if self.comp.is_some() {
+            let mut f = std::mem::take(&mut self.fbuf);
+            self.eval(y, &mut f, None);
+            self.fbuf = f;
+            return;
+        }
+        if self.layout.ef.is_none() {
+            return;
+        }
+        for i in 0..self.layout.n_machines {
+            with_model!(self.models[i], M => self.law_signals::<M>(i, y));
+        }
+        let frame = self.coi.map(|c| [y[c], y[c + 1]]);
+        for i in 0..self.layout.n_machines {
+            if !self.control[i].law {
+                self.signals[i].u_law = self.own_field(i, y);
+                continue;
+            }
+            with_law!(self.law, self.models[i], L => {
+                let lv = law_value::<L>(&self.layout, &self.signals[i], &self.control[i], &self.machines[i], i, y, [0.0; 2], frame);
+                if lv.guarded {
+                    self.laws.guard_hits += 1;
+                }
+                self.signals[i].u_law = lv.nd[0] * lv.inv;
+            }, ());
+        }
+    }
+
+    /// Machine `i`'s currents and powers at `y` into `signals` (as the machine rows).
+    fn law_signals<M: MachineModel>(&mut self, i: usize, y: &[f64]) {
+        let mn = self.machine_net(i, y);
+        self.mnet[i] = mn;
+        let m = &self.layout.machines[i];
+        let mut x = M::X::zeros();
+        x.as_mut().copy_from_slice(&y[m.x0..m.x0 + M::N_STATES]);
+        let mut data = self.machines[i];
+        data.p_m = self.layout.p_m_at(i, data.p_m, y);
+        let p = M::params(&data);
+        let mut out = M::Y::zeros();
+        M::outputs(&x, &mn.dq, &p, &mut out);
+        let o = out.as_ref();
+        let sg = &mut self.signals[i];
+        sg.i_d = mn.dq[0];
+        sg.i_q = mn.dq[1];
+        sg.p_e = o[M::P_E];
+        sg.q_e = o[M::Q_E];
     }
 
     /// Initial values of the law's algebraic unknowns at an equilibrium `y` (the
@@ -1098,18 +1145,19 @@ impl UnreducedPlant {
         let jr = [ro + 2 * i, ro + 2 * i + 1];
         let wt = [w0 + 2 * t, w0 + 2 * t + 1];
         // Z: the (t, t) block of the voltage-rate block's inverse (the voltage block's).
-        let mut z = [[0.0; 2]; 2];
+        // Column b of the block: z_cols[b].
+        let mut z_cols = [[0.0; 2]; 2];
         let h = &mut self.hold;
         let Some(lu) = h.lu.as_mut() else {
             return f64::NAN;
         };
-        for b in 0..2 {
+        for (b, col) in z_cols.iter_mut().enumerate() {
             h.rhs.fill(0.0);
             h.rhs[2 * t + b] = 1.0;
             lu.solve_in_place(&mut h.rhs);
-            z[0][b] = h.rhs[2 * t];
-            z[1][b] = h.rhs[2 * t + 1];
+            *col = [h.rhs[2 * t], h.rhs[2 * t + 1]];
         }
+        let z = [[z_cols[0][0], z_cols[1][0]], [z_cols[0][1], z_cols[1][1]]];
         let cols = [e, jr[0], jr[1]];
         let mut bm = nalgebra::Matrix3::<f64>::zeros();
         for (cc, &col) in cols.iter().enumerate() {
