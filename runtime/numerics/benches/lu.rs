@@ -19,6 +19,10 @@
 #[allow(dead_code, unused_imports)]
 #[path = "../src/lu.rs"]
 mod lu;
+// Its tests' generator (`crate::test_rng`), for the bench crate's test build.
+#[cfg(test)]
+#[path = "../src/test_rng.rs"]
+mod test_rng;
 
 use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use lu::{DenseLu, LuScalar};
