@@ -249,8 +249,8 @@ class Case:
         unreduced network form when nothing switches, no law and no limited control
         component, ``radau5`` otherwise; ``radau5``, the reference; ``rodas5p``; ``bdf``);
         ``network``: the network form, as ``--network`` (``reduced``, the
-        Kron-reduced dense form; ``unreduced``, bus voltages as unknowns with a sparse LU,
-        runs without a law only; ``auto``)."""
+        Kron-reduced dense form; ``unreduced``, bus voltages as unknowns with a sparse LU;
+        ``auto``, by size)."""
         run = self._native.simulate(
             op, lam, t1, t2=t2, law=law, plant=plant, t0=t0, line=line, circuit=circuit,
             t_end=t_end, out_step=out_step, rtol=rtol, atol=atol, fault_bus=fault_bus,
