@@ -43,8 +43,8 @@ use crate::models::with_model;
 use crate::network::Network;
 use crate::plant::controls::{Controls, Measure};
 use crate::plant::{
-    ControllerParams, Layout, MachineControls, MachineParams, MachineSignals, N_EXTERNAL,
-    PlantError, RateForm, Terms,
+    ControllerParams, FieldLimiters, Layout, MachineControls, MachineParams, MachineSignals,
+    N_EXTERNAL, PlantError, RateForm, Terms, check_law_beside_components,
 };
 use dfl_generated::network;
 use dfl_model_api::{Buf, MachineModel};
@@ -373,18 +373,7 @@ impl UnreducedPlant {
                 net.machine_nodes.len()
             )));
         }
-        if law != Law::None
-            && let Some(i) = components
-                .iter()
-                .zip(&control)
-                .position(|(c, k)| k.law && (c.exciter.is_some() || c.stabilizer.is_some()))
-        {
-            return Err(PlantError::Shape(format!(
-                "law {} with an exciter or stabilizer on machine {}: the law drives the field voltage, so it runs with governors only; use law none for the machine's own exciter and stabilizer",
-                law.name(),
-                i + 1
-            )));
-        }
+        check_law_beside_components(law, &components, &control)?;
         if let Some(w) = &coi_weights
             && w.len() != n_m
         {
@@ -1035,24 +1024,24 @@ impl DaeSystem for UnreducedPlant {
         Some(&self.pattern)
     }
     fn n_events(&self) -> usize {
-        self.n_law_events() + self.comp.as_deref().map_or(0, |c| c.bank.n_events())
+        self.n_field_events() + self.comp.as_deref().map_or(0, |c| c.bank.n_events())
     }
     fn event_components(&self, components: &mut [Option<usize>]) {
-        self.law_event_components(components);
+        self.field_event_components(components);
     }
     fn event_directions(&self, dirs: &mut [i8]) {
-        let nl = self.n_law_events();
+        let nl = self.n_field_events();
         if let Some(comp) = self.comp.as_deref() {
             comp.bank.event_directions(&mut dirs[nl..]);
         }
-        self.law_event_directions(dirs);
+        self.field_event_directions(dirs);
     }
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) -> Result<(), SystemError> {
-        let nl = self.n_law_events();
+        let nl = self.n_field_events();
         // One evaluation for the components' signals and the laws' values on a limit.
         if self.comp.is_some() {
             self.eval_external(y);
-        } else if self.any_limited() {
+        } else if self.any_field_limited() {
             self.eval_law_values(y);
         }
         if let Some(comp) = self.comp.as_deref_mut() {
@@ -1062,7 +1051,7 @@ impl DaeSystem for UnreducedPlant {
             };
             comp.bank.events(y, &ext, &mut g[nl..]);
         }
-        self.law_events(y, g);
+        self.field_events(y, g);
         Ok(())
     }
     fn sparse_jacobian(

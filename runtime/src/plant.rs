@@ -35,9 +35,12 @@ use crate::models::{ControlLaw, with_law, with_model};
 pub use crate::models::{Law, ModelKind};
 
 pub(crate) mod controls;
+mod field_limiters;
 mod study_plant;
+
 use controls::Controls;
 pub use controls::{ComponentData, EXTERNAL_SIGNALS, MachineControls, N_EXTERNAL};
+pub(crate) use field_limiters::FieldLimiters;
 pub use study_plant::{ReducedStage, StudyPlant};
 
 /// Parameters of one machine, named as the kernels' parameters (per unit, s, rad/s).
@@ -115,6 +118,29 @@ pub enum RateForm {
     /// `j_d`, `j_q` per machine as algebraic unknowns with residual `j - j(y)` (the
     /// original formulation; kept as the reference of the eliminated one).
     Implicit,
+}
+
+/// A law drives the field voltage, so a machine under it runs with a governor only: an
+/// exciter or stabilizer beside it is a [`PlantError::Shape`] naming the machine (both
+/// network forms' plants check it as they are built).
+pub(crate) fn check_law_beside_components(
+    law: Law,
+    components: &[MachineControls],
+    control: &[ControllerParams],
+) -> Result<(), PlantError> {
+    if law != Law::None
+        && let Some(i) = components
+            .iter()
+            .zip(control)
+            .position(|(c, k)| k.law && (c.exciter.is_some() || c.stabilizer.is_some()))
+    {
+        return Err(PlantError::Shape(format!(
+            "law {} with an exciter or stabilizer on machine {}: the law drives the field voltage, so it runs with governors only; use law none for the machine's own exciter and stabilizer",
+            law.name(),
+            i + 1
+        )));
+    }
+    Ok(())
 }
 
 /// How far to move a free limiter's event threshold outward when its `E_f` (or the
@@ -696,18 +722,7 @@ impl Plant {
                 control.len()
             )));
         }
-        if law != Law::None
-            && let Some(i) = components
-                .iter()
-                .zip(&control)
-                .position(|(c, k)| k.law && (c.exciter.is_some() || c.stabilizer.is_some()))
-        {
-            return Err(PlantError::Shape(format!(
-                "law {} with an exciter or stabilizer on machine {}: the law drives the field voltage, so it runs with governors only; use law none for the machine's own exciter and stabilizer",
-                law.name(),
-                i + 1
-            )));
-        }
+        check_law_beside_components(law, &components, &control)?;
         let law_on: Vec<bool> = control.iter().map(|c| c.law).collect();
         let e_f_fixed: Vec<f64> = control.iter().map(|c| c.e_f_fixed).collect();
         let (layout, comp) = controls::layout_with_controls(
@@ -1904,149 +1919,24 @@ fn chain(
 
 impl Plant {
     /// Set each limiter's mode from the law's current value at `y` (no hysteresis):
-    /// free inside the limits, on the violated limit outside. Returns whether any changed.
+    /// free inside the limits, on the violated limit outside. Returns whether any changed
+    /// ([`FieldLimiters::settle_field_limiters`]).
     pub fn settle_limiters(&mut self, y: &[f64]) -> bool {
-        if self.layout.ef.is_none() {
-            return false;
-        }
-        self.eval_law_values(y);
-        self.release_shift.fill(0.0);
-        let mut changed = false;
-        for i in 0..self.layout.n_machines {
-            if !self.law_in_loop(i) {
-                continue;
-            }
-            let u = self.signals[i].u_law;
-            let c = &self.control[i];
-            let m = if u >= c.e_f_max {
-                LimitMode::AtMax
-            } else if u <= c.e_f_min {
-                LimitMode::AtMin
-            } else {
-                LimitMode::Free
-            };
-            changed |= m != self.limiter[i];
-            self.limiter[i] = m;
-        }
-        changed
+        self.settle_field_limiters(y)
     }
 
     /// Put every free limiter whose law value at `y` lies outside its limits on the
-    /// violated limit, unless it is moving back inside; returns whether any changed.
-    /// After a limiter event the restart point can leave a just-freed machine's law
-    /// value a rounding step beyond the limit it left. If the law only touched the
-    /// limit and turns back, its event function would start on the wrong side and no
-    /// later crossing would be seen, so `E_f` would follow the law through the limit
-    /// unnoticed: re-clamp. If it is moving inward (a knife-edge release: the release is
-    /// right and only the restart point is a hair outside), keep it free, which saves
-    /// a release and re-clamp at once (two restarts).
-    ///
-    /// `y` is consistent and `alg_rates` are the rates of the algebraic unknowns there
-    /// along the solution ([`dfl_numerics::radau5::Radau5::algebraic_rates`], indexed
-    /// from the first algebraic unknown); without them every limiter outside is
-    /// re-clamped. "Moving inward" needs the excess within [`KNIFE_EDGE`] and the
-    /// machine's `E_f` rate pointing inside.
-    ///
-    /// A limiter left free that way has its event threshold moved outward by twice the
-    /// excess until the next restart (`release_shift`, used by the event functions), so
-    /// its event function starts inside: if the law turns outward again right after the
-    /// release, the crossing is still found (at most `2 KNIFE_EDGE (1 + |u|)` beyond the
-    /// limit) instead of `E_f` following the law through the limit unseen. Likewise a
-    /// free limiter whose law is inside but whose unknown `E_f` (what the event functions
-    /// read; equal to the law to the consistency tolerance) sits on or beyond a limit.
+    /// violated limit, unless it is moving back inside (a knife-edge release); returns
+    /// whether any changed ([`FieldLimiters::clamp_free_field_limiters`], which says
+    /// why and how the event thresholds are armed).
     pub fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
-        let Some(eo) = self.layout.ef else {
-            return false;
-        };
-        self.eval_law_values(y);
-        self.release_shift.fill(0.0);
-        let nd = self.layout.n_diff;
-        let mut changed = false;
-        for i in 0..self.layout.n_machines {
-            if self.limiter[i] != LimitMode::Free || !self.law_in_loop(i) {
-                continue;
-            }
-            let (u, c) = (self.signals[i].u_law, &self.control[i]);
-            let e = y[eo + i];
-            let rate = alg_rates.map(|r| r[eo + i - nd]);
-            // The rate towards the inside.
-            let (m, excess, inward) = if u > c.e_f_max {
-                (LimitMode::AtMax, u - c.e_f_max, rate.map_or(0.0, |r| -r))
-            } else if u < c.e_f_min {
-                (LimitMode::AtMin, c.e_f_min - u, rate.unwrap_or(0.0))
-            } else {
-                // The law is inside, but the event functions read the unknown `E_f`,
-                // which equals the law only to the consistency solve's tolerance: on or
-                // a hair beyond a limit, its event would start disarmed (zero) or on
-                // the wrong side. Arm it.
-                if e >= c.e_f_max {
-                    self.release_shift[i] = arming_shift(e - c.e_f_max, c.e_f_max);
-                } else if e <= c.e_f_min {
-                    self.release_shift[i] = -arming_shift(c.e_f_min - e, c.e_f_min);
-                }
-                continue;
-            };
-            if inward > 0.0
-                && excess <= KNIFE_EDGE * (1.0 + u.abs())
-                && excess <= KNIFE_EDGE_S * inward
-            {
-                self.release_shift[i] = if m == LimitMode::AtMax {
-                    arming_shift(excess.max(e - c.e_f_max), c.e_f_max)
-                } else {
-                    -arming_shift(excess.max(c.e_f_min - e), c.e_f_min)
-                };
-                continue;
-            }
-            self.limiter[i] = m;
-            changed = true;
-        }
-        changed
+        self.clamp_free_field_limiters(y, alg_rates)
     }
 
     /// The shortest time in which a free limiter's `E_f` would reach the limit it moves
-    /// towards at its present rate (`alg_rates` as in [`Plant::clamp_free_limiters`],
-    /// `y` consistent): a bound for the first step after a restart, so that a fast swing
-    /// of the law from one limit to the other is crossed in one or two steps instead of
-    /// being found by a cascade of failed large steps. `None` when no free limiter
-    /// moves.
+    /// towards at its present rate ([`FieldLimiters::field_time_to_limit`]).
     pub fn time_to_limit(&self, y: &[f64], alg_rates: &[f64]) -> Option<f64> {
-        let eo = self.layout.ef?;
-        let nd = self.layout.n_diff;
-        let mut best: Option<f64> = None;
-        for i in 0..self.layout.n_machines {
-            if self.limiter[i] != LimitMode::Free || !self.law_in_loop(i) {
-                continue;
-            }
-            let (e, r, c) = (y[eo + i], alg_rates[eo + i - nd], &self.control[i]);
-            let (gap, limit) = if r > 0.0 {
-                (c.e_f_max - e, c.e_f_max)
-            } else if r < 0.0 {
-                (e - c.e_f_min, c.e_f_min)
-            } else {
-                continue;
-            };
-            // A limiter just released at the limit it heads back to (a knife edge) sits
-            // there already: that limit is its own next event, not a transit to cap the
-            // step by (its tau would be ~0, and a first step of 1e-15 s underflows).
-            if gap <= KNIFE_EDGE * (1.0 + limit.abs()) {
-                continue;
-            }
-            let tau = gap / r.abs();
-            if tau.is_finite() && tau > 0.0 {
-                best = Some(best.map_or(tau, |b: f64| b.min(tau)));
-            }
-        }
-        best
-    }
-
-    /// Number of field-voltage limiter event functions (the first event functions;
-    /// the components' follow).
-    fn n_law_events(&self) -> usize {
-        if self.layout.ef.is_some() {
-            2 * self.layout.n_machines
-        } else {
-            0
-        }
+        self.field_time_to_limit(y, alg_rates)
     }
 
     /// Whether the plant carries control components.
@@ -2175,61 +2065,67 @@ impl Plant {
     /// Switch the limiter of event `index`: the field-voltage limiters' first (2 per
     /// machine: upper, lower limit), then the components' ([`crate::control::Bank::switch`]).
     pub fn switch_limiter(&mut self, index: usize) {
-        let nl = self.n_law_events();
+        let nl = self.n_field_events();
         if index >= nl {
             if let Some(comp) = self.comp.as_deref_mut() {
                 comp.bank.switch(index - nl);
             }
             return;
         }
-        let i = index / 2;
-        self.release_shift[i] = 0.0;
-        let upper = index.is_multiple_of(2);
-        self.limiter[i] = match (self.limiter[i], upper) {
-            (LimitMode::Free, true) => LimitMode::AtMax,
-            (LimitMode::Free, false) => LimitMode::AtMin,
-            (LimitMode::AtMax, true) | (LimitMode::AtMin, false) => LimitMode::Free,
-            (m, _) => m,
-        };
+        self.switch_field_limiter(index);
+    }
+}
+
+impl FieldLimiters for Plant {
+    fn field_unknowns(&self) -> Option<usize> {
+        self.layout.ef
+    }
+    fn differential_unknowns(&self) -> usize {
+        self.layout.n_diff
+    }
+    fn machines(&self) -> usize {
+        self.layout.n_machines
+    }
+    fn modes(&self) -> &[LimitMode] {
+        &self.limiter
+    }
+    fn modes_mut(&mut self) -> &mut [LimitMode] {
+        &mut self.limiter
+    }
+    fn release_shifts(&self) -> &[f64] {
+        &self.release_shift
+    }
+    fn release_shifts_mut(&mut self) -> &mut [f64] {
+        &mut self.release_shift
+    }
+    fn law_value(&self, i: usize) -> f64 {
+        self.signals[i].u_law
+    }
+    fn field_limits(&self, i: usize) -> (f64, f64) {
+        (self.control[i].e_f_min, self.control[i].e_f_max)
+    }
+    fn limiter_live(&self, i: usize) -> bool {
+        self.law_in_loop(i)
+    }
+    fn evaluate_laws(&mut self, y: &[f64]) {
+        self.eval_law_values(y);
     }
 }
 
 impl dfl_numerics::radau5::DaeSystem for Plant {
     fn n_events(&self) -> usize {
-        self.n_law_events() + self.comp.as_deref().map_or(0, |c| c.bank.n_events())
+        self.n_field_events() + self.comp.as_deref().map_or(0, |c| c.bank.n_events())
     }
-    /// Limiter events: `u - E_f,max` and `u - E_f,min` per machine, `u` the law's
-    /// unlimited field voltage. On a free limiter `u` is the unknown `E_f` itself: its
-    /// events are component events (tested exactly on the continuous extension); on a
-    /// limit, `u` is the law evaluated at `y` (tested at sample points).
+    /// Limiter events ([`FieldLimiters::field_events`]), then the components'.
     fn event_components(&self, components: &mut [Option<usize>]) {
-        let Some(eo) = self.layout.ef else {
-            return;
-        };
-        for i in 0..self.layout.n_machines {
-            if self.limiter[i] == LimitMode::Free && self.law_in_loop(i) {
-                components[2 * i] = Some(eo + i);
-                components[2 * i + 1] = Some(eo + i);
-            }
-        }
+        self.field_event_components(components);
     }
     fn event_directions(&self, dirs: &mut [i8]) {
-        let nl = self.n_law_events();
+        let nl = self.n_field_events();
         if let Some(comp) = self.comp.as_deref() {
             comp.bank.event_directions(&mut dirs[nl..]);
         }
-        if self.layout.ef.is_none() {
-            return;
-        }
-        for i in 0..self.layout.n_machines {
-            let (up, lo) = match self.limiter[i] {
-                LimitMode::Free => (1, -1),
-                LimitMode::AtMax => (-1, -1),
-                LimitMode::AtMin => (1, 1),
-            };
-            dirs[2 * i] = up;
-            dirs[2 * i + 1] = lo;
-        }
+        self.field_event_directions(dirs);
     }
     fn events(
         &mut self,
@@ -2238,7 +2134,7 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
         g: &mut [f64],
     ) -> Result<(), dfl_numerics::radau5::SystemError> {
         if self.comp.is_some() {
-            let nl = self.n_law_events();
+            let nl = self.n_field_events();
             let mut f = std::mem::take(&mut self.fbuf);
             self.eval_with(y, &mut f, None, false);
             self.fbuf = f;
@@ -2250,26 +2146,10 @@ impl dfl_numerics::radau5::DaeSystem for Plant {
                 comp.bank.events(y, &ext, &mut g[nl..]);
             }
         }
-        let Some(eo) = self.layout.ef else {
-            return Ok(());
-        };
-        if self.limiter.iter().any(|m| *m != LimitMode::Free) {
+        if self.layout.ef.is_some() && self.any_field_limited() {
             self.eval_law_values(y);
         }
-        for i in 0..self.layout.n_machines {
-            if !self.law_in_loop(i) {
-                // No law (or held), no limiter: strictly inside, never crossing.
-                g[2 * i] = -1.0;
-                g[2 * i + 1] = 1.0;
-                continue;
-            }
-            let (u, shift) = match self.limiter[i] {
-                LimitMode::Free => (y[eo + i], self.release_shift[i]),
-                _ => (self.signals[i].u_law, 0.0),
-            };
-            g[2 * i] = u - self.control[i].e_f_max - shift.max(0.0);
-            g[2 * i + 1] = u - self.control[i].e_f_min - shift.min(0.0);
-        }
+        self.field_events(y, g);
         Ok(())
     }
     fn n(&self) -> usize {

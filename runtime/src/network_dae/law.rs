@@ -28,9 +28,7 @@
 
 use super::{MachineNet, NetDerivs, UnreducedPlant, cmul};
 use crate::models::{ControlLaw, Law, with_law, with_model};
-use crate::plant::{
-    KNIFE_EDGE, KNIFE_EDGE_S, LAW_HOLD_FACTOR, LimitMode, PlantError, Slot, arming_shift, law_value,
-};
+use crate::plant::{FieldLimiters, LAW_HOLD_FACTOR, LimitMode, PlantError, Slot, law_value};
 use dfl_generated::network;
 use dfl_model_api::{Buf, MachineModel, MeasurementSource};
 use dfl_numerics::SparsePattern;
@@ -891,184 +889,29 @@ impl UnreducedPlant {
 
     /// As [`crate::plant::Plant::settle_limiters`].
     pub fn settle_limiters(&mut self, y: &[f64]) -> bool {
-        if self.layout.ef.is_none() {
-            return false;
-        }
-        self.eval_law_values(y);
-        self.laws.release_shift.fill(0.0);
-        let mut changed = false;
-        for i in 0..self.layout.n_machines {
-            if !self.law_in_loop(i) {
-                continue;
-            }
-            let u = self.signals[i].u_law;
-            let c = &self.control[i];
-            let m = if u >= c.e_f_max {
-                LimitMode::AtMax
-            } else if u <= c.e_f_min {
-                LimitMode::AtMin
-            } else {
-                LimitMode::Free
-            };
-            changed |= m != self.laws.limiter[i];
-            self.laws.limiter[i] = m;
-        }
-        changed
+        self.settle_field_limiters(y)
     }
 
     /// As [`crate::plant::Plant::clamp_free_limiters`].
     pub fn clamp_free_limiters(&mut self, y: &[f64], alg_rates: Option<&[f64]>) -> bool {
-        let Some(eo) = self.layout.ef else {
-            return false;
-        };
-        self.eval_law_values(y);
-        self.laws.release_shift.fill(0.0);
-        let nd = self.layout.n_diff;
-        let mut changed = false;
-        for i in 0..self.layout.n_machines {
-            if self.laws.limiter[i] != LimitMode::Free || !self.law_in_loop(i) {
-                continue;
-            }
-            let (u, c) = (self.signals[i].u_law, &self.control[i]);
-            let e = y[eo + i];
-            let rate = alg_rates.map(|r| r[eo + i - nd]);
-            let (m, excess, inward) = if u > c.e_f_max {
-                (LimitMode::AtMax, u - c.e_f_max, rate.map_or(0.0, |r| -r))
-            } else if u < c.e_f_min {
-                (LimitMode::AtMin, c.e_f_min - u, rate.unwrap_or(0.0))
-            } else {
-                if e >= c.e_f_max {
-                    self.laws.release_shift[i] = arming_shift(e - c.e_f_max, c.e_f_max);
-                } else if e <= c.e_f_min {
-                    self.laws.release_shift[i] = -arming_shift(c.e_f_min - e, c.e_f_min);
-                }
-                continue;
-            };
-            if inward > 0.0
-                && excess <= KNIFE_EDGE * (1.0 + u.abs())
-                && excess <= KNIFE_EDGE_S * inward
-            {
-                self.laws.release_shift[i] = if m == LimitMode::AtMax {
-                    arming_shift(excess.max(e - c.e_f_max), c.e_f_max)
-                } else {
-                    -arming_shift(excess.max(c.e_f_min - e), c.e_f_min)
-                };
-                continue;
-            }
-            self.laws.limiter[i] = m;
-            changed = true;
-        }
-        changed
+        self.clamp_free_field_limiters(y, alg_rates)
     }
 
     /// As [`crate::plant::Plant::time_to_limit`].
     pub fn time_to_limit(&self, y: &[f64], alg_rates: &[f64]) -> Option<f64> {
-        let eo = self.layout.ef?;
-        let nd = self.layout.n_diff;
-        let mut best: Option<f64> = None;
-        for i in 0..self.layout.n_machines {
-            if self.laws.limiter[i] != LimitMode::Free || !self.law_in_loop(i) {
-                continue;
-            }
-            let (e, r, c) = (y[eo + i], alg_rates[eo + i - nd], &self.control[i]);
-            let (gap, limit) = if r > 0.0 {
-                (c.e_f_max - e, c.e_f_max)
-            } else if r < 0.0 {
-                (e - c.e_f_min, c.e_f_min)
-            } else {
-                continue;
-            };
-            if gap <= KNIFE_EDGE * (1.0 + limit.abs()) {
-                continue;
-            }
-            let tau = gap / r.abs();
-            if tau.is_finite() && tau > 0.0 {
-                best = Some(best.map_or(tau, |b: f64| b.min(tau)));
-            }
-        }
-        best
-    }
-
-    /// Number of field-voltage limiter event functions (first; the components' follow).
-    pub(super) fn n_law_events(&self) -> usize {
-        if self.layout.ef.is_some() {
-            2 * self.layout.n_machines
-        } else {
-            0
-        }
+        self.field_time_to_limit(y, alg_rates)
     }
 
     /// As [`crate::plant::Plant::switch_limiter`].
     pub fn switch_limiter(&mut self, index: usize) {
-        let nl = self.n_law_events();
+        let nl = self.n_field_events();
         if index >= nl {
             if let Some(comp) = self.comp.as_deref_mut() {
                 comp.bank.switch(index - nl);
             }
             return;
         }
-        let i = index / 2;
-        self.laws.release_shift[i] = 0.0;
-        let upper = index.is_multiple_of(2);
-        self.laws.limiter[i] = match (self.laws.limiter[i], upper) {
-            (LimitMode::Free, true) => LimitMode::AtMax,
-            (LimitMode::Free, false) => LimitMode::AtMin,
-            (LimitMode::AtMax, true) | (LimitMode::AtMin, false) => LimitMode::Free,
-            (m, _) => m,
-        };
-    }
-
-    /// The limiter event functions (as the reduced plant's): `g[..2 n]`.
-    pub(super) fn law_events(&mut self, y: &[f64], g: &mut [f64]) {
-        let Some(eo) = self.layout.ef else {
-            return;
-        };
-        for i in 0..self.layout.n_machines {
-            if !self.law_in_loop(i) {
-                g[2 * i] = -1.0;
-                g[2 * i + 1] = 1.0;
-                continue;
-            }
-            let (u, shift) = match self.laws.limiter[i] {
-                LimitMode::Free => (y[eo + i], self.laws.release_shift[i]),
-                _ => (self.signals[i].u_law, 0.0),
-            };
-            g[2 * i] = u - self.control[i].e_f_max - shift.max(0.0);
-            g[2 * i + 1] = u - self.control[i].e_f_min - shift.min(0.0);
-        }
-    }
-
-    /// Event components and directions of the limiters (as the reduced plant's).
-    pub(super) fn law_event_components(&self, components: &mut [Option<usize>]) {
-        let Some(eo) = self.layout.ef else {
-            return;
-        };
-        for i in 0..self.layout.n_machines {
-            if self.laws.limiter[i] == LimitMode::Free && self.law_in_loop(i) {
-                components[2 * i] = Some(eo + i);
-                components[2 * i + 1] = Some(eo + i);
-            }
-        }
-    }
-
-    pub(super) fn law_event_directions(&self, dirs: &mut [i8]) {
-        if self.layout.ef.is_none() {
-            return;
-        }
-        for i in 0..self.layout.n_machines {
-            let (up, lo) = match self.laws.limiter[i] {
-                LimitMode::Free => (1, -1),
-                LimitMode::AtMax => (-1, -1),
-                LimitMode::AtMin => (1, 1),
-            };
-            dirs[2 * i] = up;
-            dirs[2 * i + 1] = lo;
-        }
-    }
-
-    /// Whether any limiter sits on a limit (the event functions then need the laws).
-    pub(super) fn any_limited(&self) -> bool {
-        self.laws.limiter.iter().any(|m| *m != LimitMode::Free)
+        self.switch_field_limiter(index);
     }
 
     /// Factor the voltage block of the current stage and solve the voltages of `y`
@@ -1243,5 +1086,41 @@ impl UnreducedPlant {
             }
         }
         any
+    }
+}
+
+impl FieldLimiters for UnreducedPlant {
+    fn field_unknowns(&self) -> Option<usize> {
+        self.layout.ef
+    }
+    fn differential_unknowns(&self) -> usize {
+        self.layout.n_diff
+    }
+    fn machines(&self) -> usize {
+        self.layout.n_machines
+    }
+    fn modes(&self) -> &[LimitMode] {
+        &self.laws.limiter
+    }
+    fn modes_mut(&mut self) -> &mut [LimitMode] {
+        &mut self.laws.limiter
+    }
+    fn release_shifts(&self) -> &[f64] {
+        &self.laws.release_shift
+    }
+    fn release_shifts_mut(&mut self) -> &mut [f64] {
+        &mut self.laws.release_shift
+    }
+    fn law_value(&self, i: usize) -> f64 {
+        self.signals[i].u_law
+    }
+    fn field_limits(&self, i: usize) -> (f64, f64) {
+        (self.control[i].e_f_min, self.control[i].e_f_max)
+    }
+    fn limiter_live(&self, i: usize) -> bool {
+        self.law_in_loop(i)
+    }
+    fn evaluate_laws(&mut self, y: &[f64]) {
+        self.eval_law_values(y);
     }
 }
