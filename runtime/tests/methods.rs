@@ -22,6 +22,19 @@ fn spec(case: &Case, t1: f64, law: Law, plant: ModelKind, method: Method) -> Sim
     s
 }
 
+/// A bolted fault at `bus` from 0.1 s, cleared at `t1` by opening `open`.
+fn bolted_bus_fault(bus: &str, open: &str, t1: f64) -> BusFault {
+    BusFault {
+        bus: bus.into(),
+        r_f: 0.0,
+        x_f: 0.0,
+        open: vec![open.into()],
+        t0_s: 0.1,
+        t1_s: t1,
+        t2_s: None,
+    }
+}
+
 /// Largest |difference| of the angle columns (deg) of two runs on the same grid.
 fn max_angle_deviation(a: &SimResult, b: &SimResult) -> f64 {
     assert_eq!(a.rows.len(), b.rows.len());
@@ -184,15 +197,7 @@ fn every_method_agrees_across_network_forms() {
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/wscc9/wscc9.toml");
     let case = Case::load(path).unwrap();
     let op = case.operating_points[0].name.clone();
-    let fault = BusFault {
-        bus: "7".into(),
-        r_f: 0.0,
-        x_f: 0.0,
-        open: vec!["7-5".into()],
-        t0_s: 0.1,
-        t1_s: 0.25,
-        t2_s: None,
-    };
+    let fault = bolted_bus_fault("7", "7-5", 0.25);
     let mut base = SimSpec::new(&case, &op, fault, Law::None, None);
     base.t_end = 2.0;
     base.rtol = 1e-10;
@@ -233,15 +238,7 @@ fn every_method_agrees_across_network_forms() {
 #[test]
 fn the_default_method_follows_the_system_within_the_accuracy_bound() {
     let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/ieee39");
-    let fault = BusFault {
-        bus: "16".into(),
-        r_f: 0.0,
-        x_f: 0.0,
-        open: vec!["16-17".into()],
-        t0_s: 0.1,
-        t1_s: 0.2,
-        t2_s: None,
-    };
+    let fault = bolted_bus_fault("16", "16-17", 0.2);
     for (file, network, expected) in [
         ("ieee39.toml", NetworkForm::Unreduced, Method::Bdf),
         ("ieee39.toml", NetworkForm::Reduced, Method::Radau5),

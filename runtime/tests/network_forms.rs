@@ -8,17 +8,19 @@
 //! at the default tolerance they differ by about the tolerance (different unknowns,
 //! hence different error norms and step sequences).
 
-use dfl_numerics::radau5::DaeSystem;
 use dfl_runtime::case::Case;
 use dfl_runtime::init::Equilibrium;
 use dfl_runtime::integrator::Method;
 use dfl_runtime::models::Law;
-use dfl_runtime::network_dae::{NetworkForm, UnreducedPlant};
+use dfl_runtime::network_dae::NetworkForm;
 use dfl_runtime::scenario::{
     SimResult, SimSpec, build_unreduced_plant, initial_unreduced_vector, prepare, simulate_prepared,
 };
 use dfl_runtime::study::{self, BusFaultOptions, RunOptions};
 use std::path::PathBuf;
+
+mod common;
+use common::check_sparse_jacobian;
 
 fn case(rel: &str) -> Case {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -200,7 +202,7 @@ fn unreduced_jacobian_with_components_matches_differences() {
         for (k, v) in y.iter_mut().enumerate().skip(plant.layout.n) {
             *v += 0.02 + 0.01 * (k % 7) as f64;
         }
-        check_sparse_jacobian(&mut plant, prep.stages.len(), &y);
+        check_sparse_jacobian(&mut plant, prep.stages.len(), &y, file);
     }
 }
 
@@ -304,46 +306,7 @@ fn unreduced_jacobian_matches_differences() {
     for (k, v) in y.iter_mut().enumerate().skip(plant.layout.n_diff) {
         *v = 0.3 + 0.01 * (k % 17) as f64;
     }
-    check_sparse_jacobian(&mut plant, prep.stages.len(), &y);
-}
-
-/// The unreduced plant's sparse Jacobian at `y` against central differences of its
-/// residual, in each of its `stages`: the largest difference relative to `1 + |entry|`
-/// below 1e-6, the entry named when it is not.
-fn check_sparse_jacobian(plant: &mut UnreducedPlant, stages: usize, y: &[f64]) {
-    let n = plant.n();
-    let pattern = plant.jacobian_pattern().unwrap().clone();
-    for stage in 0..stages {
-        plant.set_stage(stage);
-        let mut vals = vec![0.0; pattern.nnz()];
-        plant.sparse_jacobian(0.0, y, &mut vals).unwrap();
-        let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-        let mut worst = (0.0f64, 0, 0);
-        for c in 0..n {
-            let h = 1e-6 * (1.0 + y[c].abs());
-            let mut yp = y.to_vec();
-            yp[c] += h;
-            let mut ym = y.to_vec();
-            ym[c] -= h;
-            plant.residual(0.0, &yp, &mut fp).unwrap();
-            plant.residual(0.0, &ym, &mut fm).unwrap();
-            for r in 0..n {
-                let fd = (fp[r] - fm[r]) / (2.0 * h);
-                let an = pattern.position(r, c).map_or(0.0, |k| vals[k]);
-                let e = (fd - an).abs() / (1.0 + an.abs());
-                if e > worst.0 {
-                    worst = (e, r, c);
-                }
-            }
-        }
-        let (e, r, col) = worst;
-        assert!(
-            e < 1e-6,
-            "stage {stage}: worst difference {e} at d {} / d {}",
-            plant.name(r),
-            plant.name(col)
-        );
-    }
+    check_sparse_jacobian(&mut plant, prep.stages.len(), &y, "IEEE 39 GENROU");
 }
 
 #[test]

@@ -14,51 +14,14 @@ use dfl_runtime::scenario::{
 use dfl_runtime::study::{self, BusFaultOptions, RunOptions};
 use std::path::PathBuf;
 
+mod common;
+use common::check_sparse_jacobian;
+
 fn case(rel: &str) -> Case {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("cases")
         .join(rel);
     Case::load(p).unwrap()
-}
-
-/// The unreduced plant's sparse Jacobian at `y` against central differences of its
-/// residual, in each of its `stages`: the largest difference relative to `1 + |entry|`
-/// below 1e-6, the entry named when it is not. Returns the number of entries checked
-/// that are not zero (the check is not of an empty matrix).
-fn check_sparse_jacobian(plant: &mut UnreducedPlant, stages: usize, y: &[f64], what: &str) {
-    let n = plant.n();
-    let pattern = plant.jacobian_pattern().unwrap().clone();
-    for stage in 0..stages {
-        plant.set_stage(stage);
-        let mut vals = vec![0.0; pattern.nnz()];
-        plant.sparse_jacobian(0.0, y, &mut vals).unwrap();
-        let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-        let mut worst = (0.0f64, 0, 0);
-        for c in 0..n {
-            let h = 1e-6 * (1.0 + y[c].abs());
-            let mut yp = y.to_vec();
-            yp[c] += h;
-            let mut ym = y.to_vec();
-            ym[c] -= h;
-            plant.residual(0.0, &yp, &mut fp).unwrap();
-            plant.residual(0.0, &ym, &mut fm).unwrap();
-            for r in 0..n {
-                let fd = (fp[r] - fm[r]) / (2.0 * h);
-                let an = pattern.position(r, c).map_or(0.0, |k| vals[k]);
-                let e = (fd - an).abs() / (1.0 + an.abs());
-                if e > worst.0 {
-                    worst = (e, r, c);
-                }
-            }
-        }
-        let (e, r, col) = worst;
-        assert!(
-            e < 1e-6,
-            "{what}, stage {stage}: worst difference {e} at d {} / d {}",
-            plant.name(r),
-            plant.name(col)
-        );
-    }
 }
 
 /// The plant of `spec` on `c` in the unreduced form, at a point away from rest (every

@@ -19,8 +19,8 @@
 #[allow(dead_code, unused_imports)]
 #[path = "../src/lu.rs"]
 mod lu;
-// Its unit tests' random numbers, for `cargo clippy --all-targets` (which builds them).
-#[cfg(test)]
+// The random numbers of its unit tests (which `cargo clippy --all-targets` builds) and of
+// this bench's matrices.
 #[path = "../src/test_rng.rs"]
 mod test_rng;
 
@@ -29,23 +29,10 @@ use lu::{DenseLu, LuScalar};
 use num_complex::Complex64;
 use std::hint::black_box;
 use std::time::Duration;
+use test_rng::Rng;
 
 const SIZES: [usize; 4] = [9, 18, 100, 300];
 const GRID_SIZES: [usize; 2] = [99, 300];
-
-/// SplitMix64 mapped to [-1, 1).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-}
 
 trait Random: LuScalar {
     const NAME: &'static str;

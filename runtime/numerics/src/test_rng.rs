@@ -1,4 +1,5 @@
-//! The unit tests' pseudo-random numbers: SplitMix64, reproducible from its seed.
+//! The unit tests' (and the dense LU bench's) pseudo-random numbers: SplitMix64,
+//! reproducible from its seed.
 
 /// SplitMix64 mapped to [-1, 1).
 pub(crate) struct Rng(pub(crate) u64);
